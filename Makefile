@@ -1,0 +1,157 @@
+# DAT firmware + SIL.  The two commands that do everything on a fresh machine:
+#   make sil     install what is missing, build, run the paper's case 1
+#   make test    install what is missing, build, run every test
+# See README.md for the rest (SCENARIO=, ARITH=, SAN=, make bench, ...).
+
+SHELL := /bin/bash
+.DEFAULT_GOAL := sil
+
+ARITH    ?= double
+SAN      ?= 0
+SCENARIO ?= paper-case1
+FORCE    ?= 0
+
+TOP     := $(CURDIR)
+BUILD   := build
+GEN     := $(BUILD)/gen
+GEN_C   := $(GEN)/c
+GEN_PY  := $(GEN)/python
+HOST_TAG := host-$(ARITH)$(if $(filter 1,$(SAN)),-san)
+B       := $(BUILD)/$(HOST_TAG)
+VENV    := .venv
+PY      := $(VENV)/bin/python
+LCM_GEN := /usr/bin/lcm-gen
+
+ARITH_UC := $(shell echo $(ARITH) | tr a-z A-Z)
+ifeq ($(filter $(ARITH),double float fixed),)
+$(error ARITH must be double, float or fixed (got '$(ARITH)'))
+endif
+
+CC      ?= gcc
+WARN    := -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wstrict-prototypes -Wmissing-prototypes
+CSTD    := -std=c11
+OPT     := -O2 -g
+SANFLAGS := $(if $(filter 1,$(SAN)),-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+# -ffp-contract=off: no fused multiply-add, so host and target float builds round alike.
+CFLAGS_CORE := $(CSTD) $(WARN) $(OPT) -ffp-contract=off -DDAT_ARITH_$(ARITH_UC) -Ifirmware/core/include
+LCM_CFLAGS := $(shell pkg-config --cflags lcm 2>/dev/null)
+LCM_LIBS   := $(shell pkg-config --libs lcm 2>/dev/null)
+# Host programs (port, SIL): the core flags plus POSIX and LCM.
+CFLAGS_HOST := $(CFLAGS_CORE) -D_GNU_SOURCE $(SANFLAGS) -I$(GEN_C) -Isil -Ifirmware/port/posix $(LCM_CFLAGS)
+LDFLAGS_HOST := $(SANFLAGS)
+LDLIBS_HOST := $(LCM_LIBS) -lm
+
+CORE_SRC := firmware/core/src/dat.c
+LCM_TYPES := $(wildcard lcm_types/*.lcm)
+LCM_C_SRC := $(patsubst lcm_types/%.lcm,$(GEN_C)/%.c,$(LCM_TYPES))
+LCM_STAMP_C := $(GEN_C)/.stamp
+LCM_STAMP_PY := $(GEN_PY)/.stamp
+
+SIL_COMMON_SRC := sil/scenario.c sil/expr.c sil/sil_util.c
+AGENT_SRC := firmware/port/posix/agent_main.c firmware/port/posix/dat_port_posix.c
+
+BINS := $(B)/dat-agent $(B)/dat-plant $(B)/dat-sil $(B)/dat-scenario
+
+.PHONY: all build deps deps-test venv sil test bench clean lcm-gen help
+all: build
+
+help:
+	@sed -n '1,6p' Makefile
+
+# ---------------------------------------------------------------- dependencies
+DEPS_STAMP := $(BUILD)/.deps-sil
+DEPS_TEST_STAMP := $(BUILD)/.deps-test
+VENV_STAMP := $(VENV)/.requirements.sha
+
+deps: $(DEPS_STAMP) $(VENV_STAMP)
+deps-test: $(DEPS_TEST_STAMP) $(VENV_STAMP)
+venv: $(VENV_STAMP)
+
+$(DEPS_STAMP): scripts/install-deps.sh
+	@scripts/install-deps.sh sil
+	@mkdir -p $(BUILD) && touch $@
+
+$(DEPS_TEST_STAMP): scripts/install-deps.sh
+	@scripts/install-deps.sh test
+	@mkdir -p $(BUILD) && touch $@ $(DEPS_STAMP)
+
+$(VENV_STAMP): tools/requirements.txt tools/pyproject.toml scripts/install-deps.sh
+	@scripts/install-deps.sh venv
+
+# ---------------------------------------------------------------- generated code
+lcm-gen: $(LCM_STAMP_C) $(LCM_STAMP_PY)
+
+$(LCM_STAMP_C): $(LCM_TYPES) | $(DEPS_STAMP)
+	@mkdir -p $(GEN_C)
+	$(LCM_GEN) -c --c-cpath $(GEN_C) --c-hpath $(GEN_C) $(LCM_TYPES)
+	@touch $@
+
+$(LCM_STAMP_PY): $(LCM_TYPES) | $(DEPS_STAMP)
+	@mkdir -p $(GEN_PY)
+	$(LCM_GEN) -p --ppath $(GEN_PY) $(LCM_TYPES)
+	@touch $@
+
+$(LCM_C_SRC): $(LCM_STAMP_C)
+
+# ---------------------------------------------------------------- host build
+build: $(BINS) $(LCM_STAMP_PY)
+
+$(B)/obj/%.o: %.c $(LCM_STAMP_C) $(wildcard firmware/core/include/dat/*.h sil/*.h firmware/port/posix/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_HOST) -c $< -o $@
+
+# Generated LCM code is not ours to hold to -Wshadow etc.; still -Wall -Werror.
+$(B)/obj/gen/%.o: $(GEN_C)/%.c $(LCM_STAMP_C)
+	@mkdir -p $(dir $@)
+	$(CC) $(CSTD) -Wall -Werror $(OPT) $(SANFLAGS) -I$(GEN_C) $(LCM_CFLAGS) -c $< -o $@
+
+OBJ = $(patsubst %.c,$(B)/obj/%.o,$(1))
+LCM_OBJ := $(patsubst $(GEN_C)/%.c,$(B)/obj/gen/%.o,$(LCM_C_SRC))
+
+$(B)/dat-agent: $(call OBJ,$(AGENT_SRC) $(CORE_SRC)) $(LCM_OBJ)
+	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
+
+$(B)/dat-plant: $(call OBJ,sil/plant_main.c sil/plant.c $(SIL_COMMON_SRC)) $(LCM_OBJ)
+	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
+
+$(B)/dat-sil: $(call OBJ,sil/launcher.c $(SIL_COMMON_SRC)) $(LCM_OBJ)
+	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
+
+$(B)/dat-scenario: $(call OBJ,sil/scenario_main.c sil/plant.c $(SIL_COMMON_SRC))
+	$(CC) $(LDFLAGS_HOST) $^ -lm -o $@
+
+# ---------------------------------------------------------------- the SIL run
+SCENARIO_FILE := $(if $(wildcard $(SCENARIO)),$(SCENARIO),sil/scenarios/$(SCENARIO).scn)
+SCENARIO_NAME := $(basename $(notdir $(SCENARIO_FILE)))
+SIL_OUT := $(BUILD)/sil/$(SCENARIO_NAME)$(if $(filter-out double,$(ARITH)),-$(ARITH))
+SIL_ARGS ?=
+TOOLS_ENV := PYTHONPATH=$(TOP)/$(GEN_PY)
+
+sil: deps build
+	@$(B)/dat-scenario --check $(SCENARIO_FILE)
+	@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
+	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(SCENARIO_FILE) --scenario-bin $(B)/dat-scenario \
+	        $(if $(filter 1,$(FORCE)),--force) || exit $$?; fi
+	$(B)/dat-sil $(SCENARIO_FILE) --out $(SIL_OUT) --bin-dir $(B) $(SIL_ARGS)
+	$(TOOLS_ENV) $(VENV)/bin/dat-export $(SIL_OUT)/log.lcm -o $(SIL_OUT)/trajectory.csv
+	$(TOOLS_ENV) $(VENV)/bin/dat-plot $(SIL_OUT)
+	@$(TOOLS_ENV) $(VENV)/bin/dat-summary $(SIL_OUT)/summary.json
+
+# ---------------------------------------------------------------- tests
+# Each mk/*.mk adds its targets to TEST_TARGETS (and may define more goals,
+# e.g. firmware, qemu-test, size, bench, fuzz).  `make test` runs them all.
+TEST_TARGETS :=
+BENCH_TARGETS :=
+-include mk/*.mk
+
+test: deps-test build
+	@set -u; fail=0; for t in $(TEST_TARGETS); do \
+	    echo "=== make $$t"; $(MAKE) --no-print-directory $$t || { echo "FAILED: make $$t"; fail=1; }; \
+	done; \
+	if [ $$fail -ne 0 ]; then echo "make test: FAILED"; exit 1; fi; echo "make test: all test groups passed"
+
+bench: deps-test build
+	@for t in $(BENCH_TARGETS); do $(MAKE) --no-print-directory $$t || exit 1; done
+
+clean:
+	rm -rf $(BUILD)

@@ -1,0 +1,93 @@
+/*
+ * dat_scalar.h - the one scalar abstraction of the firmware core.
+ *
+ * Every arithmetic operation of the core goes through the inline functions
+ * below, so that the arithmetic is chosen once, at compile time:
+ *
+ *   -DDAT_ARITH_DOUBLE   IEEE-754 binary64 (default for the host SIL)
+ *   -DDAT_ARITH_FLOAT    IEEE-754 binary32 (Cortex-M4F with FPU)
+ *   -DDAT_ARITH_FIXED    fixed point (see dat_fixed.h; Cortex-M0/M3)
+ *
+ * The seam is deliberately small: add, sub, mul, neg, sgn, sat, compare and
+ * conversion from/to double.  Conversions from double are for the port and
+ * for configuration only; the periodic step never touches double unless the
+ * arithmetic itself is double.
+ */
+#ifndef DAT_SCALAR_H
+#define DAT_SCALAR_H
+
+#include <stdint.h>
+
+#if defined(DAT_ARITH_FIXED)
+#include "dat/dat_fixed.h"
+#else
+
+#if defined(DAT_ARITH_FLOAT)
+typedef float dat_real_t;
+#define DAT_ARITH_NAME "float"
+#define DAT_R(c) ((dat_real_t)(c##f))
+#else
+#ifndef DAT_ARITH_DOUBLE
+#define DAT_ARITH_DOUBLE 1
+#endif
+typedef double dat_real_t;
+#define DAT_ARITH_NAME "double"
+#define DAT_R(c) ((dat_real_t)(c))
+#endif
+
+/* Saturation counter type, kept for API parity with the fixed build: the
+ * floating-point builds never saturate, so it stays 0 there. */
+typedef uint32_t dat_satcount_t;
+
+static inline dat_real_t dat_from_double(double v) { return (dat_real_t)v; }
+static inline double dat_to_double(dat_real_t v) { return (double)v; }
+static inline dat_real_t dat_add(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
+{
+    (void)sat;
+    return a + b;
+}
+static inline dat_real_t dat_sub(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
+{
+    (void)sat;
+    return a - b;
+}
+static inline dat_real_t dat_mul(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
+{
+    (void)sat;
+    return a * b;
+}
+static inline dat_real_t dat_neg(dat_real_t a) { return -a; }
+/* 1/a; used at init only (boundary layer), never in the periodic step. */
+static inline dat_real_t dat_recip(dat_real_t a, dat_satcount_t *sat)
+{
+    (void)sat;
+    return (dat_real_t)1 / a;
+}
+static inline dat_real_t dat_zero(void) { return (dat_real_t)0; }
+static inline int dat_gt(dat_real_t a, dat_real_t b) { return a > b; }
+static inline int dat_is_finite(dat_real_t a)
+{
+    /* a - a is NaN for both NaN and +-Inf; comparisons with NaN are false. */
+    return (a - a) == (dat_real_t)0;
+}
+/* Exact signum: +1 for a > 0, -1 for a < 0, 0 for a == 0 (and for NaN). */
+static inline dat_real_t dat_sgn(dat_real_t a)
+{
+    return (a > (dat_real_t)0) ? (dat_real_t)1 : ((a < (dat_real_t)0) ? (dat_real_t)-1 : (dat_real_t)0);
+}
+/* Boundary layer: sat(a * inv_eps) clamped to [-1, 1]. */
+static inline dat_real_t dat_sat_unit(dat_real_t a, dat_real_t inv_eps, dat_satcount_t *sat)
+{
+    (void)sat;
+    dat_real_t s = a * inv_eps;
+    if (s > (dat_real_t)1) {
+        return (dat_real_t)1;
+    }
+    if (s < (dat_real_t)-1) {
+        return (dat_real_t)-1;
+    }
+    return s;
+}
+#endif /* !DAT_ARITH_FIXED */
+
+#endif /* DAT_SCALAR_H */

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Installs what this project needs and is missing; does nothing when all is there.
+#   scripts/install-deps.sh sil     Debian packages for building and running the SIL
+#   scripts/install-deps.sh test    ... plus everything the tests need
+#   scripts/install-deps.sh venv    the project's Python venv (.venv) with pinned packages
+# Debian packages need root (or sudo); 'apt-get update' runs once, only if something is missing.
+set -euo pipefail
+top=$(cd "$(dirname "$0")/.." && pwd)
+
+pkgs_sil=(build-essential pkg-config libglib2.0-dev liblcm-dev liblcm-bin python3-venv)
+pkgs_test=("${pkgs_sil[@]}" libcmocka-dev liblcm-java default-jdk-headless
+           gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
+           clang libclang-rt-14-dev valgrind iproute2 procps)
+
+need_pkgs() {
+    local missing=()
+    for p in "$@"; do
+        dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+    done
+    [ ${#missing[@]} -eq 0 ] && return 0
+    echo "install-deps: installing missing Debian packages: ${missing[*]}" >&2
+    local sudo=()
+    if [ "$(id -u)" -ne 0 ]; then
+        command -v sudo >/dev/null || { echo "install-deps: need root or sudo to install: ${missing[*]}" >&2; exit 1; }
+        sudo=(sudo)
+    fi
+    export DEBIAN_FRONTEND=noninteractive
+    "${sudo[@]}" apt-get update -q </dev/null
+    "${sudo[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}" </dev/null
+}
+
+make_venv() {
+    local venv="$top/.venv" req="$top/tools/requirements.txt"
+    local stamp="$venv/.requirements.sha"
+    local want
+    want=$(cat "$req" "$top/tools/pyproject.toml" | sha256sum | cut -d' ' -f1)
+    if [ -x "$venv/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+        return 0
+    fi
+    local py=${PYTHON:-python3}
+    echo "install-deps: creating Python venv $venv with $($py --version 2>&1)" >&2
+    "$py" -m venv "$venv"
+    "$venv/bin/pip" install -q --disable-pip-version-check -r "$req" </dev/null
+    "$venv/bin/pip" install -q --disable-pip-version-check --no-deps --no-build-isolation -e "$top/tools" </dev/null
+    echo "$want" > "$stamp"
+}
+
+case "${1:-}" in
+    sil)  need_pkgs "${pkgs_sil[@]}" ;;
+    test) need_pkgs "${pkgs_test[@]}" ;;
+    venv) make_venv ;;
+    *) echo "usage: $0 sil|test|venv" >&2; exit 2 ;;
+esac

@@ -1,0 +1,56 @@
+/*
+ * plant.h - the agents' physics, input signals, sensors and error metrics.
+ *
+ * No LCM and no I/O: the plant process (plant_main.c), the in-process batch
+ * mode and the replay generator for the target tests all use this one model.
+ *
+ * Physics (paper (non-agents-dynamic)): x' = v, v' = u, with u_i(k) held
+ * constant over [t_k, t_k + dt) (zero-order hold), integrated exactly:
+ *     x(k+1) = x(k) + dt v(k) + dt^2/2 u(k),   v(k+1) = v(k) + dt u(k).
+ * Input signals (paper (ref-dynamic)): r' = v^r, v^r' = a^r, with a^r(t_k)
+ * held over the period and integrated the same exact way, so that the input
+ * signal the agents track is exactly the one their a_i^r samples describe.
+ */
+#ifndef SIL_PLANT_H
+#define SIL_PLANT_H
+
+#include "scenario.h"
+
+typedef struct {
+    double x[SCN_MAX_DIM], v[SCN_MAX_DIM];   /* agent position m, velocity m/s */
+    double r[SCN_MAX_DIM], vr[SCN_MAX_DIM];  /* input signal m, its velocity m/s */
+    double ar[SCN_MAX_DIM];                  /* a_i^r(t_k), m/s^2 */
+    double u[SCN_MAX_DIM];                   /* last applied command, m/s^2 */
+    double w[SCN_MAX_DIM];                   /* last reported filter output */
+} plant_agent_t;
+
+typedef struct {
+    const scenario_t *scn;
+    long step;                 /* k */
+    double t;                  /* t_k = k dt */
+    plant_agent_t *agents;     /* scn->n entries, owned by the caller */
+    /* error metrics over the final window [duration - error_window, duration] */
+    double max_pos_err;        /* max_i ||x_i - avg r||_inf */
+    double max_vel_err;        /* max_i ||v_i - avg v^r||_inf */
+    double max_sum_drift;      /* max over the whole run of ||sum x_i - sum r_i||_inf */
+    double final_pos_err, final_vel_err;
+    int nonfinite;             /* a NaN/Inf state was seen */
+} plant_t;
+
+/* Sets up step 0 from the scenario's initial conditions. */
+void plant_init(plant_t *pl, const scenario_t *scn, plant_agent_t *agents);
+
+/* Fills agent i's sensor data of the current step (all sampled at t_k).
+ * rel_pos[j] is x_i - x_{neighbors[i][j]}. */
+void plant_sensors(const plant_t *pl, int i, double rel_pos[][SCN_MAX_DIM], double pos[SCN_MAX_DIM],
+                   double vel[SCN_MAX_DIM], double r[SCN_MAX_DIM], double vr[SCN_MAX_DIM],
+                   double ar[SCN_MAX_DIM]);
+
+/* Updates the error metrics with the state of the current step. */
+void plant_measure(plant_t *pl);
+
+/* Applies every agent's u (already stored in agents[i].u) over one period
+ * and advances to step k+1 (evaluating a^r(t_{k+1})). */
+void plant_advance(plant_t *pl);
+
+#endif /* SIL_PLANT_H */

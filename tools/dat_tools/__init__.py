@@ -1,0 +1,1 @@
+"""Python tools for the DAT firmware SIL: export, plot, inspect, gains."""
