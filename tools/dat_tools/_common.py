@@ -1,0 +1,239 @@
+"""Shared helpers of the dat-* tools: finding the generated LCM types, reading
+logs, decoding by fingerprint, flattening messages, channel names, errors.
+
+The generated Python LCM types (package ``dat``, made by ``make lcm-gen`` into
+build/gen/python) are found, in this order:
+
+1. the directory in the environment variable ``DAT_LCM_PYTHON``, if set;
+2. whatever ``import dat`` finds on ``sys.path`` (the Makefile sets
+   ``PYTHONPATH=build/gen/python``);
+3. ``<repo>/build/gen/python``, relative to this file (tools/dat_tools/..).
+
+If none of these holds the types, the tools stop with a message saying so.
+"""
+
+from __future__ import annotations
+
+import collections
+import importlib
+import math
+import os
+import re
+import sys
+from pathlib import Path
+
+ENV_LCM_PYTHON = "DAT_LCM_PYTHON"
+REPO_ROOT = Path(__file__).resolve().parents[2]
+FALLBACK_GEN_PY = REPO_ROOT / "build" / "gen" / "python"
+
+# The fixed channel contract: <prefix><NAME>.
+CHANNEL_RE = re.compile(
+    r"^(?P<prefix>.*?)(?P<name>(?:SENSOR|FILTER|COMMAND)_(?P<agent>\d+)|HELLO|TRUTH|EVENT)$"
+)
+
+DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+
+
+class ToolError(Exception):
+    """A user-facing error: printed as 'tool: error: message', exit status 1."""
+
+
+def run_main(prog, fn, argv=None):
+    """Runs fn(argv) and turns ToolError into a message and exit status 1."""
+    try:
+        rc = fn(argv)
+    except ToolError as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:  # e.g. `dat-inspect --decode X | head`
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # no second error at interpreter exit
+        return 0
+    return 0 if rc is None else rc
+
+
+# ---------------------------------------------------------------- LCM types
+_dat_module = None
+
+
+def _is_dat_types(mod) -> bool:
+    return hasattr(mod, "truth_t") and hasattr(mod.truth_t, "_get_packed_fingerprint")
+
+
+def load_dat_types():
+    """Imports and returns the generated LCM package ``dat`` (see module doc)."""
+    global _dat_module
+    if _dat_module is not None:
+        return _dat_module
+    tried = []
+    env = os.environ.get(ENV_LCM_PYTHON)
+    candidates = []
+    if env:
+        candidates.append(Path(env))
+    else:
+        try:
+            mod = importlib.import_module("dat")
+            if _is_dat_types(mod):
+                _dat_module = mod
+                return mod
+            tried.append(f"sys.path ({getattr(mod, '__file__', '?')} is not the generated dat package)")
+            sys.modules.pop("dat", None)
+        except ImportError:
+            tried.append("sys.path/PYTHONPATH")
+        candidates.append(FALLBACK_GEN_PY)
+    for d in candidates:
+        tried.append(str(d))
+        if not (d / "dat" / "__init__.py").is_file():
+            continue
+        sys.path.insert(0, str(d))
+        sys.modules.pop("dat", None)
+        try:
+            mod = importlib.import_module("dat")
+        except ImportError as e:
+            raise ToolError(f"cannot import the generated LCM types from {d}: {e}") from e
+        if _is_dat_types(mod):
+            _dat_module = mod
+            return mod
+    how = f"${ENV_LCM_PYTHON}={env}" if env else "PYTHONPATH and " + str(FALLBACK_GEN_PY)
+    raise ToolError(
+        "the generated Python LCM types (package 'dat') were not found "
+        f"(looked in {how}; tried: {', '.join(tried)}); "
+        f"run 'make lcm-gen' in {REPO_ROOT} or set {ENV_LCM_PYTHON} to the directory holding dat/"
+    )
+
+
+def type_registry():
+    """{8-byte packed fingerprint: class} of every generated type."""
+    dat = load_dat_types()
+    reg = {}
+    for name in sorted(dir(dat)):
+        cls = getattr(dat, name)
+        if isinstance(cls, type) and hasattr(cls, "_get_packed_fingerprint"):
+            reg[cls._get_packed_fingerprint()] = cls
+    return reg
+
+
+def type_name(cls) -> str:
+    mod = cls.__module__.split(".")[0]
+    return f"{mod}.{cls.__name__}"
+
+
+def decode(reg, data: bytes):
+    """(class, message) for data, or (None, None) if no type's fingerprint matches
+    (or it matches but does not decode)."""
+    cls = reg.get(bytes(data[:8]))
+    if cls is None:
+        return None, None
+    try:
+        return cls, cls.decode(bytes(data))
+    except Exception:  # truncated or corrupt message
+        return None, None
+
+
+def _plain(v):
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, bytes):
+        return list(v)
+    return v
+
+
+def msg_to_dict(msg) -> dict:
+    """All fields of an LCM message, in declaration order; arrays as lists."""
+    return {k: _plain(getattr(msg, k)) for k in msg.__slots__}
+
+
+def flatten(d: dict):
+    """[(column, value)]: scalars as is, arrays as name_i, name_i_j, ..."""
+    out = []
+
+    def rec(prefix, v):
+        if isinstance(v, list):
+            for i, x in enumerate(v):
+                rec(f"{prefix}_{i}", x)
+        else:
+            out.append((prefix, v))
+
+    for k, v in d.items():
+        rec(k, v)
+    return out
+
+
+def fmt_float(x) -> str:
+    """Deterministic, round-trip exact text of a number (repr of the float)."""
+    if isinstance(x, bool):
+        return str(int(x))
+    if isinstance(x, int):
+        return str(x)
+    return repr(float(x))
+
+
+def json_safe(v):
+    """Replaces non-finite floats (not valid JSON) by the strings nan/inf/-inf."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    if isinstance(v, list):
+        return [json_safe(x) for x in v]
+    if isinstance(v, dict):
+        return {k: json_safe(x) for k, x in v.items()}
+    return v
+
+
+# ---------------------------------------------------------------- channels, logs
+def split_channel(channel: str):
+    """(prefix, NAME) per the channel contract, or (None, channel) if it does not fit."""
+    m = CHANNEL_RE.match(channel)
+    if not m:
+        return None, channel
+    return m.group("prefix"), m.group("name")
+
+
+Event = collections.namedtuple("Event", "channel utime data")
+
+
+def read_log(path):
+    """All events of an lcm-logger log, in log order."""
+    import lcm
+
+    p = Path(path)
+    if not p.is_file():
+        raise ToolError(f"{path}: no such log file")
+    try:
+        log = lcm.EventLog(str(p), "r")
+    except Exception as e:
+        raise ToolError(f"{path}: cannot open as an LCM log: {e}") from e
+    events = []
+    try:
+        for ev in log:
+            events.append(Event(ev.channel, ev.timestamp, ev.data))
+    except Exception as e:
+        raise ToolError(f"{path}: corrupt LCM log after {len(events)} events: {e}") from e
+    finally:
+        log.close()
+    if not events and p.stat().st_size > 0:
+        raise ToolError(f"{path}: not an LCM log (no events could be read)")
+    return events
+
+
+# ---------------------------------------------------------------- step sequences
+def infer_stride(steps):
+    """The expected step difference of a sequence: the most common difference
+    (ties: the smallest).  The final difference is left out when there are at
+    least two, since the last message (e.g. TRUTH at the final step) may come
+    early.  None for fewer than two steps or no positive difference."""
+    diffs = [b - a for a, b in zip(steps, steps[1:])]
+    if len(diffs) >= 2:
+        diffs = diffs[:-1]
+    diffs = [d for d in diffs if d > 0]
+    if not diffs:
+        return None
+    c = collections.Counter(diffs)
+    best = max(c.values())
+    return min(d for d, k in c.items() if k == best)
+
+
+def step_gaps(steps, stride):
+    """[(after_step, next_step)] where the difference exceeds stride."""
+    if stride is None:
+        return []
+    return [(a, b) for a, b in zip(steps, steps[1:]) if b - a > stride]

@@ -1,0 +1,212 @@
+"""dat-export: an SIL log (lcm-logger) to CSV.
+
+    dat-export LOG [-o CSV] [--channel CHAN] [--truth-every N] [--utime]
+
+Default: the TRUTH messages (channel <prefix>TRUTH, type dat.truth_t), one CSV
+row per message, sorted by step.  Columns:
+
+    t, then for each agent i = 0..n-1:
+        x{i}_0 .. x{i}_{p-1},  v{i}_0 .. v{i}_{p-1},
+        r{i}_0 .. r{i}_{p-1},  vr{i}_0 .. vr{i}_{p-1}
+
+i.e. agent-major: all of agent 0's columns (x, then v, then r, then vr, each
+with its p components) before agent 1's.  Components beyond p = dim are not
+written.  Numbers are written as Python's repr of the double (the shortest
+text that reads back to the same double), so identical runs give
+byte-identical files.
+
+The export fails (exit status 1, message on stderr) when the log holds no
+TRUTH, TRUTH of more than one run (different `run` fields or channel
+prefixes), inconsistent n/dim, duplicate steps, or missing steps: a
+difference between consecutive TRUTH steps larger than the TRUTH stride.
+The stride (truth_every) is the most common step difference seen (the last
+difference, to the final step, may be shorter), or --truth-every N.  If the
+log has the run's EVENT "end", the last TRUTH must be within one stride of it.
+
+--channel CHAN exports every message of channel CHAN instead, decoded by its
+fingerprint against the generated types, one row per message in log order,
+with all fields flattened (arrays as name_i, name_i_j; columns from the union
+over the messages, empty where a variable-length array is shorter).  --utime
+adds the log timestamp (us) as the first column.
+
+Output goes to CSV (-o), or stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import sys
+
+from ._common import (
+    ToolError,
+    decode,
+    flatten,
+    fmt_float,
+    infer_stride,
+    load_dat_types,
+    msg_to_dict,
+    read_log,
+    run_main,
+    split_channel,
+    step_gaps,
+    type_name,
+    type_registry,
+)
+
+TRUTH_FIELDS = ("x", "v", "r", "vr")
+
+
+def truth_header(n: int, dim: int):
+    cols = ["t"]
+    for i in range(n):
+        for f in TRUTH_FIELDS:
+            cols += [f"{f}{i}_{k}" for k in range(dim)]
+    return cols
+
+
+def collect_truth(events, truth_every=None):
+    """The run's TRUTH messages, validated and sorted by step (see module doc)."""
+    dat = load_dat_types()
+    fp = dat.truth_t._get_packed_fingerprint()
+    msgs, channels, end_steps = [], set(), {}
+    ev_fp = dat.event_t._get_packed_fingerprint()
+    for ev in events:
+        prefix, name = split_channel(ev.channel)
+        if name == "EVENT" and ev.data[:8] == ev_fp:
+            e = dat.event_t.decode(ev.data)
+            if e.kind == "end":
+                end_steps[(prefix, e.run)] = e.step
+        if name != "TRUTH":
+            continue
+        if ev.data[:8] != fp:
+            raise ToolError(f"channel {ev.channel}: message is not a dat.truth_t (fingerprint mismatch)")
+        try:
+            m = dat.truth_t.decode(ev.data)
+        except Exception as e:
+            raise ToolError(f"channel {ev.channel}: undecodable dat.truth_t: {e}") from e
+        channels.add(prefix)
+        msgs.append(m)
+    if not msgs:
+        raise ToolError("no TRUTH messages in the log (channel <prefix>TRUTH)")
+    runs = sorted({m.run for m in msgs})
+    if len(runs) > 1:
+        raise ToolError(f"the log holds TRUTH of {len(runs)} different runs (run ids {runs}); "
+                        "export one run per log")
+    if len(channels) > 1:
+        raise ToolError(f"the log holds TRUTH on several channels ({', '.join(sorted(p + 'TRUTH' for p in channels))})")
+    n, dim = msgs[0].n, msgs[0].dim
+    if not (1 <= dim <= 3) or n < 1:
+        raise ToolError(f"TRUTH step {msgs[0].step}: bad n={n} or dim={dim}")
+    for m in msgs:
+        if (m.n, m.dim) != (n, dim):
+            raise ToolError(f"TRUTH step {m.step}: n={m.n} dim={m.dim} differ from n={n} dim={dim} before")
+    msgs.sort(key=lambda m: m.step)
+    steps = [m.step for m in msgs]
+    dups = sorted({a for a, b in zip(steps, steps[1:]) if a == b})
+    if dups:
+        raise ToolError(f"duplicate TRUTH steps: {dups[:10]}")
+    stride = truth_every or infer_stride(steps)
+    gaps = step_gaps(steps, stride)
+    if stride is not None and steps[0] > stride:
+        gaps.insert(0, (0, steps[0]))
+    if gaps:
+        desc = ", ".join(f"{a}->{b}" for a, b in gaps[:10])
+        raise ToolError(f"missing TRUTH steps: {len(gaps)} gap(s) larger than the stride {stride} "
+                        f"(truth_every): {desc}{' ...' if len(gaps) > 10 else ''}")
+    end = end_steps.get((next(iter(channels)), runs[0]))
+    if end is not None and stride is not None and end - steps[-1] > stride:
+        raise ToolError(f"missing TRUTH steps at the end: last TRUTH step {steps[-1]}, run ended at step {end}")
+    return msgs
+
+
+def write_truth_csv(msgs, out):
+    n, dim = msgs[0].n, msgs[0].dim
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(truth_header(n, dim))
+    for m in msgs:
+        row = [fmt_float(m.t)]
+        for i in range(n):
+            for f in TRUTH_FIELDS:
+                vec = getattr(m, f)[i]
+                row += [fmt_float(vec[k]) for k in range(dim)]
+        w.writerow(row)
+
+
+def _cell(v):
+    if isinstance(v, str):
+        return v
+    return fmt_float(v)
+
+
+def write_channel_csv(events, channel, out, with_utime=False):
+    reg = type_registry()
+    rows, cols, seen, tname = [], [], set(), None
+    for ev in events:
+        if ev.channel != channel:
+            continue
+        cls, m = decode(reg, ev.data)
+        if cls is None:
+            raise ToolError(f"channel {channel}: message with unknown fingerprint "
+                            f"{bytes(ev.data[:8]).hex()} (not one of the generated dat types)")
+        if tname is None:
+            tname = type_name(cls)
+        elif tname != type_name(cls):
+            raise ToolError(f"channel {channel}: mixed types {tname} and {type_name(cls)}")
+        flat = flatten(msg_to_dict(m))
+        if with_utime:
+            flat.insert(0, ("utime", ev.utime))
+        for k, _ in flat:
+            if k not in seen:
+                seen.add(k)
+                cols.append(k)
+        rows.append(dict(flat))
+    if not rows:
+        have = sorted({ev.channel for ev in events})
+        raise ToolError(f"no messages on channel {channel} (channels in the log: {', '.join(have) or 'none'})")
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([_cell(r[c]) if c in r else "" for c in cols])
+    return len(rows)
+
+
+def _main(argv):
+    ap = argparse.ArgumentParser(prog="dat-export", description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("log", help="lcm-logger log (e.g. build/sil/<name>/log.lcm)")
+    ap.add_argument("-o", "--output", metavar="CSV", help="output file (default: stdout)")
+    ap.add_argument("--channel", metavar="CHAN", help="export this channel's messages (flattened) instead of TRUTH")
+    ap.add_argument("--truth-every", type=int, metavar="N", help="expected TRUTH stride (default: inferred)")
+    ap.add_argument("--utime", action="store_true", help="with --channel: add the log timestamp column")
+    a = ap.parse_args(argv)
+    if a.truth_every is not None and a.truth_every < 1:
+        ap.error("--truth-every must be >= 1")
+    events = read_log(a.log)
+    buf = io.StringIO()
+    if a.channel:
+        count = write_channel_csv(events, a.channel, buf, a.utime)
+        what = f"{count} messages of {a.channel}"
+    else:
+        msgs = collect_truth(events, a.truth_every)
+        write_truth_csv(msgs, buf)
+        what = f"{len(msgs)} TRUTH rows (steps {msgs[0].step}..{msgs[-1].step}, n={msgs[0].n}, p={msgs[0].dim})"
+    if a.output:
+        try:
+            with open(a.output, "w", newline="") as f:
+                f.write(buf.getvalue())
+        except OSError as e:
+            raise ToolError(f"cannot write {a.output}: {e}") from e
+        print(f"dat-export: wrote {what} to {a.output}", file=sys.stderr)
+    else:
+        sys.stdout.write(buf.getvalue())
+    return 0
+
+
+def main(argv=None):
+    return run_main("dat-export", _main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

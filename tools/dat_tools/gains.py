@@ -1,0 +1,471 @@
+"""dat-gains: check a scenario's gains against the paper and the discretisation.
+
+    dat-gains SCENARIO [--scenario-bin PATH] [--force]
+    dat-gains --json FILE.json [--force]
+
+SCENARIO is a scenario file (.scn), a scenario name (sil/scenarios/NAME.scn),
+or a .json file.  For .scn, the scenario is read from
+`dat-scenario --json --bounds FILE` (default binary build/host-double/dat-scenario):
+
+  {"path","name","algorithm","n","p","graph","edges":[[a,b],...],
+   "alpha","beta","gamma","kappa","dt","duration","steps","truth_every",
+   "error_window","pos_tol","vel_tol","boundary_eps",
+   "bounds":{"r_bar","vr_bar","ar_bar","ard_bar"}}
+
+It prints
+
+1. lambda2(L) and lambdan(L) of the graph Laplacian;
+2. the sufficient gain conditions of Theorem 3.1 (Algorithm 1) or Theorem 4.1
+   (Algorithm 2), each as required vs given, met / NOT met;
+3. the discrete-time stability of the linear part of the closed loop (sgn
+   terms removed), discretised exactly as firmware and plant do it.  Per step
+   k, per component, with y = L x and w = ups - alpha y:
+     Alg 1: u = -alpha y + beta L w + a,   ups' = ups + dt (y - beta L w - a)
+     Alg 2: u = -kappa (x - r) - kappa (v - vr) - alpha y + beta w + a,
+            ups' = ups + dt (y - beta w - kappa r - kappa vr - a)
+     plant: x' = x + dt v + dt^2/2 u,   v' = v + dt u.
+   On an eigenvector of L with eigenvalue lambda this is a 3x3 linear map of
+   (x, v, ups) (a, r, vr are inputs and drop out).  Reported: its spectral
+   radius for every distinct eigenvalue, the maximum over the disagreement
+   modes lambda2..lambdan, lightly damped modes near z = -1 (|z| > 0.9, angle
+   within 0.1 pi of pi: sgn's period-2 chattering excites them), and the
+   largest stable period (the first dt, scanning upwards, at which the
+   spectral radius reaches 1, refined by bisection).
+   For Algorithm 2 the lambda = 0 (average) mode is fed back as well (the sums
+   S1, S2 in the proof of Theorem 4.1 obey it), so it is reported and counted
+   in the verdict too; for Algorithm 1 that mode is the open-loop double
+   integrator of the sums (kept on the input average by initialisation), not
+   a disagreement mode, and is left out.
+
+Verdict and exit status: unmet sufficient conditions -> WARNING, exit 0 (the
+paper's own simulations violate some); spectral radius >= 1 -> ERROR, exit 1,
+unless --force (then the error is printed as a warning, exit 0).  Bad input
+(missing file, invalid JSON, disconnected graph, ...) -> exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ._common import REPO_ROOT, ToolError
+
+DEFAULT_SCENARIO_BIN = REPO_ROOT / "build" / "host-double" / "dat-scenario"
+SCENARIO_DIR = REPO_ROOT / "sil" / "scenarios"
+NEAR_M1_ABS = 0.9          # |z| above this ...
+NEAR_M1_ANGLE = 0.9 * math.pi  # ... and |arg z| above this: lightly damped near z = -1
+
+
+# ---------------------------------------------------------------- graph
+def laplacian(n: int, edges) -> np.ndarray:
+    L = np.zeros((n, n))
+    for a, b in edges:
+        if a == b:
+            continue
+        if L[a, b] != 0:
+            continue  # duplicate edge
+        L[a, b] = L[b, a] = -1.0
+        L[a, a] += 1.0
+        L[b, b] += 1.0
+    return L
+
+
+def laplacian_eigs(L: np.ndarray) -> np.ndarray:
+    ev = np.linalg.eigvalsh(L)
+    ev[np.abs(ev) < 1e-12] = 0.0
+    return np.sort(ev)
+
+
+def distinct(vals, tol=1e-9):
+    out = []
+    for v in sorted(vals):
+        if not out or v - out[-1] > tol * max(1.0, abs(v)):
+            out.append(float(v))
+    return out
+
+
+# ---------------------------------------------------------------- theorems
+@dataclass
+class Condition:
+    name: str        # gain
+    formula: str
+    required: float  # the bound (strict: given > required); nan if undefined
+    given: float
+    note: str = ""
+
+    @property
+    def met(self) -> bool:
+        return math.isfinite(self.required) and self.given > self.required
+
+
+def conditions(scn: dict, lam2: float, lamn: float):
+    alg, n = scn["algorithm"], scn["n"]
+    al, be, ga = scn["alpha"], scn["beta"], scn["gamma"]
+    b = scn["bounds"]
+    nan = float("nan")
+    out = []
+    if alg == 1:
+        out.append(Condition("alpha", "max{1, 1/l2, (l2+1)/(2 l2)}",
+                             max(1.0, 1.0 / lam2, (lam2 + 1.0) / (2.0 * lam2)), al))
+        out.append(Condition("gamma", "(n-1) ard_bar", (n - 1) * b["ard_bar"], ga,
+                             f"ard_bar = {b['ard_bar']:.4g}"))
+        den = 4.0 * lam2 * (al * lam2 - 1.0) * (al - 1.0)
+        if al > 1.0 and al * lam2 > 1.0:
+            req, note = (1.0 + al ** 4 * lamn ** 2) / den, ""
+        else:
+            req, note = nan, "undefined: needs alpha > 1 and alpha l2 > 1"
+        out.append(Condition("beta", "(1 + alpha^4 ln^2) / (4 l2 (alpha l2 - 1)(alpha - 1))", req, be, note))
+    else:
+        ka = scn["kappa"]
+        out.append(Condition("kappa", "1", 1.0, ka))
+        out.append(Condition("alpha", "sqrt(n)", math.sqrt(n), al))
+        s = ka * b["r_bar"] + ka * b["vr_bar"] + b["ar_bar"]
+        if al > math.sqrt(n):
+            req, note = (al + 1.0) / (al - math.sqrt(n)) * s, ""
+        else:
+            req, note = nan, "undefined: needs alpha > sqrt(n)"
+        note = (note + "; " if note else "") + (
+            f"r_bar = {b['r_bar']:.4g}, vr_bar = {b['vr_bar']:.4g}, ar_bar = {b['ar_bar']:.4g}")
+        out.append(Condition("gamma", "(alpha+1)/(alpha-sqrt n) (kappa r_bar + kappa vr_bar + ar_bar)",
+                             req, ga, note))
+        if al > 1.0 and ka + (al - 1.0) * lam2 > 0 and al * lam2 + ka - 1.0 > 0:
+            req = (ka ** 2 / (ka + (al - 1.0) * lam2)
+                   + ((ka - 1.0) ** 2 + 2.0 * al ** 2 * (ka - 1.0) * lamn + al ** 4 * lamn ** 2)
+                   / (al * lam2 + ka - 1.0)) / (4.0 * (al - 1.0))
+            note = ""
+        else:
+            req, note = nan, "undefined: needs alpha > 1"
+        out.append(Condition("beta", "[k^2/(k+(alpha-1) l2) + ((k-1)^2 + 2 alpha^2 (k-1) ln + alpha^4 ln^2)"
+                                     "/(alpha l2 + k - 1)] / (4 (alpha - 1))", req, be, note))
+    return out
+
+
+# ---------------------------------------------------------------- discrete-time analysis
+def mode_matrix(alg: int, lam: float, alpha: float, beta: float, kappa: float, dt: float) -> np.ndarray:
+    """The one-step map of (x, v, ups) on a Laplacian eigenvector with eigenvalue
+    lam, sgn terms and inputs removed (see module doc)."""
+    if alg == 1:
+        # u = -alpha lam x + beta lam (ups - alpha lam x);  ups' = ups + dt (lam x - beta lam w)
+        ax, av, au = -(alpha * lam + alpha * beta * lam * lam), 0.0, beta * lam
+        bx, bu = lam + alpha * beta * lam * lam, -beta * lam
+    elif alg == 2:
+        # u = -kappa x - kappa v - alpha lam x + beta (ups - alpha lam x);  ups' = ups + dt (lam x - beta w)
+        ax, av, au = -(kappa + alpha * lam + alpha * beta * lam), -kappa, beta
+        bx, bu = lam + alpha * beta * lam, -beta
+    else:
+        raise ValueError(f"algorithm must be 1 or 2, got {alg}")
+    h, h2 = dt, 0.5 * dt * dt
+    return np.array([
+        [1.0 + h2 * ax, h + h2 * av, h2 * au],
+        [h * ax, 1.0 + h * av, h * au],
+        [h * bx, 0.0, 1.0 + h * bu],
+    ])
+
+
+def spectral_radius(A: np.ndarray) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def relevant_lambdas(alg: int, eigs):
+    """The eigenvalues whose modes the verdict is about (see module doc)."""
+    d = distinct(eigs)
+    return d if alg == 2 else [l for l in d if l > 0.0]
+
+
+def max_radius(alg, lams, g, dt) -> float:
+    return max(spectral_radius(mode_matrix(alg, l, g["alpha"], g["beta"], g["kappa"], dt)) for l in lams)
+
+
+def largest_stable_dt(alg, lams, g, dt_min=1e-9, dt_max=100.0, factor=1.05, rtol=1e-10):
+    """The smallest dt > 0 at which the spectral radius reaches 1 (scan, then
+    bisection); None if unstable already at dt_min, inf if stable up to dt_max."""
+    if max_radius(alg, lams, g, dt_min) >= 1.0:
+        return None
+    lo = dt_min
+    while True:
+        hi = lo * factor
+        if hi > dt_max:
+            return math.inf
+        if max_radius(alg, lams, g, hi) >= 1.0:
+            break
+        lo = hi
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if max_radius(alg, lams, g, mid) >= 1.0:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+@dataclass
+class Mode:
+    lam: float
+    multiplicity: int
+    eigenvalues: np.ndarray
+    radius: float
+    counted: bool
+
+    def near_minus_one(self):
+        """Stable but lightly damped eigenvalues near z = -1."""
+        return [z for z in self.eigenvalues
+                if NEAR_M1_ABS < abs(z) < 1.0 and abs(np.angle(z)) >= NEAR_M1_ANGLE]
+
+    def dominant(self) -> complex:
+        return complex(max(self.eigenvalues, key=abs))
+
+
+@dataclass
+class Analysis:
+    scn: dict
+    eigs: np.ndarray
+    lam2: float
+    lamn: float
+    conds: list
+    modes: list
+    radius: float            # max over the disagreement modes lambda2..lambdan
+    radius_verdict: float    # max over the modes the verdict counts
+    dt_max: float | None
+    warnings: list = field(default_factory=list)
+
+    @property
+    def stable(self) -> bool:
+        return self.radius_verdict < 1.0
+
+
+def analyse(scn: dict) -> Analysis:
+    n, alg = scn["n"], scn["algorithm"]
+    L = laplacian(n, scn["edges"])
+    eigs = laplacian_eigs(L)
+    lam2, lamn = float(eigs[1]), float(eigs[-1])
+    if lam2 <= 1e-9:
+        raise ToolError(f"the graph is not connected (lambda2(L) = {lam2:.3g}); Assumption 1 fails")
+    g = {"alpha": scn["alpha"], "beta": scn["beta"], "kappa": scn.get("kappa") or 0.0}
+    dt = scn["dt"]
+    modes = []
+    for lam in distinct(eigs):
+        mult = int(np.sum(np.abs(eigs - lam) <= 1e-9 * max(1.0, lam)))
+        z = np.linalg.eigvals(mode_matrix(alg, lam, g["alpha"], g["beta"], g["kappa"], dt))
+        modes.append(Mode(lam, mult, z, float(np.max(np.abs(z))), alg == 2 or lam > 0.0))
+    radius = max(m.radius for m in modes if m.lam > 0.0)
+    radius_verdict = max(m.radius for m in modes if m.counted)
+    dt_max = largest_stable_dt(alg, relevant_lambdas(alg, eigs), g)
+    a = Analysis(scn, eigs, lam2, lamn, conditions(scn, lam2, lamn), modes, radius, radius_verdict, dt_max)
+    for m in modes:
+        if not m.counted:
+            continue
+        for z in m.near_minus_one():
+            if z.imag < 0:
+                continue  # report a conjugate pair once
+            a.warnings.append(
+                f"lightly damped mode near z = -1 at lambda = {m.lam:.3f}: z = {_zfmt(z)} "
+                f"(|z| = {abs(z):.4f}, angle = {math.degrees(abs(np.angle(z))):.1f} deg); "
+                "sgn's period-2 chattering excites it")
+    return a
+
+
+# ---------------------------------------------------------------- report
+def _g(x: float) -> str:
+    if not math.isfinite(x):
+        return "undefined"
+    return f"{x:.4g}"
+
+
+def _zfmt(z: complex) -> str:
+    if abs(z.imag) < 1e-12:
+        return f"{z.real:+.4f}"
+    return f"{z.real:+.4f}{z.imag:+.4f}j"
+
+
+def _dtfmt(dt) -> str:
+    if dt is None:
+        return "none (unstable for every period)"
+    if math.isinf(dt):
+        return "> 100 s"
+    return f"{dt:.6g} s"
+
+
+def report(a: Analysis):
+    """(lines, error or None).  error is the instability message."""
+    s = a.scn
+    alg = s["algorithm"]
+    thm = "Theorem 3.1" if alg == 1 else "Theorem 4.1"
+    out = []
+    src = f" ({s['path']})" if s.get("path") else ""
+    out.append(f"scenario {s.get('name', '?')}{src}: algorithm {alg}, n = {s['n']}, p = {s.get('p', '?')}, "
+               f"graph {s.get('graph', '?')} ({len(s['edges'])} edges), dt = {s['dt']:g} s")
+    gains = f"alpha = {s['alpha']:g}, beta = {s['beta']:g}, gamma = {s['gamma']:g}"
+    if alg == 2:
+        gains = f"kappa = {s['kappa']:g}, " + gains
+    out.append(f"gains: {gains}")
+    out.append(f"graph Laplacian: lambda2(L) = {a.lam2:.3f}, lambdan(L) = {a.lamn:.3f}")
+    out.append(f"{thm} sufficient conditions (Algorithm {alg}):")
+    w = max(len(c.name) for c in a.conds)
+    for c in a.conds:
+        line = (f"  {c.name.ljust(w)} > {c.formula}: required > {_g(c.required)}, given {_g(c.given)}: "
+                f"{'met' if c.met else 'NOT met'}")
+        if c.note:
+            line += f"  ({c.note})"
+        out.append(line)
+    out.append(f"discrete-time closed loop, linear part (sgn removed), dt = {s['dt']:g} s:")
+    for m in a.modes:
+        zs = ", ".join(_zfmt(z) for z in sorted(m.eigenvalues, key=lambda z: (-abs(z), z.imag)))
+        tag = "" if m.counted else "  (average mode, not counted)"
+        if alg == 2 and m.lam == 0.0:
+            tag = "  (average mode)"
+        out.append(f"  lambda = {m.lam:.3f} (x{m.multiplicity}): |z|max = {m.radius:.6f}   z = {zs}{tag}")
+    out.append(f"  spectral radius on the disagreement subspace (lambda2..lambdan): {a.radius:.6f}")
+    if alg == 2:
+        out.append(f"  spectral radius including the average mode (lambda = 0): {a.radius_verdict:.6f}")
+    out.append(f"  largest stable period: {_dtfmt(a.dt_max)}")
+    warns = list(a.warnings)
+    unmet = [c.name for c in a.conds if not c.met]
+    if unmet:
+        warns.insert(0, f"{len(unmet)} sufficient condition(s) of {thm} not met ({', '.join(unmet)}); "
+                        "DAT is not guaranteed by the theorem (it may still be achieved)")
+    for wmsg in warns:
+        out.append(f"WARNING: {wmsg}")
+    err = None
+    if not a.stable:
+        worst = max((m for m in a.modes if m.counted), key=lambda m: m.radius)
+        z = worst.dominant()
+        kind = (", a period-2 oscillation" if abs(np.angle(z)) >= NEAR_M1_ANGLE
+                else ", a growing oscillation" if abs(z.imag) > 1e-12 else "")
+        err = (f"the discretised closed loop is unstable: spectral radius {a.radius_verdict:.6f} >= 1 "
+               f"(z = {_zfmt(z)} at lambda = {worst.lam:.3f}{kind}) at the period dt = {s['dt']:g} s; "
+               f"largest stable period {_dtfmt(a.dt_max)}")
+    return out, err
+
+
+# ---------------------------------------------------------------- input
+_REQ_KEYS = ("algorithm", "n", "edges", "alpha", "beta", "gamma", "dt", "bounds")
+_BOUND_KEYS = ("r_bar", "vr_bar", "ar_bar", "ard_bar")
+
+
+def validate(scn, where="scenario JSON") -> dict:
+    if not isinstance(scn, dict):
+        raise ToolError(f"{where}: not a JSON object")
+    missing = [k for k in _REQ_KEYS if k not in scn]
+    if scn.get("algorithm") == 2 and "kappa" not in scn:
+        missing.append("kappa")
+    if missing:
+        raise ToolError(f"{where}: missing key(s) {', '.join(missing)}")
+    if scn["algorithm"] not in (1, 2):
+        raise ToolError(f"{where}: algorithm must be 1 or 2, got {scn['algorithm']!r}")
+    n = scn["n"]
+    if not isinstance(n, int) or isinstance(n, bool) or n < 2:
+        raise ToolError(f"{where}: n must be an integer >= 2, got {n!r}")
+
+    def num(key, d=scn, positive=False):
+        v = d[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ToolError(f"{where}: {key} must be a finite number, got {v!r}")
+        if positive and v <= 0:
+            raise ToolError(f"{where}: {key} must be > 0, got {v!r}")
+        return float(v)
+
+    for k in ("alpha", "beta", "gamma"):
+        scn[k] = num(k)
+    scn["dt"] = num("dt", positive=True)
+    if scn["algorithm"] == 2:
+        scn["kappa"] = num("kappa")
+    b = scn["bounds"]
+    if not isinstance(b, dict):
+        raise ToolError(f"{where}: bounds must be an object")
+    for k in _BOUND_KEYS:
+        if k not in b:
+            raise ToolError(f"{where}: bounds.{k} missing")
+        b[k] = num(k, b)
+    edges = scn["edges"]
+    if not isinstance(edges, list):
+        raise ToolError(f"{where}: edges must be a list of [a, b]")
+    for e in edges:
+        if (not isinstance(e, list) or len(e) != 2 or not all(isinstance(x, int) for x in e)
+                or not all(0 <= x < n for x in e)):
+            raise ToolError(f"{where}: bad edge {e!r} (need [a, b] with 0 <= a, b < n = {n})")
+    return scn
+
+
+def load_json(path) -> dict:
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as e:
+        raise ToolError(f"{p}: {e.strerror or e}") from e
+    try:
+        return validate(json.loads(text), str(p))
+    except json.JSONDecodeError as e:
+        raise ToolError(f"{p}: invalid JSON: {e}") from e
+
+
+def load_scenario(scenario, scenario_bin=None) -> dict:
+    p = Path(scenario)
+    if p.suffix == ".json":
+        return load_json(p)
+    if not p.is_file():
+        cand = SCENARIO_DIR / f"{scenario}.scn"
+        if cand.is_file():
+            p = cand
+        else:
+            raise ToolError(f"{scenario}: no such scenario file (nor {cand})")
+    exe = Path(scenario_bin) if scenario_bin else DEFAULT_SCENARIO_BIN
+    if not (exe.is_file() and os.access(exe, os.X_OK)):
+        raise ToolError(f"scenario program {exe} not found or not executable; "
+                        "build it (make build) or pass --scenario-bin PATH or --json FILE.json")
+    try:
+        r = subprocess.run([str(exe), "--json", "--bounds", str(p)], capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        raise ToolError(f"running {exe}: {e}") from e
+    if r.returncode != 0:
+        raise ToolError(f"{exe} --json --bounds {p} failed (exit {r.returncode}): {r.stderr.strip()}")
+    try:
+        d = json.loads(r.stdout)
+    except json.JSONDecodeError as e:
+        raise ToolError(f"{exe} printed invalid JSON: {e}") from e
+    return validate(d, f"{exe} --json --bounds {p}")
+
+
+# ---------------------------------------------------------------- main
+def _main(argv):
+    ap = argparse.ArgumentParser(prog="dat-gains", description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("scenario", nargs="?", help="scenario file (.scn), name, or .json")
+    ap.add_argument("--scenario-bin", metavar="PATH", help=f"dat-scenario program (default {DEFAULT_SCENARIO_BIN})")
+    ap.add_argument("--json", metavar="FILE", help="read the scenario JSON from FILE instead")
+    ap.add_argument("--force", action="store_true", help="instability is a warning, exit 0")
+    a = ap.parse_args(argv)
+    if (a.scenario is None) == (a.json is None):
+        ap.error("give either SCENARIO or --json FILE")
+    scn = load_json(a.json) if a.json else load_scenario(a.scenario, a.scenario_bin)
+    an = analyse(scn)
+    lines, err = report(an)
+    print("\n".join(lines))
+    if err is None:
+        print("result: the discretised linear loop is stable")
+        return 0
+    if a.force:
+        print(f"WARNING (--force): {err}")
+        return 0
+    sys.stdout.flush()
+    print(f"dat-gains: ERROR: {err} (use --force, FORCE=1 for make, to run anyway)", file=sys.stderr)
+    return 1
+
+
+def main(argv=None):
+    try:
+        return _main(argv)
+    except ToolError as e:
+        print(f"dat-gains: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

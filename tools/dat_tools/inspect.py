@@ -1,0 +1,239 @@
+"""dat-inspect: what is in an SIL log (or on the LCM bus), like lcm-spy.
+
+    dat-inspect LOG                     a table, one row per channel
+    dat-inspect LOG --decode CHANNEL    each message of CHANNEL as one JSON line
+    dat-inspect --live [--url URL] [--seconds S]   listen S seconds, then the table
+
+Table columns, per channel:
+  type     the LCM type, matched by the 8-byte fingerprint at the start of each
+           message against every generated dat type ("?" if none matches;
+           several types are listed if the channel mixes them)
+  count    messages
+  rate_hz  mean rate, (count - 1) / (last - first)
+  stride   for types with a `step` field: the expected step difference, the
+           most common one (1 for per-step channels, truth_every for TRUTH)
+  gaps     step differences larger than the stride, in arrival order
+  missing  messages those gaps lack (sum of diff/stride - 1)
+  dup      step differences <= 0 (repeats or reordering)
+  first_s, last_s   first/last timestamp, s after the log's first event
+
+--decode prints all fields of each message (arrays as lists) as one JSON
+object per line, in log order (non-finite numbers as "nan"/"inf"/"-inf").
+
+--live subscribes to every channel on URL (default the LCM default group
+with ttl=0, udpm://239.255.76.67:7667?ttl=0; only ttl=0 is accepted, so
+nothing leaves the host).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import datetime
+import json
+import re
+import sys
+import time
+
+from ._common import (
+    DEFAULT_LCM_URL,
+    Event,
+    ToolError,
+    decode,
+    infer_stride,
+    json_safe,
+    msg_to_dict,
+    read_log,
+    run_main,
+    type_name,
+    type_registry,
+)
+
+
+class ChannelStats:
+    def __init__(self, name):
+        self.name = name
+        self.count = 0
+        self.types = collections.Counter()
+        self.first = None
+        self.last = None
+        self.steps = []
+        self.bytes = 0
+
+    def add(self, utime, cls, msg, size):
+        self.count += 1
+        self.bytes += size
+        self.types[type_name(cls) if cls is not None else "?"] += 1
+        if self.first is None:
+            self.first = utime
+        self.last = utime
+        if msg is not None and "step" in getattr(msg, "__slots__", ()):
+            self.steps.append(msg.step)
+
+    def rate_hz(self):
+        if self.count < 2 or self.last <= self.first:
+            return None
+        return (self.count - 1) / ((self.last - self.first) * 1e-6)
+
+    def step_stats(self):
+        """(stride, gaps, missing, dup), or None if the type has no step."""
+        if not self.steps:
+            return None
+        st = infer_stride(self.steps)
+        gaps = missing = dup = 0
+        for a, b in zip(self.steps, self.steps[1:]):
+            d = b - a
+            if d <= 0:
+                dup += 1
+            elif st is not None and d > st:
+                gaps += 1
+                missing += -(-d // st) - 1
+        return st, gaps, missing, dup
+
+    def type_str(self):
+        return "+".join(t for t, _ in self.types.most_common())
+
+
+def gather(events, reg=None):
+    reg = reg or type_registry()
+    stats = {}
+    for ev in events:
+        cls, msg = decode(reg, ev.data)
+        s = stats.get(ev.channel)
+        if s is None:
+            s = stats[ev.channel] = ChannelStats(ev.channel)
+        s.add(ev.utime, cls, msg, len(ev.data))
+    return stats
+
+
+def _chan_key(name):
+    # natural order: SENSOR_2 before SENSOR_10
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name)]
+
+
+def format_table(stats, t0=None):
+    if not stats:
+        return "no messages\n"
+    if t0 is None:
+        t0 = min(s.first for s in stats.values())
+    rows = [("channel", "type", "count", "rate_hz", "stride", "gaps", "missing", "dup", "first_s", "last_s")]
+    for name in sorted(stats, key=_chan_key):
+        s = stats[name]
+        r = s.rate_hz()
+        ss = s.step_stats()
+        if ss is None:
+            stride = gaps = missing = dup = "-"
+        else:
+            stride = "-" if ss[0] is None else str(ss[0])
+            gaps, missing, dup = (str(x) for x in ss[1:])
+        rows.append((name, s.type_str(), str(s.count), "-" if r is None else f"{r:.1f}",
+                     stride, gaps, missing, dup,
+                     f"{(s.first - t0) * 1e-6:.6f}", f"{(s.last - t0) * 1e-6:.6f}"))
+    widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
+    lines = []
+    for r in rows:
+        cells = [r[0].ljust(widths[0]), r[1].ljust(widths[1])]
+        cells += [x.rjust(w) for x, w in zip(r[2:], widths[2:])]
+        lines.append("  ".join(cells).rstrip())
+    return "\n".join(lines) + "\n"
+
+
+def describe(events, stats):
+    t0 = min(ev.utime for ev in events)
+    t1 = max(ev.utime for ev in events)
+    start = datetime.datetime.fromtimestamp(t0 * 1e-6, datetime.timezone.utc)
+    return (f"{len(events)} messages on {len(stats)} channels, {(t1 - t0) * 1e-6:.3f} s, "
+            f"starting {start.isoformat(timespec='microseconds')}\n")
+
+
+def decode_lines(events, channel, out, reg=None):
+    reg = reg or type_registry()
+    count = 0
+    for ev in events:
+        if ev.channel != channel:
+            continue
+        cls, msg = decode(reg, ev.data)
+        if cls is None:
+            raise ToolError(f"channel {channel}: message {count} has unknown fingerprint "
+                            f"{bytes(ev.data[:8]).hex()}")
+        out.write(json.dumps(json_safe(msg_to_dict(msg)), allow_nan=False) + "\n")
+        count += 1
+    if count == 0:
+        have = sorted({ev.channel for ev in events}, key=_chan_key)
+        raise ToolError(f"no messages on channel {channel} (channels: {', '.join(have) or 'none'})")
+    return count
+
+
+def check_url(url: str):
+    """Only udpm with ttl=0 (or non-network providers) are allowed."""
+    if url.startswith("udpm://"):
+        m = re.search(r"[?&]ttl=(\d+)", url)
+        if not m or int(m.group(1)) != 0:
+            raise ToolError(f"refusing LCM URL {url!r}: udpm needs ttl=0 (e.g. {DEFAULT_LCM_URL})")
+    elif not url.startswith("memq://"):
+        raise ToolError(f"refusing LCM URL {url!r}: only udpm://...?ttl=0 or memq:// are supported")
+
+
+def listen(lc, seconds, clock=time.monotonic):
+    """Collects every message on lc for `seconds`; returns [Event]."""
+    events = []
+
+    def handler(channel, data):
+        events.append(Event(channel, int(time.time() * 1e6), bytes(data)))
+
+    sub = lc.subscribe(".*", handler)
+    try:
+        end = clock() + seconds
+        while True:
+            left = end - clock()
+            if left <= 0:
+                break
+            lc.handle_timeout(max(1, min(100, int(left * 1000))))
+    finally:
+        lc.unsubscribe(sub)
+    return events
+
+
+def _main(argv):
+    ap = argparse.ArgumentParser(prog="dat-inspect", description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=None)
+    ap.add_argument("log", nargs="?", help="lcm-logger log")
+    ap.add_argument("--decode", metavar="CHANNEL", help="print CHANNEL's messages as JSON lines")
+    ap.add_argument("--live", action="store_true", help="listen on the LCM bus instead of reading a log")
+    ap.add_argument("--url", default=DEFAULT_LCM_URL, help=f"with --live (default {DEFAULT_LCM_URL})")
+    ap.add_argument("--seconds", type=float, default=5.0, metavar="S", help="with --live: how long (default 5)")
+    a = ap.parse_args(argv)
+    if a.live == (a.log is not None):
+        ap.error("give either LOG or --live")
+    if a.live:
+        if a.seconds <= 0:
+            ap.error("--seconds must be > 0")
+        check_url(a.url)
+        import lcm
+
+        try:
+            lc = lcm.LCM(a.url)
+        except Exception as e:
+            raise ToolError(f"cannot open LCM {a.url}: {e}") from e
+        print(f"listening on {a.url} for {a.seconds:g} s ...", file=sys.stderr)
+        events = listen(lc, a.seconds)
+    else:
+        events = read_log(a.log)
+    if a.decode:
+        decode_lines(events, a.decode, sys.stdout)
+        return 0
+    if not events:
+        print("no messages")
+        return 0
+    stats = gather(events)
+    sys.stdout.write(describe(events, stats))
+    sys.stdout.write(format_table(stats))
+    return 0
+
+
+def main(argv=None):
+    return run_main("dat-inspect", _main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
