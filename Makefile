@@ -31,7 +31,8 @@ CC      ?= gcc
 WARN    := -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wstrict-prototypes -Wmissing-prototypes
 CSTD    := -std=c11
 OPT     := -O2 -g
-SANFLAGS := $(if $(filter 1,$(SAN)),-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+comma := ,
+SANFLAGS := $(if $(filter 1,$(SAN)),-fsanitize=address$(comma)undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 # -ffp-contract=off: no fused multiply-add, so host and target float builds round alike.
 CFLAGS_CORE := $(CSTD) $(WARN) $(OPT) -ffp-contract=off -DDAT_ARITH_$(ARITH_UC) -Ifirmware/core/include
 LCM_CFLAGS := $(shell pkg-config --cflags lcm 2>/dev/null)

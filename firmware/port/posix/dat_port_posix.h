@@ -1,0 +1,60 @@
+/*
+ * dat_port_posix.h - the POSIX port's seam between wire messages (LCM types,
+ * doubles) and the firmware core (dat_real_t).  Every conversion from or to
+ * the core's arithmetic happens here and nowhere else, so a fixed-point build
+ * changes nothing on the wire.
+ */
+#ifndef DAT_PORT_POSIX_H
+#define DAT_PORT_POSIX_H
+
+#include <stdint.h>
+
+#include "dat/dat.h"
+#include "dat_command_t.h"
+#include "dat_filter_t.h"
+#include "dat_sensor_t.h"
+
+/* Why a message was rejected (counted per reason, reported by the agent). */
+typedef enum {
+    DAT_REJ_DECODE = 0,   /* wrong fingerprint, truncated or trailing data */
+    DAT_REJ_RUN,          /* run id of another run */
+    DAT_REJ_AGENT,        /* agent id out of range / not the addressee */
+    DAT_REJ_NEIGHBOR,     /* sender is not a neighbour, or neighbour list differs */
+    DAT_REJ_DIM,          /* dim differs from the configured p */
+    DAT_REJ_STEP,         /* step from the past or too far in the future */
+    DAT_REJ_NONFINITE,    /* NaN or Inf in a value */
+    DAT_REJ_COUNT
+} dat_reject_t;
+
+extern const char *const dat_reject_names[DAT_REJ_COUNT];
+
+/* Identity of this agent on the wire. */
+typedef struct {
+    int32_t run;
+    int32_t id;
+    int32_t n;
+    int num_neighbors;
+    int32_t neighbor[DAT_MAX_NEIGHBORS]; /* ascending, the core's slot order */
+    int dim;
+} dat_port_ident_t;
+
+/* Checks a sensor message for this agent; on success fills the core's sensor
+ * struct (rel_pos in slot order).  Returns -1 and sets *why on rejection. */
+int dat_port_sensors_from_msg(const dat_port_ident_t *id, const dat_sensor_t *msg,
+                              dat_sensors_t *out, dat_reject_t *why);
+
+/* Checks a neighbour's filter message; returns its slot (0..num_neighbors-1)
+ * and fills w, or -1 with *why. */
+int dat_port_w_from_msg(const dat_port_ident_t *id, const dat_filter_t *msg,
+                        dat_real_t w[DAT_MAX_DIM], dat_reject_t *why);
+
+/* Fills the outgoing messages from the core's outputs. */
+void dat_port_filter_to_msg(const dat_port_ident_t *id, int64_t step, const dat_real_t w[DAT_MAX_DIM],
+                            dat_filter_t *msg);
+void dat_port_command_to_msg(const dat_port_ident_t *id, int64_t step, const dat_real_t u[DAT_MAX_DIM],
+                             const dat_real_t w[DAT_MAX_DIM], dat_command_t *msg);
+
+/* Converts a configuration value given as double (command line) to the core. */
+static inline dat_real_t dat_port_real(double v) { return dat_from_double(v); }
+
+#endif /* DAT_PORT_POSIX_H */

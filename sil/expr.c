@@ -1,0 +1,307 @@
+/* expr.c - see expr.h */
+#include "expr.h"
+
+#include <ctype.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum {
+    OP_CONST = 1, OP_T, OP_I, OP_N, OP_ADD, OP_SUB, OP_MUL, OP_DIV, OP_POW, OP_NEG,
+    OP_SIN, OP_COS, OP_TAN, OP_EXP, OP_LOG, OP_SQRT, OP_ABS, OP_FLOOR, OP_SGN,
+    OP_MOD, OP_MIN, OP_MAX, OP_POWF
+};
+
+typedef struct {
+    const char *s;
+    size_t len, pos;
+    expr_t *e;
+    char *err;
+    size_t errlen;
+    int failed;
+    int depth;
+} parser_t;
+
+static const struct { const char *name; int op; int nargs; } funcs[] = {
+    {"sin", OP_SIN, 1}, {"cos", OP_COS, 1}, {"tan", OP_TAN, 1}, {"exp", OP_EXP, 1},
+    {"log", OP_LOG, 1}, {"sqrt", OP_SQRT, 1}, {"abs", OP_ABS, 1}, {"floor", OP_FLOOR, 1},
+    {"sgn", OP_SGN, 1}, {"mod", OP_MOD, 2}, {"min", OP_MIN, 2}, {"max", OP_MAX, 2},
+    {"pow", OP_POWF, 2},
+};
+
+static void fail(parser_t *p, const char *msg)
+{
+    if (!p->failed) {
+        p->failed = 1;
+        snprintf(p->err, p->errlen, "%s at column %zu of expression '%.*s'", msg, p->pos + 1,
+                 (int)p->len, p->s);
+    }
+}
+
+static void emit(parser_t *p, int op, double v)
+{
+    if (p->failed) {
+        return;
+    }
+    if (p->e->nops >= EXPR_MAX_OPS) {
+        fail(p, "expression too long");
+        return;
+    }
+    p->e->ops[p->e->nops].op = op;
+    p->e->ops[p->e->nops].value = v;
+    p->e->nops++;
+}
+
+static void skip_ws(parser_t *p)
+{
+    while (p->pos < p->len && isspace((unsigned char)p->s[p->pos])) {
+        p->pos++;
+    }
+}
+
+static int peek(parser_t *p)
+{
+    skip_ws(p);
+    return p->pos < p->len ? (unsigned char)p->s[p->pos] : -1;
+}
+
+static void parse_expr(parser_t *p);
+
+static void parse_atom(parser_t *p)
+{
+    int c = peek(p);
+    if (p->failed) {
+        return;
+    }
+    if (c == '(') {
+        p->pos++;
+        parse_expr(p);
+        if (peek(p) != ')') {
+            fail(p, "expected ')'");
+            return;
+        }
+        p->pos++;
+        return;
+    }
+    if (c >= 0 && (isdigit(c) || c == '.')) {
+        char buf[64];
+        size_t start = p->pos, k = 0;
+        while (p->pos < p->len && k < sizeof buf - 1) {
+            char ch = p->s[p->pos];
+            int exp_sign = (ch == '+' || ch == '-') && k > 0 && (buf[k - 1] == 'e' || buf[k - 1] == 'E');
+            if (!(isdigit((unsigned char)ch) || ch == '.' || ch == 'e' || ch == 'E' || exp_sign)) {
+                break;
+            }
+            buf[k++] = ch;
+            p->pos++;
+        }
+        buf[k] = '\0';
+        char *end = NULL;
+        double v = strtod(buf, &end);
+        if (end == buf || *end != '\0' || !isfinite(v)) {
+            p->pos = start;
+            fail(p, "bad number");
+            return;
+        }
+        emit(p, OP_CONST, v);
+        return;
+    }
+    if (c >= 0 && (isalpha(c) || c == '_')) {
+        char name[32];
+        size_t k = 0, start = p->pos;
+        while (p->pos < p->len && (isalnum((unsigned char)p->s[p->pos]) || p->s[p->pos] == '_')) {
+            if (k < sizeof name - 1) {
+                name[k++] = p->s[p->pos];
+            }
+            p->pos++;
+        }
+        name[k] = '\0';
+        if (strcmp(name, "t") == 0) {
+            p->e->vars_used |= EXPR_VAR_T;
+            emit(p, OP_T, 0);
+            return;
+        }
+        if (strcmp(name, "i") == 0) {
+            p->e->vars_used |= EXPR_VAR_I;
+            emit(p, OP_I, 0);
+            return;
+        }
+        if (strcmp(name, "n") == 0) {
+            p->e->vars_used |= EXPR_VAR_N;
+            emit(p, OP_N, 0);
+            return;
+        }
+        if (strcmp(name, "pi") == 0) {
+            emit(p, OP_CONST, 3.14159265358979323846);
+            return;
+        }
+        for (size_t f = 0; f < sizeof funcs / sizeof funcs[0]; ++f) {
+            if (strcmp(name, funcs[f].name) == 0) {
+                if (peek(p) != '(') {
+                    fail(p, "expected '(' after function name");
+                    return;
+                }
+                p->pos++;
+                for (int a = 0; a < funcs[f].nargs; ++a) {
+                    if (a > 0) {
+                        if (peek(p) != ',') {
+                            fail(p, "expected ',' (function takes more arguments)");
+                            return;
+                        }
+                        p->pos++;
+                    }
+                    parse_expr(p);
+                }
+                if (peek(p) != ')') {
+                    fail(p, funcs[f].nargs == 1 ? "expected ')' (function takes 1 argument)"
+                                                : "expected ')' (function takes 2 arguments)");
+                    return;
+                }
+                p->pos++;
+                emit(p, funcs[f].op, 0);
+                return;
+            }
+        }
+        p->pos = start;
+        fail(p, "unknown name (known: t, i, n, pi, sin, cos, tan, exp, log, sqrt, abs, floor, sgn, mod, min, max, pow)");
+        return;
+    }
+    fail(p, c < 0 ? "unexpected end of expression" : "unexpected character");
+}
+
+static void parse_unary(parser_t *p);
+
+static void parse_power(parser_t *p)
+{
+    parse_atom(p);
+    if (!p->failed && peek(p) == '^') {
+        p->pos++;
+        parse_unary(p);
+        emit(p, OP_POW, 0);
+    }
+}
+
+static void parse_unary(parser_t *p)
+{
+    if (++p->depth > 64) {
+        fail(p, "expression nested too deeply");
+        return;
+    }
+    int c = peek(p);
+    if (c == '-') {
+        p->pos++;
+        parse_unary(p);
+        emit(p, OP_NEG, 0);
+    } else if (c == '+') {
+        p->pos++;
+        parse_unary(p);
+    } else {
+        parse_power(p);
+    }
+    p->depth--;
+}
+
+static void parse_term(parser_t *p)
+{
+    parse_unary(p);
+    for (;;) {
+        int c = peek(p);
+        if (p->failed || (c != '*' && c != '/')) {
+            return;
+        }
+        p->pos++;
+        parse_unary(p);
+        emit(p, c == '*' ? OP_MUL : OP_DIV, 0);
+    }
+}
+
+static void parse_expr(parser_t *p)
+{
+    if (++p->depth > 64) {
+        fail(p, "expression nested too deeply");
+        return;
+    }
+    parse_term(p);
+    for (;;) {
+        int c = peek(p);
+        if (p->failed || (c != '+' && c != '-')) {
+            break;
+        }
+        p->pos++;
+        parse_term(p);
+        emit(p, c == '+' ? OP_ADD : OP_SUB, 0);
+    }
+    p->depth--;
+}
+
+int expr_compile(const char *src, size_t len, expr_t *e, char *err, size_t errlen)
+{
+    memset(e, 0, sizeof *e);
+    parser_t p = {src, len, 0, e, err, errlen, 0, 0};
+    size_t copy = len < EXPR_SRC_LEN - 1 ? len : EXPR_SRC_LEN - 1;
+    memcpy(e->src, src, copy);
+    e->src[copy] = '\0';
+    if (peek(&p) < 0) {
+        fail(&p, "empty expression");
+        return -1;
+    }
+    parse_expr(&p);
+    if (!p.failed && peek(&p) >= 0) {
+        fail(&p, "unexpected text after expression");
+    }
+    return p.failed ? -1 : 0;
+}
+
+void expr_const(expr_t *e, double c)
+{
+    memset(e, 0, sizeof *e);
+    e->nops = 1;
+    e->ops[0].op = OP_CONST;
+    e->ops[0].value = c;
+    snprintf(e->src, sizeof e->src, "%.17g", c);
+}
+
+double expr_eval(const expr_t *e, double t, double i, double n)
+{
+    double st[EXPR_MAX_OPS];
+    int sp = 0;
+    for (int k = 0; k < e->nops; ++k) {
+        const expr_op_t *o = &e->ops[k];
+        double a, b;
+        switch (o->op) {
+        case OP_CONST: st[sp++] = o->value; break;
+        case OP_T: st[sp++] = t; break;
+        case OP_I: st[sp++] = i; break;
+        case OP_N: st[sp++] = n; break;
+        case OP_NEG: st[sp - 1] = -st[sp - 1]; break;
+        case OP_SIN: st[sp - 1] = sin(st[sp - 1]); break;
+        case OP_COS: st[sp - 1] = cos(st[sp - 1]); break;
+        case OP_TAN: st[sp - 1] = tan(st[sp - 1]); break;
+        case OP_EXP: st[sp - 1] = exp(st[sp - 1]); break;
+        case OP_LOG: st[sp - 1] = log(st[sp - 1]); break;
+        case OP_SQRT: st[sp - 1] = sqrt(st[sp - 1]); break;
+        case OP_ABS: st[sp - 1] = fabs(st[sp - 1]); break;
+        case OP_FLOOR: st[sp - 1] = floor(st[sp - 1]); break;
+        case OP_SGN: a = st[sp - 1]; st[sp - 1] = (a > 0) - (a < 0); break;
+        default:
+            b = st[--sp];
+            a = st[sp - 1];
+            switch (o->op) {
+            case OP_ADD: a = a + b; break;
+            case OP_SUB: a = a - b; break;
+            case OP_MUL: a = a * b; break;
+            case OP_DIV: a = a / b; break;
+            case OP_POW:
+            case OP_POWF: a = pow(a, b); break;
+            case OP_MOD: a = a - b * floor(a / b); break;
+            case OP_MIN: a = a < b ? a : b; break;
+            case OP_MAX: a = a > b ? a : b; break;
+            default: a = NAN; break;
+            }
+            st[sp - 1] = a;
+            break;
+        }
+    }
+    return sp == 1 ? st[0] : (double)NAN;
+}

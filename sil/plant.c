@@ -1,0 +1,109 @@
+/* plant.c - see plant.h */
+#include "plant.h"
+
+#include <math.h>
+#include <string.h>
+
+void plant_init(plant_t *pl, const scenario_t *scn, plant_agent_t *agents)
+{
+    memset(pl, 0, sizeof *pl);
+    pl->scn = scn;
+    pl->agents = agents;
+    pl->step = 0;
+    pl->t = 0.0;
+    for (int i = 0; i < scn->n; ++i) {
+        plant_agent_t *a = &agents[i];
+        double ups0[SCN_MAX_DIM];
+        memset(a, 0, sizeof *a);
+        scenario_initial(scn, i, a->x, a->v, a->r, a->vr, ups0);
+        scenario_ar(scn, i, 0.0, a->ar);
+    }
+}
+
+void plant_sensors(const plant_t *pl, int i, double rel_pos[][SCN_MAX_DIM], double pos[SCN_MAX_DIM],
+                   double vel[SCN_MAX_DIM], double r[SCN_MAX_DIM], double vr[SCN_MAX_DIM],
+                   double ar[SCN_MAX_DIM])
+{
+    const scenario_t *scn = pl->scn;
+    const plant_agent_t *a = &pl->agents[i];
+    for (int j = 0; j < scn->degree[i]; ++j) {
+        const plant_agent_t *b = &pl->agents[scn->neighbors[i][j]];
+        for (int d = 0; d < SCN_MAX_DIM; ++d) {
+            rel_pos[j][d] = a->x[d] - b->x[d];
+        }
+    }
+    for (int d = 0; d < SCN_MAX_DIM; ++d) {
+        pos[d] = a->x[d];
+        vel[d] = a->v[d];
+        r[d] = a->r[d];
+        vr[d] = a->vr[d];
+        ar[d] = a->ar[d];
+    }
+}
+
+void plant_measure(plant_t *pl)
+{
+    const scenario_t *scn = pl->scn;
+    const int n = scn->n, p = scn->p;
+    double avg_r[SCN_MAX_DIM] = {0}, avg_vr[SCN_MAX_DIM] = {0}, sum_x[SCN_MAX_DIM] = {0};
+    for (int i = 0; i < n; ++i) {
+        for (int d = 0; d < p; ++d) {
+            avg_r[d] += pl->agents[i].r[d];
+            avg_vr[d] += pl->agents[i].vr[d];
+            sum_x[d] += pl->agents[i].x[d];
+        }
+    }
+    double drift = 0;
+    for (int d = 0; d < p; ++d) {
+        drift = fmax(drift, fabs(sum_x[d] - avg_r[d]));
+        avg_r[d] /= n;
+        avg_vr[d] /= n;
+    }
+    double pos_err = 0, vel_err = 0;
+    for (int i = 0; i < n; ++i) {
+        for (int d = 0; d < p; ++d) {
+            double ep = fabs(pl->agents[i].x[d] - avg_r[d]);
+            double ev = fabs(pl->agents[i].v[d] - avg_vr[d]);
+            if (!isfinite(ep) || !isfinite(ev)) {
+                pl->nonfinite = 1;
+            }
+            pos_err = fmax(pos_err, ep);
+            vel_err = fmax(vel_err, ev);
+        }
+    }
+    if (!isfinite(drift)) {
+        pl->nonfinite = 1;
+    }
+    pl->max_sum_drift = fmax(pl->max_sum_drift, drift);
+    pl->final_pos_err = pos_err;
+    pl->final_vel_err = vel_err;
+    /* final window [duration - error_window, duration], by step index (no float compare drift) */
+    double window = scn->error_window < scn->duration ? scn->error_window : scn->duration;
+    long first = scn->steps - (long)llround(window / scn->dt);
+    if (pl->step >= first) {
+        pl->max_pos_err = fmax(pl->max_pos_err, pos_err);
+        pl->max_vel_err = fmax(pl->max_vel_err, vel_err);
+    }
+}
+
+void plant_advance(plant_t *pl)
+{
+    const scenario_t *scn = pl->scn;
+    const double dt = scn->dt, h = 0.5 * dt * dt;
+    for (int i = 0; i < scn->n; ++i) {
+        plant_agent_t *a = &pl->agents[i];
+        for (int d = 0; d < scn->p; ++d) {
+            /* exact zero-order-hold integration of x' = v, v' = u (non-agents-dynamic) */
+            a->x[d] = a->x[d] + dt * a->v[d] + h * a->u[d];
+            a->v[d] = a->v[d] + dt * a->u[d];
+            /* and of r' = v^r, v^r' = a^r (ref-dynamic) with a^r(t_k) held */
+            a->r[d] = a->r[d] + dt * a->vr[d] + h * a->ar[d];
+            a->vr[d] = a->vr[d] + dt * a->ar[d];
+        }
+    }
+    pl->step++;
+    pl->t = (double)pl->step * dt;
+    for (int i = 0; i < scn->n; ++i) {
+        scenario_ar(scn, i, pl->t, pl->agents[i].ar);
+    }
+}

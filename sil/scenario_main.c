@@ -1,0 +1,146 @@
+/*
+ * dat-scenario - checks a scenario file, or prints it as JSON.
+ *   dat-scenario --check FILE          exit 0 if valid; else "file:line: message", exit 2
+ *   dat-scenario --json [--bounds] FILE
+ *       the parsed scenario as JSON; --bounds adds the input-signal bounds over the
+ *       duration (max over agents and steps of ||r_i||_2, ||v_i^r||_2, ||a_i^r||_2 and
+ *       max_ij ||a_i^r - a_j^r||_2), with r and v^r integrated exactly as the plant does.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "plant.h"
+#include "scenario.h"
+#include "sil_util.h"
+
+static scenario_t scn;
+
+static double norm2(const double *v, int p)
+{
+    double s = 0;
+    for (int d = 0; d < p; ++d) {
+        s += v[d] * v[d];
+    }
+    return sqrt(s);
+}
+
+static void bounds(double *r_bar, double *vr_bar, double *ar_bar, double *ard_bar)
+{
+    static plant_agent_t agents[SCN_MAX_AGENTS];
+    plant_t pl;
+    plant_init(&pl, &scn, agents);
+    *r_bar = *vr_bar = *ar_bar = *ard_bar = 0;
+    for (long k = 0; k <= scn.steps; ++k) {
+        double amin[SCN_MAX_DIM], amax[SCN_MAX_DIM];
+        for (int d = 0; d < scn.p; ++d) {
+            amin[d] = INFINITY;
+            amax[d] = -INFINITY;
+        }
+        for (int i = 0; i < scn.n; ++i) {
+            const plant_agent_t *a = &agents[i];
+            *r_bar = fmax(*r_bar, norm2(a->r, scn.p));
+            *vr_bar = fmax(*vr_bar, norm2(a->vr, scn.p));
+            *ar_bar = fmax(*ar_bar, norm2(a->ar, scn.p));
+            for (int d = 0; d < scn.p; ++d) {
+                amin[d] = fmin(amin[d], a->ar[d]);
+                amax[d] = fmax(amax[d], a->ar[d]);
+            }
+        }
+        /* max_ij ||a_i - a_j||_2: exact for p = 1; for p > 1 computed pairwise when cheap */
+        if ((long)scn.n * scn.n <= 4096) {
+            for (int i = 0; i < scn.n; ++i) {
+                for (int j = i + 1; j < scn.n; ++j) {
+                    double diff[SCN_MAX_DIM];
+                    for (int d = 0; d < scn.p; ++d) {
+                        diff[d] = agents[i].ar[d] - agents[j].ar[d];
+                    }
+                    *ard_bar = fmax(*ard_bar, norm2(diff, scn.p));
+                }
+            }
+        } else { /* upper bound via the bounding box */
+            double diff[SCN_MAX_DIM];
+            for (int d = 0; d < scn.p; ++d) {
+                diff[d] = amax[d] - amin[d];
+            }
+            *ard_bar = fmax(*ard_bar, norm2(diff, scn.p));
+        }
+        if (k < scn.steps) {
+            plant_advance(&pl);
+        }
+    }
+}
+
+static void print_json(int with_bounds)
+{
+    FILE *f = stdout;
+    fputs("{\"path\": ", f);
+    sil_json_string(f, scn.path);
+    fputs(", \"name\": ", f);
+    sil_json_string(f, scn.name);
+    fprintf(f, ", \"algorithm\": %d, \"n\": %d, \"p\": %d, \"graph\": ", scn.algorithm, scn.n, scn.p);
+    sil_json_string(f, scn.graph);
+    fputs(", \"edges\": [", f);
+    for (int e = 0; e < scn.num_edges; ++e) {
+        fprintf(f, "%s[%d, %d]", e ? ", " : "", scn.edges[e].a, scn.edges[e].b);
+    }
+    fputs("]", f);
+    const struct { const char *k; double v; } nums[] = {
+        {"alpha", scn.alpha}, {"beta", scn.beta}, {"gamma", scn.gamma}, {"kappa", scn.kappa},
+        {"dt", scn.dt}, {"duration", scn.duration}, {"error_window", scn.error_window},
+        {"pos_tol", scn.pos_tol}, {"vel_tol", scn.vel_tol}, {"boundary_eps", scn.boundary_eps},
+    };
+    for (size_t q = 0; q < sizeof nums / sizeof nums[0]; ++q) {
+        fprintf(f, ", \"%s\": ", nums[q].k);
+        sil_json_double(f, nums[q].v);
+    }
+    fprintf(f, ", \"steps\": %ld, \"truth_every\": %d", scn.steps, scn.truth_every);
+    if (with_bounds) {
+        double rb, vb, ab, adb;
+        bounds(&rb, &vb, &ab, &adb);
+        fputs(", \"bounds\": {\"r_bar\": ", f);
+        sil_json_double(f, rb);
+        fputs(", \"vr_bar\": ", f);
+        sil_json_double(f, vb);
+        fputs(", \"ar_bar\": ", f);
+        sil_json_double(f, ab);
+        fputs(", \"ard_bar\": ", f);
+        sil_json_double(f, adb);
+        fputs("}", f);
+    }
+    fputs("}\n", f);
+}
+
+int main(int argc, char **argv)
+{
+    int check = 0, json = 0, with_bounds = 0;
+    const char *path = NULL;
+    for (int a = 1; a < argc; ++a) {
+        if (strcmp(argv[a], "--check") == 0) {
+            check = 1;
+        } else if (strcmp(argv[a], "--json") == 0) {
+            json = 1;
+        } else if (strcmp(argv[a], "--bounds") == 0) {
+            with_bounds = 1;
+        } else if (argv[a][0] == '-' || path) {
+            fprintf(stderr, "usage: dat-scenario --check|--json [--bounds] FILE\n");
+            return 2;
+        } else {
+            path = argv[a];
+        }
+    }
+    if (!path || check == json) {
+        fprintf(stderr, "usage: dat-scenario --check|--json [--bounds] FILE\n");
+        return 2;
+    }
+    char err[SCN_ERR_LEN];
+    if (scenario_load(path, &scn, err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    if (json) {
+        print_json(with_bounds);
+    }
+    return 0;
+}
