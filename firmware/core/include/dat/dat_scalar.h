@@ -9,7 +9,7 @@
  *   -DDAT_ARITH_FIXED    fixed point (see dat_fixed.h; Cortex-M0/M3)
  *
  * The seam is deliberately small: add, sub, mul, neg, sgn, sat, compare and
- * conversion from/to double.  Conversions from double are for the port and
+ * conversion from/to double (dat_from_double_sat also counts saturations).  Conversions from double are for the port and
  * for configuration only; the periodic step never touches double unless the
  * arithmetic itself is double.
  */
@@ -40,6 +40,13 @@ typedef double dat_real_t;
 typedef uint32_t dat_satcount_t;
 
 static inline dat_real_t dat_from_double(double v) { return (dat_real_t)v; }
+/* Same, with a saturation counter (the fixed build counts out-of-range wire
+ * values there; the floating-point builds never do). */
+static inline dat_real_t dat_from_double_sat(double v, dat_satcount_t *sat)
+{
+    (void)sat;
+    return (dat_real_t)v;
+}
 static inline double dat_to_double(dat_real_t v) { return (double)v; }
 static inline dat_real_t dat_add(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
 {

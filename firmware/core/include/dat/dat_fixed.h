@@ -1,0 +1,200 @@
+/*
+ * dat_fixed.h - the fixed-point arithmetic of the firmware core
+ * (-DDAT_ARITH_FIXED; included by dat_scalar.h, never directly).
+ *
+ * Format: dat_real_t is a signed 32-bit Q16.15 number (DAT_FIXED_FRAC = 15
+ * fraction bits, 16 integer bits, sign): LSB = 2^-15 = 3.0518e-5, range
+ * +-65535.99997.  The format was chosen by the range analysis in
+ * docs/fixed-point.md: the largest value the paper's scenarios produce is
+ * |u| = 48051 (case 1, step 0), which needs 16 integer bits; everything else
+ * gets the remaining 15 fraction bits.  -DDAT_FIXED_FRAC=n (8..24) selects
+ * another binary point for other scenarios; the whole core follows.
+ *
+ * Rules (the tests in tests/unit/test_fixed_arith.c check each one):
+ *  - Storage int32, products in int64 (one SMULL on Cortex-M3), no signed
+ *    overflow anywhere: sums are formed in int64, negative values are never
+ *    shifted (shifts act on magnitudes only).
+ *  - The representable range is symmetric, [-DAT_FIXED_MAX, +DAT_FIXED_MAX]
+ *    with DAT_FIXED_MAX = INT32_MAX.  Results outside it are clamped to the
+ *    nearest bound and counted: one event per clamped result, added to *sat
+ *    (when sat is not NULL).  INT32_MIN is never produced by arithmetic: it is
+ *    DAT_FIXED_NAN, what dat_from_double() makes of NaN and +-Inf, so that
+ *    the core's non-finite input checks work in this build too.
+ *  - Rounding is to nearest, ties away from zero, applied to the magnitude:
+ *    round(-x) == -round(x) exactly (dat_mul, dat_from_double, dat_recip,
+ *    dat_sat_unit).  Algorithm 1's sum property rests on this: an edge term
+ *    computed by agent i is the exact negative of the one computed by j.
+ *  - dat_add, dat_sub and dat_neg are exact unless they saturate; dat_sgn is
+ *    exact; dat_to_double is exact (every Q16.15 value is a double).
+ */
+#ifndef DAT_FIXED_H
+#define DAT_FIXED_H
+
+#include <math.h>   /* NAN */
+#include <stddef.h> /* NULL */
+#include <stdint.h>
+
+#ifndef DAT_FIXED_FRAC
+#define DAT_FIXED_FRAC 15
+#endif
+#if DAT_FIXED_FRAC < 8 || DAT_FIXED_FRAC > 24
+#error "DAT_FIXED_FRAC must be 8..24"
+#endif
+
+typedef int32_t dat_real_t;
+typedef uint32_t dat_satcount_t;
+
+#define DAT_ARITH_NAME "fixed"
+#define DAT_FIXED_ONE ((dat_real_t)1 << DAT_FIXED_FRAC)
+#define DAT_FIXED_MAX ((dat_real_t)INT32_MAX)
+#define DAT_FIXED_NAN ((dat_real_t)INT32_MIN)
+/* The LSB as a double, for test tolerances. */
+#define DAT_FIXED_LSB (1.0 / (double)(1L << DAT_FIXED_FRAC))
+/* A compile-time constant (c a floating literal), rounded like dat_from_double;
+ * the caller keeps c inside the range (no saturation here). */
+#define DAT_R(c) ((dat_real_t)((c) * (double)(1L << DAT_FIXED_FRAC) + (((c) < 0) ? -0.5 : 0.5)))
+
+/* Internal helpers (trailing underscore: not part of the seam). */
+static inline void dat_fixed_count_(dat_satcount_t *sat)
+{
+    if (sat != NULL) {
+        ++*sat;
+    }
+}
+
+/* Clamp an exact int64 result into [-DAT_FIXED_MAX, DAT_FIXED_MAX], counting. */
+static inline dat_real_t dat_fixed_clamp_(int64_t v, dat_satcount_t *sat)
+{
+    if (v > (int64_t)DAT_FIXED_MAX) {
+        dat_fixed_count_(sat);
+        return DAT_FIXED_MAX;
+    }
+    if (v < -(int64_t)DAT_FIXED_MAX) {
+        dat_fixed_count_(sat);
+        return -DAT_FIXED_MAX;
+    }
+    return (dat_real_t)v;
+}
+
+/* Round a non-negative Q(2F) magnitude to QF (nearest, ties up = away from
+ * zero once the sign is put back), clamping to DAT_FIXED_MAX with a count. */
+static inline uint32_t dat_fixed_round_mag_(uint64_t m, dat_satcount_t *sat)
+{
+    m = (m + ((uint64_t)1 << (DAT_FIXED_FRAC - 1))) >> DAT_FIXED_FRAC;
+    if (m > (uint64_t)DAT_FIXED_MAX) {
+        dat_fixed_count_(sat);
+        return (uint32_t)DAT_FIXED_MAX;
+    }
+    return (uint32_t)m;
+}
+
+static inline dat_real_t dat_fixed_apply_sign_(uint32_t m, int negative)
+{
+    /* m <= INT32_MAX, so both conversions and the negation are defined. */
+    return negative ? -(dat_real_t)m : (dat_real_t)m;
+}
+
+/* ------------------------------------------------------------------ seam */
+
+/* Wire double -> Q16.15: round to nearest (ties away from zero, so
+ * dat_from_double(-x) == -dat_from_double(x)), saturate at +-DAT_FIXED_MAX
+ * (counted in *sat when not NULL); NaN and +-Inf give DAT_FIXED_NAN. */
+static inline dat_real_t dat_from_double_sat(double v, dat_satcount_t *sat)
+{
+    if (!(v - v == 0.0)) { /* NaN or +-Inf (NaN compares false) */
+        return DAT_FIXED_NAN;
+    }
+    const int negative = v < 0.0;
+    const double m = (negative ? -v : v) * (double)(1L << DAT_FIXED_FRAC); /* exact */
+    if (m >= (double)DAT_FIXED_MAX + 0.5) {
+        dat_fixed_count_(sat);
+        return negative ? -DAT_FIXED_MAX : DAT_FIXED_MAX;
+    }
+    uint32_t q = (uint32_t)m;      /* truncation of 0 <= m < 2^31 - 0.5 */
+    if (m - (double)q >= 0.5) {    /* the difference is exact */
+        ++q;                       /* q <= INT32_MAX still */
+    }
+    return dat_fixed_apply_sign_(q, negative);
+}
+
+static inline dat_real_t dat_from_double(double v) { return dat_from_double_sat(v, NULL); }
+
+/* Exact: every Q16.15 value is a double.  DAT_FIXED_NAN gives NaN. */
+static inline double dat_to_double(dat_real_t v)
+{
+    if (v == DAT_FIXED_NAN) {
+        return (double)NAN;
+    }
+    return (double)v * DAT_FIXED_LSB;
+}
+
+static inline dat_real_t dat_add(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
+{
+    return dat_fixed_clamp_((int64_t)a + (int64_t)b, sat);
+}
+
+static inline dat_real_t dat_sub(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
+{
+    return dat_fixed_clamp_((int64_t)a - (int64_t)b, sat);
+}
+
+/* a * b: exact 64-bit product (|a b| <= 2^62), rounded once on its magnitude. */
+static inline dat_real_t dat_mul(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
+{
+    const int64_t p = (int64_t)a * (int64_t)b;
+    const int negative = p < 0;
+    const uint64_t m = negative ? (uint64_t)0 - (uint64_t)p : (uint64_t)p;
+    return dat_fixed_apply_sign_(dat_fixed_round_mag_(m, sat), negative);
+}
+
+/* -a is exact in the symmetric range; DAT_FIXED_NAN stays DAT_FIXED_NAN. */
+static inline dat_real_t dat_neg(dat_real_t a) { return (a == DAT_FIXED_NAN) ? a : -a; }
+
+/* 1/a, rounded to nearest; init only (the boundary layer's 1/eps).
+ * 1/0 and results beyond the range saturate (counted). */
+static inline dat_real_t dat_recip(dat_real_t a, dat_satcount_t *sat)
+{
+    if (a == 0) {
+        dat_fixed_count_(sat);
+        return DAT_FIXED_MAX;
+    }
+    if (a == DAT_FIXED_NAN) {
+        return DAT_FIXED_NAN;
+    }
+    const int negative = a < 0;
+    const uint64_t m = (uint64_t)(negative ? -(int64_t)a : (int64_t)a);
+    /* round(2^(2F) / m) = floor((2^(2F+1) + m) / (2m)), exact in uint64 */
+    uint64_t q = (((uint64_t)1 << (2 * DAT_FIXED_FRAC + 1)) + m) / (2u * m);
+    if (q > (uint64_t)DAT_FIXED_MAX) {
+        dat_fixed_count_(sat);
+        q = (uint64_t)DAT_FIXED_MAX;
+    }
+    return dat_fixed_apply_sign_((uint32_t)q, negative);
+}
+
+static inline dat_real_t dat_zero(void) { return 0; }
+static inline int dat_gt(dat_real_t a, dat_real_t b) { return a > b; }
+static inline int dat_is_finite(dat_real_t a) { return a != DAT_FIXED_NAN; }
+
+/* Exact signum: +1, -1 or 0 (and 0 for DAT_FIXED_NAN, like NaN in float). */
+static inline dat_real_t dat_sgn(dat_real_t a)
+{
+    return (a > 0) ? DAT_FIXED_ONE : ((a < 0 && a != DAT_FIXED_NAN) ? -DAT_FIXED_ONE : 0);
+}
+
+/* Boundary layer: sat(a * inv_eps) in [-1, 1].  The clamp to +-1 is the
+ * function itself, not an overflow: it is never counted. */
+static inline dat_real_t dat_sat_unit(dat_real_t a, dat_real_t inv_eps, dat_satcount_t *sat)
+{
+    (void)sat;
+    const int64_t p = (int64_t)a * (int64_t)inv_eps;
+    const int negative = p < 0;
+    const uint64_t m = negative ? (uint64_t)0 - (uint64_t)p : (uint64_t)p;
+    uint32_t q = (uint32_t)DAT_FIXED_ONE;
+    if (m < ((uint64_t)DAT_FIXED_ONE << DAT_FIXED_FRAC)) {
+        q = dat_fixed_round_mag_(m, NULL); /* <= DAT_FIXED_ONE, cannot clamp */
+    }
+    return dat_fixed_apply_sign_(q, negative);
+}
+
+#endif /* DAT_FIXED_H */

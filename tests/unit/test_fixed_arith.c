@@ -1,0 +1,485 @@
+/*
+ * test_fixed_arith.c - CMocka tests of the scalar seam (dat_scalar.h) against
+ * a double reference.  One source, three builds (-DDAT_ARITH_FIXED / _FLOAT /
+ * _DOUBLE, see mk/fixed.mk), each also under ASan+UBSan.
+ *
+ * The reference of an operation is the exact real result, formed in double
+ * (sums and differences of two Q16.15 or binary32 values are exact in
+ * binary64; products are checked for exactness with fma), then put through
+ * dat_from_double_sat(), which rounds to nearest and saturates.  Tolerances:
+ *   - add, sub, neg, sgn, to_double, the saturation counts: exact (0 LSB);
+ *   - mul: exact whenever the double product is exact, otherwise within
+ *     0.5 LSB of the true product (fixed) / correctly rounded (float);
+ *   - recip, sat_unit: 0.5 LSB of the double reference (fixed), 1 ulp (float).
+ * Fixed-point-only cases (ties, +-1 LSB, carries, saturation) are compiled
+ * in the fixed build only; the float and double builds check the same
+ * identities where they are meaningful (exactness, antisymmetry, no count).
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+#include <float.h>
+#include <math.h>
+
+#include "dat/dat.h"
+
+#if defined(DAT_ARITH_FIXED)
+#define LSB (DAT_FIXED_LSB)
+#define MAXV ((double)DAT_FIXED_MAX * LSB)
+/* Half an LSB, the rounding bound of one product / conversion. */
+#define HALF_LSB (0.5 * LSB)
+#elif defined(DAT_ARITH_FLOAT)
+#define LSB ((double)FLT_TRUE_MIN)
+#define ULP_REL ((double)FLT_EPSILON) /* 1 ulp, relative */
+#else
+#define LSB (DBL_TRUE_MIN)
+#define ULP_REL (DBL_EPSILON)
+#endif
+
+static dat_real_t R(double v) { return dat_from_double(v); }
+static double D(dat_real_t v) { return dat_to_double(v); }
+
+/* The reference: exact value -> the arithmetic's representation. */
+static dat_real_t ref(double exact, dat_satcount_t *sat) { return dat_from_double_sat(exact, sat); }
+
+#define assert_same(actual, expected)                                                         \
+    do {                                                                                      \
+        const double a_ = D(actual);                                                          \
+        const double e_ = D(expected);                                                        \
+        if (!(a_ == e_)) {                                                                    \
+            print_error("%s = %.17g, expected exactly %.17g\n", #actual, a_, e_);             \
+            fail();                                                                           \
+        }                                                                                     \
+    } while (0)
+
+#define assert_within(actual, expected, tol)                                                  \
+    do {                                                                                      \
+        const double a_ = (actual);                                                           \
+        const double e_ = (expected);                                                         \
+        if (!(fabs(a_ - e_) <= (tol))) {                                                      \
+            print_error("%s = %.17g, expected %.17g +- %.3g\n", #actual, a_, e_, (double)(tol)); \
+            fail();                                                                           \
+        }                                                                                     \
+    } while (0)
+
+/* Values representable in every build (dyadic, |v| < 2^15, <= 15 fraction
+ * bits), plus the format's own edges in the fixed build. */
+static const double values[] = {
+    0.0, 1.0, -1.0, 0.5, -0.5, 3.0517578125e-05, -3.0517578125e-05, /* +-2^-15 */
+    0.999969482421875, -0.999969482421875,                            /* 1 - 2^-15 */
+    1.000030517578125, 2.0, -2.0, 400.0, -450.0, 0.125, -0.375, 20.0, 48051.0, -48051.0,
+    1.5, 2.5, -2.5, 0.0009765625, 65535.0, -65535.0, 32768.0, -32768.0,
+#if defined(DAT_ARITH_FIXED)
+    32767.999969482421875, -32767.999969482421875, /* 30 significant bits */
+    65535.999969482421875, -65535.999969482421875, /* +-DAT_FIXED_MAX */
+    65535.99993896484375, -65535.99993896484375,   /* MAX - 1 LSB */
+    65534.5, -0.000091552734375,
+#endif
+};
+#define NVALUES (sizeof values / sizeof values[0])
+
+/* ------------------------------------------------------------- conversions */
+
+static void test_roundtrip_exact(void **state)
+{
+    (void)state;
+    for (size_t i = 0; i < NVALUES; ++i) {
+        dat_satcount_t sat = 0;
+        const dat_real_t q = dat_from_double_sat(values[i], &sat);
+        assert_true(D(q) == values[i]); /* representable values convert exactly both ways */
+        assert_int_equal(sat, 0);
+        assert_true(dat_is_finite(q));
+    }
+}
+
+static void test_from_double_antisymmetric(void **state)
+{
+    (void)state;
+    /* round(-x) == -round(x) for any x, including ties and non-representable values. */
+    for (int i = -3000; i <= 3000; ++i) {
+        const double x = (double)i * 0.1234567 * LSB * 3.0 + (double)i * 1e-3;
+        assert_same(R(-x), dat_neg(R(x)));
+    }
+}
+
+static void test_nonfinite(void **state)
+{
+    (void)state;
+    assert_false(dat_is_finite(R((double)NAN)));
+    assert_false(dat_is_finite(R((double)INFINITY)));
+    assert_false(dat_is_finite(R(-(double)INFINITY)));
+    assert_true(isnan(D(R((double)NAN))));
+    assert_true(dat_is_finite(R(0.0)));
+    assert_true(D(dat_sgn(R((double)NAN))) == 0.0); /* like sgn(NaN) == 0 in float */
+}
+
+#if defined(DAT_ARITH_FIXED)
+static void test_from_double_ties_and_lsb(void **state)
+{
+    (void)state;
+    /* round to nearest, ties away from zero (never to even) */
+    static const struct { double in_lsb, out_lsb; } cases[] = {
+        {0.0, 0}, {0.25, 0}, {0.4999999, 0}, {0.5, 1}, {0.75, 1}, {1.0, 1}, {1.4999999, 1},
+        {1.5, 2}, {2.5, 3}, {3.5, 4}, {-0.5, -1}, {-0.4999999, 0}, {-1.5, -2}, {-2.5, -3},
+        {32767.5, 32768}, {-32767.5, -32768},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+        assert_true(D(R(cases[i].in_lsb * LSB)) == cases[i].out_lsb * LSB);
+    }
+    /* just below a tie: 0.5 LSB - 1 ulp(double) rounds down */
+    assert_int_equal(R(nextafter(0.5 * LSB, 0.0)), 0);
+    assert_int_equal(R(nextafter(-0.5 * LSB, 0.0)), 0);
+    assert_int_equal(R(nextafter(1.5 * LSB, 0.0)), 1);
+    /* the LSB is what DAT_FIXED_LSB says */
+    assert_int_equal(R(LSB), 1);
+    assert_int_equal(R(-LSB), -1);
+    assert_true(LSB == ldexp(1.0, -DAT_FIXED_FRAC));
+}
+
+static void test_from_double_saturates(void **state)
+{
+    (void)state;
+    dat_satcount_t sat = 0;
+    /* MAX + 0.49 LSB rounds to MAX: no saturation */
+    assert_int_equal(dat_from_double_sat(MAXV + 0.49 * LSB, &sat), DAT_FIXED_MAX);
+    assert_int_equal(sat, 0);
+    /* MAX + 0.5 LSB would round to MAX + 1: saturates */
+    assert_int_equal(dat_from_double_sat(MAXV + 0.5 * LSB, &sat), DAT_FIXED_MAX);
+    assert_int_equal(sat, 1);
+    assert_int_equal(dat_from_double_sat(-(MAXV + 0.5 * LSB), &sat), -DAT_FIXED_MAX);
+    assert_int_equal(sat, 2);
+    assert_int_equal(dat_from_double_sat(70000.0, &sat), DAT_FIXED_MAX);
+    assert_int_equal(dat_from_double_sat(-1e300, &sat), -DAT_FIXED_MAX);
+    assert_int_equal(sat, 4);
+    /* INT32_MIN is never produced by saturation: it is the non-finite marker */
+    assert_int_equal(dat_from_double_sat(-65536.0, &sat), -DAT_FIXED_MAX);
+    assert_int_equal(sat, 5);
+    /* NaN/Inf are not saturation events */
+    (void)dat_from_double_sat((double)NAN, &sat);
+    (void)dat_from_double_sat((double)INFINITY, &sat);
+    assert_int_equal(sat, 5);
+    /* NULL counter is allowed */
+    assert_int_equal(dat_from_double(1e9), DAT_FIXED_MAX);
+    assert_int_equal(dat_from_double(-1e9), -DAT_FIXED_MAX);
+}
+#endif
+
+/* ----------------------------------------------------------------- add/sub */
+
+static void test_add_sub_against_reference(void **state)
+{
+    (void)state;
+    for (size_t i = 0; i < NVALUES; ++i) {
+        for (size_t j = 0; j < NVALUES; ++j) {
+            const dat_real_t a = R(values[i]);
+            const dat_real_t b = R(values[j]);
+            dat_satcount_t s_ref = 0, s_op = 0;
+            /* the exact sum of two representable values is exact in double */
+            assert_same(dat_add(a, b, &s_op), ref(D(a) + D(b), &s_ref));
+            assert_same(dat_sub(a, b, &s_op), ref(D(a) - D(b), &s_ref));
+            assert_int_equal(s_op, s_ref); /* saturation: exact, counted once per result */
+            /* add/sub are antisymmetric and commutative as the reals are */
+            assert_same(dat_add(a, b, NULL), dat_add(b, a, NULL));
+            assert_same(dat_sub(a, b, NULL), dat_neg(dat_sub(b, a, NULL)));
+            assert_same(dat_add(dat_neg(a), dat_neg(b), NULL), dat_neg(dat_add(a, b, NULL)));
+        }
+    }
+}
+
+#if defined(DAT_ARITH_FIXED)
+static void test_add_sub_carry_edges(void **state)
+{
+    (void)state;
+    dat_satcount_t sat = 0;
+    const dat_real_t one = DAT_FIXED_ONE;
+    /* carry from the fraction into the integer part, and borrows back */
+    assert_int_equal(dat_add(one - 1, 1, &sat), one);
+    assert_int_equal(dat_sub(one, 1, &sat), one - 1);
+    assert_int_equal(dat_add(-1, 1, &sat), 0);
+    assert_int_equal(dat_add(-one + 1, -1, &sat), -one);
+    assert_int_equal(dat_add(0xFFFF, 1, &sat), 0x10000);          /* carry into bit 16 */
+    assert_int_equal(dat_add(0x7FFFFF, 1, &sat), 0x800000);       /* into bit 23 */
+    assert_int_equal(dat_add(INT32_MAX - 1, 1, &sat), INT32_MAX); /* up to MAX exactly */
+    assert_int_equal(dat_sub(-INT32_MAX + 1, 1, &sat), -INT32_MAX);
+    assert_int_equal(dat_add(INT32_MAX, -INT32_MAX, &sat), 0);
+    assert_int_equal(sat, 0);
+    /* must saturate: one event per clamped result */
+    assert_int_equal(dat_add(DAT_FIXED_MAX, 1, &sat), DAT_FIXED_MAX);
+    assert_int_equal(sat, 1);
+    assert_int_equal(dat_add(-DAT_FIXED_MAX, -1, &sat), -DAT_FIXED_MAX); /* not INT32_MIN */
+    assert_int_equal(sat, 2);
+    assert_int_equal(dat_sub(-DAT_FIXED_MAX, 1, &sat), -DAT_FIXED_MAX);
+    assert_int_equal(dat_sub(DAT_FIXED_MAX, -DAT_FIXED_MAX, &sat), DAT_FIXED_MAX);
+    assert_int_equal(dat_add(DAT_FIXED_MAX, DAT_FIXED_MAX, &sat), DAT_FIXED_MAX);
+    assert_int_equal(dat_sub(-DAT_FIXED_MAX, DAT_FIXED_MAX, &sat), -DAT_FIXED_MAX);
+    assert_int_equal(sat, 6);
+    /* 40000 + 40000 m/s^2 does not fit Q16.15 */
+    assert_int_equal(dat_add(R(40000.0), R(40000.0), &sat), DAT_FIXED_MAX);
+    assert_int_equal(sat, 7);
+    /* NULL counter */
+    assert_int_equal(dat_add(DAT_FIXED_MAX, DAT_FIXED_MAX, NULL), DAT_FIXED_MAX);
+}
+#endif
+
+/* --------------------------------------------------------------------- mul */
+
+static void check_mul(dat_real_t a, dat_real_t b)
+{
+    dat_satcount_t s_op = 0, s_ref = 0;
+    const double exact = D(a) * D(b);
+    const double resid = fma(D(a), D(b), -exact); /* 0 iff the double product is exact */
+    const dat_real_t got = dat_mul(a, b, &s_op);
+    const dat_real_t want = ref(exact, &s_ref);
+    if (resid == 0.0) {
+        assert_same(got, want);
+        assert_int_equal(s_op, s_ref);
+    } else {
+#if defined(DAT_ARITH_FIXED)
+        if (s_op == 0) {
+            assert_within(D(got), exact, HALF_LSB + fabs(resid)); /* <= 0.5 LSB */
+        } else {
+            assert_true(fabs(exact) >= MAXV);
+        }
+#else
+        assert_same(got, want); /* binary32 via binary64: correctly rounded */
+#endif
+    }
+    /* antisymmetric: (-a) b == -(a b) == a (-b), exactly */
+    assert_same(dat_mul(dat_neg(a), b, NULL), dat_neg(got));
+    assert_same(dat_mul(a, dat_neg(b), NULL), dat_neg(got));
+    assert_same(dat_mul(b, a, NULL), got);
+}
+
+static void test_mul_against_reference(void **state)
+{
+    (void)state;
+    for (size_t i = 0; i < NVALUES; ++i) {
+        for (size_t j = 0; j < NVALUES; ++j) {
+            check_mul(R(values[i]), R(values[j]));
+        }
+    }
+    /* non-dyadic gains and dt times typical signals */
+    static const double g[] = {0.001, 0.1, 2.0, 5.0, 0.3, 1.0 / 3.0, 123.456};
+    static const double x[] = {1e-4, -0.0789, 11.04, -51.67, 0.05612, 3.3333, -2.9626};
+    for (size_t i = 0; i < sizeof g / sizeof g[0]; ++i) {
+        for (size_t j = 0; j < sizeof x / sizeof x[0]; ++j) {
+            check_mul(R(g[i]), R(x[j]));
+        }
+    }
+}
+
+static void test_mul_integer_gain_exact(void **state)
+{
+    (void)state;
+    /* An integer-valued gain times any value is exact (no rounding): with the
+     * paper's gains (20, 400, 5, 10, 450, 50, 2) every gain product is exact,
+     * so Algorithm 1's per-agent sums cancel exactly across the graph. */
+    static const double gains[] = {2.0, 5.0, 20.0, 50.0, 400.0, 450.0};
+    for (size_t i = 0; i < sizeof gains / sizeof gains[0]; ++i) {
+        for (int k = -500; k <= 500; ++k) {
+            const dat_real_t v = R((double)k * 0.00123);
+            dat_satcount_t sat = 0;
+            const double exact = gains[i] * D(v);
+#if defined(DAT_ARITH_FIXED)
+            assert_true(D(dat_mul(R(gains[i]), v, &sat)) == exact);
+#else
+            assert_same(dat_mul(R(gains[i]), v, &sat), ref(exact, NULL)); /* rounded once */
+#endif
+            assert_int_equal(sat, 0);
+        }
+    }
+}
+
+#if defined(DAT_ARITH_FIXED)
+static void test_mul_ties_and_saturation(void **state)
+{
+    (void)state;
+    dat_satcount_t sat = 0;
+    const dat_real_t half = R(0.5);
+    /* ties away from zero, on the magnitude */
+    assert_int_equal(dat_mul(half, 1, &sat), 1);   /* 0.5 LSB -> 1 */
+    assert_int_equal(dat_mul(half, -1, &sat), -1); /* -0.5 LSB -> -1 */
+    assert_int_equal(dat_mul(-half, -1, &sat), 1);
+    assert_int_equal(dat_mul(half, 3, &sat), 2);   /* 1.5 -> 2 */
+    assert_int_equal(dat_mul(half, 5, &sat), 3);   /* 2.5 -> 3, not 2 (to even) */
+    assert_int_equal(dat_mul(half, -5, &sat), -3);
+    assert_int_equal(dat_mul(R(0.25), 1, &sat), 0);   /* 0.25 LSB -> 0 */
+    assert_int_equal(dat_mul(R(0.75), 1, &sat), 1);
+    assert_int_equal(dat_mul(R(0.25), -1, &sat), 0);  /* no negative zero issue: 0 */
+    assert_int_equal(dat_mul(1, 1, &sat), 0);         /* 2^-30 -> 0 */
+    assert_int_equal(dat_mul(DAT_FIXED_ONE, DAT_FIXED_MAX, &sat), DAT_FIXED_MAX);
+    assert_int_equal(dat_mul(-DAT_FIXED_ONE, DAT_FIXED_MAX, &sat), -DAT_FIXED_MAX);
+    assert_int_equal(sat, 0);
+    /* the largest products that still fit, and the smallest that do not */
+    assert_int_equal(dat_mul(R(2.0), R(32767.999969482421875), &sat), DAT_FIXED_MAX - 1);
+    assert_int_equal(sat, 0);
+    assert_int_equal(dat_mul(R(2.0), R(32768.0), &sat), DAT_FIXED_MAX);
+    assert_int_equal(sat, 1);
+    assert_int_equal(dat_mul(R(-2.0), R(32768.0), &sat), -DAT_FIXED_MAX);
+    assert_int_equal(sat, 2);
+    assert_int_equal(dat_mul(R(400.0), R(164.0), &sat), DAT_FIXED_MAX); /* 65600 */
+    assert_int_equal(dat_mul(DAT_FIXED_MAX, DAT_FIXED_MAX, &sat), DAT_FIXED_MAX);
+    assert_int_equal(dat_mul(DAT_FIXED_MAX, -DAT_FIXED_MAX, &sat), -DAT_FIXED_MAX);
+    assert_int_equal(sat, 5);
+    /* 400 * 163.8 = 65520 fits */
+    assert_int_equal(dat_mul(R(400.0), R(163.8), &sat), R(400.0 * D(R(163.8))));
+    assert_int_equal(sat, 5);
+}
+#endif
+
+/* ------------------------------------------------------------ sgn, neg, ... */
+
+static void test_sgn_exact(void **state)
+{
+    (void)state;
+    for (size_t i = 0; i < NVALUES; ++i) {
+        const dat_real_t a = R(values[i]);
+        const double want = values[i] > 0.0 ? 1.0 : (values[i] < 0.0 ? -1.0 : 0.0);
+        assert_true(D(dat_sgn(a)) == want);
+        assert_same(dat_sgn(dat_neg(a)), dat_neg(dat_sgn(a)));
+        assert_true(D(dat_neg(a)) == -values[i]);
+    }
+    assert_true(D(dat_sgn(R(LSB))) == 1.0); /* the smallest positive value */
+    assert_true(D(dat_sgn(R(-LSB))) == -1.0);
+    assert_true(D(dat_sgn(dat_zero())) == 0.0);
+    assert_true(dat_gt(R(LSB), dat_zero()));
+    assert_false(dat_gt(dat_zero(), dat_zero()));
+    assert_true(dat_gt(dat_zero(), R(-LSB)));
+}
+
+static void test_recip(void **state)
+{
+    (void)state;
+    static const double e[] = {0.01, 0.05, 0.001, 0.5, 2.0, -0.01, 1.0, 0.3};
+    for (size_t i = 0; i < sizeof e / sizeof e[0]; ++i) {
+        dat_satcount_t sat = 0;
+        const dat_real_t q = R(e[i]);
+        const double want = 1.0 / D(q);
+        const dat_real_t got = dat_recip(q, &sat);
+        assert_int_equal(sat, 0);
+#if defined(DAT_ARITH_FIXED)
+        assert_within(D(got), want, HALF_LSB);
+#else
+        assert_within(D(got), want, fabs(want) * ULP_REL);
+#endif
+        assert_same(dat_recip(dat_neg(q), NULL), dat_neg(got));
+    }
+#if defined(DAT_ARITH_FIXED)
+    dat_satcount_t sat = 0;
+    assert_int_equal(dat_recip(0, &sat), DAT_FIXED_MAX); /* 1/0 saturates */
+    assert_int_equal(sat, 1);
+    assert_int_equal(dat_recip(1, &sat), (dat_real_t)1 << 30); /* 1/2^-15 = 32768: fits */
+    assert_int_equal(sat, 1);
+    assert_int_equal(dat_recip(-1, &sat), -((dat_real_t)1 << 30));
+    assert_int_equal(dat_recip(DAT_FIXED_ONE, &sat), DAT_FIXED_ONE);
+    assert_int_equal(sat, 1);
+#endif
+}
+
+static void test_sat_unit(void **state)
+{
+    (void)state;
+    const dat_real_t inv_eps = R(100.0); /* eps = 0.01 */
+    static const double s[] = {0.0, 0.001, -0.001, 0.005, -0.0075, 0.01, -0.01,
+                               0.02, -0.5, 40.0, -40.0, 30000.0, -30000.0};
+    for (size_t i = 0; i < sizeof s / sizeof s[0]; ++i) {
+        dat_satcount_t sat = 0;
+        const dat_real_t a = R(s[i]);
+        double want = D(a) * 100.0;
+        want = want > 1.0 ? 1.0 : (want < -1.0 ? -1.0 : want);
+        const dat_real_t got = dat_sat_unit(a, inv_eps, &sat);
+#if defined(DAT_ARITH_FIXED)
+        assert_within(D(got), want, HALF_LSB);
+#else
+        assert_within(D(got), want, ULP_REL);
+#endif
+        assert_true(D(got) <= 1.0 && D(got) >= -1.0);
+        assert_int_equal(sat, 0); /* clamping to +-1 is the function, not an overflow */
+        assert_same(dat_sat_unit(dat_neg(a), inv_eps, NULL), dat_neg(got));
+    }
+#if defined(DAT_ARITH_FIXED)
+    /* a product far beyond the int32 range still gives exactly +-1, uncounted */
+    dat_satcount_t sat = 0;
+    assert_int_equal(dat_sat_unit(DAT_FIXED_MAX, DAT_FIXED_MAX, &sat), DAT_FIXED_ONE);
+    assert_int_equal(dat_sat_unit(-DAT_FIXED_MAX, DAT_FIXED_MAX, &sat), -DAT_FIXED_ONE);
+    assert_int_equal(dat_sat_unit(1, DAT_FIXED_ONE, &sat), 1); /* 1 LSB * 1 */
+    assert_int_equal(sat, 0);
+#endif
+}
+
+/* --------------------------------------------- counting through the core */
+
+static dat_config_t alg2_cfg(double beta)
+{
+    dat_config_t c;
+    memset(&c, 0, sizeof c);
+    c.algorithm = DAT_ALG2_INI_FREE;
+    c.dim = 1;
+    c.num_neighbors = 1;
+    c.alpha = R(10.0);
+    c.beta = R(beta);
+    c.gamma = R(50.0);
+    c.kappa = R(2.0);
+    c.dt = R(0.0009765625);
+    return c;
+}
+
+static void test_core_counts_saturations(void **state)
+{
+    (void)state;
+    dat_agent_t ag;
+    dat_config_t c = alg2_cfg(450.0);
+    assert_int_equal(dat_init(&ag, &c), DAT_OK);
+    dat_sensors_t s;
+    memset(&s, 0, sizeof s);
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        s.rel_pos[0][k] = s.pos[k] = s.vel[k] = s.r[k] = s.vr[k] = s.ar[k] = dat_zero();
+    }
+    dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+    /* in range: no event */
+    s.rel_pos[0][0] = R(2.0); /* w = -20, beta w = -9000 */
+    assert_int_equal(dat_step(&ag, &s, NULL, u, w), DAT_OK);
+    assert_int_equal(ag.saturations, 0);
+    assert_within(D(w[0]), -20.0, 0.0);
+    /* y = 200: alpha y = 2000, w = -2000 - ..., beta w ~ -9e5: beyond Q16.15 */
+    dat_reset(&ag);
+    s.rel_pos[0][0] = R(200.0);
+    assert_int_equal(dat_step(&ag, &s, NULL, u, w), DAT_OK);
+#if defined(DAT_ARITH_FIXED)
+    assert_true(ag.saturations > 0);
+    assert_true(D(u[0]) == -MAXV); /* u = -2000 - 9e5 - 50: clamped, not wrapped */
+    const dat_satcount_t once = ag.saturations;
+    assert_int_equal(dat_step(&ag, &s, NULL, u, w), DAT_OK);
+    assert_true(ag.saturations > once); /* the agent's count accumulates */
+#else
+    assert_int_equal(ag.saturations, 0);
+    assert_within(D(u[0]), -2000.0 - 450.0 * 2000.0 - 50.0, 1e6 * ULP_REL);
+#endif
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_roundtrip_exact),
+        cmocka_unit_test(test_from_double_antisymmetric),
+        cmocka_unit_test(test_nonfinite),
+#if defined(DAT_ARITH_FIXED)
+        cmocka_unit_test(test_from_double_ties_and_lsb),
+        cmocka_unit_test(test_from_double_saturates),
+        cmocka_unit_test(test_add_sub_carry_edges),
+        cmocka_unit_test(test_mul_ties_and_saturation),
+#endif
+        cmocka_unit_test(test_add_sub_against_reference),
+        cmocka_unit_test(test_mul_against_reference),
+        cmocka_unit_test(test_mul_integer_gain_exact),
+        cmocka_unit_test(test_sgn_exact),
+        cmocka_unit_test(test_recip),
+        cmocka_unit_test(test_sat_unit),
+        cmocka_unit_test(test_core_counts_saturations),
+    };
+    return cmocka_run_group_tests_name("fixed_arith (" DAT_ARITH_NAME ")", tests, NULL, NULL);
+}
