@@ -1,0 +1,79 @@
+/*
+ * dat_cm.h - the bare-metal Cortex-M port: one DAT agent as a SysTick-driven
+ * periodic task talking LCM messages over a framed byte link (dat_link.h).
+ *
+ * Message flow per step k (Algorithm 1, the paper's two-phase step, dat.h):
+ *   in:  dat_sensor_t (plant -> agent i), dat_filter_t w_j(k) (neighbours)
+ *   out: dat_filter_t w_i(k) as soon as sensor k is in  (phase 1),
+ *        dat_command_t u_i(k), w_i(k) once every w_j(k) is in (phase 2),
+ *        dat_hello_t every DAT_CM_HELLO_TICKS ticks until sensor 0 arrives.
+ * Neighbour filters may arrive before our own sensor message of the same
+ * step; they are kept per neighbour slot until the step runs.
+ *
+ * The task keeps all its state in dat_cm_task_t (caller-owned, no heap): the
+ * only dynamic allocation, lcm-gen's decode of dat_sensor_t's variable-length
+ * arrays, is served from a fixed arena reset per message (lcm_arena.c).
+ */
+#ifndef DAT_CM_H
+#define DAT_CM_H
+
+#include <stdint.h>
+
+#include "dat/dat.h"
+#include "dat_frame.h"
+#include "dat_sensor_t.h"
+
+#ifndef DAT_CM_HELLO_TICKS
+#define DAT_CM_HELLO_TICKS 20u /* hello period in ticks (20 ms at 1 kHz) */
+#endif
+
+typedef struct {
+    int32_t run;                              /* run id to accept; -1: latch the first sensor's */
+    int32_t agent_id;                         /* i, 0-based */
+    int32_t neighbor_id[DAT_MAX_NEIGHBORS];   /* N_i in the plant's rel_pos order */
+    dat_config_t core;                        /* core configuration (num_neighbors = |N_i|) */
+} dat_cm_config_t;
+
+typedef struct {
+    dat_cm_config_t cfg;
+    dat_agent_t agent;
+    dat_sensors_t sensors;          /* step k's sensor data in the core's arithmetic */
+    dat_neighbor_w_t neighbor_w;    /* w_j(k) by neighbour slot */
+    dat_real_t w[DAT_MAX_DIM];      /* own w_i(k) (phase 1 result) */
+    int64_t step;                   /* k, the step in progress */
+    int32_t run;                    /* accepted run id (-1 until known) */
+    uint32_t w_mask;                /* bit j: w_j(k) of neighbour slot j is in */
+    uint8_t have_sensor;            /* phase 1 of step k done */
+    int32_t status;                 /* last dat_err_t of the core */
+    int32_t rejected;               /* messages rejected (wrong run/step/agent/shape) */
+    uint32_t ticks;                 /* SysTick periods seen */
+    dat_frame_rx_t rx;              /* incoming frame being assembled */
+    uint8_t tx[DAT_FRAME_OVERHEAD + 96u]; /* outgoing frame (largest: dat_command_t, 85 B) */
+    dat_sensor_t msg;               /* decoded sensor message (arrays in the LCM arena) */
+} dat_cm_task_t;
+
+/* Validates and stores cfg, resets the core.  Returns a dat_err_t. */
+dat_err_t dat_cm_task_init(dat_cm_task_t *task, const dat_cm_config_t *cfg);
+
+/* One period: drain the link, run whichever phase its messages allow. */
+void dat_cm_task_tick(dat_cm_task_t *task);
+
+/* Handles one received payload (an encoded LCM message); used by tick. */
+void dat_cm_task_on_payload(dat_cm_task_t *task, const uint8_t *payload, uint16_t len);
+
+/* dat_cm_port.c: the task instance driven by SysTick. */
+extern dat_cm_task_t dat_cm_the_task;
+/* Initialises the task and starts SysTick with the given period in core
+ * clock cycles (0: SysTick left stopped; the tick then runs only when
+ * pended by software, as the replay image does). */
+dat_err_t dat_cm_start(const dat_cm_config_t *cfg, uint32_t period_cycles);
+
+/* lcm_arena.c */
+void dat_lcm_arena_reset(void);
+
+/* startup_cm.c */
+uint32_t dat_cm_stack_size(void);
+uint32_t dat_cm_stack_used(void);             /* high-water mark from the stack paint */
+void dat_cm_fault(uint32_t exception_number); /* weak; called on any unexpected exception */
+
+#endif /* DAT_CM_H */

@@ -1,0 +1,227 @@
+/*
+ * dat_cm_task.c - the periodic DAT task of the Cortex-M port (see dat_cm.h).
+ * Hardware-free: it talks to the outside only through dat_link.h.
+ */
+#include "dat_cm.h"
+
+#include <string.h>
+
+#include "dat_command_t.h"
+#include "dat_filter_t.h"
+#include "dat_hello_t.h"
+#include "dat_link.h"
+
+/* Byte offset of num_neighbors in an encoded dat_sensor_t:
+ * hash 8, run 4, step 8, t 8, agent 4, dim 1. */
+#define SENSOR_NUM_NEIGHBORS_OFFSET 33
+
+static int64_t payload_hash(const uint8_t *p)
+{
+    uint64_t h = 0;
+    for (unsigned i = 0; i < 8; ++i) {
+        h = (h << 8) | p[i];
+    }
+    return (int64_t)h;
+}
+
+dat_err_t dat_cm_task_init(dat_cm_task_t *task, const dat_cm_config_t *cfg)
+{
+    if (task == NULL || cfg == NULL) {
+        return DAT_ERR_NULL;
+    }
+    memset(task, 0, sizeof(*task));
+    task->cfg = *cfg;
+    task->run = cfg->run;
+    task->status = dat_init(&task->agent, &cfg->core);
+    dat_frame_rx_init(&task->rx);
+    return (dat_err_t)task->status;
+}
+
+static void send_frame(dat_cm_task_t *task, int payload_len)
+{
+    if (payload_len > 0) {
+        dat_link_write(task->tx, dat_frame_seal(task->tx, (size_t)payload_len));
+    }
+}
+
+#define TX_ARGS(task) (task)->tx, DAT_FRAME_HEADER, (int)(sizeof((task)->tx) - DAT_FRAME_OVERHEAD)
+
+static void send_hello(dat_cm_task_t *task)
+{
+    dat_hello_t m;
+    m.run = task->cfg.run;
+    m.agent = task->cfg.agent_id;
+    m.pid = 0;
+    m.algorithm = (int8_t)task->cfg.core.algorithm;
+    m.dim = (int8_t)task->cfg.core.dim;
+    m.num_neighbors = (int8_t)task->cfg.core.num_neighbors;
+    m.neighbor = task->cfg.neighbor_id;
+    m.arith = (char *)DAT_ARITH_NAME;
+    send_frame(task, dat_hello_t_encode(TX_ARGS(task), &m));
+}
+
+static void send_filter(dat_cm_task_t *task)
+{
+    dat_filter_t m;
+    m.run = task->run;
+    m.step = task->step;
+    m.agent = task->cfg.agent_id;
+    m.dim = (int8_t)task->cfg.core.dim;
+    for (unsigned k = 0; k < 3; ++k) {
+        m.w[k] = (k < DAT_MAX_DIM) ? dat_to_double(task->w[k]) : 0.0;
+    }
+    send_frame(task, dat_filter_t_encode(TX_ARGS(task), &m));
+}
+
+static void send_command(dat_cm_task_t *task, const dat_real_t u[DAT_MAX_DIM])
+{
+    dat_command_t m;
+    m.run = task->run;
+    m.step = task->step;
+    m.agent = task->cfg.agent_id;
+    m.dim = (int8_t)task->cfg.core.dim;
+    for (unsigned k = 0; k < 3; ++k) {
+        m.u[k] = (k < DAT_MAX_DIM) ? dat_to_double(u[k]) : 0.0;
+        m.w[k] = (k < DAT_MAX_DIM) ? dat_to_double(task->w[k]) : 0.0;
+    }
+    m.status = task->status;
+    m.saturations = (int32_t)task->agent.saturations;
+    m.rejected = task->rejected;
+    send_frame(task, dat_command_t_encode(TX_ARGS(task), &m));
+}
+
+/* Phase 2, once the sensor and every neighbour's w_j(k) are in. */
+static void try_step(dat_cm_task_t *task)
+{
+    const uint32_t all = (1u << task->cfg.core.num_neighbors) - 1u;
+    const int alg1 = task->cfg.core.algorithm == DAT_ALG1_VEL_FREE;
+    if (!task->have_sensor || (alg1 && task->w_mask != all)) {
+        return;
+    }
+    dat_real_t u[DAT_MAX_DIM];
+    task->status = dat_step(&task->agent, &task->sensors, alg1 ? &task->neighbor_w : NULL, u, NULL);
+    send_command(task, u);
+    task->step++;
+    task->have_sensor = 0;
+    task->w_mask = 0;
+}
+
+static void copy_vec(dat_real_t dst[DAT_MAX_DIM], const double src[3], unsigned dim)
+{
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        dst[k] = (k < dim) ? dat_from_double(src[k]) : dat_zero();
+    }
+}
+
+static int sensor_matches(const dat_cm_task_t *task, const dat_sensor_t *m)
+{
+    const dat_config_t *c = &task->cfg.core;
+    if ((task->run >= 0 && m->run != task->run) || m->agent != task->cfg.agent_id ||
+        m->step != task->step || task->have_sensor || m->dim != (int8_t)c->dim ||
+        m->num_neighbors != (int8_t)c->num_neighbors) {
+        return 0;
+    }
+    for (unsigned j = 0; j < c->num_neighbors; ++j) {
+        if (m->neighbor[j] != task->cfg.neighbor_id[j]) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
+{
+    /* lcm-gen allocates num_neighbors-sized arrays: refuse what the arena
+     * (sized for DAT_MAX_NEIGHBORS) cannot hold before decoding. */
+    const int8_t n = (int8_t)payload[SENSOR_NUM_NEIGHBORS_OFFSET];
+    dat_lcm_arena_reset();
+    if (len <= SENSOR_NUM_NEIGHBORS_OFFSET || n < 0 || n > DAT_MAX_NEIGHBORS ||
+        dat_sensor_t_decode(payload, 0, len, &task->msg) < 0 || !sensor_matches(task, &task->msg)) {
+        task->rejected++;
+        return;
+    }
+    const dat_sensor_t *m = &task->msg;
+    const unsigned dim = task->cfg.core.dim;
+    task->run = m->run;
+    for (unsigned j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
+        if (j < (unsigned)n) {
+            copy_vec(task->sensors.rel_pos[j], m->rel_pos[j], dim);
+        } else {
+            copy_vec(task->sensors.rel_pos[j], (const double[3]){0.0, 0.0, 0.0}, 0);
+        }
+    }
+    copy_vec(task->sensors.pos, m->pos, dim);
+    copy_vec(task->sensors.vel, m->vel, dim);
+    copy_vec(task->sensors.r, m->r, dim);
+    copy_vec(task->sensors.vr, m->vr, dim);
+    copy_vec(task->sensors.ar, m->ar, dim);
+
+    /* Phase 1: publish w_i(k) (vel-free-fil) for the neighbours. */
+    task->status = dat_filter_output(&task->agent, &task->sensors, task->w);
+    if (task->status != DAT_OK) {
+        /* Report and skip the step: u = 0 with the error code. */
+        const dat_real_t zero[DAT_MAX_DIM] = {0};
+        send_command(task, zero);
+        task->step++;
+        task->w_mask = 0;
+        return;
+    }
+    task->have_sensor = 1;
+    if (task->cfg.core.algorithm == DAT_ALG1_VEL_FREE) {
+        send_filter(task);
+    }
+    try_step(task);
+}
+
+static void on_filter(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
+{
+    dat_filter_t m;
+    if (dat_filter_t_decode(payload, 0, len, &m) < 0 || (task->run >= 0 && m.run != task->run) ||
+        m.step != task->step || m.dim != (int8_t)task->cfg.core.dim) {
+        task->rejected++;
+        return;
+    }
+    for (unsigned j = 0; j < task->cfg.core.num_neighbors; ++j) {
+        if (task->cfg.neighbor_id[j] == m.agent) {
+            copy_vec(task->neighbor_w[j], m.w, task->cfg.core.dim);
+            task->w_mask |= 1u << j;
+            try_step(task);
+            return;
+        }
+    }
+    /* A filter of an agent that is not our neighbour: not for us, ignore. */
+}
+
+void dat_cm_task_on_payload(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
+{
+    if (len < 8) {
+        task->rejected++;
+        return;
+    }
+    const int64_t hash = payload_hash(payload);
+    if (hash == __dat_sensor_t_get_hash()) {
+        on_sensor(task, payload, len);
+    } else if (hash == __dat_filter_t_get_hash()) {
+        on_filter(task, payload, len);
+    }
+    /* Anything else (events, other agents' commands) is not for the agent. */
+}
+
+void dat_cm_task_tick(dat_cm_task_t *task)
+{
+    uint8_t chunk[32];
+    size_t n;
+    while ((n = dat_link_read(chunk, sizeof(chunk))) > 0) {
+        for (size_t i = 0; i < n; ++i) {
+            const uint16_t len = dat_frame_rx_feed(&task->rx, chunk[i]);
+            if (len > 0) {
+                dat_cm_task_on_payload(task, task->rx.payload, len);
+            }
+        }
+    }
+    /* Join handshake: announce ourselves until the plant's step 0 arrives. */
+    if (task->step == 0 && !task->have_sensor && task->ticks % DAT_CM_HELLO_TICKS == 0u) {
+        send_hello(task);
+    }
+    task->ticks++;
+}

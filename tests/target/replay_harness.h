@@ -1,0 +1,27 @@
+/*
+ * replay_harness.h - what the replay and bench images share: the paper
+ * case 1 configuration of agent 0 (neighbours 1 and 9, as in gen_replay.c)
+ * and the plant/neighbour side of the link for one replayed step.
+ */
+#ifndef REPLAY_HARNESS_H
+#define REPLAY_HARNESS_H
+
+#include <stdint.h>
+
+#include "dat_cm.h"
+
+#define REPLAY_RUN 7
+#define REPLAY_DT 1e-3
+
+void replay_case1_config(dat_cm_config_t *cfg);
+
+/* Pushes step k's frames into the agent's receive buffer: the sensor message
+ * and the filters w_1(k), w_9(k), the filters first if filters_first. */
+int replay_push_step(uint32_t k, int filters_first);
+
+/* Runs the periodic task once, through the real SysTick exception. */
+void replay_run_tick(void);
+
+double replay_input(uint32_t k, unsigned i);
+
+#endif /* REPLAY_HARNESS_H */

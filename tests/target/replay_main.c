@@ -1,0 +1,134 @@
+/*
+ * replay_main.c - the QEMU replay test image.
+ *
+ * Replays the recorded paper case 1 inputs of agent 0 (gen_replay.c) through
+ * the whole port - frames on the link, lcm-gen decode, the SysTick task, the
+ * core, lcm-gen encode - and checks every filter and command message the
+ * agent sends against the host build of the same core in the same
+ * arithmetic, bit for bit.  Exit code (SYS_EXIT_EXTENDED): 0 pass, 1 mismatch,
+ * 2 protocol error, 3 fault.
+ */
+#include <string.h>
+
+#include "dat_cm.h"
+#include "dat_command_t.h"
+#include "dat_filter_t.h"
+#include "dat_link.h"
+#include "link_membuf.h"
+#include "replay_data.h"
+#include "replay_harness.h"
+#include "semihost.h"
+
+static dat_frame_rx_t out_rx;
+static uint32_t mismatches, protocol_errors, filters_seen, commands_seen;
+
+static uint64_t dbits(double d)
+{
+    uint64_t b;
+    memcpy(&b, &d, sizeof(b));
+    return b;
+}
+
+/* The message carries dat_to_double(x): compare with the expected x exactly. */
+static void check(uint32_t k, const char *what, double got, dat_replay_bits_t want_bits)
+{
+    dat_real_t want;
+    memcpy(&want, &want_bits, sizeof(want));
+    if (dbits(got) != dbits(dat_to_double(want))) {
+        if (mismatches < 8) {
+            dat_real_t got_r = dat_from_double(got);
+            dat_replay_bits_t got_bits;
+            memcpy(&got_bits, &got_r, sizeof(got_bits));
+            sh_puts("MISMATCH step ");
+            sh_put_u32(k);
+            sh_puts(" ");
+            sh_puts(what);
+            sh_puts(": target ");
+            sh_put_hex32((uint32_t)got_bits);
+            sh_puts(" host ");
+            sh_put_hex32((uint32_t)want_bits);
+            sh_puts("\n");
+        }
+        mismatches++;
+    }
+}
+
+static void drain_outputs(uint32_t k)
+{
+    uint8_t chunk[64];
+    size_t n;
+    while ((n = membuf_tx_pop(chunk, sizeof(chunk))) > 0) {
+        for (size_t i = 0; i < n; ++i) {
+            const uint16_t len = dat_frame_rx_feed(&out_rx, chunk[i]);
+            if (len == 0) {
+                continue;
+            }
+            dat_filter_t f;
+            dat_command_t c;
+            if (dat_filter_t_decode(out_rx.payload, 0, len, &f) > 0) {
+                filters_seen++;
+                if (f.step != (int64_t)k || f.agent != 0 || f.run != REPLAY_RUN) {
+                    protocol_errors++;
+                }
+                check(k, "filter w[0]", f.w[0], dat_replay_out[k][0]);
+                check(k, "filter w[1]", f.w[1], dat_replay_out[k][1]);
+            } else if (dat_command_t_decode(out_rx.payload, 0, len, &c) > 0) {
+                commands_seen++;
+                if (c.step != (int64_t)k || c.agent != 0 || c.status != 0 || c.rejected != 0) {
+                    protocol_errors++;
+                }
+                check(k, "command w[0]", c.w[0], dat_replay_out[k][0]);
+                check(k, "command w[1]", c.w[1], dat_replay_out[k][1]);
+                check(k, "command u[0]", c.u[0], dat_replay_out[k][2]);
+                check(k, "command u[1]", c.u[1], dat_replay_out[k][3]);
+            } else {
+                protocol_errors++; /* e.g. a hello: the plant was already running */
+            }
+        }
+    }
+}
+
+int main(void)
+{
+    dat_cm_config_t cfg;
+    replay_case1_config(&cfg);
+    dat_link_init();
+    dat_frame_rx_init(&out_rx);
+    if (dat_cm_start(&cfg, 0) != DAT_OK) {
+        sh_puts("replay: dat_cm_start failed\n");
+        sh_exit(2);
+    }
+    for (uint32_t k = 0; k < DAT_REPLAY_STEPS; ++k) {
+        /* Every third step the neighbours' filters arrive before the sensor. */
+        if (!replay_push_step(k, k % 3u == 1u)) {
+            sh_puts("replay: link buffer full\n");
+            sh_exit(2);
+        }
+        replay_run_tick();
+        drain_outputs(k);
+    }
+    if (filters_seen != DAT_REPLAY_STEPS || commands_seen != DAT_REPLAY_STEPS ||
+        dat_cm_the_task.rejected != 0 || dat_cm_the_task.rx.errors != 0 || out_rx.errors != 0) {
+        protocol_errors++;
+    }
+    sh_puts("replay (" DAT_REPLAY_ARITH ", " DAT_ARITH_NAME " core): steps ");
+    sh_put_u32(DAT_REPLAY_STEPS);
+    sh_puts(" filters ");
+    sh_put_u32(filters_seen);
+    sh_puts(" commands ");
+    sh_put_u32(commands_seen);
+    sh_puts(" mismatches ");
+    sh_put_u32(mismatches);
+    sh_puts(" protocol_errors ");
+    sh_put_u32(protocol_errors);
+    sh_puts(" saturations ");
+    sh_put_u32((uint32_t)dat_cm_the_task.agent.saturations);
+    sh_puts("\nstack: used ");
+    sh_put_u32(dat_cm_stack_used());
+    sh_puts(" of ");
+    sh_put_u32(dat_cm_stack_size());
+    sh_puts(" bytes\n");
+    const int pass = mismatches == 0 && protocol_errors == 0;
+    sh_puts(pass ? "replay: PASS (bit-exact with the host build)\n" : "replay: FAIL\n");
+    sh_exit(pass ? 0u : (mismatches ? 1u : 2u));
+}
