@@ -45,6 +45,7 @@ typedef struct {
     int num_joined;
     char arith[16];
     int have_cmd[SCN_MAX_AGENTS];
+    int waiting[SCN_MAX_AGENTS];  /* said "waiting for neighbours" this step */
     int num_cmd;
     int saturations[SCN_MAX_AGENTS];
     int agent_rejected[SCN_MAX_AGENTS];
@@ -103,6 +104,10 @@ static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, void *us
     }
     if (m.step > c->pl.step) {
         c->rejected++;
+        return;
+    }
+    if (m.status == 1) {
+        c->waiting[i] = 1; /* alive, waiting for its neighbours' FILTER */
         return;
     }
     if (m.status != 0) {
@@ -387,6 +392,7 @@ int main(int argc, char **argv)
             break;
         }
         memset(c.have_cmd, 0, sizeof(int) * (size_t)g_scn.n);
+        memset(c.waiting, 0, sizeof(int) * (size_t)g_scn.n);
         c.num_cmd = 0;
         for (int i = 0; i < g_scn.n; ++i) {
             publish_sensor(&c, i);
@@ -411,10 +417,25 @@ int main(int argc, char **argv)
                 last_tx = t;
             }
             if (c.num_cmd < g_scn.n && t - ts > agent_timeout) {
-                char miss[256];
-                name_missing(miss, sizeof miss, c.have_cmd, g_scn.n);
-                fprintf(stderr, "plant: step %ld (t = %.3f s): no command from agent(s) %s within %.1f s\n",
-                        c.pl.step, c.pl.t, miss, agent_timeout);
+                /* name the silent ones: neither a command nor a "waiting" reply */
+                static int heard[SCN_MAX_AGENTS];
+                for (int i = 0; i < g_scn.n; ++i) {
+                    heard[i] = c.have_cmd[i] || c.waiting[i];
+                }
+                char miss[256], wait[256];
+                name_missing(miss, sizeof miss, heard, g_scn.n);
+                for (int i = 0; i < g_scn.n; ++i) {
+                    heard[i] = !c.waiting[i];
+                }
+                name_missing(wait, sizeof wait, heard, g_scn.n);
+                if (miss[0]) {
+                    fprintf(stderr, "plant: step %ld (t = %.3f s): no command from agent(s) %s within %.1f s%s%s%s\n",
+                            c.pl.step, c.pl.t, miss, agent_timeout, wait[0] ? " (agent(s) " : "", wait,
+                            wait[0] ? " are alive, waiting for neighbours)" : "");
+                } else {
+                    fprintf(stderr, "plant: step %ld (t = %.3f s): agent(s) %s still wait for neighbours after %.1f s\n",
+                            c.pl.step, c.pl.t, wait, agent_timeout);
+                }
                 status = "agent silent";
                 rc = 3;
                 break;

@@ -104,7 +104,14 @@ static int parse_vector(ctx_t *c, int line, int key, const char *v, expr_t out[S
                 return errf(c, line, "%s: more than %d components", key_names[key], SCN_MAX_DIM);
             }
             char msg[300];
-            if (expr_compile(start, (size_t)(s - start), &out[comp], msg, sizeof msg) != 0) {
+            const char *b = start, *e = s;
+            while (b < e && isspace((unsigned char)*b)) {
+                b++;
+            }
+            while (e > b && isspace((unsigned char)e[-1])) {
+                e--;
+            }
+            if (expr_compile(b, (size_t)(e - b), &out[comp], msg, sizeof msg) != 0) {
                 return errf(c, line, "%s: component %d: %s", key_names[key], comp, msg);
             }
             if (!allow_t && (out[comp].vars_used & EXPR_VAR_T)) {

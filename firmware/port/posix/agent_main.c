@@ -165,6 +165,15 @@ static void on_sensor(const lcm_recv_buf_t *rbuf, const char *channel, void *use
         publish_filter(a);
         if (a->state == ST_DONE) {
             publish_command(a);
+        } else if (a->state == ST_WAIT_NEIGHBORS) {
+            /* tell the plant we are alive but waiting for neighbours (status 1),
+             * so that it can name the agent that is really silent */
+            dat_command_t wait_msg;
+            dat_real_t zero[DAT_MAX_DIM] = {0};
+            dat_port_command_to_msg(&a->id, k, zero, a->w_own, &wait_msg);
+            wait_msg.status = 1;
+            wait_msg.rejected = (int32_t)a->rejected_total;
+            dat_command_t_publish(a->lcm, a->ch_command, &wait_msg);
         }
         return;
     }

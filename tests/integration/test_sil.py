@@ -1,0 +1,229 @@
+"""Integration tests: real dat-sil / dat-plant / dat-agent / lcm-logger processes
+over real LCM (udpm, ttl=0, this host only).
+
+Binaries come from $DAT_BIN (default build/host-double); the venv's python runs
+these tests (the Makefile target test-integration sets everything up).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
+SCN = REPO / "tests" / "scenarios"
+VENV_BIN = Path(sys.executable).parent
+GEN_PY = REPO / "build" / "gen" / "python"
+ENV = dict(os.environ, PYTHONPATH=str(GEN_PY))
+
+
+def run_sil(scenario: Path, out: Path, *extra, timeout=120):
+    return subprocess.run(
+        [str(BIN / "dat-sil"), str(scenario), "--out", str(out), "--progress", "0", *extra],
+        capture_output=True, text=True, timeout=timeout, env=ENV,
+    )
+
+
+def processes_of_run(out: Path) -> list[str]:
+    """Any process still running whose command line mentions this run's output
+    directory or binaries started for it."""
+    res = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True)
+    mine = []
+    for line in res.stdout.splitlines():
+        if str(out) in line and "ps -eo" not in line:
+            mine.append(line.strip())
+    return mine
+
+
+def agent_pids() -> dict[int, int]:
+    """pid -> agent id of every dat-agent whose binary is ours."""
+    res = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True)
+    pids = {}
+    for line in res.stdout.splitlines():
+        parts = line.split()
+        if len(parts) > 3 and parts[1] == str(BIN / "dat-agent"):
+            ident = parts[parts.index("--id") + 1]
+            pids[int(parts[0])] = int(ident)
+    return pids
+
+
+def read_log_fully(log: Path) -> int:
+    import lcm
+
+    count = 0
+    for _event in lcm.EventLog(str(log), "r"):
+        count += 1
+    return count
+
+
+def export(log: Path, csv_path: Path):
+    res = subprocess.run([str(VENV_BIN / "dat-export"), str(log), "-o", str(csv_path)],
+                         capture_output=True, text=True, env=ENV, timeout=120)
+    assert res.returncode == 0, res.stderr
+    return csv_path
+
+
+# ---------------------------------------------------------------- bad scenarios
+
+BAD = sorted((SCN / "bad").glob("*.scn"))
+
+
+def test_there_are_many_bad_scenarios():
+    assert len(BAD) >= 20
+
+
+@pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
+def test_bad_scenario_rejected_before_anything_starts(path, tmp_path):
+    # Fixture
+    expect = path.read_text().splitlines()[0]
+    assert expect.startswith("# expect: ")
+    expect = expect[len("# expect: "):]
+    out = tmp_path / "run"
+    # Test
+    res = run_sil(path, out, timeout=10)
+    # Assert: exit code 2, exactly "file:line: message", nothing started or created
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.strip().splitlines()[-1] == f"{path}:{expect}"
+    assert re.match(r"^\d+: ", expect)
+    assert not out.exists(), "the launcher created outputs for a bad scenario"
+
+
+# ---------------------------------------------------------------- a small real run
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("small") / "small-alg1"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out)
+    return out, res
+
+
+def test_small_run_completes(small_run):
+    out, res = small_run
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok"
+    assert summary["n"] == 3 and summary["p"] == 2 and summary["algorithm"] == 1
+    assert summary["steps"] == 1000 and summary["steps_done"] == 1000
+    assert summary["rtf"] > 0
+    # Algorithm 1's sum property: sum x_i tracks sum r_i exactly up to rounding
+    assert summary["max_sum_drift"] < 1e-9
+    assert processes_of_run(out) == []
+
+
+def test_small_run_log_reads_to_end_and_matches_summary(small_run, tmp_path):
+    out, _ = small_run
+    assert read_log_fully(out / "log.lcm") > 3000  # sensors, filters, commands, truth
+    csv_path = export(out / "log.lcm", tmp_path / "t.csv")
+    rows = list(csv.reader(csv_path.open()))
+    header, data = rows[0], rows[1:]
+    assert header[:3] == ["t", "x0_0", "x0_1"]
+    assert len(header) == 1 + 3 * 4 * 2
+    assert len(data) == 1000 // 10 + 1  # truth_every = 10, plus the final step
+    assert float(data[-1][0]) == pytest.approx(1.0)
+    # recompute max_pos_err at the final step from the CSV and compare with the plant's
+    last = dict(zip(header, map(float, data[-1])))
+    avg_r = [sum(last[f"r{i}_{k}"] for i in range(3)) / 3 for k in range(2)]
+    err = max(abs(last[f"x{i}_{k}"] - avg_r[k]) for i in range(3) for k in range(2))
+    summary = json.loads((out / "summary.json").read_text())
+    assert err == pytest.approx(summary["final_pos_err"], rel=1e-12, abs=1e-15)
+
+
+def test_same_scenario_twice_is_byte_identical(small_run, tmp_path):
+    out, _ = small_run
+    res = run_sil(SCN / "good" / "small-alg1.scn", tmp_path / "again")
+    assert res.returncode == 0, res.stderr
+    a = export(out / "log.lcm", tmp_path / "a.csv").read_bytes()
+    b = export(tmp_path / "again" / "log.lcm", tmp_path / "b.csv").read_bytes()
+    assert a == b
+
+
+# ---------------------------------------------------------------- failures
+
+def start_long_run(tmp_path, duration="30"):
+    scn = tmp_path / "long.scn"
+    text = (SCN / "good" / "small-alg1.scn").read_text()
+    text = re.sub(r"^duration\s*=.*$", f"duration = {duration}", text, flags=re.M)
+    scn.write_text(text)
+    out = tmp_path / "long"
+    proc = subprocess.Popen(
+        [str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
+    )
+    # wait until the run is stepping (the plant has written progress into the log)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 20:
+        log = out / "log.lcm"
+        if log.exists() and log.stat().st_size > 200_000:
+            break
+        time.sleep(0.05)
+    else:
+        proc.kill()
+        pytest.fail("the run did not start stepping within 20 s")
+    return proc, out
+
+
+def test_killed_agent_fails_run_within_2s_naming_it(tmp_path):
+    # Fixture
+    proc, out = start_long_run(tmp_path)
+    pids = agent_pids()
+    victim_pid, victim = next((p, a) for p, a in pids.items() if a == 1)
+    # Test
+    os.kill(victim_pid, signal.SIGKILL)
+    t_kill = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=10)
+    finally:
+        proc.kill()
+    elapsed = time.monotonic() - t_kill
+    # Assert
+    assert proc.returncode not in (0, None)
+    assert elapsed < 2.0, f"took {elapsed:.2f} s"
+    assert f"agent {victim} (pid {victim_pid}) was killed by signal 9" in err
+    assert processes_of_run(out) == []
+    assert not [p for p in agent_pids() if p == victim_pid]
+    assert read_log_fully(out / "log.lcm") > 0
+
+
+def test_sigint_stops_everything_and_keeps_log_readable(tmp_path):
+    proc, out = start_long_run(tmp_path)
+    ours = set(agent_pids())
+    assert len(ours) >= 3
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 130, err
+    still = set(agent_pids()) & ours
+    assert not still
+    assert processes_of_run(out) == []
+    assert read_log_fully(out / "log.lcm") > 0
+
+
+def test_stopped_agent_is_named_by_the_plant(tmp_path):
+    # SIGSTOP: alive but silent, so only the plant's timeout can catch it
+    proc, out = start_long_run(tmp_path)
+    pids = agent_pids()
+    victim_pid, victim = next((p, a) for p, a in pids.items() if a == 2)
+    os.kill(victim_pid, signal.SIGSTOP)
+    t0 = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=15)
+    finally:
+        try:
+            os.kill(victim_pid, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+        proc.kill()
+    assert proc.returncode not in (0, None)
+    assert time.monotonic() - t0 < 5
+    assert re.search(rf"no command from agent\(s\) {victim} within", err), err
+    assert processes_of_run(out) == []
+    assert read_log_fully(out / "log.lcm") > 0
