@@ -174,8 +174,9 @@ def check_url(url: str):
         raise ToolError(f"refusing LCM URL {url!r}: only udpm://...?ttl=0 or memq:// are supported")
 
 
-def listen(lc, seconds, clock=time.monotonic):
-    """Collects every message on lc for `seconds`; returns [Event]."""
+def listen(lc, seconds, on_ready=None, clock=time.monotonic):
+    """Collects every message on lc for `seconds`; returns [Event].
+    on_ready() is called once subscribed (tests publish from it)."""
     events = []
 
     def handler(channel, data):
@@ -183,6 +184,8 @@ def listen(lc, seconds, clock=time.monotonic):
 
     sub = lc.subscribe(".*", handler)
     try:
+        if on_ready is not None:
+            on_ready()
         end = clock() + seconds
         while True:
             left = end - clock()

@@ -1,0 +1,13 @@
+# mk/tools.mk - the Python tools (tools/dat_tools: dat-export, dat-plot,
+# dat-inspect, dat-gains, dat-summary) and their tests under tools/tests.
+#   make test-tools     run the tools' pytest suite in the project venv
+# Included by the top Makefile; uses its VENV_STAMP, LCM_STAMP_PY, PY, TOP, GEN_PY.
+
+.PHONY: test-tools
+TEST_TARGETS += test-tools
+
+# pytest exits 5 when it collects no tests: that is a failure here too.
+test-tools: $(VENV_STAMP) $(LCM_STAMP_PY)
+	@rc=0; PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tools/tests || rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "test-tools: FAILED: pytest collected no tests (exit 5)" >&2; exit 1; fi; \
+	exit $$rc

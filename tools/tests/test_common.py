@@ -1,0 +1,61 @@
+import os
+import subprocess
+import sys
+
+from conftest import entry_point, synthetic_records, write_truth_log
+from dat_tools import _common
+
+
+def clean_env(**extra):
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", _common.ENV_LCM_PYTHON)}
+    env.update(extra)
+    return env
+
+
+def test_finds_generated_types_without_pythonpath(tmp_path):
+    code = "from dat_tools._common import load_dat_types as l; print(l().__file__)"
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=clean_env(),
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == str(_common.FALLBACK_GEN_PY / "dat" / "__init__.py")
+
+
+def test_env_override_and_clear_error(tmp_path, dat):
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10]))
+    r = subprocess.run([entry_point("dat-export"), str(log)], env=clean_env(DAT_LCM_PYTHON=str(tmp_path / "none")),
+                       capture_output=True, text=True)
+    assert r.returncode == 1
+    assert "generated Python LCM types" in r.stderr and "make lcm-gen" in r.stderr
+    r = subprocess.run([entry_point("dat-export"), str(log)],
+                       env=clean_env(DAT_LCM_PYTHON=str(_common.FALLBACK_GEN_PY)), capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.count("\n") == 3
+
+
+def test_channel_names():
+    assert _common.split_channel("DAT_1234_SENSOR_12") == ("DAT_1234_", "SENSOR_12")
+    assert _common.split_channel("DAT_1234_TRUTH") == ("DAT_1234_", "TRUTH")
+    assert _common.split_channel("TRUTH") == ("", "TRUTH")
+    assert _common.split_channel("FOO") == (None, "FOO")
+
+
+def test_stride_and_gaps():
+    assert _common.infer_stride([0, 10, 20, 30, 35]) == 10
+    assert _common.infer_stride([0, 10, 15]) == 10
+    assert _common.infer_stride([0, 10, 30]) == 10
+    assert _common.infer_stride([0, 1, 2, 3, 10, 11, 12]) == 1
+    assert _common.infer_stride([5]) is None
+    assert _common.step_gaps([0, 10, 30, 40], 10) == [(10, 30)]
+
+
+def test_registry_covers_all_types(dat):
+    reg = _common.type_registry()
+    names = sorted(_common.type_name(c) for c in reg.values())
+    assert names == ["dat.command_t", "dat.event_t", "dat.filter_t", "dat.hello_t", "dat.sensor_t", "dat.truth_t"]
+    f = dat.filter_t()
+    f.run, f.step, f.agent, f.dim, f.w = 3, 9, 1, 2, [0.25, -1.5, 0.0]
+    cls, m = _common.decode(reg, f.encode())
+    assert cls is dat.filter_t
+    assert _common.msg_to_dict(m) == {"run": 3, "step": 9, "agent": 1, "dim": 2, "w": [0.25, -1.5, 0.0]}
+    assert _common.flatten({"a": 1, "b": [[1, 2], [3, 4]]}) == [("a", 1), ("b_0_0", 1), ("b_0_1", 2),
+                                                               ("b_1_0", 3), ("b_1_1", 4)]
+    assert _common.decode(reg, f.encode()[:12]) == (None, None)  # truncated

@@ -1,0 +1,161 @@
+import csv
+import io
+import subprocess
+
+import pytest
+
+from conftest import PREFIX, RUN, entry_point, synthetic_records, write_log, write_truth_log
+from dat_tools import export
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.reader(f))
+
+
+def test_header_order_and_values(tmp_path, dat, capsys):
+    steps = [0, 10, 20, 30, 35]  # final step 35 comes early: not a gap
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records(steps, n=3, p=2))
+    out = tmp_path / "t.csv"
+    assert export.main([str(log), "-o", str(out)]) == 0
+    rows = read_csv(out)
+    expect = ["t"]
+    for i in range(3):
+        for f in ("x", "v", "r", "vr"):
+            expect += [f"{f}{i}_0", f"{f}{i}_1"]
+    assert rows[0] == expect
+    assert len(rows) == 1 + len(steps)
+    assert [float(r[0]) for r in rows[1:]] == [s * 1e-3 for s in steps]
+    row = dict(zip(rows[0], rows[3]))  # step 20
+    assert float(row["x2_1"]) == 20 + 20 + 0.1
+    assert float(row["v1_0"]) == -(20 + 10)
+    assert float(row["r0_1"]) == 2 * (20 + 0.1)
+    assert float(row["vr2_0"]) == (20 + 20) / 3
+    assert row["vr2_0"] == repr((20 + 20) / 3)  # repr: exact round trip
+    assert "wrote 5 TRUTH rows" in capsys.readouterr().err
+
+
+def test_sorted_by_step_and_deterministic(tmp_path, dat):
+    recs = synthetic_records([0, 10, 20, 30], n=2, p=1)
+    # write in scrambled log order: rows must still come out in step order
+    items = []
+    from conftest import truth_msg
+    for j, rec in enumerate(reversed(recs)):
+        items.append((1000 + j, PREFIX + "TRUTH", truth_msg(dat, rec)))
+    log = write_log(tmp_path / "log.lcm", items)
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert export.main([str(log), "-o", str(a)]) == 0
+    log2 = write_log(tmp_path / "log2.lcm", items)
+    assert export.main([str(log2), "-o", str(b)]) == 0
+    assert a.read_bytes() == b.read_bytes()
+    rows = read_csv(a)
+    assert rows[0] == ["t", "x0_0", "v0_0", "r0_0", "vr0_0", "x1_0", "v1_0", "r1_0", "vr1_0"]
+    assert [float(r[1]) for r in rows[1:]] == [0.0, 10.0, 20.0, 30.0]
+
+
+def test_dim3_and_stdout(tmp_path, dat, capsys):
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 1, 2], n=1, p=3))
+    assert export.main([str(log)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split(",") == ["t"] + [f"{f}0_{k}" for f in ("x", "v", "r", "vr") for k in range(3)]
+    assert len(lines) == 4
+
+
+def test_missing_steps_fail(tmp_path, dat, capsys):
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 40, 50, 60]))
+    assert export.main([str(log), "-o", str(tmp_path / "x.csv")]) == 1
+    err = capsys.readouterr().err
+    assert "missing TRUTH steps" in err and "20->40" in err
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_missing_start_fails(tmp_path, dat, capsys):
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([30, 40, 50, 60]))
+    assert export.main([str(log)]) == 1
+    assert "0->30" in capsys.readouterr().err
+
+
+def test_explicit_truth_every(tmp_path, dat, capsys):
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 20, 40, 60]))
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0
+    assert export.main([str(log), "--truth-every", "10"]) == 1
+    assert "stride 10" in capsys.readouterr().err
+
+
+def test_missing_end_fails(tmp_path, dat, capsys):
+    ev = dat.event_t()
+    ev.run, ev.step, ev.kind, ev.reason = RUN, 100, "end", ""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 30]),
+                          extra=[(1_800_000_000_000_000, PREFIX + "EVENT", ev)])
+    assert export.main([str(log)]) == 1
+    assert "run ended at step 100" in capsys.readouterr().err
+
+
+def test_two_runs_fail(tmp_path, dat, capsys):
+    from conftest import truth_msg
+    recs = synthetic_records([0, 10, 20])
+    items = [(k, PREFIX + "TRUTH", truth_msg(dat, r, run=RUN)) for k, r in enumerate(recs)]
+    items += [(10 + k, PREFIX + "TRUTH", truth_msg(dat, r, run=RUN + 1)) for k, r in enumerate(recs)]
+    log = write_log(tmp_path / "log.lcm", items)
+    assert export.main([str(log)]) == 1
+    err = capsys.readouterr().err
+    assert "2 different runs" in err and str(RUN + 1) in err
+
+
+def test_duplicate_steps_fail(tmp_path, dat, capsys):
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 10, 20]))
+    assert export.main([str(log)]) == 1
+    assert "duplicate TRUTH steps" in capsys.readouterr().err
+
+
+def test_no_truth_fails(tmp_path, dat, capsys):
+    c = dat.command_t()
+    log = write_log(tmp_path / "log.lcm", [(1, PREFIX + "COMMAND_0", c)])
+    assert export.main([str(log)]) == 1
+    assert "no TRUTH messages" in capsys.readouterr().err
+
+
+def test_missing_log_fails(tmp_path, capsys):
+    assert export.main([str(tmp_path / "nope.lcm")]) == 1
+    assert "no such log file" in capsys.readouterr().err
+
+
+def test_channel_export(tmp_path, dat):
+    items = []
+    for k in range(3):
+        s = dat.sensor_t()
+        s.run, s.step, s.t, s.agent, s.dim = RUN, k, k * 1e-3, 1, 2
+        s.num_neighbors = 2
+        s.neighbor = [0, 2]
+        s.rel_pos = [[0.5 * k, -1.0, 0.0], [1.5, 2.5, 0.0]]
+        s.pos, s.vel, s.r, s.vr, s.ar = [1.0, 2.0, 0.0], [3.0, 4.0, 0.0], [0.0] * 3, [0.0] * 3, [0.1 * k, 0, 0]
+        items.append((100 + k, PREFIX + "SENSOR_1", s))
+    items.append((50, PREFIX + "SENSOR_0", dat.sensor_t()))
+    log = write_log(tmp_path / "log.lcm", items)
+    out = tmp_path / "s.csv"
+    assert export.main([str(log), "--channel", PREFIX + "SENSOR_1", "-o", str(out), "--utime"]) == 0
+    rows = read_csv(out)
+    h = rows[0]
+    assert h[:8] == ["utime", "run", "step", "t", "agent", "dim", "num_neighbors", "neighbor_0"]
+    assert "rel_pos_1_1" in h and "ar_2" in h
+    assert len(rows) == 4
+    r2 = dict(zip(h, rows[3]))
+    assert r2["utime"] == "102" and r2["step"] == "2" and float(r2["rel_pos_0_0"]) == 1.0
+    assert float(r2["ar_0"]) == 0.1 * 2 and r2["neighbor_1"] == "2"
+
+
+def test_channel_unknown(tmp_path, dat, capsys):
+    log = write_log(tmp_path / "log.lcm", [(1, "X", b"\x01" * 16), (2, PREFIX + "HELLO", dat.hello_t())])
+    assert export.main([str(log), "--channel", "X"]) == 1
+    assert "unknown fingerprint" in capsys.readouterr().err
+    assert export.main([str(log), "--channel", "Y"]) == 1
+    assert "no messages on channel Y" in capsys.readouterr().err
+
+
+def test_console_script(tmp_path, dat):
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20]))
+    r = subprocess.run([entry_point("dat-export"), str(log)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("t,x0_0,x0_1,v0_0")
+    r = subprocess.run([entry_point("dat-export"), str(tmp_path / "none.lcm")], capture_output=True, text=True)
+    assert r.returncode == 1 and "error" in r.stderr

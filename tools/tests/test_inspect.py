@@ -1,0 +1,149 @@
+import json
+import math
+import subprocess
+
+import pytest
+
+from conftest import PREFIX, RUN, entry_point, synthetic_records, truth_msg, write_log
+from dat_tools import inspect as di
+
+
+def make_log(tmp_path, dat):
+    """100 Hz COMMAND_0 with steps 0..19 minus 7 and 8; TRUTH every 10 steps
+    with one missing (30); a HELLO; an EVENT; one unknown message."""
+    t0 = 1_700_000_000_000_000
+    items = []
+    for k in range(20):
+        if k in (7, 8):
+            continue
+        c = dat.command_t()
+        c.run, c.step, c.agent, c.dim = RUN, k, 0, 2
+        c.u, c.w = [0.1 * k, 0.0, 0.0], [1.0, float("nan"), 0.0]
+        items.append((t0 + 10_000 * k, PREFIX + "COMMAND_0", c))
+    for rec in synthetic_records([0, 10, 20, 40, 50, 55], n=2, p=2):
+        items.append((t0 + 1000 * rec["step"] + 1, PREFIX + "TRUTH", truth_msg(dat, rec)))
+    h = dat.hello_t()
+    h.run, h.agent, h.algorithm, h.dim, h.num_neighbors, h.neighbor, h.arith = RUN, 0, 1, 2, 2, [1, 9], "double"
+    items.append((t0 + 5, PREFIX + "HELLO", h))
+    e = dat.event_t()
+    e.run, e.step, e.kind, e.reason = RUN, 0, "start", ""
+    items.append((t0 + 2, PREFIX + "EVENT", e))
+    items.append((t0 + 300_000, "JUNK", b"\xde\xad\xbe\xef" * 4))
+    items.sort(key=lambda it: it[0])
+    return write_log(tmp_path / "log.lcm", items)
+
+
+def table_rows(out):
+    lines = out.splitlines()
+    hdr = lines[1].split()
+    return {l.split()[0]: dict(zip(hdr, l.split())) for l in lines[2:]}
+
+
+def test_table(tmp_path, dat, capsys):
+    log = make_log(tmp_path, dat)
+    assert di.main([str(log)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"{18 + 6 + 3} messages on 5 channels")
+    rows = table_rows(out)
+    c = rows[PREFIX + "COMMAND_0"]
+    assert c["type"] == "dat.command_t" and c["count"] == "18"
+    assert c["stride"] == "1" and c["gaps"] == "1" and c["missing"] == "2" and c["dup"] == "0"
+    # 17 intervals over 0.19 s
+    assert math.isclose(float(c["rate_hz"]), 17 / 0.19, abs_tol=0.05)
+    assert c["first_s"] == "0.000000" and c["last_s"] == "0.190000"
+    t = rows[PREFIX + "TRUTH"]
+    assert t["type"] == "dat.truth_t" and t["count"] == "6"
+    assert t["stride"] == "10" and t["gaps"] == "1" and t["missing"] == "1"
+    hl = rows[PREFIX + "HELLO"]
+    assert hl["type"] == "dat.hello_t" and hl["stride"] == "-" and hl["rate_hz"] == "-"
+    assert rows[PREFIX + "EVENT"]["type"] == "dat.event_t"
+    assert rows["JUNK"]["type"] == "?"
+    # natural channel order
+    names = list(rows)
+    assert names.index(PREFIX + "COMMAND_0") < names.index(PREFIX + "TRUTH")
+
+
+def test_natural_order_and_stats():
+    stats = {f"P_SENSOR_{i}": di.ChannelStats(f"P_SENSOR_{i}") for i in (10, 2, 1)}
+    for s in stats.values():
+        s.add(0, None, None, 1)
+    lines = di.format_table(stats).splitlines()[1:]
+    assert [l.split()[0] for l in lines] == ["P_SENSOR_1", "P_SENSOR_2", "P_SENSOR_10"]
+    s = di.ChannelStats("x")
+    s.steps = [0, 1, 2, 2, 5, 4, 5]
+    assert s.step_stats() == (1, 1, 2, 2)
+
+
+def test_decode(tmp_path, dat, capsys):
+    log = make_log(tmp_path, dat)
+    assert di.main([str(log), "--decode", PREFIX + "COMMAND_0"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 18
+    d = [json.loads(l) for l in lines]
+    assert [x["step"] for x in d] == [k for k in range(20) if k not in (7, 8)]
+    assert d[3] == {"run": RUN, "step": 3, "agent": 0, "dim": 2, "u": [0.1 * 3, 0.0, 0.0],
+                    "w": [1.0, "nan", 0.0], "status": 0, "saturations": 0, "rejected": 0}
+    assert di.main([str(log), "--decode", PREFIX + "HELLO"]) == 0
+    h = json.loads(capsys.readouterr().out)
+    assert h["neighbor"] == [1, 9] and h["arith"] == "double" and h["num_neighbors"] == 2
+    assert di.main([str(log), "--decode", PREFIX + "TRUTH"]) == 0
+    t = [json.loads(l) for l in capsys.readouterr().out.splitlines()]
+    assert t[1]["x"][1] == [20.0, 20.1, 0.0] and t[1]["n"] == 2
+    assert di.main([str(log), "--decode", "JUNK"]) == 1
+    assert "unknown fingerprint" in capsys.readouterr().err
+    assert di.main([str(log), "--decode", "NOPE"]) == 1
+
+
+def test_url_policy():
+    di.check_url(di.DEFAULT_LCM_URL)
+    di.check_url("memq://")
+    for bad in ("udpm://239.255.76.67:7667", "udpm://239.255.76.67:7667?ttl=1", "tcpq://localhost:7700"):
+        with pytest.raises(di.ToolError):
+            di.check_url(bad)
+
+
+def test_live_memq(dat):
+    import lcm
+
+    lc = lcm.LCM("memq://")
+    c = dat.command_t()
+    c.run = RUN
+
+    def publish():
+        for k in range(3):
+            c.step = k
+            lc.publish(PREFIX + "COMMAND_1", c.encode())
+
+    ev = di.listen(lc, 0.2, on_ready=publish)
+    assert [e.channel for e in ev] == [PREFIX + "COMMAND_1"] * 3
+    stats = di.gather(ev)
+    s = stats[PREFIX + "COMMAND_1"]
+    assert s.count == 3 and s.steps == [0, 1, 2] and s.type_str() == "dat.command_t"
+
+
+def test_live_refuses_other_ttl(capsys):
+    assert di.main(["--live", "--url", "udpm://239.255.76.67:7667?ttl=1", "--seconds", "0.1"]) == 1
+    assert "ttl=0" in capsys.readouterr().err
+
+
+def test_live_default_url_runs(capsys):
+    # listens briefly on the default group with ttl=0; whatever arrives, it must run cleanly
+    r = di.main(["--live", "--seconds", "0.3"])
+    out, err = capsys.readouterr()
+    if r != 0:
+        pytest.skip(f"no UDP multicast here: {err.strip()}")
+    assert "listening on udpm://239.255.76.67:7667?ttl=0" in err
+    assert out.startswith("no messages") or "channel" in out
+
+
+def test_usage_errors(capsys):
+    with pytest.raises(SystemExit) as e:
+        di.main([])
+    assert e.value.code == 2
+
+
+def test_console_script(tmp_path, dat):
+    log = make_log(tmp_path, dat)
+    r = subprocess.run([entry_point("dat-inspect"), str(log)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "dat.truth_t" in r.stdout
