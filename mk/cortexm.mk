@@ -48,6 +48,7 @@ CM_QEMU_cortex-m4f := -M mps2-an386 -cpu cortex-m4
 CM_QEMU_cortex-m3  := -M mps2-an385 -cpu cortex-m3
 
 CM_OPT  ?= -O2
+CM_Q    := $(if $(filter 1,$(CM_V)),,@)
 CM_WARN := -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wstrict-prototypes -Wmissing-prototypes
 CM_COMMON := -std=c11 -g -ffunction-sections -fdata-sections -ffp-contract=off -fno-common
 CM_INC  := -Ifirmware/core/include -I$(CM_PORT) -I$(CM_GEN)
@@ -96,6 +97,7 @@ $(CM_BUILD)/replay_inputs.bin: $(CM_BUILD)/host/gen_replay-double
 # $(1) = target name
 define CM_TARGET_RULES
 CM_B_$(1) := $(CM_BUILD)/$(1)
+# Show the full command lines with: make ... CM_V=1 (they are also in build/target/<t>/.flags).
 CM_CFLAGS_$(1) := $(CM_CPU_$(1)) $(CM_COMMON) $(CM_OPT) -DDAT_ARITH_$(shell echo $(CM_ARITH_$(1)) | tr a-z A-Z) $(CM_INC) -I$(CM_BUILD)/$(1)/gen
 
 # Rebuild everything of this target when its flags change (e.g. float -> fixed).
@@ -105,15 +107,18 @@ $(CM_BUILD)/$(1)/.flags: FORCE_CM_FLAGS
 
 $(CM_BUILD)/$(1)/obj/gen/%.o: $(CM_GEN)/%.c $(CM_LCM_STAMP) $(CM_BUILD)/$(1)/.flags
 	@mkdir -p $$(dir $$@)
-	$(CM_CC) $$(CM_CFLAGS_$(1)) -Wall -Wextra -Wno-unused-parameter -Werror -MMD -MP -c $$< -o $$@
+	@echo "  CC [$(1)] $$<"
+	$(CM_Q)$(CM_CC) $$(CM_CFLAGS_$(1)) -Wall -Wextra -Wno-unused-parameter -Werror -MMD -MP -c $$< -o $$@
 
 $(CM_BUILD)/$(1)/obj/%.o: %.c $(CM_LCM_STAMP) $(CM_BUILD)/$(1)/.flags
 	@mkdir -p $$(dir $$@)
-	$(CM_CC) $$(CM_CFLAGS_$(1)) $(CM_WARN) -MMD -MP -c $$< -o $$@
+	@echo "  CC [$(1)] $$<"
+	$(CM_Q)$(CM_CC) $$(CM_CFLAGS_$(1)) $(CM_WARN) -MMD -MP -c $$< -o $$@
 
 $(CM_BUILD)/$(1)/obj/replay_data.o: $(CM_BUILD)/$(1)/gen/replay_data.c $(CM_BUILD)/$(1)/.flags
 	@mkdir -p $$(dir $$@)
-	$(CM_CC) $$(CM_CFLAGS_$(1)) -Wall -Wextra -Werror -c $$< -o $$@
+	@echo "  CC [$(1)] $$<"
+	$(CM_Q)$(CM_CC) $$(CM_CFLAGS_$(1)) -Wall -Wextra -Werror -c $$< -o $$@
 
 $(CM_BUILD)/$(1)/gen/replay_data.c: $(CM_BUILD)/host/gen_replay-$(CM_ARITH_$(1)) $(CM_BUILD)/replay_inputs.bin
 	@mkdir -p $$(dir $$@)
@@ -148,14 +153,14 @@ firmware-$(1): $(CM_BUILD)/$(1)/dat-firmware.elf $(CM_BUILD)/$(1)/dat-replay.elf
 qemu-test-$(1): $(CM_BUILD)/$(1)/dat-replay.elf
 	@echo "qemu-test $(1) ($(CM_ARITH_$(1))): timeout $(QEMU_TIMEOUT) $(QEMU_ARM) $(CM_QEMU_$(1)) ... -kernel $$<"
 	@timeout $(QEMU_TIMEOUT) $(QEMU_ARM) $(CM_QEMU_$(1)) -nographic -monitor none -serial null \
-	    -semihosting-config enable=on,target=native -kernel $$< | tee $(CM_BUILD)/$(1)/qemu-test.log; \
+	    -semihosting-config enable=on,target=native -kernel $$< 2>&1 | tee $(CM_BUILD)/$(1)/qemu-test.log; \
 	rc=$$$${PIPESTATUS[0]}; if [ $$$$rc -eq 124 ]; then echo "qemu-test $(1): TIMEOUT after $(QEMU_TIMEOUT) s"; fi; \
 	if [ $$$$rc -ne 0 ]; then echo "qemu-test $(1): FAILED (exit code $$$$rc)"; exit 1; fi
 
 bench-target-$(1): $(CM_BUILD)/$(1)/dat-bench.elf
 	@mkdir -p $(BUILD)/bench
 	@timeout $(QEMU_TIMEOUT) $(QEMU_ARM) $(CM_QEMU_$(1)) -icount shift=0 -nographic -monitor none -serial null \
-	    -semihosting-config enable=on,target=native -kernel $$< > $(CM_BUILD)/$(1)/bench.log; \
+	    -semihosting-config enable=on,target=native -kernel $$< > $(CM_BUILD)/$(1)/bench.log 2>&1; \
 	rc=$$$$?; if [ $$$$rc -ne 0 ]; then cat $(CM_BUILD)/$(1)/bench.log; echo "bench-target $(1): FAILED (exit code $$$$rc)"; exit 1; fi
 endef
 

@@ -9,7 +9,8 @@
  *   instructions per step = ticks per step * instructions per tick.
  * Two figures, each averaged over BENCH_STEPS replayed paper case 1 steps
  * (degree 2, p = 2), the empty measuring loop subtracted:
- *   core: dat_filter_output + dat_step, the inputs already in dat_real_t;
+ *   core: dat_filter_output + dat_step, the inputs already in dat_real_t
+ *         (also split: dat_filter_output alone, and the rest = dat_step);
  *   task: one whole SysTick period of the port (exception entry/exit, frame
  *         parsing, lcm-gen decode of one sensor and two filter messages,
  *         conversion from double, the core, encode of the filter and the
@@ -120,6 +121,13 @@ int main(void)
         (void)dat_step(&agent, &bench_sensors[k], &bench_nw[k], u, NULL);
     }
     const uint32_t core_ticks = ticks_since(t0);
+    dat_reset(&agent);
+    t0 = ticks_now();
+    for (uint32_t k = 0; k < BENCH_STEPS; ++k) {
+        (void)dat_filter_output(&agent, &bench_sensors[k], w);
+        __asm volatile("" ::"r"(&bench_nw[k]), "r"(u) : "memory");
+    }
+    const uint32_t filter_ticks = ticks_since(t0);
     t0 = ticks_now();
     for (uint32_t k = 0; k < BENCH_STEPS; ++k) {
         const dat_sensors_t *s = &bench_sensors[k];
@@ -149,6 +157,8 @@ int main(void)
     sh_puts("BENCH arith=" DAT_ARITH_NAME "\n");
     put_milli("insn_per_tick", ((uint64_t)2u * CAL_ITERATIONS * 1000u) / cal);
     put_milli("core_insn_per_step", milli_insn_per_step(core_ticks - empty_ticks, cal));
+    put_milli("core_filter_output_insn", milli_insn_per_step(filter_ticks - empty_ticks, cal));
+    put_milli("core_step_insn", milli_insn_per_step(core_ticks - filter_ticks, cal));
     put_milli("task_insn_per_step", milli_insn_per_step(task_ticks, cal));
     sh_puts("BENCH steps=");
     sh_put_u32(BENCH_STEPS);

@@ -5,11 +5,11 @@
 
 enum { RX_SYNC0, RX_SYNC1, RX_LEN0, RX_LEN1, RX_PAYLOAD, RX_CK0, RX_CK1 };
 
-static void fletcher_add(uint8_t *s0, uint8_t *s1, uint8_t byte)
+/* Fletcher-16: both sums modulo 255, the reduction deferred to the end. */
+static inline void fletcher_add(uint32_t *s0, uint32_t *s1, uint8_t byte)
 {
-    /* Fletcher-16 modulo 255. */
-    *s0 = (uint8_t)(((unsigned)*s0 + byte) % 255u);
-    *s1 = (uint8_t)(((unsigned)*s1 + *s0) % 255u);
+    *s0 += byte;
+    *s1 += *s0;
 }
 
 void dat_frame_rx_init(dat_frame_rx_t *rx)
@@ -65,7 +65,7 @@ uint16_t dat_frame_rx_feed(dat_frame_rx_t *rx, uint8_t byte)
         break;
     default: /* RX_CK1 */
         rx->state = RX_SYNC0;
-        if (rx->ck0 == rx->sum0 && byte == rx->sum1) {
+        if (rx->ck0 == rx->sum0 % 255u && byte == rx->sum1 % 255u) {
             return rx->len;
         }
         rx->errors++;
@@ -76,8 +76,8 @@ uint16_t dat_frame_rx_feed(dat_frame_rx_t *rx, uint8_t byte)
 
 size_t dat_frame_seal(uint8_t *buf, size_t n)
 {
-    uint8_t s0 = 0;
-    uint8_t s1 = 0;
+    uint32_t s0 = 0;
+    uint32_t s1 = 0;
     buf[0] = DAT_FRAME_SYNC0;
     buf[1] = DAT_FRAME_SYNC1;
     buf[2] = (uint8_t)(n & 0xFFu);
@@ -85,7 +85,7 @@ size_t dat_frame_seal(uint8_t *buf, size_t n)
     for (size_t i = 2; i < DAT_FRAME_HEADER + n; ++i) {
         fletcher_add(&s0, &s1, buf[i]);
     }
-    buf[DAT_FRAME_HEADER + n] = s0;
-    buf[DAT_FRAME_HEADER + n + 1] = s1;
+    buf[DAT_FRAME_HEADER + n] = (uint8_t)(s0 % 255u);
+    buf[DAT_FRAME_HEADER + n + 1] = (uint8_t)(s1 % 255u);
     return DAT_FRAME_OVERHEAD + n;
 }

@@ -24,12 +24,15 @@
  * (hash 8 + run 4 + step 8 + t 8 + agent 4 + dim 1 + num_neighbors 1
  *  + neighbor 4n + rel_pos 24n + pos, vel, r, vr, ar 5*24). */
 #define DAT_FRAME_MAX_PAYLOAD (34u + 28u * DAT_MAX_NEIGHBORS + 120u)
+/* The Fletcher sums are reduced once per frame (the residues mod 255 are the
+ * same as with a reduction per byte); sum1 < 255 (n+2)^2 / 2 must fit 32 bits. */
+_Static_assert(DAT_FRAME_MAX_PAYLOAD + 2u < 5000u, "frame too long for deferred Fletcher reduction");
 
 typedef struct {
     uint8_t state;     /* parser state, see dat_frame.c */
-    uint8_t sum0;      /* Fletcher-16 running sums */
-    uint8_t sum1;
     uint8_t ck0;       /* received first check byte */
+    uint32_t sum0;     /* Fletcher-16 running sums, reduced mod 255 only at the end */
+    uint32_t sum1;
     uint16_t len;      /* payload length of the frame being received */
     uint16_t pos;      /* payload bytes received so far */
     uint32_t errors;   /* frames dropped: bad length or checksum */
