@@ -27,6 +27,8 @@ UNIT_CSTD      := $(if $(CSTD),$(CSTD),-std=c11)
 # The top Makefile's WARN is -Wall -Wextra -Werror plus more; keep at least those.
 UNIT_WARN      := -Wall -Wextra -Werror $(filter-out -Wall -Wextra -Werror,$(WARN))
 UNIT_OPT       := -O2 -g
+# e.g. UNIT_EXTRA_CFLAGS=-DUNIT_KNOWN_BUGS: also the tests of known, unfixed core bugs.
+UNIT_EXTRA_CFLAGS ?=
 UNIT_CMOCKA_CFLAGS := $(shell pkg-config --cflags cmocka 2>/dev/null)
 UNIT_CMOCKA_LIBS   := $(or $(shell pkg-config --libs cmocka 2>/dev/null),-lcmocka)
 UNIT_LCM_CFLAGS    := $(shell pkg-config --cflags lcm 2>/dev/null)
@@ -46,7 +48,8 @@ unit_san      = $(if $(filter %-san,$(1)),$(UNIT_SANFLAGS))
 define unit_core_rules
 UNIT_CFLAGS_$(1) := $(UNIT_CSTD) $(UNIT_WARN) $(UNIT_OPT) -ffp-contract=off \
     -DDAT_ARITH_$(call unit_arith_uc,$(firstword $(subst -, ,$(1)))) \
-    -Ifirmware/core/include -I$(UNIT_SRC_DIR) $(UNIT_CMOCKA_CFLAGS) $(call unit_san,$(1)) -MMD -MP
+    -Ifirmware/core/include -I$(UNIT_SRC_DIR) $(UNIT_CMOCKA_CFLAGS) $(call unit_san,$(1)) \
+    $(UNIT_EXTRA_CFLAGS) -MMD -MP
 
 $(UNIT_DIR)/$(1)/obj/test_dat_core.o: $(UNIT_SRC_DIR)/test_dat_core.c
 	@mkdir -p $$(@D)

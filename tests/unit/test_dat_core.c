@@ -723,6 +723,43 @@ static void test_boundary_layer_alg1(void **state)
     assert_near(u0[0], 2.625, TOL_ABS);
 }
 
+#ifdef UNIT_KNOWN_BUGS
+/* KNOWN BUG (off by default; make test-unit UNIT_EXTRA_CFLAGS=-DUNIT_KNOWN_BUGS):
+ * a positive but subnormal boundary_eps passes dat_config_validate, yet
+ * dat_init's 1/eps overflows to +Inf in float/double; then sat(s/eps) at
+ * s == 0 is 0 * Inf = NaN, and dat_step returns DAT_OK with u and ups NaN.
+ * Expected: either the config is refused (DAT_ERR_EPS) or the step stays
+ * finite.  (Fixed point: eps >= 1 LSB, so 1/eps fits for Q16.15.) */
+static void test_known_bug_subnormal_eps(void **state)
+{
+    (void)state;
+    // Fixture: Algorithm 2 with w = 0, the smallest positive eps
+    dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 1);
+    c.boundary_eps = R(UNIT_TINY);
+    dat_agent_t a;
+    dat_sensors_t s;
+    sensors_zero(&s);
+    dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+
+    // Test
+    dat_err_t ev = dat_config_validate(&c);
+    dat_err_t es = DAT_OK;
+    if (ev == DAT_OK) {
+        init_agent(&a, &c);
+        es = dat_step(&a, &s, NULL, u, w);
+    }
+
+    // Assert
+    if (ev == DAT_OK) {
+        assert_int_equal(es, DAT_OK);
+        assert_true(isfinite(D(u[0])));
+        assert_true(isfinite(ups(&a, 0)));
+    } else {
+        assert_int_equal(ev, DAT_ERR_EPS);
+    }
+}
+#endif
+
 /* ======================================================== sum property */
 
 #define UNIT_MAX_AGENTS 12
@@ -1524,6 +1561,9 @@ int main(void)
         cmocka_unit_test(test_sgn_tiny_through_step),
         cmocka_unit_test(test_boundary_layer_alg2),
         cmocka_unit_test(test_boundary_layer_alg1),
+#ifdef UNIT_KNOWN_BUGS
+        cmocka_unit_test(test_known_bug_subnormal_eps),
+#endif
         cmocka_unit_test(test_sum_property_ring10),
         cmocka_unit_test(test_sum_property_path5),
         cmocka_unit_test(test_sum_property_star6),
