@@ -28,6 +28,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <lcm/eventlog.h>
+
 #include "dat_event_t.h"
 #include "scenario.h"
 #include "sil_util.h"
@@ -56,7 +58,7 @@ static const char *child_name(const child_t *c, char *buf, size_t len)
     if (c->kind == KIND_AGENT) {
         snprintf(buf, len, "agent %d (pid %d)", c->agent, (int)c->pid);
     } else {
-        snprintf(buf, len, "%s (pid %d)", c->kind == KIND_PLANT ? "plant" : "lcm-logger", (int)c->pid);
+        snprintf(buf, len, "%s (pid %d)", c->kind == KIND_PLANT ? "plant" : c->agent ? "lcm-logger (control bus)" : "lcm-logger (run bus)", (int)c->pid);
     }
     return buf;
 }
@@ -239,6 +241,43 @@ static void stop_logger(void)
     }
 }
 
+/* Merges two lcm-logger logs by receive time (stable: the run bus first on
+ * ties) into one, then removes the parts.  Event numbers are renumbered. */
+static int merge_logs(const char *a_path, const char *b_path, const char *out_path)
+{
+    lcm_eventlog_t *in[2] = {lcm_eventlog_create(a_path, "r"), lcm_eventlog_create(b_path, "r")};
+    lcm_eventlog_t *out = lcm_eventlog_create(out_path, "w");
+    int rc = (in[0] && in[1] && out) ? 0 : -1;
+    lcm_eventlog_event_t *ev[2] = {NULL, NULL};
+    for (int k = 0; k < 2 && rc == 0; ++k) {
+        ev[k] = lcm_eventlog_read_next_event(in[k]);
+    }
+    while (rc == 0 && (ev[0] || ev[1])) {
+        int k = !ev[0] ? 1 : !ev[1] ? 0 : (ev[1]->timestamp < ev[0]->timestamp);
+        if (lcm_eventlog_write_event(out, ev[k]) != 0) {
+            rc = -1;
+        }
+        lcm_eventlog_free_event(ev[k]);
+        ev[k] = lcm_eventlog_read_next_event(in[k]);
+    }
+    for (int k = 0; k < 2; ++k) {
+        if (ev[k]) {
+            lcm_eventlog_free_event(ev[k]);
+        }
+        if (in[k]) {
+            lcm_eventlog_destroy(in[k]);
+        }
+    }
+    if (out) {
+        lcm_eventlog_destroy(out);
+    }
+    if (rc == 0) {
+        unlink(a_path);
+        unlink(b_path);
+    }
+    return rc;
+}
+
 static void fmt_list(char *buf, size_t len, const int *v, int n)
 {
     size_t k = 0;
@@ -257,11 +296,13 @@ static void usage(void)
 int main(int argc, char **argv)
 {
     const char *out_dir = NULL, *bin_dir = NULL, *url = "udpm://239.255.76.67:7667?ttl=0";
+    const char *control_url = "udpm://239.255.76.67:7668?ttl=0";
     const char *logger = "/usr/bin/lcm-logger";
     double agent_timeout = 1.0, progress = 1.0;
     static const struct option opts[] = {
         {"out", 1, 0, 'o'}, {"bin-dir", 1, 0, 'b'}, {"url", 1, 0, 'u'}, {"agent-timeout", 1, 0, 'T'},
-        {"progress", 1, 0, 'p'}, {"logger", 1, 0, 'L'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
+        {"progress", 1, 0, 'p'}, {"logger", 1, 0, 'L'}, {"control-url", 1, 0, 'C'}, {"help", 0, 0, 'h'},
+        {0, 0, 0, 0},
     };
     int opt;
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
@@ -269,6 +310,7 @@ int main(int argc, char **argv)
         case 'o': out_dir = optarg; break;
         case 'b': bin_dir = optarg; break;
         case 'u': url = optarg; break;
+        case 'C': control_url = optarg; break;
         case 'T': agent_timeout = strtod(optarg, NULL); break;
         case 'p': progress = strtod(optarg, NULL); break;
         case 'L': logger = optarg; break;
@@ -313,8 +355,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "dat-sil: cannot create %s: %s\n", out_dir, strerror(errno));
         return 2;
     }
-    char log_path[1100], summary_path[1100];
+    char log_path[1100], summary_path[1100], part_path[2][1100];
     snprintf(log_path, sizeof log_path, "%s/log.lcm", out_dir);
+    snprintf(part_path[0], sizeof part_path[0], "%s/.log-bus.lcm", out_dir);
+    snprintf(part_path[1], sizeof part_path[1], "%s/.log-control.lcm", out_dir);
+    unlink(part_path[0]);
+    unlink(part_path[1]);
     snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
     unlink(log_path);
     unlink(summary_path);
@@ -332,25 +378,33 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
     sigaction(SIGHUP, &sa, NULL);
 
-    lcm_t *lcm = lcm_create(url);
-    if (!lcm) {
-        fprintf(stderr, "dat-sil: cannot create LCM on %s\n", url);
+    lcm_t *lcm_part[2] = {lcm_create(url), lcm_create(control_url)};
+    if (!lcm_part[0] || !lcm_part[1]) {
+        fprintf(stderr, "dat-sil: cannot create LCM on %s\n", lcm_part[0] ? control_url : url);
         return 1;
     }
     fprintf(stderr, "dat-sil: %s: algorithm %d, n = %d, p = %d, %s graph, dt = %g s, %ld steps; run %d\n",
             g_scn.name, g_scn.algorithm, g_scn.n, g_scn.p, g_scn.graph, g_scn.dt, g_scn.steps, run);
 
-    /* 1. the logger, and proof that it is receiving */
-    char lurl[600], lchan[120];
-    snprintf(lurl, sizeof lurl, "--lcm-url=%s", url);
+    /* 1. the loggers, one per bus, and proof that each is receiving.  The run
+     * bus (HELLO, TRUTH, EVENT) is low-rate, so its lcm-logger never falls
+     * behind; the control bus carries the per-step SENSOR/FILTER/COMMAND
+     * traffic.  After the run both logs are merged by time into log.lcm. */
+    char lurl[2][600], lchan[120];
+    snprintf(lurl[0], sizeof lurl[0], "--lcm-url=%s", url);
+    snprintf(lurl[1], sizeof lurl[1], "--lcm-url=%s", control_url);
     snprintf(lchan, sizeof lchan, "--channel=%s", chan_re);
-    char *largv[] = {(char *)logger, (char *)"--quiet", (char *)"--force", (char *)"--flush-interval=10",
-                     lchan, lurl, log_path, NULL};
-    if (spawn(largv, KIND_LOGGER, -1, NULL) < 0 || logger_sync(lcm, prefix, run, log_path, 5.0) != 0) {
-        fprintf(stderr, "dat-sil: lcm-logger did not start logging within 5 s\n");
-        stop_logger();
-        lcm_destroy(lcm);
-        return 1;
+    for (int b = 0; b < 2; ++b) {
+        char *largv[] = {(char *)logger, (char *)"--quiet", (char *)"--force", (char *)"--flush-interval=10",
+                         lchan, lurl[b], part_path[b], NULL};
+        if (spawn(largv, KIND_LOGGER, b, NULL) < 0 ||
+            logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0) != 0) {
+            fprintf(stderr, "dat-sil: lcm-logger did not start logging %s within 5 s\n", lurl[b] + 10);
+            stop_logger();
+            lcm_destroy(lcm_part[0]);
+            lcm_destroy(lcm_part[1]);
+            return 1;
+        }
     }
 
     /* 2. the agents, 3. the plant */
@@ -377,7 +431,7 @@ int main(int argc, char **argv)
                          (char *)"--beta", a_beta, (char *)"--gamma", a_gamma, (char *)"--kappa", a_kappa,
                          (char *)"--dt", a_dt, (char *)"--eps", a_eps, (char *)"--upsilon0", a_ups,
                          (char *)"--run", run_s, (char *)"--prefix", prefix, (char *)"--url", (char *)url,
-                         NULL};
+                         (char *)"--control-url", (char *)control_url, NULL};
         if (spawn(aargv, KIND_AGENT, i, NULL) < 0) {
             fprintf(stderr, "dat-sil: cannot start agent %d: %s\n", i, strerror(errno));
             failed = 1;
@@ -387,7 +441,8 @@ int main(int argc, char **argv)
     snprintf(a_timeout, sizeof a_timeout, "%g", agent_timeout);
     snprintf(a_progress, sizeof a_progress, "%g", progress);
     char *pargv[] = {plant_bin, (char *)scn_path, (char *)"--run", run_s, (char *)"--prefix", prefix,
-                     (char *)"--url", (char *)url, (char *)"--out", (char *)out_dir,
+                     (char *)"--url", (char *)url, (char *)"--control-url", (char *)control_url,
+                     (char *)"--out", (char *)out_dir,
                      (char *)"--agent-timeout", a_timeout, (char *)"--progress", a_progress, NULL};
     if (!failed && spawn(pargv, KIND_PLANT, -1, NULL) < 0) {
         fprintf(stderr, "dat-sil: cannot start the plant: %s\n", strerror(errno));
@@ -441,12 +496,19 @@ int main(int argc, char **argv)
         break;
     }
     stop_workers(rc == 0 ? 0.5 : 1.0);
-    if (logger_sync(lcm, prefix, run, log_path, 2.0) != 0 && rc == 0) {
-        fprintf(stderr, "dat-sil: FAILED: lcm-logger stopped logging\n");
-        rc = 1;
+    for (int b = 0; b < 2; ++b) {
+        if (logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0) != 0 && rc == 0) {
+            fprintf(stderr, "dat-sil: FAILED: lcm-logger on %s stopped logging\n", lurl[b] + 10);
+            rc = 1;
+        }
     }
     stop_logger();
-    lcm_destroy(lcm);
+    lcm_destroy(lcm_part[0]);
+    lcm_destroy(lcm_part[1]);
+    if (merge_logs(part_path[0], part_path[1], log_path) != 0) {
+        fprintf(stderr, "dat-sil: FAILED: cannot merge the bus logs into %s\n", log_path);
+        rc = 1;
+    }
     if (rc == 0 && access(summary_path, R_OK) != 0) {
         fprintf(stderr, "dat-sil: FAILED: the plant wrote no %s\n", summary_path);
         rc = 1;

@@ -37,7 +37,8 @@ static plant_agent_t g_agents[SCN_MAX_AGENTS];
 static volatile sig_atomic_t g_signal;
 
 typedef struct {
-    lcm_t *lcm;
+    lcm_t *lcm;      /* control bus: SENSOR out, COMMAND in */
+    lcm_t *bus;      /* run bus: HELLO in, TRUTH and EVENT out (what the run log must never lose) */
     int run;
     char prefix[96];
     plant_t pl;
@@ -141,7 +142,7 @@ static void publish_event(plant_ctx_t *c, const char *kind, const char *reason)
     dat_event_t ev = {.run = c->run, .step = c->pl.step, .kind = (char *)kind, .reason = (char *)reason};
     /* a few copies: the event is what lets agents stop at once */
     for (int k = 0; k < 3; ++k) {
-        dat_event_t_publish(c->lcm, ch, &ev);
+        dat_event_t_publish(c->bus, ch, &ev);
     }
 }
 
@@ -188,7 +189,7 @@ static void publish_truth(plant_ctx_t *c, int final)
     };
     char ch[160];
     snprintf(ch, sizeof ch, "%sTRUTH", c->prefix);
-    dat_truth_t_publish(c->lcm, ch, &m);
+    dat_truth_t_publish(c->bus, ch, &m);
 }
 
 static void name_missing(char *buf, size_t len, const int *have, int n)
@@ -303,12 +304,13 @@ int main(int argc, char **argv)
     memset(&c, 0, sizeof c);
     c.agent_error = -1;
     const char *url = "udpm://239.255.76.67:7667?ttl=0", *prefix = "DAT_", *out_dir = NULL;
+    const char *control_url = "udpm://239.255.76.67:7668?ttl=0";
     double join_timeout = -1, agent_timeout = 1.0, retransmit = 0.01, progress_period = 0;
     int run = -1;
     static const struct option opts[] = {
         {"run", 1, 0, 'r'}, {"prefix", 1, 0, 'P'}, {"url", 1, 0, 'u'}, {"out", 1, 0, 'o'},
         {"join-timeout", 1, 0, 'J'}, {"agent-timeout", 1, 0, 'T'}, {"retransmit-ms", 1, 0, 'R'},
-        {"progress", 1, 0, 'p'}, {0, 0, 0, 0},
+        {"progress", 1, 0, 'p'}, {"control-url", 1, 0, 'C'}, {0, 0, 0, 0},
     };
     int opt;
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
@@ -316,6 +318,7 @@ int main(int argc, char **argv)
         case 'r': run = atoi(optarg); break;
         case 'P': prefix = optarg; break;
         case 'u': url = optarg; break;
+        case 'C': control_url = optarg; break;
         case 'o': out_dir = optarg; break;
         case 'J': join_timeout = strtod(optarg, NULL); break;
         case 'T': agent_timeout = strtod(optarg, NULL); break;
@@ -323,7 +326,7 @@ int main(int argc, char **argv)
         case 'p': progress_period = strtod(optarg, NULL); break;
         default:
             fprintf(stderr, "usage: dat-plant SCENARIO --run RUN --out DIR [--prefix P] [--url URL]\n"
-                            "       [--join-timeout S] [--agent-timeout S] [--retransmit-ms MS] [--progress S]\n");
+                            "       [--control-url URL] [--join-timeout S] [--agent-timeout S] [--retransmit-ms MS] [--progress S]\n");
             return 2;
         }
     }
@@ -347,14 +350,15 @@ int main(int argc, char **argv)
     snprintf(c.arith, sizeof c.arith, "unknown");
     plant_init(&c.pl, &g_scn, g_agents);
 
-    c.lcm = lcm_create(url);
-    if (!c.lcm) {
-        fprintf(stderr, "plant: cannot create LCM on %s\n", url);
+    c.lcm = lcm_create(control_url);
+    c.bus = lcm_create(url);
+    if (!c.lcm || !c.bus) {
+        fprintf(stderr, "plant: cannot create LCM on %s\n", c.lcm ? url : control_url);
         return 1;
     }
     char ch[160];
     snprintf(ch, sizeof ch, "%sHELLO", prefix);
-    lcm_subscription_t *s = lcm_subscribe(c.lcm, ch, on_hello, &c);
+    lcm_subscription_t *s = lcm_subscribe(c.bus, ch, on_hello, &c);
     lcm_subscription_set_queue_capacity(s, 10000);
     for (int i = 0; i < g_scn.n; ++i) {
         snprintf(ch, sizeof ch, "%sCOMMAND_%d", prefix, i);
@@ -365,13 +369,14 @@ int main(int argc, char **argv)
     /* join handshake: every agent has said hello, i.e. has subscribed */
     double tj = sil_now();
     while (c.num_joined < g_scn.n && !g_signal) {
-        lcm_handle_timeout(c.lcm, 50);
+        lcm_handle_timeout(c.bus, 50);
         if (sil_now() - tj > join_timeout) {
             char miss[256];
             name_missing(miss, sizeof miss, c.joined, g_scn.n);
             fprintf(stderr, "plant: agent(s) %s did not join within %.1f s\n", miss, join_timeout);
             publish_event(&c, "abort", "join timeout");
             lcm_destroy(c.lcm);
+            lcm_destroy(c.bus);
             return 3;
         }
     }
@@ -477,5 +482,6 @@ int main(int argc, char **argv)
         rc = 1;
     }
     lcm_destroy(c.lcm);
+    lcm_destroy(c.bus);
     return rc;
 }

@@ -159,10 +159,10 @@ def start_long_run(tmp_path, duration="30"):
         [str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
     )
-    # wait until the run is stepping (the plant has written progress into the log)
+    # wait until the run is stepping (the control-bus logger has logged steps)
     t0 = time.monotonic()
     while time.monotonic() - t0 < 20:
-        log = out / "log.lcm"
+        log = out / ".log-control.lcm"
         if log.exists() and log.stat().st_size > 200_000:
             break
         time.sleep(0.05)

@@ -17,6 +17,7 @@
 #include <getopt.h>
 #include <lcm/lcm.h>
 #include <math.h>
+#include <poll.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -42,7 +43,8 @@ typedef struct {
 } nbr_slot_t;
 
 typedef struct {
-    lcm_t *lcm;
+    lcm_t *lcm;      /* control bus: SENSOR in, FILTER in/out, COMMAND out */
+    lcm_t *bus;      /* run bus: HELLO out, EVENT in */
     dat_agent_t core;
     dat_port_ident_t id;
     char prefix[96];
@@ -284,7 +286,7 @@ static void publish_hello(agent_t *a)
     h.num_neighbors = (int8_t)a->id.num_neighbors;
     h.neighbor = a->id.neighbor;
     h.arith = (char *)DAT_ARITH_NAME;
-    dat_hello_t_publish(a->lcm, a->ch_hello, &h);
+    dat_hello_t_publish(a->bus, a->ch_hello, &h);
 }
 
 static int parse_list(const char *s, double *out, int max)
@@ -313,7 +315,8 @@ static void usage(void)
     fprintf(stderr,
             "usage: dat-agent --id I --n N --algorithm 1|2 --p P --neighbors j,k,... --alpha A --beta B\n"
             "                 --gamma G [--kappa K] --dt DT [--eps EPS] [--upsilon0 a,b,c] --run RUN\n"
-            "                 [--prefix DAT_] [--url URL] [--plant-timeout S] [--retransmit-ms MS]\n");
+            "                 [--prefix DAT_] [--url BUS_URL] [--control-url URL] [--plant-timeout S]\n"
+            "                 [--retransmit-ms MS]\n");
 }
 
 int main(int argc, char **argv)
@@ -324,13 +327,14 @@ int main(int argc, char **argv)
     double ups0[DAT_MAX_DIM] = {0}, nb[64];
     int id = -1, n = -1, alg = 0, p = 0, nnb = -1, run = -1;
     const char *prefix = "DAT_", *url = "udpm://239.255.76.67:7667?ttl=0";
+    const char *control_url = "udpm://239.255.76.67:7668?ttl=0";
     double plant_timeout = 5.0, join_timeout = 120.0, retransmit = 0.005;
     static const struct option opts[] = {
         {"id", 1, 0, 'i'}, {"n", 1, 0, 'n'}, {"algorithm", 1, 0, 'a'}, {"p", 1, 0, 'p'},
         {"neighbors", 1, 0, 'N'}, {"alpha", 1, 0, 'A'}, {"beta", 1, 0, 'B'}, {"gamma", 1, 0, 'G'},
         {"kappa", 1, 0, 'K'}, {"dt", 1, 0, 'd'}, {"eps", 1, 0, 'e'}, {"upsilon0", 1, 0, 'U'},
         {"run", 1, 0, 'r'}, {"prefix", 1, 0, 'P'}, {"url", 1, 0, 'u'}, {"plant-timeout", 1, 0, 'T'},
-        {"retransmit-ms", 1, 0, 'R'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
+        {"retransmit-ms", 1, 0, 'R'}, {"control-url", 1, 0, 'C'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
     int c;
     while ((c = getopt_long(argc, argv, "", opts, NULL)) != -1) {
@@ -355,6 +359,7 @@ int main(int argc, char **argv)
         case 'r': run = atoi(optarg); break;
         case 'P': prefix = optarg; break;
         case 'u': url = optarg; break;
+        case 'C': control_url = optarg; break;
         case 'T': plant_timeout = strtod(optarg, NULL); break;
         case 'R': retransmit = strtod(optarg, NULL) / 1000.0; break;
         case 'h': usage(); return 0;
@@ -413,16 +418,17 @@ int main(int argc, char **argv)
     signal(SIGTERM, on_signal);
     signal(SIGINT, on_signal);
 
-    a.lcm = lcm_create(url);
-    if (!a.lcm) {
-        fprintf(stderr, "agent %d: cannot create LCM on %s\n", id, url);
+    a.lcm = lcm_create(control_url);
+    a.bus = lcm_create(url);
+    if (!a.lcm || !a.bus) {
+        fprintf(stderr, "agent %d: cannot create LCM on %s\n", id, a.lcm ? url : control_url);
         return 1;
     }
     lcm_subscription_t *sub = lcm_subscribe(a.lcm, a.ch_sensor, on_sensor, &a);
     lcm_subscription_set_queue_capacity(sub, 1000);
     char ch[160];
     snprintf(ch, sizeof ch, "%sEVENT", prefix);
-    lcm_subscribe(a.lcm, ch, on_event, &a);
+    lcm_subscribe(a.bus, ch, on_event, &a);
     if (cfg.algorithm == DAT_ALG1_VEL_FREE) {
         for (int j = 0; j < nnb; ++j) {
             snprintf(ch, sizeof ch, "%sFILTER_%d", prefix, a.id.neighbor[j]);
@@ -443,8 +449,15 @@ int main(int argc, char **argv)
             publish_hello(&a);
             last_hello = t;
         }
-        int r = lcm_handle_timeout(a.lcm, a.state == ST_JOINING ? 20 : (int)(retransmit * 1000 + 0.5));
-        if (r < 0) {
+        struct pollfd pfd[2] = {{lcm_get_fileno(a.lcm), POLLIN, 0}, {lcm_get_fileno(a.bus), POLLIN, 0}};
+        int r = poll(pfd, 2, a.state == ST_JOINING ? 20 : (int)(retransmit * 1000 + 0.5));
+        if (r > 0 && (pfd[0].revents & POLLIN)) {
+            r = lcm_handle(a.lcm);
+        }
+        if (r >= 0 && (pfd[1].revents & POLLIN)) {
+            r = lcm_handle(a.bus);
+        }
+        if (r < 0 && errno != EINTR) {
             fprintf(stderr, "agent %d: LCM receive error\n", id);
             rc = 1;
             break;
@@ -476,6 +489,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "\n");
     }
     lcm_destroy(a.lcm);
+    lcm_destroy(a.bus);
     if (g_signal && !rc) {
         rc = 128 + (int)g_signal;
     }
