@@ -50,7 +50,10 @@ CM_QEMU_cortex-m3  := -M mps2-an385 -cpu cortex-m3
 CM_OPT  ?= -O2
 CM_Q    := $(if $(filter 1,$(CM_V)),,@)
 CM_WARN := -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wstrict-prototypes -Wmissing-prototypes
-CM_COMMON := -std=c11 -g -ffunction-sections -fdata-sections -ffp-contract=off -fno-common
+# -ffp-contract=off on both sides (host generator and target) is what makes the
+# M4F float build bit-exact: no fused multiply-add (VFMA) on the target.
+CM_FP_CONTRACT ?= off
+CM_COMMON := -std=c11 -g -ffunction-sections -fdata-sections -ffp-contract=$(CM_FP_CONTRACT) -fno-common
 CM_INC  := -Ifirmware/core/include -I$(CM_PORT) -I$(CM_GEN)
 CM_LDFLAGS := -nostartfiles --specs=nano.specs -T$(CM_PORT)/mps2.ld -Wl,--gc-sections \
     -Wl,--wrap=malloc -Wl,--wrap=free -Wl,--defsym=__stack_size=$(CM_STACK_SIZE) \
@@ -136,15 +139,18 @@ CM_OBJ_BENCH_$(1)  := $$(CM_OBJ_BASE_$(1)) $(patsubst %.c,$(CM_BUILD)/$(1)/obj/%
 
 # The production image: the linker itself enforces the flash and RAM budgets.
 $(CM_BUILD)/$(1)/dat-firmware.elf: $$(CM_OBJ_PROD_$(1)) $(CM_PORT)/mps2.ld
-	$(CM_CC) $(CM_CPU_$(1)) $(CM_LDFLAGS) -Wl,--defsym=__flash_budget=$(CM_FLASH_BUDGET) \
+	@echo "  LD [$(1)] $$@"
+	$(CM_Q)$(CM_CC) $(CM_CPU_$(1)) $(CM_LDFLAGS) -Wl,--defsym=__flash_budget=$(CM_FLASH_BUDGET) \
 	    -Wl,--defsym=__ram_budget=$(CM_RAM_BUDGET) -Wl,-Map=$$(@:.elf=.map) $$(filter %.o,$$^) -lm -o $$@
 	@! $(CM_NM) $$@ | grep -qwE '_malloc_r|_sbrk|_sbrk_r|printf' || { echo "$$@: links a heap or printf"; rm -f $$@; exit 1; }
 
 $(CM_BUILD)/$(1)/dat-replay.elf: $$(CM_OBJ_REPLAY_$(1)) $(CM_PORT)/mps2.ld
-	$(CM_CC) $(CM_CPU_$(1)) $(CM_LDFLAGS) -Wl,-Map=$$(@:.elf=.map) $$(filter %.o,$$^) -lm -o $$@
+	@echo "  LD [$(1)] $$@"
+	$(CM_Q)$(CM_CC) $(CM_CPU_$(1)) $(CM_LDFLAGS) -Wl,-Map=$$(@:.elf=.map) $$(filter %.o,$$^) -lm -o $$@
 
 $(CM_BUILD)/$(1)/dat-bench.elf: $$(CM_OBJ_BENCH_$(1)) $(CM_PORT)/mps2.ld
-	$(CM_CC) $(CM_CPU_$(1)) $(CM_LDFLAGS) -Wl,-Map=$$(@:.elf=.map) $$(filter %.o,$$^) -lm -o $$@
+	@echo "  LD [$(1)] $$@"
+	$(CM_Q)$(CM_CC) $(CM_CPU_$(1)) $(CM_LDFLAGS) -Wl,-Map=$$(@:.elf=.map) $$(filter %.o,$$^) -lm -o $$@
 
 .PHONY: firmware-$(1) qemu-test-$(1) bench-target-$(1)
 firmware-$(1): $(CM_BUILD)/$(1)/dat-firmware.elf $(CM_BUILD)/$(1)/dat-replay.elf $(CM_BUILD)/$(1)/dat-bench.elf

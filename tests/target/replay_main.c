@@ -21,6 +21,22 @@
 
 static dat_frame_rx_t out_rx;
 static uint32_t mismatches, protocol_errors, filters_seen, commands_seen;
+static uint32_t max_ulp; /* largest distance in units of the last place (float) or LSB (fixed) */
+
+/* Distance of two values of the core's arithmetic in ULP / LSB: the bit
+ * patterns mapped to a monotonic integer line. */
+static uint32_t ulp_distance(dat_replay_bits_t a, dat_replay_bits_t b)
+{
+#if defined(DAT_ARITH_FIXED)
+    const int64_t d = (int64_t)a - (int64_t)b;
+#else
+    const int64_t ia = ((int32_t)a < 0) ? -(int64_t)(a & 0x7FFFFFFFu) : (int64_t)a;
+    const int64_t ib = ((int32_t)b < 0) ? -(int64_t)(b & 0x7FFFFFFFu) : (int64_t)b;
+    const int64_t d = ia - ib;
+#endif
+    const int64_t m = d < 0 ? -d : d;
+    return m > (int64_t)UINT32_MAX ? UINT32_MAX : (uint32_t)m;
+}
 
 static uint64_t dbits(double d)
 {
@@ -35,10 +51,12 @@ static void check(uint32_t k, const char *what, double got, dat_replay_bits_t wa
     dat_real_t want;
     memcpy(&want, &want_bits, sizeof(want));
     if (dbits(got) != dbits(dat_to_double(want))) {
+        dat_real_t got_r = dat_from_double(got);
+        dat_replay_bits_t got_bits;
+        memcpy(&got_bits, &got_r, sizeof(got_bits));
+        const uint32_t ulp = ulp_distance(got_bits, want_bits);
+        max_ulp = ulp > max_ulp ? ulp : max_ulp;
         if (mismatches < 8) {
-            dat_real_t got_r = dat_from_double(got);
-            dat_replay_bits_t got_bits;
-            memcpy(&got_bits, &got_r, sizeof(got_bits));
             sh_puts("MISMATCH step ");
             sh_put_u32(k);
             sh_puts(" ");
@@ -121,6 +139,8 @@ int main(void)
     sh_put_u32(mismatches);
     sh_puts(" protocol_errors ");
     sh_put_u32(protocol_errors);
+    sh_puts(" max_ulp ");
+    sh_put_u32(max_ulp);
     sh_puts(" saturations ");
     sh_put_u32((uint32_t)dat_cm_the_task.agent.saturations);
     sh_puts("\nstack: used ");
