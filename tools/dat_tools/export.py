@@ -22,6 +22,7 @@ difference between consecutive TRUTH steps larger than the TRUTH stride.
 The stride (truth_every) is the most common step difference seen (the last
 difference, to the final step, may be shorter), or --truth-every N.  If the
 log has the run's EVENT "end", the last TRUTH must be within one stride of it.
+--allow-gaps turns missing steps into a warning (the rows present are written).
 
 --channel CHAN exports every message of channel CHAN instead, decoded by its
 fingerprint against the generated types, one row per message in log order,
@@ -66,8 +67,10 @@ def truth_header(n: int, dim: int):
     return cols
 
 
-def collect_truth(events, truth_every=None):
-    """The run's TRUTH messages, validated and sorted by step (see module doc)."""
+def collect_truth(events, truth_every=None, allow_gaps=False, warn=None):
+    """The run's TRUTH messages, validated and sorted by step (see module doc).
+    With allow_gaps, missing steps are reported through warn(message) instead
+    of raising ToolError (dat-plot; dat-export --allow-gaps)."""
     dat = load_dat_types()
     fp = dat.truth_t._get_packed_fingerprint()
     msgs, channels, end_steps = [], set(), {}
@@ -111,13 +114,20 @@ def collect_truth(events, truth_every=None):
     gaps = step_gaps(steps, stride)
     if stride is not None and steps[0] > stride:
         gaps.insert(0, (0, steps[0]))
+    problems = []
     if gaps:
         desc = ", ".join(f"{a}->{b}" for a, b in gaps[:10])
-        raise ToolError(f"missing TRUTH steps: {len(gaps)} gap(s) larger than the stride {stride} "
-                        f"(truth_every): {desc}{' ...' if len(gaps) > 10 else ''}")
+        lost = sum(-(-(b - a) // stride) - 1 for a, b in gaps)
+        problems.append(f"missing TRUTH steps: {len(gaps)} gap(s) larger than the stride {stride} "
+                        f"(truth_every), about {lost} message(s) lost: {desc}{' ...' if len(gaps) > 10 else ''}")
     end = end_steps.get((next(iter(channels)), runs[0]))
     if end is not None and stride is not None and end - steps[-1] > stride:
-        raise ToolError(f"missing TRUTH steps at the end: last TRUTH step {steps[-1]}, run ended at step {end}")
+        problems.append(f"missing TRUTH steps at the end: last TRUTH step {steps[-1]}, run ended at step {end}")
+    for p in problems:
+        if not allow_gaps:
+            raise ToolError(p)
+        if warn is not None:
+            warn(p)
     return msgs
 
 
@@ -180,6 +190,8 @@ def _main(argv):
     ap.add_argument("--channel", metavar="CHAN", help="export this channel's messages (flattened) instead of TRUTH")
     ap.add_argument("--truth-every", type=int, metavar="N", help="expected TRUTH stride (default: inferred)")
     ap.add_argument("--utime", action="store_true", help="with --channel: add the log timestamp column")
+    ap.add_argument("--allow-gaps", action="store_true",
+                    help="missing TRUTH steps are a warning, not an error (the rows that exist are written)")
     a = ap.parse_args(argv)
     if a.truth_every is not None and a.truth_every < 1:
         ap.error("--truth-every must be >= 1")
@@ -189,7 +201,8 @@ def _main(argv):
         count = write_channel_csv(events, a.channel, buf, a.utime)
         what = f"{count} messages of {a.channel}"
     else:
-        msgs = collect_truth(events, a.truth_every)
+        msgs = collect_truth(events, a.truth_every, a.allow_gaps,
+                             warn=lambda m: print(f"dat-export: warning: {m}", file=sys.stderr))
         write_truth_csv(msgs, buf)
         what = f"{len(msgs)} TRUTH rows (steps {msgs[0].step}..{msgs[-1].step}, n={msgs[0].n}, p={msgs[0].dim})"
     if a.output:

@@ -10,8 +10,9 @@ Table columns, per channel:
            several types are listed if the channel mixes them)
   count    messages
   rate_hz  mean rate, (count - 1) / (last - first)
-  stride   for types with a `step` field: the expected step difference, the
-           most common one (1 for per-step channels, truth_every for TRUTH)
+  stride   for types with a `step` field (except dat.event_t, sent only at
+           start/end/abort): the expected step difference, the most common
+           one (1 for per-step channels, truth_every for TRUTH)
   gaps     step differences larger than the stride, in arrival order
   missing  messages those gaps lack (sum of diff/stride - 1)
   dup      step differences <= 0 (repeats or reordering)
@@ -76,8 +77,9 @@ class ChannelStats:
         return (self.count - 1) / ((self.last - self.first) * 1e-6)
 
     def step_stats(self):
-        """(stride, gaps, missing, dup), or None if the type has no step."""
-        if not self.steps:
+        """(stride, gaps, missing, dup), or None if the type has no step (or is
+        dat.event_t, whose steps are sparse by nature)."""
+        if not self.steps or set(self.types) == {"dat.event_t"}:
             return None
         st = infer_stride(self.steps)
         gaps = missing = dup = 0

@@ -3,7 +3,7 @@
     dat-plot LOG|RUN_DIR [--pdf] [--out DIR]
 
 Reads the TRUTH messages of LOG (or RUN_DIR/log.lcm; validated as by
-dat-export) and writes, into RUN_DIR (the log's directory) or --out DIR:
+dat-export, except that missing steps are only a warning) and writes, into RUN_DIR (the log's directory) or --out DIR:
 
   positions.png         x_i: component 0 vs 1, initial positions as squares,
                         the initial input average (1/n) sum r_j(0) as a dot,
@@ -186,7 +186,8 @@ def _title(run_dir: Path, msgs):
 
 def plot(path, out_dir=None, pdf=False):
     log, run_dir = _resolve(path)
-    msgs = collect_truth(read_log(log))
+    msgs = collect_truth(read_log(log), allow_gaps=True,
+                         warn=lambda m: print(f"dat-plot: warning: {m} (plotted without them)", file=sys.stderr))
     run = Run(msgs)
     out = Path(out_dir) if out_dir else run_dir
     out.mkdir(parents=True, exist_ok=True)

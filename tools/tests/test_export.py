@@ -159,3 +159,12 @@ def test_console_script(tmp_path, dat):
     assert r.stdout.startswith("t,x0_0,x0_1,v0_0")
     r = subprocess.run([entry_point("dat-export"), str(tmp_path / "none.lcm")], capture_output=True, text=True)
     assert r.returncode == 1 and "error" in r.stderr
+
+
+def test_allow_gaps_warns_and_writes(tmp_path, dat, capsys):
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 40, 50, 60]))
+    out = tmp_path / "x.csv"
+    assert export.main([str(log), "-o", str(out), "--allow-gaps"]) == 0
+    err = capsys.readouterr().err
+    assert "warning: missing TRUTH steps" in err and "about 1 message(s) lost" in err
+    assert len(read_csv(out)) == 1 + 6

@@ -57,6 +57,7 @@ def test_table(tmp_path, dat, capsys):
     hl = rows[PREFIX + "HELLO"]
     assert hl["type"] == "dat.hello_t" and hl["stride"] == "-" and hl["rate_hz"] == "-"
     assert rows[PREFIX + "EVENT"]["type"] == "dat.event_t"
+    assert rows[PREFIX + "EVENT"]["gaps"] == "-"  # sparse by nature: no gap analysis
     assert rows["JUNK"]["type"] == "?"
     # natural channel order
     names = list(rows)

@@ -104,3 +104,10 @@ def test_console_script(run_dir):
     r = subprocess.run([entry_point("dat-plot"), str(run_dir)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert (run_dir / "tracking_error.png").exists()
+
+
+def test_gaps_are_only_a_warning(tmp_path, dat, capsys):
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 40, 50], n=2, p=2))
+    assert plot.main([str(tmp_path)]) == 0
+    assert "warning: missing TRUTH steps" in capsys.readouterr().err
+    assert (tmp_path / "positions.png").read_bytes()[:8] == PNG
