@@ -723,14 +723,10 @@ static void test_boundary_layer_alg1(void **state)
     assert_near(u0[0], 2.625, TOL_ABS);
 }
 
-#ifdef UNIT_KNOWN_BUGS
-/* KNOWN BUG (off by default; make test-unit UNIT_EXTRA_CFLAGS=-DUNIT_KNOWN_BUGS):
- * a positive but subnormal boundary_eps passes dat_config_validate, yet
- * dat_init's 1/eps overflows to +Inf in float/double; then sat(s/eps) at
- * s == 0 is 0 * Inf = NaN, and dat_step returns DAT_OK with u and ups NaN.
- * Expected: either the config is refused (DAT_ERR_EPS) or the step stays
- * finite.  (Fixed point: eps >= 1 LSB, so 1/eps fits for Q16.15.) */
-static void test_known_bug_subnormal_eps(void **state)
+/* A positive but subnormal boundary_eps has no finite 1/eps in float/double:
+ * dat_config_validate must refuse it (it once passed, and sat(0 * Inf) = NaN
+ * then poisoned u and ups while dat_step returned DAT_OK). */
+static void test_subnormal_eps_refused_or_finite(void **state)
 {
     (void)state;
     // Fixture: Algorithm 2 with w = 0, the smallest positive eps
@@ -758,7 +754,6 @@ static void test_known_bug_subnormal_eps(void **state)
         assert_int_equal(ev, DAT_ERR_EPS);
     }
 }
-#endif
 
 /* ======================================================== sum property */
 
@@ -1561,9 +1556,7 @@ int main(void)
         cmocka_unit_test(test_sgn_tiny_through_step),
         cmocka_unit_test(test_boundary_layer_alg2),
         cmocka_unit_test(test_boundary_layer_alg1),
-#ifdef UNIT_KNOWN_BUGS
-        cmocka_unit_test(test_known_bug_subnormal_eps),
-#endif
+        cmocka_unit_test(test_subnormal_eps_refused_or_finite),
         cmocka_unit_test(test_sum_property_ring10),
         cmocka_unit_test(test_sum_property_path5),
         cmocka_unit_test(test_sum_property_star6),

@@ -37,6 +37,14 @@ dat_err_t dat_config_validate(const dat_config_t *cfg)
     if (!dat_is_finite(cfg->boundary_eps) || dat_gt(dat_zero(), cfg->boundary_eps)) {
         return DAT_ERR_EPS;
     }
+    if (dat_gt(cfg->boundary_eps, dat_zero())) {
+        /* 1/eps must be representable: a subnormal eps gives +Inf, and then
+         * sat(0 * Inf) = NaN in the step */
+        dat_satcount_t unused = 0;
+        if (!dat_is_finite(dat_recip(cfg->boundary_eps, &unused))) {
+            return DAT_ERR_EPS;
+        }
+    }
     for (unsigned k = 0; k < cfg->dim; ++k) {
         if (!dat_is_finite(cfg->upsilon0[k])) {
             return DAT_ERR_INIT;
@@ -67,12 +75,12 @@ dat_err_t dat_init(dat_agent_t *agent, const dat_config_t *cfg)
         return err;
     }
     agent->cfg = *cfg;
-    agent->saturations = 0;
+    dat_reset(agent);
     agent->inv_eps = dat_zero();
     if (dat_gt(cfg->boundary_eps, dat_zero())) {
+        /* after dat_reset, so a fixed-point saturation of 1/eps stays counted */
         agent->inv_eps = dat_recip(cfg->boundary_eps, &agent->saturations);
     }
-    dat_reset(agent);
     return DAT_OK;
 }
 
