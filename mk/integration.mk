@@ -3,5 +3,12 @@
 TEST_TARGETS += test-integration
 
 test-integration: build $(VENV_STAMP) $(LCM_STAMP_PY)
-	DAT_BIN=$(TOP)/$(B) PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tests/integration; \
+	DAT_BIN=$(TOP)/$(B) PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tests/integration --ignore=tests/integration/test_paper.py; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "test-integration: no tests ran"; exit 1; fi; exit $$rc
+
+# The paper's cases through the full SIL (slow: ~1-2 min).
+.PHONY: test-paper
+TEST_TARGETS += test-paper
+test-paper: build $(VENV_STAMP) $(LCM_STAMP_PY)
+	DAT_BIN=$(TOP)/$(B) PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tests/integration/test_paper.py; \
+	rc=$$?; if [ $$rc -eq 5 ]; then echo "test-paper: no tests ran"; exit 1; fi; exit $$rc
