@@ -2,25 +2,28 @@
 # source in three arithmetics, each plain and under ASan+UBSan; plus a check
 # that the fixed-point core compiles warning-free for the Cortex-M3 target.
 #
-#   make test-fixed-arith   build and run the 6 binaries
+#   make test-fixed-arith   build and run the 7 binaries (the 7th: fixed, portable
+#                           overflow checks instead of the compiler builtins, ASan+UBSan)
 #   make fixed-m3-check     arm-none-eabi-gcc -mcpu=cortex-m3 build of the core (skipped if absent)
 #
 # See docs/fixed-point.md for the format these tests hold the arithmetic to.
 
 FIXED_ARITH_DIR := $(BUILD)/fixed-arith
-FIXED_ARITH_VARIANTS := fixed float double fixed-san float-san double-san
+FIXED_ARITH_VARIANTS := fixed float double fixed-san float-san double-san fixed_portable-san
 FIXED_ARITH_BINS := $(foreach v,$(FIXED_ARITH_VARIANTS),$(FIXED_ARITH_DIR)/$(v)/test_fixed_arith)
 FIXED_ARITH_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FIXED_ARITH_DEPS := tests/unit/test_fixed_arith.c $(CORE_SRC) $(wildcard firmware/core/include/dat/*.h)
 
-# $(1) = variant (e.g. float-san): arithmetic = the part before '-'
-fixed_arith_uc = $(shell echo $(firstword $(subst -, ,$(1))) | tr a-z A-Z)
+# $(1) = variant (e.g. float-san): arithmetic = the part before '-' and '_';
+# fixed_portable = fixed without the compiler's overflow builtins.
+fixed_arith_uc = $(shell echo $(firstword $(subst _, ,$(subst -, ,$(1)))) | tr a-z A-Z)
 fixed_arith_san = $(if $(findstring -san,$(1)),$(FIXED_ARITH_SAN))
+fixed_arith_def = $(if $(findstring _portable,$(1)),-DDAT_FIXED_PORTABLE)
 
 define FIXED_ARITH_RULE
 $(FIXED_ARITH_DIR)/$(1)/test_fixed_arith: $(FIXED_ARITH_DEPS)
 	@mkdir -p $$(dir $$@)
-	$(CC) $(CSTD) $(WARN) -O2 -g -ffp-contract=off -DDAT_ARITH_$(call fixed_arith_uc,$(1)) \
+	$(CC) $(CSTD) $(WARN) -O2 -g -ffp-contract=off -DDAT_ARITH_$(call fixed_arith_uc,$(1)) $(call fixed_arith_def,$(1)) \
 	    -Ifirmware/core/include $(call fixed_arith_san,$(1)) \
 	    tests/unit/test_fixed_arith.c $(CORE_SRC) -lcmocka -lm -o $$@
 endef

@@ -62,16 +62,13 @@ static inline void dat_fixed_count_(dat_satcount_t *sat)
     }
 }
 
-/* Clamp an exact int64 result into [-DAT_FIXED_MAX, DAT_FIXED_MAX], counting. */
+/* Clamp an exact int64 result into [-DAT_FIXED_MAX, DAT_FIXED_MAX], counting
+ * (one unsigned compare: v + MAX in [0, 2 MAX] iff v is in range). */
 static inline dat_real_t dat_fixed_clamp_(int64_t v, dat_satcount_t *sat)
 {
-    if (v > (int64_t)DAT_FIXED_MAX) {
+    if ((uint64_t)v + (uint64_t)DAT_FIXED_MAX > 2u * (uint64_t)DAT_FIXED_MAX) {
         dat_fixed_count_(sat);
-        return DAT_FIXED_MAX;
-    }
-    if (v < -(int64_t)DAT_FIXED_MAX) {
-        dat_fixed_count_(sat);
-        return -DAT_FIXED_MAX;
+        return (v < 0) ? -DAT_FIXED_MAX : DAT_FIXED_MAX;
     }
     return (dat_real_t)v;
 }
@@ -93,6 +90,47 @@ static inline dat_real_t dat_fixed_apply_sign_(uint32_t m, int negative)
     /* m <= INT32_MAX, so both conversions and the negation are defined. */
     return negative ? -(dat_real_t)m : (dat_real_t)m;
 }
+
+/* A wrapped 32-bit sum/difference r, with the overflow flag of the exact
+ * operation: the saturated result (counted).  With the symmetric range,
+ * INT32_MIN itself is out of range too. */
+static inline dat_real_t dat_fixed_fix_sum_(int overflow, dat_real_t r, dat_satcount_t *sat)
+{
+    if (overflow) {
+        dat_fixed_count_(sat);
+        /* on overflow the wrapped result has the wrong sign */
+        return (r < 0) ? DAT_FIXED_MAX : -DAT_FIXED_MAX;
+    }
+    if (r == DAT_FIXED_NAN) {
+        dat_fixed_count_(sat);
+        return -DAT_FIXED_MAX;
+    }
+    return r;
+}
+
+/* -DDAT_FIXED_PORTABLE forces the fallback (the tests build it too). */
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(DAT_FIXED_PORTABLE)
+#define DAT_FIXED_ADD_OVF_(a, b, r) __builtin_add_overflow((a), (b), (r))
+#define DAT_FIXED_SUB_OVF_(a, b, r) __builtin_sub_overflow((a), (b), (r))
+#else
+/* Portable fallback: exact in int64; on overflow r gets the wrong sign,
+ * like the wrapped result of the builtins. */
+static inline int dat_fixed_ovf_(int64_t s, int32_t *r)
+{
+    if (s > INT32_MAX) {
+        *r = -1;
+        return 1;
+    }
+    if (s < INT32_MIN) {
+        *r = 0;
+        return 1;
+    }
+    *r = (int32_t)s;
+    return 0;
+}
+#define DAT_FIXED_ADD_OVF_(a, b, r) dat_fixed_ovf_((int64_t)(a) + (int64_t)(b), (r))
+#define DAT_FIXED_SUB_OVF_(a, b, r) dat_fixed_ovf_((int64_t)(a) - (int64_t)(b), (r))
+#endif
 
 /* ------------------------------------------------------------------ seam */
 
@@ -130,22 +168,50 @@ static inline double dat_to_double(dat_real_t v)
 
 static inline dat_real_t dat_add(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
 {
-    return dat_fixed_clamp_((int64_t)a + (int64_t)b, sat);
+    dat_real_t r;
+    const int overflow = DAT_FIXED_ADD_OVF_(a, b, &r);
+    return dat_fixed_fix_sum_(overflow, r, sat);
 }
 
 static inline dat_real_t dat_sub(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
 {
-    return dat_fixed_clamp_((int64_t)a - (int64_t)b, sat);
+    dat_real_t r;
+    const int overflow = DAT_FIXED_SUB_OVF_(a, b, &r);
+    return dat_fixed_fix_sum_(overflow, r, sat);
 }
 
-/* a * b: exact 64-bit product (|a b| <= 2^62), rounded once on its magnitude. */
+/* a * b: exact 64-bit product (one SMULL), rounded once to nearest with
+ * ties away from zero, which for p = a b (in units of 2^-2F) is
+ *     q = floor((p + 2^(F-1) - [p < 0]) / 2^F),
+ * the exact negative of the rounding of -p; then clamped (counted).
+ * GCC and Clang document >> of a negative value as an arithmetic shift (a
+ * floor division) and int64 -> int32 conversion as modular; the fast path
+ * relies on both (about 11 instructions on Cortex-M3).  -DDAT_FIXED_PORTABLE
+ * and other compilers take the same floor by a logical shift of p + 2^62
+ * (>= 0, as |p| <= 2^62); both paths give identical results (tested). */
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(DAT_FIXED_PORTABLE)
+_Static_assert((-3 >> 1) == -2, "dat_fixed.h: arithmetic right shift expected");
 static inline dat_real_t dat_mul(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
 {
     const int64_t p = (int64_t)a * (int64_t)b;
-    const int negative = p < 0;
-    const uint64_t m = negative ? (uint64_t)0 - (uint64_t)p : (uint64_t)p;
-    return dat_fixed_apply_sign_(dat_fixed_round_mag_(m, sat), negative);
+    const int64_t q = (p + (((int64_t)1 << (DAT_FIXED_FRAC - 1)) - (p < 0))) >> DAT_FIXED_FRAC;
+    const dat_real_t lo = (dat_real_t)q;
+    if (q != (int64_t)lo || lo == DAT_FIXED_NAN) {
+        dat_fixed_count_(sat);
+        return (p < 0) ? -DAT_FIXED_MAX : DAT_FIXED_MAX;
+    }
+    return lo;
 }
+#else
+static inline dat_real_t dat_mul(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
+{
+    const int64_t p = (int64_t)a * (int64_t)b;
+    const uint64_t t = (uint64_t)p + ((uint64_t)1 << 62) + ((uint64_t)1 << (DAT_FIXED_FRAC - 1)) -
+                       (uint64_t)(p < 0);
+    const int64_t q = (int64_t)(t >> DAT_FIXED_FRAC) - ((int64_t)1 << (62 - DAT_FIXED_FRAC));
+    return dat_fixed_clamp_(q, sat);
+}
+#endif
 
 /* -a is exact in the symmetric range; DAT_FIXED_NAN stays DAT_FIXED_NAN. */
 static inline dat_real_t dat_neg(dat_real_t a) { return (a == DAT_FIXED_NAN) ? a : -a; }
