@@ -241,3 +241,22 @@ def test_console_script(tmp_path):
     p = write(tmp_path, scenario(CASE1, dt=0.01))
     r = subprocess.run([entry_point("dat-gains"), "--json", str(p)], capture_output=True, text=True)
     assert r.returncode == 1 and "ERROR" in r.stderr
+
+
+REAL_BIN = gains.DEFAULT_SCENARIO_BIN
+
+
+@pytest.mark.skipif(not REAL_BIN.exists(), reason="build/host-double/dat-scenario not built")
+@pytest.mark.parametrize("name,alg", [("paper-case1", 1), ("paper-case2", 2)])
+def test_real_dat_scenario(name, alg, capsys):
+    """The real dat-scenario's JSON gives the same verdicts as the fixtures."""
+    rc, out, err = run([name], capsys)
+    assert rc == 0, err
+    assert f"scenario {name}" in out and f"algorithm {alg}" in out
+    assert "lambda2(L) = 0.382, lambdan(L) = 4.000" in out
+    assert out.count("NOT met") == 2
+    fixture = gains.analyse(gains.validate(scenario(CASE1 if alg == 1 else CASE2)))
+    real = gains.analyse(gains.load_scenario(name))
+    assert real.radius == pytest.approx(fixture.radius, rel=1e-12)
+    for a, b in zip(real.conds, fixture.conds):
+        assert a.met == b.met and a.required == pytest.approx(b.required, rel=1e-3)

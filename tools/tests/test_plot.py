@@ -42,7 +42,6 @@ def test_pdf_and_out_dir(run_dir, tmp_path):
 
 
 def test_figure_content(dat, case1_recs):
-    from dat_tools.export import collect_truth
     from conftest import truth_msg
 
     msgs = [truth_msg(dat, r) for r in case1_recs]
@@ -111,3 +110,17 @@ def test_gaps_are_only_a_warning(tmp_path, dat, capsys):
     assert plot.main([str(tmp_path)]) == 0
     assert "warning: missing TRUTH steps" in capsys.readouterr().err
     assert (tmp_path / "positions.png").read_bytes()[:8] == PNG
+
+
+def test_p3_one_panel_per_component(tmp_path, dat):
+    from dat_tools.export import collect_truth
+    from dat_tools._common import read_log
+
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20], n=2, p=3))
+    run = plot.Run(collect_truth(read_log(log)))
+    assert run.x.shape == (3, 2, 3)
+    figs = plot.make_figures(run, "p3")
+    for name in ("positions", "velocities", "filter", "control"):
+        assert len(figs[name].axes) == 3
+    z = figs["positions"].axes[2].get_lines()[1]  # agent 1, component 2 over time
+    assert np.allclose(z.get_ydata(), [10.2, 20.2, 30.2])
