@@ -130,6 +130,21 @@ def decode(reg, data: bytes):
         return None, None
 
 
+def channel_messages(events, channel, reg):
+    """Yields (event, class, message) for every event on `channel`, decoded by
+    fingerprint; a message no generated type decodes is a ToolError."""
+    count = 0
+    for ev in events:
+        if ev.channel != channel:
+            continue
+        cls, msg = decode(reg, ev.data)
+        if cls is None:
+            raise ToolError(f"channel {channel}: message {count} has unknown fingerprint "
+                            f"{bytes(ev.data[:8]).hex()} (not one of the generated dat types)")
+        count += 1
+        yield ev, cls, msg
+
+
 def _plain(v):
     if isinstance(v, (list, tuple)):
         return [_plain(x) for x in v]

@@ -42,7 +42,7 @@ import sys
 
 from ._common import (
     ToolError,
-    decode,
+    channel_messages,
     flatten,
     fmt_float,
     infer_stride,
@@ -153,13 +153,7 @@ def _cell(v):
 def write_channel_csv(events, channel, out, with_utime=False):
     reg = type_registry()
     rows, cols, seen, tname = [], [], set(), None
-    for ev in events:
-        if ev.channel != channel:
-            continue
-        cls, m = decode(reg, ev.data)
-        if cls is None:
-            raise ToolError(f"channel {channel}: message with unknown fingerprint "
-                            f"{bytes(ev.data[:8]).hex()} (not one of the generated dat types)")
+    for ev, cls, m in channel_messages(events, channel, reg):
         if tname is None:
             tname = type_name(cls)
         elif tname != type_name(cls):

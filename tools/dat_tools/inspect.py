@@ -40,6 +40,7 @@ from ._common import (
     DEFAULT_LCM_URL,
     Event,
     ToolError,
+    channel_messages,
     decode,
     infer_stride,
     json_safe,
@@ -151,13 +152,7 @@ def describe(events, stats):
 def decode_lines(events, channel, out, reg=None):
     reg = reg or type_registry()
     count = 0
-    for ev in events:
-        if ev.channel != channel:
-            continue
-        cls, msg = decode(reg, ev.data)
-        if cls is None:
-            raise ToolError(f"channel {channel}: message {count} has unknown fingerprint "
-                            f"{bytes(ev.data[:8]).hex()}")
+    for _ev, _cls, msg in channel_messages(events, channel, reg):
         out.write(json.dumps(json_safe(msg_to_dict(msg)), allow_nan=False) + "\n")
         count += 1
     if count == 0:
