@@ -16,7 +16,12 @@ Table columns, per channel:
   gaps     step differences larger than the stride, in arrival order
   missing  messages those gaps lack (sum of diff/stride - 1)
   dup      step differences <= 0 (repeats or reordering)
+  steps    distinct step values seen (what a lossless per-step channel must
+           match: the run's step count; TRUTH: steps / truth_every + 1)
   first_s, last_s   first/last timestamp, s after the log's first event
+
+--json prints the same table as one JSON object (channel -> its row, numbers
+as numbers, absent columns as null) for scripts and tests.
 
 --decode prints all fields of each message (arrays as lists) as one JSON
 object per line, in log order (non-finite numbers as "nan"/"inf"/"-inf").
@@ -93,6 +98,18 @@ class ChannelStats:
                 missing += -(-d // st) - 1
         return st, gaps, missing, dup
 
+    def distinct_steps(self):
+        ss = self.step_stats()
+        return None if ss is None else len(set(self.steps))
+
+    def as_dict(self, t0):
+        r = self.rate_hz()
+        ss = self.step_stats()
+        st, gaps, missing, dup = ss if ss is not None else (None, None, None, None)
+        return {"type": self.type_str(), "count": self.count, "rate_hz": r, "stride": st,
+                "gaps": gaps, "missing": missing, "dup": dup, "steps": self.distinct_steps(),
+                "first_s": (self.first - t0) * 1e-6, "last_s": (self.last - t0) * 1e-6}
+
     def type_str(self):
         return "+".join(t for t, _ in self.types.most_common())
 
@@ -119,18 +136,20 @@ def format_table(stats, t0=None):
         return "no messages\n"
     if t0 is None:
         t0 = min(s.first for s in stats.values())
-    rows = [("channel", "type", "count", "rate_hz", "stride", "gaps", "missing", "dup", "first_s", "last_s")]
+    rows = [("channel", "type", "count", "rate_hz", "stride", "gaps", "missing", "dup", "steps",
+             "first_s", "last_s")]
     for name in sorted(stats, key=_chan_key):
         s = stats[name]
         r = s.rate_hz()
         ss = s.step_stats()
         if ss is None:
-            stride = gaps = missing = dup = "-"
+            stride = gaps = missing = dup = steps = "-"
         else:
             stride = "-" if ss[0] is None else str(ss[0])
             gaps, missing, dup = (str(x) for x in ss[1:])
+            steps = str(s.distinct_steps())
         rows.append((name, s.type_str(), str(s.count), "-" if r is None else f"{r:.1f}",
-                     stride, gaps, missing, dup,
+                     stride, gaps, missing, dup, steps,
                      f"{(s.first - t0) * 1e-6:.6f}", f"{(s.last - t0) * 1e-6:.6f}"))
     widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
     lines = []
@@ -199,6 +218,7 @@ def _main(argv):
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=None)
     ap.add_argument("log", nargs="?", help="lcm-logger log")
     ap.add_argument("--decode", metavar="CHANNEL", help="print CHANNEL's messages as JSON lines")
+    ap.add_argument("--json", action="store_true", help="print the table as one JSON object")
     ap.add_argument("--live", action="store_true", help="listen on the LCM bus instead of reading a log")
     ap.add_argument("--url", default=DEFAULT_LCM_URL, help=f"with --live (default {DEFAULT_LCM_URL})")
     ap.add_argument("--seconds", type=float, default=5.0, metavar="S", help="with --live: how long (default 5)")
@@ -223,9 +243,15 @@ def _main(argv):
         decode_lines(events, a.decode, sys.stdout)
         return 0
     if not events:
-        print("no messages")
+        print("{}" if a.json else "no messages")
         return 0
     stats = gather(events)
+    if a.json:
+        t0 = min(st.first for st in stats.values())
+        doc = {"messages": len(events), "channels": {name: stats[name].as_dict(t0)
+                                                      for name in sorted(stats, key=_chan_key)}}
+        print(json.dumps(doc, indent=1))
+        return 0
     sys.stdout.write(describe(events, stats))
     sys.stdout.write(format_table(stats))
     return 0

@@ -64,6 +64,28 @@ def test_table(tmp_path, dat, capsys):
     assert names.index(PREFIX + "COMMAND_0") < names.index(PREFIX + "TRUTH")
 
 
+def test_steps_column_and_json(tmp_path, dat, capsys):
+    log = make_log(tmp_path, dat)
+    assert di.main([str(log)]) == 0
+    rows = table_rows(capsys.readouterr().out)
+    assert rows[PREFIX + "COMMAND_0"]["steps"] == "18"
+    assert rows[PREFIX + "HELLO"]["steps"] == "-"
+    assert di.main([str(log), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["messages"] == 18 + 6 + 3
+    ch = doc["channels"]
+    assert list(ch)[0] == PREFIX + "COMMAND_0"
+    c = ch[PREFIX + "COMMAND_0"]
+    assert (c["type"], c["count"], c["steps"], c["stride"], c["missing"], c["dup"]) == \
+        ("dat.command_t", 18, 18, 1, 2, 0)
+    assert math.isclose(c["rate_hz"], 17 / 0.19, rel_tol=1e-9)
+    t = ch[PREFIX + "TRUTH"]
+    assert (t["steps"], t["stride"], t["missing"]) == (6, 10, 1)
+    h = ch[PREFIX + "HELLO"]
+    assert h["steps"] is None and h["rate_hz"] is None and h["count"] == 1
+    assert ch["JUNK"]["type"] == "?"
+
+
 def test_natural_order_and_stats():
     stats = {f"P_SENSOR_{i}": di.ChannelStats(f"P_SENSOR_{i}") for i in (10, 2, 1)}
     for s in stats.values():
