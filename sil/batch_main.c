@@ -1,0 +1,600 @@
+/*
+ * dat-batch - the in-process batch mode: the plant (plant.c) and all n
+ * firmware cores (firmware/core/src/dat.c, one dat_agent_t per agent) in one
+ * process, no IPC, for sweeps and Monte-Carlo runs.
+ *
+ *   dat-batch SCENARIO --out DIR [--truth-every N] [--no-log] [--progress S] [--run ID]
+ *   dat-batch SCENARIO --core-bench [--bench-steps S] [--repeat R]
+ *
+ * Same discretisation and message timing semantics as the lockstep SIL
+ * (README "Step protocol"), step k:
+ *   1. the plant's sensor data of t_k, filled into a dat_sensor_t exactly as
+ *      dat-plant fills SENSOR_<i>(k), converted by the posix port's
+ *      dat_port_sensors_from_msg(); phase 1: dat_filter_output() -> w_i(k),
+ *      into a dat_filter_t by dat_port_filter_to_msg() (FILTER_<i>(k));
+ *   2. exchange within the step: agent i reads every neighbour's FILTER(k)
+ *      through dat_port_w_from_msg(); phase 2: dat_step() -> u_i(k),
+ *      ups_i(k+1), into a dat_command_t by dat_port_command_to_msg();
+ *   3. the plant takes u_i(k), w_i(k) from the command as dat-plant does
+ *      (finite check, components beyond p zeroed), writes TRUTH(k) every
+ *      truth_every steps, and advances with u_i(k) held (plant_advance).
+ * Every value crosses the same double <-> dat_real_t conversions as on the
+ * wire (LCM carries doubles bit for bit), so the results equal the SIL's;
+ * tests/integration/test_batch.py compares the two trajectory files byte for
+ * byte.  What the SIL needs for losses (retransmission, timeouts, the join
+ * handshake) has no counterpart here: nothing is lost.
+ *
+ * Outputs in DIR: log.lcm (lcm_eventlog: HELLO of every agent, EVENT start,
+ * TRUTH every truth_every steps and TRUTH(N), EVENT end, on the channels
+ * DAT_<run>_<NAME>, run = this process id unless --run) and summary.json with
+ * the lockstep summary's fields ("mode": "batch").  --truth-every N writes
+ * TRUTH every N steps instead of the scenario's truth_every; --no-log writes
+ * no log.lcm (for benchmarks; the metrics in summary.json do not depend on
+ * either, they are computed at every step).
+ *
+ * --core-bench: runs --bench-steps steps of the scenario recording every
+ * agent's core inputs, then replays them R times into freshly reset cores
+ * and prints, as one JSON line, the median cost in ns of dat_filter_output +
+ * dat_step per agent-step (the replay is checked to reproduce every u_i).
+ *
+ * Exit codes: 0 the run completed (see dat_achieved), 2 bad scenario or
+ * usage, 1 the run failed (a core error or rejected data, named; the log
+ * could not be written), 130 interrupted.
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "batch_log.h"
+#include "dat/dat.h"
+#include "dat_command_t.h"
+#include "dat_filter_t.h"
+#include "dat_port_posix.h"
+#include "dat_sensor_t.h"
+#include "plant.h"
+#include "scenario.h"
+#include "sil_util.h"
+
+typedef struct {
+    dat_agent_t core;
+    dat_port_ident_t id;
+    dat_sensors_t sensors;     /* of the current step */
+    dat_real_t w[DAT_MAX_DIM]; /* w_i(k) */
+    dat_filter_t filter;       /* FILTER_<i>(k), as it would go on the wire */
+    int32_t saturations;       /* as reported in the last COMMAND */
+    /* set up once: SENSOR's neighbour list and rel_pos rows, and the
+     * neighbours' w in slot order (slots and components the exchange does
+     * not fill stay 0, as in dat-agent's zeroed buffer) */
+    int32_t nb[SCN_MAX_DEGREE];
+    double rel[SCN_MAX_DEGREE][SCN_MAX_DIM];
+    double *rel_rows[SCN_MAX_DEGREE];
+    dat_neighbor_w_t nw;
+} batch_agent_t;
+
+/* Recording of the core's inputs for --core-bench. */
+typedef struct {
+    long steps;                /* steps to record */
+    dat_sensors_t *sensors;    /* [steps][n] */
+    dat_neighbor_w_t *nw;      /* [steps][n] */
+    double *u;                 /* [steps][n][DAT_MAX_DIM], the SIL's u_i(k) */
+} recording_t;
+
+static scenario_t g_scn;
+static plant_agent_t g_pa[SCN_MAX_AGENTS];
+static batch_agent_t g_ba[SCN_MAX_AGENTS];
+static recording_t *g_rec;
+static volatile sig_atomic_t g_signal;
+
+static void on_signal(int sig) { g_signal = sig; }
+
+/* Sets up agent i as dat-sil starts dat-agent: the scenario's values are
+ * passed there as %.17g text and read back with strtod, i.e. exactly. */
+static int agents_init(void)
+{
+    for (int i = 0; i < g_scn.n; ++i) {
+        batch_agent_t *a = &g_ba[i];
+        memset(a, 0, sizeof *a);
+        if (g_scn.degree[i] > DAT_MAX_NEIGHBORS) {
+            fprintf(stderr, "dat-batch: agent %d: %d neighbours, the firmware supports at most %d\n", i,
+                    g_scn.degree[i], DAT_MAX_NEIGHBORS);
+            return -1;
+        }
+        double x0[3], v0[3], r0[3], vr0[3], ups0[3];
+        scenario_initial(&g_scn, i, x0, v0, r0, vr0, ups0);
+        dat_config_t cfg;
+        memset(&cfg, 0, sizeof cfg);
+        cfg.algorithm = (dat_algorithm_t)g_scn.algorithm;
+        cfg.dim = (uint8_t)g_scn.p;
+        cfg.num_neighbors = (uint8_t)g_scn.degree[i];
+        cfg.alpha = dat_port_real(g_scn.alpha);
+        cfg.beta = dat_port_real(g_scn.beta);
+        cfg.gamma = dat_port_real(g_scn.gamma);
+        cfg.kappa = dat_port_real(g_scn.algorithm == 2 ? g_scn.kappa : 0.0);
+        cfg.dt = dat_port_real(g_scn.dt);
+        cfg.boundary_eps = dat_port_real(g_scn.boundary_eps);
+        for (int k = 0; k < DAT_MAX_DIM; ++k) {
+            cfg.upsilon0[k] = dat_port_real(ups0[k]);
+        }
+        dat_err_t err = dat_init(&a->core, &cfg);
+        if (err != DAT_OK) {
+            fprintf(stderr, "dat-batch: agent %d: invalid configuration: %s\n", i, dat_strerror(err));
+            return -1;
+        }
+        a->id.run = 0;
+        a->id.id = i;
+        a->id.n = g_scn.n;
+        a->id.dim = g_scn.p;
+        a->id.num_neighbors = g_scn.degree[i];
+        for (int j = 0; j < g_scn.degree[i]; ++j) {
+            a->id.neighbor[j] = g_scn.neighbors[i][j];
+            a->nb[j] = g_scn.neighbors[i][j];
+            a->rel_rows[j] = a->rel[j];
+        }
+    }
+    return 0;
+}
+
+/* Phase 1 of step k for agent i: SENSOR_<i>(k) in, FILTER_<i>(k) out. */
+static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
+{
+    batch_agent_t *a = &g_ba[i];
+    /* as publish_sensor() in plant_main.c; plant_sensors() fills every
+     * component of rel_pos, pos, vel, r, vr, ar, the rest is set here */
+    dat_sensor_t m;
+    plant_sensors(pl, i, a->rel, m.pos, m.vel, m.r, m.vr, m.ar);
+    m.run = a->id.run;
+    m.step = pl->step;
+    m.t = pl->t;
+    m.agent = i;
+    m.dim = (int8_t)g_scn.p;
+    m.num_neighbors = (int8_t)g_scn.degree[i];
+    m.neighbor = a->nb;
+    m.rel_pos = a->rel_rows;
+    /* as on_sensor() in agent_main.c */
+    dat_reject_t why;
+    if (dat_port_sensors_from_msg(&a->id, &m, &a->sensors, &why) != 0) {
+        snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): sensor data rejected (%s)", i, pl->step, pl->t,
+                 dat_reject_names[why]);
+        return -1;
+    }
+    if (dat_filter_output(&a->core, &a->sensors, a->w) != DAT_OK) {
+        snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): non-finite sensor data", i, pl->step, pl->t);
+        return -1;
+    }
+    dat_port_filter_to_msg(&a->id, pl->step, a->w, &a->filter);
+    return 0;
+}
+
+/* Phase 2 of step k for agent i: the neighbours' FILTER(k) in, COMMAND_<i>(k)
+ * out and taken by the plant. */
+static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
+{
+    batch_agent_t *a = &g_ba[i];
+    dat_neighbor_w_t *nw = &a->nw;
+    if (g_scn.algorithm == DAT_ALG1_VEL_FREE) {
+        /* as on_filter() in agent_main.c */
+        for (int j = 0; j < g_scn.degree[i]; ++j) {
+            const batch_agent_t *b = &g_ba[g_scn.neighbors[i][j]];
+            dat_real_t w[DAT_MAX_DIM];
+            dat_reject_t why;
+            int slot = dat_port_w_from_msg(&a->id, &b->filter, w, &why);
+            if (slot < 0) {
+                snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): FILTER of agent %d rejected (%s)", i,
+                         pl->step, pl->t, b->id.id, dat_reject_names[why]);
+                return -1;
+            }
+            memcpy((*nw)[slot], w, sizeof (*nw)[slot]);
+        }
+    }
+    dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+    if (g_rec && pl->step < g_rec->steps) {
+        size_t at = (size_t)pl->step * (size_t)g_scn.n + (size_t)i;
+        g_rec->sensors[at] = a->sensors;
+        memcpy(g_rec->nw[at], *nw, sizeof *nw);
+    }
+    dat_err_t e = dat_step(&a->core, &a->sensors, nw, u, w);
+    if (e != DAT_OK) {
+        snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): core error: %s", i, pl->step, pl->t,
+                 dat_strerror(e));
+        return -1;
+    }
+    dat_command_t cmd;
+    dat_port_command_to_msg(&a->id, pl->step, u, w, &cmd);
+    cmd.status = 0;
+    cmd.saturations = (int32_t)a->core.saturations;
+    /* as on_command() in plant_main.c */
+    for (int d = 0; d < 3; ++d) {
+        if (!isfinite(cmd.u[d]) || !isfinite(cmd.w[d])) {
+            snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): non-finite command (the plant rejects it)", i,
+                     pl->step, pl->t);
+            return -1;
+        }
+    }
+    plant_agent_t *pa = &pl->agents[i];
+    for (int d = 0; d < SCN_MAX_DIM; ++d) {
+        pa->u[d] = d < g_scn.p ? cmd.u[d] : 0;
+        pa->w[d] = d < g_scn.p ? cmd.w[d] : 0;
+    }
+    a->saturations = cmd.saturations;
+    if (g_rec && pl->step < g_rec->steps) {
+        size_t at = (size_t)pl->step * (size_t)g_scn.n + (size_t)i;
+        for (int d = 0; d < DAT_MAX_DIM; ++d) {
+            g_rec->u[at * DAT_MAX_DIM + (size_t)d] = d < 3 ? cmd.u[d] : 0;
+        }
+    }
+    return 0;
+}
+
+typedef struct {
+    const char *status;
+    int rc;
+    double wall;
+    char err[256];
+} run_result_t;
+
+/* The whole run, from step 0 to TRUTH(N); stops after max_steps if >= 0. */
+static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, double progress_period,
+                run_result_t *res)
+{
+    res->status = "ok";
+    res->rc = 0;
+    res->err[0] = '\0';
+    int tty = isatty(2);
+    double t0 = sil_now(), last_progress = t0;
+    const int n = g_scn.n;
+    for (;;) {
+        plant_measure(pl);
+        if (pl->step >= g_scn.steps || (max_steps >= 0 && pl->step >= max_steps)) {
+            if (batch_log_truth(bl, pl, 1) != 0) {
+                res->status = "log error";
+                res->rc = 1;
+            }
+            break;
+        }
+        if (g_signal) {
+            res->status = "interrupted";
+            res->rc = 130;
+            break;
+        }
+        int bad = 0;
+        for (int i = 0; i < n && !bad; ++i) {
+            bad = phase1(pl, i, res->err, sizeof res->err);
+        }
+        for (int i = 0; i < n && !bad; ++i) {
+            bad = phase2(pl, i, res->err, sizeof res->err);
+        }
+        if (bad) {
+            res->status = "agent error";
+            res->rc = 1;
+            break;
+        }
+        if (truth_every > 0 && pl->step % truth_every == 0 && batch_log_truth(bl, pl, 0) != 0) {
+            res->status = "log error";
+            res->rc = 1;
+            break;
+        }
+        plant_advance(pl);
+        if (progress_period > 0 && (pl->step & 1023) == 0) {
+            double t = sil_now();
+            if (t - last_progress >= progress_period) {
+                double rtf = pl->t / (t - t0);
+                if (tty) {
+                    fprintf(stderr, "\rt = %6.2f / %.2f s  rtf %.1f", pl->t, g_scn.duration, rtf);
+                } else {
+                    fprintf(stderr, "progress: t = %.2f / %.2f s, rtf %.1f\n", pl->t, g_scn.duration, rtf);
+                }
+                last_progress = t;
+            }
+        }
+    }
+    res->wall = sil_now() - t0;
+    if (progress_period > 0 && tty) {
+        fputc('\n', stderr);
+    }
+}
+
+/* summary.json with the fields of dat-plant's (plant_main.c write_summary),
+ * "mode": "batch", plus what only the batch has ("log", "truth_every_logged").
+ * Could be shared later with plant_main.c. */
+static int write_summary(const plant_t *pl, const char *out_dir, const run_result_t *res, int logged,
+                         int truth_every)
+{
+    char path[1100], tmp[1110];
+    snprintf(path, sizeof path, "%s/summary.json", out_dir);
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *f = fopen(tmp, "w");
+    if (!f) {
+        fprintf(stderr, "dat-batch: cannot write %s: %s\n", tmp, strerror(errno));
+        return -1;
+    }
+    int achieved = !pl->nonfinite && pl->max_pos_err <= g_scn.pos_tol && pl->max_vel_err <= g_scn.vel_tol &&
+                   strcmp(res->status, "ok") == 0;
+    long total_sat = 0;
+    for (int i = 0; i < g_scn.n; ++i) {
+        total_sat += g_ba[i].saturations;
+    }
+    double window = g_scn.error_window < g_scn.duration ? g_scn.error_window : g_scn.duration;
+    double wall = res->wall;
+    fputs("{\n  \"scenario\": ", f);
+    sil_json_string(f, g_scn.name);
+    fputs(",\n  \"scenario_file\": ", f);
+    sil_json_string(f, g_scn.path);
+    fprintf(f, ",\n  \"status\": ");
+    sil_json_string(f, res->status);
+    fprintf(f, ",\n  \"mode\": \"batch\",\n  \"arith\": ");
+    sil_json_string(f, DAT_ARITH_NAME);
+    fprintf(f, ",\n  \"algorithm\": %d,\n  \"n\": %d,\n  \"p\": %d,\n  \"graph\": ", g_scn.algorithm, g_scn.n, g_scn.p);
+    sil_json_string(f, g_scn.graph);
+    fputs(",\n  \"dt\": ", f);
+    sil_json_double(f, g_scn.dt);
+    fputs(",\n  \"duration\": ", f);
+    sil_json_double(f, g_scn.duration);
+    fprintf(f, ",\n  \"steps\": %ld,\n  \"steps_done\": %ld,\n  \"wall_s\": ", g_scn.steps, pl->step);
+    sil_json_double(f, wall);
+    fputs(",\n  \"rtf\": ", f);
+    sil_json_double(f, wall > 0 ? (double)pl->step * g_scn.dt / wall : 0);
+    fputs(",\n  \"us_per_step\": ", f);
+    sil_json_double(f, pl->step > 0 ? 1e6 * wall / (double)pl->step : 0);
+    fputs(",\n  \"error_window_s\": ", f);
+    sil_json_double(f, window);
+    fputs(",\n  \"max_pos_err\": ", f);
+    sil_json_double(f, pl->max_pos_err);
+    fputs(",\n  \"max_vel_err\": ", f);
+    sil_json_double(f, pl->max_vel_err);
+    fputs(",\n  \"final_pos_err\": ", f);
+    sil_json_double(f, pl->final_pos_err);
+    fputs(",\n  \"final_vel_err\": ", f);
+    sil_json_double(f, pl->final_vel_err);
+    fputs(",\n  \"max_sum_drift\": ", f);
+    sil_json_double(f, pl->max_sum_drift);
+    fputs(",\n  \"pos_tol\": ", f);
+    sil_json_double(f, g_scn.pos_tol);
+    fputs(",\n  \"vel_tol\": ", f);
+    sil_json_double(f, g_scn.vel_tol);
+    fprintf(f, ",\n  \"dat_achieved\": %s,\n", achieved ? "true" : "false");
+    fprintf(f, "  \"dat_criterion\": \"run completed, all states finite, max_pos_err <= pos_tol and max_vel_err <= vel_tol over the final error window\",\n");
+    fprintf(f, "  \"saturations\": %ld,\n  \"saturations_per_agent\": [", total_sat);
+    for (int i = 0; i < g_scn.n; ++i) {
+        fprintf(f, "%s%d", i ? ", " : "", (int)g_ba[i].saturations);
+    }
+    fprintf(f, "],\n  \"rejected\": 0,\n  \"rejected_by_plant\": 0,\n  \"rejected_per_agent\": [");
+    for (int i = 0; i < g_scn.n; ++i) {
+        fprintf(f, "%s0", i ? ", " : "");
+    }
+    fprintf(f, "],\n  \"retransmits\": 0,\n  \"log\": \"%s\",\n  \"truth_every_logged\": %d", logged ? "full" : "none",
+            logged ? truth_every : 0);
+    if (res->err[0]) {
+        fputs(",\n  \"error\": ", f);
+        sil_json_string(f, res->err);
+    }
+    fputs("\n}\n", f);
+    if (fclose(f) != 0 || rename(tmp, path) != 0) {
+        fprintf(stderr, "dat-batch: cannot write %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* --core-bench: record bench_steps steps, replay them into reset cores. */
+static int core_bench(long bench_steps, int repeat)
+{
+    const int n = g_scn.n;
+    if (bench_steps > g_scn.steps) {
+        bench_steps = g_scn.steps;
+    }
+    recording_t rec = {.steps = bench_steps};
+    size_t cells = (size_t)bench_steps * (size_t)n;
+    rec.sensors = malloc(cells * sizeof *rec.sensors);
+    rec.nw = malloc(cells * sizeof *rec.nw);
+    rec.u = malloc(cells * DAT_MAX_DIM * sizeof *rec.u);
+    double *samples = malloc((size_t)repeat * sizeof *samples);
+    if (!rec.sensors || !rec.nw || !rec.u || !samples) {
+        fprintf(stderr, "dat-batch: out of memory for --core-bench\n");
+        return 1;
+    }
+    g_rec = &rec;
+    plant_t pl;
+    plant_init(&pl, &g_scn, g_pa);
+    batch_log_t bl;
+    batch_log_open(&bl, NULL, 0, n);
+    run_result_t res;
+    run(&pl, &bl, 0, bench_steps, 0, &res);
+    g_rec = NULL;
+    if (res.rc != 0) {
+        fprintf(stderr, "dat-batch: %s\n", res.err[0] ? res.err : res.status);
+        return 1;
+    }
+    /* enough replays per sample for >= ~2e5 agent-steps (some ms) */
+    long per_replay = bench_steps * n;
+    long inner = per_replay >= 200000 ? 1 : (200000 + per_replay - 1) / per_replay;
+    volatile double sink = 0;
+    for (int s = -1; s < repeat; ++s) { /* s = -1: warm-up and check */
+        double t0 = sil_now();
+        for (long r = 0; r < inner; ++r) {
+            for (int i = 0; i < n; ++i) {
+                dat_reset(&g_ba[i].core);
+            }
+            for (long k = 0; k < bench_steps; ++k) {
+                const dat_sensors_t *sk = &rec.sensors[(size_t)k * (size_t)n];
+                const dat_neighbor_w_t *nk = &rec.nw[(size_t)k * (size_t)n];
+                dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
+                for (int i = 0; i < n; ++i) {
+                    (void)dat_filter_output(&g_ba[i].core, &sk[i], w);
+                }
+                for (int i = 0; i < n; ++i) {
+                    (void)dat_step(&g_ba[i].core, &sk[i], &nk[i], u, w);
+                    if (s < 0 && r == 0) {
+                        const double *want = &rec.u[((size_t)k * (size_t)n + (size_t)i) * DAT_MAX_DIM];
+                        for (int d = 0; d < g_scn.p; ++d) {
+                            double got = dat_to_double(u[d]);
+                            if (memcmp(&got, &want[d], sizeof got) != 0) {
+                                fprintf(stderr, "dat-batch: --core-bench replay differs from the run at step %ld, agent %d\n",
+                                        k, i);
+                                return 1;
+                            }
+                        }
+                    }
+                }
+                sink += dat_to_double(u[0]);
+            }
+        }
+        double dt = sil_now() - t0;
+        if (s >= 0) {
+            samples[s] = 1e9 * dt / (double)(inner * per_replay);
+        }
+    }
+    qsort(samples, (size_t)repeat, sizeof *samples, cmp_double);
+    double med = repeat % 2 ? samples[repeat / 2] : 0.5 * (samples[repeat / 2 - 1] + samples[repeat / 2]);
+    printf("{\"scenario\": \"%s\", \"arith\": \"%s\", \"n\": %d, \"steps_recorded\": %ld, \"agent_steps_per_sample\": %ld, "
+           "\"samples\": %d, \"ns_per_agent_step\": %.2f, \"ns_min\": %.2f, \"ns_max\": %.2f}\n",
+           g_scn.name, DAT_ARITH_NAME, n, bench_steps, inner * per_replay, repeat, med, samples[0],
+           samples[repeat - 1]);
+    (void)sink;
+    free(rec.sensors);
+    free(rec.nw);
+    free(rec.u);
+    free(samples);
+    return 0;
+}
+
+static void usage(void)
+{
+    fprintf(stderr, "usage: dat-batch SCENARIO --out DIR [--truth-every N] [--no-log] [--progress S] [--run ID]\n"
+                    "       dat-batch SCENARIO --core-bench [--bench-steps S] [--repeat R]\n");
+}
+
+static int parse_long(const char *opt, const char *s, long lo, long hi, long *out)
+{
+    char *end;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (end == s || *end || errno || v < lo || v > hi) {
+        fprintf(stderr, "dat-batch: %s wants an integer in %ld..%ld, got '%s'\n", opt, lo, hi, s);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    const char *out_dir = NULL;
+    long truth_every = 0, run_id = -1, bench_steps = 200, repeat = 31;
+    int no_log = 0, bench = 0;
+    double progress_period = 0;
+    static const struct option opts[] = {
+        {"out", 1, 0, 'o'}, {"truth-every", 1, 0, 't'}, {"no-log", 0, 0, 'N'}, {"progress", 1, 0, 'p'},
+        {"run", 1, 0, 'r'}, {"core-bench", 0, 0, 'B'}, {"bench-steps", 1, 0, 'S'}, {"repeat", 1, 0, 'R'},
+        {"help", 0, 0, 'h'}, {0, 0, 0, 0},
+    };
+    int opt;
+    while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
+        int bad = 0;
+        switch (opt) {
+        case 'o': out_dir = optarg; break;
+        case 't': bad = parse_long("--truth-every", optarg, 1, 1000000000L, &truth_every); break;
+        case 'N': no_log = 1; break;
+        case 'p': {
+            char *end;
+            progress_period = strtod(optarg, &end);
+            bad = end == optarg || *end || !(progress_period >= 0);
+            if (bad) {
+                fprintf(stderr, "dat-batch: --progress wants seconds >= 0, got '%s'\n", optarg);
+            }
+            break;
+        }
+        case 'r': bad = parse_long("--run", optarg, 0, 0x7fffffffL, &run_id); break;
+        case 'B': bench = 1; break;
+        case 'S': bad = parse_long("--bench-steps", optarg, 1, 100000, &bench_steps); break;
+        case 'R': bad = parse_long("--repeat", optarg, 1, 10000, &repeat); break;
+        case 'h': usage(); return 0;
+        default: usage(); return 2;
+        }
+        if (bad) {
+            return 2;
+        }
+    }
+    if (optind + 1 != argc || (!bench && !out_dir)) {
+        usage();
+        return 2;
+    }
+    char err[SCN_ERR_LEN];
+    if (scenario_load(argv[optind], &g_scn, err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    if (agents_init() != 0) {
+        return 2;
+    }
+    if (bench) {
+        return core_bench(bench_steps, (int)repeat);
+    }
+    if (sil_mkdirs(out_dir) != 0) {
+        fprintf(stderr, "dat-batch: cannot create %s: %s\n", out_dir, strerror(errno));
+        return 2;
+    }
+    char log_path[1100], summary_path[1100];
+    snprintf(log_path, sizeof log_path, "%s/log.lcm", out_dir);
+    snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
+    unlink(summary_path);
+    if (no_log) {
+        unlink(log_path); /* no stale log of an earlier run next to this summary */
+    }
+    int32_t run_no = (int32_t)(run_id >= 0 ? run_id : (long)(getpid() & 0x7fffffff));
+    int te = truth_every > 0 ? (int)truth_every : g_scn.truth_every;
+    for (int i = 0; i < g_scn.n; ++i) {
+        g_ba[i].id.run = run_no;
+    }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+
+    fprintf(stderr, "dat-batch: %s: algorithm %d, n = %d, p = %d, %s graph, dt = %g s, %ld steps, %s; run %d\n",
+            g_scn.name, g_scn.algorithm, g_scn.n, g_scn.p, g_scn.graph, g_scn.dt, g_scn.steps, DAT_ARITH_NAME,
+            (int)run_no);
+    batch_log_t bl;
+    if (batch_log_open(&bl, no_log ? NULL : log_path, run_no, g_scn.n) != 0) {
+        return 1;
+    }
+    plant_t pl;
+    plant_init(&pl, &g_scn, g_pa);
+    int rc = 0;
+    /* the join: every agent's HELLO, then the start (what the SIL logs) */
+    for (int i = 0; i < g_scn.n; ++i) {
+        batch_log_hello(&bl, &g_scn, i, DAT_ARITH_NAME);
+    }
+    batch_log_event(&bl, 0, "start", "");
+    run_result_t res;
+    run(&pl, &bl, no_log ? 0 : te, -1, progress_period, &res);
+    rc = res.rc;
+    if (res.err[0]) {
+        fprintf(stderr, "dat-batch: FAILED: %s\n", res.err);
+    }
+    batch_log_event(&bl, pl.step, rc ? "abort" : "end", res.status);
+    if (batch_log_close(&bl) != 0) {
+        if (rc == 0) {
+            res.status = "log error";
+            rc = 1;
+        }
+    }
+    if (write_summary(&pl, out_dir, &res, !no_log, te) != 0 && rc == 0) {
+        rc = 1;
+    }
+    fprintf(stderr, "dat-batch: %s: %ld steps in %.3f s, rtf %.1f%s%s\n", res.status, pl.step, res.wall,
+            res.wall > 0 ? (double)pl.step * g_scn.dt / res.wall : 0.0, no_log ? " (no log)" : "",
+            rc ? "; outputs so far in the output directory" : "");
+    return rc;
+}
