@@ -32,7 +32,7 @@ batch: deps $(B)/dat-batch $(B)/dat-scenario $(LCM_STAMP_PY) $(VENV_STAMP)
 TEST_TARGETS += test-batch
 test-batch: build $(VENV_STAMP) $(LCM_STAMP_PY)
 	@$(MAKE) --no-print-directory ARITH=fixed SAN=$(SAN) build
-	DAT_BIN=$(TOP)/$(B) DAT_BIN_FIXED=$(TOP)/$(BUILD)/host-fixed$(if $(filter 1,$(SAN)),-san) \
+	DAT_TEST_BATCH=1 DAT_BIN=$(TOP)/$(B) DAT_BIN_FIXED=$(TOP)/$(BUILD)/host-fixed$(if $(filter 1,$(SAN)),-san) \
 	    PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tests/integration/test_batch.py; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "test-batch: no tests ran"; exit 1; fi; exit $$rc
 
