@@ -12,3 +12,7 @@ TEST_TARGETS += test-paper
 test-paper: build $(VENV_STAMP) $(LCM_STAMP_PY)
 	DAT_BIN=$(TOP)/$(B) PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tests/integration/test_paper.py; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "test-paper: no tests ran"; exit 1; fi; exit $$rc
+
+# The SIL transport (sil/transport.c: per-recipient inboxes in LCM's udpm wire
+# format) is linked into the agent, the plant and the launcher.
+$(B)/dat-agent $(B)/dat-plant $(B)/dat-sil: $(call OBJ,sil/transport.c)

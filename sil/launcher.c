@@ -4,7 +4,16 @@
  * and stops them all.
  *
  *   dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S]
- *           [--progress S] [--logger PATH]
+ *           [--progress S] [--logger PATH] [--port-base PORT] [--log-control]
+ *           [--realtime] [--retransmit-ms MS] [--faults SPEC]
+ *           [--kill-agent I@K] [--restart-agent I@K]
+ *
+ * Transport (docs/transport.md): every process has an inbox port on
+ * 239.255.76.67 (ttl 0) in a block of n+2 ports chosen per run (--port-base,
+ * default: a free block derived from the run id), so two runs on one host do
+ * not hear each other.  The run bus (--url: HELLO, TRUTH, EVENT) is always
+ * logged; the per-step control traffic only with --log-control (every sender
+ * then also sends a copy to a tap port that a second lcm-logger records).
  *
  * Exit codes: 0 the run completed (whether or not DAT was achieved: see
  * summary.json); 2 bad scenario or usage (nothing was started); 1 a process
@@ -33,6 +42,7 @@
 #include "dat_event_t.h"
 #include "scenario.h"
 #include "sil_util.h"
+#include "transport.h"
 
 #define MAX_CHILDREN (SCN_MAX_AGENTS + 2)
 
@@ -290,30 +300,144 @@ static void fmt_list(char *buf, size_t len, const int *v, int n)
 static void usage(void)
 {
     fprintf(stderr, "usage: dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S]\n"
-                    "               [--progress S] [--logger PATH]\n");
+                    "               [--progress S] [--logger PATH] [--port-base PORT] [--log-control]\n"
+                    "               [--realtime] [--retransmit-ms MS] [--faults SPEC]\n"
+                    "               [--kill-agent I@K] [--restart-agent I@K]\n");
+}
+
+/* "I@K" -> agent I, step K */
+static int parse_at(const char *s, int *agent, long *step)
+{
+    char *end;
+    long a = strtol(s, &end, 10);
+    if (end == s || *end != '@') {
+        return -1;
+    }
+    const char *k = end + 1;
+    long st = strtol(k, &end, 10);
+    if (end == k || *end || a < 0 || st < 0) {
+        return -1;
+    }
+    *agent = (int)a;
+    *step = st;
+    return 0;
+}
+
+#define MAX_ARGS 64
+
+typedef struct {
+    char *v[MAX_ARGS];
+    int n;
+} argv_t;
+
+static void arg(argv_t *a, const char *s)
+{
+    if (a->n < MAX_ARGS - 1) {
+        a->v[a->n++] = (char *)s;
+        a->v[a->n] = NULL;
+    }
+}
+
+/* the agent command line (strings live in static buffers per agent slot) */
+static void agent_argv(argv_t *a, const char *agent_bin, int i, const char *run_s, const char *prefix,
+                       const char *url, const char *base_s, const char *retransmit_s, int realtime,
+                       int log_control, const char *faults, long kill_at, long exit_at, int rejoin)
+{
+    static char a_id[16], a_n[16], a_alg[8], a_p[8], a_nb[128], a_alpha[40], a_beta[40], a_gamma[40],
+        a_kappa[40], a_dt[40], a_eps[40], a_ups[128], a_kill[32], a_exit[32];
+    double x0[3], v0[3], r0[3], vr0[3], ups0[3];
+    scenario_initial(&g_scn, i, x0, v0, r0, vr0, ups0);
+    snprintf(a_id, sizeof a_id, "%d", i);
+    snprintf(a_n, sizeof a_n, "%d", g_scn.n);
+    snprintf(a_alg, sizeof a_alg, "%d", g_scn.algorithm);
+    snprintf(a_p, sizeof a_p, "%d", g_scn.p);
+    snprintf(a_alpha, sizeof a_alpha, "%.17g", g_scn.alpha);
+    snprintf(a_beta, sizeof a_beta, "%.17g", g_scn.beta);
+    snprintf(a_gamma, sizeof a_gamma, "%.17g", g_scn.gamma);
+    snprintf(a_kappa, sizeof a_kappa, "%.17g", g_scn.algorithm == 2 ? g_scn.kappa : 0.0);
+    snprintf(a_dt, sizeof a_dt, "%.17g", g_scn.dt);
+    snprintf(a_eps, sizeof a_eps, "%.17g", g_scn.boundary_eps);
+    fmt_list(a_nb, sizeof a_nb, g_scn.neighbors[i], g_scn.degree[i]);
+    snprintf(a_ups, sizeof a_ups, "%.17g,%.17g,%.17g", ups0[0], ups0[1], ups0[2]);
+    a->n = 0;
+    const char *fixed[] = {agent_bin, "--id", a_id, "--n", a_n, "--algorithm", a_alg, "--p", a_p,
+                           "--neighbors", a_nb, "--alpha", a_alpha, "--beta", a_beta, "--gamma", a_gamma,
+                           "--kappa", a_kappa, "--dt", a_dt, "--eps", a_eps, "--upsilon0", a_ups,
+                           "--run", run_s, "--prefix", prefix, "--url", url, "--port-base", base_s};
+    for (size_t k = 0; k < sizeof fixed / sizeof fixed[0]; ++k) {
+        arg(a, fixed[k]);
+    }
+    if (retransmit_s) {
+        arg(a, "--retransmit-ms");
+        arg(a, retransmit_s);
+    }
+    if (realtime) {
+        arg(a, "--realtime");
+    }
+    if (log_control) {
+        arg(a, "--log-control");
+    }
+    if (faults) {
+        arg(a, "--faults");
+        arg(a, faults);
+    }
+    if (kill_at >= 0) {
+        snprintf(a_kill, sizeof a_kill, "%ld", kill_at);
+        arg(a, "--kill-at-step");
+        arg(a, a_kill);
+    }
+    if (exit_at >= 0) {
+        snprintf(a_exit, sizeof a_exit, "%ld", exit_at);
+        arg(a, "--exit-at-step");
+        arg(a, a_exit);
+    }
+    if (rejoin) {
+        arg(a, "--rejoin");
+    }
 }
 
 int main(int argc, char **argv)
 {
     const char *out_dir = NULL, *bin_dir = NULL, *url = "udpm://239.255.76.67:7667?ttl=0";
-    const char *control_url = "udpm://239.255.76.67:7668?ttl=0";
-    const char *logger = "/usr/bin/lcm-logger";
+    const char *logger = "/usr/bin/lcm-logger", *faults = NULL, *retransmit_s = NULL;
     double agent_timeout = 1.0, progress = 1.0;
+    int port_base = -1, log_control = 0, realtime = 0;
+    int kill_agent = -1, restart_agent = -1;
+    long kill_step = -1, restart_step = -1;
     static const struct option opts[] = {
         {"out", 1, 0, 'o'}, {"bin-dir", 1, 0, 'b'}, {"url", 1, 0, 'u'}, {"agent-timeout", 1, 0, 'T'},
-        {"progress", 1, 0, 'p'}, {"logger", 1, 0, 'L'}, {"control-url", 1, 0, 'C'}, {"help", 0, 0, 'h'},
-        {0, 0, 0, 0},
+        {"progress", 1, 0, 'p'}, {"logger", 1, 0, 'L'}, {"port-base", 1, 0, 'B'},
+        {"log-control", 0, 0, 'l'}, {"realtime", 0, 0, 't'}, {"retransmit-ms", 1, 0, 'R'},
+        {"faults", 1, 0, 'f'}, {"kill-agent", 1, 0, 'k'}, {"restart-agent", 1, 0, 'K'},
+        {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
     int opt;
+    char err[SCN_ERR_LEN];
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
         switch (opt) {
         case 'o': out_dir = optarg; break;
         case 'b': bin_dir = optarg; break;
         case 'u': url = optarg; break;
-        case 'C': control_url = optarg; break;
         case 'T': agent_timeout = strtod(optarg, NULL); break;
         case 'p': progress = strtod(optarg, NULL); break;
         case 'L': logger = optarg; break;
+        case 'B': port_base = atoi(optarg); break;
+        case 'l': log_control = 1; break;
+        case 't': realtime = 1; break;
+        case 'R': retransmit_s = optarg; break;
+        case 'f': faults = optarg; break;
+        case 'k':
+            if (parse_at(optarg, &kill_agent, &kill_step) != 0) {
+                fprintf(stderr, "dat-sil: --kill-agent '%s': expected AGENT@STEP\n", optarg);
+                return 2;
+            }
+            break;
+        case 'K':
+            if (parse_at(optarg, &restart_agent, &restart_step) != 0) {
+                fprintf(stderr, "dat-sil: --restart-agent '%s': expected AGENT@STEP\n", optarg);
+                return 2;
+            }
+            break;
         case 'h': usage(); return 0;
         default: usage(); return 2;
         }
@@ -322,10 +446,38 @@ int main(int argc, char **argv)
         usage();
         return 2;
     }
+    if (faults) {
+        dtp_fault_t f;
+        if (dtp_parse_faults(faults, &f, err, sizeof err) != 0) {
+            fprintf(stderr, "dat-sil: --faults: %s\n", err);
+            return 2;
+        }
+    }
+    if (retransmit_s && !(strtod(retransmit_s, NULL) > 0)) {
+        fprintf(stderr, "dat-sil: --retransmit-ms must be > 0\n");
+        return 2;
+    }
+    if (dtp_url_port(url, err, sizeof err) < 0) {
+        fprintf(stderr, "dat-sil: --url %s\n", err);
+        return 2;
+    }
     const char *scn_path = argv[optind];
-    char err[SCN_ERR_LEN];
     if (scenario_load(scn_path, &g_scn, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    if ((kill_agent >= g_scn.n) || (restart_agent >= g_scn.n) ||
+        (kill_agent >= 0 && kill_step >= g_scn.steps) || (restart_agent >= 0 && restart_step >= g_scn.steps)) {
+        fprintf(stderr, "dat-sil: --kill-agent/--restart-agent: agent must be < %d and step < %ld\n", g_scn.n,
+                g_scn.steps);
+        return 2;
+    }
+    if (kill_agent >= 0 && kill_agent == restart_agent) {
+        fprintf(stderr, "dat-sil: --kill-agent and --restart-agent name the same agent\n");
+        return 2;
+    }
+    if (realtime && (faults || kill_agent >= 0 || restart_agent >= 0)) {
+        fprintf(stderr, "dat-sil: fault injection is for lockstep mode (not with --realtime)\n");
         return 2;
     }
     char bindir_buf[1024];
@@ -351,6 +503,17 @@ int main(int argc, char **argv)
                 access(agent_bin, X_OK) ? agent_bin : access(plant_bin, X_OK) ? plant_bin : logger);
         return 2;
     }
+    int run = (int)(getpid() & 0x7fffffff);
+    if (port_base < 0) {
+        port_base = dtp_pick_base(run, DTP_PORTS(g_scn.n));
+        if (port_base < 0) {
+            fprintf(stderr, "dat-sil: no free block of %d ports for the inboxes\n", DTP_PORTS(g_scn.n));
+            return 1;
+        }
+    } else if (port_base < 1024 || port_base + DTP_PORTS(g_scn.n) > 65536) {
+        fprintf(stderr, "dat-sil: --port-base must leave room for %d ports in 1024..65535\n", DTP_PORTS(g_scn.n));
+        return 2;
+    }
     if (sil_mkdirs(out_dir) != 0) {
         fprintf(stderr, "dat-sil: cannot create %s: %s\n", out_dir, strerror(errno));
         return 2;
@@ -365,11 +528,11 @@ int main(int argc, char **argv)
     unlink(log_path);
     unlink(summary_path);
 
-    int run = (int)(getpid() & 0x7fffffff);
-    char prefix[64], chan_re[80], run_s[16];
+    char prefix[64], chan_re[80], run_s[16], base_s[16];
     snprintf(prefix, sizeof prefix, "DAT_%d_", run);
     snprintf(chan_re, sizeof chan_re, "DAT_%d_.*", run);
     snprintf(run_s, sizeof run_s, "%d", run);
+    snprintf(base_s, sizeof base_s, "%d", port_base);
 
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
@@ -378,61 +541,53 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
     sigaction(SIGHUP, &sa, NULL);
 
-    lcm_t *lcm_part[2] = {lcm_create(url), lcm_create(control_url)};
-    if (!lcm_part[0] || !lcm_part[1]) {
-        fprintf(stderr, "dat-sil: cannot create LCM on %s\n", lcm_part[0] ? control_url : url);
-        return 1;
+    char tap_url[128];
+    snprintf(tap_url, sizeof tap_url, "udpm://%s:%d?ttl=0", DTP_GROUP, DTP_PORT_TAP(port_base));
+    int nbus = log_control ? 2 : 1;
+    const char *bus_url[2] = {url, tap_url};
+    lcm_t *lcm_part[2] = {NULL, NULL};
+    for (int b = 0; b < nbus; ++b) {
+        lcm_part[b] = lcm_create(bus_url[b]);
+        if (!lcm_part[b]) {
+            fprintf(stderr, "dat-sil: cannot create LCM on %s\n", bus_url[b]);
+            return 1;
+        }
     }
-    fprintf(stderr, "dat-sil: %s: algorithm %d, n = %d, p = %d, %s graph, dt = %g s, %ld steps; run %d\n",
-            g_scn.name, g_scn.algorithm, g_scn.n, g_scn.p, g_scn.graph, g_scn.dt, g_scn.steps, run);
+    fprintf(stderr, "dat-sil: %s: algorithm %d, n = %d, p = %d, %s graph, dt = %g s, %ld steps; run %d, ports %d..%d%s\n",
+            g_scn.name, g_scn.algorithm, g_scn.n, g_scn.p, g_scn.graph, g_scn.dt, g_scn.steps, run, port_base,
+            port_base + DTP_PORTS(g_scn.n) - 1, realtime ? ", real-time mode" : "");
 
-    /* 1. the loggers, one per bus, and proof that each is receiving.  The run
-     * bus (HELLO, TRUTH, EVENT) is low-rate, so its lcm-logger never falls
-     * behind; the control bus carries the per-step SENSOR/FILTER/COMMAND
-     * traffic.  After the run both logs are merged by time into log.lcm. */
+    /* 1. the loggers, and proof that each is receiving.  The run bus (HELLO,
+     * TRUTH, EVENT) is low-rate, so its lcm-logger never falls behind; with
+     * --log-control a second one records the tap port, where every process
+     * sends a copy of its per-step SENSOR/FILTER/COMMAND traffic.  After the
+     * run both logs are merged by time into log.lcm. */
     char lurl[2][600], lchan[120];
-    snprintf(lurl[0], sizeof lurl[0], "--lcm-url=%s", url);
-    snprintf(lurl[1], sizeof lurl[1], "--lcm-url=%s", control_url);
     snprintf(lchan, sizeof lchan, "--channel=%s", chan_re);
-    for (int b = 0; b < 2; ++b) {
+    for (int b = 0; b < nbus; ++b) {
+        snprintf(lurl[b], sizeof lurl[b], "--lcm-url=%s", bus_url[b]);
         char *largv[] = {(char *)logger, (char *)"--quiet", (char *)"--force", (char *)"--flush-interval=10",
                          lchan, lurl[b], part_path[b], NULL};
         if (spawn(largv, KIND_LOGGER, b, NULL) < 0 ||
             logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0) != 0) {
             fprintf(stderr, "dat-sil: lcm-logger did not start logging %s within 5 s\n", lurl[b] + 10);
             stop_logger();
-            lcm_destroy(lcm_part[0]);
-            lcm_destroy(lcm_part[1]);
+            for (int k = 0; k < nbus; ++k) {
+                if (lcm_part[k]) {
+                    lcm_destroy(lcm_part[k]);
+                }
+            }
             return 1;
         }
     }
 
     /* 2. the agents, 3. the plant */
-    char a_id[16], a_n[16], a_alg[8], a_p[8], a_nb[128], a_alpha[40], a_beta[40], a_gamma[40],
-        a_kappa[40], a_dt[40], a_eps[40], a_ups[128];
-    snprintf(a_n, sizeof a_n, "%d", g_scn.n);
-    snprintf(a_alg, sizeof a_alg, "%d", g_scn.algorithm);
-    snprintf(a_p, sizeof a_p, "%d", g_scn.p);
-    snprintf(a_alpha, sizeof a_alpha, "%.17g", g_scn.alpha);
-    snprintf(a_beta, sizeof a_beta, "%.17g", g_scn.beta);
-    snprintf(a_gamma, sizeof a_gamma, "%.17g", g_scn.gamma);
-    snprintf(a_kappa, sizeof a_kappa, "%.17g", g_scn.algorithm == 2 ? g_scn.kappa : 0.0);
-    snprintf(a_dt, sizeof a_dt, "%.17g", g_scn.dt);
-    snprintf(a_eps, sizeof a_eps, "%.17g", g_scn.boundary_eps);
     int failed = 0;
+    argv_t av;
     for (int i = 0; i < g_scn.n && !failed; ++i) {
-        double x0[3], v0[3], r0[3], vr0[3], ups0[3];
-        scenario_initial(&g_scn, i, x0, v0, r0, vr0, ups0);
-        snprintf(a_id, sizeof a_id, "%d", i);
-        fmt_list(a_nb, sizeof a_nb, g_scn.neighbors[i], g_scn.degree[i]);
-        snprintf(a_ups, sizeof a_ups, "%.17g,%.17g,%.17g", ups0[0], ups0[1], ups0[2]);
-        char *aargv[] = {agent_bin, (char *)"--id", a_id, (char *)"--n", a_n, (char *)"--algorithm", a_alg,
-                         (char *)"--p", a_p, (char *)"--neighbors", a_nb, (char *)"--alpha", a_alpha,
-                         (char *)"--beta", a_beta, (char *)"--gamma", a_gamma, (char *)"--kappa", a_kappa,
-                         (char *)"--dt", a_dt, (char *)"--eps", a_eps, (char *)"--upsilon0", a_ups,
-                         (char *)"--run", run_s, (char *)"--prefix", prefix, (char *)"--url", (char *)url,
-                         (char *)"--control-url", (char *)control_url, NULL};
-        if (spawn(aargv, KIND_AGENT, i, NULL) < 0) {
+        agent_argv(&av, agent_bin, i, run_s, prefix, url, base_s, retransmit_s, realtime, log_control, faults,
+                   i == kill_agent ? kill_step : -1, i == restart_agent ? restart_step : -1, 0);
+        if (spawn(av.v, KIND_AGENT, i, NULL) < 0) {
             fprintf(stderr, "dat-sil: cannot start agent %d: %s\n", i, strerror(errno));
             failed = 1;
         }
@@ -440,17 +595,34 @@ int main(int argc, char **argv)
     char a_timeout[32], a_progress[32];
     snprintf(a_timeout, sizeof a_timeout, "%g", agent_timeout);
     snprintf(a_progress, sizeof a_progress, "%g", progress);
-    char *pargv[] = {plant_bin, (char *)scn_path, (char *)"--run", run_s, (char *)"--prefix", prefix,
-                     (char *)"--url", (char *)url, (char *)"--control-url", (char *)control_url,
-                     (char *)"--out", (char *)out_dir,
-                     (char *)"--agent-timeout", a_timeout, (char *)"--progress", a_progress, NULL};
-    if (!failed && spawn(pargv, KIND_PLANT, -1, NULL) < 0) {
+    argv_t pv = {{0}, 0};
+    const char *pfixed[] = {plant_bin, scn_path, "--run", run_s, "--prefix", prefix, "--url", url,
+                            "--port-base", base_s, "--out", out_dir, "--agent-timeout", a_timeout,
+                            "--progress", a_progress};
+    for (size_t k = 0; k < sizeof pfixed / sizeof pfixed[0]; ++k) {
+        arg(&pv, pfixed[k]);
+    }
+    if (retransmit_s) {
+        arg(&pv, "--retransmit-ms");
+        arg(&pv, retransmit_s);
+    }
+    if (realtime) {
+        arg(&pv, "--realtime");
+    }
+    if (log_control) {
+        arg(&pv, "--log-control");
+    }
+    if (faults) {
+        arg(&pv, "--faults");
+        arg(&pv, faults);
+    }
+    if (!failed && spawn(pv.v, KIND_PLANT, -1, NULL) < 0) {
         fprintf(stderr, "dat-sil: cannot start the plant: %s\n", strerror(errno));
         failed = 1;
     }
 
     /* 4. watch: the first unexpected exit fails the run, naming the process */
-    int rc = failed ? 1 : 0, plant_done = 0;
+    int rc = failed ? 1 : 0, plant_done = 0, restarted = 0;
     double plant_end = 0;
     while (!failed) {
         if (g_signal) {
@@ -468,7 +640,7 @@ int main(int argc, char **argv)
                         alive_count(0));
                 break;
             }
-            sleep_ms(5);
+            sleep_ms(plant_done ? 5 : 2);
             continue;
         }
         child_t *c = &g_child[k];
@@ -490,23 +662,40 @@ int main(int argc, char **argv)
              * own exit status (reaped next) decides whether the run failed */
             continue;
         }
+        if (c->kind == KIND_AGENT && c->agent == restart_agent && !restarted && WIFEXITED(c->status) &&
+            WEXITSTATUS(c->status) == 75) {
+            /* fault injection: the agent stopped at its step; a fresh one takes its place */
+            restarted = 1;
+            agent_argv(&av, agent_bin, c->agent, run_s, prefix, url, base_s, retransmit_s, realtime,
+                       log_control, faults, -1, -1, 1);
+            fprintf(stderr, "dat-sil: fault injection: restarting agent %d with fresh state at step %ld\n",
+                    c->agent, restart_step);
+            if (spawn(av.v, KIND_AGENT, c->agent, NULL) < 0) {
+                fprintf(stderr, "dat-sil: cannot restart agent %d: %s\n", c->agent, strerror(errno));
+                rc = 1;
+                break;
+            }
+            continue;
+        }
         fprintf(stderr, "dat-sil: FAILED: %s %s%s\n", name, how,
                 c->kind == KIND_AGENT ? (plant_done ? " after the end" : " during the run") : "");
         rc = 1;
         break;
     }
     stop_workers(rc == 0 ? 0.5 : 1.0);
-    for (int b = 0; b < 2; ++b) {
+    for (int b = 0; b < nbus; ++b) {
         if (logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0) != 0 && rc == 0) {
             fprintf(stderr, "dat-sil: FAILED: lcm-logger on %s stopped logging\n", lurl[b] + 10);
             rc = 1;
         }
     }
     stop_logger();
-    lcm_destroy(lcm_part[0]);
-    lcm_destroy(lcm_part[1]);
-    if (merge_logs(part_path[0], part_path[1], log_path) != 0) {
-        fprintf(stderr, "dat-sil: FAILED: cannot merge the bus logs into %s\n", log_path);
+    for (int b = 0; b < nbus; ++b) {
+        lcm_destroy(lcm_part[b]);
+    }
+    int merged = nbus == 2 ? merge_logs(part_path[0], part_path[1], log_path) : rename(part_path[0], log_path);
+    if (merged != 0) {
+        fprintf(stderr, "dat-sil: FAILED: cannot write %s\n", log_path);
         rc = 1;
     }
     if (rc == 0 && access(summary_path, R_OK) != 0) {

@@ -2,8 +2,13 @@
  * dat-plant - the SIL plant process: the agents' double-integrator physics,
  * their input signals and sensors, in deterministic lockstep with the agents.
  *
- * Step protocol (the plant's side; README "Step protocol"):
- *   join:   wait for HELLO from every agent (each agent has subscribed by then)
+ * Transport: the per-recipient inboxes of sil/transport.h (docs/transport.md):
+ * HELLO, COMMAND and RTSTATS arrive in the plant's inbox, SENSOR and EVENT go
+ * to each agent's inbox; TRUTH and EVENT also go to the run bus (liblcm, for
+ * the log).
+ *
+ * Step protocol (the plant's side):
+ *   join:   wait for HELLO from every agent (each agent has bound its inbox by then)
  *   step k: publish SENSOR_<i>(k) to every agent; wait for COMMAND_<i>(k) of
  *           every agent; publish TRUTH(k) every truth_every steps; integrate
  *           over [t_k, t_k+dt) with u_i(k) held; k <- k+1.
@@ -11,6 +16,11 @@
  * Lossless: a missing command after the retransmit period makes the plant
  * re-send that agent's SENSOR(k) (agents answer repeats idempotently).  An
  * agent silent for --agent-timeout is named and the run fails (exit 3).
+ *
+ * Real-time mode (--realtime): the plant runs on wall time (timerfd at dt):
+ * each period it applies the latest command of every agent over the past
+ * period, integrates, and sends the new sensor samples; the agents run their
+ * own clocks.  Their RTSTATS (missed periods, jitter) go into summary.json.
  */
 #include <errno.h>
 #include <getopt.h>
@@ -20,27 +30,45 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <poll.h>
 #include <sys/prctl.h>
+#include <sys/timerfd.h>
 #include <unistd.h>
 
 #include "dat_command_t.h"
 #include "dat_event_t.h"
 #include "dat_hello_t.h"
+#include "dat_rtstats_t.h"
 #include "dat_sensor_t.h"
 #include "dat_truth_t.h"
 #include "plant.h"
 #include "scenario.h"
 #include "sil_util.h"
+#include "transport.h"
 
 static scenario_t g_scn;
 static plant_agent_t g_agents[SCN_MAX_AGENTS];
 static volatile sig_atomic_t g_signal;
 
+/* message kinds for fault injection tags */
+enum { KIND_SENSOR = 1 };
+
 typedef struct {
-    lcm_t *lcm;      /* control bus: SENSOR out, COMMAND in */
-    lcm_t *bus;      /* run bus: HELLO in, TRUTH and EVENT out (what the run log must never lose) */
+    dtp_t tp;        /* inbox: HELLO, COMMAND, RTSTATS in; SENSOR, EVENT out */
+    int port_base;
+    lcm_t *bus;      /* run bus: TRUTH and EVENT out (what the run log must never lose) */
     int run;
     char prefix[96];
+    size_t prefix_len;
+    int sensor_attempt[SCN_MAX_AGENTS];
+    /* real-time mode */
+    int realtime;
+    int64_t cmd_step[SCN_MAX_AGENTS];  /* step of the latest command applied */
+    long late_commands;                /* periods integrated with an agent's command older than the last sensor step */
+    long plant_missed, plant_periods;
+    int have_stats[SCN_MAX_AGENTS];
+    int num_stats;
+    dat_rtstats_t stats[SCN_MAX_AGENTS];
     plant_t pl;
     int joined[SCN_MAX_AGENTS];
     int num_joined;
@@ -58,12 +86,10 @@ typedef struct {
 
 static void on_signal(int sig) { g_signal = sig; }
 
-static void on_hello(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+static void on_hello(plant_ctx_t *c, const void *data, size_t size)
 {
-    (void)channel;
-    plant_ctx_t *c = user;
     dat_hello_t h;
-    if (dat_hello_t_decode(rbuf->data, 0, (int)rbuf->data_size, &h) < 0) {
+    if (dat_hello_t_decode(data, 0, (int)size, &h) < 0) {
         c->rejected++;
         return;
     }
@@ -82,13 +108,11 @@ static void on_hello(const lcm_recv_buf_t *rbuf, const char *channel, void *user
     dat_hello_t_decode_cleanup(&h);
 }
 
-static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+static void on_command(plant_ctx_t *c, const void *data, size_t size)
 {
-    (void)channel;
-    plant_ctx_t *c = user;
     dat_command_t m;
-    int used = dat_command_t_decode(rbuf->data, 0, (int)rbuf->data_size, &m);
-    if (used < 0 || used != (int)rbuf->data_size) {
+    int used = dat_command_t_decode(data, 0, (int)size, &m);
+    if (used < 0 || used != (int)size) {
         if (used >= 0) {
             dat_command_t_decode_cleanup(&m);
         }
@@ -98,6 +122,33 @@ static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, void *us
     int i = m.agent;
     if (m.run != c->run || i < 0 || i >= g_scn.n || m.dim != g_scn.p) {
         c->rejected++;
+        return;
+    }
+    if (c->realtime) {
+        /* the latest command of each agent, whatever its step */
+        int finite = 1;
+        for (int d = 0; d < 3; ++d) {
+            finite = finite && isfinite(m.u[d]) && isfinite(m.w[d]);
+        }
+        if (m.status != 0 || !finite || m.step > c->pl.step) {
+            if (m.status < 0) {
+                c->agent_error = i;
+                c->agent_status = m.status;
+            } else {
+                c->rejected++;
+            }
+            return;
+        }
+        if (m.step < c->cmd_step[i]) {
+            return; /* older than the one we hold */
+        }
+        c->cmd_step[i] = m.step;
+        for (int d = 0; d < SCN_MAX_DIM; ++d) {
+            g_agents[i].u[d] = d < g_scn.p ? m.u[d] : 0;
+            g_agents[i].w[d] = d < g_scn.p ? m.w[d] : 0;
+        }
+        c->saturations[i] = m.saturations;
+        c->agent_rejected[i] = m.rejected;
         return;
     }
     if (m.step < c->pl.step) {
@@ -140,10 +191,68 @@ static void publish_event(plant_ctx_t *c, const char *kind, const char *reason)
     char ch[160];
     snprintf(ch, sizeof ch, "%sEVENT", c->prefix);
     dat_event_t ev = {.run = c->run, .step = c->pl.step, .kind = (char *)kind, .reason = (char *)reason};
-    /* a few copies: the event is what lets agents stop at once */
-    for (int k = 0; k < 3; ++k) {
-        dat_event_t_publish(c->bus, ch, &ev);
+    dat_event_t_publish(c->bus, ch, &ev); /* for the log */
+    unsigned char buf[1024];
+    int len = dat_event_t_encoded_size(&ev);
+    if (len > (int)sizeof buf || dat_event_t_encode(buf, 0, (int)sizeof buf, &ev) < 0) {
+        return;
     }
+    /* a few copies to every agent's inbox: the event is what lets agents stop at once */
+    for (int k = 0; k < 3; ++k) {
+        for (int i = 0; i < g_scn.n; ++i) {
+            dtp_queue(&c->tp, DTP_PORT_AGENT(c->port_base, i), ch, buf, (size_t)len, NULL);
+        }
+    }
+    dtp_flush(&c->tp);
+}
+
+static void on_rtstats(plant_ctx_t *c, const void *data, size_t size)
+{
+    dat_rtstats_t m;
+    int used = dat_rtstats_t_decode(data, 0, (int)size, &m);
+    if (used < 0 || used != (int)size || m.run != c->run || m.agent < 0 || m.agent >= g_scn.n) {
+        c->rejected++;
+        return;
+    }
+    if (!c->have_stats[m.agent]) {
+        c->have_stats[m.agent] = 1;
+        c->stats[m.agent] = m;
+        c->num_stats++;
+    }
+}
+
+/* one message from the inbox, by channel */
+static void dispatch(plant_ctx_t *c, const char *channel, const void *data, size_t size)
+{
+    if (strncmp(channel, c->prefix, c->prefix_len) != 0) {
+        c->rejected++; /* another run's (or nobody's) message */
+        return;
+    }
+    const char *rest = channel + c->prefix_len;
+    if (strncmp(rest, "COMMAND_", 8) == 0) {
+        on_command(c, data, size);
+    } else if (strcmp(rest, "HELLO") == 0) {
+        on_hello(c, data, size);
+    } else if (strncmp(rest, "RTSTATS_", 8) == 0) {
+        on_rtstats(c, data, size);
+    } else {
+        c->rejected++;
+    }
+}
+
+/* receives for up to timeout_ms (then whatever else is already there);
+ * returns -1 on a socket error */
+static int pump(plant_ctx_t *c, int timeout_ms)
+{
+    const char *ch;
+    const void *d;
+    size_t l;
+    int r = dtp_recv(&c->tp, timeout_ms, &ch, &d, &l);
+    while (r > 0) {
+        dispatch(c, ch, d, l);
+        r = dtp_recv(&c->tp, 0, &ch, &d, &l);
+    }
+    return r;
 }
 
 static void publish_sensor(plant_ctx_t *c, int i)
@@ -168,7 +277,12 @@ static void publish_sensor(plant_ctx_t *c, int i)
     m.rel_pos = rel_rows;
     char ch[160];
     snprintf(ch, sizeof ch, "%sSENSOR_%d", c->prefix, i);
-    dat_sensor_t_publish(c->lcm, ch, &m);
+    unsigned char buf[2048];
+    int len = dat_sensor_t_encoded_size(&m);
+    if (len <= (int)sizeof buf && dat_sensor_t_encode(buf, 0, (int)sizeof buf, &m) >= 0) {
+        dtp_tag_t tag = {KIND_SENSOR, m.step, i, c->sensor_attempt[i]++};
+        dtp_queue(&c->tp, DTP_PORT_AGENT(c->port_base, i), ch, buf, (size_t)len, &tag);
+    }
 }
 
 static void publish_truth(plant_ctx_t *c, int final)
@@ -234,7 +348,7 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
     sil_json_string(f, g_scn.path);
     fprintf(f, ",\n  \"status\": ");
     sil_json_string(f, status);
-    fprintf(f, ",\n  \"mode\": \"lockstep\",\n  \"arith\": ");
+    fprintf(f, ",\n  \"mode\": \"%s\",\n  \"arith\": ", c->realtime ? "realtime" : "lockstep");
     sil_json_string(f, c->arith);
     fprintf(f, ",\n  \"algorithm\": %d,\n  \"n\": %d,\n  \"p\": %d,\n  \"graph\": ", g_scn.algorithm, g_scn.n, g_scn.p);
     sil_json_string(f, g_scn.graph);
@@ -274,7 +388,50 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
     for (int i = 0; i < g_scn.n; ++i) {
         fprintf(f, "%s%d", i ? ", " : "", c->agent_rejected[i]);
     }
-    fprintf(f, "],\n  \"retransmits\": %ld\n}\n", c->retransmits);
+    fprintf(f, "],\n  \"retransmits\": %ld,\n", c->retransmits);
+    fprintf(f, "  \"transport\": {\"kind\": \"dtp inboxes (LCM udpm wire format)\", \"port_base\": %d, "
+               "\"plant_sent\": %ld, \"plant_received\": %ld, \"plant_bad_packets\": %ld, "
+               "\"plant_injected_drops\": %ld, \"plant_injected_dups\": %ld, \"plant_injected_reorders\": %ld, "
+               "\"plant_injected_delays\": %ld}",
+            c->port_base, c->tp.sent, c->tp.received, c->tp.bad, c->tp.dropped, c->tp.duplicated,
+            c->tp.reordered, c->tp.delayed);
+    if (c->realtime) {
+        long periods = 0, missed = 0;
+        double worst_p99 = 0, worst_max = 0;
+        fprintf(f, ",\n  \"realtime\": {\n    \"plant_periods\": %ld,\n    \"plant_missed\": %ld,\n"
+                   "    \"late_commands\": %ld,\n    \"agents_reporting\": %d,\n    \"agents\": [",
+                c->plant_periods, c->plant_missed, c->late_commands, c->num_stats);
+        for (int i = 0; i < g_scn.n; ++i) {
+            const dat_rtstats_t *m = &c->stats[i];
+            if (!c->have_stats[i]) {
+                fprintf(f, "%s\n      null", i ? "," : "");
+                continue;
+            }
+            periods += m->periods;
+            missed += m->missed;
+            worst_p99 = m->jitter_p99_us > worst_p99 ? m->jitter_p99_us : worst_p99;
+            worst_max = m->jitter_max_us > worst_max ? m->jitter_max_us : worst_max;
+            fprintf(f, "%s\n      {\"agent\": %d, \"periods\": %lld, \"missed\": %lld, \"missed_rate\": ",
+                    i ? "," : "", i, (long long)m->periods, (long long)m->missed);
+            sil_json_double(f, m->periods + m->missed > 0 ? (double)m->missed / (double)(m->periods + m->missed) : 0);
+            fprintf(f, ", \"no_new_sensor\": %lld, \"stale_filter\": %lld, \"jitter_us\": {\"p50\": ",
+                    (long long)m->no_sensor, (long long)m->stale_filter);
+            sil_json_double(f, m->jitter_p50_us);
+            fputs(", \"p99\": ", f);
+            sil_json_double(f, m->jitter_p99_us);
+            fputs(", \"max\": ", f);
+            sil_json_double(f, m->jitter_max_us);
+            fputs("}}", f);
+        }
+        fputs("\n    ],\n    \"missed_rate\": ", f);
+        sil_json_double(f, periods + missed > 0 ? (double)missed / (double)(periods + missed) : 0);
+        fputs(",\n    \"worst_jitter_p99_us\": ", f);
+        sil_json_double(f, worst_p99);
+        fputs(",\n    \"worst_jitter_max_us\": ", f);
+        sil_json_double(f, worst_max);
+        fputs("\n  }", f);
+    }
+    fputs("\n}\n", f);
     if (fclose(f) != 0 || rename(tmp, path) != 0) {
         fprintf(stderr, "plant: cannot write %s: %s\n", path, strerror(errno));
         return -1;
@@ -298,19 +455,156 @@ static void progress(const plant_ctx_t *c, double t0, double now, int tty, int f
     }
 }
 
+
+/* Lockstep: one step k.  Returns 0, or an exit code with *status set. */
+static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit, const char **status)
+{
+    memset(c->have_cmd, 0, sizeof(int) * (size_t)g_scn.n);
+    memset(c->waiting, 0, sizeof(int) * (size_t)g_scn.n);
+    memset(c->sensor_attempt, 0, sizeof(int) * (size_t)g_scn.n);
+    c->num_cmd = 0;
+    dtp_set_step(&c->tp, c->pl.step);
+    for (int i = 0; i < g_scn.n; ++i) {
+        publish_sensor(c, i);
+    }
+    dtp_flush(&c->tp);
+    double ts = sil_now(), last_tx = ts;
+    int wait_ms = (int)(retransmit * 1000 + 0.5);
+    if (wait_ms < 1) {
+        wait_ms = 1;
+    }
+    while (c->num_cmd < g_scn.n && c->agent_error < 0 && !g_signal) {
+        if (pump(c, wait_ms) < 0) {
+            fprintf(stderr, "plant: receive error: %s\n", strerror(errno));
+            *status = "transport error";
+            return 1;
+        }
+        if (c->num_cmd >= g_scn.n) {
+            break;
+        }
+        double t = sil_now();
+        if (t - last_tx >= retransmit) {
+            for (int i = 0; i < g_scn.n; ++i) {
+                if (!c->have_cmd[i]) {
+                    publish_sensor(c, i);
+                    c->retransmits++;
+                }
+            }
+            dtp_flush(&c->tp);
+            last_tx = t;
+        }
+        if (t - ts > agent_timeout) {
+            /* name the silent ones: neither a command nor a "waiting" reply */
+            static int heard[SCN_MAX_AGENTS];
+            for (int i = 0; i < g_scn.n; ++i) {
+                heard[i] = c->have_cmd[i] || c->waiting[i];
+            }
+            char miss[256], wait[256];
+            name_missing(miss, sizeof miss, heard, g_scn.n);
+            for (int i = 0; i < g_scn.n; ++i) {
+                heard[i] = !c->waiting[i];
+            }
+            name_missing(wait, sizeof wait, heard, g_scn.n);
+            if (miss[0]) {
+                fprintf(stderr, "plant: step %ld (t = %.3f s): no command from agent(s) %s within %.1f s%s%s%s\n",
+                        c->pl.step, c->pl.t, miss, agent_timeout, wait[0] ? " (agent(s) " : "", wait,
+                        wait[0] ? " are alive, waiting for neighbours)" : "");
+            } else {
+                fprintf(stderr, "plant: step %ld (t = %.3f s): agent(s) %s still wait for neighbours after %.1f s\n",
+                        c->pl.step, c->pl.t, wait, agent_timeout);
+            }
+            *status = "agent silent";
+            return 3;
+        }
+    }
+    return 0;
+}
+
+/* Real-time mode: the plant on wall time.  Each period: the latest command
+ * of every agent is held over the period that starts now (u = 0 until an
+ * agent's first command), the state advances, and the new sensor samples
+ * go out; the agents compute on their own clocks. */
+static int realtime_run(plant_ctx_t *c, int tfd, double t0, double progress_period, int tty, const char **status)
+{
+    double last_progress = t0;
+    plant_measure(&c->pl);
+    dtp_set_step(&c->tp, c->pl.step);
+    for (int i = 0; i < g_scn.n; ++i) {
+        publish_sensor(c, i);
+    }
+    dtp_flush(&c->tp);
+    for (;;) {
+        int ticked = 0;
+        while (!ticked && !g_signal) {
+            struct pollfd pfd[2] = {{dtp_fd(&c->tp), POLLIN, 0}, {tfd, POLLIN, 0}};
+            if (poll(pfd, 2, 100) < 0 && errno != EINTR) {
+                *status = "poll error";
+                return 1;
+            }
+            if ((pfd[0].revents & POLLIN) && pump(c, 0) < 0) {
+                *status = "transport error";
+                return 1;
+            }
+            if (pfd[1].revents & POLLIN) {
+                uint64_t exp = 0;
+                if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp && exp > 0) {
+                    c->plant_missed += (long)(exp - 1);
+                    c->plant_periods++;
+                    ticked = 1;
+                }
+            }
+        }
+        if (g_signal) {
+            *status = "interrupted";
+            return 130;
+        }
+        if (c->agent_error >= 0) {
+            fprintf(stderr, "plant: step %ld: agent %d reported core error %d\n", c->pl.step, c->agent_error,
+                    c->agent_status);
+            *status = "agent error";
+            return 3;
+        }
+        for (int i = 0; i < g_scn.n; ++i) {
+            c->late_commands += c->cmd_step[i] < c->pl.step; /* none for the last sensor sample yet */
+        }
+        if (c->pl.step % g_scn.truth_every == 0) {
+            publish_truth(c, 0); /* x(t_k) and the u held over [t_k, t_k+dt) */
+        }
+        plant_advance(&c->pl);
+        plant_measure(&c->pl);
+        if (c->pl.step >= g_scn.steps) {
+            publish_truth(c, 1);
+            return 0;
+        }
+        dtp_set_step(&c->tp, c->pl.step);
+        for (int i = 0; i < g_scn.n; ++i) {
+            publish_sensor(c, i);
+        }
+        dtp_flush(&c->tp);
+        if (progress_period > 0) {
+            double t = sil_now();
+            if (t - last_progress >= progress_period) {
+                progress(c, t0, t, tty, 0);
+                last_progress = t;
+            }
+        }
+    }
+}
+
 int main(int argc, char **argv)
 {
     static plant_ctx_t c;
     memset(&c, 0, sizeof c);
     c.agent_error = -1;
-    const char *url = "udpm://239.255.76.67:7667?ttl=0", *prefix = "DAT_", *out_dir = NULL;
-    const char *control_url = "udpm://239.255.76.67:7668?ttl=0";
+    c.port_base = -1;
+    const char *url = "udpm://239.255.76.67:7667?ttl=0", *prefix = "DAT_", *out_dir = NULL, *faults = NULL;
     double join_timeout = -1, agent_timeout = 1.0, retransmit = 0.01, progress_period = 0;
-    int run = -1;
+    int run = -1, log_control = 0;
     static const struct option opts[] = {
         {"run", 1, 0, 'r'}, {"prefix", 1, 0, 'P'}, {"url", 1, 0, 'u'}, {"out", 1, 0, 'o'},
         {"join-timeout", 1, 0, 'J'}, {"agent-timeout", 1, 0, 'T'}, {"retransmit-ms", 1, 0, 'R'},
-        {"progress", 1, 0, 'p'}, {"control-url", 1, 0, 'C'}, {0, 0, 0, 0},
+        {"progress", 1, 0, 'p'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'},
+        {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {0, 0, 0, 0},
     };
     int opt;
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
@@ -318,25 +612,43 @@ int main(int argc, char **argv)
         case 'r': run = atoi(optarg); break;
         case 'P': prefix = optarg; break;
         case 'u': url = optarg; break;
-        case 'C': control_url = optarg; break;
         case 'o': out_dir = optarg; break;
         case 'J': join_timeout = strtod(optarg, NULL); break;
         case 'T': agent_timeout = strtod(optarg, NULL); break;
         case 'R': retransmit = strtod(optarg, NULL) / 1000.0; break;
         case 'p': progress_period = strtod(optarg, NULL); break;
+        case 'b': c.port_base = atoi(optarg); break;
+        case 't': c.realtime = 1; break;
+        case 'l': log_control = 1; break;
+        case 'f': faults = optarg; break;
         default:
-            fprintf(stderr, "usage: dat-plant SCENARIO --run RUN --out DIR [--prefix P] [--url URL]\n"
-                            "       [--control-url URL] [--join-timeout S] [--agent-timeout S] [--retransmit-ms MS] [--progress S]\n");
+            fprintf(stderr, "usage: dat-plant SCENARIO --run RUN --out DIR --port-base PORT [--prefix P] [--url URL]\n"
+                            "       [--join-timeout S] [--agent-timeout S] [--retransmit-ms MS] [--progress S]\n"
+                            "       [--realtime] [--log-control] [--faults SPEC]\n");
             return 2;
         }
     }
     if (optind + 1 != argc || run < 0 || !out_dir) {
-        fprintf(stderr, "usage: dat-plant SCENARIO --run RUN --out DIR [options]\n");
+        fprintf(stderr, "usage: dat-plant SCENARIO --run RUN --out DIR --port-base PORT [options]\n");
+        return 2;
+    }
+    if (!(retransmit > 0) || !(agent_timeout > 0)) {
+        fprintf(stderr, "plant: --retransmit-ms and --agent-timeout must be > 0\n");
         return 2;
     }
     char err[SCN_ERR_LEN];
     if (scenario_load(argv[optind], &g_scn, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    if (c.port_base < 1024 || c.port_base + DTP_PORTS(g_scn.n) > 65536) {
+        fprintf(stderr, "plant: --port-base must leave room for %d ports in 1024..65535\n", DTP_PORTS(g_scn.n));
+        return 2;
+    }
+    dtp_fault_t fault;
+    memset(&fault, 0, sizeof fault);
+    if (faults && dtp_parse_faults(faults, &fault, err, sizeof err) != 0) {
+        fprintf(stderr, "plant: --faults: %s\n", err);
         return 2;
     }
     if (join_timeout < 0) {
@@ -347,35 +659,38 @@ int main(int argc, char **argv)
     signal(SIGINT, on_signal);
     c.run = run;
     snprintf(c.prefix, sizeof c.prefix, "%s", prefix);
+    c.prefix_len = strlen(c.prefix);
     snprintf(c.arith, sizeof c.arith, "unknown");
     plant_init(&c.pl, &g_scn, g_agents);
 
-    c.lcm = lcm_create(control_url);
-    c.bus = lcm_create(url);
-    if (!c.lcm || !c.bus) {
-        fprintf(stderr, "plant: cannot create LCM on %s\n", c.lcm ? url : control_url);
+    if (dtp_open(&c.tp, DTP_PORT_PLANT(c.port_base), err, sizeof err) != 0) {
+        fprintf(stderr, "plant: transport: %s\n", err);
         return 1;
     }
-    char ch[160];
-    snprintf(ch, sizeof ch, "%sHELLO", prefix);
-    lcm_subscription_t *s = lcm_subscribe(c.bus, ch, on_hello, &c);
-    lcm_subscription_set_queue_capacity(s, 10000);
-    for (int i = 0; i < g_scn.n; ++i) {
-        snprintf(ch, sizeof ch, "%sCOMMAND_%d", prefix, i);
-        s = lcm_subscribe(c.lcm, ch, on_command, &c);
-        lcm_subscription_set_queue_capacity(s, 1000);
+    if (log_control) {
+        c.tp.tap_port = DTP_PORT_TAP(c.port_base);
+    }
+    dtp_set_faults(&c.tp, &fault, 0);
+    /* the run bus: publish only (no subscription, so liblcm starts no receive thread) */
+    c.bus = lcm_create(url);
+    if (!c.bus) {
+        fprintf(stderr, "plant: cannot create LCM on %s\n", url);
+        return 1;
     }
 
-    /* join handshake: every agent has said hello, i.e. has subscribed */
+    /* join handshake: every agent has said hello, i.e. has bound its inbox */
     double tj = sil_now();
     while (c.num_joined < g_scn.n && !g_signal) {
-        lcm_handle_timeout(c.bus, 50);
+        if (pump(&c, 50) < 0) {
+            fprintf(stderr, "plant: receive error: %s\n", strerror(errno));
+            return 1;
+        }
         if (sil_now() - tj > join_timeout) {
             char miss[256];
             name_missing(miss, sizeof miss, c.joined, g_scn.n);
             fprintf(stderr, "plant: agent(s) %s did not join within %.1f s\n", miss, join_timeout);
             publish_event(&c, "abort", "join timeout");
-            lcm_destroy(c.lcm);
+            dtp_close(&c.tp);
             lcm_destroy(c.bus);
             return 3;
         }
@@ -385,7 +700,26 @@ int main(int argc, char **argv)
     double t0 = sil_now(), last_progress = t0;
     const char *status = "ok";
     int rc = 0;
-    for (;;) {
+    int tfd = -1;
+    if (c.realtime) {
+        tfd = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC);
+        struct itimerspec its;
+        long ns = (long)(g_scn.dt * 1e9 + 0.5);
+        its.it_interval.tv_sec = ns / 1000000000L;
+        its.it_interval.tv_nsec = ns % 1000000000L;
+        its.it_value = its.it_interval;
+        if (tfd < 0 || timerfd_settime(tfd, 0, &its, NULL) != 0) {
+            fprintf(stderr, "plant: timerfd: %s\n", strerror(errno));
+            return 1;
+        }
+        for (int i = 0; i < g_scn.n; ++i) {
+            c.cmd_step[i] = -1;
+        }
+    }
+    if (c.realtime) {
+        rc = realtime_run(&c, tfd, t0, progress_period, tty, &status);
+    }
+    for (; !c.realtime;) {
         plant_measure(&c.pl);
         if (c.pl.step >= g_scn.steps) {
             publish_truth(&c, 1);
@@ -396,56 +730,7 @@ int main(int argc, char **argv)
             rc = 130;
             break;
         }
-        memset(c.have_cmd, 0, sizeof(int) * (size_t)g_scn.n);
-        memset(c.waiting, 0, sizeof(int) * (size_t)g_scn.n);
-        c.num_cmd = 0;
-        for (int i = 0; i < g_scn.n; ++i) {
-            publish_sensor(&c, i);
-        }
-        double ts = sil_now(), last_tx = ts;
-        while (c.num_cmd < g_scn.n && c.agent_error < 0 && !g_signal) {
-            int r = lcm_handle_timeout(c.lcm, (int)(retransmit * 1000 + 0.5));
-            if (r < 0) {
-                fprintf(stderr, "plant: LCM receive error\n");
-                status = "lcm error";
-                rc = 1;
-                break;
-            }
-            double t = sil_now();
-            if (c.num_cmd < g_scn.n && t - last_tx >= retransmit) {
-                for (int i = 0; i < g_scn.n; ++i) {
-                    if (!c.have_cmd[i]) {
-                        publish_sensor(&c, i);
-                        c.retransmits++;
-                    }
-                }
-                last_tx = t;
-            }
-            if (c.num_cmd < g_scn.n && t - ts > agent_timeout) {
-                /* name the silent ones: neither a command nor a "waiting" reply */
-                static int heard[SCN_MAX_AGENTS];
-                for (int i = 0; i < g_scn.n; ++i) {
-                    heard[i] = c.have_cmd[i] || c.waiting[i];
-                }
-                char miss[256], wait[256];
-                name_missing(miss, sizeof miss, heard, g_scn.n);
-                for (int i = 0; i < g_scn.n; ++i) {
-                    heard[i] = !c.waiting[i];
-                }
-                name_missing(wait, sizeof wait, heard, g_scn.n);
-                if (miss[0]) {
-                    fprintf(stderr, "plant: step %ld (t = %.3f s): no command from agent(s) %s within %.1f s%s%s%s\n",
-                            c.pl.step, c.pl.t, miss, agent_timeout, wait[0] ? " (agent(s) " : "", wait,
-                            wait[0] ? " are alive, waiting for neighbours)" : "");
-                } else {
-                    fprintf(stderr, "plant: step %ld (t = %.3f s): agent(s) %s still wait for neighbours after %.1f s\n",
-                            c.pl.step, c.pl.t, wait, agent_timeout);
-                }
-                status = "agent silent";
-                rc = 3;
-                break;
-            }
-        }
+        rc = lockstep_step(&c, agent_timeout, retransmit, &status);
         if (rc) {
             break;
         }
@@ -478,10 +763,27 @@ int main(int argc, char **argv)
         progress(&c, t0, sil_now(), tty, 1);
     }
     publish_event(&c, rc ? "abort" : "end", status);
+    if (c.realtime) {
+        /* the agents answer "end" with their statistics */
+        double te = sil_now(), last_ev = te;
+        while (c.num_stats < g_scn.n && sil_now() - te < 2.0 && !g_signal) {
+            pump(&c, 20);
+            if (c.num_stats < g_scn.n && sil_now() - last_ev > 0.1) {
+                publish_event(&c, rc ? "abort" : "end", status);
+                last_ev = sil_now();
+            }
+        }
+        if (c.num_stats < g_scn.n && rc == 0) {
+            fprintf(stderr, "plant: only %d of %d agents reported real-time statistics\n", c.num_stats, g_scn.n);
+        }
+    }
     if (write_summary(&c, out_dir, wall, status) != 0 && rc == 0) {
         rc = 1;
     }
-    lcm_destroy(c.lcm);
+    if (tfd >= 0) {
+        close(tfd);
+    }
+    dtp_close(&c.tp);
     lcm_destroy(c.bus);
     return rc;
 }

@@ -122,7 +122,8 @@ def test_small_run_completes(small_run):
 
 def test_small_run_log_reads_to_end_and_matches_summary(small_run, tmp_path):
     out, _ = small_run
-    assert read_log_fully(out / "log.lcm") > 3000  # sensors, filters, commands, truth
+    # the run bus: HELLOs, 101 TRUTH, EVENTs (control traffic only with --log-control)
+    assert read_log_fully(out / "log.lcm") > 100
     csv_path = export(out / "log.lcm", tmp_path / "t.csv")
     rows = list(csv.reader(csv_path.open()))
     header, data = rows[0], rows[1:]
@@ -159,11 +160,11 @@ def start_long_run(tmp_path, duration="30"):
         [str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
     )
-    # wait until the run is stepping (the control-bus logger has logged steps)
+    # wait until the run is stepping (the run-bus logger has logged TRUTH)
     t0 = time.monotonic()
     while time.monotonic() - t0 < 20:
-        log = out / ".log-control.lcm"
-        if log.exists() and log.stat().st_size > 200_000:
+        log = out / ".log-bus.lcm"
+        if log.exists() and log.stat().st_size > 100_000:
             break
         time.sleep(0.05)
     else:

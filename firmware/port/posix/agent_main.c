@@ -1,17 +1,25 @@
 /*
- * dat-agent - one agent's firmware on POSIX: the portable core plus LCM.
+ * dat-agent - one agent's firmware on POSIX: the portable core plus the SIL
+ * transport (sil/transport.h: LCM udpm wire format, one inbox port per
+ * process, send and receive in this thread).
  *
- * Lockstep step protocol (the agent's side; README "Step protocol"):
- *   1. receive SENSOR_<i> for step k (sensor data sampled at t_k)
- *   2. Algorithm 1: compute w_i(k) (dat_filter_output), publish FILTER_<i>(k),
- *      wait for FILTER_<j>(k) of every neighbour j (buffered if early)
- *   3. dat_step: u_i(k), ups_i(k+1); publish COMMAND_<i>(k)
+ * Lockstep step protocol (the agent's side; docs/transport.md):
+ *   1. receive SENSOR_<i> for step k (sensor data sampled at t_k) in the inbox
+ *   2. Algorithm 1: compute w_i(k) (dat_filter_output), send FILTER_<i>(k) to
+ *      every neighbour's inbox, wait for FILTER_<j>(k) of every neighbour
+ *      (buffered if early)
+ *   3. dat_step: u_i(k), ups_i(k+1); send COMMAND_<i>(k) to the plant's inbox
  * Algorithm 2 skips step 2's communication.  Until step 0's sensor data
- * arrives the agent announces itself with HELLO every 20 ms (join handshake).
+ * arrives the agent announces itself with HELLO every 20 ms (join handshake,
+ * to the plant's inbox and to the run bus for the log).
  * Idempotent retransmission: a repeated SENSOR(k) for a finished step k is
  * answered with the stored FILTER(k)/COMMAND(k); while waiting, the agent
- * re-publishes its FILTER(k) every retransmit period.  Nothing is computed
+ * re-sends its FILTER(k) every retransmit period.  Nothing is computed
  * twice and no stale or missing value is ever used.
+ *
+ * Real-time mode (--realtime): the periodic task runs from a timerfd at dt on
+ * the latest sensor sample and the latest neighbour w_j it has; missed
+ * periods and period jitter are reported to the plant (RTSTATS) at the end.
  */
 #include <errno.h>
 #include <getopt.h>
@@ -23,6 +31,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/prctl.h>
+#include <sys/timerfd.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -32,23 +41,33 @@
 #include "dat_filter_t.h"
 #include "dat_hello_t.h"
 #include "dat_port_posix.h"
+#include "dat_rtstats_t.h"
 #include "dat_sensor_t.h"
+#include "transport.h"
 
 typedef enum { ST_JOINING, ST_WAIT_SENSOR, ST_WAIT_NEIGHBORS, ST_DONE } agent_state_t;
+
+/* message kinds for fault injection tags */
+enum { KIND_FILTER = 2, KIND_COMMAND = 3 };
 
 typedef struct {
     int valid[2];
     int64_t step[2];
     dat_real_t w[2][DAT_MAX_DIM];
+    /* real-time mode: the latest w_j, whatever its step */
+    int rt_valid;
+    int64_t rt_step;
+    dat_real_t rt_w[DAT_MAX_DIM];
 } nbr_slot_t;
 
 typedef struct {
-    lcm_t *lcm;      /* control bus: SENSOR in, FILTER in/out, COMMAND out */
-    lcm_t *bus;      /* run bus: HELLO out, EVENT in */
+    dtp_t tp;                  /* inbox + sends */
+    int port_base, bus_port;
     dat_agent_t core;
     dat_port_ident_t id;
     char prefix[96];
-    char ch_sensor[128], ch_command[128], ch_filter[128], ch_hello[128];
+    size_t prefix_len;
+    char ch_command[128], ch_filter[128], ch_hello[128], ch_rtstats[128];
     agent_state_t state;
     int64_t cur_step;          /* the step being worked on / last finished */
     dat_sensors_t sensors;     /* of cur_step */
@@ -56,6 +75,7 @@ typedef struct {
     dat_filter_t filter_msg;   /* stored for idempotent retransmission */
     dat_command_t command_msg;
     int have_filter, have_command;
+    int filter_attempt, command_attempt;
     nbr_slot_t nbr[DAT_MAX_NEIGHBORS];
     uint32_t rejected[DAT_REJ_COUNT];
     uint32_t rejected_total;
@@ -63,6 +83,17 @@ typedef struct {
     double last_progress;
     int stop;                  /* 1 end, 2 abort */
     int fatal;
+    int64_t kill_at, exit_at;  /* fault injection: SIGKILL self / exit 75 at this step */
+    int rejoin;                /* restarted mid-run: accept the current step as the first */
+    /* real-time mode */
+    int realtime;
+    int rt_have_sensor, rt_new_sensor;
+    int64_t rt_sensor_step;
+    dat_sensors_t rt_sensors;
+    long rt_periods, rt_missed, rt_no_sensor, rt_stale_filter;
+    float *rt_jitter;          /* |period - dt| per execution, us */
+    long rt_jitter_n, rt_jitter_cap;
+    double rt_last_tick;
 } agent_t;
 
 static volatile sig_atomic_t g_signal;
@@ -82,19 +113,47 @@ static void reject(agent_t *a, dat_reject_t why)
     a->rejected_total++;
 }
 
-static void publish_filter(agent_t *a)
+/* encodes an LCM message into buf; returns its size or -1 */
+#define ENCODE(type, msgp, buf)                                                       \
+    (type##_encoded_size(msgp) <= (int)sizeof(buf) ? type##_encode(buf, 0, (int)sizeof(buf), msgp) >= 0 \
+                                                          ? type##_encoded_size(msgp)                       \
+                                                          : -1                                             \
+                                                    : -1)
+
+static void send_filter(agent_t *a)
 {
     /* Algorithm 2 communicates nothing: its w_i only travels in COMMAND, for logs. */
-    if (a->have_filter && a->core.cfg.algorithm == DAT_ALG1_VEL_FREE) {
-        dat_filter_t_publish(a->lcm, a->ch_filter, &a->filter_msg);
+    if (!a->have_filter || a->core.cfg.algorithm != DAT_ALG1_VEL_FREE) {
+        return;
+    }
+    unsigned char buf[512];
+    int len = ENCODE(dat_filter_t, &a->filter_msg, buf);
+    if (len < 0) {
+        return;
+    }
+    for (int j = 0; j < a->id.num_neighbors; ++j) {
+        dtp_tag_t tag = {KIND_FILTER, a->filter_msg.step, a->id.neighbor[j], a->filter_attempt};
+        dtp_queue(&a->tp, DTP_PORT_AGENT(a->port_base, a->id.neighbor[j]), a->ch_filter, buf, (size_t)len, &tag);
+    }
+    a->filter_attempt++;
+    dtp_flush(&a->tp);
+}
+
+static void send_command_msg(agent_t *a, const dat_command_t *m, int attempt)
+{
+    unsigned char buf[512];
+    int len = ENCODE(dat_command_t, m, buf);
+    if (len >= 0) {
+        dtp_tag_t tag = {KIND_COMMAND, m->step, -1, attempt};
+        dtp_send(&a->tp, DTP_PORT_PLANT(a->port_base), a->ch_command, buf, (size_t)len, &tag);
     }
 }
 
-static void publish_command(agent_t *a)
+static void send_command(agent_t *a)
 {
     if (a->have_command) {
         a->command_msg.rejected = (int32_t)a->rejected_total;
-        dat_command_t_publish(a->lcm, a->ch_command, &a->command_msg);
+        send_command_msg(a, &a->command_msg, a->command_attempt++);
     }
 }
 
@@ -132,41 +191,47 @@ static void finish_step(agent_t *a)
     a->have_command = 1;
     a->state = ST_DONE;
     a->last_progress = now_s();
-    publish_command(a);
+    send_command(a);
 }
 
-static void on_sensor(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+/* Decodes and checks a sensor message; returns 0 with *s and *k, or -1 (counted). */
+static int decode_sensor(agent_t *a, const void *data, size_t len, dat_sensors_t *s, int64_t *k)
 {
-    (void)channel;
-    agent_t *a = user;
     dat_sensor_t msg;
-    int used = dat_sensor_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg);
+    int used = dat_sensor_t_decode(data, 0, (int)len, &msg);
     if (used < 0) {
         reject(a, DAT_REJ_DECODE);
-        return;
+        return -1;
     }
-    if (used != (int)rbuf->data_size) {
+    if (used != (int)len) {
         dat_sensor_t_decode_cleanup(&msg);
         reject(a, DAT_REJ_DECODE);
-        return;
+        return -1;
     }
-    dat_sensors_t s;
     dat_reject_t why;
-    if (dat_port_sensors_from_msg(&a->id, &msg, &s, &why) != 0) {
+    if (dat_port_sensors_from_msg(&a->id, &msg, s, &why) != 0) {
         dat_sensor_t_decode_cleanup(&msg);
         reject(a, why);
+        return -1;
+    }
+    *k = msg.step;
+    dat_sensor_t_decode_cleanup(&msg);
+    return 0;
+}
+
+static void on_sensor(agent_t *a, const void *data, size_t len)
+{
+    dat_sensors_t s;
+    int64_t k;
+    if (decode_sensor(a, data, len, &s, &k) != 0) {
         return;
     }
-    int64_t k = msg.step;
-    dat_sensor_t_decode_cleanup(&msg);
-
-    int64_t expect = (a->state == ST_JOINING) ? 0 : a->cur_step + 1;
     if (a->state != ST_JOINING && k == a->cur_step) {
         /* a repeat of the current step: answer idempotently */
         a->last_plant_msg = now_s();
-        publish_filter(a);
+        send_filter(a);
         if (a->state == ST_DONE) {
-            publish_command(a);
+            send_command(a);
         } else if (a->state == ST_WAIT_NEIGHBORS) {
             /* tell the plant we are alive but waiting for neighbours (status 1),
              * so that it can name the agent that is really silent */
@@ -175,12 +240,23 @@ static void on_sensor(const lcm_recv_buf_t *rbuf, const char *channel, void *use
             dat_port_command_to_msg(&a->id, k, zero, a->w_own, &wait_msg);
             wait_msg.status = 1;
             wait_msg.rejected = (int32_t)a->rejected_total;
-            dat_command_t_publish(a->lcm, a->ch_command, &wait_msg);
+            send_command_msg(a, &wait_msg, 1000 + a->command_attempt++);
         }
         return;
     }
-    if (k != expect || (a->state != ST_JOINING && a->state != ST_DONE)) {
+    int first = a->state == ST_JOINING;
+    int64_t expect = first ? 0 : a->cur_step + 1;
+    if (!(first && a->rejoin && k >= 0) && (k != expect || (!first && a->state != ST_DONE))) {
         reject(a, DAT_REJ_STEP);
+        return;
+    }
+    if (k == a->kill_at) {
+        fprintf(stderr, "agent %d: fault injection: killing myself at step %lld\n", a->id.id, (long long)k);
+        raise(SIGKILL);
+    }
+    if (k == a->exit_at) {
+        fprintf(stderr, "agent %d: fault injection: exiting at step %lld for a restart\n", a->id.id, (long long)k);
+        a->fatal = 75;
         return;
     }
     a->last_plant_msg = now_s();
@@ -188,6 +264,9 @@ static void on_sensor(const lcm_recv_buf_t *rbuf, const char *channel, void *use
     a->sensors = s;
     a->have_filter = 0;
     a->have_command = 0;
+    a->filter_attempt = 0;
+    a->command_attempt = 0;
+    dtp_set_step(&a->tp, k);
     if (dat_filter_output(&a->core, &a->sensors, a->w_own) != DAT_OK) {
         fprintf(stderr, "agent %d: step %lld: non-finite sensor data\n", a->id.id, (long long)k);
         a->fatal = 1;
@@ -198,7 +277,7 @@ static void on_sensor(const lcm_recv_buf_t *rbuf, const char *channel, void *use
     a->last_progress = now_s();
     if (a->core.cfg.algorithm == DAT_ALG1_VEL_FREE) {
         a->state = ST_WAIT_NEIGHBORS;
-        publish_filter(a);
+        send_filter(a);
         if (neighbors_ready(a, k)) {
             finish_step(a);
         }
@@ -207,43 +286,51 @@ static void on_sensor(const lcm_recv_buf_t *rbuf, const char *channel, void *use
     }
 }
 
-static void on_filter(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+/* Decodes and checks a neighbour's filter message; returns its slot or -1 (counted). */
+static int decode_filter(agent_t *a, const void *data, size_t len, dat_filter_t *msg, dat_real_t w[DAT_MAX_DIM])
 {
-    (void)channel;
-    agent_t *a = user;
-    dat_filter_t msg;
-    int used = dat_filter_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg);
+    int used = dat_filter_t_decode(data, 0, (int)len, msg);
     if (used < 0) {
         reject(a, DAT_REJ_DECODE);
-        return;
+        return -1;
     }
-    dat_filter_t_decode_cleanup(&msg);
-    if (used != (int)rbuf->data_size) {
+    dat_filter_t_decode_cleanup(msg);
+    if (used != (int)len) {
         reject(a, DAT_REJ_DECODE);
-        return;
+        return -1;
     }
-    dat_real_t w[DAT_MAX_DIM];
     dat_reject_t why;
-    int slot = dat_port_w_from_msg(&a->id, &msg, w, &why);
+    int slot = dat_port_w_from_msg(&a->id, msg, w, &why);
     if (slot < 0) {
         reject(a, why);
+    }
+    return slot;
+}
+
+static void on_filter(agent_t *a, const void *data, size_t len)
+{
+    dat_filter_t msg;
+    dat_real_t w[DAT_MAX_DIM];
+    int slot = decode_filter(a, data, len, &msg, w);
+    if (slot < 0) {
         return;
     }
     /* A neighbour can be at most one step ahead of us (the plant starts
      * step k+1 only when every command of step k is in), or repeat a past
-     * step; anything else is invalid. */
+     * step; anything else is invalid.  A restarted agent (--rejoin) does not
+     * know the step before its first sensor message: it keeps what comes. */
     int64_t base = a->state == ST_JOINING ? 0 : a->cur_step;
-    if (msg.step < base - 1 || msg.step > base + 1) {
+    if (!(a->rejoin && a->state == ST_JOINING) && (msg.step < base - 1 || msg.step > base + 1)) {
         reject(a, DAT_REJ_STEP);
         return;
     }
-    if (msg.step < base) {
+    if (msg.step < base && !(a->rejoin && a->state == ST_JOINING)) {
         return; /* a retransmission of the previous step: already used */
     }
     nbr_slot_t *s = &a->nbr[slot];
     int p = (int)(msg.step & 1);
-    if (s->valid[p] && s->step[p] == msg.step) {
-        return; /* duplicate */
+    if (s->valid[p] && s->step[p] >= msg.step) {
+        return; /* duplicate (or older than what the slot holds) */
     }
     s->valid[p] = 1;
     s->step[p] = msg.step;
@@ -253,16 +340,17 @@ static void on_filter(const lcm_recv_buf_t *rbuf, const char *channel, void *use
     }
 }
 
-static void on_event(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+static void on_event(agent_t *a, const void *data, size_t len)
 {
-    (void)channel;
-    agent_t *a = user;
     dat_event_t msg;
-    if (dat_event_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
+    int used = dat_event_t_decode(data, 0, (int)len, &msg);
+    if (used < 0) {
         reject(a, DAT_REJ_DECODE);
         return;
     }
-    if (msg.run == a->id.run) {
+    if (used != (int)len || !msg.kind) {
+        reject(a, DAT_REJ_DECODE);
+    } else if (msg.run == a->id.run) {
         if (strcmp(msg.kind, "end") == 0) {
             a->stop = 1;
         } else if (strcmp(msg.kind, "abort") == 0) {
@@ -274,7 +362,149 @@ static void on_event(const lcm_recv_buf_t *rbuf, const char *channel, void *user
     dat_event_t_decode_cleanup(&msg);
 }
 
-static void publish_hello(agent_t *a)
+/* ---------------------------------------------------------------- real-time mode */
+
+static void rt_on_sensor(agent_t *a, const void *data, size_t len)
+{
+    dat_sensors_t s;
+    int64_t k;
+    if (decode_sensor(a, data, len, &s, &k) != 0) {
+        return;
+    }
+    a->last_plant_msg = now_s();
+    if (a->rt_have_sensor && k <= a->rt_sensor_step) {
+        return; /* older than what we have (reordered / repeated) */
+    }
+    a->rt_sensors = s;
+    a->rt_sensor_step = k;
+    a->rt_have_sensor = 1;
+    a->rt_new_sensor = 1;
+    if (a->state == ST_JOINING) {
+        a->state = ST_DONE;
+    }
+}
+
+static void rt_on_filter(agent_t *a, const void *data, size_t len)
+{
+    dat_filter_t msg;
+    dat_real_t w[DAT_MAX_DIM];
+    int slot = decode_filter(a, data, len, &msg, w);
+    if (slot < 0) {
+        return;
+    }
+    nbr_slot_t *s = &a->nbr[slot];
+    if (s->rt_valid && msg.step <= s->rt_step) {
+        return;
+    }
+    s->rt_valid = 1;
+    s->rt_step = msg.step;
+    memcpy(s->rt_w, w, sizeof s->rt_w);
+}
+
+/* the periodic task: one execution on the latest data */
+static void rt_task(agent_t *a)
+{
+    if (!a->rt_have_sensor) {
+        return;
+    }
+    a->rt_periods++;
+    if (!a->rt_new_sensor) {
+        a->rt_no_sensor++;
+    }
+    a->rt_new_sensor = 0;
+    int64_t k = a->rt_sensor_step;
+    dat_real_t w_own[DAT_MAX_DIM];
+    if (dat_filter_output(&a->core, &a->rt_sensors, w_own) != DAT_OK) {
+        fprintf(stderr, "agent %d: step %lld: non-finite sensor data\n", a->id.id, (long long)k);
+        a->fatal = 1;
+        return;
+    }
+    dat_neighbor_w_t nw;
+    memset(nw, 0, sizeof nw);
+    if (a->core.cfg.algorithm == DAT_ALG1_VEL_FREE) {
+        dat_port_filter_to_msg(&a->id, k, w_own, &a->filter_msg);
+        a->have_filter = 1;
+        a->filter_attempt = 0;
+        send_filter(a);
+        for (int j = 0; j < a->id.num_neighbors; ++j) {
+            const nbr_slot_t *s = &a->nbr[j];
+            if (s->rt_valid) {
+                memcpy(nw[j], s->rt_w, sizeof nw[j]);
+                a->rt_stale_filter += s->rt_step < k;
+            } else {
+                memcpy(nw[j], w_own, sizeof nw[j]); /* nothing yet: no edge force */
+                a->rt_stale_filter++;
+            }
+        }
+    }
+    dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+    dat_err_t err = dat_step(&a->core, &a->rt_sensors, &nw, u, w);
+    if (err != DAT_OK) {
+        fprintf(stderr, "agent %d: step %lld: core error: %s\n", a->id.id, (long long)k, dat_strerror(err));
+        a->fatal = 1;
+        return;
+    }
+    dat_port_command_to_msg(&a->id, k, u, w, &a->command_msg);
+    a->command_msg.saturations = (int32_t)a->core.saturations;
+    a->have_command = 1;
+    a->command_attempt = 0;
+    send_command(a);
+}
+
+static int cmp_float(const void *x, const void *y)
+{
+    float a = *(const float *)x, b = *(const float *)y;
+    return (a > b) - (a < b);
+}
+
+static void rt_send_stats(agent_t *a)
+{
+    dat_rtstats_t m;
+    memset(&m, 0, sizeof m);
+    m.run = a->id.run;
+    m.agent = a->id.id;
+    m.periods = a->rt_periods;
+    m.missed = a->rt_missed;
+    m.no_sensor = a->rt_no_sensor;
+    m.stale_filter = a->rt_stale_filter;
+    if (a->rt_jitter_n > 0) {
+        qsort(a->rt_jitter, (size_t)a->rt_jitter_n, sizeof(float), cmp_float);
+        m.jitter_p50_us = a->rt_jitter[a->rt_jitter_n / 2];
+        m.jitter_p99_us = a->rt_jitter[(long)((double)(a->rt_jitter_n - 1) * 0.99)];
+        m.jitter_max_us = a->rt_jitter[a->rt_jitter_n - 1];
+    }
+    unsigned char buf[512];
+    int len = ENCODE(dat_rtstats_t, &m, buf);
+    if (len > 0) {
+        for (int k = 0; k < 3; ++k) {
+            dtp_queue(&a->tp, DTP_PORT_PLANT(a->port_base), a->ch_rtstats, buf, (size_t)len, NULL);
+        }
+        dtp_queue(&a->tp, a->bus_port, a->ch_rtstats, buf, (size_t)len, NULL);
+        dtp_flush(&a->tp);
+    }
+}
+
+/* ---------------------------------------------------------------- main */
+
+static void dispatch(agent_t *a, const char *channel, const void *data, size_t len)
+{
+    if (strncmp(channel, a->prefix, a->prefix_len) != 0) {
+        reject(a, DAT_REJ_RUN); /* another run's (or nobody's) message */
+        return;
+    }
+    const char *rest = channel + a->prefix_len;
+    if (strncmp(rest, "SENSOR_", 7) == 0) {
+        (a->realtime ? rt_on_sensor : on_sensor)(a, data, len);
+    } else if (strncmp(rest, "FILTER_", 7) == 0 && a->core.cfg.algorithm == DAT_ALG1_VEL_FREE) {
+        (a->realtime ? rt_on_filter : on_filter)(a, data, len);
+    } else if (strcmp(rest, "EVENT") == 0) {
+        on_event(a, data, len);
+    } else {
+        reject(a, DAT_REJ_DECODE); /* not a channel this agent reads */
+    }
+}
+
+static void send_hello(agent_t *a)
 {
     dat_hello_t h;
     memset(&h, 0, sizeof h);
@@ -286,7 +516,13 @@ static void publish_hello(agent_t *a)
     h.num_neighbors = (int8_t)a->id.num_neighbors;
     h.neighbor = a->id.neighbor;
     h.arith = (char *)DAT_ARITH_NAME;
-    dat_hello_t_publish(a->bus, a->ch_hello, &h);
+    unsigned char buf[512];
+    int len = ENCODE(dat_hello_t, &h, buf);
+    if (len > 0) {
+        dtp_queue(&a->tp, DTP_PORT_PLANT(a->port_base), a->ch_hello, buf, (size_t)len, NULL);
+        dtp_queue(&a->tp, a->bus_port, a->ch_hello, buf, (size_t)len, NULL);
+        dtp_flush(&a->tp);
+    }
 }
 
 static int parse_list(const char *s, double *out, int max)
@@ -315,8 +551,9 @@ static void usage(void)
     fprintf(stderr,
             "usage: dat-agent --id I --n N --algorithm 1|2 --p P --neighbors j,k,... --alpha A --beta B\n"
             "                 --gamma G [--kappa K] --dt DT [--eps EPS] [--upsilon0 a,b,c] --run RUN\n"
-            "                 [--prefix DAT_] [--url BUS_URL] [--control-url URL] [--plant-timeout S]\n"
-            "                 [--retransmit-ms MS]\n");
+            "                 --port-base PORT [--prefix DAT_] [--url BUS_URL] [--plant-timeout S]\n"
+            "                 [--retransmit-ms MS] [--realtime] [--log-control] [--faults SPEC]\n"
+            "                 [--kill-at-step K] [--exit-at-step K] [--rejoin]\n");
 }
 
 int main(int argc, char **argv)
@@ -325,16 +562,19 @@ int main(int argc, char **argv)
     memset(&a, 0, sizeof a);
     double alpha = NAN, beta = NAN, gamma_ = NAN, kappa = 0, dt = NAN, eps = 0;
     double ups0[DAT_MAX_DIM] = {0}, nb[64];
-    int id = -1, n = -1, alg = 0, p = 0, nnb = -1, run = -1;
-    const char *prefix = "DAT_", *url = "udpm://239.255.76.67:7667?ttl=0";
-    const char *control_url = "udpm://239.255.76.67:7668?ttl=0";
+    int id = -1, n = -1, alg = 0, p = 0, nnb = -1, run = -1, log_control = 0;
+    const char *prefix = "DAT_", *url = "udpm://239.255.76.67:7667?ttl=0", *faults = NULL;
     double plant_timeout = 5.0, join_timeout = 120.0, retransmit = 0.005;
+    a.port_base = -1;
+    a.kill_at = a.exit_at = -1;
     static const struct option opts[] = {
         {"id", 1, 0, 'i'}, {"n", 1, 0, 'n'}, {"algorithm", 1, 0, 'a'}, {"p", 1, 0, 'p'},
         {"neighbors", 1, 0, 'N'}, {"alpha", 1, 0, 'A'}, {"beta", 1, 0, 'B'}, {"gamma", 1, 0, 'G'},
         {"kappa", 1, 0, 'K'}, {"dt", 1, 0, 'd'}, {"eps", 1, 0, 'e'}, {"upsilon0", 1, 0, 'U'},
         {"run", 1, 0, 'r'}, {"prefix", 1, 0, 'P'}, {"url", 1, 0, 'u'}, {"plant-timeout", 1, 0, 'T'},
-        {"retransmit-ms", 1, 0, 'R'}, {"control-url", 1, 0, 'C'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
+        {"retransmit-ms", 1, 0, 'R'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'},
+        {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {"kill-at-step", 1, 0, 'k'},
+        {"exit-at-step", 1, 0, 'x'}, {"rejoin", 0, 0, 'j'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
     int c;
     while ((c = getopt_long(argc, argv, "", opts, NULL)) != -1) {
@@ -359,9 +599,15 @@ int main(int argc, char **argv)
         case 'r': run = atoi(optarg); break;
         case 'P': prefix = optarg; break;
         case 'u': url = optarg; break;
-        case 'C': control_url = optarg; break;
         case 'T': plant_timeout = strtod(optarg, NULL); break;
         case 'R': retransmit = strtod(optarg, NULL) / 1000.0; break;
+        case 'b': a.port_base = atoi(optarg); break;
+        case 't': a.realtime = 1; break;
+        case 'l': log_control = 1; break;
+        case 'f': faults = optarg; break;
+        case 'k': a.kill_at = atoll(optarg); break;
+        case 'x': a.exit_at = atoll(optarg); break;
+        case 'j': a.rejoin = 1; break;
         case 'h': usage(); return 0;
         default: usage(); return 2;
         }
@@ -370,9 +616,29 @@ int main(int argc, char **argv)
         usage();
         return 2;
     }
+    if (a.port_base < 1024 || a.port_base + DTP_PORTS(n) > 65536) {
+        fprintf(stderr, "agent %d: --port-base must leave room for %d ports in 1024..65535\n", id, DTP_PORTS(n));
+        return 2;
+    }
+    if (!(retransmit > 0)) {
+        fprintf(stderr, "agent %d: --retransmit-ms must be > 0\n", id);
+        return 2;
+    }
     if (nnb > DAT_MAX_NEIGHBORS) {
         fprintf(stderr, "agent %d: %d neighbours, the firmware supports at most %d\n", id, nnb,
                 DAT_MAX_NEIGHBORS);
+        return 2;
+    }
+    char err[256];
+    a.bus_port = dtp_url_port(url, err, sizeof err);
+    if (a.bus_port < 0) {
+        fprintf(stderr, "agent %d: --url %s\n", id, err);
+        return 2;
+    }
+    dtp_fault_t fault;
+    memset(&fault, 0, sizeof fault);
+    if (faults && dtp_parse_faults(faults, &fault, err, sizeof err) != 0) {
+        fprintf(stderr, "agent %d: --faults: %s\n", id, err);
         return 2;
     }
     dat_config_t cfg;
@@ -389,9 +655,9 @@ int main(int argc, char **argv)
     for (int k = 0; k < DAT_MAX_DIM; ++k) {
         cfg.upsilon0[k] = dat_port_real(ups0[k]);
     }
-    dat_err_t err = dat_init(&a.core, &cfg);
-    if (err != DAT_OK) {
-        fprintf(stderr, "agent %d: invalid configuration: %s\n", id, dat_strerror(err));
+    dat_err_t derr = dat_init(&a.core, &cfg);
+    if (derr != DAT_OK) {
+        fprintf(stderr, "agent %d: invalid configuration: %s\n", id, dat_strerror(derr));
         return 2;
     }
     a.id.run = run;
@@ -409,33 +675,36 @@ int main(int argc, char **argv)
         }
     }
     snprintf(a.prefix, sizeof a.prefix, "%s", prefix);
-    snprintf(a.ch_sensor, sizeof a.ch_sensor, "%sSENSOR_%d", prefix, id);
+    a.prefix_len = strlen(a.prefix);
     snprintf(a.ch_command, sizeof a.ch_command, "%sCOMMAND_%d", prefix, id);
     snprintf(a.ch_filter, sizeof a.ch_filter, "%sFILTER_%d", prefix, id);
     snprintf(a.ch_hello, sizeof a.ch_hello, "%sHELLO", prefix);
+    snprintf(a.ch_rtstats, sizeof a.ch_rtstats, "%sRTSTATS_%d", prefix, id);
 
     prctl(PR_SET_PDEATHSIG, SIGTERM); /* never outlive the launcher */
     signal(SIGTERM, on_signal);
     signal(SIGINT, on_signal);
 
-    a.lcm = lcm_create(control_url);
-    a.bus = lcm_create(url);
-    if (!a.lcm || !a.bus) {
-        fprintf(stderr, "agent %d: cannot create LCM on %s\n", id, a.lcm ? url : control_url);
+    if (dtp_open(&a.tp, DTP_PORT_AGENT(a.port_base, id), err, sizeof err) != 0) {
+        fprintf(stderr, "agent %d: transport: %s\n", id, err);
         return 1;
     }
-    lcm_subscription_t *sub = lcm_subscribe(a.lcm, a.ch_sensor, on_sensor, &a);
-    lcm_subscription_set_queue_capacity(sub, 1000);
-    char ch[160];
-    snprintf(ch, sizeof ch, "%sEVENT", prefix);
-    lcm_subscribe(a.bus, ch, on_event, &a);
-    if (cfg.algorithm == DAT_ALG1_VEL_FREE) {
-        for (int j = 0; j < nnb; ++j) {
-            snprintf(ch, sizeof ch, "%sFILTER_%d", prefix, a.id.neighbor[j]);
-            sub = lcm_subscribe(a.lcm, ch, on_filter, &a);
-            lcm_subscription_set_queue_capacity(sub, 1000);
+    if (log_control) {
+        a.tp.tap_port = DTP_PORT_TAP(a.port_base);
+    }
+    dtp_set_faults(&a.tp, &fault, (uint32_t)(id + 1));
+
+    int tfd = -1;
+    if (a.realtime) {
+        a.rt_jitter_cap = 1 << 16;
+        a.rt_jitter = malloc(sizeof(float) * (size_t)a.rt_jitter_cap);
+        tfd = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC | TFD_NONBLOCK);
+        if (!a.rt_jitter || tfd < 0) {
+            fprintf(stderr, "agent %d: real-time mode: %s\n", id, strerror(errno));
+            return 1;
         }
     }
+    int timer_armed = 0;
 
     a.state = ST_JOINING;
     a.cur_step = -1;
@@ -443,31 +712,84 @@ int main(int argc, char **argv)
     a.last_plant_msg = t0;
     a.last_progress = t0;
     int rc = 0;
+    int wait_ms = (int)(retransmit * 1000 + 0.5);
+    if (wait_ms < 1) {
+        wait_ms = 1;
+    }
     while (!g_signal && !a.stop && !a.fatal) {
         double t = now_s();
         if (a.state == ST_JOINING && t - last_hello >= 0.02) {
-            publish_hello(&a);
+            send_hello(&a);
             last_hello = t;
         }
-        struct pollfd pfd[2] = {{lcm_get_fileno(a.lcm), POLLIN, 0}, {lcm_get_fileno(a.bus), POLLIN, 0}};
-        int r = poll(pfd, 2, a.state == ST_JOINING ? 20 : (int)(retransmit * 1000 + 0.5));
-        if (r > 0 && (pfd[0].revents & POLLIN)) {
-            r = lcm_handle(a.lcm);
-        }
-        if (r >= 0 && (pfd[1].revents & POLLIN)) {
-            r = lcm_handle(a.bus);
-        }
-        if (r < 0 && errno != EINTR) {
-            fprintf(stderr, "agent %d: LCM receive error\n", id);
-            rc = 1;
-            break;
+        int got;
+        if (a.realtime) {
+            if (!timer_armed && a.rt_have_sensor) {
+                /* the periodic task starts with the first sensor sample */
+                struct itimerspec its;
+                long ns = (long)(dt * 1e9 + 0.5);
+                its.it_interval.tv_sec = ns / 1000000000L;
+                its.it_interval.tv_nsec = ns % 1000000000L;
+                its.it_value = its.it_interval;
+                timerfd_settime(tfd, 0, &its, NULL);
+                timer_armed = 1;
+                a.rt_last_tick = now_s();
+            }
+            struct pollfd pfd[2] = {{dtp_fd(&a.tp), POLLIN, 0}, {tfd, POLLIN, 0}};
+            int r = poll(pfd, 2, 20);
+            if (r < 0 && errno != EINTR) {
+                fprintf(stderr, "agent %d: poll: %s\n", id, strerror(errno));
+                rc = 1;
+                break;
+            }
+            if (r > 0 && (pfd[1].revents & POLLIN)) {
+                uint64_t exp = 0;
+                if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp && exp > 0) {
+                    double tick = now_s();
+                    a.rt_missed += (long)(exp - 1);
+                    if (a.rt_periods > 0 && a.rt_jitter_n < a.rt_jitter_cap) {
+                        a.rt_jitter[a.rt_jitter_n++] = (float)(fabs(tick - a.rt_last_tick - dt) * 1e6);
+                    }
+                    a.rt_last_tick = tick;
+                    /* take in everything that arrived before this tick */
+                    const char *ch;
+                    const void *d;
+                    size_t l;
+                    while ((got = dtp_recv(&a.tp, 0, &ch, &d, &l)) > 0) {
+                        dispatch(&a, ch, d, l);
+                    }
+                    rt_task(&a);
+                }
+            }
+            if (r > 0 && (pfd[0].revents & POLLIN)) {
+                const char *ch;
+                const void *d;
+                size_t l;
+                while ((got = dtp_recv(&a.tp, 0, &ch, &d, &l)) > 0) {
+                    dispatch(&a, ch, d, l);
+                }
+            }
+        } else {
+            const char *ch;
+            const void *d;
+            size_t l;
+            got = dtp_recv(&a.tp, a.state == ST_JOINING ? 20 : wait_ms, &ch, &d, &l);
+            if (got < 0) {
+                fprintf(stderr, "agent %d: receive error: %s\n", id, strerror(errno));
+                rc = 1;
+                break;
+            }
+            if (got > 0) {
+                dispatch(&a, ch, d, l);
+            }
+            t = now_s();
+            if ((a.state == ST_WAIT_NEIGHBORS || a.state == ST_DONE) && t - a.last_progress >= retransmit) {
+                /* our FILTER(k) may have been lost and a neighbour may still wait for it */
+                send_filter(&a);
+                a.last_progress = t;
+            }
         }
         t = now_s();
-        if ((a.state == ST_WAIT_NEIGHBORS || a.state == ST_DONE) && t - a.last_progress >= retransmit) {
-            /* our FILTER(k) may have been lost and a neighbour may still wait for it */
-            publish_filter(&a);
-            a.last_progress = t;
-        }
         double limit = a.state == ST_JOINING ? join_timeout : plant_timeout;
         if (t - a.last_plant_msg > limit) {
             fprintf(stderr, "agent %d: no message from the plant for %.1f s (at step %lld); exiting\n",
@@ -476,8 +798,11 @@ int main(int argc, char **argv)
             break;
         }
     }
+    if (a.realtime && a.stop) {
+        rt_send_stats(&a);
+    }
     if (a.fatal) {
-        rc = 4;
+        rc = a.fatal == 75 ? 75 : 4;
     }
     if (a.rejected_total) {
         fprintf(stderr, "agent %d: rejected %u messages:", id, a.rejected_total);
@@ -488,8 +813,11 @@ int main(int argc, char **argv)
         }
         fprintf(stderr, "\n");
     }
-    lcm_destroy(a.lcm);
-    lcm_destroy(a.bus);
+    dtp_close(&a.tp);
+    if (tfd >= 0) {
+        close(tfd);
+    }
+    free(a.rt_jitter);
     if (g_signal && !rc) {
         rc = 128 + (int)g_signal;
     }

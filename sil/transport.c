@@ -1,0 +1,474 @@
+/* transport.c - see transport.h and docs/transport.md */
+#include "transport.h"
+
+#include <arpa/inet.h>
+#include <errno.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#define LC02_MAGIC 0x4c433032u
+#define LCM_MAX_CHANNEL 63
+
+static uint64_t mix64(uint64_t z)
+{
+    z += 0x9e3779b97f4a7c15ull;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+/* a uniform double in [0, 1) from the fault seed, the sender, the tag and a salt */
+static double fault_u(const dtp_t *t, const dtp_tag_t *g, uint64_t salt)
+{
+    uint64_t h = mix64(t->fault.seed);
+    h = mix64(h ^ t->sender);
+    h = mix64(h ^ (uint64_t)(uint32_t)g->kind);
+    h = mix64(h ^ (uint64_t)g->step);
+    h = mix64(h ^ (uint64_t)(uint32_t)g->dst);
+    h = mix64(h ^ (uint64_t)(uint32_t)g->attempt);
+    h = mix64(h ^ salt);
+    return (double)(h >> 11) * (1.0 / 9007199254740992.0);
+}
+
+int dtp_open(dtp_t *t, int rx_port, char *err, size_t errlen)
+{
+    memset(t, 0, sizeof *t);
+    t->fd = -1;
+    t->rx_port = rx_port;
+    int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (fd < 0) {
+        snprintf(err, errlen, "socket: %s", strerror(errno));
+        return -1;
+    }
+    int one = 1, buf = DTP_SOCKBUF;
+    unsigned char ttl = 0, loop = 1;
+    setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &buf, sizeof buf);
+    setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &buf, sizeof buf);
+    if (setsockopt(fd, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, sizeof ttl) != 0 ||
+        setsockopt(fd, IPPROTO_IP, IP_MULTICAST_LOOP, &loop, sizeof loop) != 0) {
+        snprintf(err, errlen, "multicast options: %s", strerror(errno));
+        close(fd);
+        return -1;
+    }
+    if (rx_port >= 0) {
+        if (setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one) != 0) {
+            snprintf(err, errlen, "SO_REUSEADDR: %s", strerror(errno));
+            close(fd);
+            return -1;
+        }
+        struct sockaddr_in a;
+        memset(&a, 0, sizeof a);
+        a.sin_family = AF_INET;
+        a.sin_port = htons((uint16_t)rx_port);
+        a.sin_addr.s_addr = inet_addr(DTP_GROUP); /* only this group's datagrams */
+        if (bind(fd, (struct sockaddr *)&a, sizeof a) != 0) {
+            snprintf(err, errlen, "bind %s:%d: %s", DTP_GROUP, rx_port, strerror(errno));
+            close(fd);
+            return -1;
+        }
+        struct ip_mreq mr;
+        mr.imr_multiaddr.s_addr = inet_addr(DTP_GROUP);
+        mr.imr_interface.s_addr = htonl(INADDR_ANY);
+        if (setsockopt(fd, IPPROTO_IP, IP_ADD_MEMBERSHIP, &mr, sizeof mr) != 0) {
+            snprintf(err, errlen, "join %s: %s", DTP_GROUP, strerror(errno));
+            close(fd);
+            return -1;
+        }
+    }
+    t->fd = fd;
+    t->seq = (uint32_t)getpid() << 16; /* like liblcm: any start value */
+    return 0;
+}
+
+void dtp_close(dtp_t *t)
+{
+    if (t->fd >= 0) {
+        dtp_flush(t);
+        close(t->fd);
+        t->fd = -1;
+    }
+}
+
+int dtp_fd(const dtp_t *t) { return t->fd; }
+
+void dtp_set_faults(dtp_t *t, const dtp_fault_t *f, uint32_t sender)
+{
+    t->fault = *f;
+    t->sender = sender;
+    t->faults_on = f->drop > 0 || f->dup > 0 || f->reorder > 0 || (f->delay > 0 && f->delay_steps > 0);
+}
+
+/* puts an encoded packet on the send queue */
+static int enqueue_raw(dtp_t *t, int port, const unsigned char *pkt, size_t len)
+{
+    if (t->tx_n == DTP_TX_BATCH && dtp_flush(t) != 0) {
+        return -1;
+    }
+    memcpy(t->tx_buf[t->tx_n], pkt, len);
+    t->tx_len[t->tx_n] = len;
+    t->tx_port[t->tx_n] = port;
+    t->tx_n++;
+    return 0;
+}
+
+static void hold(dtp_t *t, int port, const unsigned char *pkt, size_t len, int64_t release)
+{
+    if (t->held_n == DTP_HOLD_MAX) {
+        /* full: release the oldest now rather than lose it (a fault injector
+         * must not inject losses it was not asked for) */
+        enqueue_raw(t, t->held[0].port, t->held[0].buf, t->held[0].len);
+        memmove(&t->held[0], &t->held[1], sizeof t->held[0] * (DTP_HOLD_MAX - 1));
+        t->held_n--;
+    }
+    dtp_held_t *h = &t->held[t->held_n++];
+    h->port = port;
+    h->len = len;
+    memcpy(h->buf, pkt, len);
+    h->release_step = release;
+}
+
+/* releases held messages: reordered ones (release_step -1) if `reordered`,
+ * delayed ones whose step has come */
+static void release(dtp_t *t, int reordered)
+{
+    int k = 0;
+    for (int j = 0; j < t->held_n; ++j) {
+        dtp_held_t *h = &t->held[j];
+        int go = h->release_step < 0 ? reordered : h->release_step <= t->step;
+        if (go) {
+            enqueue_raw(t, h->port, h->buf, h->len);
+        } else {
+            if (k != j) {
+                t->held[k] = *h;
+            }
+            k++;
+        }
+    }
+    t->held_n = k;
+}
+
+void dtp_release_reordered(dtp_t *t)
+{
+    if (t->held_n) {
+        release(t, 1);
+        dtp_flush(t);
+    }
+}
+
+void dtp_set_step(dtp_t *t, int64_t step)
+{
+    t->step = step;
+    if (t->held_n) {
+        release(t, 0);
+    }
+}
+
+int dtp_queue(dtp_t *t, int port, const char *channel, const void *data, size_t len, const dtp_tag_t *tag)
+{
+    size_t cl = strlen(channel);
+    if (cl > LCM_MAX_CHANNEL || 8 + cl + 1 + len > DTP_MAX_PKT) {
+        errno = EMSGSIZE;
+        return -1;
+    }
+    unsigned char pkt[DTP_MAX_PKT];
+    uint32_t magic = htonl(LC02_MAGIC), seq = htonl(t->seq++);
+    memcpy(pkt, &magic, 4);
+    memcpy(pkt + 4, &seq, 4);
+    memcpy(pkt + 8, channel, cl + 1);
+    memcpy(pkt + 8 + cl + 1, data, len);
+    size_t plen = 8 + cl + 1 + len;
+    if (tag && t->tap_port > 0) {
+        if (enqueue_raw(t, t->tap_port, pkt, plen) != 0) {
+            return -1;
+        }
+    }
+    if (tag && t->faults_on) {
+        if (fault_u(t, tag, 1) < t->fault.drop) {
+            t->dropped++;
+            return 0;
+        }
+        if (t->fault.delay_steps > 0 && fault_u(t, tag, 2) < t->fault.delay) {
+            t->delayed++;
+            hold(t, port, pkt, plen, t->step + t->fault.delay_steps);
+            return 0;
+        }
+        int dup = fault_u(t, tag, 3) < t->fault.dup;
+        if (fault_u(t, tag, 4) < t->fault.reorder) {
+            /* held and sent after the next message (or when the sender waits) */
+            t->reordered++;
+            hold(t, port, pkt, plen, -1);
+            if (dup) {
+                t->duplicated++;
+                hold(t, port, pkt, plen, -1);
+            }
+            return 0;
+        }
+        if (enqueue_raw(t, port, pkt, plen) != 0) {
+            return -1;
+        }
+        if (dup) {
+            t->duplicated++;
+            if (enqueue_raw(t, port, pkt, plen) != 0) {
+                return -1;
+            }
+        }
+        /* a message sent after a held one: the held one now goes, out of order */
+        release(t, 1);
+        return 0;
+    }
+    return enqueue_raw(t, port, pkt, plen);
+}
+
+int dtp_flush(dtp_t *t)
+{
+    static struct mmsghdr mm[DTP_TX_BATCH];
+    static struct iovec iov[DTP_TX_BATCH];
+    static struct sockaddr_in dst[DTP_TX_BATCH];
+    int done = 0;
+    while (done < t->tx_n) {
+        int m = t->tx_n - done;
+        for (int k = 0; k < m; ++k) {
+            memset(&dst[k], 0, sizeof dst[k]);
+            dst[k].sin_family = AF_INET;
+            dst[k].sin_port = htons((uint16_t)t->tx_port[done + k]);
+            dst[k].sin_addr.s_addr = inet_addr(DTP_GROUP);
+            iov[k].iov_base = t->tx_buf[done + k];
+            iov[k].iov_len = t->tx_len[done + k];
+            memset(&mm[k], 0, sizeof mm[k]);
+            mm[k].msg_hdr.msg_name = &dst[k];
+            mm[k].msg_hdr.msg_namelen = sizeof dst[k];
+            mm[k].msg_hdr.msg_iov = &iov[k];
+            mm[k].msg_hdr.msg_iovlen = 1;
+        }
+        int r = sendmmsg(t->fd, mm, (unsigned)m, 0);
+        if (r < 0) {
+            if (errno == EINTR) {
+                continue;
+            }
+            if (errno == EAGAIN || errno == ENOBUFS) {
+                /* the send buffer is full: wait until it drains (bounded) */
+                struct pollfd p = {t->fd, POLLOUT, 0};
+                if (poll(&p, 1, 1000) <= 0) {
+                    t->tx_n = 0;
+                    return -1;
+                }
+                continue;
+            }
+            t->tx_n = 0;
+            return -1;
+        }
+        done += r;
+        t->sent += r;
+    }
+    t->tx_n = 0;
+    return 0;
+}
+
+int dtp_send(dtp_t *t, int port, const char *channel, const void *data, size_t len, const dtp_tag_t *tag)
+{
+    if (dtp_queue(t, port, channel, data, len, tag) != 0) {
+        return -1;
+    }
+    return dtp_flush(t);
+}
+
+static int fill(dtp_t *t, int flags)
+{
+    static struct mmsghdr mm[DTP_RX_BATCH];
+    static struct iovec iov[DTP_RX_BATCH];
+    for (int k = 0; k < DTP_RX_BATCH; ++k) {
+        iov[k].iov_base = t->rx_buf[k];
+        iov[k].iov_len = DTP_MAX_PKT;
+        memset(&mm[k], 0, sizeof mm[k]);
+        mm[k].msg_hdr.msg_iov = &iov[k];
+        mm[k].msg_hdr.msg_iovlen = 1;
+    }
+    int r = recvmmsg(t->fd, mm, DTP_RX_BATCH, flags, NULL);
+    if (r < 0) {
+        return (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) ? 0 : -1;
+    }
+    for (int k = 0; k < r; ++k) {
+        t->rx_len[k] = mm[k].msg_len;
+        t->rx_trunc[k] = (mm[k].msg_hdr.msg_flags & MSG_TRUNC) != 0;
+    }
+    t->rx_n = r;
+    t->rx_next = 0;
+    return r;
+}
+
+int dtp_recv(dtp_t *t, int timeout_ms, const char **channel, const void **data, size_t *len)
+{
+    if (t->rx_port < 0) {
+        return 0;
+    }
+    int waited = 0;
+    for (;;) {
+        while (t->rx_next < t->rx_n) {
+            int k = t->rx_next++;
+            unsigned char *b = t->rx_buf[k];
+            size_t l = t->rx_len[k];
+            uint32_t magic;
+            if (t->rx_trunc[k] || l < 10) {
+                t->bad++;
+                continue;
+            }
+            memcpy(&magic, b, 4);
+            if (ntohl(magic) != LC02_MAGIC) {
+                t->bad++; /* a fragmented (LC03) or foreign packet: not ours */
+                continue;
+            }
+            const unsigned char *nul = memchr(b + 8, '\0', l - 8 < LCM_MAX_CHANNEL + 1 ? l - 8 : LCM_MAX_CHANNEL + 1);
+            if (!nul) {
+                t->bad++;
+                continue;
+            }
+            *channel = (const char *)(b + 8);
+            *data = nul + 1;
+            *len = l - (size_t)(nul + 1 - b);
+            t->received++;
+            return 1;
+        }
+        int r = fill(t, MSG_DONTWAIT);
+        if (r < 0) {
+            return -1;
+        }
+        if (r > 0) {
+            continue;
+        }
+        if (waited || timeout_ms == 0) {
+            return 0;
+        }
+        /* about to block: nothing may stay held back by the reorder fault */
+        dtp_release_reordered(t);
+        struct pollfd p = {t->fd, POLLIN, 0};
+        int pr = poll(&p, 1, timeout_ms);
+        if (pr < 0 && errno != EINTR) {
+            return -1;
+        }
+        if (pr <= 0) {
+            return 0;
+        }
+        waited = 1;
+    }
+}
+
+int dtp_url_port(const char *url, char *err, size_t errlen)
+{
+    const char *pre = "udpm://" DTP_GROUP ":";
+    size_t pl = strlen(pre);
+    if (strncmp(url, pre, pl) != 0) {
+        snprintf(err, errlen, "'%s': only udpm://%s:PORT URLs are supported", url, DTP_GROUP);
+        return -1;
+    }
+    char *end;
+    long p = strtol(url + pl, &end, 10);
+    if (end == url + pl || (*end && *end != '?') || p < 1 || p > 65535) {
+        snprintf(err, errlen, "'%s': bad port", url);
+        return -1;
+    }
+    return (int)p;
+}
+
+static int block_free(int base, int nports)
+{
+    int ok = 1;
+    static int fds[1100];
+    int nfd = 0;
+    for (int p = base; p < base + nports && ok; ++p) {
+        int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+        if (fd < 0) {
+            return 0;
+        }
+        struct sockaddr_in a;
+        memset(&a, 0, sizeof a);
+        a.sin_family = AF_INET;
+        a.sin_port = htons((uint16_t)p);
+        a.sin_addr.s_addr = htonl(INADDR_ANY);
+        if (bind(fd, (struct sockaddr *)&a, sizeof a) != 0) {
+            ok = 0;
+        }
+        fds[nfd++] = fd;
+    }
+    for (int k = 0; k < nfd; ++k) {
+        close(fds[k]);
+    }
+    return ok;
+}
+
+int dtp_pick_base(int run, int nports)
+{
+    /* blocks of 1024 ports from 10240: slots 0..52 (up to port 64511) */
+    const int first = 10240, stride = 1024, slots = 53;
+    if (nports > stride || nports > 1100) {
+        return -1;
+    }
+    for (int k = 0; k < slots; ++k) {
+        int slot = (int)(((unsigned)run + (unsigned)k) % (unsigned)slots);
+        int base = first + slot * stride;
+        if (block_free(base, nports)) {
+            return base;
+        }
+    }
+    return -1;
+}
+
+int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
+{
+    memset(f, 0, sizeof *f);
+    char buf[256];
+    if (strlen(spec) >= sizeof buf) {
+        snprintf(err, errlen, "fault spec too long");
+        return -1;
+    }
+    strcpy(buf, spec);
+    for (char *save = NULL, *tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        char *eq = strchr(tok, '=');
+        if (!eq) {
+            snprintf(err, errlen, "fault '%s': expected key=value", tok);
+            return -1;
+        }
+        *eq = '\0';
+        const char *key = tok, *val = eq + 1;
+        char *end;
+        errno = 0;
+        if (strcmp(key, "seed") == 0) {
+            unsigned long long s = strtoull(val, &end, 10);
+            if (end == val || *end || errno) {
+                snprintf(err, errlen, "fault seed '%s': expected an unsigned integer", val);
+                return -1;
+            }
+            f->seed = s;
+            continue;
+        }
+        double v = strtod(val, &end);
+        if (end == val || errno || !(v >= 0 && v <= 1)) {
+            snprintf(err, errlen, "fault %s='%s': expected a probability in [0, 1]", key, val);
+            return -1;
+        }
+        if (strcmp(key, "drop") == 0 && !*end) {
+            f->drop = v;
+        } else if (strcmp(key, "dup") == 0 && !*end) {
+            f->dup = v;
+        } else if (strcmp(key, "reorder") == 0 && !*end) {
+            f->reorder = v;
+        } else if (strcmp(key, "delay") == 0 && *end == ':') {
+            char *e2;
+            long d = strtol(end + 1, &e2, 10);
+            if (e2 == end + 1 || *e2 || d < 1 || d > 1000) {
+                snprintf(err, errlen, "fault delay '%s': expected P:STEPS with STEPS in 1..1000", val);
+                return -1;
+            }
+            f->delay = v;
+            f->delay_steps = (int)d;
+        } else {
+            snprintf(err, errlen, "fault '%s=%s': unknown (drop=P, dup=P, reorder=P, delay=P:STEPS, seed=N)", key, val);
+            return -1;
+        }
+    }
+    return 0;
+}

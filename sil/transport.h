@@ -1,0 +1,131 @@
+/*
+ * transport.h - dtp, the SIL's per-recipient control transport.
+ *
+ * A minimal endpoint that speaks LCM's udpm wire format (the "LC02" short
+ * message: 4-byte magic 0x4c433032, 4-byte sequence number, both big-endian,
+ * the NUL-terminated channel name, then the LCM-encoded payload) on the
+ * multicast group 239.255.76.67, ttl = 0, with send and receive done in the
+ * calling thread (no receive thread, no notify pipe).  Each process owns one
+ * inbox port, so it receives only what is addressed to it; lcm-logger and
+ * lcm-spy on udpm://239.255.76.67:<port>?ttl=0 hear and decode an inbox as
+ * any LCM bus.  See docs/transport.md.
+ *
+ * Fault injection (issue 6) sits in the send path: every tagged send is
+ * dropped, duplicated, delayed or reordered according to a seeded hash of
+ * (seed, sender, tag), so a given seed hits the same messages in every run.
+ */
+#ifndef SIL_TRANSPORT_H
+#define SIL_TRANSPORT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define DTP_GROUP "239.255.76.67"
+#define DTP_MAX_PKT 8192          /* control messages are < 1 kB */
+#define DTP_RX_BATCH 32
+#define DTP_TX_BATCH 64
+#define DTP_HOLD_MAX 256          /* messages held back by fault injection */
+#define DTP_SOCKBUF (4 << 20)     /* requested SO_RCVBUF / SO_SNDBUF (rmem_max here) */
+
+/* Port layout of one run (per-run base, see dtp_pick_base). */
+#define DTP_PORT_PLANT(base) (base)
+#define DTP_PORT_TAP(base) ((base) + 1)
+#define DTP_PORT_AGENT(base, i) ((base) + 2 + (i))
+#define DTP_PORTS(n) ((n) + 2)
+
+typedef struct {
+    double drop;        /* probability a tagged message is not sent */
+    double dup;         /* probability it is sent twice */
+    double reorder;     /* probability it is held and sent after the next one */
+    double delay;       /* probability it is held for delay_steps steps */
+    int delay_steps;
+    uint64_t seed;
+} dtp_fault_t;
+
+/* What a tagged message is, for fault injection: a message kind, its step,
+ * its destination and which attempt (0 first, 1 first retransmission, ...). */
+typedef struct {
+    int kind;
+    int64_t step;
+    int dst;
+    int attempt;
+} dtp_tag_t;
+
+typedef struct {
+    int port;
+    size_t len;
+    unsigned char buf[DTP_MAX_PKT];
+    int64_t release_step;  /* -1: release after the next send */
+} dtp_held_t;
+
+typedef struct {
+    int fd;
+    int rx_port;          /* -1: send only */
+    int tap_port;         /* > 0: every tagged send also goes there (control log) */
+    uint32_t seq;
+    uint32_t sender;      /* identity in the fault hash */
+    int64_t step;         /* sender's step, releases delayed messages */
+    dtp_fault_t fault;
+    int faults_on;
+    /* receive batch */
+    int rx_n, rx_next;
+    unsigned char rx_buf[DTP_RX_BATCH][DTP_MAX_PKT];
+    size_t rx_len[DTP_RX_BATCH];
+    int rx_trunc[DTP_RX_BATCH];
+    /* send queue (sendmmsg) */
+    int tx_n;
+    int tx_port[DTP_TX_BATCH];
+    size_t tx_len[DTP_TX_BATCH];
+    unsigned char tx_buf[DTP_TX_BATCH][DTP_MAX_PKT];
+    /* held back by fault injection */
+    int held_n;
+    dtp_held_t held[DTP_HOLD_MAX];
+    /* counters */
+    long sent, received, bad, dropped, duplicated, reordered, delayed;
+} dtp_t;
+
+/* Opens an endpoint; rx_port < 0 makes it send-only.  Returns 0, or -1 with
+ * a message in err. */
+int dtp_open(dtp_t *t, int rx_port, char *err, size_t errlen);
+void dtp_close(dtp_t *t);
+int dtp_fd(const dtp_t *t);
+
+/* Enables fault injection for tagged sends. */
+void dtp_set_faults(dtp_t *t, const dtp_fault_t *f, uint32_t sender);
+/* Advances the sender's step (releases messages delayed until then). */
+void dtp_set_step(dtp_t *t, int64_t step);
+
+/* Queues one LCM message for port (flushed by dtp_flush or when the queue
+ * is full).  tag NULL: never subject to fault injection (run control).
+ * Returns 0, or -1 if it does not fit a short message. */
+int dtp_queue(dtp_t *t, int port, const char *channel, const void *data, size_t len, const dtp_tag_t *tag);
+/* Sends everything queued (one sendmmsg); returns 0 or -1 (errno). */
+int dtp_flush(dtp_t *t);
+/* dtp_queue + dtp_flush. */
+int dtp_send(dtp_t *t, int port, const char *channel, const void *data, size_t len, const dtp_tag_t *tag);
+
+/* Receives the next LCM message addressed to this endpoint, waiting up to
+ * timeout_ms (0: do not wait).  Returns 1 with *channel, *data, *len set
+ * (valid until the next call), 0 on timeout, -1 on a socket error.  Packets
+ * that are not LC02 short messages (or truncated) are counted in t->bad and
+ * skipped. */
+int dtp_recv(dtp_t *t, int timeout_ms, const char **channel, const void **data, size_t *len);
+
+/* Releases messages held for reordering (called when the endpoint is about
+ * to wait, so that a held message cannot stall the lockstep). */
+void dtp_release_reordered(dtp_t *t);
+
+/* Port of udpm://239.255.76.67:PORT?... ; -1 (and a message) if the URL is
+ * not of that form (dtp speaks to that group only). */
+int dtp_url_port(const char *url, char *err, size_t errlen);
+
+/* Chooses a free block of nports ports for a run (probe binds without
+ * SO_REUSEADDR, so a block another run uses is skipped).  Returns the base
+ * or -1. */
+int dtp_pick_base(int run, int nports);
+
+/* Parses "drop=0.01,dup=0.01,reorder=0.01,delay=0.01:3,seed=7" into f;
+ * returns 0 or -1 with a message. */
+int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen);
+
+#endif /* SIL_TRANSPORT_H */
