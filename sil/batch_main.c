@@ -180,15 +180,20 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
         /* as on_filter() in agent_main.c */
         for (int j = 0; j < g_scn.degree[i]; ++j) {
             const batch_agent_t *b = &g_ba[g_scn.neighbors[i][j]];
-            dat_real_t w[DAT_MAX_DIM];
             dat_reject_t why;
-            int slot = dat_port_w_from_msg(&a->id, &b->filter, w, &why);
+            /* straight into slot j: the port's slot order is id.neighbor[],
+             * which is neighbors[i][] (checked) */
+            int slot = dat_port_w_from_msg(&a->id, &b->filter, (*nw)[j], &why);
             if (slot < 0) {
                 snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): FILTER of agent %d rejected (%s)", i,
                          pl->step, pl->t, b->id.id, dat_reject_names[why]);
                 return -1;
             }
-            memcpy((*nw)[slot], w, sizeof (*nw)[slot]);
+            if (slot != j) {
+                snprintf(err, errlen, "agent %d: internal error: neighbour %d in slot %d, not %d", i, b->id.id,
+                         slot, j);
+                return -1;
+            }
         }
     }
     dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
