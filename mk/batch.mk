@@ -26,13 +26,15 @@ batch: deps $(B)/dat-batch $(B)/dat-scenario $(LCM_STAMP_PY) $(VENV_STAMP)
 	@$(TOOLS_ENV) $(VENV)/bin/dat-summary $(BATCH_OUT)/summary.json
 
 # ---------------------------------------------------------------- test
-# The lockstep runs (dat-sil) come from $(B) too; ARITH=fixed is built and
-# compared as well (build/host-fixed).
+# The lockstep runs (dat-sil) come from $(B) too; ARITH=float and fixed are
+# built and compared as well (build/host-float, build/host-fixed).
 .PHONY: test-batch
 TEST_TARGETS += test-batch
 test-batch: build $(VENV_STAMP) $(LCM_STAMP_PY)
+	@$(MAKE) --no-print-directory ARITH=float SAN=$(SAN) build
 	@$(MAKE) --no-print-directory ARITH=fixed SAN=$(SAN) build
 	DAT_TEST_BATCH=1 DAT_BIN=$(TOP)/$(B) DAT_BIN_FIXED=$(TOP)/$(BUILD)/host-fixed$(if $(filter 1,$(SAN)),-san) \
+	    DAT_BIN_FLOAT=$(TOP)/$(BUILD)/host-float$(if $(filter 1,$(SAN)),-san) \
 	    PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tests/integration/test_batch.py; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "test-batch: no tests ran"; exit 1; fi; exit $$rc
 
@@ -98,6 +100,7 @@ for name, n, duration, scn in cases:
                         "duration_s": duration, "mode": mode, "truth_every": 10 if mode == "log" else 0,
                         "log_mb": round(log_mb, 1), "repeats": repeat,
                         "median_rtf": statistics.median(rtf), "median_us_per_step": statistics.median(us),
+                        "median_rtf_cpu": statistics.median(x["rtf_cpu"] for x in runs),
                         "ns_per_agent_step": 1000 * statistics.median(us) / n, "runs_rtf": rtf})
 
 core = []
@@ -131,11 +134,11 @@ doc = {"command": "make bench-batch BATCH_REPEAT=%d" % repeat, "date_utc": time.
        "batch": results, "core_step": core, "targets": targets}
 json.dump(doc, open(bench / "batch.json", "w"), indent=1)
 print(f"in-process batch (dat-batch), medians over {repeat} runs; load {load0:.1f} -> {load():.1f} on {os.cpu_count()} cores")
-print(f"{'scenario':<18}{'n':>6}{'sim s':>7}  {'log':<22}{'us/step':>10}{'ns/agent-step':>15}{'rtf':>10}")
+print(f"{'scenario':<18}{'n':>6}{'sim s':>7}  {'log':<22}{'us/step':>10}{'ns/agent-step':>15}{'rtf':>10}{'rtf (cpu)':>11}")
 for r in results:
     logdesc = f"TRUTH/10 ({r['log_mb']:.0f} MB)" if r["mode"] == "log" else "none (--no-log)"
     print(f"{r['scenario']:<18}{r['n']:>6}{r['duration_s']:>7}  {logdesc:<22}{r['median_us_per_step']:>10.1f}"
-          f"{r['ns_per_agent_step']:>15.1f}{r['median_rtf']:>10.1f}")
+          f"{r['ns_per_agent_step']:>15.1f}{r['median_rtf']:>10.1f}{r['median_rtf_cpu']:>11.1f}")
 print("host core step (dat_filter_output + dat_step, paper case 1 replay), median of 31:")
 for c in core:
     print(f"  {c['arith']:<7} {c['ns_per_agent_step']:7.1f} ns/agent-step (min {c['ns_min']:.1f}, max {c['ns_max']:.1f})")

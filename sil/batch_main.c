@@ -48,6 +48,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "batch_log.h"
@@ -239,8 +240,16 @@ typedef struct {
     const char *status;
     int rc;
     double wall;
+    double cpu;        /* CPU time of this process over the same span */
     char err[256];
 } run_result_t;
+
+static double cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 /* The whole run, from step 0 to TRUTH(N); stops after max_steps if >= 0. */
 static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, double progress_period,
@@ -250,7 +259,7 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
     res->rc = 0;
     res->err[0] = '\0';
     int tty = isatty(2);
-    double t0 = sil_now(), last_progress = t0;
+    double c0 = cpu_now(), t0 = sil_now(), last_progress = t0;
     const int n = g_scn.n;
     for (;;) {
         plant_measure(pl);
@@ -298,6 +307,7 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
         }
     }
     res->wall = sil_now() - t0;
+    res->cpu = cpu_now() - c0;
     if (progress_period > 0 && tty) {
         fputc('\n', stderr);
     }
@@ -345,6 +355,12 @@ static int write_summary(const plant_t *pl, const char *out_dir, const run_resul
     sil_json_double(f, wall > 0 ? (double)pl->step * g_scn.dt / wall : 0);
     fputs(",\n  \"us_per_step\": ", f);
     sil_json_double(f, pl->step > 0 ? 1e6 * wall / (double)pl->step : 0);
+    /* CPU time: what the run costs when the machine is shared (wall_s and rtf
+     * include the time other processes had the core) */
+    fputs(",\n  \"cpu_s\": ", f);
+    sil_json_double(f, res->cpu);
+    fputs(",\n  \"rtf_cpu\": ", f);
+    sil_json_double(f, res->cpu > 0 ? (double)pl->step * g_scn.dt / res->cpu : 0);
     fputs(",\n  \"error_window_s\": ", f);
     sil_json_double(f, window);
     fputs(",\n  \"max_pos_err\": ", f);

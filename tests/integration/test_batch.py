@@ -5,13 +5,14 @@ exactly as `make sil` runs it, and through dat-batch; both logs exported with
 dat-export; the trajectory files must be equal byte for byte, and so must
 every TRUTH message (also u_i and w_i, which the CSV leaves out) and the
 summary's metrics.  The same on small scenarios of both algorithms (p = 3,
-another graph, a boundary layer, another truth_every), and with ARITH=fixed.
+another graph, a boundary layer, another truth_every) in all three
+arithmetics, and on case 1 (shortened) with ARITH=fixed.
 
-Run by `make test-batch` (which sets DAT_TEST_BATCH=1 and builds the fixed
-binaries); skipped inside `make test-integration`, which collects the whole
+Run by `make test-batch` (which sets DAT_TEST_BATCH=1 and builds the float
+and fixed binaries); skipped inside `make test-integration`, which collects the whole
 directory, so that the lockstep runs are not done twice by `make test`.
-Binaries: $DAT_BIN (default build/host-double) and $DAT_BIN_FIXED (default
-build/host-fixed).  $DAT_LOCKSTEP_REF=DIR uses DIR/log.lcm and
+Binaries: $DAT_BIN (default build/host-double), $DAT_BIN_FLOAT and
+$DAT_BIN_FIXED (default build/host-float, build/host-fixed).  $DAT_LOCKSTEP_REF=DIR uses DIR/log.lcm and
 DIR/summary.json of an earlier lockstep run of paper case 1 instead of
 running dat-sil (for when the transport is being worked on).
 """
@@ -31,6 +32,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
 BIN_FIXED = Path(os.environ.get("DAT_BIN_FIXED", REPO / "build" / "host-fixed"))
+BIN_FLOAT = Path(os.environ.get("DAT_BIN_FLOAT", REPO / "build" / "host-float"))
 SCN_DIR = REPO / "sil" / "scenarios"
 TEST_SCN = REPO / "tests" / "scenarios"
 VENV_BIN = Path(sys.executable).parent
@@ -185,10 +187,10 @@ def test_paper_case1_batch_equals_lockstep_byte_for_byte(case1_lockstep, tmp_pat
 
 # ---------------------------------------------------------------- small scenarios, both arithmetics
 
-@pytest.mark.parametrize("arith", ["double", "fixed"])
+@pytest.mark.parametrize("arith", ["double", "float", "fixed"])
 @pytest.mark.parametrize("name", ["small-alg1", "batch-alg2"])
 def test_small_scenario_batch_equals_lockstep(small_scenarios, name, arith, tmp_path):
-    bindir = BIN if arith == "double" else BIN_FIXED
+    bindir = {"double": BIN, "float": BIN_FLOAT, "fixed": BIN_FIXED}[arith]
     if not (bindir / "dat-batch").exists() or not (bindir / "dat-sil").exists():
         pytest.skip(f"no {arith} build in {bindir} (make ARITH={arith} build)")
     scn = small_scenarios[name]
