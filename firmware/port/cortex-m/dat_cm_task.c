@@ -133,7 +133,7 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 {
     /* lcm-gen allocates num_neighbors-sized arrays: refuse what the arena
      * (sized for DAT_MAX_NEIGHBORS) cannot hold before decoding. */
-    const int8_t n = (int8_t)payload[SENSOR_NUM_NEIGHBORS_OFFSET];
+    const int8_t n = len > SENSOR_NUM_NEIGHBORS_OFFSET ? (int8_t)payload[SENSOR_NUM_NEIGHBORS_OFFSET] : -1;
     dat_lcm_arena_reset();
     if (len <= SENSOR_NUM_NEIGHBORS_OFFSET || n < 0 || n > DAT_MAX_NEIGHBORS ||
         dat_sensor_t_decode(payload, 0, len, &task->msg) < 0 || !sensor_matches(task, &task->msg)) {
