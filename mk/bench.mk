@@ -1,18 +1,22 @@
+# dat-bench-pattern: the lockstep message pattern alone (raw-UDP floor, naive
+# single-group LCM, LCM inboxes), see sil/bench/pattern.c.
+$(B)/dat-bench-pattern: $(call OBJ,sil/bench/pattern.c sil/transport.c)
+	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
+build: $(B)/dat-bench-pattern
+
 # make bench: benchmarks (not tests).  bench-sil runs paper case 1 through the
 # lockstep SIL REPEAT times and reports the median us/step and real-time factor.
-.PHONY: bench-sil
+.PHONY: bench-sil bench-sil-quick
 BENCH_TARGETS += bench-sil
 REPEAT ?= 3
 
+# Lockstep at n = 10/30/100 with the raw-UDP floor, the naive single-group LCM
+# baseline, liblcm inboxes and real-time mode; medians over REPEAT runs.
 bench-sil: build $(VENV_STAMP)
 	@mkdir -p $(BUILD)/bench
-	@for r in $$(seq 1 $(REPEAT)); do \
-	    $(B)/dat-sil sil/scenarios/paper-case1.scn --out $(BUILD)/bench/sil-case1-$$r --progress 0 2>/dev/null || exit 1; \
-	done
-	@$(PY) -c 'import json,statistics,sys; \
-	s=[json.load(open(f"$(BUILD)/bench/sil-case1-{r}/summary.json")) for r in range(1,$(REPEAT)+1)]; \
-	us=statistics.median(x["us_per_step"] for x in s); rtf=statistics.median(x["rtf"] for x in s); \
-	out={"scenario":"paper-case1","n":10,"mode":"lockstep","repeats":$(REPEAT),"median_us_per_step":us,"median_rtf":rtf, \
-	"runs_us_per_step":[x["us_per_step"] for x in s]}; \
-	json.dump(out,open("$(BUILD)/bench/sil.json","w"),indent=1); \
-	print(f"lockstep SIL, paper-case1 (n=10, 1 ms): median {us:.0f} us/step, rtf {rtf:.2f} over {len(s)} runs")'
+	$(PY) sil/bench/bench_sil.py --bin $(B) --out $(BUILD)/bench --repeat $(REPEAT)
+
+# the same, with short runs (checks that the benchmark itself works)
+bench-sil-quick: build $(VENV_STAMP)
+	@mkdir -p $(BUILD)/bench-quick
+	$(PY) sil/bench/bench_sil.py --bin $(B) --out $(BUILD)/bench-quick --repeat 1 --quick

@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -82,6 +83,8 @@ int dtp_open(dtp_t *t, int rx_port, char *err, size_t errlen)
     }
     t->fd = fd;
     t->seq = (uint32_t)getpid() << 16; /* like liblcm: any start value */
+    const char *y = getenv("DAT_DTP_YIELD");
+    t->yield = y ? atoi(y) != 0 : 1;
     return 0;
 }
 
@@ -306,7 +309,7 @@ int dtp_recv(dtp_t *t, int timeout_ms, const char **channel, const void **data, 
     if (t->rx_port < 0) {
         return 0;
     }
-    int waited = 0;
+    int waited = 0, yielded = 0;
     for (;;) {
         while (t->rx_next < t->rx_n) {
             int k = t->rx_next++;
@@ -342,6 +345,14 @@ int dtp_recv(dtp_t *t, int timeout_ms, const char **channel, const void **data, 
         }
         if (waited || timeout_ms == 0) {
             return 0;
+        }
+        if (t->yield && !yielded) {
+            /* nothing yet: let the peers that will send to us run first, so
+             * that one wakeup picks up several messages (measured: fewer
+             * context switches per step on 2 cores, docs/transport.md) */
+            yielded = 1;
+            sched_yield();
+            continue;
         }
         /* about to block: nothing may stay held back by the reorder fault */
         dtp_release_reordered(t);

@@ -67,6 +67,7 @@ typedef struct {
     int64_t step;         /* sender's step, releases delayed messages */
     dtp_fault_t fault;
     int faults_on;
+    int yield;            /* sched_yield once before blocking (DAT_DTP_YIELD=0 turns it off) */
     /* receive batch */
     int rx_n, rx_next;
     unsigned char rx_buf[DTP_RX_BATCH][DTP_MAX_PKT];
