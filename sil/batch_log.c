@@ -129,6 +129,39 @@ int batch_log_event(batch_log_t *bl, int64_t step, const char *kind, const char 
     return len < 0 ? -1 : write_msg(bl, "EVENT", len);
 }
 
+int batch_log_sensor(batch_log_t *bl, int i, const dat_sensor_t *m)
+{
+    if (!bl->log) {
+        return 0;
+    }
+    char name[32];
+    snprintf(name, sizeof name, "SENSOR_%d", i);
+    int len = dat_sensor_t_encode(bl->buf, 0, bl->buflen, m);
+    return len < 0 ? -1 : write_msg(bl, name, len);
+}
+
+int batch_log_filter(batch_log_t *bl, int i, const dat_filter_t *m)
+{
+    if (!bl->log) {
+        return 0;
+    }
+    char name[32];
+    snprintf(name, sizeof name, "FILTER_%d", i);
+    int len = dat_filter_t_encode(bl->buf, 0, bl->buflen, m);
+    return len < 0 ? -1 : write_msg(bl, name, len);
+}
+
+int batch_log_command(batch_log_t *bl, int i, const dat_command_t *m)
+{
+    if (!bl->log) {
+        return 0;
+    }
+    char name[32];
+    snprintf(name, sizeof name, "COMMAND_%d", i);
+    int len = dat_command_t_encode(bl->buf, 0, bl->buflen, m);
+    return len < 0 ? -1 : write_msg(bl, name, len);
+}
+
 int batch_log_close(batch_log_t *bl)
 {
     int rc = bl->failed ? -1 : 0;

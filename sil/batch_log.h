@@ -1,8 +1,9 @@
 /*
  * batch_log.h - dat-batch's run log: an LCM event log (lcm_eventlog_*, no
  * network) with the messages the SIL's run bus carries (HELLO, TRUTH,
- * EVENT), on the same channels <prefix><NAME>, so dat-export, dat-plot and
- * dat-inspect read it like a lockstep run's log.lcm.
+ * EVENT) and, optionally, the control bus's (SENSOR, FILTER, COMMAND), on
+ * the same channels <prefix><NAME>, so dat-export, dat-plot and dat-inspect
+ * read it like a lockstep run's log.lcm.
  *
  * Could be shared later: the TRUTH filling here mirrors publish_truth() in
  * sil/plant_main.c (that one publishes on LCM instead of writing a file).
@@ -14,6 +15,9 @@
 
 #include <lcm/eventlog.h>
 
+#include "dat_command_t.h"
+#include "dat_filter_t.h"
+#include "dat_sensor_t.h"
 #include "plant.h"
 #include "scenario.h"
 
@@ -40,6 +44,12 @@ int batch_log_truth(batch_log_t *bl, const plant_t *pl, int final);
 
 /* EVENT kind/reason at the plant's current step. */
 int batch_log_event(batch_log_t *bl, int64_t step, const char *kind, const char *reason);
+
+/* The control bus's messages of agent i (--log-control): SENSOR_<i>(k),
+ * FILTER_<i>(k), COMMAND_<i>(k), as dat-plant and dat-agent publish them. */
+int batch_log_sensor(batch_log_t *bl, int i, const dat_sensor_t *m);
+int batch_log_filter(batch_log_t *bl, int i, const dat_filter_t *m);
+int batch_log_command(batch_log_t *bl, int i, const dat_command_t *m);
 
 /* Closes the log; returns -1 if any write failed. */
 int batch_log_close(batch_log_t *bl);

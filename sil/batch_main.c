@@ -3,7 +3,7 @@
  * firmware cores (firmware/core/src/dat.c, one dat_agent_t per agent) in one
  * process, no IPC, for sweeps and Monte-Carlo runs.
  *
- *   dat-batch SCENARIO --out DIR [--truth-every N] [--no-log] [--progress S] [--run ID]
+ *   dat-batch SCENARIO --out DIR [--truth-every N] [--no-log] [--log-control] [--progress S] [--run ID]
  *   dat-batch SCENARIO --core-bench [--bench-steps S] [--repeat R]
  *
  * Same discretisation and message timing semantics as the lockstep SIL
@@ -30,7 +30,9 @@
  * the lockstep summary's fields ("mode": "batch").  --truth-every N writes
  * TRUTH every N steps instead of the scenario's truth_every; --no-log writes
  * no log.lcm (for benchmarks; the metrics in summary.json do not depend on
- * either, they are computed at every step).
+ * either, they are computed at every step).  --log-control also writes what
+ * the SIL's control bus carries: every SENSOR_<i>(k), FILTER_<i>(k) (Algorithm
+ * 1) and COMMAND_<i>(k), once each.
  *
  * --core-bench: runs --bench-steps steps of the scenario recording every
  * agent's core inputs, then replays them R times into freshly reset cores
@@ -89,6 +91,7 @@ static scenario_t g_scn;
 static plant_agent_t g_pa[SCN_MAX_AGENTS];
 static batch_agent_t g_ba[SCN_MAX_AGENTS];
 static recording_t *g_rec;
+static batch_log_t *g_ctl_log; /* --log-control: SENSOR/FILTER/COMMAND too */
 static volatile sig_atomic_t g_signal;
 
 static void on_signal(int sig) { g_signal = sig; }
@@ -156,6 +159,9 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
     m.num_neighbors = (int8_t)g_scn.degree[i];
     m.neighbor = a->nb;
     m.rel_pos = a->rel_rows;
+    if (g_ctl_log) {
+        batch_log_sensor(g_ctl_log, i, &m);
+    }
     /* as on_sensor() in agent_main.c */
     dat_reject_t why;
     if (dat_port_sensors_from_msg(&a->id, &m, &a->sensors, &why) != 0) {
@@ -168,6 +174,9 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
         return -1;
     }
     dat_port_filter_to_msg(&a->id, pl->step, a->w, &a->filter);
+    if (g_ctl_log && g_scn.algorithm == DAT_ALG1_VEL_FREE) {
+        batch_log_filter(g_ctl_log, i, &a->filter); /* Algorithm 2 publishes no FILTER */
+    }
     return 0;
 }
 
@@ -213,6 +222,10 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
     dat_port_command_to_msg(&a->id, pl->step, u, w, &cmd);
     cmd.status = 0;
     cmd.saturations = (int32_t)a->core.saturations;
+    cmd.rejected = 0;
+    if (g_ctl_log) {
+        batch_log_command(g_ctl_log, i, &cmd);
+    }
     /* as on_command() in plant_main.c */
     for (int d = 0; d < 3; ++d) {
         if (!isfinite(cmd.u[d]) || !isfinite(cmd.w[d])) {
@@ -491,7 +504,8 @@ static int core_bench(long bench_steps, int repeat)
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: dat-batch SCENARIO --out DIR [--truth-every N] [--no-log] [--progress S] [--run ID]\n"
+    fprintf(stderr, "usage: dat-batch SCENARIO --out DIR [--truth-every N] [--no-log] [--log-control] [--progress S]\n"
+                    "                 [--run ID]\n"
                     "       dat-batch SCENARIO --core-bench [--bench-steps S] [--repeat R]\n");
 }
 
@@ -512,11 +526,11 @@ int main(int argc, char **argv)
 {
     const char *out_dir = NULL;
     long truth_every = 0, run_id = -1, bench_steps = 200, repeat = 31;
-    int no_log = 0, bench = 0;
+    int no_log = 0, bench = 0, log_control = 0;
     double progress_period = 0;
     static const struct option opts[] = {
         {"out", 1, 0, 'o'}, {"truth-every", 1, 0, 't'}, {"no-log", 0, 0, 'N'}, {"progress", 1, 0, 'p'},
-        {"run", 1, 0, 'r'}, {"core-bench", 0, 0, 'B'}, {"bench-steps", 1, 0, 'S'}, {"repeat", 1, 0, 'R'},
+        {"run", 1, 0, 'r'}, {"core-bench", 0, 0, 'B'}, {"log-control", 0, 0, 'L'}, {"bench-steps", 1, 0, 'S'}, {"repeat", 1, 0, 'R'},
         {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
     int opt;
@@ -537,6 +551,7 @@ int main(int argc, char **argv)
         }
         case 'r': bad = parse_long("--run", optarg, 0, 0x7fffffffL, &run_id); break;
         case 'B': bench = 1; break;
+        case 'L': log_control = 1; break;
         case 'S': bad = parse_long("--bench-steps", optarg, 1, 100000, &bench_steps); break;
         case 'R': bad = parse_long("--repeat", optarg, 1, 10000, &repeat); break;
         case 'h': usage(); return 0;
@@ -589,6 +604,9 @@ int main(int argc, char **argv)
     batch_log_t bl;
     if (batch_log_open(&bl, no_log ? NULL : log_path, run_no, g_scn.n) != 0) {
         return 1;
+    }
+    if (log_control && !no_log) {
+        g_ctl_log = &bl;
     }
     plant_t pl;
     plant_init(&pl, &g_scn, g_pa);

@@ -50,9 +50,9 @@ METRICS = ("scenario", "status", "arith", "algorithm", "n", "p", "graph", "dt", 
            "saturations_per_agent")
 
 
-def run_sil(bindir: Path, scenario: Path, out: Path, timeout=600):
+def run_sil(bindir: Path, scenario: Path, out: Path, *extra, timeout=600):
     res = subprocess.run([str(bindir / "dat-sil"), str(scenario), "--out", str(out), "--bin-dir", str(bindir),
-                          "--progress", "0"], capture_output=True, text=True, timeout=timeout, env=ENV)
+                          "--progress", "0", *extra], capture_output=True, text=True, timeout=timeout, env=ENV)
     assert res.returncode == 0, f"lockstep SIL failed:\n{res.stderr[-3000:]}"
     return out
 
@@ -67,7 +67,7 @@ def run_batch(bindir: Path, scenario: Path, out: Path, *extra, expect_rc=0, time
 def export(log: Path, csv_path: Path) -> bytes:
     res = subprocess.run([str(VENV_BIN / "dat-export"), str(log), "-o", str(csv_path)],
                          capture_output=True, text=True, env=ENV, timeout=300)
-    assert res.returncode == 0, res.stderr
+    assert res.returncode == 0, f"dat-export of {log} failed: {res.stderr}"
     return csv_path.read_bytes()
 
 
@@ -232,6 +232,57 @@ def test_batch_log_has_the_run_bus_messages_and_tools_read_it(small_scenarios, t
                          timeout=300)
     assert res.returncode == 0, res.stderr
     assert len(list(out.glob("*.png"))) >= 4
+
+
+def control_records(log: Path):
+    """{(NAME_i, step): payload} of the control bus's SENSOR/FILTER/COMMAND in
+    a log, deduplicated (retransmissions are identical), without fingerprint
+    and run id; COMMAND without its trailing `rejected` counter, and only
+    status 0 (a "waiting" reply carries no command)."""
+    import lcm
+
+    out = {}
+    for ev in lcm.EventLog(str(log), "r"):
+        m = re.match(r"^DAT_\d+_((SENSOR|FILTER|COMMAND)_\d+)$", ev.channel)
+        if not m:
+            continue
+        data = bytes(ev.data)
+        step = int.from_bytes(data[12:20], "big", signed=True)
+        if m.group(2) == "COMMAND":
+            status = int.from_bytes(data[-12:-8], "big", signed=True)
+            if status != 0:
+                continue
+            data = data[:-4]
+        key = (m.group(1), step)
+        assert out.get(key, data[12:]) == data[12:], f"{key}: two different payloads in one log"
+        out[key] = data[12:]
+    return out
+
+
+@pytest.mark.parametrize("name", ["small-alg1", "batch-alg2"])
+def test_log_control_messages_equal_the_lockstep_control_bus(small_scenarios, name, tmp_path):
+    """--log-control: every SENSOR, FILTER and COMMAND of every step, compared
+    with what the lockstep run's control-bus logger recorded."""
+    scn = small_scenarios[name]
+    usage = subprocess.run([str(BIN / "dat-sil"), "--help"], capture_output=True, text=True, timeout=10)
+    # a dat-sil that logs the control bus only when asked takes --log-control
+    extra = ["--log-control"] if "--log-control" in usage.stdout + usage.stderr else []
+    lock = run_sil(BIN, scn, tmp_path / "lock", *extra)
+    batch = tmp_path / "batch"
+    run_batch(BIN, scn, batch, "--log-control")
+    cl, cb = control_records(lock / "log.lcm"), control_records(batch / "log.lcm")
+    if not cl:
+        pytest.skip("the lockstep log holds no control-bus messages (transport without a control logger)")
+    s = summary(batch)
+    kinds = 2 if s["algorithm"] == 2 else 3
+    assert len(cb) == kinds * s["n"] * s["steps"]
+    missing = sorted(set(cl) - set(cb))
+    assert not missing, f"the batch log lacks {missing[:5]}"
+    diff = sorted(k for k in cl if cl[k] != cb[k])
+    assert not diff, f"control messages differ: {diff[:5]}"
+    # the lockstep control-bus logger may miss messages under load (README,
+    # Known limits): what it has must be equal, and it must have a good part
+    assert len(cl) >= 0.5 * len(cb), f"the lockstep log has only {len(cl)} of {len(cb)} control messages"
 
 
 def test_truth_every_and_no_log_change_only_the_log(small_scenarios, tmp_path):
