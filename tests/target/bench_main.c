@@ -117,14 +117,14 @@ int main(void)
     dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
     uint32_t t0 = ticks_now();
     for (uint32_t k = 0; k < BENCH_STEPS; ++k) {
-        (void)dat_filter_output(&agent, &bench_sensors[k], w);
+        (void)dat_filter_output_keep(&agent, &bench_sensors[k], w);
         (void)dat_step(&agent, &bench_sensors[k], &bench_nw[k], u, NULL);
     }
     const uint32_t core_ticks = ticks_since(t0);
     dat_reset(&agent);
     t0 = ticks_now();
     for (uint32_t k = 0; k < BENCH_STEPS; ++k) {
-        (void)dat_filter_output(&agent, &bench_sensors[k], w);
+        (void)dat_filter_output_keep(&agent, &bench_sensors[k], w);
         __asm volatile("" ::"r"(&bench_nw[k]), "r"(u) : "memory");
     }
     const uint32_t filter_ticks = ticks_since(t0);

@@ -6,9 +6,35 @@
 
 #include <stddef.h>
 
+#if defined(__GNUC__) || defined(__clang__)
+#define DAT_ALWAYS_INLINE_ __attribute__((always_inline))
+#define DAT_NOINLINE_ __attribute__((noinline))
+#else
+#define DAT_ALWAYS_INLINE_
+#define DAT_NOINLINE_
+#endif
+
+/* Unroll the loops over the components (at most DAT_MAX_DIM iterations). */
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8
+#define DAT_UNROLL_DIM_ _Pragma("GCC unroll 3")
+#else
+#define DAT_UNROLL_DIM_
+#endif
+
+
 static int gain_ok(dat_real_t g)
 {
     return dat_is_finite(g) && dat_gt(g, dat_zero());
+}
+
+/* The period the Euler step uses: cfg.dt_fine if set, else cfg.dt (which
+ * must then be a valid gain-like value, finite and > 0, as before). */
+static dat_dt_t effective_dt(const dat_config_t *cfg)
+{
+    if (cfg->dt_fine != (dat_dt_t)0) {
+        return cfg->dt_fine; /* checked by dat_dt_valid (NaN != 0, so it lands here) */
+    }
+    return gain_ok(cfg->dt) ? dat_dt_from_real(cfg->dt) : (dat_dt_t)0;
 }
 
 dat_err_t dat_config_validate(const dat_config_t *cfg)
@@ -31,7 +57,7 @@ dat_err_t dat_config_validate(const dat_config_t *cfg)
     if (cfg->algorithm == DAT_ALG2_INI_FREE && !gain_ok(cfg->kappa)) {
         return DAT_ERR_GAIN;
     }
-    if (!gain_ok(cfg->dt)) {
+    if (!dat_dt_valid(effective_dt(cfg))) {
         return DAT_ERR_DT;
     }
     if (!dat_is_finite(cfg->boundary_eps) || dat_gt(dat_zero(), cfg->boundary_eps)) {
@@ -63,6 +89,7 @@ void dat_reset(dat_agent_t *agent)
     }
     agent->step = 0;
     agent->saturations = 0;
+    agent->keep_valid = 0;
 }
 
 dat_err_t dat_init(dat_agent_t *agent, const dat_config_t *cfg)
@@ -75,6 +102,9 @@ dat_err_t dat_init(dat_agent_t *agent, const dat_config_t *cfg)
         return err;
     }
     agent->cfg = *cfg;
+    agent->dt = effective_dt(cfg);
+    agent->keep_sensors = NULL;
+    agent->keep_step = 0;
     dat_reset(agent);
     agent->inv_eps = dat_zero();
     if (dat_gt(cfg->boundary_eps, dat_zero())) {
@@ -84,48 +114,101 @@ dat_err_t dat_init(dat_agent_t *agent, const dat_config_t *cfg)
     return DAT_OK;
 }
 
-/* sgn(s), or sat(s/eps) when the boundary layer is on. */
-static dat_real_t switching(const dat_agent_t *agent, dat_real_t s, dat_satcount_t *sat)
+/* ------------------------------------------------------------ the step
+ *
+ * Cost notes (Cortex-M, issue 4; docs/fixed-point.md has the figures):
+ *  - every input is read once; its finiteness is accumulated branch-free
+ *    (dat_finacc, dat_scalar.h) on the value the computation loads anyway and
+ *    tested once per phase;
+ *  - phase 1's results (y, alpha y, w) are kept in the agent for phase 2
+ *    (dat_filter_output_keep), which then neither recomputes nor re-checks
+ *    them; dat_step without a kept phase 1 runs it itself;
+ *  - the sum of exact signs is an int (exact, like the sum of +-1 it replaces);
+ *  - ups_i(k+1) is written in place, the old value saved for the rare undo;
+ *  - the loops over the <= DAT_MAX_DIM components are unrolled (the sgn
+ *    version of Algorithm 1's phase 2 and phase 1 only: code size matters
+ *    on the Cortex-M3).
+ * The operations and their order are those of the equations in dat.h,
+ * unchanged: the results are bit-identical to the straightforward
+ * implementation in all three arithmetics (checked on 20000 steps of case 1). */
+
+static inline void zero_vec(dat_real_t *v)
 {
-    if (dat_gt(agent->inv_eps, dat_zero())) {
-        return dat_sat_unit(s, agent->inv_eps, sat);
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        v[k] = dat_zero();
     }
-    return dat_sgn(s);
 }
 
-static int sensors_finite(const dat_config_t *cfg, const dat_sensors_t *s,
-                          const dat_neighbor_w_t *nw)
+static inline void put_vec(dat_real_t *restrict dst, const dat_real_t *restrict src, unsigned dim)
 {
-    for (unsigned k = 0; k < cfg->dim; ++k) {
-        for (unsigned j = 0; j < cfg->num_neighbors; ++j) {
-            if (!dat_is_finite(s->rel_pos[j][k])) {
-                return 0;
-            }
-            if (nw != NULL && !dat_is_finite((*nw)[j][k])) {
-                return 0;
-            }
-        }
-        if (!dat_is_finite(s->ar[k])) {
-            return 0;
-        }
-        if (cfg->algorithm == DAT_ALG2_INI_FREE &&
-            (!dat_is_finite(s->pos[k]) || !dat_is_finite(s->vel[k]) ||
-             !dat_is_finite(s->r[k]) || !dat_is_finite(s->vr[k]))) {
-            return 0;
-        }
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        dst[k] = (k < dim) ? src[k] : dat_zero();
     }
-    return 1;
 }
 
-/* sum_j (x_i - x_j), component k. */
-static dat_real_t relpos_sum(const dat_agent_t *agent, const dat_sensors_t *s, unsigned k,
-                             dat_satcount_t *sat)
+/* dat_init guarantees 1 <= dim <= DAT_MAX_DIM; the clamp makes the bound
+ * visible to the compiler (for the unrolling) and keeps even a corrupted
+ * agent in bounds. */
+static inline unsigned dim_of(const dat_config_t *cfg)
 {
-    dat_real_t y = dat_zero();
-    for (unsigned j = 0; j < agent->cfg.num_neighbors; ++j) {
-        y = dat_add(y, s->rel_pos[j][k], sat);
+    return cfg->dim < DAT_MAX_DIM ? cfg->dim : DAT_MAX_DIM;
+}
+
+static inline unsigned nn_of(const dat_config_t *cfg)
+{
+    return cfg->num_neighbors < DAT_MAX_NEIGHBORS ? cfg->num_neighbors : DAT_MAX_NEIGHBORS;
+}
+
+/* Phase 1, component k: y = sum_j (x_i - x_j), alpha y and
+ * w_i = ups_i - alpha y ((vel-free-fil) / (ini-free-fil)). */
+static inline DAT_ALWAYS_INLINE_ dat_finacc_t
+phase1_component(const dat_agent_t *restrict agent, const dat_sensors_t *restrict s,
+                 dat_real_t *restrict y, dat_real_t *restrict ay, dat_real_t *restrict w,
+                 dat_satcount_t *restrict sat, dat_finacc_t acc, unsigned k, unsigned nn)
+{
+    dat_real_t sum = dat_zero();
+    for (unsigned j = 0; j < nn; ++j) {
+        const dat_real_t r = s->rel_pos[j][k];
+        acc = dat_finacc(acc, r);
+        sum = dat_add(sum, r, sat);
     }
-    return y;
+    const dat_real_t alpha_y = dat_mul(agent->cfg.alpha, sum, sat);
+    y[k] = sum;
+    ay[k] = alpha_y;
+    w[k] = dat_sub(agent->upsilon[k], alpha_y, sat);
+    return dat_finacc(acc, s->ar[k]);
+}
+
+/* Phase 1 for every component; accumulates the finiteness of every sensor
+ * input the algorithm reads (also those only phase 2 reads: a_i^r, and pos,
+ * vel, r, v^r for Algorithm 2). */
+static inline DAT_ALWAYS_INLINE_ dat_finacc_t
+phase1(const dat_agent_t *restrict agent, const dat_sensors_t *restrict s, dat_real_t *restrict y,
+       dat_real_t *restrict ay, dat_real_t *restrict w, dat_satcount_t *restrict sat,
+       const int unroll)
+{
+    const unsigned dim = dim_of(&agent->cfg);
+    const unsigned nn = nn_of(&agent->cfg);
+    dat_finacc_t acc = DAT_FINACC_INIT;
+    if (unroll) {
+        DAT_UNROLL_DIM_
+        for (unsigned k = 0; k < dim; ++k) {
+            acc = phase1_component(agent, s, y, ay, w, sat, acc, k, nn);
+        }
+    } else {
+        for (unsigned k = 0; k < dim; ++k) {
+            acc = phase1_component(agent, s, y, ay, w, sat, acc, k, nn);
+        }
+    }
+    if (agent->cfg.algorithm == DAT_ALG2_INI_FREE) {
+        for (unsigned k = 0; k < dim; ++k) {
+            acc = dat_finacc(acc, s->pos[k]);
+            acc = dat_finacc(acc, s->vel[k]);
+            acc = dat_finacc(acc, s->r[k]);
+            acc = dat_finacc(acc, s->vr[k]);
+        }
+    }
+    return acc;
 }
 
 dat_err_t dat_filter_output(const dat_agent_t *agent, const dat_sensors_t *sensors,
@@ -134,19 +217,151 @@ dat_err_t dat_filter_output(const dat_agent_t *agent, const dat_sensors_t *senso
     if (agent == NULL || sensors == NULL || w_out == NULL) {
         return DAT_ERR_NULL;
     }
-    if (!sensors_finite(&agent->cfg, sensors, NULL)) {
+    dat_satcount_t sat = 0; /* pure: phase 1's events are counted by dat_step */
+    dat_real_t y[DAT_MAX_DIM], ay[DAT_MAX_DIM], w[DAT_MAX_DIM];
+    if (!dat_finacc_ok(phase1(agent, sensors, y, ay, w, &sat, 0))) {
         return DAT_ERR_NONFINITE;
     }
-    dat_satcount_t sat = 0;
-    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
-        w_out[k] = dat_zero();
-    }
-    for (unsigned k = 0; k < agent->cfg.dim; ++k) {
-        dat_real_t y = relpos_sum(agent, sensors, k, &sat);
-        /* (vel-free-fil) / (ini-free-fil): w_i = ups_i - alpha sum_j (x_i - x_j) */
-        w_out[k] = dat_sub(agent->upsilon[k], dat_mul(agent->cfg.alpha, y, &sat), &sat);
-    }
+    put_vec(w_out, w, agent->cfg.dim);
     return DAT_OK;
+}
+
+/* Phase 1 into the agent's kept values (dat_step calls this too, when
+ * phase 1 of its step was not kept). */
+dat_err_t dat_filter_output_keep(dat_agent_t *agent, const dat_sensors_t *sensors,
+                                 dat_real_t w_out[DAT_MAX_DIM])
+{
+    if (agent == NULL || sensors == NULL || w_out == NULL) {
+        return DAT_ERR_NULL;
+    }
+    agent->keep_valid = 0;
+    dat_satcount_t sat = 0;
+    if (!dat_finacc_ok(
+            phase1(agent, sensors, agent->keep_y, agent->keep_ay, agent->keep_w, &sat, 1))) {
+        return DAT_ERR_NONFINITE;
+    }
+    agent->keep_sat = sat;
+    agent->keep_step = agent->step;
+    agent->keep_sensors = sensors;
+    agent->keep_valid = 1;
+    put_vec(w_out, agent->keep_w, agent->cfg.dim);
+    return DAT_OK;
+}
+
+/* Phase 2 of Algorithm 1, component k: u_i(k) into u[k], ups_i(k+1) into
+ * agent->upsilon[k] (the old value into old[k], for the caller's undo when
+ * the returned accumulator says a neighbour's w_j was not finite). */
+static inline DAT_ALWAYS_INLINE_ dat_finacc_t
+alg1_component(dat_agent_t *restrict agent, const dat_sensors_t *restrict s,
+               const dat_neighbor_w_t *restrict nw, dat_real_t *restrict u,
+               dat_real_t *restrict old, dat_satcount_t *restrict sat, dat_finacc_t acc,
+               unsigned k, unsigned nn, const int layer)
+{
+    const dat_config_t *restrict cfg = &agent->cfg;
+    /* Edge terms with the neighbours' w_j of the same step: each (w_i - w_j)
+     * is the exact negative of the neighbour's (w_j - w_i). */
+    const dat_real_t wk = agent->keep_w[k];
+    dat_real_t dw_sum = dat_zero(); /* sum_j (w_i - w_j) */
+    dat_real_t gamma_sgn;           /* gamma sum_j sgn(w_i - w_j) */
+    if (layer) {
+        dat_real_t sat_sum = dat_zero(); /* sum_j sat((w_i - w_j) / eps) */
+        for (unsigned j = 0; j < nn; ++j) {
+            const dat_real_t wj = (*nw)[j][k];
+            acc = dat_finacc(acc, wj);
+            const dat_real_t dw = dat_sub(wk, wj, sat);
+            dw_sum = dat_add(dw_sum, dw, sat);
+            sat_sum = dat_add(sat_sum, dat_sat_unit(dw, agent->inv_eps, sat), sat);
+        }
+        gamma_sgn = dat_mul(cfg->gamma, sat_sum, sat);
+    } else {
+        int sgn_count = 0; /* sum of exact signs: an exact small integer */
+        for (unsigned j = 0; j < nn; ++j) {
+            const dat_real_t wj = (*nw)[j][k];
+            acc = dat_finacc(acc, wj);
+            const dat_real_t dw = dat_sub(wk, wj, sat);
+            dw_sum = dat_add(dw_sum, dw, sat);
+            if (dat_gt(dw, dat_zero())) {
+                ++sgn_count;
+            } else if (dat_gt(dat_zero(), dw)) {
+                --sgn_count;
+            }
+        }
+        gamma_sgn = dat_mul_int(cfg->gamma, sgn_count, sat);
+    }
+    const dat_real_t beta_dw = dat_mul(cfg->beta, dw_sum, sat);
+    const dat_real_t ar = s->ar[k];
+    /* (vel-free-control): u_i = -alpha y + beta sum(w_i-w_j)
+     *                         + gamma sum sgn(w_i-w_j) + a_i^r */
+    u[k] = dat_add(dat_add(dat_sub(beta_dw, agent->keep_ay[k], sat), gamma_sgn, sat), ar, sat);
+    /* (vel-free-fil-in): d/dt ups_i = y - beta sum(w_i-w_j)
+     *                                - gamma sum sgn(w_i-w_j) - a_i^r */
+    const dat_real_t upsilon_dot =
+        dat_sub(dat_sub(dat_sub(agent->keep_y[k], beta_dw, sat), gamma_sgn, sat), ar, sat);
+    /* Forward Euler over one period: ups_i(k+1) = ups_i(k) + dt * d/dt ups_i(k). */
+    const dat_real_t ups = agent->upsilon[k];
+    old[k] = ups;
+    agent->upsilon[k] = dat_add(ups, dat_mul_dt(agent->dt, upsilon_dot, sat), sat);
+    return acc;
+}
+
+/* Phase 2 of Algorithm 1 for every component. */
+static inline DAT_ALWAYS_INLINE_ dat_finacc_t alg1_phase2(dat_agent_t *restrict agent,
+                                                          const dat_sensors_t *restrict s,
+                                                          const dat_neighbor_w_t *restrict nw,
+                                                          dat_real_t *restrict u,
+                                                          dat_real_t *restrict old,
+                                                          dat_satcount_t *restrict sat)
+{
+    const unsigned dim = dim_of(&agent->cfg);
+    const unsigned nn = nn_of(&agent->cfg);
+    dat_finacc_t acc = DAT_FINACC_INIT;
+    if (dat_gt(agent->inv_eps, dat_zero())) {
+        for (unsigned k = 0; k < dim; ++k) {
+            acc = alg1_component(agent, s, nw, u, old, sat, acc, k, nn, 1);
+        }
+    } else {
+        DAT_UNROLL_DIM_
+        for (unsigned k = 0; k < dim; ++k) {
+            acc = alg1_component(agent, s, nw, u, old, sat, acc, k, nn, 0);
+        }
+    }
+    return acc;
+}
+
+/* Phase 2 of Algorithm 2 (every input already checked by phase 1). */
+static void alg2_phase2(dat_agent_t *restrict agent, const dat_sensors_t *restrict s,
+                        dat_real_t *restrict u, dat_satcount_t *restrict sat)
+{
+    const dat_config_t *restrict cfg = &agent->cfg;
+    const int layer = dat_gt(agent->inv_eps, dat_zero());
+    const unsigned dim = dim_of(cfg);
+    for (unsigned k = 0; k < dim; ++k) {
+        const dat_real_t w = agent->keep_w[k];
+        const dat_real_t beta_w = dat_mul(cfg->beta, w, sat);
+        const dat_real_t gamma_sgn = layer
+            ? dat_mul(cfg->gamma, dat_sat_unit(w, agent->inv_eps, sat), sat)
+            : dat_mul_int(cfg->gamma, dat_sgn_int(w), sat);
+        const dat_real_t kappa_r = dat_mul(cfg->kappa, s->r[k], sat);
+        const dat_real_t kappa_vr = dat_mul(cfg->kappa, s->vr[k], sat);
+        const dat_real_t kappa_ex = dat_mul(cfg->kappa, dat_sub(s->pos[k], s->r[k], sat), sat);
+        const dat_real_t kappa_ev = dat_mul(cfg->kappa, dat_sub(s->vel[k], s->vr[k], sat), sat);
+        /* (ini-free-control): u_i = -kappa (x_i-r_i) - kappa (v_i-v_i^r)
+         *                   - alpha y + beta w_i + gamma sgn(w_i) + a_i^r */
+        dat_real_t uk = dat_neg(dat_add(kappa_ex, kappa_ev, sat));
+        uk = dat_sub(uk, agent->keep_ay[k], sat);
+        uk = dat_add(uk, beta_w, sat);
+        uk = dat_add(uk, gamma_sgn, sat);
+        u[k] = dat_add(uk, s->ar[k], sat);
+        /* (ini-free-fil-in): d/dt ups_i = y - beta w_i - gamma sgn(w_i)
+         *                    - kappa r_i - kappa v_i^r - a_i^r */
+        dat_real_t upsilon_dot = dat_sub(agent->keep_y[k], beta_w, sat);
+        upsilon_dot = dat_sub(upsilon_dot, gamma_sgn, sat);
+        upsilon_dot = dat_sub(upsilon_dot, kappa_r, sat);
+        upsilon_dot = dat_sub(upsilon_dot, kappa_vr, sat);
+        upsilon_dot = dat_sub(upsilon_dot, s->ar[k], sat);
+        agent->upsilon[k] =
+            dat_add(agent->upsilon[k], dat_mul_dt(agent->dt, upsilon_dot, sat), sat);
+    }
 }
 
 dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
@@ -156,88 +371,43 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
     if (agent == NULL || sensors == NULL || u_out == NULL) {
         return DAT_ERR_NULL;
     }
-    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
-        u_out[k] = dat_zero();
-    }
-    const dat_config_t *cfg = &agent->cfg;
-    if (cfg->algorithm == DAT_ALG1_VEL_FREE && neighbor_w == NULL) {
+    const int alg1 = agent->cfg.algorithm == DAT_ALG1_VEL_FREE;
+    if (alg1 && neighbor_w == NULL) {
+        zero_vec(u_out);
         return DAT_ERR_NULL;
     }
-    if (!sensors_finite(cfg, sensors, cfg->algorithm == DAT_ALG1_VEL_FREE ? neighbor_w : NULL)) {
-        return DAT_ERR_NONFINITE;
+    /* Phase 1 of this step: kept by dat_filter_output_keep (its checks and
+     * results stand), or run now. */
+    if (!(agent->keep_valid && agent->keep_step == agent->step && agent->keep_sensors == sensors)) {
+        dat_real_t w_scratch[DAT_MAX_DIM];
+        if (dat_filter_output_keep(agent, sensors, w_scratch) != DAT_OK) {
+            zero_vec(u_out);
+            return DAT_ERR_NONFINITE;
+        }
     }
-
-    dat_satcount_t sat = 0;
-    dat_real_t next_upsilon[DAT_MAX_DIM];
-    dat_real_t w_now[DAT_MAX_DIM];
-    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
-        next_upsilon[k] = agent->upsilon[k];
-        w_now[k] = dat_zero();
-    }
-
-    for (unsigned k = 0; k < cfg->dim; ++k) {
-        const dat_real_t y = relpos_sum(agent, sensors, k, &sat);     /* sum_j (x_i - x_j) */
-        const dat_real_t alpha_y = dat_mul(cfg->alpha, y, &sat);
-        const dat_real_t w = dat_sub(agent->upsilon[k], alpha_y, &sat); /* (*-fil) */
-        dat_real_t u;
-        dat_real_t upsilon_dot;
-        w_now[k] = w;
-
-        if (cfg->algorithm == DAT_ALG1_VEL_FREE) {
-            /* Edge terms with the neighbours' w_j of the same step: each
-             * (w_i - w_j) is the exact negative of the neighbour's (w_j - w_i). */
-            dat_real_t dw_sum = dat_zero();  /* sum_j (w_i - w_j) */
-            dat_real_t sgn_sum = dat_zero(); /* sum_j sgn(w_i - w_j) */
-            for (unsigned j = 0; j < cfg->num_neighbors; ++j) {
-                const dat_real_t dw = dat_sub(w, (*neighbor_w)[j][k], &sat);
-                dw_sum = dat_add(dw_sum, dw, &sat);
-                sgn_sum = dat_add(sgn_sum, switching(agent, dw, &sat), &sat);
+    const unsigned dim = dim_of(&agent->cfg);
+    dat_satcount_t sat = agent->keep_sat;
+    if (alg1) {
+        dat_real_t old[DAT_MAX_DIM];
+        if (!dat_finacc_ok(alg1_phase2(agent, sensors, neighbor_w, u_out, old, &sat))) {
+            for (unsigned k = 0; k < dim; ++k) { /* undo: the state is left untouched */
+                agent->upsilon[k] = old[k];
             }
-            const dat_real_t beta_dw = dat_mul(cfg->beta, dw_sum, &sat);
-            const dat_real_t gamma_sgn = dat_mul(cfg->gamma, sgn_sum, &sat);
-            /* (vel-free-control): u_i = -alpha y + beta sum(w_i-w_j)
-             *                         + gamma sum sgn(w_i-w_j) + a_i^r */
-            u = dat_add(dat_add(dat_sub(beta_dw, alpha_y, &sat), gamma_sgn, &sat),
-                        sensors->ar[k], &sat);
-            /* (vel-free-fil-in): d/dt ups_i = y - beta sum(w_i-w_j)
-             *                                - gamma sum sgn(w_i-w_j) - a_i^r */
-            upsilon_dot = dat_sub(dat_sub(dat_sub(y, beta_dw, &sat), gamma_sgn, &sat),
-                                  sensors->ar[k], &sat);
-        } else {
-            const dat_real_t beta_w = dat_mul(cfg->beta, w, &sat);
-            const dat_real_t gamma_sgn = dat_mul(cfg->gamma, switching(agent, w, &sat), &sat);
-            const dat_real_t kappa_r = dat_mul(cfg->kappa, sensors->r[k], &sat);
-            const dat_real_t kappa_vr = dat_mul(cfg->kappa, sensors->vr[k], &sat);
-            const dat_real_t kappa_ex =
-                dat_mul(cfg->kappa, dat_sub(sensors->pos[k], sensors->r[k], &sat), &sat);
-            const dat_real_t kappa_ev =
-                dat_mul(cfg->kappa, dat_sub(sensors->vel[k], sensors->vr[k], &sat), &sat);
-            /* (ini-free-control): u_i = -kappa (x_i-r_i) - kappa (v_i-v_i^r)
-             *                   - alpha y + beta w_i + gamma sgn(w_i) + a_i^r */
-            u = dat_neg(dat_add(kappa_ex, kappa_ev, &sat));
-            u = dat_sub(u, alpha_y, &sat);
-            u = dat_add(u, beta_w, &sat);
-            u = dat_add(u, gamma_sgn, &sat);
-            u = dat_add(u, sensors->ar[k], &sat);
-            /* (ini-free-fil-in): d/dt ups_i = y - beta w_i - gamma sgn(w_i)
-             *                    - kappa r_i - kappa v_i^r - a_i^r */
-            upsilon_dot = dat_sub(y, beta_w, &sat);
-            upsilon_dot = dat_sub(upsilon_dot, gamma_sgn, &sat);
-            upsilon_dot = dat_sub(upsilon_dot, kappa_r, &sat);
-            upsilon_dot = dat_sub(upsilon_dot, kappa_vr, &sat);
-            upsilon_dot = dat_sub(upsilon_dot, sensors->ar[k], &sat);
+            zero_vec(u_out);
+            return DAT_ERR_NONFINITE;
         }
-        u_out[k] = u;
-        /* Forward Euler over one period: ups_i(k+1) = ups_i(k) + dt * d/dt ups_i(k). */
-        next_upsilon[k] = dat_add(agent->upsilon[k], dat_mul(cfg->dt, upsilon_dot, &sat), &sat);
+    } else {
+        alg2_phase2(agent, sensors, u_out, &sat);
     }
-
-    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
-        agent->upsilon[k] = next_upsilon[k];
-        if (w_out != NULL) {
-            w_out[k] = w_now[k];
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) { /* constant bound: no memset call */
+        if (k >= dim) {
+            u_out[k] = dat_zero();
         }
     }
+    if (w_out != NULL) {
+        put_vec(w_out, agent->keep_w, dim);
+    }
+    agent->keep_valid = 0; /* used: the next dat_step needs a new phase 1 */
     agent->saturations += sat;
     agent->step++;
     return DAT_OK;

@@ -157,7 +157,7 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
     copy_vec(task->sensors.ar, m->ar, dim);
 
     /* Phase 1: publish w_i(k) (vel-free-fil) for the neighbours. */
-    task->status = dat_filter_output(&task->agent, &task->sensors, task->w);
+    task->status = dat_filter_output_keep(&task->agent, &task->sensors, task->w);
     if (task->status != DAT_OK) {
         /* Report and skip the step: u = 0 with the error code. */
         const dat_real_t zero[DAT_MAX_DIM] = {0};

@@ -86,16 +86,14 @@ typedef struct {
     dat_real_t dt;           /* control period in s, > 0 */
     dat_real_t boundary_eps; /* 0: exact sgn (the paper); > 0: sat(s/eps) */
     dat_real_t upsilon0[DAT_MAX_DIM]; /* ups_i(0), the filter's initial state */
+    /* Optional: the control period in the period's own format,
+     * dat_dt_from_double(dt_seconds).  0 (what a zeroed config holds): the
+     * core takes dt above (dat_dt_from_real(dt)).  It matters for the fixed
+     * build only, where dt has a finer format than dat_real_t (Q0.31 instead
+     * of Q16.15: 1 ms is exact to 2.3e-7 instead of +0.71 %); in the
+     * floating-point builds dat_dt_t is dat_real_t and both give the same. */
+    dat_dt_t dt_fine;
 } dat_config_t;
-
-/* Caller-owned per-agent state. */
-typedef struct {
-    dat_config_t cfg;
-    dat_real_t inv_eps;               /* 1/boundary_eps, when the boundary layer is on */
-    dat_real_t upsilon[DAT_MAX_DIM];  /* ups_i(k), the filter state */
-    uint32_t step;                    /* k: number of completed dat_step() calls */
-    dat_satcount_t saturations;       /* fixed point: saturation events so far */
-} dat_agent_t;
 
 /* One period's sensor data of agent i, all sampled at t_k. */
 typedef struct {
@@ -106,6 +104,25 @@ typedef struct {
     dat_real_t vr[DAT_MAX_DIM];  /* v_i^r, m/s (Algorithm 2 only) */
     dat_real_t ar[DAT_MAX_DIM];  /* a_i^r, m/s^2 (both) */
 } dat_sensors_t;
+
+/* Caller-owned per-agent state. */
+typedef struct {
+    dat_config_t cfg;
+    dat_real_t inv_eps;               /* 1/boundary_eps, when the boundary layer is on */
+    dat_dt_t dt;                      /* the period used by the Euler step (cfg.dt_fine or cfg.dt) */
+    dat_real_t upsilon[DAT_MAX_DIM];  /* ups_i(k), the filter state */
+    uint32_t step;                    /* k: number of completed dat_step() calls */
+    dat_satcount_t saturations;       /* fixed point: saturation events so far */
+    /* Phase-1 results kept by dat_filter_output_keep() for dat_step() of the
+     * same step k (internal; valid iff keep_valid and keep_step == step). */
+    const dat_sensors_t *keep_sensors;
+    uint32_t keep_step;
+    uint8_t keep_valid;
+    dat_satcount_t keep_sat;          /* saturation events of phase 1 */
+    dat_real_t keep_y[DAT_MAX_DIM];   /* sum_j (x_i - x_j) */
+    dat_real_t keep_ay[DAT_MAX_DIM];  /* alpha * that */
+    dat_real_t keep_w[DAT_MAX_DIM];   /* w_i(k) */
+} dat_agent_t;
 
 /* Neighbours' filter outputs w_j(k), in the same order as rel_pos. */
 typedef dat_real_t dat_neighbor_w_t[DAT_MAX_NEIGHBORS][DAT_MAX_DIM];
@@ -124,6 +141,15 @@ void dat_reset(dat_agent_t *agent);
  * state is not changed.  Returns DAT_ERR_NONFINITE if an input is NaN/Inf. */
 dat_err_t dat_filter_output(const dat_agent_t *agent, const dat_sensors_t *sensors,
                             dat_real_t w_out[DAT_MAX_DIM]);
+
+/* Phase 1 like dat_filter_output (same w_out, same checks, same result),
+ * and it keeps sum_j (x_i - x_j), alpha times that and w_i(k) in the agent,
+ * so that dat_step() of the same step k with the same sensors pointer does
+ * not recompute them (nor re-check sensors' finiteness): the port calls this
+ * and then dat_step().  dat_step() then uses the kept values, i.e. the w_i(k)
+ * that was published; the caller must not change *sensors in between. */
+dat_err_t dat_filter_output_keep(dat_agent_t *agent, const dat_sensors_t *sensors,
+                                 dat_real_t w_out[DAT_MAX_DIM]);
 
 /* Phase 2 of step k: u_i(k) ((vel-free-control) / (ini-free-control)) and
  * ups_i(k+1) by forward Euler of (vel-free-fil-in) / (ini-free-fil-in).

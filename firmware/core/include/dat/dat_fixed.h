@@ -54,6 +54,15 @@ typedef uint32_t dat_satcount_t;
  * the caller keeps c inside the range (no saturation here). */
 #define DAT_R(c) ((dat_real_t)((c) * (double)(1L << DAT_FIXED_FRAC) + (((c) < 0) ? -0.5 : 0.5)))
 
+/* Out-of-range results are rare: tell the compiler, so that the common
+ * path is "adds; bvs; cmp; beq" (4 instructions on Cortex-M3) and the
+ * saturation code sits out of line. */
+#if defined(__GNUC__) || defined(__clang__)
+#define DAT_FIXED_UNLIKELY_(c) __builtin_expect(!!(c), 0)
+#else
+#define DAT_FIXED_UNLIKELY_(c) (c)
+#endif
+
 /* Internal helpers (trailing underscore: not part of the seam). */
 static inline void dat_fixed_count_(dat_satcount_t *sat)
 {
@@ -170,14 +179,20 @@ static inline dat_real_t dat_add(dat_real_t a, dat_real_t b, dat_satcount_t *sat
 {
     dat_real_t r;
     const int overflow = DAT_FIXED_ADD_OVF_(a, b, &r);
-    return dat_fixed_fix_sum_(overflow, r, sat);
+    if (DAT_FIXED_UNLIKELY_(overflow) || DAT_FIXED_UNLIKELY_(r == DAT_FIXED_NAN)) {
+        return dat_fixed_fix_sum_(overflow, r, sat);
+    }
+    return r;
 }
 
 static inline dat_real_t dat_sub(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
 {
     dat_real_t r;
     const int overflow = DAT_FIXED_SUB_OVF_(a, b, &r);
-    return dat_fixed_fix_sum_(overflow, r, sat);
+    if (DAT_FIXED_UNLIKELY_(overflow) || DAT_FIXED_UNLIKELY_(r == DAT_FIXED_NAN)) {
+        return dat_fixed_fix_sum_(overflow, r, sat);
+    }
+    return r;
 }
 
 /* a * b: exact 64-bit product (one SMULL), rounded once to nearest with
@@ -261,6 +276,117 @@ static inline dat_real_t dat_sat_unit(dat_real_t a, dat_real_t inv_eps, dat_satc
         q = dat_fixed_round_mag_(m, NULL); /* <= DAT_FIXED_ONE, cannot clamp */
     }
     return dat_fixed_apply_sign_(q, negative);
+}
+
+/* ------------------------------------------------ the control period dt
+ * dt gets its own format, Q0.DAT_FIXED_DT_FRAC (default Q0.31: LSB 2^-31 s
+ * = 0.47 ns, 0 < dt < 1 s), because in Q16.15 dt = 1 ms is 33 LSB =
+ * 1.00708 ms (+0.71 %), an error the Euler step of the filter integrates
+ * (docs/fixed-point.md).  Used in one product only, dat_mul_dt. */
+#ifndef DAT_FIXED_DT_FRAC
+#define DAT_FIXED_DT_FRAC 31
+#endif
+#if DAT_FIXED_DT_FRAC < DAT_FIXED_FRAC || DAT_FIXED_DT_FRAC > 31
+#error "DAT_FIXED_DT_FRAC must be DAT_FIXED_FRAC..31"
+#endif
+typedef int32_t dat_dt_t;
+#define DAT_FIXED_DT_LSB (1.0 / (double)(1LL << DAT_FIXED_DT_FRAC))
+
+/* Seconds -> Q0.DAT_FIXED_DT_FRAC, rounded to nearest (ties away from zero).
+ * NaN, +-Inf and |v| beyond the format (>= 2^(31 - DAT_FIXED_DT_FRAC) s, i.e.
+ * 1 s) give DAT_FIXED_NAN, which dat_config_validate rejects (DAT_ERR_DT). */
+static inline dat_dt_t dat_dt_from_double(double v)
+{
+    if (!(v - v == 0.0)) {
+        return DAT_FIXED_NAN;
+    }
+    const int negative = v < 0.0;
+    const double m = (negative ? -v : v) * (double)(1LL << DAT_FIXED_DT_FRAC); /* exact */
+    if (m >= (double)DAT_FIXED_MAX + 0.5) {
+        return DAT_FIXED_NAN;
+    }
+    uint32_t q = (uint32_t)m;
+    if (m - (double)q >= 0.5) {
+        ++q;
+    }
+    return dat_fixed_apply_sign_(q, negative);
+}
+
+/* Exact (DAT_FIXED_NAN gives NaN). */
+static inline double dat_dt_to_double(dat_dt_t v)
+{
+    if (v == DAT_FIXED_NAN) {
+        return (double)NAN;
+    }
+    return (double)v * DAT_FIXED_DT_LSB;
+}
+
+/* A Q16.15 dt (cfg.dt) -> dat_dt_t, exact (a left shift); values <= 0 stay
+ * <= 0 (rejected as dt), values beyond the format give DAT_FIXED_NAN. */
+static inline dat_dt_t dat_dt_from_real(dat_real_t v)
+{
+    if (v <= 0) {
+        return v;
+    }
+    if (v > (DAT_FIXED_MAX >> (DAT_FIXED_DT_FRAC - DAT_FIXED_FRAC))) {
+        return DAT_FIXED_NAN;
+    }
+    return (dat_dt_t)((uint32_t)v << (DAT_FIXED_DT_FRAC - DAT_FIXED_FRAC));
+}
+
+/* A usable period: > 0 (DAT_FIXED_NAN is negative). */
+static inline int dat_dt_valid(dat_dt_t v) { return v > 0; }
+
+/* dt * a: exact 64-bit product, rounded once to Q16.15 (nearest, ties away
+ * from zero, as dat_mul), clamped (counted).  With dt = dat_dt_from_real(d)
+ * this equals dat_mul(d, a) bit for bit: the product is the same one shifted
+ * left by DAT_FIXED_DT_FRAC - DAT_FIXED_FRAC bits, and the rounding
+ * floor((p 2^s + 2^(F+s-1) - c) / 2^(F+s)) = floor((p + 2^(F-1) - c) / 2^F)
+ * for c in {0, 1} (tested). */
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(DAT_FIXED_PORTABLE)
+static inline dat_real_t dat_mul_dt(dat_dt_t dt, dat_real_t a, dat_satcount_t *sat)
+{
+    const int64_t p = (int64_t)dt * (int64_t)a;
+    const int64_t q = (p + (((int64_t)1 << (DAT_FIXED_DT_FRAC - 1)) - (p < 0))) >> DAT_FIXED_DT_FRAC;
+    const dat_real_t lo = (dat_real_t)q;
+    if (q != (int64_t)lo || lo == DAT_FIXED_NAN) {
+        dat_fixed_count_(sat);
+        return (p < 0) ? -DAT_FIXED_MAX : DAT_FIXED_MAX;
+    }
+    return lo;
+}
+#else
+static inline dat_real_t dat_mul_dt(dat_dt_t dt, dat_real_t a, dat_satcount_t *sat)
+{
+    const int64_t p = (int64_t)dt * (int64_t)a;
+    const uint64_t t = (uint64_t)p + ((uint64_t)1 << 62) + ((uint64_t)1 << (DAT_FIXED_DT_FRAC - 1)) -
+                       (uint64_t)(p < 0);
+    const int64_t q = (int64_t)(t >> DAT_FIXED_DT_FRAC) - ((int64_t)1 << (62 - DAT_FIXED_DT_FRAC));
+    return dat_fixed_clamp_(q, sat);
+}
+#endif
+
+/* ------------------------------------------- helpers of the periodic step */
+
+/* Non-finite input check accumulated over many values (see dat_scalar.h):
+ * here a flag, set by the marker DAT_FIXED_NAN. */
+typedef uint32_t dat_finacc_t;
+#define DAT_FINACC_INIT ((dat_finacc_t)0)
+static inline dat_finacc_t dat_finacc(dat_finacc_t acc, dat_real_t x)
+{
+    if (DAT_FIXED_UNLIKELY_(x == DAT_FIXED_NAN)) {
+        return 1u;
+    }
+    return acc;
+}
+static inline int dat_finacc_ok(dat_finacc_t acc) { return acc == 0u; }
+
+/* Exact signum as an int, and n * a for an integer n (exact, clamped and
+ * counted): equals dat_mul(a, n * DAT_FIXED_ONE) bit for bit. */
+static inline int dat_sgn_int(dat_real_t a) { return (a > 0) - (a < 0); }
+static inline dat_real_t dat_mul_int(dat_real_t a, int n, dat_satcount_t *sat)
+{
+    return dat_fixed_clamp_((int64_t)a * (int64_t)n, sat);
 }
 
 #endif /* DAT_FIXED_H */

@@ -82,6 +82,42 @@ static inline dat_real_t dat_sgn(dat_real_t a)
 {
     return (a > (dat_real_t)0) ? (dat_real_t)1 : ((a < (dat_real_t)0) ? (dat_real_t)-1 : (dat_real_t)0);
 }
+/* The control period.  The floating-point builds keep it in dat_real_t;
+ * the fixed build gives it its own, finer format (dat_fixed.h). */
+typedef dat_real_t dat_dt_t;
+static inline dat_dt_t dat_dt_from_double(double v) { return (dat_dt_t)v; }
+static inline double dat_dt_to_double(dat_dt_t v) { return (double)v; }
+/* cfg.dt -> dat_dt_t (exact here). */
+static inline dat_dt_t dat_dt_from_real(dat_real_t v) { return v; }
+/* A usable period: finite and > 0. */
+static inline int dat_dt_valid(dat_dt_t v) { return (v - v) == (dat_dt_t)0 && v > (dat_dt_t)0; }
+/* dt * a, the Euler increment. */
+static inline dat_real_t dat_mul_dt(dat_dt_t dt, dat_real_t a, dat_satcount_t *sat)
+{
+    (void)sat;
+    return dt * a;
+}
+
+/* Non-finite input check, accumulated branch-free over many values:
+ * acc = DAT_FINACC_INIT; acc = dat_finacc(acc, x)...; dat_finacc_ok(acc).
+ * x - x is +0 for every finite x and NaN for NaN and +-Inf; 0 + NaN is NaN;
+ * so acc stays exactly 0 iff every x was finite (two FPU instructions per
+ * value; -ffast-math would break it, the build never uses it). */
+typedef dat_real_t dat_finacc_t;
+#define DAT_FINACC_INIT ((dat_finacc_t)0)
+static inline dat_finacc_t dat_finacc(dat_finacc_t acc, dat_real_t x) { return acc + (x - x); }
+static inline int dat_finacc_ok(dat_finacc_t acc) { return acc == (dat_finacc_t)0; }
+
+/* Exact signum as an int (+1, -1, 0; 0 for NaN), and n * a for a small
+ * integer n: a * (dat_real_t)n, so gamma * dat_mul_int(...) equals
+ * gamma * (sum of dat_sgn values) exactly (small integers are exact). */
+static inline int dat_sgn_int(dat_real_t a) { return (a > (dat_real_t)0) - (a < (dat_real_t)0); }
+static inline dat_real_t dat_mul_int(dat_real_t a, int n, dat_satcount_t *sat)
+{
+    (void)sat;
+    return a * (dat_real_t)n;
+}
+
 /* Boundary layer: sat(a * inv_eps) clamped to [-1, 1]. */
 static inline dat_real_t dat_sat_unit(dat_real_t a, dat_real_t inv_eps, dat_satcount_t *sat)
 {
