@@ -1,0 +1,316 @@
+"""The SIL transport (sil/transport.c, docs/transport.md) over real processes:
+LCM interoperability of the per-recipient inboxes, opt-in control logging,
+isolation of two runs, the join of 100 agents, fault injection, real-time mode.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
+SCN = REPO / "tests" / "scenarios"
+VENV_BIN = Path(sys.executable).parent
+GEN_PY = REPO / "build" / "gen" / "python"
+ENV = dict(os.environ, PYTHONPATH=str(GEN_PY))
+if str(GEN_PY) not in sys.path:
+    sys.path.insert(0, str(GEN_PY))
+
+SMALL = SCN / "good" / "small-alg1.scn"
+
+
+def run_sil(scenario: Path, out: Path, *extra, timeout=120):
+    return subprocess.run(
+        [str(BIN / "dat-sil"), str(scenario), "--out", str(out), "--progress", "0", *map(str, extra)],
+        capture_output=True, text=True, timeout=timeout, env=ENV,
+    )
+
+
+def export(out: Path) -> bytes:
+    csv_path = out / "trajectory.csv"
+    res = subprocess.run([str(VENV_BIN / "dat-export"), str(out / "log.lcm"), "-o", str(csv_path)],
+                         capture_output=True, text=True, env=ENV, timeout=120)
+    assert res.returncode == 0, res.stderr
+    return csv_path.read_bytes()
+
+
+def scenario_with(tmp_path: Path, name: str, **keys) -> Path:
+    text = SMALL.read_text()
+    for k, v in keys.items():
+        if re.search(rf"^{k}\s*=", text, flags=re.M):
+            text = re.sub(rf"^{k}\s*=.*$", f"{k} = {v}", text, flags=re.M)
+        else:
+            text += f"\n{k} = {v}\n"
+    text = re.sub(r"^name\s*=.*$", f"name = {name}", text, flags=re.M)
+    p = tmp_path / f"{name}.scn"
+    p.write_text(text)
+    return p
+
+
+def free_base(tmp_path: Path) -> int:
+    """A port block nobody uses, the way dat-sil picks one (bind probe)."""
+    import socket
+    for base in range(40960 + (os.getpid() % 20) * 512, 64000, 512):
+        socks = []
+        try:
+            for p in range(base, base + 16):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind(("0.0.0.0", p))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    pytest.fail("no free port block")
+
+
+def start_long(tmp_path: Path, *extra, duration=30):
+    scn = scenario_with(tmp_path, "long", duration=duration)
+    out = tmp_path / "long"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0", *map(str, extra)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 20:
+        log = out / ".log-bus.lcm"
+        if log.exists() and log.stat().st_size > 50_000:
+            return proc, out
+        time.sleep(0.05)
+    proc.kill()
+    pytest.fail("the run did not start stepping within 20 s")
+
+
+def listen(url: str, channel_re: str, seconds: float):
+    """Subscribes with python-lcm (liblcm) on url; returns [(channel, bytes)]."""
+    import lcm
+    got = []
+    lc = lcm.LCM(url)
+    lc.subscribe(channel_re, lambda ch, data: got.append((ch, data)))
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        lc.handle_timeout(50)
+    return got
+
+
+# ---------------------------------------------------------------- LCM interoperability
+
+def test_liblcm_hears_and_decodes_an_agent_inbox(tmp_path):
+    """An inbox is an LCM bus: python-lcm (liblcm) on the agent's inbox URL
+    receives the plant's SENSOR and the neighbours' FILTER messages and the
+    generated types decode them."""
+    from dat import filter_t, sensor_t
+    base = free_base(tmp_path)
+    proc, out = start_long(tmp_path, "--port-base", base)
+    try:
+        got = listen(f"udpm://239.255.76.67:{base + 2 + 1}?ttl=0", r"DAT_\d+_.*", 0.5)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=10)
+    sensors = [sensor_t.decode(d) for ch, d in got if re.fullmatch(r"DAT_\d+_SENSOR_1", ch)]
+    filters = [filter_t.decode(d) for ch, d in got if re.fullmatch(r"DAT_\d+_FILTER_[02]", ch)]
+    assert len(sensors) > 20, [c for c, _ in got][:10]
+    assert all(s.agent == 1 and s.dim == 2 and list(s.neighbor) == [0, 2] for s in sensors)
+    steps = [s.step for s in sensors]
+    assert steps == sorted(steps)
+    assert {f.agent for f in filters} == {0, 2}
+    # nothing addressed to another agent reaches this inbox
+    assert not [c for c, _ in got if re.search(r"SENSOR_(0|2)$|COMMAND_", c)]
+
+
+def test_liblcm_publisher_reaches_the_plant_inbox(tmp_path):
+    """The other direction: a message published with liblcm into the plant's
+    inbox is received by the plant's endpoint (and rejected: wrong run id),
+    and counted in summary.json."""
+    import lcm
+    from dat import command_t
+    base = free_base(tmp_path)
+    proc, out = start_long(tmp_path, "--port-base", base)
+    try:
+        err_line = ""
+        m = command_t()
+        m.run, m.step, m.agent, m.dim = 12345, 0, 0, 2
+        m.u, m.w = [0.0] * 3, [0.0] * 3
+        lc = lcm.LCM(f"udpm://239.255.76.67:{base}?ttl=0")
+        # the run's own channel name (the run id is the launcher's pid), another run id in the message
+        prefix = f"DAT_{proc.pid}_"
+        for _ in range(5):
+            lc.publish(f"{prefix}COMMAND_0", m.encode())
+            time.sleep(0.01)
+        time.sleep(0.2)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err_line = proc.communicate(timeout=10)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted", err_line
+    assert s["rejected_by_plant"] >= 5
+
+
+def test_log_control_records_the_step_traffic_with_lcm_logger(tmp_path):
+    """--log-control: a second lcm-logger records the tap port; the log then
+    holds SENSOR/FILTER/COMMAND of every agent, decodable with the types."""
+    import lcm
+    from dat import command_t, filter_t, sensor_t
+    out = tmp_path / "logged"
+    res = run_sil(SMALL, out, "--log-control")
+    assert res.returncode == 0, res.stderr
+    kinds = {}
+    for ev in lcm.EventLog(str(out / "log.lcm"), "r"):
+        m = re.fullmatch(r"DAT_\d+_(SENSOR|FILTER|COMMAND)_(\d)", ev.channel)
+        if m:
+            typ = {"SENSOR": sensor_t, "FILTER": filter_t, "COMMAND": command_t}[m.group(1)]
+            msg = typ.decode(ev.data)
+            assert msg.agent == int(m.group(2))
+            kinds.setdefault(m.group(1), set()).add(msg.step)
+    assert set(kinds) == {"SENSOR", "FILTER", "COMMAND"}
+    # the tap logger may fall behind on a loaded machine (documented), but it records the run
+    assert all(len(steps) > 100 for steps in kinds.values()), {k: len(v) for k, v in kinds.items()}
+    export(out)
+
+
+def test_default_log_is_the_run_bus_only(tmp_path):
+    import lcm
+    out = tmp_path / "plain"
+    res = run_sil(SMALL, out)
+    assert res.returncode == 0, res.stderr
+    chans = {re.sub(r"^DAT_\d+_", "", ev.channel) for ev in lcm.EventLog(str(out / "log.lcm"), "r")}
+    assert {"HELLO", "TRUTH", "EVENT"} <= chans
+    assert not [c for c in chans if re.match(r"(SENSOR|FILTER|COMMAND)_", c)]
+
+
+# ---------------------------------------------------------------- isolation, join
+
+def test_two_runs_side_by_side_do_not_hear_each_other(tmp_path):
+    scn = scenario_with(tmp_path, "side", duration=2)
+    outs = [tmp_path / "a", tmp_path / "b"]
+    procs = [subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(o), "--progress", "0"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV) for o in outs]
+    errs = [p.communicate(timeout=120)[1] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], errs
+    sums = [json.loads((o / "summary.json").read_text()) for o in outs]
+    assert sums[0]["transport"]["port_base"] != sums[1]["transport"]["port_base"]
+    for s in sums:
+        assert s["status"] == "ok" and s["steps_done"] == s["steps"]
+        assert s["rejected"] == 0 and s["transport"]["plant_bad_packets"] == 0
+    assert export(outs[0]) == export(outs[1])
+
+
+def test_hundred_agents_join_and_lose_no_first_step(tmp_path):
+    scn = scenario_with(tmp_path, "hundred", n=100, duration=0.05, truth_every=1)
+    out = tmp_path / "hundred"
+    res = run_sil(scn, out, timeout=180)
+    assert res.returncode == 0, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["n"] == 100 and s["steps_done"] == s["steps"] == 50
+    rows = list(csv.reader(export(out).decode().splitlines()))
+    assert float(rows[1][0]) == 0.0 and len(rows) == 1 + 51  # TRUTH of every step from step 0
+
+
+# ---------------------------------------------------------------- fault injection
+
+@pytest.fixture(scope="module")
+def clean_small(tmp_path_factory):
+    out = tmp_path_factory.mktemp("clean") / "clean"
+    res = run_sil(SMALL, out)
+    assert res.returncode == 0, res.stderr
+    return export(out)
+
+
+@pytest.mark.parametrize("faults", ["drop=0.05,seed=1", "dup=0.1,reorder=0.1,seed=2", "delay=0.05:3,seed=3",
+                                    "drop=0.02,dup=0.02,reorder=0.02,delay=0.02:2,seed=4"])
+def test_fault_injection_keeps_the_trajectory_byte_identical(tmp_path, clean_small, faults):
+    out = tmp_path / "faulty"
+    res = run_sil(SMALL, out, "--faults", faults, "--retransmit-ms", "1")
+    assert res.returncode == 0, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    t = s["transport"]
+    injected = t["plant_injected_drops"] + t["plant_injected_dups"] + t["plant_injected_reorders"] + \
+        t["plant_injected_delays"]
+    assert injected > 0, t
+    if "drop" in faults or "delay" in faults:
+        assert s["retransmits"] > 0
+    assert export(out) == clean_small
+
+
+def test_fault_injection_is_seeded(tmp_path):
+    a = run_sil(SMALL, tmp_path / "a", "--faults", "drop=0.05,seed=9", "--retransmit-ms", "1")
+    b = run_sil(SMALL, tmp_path / "b", "--faults", "drop=0.05,seed=9", "--retransmit-ms", "1")
+    assert a.returncode == 0 and b.returncode == 0
+    da = json.loads((tmp_path / "a" / "summary.json").read_text())["transport"]["plant_injected_drops"]
+    db = json.loads((tmp_path / "b" / "summary.json").read_text())["transport"]["plant_injected_drops"]
+    # the first transmission of each SENSOR is hit the same way in both runs; retransmissions
+    # (timing-dependent in number) add a few more
+    assert da > 0 and db > 0 and abs(da - db) <= max(da, db) // 2
+
+
+def test_kill_agent_at_step_fails_the_run_naming_it(tmp_path):
+    out = tmp_path / "killed"
+    t0 = time.monotonic()
+    res = run_sil(SMALL, out, "--kill-agent", "1@300")
+    assert res.returncode == 1
+    assert time.monotonic() - t0 < 10
+    assert re.search(r"agent 1 \(pid \d+\) was killed by signal 9", res.stderr), res.stderr
+    s = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else None
+    assert s is None or s["steps_done"] < s["steps"]
+
+
+def test_restart_agent_with_fresh_state_completes(tmp_path):
+    out = tmp_path / "restarted"
+    res = run_sil(SMALL, out, "--restart-agent", "1@300")
+    assert res.returncode == 0, res.stderr
+    assert "restarting agent 1 with fresh state at step 300" in res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"]
+
+
+@pytest.mark.parametrize("opts, msg", [
+    (["--faults", "drop=2"], "expected a probability"),
+    (["--faults", "bogus=0.1"], "unknown"),
+    (["--faults", "delay=0.1"], "delay"),
+    (["--kill-agent", "7@10"], "agent must be <"),
+    (["--kill-agent", "x"], "expected AGENT@STEP"),
+    (["--restart-agent", "1@99999"], "step <"),
+    (["--retransmit-ms", "0"], "must be > 0"),
+    (["--url", "udpm://10.0.0.1:7667"], "only udpm://239.255.76.67"),
+])
+def test_bad_transport_options_are_rejected_before_anything_starts(tmp_path, opts, msg):
+    out = tmp_path / "bad"
+    res = run_sil(SMALL, out, *opts, timeout=10)
+    assert res.returncode == 2, res.stderr
+    assert msg in res.stderr
+    assert not out.exists()
+
+
+# ---------------------------------------------------------------- real-time mode
+
+def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path):
+    out = tmp_path / "rt"
+    res = run_sil(SMALL, out, "--realtime")
+    assert res.returncode == 0, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["mode"] == "realtime" and s["status"] == "ok" and s["steps_done"] == s["steps"]
+    rt = s["realtime"]
+    assert rt["agents_reporting"] == 3
+    assert rt["plant_periods"] + rt["plant_missed"] >= s["steps"] - 1
+    for a in rt["agents"]:
+        # each agent ran its task from its own clock for about the run's length
+        assert a["periods"] + a["missed"] > 0.5 * s["steps"]
+        j = a["jitter_us"]
+        assert 0 <= j["p50"] <= j["p99"] <= j["max"]
+    assert 0 <= rt["missed_rate"] <= 1
+    # the log has the agents' statistics too
+    import lcm
+    chans = {ev.channel for ev in lcm.EventLog(str(out / "log.lcm"), "r")}
+    assert len([c for c in chans if re.search(r"_RTSTATS_\d$", c)]) == 3
+    export(out)
