@@ -1532,6 +1532,242 @@ static void test_strerror(void **state)
     }
 }
 
+/* ============================================ kept phase 1, dt_fine (issue 4) */
+
+/* A small deterministic generator of dyadic inputs (exact in every build). */
+static unsigned keep_rng_state = 12345u;
+static double keep_rand(void)
+{
+    keep_rng_state = keep_rng_state * 1103515245u + 12345u;
+    const int v = (int)((keep_rng_state >> 16) & 0x3ffu) - 512; /* -512..511 */
+    return (double)v / 256.0;                                      /* |v| < 2, 8 fraction bits */
+}
+
+static void keep_random_inputs(dat_sensors_t *s, dat_neighbor_w_t *nw, unsigned dim, unsigned nn)
+{
+    sensors_zero(s);
+    nw_fill(nw, 0.0);
+    for (unsigned k = 0; k < dim; ++k) {
+        for (unsigned j = 0; j < nn; ++j) {
+            s->rel_pos[j][k] = R(keep_rand());
+            (*nw)[j][k] = R(keep_rand());
+        }
+        s->pos[k] = R(keep_rand());
+        s->vel[k] = R(keep_rand());
+        s->r[k] = R(keep_rand());
+        s->vr[k] = R(keep_rand());
+        s->ar[k] = R(keep_rand());
+    }
+}
+
+/* dat_filter_output_keep + dat_step gives bit for bit what dat_filter_output
+ * + dat_step gives (u, w, ups, saturations), for both algorithms, with and
+ * without the boundary layer, every dimension and 1..3 neighbours. */
+static void test_keep_matches_plain(void **state)
+{
+    (void)state;
+    for (unsigned alg = 1; alg <= 2; ++alg) {
+        for (unsigned layer = 0; layer <= 1; ++layer) {
+            for (unsigned dim = 1; dim <= DAT_MAX_DIM; ++dim) {
+                for (unsigned nn = 1; nn <= 3; ++nn) {
+                    // Fixture
+                    dat_config_t c = default_cfg((dat_algorithm_t)alg, dim, nn);
+                    c.boundary_eps = layer ? R(0.25) : dat_zero();
+                    dat_agent_t plain, kept;
+                    init_agent(&plain, &c);
+                    init_agent(&kept, &c);
+                    for (unsigned step = 0; step < 20; ++step) {
+                        dat_sensors_t s;
+                        dat_neighbor_w_t nw;
+                        keep_random_inputs(&s, &nw, dim, nn);
+                        dat_real_t wp[DAT_MAX_DIM], wk[DAT_MAX_DIM], up[DAT_MAX_DIM],
+                            uk[DAT_MAX_DIM], wp2[DAT_MAX_DIM], wk2[DAT_MAX_DIM];
+
+                        // Test
+                        assert_int_equal(dat_filter_output(&plain, &s, wp), DAT_OK);
+                        assert_int_equal(dat_step(&plain, &s, &nw, up, wp2), DAT_OK);
+                        assert_int_equal(dat_filter_output_keep(&kept, &s, wk), DAT_OK);
+                        assert_int_equal(dat_step(&kept, &s, &nw, uk, wk2), DAT_OK);
+
+                        // Assert
+                        for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+                            assert_exact(D(wk[k]), D(wp[k]));
+                            assert_exact(D(wk2[k]), D(wp2[k]));
+                            assert_exact(D(uk[k]), D(up[k]));
+                            assert_exact(ups(&kept, k), ups(&plain, k));
+                        }
+                        assert_int_equal(kept.saturations, plain.saturations);
+                        assert_int_equal(kept.step, plain.step);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/* The kept phase 1 is used only by the dat_step of the same step with the
+ * same sensors pointer: another pointer, a reset, or a second dat_step
+ * recompute phase 1 from the sensors they are given. */
+static void test_keep_not_reused(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
+    dat_agent_t kept, plain;
+    init_agent(&kept, &c);
+    init_agent(&plain, &c);
+    dat_sensors_t s1, s2;
+    dat_neighbor_w_t nw1, nw2;
+    keep_random_inputs(&s1, &nw1, 2, 2);
+    keep_random_inputs(&s2, &nw2, 2, 2);
+    dat_real_t w[DAT_MAX_DIM], uk[DAT_MAX_DIM], up[DAT_MAX_DIM];
+
+    // Test 1: kept for s1, stepped with s2 (another pointer)
+    assert_int_equal(dat_filter_output_keep(&kept, &s1, w), DAT_OK);
+    assert_int_equal(dat_step(&kept, &s2, &nw2, uk, NULL), DAT_OK);
+    assert_int_equal(dat_step(&plain, &s2, &nw2, up, NULL), DAT_OK);
+    // Assert 1
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        assert_exact(D(uk[k]), D(up[k]));
+        assert_exact(ups(&kept, k), ups(&plain, k));
+    }
+
+    // Test 2: kept, then reset: the step after the reset recomputes
+    assert_int_equal(dat_filter_output_keep(&kept, &s1, w), DAT_OK);
+    dat_reset(&kept);
+    dat_reset(&plain);
+    s1.rel_pos[0][0] = R(1.75); /* changed after the keep: must be seen */
+    assert_int_equal(dat_step(&kept, &s1, &nw1, uk, NULL), DAT_OK);
+    assert_int_equal(dat_step(&plain, &s1, &nw1, up, NULL), DAT_OK);
+    // Assert 2
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        assert_exact(D(uk[k]), D(up[k]));
+        assert_exact(ups(&kept, k), ups(&plain, k));
+    }
+
+    // Test 3: two dat_step in a row after one keep: the second recomputes
+    assert_int_equal(dat_filter_output_keep(&kept, &s2, w), DAT_OK);
+    assert_int_equal(dat_step(&kept, &s2, &nw2, uk, NULL), DAT_OK);
+    assert_int_equal(dat_step(&plain, &s2, &nw2, up, NULL), DAT_OK);
+    s2.rel_pos[1][1] = R(-1.25);
+    assert_int_equal(dat_step(&kept, &s2, &nw2, uk, NULL), DAT_OK);
+    assert_int_equal(dat_step(&plain, &s2, &nw2, up, NULL), DAT_OK);
+    // Assert 3
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        assert_exact(D(uk[k]), D(up[k]));
+        assert_exact(ups(&kept, k), ups(&plain, k));
+    }
+    assert_int_equal(kept.step, 3); /* reset in test 2, then three steps */
+}
+
+#if UNIT_HAVE_NONFINITE
+/* A non-finite input: dat_filter_output_keep refuses it (nothing kept), and
+ * a neighbour's non-finite w_j in dat_step after a kept phase 1 leaves the
+ * state untouched (the in-place update of ups is undone). */
+static void test_keep_nonfinite(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 3, 2);
+    c.upsilon0[0] = R(0.5);
+    c.upsilon0[2] = R(-0.75);
+    dat_agent_t a;
+    init_agent(&a, &c);
+    dat_sensors_t s, bad;
+    dat_neighbor_w_t nw;
+    keep_random_inputs(&s, &nw, 3, 2);
+    bad = s;
+    bad.ar[2] = R(UNIT_NAN);
+    dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
+
+    // Test + Assert: refused input
+    assert_int_equal(dat_filter_output_keep(&a, &bad, w), DAT_ERR_NONFINITE);
+    assert_int_equal(dat_step(&a, &bad, &nw, u, NULL), DAT_ERR_NONFINITE);
+
+    // Test + Assert: bad neighbour w, last component, after a kept phase 1
+    assert_int_equal(dat_filter_output_keep(&a, &s, w), DAT_OK);
+    nw[1][2] = R(UNIT_INF);
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        u[k] = R(3.0);
+    }
+    assert_int_equal(dat_step(&a, &s, &nw, u, NULL), DAT_ERR_NONFINITE);
+    assert_exact(ups(&a, 0), 0.5);
+    assert_exact(ups(&a, 1), 0.0);
+    assert_exact(ups(&a, 2), -0.75);
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        assert_exact(D(u[k]), 0.0);
+    }
+    assert_int_equal(a.step, 0);
+}
+#endif
+
+/* cfg.dt_fine, when set, is the period of the Euler step (cfg.dt is then
+ * not used); 0 means cfg.dt. */
+static void test_dt_fine(void **state)
+{
+    (void)state;
+    // Fixture: the same agent with dt = 0.0625 given two ways
+    dat_config_t c1 = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
+    c1.dt = R(0.0625);
+    dat_config_t c2 = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
+    c2.dt = R(0.125); /* ignored */
+    c2.dt_fine = dat_dt_from_double(0.0625);
+    dat_agent_t a1, a2;
+    init_agent(&a1, &c1);
+    init_agent(&a2, &c2);
+    dat_sensors_t s;
+    sensors_zero(&s);
+    s.rel_pos[0][0] = R(0.5);
+    s.rel_pos[1][0] = R(0.25);
+    dat_neighbor_w_t nw;
+    nw_fill(&nw, -1.5);
+    double u1[DAT_MAX_DIM], w1[DAT_MAX_DIM], u2[DAT_MAX_DIM], w2[DAT_MAX_DIM];
+
+    // Test
+    step_ok(&a1, &s, &nw, u1, w1);
+    step_ok(&a2, &s, &nw, u2, w2);
+
+    // Assert: ups = 0 + dt * y = 0.0625 * 0.75
+    assert_exact(ups(&a1, 0), 0.046875);
+    assert_exact(ups(&a2, 0), 0.046875);
+    assert_exact(dat_dt_to_double(a2.dt), 0.0625);
+}
+
+static void test_dt_fine_invalid(void **state)
+{
+    (void)state;
+    static const double bad[] = {
+        -0.001, -1.0,
+#if UNIT_HAVE_NONFINITE
+        UNIT_NAN, UNIT_INF,
+#endif
+    };
+    for (unsigned b = 0; b < sizeof bad / sizeof bad[0]; ++b) {
+        // Fixture
+        dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 1);
+        c.dt_fine = dat_dt_from_double(bad[b]);
+
+        // Test + Assert: refused even with a valid cfg.dt
+        expect_invalid(&c, DAT_ERR_DT);
+    }
+#if defined(DAT_ARITH_FIXED)
+    // Fixed point: the period's format holds dt < 1 s only
+    dat_config_t c1 = default_cfg(DAT_ALG1_VEL_FREE, 1, 1);
+    c1.dt = R(1.0);
+    expect_invalid(&c1, DAT_ERR_DT);
+    dat_config_t c2 = default_cfg(DAT_ALG1_VEL_FREE, 1, 1);
+    c2.dt_fine = dat_dt_from_double(1.0);
+    expect_invalid(&c2, DAT_ERR_DT);
+    dat_config_t c3 = default_cfg(DAT_ALG1_VEL_FREE, 1, 1);
+    c3.dt = R(0.999969482421875); /* the largest Q16.15 value below 1 s */
+    assert_int_equal(dat_config_validate(&c3), DAT_OK);
+#else
+    dat_config_t c1 = default_cfg(DAT_ALG1_VEL_FREE, 1, 1);
+    c1.dt = R(2.0);
+    assert_int_equal(dat_config_validate(&c1), DAT_OK);
+#endif
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1579,6 +1815,13 @@ int main(void)
         cmocka_unit_test(test_step_null_args),
         cmocka_unit_test(test_reset),
         cmocka_unit_test(test_strerror),
+        cmocka_unit_test(test_keep_matches_plain),
+        cmocka_unit_test(test_keep_not_reused),
+#if UNIT_HAVE_NONFINITE
+        cmocka_unit_test(test_keep_nonfinite),
+#endif
+        cmocka_unit_test(test_dt_fine),
+        cmocka_unit_test(test_dt_fine_invalid),
     };
     return cmocka_run_group_tests_name("dat_core[" DAT_ARITH_NAME "]", tests, NULL, NULL);
 }

@@ -461,6 +461,148 @@ static void test_core_counts_saturations(void **state)
 #endif
 }
 
+/* ------------------------------------------- the period's format, dt * x */
+
+/* Periods a controller uses, and format edges. */
+static const double periods[] = {0.001, 0.002, 0.0005, 1.0 / 1024.0, 0.01, 0.1, 0.125, 0.5,
+                                 1e-6, 0.0123456789, 0.75};
+#define NPERIODS (sizeof periods / sizeof periods[0])
+
+static void test_dt_from_double(void **state)
+{
+    (void)state;
+#if defined(DAT_ARITH_FIXED)
+    /* Q0.DAT_FIXED_DT_FRAC: round to nearest, ties away from zero, exact back */
+    assert_int_equal(dat_dt_from_double(0.001), 2147484);          /* 0.001 * 2^31 = 2147483.648 */
+    assert_int_equal(dat_dt_from_double(-0.001), -2147484);
+    assert_int_equal(dat_dt_from_double(0.5), 1 << 30);
+    assert_int_equal(dat_dt_from_double(1.5 * DAT_FIXED_DT_LSB), 2);  /* tie: away from zero */
+    assert_int_equal(dat_dt_from_double(-1.5 * DAT_FIXED_DT_LSB), -2);
+    assert_int_equal(dat_dt_from_double(0.49 * DAT_FIXED_DT_LSB), 0);
+    assert_int_equal(dat_dt_from_double(1.0 - DAT_FIXED_DT_LSB), INT32_MAX); /* largest */
+    /* beyond the format, NaN, Inf: the marker, which the core refuses */
+    assert_int_equal(dat_dt_from_double(1.0), DAT_FIXED_NAN);
+    assert_int_equal(dat_dt_from_double(1.0 - 0.4 * DAT_FIXED_DT_LSB), DAT_FIXED_NAN);
+    assert_int_equal(dat_dt_from_double(-2.0), DAT_FIXED_NAN);
+    assert_int_equal(dat_dt_from_double((double)NAN), DAT_FIXED_NAN);
+    assert_int_equal(dat_dt_from_double((double)INFINITY), DAT_FIXED_NAN);
+    assert_false(dat_dt_valid(dat_dt_from_double(1.0)));
+    assert_false(dat_dt_valid(0));
+    assert_true(dat_dt_valid(dat_dt_from_double(0.001)));
+    for (size_t i = 0; i < NPERIODS; ++i) {
+        const dat_dt_t q = dat_dt_from_double(periods[i]);
+        assert_within(dat_dt_to_double(q), periods[i], 0.5 * DAT_FIXED_DT_LSB);
+        assert_int_equal(dat_dt_from_double(dat_dt_to_double(q)), q); /* exact round trip */
+    }
+    /* 1 ms: 4.7e-10 s off (2.3e-7 relative), against 7.08e-3 in Q16.15 */
+    assert_within(dat_dt_to_double(dat_dt_from_double(0.001)), 0.001, 0.5e-9);
+    /* cfg.dt (Q16.15) -> the period's format: exact, and refused from 1 s on */
+    assert_true(dat_dt_to_double(dat_dt_from_real(R(0.001))) == D(R(0.001)));
+    assert_true(dat_dt_to_double(dat_dt_from_real(R(0.999969482421875))) == 0.999969482421875);
+    assert_int_equal(dat_dt_from_real(R(1.0)), DAT_FIXED_NAN);
+    assert_true(dat_dt_from_real(R(-0.5)) < 0);
+#else
+    for (size_t i = 0; i < NPERIODS; ++i) {
+        assert_true(dat_dt_to_double(dat_dt_from_double(periods[i])) == (double)(dat_real_t)periods[i]);
+        assert_true(dat_dt_from_real(R(periods[i])) == R(periods[i]));
+        assert_true(dat_dt_valid(dat_dt_from_double(periods[i])));
+    }
+    assert_false(dat_dt_valid(dat_dt_from_double((double)NAN)));
+    assert_false(dat_dt_valid(dat_dt_from_double((double)INFINITY)));
+    assert_false(dat_dt_valid(dat_dt_from_double(-0.001)));
+    assert_false(dat_dt_valid(dat_dt_from_double(0.0)));
+#endif
+}
+
+/* dt * x against the exact product: long double holds the 31 x 31-bit
+ * integer product exactly (64-bit significand on x86-64; otherwise the
+ * check is within 1 LSB instead of 0.5). */
+static void test_mul_dt_against_reference(void **state)
+{
+    (void)state;
+    for (size_t i = 0; i < NPERIODS; ++i) {
+        const dat_dt_t dt = dat_dt_from_double(periods[i]);
+        for (size_t j = 0; j < NVALUES; ++j) {
+            const dat_real_t x = R(values[j]);
+            dat_satcount_t sat = 0;
+            const dat_real_t p = dat_mul_dt(dt, x, &sat);
+            assert_int_equal(sat, 0); /* |dt| < 1: |dt x| < |x|, never beyond the range */
+            assert_same(dat_mul_dt(dt, dat_neg(x), NULL), dat_neg(p)); /* antisymmetric */
+#if defined(DAT_ARITH_FIXED)
+            const long double exact = (long double)dat_dt_to_double(dt) * (long double)values[j];
+            const double tol = (LDBL_MANT_DIG >= 64) ? HALF_LSB : LSB;
+            assert_within(D(p), (double)exact, tol);
+#else
+            assert_same(p, ref((double)dt * values[j], NULL)); /* one binary32/64 rounding */
+#endif
+        }
+    }
+}
+
+/* With dt = dat_dt_from_real(d) the product equals dat_mul(d, x) bit for bit:
+ * a configuration without cfg.dt_fine runs exactly as before (docs). */
+static void test_mul_dt_equals_mul_for_real_dt(void **state)
+{
+    (void)state;
+    static const double dts[] = {0.001, 0.0009765625, 0.125, 0.5, 0.999969482421875,
+                                 3.0517578125e-05, 0.01};
+    for (size_t i = 0; i < sizeof dts / sizeof dts[0]; ++i) {
+        const dat_real_t d = R(dts[i]);
+        const dat_dt_t dt = dat_dt_from_real(d);
+        for (size_t j = 0; j < NVALUES; ++j) {
+            assert_same(dat_mul_dt(dt, R(values[j]), NULL), dat_mul(d, R(values[j]), NULL));
+        }
+        for (int k = -4000; k <= 4000; ++k) { /* every rounding case of the low bits */
+            const dat_real_t x = R((double)k * 0.0137 + (double)k * LSB);
+            assert_same(dat_mul_dt(dt, x, NULL), dat_mul(d, x, NULL));
+        }
+    }
+}
+
+/* ------------------------------------------ helpers of the periodic step */
+
+static void test_mul_int_and_sgn_int(void **state)
+{
+    (void)state;
+    for (size_t i = 0; i < NVALUES; ++i) {
+        const dat_real_t a = R(values[i]);
+        assert_true((double)dat_sgn_int(a) == D(dat_sgn(a)));
+        for (int n = -64; n <= 64; ++n) {
+            dat_satcount_t s1 = 0, s2 = 0;
+            /* n * a equals a times the sum of n signs (the core's sgn count) */
+            assert_same(dat_mul_int(a, n, &s1), dat_mul(a, R((double)n), &s2));
+            assert_int_equal(s1, s2);
+        }
+    }
+#if defined(DAT_ARITH_FIXED)
+    dat_satcount_t sat = 0;
+    assert_same(dat_mul_int(R(40000.0), 2, &sat), R(MAXV)); /* saturates, counted */
+    assert_int_equal(sat, 1);
+    assert_same(dat_mul_int(R(-40000.0), 2, &sat), R(-MAXV));
+    assert_int_equal(sat, 2);
+#endif
+}
+
+static void test_finacc(void **state)
+{
+    (void)state;
+    dat_finacc_t acc = DAT_FINACC_INIT;
+    for (size_t i = 0; i < NVALUES; ++i) {
+        acc = dat_finacc(acc, R(values[i]));
+    }
+    assert_true(dat_finacc_ok(acc)); /* every finite value passes, including +-MAX */
+    static const double bad[] = {(double)NAN, (double)INFINITY, -(double)INFINITY};
+    for (size_t b = 0; b < 3; ++b) {
+        for (size_t pos = 0; pos < 3; ++pos) { /* first, middle, last */
+            dat_finacc_t a2 = DAT_FINACC_INIT;
+            for (size_t i = 0; i < 3; ++i) {
+                a2 = dat_finacc(a2, i == pos ? R(bad[b]) : R(values[i + 1]));
+            }
+            assert_false(dat_finacc_ok(a2));
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -480,6 +622,11 @@ int main(void)
         cmocka_unit_test(test_recip),
         cmocka_unit_test(test_sat_unit),
         cmocka_unit_test(test_core_counts_saturations),
+        cmocka_unit_test(test_dt_from_double),
+        cmocka_unit_test(test_mul_dt_against_reference),
+        cmocka_unit_test(test_mul_dt_equals_mul_for_real_dt),
+        cmocka_unit_test(test_mul_int_and_sgn_int),
+        cmocka_unit_test(test_finacc),
     };
     return cmocka_run_group_tests_name("fixed_arith (" DAT_ARITH_NAME ")", tests, NULL, NULL);
 }
