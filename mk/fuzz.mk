@@ -1,7 +1,7 @@
 # mk/fuzz.mk - libFuzzer harnesses of every message decoder the firmware port
 # and the plant use, and of the scenario parser (tests/fuzz, docs/fuzzing.md).
 #
-#   make fuzz [FUZZ_SECONDS=10] [FUZZ_TARGETS="sensor hello"]
+#   make fuzz [FUZZ_SECONDS=10] [FUZZ_TARGETS="sensor hello"] [FUZZ_OUT=build/fuzz]
 #                      build, then run each target for FUZZ_SECONDS; fails on any
 #                      crash, sanitizer report, leak, timeout or out-of-memory;
 #                      per-target figures -> build/fuzz/fuzz.json, logs build/fuzz/log/
@@ -21,7 +21,8 @@ FUZZ_DIR     := $(BUILD)/fuzz
 FUZZ_SRC     := tests/fuzz
 FUZZ_SECONDS ?= 10
 FUZZ_SMOKE_SECONDS ?= 3
-FUZZ_ALL     := sensor filter event hello command cm_link cm_payload scenario
+FUZZ_OUT     ?= $(FUZZ_DIR)
+FUZZ_ALL     := sensor filter event hello command cm_link cm_payload scenario dtp
 FUZZ_TARGETS ?= $(FUZZ_ALL)
 FUZZ_RAW     := sensor event hello
 FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
@@ -50,6 +51,10 @@ FUZZ_SRCS_cm_link    := firmware/port/cortex-m/dat_cm_task.c firmware/port/corte
 FUZZ_GEN_cm_link     := dat_sensor_t dat_filter_t dat_command_t dat_hello_t
 FUZZ_SRCS_cm_payload := $(FUZZ_SRCS_cm_link)
 FUZZ_GEN_cm_payload  := $(FUZZ_GEN_cm_link)
+# dtp: the inbox packet parser (sil/transport.c) in front of the five decoder harnesses.
+FUZZ_SRCS_dtp        := sil/transport.c firmware/port/posix/dat_port_posix.c $(CORE_SRC)
+FUZZ_GEN_dtp         := dat_sensor_t dat_filter_t dat_event_t dat_hello_t dat_command_t dat_rtstats_t
+FUZZ_PARTS_dtp       := sensor filter event hello command
 FUZZ_SRCS_scenario   := sil/scenario.c sil/expr.c sil/plant.c sil/sil_util.c
 FUZZ_GEN_scenario    :=
 
@@ -63,23 +68,28 @@ fuzz_gen_cflags = -std=c11 -g -O1 $(FUZZ_SAN) -fsanitize=fuzzer-no-link -Wall -W
 define fuzz_rules
 FUZZ_OBJ_$(1)$(2) := $(FUZZ_DIR)/obj/$(1)$(2)/fuzz_$(1).o \
     $(patsubst %.c,$(FUZZ_DIR)/obj/$(1)$(2)/%.o,$(FUZZ_SRCS_$(1))) \
-    $(patsubst %,$(FUZZ_DIR)/obj/$(1)$(2)/gen/%.o,$(FUZZ_GEN_$(1)))
+    $(patsubst %,$(FUZZ_DIR)/obj/$(1)$(2)/gen/%.o,$(FUZZ_GEN_$(1))) \
+    $(patsubst %,$(FUZZ_DIR)/obj/$(1)$(2)/part_%.o,$(FUZZ_PARTS_$(1)))
+
+$(FUZZ_DIR)/obj/$(1)$(2)/part_%.o: $(FUZZ_SRC)/fuzz_%.c $(wildcard $(FUZZ_SRC)/*.h) $(LCM_STAMP_C)
+	@mkdir -p $$(@D)
+	@echo '  FUZZCC  $$@'; $(FUZZ_CC) $(call fuzz_cflags,$(1)) $(FUZZ_WARN) $(3) -DFUZZ_ENTRY=fuzz_one_$$* -c $$< -o $$@
 
 $(FUZZ_DIR)/obj/$(1)$(2)/fuzz_$(1).o: $(FUZZ_SRC)/fuzz_$(if $(call fuzz_is_cm,$(1)),cm_link,$(1)).c $(wildcard $(FUZZ_SRC)/*.h) $(LCM_STAMP_C)
 	@mkdir -p $$(@D)
-	$(FUZZ_CC) $(call fuzz_cflags,$(1)) $(FUZZ_WARN) $(3) $(if $(filter cm_payload,$(1)),-DFUZZ_CM_PAYLOAD) -c $$< -o $$@
+	@echo '  FUZZCC  $$@'; $(FUZZ_CC) $(call fuzz_cflags,$(1)) $(FUZZ_WARN) $(3) $(if $(filter cm_payload,$(1)),-DFUZZ_CM_PAYLOAD) -c $$< -o $$@
 
 $(FUZZ_DIR)/obj/$(1)$(2)/%.o: %.c $(LCM_STAMP_C) $(wildcard firmware/core/include/dat/*.h firmware/port/*/*.h sil/*.h)
 	@mkdir -p $$(@D)
-	$(FUZZ_CC) $(call fuzz_cflags,$(1)) $(FUZZ_WARN_PROJ) -c $$< -o $$@
+	@echo '  FUZZCC  $$@'; $(FUZZ_CC) $(call fuzz_cflags,$(1)) $(FUZZ_WARN_PROJ) -c $$< -o $$@
 
 $(FUZZ_DIR)/obj/$(1)$(2)/gen/%.o: $(GEN_C)/%.c $(LCM_STAMP_C) $(FUZZ_SRC)/cm_arena_host.h
 	@mkdir -p $$(@D)
-	$(FUZZ_CC) $(call fuzz_gen_cflags,$(1)) -c $$< -o $$@
+	@echo '  FUZZCC  $$@'; $(FUZZ_CC) $(call fuzz_gen_cflags,$(1)) -c $$< -o $$@
 
 $(FUZZ_DIR)/bin/fuzz_$(1)$(2): $$(FUZZ_OBJ_$(1)$(2))
 	@mkdir -p $$(@D)
-	$(FUZZ_CC) $(FUZZ_SAN) -fsanitize=fuzzer $$^ $(LCM_LIBS) -lm -o $$@
+	@echo '  FUZZCC  $$@'; $(FUZZ_CC) $(FUZZ_SAN) -fsanitize=fuzzer $$^ $(LCM_LIBS) -lm -o $$@
 endef
 
 $(foreach t,$(FUZZ_ALL),$(eval $(call fuzz_rules,$(t),,)))
@@ -113,8 +123,8 @@ FUZZ_RUN = python3 $(FUZZ_SRC)/run_fuzz.py --seeds $(FUZZ_DIR)/seeds \
 fuzz-build: $(FUZZ_BINS) $(FUZZ_RAW_BINS) $(FUZZ_SEEDS)
 
 fuzz: fuzz-build
-	@$(call fuzz_snapshot,$(FUZZ_DIR))
-	$(FUZZ_RUN) --bin-dir $(FUZZ_DIR)/run-bin --seconds $(FUZZ_SECONDS) --out $(FUZZ_DIR) $(FUZZ_TARGETS)
+	@$(call fuzz_snapshot,$(FUZZ_OUT))
+	$(FUZZ_RUN) --bin-dir $(FUZZ_OUT)/run-bin --seconds $(FUZZ_SECONDS) --out $(FUZZ_OUT) $(FUZZ_TARGETS)
 
 test-fuzz: fuzz-build
 	@$(call fuzz_snapshot,$(FUZZ_DIR)/smoke)

@@ -13,7 +13,7 @@
 
 enum { RUN = 7, N = 4, P = 2, STEP = 5 };
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+int FUZZ_ENTRY(const uint8_t *data, size_t size)
 {
     if (size > FUZZ_MAX_MSG) {
         return 0;

@@ -22,7 +22,11 @@
 #define FUZZ_GUARD 1
 #endif
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+/* The entry point; fuzz_dtp links several harnesses under other names. */
+#ifndef FUZZ_ENTRY
+#define FUZZ_ENTRY LLVMFuzzerTestOneInput
+#endif
+int FUZZ_ENTRY(const uint8_t *data, size_t size);
 
 /* A harness's own invariant: a violation is a bug, reported like a crash. */
 #define FUZZ_ASSERT(cond)                                                                 \

@@ -11,7 +11,7 @@
 #include "dat_lcm_guard.h"
 #include "fuzz_common.h"
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+int FUZZ_ENTRY(const uint8_t *data, size_t size)
 {
     if (size > FUZZ_MAX_MSG) {
         return 0;

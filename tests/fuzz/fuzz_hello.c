@@ -18,7 +18,7 @@ enum { RUN = 7, N = 4, P = 2, ALG = 1 };
 static const int degree[N] = {2, 2, 2, 2};
 static const int neighbors[N][2] = {{1, 3}, {0, 2}, {1, 3}, {0, 2}};
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+int FUZZ_ENTRY(const uint8_t *data, size_t size)
 {
     if (size > FUZZ_MAX_MSG) {
         return 0;

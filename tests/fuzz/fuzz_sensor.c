@@ -51,7 +51,7 @@ static void run_core(const dat_port_ident_t *id, const dat_sensors_t *s, int alg
     (void)dat_step(&agent, s, &nw, u, w);
 }
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+int FUZZ_ENTRY(const uint8_t *data, size_t size)
 {
     if (size > FUZZ_MAX_MSG) {
         return 0;

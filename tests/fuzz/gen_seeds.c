@@ -85,6 +85,20 @@ static int filter(int64_t step, int agent, int dim, double w0)
     return dat_filter_t_encode(buf, 0, sizeof buf, &m);
 }
 
+/* dtp packets: 2-byte length, then LC02 magic, sequence number, channel, payload. */
+static size_t packet(uint8_t *out, size_t pos, uint32_t seq, const char *channel, int n)
+{
+    size_t cl = strlen(channel) + 1, l = 8 + cl + (size_t)n;
+    out[pos++] = (uint8_t)(l >> 8);
+    out[pos++] = (uint8_t)l;
+    const uint8_t hdr[8] = {'L', 'C', '0', '2', (uint8_t)(seq >> 24), (uint8_t)(seq >> 16), (uint8_t)(seq >> 8),
+                            (uint8_t)seq};
+    memcpy(out + pos, hdr, 8);
+    memcpy(out + pos + 8, channel, cl);
+    memcpy(out + pos + 8 + cl, buf, (size_t)n);
+    return pos + l;
+}
+
 /* Appends one frame of the message just encoded into buf to stream. */
 static size_t frame(uint8_t *stream, size_t pos, int n)
 {
@@ -183,6 +197,38 @@ int main(int argc, char **argv)
         snprintf(name, sizeof name, "steps0-2-sel%02x", sels[q]);
         put("cm_link", name, stream, pos);
     }
+    /* dtp: one packet per channel the agent or the plant reads, then all together */
+    {
+        static uint8_t all[16384];
+        size_t apos = 0;
+        uint32_t seq = 1;
+        struct { const char *ch; int kind; } pk[6] = {{"DAT_7_SENSOR_0", 0}, {"DAT_7_FILTER_1", 1},
+            {"DAT_7_EVENT", 2}, {"DAT_7_HELLO", 3}, {"DAT_7_COMMAND_2", 4}, {"DAT_8_SENSOR_0", 0}};
+        for (int q = 0; q < 6; ++q) {
+            if (pk[q].kind == 0) {
+                n = sensor(0, 0, 2, 2, ring, 1.0);
+            } else if (pk[q].kind == 1) {
+                n = filter(0, 1, 2, 0.5);
+            } else if (pk[q].kind == 2) {
+                dat_event_t e = {.run = 7, .step = 3, .kind = (char *)"end", .reason = (char *)""};
+                n = dat_event_t_encode(buf, 0, sizeof buf, &e);
+            } else if (pk[q].kind == 3) {
+                dat_hello_t h = {.run = 7, .agent = 1, .pid = 1, .algorithm = 1, .dim = 2, .num_neighbors = 2,
+                                 .neighbor = (int32_t *)nbrs[1], .arith = (char *)"double"};
+                n = dat_hello_t_encode(buf, 0, sizeof buf, &h);
+            } else {
+                dat_command_t c = {.run = 7, .step = 5, .agent = 2, .dim = 2};
+                n = dat_command_t_encode(buf, 0, sizeof buf, &c);
+            }
+            uint8_t one[1024];
+            size_t l1 = packet(one, 0, seq, pk[q].ch, n);
+            snprintf(name, sizeof name, "pkt-%s", pk[q].ch);
+            put("dtp", name, one, l1);
+            apos = packet(all, apos, seq++, pk[q].ch, n);
+        }
+        put("dtp", "six-packets", all, apos);
+    }
+
     /* cm_payload: config byte, split byte, sensor of step 0 (+ a filter of step 0) */
     for (int q = 0; q < 6; ++q) {
         int dim = 1 + (sels[q] >> 2) % 3;
