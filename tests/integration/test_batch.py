@@ -25,6 +25,7 @@ import os
 import re
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
@@ -55,6 +56,23 @@ def run_sil(bindir: Path, scenario: Path, out: Path, *extra, timeout=600):
                           "--progress", "0", *extra], capture_output=True, text=True, timeout=timeout, env=ENV)
     assert res.returncode == 0, f"lockstep SIL failed:\n{res.stderr[-3000:]}"
     return out
+
+
+def run_sil_complete(bindir: Path, scenario: Path, out: Path, *extra, attempts=3):
+    """A lockstep run whose log holds every TRUTH.  The SIL's run-bus logger
+    has lost TRUTH messages on this loaded 2-core machine (dat-export then
+    refuses the log); that is a SIL logging problem, not a difference of the
+    batch, so such a run is repeated (with a warning), at most `attempts` times."""
+    for k in range(attempts):
+        run_dir = out if k == 0 else out.with_name(f"{out.name}-retry{k}")
+        run_sil(bindir, scenario, run_dir, *extra)
+        res = subprocess.run([str(VENV_BIN / "dat-export"), str(run_dir / "log.lcm"), "-o", os.devnull],
+                             capture_output=True, text=True, env=ENV, timeout=300)
+        if res.returncode == 0:
+            return run_dir
+        assert "missing TRUTH steps" in res.stderr, f"dat-export of {run_dir}/log.lcm failed: {res.stderr}"
+        warnings.warn(f"lockstep log {run_dir}/log.lcm lost TRUTH messages ({res.stderr.strip()}); running again")
+    pytest.fail(f"{attempts} lockstep runs of {scenario} all lost TRUTH messages in their logs")
 
 
 def run_batch(bindir: Path, scenario: Path, out: Path, *extra, expect_rc=0, timeout=120):
@@ -173,7 +191,7 @@ def case1_lockstep(tmp_path_factory):
     ref = os.environ.get("DAT_LOCKSTEP_REF")
     if ref:
         return Path(ref)
-    return run_sil(BIN, SCN_DIR / "paper-case1.scn", tmp_path_factory.mktemp("lock") / "paper-case1")
+    return run_sil_complete(BIN, SCN_DIR / "paper-case1.scn", tmp_path_factory.mktemp("lock") / "paper-case1")
 
 
 def test_paper_case1_batch_equals_lockstep_byte_for_byte(case1_lockstep, tmp_path):
@@ -194,7 +212,7 @@ def test_small_scenario_batch_equals_lockstep(small_scenarios, name, arith, tmp_
     if not (bindir / "dat-batch").exists() or not (bindir / "dat-sil").exists():
         pytest.skip(f"no {arith} build in {bindir} (make ARITH={arith} build)")
     scn = small_scenarios[name]
-    lock = run_sil(bindir, scn, tmp_path / "lock")
+    lock = run_sil_complete(bindir, scn, tmp_path / "lock")
     batch = tmp_path / "batch"
     run_batch(bindir, scn, batch)
     assert_same_run(lock, batch, tmp_path)
@@ -207,7 +225,7 @@ def test_paper_case1_fixed_batch_equals_lockstep(tmp_path):
         pytest.skip(f"no fixed build in {BIN_FIXED}")
     scn = scenario_variant(SCN_DIR / "paper-case1.scn", tmp_path / "case1-2s.scn", duration="2",
                            error_window="1")
-    lock = run_sil(BIN_FIXED, scn, tmp_path / "lock")
+    lock = run_sil_complete(BIN_FIXED, scn, tmp_path / "lock")
     batch = tmp_path / "batch"
     run_batch(BIN_FIXED, scn, batch)
     assert_same_run(lock, batch, tmp_path, min_csv=10_000)
@@ -281,8 +299,11 @@ def test_log_control_messages_equal_the_lockstep_control_bus(small_scenarios, na
     diff = sorted(k for k in cl if cl[k] != cb[k])
     assert not diff, f"control messages differ: {diff[:5]}"
     # the lockstep control-bus logger may miss messages under load (README,
-    # Known limits): what it has must be equal, and it must have a good part
-    assert len(cl) >= 0.5 * len(cb), f"the lockstep log has only {len(cl)} of {len(cb)} control messages"
+    # Known limits; ~70 % lost at load average 7): what it has must be equal,
+    # and it must hold some of every kind, so that the comparison is not empty
+    kinds_seen = {name.split("_")[0] for name, _ in cl}
+    assert kinds_seen == ({"SENSOR", "COMMAND"} | ({"FILTER"} if s["algorithm"] == 1 else set()))
+    assert len(cl) >= 0.1 * len(cb), f"the lockstep log has only {len(cl)} of {len(cb)} control messages"
 
 
 def test_truth_every_and_no_log_change_only_the_log(small_scenarios, tmp_path):
