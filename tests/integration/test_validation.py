@@ -1,0 +1,236 @@
+"""Hostile messages sent into a running lockstep run (issue 6, acceptance 5 and the
+"messages from outside the run" part of isolation).
+
+One 6-agent ring run (Algorithm 1) is started with a known port block; while it
+steps, this test sends bad messages straight into agent 1's inbox and into the
+plant's inbox, in LCM's udpm wire format (LC02 short messages, ttl=0), one kind
+of defect per message:
+
+  wrong fingerprint, truncated data, trailing bytes, agent id out of range,
+  sender that is not a neighbour, step from the past, step far in the future,
+  NaN and Inf values, another run's run id, another run's channel prefix.
+
+Then it checks that each was rejected and counted (the agent's per-reason
+counts it prints at exit, the summary's rejected_per_agent / rejected_by_plant)
+and never used: the run's trajectory is byte-identical to the same scenario run
+without the attack.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
+SCN = REPO / "tests" / "scenarios"
+VENV_BIN = Path(sys.executable).parent
+GEN_PY = REPO / "build" / "gen" / "python"
+ENV = dict(os.environ, PYTHONPATH=str(GEN_PY))
+GROUP = "239.255.76.67"
+N = 6
+VICTIM = 1                 # ring: neighbours 0 and 2
+NOT_NEIGHBOR = 4
+
+
+def scenario(tmp_path: Path) -> Path:
+    text = (SCN / "good" / "small-alg1.scn").read_text()
+    text = re.sub(r"^n\s*=.*$", f"n = {N}", text, flags=re.M)
+    text = re.sub(r"^duration\s*=.*$", "duration = 40", text, flags=re.M)
+    text = re.sub(r"^name\s*=.*$", "name = validation", text, flags=re.M)
+    p = tmp_path / "validation.scn"
+    p.write_text(text)
+    return p
+
+
+def free_port_base(nports: int) -> int:
+    """A block of nports UDP ports nobody has bound (probed the way dtp does)."""
+    for base in range(42000, 60000, 64):
+        socks = []
+        try:
+            for p in range(base, base + nports):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind(("0.0.0.0", p))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    raise RuntimeError("no free port block")
+
+
+class Injector:
+    """Sends LC02 short messages to a port of the run's group, ttl=0 (this host only)."""
+
+    def __init__(self):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+        self.sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+        self.sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+        self.seq = 0
+
+    def send(self, port: int, channel: str, payload: bytes):
+        pkt = struct.pack(">II", 0x4C433032, self.seq) + channel.encode() + b"\0" + payload
+        self.seq += 1
+        self.sock.sendto(pkt, (GROUP, port))
+
+
+def run_sil(scn: Path, out: Path, port_base: int, timeout=120):
+    return subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0",
+                             "--port-base", str(port_base)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+
+
+def export(out: Path) -> bytes:
+    res = subprocess.run([str(VENV_BIN / "dat-export"), str(out / "log.lcm"), "-o", str(out / "trajectory.csv")],
+                         capture_output=True, text=True, env=ENV, timeout=120)
+    assert res.returncode == 0, res.stderr
+    return (out / "trajectory.csv").read_bytes()
+
+
+def bad_messages(run: int, prefix: str):
+    """(target, channel, payload, reason) of every hostile message; target is
+    'agent' (agent VICTIM's inbox) or 'plant'."""
+    sys.path.insert(0, str(GEN_PY))
+    from dat import command_t, filter_t, sensor_t
+
+    def sensor(step=10**6, **kw):
+        m = sensor_t()
+        m.run, m.step, m.t, m.agent, m.dim = run, step, step * 1e-3, VICTIM, 2
+        m.num_neighbors, m.neighbor = 2, [0, 2]
+        m.rel_pos = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+        m.pos = m.vel = m.r = m.vr = m.ar = [0.0, 0.0, 0.0]
+        for k, v in kw.items():
+            setattr(m, k, v)
+        return m.encode()
+
+    def filt(step=10**6, agent=0, **kw):
+        m = filter_t()
+        m.run, m.step, m.agent, m.dim, m.w = run, step, agent, 2, [0.0, 0.0, 0.0]
+        for k, v in kw.items():
+            setattr(m, k, v)
+        return m.encode()
+
+    def command(step=10**6, agent=0, **kw):
+        m = command_t()
+        m.run, m.step, m.agent, m.dim, m.status = run, step, agent, 2, 0
+        m.u, m.w = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        m.saturations, m.rejected = 0, 0
+        for k, v in kw.items():
+            setattr(m, k, v)
+        return m.encode()
+
+    nan, inf = float("nan"), float("inf")
+    sch, fch, cch = f"{prefix}SENSOR_{VICTIM}", f"{prefix}FILTER_0", f"{prefix}COMMAND_0"
+    return [
+        # agent VICTIM
+        ("agent", sch, filt(), "decode"),                              # wrong fingerprint
+        ("agent", sch, sensor()[:40], "decode"),                       # truncated
+        ("agent", sch, sensor() + b"\0\0\0\0", "decode"),              # trailing bytes
+        ("agent", fch, filt(agent=99), "agent"),                       # agent id out of range
+        ("agent", fch, filt(agent=-1), "agent"),
+        ("agent", f"{prefix}FILTER_{NOT_NEIGHBOR}", filt(agent=NOT_NEIGHBOR), "neighbor"),
+        ("agent", sch, sensor(agent=VICTIM + 1), "agent"),             # addressed to another agent
+        ("agent", sch, sensor(step=1), "step"),                        # from the past
+        ("agent", sch, sensor(step=10**12), "step"),                   # far future
+        ("agent", fch, filt(step=1), "step"),
+        ("agent", fch, filt(step=10**12), "step"),
+        ("agent", sch, sensor(pos=[nan, 0.0, 0.0]), "nonfinite"),
+        ("agent", sch, sensor(ar=[0.0, inf, 0.0]), "nonfinite"),
+        ("agent", fch, filt(w=[0.0, -inf, 0.0]), "nonfinite"),
+        ("agent", fch, filt(w=[nan, 0.0, 0.0]), "nonfinite"),
+        ("agent", sch, sensor(run=run + 1), "run"),                    # another run's id
+        ("agent", f"DAT_{run + 1}_SENSOR_{VICTIM}", sensor(run=run + 1), "run"),  # another run's channel
+        # the plant
+        ("plant", cch, filt(), None),                                  # wrong fingerprint
+        ("plant", cch, command()[:30], None),                          # truncated
+        ("plant", cch, command() + b"\1", None),                       # trailing bytes
+        ("plant", cch, command(agent=99), None),                       # agent id out of range
+        ("plant", cch, command(step=10**12), None),                    # far future
+        ("plant", cch, command(run=run + 1), None),                    # another run's id
+        ("plant", f"DAT_{run + 1}_COMMAND_0", command(run=run + 1), None),
+        ("plant", f"{prefix}HELLO", filt(), None),                     # garbage hello
+    ]
+
+
+def agent_reject_counts(err: str, agent: int) -> dict[str, int]:
+    m = re.search(rf"^agent {agent}: rejected (\d+) messages:(.*)$", err, re.M)
+    if not m:
+        return {}
+    return {k: int(v) for k, v in re.findall(r"(\w+)=(\d+)", m.group(2))}
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("clean")
+    scn = scenario(tmp)
+    out = tmp / "run"
+    proc = run_sil(scn, out, free_port_base(N + 2))
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    return scn, export(out), json.loads((out / "summary.json").read_text())
+
+
+def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
+    scn, clean_csv, clean_summary = clean
+    assert clean_summary["rejected"] == 0
+    base = free_port_base(N + 2)
+    out = tmp_path / "attacked"
+    proc = run_sil(scn, out, base)
+    inj = Injector()
+    try:
+        first = proc.stderr.readline()
+        m = re.search(r"run (\d+), ports (\d+)\.\.", first)
+        assert m, first
+        run, ports = int(m.group(1)), int(m.group(2))
+        assert ports == base
+        prefix = f"DAT_{run}_"
+        # wait until it steps: TRUTH reaches the run-bus log
+        t0 = time.monotonic()
+        bus_log = out / ".log-bus.lcm"
+        while not (bus_log.exists() and bus_log.stat().st_size > 20_000):
+            assert proc.poll() is None and time.monotonic() - t0 < 30, "run did not start stepping"
+            time.sleep(0.02)
+        msgs = bad_messages(run, prefix)
+        rounds = 5
+        for _ in range(rounds):
+            for target, ch, payload, _why in msgs:
+                port = base + 2 + VICTIM if target == "agent" else base
+                inj.send(port, ch, payload)
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before the attack was over: make it longer"
+        _, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    # never used: the trajectory is exactly the clean run's
+    assert export(out) == clean_csv
+    # counted, by reason, by the attacked agent (it prints them at exit)
+    want: dict[str, int] = {}
+    for target, _ch, _p, why in msgs:
+        if target == "agent":
+            want[why] = want.get(why, 0) + rounds
+    got = agent_reject_counts(err, VICTIM)
+    assert got, f"agent {VICTIM} reported no rejections:\n{err}"
+    for why, k in want.items():
+        assert got.get(why, 0) >= k, (why, got, want)
+    assert s["rejected_per_agent"][VICTIM] >= sum(want.values()), s["rejected_per_agent"]
+    # nobody else was attacked
+    others = [r for i, r in enumerate(s["rejected_per_agent"]) if i != VICTIM]
+    assert others == [0] * (N - 1), s["rejected_per_agent"]
+    n_plant = sum(1 for t, *_ in msgs if t == "plant") * rounds
+    assert s["rejected_by_plant"] >= n_plant, (s["rejected_by_plant"], n_plant)
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"]
