@@ -141,7 +141,8 @@ for r in results:
           f"{r['ns_per_agent_step']:>15.1f}{r['median_rtf']:>10.1f}{r['median_rtf_cpu']:>11.1f}")
 print("host core step (dat_filter_output + dat_step, paper case 1 replay), median of 31:")
 for c in core:
-    print(f"  {c['arith']:<7} {c['ns_per_agent_step']:7.1f} ns/agent-step (min {c['ns_min']:.1f}, max {c['ns_max']:.1f})")
+    print(f"  {c['arith']:<7} {c['ns_per_agent_step']:7.1f} ns/agent-step (min {c['ns_min']:.1f}, max {c['ns_max']:.1f}); "
+          f"with dat_filter_output_keep {c['ns_per_agent_step_keep']:.1f}")
 for t in targets:
     print(f"target {t['what']} [{t['mode']}]: {t['measured']:.1f} -> {'met' if t['met'] else 'NOT met'}")
 print(f"wrote {bench / 'batch.json'}")

@@ -37,7 +37,9 @@
  * --core-bench: runs --bench-steps steps of the scenario recording every
  * agent's core inputs, then replays them R times into freshly reset cores
  * and prints, as one JSON line, the median cost in ns of dat_filter_output +
- * dat_step per agent-step (the replay is checked to reproduce every u_i).
+ * dat_step per agent-step (as dat-agent calls them), and of
+ * dat_filter_output_keep + dat_step ("_keep"); both replays are checked to
+ * reproduce every u_i of the run bit for bit.
  *
  * Exit codes: 0 the run completed (see dat_achieved), 2 bad scenario or
  * usage, 1 the run failed (a core error or rejected data, named; the log
@@ -420,10 +422,58 @@ static int cmp_double(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* --core-bench: record bench_steps steps, replay them into reset cores. */
+/* One replay of the recording into reset cores: phase 1 for every agent,
+ * then phase 2, step by step, as the run calls them (keep: phase 1 with
+ * dat_filter_output_keep, whose results dat_step then reuses).  check:
+ * compare every u_i with the run's; returns -1 if one differs. */
+static int replay(const recording_t *rec, int keep, int check, volatile double *sink)
+{
+    const int n = g_scn.n;
+    for (int i = 0; i < n; ++i) {
+        dat_reset(&g_ba[i].core);
+    }
+    for (long k = 0; k < rec->steps; ++k) {
+        const dat_sensors_t *sk = &rec->sensors[(size_t)k * (size_t)n];
+        const dat_neighbor_w_t *nk = &rec->nw[(size_t)k * (size_t)n];
+        dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
+        for (int i = 0; i < n; ++i) {
+            if (keep) {
+                (void)dat_filter_output_keep(&g_ba[i].core, &sk[i], w);
+            } else {
+                (void)dat_filter_output(&g_ba[i].core, &sk[i], w);
+            }
+        }
+        for (int i = 0; i < n; ++i) {
+            (void)dat_step(&g_ba[i].core, &sk[i], &nk[i], u, w);
+            if (check) {
+                const double *want = &rec->u[((size_t)k * (size_t)n + (size_t)i) * DAT_MAX_DIM];
+                for (int d = 0; d < g_scn.p; ++d) {
+                    double got = dat_to_double(u[d]);
+                    if (memcmp(&got, &want[d], sizeof got) != 0) {
+                        fprintf(stderr, "dat-batch: --core-bench replay%s differs from the run at step %ld, agent %d\n",
+                                keep ? " (keep)" : "", k, i);
+                        return -1;
+                    }
+                }
+            }
+        }
+        *sink += dat_to_double(u[0]);
+    }
+    return 0;
+}
+
+static double median(double *v, int len)
+{
+    qsort(v, (size_t)len, sizeof *v, cmp_double);
+    return len % 2 ? v[len / 2] : 0.5 * (v[len / 2 - 1] + v[len / 2]);
+}
+
+/* --core-bench: record bench_steps steps, replay them into reset cores;
+ * samples of the two phase-1 variants alternate (fair under noise). */
 static int core_bench(long bench_steps, int repeat)
 {
     const int n = g_scn.n;
+    int rc = 1;
     if (bench_steps > g_scn.steps) {
         bench_steps = g_scn.steps;
     }
@@ -432,10 +482,10 @@ static int core_bench(long bench_steps, int repeat)
     rec.sensors = malloc(cells * sizeof *rec.sensors);
     rec.nw = malloc(cells * sizeof *rec.nw);
     rec.u = malloc(cells * DAT_MAX_DIM * sizeof *rec.u);
-    double *samples = malloc((size_t)repeat * sizeof *samples);
+    double *samples = malloc(2 * (size_t)repeat * sizeof *samples);
     if (!rec.sensors || !rec.nw || !rec.u || !samples) {
         fprintf(stderr, "dat-batch: out of memory for --core-bench\n");
-        return 1;
+        goto out;
     }
     g_rec = &rec;
     plant_t pl;
@@ -447,59 +497,38 @@ static int core_bench(long bench_steps, int repeat)
     g_rec = NULL;
     if (res.rc != 0) {
         fprintf(stderr, "dat-batch: %s\n", res.err[0] ? res.err : res.status);
-        return 1;
+        goto out;
     }
     /* enough replays per sample for >= ~2e5 agent-steps (some ms) */
     long per_replay = bench_steps * n;
     long inner = per_replay >= 200000 ? 1 : (200000 + per_replay - 1) / per_replay;
     volatile double sink = 0;
-    for (int s = -1; s < repeat; ++s) { /* s = -1: warm-up and check */
-        double t0 = sil_now();
-        for (long r = 0; r < inner; ++r) {
-            for (int i = 0; i < n; ++i) {
-                dat_reset(&g_ba[i].core);
+    if (replay(&rec, 0, 1, &sink) != 0 || replay(&rec, 1, 1, &sink) != 0) {
+        goto out;
+    }
+    for (int s = 0; s < repeat; ++s) {
+        for (int keep = 0; keep < 2; ++keep) {
+            double t0 = sil_now();
+            for (long r = 0; r < inner; ++r) {
+                replay(&rec, keep, 0, &sink);
             }
-            for (long k = 0; k < bench_steps; ++k) {
-                const dat_sensors_t *sk = &rec.sensors[(size_t)k * (size_t)n];
-                const dat_neighbor_w_t *nk = &rec.nw[(size_t)k * (size_t)n];
-                dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
-                for (int i = 0; i < n; ++i) {
-                    (void)dat_filter_output(&g_ba[i].core, &sk[i], w);
-                }
-                for (int i = 0; i < n; ++i) {
-                    (void)dat_step(&g_ba[i].core, &sk[i], &nk[i], u, w);
-                    if (s < 0 && r == 0) {
-                        const double *want = &rec.u[((size_t)k * (size_t)n + (size_t)i) * DAT_MAX_DIM];
-                        for (int d = 0; d < g_scn.p; ++d) {
-                            double got = dat_to_double(u[d]);
-                            if (memcmp(&got, &want[d], sizeof got) != 0) {
-                                fprintf(stderr, "dat-batch: --core-bench replay differs from the run at step %ld, agent %d\n",
-                                        k, i);
-                                return 1;
-                            }
-                        }
-                    }
-                }
-                sink += dat_to_double(u[0]);
-            }
-        }
-        double dt = sil_now() - t0;
-        if (s >= 0) {
-            samples[s] = 1e9 * dt / (double)(inner * per_replay);
+            samples[keep * repeat + s] = 1e9 * (sil_now() - t0) / (double)(inner * per_replay);
         }
     }
-    qsort(samples, (size_t)repeat, sizeof *samples, cmp_double);
-    double med = repeat % 2 ? samples[repeat / 2] : 0.5 * (samples[repeat / 2 - 1] + samples[repeat / 2]);
+    double *plain = samples, *kept = samples + repeat;
+    double med = median(plain, repeat), med_keep = median(kept, repeat);
     printf("{\"scenario\": \"%s\", \"arith\": \"%s\", \"n\": %d, \"steps_recorded\": %ld, \"agent_steps_per_sample\": %ld, "
-           "\"samples\": %d, \"ns_per_agent_step\": %.2f, \"ns_min\": %.2f, \"ns_max\": %.2f}\n",
-           g_scn.name, DAT_ARITH_NAME, n, bench_steps, inner * per_replay, repeat, med, samples[0],
-           samples[repeat - 1]);
-    (void)sink;
+           "\"samples\": %d, \"ns_per_agent_step\": %.2f, \"ns_min\": %.2f, \"ns_max\": %.2f, "
+           "\"ns_per_agent_step_keep\": %.2f, \"ns_min_keep\": %.2f}\n",
+           g_scn.name, DAT_ARITH_NAME, n, bench_steps, inner * per_replay, repeat, med, plain[0],
+           plain[repeat - 1], med_keep, kept[0]);
+    rc = 0;
+out:
     free(rec.sensors);
     free(rec.nw);
     free(rec.u);
     free(samples);
-    return 0;
+    return rc;
 }
 
 static void usage(void)
