@@ -402,7 +402,7 @@ static int write_summary(const plant_t *pl, const char *out_dir, const run_resul
     for (int i = 0; i < g_scn.n; ++i) {
         fprintf(f, "%s0", i ? ", " : "");
     }
-    fprintf(f, "],\n  \"retransmits\": 0,\n  \"log\": \"%s\",\n  \"truth_every_logged\": %d", logged ? "full" : "none",
+    fprintf(f, "],\n  \"retransmits\": 0,\n  \"transport\": {\"kind\": \"none (in-process batch)\"},\n  \"log\": \"%s\",\n  \"truth_every_logged\": %d", logged ? "full" : "none",
             logged ? truth_every : 0);
     if (res->err[0]) {
         fputs(",\n  \"error\": ", f);

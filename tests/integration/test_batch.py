@@ -133,6 +133,8 @@ def assert_same_run(lock: Path, batch: Path, tmp: Path, min_csv=1000):
     assert not diff, f"TRUTH differs (u/w or state) at steps {diff[:10]}"
     sa, sb = summary(lock), summary(batch)
     assert sa["mode"] == "lockstep" and sb["mode"] == "batch"
+    missing = sorted(set(sa) - set(sb))
+    assert not missing, f"summary.json of the batch lacks the lockstep fields {missing}"
     assert {k: sa[k] for k in METRICS} == {k: sb[k] for k in METRICS}
 
 
