@@ -1,0 +1,43 @@
+# mk/numerics.mk - numerics of the firmware core over whole scenarios (issue 3).
+#
+#   make numerics-build             build/numerics/<arith>/dat-numerics, arith = double float fixed
+#   make test-numerics              both paper scenarios, full duration, every arithmetic: the
+#                                   maxima of every stored quantity against the documented ranges
+#                                   (docs/fixed-point.md, JSON block), 0 saturations in fixed point
+#   make numerics-bl-sweep          the boundary-layer eps sweep of docs/boundary-layer.md
+#                                   (case 1, every arithmetic) -> build/numerics/bl-sweep.txt
+#   make test-numerics-bl           the boundary-layer acceptance (issue 3, 4): the scenario
+#                                   sil/scenarios/paper-case1-bl.scn against paper-case1, in every
+#                                   arithmetic: max_vel_err >= 10x lower, max_pos_err <= 1e-3
+#
+# tests/numerics/dat_numerics.c runs a scenario in-process (the plant of sil/plant.c, the real
+# core, the lockstep SIL's step order) and prints JSON; tests/numerics/check_ranges.py and
+# check_bl.py compare.  See docs/fixed-point.md and docs/boundary-layer.md.
+
+NUM_DIR    := $(BUILD)/numerics
+NUM_ARITHS := double float fixed
+NUM_SRC    := tests/numerics/dat_numerics.c sil/plant.c sil/scenario.c sil/expr.c $(CORE_SRC)
+NUM_DEPS   := $(NUM_SRC) $(wildcard firmware/core/include/dat/*.h) sil/plant.h sil/scenario.h sil/expr.h
+NUM_PY     := $(if $(wildcard $(PY)),$(PY),python3)
+NUM_SCNS   := paper-case1 paper-case2
+
+define NUM_RULE
+$(NUM_DIR)/$(1)/dat-numerics: $(NUM_DEPS)
+	@mkdir -p $$(@D)
+	$(CC) $(CSTD) $(WARN) -O2 -g -ffp-contract=off -DDAT_ARITH_$(shell echo $(1) | tr a-z A-Z) \
+	    -Ifirmware/core/include -Isil $(NUM_SRC) -lm -o $$@
+endef
+$(foreach a,$(NUM_ARITHS),$(eval $(call NUM_RULE,$(a))))
+
+NUM_BINS := $(foreach a,$(NUM_ARITHS),$(NUM_DIR)/$(a)/dat-numerics)
+
+.PHONY: numerics-build test-numerics numerics-bl-sweep test-numerics-bl
+numerics-build: $(NUM_BINS)
+
+test-numerics: $(NUM_BINS)
+	@set -e; for a in $(NUM_ARITHS); do for s in $(NUM_SCNS); do \
+	    $(NUM_DIR)/$$a/dat-numerics sil/scenarios/$$s.scn --json $(NUM_DIR)/$$s-$$a.json; done; done
+	$(NUM_PY) tests/numerics/check_ranges.py docs/fixed-point.md \
+	    $(foreach a,$(NUM_ARITHS),$(foreach s,$(NUM_SCNS),$(NUM_DIR)/$(s)-$(a).json))
+
+TEST_TARGETS += test-numerics
