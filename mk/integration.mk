@@ -16,3 +16,8 @@ test-paper: build $(VENV_STAMP) $(LCM_STAMP_PY)
 # The SIL transport (sil/transport.c: per-recipient inboxes in LCM's udpm wire
 # format) is linked into the agent, the plant and the launcher.
 $(B)/dat-agent $(B)/dat-plant $(B)/dat-sil: $(call OBJ,sil/transport.c)
+
+# dat-logger: lcm-logger's job with a large subscription queue (the run log's default logger)
+$(B)/dat-logger: $(call OBJ,sil/transport_logger.c)
+	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
+build: $(B)/dat-logger

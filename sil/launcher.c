@@ -13,7 +13,9 @@
  * default: a free block derived from the run id), so two runs on one host do
  * not hear each other.  The run bus (--url: HELLO, TRUTH, EVENT) is always
  * logged; the per-step control traffic only with --log-control (every sender
- * then also sends a copy to a tap port that a second lcm-logger records).
+ * then also sends a copy to a tap port that a second logger records).  The
+ * logger is dat-logger (lcm-logger with a large queue); --logger PATH runs
+ * another one with lcm-logger's command line, e.g. /usr/bin/lcm-logger.
  *
  * Exit codes: 0 the run completed (whether or not DAT was achieved: see
  * summary.json); 2 bad scenario or usage (nothing was started); 1 a process
@@ -68,7 +70,7 @@ static const char *child_name(const child_t *c, char *buf, size_t len)
     if (c->kind == KIND_AGENT) {
         snprintf(buf, len, "agent %d (pid %d)", c->agent, (int)c->pid);
     } else {
-        snprintf(buf, len, "%s (pid %d)", c->kind == KIND_PLANT ? "plant" : c->agent ? "lcm-logger (control bus)" : "lcm-logger (run bus)", (int)c->pid);
+        snprintf(buf, len, "%s (pid %d)", c->kind == KIND_PLANT ? "plant" : c->agent ? "logger (control tap)" : "logger (run bus)", (int)c->pid);
     }
     return buf;
 }
@@ -399,7 +401,7 @@ static void agent_argv(argv_t *a, const char *agent_bin, int i, const char *run_
 int main(int argc, char **argv)
 {
     const char *out_dir = NULL, *bin_dir = NULL, *url = "udpm://239.255.76.67:7667?ttl=0";
-    const char *logger = "/usr/bin/lcm-logger", *faults = NULL, *retransmit_s = NULL;
+    const char *logger = NULL, *faults = NULL, *retransmit_s = NULL;
     double agent_timeout = 1.0, progress = 1.0;
     int port_base = -1, log_control = 0, realtime = 0;
     int kill_agent = -1, restart_agent = -1;
@@ -457,8 +459,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "dat-sil: --retransmit-ms must be > 0\n");
         return 2;
     }
-    if (dtp_url_port(url, err, sizeof err) < 0) {
-        fprintf(stderr, "dat-sil: --url %s\n", err);
+    if (dtp_url_port(url, err, sizeof err) < 0 || dtp_url_ttl(url) < 0) {
+        fprintf(stderr, "dat-sil: --url %s\n", dtp_url_ttl(url) < 0 ? "bad ttl" : err);
         return 2;
     }
     const char *scn_path = argv[optind];
@@ -495,9 +497,15 @@ int main(int argc, char **argv)
         }
         bin_dir = bindir_buf;
     }
-    char agent_bin[1100], plant_bin[1100];
+    char agent_bin[1100], plant_bin[1100], logger_bin[1100];
     snprintf(agent_bin, sizeof agent_bin, "%s/dat-agent", bin_dir);
     snprintf(plant_bin, sizeof plant_bin, "%s/dat-plant", bin_dir);
+    if (!logger) {
+        /* dat-logger: lcm-logger's job with a deliberately large subscription
+         * queue and socket buffer (sil/transport_logger.c, docs/transport.md) */
+        snprintf(logger_bin, sizeof logger_bin, "%s/dat-logger", bin_dir);
+        logger = logger_bin;
+    }
     if (access(agent_bin, X_OK) || access(plant_bin, X_OK) || access(logger, X_OK)) {
         fprintf(stderr, "dat-sil: missing executable: %s\n",
                 access(agent_bin, X_OK) ? agent_bin : access(plant_bin, X_OK) ? plant_bin : logger);
@@ -542,7 +550,7 @@ int main(int argc, char **argv)
     sigaction(SIGHUP, &sa, NULL);
 
     char tap_url[128];
-    snprintf(tap_url, sizeof tap_url, "udpm://%s:%d?ttl=0", DTP_GROUP, DTP_PORT_TAP(port_base));
+    snprintf(tap_url, sizeof tap_url, "udpm://%s:%d?ttl=%d", DTP_GROUP, DTP_PORT_TAP(port_base), dtp_url_ttl(url));
     int nbus = log_control ? 2 : 1;
     const char *bus_url[2] = {url, tap_url};
     lcm_t *lcm_part[2] = {NULL, NULL};
@@ -570,7 +578,7 @@ int main(int argc, char **argv)
                          lchan, lurl[b], part_path[b], NULL};
         if (spawn(largv, KIND_LOGGER, b, NULL) < 0 ||
             logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0) != 0) {
-            fprintf(stderr, "dat-sil: lcm-logger did not start logging %s within 5 s\n", lurl[b] + 10);
+            fprintf(stderr, "dat-sil: the logger (%s) did not start logging %s within 5 s\n", logger, lurl[b] + 10);
             stop_logger();
             for (int k = 0; k < nbus; ++k) {
                 if (lcm_part[k]) {
@@ -685,7 +693,7 @@ int main(int argc, char **argv)
     stop_workers(rc == 0 ? 0.5 : 1.0);
     for (int b = 0; b < nbus; ++b) {
         if (logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0) != 0 && rc == 0) {
-            fprintf(stderr, "dat-sil: FAILED: lcm-logger on %s stopped logging\n", lurl[b] + 10);
+            fprintf(stderr, "dat-sil: FAILED: the logger on %s stopped logging\n", lurl[b] + 10);
             rc = 1;
         }
     }

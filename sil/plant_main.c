@@ -667,6 +667,11 @@ int main(int argc, char **argv)
         fprintf(stderr, "plant: transport: %s\n", err);
         return 1;
     }
+    int ttl = dtp_url_ttl(url);
+    if (ttl < 0 || (ttl && dtp_set_ttl(&c.tp, ttl) != 0)) {
+        fprintf(stderr, "plant: --url %s: bad ttl\n", url);
+        return 1;
+    }
     if (log_control) {
         c.tp.tap_port = DTP_PORT_TAP(c.port_base);
     }

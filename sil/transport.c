@@ -385,6 +385,30 @@ int dtp_url_port(const char *url, char *err, size_t errlen)
     return (int)p;
 }
 
+int dtp_url_ttl(const char *url)
+{
+    const char *q = strchr(url, '?');
+    while (q) {
+        q++;
+        if (strncmp(q, "ttl=", 4) == 0) {
+            char *end;
+            long v = strtol(q + 4, &end, 10);
+            if (end == q + 4 || (*end && *end != '&') || v < 0 || v > 255) {
+                return -1;
+            }
+            return (int)v;
+        }
+        q = strchr(q, '&');
+    }
+    return 0;
+}
+
+int dtp_set_ttl(dtp_t *t, int ttl)
+{
+    unsigned char v = (unsigned char)ttl;
+    return setsockopt(t->fd, IPPROTO_IP, IP_MULTICAST_TTL, &v, sizeof v);
+}
+
 static int block_free(int base, int nports)
 {
     int ok = 1;

@@ -120,6 +120,12 @@ void dtp_release_reordered(dtp_t *t);
  * not of that form (dtp speaks to that group only). */
 int dtp_url_port(const char *url, char *err, size_t errlen);
 
+/* The ttl=N of an LCM URL (0 if absent, -1 if malformed).  ttl 0 keeps every
+ * datagram on this host; the multi-host setup (issue 6) uses ttl 1. */
+int dtp_url_ttl(const char *url);
+/* Sets the endpoint's multicast ttl (dtp_open sets 0); 0 or -1. */
+int dtp_set_ttl(dtp_t *t, int ttl);
+
 /* Chooses a free block of nports ports for a run (probe binds without
  * SO_REUSEADDR, so a block another run uses is skipped).  Returns the base
  * or -1. */

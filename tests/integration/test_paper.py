@@ -20,9 +20,9 @@ VENV_BIN = Path(sys.executable).parent
 ENV = dict(os.environ, PYTHONPATH=str(REPO / "build" / "gen" / "python"))
 
 
-def run_case(name: str, out: Path) -> dict:
+def run_case(name: str, out: Path, *extra) -> dict:
     res = subprocess.run([str(BIN / "dat-sil"), str(REPO / "sil" / "scenarios" / f"{name}.scn"),
-                          "--out", str(out), "--progress", "0"],
+                          "--out", str(out), "--progress", "0", *extra],
                          capture_output=True, text=True, timeout=600, env=ENV)
     assert res.returncode == 0, res.stderr
     exp = subprocess.run([str(VENV_BIN / "dat-export"), str(out / "log.lcm"), "-o",
@@ -54,6 +54,21 @@ def test_case1_twice_gives_byte_identical_trajectory(case1, tmp_path):
     b = (tmp_path / "trajectory.csv").read_bytes()
     assert len(a) > 100_000
     assert a == b
+
+
+@pytest.mark.parametrize("faults", ["drop=0.01,seed=101", "drop=0.05,seed=105", "dup=0.02,reorder=0.02,seed=102"],
+                         ids=["drop1pct", "drop5pct", "dup-reorder"])
+def test_case1_under_injected_faults_is_byte_identical(case1, tmp_path, faults):
+    """Issue 6, acceptance 1: seeded drops (1 %, 5 %), duplicates and
+    reordering in the transport's send path; the lockstep recovers every loss
+    (retransmission, idempotent replies) and never uses a stale value, so the
+    trajectory is the loss-free one, byte for byte."""
+    out, _ = case1
+    s = run_case("paper-case1", tmp_path, "--faults", faults, "--retransmit-ms", "1")
+    assert s["status"] == "ok" and s["steps_done"] == 20000
+    t = s["transport"]
+    assert t["plant_injected_drops"] + t["plant_injected_dups"] + t["plant_injected_reorders"] > 0, t
+    assert (tmp_path / "trajectory.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
 
 
 def test_case2_as_printed_reaches_consensus_but_not_the_average(tmp_path):

@@ -45,12 +45,16 @@ def processes_of_run(out: Path) -> list[str]:
     return mine
 
 
-def agent_pids() -> dict[int, int]:
-    """pid -> agent id of every dat-agent whose binary is ours."""
-    res = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True)
+def agent_pids(launcher: int | None = None) -> dict[int, int]:
+    """pid -> agent id of every dat-agent whose binary is ours (and, given
+    launcher, whose parent it is: other runs may share the machine)."""
+    res = subprocess.run(["ps", "-eo", "pid,ppid,args"], capture_output=True, text=True)
     pids = {}
     for line in res.stdout.splitlines():
         parts = line.split()
+        if launcher is not None and len(parts) > 1 and parts[1] != str(launcher):
+            continue
+        parts = parts[:1] + parts[2:]
         if len(parts) > 3 and parts[1] == str(BIN / "dat-agent"):
             ident = parts[parts.index("--id") + 1]
             pids[int(parts[0])] = int(ident)
@@ -150,7 +154,7 @@ def test_same_scenario_twice_is_byte_identical(small_run, tmp_path):
 
 # ---------------------------------------------------------------- failures
 
-def start_long_run(tmp_path, duration="30"):
+def start_long_run(tmp_path, duration="300"):
     scn = tmp_path / "long.scn"
     text = (SCN / "good" / "small-alg1.scn").read_text()
     text = re.sub(r"^duration\s*=.*$", f"duration = {duration}", text, flags=re.M)
@@ -176,7 +180,7 @@ def start_long_run(tmp_path, duration="30"):
 def test_killed_agent_fails_run_within_2s_naming_it(tmp_path):
     # Fixture
     proc, out = start_long_run(tmp_path)
-    pids = agent_pids()
+    pids = agent_pids(proc.pid)
     victim_pid, victim = next((p, a) for p, a in pids.items() if a == 1)
     # Test
     os.kill(victim_pid, signal.SIGKILL)
@@ -197,7 +201,7 @@ def test_killed_agent_fails_run_within_2s_naming_it(tmp_path):
 
 def test_sigint_stops_everything_and_keeps_log_readable(tmp_path):
     proc, out = start_long_run(tmp_path)
-    ours = set(agent_pids())
+    ours = set(agent_pids(proc.pid))
     assert len(ours) >= 3
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=10)
@@ -211,7 +215,7 @@ def test_sigint_stops_everything_and_keeps_log_readable(tmp_path):
 def test_stopped_agent_is_named_by_the_plant(tmp_path):
     # SIGSTOP: alive but silent, so only the plant's timeout can catch it
     proc, out = start_long_run(tmp_path)
-    pids = agent_pids()
+    pids = agent_pids(proc.pid)
     victim_pid, victim = next((p, a) for p, a in pids.items() if a == 2)
     os.kill(victim_pid, signal.SIGSTOP)
     t0 = time.monotonic()

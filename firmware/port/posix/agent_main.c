@@ -631,8 +631,9 @@ int main(int argc, char **argv)
     }
     char err[256];
     a.bus_port = dtp_url_port(url, err, sizeof err);
-    if (a.bus_port < 0) {
-        fprintf(stderr, "agent %d: --url %s\n", id, err);
+    int ttl = dtp_url_ttl(url);
+    if (a.bus_port < 0 || ttl < 0) {
+        fprintf(stderr, "agent %d: --url %s\n", id, a.bus_port < 0 ? err : "bad ttl");
         return 2;
     }
     dtp_fault_t fault;
@@ -687,6 +688,10 @@ int main(int argc, char **argv)
 
     if (dtp_open(&a.tp, DTP_PORT_AGENT(a.port_base, id), err, sizeof err) != 0) {
         fprintf(stderr, "agent %d: transport: %s\n", id, err);
+        return 1;
+    }
+    if (ttl && dtp_set_ttl(&a.tp, ttl) != 0) {
+        fprintf(stderr, "agent %d: cannot set ttl %d: %s\n", id, ttl, strerror(errno));
         return 1;
     }
     if (log_control) {
