@@ -6,13 +6,13 @@
 #                                   (docs/fixed-point.md, JSON block), 0 saturations in fixed point
 #   make numerics-bl-sweep          the boundary-layer eps sweep of docs/boundary-layer.md
 #                                   (case 1, every arithmetic) -> build/numerics/bl-sweep.txt
-#   make test-numerics-bl           the boundary-layer acceptance (issue 3, 4): the scenario
-#                                   sil/scenarios/paper-case1-bl.scn against paper-case1, in every
-#                                   arithmetic: max_vel_err >= 10x lower, max_pos_err <= 1e-3
+#   make test-numerics-bl           the boundary-layer acceptance (issue 3, 4): paper-case1-bl.scn
+#                                   against paper-case1.scn in every arithmetic, max_vel_err >= 10x
+#                                   lower and max_pos_err <= 1e-3 (not met, so not in `make test`)
 #
 # tests/numerics/dat_numerics.c runs a scenario in-process (the plant of sil/plant.c, the real
 # core, the lockstep SIL's step order) and prints JSON; tests/numerics/check_ranges.py and
-# check_bl.py compare.  See docs/fixed-point.md and docs/boundary-layer.md.
+# tests/numerics/bl.py compare.  See docs/fixed-point.md and docs/boundary-layer.md.
 
 NUM_DIR    := $(BUILD)/numerics
 NUM_ARITHS := double float fixed
@@ -41,3 +41,12 @@ test-numerics: $(NUM_BINS)
 	    $(foreach a,$(NUM_ARITHS),$(foreach s,$(NUM_SCNS),$(NUM_DIR)/$(s)-$(a).json))
 
 TEST_TARGETS += test-numerics
+
+NUM_BL_EPS ?= 0,0.02,0.04,0.048,0.05,0.052,0.055,0.06,0.07,0.08,0.1,0.15,0.2,0.5,1,2
+
+numerics-bl-sweep: $(NUM_BINS)
+	$(NUM_PY) tests/numerics/bl.py sweep $(NUM_DIR) sil/scenarios/paper-case1.scn $(NUM_BL_EPS) | tee $(NUM_DIR)/bl-sweep.txt
+
+# The acceptance check itself; not in TEST_TARGETS while it is not met (see docs/boundary-layer.md).
+test-numerics-bl: $(NUM_BINS)
+	$(NUM_PY) tests/numerics/bl.py check $(NUM_DIR) sil/scenarios/paper-case1.scn sil/scenarios/paper-case1-bl.scn
