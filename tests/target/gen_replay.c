@@ -50,6 +50,7 @@ static dat_config_t case1_config(void)
     c.gamma = dat_from_double(GAMMA);
     c.kappa = dat_from_double(1.0);
     c.dt = dat_from_double(DT);
+    c.dt_fine = dat_dt_from_double(DT); /* as the target images */
     c.boundary_eps = dat_zero();
     for (int k = 0; k < DAT_MAX_DIM; ++k) {
         c.upsilon0[k] = dat_zero();

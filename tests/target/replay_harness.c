@@ -26,6 +26,7 @@ void replay_case1_config(dat_cm_config_t *cfg)
     cfg->core.gamma = dat_from_double(5.0);
     cfg->core.kappa = dat_from_double(1.0);
     cfg->core.dt = dat_from_double(REPLAY_DT);
+    cfg->core.dt_fine = dat_dt_from_double(REPLAY_DT); /* as the production image */
     cfg->core.boundary_eps = dat_zero();
     for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
         cfg->core.upsilon0[k] = dat_zero();

@@ -34,6 +34,7 @@ int main(void)
             .gamma = dat_from_double(5.0),
             .kappa = dat_from_double(1.0),
             .dt = dat_from_double(1.0 / DAT_CM_RATE_HZ),
+            .dt_fine = dat_dt_from_double(1.0 / DAT_CM_RATE_HZ), /* Q0.31 in fixed point */
             .boundary_eps = dat_zero(),
         },
     };
