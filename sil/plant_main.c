@@ -66,6 +66,8 @@ typedef struct {
     int64_t cmd_step[SCN_MAX_AGENTS];  /* step of the latest command applied */
     long late_commands;                /* periods integrated with an agent's command older than the last sensor step */
     long plant_missed, plant_periods;
+    double sum_resid_max, sum_resid_sq;  /* |sum_i u_i - sum_i a_i^r| per step and component */
+    long sum_resid_n;
     int have_stats[SCN_MAX_AGENTS];
     int num_stats;
     dat_rtstats_t stats[SCN_MAX_AGENTS];
@@ -399,8 +401,12 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
         long periods = 0, missed = 0;
         double worst_p99 = 0, worst_max = 0;
         fprintf(f, ",\n  \"realtime\": {\n    \"plant_periods\": %ld,\n    \"plant_missed\": %ld,\n"
-                   "    \"late_commands\": %ld,\n    \"agents_reporting\": %d,\n    \"agents\": [",
-                c->plant_periods, c->plant_missed, c->late_commands, c->num_stats);
+                   "    \"late_commands\": %ld,\n    \"sum_u_minus_sum_ar\": {\"max\": ",
+                c->plant_periods, c->plant_missed, c->late_commands);
+        sil_json_double(f, c->sum_resid_max);
+        fputs(", \"rms\": ", f);
+        sil_json_double(f, c->sum_resid_n ? sqrt(c->sum_resid_sq / (double)(c->sum_resid_n * g_scn.p)) : 0);
+        fprintf(f, "},\n    \"agents_reporting\": %d,\n    \"agents\": [", c->num_stats);
         for (int i = 0; i < g_scn.n; ++i) {
             const dat_rtstats_t *m = &c->stats[i];
             if (!c->have_stats[i]) {
@@ -534,29 +540,27 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double progress_peri
     }
     dtp_flush(&c->tp);
     for (;;) {
-        int ticked = 0;
-        while (!ticked && !g_signal) {
-            struct pollfd pfd[2] = {{dtp_fd(&c->tp), POLLIN, 0}, {tfd, POLLIN, 0}};
-            if (poll(pfd, 2, 100) < 0 && errno != EINTR) {
+        uint64_t exp = 0;
+        while (exp == 0 && !g_signal) {
+            /* only the clock wakes the plant; commands wait in the inbox */
+            struct pollfd pfd[1] = {{tfd, POLLIN, 0}};
+            if (poll(pfd, 1, 100) < 0 && errno != EINTR) {
                 *status = "poll error";
                 return 1;
             }
-            if ((pfd[0].revents & POLLIN) && pump(c, 0) < 0) {
-                *status = "transport error";
-                return 1;
-            }
-            if (pfd[1].revents & POLLIN) {
-                uint64_t exp = 0;
-                if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp && exp > 0) {
-                    c->plant_missed += (long)(exp - 1);
-                    c->plant_periods++;
-                    ticked = 1;
-                }
+            if ((pfd[0].revents & POLLIN) && read(tfd, &exp, sizeof exp) != (ssize_t)sizeof exp) {
+                exp = 0;
             }
         }
         if (g_signal) {
             *status = "interrupted";
             return 130;
+        }
+        c->plant_missed += (long)(exp - 1);
+        c->plant_periods++;
+        if (pump(c, 0) < 0) {
+            *status = "transport error";
+            return 1;
         }
         if (c->agent_error >= 0) {
             fprintf(stderr, "plant: step %ld: agent %d reported core error %d\n", c->pl.step, c->agent_error,
@@ -564,17 +568,32 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double progress_peri
             *status = "agent error";
             return 3;
         }
-        for (int i = 0; i < g_scn.n; ++i) {
-            c->late_commands += c->cmd_step[i] < c->pl.step; /* none for the last sensor sample yet */
-        }
-        if (c->pl.step % g_scn.truth_every == 0) {
-            publish_truth(c, 0); /* x(t_k) and the u held over [t_k, t_k+dt) */
-        }
-        plant_advance(&c->pl);
-        plant_measure(&c->pl);
-        if (c->pl.step >= g_scn.steps) {
-            publish_truth(c, 1);
-            return 0;
+        /* wall time: every period that has elapsed is integrated (missed ones
+         * with the commands held), the sensors go out once, for the last */
+        for (uint64_t e = 0; e < exp; ++e) {
+            double su[SCN_MAX_DIM] = {0};
+            for (int i = 0; i < g_scn.n; ++i) {
+                c->late_commands += c->cmd_step[i] < c->pl.step; /* none for the last sensor sample yet */
+                for (int d = 0; d < g_scn.p; ++d) {
+                    su[d] += g_agents[i].u[d] - g_agents[i].ar[d];
+                }
+            }
+            /* Algorithm 1's sum property: sum_i u_i = sum_i a_i^r at every step */
+            for (int d = 0; d < g_scn.p; ++d) {
+                double r = fabs(su[d]);
+                c->sum_resid_max = r > c->sum_resid_max ? r : c->sum_resid_max;
+                c->sum_resid_sq += r * r;
+            }
+            c->sum_resid_n++;
+            if (c->pl.step % g_scn.truth_every == 0) {
+                publish_truth(c, 0); /* x(t_k) and the u held over [t_k, t_k+dt) */
+            }
+            plant_advance(&c->pl);
+            plant_measure(&c->pl);
+            if (c->pl.step >= g_scn.steps) {
+                publish_truth(c, 1);
+                return 0;
+            }
         }
         dtp_set_step(&c->tp, c->pl.step);
         for (int i = 0; i < g_scn.n; ++i) {

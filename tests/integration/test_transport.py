@@ -302,7 +302,10 @@ def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path):
     assert s["mode"] == "realtime" and s["status"] == "ok" and s["steps_done"] == s["steps"]
     rt = s["realtime"]
     assert rt["agents_reporting"] == 3
-    assert rt["plant_periods"] + rt["plant_missed"] >= s["steps"] - 1
+    # the plant runs on wall time: every elapsed period is integrated
+    assert rt["plant_periods"] + rt["plant_missed"] == s["steps"]
+    assert s["wall_s"] >= 0.95 * s["duration"]
+    assert rt["sum_u_minus_sum_ar"]["max"] >= rt["sum_u_minus_sum_ar"]["rms"] >= 0
     for a in rt["agents"]:
         # each agent ran its task from its own clock for about the run's length
         assert a["periods"] + a["missed"] > 0.5 * s["steps"]

@@ -55,7 +55,7 @@ typedef struct {
     int64_t step[2];
     dat_real_t w[2][DAT_MAX_DIM];
     /* real-time mode: the latest w_j, whatever its step */
-    int rt_valid;
+    int rt_valid, rt_fresh;   /* fresh: received since the task last used it */
     int64_t rt_step;
     dat_real_t rt_w[DAT_MAX_DIM];
 } nbr_slot_t;
@@ -392,11 +392,14 @@ static void rt_on_filter(agent_t *a, const void *data, size_t len)
     if (slot < 0) {
         return;
     }
+    /* in real-time mode a FILTER's step is the sender's task count (it sends
+     * a new w_j every period, also on an unchanged sensor sample) */
     nbr_slot_t *s = &a->nbr[slot];
     if (s->rt_valid && msg.step <= s->rt_step) {
         return;
     }
     s->rt_valid = 1;
+    s->rt_fresh = 1;
     s->rt_step = msg.step;
     memcpy(s->rt_w, w, sizeof s->rt_w);
 }
@@ -422,15 +425,16 @@ static void rt_task(agent_t *a)
     dat_neighbor_w_t nw;
     memset(nw, 0, sizeof nw);
     if (a->core.cfg.algorithm == DAT_ALG1_VEL_FREE) {
-        dat_port_filter_to_msg(&a->id, k, w_own, &a->filter_msg);
+        dat_port_filter_to_msg(&a->id, a->rt_periods, w_own, &a->filter_msg);
         a->have_filter = 1;
         a->filter_attempt = 0;
         send_filter(a);
         for (int j = 0; j < a->id.num_neighbors; ++j) {
-            const nbr_slot_t *s = &a->nbr[j];
+            nbr_slot_t *s = &a->nbr[j];
             if (s->rt_valid) {
                 memcpy(nw[j], s->rt_w, sizeof nw[j]);
-                a->rt_stale_filter += s->rt_step < k;
+                a->rt_stale_filter += !s->rt_fresh;
+                s->rt_fresh = 0;
             } else {
                 memcpy(nw[j], w_own, sizeof nw[j]); /* nothing yet: no edge force */
                 a->rt_stale_filter++;
@@ -740,14 +744,17 @@ int main(int argc, char **argv)
                 timer_armed = 1;
                 a.rt_last_tick = now_s();
             }
-            struct pollfd pfd[2] = {{dtp_fd(&a.tp), POLLIN, 0}, {tfd, POLLIN, 0}};
-            int r = poll(pfd, 2, 20);
+            /* once the task runs, only its timer wakes the agent: what arrived
+             * meanwhile waits in the inbox and is taken in at the tick (one
+             * wakeup per period instead of one per message) */
+            struct pollfd pfd[2] = {{tfd, POLLIN, 0}, {dtp_fd(&a.tp), POLLIN, 0}};
+            int r = poll(pfd, timer_armed ? 1 : 2, 20);
             if (r < 0 && errno != EINTR) {
                 fprintf(stderr, "agent %d: poll: %s\n", id, strerror(errno));
                 rc = 1;
                 break;
             }
-            if (r > 0 && (pfd[1].revents & POLLIN)) {
+            if (r > 0 && (pfd[0].revents & POLLIN)) {
                 uint64_t exp = 0;
                 if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp && exp > 0) {
                     double tick = now_s();
@@ -766,7 +773,7 @@ int main(int argc, char **argv)
                     rt_task(&a);
                 }
             }
-            if (r > 0 && (pfd[0].revents & POLLIN)) {
+            if (r > 0 && !timer_armed && (pfd[1].revents & POLLIN)) {
                 const char *ch;
                 const void *d;
                 size_t l;
