@@ -35,7 +35,7 @@ CM_LCM_CORETYPES ?= /usr/include/lcm/lcm_coretypes.h
 CM_REPLAY_STEPS ?= 3000
 # Stack of the images, measured with the stack paint (make qemu-test prints
 # the high-water mark); see the README for the figure and the margin.
-CM_STACK_SIZE ?= 1024
+CM_STACK_SIZE ?= 1280
 CM_FLASH_BUDGET := 16384
 CM_RAM_BUDGET   := 4096
 
@@ -48,6 +48,10 @@ CM_QEMU_cortex-m4f := -M mps2-an386 -cpu cortex-m4
 CM_QEMU_cortex-m3  := -M mps2-an385 -cpu cortex-m3
 
 CM_OPT  ?= -O2
+# lcm-gen's encode/decode code is compiled for size (it is most of the image's
+# own code and not on the core's path; the M3 image needs the room):
+# 16332 -> see README "Size" for the figures.
+CM_GEN_OPT ?= -Os
 CM_Q    := $(if $(filter 1,$(CM_V)),,@)
 CM_WARN := -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wstrict-prototypes -Wmissing-prototypes
 # -ffp-contract=off on both sides (host generator and target) is what makes the
@@ -59,7 +63,7 @@ CM_LDFLAGS := -nostartfiles --specs=nano.specs -T$(CM_PORT)/mps2.ld -Wl,--gc-sec
     -Wl,--wrap=malloc -Wl,--wrap=free -Wl,--defsym=__stack_size=$(CM_STACK_SIZE) \
     $(shell $(CM_CC) -Wl,--no-warn-rwx-segments -x c -o /dev/null /dev/null -nostdlib -Wl,-e0 2>/dev/null && echo -Wl,--no-warn-rwx-segments)
 
-CM_LCM_TYPES := dat_sensor_t dat_filter_t dat_command_t dat_hello_t
+CM_LCM_TYPES := dat_sensor_t dat_filter_t dat_command_t dat_hello_t dat_event_t
 CM_LCM_STAMP := $(CM_GEN)/.stamp
 CM_GEN_SRC   := $(patsubst %,$(CM_GEN)/%.c,$(CM_LCM_TYPES))
 
@@ -78,7 +82,7 @@ cortexm-tools:
 	@test -f $(CM_LCM_CORETYPES) || { echo "cortexm.mk: $(CM_LCM_CORETYPES) missing (apt-get install -y liblcm-dev)"; exit 1; }
 
 # ---------------------------------------------------------------- generated LCM code (freestanding)
-$(CM_LCM_STAMP): $(patsubst %,lcm_types/%.lcm,$(CM_LCM_TYPES)) | cortexm-tools
+$(CM_LCM_STAMP): $(patsubst %,lcm_types/%.lcm,$(CM_LCM_TYPES)) mk/cortexm.mk | cortexm-tools
 	@mkdir -p $(CM_GEN)/lcm
 	$(CM_LCM_GEN) -c --c-no-pubsub --c-cpath $(CM_GEN) --c-hpath $(CM_GEN) $(filter %.lcm,$^)
 	cp $(CM_LCM_CORETYPES) $(CM_GEN)/lcm/lcm_coretypes.h
@@ -111,7 +115,7 @@ $(CM_BUILD)/$(1)/.flags: FORCE_CM_FLAGS
 $(CM_BUILD)/$(1)/obj/gen/%.o: $(CM_GEN)/%.c $(CM_LCM_STAMP) $(CM_BUILD)/$(1)/.flags
 	@mkdir -p $$(dir $$@)
 	@echo "  CC [$(1)] $$<"
-	$(CM_Q)$(CM_CC) $$(CM_CFLAGS_$(1)) -Wall -Wextra -Wno-unused-parameter -Werror -MMD -MP -c $$< -o $$@
+	$(CM_Q)$(CM_CC) $$(CM_CFLAGS_$(1)) $(CM_GEN_OPT) -Wall -Wextra -Wno-unused-parameter -Werror -MMD -MP -c $$< -o $$@
 
 $(CM_BUILD)/$(1)/obj/%.o: %.c $(CM_LCM_STAMP) $(CM_BUILD)/$(1)/.flags
 	@mkdir -p $$(dir $$@)

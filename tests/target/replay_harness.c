@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "cm_regs.h"
+#include "dat_event_t.h"
 #include "dat_filter_t.h"
 #include "dat_sensor_t.h"
 #include "link_membuf.h"
@@ -75,6 +76,21 @@ static int push_sensor(uint32_t k)
     m.ar[0] = replay_input(k, 4);
     m.ar[1] = replay_input(k, 5);
     const int n = dat_sensor_t_encode(frame, DAT_FRAME_HEADER, DAT_FRAME_MAX_PAYLOAD, &m);
+    return n > 0 && membuf_rx_push(frame, dat_frame_seal(frame, (size_t)n));
+}
+
+int replay_push_sensor(uint32_t k) { return push_sensor(k); }
+
+int replay_push_filters(uint32_t k) { return push_filter(k, 1, 6) && push_filter(k, 9, 8); }
+
+int replay_push_event(int32_t run, const char *kind)
+{
+    dat_event_t m;
+    m.run = run;
+    m.step = 0;
+    m.kind = (char *)kind;
+    m.reason = (char *)"";
+    const int n = dat_event_t_encode(frame, DAT_FRAME_HEADER, DAT_FRAME_MAX_PAYLOAD, &m);
     return n > 0 && membuf_rx_push(frame, dat_frame_seal(frame, (size_t)n));
 }
 

@@ -19,6 +19,11 @@ void replay_case1_config(dat_cm_config_t *cfg);
  * and the filters w_1(k), w_9(k), the filters first if filters_first. */
 int replay_push_step(uint32_t k, int filters_first);
 
+/* Step k's sensor message alone, the two filters alone, a dat_event_t. */
+int replay_push_sensor(uint32_t k);
+int replay_push_filters(uint32_t k);
+int replay_push_event(int32_t run, const char *kind);
+
 /* Runs the periodic task once, through the real SysTick exception. */
 void replay_run_tick(void);
 

@@ -5,7 +5,8 @@
  * the whole port - frames on the link, lcm-gen decode, the SysTick task, the
  * core, lcm-gen encode - and checks every filter and command message the
  * agent sends against the host build of the same core in the same
- * arithmetic, bit for bit.  Exit code (SYS_EXIT_EXTENDED): 0 pass, 1 mismatch,
+ * arithmetic, bit for bit; then the protocol phase (a repeated sensor while
+ * waiting and when done, EVENT end, see dat_cm.h).  Exit code (SYS_EXIT_EXTENDED): 0 pass, 1 mismatch,
  * 2 protocol error, 3 fault.
  */
 #include <string.h>
@@ -106,6 +107,105 @@ static void drain_outputs(uint32_t k)
     }
 }
 
+/* ---------------------------------------------------------------- protocol phase
+ * After the replay: the POSIX port's idempotent answers to a repeated sensor
+ * message (status 1 while waiting for neighbours, the same command once done)
+ * and EVENT end.  Outputs collected here, checked against the host values. */
+#define PROTO_MAX 4
+static dat_filter_t proto_f[PROTO_MAX];
+static dat_command_t proto_c[PROTO_MAX];
+static uint32_t proto_nf, proto_nc, proto_other;
+
+static void proto_tick(void)
+{
+    proto_nf = proto_nc = proto_other = 0;
+    replay_run_tick();
+    uint8_t chunk[64];
+    size_t n;
+    while ((n = membuf_tx_pop(chunk, sizeof(chunk))) > 0) {
+        for (size_t i = 0; i < n; ++i) {
+            const uint16_t len = dat_frame_rx_feed(&out_rx, chunk[i]);
+            if (len == 0) {
+                continue;
+            }
+            if (proto_nf < PROTO_MAX && dat_filter_t_decode(out_rx.payload, 0, len, &proto_f[proto_nf]) > 0) {
+                proto_nf++;
+            } else if (proto_nc < PROTO_MAX &&
+                       dat_command_t_decode(out_rx.payload, 0, len, &proto_c[proto_nc]) > 0) {
+                proto_nc++;
+            } else {
+                proto_other++;
+            }
+        }
+    }
+}
+
+static void proto_expect(int ok, const char *what)
+{
+    if (!ok) {
+        sh_puts("PROTOCOL ");
+        sh_puts(what);
+        sh_puts("\n");
+        protocol_errors++;
+    }
+}
+
+/* Step k = last replay step, run in parts; then a repeat of it; then EVENT. */
+static void protocol_phase(uint32_t k)
+{
+    const dat_real_t zero = dat_zero();
+    /* sensor alone: the filter w(k), no command yet */
+    proto_expect(replay_push_sensor(k), "push");
+    proto_tick();
+    proto_expect(proto_nf == 1 && proto_nc == 0 && proto_other == 0, "sensor alone: one filter");
+    /* the same sensor again while waiting: filter again + command status 1, u = 0 */
+    proto_expect(replay_push_sensor(k), "push");
+    proto_tick();
+    proto_expect(proto_nf == 1 && proto_nc == 1 && proto_other == 0, "repeat while waiting: filter + command");
+    if (proto_nf == 1 && proto_nc == 1) {
+        const dat_command_t *c = &proto_c[0];
+        proto_expect(c->step == (int64_t)k && c->status == DAT_CM_STATUS_WAITING, "waiting: status 1");
+        proto_expect(c->u[0] == dat_to_double(zero) && c->u[1] == dat_to_double(zero), "waiting: u = 0");
+        check(k, "waiting filter w[0]", proto_f[0].w[0], dat_replay_out[k][0]);
+        check(k, "waiting command w[0]", c->w[0], dat_replay_out[k][0]);
+        check(k, "waiting command w[1]", c->w[1], dat_replay_out[k][1]);
+    }
+    /* the neighbours' filters: the step runs, command status 0 */
+    proto_expect(replay_push_filters(k), "push");
+    proto_tick();
+    proto_expect(proto_nf == 0 && proto_nc == 1 && proto_other == 0, "filters: one command");
+    if (proto_nc == 1) {
+        proto_expect(proto_c[0].status == 0 && proto_c[0].step == (int64_t)k, "step done: status 0");
+        check(k, "command u[0]", proto_c[0].u[0], dat_replay_out[k][2]);
+        check(k, "command u[1]", proto_c[0].u[1], dat_replay_out[k][3]);
+    }
+    /* the sensor of the step just done again: the same filter and command */
+    proto_expect(replay_push_sensor(k), "push");
+    proto_tick();
+    proto_expect(proto_nf == 1 && proto_nc == 1 && proto_other == 0, "repeat when done: filter + command");
+    if (proto_nf == 1 && proto_nc == 1) {
+        proto_expect(proto_c[0].status == 0 && proto_c[0].step == (int64_t)k, "repeat: status 0, step k");
+        check(k, "repeat filter w[1]", proto_f[0].w[1], dat_replay_out[k][1]);
+        check(k, "repeat command u[0]", proto_c[0].u[0], dat_replay_out[k][2]);
+        check(k, "repeat command u[1]", proto_c[0].u[1], dat_replay_out[k][3]);
+    }
+    /* EVENT end of another run: rejected, nothing stops; of our run: stopped */
+    const int32_t rejected0 = dat_cm_the_task.rejected;
+    proto_expect(replay_push_event(REPLAY_RUN + 1, "end"), "push");
+    proto_tick();
+    proto_expect(dat_cm_the_task.stopped == 0 && dat_cm_the_task.rejected == rejected0 + 1,
+                 "event of another run: rejected");
+    proto_expect(replay_push_event(REPLAY_RUN, "end"), "push");
+    proto_tick();
+    proto_expect(dat_cm_the_task.stopped == 1, "event end: stopped");
+    /* after the end: a sensor of the next step is ignored (no output, not counted) */
+    proto_expect(replay_push_sensor(k), "push");
+    proto_tick();
+    proto_expect(proto_nf == 0 && proto_nc == 0 && proto_other == 0 &&
+                     dat_cm_the_task.rejected == rejected0 + 1,
+                 "after end: ignored");
+}
+
 int main(void)
 {
     dat_cm_config_t cfg;
@@ -116,7 +216,8 @@ int main(void)
         sh_puts("replay: dat_cm_start failed\n");
         sh_exit(2);
     }
-    for (uint32_t k = 0; k < DAT_REPLAY_STEPS; ++k) {
+    /* the last step is run by protocol_phase, in parts */
+    for (uint32_t k = 0; k + 1u < DAT_REPLAY_STEPS; ++k) {
         /* Every third step the neighbours' filters arrive before the sensor. */
         if (!replay_push_step(k, k % 3u == 1u)) {
             sh_puts("replay: link buffer full\n");
@@ -125,10 +226,13 @@ int main(void)
         replay_run_tick();
         drain_outputs(k);
     }
-    if (filters_seen != DAT_REPLAY_STEPS || commands_seen != DAT_REPLAY_STEPS ||
+    if (filters_seen != DAT_REPLAY_STEPS - 1u || commands_seen != DAT_REPLAY_STEPS - 1u ||
         dat_cm_the_task.rejected != 0 || dat_cm_the_task.rx.errors != 0 || out_rx.errors != 0) {
         protocol_errors++;
     }
+    protocol_phase(DAT_REPLAY_STEPS - 1u);
+    filters_seen += 1u; /* the last step's, checked by protocol_phase */
+    commands_seen += 1u;
     sh_puts("replay (" DAT_REPLAY_ARITH ", " DAT_ARITH_NAME " core): steps ");
     sh_put_u32(DAT_REPLAY_STEPS);
     sh_puts(" filters ");

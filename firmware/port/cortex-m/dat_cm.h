@@ -10,6 +10,14 @@
  * Neighbour filters may arrive before our own sensor message of the same
  * step; they are kept per neighbour slot until the step runs.
  *
+ * As the POSIX port (firmware/port/posix/agent_main.c), the task answers a
+ * repeated sensor message idempotently: a repeat of the step in progress
+ * (still waiting for neighbours) gets our filter again and a dat_command_t
+ * with status 1 ("alive, waiting for neighbours"; u = 0, w = w_i(k)); a
+ * repeat of the step just done gets the filter and the same command again.
+ * A dat_event_t "end" or "abort" of our run stops the task (stopped = 1 or 2):
+ * no more hellos, sensor and filter messages ignored.
+ *
  * The task keeps all its state in dat_cm_task_t (caller-owned, no heap): the
  * only dynamic allocation, lcm-gen's decode of dat_sensor_t's variable-length
  * arrays, is served from a fixed arena reset per message (lcm_arena.c).
@@ -50,7 +58,14 @@ typedef struct {
     dat_frame_rx_t rx;              /* incoming frame being assembled */
     uint8_t tx[DAT_FRAME_OVERHEAD + 96u]; /* outgoing frame (largest: dat_command_t, 85 B) */
     dat_sensor_t msg;               /* decoded sensor message (arrays in the LCM arena) */
+    dat_real_t last_u[DAT_MAX_DIM]; /* u_i of the last step done (for a repeated sensor) */
+    int32_t last_status;            /* its status */
+    uint8_t have_last;              /* a step is done: last_u, last_status, w valid */
+    uint8_t stopped;                /* 0 running, 1 EVENT end, 2 EVENT abort */
 } dat_cm_task_t;
+
+/* Command status "alive, waiting for the neighbours' filters" (POSIX port's). */
+#define DAT_CM_STATUS_WAITING 1
 
 /* Validates and stores cfg, resets the core.  Returns a dat_err_t. */
 dat_err_t dat_cm_task_init(dat_cm_task_t *task, const dat_cm_config_t *cfg);

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "dat_command_t.h"
+#include "dat_event_t.h"
 #include "dat_filter_t.h"
 #include "dat_hello_t.h"
 #include "dat_link.h"
@@ -60,11 +61,11 @@ static void send_hello(dat_cm_task_t *task)
     send_frame(task, dat_hello_t_encode(TX_ARGS(task), &m));
 }
 
-static void send_filter(dat_cm_task_t *task)
+static void send_filter_k(dat_cm_task_t *task, int64_t step)
 {
     dat_filter_t m;
     m.run = task->run;
-    m.step = task->step;
+    m.step = step;
     m.agent = task->cfg.agent_id;
     m.dim = (int8_t)task->cfg.core.dim;
     for (unsigned k = 0; k < 3; ++k) {
@@ -73,21 +74,32 @@ static void send_filter(dat_cm_task_t *task)
     send_frame(task, dat_filter_t_encode(TX_ARGS(task), &m));
 }
 
-static void send_command(dat_cm_task_t *task, const dat_real_t u[DAT_MAX_DIM])
+static void send_filter(dat_cm_task_t *task)
+{
+    send_filter_k(task, task->step);
+}
+
+static void send_command_k(dat_cm_task_t *task, int64_t step, const dat_real_t u[DAT_MAX_DIM],
+                           int32_t status)
 {
     dat_command_t m;
     m.run = task->run;
-    m.step = task->step;
+    m.step = step;
     m.agent = task->cfg.agent_id;
     m.dim = (int8_t)task->cfg.core.dim;
     for (unsigned k = 0; k < 3; ++k) {
         m.u[k] = (k < DAT_MAX_DIM) ? dat_to_double(u[k]) : 0.0;
         m.w[k] = (k < DAT_MAX_DIM) ? dat_to_double(task->w[k]) : 0.0;
     }
-    m.status = task->status;
+    m.status = status;
     m.saturations = (int32_t)task->agent.saturations;
     m.rejected = task->rejected;
     send_frame(task, dat_command_t_encode(TX_ARGS(task), &m));
+}
+
+static void send_command(dat_cm_task_t *task, const dat_real_t u[DAT_MAX_DIM])
+{
+    send_command_k(task, task->step, u, task->status);
 }
 
 /* Phase 2, once the sensor and every neighbour's w_j(k) are in. */
@@ -101,6 +113,11 @@ static void try_step(dat_cm_task_t *task)
     dat_real_t u[DAT_MAX_DIM];
     task->status = dat_step(&task->agent, &task->sensors, alg1 ? &task->neighbor_w : NULL, u, NULL);
     send_command(task, u);
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        task->last_u[k] = u[k];
+    }
+    task->last_status = task->status;
+    task->have_last = 1;
     task->step++;
     task->have_sensor = 0;
     task->w_mask = 0;
@@ -113,12 +130,12 @@ static void copy_vec(dat_real_t dst[DAT_MAX_DIM], const double src[3], unsigned 
     }
 }
 
+/* Run, agent, shape and neighbour list are ours (the step is checked apart). */
 static int sensor_matches(const dat_cm_task_t *task, const dat_sensor_t *m)
 {
     const dat_config_t *c = &task->cfg.core;
     if ((task->run >= 0 && m->run != task->run) || m->agent != task->cfg.agent_id ||
-        m->step != task->step || task->have_sensor || m->dim != (int8_t)c->dim ||
-        m->num_neighbors != (int8_t)c->num_neighbors) {
+        m->dim != (int8_t)c->dim || m->num_neighbors != (int8_t)c->num_neighbors) {
         return 0;
     }
     for (unsigned j = 0; j < c->num_neighbors; ++j) {
@@ -141,6 +158,23 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
         return;
     }
     const dat_sensor_t *m = &task->msg;
+    if (m->step == task->step && task->have_sensor) {
+        /* a repeat of the step in progress: we are alive, waiting for neighbours */
+        send_filter(task);
+        const dat_real_t zero[DAT_MAX_DIM] = {0};
+        send_command_k(task, task->step, zero, DAT_CM_STATUS_WAITING);
+        return;
+    }
+    if (task->have_last && !task->have_sensor && m->step == task->step - 1) {
+        /* a repeat of the step just done: the same filter and command again */
+        send_filter_k(task, m->step);
+        send_command_k(task, m->step, task->last_u, task->last_status);
+        return;
+    }
+    if (m->step != task->step || task->have_sensor) {
+        task->rejected++;
+        return;
+    }
     const unsigned dim = task->cfg.core.dim;
     task->run = m->run;
     for (unsigned j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
@@ -192,6 +226,53 @@ static void on_filter(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
     /* A filter of an agent that is not our neighbour: not for us, ignore. */
 }
 
+static uint32_t be32(const uint8_t *p)
+{
+    return ((uint32_t)p[0] << 24) | ((uint32_t)p[1] << 16) | ((uint32_t)p[2] << 8) | (uint32_t)p[3];
+}
+
+/* p[0..n) equals the string s with its NUL (no strcmp: newlib's costs 442 B
+ * of the M3's flash). */
+static int bytes_equal(const uint8_t *p, uint32_t n, const char *s)
+{
+    for (uint32_t i = 0; i < n; ++i) {
+        if (p[i] != (uint8_t)s[i]) {
+            return 0;
+        }
+        if (s[i] == '\0') {
+            return i + 1u == n;
+        }
+    }
+    return 0;
+}
+
+/* dat_event_t: hash 8, run int32, step int64, kind string (int32 length with
+ * the NUL, then the bytes), reason string.  Only run and kind are needed, so
+ * they are read in place (lcm-gen's decoder would allocate both strings). */
+static void on_event(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
+{
+    if (len < 8u + 4u + 8u + 4u) {
+        task->rejected++;
+        return;
+    }
+    const int32_t run = (int32_t)be32(payload + 8);
+    const uint32_t klen = be32(payload + 20);
+    if (klen < 1u || klen > (uint32_t)len - 24u || payload[24u + klen - 1u] != 0u) {
+        task->rejected++;
+        return;
+    }
+    if (task->run >= 0 && run != task->run) {
+        task->rejected++;
+        return;
+    }
+    const uint8_t *kind = payload + 24;
+    if (bytes_equal(kind, klen, "end")) {
+        task->stopped = 1;
+    } else if (bytes_equal(kind, klen, "abort")) {
+        task->stopped = 2;
+    }
+}
+
 void dat_cm_task_on_payload(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 {
     if (len < 8) {
@@ -199,6 +280,13 @@ void dat_cm_task_on_payload(dat_cm_task_t *task, const uint8_t *payload, uint16_
         return;
     }
     const int64_t hash = payload_hash(payload);
+    if (hash == __dat_event_t_get_hash()) {
+        on_event(task, payload, len);
+        return;
+    }
+    if (task->stopped) {
+        return; /* the run is over: nothing more to do */
+    }
     if (hash == __dat_sensor_t_get_hash()) {
         on_sensor(task, payload, len);
     } else if (hash == __dat_filter_t_get_hash()) {
@@ -220,7 +308,8 @@ void dat_cm_task_tick(dat_cm_task_t *task)
         }
     }
     /* Join handshake: announce ourselves until the plant's step 0 arrives. */
-    if (task->step == 0 && !task->have_sensor && task->ticks % DAT_CM_HELLO_TICKS == 0u) {
+    if (!task->stopped && task->step == 0 && !task->have_sensor &&
+        task->ticks % DAT_CM_HELLO_TICKS == 0u) {
         send_hello(task);
     }
     task->ticks++;
