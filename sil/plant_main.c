@@ -38,6 +38,7 @@
 #include "dat_command_t.h"
 #include "dat_event_t.h"
 #include "dat_hello_t.h"
+#include "dat_lcm_guard.h"
 #include "dat_rtstats_t.h"
 #include "dat_sensor_t.h"
 #include "dat_truth_t.h"
@@ -91,7 +92,8 @@ static void on_signal(int sig) { g_signal = sig; }
 static void on_hello(plant_ctx_t *c, const void *data, size_t size)
 {
     dat_hello_t h;
-    if (dat_hello_t_decode(data, 0, (int)size, &h) < 0) {
+    /* shape first: leaks and an unterminated arith otherwise (dat_lcm_guard.h) */
+    if (!dat_lcm_hello_ok(data, size, SCN_MAX_DEGREE) || dat_hello_t_decode(data, 0, (int)size, &h) < 0) {
         c->rejected++;
         return;
     }

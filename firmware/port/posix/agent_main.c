@@ -40,6 +40,7 @@
 #include "dat_event_t.h"
 #include "dat_filter_t.h"
 #include "dat_hello_t.h"
+#include "dat_lcm_guard.h"
 #include "dat_port_posix.h"
 #include "dat_rtstats_t.h"
 #include "dat_sensor_t.h"
@@ -198,7 +199,8 @@ static void finish_step(agent_t *a)
 static int decode_sensor(agent_t *a, const void *data, size_t len, dat_sensors_t *s, int64_t *k)
 {
     dat_sensor_t msg;
-    int used = dat_sensor_t_decode(data, 0, (int)len, &msg);
+    /* shape first: lcm-gen's decoder leaks on truncated data (dat_lcm_guard.h) */
+    int used = dat_lcm_sensor_ok(data, len, DAT_MAX_NEIGHBORS) ? dat_sensor_t_decode(data, 0, (int)len, &msg) : -1;
     if (used < 0) {
         reject(a, DAT_REJ_DECODE);
         return -1;
@@ -343,7 +345,8 @@ static void on_filter(agent_t *a, const void *data, size_t len)
 static void on_event(agent_t *a, const void *data, size_t len)
 {
     dat_event_t msg;
-    int used = dat_event_t_decode(data, 0, (int)len, &msg);
+    /* shape first: leaks and unterminated strings otherwise (dat_lcm_guard.h) */
+    int used = dat_lcm_event_ok(data, len) ? dat_event_t_decode(data, 0, (int)len, &msg) : -1;
     if (used < 0) {
         reject(a, DAT_REJ_DECODE);
         return;
