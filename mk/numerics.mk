@@ -1,6 +1,6 @@
 # mk/numerics.mk - numerics of the firmware core over whole scenarios (issue 3).
 #
-#   make numerics-build             build/numerics/<arith>/dat-numerics, arith = double float fixed
+#   make numerics-build             build/numerics[-san]/<arith>/dat-numerics, arith = double float fixed
 #   make test-numerics              both paper scenarios, full duration, every arithmetic: the
 #                                   maxima of every stored quantity against the documented ranges
 #                                   (docs/fixed-point.md, JSON block), 0 saturations in fixed point
@@ -14,7 +14,8 @@
 # core, the lockstep SIL's step order) and prints JSON; tests/numerics/check_ranges.py and
 # tests/numerics/bl.py compare.  See docs/fixed-point.md and docs/boundary-layer.md.
 
-NUM_DIR    := $(BUILD)/numerics
+# SAN=1 (like the rest of `make test SAN=1`): the harness and the core under ASan+UBSan.
+NUM_DIR    := $(BUILD)/numerics$(if $(filter 1,$(SAN)),-san)
 NUM_ARITHS := double float fixed
 NUM_SRC    := tests/numerics/dat_numerics.c sil/plant.c sil/scenario.c sil/expr.c $(CORE_SRC)
 NUM_DEPS   := $(NUM_SRC) $(wildcard firmware/core/include/dat/*.h) sil/plant.h sil/scenario.h sil/expr.h
@@ -24,7 +25,7 @@ NUM_SCNS   := paper-case1 paper-case2
 define NUM_RULE
 $(NUM_DIR)/$(1)/dat-numerics: $(NUM_DEPS)
 	@mkdir -p $$(@D)
-	$(CC) $(CSTD) $(WARN) -O2 -g -ffp-contract=off -DDAT_ARITH_$(shell echo $(1) | tr a-z A-Z) \
+	$(CC) $(CSTD) $(WARN) -O2 -g -ffp-contract=off $(SANFLAGS) -DDAT_ARITH_$(shell echo $(1) | tr a-z A-Z) \
 	    -Ifirmware/core/include -Isil $(NUM_SRC) -lm -o $$@
 endef
 $(foreach a,$(NUM_ARITHS),$(eval $(call NUM_RULE,$(a))))

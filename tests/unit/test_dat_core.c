@@ -1701,6 +1701,41 @@ static void test_keep_nonfinite(void **state)
 }
 #endif
 
+#if !defined(DAT_ARITH_FIXED)
+/* The finiteness checks are on the inputs, not on the results: finite inputs
+ * whose sum overflows to Inf are accepted (the result is what the arithmetic
+ * gives), in both phases and with a kept phase 1. */
+static void test_finite_inputs_overflowing(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
+    dat_agent_t a, b;
+    init_agent(&a, &c);
+    init_agent(&b, &c);
+    dat_sensors_t s;
+    sensors_zero(&s);
+#if defined(DAT_ARITH_FLOAT)
+    const double big = 0.75 * (double)FLT_MAX;
+#else
+    const double big = 0.75 * DBL_MAX;
+#endif
+    s.rel_pos[0][0] = R(big);
+    s.rel_pos[1][0] = R(big); /* y = 1.5 MAX: +Inf */
+    dat_neighbor_w_t nw;
+    nw_fill(&nw, 0.0);
+    dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
+
+    // Test + Assert
+    assert_int_equal(dat_filter_output(&a, &s, w), DAT_OK);
+    assert_true(isinf(D(w[0])));
+    assert_int_equal(dat_step(&a, &s, &nw, u, NULL), DAT_OK);
+    assert_int_equal(dat_filter_output_keep(&b, &s, w), DAT_OK);
+    assert_int_equal(dat_step(&b, &s, &nw, u, NULL), DAT_OK);
+    assert_int_equal(b.step, 1);
+}
+#endif
+
 /* cfg.dt_fine, when set, is the period of the Euler step (cfg.dt is then
  * not used); 0 means cfg.dt. */
 static void test_dt_fine(void **state)
@@ -1822,6 +1857,9 @@ int main(void)
 #endif
         cmocka_unit_test(test_dt_fine),
         cmocka_unit_test(test_dt_fine_invalid),
+#if !defined(DAT_ARITH_FIXED)
+        cmocka_unit_test(test_finite_inputs_overflowing),
+#endif
     };
     return cmocka_run_group_tests_name("dat_core[" DAT_ARITH_NAME "]", tests, NULL, NULL);
 }
