@@ -8,7 +8,9 @@
  * docs/fixed-point.md: the largest value the paper's scenarios produce is
  * |u| = 48051 (case 1, step 0), which needs 16 integer bits; everything else
  * gets the remaining 15 fraction bits.  -DDAT_FIXED_FRAC=n (8..24) selects
- * another binary point for other scenarios; the whole core follows.
+ * another binary point for other scenarios; the whole core follows.  The
+ * control period alone has its own format, dat_dt_t = Q0.31 (below), used in
+ * the one product dt * d/dt ups (dat_mul_dt).
  *
  * Rules (the tests in tests/unit/test_fixed_arith.c check each one):
  *  - Storage int32, products in int64 (one SMULL on Cortex-M3), no signed
