@@ -5,6 +5,8 @@
         each target: replay its seeds, then fuzz for N seconds; logs in O/log/,
         artifacts (crash-*, leak-*, timeout-*, oom-*) in O/artifacts/<target>/,
         the figures in O/fuzz.json.  Exit 1 if any target crashed or reported.
+    run_fuzz.py --table O/fuzz.json
+        prints the figures of a run as a markdown table (docs/fuzzing.md).
     run_fuzz.py --bin-dir B --repro R --out O
         runs every file of R/<target>/ through B/fuzz_<target>-raw (the receivers
         without dat_lcm_guard.h) and B/fuzz_<target>; prints what each triggers.
@@ -173,22 +175,43 @@ def repro(args):
     return 0
 
 
+def table(path):
+    """fuzz.json -> a markdown table (docs/fuzzing.md)."""
+    with open(path) as f:
+        d = json.load(f)
+    print("| target | executions | exec/s | cov (edges) | ft (features) | corpus | new units | peak RSS MB | crashes / reports |")
+    print("|---|---:|---:|---:|---:|---|---:|---:|---|")
+    for r in d["targets"]:
+        secs = r.get("seconds") or d["seconds_per_target"]
+        eps = round(r["executions"] / secs) if r.get("executions") and secs else None
+        print("| %s | %s | %s | %s | %s | %s/%s | %s | %s | %s |" % (
+            r["target"], format(r["executions"], ",") if r.get("executions") else "-", eps, r["cov"], r["ft"],
+            r["corpus_units"], r["corpus_size"], r.get("stat_new_units_added", "-"), r.get("stat_peak_rss_mb", "-"),
+            "none" if r["ok"] else "%d artifacts, %s" % (len(r["artifacts"]), "; ".join(r["reports"][:2]))))
+    return 0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin-dir", required=True)
+    ap.add_argument("--bin-dir")
     ap.add_argument("--seeds", default="")
     ap.add_argument("--corpus", default="")
     ap.add_argument("--extra", action="append", default=[], help="target=DIR: more seed files")
     ap.add_argument("--dict", action="append", default=[], help="target=FILE: libFuzzer dictionary")
     ap.add_argument("--seconds", type=int, default=10)
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out")
     ap.add_argument("--repro")
+    ap.add_argument("--table", help="print fuzz.json FILE as a markdown table")
     ap.add_argument("targets", nargs="*")
     args = ap.parse_args()
     extra = [e.split("=", 1) for e in args.extra]
     dicts = dict(e.split("=", 1) for e in args.dict)
     args.extra_of = lambda t: [d for (k, d) in extra if k == t]
     args.dict_of = lambda t: dicts.get(t)
+    if args.table:
+        return table(args.table)
+    if not args.bin_dir or not args.out:
+        ap.error("--bin-dir and --out are required")
     if args.repro:
         return repro(args)
     if not args.targets:
