@@ -24,6 +24,7 @@ STATUS_RE = re.compile(r"^#(\d+)\s+(INITED|NEW|REDUCE|pulse|DONE|RELOAD)\s+.*?co
                        r"(?: corp: (\d+)/(\S+))?.*?(?:exec/s: (\d+))?")
 DONE_RE = re.compile(r"^Done (\d+) runs in (\d+) second")
 STAT_RE = re.compile(r"^stat::(\w+):\s+(\d+)")
+MODULES_RE = re.compile(r"^INFO: Loaded 1 modules\s+\((\d+) inline 8-bit counters\)")
 REPORT_RE = re.compile(r"(ERROR: (AddressSanitizer|LeakSanitizer|UndefinedBehaviorSanitizer|libFuzzer)"
                        r"|runtime error:|fuzz invariant violated|SUMMARY: )")
 
@@ -46,6 +47,9 @@ def parse_log(text):
         if m:
             r["executions"] = int(m.group(1))
             r["seconds"] = int(m.group(2))
+        m = MODULES_RE.match(line)
+        if m:
+            r["edges_instrumented"] = int(m.group(1))
         m = STAT_RE.match(line)
         if m:
             r["stat_" + m.group(1)] = int(m.group(2))
@@ -179,13 +183,17 @@ def table(path):
     """fuzz.json -> a markdown table (docs/fuzzing.md)."""
     with open(path) as f:
         d = json.load(f)
-    print("| target | executions | exec/s | cov (edges) | ft (features) | corpus | new units | peak RSS MB | crashes / reports |")
+    print("| target | executions | exec/s | cov (edges of instrumented) | ft (features) | corpus | new units | peak RSS MB | crashes / reports |")
     print("|---|---:|---:|---:|---:|---|---:|---:|---|")
     for r in d["targets"]:
+        if "edges_instrumented" not in r and r.get("log") and os.path.exists(r["log"]):
+            with open(r["log"]) as f:
+                r["edges_instrumented"] = parse_log(f.read()).get("edges_instrumented")
         secs = r.get("seconds") or d["seconds_per_target"]
         eps = round(r["executions"] / secs) if r.get("executions") and secs else None
-        print("| %s | %s | %s | %s | %s | %s/%s | %s | %s | %s |" % (
-            r["target"], format(r["executions"], ",") if r.get("executions") else "-", eps, r["cov"], r["ft"],
+        print("| %s | %s | %s | %s / %s | %s | %s/%s | %s | %s | %s |" % (
+            r["target"], format(r["executions"], ",") if r.get("executions") else "-", eps, r["cov"],
+            r.get("edges_instrumented", "?"), r["ft"],
             r["corpus_units"], r["corpus_size"], r.get("stat_new_units_added", "-"), r.get("stat_peak_rss_mb", "-"),
             "none" if r["ok"] else "%d artifacts, %s" % (len(r["artifacts"]), "; ".join(r["reports"][:2]))))
     return 0
