@@ -3,7 +3,7 @@
  * n firmware processes (dat-agent) and the plant (dat-plant), watches them
  * and stops them all.
  *
- *   dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S]
+ *   dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S (1, n/33 if larger)]
  *           [--progress S] [--logger PATH] [--port-base PORT] [--log-control]
  *           [--realtime] [--retransmit-ms MS] [--faults SPEC]
  *           [--kill-agent I@K] [--restart-agent I@K]
@@ -402,7 +402,7 @@ int main(int argc, char **argv)
 {
     const char *out_dir = NULL, *bin_dir = NULL, *url = "udpm://239.255.76.67:7667?ttl=0";
     const char *logger = NULL, *faults = NULL, *retransmit_s = NULL;
-    double agent_timeout = 1.0, progress = 1.0;
+    double agent_timeout = -1, progress = 1.0;
     int port_base = -1, log_control = 0, realtime = 0;
     int kill_agent = -1, restart_agent = -1;
     long kill_step = -1, restart_step = -1;
@@ -601,6 +601,11 @@ int main(int argc, char **argv)
         }
     }
     char a_timeout[32], a_progress[32];
+    if (agent_timeout <= 0) {
+        /* 1 s, longer for big swarms: 100 agent processes on 2 loaded cores
+         * can leave one unscheduled for over a second (seen in make bench) */
+        agent_timeout = g_scn.n / 33.0 > 1.0 ? g_scn.n / 33.0 : 1.0;
+    }
     snprintf(a_timeout, sizeof a_timeout, "%g", agent_timeout);
     snprintf(a_progress, sizeof a_progress, "%g", progress);
     argv_t pv = {{0}, 0};

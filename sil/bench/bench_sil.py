@@ -53,9 +53,22 @@ def ring_scenario(out: Path, n: int, duration: float) -> Path:
     return path
 
 
+FAILURES = []
+
+
 def sil_run(bindir: Path, scn: Path, out: Path, *extra) -> dict:
-    sh([bindir / "dat-sil", scn, "--out", out, "--progress", "0", *extra])
-    return json.loads((out / "summary.json").read_text())
+    """One dat-sil run; a failed run (e.g. an agent unscheduled for longer than
+    the agent timeout on an overloaded host) is recorded and run again, twice at most."""
+    for attempt in range(3):
+        res = subprocess.run([str(c) for c in (bindir / "dat-sil", scn, "--out", out, "--progress", "0", *extra)],
+                             capture_output=True, text=True, timeout=900)
+        if res.returncode == 0:
+            return json.loads((out / "summary.json").read_text())
+        FAILURES.append({"run": str(out), "attempt": attempt, "rc": res.returncode,
+                         "stderr": res.stderr.strip().splitlines()[-3:], "loadavg": os.getloadavg()})
+        print(f"bench-sil: run {out.name} failed (rc {res.returncode}), again: {res.stderr.strip().splitlines()[-3:]}",
+              flush=True)
+    raise SystemExit(f"bench-sil: FAILED: {out} failed 3 times")
 
 
 def pattern(bindir: Path, mode: str, n: int, steps: int, phases: int = 3, *extra) -> dict:
@@ -184,6 +197,7 @@ def main() -> int:
                                  "two_phase": naive[1]["phases2_median_us_per_step"] / lockstep[1]["median_us_per_step"]},
         "per_agent_cost_ratio_n100_n10": l100["us_per_agent_step"] / l10["us_per_agent_step"],
         "acceptance": checks,
+        "failed_runs_repeated": FAILURES,
         "bench_wall_s": time.time() - t_start,
     }
     (out / "sil.json").write_text(json.dumps(result, indent=1) + "\n")
