@@ -82,6 +82,7 @@ int dtp_open(dtp_t *t, int rx_port, char *err, size_t errlen)
         }
     }
     t->fd = fd;
+    t->group = inet_addr(DTP_GROUP);
     t->seq = (uint32_t)getpid() << 16; /* like liblcm: any start value */
     const char *y = getenv("DAT_DTP_YIELD");
     t->yield = y ? atoi(y) != 0 : 1;
@@ -239,7 +240,7 @@ int dtp_flush(dtp_t *t)
             memset(&dst[k], 0, sizeof dst[k]);
             dst[k].sin_family = AF_INET;
             dst[k].sin_port = htons((uint16_t)t->tx_port[done + k]);
-            dst[k].sin_addr.s_addr = inet_addr(DTP_GROUP);
+            dst[k].sin_addr.s_addr = t->group;
             iov[k].iov_base = t->tx_buf[done + k];
             iov[k].iov_len = t->tx_len[done + k];
             memset(&mm[k], 0, sizeof mm[k]);
@@ -284,12 +285,17 @@ static int fill(dtp_t *t, int flags)
 {
     static struct mmsghdr mm[DTP_RX_BATCH];
     static struct iovec iov[DTP_RX_BATCH];
-    for (int k = 0; k < DTP_RX_BATCH; ++k) {
-        iov[k].iov_base = t->rx_buf[k];
-        iov[k].iov_len = DTP_MAX_PKT;
-        memset(&mm[k], 0, sizeof mm[k]);
-        mm[k].msg_hdr.msg_iov = &iov[k];
-        mm[k].msg_hdr.msg_iovlen = 1;
+    static const dtp_t *ready;
+    if (ready != t) {
+        /* set up once per endpoint (recvmmsg only writes msg_len and msg_flags) */
+        for (int k = 0; k < DTP_RX_BATCH; ++k) {
+            iov[k].iov_base = t->rx_buf[k];
+            iov[k].iov_len = DTP_MAX_PKT;
+            memset(&mm[k], 0, sizeof mm[k]);
+            mm[k].msg_hdr.msg_iov = &iov[k];
+            mm[k].msg_hdr.msg_iovlen = 1;
+        }
+        ready = t;
     }
     int r = recvmmsg(t->fd, mm, DTP_RX_BATCH, flags, NULL);
     if (r < 0) {

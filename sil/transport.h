@@ -60,6 +60,7 @@ typedef struct {
 
 typedef struct {
     int fd;
+    uint32_t group;       /* DTP_GROUP, network order */
     int rx_port;          /* -1: send only */
     int tap_port;         /* > 0: every tagged send also goes there (control log) */
     uint32_t seq;
