@@ -5,7 +5,7 @@
  *
  *   dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S (1, n/33 if larger)]
  *           [--progress S] [--logger PATH] [--port-base PORT] [--log-control]
- *           [--realtime] [--retransmit-ms MS] [--faults SPEC]
+ *           [--realtime [--rt-priority P]] [--retransmit-ms MS] [--faults SPEC]
  *           [--kill-agent I@K] [--restart-agent I@K]
  *
  * Transport (docs/transport.md): every process has an inbox port on
@@ -62,6 +62,7 @@ static scenario_t g_scn;
 static child_t g_child[MAX_CHILDREN];
 static int g_nchild;
 static volatile sig_atomic_t g_signal;
+static const char *g_rt_prio_s; /* --rt-priority, passed on to agents and plant */
 
 static void on_signal(int sig) { g_signal = sig; }
 
@@ -303,7 +304,7 @@ static void usage(void)
 {
     fprintf(stderr, "usage: dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S]\n"
                     "               [--progress S] [--logger PATH] [--port-base PORT] [--log-control]\n"
-                    "               [--realtime] [--retransmit-ms MS] [--faults SPEC]\n"
+                    "               [--realtime [--rt-priority P]] [--retransmit-ms MS] [--faults SPEC]\n"
                     "               [--kill-agent I@K] [--restart-agent I@K]\n");
 }
 
@@ -376,6 +377,10 @@ static void agent_argv(argv_t *a, const char *agent_bin, int i, const char *run_
     if (realtime) {
         arg(a, "--realtime");
     }
+    if (g_rt_prio_s) {
+        arg(a, "--rt-priority");
+        arg(a, g_rt_prio_s);
+    }
     if (log_control) {
         arg(a, "--log-control");
     }
@@ -401,7 +406,7 @@ static void agent_argv(argv_t *a, const char *agent_bin, int i, const char *run_
 int main(int argc, char **argv)
 {
     const char *out_dir = NULL, *bin_dir = NULL, *url = "udpm://239.255.76.67:7667?ttl=0";
-    const char *logger = NULL, *faults = NULL, *retransmit_s = NULL;
+    const char *logger = NULL, *faults = NULL, *retransmit_s = NULL, *rt_prio_s = NULL;
     double agent_timeout = -1, progress = 1.0;
     int port_base = -1, log_control = 0, realtime = 0;
     int kill_agent = -1, restart_agent = -1;
@@ -409,7 +414,7 @@ int main(int argc, char **argv)
     static const struct option opts[] = {
         {"out", 1, 0, 'o'}, {"bin-dir", 1, 0, 'b'}, {"url", 1, 0, 'u'}, {"agent-timeout", 1, 0, 'T'},
         {"progress", 1, 0, 'p'}, {"logger", 1, 0, 'L'}, {"port-base", 1, 0, 'B'},
-        {"log-control", 0, 0, 'l'}, {"realtime", 0, 0, 't'}, {"retransmit-ms", 1, 0, 'R'},
+        {"log-control", 0, 0, 'l'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'}, {"retransmit-ms", 1, 0, 'R'},
         {"faults", 1, 0, 'f'}, {"kill-agent", 1, 0, 'k'}, {"restart-agent", 1, 0, 'K'},
         {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
@@ -426,6 +431,7 @@ int main(int argc, char **argv)
         case 'B': port_base = atoi(optarg); break;
         case 'l': log_control = 1; break;
         case 't': realtime = 1; break;
+        case 'Y': rt_prio_s = optarg; break;
         case 'R': retransmit_s = optarg; break;
         case 'f': faults = optarg; break;
         case 'k':
@@ -448,12 +454,17 @@ int main(int argc, char **argv)
         usage();
         return 2;
     }
+    g_rt_prio_s = rt_prio_s;
     if (faults) {
         dtp_fault_t f;
         if (dtp_parse_faults(faults, &f, err, sizeof err) != 0) {
             fprintf(stderr, "dat-sil: --faults: %s\n", err);
             return 2;
         }
+    }
+    if (rt_prio_s && (!realtime || atoi(rt_prio_s) < 1 || atoi(rt_prio_s) > 99)) {
+        fprintf(stderr, "dat-sil: --rt-priority needs --realtime and a priority in 1..99\n");
+        return 2;
     }
     if (retransmit_s && !(strtod(retransmit_s, NULL) > 0)) {
         fprintf(stderr, "dat-sil: --retransmit-ms must be > 0\n");
@@ -621,6 +632,10 @@ int main(int argc, char **argv)
     }
     if (realtime) {
         arg(&pv, "--realtime");
+    }
+    if (rt_prio_s) {
+        arg(&pv, "--rt-priority");
+        arg(&pv, rt_prio_s);
     }
     if (log_control) {
         arg(&pv, "--log-control");

@@ -620,11 +620,11 @@ int main(int argc, char **argv)
     c.port_base = -1;
     const char *url = "udpm://239.255.76.67:7667?ttl=0", *prefix = "DAT_", *out_dir = NULL, *faults = NULL;
     double join_timeout = -1, agent_timeout = 1.0, retransmit = 0.01, progress_period = 0;
-    int run = -1, log_control = 0;
+    int run = -1, log_control = 0, rt_prio = 0;
     static const struct option opts[] = {
         {"run", 1, 0, 'r'}, {"prefix", 1, 0, 'P'}, {"url", 1, 0, 'u'}, {"out", 1, 0, 'o'},
         {"join-timeout", 1, 0, 'J'}, {"agent-timeout", 1, 0, 'T'}, {"retransmit-ms", 1, 0, 'R'},
-        {"progress", 1, 0, 'p'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'},
+        {"progress", 1, 0, 'p'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'},
         {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {0, 0, 0, 0},
     };
     int opt;
@@ -640,12 +640,13 @@ int main(int argc, char **argv)
         case 'p': progress_period = strtod(optarg, NULL); break;
         case 'b': c.port_base = atoi(optarg); break;
         case 't': c.realtime = 1; break;
+        case 'Y': rt_prio = atoi(optarg); break;
         case 'l': log_control = 1; break;
         case 'f': faults = optarg; break;
         default:
             fprintf(stderr, "usage: dat-plant SCENARIO --run RUN --out DIR --port-base PORT [--prefix P] [--url URL]\n"
                             "       [--join-timeout S] [--agent-timeout S] [--retransmit-ms MS] [--progress S]\n"
-                            "       [--realtime] [--log-control] [--faults SPEC]\n");
+                            "       [--realtime] [--rt-priority P] [--log-control] [--faults SPEC]\n");
             return 2;
         }
     }
@@ -727,6 +728,9 @@ int main(int argc, char **argv)
     const char *status = "ok";
     int rc = 0;
     int tfd = -1;
+    if (c.realtime && rt_prio > 0 && dtp_rt_priority(rt_prio, err, sizeof err) != 0) {
+        fprintf(stderr, "plant: --rt-priority: %s; running without\n", err);
+    }
     if (c.realtime) {
         tfd = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC);
         struct itimerspec its;

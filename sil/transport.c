@@ -6,6 +6,7 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <sched.h>
+#include <sys/resource.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -389,6 +390,18 @@ int dtp_url_port(const char *url, char *err, size_t errlen)
         return -1;
     }
     return (int)p;
+}
+
+int dtp_rt_priority(int prio, char *err, size_t errlen)
+{
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    sp.sched_priority = prio;
+    if (sched_setscheduler(0, SCHED_FIFO | SCHED_RESET_ON_FORK, &sp) != 0) {
+        snprintf(err, errlen, "SCHED_FIFO priority %d: %s", prio, strerror(errno));
+        return -1;
+    }
+    return 0;
 }
 
 int dtp_url_ttl(const char *url)

@@ -121,6 +121,10 @@ void dtp_release_reordered(dtp_t *t);
  * not of that form (dtp speaks to that group only). */
 int dtp_url_port(const char *url, char *err, size_t errlen);
 
+/* Real-time mode, opt-in: SCHED_FIFO at prio (1..99) for this process (not
+ * inherited by children).  0, or -1 with a message (e.g. not permitted). */
+int dtp_rt_priority(int prio, char *err, size_t errlen);
+
 /* The ttl=N of an LCM URL (0 if absent, -1 if malformed).  ttl 0 keeps every
  * datagram on this host; the multi-host setup (issue 6) uses ttl 1. */
 int dtp_url_ttl(const char *url);

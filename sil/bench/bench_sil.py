@@ -12,7 +12,8 @@ repeats, written to build/bench/sil.json (docs/transport.md explains them).
              and with the two-phase pattern of issue 5's measurement
   lcm-inbox  dat-bench-pattern --mode lcm-inbox: liblcm with one URL per
              inbox (why the SIL does not use liblcm for the control traffic)
-  realtime   dat-sil --realtime on paper case 1 (n = 10, 1 kHz, 20 s)
+  realtime   dat-sil --realtime on paper case 1 (n = 10, 1 kHz, 20 s), at normal
+             priority and with --rt-priority 10 (SCHED_FIFO for agents and plant)
 
 Timing on a shared 2-core machine is noisy: every figure is a median, and the
 lockstep and its floor are measured alternately so that they see the same load.
@@ -140,33 +141,41 @@ def main() -> int:
         inbox.append({"n": n, "steps": steps, "median_us_per_step": med(xs), "runs": xs})
         print(f"liblcm inboxes n={n}: {med(xs):.1f} us/step", flush=True)
 
-    rt_runs = []
-    rt_scn = cases[0][1]
-    for r in range(R if not quick else 1):
-        s = sil_run(args.bin, rt_scn, work / f"realtime-{r}", "--realtime")
-        assert s["status"] == "ok", s
-        rt_runs.append(s)
-    rt = {
-        "scenario": rt_runs[0]["scenario"], "n": rt_runs[0]["n"], "repeats": len(rt_runs),
-        "median_missed_rate": med([s["realtime"]["missed_rate"] for s in rt_runs]),
-        "median_plant_missed": med([s["realtime"]["plant_missed"] for s in rt_runs]),
-        "median_agent_jitter_p50_us": med([med([a["jitter_us"]["p50"] for a in s["realtime"]["agents"] if a])
-                                           for s in rt_runs]),
-        "median_agent_jitter_p99_us": med([med([a["jitter_us"]["p99"] for a in s["realtime"]["agents"] if a])
-                                           for s in rt_runs]),
-        "median_worst_jitter_max_us": med([s["realtime"]["worst_jitter_max_us"] for s in rt_runs]),
-        "median_max_pos_err": med([s["max_pos_err"] for s in rt_runs]),
-        "median_max_vel_err": med([s["max_vel_err"] for s in rt_runs]),
-        "median_max_sum_drift": med([s["max_sum_drift"] for s in rt_runs]),
-        "runs": [{k: s[k] for k in ("max_pos_err", "max_vel_err", "max_sum_drift", "dat_achieved")} |
-                 {"missed_rate": s["realtime"]["missed_rate"], "late_commands": s["realtime"]["late_commands"],
-                  "worst_jitter_p99_us": s["realtime"]["worst_jitter_p99_us"],
-                  "worst_jitter_max_us": s["realtime"]["worst_jitter_max_us"]} for s in rt_runs],
-    }
-    print(f"real-time n=10: missed {100 * rt['median_missed_rate']:.3f} %  jitter p50 "
-          f"{rt['median_agent_jitter_p50_us']:.1f} us  p99 {rt['median_agent_jitter_p99_us']:.1f} us  max "
-          f"{rt['median_worst_jitter_max_us']:.0f} us  max_pos_err {rt['median_max_pos_err']:.3g}  "
-          f"max|sum x - sum r| {rt['median_max_sum_drift']:.3g}", flush=True)
+    def realtime(*extra):
+        runs = []
+        for r in range(R if not quick else 1):
+            s = sil_run(args.bin, cases[0][1], work / f"realtime{'-prio' if extra else ''}-{r}", "--realtime", *extra)
+            assert s["status"] == "ok", s
+            runs.append(s)
+        rt = {
+            "scenario": runs[0]["scenario"], "n": runs[0]["n"], "repeats": len(runs),
+            "options": ["--realtime", *extra],
+            "median_missed_rate": med([s["realtime"]["missed_rate"] for s in runs]),
+            "median_plant_missed": med([s["realtime"]["plant_missed"] for s in runs]),
+            "median_agent_jitter_p50_us": med([med([a["jitter_us"]["p50"] for a in s["realtime"]["agents"] if a])
+                                               for s in runs]),
+            "median_agent_jitter_p99_us": med([med([a["jitter_us"]["p99"] for a in s["realtime"]["agents"] if a])
+                                               for s in runs]),
+            "median_worst_jitter_max_us": med([s["realtime"]["worst_jitter_max_us"] for s in runs]),
+            "median_max_pos_err": med([s["max_pos_err"] for s in runs]),
+            "median_max_vel_err": med([s["max_vel_err"] for s in runs]),
+            "median_max_sum_drift": med([s["max_sum_drift"] for s in runs]),
+            "median_sum_u_minus_sum_ar_rms": med([s["realtime"]["sum_u_minus_sum_ar"]["rms"] for s in runs]),
+            "runs": [{k: s[k] for k in ("max_pos_err", "max_vel_err", "max_sum_drift", "dat_achieved")} |
+                     {"missed_rate": s["realtime"]["missed_rate"], "late_commands": s["realtime"]["late_commands"],
+                      "plant_missed": s["realtime"]["plant_missed"],
+                      "sum_u_minus_sum_ar": s["realtime"]["sum_u_minus_sum_ar"],
+                      "worst_jitter_p99_us": s["realtime"]["worst_jitter_p99_us"],
+                      "worst_jitter_max_us": s["realtime"]["worst_jitter_max_us"]} for s in runs],
+        }
+        print(f"real-time n=10 {' '.join(extra) or '(normal priority)'}: missed {100 * rt['median_missed_rate']:.3f} %  "
+              f"jitter p50 {rt['median_agent_jitter_p50_us']:.1f} us  p99 {rt['median_agent_jitter_p99_us']:.1f} us  "
+              f"max {rt['median_worst_jitter_max_us']:.0f} us  max_pos_err {rt['median_max_pos_err']:.3g}  "
+              f"max|sum x - sum r| {rt['median_max_sum_drift']:.3g}", flush=True)
+        return rt
+
+    rt = realtime()
+    rt_prio = realtime("--rt-priority", "10")
 
     l10 = lockstep[0]
     l100 = lockstep[2]
@@ -180,6 +189,7 @@ def main() -> int:
         "n100_le_2x_floor": l100["ratio_to_floor"] <= 2,
         "n100_per_agent_le_1.5x_n10": l100["us_per_agent_step"] <= 1.5 * l10["us_per_agent_step"],
         "realtime_missed_le_0.5pct": rt["median_missed_rate"] <= 0.005,
+        "realtime_rt_priority_missed_le_0.5pct": rt_prio["median_missed_rate"] <= 0.005,
     }
     result = {
         "command": "make bench-sil" + (" (quick)" if quick else ""),
@@ -191,6 +201,7 @@ def main() -> int:
         "naive_single_group_lcm": naive,
         "liblcm_inboxes": inbox,
         "realtime": rt,
+        "realtime_rt_priority": rt_prio,
         "speedup_vs_naive_n10": {"same_pattern": nv10["phases3_median_us_per_step"] / l10["median_us_per_step"],
                                  "two_phase": nv10["phases2_median_us_per_step"] / l10["median_us_per_step"]},
         "speedup_vs_naive_n30": {"same_pattern": naive[1]["phases3_median_us_per_step"] / lockstep[1]["median_us_per_step"],

@@ -283,6 +283,8 @@ def test_restart_agent_with_fresh_state_completes(tmp_path):
     (["--restart-agent", "1@99999"], "step <"),
     (["--retransmit-ms", "0"], "must be > 0"),
     (["--url", "udpm://10.0.0.1:7667"], "only udpm://239.255.76.67"),
+    (["--rt-priority", "5"], "needs --realtime"),
+    (["--realtime", "--rt-priority", "100"], "1..99"),
 ])
 def test_bad_transport_options_are_rejected_before_anything_starts(tmp_path, opts, msg):
     out = tmp_path / "bad"
@@ -294,9 +296,10 @@ def test_bad_transport_options_are_rejected_before_anything_starts(tmp_path, opt
 
 # ---------------------------------------------------------------- real-time mode
 
-def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path):
+@pytest.mark.parametrize("prio", [[], ["--rt-priority", "5"]], ids=["normal", "fifo"])
+def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
     out = tmp_path / "rt"
-    res = run_sil(SMALL, out, "--realtime")
+    res = run_sil(SMALL, out, "--realtime", *prio)
     assert res.returncode == 0, res.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["mode"] == "realtime" and s["status"] == "ok" and s["steps_done"] == s["steps"]

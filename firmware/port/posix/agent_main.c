@@ -559,7 +559,7 @@ static void usage(void)
             "usage: dat-agent --id I --n N --algorithm 1|2 --p P --neighbors j,k,... --alpha A --beta B\n"
             "                 --gamma G [--kappa K] --dt DT [--eps EPS] [--upsilon0 a,b,c] --run RUN\n"
             "                 --port-base PORT [--prefix DAT_] [--url BUS_URL] [--plant-timeout S]\n"
-            "                 [--retransmit-ms MS] [--realtime] [--log-control] [--faults SPEC]\n"
+            "                 [--retransmit-ms MS] [--realtime] [--rt-priority P] [--log-control] [--faults SPEC]\n"
             "                 [--kill-at-step K] [--exit-at-step K] [--rejoin]\n");
 }
 
@@ -569,7 +569,7 @@ int main(int argc, char **argv)
     memset(&a, 0, sizeof a);
     double alpha = NAN, beta = NAN, gamma_ = NAN, kappa = 0, dt = NAN, eps = 0;
     double ups0[DAT_MAX_DIM] = {0}, nb[64];
-    int id = -1, n = -1, alg = 0, p = 0, nnb = -1, run = -1, log_control = 0;
+    int id = -1, n = -1, alg = 0, p = 0, nnb = -1, run = -1, log_control = 0, rt_prio = 0;
     const char *prefix = "DAT_", *url = "udpm://239.255.76.67:7667?ttl=0", *faults = NULL;
     double plant_timeout = 5.0, join_timeout = 120.0, retransmit = 0.005;
     a.port_base = -1;
@@ -579,7 +579,7 @@ int main(int argc, char **argv)
         {"neighbors", 1, 0, 'N'}, {"alpha", 1, 0, 'A'}, {"beta", 1, 0, 'B'}, {"gamma", 1, 0, 'G'},
         {"kappa", 1, 0, 'K'}, {"dt", 1, 0, 'd'}, {"eps", 1, 0, 'e'}, {"upsilon0", 1, 0, 'U'},
         {"run", 1, 0, 'r'}, {"prefix", 1, 0, 'P'}, {"url", 1, 0, 'u'}, {"plant-timeout", 1, 0, 'T'},
-        {"retransmit-ms", 1, 0, 'R'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'},
+        {"retransmit-ms", 1, 0, 'R'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'},
         {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {"kill-at-step", 1, 0, 'k'},
         {"exit-at-step", 1, 0, 'x'}, {"rejoin", 0, 0, 'j'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
@@ -610,6 +610,7 @@ int main(int argc, char **argv)
         case 'R': retransmit = strtod(optarg, NULL) / 1000.0; break;
         case 'b': a.port_base = atoi(optarg); break;
         case 't': a.realtime = 1; break;
+        case 'Y': rt_prio = atoi(optarg); break;
         case 'l': log_control = 1; break;
         case 'f': faults = optarg; break;
         case 'k': a.kill_at = atoll(optarg); break;
@@ -715,6 +716,9 @@ int main(int argc, char **argv)
             fprintf(stderr, "agent %d: real-time mode: %s\n", id, strerror(errno));
             return 1;
         }
+    }
+    if (a.realtime && rt_prio > 0 && dtp_rt_priority(rt_prio, err, sizeof err) != 0) {
+        fprintf(stderr, "agent %d: --rt-priority: %s; running without\n", id, err);
     }
     int timer_armed = 0;
 
