@@ -428,28 +428,38 @@ int dtp_set_ttl(dtp_t *t, int ttl)
     return setsockopt(t->fd, IPPROTO_IP, IP_MULTICAST_TTL, &v, sizeof v);
 }
 
-static int block_free(int base, int nports)
+/* Binds every port of the block exclusively (no SO_REUSEADDR: this fails if
+ * any socket, e.g. another run's inbox or reservation, holds one of them),
+ * then keeps the sockets as the run's reservation: SO_REUSEADDR is set after
+ * bind, so this run's inboxes (which use it) can bind the ports too, while
+ * another launcher's exclusive probe still fails.  IP_MULTICAST_ALL = 0: the
+ * reservation receives no multicast traffic.  Returns 1 (fds kept) or 0. */
+static int reserve_block(int base, int nports, int *fds)
 {
-    int ok = 1;
-    static int fds[1100];
-    int nfd = 0;
+    int nfd = 0, ok = 1;
     for (int p = base; p < base + nports && ok; ++p) {
         int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
         if (fd < 0) {
-            return 0;
+            ok = 0;
+            break;
         }
+        fds[nfd++] = fd;
+        int zero = 0, one = 1;
+        setsockopt(fd, IPPROTO_IP, IP_MULTICAST_ALL, &zero, sizeof zero);
         struct sockaddr_in a;
         memset(&a, 0, sizeof a);
         a.sin_family = AF_INET;
         a.sin_port = htons((uint16_t)p);
         a.sin_addr.s_addr = htonl(INADDR_ANY);
-        if (bind(fd, (struct sockaddr *)&a, sizeof a) != 0) {
+        if (bind(fd, (struct sockaddr *)&a, sizeof a) != 0 ||
+            setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one) != 0) {
             ok = 0;
         }
-        fds[nfd++] = fd;
     }
-    for (int k = 0; k < nfd; ++k) {
-        close(fds[k]);
+    if (!ok) {
+        for (int k = 0; k < nfd; ++k) {
+            close(fds[k]);
+        }
     }
     return ok;
 }
@@ -458,14 +468,15 @@ int dtp_pick_base(int run, int nports)
 {
     /* blocks of 1024 ports from 10240: slots 0..52 (up to port 64511) */
     const int first = 10240, stride = 1024, slots = 53;
-    if (nports > stride || nports > 1100) {
+    static int fds[1024];
+    if (nports > stride) {
         return -1;
     }
     for (int k = 0; k < slots; ++k) {
         int slot = (int)(((unsigned)run + (unsigned)k) % (unsigned)slots);
         int base = first + slot * stride;
-        if (block_free(base, nports)) {
-            return base;
+        if (reserve_block(base, nports, fds)) {
+            return base; /* held until this process exits */
         }
     }
     return -1;

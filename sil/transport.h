@@ -131,9 +131,10 @@ int dtp_url_ttl(const char *url);
 /* Sets the endpoint's multicast ttl (dtp_open sets 0); 0 or -1. */
 int dtp_set_ttl(dtp_t *t, int ttl);
 
-/* Chooses a free block of nports ports for a run (probe binds without
- * SO_REUSEADDR, so a block another run uses is skipped).  Returns the base
- * or -1. */
+/* Chooses a free block of nports ports for a run and reserves it for as
+ * long as this process lives (exclusive probe binds, kept open with
+ * SO_REUSEADDR set afterwards so that the run's own inboxes can bind; a
+ * block another run uses or holds is skipped).  Returns the base or -1. */
 int dtp_pick_base(int run, int nports);
 
 /* Parses "drop=0.01,dup=0.01,reorder=0.01,delay=0.01:3,seed=7" into f;
