@@ -144,6 +144,8 @@ sil: deps build
 TEST_TARGETS :=
 BENCH_TARGETS :=
 -include mk/*.mk
+# image sizes are a bench figure too (issue 4): make size writes build/target/size.txt
+BENCH_TARGETS += size
 
 test: deps-test build
 	@set -u; fail=0; for t in $(TEST_TARGETS); do \
@@ -151,8 +153,11 @@ test: deps-test build
 	done; \
 	if [ $$fail -ne 0 ]; then echo "make test: FAILED"; exit 1; fi; echo "make test: all test groups passed"
 
+# Each bench target writes its JSON under build/bench/; bench_report.py merges
+# them into build/bench/bench.json and prints every figure against its target.
 bench: deps-test build
 	@for t in $(BENCH_TARGETS); do $(MAKE) --no-print-directory $$t || exit 1; done
+	@$(PY) scripts/bench_report.py
 
 clean:
 	rm -rf $(BUILD)
