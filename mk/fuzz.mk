@@ -11,6 +11,9 @@
 #                      receivers without dat_lcm_guard.h (FUZZ_GUARD=0 builds):
 #                      prints what each one still triggers; not part of `make test`
 #   make fuzz-build    only the binaries (build/fuzz/bin)
+#   make fuzz-corpus   merges a run's corpus (FUZZ_OUT/work/<target>) into the committed
+#                      seed corpus tests/fuzz/corpus/<target>/ (libFuzzer -merge=1: only
+#                      inputs that add coverage)
 #
 # Toolchain: Debian's clang 14 with libclang-rt-14-dev (libFuzzer, ASan, UBSan);
 # every target is built with -fsanitize=fuzzer,address,undefined and
@@ -48,7 +51,7 @@ FUZZ_GEN_hello       := dat_hello_t
 FUZZ_SRCS_command    :=
 FUZZ_GEN_command     := dat_command_t
 FUZZ_SRCS_cm_link    := firmware/port/cortex-m/dat_cm_task.c firmware/port/cortex-m/dat_frame.c $(CORE_SRC)
-FUZZ_GEN_cm_link     := dat_sensor_t dat_filter_t dat_command_t dat_hello_t
+FUZZ_GEN_cm_link     := dat_sensor_t dat_filter_t dat_command_t dat_hello_t dat_event_t
 FUZZ_SRCS_cm_payload := $(FUZZ_SRCS_cm_link)
 FUZZ_GEN_cm_payload  := $(FUZZ_GEN_cm_link)
 # dtp: the inbox packet parser (sil/transport.c) in front of the five decoder harnesses.
@@ -119,7 +122,7 @@ FUZZ_RUN = python3 $(FUZZ_SRC)/run_fuzz.py --seeds $(FUZZ_DIR)/seeds \
     --corpus $(FUZZ_SRC)/corpus --extra scenario=sil/scenarios --extra scenario=tests/scenarios/bad \
     --extra scenario=tests/scenarios/good $(foreach t,$(FUZZ_ALL),--extra $(t)=$(FUZZ_SRC)/repro/$(t)) --dict scenario=$(FUZZ_SRC)/scenario.dict
 
-.PHONY: fuzz fuzz-build test-fuzz fuzz-repro
+.PHONY: fuzz fuzz-build test-fuzz fuzz-repro fuzz-corpus
 fuzz-build: $(FUZZ_BINS) $(FUZZ_RAW_BINS) $(FUZZ_SEEDS)
 
 fuzz: fuzz-build
@@ -132,5 +135,13 @@ test-fuzz: fuzz-build
 
 fuzz-repro: $(FUZZ_RAW_BINS) $(FUZZ_BINS)
 	python3 $(FUZZ_SRC)/run_fuzz.py --bin-dir $(FUZZ_DIR)/bin --repro $(FUZZ_SRC)/repro --out $(FUZZ_DIR)/repro
+
+fuzz-corpus: $(FUZZ_BINS)
+	@for t in $(FUZZ_TARGETS); do \
+	    if [ -d $(FUZZ_OUT)/work/$$t ]; then mkdir -p $(FUZZ_SRC)/corpus/$$t; \
+	        $(FUZZ_DIR)/bin/fuzz_$$t -merge=1 $(FUZZ_SRC)/corpus/$$t $(FUZZ_OUT)/work/$$t > $(FUZZ_OUT)/log/merge-$$t.log 2>&1 \
+	            || { echo "fuzz-corpus: $$t: merge failed, see $(FUZZ_OUT)/log/merge-$$t.log"; exit 1; }; \
+	        echo "fuzz-corpus: $$t: $$(ls $(FUZZ_SRC)/corpus/$$t | wc -l) files"; fi; \
+	done
 
 TEST_TARGETS += test-fuzz
