@@ -14,7 +14,8 @@
  * to the plant's inbox and to the run bus for the log).
  * Idempotent retransmission: a repeated SENSOR(k) for a finished step k is
  * answered with the stored FILTER(k)/COMMAND(k); while waiting, the agent
- * re-sends its FILTER(k) every retransmit period.  Nothing is computed
+ * re-sends its FILTER(k) every retransmit period to the neighbours whose
+ * FILTER(k) it lacks, and a repeated FILTER(k) is answered with ours.  Nothing is computed
  * twice and no stale or missing value is ever used.
  *
  * Real-time mode (--realtime): the periodic task runs from a timerfd at dt on
@@ -56,6 +57,7 @@ typedef struct {
     int64_t step[2];
     dat_real_t w[2][DAT_MAX_DIM];
     /* real-time mode: the latest w_j, whatever its step */
+    double last_reply;        /* lockstep: when our FILTER last answered a repeat of its */
     int rt_valid, rt_fresh;   /* fresh: received since the task last used it */
     int64_t rt_step;
     dat_real_t rt_w[DAT_MAX_DIM];
@@ -86,6 +88,7 @@ typedef struct {
     int fatal;
     int64_t kill_at, exit_at;  /* fault injection: SIGKILL self / exit 75 at this step */
     int rejoin;                /* restarted mid-run: accept the current step as the first */
+    double retransmit;         /* s */
     /* real-time mode */
     int realtime;
     int rt_have_sensor, rt_new_sensor;
@@ -121,10 +124,11 @@ static void reject(agent_t *a, dat_reject_t why)
                                                           : -1                                             \
                                                     : -1)
 
-static void send_filter(agent_t *a)
+/* sends the stored FILTER to the neighbours in mask (bit j: neighbour slot j) */
+static void send_filter_to(agent_t *a, unsigned mask)
 {
     /* Algorithm 2 communicates nothing: its w_i only travels in COMMAND, for logs. */
-    if (!a->have_filter || a->core.cfg.algorithm != DAT_ALG1_VEL_FREE) {
+    if (!a->have_filter || a->core.cfg.algorithm != DAT_ALG1_VEL_FREE || !mask) {
         return;
     }
     unsigned char buf[512];
@@ -133,11 +137,29 @@ static void send_filter(agent_t *a)
         return;
     }
     for (int j = 0; j < a->id.num_neighbors; ++j) {
+        if (!(mask & (1u << j))) {
+            continue;
+        }
         dtp_tag_t tag = {KIND_FILTER, a->filter_msg.step, a->id.neighbor[j], a->filter_attempt};
         dtp_queue(&a->tp, DTP_PORT_AGENT(a->port_base, a->id.neighbor[j]), a->ch_filter, buf, (size_t)len, &tag);
     }
     a->filter_attempt++;
     dtp_flush(&a->tp);
+}
+
+static void send_filter(agent_t *a) { send_filter_to(a, (1u << a->id.num_neighbors) - 1); }
+
+/* the neighbours whose FILTER(step) has not arrived */
+static unsigned missing_neighbors(const agent_t *a, int64_t step)
+{
+    unsigned m = 0;
+    int p = (int)(step & 1);
+    for (int j = 0; j < a->id.num_neighbors; ++j) {
+        if (!a->nbr[j].valid[p] || a->nbr[j].step[p] != step) {
+            m |= 1u << j;
+        }
+    }
+    return m;
 }
 
 static void send_command_msg(agent_t *a, const dat_command_t *m, int attempt)
@@ -332,7 +354,15 @@ static void on_filter(agent_t *a, const void *data, size_t len)
     nbr_slot_t *s = &a->nbr[slot];
     int p = (int)(msg.step & 1);
     if (s->valid[p] && s->step[p] >= msg.step) {
-        return; /* duplicate (or older than what the slot holds) */
+        /* a repeat: the neighbour is still waiting (a waiting agent re-sends
+         * its FILTER(k) to the neighbours it lacks), so it may lack ours:
+         * answer with our FILTER(k), to it only, at most once per period */
+        double t = now_s();
+        if (msg.step == a->cur_step && a->have_filter && t - s->last_reply >= a->retransmit) {
+            s->last_reply = t;
+            send_filter_to(a, 1u << slot);
+        }
+        return;
     }
     s->valid[p] = 1;
     s->step[p] = msg.step;
@@ -632,6 +662,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "agent %d: --retransmit-ms must be > 0\n", id);
         return 2;
     }
+    a.retransmit = retransmit;
     if (nnb > DAT_MAX_NEIGHBORS) {
         fprintf(stderr, "agent %d: %d neighbours, the firmware supports at most %d\n", id, nnb,
                 DAT_MAX_NEIGHBORS);
@@ -802,9 +833,10 @@ int main(int argc, char **argv)
                 dispatch(&a, ch, d, l);
             }
             t = now_s();
-            if ((a.state == ST_WAIT_NEIGHBORS || a.state == ST_DONE) && t - a.last_progress >= retransmit) {
-                /* our FILTER(k) may have been lost and a neighbour may still wait for it */
-                send_filter(&a);
+            if (a.state == ST_WAIT_NEIGHBORS && t - a.last_progress >= retransmit) {
+                /* a neighbour's FILTER(k) is missing: re-send ours to it; it
+                 * answers a repeat with its own (a finished agent keeps no timer) */
+                send_filter_to(&a, missing_neighbors(&a, a.cur_step));
                 a.last_progress = t;
             }
         }
