@@ -157,13 +157,18 @@ def test_liblcm_publisher_reaches_the_plant_inbox(tmp_path):
     assert s["rejected_by_plant"] >= 5
 
 
-def test_log_control_records_the_step_traffic_with_lcm_logger(tmp_path):
-    """--log-control: a second lcm-logger records the tap port; the log then
-    holds SENSOR/FILTER/COMMAND of every agent, decodable with the types."""
+@pytest.mark.parametrize("logger", [[], ["--logger", "/usr/bin/lcm-logger"]], ids=["dat-logger", "lcm-logger"])
+def test_log_control_records_the_step_traffic_with_lcm_logger(tmp_path, logger):
+    """--log-control: a second logger records the tap port, where every
+    process sends a copy of its dtp traffic; the log then holds SENSOR/FILTER/
+    COMMAND of every agent, decodable with the generated types.  Run with
+    Debian's own lcm-logger too: it hears dtp's datagrams as any LCM bus."""
+    if logger and not Path(logger[1]).exists():
+        pytest.skip("lcm-logger not installed")
     import lcm
     from dat import command_t, filter_t, sensor_t
     out = tmp_path / "logged"
-    res = run_sil(SMALL, out, "--log-control")
+    res = run_sil(SMALL, out, "--log-control", *logger)
     assert res.returncode == 0, res.stderr
     kinds = {}
     for ev in lcm.EventLog(str(out / "log.lcm"), "r"):
