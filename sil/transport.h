@@ -21,7 +21,7 @@
 #include <stdint.h>
 
 #define DTP_GROUP "239.255.76.67"
-#define DTP_MAX_PKT 8192          /* control messages are < 1 kB */
+#define DTP_MAX_PKT 1024          /* control messages are < 500 B (SENSOR with 8 neighbours: ~420 B); small slots keep each process's working set small */
 #define DTP_RX_BATCH 32
 #define DTP_TX_BATCH 64
 #define DTP_HOLD_MAX 256          /* messages held back by fault injection */
