@@ -17,6 +17,7 @@
 #include "dat_filter_t.h"
 #include "dat_frame.h"
 #include "dat_hello_t.h"
+#include "dat_lcm_guard.h"
 #include "dat_sensor_t.h"
 
 static const char *outdir;
@@ -24,6 +25,16 @@ static int failures;
 
 static void put(const char *target, const char *name, const void *buf, size_t n)
 {
+    /* every valid encoding must pass the receivers' shape check (dat_lcm_guard.h) */
+    const uint8_t *b = buf;
+    int guard_ok = strcmp(target, "sensor") == 0  ? dat_lcm_sensor_ok(b, n, 8)
+                 : strcmp(target, "hello") == 0 ? dat_lcm_hello_ok(b, n, 8)
+                 : strcmp(target, "event") == 0 ? dat_lcm_event_ok(b, n)
+                                                : 1;
+    if (!guard_ok) {
+        fprintf(stderr, "gen_seeds: %s/%s: a valid encoding fails dat_lcm_guard.h\n", target, name);
+        failures++;
+    }
     char path[1024];
     snprintf(path, sizeof path, "%s/%s", outdir, target);
     if (mkdir(path, 0777) != 0 && errno != EEXIST) {
@@ -196,6 +207,11 @@ int main(int argc, char **argv)
         }
         snprintf(name, sizeof name, "steps0-2-sel%02x", sels[q]);
         put("cm_link", name, stream, pos);
+        dat_event_t e = {.run = 7, .step = 3, .kind = (char *)(q & 1 ? "abort" : "end"), .reason = (char *)"x"};
+        n = dat_event_t_encode(buf, 0, sizeof buf, &e);
+        pos = frame(stream, pos, n);
+        snprintf(name, sizeof name, "steps0-2-event-sel%02x", sels[q]);
+        put("cm_link", name, stream, pos);
     }
     /* dtp: one packet per channel the agent or the plant reads, then all together */
     {
@@ -245,6 +261,12 @@ int main(int argc, char **argv)
         pos += (size_t)n;
         snprintf(name, sizeof name, "sensor-filter-sel%02x", sels[q]);
         put("cm_payload", name, stream, pos);
+        dat_event_t e = {.run = 7, .step = 0, .kind = (char *)"end", .reason = (char *)""};
+        n = dat_event_t_encode(buf, 0, sizeof buf, &e);
+        stream[1] = 0;
+        memcpy(stream + 2, buf, (size_t)n);
+        snprintf(name, sizeof name, "event-sel%02x", sels[q]);
+        put("cm_payload", name, stream, 2u + (size_t)n);
     }
     return failures ? 1 : 0;
 }
