@@ -28,6 +28,9 @@ FUZZ_OUT     ?= $(FUZZ_DIR)
 FUZZ_ALL     := sensor filter event hello command cm_link cm_payload scenario dtp
 FUZZ_TARGETS ?= $(FUZZ_ALL)
 FUZZ_RAW     := sensor event hello
+# Every object depends on every project header it could include (a struct whose
+# layout changes must not leave a harness compiled against the old one).
+FUZZ_HDRS     = $(wildcard firmware/core/include/dat/*.h firmware/port/*/*.h sil/*.h $(FUZZ_SRC)/*.h)
 FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FUZZ_WARN    := -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wstrict-prototypes -Wmissing-prototypes
 # Project sources under clang: the same minus -Wdouble-promotion, which clang (not gcc)
@@ -74,15 +77,15 @@ FUZZ_OBJ_$(1)$(2) := $(FUZZ_DIR)/obj/$(1)$(2)/fuzz_$(1).o \
     $(patsubst %,$(FUZZ_DIR)/obj/$(1)$(2)/gen/%.o,$(FUZZ_GEN_$(1))) \
     $(patsubst %,$(FUZZ_DIR)/obj/$(1)$(2)/part_%.o,$(FUZZ_PARTS_$(1)))
 
-$(FUZZ_DIR)/obj/$(1)$(2)/part_%.o: $(FUZZ_SRC)/fuzz_%.c $(wildcard $(FUZZ_SRC)/*.h) $(LCM_STAMP_C)
+$(FUZZ_DIR)/obj/$(1)$(2)/part_%.o: $(FUZZ_SRC)/fuzz_%.c $(FUZZ_HDRS) $(LCM_STAMP_C)
 	@mkdir -p $$(@D)
 	@echo '  FUZZCC  $$@'; $(FUZZ_CC) $(call fuzz_cflags,$(1)) $(FUZZ_WARN) $(3) -DFUZZ_ENTRY=fuzz_one_$$* -c $$< -o $$@
 
-$(FUZZ_DIR)/obj/$(1)$(2)/fuzz_$(1).o: $(FUZZ_SRC)/fuzz_$(if $(call fuzz_is_cm,$(1)),cm_link,$(1)).c $(wildcard $(FUZZ_SRC)/*.h) $(LCM_STAMP_C)
+$(FUZZ_DIR)/obj/$(1)$(2)/fuzz_$(1).o: $(FUZZ_SRC)/fuzz_$(if $(call fuzz_is_cm,$(1)),cm_link,$(1)).c $(FUZZ_HDRS) $(LCM_STAMP_C)
 	@mkdir -p $$(@D)
 	@echo '  FUZZCC  $$@'; $(FUZZ_CC) $(call fuzz_cflags,$(1)) $(FUZZ_WARN) $(3) $(if $(filter cm_payload,$(1)),-DFUZZ_CM_PAYLOAD) -c $$< -o $$@
 
-$(FUZZ_DIR)/obj/$(1)$(2)/%.o: %.c $(LCM_STAMP_C) $(wildcard firmware/core/include/dat/*.h firmware/port/*/*.h sil/*.h)
+$(FUZZ_DIR)/obj/$(1)$(2)/%.o: %.c $(LCM_STAMP_C) $(FUZZ_HDRS)
 	@mkdir -p $$(@D)
 	@echo '  FUZZCC  $$@'; $(FUZZ_CC) $(call fuzz_cflags,$(1)) $(FUZZ_WARN_PROJ) -c $$< -o $$@
 
