@@ -262,6 +262,10 @@ void expr_const(expr_t *e, double c)
     snprintf(e->src, sizeof e->src, "%.17g", c);
 }
 
+static double unary(int op, double a);
+static double binary(int op, double a, double b);
+static int is_unary(int op);
+
 double expr_eval(const expr_t *e, double t, double i, double n)
 {
     double st[EXPR_MAX_OPS];
@@ -274,34 +278,120 @@ double expr_eval(const expr_t *e, double t, double i, double n)
         case OP_T: st[sp++] = t; break;
         case OP_I: st[sp++] = i; break;
         case OP_N: st[sp++] = n; break;
-        case OP_NEG: st[sp - 1] = -st[sp - 1]; break;
-        case OP_SIN: st[sp - 1] = sin(st[sp - 1]); break;
-        case OP_COS: st[sp - 1] = cos(st[sp - 1]); break;
-        case OP_TAN: st[sp - 1] = tan(st[sp - 1]); break;
-        case OP_EXP: st[sp - 1] = exp(st[sp - 1]); break;
-        case OP_LOG: st[sp - 1] = log(st[sp - 1]); break;
-        case OP_SQRT: st[sp - 1] = sqrt(st[sp - 1]); break;
-        case OP_ABS: st[sp - 1] = fabs(st[sp - 1]); break;
-        case OP_FLOOR: st[sp - 1] = floor(st[sp - 1]); break;
-        case OP_SGN: a = st[sp - 1]; st[sp - 1] = (a > 0) - (a < 0); break;
         default:
-            b = st[--sp];
-            a = st[sp - 1];
-            switch (o->op) {
-            case OP_ADD: a = a + b; break;
-            case OP_SUB: a = a - b; break;
-            case OP_MUL: a = a * b; break;
-            case OP_DIV: a = a / b; break;
-            case OP_POW:
-            case OP_POWF: a = pow(a, b); break;
-            case OP_MOD: a = a - b * floor(a / b); break;
-            case OP_MIN: a = a < b ? a : b; break;
-            case OP_MAX: a = a > b ? a : b; break;
-            default: a = NAN; break;
+            if (is_unary(o->op)) {
+                st[sp - 1] = unary(o->op, st[sp - 1]);
+            } else {
+                b = st[--sp];
+                a = st[sp - 1];
+                st[sp - 1] = binary(o->op, a, b);
             }
-            st[sp - 1] = a;
             break;
         }
     }
     return sp == 1 ? st[0] : (double)NAN;
+}
+
+/* One operation of expr_eval on scalars (the single definition of the
+ * arithmetic, shared by expr_eval_range so both give identical values). */
+static double unary(int op, double a)
+{
+    switch (op) {
+    case OP_NEG: return -a;
+    case OP_SIN: return sin(a);
+    case OP_COS: return cos(a);
+    case OP_TAN: return tan(a);
+    case OP_EXP: return exp(a);
+    case OP_LOG: return log(a);
+    case OP_SQRT: return sqrt(a);
+    case OP_ABS: return fabs(a);
+    case OP_FLOOR: return floor(a);
+    case OP_SGN: return (a > 0) - (a < 0);
+    default: return NAN;
+    }
+}
+
+static double binary(int op, double a, double b)
+{
+    switch (op) {
+    case OP_ADD: return a + b;
+    case OP_SUB: return a - b;
+    case OP_MUL: return a * b;
+    case OP_DIV: return a / b;
+    case OP_POW:
+    case OP_POWF: return pow(a, b);
+    case OP_MOD: return a - b * floor(a / b);
+    case OP_MIN: return a < b ? a : b;
+    case OP_MAX: return a > b ? a : b;
+    default: return NAN;
+    }
+}
+
+static int is_unary(int op) { return op >= OP_NEG && op <= OP_SGN; }
+
+void expr_eval_range(const expr_t *e, double t, int i0, int count, double n, double *out)
+{
+    /* stack slot k holds a value uniform over the block (vec[k] == 0: s[k])
+     * or one value per agent of the block (vec[k] == 1: v[k][0..m)) */
+    double s[EXPR_MAX_OPS];
+    double v[EXPR_MAX_OPS][EXPR_BLOCK];
+    unsigned char vec[EXPR_MAX_OPS];
+    for (int base = 0; base < count; base += EXPR_BLOCK) {
+        int m = count - base < EXPR_BLOCK ? count - base : EXPR_BLOCK;
+        int sp = 0, bad = 0;
+        for (int k = 0; k < e->nops && !bad; ++k) {
+            const expr_op_t *o = &e->ops[k];
+            switch (o->op) {
+            case OP_CONST: vec[sp] = 0; s[sp++] = o->value; break;
+            case OP_T: vec[sp] = 0; s[sp++] = t; break;
+            case OP_N: vec[sp] = 0; s[sp++] = n; break;
+            case OP_I:
+                vec[sp] = 1;
+                for (int j = 0; j < m; ++j) {
+                    v[sp][j] = (double)(i0 + base + j);
+                }
+                sp++;
+                break;
+            default:
+                if (is_unary(o->op)) {
+                    if (sp < 1) {
+                        bad = 1;
+                    } else if (!vec[sp - 1]) {
+                        s[sp - 1] = unary(o->op, s[sp - 1]);
+                    } else {
+                        for (int j = 0; j < m; ++j) {
+                            v[sp - 1][j] = unary(o->op, v[sp - 1][j]);
+                        }
+                    }
+                    break;
+                }
+                if (sp < 2) {
+                    bad = 1;
+                    break;
+                }
+                --sp;
+                int a = sp - 1, b = sp;
+                if (!vec[a] && !vec[b]) {
+                    s[a] = binary(o->op, s[a], s[b]);
+                } else if (vec[a] && vec[b]) {
+                    for (int j = 0; j < m; ++j) {
+                        v[a][j] = binary(o->op, v[a][j], v[b][j]);
+                    }
+                } else if (vec[a]) {
+                    for (int j = 0; j < m; ++j) {
+                        v[a][j] = binary(o->op, v[a][j], s[b]);
+                    }
+                } else {
+                    for (int j = 0; j < m; ++j) {
+                        v[a][j] = binary(o->op, s[a], v[b][j]);
+                    }
+                    vec[a] = 1;
+                }
+                break;
+            }
+        }
+        for (int j = 0; j < m; ++j) {
+            out[base + j] = bad || sp != 1 ? (double)NAN : vec[0] ? v[0][j] : s[0];
+        }
+    }
 }

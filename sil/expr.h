@@ -37,6 +37,14 @@ int expr_compile(const char *src, size_t len, expr_t *e, char *err, size_t errle
 /* Evaluates e at (t, i, n). */
 double expr_eval(const expr_t *e, double t, double i, double n);
 
+/* Evaluates e at (t, i, n) for i = i0, i0 + 1, ..., i0 + count - 1 and stores
+ * the k-th value in out[k].  Gives exactly expr_eval's values (the
+ * same operations on the same operands, in the same order), but evaluates the
+ * parts that do not depend on i (e.g. sin(5*t)) once per block of
+ * EXPR_BLOCK agents instead of once per agent.  No allocation. */
+#define EXPR_BLOCK 32
+void expr_eval_range(const expr_t *e, double t, int i0, int count, double n, double *out);
+
 /* Sets e to the constant c. */
 void expr_const(expr_t *e, double c);
 

@@ -103,7 +103,13 @@ void plant_advance(plant_t *pl)
     }
     pl->step++;
     pl->t = (double)pl->step * dt;
-    for (int i = 0; i < scn->n; ++i) {
-        scenario_ar(scn, i, pl->t, pl->agents[i].ar);
+    /* a_i^r(t_{k+1}) of every agent; the parts of the expression that do not
+     * depend on i are evaluated once per block of agents */
+    double ar[SCN_MAX_AGENTS];
+    for (int d = 0; d < SCN_MAX_DIM; ++d) {
+        scenario_ar_component(scn, d, pl->t, ar);
+        for (int i = 0; i < scn->n; ++i) {
+            pl->agents[i].ar[d] = ar[i];
+        }
     }
 }

@@ -640,3 +640,14 @@ void scenario_ar(const scenario_t *scn, int i, double t, double ar[SCN_MAX_DIM])
         ar[d] = d < scn->p ? expr_eval(&scn->ar[d], t, (double)(i + 1), (double)scn->n) : 0;
     }
 }
+
+void scenario_ar_component(const scenario_t *scn, int d, double t, double *out)
+{
+    if (d < scn->p) {
+        expr_eval_range(&scn->ar[d], t, 1, scn->n, (double)scn->n, out);
+    } else {
+        for (int i = 0; i < scn->n; ++i) {
+            out[i] = 0;
+        }
+    }
+}

@@ -61,5 +61,8 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
 void scenario_initial(const scenario_t *scn, int i, double x0[SCN_MAX_DIM], double v0[SCN_MAX_DIM],
                       double r0[SCN_MAX_DIM], double vr0[SCN_MAX_DIM], double ups0[SCN_MAX_DIM]);
 void scenario_ar(const scenario_t *scn, int i, double t, double ar[SCN_MAX_DIM]);
+/* Component d of a_i^r(t) for agents i = 0..n-1 at once, into out[0..n);
+ * equal to scenario_ar value by value (0 for d >= p). */
+void scenario_ar_component(const scenario_t *scn, int d, double t, double *out);
 
 #endif /* SIL_SCENARIO_H */
