@@ -83,14 +83,16 @@ def rows_sil(s):
     if 10 in ls and 100 in ls:
         r = ls[100]["us_per_agent_step"] / ls[10]["us_per_agent_step"]
         rows.append(("5", "per-agent cost n=100 / n=10", f"{r:.2f}", "<= 1.5", r <= 1.5))
-    rt = s.get("realtime")
-    if rt:
-        rows.append(("5", "real-time n=10 missed periods", f"{100 * rt['median_missed_rate']:.2f} %", "<= 0.5 %",
+    for key, label in (("realtime", "real-time n=10"), ("realtime_rt_priority", "real-time n=10 SCHED_FIFO")):
+        rt = s.get(key)
+        if not rt:
+            continue
+        rows.append(("5", f"{label} missed periods", f"{100 * rt['median_missed_rate']:.2f} %", "<= 0.5 %",
                      rt["median_missed_rate"] <= 0.005))
-        rows.append(("5", "real-time n=10 jitter p50 / p99 / max (us)",
+        rows.append(("5", f"{label} jitter p50 / p99 / max (us)",
                      f"{rt['median_agent_jitter_p50_us']:.0f} / {rt['median_agent_jitter_p99_us']:.0f} / "
                      f"{rt['median_worst_jitter_max_us']:.0f}", "report", None))
-        rows.append(("5", "real-time n=10 max_pos_err / sum drift",
+        rows.append(("5", f"{label} max_pos_err / sum drift (m)",
                      f"{rt['median_max_pos_err']:.3g} / {rt['median_max_sum_drift']:.3g}", "report", None))
     return rows
 
