@@ -474,6 +474,10 @@ int main(int argc, char **argv)
         fprintf(stderr, "dat-sil: --url %s\n", dtp_url_ttl(url) < 0 ? "bad ttl" : err);
         return 2;
     }
+    if (dtp_url_ttl(url) > 0) {
+        fprintf(stderr, "dat-sil: warning: --url ttl=%d: the run's multicast leaves this host "
+                        "(meant for agents on several hosts or network namespaces only)\n", dtp_url_ttl(url));
+    }
     const char *scn_path = argv[optind];
     if (scenario_load(scn_path, &g_scn, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);

@@ -132,6 +132,7 @@ def test_agents_over_three_namespaces_give_the_one_host_trajectory(netns, tmp_pa
                           "--url", URL_TTL1],
                          capture_output=True, text=True, env=ENV, timeout=300)
     assert res.returncode == 0, res.stderr
+    assert "warning: --url ttl=1" in res.stderr  # ttl > 0 is never silent
     # each agent really ran in its namespace (the wrapper asked the kernel, from inside)
     where = {i: (bindir / f"where.{i}").read_text().split() for i in range(N)}
     assert where == {i: [netns[SPOKES[i % 3]]] for i in range(N)}, where
