@@ -10,7 +10,7 @@
  * (README "Step protocol"), step k:
  *   1. the plant's sensor data of t_k, filled into a dat_sensor_t exactly as
  *      dat-plant fills SENSOR_<i>(k), converted by the posix port's
- *      dat_port_sensors_from_msg(); phase 1: dat_filter_output() -> w_i(k),
+ *      dat_port_sensors_from_msg(); phase 1: dat_filter_output_keep() -> w_i(k),
  *      into a dat_filter_t by dat_port_filter_to_msg() (FILTER_<i>(k));
  *   2. exchange within the step: agent i reads every neighbour's FILTER(k)
  *      through dat_port_w_from_msg(); phase 2: dat_step() -> u_i(k),
@@ -122,6 +122,7 @@ static int agents_init(void)
         cfg.gamma = dat_port_real(g_scn.gamma);
         cfg.kappa = dat_port_real(g_scn.algorithm == 2 ? g_scn.kappa : 0.0);
         cfg.dt = dat_port_real(g_scn.dt);
+        cfg.dt_fine = dat_dt_from_double(g_scn.dt); /* as dat-agent: the period's own format */
         cfg.boundary_eps = dat_port_real(g_scn.boundary_eps);
         for (int k = 0; k < DAT_MAX_DIM; ++k) {
             cfg.upsilon0[k] = dat_port_real(ups0[k]);
@@ -171,7 +172,7 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
                  dat_reject_names[why]);
         return -1;
     }
-    if (dat_filter_output(&a->core, &a->sensors, a->w) != DAT_OK) {
+    if (dat_filter_output_keep(&a->core, &a->sensors, a->w) != DAT_OK) {
         snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): non-finite sensor data", i, pl->step, pl->t);
         return -1;
     }

@@ -5,7 +5,7 @@
  *
  * Lockstep step protocol (the agent's side; docs/transport.md):
  *   1. receive SENSOR_<i> for step k (sensor data sampled at t_k) in the inbox
- *   2. Algorithm 1: compute w_i(k) (dat_filter_output), send FILTER_<i>(k) to
+ *   2. Algorithm 1: compute w_i(k) (dat_filter_output_keep), send FILTER_<i>(k) to
  *      every neighbour's inbox, wait for FILTER_<j>(k) of every neighbour
  *      (buffered if early)
  *   3. dat_step: u_i(k), ups_i(k+1); send COMMAND_<i>(k) to the plant's inbox
@@ -291,7 +291,8 @@ static void on_sensor(agent_t *a, const void *data, size_t len)
     a->filter_attempt = 0;
     a->command_attempt = 0;
     dtp_set_step(&a->tp, k);
-    if (dat_filter_output(&a->core, &a->sensors, a->w_own) != DAT_OK) {
+    /* phase 1, kept for dat_step of this step (a->sensors stays as it is until then) */
+    if (dat_filter_output_keep(&a->core, &a->sensors, a->w_own) != DAT_OK) {
         fprintf(stderr, "agent %d: step %lld: non-finite sensor data\n", a->id.id, (long long)k);
         a->fatal = 1;
         return;
@@ -691,6 +692,7 @@ int main(int argc, char **argv)
     cfg.gamma = dat_port_real(gamma_);
     cfg.kappa = dat_port_real(kappa);
     cfg.dt = dat_port_real(dt);
+    cfg.dt_fine = dat_dt_from_double(dt); /* the period's own format (Q0.31 in fixed) */
     cfg.boundary_eps = dat_port_real(eps);
     for (int k = 0; k < DAT_MAX_DIM; ++k) {
         cfg.upsilon0[k] = dat_port_real(ups0[k]);
