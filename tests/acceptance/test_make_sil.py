@@ -40,7 +40,8 @@ FIG_INCHES = {
 DPI = 120
 
 TYPE_OF = {"TRUTH": "dat.truth_t", "HELLO": "dat.hello_t", "EVENT": "dat.event_t",
-           "SENSOR": "dat.sensor_t", "FILTER": "dat.filter_t", "COMMAND": "dat.command_t"}
+           "SENSOR": "dat.sensor_t", "FILTER": "dat.filter_t", "COMMAND": "dat.command_t",
+           "RTSTATS": "dat.rtstats_t"}
 
 
 @pytest.fixture(scope="module")

@@ -7,6 +7,7 @@
 #include "dat_event_t.h"
 #include "dat_filter_t.h"
 #include "dat_hello_t.h"
+#include "dat_rtstats_t.h"
 #include "dat_sensor_t.h"
 #include "dat_truth_t.h"
 
@@ -16,6 +17,7 @@ int main(void)
     printf("dat.event_t %" PRId64 "\n", __dat_event_t_get_hash());
     printf("dat.filter_t %" PRId64 "\n", __dat_filter_t_get_hash());
     printf("dat.hello_t %" PRId64 "\n", __dat_hello_t_get_hash());
+    printf("dat.rtstats_t %" PRId64 "\n", __dat_rtstats_t_get_hash());
     printf("dat.sensor_t %" PRId64 "\n", __dat_sensor_t_get_hash());
     printf("dat.truth_t %" PRId64 "\n", __dat_truth_t_get_hash());
     return 0;

@@ -50,7 +50,14 @@ def test_stride_and_gaps():
 def test_registry_covers_all_types(dat):
     reg = _common.type_registry()
     names = sorted(_common.type_name(c) for c in reg.values())
-    assert names == ["dat.command_t", "dat.event_t", "dat.filter_t", "dat.hello_t", "dat.sensor_t", "dat.truth_t"]
+    # every type of the wire contract (lcm_types/*.lcm), and nothing else
+    import re
+    from pathlib import Path
+    contract = sorted(
+        "dat." + re.search(r"^\s*struct\s+(\w+)", p.read_text(), re.M).group(1)
+        for p in (Path(__file__).resolve().parents[2] / "lcm_types").glob("*.lcm"))
+    assert len(contract) >= 7 and "dat.truth_t" in contract and "dat.rtstats_t" in contract
+    assert names == contract
     f = dat.filter_t()
     f.run, f.step, f.agent, f.dim, f.w = 3, 9, 1, 2, [0.25, -1.5, 0.0]
     cls, m = _common.decode(reg, f.encode())
