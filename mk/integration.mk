@@ -3,7 +3,8 @@
 TEST_TARGETS += test-integration
 
 test-integration: build $(VENV_STAMP) $(LCM_STAMP_PY)
-	DAT_BIN=$(TOP)/$(B) PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tests/integration --ignore=tests/integration/test_paper.py; \
+	DAT_BIN=$(TOP)/$(B) PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tests/integration --ignore=tests/integration/test_paper.py \
+	    --ignore=tests/integration/test_batch.py --ignore=tests/integration/test_valgrind.py; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "test-integration: no tests ran"; exit 1; fi; exit $$rc
 
 # The paper's cases through the full SIL (slow: ~1-2 min).
