@@ -403,6 +403,16 @@ static int write_summary(const plant_t *pl, const char *out_dir, const run_resul
     for (int i = 0; i < g_scn.n; ++i) {
         fprintf(f, "%s0", i ? ", " : "");
     }
+    /* the lockstep summary's per-reason counts: nothing crosses a network here, nothing is rejected */
+    fputs("],\n  \"rejected_by_plant_reason\": {\"decode\": 0, \"run\": 0, \"agent\": 0, \"dim\": 0, "
+          "\"step\": 0, \"nonfinite\": 0, \"hello\": 0},\n  \"rejected_by_reason_per_agent\": [", f);
+    for (int i = 0; i < g_scn.n; ++i) {
+        fprintf(f, "%s{", i ? ", " : "");
+        for (int k = 0; k < DAT_REJ_COUNT; ++k) {
+            fprintf(f, "%s\"%s\": 0", k ? ", " : "", dat_reject_names[k]);
+        }
+        fputc('}', f);
+    }
     fprintf(f, "],\n  \"retransmits\": 0,\n  \"transport\": {\"kind\": \"none (in-process batch)\"},\n  \"log\": \"%s\",\n  \"truth_every_logged\": %d", logged ? "full" : "none",
             logged ? truth_every : 0);
     if (res->err[0]) {

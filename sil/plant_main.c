@@ -54,6 +54,9 @@ static volatile sig_atomic_t g_signal;
 /* message kinds for fault injection tags */
 enum { KIND_SENSOR = 1 };
 
+/* Why the plant rejected a message (summary.json rejected_by_plant_reason). */
+enum { PR_DECODE, PR_RUN, PR_AGENT, PR_DIM, PR_STEP, PR_NONFINITE, PR_HELLO, PR_COUNT };
+
 typedef struct {
     dtp_t tp;        /* inbox: HELLO, COMMAND, RTSTATS in; SENSOR, EVENT out */
     int port_base;
@@ -82,6 +85,7 @@ typedef struct {
     int saturations[SCN_MAX_AGENTS];
     int agent_rejected[SCN_MAX_AGENTS];
     long rejected;         /* commands/hellos the plant rejected */
+    long rejected_why[PR_COUNT]; /* the same by reason */
     long retransmits;      /* SENSOR messages sent again */
     int agent_error;       /* agent id that reported a core error, or -1 */
     int agent_status;
@@ -89,12 +93,25 @@ typedef struct {
 
 static void on_signal(int sig) { g_signal = sig; }
 
+static const char *const plant_reject_names[PR_COUNT] = {"decode", "run", "agent", "dim", "step", "nonfinite", "hello"};
+/* The agents' reasons, in the order of dat_rtstats_t.rejected (= dat_reject_names of
+ * firmware/port/posix/dat_port_posix.c; tests/integration/test_validation.py checks them). */
+#define AGENT_REJ_COUNT 7
+static const char *const agent_reject_names[AGENT_REJ_COUNT] = {"decode", "run", "agent", "neighbor", "dim", "step",
+                                                                "nonfinite"};
+
+static void plant_reject(plant_ctx_t *c, int why)
+{
+    c->rejected++;
+    c->rejected_why[why]++;
+}
+
 static void on_hello(plant_ctx_t *c, const void *data, size_t size)
 {
     dat_hello_t h;
     /* shape first: leaks and an unterminated arith otherwise (dat_lcm_guard.h) */
     if (!dat_lcm_hello_ok(data, size, SCN_MAX_DEGREE) || dat_hello_t_decode(data, 0, (int)size, &h) < 0) {
-        c->rejected++;
+        plant_reject(c, PR_DECODE);
         return;
     }
     int ok = h.run == c->run && h.agent >= 0 && h.agent < g_scn.n && h.algorithm == g_scn.algorithm &&
@@ -103,7 +120,7 @@ static void on_hello(plant_ctx_t *c, const void *data, size_t size)
         ok = h.neighbor[j] == g_scn.neighbors[h.agent][j];
     }
     if (!ok) {
-        c->rejected++;
+        plant_reject(c, h.run != c->run ? PR_RUN : PR_HELLO); /* another run, or not this scenario's agent */
     } else if (!c->joined[h.agent]) {
         c->joined[h.agent] = 1;
         c->num_joined++;
@@ -120,12 +137,12 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
         if (used >= 0) {
             dat_command_t_decode_cleanup(&m);
         }
-        c->rejected++;
+        plant_reject(c, PR_DECODE);
         return;
     }
     int i = m.agent;
     if (m.run != c->run || i < 0 || i >= g_scn.n || m.dim != g_scn.p) {
-        c->rejected++;
+        plant_reject(c, m.run != c->run ? PR_RUN : m.dim != g_scn.p && i >= 0 && i < g_scn.n ? PR_DIM : PR_AGENT);
         return;
     }
     if (c->realtime) {
@@ -139,7 +156,7 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
                 c->agent_error = i;
                 c->agent_status = m.status;
             } else {
-                c->rejected++;
+                plant_reject(c, !finite ? PR_NONFINITE : PR_STEP);
             }
             return;
         }
@@ -159,7 +176,7 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
         return; /* an idempotent repeat of a finished step */
     }
     if (m.step > c->pl.step) {
-        c->rejected++;
+        plant_reject(c, PR_STEP); /* from the future */
         return;
     }
     if (m.status == 1) {
@@ -173,7 +190,7 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
     }
     for (int d = 0; d < 3; ++d) {
         if (!isfinite(m.u[d]) || !isfinite(m.w[d])) {
-            c->rejected++;
+            plant_reject(c, PR_NONFINITE);
             return;
         }
     }
@@ -215,7 +232,7 @@ static void on_rtstats(plant_ctx_t *c, const void *data, size_t size)
     dat_rtstats_t m;
     int used = dat_rtstats_t_decode(data, 0, (int)size, &m);
     if (used < 0 || used != (int)size || m.run != c->run || m.agent < 0 || m.agent >= g_scn.n) {
-        c->rejected++;
+        plant_reject(c, used < 0 || used != (int)size ? PR_DECODE : m.run != c->run ? PR_RUN : PR_AGENT);
         return;
     }
     if (!c->have_stats[m.agent]) {
@@ -229,7 +246,7 @@ static void on_rtstats(plant_ctx_t *c, const void *data, size_t size)
 static void dispatch(plant_ctx_t *c, const char *channel, const void *data, size_t size)
 {
     if (strncmp(channel, c->prefix, c->prefix_len) != 0) {
-        c->rejected++; /* another run's (or nobody's) message */
+        plant_reject(c, PR_RUN); /* another run's (or nobody's) message */
         return;
     }
     const char *rest = channel + c->prefix_len;
@@ -240,7 +257,7 @@ static void dispatch(plant_ctx_t *c, const char *channel, const void *data, size
     } else if (strncmp(rest, "RTSTATS_", 8) == 0) {
         on_rtstats(c, data, size);
     } else {
-        c->rejected++;
+        plant_reject(c, PR_DECODE); /* not a channel the plant reads */
     }
 }
 
@@ -391,6 +408,24 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
     fprintf(f, "],\n  \"rejected\": %ld,\n  \"rejected_by_plant\": %ld,\n  \"rejected_per_agent\": [", total_rej, c->rejected);
     for (int i = 0; i < g_scn.n; ++i) {
         fprintf(f, "%s%d", i ? ", " : "", c->agent_rejected[i]);
+    }
+    fputs("],\n  \"rejected_by_plant_reason\": {", f);
+    for (int k = 0; k < PR_COUNT; ++k) {
+        fprintf(f, "%s\"%s\": %ld", k ? ", " : "", plant_reject_names[k], c->rejected_why[k]);
+    }
+    /* each agent's own count by reason, from its end-of-run statistics (null if none came) */
+    fputs("},\n  \"rejected_by_reason_per_agent\": [", f);
+    for (int i = 0; i < g_scn.n; ++i) {
+        fputs(i ? ", " : "", f);
+        if (!c->have_stats[i]) {
+            fputs("null", f);
+            continue;
+        }
+        fputc('{', f);
+        for (int k = 0; k < AGENT_REJ_COUNT; ++k) {
+            fprintf(f, "%s\"%s\": %d", k ? ", " : "", agent_reject_names[k], c->stats[i].rejected[k]);
+        }
+        fputc('}', f);
     }
     fprintf(f, "],\n  \"retransmits\": %ld,\n", c->retransmits);
     fprintf(f, "  \"transport\": {\"kind\": \"dtp inboxes (LCM udpm wire format)\", \"port_base\": %d, "
@@ -793,8 +828,8 @@ int main(int argc, char **argv)
         progress(&c, t0, sil_now(), tty, 1);
     }
     publish_event(&c, rc ? "abort" : "end", status);
-    if (c.realtime) {
-        /* the agents answer "end" with their statistics */
+    if (c.realtime || rc == 0) {
+        /* the agents answer "end" with their statistics (a failed lockstep run does not wait) */
         double te = sil_now(), last_ev = te;
         while (c.num_stats < g_scn.n && sil_now() - te < 2.0 && !g_signal) {
             pump(&c, 20);
@@ -804,7 +839,7 @@ int main(int argc, char **argv)
             }
         }
         if (c.num_stats < g_scn.n && rc == 0) {
-            fprintf(stderr, "plant: only %d of %d agents reported real-time statistics\n", c.num_stats, g_scn.n);
+            fprintf(stderr, "plant: only %d of %d agents reported their end-of-run statistics\n", c.num_stats, g_scn.n);
         }
     }
     if (write_summary(&c, out_dir, wall, status) != 0 && rc == 0) {

@@ -152,14 +152,16 @@ def bad_messages(run: int, prefix: str):
         ("agent", sch, sensor(run=run + 1), "run"),                    # another run's id
         ("agent", f"DAT_{run + 1}_SENSOR_{VICTIM}", sensor(run=run + 1), "run"),  # another run's channel
         # the plant
-        ("plant", cch, filt(), None),                                  # wrong fingerprint
-        ("plant", cch, command()[:30], None),                          # truncated
-        ("plant", cch, command() + b"\1", None),                       # trailing bytes
-        ("plant", cch, command(agent=99), None),                       # agent id out of range
-        ("plant", cch, command(step=10**12), None),                    # far future
-        ("plant", cch, command(run=run + 1), None),                    # another run's id
-        ("plant", f"DAT_{run + 1}_COMMAND_0", command(run=run + 1), None),
-        ("plant", f"{prefix}HELLO", filt(), None),                     # garbage hello
+        ("plant", cch, filt(), "decode"),                              # wrong fingerprint
+        ("plant", cch, command()[:30], "decode"),                      # truncated
+        ("plant", cch, command() + b"\1", "decode"),                   # trailing bytes
+        ("plant", cch, command(agent=99), "agent"),                    # agent id out of range
+        ("plant", cch, command(step=10**12), "step"),                  # far future
+        ("plant", cch, command(u=[nan, 0.0, 0.0], step=10**12), "step"),
+        ("plant", cch, command(run=run + 1), "run"),                   # another run's id
+        ("plant", f"DAT_{run + 1}_COMMAND_0", command(run=run + 1), "run"),
+        ("plant", f"{prefix}HELLO", filt(), "decode"),                 # garbage hello
+        ("plant", f"{prefix}NOSUCH", command(), "decode"),             # a channel the plant does not read
     ]
 
 
@@ -218,19 +220,24 @@ def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
     s = json.loads((out / "summary.json").read_text())
     # never used: the trajectory is exactly the clean run's
     assert export(out) == clean_csv
-    # counted, by reason, by the attacked agent (it prints them at exit)
+    # counted, by reason, by the attacked agent: in summary.json and in what it prints at exit
     want: dict[str, int] = {}
+    want_plant: dict[str, int] = {}
     for target, _ch, _p, why in msgs:
-        if target == "agent":
-            want[why] = want.get(why, 0) + rounds
-    got = agent_reject_counts(err, VICTIM)
-    assert got, f"agent {VICTIM} reported no rejections:\n{err}"
+        w = want if target == "agent" else want_plant
+        w[why] = w.get(why, 0) + rounds
+    by_reason = s["rejected_by_reason_per_agent"][VICTIM]
+    printed = agent_reject_counts(err, VICTIM)
+    assert printed == {k: v for k, v in by_reason.items() if v}, (printed, by_reason)
     for why, k in want.items():
-        assert got.get(why, 0) >= k, (why, got, want)
+        assert by_reason[why] >= k, (why, by_reason, want)
+    for why, k in want_plant.items():
+        assert s["rejected_by_plant_reason"][why] >= k, (why, s["rejected_by_plant_reason"], want_plant)
     assert s["rejected_per_agent"][VICTIM] >= sum(want.values()), s["rejected_per_agent"]
     # nobody else was attacked
     others = [r for i, r in enumerate(s["rejected_per_agent"]) if i != VICTIM]
     assert others == [0] * (N - 1), s["rejected_per_agent"]
+    assert all(sum(r.values()) == 0 for i, r in enumerate(s["rejected_by_reason_per_agent"]) if i != VICTIM)
     n_plant = sum(1 for t, *_ in msgs if t == "plant") * rounds
     assert s["rejected_by_plant"] >= n_plant, (s["rejected_by_plant"], n_plant)
     assert s["status"] == "ok" and s["steps_done"] == s["steps"]

@@ -505,6 +505,10 @@ static void rt_send_stats(agent_t *a)
     m.missed = a->rt_missed;
     m.no_sensor = a->rt_no_sensor;
     m.stale_filter = a->rt_stale_filter;
+    _Static_assert(DAT_REJ_COUNT == sizeof m.rejected / sizeof m.rejected[0], "dat_rtstats_t.rejected: one per reason");
+    for (int k = 0; k < DAT_REJ_COUNT; ++k) {
+        m.rejected[k] = (int32_t)a->rejected[k];
+    }
     if (a->rt_jitter_n > 0) {
         qsort(a->rt_jitter, (size_t)a->rt_jitter_n, sizeof(float), cmp_float);
         m.jitter_p50_us = a->rt_jitter[a->rt_jitter_n / 2];
@@ -851,7 +855,8 @@ int main(int argc, char **argv)
             break;
         }
     }
-    if (a.realtime && a.stop) {
+    if (a.stop) {
+        /* the end of the run: statistics (real-time figures, rejections by reason) for the summary */
         rt_send_stats(&a);
     }
     if (a.fatal) {
