@@ -64,6 +64,7 @@
 #include "plant.h"
 #include "scenario.h"
 #include "sil_util.h"
+#include "summary.h"
 
 typedef struct {
     dat_agent_t core;
@@ -343,63 +344,12 @@ static int write_summary(const plant_t *pl, const char *out_dir, const run_resul
         fprintf(stderr, "dat-batch: cannot write %s: %s\n", tmp, strerror(errno));
         return -1;
     }
-    int achieved = !pl->nonfinite && pl->max_pos_err <= g_scn.pos_tol && pl->max_vel_err <= g_scn.vel_tol &&
-                   strcmp(res->status, "ok") == 0;
-    long total_sat = 0;
+    int sat[SCN_MAX_AGENTS];
     for (int i = 0; i < g_scn.n; ++i) {
-        total_sat += g_ba[i].saturations;
+        sat[i] = (int)g_ba[i].saturations;
     }
-    double window = g_scn.error_window < g_scn.duration ? g_scn.error_window : g_scn.duration;
-    double wall = res->wall;
-    fputs("{\n  \"scenario\": ", f);
-    sil_json_string(f, g_scn.name);
-    fputs(",\n  \"scenario_file\": ", f);
-    sil_json_string(f, g_scn.path);
-    fprintf(f, ",\n  \"status\": ");
-    sil_json_string(f, res->status);
-    fprintf(f, ",\n  \"mode\": \"batch\",\n  \"arith\": ");
-    sil_json_string(f, DAT_ARITH_NAME);
-    fprintf(f, ",\n  \"algorithm\": %d,\n  \"n\": %d,\n  \"p\": %d,\n  \"graph\": ", g_scn.algorithm, g_scn.n, g_scn.p);
-    sil_json_string(f, g_scn.graph);
-    fputs(",\n  \"dt\": ", f);
-    sil_json_double(f, g_scn.dt);
-    fputs(",\n  \"duration\": ", f);
-    sil_json_double(f, g_scn.duration);
-    fprintf(f, ",\n  \"steps\": %ld,\n  \"steps_done\": %ld,\n  \"wall_s\": ", g_scn.steps, pl->step);
-    sil_json_double(f, wall);
-    fputs(",\n  \"rtf\": ", f);
-    sil_json_double(f, wall > 0 ? (double)pl->step * g_scn.dt / wall : 0);
-    fputs(",\n  \"us_per_step\": ", f);
-    sil_json_double(f, pl->step > 0 ? 1e6 * wall / (double)pl->step : 0);
-    /* CPU time: what the run costs when the machine is shared (wall_s and rtf
-     * include the time other processes had the core) */
-    fputs(",\n  \"cpu_s\": ", f);
-    sil_json_double(f, res->cpu);
-    fputs(",\n  \"rtf_cpu\": ", f);
-    sil_json_double(f, res->cpu > 0 ? (double)pl->step * g_scn.dt / res->cpu : 0);
-    fputs(",\n  \"error_window_s\": ", f);
-    sil_json_double(f, window);
-    fputs(",\n  \"max_pos_err\": ", f);
-    sil_json_double(f, pl->max_pos_err);
-    fputs(",\n  \"max_vel_err\": ", f);
-    sil_json_double(f, pl->max_vel_err);
-    fputs(",\n  \"final_pos_err\": ", f);
-    sil_json_double(f, pl->final_pos_err);
-    fputs(",\n  \"final_vel_err\": ", f);
-    sil_json_double(f, pl->final_vel_err);
-    fputs(",\n  \"max_sum_drift\": ", f);
-    sil_json_double(f, pl->max_sum_drift);
-    fputs(",\n  \"pos_tol\": ", f);
-    sil_json_double(f, g_scn.pos_tol);
-    fputs(",\n  \"vel_tol\": ", f);
-    sil_json_double(f, g_scn.vel_tol);
-    fprintf(f, ",\n  \"dat_achieved\": %s,\n", achieved ? "true" : "false");
-    fprintf(f, "  \"dat_criterion\": \"run completed, all states finite, max_pos_err <= pos_tol and max_vel_err <= vel_tol over the final error window\",\n");
-    fprintf(f, "  \"saturations\": %ld,\n  \"saturations_per_agent\": [", total_sat);
-    for (int i = 0; i < g_scn.n; ++i) {
-        fprintf(f, "%s%d", i ? ", " : "", (int)g_ba[i].saturations);
-    }
-    fprintf(f, "],\n  \"rejected\": 0,\n  \"rejected_by_plant\": 0,\n  \"rejected_per_agent\": [");
+    sil_summary_common(f, &g_scn, pl, res->status, "batch", DAT_ARITH_NAME, res->wall, res->cpu, sat);
+    fprintf(f, ",\n  \"rejected\": 0,\n  \"rejected_by_plant\": 0,\n  \"rejected_per_agent\": [");
     for (int i = 0; i < g_scn.n; ++i) {
         fprintf(f, "%s0", i ? ", " : "");
     }

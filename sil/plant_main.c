@@ -45,6 +45,7 @@
 #include "plant.h"
 #include "scenario.h"
 #include "sil_util.h"
+#include "summary.h"
 #include "transport.h"
 
 static scenario_t g_scn;
@@ -354,58 +355,13 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
         fprintf(stderr, "plant: cannot write %s: %s\n", tmp, strerror(errno));
         return -1;
     }
-    const plant_t *pl = &c->pl;
-    int achieved = !pl->nonfinite && pl->max_pos_err <= g_scn.pos_tol && pl->max_vel_err <= g_scn.vel_tol &&
-                   strcmp(status, "ok") == 0;
-    long total_sat = 0, total_rej = c->rejected;
+    long total_rej = c->rejected;
     for (int i = 0; i < g_scn.n; ++i) {
-        total_sat += c->saturations[i];
         total_rej += c->agent_rejected[i];
     }
-    double window = g_scn.error_window < g_scn.duration ? g_scn.error_window : g_scn.duration;
-    fputs("{\n  \"scenario\": ", f);
-    sil_json_string(f, g_scn.name);
-    fputs(",\n  \"scenario_file\": ", f);
-    sil_json_string(f, g_scn.path);
-    fprintf(f, ",\n  \"status\": ");
-    sil_json_string(f, status);
-    fprintf(f, ",\n  \"mode\": \"%s\",\n  \"arith\": ", c->realtime ? "realtime" : "lockstep");
-    sil_json_string(f, c->arith);
-    fprintf(f, ",\n  \"algorithm\": %d,\n  \"n\": %d,\n  \"p\": %d,\n  \"graph\": ", g_scn.algorithm, g_scn.n, g_scn.p);
-    sil_json_string(f, g_scn.graph);
-    fputs(",\n  \"dt\": ", f);
-    sil_json_double(f, g_scn.dt);
-    fputs(",\n  \"duration\": ", f);
-    sil_json_double(f, g_scn.duration);
-    fprintf(f, ",\n  \"steps\": %ld,\n  \"steps_done\": %ld,\n  \"wall_s\": ", g_scn.steps, pl->step);
-    sil_json_double(f, wall);
-    fputs(",\n  \"rtf\": ", f);
-    sil_json_double(f, wall > 0 ? (double)pl->step * g_scn.dt / wall : 0);
-    fputs(",\n  \"us_per_step\": ", f);
-    sil_json_double(f, pl->step > 0 ? 1e6 * wall / (double)pl->step : 0);
-    fputs(",\n  \"error_window_s\": ", f);
-    sil_json_double(f, window);
-    fputs(",\n  \"max_pos_err\": ", f);
-    sil_json_double(f, pl->max_pos_err);
-    fputs(",\n  \"max_vel_err\": ", f);
-    sil_json_double(f, pl->max_vel_err);
-    fputs(",\n  \"final_pos_err\": ", f);
-    sil_json_double(f, pl->final_pos_err);
-    fputs(",\n  \"final_vel_err\": ", f);
-    sil_json_double(f, pl->final_vel_err);
-    fputs(",\n  \"max_sum_drift\": ", f);
-    sil_json_double(f, pl->max_sum_drift);
-    fputs(",\n  \"pos_tol\": ", f);
-    sil_json_double(f, g_scn.pos_tol);
-    fputs(",\n  \"vel_tol\": ", f);
-    sil_json_double(f, g_scn.vel_tol);
-    fprintf(f, ",\n  \"dat_achieved\": %s,\n", achieved ? "true" : "false");
-    fprintf(f, "  \"dat_criterion\": \"run completed, all states finite, max_pos_err <= pos_tol and max_vel_err <= vel_tol over the final error window\",\n");
-    fprintf(f, "  \"saturations\": %ld,\n  \"saturations_per_agent\": [", total_sat);
-    for (int i = 0; i < g_scn.n; ++i) {
-        fprintf(f, "%s%d", i ? ", " : "", c->saturations[i]);
-    }
-    fprintf(f, "],\n  \"rejected\": %ld,\n  \"rejected_by_plant\": %ld,\n  \"rejected_per_agent\": [", total_rej, c->rejected);
+    sil_summary_common(f, &g_scn, &c->pl, status, c->realtime ? "realtime" : "lockstep", c->arith, wall, -1.0,
+                       c->saturations);
+    fprintf(f, ",\n  \"rejected\": %ld,\n  \"rejected_by_plant\": %ld,\n  \"rejected_per_agent\": [", total_rej, c->rejected);
     for (int i = 0; i < g_scn.n; ++i) {
         fprintf(f, "%s%d", i ? ", " : "", c->agent_rejected[i]);
     }

@@ -1,0 +1,22 @@
+/*
+ * summary.h - the part of summary.json that the lockstep plant (dat-plant)
+ * and the in-process batch (dat-batch) share, written by one function so the
+ * two stay field for field the same (test_batch.py compares them).
+ */
+#ifndef SIL_SUMMARY_H
+#define SIL_SUMMARY_H
+
+#include <stdio.h>
+
+#include "plant.h"
+#include "scenario.h"
+
+/* Writes "{" and the common fields, from "scenario" through
+ * "saturations_per_agent" (the array closed), without a trailing comma or
+ * newline.  mode: "lockstep", "realtime" or "batch"; wall: the run's wall time
+ * in s; cpu_s: the process's CPU time in s, or a negative value to leave
+ * cpu_s/rtf_cpu out; saturations[i]: agent i's count. */
+void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, const char *status, const char *mode,
+                        const char *arith, double wall, double cpu_s, const int *saturations);
+
+#endif /* SIL_SUMMARY_H */
