@@ -15,32 +15,22 @@ from __future__ import annotations
 
 import os
 import random
-import re
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
-SCN = REPO / "tests" / "scenarios"
-ENV = dict(os.environ, PYTHONPATH=str(REPO / "build" / "gen" / "python"))
+from sil_helpers import BIN, ENV, scenario_with
+
 N = 6
 TRIALS = 20
 SEED = 20261213
 
 
 def scenario(tmp_path: Path) -> Path:
-    text = (SCN / "good" / "small-alg1.scn").read_text()
-    text = re.sub(r"^n\s*=.*$", f"n = {N}", text, flags=re.M)
-    text = re.sub(r"^duration\s*=.*$", "duration = 60", text, flags=re.M)
-    text = re.sub(r"^name\s*=.*$", "name = kill-trial", text, flags=re.M)
-    p = tmp_path / "kill-trial.scn"
-    p.write_text(text)
-    return p
+    return scenario_with(tmp_path, "kill-trial", n=N, duration=60)
 
 
 def run_pids(out: Path) -> dict[int, str]:

@@ -19,19 +19,15 @@ Skipped, with the reason, where namespaces cannot be created (not root, no
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double")).resolve()
-SCN = REPO / "tests" / "scenarios"
-VENV_BIN = Path(sys.executable).parent
-ENV = dict(os.environ, PYTHONPATH=str(REPO / "build" / "gen" / "python"))
+from sil_helpers import BIN as _BIN, ENV, export, scenario_with
+
+BIN = _BIN.resolve()  # the wrappers exec it from another directory
 P = f"datns{os.getpid() % 10000}"
 SPOKES = ("a", "b", "c")
 N = 6
@@ -81,12 +77,7 @@ def netns():
 
 
 def scenario(tmp_path: Path) -> Path:
-    text = (SCN / "good" / "small-alg1.scn").read_text()
-    text = re.sub(r"^n\s*=.*$", f"n = {N}", text, flags=re.M)
-    text = re.sub(r"^duration\s*=.*$", "duration = 2", text, flags=re.M)
-    p = tmp_path / "netns.scn"
-    p.write_text(text)
-    return p
+    return scenario_with(tmp_path, "netns", n=N, duration=2)
 
 
 def wrappers(tmp_path: Path, spokes: dict) -> Path:
@@ -112,13 +103,6 @@ exec ip netns exec "${{nss[$((id % 3))]}}" /bin/bash -c \
         if not f.is_symlink():
             f.chmod(0o755)
     return d
-
-
-def export(out: Path) -> bytes:
-    res = subprocess.run([str(VENV_BIN / "dat-export"), str(out / "log.lcm"), "-o", str(out / "trajectory.csv")],
-                         capture_output=True, text=True, env=ENV, timeout=120)
-    assert res.returncode == 0, res.stderr
-    return (out / "trajectory.csv").read_bytes()
 
 
 def test_agents_over_three_namespaces_give_the_one_host_trajectory(netns, tmp_path):

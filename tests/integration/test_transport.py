@@ -7,27 +7,15 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import re
 import signal
 import subprocess
-import sys
-import threading
 import time
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
-SCN = REPO / "tests" / "scenarios"
-VENV_BIN = Path(sys.executable).parent
-GEN_PY = REPO / "build" / "gen" / "python"
-ENV = dict(os.environ, PYTHONPATH=str(GEN_PY))
-if str(GEN_PY) not in sys.path:
-    sys.path.insert(0, str(GEN_PY))
-
-SMALL = SCN / "good" / "small-alg1.scn"
+from sil_helpers import BIN, ENV, SMALL, export, free_port_base, scenario_with
 
 
 def run_sil(scenario: Path, out: Path, *extra, timeout=120):
@@ -35,46 +23,6 @@ def run_sil(scenario: Path, out: Path, *extra, timeout=120):
         [str(BIN / "dat-sil"), str(scenario), "--out", str(out), "--progress", "0", *map(str, extra)],
         capture_output=True, text=True, timeout=timeout, env=ENV,
     )
-
-
-def export(out: Path) -> bytes:
-    csv_path = out / "trajectory.csv"
-    res = subprocess.run([str(VENV_BIN / "dat-export"), str(out / "log.lcm"), "-o", str(csv_path)],
-                         capture_output=True, text=True, env=ENV, timeout=120)
-    assert res.returncode == 0, res.stderr
-    return csv_path.read_bytes()
-
-
-def scenario_with(tmp_path: Path, name: str, **keys) -> Path:
-    text = SMALL.read_text()
-    for k, v in keys.items():
-        if re.search(rf"^{k}\s*=", text, flags=re.M):
-            text = re.sub(rf"^{k}\s*=.*$", f"{k} = {v}", text, flags=re.M)
-        else:
-            text += f"\n{k} = {v}\n"
-    text = re.sub(r"^name\s*=.*$", f"name = {name}", text, flags=re.M)
-    p = tmp_path / f"{name}.scn"
-    p.write_text(text)
-    return p
-
-
-def free_base(tmp_path: Path) -> int:
-    """A port block nobody uses, the way dat-sil picks one (bind probe)."""
-    import socket
-    for base in range(40960 + (os.getpid() % 20) * 512, 64000, 512):
-        socks = []
-        try:
-            for p in range(base, base + 16):
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(s)
-                s.bind(("0.0.0.0", p))
-            return base
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
-    pytest.fail("no free port block")
 
 
 def start_long(tmp_path: Path, *extra, duration=30):
@@ -111,7 +59,7 @@ def test_liblcm_hears_and_decodes_an_agent_inbox(tmp_path):
     receives the plant's SENSOR and the neighbours' FILTER messages and the
     generated types decode them."""
     from dat import filter_t, sensor_t
-    base = free_base(tmp_path)
+    base = free_port_base()
     proc, out = start_long(tmp_path, "--port-base", base)
     try:
         got = listen(f"udpm://239.255.76.67:{base + 2 + 1}?ttl=0", r"DAT_\d+_.*", 0.5)
@@ -135,7 +83,7 @@ def test_liblcm_publisher_reaches_the_plant_inbox(tmp_path):
     and counted in summary.json."""
     import lcm
     from dat import command_t
-    base = free_base(tmp_path)
+    base = free_port_base()
     proc, out = start_long(tmp_path, "--port-base", base)
     try:
         err_line = ""
@@ -197,18 +145,40 @@ def test_default_log_is_the_run_bus_only(tmp_path):
 # ---------------------------------------------------------------- isolation, join
 
 def test_two_runs_side_by_side_do_not_hear_each_other(tmp_path):
-    scn = scenario_with(tmp_path, "side", duration=2)
+    """The same 6-agent scenario alone, then twice at once (each run picks its own
+    run id and port block; both loggers on the default run bus): both complete,
+    their port blocks are disjoint, nothing of one reaches the other's inboxes,
+    and each trajectory is byte-identical to the run made alone."""
+    scn = scenario_with(tmp_path, "side", n=6, duration=10)
+
+    def start(o):
+        return subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(o), "--progress", "0"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+
+    alone = start(tmp_path / "alone")
+    err = alone.communicate(timeout=300)[1]
+    assert alone.returncode == 0, err
     outs = [tmp_path / "a", tmp_path / "b"]
-    procs = [subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(o), "--progress", "0"],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV) for o in outs]
-    errs = [p.communicate(timeout=120)[1] for p in procs]
+    procs = [start(o) for o in outs]
+    errs = [p.communicate(timeout=300)[1] for p in procs]
     assert [p.returncode for p in procs] == [0, 0], errs
-    sums = [json.loads((o / "summary.json").read_text()) for o in outs]
-    assert sums[0]["transport"]["port_base"] != sums[1]["transport"]["port_base"]
+    blocks = []
+    for e in errs:
+        m = re.search(r"run (\d+), ports (\d+)\.\.(\d+)", e)
+        assert m, e
+        blocks.append((int(m.group(1)), int(m.group(2)), int(m.group(3))))
+    (run_a, lo_a, hi_a), (run_b, lo_b, hi_b) = blocks
+    assert run_a != run_b
+    assert hi_a < lo_b or hi_b < lo_a, "the two runs share inbox ports"
+    sums = [json.loads((o / "summary.json").read_text()) for o in [tmp_path / "alone"] + outs]
+    assert sums[1]["transport"]["port_base"] != sums[2]["transport"]["port_base"]
     for s in sums:
         assert s["status"] == "ok" and s["steps_done"] == s["steps"]
-        assert s["rejected"] == 0 and s["transport"]["plant_bad_packets"] == 0
-    assert export(outs[0]) == export(outs[1])
+        # no other run's message reached an inbox (per-run ports): nothing to reject
+        assert s["rejected"] == 0 and s["transport"]["plant_bad_packets"] == 0, s["rejected_per_agent"]
+    solo = export(tmp_path / "alone")
+    assert len(solo) > 10_000
+    assert export(outs[0]) == solo and export(outs[1]) == solo
 
 
 def test_hundred_agents_join_and_lose_no_first_step(tmp_path):

@@ -19,23 +19,17 @@ without the attack.
 from __future__ import annotations
 
 import json
-import os
 import re
 import socket
 import struct
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
-SCN = REPO / "tests" / "scenarios"
-VENV_BIN = Path(sys.executable).parent
-GEN_PY = REPO / "build" / "gen" / "python"
-ENV = dict(os.environ, PYTHONPATH=str(GEN_PY))
+from sil_helpers import BIN, ENV, export as export_run, free_port_base, scenario_with
+
 GROUP = "239.255.76.67"
 N = 6
 VICTIM = 1                 # ring: neighbours 0 and 2
@@ -43,31 +37,7 @@ NOT_NEIGHBOR = 4
 
 
 def scenario(tmp_path: Path) -> Path:
-    text = (SCN / "good" / "small-alg1.scn").read_text()
-    text = re.sub(r"^n\s*=.*$", f"n = {N}", text, flags=re.M)
-    text = re.sub(r"^duration\s*=.*$", "duration = 40", text, flags=re.M)
-    text = re.sub(r"^name\s*=.*$", "name = validation", text, flags=re.M)
-    p = tmp_path / "validation.scn"
-    p.write_text(text)
-    return p
-
-
-def free_port_base(nports: int) -> int:
-    """A block of nports UDP ports nobody has bound (probed the way dtp does)."""
-    for base in range(42000, 60000, 64):
-        socks = []
-        try:
-            for p in range(base, base + nports):
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(s)
-                s.bind(("0.0.0.0", p))
-            return base
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
-    raise RuntimeError("no free port block")
+    return scenario_with(tmp_path, "validation", n=N, duration=40)
 
 
 class Injector:
@@ -91,17 +61,9 @@ def run_sil(scn: Path, out: Path, port_base: int, timeout=120):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
 
 
-def export(out: Path) -> bytes:
-    res = subprocess.run([str(VENV_BIN / "dat-export"), str(out / "log.lcm"), "-o", str(out / "trajectory.csv")],
-                         capture_output=True, text=True, env=ENV, timeout=120)
-    assert res.returncode == 0, res.stderr
-    return (out / "trajectory.csv").read_bytes()
-
-
 def bad_messages(run: int, prefix: str):
     """(target, channel, payload, reason) of every hostile message; target is
     'agent' (agent VICTIM's inbox) or 'plant'."""
-    sys.path.insert(0, str(GEN_PY))
     from dat import command_t, filter_t, sensor_t
 
     def sensor(step=10**6, **kw):
@@ -180,7 +142,7 @@ def clean(tmp_path_factory):
     proc = run_sil(scn, out, free_port_base(N + 2))
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
-    return scn, export(out), json.loads((out / "summary.json").read_text())
+    return scn, export_run(out), json.loads((out / "summary.json").read_text())
 
 
 def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
@@ -219,7 +181,7 @@ def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
     assert proc.returncode == 0, err
     s = json.loads((out / "summary.json").read_text())
     # never used: the trajectory is exactly the clean run's
-    assert export(out) == clean_csv
+    assert export_run(out) == clean_csv
     # counted, by reason, by the attacked agent: in summary.json and in what it prints at exit
     want: dict[str, int] = {}
     want_plant: dict[str, int] = {}

@@ -1,0 +1,65 @@
+"""What the integration tests share: where the binaries are, the environment the
+tools need, scenario variants of the small test scenario, exporting a run's
+trajectory, and a free inbox port block."""
+
+from __future__ import annotations
+
+import os
+import re
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
+SCN = REPO / "tests" / "scenarios"
+SMALL = SCN / "good" / "small-alg1.scn"
+VENV_BIN = Path(sys.executable).parent
+GEN_PY = REPO / "build" / "gen" / "python"
+ENV = dict(os.environ, PYTHONPATH=str(GEN_PY))
+if str(GEN_PY) not in sys.path:
+    sys.path.insert(0, str(GEN_PY))
+
+
+def scenario_with(tmp_path: Path, name: str, **keys) -> Path:
+    """small-alg1.scn with the given keys replaced (or added) and name = name."""
+    text = SMALL.read_text()
+    for k, v in keys.items():
+        if re.search(rf"^{k}\s*=", text, flags=re.M):
+            text = re.sub(rf"^{k}\s*=.*$", f"{k} = {v}", text, flags=re.M)
+        else:
+            text += f"\n{k} = {v}\n"
+    text = re.sub(r"^name\s*=.*$", f"name = {name}", text, flags=re.M)
+    p = tmp_path / f"{name}.scn"
+    p.write_text(text)
+    return p
+
+
+def export(out: Path) -> bytes:
+    """dat-export of out/log.lcm into out/trajectory.csv; its bytes."""
+    csv_path = out / "trajectory.csv"
+    res = subprocess.run([str(VENV_BIN / "dat-export"), str(out / "log.lcm"), "-o", str(csv_path)],
+                         capture_output=True, text=True, env=ENV, timeout=120)
+    assert res.returncode == 0, res.stderr
+    return csv_path.read_bytes()
+
+
+def free_port_base(nports: int = 16) -> int:
+    """A block of nports UDP ports nobody has bound (probed the way dat-sil does)."""
+    for base in range(40960 + (os.getpid() % 20) * 512, 64000, 512):
+        socks = []
+        try:
+            for p in range(base, base + nports):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind(("0.0.0.0", p))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    pytest.fail("no free port block")
