@@ -470,13 +470,14 @@ int main(int argc, char **argv)
         fprintf(stderr, "dat-sil: --retransmit-ms must be > 0\n");
         return 2;
     }
-    if (dtp_url_port(url, err, sizeof err) < 0 || dtp_url_ttl(url) < 0) {
-        fprintf(stderr, "dat-sil: --url %s\n", dtp_url_ttl(url) < 0 ? "bad ttl" : err);
+    const int ttl = dtp_url_ttl(url);
+    if (dtp_url_port(url, err, sizeof err) < 0 || ttl < 0) {
+        fprintf(stderr, "dat-sil: --url %s\n", ttl < 0 ? "bad ttl" : err);
         return 2;
     }
-    if (dtp_url_ttl(url) > 0) {
+    if (ttl > 0) {
         fprintf(stderr, "dat-sil: warning: --url ttl=%d: the run's multicast leaves this host "
-                        "(meant for agents on several hosts or network namespaces only)\n", dtp_url_ttl(url));
+                        "(meant for agents on several hosts or network namespaces only)\n", ttl);
     }
     const char *scn_path = argv[optind];
     if (scenario_load(scn_path, &g_scn, err, sizeof err) != 0) {

@@ -54,7 +54,10 @@ def run(tmp_path_factory):
     scn = json.loads(subprocess.run([str(REPO / "build" / "host-double" / "dat-scenario"), "--json",
                                      str(REPO / "sil" / "scenarios" / "paper-case1.scn")],
                                     capture_output=True, text=True, check=True).stdout)
-    return out, json.loads((out / "summary.json").read_text()), scn
+    insp = subprocess.run([str(VENV_BIN / "dat-inspect"), str(out / "log.lcm"), "--json"],
+                          capture_output=True, text=True, env=ENV, timeout=600)
+    assert insp.returncode == 0, insp.stderr
+    return out, json.loads((out / "summary.json").read_text()), scn, json.loads(insp.stdout)["channels"]
 
 
 def png_size(path: Path):
@@ -67,7 +70,7 @@ def png_size(path: Path):
 def test_make_sil_writes_every_figure_and_each_is_a_real_plot(run):
     import matplotlib.image as mpimg
 
-    out, _, _ = run
+    out, _, _, _ = run
     from dat_tools import plot
     assert set(plot.FIGURES) == set(FIG_INCHES), "dat-plot's figure list changed: update FIG_INCHES"
     for name, (w_in, h_in) in FIG_INCHES.items():
@@ -86,11 +89,7 @@ def test_make_sil_writes_every_figure_and_each_is_a_real_plot(run):
 
 
 def test_dat_inspect_names_every_type_and_counts_match_the_steps(run):
-    out, s, scn = run
-    res = subprocess.run([str(VENV_BIN / "dat-inspect"), str(out / "log.lcm"), "--json"],
-                         capture_output=True, text=True, env=ENV, timeout=600)
-    assert res.returncode == 0, res.stderr
-    ch = json.loads(res.stdout)["channels"]
+    out, s, scn, ch = run
     steps, n = s["steps"], s["n"]
     assert s["steps_done"] == steps
     seen = set()
@@ -122,10 +121,7 @@ def test_dat_inspect_names_every_type_and_counts_match_the_steps(run):
 
 
 def test_dat_inspect_decode_is_json_lines(run):
-    out, _, _ = run
-    truth = subprocess.run([str(VENV_BIN / "dat-inspect"), str(out / "log.lcm"), "--json"],
-                           capture_output=True, text=True, env=ENV, timeout=600)
-    ch = json.loads(truth.stdout)["channels"]
+    out, _, _, ch = run
     name = next(c for c in ch if c.endswith("_TRUTH"))
     dec = subprocess.run([str(VENV_BIN / "dat-inspect"), str(out / "log.lcm"), "--decode", name],
                          capture_output=True, text=True, env=ENV, timeout=600)
