@@ -46,6 +46,7 @@
  * could not be written), 130 interrupted.
  */
 #include <errno.h>
+#include <float.h>
 #include <getopt.h>
 #include <math.h>
 #include <signal.h>
@@ -143,6 +144,9 @@ static int agents_init(void)
             a->nb[j] = g_scn.neighbors[i][j];
             a->rel_rows[j] = a->rel[j];
         }
+        /* FILTER_<i>'s fields other than step and w, for phase1_fast() */
+        const dat_real_t w0[DAT_MAX_DIM] = {0};
+        dat_port_filter_to_msg(&a->id, 0, w0, &a->filter);
     }
     return 0;
 }
@@ -182,6 +186,81 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
         batch_log_filter(g_ctl_log, i, &a->filter); /* Algorithm 2 publishes no FILTER */
     }
     return 0;
+}
+
+/* The fast path of a step (no --log-control, no --core-bench): the same
+ * values as phase1() and phase2() without building and re-checking the
+ * messages.  It is taken for step k only if plant_state_bounded(): every
+ * component of x_i, v_i, r_i, v_i^r, a_i^r of every agent has |value| <=
+ * 2^1021 (NaN fails the comparison), so all of them and every x_i - x_j are
+ * finite, which is what the port's finiteness check of SENSOR asks.  The
+ * port's identity checks (run, agent, dim, neighbour list) hold by
+ * construction.  Otherwise the step takes the checked path, which names any
+ * error exactly as the SIL's agent would. */
+#define BATCH_BOUND 0x1p1021
+
+static int plant_state_bounded(const plant_t *pl)
+{
+    int ok = isfinite(pl->t);
+    for (int i = 0; i < g_scn.n; ++i) {
+        const plant_agent_t *x = &pl->agents[i];
+        for (int d = 0; d < SCN_MAX_DIM; ++d) {
+            ok &= (fabs(x->x[d]) <= BATCH_BOUND) & (fabs(x->v[d]) <= BATCH_BOUND) &
+                  (fabs(x->r[d]) <= BATCH_BOUND) & (fabs(x->vr[d]) <= BATCH_BOUND) &
+                  (fabs(x->ar[d]) <= BATCH_BOUND);
+        }
+    }
+    return ok;
+}
+
+/* Phase 1, fast: phase1() fills SENSOR_<i>(k) from the plant (plant_sensors)
+ * and dat_port_sensors_from_msg() converts its components d < p of the
+ * neighbour rows j < degree with dat_from_double(); here the same doubles
+ * (x_i - x_j, x_i, v_i, r_i, v_i^r, a_i^r) go through the same
+ * dat_from_double() into the same slots.  The other slots of a->sensors are
+ * 0 (agents_init), as after the port's memset.  FILTER_<i>(k).w is
+ * dat_to_double(w_i(k)) for d < p and 0 beyond, as dat_port_filter_to_msg()
+ * writes it.  Returns 1 if that w is finite (what phase 2's receivers
+ * check), 0 if not, -1 on a core error (named in err). */
+static int phase1_fast(const plant_t *pl, int i, char *err, size_t errlen)
+{
+    batch_agent_t *a = &g_ba[i];
+    const plant_agent_t *x = &pl->agents[i];
+    const int p = g_scn.p, deg = g_scn.degree[i];
+    dat_sensors_t *s = &a->sensors;
+    for (int j = 0; j < deg; ++j) {
+        const plant_agent_t *b = &pl->agents[g_scn.neighbors[i][j]];
+        for (int d = 0; d < p; ++d) {
+            s->rel_pos[j][d] = dat_from_double(x->x[d] - b->x[d]);
+        }
+    }
+    for (int d = 0; d < p; ++d) {
+        s->pos[d] = dat_from_double(x->x[d]);
+        s->vel[d] = dat_from_double(x->v[d]);
+        s->r[d] = dat_from_double(x->r[d]);
+        s->vr[d] = dat_from_double(x->vr[d]);
+        s->ar[d] = dat_from_double(x->ar[d]);
+    }
+    if (dat_filter_output_keep(&a->core, s, a->w) != DAT_OK) {
+        snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): non-finite sensor data", i, pl->step, pl->t);
+        return -1;
+    }
+    /* its other fields are set once (agents_init) as dat_port_filter_to_msg sets them */
+    a->filter.step = pl->step;
+    int ok = 1;
+    for (int d = 0; d < p && d < 3; ++d) {
+        a->filter.w[d] = dat_to_double(a->w[d]);
+        ok &= fabs(a->filter.w[d]) <= DBL_MAX;
+    }
+    return ok;
+}
+
+/* What the run stops with when the plant refuses agent i's COMMAND(k). */
+static int refuse_command(const plant_t *pl, int i, char *err, size_t errlen)
+{
+    snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): non-finite command (the plant rejects it)", i, pl->step,
+             pl->t);
+    return -1;
 }
 
 /* Phase 2 of step k for agent i: the neighbours' FILTER(k) in, COMMAND_<i>(k)
@@ -233,9 +312,7 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
     /* as on_command() in plant_main.c */
     for (int d = 0; d < 3; ++d) {
         if (!isfinite(cmd.u[d]) || !isfinite(cmd.w[d])) {
-            snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): non-finite command (the plant rejects it)", i,
-                     pl->step, pl->t);
-            return -1;
+            return refuse_command(pl, i, err, errlen);
         }
     }
     plant_agent_t *pa = &pl->agents[i];
@@ -250,6 +327,47 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
             g_rec->u[at * DAT_MAX_DIM + (size_t)d] = d < 3 ? cmd.u[d] : 0;
         }
     }
+    return 0;
+}
+
+/* Phase 2, fast (only when every agent's phase1_fast() gave a finite w):
+ * each neighbour's FILTER(k).w[d] goes through dat_from_double() into slot j
+ * (d < p; the other components stay 0, as the port writes them); the plant
+ * takes dat_to_double(u_i(k)), dat_to_double(w_i(k)) for d < p (0 beyond, as
+ * plant_init left them) after the finiteness check it makes of COMMAND_<i>(k). */
+static int phase2_fast(const plant_t *pl, int i, char *err, size_t errlen)
+{
+    batch_agent_t *a = &g_ba[i];
+    dat_neighbor_w_t *nw = &a->nw;
+    const int p = g_scn.p;
+    if (g_scn.algorithm == DAT_ALG1_VEL_FREE) {
+        for (int j = 0; j < g_scn.degree[i]; ++j) {
+            const double *wj = g_ba[g_scn.neighbors[i][j]].filter.w;
+            for (int d = 0; d < p; ++d) {
+                (*nw)[j][d] = dat_from_double(wj[d]);
+            }
+        }
+    }
+    dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+    dat_err_t e = dat_step(&a->core, &a->sensors, nw, u, w);
+    if (e != DAT_OK) {
+        snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): core error: %s", i, pl->step, pl->t,
+                 dat_strerror(e));
+        return -1;
+    }
+    int ok = 1;
+    for (int d = 0; d < p; ++d) {
+        ok &= (fabs(dat_to_double(u[d])) <= DBL_MAX) & (fabs(dat_to_double(w[d])) <= DBL_MAX);
+    }
+    if (!ok) {
+        return refuse_command(pl, i, err, errlen); /* as phase2(): the core has stepped */
+    }
+    plant_agent_t *pa = &pl->agents[i];
+    for (int d = 0; d < p; ++d) {
+        pa->u[d] = dat_to_double(u[d]);
+        pa->w[d] = dat_to_double(w[d]);
+    }
+    a->saturations = (int32_t)a->core.saturations;
     return 0;
 }
 
@@ -278,6 +396,11 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
     int tty = isatty(2);
     double c0 = cpu_now(), t0 = sil_now(), last_progress = t0;
     const int n = g_scn.n;
+    /* the checked message path where its messages are wanted (--log-control)
+     * or the core's inputs are recorded (--core-bench); DAT_BATCH_SLOW=1
+     * forces it (for comparisons) */
+    const char *slow = getenv("DAT_BATCH_SLOW");
+    const int fast = !g_ctl_log && !g_rec && !(slow && strcmp(slow, "1") == 0);
     for (;;) {
         plant_measure(pl);
         if (pl->step >= g_scn.steps || (max_steps >= 0 && pl->step >= max_steps)) {
@@ -293,11 +416,25 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
             break;
         }
         int bad = 0;
-        for (int i = 0; i < n && !bad; ++i) {
-            bad = phase1(pl, i, res->err, sizeof res->err);
-        }
-        for (int i = 0; i < n && !bad; ++i) {
-            bad = phase2(pl, i, res->err, sizeof res->err);
+        if (fast && plant_state_bounded(pl)) {
+            int w_ok = 1;
+            for (int i = 0; i < n && !bad; ++i) {
+                int r = phase1_fast(pl, i, res->err, sizeof res->err);
+                bad = r < 0;
+                w_ok &= r > 0;
+            }
+            /* a non-finite w_j: the checked phase 2 names who rejects it first */
+            for (int i = 0; i < n && !bad; ++i) {
+                bad = w_ok ? phase2_fast(pl, i, res->err, sizeof res->err)
+                           : phase2(pl, i, res->err, sizeof res->err);
+            }
+        } else {
+            for (int i = 0; i < n && !bad; ++i) {
+                bad = phase1(pl, i, res->err, sizeof res->err);
+            }
+            for (int i = 0; i < n && !bad; ++i) {
+                bad = phase2(pl, i, res->err, sizeof res->err);
+            }
         }
         if (bad) {
             res->status = "agent error";

@@ -329,6 +329,44 @@ static double binary(int op, double a, double b)
 
 static int is_unary(int op) { return op >= OP_NEG && op <= OP_SGN; }
 
+/* The block forms of binary(): the four arithmetic operators as plain loops
+ * (the same operation on the same operands, so the same values), the rest
+ * through binary() per element.  a[j] = a[j] op b[j]: */
+static void block_vv(int op, double *a, const double *b, int m)
+{
+    switch (op) {
+    case OP_ADD: for (int j = 0; j < m; ++j) { a[j] = a[j] + b[j]; } break;
+    case OP_SUB: for (int j = 0; j < m; ++j) { a[j] = a[j] - b[j]; } break;
+    case OP_MUL: for (int j = 0; j < m; ++j) { a[j] = a[j] * b[j]; } break;
+    case OP_DIV: for (int j = 0; j < m; ++j) { a[j] = a[j] / b[j]; } break;
+    default: for (int j = 0; j < m; ++j) { a[j] = binary(op, a[j], b[j]); } break;
+    }
+}
+
+/* a[j] = a[j] op b */
+static void block_vs(int op, double *a, double b, int m)
+{
+    switch (op) {
+    case OP_ADD: for (int j = 0; j < m; ++j) { a[j] = a[j] + b; } break;
+    case OP_SUB: for (int j = 0; j < m; ++j) { a[j] = a[j] - b; } break;
+    case OP_MUL: for (int j = 0; j < m; ++j) { a[j] = a[j] * b; } break;
+    case OP_DIV: for (int j = 0; j < m; ++j) { a[j] = a[j] / b; } break;
+    default: for (int j = 0; j < m; ++j) { a[j] = binary(op, a[j], b); } break;
+    }
+}
+
+/* a[j] = s op b[j] */
+static void block_sv(int op, double *a, double s, const double *b, int m)
+{
+    switch (op) {
+    case OP_ADD: for (int j = 0; j < m; ++j) { a[j] = s + b[j]; } break;
+    case OP_SUB: for (int j = 0; j < m; ++j) { a[j] = s - b[j]; } break;
+    case OP_MUL: for (int j = 0; j < m; ++j) { a[j] = s * b[j]; } break;
+    case OP_DIV: for (int j = 0; j < m; ++j) { a[j] = s / b[j]; } break;
+    default: for (int j = 0; j < m; ++j) { a[j] = binary(op, s, b[j]); } break;
+    }
+}
+
 void expr_eval_range(const expr_t *e, double t, int i0, int count, double n, double *out)
 {
     /* stack slot k holds a value uniform over the block (vec[k] == 0: s[k])
@@ -374,17 +412,11 @@ void expr_eval_range(const expr_t *e, double t, int i0, int count, double n, dou
                 if (!vec[a] && !vec[b]) {
                     s[a] = binary(o->op, s[a], s[b]);
                 } else if (vec[a] && vec[b]) {
-                    for (int j = 0; j < m; ++j) {
-                        v[a][j] = binary(o->op, v[a][j], v[b][j]);
-                    }
+                    block_vv(o->op, v[a], v[b], m);
                 } else if (vec[a]) {
-                    for (int j = 0; j < m; ++j) {
-                        v[a][j] = binary(o->op, v[a][j], s[b]);
-                    }
+                    block_vs(o->op, v[a], s[b], m);
                 } else {
-                    for (int j = 0; j < m; ++j) {
-                        v[a][j] = binary(o->op, s[a], v[b][j]);
-                    }
+                    block_sv(o->op, v[a], s[a], v[b], m);
                     vec[a] = 1;
                 }
                 break;

@@ -11,6 +11,9 @@ void plant_init(plant_t *pl, const scenario_t *scn, plant_agent_t *agents)
     pl->agents = agents;
     pl->step = 0;
     pl->t = 0.0;
+    /* final window [duration - error_window, duration], by step index (no float compare drift) */
+    double window = scn->error_window < scn->duration ? scn->error_window : scn->duration;
+    pl->window_first = scn->steps - (long)llround(window / scn->dt);
     for (int i = 0; i < scn->n; ++i) {
         plant_agent_t *a = &agents[i];
         double ups0[SCN_MAX_DIM];
@@ -41,6 +44,11 @@ void plant_sensors(const plant_t *pl, int i, double rel_pos[][SCN_MAX_DIM], doub
     }
 }
 
+/* max(m, v) for an accumulator m that is never NaN (it starts at 0 and only
+ * takes values of v that compare greater): the value fmax(m, v) gives, NaN v
+ * included (m stays), without a libm call per component. */
+static inline double max_acc(double m, double v) { return v > m ? v : m; }
+
 void plant_measure(plant_t *pl)
 {
     const scenario_t *scn = pl->scn;
@@ -55,7 +63,7 @@ void plant_measure(plant_t *pl)
     }
     double drift = 0;
     for (int d = 0; d < p; ++d) {
-        drift = fmax(drift, fabs(sum_x[d] - avg_r[d]));
+        drift = max_acc(drift, fabs(sum_x[d] - avg_r[d]));
         avg_r[d] /= n;
         avg_vr[d] /= n;
     }
@@ -67,22 +75,19 @@ void plant_measure(plant_t *pl)
             if (!isfinite(ep) || !isfinite(ev)) {
                 pl->nonfinite = 1;
             }
-            pos_err = fmax(pos_err, ep);
-            vel_err = fmax(vel_err, ev);
+            pos_err = max_acc(pos_err, ep);
+            vel_err = max_acc(vel_err, ev);
         }
     }
     if (!isfinite(drift)) {
         pl->nonfinite = 1;
     }
-    pl->max_sum_drift = fmax(pl->max_sum_drift, drift);
+    pl->max_sum_drift = max_acc(pl->max_sum_drift, drift);
     pl->final_pos_err = pos_err;
     pl->final_vel_err = vel_err;
-    /* final window [duration - error_window, duration], by step index (no float compare drift) */
-    double window = scn->error_window < scn->duration ? scn->error_window : scn->duration;
-    long first = scn->steps - (long)llround(window / scn->dt);
-    if (pl->step >= first) {
-        pl->max_pos_err = fmax(pl->max_pos_err, pos_err);
-        pl->max_vel_err = fmax(pl->max_vel_err, vel_err);
+    if (pl->step >= pl->window_first) {
+        pl->max_pos_err = max_acc(pl->max_pos_err, pos_err);
+        pl->max_vel_err = max_acc(pl->max_vel_err, vel_err);
     }
 }
 

@@ -35,6 +35,7 @@ typedef struct {
     double max_sum_drift;      /* max over the whole run of ||sum x_i - sum r_i||_inf */
     double final_pos_err, final_vel_err;
     int nonfinite;             /* a NaN/Inf state was seen */
+    long window_first;         /* the first step k of the final window */
 } plant_t;
 
 /* Sets up step 0 from the scenario's initial conditions. */
