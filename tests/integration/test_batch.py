@@ -352,6 +352,27 @@ def test_unstable_run_fails_naming_agent_and_step(tmp_path):
     assert events == [("start", ""), ("abort", "agent error")]
 
 
+def test_fast_and_checked_paths_fail_alike(tmp_path):
+    """dat-batch's fast path (no message structs) leaves a step whose plant state is
+    out of bounds to the checked message path; forced onto the checked path for the
+    whole run (DAT_BATCH_SLOW=1), the unstable run must end with the same error, at
+    the same step, with the same metrics and the same trajectory."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "unstable.scn", beta="100000",
+                           duration="5", name="unstable")
+    runs = {}
+    for label, extra_env in (("fast", {}), ("checked", {"DAT_BATCH_SLOW": "1"})):
+        out = tmp_path / label
+        res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(out), "--run", "5",
+                              "--truth-every", "1"],
+                             capture_output=True, text=True, timeout=120, env={**ENV, **extra_env})
+        assert res.returncode == 1, res.stderr
+        s = summary(out)
+        runs[label] = (s["error"], s["steps_done"], s["max_sum_drift"], s["final_pos_err"],
+                       export(out / "log.lcm", out / "trajectory.csv"))
+    assert runs["fast"][0] == runs["checked"][0] and "non-finite" in runs["fast"][0]
+    assert runs["fast"][1:] == runs["checked"][1:]
+
+
 BAD = sorted((TEST_SCN / "bad").glob("*.scn"))
 
 
