@@ -193,24 +193,28 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
  * messages.  It is taken for step k only if plant_state_bounded(): every
  * component of x_i, v_i, r_i, v_i^r, a_i^r of every agent has |value| <=
  * 2^1021 (NaN fails the comparison), so all of them and every x_i - x_j are
- * finite, which is what the port's finiteness check of SENSOR asks.  The
+ * finite, which is what the port's finiteness check of SENSOR asks (the
+ * components d >= p are checked once, before step 0: nothing changes them,
+ * plant_advance() moves d < p only and sets a^r to 0 beyond).  The
  * port's identity checks (run, agent, dim, neighbour list) hold by
  * construction.  Otherwise the step takes the checked path, which names any
  * error exactly as the SIL's agent would. */
 #define BATCH_BOUND 0x1p1021
 
-static int plant_state_bounded(const plant_t *pl)
+static int plant_state_bounded(const plant_t *pl, int d0, int d1)
 {
-    int ok = isfinite(pl->t);
+    /* the sum of every |value| (non-negative terms; NaN and +-Inf carry
+     * through, an overflow gives +Inf): sum <= 2^1021 iff no term is above
+     * it, except that a sum can exceed it when no term does (then the step
+     * just takes the checked path) */
+    double sum = 0.0;
     for (int i = 0; i < g_scn.n; ++i) {
         const plant_agent_t *x = &pl->agents[i];
-        for (int d = 0; d < SCN_MAX_DIM; ++d) {
-            ok &= (fabs(x->x[d]) <= BATCH_BOUND) & (fabs(x->v[d]) <= BATCH_BOUND) &
-                  (fabs(x->r[d]) <= BATCH_BOUND) & (fabs(x->vr[d]) <= BATCH_BOUND) &
-                  (fabs(x->ar[d]) <= BATCH_BOUND);
+        for (int d = d0; d < d1; ++d) {
+            sum += ((fabs(x->x[d]) + fabs(x->v[d])) + (fabs(x->r[d]) + fabs(x->vr[d]))) + fabs(x->ar[d]);
         }
     }
-    return ok;
+    return isfinite(pl->t) && sum <= BATCH_BOUND;
 }
 
 /* Phase 1, fast: phase1() fills SENSOR_<i>(k) from the plant (plant_sensors)
@@ -222,11 +226,12 @@ static int plant_state_bounded(const plant_t *pl)
  * dat_to_double(w_i(k)) for d < p and 0 beyond, as dat_port_filter_to_msg()
  * writes it.  Returns 1 if that w is finite (what phase 2's receivers
  * check), 0 if not, -1 on a core error (named in err). */
-static int phase1_fast(const plant_t *pl, int i, char *err, size_t errlen)
+static inline __attribute__((always_inline)) int phase1_fast(const plant_t *pl, int i, const int p, char *err,
+                                                             size_t errlen)
 {
     batch_agent_t *a = &g_ba[i];
     const plant_agent_t *x = &pl->agents[i];
-    const int p = g_scn.p, deg = g_scn.degree[i];
+    const int deg = g_scn.degree[i];
     dat_sensors_t *s = &a->sensors;
     for (int j = 0; j < deg; ++j) {
         const plant_agent_t *b = &pl->agents[g_scn.neighbors[i][j]];
@@ -335,11 +340,11 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
  * (d < p; the other components stay 0, as the port writes them); the plant
  * takes dat_to_double(u_i(k)), dat_to_double(w_i(k)) for d < p (0 beyond, as
  * plant_init left them) after the finiteness check it makes of COMMAND_<i>(k). */
-static int phase2_fast(const plant_t *pl, int i, char *err, size_t errlen)
+static inline __attribute__((always_inline)) int phase2_fast(const plant_t *pl, int i, const int p, char *err,
+                                                             size_t errlen)
 {
     batch_agent_t *a = &g_ba[i];
     dat_neighbor_w_t *nw = &a->nw;
-    const int p = g_scn.p;
     if (g_scn.algorithm == DAT_ALG1_VEL_FREE) {
         for (int j = 0; j < g_scn.degree[i]; ++j) {
             const double *wj = g_ba[g_scn.neighbors[i][j]].filter.w;
@@ -357,7 +362,7 @@ static int phase2_fast(const plant_t *pl, int i, char *err, size_t errlen)
     }
     int ok = 1;
     for (int d = 0; d < p; ++d) {
-        ok &= (fabs(dat_to_double(u[d])) <= DBL_MAX) & (fabs(dat_to_double(w[d])) <= DBL_MAX);
+        ok &= fabs(dat_to_double(u[d])) <= DBL_MAX; /* w is phase 1's w_i(k), checked there */
     }
     if (!ok) {
         return refuse_command(pl, i, err, errlen); /* as phase2(): the core has stepped */
@@ -369,6 +374,24 @@ static int phase2_fast(const plant_t *pl, int i, char *err, size_t errlen)
     }
     a->saturations = (int32_t)a->core.saturations;
     return 0;
+}
+
+/* Step k on the fast path, p = the scenario's p; nonzero on an error (in err). */
+static inline __attribute__((always_inline)) int fast_step(const plant_t *pl, const int p, char *err,
+                                                           size_t errlen)
+{
+    const int n = g_scn.n;
+    int bad = 0, w_ok = 1;
+    for (int i = 0; i < n && !bad; ++i) {
+        int r = phase1_fast(pl, i, p, err, errlen);
+        bad = r < 0;
+        w_ok &= r > 0;
+    }
+    /* a non-finite w_j: the checked phase 2 names who rejects it first */
+    for (int i = 0; i < n && !bad; ++i) {
+        bad = w_ok ? phase2_fast(pl, i, p, err, errlen) : phase2(pl, i, err, errlen);
+    }
+    return bad;
 }
 
 typedef struct {
@@ -400,7 +423,8 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
      * or the core's inputs are recorded (--core-bench); DAT_BATCH_SLOW=1
      * forces it (for comparisons) */
     const char *slow = getenv("DAT_BATCH_SLOW");
-    const int fast = !g_ctl_log && !g_rec && !(slow && strcmp(slow, "1") == 0);
+    const int fast = !g_ctl_log && !g_rec && !(slow && strcmp(slow, "1") == 0) &&
+                     plant_state_bounded(pl, g_scn.p, SCN_MAX_DIM);
     for (;;) {
         plant_measure(pl);
         if (pl->step >= g_scn.steps || (max_steps >= 0 && pl->step >= max_steps)) {
@@ -416,17 +440,12 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
             break;
         }
         int bad = 0;
-        if (fast && plant_state_bounded(pl)) {
-            int w_ok = 1;
-            for (int i = 0; i < n && !bad; ++i) {
-                int r = phase1_fast(pl, i, res->err, sizeof res->err);
-                bad = r < 0;
-                w_ok &= r > 0;
-            }
-            /* a non-finite w_j: the checked phase 2 names who rejects it first */
-            for (int i = 0; i < n && !bad; ++i) {
-                bad = w_ok ? phase2_fast(pl, i, res->err, sizeof res->err)
-                           : phase2(pl, i, res->err, sizeof res->err);
+        if (fast && plant_state_bounded(pl, 0, g_scn.p)) {
+            /* p as a constant, so that the component loops unroll */
+            switch (g_scn.p) {
+            case 1: bad = fast_step(pl, 1, res->err, sizeof res->err); break;
+            case 2: bad = fast_step(pl, 2, res->err, sizeof res->err); break;
+            default: bad = fast_step(pl, 3, res->err, sizeof res->err); break;
             }
         } else {
             for (int i = 0; i < n && !bad; ++i) {

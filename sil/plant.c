@@ -49,10 +49,12 @@ void plant_sensors(const plant_t *pl, int i, double rel_pos[][SCN_MAX_DIM], doub
  * included (m stays), without a libm call per component. */
 static inline double max_acc(double m, double v) { return v > m ? v : m; }
 
-void plant_measure(plant_t *pl)
+/* The sums and maxima of plant_measure() with p a constant (the component
+ * loops unroll); the same operations in the same order for any p. */
+static inline __attribute__((always_inline)) void measure_p(plant_t *pl, const int p)
 {
     const scenario_t *scn = pl->scn;
-    const int n = scn->n, p = scn->p;
+    const int n = scn->n;
     double avg_r[SCN_MAX_DIM] = {0}, avg_vr[SCN_MAX_DIM] = {0}, sum_x[SCN_MAX_DIM] = {0};
     for (int i = 0; i < n; ++i) {
         for (int d = 0; d < p; ++d) {
@@ -68,18 +70,17 @@ void plant_measure(plant_t *pl)
         avg_vr[d] /= n;
     }
     double pos_err = 0, vel_err = 0;
+    int nonfinite = 0;
     for (int i = 0; i < n; ++i) {
         for (int d = 0; d < p; ++d) {
             double ep = fabs(pl->agents[i].x[d] - avg_r[d]);
             double ev = fabs(pl->agents[i].v[d] - avg_vr[d]);
-            if (!isfinite(ep) || !isfinite(ev)) {
-                pl->nonfinite = 1;
-            }
+            nonfinite |= !isfinite(ep) | !isfinite(ev);
             pos_err = max_acc(pos_err, ep);
             vel_err = max_acc(vel_err, ev);
         }
     }
-    if (!isfinite(drift)) {
+    if (nonfinite || !isfinite(drift)) {
         pl->nonfinite = 1;
     }
     pl->max_sum_drift = max_acc(pl->max_sum_drift, drift);
@@ -91,13 +92,23 @@ void plant_measure(plant_t *pl)
     }
 }
 
-void plant_advance(plant_t *pl)
+void plant_measure(plant_t *pl)
+{
+    switch (pl->scn->p) {
+    case 1: measure_p(pl, 1); break;
+    case 2: measure_p(pl, 2); break;
+    default: measure_p(pl, pl->scn->p); break;
+    }
+}
+
+/* The ZOH step of plant_advance() with p a constant (the loop unrolls). */
+static inline __attribute__((always_inline)) void integrate_p(plant_t *pl, const int p)
 {
     const scenario_t *scn = pl->scn;
     const double dt = scn->dt, h = 0.5 * dt * dt;
     for (int i = 0; i < scn->n; ++i) {
         plant_agent_t *a = &pl->agents[i];
-        for (int d = 0; d < scn->p; ++d) {
+        for (int d = 0; d < p; ++d) {
             /* exact zero-order-hold integration of x' = v, v' = u (non-agents-dynamic) */
             a->x[d] = a->x[d] + dt * a->v[d] + h * a->u[d];
             a->v[d] = a->v[d] + dt * a->u[d];
@@ -106,12 +117,23 @@ void plant_advance(plant_t *pl)
             a->vr[d] = a->vr[d] + dt * a->ar[d];
         }
     }
+}
+
+void plant_advance(plant_t *pl)
+{
+    const scenario_t *scn = pl->scn;
+    switch (scn->p) {
+    case 1: integrate_p(pl, 1); break;
+    case 2: integrate_p(pl, 2); break;
+    default: integrate_p(pl, scn->p); break;
+    }
+    const double dt = scn->dt;
     pl->step++;
     pl->t = (double)pl->step * dt;
     /* a_i^r(t_{k+1}) of every agent; the parts of the expression that do not
      * depend on i are evaluated once per block of agents */
     double ar[SCN_MAX_AGENTS];
-    for (int d = 0; d < SCN_MAX_DIM; ++d) {
+    for (int d = 0; d < scn->p; ++d) { /* beyond p a^r is 0 (plant_init), as scenario_ar gives it */
         scenario_ar_component(scn, d, pl->t, ar);
         for (int i = 0; i < scn->n; ++i) {
             pl->agents[i].ar[d] = ar[i];
