@@ -374,10 +374,44 @@ void expr_eval_range(const expr_t *e, double t, int i0, int count, double n, dou
     double s[EXPR_MAX_OPS];
     double v[EXPR_MAX_OPS][EXPR_BLOCK];
     unsigned char vec[EXPR_MAX_OPS];
+    /* the ops before the first use of i do not depend on i: they run once
+     * per call, on scalars, as in expr_eval (e.g. 0.1*(sin(5*t)+mod(t,2)) of
+     * 0.1*(sin(5*t)+mod(t,2))*i); every block starts from their stack */
+    double pre[EXPR_MAX_OPS];
+    int k0 = 0, psp = 0, pbad = 0;
+    for (; k0 < e->nops && !pbad; ++k0) {
+        const expr_op_t *o = &e->ops[k0];
+        if (o->op == OP_I) {
+            break;
+        }
+        switch (o->op) {
+        case OP_CONST: pre[psp++] = o->value; break;
+        case OP_T: pre[psp++] = t; break;
+        case OP_N: pre[psp++] = n; break;
+        default:
+            if (is_unary(o->op)) {
+                if (psp < 1) {
+                    pbad = 1;
+                } else {
+                    pre[psp - 1] = unary(o->op, pre[psp - 1]);
+                }
+            } else if (psp < 2) {
+                pbad = 1;
+            } else {
+                --psp;
+                pre[psp - 1] = binary(o->op, pre[psp - 1], pre[psp]);
+            }
+            break;
+        }
+    }
     for (int base = 0; base < count; base += EXPR_BLOCK) {
         int m = count - base < EXPR_BLOCK ? count - base : EXPR_BLOCK;
-        int sp = 0, bad = 0;
-        for (int k = 0; k < e->nops && !bad; ++k) {
+        int sp = psp, bad = pbad;
+        for (int k = 0; k < psp; ++k) {
+            s[k] = pre[k];
+            vec[k] = 0;
+        }
+        for (int k = k0; k < e->nops && !bad; ++k) {
             const expr_op_t *o = &e->ops[k];
             switch (o->op) {
             case OP_CONST: vec[sp] = 0; s[sp++] = o->value; break;
