@@ -6,6 +6,8 @@
  *   dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S (1, n/33 if larger)]
  *           [--progress S] [--logger PATH] [--port-base PORT] [--log-control]
  *           [--realtime [--rt-priority P]] [--retransmit-ms MS] [--faults SPEC]
+ *           (--realtime runs agents and plant under SCHED_FIFO 10 when permitted;
+ *           --rt-priority P chooses P, 0 normal priority)
  *           [--kill-agent I@K] [--restart-agent I@K]
  *
  * Transport (docs/transport.md): every process has an inbox port on
@@ -326,6 +328,46 @@ static int parse_at(const char *s, int *agent, long *step)
     return 0;
 }
 
+/* real-time mode's default SCHED_FIFO priority (agents and plant) */
+#define DEFAULT_RT_PRIO 10
+
+static int valid_prio(const char *s)
+{
+    char *end;
+    long p = strtol(s, &end, 10);
+    return end != s && !*end && p >= 0 && p <= 99;
+}
+
+/* May this process's children use SCHED_FIFO at prio?  A child tries it
+ * (the launcher itself stays at normal priority); why: the reason if not. */
+static int fifo_permitted(int prio, char *why, size_t len)
+{
+    pid_t pid = fork();
+    if (pid < 0) {
+        snprintf(why, len, "cannot test SCHED_FIFO: fork: %s", strerror(errno));
+        return 0;
+    }
+    if (pid == 0) {
+        char e[128];
+        _exit(dtp_rt_priority(prio, e, sizeof e) == 0 ? 0 : 1);
+    }
+    int st = 0;
+    double t0 = sil_now();
+    while (waitpid(pid, &st, WNOHANG) == 0) {
+        if (sil_now() - t0 > 5.0) {
+            kill(pid, SIGKILL);
+            waitpid(pid, &st, 0);
+            break;
+        }
+        sleep_ms(1);
+    }
+    int ok = WIFEXITED(st) && WEXITSTATUS(st) == 0;
+    if (!ok) {
+        snprintf(why, len, "SCHED_FIFO is not permitted here");
+    }
+    return ok;
+}
+
 #define MAX_ARGS 64
 
 typedef struct {
@@ -454,7 +496,6 @@ int main(int argc, char **argv)
         usage();
         return 2;
     }
-    g_rt_prio_s = rt_prio_s;
     if (faults) {
         dtp_fault_t f;
         if (dtp_parse_faults(faults, &f, err, sizeof err) != 0) {
@@ -462,9 +503,30 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    if (rt_prio_s && (!realtime || atoi(rt_prio_s) < 1 || atoi(rt_prio_s) > 99)) {
-        fprintf(stderr, "dat-sil: --rt-priority needs --realtime and a priority in 1..99\n");
+    if (rt_prio_s && (!realtime || !valid_prio(rt_prio_s))) {
+        fprintf(stderr, "dat-sil: --rt-priority needs --realtime and a priority in 0..99 (0: normal priority)\n");
         return 2;
+    }
+    static char rt_default[8];
+    if (realtime) {
+        /* real-time mode: SCHED_FIFO 10 by default when this process may use
+         * it, normal priority with --rt-priority 0; one line says which */
+        char why[128] = "";
+        int explicit_prio = rt_prio_s != NULL;
+        if (!explicit_prio) {
+            snprintf(rt_default, sizeof rt_default, "%d", fifo_permitted(DEFAULT_RT_PRIO, why, sizeof why) ? DEFAULT_RT_PRIO : 0);
+            rt_prio_s = rt_default;
+        }
+        int p = atoi(rt_prio_s);
+        if (p > 0) {
+            fprintf(stderr, "dat-sil: real-time mode: agents and plant under SCHED_FIFO priority %d (%s; --rt-priority 0: normal priority)\n",
+                    p, explicit_prio ? "--rt-priority" : "default");
+        } else {
+            fprintf(stderr, "dat-sil: real-time mode: agents and plant at normal priority (SCHED_OTHER; %s)\n",
+                    explicit_prio ? "--rt-priority 0" : why);
+        }
+        g_rt_prio_s = p > 0 ? rt_prio_s : NULL;
+        rt_prio_s = g_rt_prio_s;
     }
     if (retransmit_s && !(strtod(retransmit_s, NULL) > 0)) {
         fprintf(stderr, "dat-sil: --retransmit-ms must be > 0\n");

@@ -68,6 +68,8 @@ typedef struct {
     int sensor_attempt[SCN_MAX_AGENTS];
     /* real-time mode */
     int realtime;
+    char policy[32];                   /* the plant's scheduling policy as applied ("SCHED_FIFO 10", "SCHED_OTHER") */
+    int memory_locked;                 /* mlockall succeeded */
     int64_t cmd_step[SCN_MAX_AGENTS];  /* step of the latest command applied */
     long late_commands;                /* periods integrated with an agent's command older than the last sensor step */
     long plant_missed, plant_periods;
@@ -297,8 +299,12 @@ static void publish_sensor(plant_ctx_t *c, int i)
     m.num_neighbors = (int8_t)g_scn.degree[i];
     m.neighbor = nb;
     m.rel_pos = rel_rows;
-    char ch[160];
-    snprintf(ch, sizeof ch, "%sSENSOR_%d", c->prefix, i);
+    /* the channel names, formatted once (the plant's serial work per step) */
+    static char ch_sensor[SCN_MAX_AGENTS][128];
+    char *ch = ch_sensor[i];
+    if (!ch[0]) {
+        snprintf(ch, sizeof ch_sensor[i], "%sSENSOR_%d", c->prefix, i);
+    }
     unsigned char buf[2048];
     int len = dat_sensor_t_encoded_size(&m);
     if (len <= (int)sizeof buf && dat_sensor_t_encode(buf, 0, (int)sizeof buf, &m) >= 0) {
@@ -393,9 +399,10 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
     if (c->realtime) {
         long periods = 0, missed = 0;
         double worst_p99 = 0, worst_max = 0;
-        fprintf(f, ",\n  \"realtime\": {\n    \"plant_periods\": %ld,\n    \"plant_missed\": %ld,\n"
+        fprintf(f, ",\n  \"realtime\": {\n    \"policy\": \"%s\",\n    \"memory_locked\": %s,\n"
+                   "    \"plant_periods\": %ld,\n    \"plant_missed\": %ld,\n"
                    "    \"late_commands\": %ld,\n    \"sum_u_minus_sum_ar\": {\"max\": ",
-                c->plant_periods, c->plant_missed, c->late_commands);
+                c->policy, c->memory_locked ? "true" : "false", c->plant_periods, c->plant_missed, c->late_commands);
         sil_json_double(f, c->sum_resid_max);
         fputs(", \"rms\": ", f);
         sil_json_double(f, c->sum_resid_n ? sqrt(c->sum_resid_sq / (double)(c->sum_resid_n * g_scn.p)) : 0);
@@ -721,6 +728,14 @@ int main(int argc, char **argv)
     int tfd = -1;
     if (c.realtime && rt_prio > 0 && dtp_rt_priority(rt_prio, err, sizeof err) != 0) {
         fprintf(stderr, "plant: --rt-priority: %s; running without\n", err);
+    }
+    if (c.realtime) {
+        if (dtp_rt_prepare(err, sizeof err) != 0) {
+            fprintf(stderr, "plant: real-time mode: %s; memory not locked\n", err);
+        } else {
+            c.memory_locked = 1;
+        }
+        dtp_sched_name(c.policy, sizeof c.policy);
     }
     if (c.realtime) {
         tfd = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC);

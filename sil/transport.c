@@ -6,6 +6,8 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <sched.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -87,6 +89,7 @@ int dtp_open(dtp_t *t, int rx_port, char *err, size_t errlen)
     t->seq = (uint32_t)getpid() << 16; /* like liblcm: any start value */
     const char *y = getenv("DAT_DTP_YIELD");
     t->yield = y ? atoi(y) != 0 : 1;
+    t->rcvtimeo_ms = 0; /* SO_RCVTIMEO unset: blocking receives wait forever until set */
     return 0;
 }
 
@@ -363,15 +366,21 @@ int dtp_recv(dtp_t *t, int timeout_ms, const char **channel, const void **data, 
         }
         /* about to block: nothing may stay held back by the reorder fault */
         dtp_release_reordered(t);
-        struct pollfd p = {t->fd, POLLIN, 0};
-        int pr = poll(&p, 1, timeout_ms);
-        if (pr < 0 && errno != EINTR) {
+        /* block in recvmmsg itself (MSG_WAITFORONE: wait for the first
+         * datagram, then take what else is there), bounded by SO_RCVTIMEO:
+         * one system call per wait instead of poll + recvmmsg */
+        if (t->rcvtimeo_ms != timeout_ms) {
+            struct timeval tv = {timeout_ms / 1000, (timeout_ms % 1000) * 1000};
+            if (setsockopt(t->fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv) != 0) {
+                return -1;
+            }
+            t->rcvtimeo_ms = timeout_ms;
+        }
+        r = fill(t, MSG_WAITFORONE);
+        if (r < 0) {
             return -1;
         }
-        if (pr <= 0) {
-            return 0;
-        }
-        waited = 1;
+        waited = 1; /* 0 datagrams: the timeout passed (or a signal came) */
     }
 }
 
@@ -402,6 +411,43 @@ int dtp_rt_priority(int prio, char *err, size_t errlen)
         return -1;
     }
     return 0;
+}
+
+/* touches 64 KiB of stack, so that the periodic task never faults it in */
+static __attribute__((noinline)) void prefault_stack(void)
+{
+    volatile unsigned char buf[64 << 10];
+    for (size_t k = 0; k < sizeof buf; k += 4096) {
+        buf[k] = 0;
+    }
+}
+
+int dtp_rt_prepare(char *err, size_t errlen)
+{
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+        snprintf(err, errlen, "mlockall: %s", strerror(errno));
+        return -1;
+    }
+    prefault_stack();
+    return 0;
+}
+
+const char *dtp_sched_name(char *buf, size_t len)
+{
+    int pol = sched_getscheduler(0);
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    sched_getparam(0, &sp);
+    pol &= ~SCHED_RESET_ON_FORK;
+    const char *name = pol == SCHED_FIFO ? "SCHED_FIFO" : pol == SCHED_RR ? "SCHED_RR" : pol == SCHED_BATCH ? "SCHED_BATCH"
+                       : pol == SCHED_IDLE ? "SCHED_IDLE" : pol == SCHED_OTHER ? "SCHED_OTHER" : "unknown";
+    if (pol == SCHED_FIFO || pol == SCHED_RR) {
+        snprintf(buf, len, "%s %d", name, sp.sched_priority);
+    } else {
+        snprintf(buf, len, "%s", name);
+    }
+    return buf;
 }
 
 int dtp_url_ttl(const char *url)

@@ -69,6 +69,7 @@ typedef struct {
     dtp_fault_t fault;
     int faults_on;
     int yield;            /* sched_yield once before blocking (DAT_DTP_YIELD=0 turns it off) */
+    int rcvtimeo_ms;      /* SO_RCVTIMEO currently set (0: none); dtp_recv blocks in recvmmsg */
     /* receive batch */
     int rx_n, rx_next;
     unsigned char rx_buf[DTP_RX_BATCH][DTP_MAX_PKT];
@@ -121,9 +122,16 @@ void dtp_release_reordered(dtp_t *t);
  * not of that form (dtp speaks to that group only). */
 int dtp_url_port(const char *url, char *err, size_t errlen);
 
-/* Real-time mode, opt-in: SCHED_FIFO at prio (1..99) for this process (not
+/* Real-time mode: SCHED_FIFO at prio (1..99) for this process (not
  * inherited by children).  0, or -1 with a message (e.g. not permitted). */
 int dtp_rt_priority(int prio, char *err, size_t errlen);
+/* Real-time mode: locks all memory, present and future (mlockall), prefaults
+ * the stack and sets the timer slack to 1 ns (SCHED_OTHER's default is
+ * 50 us), so that neither page faults nor slack delay the periodic task.
+ * 0, or -1 with a message (the slack is set in any case). */
+int dtp_rt_prepare(char *err, size_t errlen);
+/* "SCHED_FIFO 10", "SCHED_OTHER", ...: this process's policy as it is. */
+const char *dtp_sched_name(char *buf, size_t len);
 
 /* The ttl=N of an LCM URL (0 if absent, -1 if malformed).  ttl 0 keeps every
  * datagram on this host; the multi-host setup (issue 6) uses ttl 1. */

@@ -63,7 +63,7 @@ typedef struct {
 
 enum { MODE_RAW, MODE_LCM_SINGLE, MODE_LCM_INBOX };
 
-static int g_mode, g_n, g_phases = 3, g_base = 0, g_run, g_yield;
+static int g_mode, g_n, g_phases = 3, g_base = 0, g_run, g_yield, g_batch, g_pin, g_waitone;
 static long g_steps;
 
 static double now_s(void)
@@ -272,6 +272,19 @@ static int ep_recv(hdr_t *h, int timeout_ms)
                 sched_yield();
                 r = recvmmsg(g_ep.fd, mm, 32, MSG_DONTWAIT, NULL);
             }
+            if (r <= 0 && g_waitone) {
+                /* block in recvmmsg itself (SO_RCVTIMEO bounds the wait) */
+                static int set_ms = -1;
+                if (set_ms != timeout_ms) {
+                    struct timeval tv = {timeout_ms / 1000, (timeout_ms % 1000) * 1000};
+                    setsockopt(g_ep.fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+                    set_ms = timeout_ms;
+                }
+                r = recvmmsg(g_ep.fd, mm, 32, MSG_WAITFORONE, NULL);
+                if (r <= 0) {
+                    return 0;
+                }
+            }
             if (r <= 0) {
                 struct pollfd p = {g_ep.fd, POLLIN, 0};
                 if (poll(&p, 1, timeout_ms) <= 0) {
@@ -307,9 +320,23 @@ static int ep_recv(hdr_t *h, int timeout_ms)
 
 /* ---------------------------------------------------------------- roles */
 
+/* --pin seg: contiguous ring segments per CPU (agent i on CPU i*ncpu/n) */
+static void pin_agent(int id)
+{
+    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    if (!g_pin || ncpu < 2) {
+        return;
+    }
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET((int)((long)id * ncpu / g_n), &set);
+    sched_setaffinity(0, sizeof set, &set);
+}
+
 static int agent(int id)
 {
     prctl(PR_SET_PDEATHSIG, SIGKILL);
+    pin_agent(id);
     int nbr[2] = {(id + g_n - 1) % g_n, (id + 1) % g_n};
     int nnb = g_n == 2 ? 1 : 2;
     ep_open(id, nbr, nnb);
@@ -364,7 +391,8 @@ int main(int argc, char **argv)
 {
     static const struct option opts[] = {
         {"mode", 1, 0, 'm'}, {"n", 1, 0, 'n'}, {"steps", 1, 0, 's'}, {"phases", 1, 0, 'p'},
-        {"port-base", 1, 0, 'b'}, {"yield", 0, 0, 'y'}, {0, 0, 0, 0},
+        {"port-base", 1, 0, 'b'}, {"yield", 0, 0, 'y'}, {"sched", 1, 0, 'S'}, {"pin", 1, 0, 'C'},
+        {"wait-once", 0, 0, 'w'}, {0, 0, 0, 0},
     };
     const char *mode = NULL;
     int opt;
@@ -376,6 +404,23 @@ int main(int argc, char **argv)
         case 'p': g_phases = atoi(optarg); break;
         case 'b': g_base = atoi(optarg); break;
         case 'y': g_yield = 1; break;
+        case 'S':
+            if (strcmp(optarg, "batch") == 0) {
+                g_batch = 1;
+            } else if (strcmp(optarg, "normal") != 0) {
+                fprintf(stderr, "dat-bench-pattern: --sched normal|batch, not '%s'\n", optarg);
+                return 2;
+            }
+            break;
+        case 'C':
+            if (strcmp(optarg, "seg") == 0) {
+                g_pin = 1;
+            } else if (strcmp(optarg, "none") != 0) {
+                fprintf(stderr, "dat-bench-pattern: --pin none|seg, not '%s'\n", optarg);
+                return 2;
+            }
+            break;
+        case 'w': g_waitone = 1; break;
         default: return 2;
         }
     }
@@ -398,6 +443,14 @@ int main(int argc, char **argv)
         }
     }
     signal(SIGPIPE, SIG_IGN);
+    if (g_batch) {
+        /* inherited by the agents forked below */
+        struct sched_param sp = {0};
+        if (sched_setscheduler(0, SCHED_BATCH, &sp) != 0) {
+            perror("dat-bench-pattern: SCHED_BATCH");
+            return 1;
+        }
+    }
     pid_t pids[MAXN];
     for (int i = 0; i < g_n; ++i) {
         pids[i] = fork();

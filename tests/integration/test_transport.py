@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import re
 import signal
 import subprocess
@@ -259,7 +260,9 @@ def test_restart_agent_with_fresh_state_completes(tmp_path):
     (["--retransmit-ms", "0"], "must be > 0"),
     (["--url", "udpm://10.0.0.1:7667"], "only udpm://239.255.76.67"),
     (["--rt-priority", "5"], "needs --realtime"),
-    (["--realtime", "--rt-priority", "100"], "1..99"),
+    (["--realtime", "--rt-priority", "100"], "0..99"),
+    (["--realtime", "--rt-priority", "-1"], "0..99"),
+    (["--realtime", "--rt-priority", "x"], "0..99"),
 ])
 def test_bad_transport_options_are_rejected_before_anything_starts(tmp_path, opts, msg):
     out = tmp_path / "bad"
@@ -271,7 +274,23 @@ def test_bad_transport_options_are_rejected_before_anything_starts(tmp_path, opt
 
 # ---------------------------------------------------------------- real-time mode
 
-@pytest.mark.parametrize("prio", [[], ["--rt-priority", "5"]], ids=["normal", "fifo"])
+def fifo_permitted():
+    """Can this process use SCHED_FIFO (what dat-sil's default depends on)?"""
+    try:
+        pid = os.fork()
+    except OSError:
+        return False
+    if pid == 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            os._exit(0)
+        except OSError:
+            os._exit(1)
+    _, st = os.waitpid(pid, 0)
+    return os.WIFEXITED(st) and os.WEXITSTATUS(st) == 0
+
+
+@pytest.mark.parametrize("prio", [[], ["--rt-priority", "0"], ["--rt-priority", "5"]], ids=["default", "normal", "fifo"])
 def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
     out = tmp_path / "rt"
     res = run_sil(SMALL, out, "--realtime", *prio)
@@ -279,6 +298,22 @@ def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
     s = json.loads((out / "summary.json").read_text())
     assert s["mode"] == "realtime" and s["status"] == "ok" and s["steps_done"] == s["steps"]
     rt = s["realtime"]
+    # the policy: SCHED_FIFO 10 by default where permitted, normal priority with
+    # --rt-priority 0; one notice line says which, summary.json records the plant's
+    notice = [l for l in res.stderr.splitlines() if l.startswith("dat-sil: real-time mode:")]
+    assert len(notice) == 1, res.stderr
+    fifo = fifo_permitted()
+    if not prio:
+        want = "SCHED_FIFO 10" if fifo else "SCHED_OTHER"
+        assert ("SCHED_FIFO priority 10 (default" in notice[0]) == fifo, notice[0]
+    elif prio[1] == "0":
+        want = "SCHED_OTHER"
+        assert "normal priority (SCHED_OTHER; --rt-priority 0)" in notice[0], notice[0]
+    else:
+        want = "SCHED_FIFO 5" if fifo else "SCHED_OTHER"  # not permitted: the plant says so and runs without
+        assert "SCHED_FIFO priority 5 (--rt-priority" in notice[0], notice[0]
+    assert rt["policy"] == want, (rt["policy"], res.stderr)
+    assert isinstance(rt["memory_locked"], bool)
     assert rt["agents_reporting"] == 3
     # the plant runs on wall time: every elapsed period is integrated
     assert rt["plant_periods"] + rt["plant_missed"] == s["steps"]

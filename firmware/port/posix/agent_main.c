@@ -757,6 +757,9 @@ int main(int argc, char **argv)
     if (a.realtime && rt_prio > 0 && dtp_rt_priority(rt_prio, err, sizeof err) != 0) {
         fprintf(stderr, "agent %d: --rt-priority: %s; running without\n", id, err);
     }
+    if (a.realtime && dtp_rt_prepare(err, sizeof err) != 0) {
+        fprintf(stderr, "agent %d: real-time mode: %s; memory not locked\n", id, err);
+    }
     int timer_armed = 0;
 
     a.state = ST_JOINING;
