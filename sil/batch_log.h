@@ -21,14 +21,42 @@
 #include "plant.h"
 #include "scenario.h"
 
+/* One queued event: encoded already (HELLO, EVENT, control messages), or a
+ * TRUTH to encode from a copy of the plant's agents. */
+typedef struct {
+    char name[32];           /* channel name after the prefix */
+    int64_t timestamp;       /* us, wall clock when queued */
+    int len;                 /* encoded bytes in buf (0: a TRUTH to encode) */
+    uint8_t *buf;            /* buflen bytes */
+    plant_agent_t *agents;   /* TRUTH: the n agents as they were */
+    int64_t step;
+    double t;
+    int dim;
+    int final;
+} batch_log_slot_t;
+
+#define BATCH_LOG_MAX_SLOTS 64
+
 typedef struct {
     lcm_eventlog_t *log;     /* NULL: logging off (every call is a no-op) */
     char prefix[96];         /* channel prefix, "DAT_<run>_" */
     int32_t run;
-    uint8_t *buf;            /* encode buffer, sized for the largest TRUTH */
-    int buflen;
+    int n;
+    int buflen;              /* per slot, sized for the largest TRUTH */
     long events;
-    int failed;              /* a write failed (reported once) */
+    /* The writer thread encodes TRUTH and writes every event in the order
+     * queued, so that the file's bytes are those of writing them inline but
+     * the run does not wait for the encoding and the write (a second core
+     * does it).  The thread is woken when half the slots are queued (and
+     * at a flush), not for every message: a small TRUTH costs less to write
+     * than a wakeup.  Without the thread (it could not be started, or
+     * DAT_BATCH_LOG_INLINE=1) the same happens inline. */
+    batch_log_slot_t slot[BATCH_LOG_MAX_SLOTS];
+    int nslots;              /* 4..64: as many as fit in 16 MiB */
+    int head, count;         /* next slot to fill; queued slots */
+    int threaded, stop, writer_idle;
+    void *impl;              /* pthread objects (batch_log.c) */
+    volatile int failed;     /* a write failed (reported once); read under the lock */
 } batch_log_t;
 
 /* Opens path for writing (truncates).  path NULL: logging off.  Returns 0 or
@@ -51,7 +79,11 @@ int batch_log_sensor(batch_log_t *bl, int i, const dat_sensor_t *m);
 int batch_log_filter(batch_log_t *bl, int i, const dat_filter_t *m);
 int batch_log_command(batch_log_t *bl, int i, const dat_command_t *m);
 
-/* Closes the log; returns -1 if any write failed. */
+/* Waits until everything queued is written and flushed; returns -1 if any
+ * write failed.  dat-batch calls it before it stops the run's clock. */
+int batch_log_flush(batch_log_t *bl);
+
+/* Closes the log (after a flush); returns -1 if any write failed. */
 int batch_log_close(batch_log_t *bl);
 
 #endif /* SIL_BATCH_LOG_H */

@@ -479,6 +479,11 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
             }
         }
     }
+    /* the run is done when its log is written (the writer thread may be behind) */
+    if (batch_log_flush(bl) != 0 && res->rc == 0) {
+        res->status = "log error";
+        res->rc = 1;
+    }
     res->wall = sil_now() - t0;
     res->cpu = cpu_now() - c0;
     if (progress_period > 0 && tty) {
