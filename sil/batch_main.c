@@ -190,12 +190,15 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
 
 /* The fast path of a step (no --log-control, no --core-bench): the same
  * values as phase1() and phase2() without building and re-checking the
- * messages.  It is taken for step k only if plant_state_bounded(): every
- * component of x_i, v_i, r_i, v_i^r, a_i^r of every agent has |value| <=
- * 2^1021 (NaN fails the comparison), so all of them and every x_i - x_j are
- * finite, which is what the port's finiteness check of SENSOR asks (the
- * components d >= p are checked once, before step 0: nothing changes them,
- * plant_advance() moves d < p only and sets a^r to 0 beyond).  The
+ * messages.  It is taken for step k only if every component of x_i, v_i,
+ * r_i, v_i^r, a_i^r of every agent has |value| <= 2^1021, so all of them and
+ * every x_i - x_j are finite, which is what the port's finiteness check of
+ * SENSOR asks: for d < p, plant_measure() sums their absolute values
+ * (pl->abs_sum, NaN or +Inf if one is; a sum can exceed the bound when no
+ * value does, and the step then just takes the checked path); the
+ * components d >= p are checked once, before step 0, by
+ * plant_state_bounded(): nothing changes them (plant_advance() moves d < p
+ * only, a^r is 0 beyond).  The
  * port's identity checks (run, agent, dim, neighbour list) hold by
  * construction.  Otherwise the step takes the checked path, which names any
  * error exactly as the SIL's agent would. */
@@ -203,11 +206,7 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
 
 static int plant_state_bounded(const plant_t *pl, int d0, int d1)
 {
-    /* the sum of every |value| (non-negative terms; NaN and +-Inf carry
-     * through, an overflow gives +Inf): sum <= 2^1021 iff no term is above
-     * it, except that a sum can exceed it when no term does (then the step
-     * just takes the checked path) */
-    double sum = 0.0;
+    double sum = 0.0; /* as pl->abs_sum */
     for (int i = 0; i < g_scn.n; ++i) {
         const plant_agent_t *x = &pl->agents[i];
         for (int d = d0; d < d1; ++d) {
@@ -440,7 +439,7 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
             break;
         }
         int bad = 0;
-        if (fast && plant_state_bounded(pl, 0, g_scn.p)) {
+        if (fast && isfinite(pl->t) && pl->abs_sum <= BATCH_BOUND) {
             /* p as a constant, so that the component loops unroll */
             switch (g_scn.p) {
             case 1: bad = fast_step(pl, 1, res->err, sizeof res->err); break;

@@ -56,13 +56,17 @@ static inline __attribute__((always_inline)) void measure_p(plant_t *pl, const i
     const scenario_t *scn = pl->scn;
     const int n = scn->n;
     double avg_r[SCN_MAX_DIM] = {0}, avg_vr[SCN_MAX_DIM] = {0}, sum_x[SCN_MAX_DIM] = {0};
+    double abs_sum = 0.0;
     for (int i = 0; i < n; ++i) {
+        const plant_agent_t *a = &pl->agents[i];
         for (int d = 0; d < p; ++d) {
-            avg_r[d] += pl->agents[i].r[d];
-            avg_vr[d] += pl->agents[i].vr[d];
-            sum_x[d] += pl->agents[i].x[d];
+            avg_r[d] += a->r[d];
+            avg_vr[d] += a->vr[d];
+            sum_x[d] += a->x[d];
+            abs_sum += ((fabs(a->x[d]) + fabs(a->v[d])) + (fabs(a->r[d]) + fabs(a->vr[d]))) + fabs(a->ar[d]);
         }
     }
+    pl->abs_sum = abs_sum;
     double drift = 0;
     for (int d = 0; d < p; ++d) {
         drift = max_acc(drift, fabs(sum_x[d] - avg_r[d]));

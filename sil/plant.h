@@ -36,6 +36,9 @@ typedef struct {
     double final_pos_err, final_vel_err;
     int nonfinite;             /* a NaN/Inf state was seen */
     long window_first;         /* the first step k of the final window */
+    /* sum over agents and d < p of |x|+|v|+|r|+|v^r|+|a^r| at the last
+     * plant_measure(): NaN or +Inf if a value is; a bound on every value */
+    double abs_sum;
 } plant_t;
 
 /* Sets up step 0 from the scenario's initial conditions. */
