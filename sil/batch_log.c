@@ -265,8 +265,12 @@ int batch_log_event(batch_log_t *bl, int64_t step, const char *kind, const char 
     return len <= 0 ? -1 : commit(bl, sl, "EVENT", len);
 }
 
-int batch_log_sensor(batch_log_t *bl, int i, const dat_sensor_t *m)
+enum { CTL_SENSOR, CTL_FILTER, CTL_COMMAND };
+
+/* A control message of agent i on <KIND>_<i>, encoded by its lcm-gen encoder. */
+static int log_control(batch_log_t *bl, int kind, int i, const void *m)
 {
+    static const char *const names[] = {"SENSOR", "FILTER", "COMMAND"};
     if (!bl->log) {
         return 0;
     }
@@ -274,41 +278,20 @@ int batch_log_sensor(batch_log_t *bl, int i, const dat_sensor_t *m)
     if (!sl) {
         return -1;
     }
+    int len = -1;
+    switch (kind) {
+    case CTL_SENSOR: len = dat_sensor_t_encode(sl->buf, 0, bl->buflen, m); break;
+    case CTL_FILTER: len = dat_filter_t_encode(sl->buf, 0, bl->buflen, m); break;
+    case CTL_COMMAND: len = dat_command_t_encode(sl->buf, 0, bl->buflen, m); break;
+    }
     char name[32];
-    snprintf(name, sizeof name, "SENSOR_%d", i);
-    int len = dat_sensor_t_encode(sl->buf, 0, bl->buflen, m);
+    snprintf(name, sizeof name, "%s_%d", names[kind], i);
     return len <= 0 ? -1 : commit(bl, sl, name, len);
 }
 
-int batch_log_filter(batch_log_t *bl, int i, const dat_filter_t *m)
-{
-    if (!bl->log) {
-        return 0;
-    }
-    batch_log_slot_t *sl = acquire(bl);
-    if (!sl) {
-        return -1;
-    }
-    char name[32];
-    snprintf(name, sizeof name, "FILTER_%d", i);
-    int len = dat_filter_t_encode(sl->buf, 0, bl->buflen, m);
-    return len <= 0 ? -1 : commit(bl, sl, name, len);
-}
-
-int batch_log_command(batch_log_t *bl, int i, const dat_command_t *m)
-{
-    if (!bl->log) {
-        return 0;
-    }
-    batch_log_slot_t *sl = acquire(bl);
-    if (!sl) {
-        return -1;
-    }
-    char name[32];
-    snprintf(name, sizeof name, "COMMAND_%d", i);
-    int len = dat_command_t_encode(sl->buf, 0, bl->buflen, m);
-    return len <= 0 ? -1 : commit(bl, sl, name, len);
-}
+int batch_log_sensor(batch_log_t *bl, int i, const dat_sensor_t *m) { return log_control(bl, CTL_SENSOR, i, m); }
+int batch_log_filter(batch_log_t *bl, int i, const dat_filter_t *m) { return log_control(bl, CTL_FILTER, i, m); }
+int batch_log_command(batch_log_t *bl, int i, const dat_command_t *m) { return log_control(bl, CTL_COMMAND, i, m); }
 
 int batch_log_flush(batch_log_t *bl)
 {
