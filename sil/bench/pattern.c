@@ -36,6 +36,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -64,6 +65,7 @@ typedef struct {
 enum { MODE_RAW, MODE_LCM_SINGLE, MODE_LCM_INBOX };
 
 static int g_mode, g_n, g_phases = 3, g_base = 0, g_run, g_yield, g_batch, g_pin, g_waitone;
+static int g_yield_now; /* yield before blocking in this wait (--yield: every wait; --yield-wait: see agent()) */
 static long g_steps;
 
 static double now_s(void)
@@ -268,7 +270,7 @@ static int ep_recv(hdr_t *h, int timeout_ms)
                 mm[k].msg_hdr.msg_iovlen = 1;
             }
             int r = recvmmsg(g_ep.fd, mm, 32, MSG_DONTWAIT, NULL);
-            if (r <= 0 && g_yield) {
+            if (r <= 0 && g_yield_now) {
                 sched_yield();
                 r = recvmmsg(g_ep.fd, mm, 32, MSG_DONTWAIT, NULL);
             }
@@ -351,6 +353,10 @@ static int agent(int id)
             last_hello = now_s();
         }
         hdr_t h;
+        /* --yield-wait: yield only while waiting for the neighbours' FILTERs
+         * (they come within the step); the next SENSOR comes only after all
+         * N commands, so yielding for it just costs a context switch */
+        g_yield_now = g_yield == 1 || (g_yield == 2 && waiting);
         if (!ep_recv(&h, joined ? TIMEOUT_MS : 20)) {
             if (joined) {
                 fprintf(stderr, "bench agent %d: nothing for %d ms at step %lld\n", id, TIMEOUT_MS, (long long)cur);
@@ -392,7 +398,7 @@ int main(int argc, char **argv)
     static const struct option opts[] = {
         {"mode", 1, 0, 'm'}, {"n", 1, 0, 'n'}, {"steps", 1, 0, 's'}, {"phases", 1, 0, 'p'},
         {"port-base", 1, 0, 'b'}, {"yield", 0, 0, 'y'}, {"sched", 1, 0, 'S'}, {"pin", 1, 0, 'C'},
-        {"wait-once", 0, 0, 'w'}, {0, 0, 0, 0},
+        {"wait-once", 0, 0, 'w'}, {"yield-wait", 0, 0, 'W'}, {0, 0, 0, 0},
     };
     const char *mode = NULL;
     int opt;
@@ -421,6 +427,7 @@ int main(int argc, char **argv)
             }
             break;
         case 'w': g_waitone = 1; break;
+        case 'W': g_yield = 2; break;
         default: return 2;
         }
     }
@@ -459,6 +466,7 @@ int main(int argc, char **argv)
         }
     }
     ep_open(-1, NULL, 0);
+    g_yield_now = g_yield != 0;
     /* join */
     static int joined[MAXN];
     int nj = 0;
@@ -518,7 +526,14 @@ int main(int argc, char **argv)
     if (rc) {
         return rc;
     }
-    printf("{\"mode\": \"%s\", \"n\": %d, \"phases\": %d, \"steps\": %ld, \"wall_s\": %.6f, \"us_per_step\": %.3f}\n",
-           mode, g_n, g_phases, g_steps, wall, 1e6 * wall / (double)g_steps);
+    /* CPU time (user + system) of this process (the plant) and of the agents, whole run */
+    struct rusage ru_self, ru_kids;
+    getrusage(RUSAGE_SELF, &ru_self);
+    getrusage(RUSAGE_CHILDREN, &ru_kids);
+#define RU_S(r) ((double)(r).ru_utime.tv_sec + 1e-6 * (double)(r).ru_utime.tv_usec + (double)(r).ru_stime.tv_sec + 1e-6 * (double)(r).ru_stime.tv_usec)
+    printf("{\"mode\": \"%s\", \"n\": %d, \"phases\": %d, \"steps\": %ld, \"wall_s\": %.6f, \"us_per_step\": %.3f, "
+           "\"plant_cpu_s\": %.3f, \"agents_cpu_s\": %.3f, \"agents_user_s\": %.3f}\n",
+           mode, g_n, g_phases, g_steps, wall, 1e6 * wall / (double)g_steps, RU_S(ru_self), RU_S(ru_kids),
+           (double)ru_kids.ru_utime.tv_sec + 1e-6 * (double)ru_kids.ru_utime.tv_usec);
     return 0;
 }

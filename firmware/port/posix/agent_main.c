@@ -217,29 +217,76 @@ static void finish_step(agent_t *a)
     send_command(a);
 }
 
+/* Storage for a dat_sensor_t's variable-length arrays (see sensor_msg_decode). */
+typedef struct {
+    int32_t neighbor[DAT_MAX_NEIGHBORS];
+    double rel[DAT_MAX_NEIGHBORS][3];
+    double *rel_rows[DAT_MAX_NEIGHBORS];
+} sensor_store_t;
+
+/* dat_sensor_t_decode without its allocations (four malloc/free pairs per
+ * message, every step): the shape is checked first (dat_lcm_guard.h), then
+ * the fingerprint and the fields are read in lcm-gen's order with LCM's own
+ * primitive decoders (lcm_coretypes.h), the arrays into *st.  The same bytes
+ * give the same values and the same messages are refused as with
+ * dat_sensor_t_decode.  Returns the bytes used (== len) or -1. */
+static int sensor_msg_decode(const void *data, size_t len, dat_sensor_t *m, sensor_store_t *st)
+{
+    if (!dat_lcm_sensor_ok(data, len, DAT_MAX_NEIGHBORS)) {
+        return -1;
+    }
+    const int max = (int)len;
+    int pos = 0, r;
+    int64_t hash;
+#define SENSOR_GET(type, ptr, count)                                           \
+    do {                                                                      \
+        if ((r = __##type##_decode_array(data, pos, max - pos, (ptr), (count))) < 0) { \
+            return -1;                                                        \
+        }                                                                     \
+        pos += r;                                                             \
+    } while (0)
+    SENSOR_GET(int64_t, &hash, 1);
+    if (hash != __dat_sensor_t_get_hash()) {
+        return -1;
+    }
+    SENSOR_GET(int32_t, &m->run, 1);
+    SENSOR_GET(int64_t, &m->step, 1);
+    SENSOR_GET(double, &m->t, 1);
+    SENSOR_GET(int32_t, &m->agent, 1);
+    SENSOR_GET(int8_t, &m->dim, 1);
+    SENSOR_GET(int8_t, &m->num_neighbors, 1);
+    m->neighbor = st->neighbor;
+    SENSOR_GET(int32_t, st->neighbor, m->num_neighbors);
+    m->rel_pos = st->rel_rows;
+    for (int j = 0; j < m->num_neighbors; ++j) {
+        st->rel_rows[j] = st->rel[j];
+        SENSOR_GET(double, st->rel[j], 3);
+    }
+    SENSOR_GET(double, m->pos, 3);
+    SENSOR_GET(double, m->vel, 3);
+    SENSOR_GET(double, m->r, 3);
+    SENSOR_GET(double, m->vr, 3);
+    SENSOR_GET(double, m->ar, 3);
+#undef SENSOR_GET
+    return pos;
+}
+
 /* Decodes and checks a sensor message; returns 0 with *s and *k, or -1 (counted). */
 static int decode_sensor(agent_t *a, const void *data, size_t len, dat_sensors_t *s, int64_t *k)
 {
     dat_sensor_t msg;
-    /* shape first: lcm-gen's decoder leaks on truncated data (dat_lcm_guard.h) */
-    int used = dat_lcm_sensor_ok(data, len, DAT_MAX_NEIGHBORS) ? dat_sensor_t_decode(data, 0, (int)len, &msg) : -1;
-    if (used < 0) {
-        reject(a, DAT_REJ_DECODE);
-        return -1;
-    }
-    if (used != (int)len) {
-        dat_sensor_t_decode_cleanup(&msg);
+    sensor_store_t st;
+    int used = sensor_msg_decode(data, len, &msg, &st);
+    if (used < 0 || used != (int)len) {
         reject(a, DAT_REJ_DECODE);
         return -1;
     }
     dat_reject_t why;
     if (dat_port_sensors_from_msg(&a->id, &msg, s, &why) != 0) {
-        dat_sensor_t_decode_cleanup(&msg);
         reject(a, why);
         return -1;
     }
     *k = msg.step;
-    dat_sensor_t_decode_cleanup(&msg);
     return 0;
 }
 
