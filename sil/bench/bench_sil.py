@@ -6,14 +6,19 @@ repeats, written to build/bench/sil.json (docs/transport.md explains them).
              case 1, 20 s), 30 and 100 (ring, 1 ms, case-1 gains; scenarios
              generated here, shorter durations)
   floor      dat-bench-pattern --mode raw: the same processes and message
-             pattern over plain UDP, interleaved run by run with the lockstep
+             pattern over plain UDP, interleaved run by run with the lockstep;
+             three receive variants (plain poll + recvmmsg; with one sched_yield
+             before blocking; yield and blocking in recvmmsg itself, as dtp
+             does), each at normal priority: the fastest median is the floor
   naive      dat-bench-pattern --mode lcm-single: one liblcm udpm group for
              everything, at n = 10 and 30, with the same three-phase pattern
              and with the two-phase pattern of issue 5's measurement
   lcm-inbox  dat-bench-pattern --mode lcm-inbox: liblcm with one URL per
              inbox (why the SIL does not use liblcm for the control traffic)
   realtime   dat-sil --realtime on paper case 1 (n = 10, 1 kHz, 20 s), at normal
-             priority and with --rt-priority 10 (SCHED_FIFO for agents and plant)
+             priority (--rt-priority 0) and with dat-sil's default (SCHED_FIFO 10
+             for agents and plant where permitted; the policy each run used is
+             recorded)
 
 Timing on a shared 2-core machine is noisy: every figure is a median, and the
 lockstep and its floor are measured alternately so that they see the same load.
@@ -103,15 +108,19 @@ def main() -> int:
     ]
     lockstep = []
     for n, scn in cases:
-        runs, floors, floors_ny = [], [], []
+        runs = []
+        floor_variants = {"raw": [], "raw_yield": ["--yield"], "raw_yield_waitonce": ["--yield", "--wait-once"]}
+        floors = {k: [] for k in floor_variants}
         for r in range(R):
             s = sil_run(args.bin, scn, work / f"lockstep-n{n}-{r}")
             assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
             runs.append(s)
-            floors.append(pattern(args.bin, "raw", n, s["steps"], 3, "--yield")["us_per_step"])
-            floors_ny.append(pattern(args.bin, "raw", n, s["steps"], 3)["us_per_step"])
+            for k, opt in floor_variants.items():
+                floors[k].append(pattern(args.bin, "raw", n, s["steps"], 3, *opt)["us_per_step"])
         us = med([s["us_per_step"] for s in runs])
-        fl = min(med(floors), med(floors_ny))  # the faster raw variant is the floor
+        floor_medians = {k: med(v) for k, v in floors.items()}
+        floor_best = min(floor_medians, key=floor_medians.get)
+        fl = floor_medians[floor_best]  # the fastest raw variant is the floor
         lockstep.append({
             "n": n, "scenario": runs[0]["scenario"], "steps": runs[0]["steps"], "repeats": R,
             "median_us_per_step": us, "median_rtf": med([s["rtf"] for s in runs]),
@@ -119,11 +128,14 @@ def main() -> int:
             "runs_us_per_step": [s["us_per_step"] for s in runs],
             "retransmits": [s["retransmits"] for s in runs],
             "floor_median_us_per_step": fl,
-            "floor_runs_us_per_step": {"raw_yield": floors, "raw": floors_ny},
+            "floor_variant": floor_best,
+            "floor_medians_us_per_step": floor_medians,
+            "floor_runs_us_per_step": floors,
             "ratio_to_floor": us / fl,
         })
         print(f"lockstep n={n:4d}: {us:8.1f} us/step  rtf {lockstep[-1]['median_rtf']:.2f}  "
-              f"floor {fl:8.1f} us/step  ratio {us / fl:.2f}", flush=True)
+              f"floor {fl:8.1f} us/step ({floor_best}; "
+              + ", ".join(f"{k} {v:.0f}" for k, v in floor_medians.items()) + f")  ratio {us / fl:.2f}", flush=True)
 
     naive = []
     for n, steps in ((10, 5000 if not quick else 500), (30, 1000 if not quick else 100)):
@@ -144,12 +156,14 @@ def main() -> int:
     def realtime(*extra):
         runs = []
         for r in range(R if not quick else 1):
-            s = sil_run(args.bin, cases[0][1], work / f"realtime{'-prio' if extra else ''}-{r}", "--realtime", *extra)
+            s = sil_run(args.bin, cases[0][1], work / f"realtime{'-normal' if extra else '-default'}-{r}", "--realtime", *extra)
             assert s["status"] == "ok", s
             runs.append(s)
         rt = {
             "scenario": runs[0]["scenario"], "n": runs[0]["n"], "repeats": len(runs),
             "options": ["--realtime", *extra],
+            "policy": sorted({s["realtime"].get("policy", "?") for s in runs}),
+            "memory_locked": sorted({s["realtime"].get("memory_locked", False) for s in runs}),
             "median_missed_rate": med([s["realtime"]["missed_rate"] for s in runs]),
             "median_plant_missed": med([s["realtime"]["plant_missed"] for s in runs]),
             "median_agent_jitter_p50_us": med([med([a["jitter_us"]["p50"] for a in s["realtime"]["agents"] if a])
@@ -168,14 +182,15 @@ def main() -> int:
                       "worst_jitter_p99_us": s["realtime"]["worst_jitter_p99_us"],
                       "worst_jitter_max_us": s["realtime"]["worst_jitter_max_us"]} for s in runs],
         }
-        print(f"real-time n=10 {' '.join(extra) or '(normal priority)'}: missed {100 * rt['median_missed_rate']:.3f} %  "
+        print(f"real-time n=10 {' '.join(['--realtime', *extra])} ({', '.join(rt['policy'])}): missed {100 * rt['median_missed_rate']:.3f} %  "
               f"jitter p50 {rt['median_agent_jitter_p50_us']:.1f} us  p99 {rt['median_agent_jitter_p99_us']:.1f} us  "
               f"max {rt['median_worst_jitter_max_us']:.0f} us  max_pos_err {rt['median_max_pos_err']:.3g}  "
               f"max|sum x - sum r| {rt['median_max_sum_drift']:.3g}", flush=True)
         return rt
 
-    rt = realtime()
-    rt_prio = realtime("--rt-priority", "10")
+    # normal priority explicitly, then dat-sil's default (SCHED_FIFO 10 where permitted)
+    rt = realtime("--rt-priority", "0")
+    rt_prio = realtime()
 
     l10 = lockstep[0]
     l100 = lockstep[2]
