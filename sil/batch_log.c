@@ -192,6 +192,9 @@ int batch_log_open(batch_log_t *bl, const char *path, int32_t run, int n)
         free_slots(bl);
         return -1;
     }
+    /* a 256 KiB stdio buffer: a write(2) per 256 KiB instead of per 4 KiB */
+    static char iobuf[256 << 10];
+    setvbuf(bl->log->f, iobuf, _IOFBF, sizeof iobuf);
     static batch_log_impl_t impl; /* one log per process */
     bl->impl = &impl;
     const char *inl = getenv("DAT_BATCH_LOG_INLINE"); /* 1: no writer thread (for comparisons) */
