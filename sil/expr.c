@@ -294,7 +294,7 @@ double expr_eval(const expr_t *e, double t, double i, double n)
 
 /* One operation of expr_eval on scalars (the single definition of the
  * arithmetic, shared by expr_eval_range so both give identical values). */
-static double unary(int op, double a)
+static inline double unary(int op, double a)
 {
     switch (op) {
     case OP_NEG: return -a;
@@ -311,7 +311,7 @@ static double unary(int op, double a)
     }
 }
 
-static double binary(int op, double a, double b)
+static inline double binary(int op, double a, double b)
 {
     switch (op) {
     case OP_ADD: return a + b;
@@ -403,6 +403,14 @@ void expr_eval_range(const expr_t *e, double t, int i0, int count, double n, dou
             }
             break;
         }
+    }
+    /* the common form f(t) * i: what remains is "i, *" on the one value f(t);
+     * the block code below would compute the same s * b[j] */
+    if (!pbad && psp == 1 && k0 + 2 == e->nops && e->ops[k0].op == OP_I && e->ops[k0 + 1].op == OP_MUL) {
+        for (int j = 0; j < count; ++j) {
+            out[j] = pre[0] * (double)(i0 + j);
+        }
+        return;
     }
     for (int base = 0; base < count; base += EXPR_BLOCK) {
         int m = count - base < EXPR_BLOCK ? count - base : EXPR_BLOCK;
