@@ -3,7 +3,9 @@
 
 #include <errno.h>
 #include <pthread.h>
+#include <sched.h>
 #include <signal.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -16,9 +18,16 @@
 
 typedef struct {
     pthread_t thread;
-    pthread_mutex_t mu;
-    pthread_cond_t not_empty, not_full; /* not_full is also "one more written" */
+    pthread_mutex_t mu;              /* only for sleeping and waking the writer */
+    pthread_cond_t wake;
+    atomic_uint head;                /* slots queued (the run's thread writes it) */
+    atomic_uint tail;                /* slots written (the writer writes it) */
+    atomic_int writer_asleep;
+    atomic_int stop;
+    atomic_int failed;               /* a write failed (reported once) */
 } batch_log_impl_t;
+
+static batch_log_impl_t g_impl; /* one log per process */
 
 static int64_t utime_now(void)
 {
@@ -69,10 +78,26 @@ static int write_slot(batch_log_t *bl, batch_log_slot_t *sl)
 
 static void note_failure(batch_log_t *bl, int err)
 {
-    if (!bl->failed) {
+    batch_log_impl_t *im = bl->impl;
+    if (!atomic_exchange(&im->failed, 1)) {
         fprintf(stderr, "dat-batch: cannot write the log: %s\n", err ? strerror(err) : "encoding failed");
     }
-    bl->failed = 1;
+}
+
+static int has_failed(const batch_log_t *bl)
+{
+    batch_log_impl_t *im = bl->impl;
+    return atomic_load_explicit(&im->failed, memory_order_relaxed);
+}
+
+/* Wakes the writer if it sleeps. */
+static void wake_writer(batch_log_impl_t *im)
+{
+    if (atomic_load(&im->writer_asleep)) {
+        pthread_mutex_lock(&im->mu);
+        pthread_cond_signal(&im->wake);
+        pthread_mutex_unlock(&im->mu);
+    }
 }
 
 static void *writer(void *arg)
@@ -82,29 +107,39 @@ static void *writer(void *arg)
     sigset_t all;
     sigfillset(&all);
     pthread_sigmask(SIG_BLOCK, &all, NULL); /* SIGINT/SIGTERM go to the run's thread */
-    pthread_mutex_lock(&im->mu);
+    unsigned tail = 0;
     for (;;) {
-        while (bl->count == 0 && !bl->stop) {
-            bl->writer_idle = 1;
-            pthread_cond_wait(&im->not_empty, &im->mu);
-            bl->writer_idle = 0;
+        unsigned head = atomic_load_explicit(&im->head, memory_order_acquire);
+        if (head == tail) {
+            if (atomic_load(&im->stop)) {
+                break; /* everything is written */
+            }
+            /* sleep until woken; the flag is set before head is read again
+             * (both sequentially consistent), so a producer that queues after
+             * that read sees the flag and wakes us; the timeout is a backstop */
+            pthread_mutex_lock(&im->mu);
+            atomic_store(&im->writer_asleep, 1);
+            if (atomic_load(&im->head) == tail && !atomic_load(&im->stop)) {
+                struct timespec ts;
+                clock_gettime(CLOCK_REALTIME, &ts);
+                ts.tv_nsec += 20 * 1000000L;
+                if (ts.tv_nsec >= 1000000000L) {
+                    ts.tv_sec++;
+                    ts.tv_nsec -= 1000000000L;
+                }
+                pthread_cond_timedwait(&im->wake, &im->mu, &ts);
+            }
+            atomic_store(&im->writer_asleep, 0);
+            pthread_mutex_unlock(&im->mu);
+            continue;
         }
-        if (bl->count == 0) {
-            break; /* stop, and everything is written */
-        }
-        batch_log_slot_t *sl = &bl->slot[(bl->head - bl->count + bl->nslots) % bl->nslots];
-        pthread_mutex_unlock(&im->mu);
+        batch_log_slot_t *sl = &bl->slot[tail % (unsigned)bl->nslots];
         errno = 0;
-        int rc = write_slot(bl, sl);
-        int err = errno;
-        pthread_mutex_lock(&im->mu);
-        if (rc != 0) {
-            note_failure(bl, err);
+        if (write_slot(bl, sl) != 0) {
+            note_failure(bl, errno);
         }
-        bl->count--;
-        pthread_cond_broadcast(&im->not_full);
+        atomic_store_explicit(&im->tail, ++tail, memory_order_release);
     }
-    pthread_mutex_unlock(&im->mu);
     return NULL;
 }
 
@@ -112,23 +147,29 @@ static void *writer(void *arg)
  * has failed (the caller returns -1: the run stops with "log error"). */
 static batch_log_slot_t *acquire(batch_log_t *bl)
 {
+    if (has_failed(bl)) {
+        return NULL;
+    }
     if (!bl->threaded) {
-        return bl->failed ? NULL : &bl->slot[0];
+        return &bl->slot[0];
     }
     batch_log_impl_t *im = bl->impl;
-    pthread_mutex_lock(&im->mu);
-    while (bl->count == bl->nslots && !bl->failed) {
-        pthread_cond_wait(&im->not_full, &im->mu);
+    while (bl->head - atomic_load_explicit(&im->tail, memory_order_acquire) >= (unsigned)bl->nslots) {
+        wake_writer(im); /* all slots queued: the writer is behind */
+        if (has_failed(bl)) {
+            return NULL;
+        }
+        sched_yield();
     }
-    batch_log_slot_t *sl = bl->failed ? NULL : &bl->slot[bl->head];
-    pthread_mutex_unlock(&im->mu);
-    return sl;
+    return &bl->slot[bl->head % (unsigned)bl->nslots];
 }
 
 /* Queues the filled slot (or writes it now, without the thread). */
 static int commit(batch_log_t *bl, batch_log_slot_t *sl, const char *name, int len)
 {
-    snprintf(sl->name, sizeof sl->name, "%s", name);
+    size_t nl = strlen(name);
+    memcpy(sl->name, name, nl < sizeof sl->name ? nl + 1 : sizeof sl->name);
+    sl->name[sizeof sl->name - 1] = '\0';
     sl->len = len;
     sl->timestamp = utime_now(); /* as lcm-logger stamps what it receives */
     bl->events++;
@@ -141,13 +182,11 @@ static int commit(batch_log_t *bl, batch_log_slot_t *sl, const char *name, int l
         return 0;
     }
     batch_log_impl_t *im = bl->impl;
-    pthread_mutex_lock(&im->mu);
-    bl->head = (bl->head + 1) % bl->nslots;
-    bl->count++;
-    if (bl->writer_idle && bl->count >= bl->nslots / 2) {
-        pthread_cond_signal(&im->not_empty);
+    bl->head++;
+    atomic_store(&im->head, bl->head); /* seq_cst: see writer() */
+    if (bl->head - atomic_load_explicit(&im->tail, memory_order_relaxed) >= (unsigned)bl->nslots / 2) {
+        wake_writer(im);
     }
-    pthread_mutex_unlock(&im->mu);
     return 0;
 }
 
@@ -164,6 +203,7 @@ static void free_slots(batch_log_t *bl)
 int batch_log_open(batch_log_t *bl, const char *path, int32_t run, int n)
 {
     memset(bl, 0, sizeof *bl);
+    bl->impl = &g_impl;
     bl->run = run;
     bl->n = n;
     snprintf(bl->prefix, sizeof bl->prefix, "DAT_%d_", (int)run);
@@ -195,14 +235,12 @@ int batch_log_open(batch_log_t *bl, const char *path, int32_t run, int n)
     /* a 256 KiB stdio buffer: a write(2) per 256 KiB instead of per 4 KiB */
     static char iobuf[256 << 10];
     setvbuf(bl->log->f, iobuf, _IOFBF, sizeof iobuf);
-    static batch_log_impl_t impl; /* one log per process */
-    bl->impl = &impl;
     const char *inl = getenv("DAT_BATCH_LOG_INLINE"); /* 1: no writer thread (for comparisons) */
     if (inl && strcmp(inl, "1") == 0) {
         return 0;
     }
-    if (pthread_mutex_init(&impl.mu, NULL) == 0 && pthread_cond_init(&impl.not_empty, NULL) == 0 &&
-        pthread_cond_init(&impl.not_full, NULL) == 0 && pthread_create(&impl.thread, NULL, writer, bl) == 0) {
+    if (pthread_mutex_init(&g_impl.mu, NULL) == 0 && pthread_cond_init(&g_impl.wake, NULL) == 0 &&
+        pthread_create(&g_impl.thread, NULL, writer, bl) == 0) {
         bl->threaded = 1;
     } else {
         fprintf(stderr, "dat-batch: no log writer thread; writing the log inline\n");
@@ -303,20 +341,16 @@ int batch_log_flush(batch_log_t *bl)
     }
     if (bl->threaded) {
         batch_log_impl_t *im = bl->impl;
-        pthread_mutex_lock(&im->mu);
-        if (bl->count > 0) {
-            pthread_cond_signal(&im->not_empty); /* it may be waiting for more */
+        while (atomic_load_explicit(&im->tail, memory_order_acquire) != bl->head) {
+            wake_writer(im);
+            sched_yield();
         }
-        while (bl->count > 0) {
-            pthread_cond_wait(&im->not_full, &im->mu);
-        }
-        pthread_mutex_unlock(&im->mu);
     }
     /* the writer is idle now: nothing is queued */
     if (fflush(bl->log->f) != 0 || ferror(bl->log->f)) {
         note_failure(bl, errno);
     }
-    return bl->failed ? -1 : 0;
+    return has_failed(bl) ? -1 : 0;
 }
 
 int batch_log_close(batch_log_t *bl)
@@ -326,9 +360,9 @@ int batch_log_close(batch_log_t *bl)
         rc = batch_log_flush(bl); /* flush first: lcm_eventlog_destroy's fclose reports nothing */
         if (bl->threaded) {
             batch_log_impl_t *im = bl->impl;
+            atomic_store(&im->stop, 1);
             pthread_mutex_lock(&im->mu);
-            bl->stop = 1;
-            pthread_cond_signal(&im->not_empty);
+            pthread_cond_signal(&im->wake);
             pthread_mutex_unlock(&im->mu);
             pthread_join(im->thread, NULL);
             bl->threaded = 0;

@@ -47,16 +47,16 @@ typedef struct {
     /* The writer thread encodes TRUTH and writes every event in the order
      * queued, so that the file's bytes are those of writing them inline but
      * the run does not wait for the encoding and the write (a second core
-     * does it).  The thread is woken when half the slots are queued (and
-     * at a flush), not for every message: a small TRUTH costs less to write
-     * than a wakeup.  Without the thread (it could not be started, or
-     * DAT_BATCH_LOG_INLINE=1) the same happens inline. */
+     * does it).  The queue is a single-producer single-consumer ring without
+     * locks; the writer is woken (a condition variable) when half the slots
+     * are queued and at a flush, not for every message.  Without the thread
+     * (it could not be started, or DAT_BATCH_LOG_INLINE=1) the same happens
+     * inline.  State shared with the thread is in impl (batch_log.c). */
     batch_log_slot_t slot[BATCH_LOG_MAX_SLOTS];
     int nslots;              /* 4..64: as many as fit in 16 MiB */
-    int head, count;         /* next slot to fill; queued slots */
-    int threaded, stop, writer_idle;
-    void *impl;              /* pthread objects (batch_log.c) */
-    volatile int failed;     /* a write failed (reported once); read under the lock */
+    unsigned head;           /* slots queued so far (the run's thread only) */
+    int threaded;
+    void *impl;
 } batch_log_t;
 
 /* Opens path for writing (truncates).  path NULL: logging off.  Returns 0 or
