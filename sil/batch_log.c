@@ -20,12 +20,23 @@ typedef struct {
     pthread_t thread;
     pthread_mutex_t mu;              /* only for sleeping and waking the writer */
     pthread_cond_t wake;
-    atomic_uint head;                /* slots queued (the run's thread writes it) */
-    atomic_uint tail;                /* slots written (the writer writes it) */
-    atomic_int writer_asleep;
+    /* each on its own cache line: the two threads write different ones */
+    _Alignas(64) atomic_uint head;   /* slots published (the run's thread writes it) */
+    _Alignas(64) atomic_uint tail;   /* slots written (the writer writes it) */
+    _Alignas(64) atomic_int writer_asleep;
     atomic_int stop;
     atomic_int failed;               /* a write failed (reported once) */
+    _Alignas(64) unsigned tail_seen; /* the run's thread's last read of tail */
 } batch_log_impl_t;
+
+/* head is published every min(8, nslots / 2) slots (and whenever the
+ * writer may be waiting for it), not for every message: each publication
+ * costs the run a cache line taken back from the writer's core. */
+static unsigned publish_every(const batch_log_t *bl)
+{
+    unsigned half = (unsigned)bl->nslots / 2;
+    return half < 8 ? half : 8;
+}
 
 static batch_log_impl_t g_impl; /* one log per process */
 
@@ -36,22 +47,23 @@ static int64_t utime_now(void)
     return (int64_t)tv.tv_sec * 1000000 + tv.tv_usec;
 }
 
-/* Encodes a queued TRUTH: the same rows as publish_truth() in plant_main.c. */
+/* Encodes a queued TRUTH: the same rows as publish_truth() in plant_main.c
+ * (components d >= dim are 0 there as here: the plant never sets them). */
 static int encode_truth(batch_log_t *bl, batch_log_slot_t *sl)
 {
     double *rows[6][SCN_MAX_AGENTS];
-    static const double zero[SCN_MAX_DIM];
+    const int dim = sl->dim;
     for (int i = 0; i < bl->n; ++i) {
-        plant_agent_t *a = &sl->agents[i];
-        rows[0][i] = a->x;
-        rows[1][i] = a->v;
-        rows[2][i] = a->r;
-        rows[3][i] = a->vr;
-        rows[4][i] = sl->final ? (double *)zero : a->u;
-        rows[5][i] = sl->final ? (double *)zero : a->w;
+        const double *st = &sl->state[(size_t)i * 6 * (size_t)dim];
+        for (int a = 0; a < 6; ++a) {
+            for (int d = 0; d < SCN_MAX_DIM; ++d) {
+                bl->rows[i][a][d] = d < dim && !(sl->final && a >= 4) ? st[a * dim + d] : 0.0;
+            }
+            rows[a][i] = bl->rows[i][a];
+        }
     }
     dat_truth_t m = {
-        .run = bl->run, .step = sl->step, .t = sl->t, .n = bl->n, .dim = (int8_t)sl->dim,
+        .run = bl->run, .step = sl->step, .t = sl->t, .n = bl->n, .dim = (int8_t)dim,
         .x = rows[0], .v = rows[1], .r = rows[2], .vr = rows[3], .u = rows[4], .w = rows[5],
     };
     return dat_truth_t_encode(sl->buf, 0, bl->buflen, &m);
@@ -154,8 +166,13 @@ static batch_log_slot_t *acquire(batch_log_t *bl)
         return &bl->slot[0];
     }
     batch_log_impl_t *im = bl->impl;
-    while (bl->head - atomic_load_explicit(&im->tail, memory_order_acquire) >= (unsigned)bl->nslots) {
-        wake_writer(im); /* all slots queued: the writer is behind */
+    while (bl->head - im->tail_seen >= (unsigned)bl->nslots) {
+        im->tail_seen = atomic_load_explicit(&im->tail, memory_order_acquire);
+        if (bl->head - im->tail_seen < (unsigned)bl->nslots) {
+            break;
+        }
+        atomic_store(&im->head, bl->head); /* all slots queued: the writer is behind */
+        wake_writer(im);
         if (has_failed(bl)) {
             return NULL;
         }
@@ -183,20 +200,26 @@ static int commit(batch_log_t *bl, batch_log_slot_t *sl, const char *name, int l
     }
     batch_log_impl_t *im = bl->impl;
     bl->head++;
-    atomic_store(&im->head, bl->head); /* seq_cst: see writer() */
-    if (bl->head - atomic_load_explicit(&im->tail, memory_order_relaxed) >= (unsigned)bl->nslots / 2) {
-        wake_writer(im);
+    if (bl->head % publish_every(bl) == 0) {
+        atomic_store(&im->head, bl->head); /* seq_cst: see writer() */
+        /* a sleeping writer does not move tail: reading it then costs little */
+        if (atomic_load(&im->writer_asleep) &&
+            bl->head - atomic_load_explicit(&im->tail, memory_order_relaxed) >= (unsigned)bl->nslots / 2) {
+            wake_writer(im);
+        }
     }
     return 0;
 }
 
 static void free_slots(batch_log_t *bl)
 {
+    free(bl->rows);
+    bl->rows = NULL;
     for (int k = 0; k < BATCH_LOG_MAX_SLOTS; ++k) {
         free(bl->slot[k].buf);
-        free(bl->slot[k].agents);
+        free(bl->slot[k].state);
         bl->slot[k].buf = NULL;
-        bl->slot[k].agents = NULL;
+        bl->slot[k].state = NULL;
     }
 }
 
@@ -213,13 +236,18 @@ int batch_log_open(batch_log_t *bl, const char *path, int32_t run, int n)
     /* TRUTH: 6 arrays of n x 3 doubles plus a small header; HELLO and EVENT
      * are far smaller (strings are ours and short) */
     bl->buflen = 6 * 3 * 8 * n + 4096;
-    size_t per_slot = (size_t)bl->buflen + (size_t)n * sizeof(plant_agent_t);
+    size_t per_slot = (size_t)bl->buflen + (size_t)n * 6 * SCN_MAX_DIM * sizeof(double);
+    bl->rows = malloc((size_t)n * sizeof *bl->rows);
+    if (!bl->rows) {
+        fprintf(stderr, "dat-batch: out of memory for the log buffers\n");
+        return -1;
+    }
     size_t fit = ((size_t)16 << 20) / per_slot;
     bl->nslots = fit < 4 ? 4 : fit > BATCH_LOG_MAX_SLOTS ? BATCH_LOG_MAX_SLOTS : (int)fit;
     for (int k = 0; k < bl->nslots; ++k) {
         bl->slot[k].buf = malloc((size_t)bl->buflen);
-        bl->slot[k].agents = malloc((size_t)n * sizeof(plant_agent_t));
-        if (!bl->slot[k].buf || !bl->slot[k].agents) {
+        bl->slot[k].state = malloc((size_t)n * 6 * SCN_MAX_DIM * sizeof(double));
+        if (!bl->slot[k].buf || !bl->slot[k].state) {
             fprintf(stderr, "dat-batch: out of memory for the log buffers\n");
             free_slots(bl);
             return -1;
@@ -284,8 +312,18 @@ int batch_log_truth(batch_log_t *bl, const plant_t *pl, int final)
     if (!sl) {
         return -1;
     }
-    sl->dim = pl->scn->p;
-    memcpy(sl->agents, pl->agents, (size_t)bl->n * sizeof(plant_agent_t));
+    const int dim = pl->scn->p;
+    sl->dim = dim;
+    double *st = sl->state;
+    for (int i = 0; i < bl->n; ++i) {
+        const plant_agent_t *a = &pl->agents[i];
+        const double *src[6] = {a->x, a->v, a->r, a->vr, a->u, a->w};
+        for (int k = 0; k < 6; ++k) {
+            for (int d = 0; d < dim; ++d) {
+                *st++ = src[k][d];
+            }
+        }
+    }
     sl->step = pl->step;
     sl->t = pl->t;
     sl->final = final;
@@ -341,6 +379,7 @@ int batch_log_flush(batch_log_t *bl)
     }
     if (bl->threaded) {
         batch_log_impl_t *im = bl->impl;
+        atomic_store(&im->head, bl->head);
         while (atomic_load_explicit(&im->tail, memory_order_acquire) != bl->head) {
             wake_writer(im);
             sched_yield();

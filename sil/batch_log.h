@@ -22,13 +22,14 @@
 #include "scenario.h"
 
 /* One queued event: encoded already (HELLO, EVENT, control messages), or a
- * TRUTH to encode from a copy of the plant's agents. */
+ * TRUTH to encode from a copy of the agents' state. */
 typedef struct {
     char name[32];           /* channel name after the prefix */
     int64_t timestamp;       /* us, wall clock when queued */
     int len;                 /* encoded bytes in buf (0: a TRUTH to encode) */
     uint8_t *buf;            /* buflen bytes */
-    plant_agent_t *agents;   /* TRUTH: the n agents as they were */
+    double *state;           /* TRUTH: x, v, r, v^r, u, w of the n agents as they were,
+                              * [n][6][dim] (components d < dim; the rest are 0) */
     int64_t step;
     double t;
     int dim;
@@ -43,6 +44,7 @@ typedef struct {
     int32_t run;
     int n;
     int buflen;              /* per slot, sized for the largest TRUTH */
+    double (*rows)[6][SCN_MAX_DIM]; /* the writer's TRUTH rows, [n] */
     long events;
     /* The writer thread encodes TRUTH and writes every event in the order
      * queued, so that the file's bytes are those of writing them inline but
