@@ -424,6 +424,8 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
     const char *slow = getenv("DAT_BATCH_SLOW");
     const int fast = !g_ctl_log && !g_rec && !(slow && strcmp(slow, "1") == 0) &&
                      plant_state_bounded(pl, g_scn.p, SCN_MAX_DIM);
+    /* steps until the next TRUTH: 1 at step 0 (run() starts at the plant's step 0) */
+    long truth_countdown = truth_every > 0 ? 1 + (truth_every - pl->step % truth_every) % truth_every : 0;
     for (;;) {
         plant_measure(pl);
         if (pl->step >= g_scn.steps || (max_steps >= 0 && pl->step >= max_steps)) {
@@ -459,7 +461,12 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
             res->rc = 1;
             break;
         }
-        if (truth_every > 0 && pl->step % truth_every == 0 && batch_log_truth(bl, pl, 0) != 0) {
+        /* TRUTH(k) for k % truth_every == 0, counted down instead of a division per step */
+        int truth_due = truth_every > 0 && --truth_countdown == 0;
+        if (truth_due) {
+            truth_countdown = truth_every;
+        }
+        if (truth_due && batch_log_truth(bl, pl, 0) != 0) {
             res->status = "log error";
             res->rc = 1;
             break;
