@@ -314,6 +314,10 @@ static int fill(dtp_t *t, int flags)
     return r;
 }
 
+/* Waits shorter than this poll instead of blocking in recvmmsg with
+ * SO_RCVTIMEO (see dtp_recv). */
+#define DTP_RCVTIMEO_MIN_MS 20
+
 int dtp_recv(dtp_t *t, int timeout_ms, const char **channel, const void **data, size_t *len)
 {
     if (t->rx_port < 0) {
@@ -366,6 +370,22 @@ int dtp_recv(dtp_t *t, int timeout_ms, const char **channel, const void **data, 
         }
         /* about to block: nothing may stay held back by the reorder fault */
         dtp_release_reordered(t);
+        if (timeout_ms < DTP_RCVTIMEO_MIN_MS) {
+            /* a short (or infinite, < 0) wait: poll, whose timeout is a
+             * high-resolution timer; SO_RCVTIMEO counts in scheduler ticks
+             * (4 ms at HZ = 250), which made every 1 ms retransmission wait
+             * 4-8 ms (a paper case 1 run with 1 % drops: 13 s -> 58 s) */
+            struct pollfd p = {t->fd, POLLIN, 0};
+            int pr = poll(&p, 1, timeout_ms);
+            if (pr < 0 && errno != EINTR) {
+                return -1;
+            }
+            if (pr <= 0) {
+                return 0;
+            }
+            waited = 1;
+            continue;
+        }
         /* block in recvmmsg itself (MSG_WAITFORONE: wait for the first
          * datagram, then take what else is there), bounded by SO_RCVTIMEO:
          * one system call per wait instead of poll + recvmmsg */
