@@ -3,7 +3,7 @@
 #   make batch [SCENARIO=name] [ARITH=...]   run a scenario with dat-batch into
 #                                            build/batch/<name>[-arith], export, plot
 #   make test-batch                          batch == lockstep SIL, byte for byte
-#   make bench-batch [BATCH_REPEAT=5]        build/bench/batch.json and a table
+#   make bench-batch [BATCH_REPEAT=9]        build/bench/batch.json and a table
 
 BATCH_SRC := sil/batch_main.c sil/batch_log.c sil/plant.c firmware/port/posix/dat_port_posix.c \
              $(SIL_COMMON_SRC) $(CORE_SRC)
@@ -49,7 +49,7 @@ test-batch: build $(VENV_STAMP) $(LCM_STAMP_PY)
 # build/bench/batch.json and prints a table.
 .PHONY: bench-batch
 BENCH_TARGETS += bench-batch
-BATCH_REPEAT ?= 5
+BATCH_REPEAT ?= 9
 bench-batch: build $(VENV_STAMP)
 	@$(MAKE) --no-print-directory ARITH=float $(BUILD)/host-float/dat-batch
 	@$(MAKE) --no-print-directory ARITH=fixed $(BUILD)/host-fixed/dat-batch

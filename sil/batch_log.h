@@ -36,7 +36,7 @@ typedef struct {
     int final;
 } batch_log_slot_t;
 
-#define BATCH_LOG_MAX_SLOTS 64
+#define BATCH_LOG_MAX_SLOTS 256
 
 typedef struct {
     lcm_eventlog_t *log;     /* NULL: logging off (every call is a no-op) */
@@ -55,7 +55,7 @@ typedef struct {
      * (it could not be started, or DAT_BATCH_LOG_INLINE=1) the same happens
      * inline.  State shared with the thread is in impl (batch_log.c). */
     batch_log_slot_t slot[BATCH_LOG_MAX_SLOTS];
-    int nslots;              /* 4..64: as many as fit in 16 MiB */
+    int nslots;              /* 4..256: as many as fit in 16 MiB */
     unsigned head;           /* slots queued so far (the run's thread only) */
     int threaded;
     void *impl;

@@ -91,6 +91,7 @@ def main() -> int:
     ap.add_argument("--bin", required=True, type=Path)
     ap.add_argument("--out", required=True, type=Path)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--rt-repeat", type=int, default=5, help="real-time runs of each policy (alternating)")
     ap.add_argument("--quick", action="store_true", help="short runs (a smoke test of the benchmark itself)")
     args = ap.parse_args()
     out: Path = args.out
@@ -153,12 +154,20 @@ def main() -> int:
         inbox.append({"n": n, "steps": steps, "median_us_per_step": med(xs), "runs": xs})
         print(f"liblcm inboxes n={n}: {med(xs):.1f} us/step", flush=True)
 
-    def realtime(*extra):
-        runs = []
-        for r in range(R if not quick else 1):
-            s = sil_run(args.bin, cases[0][1], work / f"realtime{'-normal' if extra else '-default'}-{r}", "--realtime", *extra)
+    # real-time runs: the two policies alternate (normal priority explicitly,
+    # then dat-sil's default, SCHED_FIFO 10 where permitted), so that both see
+    # the same load; --rt-repeat of each (their misses come from whole-machine
+    # stalls, so they scatter more than the lockstep figures)
+    RT = args.rt_repeat if not quick else 1
+    rt_runs = {"normal": [], "default": []}
+    for r in range(RT):
+        for key, extra in (("normal", ("--rt-priority", "0")), ("default", ())):
+            s = sil_run(args.bin, cases[0][1], work / f"realtime-{key}-{r}", "--realtime", *extra)
             assert s["status"] == "ok", s
-            runs.append(s)
+            rt_runs[key].append(s)
+
+    def realtime(key, *extra):
+        runs = rt_runs[key]
         rt = {
             "scenario": runs[0]["scenario"], "n": runs[0]["n"], "repeats": len(runs),
             "options": ["--realtime", *extra],
@@ -189,8 +198,8 @@ def main() -> int:
         return rt
 
     # normal priority explicitly, then dat-sil's default (SCHED_FIFO 10 where permitted)
-    rt = realtime("--rt-priority", "0")
-    rt_prio = realtime()
+    rt = realtime("normal", "--rt-priority", "0")
+    rt_prio = realtime("default")
 
     l10 = lockstep[0]
     l100 = lockstep[2]
