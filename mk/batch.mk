@@ -78,10 +78,11 @@ cases = [("paper-case1", 10, 20, case1), ("ring", 100, 20, ring(100, 20)), ("rin
 modes = [("log", []), ("nolog", ["--no-log"])]
 results, load0 = [], load()
 for name, n, duration, scn in cases:
-    for mode, extra in modes:
-        out = bench / f"batch-run-n{n}-{mode}"
-        runs = []
-        for r in range(repeat):
+    # the two log modes alternate, so that both meet the machine's slow episodes alike
+    by_mode = {mode: [] for mode, _ in modes}
+    for r in range(repeat):
+        for mode, extra in modes:
+            out = bench / f"batch-run-n{n}-{mode}"
             res = subprocess.run([str(bindir / "dat-batch"), str(scn), "--out", str(out), *extra],
                                  capture_output=True, text=True, timeout=600)
             if res.returncode != 0:
@@ -89,7 +90,10 @@ for name, n, duration, scn in cases:
             s = json.load(open(out / "summary.json"))
             if s["status"] != "ok":
                 sys.exit(f"bench-batch: {scn}: status {s['status']}")
-            runs.append(s)
+            by_mode[mode].append(s)
+    for mode, extra in modes:
+        out = bench / f"batch-run-n{n}-{mode}"
+        runs = by_mode[mode]
         if mode == "log":
             log_mb = (out / "log.lcm").stat().st_size / 1e6
         else:
