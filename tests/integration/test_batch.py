@@ -30,15 +30,12 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
+from sil_helpers import BIN, ENV, GEN_PY, REPO, VENV_BIN
+
 BIN_FIXED = Path(os.environ.get("DAT_BIN_FIXED", REPO / "build" / "host-fixed"))
 BIN_FLOAT = Path(os.environ.get("DAT_BIN_FLOAT", REPO / "build" / "host-float"))
 SCN_DIR = REPO / "sil" / "scenarios"
 TEST_SCN = REPO / "tests" / "scenarios"
-VENV_BIN = Path(sys.executable).parent
-GEN_PY = REPO / "build" / "gen" / "python"
-ENV = dict(os.environ, PYTHONPATH=str(GEN_PY))
 
 pytestmark = pytest.mark.skipif(os.environ.get("DAT_TEST_BATCH") != "1",
                                 reason="run by `make test-batch` (DAT_TEST_BATCH=1)")
