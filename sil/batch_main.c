@@ -50,6 +50,7 @@
 #include <getopt.h>
 #include <math.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -151,6 +152,21 @@ static int agents_init(void)
     return 0;
 }
 
+/* The run's error for agent i at the plant's step: "agent i: step k (t = ...
+ * s): " and what; returns -1. */
+static int __attribute__((format(printf, 5, 6)))
+agent_error(const plant_t *pl, int i, char *err, size_t errlen, const char *fmt, ...)
+{
+    int l = snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): ", i, pl->step, pl->t);
+    if (l >= 0 && (size_t)l < errlen) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err + l, errlen - (size_t)l, fmt, ap);
+        va_end(ap);
+    }
+    return -1;
+}
+
 /* Phase 1 of step k for agent i: SENSOR_<i>(k) in, FILTER_<i>(k) out. */
 static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
 {
@@ -173,13 +189,10 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
     /* as on_sensor() in agent_main.c */
     dat_reject_t why;
     if (dat_port_sensors_from_msg(&a->id, &m, &a->sensors, &why) != 0) {
-        snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): sensor data rejected (%s)", i, pl->step, pl->t,
-                 dat_reject_names[why]);
-        return -1;
+        return agent_error(pl, i, err, errlen, "sensor data rejected (%s)", dat_reject_names[why]);
     }
     if (dat_filter_output_keep(&a->core, &a->sensors, a->w) != DAT_OK) {
-        snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): non-finite sensor data", i, pl->step, pl->t);
-        return -1;
+        return agent_error(pl, i, err, errlen, "non-finite sensor data");
     }
     dat_port_filter_to_msg(&a->id, pl->step, a->w, &a->filter);
     if (g_ctl_log && g_scn.algorithm == DAT_ALG1_VEL_FREE) {
@@ -246,8 +259,7 @@ static inline __attribute__((always_inline)) int phase1_fast(const plant_t *pl, 
         s->ar[d] = dat_from_double(x->ar[d]);
     }
     if (dat_filter_output_keep(&a->core, s, a->w) != DAT_OK) {
-        snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): non-finite sensor data", i, pl->step, pl->t);
-        return -1;
+        return agent_error(pl, i, err, errlen, "non-finite sensor data");
     }
     /* its other fields are set once (agents_init) as dat_port_filter_to_msg sets them */
     a->filter.step = pl->step;
@@ -262,9 +274,7 @@ static inline __attribute__((always_inline)) int phase1_fast(const plant_t *pl, 
 /* What the run stops with when the plant refuses agent i's COMMAND(k). */
 static int refuse_command(const plant_t *pl, int i, char *err, size_t errlen)
 {
-    snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): non-finite command (the plant rejects it)", i, pl->step,
-             pl->t);
-    return -1;
+    return agent_error(pl, i, err, errlen, "non-finite command (the plant rejects it)");
 }
 
 /* Phase 2 of step k for agent i: the neighbours' FILTER(k) in, COMMAND_<i>(k)
@@ -282,9 +292,8 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
              * which is neighbors[i][] (checked) */
             int slot = dat_port_w_from_msg(&a->id, &b->filter, (*nw)[j], &why);
             if (slot < 0) {
-                snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): FILTER of agent %d rejected (%s)", i,
-                         pl->step, pl->t, b->id.id, dat_reject_names[why]);
-                return -1;
+                return agent_error(pl, i, err, errlen, "FILTER of agent %d rejected (%s)", b->id.id,
+                                   dat_reject_names[why]);
             }
             if (slot != j) {
                 snprintf(err, errlen, "agent %d: internal error: neighbour %d in slot %d, not %d", i, b->id.id,
@@ -301,9 +310,7 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
     }
     dat_err_t e = dat_step(&a->core, &a->sensors, nw, u, w);
     if (e != DAT_OK) {
-        snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): core error: %s", i, pl->step, pl->t,
-                 dat_strerror(e));
-        return -1;
+        return agent_error(pl, i, err, errlen, "core error: %s", dat_strerror(e));
     }
     dat_command_t cmd;
     dat_port_command_to_msg(&a->id, pl->step, u, w, &cmd);
@@ -355,9 +362,7 @@ static inline __attribute__((always_inline)) int phase2_fast(const plant_t *pl, 
     dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
     dat_err_t e = dat_step(&a->core, &a->sensors, nw, u, w);
     if (e != DAT_OK) {
-        snprintf(err, errlen, "agent %d: step %ld (t = %.3f s): core error: %s", i, pl->step, pl->t,
-                 dat_strerror(e));
-        return -1;
+        return agent_error(pl, i, err, errlen, "core error: %s", dat_strerror(e));
     }
     int ok = 1;
     for (int d = 0; d < p; ++d) {
