@@ -221,9 +221,8 @@ static int plant_state_bounded(const plant_t *pl, int d0, int d1)
 {
     double sum = 0.0; /* as pl->abs_sum */
     for (int i = 0; i < g_scn.n; ++i) {
-        const plant_agent_t *x = &pl->agents[i];
         for (int d = d0; d < d1; ++d) {
-            sum += ((fabs(x->x[d]) + fabs(x->v[d])) + (fabs(x->r[d]) + fabs(x->vr[d]))) + fabs(x->ar[d]);
+            sum += plant_abs_terms(&pl->agents[i], d);
         }
     }
     return isfinite(pl->t) && sum <= BATCH_BOUND;

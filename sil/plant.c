@@ -63,7 +63,7 @@ static inline __attribute__((always_inline)) void measure_p(plant_t *pl, const i
             avg_r[d] += a->r[d];
             avg_vr[d] += a->vr[d];
             sum_x[d] += a->x[d];
-            abs_sum += ((fabs(a->x[d]) + fabs(a->v[d])) + (fabs(a->r[d]) + fabs(a->vr[d]))) + fabs(a->ar[d]);
+            abs_sum += plant_abs_terms(a, d);
         }
     }
     pl->abs_sum = abs_sum;

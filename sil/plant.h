@@ -14,6 +14,8 @@
 #ifndef SIL_PLANT_H
 #define SIL_PLANT_H
 
+#include <math.h>
+
 #include "scenario.h"
 
 typedef struct {
@@ -23,6 +25,13 @@ typedef struct {
     double u[SCN_MAX_DIM];                   /* last applied command, m/s^2 */
     double w[SCN_MAX_DIM];                   /* last reported filter output */
 } plant_agent_t;
+
+/* |x| + |v| + |r| + |v^r| + |a^r| of component d of agent a: NaN or +Inf if
+ * one of them is, otherwise a bound on each (plant_t.abs_sum sums it). */
+static inline double plant_abs_terms(const plant_agent_t *a, int d)
+{
+    return ((fabs(a->x[d]) + fabs(a->v[d])) + (fabs(a->r[d]) + fabs(a->vr[d]))) + fabs(a->ar[d]);
+}
 
 typedef struct {
     const scenario_t *scn;
@@ -36,7 +45,7 @@ typedef struct {
     double final_pos_err, final_vel_err;
     int nonfinite;             /* a NaN/Inf state was seen */
     long window_first;         /* the first step k of the final window */
-    /* sum over agents and d < p of |x|+|v|+|r|+|v^r|+|a^r| at the last
+    /* sum over agents and d < p of plant_abs_terms() at the last
      * plant_measure(): NaN or +Inf if a value is; a bound on every value */
     double abs_sum;
 } plant_t;
