@@ -399,10 +399,8 @@ int batch_log_close(batch_log_t *bl)
         rc = batch_log_flush(bl); /* flush first: lcm_eventlog_destroy's fclose reports nothing */
         if (bl->threaded) {
             batch_log_impl_t *im = bl->impl;
-            atomic_store(&im->stop, 1);
-            pthread_mutex_lock(&im->mu);
-            pthread_cond_signal(&im->wake);
-            pthread_mutex_unlock(&im->mu);
+            atomic_store(&im->stop, 1); /* seq_cst, before wake_writer reads the flag: see writer() */
+            wake_writer(im);
             pthread_join(im->thread, NULL);
             bl->threaded = 0;
         }
