@@ -72,37 +72,51 @@ static void check(uint32_t k, const char *what, double got, dat_replay_bits_t wa
     }
 }
 
+/* The next complete frame the port sent (its payload is out_rx.payload), as
+ * its length, or 0 when everything sent so far is consumed. */
+static uint16_t next_output_frame(void)
+{
+    static uint8_t chunk[64];
+    static size_t n, i;
+    for (;;) {
+        while (i < n) {
+            const uint16_t len = dat_frame_rx_feed(&out_rx, chunk[i++]);
+            if (len != 0) {
+                return len;
+            }
+        }
+        n = membuf_tx_pop(chunk, sizeof(chunk));
+        i = 0;
+        if (n == 0) {
+            return 0;
+        }
+    }
+}
+
 static void drain_outputs(uint32_t k)
 {
-    uint8_t chunk[64];
-    size_t n;
-    while ((n = membuf_tx_pop(chunk, sizeof(chunk))) > 0) {
-        for (size_t i = 0; i < n; ++i) {
-            const uint16_t len = dat_frame_rx_feed(&out_rx, chunk[i]);
-            if (len == 0) {
-                continue;
+    uint16_t len;
+    while ((len = next_output_frame()) > 0) {
+        dat_filter_t f;
+        dat_command_t c;
+        if (dat_filter_t_decode(out_rx.payload, 0, len, &f) > 0) {
+            filters_seen++;
+            if (f.step != (int64_t)k || f.agent != 0 || f.run != REPLAY_RUN) {
+                protocol_errors++;
             }
-            dat_filter_t f;
-            dat_command_t c;
-            if (dat_filter_t_decode(out_rx.payload, 0, len, &f) > 0) {
-                filters_seen++;
-                if (f.step != (int64_t)k || f.agent != 0 || f.run != REPLAY_RUN) {
-                    protocol_errors++;
-                }
-                check(k, "filter w[0]", f.w[0], dat_replay_out[k][0]);
-                check(k, "filter w[1]", f.w[1], dat_replay_out[k][1]);
-            } else if (dat_command_t_decode(out_rx.payload, 0, len, &c) > 0) {
-                commands_seen++;
-                if (c.step != (int64_t)k || c.agent != 0 || c.status != 0 || c.rejected != 0) {
-                    protocol_errors++;
-                }
-                check(k, "command w[0]", c.w[0], dat_replay_out[k][0]);
-                check(k, "command w[1]", c.w[1], dat_replay_out[k][1]);
-                check(k, "command u[0]", c.u[0], dat_replay_out[k][2]);
-                check(k, "command u[1]", c.u[1], dat_replay_out[k][3]);
-            } else {
-                protocol_errors++; /* e.g. a hello: the plant was already running */
+            check(k, "filter w[0]", f.w[0], dat_replay_out[k][0]);
+            check(k, "filter w[1]", f.w[1], dat_replay_out[k][1]);
+        } else if (dat_command_t_decode(out_rx.payload, 0, len, &c) > 0) {
+            commands_seen++;
+            if (c.step != (int64_t)k || c.agent != 0 || c.status != 0 || c.rejected != 0) {
+                protocol_errors++;
             }
+            check(k, "command w[0]", c.w[0], dat_replay_out[k][0]);
+            check(k, "command w[1]", c.w[1], dat_replay_out[k][1]);
+            check(k, "command u[0]", c.u[0], dat_replay_out[k][2]);
+            check(k, "command u[1]", c.u[1], dat_replay_out[k][3]);
+        } else {
+            protocol_errors++; /* e.g. a hello: the plant was already running */
         }
     }
 }
@@ -120,22 +134,15 @@ static void proto_tick(void)
 {
     proto_nf = proto_nc = proto_other = 0;
     replay_run_tick();
-    uint8_t chunk[64];
-    size_t n;
-    while ((n = membuf_tx_pop(chunk, sizeof(chunk))) > 0) {
-        for (size_t i = 0; i < n; ++i) {
-            const uint16_t len = dat_frame_rx_feed(&out_rx, chunk[i]);
-            if (len == 0) {
-                continue;
-            }
-            if (proto_nf < PROTO_MAX && dat_filter_t_decode(out_rx.payload, 0, len, &proto_f[proto_nf]) > 0) {
-                proto_nf++;
-            } else if (proto_nc < PROTO_MAX &&
-                       dat_command_t_decode(out_rx.payload, 0, len, &proto_c[proto_nc]) > 0) {
-                proto_nc++;
-            } else {
-                proto_other++;
-            }
+    uint16_t len;
+    while ((len = next_output_frame()) > 0) {
+        if (proto_nf < PROTO_MAX && dat_filter_t_decode(out_rx.payload, 0, len, &proto_f[proto_nf]) > 0) {
+            proto_nf++;
+        } else if (proto_nc < PROTO_MAX &&
+                   dat_command_t_decode(out_rx.payload, 0, len, &proto_c[proto_nc]) > 0) {
+            proto_nc++;
+        } else {
+            proto_other++;
         }
     }
 }
