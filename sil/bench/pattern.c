@@ -4,7 +4,14 @@
  * It gives the floor and the baselines `make bench` compares dat-sil with.
  *
  *   dat-bench-pattern --mode raw|lcm-single|lcm-inbox --n N --steps S
- *                     [--phases 2|3] [--port-base P]
+ *                     [--phases 2|3] [--port-base P] [--yield | --yield-wait]
+ *                     [--wait-once] [--sched normal|batch] [--pin none|seg]
+ *
+ * --yield: sched_yield() once before every blocking wait (as dtp does);
+ * --yield-wait: only while waiting for the neighbours' FILTERs; --wait-once:
+ * block in recvmmsg (MSG_WAITFORONE) instead of poll + recvmmsg; --sched
+ * batch: every process under SCHED_BATCH; --pin seg: contiguous ring
+ * segments per CPU.
  *
  * Processes: this one is the plant; it forks N agents (ring graph).  Step k:
  * the plant sends SENSOR(k) to every agent (240 bytes, as dat_sensor_t with
@@ -393,6 +400,17 @@ static int agent(int id)
     }
 }
 
+/* A two-valued option: *flag = 0 for off, 1 for on; -1 (message printed) otherwise. */
+static int choice(const char *opt, const char *arg, const char *off, const char *on, int *flag)
+{
+    if (strcmp(arg, on) == 0 || strcmp(arg, off) == 0) {
+        *flag = strcmp(arg, on) == 0;
+        return 0;
+    }
+    fprintf(stderr, "dat-bench-pattern: %s %s|%s, not '%s'\n", opt, off, on, arg);
+    return -1;
+}
+
 int main(int argc, char **argv)
 {
     static const struct option opts[] = {
@@ -411,18 +429,12 @@ int main(int argc, char **argv)
         case 'b': g_base = atoi(optarg); break;
         case 'y': g_yield = 1; break;
         case 'S':
-            if (strcmp(optarg, "batch") == 0) {
-                g_batch = 1;
-            } else if (strcmp(optarg, "normal") != 0) {
-                fprintf(stderr, "dat-bench-pattern: --sched normal|batch, not '%s'\n", optarg);
+            if (choice("--sched", optarg, "normal", "batch", &g_batch) != 0) {
                 return 2;
             }
             break;
         case 'C':
-            if (strcmp(optarg, "seg") == 0) {
-                g_pin = 1;
-            } else if (strcmp(optarg, "none") != 0) {
-                fprintf(stderr, "dat-bench-pattern: --pin none|seg, not '%s'\n", optarg);
+            if (choice("--pin", optarg, "none", "seg", &g_pin) != 0) {
                 return 2;
             }
             break;
@@ -432,7 +444,8 @@ int main(int argc, char **argv)
         }
     }
     if (!mode || g_n < 2 || g_n > MAXN || g_steps < 1 || (g_phases != 2 && g_phases != 3)) {
-        fprintf(stderr, "usage: dat-bench-pattern --mode raw|lcm-single|lcm-inbox --n N --steps S [--phases 2|3] [--port-base P]\n");
+        fprintf(stderr, "usage: dat-bench-pattern --mode raw|lcm-single|lcm-inbox --n N --steps S [--phases 2|3] [--port-base P]\n"
+                        "                         [--yield | --yield-wait] [--wait-once] [--sched normal|batch] [--pin none|seg]\n");
         return 2;
     }
     g_mode = strcmp(mode, "raw") == 0 ? MODE_RAW : strcmp(mode, "lcm-single") == 0 ? MODE_LCM_SINGLE
