@@ -1,5 +1,7 @@
 # mk/sil-unit.mk - CMocka unit tests of SIL code that the plant runs every step.
-#   make test-sil-unit     tests/unit/test_expr.c with sil/expr.c, plain and ASan+UBSan
+#   make test-sil-unit     tests/unit/test_expr.c with sil/expr.c and
+#                          tests/unit/test_truth_encode.c with sil/truth_encode.c
+#                          (against lcm-gen's encoder), plain and ASan+UBSan
 .PHONY: test-sil-unit
 TEST_TARGETS += test-sil-unit
 
@@ -16,5 +18,17 @@ $(SIL_UNIT_DIR)/test_expr-san: tests/unit/test_expr.c sil/expr.c sil/expr.h | $(
 	@mkdir -p $(@D)
 	$(CC) $(SIL_UNIT_CFLAGS) $(SIL_UNIT_SAN) tests/unit/test_expr.c sil/expr.c $(SIL_UNIT_LIBS) -o $@
 
-test-sil-unit: $(SIL_UNIT_DIR)/test_expr $(SIL_UNIT_DIR)/test_expr-san
+TRUTH_ENC_SRC := tests/unit/test_truth_encode.c sil/truth_encode.c $(GEN_C)/dat_truth_t.c
+TRUTH_ENC_CFLAGS := $(SIL_UNIT_CFLAGS) -I$(GEN_C) $(LCM_CFLAGS)
+
+$(SIL_UNIT_DIR)/test_truth_encode: $(TRUTH_ENC_SRC) sil/truth_encode.h sil/plant.h $(LCM_STAMP_C) | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(TRUTH_ENC_CFLAGS) $(TRUTH_ENC_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
+
+$(SIL_UNIT_DIR)/test_truth_encode-san: $(TRUTH_ENC_SRC) sil/truth_encode.h sil/plant.h $(LCM_STAMP_C) | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(TRUTH_ENC_CFLAGS) $(SIL_UNIT_SAN) $(TRUTH_ENC_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
+
+test-sil-unit: $(SIL_UNIT_DIR)/test_expr $(SIL_UNIT_DIR)/test_expr-san \
+               $(SIL_UNIT_DIR)/test_truth_encode $(SIL_UNIT_DIR)/test_truth_encode-san
 	@for b in $^; do echo "--- $$b"; $$b || exit 1; done

@@ -15,6 +15,7 @@
 #include "dat_event_t.h"
 #include "dat_hello_t.h"
 #include "dat_truth_t.h"
+#include "truth_encode.h"
 
 typedef struct {
     pthread_t thread;
@@ -47,26 +48,13 @@ static int64_t utime_now(void)
     return (int64_t)tv.tv_sec * 1000000 + tv.tv_usec;
 }
 
-/* Encodes a queued TRUTH: the same rows as publish_truth() in plant_main.c
- * (components d >= dim are 0 there as here: the plant never sets them). */
+/* Encodes a queued TRUTH: the bytes of dat_truth_t_encode() on the rows
+ * publish_truth() in plant_main.c fills (components d >= dim are 0 there as
+ * here: the plant never sets them; u and w are 0 at the final step). */
 static int encode_truth(batch_log_t *bl, batch_log_slot_t *sl)
 {
-    double *rows[6][SCN_MAX_AGENTS];
-    const int dim = sl->dim;
-    for (int i = 0; i < bl->n; ++i) {
-        const double *st = &sl->state[(size_t)i * 6 * (size_t)dim];
-        for (int a = 0; a < 6; ++a) {
-            for (int d = 0; d < SCN_MAX_DIM; ++d) {
-                bl->rows[i][a][d] = d < dim && !(sl->final && a >= 4) ? st[a * dim + d] : 0.0;
-            }
-            rows[a][i] = bl->rows[i][a];
-        }
-    }
-    dat_truth_t m = {
-        .run = bl->run, .step = sl->step, .t = sl->t, .n = bl->n, .dim = (int8_t)dim,
-        .x = rows[0], .v = rows[1], .r = rows[2], .vr = rows[3], .u = rows[4], .w = rows[5],
-    };
-    return dat_truth_t_encode(sl->buf, 0, bl->buflen, &m);
+    return truth_encode(sl->buf, bl->buflen, bl->truth_hash, bl->run, sl->step, sl->t, bl->n, sl->dim,
+                        sl->final, sl->agents);
 }
 
 /* Writes one queued event on <prefix><name> (the writer thread, or inline). */
@@ -213,13 +201,11 @@ static int commit(batch_log_t *bl, batch_log_slot_t *sl, const char *name, int l
 
 static void free_slots(batch_log_t *bl)
 {
-    free(bl->rows);
-    bl->rows = NULL;
     for (int k = 0; k < BATCH_LOG_MAX_SLOTS; ++k) {
         free(bl->slot[k].buf);
-        free(bl->slot[k].state);
+        free(bl->slot[k].agents);
         bl->slot[k].buf = NULL;
-        bl->slot[k].state = NULL;
+        bl->slot[k].agents = NULL;
     }
 }
 
@@ -235,23 +221,24 @@ int batch_log_open(batch_log_t *bl, const char *path, int32_t run, int n)
     }
     /* TRUTH: 6 arrays of n x 3 doubles plus a small header; HELLO and EVENT
      * are far smaller (strings are ours and short) */
-    bl->buflen = 6 * 3 * 8 * n + 4096;
-    size_t per_slot = (size_t)bl->buflen + (size_t)n * 6 * SCN_MAX_DIM * sizeof(double);
-    bl->rows = malloc((size_t)n * sizeof *bl->rows);
-    if (!bl->rows) {
-        fprintf(stderr, "dat-batch: out of memory for the log buffers\n");
-        return -1;
-    }
+    bl->buflen = truth_encoded_size(n) + 4096;
+    bl->truth_hash = __dat_truth_t_get_hash();
+    const size_t snap = (size_t)n * sizeof(plant_agent_t);
+    size_t per_slot = (size_t)bl->buflen + snap;
     size_t fit = ((size_t)16 << 20) / per_slot;
     bl->nslots = fit < 4 ? 4 : fit > BATCH_LOG_MAX_SLOTS ? BATCH_LOG_MAX_SLOTS : (int)fit;
     for (int k = 0; k < bl->nslots; ++k) {
         bl->slot[k].buf = malloc((size_t)bl->buflen);
-        bl->slot[k].state = malloc((size_t)n * 6 * SCN_MAX_DIM * sizeof(double));
-        if (!bl->slot[k].buf || !bl->slot[k].state) {
+        bl->slot[k].agents = malloc(snap > 0 ? snap : 1);
+        if (!bl->slot[k].buf || !bl->slot[k].agents) {
             fprintf(stderr, "dat-batch: out of memory for the log buffers\n");
             free_slots(bl);
             return -1;
         }
+        /* touched now, so that their page faults (one per 4 KiB page, about
+         * 450 at n = 10) are taken here and not in the run */
+        memset(bl->slot[k].buf, 0, (size_t)bl->buflen);
+        memset(bl->slot[k].agents, 0, snap);
     }
     unlink(path);
     bl->log = lcm_eventlog_create(path, "w");
@@ -262,6 +249,7 @@ int batch_log_open(batch_log_t *bl, const char *path, int32_t run, int n)
     }
     /* a 256 KiB stdio buffer: a write(2) per 256 KiB instead of per 4 KiB */
     static char iobuf[256 << 10];
+    memset(iobuf, 0, sizeof iobuf); /* its page faults here too */
     setvbuf(bl->log->f, iobuf, _IOFBF, sizeof iobuf);
     const char *inl = getenv("DAT_BATCH_LOG_INLINE"); /* 1: no writer thread (for comparisons) */
     if (inl && strcmp(inl, "1") == 0) {
@@ -312,18 +300,8 @@ int batch_log_truth(batch_log_t *bl, const plant_t *pl, int final)
     if (!sl) {
         return -1;
     }
-    const int dim = pl->scn->p;
-    sl->dim = dim;
-    double *st = sl->state;
-    for (int i = 0; i < bl->n; ++i) {
-        const plant_agent_t *a = &pl->agents[i];
-        const double *src[6] = {a->x, a->v, a->r, a->vr, a->u, a->w};
-        for (int k = 0; k < 6; ++k) {
-            for (int d = 0; d < dim; ++d) {
-                *st++ = src[k][d];
-            }
-        }
-    }
+    sl->dim = pl->scn->p;
+    memcpy(sl->agents, pl->agents, (size_t)bl->n * sizeof *pl->agents);
     sl->step = pl->step;
     sl->t = pl->t;
     sl->final = final;

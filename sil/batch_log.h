@@ -5,8 +5,8 @@
  * the same channels <prefix><NAME>, so dat-export, dat-plot and dat-inspect
  * read it like a lockstep run's log.lcm.
  *
- * Could be shared later: the TRUTH filling here mirrors publish_truth() in
- * sil/plant_main.c (that one publishes on LCM instead of writing a file).
+ * TRUTH is encoded by truth_encode() (the bytes of lcm-gen's encoder on
+ * the message publish_truth() in sil/plant_main.c fills).
  */
 #ifndef SIL_BATCH_LOG_H
 #define SIL_BATCH_LOG_H
@@ -28,8 +28,7 @@ typedef struct {
     int64_t timestamp;       /* us, wall clock when queued */
     int len;                 /* encoded bytes in buf (0: a TRUTH to encode) */
     uint8_t *buf;            /* buflen bytes */
-    double *state;           /* TRUTH: x, v, r, v^r, u, w of the n agents as they were,
-                              * [n][6][dim] (components d < dim; the rest are 0) */
+    plant_agent_t *agents;   /* TRUTH: the n agents as they were (a copy of pl->agents) */
     int64_t step;
     double t;
     int dim;
@@ -44,7 +43,7 @@ typedef struct {
     int32_t run;
     int n;
     int buflen;              /* per slot, sized for the largest TRUTH */
-    double (*rows)[6][SCN_MAX_DIM]; /* the writer's TRUTH rows, [n] */
+    int64_t truth_hash;      /* dat_truth_t's fingerprint (lcm-gen) */
     long events;
     /* The writer thread encodes TRUTH and writes every event in the order
      * queued, so that the file's bytes are those of writing them inline but
