@@ -199,6 +199,11 @@ static int commit(batch_log_t *bl, batch_log_slot_t *sl, const char *name, int l
     return 0;
 }
 
+static size_t line_up(size_t bytes)
+{
+    return bytes == 0 ? 64 : (bytes + 63) / 64 * 64;
+}
+
 static void free_slots(batch_log_t *bl)
 {
     for (int k = 0; k < BATCH_LOG_MAX_SLOTS; ++k) {
@@ -228,8 +233,10 @@ int batch_log_open(batch_log_t *bl, const char *path, int32_t run, int n)
     size_t fit = ((size_t)16 << 20) / per_slot;
     bl->nslots = fit < 4 ? 4 : fit > BATCH_LOG_MAX_SLOTS ? BATCH_LOG_MAX_SLOTS : (int)fit;
     for (int k = 0; k < bl->nslots; ++k) {
-        bl->slot[k].buf = malloc((size_t)bl->buflen);
-        bl->slot[k].agents = malloc(snap > 0 ? snap : 1);
+        /* whole cache lines: what the writer writes (buf) and what the run's
+         * thread writes (agents) share none */
+        bl->slot[k].buf = aligned_alloc(64, line_up((size_t)bl->buflen));
+        bl->slot[k].agents = aligned_alloc(64, line_up(snap));
         if (!bl->slot[k].buf || !bl->slot[k].agents) {
             fprintf(stderr, "dat-batch: out of memory for the log buffers\n");
             free_slots(bl);

@@ -24,7 +24,9 @@
 /* One queued event: encoded already (HELLO, EVENT, control messages), or a
  * TRUTH to encode from a copy of the agents' state. */
 typedef struct {
-    char name[32];           /* channel name after the prefix */
+    /* on cache lines of its own (sizeof is 128): the run's thread fills one
+     * slot while the writer reads the one before */
+    _Alignas(64) char name[32]; /* channel name after the prefix */
     int64_t timestamp;       /* us, wall clock when queued */
     int len;                 /* encoded bytes in buf (0: a TRUTH to encode) */
     uint8_t *buf;            /* buflen bytes */
@@ -44,7 +46,6 @@ typedef struct {
     int n;
     int buflen;              /* per slot, sized for the largest TRUTH */
     int64_t truth_hash;      /* dat_truth_t's fingerprint (lcm-gen) */
-    long events;
     /* The writer thread encodes TRUTH and writes every event in the order
      * queued, so that the file's bytes are those of writing them inline but
      * the run does not wait for the encoding and the write (a second core
@@ -55,7 +56,10 @@ typedef struct {
      * inline.  State shared with the thread is in impl (batch_log.c). */
     batch_log_slot_t slot[BATCH_LOG_MAX_SLOTS];
     int nslots;              /* 4..256: as many as fit in 16 MiB */
-    unsigned head;           /* slots queued so far (the run's thread only) */
+    /* written by the run's thread per event: a cache line apart from what
+     * the writer reads (everything above, fixed after batch_log_open) */
+    _Alignas(64) unsigned head; /* slots queued so far (the run's thread only) */
+    long events;
     int threaded;
     void *impl;
 } batch_log_t;
