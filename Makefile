@@ -50,7 +50,7 @@ LCM_C_SRC := $(patsubst lcm_types/%.lcm,$(GEN_C)/%.c,$(LCM_TYPES))
 LCM_STAMP_C := $(GEN_C)/.stamp
 LCM_STAMP_PY := $(GEN_PY)/.stamp
 
-SIL_COMMON_SRC := sil/scenario.c sil/expr.c sil/sil_util.c sil/summary.c
+SIL_COMMON_SRC := sil/scenario.c sil/expr.c sil/sil_util.c sil/summary.c sil/plant.c
 AGENT_SRC := firmware/port/posix/agent_main.c firmware/port/posix/dat_port_posix.c
 
 BINS := $(B)/dat-agent $(B)/dat-plant $(B)/dat-sil $(B)/dat-scenario
@@ -122,13 +122,13 @@ LCM_OBJ := $(patsubst $(GEN_C)/%.c,$(B)/obj/gen/%.o,$(LCM_C_SRC))
 $(B)/dat-agent: $(call OBJ,$(AGENT_SRC) $(CORE_SRC)) $(LCM_OBJ)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
 
-$(B)/dat-plant: $(call OBJ,sil/plant_main.c sil/plant.c $(SIL_COMMON_SRC)) $(LCM_OBJ)
+$(B)/dat-plant: $(call OBJ,sil/plant_main.c $(SIL_COMMON_SRC)) $(LCM_OBJ)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
 
 $(B)/dat-sil: $(call OBJ,sil/launcher.c $(SIL_COMMON_SRC)) $(LCM_OBJ)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
 
-$(B)/dat-scenario: $(call OBJ,sil/scenario_main.c sil/plant.c $(SIL_COMMON_SRC))
+$(B)/dat-scenario: $(call OBJ,sil/scenario_main.c $(SIL_COMMON_SRC))
 	$(CC) $(LDFLAGS_HOST) $^ -lm -o $@
 
 # ---------------------------------------------------------------- the SIL run

@@ -3,9 +3,9 @@
 #   make batch [SCENARIO=name] [ARITH=...]   run a scenario with dat-batch into
 #                                            build/batch/<name>[-arith], export, plot
 #   make test-batch                          batch == lockstep SIL, byte for byte
-#   make bench-batch [BATCH_REPEAT=9]        build/bench/batch.json and a table
+#   make bench-batch [BATCH_REPEAT=15]        build/bench/batch.json and a table
 
-BATCH_SRC := sil/batch_main.c sil/batch_log.c sil/truth_encode.c sil/plant.c firmware/port/posix/dat_port_posix.c \
+BATCH_SRC := sil/batch_main.c sil/batch_log.c sil/truth_encode.c firmware/port/posix/dat_port_posix.c \
              $(SIL_COMMON_SRC) $(CORE_SRC)
 
 $(B)/dat-batch: $(call OBJ,$(BATCH_SRC)) $(LCM_OBJ)
@@ -49,7 +49,7 @@ test-batch: build $(VENV_STAMP) $(LCM_STAMP_PY)
 # build/bench/batch.json and prints a table.
 .PHONY: bench-batch
 BENCH_TARGETS += bench-batch
-BATCH_REPEAT ?= 9
+BATCH_REPEAT ?= 15
 bench-batch: build $(VENV_STAMP)
 	@$(MAKE) --no-print-directory ARITH=float $(BUILD)/host-float/dat-batch
 	@$(MAKE) --no-print-directory ARITH=fixed $(BUILD)/host-fixed/dat-batch
@@ -77,12 +77,19 @@ def load():
 cases = [("paper-case1", 10, 20, case1), ("ring", 100, 20, ring(100, 20)), ("ring", 1000, 5, ring(1000, 5))]
 modes = [("log", []), ("nolog", ["--no-log"])]
 results, load0 = [], load()
-for name, n, duration, scn in cases:
-    # the two log modes alternate, so that both meet the machine's slow episodes alike
-    by_mode = {mode: [] for mode, _ in modes}
-    for r in range(repeat):
+# Rounds: each runs every case in both log modes once, so that a case's
+# repeats are spread over the whole benchmark (this guest has slow episodes
+# seconds long: repeats run back to back, 10 ms apart at n = 10, would all
+# fall into one) and the two modes alternate (both meet the episodes alike).
+# Every run starts after a sync().
+by_case = {(n, mode): [] for _, n, _, _ in cases for mode, _ in modes}
+for r in range(repeat):
+    for name, n, duration, scn in cases:
         for mode, extra in modes:
             out = bench / f"batch-run-n{n}-{mode}"
+            # no run pays for the writeback of an earlier run's log (72 MB at
+            # n = 1000); its own log is in the file (page cache) when it stops
+            os.sync()
             res = subprocess.run([str(bindir / "dat-batch"), str(scn), "--out", str(out), *extra],
                                  capture_output=True, text=True, timeout=600)
             if res.returncode != 0:
@@ -90,10 +97,11 @@ for name, n, duration, scn in cases:
             s = json.load(open(out / "summary.json"))
             if s["status"] != "ok":
                 sys.exit(f"bench-batch: {scn}: status {s['status']}")
-            by_mode[mode].append(s)
+            by_case[(n, mode)].append(s)
+for name, n, duration, scn in cases:
     for mode, extra in modes:
         out = bench / f"batch-run-n{n}-{mode}"
-        runs = by_mode[mode]
+        runs = by_case[(n, mode)]
         if mode == "log":
             log_mb = (out / "log.lcm").stat().st_size / 1e6
         else:
@@ -105,6 +113,7 @@ for name, n, duration, scn in cases:
                         "log_mb": round(log_mb, 1), "repeats": repeat,
                         "median_rtf": statistics.median(rtf), "median_us_per_step": statistics.median(us),
                         "median_rtf_cpu": statistics.median(x["rtf_cpu"] for x in runs),
+                        "min_rtf": min(rtf), "max_rtf": max(rtf),
                         "ns_per_agent_step": 1000 * statistics.median(us) / n, "runs_rtf": rtf})
 
 core = []
@@ -138,11 +147,13 @@ doc = {"command": "make bench-batch BATCH_REPEAT=%d" % repeat, "date_utc": time.
        "batch": results, "core_step": core, "targets": targets}
 json.dump(doc, open(bench / "batch.json", "w"), indent=1)
 print(f"in-process batch (dat-batch), medians over {repeat} runs; load {load0:.1f} -> {load():.1f} on {os.cpu_count()} cores")
-print(f"{'scenario':<18}{'n':>6}{'sim s':>7}  {'log':<22}{'us/step':>10}{'ns/agent-step':>15}{'rtf':>10}{'rtf (cpu)':>11}")
+print(f"{'scenario':<18}{'n':>6}{'sim s':>7}  {'log':<22}{'us/step':>10}{'ns/agent-step':>15}{'rtf':>10}"
+      f"{'rtf (cpu)':>11}{'rtf min..max':>18}")
 for r in results:
     logdesc = f"TRUTH/10 ({r['log_mb']:.0f} MB)" if r["mode"] == "log" else "none (--no-log)"
     print(f"{r['scenario']:<18}{r['n']:>6}{r['duration_s']:>7}  {logdesc:<22}{r['median_us_per_step']:>10.1f}"
-          f"{r['ns_per_agent_step']:>15.1f}{r['median_rtf']:>10.1f}{r['median_rtf_cpu']:>11.1f}")
+          f"{r['ns_per_agent_step']:>15.1f}{r['median_rtf']:>10.1f}{r['median_rtf_cpu']:>11.1f}"
+          f"{r['min_rtf']:>10.1f}..{r['max_rtf']:<.1f}")
 print("host core step (dat_filter_output + dat_step, paper case 1 replay), median of 31:")
 for c in core:
     print(f"  {c['arith']:<7} {c['ns_per_agent_step']:7.1f} ns/agent-step (min {c['ns_min']:.1f}, max {c['ns_max']:.1f}); "

@@ -14,6 +14,7 @@ void plant_init(plant_t *pl, const scenario_t *scn, plant_agent_t *agents)
     /* final window [duration - error_window, duration], by step index (no float compare drift) */
     double window = scn->error_window < scn->duration ? scn->error_window : scn->duration;
     pl->window_first = scn->steps - (long)llround(window / scn->dt);
+    pl->errs_step = -1;
     for (int i = 0; i < scn->n; ++i) {
         plant_agent_t *a = &agents[i];
         double ups0[SCN_MAX_DIM];
@@ -49,6 +50,27 @@ void plant_sensors(const plant_t *pl, int i, double rel_pos[][SCN_MAX_DIM], doub
  * included (m stays), without a libm call per component. */
 static inline double max_acc(double m, double v) { return v > m ? v : m; }
 
+/* max_i ||x_i - avg r||_inf and max_i ||v_i - avg v^r||_inf over d < p;
+ * returns 1 if one of the differences is not finite. */
+static inline __attribute__((always_inline)) int errors_p(const plant_t *pl, const int p, const double *avg_r,
+                                                         const double *avg_vr, double *pos, double *vel)
+{
+    double pos_err = 0, vel_err = 0;
+    int nonfinite = 0;
+    for (int i = 0; i < pl->scn->n; ++i) {
+        for (int d = 0; d < p; ++d) {
+            double ep = fabs(pl->agents[i].x[d] - avg_r[d]);
+            double ev = fabs(pl->agents[i].v[d] - avg_vr[d]);
+            nonfinite |= !isfinite(ep) | !isfinite(ev);
+            pos_err = max_acc(pos_err, ep);
+            vel_err = max_acc(vel_err, ev);
+        }
+    }
+    *pos = pos_err;
+    *vel = vel_err;
+    return nonfinite;
+}
+
 /* The sums and maxima of plant_measure() with p a constant (the component
  * loops unroll); the same operations in the same order for any p. */
 static inline __attribute__((always_inline)) void measure_p(plant_t *pl, const int p)
@@ -72,27 +94,29 @@ static inline __attribute__((always_inline)) void measure_p(plant_t *pl, const i
         drift = max_acc(drift, fabs(sum_x[d] - avg_r[d]));
         avg_r[d] /= n;
         avg_vr[d] /= n;
+        pl->avg_r[d] = avg_r[d];
+        pl->avg_vr[d] = avg_vr[d];
     }
-    double pos_err = 0, vel_err = 0;
-    int nonfinite = 0;
-    for (int i = 0; i < n; ++i) {
-        for (int d = 0; d < p; ++d) {
-            double ep = fabs(pl->agents[i].x[d] - avg_r[d]);
-            double ev = fabs(pl->agents[i].v[d] - avg_vr[d]);
-            nonfinite |= !isfinite(ep) | !isfinite(ev);
-            pos_err = max_acc(pos_err, ep);
-            vel_err = max_acc(vel_err, ev);
-        }
-    }
-    if (nonfinite || !isfinite(drift)) {
+    if (!isfinite(drift)) {
         pl->nonfinite = 1;
     }
     pl->max_sum_drift = max_acc(pl->max_sum_drift, drift);
-    pl->final_pos_err = pos_err;
-    pl->final_vel_err = vel_err;
-    if (pl->step >= pl->window_first) {
-        pl->max_pos_err = max_acc(pl->max_pos_err, pos_err);
-        pl->max_vel_err = max_acc(pl->max_vel_err, vel_err);
+    /* Below the bound, |x_i| and |avg r| are <= about 2^1020 (abs_sum is at
+     * least each of its terms and about their sum), so x_i - avg r cannot
+     * overflow: every error is finite and only the window needs them. */
+    const int in_window = pl->step >= pl->window_first;
+    if (in_window || !(abs_sum <= 0x1p1020)) {
+        double pos_err, vel_err;
+        if (errors_p(pl, p, avg_r, avg_vr, &pos_err, &vel_err)) {
+            pl->nonfinite = 1;
+        }
+        pl->final_pos_err = pos_err;
+        pl->final_vel_err = vel_err;
+        pl->errs_step = pl->step;
+        if (in_window) {
+            pl->max_pos_err = max_acc(pl->max_pos_err, pos_err);
+            pl->max_vel_err = max_acc(pl->max_vel_err, vel_err);
+        }
     }
 }
 
@@ -103,6 +127,16 @@ void plant_measure(plant_t *pl)
     case 2: measure_p(pl, 2); break;
     default: measure_p(pl, pl->scn->p); break;
     }
+}
+
+void plant_final_errors(const plant_t *pl, double *pos_err, double *vel_err)
+{
+    if (pl->errs_step == pl->step) {
+        *pos_err = pl->final_pos_err;
+        *vel_err = pl->final_vel_err;
+        return;
+    }
+    errors_p(pl, pl->scn->p, pl->avg_r, pl->avg_vr, pos_err, vel_err);
 }
 
 /* The ZOH step of plant_advance() with p a constant (the loop unrolls). */

@@ -42,7 +42,10 @@ typedef struct {
     double max_pos_err;        /* max_i ||x_i - avg r||_inf */
     double max_vel_err;        /* max_i ||v_i - avg v^r||_inf */
     double max_sum_drift;      /* max over the whole run of ||sum x_i - sum r_i||_inf */
+    /* the errors of the last plant_measure() (plant_final_errors() has them) */
     double final_pos_err, final_vel_err;
+    long errs_step;            /* the step final_*_err are of (-1: none yet) */
+    double avg_r[SCN_MAX_DIM], avg_vr[SCN_MAX_DIM]; /* avg r, avg v^r at the last plant_measure() */
     int nonfinite;             /* a NaN/Inf state was seen */
     long window_first;         /* the first step k of the final window */
     /* sum over agents and d < p of plant_abs_terms() at the last
@@ -59,8 +62,18 @@ void plant_sensors(const plant_t *pl, int i, double rel_pos[][SCN_MAX_DIM], doub
                    double vel[SCN_MAX_DIM], double r[SCN_MAX_DIM], double vr[SCN_MAX_DIM],
                    double ar[SCN_MAX_DIM]);
 
-/* Updates the error metrics with the state of the current step. */
+/* Updates the error metrics with the state of the current step.  The
+ * errors against the average (max_i ||x_i - avg r||, max_i ||v_i - avg v^r||)
+ * are computed in the final error window only, or when the state is too
+ * large to bound them (then also for nonfinite); before the window every
+ * one is finite when every state value is below 2^1020 in magnitude, which
+ * is all nonfinite needs. */
 void plant_measure(plant_t *pl);
+
+/* The errors of the state of the last plant_measure() (the state must not
+ * have advanced since: plant_advance() is always followed by it), computed
+ * now if that measure did not. */
+void plant_final_errors(const plant_t *pl, double *pos_err, double *vel_err);
 
 /* Applies every agent's u (already stored in agents[i].u) over one period
  * and advances to step k+1 (evaluating a^r(t_{k+1})). */

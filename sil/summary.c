@@ -47,8 +47,10 @@ void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, const
     num(f, "error_window_s", window);
     num(f, "max_pos_err", pl->max_pos_err);
     num(f, "max_vel_err", pl->max_vel_err);
-    num(f, "final_pos_err", pl->final_pos_err);
-    num(f, "final_vel_err", pl->final_vel_err);
+    double final_pos_err, final_vel_err;
+    plant_final_errors(pl, &final_pos_err, &final_vel_err);
+    num(f, "final_pos_err", final_pos_err);
+    num(f, "final_vel_err", final_vel_err);
     num(f, "max_sum_drift", pl->max_sum_drift);
     num(f, "pos_tol", scn->pos_tol);
     num(f, "vel_tol", scn->vel_tol);

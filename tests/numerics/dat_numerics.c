@@ -321,7 +321,9 @@ int main(int argc, char **argv)
     for (;;) {
         plant_measure(&pl);
         if (tf != NULL) {
-            fprintf(tf, "%.4f %.6e %.6e\n", pl.t, pl.final_pos_err, pl.final_vel_err);
+            double pe, ve; /* plant_measure() has them in the final window only */
+            plant_final_errors(&pl, &pe, &ve);
+            fprintf(tf, "%.4f %.6e %.6e\n", pl.t, pe, ve);
         }
         g_in_tail = pl.step >= tail_step;
         for (int i = 0; i < n; ++i) { /* the plant's state is a quantity of the doc too */
@@ -418,8 +420,9 @@ int main(int argc, char **argv)
             dt_fine ? "fine" : "real", pl.step);
     fprintf(f, "  \"max_pos_err\": %.17g,\n  \"max_vel_err\": %.17g,\n  \"max_sum_drift\": %.17g,\n",
             pl.max_pos_err, pl.max_vel_err, pl.max_sum_drift);
-    fprintf(f, "  \"final_pos_err\": %.17g,\n  \"final_vel_err\": %.17g,\n", pl.final_pos_err,
-            pl.final_vel_err);
+    double final_pos_err, final_vel_err;
+    plant_final_errors(&pl, &final_pos_err, &final_vel_err);
+    fprintf(f, "  \"final_pos_err\": %.17g,\n  \"final_vel_err\": %.17g,\n", final_pos_err, final_vel_err);
     fprintf(f, "  \"saturations\": %lu,\n  \"nonfinite\": %d,\n  \"tail_from_s\": %.17g,\n", sat, pl.nonfinite,
             tail);
     for (int pass = 0; pass < 2; ++pass) {
