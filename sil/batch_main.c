@@ -251,11 +251,17 @@ static inline __attribute__((always_inline)) int phase1_fast(const plant_t *pl, 
         }
     }
     for (int d = 0; d < p; ++d) {
-        s->pos[d] = dat_from_double(x->x[d]);
-        s->vel[d] = dat_from_double(x->v[d]);
-        s->r[d] = dat_from_double(x->r[d]);
-        s->vr[d] = dat_from_double(x->vr[d]);
         s->ar[d] = dat_from_double(x->ar[d]);
+    }
+    /* Algorithm 1 reads rel_pos and ar only (dat.c: phase1, alg1_phase2);
+     * its pos, vel, r, vr stay as agents_init() left them (0) */
+    if (g_scn.algorithm == DAT_ALG2_INI_FREE) {
+        for (int d = 0; d < p; ++d) {
+            s->pos[d] = dat_from_double(x->x[d]);
+            s->vel[d] = dat_from_double(x->v[d]);
+            s->r[d] = dat_from_double(x->r[d]);
+            s->vr[d] = dat_from_double(x->vr[d]);
+        }
     }
     if (dat_filter_output_keep(&a->core, s, a->w) != DAT_OK) {
         return agent_error(pl, i, err, errlen, "non-finite sensor data");
