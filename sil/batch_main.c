@@ -253,8 +253,9 @@ static inline __attribute__((always_inline)) int phase1_fast(const plant_t *pl, 
     for (int d = 0; d < p; ++d) {
         s->ar[d] = dat_from_double(x->ar[d]);
     }
-    /* Algorithm 1 reads rel_pos and ar only (dat.c: phase1, alg1_phase2);
-     * its pos, vel, r, vr stay as agents_init() left them (0) */
+    /* Algorithm 1 reads rel_pos and ar only (dat.c: phase1, alg1_phase2):
+     * pos, vel, r, vr are not set for it (they keep what agents_init() or an
+     * earlier checked step left, which it never reads) */
     if (g_scn.algorithm == DAT_ALG2_INI_FREE) {
         for (int d = 0; d < p; ++d) {
             s->pos[d] = dat_from_double(x->x[d]);
