@@ -16,7 +16,14 @@ BUILD   := build
 GEN     := $(BUILD)/gen
 GEN_C   := $(GEN)/c
 GEN_PY  := $(GEN)/python
-HOST_TAG := host-$(ARITH)$(if $(filter 1,$(SAN)),-san)
+# dat-agent is linked statically unless AGENT_LINK=dynamic or SAN=1 (see the
+# dat-agent rule below); a dynamic plain build has a directory of its own.
+AGENT_LINK ?= static
+ifeq ($(filter $(AGENT_LINK),static dynamic),)
+$(error AGENT_LINK must be static or dynamic (got '$(AGENT_LINK)'))
+endif
+AGENT_STATIC := $(if $(filter 1,$(SAN)),,$(filter static,$(AGENT_LINK)))
+HOST_TAG := host-$(ARITH)$(if $(filter 1,$(SAN)),-san,$(if $(AGENT_STATIC),,-dyn))
 B       := $(BUILD)/$(HOST_TAG)
 VENV    := .venv
 PY      := $(VENV)/bin/python
@@ -96,6 +103,19 @@ $(LCM_STAMP_PY): $(LCM_TYPES) | $(DEPS_STAMP)
 
 $(LCM_C_SRC): $(LCM_STAMP_C)
 
+# The same types without _publish/_subscribe, so that they reference nothing of
+# liblcm: what the static dat-agent links.
+GEN_C_NOPS := $(GEN)/c-nopubsub
+LCM_STAMP_C_NOPS := $(GEN_C_NOPS)/.stamp
+LCM_C_SRC_NOPS := $(patsubst lcm_types/%.lcm,$(GEN_C_NOPS)/%.c,$(LCM_TYPES))
+
+$(LCM_STAMP_C_NOPS): $(LCM_TYPES) | $(DEPS_STAMP)
+	@mkdir -p $(GEN_C_NOPS)
+	$(LCM_GEN) -c --c-no-pubsub --c-cpath $(GEN_C_NOPS) --c-hpath $(GEN_C_NOPS) $(LCM_TYPES)
+	@touch $@
+
+$(LCM_C_SRC_NOPS): $(LCM_STAMP_C_NOPS)
+
 # ---------------------------------------------------------------- host build
 build: $(BINS) $(LCM_STAMP_PY)
 
@@ -116,11 +136,29 @@ $(B)/obj/gen/%.o: $(GEN_C)/%.c $(LCM_STAMP_C) $(HOST_FLAGS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CSTD) -Wall -Werror $(OPT) $(SANFLAGS) -I$(GEN_C) $(LCM_CFLAGS) -c $< -o $@
 
+$(B)/obj/gen-nopubsub/%.o: $(GEN_C_NOPS)/%.c $(LCM_STAMP_C_NOPS) $(HOST_FLAGS_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CSTD) -Wall -Werror $(OPT) $(SANFLAGS) -I$(GEN_C_NOPS) $(LCM_CFLAGS) -c $< -o $@
+
 OBJ = $(patsubst %.c,$(B)/obj/%.o,$(1))
 LCM_OBJ := $(patsubst $(GEN_C)/%.c,$(B)/obj/gen/%.o,$(LCM_C_SRC))
+LCM_OBJ_NOPS := $(patsubst $(GEN_C_NOPS)/%.c,$(B)/obj/gen-nopubsub/%.o,$(LCM_C_SRC_NOPS))
 
+# dat-agent calls nothing of liblcm (its transport is sil/transport.c, the
+# types' encoders and decoders are lcm-gen's), so it is linked statically with
+# the no-pubsub types: the n = 100 lockstep ran about 9 % faster with it (every
+# wakeup of 100 processes on 2 cores starts cold; no PLT, no dynamic
+# relocations; docs/transport.md).  Paper case 1's trajectory is the same
+# bytes.  AGENT_LINK=dynamic (build/host-<arith>-dyn) links it like the other
+# programs, for valgrind, which cannot follow a static binary's malloc; the
+# SAN=1 build is always dynamic (ASan does not support -static).
+ifneq ($(AGENT_STATIC),)
+$(B)/dat-agent: $(call OBJ,$(AGENT_SRC) $(CORE_SRC)) $(LCM_OBJ_NOPS)
+	$(CC) -static $(LDFLAGS_HOST) $^ -lm -o $@
+else
 $(B)/dat-agent: $(call OBJ,$(AGENT_SRC) $(CORE_SRC)) $(LCM_OBJ)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
+endif
 
 $(B)/dat-plant: $(call OBJ,sil/plant_main.c $(SIL_COMMON_SRC)) $(LCM_OBJ)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@

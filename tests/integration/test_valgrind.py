@@ -5,7 +5,9 @@ processes (docs/fuzzing.md, "Valgrind").
     make test-valgrind        (mk/san.mk; sets DAT_TEST_VALGRIND=1)
 
 valgrind cannot run ASan builds, so this uses the plain build: $DAT_VALGRIND_BIN
-(default build/host-double), never the SAN=1 one.  dat-sil is started under
+(default build/host-double-dyn: `make build AGENT_LINK=dynamic`, whose dat-agent
+is linked dynamically; valgrind cannot follow malloc in the default static
+one), never the SAN=1 one.  dat-sil is started under
 valgrind with --trace-children=yes, so the plant and every agent run under it
 too (and dat-logger where the launcher uses it); lcm-logger (not ours) is
 skipped.  Each process writes its own log (vg.<pid>.log); every log must say
@@ -29,7 +31,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-BIN = Path(os.environ.get("DAT_VALGRIND_BIN", REPO / "build" / "host-double"))
+BIN = Path(os.environ.get("DAT_VALGRIND_BIN", REPO / "build" / "host-double-dyn"))
 BAD = sorted((REPO / "tests" / "scenarios" / "bad").glob("*.scn"))
 GOOD = sorted((REPO / "tests" / "scenarios" / "good").glob("*.scn")) + sorted((REPO / "sil" / "scenarios").glob("*.scn"))
 ENV = dict(os.environ, PYTHONPATH=str(REPO / "build" / "gen" / "python"))
@@ -69,6 +71,9 @@ def not_asan(binary: Path):
     res = subprocess.run(["nm", "-D", "--undefined-only", str(binary)], capture_output=True, text=True)
     if "__asan_init" in res.stdout:
         pytest.fail(f"{binary} is an ASan build; valgrind needs the plain one (DAT_VALGRIND_BIN)")
+    # a static binary has no program interpreter: memcheck could not replace its malloc
+    if b"/ld-linux" not in binary.read_bytes()[:4096]:
+        pytest.fail(f"{binary} is linked statically; valgrind needs the AGENT_LINK=dynamic build (DAT_VALGRIND_BIN)")
 
 
 def read_logs(logdir: Path) -> dict[str, list[dict]]:
