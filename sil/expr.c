@@ -235,6 +235,34 @@ static void parse_expr(parser_t *p)
     p->depth--;
 }
 
+static int is_unary(int op);
+
+/* Sets e->pre_end: the ops before the first use of i, if the stack never
+ * underflows over them and every op is one expr_eval_range's unchecked
+ * prefix knows. */
+static void find_prefix(expr_t *e)
+{
+    int k = 0, depth = 0;
+    for (; k < e->nops && e->ops[k].op != OP_I; ++k) {
+        const int op = e->ops[k].op;
+        if (op == OP_CONST || op == OP_T || op == OP_N) {
+            depth++;
+        } else if (is_unary(op)) {
+            if (depth < 1) {
+                break;
+            }
+        } else if ((op >= OP_ADD && op <= OP_POW) || (op >= OP_MOD && op <= OP_POWF)) {
+            if (depth < 2) {
+                break;
+            }
+            depth--;
+        } else {
+            break;
+        }
+    }
+    e->pre_end = k == e->nops || e->ops[k].op == OP_I ? k : 0;
+}
+
 int expr_compile(const char *src, size_t len, expr_t *e, char *err, size_t errlen)
 {
     memset(e, 0, sizeof *e);
@@ -250,6 +278,9 @@ int expr_compile(const char *src, size_t len, expr_t *e, char *err, size_t errle
     if (!p.failed && peek(&p) >= 0) {
         fail(&p, "unexpected text after expression");
     }
+    if (!p.failed) {
+        find_prefix(e);
+    }
     return p.failed ? -1 : 0;
 }
 
@@ -260,6 +291,7 @@ void expr_const(expr_t *e, double c)
     e->ops[0].op = OP_CONST;
     e->ops[0].value = c;
     snprintf(e->src, sizeof e->src, "%.17g", c);
+    find_prefix(e);
 }
 
 static double unary(int op, double a);
@@ -379,7 +411,28 @@ void expr_eval_range(const expr_t *e, double t, int i0, int count, double n, dou
      * 0.1*(sin(5*t)+mod(t,2))*i); every block starts from their stack */
     double pre[EXPR_MAX_OPS];
     int k0 = 0, psp = 0, pbad = 0;
-    for (; k0 < e->nops && !pbad; ++k0) {
+    if (e->pre_end > 0) {
+        /* checked when compiled (find_prefix): one dispatch per op, the
+         * same unary()/binary() arithmetic with the op a constant */
+#define PRE_UNARY(OP) case OP: pre[psp - 1] = unary(OP, pre[psp - 1]); break;
+#define PRE_BINARY(OP) case OP: --psp; pre[psp - 1] = binary(OP, pre[psp - 1], pre[psp]); break;
+        for (k0 = 0; k0 < e->pre_end; ++k0) {
+            const expr_op_t *o = &e->ops[k0];
+            switch (o->op) {
+            case OP_CONST: pre[psp++] = o->value; break;
+            case OP_T: pre[psp++] = t; break;
+            case OP_N: pre[psp++] = n; break;
+            PRE_UNARY(OP_NEG) PRE_UNARY(OP_SIN) PRE_UNARY(OP_COS) PRE_UNARY(OP_TAN) PRE_UNARY(OP_EXP)
+            PRE_UNARY(OP_LOG) PRE_UNARY(OP_SQRT) PRE_UNARY(OP_ABS) PRE_UNARY(OP_FLOOR) PRE_UNARY(OP_SGN)
+            PRE_BINARY(OP_ADD) PRE_BINARY(OP_SUB) PRE_BINARY(OP_MUL) PRE_BINARY(OP_DIV) PRE_BINARY(OP_POW)
+            PRE_BINARY(OP_MOD) PRE_BINARY(OP_MIN) PRE_BINARY(OP_MAX) PRE_BINARY(OP_POWF)
+            default: pre[psp++] = (double)NAN; break; /* not reached: find_prefix knows every op */
+            }
+        }
+#undef PRE_UNARY
+#undef PRE_BINARY
+    }
+    for (; e->pre_end == 0 && k0 < e->nops && !pbad; ++k0) {
         const expr_op_t *o = &e->ops[k0];
         if (o->op == OP_I) {
             break;

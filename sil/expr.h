@@ -27,6 +27,10 @@ typedef struct {
     expr_op_t ops[EXPR_MAX_OPS];
     char src[EXPR_SRC_LEN];
     unsigned vars_used; /* bit mask: 1 = t, 2 = i, 4 = n */
+    /* ops[0 .. pre_end) use no i and never underflow the stack, checked when
+     * compiled: expr_eval_range runs them once per call without checks
+     * (0: not known, the checked loop runs them) */
+    int pre_end;
 } expr_t;
 
 enum { EXPR_VAR_T = 1u, EXPR_VAR_I = 2u, EXPR_VAR_N = 4u };

@@ -27,6 +27,12 @@ static const char *const exprs[] = {
     "min(i, t) + max(t, 2*i) - min(3, 4) + max(t, 1)",
     "-(-(-i))", "((i))*((t))+((1))", "log(i - 5)", "1/(i - 7)", "sqrt(t - i)",
     "i*i*i*i*i*i*i*i*i*i*i*i*i*i*i*i*i*i*i*i", "sin(sin(sin(i)))*cos(cos(t))",
+    /* every operation in the part before the first i (run unchecked, compiled
+     * once), with i last, and the same without i at all */
+    "-tan(t) + exp(-t) * log(t + 1) - sqrt(t) / abs(-t - 1) + floor(t) * sgn(t - 1) + t^0.5"
+    " - pow(t, 2) + min(t, 1) - max(t, 2) + mod(t, 0.3) - n/t + i",
+    "-tan(t) + exp(-t) * log(t + 1) - sqrt(t) / abs(-t - 1) + floor(t) * sgn(t - 1) + t^0.5"
+    " - pow(t, 2) + min(t, 1) - max(t, 2) + mod(t, 0.3) - n/t",
 };
 
 static void same_bits(double a, double b, const char *src, int i, double t)
