@@ -121,9 +121,10 @@ build: $(BINS) $(LCM_STAMP_PY)
 
 # The compiler and flags of this build dir: a change rebuilds its objects.
 HOST_FLAGS_STAMP := $(B)/.flags
+HOST_FLAGS := $(CC) $(CFLAGS_HOST) $(LDFLAGS_HOST)
 $(HOST_FLAGS_STAMP): HOST_FLAGS_CHECK
 	@mkdir -p $(@D)
-	@echo '$(CC) $(CFLAGS_HOST) $(LDFLAGS_HOST) $(OPT)' | cmp -s - $@ || echo '$(CC) $(CFLAGS_HOST) $(LDFLAGS_HOST) $(OPT)' > $@
+	@echo '$(HOST_FLAGS)' | cmp -s - $@ || echo '$(HOST_FLAGS)' > $@
 .PHONY: HOST_FLAGS_CHECK
 HOST_FLAGS_CHECK:
 

@@ -3,7 +3,7 @@
 #   make batch [SCENARIO=name] [ARITH=...]   run a scenario with dat-batch into
 #                                            build/batch/<name>[-arith], export, plot
 #   make test-batch                          batch == lockstep SIL, byte for byte
-#   make bench-batch [BATCH_REPEAT=15]        build/bench/batch.json and a table
+#   make bench-batch [BATCH_REPEAT=15]       build/bench/batch.json and a table
 
 BATCH_SRC := sil/batch_main.c sil/batch_log.c sil/truth_encode.c firmware/port/posix/dat_port_posix.c \
              $(SIL_COMMON_SRC) $(CORE_SRC)

@@ -296,7 +296,6 @@ void expr_const(expr_t *e, double c)
 
 static double unary(int op, double a);
 static double binary(int op, double a, double b);
-static int is_unary(int op);
 
 double expr_eval(const expr_t *e, double t, double i, double n)
 {
@@ -410,10 +409,12 @@ void expr_eval_range(const expr_t *e, double t, int i0, int count, double n, dou
      * per call, on scalars, as in expr_eval (e.g. 0.1*(sin(5*t)+mod(t,2)) of
      * 0.1*(sin(5*t)+mod(t,2))*i); every block starts from their stack */
     double pre[EXPR_MAX_OPS];
-    int k0 = 0, psp = 0, pbad = 0;
+    int k0 = 0, psp = 0;
     if (e->pre_end > 0) {
         /* checked when compiled (find_prefix): one dispatch per op, the
-         * same unary()/binary() arithmetic with the op a constant */
+         * same unary()/binary() arithmetic with the op a constant.  Without
+         * a known prefix (i first, or a program that underflows) the block
+         * code below runs every op from the start, with its checks. */
 #define PRE_UNARY(OP) case OP: pre[psp - 1] = unary(OP, pre[psp - 1]); break;
 #define PRE_BINARY(OP) case OP: --psp; pre[psp - 1] = binary(OP, pre[psp - 1], pre[psp]); break;
         for (k0 = 0; k0 < e->pre_end; ++k0) {
@@ -432,34 +433,9 @@ void expr_eval_range(const expr_t *e, double t, int i0, int count, double n, dou
 #undef PRE_UNARY
 #undef PRE_BINARY
     }
-    for (; e->pre_end == 0 && k0 < e->nops && !pbad; ++k0) {
-        const expr_op_t *o = &e->ops[k0];
-        if (o->op == OP_I) {
-            break;
-        }
-        switch (o->op) {
-        case OP_CONST: pre[psp++] = o->value; break;
-        case OP_T: pre[psp++] = t; break;
-        case OP_N: pre[psp++] = n; break;
-        default:
-            if (is_unary(o->op)) {
-                if (psp < 1) {
-                    pbad = 1;
-                } else {
-                    pre[psp - 1] = unary(o->op, pre[psp - 1]);
-                }
-            } else if (psp < 2) {
-                pbad = 1;
-            } else {
-                --psp;
-                pre[psp - 1] = binary(o->op, pre[psp - 1], pre[psp]);
-            }
-            break;
-        }
-    }
     /* the common form f(t) * i: what remains is "i, *" on the one value f(t);
      * the block code below would compute the same s * b[j] */
-    if (!pbad && psp == 1 && k0 + 2 == e->nops && e->ops[k0].op == OP_I && e->ops[k0 + 1].op == OP_MUL) {
+    if (psp == 1 && k0 + 2 == e->nops && e->ops[k0].op == OP_I && e->ops[k0 + 1].op == OP_MUL) {
         for (int j = 0; j < count; ++j) {
             out[j] = pre[0] * (double)(i0 + j);
         }
@@ -467,7 +443,7 @@ void expr_eval_range(const expr_t *e, double t, int i0, int count, double n, dou
     }
     for (int base = 0; base < count; base += EXPR_BLOCK) {
         int m = count - base < EXPR_BLOCK ? count - base : EXPR_BLOCK;
-        int sp = psp, bad = pbad;
+        int sp = psp, bad = 0;
         for (int k = 0; k < psp; ++k) {
             s[k] = pre[k];
             vec[k] = 0;
