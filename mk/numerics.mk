@@ -43,6 +43,25 @@ test-numerics: $(NUM_BINS)
 
 TEST_TARGETS += test-numerics
 
+# dat-filter-variants: Algorithm 1 in double written out on its own, with the filter explicit (the
+# core's forward Euler) or semi-implicit (a variant of our own); docs/boundary-layer.md.
+NUM_VAR_BIN := $(NUM_DIR)/variants/dat-filter-variants
+NUM_VAR_SRC := tests/numerics/dat_filter_variants.c sil/plant.c sil/scenario.c sil/expr.c
+NUM_VAR_EPS ?= 0,0.001,0.005,0.01,0.02,0.05,0.052,0.07,0.1,0.2
+$(NUM_VAR_BIN): $(NUM_VAR_SRC) sil/plant.h sil/scenario.h sil/expr.h
+	@mkdir -p $(@D)
+	$(CC) $(CSTD) $(WARN) -O2 -g -ffp-contract=off $(SANFLAGS) -Isil $(NUM_VAR_SRC) -lm -o $@
+
+.PHONY: numerics-filter-variants test-numerics-variants
+numerics-filter-variants: $(NUM_VAR_BIN) $(NUM_DIR)/double/dat-numerics
+	$(NUM_PY) tests/numerics/bl.py variants $(NUM_DIR) $(NUM_VAR_BIN) sil/scenarios/paper-case1.scn $(NUM_VAR_EPS) \
+	    | tee $(NUM_DIR)/filter-variants.txt
+
+# The experiment's explicit filter must stay the core's Algorithm 1 (same figures, every bit).
+test-numerics-variants: $(NUM_VAR_BIN) $(NUM_DIR)/double/dat-numerics
+	$(NUM_PY) tests/numerics/bl.py variants $(NUM_DIR) $(NUM_VAR_BIN) sil/scenarios/paper-case1.scn 0.05,0.07 --check-only
+TEST_TARGETS += test-numerics-variants
+
 NUM_BL_EPS ?= 0,0.02,0.04,0.048,0.05,0.052,0.055,0.06,0.07,0.08,0.1,0.15,0.2,0.5,1,2
 
 numerics-bl-sweep: $(NUM_BINS)

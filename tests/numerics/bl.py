@@ -8,6 +8,13 @@ tests/numerics/dat_numerics.c in every arithmetic (docs/boundary-layer.md).
                                                     BL's max_vel_err <= BASE's / 10 and BL's
                                                     max_pos_err <= 1e-3; exit 1 if not met
 
+    bl.py variants BIN_DIR VAR_BIN SCENARIO.scn EPS[,EPS...] [--check-only]
+                                                    the filter's discretisation (VAR_BIN =
+                                                    dat-filter-variants): first checks that its
+                                                    "explicit" filter gives dat-numerics' double
+                                                    figures exactly (exit 1 if not), then the
+                                                    table explicit / semi-implicit per eps
+
 BIN_DIR holds <arith>/dat-numerics (make numerics-build: build/numerics).
 BASE must be the scenario with exact sgn (boundary_eps 0).
 """
@@ -72,7 +79,62 @@ def check(bin_dir, base_scn, bl_scn):
     return 0 if ok else 1
 
 
+def run_variant(var_bin, scn, filt, eps):
+    cmd = [var_bin, scn, "--filter", filt, "--eps", repr(eps)]
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    except FileNotFoundError:
+        raise SystemExit(f"bl.py: {var_bin} not found (make numerics-filter-variants)")
+    except subprocess.TimeoutExpired:
+        raise SystemExit(f"bl.py: {' '.join(cmd)} timed out")
+    if out.returncode not in (0, 2):  # 2: the run became non-finite (reported, not an error)
+        raise SystemExit(f"bl.py: {' '.join(cmd)} failed ({out.returncode}): {out.stderr.strip()}")
+    return json.loads(out.stdout)
+
+
+def variants(bin_dir, var_bin, scn, eps_list, check_only):
+    # The experiment is only worth its figures if its explicit filter is the core's Algorithm 1:
+    # the same maxima to the last bit as the real core (dat-numerics, double).
+    bad = 0
+    for e in sorted(set([0.0] + eps_list)):
+        core = run(bin_dir, "double", scn, e)
+        mine = run_variant(var_bin, scn, "explicit", e)
+        for key in ("max_pos_err", "max_vel_err", "max_sum_drift", "final_pos_err", "final_vel_err"):
+            if core[key] != mine[key]:
+                print(f"bl.py: eps {e:g}: {key}: dat-filter-variants explicit {mine[key]!r} "
+                      f"!= dat-numerics double {core[key]!r}")
+                bad += 1
+    if bad:
+        print("bl.py: dat-filter-variants' explicit filter is not the core's Algorithm 1")
+        return 1
+    print(f"dat-filter-variants --filter explicit = dat-numerics (double) exactly, eps in "
+          f"{{0, {', '.join(f'{e:g}' for e in eps_list)}}}")
+    if check_only:
+        return 0
+    base = run_variant(var_bin, scn, "explicit", 0.0)["max_vel_err"]
+    print(f"filter discretisation on {scn} (double; sgn/eps = explicit sgn max_vel_err {base:.4e} "
+          f"over this one)")
+    print("| eps | explicit max_pos_err | explicit max_vel_err | explicit sgn/eps "
+          "| semi-implicit max_pos_err | semi-implicit max_vel_err | semi-implicit sgn/eps |")
+    print("|---|---|---|---|---|---|---|")
+    for e in eps_list:
+        row = f"| {e:g} |"
+        for filt in ("explicit", "semi-implicit"):
+            r = run_variant(var_bin, scn, filt, e)
+            nf = " (non-finite)" if r["nonfinite"] else ""
+            row += (f" {r['max_pos_err']:.3e} | {r['max_vel_err']:.3e} | "
+                    f"{base / r['max_vel_err']:.2f}{nf} |")
+        print(row, flush=True)
+    return 0
+
+
 def main(argv):
+    if len(argv) in (5, 6) and argv[0] == "variants" and (len(argv) == 5 or argv[5] == "--check-only"):
+        try:
+            eps = [float(x) for x in argv[4].split(",")]
+        except ValueError:
+            raise SystemExit(f"bl.py: bad eps list '{argv[4]}'")
+        return variants(argv[1], argv[2], argv[3], eps, len(argv) == 6)
     if len(argv) == 4 and argv[0] == "sweep":
         try:
             eps = [float(x) for x in argv[3].split(",")]
