@@ -142,7 +142,7 @@ for name, n, duration, scn in cases:
                         "ns_per_agent_step": 1000 * statistics.median(us) / n, "runs_rtf": rtf,
                         "runs_slow": slow, "normal_runs": slow.count(False),
                         "median_rtf_normal_runs": statistics.median(
-                            [v for v, sl in zip(rtf, slow) if not sl] or [float("nan")])})
+                            [v for v, sl in zip(rtf, slow) if not sl]) if False in slow else None})
 
 core = []
 for arith in ("double", "float", "fixed"):
@@ -185,7 +185,9 @@ for r in results:
     logdesc = f"TRUTH/10 ({r['log_mb']:.0f} MB)" if r["mode"] == "log" else "none (--no-log)"
     print(f"{r['scenario']:<18}{r['n']:>6}{r['duration_s']:>7}  {logdesc:<22}{r['median_us_per_step']:>10.1f}"
           f"{r['ns_per_agent_step']:>15.1f}{r['median_rtf']:>10.1f}{r['median_rtf_cpu']:>11.1f}"
-          f"{r['min_rtf']:>10.1f}..{r['max_rtf']:<8.1f}{r['median_rtf_normal_runs']:>8.1f} ({r['normal_runs']} of {repeat})")
+          f"{r['min_rtf']:>10.1f}..{r['max_rtf']:<8.1f}"
+          f"{'-' if r['median_rtf_normal_runs'] is None else format(r['median_rtf_normal_runs'], '.1f'):>8}"
+          f" ({r['normal_runs']} of {repeat})")
 slow_list = ", ".join(str(r + 1) for r in slow_rounds) or "none"
 print(f"machine probe (core step, double, median of 7, before and after every run): fastest {fastest:.1f} ns, "
       f"slowest {max(probes):.1f} ns; {sum(slow_run)} of {len(slow_run)} runs had a probe > {SLOW:g}x the "

@@ -111,8 +111,9 @@ def rows_batch(b):
                      f"{pr['slow_runs']} of {pr['runs']}", "report", None))
         for e in b.get("batch", []):
             if e["n"] in (10, 1000) and "median_rtf_normal_runs" in e:
+                v = e["median_rtf_normal_runs"]
                 rows.append(("5", f"batch n={e['n']} rtf ({e['mode']}), the other runs only",
-                             f"{e['median_rtf_normal_runs']:.0f}x", "report", None))
+                             "none" if v is None else f"{v:.0f}x", "report", None))
     for e in b.get("core_step", []):
         rows.append(("5", f"host core step ({e['arith']}) ns/agent-step", f"{e['ns_per_agent_step']:.1f}", "report", None))
     return rows
