@@ -3,6 +3,10 @@
 $(B)/dat-bench-pattern: $(call OBJ,sil/bench/pattern.c sil/transport.c)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
 build: $(B)/dat-bench-pattern
+# dat-bench-timer: real-time mode's floor (idle 1 kHz timerfd tasks), see sil/bench/timer_floor.c.
+$(B)/dat-bench-timer: $(call OBJ,sil/bench/timer_floor.c sil/transport.c)
+	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
+build: $(B)/dat-bench-timer
 
 # make bench: benchmarks (not tests).  bench-sil runs paper case 1 through the
 # lockstep SIL REPEAT times and reports the median us/step and real-time factor.

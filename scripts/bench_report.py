@@ -83,12 +83,17 @@ def rows_sil(s):
     if 10 in ls and 100 in ls:
         r = ls[100]["us_per_agent_step"] / ls[10]["us_per_agent_step"]
         rows.append(("5", "per-agent cost n=100 / n=10", f"{r:.2f}", "<= 1.5", r <= 1.5))
-    for key, label in (("realtime", "real-time n=10"), ("realtime_rt_priority", "real-time n=10 SCHED_FIFO")):
+    floor = s.get("realtime_floor") or {}
+    for key, label, fkey in (("realtime", "real-time n=10 normal priority", "normal"),
+                             ("realtime_rt_priority", "real-time n=10 SCHED_FIFO (default)", "default")):
         rt = s.get(key)
         if not rt:
             continue
         rows.append(("5", f"{label} missed periods", f"{100 * rt['median_missed_rate']:.2f} %", "<= 0.5 %",
                      rt["median_missed_rate"] <= 0.005))
+        if fkey in floor:
+            rows.append(("5", f"  its floor: 11 idle 1 kHz tasks, missed periods",
+                         f"{100 * floor[fkey]['median_missed_rate']:.2f} %", "report", None))
         rows.append(("5", f"{label} jitter p50 / p99 / max (us)",
                      f"{rt['median_agent_jitter_p50_us']:.0f} / {rt['median_agent_jitter_p99_us']:.0f} / "
                      f"{rt['median_worst_jitter_max_us']:.0f}", "report", None))

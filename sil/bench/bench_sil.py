@@ -19,6 +19,10 @@ repeats, written to build/bench/sil.json (docs/transport.md explains them).
              priority (--rt-priority 0) and with dat-sil's default (SCHED_FIFO 10
              for agents and plant where permitted; the policy each run used is
              recorded)
+  timer      dat-bench-timer: real-time mode's floor, 11 processes (the 10 agents'
+             tasks and the plant's) each on its own 1 kHz timerfd doing nothing,
+             under the same two policies, 20 s, interleaved with the real-time
+             runs: the missed periods this machine's scheduling alone gives
 
 Timing on a shared 2-core machine is noisy: every figure is a median, and the
 lockstep and its floor are measured alternately so that they see the same load.
@@ -159,12 +163,19 @@ def main() -> int:
     # the same load; --rt-repeat of each (their misses come from whole-machine
     # stalls, so they scatter more than the lockstep figures)
     RT = args.rt_repeat if not quick else 1
+    TF = min(RT, 3)  # timer-floor runs of each policy, interleaved with the first TF rounds
     rt_runs = {"normal": [], "default": []}
+    tf_runs = {"normal": [], "default": []}
     for r in range(RT):
         for key, extra in (("normal", ("--rt-priority", "0")), ("default", ())):
             s = sil_run(args.bin, cases[0][1], work / f"realtime-{key}-{r}", "--realtime", *extra)
             assert s["status"] == "ok", s
             rt_runs[key].append(s)
+            if r < TF:
+                # dat-sil's default priority is 10 (launcher.c); 0 is normal priority
+                tf = json.loads(sh([args.bin / "dat-bench-timer", "--n", 11, "--duration", 20 if not quick else 2,
+                                    "--rt-priority", 0 if key == "normal" else 10]).stdout)
+                tf_runs[key].append(tf)
 
     def realtime(key, *extra):
         runs = rt_runs[key]
@@ -201,6 +212,20 @@ def main() -> int:
     rt = realtime("normal", "--rt-priority", "0")
     rt_prio = realtime("default")
 
+    def timer_floor(key):
+        runs = tf_runs[key]
+        gaps = {g: med([x["missed_by_gap"][g] for x in runs]) for g in runs[0]["missed_by_gap"]}
+        tf = {"what": "dat-bench-timer --n 11: idle 1 kHz timerfd tasks, no work, no messages",
+              "policy": sorted({x["policy"] for x in runs}), "repeats": len(runs),
+              "median_missed_rate": med([x["missed_rate"] for x in runs]),
+              "median_missed_by_gap": gaps, "runs": runs}
+        print(f"real-time floor ({', '.join(tf['policy'])}): 11 idle 1 kHz tasks miss "
+              f"{100 * tf['median_missed_rate']:.3f} % (median of {len(runs)}; missed periods by stretch length "
+              f"{', '.join(f'{g}: {v:g}' for g, v in gaps.items())})", flush=True)
+        return tf
+
+    rt_floor = {"normal": timer_floor("normal"), "default": timer_floor("default")}
+
     l10 = lockstep[0]
     l100 = lockstep[2]
     nv10 = naive[0]
@@ -226,6 +251,7 @@ def main() -> int:
         "liblcm_inboxes": inbox,
         "realtime": rt,
         "realtime_rt_priority": rt_prio,
+        "realtime_floor": rt_floor,
         "speedup_vs_naive_n10": {"same_pattern": nv10["phases3_median_us_per_step"] / l10["median_us_per_step"],
                                  "two_phase": nv10["phases2_median_us_per_step"] / l10["median_us_per_step"]},
         "speedup_vs_naive_n30": {"same_pattern": naive[1]["phases3_median_us_per_step"] / lockstep[1]["median_us_per_step"],

@@ -1,0 +1,39 @@
+"""dat-bench-timer (sil/bench/timer_floor.c), real-time mode's floor in make bench: every
+period of every process is accounted for, run or missed, and bad usage is refused."""
+import json
+import subprocess
+
+from sil_helpers import BIN
+
+TIMER = BIN / "dat-bench-timer"
+
+
+def run(*args, timeout=30):
+    return subprocess.run([str(TIMER), *map(str, args)], capture_output=True, text=True, timeout=timeout)
+
+
+def test_every_period_is_run_or_missed():
+    r = run("--n", 3, "--duration", 0.3, "--rt-priority", 0)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["n"] == 3 and d["policy"] == "SCHED_OTHER"
+    assert d["periods"] + d["missed"] == 3 * 300  # 0.3 s at 1 kHz, per process
+    assert sum(d["missed_by_gap"].values()) == d["missed"]
+    assert abs(d["missed_rate"] - d["missed"] / 900) < 1e-6  # printed to 6 significant digits
+    assert len(d["missed_rate_per_process"]) == 3
+
+
+def test_a_slower_period_counts_its_own_periods():
+    r = run("--n", 1, "--duration", 0.2, "--dt", 0.01, "--rt-priority", 0)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["periods"] + d["missed"] == 20
+
+
+def test_bad_usage_exits_2_naming_the_option():
+    for args, what in ((("--n", "x"), "--n"), (("--n", 0), "--n"), (("--duration", -1), "--duration"),
+                       (("--bogus", 1), "--bogus"), (("--n",), "usage"), (("--n", 1.5), "integers")):
+        r = run(*args)
+        assert r.returncode == 2, (args, r.stderr)
+        assert what in r.stderr, (args, r.stderr)
+        assert r.stdout == ""
