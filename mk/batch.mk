@@ -83,21 +83,6 @@ results, load0 = [], load()
 # fall into one) and the two modes alternate (both meet the episodes alike).
 # Every run starts after a sync().
 by_case = {(n, mode): [] for _, n, _, _ in cases for mode, _ in modes}
-
-# The machine's speed around each run: a short --core-bench (the core step in
-# double, median of 7 samples of 2e5 agent-steps, about 60 ms) before the first
-# run and after every run. On this guest it is bimodal (about 20 ns, and 34-37 ns
-# in a slow episode), so a run with a probe before or after it more than SLOW x
-# the fastest probe of the benchmark ran (at least partly) in a slow episode.
-# Reported only: the targets use the medians over every run.
-SLOW = 1.25
-def probe():
-    res = subprocess.run([str(bindir / "dat-batch"), str(case1), "--core-bench", "--repeat", "7"],
-                         capture_output=True, text=True, timeout=600)
-    if res.returncode != 0:
-        sys.exit(f"bench-batch: --core-bench probe failed:\n{res.stderr}")
-    return json.loads(res.stdout)["ns_per_agent_step"]
-probes = [probe()]
 for r in range(repeat):
     for name, n, duration, scn in cases:
         for mode, extra in modes:
@@ -116,11 +101,6 @@ for r in range(repeat):
             if s["status"] != "ok":
                 sys.exit(f"bench-batch: {scn}: status {s['status']}")
             by_case[(n, mode)].append(s)
-            probes.append(probe())
-fastest = min(probes)
-slow_run = [max(probes[m], probes[m + 1]) > SLOW * fastest for m in range(len(probes) - 1)]
-per_round = len(cases) * len(modes)
-slow_rounds = [r for r in range(repeat) if any(slow_run[r * per_round:(r + 1) * per_round])]
 for name, n, duration, scn in cases:
     for mode, extra in modes:
         out = bench / f"batch-run-n{n}-{mode}"
@@ -130,8 +110,6 @@ for name, n, duration, scn in cases:
         else:
             log_mb = 0.0
         rtf = [x["rtf"] for x in runs]
-        k = [c[1] for c in cases].index(n) * len(modes) + [m[0] for m in modes].index(mode)
-        slow = [slow_run[r * per_round + k] for r in range(repeat)]
         us = [x["us_per_step"] for x in runs]
         results.append({"scenario": name if n == 10 else f"batch-ring{n}", "n": n, "graph": "ring", "dt": 0.001,
                         "duration_s": duration, "mode": mode, "truth_every": 10 if mode == "log" else 0,
@@ -139,10 +117,7 @@ for name, n, duration, scn in cases:
                         "median_rtf": statistics.median(rtf), "median_us_per_step": statistics.median(us),
                         "median_rtf_cpu": statistics.median(x["rtf_cpu"] for x in runs),
                         "min_rtf": min(rtf), "max_rtf": max(rtf),
-                        "ns_per_agent_step": 1000 * statistics.median(us) / n, "runs_rtf": rtf,
-                        "runs_slow": slow, "normal_runs": slow.count(False),
-                        "median_rtf_normal_runs": statistics.median(
-                            [v for v, sl in zip(rtf, slow) if not sl]) if False in slow else None})
+                        "ns_per_agent_step": 1000 * statistics.median(us) / n, "runs_rtf": rtf})
 
 core = []
 for arith in ("double", "float", "fixed"):
@@ -172,27 +147,16 @@ targets += [{"what": "n=1000 rtf >= 20", "mode": m, "measured": find(1000, m)["m
 doc = {"command": "make bench-batch BATCH_REPEAT=%d" % repeat, "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
        "machine": {"cpu": cpu(), "nproc": os.cpu_count(), "kernel": platform.release(),
                    "loadavg_1min_before": load0, "loadavg_1min_after": load()},
-       "batch": results, "core_step": core, "targets": targets,
-       "probes": {"what": "dat-batch paper-case1 --core-bench --repeat 7 (double, ns/agent-step) before the "
-                          "first run and after every run", "slow_factor": SLOW, "fastest_ns": fastest,
-                  "ns": probes, "runs": len(slow_run), "slow_runs": sum(slow_run),
-                  "rounds_with_a_slow_run": [r + 1 for r in slow_rounds]}}
+       "batch": results, "core_step": core, "targets": targets}
 json.dump(doc, open(bench / "batch.json", "w"), indent=1)
 print(f"in-process batch (dat-batch), medians over {repeat} runs; load {load0:.1f} -> {load():.1f} on {os.cpu_count()} cores")
 print(f"{'scenario':<18}{'n':>6}{'sim s':>7}  {'log':<22}{'us/step':>10}{'ns/agent-step':>15}{'rtf':>10}"
-      f"{'rtf (cpu)':>11}{'rtf min..max':>18}{'rtf, normal runs':>18}")
+      f"{'rtf (cpu)':>11}{'rtf min..max':>18}")
 for r in results:
     logdesc = f"TRUTH/10 ({r['log_mb']:.0f} MB)" if r["mode"] == "log" else "none (--no-log)"
     print(f"{r['scenario']:<18}{r['n']:>6}{r['duration_s']:>7}  {logdesc:<22}{r['median_us_per_step']:>10.1f}"
           f"{r['ns_per_agent_step']:>15.1f}{r['median_rtf']:>10.1f}{r['median_rtf_cpu']:>11.1f}"
-          f"{r['min_rtf']:>10.1f}..{r['max_rtf']:<8.1f}"
-          f"{'-' if r['median_rtf_normal_runs'] is None else format(r['median_rtf_normal_runs'], '.1f'):>8}"
-          f" ({r['normal_runs']} of {repeat})")
-slow_list = ", ".join(str(r + 1) for r in slow_rounds) or "none"
-print(f"machine probe (core step, double, median of 7, before and after every run): fastest {fastest:.1f} ns, "
-      f"slowest {max(probes):.1f} ns; {sum(slow_run)} of {len(slow_run)} runs had a probe > {SLOW:g}x the "
-      f"fastest (a slow episode; in rounds {slow_list}); 'normal runs' are the others (reported only: the "
-      f"targets use every run)")
+          f"{r['min_rtf']:>10.1f}..{r['max_rtf']:<.1f}")
 print("host core step (dat_filter_output + dat_step, paper case 1 replay), median of 31:")
 for c in core:
     print(f"  {c['arith']:<7} {c['ns_per_agent_step']:7.1f} ns/agent-step (min {c['ns_min']:.1f}, max {c['ns_max']:.1f}); "

@@ -110,15 +110,6 @@ def rows_batch(b):
         goal = {10: 2000, 1000: 20}.get(e["n"])
         rows.append(("5", f"batch n={e['n']} rtf ({e['mode']})", f"{e['median_rtf']:.0f}x",
                      f">= {goal}" if goal else "-", e["median_rtf"] >= goal if goal else None))
-    pr = b.get("probes")
-    if pr:
-        rows.append(("5", f"batch runs in a slow episode (probe > {pr['slow_factor']:g}x fastest)",
-                     f"{pr['slow_runs']} of {pr['runs']}", "report", None))
-        for e in b.get("batch", []):
-            if e["n"] in (10, 1000) and "median_rtf_normal_runs" in e:
-                v = e["median_rtf_normal_runs"]
-                rows.append(("5", f"batch n={e['n']} rtf ({e['mode']}), the other runs only",
-                             "none" if v is None else f"{v:.0f}x", "report", None))
     for e in b.get("core_step", []):
         rows.append(("5", f"host core step ({e['arith']}) ns/agent-step", f"{e['ns_per_agent_step']:.1f}", "report", None))
     return rows

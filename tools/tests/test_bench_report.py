@@ -1,5 +1,5 @@
-"""scripts/bench_report.py: the batch rows of the `make bench` summary (targets and the
-machine-speed probe's report rows) from a batch.json of bench-batch's shape."""
+"""scripts/bench_report.py: the batch and real-time rows of the `make bench` summary, from
+JSON of bench-batch's and bench-sil's shape."""
 import importlib.util
 from pathlib import Path
 
@@ -9,9 +9,8 @@ bench_report = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(bench_report)
 
 
-def case(n, mode, median, normal=None, normal_runs=15):
-    return {"n": n, "mode": mode, "median_rtf": median, "median_rtf_normal_runs": normal,
-            "normal_runs": normal_runs}
+def case(n, mode, median):
+    return {"n": n, "mode": mode, "median_rtf": median}
 
 
 def by_what(rows):
@@ -33,13 +32,22 @@ def test_targets_compare_the_median_of_every_run():
     assert rows["batch n=1000 rtf (nolog)"][2] is True
 
 
-def test_probe_rows_are_reported_never_targets():
-    doc = {"batch": [case(10, "log", 1800.0, normal=2100.0, normal_runs=9), case(1000, "log", 19.0, normal=None,
-                                                                             normal_runs=0)],
-           "probes": {"slow_factor": 1.25, "slow_runs": 36, "runs": 90}}
-    rows = by_what(bench_report.rows_batch(doc))
-    assert rows["batch runs in a slow episode (probe > 1.25x fastest)"] == ("36 of 90", "report", None)
-    assert rows["batch n=10 rtf (log), the other runs only"] == ("2100x", "report", None)
-    assert rows["batch n=1000 rtf (log), the other runs only"] == ("none", "report", None)
-    # the target row still judges the median over every run
-    assert rows["batch n=10 rtf (log)"][2] is False
+def rt(missed_rate):
+    return {"median_missed_rate": missed_rate, "median_agent_jitter_p50_us": 30, "median_agent_jitter_p99_us": 400,
+            "median_worst_jitter_max_us": 9000, "median_max_pos_err": 70, "median_max_sum_drift": 700}
+
+
+def test_real_time_rows_name_the_policy_and_report_the_timer_floor():
+    doc = {"realtime": rt(0.0051), "realtime_rt_priority": rt(0.005),
+           "realtime_floor": {"normal": {"median_missed_rate": 0.0043}, "default": {"median_missed_rate": 0.004}}}
+    rows = bench_report.rows_sil(doc)
+    got = [(what, measured, target, met) for _, what, measured, target, met in rows]
+    normal = got.index(("real-time n=10 normal priority missed periods", "0.51 %", "<= 0.5 %", False))
+    assert got[normal + 1] == ("  its floor: 11 idle 1 kHz tasks, missed periods", "0.43 %", "report", None)
+    fifo = got.index(("real-time n=10 SCHED_FIFO (default) missed periods", "0.50 %", "<= 0.5 %", True))
+    assert got[fifo + 1] == ("  its floor: 11 idle 1 kHz tasks, missed periods", "0.40 %", "report", None)
+
+
+def test_real_time_rows_without_a_floor():
+    rows = bench_report.rows_sil({"realtime": rt(0.004)})
+    assert not any("floor" in what for _, what, *_ in rows)
