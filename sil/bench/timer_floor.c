@@ -185,13 +185,17 @@ int main(int argc, char **argv)
     for (int i = 0; i < N; ++i) {
         struct pollfd pfd = {rfd[i], POLLIN, 0};
         const int left_ms = (int)((deadline - now_s()) * 1000);
-        ssize_t got = 0;
+        ssize_t got = -1;
         if (left_ms > 0 && poll(&pfd, 1, left_ms) > 0) {
             got = read(rfd[i], &res[i], sizeof res[i]);
         }
         if (got != (ssize_t)sizeof res[i] || !res[i].ok) {
-            fprintf(stderr, "dat-bench-timer: process %d (pid %d) did not report within %.0f s\n", i,
-                    (int)pid[i], duration + 10.0);
+            if (got < 0) {
+                fprintf(stderr, "dat-bench-timer: process %d (pid %d) did not report within %.0f s\n", i,
+                        (int)pid[i], duration + 10.0);
+            } else {
+                fprintf(stderr, "dat-bench-timer: process %d (pid %d) ended without reporting\n", i, (int)pid[i]);
+            }
             kill(pid[i], SIGKILL);
             failed = 1;
         }
