@@ -453,6 +453,13 @@ int dtp_rt_prepare(char *err, size_t errlen)
     return 0;
 }
 
+const char *const dtp_stretch_names[DTP_STRETCH_BINS] = {"1", "2-4", "5-9", "10-49", ">=50"};
+
+int dtp_stretch_bin(uint64_t m)
+{
+    return m < 2 ? 0 : m < 5 ? 1 : m < 10 ? 2 : m < 50 ? 3 : 4;
+}
+
 const char *dtp_sched_name(char *buf, size_t len)
 {
     int pol = sched_getscheduler(0);

@@ -133,6 +133,14 @@ int dtp_rt_prepare(char *err, size_t errlen);
 /* "SCHED_FIFO 10", "SCHED_OTHER", ...: this process's policy as it is. */
 const char *dtp_sched_name(char *buf, size_t len);
 
+/* Missed periods sorted by the length of the stretch they were missed in (a
+ * timerfd read of e > 1 expirations missed a stretch of e - 1 periods): bins
+ * 1, 2-4, 5-9, 10-49, >= 50 periods.  Single late wakeups fall into the first
+ * bins, whole-machine stalls into the last. */
+#define DTP_STRETCH_BINS 5
+extern const char *const dtp_stretch_names[DTP_STRETCH_BINS];
+int dtp_stretch_bin(uint64_t missed);
+
 /* The ttl=N of an LCM URL (0 if absent, -1 if malformed).  ttl 0 keeps every
  * datagram on this host; the multi-host setup (issue 6) uses ttl 1. */
 int dtp_url_ttl(const char *url);

@@ -195,6 +195,9 @@ def main() -> int:
             "median_max_vel_err": med([s["max_vel_err"] for s in runs]),
             "median_max_sum_drift": med([s["max_sum_drift"] for s in runs]),
             "median_sum_u_minus_sum_ar_rms": med([s["realtime"]["sum_u_minus_sum_ar"]["rms"] for s in runs]),
+            # the agents' missed periods by stretch length, summed over agents, median over runs
+            "median_missed_by_stretch": {k: med([s["realtime"]["missed_by_stretch"][k] for s in runs])
+                                         for k in runs[0]["realtime"]["missed_by_stretch"]},
             "runs": [{k: s[k] for k in ("max_pos_err", "max_vel_err", "max_sum_drift", "dat_achieved")} |
                      {"missed_rate": s["realtime"]["missed_rate"], "late_commands": s["realtime"]["late_commands"],
                       "plant_missed": s["realtime"]["plant_missed"],
@@ -205,7 +208,8 @@ def main() -> int:
         print(f"real-time n=10 {' '.join(['--realtime', *extra])} ({', '.join(rt['policy'])}): missed {100 * rt['median_missed_rate']:.3f} %  "
               f"jitter p50 {rt['median_agent_jitter_p50_us']:.1f} us  p99 {rt['median_agent_jitter_p99_us']:.1f} us  "
               f"max {rt['median_worst_jitter_max_us']:.0f} us  max_pos_err {rt['median_max_pos_err']:.3g}  "
-              f"max|sum x - sum r| {rt['median_max_sum_drift']:.3g}", flush=True)
+              f"max|sum x - sum r| {rt['median_max_sum_drift']:.3g}; missed periods by stretch length "
+              f"{', '.join(f'{k}: {v:g}' for k, v in rt['median_missed_by_stretch'].items())}", flush=True)
         return rt
 
     # normal priority explicitly, then dat-sil's default (SCHED_FIFO 10 where permitted)

@@ -15,8 +15,9 @@
  *
  * A process counts a period as missed as dat-agent does: a timerfd read that
  * returns e > 1 expirations missed e - 1 periods. Each missed stretch is also
- * sorted by its length (1, 2-4, 5-9, 10-49, >= 50 periods), which tells
- * single late wakeups from whole-machine stalls.
+ * sorted by its length (dtp_stretch_bin: 1, 2-4, 5-9, 10-49, >= 50 periods),
+ * as dat-agent reports its own, which tells single late wakeups from
+ * whole-machine stalls.
  *
  * Prints one JSON line. Exit 0 when every process reported, 1 otherwise
  * (naming the process), 2 on bad usage.
@@ -36,16 +37,13 @@
 
 #include "transport.h"
 
-#define GAP_BINS 5
-static const char *const gap_name[GAP_BINS] = {"1", "2-4", "5-9", "10-49", ">=50"};
-
 typedef struct {
     int32_t ok;
     int32_t memory_locked;
     char policy[32];
     int64_t periods; /* periods run */
     int64_t missed;  /* periods not run */
-    int64_t by_gap[GAP_BINS];
+    int64_t by_gap[DTP_STRETCH_BINS];
     double max_late_us; /* largest |interval - dt| between two runs */
 } timer_result_t;
 
@@ -54,11 +52,6 @@ static double now_s(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int gap_bin(uint64_t m)
-{
-    return m < 2 ? 0 : m < 5 ? 1 : m < 10 ? 2 : m < 50 ? 3 : 4;
 }
 
 static void child(int wfd, double duration, double dt, int prio)
@@ -100,7 +93,7 @@ static void child(int wfd, double duration, double dt, int prio)
             r.periods++;
             if (e > 1) {
                 r.missed += (int64_t)(e - 1);
-                r.by_gap[gap_bin(e - 1)] += (int64_t)(e - 1);
+                r.by_gap[dtp_stretch_bin(e - 1)] += (int64_t)(e - 1);
             }
         }
     }
@@ -206,13 +199,13 @@ int main(int argc, char **argv)
     if (failed) {
         return 1;
     }
-    int64_t periods = 0, missed = 0, by_gap[GAP_BINS] = {0};
+    int64_t periods = 0, missed = 0, by_gap[DTP_STRETCH_BINS] = {0};
     double max_late = 0;
     int locked = 1;
     for (int i = 0; i < N; ++i) {
         periods += res[i].periods;
         missed += res[i].missed;
-        for (int b = 0; b < GAP_BINS; ++b) {
+        for (int b = 0; b < DTP_STRETCH_BINS; ++b) {
             by_gap[b] += res[i].by_gap[b];
         }
         max_late = res[i].max_late_us > max_late ? res[i].max_late_us : max_late;
@@ -222,8 +215,8 @@ int main(int argc, char **argv)
            "\"periods\": %lld, \"missed\": %lld, \"missed_rate\": %.6g, \"max_late_us\": %.0f, \"missed_by_gap\": {",
            N, duration, dt, res[0].policy, locked ? "true" : "false", (long long)periods, (long long)missed,
            periods + missed > 0 ? (double)missed / (double)(periods + missed) : 0.0, max_late);
-    for (int b = 0; b < GAP_BINS; ++b) {
-        printf("%s\"%s\": %lld", b ? ", " : "", gap_name[b], (long long)by_gap[b]);
+    for (int b = 0; b < DTP_STRETCH_BINS; ++b) {
+        printf("%s\"%s\": %lld", b ? ", " : "", dtp_stretch_names[b], (long long)by_gap[b]);
     }
     printf("}, \"missed_rate_per_process\": [");
     for (int i = 0; i < N; ++i) {

@@ -324,6 +324,12 @@ def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
         assert a["periods"] + a["missed"] > 0.5 * s["steps"]
         j = a["jitter_us"]
         assert 0 <= j["p50"] <= j["p99"] <= j["max"]
+        # every missed period is in one stretch bin (dtp_stretch_bin)
+        assert list(a["missed_by_stretch"]) == ["1", "2-4", "5-9", "10-49", ">=50"]
+        assert sum(a["missed_by_stretch"].values()) == a["missed"]
+        assert min(a["missed_by_stretch"].values()) >= 0
+    for k, v in rt["missed_by_stretch"].items():
+        assert v == sum(a["missed_by_stretch"][k] for a in rt["agents"])
     assert 0 <= rt["missed_rate"] <= 1
     # the log has the agents' statistics too
     import lcm

@@ -95,6 +95,7 @@ typedef struct {
     int64_t rt_sensor_step;
     dat_sensors_t rt_sensors;
     long rt_periods, rt_missed, rt_no_sensor, rt_stale_filter;
+    long rt_missed_by_stretch[DTP_STRETCH_BINS]; /* rt_missed by stretch length (dtp_stretch_bin) */
     float *rt_jitter;          /* |period - dt| per execution, us */
     long rt_jitter_n, rt_jitter_cap;
     double rt_last_tick;
@@ -552,6 +553,11 @@ static void rt_send_stats(agent_t *a)
     m.missed = a->rt_missed;
     m.no_sensor = a->rt_no_sensor;
     m.stale_filter = a->rt_stale_filter;
+    _Static_assert(DTP_STRETCH_BINS == sizeof m.missed_by_stretch / sizeof m.missed_by_stretch[0],
+                   "dat_rtstats_t.missed_by_stretch: one per stretch bin");
+    for (int k = 0; k < DTP_STRETCH_BINS; ++k) {
+        m.missed_by_stretch[k] = a->rt_missed_by_stretch[k];
+    }
     _Static_assert(DAT_REJ_COUNT == sizeof m.rejected / sizeof m.rejected[0], "dat_rtstats_t.rejected: one per reason");
     for (int k = 0; k < DAT_REJ_COUNT; ++k) {
         m.rejected[k] = (int32_t)a->rejected[k];
@@ -853,6 +859,9 @@ int main(int argc, char **argv)
                 if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp && exp > 0) {
                     double tick = now_s();
                     a.rt_missed += (long)(exp - 1);
+                    if (exp > 1) {
+                        a.rt_missed_by_stretch[dtp_stretch_bin(exp - 1)] += (long)(exp - 1);
+                    }
                     if (a.rt_periods > 0 && a.rt_jitter_n < a.rt_jitter_cap) {
                         a.rt_jitter[a.rt_jitter_n++] = (float)(fabs(tick - a.rt_last_tick - dt) * 1e6);
                     }
