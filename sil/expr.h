@@ -29,7 +29,7 @@ typedef struct {
     unsigned vars_used; /* bit mask: 1 = t, 2 = i, 4 = n */
     /* ops[0 .. pre_end) use no i and never underflow the stack, checked when
      * compiled: expr_eval_range runs them once per call without checks
-     * (0: not known, the checked loop runs them) */
+     * (0: not known; its block code then runs every op, with its checks) */
     int pre_end;
 } expr_t;
 

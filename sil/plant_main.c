@@ -350,6 +350,16 @@ static void name_missing(char *buf, size_t len, const int *have, int n)
     }
 }
 
+/* {"1": .., "2-4": .., ...}: missed periods by stretch length (dtp_stretch_bin) */
+static void write_stretches(FILE *f, const int64_t by_stretch[DTP_STRETCH_BINS])
+{
+    fputc('{', f);
+    for (int k = 0; k < DTP_STRETCH_BINS; ++k) {
+        fprintf(f, "%s\"%s\": %lld", k ? ", " : "", dtp_stretch_names[k], (long long)by_stretch[k]);
+    }
+    fputc('}', f);
+}
+
 static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const char *status)
 {
     char path[1100];
@@ -397,7 +407,8 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
             c->port_base, c->tp.sent, c->tp.received, c->tp.bad, c->tp.dropped, c->tp.duplicated,
             c->tp.reordered, c->tp.delayed);
     if (c->realtime) {
-        long periods = 0, missed = 0, by_stretch[DTP_STRETCH_BINS] = {0};
+        long periods = 0, missed = 0;
+        int64_t by_stretch[DTP_STRETCH_BINS] = {0};
         double worst_p99 = 0, worst_max = 0;
         fprintf(f, ",\n  \"realtime\": {\n    \"policy\": \"%s\",\n    \"memory_locked\": %s,\n"
                    "    \"plant_periods\": %ld,\n    \"plant_missed\": %ld,\n"
@@ -427,20 +438,17 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
             sil_json_double(f, m->jitter_p99_us);
             fputs(", \"max\": ", f);
             sil_json_double(f, m->jitter_max_us);
-            fputs("}, \"missed_by_stretch\": {", f);
+            fputs("}, \"missed_by_stretch\": ", f);
+            write_stretches(f, m->missed_by_stretch);
+            fputc('}', f);
             for (int k = 0; k < DTP_STRETCH_BINS; ++k) {
-                fprintf(f, "%s\"%s\": %lld", k ? ", " : "", dtp_stretch_names[k], (long long)m->missed_by_stretch[k]);
-                by_stretch[k] += (long)m->missed_by_stretch[k];
+                by_stretch[k] += m->missed_by_stretch[k];
             }
-            fputs("}}", f);
         }
         fputs("\n    ],\n    \"missed_rate\": ", f);
         sil_json_double(f, periods + missed > 0 ? (double)missed / (double)(periods + missed) : 0);
-        fputs(",\n    \"missed_by_stretch\": {", f);
-        for (int k = 0; k < DTP_STRETCH_BINS; ++k) {
-            fprintf(f, "%s\"%s\": %ld", k ? ", " : "", dtp_stretch_names[k], by_stretch[k]);
-        }
-        fputs("}", f);
+        fputs(",\n    \"missed_by_stretch\": ", f);
+        write_stretches(f, by_stretch);
         fputs(",\n    \"worst_jitter_p99_us\": ", f);
         sil_json_double(f, worst_p99);
         fputs(",\n    \"worst_jitter_max_us\": ", f);

@@ -59,8 +59,9 @@ static void child(int wfd, double duration, double dt, int prio)
     timer_result_t r;
     memset(&r, 0, sizeof r);
     char err[128];
-    if (prio > 0 && dtp_rt_priority(prio, err, sizeof err) != 0) {
-        /* not permitted: normal priority, as dat-sil then runs its agents */
+    if (prio > 0) {
+        /* if not permitted: normal priority, as dat-sil then runs its agents */
+        (void)dtp_rt_priority(prio, err, sizeof err);
     }
     r.memory_locked = dtp_rt_prepare(err, sizeof err) == 0;
     dtp_sched_name(r.policy, sizeof r.policy);

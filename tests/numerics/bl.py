@@ -28,18 +28,23 @@ VEL_FACTOR = 10.0
 POS_LIMIT = 1e-3
 
 
-def run(bin_dir, arith, scn, eps=None):
-    exe = os.path.join(bin_dir, arith, "dat-numerics")
-    cmd = [exe, scn] + ([] if eps is None else ["--eps", repr(eps)])
+def run_json(cmd, build_hint, ok_codes=(0,)):
+    """Runs cmd, returns its stdout as JSON; exits naming cmd if it is missing, fails
+    (an exit code outside ok_codes) or times out."""
     try:
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600).stdout
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     except FileNotFoundError:
-        raise SystemExit(f"bl.py: {exe} not found (make numerics-build)")
-    except subprocess.CalledProcessError as e:
-        raise SystemExit(f"bl.py: {' '.join(cmd)} failed ({e.returncode}): {e.stderr.strip()}")
+        raise SystemExit(f"bl.py: {cmd[0]} not found ({build_hint})")
     except subprocess.TimeoutExpired:
         raise SystemExit(f"bl.py: {' '.join(cmd)} timed out")
-    return json.loads(out)
+    if out.returncode not in ok_codes:
+        raise SystemExit(f"bl.py: {' '.join(cmd)} failed ({out.returncode}): {out.stderr.strip()}")
+    return json.loads(out.stdout)
+
+
+def run(bin_dir, arith, scn, eps=None):
+    exe = os.path.join(bin_dir, arith, "dat-numerics")
+    return run_json([exe, scn] + ([] if eps is None else ["--eps", repr(eps)]), "make numerics-build")
 
 
 def sweep(bin_dir, scn, eps_list):
@@ -80,16 +85,8 @@ def check(bin_dir, base_scn, bl_scn):
 
 
 def run_variant(var_bin, scn, filt, eps):
-    cmd = [var_bin, scn, "--filter", filt, "--eps", repr(eps)]
-    try:
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    except FileNotFoundError:
-        raise SystemExit(f"bl.py: {var_bin} not found (make numerics-filter-variants)")
-    except subprocess.TimeoutExpired:
-        raise SystemExit(f"bl.py: {' '.join(cmd)} timed out")
-    if out.returncode not in (0, 2):  # 2: the run became non-finite (reported, not an error)
-        raise SystemExit(f"bl.py: {' '.join(cmd)} failed ({out.returncode}): {out.stderr.strip()}")
-    return json.loads(out.stdout)
+    # exit 2: the run became non-finite (reported in its JSON, not an error)
+    return run_json([var_bin, scn, "--filter", filt, "--eps", repr(eps)], "make numerics-filter-variants", (0, 2))
 
 
 def variants(bin_dir, var_bin, scn, eps_list, check_only):
