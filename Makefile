@@ -205,7 +205,10 @@ test: deps-test build
 # Each bench target writes its JSON under build/bench/; bench_report.py merges
 # them into build/bench/bench.json and prints every figure against its target.
 bench: deps-test build
+	@mkdir -p $(BUILD)/bench && rm -f $(BUILD)/bench/cpus.json
+	$(PY) sil/bench/cpu_probe.py --bin $(B) --out $(BUILD)/bench/cpus.json --label start
 	@for t in $(BENCH_TARGETS); do $(MAKE) --no-print-directory $$t || exit 1; done
+	$(PY) sil/bench/cpu_probe.py --bin $(B) --out $(BUILD)/bench/cpus.json --label end
 	@$(PY) scripts/bench_report.py
 
 clean:

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The last step of `make bench`: merges what the bench targets wrote
 (build/bench/target.json from bench-target, sil.json from bench-sil,
-batch.json from bench-batch, build/target/size.txt from size) into
+batch.json from bench-batch, build/target/size.txt from size, cpus.json from
+sil/bench/cpu_probe.py at the start and the end) into
 build/bench/bench.json and prints one table of every figure with its issue
 target and whether this run met it.
 
@@ -115,16 +116,35 @@ def rows_batch(b):
     return rows
 
 
+def rows_cpus(c):
+    """The machine's state at the start and the end of the run (cpu_probe.py)."""
+    rows = []
+    if not c:
+        return rows
+    for label in ("start", "end"):
+        e = c.get(label)
+        if not e:
+            continue
+        cpus = [str(x) for x in e["cpus"]]
+        rows.append(("-", f"machine ({label}): core step alone per CPU (ns)",
+                     " / ".join(f"{e['alone_ns'][k]:.1f}" for k in cpus), "report", None))
+        rows.append(("-", f"machine ({label}): every CPU busy at once (ns)",
+                     " / ".join(f"{e['together_ns'][k]:.1f}" for k in cpus), "report", None))
+    return rows
+
+
 def main():
     t, s, b = load("target.json"), load("sil.json"), load("batch.json")
+    c = load("cpus.json")
     size_p = ROOT / "build" / "target" / "size.txt"
     size_txt = size_p.read_text() if size_p.exists() else None
-    rows = rows_target(t, size_txt) + rows_sil(s) + rows_batch(b)
-    missing = [n for n, v in (("target.json", t), ("sil.json", s), ("batch.json", b), ("size.txt", size_txt)) if v is None]
+    rows = rows_cpus(c) + rows_target(t, size_txt) + rows_sil(s) + rows_batch(b)
+    missing = [n for n, v in (("cpus.json", c), ("target.json", t), ("sil.json", s), ("batch.json", b),
+                              ("size.txt", size_txt)) if v is None]
     doc = {"command": "make bench", "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "machine": machine(), "missing_inputs": missing,
            "rows": [{"issue": i, "what": w, "measured": m, "target": g, "met": ok} for i, w, m, g, ok in rows],
-           "target": t, "sil": s, "batch": b, "size": size_txt}
+           "target": t, "sil": s, "batch": b, "size": size_txt, "cpus": c}
     BENCH.mkdir(parents=True, exist_ok=True)
     with open(BENCH / "bench.json", "w") as f:
         json.dump(doc, f, indent=1)

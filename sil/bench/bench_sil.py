@@ -218,14 +218,14 @@ def main() -> int:
 
     def timer_floor(key):
         runs = tf_runs[key]
-        gaps = {g: med([x["missed_by_gap"][g] for x in runs]) for g in runs[0]["missed_by_gap"]}
+        bins = {g: med([x["missed_by_stretch"][g] for x in runs]) for g in runs[0]["missed_by_stretch"]}
         tf = {"what": "dat-bench-timer --n 11: idle 1 kHz timerfd tasks, no work, no messages",
               "policy": sorted({x["policy"] for x in runs}), "repeats": len(runs),
               "median_missed_rate": med([x["missed_rate"] for x in runs]),
-              "median_missed_by_gap": gaps, "runs": runs}
+              "median_missed_by_stretch": bins, "runs": runs}
         print(f"real-time floor ({', '.join(tf['policy'])}): 11 idle 1 kHz tasks miss "
               f"{100 * tf['median_missed_rate']:.3f} % (median of {len(runs)}; missed periods by stretch length "
-              f"{', '.join(f'{g}: {v:g}' for g, v in gaps.items())})", flush=True)
+              f"{', '.join(f'{g}: {v:g}' for g, v in bins.items())})", flush=True)
         return tf
 
     rt_floor = {"normal": timer_floor("normal"), "default": timer_floor("default")}

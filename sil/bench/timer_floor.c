@@ -43,7 +43,7 @@ typedef struct {
     char policy[32];
     int64_t periods; /* periods run */
     int64_t missed;  /* periods not run */
-    int64_t by_gap[DTP_STRETCH_BINS];
+    int64_t by_stretch[DTP_STRETCH_BINS];
     double max_late_us; /* largest |interval - dt| between two runs */
 } timer_result_t;
 
@@ -94,7 +94,7 @@ static void child(int wfd, double duration, double dt, int prio)
             r.periods++;
             if (e > 1) {
                 r.missed += (int64_t)(e - 1);
-                r.by_gap[dtp_stretch_bin(e - 1)] += (int64_t)(e - 1);
+                r.by_stretch[dtp_stretch_bin(e - 1)] += (int64_t)(e - 1);
             }
         }
     }
@@ -200,24 +200,24 @@ int main(int argc, char **argv)
     if (failed) {
         return 1;
     }
-    int64_t periods = 0, missed = 0, by_gap[DTP_STRETCH_BINS] = {0};
+    int64_t periods = 0, missed = 0, by_stretch[DTP_STRETCH_BINS] = {0};
     double max_late = 0;
     int locked = 1;
     for (int i = 0; i < N; ++i) {
         periods += res[i].periods;
         missed += res[i].missed;
         for (int b = 0; b < DTP_STRETCH_BINS; ++b) {
-            by_gap[b] += res[i].by_gap[b];
+            by_stretch[b] += res[i].by_stretch[b];
         }
         max_late = res[i].max_late_us > max_late ? res[i].max_late_us : max_late;
         locked &= res[i].memory_locked;
     }
     printf("{\"n\": %d, \"duration_s\": %g, \"dt\": %g, \"policy\": \"%s\", \"memory_locked\": %s, "
-           "\"periods\": %lld, \"missed\": %lld, \"missed_rate\": %.6g, \"max_late_us\": %.0f, \"missed_by_gap\": {",
+           "\"periods\": %lld, \"missed\": %lld, \"missed_rate\": %.6g, \"max_late_us\": %.0f, \"missed_by_stretch\": {",
            N, duration, dt, res[0].policy, locked ? "true" : "false", (long long)periods, (long long)missed,
            periods + missed > 0 ? (double)missed / (double)(periods + missed) : 0.0, max_late);
     for (int b = 0; b < DTP_STRETCH_BINS; ++b) {
-        printf("%s\"%s\": %lld", b ? ", " : "", dtp_stretch_names[b], (long long)by_gap[b]);
+        printf("%s\"%s\": %lld", b ? ", " : "", dtp_stretch_names[b], (long long)by_stretch[b]);
     }
     printf("}, \"missed_rate_per_process\": [");
     for (int i = 0; i < N; ++i) {

@@ -18,7 +18,7 @@ def test_every_period_is_run_or_missed():
     d = json.loads(r.stdout)
     assert d["n"] == 3 and d["policy"] == "SCHED_OTHER"
     assert d["periods"] + d["missed"] == 3 * 300  # 0.3 s at 1 kHz, per process
-    assert sum(d["missed_by_gap"].values()) == d["missed"]
+    assert sum(d["missed_by_stretch"].values()) == d["missed"]
     assert abs(d["missed_rate"] - d["missed"] / 900) < 1e-6  # printed to 6 significant digits
     assert len(d["missed_rate_per_process"]) == 3
 
@@ -66,5 +66,5 @@ def test_a_stall_lands_in_the_longest_stretch_bin():
     assert p.returncode == 0, err
     d = json.loads(out)
     assert d["periods"] + d["missed"] == 1500
-    assert d["missed_by_gap"][">=50"] >= 150, d
+    assert d["missed_by_stretch"][">=50"] >= 150, d
     assert d["max_late_us"] >= 150000, d

@@ -51,3 +51,24 @@ def test_real_time_rows_name_the_policy_and_report_the_timer_floor():
 def test_real_time_rows_without_a_floor():
     rows = bench_report.rows_sil({"realtime": rt(0.004)})
     assert not any("floor" in what for _, what, *_ in rows)
+
+
+def probe(alone, together):
+    return {"cpus": [0, 1], "alone_ns": {"0": alone[0], "1": alone[1]},
+            "together_ns": {"0": together[0], "1": together[1]}}
+
+
+def test_cpu_probe_rows_per_label_in_cpu_order():
+    doc = {"start": probe((19.5, 33.1), (36.8, 37.0)), "end": probe((20.04, 19.96), (20.0, 20.1))}
+    rows = bench_report.rows_cpus(doc)
+    assert [(what, measured, target, met) for _, what, measured, target, met in rows] == [
+        ("machine (start): core step alone per CPU (ns)", "19.5 / 33.1", "report", None),
+        ("machine (start): every CPU busy at once (ns)", "36.8 / 37.0", "report", None),
+        ("machine (end): core step alone per CPU (ns)", "20.0 / 20.0", "report", None),
+        ("machine (end): every CPU busy at once (ns)", "20.0 / 20.1", "report", None),
+    ]
+
+
+def test_cpu_probe_rows_without_the_file_or_a_label():
+    assert bench_report.rows_cpus(None) == []
+    assert len(bench_report.rows_cpus({"end": probe((20, 20), (20, 20))})) == 2
