@@ -207,8 +207,8 @@ test: deps-test build
 bench: deps-test build
 	@mkdir -p $(BUILD)/bench && rm -f $(BUILD)/bench/cpus.json
 	$(PY) sil/bench/cpu_probe.py --bin $(B) --out $(BUILD)/bench/cpus.json --label start
-	@for t in $(BENCH_TARGETS); do $(MAKE) --no-print-directory $$t || exit 1; done
-	$(PY) sil/bench/cpu_probe.py --bin $(B) --out $(BUILD)/bench/cpus.json --label end
+	@for t in $(BENCH_TARGETS); do $(MAKE) --no-print-directory $$t || exit 1; \
+	    $(PY) sil/bench/cpu_probe.py --bin $(B) --out $(BUILD)/bench/cpus.json --label after-$$t || exit 1; done
 	@$(PY) scripts/bench_report.py
 
 clean:

@@ -2,7 +2,7 @@
 """The last step of `make bench`: merges what the bench targets wrote
 (build/bench/target.json from bench-target, sil.json from bench-sil,
 batch.json from bench-batch, build/target/size.txt from size, cpus.json from
-sil/bench/cpu_probe.py at the start and the end) into
+sil/bench/cpu_probe.py at the start and after each part) into
 build/bench/bench.json and prints one table of every figure with its issue
 target and whether this run met it.
 
@@ -117,14 +117,12 @@ def rows_batch(b):
 
 
 def rows_cpus(c):
-    """The machine's state at the start and the end of the run (cpu_probe.py)."""
+    """The machine's state at the start of the run and after each part (cpu_probe.py), in the
+    order the probes ran."""
     rows = []
     if not c:
         return rows
-    for label in ("start", "end"):
-        e = c.get(label)
-        if not e:
-            continue
+    for label, e in c.items():
         cpus = [str(x) for x in e["cpus"]]
         rows.append(("-", f"machine ({label}): core step alone per CPU (ns)",
                      " / ".join(f"{e['alone_ns'][k]:.1f}" for k in cpus), "report", None))

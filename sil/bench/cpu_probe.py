@@ -2,7 +2,7 @@
 """The machine's state for `make bench`: how fast each CPU runs the firmware
 core, alone and with every CPU busy at once.
 
-  cpu_probe.py --bin DIR --out FILE --label start|end [--rounds R]
+  cpu_probe.py --bin DIR --out FILE --label LABEL [--rounds R]
 
 Each round runs `dat-batch paper-case1.scn --core-bench` (the core's cost per
 agent-step, its median over 11 samples of 2e5 agent-steps, about 0.15 s)
@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", required=True, type=Path, help="directory with dat-batch")
     ap.add_argument("--out", required=True, type=Path, help="JSON file (other labels in it are kept)")
-    ap.add_argument("--label", required=True, help="key of this probe in the file, e.g. start or end")
+    ap.add_argument("--label", required=True, help="key of this probe in the file (make bench: start, after-bench-batch, ...)")
     ap.add_argument("--rounds", type=int, default=5, help="rounds (default 5)")
     ap.add_argument("--timeout", type=float, default=60, help="seconds per core bench before giving up (default 60)")
     a = ap.parse_args(argv)

@@ -60,6 +60,8 @@ def probe(alone, together):
 
 def test_cpu_probe_rows_per_label_in_cpu_order():
     doc = {"start": probe((19.5, 33.1), (36.8, 37.0)), "end": probe((20.04, 19.96), (20.0, 20.1))}
+    # the probes' order, not the labels' alphabetical one
+    assert list(doc) == ["start", "end"]
     rows = bench_report.rows_cpus(doc)
     assert [(what, measured, target, met) for _, what, measured, target, met in rows] == [
         ("machine (start): core step alone per CPU (ns)", "19.5 / 33.1", "report", None),
@@ -69,6 +71,8 @@ def test_cpu_probe_rows_per_label_in_cpu_order():
     ]
 
 
-def test_cpu_probe_rows_without_the_file_or_a_label():
+def test_cpu_probe_rows_without_the_file_or_with_one_label():
     assert bench_report.rows_cpus(None) == []
-    assert len(bench_report.rows_cpus({"end": probe((20, 20), (20, 20))})) == 2
+    rows = bench_report.rows_cpus({"after-bench-sil": probe((20, 20), (20, 20))})
+    assert [what for _, what, *_ in rows] == ["machine (after-bench-sil): core step alone per CPU (ns)",
+                                              "machine (after-bench-sil): every CPU busy at once (ns)"]
