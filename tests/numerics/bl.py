@@ -13,7 +13,9 @@ tests/numerics/dat_numerics.c in every arithmetic (docs/boundary-layer.md).
                                                     dat-filter-variants): first checks that its
                                                     "explicit" filter gives dat-numerics' double
                                                     figures exactly (exit 1 if not), then the
-                                                    table explicit / semi-implicit per eps
+                                                    table explicit / semi-implicit per eps, and
+                                                    the boundary layer in the control law only
+                                                    or in the filter only (--where)
 
 BIN_DIR holds <arith>/dat-numerics (make numerics-build: build/numerics).
 BASE must be the scenario with exact sgn (boundary_eps 0).
@@ -84,9 +86,10 @@ def check(bin_dir, base_scn, bl_scn):
     return 0 if ok else 1
 
 
-def run_variant(var_bin, scn, filt, eps):
+def run_variant(var_bin, scn, filt, eps, where="both"):
     # exit 2: the run became non-finite (reported in its JSON, not an error)
-    return run_json([var_bin, scn, "--filter", filt, "--eps", repr(eps)], "make numerics-filter-variants", (0, 2))
+    return run_json([var_bin, scn, "--filter", filt, "--eps", repr(eps), "--where", where],
+                    "make numerics-filter-variants", (0, 2))
 
 
 def variants(bin_dir, var_bin, scn, eps_list, check_only):
@@ -105,7 +108,7 @@ def variants(bin_dir, var_bin, scn, eps_list, check_only):
         print("bl.py: dat-filter-variants' explicit filter is not the core's Algorithm 1")
         return 1
     print(f"dat-filter-variants --filter explicit = dat-numerics (double) exactly, eps in "
-          f"{{0, {', '.join(f'{e:g}' for e in eps_list)}}}")
+          f"{{{', '.join(f'{e:g}' for e in sorted(set([0.0] + eps_list)))}}}")
     if check_only:
         return 0
     base = run_variant(var_bin, scn, "explicit", 0.0)["max_vel_err"]
@@ -118,6 +121,21 @@ def variants(bin_dir, var_bin, scn, eps_list, check_only):
         row = f"| {e:g} |"
         for filt in ("explicit", "semi-implicit"):
             r = run_variant(var_bin, scn, filt, e)
+            nf = " (non-finite)" if r["nonfinite"] else ""
+            row += (f" {r['max_pos_err']:.3e} | {r['max_vel_err']:.3e} | "
+                    f"{base / r['max_vel_err']:.2f}{nf} |")
+        print(row, flush=True)
+    print()
+    print("the boundary layer in one place only (explicit filter; the other switching term keeps sgn)")
+    print("| eps | control law only: max_pos_err | max_vel_err | sgn/eps "
+          "| filter only: max_pos_err | max_vel_err | sgn/eps |")
+    print("|---|---|---|---|---|---|---|")
+    for e in eps_list:
+        if e == 0:
+            continue  # sgn everywhere, the base
+        row = f"| {e:g} |"
+        for where in ("control", "filter"):
+            r = run_variant(var_bin, scn, "explicit", e, where)
             nf = " (non-finite)" if r["nonfinite"] else ""
             row += (f" {r['max_pos_err']:.3e} | {r['max_vel_err']:.3e} | "
                     f"{base / r['max_vel_err']:.2f}{nf} |")

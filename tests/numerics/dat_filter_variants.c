@@ -1,7 +1,8 @@
 /* dat-filter-variants: an experiment, not the firmware (docs/boundary-layer.md,
  * "The discretisation of the filter").
  *
- *   dat-filter-variants SCENARIO.scn --filter explicit|semi-implicit [--eps E] [--trace FILE]
+ *   dat-filter-variants SCENARIO.scn --filter explicit|semi-implicit [--eps E]
+ *                       [--where both|control|filter] [--trace FILE]
  *
  * Algorithm 1 (paper (vel-free-fil-in), (vel-free-fil), (vel-free-control))
  * in double, written out here on its own, with the plant of sil/plant.c in
@@ -27,6 +28,12 @@
  *                         its edge terms stay exactly antisymmetric, so
  *                         sum_i u_i = sum_i a_i^r and the sum property of
  *                         Algorithm 1 is untouched whatever the filter does.
+ *
+ * --where both            sat(./eps) replaces both sgn terms (the default, as the core's
+ *                         boundary_eps does);
+ * --where control         only the control law's (vel-free-control); the filter keeps sgn;
+ * --where filter          only the filter's (vel-free-fil-in); the control law keeps sgn.
+ *                         (Variants of our own: is one of the two places enough?)
  */
 #include <errno.h>
 #include <math.h>
@@ -94,8 +101,9 @@ static double solve_own(double c, const double *wj, int deg, double dt, double b
 int main(int argc, char **argv)
 {
     const char *path = NULL, *trace = NULL;
-    int semi = -1;
+    int semi = -1, where = 0; /* 0 both, 1 control, 2 filter */
     double eps = -1;
+    static const char *const where_names[] = {"both", "control", "filter"};
     for (int a = 1; a < argc; ++a) {
         const int has = a + 1 < argc;
         if (strcmp(argv[a], "--filter") == 0 && has) {
@@ -113,6 +121,16 @@ int main(int argc, char **argv)
                 fprintf(stderr, "dat-filter-variants: --eps must be a number >= 0 (got '%s')\n", argv[a]);
                 return 1;
             }
+        } else if (strcmp(argv[a], "--where") == 0 && has) {
+            const char *m = argv[++a];
+            where = -1;
+            for (int k = 0; k < 3; ++k) {
+                where = strcmp(m, where_names[k]) == 0 ? k : where;
+            }
+            if (where < 0) {
+                fprintf(stderr, "dat-filter-variants: --where must be both, control or filter (got '%s')\n", m);
+                return 1;
+            }
         } else if (strcmp(argv[a], "--trace") == 0 && has) {
             trace = argv[++a];
         } else if (argv[a][0] != '-' && path == NULL) {
@@ -125,7 +143,7 @@ int main(int argc, char **argv)
     }
     if (path == NULL || semi < 0) {
         fprintf(stderr, "usage: dat-filter-variants SCENARIO.scn --filter explicit|semi-implicit "
-                        "[--eps E] [--trace FILE]\n");
+                        "[--eps E] [--where both|control|filter] [--trace FILE]\n");
         return 1;
     }
     char err[SCN_ERR_LEN];
@@ -141,6 +159,8 @@ int main(int argc, char **argv)
         g_scn.boundary_eps = eps;
     }
     eps = g_scn.boundary_eps;
+    /* the boundary layer of each switching term (0: the exact sgn) */
+    const double eps_u = where == 2 ? 0.0 : eps, eps_f = where == 1 ? 0.0 : eps;
     const int n = g_scn.n, p = g_scn.p;
     const double dt = g_scn.dt, alpha = g_scn.alpha, beta = g_scn.beta, gamma = g_scn.gamma;
     plant_agent_t *pa = calloc((size_t)n, sizeof *pa);
@@ -189,11 +209,12 @@ int main(int argc, char **argv)
         for (int i = 0; i < n; ++i) {
             const int deg = g_scn.degree[i];
             for (int d = 0; d < p; ++d) {
-                double wj[SCN_MAX_DEGREE], dw = 0.0, ss = 0.0;
+                double wj[SCN_MAX_DEGREE], dw = 0.0, ss = 0.0, sf = 0.0;
                 for (int j = 0; j < deg; ++j) {
                     wj[j] = w[g_scn.neighbors[i][j]][d];
                     dw += w[i][d] - wj[j];
-                    ss += sat_unit(w[i][d] - wj[j], eps);
+                    ss += sat_unit(w[i][d] - wj[j], eps_u);
+                    sf += sat_unit(w[i][d] - wj[j], eps_f);
                 }
                 const double ar = pa[i].ar[d];
                 /* (vel-free-control), explicit in both variants */
@@ -201,11 +222,11 @@ int main(int argc, char **argv)
                 pa[i].w[d] = w[i][d];
                 if (semi) {
                     const double c = ups[i][d] - alpha * y[i][d] + dt * (y[i][d] - ar);
-                    const double v = solve_own(c, wj, deg, dt, beta, gamma, eps);
+                    const double v = solve_own(c, wj, deg, dt, beta, gamma, eps_f);
                     ups[i][d] = v + alpha * y[i][d];
                 } else {
                     /* (vel-free-fil-in), forward Euler */
-                    ups[i][d] += dt * (((y[i][d] - beta * dw) - gamma * ss) - ar);
+                    ups[i][d] += dt * (((y[i][d] - beta * dw) - gamma * sf) - ar);
                 }
             }
         }
@@ -217,10 +238,10 @@ int main(int argc, char **argv)
     }
     double fpe, fve;
     plant_final_errors(&pl, &fpe, &fve);
-    printf("{\"scenario\": \"%s\", \"filter\": \"%s\", \"eps\": %.17g, \"steps\": %ld, \"nonfinite\": %d, "
+    printf("{\"scenario\": \"%s\", \"filter\": \"%s\", \"eps\": %.17g, \"where\": \"%s\", \"steps\": %ld, \"nonfinite\": %d, "
            "\"max_pos_err\": %.17g, \"max_vel_err\": %.17g, \"max_sum_drift\": %.17g, "
            "\"final_pos_err\": %.17g, \"final_vel_err\": %.17g}\n",
-           g_scn.name, semi ? "semi-implicit" : "explicit", eps, pl.step, pl.nonfinite, pl.max_pos_err,
+           g_scn.name, semi ? "semi-implicit" : "explicit", eps, where_names[where], pl.step, pl.nonfinite, pl.max_pos_err,
            pl.max_vel_err, pl.max_sum_drift, fpe, fve);
     free(pa);
     free(ups);
