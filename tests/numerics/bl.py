@@ -96,7 +96,8 @@ def variants(bin_dir, var_bin, scn, eps_list, check_only):
     # The experiment is only worth its figures if its explicit filter is the core's Algorithm 1:
     # the same maxima to the last bit as the real core (dat-numerics, double).
     bad = 0
-    for e in sorted(set([0.0] + eps_list)):
+    checked = sorted(set([0.0] + eps_list))
+    for e in checked:
         core = run(bin_dir, "double", scn, e)
         mine = run_variant(var_bin, scn, "explicit", e)
         for key in ("max_pos_err", "max_vel_err", "max_sum_drift", "final_pos_err", "final_vel_err"):
@@ -108,10 +109,16 @@ def variants(bin_dir, var_bin, scn, eps_list, check_only):
         print("bl.py: dat-filter-variants' explicit filter is not the core's Algorithm 1")
         return 1
     print(f"dat-filter-variants --filter explicit = dat-numerics (double) exactly, eps in "
-          f"{{{', '.join(f'{e:g}' for e in sorted(set([0.0] + eps_list)))}}}")
+          f"{{{', '.join(f'{e:g}' for e in checked)}}}")
     if check_only:
         return 0
     base = run_variant(var_bin, scn, "explicit", 0.0)["max_vel_err"]
+
+    def cells(r):
+        # max_pos_err | max_vel_err | sgn/eps of one run, as table cells
+        nf = " (non-finite)" if r["nonfinite"] else ""
+        return f" {r['max_pos_err']:.3e} | {r['max_vel_err']:.3e} | {base / r['max_vel_err']:.2f}{nf} |"
+
     print(f"filter discretisation on {scn} (double; sgn/eps = explicit sgn max_vel_err {base:.4e} "
           f"over this one)")
     print("| eps | explicit max_pos_err | explicit max_vel_err | explicit sgn/eps "
@@ -120,10 +127,7 @@ def variants(bin_dir, var_bin, scn, eps_list, check_only):
     for e in eps_list:
         row = f"| {e:g} |"
         for filt in ("explicit", "semi-implicit"):
-            r = run_variant(var_bin, scn, filt, e)
-            nf = " (non-finite)" if r["nonfinite"] else ""
-            row += (f" {r['max_pos_err']:.3e} | {r['max_vel_err']:.3e} | "
-                    f"{base / r['max_vel_err']:.2f}{nf} |")
+            row += cells(run_variant(var_bin, scn, filt, e))
         print(row, flush=True)
     print()
     print("the boundary layer in one place only (explicit filter; the other switching term keeps sgn)")
@@ -135,27 +139,23 @@ def variants(bin_dir, var_bin, scn, eps_list, check_only):
             continue  # sgn everywhere, the base
         row = f"| {e:g} |"
         for where in ("control", "filter"):
-            r = run_variant(var_bin, scn, "explicit", e, where)
-            nf = " (non-finite)" if r["nonfinite"] else ""
-            row += (f" {r['max_pos_err']:.3e} | {r['max_vel_err']:.3e} | "
-                    f"{base / r['max_vel_err']:.2f}{nf} |")
+            row += cells(run_variant(var_bin, scn, "explicit", e, where))
         print(row, flush=True)
     return 0
 
 
+def parse_eps(text):
+    try:
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise SystemExit(f"bl.py: bad eps list '{text}'")
+
+
 def main(argv):
     if len(argv) in (5, 6) and argv[0] == "variants" and (len(argv) == 5 or argv[5] == "--check-only"):
-        try:
-            eps = [float(x) for x in argv[4].split(",")]
-        except ValueError:
-            raise SystemExit(f"bl.py: bad eps list '{argv[4]}'")
-        return variants(argv[1], argv[2], argv[3], eps, len(argv) == 6)
+        return variants(argv[1], argv[2], argv[3], parse_eps(argv[4]), len(argv) == 6)
     if len(argv) == 4 and argv[0] == "sweep":
-        try:
-            eps = [float(x) for x in argv[3].split(",")]
-        except ValueError:
-            raise SystemExit(f"bl.py: bad eps list '{argv[3]}'")
-        return sweep(argv[1], argv[2], eps)
+        return sweep(argv[1], argv[2], parse_eps(argv[3]))
     if len(argv) == 4 and argv[0] == "check":
         return check(argv[1], argv[2], argv[3])
     print(__doc__)
