@@ -460,6 +460,14 @@ int dtp_stretch_bin(uint64_t m)
     return m < 2 ? 0 : m < 5 ? 1 : m < 10 ? 2 : m < 50 ? 3 : 4;
 }
 
+void dtp_count_missed(uint64_t expirations, int64_t *missed, int64_t by_stretch[DTP_STRETCH_BINS])
+{
+    if (expirations > 1) {
+        *missed += (int64_t)(expirations - 1);
+        by_stretch[dtp_stretch_bin(expirations - 1)] += (int64_t)(expirations - 1);
+    }
+}
+
 const char *dtp_sched_name(char *buf, size_t len)
 {
     int pol = sched_getscheduler(0);

@@ -140,6 +140,9 @@ const char *dtp_sched_name(char *buf, size_t len);
 #define DTP_STRETCH_BINS 5
 extern const char *const dtp_stretch_names[DTP_STRETCH_BINS];
 int dtp_stretch_bin(uint64_t missed);
+/* Counts a timerfd read of `expirations` (> 0): its expirations - 1 missed
+ * periods into *missed and into their stretch bin of by_stretch. */
+void dtp_count_missed(uint64_t expirations, int64_t *missed, int64_t by_stretch[DTP_STRETCH_BINS]);
 
 /* The ttl=N of an LCM URL (0 if absent, -1 if malformed).  ttl 0 keeps every
  * datagram on this host; the multi-host setup (issue 6) uses ttl 1. */

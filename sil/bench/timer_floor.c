@@ -92,10 +92,7 @@ static void child(int wfd, double duration, double dt, int prio)
             }
             last = t;
             r.periods++;
-            if (e > 1) {
-                r.missed += (int64_t)(e - 1);
-                r.by_stretch[dtp_stretch_bin(e - 1)] += (int64_t)(e - 1);
-            }
+            dtp_count_missed(e, &r.missed, r.by_stretch);
         }
     }
     r.ok = 1;

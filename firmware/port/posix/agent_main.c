@@ -94,8 +94,9 @@ typedef struct {
     int rt_have_sensor, rt_new_sensor;
     int64_t rt_sensor_step;
     dat_sensors_t rt_sensors;
-    long rt_periods, rt_missed, rt_no_sensor, rt_stale_filter;
-    long rt_missed_by_stretch[DTP_STRETCH_BINS]; /* rt_missed by stretch length (dtp_stretch_bin) */
+    long rt_periods, rt_no_sensor, rt_stale_filter;
+    int64_t rt_missed;                              /* timer periods missed (timerfd overruns) */
+    int64_t rt_missed_by_stretch[DTP_STRETCH_BINS]; /* rt_missed by stretch length (dtp_count_missed) */
     float *rt_jitter;          /* |period - dt| per execution, us */
     long rt_jitter_n, rt_jitter_cap;
     double rt_last_tick;
@@ -858,10 +859,7 @@ int main(int argc, char **argv)
                 uint64_t exp = 0;
                 if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp && exp > 0) {
                     double tick = now_s();
-                    a.rt_missed += (long)(exp - 1);
-                    if (exp > 1) {
-                        a.rt_missed_by_stretch[dtp_stretch_bin(exp - 1)] += (long)(exp - 1);
-                    }
+                    dtp_count_missed(exp, &a.rt_missed, a.rt_missed_by_stretch);
                     if (a.rt_periods > 0 && a.rt_jitter_n < a.rt_jitter_cap) {
                         a.rt_jitter[a.rt_jitter_n++] = (float)(fabs(tick - a.rt_last_tick - dt) * 1e6);
                     }
