@@ -1,7 +1,9 @@
 # mk/sil-unit.mk - CMocka unit tests of SIL code that the plant runs every step.
 #   make test-sil-unit     tests/unit/test_expr.c with sil/expr.c and
 #                          tests/unit/test_truth_encode.c with sil/truth_encode.c
-#                          (against lcm-gen's encoder), plain and ASan+UBSan
+#                          (against lcm-gen's encoder) and
+#                          tests/unit/test_eventlog_write.c with sil/eventlog_write.c
+#                          (against liblcm's event log writer), plain and ASan+UBSan
 .PHONY: test-sil-unit
 TEST_TARGETS += test-sil-unit
 
@@ -29,6 +31,18 @@ $(SIL_UNIT_DIR)/test_truth_encode-san: $(TRUTH_ENC_SRC) sil/truth_encode.h sil/p
 	@mkdir -p $(@D)
 	$(CC) $(TRUTH_ENC_CFLAGS) $(SIL_UNIT_SAN) $(TRUTH_ENC_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
 
+EVLOG_SRC := tests/unit/test_eventlog_write.c sil/eventlog_write.c
+EVLOG_CFLAGS := $(SIL_UNIT_CFLAGS) $(LCM_CFLAGS)
+
+$(SIL_UNIT_DIR)/test_eventlog_write: $(EVLOG_SRC) sil/eventlog_write.h | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(EVLOG_CFLAGS) -D_GNU_SOURCE $(EVLOG_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
+
+$(SIL_UNIT_DIR)/test_eventlog_write-san: $(EVLOG_SRC) sil/eventlog_write.h | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(EVLOG_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(EVLOG_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
+
 test-sil-unit: $(SIL_UNIT_DIR)/test_expr $(SIL_UNIT_DIR)/test_expr-san \
-               $(SIL_UNIT_DIR)/test_truth_encode $(SIL_UNIT_DIR)/test_truth_encode-san
+               $(SIL_UNIT_DIR)/test_truth_encode $(SIL_UNIT_DIR)/test_truth_encode-san \
+               $(SIL_UNIT_DIR)/test_eventlog_write $(SIL_UNIT_DIR)/test_eventlog_write-san
 	@for b in $^; do echo "--- $$b"; $$b || exit 1; done

@@ -48,31 +48,31 @@ static int64_t utime_now(void)
     return (int64_t)tv.tv_sec * 1000000 + tv.tv_usec;
 }
 
-/* Encodes a queued TRUTH: the bytes of dat_truth_t_encode() on the rows
- * publish_truth() in plant_main.c fills (components d >= dim are 0 there as
- * here: the plant never sets them; u and w are 0 at the final step). */
-static int encode_truth(batch_log_t *bl, batch_log_slot_t *sl)
-{
-    return truth_encode(sl->buf, bl->buflen, bl->truth_hash, bl->run, sl->step, sl->t, bl->n, sl->dim,
-                        sl->final, sl->agents);
-}
-
-/* Writes one queued event on <prefix><name> (the writer thread, or inline). */
+/* Writes one queued event on <prefix><name> (the writer thread, or inline).
+ * A TRUTH is encoded straight into the log's buffer: the bytes of
+ * dat_truth_t_encode() on the rows publish_truth() in plant_main.c fills
+ * (components d >= dim are 0 there as here: the plant never sets them; u
+ * and w are 0 at the final step). */
 static int write_slot(batch_log_t *bl, batch_log_slot_t *sl)
 {
-    int len = sl->len > 0 ? sl->len : encode_truth(bl, sl);
-    char ch[160];
-    snprintf(ch, sizeof ch, "%s%s", bl->prefix, sl->name);
-    lcm_eventlog_event_t ev;
-    memset(&ev, 0, sizeof ev);
-    ev.timestamp = sl->timestamp;
-    ev.channellen = (int32_t)strlen(ch);
-    ev.channel = ch;
-    ev.datalen = len;
-    ev.data = sl->buf;
-    if (len < 0 || lcm_eventlog_write_event(bl->log, &ev) != 0) {
+    const int truth = sl->len <= 0;
+    const size_t maxdata = truth ? (size_t)truth_encoded_size(bl->n) : (size_t)sl->len;
+    uint8_t *data = evlog_begin(bl->log, bl->prefix, bl->prefix_len, sl->name, strlen(sl->name), maxdata);
+    if (!data) {
         return -1;
     }
+    int len = sl->len;
+    if (truth) {
+        len = truth_encode(data, (int)maxdata, bl->truth_hash, bl->run, sl->step, sl->t, bl->n, sl->dim,
+                           sl->final, sl->agents);
+        if (len < 0) {
+            errno = 0; /* "encoding failed" */
+            return -1;
+        }
+    } else {
+        memcpy(data, sl->buf, (size_t)len);
+    }
+    evlog_end(bl->log, sl->timestamp, (size_t)len);
     return 0;
 }
 
@@ -248,16 +248,19 @@ int batch_log_open(batch_log_t *bl, const char *path, int32_t run, int n)
         memset(bl->slot[k].agents, 0, snap);
     }
     unlink(path);
-    bl->log = lcm_eventlog_create(path, "w");
-    if (!bl->log) {
+    /* the events are built in a 1 MiB buffer (at least two of the largest):
+     * a write(2) per MiB; evlog_open touches it, so its page faults are
+     * taken here too */
+    static evlog_t g_evlog;
+    const size_t maxev = EVLOG_HEADER + sizeof bl->prefix + sizeof bl->slot[0].name + (size_t)bl->buflen;
+    const size_t cap = (size_t)1 << 20 > 2 * maxev ? (size_t)1 << 20 : 2 * maxev;
+    if (evlog_open(&g_evlog, path, cap) != 0) {
         fprintf(stderr, "dat-batch: cannot create %s: %s\n", path, strerror(errno));
         free_slots(bl);
         return -1;
     }
-    /* a 256 KiB stdio buffer: a write(2) per 256 KiB instead of per 4 KiB */
-    static char iobuf[256 << 10];
-    memset(iobuf, 0, sizeof iobuf); /* its page faults here too */
-    setvbuf(bl->log->f, iobuf, _IOFBF, sizeof iobuf);
+    bl->log = &g_evlog;
+    bl->prefix_len = strlen(bl->prefix);
     const char *inl = getenv("DAT_BATCH_LOG_INLINE"); /* 1: no writer thread (for comparisons) */
     if (inl && strcmp(inl, "1") == 0) {
         return 0;
@@ -370,8 +373,8 @@ int batch_log_flush(batch_log_t *bl)
             sched_yield();
         }
     }
-    /* the writer is idle now: nothing is queued */
-    if (fflush(bl->log->f) != 0 || ferror(bl->log->f)) {
+    /* the writer is idle now: nothing is queued, and its buffer is ours */
+    if (evlog_flush(bl->log) != 0) {
         note_failure(bl, errno);
     }
     return has_failed(bl) ? -1 : 0;
@@ -381,7 +384,7 @@ int batch_log_close(batch_log_t *bl)
 {
     int rc = 0;
     if (bl->log) {
-        rc = batch_log_flush(bl); /* flush first: lcm_eventlog_destroy's fclose reports nothing */
+        rc = batch_log_flush(bl);
         if (bl->threaded) {
             batch_log_impl_t *im = bl->impl;
             atomic_store(&im->stop, 1); /* seq_cst, before wake_writer reads the flag: see writer() */
@@ -389,7 +392,10 @@ int batch_log_close(batch_log_t *bl)
             pthread_join(im->thread, NULL);
             bl->threaded = 0;
         }
-        lcm_eventlog_destroy(bl->log);
+        if (evlog_close(bl->log) != 0 && rc == 0) {
+            note_failure(bl, errno);
+            rc = -1;
+        }
         bl->log = NULL;
     }
     free_slots(bl);

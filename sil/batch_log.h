@@ -1,5 +1,5 @@
 /*
- * batch_log.h - dat-batch's run log: an LCM event log (lcm_eventlog_*, no
+ * batch_log.h - dat-batch's run log: an LCM event log (eventlog_write.h, no
  * network) with the messages the SIL's run bus carries (HELLO, TRUTH,
  * EVENT) and, optionally, the control bus's (SENSOR, FILTER, COMMAND), on
  * the same channels <prefix><NAME>, so dat-export, dat-plot and dat-inspect
@@ -13,7 +13,7 @@
 
 #include <stdint.h>
 
-#include <lcm/eventlog.h>
+#include "eventlog_write.h"
 
 #include "dat_command_t.h"
 #include "dat_filter_t.h"
@@ -40,8 +40,9 @@ typedef struct {
 #define BATCH_LOG_MAX_SLOTS 256
 
 typedef struct {
-    lcm_eventlog_t *log;     /* NULL: logging off (every call is a no-op) */
+    evlog_t *log;            /* NULL: logging off (every call is a no-op) */
     char prefix[96];         /* channel prefix, "DAT_<run>_" */
+    size_t prefix_len;
     int32_t run;
     int n;
     int buflen;              /* per slot, sized for the largest TRUTH */

@@ -24,7 +24,7 @@
  * byte.  What the SIL needs for losses (retransmission, timeouts, the join
  * handshake) has no counterpart here: nothing is lost.
  *
- * Outputs in DIR: log.lcm (lcm_eventlog: HELLO of every agent, EVENT start,
+ * Outputs in DIR: log.lcm (an LCM event log: HELLO of every agent, EVENT start,
  * TRUTH every truth_every steps and TRUTH(N), EVENT end, on the channels
  * DAT_<run>_<NAME>, run = this process id unless --run) and summary.json with
  * the lockstep summary's fields ("mode": "batch").  --truth-every N writes

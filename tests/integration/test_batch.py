@@ -370,6 +370,34 @@ def test_fast_and_checked_paths_fail_alike(tmp_path):
     assert runs["fast"][1:] == runs["checked"][1:]
 
 
+@pytest.mark.parametrize("inline", [False, True], ids=["writer-thread", "inline"])
+def test_log_write_failure_stops_the_run_as_log_error(inline, tmp_path):
+    """A log that cannot be written stops the run: exit 1, the reason on stderr,
+    "status": "log error" in summary.json, and what reached the file is readable
+    (every TRUTH in it, from step 0 on without a gap).  The failure is made by a
+    file size limit of 1 MiB (RLIMIT_FSIZE, SIGXFSZ ignored, so write(2) fails with
+    EFBIG); case 1's log is 3 MB."""
+    import resource
+    import signal
+
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, 1 << 20))
+
+    out = tmp_path / "run"
+    env = {**ENV, **({"DAT_BATCH_LOG_INLINE": "1"} if inline else {})}
+    res = subprocess.run([str(BIN / "dat-batch"), str(SCN_DIR / "paper-case1.scn"), "--out", str(out)],
+                         capture_output=True, text=True, timeout=120, env=env, preexec_fn=limit)
+    assert res.returncode == 1, res.stderr
+    assert "dat-batch: cannot write the log: File too large" in res.stderr, res.stderr
+    assert "log error" in res.stderr.splitlines()[-1], res.stderr
+    s = summary(out)
+    assert s["status"] == "log error" and s["dat_achieved"] is False and 0 < s["steps_done"] < 20000, s
+    assert (out / "log.lcm").stat().st_size == 1 << 20
+    steps = sorted(truth_records(out / "log.lcm"))
+    assert len(steps) > 300 and steps == list(range(0, 10 * len(steps), 10)), steps[:5]
+
+
 BAD = sorted((TEST_SCN / "bad").glob("*.scn"))
 
 

@@ -1,0 +1,130 @@
+/* eventlog_write.c - see eventlog_write.h */
+#include "eventlog_write.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define EVLOG_MAGIC 0xEDA1DA01u
+
+static void put32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)(v >> 24);
+    p[1] = (uint8_t)(v >> 16);
+    p[2] = (uint8_t)(v >> 8);
+    p[3] = (uint8_t)v;
+}
+
+static void put64(uint8_t *p, uint64_t v)
+{
+    put32(p, (uint32_t)(v >> 32));
+    put32(p + 4, (uint32_t)v);
+}
+
+int evlog_open(evlog_t *l, const char *path, size_t cap)
+{
+    memset(l, 0, sizeof *l);
+    l->fd = -1;
+    l->rec = (size_t)-1;
+    if (cap < EVLOG_HEADER) {
+        errno = EINVAL;
+        return -1;
+    }
+    l->buf = malloc(cap);
+    if (!l->buf) {
+        return -1;
+    }
+    memset(l->buf, 0, cap);
+    l->cap = cap;
+    l->fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (l->fd < 0) {
+        int e = errno;
+        free(l->buf);
+        l->buf = NULL;
+        errno = e;
+        return -1;
+    }
+    return 0;
+}
+
+int evlog_flush(evlog_t *l)
+{
+    size_t off = 0;
+    while (off < l->len) {
+        ssize_t w = write(l->fd, l->buf + off, l->len - off);
+        if (w < 0) {
+            if (errno == EINTR) {
+                continue;
+            }
+            /* what was not written stays buffered (nothing is written twice) */
+            memmove(l->buf, l->buf + off, l->len - off);
+            l->len -= off;
+            return -1;
+        }
+        off += (size_t)w;
+    }
+    l->len = 0;
+    return 0;
+}
+
+uint8_t *evlog_begin(evlog_t *l, const char *prefix, size_t plen, const char *name, size_t nlen,
+                     size_t maxdata)
+{
+    l->rec = (size_t)-1;
+    const size_t clen = plen + nlen;
+    if (clen > INT32_MAX || maxdata > INT32_MAX || EVLOG_HEADER + clen + maxdata > l->cap) {
+        errno = EMSGSIZE;
+        return NULL;
+    }
+    const size_t need = EVLOG_HEADER + clen + maxdata;
+    if (l->cap - l->len < need && evlog_flush(l) != 0) {
+        return NULL;
+    }
+    uint8_t *p = l->buf + l->len;
+    memcpy(p + EVLOG_HEADER, prefix, plen);
+    memcpy(p + EVLOG_HEADER + plen, name, nlen);
+    put32(p + 20, (uint32_t)clen);
+    l->rec = l->len;
+    return p + EVLOG_HEADER + clen;
+}
+
+void evlog_end(evlog_t *l, int64_t timestamp, size_t datalen)
+{
+    if (l->rec == (size_t)-1) {
+        return;
+    }
+    uint8_t *p = l->buf + l->rec;
+    const size_t clen = ((size_t)p[20] << 24) | ((size_t)p[21] << 16) | ((size_t)p[22] << 8) | p[23];
+    put32(p, EVLOG_MAGIC);
+    put64(p + 4, (uint64_t)l->eventnum);
+    put64(p + 12, (uint64_t)timestamp);
+    put32(p + 24, (uint32_t)datalen);
+    l->len = l->rec + EVLOG_HEADER + clen + datalen;
+    l->rec = (size_t)-1;
+    l->eventnum++;
+}
+
+int evlog_close(evlog_t *l)
+{
+    int rc = 0, e = 0;
+    if (l->fd >= 0) {
+        if (evlog_flush(l) != 0) {
+            rc = -1;
+            e = errno;
+        }
+        if (close(l->fd) != 0 && rc == 0) {
+            rc = -1;
+            e = errno;
+        }
+    }
+    free(l->buf);
+    memset(l, 0, sizeof *l);
+    l->fd = -1;
+    l->rec = (size_t)-1;
+    if (rc != 0) {
+        errno = e;
+    }
+    return rc;
+}

@@ -1,0 +1,247 @@
+/* test_eventlog_write.c - CMocka tests of sil/eventlog_write.c.
+ *
+ * dat-batch writes its log.lcm with evlog_* instead of liblcm's
+ * lcm_eventlog_write_event().  The files must be the same byte for byte:
+ * here both write the same random events (channels of 0 to 300 bytes, data
+ * of 0 to 5000 bytes, timestamps anywhere in int64, among them negative
+ * ones) into two files, with buffers small enough that evlog flushes in
+ * the middle of the sequence, and the files are compared; liblcm then reads
+ * evlog's file back.  Also: an event begun and not ended is not written,
+ * one that can never fit is refused with EMSGSIZE, and a failing write
+ * (/dev/full) is reported by evlog_flush and evlog_close. */
+#include <errno.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include <lcm/eventlog.h>
+
+#include "eventlog_write.h"
+
+static uint64_t rng = 0x2545f4914f6cdd1du;
+
+static uint64_t next_u64(void)
+{
+    rng ^= rng << 13; /* xorshift64: deterministic, so a failure repeats */
+    rng ^= rng >> 7;
+    rng ^= rng << 17;
+    return rng;
+}
+
+typedef struct {
+    char prefix[160], name[160];
+    size_t plen, nlen;
+    uint8_t data[5000];
+    size_t dlen;
+    int64_t timestamp;
+} event_t;
+
+static void random_event(event_t *e)
+{
+    e->plen = next_u64() % 160;
+    e->nlen = 1 + next_u64() % 140; /* a channel of at least one byte: liblcm reads no empty one */
+    for (size_t k = 0; k < e->plen; ++k) {
+        e->prefix[k] = (char)(' ' + next_u64() % 95);
+    }
+    for (size_t k = 0; k < e->nlen; ++k) {
+        e->name[k] = (char)(' ' + next_u64() % 95);
+    }
+    e->dlen = next_u64() % 8 == 0 ? 0 : next_u64() % sizeof e->data;
+    for (size_t k = 0; k < e->dlen; ++k) {
+        e->data[k] = (uint8_t)next_u64();
+    }
+    e->timestamp = (int64_t)next_u64();
+}
+
+static char *read_file(const char *path, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *b = malloc((size_t)n + 1);
+    assert_non_null(b);
+    assert_int_equal(fread(b, 1, (size_t)n, f), (size_t)n);
+    fclose(f);
+    *len = (size_t)n;
+    return b;
+}
+
+static void tmp_path(char *buf, size_t len, const char *what)
+{
+    const char *dir = getenv("TMPDIR");
+    snprintf(buf, len, "%s/test_eventlog_write-%ld-%s.lcm", dir && *dir ? dir : "/tmp", (long)getpid(), what);
+}
+
+/* The same events through liblcm and through evlog with buffer size cap. */
+static void compare_with_liblcm(size_t cap, int events)
+{
+    char ref_path[512], got_path[512];
+    tmp_path(ref_path, sizeof ref_path, "ref");
+    tmp_path(got_path, sizeof got_path, "got");
+    lcm_eventlog_t *ref = lcm_eventlog_create(ref_path, "w");
+    assert_non_null(ref);
+    evlog_t got;
+    assert_int_equal(evlog_open(&got, got_path, cap), 0);
+    static event_t e;
+    int flushes_due = 0;
+    for (int k = 0; k < events; ++k) {
+        random_event(&e);
+        if (EVLOG_HEADER + e.plen + e.nlen + e.dlen > cap) {
+            e.dlen = 0; /* fits: cap >= header + 300 */
+        }
+        char ch[320];
+        memcpy(ch, e.prefix, e.plen);
+        memcpy(ch + e.plen, e.name, e.nlen);
+        ch[e.plen + e.nlen] = '\0';
+        lcm_eventlog_event_t le = {0};
+        le.timestamp = e.timestamp;
+        le.channellen = (int32_t)(e.plen + e.nlen);
+        le.channel = ch;
+        le.datalen = (int32_t)e.dlen;
+        le.data = e.data;
+        assert_int_equal(lcm_eventlog_write_event(ref, &le), 0);
+        flushes_due += got.cap - got.len < EVLOG_HEADER + e.plen + e.nlen + e.dlen;
+        uint8_t *d = evlog_begin(&got, e.prefix, e.plen, e.name, e.nlen, e.dlen);
+        assert_non_null(d);
+        memcpy(d, e.data, e.dlen);
+        evlog_end(&got, e.timestamp, e.dlen);
+    }
+    lcm_eventlog_destroy(ref);
+    assert_int_equal(evlog_close(&got), 0);
+    if (cap < 100000) {
+        assert_true(flushes_due > 10); /* the buffer was written in the middle of the sequence */
+    }
+    size_t rl, gl;
+    char *rb = read_file(ref_path, &rl), *gb = read_file(got_path, &gl);
+    assert_int_equal(gl, rl);
+    assert_memory_equal(gb, rb, rl);
+    /* and liblcm reads evlog's file back, event by event */
+    lcm_eventlog_t *in = lcm_eventlog_create(got_path, "r");
+    assert_non_null(in);
+    int count = 0;
+    for (lcm_eventlog_event_t *ev; (ev = lcm_eventlog_read_next_event(in)) != NULL; ++count) {
+        assert_int_equal(ev->eventnum, count);
+        lcm_eventlog_free_event(ev);
+    }
+    assert_int_equal(count, events);
+    lcm_eventlog_destroy(in);
+    free(rb);
+    free(gb);
+    unlink(ref_path);
+    unlink(got_path);
+}
+
+static void test_small_buffer(void **state)
+{
+    (void)state;
+    compare_with_liblcm(EVLOG_HEADER + 300 + 5000, 400);
+}
+
+static void test_large_buffer(void **state)
+{
+    (void)state;
+    compare_with_liblcm((size_t)1 << 20, 400);
+}
+
+static void test_tiny_buffer(void **state)
+{
+    (void)state;
+    compare_with_liblcm(EVLOG_HEADER + 300, 300); /* data-less events only: one per flush */
+}
+
+static void test_begin_without_end(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path(path, sizeof path, "abandon");
+    evlog_t l;
+    assert_int_equal(evlog_open(&l, path, 4096), 0);
+    uint8_t *d = evlog_begin(&l, "DAT_1_", 6, "TRUTH", 5, 100);
+    assert_non_null(d);
+    memset(d, 0xab, 100);
+    d = evlog_begin(&l, "DAT_1_", 6, "EVENT", 5, 3); /* the first is dropped */
+    assert_non_null(d);
+    memcpy(d, "end", 3);
+    evlog_end(&l, 42, 3);
+    evlog_end(&l, 43, 3); /* nothing begun: no effect */
+    assert_int_equal(evlog_close(&l), 0);
+    size_t len;
+    char *b = read_file(path, &len);
+    assert_int_equal(len, EVLOG_HEADER + 11 + 3);
+    const uint8_t head[EVLOG_HEADER] = {0xed, 0xa1, 0xda, 0x01, 0, 0, 0, 0, 0, 0, 0, 0,
+                                        0,    0,    0,    0,    0, 0, 0, 42, 0, 0, 0, 11, 0, 0, 0, 3};
+    assert_memory_equal(b, head, sizeof head);
+    assert_memory_equal(b + EVLOG_HEADER, "DAT_1_EVENTend", 14);
+    free(b);
+    unlink(path);
+}
+
+static void test_too_large(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path(path, sizeof path, "large");
+    evlog_t l;
+    assert_int_equal(evlog_open(&l, path, 256), 0);
+    errno = 0;
+    assert_null(evlog_begin(&l, "DAT_1_", 6, "TRUTH", 5, 256 - EVLOG_HEADER - 11 + 1));
+    assert_int_equal(errno, EMSGSIZE);
+    assert_non_null(evlog_begin(&l, "DAT_1_", 6, "TRUTH", 5, 256 - EVLOG_HEADER - 11));
+    assert_int_equal(evlog_close(&l), 0);
+    unlink(path);
+}
+
+static void test_write_error(void **state)
+{
+    (void)state;
+    if (access("/dev/full", W_OK) != 0) {
+        skip();
+    }
+    evlog_t l;
+    assert_int_equal(evlog_open(&l, "/dev/full", 4096), 0);
+    uint8_t *d = evlog_begin(&l, "C", 1, "", 0, 10);
+    assert_non_null(d);
+    memset(d, 1, 10);
+    evlog_end(&l, 1, 10);
+    errno = 0;
+    assert_int_equal(evlog_flush(&l), -1);
+    assert_int_equal(errno, ENOSPC);
+    /* a full buffer's next event needs a flush, which fails too */
+    errno = 0;
+    assert_null(evlog_begin(&l, "C", 1, "", 0, 4096 - EVLOG_HEADER - 1));
+    assert_int_equal(errno, ENOSPC);
+    errno = 0;
+    assert_int_equal(evlog_close(&l), -1);
+    assert_int_equal(errno, ENOSPC);
+}
+
+static void test_open_error(void **state)
+{
+    (void)state;
+    evlog_t l;
+    errno = 0;
+    assert_int_equal(evlog_open(&l, "/nonexistent-dir/log.lcm", 4096), -1);
+    assert_int_equal(errno, ENOENT);
+    assert_null(l.buf);
+    assert_int_equal(evlog_close(&l), 0); /* closing what did not open is harmless */
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_small_buffer),  cmocka_unit_test(test_large_buffer),
+        cmocka_unit_test(test_tiny_buffer),   cmocka_unit_test(test_begin_without_end),
+        cmocka_unit_test(test_too_large),     cmocka_unit_test(test_write_error),
+        cmocka_unit_test(test_open_error),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
