@@ -574,6 +574,12 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double progress_peri
             *status = "interrupted";
             return 130;
         }
+        /* expirations beyond the run's last period (a stall at its end) are
+         * not periods of the run: neither integrated nor counted as missed */
+        const uint64_t left = (uint64_t)(g_scn.steps - c->pl.step);
+        if (exp > left) {
+            exp = left;
+        }
         c->plant_missed += (long)(exp - 1);
         c->plant_periods++;
         if (pump(c, 0) < 0) {

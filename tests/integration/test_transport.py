@@ -290,6 +290,65 @@ def fifo_permitted():
     return os.WIFEXITED(st) and os.WEXITSTATUS(st) == 0
 
 
+def child_pids(pid: int, name: str):
+    """The pids of pid's children whose command is name."""
+    found = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            st = (d / "status").read_text()
+            comm = (d / "comm").read_text().strip()
+        except OSError:
+            continue
+        m = re.search(r"^PPid:\s+(\d+)$", st, flags=re.M)
+        if m and int(m.group(1)) == pid and comm == name:
+            found.append(int(d.name))
+    return found
+
+
+def has_timerfd(pid: int) -> bool:
+    try:
+        return any("timerfd" in os.readlink(f) for f in (Path(f"/proc/{pid}/fd")).iterdir())
+    except OSError:
+        return False
+
+
+def test_realtime_plant_stalled_past_the_end_counts_only_the_runs_periods(tmp_path):
+    """The plant stopped (SIGSTOP) for 1.5 s once its period timer exists, in a 1 s
+    run, so the stall covers the end of the run: when it resumes, it integrates what
+    is left of the run and ends; the timer's expirations beyond the last period are
+    neither integrated nor counted as missed (periods + missed = steps)."""
+    out = tmp_path / "rt"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(SMALL), "--out", str(out), "--progress", "0",
+                             "--realtime", "--rt-priority", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        plant, t0 = None, time.monotonic()
+        while plant is None and time.monotonic() - t0 < 30 and proc.poll() is None:
+            pids = child_pids(proc.pid, "dat-plant")
+            if pids and has_timerfd(pids[0]):
+                plant = pids[0]
+            else:
+                time.sleep(0.002)
+        assert plant is not None, "no dat-plant with a period timer"
+        os.kill(plant, signal.SIGSTOP)
+        time.sleep(1.5)
+        os.kill(plant, signal.SIGCONT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"] == 1000, s["status"]
+    rt = s["realtime"]
+    assert rt["plant_periods"] + rt["plant_missed"] == s["steps"], rt
+    assert rt["plant_missed"] > 0  # the periods of the stall that were in the run
+    assert s["wall_s"] >= 1.4
+
+
 @pytest.mark.parametrize("prio", [[], ["--rt-priority", "0"], ["--rt-priority", "5"]], ids=["default", "normal", "fifo"])
 def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
     out = tmp_path / "rt"
