@@ -21,24 +21,24 @@ $(SIL_UNIT_DIR)/test_expr-san: tests/unit/test_expr.c sil/expr.c sil/expr.h | $(
 	$(CC) $(SIL_UNIT_CFLAGS) $(SIL_UNIT_SAN) tests/unit/test_expr.c sil/expr.c $(SIL_UNIT_LIBS) -o $@
 
 TRUTH_ENC_SRC := tests/unit/test_truth_encode.c sil/truth_encode.c $(GEN_C)/dat_truth_t.c
-TRUTH_ENC_CFLAGS := $(SIL_UNIT_CFLAGS) -I$(GEN_C) $(LCM_CFLAGS)
+TRUTH_ENC_CFLAGS := $(SIL_UNIT_CFLAGS) -Itests/unit -I$(GEN_C) $(LCM_CFLAGS)
 
-$(SIL_UNIT_DIR)/test_truth_encode: $(TRUTH_ENC_SRC) sil/truth_encode.h sil/plant.h $(LCM_STAMP_C) | $(DEPS_TEST_STAMP)
+$(SIL_UNIT_DIR)/test_truth_encode: $(TRUTH_ENC_SRC) tests/unit/unit_rng.h sil/truth_encode.h sil/plant.h $(LCM_STAMP_C) | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
 	$(CC) $(TRUTH_ENC_CFLAGS) $(TRUTH_ENC_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
 
-$(SIL_UNIT_DIR)/test_truth_encode-san: $(TRUTH_ENC_SRC) sil/truth_encode.h sil/plant.h $(LCM_STAMP_C) | $(DEPS_TEST_STAMP)
+$(SIL_UNIT_DIR)/test_truth_encode-san: $(TRUTH_ENC_SRC) tests/unit/unit_rng.h sil/truth_encode.h sil/plant.h $(LCM_STAMP_C) | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
 	$(CC) $(TRUTH_ENC_CFLAGS) $(SIL_UNIT_SAN) $(TRUTH_ENC_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
 
 EVLOG_SRC := tests/unit/test_eventlog_write.c sil/eventlog_write.c
-EVLOG_CFLAGS := $(SIL_UNIT_CFLAGS) $(LCM_CFLAGS)
+EVLOG_CFLAGS := $(SIL_UNIT_CFLAGS) -Itests/unit $(LCM_CFLAGS)
 
-$(SIL_UNIT_DIR)/test_eventlog_write: $(EVLOG_SRC) sil/eventlog_write.h | $(DEPS_TEST_STAMP)
+$(SIL_UNIT_DIR)/test_eventlog_write: $(EVLOG_SRC) tests/unit/unit_rng.h sil/eventlog_write.h | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
 	$(CC) $(EVLOG_CFLAGS) -D_GNU_SOURCE $(EVLOG_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
 
-$(SIL_UNIT_DIR)/test_eventlog_write-san: $(EVLOG_SRC) sil/eventlog_write.h | $(DEPS_TEST_STAMP)
+$(SIL_UNIT_DIR)/test_eventlog_write-san: $(EVLOG_SRC) tests/unit/unit_rng.h sil/eventlog_write.h | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
 	$(CC) $(EVLOG_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(EVLOG_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
 

@@ -1,14 +1,18 @@
 """What the integration tests share: where the binaries are, the environment the
 tools need, scenario variants of the small test scenario, exporting a run's
-trajectory, and a free inbox port block."""
+trajectory, a free inbox port block, and handling the processes a test starts
+(their children, stopping one for a while, reaping them)."""
 
 from __future__ import annotations
 
 import os
 import re
+import signal
 import socket
 import subprocess
 import sys
+import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -63,3 +67,41 @@ def free_port_base(nports: int = 16) -> int:
             for s in socks:
                 s.close()
     pytest.fail("no free port block")
+
+
+def child_pids(pid: int, comm: str | None = None) -> list[int]:
+    """pid's children (from /proc), only those whose command is comm if given."""
+    try:
+        kids = [int(k) for k in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+    if comm is None:
+        return kids
+    found = []
+    for k in kids:
+        try:
+            if Path(f"/proc/{k}/comm").read_text().strip() == comm:
+                found.append(k)
+        except OSError:
+            pass  # gone meanwhile
+    return found
+
+
+def pause(pid: int, seconds: float) -> None:
+    """Stops pid (SIGSTOP) for seconds, then lets it go on (SIGCONT)."""
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        time.sleep(seconds)
+    finally:
+        os.kill(pid, signal.SIGCONT)
+
+
+@contextmanager
+def reaped(proc: subprocess.Popen):
+    """proc, killed and waited for when the block is left while it still runs."""
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

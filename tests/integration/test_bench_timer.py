@@ -3,7 +3,7 @@ period of every process is accounted for, run or missed, and bad usage is refuse
 import json
 import subprocess
 
-from sil_helpers import BIN
+from sil_helpers import BIN, child_pids, pause, reaped
 
 TIMER = BIN / "dat-bench-timer"
 
@@ -41,28 +41,21 @@ def test_bad_usage_exits_2_naming_the_option():
 
 def test_a_stall_lands_in_the_longest_stretch_bin():
     # stop the timer process for 0.2 s: one stretch of about 200 missed periods (dtp_stretch_bin)
-    import os
-    import signal
     import time
     p = subprocess.Popen([str(TIMER), "--n", "1", "--duration", "1.5", "--rt-priority", "0"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+    with reaped(p):
         child = None
         for _ in range(200):  # its one child, once forked
-            kids = open(f"/proc/{p.pid}/task/{p.pid}/children").read().split()
+            kids = child_pids(p.pid)
             if kids:
-                child = int(kids[0])
+                child = kids[0]
                 break
             time.sleep(0.01)
         assert child is not None, "dat-bench-timer forked no process"
         time.sleep(0.3)
-        os.kill(child, signal.SIGSTOP)
-        time.sleep(0.2)
-        os.kill(child, signal.SIGCONT)
+        pause(child, 0.2)
         out, err = p.communicate(timeout=30)
-    finally:
-        if p.poll() is None:
-            p.kill()
     assert p.returncode == 0, err
     d = json.loads(out)
     assert d["periods"] + d["missed"] == 1500

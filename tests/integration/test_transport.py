@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from sil_helpers import BIN, ENV, SMALL, export, free_port_base, scenario_with
+from sil_helpers import BIN, ENV, SMALL, child_pids, export, free_port_base, pause, reaped, scenario_with
 
 
 def run_sil(scenario: Path, out: Path, *extra, timeout=120):
@@ -290,23 +290,6 @@ def fifo_permitted():
     return os.WIFEXITED(st) and os.WEXITSTATUS(st) == 0
 
 
-def child_pids(pid: int, name: str):
-    """The pids of pid's children whose command is name."""
-    found = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            st = (d / "status").read_text()
-            comm = (d / "comm").read_text().strip()
-        except OSError:
-            continue
-        m = re.search(r"^PPid:\s+(\d+)$", st, flags=re.M)
-        if m and int(m.group(1)) == pid and comm == name:
-            found.append(int(d.name))
-    return found
-
-
 def has_timerfd(pid: int) -> bool:
     try:
         return any("timerfd" in os.readlink(f) for f in (Path(f"/proc/{pid}/fd")).iterdir())
@@ -323,7 +306,7 @@ def test_realtime_plant_stalled_past_the_end_counts_only_the_runs_periods(tmp_pa
     proc = subprocess.Popen([str(BIN / "dat-sil"), str(SMALL), "--out", str(out), "--progress", "0",
                              "--realtime", "--rt-priority", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
-    try:
+    with reaped(proc):
         plant, t0 = None, time.monotonic()
         while plant is None and time.monotonic() - t0 < 30 and proc.poll() is None:
             pids = child_pids(proc.pid, "dat-plant")
@@ -332,14 +315,8 @@ def test_realtime_plant_stalled_past_the_end_counts_only_the_runs_periods(tmp_pa
             else:
                 time.sleep(0.002)
         assert plant is not None, "no dat-plant with a period timer"
-        os.kill(plant, signal.SIGSTOP)
-        time.sleep(1.5)
-        os.kill(plant, signal.SIGCONT)
+        pause(plant, 1.5)
         _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     assert proc.returncode == 0, err
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "ok" and s["steps_done"] == s["steps"] == 1000, s["status"]

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import pytest
 
-from sil_helpers import BIN, ENV, export as export_run, free_port_base, scenario_with
+from sil_helpers import BIN, ENV, export as export_run, free_port_base, reaped, scenario_with
 
 GROUP = "239.255.76.67"
 N = 6
@@ -152,7 +152,7 @@ def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
     out = tmp_path / "attacked"
     proc = run_sil(scn, out, base)
     inj = Injector()
-    try:
+    with reaped(proc):
         first = proc.stderr.readline()
         m = re.search(r"run (\d+), ports (\d+)\.\.", first)
         assert m, first
@@ -174,10 +174,6 @@ def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
             time.sleep(0.05)
         assert proc.poll() is None, "the run ended before the attack was over: make it longer"
         _, err = proc.communicate(timeout=300)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     assert proc.returncode == 0, err
     s = json.loads((out / "summary.json").read_text())
     # never used: the trajectory is exactly the clean run's

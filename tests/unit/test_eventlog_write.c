@@ -24,16 +24,11 @@
 #include <lcm/eventlog.h>
 
 #include "eventlog_write.h"
+#include "unit_rng.h"
 
 static uint64_t rng = 0x2545f4914f6cdd1du;
 
-static uint64_t next_u64(void)
-{
-    rng ^= rng << 13; /* xorshift64: deterministic, so a failure repeats */
-    rng ^= rng >> 7;
-    rng ^= rng << 17;
-    return rng;
-}
+static uint64_t next_u64(void) { return unit_rng_next(&rng); }
 
 typedef struct {
     char prefix[160], name[160];

@@ -19,18 +19,13 @@
 
 #include "dat_truth_t.h"
 #include "truth_encode.h"
+#include "unit_rng.h"
 
 #define MAX_N 1000
 
 static uint64_t rng = 0x9e3779b97f4a7c15u;
 
-static uint64_t next_u64(void)
-{
-    rng ^= rng << 13; /* xorshift64: deterministic, so a failure repeats */
-    rng ^= rng >> 7;
-    rng ^= rng << 17;
-    return rng;
-}
+static uint64_t next_u64(void) { return unit_rng_next(&rng); }
 
 /* Random doubles: half arbitrary bit patterns, half special values. */
 static double any_double(void)
