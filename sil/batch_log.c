@@ -224,9 +224,12 @@ int batch_log_open(batch_log_t *bl, const char *path, int32_t run, int n)
     if (!path) {
         return 0;
     }
-    /* TRUTH: 6 arrays of n x 3 doubles plus a small header; HELLO and EVENT
-     * are far smaller (strings are ours and short) */
-    bl->buflen = truth_encoded_size(n) + 4096;
+    /* a slot's buf holds what is encoded when queued: HELLO, EVENT and the
+     * control messages, all small (at most 8 neighbours; strings are ours
+     * and short; an encoder that finds no room fails, and the run with it).
+     * TRUTH (6 arrays of n x 3 doubles) is encoded by the writer straight
+     * into the log's buffer. */
+    bl->buflen = 4096;
     bl->truth_hash = __dat_truth_t_get_hash();
     const size_t snap = (size_t)n * sizeof(plant_agent_t);
     size_t per_slot = (size_t)bl->buflen + snap;
@@ -252,7 +255,9 @@ int batch_log_open(batch_log_t *bl, const char *path, int32_t run, int n)
      * a write(2) per MiB; evlog_open touches it, so its page faults are
      * taken here too */
     static evlog_t g_evlog;
-    const size_t maxev = EVLOG_HEADER + sizeof bl->prefix + sizeof bl->slot[0].name + (size_t)bl->buflen;
+    const size_t truth_len = (size_t)truth_encoded_size(n);
+    const size_t maxev = EVLOG_HEADER + sizeof bl->prefix + sizeof bl->slot[0].name +
+                         (truth_len > (size_t)bl->buflen ? truth_len : (size_t)bl->buflen);
     const size_t cap = (size_t)1 << 20 > 2 * maxev ? (size_t)1 << 20 : 2 * maxev;
     if (evlog_open(&g_evlog, path, cap) != 0) {
         fprintf(stderr, "dat-batch: cannot create %s: %s\n", path, strerror(errno));

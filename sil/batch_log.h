@@ -45,7 +45,7 @@ typedef struct {
     size_t prefix_len;
     int32_t run;
     int n;
-    int buflen;              /* per slot, sized for the largest TRUTH */
+    int buflen;              /* per slot: HELLO, EVENT, control messages (not TRUTH) */
     int64_t truth_hash;      /* dat_truth_t's fingerprint (lcm-gen) */
     /* The writer thread encodes TRUTH and writes every event in the order
      * queued, so that the file's bytes are those of writing them inline but

@@ -78,8 +78,7 @@ uint8_t *evlog_begin(evlog_t *l, const char *prefix, size_t plen, const char *na
         errno = EMSGSIZE;
         return NULL;
     }
-    const size_t need = EVLOG_HEADER + clen + maxdata;
-    if (l->cap - l->len < need && evlog_flush(l) != 0) {
+    if (l->cap - l->len < EVLOG_HEADER + clen + maxdata && evlog_flush(l) != 0) {
         return NULL;
     }
     uint8_t *p = l->buf + l->len;
@@ -87,7 +86,8 @@ uint8_t *evlog_begin(evlog_t *l, const char *prefix, size_t plen, const char *na
     memcpy(p + EVLOG_HEADER + plen, name, nlen);
     put32(p + 20, (uint32_t)clen);
     l->rec = l->len;
-    return p + EVLOG_HEADER + clen;
+    l->data = l->len + EVLOG_HEADER + clen;
+    return l->buf + l->data;
 }
 
 void evlog_end(evlog_t *l, int64_t timestamp, size_t datalen)
@@ -96,12 +96,11 @@ void evlog_end(evlog_t *l, int64_t timestamp, size_t datalen)
         return;
     }
     uint8_t *p = l->buf + l->rec;
-    const size_t clen = ((size_t)p[20] << 24) | ((size_t)p[21] << 16) | ((size_t)p[22] << 8) | p[23];
     put32(p, EVLOG_MAGIC);
     put64(p + 4, (uint64_t)l->eventnum);
     put64(p + 12, (uint64_t)timestamp);
     put32(p + 24, (uint32_t)datalen);
-    l->len = l->rec + EVLOG_HEADER + clen + datalen;
+    l->len = l->data + datalen;
     l->rec = (size_t)-1;
     l->eventnum++;
 }

@@ -27,6 +27,7 @@ typedef struct {
     size_t len;        /* bytes buffered */
     size_t cap;
     size_t rec;        /* offset of the event begun (evlog_begin), or (size_t)-1 */
+    size_t data;       /* offset of its data */
     int64_t eventnum;  /* of the next event */
 } evlog_t;
 
