@@ -826,9 +826,18 @@ int main(int argc, char **argv)
     if (wait_ms < 1) {
         wait_ms = 1;
     }
+    /* The lockstep's waits: only an agent waiting for its neighbours' FILTER
+     * has something to do when nothing arrives (re-send its own every
+     * retransmission period, a poll with a high-resolution timeout in
+     * dtp_recv).  Waiting for the next SENSOR it has nothing to do but watch
+     * the plant's silence, so it waits up to 100 ms (a tenth of the plant
+     * timeout if shorter; not under 20 ms), which dtp_recv does blocked in
+     * recvmmsg itself: one system call fewer per step than poll + recvmmsg. */
+    int idle_ms = (int)(plant_timeout * 100.0);
+    idle_ms = idle_ms > 100 ? 100 : idle_ms < 20 ? 20 : idle_ms;
     while (!g_signal && !a.stop && !a.fatal) {
-        double t = now_s();
-        if (a.state == ST_JOINING && t - last_hello >= 0.02) {
+        double t = 0; /* now: each branch below sets it after its wait */
+        if (a.state == ST_JOINING && (t = now_s()) - last_hello >= 0.02) {
             send_hello(&a);
             last_hello = t;
         }
@@ -882,11 +891,13 @@ int main(int argc, char **argv)
                     dispatch(&a, ch, d, l);
                 }
             }
+            t = now_s();
         } else {
             const char *ch;
             const void *d;
             size_t l;
-            got = dtp_recv(&a.tp, a.state == ST_JOINING ? 20 : wait_ms, &ch, &d, &l);
+            int timeout = a.state == ST_JOINING ? 20 : a.state == ST_WAIT_NEIGHBORS ? wait_ms : idle_ms;
+            got = dtp_recv(&a.tp, timeout, &ch, &d, &l);
             if (got < 0) {
                 fprintf(stderr, "agent %d: receive error: %s\n", id, strerror(errno));
                 rc = 1;
@@ -903,7 +914,6 @@ int main(int argc, char **argv)
                 a.last_progress = t;
             }
         }
-        t = now_s();
         double limit = a.state == ST_JOINING ? join_timeout : plant_timeout;
         if (t - a.last_plant_msg > limit) {
             fprintf(stderr, "agent %d: no message from the plant for %.1f s (at step %lld); exiting\n",
