@@ -58,13 +58,23 @@ int evlog_flush(evlog_t *l)
             if (errno == EINTR) {
                 continue;
             }
-            /* what was not written stays buffered (nothing is written twice) */
-            memmove(l->buf, l->buf + off, l->len - off);
-            l->len -= off;
+            int e = errno;
+            if (off > 0 && ftruncate(l->fd, l->written) == 0 && lseek(l->fd, l->written, SEEK_SET) == l->written) {
+                /* the part written is cut off again: the file ends with its
+                 * last whole event and the buffer is kept whole */
+            } else if (off > 0) {
+                /* (not a file that can be cut: /dev/full, a pipe) what was
+                 * not written stays buffered, nothing is written twice */
+                memmove(l->buf, l->buf + off, l->len - off);
+                l->len -= off;
+                l->written += (off_t)off;
+            }
+            errno = e;
             return -1;
         }
         off += (size_t)w;
     }
+    l->written += (off_t)l->len;
     l->len = 0;
     return 0;
 }

@@ -18,6 +18,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <sys/types.h>
 
 #define EVLOG_HEADER 28 /* bytes before the channel */
 
@@ -29,6 +30,7 @@ typedef struct {
     size_t rec;        /* offset of the event begun (evlog_begin), or (size_t)-1 */
     size_t data;       /* offset of its data */
     int64_t eventnum;  /* of the next event */
+    off_t written;     /* bytes in the file: whole events (see evlog_flush) */
 } evlog_t;
 
 /* Creates (or truncates) path with mode 0666 & ~umask, as fopen(path, "w")
@@ -48,7 +50,13 @@ uint8_t *evlog_begin(evlog_t *l, const char *prefix, size_t plen, const char *na
  * file (the next evlog_begin starts over). */
 void evlog_end(evlog_t *l, int64_t timestamp, size_t datalen);
 
-/* Writes what is buffered (no fsync, like fflush).  0, or -1 with errno. */
+/* Writes what is buffered (no fsync, like fflush).  0, or -1 with errno.
+ * A write that fails part-way through the buffer (a full disk, a file
+ * size limit) leaves the file ending with its last whole event: the part
+ * written is cut off again with ftruncate(2), and the buffer stays whole,
+ * so a later flush that succeeds writes it after that event.  A file that
+ * cannot be cut (not a regular file) keeps the part written, and only the
+ * rest stays buffered. */
 int evlog_flush(evlog_t *l);
 
 /* Flushes, closes the file and frees the buffer.  0, or -1 with errno if

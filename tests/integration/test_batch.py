@@ -374,7 +374,7 @@ def test_fast_and_checked_paths_fail_alike(tmp_path):
 def test_log_write_failure_stops_the_run_as_log_error(inline, tmp_path):
     """A log that cannot be written stops the run: exit 1, the reason on stderr,
     "status": "log error" in summary.json, and what reached the file is readable
-    (every TRUTH in it, from step 0 on without a gap).  The failure is made by a
+    (every TRUTH in it, from step 0 on without a gap) and ends with a whole event.  The failure is made by a
     file size limit of 1 MiB (RLIMIT_FSIZE, SIGXFSZ ignored, so write(2) fails with
     EFBIG); case 1's log is 3 MB."""
     import resource
@@ -393,7 +393,17 @@ def test_log_write_failure_stops_the_run_as_log_error(inline, tmp_path):
     assert "log error" in res.stderr.splitlines()[-1], res.stderr
     s = summary(out)
     assert s["status"] == "log error" and s["dat_achieved"] is False and 0 < s["steps_done"] < 20000, s
-    assert (out / "log.lcm").stat().st_size == 1 << 20
+    # the file ends with its last whole event (the part of the failed write
+    # that reached the file is cut off again), within the 1 MiB
+    data = (out / "log.lcm").read_bytes()
+    off = events = 0
+    while off < len(data):
+        assert data[off:off + 4] == b"\xed\xa1\xda\x01", f"no event at byte {off}"
+        assert int.from_bytes(data[off + 4:off + 12], "big") == events
+        clen, dlen = int.from_bytes(data[off + 20:off + 24], "big"), int.from_bytes(data[off + 24:off + 28], "big")
+        off += 28 + clen + dlen
+        events += 1
+    assert off == len(data) and (1 << 20) - 4096 < len(data) <= 1 << 20, (off, len(data))
     steps = sorted(truth_records(out / "log.lcm"))
     assert len(steps) > 300 and steps == list(range(0, 10 * len(steps), 10)), steps[:5]
 

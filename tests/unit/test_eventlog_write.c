@@ -7,8 +7,10 @@
  * ones) into two files, with buffers small enough that evlog flushes in
  * the middle of the sequence, and the files are compared; liblcm then reads
  * evlog's file back.  Also: an event begun and not ended is not written,
- * one that can never fit is refused with EMSGSIZE, and a failing write
- * (/dev/full) is reported by evlog_flush and evlog_close. */
+ * one that can never fit is refused with EMSGSIZE, a failing write
+ * (/dev/full) is reported by evlog_flush and evlog_close, and a write that
+ * fails part-way (a file size limit) leaves the file ending with a whole
+ * event, and loses nothing once writing works again. */
 #include <errno.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -17,6 +19,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <signal.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cmocka.h>
@@ -219,6 +223,73 @@ static void test_write_error(void **state)
     assert_int_equal(errno, ENOSPC);
 }
 
+/* Reads path with liblcm: the events must be numbered 0, 1, 2, ... and
+ * each have len bytes of data filled with its number; returns how many. */
+static int count_events(const char *path, int32_t len)
+{
+    lcm_eventlog_t *in = lcm_eventlog_create(path, "r");
+    assert_non_null(in);
+    int count = 0;
+    for (lcm_eventlog_event_t *ev; (ev = lcm_eventlog_read_next_event(in)) != NULL; ++count) {
+        assert_int_equal(ev->eventnum, count);
+        assert_int_equal(ev->datalen, len);
+        assert_int_equal(((const uint8_t *)ev->data)[0], (uint8_t)count);
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(in);
+    return count;
+}
+
+static void add_events(evlog_t *l, int from, int count, size_t len)
+{
+    for (int k = from; k < from + count; ++k) {
+        uint8_t *d = evlog_begin(l, "DAT_1_", 6, "TRUTH", 5, len);
+        assert_non_null(d);
+        memset(d, k, len);
+        evlog_end(l, 1000 + k, len);
+    }
+}
+
+static void test_partial_write(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path(path, sizeof path, "partial");
+    const size_t len = 100, ev = EVLOG_HEADER + 11 + 100; /* 139 bytes an event */
+    evlog_t l;
+    assert_int_equal(evlog_open(&l, path, 4096), 0);
+    add_events(&l, 0, 5, len);
+    assert_int_equal(evlog_flush(&l), 0);
+    /* a file size limit of 1000 bytes: the next 5 events (to 1390 bytes)
+     * are written up to byte 1000, then the write fails with EFBIG */
+    struct rlimit old, lim;
+    assert_int_equal(getrlimit(RLIMIT_FSIZE, &old), 0);
+    lim = old;
+    lim.rlim_cur = 1000;
+    void (*old_handler)(int) = signal(SIGXFSZ, SIG_IGN);
+    assert_int_equal(setrlimit(RLIMIT_FSIZE, &lim), 0);
+    add_events(&l, 5, 5, len);
+    errno = 0;
+    int rc = evlog_flush(&l);
+    int err = errno;
+    assert_int_equal(setrlimit(RLIMIT_FSIZE, &old), 0);
+    signal(SIGXFSZ, old_handler);
+    assert_int_equal(rc, -1);
+    assert_int_equal(err, EFBIG);
+    /* the file ends with the 5th event, not in the middle of the 8th */
+    size_t flen;
+    free(read_file(path, &flen));
+    assert_int_equal(flen, 5 * ev);
+    assert_int_equal(count_events(path, (int32_t)len), 5);
+    /* the limit gone, nothing is lost and nothing written twice */
+    add_events(&l, 10, 2, len);
+    assert_int_equal(evlog_close(&l), 0);
+    free(read_file(path, &flen));
+    assert_int_equal(flen, 12 * ev);
+    assert_int_equal(count_events(path, (int32_t)len), 12);
+    unlink(path);
+}
+
 static void test_open_error(void **state)
 {
     (void)state;
@@ -236,7 +307,7 @@ int main(void)
         cmocka_unit_test(test_small_buffer),  cmocka_unit_test(test_large_buffer),
         cmocka_unit_test(test_tiny_buffer),   cmocka_unit_test(test_begin_without_end),
         cmocka_unit_test(test_too_large),     cmocka_unit_test(test_write_error),
-        cmocka_unit_test(test_open_error),
+        cmocka_unit_test(test_partial_write), cmocka_unit_test(test_open_error),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
