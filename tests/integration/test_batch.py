@@ -6,7 +6,8 @@ dat-export; the trajectory files must be equal byte for byte, and so must
 every TRUTH message (also u_i and w_i, which the CSV leaves out) and the
 summary's metrics.  The same on small scenarios of both algorithms (p = 3,
 another graph, a boundary layer, another truth_every) in all three
-arithmetics, and on case 1 (shortened) with ARITH=fixed.
+arithmetics, on case 1 (shortened) with ARITH=fixed, and on a ring of 100
+agent processes with 1 % of the control messages dropped (retransmissions).
 
 Run by `make test-batch` (which sets DAT_TEST_BATCH=1 and builds the float
 and fixed binaries); skipped inside `make test-integration`, which collects the whole
@@ -228,6 +229,25 @@ def test_paper_case1_fixed_batch_equals_lockstep(tmp_path):
     batch = tmp_path / "batch"
     run_batch(BIN_FIXED, scn, batch)
     assert_same_run(lock, batch, tmp_path, min_csv=10_000)
+
+
+def test_hundred_agent_lockstep_with_losses_equals_the_batch(tmp_path):
+    """Lossless at scale: a ring of 100 agent processes (0.5 s, case 1's gains and
+    signals) through the lockstep SIL with 1 % of the control messages dropped in
+    the send path, so that the plant re-sends SENSORs and the agents FILTERs, gives
+    the batch's trajectory and TRUTH byte for byte.  (`make bench`'s n = 100 runs
+    retransmit now and then on this machine; their trajectories are not compared
+    there.)"""
+    scn = tmp_path / "ring100.scn"
+    scn.write_text((SCN_DIR / "paper-case1.scn").read_text().replace("(i-5)", "(i-n/2)"))
+    scenario_variant(scn, scn, name="ring100-losses", n="100", duration="0.5", error_window="0.2")
+    lock = run_sil_complete(BIN, scn, tmp_path / "lock", "--faults", "drop=0.01,seed=7", "--retransmit-ms", "1")
+    s = summary(lock)
+    assert s["retransmits"] > 0 and s["transport"]["plant_injected_drops"] > 0, s["transport"]
+    batch = tmp_path / "batch"
+    run_batch(BIN, scn, batch)
+    assert_same_run(lock, batch, tmp_path, min_csv=100_000)
+    assert summary(batch)["n"] == 100 and summary(batch)["steps_done"] == 500
 
 
 # ---------------------------------------------------------------- the batch's own outputs
