@@ -212,6 +212,35 @@ def test_sigint_stops_everything_and_keeps_log_readable(tmp_path):
     assert read_log_fully(out / "log.lcm") > 0
 
 
+def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
+    """SIGSTOP the plant: alive for the launcher, silent for the agents. Each agent,
+    waiting for its next SENSOR, exits after 5 s without a message from the plant
+    (its default --plant-timeout; it checks at least every 100 ms), and the run
+    fails naming that; nothing is left running."""
+    from sil_helpers import child_pids
+
+    proc, out = start_long_run(tmp_path)
+    plants = child_pids(proc.pid, "dat-plant")
+    assert len(plants) == 1, plants
+    ours = set(agent_pids(proc.pid))
+    os.kill(plants[0], signal.SIGSTOP)
+    t0 = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=20)
+    finally:
+        try:
+            os.kill(plants[0], signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+        proc.kill()
+    elapsed = time.monotonic() - t0
+    assert proc.returncode not in (0, None)
+    assert 4.9 < elapsed < 8, f"took {elapsed:.2f} s"
+    assert re.search(r"agent \d+: no message from the plant for 5\.0 s \(at step \d+\); exiting", err), err
+    assert not set(agent_pids()) & ours
+    assert processes_of_run(out) == []
+
+
 def test_stopped_agent_is_named_by_the_plant(tmp_path):
     # SIGSTOP: alive but silent, so only the plant's timeout can catch it
     proc, out = start_long_run(tmp_path)
