@@ -80,6 +80,26 @@ static void tmp_path(char *buf, size_t len, const char *what)
     snprintf(buf, len, "%s/test_eventlog_write-%ld-%s.lcm", dir && *dir ? dir : "/tmp", (long)getpid(), what);
 }
 
+/* Reads path with liblcm: the events must be numbered 0, 1, 2, ...; with
+ * len >= 0 each must also have len bytes of data filled with its number.
+ * Returns how many there are. */
+static int count_events(const char *path, int32_t len)
+{
+    lcm_eventlog_t *in = lcm_eventlog_create(path, "r");
+    assert_non_null(in);
+    int count = 0;
+    for (lcm_eventlog_event_t *ev; (ev = lcm_eventlog_read_next_event(in)) != NULL; ++count) {
+        assert_int_equal(ev->eventnum, count);
+        if (len >= 0) {
+            assert_int_equal(ev->datalen, len);
+            assert_int_equal(((const uint8_t *)ev->data)[0], (uint8_t)count);
+        }
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(in);
+    return count;
+}
+
 /* The same events through liblcm and through evlog with buffer size cap. */
 static void compare_with_liblcm(size_t cap, int events)
 {
@@ -124,15 +144,7 @@ static void compare_with_liblcm(size_t cap, int events)
     assert_int_equal(gl, rl);
     assert_memory_equal(gb, rb, rl);
     /* and liblcm reads evlog's file back, event by event */
-    lcm_eventlog_t *in = lcm_eventlog_create(got_path, "r");
-    assert_non_null(in);
-    int count = 0;
-    for (lcm_eventlog_event_t *ev; (ev = lcm_eventlog_read_next_event(in)) != NULL; ++count) {
-        assert_int_equal(ev->eventnum, count);
-        lcm_eventlog_free_event(ev);
-    }
-    assert_int_equal(count, events);
-    lcm_eventlog_destroy(in);
+    assert_int_equal(count_events(got_path, -1), events);
     free(rb);
     free(gb);
     unlink(ref_path);
@@ -221,23 +233,6 @@ static void test_write_error(void **state)
     errno = 0;
     assert_int_equal(evlog_close(&l), -1);
     assert_int_equal(errno, ENOSPC);
-}
-
-/* Reads path with liblcm: the events must be numbered 0, 1, 2, ... and
- * each have len bytes of data filled with its number; returns how many. */
-static int count_events(const char *path, int32_t len)
-{
-    lcm_eventlog_t *in = lcm_eventlog_create(path, "r");
-    assert_non_null(in);
-    int count = 0;
-    for (lcm_eventlog_event_t *ev; (ev = lcm_eventlog_read_next_event(in)) != NULL; ++count) {
-        assert_int_equal(ev->eventnum, count);
-        assert_int_equal(ev->datalen, len);
-        assert_int_equal(((const uint8_t *)ev->data)[0], (uint8_t)count);
-        lcm_eventlog_free_event(ev);
-    }
-    lcm_eventlog_destroy(in);
-    return count;
 }
 
 static void add_events(evlog_t *l, int from, int count, size_t len)
