@@ -314,10 +314,6 @@ static int fill(dtp_t *t, int flags)
     return r;
 }
 
-/* Waits shorter than this poll instead of blocking in recvmmsg with
- * SO_RCVTIMEO (see dtp_recv). */
-#define DTP_RCVTIMEO_MIN_MS 20
-
 int dtp_recv(dtp_t *t, int timeout_ms, const char **channel, const void **data, size_t *len)
 {
     if (t->rx_port < 0) {

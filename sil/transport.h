@@ -111,7 +111,10 @@ int dtp_send(dtp_t *t, int port, const char *channel, const void *data, size_t l
  * timeout_ms (0: do not wait).  Returns 1 with *channel, *data, *len set
  * (valid until the next call), 0 on timeout, -1 on a socket error.  Packets
  * that are not LC02 short messages (or truncated) are counted in t->bad and
- * skipped. */
+ * skipped.  A wait of DTP_RCVTIMEO_MIN_MS or more blocks in recvmmsg itself
+ * (SO_RCVTIMEO, which counts in scheduler ticks); a shorter one polls first
+ * (a high-resolution timeout, one system call more). */
+#define DTP_RCVTIMEO_MIN_MS 20
 int dtp_recv(dtp_t *t, int timeout_ms, const char **channel, const void **data, size_t *len);
 
 /* Releases messages held for reordering (called when the endpoint is about

@@ -831,10 +831,11 @@ int main(int argc, char **argv)
      * retransmission period, a poll with a high-resolution timeout in
      * dtp_recv).  Waiting for the next SENSOR it has nothing to do but watch
      * the plant's silence, so it waits up to 100 ms (a tenth of the plant
-     * timeout if shorter; not under 20 ms), which dtp_recv does blocked in
-     * recvmmsg itself: one system call fewer per step than poll + recvmmsg. */
+     * timeout if shorter; not under DTP_RCVTIMEO_MIN_MS), which dtp_recv does
+     * blocked in recvmmsg itself: one system call fewer per step than poll +
+     * recvmmsg. */
     int idle_ms = (int)(plant_timeout * 100.0);
-    idle_ms = idle_ms > 100 ? 100 : idle_ms < 20 ? 20 : idle_ms;
+    idle_ms = idle_ms > 100 ? 100 : idle_ms < DTP_RCVTIMEO_MIN_MS ? DTP_RCVTIMEO_MIN_MS : idle_ms;
     while (!g_signal && !a.stop && !a.fatal) {
         double t = 0; /* now: each branch below sets it after its wait */
         if (a.state == ST_JOINING && (t = now_s()) - last_hello >= 0.02) {
