@@ -124,6 +124,33 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
     return pid;
 }
 
+/* The first live child of this kind, or NULL. */
+static const child_t *find_kind(child_kind_t kind)
+{
+    for (int k = 0; k < g_nchild; ++k) {
+        if (g_child[k].kind == kind && g_child[k].alive) {
+            return &g_child[k];
+        }
+    }
+    return NULL;
+}
+
+/* The state letter of /proc/PID/stat (R, S, D, T, Z, ...), or '?'. */
+static char proc_state(pid_t pid)
+{
+    char path[64], buf[512];
+    snprintf(path, sizeof path, "/proc/%d/stat", (int)pid);
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        return '?';
+    }
+    size_t len = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[len] = 0;
+    const char *rp = strrchr(buf, ')'); /* the command name may hold spaces and ')' */
+    return rp && rp[1] == ' ' && rp[2] ? rp[2] : '?';
+}
+
 /* Reaps exited children; returns the index of one that exited, or -1. */
 static int reap(void)
 {
@@ -771,6 +798,18 @@ int main(int argc, char **argv)
                 break;
             }
             continue;
+        }
+        if (c->kind == KIND_AGENT && !plant_done && WIFEXITED(c->status) && WEXITSTATUS(c->status) == 3) {
+            /* dat-agent's exit code 3: no message from the plant for its plant
+             * timeout. The plant is alive (it has not been reaped), so it is
+             * the silent one: name it as the cause, with its state. */
+            const child_t *pl = find_kind(KIND_PLANT);
+            char st = pl ? proc_state(pl->pid) : '?';
+            fprintf(stderr, "dat-sil: FAILED: the plant (pid %d) went silent: %s %s during the run (no message from the plant for its plant timeout); the plant is %s\n",
+                    pl ? (int)pl->pid : -1, name, how,
+                    st == 'T' || st == 't' ? "stopped (SIGSTOP or a debugger)" : st == 'D' ? "blocked in the kernel (state D)" : "running but sends nothing");
+            rc = 1;
+            break;
         }
         fprintf(stderr, "dat-sil: FAILED: %s %s%s\n", name, how,
                 c->kind == KIND_AGENT ? (plant_done ? " after the end" : " during the run") : "");

@@ -237,6 +237,9 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
     assert proc.returncode not in (0, None)
     assert 4.9 < elapsed < 8, f"took {elapsed:.2f} s"
     assert re.search(r"agent \d+: no message from the plant for 5\.0 s \(at step \d+\); exiting", err), err
+    # the launcher names the plant as the cause, and its state
+    assert re.search(rf"dat-sil: FAILED: the plant \(pid {plants[0]}\) went silent: agent \d+ \(pid \d+\) "
+                     r"exited with code 3 during the run .*; the plant is stopped", err), err
     assert not set(agent_pids()) & ours
     assert processes_of_run(out) == []
 

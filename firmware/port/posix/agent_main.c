@@ -21,6 +21,12 @@
  * Real-time mode (--realtime): the periodic task runs from a timerfd at dt on
  * the latest sensor sample and the latest neighbour w_j it has; missed
  * periods and period jitter are reported to the plant (RTSTATS) at the end.
+ *
+ * Exit codes: 0 the plant ended the run (EVENT end/abort); 1 a transport or
+ * system error; 2 usage; 3 no message from the plant for --plant-timeout
+ * (120 s while joining): the launcher names the plant as silent; 4 a fatal
+ * protocol error (named on stderr); 75 --exit-at-step (fault injection);
+ * 128 + N stopped by signal N (SIGINT, SIGTERM) with no other error.
  */
 #include <errno.h>
 #include <getopt.h>
