@@ -2,7 +2,7 @@
  * "The discretisation of the filter").
  *
  *   dat-filter-variants SCENARIO.scn --filter explicit|semi-implicit [--eps E]
- *                       [--where both|control|filter] [--trace FILE]
+ *                       [--where both|control|filter] [--exchanges M] [--trace FILE]
  *
  * Algorithm 1 (paper (vel-free-fil-in), (vel-free-fil), (vel-free-control))
  * in double, written out here on its own, with the plant of sil/plant.c in
@@ -34,6 +34,18 @@
  * --where control         only the control law's (vel-free-control); the filter keeps sgn;
  * --where filter          only the filter's (vel-free-fil-in); the control law keeps sgn.
  *                         (Variants of our own: is one of the two places enough?)
+ *
+ * --exchanges M           a variant of our own: M exchanges of w per control
+ *                         period (default 1, Algorithm 1 as the core runs it).
+ *                         The sensor sample (so y_i) and u_i stay once per
+ *                         period dt; the filter (vel-free-fil-in) is stepped M
+ *                         times with dt/M, each time with w_i = ups_i - alpha y_i
+ *                         and the neighbours' w_j of that sub-step (the
+ *                         communication M times as fast as the control). u_i
+ *                         uses the w of the first sub-step, so M = 1 is the
+ *                         explicit filter bit for bit, and its edge terms stay
+ *                         antisymmetric (sum_i u_i = sum_i a_i^r) for every M.
+ *                         Explicit filter only.
  */
 #include <errno.h>
 #include <math.h>
@@ -101,7 +113,7 @@ static double solve_own(double c, const double *wj, int deg, double dt, double b
 int main(int argc, char **argv)
 {
     const char *path = NULL, *trace = NULL;
-    int semi = -1, where = 0; /* 0 both, 1 control, 2 filter */
+    int semi = -1, where = 0, exchanges = 1; /* where: 0 both, 1 control, 2 filter */
     double eps = -1;
     static const char *const where_names[] = {"both", "control", "filter"};
     for (int a = 1; a < argc; ++a) {
@@ -131,6 +143,15 @@ int main(int argc, char **argv)
                 fprintf(stderr, "dat-filter-variants: --where must be both, control or filter (got '%s')\n", m);
                 return 1;
             }
+        } else if (strcmp(argv[a], "--exchanges") == 0 && has) {
+            char *end;
+            errno = 0;
+            const long m = strtol(argv[++a], &end, 10);
+            if (*argv[a] == '\0' || *end != '\0' || errno != 0 || m < 1 || m > 64) {
+                fprintf(stderr, "dat-filter-variants: --exchanges must be an integer 1..64 (got '%s')\n", argv[a]);
+                return 1;
+            }
+            exchanges = (int)m;
         } else if (strcmp(argv[a], "--trace") == 0 && has) {
             trace = argv[++a];
         } else if (argv[a][0] != '-' && path == NULL) {
@@ -143,7 +164,11 @@ int main(int argc, char **argv)
     }
     if (path == NULL || semi < 0) {
         fprintf(stderr, "usage: dat-filter-variants SCENARIO.scn --filter explicit|semi-implicit "
-                        "[--eps E] [--where both|control|filter] [--trace FILE]\n");
+                        "[--eps E] [--where both|control|filter] [--exchanges M] [--trace FILE]\n");
+        return 1;
+    }
+    if (exchanges > 1 && semi) {
+        fprintf(stderr, "dat-filter-variants: --exchanges needs --filter explicit\n");
         return 1;
     }
     char err[SCN_ERR_LEN];
@@ -224,9 +249,30 @@ int main(int argc, char **argv)
                     const double c = ups[i][d] - alpha * y[i][d] + dt * (y[i][d] - ar);
                     const double v = solve_own(c, wj, deg, dt, beta, gamma, eps_f);
                     ups[i][d] = v + alpha * y[i][d];
-                } else {
+                } else if (exchanges == 1) {
                     /* (vel-free-fil-in), forward Euler */
                     ups[i][d] += dt * (((y[i][d] - beta * dw) - gamma * sf) - ar);
+                }
+            }
+        }
+        /* --exchanges M: M forward-Euler sub-steps of (vel-free-fil-in) with dt/M,
+         * w (vel-free-fil) exchanged before each; y_i and a_i^r held */
+        for (int sub = 0; exchanges > 1 && sub < exchanges; ++sub) {
+            const double h = dt / exchanges;
+            for (int i = 0; sub > 0 && i < n; ++i) {
+                for (int d = 0; d < p; ++d) {
+                    w[i][d] = ups[i][d] - alpha * y[i][d];
+                }
+            }
+            for (int i = 0; i < n; ++i) {
+                for (int d = 0; d < p; ++d) {
+                    double dw = 0.0, sf = 0.0;
+                    for (int j = 0; j < g_scn.degree[i]; ++j) {
+                        const double wj = w[g_scn.neighbors[i][j]][d];
+                        dw += w[i][d] - wj;
+                        sf += sat_unit(w[i][d] - wj, eps_f);
+                    }
+                    ups[i][d] += h * (((y[i][d] - beta * dw) - gamma * sf) - pa[i].ar[d]);
                 }
             }
         }
@@ -238,10 +284,10 @@ int main(int argc, char **argv)
     }
     double fpe, fve;
     plant_final_errors(&pl, &fpe, &fve);
-    printf("{\"scenario\": \"%s\", \"filter\": \"%s\", \"eps\": %.17g, \"where\": \"%s\", \"steps\": %ld, \"nonfinite\": %d, "
+    printf("{\"scenario\": \"%s\", \"filter\": \"%s\", \"eps\": %.17g, \"where\": \"%s\", \"exchanges\": %d, \"steps\": %ld, \"nonfinite\": %d, "
            "\"max_pos_err\": %.17g, \"max_vel_err\": %.17g, \"max_sum_drift\": %.17g, "
            "\"final_pos_err\": %.17g, \"final_vel_err\": %.17g}\n",
-           g_scn.name, semi ? "semi-implicit" : "explicit", eps, where_names[where], pl.step, pl.nonfinite, pl.max_pos_err,
+           g_scn.name, semi ? "semi-implicit" : "explicit", eps, where_names[where], exchanges, pl.step, pl.nonfinite, pl.max_pos_err,
            pl.max_vel_err, pl.max_sum_drift, fpe, fve);
     free(pa);
     free(ups);
