@@ -344,7 +344,11 @@ static inline int dat_dt_valid(dat_dt_t v) { return v > 0; }
  * this equals dat_mul(d, a) bit for bit: the product is the same one shifted
  * left by DAT_FIXED_DT_FRAC - DAT_FIXED_FRAC bits, and the rounding
  * floor((p 2^s + 2^(F+s-1) - c) / 2^(F+s)) = floor((p + 2^(F-1) - c) / 2^F)
- * for c in {0, 1} (tested). */
+ * for c in {0, 1} (tested).
+ * It repeats dat_mul's code with the other shift on purpose: one shared
+ * helper with the shift as a parameter (even always_inline) made GCC 12's
+ * Cortex-M3 code of the core 7 % slower (535 against 500 instructions per
+ * control step, make bench-target; measured 2026-12-13). */
 #if (defined(__GNUC__) || defined(__clang__)) && !defined(DAT_FIXED_PORTABLE)
 static inline dat_real_t dat_mul_dt(dat_dt_t dt, dat_real_t a, dat_satcount_t *sat)
 {
