@@ -178,6 +178,8 @@ SIL_ARGS ?=
 TOOLS_ENV := PYTHONPATH=$(TOP)/$(GEN_PY)
 
 sil: deps build
+	@[ -f $(SCENARIO_FILE) ] || { echo "make sil: no scenario '$(SCENARIO)': neither a file nor sil/scenarios/$(SCENARIO).scn" \
+	    "(there: $(notdir $(basename $(wildcard sil/scenarios/*.scn))); or SCENARIO=path/to/file.scn)" >&2; exit 2; }
 	@$(B)/dat-scenario --check $(SCENARIO_FILE)
 	@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
 	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(SCENARIO_FILE) --scenario-bin $(B)/dat-scenario \

@@ -8,7 +8,8 @@ dat-plot, dat-summary) into a temporary SIL_OUT and checks what a user gets:
 - dat-inspect on the run's log.lcm names the right LCM type for every channel
   and its counts match the run: TRUTH has steps/truth_every + 1 distinct steps
   with none missing, each per-step channel that is logged has one message per
-  step; HELLO has every agent; --decode prints one JSON object per message.
+  step; HELLO has every agent; --decode prints one JSON object per message;
+- a mistyped SCENARIO= stops with a message naming it and the scenarios there are.
 
 Slow (one 20 s case-1 run): selected by `make test-make-sil`.
 """
@@ -132,3 +133,17 @@ def test_dat_inspect_decode_is_json_lines(run):
     assert recs[0]["step"] == 0 and recs[-1]["step"] == ch[name]["steps"] * ch[name]["stride"] - ch[name]["stride"]
     assert all(r["n"] == 10 and len(r["x"]) == 10 and len(r["x"][0]) == 3 for r in recs)
     assert [r["step"] for r in recs] == sorted({r["step"] for r in recs}), "TRUTH repeated or out of order"
+
+
+def test_make_sil_names_a_missing_scenario_and_what_is_there(tmp_path):
+    """A mistyped SCENARIO= stops with exit 2 before anything runs, naming what it
+    looked for and the scenarios there are; no output directory is made."""
+    out = tmp_path / "nope"
+    res = subprocess.run(["make", "--no-print-directory", "-C", str(REPO), "sil", "SCENARIO=paper-case-1",
+                          f"SIL_OUT={out}"], capture_output=True, text=True, timeout=900, env=ENV,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode != 0
+    assert ("make sil: no scenario 'paper-case-1': neither a file nor sil/scenarios/paper-case-1.scn"
+            in res.stderr), res.stderr[-2000:]
+    assert re.search(r"\(there: .*\bpaper-case1\b.*\bpaper-case2\b", res.stderr), res.stderr[-2000:]
+    assert not out.exists()
