@@ -206,8 +206,11 @@ def split_channel(channel: str):
 Event = collections.namedtuple("Event", "channel utime data")
 
 
-def read_log(path):
-    """All events of an lcm-logger log, in log order."""
+def read_log(path, warn=True):
+    """All events of an lcm-logger log, in log order.  Bytes after the last
+    whole event (a log cut off in the middle of a write: a crash, a full disk,
+    a logger still writing) are left out; with `warn` a line on stderr says
+    how many and where."""
     import lcm
 
     p = Path(path)
@@ -218,15 +221,25 @@ def read_log(path):
     except Exception as e:
         raise ToolError(f"{path}: cannot open as an LCM log: {e}") from e
     events = []
+    end = 0  # file offset just after the last whole event
     try:
-        for ev in log:
+        while True:
+            ev = log.read_next_event()
+            if ev is None:
+                break
             events.append(Event(ev.channel, ev.timestamp, ev.data))
+            end = log.tell()
+        size = log.size()
     except Exception as e:
         raise ToolError(f"{path}: corrupt LCM log after {len(events)} events: {e}") from e
     finally:
         log.close()
     if not events and p.stat().st_size > 0:
         raise ToolError(f"{path}: not an LCM log (no events could be read)")
+    if warn and size > end:
+        print(f"warning: {path}: {size - end} bytes after the last whole event (byte {end}) are not "
+              f"a whole event (the log was cut off while being written); read {len(events)} events",
+              file=sys.stderr)
     return events
 
 

@@ -1,4 +1,5 @@
 import os
+import re
 import subprocess
 import sys
 
@@ -66,3 +67,30 @@ def test_registry_covers_all_types(dat):
     assert _common.flatten({"a": 1, "b": [[1, 2], [3, 4]]}) == [("a", 1), ("b_0_0", 1), ("b_0_1", 2),
                                                                ("b_1_0", 3), ("b_1_1", 4)]
     assert _common.decode(reg, f.encode()[:12]) == (None, None)  # truncated
+
+
+def test_read_log_names_a_torn_last_event(tmp_path, dat, capsys):
+    """A log cut off in the middle of its last event (a crash or full disk while
+    the logger wrote) is read up to its last whole event, and a warning on stderr
+    says how many bytes were left out and where; a whole log gives no warning."""
+    path = write_truth_log(tmp_path / "whole.lcm", dat, synthetic_records(range(0, 50, 10)))
+    whole = _common.read_log(path)
+    assert len(whole) == 5
+    assert capsys.readouterr().err == ""
+    data = path.read_bytes()
+    torn = tmp_path / "torn.lcm"
+    torn.write_bytes(data[:-7])  # the last event loses its last 7 bytes
+    events = _common.read_log(torn)
+    assert events == whole[:4]
+    err = capsys.readouterr().err
+    m = re.search(r"warning: .*torn\.lcm: (\d+) bytes after the last whole event \(byte (\d+)\)", err)
+    assert m, err
+    tail, end = int(m.group(1)), int(m.group(2))
+    # the fifth event starts at `end`: an event is a 28-byte header (sync word, event
+    # number, timestamp, channel and data lengths), then its channel and data
+    last = whole[4]
+    assert end == len(data) - (28 + len(last.channel) + len(last.data))
+    assert data[end:end + 4] == b"\xed\xa1\xda\x01"  # the LCM log's event sync word
+    assert tail == len(last.channel) + len(last.data) + 28 - 7
+    assert _common.read_log(torn, warn=False) == whole[:4]
+    assert capsys.readouterr().err == ""
