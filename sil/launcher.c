@@ -4,6 +4,7 @@
  * and stops them all.
  *
  *   dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S (1, n/33 if larger)]
+ *           [--logger-timeout S (5; 0: no watch)]
  *           [--progress S] [--logger PATH] [--port-base PORT] [--log-control]
  *           [--realtime [--rt-priority P]] [--retransmit-ms MS] [--faults SPEC]
  *           (--realtime runs agents and plant under SCHED_FIFO 10 when permitted;
@@ -260,6 +261,94 @@ static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_
     return -1;
 }
 
+/* The loggers' watchdog during the run: a logger that is alive but has
+ * stopped writing (stopped, hung on its disk) would lose the run's messages
+ * once its socket buffer fills, and logger_sync would only notice at the end.
+ * So every LOGWATCH_PERIOD_S a probe EVENT goes out on the logger's bus, and
+ * each must be in its log within the --logger-timeout. The log is scanned
+ * incrementally from where it stood when the probe was sent (a probe can only
+ * come after that), a few times a second. */
+#define LOGWATCH_PERIOD_S 1.0
+#define LOGWATCH_SCAN_S 0.2
+#define LOGWATCH_REPUBLISH_S 0.5 /* udpm is lossy: the same probe again */
+
+typedef struct {
+    lcm_t *lcm;
+    const char *path;
+    char token[64];
+    int pending;        /* a probe is out and not yet in the log */
+    double sent;        /* when the pending probe was first sent */
+    double published;   /* when it was last (re)published */
+    double next_probe;  /* when to send the next one */
+    double scanned_at;  /* when the log was last scanned */
+    long scan_from;     /* file offset to scan from (overlap included) */
+} logwatch_t;
+
+/* Scans `path` from `*from` for `token`; moves *from on, keeping an overlap of
+ * strlen(token) - 1 bytes so a token across two reads is found. */
+static int log_scan(const char *path, long *from, const char *token)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        return 0;
+    }
+    static char buf[1 << 16];
+    const size_t tl = strlen(token);
+    int found = 0;
+    while (!found && fseek(f, *from, SEEK_SET) == 0) {
+        const size_t len = fread(buf, 1, sizeof buf, f);
+        for (size_t k = 0; k + tl <= len && !found; ++k) {
+            found = memcmp(buf + k, token, tl) == 0;
+        }
+        if (len < sizeof buf) {
+            *from += len >= tl ? (long)(len - (tl - 1)) : 0;
+            break;
+        }
+        *from += (long)(len - (tl - 1));
+    }
+    fclose(f);
+    return found;
+}
+
+static long file_size(const char *path)
+{
+    struct stat st;
+    return stat(path, &st) == 0 ? (long)st.st_size : 0;
+}
+
+/* One look at a logger; -1 if its pending probe is overdue (timeout > 0). */
+static int logwatch_poll(logwatch_t *w, const char *prefix, int run, double timeout, double now)
+{
+    static int seq;
+    char ch[160];
+    snprintf(ch, sizeof ch, "%sEVENT", prefix);
+    if (!w->pending && now >= w->next_probe) {
+        snprintf(w->token, sizeof w->token, "logger-watch-%d-%d", run, ++seq);
+        w->scan_from = file_size(w->path);
+        w->pending = 1;
+        w->sent = now;
+        w->published = 0;
+        w->scanned_at = now;
+    }
+    if (!w->pending) {
+        return 0;
+    }
+    if (now - w->published >= LOGWATCH_REPUBLISH_S) {
+        dat_event_t ev = {.run = run, .step = -1, .kind = (char *)"probe", .reason = w->token};
+        dat_event_t_publish(w->lcm, ch, &ev);
+        w->published = now;
+    }
+    if (now - w->scanned_at >= LOGWATCH_SCAN_S) {
+        w->scanned_at = now;
+        if (log_scan(w->path, &w->scan_from, w->token)) {
+            w->pending = 0;
+            w->next_probe = w->sent + LOGWATCH_PERIOD_S;
+            return 0;
+        }
+    }
+    return (timeout > 0 && now - w->sent > timeout) ? -1 : 0;
+}
+
 static void stop_logger(void)
 {
     for (int k = 0; k < g_nchild; ++k) {
@@ -332,6 +421,7 @@ static void fmt_list(char *buf, size_t len, const int *v, int n)
 static void usage(void)
 {
     fprintf(stderr, "usage: dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S]\n"
+                    "               [--logger-timeout S]\n"
                     "               [--progress S] [--logger PATH] [--port-base PORT] [--log-control]\n"
                     "               [--realtime [--rt-priority P]] [--retransmit-ms MS] [--faults SPEC]\n"
                     "               [--kill-agent I@K] [--restart-agent I@K]\n");
@@ -476,12 +566,13 @@ int main(int argc, char **argv)
 {
     const char *out_dir = NULL, *bin_dir = NULL, *url = "udpm://239.255.76.67:7667?ttl=0";
     const char *logger = NULL, *faults = NULL, *retransmit_s = NULL, *rt_prio_s = NULL;
-    double agent_timeout = -1, progress = 1.0;
+    double agent_timeout = -1, progress = 1.0, logger_timeout = 5.0;
     int port_base = -1, log_control = 0, realtime = 0;
     int kill_agent = -1, restart_agent = -1;
     long kill_step = -1, restart_step = -1;
     static const struct option opts[] = {
         {"out", 1, 0, 'o'}, {"bin-dir", 1, 0, 'b'}, {"url", 1, 0, 'u'}, {"agent-timeout", 1, 0, 'T'},
+        {"logger-timeout", 1, 0, 'W'},
         {"progress", 1, 0, 'p'}, {"logger", 1, 0, 'L'}, {"port-base", 1, 0, 'B'},
         {"log-control", 0, 0, 'l'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'}, {"retransmit-ms", 1, 0, 'R'},
         {"faults", 1, 0, 'f'}, {"kill-agent", 1, 0, 'k'}, {"restart-agent", 1, 0, 'K'},
@@ -495,6 +586,15 @@ int main(int argc, char **argv)
         case 'b': bin_dir = optarg; break;
         case 'u': url = optarg; break;
         case 'T': agent_timeout = strtod(optarg, NULL); break;
+        case 'W': {
+            char *end;
+            logger_timeout = strtod(optarg, &end);
+            if (end == optarg || *end != '\0' || !(logger_timeout >= 0) || logger_timeout > 1e6) {
+                fprintf(stderr, "dat-sil: --logger-timeout '%s': expected seconds >= 0 (0: no watch)\n", optarg);
+                return 2;
+            }
+            break;
+        }
         case 'p': progress = strtod(optarg, NULL); break;
         case 'L': logger = optarg; break;
         case 'B': port_base = atoi(optarg); break;
@@ -743,9 +843,17 @@ int main(int argc, char **argv)
         failed = 1;
     }
 
-    /* 4. watch: the first unexpected exit fails the run, naming the process */
+    /* 4. watch: the first unexpected exit fails the run, naming the process;
+     * so does a logger that stops writing (logwatch_t) */
     int rc = failed ? 1 : 0, plant_done = 0, restarted = 0;
     double plant_end = 0;
+    logwatch_t watch[2];
+    memset(watch, 0, sizeof watch);
+    for (int b = 0; b < nbus; ++b) {
+        watch[b].lcm = lcm_part[b];
+        watch[b].path = part_path[b];
+        watch[b].next_probe = sil_now() + LOGWATCH_PERIOD_S;
+    }
     while (!failed) {
         if (g_signal) {
             fprintf(stderr, "\ndat-sil: %s: stopping all processes\n", strsignal(g_signal));
@@ -755,6 +863,28 @@ int main(int argc, char **argv)
         int k = reap();
         if (k < 0) {
             if (plant_done && alive_count(0) == 0) {
+                break;
+            }
+            int silent = -1;
+            for (int b = 0; b < nbus && !plant_done && silent < 0; ++b) {
+                silent = logwatch_poll(&watch[b], prefix, run, logger_timeout, sil_now()) ? b : -1;
+            }
+            if (silent >= 0) {
+                const child_t *lg = NULL;
+                for (int j = 0; j < g_nchild; ++j) {
+                    lg = (g_child[j].kind == KIND_LOGGER && g_child[j].agent == silent) ? &g_child[j] : lg;
+                }
+                char lname[64];
+                const char st = lg ? proc_state(lg->pid) : '?';
+                fprintf(stderr, "dat-sil: FAILED: %s has not written the launcher's probe to %s within %.1f s "
+                        "(--logger-timeout); it is %s; stopping the run before its log loses messages\n",
+                        lg ? child_name(lg, lname, sizeof lname) : "the logger", part_path[silent], logger_timeout,
+                        st == 'T' || st == 't' ? "stopped (SIGSTOP or a debugger)"
+                        : st == 'D' ? "blocked in the kernel (state D: its disk?)" : "running but not writing");
+                if (lg && (st == 'T' || st == 't')) {
+                    kill(lg->pid, SIGCONT); /* so that it can still drain and close the log */
+                }
+                rc = 1;
                 break;
             }
             if (plant_done && sil_now() - plant_end > 2.0) {

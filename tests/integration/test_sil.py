@@ -154,14 +154,14 @@ def test_same_scenario_twice_is_byte_identical(small_run, tmp_path):
 
 # ---------------------------------------------------------------- failures
 
-def start_long_run(tmp_path, duration="300"):
+def start_long_run(tmp_path, duration="300", extra=()):
     scn = tmp_path / "long.scn"
     text = (SCN / "good" / "small-alg1.scn").read_text()
     text = re.sub(r"^duration\s*=.*$", f"duration = {duration}", text, flags=re.M)
     scn.write_text(text)
     out = tmp_path / "long"
     proc = subprocess.Popen(
-        [str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0"],
+        [str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0", *extra],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
     )
     # wait until the run is stepping (the run-bus logger has logged TRUTH)
@@ -242,6 +242,49 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
                      r"exited with code 3 during the run .*; the plant is stopped", err), err
     assert not set(agent_pids()) & ours
     assert processes_of_run(out) == []
+
+
+@pytest.mark.parametrize("log_control", [False, True], ids=["run-bus", "control-tap"])
+def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control):
+    """SIGSTOP a logger: alive for the launcher but writing nothing, so the run's
+    messages would be lost once its socket buffer fills. The launcher's probe
+    (an EVENT every second that must reach the log) catches it within
+    --logger-timeout, names it and its state, and fails the run; the logger is
+    continued so that it drains, and log.lcm reads to its end."""
+    from sil_helpers import child_pids
+
+    extra = ["--logger-timeout", "2"] + (["--log-control"] if log_control else [])
+    proc, out = start_long_run(tmp_path, extra=extra)
+    loggers = child_pids(proc.pid, "dat-logger")
+    assert len(loggers) == (2 if log_control else 1), loggers
+    part = ".log-control.lcm" if log_control else ".log-bus.lcm"  # the log the victim writes
+    victim = next(p for p in loggers if part in Path(f"/proc/{p}/cmdline").read_bytes().decode(errors="replace"))
+    os.kill(victim, signal.SIGSTOP)
+    t0 = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=20)
+    finally:
+        try:
+            os.kill(victim, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+        proc.kill()
+    elapsed = time.monotonic() - t0
+    assert proc.returncode == 1, err
+    assert 1.9 < elapsed < 8, f"took {elapsed:.2f} s"
+    which = "control tap" if log_control else "run bus"
+    assert re.search(rf"dat-sil: FAILED: logger \({which}\) \(pid {victim}\) has not written the launcher's "
+                     r"probe to .* within 2\.0 s \(--logger-timeout\); it is stopped", err), err
+    assert processes_of_run(out) == []
+    assert read_log_fully(out / "log.lcm") > 0
+
+
+def test_bad_logger_timeout_is_a_usage_error(tmp_path):
+    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(tmp_path / "o"),
+                          "--logger-timeout", "soon"], capture_output=True, text=True, env=ENV, timeout=30)
+    assert res.returncode == 2
+    assert "dat-sil: --logger-timeout 'soon': expected seconds >= 0 (0: no watch)" in res.stderr
+    assert not (tmp_path / "o").exists()
 
 
 def test_stopped_agent_is_named_by_the_plant(tmp_path):
