@@ -905,7 +905,7 @@ int main(int argc, char **argv)
                 plant_end = sil_now();
                 continue;
             }
-            fprintf(stderr, "dat-sil: FAILED: the plant %s\n", how);
+            fprintf(stderr, "dat-sil: FAILED: the plant (pid %d) %s\n", (int)c->pid, how);
             rc = 1;
             break;
         }

@@ -244,6 +244,25 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
     assert processes_of_run(out) == []
 
 
+def test_killed_plant_fails_the_run_naming_it(tmp_path):
+    from sil_helpers import child_pids
+
+    proc, out = start_long_run(tmp_path)
+    plants = child_pids(proc.pid, "dat-plant")
+    assert len(plants) == 1, plants
+    os.kill(plants[0], signal.SIGKILL)
+    t0 = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1, err
+    assert time.monotonic() - t0 < 5
+    assert f"dat-sil: FAILED: the plant (pid {plants[0]}) was killed by signal 9" in err, err
+    assert processes_of_run(out) == []
+    assert read_log_fully(out / "log.lcm") > 0
+
+
 @pytest.mark.parametrize("log_control", [False, True], ids=["run-bus", "control-tap"])
 def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control):
     """SIGSTOP a logger: alive for the launcher but writing nothing, so the run's
