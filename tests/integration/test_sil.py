@@ -177,6 +177,23 @@ def start_long_run(tmp_path, duration="300", extra=()):
     return proc, out
 
 
+def stop_and_wait(proc, pid, timeout):
+    """SIGSTOPs pid (alive but silent), then waits for the run to end; the
+    victim is continued and the launcher killed whatever happens. Returns the
+    launcher's stderr and the seconds from the stop to its exit."""
+    os.kill(pid, signal.SIGSTOP)
+    t0 = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    finally:
+        try:
+            os.kill(pid, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+        proc.kill()
+    return err, time.monotonic() - t0
+
+
 def test_killed_agent_fails_run_within_2s_naming_it(tmp_path):
     # Fixture
     proc, out = start_long_run(tmp_path)
@@ -223,17 +240,7 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
     plants = child_pids(proc.pid, "dat-plant")
     assert len(plants) == 1, plants
     ours = set(agent_pids(proc.pid))
-    os.kill(plants[0], signal.SIGSTOP)
-    t0 = time.monotonic()
-    try:
-        _, err = proc.communicate(timeout=20)
-    finally:
-        try:
-            os.kill(plants[0], signal.SIGCONT)
-        except ProcessLookupError:
-            pass
-        proc.kill()
-    elapsed = time.monotonic() - t0
+    err, elapsed = stop_and_wait(proc, plants[0], 20)
     assert proc.returncode not in (0, None)
     assert 4.9 < elapsed < 8, f"took {elapsed:.2f} s"
     assert re.search(r"agent \d+: no message from the plant for 5\.0 s \(at step \d+\); exiting", err), err
@@ -278,17 +285,7 @@ def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control
     assert len(loggers) == (2 if log_control else 1), loggers
     part = ".log-control.lcm" if log_control else ".log-bus.lcm"  # the log the victim writes
     victim = next(p for p in loggers if part in Path(f"/proc/{p}/cmdline").read_bytes().decode(errors="replace"))
-    os.kill(victim, signal.SIGSTOP)
-    t0 = time.monotonic()
-    try:
-        _, err = proc.communicate(timeout=20)
-    finally:
-        try:
-            os.kill(victim, signal.SIGCONT)
-        except ProcessLookupError:
-            pass
-        proc.kill()
-    elapsed = time.monotonic() - t0
+    err, elapsed = stop_and_wait(proc, victim, 20)
     assert proc.returncode == 1, err
     assert 1.9 < elapsed < 8, f"took {elapsed:.2f} s"
     which = "control tap" if log_control else "run bus"
@@ -311,18 +308,9 @@ def test_stopped_agent_is_named_by_the_plant(tmp_path):
     proc, out = start_long_run(tmp_path)
     pids = agent_pids(proc.pid)
     victim_pid, victim = next((p, a) for p, a in pids.items() if a == 2)
-    os.kill(victim_pid, signal.SIGSTOP)
-    t0 = time.monotonic()
-    try:
-        _, err = proc.communicate(timeout=15)
-    finally:
-        try:
-            os.kill(victim_pid, signal.SIGCONT)
-        except ProcessLookupError:
-            pass
-        proc.kill()
+    err, elapsed = stop_and_wait(proc, victim_pid, 15)
     assert proc.returncode not in (0, None)
-    assert time.monotonic() - t0 < 5
+    assert elapsed < 5
     assert re.search(rf"no command from agent\(s\) {victim} within", err), err
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
