@@ -427,6 +427,21 @@ static void usage(void)
                     "               [--kill-agent I@K] [--restart-agent I@K]\n");
 }
 
+/* A number from an option, in [lo, hi]: strict, so that a typo is an
+ * error instead of a silent 0. */
+static int parse_num(const char *opt, const char *text, double lo, double hi, double *out)
+{
+    char *end;
+    errno = 0;
+    const double v = strtod(text, &end);
+    if (end == text || *end != '\0' || errno != 0 || !(v >= lo && v <= hi)) {
+        fprintf(stderr, "dat-sil: %s '%s': expected a number in %g..%g\n", opt, text, lo, hi);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
 /* "I@K" -> agent I, step K */
 static int parse_at(const char *s, int *agent, long *step)
 {
@@ -585,19 +600,34 @@ int main(int argc, char **argv)
         case 'o': out_dir = optarg; break;
         case 'b': bin_dir = optarg; break;
         case 'u': url = optarg; break;
-        case 'T': agent_timeout = strtod(optarg, NULL); break;
-        case 'W': {
-            char *end;
-            logger_timeout = strtod(optarg, &end);
-            if (end == optarg || *end != '\0' || !(logger_timeout >= 0) || logger_timeout > 1e6) {
-                fprintf(stderr, "dat-sil: --logger-timeout '%s': expected seconds >= 0 (0: no watch)\n", optarg);
+        case 'T':
+            if (parse_num("--agent-timeout", optarg, 0, 1e6, &agent_timeout) != 0) { /* 0: the default */
                 return 2;
             }
             break;
-        }
-        case 'p': progress = strtod(optarg, NULL); break;
+        case 'W':
+            if (parse_num("--logger-timeout", optarg, 0, 1e6, &logger_timeout) != 0) { /* 0: no watch */
+                return 2;
+            }
+            break;
+        case 'p':
+            if (parse_num("--progress", optarg, 0, 1e6, &progress) != 0) { /* 0: no progress line */
+                return 2;
+            }
+            break;
         case 'L': logger = optarg; break;
-        case 'B': port_base = atoi(optarg); break;
+        case 'B': {
+            double v = 0;
+            if (parse_num("--port-base", optarg, 1024, 65535, &v) != 0) {
+                return 2;
+            }
+            if (v != (double)(int)v) {
+                fprintf(stderr, "dat-sil: --port-base '%s': expected a whole port number\n", optarg);
+                return 2;
+            }
+            port_base = (int)v;
+            break;
+        }
         case 'l': log_control = 1; break;
         case 't': realtime = 1; break;
         case 'Y': rt_prio_s = optarg; break;

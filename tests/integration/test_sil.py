@@ -295,11 +295,21 @@ def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control
     assert read_log_fully(out / "log.lcm") > 0
 
 
-def test_bad_logger_timeout_is_a_usage_error(tmp_path):
+@pytest.mark.parametrize("opt,value,message", [
+    ("--logger-timeout", "soon", "expected a number in 0..1e+06"),
+    ("--logger-timeout", "-1", "expected a number in 0..1e+06"),
+    ("--agent-timeout", "abc", "expected a number in 0..1e+06"),
+    ("--progress", "1x", "expected a number in 0..1e+06"),
+    ("--port-base", "12ab", "expected a number in 1024..65535"),
+    ("--port-base", "2000.5", "expected a whole port number"),
+])
+def test_bad_number_option_is_a_usage_error(tmp_path, opt, value, message):
+    """A typo in a numeric option is exit 2 naming it, not a silent 0 (which
+    would mean 'default' or 'off'), and nothing is started or written."""
     res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(tmp_path / "o"),
-                          "--logger-timeout", "soon"], capture_output=True, text=True, env=ENV, timeout=30)
+                          opt, value], capture_output=True, text=True, env=ENV, timeout=30)
     assert res.returncode == 2
-    assert "dat-sil: --logger-timeout 'soon': expected seconds >= 0 (0: no watch)" in res.stderr
+    assert f"dat-sil: {opt} '{value}': {message}" in res.stderr
     assert not (tmp_path / "o").exists()
 
 
