@@ -10,6 +10,7 @@
  *           (--realtime runs agents and plant under SCHED_FIFO 10 when permitted;
  *           --rt-priority P chooses P, 0 normal priority)
  *           [--kill-agent I@K] [--restart-agent I@K]
+ *           [--multi-host] (needed for a --url with ttl > 0: the multicast then leaves this host)
  *
  * Transport (docs/transport.md): every process has an inbox port on
  * 239.255.76.67 (ttl 0) in a block of n+2 ports chosen per run (--port-base,
@@ -424,7 +425,7 @@ static void usage(void)
                     "               [--logger-timeout S]\n"
                     "               [--progress S] [--logger PATH] [--port-base PORT] [--log-control]\n"
                     "               [--realtime [--rt-priority P]] [--retransmit-ms MS] [--faults SPEC]\n"
-                    "               [--kill-agent I@K] [--restart-agent I@K]\n");
+                    "               [--kill-agent I@K] [--restart-agent I@K] [--multi-host]\n");
 }
 
 /* A number from an option, in [lo, hi]: strict, so that a typo is an
@@ -582,14 +583,14 @@ int main(int argc, char **argv)
     const char *out_dir = NULL, *bin_dir = NULL, *url = "udpm://239.255.76.67:7667?ttl=0";
     const char *logger = NULL, *faults = NULL, *retransmit_s = NULL, *rt_prio_s = NULL;
     double agent_timeout = -1, progress = 1.0, logger_timeout = 5.0;
-    int port_base = -1, log_control = 0, realtime = 0;
+    int port_base = -1, log_control = 0, realtime = 0, multi_host = 0;
     int kill_agent = -1, restart_agent = -1;
     long kill_step = -1, restart_step = -1;
     static const struct option opts[] = {
         {"out", 1, 0, 'o'}, {"bin-dir", 1, 0, 'b'}, {"url", 1, 0, 'u'}, {"agent-timeout", 1, 0, 'T'},
         {"logger-timeout", 1, 0, 'W'},
         {"progress", 1, 0, 'p'}, {"logger", 1, 0, 'L'}, {"port-base", 1, 0, 'B'},
-        {"log-control", 0, 0, 'l'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'}, {"retransmit-ms", 1, 0, 'R'},
+        {"log-control", 0, 0, 'l'}, {"multi-host", 0, 0, 'M'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'}, {"retransmit-ms", 1, 0, 'R'},
         {"faults", 1, 0, 'f'}, {"kill-agent", 1, 0, 'k'}, {"restart-agent", 1, 0, 'K'},
         {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
@@ -629,6 +630,7 @@ int main(int argc, char **argv)
             break;
         }
         case 'l': log_control = 1; break;
+        case 'M': multi_host = 1; break;
         case 't': realtime = 1; break;
         case 'Y': rt_prio_s = optarg; break;
         case 'R': retransmit_s = optarg; break;
@@ -692,6 +694,12 @@ int main(int argc, char **argv)
     const int ttl = dtp_url_ttl(url);
     if (dtp_url_port(url, err, sizeof err) < 0 || ttl < 0) {
         fprintf(stderr, "dat-sil: --url %s\n", ttl < 0 ? "bad ttl" : err);
+        return 2;
+    }
+    if (ttl > 0 && !multi_host) {
+        /* one typo or copied URL must not put the run's traffic on the network */
+        fprintf(stderr, "dat-sil: --url ttl=%d would send the run's multicast off this host; nothing started "
+                        "(add --multi-host if that is meant: agents on several hosts or network namespaces)\n", ttl);
         return 2;
     }
     if (ttl > 0) {

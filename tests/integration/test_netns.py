@@ -113,7 +113,7 @@ def test_agents_over_three_namespaces_give_the_one_host_trajectory(netns, tmp_pa
     bindir = wrappers(tmp_path, netns)
     res = subprocess.run(["ip", "netns", "exec", netns["a"], str(BIN / "dat-sil"), str(scn),
                           "--out", str(tmp_path / "multi"), "--progress", "0", "--bin-dir", str(bindir),
-                          "--url", URL_TTL1],
+                          "--url", URL_TTL1, "--multi-host"],
                          capture_output=True, text=True, env=ENV, timeout=300)
     assert res.returncode == 0, res.stderr
     assert "warning: --url ttl=1" in res.stderr  # ttl > 0 is never silent

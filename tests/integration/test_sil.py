@@ -313,6 +313,19 @@ def test_bad_number_option_is_a_usage_error(tmp_path, opt, value, message):
     assert not (tmp_path / "o").exists()
 
 
+def test_ttl_above_zero_needs_multi_host(tmp_path):
+    """A --url with ttl > 0 would put the run's multicast on the network: without
+    --multi-host it is refused before any socket is opened (exit 2, nothing
+    started; this test sends nothing). test_netns covers --multi-host itself."""
+    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(tmp_path / "o"),
+                          "--url", "udpm://239.255.76.67:7667?ttl=1"], capture_output=True, text=True, env=ENV,
+                         timeout=30)
+    assert res.returncode == 2
+    assert "dat-sil: --url ttl=1 would send the run's multicast off this host; nothing started" in res.stderr
+    assert "--multi-host" in res.stderr
+    assert not (tmp_path / "o").exists()
+
+
 def test_stopped_agent_is_named_by_the_plant(tmp_path):
     # SIGSTOP: alive but silent, so only the plant's timeout can catch it
     proc, out = start_long_run(tmp_path)
