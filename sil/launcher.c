@@ -317,7 +317,8 @@ static long file_size(const char *path)
     return stat(path, &st) == 0 ? (long)st.st_size : 0;
 }
 
-/* One look at a logger; -1 if its pending probe is overdue (timeout > 0). */
+/* One look at a logger; -1 if its pending probe is overdue (not called with
+ * --logger-timeout 0: no probes at all then). */
 static int logwatch_poll(logwatch_t *w, const char *prefix, int run, double timeout, double now)
 {
     static int seq;
@@ -347,7 +348,7 @@ static int logwatch_poll(logwatch_t *w, const char *prefix, int run, double time
             return 0;
         }
     }
-    return (timeout > 0 && now - w->sent > timeout) ? -1 : 0;
+    return now - w->sent > timeout ? -1 : 0;
 }
 
 static void stop_logger(void)
@@ -904,7 +905,7 @@ int main(int argc, char **argv)
                 break;
             }
             int silent = -1;
-            for (int b = 0; b < nbus && !plant_done && silent < 0; ++b) {
+            for (int b = 0; b < nbus && !plant_done && logger_timeout > 0 && silent < 0; ++b) {
                 silent = logwatch_poll(&watch[b], prefix, run, logger_timeout, sil_now()) ? b : -1;
             }
             if (silent >= 0) {
