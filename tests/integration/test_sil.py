@@ -295,6 +295,24 @@ def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control
     assert read_log_fully(out / "log.lcm") > 0
 
 
+def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
+    """The watch's probe EVENTs (reason logger-watch-RUN-N) are in the log about
+    once a second of a run; --logger-timeout 0 sends none."""
+    scn = tmp_path / "rt.scn"
+    text = (SCN / "good" / "small-alg1.scn").read_text()
+    scn.write_text(re.sub(r"^duration\s*=.*$", "duration = 3", text, flags=re.M))
+    probes = {}
+    for timeout in ("5", "0"):
+        out = tmp_path / f"t{timeout}"
+        res = subprocess.run([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0", "--realtime",
+                              "--rt-priority", "0", "--logger-timeout", timeout],
+                             capture_output=True, text=True, env=ENV, timeout=60)
+        assert res.returncode == 0, res.stderr
+        probes[timeout] = (out / "log.lcm").read_bytes().count(b"logger-watch-")
+    assert 2 <= probes["5"] <= 4, probes  # a 3 s run: one per second, each found before the next
+    assert probes["0"] == 0, probes
+
+
 @pytest.mark.parametrize("opt,value,message", [
     ("--logger-timeout", "soon", "expected a number in 0..1e+06"),
     ("--logger-timeout", "-1", "expected a number in 0..1e+06"),
