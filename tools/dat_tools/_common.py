@@ -206,6 +206,13 @@ def split_channel(channel: str):
 Event = collections.namedtuple("Event", "channel utime data")
 
 
+class LogEvents(list):
+    """The events of a log file (a list), with ``torn_tail_bytes``: how many
+    bytes after the last whole event were not a whole event (0 normally)."""
+
+    torn_tail_bytes = 0
+
+
 def read_log(path, warn=True):
     """All events of an lcm-logger log, in log order.  Bytes after the last
     whole event (a log cut off in the middle of a write: a crash, a full disk,
@@ -220,7 +227,7 @@ def read_log(path, warn=True):
         log = lcm.EventLog(str(p), "r")
     except Exception as e:
         raise ToolError(f"{path}: cannot open as an LCM log: {e}") from e
-    events = []
+    events = LogEvents()
     end = 0  # file offset just after the last whole event
     try:
         while True:
@@ -236,6 +243,7 @@ def read_log(path, warn=True):
         log.close()
     if not events and p.stat().st_size > 0:
         raise ToolError(f"{path}: not an LCM log (no events could be read)")
+    events.torn_tail_bytes = size - end
     if warn and size > end:
         print(f"warning: {path}: {size - end} bytes after the last whole event (byte {end}) are not "
               f"a whole event (the log was cut off while being written); read {len(events)} events",

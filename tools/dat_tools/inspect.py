@@ -250,6 +250,8 @@ def _main(argv):
         t0 = min(st.first for st in stats.values())
         doc = {"messages": len(events), "channels": {name: stats[name].as_dict(t0)
                                                       for name in sorted(stats, key=_chan_key)}}
+        if not a.live:  # a log file: the bytes after its last whole event (0 unless it was cut off)
+            doc["torn_tail_bytes"] = getattr(events, "torn_tail_bytes", 0)
         print(json.dumps(doc, indent=1))
         return 0
     sys.stdout.write(describe(events, stats))

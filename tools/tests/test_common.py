@@ -92,5 +92,6 @@ def test_read_log_names_a_torn_last_event(tmp_path, dat, capsys):
     assert end == len(data) - (28 + len(last.channel) + len(last.data))
     assert data[end:end + 4] == b"\xed\xa1\xda\x01"  # the LCM log's event sync word
     assert tail == len(last.channel) + len(last.data) + 28 - 7
+    assert events.torn_tail_bytes == tail and whole.torn_tail_bytes == 0
     assert _common.read_log(torn, warn=False) == whole[:4]
     assert capsys.readouterr().err == ""

@@ -84,6 +84,22 @@ def test_steps_column_and_json(tmp_path, dat, capsys):
     h = ch[PREFIX + "HELLO"]
     assert h["steps"] is None and h["rate_hz"] is None and h["count"] == 1
     assert ch["JUNK"]["type"] == "?"
+    assert doc["torn_tail_bytes"] == 0
+
+
+def test_json_counts_a_torn_tail(tmp_path, dat, capsys):
+    """A log cut off inside its last event: --json counts the last whole events
+    only and gives the bytes left out; stderr warns."""
+    log = make_log(tmp_path, dat)
+    data = log.read_bytes()
+    torn = tmp_path / "torn.lcm"
+    torn.write_bytes(data[:-3])
+    assert di.main([str(torn), "--json"]) == 0
+    out = capsys.readouterr()
+    doc = json.loads(out.out)
+    assert doc["messages"] == 18 + 6 + 3 - 1
+    assert 3 < doc["torn_tail_bytes"] < len(data)
+    assert f"{doc['torn_tail_bytes']} bytes after the last whole event" in out.err
 
 
 def test_natural_order_and_stats():
