@@ -688,7 +688,11 @@ int main(int argc, char **argv)
         g_rt_prio_s = p > 0 ? rt_prio_s : NULL;
         rt_prio_s = g_rt_prio_s;
     }
-    if (retransmit_s && !(strtod(retransmit_s, NULL) > 0)) {
+    double retransmit_ms = 0;
+    if (retransmit_s && parse_num("--retransmit-ms", retransmit_s, 0, 1e6, &retransmit_ms) != 0) {
+        return 2;
+    }
+    if (retransmit_s && !(retransmit_ms > 0)) {
         fprintf(stderr, "dat-sil: --retransmit-ms must be > 0\n");
         return 2;
     }

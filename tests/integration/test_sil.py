@@ -320,6 +320,7 @@ def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
     ("--progress", "1x", "expected a number in 0..1e+06"),
     ("--port-base", "12ab", "expected a number in 1024..65535"),
     ("--port-base", "2000.5", "expected a whole port number"),
+    ("--retransmit-ms", "5x", "expected a number in 0..1e+06"),
 ])
 def test_bad_number_option_is_a_usage_error(tmp_path, opt, value, message):
     """A typo in a numeric option is exit 2 naming it, not a silent 0 (which
