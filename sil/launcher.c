@@ -126,11 +126,12 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
     return pid;
 }
 
-/* The first live child of this kind, or NULL. */
-static const child_t *find_kind(child_kind_t kind)
+/* The first live child of this kind (and, if agent >= 0, this agent or
+ * logger number), or NULL. */
+static const child_t *find_child(child_kind_t kind, int agent)
 {
     for (int k = 0; k < g_nchild; ++k) {
-        if (g_child[k].kind == kind && g_child[k].alive) {
+        if (g_child[k].kind == kind && g_child[k].alive && (agent < 0 || g_child[k].agent == agent)) {
             return &g_child[k];
         }
     }
@@ -151,6 +152,14 @@ static char proc_state(pid_t pid)
     buf[len] = 0;
     const char *rp = strrchr(buf, ')'); /* the command name may hold spaces and ')' */
     return rp && rp[1] == ' ' && rp[2] ? rp[2] : '?';
+}
+
+static int state_stopped(char st) { return st == 'T' || st == 't'; }
+
+/* What a silent process's state letter says, for a failure message. */
+static const char *silent_state(char st, const char *if_blocked, const char *if_running)
+{
+    return state_stopped(st) ? "stopped (SIGSTOP or a debugger)" : st == 'D' ? if_blocked : if_running;
 }
 
 /* Reaps exited children; returns the index of one that exited, or -1. */
@@ -212,79 +221,6 @@ static void stop_workers(double grace)
     }
 }
 
-/* Does the tail of the log contain `token`? */
-static int log_has(const char *log_path, const char *token)
-{
-    FILE *f = fopen(log_path, "rb");
-    if (!f) {
-        return 0;
-    }
-    static char buf[1 << 16];
-    fseek(f, 0, SEEK_END);
-    long size = ftell(f);
-    long from = size > (long)sizeof buf ? size - (long)sizeof buf : 0;
-    fseek(f, from, SEEK_SET);
-    size_t len = fread(buf, 1, sizeof buf, f);
-    fclose(f);
-    size_t tl = strlen(token);
-    for (size_t k = 0; k + tl <= len; ++k) {
-        if (memcmp(buf + k, token, tl) == 0) {
-            return 1;
-        }
-    }
-    return 0;
-}
-
-/* Publishes probe events until the logger has written one to the log: then
- * everything published before it has been logged too. */
-static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_path, double timeout)
-{
-    static int seq;
-    char token[64], ch[160];
-    snprintf(token, sizeof token, "logger-probe-%d-%d", run, ++seq);
-    snprintf(ch, sizeof ch, "%sEVENT", prefix);
-    dat_event_t ev = {.run = run, .step = -1, .kind = (char *)"probe", .reason = token};
-    double t0 = sil_now(), last = 0;
-    while (sil_now() - t0 < timeout) {
-        if (sil_now() - last > 0.05) {
-            dat_event_t_publish(lcm, ch, &ev);
-            last = sil_now();
-        }
-        sleep_ms(10);
-        if (log_has(log_path, token)) {
-            return 0;
-        }
-        int k = reap();
-        if (k >= 0 && g_child[k].kind == KIND_LOGGER) {
-            return -1;
-        }
-    }
-    return -1;
-}
-
-/* The loggers' watchdog during the run: a logger that is alive but has
- * stopped writing (stopped, hung on its disk) would lose the run's messages
- * once its socket buffer fills, and logger_sync would only notice at the end.
- * So every LOGWATCH_PERIOD_S a probe EVENT goes out on the logger's bus, and
- * each must be in its log within the --logger-timeout. The log is scanned
- * incrementally from where it stood when the probe was sent (a probe can only
- * come after that), a few times a second. */
-#define LOGWATCH_PERIOD_S 1.0
-#define LOGWATCH_SCAN_S 0.2
-#define LOGWATCH_REPUBLISH_S 0.5 /* udpm is lossy: the same probe again */
-
-typedef struct {
-    lcm_t *lcm;
-    const char *path;
-    char token[64];
-    int pending;        /* a probe is out and not yet in the log */
-    double sent;        /* when the pending probe was first sent */
-    double published;   /* when it was last (re)published */
-    double next_probe;  /* when to send the next one */
-    double scanned_at;  /* when the log was last scanned */
-    long scan_from;     /* file offset to scan from (overlap included) */
-} logwatch_t;
-
 /* Scans `path` from `*from` for `token`; moves *from on, keeping an overlap of
  * strlen(token) - 1 bytes so a token across two reads is found. */
 static int log_scan(const char *path, long *from, const char *token)
@@ -317,13 +253,63 @@ static long file_size(const char *path)
     return stat(path, &st) == 0 ? (long)st.st_size : 0;
 }
 
-/* One look at a logger; -1 if its pending probe is overdue (not called with
- * --logger-timeout 0: no probes at all then). */
-static int logwatch_poll(logwatch_t *w, const char *prefix, int run, double timeout, double now)
+/* Publishes probe events until the logger has written one to the log: then
+ * everything published before it has been logged too. */
+static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_path, double timeout)
 {
     static int seq;
-    char ch[160];
+    char token[64], ch[160];
+    snprintf(token, sizeof token, "logger-probe-%d-%d", run, ++seq);
     snprintf(ch, sizeof ch, "%sEVENT", prefix);
+    dat_event_t ev = {.run = run, .step = -1, .kind = (char *)"probe", .reason = token};
+    long from = file_size(log_path); /* the probe can only come after this */
+    double t0 = sil_now(), last = 0;
+    while (sil_now() - t0 < timeout) {
+        if (sil_now() - last > 0.05) {
+            dat_event_t_publish(lcm, ch, &ev);
+            last = sil_now();
+        }
+        sleep_ms(10);
+        if (log_scan(log_path, &from, token)) {
+            return 0;
+        }
+        int k = reap();
+        if (k >= 0 && g_child[k].kind == KIND_LOGGER) {
+            return -1;
+        }
+    }
+    return -1;
+}
+
+/* The loggers' watchdog during the run: a logger that is alive but has
+ * stopped writing (stopped, hung on its disk) would lose the run's messages
+ * once its socket buffer fills, and logger_sync would only notice at the end.
+ * So every LOGWATCH_PERIOD_S a probe EVENT goes out on the logger's bus, and
+ * each must be in its log within the --logger-timeout. The log is scanned
+ * incrementally from where it stood when the probe was sent (a probe can only
+ * come after that), a few times a second. */
+#define LOGWATCH_PERIOD_S 1.0
+#define LOGWATCH_SCAN_S 0.2
+#define LOGWATCH_REPUBLISH_S 0.5 /* udpm is lossy: the same probe again */
+
+typedef struct {
+    lcm_t *lcm;
+    const char *path;
+    char channel[160];  /* <prefix>EVENT */
+    char token[64];
+    int pending;        /* a probe is out and not yet in the log */
+    double sent;        /* when the pending probe was first sent */
+    double published;   /* when it was last (re)published */
+    double next_probe;  /* when to send the next one */
+    double scanned_at;  /* when the log was last scanned */
+    long scan_from;     /* file offset to scan from (overlap included) */
+} logwatch_t;
+
+/* One look at a logger; -1 if its pending probe is overdue (not called with
+ * --logger-timeout 0: no probes at all then). */
+static int logwatch_poll(logwatch_t *w, int run, double timeout, double now)
+{
+    static int seq;
     if (!w->pending && now >= w->next_probe) {
         snprintf(w->token, sizeof w->token, "logger-watch-%d-%d", run, ++seq);
         w->scan_from = file_size(w->path);
@@ -337,7 +323,7 @@ static int logwatch_poll(logwatch_t *w, const char *prefix, int run, double time
     }
     if (now - w->published >= LOGWATCH_REPUBLISH_S) {
         dat_event_t ev = {.run = run, .step = -1, .kind = (char *)"probe", .reason = w->token};
-        dat_event_t_publish(w->lcm, ch, &ev);
+        dat_event_t_publish(w->lcm, w->channel, &ev);
         w->published = now;
     }
     if (now - w->scanned_at >= LOGWATCH_SCAN_S) {
@@ -895,6 +881,7 @@ int main(int argc, char **argv)
     for (int b = 0; b < nbus; ++b) {
         watch[b].lcm = lcm_part[b];
         watch[b].path = part_path[b];
+        snprintf(watch[b].channel, sizeof watch[b].channel, "%sEVENT", prefix);
         watch[b].next_probe = sil_now() + LOGWATCH_PERIOD_S;
     }
     while (!failed) {
@@ -910,21 +897,17 @@ int main(int argc, char **argv)
             }
             int silent = -1;
             for (int b = 0; b < nbus && !plant_done && logger_timeout > 0 && silent < 0; ++b) {
-                silent = logwatch_poll(&watch[b], prefix, run, logger_timeout, sil_now()) ? b : -1;
+                silent = logwatch_poll(&watch[b], run, logger_timeout, sil_now()) ? b : -1;
             }
             if (silent >= 0) {
-                const child_t *lg = NULL;
-                for (int j = 0; j < g_nchild; ++j) {
-                    lg = (g_child[j].kind == KIND_LOGGER && g_child[j].agent == silent) ? &g_child[j] : lg;
-                }
+                const child_t *lg = find_child(KIND_LOGGER, silent);
                 char lname[64];
                 const char st = lg ? proc_state(lg->pid) : '?';
                 fprintf(stderr, "dat-sil: FAILED: %s has not written the launcher's probe to %s within %.1f s "
                         "(--logger-timeout); it is %s; stopping the run before its log loses messages\n",
                         lg ? child_name(lg, lname, sizeof lname) : "the logger", part_path[silent], logger_timeout,
-                        st == 'T' || st == 't' ? "stopped (SIGSTOP or a debugger)"
-                        : st == 'D' ? "blocked in the kernel (state D: its disk?)" : "running but not writing");
-                if (lg && (st == 'T' || st == 't')) {
+                        silent_state(st, "blocked in the kernel (state D: its disk?)", "running but not writing"));
+                if (lg && state_stopped(st)) {
                     kill(lg->pid, SIGCONT); /* so that it can still drain and close the log */
                 }
                 rc = 1;
@@ -976,11 +959,11 @@ int main(int argc, char **argv)
             /* dat-agent's exit code 3: no message from the plant for its plant
              * timeout. The plant is alive (it has not been reaped), so it is
              * the silent one: name it as the cause, with its state. */
-            const child_t *pl = find_kind(KIND_PLANT);
+            const child_t *pl = find_child(KIND_PLANT, -1);
             char st = pl ? proc_state(pl->pid) : '?';
             fprintf(stderr, "dat-sil: FAILED: the plant (pid %d) went silent: %s %s during the run (no message from the plant for its plant timeout); the plant is %s\n",
                     pl ? (int)pl->pid : -1, name, how,
-                    st == 'T' || st == 't' ? "stopped (SIGSTOP or a debugger)" : st == 'D' ? "blocked in the kernel (state D)" : "running but sends nothing");
+                    silent_state(st, "blocked in the kernel (state D)", "running but sends nothing"));
             rc = 1;
             break;
         }
