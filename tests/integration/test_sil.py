@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from sil_helpers import child_pids, reaped
+
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
 SCN = REPO / "tests" / "scenarios"
@@ -183,14 +185,14 @@ def stop_and_wait(proc, pid, timeout):
     launcher's stderr and the seconds from the stop to its exit."""
     os.kill(pid, signal.SIGSTOP)
     t0 = time.monotonic()
-    try:
-        _, err = proc.communicate(timeout=timeout)
-    finally:
+    with reaped(proc):
         try:
-            os.kill(pid, signal.SIGCONT)
-        except ProcessLookupError:
-            pass
-        proc.kill()
+            _, err = proc.communicate(timeout=timeout)
+        finally:
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
     return err, time.monotonic() - t0
 
 
@@ -234,8 +236,6 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
     waiting for its next SENSOR, exits after 5 s without a message from the plant
     (its default --plant-timeout; it checks at least every 100 ms), and the run
     fails naming that; nothing is left running."""
-    from sil_helpers import child_pids
-
     proc, out = start_long_run(tmp_path)
     plants = child_pids(proc.pid, "dat-plant")
     assert len(plants) == 1, plants
@@ -252,17 +252,13 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
 
 
 def test_killed_plant_fails_the_run_naming_it(tmp_path):
-    from sil_helpers import child_pids
-
     proc, out = start_long_run(tmp_path)
     plants = child_pids(proc.pid, "dat-plant")
     assert len(plants) == 1, plants
     os.kill(plants[0], signal.SIGKILL)
     t0 = time.monotonic()
-    try:
+    with reaped(proc):
         _, err = proc.communicate(timeout=20)
-    finally:
-        proc.kill()
     assert proc.returncode == 1, err
     assert time.monotonic() - t0 < 5
     assert f"dat-sil: FAILED: the plant (pid {plants[0]}) was killed by signal 9" in err, err
@@ -277,8 +273,6 @@ def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control
     (an EVENT every second that must reach the log) catches it within
     --logger-timeout, names it and its state, and fails the run; the logger is
     continued so that it drains, and log.lcm reads to its end."""
-    from sil_helpers import child_pids
-
     extra = ["--logger-timeout", "2"] + (["--log-control"] if log_control else [])
     proc, out = start_long_run(tmp_path, extra=extra)
     loggers = child_pids(proc.pid, "dat-logger")
@@ -304,9 +298,7 @@ def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
     probes = {}
     for timeout in ("5", "0"):
         out = tmp_path / f"t{timeout}"
-        res = subprocess.run([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0", "--realtime",
-                              "--rt-priority", "0", "--logger-timeout", timeout],
-                             capture_output=True, text=True, env=ENV, timeout=60)
+        res = run_sil(scn, out, "--realtime", "--rt-priority", "0", "--logger-timeout", timeout, timeout=60)
         assert res.returncode == 0, res.stderr
         probes[timeout] = (out / "log.lcm").read_bytes().count(b"logger-watch-")
     assert 2 <= probes["5"] <= 4, probes  # a 3 s run: one per second, each found before the next
@@ -325,8 +317,7 @@ def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
 def test_bad_number_option_is_a_usage_error(tmp_path, opt, value, message):
     """A typo in a numeric option is exit 2 naming it, not a silent 0 (which
     would mean 'default' or 'off'), and nothing is started or written."""
-    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(tmp_path / "o"),
-                          opt, value], capture_output=True, text=True, env=ENV, timeout=30)
+    res = run_sil(SCN / "good" / "small-alg1.scn", tmp_path / "o", opt, value, timeout=30)
     assert res.returncode == 2
     assert f"dat-sil: {opt} '{value}': {message}" in res.stderr
     assert not (tmp_path / "o").exists()
@@ -336,9 +327,8 @@ def test_ttl_above_zero_needs_multi_host(tmp_path):
     """A --url with ttl > 0 would put the run's multicast on the network: without
     --multi-host it is refused before any socket is opened (exit 2, nothing
     started; this test sends nothing). test_netns covers --multi-host itself."""
-    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(tmp_path / "o"),
-                          "--url", "udpm://239.255.76.67:7667?ttl=1"], capture_output=True, text=True, env=ENV,
-                         timeout=30)
+    res = run_sil(SCN / "good" / "small-alg1.scn", tmp_path / "o", "--url", "udpm://239.255.76.67:7667?ttl=1",
+                  timeout=30)
     assert res.returncode == 2
     assert "dat-sil: --url ttl=1 would send the run's multicast off this host; nothing started" in res.stderr
     assert "--multi-host" in res.stderr
