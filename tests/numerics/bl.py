@@ -88,10 +88,11 @@ def check(bin_dir, base_scn, bl_scn):
     return 0 if ok else 1
 
 
-def run_variant(var_bin, scn, filt, eps, where="both", exchanges=1):
-    # exit 2: the run became non-finite (reported in its JSON, not an error)
-    return run_json([var_bin, scn, "--filter", filt, "--eps", repr(eps), "--where", where,
-                     "--exchanges", str(exchanges)],
+def run_variant(var_bin, scn, filt, eps, where="both", exchanges=None):
+    # exit 2: the run became non-finite (reported in its JSON, not an error);
+    # exchanges None: no --exchanges option (the program's default)
+    extra = [] if exchanges is None else ["--exchanges", str(exchanges)]
+    return run_json([var_bin, scn, "--filter", filt, "--eps", repr(eps), "--where", where, *extra],
                     "make numerics-filter-variants", (0, 2))
 
 
@@ -104,8 +105,7 @@ def variants(bin_dir, var_bin, scn, eps_list, check_only):
         core = run(bin_dir, "double", scn, e)
         # --exchanges 1 (the default) must be the same explicit filter too, bit for bit
         for m in (None, 1):
-            mine = run_variant(var_bin, scn, "explicit", e) if m is None else \
-                run_variant(var_bin, scn, "explicit", e, exchanges=m)
+            mine = run_variant(var_bin, scn, "explicit", e, exchanges=m)
             for key in ("max_pos_err", "max_vel_err", "max_sum_drift", "final_pos_err", "final_vel_err"):
                 if core[key] != mine[key]:
                     print(f"bl.py: eps {e:g}: {key}: dat-filter-variants explicit"

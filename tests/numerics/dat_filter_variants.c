@@ -234,12 +234,11 @@ int main(int argc, char **argv)
         for (int i = 0; i < n; ++i) {
             const int deg = g_scn.degree[i];
             for (int d = 0; d < p; ++d) {
-                double wj[SCN_MAX_DEGREE], dw = 0.0, ss = 0.0, sf = 0.0;
+                double wj[SCN_MAX_DEGREE], dw = 0.0, ss = 0.0;
                 for (int j = 0; j < deg; ++j) {
                     wj[j] = w[g_scn.neighbors[i][j]][d];
                     dw += w[i][d] - wj[j];
                     ss += sat_unit(w[i][d] - wj[j], eps_u);
-                    sf += sat_unit(w[i][d] - wj[j], eps_f);
                 }
                 const double ar = pa[i].ar[d];
                 /* (vel-free-control), explicit in both variants */
@@ -249,15 +248,13 @@ int main(int argc, char **argv)
                     const double c = ups[i][d] - alpha * y[i][d] + dt * (y[i][d] - ar);
                     const double v = solve_own(c, wj, deg, dt, beta, gamma, eps_f);
                     ups[i][d] = v + alpha * y[i][d];
-                } else if (exchanges == 1) {
-                    /* (vel-free-fil-in), forward Euler */
-                    ups[i][d] += dt * (((y[i][d] - beta * dw) - gamma * sf) - ar);
                 }
             }
         }
-        /* --exchanges M: M forward-Euler sub-steps of (vel-free-fil-in) with dt/M,
-         * w (vel-free-fil) exchanged before each; y_i and a_i^r held */
-        for (int sub = 0; exchanges > 1 && sub < exchanges; ++sub) {
+        /* the explicit filter: (vel-free-fil-in) by forward Euler, in M sub-steps
+         * of dt/M (--exchanges M; M = 1: one step of dt, as the core), w
+         * (vel-free-fil) exchanged before each; y_i and a_i^r held */
+        for (int sub = 0; !semi && sub < exchanges; ++sub) {
             const double h = dt / exchanges;
             for (int i = 0; sub > 0 && i < n; ++i) {
                 for (int d = 0; d < p; ++d) {
