@@ -251,7 +251,7 @@ def _main(argv):
         doc = {"messages": len(events), "channels": {name: stats[name].as_dict(t0)
                                                       for name in sorted(stats, key=_chan_key)}}
         if not a.live:  # a log file: the bytes after its last whole event (0 unless it was cut off)
-            doc["torn_tail_bytes"] = getattr(events, "torn_tail_bytes", 0)
+            doc["torn_tail_bytes"] = events.torn_tail_bytes
         print(json.dumps(doc, indent=1))
         return 0
     sys.stdout.write(describe(events, stats))
