@@ -58,7 +58,7 @@ LCM_STAMP_C := $(GEN_C)/.stamp
 LCM_STAMP_PY := $(GEN_PY)/.stamp
 
 SIL_COMMON_SRC := sil/scenario.c sil/expr.c sil/sil_util.c sil/summary.c sil/plant.c
-AGENT_SRC := firmware/port/posix/agent_main.c firmware/port/posix/dat_port_posix.c
+AGENT_SRC := firmware/port/posix/agent_main.c firmware/port/posix/dat_port_posix.c sil/sil_util.c
 
 BINS := $(B)/dat-agent $(B)/dat-plant $(B)/dat-sil $(B)/dat-scenario
 

@@ -19,6 +19,6 @@ test-paper: build $(VENV_STAMP) $(LCM_STAMP_PY)
 $(B)/dat-agent $(B)/dat-plant $(B)/dat-sil: $(call OBJ,sil/transport.c)
 
 # dat-logger: lcm-logger's job with a large subscription queue (the run log's default logger)
-$(B)/dat-logger: $(call OBJ,sil/transport_logger.c)
+$(B)/dat-logger: $(call OBJ,sil/transport_logger.c sil/sil_util.c)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
 build: $(B)/dat-logger

@@ -677,19 +677,6 @@ static void usage(void)
                     "       dat-batch SCENARIO --core-bench [--bench-steps S] [--repeat R]\n");
 }
 
-static int parse_long(const char *opt, const char *s, long lo, long hi, long *out)
-{
-    char *end;
-    errno = 0;
-    long v = strtol(s, &end, 10);
-    if (end == s || *end || errno || v < lo || v > hi) {
-        fprintf(stderr, "dat-batch: %s wants an integer in %ld..%ld, got '%s'\n", opt, lo, hi, s);
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
 int main(int argc, char **argv)
 {
     const char *out_dir = NULL;
@@ -706,22 +693,14 @@ int main(int argc, char **argv)
         int bad = 0;
         switch (opt) {
         case 'o': out_dir = optarg; break;
-        case 't': bad = parse_long("--truth-every", optarg, 1, 1000000000L, &truth_every); break;
+        case 't': bad = sil_opt_long("dat-batch", "--truth-every", optarg, 1, 1000000000L, &truth_every); break;
         case 'N': no_log = 1; break;
-        case 'p': {
-            char *end;
-            progress_period = strtod(optarg, &end);
-            bad = end == optarg || *end || !(progress_period >= 0);
-            if (bad) {
-                fprintf(stderr, "dat-batch: --progress wants seconds >= 0, got '%s'\n", optarg);
-            }
-            break;
-        }
-        case 'r': bad = parse_long("--run", optarg, 0, 0x7fffffffL, &run_id); break;
+        case 'p': bad = sil_opt_double("dat-batch", "--progress", optarg, 0, 1e6, &progress_period); break;
+        case 'r': bad = sil_opt_long("dat-batch", "--run", optarg, 0, 0x7fffffffL, &run_id); break;
         case 'B': bench = 1; break;
         case 'L': log_control = 1; break;
-        case 'S': bad = parse_long("--bench-steps", optarg, 1, 100000, &bench_steps); break;
-        case 'R': bad = parse_long("--repeat", optarg, 1, 10000, &repeat); break;
+        case 'S': bad = sil_opt_long("dat-batch", "--bench-steps", optarg, 1, 100000, &bench_steps); break;
+        case 'R': bad = sil_opt_long("dat-batch", "--repeat", optarg, 1, 10000, &repeat); break;
         case 'h': usage(); return 0;
         default: usage(); return 2;
         }

@@ -415,21 +415,6 @@ static void usage(void)
                     "               [--kill-agent I@K] [--restart-agent I@K] [--multi-host]\n");
 }
 
-/* A number from an option, in [lo, hi]: strict, so that a typo is an
- * error instead of a silent 0. */
-static int parse_num(const char *opt, const char *text, double lo, double hi, double *out)
-{
-    char *end;
-    errno = 0;
-    const double v = strtod(text, &end);
-    if (end == text || *end != '\0' || errno != 0 || !(v >= lo && v <= hi)) {
-        fprintf(stderr, "dat-sil: %s '%s': expected a number in %g..%g\n", opt, text, lo, hi);
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
 /* "I@K" -> agent I, step K */
 static int parse_at(const char *s, int *agent, long *step)
 {
@@ -536,6 +521,9 @@ static void agent_argv(argv_t *a, const char *agent_bin, int i, const char *run_
         arg(a, "--retransmit-ms");
         arg(a, retransmit_s);
     }
+    if (dtp_url_ttl(url) > 0) { /* main() allowed it: --multi-host was given */
+        arg(a, "--multi-host");
+    }
     if (realtime) {
         arg(a, "--realtime");
     }
@@ -589,28 +577,24 @@ int main(int argc, char **argv)
         case 'b': bin_dir = optarg; break;
         case 'u': url = optarg; break;
         case 'T':
-            if (parse_num("--agent-timeout", optarg, 0, 1e6, &agent_timeout) != 0) { /* 0: the default */
+            if (sil_opt_double("dat-sil", "--agent-timeout", optarg, 0, 1e6, &agent_timeout) != 0) { /* 0: the default */
                 return 2;
             }
             break;
         case 'W':
-            if (parse_num("--logger-timeout", optarg, 0, 1e6, &logger_timeout) != 0) { /* 0: no watch */
+            if (sil_opt_double("dat-sil", "--logger-timeout", optarg, 0, 1e6, &logger_timeout) != 0) { /* 0: no watch */
                 return 2;
             }
             break;
         case 'p':
-            if (parse_num("--progress", optarg, 0, 1e6, &progress) != 0) { /* 0: no progress line */
+            if (sil_opt_double("dat-sil", "--progress", optarg, 0, 1e6, &progress) != 0) { /* 0: no progress line */
                 return 2;
             }
             break;
         case 'L': logger = optarg; break;
         case 'B': {
-            double v = 0;
-            if (parse_num("--port-base", optarg, 1024, 65535, &v) != 0) {
-                return 2;
-            }
-            if (v != (double)(int)v) {
-                fprintf(stderr, "dat-sil: --port-base '%s': expected a whole port number\n", optarg);
+            long v = 0;
+            if (sil_opt_long("dat-sil", "--port-base", optarg, 1024, 65535, &v) != 0) {
                 return 2;
             }
             port_base = (int)v;
@@ -675,7 +659,7 @@ int main(int argc, char **argv)
         rt_prio_s = g_rt_prio_s;
     }
     double retransmit_ms = 0;
-    if (retransmit_s && parse_num("--retransmit-ms", retransmit_s, 0, 1e6, &retransmit_ms) != 0) {
+    if (retransmit_s && sil_opt_double("dat-sil", "--retransmit-ms", retransmit_s, 0, 1e6, &retransmit_ms) != 0) {
         return 2;
     }
     if (retransmit_s && !(retransmit_ms > 0)) {
@@ -852,6 +836,9 @@ int main(int argc, char **argv)
     if (retransmit_s) {
         arg(&pv, "--retransmit-ms");
         arg(&pv, retransmit_s);
+    }
+    if (dtp_url_ttl(url) > 0) { /* main() allowed it: --multi-host was given */
+        arg(&pv, "--multi-host");
     }
     if (realtime) {
         arg(&pv, "--realtime");

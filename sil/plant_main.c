@@ -27,6 +27,7 @@
 #include <lcm/lcm.h>
 #include <math.h>
 #include <signal.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -647,28 +648,46 @@ int main(int argc, char **argv)
         {"run", 1, 0, 'r'}, {"prefix", 1, 0, 'P'}, {"url", 1, 0, 'u'}, {"out", 1, 0, 'o'},
         {"join-timeout", 1, 0, 'J'}, {"agent-timeout", 1, 0, 'T'}, {"retransmit-ms", 1, 0, 'R'},
         {"progress", 1, 0, 'p'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'},
-        {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {0, 0, 0, 0},
+        {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {"multi-host", 0, 0, 'M'}, {0, 0, 0, 0},
     };
-    int opt;
+    int opt, multi_host = 0;
+    long lv = 0;
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
+        int bad = 0;
         switch (opt) {
-        case 'r': run = atoi(optarg); break;
+        case 'r':
+            bad = sil_opt_long("dat-plant", "--run", optarg, 0, INT32_MAX, &lv);
+            run = (int)lv;
+            break;
         case 'P': prefix = optarg; break;
         case 'u': url = optarg; break;
         case 'o': out_dir = optarg; break;
-        case 'J': join_timeout = strtod(optarg, NULL); break;
-        case 'T': agent_timeout = strtod(optarg, NULL); break;
-        case 'R': retransmit = strtod(optarg, NULL) / 1000.0; break;
-        case 'p': progress_period = strtod(optarg, NULL); break;
-        case 'b': c.port_base = atoi(optarg); break;
+        case 'J': bad = sil_opt_double("dat-plant", "--join-timeout", optarg, 1e-3, 1e6, &join_timeout); break;
+        case 'T': bad = sil_opt_double("dat-plant", "--agent-timeout", optarg, 1e-3, 1e6, &agent_timeout); break;
+        case 'R':
+            bad = sil_opt_double("dat-plant", "--retransmit-ms", optarg, 1e-3, 1e6, &retransmit);
+            retransmit /= 1000.0;
+            break;
+        case 'p': bad = sil_opt_double("dat-plant", "--progress", optarg, 0, 1e6, &progress_period); break;
+        case 'b':
+            bad = sil_opt_long("dat-plant", "--port-base", optarg, 1024, 65535, &lv);
+            c.port_base = (int)lv;
+            break;
         case 't': c.realtime = 1; break;
-        case 'Y': rt_prio = atoi(optarg); break;
+        case 'Y':
+            bad = sil_opt_long("dat-plant", "--rt-priority", optarg, 0, 99, &lv);
+            rt_prio = (int)lv;
+            break;
         case 'l': log_control = 1; break;
         case 'f': faults = optarg; break;
+        case 'M': multi_host = 1; break;
         default:
             fprintf(stderr, "usage: dat-plant SCENARIO --run RUN --out DIR --port-base PORT [--prefix P] [--url URL]\n"
                             "       [--join-timeout S] [--agent-timeout S] [--retransmit-ms MS] [--progress S]\n"
-                            "       [--realtime] [--rt-priority P] [--log-control] [--faults SPEC]\n");
+                            "       [--realtime] [--rt-priority P] [--log-control] [--faults SPEC] [--multi-host]\n");
+            return 2;
+        }
+        if (bad) {
             return 2;
         }
     }
@@ -695,6 +714,15 @@ int main(int argc, char **argv)
         fprintf(stderr, "plant: --faults: %s\n", err);
         return 2;
     }
+    const int ttl = dtp_url_ttl(url);
+    if (ttl < 0) {
+        fprintf(stderr, "plant: --url %s: bad ttl\n", url);
+        return 2;
+    }
+    if (ttl > 0 && !multi_host) { /* as dat-sil: nothing leaves this host by mistake */
+        fprintf(stderr, "plant: --url ttl=%d would send multicast off this host (add --multi-host if that is meant)\n", ttl);
+        return 2;
+    }
     if (join_timeout < 0) {
         join_timeout = 10.0 + 0.05 * g_scn.n;
     }
@@ -711,9 +739,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "plant: transport: %s\n", err);
         return 1;
     }
-    int ttl = dtp_url_ttl(url);
-    if (ttl < 0 || (ttl && dtp_set_ttl(&c.tp, ttl) != 0)) {
-        fprintf(stderr, "plant: --url %s: bad ttl\n", url);
+    if (ttl && dtp_set_ttl(&c.tp, ttl) != 0) {
+        fprintf(stderr, "plant: cannot set ttl %d: %s\n", ttl, strerror(errno));
         return 1;
     }
     if (log_control) {

@@ -3,6 +3,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <time.h>
@@ -61,4 +62,30 @@ void sil_json_double(FILE *f, double v)
     } else {
         fputs("null", f);
     }
+}
+
+int sil_opt_double(const char *prog, const char *opt, const char *text, double lo, double hi, double *out)
+{
+    char *end;
+    errno = 0;
+    const double v = strtod(text, &end);
+    if (end == text || *end != '\0' || errno != 0 || !(v >= lo && v <= hi)) {
+        fprintf(stderr, "%s: %s '%s': expected a number in %g..%g\n", prog, opt, text, lo, hi);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+int sil_opt_long(const char *prog, const char *opt, const char *text, long lo, long hi, long *out)
+{
+    char *end;
+    errno = 0;
+    const long v = strtol(text, &end, 10);
+    if (end == text || *end != '\0' || errno != 0 || v < lo || v > hi) {
+        fprintf(stderr, "%s: %s '%s': expected an integer in %ld..%ld\n", prog, opt, text, lo, hi);
+        return -1;
+    }
+    *out = v;
+    return 0;
 }

@@ -16,4 +16,13 @@ void sil_json_string(FILE *f, const char *s);
 /* Writes a double as JSON (non-finite values become null). */
 void sil_json_double(FILE *f, double v);
 
+/* Strict numbers from the command line, so that a typo is an error instead
+ * of a silent 0 (what atoi/strtod would make of "abc", "1x" or "12ab"): the
+ * whole of text must be a number in lo..hi, else
+ *   "PROG: OPT 'TEXT': expected a number in LO..HI"   (sil_opt_double)
+ *   "PROG: OPT 'TEXT': expected an integer in LO..HI" (sil_opt_long)
+ * goes to stderr and the result is -1 (*out untouched); 0 on success. */
+int sil_opt_double(const char *prog, const char *opt, const char *text, double lo, double hi, double *out);
+int sil_opt_long(const char *prog, const char *opt, const char *text, long lo, long hi, long *out);
+
 #endif /* SIL_UTIL_H */

@@ -28,6 +28,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "sil_util.h"
+
 static volatile sig_atomic_t g_stop;
 static lcm_eventlog_t *g_log;
 static long g_events, g_write_errors;
@@ -75,7 +77,10 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--force") == 0 || strcmp(a, "-f") == 0) {
             force = 1;
         } else if (strncmp(a, "--flush-interval=", 17) == 0) {
-            flush_interval = strtod(a + 17, NULL) / 1000.0;
+            if (sil_opt_double("dat-logger", "--flush-interval", a + 17, 0, 1e6, &flush_interval) != 0) {
+                return 2;
+            }
+            flush_interval /= 1000.0;
         } else if (strncmp(a, "--channel=", 10) == 0) {
             channel = a + 10;
         } else if (strncmp(a, "--lcm-url=", 10) == 0) {

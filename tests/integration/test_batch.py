@@ -441,9 +441,10 @@ def test_bad_scenario_exits_2_with_file_line_message(path, tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--truth-every", "0"], "--truth-every wants an integer"),
-    (["--truth-every", "x"], "--truth-every wants an integer"),
-    (["--progress", "-1"], "--progress wants seconds"),
+    (["--truth-every", "0"], "dat-batch: --truth-every '0': expected an integer in 1..1000000000"),
+    (["--truth-every", "x"], "dat-batch: --truth-every 'x': expected an integer in 1..1000000000"),
+    (["--progress", "-1"], "dat-batch: --progress '-1': expected a number in 0..1e+06"),
+    (["--progress", "1s"], "dat-batch: --progress '1s': expected a number in 0..1e+06"),
     (["--bogus"], "usage: dat-batch"),
 ])
 def test_bad_options_exit_2(args, message, tmp_path):

@@ -310,8 +310,8 @@ def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
     ("--logger-timeout", "-1", "expected a number in 0..1e+06"),
     ("--agent-timeout", "abc", "expected a number in 0..1e+06"),
     ("--progress", "1x", "expected a number in 0..1e+06"),
-    ("--port-base", "12ab", "expected a number in 1024..65535"),
-    ("--port-base", "2000.5", "expected a whole port number"),
+    ("--port-base", "12ab", "expected an integer in 1024..65535"),
+    ("--port-base", "2000.5", "expected an integer in 1024..65535"),
     ("--retransmit-ms", "5x", "expected a number in 0..1e+06"),
 ])
 def test_bad_number_option_is_a_usage_error(tmp_path, opt, value, message):

@@ -30,10 +30,12 @@
  */
 #include <errno.h>
 #include <getopt.h>
+#include <limits.h>
 #include <lcm/lcm.h>
 #include <math.h>
 #include <poll.h>
 #include <signal.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -51,6 +53,7 @@
 #include "dat_port_posix.h"
 #include "dat_rtstats_t.h"
 #include "dat_sensor_t.h"
+#include "sil_util.h"
 #include "transport.h"
 
 typedef enum { ST_JOINING, ST_WAIT_SENSOR, ST_WAIT_NEIGHBORS, ST_DONE } agent_state_t;
@@ -655,7 +658,28 @@ static void usage(void)
             "                 --gamma G [--kappa K] --dt DT [--eps EPS] [--upsilon0 a,b,c] --run RUN\n"
             "                 --port-base PORT [--prefix DAT_] [--url BUS_URL] [--plant-timeout S]\n"
             "                 [--retransmit-ms MS] [--realtime] [--rt-priority P] [--log-control] [--faults SPEC]\n"
-            "                 [--kill-at-step K] [--exit-at-step K] [--rejoin]\n");
+            "                 [--kill-at-step K] [--exit-at-step K] [--rejoin] [--multi-host]\n");
+}
+
+/* strict integer options (sil_opt_long): a typo is exit 2, not a silent 0 */
+static int opt_int(const char *opt, const char *text, long lo, long hi, int *out)
+{
+    long v;
+    if (sil_opt_long("dat-agent", opt, text, lo, hi, &v) != 0) {
+        return -1;
+    }
+    *out = (int)v;
+    return 0;
+}
+
+static int opt_step(const char *opt, const char *text, int64_t *out)
+{
+    long v;
+    if (sil_opt_long("dat-agent", opt, text, 0, LONG_MAX, &v) != 0) {
+        return -1;
+    }
+    *out = v;
+    return 0;
 }
 
 int main(int argc, char **argv)
@@ -676,43 +700,64 @@ int main(int argc, char **argv)
         {"run", 1, 0, 'r'}, {"prefix", 1, 0, 'P'}, {"url", 1, 0, 'u'}, {"plant-timeout", 1, 0, 'T'},
         {"retransmit-ms", 1, 0, 'R'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'},
         {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {"kill-at-step", 1, 0, 'k'},
-        {"exit-at-step", 1, 0, 'x'}, {"rejoin", 0, 0, 'j'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
+        {"exit-at-step", 1, 0, 'x'}, {"rejoin", 0, 0, 'j'}, {"multi-host", 0, 0, 'M'}, {"help", 0, 0, 'h'},
+        {0, 0, 0, 0},
     };
-    int c;
+    int c, multi_host = 0;
     while ((c = getopt_long(argc, argv, "", opts, NULL)) != -1) {
+        int bad = 0;
         switch (c) {
-        case 'i': id = atoi(optarg); break;
-        case 'n': n = atoi(optarg); break;
-        case 'a': alg = atoi(optarg); break;
-        case 'p': p = atoi(optarg); break;
-        case 'N': nnb = parse_list(optarg, nb, 64); break;
-        case 'A': alpha = strtod(optarg, NULL); break;
-        case 'B': beta = strtod(optarg, NULL); break;
-        case 'G': gamma_ = strtod(optarg, NULL); break;
-        case 'K': kappa = strtod(optarg, NULL); break;
-        case 'd': dt = strtod(optarg, NULL); break;
-        case 'e': eps = strtod(optarg, NULL); break;
+        case 'i': bad = opt_int("--id", optarg, 0, 65535, &id); break;
+        case 'n': bad = opt_int("--n", optarg, 2, 65535, &n); break;
+        case 'a': bad = opt_int("--algorithm", optarg, 1, 2, &alg); break;
+        case 'p': bad = opt_int("--p", optarg, 1, DAT_MAX_DIM, &p); break;
+        case 'N':
+            nnb = parse_list(optarg, nb, 64);
+            for (int j = 0; j < nnb; ++j) {
+                if (nb[j] != (double)(int32_t)nb[j]) {
+                    nnb = -1;
+                }
+            }
+            if (nnb < 1) {
+                fprintf(stderr, "dat-agent: --neighbors '%s': expected agent ids separated by commas\n", optarg);
+                bad = 1;
+            }
+            break;
+        /* gains, dt and eps: any number here; dat_init() checks what each must be */
+        case 'A': bad = sil_opt_double("dat-agent", "--alpha", optarg, -1e12, 1e12, &alpha); break;
+        case 'B': bad = sil_opt_double("dat-agent", "--beta", optarg, -1e12, 1e12, &beta); break;
+        case 'G': bad = sil_opt_double("dat-agent", "--gamma", optarg, -1e12, 1e12, &gamma_); break;
+        case 'K': bad = sil_opt_double("dat-agent", "--kappa", optarg, -1e12, 1e12, &kappa); break;
+        case 'd': bad = sil_opt_double("dat-agent", "--dt", optarg, -1e12, 1e12, &dt); break;
+        case 'e': bad = sil_opt_double("dat-agent", "--eps", optarg, -1e12, 1e12, &eps); break;
         case 'U':
             if (parse_list(optarg, ups0, DAT_MAX_DIM) < 0) {
                 fprintf(stderr, "dat-agent: bad --upsilon0 '%s'\n", optarg);
                 return 2;
             }
             break;
-        case 'r': run = atoi(optarg); break;
+        case 'r': bad = opt_int("--run", optarg, 0, INT32_MAX, &run); break;
         case 'P': prefix = optarg; break;
         case 'u': url = optarg; break;
-        case 'T': plant_timeout = strtod(optarg, NULL); break;
-        case 'R': retransmit = strtod(optarg, NULL) / 1000.0; break;
-        case 'b': a.port_base = atoi(optarg); break;
+        case 'T': bad = sil_opt_double("dat-agent", "--plant-timeout", optarg, 1e-3, 1e6, &plant_timeout); break;
+        case 'R':
+            bad = sil_opt_double("dat-agent", "--retransmit-ms", optarg, 1e-3, 1e6, &retransmit);
+            retransmit /= 1000.0;
+            break;
+        case 'b': bad = opt_int("--port-base", optarg, 1024, 65535, &a.port_base); break;
         case 't': a.realtime = 1; break;
-        case 'Y': rt_prio = atoi(optarg); break;
+        case 'Y': bad = opt_int("--rt-priority", optarg, 0, 99, &rt_prio); break;
         case 'l': log_control = 1; break;
         case 'f': faults = optarg; break;
-        case 'k': a.kill_at = atoll(optarg); break;
-        case 'x': a.exit_at = atoll(optarg); break;
+        case 'k': bad = opt_step("--kill-at-step", optarg, &a.kill_at); break;
+        case 'x': bad = opt_step("--exit-at-step", optarg, &a.exit_at); break;
         case 'j': a.rejoin = 1; break;
+        case 'M': multi_host = 1; break;
         case 'h': usage(); return 0;
         default: usage(); return 2;
+        }
+        if (bad) {
+            return 2;
         }
     }
     if (id < 0 || n < 2 || id >= n || nnb < 1 || run < 0 || optind != argc) {
@@ -738,6 +783,11 @@ int main(int argc, char **argv)
     int ttl = dtp_url_ttl(url);
     if (a.bus_port < 0 || ttl < 0) {
         fprintf(stderr, "agent %d: --url %s\n", id, a.bus_port < 0 ? err : "bad ttl");
+        return 2;
+    }
+    if (ttl > 0 && !multi_host) { /* as dat-sil: nothing leaves this host by mistake */
+        fprintf(stderr, "agent %d: --url ttl=%d would send multicast off this host (add --multi-host if that is meant)\n",
+                id, ttl);
         return 2;
     }
     dtp_fault_t fault;

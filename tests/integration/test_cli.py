@@ -1,0 +1,110 @@
+"""dat-agent's and dat-plant's own command lines, run by hand (dat-sil passes
+them checked values): a typo in a number is exit 2 naming the option and its
+range, never a silent 0 from atoi/strtod (an agent id 0, a run 0, a port block
+at 0, a timeout of 0); a --url with ttl > 0 is refused without --multi-host,
+as by dat-sil. Each refusal comes before any socket is opened or file written
+(the plant's --out directory is not created); nothing here sends anything."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+
+from sil_helpers import BIN, ENV, SMALL
+
+# a complete, valid agent command line; each case below replaces one value
+AGENT = {"--id": "1", "--n": "4", "--algorithm": "1", "--p": "2", "--neighbors": "0,2",
+         "--alpha": "2", "--beta": "1", "--gamma": "1", "--dt": "0.001", "--run": "7",
+         "--port-base": "40000"}
+
+
+def agent_argv(**change) -> list[str]:
+    opts = dict(AGENT)
+    opts.update({f"--{k.replace('_', '-')}": v for k, v in change.items()})
+    argv = [str(BIN / "dat-agent")]
+    for k, v in opts.items():
+        argv += [k, v]
+    return argv
+
+
+def run(argv: list[str]) -> subprocess.CompletedProcess:
+    return subprocess.run(argv, capture_output=True, text=True, timeout=10, env=ENV,
+                          stdin=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize("opt,value,message", [
+    ("--id", "x", "expected an integer in 0..65535"),
+    ("--id", "1.5", "expected an integer in 0..65535"),
+    ("--n", "4x", "expected an integer in 2..65535"),
+    ("--algorithm", "3", "expected an integer in 1..2"),
+    ("--p", "", "expected an integer in 1..3"),
+    ("--run", "-1", "expected an integer in 0..2147483647"),
+    ("--port-base", "40000abc", "expected an integer in 1024..65535"),
+    ("--alpha", "two", "expected a number in -1e+12..1e+12"),
+    ("--dt", "1ms", "expected a number in -1e+12..1e+12"),
+    ("--eps", "nan", "expected a number in -1e+12..1e+12"),
+    ("--plant-timeout", "0", "expected a number in 0.001..1e+06"),
+    ("--retransmit-ms", "5x", "expected a number in 0.001..1e+06"),
+    ("--rt-priority", "high", "expected an integer in 0..99"),
+    ("--kill-at-step", "-3", "expected an integer in 0..9223372036854775807"),
+])
+def test_agent_bad_number_is_a_usage_error(opt, value, message):
+    res = run(agent_argv(**{opt[2:].replace("-", "_"): value}))
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == f"dat-agent: {opt} '{value}': {message}\n"
+
+
+def test_agent_neighbors_must_be_ids():
+    res = run(agent_argv(neighbors="0.5,2"))
+    assert res.returncode == 2
+    assert res.stderr == "dat-agent: --neighbors '0.5,2': expected agent ids separated by commas\n"
+
+
+def test_agent_ttl_above_zero_needs_multi_host():
+    res = run(agent_argv(url="udpm://239.255.76.67:7667?ttl=1"))
+    assert res.returncode == 2
+    assert "agent 1: --url ttl=1 would send multicast off this host (add --multi-host" in res.stderr
+
+
+def test_agent_gain_checked_by_the_core():
+    """A number that parses but breaks the core's rules gets the core's reason."""
+    res = run(agent_argv(alpha="-2"))
+    assert res.returncode == 2
+    assert "agent 1: invalid configuration" in res.stderr
+
+
+def plant_argv(tmp_path, *extra: str) -> list[str]:
+    return [str(BIN / "dat-plant"), str(SMALL), "--run", "7", "--out", str(tmp_path / "out"),
+            "--port-base", "40000", *extra]
+
+
+@pytest.mark.parametrize("opt,value,message", [
+    ("--run", "1x", "expected an integer in 0..2147483647"),
+    ("--port-base", "12ab", "expected an integer in 1024..65535"),
+    ("--join-timeout", "soon", "expected a number in 0.001..1e+06"),
+    ("--agent-timeout", "0", "expected a number in 0.001..1e+06"),
+    ("--retransmit-ms", "-5", "expected a number in 0.001..1e+06"),
+    ("--progress", "1s", "expected a number in 0..1e+06"),
+    ("--rt-priority", "100", "expected an integer in 0..99"),
+])
+def test_plant_bad_number_is_a_usage_error(tmp_path, opt, value, message):
+    res = run(plant_argv(tmp_path, opt, value))
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == f"dat-plant: {opt} '{value}': {message}\n"
+    assert not (tmp_path / "out").exists()
+
+
+def test_plant_ttl_above_zero_needs_multi_host(tmp_path):
+    res = run(plant_argv(tmp_path, "--url", "udpm://239.255.76.67:7667?ttl=1"))
+    assert res.returncode == 2
+    assert "plant: --url ttl=1 would send multicast off this host (add --multi-host" in res.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_logger_bad_flush_interval_is_a_usage_error(tmp_path):
+    res = run([str(BIN / "dat-logger"), "--flush-interval=1x", "--lcm-url=udpm://239.255.76.67:7667?ttl=0",
+               str(tmp_path / "log.lcm")])
+    assert res.returncode == 2
+    assert res.stderr == "dat-logger: --flush-interval '1x': expected a number in 0..1e+06\n"
+    assert not (tmp_path / "log.lcm").exists()
