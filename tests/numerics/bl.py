@@ -17,7 +17,8 @@ tests/numerics/dat_numerics.c in every arithmetic (docs/boundary-layer.md).
                                                     the boundary layer in the control law only
                                                     or in the filter only (--where), and with M
                                                     exchanges of w per control period
-                                                    (--exchanges, M = 1..4)
+                                                    (--exchanges, M = 1..4), u from the first
+                                                    sub-step or their mean (--u first|mean)
 
 BIN_DIR holds <arith>/dat-numerics (make numerics-build: build/numerics).
 BASE must be the scenario with exact sgn (boundary_eps 0).
@@ -88,10 +89,11 @@ def check(bin_dir, base_scn, bl_scn):
     return 0 if ok else 1
 
 
-def run_variant(var_bin, scn, filt, eps, where="both", exchanges=None):
+def run_variant(var_bin, scn, filt, eps, where="both", exchanges=None, u=None):
     # exit 2: the run became non-finite (reported in its JSON, not an error);
-    # exchanges None: no --exchanges option (the program's default)
+    # exchanges / u None: no --exchanges / --u option (the program's defaults)
     extra = [] if exchanges is None else ["--exchanges", str(exchanges)]
+    extra += [] if u is None else ["--u", u]
     return run_json([var_bin, scn, "--filter", filt, "--eps", repr(eps), "--where", where, *extra],
                     "make numerics-filter-variants", (0, 2))
 
@@ -103,19 +105,20 @@ def variants(bin_dir, var_bin, scn, eps_list, check_only):
     checked = sorted(set([0.0] + eps_list))
     for e in checked:
         core = run(bin_dir, "double", scn, e)
-        # --exchanges 1 (the default) must be the same explicit filter too, bit for bit
-        for m in (None, 1):
-            mine = run_variant(var_bin, scn, "explicit", e, exchanges=m)
+        # --exchanges 1 (the default), with either --u, must be the same explicit filter too, bit for bit
+        for m, u in ((None, None), (1, None), (1, "mean")):
+            mine = run_variant(var_bin, scn, "explicit", e, exchanges=m, u=u)
+            opts = ("" if m is None else f" --exchanges {m}") + ("" if u is None else f" --u {u}")
             for key in ("max_pos_err", "max_vel_err", "max_sum_drift", "final_pos_err", "final_vel_err"):
                 if core[key] != mine[key]:
-                    print(f"bl.py: eps {e:g}: {key}: dat-filter-variants explicit"
-                          f"{'' if m is None else ' --exchanges 1'} {mine[key]!r} "
+                    print(f"bl.py: eps {e:g}: {key}: dat-filter-variants explicit{opts} {mine[key]!r} "
                           f"!= dat-numerics double {core[key]!r}")
                     bad += 1
     if bad:
         print("bl.py: dat-filter-variants' explicit filter is not the core's Algorithm 1")
         return 1
-    print(f"dat-filter-variants --filter explicit (and with --exchanges 1) = dat-numerics (double) exactly, eps in "
+    print(f"dat-filter-variants --filter explicit (and with --exchanges 1, --u first|mean) = dat-numerics (double) "
+          f"exactly, eps in "
           f"{{{', '.join(f'{e:g}' for e in checked)}}}")
     if check_only:
         return 0
@@ -150,21 +153,24 @@ def variants(bin_dir, var_bin, scn, eps_list, check_only):
         print(row, flush=True)
     print()
     ms = (1, 2, 3, 4)
-    print("M exchanges of w per control period (explicit filter stepped M times with dt/M; sensor and u "
-          "once per dt); sgn/eps against the paper's explicit sgn run (M = 1) above")
-    print("| eps |" + "".join(f" M = {m}: max_pos_err | max_vel_err | sgn/eps |" for m in ms))
-    print("|---|" + "---|---|---|" * len(ms))
-    own = {}
-    for e in eps_list:
-        row = f"| {e:g} |"
-        for m in ms:
-            r = run_variant(var_bin, scn, "explicit", e, exchanges=m)
-            own.setdefault(m, r["max_vel_err"])  # the first eps of the list: 0 is each M's own sgn run
-            row += cells(r)
-        print(row, flush=True)
-    if eps_list and eps_list[0] == 0:
-        print("each M's own sgn run (eps = 0): " +
-              ", ".join(f"M = {m}: max_vel_err {own[m]:.3e}" for m in ms))
+    for u, what in (("first", "u from the first sub-step's w"),
+                     ("mean", "u's w terms averaged over the M sub-steps")):
+        print()
+        print(f"M exchanges of w per control period (explicit filter stepped M times with dt/M; sensor and u "
+              f"once per dt; --u {u}: {what}); sgn/eps against the paper's explicit sgn run (M = 1) above")
+        print("| eps |" + "".join(f" M = {m}: max_pos_err | max_vel_err | sgn/eps |" for m in ms))
+        print("|---|" + "---|---|---|" * len(ms))
+        own = {}
+        for e in eps_list:
+            row = f"| {e:g} |"
+            for m in ms:
+                r = run_variant(var_bin, scn, "explicit", e, exchanges=m, u=u)
+                own.setdefault(m, r["max_vel_err"])  # the first eps of the list: 0 is each M's own sgn run
+                row += cells(r)
+            print(row, flush=True)
+        if eps_list and eps_list[0] == 0:
+            print(f"each M's own sgn run (eps = 0, --u {u}): " +
+                  ", ".join(f"M = {m}: max_vel_err {own[m]:.3e}" for m in ms))
     return 0
 
 

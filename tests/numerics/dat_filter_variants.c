@@ -46,6 +46,13 @@
  *                         explicit filter bit for bit, and its edge terms stay
  *                         antisymmetric (sum_i u_i = sum_i a_i^r) for every M.
  *                         Explicit filter only.
+ * --u first               (default) u_i from the first sub-step's w, as above;
+ * --u mean                u_i's w terms, beta sum_j (w_i - w_j) + gamma sum_j s(w_i - w_j),
+ *                         averaged over the M sub-steps (the control value of
+ *                         each sub-step, held by the plant as its mean over the
+ *                         period). Each sub-step's edge terms are antisymmetric,
+ *                         so the mean keeps sum_i u_i = sum_i a_i^r. M = 1: the
+ *                         same as first.
  */
 #include <errno.h>
 #include <math.h>
@@ -113,7 +120,7 @@ static double solve_own(double c, const double *wj, int deg, double dt, double b
 int main(int argc, char **argv)
 {
     const char *path = NULL, *trace = NULL;
-    int semi = -1, where = 0, exchanges = 1; /* where: 0 both, 1 control, 2 filter */
+    int semi = -1, where = 0, exchanges = 1, u_mean = 0; /* where: 0 both, 1 control, 2 filter */
     double eps = -1;
     static const char *const where_names[] = {"both", "control", "filter"};
     for (int a = 1; a < argc; ++a) {
@@ -152,6 +159,13 @@ int main(int argc, char **argv)
                 return 1;
             }
             exchanges = (int)m;
+        } else if (strcmp(argv[a], "--u") == 0 && has) {
+            const char *m = argv[++a];
+            u_mean = strcmp(m, "mean") == 0 ? 1 : (strcmp(m, "first") == 0 ? 0 : -1);
+            if (u_mean < 0) {
+                fprintf(stderr, "dat-filter-variants: --u must be first or mean (got '%s')\n", m);
+                return 1;
+            }
         } else if (strcmp(argv[a], "--trace") == 0 && has) {
             trace = argv[++a];
         } else if (argv[a][0] != '-' && path == NULL) {
@@ -164,7 +178,7 @@ int main(int argc, char **argv)
     }
     if (path == NULL || semi < 0) {
         fprintf(stderr, "usage: dat-filter-variants SCENARIO.scn --filter explicit|semi-implicit "
-                        "[--eps E] [--where both|control|filter] [--exchanges M] [--trace FILE]\n");
+                        "[--eps E] [--where both|control|filter] [--exchanges M] [--u first|mean] [--trace FILE]\n");
         return 1;
     }
     if (exchanges > 1 && semi) {
@@ -192,7 +206,8 @@ int main(int argc, char **argv)
     double(*ups)[SCN_MAX_DIM] = calloc((size_t)n, sizeof *ups);
     double(*y)[SCN_MAX_DIM] = calloc((size_t)n, sizeof *y);
     double(*w)[SCN_MAX_DIM] = calloc((size_t)n, sizeof *w);
-    if (pa == NULL || ups == NULL || y == NULL || w == NULL) {
+    double(*uw)[SCN_MAX_DIM] = calloc((size_t)n, sizeof *uw); /* --u mean: sum over sub-steps of u's w terms */
+    if (pa == NULL || ups == NULL || y == NULL || w == NULL || uw == NULL) {
         fprintf(stderr, "dat-filter-variants: out of memory\n");
         return 1;
     }
@@ -263,14 +278,21 @@ int main(int argc, char **argv)
             }
             for (int i = 0; i < n; ++i) {
                 for (int d = 0; d < p; ++d) {
-                    double dw = 0.0, sf = 0.0;
+                    double dw = 0.0, sf = 0.0, su = 0.0;
                     for (int j = 0; j < g_scn.degree[i]; ++j) {
                         const double wj = w[g_scn.neighbors[i][j]][d];
                         dw += w[i][d] - wj;
                         sf += sat_unit(w[i][d] - wj, eps_f);
+                        su += sat_unit(w[i][d] - wj, eps_u);
                     }
                     ups[i][d] += h * (((y[i][d] - beta * dw) - gamma * sf) - pa[i].ar[d]);
+                    uw[i][d] = (sub == 0 ? 0.0 : uw[i][d]) + (beta * dw + gamma * su);
                 }
+            }
+        }
+        for (int i = 0; u_mean && !semi && exchanges > 1 && i < n; ++i) {
+            for (int d = 0; d < p; ++d) {
+                pa[i].u[d] = (uw[i][d] / exchanges - alpha * y[i][d]) + pa[i].ar[d];
             }
         }
         plant_advance(&pl);
@@ -281,14 +303,15 @@ int main(int argc, char **argv)
     }
     double fpe, fve;
     plant_final_errors(&pl, &fpe, &fve);
-    printf("{\"scenario\": \"%s\", \"filter\": \"%s\", \"eps\": %.17g, \"where\": \"%s\", \"exchanges\": %d, \"steps\": %ld, \"nonfinite\": %d, "
+    printf("{\"scenario\": \"%s\", \"filter\": \"%s\", \"eps\": %.17g, \"where\": \"%s\", \"exchanges\": %d, \"u\": \"%s\", \"steps\": %ld, \"nonfinite\": %d, "
            "\"max_pos_err\": %.17g, \"max_vel_err\": %.17g, \"max_sum_drift\": %.17g, "
            "\"final_pos_err\": %.17g, \"final_vel_err\": %.17g}\n",
-           g_scn.name, semi ? "semi-implicit" : "explicit", eps, where_names[where], exchanges, pl.step, pl.nonfinite, pl.max_pos_err,
+           g_scn.name, semi ? "semi-implicit" : "explicit", eps, where_names[where], exchanges, u_mean ? "mean" : "first", pl.step, pl.nonfinite, pl.max_pos_err,
            pl.max_vel_err, pl.max_sum_drift, fpe, fve);
     free(pa);
     free(ups);
     free(y);
     free(w);
+    free(uw);
     return pl.nonfinite ? 2 : 0;
 }
