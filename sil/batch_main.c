@@ -247,7 +247,7 @@ static inline __attribute__((always_inline)) int phase1_fast(const plant_t *pl, 
     for (int j = 0; j < deg; ++j) {
         const plant_agent_t *b = &pl->agents[g_scn.neighbors[i][j]];
         for (int d = 0; d < p; ++d) {
-            s->rel_pos[j][d] = dat_from_double(x->x[d] - b->x[d]);
+            s->rel_pos[j][d] = dat_relpos_from_double(x->x[d] - b->x[d]);
         }
     }
     for (int d = 0; d < p; ++d) {

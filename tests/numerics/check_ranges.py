@@ -16,7 +16,9 @@ for its scenario, and
 
 i.e. the range is never exceeded and the document is not loose (the stated
 headroom is really the margin).  Also: documented <= max_representable (the
-format holds it), and 0 fixed-point saturations.
+format holds it; for the quantities listed in "relpos_quantities", which have
+the relative positions' own format, relpos_max_representable), and 0
+fixed-point saturations.
 """
 import json
 import math
@@ -56,6 +58,8 @@ def check(doc_path, result_paths):
     doc = doc_ranges(doc_path)
     headroom = float(doc["headroom"])
     maxrep = float(doc["max_representable"])
+    # quantities stored in another format than dat_real_t's: their own bound
+    own = {q: float(doc["relpos_max_representable"]) for q in doc.get("relpos_quantities", [])}
     problems = []
     checked = 0
     for rp in result_paths:
@@ -83,8 +87,8 @@ def check(doc_path, result_paths):
                 problems.append(
                     f"{where}: {q}: documented {d:.6g} is looser than measured {measured:.6g} "
                     f"+ {100 * headroom:g} % headroom ({measured * (1 + headroom):.6g}): the doc is stale")
-            if d > maxrep:
-                problems.append(f"{where}: {q}: documented {d:.6g} is beyond the format ({maxrep:.6g})")
+            if d > own.get(q, maxrep):
+                problems.append(f"{where}: {q}: documented {d:.6g} is beyond the format ({own.get(q, maxrep):.6g})")
         for q in ranges:
             if q not in r["max"]:
                 problems.append(f"{where}: documented {q} was not measured (stale entry?)")

@@ -102,12 +102,13 @@ static void shadow_step(const dat_agent_t *a, const dat_sensors_t *s, const dat_
     const dat_config_t *c = &a->cfg;
     const int layer = dat_gt(a->inv_eps, dat_zero());
     for (unsigned k = 0; k < c->dim; ++k) {
-        dat_real_t y = dat_zero();
+        dat_relpos_t ysum = dat_zero();
         for (unsigned j = 0; j < c->num_neighbors; ++j) {
-            y = dat_add(y, s->rel_pos[j][k], NULL);
+            ysum = dat_relpos_add(ysum, s->rel_pos[j][k], NULL);
         }
-        const dat_real_t ay = dat_mul(c->alpha, y, NULL);
-        rec(Q_Y, y);
+        const dat_real_t y = dat_relpos_to_real(ysum, NULL);
+        const dat_real_t ay = dat_mul_relpos(c->alpha, ysum, NULL);
+        rec_d(Q_Y, dat_relpos_to_double(ysum));
         rec(Q_ALPHA_Y, ay);
         dat_real_t upsdot;
         if (c->algorithm == DAT_ALG1_VEL_FREE) {
@@ -346,8 +347,8 @@ int main(int argc, char **argv)
             memset(s, 0, sizeof *s);
             for (int k = 0; k < g_scn.p; ++k) {
                 for (int j = 0; j < g_scn.degree[i]; ++j) {
-                    s->rel_pos[j][k] = dat_from_double(rp[j][k]);
-                    rec(Q_REL_POS, s->rel_pos[j][k]);
+                    s->rel_pos[j][k] = dat_relpos_from_double(rp[j][k]);
+                    rec_d(Q_REL_POS, dat_relpos_to_double(s->rel_pos[j][k]));
                 }
                 s->pos[k] = dat_from_double(pos[k]);
                 s->vel[k] = dat_from_double(vel[k]);

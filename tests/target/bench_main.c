@@ -99,8 +99,8 @@ int main(void)
         memset(&bench_sensors[k], 0, sizeof(bench_sensors[k]));
         memset(&bench_nw[k], 0, sizeof(bench_nw[k]));
         for (unsigned d = 0; d < 2; ++d) {
-            bench_sensors[k].rel_pos[0][d] = dat_from_double(replay_input(k, 0 + d));
-            bench_sensors[k].rel_pos[1][d] = dat_from_double(replay_input(k, 2 + d));
+            bench_sensors[k].rel_pos[0][d] = dat_relpos_from_double(replay_input(k, 0 + d));
+            bench_sensors[k].rel_pos[1][d] = dat_relpos_from_double(replay_input(k, 2 + d));
             bench_sensors[k].ar[d] = dat_from_double(replay_input(k, 4 + d));
             bench_nw[k][0][d] = dat_from_double(replay_input(k, 6 + d));
             bench_nw[k][1][d] = dat_from_double(replay_input(k, 8 + d));

@@ -237,10 +237,10 @@ static int expect(const char *in_path, const char *c_path, const char *h_path)
         for (int d = 0; d < DAT_MAX_DIM; ++d) {
             s.pos[d] = s.vel[d] = s.r[d] = s.vr[d] = s.ar[d] = dat_zero();
         }
-        s.rel_pos[0][0] = dat_from_double(rec[0]);
-        s.rel_pos[0][1] = dat_from_double(rec[1]);
-        s.rel_pos[1][0] = dat_from_double(rec[2]);
-        s.rel_pos[1][1] = dat_from_double(rec[3]);
+        s.rel_pos[0][0] = dat_relpos_from_double(rec[0]);
+        s.rel_pos[0][1] = dat_relpos_from_double(rec[1]);
+        s.rel_pos[1][0] = dat_relpos_from_double(rec[2]);
+        s.rel_pos[1][1] = dat_relpos_from_double(rec[3]);
         s.ar[0] = dat_from_double(rec[4]);
         s.ar[1] = dat_from_double(rec[5]);
         nw[0][0] = dat_from_double(rec[6]);

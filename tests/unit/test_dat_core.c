@@ -117,8 +117,8 @@ static void test_alg1_term_relpos(void **state)
     init_agent(&a, &c);
     dat_sensors_t s;
     sensors_zero(&s);
-    s.rel_pos[0][0] = R(0.5);
-    s.rel_pos[1][0] = R(0.25); /* y = 0.75 */
+    s.rel_pos[0][0] = RP(0.5);
+    s.rel_pos[1][0] = RP(0.25); /* y = 0.75 */
     dat_neighbor_w_t nw;
     nw_fill(&nw, -1.5); /* = w_i = 0 - 2*0.75 */
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
@@ -233,10 +233,10 @@ static void test_alg1_combined(void **state)
     init_agent(&a, &c);
     dat_sensors_t s;
     sensors_zero(&s);
-    s.rel_pos[0][0] = R(0.5);
-    s.rel_pos[1][0] = R(-0.25);
-    s.rel_pos[0][1] = R(-1.0);
-    s.rel_pos[1][1] = R(0.5);
+    s.rel_pos[0][0] = RP(0.5);
+    s.rel_pos[1][0] = RP(-0.25);
+    s.rel_pos[0][1] = RP(-1.0);
+    s.rel_pos[1][1] = RP(0.5);
     s.ar[0] = R(0.5);
     s.ar[1] = R(-0.25);
     dat_neighbor_w_t nw;
@@ -261,6 +261,38 @@ static void test_alg1_combined(void **state)
     assert_exact(w[2], 0.0);
     assert_exact(ups(&a, 2), 0.0);
     assert_int_equal(a.step, 1);
+}
+
+/* alpha y from relative positions finer than dat_real_t's LSB: the fixed
+ * build keeps x_i - x_j in their own format (Q11.20) and rounds alpha y once,
+ * so w = ups - alpha y is within half an LSB of the exact value (in Q16.15,
+ * 1e-5 m would have been 0: w off by alpha * 2e-5 = 4e-4 m/s, 13 LSB).
+ * alpha = 20 (the paper's case 1), rel_pos = {1e-5, 1e-5}. */
+static void test_alg1_fine_relative_positions(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
+    c.alpha = R(20.0);
+    c.upsilon0[0] = R(1.0);
+    dat_agent_t a;
+    init_agent(&a, &c);
+    dat_sensors_t s;
+    sensors_zero(&s);
+    s.rel_pos[0][0] = RP(1e-5);
+    s.rel_pos[1][0] = RP(1e-5);
+    dat_real_t w[DAT_MAX_DIM];
+
+    // Test
+    assert_int_equal(dat_filter_output(&a, &s, w), DAT_OK);
+
+    // Assert
+    const double exact = 1.0 - 20.0 * (dat_relpos_to_double(s.rel_pos[0][0]) + dat_relpos_to_double(s.rel_pos[1][0]));
+#if defined(DAT_ARITH_FIXED)
+    assert_near(dat_to_double(w[0]), exact, 0.5 * UNIT_LSB); /* one rounding */
+#else
+    assert_near(dat_to_double(w[0]), exact, TOL_ABS);
+#endif
 }
 
 /* ======================================================= Algorithm 2 terms */
@@ -365,8 +397,8 @@ static void test_alg2_term_relpos(void **state)
     init_agent(&a, &c);
     dat_sensors_t s;
     sensors_zero(&s);
-    s.rel_pos[0][0] = R(0.5);
-    s.rel_pos[1][0] = R(0.25);
+    s.rel_pos[0][0] = RP(0.5);
+    s.rel_pos[1][0] = RP(0.25);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
@@ -477,9 +509,9 @@ static void test_alg2_combined(void **state)
     init_agent(&a, &c);
     dat_sensors_t s;
     sensors_zero(&s);
-    s.rel_pos[0][0] = R(0.25);
-    s.rel_pos[1][0] = R(-0.5);
-    s.rel_pos[2][0] = R(0.5);
+    s.rel_pos[0][0] = RP(0.25);
+    s.rel_pos[1][0] = RP(-0.5);
+    s.rel_pos[2][0] = RP(0.5);
     s.pos[0] = R(2.0);
     s.r[0] = R(1.5);
     s.vel[0] = R(-0.5);
@@ -512,7 +544,7 @@ static void test_alg2_ignores_neighbor_w(void **state)
     init_agent(&b, &c);
     dat_sensors_t s;
     sensors_zero(&s);
-    s.rel_pos[0][0] = R(0.25);
+    s.rel_pos[0][0] = RP(0.25);
     s.ar[0] = R(0.25);
     dat_neighbor_w_t nw;
     nw_fill(&nw, 7.0);
@@ -575,7 +607,7 @@ static void test_sgn_zero_w_alg2(void **state)
     init_agent(&a, &c);
     dat_sensors_t s;
     sensors_zero(&s);
-    s.rel_pos[0][0] = R(0.5);
+    s.rel_pos[0][0] = RP(0.5);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
@@ -926,7 +958,7 @@ static void swarm_sample(swarm_t *sw)
         sensors_zero(&sw->sens[i]);
         for (unsigned k = 0; k < sw->p; ++k) {
             for (unsigned m = 0; m < g->deg[i]; ++m) {
-                sw->sens[i].rel_pos[m][k] = R(x[i][k] - x[g->nbr[i][m]][k]);
+                sw->sens[i].rel_pos[m][k] = RP(x[i][k] - x[g->nbr[i][m]][k]);
             }
             sw->sens[i].ar[k] = R(rng_uniform(&sw->rng, -0.5, 0.5));
         }
@@ -1338,7 +1370,7 @@ static void poison(dat_sensors_t *s, dat_neighbor_w_t *nw, unsigned field, unsig
                    unsigned k, double v)
 {
     switch (field) {
-    case F_RELPOS: s->rel_pos[j][k] = R(v); break;
+    case F_RELPOS: s->rel_pos[j][k] = RP(v); break;
     case F_AR: s->ar[k] = R(v); break;
     case F_NW: (*nw)[j][k] = R(v); break;
     case F_POS: s->pos[k] = R(v); break;
@@ -1358,8 +1390,8 @@ static void nonfinite_case(dat_algorithm_t alg, unsigned field, unsigned j, unsi
     init_agent(&a, &c);
     dat_sensors_t s;
     sensors_zero(&s);
-    s.rel_pos[0][0] = R(0.25);
-    s.rel_pos[1][1] = R(-0.5);
+    s.rel_pos[0][0] = RP(0.25);
+    s.rel_pos[1][1] = RP(-0.5);
     s.ar[0] = R(0.125);
     s.pos[1] = R(1.0);
     dat_neighbor_w_t nw;
@@ -1483,7 +1515,7 @@ static void test_reset(void **state)
     dat_sensors_t s;
     sensors_zero(&s);
     for (unsigned k = 0; k < 3; ++k) {
-        s.rel_pos[0][k] = R(0.25 * (k + 1));
+        s.rel_pos[0][k] = RP(0.25 * (k + 1));
         s.pos[k] = R(1.0);
         s.ar[k] = R(-0.5);
     }
@@ -1549,7 +1581,7 @@ static void keep_random_inputs(dat_sensors_t *s, dat_neighbor_w_t *nw, unsigned 
     nw_fill(nw, 0.0);
     for (unsigned k = 0; k < dim; ++k) {
         for (unsigned j = 0; j < nn; ++j) {
-            s->rel_pos[j][k] = R(keep_rand());
+            s->rel_pos[j][k] = RP(keep_rand());
             (*nw)[j][k] = R(keep_rand());
         }
         s->pos[k] = R(keep_rand());
@@ -1636,7 +1668,7 @@ static void test_keep_not_reused(void **state)
     assert_int_equal(dat_filter_output_keep(&kept, &s1, w), DAT_OK);
     dat_reset(&kept);
     dat_reset(&plain);
-    s1.rel_pos[0][0] = R(1.75); /* changed after the keep: must be seen */
+    s1.rel_pos[0][0] = RP(1.75); /* changed after the keep: must be seen */
     assert_int_equal(dat_step(&kept, &s1, &nw1, uk, NULL), DAT_OK);
     assert_int_equal(dat_step(&plain, &s1, &nw1, up, NULL), DAT_OK);
     // Assert 2
@@ -1649,7 +1681,7 @@ static void test_keep_not_reused(void **state)
     assert_int_equal(dat_filter_output_keep(&kept, &s2, w), DAT_OK);
     assert_int_equal(dat_step(&kept, &s2, &nw2, uk, NULL), DAT_OK);
     assert_int_equal(dat_step(&plain, &s2, &nw2, up, NULL), DAT_OK);
-    s2.rel_pos[1][1] = R(-1.25);
+    s2.rel_pos[1][1] = RP(-1.25);
     assert_int_equal(dat_step(&kept, &s2, &nw2, uk, NULL), DAT_OK);
     assert_int_equal(dat_step(&plain, &s2, &nw2, up, NULL), DAT_OK);
     // Assert 3
@@ -1720,8 +1752,8 @@ static void test_finite_inputs_overflowing(void **state)
 #else
     const double big = 0.75 * DBL_MAX;
 #endif
-    s.rel_pos[0][0] = R(big);
-    s.rel_pos[1][0] = R(big); /* y = 1.5 MAX: +Inf */
+    s.rel_pos[0][0] = RP(big);
+    s.rel_pos[1][0] = RP(big); /* y = 1.5 MAX: +Inf */
     dat_neighbor_w_t nw;
     nw_fill(&nw, 0.0);
     dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
@@ -1752,8 +1784,8 @@ static void test_dt_fine(void **state)
     init_agent(&a2, &c2);
     dat_sensors_t s;
     sensors_zero(&s);
-    s.rel_pos[0][0] = R(0.5);
-    s.rel_pos[1][0] = R(0.25);
+    s.rel_pos[0][0] = RP(0.5);
+    s.rel_pos[1][0] = RP(0.25);
     dat_neighbor_w_t nw;
     nw_fill(&nw, -1.5);
     double u1[DAT_MAX_DIM], w1[DAT_MAX_DIM], u2[DAT_MAX_DIM], w2[DAT_MAX_DIM];
@@ -1811,6 +1843,7 @@ int main(void)
         cmocka_unit_test(test_alg1_term_gamma),
         cmocka_unit_test(test_alg1_term_ar),
         cmocka_unit_test(test_alg1_combined),
+        cmocka_unit_test(test_alg1_fine_relative_positions),
         cmocka_unit_test(test_alg2_term_kappa_pos_error),
         cmocka_unit_test(test_alg2_term_kappa_r_filter),
         cmocka_unit_test(test_alg2_term_kappa_vel_error),

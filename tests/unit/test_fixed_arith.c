@@ -42,6 +42,8 @@
 
 static dat_real_t R(double v) { return dat_from_double(v); }
 static double D(dat_real_t v) { return dat_to_double(v); }
+static dat_relpos_t RP(double v) { return dat_relpos_from_double(v); }
+static double DP(dat_relpos_t v) { return dat_relpos_to_double(v); }
 
 /* The reference: exact value -> the arithmetic's representation. */
 static dat_real_t ref(double exact, dat_satcount_t *sat) { return dat_from_double_sat(exact, sat); }
@@ -441,13 +443,13 @@ static void test_core_counts_saturations(void **state)
     }
     dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
     /* in range: no event */
-    s.rel_pos[0][0] = R(2.0); /* w = -20, beta w = -9000 */
+    s.rel_pos[0][0] = RP(2.0); /* w = -20, beta w = -9000 */
     assert_int_equal(dat_step(&ag, &s, NULL, u, w), DAT_OK);
     assert_int_equal(ag.saturations, 0);
     assert_within(D(w[0]), -20.0, 0.0);
     /* y = 200: alpha y = 2000, w = -2000 - ..., beta w ~ -9e5: beyond Q16.15 */
     dat_reset(&ag);
-    s.rel_pos[0][0] = R(200.0);
+    s.rel_pos[0][0] = RP(200.0);
     assert_int_equal(dat_step(&ag, &s, NULL, u, w), DAT_OK);
 #if defined(DAT_ARITH_FIXED)
     assert_true(ag.saturations > 0);
@@ -559,6 +561,153 @@ static void test_mul_dt_equals_mul_for_real_dt(void **state)
     }
 }
 
+/* --------------------------------- the relative positions' format, alpha y */
+
+/* Relative positions in every build: the values above, and the fixed
+ * format's own edges (Q11.20 by default: LSB 2^-20, MAX 2048 - 2^-20). */
+static const double relpos[] = {
+    0.0, 1.0, -1.0, 0.5, -0.25, 1.8, -1.8, 3.0517578125e-05, -3.0517578125e-05, 0.0009765625,
+    200.0, -200.0, 1000.0, -1500.0, 0.07, -0.123456789,
+#if defined(DAT_ARITH_FIXED)
+    DAT_FIXED_RELPOS_LSB, -DAT_FIXED_RELPOS_LSB, 2.0 * DAT_FIXED_RELPOS_LSB,
+    (double)DAT_FIXED_MAX * DAT_FIXED_RELPOS_LSB, -(double)DAT_FIXED_MAX * DAT_FIXED_RELPOS_LSB,
+    ((double)DAT_FIXED_MAX - 1.0) * DAT_FIXED_RELPOS_LSB,
+#endif
+};
+#define NRELPOS (sizeof relpos / sizeof relpos[0])
+
+static void test_relpos_conversions(void **state)
+{
+    (void)state;
+    for (size_t i = 0; i < NRELPOS; ++i) {
+        dat_satcount_t sat = 0;
+        const dat_relpos_t q = dat_relpos_from_double_sat(relpos[i], &sat);
+        assert_int_equal(sat, 0);
+        assert_true(dat_is_finite(q));
+        /* round(-x) == -round(x) */
+        assert_true(DP(dat_relpos_from_double(-relpos[i])) == -DP(q));
+#if defined(DAT_ARITH_FIXED)
+        assert_within(DP(q), relpos[i], 0.5 * DAT_FIXED_RELPOS_LSB); /* nearest */
+#else
+        assert_true(DP(q) == (double)(dat_real_t)relpos[i]); /* the arithmetic's own rounding */
+#endif
+    }
+    assert_false(dat_is_finite(RP((double)NAN)));
+    assert_false(dat_is_finite(RP((double)INFINITY)));
+    assert_false(isfinite(DP(RP(-(double)INFINITY)))); /* NaN (fixed) or -Inf */
+#if defined(DAT_ARITH_FIXED)
+    /* +-1 LSB, ties away from zero, and saturation (counted), exactly */
+    dat_satcount_t sat = 0;
+    assert_int_equal(RP(DAT_FIXED_RELPOS_LSB), 1);
+    assert_int_equal(RP(-DAT_FIXED_RELPOS_LSB), -1);
+    assert_int_equal(RP(0.5 * DAT_FIXED_RELPOS_LSB), 1);
+    assert_int_equal(RP(-0.5 * DAT_FIXED_RELPOS_LSB), -1);
+    assert_int_equal(RP(1.5 * DAT_FIXED_RELPOS_LSB), 2);
+    assert_int_equal(RP(2.5 * DAT_FIXED_RELPOS_LSB), 3);
+    assert_int_equal(RP(0.49 * DAT_FIXED_RELPOS_LSB), 0);
+    const double top = (double)DAT_FIXED_MAX * DAT_FIXED_RELPOS_LSB;
+    assert_int_equal(dat_relpos_from_double_sat(top + 0.49 * DAT_FIXED_RELPOS_LSB, &sat), DAT_FIXED_MAX);
+    assert_int_equal(sat, 0);
+    assert_int_equal(dat_relpos_from_double_sat(top + 0.5 * DAT_FIXED_RELPOS_LSB, &sat), DAT_FIXED_MAX);
+    assert_int_equal(sat, 1);
+    assert_int_equal(dat_relpos_from_double_sat(-5000.0, &sat), -DAT_FIXED_MAX);
+    assert_int_equal(sat, 2);
+    assert_int_equal(DAT_RP(1.8), RP(1.8));
+    assert_int_equal(DAT_RP(-0.07), RP(-0.07));
+#endif
+}
+
+/* y = sum of relative positions: exact unless it saturates (counted) */
+static void test_relpos_add(void **state)
+{
+    (void)state;
+    for (size_t i = 0; i < NRELPOS; ++i) {
+        for (size_t j = 0; j < NRELPOS; ++j) {
+            const dat_relpos_t a = RP(relpos[i]), b = RP(relpos[j]);
+            dat_satcount_t sat = 0;
+            const dat_relpos_t s = dat_relpos_add(a, b, &sat);
+            const double exact = DP(a) + DP(b); /* exact in binary64 */
+#if defined(DAT_ARITH_FIXED)
+            const double top = (double)DAT_FIXED_MAX * DAT_FIXED_RELPOS_LSB;
+            if (fabs(exact) > top) {
+                assert_true(DP(s) == (exact < 0 ? -top : top));
+                assert_int_equal(sat, 1);
+                continue;
+            }
+#endif
+            assert_true(DP(s) == DP(dat_relpos_from_double(exact)));
+            assert_int_equal(sat, 0);
+        }
+    }
+}
+
+/* alpha y: within 0.5 LSB of the exact product of the two stored values
+ * (fixed; exact whenever the product is representable), one binary32/64
+ * rounding in float/double; antisymmetric; saturation clamped and counted */
+static void test_mul_relpos_against_reference(void **state)
+{
+    (void)state;
+    static const double gains[] = {20.0, 10.0, 1.0, 0.5, 400.0, 3.25, -2.0, 0.0};
+    for (size_t g = 0; g < sizeof gains / sizeof gains[0]; ++g) {
+        for (size_t i = 0; i < NRELPOS; ++i) {
+            const dat_real_t a = R(gains[g]);
+            const dat_relpos_t r = RP(relpos[i]);
+            const long double exact = (long double)D(a) * (long double)DP(r);
+            dat_satcount_t sat = 0;
+            const dat_real_t p = dat_mul_relpos(a, r, &sat);
+            assert_true(D(dat_mul_relpos(a, dat_neg(r), NULL)) == -D(p));
+#if defined(DAT_ARITH_FIXED)
+            if (fabsl(exact) >= (long double)MAXV + 0.5L * (long double)LSB) {
+                assert_true(D(p) == (exact < 0 ? -MAXV : MAXV));
+                assert_int_equal(sat, 1);
+                continue;
+            }
+            assert_int_equal(sat, 0);
+            const double tol = (LDBL_MANT_DIG >= 64) ? HALF_LSB : LSB;
+            assert_within(D(p), (double)exact, tol);
+#else
+            assert_int_equal(sat, 0);
+            assert_same(p, ref((double)exact, NULL));
+#endif
+        }
+    }
+#if defined(DAT_ARITH_FIXED)
+    /* the point of the format: alpha times 3 LSB of Q11.20 is 1.875 LSB of
+     * Q16.15 and rounds to 2; with the positions in Q16.15 it would be 0 or 20 */
+    assert_int_equal(dat_mul_relpos(R(20.0), 3, NULL), 2);
+    assert_int_equal(dat_mul_relpos(R(20.0), -3, NULL), -2);
+    /* ties away from zero: 0.5 * 2^-20 * 2^5 ... 16 LSB of Q11.20 times 1 = 0.5 LSB -> 1 */
+    assert_int_equal(dat_mul_relpos(R(1.0), 16, NULL), 1);
+    assert_int_equal(dat_mul_relpos(R(1.0), -16, NULL), -1);
+    assert_int_equal(dat_mul_relpos(R(1.0), 15, NULL), 0);
+#endif
+}
+
+/* y in dat_real_t for the filter input: nearest, ties away from zero */
+static void test_relpos_to_real(void **state)
+{
+    (void)state;
+    for (size_t i = 0; i < NRELPOS; ++i) {
+        const dat_relpos_t r = RP(relpos[i]);
+        const dat_real_t y = dat_relpos_to_real(r, NULL);
+        assert_true(D(y) == D(R(DP(r)))); /* = the direct conversion of the same value */
+        assert_true(D(dat_relpos_to_real(dat_neg(r), NULL)) == -D(y));
+    }
+    assert_false(dat_is_finite(dat_relpos_to_real(RP((double)NAN), NULL)));
+#if defined(DAT_ARITH_FIXED)
+    const int s = DAT_FIXED_RELPOS_FRAC - DAT_FIXED_FRAC;
+    if (s > 0) {
+        const dat_relpos_t half = (dat_relpos_t)1 << (s - 1);
+        assert_int_equal(dat_relpos_to_real(half, NULL), 1);      /* 0.5 LSB -> 1 */
+        assert_int_equal(dat_relpos_to_real(-half, NULL), -1);
+        assert_int_equal(dat_relpos_to_real(half - 1, NULL), 0);
+        assert_int_equal(dat_relpos_to_real(3 * half, NULL), 2);  /* 1.5 -> 2 */
+        assert_int_equal(dat_relpos_to_real(DAT_FIXED_MAX, NULL), (dat_real_t)(((int64_t)DAT_FIXED_MAX + half) >> s));
+        assert_int_equal(dat_relpos_to_real(-DAT_FIXED_MAX, NULL), -(dat_real_t)(((int64_t)DAT_FIXED_MAX + half) >> s));
+    }
+#endif
+}
+
 /* ------------------------------------------ helpers of the periodic step */
 
 static void test_mul_int_and_sgn_int(void **state)
@@ -625,6 +774,10 @@ int main(void)
         cmocka_unit_test(test_dt_from_double),
         cmocka_unit_test(test_mul_dt_against_reference),
         cmocka_unit_test(test_mul_dt_equals_mul_for_real_dt),
+        cmocka_unit_test(test_relpos_conversions),
+        cmocka_unit_test(test_relpos_add),
+        cmocka_unit_test(test_mul_relpos_against_reference),
+        cmocka_unit_test(test_relpos_to_real),
         cmocka_unit_test(test_mul_int_and_sgn_int),
         cmocka_unit_test(test_finacc),
     };

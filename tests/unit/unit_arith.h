@@ -83,6 +83,8 @@ static inline double unit_runtime_lsb(void)
 #endif
 
 static inline dat_real_t R(double v) { return dat_from_double(v); }
+/* the same for a relative position (its own format in the fixed build) */
+static inline dat_relpos_t RP(double v) { return dat_relpos_from_double(v); }
 static inline double D(dat_real_t v) { return dat_to_double(v); }
 
 /* assert |actual - expected| <= tol, printing both on failure (CMocka 1.1.5

@@ -166,14 +166,17 @@ phase1_component(const dat_agent_t *restrict agent, const dat_sensors_t *restric
                  dat_real_t *restrict y, dat_real_t *restrict ay, dat_real_t *restrict w,
                  dat_satcount_t *restrict sat, dat_finacc_t acc, unsigned k, unsigned nn)
 {
-    dat_real_t sum = dat_zero();
+    /* y = sum_j (x_i - x_j) in the relative positions' format (Q11.20 in
+     * fixed point), alpha y rounded once from it, y itself rounded to
+     * dat_real_t for the filter input (dat_scalar.h; exact in float/double) */
+    dat_relpos_t sum = dat_zero();
     for (unsigned j = 0; j < nn; ++j) {
-        const dat_real_t r = s->rel_pos[j][k];
+        const dat_relpos_t r = s->rel_pos[j][k];
         acc = dat_finacc(acc, r);
-        sum = dat_add(sum, r, sat);
+        sum = dat_relpos_add(sum, r, sat);
     }
-    const dat_real_t alpha_y = dat_mul(agent->cfg.alpha, sum, sat);
-    y[k] = sum;
+    const dat_real_t alpha_y = dat_mul_relpos(agent->cfg.alpha, sum, sat);
+    y[k] = dat_relpos_to_real(sum, sat);
     ay[k] = alpha_y;
     w[k] = dat_sub(agent->upsilon[k], alpha_y, sat);
     return dat_finacc(acc, s->ar[k]);

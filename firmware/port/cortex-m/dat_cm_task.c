@@ -123,10 +123,14 @@ static void try_step(dat_cm_task_t *task)
     task->w_mask = 0;
 }
 
-static void copy_vec(dat_real_t dst[DAT_MAX_DIM], const double src[3], unsigned dim)
+/* rel: the relative positions, in their own format (dat_relpos_t, the same C
+ * type as dat_real_t in every build; one function for both, so that the image
+ * holds one copy of the conversion) */
+_Static_assert(_Generic((dat_relpos_t)0, dat_real_t: 1, default: 0), "dat_relpos_t is dat_real_t's type");
+static void copy_vec_(dat_real_t dst[DAT_MAX_DIM], const double src[3], unsigned dim, int rel)
 {
     for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
-        dst[k] = (k < dim) ? dat_from_double(src[k]) : dat_zero();
+        dst[k] = (k >= dim) ? dat_zero() : (rel ? dat_relpos_from_double(src[k]) : dat_from_double(src[k]));
     }
 }
 
@@ -179,16 +183,16 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
     task->run = m->run;
     for (unsigned j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
         if (j < (unsigned)n) {
-            copy_vec(task->sensors.rel_pos[j], m->rel_pos[j], dim);
+            copy_vec_(task->sensors.rel_pos[j], m->rel_pos[j], dim, 1);
         } else {
-            copy_vec(task->sensors.rel_pos[j], (const double[3]){0.0, 0.0, 0.0}, 0);
+            copy_vec_(task->sensors.rel_pos[j], (const double[3]){0.0, 0.0, 0.0}, 0, 1);
         }
     }
-    copy_vec(task->sensors.pos, m->pos, dim);
-    copy_vec(task->sensors.vel, m->vel, dim);
-    copy_vec(task->sensors.r, m->r, dim);
-    copy_vec(task->sensors.vr, m->vr, dim);
-    copy_vec(task->sensors.ar, m->ar, dim);
+    copy_vec_(task->sensors.pos, m->pos, dim, 0);
+    copy_vec_(task->sensors.vel, m->vel, dim, 0);
+    copy_vec_(task->sensors.r, m->r, dim, 0);
+    copy_vec_(task->sensors.vr, m->vr, dim, 0);
+    copy_vec_(task->sensors.ar, m->ar, dim, 0);
 
     /* Phase 1: publish w_i(k) (vel-free-fil) for the neighbours. */
     task->status = dat_filter_output_keep(&task->agent, &task->sensors, task->w);
@@ -217,7 +221,7 @@ static void on_filter(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
     }
     for (unsigned j = 0; j < task->cfg.core.num_neighbors; ++j) {
         if (task->cfg.neighbor_id[j] == m.agent) {
-            copy_vec(task->neighbor_w[j], m.w, task->cfg.core.dim);
+            copy_vec_(task->neighbor_w[j], m.w, task->cfg.core.dim, 0);
             task->w_mask |= 1u << j;
             try_step(task);
             return;

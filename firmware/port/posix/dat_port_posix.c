@@ -50,7 +50,7 @@ int dat_port_sensors_from_msg(const dat_port_ident_t *id, const dat_sensor_t *ms
     memset(out, 0, sizeof *out);
     for (int k = 0; k < id->dim; ++k) {
         for (int j = 0; j < id->num_neighbors; ++j) {
-            out->rel_pos[j][k] = dat_from_double(msg->rel_pos[j][k]);
+            out->rel_pos[j][k] = dat_relpos_from_double(msg->rel_pos[j][k]);
         }
         out->pos[k] = dat_from_double(msg->pos[k]);
         out->vel[k] = dat_from_double(msg->vel[k]);

@@ -97,7 +97,9 @@ typedef struct {
 
 /* One period's sensor data of agent i, all sampled at t_k. */
 typedef struct {
-    dat_real_t rel_pos[DAT_MAX_NEIGHBORS][DAT_MAX_DIM]; /* x_i - x_j, m, in neighbour order */
+    /* x_i - x_j, m, in neighbour order; dat_relpos_t: Q11.20 in the fixed
+     * build (dat_fixed.h), dat_real_t in the floating-point builds */
+    dat_relpos_t rel_pos[DAT_MAX_NEIGHBORS][DAT_MAX_DIM];
     dat_real_t pos[DAT_MAX_DIM]; /* x_i, m (Algorithm 2 only) */
     dat_real_t vel[DAT_MAX_DIM]; /* v_i, m/s (Algorithm 2 only) */
     dat_real_t r[DAT_MAX_DIM];   /* r_i, m (Algorithm 2 only) */

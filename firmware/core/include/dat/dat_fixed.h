@@ -148,13 +148,13 @@ static inline int dat_fixed_ovf_(int64_t s, int32_t *r)
 /* Wire double -> Q16.15: round to nearest (ties away from zero, so
  * dat_from_double(-x) == -dat_from_double(x)), saturate at +-DAT_FIXED_MAX
  * (counted in *sat when not NULL); NaN and +-Inf give DAT_FIXED_NAN. */
-static inline dat_real_t dat_from_double_sat(double v, dat_satcount_t *sat)
+static inline int32_t dat_fixed_from_double_(double v, double scale, dat_satcount_t *sat)
 {
     if (!(v - v == 0.0)) { /* NaN or +-Inf (NaN compares false) */
         return DAT_FIXED_NAN;
     }
     const int negative = v < 0.0;
-    const double m = (negative ? -v : v) * (double)(1L << DAT_FIXED_FRAC); /* exact */
+    const double m = (negative ? -v : v) * scale; /* exact: scale is a power of 2 */
     if (m >= (double)DAT_FIXED_MAX + 0.5) {
         dat_fixed_count_(sat);
         return negative ? -DAT_FIXED_MAX : DAT_FIXED_MAX;
@@ -164,6 +164,11 @@ static inline dat_real_t dat_from_double_sat(double v, dat_satcount_t *sat)
         ++q;                       /* q <= INT32_MAX still */
     }
     return dat_fixed_apply_sign_(q, negative);
+}
+
+static inline dat_real_t dat_from_double_sat(double v, dat_satcount_t *sat)
+{
+    return dat_fixed_from_double_(v, (double)(1L << DAT_FIXED_FRAC), sat);
 }
 
 static inline dat_real_t dat_from_double(double v) { return dat_from_double_sat(v, NULL); }
@@ -371,6 +376,97 @@ static inline dat_real_t dat_mul_dt(dat_dt_t dt, dat_real_t a, dat_satcount_t *s
     return dat_fixed_clamp_(q, sat);
 }
 #endif
+
+/* ------------------------------------------- the relative positions
+ * The sensed relative positions x_i - x_j have their own format,
+ * dat_relpos_t = Q(31-R).R with R = DAT_FIXED_RELPOS_FRAC (default 20:
+ * Q11.20, LSB 2^-20 m = 0.95 um, range +-2048 m), because they enter u
+ * amplified by alpha beta (w = ups - alpha y, u contains beta sum_j (w_i -
+ * w_j)): in Q16.15 their LSB, 3.05e-5 m, made a velocity noise floor of about
+ * 4e-3 m/s under the boundary layer (docs/fixed-point.md).  y = sum_j (x_i -
+ * x_j) is summed in this format (saturating, counted), alpha y is rounded
+ * once from the exact product to Q16.15 (dat_mul_relpos), and y itself is
+ * rounded to Q16.15 where the filter input needs it (dat_relpos_to_real).
+ * NaN and +-Inf give DAT_FIXED_NAN, as in dat_from_double. */
+#ifndef DAT_FIXED_RELPOS_FRAC
+#define DAT_FIXED_RELPOS_FRAC (DAT_FIXED_FRAC > 20 ? DAT_FIXED_FRAC : 20)
+#endif
+#if DAT_FIXED_RELPOS_FRAC < DAT_FIXED_FRAC || DAT_FIXED_RELPOS_FRAC > 30
+#error "DAT_FIXED_RELPOS_FRAC must be DAT_FIXED_FRAC..30"
+#endif
+typedef int32_t dat_relpos_t;
+#define DAT_FIXED_RELPOS_LSB (1.0 / (double)(1L << DAT_FIXED_RELPOS_FRAC))
+/* A compile-time constant in the relative-position format (as DAT_R). */
+#define DAT_RP(c) ((dat_relpos_t)((c) * (double)(1L << DAT_FIXED_RELPOS_FRAC) + (((c) < 0) ? -0.5 : 0.5)))
+
+/* Metres -> dat_relpos_t, rounded and saturated exactly as dat_from_double_sat
+ * (the same code with the other scale: nearest, ties away from zero;
+ * +-DAT_FIXED_MAX counted in *sat). */
+static inline dat_relpos_t dat_relpos_from_double_sat(double v, dat_satcount_t *sat)
+{
+    return dat_fixed_from_double_(v, (double)(1L << DAT_FIXED_RELPOS_FRAC), sat);
+}
+
+static inline dat_relpos_t dat_relpos_from_double(double v) { return dat_relpos_from_double_sat(v, NULL); }
+
+/* Exact (DAT_FIXED_NAN gives NaN). */
+static inline double dat_relpos_to_double(dat_relpos_t v)
+{
+    if (v == DAT_FIXED_NAN) {
+        return (double)NAN;
+    }
+    return (double)v * DAT_FIXED_RELPOS_LSB;
+}
+
+/* a + b: dat_add's saturating sum (the format does not matter to it). */
+static inline dat_relpos_t dat_relpos_add(dat_relpos_t a, dat_relpos_t b, dat_satcount_t *sat)
+{
+    return dat_add(a, b, sat);
+}
+
+/* g * r (g Q16.15, r in the relative-position format) -> Q16.15: exact 64-bit
+ * product, rounded once (nearest, ties away from zero, as dat_mul), clamped
+ * (counted).  dat_mul's code with the other shift, as dat_mul_dt (why: there). */
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(DAT_FIXED_PORTABLE)
+static inline dat_real_t dat_mul_relpos(dat_real_t g, dat_relpos_t r, dat_satcount_t *sat)
+{
+    const int64_t p = (int64_t)g * (int64_t)r;
+    const int64_t q = (p + (((int64_t)1 << (DAT_FIXED_RELPOS_FRAC - 1)) - (p < 0))) >> DAT_FIXED_RELPOS_FRAC;
+    const dat_real_t lo = (dat_real_t)q;
+    if (q != (int64_t)lo || lo == DAT_FIXED_NAN) {
+        dat_fixed_count_(sat);
+        return (p < 0) ? -DAT_FIXED_MAX : DAT_FIXED_MAX;
+    }
+    return lo;
+}
+#else
+static inline dat_real_t dat_mul_relpos(dat_real_t g, dat_relpos_t r, dat_satcount_t *sat)
+{
+    const int64_t p = (int64_t)g * (int64_t)r;
+    const uint64_t t = (uint64_t)p + ((uint64_t)1 << 62) + ((uint64_t)1 << (DAT_FIXED_RELPOS_FRAC - 1)) -
+                       (uint64_t)(p < 0);
+    const int64_t q = (int64_t)(t >> DAT_FIXED_RELPOS_FRAC) - ((int64_t)1 << (62 - DAT_FIXED_RELPOS_FRAC));
+    return dat_fixed_clamp_(q, sat);
+}
+#endif
+
+/* r -> Q16.15, rounded to nearest (ties away from zero, on the magnitude);
+ * never out of range (the format is coarser).  DAT_FIXED_NAN stays. */
+static inline dat_real_t dat_relpos_to_real(dat_relpos_t r, dat_satcount_t *sat)
+{
+    (void)sat;
+#if DAT_FIXED_RELPOS_FRAC == DAT_FIXED_FRAC
+    return r;
+#else
+    if (r == DAT_FIXED_NAN) {
+        return r;
+    }
+    const int negative = r < 0;
+    const uint32_t m = negative ? (uint32_t)(-(int64_t)r) : (uint32_t)r;
+    const uint32_t s = DAT_FIXED_RELPOS_FRAC - DAT_FIXED_FRAC;
+    return dat_fixed_apply_sign_((m + ((uint32_t)1 << (s - 1))) >> s, negative);
+#endif
+}
 
 /* ------------------------------------------- helpers of the periodic step */
 

@@ -98,6 +98,35 @@ static inline dat_real_t dat_mul_dt(dat_dt_t dt, dat_real_t a, dat_satcount_t *s
     return dt * a;
 }
 
+/* The sensed relative positions x_i - x_j.  The floating-point builds keep
+ * them in dat_real_t; the fixed build gives them a finer format of their own
+ * (dat_fixed.h, docs/fixed-point.md), because they enter u amplified by
+ * alpha beta.  Here every function is the dat_real_t one. */
+typedef dat_real_t dat_relpos_t;
+#define DAT_RP(c) DAT_R(c)
+static inline dat_relpos_t dat_relpos_from_double_sat(double v, dat_satcount_t *sat)
+{
+    return dat_from_double_sat(v, sat);
+}
+static inline dat_relpos_t dat_relpos_from_double(double v) { return dat_from_double(v); }
+static inline double dat_relpos_to_double(dat_relpos_t v) { return dat_to_double(v); }
+/* a + b, the sum of relative positions y = sum_j (x_i - x_j) */
+static inline dat_relpos_t dat_relpos_add(dat_relpos_t a, dat_relpos_t b, dat_satcount_t *sat)
+{
+    return dat_add(a, b, sat);
+}
+/* g * r for a gain g: alpha y */
+static inline dat_real_t dat_mul_relpos(dat_real_t g, dat_relpos_t r, dat_satcount_t *sat)
+{
+    return dat_mul(g, r, sat);
+}
+/* r as a dat_real_t (exact here) */
+static inline dat_real_t dat_relpos_to_real(dat_relpos_t r, dat_satcount_t *sat)
+{
+    (void)sat;
+    return r;
+}
+
 /* Non-finite input check, accumulated branch-free over many values:
  * acc = DAT_FINACC_INIT; acc = dat_finacc(acc, x)...; dat_finacc_ok(acc).
  * x - x is +0 for every finite x and NaN for NaN and +-Inf; 0 + NaN is NaN;
