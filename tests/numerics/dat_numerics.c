@@ -103,11 +103,13 @@ static void shadow_step(const dat_agent_t *a, const dat_sensors_t *s, const dat_
     const int layer = dat_gt(a->inv_eps, dat_zero());
     for (unsigned k = 0; k < c->dim; ++k) {
         dat_relpos_t ysum = dat_zero();
+        dat_real_t ay_acc = dat_zero();
         for (unsigned j = 0; j < c->num_neighbors; ++j) {
             ysum = dat_relpos_add(ysum, s->rel_pos[j][k], NULL);
+            ay_acc = dat_gain_edge_acc(ay_acc, c->alpha, s->rel_pos[j][k], NULL);
         }
         const dat_real_t y = dat_relpos_to_real(ysum, NULL);
-        const dat_real_t ay = dat_mul_relpos(c->alpha, ysum, NULL);
+        const dat_real_t ay = dat_gain_edge_end(ay_acc, c->alpha, NULL);
         rec_d(Q_Y, dat_relpos_to_double(ysum));
         rec(Q_ALPHA_Y, ay);
         dat_real_t upsdot;

@@ -1008,7 +1008,15 @@ static double swarm_sum_error(const swarm_t *sw, unsigned k, double *scale)
 #define SUM_STEPS 12
 
 /* Runs SUM_STEPS steps with the correct pairing, checks sum u = sum a^r at
- * every step and component. */
+ * every step and component.  In fixed point exactly (tolerance 0): every
+ * edge term is rounded antisymmetrically, alpha (x_i - x_j) included, and the
+ * relative positions are not multiples of dat_real_t's LSB (their own, finer
+ * format), so one rounding of alpha y per agent would not cancel. */
+#if defined(DAT_ARITH_FIXED)
+#define TOL_SUM_PROPERTY(n, scale) 0.0
+#else
+#define TOL_SUM_PROPERTY(n, scale) TOL_SUM(n, scale)
+#endif
 static void check_sum_property(const graph_t *g, unsigned p, uint64_t seed)
 {
     swarm_t *sw = test_malloc(sizeof *sw);
@@ -1019,9 +1027,9 @@ static void check_sum_property(const graph_t *g, unsigned p, uint64_t seed)
         for (unsigned k = 0; k < p; ++k) {
             double scale;
             double err = swarm_sum_error(sw, k, &scale);
-            if (!(err <= TOL_SUM(g->n, scale))) {
+            if (!(err <= TOL_SUM_PROPERTY(g->n, scale))) {
                 print_error("n=%u p=%u step %u comp %u: |sum u - sum ar| = %.3g > %.3g\n", g->n,
-                            p, step, k, err, TOL_SUM(g->n, scale));
+                            p, step, k, err, TOL_SUM_PROPERTY(g->n, scale));
                 fail();
             }
         }

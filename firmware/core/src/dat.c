@@ -166,16 +166,22 @@ phase1_component(const dat_agent_t *restrict agent, const dat_sensors_t *restric
                  dat_real_t *restrict y, dat_real_t *restrict ay, dat_real_t *restrict w,
                  dat_satcount_t *restrict sat, dat_finacc_t acc, unsigned k, unsigned nn)
 {
-    /* y = sum_j (x_i - x_j) in the relative positions' format (Q11.20 in
-     * fixed point), alpha y rounded once from it, y itself rounded to
-     * dat_real_t for the filter input (dat_scalar.h; exact in float/double) */
+    /* y = sum_j (x_i - x_j) and alpha y from the relative positions in their
+     * own format (Q11.20 in fixed point).  alpha y: in fixed point each
+     * edge's alpha (x_i - x_j) is rounded to dat_real_t on its own,
+     * antisymmetrically, so that sum_i alpha y_i = 0 exactly (the sum
+     * property of Algorithm 1, sum_i u_i = sum_i a_i^r); y, which enters only
+     * the filter input, is the sum rounded once.  In float/double both are
+     * the plain sum and alpha times it (dat_scalar.h). */
     dat_relpos_t sum = dat_zero();
+    dat_real_t ay_acc = dat_zero();
     for (unsigned j = 0; j < nn; ++j) {
         const dat_relpos_t r = s->rel_pos[j][k];
         acc = dat_finacc(acc, r);
         sum = dat_relpos_add(sum, r, sat);
+        ay_acc = dat_gain_edge_acc(ay_acc, agent->cfg.alpha, r, sat);
     }
-    const dat_real_t alpha_y = dat_mul_relpos(agent->cfg.alpha, sum, sat);
+    const dat_real_t alpha_y = dat_gain_edge_end(ay_acc, agent->cfg.alpha, sat);
     y[k] = dat_relpos_to_real(sum, sat);
     ay[k] = alpha_y;
     w[k] = dat_sub(agent->upsilon[k], alpha_y, sat);

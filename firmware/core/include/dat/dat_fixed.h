@@ -383,10 +383,10 @@ static inline dat_real_t dat_mul_dt(dat_dt_t dt, dat_real_t a, dat_satcount_t *s
  * Q11.20, LSB 2^-20 m = 0.95 um, range +-2048 m), because they enter u
  * amplified by alpha beta (w = ups - alpha y, u contains beta sum_j (w_i -
  * w_j)): in Q16.15 their LSB, 3.05e-5 m, made a velocity noise floor of about
- * 4e-3 m/s under the boundary layer (docs/fixed-point.md).  y = sum_j (x_i -
- * x_j) is summed in this format (saturating, counted), alpha y is rounded
- * once from the exact product to Q16.15 (dat_mul_relpos), and y itself is
- * rounded to Q16.15 where the filter input needs it (dat_relpos_to_real).
+ * 4e-3 m/s under the boundary layer (docs/fixed-point.md).  Each edge's
+ * alpha (x_i - x_j) is rounded once from the exact product to Q16.15
+ * (dat_mul_relpos, dat_gain_edge_acc) and each x_i - x_j to Q16.15 for y, the
+ * filter input (dat_relpos_to_real); the sums over the edges are Q16.15.
  * NaN and +-Inf give DAT_FIXED_NAN, as in dat_from_double. */
 #ifndef DAT_FIXED_RELPOS_FRAC
 #define DAT_FIXED_RELPOS_FRAC (DAT_FIXED_FRAC > 20 ? DAT_FIXED_FRAC : 20)
@@ -449,6 +449,24 @@ static inline dat_real_t dat_mul_relpos(dat_real_t g, dat_relpos_t r, dat_satcou
     return dat_fixed_clamp_(q, sat);
 }
 #endif
+
+/* g sum_j r_j (alpha y) edge by edge (see dat_scalar.h): here each edge's
+ * product is rounded to Q16.15 on its own (dat_mul_relpos, antisymmetric) and
+ * the rounded products are summed, so that edge (i, j) contributes the exact
+ * negative of edge (j, i) and sum_i alpha y_i = 0 exactly, for any gain: the
+ * sum property sum_i u_i = sum_i a_i^r of Algorithm 1.  (One rounding of g
+ * times the exact sum would not cancel between agents: it made case 1's
+ * max |sum x - sum r| 2.1e-4 instead of 7.0e-5 with eps = 0.07.) */
+static inline dat_real_t dat_gain_edge_acc(dat_real_t acc, dat_real_t g, dat_relpos_t r, dat_satcount_t *sat)
+{
+    return dat_add(acc, dat_mul_relpos(g, r, sat), sat);
+}
+static inline dat_real_t dat_gain_edge_end(dat_real_t acc, dat_real_t g, dat_satcount_t *sat)
+{
+    (void)g;
+    (void)sat;
+    return acc;
+}
 
 /* r -> Q16.15, rounded to nearest (ties away from zero, on the magnitude);
  * never out of range (the format is coarser).  DAT_FIXED_NAN stays. */

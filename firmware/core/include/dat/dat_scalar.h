@@ -120,6 +120,19 @@ static inline dat_real_t dat_mul_relpos(dat_real_t g, dat_relpos_t r, dat_satcou
 {
     return dat_mul(g, r, sat);
 }
+/* g sum_j r_j (alpha y), formed edge by edge: acc = dat_zero(); acc =
+ * dat_gain_edge_acc(acc, g, r_j, sat) for every j; dat_gain_edge_end(acc, g,
+ * sat).  Here: the sum first, one product at the end (exactly g * (r_0 + r_1
+ * + ...)); the fixed build rounds each edge's product instead (dat_fixed.h). */
+static inline dat_real_t dat_gain_edge_acc(dat_real_t acc, dat_real_t g, dat_relpos_t r, dat_satcount_t *sat)
+{
+    (void)g;
+    return dat_add(acc, r, sat);
+}
+static inline dat_real_t dat_gain_edge_end(dat_real_t acc, dat_real_t g, dat_satcount_t *sat)
+{
+    return dat_mul(g, acc, sat);
+}
 /* r as a dat_real_t (exact here) */
 static inline dat_real_t dat_relpos_to_real(dat_relpos_t r, dat_satcount_t *sat)
 {
