@@ -36,6 +36,14 @@ int sil_mkdirs(const char *path)
     if (mkdir(buf, 0777) != 0 && errno != EEXIST) {
         return -1;
     }
+    struct stat st; /* an existing path must be a directory, not a file */
+    if (stat(buf, &st) != 0) {
+        return -1;
+    }
+    if (!S_ISDIR(st.st_mode)) {
+        errno = ENOTDIR;
+        return -1;
+    }
     return 0;
 }
 

@@ -7,7 +7,8 @@
 /* Monotonic clock in seconds. */
 double sil_now(void);
 
-/* mkdir -p; returns 0 or -1 (errno set). */
+/* mkdir -p; returns 0 or -1 (errno set; ENOTDIR if path exists but is not a
+ * directory). */
 int sil_mkdirs(const char *path);
 
 /* Writes s as a JSON string literal (with quotes). */

@@ -452,6 +452,14 @@ def test_bad_options_exit_2(args, message, tmp_path):
     assert message in res.stderr
 
 
+def test_out_that_is_a_file_is_a_usage_error(tmp_path):
+    f = tmp_path / "not-a-dir"
+    f.write_text("keep me\n")
+    res = run_batch(BIN, TEST_SCN / "good" / "small-alg1.scn", f, expect_rc=2)
+    assert f"dat-batch: cannot create {f}: Not a directory" in res.stderr
+    assert f.read_text() == "keep me\n"
+
+
 def test_missing_scenario_file_is_named(tmp_path):
     res = run_batch(BIN, tmp_path / "nope.scn", tmp_path / "run", expect_rc=2)
     assert "nope.scn" in res.stderr

@@ -323,6 +323,17 @@ def test_bad_number_option_is_a_usage_error(tmp_path, opt, value, message):
     assert not (tmp_path / "o").exists()
 
 
+def test_out_that_is_a_file_is_a_usage_error(tmp_path):
+    """--out naming an existing file: exit 2 before anything starts (it used to
+    start the logger, which then failed to write into it: 'did not start')."""
+    f = tmp_path / "not-a-dir"
+    f.write_text("keep me\n")
+    res = run_sil(SCN / "good" / "small-alg1.scn", f, timeout=30)
+    assert res.returncode == 2
+    assert f"dat-sil: cannot create {f}: Not a directory" in res.stderr
+    assert f.read_text() == "keep me\n"
+
+
 def test_ttl_above_zero_needs_multi_host(tmp_path):
     """A --url with ttl > 0 would put the run's multicast on the network: without
     --multi-host it is refused before any socket is opened (exit 2, nothing
