@@ -176,6 +176,8 @@ SCENARIO_NAME := $(basename $(notdir $(SCENARIO_FILE)))
 SIL_OUT := $(BUILD)/sil/$(SCENARIO_NAME)$(if $(filter-out double,$(ARITH)),-$(ARITH))
 SIL_ARGS ?=
 TOOLS_ENV := PYTHONPATH=$(TOP)/$(GEN_PY)
+# what make sil / make batch derive from a run's log (dat-export, dat-plot)
+RUN_PRODUCTS := trajectory.csv positions.png velocities.png tracking_error.png filter.png control.png
 
 sil: deps build
 	@[ -f $(SCENARIO_FILE) ] || { echo "make sil: no scenario '$(SCENARIO)': neither a file nor sil/scenarios/$(SCENARIO).scn" \
@@ -184,6 +186,7 @@ sil: deps build
 	@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
 	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(SCENARIO_FILE) --scenario-bin $(B)/dat-scenario \
 	        $(if $(filter 1,$(FORCE)),--force) || exit $$?; fi
+	@rm -f $(addprefix $(SIL_OUT)/,$(RUN_PRODUCTS)) # a failed run must not sit beside the last run's plots
 	$(B)/dat-sil $(SCENARIO_FILE) --out $(SIL_OUT) --bin-dir $(B) $(SIL_ARGS)
 	$(TOOLS_ENV) $(VENV)/bin/dat-export $(SIL_OUT)/log.lcm -o $(SIL_OUT)/trajectory.csv
 	$(TOOLS_ENV) $(VENV)/bin/dat-plot $(SIL_OUT)

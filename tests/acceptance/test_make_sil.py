@@ -147,3 +147,21 @@ def test_make_sil_names_a_missing_scenario_and_what_is_there(tmp_path):
             in res.stderr), res.stderr[-2000:]
     assert re.search(r"\(there: .*\bpaper-case1\b.*\bpaper-case2\b", res.stderr), res.stderr[-2000:]
     assert not out.exists()
+
+
+def test_a_failed_rerun_leaves_no_plots_of_the_last_run(run, tmp_path):
+    """make sil into a directory that holds a good run's outputs, with a run that
+    fails (agent 1 kills itself at step 500): the failure is the exit code and
+    the directory holds no trajectory.csv or figure of the earlier run beside
+    the new, failed run's log and summary."""
+    import shutil
+    good, _, _, _ = run
+    out = tmp_path / "rerun"
+    shutil.copytree(good, out)
+    res = subprocess.run(["make", "--no-print-directory", "-C", str(REPO), "sil", f"SIL_OUT={out}",
+                          "SIL_ARGS=--kill-agent 1@500"], capture_output=True, text=True, timeout=900, env=ENV,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode != 0
+    left = sorted(p.name for p in out.iterdir())
+    assert not [n for n in left if n == "trajectory.csv" or n.endswith(".png")], left
+    assert json.loads((out / "summary.json").read_text())["steps_done"] < 1000
