@@ -93,6 +93,9 @@ typedef struct {
     long retransmits;      /* SENSOR messages sent again */
     int agent_error;       /* agent id that reported a core error, or -1 */
     int agent_status;
+    int sensor_bad;        /* first agent whose sensor data are not finite, or -1 */
+    long nonfinite_cmd_step[SCN_MAX_AGENTS]; /* step of its last non-finite COMMAND (-1: none) */
+    char error[320];       /* why the run stopped, for summary.json ("" if it did not) */
 } plant_ctx_t;
 
 static void on_signal(int sig) { g_signal = sig; }
@@ -195,6 +198,7 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
     for (int d = 0; d < 3; ++d) {
         if (!isfinite(m.u[d]) || !isfinite(m.w[d])) {
             plant_reject(c, PR_NONFINITE);
+            c->nonfinite_cmd_step[i] = m.step; /* named if no finite one comes (lockstep_step) */
             return;
         }
     }
@@ -288,6 +292,22 @@ static void publish_sensor(plant_ctx_t *c, int i)
     memset(&m, 0, sizeof m);
     int32_t nb[SCN_MAX_DEGREE];
     plant_sensors(&c->pl, i, rel, m.pos, m.vel, m.r, m.vr, m.ar);
+    /* data that every agent would reject (dat_port_sensors_from_msg): not sent,
+     * the run stops naming the agent (as dat-batch does), instead of the agent
+     * staying silent until the agent timeout */
+    int finite = isfinite(c->pl.t);
+    for (int d = 0; d < 3; ++d) {
+        finite &= isfinite(m.pos[d]) & isfinite(m.vel[d]) & isfinite(m.r[d]) & isfinite(m.vr[d]) & isfinite(m.ar[d]);
+        for (int j = 0; j < g_scn.degree[i]; ++j) {
+            finite &= isfinite(rel[j][d]);
+        }
+    }
+    if (!finite) {
+        if (c->sensor_bad < 0) {
+            c->sensor_bad = i;
+        }
+        return;
+    }
     for (int j = 0; j < g_scn.degree[i]; ++j) {
         nb[j] = g_scn.neighbors[i][j];
         rel_rows[j] = rel[j];
@@ -456,6 +476,10 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
         sil_json_double(f, worst_max);
         fputs("\n  }", f);
     }
+    if (c->error[0]) { /* why the run stopped (as dat-batch's "error") */
+        fputs(",\n  \"error\": ", f);
+        sil_json_string(f, c->error);
+    }
     fputs("\n}\n", f);
     if (fclose(f) != 0 || rename(tmp, path) != 0) {
         fprintf(stderr, "plant: cannot write %s: %s\n", path, strerror(errno));
@@ -482,6 +506,22 @@ static void progress(const plant_ctx_t *c, double t0, double now, int tty, int f
 
 
 /* Lockstep: one step k.  Returns 0, or an exit code with *status set. */
+/* After the sensors of a step went out: if some agent's data were not finite
+ * (not sent, publish_sensor), the run stops naming it, with dat-batch's words
+ * for the same case. */
+static int sensor_data_bad(plant_ctx_t *c, const char **status)
+{
+    if (c->sensor_bad < 0) {
+        return 0;
+    }
+    snprintf(c->error, sizeof c->error,
+             "agent %d: step %ld (t = %.3f s): sensor data rejected (nonfinite): the plant's state or the "
+             "scenario's inputs are NaN or Inf", c->sensor_bad, c->pl.step, c->pl.t);
+    fprintf(stderr, "plant: %s\n", c->error);
+    *status = "agent error";
+    return 1;
+}
+
 static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit, const char **status)
 {
     memset(c->have_cmd, 0, sizeof(int) * (size_t)g_scn.n);
@@ -493,6 +533,9 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
         publish_sensor(c, i);
     }
     dtp_flush(&c->tp);
+    if (sensor_data_bad(c, status)) {
+        return 3;
+    }
     double ts = sil_now(), last_tx = ts;
     int wait_ms = (int)(retransmit * 1000 + 0.5);
     if (wait_ms < 1) {
@@ -519,6 +562,18 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
             last_tx = t;
         }
         if (t - ts > agent_timeout) {
+            /* an agent whose only commands of this step were non-finite is
+             * not silent: it is named for that (as dat-batch does) */
+            for (int i = 0; i < g_scn.n; ++i) {
+                if (!c->have_cmd[i] && c->nonfinite_cmd_step[i] == c->pl.step) {
+                    snprintf(c->error, sizeof c->error,
+                             "agent %d: step %ld (t = %.3f s): non-finite command (the plant rejects it)", i,
+                             c->pl.step, c->pl.t);
+                    fprintf(stderr, "plant: %s\n", c->error);
+                    *status = "agent error";
+                    return 3;
+                }
+            }
             /* name the silent ones: neither a command nor a "waiting" reply */
             static int heard[SCN_MAX_AGENTS];
             for (int i = 0; i < g_scn.n; ++i) {
@@ -531,13 +586,14 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
             }
             name_missing(wait, sizeof wait, heard, g_scn.n);
             if (miss[0]) {
-                fprintf(stderr, "plant: step %ld (t = %.3f s): no command from agent(s) %s within %.1f s%s%s%s\n",
-                        c->pl.step, c->pl.t, miss, agent_timeout, wait[0] ? " (agent(s) " : "", wait,
-                        wait[0] ? " are alive, waiting for neighbours)" : "");
+                snprintf(c->error, sizeof c->error, "step %ld (t = %.3f s): no command from agent(s) %s within %.1f s%s%s%s",
+                         c->pl.step, c->pl.t, miss, agent_timeout, wait[0] ? " (agent(s) " : "", wait,
+                         wait[0] ? " are alive, waiting for neighbours)" : "");
             } else {
-                fprintf(stderr, "plant: step %ld (t = %.3f s): agent(s) %s still wait for neighbours after %.1f s\n",
-                        c->pl.step, c->pl.t, wait, agent_timeout);
+                snprintf(c->error, sizeof c->error, "step %ld (t = %.3f s): agent(s) %s still wait for neighbours after %.1f s",
+                         c->pl.step, c->pl.t, wait, agent_timeout);
             }
+            fprintf(stderr, "plant: %s\n", c->error);
             *status = "agent silent";
             return 3;
         }
@@ -558,6 +614,9 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double progress_peri
         publish_sensor(c, i);
     }
     dtp_flush(&c->tp);
+    if (sensor_data_bad(c, status)) {
+        return 3;
+    }
     for (;;) {
         uint64_t exp = 0;
         while (exp == 0 && !g_signal) {
@@ -588,6 +647,8 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double progress_peri
             return 1;
         }
         if (c->agent_error >= 0) {
+            snprintf(c->error, sizeof c->error, "agent %d: step %ld: reported core error %d", c->agent_error,
+                     c->pl.step, c->agent_status);
             fprintf(stderr, "plant: step %ld: agent %d reported core error %d\n", c->pl.step, c->agent_error,
                     c->agent_status);
             *status = "agent error";
@@ -625,6 +686,9 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double progress_peri
             publish_sensor(c, i);
         }
         dtp_flush(&c->tp);
+        if (sensor_data_bad(c, status)) {
+            return 3;
+        }
         if (progress_period > 0) {
             double t = sil_now();
             if (t - last_progress >= progress_period) {
@@ -640,6 +704,10 @@ int main(int argc, char **argv)
     static plant_ctx_t c;
     memset(&c, 0, sizeof c);
     c.agent_error = -1;
+    c.sensor_bad = -1;
+    for (int i = 0; i < SCN_MAX_AGENTS; ++i) {
+        c.nonfinite_cmd_step[i] = -1;
+    }
     c.port_base = -1;
     const char *url = "udpm://239.255.76.67:7667?ttl=0", *prefix = "DAT_", *out_dir = NULL, *faults = NULL;
     double join_timeout = -1, agent_timeout = 1.0, retransmit = 0.01, progress_period = 0;
@@ -827,6 +895,8 @@ int main(int argc, char **argv)
             break;
         }
         if (c.agent_error >= 0) {
+            snprintf(c.error, sizeof c.error, "agent %d: step %ld: reported core error %d", c.agent_error,
+                     c.pl.step, c.agent_status);
             fprintf(stderr, "plant: step %ld: agent %d reported core error %d\n", c.pl.step, c.agent_error,
                     c.agent_status);
             status = "agent error";

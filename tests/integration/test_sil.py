@@ -357,3 +357,43 @@ def test_stopped_agent_is_named_by_the_plant(tmp_path):
     assert re.search(rf"no command from agent\(s\) {victim} within", err), err
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
+
+
+def test_nonfinite_sensor_data_stop_the_run_naming_the_agent(tmp_path):
+    """a^r = 1/(t - 0.5) is Inf at step 500: the plant does not send data every
+    agent would reject (and then stay silent for the agent timeout) but stops
+    at once, naming agent and step in the words dat-batch uses."""
+    from sil_helpers import scenario_with
+    scn = scenario_with(tmp_path, "nonfinite-ar", ar="1/(t-0.5), 0")
+    t0 = time.monotonic()
+    res = run_sil(scn, tmp_path / "o", timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert time.monotonic() - t0 < 10
+    msg = "agent 0: step 500 (t = 0.500 s): sensor data rejected (nonfinite)"
+    assert f"plant: {msg}" in res.stderr
+    assert "no command from" not in res.stderr
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["status"] == "agent error" and s["error"].startswith(msg) and s["steps_done"] == 500
+    b = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(tmp_path / "b")],
+                       capture_output=True, text=True, timeout=60, env=ENV)
+    assert b.returncode == 1 and msg in b.stderr  # the same words in both modes
+
+
+def test_a_diverging_loop_is_named_for_its_nonfinite_commands(tmp_path):
+    """Paper case 1 with dt = 2 ms is unstable: agent 0's COMMAND becomes
+    non-finite at step 841. The plant rejects it, and when no finite one comes
+    within the agent timeout, it names that instead of calling agent 0 silent;
+    summary.json says the same (status and error as dat-batch's)."""
+    text = (REPO / "sil" / "scenarios" / "paper-case1.scn").read_text()
+    scn = tmp_path / "unstable.scn"
+    scn.write_text(re.sub(r"^dt\s*=.*$", "dt = 0.002", text, flags=re.M))
+    res = run_sil(scn, tmp_path / "o", timeout=120)
+    assert res.returncode == 1, res.stderr
+    msg = "agent 0: step 841 (t = 1.682 s): non-finite command (the plant rejects it)"
+    assert f"plant: {msg}" in res.stderr
+    assert "no command from" not in res.stderr
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert (s["status"], s["error"]) == ("agent error", msg)
+    b = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(tmp_path / "b")],
+                       capture_output=True, text=True, timeout=60, env=ENV)
+    assert b.returncode == 1 and msg in b.stderr
