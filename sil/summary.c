@@ -1,6 +1,8 @@
 /* summary.c - see summary.h */
 #include "summary.h"
 
+#include <math.h>
+
 #include <string.h>
 
 #include "sil_util.h"
@@ -45,8 +47,11 @@ void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, const
         num(f, "rtf_cpu", cpu_s > 0 ? (double)pl->step * scn->dt / cpu_s : 0);
     }
     num(f, "error_window_s", window);
-    num(f, "max_pos_err", pl->max_pos_err);
-    num(f, "max_vel_err", pl->max_vel_err);
+    /* a run that stopped before its final window has no errors over it: null,
+     * not the 0 the maxima start from (which would read as perfect tracking) */
+    const int in_window = pl->step >= pl->window_first;
+    num(f, "max_pos_err", in_window ? pl->max_pos_err : (double)NAN);
+    num(f, "max_vel_err", in_window ? pl->max_vel_err : (double)NAN);
     double final_pos_err, final_vel_err;
     plant_final_errors(pl, &final_pos_err, &final_vel_err);
     num(f, "final_pos_err", final_pos_err);

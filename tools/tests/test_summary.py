@@ -23,6 +23,19 @@ def test_line(tmp_path, capsys):
                    "dat_achieved=true rtf=5.1\n")
 
 
+def test_arith_status_and_no_window(tmp_path, capsys):
+    """arith is shown; a failed run shows its status, and null errors (the run
+    stopped before its error window) are n/a, not a number and not an error."""
+    p = write(tmp_path, dict(GOOD, arith="fixed", status="ok"))
+    assert summary.main([str(p)]) == 0
+    assert capsys.readouterr().out.startswith("result: scenario=paper-case1 arith=fixed max_pos_err=4.82e-04 ")
+    p = write(tmp_path, dict(GOOD, arith="double", status="agent error", max_pos_err=None, max_vel_err=None,
+                             dat_achieved=False))
+    assert summary.main([str(p)]) == 0
+    assert capsys.readouterr().out == ('result: scenario=paper-case1 arith=double status="agent error" '
+                                       "max_pos_err=n/a max_vel_err=n/a dat_achieved=false rtf=5.1\n")
+
+
 def test_not_achieved_is_still_exit_0_and_dir_argument(tmp_path, capsys):
     write(tmp_path, dict(GOOD, dat_achieved=False, max_pos_err=3.0))
     assert summary.main([str(tmp_path)]) == 0
