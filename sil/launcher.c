@@ -962,7 +962,19 @@ int main(int argc, char **argv)
     stop_workers(rc == 0 ? 0.5 : 1.0);
     for (int b = 0; b < nbus; ++b) {
         if (logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0) != 0 && rc == 0) {
-            fprintf(stderr, "dat-sil: FAILED: the logger on %s stopped logging\n", lurl[b] + 10);
+            /* as the watch during the run names it (a logger stopped in the
+             * run's last --logger-timeout is only found here) */
+            const child_t *lg = find_child(KIND_LOGGER, b);
+            char lname[64];
+            const char st = lg ? proc_state(lg->pid) : '?';
+            fprintf(stderr, "dat-sil: FAILED: %s has not written the end-of-run probe to %s within 2.0 s; it is %s; "
+                            "the log misses messages of the run\n",
+                    lg ? child_name(lg, lname, sizeof lname) : "the logger", part_path[b],
+                    lg ? silent_state(st, "blocked in the kernel (state D: its disk?)", "running but not writing")
+                       : "gone");
+            if (lg && state_stopped(st)) {
+                kill(lg->pid, SIGCONT); /* so that it can still close the log */
+            }
             rc = 1;
         }
     }

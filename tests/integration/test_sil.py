@@ -289,6 +289,33 @@ def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control
     assert read_log_fully(out / "log.lcm") > 0
 
 
+def test_logger_stopped_near_the_end_is_named_with_its_state(tmp_path):
+    """A logger stopped within the run's last --logger-timeout is caught only by
+    the end-of-run probe: that failure names it and its state too (it used to
+    say only 'the logger on URL stopped logging')."""
+    scn = tmp_path / "rt.scn"
+    text = (SCN / "good" / "small-alg1.scn").read_text()
+    scn.write_text(re.sub(r"^duration\s*=.*$", "duration = 3", text, flags=re.M))
+    out = tmp_path / "o"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0", "--realtime",
+                             "--rt-priority", "0", "--logger-timeout", "60"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    t0 = time.monotonic()
+    loggers = []
+    while not loggers and time.monotonic() - t0 < 10:
+        time.sleep(0.2)
+        loggers = child_pids(proc.pid, "dat-logger")
+    assert len(loggers) == 1, loggers
+    while time.monotonic() - t0 < 10 and not (out / ".log-bus.lcm").exists():
+        time.sleep(0.1)
+    time.sleep(1.0)  # logging, and the run under way (3 s of wall time)
+    err, _ = stop_and_wait(proc, loggers[0], 30)
+    assert proc.returncode == 1, err
+    assert re.search(rf"dat-sil: FAILED: logger \(run bus\) \(pid {loggers[0]}\) has not written the end-of-run "
+                     r"probe to .* within 2\.0 s; it is stopped \(SIGSTOP or a debugger\)", err), err
+    assert processes_of_run(out) == []
+
+
 def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
     """The watch's probe EVENTs (reason logger-watch-RUN-N) are in the log about
     once a second of a run; --logger-timeout 0 sends none."""
