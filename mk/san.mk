@@ -8,7 +8,7 @@
 #                        with dat-agent linked dynamically (AGENT_LINK=dynamic,
 #                        build/host-double-dyn): valgrind cannot follow malloc in the
 #                        default static dat-agent.
-#   make test-san        the unit and integration groups with ASan+UBSan builds:
+#   make test-san        the unit, integration and paper groups with ASan+UBSan builds:
 #                        the same as `make test-unit test-integration test-paper SAN=1`
 #                        (build/host-double-san; tests find it through DAT_BIN).
 .PHONY: test-valgrind test-san

@@ -712,6 +712,10 @@ int main(int argc, char **argv)
         usage();
         return 2;
     }
+    if (no_log && log_control) {
+        fprintf(stderr, "dat-batch: --log-control logs the control messages into the log, which --no-log does not write\n");
+        return 2;
+    }
     char err[SCN_ERR_LEN];
     if (scenario_load(argv[optind], &g_scn, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
@@ -779,8 +783,8 @@ int main(int argc, char **argv)
     if (write_summary(&pl, out_dir, &res, !no_log, te) != 0 && rc == 0) {
         rc = 1;
     }
-    fprintf(stderr, "dat-batch: %s: %ld steps in %.3f s, rtf %.1f%s%s\n", res.status, pl.step, res.wall,
+    fprintf(stderr, "dat-batch: %s: %ld steps in %.3f s, rtf %.1f%s%s%s\n", res.status, pl.step, res.wall,
             res.wall > 0 ? (double)pl.step * g_scn.dt / res.wall : 0.0, no_log ? " (no log)" : "",
-            rc ? "; outputs so far in the output directory" : "");
+            rc ? "; outputs so far in " : "", rc ? out_dir : "");
     return rc;
 }

@@ -248,15 +248,16 @@ static int build_graph(ctx_t *c, scenario_t *scn)
         snprintf(scn->graph, sizeof scn->graph, "edges");
     }
     if (c->lists_given) {
-        /* every agent needs a list; lists must be symmetric */
-        for (int i = 0; i < n; ++i) {
-            if (!c->list_line[i]) {
-                return errf(c, c->last_line, "neighbors.%d is missing (every agent 0..%d needs a neighbour list)", i, n - 1);
-            }
-        }
+        /* a list for an agent that does not exist first (its line is the
+         * error), then every agent needs a list; lists must be symmetric */
         for (int i = 0; i < SCN_MAX_AGENTS; ++i) {
             if (c->list_line[i] && i >= n) {
                 return errf(c, c->list_line[i], "neighbors.%d: there is no agent %d (n = %d)", i, i, n);
+            }
+        }
+        for (int i = 0; i < n; ++i) {
+            if (!c->list_line[i]) {
+                return errf(c, c->last_line, "neighbors.%d is missing (every agent 0..%d needs a neighbour list)", i, n - 1);
             }
         }
         for (int i = 0; i < n; ++i) {
@@ -420,6 +421,9 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
     static char linebuf[SCN_MAX_LINE + 2];
     size_t pos = 0;
     int lineno = 0;
+    if (len >= 3 && memcmp(text, "\xEF\xBB\xBF", 3) == 0) {
+        pos = 3; /* a UTF-8 byte order mark (some editors write one): not part of line 1 */
+    }
     while (pos < len) {
         size_t end = pos;
         while (end < len && text[end] != '\n') {
@@ -610,7 +614,7 @@ int scenario_load(const char *path, scenario_t *scn, char *err, size_t errlen)
     int bad = ferror(f);
     fclose(f);
     if (bad) {
-        snprintf(err, errlen, "%s: read error", path);
+        snprintf(err, errlen, "%s: read error: %s", path, strerror(errno));
         return -1;
     }
     if (len > SCN_MAX_FILE) {

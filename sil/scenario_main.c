@@ -123,6 +123,9 @@ int main(int argc, char **argv)
             json = 1;
         } else if (strcmp(argv[a], "--bounds") == 0) {
             with_bounds = 1;
+        } else if (strcmp(argv[a], "--help") == 0 || strcmp(argv[a], "-h") == 0) {
+            printf("usage: dat-scenario --check|--json [--bounds] FILE\n");
+            return 0;
         } else if (argv[a][0] == '-' || path) {
             fprintf(stderr, "usage: dat-scenario --check|--json [--bounds] FILE\n");
             return 2;

@@ -108,3 +108,26 @@ def test_logger_bad_flush_interval_is_a_usage_error(tmp_path):
     assert res.returncode == 2
     assert res.stderr == "dat-logger: --flush-interval '1x': expected a number in 0..1e+06\n"
     assert not (tmp_path / "log.lcm").exists()
+
+
+def test_scenario_tool_help_bom_and_directory(tmp_path):
+    """dat-scenario --help is exit 0; a file that starts with a UTF-8 byte order
+    mark (some editors write one) reads as without it; a directory is named as
+    one, not as a bare 'read error'."""
+    res = run([str(BIN / "dat-scenario"), "--help"])
+    assert res.returncode == 0 and res.stdout.startswith("usage: dat-scenario")
+    bom = tmp_path / "bom.scn"
+    bom.write_bytes(b"\xef\xbb\xbf" + SMALL.read_bytes())
+    res = run([str(BIN / "dat-scenario"), "--json", str(bom)])
+    assert res.returncode == 0, res.stderr
+    plain = run([str(BIN / "dat-scenario"), "--json", str(SMALL)])
+    assert res.stdout.replace(str(bom), "F") == plain.stdout.replace(str(SMALL), "F")
+    res = run([str(BIN / "dat-scenario"), "--check", str(tmp_path)])
+    assert res.returncode == 2 and res.stderr == f"{tmp_path}: read error: Is a directory\n"
+
+
+def test_batch_no_log_with_log_control_is_a_usage_error(tmp_path):
+    res = run([str(BIN / "dat-batch"), str(SMALL), "--out", str(tmp_path / "o"), "--no-log", "--log-control"])
+    assert res.returncode == 2
+    assert "dat-batch: --log-control logs the control messages into the log, which --no-log does not write" in res.stderr
+    assert not (tmp_path / "o").exists()
