@@ -34,6 +34,7 @@
 #include <getopt.h>
 #include <lcm/lcm.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -69,6 +70,71 @@ static volatile sig_atomic_t g_signal;
 static const char *g_rt_prio_s; /* --rt-priority, passed on to agents and plant */
 
 static void on_signal(int sig) { g_signal = sig; }
+
+/* The failure the launcher itself found (a process died or went silent, a
+ * logger stopped): printed as "dat-sil: FAILED: ..." and, at the end, put
+ * into summary.json when the plant could not know it (below). */
+static char g_fail_msg[640];
+static const char *g_fail_status;
+
+static void run_failed(const char *status, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void run_failed(const char *status, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(g_fail_msg, sizeof g_fail_msg, fmt, ap);
+    va_end(ap);
+    g_fail_status = status;
+    fprintf(stderr, "dat-sil: FAILED: %s\n", g_fail_msg);
+}
+
+/* summary.json (the plant's) of a run the launcher failed: if its status is
+ * "ok" or "interrupted" (the plant was stopped by the launcher and cannot
+ * know why), the launcher's status replaces it, and an "error" with the
+ * launcher's message is added unless the plant wrote one. */
+static void summary_mark_failed(const char *path, const char *status, const char *msg)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        return;
+    }
+    static char text[1 << 22];
+    size_t len = fread(text, 1, sizeof text - 1, f);
+    fclose(f);
+    text[len] = 0;
+    static const char key[] = "\n  \"status\": \"";
+    char *s = strstr(text, key);
+    char *end = strrchr(text, '}');
+    if (!s || !end) {
+        return;
+    }
+    char *v = s + sizeof key - 1, *q = strchr(v, '"');
+    if (!q || !((q - v == 2 && strncmp(v, "ok", 2) == 0) || (q - v == 11 && strncmp(v, "interrupted", 11) == 0))) {
+        return;
+    }
+    while (end > q && (end[-1] == '\n' || end[-1] == ' ')) {
+        end--; /* the last value's end, before "\n}" */
+    }
+    char tmp[1200];
+    if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp) {
+        return;
+    }
+    FILE *o = fopen(tmp, "w");
+    if (!o) {
+        return;
+    }
+    fwrite(text, 1, (size_t)(v - text), o);
+    fputs(status, o);
+    fwrite(q, 1, (size_t)(end - q), o);
+    if (!strstr(text, "\n  \"error\": ")) {
+        fputs(",\n  \"error\": ", o);
+        sil_json_string(o, msg);
+    }
+    fputs("\n}\n", o);
+    if (fclose(o) != 0 || rename(tmp, path) != 0) {
+        unlink(tmp);
+    }
+}
 
 static const char *child_name(const child_t *c, char *buf, size_t len)
 {
@@ -890,8 +956,8 @@ int main(int argc, char **argv)
                 const child_t *lg = find_child(KIND_LOGGER, silent);
                 char lname[64];
                 const char st = lg ? proc_state(lg->pid) : '?';
-                fprintf(stderr, "dat-sil: FAILED: %s has not written the launcher's probe to %s within %.1f s "
-                        "(--logger-timeout); it is %s; stopping the run before its log loses messages\n",
+                run_failed("log incomplete", "%s has not written the launcher's probe to %s within %.1f s "
+                        "(--logger-timeout); it is %s; stopping the run before its log loses messages",
                         lg ? child_name(lg, lname, sizeof lname) : "the logger", part_path[silent], logger_timeout,
                         silent_state(st, "blocked in the kernel (state D: its disk?)", "running but not writing"));
                 if (lg && state_stopped(st)) {
@@ -918,7 +984,7 @@ int main(int argc, char **argv)
                 plant_end = sil_now();
                 continue;
             }
-            fprintf(stderr, "dat-sil: FAILED: the plant (pid %d) %s\n", (int)c->pid, how);
+            run_failed("plant failed", "the plant (pid %d) %s", (int)c->pid, how);
             rc = 1;
             break;
         }
@@ -948,14 +1014,14 @@ int main(int argc, char **argv)
              * the silent one: name it as the cause, with its state. */
             const child_t *pl = find_child(KIND_PLANT, -1);
             char st = pl ? proc_state(pl->pid) : '?';
-            fprintf(stderr, "dat-sil: FAILED: the plant (pid %d) went silent: %s %s during the run (no message from the plant for its plant timeout); the plant is %s\n",
+            run_failed("plant silent", "the plant (pid %d) went silent: %s %s during the run (no message from the plant for its plant timeout); the plant is %s",
                     pl ? (int)pl->pid : -1, name, how,
                     silent_state(st, "blocked in the kernel (state D)", "running but sends nothing"));
             rc = 1;
             break;
         }
-        fprintf(stderr, "dat-sil: FAILED: %s %s%s\n", name, how,
-                c->kind == KIND_AGENT ? (plant_done ? " after the end" : " during the run") : "");
+        run_failed(c->kind == KIND_AGENT ? "agent died" : "logger died", "%s %s%s", name, how,
+               c->kind == KIND_AGENT ? (plant_done ? " after the end" : " during the run") : "");
         rc = 1;
         break;
     }
@@ -967,8 +1033,8 @@ int main(int argc, char **argv)
             const child_t *lg = find_child(KIND_LOGGER, b);
             char lname[64];
             const char st = lg ? proc_state(lg->pid) : '?';
-            fprintf(stderr, "dat-sil: FAILED: %s has not written the end-of-run probe to %s within 2.0 s; it is %s; "
-                            "the log misses messages of the run\n",
+            run_failed("log incomplete", "%s has not written the end-of-run probe to %s within 2.0 s; it is %s; "
+                            "the log misses messages of the run",
                     lg ? child_name(lg, lname, sizeof lname) : "the logger", part_path[b],
                     lg ? silent_state(st, "blocked in the kernel (state D: its disk?)", "running but not writing")
                        : "gone");
@@ -990,6 +1056,9 @@ int main(int argc, char **argv)
     if (rc == 0 && access(summary_path, R_OK) != 0) {
         fprintf(stderr, "dat-sil: FAILED: the plant wrote no %s\n", summary_path);
         rc = 1;
+    }
+    if (rc != 0 && g_fail_status) {
+        summary_mark_failed(summary_path, g_fail_status, g_fail_msg);
     }
     if (rc != 0) {
         fprintf(stderr, "dat-sil: outputs so far in %s (log.lcm is closed and readable)\n", out_dir);

@@ -216,6 +216,10 @@ def test_killed_agent_fails_run_within_2s_naming_it(tmp_path):
     assert processes_of_run(out) == []
     assert not [p for p in agent_pids() if p == victim_pid]
     assert read_log_fully(out / "log.lcm") > 0
+    # summary.json says why (the plant, stopped by the launcher, only knew "interrupted")
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "agent died", s["status"]
+    assert s["error"] == f"agent {victim} (pid {victim_pid}) was killed by signal 9 (Killed) during the run"
 
 
 def test_sigint_stops_everything_and_keeps_log_readable(tmp_path):
@@ -314,6 +318,8 @@ def test_logger_stopped_near_the_end_is_named_with_its_state(tmp_path):
     assert re.search(rf"dat-sil: FAILED: logger \(run bus\) \(pid {loggers[0]}\) has not written the end-of-run "
                      r"probe to .* within 2\.0 s; it is stopped \(SIGSTOP or a debugger\)", err), err
     assert processes_of_run(out) == []
+    s = json.loads((out / "summary.json").read_text())  # not "ok": the log misses messages
+    assert s["status"] == "log incomplete" and "end-of-run probe" in s["error"], s
 
 
 def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
