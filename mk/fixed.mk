@@ -2,14 +2,17 @@
 # source in three arithmetics, each plain and under ASan+UBSan; plus a check
 # that the fixed-point core compiles warning-free for the Cortex-M3 target.
 #
-#   make test-fixed-arith   build and run the 7 binaries (the 7th: fixed, portable
-#                           overflow checks instead of the compiler builtins, ASan+UBSan)
+#   make test-fixed-arith   build and run the 9 binaries (the 7th: fixed, portable
+#                           overflow checks instead of the compiler builtins, ASan+UBSan;
+#                           8th and 9th: other formats of the relative positions)
 #   make fixed-m3-check     arm-none-eabi-gcc -mcpu=cortex-m3 build of the core (skipped if absent)
 #
 # See docs/fixed-point.md for the format these tests hold the arithmetic to.
 
 FIXED_ARITH_DIR := $(BUILD)/fixed-arith
-FIXED_ARITH_VARIANTS := fixed float double fixed-san float-san double-san fixed_portable-san
+# fixed_rpN: the relative positions in Q(31-N).N instead of the default (N = 15:
+# the same format as dat_real_t, dat_relpos_to_real the identity; N = 23)
+FIXED_ARITH_VARIANTS := fixed float double fixed-san float-san double-san fixed_portable-san fixed_rp15-san fixed_rp23-san
 FIXED_ARITH_BINS := $(foreach v,$(FIXED_ARITH_VARIANTS),$(FIXED_ARITH_DIR)/$(v)/test_fixed_arith)
 FIXED_ARITH_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FIXED_ARITH_DEPS := tests/unit/test_fixed_arith.c $(CORE_SRC) $(wildcard firmware/core/include/dat/*.h)
@@ -18,7 +21,8 @@ FIXED_ARITH_DEPS := tests/unit/test_fixed_arith.c $(CORE_SRC) $(wildcard firmwar
 # fixed_portable = fixed without the compiler's overflow builtins.
 fixed_arith_uc = $(shell echo $(firstword $(subst _, ,$(subst -, ,$(1)))) | tr a-z A-Z)
 fixed_arith_san = $(if $(findstring -san,$(1)),$(FIXED_ARITH_SAN))
-fixed_arith_def = $(if $(findstring _portable,$(1)),-DDAT_FIXED_PORTABLE)
+fixed_arith_def = $(if $(findstring _portable,$(1)),-DDAT_FIXED_PORTABLE) \
+    $(if $(findstring _rp,$(1)),-DDAT_FIXED_RELPOS_FRAC=$(patsubst fixed_rp%-san,%,$(1)))
 
 define FIXED_ARITH_RULE
 $(FIXED_ARITH_DIR)/$(1)/test_fixed_arith: $(FIXED_ARITH_DEPS)

@@ -264,10 +264,11 @@ static void test_alg1_combined(void **state)
 }
 
 /* alpha y from relative positions finer than dat_real_t's LSB: the fixed
- * build keeps x_i - x_j in their own format (Q11.20) and rounds alpha y once,
- * so w = ups - alpha y is within half an LSB of the exact value (in Q16.15,
- * 1e-5 m would have been 0: w off by alpha * 2e-5 = 4e-4 m/s, 13 LSB).
- * alpha = 20 (the paper's case 1), rel_pos = {1e-5, 1e-5}. */
+ * build keeps x_i - x_j in their own format (Q11.20) and rounds each edge's
+ * alpha (x_i - x_j) once, so w = ups - alpha y is within nn/2 LSB of the exact
+ * value (in Q16.15, 1.1e-5 m would have been 0: w off by alpha * 2.2e-5 =
+ * 4.4e-4 m/s, 14 LSB).  alpha = 20 (the paper's case 1), rel_pos = {1.1e-5,
+ * 1.1e-5}: 11.5 LSB of Q11.20 each, alpha times it 7.2 LSB of Q16.15. */
 static void test_alg1_fine_relative_positions(void **state)
 {
     (void)state;
@@ -279,8 +280,8 @@ static void test_alg1_fine_relative_positions(void **state)
     init_agent(&a, &c);
     dat_sensors_t s;
     sensors_zero(&s);
-    s.rel_pos[0][0] = RP(1e-5);
-    s.rel_pos[1][0] = RP(1e-5);
+    s.rel_pos[0][0] = RP(1.1e-5);
+    s.rel_pos[1][0] = RP(1.1e-5);
     dat_real_t w[DAT_MAX_DIM];
 
     // Test
@@ -289,11 +290,44 @@ static void test_alg1_fine_relative_positions(void **state)
     // Assert
     const double exact = 1.0 - 20.0 * (dat_relpos_to_double(s.rel_pos[0][0]) + dat_relpos_to_double(s.rel_pos[1][0]));
 #if defined(DAT_ARITH_FIXED)
-    assert_near(dat_to_double(w[0]), exact, 0.5 * UNIT_LSB); /* one rounding */
+    assert_near(dat_to_double(w[0]), exact, 2 * 0.5 * UNIT_LSB); /* one rounding per edge */
 #else
     assert_near(dat_to_double(w[0]), exact, TOL_ABS);
 #endif
 }
+
+#if defined(DAT_ARITH_FIXED)
+/* y = sum_j (x_i - x_j) saturates in the relative positions' format (2048 m
+ * in Q11.20), counted, while alpha y, the Q16.15 sum of the edges' products,
+ * does not: rel_pos = {1500, 1500}, alpha = 20: y -> 2048 (one event), alpha y
+ * = 60000 exactly; the filter integrates the saturated y. */
+static void test_alg1_relative_position_sum_saturates(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
+    c.alpha = R(20.0);
+    c.dt = R(0.125);
+    dat_agent_t a;
+    init_agent(&a, &c);
+    dat_sensors_t s;
+    sensors_zero(&s);
+    s.rel_pos[0][0] = RP(1500.0);
+    s.rel_pos[1][0] = RP(1500.0);
+    dat_neighbor_w_t nw;
+    nw_fill(&nw, -60000.0); /* = w: no dw, no sgn */
+    double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+
+    // Test
+    step_ok(&a, &s, &nw, u, w);
+
+    // Assert
+    assert_exact(w[0], -60000.0);
+    assert_exact(u[0], -60000.0);
+    assert_int_equal(a.saturations, 1);
+    assert_near(ups(&a, 0), 0.125 * ((double)DAT_FIXED_MAX * DAT_FIXED_RELPOS_LSB), TOL_ABS);
+}
+#endif
 
 /* ======================================================= Algorithm 2 terms */
 
@@ -1852,6 +1886,9 @@ int main(void)
         cmocka_unit_test(test_alg1_term_ar),
         cmocka_unit_test(test_alg1_combined),
         cmocka_unit_test(test_alg1_fine_relative_positions),
+#if defined(DAT_ARITH_FIXED)
+        cmocka_unit_test(test_alg1_relative_position_sum_saturates),
+#endif
         cmocka_unit_test(test_alg2_term_kappa_pos_error),
         cmocka_unit_test(test_alg2_term_kappa_r_filter),
         cmocka_unit_test(test_alg2_term_kappa_vel_error),

@@ -576,12 +576,31 @@ static const double relpos[] = {
 };
 #define NRELPOS (sizeof relpos / sizeof relpos[0])
 
+/* Whether a relative position is inside the format (DAT_FIXED_RELPOS_FRAC up
+ * to 30 leaves +-2 m only): the others are checked as saturating. */
+static int relpos_in_range(double v)
+{
+#if defined(DAT_ARITH_FIXED)
+    return fabs(v) <= (double)DAT_FIXED_MAX * DAT_FIXED_RELPOS_LSB;
+#else
+    (void)v;
+    return 1;
+#endif
+}
+
 static void test_relpos_conversions(void **state)
 {
     (void)state;
     for (size_t i = 0; i < NRELPOS; ++i) {
         dat_satcount_t sat = 0;
         const dat_relpos_t q = dat_relpos_from_double_sat(relpos[i], &sat);
+#if defined(DAT_ARITH_FIXED)
+        if (!relpos_in_range(relpos[i])) {
+            assert_int_equal(sat, 1); /* clamped, counted */
+            assert_true(DP(q) == (relpos[i] < 0 ? -1.0 : 1.0) * (double)DAT_FIXED_MAX * DAT_FIXED_RELPOS_LSB);
+            continue;
+        }
+#endif
         assert_int_equal(sat, 0);
         assert_true(dat_is_finite(q));
         /* round(-x) == -round(x) */
@@ -610,7 +629,7 @@ static void test_relpos_conversions(void **state)
     assert_int_equal(sat, 0);
     assert_int_equal(dat_relpos_from_double_sat(top + 0.5 * DAT_FIXED_RELPOS_LSB, &sat), DAT_FIXED_MAX);
     assert_int_equal(sat, 1);
-    assert_int_equal(dat_relpos_from_double_sat(-5000.0, &sat), -DAT_FIXED_MAX);
+    assert_int_equal(dat_relpos_from_double_sat(-2.0 * top, &sat), -DAT_FIXED_MAX);
     assert_int_equal(sat, 2);
     assert_int_equal(DAT_RP(1.8), RP(1.8));
     assert_int_equal(DAT_RP(-0.07), RP(-0.07));
@@ -623,6 +642,9 @@ static void test_relpos_add(void **state)
     (void)state;
     for (size_t i = 0; i < NRELPOS; ++i) {
         for (size_t j = 0; j < NRELPOS; ++j) {
+            if (!relpos_in_range(relpos[i]) || !relpos_in_range(relpos[j])) {
+                continue;
+            }
             const dat_relpos_t a = RP(relpos[i]), b = RP(relpos[j]);
             dat_satcount_t sat = 0;
             const dat_relpos_t s = dat_relpos_add(a, b, &sat);
@@ -650,6 +672,9 @@ static void test_mul_relpos_against_reference(void **state)
     static const double gains[] = {20.0, 10.0, 1.0, 0.5, 400.0, 3.25, -2.0, 0.0};
     for (size_t g = 0; g < sizeof gains / sizeof gains[0]; ++g) {
         for (size_t i = 0; i < NRELPOS; ++i) {
+            if (!relpos_in_range(relpos[i])) {
+                continue;
+            }
             const dat_real_t a = R(gains[g]);
             const dat_relpos_t r = RP(relpos[i]);
             const long double exact = (long double)D(a) * (long double)DP(r);
@@ -672,14 +697,18 @@ static void test_mul_relpos_against_reference(void **state)
         }
     }
 #if defined(DAT_ARITH_FIXED)
-    /* the point of the format: alpha times 3 LSB of Q11.20 is 1.875 LSB of
-     * Q16.15 and rounds to 2; with the positions in Q16.15 it would be 0 or 20 */
-    assert_int_equal(dat_mul_relpos(R(20.0), 3, NULL), 2);
-    assert_int_equal(dat_mul_relpos(R(20.0), -3, NULL), -2);
-    /* ties away from zero: 0.5 * 2^-20 * 2^5 ... 16 LSB of Q11.20 times 1 = 0.5 LSB -> 1 */
-    assert_int_equal(dat_mul_relpos(R(1.0), 16, NULL), 1);
-    assert_int_equal(dat_mul_relpos(R(1.0), -16, NULL), -1);
-    assert_int_equal(dat_mul_relpos(R(1.0), 15, NULL), 0);
+    /* the point of the format (s = 5 by default): alpha times 3 LSB of Q11.20
+     * is 60 / 32 = 1.875 LSB of Q16.15 and rounds to 2; with the positions in
+     * Q16.15 it could only be 0 or 20 */
+    const int s = DAT_FIXED_RELPOS_FRAC - DAT_FIXED_FRAC;
+    assert_int_equal(dat_mul_relpos(R(20.0), 3, NULL), (dat_real_t)llround(60.0 / (double)(1L << s)));
+    assert_int_equal(dat_mul_relpos(R(20.0), -3, NULL), -(dat_real_t)llround(60.0 / (double)(1L << s)));
+    if (s > 0) { /* ties away from zero: 2^(s-1) LSB of the finer format times 1 = 0.5 LSB -> 1 */
+        const dat_relpos_t half = (dat_relpos_t)1 << (s - 1);
+        assert_int_equal(dat_mul_relpos(R(1.0), half, NULL), 1);
+        assert_int_equal(dat_mul_relpos(R(1.0), -half, NULL), -1);
+        assert_int_equal(dat_mul_relpos(R(1.0), half - 1, NULL), 0);
+    }
 #endif
 }
 
@@ -688,7 +717,7 @@ static void test_relpos_to_real(void **state)
 {
     (void)state;
     for (size_t i = 0; i < NRELPOS; ++i) {
-        const dat_relpos_t r = RP(relpos[i]);
+        const dat_relpos_t r = RP(relpos[i]); /* saturated ones too: any value of the format */
         const dat_real_t y = dat_relpos_to_real(r, NULL);
         assert_true(D(y) == D(R(DP(r)))); /* = the direct conversion of the same value */
         assert_true(D(dat_relpos_to_real(dat_neg(r), NULL)) == -D(y));

@@ -9,8 +9,10 @@
  * |u| = 48051 (case 1, step 0), which needs 16 integer bits; everything else
  * gets the remaining 15 fraction bits.  -DDAT_FIXED_FRAC=n (8..24) selects
  * another binary point for other scenarios; the whole core follows.  The
- * control period alone has its own format, dat_dt_t = Q0.31 (below), used in
- * the one product dt * d/dt ups (dat_mul_dt).
+ * control period has its own format, dat_dt_t = Q0.31 (below), used in the
+ * one product dt * d/dt ups (dat_mul_dt), and so have the sensed relative
+ * positions, dat_relpos_t = Q11.20 by default (5 bits finer than dat_real_t,
+ * -DDAT_FIXED_RELPOS_FRAC=n, DAT_FIXED_FRAC..30; below).
  *
  * Rules (the tests in tests/unit/test_fixed_arith.c check each one):
  *  - Storage int32, products in int64 (one SMULL on Cortex-M3), no signed
@@ -383,13 +385,15 @@ static inline dat_real_t dat_mul_dt(dat_dt_t dt, dat_real_t a, dat_satcount_t *s
  * Q11.20, LSB 2^-20 m = 0.95 um, range +-2048 m), because they enter u
  * amplified by alpha beta (w = ups - alpha y, u contains beta sum_j (w_i -
  * w_j)): in Q16.15 their LSB, 3.05e-5 m, made a velocity noise floor of about
- * 4e-3 m/s under the boundary layer (docs/fixed-point.md).  Each edge's
- * alpha (x_i - x_j) is rounded once from the exact product to Q16.15
- * (dat_mul_relpos, dat_gain_edge_acc) and each x_i - x_j to Q16.15 for y, the
- * filter input (dat_relpos_to_real); the sums over the edges are Q16.15.
+ * 4e-3 m/s under the boundary layer (docs/fixed-point.md).  alpha y is the
+ * Q16.15 sum of the edges' alpha (x_i - x_j), each rounded once from the exact
+ * product (dat_mul_relpos, dat_gain_edge_acc); y, the filter input, is the
+ * sum in this format (dat_relpos_add), rounded once to Q16.15
+ * (dat_relpos_to_real).  Default R = DAT_FIXED_FRAC + 5 (at most 30), so the
+ * range is +-2^(31-R) m: +-2048 m with the default Q16.15.
  * NaN and +-Inf give DAT_FIXED_NAN, as in dat_from_double. */
-#ifndef DAT_FIXED_RELPOS_FRAC
-#define DAT_FIXED_RELPOS_FRAC (DAT_FIXED_FRAC > 20 ? DAT_FIXED_FRAC : 20)
+#ifndef DAT_FIXED_RELPOS_FRAC /* follows DAT_FIXED_FRAC: 5 bits finer, at most 30 */
+#define DAT_FIXED_RELPOS_FRAC (DAT_FIXED_FRAC + 5 < 30 ? DAT_FIXED_FRAC + 5 : 30)
 #endif
 #if DAT_FIXED_RELPOS_FRAC < DAT_FIXED_FRAC || DAT_FIXED_RELPOS_FRAC > 30
 #error "DAT_FIXED_RELPOS_FRAC must be DAT_FIXED_FRAC..30"
@@ -453,10 +457,12 @@ static inline dat_real_t dat_mul_relpos(dat_real_t g, dat_relpos_t r, dat_satcou
 /* g sum_j r_j (alpha y) edge by edge (see dat_scalar.h): here each edge's
  * product is rounded to Q16.15 on its own (dat_mul_relpos, antisymmetric) and
  * the rounded products are summed, so that edge (i, j) contributes the exact
- * negative of edge (j, i) and sum_i alpha y_i = 0 exactly, for any gain: the
- * sum property sum_i u_i = sum_i a_i^r of Algorithm 1.  (One rounding of g
- * times the exact sum would not cancel between agents: it made case 1's
- * max |sum x - sum r| 2.1e-4 instead of 7.0e-5 with eps = 0.07.) */
+ * negative of edge (j, i) and sum_i alpha y_i = 0 exactly, for any alpha
+ * (unless a sum saturates); with beta (and gamma, under the boundary layer)
+ * integers, as the paper's, the rest of u's edge terms is exact too and the
+ * sum property sum_i u_i = sum_i a_i^r of Algorithm 1 holds exactly.  (One
+ * rounding of g times the exact sum would not cancel between agents: it made
+ * case 1's max |sum x - sum r| 2.1e-4 instead of 7.0e-5 with eps = 0.07.) */
 static inline dat_real_t dat_gain_edge_acc(dat_real_t acc, dat_real_t g, dat_relpos_t r, dat_satcount_t *sat)
 {
     return dat_add(acc, dat_mul_relpos(g, r, sat), sat);
