@@ -212,30 +212,39 @@ static inline dat_real_t dat_sub(dat_real_t a, dat_real_t b, dat_satcount_t *sat
  * floor division) and int64 -> int32 conversion as modular; the fast path
  * relies on both (about 11 instructions on Cortex-M3).  -DDAT_FIXED_PORTABLE
  * and other compilers take the same floor by a logical shift of p + 2^62
- * (>= 0, as |p| <= 2^62); both paths give identical results (tested). */
+ * (>= 0, as |p| <= 2^62); both paths give identical results (tested).
+ * One definition serves the three products dat_mul, dat_mul_dt and
+ * dat_mul_relpos: NAME(a, b) is the exact product shifted right by SHIFT bits
+ * (its fraction bits minus Q16.15's), rounded so.  SHIFT is a constant in
+ * each, so each compiles as if written out (the same M3 code as three written
+ * copies; a run-time shift made the core 7 % slower on the M3, 535 against 500
+ * instructions per step, measured 2026-12-13). */
 #if (defined(__GNUC__) || defined(__clang__)) && !defined(DAT_FIXED_PORTABLE)
 _Static_assert((-3 >> 1) == -2, "dat_fixed.h: arithmetic right shift expected");
-static inline dat_real_t dat_mul(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
-{
-    const int64_t p = (int64_t)a * (int64_t)b;
-    const int64_t q = (p + (((int64_t)1 << (DAT_FIXED_FRAC - 1)) - (p < 0))) >> DAT_FIXED_FRAC;
-    const dat_real_t lo = (dat_real_t)q;
-    if (q != (int64_t)lo || lo == DAT_FIXED_NAN) {
-        dat_fixed_count_(sat);
-        return (p < 0) ? -DAT_FIXED_MAX : DAT_FIXED_MAX;
+#define DAT_FIXED_DEFINE_MUL_(NAME, TA, TB, SHIFT)                                             \
+    static inline dat_real_t NAME(TA a, TB b, dat_satcount_t *sat)                              \
+    {                                                                                           \
+        const int64_t p = (int64_t)a * (int64_t)b;                                              \
+        const int64_t q = (p + (((int64_t)1 << ((SHIFT) - 1)) - (p < 0))) >> (SHIFT);           \
+        const dat_real_t lo = (dat_real_t)q;                                                    \
+        if (q != (int64_t)lo || lo == DAT_FIXED_NAN) {                                          \
+            dat_fixed_count_(sat);                                                              \
+            return (p < 0) ? -DAT_FIXED_MAX : DAT_FIXED_MAX;                                    \
+        }                                                                                       \
+        return lo;                                                                              \
     }
-    return lo;
-}
 #else
-static inline dat_real_t dat_mul(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
-{
-    const int64_t p = (int64_t)a * (int64_t)b;
-    const uint64_t t = (uint64_t)p + ((uint64_t)1 << 62) + ((uint64_t)1 << (DAT_FIXED_FRAC - 1)) -
-                       (uint64_t)(p < 0);
-    const int64_t q = (int64_t)(t >> DAT_FIXED_FRAC) - ((int64_t)1 << (62 - DAT_FIXED_FRAC));
-    return dat_fixed_clamp_(q, sat);
-}
+#define DAT_FIXED_DEFINE_MUL_(NAME, TA, TB, SHIFT)                                             \
+    static inline dat_real_t NAME(TA a, TB b, dat_satcount_t *sat)                              \
+    {                                                                                           \
+        const int64_t p = (int64_t)a * (int64_t)b;                                              \
+        const uint64_t t = (uint64_t)p + ((uint64_t)1 << 62) + ((uint64_t)1 << ((SHIFT) - 1)) - \
+                           (uint64_t)(p < 0);                                                   \
+        const int64_t q = (int64_t)(t >> (SHIFT)) - ((int64_t)1 << (62 - (SHIFT)));            \
+        return dat_fixed_clamp_(q, sat);                                                        \
+    }
 #endif
+DAT_FIXED_DEFINE_MUL_(dat_mul, dat_real_t, dat_real_t, DAT_FIXED_FRAC)
 
 /* -a is exact in the symmetric range; DAT_FIXED_NAN stays DAT_FIXED_NAN. */
 static inline dat_real_t dat_neg(dat_real_t a) { return (a == DAT_FIXED_NAN) ? a : -a; }
@@ -351,33 +360,8 @@ static inline int dat_dt_valid(dat_dt_t v) { return v > 0; }
  * this equals dat_mul(d, a) bit for bit: the product is the same one shifted
  * left by DAT_FIXED_DT_FRAC - DAT_FIXED_FRAC bits, and the rounding
  * floor((p 2^s + 2^(F+s-1) - c) / 2^(F+s)) = floor((p + 2^(F-1) - c) / 2^F)
- * for c in {0, 1} (tested).
- * It repeats dat_mul's code with the other shift on purpose: one shared
- * helper with the shift as a parameter (even always_inline) made GCC 12's
- * Cortex-M3 code of the core 7 % slower (535 against 500 instructions per
- * control step, make bench-target; measured 2026-12-13). */
-#if (defined(__GNUC__) || defined(__clang__)) && !defined(DAT_FIXED_PORTABLE)
-static inline dat_real_t dat_mul_dt(dat_dt_t dt, dat_real_t a, dat_satcount_t *sat)
-{
-    const int64_t p = (int64_t)dt * (int64_t)a;
-    const int64_t q = (p + (((int64_t)1 << (DAT_FIXED_DT_FRAC - 1)) - (p < 0))) >> DAT_FIXED_DT_FRAC;
-    const dat_real_t lo = (dat_real_t)q;
-    if (q != (int64_t)lo || lo == DAT_FIXED_NAN) {
-        dat_fixed_count_(sat);
-        return (p < 0) ? -DAT_FIXED_MAX : DAT_FIXED_MAX;
-    }
-    return lo;
-}
-#else
-static inline dat_real_t dat_mul_dt(dat_dt_t dt, dat_real_t a, dat_satcount_t *sat)
-{
-    const int64_t p = (int64_t)dt * (int64_t)a;
-    const uint64_t t = (uint64_t)p + ((uint64_t)1 << 62) + ((uint64_t)1 << (DAT_FIXED_DT_FRAC - 1)) -
-                       (uint64_t)(p < 0);
-    const int64_t q = (int64_t)(t >> DAT_FIXED_DT_FRAC) - ((int64_t)1 << (62 - DAT_FIXED_DT_FRAC));
-    return dat_fixed_clamp_(q, sat);
-}
-#endif
+ * for c in {0, 1} (tested).  dat_mul's definition with the other shift. */
+DAT_FIXED_DEFINE_MUL_(dat_mul_dt, dat_dt_t, dat_real_t, DAT_FIXED_DT_FRAC)
 
 /* ------------------------------------------- the relative positions
  * The sensed relative positions x_i - x_j have their own format,
@@ -430,29 +414,8 @@ static inline dat_relpos_t dat_relpos_add(dat_relpos_t a, dat_relpos_t b, dat_sa
 
 /* g * r (g Q16.15, r in the relative-position format) -> Q16.15: exact 64-bit
  * product, rounded once (nearest, ties away from zero, as dat_mul), clamped
- * (counted).  dat_mul's code with the other shift, as dat_mul_dt (why: there). */
-#if (defined(__GNUC__) || defined(__clang__)) && !defined(DAT_FIXED_PORTABLE)
-static inline dat_real_t dat_mul_relpos(dat_real_t g, dat_relpos_t r, dat_satcount_t *sat)
-{
-    const int64_t p = (int64_t)g * (int64_t)r;
-    const int64_t q = (p + (((int64_t)1 << (DAT_FIXED_RELPOS_FRAC - 1)) - (p < 0))) >> DAT_FIXED_RELPOS_FRAC;
-    const dat_real_t lo = (dat_real_t)q;
-    if (q != (int64_t)lo || lo == DAT_FIXED_NAN) {
-        dat_fixed_count_(sat);
-        return (p < 0) ? -DAT_FIXED_MAX : DAT_FIXED_MAX;
-    }
-    return lo;
-}
-#else
-static inline dat_real_t dat_mul_relpos(dat_real_t g, dat_relpos_t r, dat_satcount_t *sat)
-{
-    const int64_t p = (int64_t)g * (int64_t)r;
-    const uint64_t t = (uint64_t)p + ((uint64_t)1 << 62) + ((uint64_t)1 << (DAT_FIXED_RELPOS_FRAC - 1)) -
-                       (uint64_t)(p < 0);
-    const int64_t q = (int64_t)(t >> DAT_FIXED_RELPOS_FRAC) - ((int64_t)1 << (62 - DAT_FIXED_RELPOS_FRAC));
-    return dat_fixed_clamp_(q, sat);
-}
-#endif
+ * (counted).  dat_mul's definition with the other shift. */
+DAT_FIXED_DEFINE_MUL_(dat_mul_relpos, dat_real_t, dat_relpos_t, DAT_FIXED_RELPOS_FRAC)
 
 /* g sum_j r_j (alpha y) edge by edge (see dat_scalar.h): here each edge's
  * product is rounded to Q16.15 on its own (dat_mul_relpos, antisymmetric) and
