@@ -74,7 +74,7 @@ static void on_signal(int sig) { g_signal = sig; }
 /* The failure the launcher itself found (a process died or went silent, a
  * logger stopped): printed as "dat-sil: FAILED: ..." and, at the end, put
  * into summary.json when the plant could not know it (below). */
-static char g_fail_msg[640];
+static char g_fail_msg[2400]; /* room for two paths of --out's length */
 static const char *g_fail_status;
 
 static void run_failed(const char *status, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -82,8 +82,18 @@ static void run_failed(const char *status, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(g_fail_msg, sizeof g_fail_msg, fmt, ap);
+    const int len = vsnprintf(g_fail_msg, sizeof g_fail_msg, fmt, ap);
     va_end(ap);
+    if (len >= (int)sizeof g_fail_msg) { /* cut: not inside a UTF-8 character (summary.json stays UTF-8) */
+        size_t n = sizeof g_fail_msg - 1;
+        while (n > 0 && ((unsigned char)g_fail_msg[n - 1] & 0xC0) == 0x80) {
+            n--;
+        }
+        if (n > 0 && (unsigned char)g_fail_msg[n - 1] >= 0xC0) {
+            n--;
+        }
+        g_fail_msg[n] = 0;
+    }
     g_fail_status = status;
     fprintf(stderr, "dat-sil: FAILED: %s\n", g_fail_msg);
 }
@@ -100,7 +110,11 @@ static void summary_mark_failed(const char *path, const char *status, const char
     }
     static char text[1 << 22];
     size_t len = fread(text, 1, sizeof text - 1, f);
+    const int whole = feof(f) && !ferror(f);
     fclose(f);
+    if (!whole) {
+        return; /* larger than the buffer (or unreadable): left as the plant wrote it */
+    }
     text[len] = 0;
     static const char key[] = "\n  \"status\": \"";
     char *s = strstr(text, key);
@@ -125,7 +139,15 @@ static void summary_mark_failed(const char *path, const char *status, const char
     }
     fwrite(text, 1, (size_t)(v - text), o);
     fputs(status, o);
-    fwrite(q, 1, (size_t)(end - q), o);
+    /* the rest, with dat_achieved false: the run did not complete as it should */
+    static const char yes[] = "\n  \"dat_achieved\": true";
+    const char *from = q, *a = strstr(q, yes);
+    if (a && a < end) {
+        fwrite(from, 1, (size_t)(a - from), o);
+        fputs("\n  \"dat_achieved\": false", o);
+        from = a + sizeof yes - 1;
+    }
+    fwrite(from, 1, (size_t)(end - from), o);
     if (!strstr(text, "\n  \"error\": ")) {
         fputs(",\n  \"error\": ", o);
         sil_json_string(o, msg);
@@ -646,6 +668,10 @@ int main(int argc, char **argv)
             if (sil_opt_double("dat-sil", "--agent-timeout", optarg, 0, 1e6, &agent_timeout) != 0) { /* 0: the default */
                 return 2;
             }
+            if (agent_timeout > 0 && agent_timeout < 1e-3) { /* what dat-plant takes */
+                fprintf(stderr, "dat-sil: --agent-timeout '%s': expected 0 (the default) or a number in 0.001..1e+06\n", optarg);
+                return 2;
+            }
             break;
         case 'W':
             if (sil_opt_double("dat-sil", "--logger-timeout", optarg, 0, 1e6, &logger_timeout) != 0) { /* 0: no watch */
@@ -728,8 +754,8 @@ int main(int argc, char **argv)
     if (retransmit_s && sil_opt_double("dat-sil", "--retransmit-ms", retransmit_s, 0, 1e6, &retransmit_ms) != 0) {
         return 2;
     }
-    if (retransmit_s && !(retransmit_ms > 0)) {
-        fprintf(stderr, "dat-sil: --retransmit-ms must be > 0\n");
+    if (retransmit_s && !(retransmit_ms >= 1e-3)) { /* what dat-agent and dat-plant take */
+        fprintf(stderr, "dat-sil: --retransmit-ms '%s': expected a number in 0.001..1e+06\n", retransmit_s);
         return 2;
     }
     const int ttl = dtp_url_ttl(url);
@@ -1002,7 +1028,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "dat-sil: fault injection: restarting agent %d with fresh state at step %ld\n",
                     c->agent, restart_step);
             if (spawn(av.v, KIND_AGENT, c->agent, NULL) < 0) {
-                fprintf(stderr, "dat-sil: cannot restart agent %d: %s\n", c->agent, strerror(errno));
+                run_failed("agent died", "cannot restart agent %d: %s", c->agent, strerror(errno));
                 rc = 1;
                 break;
             }
@@ -1029,17 +1055,35 @@ int main(int argc, char **argv)
     for (int b = 0; b < nbus; ++b) {
         if (logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0) != 0 && rc == 0) {
             /* as the watch during the run names it (a logger stopped in the
-             * run's last --logger-timeout is only found here) */
-            const child_t *lg = find_child(KIND_LOGGER, b);
+             * run's last --logger-timeout is only found here); a logger that
+             * died (reaped by stop_workers, or a zombie still) is named so */
+            int li = -1;
+            for (int k = 0; k < g_nchild; ++k) {
+                li = g_child[k].kind == KIND_LOGGER && g_child[k].agent == b ? k : li;
+            }
+            child_t *lg = li >= 0 ? &g_child[li] : NULL;
             char lname[64];
-            const char st = lg ? proc_state(lg->pid) : '?';
-            run_failed("log incomplete", "%s has not written the end-of-run probe to %s within 2.0 s; it is %s; "
-                            "the log misses messages of the run",
-                    lg ? child_name(lg, lname, sizeof lname) : "the logger", part_path[b],
-                    lg ? silent_state(st, "blocked in the kernel (state D: its disk?)", "running but not writing")
-                       : "gone");
-            if (lg && state_stopped(st)) {
-                kill(lg->pid, SIGCONT); /* so that it can still close the log */
+            char st = lg && lg->alive ? proc_state(lg->pid) : '?';
+            if (lg && lg->alive && st == 'Z') {
+                int ws;
+                if (waitpid(lg->pid, &ws, 0) == lg->pid) {
+                    lg->alive = 0;
+                    lg->status = ws;
+                }
+            }
+            if (lg && !lg->alive) {
+                char lhow[96];
+                describe_status(lg->status, lhow, sizeof lhow);
+                run_failed("logger died", "%s %s before the end of the run; the log misses messages of the run",
+                           child_name(lg, lname, sizeof lname), lhow);
+            } else {
+                run_failed("log incomplete", "%s has not written the end-of-run probe to %s within 2.0 s; it is %s; "
+                                             "the log misses messages of the run",
+                           lg ? child_name(lg, lname, sizeof lname) : "the logger", part_path[b],
+                           silent_state(st, "blocked in the kernel (state D: its disk?)", "running but not writing"));
+                if (lg && state_stopped(st)) {
+                    kill(lg->pid, SIGCONT); /* so that it can still close the log */
+                }
             }
             rc = 1;
         }
@@ -1050,7 +1094,7 @@ int main(int argc, char **argv)
     }
     int merged = nbus == 2 ? merge_logs(part_path[0], part_path[1], log_path) : rename(part_path[0], log_path);
     if (merged != 0) {
-        fprintf(stderr, "dat-sil: FAILED: cannot write %s\n", log_path);
+        run_failed("log incomplete", "cannot write %s", log_path);
         rc = 1;
     }
     if (rc == 0 && access(summary_path, R_OK) != 0) {

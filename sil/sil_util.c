@@ -97,3 +97,16 @@ int sil_opt_long(const char *prog, const char *opt, const char *text, long lo, l
     *out = v;
     return 0;
 }
+
+int sil_opt_finite(const char *prog, const char *opt, const char *text, double *out)
+{
+    char *end;
+    errno = 0;
+    const double v = strtod(text, &end);
+    if (end == text || *end != '\0' || errno != 0 || !isfinite(v)) {
+        fprintf(stderr, "%s: %s '%s': expected a finite number\n", prog, opt, text);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}

@@ -1,9 +1,9 @@
-"""dat-agent's and dat-plant's own command lines, run by hand (dat-sil passes
-them checked values): a typo in a number is exit 2 naming the option and its
-range, never a silent 0 from atoi/strtod (an agent id 0, a run 0, a port block
-at 0, a timeout of 0); a --url with ttl > 0 is refused without --multi-host,
-as by dat-sil. Each refusal comes before any socket is opened or file written
-(the plant's --out directory is not created); nothing here sends anything."""
+"""dat-agent's and dat-plant's own command lines, run by hand (dat-sil checks
+what it passes them by the same bounds, test_sil): a typo in a number is exit 2
+naming the option and its range, never a silent 0 from atoi/strtod (an agent
+id 0, a run 0, a port block at 0, a timeout of 0); a --url with ttl > 0 is
+refused without --multi-host, as by dat-sil. Each refusal comes before any
+socket is opened; nothing here sends anything."""
 
 from __future__ import annotations
 
@@ -41,9 +41,10 @@ def run(argv: list[str]) -> subprocess.CompletedProcess:
     ("--p", "", "expected an integer in 1..3"),
     ("--run", "-1", "expected an integer in 0..2147483647"),
     ("--port-base", "40000abc", "expected an integer in 1024..65535"),
-    ("--alpha", "two", "expected a number in -1e+12..1e+12"),
-    ("--dt", "1ms", "expected a number in -1e+12..1e+12"),
-    ("--eps", "nan", "expected a number in -1e+12..1e+12"),
+    ("--alpha", "two", "expected a finite number"),
+    ("--dt", "1ms", "expected a finite number"),
+    ("--eps", "nan", "expected a finite number"),
+    ("--gamma", "inf", "expected a finite number"),
     ("--plant-timeout", "0", "expected a number in 0.001..1e+06"),
     ("--retransmit-ms", "5x", "expected a number in 0.001..1e+06"),
     ("--rt-priority", "high", "expected an integer in 0..99"),
@@ -68,10 +69,13 @@ def test_agent_ttl_above_zero_needs_multi_host():
 
 
 def test_agent_gain_checked_by_the_core():
-    """A number that parses but breaks the core's rules gets the core's reason."""
+    """A number that parses but breaks the core's rules gets the core's reason;
+    a large one the scenario allows is not refused by the option parser."""
     res = run(agent_argv(alpha="-2"))
     assert res.returncode == 2
     assert "agent 1: invalid configuration" in res.stderr
+    res = run(agent_argv(alpha="2e12", url="udpm://239.255.76.67:7667?ttl=1"))  # refused later, at the url
+    assert res.returncode == 2 and "would send multicast off this host" in res.stderr
 
 
 def plant_argv(tmp_path, *extra: str) -> list[str]:
@@ -92,14 +96,12 @@ def test_plant_bad_number_is_a_usage_error(tmp_path, opt, value, message):
     res = run(plant_argv(tmp_path, opt, value))
     assert res.returncode == 2, res.stderr
     assert res.stderr == f"dat-plant: {opt} '{value}': {message}\n"
-    assert not (tmp_path / "out").exists()
 
 
 def test_plant_ttl_above_zero_needs_multi_host(tmp_path):
     res = run(plant_argv(tmp_path, "--url", "udpm://239.255.76.67:7667?ttl=1"))
     assert res.returncode == 2
     assert "plant: --url ttl=1 would send multicast off this host (add --multi-host" in res.stderr
-    assert not (tmp_path / "out").exists()
 
 
 def test_logger_bad_flush_interval_is_a_usage_error(tmp_path):

@@ -322,6 +322,29 @@ def test_logger_stopped_near_the_end_is_named_with_its_state(tmp_path):
     assert s["status"] == "log incomplete" and "end-of-run probe" in s["error"], s
 
 
+def test_logger_stopped_in_a_lockstep_run_is_not_dat_achieved(tmp_path):
+    """Paper case 1 achieves DAT, but a logger stopped during the run (the watch
+    off: --logger-timeout 60) leaves the log without the rest of the run: the
+    end-of-run probe fails it, and summary.json is not 'ok' with dat_achieved
+    true but 'log incomplete' with dat_achieved false."""
+    out = tmp_path / "o"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(REPO / "sil" / "scenarios" / "paper-case1.scn"), "--out",
+                             str(out), "--progress", "0", "--logger-timeout", "60"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 20 and not ((out / ".log-bus.lcm").exists() and
+                                             (out / ".log-bus.lcm").stat().st_size > 50_000):
+        time.sleep(0.05)
+    loggers = child_pids(proc.pid, "dat-logger")
+    assert len(loggers) == 1, loggers
+    err, _ = stop_and_wait(proc, loggers[0], 60)
+    assert proc.returncode == 1, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["steps_done"] == s["steps"], s  # the run itself completed
+    assert (s["status"], s["dat_achieved"]) == ("log incomplete", False), s
+    assert "end-of-run probe" in s["error"]
+
+
 def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
     """The watch's probe EVENTs (reason logger-watch-RUN-N) are in the log about
     once a second of a run; --logger-timeout 0 sends none."""
@@ -346,6 +369,9 @@ def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
     ("--port-base", "12ab", "expected an integer in 1024..65535"),
     ("--port-base", "2000.5", "expected an integer in 1024..65535"),
     ("--retransmit-ms", "5x", "expected a number in 0..1e+06"),
+    # what dat-plant and dat-agent take: refused here, before anything starts
+    ("--agent-timeout", "0.0005", "expected 0 (the default) or a number in 0.001..1e+06"),
+    ("--retransmit-ms", "0.0005", "expected a number in 0.001..1e+06"),
 ])
 def test_bad_number_option_is_a_usage_error(tmp_path, opt, value, message):
     """A typo in a numeric option is exit 2 naming it, not a silent 0 (which

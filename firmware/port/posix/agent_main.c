@@ -723,13 +723,13 @@ int main(int argc, char **argv)
                 bad = 1;
             }
             break;
-        /* gains, dt and eps: any number here; dat_init() checks what each must be */
-        case 'A': bad = sil_opt_double("dat-agent", "--alpha", optarg, -1e12, 1e12, &alpha); break;
-        case 'B': bad = sil_opt_double("dat-agent", "--beta", optarg, -1e12, 1e12, &beta); break;
-        case 'G': bad = sil_opt_double("dat-agent", "--gamma", optarg, -1e12, 1e12, &gamma_); break;
-        case 'K': bad = sil_opt_double("dat-agent", "--kappa", optarg, -1e12, 1e12, &kappa); break;
-        case 'd': bad = sil_opt_double("dat-agent", "--dt", optarg, -1e12, 1e12, &dt); break;
-        case 'e': bad = sil_opt_double("dat-agent", "--eps", optarg, -1e12, 1e12, &eps); break;
+        /* gains, dt and eps: any finite number here; dat_init() checks what each must be */
+        case 'A': bad = sil_opt_finite("dat-agent", "--alpha", optarg, &alpha); break;
+        case 'B': bad = sil_opt_finite("dat-agent", "--beta", optarg, &beta); break;
+        case 'G': bad = sil_opt_finite("dat-agent", "--gamma", optarg, &gamma_); break;
+        case 'K': bad = sil_opt_finite("dat-agent", "--kappa", optarg, &kappa); break;
+        case 'd': bad = sil_opt_finite("dat-agent", "--dt", optarg, &dt); break;
+        case 'e': bad = sil_opt_finite("dat-agent", "--eps", optarg, &eps); break;
         case 'U':
             if (parse_list(optarg, ups0, DAT_MAX_DIM) < 0) {
                 fprintf(stderr, "dat-agent: bad --upsilon0 '%s'\n", optarg);
