@@ -684,14 +684,11 @@ int main(int argc, char **argv)
             }
             break;
         case 'L': logger = optarg; break;
-        case 'B': {
-            long v = 0;
-            if (sil_opt_long("dat-sil", "--port-base", optarg, 1024, 65535, &v) != 0) {
+        case 'B':
+            if (sil_opt_int("dat-sil", "--port-base", optarg, 1024, 65535, &port_base) != 0) {
                 return 2;
             }
-            port_base = (int)v;
             break;
-        }
         case 'l': log_control = 1; break;
         case 'M': multi_host = 1; break;
         case 't': realtime = 1; break;

@@ -719,13 +719,11 @@ int main(int argc, char **argv)
         {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {"multi-host", 0, 0, 'M'}, {0, 0, 0, 0},
     };
     int opt, multi_host = 0;
-    long lv = 0;
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
         int bad = 0;
         switch (opt) {
         case 'r':
-            bad = sil_opt_long("dat-plant", "--run", optarg, 0, INT32_MAX, &lv);
-            run = (int)lv;
+            bad = sil_opt_int("dat-plant", "--run", optarg, 0, INT32_MAX, &run);
             break;
         case 'P': prefix = optarg; break;
         case 'u': url = optarg; break;
@@ -738,13 +736,11 @@ int main(int argc, char **argv)
             break;
         case 'p': bad = sil_opt_double("dat-plant", "--progress", optarg, 0, 1e6, &progress_period); break;
         case 'b':
-            bad = sil_opt_long("dat-plant", "--port-base", optarg, 1024, 65535, &lv);
-            c.port_base = (int)lv;
+            bad = sil_opt_int("dat-plant", "--port-base", optarg, 1024, 65535, &c.port_base);
             break;
         case 't': c.realtime = 1; break;
         case 'Y':
-            bad = sil_opt_long("dat-plant", "--rt-priority", optarg, 0, 99, &lv);
-            rt_prio = (int)lv;
+            bad = sil_opt_int("dat-plant", "--rt-priority", optarg, 0, 99, &rt_prio);
             break;
         case 'l': log_control = 1; break;
         case 'f': faults = optarg; break;
@@ -761,10 +757,6 @@ int main(int argc, char **argv)
     }
     if (optind + 1 != argc || run < 0 || !out_dir) {
         fprintf(stderr, "usage: dat-plant SCENARIO --run RUN --out DIR --port-base PORT [options]\n");
-        return 2;
-    }
-    if (!(retransmit > 0) || !(agent_timeout > 0)) {
-        fprintf(stderr, "plant: --retransmit-ms and --agent-timeout must be > 0\n");
         return 2;
     }
     char err[SCN_ERR_LEN];

@@ -72,12 +72,19 @@ void sil_json_double(FILE *f, double v)
     }
 }
 
-int sil_opt_double(const char *prog, const char *opt, const char *text, double lo, double hi, double *out)
+/* the whole of text is one number (no overflow): 0, else -1 */
+static int whole_double(const char *text, double *v)
 {
     char *end;
     errno = 0;
-    const double v = strtod(text, &end);
-    if (end == text || *end != '\0' || errno != 0 || !(v >= lo && v <= hi)) {
+    *v = strtod(text, &end);
+    return end == text || *end != '\0' || errno != 0 ? -1 : 0;
+}
+
+int sil_opt_double(const char *prog, const char *opt, const char *text, double lo, double hi, double *out)
+{
+    double v;
+    if (whole_double(text, &v) != 0 || !(v >= lo && v <= hi)) {
         fprintf(stderr, "%s: %s '%s': expected a number in %g..%g\n", prog, opt, text, lo, hi);
         return -1;
     }
@@ -98,12 +105,20 @@ int sil_opt_long(const char *prog, const char *opt, const char *text, long lo, l
     return 0;
 }
 
+int sil_opt_int(const char *prog, const char *opt, const char *text, long lo, long hi, int *out)
+{
+    long v;
+    if (sil_opt_long(prog, opt, text, lo, hi, &v) != 0) {
+        return -1;
+    }
+    *out = (int)v;
+    return 0;
+}
+
 int sil_opt_finite(const char *prog, const char *opt, const char *text, double *out)
 {
-    char *end;
-    errno = 0;
-    const double v = strtod(text, &end);
-    if (end == text || *end != '\0' || errno != 0 || !isfinite(v)) {
+    double v;
+    if (whole_double(text, &v) != 0 || !isfinite(v)) {
         fprintf(stderr, "%s: %s '%s': expected a finite number\n", prog, opt, text);
         return -1;
     }

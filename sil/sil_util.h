@@ -25,6 +25,8 @@ void sil_json_double(FILE *f, double v);
  * goes to stderr and the result is -1 (*out untouched); 0 on success. */
 int sil_opt_double(const char *prog, const char *opt, const char *text, double lo, double hi, double *out);
 int sil_opt_long(const char *prog, const char *opt, const char *text, long lo, long hi, long *out);
+/* sil_opt_long into an int (lo..hi within int's range) */
+int sil_opt_int(const char *prog, const char *opt, const char *text, long lo, long hi, int *out);
 /* The same for any finite number ("expected a finite number"): the caller's
  * own checks (e.g. dat_init's for gains) then say what it must be. */
 int sil_opt_finite(const char *prog, const char *opt, const char *text, double *out);

@@ -661,17 +661,7 @@ static void usage(void)
             "                 [--kill-at-step K] [--exit-at-step K] [--rejoin] [--multi-host]\n");
 }
 
-/* strict integer options (sil_opt_long): a typo is exit 2, not a silent 0 */
-static int opt_int(const char *opt, const char *text, long lo, long hi, int *out)
-{
-    long v;
-    if (sil_opt_long("dat-agent", opt, text, lo, hi, &v) != 0) {
-        return -1;
-    }
-    *out = (int)v;
-    return 0;
-}
-
+/* a step option (sil_opt_long into int64_t): a typo is exit 2, not a silent 0 */
 static int opt_step(const char *opt, const char *text, int64_t *out)
 {
     long v;
@@ -707,10 +697,10 @@ int main(int argc, char **argv)
     while ((c = getopt_long(argc, argv, "", opts, NULL)) != -1) {
         int bad = 0;
         switch (c) {
-        case 'i': bad = opt_int("--id", optarg, 0, 65535, &id); break;
-        case 'n': bad = opt_int("--n", optarg, 2, 65535, &n); break;
-        case 'a': bad = opt_int("--algorithm", optarg, 1, 2, &alg); break;
-        case 'p': bad = opt_int("--p", optarg, 1, DAT_MAX_DIM, &p); break;
+        case 'i': bad = sil_opt_int("dat-agent", "--id", optarg, 0, 65535, &id); break;
+        case 'n': bad = sil_opt_int("dat-agent", "--n", optarg, 2, 65535, &n); break;
+        case 'a': bad = sil_opt_int("dat-agent", "--algorithm", optarg, 1, 2, &alg); break;
+        case 'p': bad = sil_opt_int("dat-agent", "--p", optarg, 1, DAT_MAX_DIM, &p); break;
         case 'N':
             nnb = parse_list(optarg, nb, 64);
             for (int j = 0; j < nnb; ++j) {
@@ -736,7 +726,7 @@ int main(int argc, char **argv)
                 return 2;
             }
             break;
-        case 'r': bad = opt_int("--run", optarg, 0, INT32_MAX, &run); break;
+        case 'r': bad = sil_opt_int("dat-agent", "--run", optarg, 0, INT32_MAX, &run); break;
         case 'P': prefix = optarg; break;
         case 'u': url = optarg; break;
         case 'T': bad = sil_opt_double("dat-agent", "--plant-timeout", optarg, 1e-3, 1e6, &plant_timeout); break;
@@ -744,9 +734,9 @@ int main(int argc, char **argv)
             bad = sil_opt_double("dat-agent", "--retransmit-ms", optarg, 1e-3, 1e6, &retransmit);
             retransmit /= 1000.0;
             break;
-        case 'b': bad = opt_int("--port-base", optarg, 1024, 65535, &a.port_base); break;
+        case 'b': bad = sil_opt_int("dat-agent", "--port-base", optarg, 1024, 65535, &a.port_base); break;
         case 't': a.realtime = 1; break;
-        case 'Y': bad = opt_int("--rt-priority", optarg, 0, 99, &rt_prio); break;
+        case 'Y': bad = sil_opt_int("dat-agent", "--rt-priority", optarg, 0, 99, &rt_prio); break;
         case 'l': log_control = 1; break;
         case 'f': faults = optarg; break;
         case 'k': bad = opt_step("--kill-at-step", optarg, &a.kill_at); break;
@@ -766,10 +756,6 @@ int main(int argc, char **argv)
     }
     if (a.port_base < 1024 || a.port_base + DTP_PORTS(n) > 65536) {
         fprintf(stderr, "agent %d: --port-base must leave room for %d ports in 1024..65535\n", id, DTP_PORTS(n));
-        return 2;
-    }
-    if (!(retransmit > 0)) {
-        fprintf(stderr, "agent %d: --retransmit-ms must be > 0\n", id);
         return 2;
     }
     a.retransmit = retransmit;
