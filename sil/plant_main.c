@@ -27,6 +27,7 @@
 #include <lcm/lcm.h>
 #include <math.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -505,23 +506,42 @@ static void progress(const plant_ctx_t *c, double t0, double now, int tty, int f
 }
 
 
-/* Lockstep: one step k.  Returns 0, or an exit code with *status set. */
+/* The run stops: why goes to c->error (summary.json's "error") and, as
+ * "plant: <why>", to stderr; *status = st.  Returns the plant's exit code 3. */
+static int plant_stop(plant_ctx_t *c, const char **status, const char *st, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static int plant_stop(plant_ctx_t *c, const char **status, const char *st, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(c->error, sizeof c->error, fmt, ap);
+    va_end(ap);
+    fprintf(stderr, "plant: %s\n", c->error);
+    *status = st;
+    return 3;
+}
+
+/* An agent reported a core error in its COMMAND (c->agent_error). */
+static int agent_error_stop(plant_ctx_t *c, const char **status)
+{
+    return plant_stop(c, status, "agent error", "step %ld: agent %d reported core error %d", c->pl.step,
+                      c->agent_error, c->agent_status);
+}
+
 /* After the sensors of a step went out: if some agent's data were not finite
  * (not sent, publish_sensor), the run stops naming it, with dat-batch's words
- * for the same case. */
+ * for the same case.  Returns 0, or the exit code. */
 static int sensor_data_bad(plant_ctx_t *c, const char **status)
 {
     if (c->sensor_bad < 0) {
         return 0;
     }
-    snprintf(c->error, sizeof c->error,
-             "agent %d: step %ld (t = %.3f s): sensor data rejected (nonfinite): the plant's state or the "
-             "scenario's inputs are NaN or Inf", c->sensor_bad, c->pl.step, c->pl.t);
-    fprintf(stderr, "plant: %s\n", c->error);
-    *status = "agent error";
-    return 1;
+    return plant_stop(c, status, "agent error",
+                      "agent %d: step %ld (t = %.3f s): sensor data rejected (nonfinite): the plant's state or the "
+                      "scenario's inputs are NaN or Inf", c->sensor_bad, c->pl.step, c->pl.t);
 }
 
+/* Lockstep: one step k.  Returns 0, or an exit code with *status set. */
 static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit, const char **status)
 {
     memset(c->have_cmd, 0, sizeof(int) * (size_t)g_scn.n);
@@ -566,12 +586,9 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
              * not silent: it is named for that (as dat-batch does) */
             for (int i = 0; i < g_scn.n; ++i) {
                 if (!c->have_cmd[i] && c->nonfinite_cmd_step[i] == c->pl.step) {
-                    snprintf(c->error, sizeof c->error,
-                             "agent %d: step %ld (t = %.3f s): non-finite command (the plant rejects it)", i,
-                             c->pl.step, c->pl.t);
-                    fprintf(stderr, "plant: %s\n", c->error);
-                    *status = "agent error";
-                    return 3;
+                    return plant_stop(c, status, "agent error",
+                                      "agent %d: step %ld (t = %.3f s): non-finite command (the plant rejects it)", i,
+                                      c->pl.step, c->pl.t);
                 }
             }
             /* name the silent ones: neither a command nor a "waiting" reply */
@@ -586,16 +603,14 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
             }
             name_missing(wait, sizeof wait, heard, g_scn.n);
             if (miss[0]) {
-                snprintf(c->error, sizeof c->error, "step %ld (t = %.3f s): no command from agent(s) %s within %.1f s%s%s%s",
-                         c->pl.step, c->pl.t, miss, agent_timeout, wait[0] ? " (agent(s) " : "", wait,
-                         wait[0] ? " are alive, waiting for neighbours)" : "");
-            } else {
-                snprintf(c->error, sizeof c->error, "step %ld (t = %.3f s): agent(s) %s still wait for neighbours after %.1f s",
-                         c->pl.step, c->pl.t, wait, agent_timeout);
+                return plant_stop(c, status, "agent silent",
+                                  "step %ld (t = %.3f s): no command from agent(s) %s within %.1f s%s%s%s", c->pl.step,
+                                  c->pl.t, miss, agent_timeout, wait[0] ? " (agent(s) " : "", wait,
+                                  wait[0] ? " are alive, waiting for neighbours)" : "");
             }
-            fprintf(stderr, "plant: %s\n", c->error);
-            *status = "agent silent";
-            return 3;
+            return plant_stop(c, status, "agent silent",
+                              "step %ld (t = %.3f s): agent(s) %s still wait for neighbours after %.1f s", c->pl.step,
+                              c->pl.t, wait, agent_timeout);
         }
     }
     return 0;
@@ -647,12 +662,7 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double progress_peri
             return 1;
         }
         if (c->agent_error >= 0) {
-            snprintf(c->error, sizeof c->error, "agent %d: step %ld: reported core error %d", c->agent_error,
-                     c->pl.step, c->agent_status);
-            fprintf(stderr, "plant: step %ld: agent %d reported core error %d\n", c->pl.step, c->agent_error,
-                    c->agent_status);
-            *status = "agent error";
-            return 3;
+            return agent_error_stop(c, status);
         }
         /* wall time: every period that has elapsed is integrated (missed ones
          * with the commands held), the sensors go out once, for the last */
@@ -887,12 +897,7 @@ int main(int argc, char **argv)
             break;
         }
         if (c.agent_error >= 0) {
-            snprintf(c.error, sizeof c.error, "agent %d: step %ld: reported core error %d", c.agent_error,
-                     c.pl.step, c.agent_status);
-            fprintf(stderr, "plant: step %ld: agent %d reported core error %d\n", c.pl.step, c.agent_error,
-                    c.agent_status);
-            status = "agent error";
-            rc = 3;
+            rc = agent_error_stop(&c, &status);
             break;
         }
         if (c.pl.step % g_scn.truth_every == 0) {
