@@ -214,18 +214,6 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
     return pid;
 }
 
-/* The first live child of this kind (and, if agent >= 0, this agent or
- * logger number), or NULL. */
-static const child_t *find_child(child_kind_t kind, int agent)
-{
-    for (int k = 0; k < g_nchild; ++k) {
-        if (g_child[k].kind == kind && g_child[k].alive && (agent < 0 || g_child[k].agent == agent)) {
-            return &g_child[k];
-        }
-    }
-    return NULL;
-}
-
 /* The state letter of /proc/PID/stat (R, S, D, T, Z, ...), or '?'. */
 static char proc_state(pid_t pid)
 {
@@ -248,6 +236,36 @@ static int state_stopped(char st) { return st == 'T' || st == 't'; }
 static const char *silent_state(char st, const char *if_blocked, const char *if_running)
 {
     return state_stopped(st) ? "stopped (SIGSTOP or a debugger)" : st == 'D' ? if_blocked : if_running;
+}
+
+/* The child of this kind and number (a logger's bus, -1 for the plant), alive
+ * or not, or NULL; for the plant and the loggers, of which there is one each
+ * (an agent may have a restarted successor). */
+static child_t *child_of(child_kind_t kind, int index)
+{
+    for (int k = 0; k < g_nchild; ++k) {
+        if (g_child[k].kind == kind && g_child[k].agent == index) {
+            return &g_child[k];
+        }
+    }
+    return NULL;
+}
+
+/* The run fails because the logger lg (may be NULL) has not written a probe
+ * (what) to path within `within` s (how: "" or why that bound): named with
+ * its state, and continued if stopped, so that it can still drain and close
+ * the log; then `then`. */
+static void fail_silent_logger(const child_t *lg, const char *what, const char *path, double within,
+                               const char *how, const char *then)
+{
+    char lname[64];
+    const char st = lg ? proc_state(lg->pid) : '?';
+    run_failed("log incomplete", "%s has not written %s to %s within %.1f s%s; it is %s; %s",
+               lg ? child_name(lg, lname, sizeof lname) : "the logger", what, path, within, how,
+               silent_state(st, "blocked in the kernel (state D: its disk?)", "running but not writing"), then);
+    if (lg && state_stopped(st)) {
+        kill(lg->pid, SIGCONT);
+    }
 }
 
 /* Reaps exited children; returns the index of one that exited, or -1. */
@@ -976,16 +994,8 @@ int main(int argc, char **argv)
                 silent = logwatch_poll(&watch[b], run, logger_timeout, sil_now()) ? b : -1;
             }
             if (silent >= 0) {
-                const child_t *lg = find_child(KIND_LOGGER, silent);
-                char lname[64];
-                const char st = lg ? proc_state(lg->pid) : '?';
-                run_failed("log incomplete", "%s has not written the launcher's probe to %s within %.1f s "
-                        "(--logger-timeout); it is %s; stopping the run before its log loses messages",
-                        lg ? child_name(lg, lname, sizeof lname) : "the logger", part_path[silent], logger_timeout,
-                        silent_state(st, "blocked in the kernel (state D: its disk?)", "running but not writing"));
-                if (lg && state_stopped(st)) {
-                    kill(lg->pid, SIGCONT); /* so that it can still drain and close the log */
-                }
+                fail_silent_logger(child_of(KIND_LOGGER, silent), "the launcher's probe", part_path[silent], logger_timeout,
+                                   " (--logger-timeout)", "stopping the run before its log loses messages");
                 rc = 1;
                 break;
             }
@@ -1035,7 +1045,7 @@ int main(int argc, char **argv)
             /* dat-agent's exit code 3: no message from the plant for its plant
              * timeout. The plant is alive (it has not been reaped), so it is
              * the silent one: name it as the cause, with its state. */
-            const child_t *pl = find_child(KIND_PLANT, -1);
+            const child_t *pl = child_of(KIND_PLANT, -1); /* alive: not reaped */
             char st = pl ? proc_state(pl->pid) : '?';
             run_failed("plant silent", "the plant (pid %d) went silent: %s %s during the run (no message from the plant for its plant timeout); the plant is %s",
                     pl ? (int)pl->pid : -1, name, how,
@@ -1054,14 +1064,8 @@ int main(int argc, char **argv)
             /* as the watch during the run names it (a logger stopped in the
              * run's last --logger-timeout is only found here); a logger that
              * died (reaped by stop_workers, or a zombie still) is named so */
-            int li = -1;
-            for (int k = 0; k < g_nchild; ++k) {
-                li = g_child[k].kind == KIND_LOGGER && g_child[k].agent == b ? k : li;
-            }
-            child_t *lg = li >= 0 ? &g_child[li] : NULL;
-            char lname[64];
-            char st = lg && lg->alive ? proc_state(lg->pid) : '?';
-            if (lg && lg->alive && st == 'Z') {
+            child_t *lg = child_of(KIND_LOGGER, b);
+            if (lg && lg->alive && proc_state(lg->pid) == 'Z') {
                 int ws;
                 if (waitpid(lg->pid, &ws, 0) == lg->pid) {
                     lg->alive = 0;
@@ -1069,18 +1073,13 @@ int main(int argc, char **argv)
                 }
             }
             if (lg && !lg->alive) {
-                char lhow[96];
+                char lname[64], lhow[96];
                 describe_status(lg->status, lhow, sizeof lhow);
                 run_failed("logger died", "%s %s before the end of the run; the log misses messages of the run",
                            child_name(lg, lname, sizeof lname), lhow);
             } else {
-                run_failed("log incomplete", "%s has not written the end-of-run probe to %s within 2.0 s; it is %s; "
-                                             "the log misses messages of the run",
-                           lg ? child_name(lg, lname, sizeof lname) : "the logger", part_path[b],
-                           silent_state(st, "blocked in the kernel (state D: its disk?)", "running but not writing"));
-                if (lg && state_stopped(st)) {
-                    kill(lg->pid, SIGCONT); /* so that it can still close the log */
-                }
+                fail_silent_logger(lg, "the end-of-run probe", part_path[b], 2.0, "",
+                                   "the log misses messages of the run");
             }
             rc = 1;
         }
