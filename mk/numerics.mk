@@ -9,6 +9,8 @@
 #   make test-numerics-bl           the boundary-layer acceptance (issue 3, 4): paper-case1-bl.scn
 #                                   against paper-case1.scn in every arithmetic, max_vel_err >= 10x
 #                                   lower and max_pos_err <= 1e-3 (not met, so not in `make test`)
+#   make numerics-bl-dt             that ratio against the control period dt (case 1 in N periods,
+#                                   every arithmetic) -> build/numerics/bl-dt.txt
 #
 # tests/numerics/dat_numerics.c runs a scenario in-process (the plant of sil/plant.c, the real
 # core, the lockstep SIL's step order) and prints JSON; tests/numerics/check_ranges.py and
@@ -32,7 +34,7 @@ $(foreach a,$(NUM_ARITHS),$(eval $(call NUM_RULE,$(a))))
 
 NUM_BINS := $(foreach a,$(NUM_ARITHS),$(NUM_DIR)/$(a)/dat-numerics)
 
-.PHONY: numerics-build test-numerics numerics-bl-sweep test-numerics-bl
+.PHONY: numerics-build test-numerics numerics-bl-sweep test-numerics-bl numerics-bl-dt
 numerics-build: $(NUM_BINS)
 
 test-numerics: $(NUM_BINS)
@@ -70,3 +72,10 @@ numerics-bl-sweep: $(NUM_BINS)
 # The acceptance check itself; not in TEST_TARGETS while it is not met (see docs/boundary-layer.md).
 test-numerics-bl: $(NUM_BINS)
 	$(NUM_PY) tests/numerics/bl.py check $(NUM_DIR) sil/scenarios/paper-case1.scn sil/scenarios/paper-case1-bl.scn
+
+# The ratio of acceptance 4 against the control period (docs/boundary-layer.md, "The ratio against dt"):
+# case 1's 20 s in N periods, dt = 20 s / N.
+NUM_BL_PERIODS ?= 80000,40000,25000,22222,20000,19000,18000,17500,17000,16500,16000
+numerics-bl-dt: $(NUM_BINS) $(B)/dat-scenario $(VENV_STAMP)
+	$(PY) tests/numerics/bl.py dt $(NUM_DIR) $(B)/dat-scenario sil/scenarios/paper-case1.scn $(NUM_BL_PERIODS) \
+	    | tee $(NUM_DIR)/bl-dt.txt

@@ -20,6 +20,14 @@ tests/numerics/dat_numerics.c in every arithmetic (docs/boundary-layer.md).
                                                     (--exchanges, M = 1..4), u from the first
                                                     sub-step or their mean (--u first|mean)
 
+    bl.py dt BIN_DIR SCENARIO_BIN SCENARIO.scn N[,N...]
+                                                    the ratio against the control period: the
+                                                    scenario in N periods (dt = duration / N),
+                                                    sgn and the layer at eps = f eps*(dt), f in
+                                                    EPS_FACTORS, every arithmetic; eps*(dt) the
+                                                    linear region's stability edge (needs numpy;
+                                                    SCENARIO_BIN = dat-scenario, for the graph)
+
 BIN_DIR holds <arith>/dat-numerics (make numerics-build: build/numerics).
 BASE must be the scenario with exact sgn (boundary_eps 0).
 """
@@ -44,12 +52,15 @@ def run_json(cmd, build_hint, ok_codes=(0,)):
         raise SystemExit(f"bl.py: {' '.join(cmd)} timed out")
     if out.returncode not in ok_codes:
         raise SystemExit(f"bl.py: {' '.join(cmd)} failed ({out.returncode}): {out.stderr.strip()}")
+    if out.returncode != 0 and not out.stdout.strip():
+        return {"error": out.stderr.strip()}  # an accepted failure that printed no JSON (dat-numerics' exit 2)
     return json.loads(out.stdout)
 
 
-def run(bin_dir, arith, scn, eps=None):
+def run(bin_dir, arith, scn, eps=None, periods=None, ok_codes=(0,)):
     exe = os.path.join(bin_dir, arith, "dat-numerics")
-    return run_json([exe, scn] + ([] if eps is None else ["--eps", repr(eps)]), "make numerics-build")
+    extra = ([] if eps is None else ["--eps", repr(eps)]) + ([] if periods is None else ["--periods", str(periods)])
+    return run_json([exe, scn] + extra, "make numerics-build", ok_codes)
 
 
 def sweep(bin_dir, scn, eps_list):
@@ -87,6 +98,70 @@ def check(bin_dir, base_scn, bl_scn):
               f"{'met' if good else 'NOT MET'}")
     print("boundary layer acceptance (issue 3, 4): " + ("met" if ok else "NOT MET"))
     return 0 if ok else 1
+
+
+# eps = f * eps*(dt); 1.4 is the rule that chose paper-case1-bl's eps = 0.07 at dt = 1 ms
+EPS_FACTORS = (1.01, 1.02, 1.05, 1.1, 1.2, 1.4, 2.0, 4.0)
+
+
+def edge_eps(scn, dt):
+    """eps*(dt) = gamma dt lmax / (2 - beta dt lmax): below it the layer's linear region (filter gain
+    K = beta + gamma/eps on L w, forward Euler) is unstable (docs/boundary-layer.md, Analysis);
+    None where beta dt lmax >= 2 (no eps is stable). Returns (eps*, beta dt lmax)."""
+    import numpy as np  # only this subcommand needs it (the venv's python)
+    n = scn["n"]
+    L = np.zeros((n, n))
+    for a, b in scn["edges"]:
+        if a != b and L[a, b] == 0:
+            L[a, b] = L[b, a] = -1.0
+            L[a, a] += 1.0
+            L[b, b] += 1.0
+    lmax = float(np.linalg.eigvalsh(L)[-1])
+    bdl = scn["beta"] * dt * lmax
+    return (scn["gamma"] * dt * lmax / (2.0 - bdl) if bdl < 2.0 - 1e-9 else None), bdl
+
+
+def dt_sweep(bin_dir, scenario_bin, scn_path, periods):
+    info = run_json([scenario_bin, "--json", scn_path], "make build")
+    if info["algorithm"] != 1:
+        raise SystemExit(f"bl.py: {scn_path}: eps* is derived for Algorithm 1 only")
+    print(f"the boundary layer's ratio against dt on {scn_path} ({info['duration']:g} s in N periods; "
+          f"maxima over the final {info['error_window']:g} s; best = the largest sgn/eps with "
+          f"max_pos_err <= {POS_LIMIT:g} over eps = f eps*, f in {{{', '.join(f'{f:g}' for f in EPS_FACTORS)}}}; "
+          f"1.4 eps* is the rule of paper-case1-bl)")
+    print("| N | dt (ms) | beta dt lmax | eps* | arith | sgn max_pos_err | sgn max_vel_err "
+          "| 1.4 eps*: max_vel_err | sgn/eps | best: f | max_pos_err | max_vel_err | sgn/eps |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for n_per in periods:
+        dt = info["duration"] / n_per
+        es, bdl = edge_eps(info, dt)
+        for a in ARITHS:
+            # exit 2: the loop became non-finite (a core error), a result here, not a failure
+            base = run(bin_dir, a, scn_path, 0.0, n_per, (0, 2))
+            head = f"| {n_per} | {dt * 1e3:.4g} | {bdl:.3f} | " + (f"{es:.4g}" if es else "none") + f" | {a} |"
+            if "max_vel_err" not in base or es is None:
+                what = "non-finite" if "max_vel_err" not in base else \
+                    f"{base['max_pos_err']:.3e} | {base['max_vel_err']:.3e}"
+                print(head + f" {what} | no stable layer | | | | | |", flush=True)
+                continue
+            rows = []
+            for f in EPS_FACTORS:
+                r = run(bin_dir, a, scn_path, es * f, n_per, (0, 2))
+                if "max_vel_err" in r:
+                    rows.append((f, r))
+            rule = [r for f, r in rows if f == 1.4]
+            rule_cells = (f" {rule[0]['max_vel_err']:.3e} | {base['max_vel_err'] / rule[0]['max_vel_err']:.2f} |"
+                          if rule else " non-finite | |")
+            good = [(base["max_vel_err"] / r["max_vel_err"], f, r) for f, r in rows
+                    if r["max_pos_err"] <= POS_LIMIT]
+            if good:
+                q, f, r = max(good, key=lambda t: t[0])
+                best = f" {f:g} | {r['max_pos_err']:.3e} | {r['max_vel_err']:.3e} | {q:.2f} |"
+            else:
+                best = " none | | | |"
+            print(head + f" {base['max_pos_err']:.3e} | {base['max_vel_err']:.3e} |" + rule_cells + best,
+                  flush=True)
+    return 0
 
 
 def run_variant(var_bin, scn, filt, eps, where="both", exchanges=None, u=None):
@@ -184,6 +259,12 @@ def parse_eps(text):
 def main(argv):
     if len(argv) in (5, 6) and argv[0] == "variants" and (len(argv) == 5 or argv[5] == "--check-only"):
         return variants(argv[1], argv[2], argv[3], parse_eps(argv[4]), len(argv) == 6)
+    if len(argv) == 5 and argv[0] == "dt":
+        try:
+            periods = [int(x) for x in argv[4].split(",")]
+        except ValueError:
+            raise SystemExit(f"bl.py: bad period count list '{argv[4]}'")
+        return dt_sweep(argv[1], argv[2], argv[3], periods)
     if len(argv) == 4 and argv[0] == "sweep":
         return sweep(argv[1], argv[2], parse_eps(argv[3]))
     if len(argv) == 4 and argv[0] == "check":

@@ -4,8 +4,8 @@
  * recording the range of every stored quantity (docs/fixed-point.md) and the
  * tracking errors.
  *
- *   dat-numerics SCENARIO.scn [--eps E] [--dt-mode fine|real] [--steps N]
- *                [--json FILE] [--tail T]
+ *   dat-numerics SCENARIO.scn [--eps E] [--periods N] [--dt-mode fine|real]
+ *                [--steps N] [--json FILE] [--tail T] [--trace FILE]
  *
  * The loop is the lockstep SIL's (README "Step protocol", sil/batch_main.c):
  * per step k, plant_measure; every agent's sensors (sil/plant.c) converted
@@ -15,6 +15,9 @@
  *
  *   --eps E        boundary layer eps (overrides the scenario's boundary_eps;
  *                  0 = exact sgn)
+ *   --periods N    the same duration in N control periods: dt = duration / N
+ *                  (overrides the scenario's dt; the final error window
+ *                  keeps its length in seconds)
  *   --dt-mode fine cfg.dt_fine = dat_dt_from_double(dt) (default; the
  *                  period in its own format, Q0.31 in the fixed build)
  *   --dt-mode real only cfg.dt = dat_from_double(dt), what a port that does
@@ -28,7 +31,7 @@
  * that its u_i(k) and ups_i(k+1) equal the core's bit for bit (exit 3 if
  * not), so the recorded intermediates are the core's.
  *
- * Output: one JSON object (stdout, or FILE): scenario, arith, eps, dt_mode,
+ * Output: one JSON object (stdout, or FILE): scenario, arith, eps, dt, dt_mode,
  * steps, max_pos_err, max_vel_err (plant.c, final window), max_sum_drift,
  * saturations (sum over agents), and "max" / "max_tail": quantity -> max |v|.
  * Exit 0 ok, 1 bad arguments/scenario, 2 core error, 3 recomputation mismatch.
@@ -193,8 +196,8 @@ static void shadow_step(const dat_agent_t *a, const dat_sensors_t *s, const dat_
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: dat-numerics SCENARIO.scn [--eps E] [--dt-mode fine|real] [--steps N] "
-                    "[--json FILE] [--tail T] [--trace FILE]\n");
+    fprintf(stderr, "usage: dat-numerics SCENARIO.scn [--eps E] [--periods N] [--dt-mode fine|real] "
+                    "[--steps N] [--json FILE] [--tail T] [--trace FILE]\n");
 }
 
 static int parse_num(const char *opt, const char *s, double *out)
@@ -214,7 +217,7 @@ static scenario_t g_scn; /* large: static */
 int main(int argc, char **argv)
 {
     const char *path = NULL, *json = NULL, *trace = NULL;
-    double eps = -1.0, tail = 0.5, steps_arg = -1.0;
+    double eps = -1.0, tail = 0.5, steps_arg = -1.0, periods = -1.0;
     int dt_fine = 1;
     for (int i = 1; i < argc; ++i) {
         const char *a = argv[i];
@@ -222,6 +225,12 @@ int main(int argc, char **argv)
         if (strcmp(a, "--eps") == 0 && has) {
             if (parse_num(a, argv[++i], &eps) != 0 || eps < 0) {
                 fprintf(stderr, "dat-numerics: --eps must be >= 0\n");
+                return 1;
+            }
+        } else if (strcmp(a, "--periods") == 0 && has) {
+            if (parse_num(a, argv[++i], &periods) != 0 || periods < 1 || periods > 1e9 ||
+                periods != floor(periods)) {
+                fprintf(stderr, "dat-numerics: --periods must be a whole number in 1..1e9\n");
                 return 1;
             }
         } else if (strcmp(a, "--tail") == 0 && has) {
@@ -265,6 +274,10 @@ int main(int argc, char **argv)
     }
     if (eps >= 0) {
         g_scn.boundary_eps = eps;
+    }
+    if (periods > 0) {
+        g_scn.dt = g_scn.duration / periods;
+        g_scn.steps = (long)periods;
     }
     const long steps = steps_arg > 0 ? (long)steps_arg : g_scn.steps;
     const int n = g_scn.n;
@@ -419,8 +432,8 @@ int main(int argc, char **argv)
     }
     fprintf(f, "{\n  \"scenario\": \"%s\",\n  \"arith\": \"%s\",\n  \"algorithm\": %d,\n", g_scn.name,
             DAT_ARITH_NAME, g_scn.algorithm);
-    fprintf(f, "  \"eps\": %.17g,\n  \"dt_mode\": \"%s\",\n  \"steps\": %ld,\n", g_scn.boundary_eps,
-            dt_fine ? "fine" : "real", pl.step);
+    fprintf(f, "  \"eps\": %.17g,\n  \"dt\": %.17g,\n  \"dt_mode\": \"%s\",\n  \"steps\": %ld,\n",
+            g_scn.boundary_eps, g_scn.dt, dt_fine ? "fine" : "real", pl.step);
     fprintf(f, "  \"max_pos_err\": %.17g,\n  \"max_vel_err\": %.17g,\n  \"max_sum_drift\": %.17g,\n",
             pl.max_pos_err, pl.max_vel_err, pl.max_sum_drift);
     double final_pos_err, final_vel_err;
