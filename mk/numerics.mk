@@ -79,3 +79,19 @@ NUM_BL_PERIODS ?= 80000,40000,25000,22222,20000,19000,18000,17500,17000,16500,16
 numerics-bl-dt: $(NUM_BINS) $(B)/dat-scenario $(VENV_STAMP)
 	$(PY) tests/numerics/bl.py dt $(NUM_DIR) $(B)/dat-scenario sil/scenarios/paper-case1.scn $(NUM_BL_PERIODS) \
 	    | tee $(NUM_DIR)/bl-dt.txt
+
+# --periods N with case 1's own N (20 s / 20000 = the dt that "0.001" parses to) must be the run
+# itself, every figure to the last bit, in every arithmetic; a count that is not whole is refused.
+.PHONY: test-numerics-periods
+test-numerics-periods: $(NUM_BINS)
+	@set -e; for a in $(NUM_ARITHS); do \
+	    $(NUM_DIR)/$$a/dat-numerics sil/scenarios/paper-case1.scn --json $(NUM_DIR)/periods-own-$$a.json; \
+	    $(NUM_DIR)/$$a/dat-numerics sil/scenarios/paper-case1.scn --periods 20000 --json $(NUM_DIR)/periods-20000-$$a.json; \
+	    cmp $(NUM_DIR)/periods-own-$$a.json $(NUM_DIR)/periods-20000-$$a.json \
+	        || { echo "test-numerics-periods: $$a: --periods 20000 differs from the scenario's own dt"; exit 1; }; \
+	    for bad in 0 1.5 -3 x; do \
+	        if $(NUM_DIR)/$$a/dat-numerics sil/scenarios/paper-case1.scn --periods $$bad > /dev/null 2>&1; then \
+	            echo "test-numerics-periods: $$a: --periods $$bad was accepted"; exit 1; fi; \
+	    done; \
+	done; echo "test-numerics-periods: --periods 20000 = case 1 bit for bit ($(NUM_ARITHS)); bad counts refused"
+TEST_TARGETS += test-numerics-periods
