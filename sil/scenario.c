@@ -347,7 +347,7 @@ static int build_graph(ctx_t *c, scenario_t *scn)
             scn->neighbors[i][y + 1] = v;
         }
     }
-    /* connectivity (Assumption 1): breadth-first search from agent 0 */
+    /* connectivity (Assumption 2.1, conn-graph): breadth-first search from agent 0 */
     static int seen[SCN_MAX_AGENTS], queue[SCN_MAX_AGENTS];
     memset(seen, 0, sizeof seen);
     int head = 0, tail = 0, count = 1;
@@ -371,7 +371,7 @@ static int build_graph(ctx_t *c, scenario_t *scn)
         }
         int line = scn->line_of_key[K_EDGES] ? scn->line_of_key[K_EDGES]
                  : scn->line_of_key[K_NEIGHBORS] ? scn->line_of_key[K_NEIGHBORS] : gline;
-        return errf(c, line, "graph is not connected (Assumption 1): agent %d cannot be reached from agent 0 (%d of %d agents reachable)",
+        return errf(c, line, "graph is not connected (Assumption 2.1): agent %d cannot be reached from agent 0 (%d of %d agents reachable)",
                     first, count, n);
     }
     return 0;

@@ -4,7 +4,10 @@
  *   dat-scenario --json [--bounds] FILE
  *       the parsed scenario as JSON; --bounds adds the input-signal bounds over the
  *       duration (max over agents and steps of ||r_i||_2, ||v_i^r||_2, ||a_i^r||_2 and
- *       max_ij ||a_i^r - a_j^r||_2), with r and v^r integrated exactly as the plant does.
+ *       max_ij ||a_i^r - a_j^r||_2), with r and v^r integrated exactly as the plant does,
+ *       and "bounds_t": the first time (s) at which each maximum is reached.  These are
+ *       maxima over the run's samples t = 0, dt, ..., duration, not the sup over
+ *       [0, inf) of the paper's assumptions (bounded-a, bounded-v-a).
  */
 #include <math.h>
 #include <stdio.h>
@@ -26,13 +29,28 @@ static double norm2(const double *v, int p)
     return sqrt(s);
 }
 
-static void bounds(double *r_bar, double *vr_bar, double *ar_bar, double *ard_bar)
+/* The input-signal bounds over the run and, in t[], the first time (s) each is reached. */
+enum { B_R, B_VR, B_AR, B_ARD, B_COUNT };
+
+static void keep_max(double *bar, double *t_of, double v, double t)
+{
+    if (v > *bar) {
+        *bar = v;
+        *t_of = t;
+    }
+}
+
+static void bounds(double bar[B_COUNT], double t[B_COUNT])
 {
     static plant_agent_t agents[SCN_MAX_AGENTS];
     plant_t pl;
     plant_init(&pl, &scn, agents);
-    *r_bar = *vr_bar = *ar_bar = *ard_bar = 0;
+    for (int b = 0; b < B_COUNT; ++b) {
+        bar[b] = 0;
+        t[b] = 0;
+    }
     for (long k = 0; k <= scn.steps; ++k) {
+        const double tk = (double)k * scn.dt;
         double amin[SCN_MAX_DIM], amax[SCN_MAX_DIM];
         for (int d = 0; d < scn.p; ++d) {
             amin[d] = INFINITY;
@@ -40,9 +58,9 @@ static void bounds(double *r_bar, double *vr_bar, double *ar_bar, double *ard_ba
         }
         for (int i = 0; i < scn.n; ++i) {
             const plant_agent_t *a = &agents[i];
-            *r_bar = fmax(*r_bar, norm2(a->r, scn.p));
-            *vr_bar = fmax(*vr_bar, norm2(a->vr, scn.p));
-            *ar_bar = fmax(*ar_bar, norm2(a->ar, scn.p));
+            keep_max(&bar[B_R], &t[B_R], norm2(a->r, scn.p), tk);
+            keep_max(&bar[B_VR], &t[B_VR], norm2(a->vr, scn.p), tk);
+            keep_max(&bar[B_AR], &t[B_AR], norm2(a->ar, scn.p), tk);
             for (int d = 0; d < scn.p; ++d) {
                 amin[d] = fmin(amin[d], a->ar[d]);
                 amax[d] = fmax(amax[d], a->ar[d]);
@@ -56,7 +74,7 @@ static void bounds(double *r_bar, double *vr_bar, double *ar_bar, double *ard_ba
                     for (int d = 0; d < scn.p; ++d) {
                         diff[d] = agents[i].ar[d] - agents[j].ar[d];
                     }
-                    *ard_bar = fmax(*ard_bar, norm2(diff, scn.p));
+                    keep_max(&bar[B_ARD], &t[B_ARD], norm2(diff, scn.p), tk);
                 }
             }
         } else { /* upper bound via the bounding box */
@@ -64,7 +82,7 @@ static void bounds(double *r_bar, double *vr_bar, double *ar_bar, double *ard_ba
             for (int d = 0; d < scn.p; ++d) {
                 diff[d] = amax[d] - amin[d];
             }
-            *ard_bar = fmax(*ard_bar, norm2(diff, scn.p));
+            keep_max(&bar[B_ARD], &t[B_ARD], norm2(diff, scn.p), tk);
         }
         if (k < scn.steps) {
             plant_advance(&pl);
@@ -97,17 +115,17 @@ static void print_json(int with_bounds)
     }
     fprintf(f, ", \"steps\": %ld, \"truth_every\": %d", scn.steps, scn.truth_every);
     if (with_bounds) {
-        double rb, vb, ab, adb;
-        bounds(&rb, &vb, &ab, &adb);
-        fputs(", \"bounds\": {\"r_bar\": ", f);
-        sil_json_double(f, rb);
-        fputs(", \"vr_bar\": ", f);
-        sil_json_double(f, vb);
-        fputs(", \"ar_bar\": ", f);
-        sil_json_double(f, ab);
-        fputs(", \"ard_bar\": ", f);
-        sil_json_double(f, adb);
-        fputs("}", f);
+        static const char *const names[B_COUNT] = {"r_bar", "vr_bar", "ar_bar", "ard_bar"};
+        double bar[B_COUNT], t[B_COUNT];
+        bounds(bar, t);
+        for (int pass = 0; pass < 2; ++pass) {
+            fputs(pass ? ", \"bounds_t\": {" : ", \"bounds\": {", f);
+            for (int b = 0; b < B_COUNT; ++b) {
+                fprintf(f, "%s\"%s\": ", b ? ", " : "", names[b]);
+                sil_json_double(f, pass ? t[b] : bar[b]);
+            }
+            fputs("}", f);
+        }
     }
     fputs("}\n", f);
 }

@@ -35,7 +35,7 @@ DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 
 
 class ToolError(Exception):
-    """A user-facing error: printed as 'tool: error: message', exit status 1."""
+    """A user-facing error: printed as 'tool: error: message'; run_main exits 1 (dat-gains exits 2)."""
 
 
 def run_main(prog, fn, argv=None):

@@ -10,13 +10,20 @@ or a .json file.  For .scn, the scenario is read from
   {"path","name","algorithm","n","p","graph","edges":[[a,b],...],
    "alpha","beta","gamma","kappa","dt","duration","steps","truth_every",
    "error_window","pos_tol","vel_tol","boundary_eps",
-   "bounds":{"r_bar","vr_bar","ar_bar","ard_bar"}}
+   "bounds":{"r_bar","vr_bar","ar_bar","ard_bar"},
+   "bounds_t":{...: the first time each bound is reached}}   (bounds_t optional)
 
 It prints
 
 1. lambda2(L) and lambdan(L) of the graph Laplacian;
-2. the sufficient gain conditions of Theorem 3.1 (Algorithm 1) or Theorem 4.1
-   (Algorithm 2), each as required vs given, met / NOT met;
+2. the sufficient gain conditions of Theorem 3.3 (thm:DAC-vel-dynamic,
+   Algorithm 1) or Theorem 4.2 (thm:ini-free-DAC, Algorithm 2), numbered as the
+   paper's .tex numbers them (per section, shared with assumptions and remarks),
+   each as required vs given, met / NOT met.  The input bounds are the maxima
+   over the run's samples (dat-scenario --bounds), not the sup over [0, inf) that
+   Assumptions 3.1 (bounded-a) and 4.1 (bounded-v-a) ask for: a bound the run
+   reaches in its last 1 % may be exceeded later (it is still growing; case 2's
+   r_i grows without bound), which is a WARNING;
 3. the discrete-time stability of the linear part of the closed loop (sgn
    terms removed), discretised exactly as firmware and plant do it.  Per step
    k, per component, with y = L x and w = ups - alpha y:
@@ -32,15 +39,22 @@ It prints
    largest stable period (the first dt, scanning upwards, at which the
    spectral radius reaches 1, refined by bisection).
    For Algorithm 2 the lambda = 0 (average) mode is fed back as well (the sums
-   S1, S2 in the proof of Theorem 4.1 obey it), so it is reported and counted
+   S1, S2 in the proof of Theorem 4.2 obey it), so it is reported and counted
    in the verdict too; for Algorithm 1 that mode is the open-loop double
    integrator of the sums (kept on the input average by initialisation), not
    a disagreement mode, and is left out.
+4. with boundary_eps = eps > 0 (sat(s/eps) instead of sgn): inside the layer
+   the switching term is linear, gamma/eps times its argument, so the loop there
+   is the map of 3. with beta + gamma/eps in place of beta (both algorithms).
+   Reported: its spectral radius, the smallest stable eps at this period (eps*)
+   and the largest stable period with this eps.  Below eps* the layer's linear
+   region is unstable and the loop chatters as with sgn (docs/boundary-layer.md).
 
 Verdict and exit status: unmet sufficient conditions -> WARNING, exit 0 (the
-paper's own simulations violate some); spectral radius >= 1 -> ERROR, exit 1,
-unless --force (then the error is printed as a warning, exit 0).  Bad input
-(missing file, invalid JSON, disconnected graph, ...) -> exit 2.
+paper's own simulations violate some); spectral radius >= 1, of the loop or of
+the boundary layer's linear region -> ERROR, exit 1, unless --force (then the
+error is printed as a warning, exit 0).  Bad input (missing file, invalid JSON,
+a gain <= 0, disconnected graph, ...) -> exit 2.
 """
 
 from __future__ import annotations
@@ -136,13 +150,16 @@ def conditions(scn: dict, lam2: float, lamn: float):
             f"r_bar = {b['r_bar']:.4g}, vr_bar = {b['vr_bar']:.4g}, ar_bar = {b['ar_bar']:.4g}")
         out.append(Condition("gamma", "(alpha+1)/(alpha-sqrt n) (kappa r_bar + kappa vr_bar + ar_bar)",
                              req, ga, note))
-        if al > 1.0 and ka + (al - 1.0) * lam2 > 0 and al * lam2 + ka - 1.0 > 0:
+        needs = [what for ok, what in ((al > 1.0, "alpha > 1"),
+                                       (ka + (al - 1.0) * lam2 > 0, "kappa + (alpha - 1) l2 > 0"),
+                                       (al * lam2 + ka - 1.0 > 0, "alpha l2 + kappa - 1 > 0")) if not ok]
+        if not needs:
             req = (ka ** 2 / (ka + (al - 1.0) * lam2)
                    + ((ka - 1.0) ** 2 + 2.0 * al ** 2 * (ka - 1.0) * lamn + al ** 4 * lamn ** 2)
                    / (al * lam2 + ka - 1.0)) / (4.0 * (al - 1.0))
             note = ""
         else:
-            req, note = nan, "undefined: needs alpha > 1"
+            req, note = nan, "undefined: needs " + " and ".join(needs)
         out.append(Condition("beta", "[k^2/(k+(alpha-1) l2) + ((k-1)^2 + 2 alpha^2 (k-1) ln + alpha^4 ln^2)"
                                      "/(alpha l2 + k - 1)] / (4 (alpha - 1))", req, be, note))
     return out
@@ -206,6 +223,62 @@ def largest_stable_dt(alg, lams, g, dt_min=1e-9, dt_max=100.0, factor=1.05, rtol
     return lo
 
 
+def largest_stable_gain(alg, lams, g, dt, k_max=1e12, factor=1.05, rtol=1e-10):
+    """The smallest filter gain K >= g["beta"] (beta's place in the map) at which the spectral
+    radius at period dt reaches 1 (scan, then bisection); None if unstable already at beta,
+    inf if stable up to k_max."""
+    def radius(k):
+        return max_radius(alg, lams, dict(g, beta=k), dt)
+    lo = g["beta"]
+    if radius(lo) >= 1.0:
+        return None
+    while True:
+        hi = lo * factor
+        if hi > k_max:
+            return math.inf
+        if radius(hi) >= 1.0:
+            break
+        lo = hi
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if radius(mid) >= 1.0:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+@dataclass
+class Layer:
+    """The boundary layer's linear region: the loop with beta + gamma/eps in place of beta."""
+    eps: float
+    gain: float              # beta + gamma / eps
+    radius: float            # over the modes the verdict counts
+    eps_star: float | None   # smallest stable eps at this period; None: none is; 0.0: every eps is
+    dt_max: float | None     # largest stable period with this eps
+
+    @property
+    def stable(self) -> bool:
+        return self.radius < 1.0
+
+
+def analyse_layer(scn, lams, g) -> Layer | None:
+    eps = scn.get("boundary_eps") or 0.0
+    if eps <= 0.0:
+        return None
+    k = g["beta"] + scn["gamma"] / eps
+    gl = dict(g, beta=k)
+    k_star = largest_stable_gain(scn["algorithm"], lams, g, scn["dt"])
+    if k_star is None:
+        eps_star = None
+    elif math.isinf(k_star) or k_star <= g["beta"]:
+        eps_star = 0.0 if math.isinf(k_star) else None
+    else:
+        eps_star = scn["gamma"] / (k_star - g["beta"])
+    return Layer(eps, k, max_radius(scn["algorithm"], lams, gl, scn["dt"]), eps_star,
+                 largest_stable_dt(scn["algorithm"], lams, gl))
+
+
 @dataclass
 class Mode:
     lam: float
@@ -234,6 +307,7 @@ class Analysis:
     radius: float            # max over the disagreement modes lambda2..lambdan
     radius_verdict: float    # max over the modes the verdict counts
     dt_max: float | None
+    layer: Layer | None = None
     warnings: list = field(default_factory=list)
 
     @property
@@ -247,7 +321,7 @@ def analyse(scn: dict) -> Analysis:
     eigs = laplacian_eigs(L)
     lam2, lamn = float(eigs[1]), float(eigs[-1])
     if lam2 <= 1e-9:
-        raise ToolError(f"the graph is not connected (lambda2(L) = {lam2:.3g}); Assumption 1 fails")
+        raise ToolError(f"the graph is not connected (lambda2(L) = {lam2:.3g}); Assumption 2.1 (conn-graph) fails")
     g = {"alpha": scn["alpha"], "beta": scn["beta"], "kappa": scn.get("kappa") or 0.0}
     dt = scn["dt"]
     modes = []
@@ -257,8 +331,21 @@ def analyse(scn: dict) -> Analysis:
         modes.append(Mode(lam, mult, z, float(np.max(np.abs(z))), alg == 2 or lam > 0.0))
     radius = max(m.radius for m in modes if m.lam > 0.0)
     radius_verdict = max(m.radius for m in modes if m.counted)
-    dt_max = largest_stable_dt(alg, relevant_lambdas(alg, eigs), g)
-    a = Analysis(scn, eigs, lam2, lamn, conditions(scn, lam2, lamn), modes, radius, radius_verdict, dt_max)
+    lams = relevant_lambdas(alg, eigs)
+    dt_max = largest_stable_dt(alg, lams, g)
+    a = Analysis(scn, eigs, lam2, lamn, conditions(scn, lam2, lamn), modes, radius, radius_verdict, dt_max,
+                 analyse_layer(scn, lams, g))
+    # the input bounds are maxima over the run (dat-scenario --bounds): one reached in the run's
+    # last 1 % may still be growing, and the theorem needs the sup over [0, inf)
+    used = ("ard_bar",) if alg == 1 else ("r_bar", "vr_bar", "ar_bar")
+    t_of, dur = scn.get("bounds_t") or {}, scn.get("duration")
+    for key in used:
+        t = t_of.get(key)
+        if t is not None and dur and t >= 0.99 * dur:
+            a.warnings.append(
+                f"{key} = {scn['bounds'][key]:.4g} is reached at t = {t:g} s, in the run's last 1 % "
+                f"(duration {dur:g} s): the input may still be growing, and the theorem needs the sup "
+                "over [0, inf); the conditions that use it hold for this run's horizon at most")
     for m in modes:
         if not m.counted:
             continue
@@ -297,7 +384,7 @@ def report(a: Analysis):
     """(lines, error or None).  error is the instability message."""
     s = a.scn
     alg = s["algorithm"]
-    thm = "Theorem 3.1" if alg == 1 else "Theorem 4.1"
+    thm = "Theorem 3.3" if alg == 1 else "Theorem 4.2"
     out = []
     src = f" ({s['path']})" if s.get("path") else ""
     out.append(f"scenario {s.get('name', '?')}{src}: algorithm {alg}, n = {s['n']}, p = {s.get('p', '?')}, "
@@ -315,6 +402,9 @@ def report(a: Analysis):
         if c.note:
             line += f"  ({c.note})"
         out.append(line)
+    dur = s.get("duration")
+    out.append(f"  (input bounds: maxima over the run's samples{f', t = 0 .. {dur:g} s' if dur else ''}; "
+               f"Assumption {'3.1' if alg == 1 else '4.1'} takes the sup over [0, inf))")
     out.append(f"discrete-time closed loop, linear part (sgn removed), dt = {s['dt']:g} s:")
     for m in a.modes:
         zs = ", ".join(_zfmt(z) for z in sorted(m.eigenvalues, key=lambda z: (-abs(z), z.imag)))
@@ -326,6 +416,18 @@ def report(a: Analysis):
     if alg == 2:
         out.append(f"  spectral radius including the average mode (lambda = 0): {a.radius_verdict:.6f}")
     out.append(f"  largest stable period: {_dtfmt(a.dt_max)}")
+    ly = a.layer
+    if ly is not None:
+        if ly.eps_star is None:
+            es = "none (no eps is stable at this period)"
+        elif ly.eps_star == 0.0:
+            es = "every eps > 0"
+        else:
+            es = f"eps* = {ly.eps_star:.6g}"
+        out.append(f"boundary layer eps = {ly.eps:g} (sat(s/eps) for sgn): inside it the loop is linear with "
+                   f"beta + gamma/eps = {ly.gain:.6g} in place of beta:")
+        out.append(f"  spectral radius: {ly.radius:.6f} ({'stable' if ly.stable else 'UNSTABLE'}); smallest stable "
+                   f"eps at dt = {s['dt']:g} s: {es}; largest stable period with this eps: {_dtfmt(ly.dt_max)}")
     warns = list(a.warnings)
     unmet = [c.name for c in a.conds if not c.met]
     if unmet:
@@ -342,6 +444,12 @@ def report(a: Analysis):
         err = (f"the discretised closed loop is unstable: spectral radius {a.radius_verdict:.6f} >= 1 "
                f"(z = {_zfmt(z)} at lambda = {worst.lam:.3f}{kind}) at the period dt = {s['dt']:g} s; "
                f"largest stable period {_dtfmt(a.dt_max)}")
+    elif ly is not None and not ly.stable:
+        below = (f"eps must exceed eps* = {ly.eps_star:.6g} at this period" if ly.eps_star
+                 else "no eps is stable at this period")
+        err = (f"the boundary layer's linear region is unstable: spectral radius {ly.radius:.6f} >= 1 with "
+               f"beta + gamma/eps = {ly.gain:.6g} (eps = {ly.eps:g}) at the period dt = {s['dt']:g} s; {below}, "
+               f"or the period at most {_dtfmt(ly.dt_max)}; with this eps the loop chatters as with sgn")
     return out, err
 
 
@@ -372,11 +480,23 @@ def validate(scn, where="scenario JSON") -> dict:
             raise ToolError(f"{where}: {key} must be > 0, got {v!r}")
         return float(v)
 
+    # the paper's gains are in R+ (alpha, beta, gamma; kappa for Algorithm 2), as the firmware requires
     for k in ("alpha", "beta", "gamma"):
-        scn[k] = num(k)
+        scn[k] = num(k, positive=True)
     scn["dt"] = num("dt", positive=True)
     if scn["algorithm"] == 2:
-        scn["kappa"] = num("kappa")
+        scn["kappa"] = num("kappa", positive=True)
+    if "boundary_eps" in scn:
+        scn["boundary_eps"] = num("boundary_eps")
+        if scn["boundary_eps"] < 0:
+            raise ToolError(f"{where}: boundary_eps must be >= 0, got {scn['boundary_eps']!r}")
+    if "duration" in scn:
+        scn["duration"] = num("duration", positive=True)
+    if "bounds_t" in scn:
+        if not isinstance(scn["bounds_t"], dict):
+            raise ToolError(f"{where}: bounds_t must be an object")
+        for k in list(scn["bounds_t"]):
+            scn["bounds_t"][k] = num(k, scn["bounds_t"])
     b = scn["bounds"]
     if not isinstance(b, dict):
         raise ToolError(f"{where}: bounds must be an object")
@@ -410,10 +530,14 @@ def load_scenario(scenario, scenario_bin=None) -> dict:
     p = Path(scenario)
     if p.suffix == ".json":
         return load_json(p)
+    if p.is_dir():
+        raise ToolError(f"{scenario}: is a directory, not a scenario file")
     if not p.is_file():
         cand = SCENARIO_DIR / f"{scenario}.scn"
         if cand.is_file():
             p = cand
+        elif p.suffix == ".scn" or len(p.parts) > 1:
+            raise ToolError(f"{scenario}: no such scenario file")
         else:
             raise ToolError(f"{scenario}: no such scenario file (nor {cand})")
     exe = Path(scenario_bin) if scenario_bin else DEFAULT_SCENARIO_BIN

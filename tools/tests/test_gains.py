@@ -119,9 +119,13 @@ def test_case1(capsys):
     l2, ln = 2 - 2 * math.cos(math.pi / 5), 4.0
     beta_req = (1 + 20 ** 4 * ln ** 2) / (4 * l2 * (20 * l2 - 1) * 19)
     assert f"required > {1 / l2:.4g}, given 20: met" in out
-    assert f"required > {9 * 3.442196:.4g}, given 5: NOT met" in out
+    ard = scenario(CASE1)["bounds"]["ard_bar"]
+    assert f"required > {9 * ard:.4g}, given 5: NOT met" in out
     assert f"required > {beta_req:.4g}, given 400: NOT met" in out
-    assert "WARNING: 2 sufficient condition(s) of Theorem 3.1 not met (gamma, beta)" in out
+    assert "WARNING: 2 sufficient condition(s) of Theorem 3.3 not met (gamma, beta)" in out
+    assert "(input bounds: maxima over the run's samples, t = 0 .. 20 s; Assumption 3.1 takes the sup" in out
+    assert "reached at t" not in out  # ard_bar is reached at t = 14 s, not at the end
+    assert "boundary layer" not in out
     assert "result: the discretised linear loop is stable" in out
     an = gains.analyse(gains.validate(scenario(CASE1)))
     assert 0.99 < an.radius < 1.0
@@ -133,9 +137,10 @@ def test_case1(capsys):
 def test_case2(capsys):
     rc, out, err = run([CASE2], capsys)  # a .json SCENARIO is read directly
     assert rc == 0 and err == ""
-    assert "Theorem 4.1" in out and "lambda2(L) = 0.382, lambdan(L) = 4.000" in out
+    assert "Theorem 4.2" in out and "lambda2(L) = 0.382, lambdan(L) = 4.000" in out
     l2, ln, k, a, n = 2 - 2 * math.cos(math.pi / 5), 4.0, 2.0, 10.0, 10
-    gamma_req = (a + 1) / (a - math.sqrt(n)) * (k * 19.42954 + k * 2.0 + 1.0)
+    b = scenario(CASE2)["bounds"]
+    gamma_req = (a + 1) / (a - math.sqrt(n)) * (k * b["r_bar"] + k * b["vr_bar"] + b["ar_bar"])
     beta_req = (k ** 2 / (k + (a - 1) * l2)
                 + ((k - 1) ** 2 + 2 * a ** 2 * (k - 1) * ln + a ** 4 * ln ** 2) / (a * l2 + k - 1)) / (4 * (a - 1))
     assert "kappa > 1: required > 1, given 2: met" in out
@@ -146,6 +151,43 @@ def test_case2(capsys):
     assert "result: the discretised linear loop is stable" in out
     an = gains.analyse(gains.validate(scenario(CASE2)))
     assert an.dt_max == pytest.approx(2 / 450, rel=1e-3)  # 1 - dt beta reaches -1
+    # r_i grows without bound in case 2 (v_i^r has the mean -0.1 i): its maximum is at the run's end
+    assert (f"WARNING: r_bar = {b['r_bar']:.4g} is reached at t = 20 s, in the run's last 1 % (duration 20 s): "
+            "the input may still be growing") in out
+    assert "vr_bar = " not in out.split("WARNING: r_bar")[1]  # vr_bar is periodic: reached at t = 11 s
+
+
+def test_bounds_warning_needs_the_end_of_the_run(tmp_path, capsys):
+    # the same bound reached at 19.7 s of 20 (not the last 1 %) is not flagged; at 19.9 s it is
+    for t, flagged in ((19.7, False), (19.9, True)):
+        d = scenario(CASE2)
+        d["bounds_t"]["r_bar"] = t
+        rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+        assert rc == 0 and ("WARNING: r_bar" in out) == flagged
+    d = scenario(CASE1)
+    d["bounds_t"]["ard_bar"] = 20.0  # Algorithm 1 uses ard_bar only
+    d["bounds_t"]["r_bar"] = 20.0
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert "WARNING: ard_bar = " in out and "WARNING: r_bar" not in out
+    d = scenario(CASE2)
+    del d["bounds_t"]  # optional: older JSON has none
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 0 and "reached at t" not in out
+
+
+def test_conditions_are_strict(tmp_path, capsys):
+    # given == required is NOT met (the theorems' inequalities are strict)
+    l2 = 2 - 2 * math.cos(math.pi / 5)
+    c = gains.Condition("alpha", "", 1.0 / l2, 1.0 / l2)
+    assert not c.met
+    assert gains.Condition("alpha", "", 1.0 / l2, math.nextafter(1.0 / l2, math.inf)).met
+    req = {c.name: c.required for c in gains.analyse(gains.validate(scenario(CASE1))).conds}
+    d = scenario(CASE1, gamma=req["gamma"])
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert f"required > {req['gamma']:.4g}, given {req['gamma']:.4g}: NOT met" in out
+    d = scenario(CASE2, kappa=1.0)
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert "kappa > 1: required > 1, given 1: NOT met" in out
 
 
 def test_unstable_period(tmp_path, capsys):
@@ -174,6 +216,66 @@ def test_largest_stable_period_is_the_boundary():
             assert gains.max_radius(s["algorithm"], lams, s, dtm * f) < 1
 
 
+def test_near_minus_one_is_magnitude_and_angle():
+    def mode(z):
+        return gains.Mode(1.0, 1, np.array([z]), abs(z), True)
+    for r, ang, near in ((0.95, 0.95, True), (0.95, 0.91, True), (0.95, 0.85, False), (0.95, 0.5, False),
+                         (0.85, 1.0, False), (1.0, 1.0, False)):
+        z = r * np.exp(1j * math.pi * ang)
+        assert bool(mode(z).near_minus_one()) == near, (r, ang)
+
+
+def test_average_mode_counted_for_algorithm_2_only():
+    for path, counted in ((CASE1, False), (CASE2, True)):
+        s = gains.validate(scenario(path))
+        an = gains.analyse(s)
+        zero = [m for m in an.modes if m.lam == 0.0]
+        assert len(zero) == 1 and zero[0].counted == counted
+        lams = gains.relevant_lambdas(s["algorithm"], an.eigs)
+        assert (0.0 in lams) == counted
+        assert an.radius_verdict == max(m.radius for m in an.modes if m.counted)
+    # Algorithm 1's average mode is the open-loop double integrator of the sums: |z| = 1, never counted
+    an = gains.analyse(gains.validate(scenario(CASE1)))
+    assert [m for m in an.modes if m.lam == 0.0][0].radius == pytest.approx(1.0, abs=1e-6)
+    assert an.stable
+
+
+def test_boundary_layer(tmp_path, capsys):
+    # case 1 with eps = 0.07: the layer's linear region is the loop with beta + gamma/eps; its edge on
+    # the ring is dt (beta + gamma/eps) lambdan = 2, i.e. eps* = gamma dt ln / (2 - beta dt ln) = 0.05
+    d = scenario(CASE1, boundary_eps=0.07, name="paper-case1-bl")
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 0 and err == ""
+    assert "boundary layer eps = 0.07 (sat(s/eps) for sgn): inside it the loop is linear with " \
+           "beta + gamma/eps = 471.429 in place of beta:" in out
+    an = gains.analyse(gains.validate(d))
+    assert an.layer.stable and an.layer.gain == pytest.approx(400 + 5 / 0.07)
+    assert an.layer.eps_star == pytest.approx(5 * 0.001 * 4 / (2 - 400 * 0.001 * 4), rel=1e-6)
+    assert "smallest stable eps at dt = 0.001 s: eps* = 0.05;" in out
+    # with this eps the largest stable period is where dt (beta + gamma/eps) ln reaches 2
+    assert an.layer.dt_max == pytest.approx(2 / ((400 + 5 / 0.07) * 4), rel=1e-3)
+    # eps = 0.02 < eps*: the layer's linear region is unstable -> an error, as an unstable loop is
+    d = scenario(CASE1, boundary_eps=0.02)
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 1 and "result: the discretised linear loop is stable" not in out
+    assert "dat-gains: ERROR: the boundary layer's linear region is unstable: spectral radius" in err
+    assert "eps must exceed eps* = 0.05 at this period" in err and "chatters as with sgn" in err
+    assert "(UNSTABLE)" in out
+    rc, out, err = run(["--json", write(tmp_path, d), "--force"], capsys)
+    assert rc == 0 and "WARNING (--force): the boundary layer's linear region is unstable" in out
+    # no stable eps when beta alone is at the edge: dt = 2 / (beta ln)
+    d = scenario(CASE1, boundary_eps=0.5, dt=0.00125 * 0.999)
+    an = gains.analyse(gains.validate(d))
+    assert an.stable and an.layer.eps_star > 0.5 and not an.layer.stable
+    # Algorithm 2: the same substitution (sgn(w_i) -> sat(w_i / eps))
+    d = scenario(CASE2, boundary_eps=0.2)
+    an = gains.analyse(gains.validate(d))
+    ref = gains.max_radius(2, gains.relevant_lambdas(2, an.eigs), dict(d, beta=450 + 50 / 0.2), 0.001)
+    assert an.layer.radius == ref and an.layer.stable
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, boundary_eps=-1))], capsys)
+    assert rc == 2 and "boundary_eps must be >= 0" in err
+
+
 def test_lightly_damped_warning(tmp_path, capsys):
     rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, dt=0.0012))], capsys)
     assert rc == 0
@@ -193,6 +295,16 @@ def test_alg1_beta_undefined_and_met(tmp_path, capsys):
     d = scenario(CASE1, alpha=0.5)
     rc, out, err = run(["--json", write(tmp_path, d)], capsys)
     assert "required > undefined" in out and "needs alpha > 1" in out
+
+
+def test_alg2_beta_undefined_names_the_failing_condition(tmp_path, capsys):
+    # alpha = 1.2 > 1, but alpha l2 + kappa - 1 = 0.458 + 0.5 - 1 < 0
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE2, kappa=0.5, alpha=1.2))], capsys)
+    beta_line = [ln for ln in out.splitlines() if ln.lstrip().startswith("beta")][0]
+    assert "undefined: needs alpha l2 + kappa - 1 > 0" in beta_line and "alpha > 1" not in beta_line
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE2, alpha=0.9))], capsys)
+    beta_line = [ln for ln in out.splitlines() if ln.lstrip().startswith("beta")][0]
+    assert "undefined: needs alpha > 1" in beta_line
 
 
 def test_scenario_bin(tmp_path, capsys):
@@ -233,6 +345,17 @@ def test_bad_input(tmp_path, capsys):
     assert rc == 2 and "dt must be > 0" in err
     rc, out, err = run([tmp_path / "nonexistent-scenario"], capsys)
     assert rc == 2 and "no such scenario" in err
+    rc, out, err = run([tmp_path / "missing.scn"], capsys)
+    assert rc == 2 and err.strip().endswith("missing.scn: no such scenario file")
+    rc, out, err = run([tmp_path], capsys)
+    assert rc == 2 and "is a directory, not a scenario file" in err
+    # the paper's gains are in R+: a gain <= 0 is bad input, not an analysis
+    for path, key, val in ((CASE1, "beta", -400.0), (CASE1, "alpha", 0.0), (CASE1, "gamma", -5.0),
+                           (CASE2, "kappa", -1.0), (CASE2, "kappa", 0.0)):
+        rc, out, err = run(["--json", write(tmp_path, scenario(path, **{key: val}))], capsys)
+        assert rc == 2 and f"{key} must be > 0" in err, (key, val)
+    # Algorithm 1 does not use kappa: 0 is fine there
+    assert run(["--json", write(tmp_path, scenario(CASE1, kappa=0.0))], capsys)[0] == 0
 
 
 def test_console_script(tmp_path):
@@ -259,4 +382,44 @@ def test_real_dat_scenario(name, alg, capsys):
     real = gains.analyse(gains.load_scenario(name))
     assert real.radius == pytest.approx(fixture.radius, rel=1e-12)
     for a, b in zip(real.conds, fixture.conds):
-        assert a.met == b.met and a.required == pytest.approx(b.required, rel=1e-3)
+        assert a.met == b.met and a.required == pytest.approx(b.required, rel=1e-12)
+
+
+def reference_bounds(s):
+    """Case 1's and case 2's input bounds computed here, independently of dat-scenario: a_i^r from the
+    paper's formulas (agent i = 1..n), r and v^r integrated exactly per step (a zero-order hold of
+    a^r, as sil/plant.c), maxima over the samples t = 0 .. duration."""
+    n, dt, steps = s["n"], s["dt"], s["steps"]
+    i = np.arange(1, n + 1)[:, None]
+    if s["name"] == "paper-case1":
+        b = (np.arange(1, n + 1) - 5)[:, None]
+        r, vr = np.hstack([0.1 * b, -0.2 * b]), np.hstack([0.2 * b, 0.1 * b])
+
+        def acc(t):
+            m = math.fmod(t, 2.0)
+            return np.hstack([0.1 * (math.sin(5 * t) + m) * i, 0.1 * (math.cos(5 * t) + m) * i])
+    else:
+        r, vr = np.zeros((n, 2)), np.hstack([-0.1 * i, -0.1 * i])
+
+        def acc(t):
+            return np.hstack([0.1 * math.sin(t) * i, 0.1 * math.cos(t) * i])
+    out = dict.fromkeys(("r_bar", "vr_bar", "ar_bar", "ard_bar"), 0.0)
+    for k in range(steps + 1):
+        a = acc(k * dt)
+        out["r_bar"] = max(out["r_bar"], float(np.max(np.linalg.norm(r, axis=1))))
+        out["vr_bar"] = max(out["vr_bar"], float(np.max(np.linalg.norm(vr, axis=1))))
+        out["ar_bar"] = max(out["ar_bar"], float(np.max(np.linalg.norm(a, axis=1))))
+        out["ard_bar"] = max(out["ard_bar"], float(np.max(np.linalg.norm(a[:, None, :] - a[None, :, :], axis=2))))
+        r, vr = r + dt * vr + 0.5 * dt * dt * a, vr + dt * a
+    return out
+
+
+@pytest.mark.skipif(not REAL_BIN.exists(), reason="build/host-double/dat-scenario not built")
+@pytest.mark.parametrize("name", ["paper-case1", "paper-case2"])
+def test_dat_scenario_bounds_match_an_independent_computation(name):
+    real = gains.load_scenario(name)
+    ref = reference_bounds(real)
+    for k, v in ref.items():
+        assert real["bounds"][k] == pytest.approx(v, rel=1e-12, abs=1e-12), k
+    # and the fixtures are the real program's output
+    assert scenario(CASE1 if name == "paper-case1" else CASE2)["bounds"] == real["bounds"]

@@ -31,7 +31,7 @@
  *   - Algorithm 1 pairs w_i(k) with the neighbours' w_j(k) OF THE SAME STEP:
  *     each edge term (w_i-w_j) is then exactly antisymmetric, so
  *     sum_i u_i(k) = sum_i a_i^r(t_k) holds at every step, which is what the
- *     second part of the proof of Theorem 3.1 rests on.  The port therefore
+ *     second part of the proof of Theorem 3.3 (thm:DAC-vel-dynamic) rests on.  The port therefore
  *     runs a step in two phases: dat_filter_output() (publish w_i(k)), then,
  *     once every neighbour's w_j(k) is in, dat_step().
  *   - u_i(k) is held constant over [t_k, t_k+dt) by the plant (zero-order hold).
