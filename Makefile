@@ -179,6 +179,23 @@ TOOLS_ENV := PYTHONPATH=$(TOP)/$(GEN_PY)
 # what make sil / make batch derive from a run's log (dat-export, dat-plot)
 RUN_PRODUCTS := trajectory.csv positions.png velocities.png tracking_error.png filter.png control.png
 
+# $(call RUN_AND_REPORT,COMMAND,OUT): make sil's and make batch's run. The previous run's outputs
+# in OUT go first (a failed run must not sit beside the last run's log, summary or plots); a run
+# that fails still prints its result line (dat-summary of what summary.json it has) and make
+# exits with the program's code; a run without a log (--no-log) gets no trajectory.csv and plots.
+define RUN_AND_REPORT
+@rm -f $(addprefix $(2)/,log.lcm summary.json $(RUN_PRODUCTS))
+@echo '$(1)'; rc=0; $(1) || rc=$$?; if [ $$rc -ne 0 ]; then \
+	    [ ! -f $(2)/summary.json ] || $(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json; \
+	    echo "make $@: the run failed (exit $$rc); what it left is in $(2)/" >&2; exit $$rc; fi
+@if [ -f $(2)/log.lcm ]; then \
+	    echo '$(TOOLS_ENV) $(VENV)/bin/dat-export $(2)/log.lcm -o $(2)/trajectory.csv'; \
+	    $(TOOLS_ENV) $(VENV)/bin/dat-export $(2)/log.lcm -o $(2)/trajectory.csv || exit $$?; \
+	    echo '$(TOOLS_ENV) $(VENV)/bin/dat-plot $(2)'; $(TOOLS_ENV) $(VENV)/bin/dat-plot $(2) || exit $$?; \
+	else echo "make $@: no log.lcm (--no-log): no trajectory.csv and no plots"; fi
+@$(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json
+endef
+
 sil: deps build
 	@[ -f $(SCENARIO_FILE) ] || { echo "make sil: no scenario '$(SCENARIO)': neither a file nor sil/scenarios/$(SCENARIO).scn" \
 	    "(there: $(notdir $(basename $(wildcard sil/scenarios/*.scn))); or SCENARIO=path/to/file.scn)" >&2; exit 2; }
@@ -186,11 +203,7 @@ sil: deps build
 	@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
 	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(SCENARIO_FILE) --scenario-bin $(B)/dat-scenario \
 	        $(if $(filter 1,$(FORCE)),--force) || exit $$?; fi
-	@rm -f $(addprefix $(SIL_OUT)/,$(RUN_PRODUCTS)) # a failed run must not sit beside the last run's plots
-	$(B)/dat-sil $(SCENARIO_FILE) --out $(SIL_OUT) --bin-dir $(B) $(SIL_ARGS)
-	$(TOOLS_ENV) $(VENV)/bin/dat-export $(SIL_OUT)/log.lcm -o $(SIL_OUT)/trajectory.csv
-	$(TOOLS_ENV) $(VENV)/bin/dat-plot $(SIL_OUT)
-	@$(TOOLS_ENV) $(VENV)/bin/dat-summary $(SIL_OUT)/summary.json
+	$(call RUN_AND_REPORT,$(B)/dat-sil $(SCENARIO_FILE) --out $(SIL_OUT) --bin-dir $(B) $(SIL_ARGS),$(SIL_OUT))
 
 # ---------------------------------------------------------------- tests
 # Each mk/*.mk adds its targets to TEST_TARGETS (and may define more goals,

@@ -23,11 +23,7 @@ batch: deps $(B)/dat-batch $(B)/dat-scenario $(LCM_STAMP_PY) $(VENV_STAMP)
 	@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
 	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(SCENARIO_FILE) --scenario-bin $(B)/dat-scenario \
 	        $(if $(filter 1,$(FORCE)),--force) || exit $$?; fi
-	@rm -f $(addprefix $(BATCH_OUT)/,$(RUN_PRODUCTS)) # a failed run must not sit beside the last run's plots
-	$(B)/dat-batch $(SCENARIO_FILE) --out $(BATCH_OUT) $(BATCH_ARGS)
-	$(TOOLS_ENV) $(VENV)/bin/dat-export $(BATCH_OUT)/log.lcm -o $(BATCH_OUT)/trajectory.csv
-	$(TOOLS_ENV) $(VENV)/bin/dat-plot $(BATCH_OUT)
-	@$(TOOLS_ENV) $(VENV)/bin/dat-summary $(BATCH_OUT)/summary.json
+	$(call RUN_AND_REPORT,$(B)/dat-batch $(SCENARIO_FILE) --out $(BATCH_OUT) $(BATCH_ARGS),$(BATCH_OUT))
 
 # ---------------------------------------------------------------- test
 # The lockstep runs (dat-sil) come from $(B) too; ARITH=float and fixed are

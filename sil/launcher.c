@@ -158,6 +158,46 @@ static void summary_mark_failed(const char *path, const char *status, const char
     }
 }
 
+/* summary.json of a failed run whose plant wrote none (it was stopped, killed
+ * or died before the end): what the launcher knows, so that every failed run
+ * has one, with its status and message; no errors (null), dat_achieved false. */
+static void summary_write_launcher(const char *path, const char *status, const char *msg, int realtime,
+                                   double wall_s)
+{
+    char tmp[1200];
+    if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp) {
+        return;
+    }
+    FILE *o = fopen(tmp, "w");
+    if (!o) {
+        return;
+    }
+    fputs("{\n  \"scenario\": ", o);
+    sil_json_string(o, g_scn.name);
+    fputs(",\n  \"scenario_file\": ", o);
+    sil_json_string(o, g_scn.path);
+    fputs(",\n  \"status\": ", o);
+    sil_json_string(o, status);
+    fprintf(o, ",\n  \"written_by\": \"dat-sil (the plant wrote no summary)\",\n  \"mode\": \"%s\"",
+            realtime ? "realtime" : "lockstep");
+    fprintf(o, ",\n  \"algorithm\": %d,\n  \"n\": %d,\n  \"p\": %d,\n  \"graph\": ", g_scn.algorithm, g_scn.n,
+            g_scn.p);
+    sil_json_string(o, g_scn.graph);
+    fputs(",\n  \"dt\": ", o);
+    sil_json_double(o, g_scn.dt);
+    fputs(",\n  \"duration\": ", o);
+    sil_json_double(o, g_scn.duration);
+    fprintf(o, ",\n  \"steps\": %ld,\n  \"steps_done\": null,\n  \"wall_s\": ", g_scn.steps);
+    sil_json_double(o, wall_s);
+    fputs(",\n  \"rtf\": null,\n  \"max_pos_err\": null,\n  \"max_vel_err\": null,\n  \"dat_achieved\": false,"
+          "\n  \"error\": ", o);
+    sil_json_string(o, msg);
+    fputs("\n}\n", o);
+    if (fclose(o) != 0 || rename(tmp, path) != 0) {
+        unlink(tmp);
+    }
+}
+
 static const char *child_name(const child_t *c, char *buf, size_t len)
 {
     if (c->kind == KIND_AGENT) {
@@ -860,6 +900,7 @@ int main(int argc, char **argv)
     snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
     unlink(log_path);
     unlink(summary_path);
+    const double run_t0 = sil_now();
 
     char prefix[64], chan_re[80], run_s[16], base_s[16];
     snprintf(prefix, sizeof prefix, "DAT_%d_", run);
@@ -903,7 +944,16 @@ int main(int argc, char **argv)
                          lchan, lurl[b], part_path[b], NULL};
         if (spawn(largv, KIND_LOGGER, b, NULL) < 0 ||
             logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0) != 0) {
-            fprintf(stderr, "dat-sil: the logger (%s) did not start logging %s within 5 s\n", logger, lurl[b] + 10);
+            const child_t *lg = child_of(KIND_LOGGER, b);
+            if (lg && !lg->alive) { /* it exited (a wrong --logger, a log it cannot write) */
+                char how[96];
+                describe_status(lg->status, how, sizeof how);
+                fprintf(stderr, "dat-sil: the logger (%s) %s before it logged anything on %s\n", logger, how,
+                        lurl[b] + 10);
+            } else {
+                fprintf(stderr, "dat-sil: the logger (%s) did not start logging %s within 5 s\n", logger,
+                        lurl[b] + 10);
+            }
             stop_logger();
             for (int k = 0; k < nbus; ++k) {
                 if (lcm_part[k]) {
@@ -1098,7 +1148,11 @@ int main(int argc, char **argv)
         rc = 1;
     }
     if (rc != 0 && g_fail_status) {
-        summary_mark_failed(summary_path, g_fail_status, g_fail_msg);
+        if (access(summary_path, F_OK) == 0) {
+            summary_mark_failed(summary_path, g_fail_status, g_fail_msg);
+        } else {
+            summary_write_launcher(summary_path, g_fail_status, g_fail_msg, realtime, sil_now() - run_t0);
+        }
     }
     if (rc != 0) {
         fprintf(stderr, "dat-sil: outputs so far in %s (log.lcm is closed and readable)\n", out_dir);

@@ -191,8 +191,18 @@ int dtp_queue(dtp_t *t, int port, const char *channel, const void *data, size_t 
     memcpy(pkt + 8 + cl + 1, data, len);
     size_t plen = 8 + cl + 1 + len;
     if (tag && t->tap_port > 0) {
-        if (enqueue_raw(t, t->tap_port, pkt, plen) != 0) {
-            return -1;
+        /* one copy per message, not per destination */
+        const int again = t->tap_have && tag->kind == t->tap_kind && tag->step == t->tap_step &&
+                          tag->attempt == t->tap_attempt && strcmp(channel, t->tap_channel) == 0;
+        if (!again) {
+            if (enqueue_raw(t, t->tap_port, pkt, plen) != 0) {
+                return -1;
+            }
+            t->tap_have = 1;
+            t->tap_kind = tag->kind;
+            t->tap_step = tag->step;
+            t->tap_attempt = tag->attempt;
+            memcpy(t->tap_channel, channel, cl + 1);
         }
     }
     if (tag && t->faults_on) {
@@ -587,30 +597,36 @@ int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
             f->seed = s;
             continue;
         }
-        double v = strtod(val, &end);
-        if (end == val || errno || !(v >= 0 && v <= 1)) {
-            snprintf(err, errlen, "fault %s='%s': expected a probability in [0, 1]", key, val);
-            return -1;
-        }
-        if (strcmp(key, "drop") == 0 && !*end) {
-            f->drop = v;
-        } else if (strcmp(key, "dup") == 0 && !*end) {
-            f->dup = v;
-        } else if (strcmp(key, "reorder") == 0 && !*end) {
-            f->reorder = v;
-        } else if (strcmp(key, "delay") == 0 && *end == ':') {
-            char *e2;
-            long d = strtol(end + 1, &e2, 10);
-            if (e2 == end + 1 || *e2 || d < 1 || d > 1000) {
-                snprintf(err, errlen, "fault delay '%s': expected P:STEPS with STEPS in 1..1000", val);
-                return -1;
-            }
-            f->delay = v;
-            f->delay_steps = (int)d;
-        } else {
+        double *prob = strcmp(key, "drop") == 0      ? &f->drop
+                       : strcmp(key, "dup") == 0     ? &f->dup
+                       : strcmp(key, "reorder") == 0 ? &f->reorder
+                                                     : NULL;
+        if (!prob && strcmp(key, "delay") != 0) {
             snprintf(err, errlen, "fault '%s=%s': unknown (drop=P, dup=P, reorder=P, delay=P:STEPS, seed=N)", key, val);
             return -1;
         }
+        double v = strtod(val, &end);
+        const int p_ok = end != val && !errno && v >= 0 && v <= 1;
+        if (prob) {
+            if (!p_ok || *end) {
+                snprintf(err, errlen, "fault %s='%s': expected a probability in [0, 1]", key, val);
+                return -1;
+            }
+            *prob = v;
+            continue;
+        }
+        long d = 0;
+        char *e2 = end;
+        if (p_ok && *end == ':') {
+            errno = 0;
+            d = strtol(end + 1, &e2, 10);
+        }
+        if (!p_ok || *end != ':' || e2 == end + 1 || *e2 || errno || d < 1 || d > 1000) {
+            snprintf(err, errlen, "fault delay '%s': expected P:STEPS with P in [0, 1] and STEPS in 1..1000", val);
+            return -1;
+        }
+        f->delay = v;
+        f->delay_steps = (int)d;
     }
     return 0;
 }

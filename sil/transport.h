@@ -62,7 +62,11 @@ typedef struct {
     int fd;
     uint32_t group;       /* DTP_GROUP, network order */
     int rx_port;          /* -1: send only */
-    int tap_port;         /* > 0: every tagged send also goes there (control log) */
+    int tap_port;         /* > 0: every tagged message also goes there (control log), once: */
+    int tap_have;         /* the last tapped message (kind, step, attempt, channel); a send of */
+    int tap_kind, tap_attempt; /* the same message to another destination (a FILTER to its */
+    int64_t tap_step;     /* second neighbour) is not tapped again */
+    char tap_channel[64];
     uint32_t seq;
     uint32_t sender;      /* identity in the fault hash */
     int64_t step;         /* sender's step, releases delayed messages */

@@ -253,6 +253,11 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
                      r"exited with code 3 during the run .*; the plant is stopped", err), err
     assert not set(agent_pids()) & ours
     assert processes_of_run(out) == []
+    # the plant wrote no summary (it was stopped, then killed): the launcher writes one
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "plant silent" and s["dat_achieved"] is False, s
+    assert s["written_by"].startswith("dat-sil") and s["max_pos_err"] is None and s["rtf"] is None
+    assert re.match(rf"the plant \(pid {plants[0]}\) went silent", s["error"]), s["error"]
 
 
 def test_killed_plant_fails_the_run_naming_it(tmp_path):
@@ -268,6 +273,9 @@ def test_killed_plant_fails_the_run_naming_it(tmp_path):
     assert f"dat-sil: FAILED: the plant (pid {plants[0]}) was killed by signal 9" in err, err
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "plant failed" and s["dat_achieved"] is False, s
+    assert s["error"].startswith(f"the plant (pid {plants[0]}) was killed by signal 9"), s["error"]
 
 
 @pytest.mark.parametrize("log_control", [False, True], ids=["run-bus", "control-tap"])
@@ -391,6 +399,18 @@ def test_out_that_is_a_file_is_a_usage_error(tmp_path):
     assert res.returncode == 2
     assert f"dat-sil: cannot create {f}: Not a directory" in res.stderr
     assert f.read_text() == "keep me\n"
+
+
+def test_logger_that_exits_at_once_is_named_with_its_exit(tmp_path):
+    """A --logger that exits (here /bin/false) is named with its exit code at once, not
+    reported as 'did not start logging within 5 s' (which means alive but not writing)."""
+    t0 = time.monotonic()
+    res = run_sil(SCN / "good" / "small-alg1.scn", tmp_path / "o", "--logger", "/bin/false", timeout=30)
+    assert res.returncode == 1
+    assert "dat-sil: the logger (/bin/false) exited with code 1 before it logged anything on udpm://" in res.stderr
+    assert "within 5 s" not in res.stderr
+    assert time.monotonic() - t0 < 4
+    assert processes_of_run(tmp_path / "o") == []
 
 
 def test_ttl_above_zero_needs_multi_host(tmp_path):

@@ -119,7 +119,7 @@ def test_log_control_records_the_step_traffic_with_lcm_logger(tmp_path, logger):
     out = tmp_path / "logged"
     res = run_sil(SMALL, out, "--log-control", *logger)
     assert res.returncode == 0, res.stderr
-    kinds = {}
+    kinds, copies = {}, {}
     for ev in lcm.EventLog(str(out / "log.lcm"), "r"):
         m = re.fullmatch(r"DAT_\d+_(SENSOR|FILTER|COMMAND)_(\d)", ev.channel)
         if m:
@@ -127,7 +127,12 @@ def test_log_control_records_the_step_traffic_with_lcm_logger(tmp_path, logger):
             msg = typ.decode(ev.data)
             assert msg.agent == int(m.group(2))
             kinds.setdefault(m.group(1), set()).add(msg.step)
+            copies[(ev.channel, msg.step)] = copies.get((ev.channel, msg.step), 0) + 1
     assert set(kinds) == {"SENSOR", "FILTER", "COMMAND"}
+    # one copy per message, not per destination: a FILTER goes to both ring neighbours but is
+    # logged once (a retransmission, rare, is logged again: a new send)
+    again = sum(c - 1 for c in copies.values())
+    assert again <= 0.01 * len(copies), f"{again} repeated copies among {len(copies)} messages"
     # the tap logger may fall behind on a loaded machine (documented), but it records the run
     assert all(len(steps) > 100 for steps in kinds.values()), {k: len(v) for k, v in kinds.items()}
     export(out)
@@ -253,7 +258,10 @@ def test_restart_agent_with_fresh_state_completes(tmp_path):
 @pytest.mark.parametrize("opts, msg", [
     (["--faults", "drop=2"], "expected a probability"),
     (["--faults", "bogus=0.1"], "unknown"),
-    (["--faults", "delay=0.1"], "delay"),
+    (["--faults", "delay=0.1"], "fault delay '0.1': expected P:STEPS with P in [0, 1] and STEPS in 1..1000"),
+    (["--faults", "delay=0.1:"], "fault delay '0.1:': expected P:STEPS"),
+    (["--faults", "delay=2:5"], "fault delay '2:5': expected P:STEPS"),
+    (["--faults", "drop=0.1x"], "fault drop='0.1x': expected a probability in [0, 1]"),
     (["--kill-agent", "7@10"], "agent must be <"),
     (["--kill-agent", "x"], "expected AGENT@STEP"),
     (["--restart-agent", "1@99999"], "step <"),
