@@ -399,16 +399,21 @@ static long file_size(const char *path)
     return stat(path, &st) == 0 ? (long)st.st_size : 0;
 }
 
+/* The last probe logger_sync published, and where the log stood then. */
+static char g_probe_token[64];
+static long g_probe_from;
+
 /* Publishes probe events until the logger has written one to the log: then
  * everything published before it has been logged too. */
 static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_path, double timeout)
 {
     static int seq;
-    char token[64], ch[160];
-    snprintf(token, sizeof token, "logger-probe-%d-%d", run, ++seq);
+    char *token = g_probe_token, ch[160];
+    snprintf(token, sizeof g_probe_token, "logger-probe-%d-%d", run, ++seq);
     snprintf(ch, sizeof ch, "%sEVENT", prefix);
     dat_event_t ev = {.run = run, .step = -1, .kind = (char *)"probe", .reason = token};
     long from = file_size(log_path); /* the probe can only come after this */
+    g_probe_from = from;
     double t0 = sil_now(), last = 0;
     while (sil_now() - t0 < timeout) {
         if (sil_now() - last > 0.05) {
@@ -871,6 +876,9 @@ int main(int argc, char **argv)
         snprintf(logger_bin, sizeof logger_bin, "%s/dat-logger", bin_dir);
         logger = logger_bin;
     }
+    /* dat-logger's queue holds 10^6 messages: continued after a stop, it drains
+     * its socket buffer without loss (lcm-logger's queue of 30 would not) */
+    const int own_logger = logger == logger_bin;
     if (access(agent_bin, X_OK) || access(plant_bin, X_OK) || access(logger, X_OK)) {
         fprintf(stderr, "dat-sil: missing executable: %s\n",
                 access(agent_bin, X_OK) ? agent_bin : access(plant_bin, X_OK) ? plant_bin : logger);
@@ -1110,7 +1118,25 @@ int main(int argc, char **argv)
     }
     stop_workers(rc == 0 ? 0.5 : 1.0);
     for (int b = 0; b < nbus; ++b) {
-        if (logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0) != 0 && rc == 0) {
+        int synced = logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0) == 0;
+        child_t *stopped = child_of(KIND_LOGGER, b);
+        if (!synced && rc == 0 && own_logger && stopped && stopped->alive &&
+            state_stopped(proc_state(stopped->pid))) {
+            /* A logger stopped (SIGSTOP, a debugger) drains nothing, so its socket
+             * buffer only fills: if a probe sent while it was stopped reaches the
+             * log once it is continued, nothing sent before it was dropped. New
+             * probes would prove nothing here, so only the old one is looked for. */
+            char lname[64];
+            kill(stopped->pid, SIGCONT);
+            for (double t0 = sil_now(); !synced && sil_now() - t0 < 5.0; sleep_ms(20)) {
+                synced = log_scan(part_path[b], &g_probe_from, g_probe_token);
+            }
+            fprintf(stderr, "dat-sil: %s was stopped at the end of the run; continued, it %s\n",
+                    child_name(stopped, lname, sizeof lname),
+                    synced ? "logged the probe sent while it was stopped, so the log has everything before it"
+                           : "did not log the probe sent while it was stopped within 5 s");
+        }
+        if (!synced && rc == 0) {
             /* as the watch during the run names it (a logger stopped in the
              * run's last --logger-timeout is only found here); a logger that
              * died (reaped by stop_workers, or a zombie still) is named so */

@@ -301,40 +301,60 @@ def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control
     assert read_log_fully(out / "log.lcm") > 0
 
 
-def test_logger_stopped_near_the_end_is_named_with_its_state(tmp_path):
-    """A logger stopped within the run's last --logger-timeout is caught only by
-    the end-of-run probe: that failure names it and its state too (it used to
-    say only 'the logger on URL stopped logging')."""
+def truth_steps(log):
+    import lcm
+    from dat import truth_t
+    return [truth_t.decode(ev.data).step for ev in lcm.EventLog(str(log), "r") if ev.channel.endswith("_TRUTH")]
+
+
+@pytest.mark.parametrize("logger", ["dat-logger", "lcm-logger"])
+def test_logger_stopped_near_the_end(tmp_path, logger):
+    """A logger stopped within the run's last --logger-timeout is caught only by the
+    end-of-run probe. dat-logger is then continued, and if the probe sent while it was
+    stopped reaches the log, nothing before it was dropped (a stopped logger's socket
+    buffer only fills): the run is ok, with the log complete, and stderr says what
+    happened (it used to be 'log incomplete' with a complete log). lcm-logger, whose
+    queue of 30 could drop the burst it drains when continued, still fails the run,
+    named with its state."""
+    if logger == "lcm-logger" and not Path("/usr/bin/lcm-logger").exists():
+        pytest.skip("lcm-logger not installed")
     scn = tmp_path / "rt.scn"
     text = (SCN / "good" / "small-alg1.scn").read_text()
     scn.write_text(re.sub(r"^duration\s*=.*$", "duration = 3", text, flags=re.M))
     out = tmp_path / "o"
+    extra = ["--logger", "/usr/bin/lcm-logger"] if logger == "lcm-logger" else []
     proc = subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0", "--realtime",
-                             "--rt-priority", "0", "--logger-timeout", "60"],
+                             "--rt-priority", "0", "--logger-timeout", "60", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
     t0 = time.monotonic()
     loggers = []
     while not loggers and time.monotonic() - t0 < 10:
         time.sleep(0.2)
-        loggers = child_pids(proc.pid, "dat-logger")
+        loggers = child_pids(proc.pid, logger)
     assert len(loggers) == 1, loggers
     while time.monotonic() - t0 < 10 and not (out / ".log-bus.lcm").exists():
         time.sleep(0.1)
     time.sleep(1.0)  # logging, and the run under way (3 s of wall time)
     err, _ = stop_and_wait(proc, loggers[0], 30)
-    assert proc.returncode == 1, err
-    assert re.search(rf"dat-sil: FAILED: logger \(run bus\) \(pid {loggers[0]}\) has not written the end-of-run "
-                     r"probe to .* within 2\.0 s; it is stopped \(SIGSTOP or a debugger\)", err), err
     assert processes_of_run(out) == []
-    s = json.loads((out / "summary.json").read_text())  # not "ok": the log misses messages
-    assert s["status"] == "log incomplete" and "end-of-run probe" in s["error"], s
+    s = json.loads((out / "summary.json").read_text())
+    if logger == "dat-logger":
+        assert proc.returncode == 0, err
+        assert (f"dat-sil: logger (run bus) (pid {loggers[0]}) was stopped at the end of the run; continued, it "
+                "logged the probe sent while it was stopped, so the log has everything before it") in err, err
+        assert s["status"] == "ok" and "error" not in s, s  # (real-time mode: Algorithm 1 drifts, README)
+        assert truth_steps(out / "log.lcm") == list(range(0, 3001, 10))
+    else:
+        assert proc.returncode == 1, err
+        assert re.search(rf"dat-sil: FAILED: logger \(run bus\) \(pid {loggers[0]}\) has not written the "
+                         r"end-of-run probe to .* within 2\.0 s; it is stopped \(SIGSTOP or a debugger\)", err), err
+        assert s["status"] == "log incomplete" and "end-of-run probe" in s["error"], s
 
 
-def test_logger_stopped_in_a_lockstep_run_is_not_dat_achieved(tmp_path):
-    """Paper case 1 achieves DAT, but a logger stopped during the run (the watch
-    off: --logger-timeout 60) leaves the log without the rest of the run: the
-    end-of-run probe fails it, and summary.json is not 'ok' with dat_achieved
-    true but 'log incomplete' with dat_achieved false."""
+def test_logger_stopped_in_a_lockstep_run(tmp_path):
+    """Paper case 1 with its run-bus logger stopped during the run (the watch off:
+    --logger-timeout 60): continued at the end, dat-logger drains its socket buffer,
+    which held the rest of the run, so the run is ok and the log has all 2001 TRUTH."""
     out = tmp_path / "o"
     proc = subprocess.Popen([str(BIN / "dat-sil"), str(REPO / "sil" / "scenarios" / "paper-case1.scn"), "--out",
                              str(out), "--progress", "0", "--logger-timeout", "60"],
@@ -346,7 +366,34 @@ def test_logger_stopped_in_a_lockstep_run_is_not_dat_achieved(tmp_path):
     loggers = child_pids(proc.pid, "dat-logger")
     assert len(loggers) == 1, loggers
     err, _ = stop_and_wait(proc, loggers[0], 60)
+    assert proc.returncode == 0, err
+    assert "was stopped at the end of the run; continued, it logged the probe" in err, err
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["dat_achieved"], s["steps_done"]) == ("ok", True, s["steps"]), s
+    assert truth_steps(out / "log.lcm") == list(range(0, 20001, 10))
+
+
+def test_logger_stopped_until_its_buffer_overflows_is_not_dat_achieved(tmp_path):
+    """The control-tap logger stopped early in paper case 1 with --log-control (the
+    watch off): the run's per-step traffic (about 5 kB a step) overflows its socket
+    buffer, so the probe sent at the end is dropped too; continued, it does not log
+    it, and the run is 'log incomplete' with dat_achieved false, though the run
+    itself completed."""
+    out = tmp_path / "o"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(REPO / "sil" / "scenarios" / "paper-case1.scn"), "--out",
+                             str(out), "--progress", "0", "--logger-timeout", "60", "--log-control"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    t0 = time.monotonic()
+    part = out / ".log-control.lcm"
+    while time.monotonic() - t0 < 20 and not (part.exists() and part.stat().st_size > 10_000):
+        time.sleep(0.02)
+    loggers = child_pids(proc.pid, "dat-logger")
+    assert len(loggers) == 2, loggers
+    victim = next(p for p in loggers if ".log-control.lcm" in Path(f"/proc/{p}/cmdline").read_bytes().decode())
+    err, _ = stop_and_wait(proc, victim, 120)
     assert proc.returncode == 1, err
+    assert (f"dat-sil: logger (control tap) (pid {victim}) was stopped at the end of the run; continued, it did "
+            "not log the probe sent while it was stopped within 5 s") in err, err
     s = json.loads((out / "summary.json").read_text())
     assert s["steps_done"] == s["steps"], s  # the run itself completed
     assert (s["status"], s["dat_achieved"]) == ("log incomplete", False), s
