@@ -8,11 +8,14 @@ prints, e.g.
 
 arith is left out for a summary without it. A run that did not complete says
 so: status="agent error" (its "status") and, when it stopped before its final
-error window, max_pos_err=n/a max_vel_err=n/a (summary.json has null there).
+error window, max_pos_err=n/a max_vel_err=n/a (summary.json has null there);
+rtf=n/a when dat-sil wrote the summary because the plant wrote none.
 
-It is a report: the exit status is 0 whether or not DAT was achieved; it is 1
-if the file is missing, not JSON, or lacks (or has ill-typed) keys scenario,
-max_pos_err, max_vel_err, dat_achieved, rtf.
+It is a report: the exit status is 0 whether or not DAT was achieved; it is 1,
+with one line saying what is wrong, if the file is missing (or the directory
+has no summary.json), is not UTF-8 text (e.g. the run's log.lcm), is not JSON,
+is not a JSON object, or lacks (or has ill-typed) keys scenario, max_pos_err,
+max_vel_err, dat_achieved, rtf.
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ from pathlib import Path
 from ._common import ToolError, run_main
 
 REQUIRED = ("scenario", "max_pos_err", "max_vel_err", "dat_achieved", "rtf")
+EXPECTED = "expected an SIL run's summary.json or its run directory"
+LCM_LOG_MAGIC = b"\xed\xa1\xda\x01"  # the first bytes of every lcm-logger event
 
 
 def _num(d, key, path, nullable=False):
@@ -43,42 +48,70 @@ def _e(x):
     return f"{x:.2e}" if math.isfinite(x) else str(x)
 
 
+def _json_kind(v):
+    for t, name in ((bool, "a boolean"), (str, "a string"), (int, "a number"), (float, "a number"),
+                    (list, "an array")):
+        if isinstance(v, t):
+            return name
+    return "null" if v is None else type(v).__name__
+
+
 def summary_line(d: dict, path="summary.json") -> str:
     if not isinstance(d, dict):
-        raise ToolError(f"{path}: not a JSON object")
+        raise ToolError(f"{path}: not a JSON object (the file holds {_json_kind(d)}); {EXPECTED}")
     missing = [k for k in REQUIRED if k not in d]
     if missing:
         raise ToolError(f"{path}: missing key(s) {', '.join(missing)}")
     if not isinstance(d["scenario"], str):
-        raise ToolError(f"{path}: 'scenario' must be a string")
+        raise ToolError(f"{path}: 'scenario' must be a string, got {json.dumps(d['scenario'])}")
     if not isinstance(d["dat_achieved"], bool):
         raise ToolError(f"{path}: 'dat_achieved' must be true or false, got {json.dumps(d['dat_achieved'])}")
     pe, ve = (_num(d, k, path, nullable=True) for k in ("max_pos_err", "max_vel_err"))
-    rtf = _num(d, "rtf", path)
+    rtf = _num(d, "rtf", path, nullable=True)  # null: the launcher wrote the summary (the plant could not)
     arith = f" arith={d['arith']}" if isinstance(d.get("arith"), str) else ""
     status = d.get("status")
     failed = f" status={json.dumps(status)}" if isinstance(status, str) and status != "ok" else ""
     return (f"result: scenario={d['scenario']}{arith}{failed} max_pos_err={_e(pe)} max_vel_err={_e(ve)} "
-            f"dat_achieved={'true' if d['dat_achieved'] else 'false'} rtf={rtf:.1f}")
+            f"dat_achieved={'true' if d['dat_achieved'] else 'false'} rtf={'n/a' if rtf is None else f'{rtf:.1f}'}")
 
 
 def _main(argv):
     ap = argparse.ArgumentParser(prog="dat-summary", description=__doc__.split("\n\n")[0])
     ap.add_argument("summary", help="summary.json of an SIL run, or the run directory")
     a = ap.parse_args(argv)
-    p = Path(a.summary)
-    if p.is_dir():
-        p = p / "summary.json"
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise ToolError(f"{p}: {e.strerror or e}") from e
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ToolError(f"{p}: invalid JSON: {e}") from e
+    p, d = read_summary(a.summary)
     print(summary_line(d, p))
     return 0
+
+
+def read_summary(path):
+    """(file, its JSON value) for summary.json `path` (or `path`/summary.json
+    for a directory); ToolError, saying what is wrong, for anything unreadable."""
+    p = Path(path)
+    if p.is_dir():
+        if not (p / "summary.json").exists():
+            raise ToolError(f"{p}: no summary.json in this directory; {EXPECTED}")
+        p = p / "summary.json"
+    try:
+        data = p.read_bytes()
+    except OSError as e:
+        raise ToolError(f"{p}: {e.strerror or e}; {EXPECTED}") from e
+    if data.startswith(LCM_LOG_MAGIC):
+        raise ToolError(f"{p}: an LCM log, not a summary.json; {EXPECTED} "
+                        f"(e.g. {p.parent / 'summary.json'})")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise ToolError(f"{p}: not a summary.json: not UTF-8 text (byte {e.start} is "
+                        f"0x{data[e.start]:02x}); {EXPECTED}") from e
+    if not text.strip():
+        raise ToolError(f"{p}: empty file; {EXPECTED}")
+    try:
+        return p, json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ToolError(f"{p}: invalid JSON: {e}; {EXPECTED}") from e
+    except RecursionError as e:
+        raise ToolError(f"{p}: invalid JSON: nested too deeply; {EXPECTED}") from e
 
 
 def main(argv=None):

@@ -124,3 +124,105 @@ def test_p3_one_panel_per_component(tmp_path, dat):
         assert len(figs[name].axes) == 3
     z = figs["positions"].axes[2].get_lines()[1]  # agent 1, component 2 over time
     assert np.allclose(z.get_ydata(), [10.2, 20.2, 30.2])
+
+
+def diverging_records(rows=80, n=3, p=2, growth=1e4, every=10):
+    """A run going unstable like an SIL run with too large a dt: every state
+    grows growth x per TRUTH, alternating in sign between agents, up to
+    ~1e312: past the largest double, so x, v, u, w end in +-inf (and w in NaN),
+    as a float run's TRUTH may; r, vr stay small."""
+    recs = []
+    sign = np.array([(-1) ** i * (i + 1) for i in range(n)], dtype=float)[:, None] * np.ones((n, p))
+    sign[:, 1:] *= -1
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(rows):
+            g = np.float64(growth) ** k
+            x = 0.1 * sign * g
+            recs.append(dict(step=k * every, t=k * every * 1e-3, x=x, v=10 * x, r=0.1 * sign, vr=0 * sign,
+                             u=1e3 * x, w=np.where(np.isinf(x), np.nan, 5 * x)))
+    assert np.isinf(recs[-1]["u"]).all() and np.isnan(recs[-1]["w"]).all()
+    assert any(np.isfinite(r["u"]).all() and np.abs(r["u"]).max() > 1e300 for r in recs)  # finite, past the limit
+    return recs
+
+
+@pytest.mark.filterwarnings("error")  # nor any overflow warning from matplotlib
+def test_diverged_run_is_drawn(tmp_path, dat, capsys):
+    """A diverged run: every figure is written, exit 0, no traceback; its axes
+    are symlog (the growth shows), values past the plotting limit (and +-inf)
+    are marked, and the titles say where it diverges."""
+    import matplotlib.pyplot as plt
+
+    plt.close("all")  # figures other tests left open would warn
+    d = tmp_path / "unstable"
+    d.mkdir()
+    write_truth_log(d / "log.lcm", dat, diverging_records())
+    (d / "summary.json").write_text(json.dumps({"scenario": "unstable", "algorithm": 1,
+                                                "status": "agent error"}))
+    assert plot.main([str(d)]) == 0
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "error:" not in err and "Warning" not in err
+    for name in plot.FIGURES:
+        assert (d / f"{name}.png").read_bytes()[:8] == PNG, name
+
+
+def test_diverged_figure_content(dat):
+    import matplotlib.pyplot as plt
+    from conftest import truth_msg
+
+    recs = diverging_records()
+    run = plot.Run([truth_msg(dat, r) for r in recs])
+    figs = plot.make_figures(run, "unstable")
+    pos = figs["positions"].axes[0]
+    assert pos.get_xscale() == pos.get_yscale() == "symlog"
+    for name in ("filter", "control"):
+        for ax in figs[name].axes:
+            assert ax.get_yscale() == "symlog"
+            lo, hi = ax.get_ylim()
+            assert np.isfinite([lo, hi]).all() and hi >= plot.PLOT_LIMIT and lo <= -plot.PLOT_LIMIT
+            crosses = [l for l in ax.get_lines() if l.get_marker() == "x" and len(l.get_xdata())]
+            assert crosses and np.all(np.abs(crosses[0].get_ydata()) == plot.PLOT_LIMIT)
+    # the initial positions stay where they are (inside the linear part of the axis)
+    squares = [l for l in pos.get_lines() if l.get_marker() == "s"]
+    assert np.allclose([(l.get_xdata()[0], l.get_ydata()[0]) for l in squares], recs[0]["x"])
+    assert "diverges: max $|u_i|$ reaches" in figs["control"]._suptitle.get_text()
+    assert "non-finite $|w_i|$ from t = 0.78 s" in figs["filter"]._suptitle.get_text()
+    assert figs["tracking_error"].axes[0].get_ylim()[1] <= 10 * plot.PLOT_LIMIT
+    assert "NaN values not drawn" in " ".join(t.get_text() for ax in figs["filter"].axes for t in ax.texts)
+    for f in figs.values():
+        plt.close(f)
+
+
+def test_stable_run_keeps_linear_axes(dat, case1_recs):
+    import matplotlib.pyplot as plt
+    from conftest import truth_msg
+
+    run = plot.Run([truth_msg(dat, r) for r in case1_recs])
+    figs = plot.make_figures(run, "case 1")
+    for name in ("positions", "velocities"):
+        ax = figs[name].axes[0]
+        assert ax.get_xscale() == ax.get_yscale() == "linear"
+        assert "diverges" not in figs[name]._suptitle.get_text()
+    for f in figs.values():
+        plt.close(f)
+
+
+def test_a_figure_that_cannot_be_drawn(run_dir, monkeypatch, capsys):
+    """One line naming the figure and why, the others written, exit 1."""
+    def broken(run, title, name):
+        raise ValueError("arange: cannot compute length")
+
+    monkeypatch.setitem(plot.BUILDERS, "control", broken)
+    assert plot.main([str(run_dir)]) == 1
+    err = capsys.readouterr().err
+    assert "dat-plot: error: cannot draw control.png: ValueError: arange: cannot compute length" in err
+    assert "1 of 5 figures not drawn (control.png)" in err and "Traceback" not in err
+    assert not (run_dir / "control.png").exists()
+    for name in ("positions", "velocities", "tracking_error", "filter"):
+        assert (run_dir / f"{name}.png").read_bytes()[:8] == PNG
+
+
+def test_decade_ticks():
+    assert plot._decade_ticks(0.5, 2e3) == [1.0, 10.0, 100.0, 1000.0]
+    t = plot._decade_ticks(-1e301, 1e301, linthresh=1.0)
+    assert 0.0 in t and len(t) <= 9 and max(t) == 1e300 and min(t) == -1e300
+    assert not any(0 < abs(v) < 1e50 for v in t)  # no decade label on top of 0

@@ -36,6 +36,19 @@ def test_arith_status_and_no_window(tmp_path, capsys):
                                        "max_pos_err=n/a max_vel_err=n/a dat_achieved=false rtf=5.1\n")
 
 
+def test_launcher_written_summary(tmp_path, capsys):
+    """dat-sil writes the summary of a run whose plant wrote none (stopped, killed): no arith,
+    null errors and rtf; the line says so with n/a, and a string rtf is still refused."""
+    d = {"scenario": "paper-case1", "status": "plant silent", "written_by": "dat-sil (the plant wrote no summary)",
+         "rtf": None, "max_pos_err": None, "max_vel_err": None, "dat_achieved": False,
+         "error": "the plant (pid 1) went silent"}
+    assert summary.main([str(write(tmp_path, d))]) == 0
+    assert capsys.readouterr().out == ('result: scenario=paper-case1 status="plant silent" max_pos_err=n/a '
+                                       "max_vel_err=n/a dat_achieved=false rtf=n/a\n")
+    assert summary.main([str(write(tmp_path, dict(d, rtf="fast")))]) == 1
+    assert "'rtf' must be a number" in capsys.readouterr().err
+
+
 def test_not_achieved_is_still_exit_0_and_dir_argument(tmp_path, capsys):
     write(tmp_path, dict(GOOD, dat_achieved=False, max_pos_err=3.0))
     assert summary.main([str(tmp_path)]) == 0
@@ -62,3 +75,53 @@ def test_console_script(tmp_path):
     assert r.returncode == 0 and r.stdout.startswith("result: scenario=paper-case1 ")
     r = subprocess.run([entry_point("dat-summary"), str(tmp_path / "x.json")], capture_output=True, text=True)
     assert r.returncode != 0
+
+
+def test_bad_inputs_are_one_clear_line(tmp_path, capsys):
+    """Every bad input: exit 1, 'dat-summary: error: FILE: what is wrong', no traceback."""
+    log = tmp_path / "run" / "log.lcm"
+    log.parent.mkdir()
+    log.write_bytes(b"\xed\xa1\xda\x01\x00\x00\x00\x00" + bytes(range(256)))  # an lcm-logger event header
+    (tmp_path / "empty").mkdir()
+    latin1 = tmp_path / "latin1.json"
+    latin1.write_bytes('{"scenario": "café"}'.encode("latin-1"))
+    cases = [
+        (log, "an LCM log, not a summary.json; expected an SIL run's summary.json or its run directory"),
+        (tmp_path / "empty", "no summary.json in this directory"),
+        (write(tmp_path, "", "blank.json"), "empty file"),
+        (latin1, "not a summary.json: not UTF-8 text (byte 17 is 0xe9)"),
+        (write(tmp_path, "[1, 2]", "array.json"), "not a JSON object (the file holds an array)"),
+        (write(tmp_path, '"paper-case1"', "string.json"), "not a JSON object (the file holds a string)"),
+        (write(tmp_path, "null", "null.json"), "not a JSON object (the file holds null)"),
+        (write(tmp_path, "{not json", "bad.json"), "invalid JSON: Expecting property name"),
+        (write(tmp_path, "[" * 100_000, "deep.json"), "invalid JSON"),
+        (write(tmp_path, {"scenario": "x"}, "keys.json"), "missing key(s) max_pos_err, max_vel_err, dat_achieved, rtf"),
+        (write(tmp_path, dict(GOOD, scenario=7), "scen.json"), "'scenario' must be a string, got 7"),
+    ]
+    for path, what in cases:
+        assert summary.main([str(path)]) == 1, path
+        out, err = capsys.readouterr()
+        assert out == "" and err.count("\n") == 1 and "Traceback" not in err, err
+        assert err.startswith(f"dat-summary: error: {path}"), err
+        assert what in err, (what, err)
+
+
+def test_binary_file_console_script(tmp_path):
+    """The reported case: dat-summary RUN/log.lcm."""
+    log = tmp_path / "log.lcm"
+    log.write_bytes(b"\xed\xa1\xda\x01" + b"\xff" * 64)
+    r = subprocess.run([entry_point("dat-summary"), str(log)], capture_output=True, text=True)
+    assert r.returncode == 1 and r.stdout == ""
+    assert r.stderr == (f"dat-summary: error: {log}: an LCM log, not a summary.json; expected an SIL run's "
+                        f"summary.json or its run directory (e.g. {tmp_path / 'summary.json'})\n")
+    other = tmp_path / "blob.bin"
+    other.write_bytes(b"\x00\xff\xfe binary")
+    r = subprocess.run([entry_point("dat-summary"), str(other)], capture_output=True, text=True)
+    assert r.returncode == 1 and "not UTF-8 text" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_utf8_bom_is_accepted(tmp_path, capsys):
+    p = tmp_path / "summary.json"
+    p.write_bytes(b"\xef\xbb\xbf" + json.dumps(GOOD).encode())
+    assert summary.main([str(tmp_path)]) == 0
+    assert capsys.readouterr().out.startswith("result: scenario=paper-case1 ")
