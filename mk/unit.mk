@@ -94,6 +94,8 @@ $(foreach v,$(UNIT_MSG_VARIANTS),$(eval $(call unit_msg_rules,$(v))))
 
 UNIT_BINS := $(foreach v,$(UNIT_CORE_VARIANTS),$(UNIT_DIR)/$(v)/test_dat_core) \
              $(foreach v,$(UNIT_MSG_VARIANTS),$(UNIT_DIR)/$(v)/test_messages)
+# the ports' message handling (Cortex-M task, POSIX conversions): adds to UNIT_BINS
+include tests/unit/ports.mk
 
 # Runs every binary given as argument (all of them, even after a failure),
 # prints one line per binary, fails if any failed.

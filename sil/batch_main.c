@@ -188,9 +188,11 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
     }
     /* as on_sensor() in agent_main.c */
     dat_reject_t why;
-    if (dat_port_sensors_from_msg(&a->id, &m, &a->sensors, &why) != 0) {
+    dat_satcount_t sat = 0; /* out-of-range wire values (fixed point), counted as the agent counts them */
+    if (dat_port_sensors_from_msg_sat(&a->id, &m, &a->sensors, &sat, &why) != 0) {
         return agent_error(pl, i, err, errlen, "sensor data rejected (%s)", dat_reject_names[why]);
     }
+    a->core.saturations += sat;
     if (dat_filter_output_keep(&a->core, &a->sensors, a->w) != DAT_OK) {
         return agent_error(pl, i, err, errlen, "non-finite sensor data");
     }
@@ -229,10 +231,10 @@ static int plant_state_bounded(const plant_t *pl, int d0, int d1)
 }
 
 /* Phase 1, fast: phase1() fills SENSOR_<i>(k) from the plant (plant_sensors)
- * and dat_port_sensors_from_msg() converts its components d < p of the
- * neighbour rows j < degree with dat_from_double(); here the same doubles
+ * and dat_port_sensors_from_msg_sat() converts its components d < p of the
+ * neighbour rows j < degree with dat_from_double_sat(); here the same doubles
  * (x_i - x_j, x_i, v_i, r_i, v_i^r, a_i^r) go through the same
- * dat_from_double() into the same slots.  The other slots of a->sensors are
+ * conversions into the same slots, their clamps counted the same way.  The other slots of a->sensors are
  * 0 (agents_init), as after the port's memset.  FILTER_<i>(k).w is
  * dat_to_double(w_i(k)) for d < p and 0 beyond, as dat_port_filter_to_msg()
  * writes it.  Returns 1 if that w is finite (what phase 2's receivers
@@ -244,26 +246,28 @@ static inline __attribute__((always_inline)) int phase1_fast(const plant_t *pl, 
     const plant_agent_t *x = &pl->agents[i];
     const int deg = g_scn.degree[i];
     dat_sensors_t *s = &a->sensors;
+    dat_satcount_t sat = 0; /* as the port counts them (nothing outside fixed point) */
     for (int j = 0; j < deg; ++j) {
         const plant_agent_t *b = &pl->agents[g_scn.neighbors[i][j]];
         for (int d = 0; d < p; ++d) {
-            s->rel_pos[j][d] = dat_relpos_from_double(x->x[d] - b->x[d]);
+            s->rel_pos[j][d] = dat_relpos_from_double_sat(x->x[d] - b->x[d], &sat);
         }
     }
     for (int d = 0; d < p; ++d) {
-        s->ar[d] = dat_from_double(x->ar[d]);
+        s->ar[d] = dat_from_double_sat(x->ar[d], &sat);
     }
     /* Algorithm 1 reads rel_pos and ar only (dat.c: phase1, alg1_phase2):
      * pos, vel, r, vr are not set for it (they keep what agents_init() or an
      * earlier checked step left, which it never reads) */
     if (g_scn.algorithm == DAT_ALG2_INI_FREE) {
         for (int d = 0; d < p; ++d) {
-            s->pos[d] = dat_from_double(x->x[d]);
-            s->vel[d] = dat_from_double(x->v[d]);
-            s->r[d] = dat_from_double(x->r[d]);
-            s->vr[d] = dat_from_double(x->vr[d]);
+            s->pos[d] = dat_from_double_sat(x->x[d], &sat);
+            s->vel[d] = dat_from_double_sat(x->v[d], &sat);
+            s->r[d] = dat_from_double_sat(x->r[d], &sat);
+            s->vr[d] = dat_from_double_sat(x->vr[d], &sat);
         }
     }
+    a->core.saturations += sat;
     if (dat_filter_output_keep(&a->core, s, a->w) != DAT_OK) {
         return agent_error(pl, i, err, errlen, "non-finite sensor data");
     }
@@ -296,7 +300,9 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
             dat_reject_t why;
             /* straight into slot j: the port's slot order is id.neighbor[],
              * which is neighbors[i][] (checked) */
-            int slot = dat_port_w_from_msg(&a->id, &b->filter, (*nw)[j], &why);
+            dat_satcount_t sat = 0;
+            int slot = dat_port_w_from_msg_sat(&a->id, &b->filter, (*nw)[j], &sat, &why);
+            a->core.saturations += sat;
             if (slot < 0) {
                 return agent_error(pl, i, err, errlen, "FILTER of agent %d rejected (%s)", b->id.id,
                                    dat_reject_names[why]);
@@ -358,12 +364,14 @@ static inline __attribute__((always_inline)) int phase2_fast(const plant_t *pl, 
     batch_agent_t *a = &g_ba[i];
     dat_neighbor_w_t *nw = &a->nw;
     if (g_scn.algorithm == DAT_ALG1_VEL_FREE) {
+        dat_satcount_t sat = 0;
         for (int j = 0; j < g_scn.degree[i]; ++j) {
             const double *wj = g_ba[g_scn.neighbors[i][j]].filter.w;
             for (int d = 0; d < p; ++d) {
-                (*nw)[j][d] = dat_from_double(wj[d]);
+                (*nw)[j][d] = dat_from_double_sat(wj[d], &sat);
             }
         }
+        a->core.saturations += sat;
     }
     dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
     dat_err_t e = dat_step(&a->core, &a->sensors, nw, u, w);

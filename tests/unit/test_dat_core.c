@@ -1773,6 +1773,43 @@ static void test_keep_nonfinite(void **state)
     }
     assert_int_equal(a.step, 0);
 }
+
+/* A dat_step that fails in phase 2 (a neighbour's non-finite w_j) uses up the
+ * kept phase 1 like one that succeeds: the next dat_step with the same
+ * sensors pointer, whose data the caller has changed since, recomputes
+ * y, alpha y and w_i from them (it gives what a fresh agent gives) instead
+ * of taking the old ones. */
+static void test_keep_cleared_by_failed_step(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
+    dat_agent_t a, fresh;
+    init_agent(&a, &c);
+    init_agent(&fresh, &c);
+    dat_sensors_t s;
+    dat_neighbor_w_t nw, bad_nw;
+    keep_random_inputs(&s, &nw, 2, 2);
+    memcpy(bad_nw, nw, sizeof bad_nw);
+    bad_nw[0][1] = R(UNIT_NAN);
+    dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM], uf[DAT_MAX_DIM], wa[DAT_MAX_DIM], wf[DAT_MAX_DIM];
+    assert_int_equal(dat_filter_output_keep(&a, &s, w), DAT_OK);
+    assert_int_equal(dat_step(&a, &s, &bad_nw, u, NULL), DAT_ERR_NONFINITE);
+
+    // Test: new data in the same buffer, good neighbours' w
+    s.rel_pos[0][0] = RP(1.5);
+    s.rel_pos[1][1] = RP(-0.75);
+    assert_int_equal(dat_step(&a, &s, &nw, u, wa), DAT_OK);
+    assert_int_equal(dat_step(&fresh, &s, &nw, uf, wf), DAT_OK);
+
+    // Assert
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        assert_exact(D(u[k]), D(uf[k]));
+        assert_exact(D(wa[k]), D(wf[k]));
+        assert_exact(ups(&a, k), ups(&fresh, k));
+    }
+    assert_int_equal(a.step, 1);
+}
 #endif
 
 #if !defined(DAT_ARITH_FIXED)
@@ -1932,6 +1969,7 @@ int main(void)
         cmocka_unit_test(test_keep_not_reused),
 #if UNIT_HAVE_NONFINITE
         cmocka_unit_test(test_keep_nonfinite),
+        cmocka_unit_test(test_keep_cleared_by_failed_step),
 #endif
         cmocka_unit_test(test_dt_fine),
         cmocka_unit_test(test_dt_fine_invalid),

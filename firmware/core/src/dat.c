@@ -394,6 +394,11 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
             return DAT_ERR_NONFINITE;
         }
     }
+    /* Used from here on, whatever phase 2 gives: a dat_step that fails (a
+     * non-finite w_j) must not leave phase 1 kept, or a later dat_step with
+     * the same sensors pointer would take the old y, alpha y and w_i(k)
+     * without re-reading (or re-checking) *sensors. */
+    agent->keep_valid = 0;
     const unsigned dim = dim_of(&agent->cfg);
     dat_satcount_t sat = agent->keep_sat;
     if (alg1) {
@@ -416,7 +421,6 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
     if (w_out != NULL) {
         put_vec(w_out, agent->keep_w, dim);
     }
-    agent->keep_valid = 0; /* used: the next dat_step needs a new phase 1 */
     agent->saturations += sat;
     agent->step++;
     return DAT_OK;

@@ -14,7 +14,13 @@
  * repeated sensor message idempotently: a repeat of the step in progress
  * (still waiting for neighbours) gets our filter again and a dat_command_t
  * with status 1 ("alive, waiting for neighbours"; u = 0, w = w_i(k)); a
- * repeat of the step just done gets the filter and the same command again.
+ * repeat of the step just done gets the same answer again: the filter (if it
+ * went out: Algorithm 1, which alone communicates w) and the same command.
+ * A step whose sensor data the core refuses (dat_filter_output_keep: NaN or
+ * Inf) is answered with a command carrying the error code (status < 0,
+ * u = w = 0) and no filter, and skipped; a repeat gets that refusal again.
+ * Wire values beyond the core's format are clamped and counted in the agent's
+ * saturations (reported in every command).
  * A dat_event_t "end" or "abort" of our run stops the task (stopped = 1 or 2):
  * no more hellos, sensor and filter messages ignored.
  *
@@ -59,8 +65,9 @@ typedef struct {
     uint8_t tx[DAT_FRAME_OVERHEAD + 96u]; /* outgoing frame (largest: dat_command_t, 85 B) */
     dat_sensor_t msg;               /* decoded sensor message (arrays in the LCM arena) */
     dat_real_t last_u[DAT_MAX_DIM]; /* u_i of the last step done (for a repeated sensor) */
-    int32_t last_status;            /* its status */
-    uint8_t have_last;              /* a step is done: last_u, last_status, w valid */
+    int32_t last_status;            /* its status (< 0: the step was refused) */
+    uint8_t last_filter;            /* its FILTER went out (w is that w_i) */
+    uint8_t have_last;              /* a step is done or refused: last_u, last_status, last_filter valid */
     uint8_t stopped;                /* 0 running, 1 EVENT end, 2 EVENT abort */
 } dat_cm_task_t;
 

@@ -12,6 +12,11 @@
 #include "dat_hello_t.h"
 #include "dat_link.h"
 
+/* The neighbour masks (w_mask, try_step's all) hold one bit per neighbour
+ * slot and shift 1u by num_neighbors: defined only below unsigned's width. */
+_Static_assert(DAT_MAX_NEIGHBORS < 32 && sizeof(unsigned) * 8u >= 32u,
+               "dat_cm_task.c: the neighbour bitmasks need DAT_MAX_NEIGHBORS <= 31");
+
 /* Byte offset of num_neighbors in an encoded dat_sensor_t:
  * hash 8, run 4, step 8, t 8, agent 4, dim 1. */
 #define SENSOR_NUM_NEIGHBORS_OFFSET 33
@@ -102,35 +107,59 @@ static void send_command(dat_cm_task_t *task, const dat_real_t u[DAT_MAX_DIM])
     send_command_k(task, task->step, u, task->status);
 }
 
-/* Phase 2, once the sensor and every neighbour's w_j(k) are in. */
+/* The end of step k, once its sensor is in: phase 2 when every neighbour's
+ * w_j(k) is in too, or at once if phase 1 refused the sensor data (status
+ * < 0: u = 0, w = 0, as there is no w_i(k); the old w_i(k-1) must not go out
+ * as one).  COMMAND(k) goes out and is kept, with whether FILTER(k) went out,
+ * for a repeated SENSOR(k), which gets the same answer. */
 static void try_step(dat_cm_task_t *task)
 {
     const uint32_t all = (1u << task->cfg.core.num_neighbors) - 1u;
     const int alg1 = task->cfg.core.algorithm == DAT_ALG1_VEL_FREE;
-    if (!task->have_sensor || (alg1 && task->w_mask != all)) {
+    if (!task->have_sensor) {
         return;
     }
     dat_real_t u[DAT_MAX_DIM];
-    task->status = dat_step(&task->agent, &task->sensors, alg1 ? &task->neighbor_w : NULL, u, NULL);
+    int filter_sent = 0;
+    if (task->status == DAT_OK) {
+        if (alg1 && task->w_mask != all) {
+            return;
+        }
+        task->status = dat_step(&task->agent, &task->sensors, alg1 ? &task->neighbor_w : NULL, u, NULL);
+        filter_sent = alg1; /* Algorithm 1 sent FILTER(k) in phase 1 */
+    } else {
+        for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+            u[k] = dat_zero();
+            task->w[k] = dat_zero();
+        }
+    }
     send_command(task, u);
     for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
         task->last_u[k] = u[k];
     }
     task->last_status = task->status;
+    task->last_filter = (uint8_t)filter_sent;
     task->have_last = 1;
     task->step++;
     task->have_sensor = 0;
     task->w_mask = 0;
 }
 
-/* rel: the relative positions, in their own format (dat_relpos_t, the same C
- * type as dat_real_t in every build; one function for both, so that the image
- * holds one copy of the conversion) */
+/* The wire's doubles -> the core's arithmetic.  rel: the relative positions,
+ * in their own format (dat_relpos_t, the same C type as dat_real_t in every
+ * build; one function for both, so that the image holds one copy of the
+ * conversion).  A value beyond the format (fixed point: |x_i - x_j| >= 2048 m
+ * in Q11.20, |v| >= 65536 in Q16.15) is clamped and counted in the agent's
+ * saturation counter, the one COMMAND reports (docs/fixed-point.md); the
+ * floating-point builds never count. */
 _Static_assert(_Generic((dat_relpos_t)0, dat_real_t: 1, default: 0), "dat_relpos_t is dat_real_t's type");
-static void copy_vec_(dat_real_t dst[DAT_MAX_DIM], const double src[3], unsigned dim, int rel)
+static void copy_vec_(dat_cm_task_t *task, dat_real_t dst[DAT_MAX_DIM], const double src[3], unsigned dim,
+                      int rel)
 {
+    dat_satcount_t *sat = &task->agent.saturations;
     for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
-        dst[k] = (k >= dim) ? dat_zero() : (rel ? dat_relpos_from_double(src[k]) : dat_from_double(src[k]));
+        dst[k] = (k >= dim) ? dat_zero()
+                            : (rel ? dat_relpos_from_double_sat(src[k], sat) : dat_from_double_sat(src[k], sat));
     }
 }
 
@@ -153,11 +182,12 @@ static int sensor_matches(const dat_cm_task_t *task, const dat_sensor_t *m)
 static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 {
     /* lcm-gen allocates num_neighbors-sized arrays: refuse what the arena
-     * (sized for DAT_MAX_NEIGHBORS) cannot hold before decoding. */
+     * (sized for DAT_MAX_NEIGHBORS) cannot hold before decoding.  Trailing
+     * bytes after the message are refused, as by the POSIX port. */
     const int8_t n = len > SENSOR_NUM_NEIGHBORS_OFFSET ? (int8_t)payload[SENSOR_NUM_NEIGHBORS_OFFSET] : -1;
     dat_lcm_arena_reset();
     if (len <= SENSOR_NUM_NEIGHBORS_OFFSET || n < 0 || n > DAT_MAX_NEIGHBORS ||
-        dat_sensor_t_decode(payload, 0, len, &task->msg) < 0 || !sensor_matches(task, &task->msg)) {
+        dat_sensor_t_decode(payload, 0, len, &task->msg) != (int)len || !sensor_matches(task, &task->msg)) {
         task->rejected++;
         return;
     }
@@ -170,8 +200,11 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
         return;
     }
     if (task->have_last && !task->have_sensor && m->step == task->step - 1) {
-        /* a repeat of the step just done: the same filter and command again */
-        send_filter_k(task, m->step);
+        /* a repeat of the step just done (or refused): the same answer again,
+         * FILTER(k) only if it went out (Algorithm 1, phase 1 done) */
+        if (task->last_filter) {
+            send_filter_k(task, m->step);
+        }
         send_command_k(task, m->step, task->last_u, task->last_status);
         return;
     }
@@ -183,29 +216,24 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
     task->run = m->run;
     for (unsigned j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
         if (j < (unsigned)n) {
-            copy_vec_(task->sensors.rel_pos[j], m->rel_pos[j], dim, 1);
+            copy_vec_(task, task->sensors.rel_pos[j], m->rel_pos[j], dim, 1);
         } else {
-            copy_vec_(task->sensors.rel_pos[j], (const double[3]){0.0, 0.0, 0.0}, 0, 1);
+            copy_vec_(task, task->sensors.rel_pos[j], (const double[3]){0.0, 0.0, 0.0}, 0, 1);
         }
     }
-    copy_vec_(task->sensors.pos, m->pos, dim, 0);
-    copy_vec_(task->sensors.vel, m->vel, dim, 0);
-    copy_vec_(task->sensors.r, m->r, dim, 0);
-    copy_vec_(task->sensors.vr, m->vr, dim, 0);
-    copy_vec_(task->sensors.ar, m->ar, dim, 0);
+    copy_vec_(task, task->sensors.pos, m->pos, dim, 0);
+    copy_vec_(task, task->sensors.vel, m->vel, dim, 0);
+    copy_vec_(task, task->sensors.r, m->r, dim, 0);
+    copy_vec_(task, task->sensors.vr, m->vr, dim, 0);
+    copy_vec_(task, task->sensors.ar, m->ar, dim, 0);
 
-    /* Phase 1: publish w_i(k) (vel-free-fil) for the neighbours. */
+    /* Phase 1: publish w_i(k) (vel-free-fil) for the neighbours.  Refused
+     * (NaN or Inf): no FILTER(k); try_step refuses and skips the step
+     * (COMMAND(k) with the error code), kept like a step done, so that a
+     * repeated SENSOR(k) gets the same refusal. */
     task->status = dat_filter_output_keep(&task->agent, &task->sensors, task->w);
-    if (task->status != DAT_OK) {
-        /* Report and skip the step: u = 0 with the error code. */
-        const dat_real_t zero[DAT_MAX_DIM] = {0};
-        send_command(task, zero);
-        task->step++;
-        task->w_mask = 0;
-        return;
-    }
     task->have_sensor = 1;
-    if (task->cfg.core.algorithm == DAT_ALG1_VEL_FREE) {
+    if (task->status == DAT_OK && task->cfg.core.algorithm == DAT_ALG1_VEL_FREE) {
         send_filter(task);
     }
     try_step(task);
@@ -214,14 +242,14 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 static void on_filter(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 {
     dat_filter_t m;
-    if (dat_filter_t_decode(payload, 0, len, &m) < 0 || (task->run >= 0 && m.run != task->run) ||
+    if (dat_filter_t_decode(payload, 0, len, &m) != (int)len || (task->run >= 0 && m.run != task->run) ||
         m.step != task->step || m.dim != (int8_t)task->cfg.core.dim) {
         task->rejected++;
         return;
     }
     for (unsigned j = 0; j < task->cfg.core.num_neighbors; ++j) {
         if (task->cfg.neighbor_id[j] == m.agent) {
-            copy_vec_(task->neighbor_w[j], m.w, task->cfg.core.dim, 0);
+            copy_vec_(task, task->neighbor_w[j], m.w, task->cfg.core.dim, 0);
             task->w_mask |= 1u << j;
             try_step(task);
             return;

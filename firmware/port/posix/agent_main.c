@@ -135,6 +135,11 @@ static void reject(agent_t *a, dat_reject_t why)
                                                           : -1                                             \
                                                     : -1)
 
+/* The neighbour masks (bit j: neighbour slot j) shift 1u by num_neighbors
+ * (send_filter): defined only below unsigned's width. */
+_Static_assert(DAT_MAX_NEIGHBORS < 32 && sizeof(unsigned) * CHAR_BIT >= 32,
+               "agent_main.c: the neighbour bitmasks need DAT_MAX_NEIGHBORS <= 31");
+
 /* sends the stored FILTER to the neighbours in mask (bit j: neighbour slot j) */
 static void send_filter_to(agent_t *a, unsigned mask)
 {
@@ -282,8 +287,11 @@ static int sensor_msg_decode(const void *data, size_t len, dat_sensor_t *m, sens
     return pos;
 }
 
-/* Decodes and checks a sensor message; returns 0 with *s and *k, or -1 (counted). */
-static int decode_sensor(agent_t *a, const void *data, size_t len, dat_sensors_t *s, int64_t *k)
+/* Decodes and checks a sensor message; returns 0 with *s, *k and in *sat the
+ * saturations of its conversion (for the caller to add if it uses *s), or -1
+ * (counted as rejected). */
+static int decode_sensor(agent_t *a, const void *data, size_t len, dat_sensors_t *s, int64_t *k,
+                         dat_satcount_t *sat)
 {
     dat_sensor_t msg;
     sensor_store_t st;
@@ -293,7 +301,8 @@ static int decode_sensor(agent_t *a, const void *data, size_t len, dat_sensors_t
         return -1;
     }
     dat_reject_t why;
-    if (dat_port_sensors_from_msg(&a->id, &msg, s, &why) != 0) {
+    *sat = 0;
+    if (dat_port_sensors_from_msg_sat(&a->id, &msg, s, sat, &why) != 0) {
         reject(a, why);
         return -1;
     }
@@ -305,7 +314,8 @@ static void on_sensor(agent_t *a, const void *data, size_t len)
 {
     dat_sensors_t s;
     int64_t k;
-    if (decode_sensor(a, data, len, &s, &k) != 0) {
+    dat_satcount_t sat;
+    if (decode_sensor(a, data, len, &s, &k, &sat) != 0) {
         return;
     }
     if (a->state != ST_JOINING && k == a->cur_step) {
@@ -344,6 +354,7 @@ static void on_sensor(agent_t *a, const void *data, size_t len)
     a->last_plant_msg = now_s();
     a->cur_step = k;
     a->sensors = s;
+    a->core.saturations += sat; /* out-of-range wire values of the step's data */
     a->have_filter = 0;
     a->have_command = 0;
     a->filter_attempt = 0;
@@ -369,8 +380,11 @@ static void on_sensor(agent_t *a, const void *data, size_t len)
     }
 }
 
-/* Decodes and checks a neighbour's filter message; returns its slot or -1 (counted). */
-static int decode_filter(agent_t *a, const void *data, size_t len, dat_filter_t *msg, dat_real_t w[DAT_MAX_DIM])
+/* Decodes and checks a neighbour's filter message; returns its slot, with in
+ * *sat the saturations of w's conversion (for the caller to add if it keeps
+ * w), or -1 (counted as rejected). */
+static int decode_filter(agent_t *a, const void *data, size_t len, dat_filter_t *msg, dat_real_t w[DAT_MAX_DIM],
+                         dat_satcount_t *sat)
 {
     int used = dat_filter_t_decode(data, 0, (int)len, msg);
     if (used < 0) {
@@ -383,7 +397,8 @@ static int decode_filter(agent_t *a, const void *data, size_t len, dat_filter_t 
         return -1;
     }
     dat_reject_t why;
-    int slot = dat_port_w_from_msg(&a->id, msg, w, &why);
+    *sat = 0;
+    int slot = dat_port_w_from_msg_sat(&a->id, msg, w, sat, &why);
     if (slot < 0) {
         reject(a, why);
     }
@@ -394,7 +409,8 @@ static void on_filter(agent_t *a, const void *data, size_t len)
 {
     dat_filter_t msg;
     dat_real_t w[DAT_MAX_DIM];
-    int slot = decode_filter(a, data, len, &msg, w);
+    dat_satcount_t sat;
+    int slot = decode_filter(a, data, len, &msg, w, &sat);
     if (slot < 0) {
         return;
     }
@@ -426,6 +442,7 @@ static void on_filter(agent_t *a, const void *data, size_t len)
     s->valid[p] = 1;
     s->step[p] = msg.step;
     memcpy(s->w[p], w, sizeof s->w[p]);
+    a->core.saturations += sat;
     if (a->state == ST_WAIT_NEIGHBORS && msg.step == a->cur_step && neighbors_ready(a, a->cur_step)) {
         finish_step(a);
     }
@@ -460,7 +477,8 @@ static void rt_on_sensor(agent_t *a, const void *data, size_t len)
 {
     dat_sensors_t s;
     int64_t k;
-    if (decode_sensor(a, data, len, &s, &k) != 0) {
+    dat_satcount_t sat;
+    if (decode_sensor(a, data, len, &s, &k, &sat) != 0) {
         return;
     }
     a->last_plant_msg = now_s();
@@ -468,6 +486,7 @@ static void rt_on_sensor(agent_t *a, const void *data, size_t len)
         return; /* older than what we have (reordered / repeated) */
     }
     a->rt_sensors = s;
+    a->core.saturations += sat;
     a->rt_sensor_step = k;
     a->rt_have_sensor = 1;
     a->rt_new_sensor = 1;
@@ -480,7 +499,8 @@ static void rt_on_filter(agent_t *a, const void *data, size_t len)
 {
     dat_filter_t msg;
     dat_real_t w[DAT_MAX_DIM];
-    int slot = decode_filter(a, data, len, &msg, w);
+    dat_satcount_t sat;
+    int slot = decode_filter(a, data, len, &msg, w, &sat);
     if (slot < 0) {
         return;
     }
@@ -494,6 +514,7 @@ static void rt_on_filter(agent_t *a, const void *data, size_t len)
     s->rt_fresh = 1;
     s->rt_step = msg.step;
     memcpy(s->rt_w, w, sizeof s->rt_w);
+    a->core.saturations += sat;
 }
 
 /* the periodic task: one execution on the latest data */
@@ -704,7 +725,9 @@ int main(int argc, char **argv)
         case 'N':
             nnb = parse_list(optarg, nb, 64);
             for (int j = 0; j < nnb; ++j) {
-                if (nb[j] != (double)(int32_t)nb[j]) {
+                /* an id as --id takes it, 0..65535, before the conversion
+                 * (NaN, 1e10 or 4294967297 would not fit an int32_t) */
+                if (!(nb[j] >= 0.0 && nb[j] <= 65535.0) || nb[j] != (double)(int32_t)nb[j]) {
                     nnb = -1;
                 }
             }
@@ -792,7 +815,7 @@ int main(int argc, char **argv)
     cfg.gamma = dat_port_real(gamma_);
     cfg.kappa = dat_port_real(kappa);
     cfg.dt = dat_port_real(dt);
-    cfg.dt_fine = dat_dt_from_double(dt); /* the period's own format (Q0.31 in fixed) */
+    cfg.dt_fine = dat_port_dt(dt); /* the period's own format (Q0.31 in fixed) */
     cfg.boundary_eps = dat_port_real(eps);
     for (int k = 0; k < DAT_MAX_DIM; ++k) {
         cfg.upsilon0[k] = dat_port_real(ups0[k]);

@@ -13,8 +13,8 @@ static int finite3(const double v[3])
     return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
 }
 
-int dat_port_sensors_from_msg(const dat_port_ident_t *id, const dat_sensor_t *msg,
-                              dat_sensors_t *out, dat_reject_t *why)
+int dat_port_sensors_from_msg_sat(const dat_port_ident_t *id, const dat_sensor_t *msg,
+                                  dat_sensors_t *out, dat_satcount_t *sat, dat_reject_t *why)
 {
     if (msg->run != id->run) {
         *why = DAT_REJ_RUN;
@@ -47,22 +47,24 @@ int dat_port_sensors_from_msg(const dat_port_ident_t *id, const dat_sensor_t *ms
         *why = DAT_REJ_NONFINITE;
         return -1;
     }
+    /* finite, but possibly beyond the core's format (fixed point: |x_i - x_j|
+     * >= 2048 m in Q11.20, |v| >= 65536 in Q16.15): clamped, counted in *sat */
     memset(out, 0, sizeof *out);
     for (int k = 0; k < id->dim; ++k) {
         for (int j = 0; j < id->num_neighbors; ++j) {
-            out->rel_pos[j][k] = dat_relpos_from_double(msg->rel_pos[j][k]);
+            out->rel_pos[j][k] = dat_relpos_from_double_sat(msg->rel_pos[j][k], sat);
         }
-        out->pos[k] = dat_from_double(msg->pos[k]);
-        out->vel[k] = dat_from_double(msg->vel[k]);
-        out->r[k] = dat_from_double(msg->r[k]);
-        out->vr[k] = dat_from_double(msg->vr[k]);
-        out->ar[k] = dat_from_double(msg->ar[k]);
+        out->pos[k] = dat_from_double_sat(msg->pos[k], sat);
+        out->vel[k] = dat_from_double_sat(msg->vel[k], sat);
+        out->r[k] = dat_from_double_sat(msg->r[k], sat);
+        out->vr[k] = dat_from_double_sat(msg->vr[k], sat);
+        out->ar[k] = dat_from_double_sat(msg->ar[k], sat);
     }
     return 0;
 }
 
-int dat_port_w_from_msg(const dat_port_ident_t *id, const dat_filter_t *msg,
-                        dat_real_t w[DAT_MAX_DIM], dat_reject_t *why)
+int dat_port_w_from_msg_sat(const dat_port_ident_t *id, const dat_filter_t *msg,
+                            dat_real_t w[DAT_MAX_DIM], dat_satcount_t *sat, dat_reject_t *why)
 {
     if (msg->run != id->run) {
         *why = DAT_REJ_RUN;
@@ -91,7 +93,7 @@ int dat_port_w_from_msg(const dat_port_ident_t *id, const dat_filter_t *msg,
         return -1;
     }
     for (int k = 0; k < DAT_MAX_DIM; ++k) {
-        w[k] = k < id->dim ? dat_from_double(msg->w[k]) : dat_zero();
+        w[k] = k < id->dim ? dat_from_double_sat(msg->w[k], sat) : dat_zero();
     }
     return slot;
 }

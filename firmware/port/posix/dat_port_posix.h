@@ -1,12 +1,18 @@
 /*
  * dat_port_posix.h - the POSIX port's seam between wire messages (LCM types,
- * doubles) and the firmware core (dat_real_t).  Every conversion from or to
- * the core's arithmetic happens here and nowhere else, so a fixed-point build
- * changes nothing on the wire.
+ * doubles) and the firmware core (dat_real_t).  Every conversion of the POSIX
+ * agent from or to the core's arithmetic happens here (this header and
+ * dat_port_posix.c) and nowhere else, so a fixed-point build changes nothing
+ * on the wire.  A finite wire value beyond the core's format is clamped (fixed
+ * point only) and counted: the _sat functions add one event per clamped value
+ * to *sat (NULL: not counted), which the agent adds to the saturation counter
+ * of its core (agent->saturations, reported in COMMAND and the run summary)
+ * for the messages it uses (docs/fixed-point.md).
  */
 #ifndef DAT_PORT_POSIX_H
 #define DAT_PORT_POSIX_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #include "dat/dat.h"
@@ -39,14 +45,27 @@ typedef struct {
 } dat_port_ident_t;
 
 /* Checks a sensor message for this agent; on success fills the core's sensor
- * struct (rel_pos in slot order).  Returns -1 and sets *why on rejection. */
-int dat_port_sensors_from_msg(const dat_port_ident_t *id, const dat_sensor_t *msg,
-                              dat_sensors_t *out, dat_reject_t *why);
+ * struct (rel_pos in slot order), out-of-range values counted in *sat.
+ * Returns -1 and sets *why on rejection (NaN or Inf: DAT_REJ_NONFINITE). */
+int dat_port_sensors_from_msg_sat(const dat_port_ident_t *id, const dat_sensor_t *msg,
+                                  dat_sensors_t *out, dat_satcount_t *sat, dat_reject_t *why);
 
 /* Checks a neighbour's filter message; returns its slot (0..num_neighbors-1)
- * and fills w, or -1 with *why. */
-int dat_port_w_from_msg(const dat_port_ident_t *id, const dat_filter_t *msg,
-                        dat_real_t w[DAT_MAX_DIM], dat_reject_t *why);
+ * and fills w (out-of-range values counted in *sat), or -1 with *why. */
+int dat_port_w_from_msg_sat(const dat_port_ident_t *id, const dat_filter_t *msg,
+                            dat_real_t w[DAT_MAX_DIM], dat_satcount_t *sat, dat_reject_t *why);
+
+/* The same without a counter (clamped, not counted). */
+static inline int dat_port_sensors_from_msg(const dat_port_ident_t *id, const dat_sensor_t *msg,
+                                            dat_sensors_t *out, dat_reject_t *why)
+{
+    return dat_port_sensors_from_msg_sat(id, msg, out, NULL, why);
+}
+static inline int dat_port_w_from_msg(const dat_port_ident_t *id, const dat_filter_t *msg,
+                                      dat_real_t w[DAT_MAX_DIM], dat_reject_t *why)
+{
+    return dat_port_w_from_msg_sat(id, msg, w, NULL, why);
+}
 
 /* Fills the outgoing messages from the core's outputs. */
 void dat_port_filter_to_msg(const dat_port_ident_t *id, int64_t step, const dat_real_t w[DAT_MAX_DIM],
@@ -56,5 +75,9 @@ void dat_port_command_to_msg(const dat_port_ident_t *id, int64_t step, const dat
 
 /* Converts a configuration value given as double (command line) to the core. */
 static inline dat_real_t dat_port_real(double v) { return dat_from_double(v); }
+
+/* The control period in s (command line) in its own format, for cfg.dt_fine
+ * (Q0.31 in the fixed build; dat_real_t in the others). */
+static inline dat_dt_t dat_port_dt(double seconds) { return dat_dt_from_double(seconds); }
 
 #endif /* DAT_PORT_POSIX_H */

@@ -90,7 +90,8 @@ typedef struct {
      * dat_dt_from_double(dt_seconds).  0 (what a zeroed config holds): the
      * core takes dt above (dat_dt_from_real(dt)).  It matters for the fixed
      * build only, where dt has a finer format than dat_real_t (Q0.31 instead
-     * of Q16.15: 1 ms is exact to 2.3e-7 instead of +0.71 %); in the
+     * of Q16.15: 1 ms is 2147484 LSB, +1.64e-7 relative, instead of 33 LSB,
+     * +0.71 %; half an LSB is 2.3e-7 of 1 ms); in the
      * floating-point builds dat_dt_t is dat_real_t and both give the same. */
     dat_dt_t dt_fine;
 } dat_config_t;
@@ -157,7 +158,9 @@ dat_err_t dat_filter_output_keep(dat_agent_t *agent, const dat_sensors_t *sensor
  * ups_i(k+1) by forward Euler of (vel-free-fil-in) / (ini-free-fil-in).
  * neighbor_w holds w_j(k) of the same step k (Algorithm 1; may be NULL for
  * Algorithm 2).  w_out (may be NULL) receives w_i(k).  On error the state is
- * left untouched and u_out is zeroed. */
+ * left untouched and u_out is zeroed.  Every call, successful or not, uses
+ * up a kept phase 1: the next dat_step runs phase 1 itself unless
+ * dat_filter_output_keep is called again. */
 dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
                    const dat_neighbor_w_t *neighbor_w, dat_real_t u_out[DAT_MAX_DIM],
                    dat_real_t w_out[DAT_MAX_DIM]);

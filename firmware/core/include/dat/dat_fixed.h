@@ -16,8 +16,12 @@
  *
  * Rules (the tests in tests/unit/test_fixed_arith.c check each one):
  *  - Storage int32, products in int64 (one SMULL on Cortex-M3), no signed
- *    overflow anywhere: sums are formed in int64, negative values are never
- *    shifted (shifts act on magnitudes only).
+ *    overflow anywhere: sums stay 32-bit with the overflow flag of
+ *    __builtin_add_overflow / __builtin_sub_overflow (GCC, Clang), formed in
+ *    int64 only by the portable fallback (-DDAT_FIXED_PORTABLE, other
+ *    compilers); the >> of the fast product path acts on a negative int64
+ *    (an arithmetic shift on GCC and Clang, see DAT_FIXED_DEFINE_MUL_), the
+ *    portable path shifts magnitudes only.
  *  - The representable range is symmetric, [-DAT_FIXED_MAX, +DAT_FIXED_MAX]
  *    with DAT_FIXED_MAX = INT32_MAX.  Results outside it are clamped to the
  *    nearest bound and counted: one event per clamped result, added to *sat

@@ -1,0 +1,482 @@
+/*
+ * test_ports.c - CMocka unit tests of the two ports' message handling on the
+ * host, in the arithmetic of the build (-DDAT_ARITH_DOUBLE / _FLOAT / _FIXED;
+ * the Cortex-M3 image is fixed point, the M4F float):
+ *
+ *  - the Cortex-M port's periodic task (firmware/port/cortex-m/dat_cm_task.c)
+ *    through its entry point for a received payload, dat_cm_task_on_payload();
+ *    the link (dat_link.h) is this file's: every frame the task sends is
+ *    parsed back (dat_frame.c) and decoded;
+ *  - the POSIX port's wire-to-core conversions (firmware/port/posix/
+ *    dat_port_posix.c).
+ *
+ * Built by tests/unit/ports.mk, with lcm-gen's code (no pubsub) whose
+ * malloc/free go to the arena stand-in below (unit_cm_arena.h), as on the
+ * target.  The step protocol under test is dat.h's two-phase step (phase 1
+ * (vel-free-fil) w_i(k), phase 2 (vel-free-control) u_i(k)); the conversion
+ * tests hold the ports to docs/fixed-point.md: a finite wire value beyond the
+ * core's format (Q11.20 for x_i - x_j: |x| < 2048 m; Q16.15 otherwise) is
+ * clamped and counted in the agent's saturations, the floating-point builds
+ * never count.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "dat/dat.h"
+#include "dat_cm.h"
+#include "dat_command_t.h"
+#include "dat_filter_t.h"
+#include "dat_frame.h"
+#include "dat_link.h"
+#include "dat_port_posix.h"
+#include "dat_sensor_t.h"
+
+#define RUN 7
+#define FAR 3000.0 /* m: beyond Q11.20's +-2048 m */
+
+/* ------------------------------------------------ LCM arena stand-in */
+
+void *unit_cm_arena_malloc(size_t size);
+void unit_cm_arena_free(void *ptr);
+
+#define R8(x) (((x) + 7u) & ~(size_t)7u)
+static uint64_t arena[(R8(4u * DAT_MAX_NEIGHBORS) + R8(sizeof(double *) * DAT_MAX_NEIGHBORS) +
+                       24u * DAT_MAX_NEIGHBORS + 7u) / 8u];
+static size_t arena_used;
+
+void dat_lcm_arena_reset(void) { arena_used = 0; }
+
+void *unit_cm_arena_malloc(size_t size)
+{
+    const size_t rounded = R8(size);
+    if (size == 0 || size > sizeof(arena) || rounded > sizeof(arena) - arena_used) {
+        return NULL;
+    }
+    void *p = (uint8_t *)arena + arena_used;
+    arena_used += rounded;
+    return p;
+}
+
+void unit_cm_arena_free(void *ptr) { (void)ptr; }
+
+/* ------------------------------------------------ the link: what the task sent */
+
+static dat_frame_rx_t tx_rx;
+static dat_filter_t sent_f[4];
+static dat_command_t sent_c[4];
+static unsigned nf, nc, n_other;
+
+void dat_link_init(void) {}
+
+size_t dat_link_read(uint8_t *buf, size_t max)
+{
+    (void)buf;
+    (void)max;
+    return 0;
+}
+
+void dat_link_write(const uint8_t *buf, size_t n)
+{
+    for (size_t i = 0; i < n; ++i) {
+        const uint16_t len = dat_frame_rx_feed(&tx_rx, buf[i]);
+        if (len == 0) {
+            continue;
+        }
+        dat_filter_t f;
+        dat_command_t c;
+        if (dat_filter_t_decode(tx_rx.payload, 0, len, &f) == (int)len) {
+            assert_true(nf < 4);
+            sent_f[nf++] = f;
+        } else if (dat_command_t_decode(tx_rx.payload, 0, len, &c) == (int)len) {
+            assert_true(nc < 4);
+            sent_c[nc++] = c;
+        } else {
+            n_other++; /* hello */
+        }
+    }
+}
+
+static void sent_reset(void)
+{
+    nf = nc = n_other = 0;
+}
+
+/* ------------------------------------------------ fixtures */
+
+static dat_cm_task_t task;
+
+/* Agent 0 of a ring, neighbours 1 and 3, p = 2, paper case 1's gains. */
+static void task_start(dat_algorithm_t alg)
+{
+    dat_cm_config_t cfg;
+    memset(&cfg, 0, sizeof cfg);
+    cfg.run = RUN;
+    cfg.agent_id = 0;
+    cfg.neighbor_id[0] = 1;
+    cfg.neighbor_id[1] = 3;
+    cfg.core.algorithm = alg;
+    cfg.core.dim = 2;
+    cfg.core.num_neighbors = 2;
+    cfg.core.alpha = dat_from_double(20.0);
+    cfg.core.beta = dat_from_double(400.0);
+    cfg.core.gamma = dat_from_double(5.0);
+    cfg.core.kappa = dat_from_double(1.0);
+    cfg.core.dt = dat_from_double(0.001);
+    cfg.core.dt_fine = dat_dt_from_double(0.001);
+    cfg.core.boundary_eps = dat_zero();
+    assert_int_equal(dat_cm_task_init(&task, &cfg), DAT_OK);
+    dat_frame_rx_init(&tx_rx);
+    sent_reset();
+}
+
+static uint8_t payload[DAT_FRAME_MAX_PAYLOAD + 8u];
+
+/* SENSOR(step) for agent 0: x_0 - x_1 = (rel00, 0.25), x_0 - x_3 = (-0.5,
+ * 0.125), a^r = (ar0, 0.0625); extra trailing zero bytes after it. */
+static void send_sensor(int64_t step, double rel00, double ar0, unsigned extra)
+{
+    int32_t nb[2] = {1, 3};
+    double rel[2][3] = {{rel00, 0.25, 0.0}, {-0.5, 0.125, 0.0}};
+    double *rows[2] = {rel[0], rel[1]};
+    dat_sensor_t m;
+    memset(&m, 0, sizeof m);
+    m.run = RUN;
+    m.step = step;
+    m.t = 0.001 * (double)step;
+    m.agent = 0;
+    m.dim = 2;
+    m.num_neighbors = 2;
+    m.neighbor = nb;
+    m.rel_pos = rows;
+    m.ar[0] = ar0;
+    m.ar[1] = 0.0625;
+    const int n = dat_sensor_t_encode(payload, 0, (int)sizeof(payload) - 8, &m);
+    assert_true(n > 0);
+    memset(payload + n, 0, extra);
+    dat_cm_task_on_payload(&task, payload, (uint16_t)((unsigned)n + extra));
+}
+
+/* FILTER(step) of neighbour `from`: w_j = (w0, -0.25); extra trailing bytes. */
+static void send_filter(int64_t step, int32_t from, double w0, unsigned extra)
+{
+    dat_filter_t m;
+    memset(&m, 0, sizeof m);
+    m.run = RUN;
+    m.step = step;
+    m.agent = from;
+    m.dim = 2;
+    m.w[0] = w0;
+    m.w[1] = -0.25;
+    const int n = dat_filter_t_encode(payload, 0, (int)sizeof(payload) - 8, &m);
+    assert_true(n > 0);
+    memset(payload + n, 0, extra);
+    dat_cm_task_on_payload(&task, payload, (uint16_t)((unsigned)n + extra));
+}
+
+/* Step k of Algorithm 1 done: the sensor, both neighbours' filters. */
+static void step_done(int64_t k)
+{
+    sent_reset();
+    send_sensor(k, 1.5, 0.5, 0);
+    send_filter(k, 1, 0.125, 0);
+    send_filter(k, 3, -0.375, 0);
+    assert_int_equal(nf, 1);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].step, k);
+    assert_int_equal(sent_c[0].status, 0);
+}
+
+/* The one COMMAND(k) that refuses step k: error code, u = 0, w = 0, no FILTER. */
+static void assert_refusal(int64_t k)
+{
+    assert_int_equal(nf, 0);
+    assert_int_equal(nc, 1);
+    assert_int_equal(n_other, 0);
+    assert_int_equal(sent_c[0].step, k);
+    assert_int_equal(sent_c[0].status, DAT_ERR_NONFINITE);
+    for (unsigned d = 0; d < 3; ++d) {
+        assert_true(sent_c[0].u[d] == 0.0);
+        assert_true(sent_c[0].w[d] == 0.0);
+    }
+}
+
+/* ======================================== Cortex-M task: refused steps */
+
+/* Sensor data the core refuses (a^r NaN) in step k > 0: COMMAND(k) with the
+ * error code and no FILTER; a repeated SENSOR(k) gets the same refusal
+ * again, not the previous step's w and u with status 0; step k + 1 runs. */
+static void test_cm_refused_step_repeat(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+    step_done(0);
+    const double w_prev = sent_f[0].w[0];
+    assert_true(w_prev != 0.0);
+
+    // Test + Assert: refused
+    sent_reset();
+    send_sensor(1, 1.5, (double)NAN, 0);
+    assert_refusal(1);
+
+    // Test + Assert: the repeat, twice
+    for (int rep = 0; rep < 2; ++rep) {
+        sent_reset();
+        send_sensor(1, 1.5, (double)NAN, 0);
+        assert_refusal(1);
+    }
+    assert_int_equal(task.rejected, 0);
+    assert_int_equal(task.step, 2);
+
+    // Test + Assert: the next step runs as usual, its repeat answered as done
+    step_done(2);
+    sent_reset();
+    send_sensor(2, 1.5, 0.5, 0);
+    assert_int_equal(nf, 1);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_f[0].step, 2);
+    assert_int_equal(sent_c[0].step, 2);
+    assert_int_equal(sent_c[0].status, 0);
+}
+
+/* The same at step 0, before any step was done. */
+static void test_cm_refused_first_step_repeat(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+
+    // Test + Assert
+    send_sensor(0, 1.5, (double)NAN, 0);
+    assert_refusal(0);
+    sent_reset();
+    send_sensor(0, 1.5, (double)NAN, 0);
+    assert_refusal(0);
+    step_done(1);
+}
+
+/* Algorithm 2 communicates no w (as the POSIX port): neither a step nor its
+ * repeat sends FILTER; a refused step is refused again on a repeat. */
+static void test_cm_alg2_repeat_no_filter(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG2_INI_FREE);
+
+    // Test + Assert: a step and its repeat
+    send_sensor(0, 1.5, 0.5, 0);
+    assert_int_equal(nf, 0);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].status, 0);
+    const double u0 = sent_c[0].u[0];
+    sent_reset();
+    send_sensor(0, 1.5, 0.5, 0);
+    assert_int_equal(nf, 0);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].status, 0);
+    assert_true(sent_c[0].u[0] == u0);
+
+    // Test + Assert: refused, and its repeat
+    sent_reset();
+    send_sensor(1, 1.5, (double)NAN, 0);
+    assert_refusal(1);
+    sent_reset();
+    send_sensor(1, 1.5, (double)NAN, 0);
+    assert_refusal(1);
+}
+
+/* ======================================== Cortex-M task: trailing bytes */
+
+/* A SENSOR or FILTER with bytes after the message is refused (counted in
+ * rejected, nothing sent, nothing used), as by the POSIX port. */
+static void test_cm_trailing_bytes_rejected(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+
+    // Test + Assert: sensor
+    send_sensor(0, 1.5, 0.5, 1);
+    assert_int_equal(task.rejected, 1);
+    assert_int_equal(nf + nc, 0);
+    assert_int_equal(task.have_sensor, 0);
+
+    // Test + Assert: filter (after a good sensor)
+    send_sensor(0, 1.5, 0.5, 0);
+    assert_int_equal(nf, 1);
+    send_filter(0, 1, 0.125, 3);
+    assert_int_equal(task.rejected, 2);
+    assert_int_equal(task.w_mask, 0u);
+    send_filter(0, 1, 0.125, 0);
+    send_filter(0, 3, -0.375, 0);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].status, 0);
+    assert_int_equal(sent_c[0].rejected, 2);
+}
+
+/* ======================================== conversions: counted saturation */
+
+/* x_0 - x_1 = 3000 m: fixed point clamps it to Q11.20's bound, +2048 - 2^-20 m,
+ * and counts one saturation as soon as the sensor is taken in (phase 1's own
+ * saturations join the counter in dat_step); COMMAND reports it.  float and
+ * double: exact, nothing counted. */
+static void test_cm_relpos_beyond_format_counted(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+
+    // Test
+    send_sensor(0, FAR, 0.5, 0);
+
+    // Assert
+#if defined(DAT_ARITH_FIXED)
+    assert_int_equal(task.agent.saturations, 1);
+    assert_int_equal(task.sensors.rel_pos[0][0], DAT_FIXED_MAX);
+#else
+    assert_int_equal(task.agent.saturations, 0);
+    assert_true(dat_relpos_to_double(task.sensors.rel_pos[0][0]) == FAR);
+#endif
+    send_filter(0, 1, 0.125, 0);
+    send_filter(0, 3, -0.375, 0);
+    assert_int_equal(nc, 1);
+#if defined(DAT_ARITH_FIXED)
+    assert_true(sent_c[0].saturations >= 1);
+#else
+    assert_int_equal(sent_c[0].saturations, 0);
+#endif
+    assert_int_equal(sent_c[0].saturations, (int32_t)task.agent.saturations);
+}
+
+/* A neighbour's w_j beyond Q16.15 (|w| >= 65536) is counted too. */
+static void test_cm_filter_beyond_format_counted(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+    send_sensor(0, 1.5, 0.5, 0);
+
+    // Test
+    send_filter(0, 1, 1e6, 0);
+
+    // Assert
+#if defined(DAT_ARITH_FIXED)
+    assert_int_equal(task.agent.saturations, 1);
+#else
+    assert_int_equal(task.agent.saturations, 0);
+#endif
+}
+
+static dat_port_ident_t posix_ident(void)
+{
+    dat_port_ident_t id;
+    memset(&id, 0, sizeof id);
+    id.run = RUN;
+    id.id = 0;
+    id.n = 4;
+    id.num_neighbors = 2;
+    id.neighbor[0] = 1;
+    id.neighbor[1] = 3;
+    id.dim = 2;
+    return id;
+}
+
+/* The POSIX port's sensor conversion: rel_pos 3000 m and pos 70000 m are
+ * clamped and counted (fixed), exact and not counted (float, double); a
+ * message within the formats counts nothing; NULL counts nothing. */
+static void test_posix_sensor_beyond_format_counted(void **state)
+{
+    (void)state;
+    // Fixture
+    const dat_port_ident_t id = posix_ident();
+    int32_t nb[2] = {1, 3};
+    double rel[2][3] = {{FAR, 0.25, 0.0}, {-0.5, 0.125, 0.0}};
+    double *rows[2] = {rel[0], rel[1]};
+    dat_sensor_t m;
+    memset(&m, 0, sizeof m);
+    m.run = RUN;
+    m.agent = 0;
+    m.dim = 2;
+    m.num_neighbors = 2;
+    m.neighbor = nb;
+    m.rel_pos = rows;
+    m.pos[1] = 70000.0;
+    dat_sensors_t s;
+    dat_reject_t why;
+    dat_satcount_t sat = 0;
+
+    // Test
+    assert_int_equal(dat_port_sensors_from_msg_sat(&id, &m, &s, &sat, &why), 0);
+
+    // Assert
+#if defined(DAT_ARITH_FIXED)
+    assert_int_equal(sat, 2);
+    assert_int_equal(s.rel_pos[0][0], DAT_FIXED_MAX);
+    assert_int_equal(s.pos[1], DAT_FIXED_MAX);
+#else
+    assert_int_equal(sat, 0);
+    assert_true(dat_relpos_to_double(s.rel_pos[0][0]) == FAR);
+    assert_true(dat_to_double(s.pos[1]) == 70000.0);
+#endif
+
+    // Test + Assert: within the formats; and without a counter
+    rel[0][0] = -2047.5;
+    m.pos[1] = -65535.5;
+    sat = 0;
+    assert_int_equal(dat_port_sensors_from_msg_sat(&id, &m, &s, &sat, &why), 0);
+    assert_int_equal(sat, 0);
+    assert_true(dat_relpos_to_double(s.rel_pos[0][0]) == -2047.5);
+    assert_int_equal(dat_port_sensors_from_msg(&id, &m, &s, &why), 0);
+}
+
+/* The POSIX port's filter conversion: w beyond Q16.15 counted (fixed only). */
+static void test_posix_filter_beyond_format_counted(void **state)
+{
+    (void)state;
+    // Fixture
+    const dat_port_ident_t id = posix_ident();
+    dat_filter_t m;
+    memset(&m, 0, sizeof m);
+    m.run = RUN;
+    m.agent = 3;
+    m.dim = 2;
+    m.w[0] = -1e6;
+    m.w[1] = 0.5;
+    dat_real_t w[DAT_MAX_DIM];
+    dat_reject_t why;
+    dat_satcount_t sat = 0;
+
+    // Test
+    assert_int_equal(dat_port_w_from_msg_sat(&id, &m, w, &sat, &why), 1);
+
+    // Assert
+#if defined(DAT_ARITH_FIXED)
+    assert_int_equal(sat, 1);
+    assert_int_equal(w[0], -DAT_FIXED_MAX);
+#else
+    assert_int_equal(sat, 0);
+    assert_true(dat_to_double(w[0]) == -1e6);
+#endif
+    assert_true(dat_to_double(w[1]) == 0.5);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_cm_refused_step_repeat),
+        cmocka_unit_test(test_cm_refused_first_step_repeat),
+        cmocka_unit_test(test_cm_alg2_repeat_no_filter),
+        cmocka_unit_test(test_cm_trailing_bytes_rejected),
+        cmocka_unit_test(test_cm_relpos_beyond_format_counted),
+        cmocka_unit_test(test_cm_filter_beyond_format_counted),
+        cmocka_unit_test(test_posix_sensor_beyond_format_counted),
+        cmocka_unit_test(test_posix_filter_beyond_format_counted),
+    };
+    return cmocka_run_group_tests_name("ports (" DAT_ARITH_NAME ")", tests, NULL, NULL);
+}
