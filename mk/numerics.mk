@@ -81,7 +81,8 @@ numerics-bl-dt: $(NUM_BINS) $(B)/dat-scenario $(VENV_STAMP)
 	    | tee $(NUM_DIR)/bl-dt.txt
 
 # --periods N with case 1's own N (20 s / 20000 = the dt that "0.001" parses to) must be the run
-# itself, every figure to the last bit, in every arithmetic; a count that is not whole is refused.
+# itself, every figure to the last bit, in every arithmetic; N = 40000 must run 40000 steps of
+# 0.5 ms (other figures); a count that is not whole is refused.
 .PHONY: test-numerics-periods
 test-numerics-periods: $(NUM_BINS)
 	@set -e; for a in $(NUM_ARITHS); do \
@@ -89,9 +90,14 @@ test-numerics-periods: $(NUM_BINS)
 	    $(NUM_DIR)/$$a/dat-numerics sil/scenarios/paper-case1.scn --periods 20000 --json $(NUM_DIR)/periods-20000-$$a.json; \
 	    cmp $(NUM_DIR)/periods-own-$$a.json $(NUM_DIR)/periods-20000-$$a.json \
 	        || { echo "test-numerics-periods: $$a: --periods 20000 differs from the scenario's own dt"; exit 1; }; \
+	    $(NUM_DIR)/$$a/dat-numerics sil/scenarios/paper-case1.scn --periods 40000 --json $(NUM_DIR)/periods-40000-$$a.json; \
+	    $(NUM_PY) -c 'import json, sys; o, h = (json.load(open(f)) for f in sys.argv[1:3]); \
+	        sys.exit(0 if (h["dt"], h["steps"]) == (0.0005, 40000) and h["max_vel_err"] != o["max_vel_err"] \
+	                 else "test-numerics-periods: --periods 40000 gave dt %s, %s steps" % (h["dt"], h["steps"]))' \
+	        $(NUM_DIR)/periods-own-$$a.json $(NUM_DIR)/periods-40000-$$a.json || exit 1; \
 	    for bad in 0 1.5 -3 x; do \
 	        if $(NUM_DIR)/$$a/dat-numerics sil/scenarios/paper-case1.scn --periods $$bad > /dev/null 2>&1; then \
 	            echo "test-numerics-periods: $$a: --periods $$bad was accepted"; exit 1; fi; \
 	    done; \
-	done; echo "test-numerics-periods: --periods 20000 = case 1 bit for bit ($(NUM_ARITHS)); bad counts refused"
+	done; echo "test-numerics-periods: --periods 20000 = case 1 bit for bit, 40000 = 0.5 ms ($(NUM_ARITHS)); bad counts refused"
 TEST_TARGETS += test-numerics-periods

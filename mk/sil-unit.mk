@@ -3,7 +3,9 @@
 #                          tests/unit/test_truth_encode.c with sil/truth_encode.c
 #                          (against lcm-gen's encoder) and
 #                          tests/unit/test_eventlog_write.c with sil/eventlog_write.c
-#                          (against liblcm's event log writer), plain and ASan+UBSan
+#                          (against liblcm's event log writer) and
+#                          tests/unit/test_transport_faults.c with sil/transport.c
+#                          (the seeded fault decisions), plain and ASan+UBSan
 .PHONY: test-sil-unit
 TEST_TARGETS += test-sil-unit
 
@@ -42,7 +44,18 @@ $(SIL_UNIT_DIR)/test_eventlog_write-san: $(EVLOG_SRC) tests/unit/unit_rng.h sil/
 	@mkdir -p $(@D)
 	$(CC) $(EVLOG_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(EVLOG_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
 
-test-sil-unit: $(SIL_UNIT_DIR)/test_expr $(SIL_UNIT_DIR)/test_expr-san \
+TP_FAULT_SRC := tests/unit/test_transport_faults.c sil/transport.c
+
+$(SIL_UNIT_DIR)/test_transport_faults: $(TP_FAULT_SRC) sil/transport.h | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(TP_FAULT_SRC) $(SIL_UNIT_LIBS) -o $@
+
+$(SIL_UNIT_DIR)/test_transport_faults-san: $(TP_FAULT_SRC) sil/transport.h | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(TP_FAULT_SRC) $(SIL_UNIT_LIBS) -o $@
+
+test-sil-unit: $(SIL_UNIT_DIR)/test_transport_faults $(SIL_UNIT_DIR)/test_transport_faults-san \
+               $(SIL_UNIT_DIR)/test_expr $(SIL_UNIT_DIR)/test_expr-san \
                $(SIL_UNIT_DIR)/test_truth_encode $(SIL_UNIT_DIR)/test_truth_encode-san \
                $(SIL_UNIT_DIR)/test_eventlog_write $(SIL_UNIT_DIR)/test_eventlog_write-san
 	@for b in $^; do echo "--- $$b"; $$b || exit 1; done

@@ -834,8 +834,10 @@ int main(int argc, char **argv)
         if (sil_now() - tj > join_timeout) {
             char miss[256];
             name_missing(miss, sizeof miss, c.joined, g_scn.n);
-            fprintf(stderr, "plant: agent(s) %s did not join within %.1f s\n", miss, join_timeout);
+            const char *status = "ok";
+            plant_stop(&c, &status, "agent silent", "agent(s) %s did not join within %.1f s", miss, join_timeout);
             publish_event(&c, "abort", "join timeout");
+            write_summary(&c, out_dir, sil_now() - tj, status); /* no step done: no errors (null) */
             dtp_close(&c.tp);
             lcm_destroy(c.bus);
             return 3;

@@ -301,15 +301,11 @@ def test_log_control_messages_equal_the_lockstep_control_bus(small_scenarios, na
     """--log-control: every SENSOR, FILTER and COMMAND of every step, compared
     with what the lockstep run's control-bus logger recorded."""
     scn = small_scenarios[name]
-    usage = subprocess.run([str(BIN / "dat-sil"), "--help"], capture_output=True, text=True, timeout=10)
-    # a dat-sil that logs the control bus only when asked takes --log-control
-    extra = ["--log-control"] if "--log-control" in usage.stdout + usage.stderr else []
-    lock = run_sil(BIN, scn, tmp_path / "lock", *extra)
+    lock = run_sil(BIN, scn, tmp_path / "lock", "--log-control")
     batch = tmp_path / "batch"
     run_batch(BIN, scn, batch, "--log-control")
     cl, cb = control_records(lock / "log.lcm"), control_records(batch / "log.lcm")
-    if not cl:
-        pytest.skip("the lockstep log holds no control-bus messages (transport without a control logger)")
+    assert cl, "the lockstep run with --log-control logged no control messages"
     s = summary(batch)
     kinds = 2 if s["algorithm"] == 2 else 3
     assert len(cb) == kinds * s["n"] * s["steps"]

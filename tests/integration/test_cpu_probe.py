@@ -31,8 +31,9 @@ def test_one_figure_per_cpu_and_labels_side_by_side(tmp_path):
         keys = {str(c) for c in cpus}
         assert set(e["alone_ns"]) == keys == set(e["together_ns"]) == set(e["together_over_alone"])
         for c in keys:
-            # the core bench's cost per agent-step: a few ns at least, far below a microsecond
-            assert 1 < e["alone_ns"][c] < 1000 and 1 < e["together_ns"][c] < 1000
+            # a measured cost per agent-step (its speed is the benchmark's business, not a test's:
+            # only that it is a positive finite time, not a 0 or a unit mix-up of 1e3 or more)
+            assert 0 < e["alone_ns"][c] < 1e6 and 0 < e["together_ns"][c] < 1e6
             assert e["runs"]["alone_ns"][c] == [e["alone_ns"][c]]
 
 

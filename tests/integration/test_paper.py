@@ -67,7 +67,9 @@ def test_case1_under_injected_faults_is_byte_identical(case1, tmp_path, faults):
     s = run_case("paper-case1", tmp_path, "--faults", faults, "--retransmit-ms", "1")
     assert s["status"] == "ok" and s["steps_done"] == 20000
     t = s["transport"]
-    assert t["plant_injected_drops"] + t["plant_injected_dups"] + t["plant_injected_reorders"] > 0, t
+    for kind in ("drop", "dup", "reorder"):  # each kind asked for happened
+        if f"{kind}=" in faults:
+            assert t[f"plant_injected_{kind}s"] > 0, (kind, t)
     assert (tmp_path / "trajectory.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
 
 

@@ -222,6 +222,55 @@ def test_killed_agent_fails_run_within_2s_naming_it(tmp_path):
     assert s["error"] == f"agent {victim} (pid {victim_pid}) was killed by signal 9 (Killed) during the run"
 
 
+def test_every_child_dies_with_a_killed_launcher(tmp_path):
+    """SIGKILL of dat-sil itself (nothing of it runs to clean up): every child (agents,
+    plant, logger) has PR_SET_PDEATHSIG and dies with it (README)."""
+    proc, out = start_long_run(tmp_path)
+    kids = child_pids(proc.pid)
+    names = {k: Path(f"/proc/{k}/comm").read_text().strip() for k in kids}
+    assert sorted(set(names.values())) == ["dat-agent", "dat-logger", "dat-plant"], names
+    proc.kill()
+    proc.communicate(timeout=10)
+
+    def alive(pid):
+        try:
+            return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"
+        except (OSError, IndexError):
+            return False  # gone
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 5 and any(alive(k) for k in kids):
+        time.sleep(0.05)
+    assert not [names[k] for k in kids if alive(k)], "left running after the launcher was killed"
+    assert processes_of_run(out) == []
+
+
+def test_agent_that_never_joins_is_named_after_the_join_timeout(tmp_path):
+    """An agent process that runs but never says HELLO (here a wrapper that sleeps for
+    agent 2) is named by the plant after its join timeout (10 s + 0.05 s per agent),
+    and the run stops with nothing left running."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    for prog in ("dat-plant", "dat-logger"):
+        (bindir / prog).symlink_to(BIN / prog)
+    (bindir / "dat-agent").write_text(
+        f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) exec sleep 120;; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
+    (bindir / "dat-agent").chmod(0o755)
+    out = tmp_path / "o"
+    t0 = time.monotonic()
+    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                          "--bin-dir", str(bindir), "--progress", "0"],
+                         capture_output=True, text=True, env=ENV, timeout=60)
+    elapsed = time.monotonic() - t0
+    assert res.returncode == 1, res.stderr
+    assert "plant: agent(s) 2 did not join within 10.2 s" in res.stderr, res.stderr
+    assert 10 < elapsed < 30, f"took {elapsed:.1f} s"
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+    s = json.loads((out / "summary.json").read_text())  # the plant's, with its reason
+    assert (s["status"], s["error"], s["dat_achieved"]) == \
+        ("agent silent", "agent(s) 2 did not join within 10.2 s", False), s
+    assert s["steps_done"] == 0 and s["max_pos_err"] is None
+
+
 def test_sigint_stops_everything_and_keeps_log_readable(tmp_path):
     proc, out = start_long_run(tmp_path)
     ours = set(agent_pids(proc.pid))
@@ -479,8 +528,9 @@ def test_stopped_agent_is_named_by_the_plant(tmp_path):
     victim_pid, victim = next((p, a) for p, a in pids.items() if a == 2)
     err, elapsed = stop_and_wait(proc, victim_pid, 15)
     assert proc.returncode not in (0, None)
-    assert elapsed < 5
-    assert re.search(rf"no command from agent\(s\) {victim} within", err), err
+    # the default agent timeout: 1 s for n <= 33 (README); the lower bound cannot flake
+    assert 0.9 < elapsed < 5, f"took {elapsed:.2f} s"
+    assert re.search(rf"no command from agent\(s\) {victim} within 1\.0 s", err), err
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
 

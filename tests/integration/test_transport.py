@@ -104,6 +104,7 @@ def test_liblcm_publisher_reaches_the_plant_inbox(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted", err_line
     assert s["rejected_by_plant"] >= 5
+    assert s["rejected_by_plant_reason"]["run"] >= 5, s["rejected_by_plant_reason"]  # for its wrong run id
 
 
 @pytest.mark.parametrize("logger", [[], ["--logger", "/usr/bin/lcm-logger"]], ids=["dat-logger", "lcm-logger"])
@@ -216,9 +217,11 @@ def test_fault_injection_keeps_the_trajectory_byte_identical(tmp_path, clean_sma
     assert res.returncode == 0, res.stderr
     s = json.loads((out / "summary.json").read_text())
     t = s["transport"]
-    injected = t["plant_injected_drops"] + t["plant_injected_dups"] + t["plant_injected_reorders"] + \
-        t["plant_injected_delays"]
-    assert injected > 0, t
+    # every kind of fault asked for happened (in the plant's sends alone: 3000 SENSORs), so that
+    # the byte-identity below covers each of them
+    for kind in ("drop", "dup", "reorder", "delay"):
+        if f"{kind}=" in faults:
+            assert t[f"plant_injected_{kind}s"] > 0, (kind, t)
     if "drop" in faults or "delay" in faults:
         assert s["retransmits"] > 0
     assert export(out) == clean_small
@@ -242,8 +245,9 @@ def test_kill_agent_at_step_fails_the_run_naming_it(tmp_path):
     assert res.returncode == 1
     assert time.monotonic() - t0 < 10
     assert re.search(r"agent 1 \(pid \d+\) was killed by signal 9", res.stderr), res.stderr
-    s = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else None
-    assert s is None or s["steps_done"] < s["steps"]
+    s = json.loads((out / "summary.json").read_text())  # a failed run leaves one, with why (README)
+    assert s["status"] == "agent died" and s["dat_achieved"] is False, s
+    assert s["steps_done"] < s["steps"]
 
 
 def test_restart_agent_with_fresh_state_completes(tmp_path):

@@ -4,7 +4,8 @@
  * agents at once (the plant uses it every step).  It must give exactly
  * expr_eval()'s values, bit for bit, for every operation and for i-dependent
  * and i-independent sub-expressions mixed in every way, across block edges
- * (counts 1, 31, 32, 33, 100, 1000), and NaN/Inf where expr_eval gives them. */
+ * (counts 1, 31, 32, 33, 100, 1000), and NaN/Inf where expr_eval gives them;
+ * and expr_eval against hand-computed values of the documented semantics. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -98,12 +99,46 @@ static void test_constant_expression(void **state)
     }
 }
 
+/* The documented semantics (README, Expressions), against values worked out by
+ * hand rather than by another path of the same evaluator: mod(a,b) = a - b
+ * floor(a/b) (the sign of b, unlike C's fmod), ^ right-associative and binding
+ * tighter than unary minus, sgn(0) = 0; at t = 0.5, i = 3, n = 10. */
+static void test_documented_values(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *src;
+        double want;
+    } cases[] = {
+        {"mod(7, 3)", 1.0},        {"mod(-1, 2)", 1.0},     {"mod(5, -3)", -1.0},   {"mod(-5, -3)", -2.0},
+        {"mod(2.5, 2)", 0.5},      {"mod(t, 2)", 0.5},      {"mod(4, 2)", 0.0},     {"-2^2", -4.0},
+        {"2^3^2", 512.0},          {"(2^3)^2", 64.0},       {"-i^2", -9.0},         {"2*-3", -6.0},
+        {"--2", 2.0},              {"sgn(0)", 0.0},         {"sgn(-t)", -1.0},      {"sgn(i)", 1.0},
+        {"floor(-0.5)", -1.0},     {"abs(-t)", 0.5},        {"min(-1, -2)", -2.0},  {"max(t, i)", 3.0},
+        {"pow(2, -1)", 0.5},       {"1e3 + .5", 1000.5},    {"i/n", 0.3},           {"10 - 2 - 3", 5.0},
+        {"8 / 4 / 2", 1.0},        {"1 + 2 * 3", 7.0},      {"sqrt(16) + exp(0)", 5.0},
+        {"0.1*(sin(5*t) + mod(t,2))*i", 0.1 * (0.59847214410395655 + 0.5) * 3.0}, /* sin(2.5) */
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
+        expr_t e;
+        char err[200];
+        if (expr_compile(cases[k].src, strlen(cases[k].src), &e, err, sizeof err) != 0) {
+            fail_msg("%s: %s", cases[k].src, err);
+        }
+        const double got = expr_eval(&e, 0.5, 3.0, 10.0);
+        if (fabs(got - cases[k].want) > 1e-15 * fmax(1.0, fabs(cases[k].want))) {
+            fail_msg("%s = %.17g, want %.17g", cases[k].src, got, cases[k].want);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_range_equals_eval_bit_for_bit),
         cmocka_unit_test(test_range_from_another_first_agent),
         cmocka_unit_test(test_constant_expression),
+        cmocka_unit_test(test_documented_values),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

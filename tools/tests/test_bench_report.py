@@ -61,7 +61,6 @@ def probe(alone, together):
 def test_cpu_probe_rows_per_label_in_cpu_order():
     doc = {"start": probe((19.5, 33.1), (36.8, 37.0)), "end": probe((20.04, 19.96), (20.0, 20.1))}
     # the probes' order, not the labels' alphabetical one
-    assert list(doc) == ["start", "end"]
     rows = bench_report.rows_cpus(doc)
     assert [(what, measured, target, met) for _, what, measured, target, met in rows] == [
         ("machine (start): core step alone per CPU (ns)", "19.5 / 33.1", "report", None),

@@ -1,0 +1,175 @@
+/* test_transport_faults.c - CMocka tests of sil/transport.c's fault injection.
+ *
+ * docs/transport.md: each fault decision is a hash of (seed, sender, kind,
+ * step, destination, attempt), so a seed hits the same messages in every run
+ * and every process.  Checked here without timing (the integration tests'
+ * retransmissions make their counts timing-dependent):
+ *   - the decisions of dtp_queue() equal a reference written from that
+ *     description (splitmix64's finaliser chained over the tuple and a salt
+ *     per fault kind, u = top 53 bits / 2^53, fault if u < P), message by
+ *     message, for drop, delay, dup and reorder;
+ *   - the same seed gives the same decisions in two endpoints, another seed
+ *     other ones, another sender other ones;
+ *   - the rates are near P.
+ * Nothing is sent: the endpoint has no socket and its send queue is emptied
+ * after every call. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "transport.h"
+
+/* splitmix64's finaliser (Steele, Lea, Flood 2014) */
+static uint64_t ref_mix(uint64_t z)
+{
+    z += 0x9e3779b97f4a7c15ull;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+static double ref_u(uint64_t seed, uint32_t sender, const dtp_tag_t *g, uint64_t salt)
+{
+    uint64_t h = ref_mix(seed);
+    h = ref_mix(h ^ sender);
+    h = ref_mix(h ^ (uint64_t)(uint32_t)g->kind);
+    h = ref_mix(h ^ (uint64_t)g->step);
+    h = ref_mix(h ^ (uint64_t)(uint32_t)g->dst);
+    h = ref_mix(h ^ (uint64_t)(uint32_t)g->attempt);
+    h = ref_mix(h ^ salt);
+    return (double)(h >> 11) / 9007199254740992.0;
+}
+
+static dtp_t g_t; /* large: static */
+
+static void endpoint(dtp_t *t, const dtp_fault_t *f, uint32_t sender)
+{
+    memset(t, 0, sizeof *t);
+    t->fd = -1; /* never sends: the queue is emptied after each call */
+    dtp_set_faults(t, f, sender);
+}
+
+/* what dtp_queue did to one message: 'd'rop, de'l'ay, 'r'eorder (+ dup: 'R'),
+ * 'u'p (sent twice), 's'ent once */
+static char queue_one(dtp_t *t, const dtp_tag_t *g)
+{
+    const long d0 = t->dropped, l0 = t->delayed, r0 = t->reordered, u0 = t->duplicated;
+    assert_int_equal(dtp_queue(t, 40000, "DAT_1_SENSOR_0", "payload", 7, g), 0);
+    t->tx_n = 0;
+    t->held_n = 0;
+    if (t->dropped != d0) {
+        return 'd';
+    }
+    if (t->delayed != l0) {
+        return 'l';
+    }
+    if (t->reordered != r0) {
+        return t->duplicated != u0 ? 'R' : 'r';
+    }
+    return t->duplicated != u0 ? 'u' : 's';
+}
+
+static char ref_one(const dtp_fault_t *f, uint32_t sender, const dtp_tag_t *g)
+{
+    if (ref_u(f->seed, sender, g, 1) < f->drop) {
+        return 'd';
+    }
+    if (f->delay_steps > 0 && ref_u(f->seed, sender, g, 2) < f->delay) {
+        return 'l';
+    }
+    const int dup = ref_u(f->seed, sender, g, 3) < f->dup;
+    if (ref_u(f->seed, sender, g, 4) < f->reorder) {
+        return dup ? 'R' : 'r';
+    }
+    return dup ? 'u' : 's';
+}
+
+#define N_TAGS 4000
+
+static dtp_tag_t tag_of(int k)
+{
+    /* kinds 1..3, steps 0.., destinations 0..4, attempts 0..2 */
+    dtp_tag_t g = {1 + k % 3, (int64_t)(k / 15), (k / 3) % 5, (k / 7) % 3};
+    return g;
+}
+
+static void decisions(const dtp_fault_t *f, uint32_t sender, char out[N_TAGS])
+{
+    endpoint(&g_t, f, sender);
+    for (int k = 0; k < N_TAGS; ++k) {
+        dtp_tag_t g = tag_of(k);
+        out[k] = queue_one(&g_t, &g);
+    }
+}
+
+static void test_decisions_are_the_documented_hash(void **state)
+{
+    (void)state;
+    const dtp_fault_t f = {.drop = 0.1, .dup = 0.15, .reorder = 0.2, .delay = 0.1, .delay_steps = 3, .seed = 9};
+    static char got[N_TAGS];
+    decisions(&f, 7, got);
+    int counts[128] = {0};
+    for (int k = 0; k < N_TAGS; ++k) {
+        dtp_tag_t g = tag_of(k);
+        assert_int_equal(got[k], ref_one(&f, 7, &g));
+        counts[(unsigned char)got[k]]++;
+    }
+    /* every outcome occurs, at about its rate (deterministic for this seed) */
+    const double n = N_TAGS;
+    assert_in_range(counts['d'], (long)(0.07 * n), (long)(0.13 * n));              /* 0.1 */
+    assert_in_range(counts['l'], (long)(0.06 * n), (long)(0.12 * n));              /* 0.9 * 0.1 */
+    assert_in_range(counts['r'] + counts['R'], (long)(0.13 * n), (long)(0.19 * n)); /* 0.81 * 0.2 */
+    assert_true(counts['R'] > 0 && counts['u'] > 0 && counts['s'] > 0);
+}
+
+static void test_same_seed_same_decisions_other_seed_or_sender_others(void **state)
+{
+    (void)state;
+    dtp_fault_t f = {.drop = 0.3, .seed = 12345};
+    static char a[N_TAGS], b[N_TAGS], c[N_TAGS], d[N_TAGS];
+    decisions(&f, 3, a);
+    decisions(&f, 3, b);
+    assert_memory_equal(a, b, N_TAGS);
+    decisions(&f, 4, c); /* another sender */
+    f.seed = 12346;      /* another seed */
+    decisions(&f, 3, d);
+    int diff_sender = 0, diff_seed = 0;
+    for (int k = 0; k < N_TAGS; ++k) {
+        diff_sender += a[k] != c[k];
+        diff_seed += a[k] != d[k];
+    }
+    /* independent decisions at P = 0.3 differ in 2 * 0.3 * 0.7 = 42 % of the messages */
+    assert_in_range(diff_sender, (long)(0.35 * N_TAGS), (long)(0.49 * N_TAGS));
+    assert_in_range(diff_seed, (long)(0.35 * N_TAGS), (long)(0.49 * N_TAGS));
+}
+
+static void test_untagged_and_fault_free_messages_are_sent(void **state)
+{
+    (void)state;
+    const dtp_fault_t f = {.drop = 1.0, .seed = 1};
+    endpoint(&g_t, &f, 1);
+    /* untagged (HELLO, EVENT): never hit */
+    assert_int_equal(dtp_queue(&g_t, 40000, "DAT_1_HELLO", "x", 1, NULL), 0);
+    assert_int_equal(g_t.dropped, 0);
+    assert_int_equal(g_t.tx_n, 1);
+    g_t.tx_n = 0;
+    dtp_tag_t g = {1, 0, 0, 0};
+    assert_int_equal(queue_one(&g_t, &g), 'd');
+    const dtp_fault_t none = {.seed = 1};
+    endpoint(&g_t, &none, 1);
+    assert_int_equal(queue_one(&g_t, &g), 's');
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_decisions_are_the_documented_hash),
+        cmocka_unit_test(test_same_seed_same_decisions_other_seed_or_sender_others),
+        cmocka_unit_test(test_untagged_and_fault_free_messages_are_sent),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
