@@ -181,8 +181,9 @@ RUN_PRODUCTS := trajectory.csv positions.png velocities.png tracking_error.png f
 
 # $(call RUN_AND_REPORT,COMMAND,OUT): make sil's and make batch's run. The previous run's outputs
 # in OUT go first (a failed run must not sit beside the last run's log, summary or plots); a run
-# that fails still prints its result line (dat-summary of what summary.json it has) and make
-# exits with the program's code; a run without a log (--no-log) gets no trajectory.csv and plots.
+# that fails still prints its result line (dat-summary of what summary.json it has) and the
+# program's exit code, and the recipe fails with it; a run without a log (--no-log) gets no
+# trajectory.csv and plots.
 define RUN_AND_REPORT
 @rm -f $(addprefix $(2)/,log.lcm summary.json $(RUN_PRODUCTS))
 @echo '$(1)'; rc=0; $(1) || rc=$$?; if [ $$rc -ne 0 ]; then \

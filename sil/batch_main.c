@@ -10,10 +10,10 @@
  * (README "Step protocol"), step k:
  *   1. the plant's sensor data of t_k, filled into a dat_sensor_t exactly as
  *      dat-plant fills SENSOR_<i>(k), converted by the posix port's
- *      dat_port_sensors_from_msg(); phase 1: dat_filter_output_keep() -> w_i(k),
+ *      dat_port_sensors_from_msg_sat(); phase 1: dat_filter_output_keep() -> w_i(k),
  *      into a dat_filter_t by dat_port_filter_to_msg() (FILTER_<i>(k));
  *   2. exchange within the step: agent i reads every neighbour's FILTER(k)
- *      through dat_port_w_from_msg(); phase 2: dat_step() -> u_i(k),
+ *      through dat_port_w_from_msg_sat(); phase 2: dat_step() -> u_i(k),
  *      ups_i(k+1), into a dat_command_t by dat_port_command_to_msg();
  *   3. the plant takes u_i(k), w_i(k) from the command as dat-plant does
  *      (finite check, components beyond p zeroed), writes TRUTH(k) every
@@ -354,7 +354,7 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
 }
 
 /* Phase 2, fast (only when every agent's phase1_fast() gave a finite w):
- * each neighbour's FILTER(k).w[d] goes through dat_from_double() into slot j
+ * each neighbour's FILTER(k).w[d] goes through dat_from_double_sat() (clamps counted) into slot j
  * (d < p; the other components stay 0, as the port writes them); the plant
  * takes dat_to_double(u_i(k)), dat_to_double(w_i(k)) for d < p (0 beyond, as
  * plant_init left them) after the finiteness check it makes of COMMAND_<i>(k). */

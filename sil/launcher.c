@@ -1,5 +1,5 @@
 /*
- * dat-sil - the SIL launcher: validates a scenario, then starts lcm-logger,
+ * dat-sil - the SIL launcher: validates a scenario, then starts the logger (dat-logger by default),
  * n firmware processes (dat-agent) and the plant (dat-plant), watches them
  * and stops them all.
  *
@@ -159,8 +159,9 @@ static void summary_mark_failed(const char *path, const char *status, const char
 }
 
 /* summary.json of a failed run whose plant wrote none (it was stopped, killed
- * or died before the end): what the launcher knows, so that every failed run
- * has one, with its status and message; no errors (null), dat_achieved false. */
+ * or died before the end): what the launcher knows, so that every failed run (but one whose
+ * logger did not start: nothing else was) has one, with its status and
+ * message; no errors (null), dat_achieved false. */
 static void summary_write_launcher(const char *path, const char *status, const char *msg, int realtime,
                                    double wall_s)
 {
