@@ -53,7 +53,8 @@ FUZZ_SRCS_hello      :=
 FUZZ_GEN_hello       := dat_hello_t
 FUZZ_SRCS_command    :=
 FUZZ_GEN_command     := dat_command_t
-FUZZ_SRCS_cm_link    := firmware/port/cortex-m/dat_cm_task.c firmware/port/cortex-m/dat_frame.c $(CORE_SRC)
+FUZZ_SRCS_cm_link    := firmware/port/cortex-m/dat_cm_task.c firmware/port/cortex-m/dat_frame.c \
+                        firmware/port/cortex-m/lcm_arena.c $(CORE_SRC)
 FUZZ_GEN_cm_link     := dat_sensor_t dat_filter_t dat_command_t dat_hello_t dat_event_t
 FUZZ_SRCS_cm_payload := $(FUZZ_SRCS_cm_link)
 FUZZ_GEN_cm_payload  := $(FUZZ_GEN_cm_link)
@@ -66,7 +67,7 @@ FUZZ_GEN_scenario    :=
 
 fuzz_is_cm = $(filter cm_%,$(1))
 fuzz_cflags = $(FUZZ_BASE) $(if $(call fuzz_is_cm,$(1)),$(FUZZ_CM_INC) -DDAT_ARITH_$(FUZZ_CM_ARITH),$(FUZZ_INC) -DDAT_ARITH_DOUBLE)
-# lcm-gen's code in the cm targets allocates from the arena stand-in (fuzz_cm_link.c).
+# lcm-gen's code in the cm targets allocates from the port's own arena (lcm_arena.c, linked in).
 fuzz_gen_cflags = -std=c11 -g -O1 $(FUZZ_SAN) -fsanitize=fuzzer-no-link -Wall -Werror -I$(GEN_C) $(LCM_CFLAGS) \
     $(if $(call fuzz_is_cm,$(1)),-include $(FUZZ_SRC)/cm_arena_host.h)
 

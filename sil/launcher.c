@@ -98,6 +98,23 @@ static void run_failed(const char *status, const char *fmt, ...)
     fprintf(stderr, "dat-sil: FAILED: %s\n", g_fail_msg);
 }
 
+/* summary.json is replaced whole: written to PATH.tmp, then renamed over it
+ * (a reader never sees half a file); tmp holds the name (len >= 1200). */
+static FILE *open_tmp(const char *path, char *tmp, size_t len)
+{
+    if (snprintf(tmp, len, "%s.tmp", path) >= (int)len) {
+        return NULL;
+    }
+    return fopen(tmp, "w");
+}
+
+static void close_tmp(FILE *o, const char *tmp, const char *path)
+{
+    if (fclose(o) != 0 || rename(tmp, path) != 0) {
+        unlink(tmp);
+    }
+}
+
 /* summary.json (the plant's) of a run the launcher failed: if its status is
  * "ok" or "interrupted" (the plant was stopped by the launcher and cannot
  * know why), the launcher's status replaces it, and an "error" with the
@@ -130,10 +147,7 @@ static void summary_mark_failed(const char *path, const char *status, const char
         end--; /* the last value's end, before "\n}" */
     }
     char tmp[1200];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp) {
-        return;
-    }
-    FILE *o = fopen(tmp, "w");
+    FILE *o = open_tmp(path, tmp, sizeof tmp);
     if (!o) {
         return;
     }
@@ -153,9 +167,7 @@ static void summary_mark_failed(const char *path, const char *status, const char
         sil_json_string(o, msg);
     }
     fputs("\n}\n", o);
-    if (fclose(o) != 0 || rename(tmp, path) != 0) {
-        unlink(tmp);
-    }
+    close_tmp(o, tmp, path);
 }
 
 /* summary.json of a failed run whose plant wrote none (it was stopped, killed
@@ -166,10 +178,7 @@ static void summary_write_launcher(const char *path, const char *status, const c
                                    double wall_s)
 {
     char tmp[1200];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp) {
-        return;
-    }
-    FILE *o = fopen(tmp, "w");
+    FILE *o = open_tmp(path, tmp, sizeof tmp);
     if (!o) {
         return;
     }
@@ -194,9 +203,7 @@ static void summary_write_launcher(const char *path, const char *status, const c
           "\n  \"error\": ", o);
     sil_json_string(o, msg);
     fputs("\n}\n", o);
-    if (fclose(o) != 0 || rename(tmp, path) != 0) {
-        unlink(tmp);
-    }
+    close_tmp(o, tmp, path);
 }
 
 static const char *child_name(const child_t *c, char *buf, size_t len)

@@ -16,9 +16,8 @@
  * (configuration) and 1 (split) is one or two payloads handed straight to dat_cm_task_on_payload(), the task's public
  * entry point for a received message, without the frame layer in front.
  *
- * The firmware's arena (lcm_arena.c) is sized for 32-bit pointers (the
- * rel_pos row pointers are 4 bytes on the target); this stand-in has the same
- * bump-and-reset behaviour, sized for the host's pointers.
+ * lcm-gen's decoders allocate from the port's own arena (lcm_arena.c, linked
+ * in; cm_arena_host.h sends their malloc there).
  */
 #include <string.h>
 
@@ -30,28 +29,6 @@
 #include "dat_link.h"
 #include "fuzz_common.h"
 
-void *fuzz_cm_arena_malloc(size_t size);
-void fuzz_cm_arena_free(void *ptr);
-
-#define R8(x) (((x) + 7u) & ~(size_t)7u)
-#define ARENA_BYTES (R8(4u * DAT_MAX_NEIGHBORS) + R8(sizeof(double *) * DAT_MAX_NEIGHBORS) + 24u * DAT_MAX_NEIGHBORS)
-static uint64_t arena[(ARENA_BYTES + 7u) / 8u];
-static size_t arena_used;
-
-void dat_lcm_arena_reset(void) { arena_used = 0; }
-
-void *fuzz_cm_arena_malloc(size_t size)
-{
-    const size_t rounded = R8(size);
-    if (size == 0 || size > sizeof(arena) || rounded > sizeof(arena) - arena_used) {
-        return NULL;
-    }
-    void *p = (uint8_t *)arena + arena_used;
-    arena_used += rounded;
-    return p;
-}
-
-void fuzz_cm_arena_free(void *ptr) { (void)ptr; }
 
 /* ------------------------------------------------------------ the link */
 static const uint8_t *in_data;

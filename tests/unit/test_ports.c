@@ -11,8 +11,8 @@
  *    dat_port_posix.c).
  *
  * Built by tests/unit/ports.mk, with lcm-gen's code (no pubsub) whose
- * malloc/free go to the arena stand-in below (unit_cm_arena.h), as on the
- * target.  The step protocol under test is dat.h's two-phase step (phase 1
+ * malloc/free go to the port's own arena (firmware/port/cortex-m/lcm_arena.c,
+ * linked in; tests/fuzz/cm_arena_host.h), as on the target.  The step protocol under test is dat.h's two-phase step (phase 1
  * (vel-free-fil) w_i(k), phase 2 (vel-free-control) u_i(k)); the conversion
  * tests hold the ports to docs/fixed-point.md: a finite wire value beyond the
  * core's format (Q11.20 for x_i - x_j: |x| < 2048 m; Q16.15 otherwise) is
@@ -39,31 +39,6 @@
 
 #define RUN 7
 #define FAR 3000.0 /* m: beyond Q11.20's +-2048 m */
-
-/* ------------------------------------------------ LCM arena stand-in */
-
-void *unit_cm_arena_malloc(size_t size);
-void unit_cm_arena_free(void *ptr);
-
-#define R8(x) (((x) + 7u) & ~(size_t)7u)
-static uint64_t arena[(R8(4u * DAT_MAX_NEIGHBORS) + R8(sizeof(double *) * DAT_MAX_NEIGHBORS) +
-                       24u * DAT_MAX_NEIGHBORS + 7u) / 8u];
-static size_t arena_used;
-
-void dat_lcm_arena_reset(void) { arena_used = 0; }
-
-void *unit_cm_arena_malloc(size_t size)
-{
-    const size_t rounded = R8(size);
-    if (size == 0 || size > sizeof(arena) || rounded > sizeof(arena) - arena_used) {
-        return NULL;
-    }
-    void *p = (uint8_t *)arena + arena_used;
-    arena_used += rounded;
-    return p;
-}
-
-void unit_cm_arena_free(void *ptr) { (void)ptr; }
 
 /* ------------------------------------------------ the link: what the task sent */
 

@@ -18,8 +18,12 @@
 void *__wrap_malloc(size_t size);
 void __wrap_free(void *ptr);
 
-/* neighbor: 4n, rel_pos row pointers: 4n, rel_pos rows: 24n, each rounded to 8. */
-#define ARENA_BYTES (8u * ((4u * DAT_MAX_NEIGHBORS + 7u) / 8u) * 2u + 24u * DAT_MAX_NEIGHBORS)
+/* neighbor: 4n (int32), rel_pos row pointers: n pointers (4n on the target,
+ * 8n on a 64-bit host, where the unit tests and fuzz harnesses link this same
+ * file), rel_pos rows: 24n, each rounded to 8. */
+#define ARENA_R8(x) (((x) + 7u) & ~(size_t)7u)
+#define ARENA_BYTES (ARENA_R8(4u * DAT_MAX_NEIGHBORS) + ARENA_R8(sizeof(double *) * DAT_MAX_NEIGHBORS) + \
+                     24u * DAT_MAX_NEIGHBORS)
 
 static uint64_t arena[(ARENA_BYTES + 7u) / 8u];
 static size_t arena_used;
@@ -31,8 +35,9 @@ void dat_lcm_arena_reset(void)
 
 void *__wrap_malloc(size_t size)
 {
-    const size_t rounded = (size + 7u) & ~(size_t)7u;
-    if (size == 0 || rounded > sizeof(arena) - arena_used) {
+    const size_t rounded = ARENA_R8(size);
+    /* size > sizeof(arena) first: near SIZE_MAX the rounding wraps to 0 */
+    if (size == 0 || size > sizeof(arena) || rounded > sizeof(arena) - arena_used) {
         return NULL;
     }
     void *p = (uint8_t *)arena + arena_used;
