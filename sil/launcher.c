@@ -407,21 +407,24 @@ static long file_size(const char *path)
     return stat(path, &st) == 0 ? (long)st.st_size : 0;
 }
 
-/* The last probe logger_sync published, and where the log stood then. */
-static char g_probe_token[64];
-static long g_probe_from;
+/* A probe logger_sync published: its token, and where the log stood when it
+ * went out (it can only be found after that). */
+typedef struct {
+    char token[64];
+    long from;
+} probe_t;
 
 /* Publishes probe events until the logger has written one to the log: then
- * everything published before it has been logged too. */
-static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_path, double timeout)
+ * everything published before it has been logged too.  *p: the probe. */
+static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_path, double timeout, probe_t *p)
 {
     static int seq;
-    char *token = g_probe_token, ch[160];
-    snprintf(token, sizeof g_probe_token, "logger-probe-%d-%d", run, ++seq);
+    char *token = p->token, ch[160];
+    snprintf(token, sizeof p->token, "logger-probe-%d-%d", run, ++seq);
     snprintf(ch, sizeof ch, "%sEVENT", prefix);
     dat_event_t ev = {.run = run, .step = -1, .kind = (char *)"probe", .reason = token};
-    long from = file_size(log_path); /* the probe can only come after this */
-    g_probe_from = from;
+    p->from = file_size(log_path);
+    long from = p->from;
     double t0 = sil_now(), last = 0;
     while (sil_now() - t0 < timeout) {
         if (sil_now() - last > 0.05) {
@@ -958,8 +961,9 @@ int main(int argc, char **argv)
         snprintf(lurl[b], sizeof lurl[b], "--lcm-url=%s", bus_url[b]);
         char *largv[] = {(char *)logger, (char *)"--quiet", (char *)"--force", (char *)"--flush-interval=10",
                          lchan, lurl[b], part_path[b], NULL};
+        probe_t probe;
         if (spawn(largv, KIND_LOGGER, b, NULL) < 0 ||
-            logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0) != 0) {
+            logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0, &probe) != 0) {
             const child_t *lg = child_of(KIND_LOGGER, b);
             if (lg && !lg->alive) { /* it exited (a wrong --logger, a log it cannot write) */
                 char how[96];
@@ -1126,21 +1130,21 @@ int main(int argc, char **argv)
     }
     stop_workers(rc == 0 ? 0.5 : 1.0);
     for (int b = 0; b < nbus; ++b) {
-        int synced = logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0) == 0;
-        child_t *stopped = child_of(KIND_LOGGER, b);
-        if (!synced && rc == 0 && own_logger && stopped && stopped->alive &&
-            state_stopped(proc_state(stopped->pid))) {
+        probe_t probe;
+        int synced = logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0, &probe) == 0;
+        child_t *lg = child_of(KIND_LOGGER, b);
+        if (!synced && rc == 0 && own_logger && lg && lg->alive && state_stopped(proc_state(lg->pid))) {
             /* A logger stopped (SIGSTOP, a debugger) drains nothing, so its socket
              * buffer only fills: if a probe sent while it was stopped reaches the
              * log once it is continued, nothing sent before it was dropped. New
              * probes would prove nothing here, so only the old one is looked for. */
             char lname[64];
-            kill(stopped->pid, SIGCONT);
+            kill(lg->pid, SIGCONT);
             for (double t0 = sil_now(); !synced && sil_now() - t0 < 5.0; sleep_ms(20)) {
-                synced = log_scan(part_path[b], &g_probe_from, g_probe_token);
+                synced = log_scan(part_path[b], &probe.from, probe.token);
             }
             fprintf(stderr, "dat-sil: %s was stopped at the end of the run; continued, it %s\n",
-                    child_name(stopped, lname, sizeof lname),
+                    child_name(lg, lname, sizeof lname),
                     synced ? "logged the probe sent while it was stopped, so the log has everything before it"
                            : "did not log the probe sent while it was stopped within 5 s");
         }
@@ -1148,7 +1152,6 @@ int main(int argc, char **argv)
             /* as the watch during the run names it (a logger stopped in the
              * run's last --logger-timeout is only found here); a logger that
              * died (reaped by stop_workers, or a zombie still) is named so */
-            child_t *lg = child_of(KIND_LOGGER, b);
             if (lg && lg->alive && proc_state(lg->pid) == 'Z') {
                 int ws;
                 if (waitpid(lg->pid, &ws, 0) == lg->pid) {

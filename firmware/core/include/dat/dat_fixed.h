@@ -179,14 +179,19 @@ static inline dat_real_t dat_from_double_sat(double v, dat_satcount_t *sat)
 
 static inline dat_real_t dat_from_double(double v) { return dat_from_double_sat(v, NULL); }
 
-/* Exact: every Q16.15 value is a double.  DAT_FIXED_NAN gives NaN. */
-static inline double dat_to_double(dat_real_t v)
+/* Exact, for a value with lsb 2^-F (a double holds every int32 times a power
+ * of 2); DAT_FIXED_NAN gives NaN.  Serves dat_to_double and
+ * dat_relpos_to_double. */
+static inline double dat_fixed_to_double_(int32_t v, double lsb)
 {
     if (v == DAT_FIXED_NAN) {
         return (double)NAN;
     }
-    return (double)v * DAT_FIXED_LSB;
+    return (double)v * lsb;
 }
+
+/* Exact: every Q16.15 value is a double.  DAT_FIXED_NAN gives NaN. */
+static inline double dat_to_double(dat_real_t v) { return dat_fixed_to_double_(v, DAT_FIXED_LSB); }
 
 static inline dat_real_t dat_add(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
 {
@@ -402,13 +407,7 @@ static inline dat_relpos_t dat_relpos_from_double_sat(double v, dat_satcount_t *
 static inline dat_relpos_t dat_relpos_from_double(double v) { return dat_relpos_from_double_sat(v, NULL); }
 
 /* Exact (DAT_FIXED_NAN gives NaN). */
-static inline double dat_relpos_to_double(dat_relpos_t v)
-{
-    if (v == DAT_FIXED_NAN) {
-        return (double)NAN;
-    }
-    return (double)v * DAT_FIXED_RELPOS_LSB;
-}
+static inline double dat_relpos_to_double(dat_relpos_t v) { return dat_fixed_to_double_(v, DAT_FIXED_RELPOS_LSB); }
 
 /* a + b: dat_add's saturating sum (the format does not matter to it). */
 static inline dat_relpos_t dat_relpos_add(dat_relpos_t a, dat_relpos_t b, dat_satcount_t *sat)
