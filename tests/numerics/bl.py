@@ -25,8 +25,9 @@ tests/numerics/dat_numerics.c in every arithmetic (docs/boundary-layer.md).
                                                     scenario in N periods (dt = duration / N),
                                                     sgn and the layer at eps = f eps*(dt), f in
                                                     EPS_FACTORS, every arithmetic; eps*(dt) the
-                                                    linear region's stability edge (needs numpy;
-                                                    SCENARIO_BIN = dat-scenario, for the graph)
+                                                    linear region's stability edge (needs the
+                                                    venv's dat_tools; SCENARIO_BIN = dat-scenario,
+                                                    for the graph)
 
 BIN_DIR holds <arith>/dat-numerics (make numerics-build: build/numerics).
 BASE must be the scenario with exact sgn (boundary_eps 0).
@@ -108,15 +109,8 @@ def edge_eps(scn, dt):
     """eps*(dt) = gamma dt lmax / (2 - beta dt lmax): below it the layer's linear region (filter gain
     K = beta + gamma/eps on L w, forward Euler) is unstable (docs/boundary-layer.md, Analysis);
     None where beta dt lmax >= 2 (no eps is stable). Returns (eps*, beta dt lmax)."""
-    import numpy as np  # only this subcommand needs it (the venv's python)
-    n = scn["n"]
-    L = np.zeros((n, n))
-    for a, b in scn["edges"]:
-        if a != b and L[a, b] == 0:
-            L[a, b] = L[b, a] = -1.0
-            L[a, a] += 1.0
-            L[b, b] += 1.0
-    lmax = float(np.linalg.eigvalsh(L)[-1])
+    from dat_tools.gains import laplacian, laplacian_eigs  # only this subcommand needs them (the venv's python)
+    lmax = float(laplacian_eigs(laplacian(scn["n"], scn["edges"]))[-1])
     bdl = scn["beta"] * dt * lmax
     return (scn["gamma"] * dt * lmax / (2.0 - bdl) if bdl < 2.0 - 1e-9 else None), bdl
 

@@ -201,51 +201,38 @@ def max_radius(alg, lams, g, dt) -> float:
     return max(spectral_radius(mode_matrix(alg, l, g["alpha"], g["beta"], g["kappa"], dt)) for l in lams)
 
 
-def largest_stable_dt(alg, lams, g, dt_min=1e-9, dt_max=100.0, factor=1.05, rtol=1e-10):
-    """The smallest dt > 0 at which the spectral radius reaches 1 (scan, then
-    bisection); None if unstable already at dt_min, inf if stable up to dt_max."""
-    if max_radius(alg, lams, g, dt_min) >= 1.0:
+def _first_unstable(unstable, lo, hi_max, factor=1.05, rtol=1e-10):
+    """The smallest x >= lo at which unstable(x) holds, for unstable() false below it: scan
+    upwards by factor, then bisection; None if unstable at lo already, inf if stable up to hi_max."""
+    if unstable(lo):
         return None
-    lo = dt_min
     while True:
         hi = lo * factor
-        if hi > dt_max:
+        if hi > hi_max:
             return math.inf
-        if max_radius(alg, lams, g, hi) >= 1.0:
+        if unstable(hi):
             break
         lo = hi
     while hi - lo > rtol * hi:
         mid = 0.5 * (lo + hi)
-        if max_radius(alg, lams, g, mid) >= 1.0:
+        if unstable(mid):
             hi = mid
         else:
             lo = mid
     return lo
 
 
-def largest_stable_gain(alg, lams, g, dt, k_max=1e12, factor=1.05, rtol=1e-10):
+def largest_stable_dt(alg, lams, g, dt_min=1e-9, dt_max=100.0):
+    """The smallest dt > 0 at which the spectral radius reaches 1 (scan, then
+    bisection); None if unstable already at dt_min, inf if stable up to dt_max."""
+    return _first_unstable(lambda dt: max_radius(alg, lams, g, dt) >= 1.0, dt_min, dt_max)
+
+
+def largest_stable_gain(alg, lams, g, dt, k_max=1e12):
     """The smallest filter gain K >= g["beta"] (beta's place in the map) at which the spectral
     radius at period dt reaches 1 (scan, then bisection); None if unstable already at beta,
     inf if stable up to k_max."""
-    def radius(k):
-        return max_radius(alg, lams, dict(g, beta=k), dt)
-    lo = g["beta"]
-    if radius(lo) >= 1.0:
-        return None
-    while True:
-        hi = lo * factor
-        if hi > k_max:
-            return math.inf
-        if radius(hi) >= 1.0:
-            break
-        lo = hi
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        if radius(mid) >= 1.0:
-            hi = mid
-        else:
-            lo = mid
-    return lo
+    return _first_unstable(lambda k: max_radius(alg, lams, dict(g, beta=k), dt) >= 1.0, g["beta"], k_max)
 
 
 @dataclass
@@ -269,10 +256,10 @@ def analyse_layer(scn, lams, g) -> Layer | None:
     k = g["beta"] + scn["gamma"] / eps
     gl = dict(g, beta=k)
     k_star = largest_stable_gain(scn["algorithm"], lams, g, scn["dt"])
-    if k_star is None:
+    if k_star is None or k_star <= g["beta"]:  # unstable at beta, or just above it
         eps_star = None
-    elif math.isinf(k_star) or k_star <= g["beta"]:
-        eps_star = 0.0 if math.isinf(k_star) else None
+    elif math.isinf(k_star):
+        eps_star = 0.0
     else:
         eps_star = scn["gamma"] / (k_star - g["beta"])
     return Layer(eps, k, max_radius(scn["algorithm"], lams, gl, scn["dt"]), eps_star,

@@ -35,7 +35,6 @@ The title comes from RUN_DIR/summary.json when there is one.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -48,6 +47,7 @@ from matplotlib.ticker import FixedLocator, NullLocator  # noqa: E402
 
 from ._common import ToolError, read_log, run_main  # noqa: E402
 from .export import collect_truth  # noqa: E402
+from .summary import read_summary  # noqa: E402
 
 FIGURES = ("positions", "velocities", "tracking_error", "filter", "control")
 
@@ -359,14 +359,14 @@ def _title(run_dir: Path, msgs):
     s = run_dir / "summary.json"
     if s.is_file():
         try:
-            d = json.loads(s.read_text(encoding="utf-8"))
+            _, d = read_summary(s)
             parts = [str(d.get("scenario", run_dir.name))]
             if "algorithm" in d:
                 parts.append(f"Algorithm {d['algorithm']}")
             if isinstance(d.get("status"), str) and d["status"] != "ok":
                 parts.append(d["status"])  # e.g. "agent error": the run stopped early
             return ", ".join(parts)
-        except (ValueError, OSError, AttributeError):  # not UTF-8, not JSON, not an object
+        except (ToolError, AttributeError):  # unreadable (dat-summary's reasons), or not an object
             pass
     return f"{run_dir.name or 'run'} (run {msgs[0].run})"
 
