@@ -112,26 +112,41 @@ static void task_start(dat_algorithm_t alg)
 
 static uint8_t payload[DAT_FRAME_MAX_PAYLOAD + 8u];
 
-/* SENSOR(step) for agent 0: x_0 - x_1 = (rel00, 0.25), x_0 - x_3 = (-0.5,
- * 0.125), a^r = (ar0, 0.0625); extra trailing zero bytes after it. */
+/* SENSOR(step) for agent 0 (neighbours 1 and 3): x_0 - x_1 = (rel00, 0.25),
+ * x_0 - x_3 = (-0.5, 0.125), a^r = (ar0, 0.0625), the rest 0.  The message
+ * points into the static rows below (valid until the next call). */
+static int32_t sensor_nb[2];
+static double sensor_rel[2][3];
+static double *sensor_rows[2];
+static dat_sensor_t sensor_msg;
+
+static dat_sensor_t *sensor_message(int64_t step, double rel00, double ar0)
+{
+    const double rel[2][3] = {{rel00, 0.25, 0.0}, {-0.5, 0.125, 0.0}};
+    memcpy(sensor_rel, rel, sizeof rel);
+    sensor_nb[0] = 1;
+    sensor_nb[1] = 3;
+    sensor_rows[0] = sensor_rel[0];
+    sensor_rows[1] = sensor_rel[1];
+    dat_sensor_t *m = &sensor_msg;
+    memset(m, 0, sizeof *m);
+    m->run = RUN;
+    m->step = step;
+    m->t = 0.001 * (double)step;
+    m->agent = 0;
+    m->dim = 2;
+    m->num_neighbors = 2;
+    m->neighbor = sensor_nb;
+    m->rel_pos = sensor_rows;
+    m->ar[0] = ar0;
+    m->ar[1] = 0.0625;
+    return m;
+}
+
+/* sensor_message(step, rel00, ar0) to the task, with extra trailing zero bytes after it. */
 static void send_sensor(int64_t step, double rel00, double ar0, unsigned extra)
 {
-    int32_t nb[2] = {1, 3};
-    double rel[2][3] = {{rel00, 0.25, 0.0}, {-0.5, 0.125, 0.0}};
-    double *rows[2] = {rel[0], rel[1]};
-    dat_sensor_t m;
-    memset(&m, 0, sizeof m);
-    m.run = RUN;
-    m.step = step;
-    m.t = 0.001 * (double)step;
-    m.agent = 0;
-    m.dim = 2;
-    m.num_neighbors = 2;
-    m.neighbor = nb;
-    m.rel_pos = rows;
-    m.ar[0] = ar0;
-    m.ar[1] = 0.0625;
-    const int n = dat_sensor_t_encode(payload, 0, (int)sizeof(payload) - 8, &m);
+    const int n = dat_sensor_t_encode(payload, 0, (int)sizeof(payload) - 8, sensor_message(step, rel00, ar0));
     assert_true(n > 0);
     memset(payload + n, 0, extra);
     dat_cm_task_on_payload(&task, payload, (uint16_t)((unsigned)n + extra));
@@ -370,24 +385,14 @@ static void test_posix_sensor_beyond_format_counted(void **state)
     (void)state;
     // Fixture
     const dat_port_ident_t id = posix_ident();
-    int32_t nb[2] = {1, 3};
-    double rel[2][3] = {{FAR, 0.25, 0.0}, {-0.5, 0.125, 0.0}};
-    double *rows[2] = {rel[0], rel[1]};
-    dat_sensor_t m;
-    memset(&m, 0, sizeof m);
-    m.run = RUN;
-    m.agent = 0;
-    m.dim = 2;
-    m.num_neighbors = 2;
-    m.neighbor = nb;
-    m.rel_pos = rows;
-    m.pos[1] = 70000.0;
+    dat_sensor_t *m = sensor_message(0, FAR, 0.0);
+    m->pos[1] = 70000.0;
     dat_sensors_t s;
     dat_reject_t why;
     dat_satcount_t sat = 0;
 
     // Test
-    assert_int_equal(dat_port_sensors_from_msg_sat(&id, &m, &s, &sat, &why), 0);
+    assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), 0);
 
     // Assert
 #if defined(DAT_ARITH_FIXED)
@@ -401,13 +406,13 @@ static void test_posix_sensor_beyond_format_counted(void **state)
 #endif
 
     // Test + Assert: within the formats; and without a counter
-    rel[0][0] = -2047.5;
-    m.pos[1] = -65535.5;
+    sensor_rel[0][0] = -2047.5;
+    m->pos[1] = -65535.5;
     sat = 0;
-    assert_int_equal(dat_port_sensors_from_msg_sat(&id, &m, &s, &sat, &why), 0);
+    assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), 0);
     assert_int_equal(sat, 0);
     assert_true(dat_relpos_to_double(s.rel_pos[0][0]) == -2047.5);
-    assert_int_equal(dat_port_sensors_from_msg(&id, &m, &s, &why), 0);
+    assert_int_equal(dat_port_sensors_from_msg(&id, m, &s, &why), 0);
 }
 
 /* The POSIX port's filter conversion: w beyond Q16.15 counted (fixed only). */
