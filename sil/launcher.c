@@ -171,8 +171,9 @@ static void summary_mark_failed(const char *path, const char *status, const char
 }
 
 /* summary.json of a failed run whose plant wrote none (it was stopped, killed
- * or died before the end): what the launcher knows, so that every failed run (but one whose
- * logger did not start: nothing else was) has one, with its status and
+ * or died before the end, or exited 0 without one): what the launcher knows,
+ * so that every failed run (but one whose logger did not start: nothing else
+ * was) has one, with its status and
  * message; no errors (null), dat_achieved false. */
 static void summary_write_launcher(const char *path, const char *status, const char *msg, int realtime,
                                    double wall_s)
@@ -1181,7 +1182,7 @@ int main(int argc, char **argv)
         rc = 1;
     }
     if (rc == 0 && access(summary_path, R_OK) != 0) {
-        fprintf(stderr, "dat-sil: FAILED: the plant wrote no %s\n", summary_path);
+        run_failed("plant failed", "the plant exited with code 0 but wrote no %s", summary_path);
         rc = 1;
     }
     if (rc != 0 && g_fail_status) {

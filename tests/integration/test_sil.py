@@ -573,3 +573,25 @@ def test_a_diverging_loop_is_named_for_its_nonfinite_commands(tmp_path):
     b = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(tmp_path / "b")],
                        capture_output=True, text=True, timeout=60, env=ENV)
     assert b.returncode == 1 and msg in b.stderr
+
+
+def test_plant_that_exits_0_without_a_summary_fails_the_run_with_one(tmp_path):
+    """A plant that exits 0 but writes no summary.json (here a stand-in that exits at
+    once): the run fails naming that, and dat-sil writes the summary.json itself."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    for prog in ("dat-agent", "dat-logger"):
+        (bindir / prog).symlink_to(BIN / prog)
+    (bindir / "dat-plant").write_text("#!/bin/sh\nexit 0\n")
+    (bindir / "dat-plant").chmod(0o755)
+    out = tmp_path / "o"
+    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                          "--bin-dir", str(bindir), "--progress", "0"],
+                         capture_output=True, text=True, env=ENV, timeout=60)
+    assert res.returncode == 1, res.stderr
+    want = f"the plant exited with code 0 but wrote no {out / 'summary.json'}"
+    assert f"dat-sil: FAILED: {want}" in res.stderr, res.stderr
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["error"], s["dat_achieved"]) == ("plant failed", want, False), s
+    assert s["written_by"].startswith("dat-sil") and s["max_pos_err"] is None
