@@ -68,6 +68,7 @@ static child_t g_child[MAX_CHILDREN];
 static int g_nchild;
 static volatile sig_atomic_t g_signal;
 static const char *g_rt_prio_s; /* --rt-priority, passed on to agents and plant */
+static char g_plant_timeout_s[32] = "5"; /* the agents' --plant-timeout (main) */
 
 static void on_signal(int sig) { g_signal = sig; }
 
@@ -676,7 +677,8 @@ static void agent_argv(argv_t *a, const char *agent_bin, int i, const char *run_
     const char *fixed[] = {agent_bin, "--id", a_id, "--n", a_n, "--algorithm", a_alg, "--p", a_p,
                            "--neighbors", a_nb, "--alpha", a_alpha, "--beta", a_beta, "--gamma", a_gamma,
                            "--kappa", a_kappa, "--dt", a_dt, "--eps", a_eps, "--upsilon0", a_ups,
-                           "--run", run_s, "--prefix", prefix, "--url", url, "--port-base", base_s};
+                           "--run", run_s, "--prefix", prefix, "--url", url, "--port-base", base_s,
+                           "--plant-timeout", g_plant_timeout_s};
     for (size_t k = 0; k < sizeof fixed / sizeof fixed[0]; ++k) {
         arg(a, fixed[k]);
     }
@@ -987,6 +989,16 @@ int main(int argc, char **argv)
 
     /* 2. the agents, 3. the plant */
     int failed = 0;
+    if (agent_timeout <= 0) {
+        /* 1 s, longer for big swarms: 100 agent processes on 2 loaded cores
+         * can leave one unscheduled for over a second (seen in make bench) */
+        agent_timeout = g_scn.n / 33.0 > 1.0 ? g_scn.n / 33.0 : 1.0;
+    }
+    /* The agents' --plant-timeout: 5 s, or the plant's agent timeout + 2 s if
+     * that is longer. While the plant waits for a silent agent, the agents
+     * that have answered hear nothing from it; they must not give up before
+     * the plant names the silent one (else a hung agent reads as a silent plant). */
+    snprintf(g_plant_timeout_s, sizeof g_plant_timeout_s, "%g", agent_timeout + 2.0 > 5.0 ? agent_timeout + 2.0 : 5.0);
     argv_t av;
     for (int i = 0; i < g_scn.n && !failed; ++i) {
         agent_argv(&av, agent_bin, i, run_s, prefix, url, base_s, retransmit_s, realtime, log_control, faults,
@@ -997,11 +1009,6 @@ int main(int argc, char **argv)
         }
     }
     char a_timeout[32], a_progress[32];
-    if (agent_timeout <= 0) {
-        /* 1 s, longer for big swarms: 100 agent processes on 2 loaded cores
-         * can leave one unscheduled for over a second (seen in make bench) */
-        agent_timeout = g_scn.n / 33.0 > 1.0 ? g_scn.n / 33.0 : 1.0;
-    }
     snprintf(a_timeout, sizeof a_timeout, "%g", agent_timeout);
     snprintf(a_progress, sizeof a_progress, "%g", progress);
     argv_t pv = {{0}, 0};

@@ -156,10 +156,12 @@ def test_same_scenario_twice_is_byte_identical(small_run, tmp_path):
 
 # ---------------------------------------------------------------- failures
 
-def start_long_run(tmp_path, duration="300", extra=()):
+def start_long_run(tmp_path, duration="300", extra=(), n=None):
     scn = tmp_path / "long.scn"
     text = (SCN / "good" / "small-alg1.scn").read_text()
     text = re.sub(r"^duration\s*=.*$", f"duration = {duration}", text, flags=re.M)
+    if n is not None:
+        text = re.sub(r"^n\s*=.*$", f"n = {n}", text, flags=re.M)
     scn.write_text(text)
     out = tmp_path / "long"
     proc = subprocess.Popen(
@@ -533,6 +535,24 @@ def test_stopped_agent_is_named_by_the_plant(tmp_path):
     assert re.search(rf"no command from agent\(s\) {victim} within 1\.0 s", err), err
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
+
+
+def test_stopped_agent_is_named_with_an_agent_timeout_longer_than_5s(tmp_path):
+    """With --agent-timeout 6 (the default for n >= 198) the agents that have
+    answered hear nothing from the plant while it waits for the stopped one; they
+    wait longer than the plant (--plant-timeout 8 s, passed by dat-sil), so the
+    stopped agent is named, not the plant as silent. n = 5 on the ring: agents 0
+    and 4 are not neighbours of agent 2, so they finish their step and wait."""
+    proc, out = start_long_run(tmp_path, extra=("--agent-timeout", "6"), n=5)
+    pids = agent_pids(proc.pid)
+    victim_pid, victim = next((p, a) for p, a in pids.items() if a == 2)
+    err, elapsed = stop_and_wait(proc, victim_pid, 30)
+    assert proc.returncode not in (0, None)
+    assert 5.9 < elapsed < 12, f"took {elapsed:.2f} s"
+    assert re.search(rf"no command from agent\(s\) {victim} within 6\.0 s", err), err
+    assert "went silent" not in err and "no message from the plant" not in err, err
+    assert json.loads((out / "summary.json").read_text())["status"] != "plant silent"
+    assert processes_of_run(out) == []
 
 
 def test_nonfinite_sensor_data_stop_the_run_naming_the_agent(tmp_path):
