@@ -73,6 +73,7 @@ typedef struct {
     char policy[32];                   /* the plant's scheduling policy as applied ("SCHED_FIFO 10", "SCHED_OTHER") */
     int memory_locked;                 /* mlockall succeeded */
     int64_t cmd_step[SCN_MAX_AGENTS];  /* step of the latest command applied */
+    double cmd_heard[SCN_MAX_AGENTS];  /* wall time (sil_now, s) of its latest command, any step */
     long late_commands;                /* periods integrated with an agent's command older than the last sensor step */
     long plant_missed, plant_periods;
     double sum_resid_max, sum_resid_sq;  /* |sum_i u_i - sum_i a_i^r| per step and component */
@@ -168,6 +169,7 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
             }
             return;
         }
+        c->cmd_heard[i] = sil_now(); /* alive, if late */
         if (m.step < c->cmd_step[i]) {
             return; /* older than the one we hold */
         }
@@ -620,9 +622,13 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
  * of every agent is held over the period that starts now (u = 0 until an
  * agent's first command), the state advances, and the new sensor samples
  * go out; the agents compute on their own clocks. */
-static int realtime_run(plant_ctx_t *c, int tfd, double t0, double progress_period, int tty, const char **status)
+static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout, double progress_period, int tty,
+                        const char **status)
 {
     double last_progress = t0;
+    for (int i = 0; i < g_scn.n; ++i) {
+        c->cmd_heard[i] = sil_now(); /* the agents have joined: each has agent_timeout for its first command */
+    }
     plant_measure(&c->pl);
     dtp_set_step(&c->tp, c->pl.step);
     for (int i = 0; i < g_scn.n; ++i) {
@@ -663,6 +669,21 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double progress_peri
         }
         if (c->agent_error >= 0) {
             return agent_error_stop(c, status);
+        }
+        /* an agent that sends no command for the agent timeout is silent (stopped,
+         * hung): named, as in lockstep, instead of its last command held to the end */
+        const double now = sil_now();
+        static int heard[SCN_MAX_AGENTS];
+        int silent = 0;
+        for (int i = 0; i < g_scn.n; ++i) {
+            heard[i] = now - c->cmd_heard[i] <= agent_timeout;
+            silent += !heard[i];
+        }
+        if (silent) {
+            char miss[256];
+            name_missing(miss, sizeof miss, heard, g_scn.n);
+            return plant_stop(c, status, "agent silent", "step %ld (t = %.3f s): no command from agent(s) %s for %.1f s",
+                              c->pl.step, c->pl.t, miss, agent_timeout);
         }
         /* wall time: every period that has elapsed is integrated (missed ones
          * with the commands held), the sensors go out once, for the last */
@@ -876,7 +897,7 @@ int main(int argc, char **argv)
         }
     }
     if (c.realtime) {
-        rc = realtime_run(&c, tfd, t0, progress_period, tty, &status);
+        rc = realtime_run(&c, tfd, t0, agent_timeout, progress_period, tty, &status);
     }
     for (; !c.realtime;) {
         plant_measure(&c.pl);

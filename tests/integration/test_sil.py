@@ -555,6 +555,22 @@ def test_stopped_agent_is_named_with_an_agent_timeout_longer_than_5s(tmp_path):
     assert processes_of_run(out) == []
 
 
+def test_stopped_agent_is_named_in_realtime_mode(tmp_path):
+    """Real-time mode: the plant does not wait for commands, it holds each agent's
+    latest; an agent with no command for the agent timeout (1 s) is named and the
+    run fails, instead of its last command being held to the end."""
+    proc, out = start_long_run(tmp_path, extra=("--realtime", "--rt-priority", "0"))
+    pids = agent_pids(proc.pid)
+    victim_pid, victim = next((p, a) for p, a in pids.items() if a == 1)
+    err, elapsed = stop_and_wait(proc, victim_pid, 20)
+    assert proc.returncode not in (0, None), err
+    assert 0.9 < elapsed < 5, f"took {elapsed:.2f} s"
+    assert re.search(rf"plant: step \d+ \(t = [\d.]+ s\): no command from agent\(s\) {victim} for 1\.0 s", err), err
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["dat_achieved"]) == ("agent silent", False), s
+    assert processes_of_run(out) == []
+
+
 def test_nonfinite_sensor_data_stop_the_run_naming_the_agent(tmp_path):
     """a^r = 1/(t - 0.5) is Inf at step 500: the plant does not send data every
     agent would reject (and then stay silent for the agent timeout) but stops
