@@ -51,7 +51,7 @@
 #include "sil_util.h"
 #include "transport.h"
 
-#define MAX_CHILDREN (SCN_MAX_AGENTS + 2)
+#define MAX_CHILDREN (SCN_MAX_AGENTS + 4) /* the agents, the plant, two loggers, one restarted agent */
 
 typedef enum { KIND_LOGGER, KIND_PLANT, KIND_AGENT } child_kind_t;
 
@@ -231,6 +231,10 @@ static void describe_status(int status, char *buf, size_t len)
 
 static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char *log_path)
 {
+    if (g_nchild >= MAX_CHILDREN) { /* cannot happen with the sizes above: refused, never written past */
+        errno = EMFILE;
+        return -1;
+    }
     pid_t pid = fork();
     if (pid < 0) {
         return -1;
