@@ -493,20 +493,24 @@ const char *dtp_sched_name(char *buf, size_t len)
 
 int dtp_url_ttl(const char *url)
 {
+    /* every option is looked at: liblcm takes the last of repeated options, so
+     * "?ttl=0&ttl=1" would pass a check of the first one and send with ttl 1;
+     * a repeated ttl is refused (-1) */
     const char *q = strchr(url, '?');
+    int ttl = 0, seen = 0;
     while (q) {
         q++;
         if (strncmp(q, "ttl=", 4) == 0) {
             char *end;
             long v = strtol(q + 4, &end, 10);
-            if (end == q + 4 || (*end && *end != '&') || v < 0 || v > 255) {
+            if (seen++ || end == q + 4 || (*end && *end != '&') || v < 0 || v > 255) {
                 return -1;
             }
-            return (int)v;
+            ttl = (int)v;
         }
         q = strchr(q, '&');
     }
-    return 0;
+    return ttl;
 }
 
 int dtp_set_ttl(dtp_t *t, int ttl)

@@ -151,7 +151,8 @@ int dtp_stretch_bin(uint64_t missed);
  * periods into *missed and into their stretch bin of by_stretch. */
 void dtp_count_missed(uint64_t expirations, int64_t *missed, int64_t by_stretch[DTP_STRETCH_BINS]);
 
-/* The ttl=N of an LCM URL (0 if absent, -1 if malformed).  ttl 0 keeps every
+/* The ttl=N of an LCM URL (0 if absent, -1 if malformed or given more than once:
+ * liblcm would take the last).  ttl 0 keeps every
  * datagram on this host; the multi-host setup (issue 6) uses ttl 1. */
 int dtp_url_ttl(const char *url);
 /* Sets the endpoint's multicast ttl (dtp_open sets 0); 0 or -1. */

@@ -104,6 +104,21 @@ def test_plant_ttl_above_zero_needs_multi_host(tmp_path):
     assert "plant: --url ttl=1 would send multicast off this host (add --multi-host" in res.stderr
 
 
+REPEATED_TTL = "udpm://239.255.76.67:7667?ttl=0&ttl=1"  # liblcm takes the last one: never looked at first only
+
+
+def test_repeated_ttl_is_refused_by_every_program(tmp_path):
+    expect = "bad ttl (expected ttl=N once, N in 0..255)"
+    res = run(agent_argv(url=REPEATED_TTL))
+    assert res.returncode == 2 and f"agent 1: --url {expect}" in res.stderr, res.stderr
+    res = run(plant_argv(tmp_path, "--url", REPEATED_TTL))
+    assert res.returncode == 2 and f"plant: --url {REPEATED_TTL}: {expect}" in res.stderr, res.stderr
+    res = run([str(BIN / "dat-sil"), str(SMALL), "--out", str(tmp_path / "o"), "--url", REPEATED_TTL,
+               "--multi-host"])
+    assert res.returncode == 2 and f"dat-sil: --url {expect}" in res.stderr, res.stderr
+    assert not (tmp_path / "o").exists()
+
+
 def test_logger_bad_flush_interval_is_a_usage_error(tmp_path):
     res = run([str(BIN / "dat-logger"), "--flush-interval=1x", "--lcm-url=udpm://239.255.76.67:7667?ttl=0",
                str(tmp_path / "log.lcm")])
