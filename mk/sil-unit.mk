@@ -5,7 +5,9 @@
 #                          tests/unit/test_eventlog_write.c with sil/eventlog_write.c
 #                          (against liblcm's event log writer) and
 #                          tests/unit/test_transport_faults.c with sil/transport.c
-#                          (the seeded fault decisions), plain and ASan+UBSan
+#                          (the seeded fault decisions) and
+#                          tests/unit/test_transport_stats.c with sil/transport.c
+#                          (real-time jitter and missed periods), plain and ASan+UBSan
 .PHONY: test-sil-unit
 TEST_TARGETS += test-sil-unit
 
@@ -54,7 +56,18 @@ $(SIL_UNIT_DIR)/test_transport_faults-san: $(TP_FAULT_SRC) sil/transport.h | $(D
 	@mkdir -p $(@D)
 	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(TP_FAULT_SRC) $(SIL_UNIT_LIBS) -o $@
 
+TP_STATS_SRC := tests/unit/test_transport_stats.c sil/transport.c
+
+$(SIL_UNIT_DIR)/test_transport_stats: $(TP_STATS_SRC) sil/transport.h | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(TP_STATS_SRC) $(SIL_UNIT_LIBS) -o $@
+
+$(SIL_UNIT_DIR)/test_transport_stats-san: $(TP_STATS_SRC) sil/transport.h | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(TP_STATS_SRC) $(SIL_UNIT_LIBS) -o $@
+
 test-sil-unit: $(SIL_UNIT_DIR)/test_transport_faults $(SIL_UNIT_DIR)/test_transport_faults-san \
+               $(SIL_UNIT_DIR)/test_transport_stats $(SIL_UNIT_DIR)/test_transport_stats-san \
                $(SIL_UNIT_DIR)/test_expr $(SIL_UNIT_DIR)/test_expr-san \
                $(SIL_UNIT_DIR)/test_truth_encode $(SIL_UNIT_DIR)/test_truth_encode-san \
                $(SIL_UNIT_DIR)/test_eventlog_write $(SIL_UNIT_DIR)/test_eventlog_write-san

@@ -491,6 +491,33 @@ const char *dtp_sched_name(char *buf, size_t len)
     return buf;
 }
 
+void dtp_jitter_add(dtp_jitter_t *j, double us)
+{
+    if (!(us >= 0)) {
+        us = 0; /* |x| is >= 0; a NaN (no clock) counts as no jitter */
+    }
+    const double k = us * DTP_JITTER_PER_US; /* 3.0 us: bin 30 (3.0 / 0.1 would be 29.999...) */
+    j->bin[k < DTP_JITTER_BINS ? (size_t)k : DTP_JITTER_BINS]++;
+    j->n++;
+    j->max_us = us > j->max_us ? us : j->max_us;
+}
+
+double dtp_jitter_rank(const dtp_jitter_t *j, int64_t r)
+{
+    if (r == j->n - 1) {
+        return j->max_us; /* the largest sample is kept exactly */
+    }
+    int64_t cum = 0;
+    for (size_t k = 0; k < DTP_JITTER_BINS; ++k) {
+        cum += j->bin[k];
+        if (cum > r) {
+            const double mid = ((double)k + 0.5) / DTP_JITTER_PER_US;
+            return mid < j->max_us ? mid : j->max_us;
+        }
+    }
+    return j->max_us;
+}
+
 int dtp_url_ttl(const char *url)
 {
     /* every option is looked at: liblcm takes the last of repeated options, so

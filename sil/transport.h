@@ -151,6 +151,24 @@ int dtp_stretch_bin(uint64_t missed);
  * periods into *missed and into their stretch bin of by_stretch. */
 void dtp_count_missed(uint64_t expirations, int64_t *missed, int64_t by_stretch[DTP_STRETCH_BINS]);
 
+/* Period jitter |actual period - dt| (us) of a real-time task over the whole
+ * run, in fixed memory: 0.1 us bins up to 6553.6 us, one bin above, the exact
+ * maximum. Nothing is allocated per sample, so a run of any length is counted
+ * whole (a sample buffer of the first 65536 periods, before 2026-12-14, left
+ * out everything after 65.5 s at 1 kHz). */
+#define DTP_JITTER_BINS 65536
+#define DTP_JITTER_PER_US 10 /* bins per us: 0.1 us each */
+typedef struct {
+    uint32_t bin[DTP_JITTER_BINS + 1]; /* [DTP_JITTER_BINS]: at or above 6553.6 us */
+    int64_t n;
+    double max_us;
+} dtp_jitter_t;
+void dtp_jitter_add(dtp_jitter_t *j, double us);
+/* The sample of rank r (0-based, in ascending order; r < n) to within half a
+ * bin (0.05 us): its bin's middle; in the top bin, the maximum (an upper
+ * bound). The old sorted-buffer figures: p50 rank n/2, p99 (n-1)*0.99, max n-1. */
+double dtp_jitter_rank(const dtp_jitter_t *j, int64_t r);
+
 /* The ttl=N of an LCM URL (0 if absent, -1 if malformed or given more than once:
  * liblcm would take the last).  ttl 0 keeps every
  * datagram on this host; the multi-host setup (issue 6) uses ttl 1. */

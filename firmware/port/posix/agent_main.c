@@ -106,8 +106,7 @@ typedef struct {
     long rt_periods, rt_no_sensor, rt_stale_filter;
     int64_t rt_missed;                              /* timer periods missed (timerfd overruns) */
     int64_t rt_missed_by_stretch[DTP_STRETCH_BINS]; /* rt_missed by stretch length (dtp_count_missed) */
-    float *rt_jitter;          /* |period - dt| per execution, us */
-    long rt_jitter_n, rt_jitter_cap;
+    dtp_jitter_t *rt_jitter;   /* |period - dt| per execution after the first, us (whole run) */
     double rt_last_tick;
 } agent_t;
 
@@ -568,12 +567,6 @@ static void rt_task(agent_t *a)
     send_command(a);
 }
 
-static int cmp_float(const void *x, const void *y)
-{
-    float a = *(const float *)x, b = *(const float *)y;
-    return (a > b) - (a < b);
-}
-
 static void rt_send_stats(agent_t *a)
 {
     dat_rtstats_t m;
@@ -593,11 +586,11 @@ static void rt_send_stats(agent_t *a)
     for (int k = 0; k < DAT_REJ_COUNT; ++k) {
         m.rejected[k] = (int32_t)a->rejected[k];
     }
-    if (a->rt_jitter_n > 0) {
-        qsort(a->rt_jitter, (size_t)a->rt_jitter_n, sizeof(float), cmp_float);
-        m.jitter_p50_us = a->rt_jitter[a->rt_jitter_n / 2];
-        m.jitter_p99_us = a->rt_jitter[(long)((double)(a->rt_jitter_n - 1) * 0.99)];
-        m.jitter_max_us = a->rt_jitter[a->rt_jitter_n - 1];
+    const dtp_jitter_t *j = a->rt_jitter;
+    if (j && j->n > 0) {
+        m.jitter_p50_us = dtp_jitter_rank(j, j->n / 2);
+        m.jitter_p99_us = dtp_jitter_rank(j, (int64_t)((double)(j->n - 1) * 0.99));
+        m.jitter_max_us = j->max_us;
     }
     unsigned char buf[512];
     int len = ENCODE(dat_rtstats_t, &m, buf);
@@ -865,8 +858,7 @@ int main(int argc, char **argv)
 
     int tfd = -1;
     if (a.realtime) {
-        a.rt_jitter_cap = 1 << 16;
-        a.rt_jitter = malloc(sizeof(float) * (size_t)a.rt_jitter_cap);
+        a.rt_jitter = calloc(1, sizeof *a.rt_jitter); /* once, before the loop (256 KB) */
         tfd = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC | TFD_NONBLOCK);
         if (!a.rt_jitter || tfd < 0) {
             fprintf(stderr, "agent %d: real-time mode: %s\n", id, strerror(errno));
@@ -935,8 +927,8 @@ int main(int argc, char **argv)
                 if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp && exp > 0) {
                     double tick = now_s();
                     dtp_count_missed(exp, &a.rt_missed, a.rt_missed_by_stretch);
-                    if (a.rt_periods > 0 && a.rt_jitter_n < a.rt_jitter_cap) {
-                        a.rt_jitter[a.rt_jitter_n++] = (float)(fabs(tick - a.rt_last_tick - dt) * 1e6);
+                    if (a.rt_periods > 0) {
+                        dtp_jitter_add(a.rt_jitter, fabs(tick - a.rt_last_tick - dt) * 1e6);
                     }
                     a.rt_last_tick = tick;
                     /* take in everything that arrived before this tick */
