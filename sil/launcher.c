@@ -921,11 +921,18 @@ int main(int argc, char **argv)
     snprintf(log_path, sizeof log_path, "%s/log.lcm", out_dir);
     snprintf(part_path[0], sizeof part_path[0], "%s/.log-bus.lcm", out_dir);
     snprintf(part_path[1], sizeof part_path[1], "%s/.log-control.lcm", out_dir);
-    unlink(part_path[0]);
-    unlink(part_path[1]);
     snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
-    unlink(log_path);
-    unlink(summary_path);
+    /* the previous run's outputs go first; one that cannot be removed (a
+     * directory of that name, no permission) would be left to fail the run at
+     * its end (or be mistaken for this run's), so nothing starts */
+    const char *old_out[] = {part_path[0], part_path[1], log_path, summary_path};
+    for (size_t k = 0; k < sizeof old_out / sizeof old_out[0]; ++k) {
+        if (unlink(old_out[k]) != 0 && errno != ENOENT) {
+            fprintf(stderr, "dat-sil: cannot remove the previous %s: %s; nothing started\n", old_out[k],
+                    strerror(errno));
+            return 2;
+        }
+    }
     const double run_t0 = sil_now();
 
     char prefix[64], chan_re[80], run_s[16], base_s[16];
@@ -1189,7 +1196,9 @@ int main(int argc, char **argv)
     }
     int merged = nbus == 2 ? merge_logs(part_path[0], part_path[1], log_path) : rename(part_path[0], log_path);
     if (merged != 0) {
-        run_failed("log incomplete", "cannot write %s", log_path);
+        const int e = errno;
+        run_failed("log incomplete", "cannot write %s (%s); the run's log is left in %s%s%s", log_path, strerror(e),
+                   part_path[0], nbus == 2 ? " and " : "", nbus == 2 ? part_path[1] : "");
         rc = 1;
     }
     if (rc == 0 && access(summary_path, R_OK) != 0) {
@@ -1204,7 +1213,8 @@ int main(int argc, char **argv)
         }
     }
     if (rc != 0) {
-        fprintf(stderr, "dat-sil: outputs so far in %s (log.lcm is closed and readable)\n", out_dir);
+        fprintf(stderr, "dat-sil: outputs so far in %s%s\n", out_dir,
+                merged == 0 ? " (log.lcm is closed and readable)" : "");
     }
     return rc;
 }

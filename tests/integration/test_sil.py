@@ -631,3 +631,15 @@ def test_plant_that_exits_0_without_a_summary_fails_the_run_with_one(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert (s["status"], s["error"], s["dat_achieved"]) == ("plant failed", want, False), s
     assert s["written_by"].startswith("dat-sil") and s["max_pos_err"] is None
+
+
+def test_previous_output_that_cannot_be_removed_stops_before_start(tmp_path):
+    """A directory named log.lcm in --out cannot be replaced: said at once, exit 2,
+    nothing started (it used to run the whole scenario and then fail at the log)."""
+    out = tmp_path / "o"
+    (out / "log.lcm").mkdir(parents=True)
+    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                          "--progress", "0"], capture_output=True, text=True, env=ENV, timeout=30)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == f"dat-sil: cannot remove the previous {out / 'log.lcm'}: Is a directory; nothing started\n"
+    assert sorted(p.name for p in out.iterdir()) == ["log.lcm"]
