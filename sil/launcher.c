@@ -587,13 +587,14 @@ static void usage(void)
 static int parse_at(const char *s, int *agent, long *step)
 {
     char *end;
+    errno = 0;
     long a = strtol(s, &end, 10);
-    if (end == s || *end != '@') {
-        return -1;
+    if (end == s || *end != '@' || errno || a < 0 || a >= SCN_MAX_AGENTS) {
+        return -1; /* (int)4294967296 would be agent 0 */
     }
     const char *k = end + 1;
     long st = strtol(k, &end, 10);
-    if (end == k || *end || a < 0 || st < 0) {
+    if (end == k || *end || errno || st < 0) {
         return -1;
     }
     *agent = (int)a;

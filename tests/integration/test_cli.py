@@ -148,3 +148,11 @@ def test_batch_no_log_with_log_control_is_a_usage_error(tmp_path):
     assert res.returncode == 2
     assert "dat-batch: --log-control logs the control messages into the log, which --no-log does not write" in res.stderr
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("opt", ["--kill-agent", "--restart-agent"])
+def test_fault_agent_out_of_range_is_a_usage_error(tmp_path, opt):
+    # 4294967296 used to wrap to agent 0 through (int)
+    res = run([str(BIN / "dat-sil"), str(SMALL), "--out", str(tmp_path / "o"), opt, "4294967296@5"])
+    assert res.returncode == 2 and res.stderr == f"dat-sil: {opt} '4294967296@5': expected AGENT@STEP\n", res.stderr
+    assert not (tmp_path / "o").exists()
