@@ -505,8 +505,12 @@ static int logwatch_poll(logwatch_t *w, int run, double timeout, double now)
     return now - w->sent > timeout ? -1 : 0;
 }
 
-static void stop_logger(void)
+/* Stops the loggers (SIGINT, SIGKILL after 3 s). Returns the first one that
+ * did not exit 0 when stopped (it says so when it could not write all
+ * events: dat-logger exits 1), or NULL. */
+static const child_t *stop_logger(void)
 {
+    const child_t *bad = NULL;
     for (int k = 0; k < g_nchild; ++k) {
         if (g_child[k].alive && g_child[k].kind == KIND_LOGGER) {
             kill(g_child[k].pid, SIGINT);
@@ -524,8 +528,13 @@ static void stop_logger(void)
                     }
                 }
             }
+            const int st = g_child[k].status;
+            if (!bad && !(WIFEXITED(st) && WEXITSTATUS(st) == 0)) {
+                bad = &g_child[k];
+            }
         }
     }
+    return bad;
 }
 
 /* Merges two lcm-logger logs by receive time (stable: the run bus first on
@@ -1191,7 +1200,19 @@ int main(int argc, char **argv)
             rc = 1;
         }
     }
-    stop_logger();
+    const child_t *lbad = stop_logger();
+    if (lbad) {
+        char lname[64], lhow[96];
+        child_name(lbad, lname, sizeof lname);
+        describe_status(lbad->status, lhow, sizeof lhow);
+        if (rc == 0) {
+            run_failed("log incomplete", "%s %s when stopped at the end of the run (its messages above); the log may "
+                       "miss messages of the run", lname, lhow);
+            rc = 1;
+        } else {
+            fprintf(stderr, "dat-sil: also: %s %s when stopped\n", lname, lhow);
+        }
+    }
     for (int b = 0; b < nbus; ++b) {
         lcm_destroy(lcm_part[b]);
     }

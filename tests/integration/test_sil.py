@@ -643,3 +643,27 @@ def test_previous_output_that_cannot_be_removed_stops_before_start(tmp_path):
     assert res.returncode == 2, res.stderr
     assert res.stderr == f"dat-sil: cannot remove the previous {out / 'log.lcm'}: Is a directory; nothing started\n"
     assert sorted(p.name for p in out.iterdir()) == ["log.lcm"]
+
+
+def test_logger_that_fails_when_stopped_fails_the_run(tmp_path):
+    """A logger that exits non-zero when stopped at the end (dat-logger exits 1
+    when it could not write every event; here a wrapper around the real one that
+    says 1) fails a run that was otherwise ok: the log may miss messages."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    for prog in ("dat-agent", "dat-plant"):
+        (bindir / prog).symlink_to(BIN / prog)
+    (bindir / "dat-logger").write_text(
+        f"#!/bin/sh\n{BIN / 'dat-logger'} \"$@\" & p=$!\n"
+        "trap 'kill -TERM $p; wait $p; exit 1' INT\nwait $p\n")
+    (bindir / "dat-logger").chmod(0o755)
+    out = tmp_path / "o"
+    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                          "--bin-dir", str(bindir), "--progress", "0"],
+                         capture_output=True, text=True, env=ENV, timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert re.search(r"dat-sil: FAILED: logger \(run bus\) \(pid \d+\) exited with code 1 when stopped at the end "
+                     r"of the run", res.stderr), res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["dat_achieved"]) == ("log incomplete", False), s
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
