@@ -571,6 +571,10 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
     }
     /* duration must be a whole number of periods */
     double steps = scn->duration / scn->dt;
+    if (steps > 100000000.5) { /* before llround: beyond long's range it has no meaningful result */
+        return errf(&c, scn->line_of_key[K_DURATION] ? scn->line_of_key[K_DURATION] : c.last_line,
+                    "duration / dt = %.3g steps is more than 1e8", steps);
+    }
     scn->steps = (long)llround(steps);
     if (scn->steps < 1 || fabs(steps - (double)scn->steps) > 1e-6 * (steps > 1 ? steps : 1)) {
         int line = scn->line_of_key[K_DURATION] ? scn->line_of_key[K_DURATION] : scn->line_of_key[K_DT];
