@@ -637,10 +637,13 @@ int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
             return -1;
         }
         double v = strtod(val, &end);
-        const int p_ok = end != val && !errno && v >= 0 && v <= 1;
+        /* drop and delay with P = 1 hit every message: no step could ever complete */
+        const int every_ok = prob == &f->dup || prob == &f->reorder;
+        const int p_ok = end != val && !errno && v >= 0 && (every_ok ? v <= 1 : v < 1);
         if (prob) {
             if (!p_ok || *end) {
-                snprintf(err, errlen, "fault %s='%s': expected a probability in [0, 1]", key, val);
+                snprintf(err, errlen, "fault %s='%s': expected a probability in [0, 1%s", key, val,
+                         every_ok ? "]" : ") (at 1 every message is lost: no step could complete)");
                 return -1;
             }
             *prob = v;
@@ -653,7 +656,8 @@ int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
             d = strtol(end + 1, &e2, 10);
         }
         if (!p_ok || *end != ':' || e2 == end + 1 || *e2 || errno || d < 1 || d > 1000) {
-            snprintf(err, errlen, "fault delay '%s': expected P:STEPS with P in [0, 1] and STEPS in 1..1000", val);
+            snprintf(err, errlen, "fault delay '%s': expected P:STEPS with P in [0, 1) and STEPS in 1..1000 (at P = 1 "
+                     "every message is held: no step could complete)", val);
             return -1;
         }
         f->delay = v;
