@@ -558,6 +558,7 @@ static int write_summary(const plant_t *pl, const char *out_dir, const run_resul
     fputs("\n}\n", f);
     if (fclose(f) != 0 || rename(tmp, path) != 0) {
         fprintf(stderr, "dat-batch: cannot write %s: %s\n", path, strerror(errno));
+        unlink(tmp); /* no half-written summary left behind */
         return -1;
     }
     return 0;

@@ -486,6 +486,7 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
     fputs("\n}\n", f);
     if (fclose(f) != 0 || rename(tmp, path) != 0) {
         fprintf(stderr, "plant: cannot write %s: %s\n", path, strerror(errno));
+        unlink(tmp); /* no half-written summary left behind */
         return -1;
     }
     return 0;
