@@ -19,6 +19,7 @@ import importlib
 import math
 import os
 import re
+import struct
 import sys
 from pathlib import Path
 
@@ -208,47 +209,122 @@ Event = collections.namedtuple("Event", "channel utime data")
 
 class LogEvents(list):
     """The events of a log file (a list), with ``torn_tail_bytes``: how many
-    bytes after the last whole event were not a whole event (0 normally)."""
+    bytes after the last whole event were not a whole event (0 normally), and
+    ``skipped``: [(byte, length)] of damaged stretches passed over (salvage)."""
 
     torn_tail_bytes = 0
+    skipped = ()
 
 
-def read_log(path, warn=True):
-    """All events of an lcm-logger log, in log order.  Bytes after the last
-    whole event (a log cut off in the middle of a write: a crash, a full disk,
-    a logger still writing) are left out; with `warn` a line on stderr says
-    how many and where."""
-    import lcm
+# An lcm-logger log is a sequence of events, each a 28-byte header (the sync
+# word, event number, timestamp in us, channel length, data length; big
+# endian) and then the channel name and the data. Read here, not by liblcm's
+# reader: that one takes the first bad header for the end of the log (damage in
+# the middle read as a shorter log) and crashes on some data lengths.
+_SYNC = b"\xed\xa1\xda\x01"
+_HDR = struct.Struct(">4sqqii")
+_MAX_CHANNEL = 1000  # liblcm's reader refuses a channel length outside 1..999
+
+
+def _header_ok(buf, off, size):
+    """(channel length, data length) if a plausible event header that fits in
+    the file starts at off, else None."""
+    if size - off < _HDR.size:
+        return None
+    sync, _num, _utime, clen, dlen = _HDR.unpack_from(buf, off)
+    if sync != _SYNC or not 0 < clen < _MAX_CHANNEL or dlen < 0 or off + _HDR.size + clen + dlen > size:
+        return None
+    return clen, dlen
+
+
+def _next_header(buf, start, size):
+    """The offset of the next plausible event header at or after start, or None."""
+    k = buf.find(_SYNC, start)
+    while k >= 0:
+        if _header_ok(buf, k, size):
+            return k
+        k = buf.find(_SYNC, k + 1)
+    return None
+
+
+def read_log(path, warn=True, salvage=False):
+    """All events of an lcm-logger log, in log order.
+
+    - Bytes after the last whole event that hold no further event (a log cut
+      off in the middle of a write: a crash, a full disk, a logger still
+      writing) are left out; with `warn` a line on stderr says how many and
+      where.
+    - Damage with whole events after it (a bad header in the middle) is a
+      ToolError naming the byte, unless `salvage`: then the damaged stretch is
+      skipped up to the next event header, and a warning names each one."""
+    import mmap
 
     p = Path(path)
     if not p.is_file():
         raise ToolError(f"{path}: no such log file")
-    try:
-        log = lcm.EventLog(str(p), "r")
-    except Exception as e:
-        raise ToolError(f"{path}: cannot open as an LCM log: {e}") from e
     events = LogEvents()
-    end = 0  # file offset just after the last whole event
+    skipped = []
     try:
-        while True:
-            ev = log.read_next_event()
-            if ev is None:
-                break
-            events.append(Event(ev.channel, ev.timestamp, ev.data))
-            end = log.tell()
-        size = log.size()
-    except Exception as e:
-        raise ToolError(f"{path}: corrupt LCM log after {len(events)} events: {e}") from e
-    finally:
-        log.close()
-    if not events and p.stat().st_size > 0:
+        with open(p, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            if size == 0:
+                return events
+            with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+                off = 0
+                while off < size:
+                    ok = _header_ok(buf, off, size)
+                    if ok:
+                        clen, dlen = ok
+                        utime = _HDR.unpack_from(buf, off)[2]
+                        a = off + _HDR.size
+                        channel = bytes(buf[a:a + clen]).decode("utf-8", "replace")
+                        events.append(Event(channel, utime, bytes(buf[a + clen:a + clen + dlen])))
+                        off = a + clen + dlen
+                        continue
+                    nxt = _next_header(buf, off + 1, size)
+                    if nxt is None:  # nothing whole follows: a torn tail
+                        events.torn_tail_bytes = size - off
+                        break
+                    why = _damage(buf, off, size)
+                    if not salvage:
+                        raise ToolError(
+                            f"{path}: corrupt log at byte {off}, after {len(events)} whole events ({why}); "
+                            f"{size - off} bytes follow, with the next event header at byte {nxt} "
+                            f"(--salvage skips the damage and reads on)")
+                    skipped.append((off, nxt - off))
+                    if warn:
+                        print(f"warning: {path}: corrupt at byte {off} after {len(events)} whole events ({why}); "
+                              f"skipped {nxt - off} bytes to the next event header", file=sys.stderr)
+                    off = nxt
+    except OSError as e:
+        raise ToolError(f"{path}: cannot read: {e.strerror or e}") from e
+    events.skipped = tuple(skipped)
+    if not events and size > 0:
+        with open(p, "rb") as f:
+            head = f.read(4)
+        if _SYNC.startswith(head):
+            raise ToolError(f"{path}: no whole event: {size} bytes of a first event that was cut off")
         raise ToolError(f"{path}: not an LCM log (no events could be read)")
-    events.torn_tail_bytes = size - end
-    if warn and size > end:
-        print(f"warning: {path}: {size - end} bytes after the last whole event (byte {end}) are not "
+    if warn and events.torn_tail_bytes:
+        end = size - events.torn_tail_bytes
+        print(f"warning: {path}: {events.torn_tail_bytes} bytes after the last whole event (byte {end}) are not "
               f"a whole event (the log was cut off while being written); read {len(events)} events",
               file=sys.stderr)
     return events
+
+
+def _damage(buf, off, size):
+    """What is wrong with the header at off (for the message)."""
+    if size - off < _HDR.size:
+        return f"{size - off} bytes, less than an event header"
+    sync, _num, _utime, clen, dlen = _HDR.unpack_from(buf, off)
+    if sync != _SYNC:
+        return "no event sync word"
+    if not 0 < clen < _MAX_CHANNEL:
+        return f"channel length {clen}"
+    if dlen < 0:
+        return f"data length {dlen}"
+    return f"an event of {clen + dlen} bytes that runs past the next event header"
 
 
 # ---------------------------------------------------------------- step sequences

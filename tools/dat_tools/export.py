@@ -186,10 +186,11 @@ def _main(argv):
     ap.add_argument("--utime", action="store_true", help="with --channel: add the log timestamp column")
     ap.add_argument("--allow-gaps", action="store_true",
                     help="missing TRUTH steps are a warning, not an error (the rows that exist are written)")
+    ap.add_argument("--salvage", action="store_true", help="skip damaged stretches of the log (a bad event header with whole events after it) with a warning each, instead of stopping there")
     a = ap.parse_args(argv)
     if a.truth_every is not None and a.truth_every < 1:
         ap.error("--truth-every must be >= 1")
-    events = read_log(a.log)
+    events = read_log(a.log, salvage=a.salvage)
     buf = io.StringIO()
     if a.channel:
         count = write_channel_csv(events, a.channel, buf, a.utime)

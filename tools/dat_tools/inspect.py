@@ -190,10 +190,17 @@ def check_url(url: str):
         raise ToolError(f"refusing LCM URL {url!r}: only udpm://...?ttl=0 or memq:// are supported")
 
 
+class Heard(list):
+    """The events heard live; ``interrupted``: stopped by Ctrl-C before the time was up."""
+
+    interrupted = False
+
+
 def listen(lc, seconds, on_ready=None, clock=time.monotonic):
-    """Collects every message on lc for `seconds`; returns [Event].
+    """Collects every message on lc for `seconds` (or until Ctrl-C, as lcm-spy
+    stops: what was heard is kept); returns [Event].
     on_ready() is called once subscribed (tests publish from it)."""
-    events = []
+    events = Heard()
 
     def handler(channel, data):
         events.append(Event(channel, int(time.time() * 1e6), bytes(data)))
@@ -208,6 +215,8 @@ def listen(lc, seconds, on_ready=None, clock=time.monotonic):
             if left <= 0:
                 break
             lc.handle_timeout(max(1, min(100, int(left * 1000))))
+    except KeyboardInterrupt:
+        events.interrupted = True
     finally:
         lc.unsubscribe(sub)
     return events
@@ -222,6 +231,7 @@ def _main(argv):
     ap.add_argument("--live", action="store_true", help="listen on the LCM bus instead of reading a log")
     ap.add_argument("--url", default=DEFAULT_LCM_URL, help=f"with --live (default {DEFAULT_LCM_URL})")
     ap.add_argument("--seconds", type=float, default=5.0, metavar="S", help="with --live: how long (default 5)")
+    ap.add_argument("--salvage", action="store_true", help="skip damaged stretches of the log (a bad event header with whole events after it) with a warning each, instead of stopping there")
     a = ap.parse_args(argv)
     if a.live == (a.log is not None):
         ap.error("give either LOG or --live")
@@ -237,26 +247,30 @@ def _main(argv):
             raise ToolError(f"cannot open LCM {a.url}: {e}") from e
         print(f"listening on {a.url} for {a.seconds:g} s ...", file=sys.stderr)
         events = listen(lc, a.seconds)
+        if events.interrupted:
+            print(f"dat-inspect: interrupted: what was heard until then ({len(events)} messages)", file=sys.stderr)
     else:
-        events = read_log(a.log)
+        events = read_log(a.log, salvage=a.salvage)
+    rc = 130 if getattr(events, "interrupted", False) else 0
     if a.decode:
         decode_lines(events, a.decode, sys.stdout)
-        return 0
-    if not events:
-        print("{}" if a.json else "no messages")
-        return 0
-    stats = gather(events)
-    if a.json:
-        t0 = min(st.first for st in stats.values())
+        return rc
+    stats = gather(events) if events else {}
+    if a.json:  # the same keys for an empty log
+        t0 = min((st.first for st in stats.values()), default=0)
         doc = {"messages": len(events), "channels": {name: stats[name].as_dict(t0)
                                                       for name in sorted(stats, key=_chan_key)}}
-        if not a.live:  # a log file: the bytes after its last whole event (0 unless it was cut off)
-            doc["torn_tail_bytes"] = events.torn_tail_bytes
+        if not a.live:  # a log file: the bytes after its last whole event (0 unless it was cut off),
+            doc["torn_tail_bytes"] = events.torn_tail_bytes  # and the damaged stretches --salvage skipped
+            doc["skipped"] = [{"byte": b, "bytes": k} for b, k in events.skipped]
         print(json.dumps(doc, indent=1))
-        return 0
+        return rc
+    if not events:
+        print("no messages")
+        return rc
     sys.stdout.write(describe(events, stats))
     sys.stdout.write(format_table(stats))
-    return 0
+    return rc
 
 
 def main(argv=None):

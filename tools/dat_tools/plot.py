@@ -371,12 +371,12 @@ def _title(run_dir: Path, msgs):
     return f"{run_dir.name or 'run'} (run {msgs[0].run})"
 
 
-def plot(path, out_dir=None, pdf=False):
+def plot(path, out_dir=None, pdf=False, salvage=False):
     """Writes FIGURES; returns their files.  A figure that cannot be drawn is
     reported on stderr (and an old file of it removed: it is not this run's);
     after the others are written, a ToolError names them."""
     log, run_dir = _resolve(path)
-    msgs = collect_truth(read_log(log), allow_gaps=True,
+    msgs = collect_truth(read_log(log, salvage=salvage), allow_gaps=True,
                          warn=lambda m: print(f"dat-plot: warning: {m} (plotted without them)", file=sys.stderr))
     run = Run(msgs)
     out = Path(out_dir) if out_dir else run_dir
@@ -414,8 +414,9 @@ def _main(argv):
     ap.add_argument("path", metavar="LOG|DIR", help="log.lcm or the run directory holding it")
     ap.add_argument("--pdf", action="store_true", help="PDF instead of PNG")
     ap.add_argument("--out", metavar="DIR", help="output directory (default: the run directory)")
+    ap.add_argument("--salvage", action="store_true", help="skip damaged stretches of the log (a bad event header with whole events after it) with a warning each, instead of stopping there")
     a = ap.parse_args(argv)
-    files = plot(a.path, a.out, a.pdf)
+    files = plot(a.path, a.out, a.pdf, a.salvage)
     print(f"dat-plot: wrote {', '.join(str(f) for f in files)}", file=sys.stderr)
     return 0
 

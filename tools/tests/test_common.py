@@ -95,3 +95,72 @@ def test_read_log_names_a_torn_last_event(tmp_path, dat, capsys):
     assert events.torn_tail_bytes == tail and whole.torn_tail_bytes == 0
     assert _common.read_log(torn, warn=False) == whole[:4]
     assert capsys.readouterr().err == ""
+
+
+def _event_offsets(data):
+    """Byte offsets of the events of a whole log (each: 28-byte header, channel, data)."""
+    import struct
+    offs, off = [], 0
+    while off < len(data):
+        offs.append(off)
+        clen, dlen = struct.unpack_from(">ii", data, off + 20)
+        off += 28 + clen + dlen
+    return offs
+
+
+def test_damage_in_the_middle_is_an_error_naming_the_byte(tmp_path, dat, capsys):
+    """A bad header with whole events after it is not a torn tail (liblcm's reader
+    stopped there and the tools read half the run as the whole): it is an error
+    naming the byte and the next header; --salvage skips it and reads on."""
+    import pytest
+    path = write_truth_log(tmp_path / "whole.lcm", dat, synthetic_records(range(0, 100, 10)))
+    data = bytearray(path.read_bytes())
+    offs = _event_offsets(data)
+    whole = _common.read_log(path)
+    assert len(whole) == len(offs) == 10
+    bad = tmp_path / "mid.lcm"
+    data[offs[4]:offs[4] + 4] = b"XXXX"  # event 4's sync word
+    bad.write_bytes(data)
+    with pytest.raises(_common.ToolError) as e:
+        _common.read_log(bad)
+    assert str(e.value) == (f"{bad}: corrupt log at byte {offs[4]}, after 4 whole events (no event sync word); "
+                            f"{len(data) - offs[4]} bytes follow, with the next event header at byte {offs[5]} "
+                            "(--salvage skips the damage and reads on)")
+    events = _common.read_log(bad, salvage=True)
+    assert events == whole[:4] + whole[5:] and events.skipped == ((offs[4], offs[5] - offs[4]),)
+    assert f"corrupt at byte {offs[4]} after 4 whole events (no event sync word); skipped " in capsys.readouterr().err
+    r = subprocess.run([entry_point("dat-export"), str(bad)], capture_output=True, text=True)
+    assert r.returncode == 1 and "corrupt log at byte" in r.stderr, r.stderr
+
+
+def test_a_huge_data_length_is_damage_not_a_crash(tmp_path, dat):
+    """A data length of 0x7fffffff in the middle (liblcm's reader crashed on it,
+    SIGSEGV) is damage like any other; at the last event it is a torn tail."""
+    import struct
+    import pytest
+    path = write_truth_log(tmp_path / "whole.lcm", dat, synthetic_records(range(0, 50, 10)))
+    data = bytearray(path.read_bytes())
+    offs = _event_offsets(data)
+    mid = bytearray(data)
+    struct.pack_into(">i", mid, offs[2] + 24, 0x7FFFFFFF)
+    (tmp_path / "mid.lcm").write_bytes(mid)
+    with pytest.raises(_common.ToolError, match=rf"corrupt log at byte {offs[2]}, after 2 whole events"):
+        _common.read_log(tmp_path / "mid.lcm")
+    last = bytearray(data)
+    struct.pack_into(">i", last, offs[4] + 24, 0x7FFFFFFF)
+    (tmp_path / "last.lcm").write_bytes(last)
+    events = _common.read_log(tmp_path / "last.lcm", warn=False)
+    assert len(events) == 4 and events.torn_tail_bytes == len(data) - offs[4]
+
+
+def test_a_log_cut_inside_its_first_event_says_so(tmp_path, dat):
+    import pytest
+    path = write_truth_log(tmp_path / "whole.lcm", dat, synthetic_records([0, 10]))
+    (tmp_path / "cut.lcm").write_bytes(path.read_bytes()[:30])
+    with pytest.raises(_common.ToolError, match=r"cut\.lcm: no whole event: 30 bytes of a first event that was cut off"):
+        _common.read_log(tmp_path / "cut.lcm")
+    (tmp_path / "text.lcm").write_text("hello, not a log\n")
+    with pytest.raises(_common.ToolError, match=r"text\.lcm: not an LCM log"):
+        _common.read_log(tmp_path / "text.lcm")
+    (tmp_path / "empty.lcm").write_bytes(b"")
+    assert _common.read_log(tmp_path / "empty.lcm") == []

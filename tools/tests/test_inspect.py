@@ -160,6 +160,47 @@ def test_live_memq(dat):
     assert s.count == 3 and s.steps == [0, 1, 2] and s.type_str() == "dat.command_t"
 
 
+def test_live_ctrl_c_keeps_what_was_heard(dat, monkeypatch, capsys):
+    """Ctrl-C while listening stops like lcm-spy: the table of what was heard,
+    exit 130 (it was a traceback and no table)."""
+    import lcm
+
+    real = lcm.LCM("memq://")
+    c = dat.command_t()
+    c.run, c.step = RUN, 4
+
+    class InterruptedLC:  # liblcm's object, with Ctrl-C arriving in the second wait
+        calls = 0
+
+        def subscribe(self, pattern, handler):
+            return real.subscribe(pattern, handler)
+
+        def unsubscribe(self, sub):
+            real.unsubscribe(sub)
+
+        def handle_timeout(self, ms):
+            self.calls += 1
+            if self.calls == 1:
+                real.publish(PREFIX + "COMMAND_1", c.encode())
+                return real.handle_timeout(ms)
+            raise KeyboardInterrupt
+
+    ev = di.listen(InterruptedLC(), 30)
+    assert ev.interrupted and [e.channel for e in ev] == [PREFIX + "COMMAND_1"]
+    monkeypatch.setattr(di, "listen", lambda _lc, _s: ev)
+    assert di.main(["--live", "--seconds", "30"]) == 130
+    out, err = capsys.readouterr()
+    assert "dat-inspect: interrupted: what was heard until then (1 messages)" in err
+    assert PREFIX + "COMMAND_1" in out
+
+
+def test_json_of_an_empty_log_has_every_key(tmp_path, capsys):
+    (tmp_path / "empty.lcm").write_bytes(b"")
+    assert di.main([str(tmp_path / "empty.lcm"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"messages": 0, "channels": {}, "torn_tail_bytes": 0,
+                                                   "skipped": []}
+
+
 def test_live_refuses_other_ttl(capsys):
     assert di.main(["--live", "--url", "udpm://239.255.76.67:7667?ttl=1", "--seconds", "0.1"]) == 1
     assert "ttl=0" in capsys.readouterr().err
