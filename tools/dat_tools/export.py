@@ -19,9 +19,13 @@ The export fails (exit status 1, message on stderr) when the log holds no
 TRUTH, TRUTH of more than one run (different `run` fields or channel
 prefixes), inconsistent n/dim, duplicate steps, or missing steps: a
 difference between consecutive TRUTH steps larger than the TRUTH stride.
-The stride (truth_every) is the most common step difference seen (the last
-difference, to the final step, may be shorter), or --truth-every N.  If the
-log has the run's EVENT "end", the last TRUTH must be within one stride of it.
+The stride (truth_every) is --truth-every N, or the run's summary.json next to
+the log (`truth_every`, dat-batch's `truth_every_logged`), or else the most
+common step difference seen (the last difference, to the final step, may be
+shorter; a log that lost every other TRUTH cannot be told from one with twice
+the stride this way).  The first TRUTH must be at step 0 (the plant publishes
+the initial state), and if the log has the run's EVENT "end", the last TRUTH
+must be at its step (the final state).
 --allow-gaps turns missing steps into a warning (the rows present are written).
 
 --channel CHAN exports every message of channel CHAN instead, decoded by its
@@ -67,24 +71,35 @@ def truth_header(n: int, dim: int):
     return cols
 
 
-def collect_truth(events, truth_every=None, allow_gaps=False, warn=None):
+def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_from=""):
     """The run's TRUTH messages, validated and sorted by step (see module doc).
     With allow_gaps, missing steps are reported through warn(message) instead
-    of raising ToolError (dat-plot; dat-export --allow-gaps)."""
+    of raising ToolError (dat-plot; dat-export --allow-gaps). stride_from: where
+    truth_every came from, for the message (e.g. " from summary.json")."""
     dat = load_dat_types()
     fp = dat.truth_t._get_packed_fingerprint()
     msgs, channels, end_steps = [], set(), {}
     ev_fp = dat.event_t._get_packed_fingerprint()
+    problems, foreign = [], set()
     for ev in events:
         prefix, name = split_channel(ev.channel)
         if name == "EVENT" and ev.data[:8] == ev_fp:
-            e = dat.event_t.decode(ev.data)
+            try:
+                e = dat.event_t.decode(ev.data)
+            except Exception as exc:
+                if warn is not None:
+                    warn(f"channel {ev.channel}: an undecodable dat.event_t ({exc}); skipped")
+                continue
             if e.kind == "end":
                 end_steps[(prefix, e.run)] = e.step
         if name != "TRUTH":
             continue
-        if ev.data[:8] != fp:
-            raise ToolError(f"channel {ev.channel}: message is not a dat.truth_t (fingerprint mismatch)")
+        if ev.data[:8] != fp:  # another system's channel of that name (a log of a shared bus)
+            if ev.channel not in foreign and warn is not None:
+                warn(f"channel {ev.channel}: its messages are not dat.truth_t (fingerprint "
+                     f"{bytes(ev.data[:8]).hex()}); skipped")
+            foreign.add(ev.channel)
+            continue
         try:
             m = dat.truth_t.decode(ev.data)
         except Exception as e:
@@ -112,17 +127,20 @@ def collect_truth(events, truth_every=None, allow_gaps=False, warn=None):
         raise ToolError(f"duplicate TRUTH steps: {dups[:10]}")
     stride = truth_every or infer_stride(steps)
     gaps = step_gaps(steps, stride)
-    if stride is not None and steps[0] > stride:
-        gaps.insert(0, (0, steps[0]))
-    problems = []
+    if stride is not None:
+        lost = sum(-(-(b - a) // stride) - 1 for a, b in gaps)
+        if steps[0] > 0:  # TRUTH(0), the initial state, and any after it before the first one here
+            gaps.insert(0, ("start", steps[0]))
+            lost += -(-steps[0] // stride)
     if gaps:
         desc = ", ".join(f"{a}->{b}" for a, b in gaps[:10])
-        lost = sum(-(-(b - a) // stride) - 1 for a, b in gaps)
         problems.append(f"missing TRUTH steps: {len(gaps)} gap(s) larger than the stride {stride} "
-                        f"(truth_every), about {lost} message(s) lost: {desc}{' ...' if len(gaps) > 10 else ''}")
+                        f"(truth_every{stride_from}), about {lost} message(s) lost: {desc}"
+                        f"{' ...' if len(gaps) > 10 else ''}")
     end = end_steps.get((next(iter(channels)), runs[0]))
-    if end is not None and stride is not None and end - steps[-1] > stride:
-        problems.append(f"missing TRUTH steps at the end: last TRUTH step {steps[-1]}, run ended at step {end}")
+    if end is not None and steps[-1] != end:
+        problems.append(f"missing TRUTH steps at the end: last TRUTH step {steps[-1]}, run ended at step {end} "
+                        "(the plant publishes the final state at that step)")
     for p in problems:
         if not allow_gaps:
             raise ToolError(p)
@@ -176,13 +194,28 @@ def write_channel_csv(events, channel, out, with_utime=False):
     return len(rows)
 
 
+def summary_truth_every(log):
+    """The TRUTH stride of the run in the summary.json next to log (dat-sil's
+    `truth_every`, dat-batch's `truth_every_logged`), or None."""
+    import json
+    from pathlib import Path
+
+    try:
+        s = json.loads((Path(log).parent / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    v = s.get("truth_every_logged", s.get("truth_every")) if isinstance(s, dict) else None
+    return v if isinstance(v, int) and not isinstance(v, bool) and v >= 1 else None
+
+
 def _main(argv):
     ap = argparse.ArgumentParser(prog="dat-export", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("log", help="lcm-logger log (e.g. build/sil/<name>/log.lcm)")
     ap.add_argument("-o", "--output", metavar="CSV", help="output file (default: stdout)")
     ap.add_argument("--channel", metavar="CHAN", help="export this channel's messages (flattened) instead of TRUTH")
-    ap.add_argument("--truth-every", type=int, metavar="N", help="expected TRUTH stride (default: inferred)")
+    ap.add_argument("--truth-every", type=int, metavar="N",
+                    help="expected TRUTH stride (default: the summary.json next to the log, else inferred)")
     ap.add_argument("--utime", action="store_true", help="with --channel: add the log timestamp column")
     ap.add_argument("--allow-gaps", action="store_true",
                     help="missing TRUTH steps are a warning, not an error (the rows that exist are written)")
@@ -196,8 +229,12 @@ def _main(argv):
         count = write_channel_csv(events, a.channel, buf, a.utime)
         what = f"{count} messages of {a.channel}"
     else:
-        msgs = collect_truth(events, a.truth_every, a.allow_gaps,
-                             warn=lambda m: print(f"dat-export: warning: {m}", file=sys.stderr))
+        every, source = a.truth_every, ""
+        if every is None:
+            every = summary_truth_every(a.log)
+            source = " from summary.json" if every else ""
+        msgs = collect_truth(events, every, a.allow_gaps,
+                             warn=lambda m: print(f"dat-export: warning: {m}", file=sys.stderr), stride_from=source)
         write_truth_csv(msgs, buf)
         what = f"{len(msgs)} TRUTH rows (steps {msgs[0].step}..{msgs[-1].step}, n={msgs[0].n}, p={msgs[0].dim})"
     if a.output:

@@ -72,7 +72,64 @@ def test_missing_steps_fail(tmp_path, dat, capsys):
 def test_missing_start_fails(tmp_path, dat, capsys):
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([30, 40, 50, 60]))
     assert export.main([str(log)]) == 1
-    assert "0->30" in capsys.readouterr().err
+    assert "about 3 message(s) lost: start->30" in capsys.readouterr().err  # 0, 10, 20
+
+
+def test_a_lost_truth_0_is_missing_and_counted(tmp_path, dat, capsys):
+    """TRUTH(0) is the initial state (the plots' squares): its loss alone fails
+    the export (it passed while the first step was within one stride), and with
+    TRUTH(10) lost too the count is 2, not 1."""
+    log = write_truth_log(tmp_path / "a.lcm", dat, synthetic_records([10, 20, 30, 40]))
+    assert export.main([str(log)]) == 1
+    assert "about 1 message(s) lost: start->10" in capsys.readouterr().err
+    log = write_truth_log(tmp_path / "b.lcm", dat, synthetic_records([20, 30, 40, 50]))
+    assert export.main([str(log)]) == 1
+    assert "about 2 message(s) lost: start->20" in capsys.readouterr().err
+
+
+def test_a_lost_final_truth_is_missing(tmp_path, dat, capsys):
+    """The plant publishes TRUTH at the end step (the final state): with EVENT end
+    at 40, a log whose last TRUTH is 30 misses it (it passed: within one stride)."""
+    ev = dat.event_t()
+    ev.run, ev.step, ev.kind, ev.reason = RUN, 40, "end", "ok"
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 30]),
+                          extra=[(1_800_000_000_000_000, PREFIX + "EVENT", ev)])
+    assert export.main([str(log)]) == 1
+    assert "last TRUTH step 30, run ended at step 40" in capsys.readouterr().err
+    log = write_truth_log(tmp_path / "whole.lcm", dat, synthetic_records([0, 10, 20, 30, 40]),
+                          extra=[(1_800_000_000_000_000, PREFIX + "EVENT", ev)])
+    assert export.main([str(log), "-o", str(tmp_path / "w.csv")]) == 0
+
+
+def test_stride_from_summary_json_catches_every_other_truth_lost(tmp_path, dat, capsys):
+    """Every other TRUTH lost looks like a stride of 20; the run's summary.json
+    next to the log says 10 (dat-sil's truth_every, dat-batch's truth_every_logged)."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 20, 40, 60]))
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0  # no summary: inferred 20
+    (tmp_path / "summary.json").write_text('{"status": "ok", "truth_every": 10}')
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 1
+    assert "larger than the stride 10 (truth_every from summary.json), about 3 message(s) lost" \
+        in capsys.readouterr().err
+    (tmp_path / "summary.json").write_text('{"truth_every_logged": 20, "truth_every": 10}')  # dat-batch's wins
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0
+    (tmp_path / "summary.json").write_text('not json')
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0  # ignored: inferred
+
+
+def test_foreign_truth_channel_and_bad_event_are_skipped(tmp_path, dat, capsys):
+    """A log of a shared bus: another system's GPS_TRUTH (not a dat.truth_t) is
+    skipped with a note (it failed the export); an EVENT that does not decode is
+    skipped with a warning (it was a traceback)."""
+    ev = dat.event_t()
+    ev.run, ev.step, ev.kind, ev.reason = RUN, 20, "end", "ok"
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20]),
+                          extra=[(1_800_000_000_000_000, "GPS_TRUTH", b"\x01" * 40),
+                                 (1_800_000_000_000_001, PREFIX + "EVENT", ev.encode()[:12])])
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0
+    err = capsys.readouterr().err
+    assert "channel GPS_TRUTH: its messages are not dat.truth_t (fingerprint 0101010101010101); skipped" in err
+    assert f"channel {PREFIX}EVENT: an undecodable dat.event_t" in err
+    assert len(read_csv(tmp_path / "a.csv")) == 4
 
 
 def test_explicit_truth_every(tmp_path, dat, capsys):
