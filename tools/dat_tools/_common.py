@@ -120,15 +120,16 @@ def type_name(cls) -> str:
 
 
 def decode(reg, data: bytes):
-    """(class, message) for data, or (None, None) if no type's fingerprint matches
-    (or it matches but does not decode)."""
+    """(class, message) for data; (None, None) if no type's fingerprint matches;
+    (class, None) if one matches but the message does not decode (truncated or
+    corrupt)."""
     cls = reg.get(bytes(data[:8]))
     if cls is None:
         return None, None
     try:
         return cls, cls.decode(bytes(data))
     except Exception:  # truncated or corrupt message
-        return None, None
+        return cls, None
 
 
 def channel_messages(events, channel, reg):
@@ -142,6 +143,9 @@ def channel_messages(events, channel, reg):
         if cls is None:
             raise ToolError(f"channel {channel}: message {count} has unknown fingerprint "
                             f"{bytes(ev.data[:8]).hex()} (not one of the generated dat types)")
+        if msg is None:
+            raise ToolError(f"channel {channel}: message {count} has {type_name(cls)}'s fingerprint but does not "
+                            f"decode ({len(ev.data)} bytes: truncated or corrupt)")
         count += 1
         yield ev, cls, msg
 

@@ -70,7 +70,7 @@ class ChannelStats:
     def add(self, utime, cls, msg, size):
         self.count += 1
         self.bytes += size
-        self.types[type_name(cls) if cls is not None else "?"] += 1
+        self.types["?" if cls is None else type_name(cls) if msg is not None else f"{type_name(cls)} (undecodable)"] += 1
         if self.first is None:
             self.first = utime
         self.last = utime
@@ -183,8 +183,8 @@ def decode_lines(events, channel, out, reg=None):
 def check_url(url: str):
     """Only udpm with ttl=0 (or non-network providers) are allowed."""
     if url.startswith("udpm://"):
-        m = re.search(r"[?&]ttl=(\d+)", url)
-        if not m or int(m.group(1)) != 0:
+        ttls = re.findall(r"[?&]ttl=([^&]*)", url)  # all of them: liblcm takes the last
+        if ttls != ["0"]:
             raise ToolError(f"refusing LCM URL {url!r}: udpm needs ttl=0 (e.g. {DEFAULT_LCM_URL})")
     elif not url.startswith("memq://"):
         raise ToolError(f"refusing LCM URL {url!r}: only udpm://...?ttl=0 or memq:// are supported")

@@ -66,7 +66,8 @@ def test_registry_covers_all_types(dat):
     assert _common.msg_to_dict(m) == {"run": 3, "step": 9, "agent": 1, "dim": 2, "w": [0.25, -1.5, 0.0]}
     assert _common.flatten({"a": 1, "b": [[1, 2], [3, 4]]}) == [("a", 1), ("b_0_0", 1), ("b_0_1", 2),
                                                                ("b_1_0", 3), ("b_1_1", 4)]
-    assert _common.decode(reg, f.encode()[:12]) == (None, None)  # truncated
+    assert _common.decode(reg, f.encode()[:12]) == (dat.filter_t, None)  # truncated: known type, no message
+    assert _common.decode(reg, b"\x00" * 12) == (None, None)  # unknown fingerprint
 
 
 def test_read_log_names_a_torn_last_event(tmp_path, dat, capsys):

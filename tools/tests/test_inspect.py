@@ -133,10 +133,26 @@ def test_decode(tmp_path, dat, capsys):
     assert di.main([str(log), "--decode", "NOPE"]) == 1
 
 
+def test_a_truncated_message_of_a_known_type_is_named_as_such(tmp_path, dat, capsys):
+    """A known fingerprint that does not decode is not an "unknown fingerprint"
+    (the table said "?", --decode named the type unknown)."""
+    e = dat.event_t()
+    e.run, e.step, e.kind, e.reason = RUN, 0, "start", ""
+    log = write_log(tmp_path / "log.lcm", [(1, PREFIX + "EVENT", e.encode()[:12]), (2, PREFIX + "EVENT", e)])
+    assert di.main([str(log), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["channels"][PREFIX + "EVENT"]["type"] in ("dat.event_t+dat.event_t (undecodable)",
+                                                          "dat.event_t (undecodable)+dat.event_t")
+    assert di.main([str(log), "--decode", PREFIX + "EVENT"]) == 1
+    assert (f"channel {PREFIX}EVENT: message 0 has dat.event_t's fingerprint but does not decode (12 bytes: "
+            "truncated or corrupt)") in capsys.readouterr().err
+
+
 def test_url_policy():
     di.check_url(di.DEFAULT_LCM_URL)
     di.check_url("memq://")
-    for bad in ("udpm://239.255.76.67:7667", "udpm://239.255.76.67:7667?ttl=1", "tcpq://localhost:7700"):
+    for bad in ("udpm://239.255.76.67:7667", "udpm://239.255.76.67:7667?ttl=1", "tcpq://localhost:7700",
+                "udpm://239.255.76.67:7667?ttl=0&ttl=1"):  # liblcm takes the last ttl
         with pytest.raises(di.ToolError):
             di.check_url(bad)
 
