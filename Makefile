@@ -85,7 +85,8 @@ $(DEPS_TEST_STAMP): scripts/install-deps.sh
 	@scripts/install-deps.sh test
 	@mkdir -p $(BUILD) && touch $@ $(DEPS_STAMP)
 
-$(VENV_STAMP): tools/requirements.txt tools/pyproject.toml scripts/install-deps.sh
+# after the packages: python3-venv is one of them
+$(VENV_STAMP): tools/requirements.txt tools/pyproject.toml scripts/install-deps.sh | $(DEPS_STAMP)
 	@scripts/install-deps.sh venv
 
 # ---------------------------------------------------------------- generated code
@@ -188,16 +189,23 @@ define RUN_AND_REPORT
 @rm -f $(addprefix $(2)/,log.lcm summary.json $(RUN_PRODUCTS))
 @echo '$(1)'; rc=0; $(1) || rc=$$?; if [ $$rc -ne 0 ]; then \
 	    [ ! -f $(2)/summary.json ] || $(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json; \
-	    echo "make $@: the run failed (exit $$rc); what it left is in $(2)/" >&2; exit $$rc; fi
+	    echo "make $(@:-run=): the run failed (exit $$rc); what it left is in $(2)/" >&2; exit $$rc; fi
 @if [ -f $(2)/log.lcm ]; then \
 	    echo '$(TOOLS_ENV) $(VENV)/bin/dat-export $(2)/log.lcm -o $(2)/trajectory.csv'; \
 	    $(TOOLS_ENV) $(VENV)/bin/dat-export $(2)/log.lcm -o $(2)/trajectory.csv || exit $$?; \
 	    echo '$(TOOLS_ENV) $(VENV)/bin/dat-plot $(2)'; $(TOOLS_ENV) $(VENV)/bin/dat-plot $(2) || exit $$?; \
-	else echo "make $@: no log.lcm (--no-log): no trajectory.csv and no plots"; fi
+	else echo "make $(@:-run=): no log.lcm (--no-log): no trajectory.csv and no plots"; fi
 @$(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json
 endef
 
-sil: deps build
+# On a fresh machine pkg-config, liblcm-dev, ... arrive during `make sil` or
+# `make test`, after this Makefile was read (LCM_CFLAGS, LCM_LIBS came out
+# empty and the link would fail): these goals install first, then build and run
+# in a second make that reads the Makefile again (ARITH=, SCENARIO=, ... go with it).
+sil: deps
+	@$(MAKE) --no-print-directory sil-run
+.PHONY: sil-run
+sil-run: build
 	@[ -f $(SCENARIO_FILE) ] || { echo "make sil: no scenario '$(SCENARIO)': neither a file nor sil/scenarios/$(SCENARIO).scn" \
 	    "(there: $(notdir $(basename $(wildcard sil/scenarios/*.scn))); or SCENARIO=path/to/file.scn)" >&2; exit 2; }
 	@$(B)/dat-scenario --check $(SCENARIO_FILE)
@@ -215,7 +223,10 @@ BENCH_TARGETS :=
 # image sizes are a bench figure too (issue 4): make size writes build/target/size.txt
 BENCH_TARGETS += size
 
-test: deps-test build
+test: deps-test
+	@$(MAKE) --no-print-directory test-run
+.PHONY: test-run
+test-run: build
 	@set -u; fail=0; for t in $(TEST_TARGETS); do \
 	    echo "=== make $$t"; $(MAKE) --no-print-directory $$t || { echo "FAILED: make $$t"; fail=1; }; \
 	done; \
@@ -223,7 +234,10 @@ test: deps-test build
 
 # Each bench target writes its JSON under build/bench/; bench_report.py merges
 # them into build/bench/bench.json and prints every figure against its target.
-bench: deps-test build
+bench: deps-test
+	@$(MAKE) --no-print-directory bench-run
+.PHONY: bench-run
+bench-run: build
 	@mkdir -p $(BUILD)/bench && rm -f $(BUILD)/bench/cpus.json
 	$(PY) sil/bench/cpu_probe.py --bin $(B) --out $(BUILD)/bench/cpus.json --label start
 	@for t in $(BENCH_TARGETS); do $(MAKE) --no-print-directory $$t || exit 1; \

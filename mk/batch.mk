@@ -17,8 +17,10 @@ build: $(B)/dat-batch
 BATCH_OUT := $(BUILD)/batch/$(SCENARIO_NAME)$(if $(filter-out double,$(ARITH)),-$(ARITH))
 BATCH_ARGS ?=
 
-.PHONY: batch
-batch: deps $(B)/dat-batch $(B)/dat-scenario $(LCM_STAMP_PY) $(VENV_STAMP)
+.PHONY: batch batch-run
+batch: deps  # then a second make, as make sil (Makefile)
+	@$(MAKE) --no-print-directory batch-run
+batch-run: $(B)/dat-batch $(B)/dat-scenario $(LCM_STAMP_PY) $(VENV_STAMP)
 	@$(B)/dat-scenario --check $(SCENARIO_FILE)
 	@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
 	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(SCENARIO_FILE) --scenario-bin $(B)/dat-scenario \

@@ -5,7 +5,7 @@
 #   make test-fixed-arith   build and run the 9 binaries (the 7th: fixed, portable
 #                           overflow checks instead of the compiler builtins, ASan+UBSan;
 #                           8th and 9th: other formats of the relative positions)
-#   make fixed-m3-check     arm-none-eabi-gcc -mcpu=cortex-m3 build of the core (skipped if absent)
+#   make fixed-m3-check     arm-none-eabi-gcc -mcpu=cortex-m3 build of the core (fails if the compiler is absent)
 #
 # See docs/fixed-point.md for the format these tests hold the arithmetic to.
 
@@ -44,6 +44,6 @@ fixed-m3-check:
 	    $(ARM_CC) -mcpu=cortex-m3 -mthumb -O2 $(CSTD) $(WARN) -DDAT_ARITH_FIXED \
 	        -Ifirmware/core/include -c $(CORE_SRC) -o $(FIXED_ARITH_DIR)/m3/dat.o && \
 	    echo "fixed core builds for cortex-m3:" && arm-none-eabi-size $(FIXED_ARITH_DIR)/m3/dat.o; \
-	else echo "fixed-m3-check: $(ARM_CC) not installed, skipped"; fi
+	else echo "fixed-m3-check: FAILED: $(ARM_CC) not installed (make deps-test installs it)" >&2; exit 1; fi
 
 TEST_TARGETS += test-fixed-arith fixed-m3-check

@@ -107,7 +107,7 @@ FUZZ_RAW_BINS := $(patsubst %,$(FUZZ_DIR)/bin/fuzz_%-raw,$(FUZZ_RAW))
 
 # Generated seeds: valid encodings from the lcm-gen encoders (plain gcc build).
 FUZZ_SEEDS := $(FUZZ_DIR)/seeds/.stamp
-$(FUZZ_DIR)/gen_seeds: $(FUZZ_SRC)/gen_seeds.c firmware/port/cortex-m/dat_frame.c $(LCM_C_SRC) $(LCM_STAMP_C)
+$(FUZZ_DIR)/gen_seeds: $(FUZZ_SRC)/gen_seeds.c firmware/port/cortex-m/dat_frame.c $(FUZZ_HDRS) $(LCM_C_SRC) $(LCM_STAMP_C)
 	@mkdir -p $(@D)
 	$(CC) -std=c11 -O1 $(FUZZ_WARN) -D_DEFAULT_SOURCE -Ifirmware/core/include -Ifirmware/port/cortex-m -Ifirmware/port/posix \
 	    -I$(GEN_C) $(LCM_CFLAGS) -c $(FUZZ_SRC)/gen_seeds.c -o $@.o

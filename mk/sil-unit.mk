@@ -27,11 +27,11 @@ $(SIL_UNIT_DIR)/test_expr-san: tests/unit/test_expr.c sil/expr.c sil/expr.h | $(
 TRUTH_ENC_SRC := tests/unit/test_truth_encode.c sil/truth_encode.c $(GEN_C)/dat_truth_t.c
 TRUTH_ENC_CFLAGS := $(SIL_UNIT_CFLAGS) -Itests/unit -I$(GEN_C) $(LCM_CFLAGS)
 
-$(SIL_UNIT_DIR)/test_truth_encode: $(TRUTH_ENC_SRC) tests/unit/unit_rng.h sil/truth_encode.h sil/plant.h $(LCM_STAMP_C) | $(DEPS_TEST_STAMP)
+$(SIL_UNIT_DIR)/test_truth_encode: $(TRUTH_ENC_SRC) tests/unit/unit_rng.h sil/truth_encode.h sil/plant.h sil/scenario.h sil/expr.h $(LCM_STAMP_C) | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
 	$(CC) $(TRUTH_ENC_CFLAGS) $(TRUTH_ENC_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
 
-$(SIL_UNIT_DIR)/test_truth_encode-san: $(TRUTH_ENC_SRC) tests/unit/unit_rng.h sil/truth_encode.h sil/plant.h $(LCM_STAMP_C) | $(DEPS_TEST_STAMP)
+$(SIL_UNIT_DIR)/test_truth_encode-san: $(TRUTH_ENC_SRC) tests/unit/unit_rng.h sil/truth_encode.h sil/plant.h sil/scenario.h sil/expr.h $(LCM_STAMP_C) | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
 	$(CC) $(TRUTH_ENC_CFLAGS) $(SIL_UNIT_SAN) $(TRUTH_ENC_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
 

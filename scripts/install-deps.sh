@@ -2,21 +2,36 @@
 # Installs what this project needs and is missing; does nothing when all is there.
 #   scripts/install-deps.sh sil     Debian packages for building and running the SIL
 #   scripts/install-deps.sh test    ... plus everything the tests need
+#   scripts/install-deps.sh spy     ... plus a JRE with AWT, for lcm-spy's window (make spy)
 #   scripts/install-deps.sh venv    the project's Python venv (.venv) with pinned packages
 # Debian packages need root (or sudo); 'apt-get update' runs once, only if something is missing.
 set -euo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 
 pkgs_sil=(build-essential pkg-config libglib2.0-dev liblcm-dev liblcm-bin python3-venv)
-pkgs_test=("${pkgs_sil[@]}" libcmocka-dev liblcm-java default-jdk-headless
+pkgs_test=("${pkgs_sil[@]}" libcmocka-dev liblcm-java libjchart2d-java default-jdk-headless
            gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
            clang libclang-rt-14-dev valgrind iproute2 procps)
+# make spy: lcm-spy's window needs a JRE with AWT (the headless JDK has none)
+pkgs_spy=("${pkgs_test[@]}" default-jre)
 
-need_pkgs() {
-    local missing=()
+missing_pkgs() {
+    missing=()
     for p in "$@"; do
         dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
     done
+}
+
+need_pkgs() {
+    local missing
+    missing_pkgs "$@"
+    [ ${#missing[@]} -eq 0 ] && return 0
+    # one install at a time (make -j runs the sil and test installs side by side,
+    # and apt-get fails on the other's dpkg lock): wait, then look again
+    mkdir -p "$top/build"
+    exec 9>"$top/build/.deps.lock"
+    flock 9
+    missing_pkgs "$@"
     [ ${#missing[@]} -eq 0 ] && return 0
     echo "install-deps: installing missing Debian packages: ${missing[*]}" >&2
     local sudo=()
@@ -33,13 +48,15 @@ make_venv() {
     local venv="$top/.venv" req="$top/tools/requirements.txt"
     local stamp="$venv/.requirements.sha"
     local want
-    want=$(cat "$req" "$top/tools/pyproject.toml" | sha256sum | cut -d' ' -f1)
+    # the venv's own path is in the stamp: a venv has absolute paths (scripts'
+    # shebangs, the editable install), so a moved or copied tree makes a new one
+    want=$({ cat "$req" "$top/tools/pyproject.toml"; echo "$venv"; } | sha256sum | cut -d' ' -f1)
     if [ -x "$venv/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
         return 0
     fi
     local py=${PYTHON:-python3}
     echo "install-deps: creating Python venv $venv with $($py --version 2>&1)" >&2
-    "$py" -m venv "$venv"
+    "$py" -m venv --clear "$venv"
     "$venv/bin/pip" install -q --disable-pip-version-check -r "$req" </dev/null
     "$venv/bin/pip" install -q --disable-pip-version-check --no-deps --no-build-isolation -e "$top/tools" </dev/null
     echo "$want" > "$stamp"
@@ -48,6 +65,7 @@ make_venv() {
 case "${1:-}" in
     sil)  need_pkgs "${pkgs_sil[@]}" ;;
     test) need_pkgs "${pkgs_test[@]}" ;;
+    spy)  need_pkgs "${pkgs_spy[@]}" ;;
     venv) make_venv ;;
-    *) echo "usage: $0 sil|test|venv" >&2; exit 2 ;;
+    *) echo "usage: $0 sil|test|spy|venv" >&2; exit 2 ;;
 esac

@@ -30,7 +30,9 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 VENV_BIN = Path(sys.executable).parent
 ENV = dict(os.environ, PYTHONPATH=str(REPO / "build" / "gen" / "python"))
-for k in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS"):
+# `make sil` as the README runs it: the defaults, not what `make test SAN=1` or
+# ARITH=float passed down (make exports command-line variables to its recipes)
+for k in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS", "SAN", "ARITH", "SCENARIO", "FORCE", "SIL_ARGS", "AGENT_LINK"):
     ENV.pop(k, None)
 
 # figure name -> matplotlib figsize (inches) as dat_tools.plot draws it for p = 2
