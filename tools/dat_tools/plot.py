@@ -380,7 +380,10 @@ def plot(path, out_dir=None, pdf=False, salvage=False):
                          warn=lambda m: print(f"dat-plot: warning: {m} (plotted without them)", file=sys.stderr))
     run = Run(msgs)
     out = Path(out_dir) if out_dir else run_dir
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ToolError(f"cannot create the output directory {out}: {e.strerror or e}") from e
     ext = "pdf" if pdf else "png"
     title = _title(run_dir, msgs)
     written, failed = [], []

@@ -99,6 +99,13 @@ def test_errors(tmp_path, capsys):
     assert "no such log file" in capsys.readouterr().err
 
 
+def test_out_that_cannot_be_a_directory_is_an_error(run_dir, tmp_path, capsys):
+    (tmp_path / "afile").write_text("x")
+    assert plot.main([str(run_dir / "log.lcm"), "--out", str(tmp_path / "afile")]) == 1  # was a traceback
+    assert f"dat-plot: error: cannot create the output directory {tmp_path / 'afile'}: File exists" \
+        in capsys.readouterr().err
+
+
 def test_console_script(run_dir):
     r = subprocess.run([entry_point("dat-plot"), str(run_dir)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
