@@ -1158,6 +1158,16 @@ int main(int argc, char **argv)
         break;
     }
     stop_workers(rc == 0 ? 0.5 : 1.0);
+    if (rc != 0 && g_fail_status) {
+        /* the log says why the run failed, not only the plant's "interrupted"
+         * (it was stopped by this launcher and cannot know why): an EVENT abort
+         * of dat-sil's own, step -1, before the probe that proves it logged */
+        char ch[160], why[sizeof g_fail_msg + 64];
+        snprintf(ch, sizeof ch, "%sEVENT", prefix);
+        snprintf(why, sizeof why, "dat-sil: %s: %s", g_fail_status, g_fail_msg);
+        dat_event_t ev = {.run = run, .step = -1, .kind = (char *)"abort", .reason = why};
+        dat_event_t_publish(lcm_part[0], ch, &ev);
+    }
     for (int b = 0; b < nbus; ++b) {
         probe_t probe;
         int synced = logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0, &probe) == 0;

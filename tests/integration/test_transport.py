@@ -248,6 +248,14 @@ def test_kill_agent_at_step_fails_the_run_naming_it(tmp_path):
     s = json.loads((out / "summary.json").read_text())  # a failed run leaves one, with why (README)
     assert s["status"] == "agent died" and s["dat_achieved"] is False, s
     assert s["steps_done"] < s["steps"]
+    # the log says why too: dat-sil's own EVENT abort (step -1), besides the plant's "interrupted"
+    import lcm
+    import dat
+    aborts = [dat.event_t.decode(ev.data) for ev in lcm.EventLog(str(out / "log.lcm"), "r")
+              if ev.channel.endswith("_EVENT") and dat.event_t.decode(ev.data).kind == "abort"]
+    ours = [e for e in aborts if e.step == -1]
+    assert len(ours) == 1 and ours[0].reason == f"dat-sil: agent died: {s['error']}", [
+        (e.step, e.reason) for e in aborts]
 
 
 def test_restart_agent_with_fresh_state_completes(tmp_path):
