@@ -40,9 +40,13 @@ Output goes to CSV (-o), or stdout.
 from __future__ import annotations
 
 import argparse
+import collections
 import csv
-import io
+import os
+import struct
 import sys
+
+import numpy as np
 
 from ._common import (
     ToolError,
@@ -69,6 +73,31 @@ def truth_header(n: int, dim: int):
         for f in TRUTH_FIELDS:
             cols += [f"{f}{i}_{k}" for k in range(dim)]
     return cols
+
+
+class Truth(collections.namedtuple("Truth", "run step t n dim x v r vr u w")):
+    """One TRUTH message; x, v, r, vr, u, w as [n, 3] numpy arrays (views of the
+    log's bytes: a run of n = 1000 agents is held once, not as Python floats)."""
+
+
+# dat.truth_t's encoding (lcm_types/dat_truth_t.lcm): the fingerprint, run
+# (int32), step (int64), t (double), n (int32), dim (int8), then x, v, r, vr,
+# u, w as n*3 doubles each, all big endian.
+_TRUTH_HEAD = struct.Struct(">8siqdib")
+_TRUTH_FIELDS = ("x", "v", "r", "vr", "u", "w")
+
+
+def decode_truth(dat, data):
+    """A Truth from an encoded dat.truth_t (the fingerprint already checked);
+    the same values as dat.truth_t.decode (tools/tests check it), which is
+    used, and raises, when the length does not fit the layout."""
+    _fp, run, step, t, n, dim = _TRUTH_HEAD.unpack_from(data, 0) if len(data) >= _TRUTH_HEAD.size else (0,) * 6
+    if n < 0 or len(data) != _TRUTH_HEAD.size + len(_TRUTH_FIELDS) * n * 3 * 8:
+        m = dat.truth_t.decode(data)  # raises for a truncated or corrupt message
+        return Truth(m.run, m.step, m.t, m.n, m.dim,
+                     *(np.array(getattr(m, f), dtype=float).reshape(m.n, 3) for f in _TRUTH_FIELDS))
+    a = np.frombuffer(data, dtype=">f8", offset=_TRUTH_HEAD.size).reshape(len(_TRUTH_FIELDS), n, 3)
+    return Truth(run, step, t, n, dim, *a)
 
 
 def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_from=""):
@@ -101,7 +130,7 @@ def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_
             foreign.add(ev.channel)
             continue
         try:
-            m = dat.truth_t.decode(ev.data)
+            m = decode_truth(dat, ev.data)
         except Exception as e:
             raise ToolError(f"channel {ev.channel}: undecodable dat.truth_t: {e}") from e
         channels.add(prefix)
@@ -154,12 +183,9 @@ def write_truth_csv(msgs, out):
     w = csv.writer(out, lineterminator="\n")
     w.writerow(truth_header(n, dim))
     for m in msgs:
-        row = [fmt_float(m.t)]
-        for i in range(n):
-            for f in TRUTH_FIELDS:
-                vec = getattr(m, f)[i]
-                row += [fmt_float(vec[k]) for k in range(dim)]
-        w.writerow(row)
+        # agent-major: agent i's x, v, r, vr, each its dim components (fmt_float: repr of the double)
+        block = np.stack([getattr(m, f) for f in TRUTH_FIELDS], axis=1)[:, :, :dim]
+        w.writerow([fmt_float(m.t)] + [repr(x) for x in block.reshape(-1).tolist()])
 
 
 def _cell(v):
@@ -224,7 +250,32 @@ def _main(argv):
     if a.truth_every is not None and a.truth_every < 1:
         ap.error("--truth-every must be >= 1")
     events = read_log(a.log, salvage=a.salvage)
-    buf = io.StringIO()
+    # -o: written to CSV.tmp, renamed over CSV when whole (no half file, no
+    # copy of the whole text in memory); stdout: written as it goes
+    tmp = f"{a.output}.tmp" if a.output else None
+    try:
+        buf = open(tmp, "w", newline="") if tmp else sys.stdout
+    except OSError as e:
+        raise ToolError(f"cannot write {a.output}: {e}") from e
+    try:
+        what = _export(a, events, buf)
+        if tmp:
+            buf.close()
+            os.replace(tmp, a.output)
+    except OSError as e:
+        raise ToolError(f"cannot write {a.output or 'stdout'}: {e}") from e
+    finally:
+        if tmp and not buf.closed:
+            buf.close()
+        if tmp and os.path.exists(tmp):
+            os.unlink(tmp)
+    if a.output:
+        print(f"dat-export: wrote {what} to {a.output}", file=sys.stderr)
+    return 0
+
+
+def _export(a, events, buf):
+    """Writes the CSV a asks for to buf; returns what was written, for the message."""
     if a.channel:
         count = write_channel_csv(events, a.channel, buf, a.utime)
         what = f"{count} messages of {a.channel}"
@@ -237,16 +288,7 @@ def _main(argv):
                              warn=lambda m: print(f"dat-export: warning: {m}", file=sys.stderr), stride_from=source)
         write_truth_csv(msgs, buf)
         what = f"{len(msgs)} TRUTH rows (steps {msgs[0].step}..{msgs[-1].step}, n={msgs[0].n}, p={msgs[0].dim})"
-    if a.output:
-        try:
-            with open(a.output, "w", newline="") as f:
-                f.write(buf.getvalue())
-        except OSError as e:
-            raise ToolError(f"cannot write {a.output}: {e}") from e
-        print(f"dat-export: wrote {what} to {a.output}", file=sys.stderr)
-    else:
-        sys.stdout.write(buf.getvalue())
-    return 0
+    return what
 
 
 def main(argv=None):

@@ -225,3 +225,24 @@ def test_allow_gaps_warns_and_writes(tmp_path, dat, capsys):
     err = capsys.readouterr().err
     assert "warning: missing TRUTH steps" in err and "about 1 message(s) lost" in err
     assert len(read_csv(out)) == 1 + 6
+
+
+def test_decode_truth_equals_lcm_gen_decode(dat):
+    """The numpy view of a TRUTH message holds the values dat.truth_t.decode gives
+    (the layout of lcm_types/dat_truth_t.lcm), at n = 1 and 7 and for p < 3; a
+    length that does not fit falls back to lcm-gen's decoder, which raises."""
+    import numpy as np
+    import pytest
+    from conftest import truth_msg
+    for n, p in ((1, 1), (7, 2), (3, 3)):
+        rec = synthetic_records([40], n=n, p=p)[0]
+        rec["u"] = np.arange(n * p, dtype=float).reshape(n, p) * 1e-300  # subnormal-ish, signs
+        rec["w"] = -rec["x"] / 7
+        data = truth_msg(dat, rec).encode()
+        ref = dat.truth_t.decode(data)
+        got = export.decode_truth(dat, data)
+        assert (got.run, got.step, got.t, got.n, got.dim) == (ref.run, ref.step, ref.t, ref.n, ref.dim)
+        for f in ("x", "v", "r", "vr", "u", "w"):
+            assert getattr(got, f).tolist() == [list(row) for row in getattr(ref, f)], f
+    with pytest.raises(Exception):
+        export.decode_truth(dat, data[:-5])
