@@ -73,7 +73,7 @@ typedef struct {
     char policy[32];                   /* the plant's scheduling policy as applied ("SCHED_FIFO 10", "SCHED_OTHER") */
     int memory_locked;                 /* mlockall succeeded */
     int64_t cmd_step[SCN_MAX_AGENTS];  /* step of the latest command applied */
-    double cmd_heard[SCN_MAX_AGENTS];  /* wall time (sil_now, s) of its latest command, any step */
+    long cmd_tick[SCN_MAX_AGENTS];     /* plant_periods when its latest command (any step) came */
     long late_commands;                /* periods integrated with an agent's command older than the last sensor step */
     long plant_missed, plant_periods;
     double sum_resid_max, sum_resid_sq;  /* |sum_i u_i - sum_i a_i^r| per step and component */
@@ -169,7 +169,7 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
             }
             return;
         }
-        c->cmd_heard[i] = sil_now(); /* alive, if late */
+        c->cmd_tick[i] = c->plant_periods; /* alive, if late */
         if (m.step < c->cmd_step[i]) {
             return; /* older than the one we hold */
         }
@@ -628,8 +628,12 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
                         const char **status)
 {
     double last_progress = t0;
+    /* silence is counted in the plant's own ticks, not in wall time: after a
+     * stall of the plant (or of the whole machine) it runs again before the
+     * agents' commands of the stall can be in, and no agent is to blame */
+    const long silent_ticks = (long)ceil(agent_timeout / g_scn.dt);
     for (int i = 0; i < g_scn.n; ++i) {
-        c->cmd_heard[i] = sil_now(); /* the agents have joined: each has agent_timeout for its first command */
+        c->cmd_tick[i] = 0; /* the agents have joined: each has agent_timeout for its first command */
     }
     plant_measure(&c->pl);
     dtp_set_step(&c->tp, c->pl.step);
@@ -672,13 +676,13 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
         if (c->agent_error >= 0) {
             return agent_error_stop(c, status);
         }
-        /* an agent that sends no command for the agent timeout is silent (stopped,
-         * hung): named, as in lockstep, instead of its last command held to the end */
-        const double now = sil_now();
+        /* an agent that sends no command for the agent timeout (in ticks of the
+         * plant) is silent (stopped, hung): named, as in lockstep, instead of its
+         * last command held to the end */
         static int heard[SCN_MAX_AGENTS];
         int silent = 0;
         for (int i = 0; i < g_scn.n; ++i) {
-            heard[i] = now - c->cmd_heard[i] <= agent_timeout;
+            heard[i] = c->plant_periods - c->cmd_tick[i] <= silent_ticks;
             silent += !heard[i];
         }
         if (silent) {

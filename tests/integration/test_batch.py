@@ -64,7 +64,7 @@ def run_sil_complete(bindir: Path, scenario: Path, out: Path, *extra, attempts=3
     for k in range(attempts):
         run_dir = out if k == 0 else out.with_name(f"{out.name}-retry{k}")
         run_sil(bindir, scenario, run_dir, *extra)
-        res = subprocess.run([str(VENV_BIN / "dat-export"), str(run_dir / "log.lcm"), "-o", os.devnull],
+        res = subprocess.run([str(VENV_BIN / "dat-export"), str(run_dir / "log.lcm"), "-o", str(run_dir / "check.csv")],
                              capture_output=True, text=True, env=ENV, timeout=300)
         if res.returncode == 0:
             return run_dir

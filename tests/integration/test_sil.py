@@ -571,6 +571,28 @@ def test_stopped_agent_is_named_in_realtime_mode(tmp_path):
     assert processes_of_run(out) == []
 
 
+def test_realtime_stall_of_plant_and_agents_blames_nobody(tmp_path):
+    """Everything stopped for 1.5 s (longer than the agent timeout), the plant
+    continued 50 ms before the agents: the plant's own stall is not the agents'
+    silence (it was counted in wall time and named every agent)."""
+    proc, out = start_long_run(tmp_path, duration="8", extra=("--realtime", "--rt-priority", "0"))
+    agents = list(agent_pids(proc.pid))
+    plant = child_pids(proc.pid, "dat-plant")[0]
+    with reaped(proc):
+        for pid in agents:
+            os.kill(pid, signal.SIGSTOP)
+        os.kill(plant, signal.SIGSTOP)
+        time.sleep(1.5)
+        os.kill(plant, signal.SIGCONT)
+        time.sleep(0.05)
+        for pid in agents:
+            os.kill(pid, signal.SIGCONT)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["realtime"]["plant_missed"] >= 1000, (s["status"], s["realtime"])
+
+
 def test_nonfinite_sensor_data_stop_the_run_naming_the_agent(tmp_path):
     """a^r = 1/(t - 0.5) is Inf at step 500: the plant does not send data every
     agent would reject (and then stay silent for the agent timeout) but stops

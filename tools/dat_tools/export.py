@@ -43,8 +43,10 @@ import argparse
 import collections
 import csv
 import os
+import stat
 import struct
 import sys
+import tempfile
 
 import numpy as np
 
@@ -250,24 +252,42 @@ def _main(argv):
     if a.truth_every is not None and a.truth_every < 1:
         ap.error("--truth-every must be >= 1")
     events = read_log(a.log, salvage=a.salvage)
-    # -o: written to CSV.tmp, renamed over CSV when whole (no half file, no
-    # copy of the whole text in memory); stdout: written as it goes
-    tmp = f"{a.output}.tmp" if a.output else None
+    # -o a regular file (or a new one): written to a temporary file beside it
+    # and renamed over it when whole (no half file, no copy of the whole text
+    # in memory). Anything else (/dev/null, a FIFO, a symlink) is written as
+    # given: a rename would replace the device, the FIFO or the link itself.
+    # stdout: written as it goes.
+    out, tmp = sys.stdout, None
     try:
-        buf = open(tmp, "w", newline="") if tmp else sys.stdout
+        if a.output:
+            st = os.lstat(a.output) if os.path.lexists(a.output) else None
+            if st is None or stat.S_ISREG(st.st_mode):
+                fd, tmp = tempfile.mkstemp(prefix=".dat-export-", suffix=".csv.tmp",
+                                           dir=os.path.dirname(os.path.abspath(a.output)))
+                out = os.fdopen(fd, "w", newline="")
+                if st is not None:
+                    os.chmod(tmp, stat.S_IMODE(st.st_mode))  # the file's mode, not mkstemp's 0600
+                else:
+                    umask = os.umask(0)
+                    os.umask(umask)
+                    os.chmod(tmp, 0o666 & ~umask)
+            else:
+                out = open(a.output, "w", newline="")
     except OSError as e:
         raise ToolError(f"cannot write {a.output}: {e}") from e
     try:
-        what = _export(a, events, buf)
+        what = _export(a, events, out)
+        if a.output:
+            out.close()
         if tmp:
-            buf.close()
             os.replace(tmp, a.output)
+            tmp = None
     except OSError as e:
         raise ToolError(f"cannot write {a.output or 'stdout'}: {e}") from e
     finally:
-        if tmp and not buf.closed:
-            buf.close()
-        if tmp and os.path.exists(tmp):
+        if a.output and not out.closed:
+            out.close()
+        if tmp:
             os.unlink(tmp)
     if a.output:
         print(f"dat-export: wrote {what} to {a.output}", file=sys.stderr)

@@ -1,5 +1,6 @@
 import csv
 import io
+import os
 import subprocess
 
 import pytest
@@ -246,3 +247,38 @@ def test_decode_truth_equals_lcm_gen_decode(dat):
             assert getattr(got, f).tolist() == [list(row) for row in getattr(ref, f)], f
     with pytest.raises(Exception):
         export.decode_truth(dat, data[:-5])
+
+
+def test_output_that_is_not_a_regular_file_is_written_as_given(tmp_path, dat):
+    """-o onto a symlink writes the link's target, onto a character device (a
+    copy of /dev/null's node, made here) or a FIFO writes into it: only a
+    regular or new file goes through a temporary file and a rename (which
+    replaced /dev/null with the CSV when the test suite exported to it as root)."""
+    import stat
+    import threading
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20]))
+    assert export.main([str(log), "-o", str(tmp_path / "plain.csv")]) == 0
+    want = (tmp_path / "plain.csv").read_bytes()
+    assert len(want) > 100 and not list(tmp_path.glob(".dat-export-*"))
+    (tmp_path / "target.csv").write_text("old")
+    (tmp_path / "link.csv").symlink_to(tmp_path / "target.csv")
+    assert export.main([str(log), "-o", str(tmp_path / "link.csv")]) == 0
+    assert (tmp_path / "link.csv").is_symlink() and (tmp_path / "target.csv").read_bytes() == want
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    assert export.main([str(log), "-o", str(fifo)]) == 0
+    reader.join(10)
+    assert got == [want] and stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    try:
+        os.mknod(tmp_path / "null", 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    except PermissionError:
+        return  # not root: no device node to try
+    assert export.main([str(log), "-o", str(tmp_path / "null")]) == 0
+    assert stat.S_ISCHR(os.lstat(tmp_path / "null").st_mode), "the device node was replaced"
+    (tmp_path / "ro.csv").write_text("x")
+    os.chmod(tmp_path / "ro.csv", 0o640)
+    assert export.main([str(log), "-o", str(tmp_path / "ro.csv")]) == 0
+    assert stat.S_IMODE(os.stat(tmp_path / "ro.csv").st_mode) == 0o640  # its mode kept
