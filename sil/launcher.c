@@ -32,6 +32,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <getopt.h>
+#include <limits.h>
 #include <lcm/lcm.h>
 #include <signal.h>
 #include <stdarg.h>
@@ -598,8 +599,8 @@ static int parse_at(const char *s, int *agent, long *step)
     char *end;
     errno = 0;
     long a = strtol(s, &end, 10);
-    if (end == s || *end != '@' || errno || a < 0 || a >= SCN_MAX_AGENTS) {
-        return -1; /* (int)4294967296 would be agent 0 */
+    if (end == s || *end != '@' || errno || a < 0 || a > INT_MAX) {
+        return -1; /* (int)4294967296 would be agent 0; a number below n is checked where n is known */
     }
     const char *k = end + 1;
     long st = strtol(k, &end, 10);
