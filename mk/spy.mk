@@ -17,11 +17,12 @@ $(DEPS_SPY_STAMP): scripts/install-deps.sh
 	@scripts/install-deps.sh spy
 	@mkdir -p $(BUILD) && touch $@ $(DEPS_TEST_STAMP) $(DEPS_STAMP)
 
-spy: $(DEPS_SPY_STAMP)
-	@$(MAKE) --no-print-directory $(SPY_JAR)
+spy:  # the display and the URL first: nothing is installed for a run that cannot show
 	@[ -n "$${DISPLAY:-}$${WAYLAND_DISPLAY:-}" ] || { echo "make spy: no display (DISPLAY is not set): lcm-spy is a window;" \
 	    "on a host without one, .venv/bin/dat-inspect --live lists the bus" >&2; exit 2; }
 	@case '$(SPY_URL)' in udpm://*'?ttl=0'|udpm://*'&ttl=0') ;; *) echo "make spy: SPY_URL must be udpm with ttl=0" >&2; exit 2;; esac
+	@$(MAKE) --no-print-directory $(DEPS_SPY_STAMP)
+	@$(MAKE) --no-print-directory $(SPY_JAR)
 	java -Djava.net.preferIPv4Stack=true -Xmx256m -cp $(SPY_CP) lcm.spy.Spy --lcm-url='$(SPY_URL)'
 SPY_DIR  := $(BUILD)/spy
 SPY_JAR  := $(BUILD)/lcm_types.jar

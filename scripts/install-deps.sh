@@ -6,7 +6,7 @@
 #   scripts/install-deps.sh venv    the project's Python venv (.venv) with pinned packages
 # Debian packages need root (or sudo); 'apt-get update' runs once, only if something is missing.
 set -euo pipefail
-top=$(cd "$(dirname "$0")/.." && pwd)
+top=$(cd "$(dirname "$0")/.." && pwd -P)  # physical: the same tree by any path is one venv stamp
 
 pkgs_sil=(build-essential pkg-config libglib2.0-dev liblcm-dev liblcm-bin python3-venv)
 pkgs_test=("${pkgs_sil[@]}" libcmocka-dev liblcm-java libjchart2d-java default-jdk-headless
@@ -27,12 +27,13 @@ need_pkgs() {
     missing_pkgs "$@"
     [ ${#missing[@]} -eq 0 ] && return 0
     # one install at a time (make -j runs the sil and test installs side by side,
-    # and apt-get fails on the other's dpkg lock): wait, then look again
-    mkdir -p "$top/build"
-    exec 9>"$top/build/.deps.lock"
-    flock 9
-    missing_pkgs "$@"
-    [ ${#missing[@]} -eq 0 ] && return 0
+    # and apt-get fails on the other's dpkg lock): wait, then look again; if
+    # the lock file cannot be made (build/ not ours), apt's own lock wait below
+    if mkdir -p "$top/build" 2>/dev/null && exec 9>"$top/build/.deps.lock" 2>/dev/null; then
+        flock 9
+        missing_pkgs "$@"
+        [ ${#missing[@]} -eq 0 ] && return 0
+    fi
     echo "install-deps: installing missing Debian packages: ${missing[*]}" >&2
     local sudo=()
     if [ "$(id -u)" -ne 0 ]; then
@@ -40,8 +41,9 @@ need_pkgs() {
         sudo=(sudo)
     fi
     export DEBIAN_FRONTEND=noninteractive
-    "${sudo[@]}" apt-get update -q </dev/null
-    "${sudo[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}" </dev/null
+    # DPkg::Lock::Timeout: wait for another apt (another checkout, unattended upgrades) instead of failing
+    "${sudo[@]}" apt-get -o DPkg::Lock::Timeout=600 update -q </dev/null
+    "${sudo[@]}" apt-get -o DPkg::Lock::Timeout=600 install -y -q --no-install-recommends "${missing[@]}" </dev/null
 }
 
 make_venv() {
@@ -53,6 +55,11 @@ make_venv() {
     want=$({ cat "$req" "$top/tools/pyproject.toml"; echo "$venv"; } | sha256sum | cut -d' ' -f1)
     if [ -x "$venv/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
         return 0
+    fi
+    if [ -L "$venv" ]; then # --clear would empty the link's target, another tree's venv
+        echo "install-deps: $venv is a symlink (to $(readlink "$venv")); the project makes its own venv there:" \
+             "remove the link and run make again" >&2
+        exit 1
     fi
     local py=${PYTHON:-python3}
     echo "install-deps: creating Python venv $venv with $($py --version 2>&1)" >&2
