@@ -38,7 +38,9 @@ import collections
 import datetime
 import json
 import re
+import signal
 import sys
+import threading
 import time
 
 from ._common import (
@@ -205,20 +207,33 @@ def listen(lc, seconds, on_ready=None, clock=time.monotonic):
     def handler(channel, data):
         events.append(Event(channel, int(time.time() * 1e6), bytes(data)))
 
+    # Ctrl-C: liblcm's select is interrupted and handle_timeout raises OSError
+    # (not KeyboardInterrupt), so SIGINT only sets a flag the loop looks at
+    stop = []
+    on_int = (lambda _sig, _frame: stop.append(1))
+    old = signal.signal(signal.SIGINT, on_int) if threading.current_thread() is threading.main_thread() else None
     sub = lc.subscribe(".*", handler)
     try:
         if on_ready is not None:
             on_ready()
         end = clock() + seconds
-        while True:
+        while not stop:
             left = end - clock()
             if left <= 0:
                 break
-            lc.handle_timeout(max(1, min(100, int(left * 1000))))
-    except KeyboardInterrupt:
-        events.interrupted = True
+            try:
+                lc.handle_timeout(max(1, min(100, int(left * 1000))))
+            except OSError:
+                time.sleep(0.01)  # a call that runs the pending Python signal handler (SIGINT: ours)
+                if not stop:
+                    raise
+    except KeyboardInterrupt:  # raised by a handler other than ours
+        stop.append(1)
     finally:
         lc.unsubscribe(sub)
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    events.interrupted = bool(stop)
     return events
 
 
@@ -245,8 +260,8 @@ def _main(argv):
             lc = lcm.LCM(a.url)
         except Exception as e:
             raise ToolError(f"cannot open LCM {a.url}: {e}") from e
-        print(f"listening on {a.url} for {a.seconds:g} s ...", file=sys.stderr)
-        events = listen(lc, a.seconds)
+        events = listen(lc, a.seconds, on_ready=lambda: print(f"listening on {a.url} for {a.seconds:g} s ...",
+                                                              file=sys.stderr, flush=True))
         if events.interrupted:
             print(f"dat-inspect: interrupted: what was heard until then ({len(events)} messages)", file=sys.stderr)
     else:

@@ -1,5 +1,6 @@
 import json
 import math
+import os
 import subprocess
 
 import pytest
@@ -203,11 +204,39 @@ def test_live_ctrl_c_keeps_what_was_heard(dat, monkeypatch, capsys):
 
     ev = di.listen(InterruptedLC(), 30)
     assert ev.interrupted and [e.channel for e in ev] == [PREFIX + "COMMAND_1"]
-    monkeypatch.setattr(di, "listen", lambda _lc, _s: ev)
+    monkeypatch.setattr(di, "listen", lambda _lc, _s, on_ready=None: ev)
     assert di.main(["--live", "--seconds", "30"]) == 130
     out, err = capsys.readouterr()
     assert "dat-inspect: interrupted: what was heard until then (1 messages)" in err
     assert PREFIX + "COMMAND_1" in out
+
+
+def test_live_ctrl_c_with_the_real_lcm(tmp_path):
+    """The real thing: SIGINT to a running `dat-inspect --live` (liblcm's select
+    is interrupted: handle_timeout raises OSError, and the KeyboardInterrupt came
+    in the cleanup, a traceback and no output) gives the JSON of what was heard
+    and exit 130."""
+    import signal
+    import time
+    import select
+    p = subprocess.Popen([entry_point("dat-inspect"), "--live", "--seconds", "30", "--json"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = ""
+        if select.select([p.stderr], [], [], 20)[0]:  # "listening on ..." once subscribed
+            first = p.stderr.readline()
+        if "listening on" not in first:
+            p.kill()
+            pytest.skip(f"dat-inspect --live did not start listening: {first.strip()}")
+        time.sleep(0.5)
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=10)
+    finally:
+        p.kill()
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "dat-inspect: interrupted: what was heard until then" in err, err
+    doc = json.loads(out)
+    assert set(doc) == {"messages", "channels"} and isinstance(doc["messages"], int)
 
 
 def test_json_of_an_empty_log_has_every_key(tmp_path, capsys):
