@@ -29,7 +29,8 @@ need_pkgs() {
     # one install at a time (make -j runs the sil and test installs side by side,
     # and apt-get fails on the other's dpkg lock): wait, then look again; if
     # the lock file cannot be made (build/ not ours), apt's own lock wait below
-    if mkdir -p "$top/build" 2>/dev/null && exec 9>"$top/build/.deps.lock" 2>/dev/null; then
+    # (the braces: a bare `exec 9>F 2>/dev/null` would send the rest of the script's stderr to /dev/null)
+    if mkdir -p "$top/build" 2>/dev/null && { exec 9>"$top/build/.deps.lock"; } 2>/dev/null; then
         flock 9
         missing_pkgs "$@"
         [ ${#missing[@]} -eq 0 ] && return 0

@@ -73,7 +73,8 @@ typedef struct {
     char policy[32];                   /* the plant's scheduling policy as applied ("SCHED_FIFO 10", "SCHED_OTHER") */
     int memory_locked;                 /* mlockall succeeded */
     int64_t cmd_step[SCN_MAX_AGENTS];  /* step of the latest command applied */
-    long cmd_tick[SCN_MAX_AGENTS];     /* plant_periods when its latest command (any step) came */
+    long silence_clock;                /* periods of the run, one wakeup counting at most a quarter of the agent timeout */
+    long cmd_tick[SCN_MAX_AGENTS];     /* silence_clock when its latest command (any step) came */
     long late_commands;                /* periods integrated with an agent's command older than the last sensor step */
     long plant_missed, plant_periods;
     double sum_resid_max, sum_resid_sq;  /* |sum_i u_i - sum_i a_i^r| per step and component */
@@ -169,7 +170,7 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
             }
             return;
         }
-        c->cmd_tick[i] = c->plant_periods; /* alive, if late */
+        c->cmd_tick[i] = c->silence_clock; /* alive, if late */
         if (m.step < c->cmd_step[i]) {
             return; /* older than the one we hold */
         }
@@ -628,10 +629,16 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
                         const char **status)
 {
     double last_progress = t0;
-    /* silence is counted in the plant's own ticks, not in wall time: after a
+    /* silence is counted in periods the plant ran, not in wall time: after a
      * stall of the plant (or of the whole machine) it runs again before the
-     * agents' commands of the stall can be in, and no agent is to blame */
-    const long silent_ticks = (long)ceil(agent_timeout / g_scn.dt);
+     * agents' commands of the stall can be in, and no agent is to blame. A
+     * wakeup that integrates several periods counts them, up to a quarter of
+     * the agent timeout: a plant that keeps up only with several periods per
+     * wakeup (n = 100 on 2 cores) still counts wall time, and no single stall
+     * makes an agent silent. */
+    const long silent_ticks = (long)ceil(agent_timeout / g_scn.dt - 1e-9);
+    const uint64_t stall_cap = silent_ticks / 4 > 1 ? (uint64_t)(silent_ticks / 4) : 1;
+    c->silence_clock = 0;
     for (int i = 0; i < g_scn.n; ++i) {
         c->cmd_tick[i] = 0; /* the agents have joined: each has agent_timeout for its first command */
     }
@@ -669,6 +676,7 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
         }
         c->plant_missed += (long)(exp - 1);
         c->plant_periods++;
+        c->silence_clock += (long)(exp < stall_cap ? exp : stall_cap);
         if (pump(c, 0) < 0) {
             *status = "transport error";
             return 1;
@@ -682,7 +690,7 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
         static int heard[SCN_MAX_AGENTS];
         int silent = 0;
         for (int i = 0; i < g_scn.n; ++i) {
-            heard[i] = c->plant_periods - c->cmd_tick[i] <= silent_ticks;
+            heard[i] = c->silence_clock - c->cmd_tick[i] <= silent_ticks;
             silent += !heard[i];
         }
         if (silent) {
