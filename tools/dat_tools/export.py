@@ -252,38 +252,42 @@ def _main(argv):
     if a.truth_every is not None and a.truth_every < 1:
         ap.error("--truth-every must be >= 1")
     events = read_log(a.log, salvage=a.salvage)
-    # -o a regular file (or a new one): written to a temporary file beside it
-    # and renamed over it when whole (no half file, no copy of the whole text
-    # in memory). Anything else (/dev/null, a FIFO, a symlink) is written as
-    # given: a rename would replace the device, the FIFO or the link itself.
-    # stdout: written as it goes.
+    # -o a regular file (or a new one; through a symlink, its target): written
+    # to a temporary file beside it and renamed over it when whole (no half
+    # file, the old one kept if the export fails, no copy of the whole text in
+    # memory). A device or a FIFO (/dev/null) is written as given: a rename
+    # would replace it. stdout: written as it goes.
     out, tmp = sys.stdout, None
     try:
-        if a.output:
-            st = os.lstat(a.output) if os.path.lexists(a.output) else None
-            if st is None or stat.S_ISREG(st.st_mode):
-                fd, tmp = tempfile.mkstemp(prefix=".dat-export-", suffix=".csv.tmp",
-                                           dir=os.path.dirname(os.path.abspath(a.output)))
-                out = os.fdopen(fd, "w", newline="")
-                if st is not None:
-                    os.chmod(tmp, stat.S_IMODE(st.st_mode))  # the file's mode, not mkstemp's 0600
+        try:
+            if a.output:
+                real = os.path.realpath(a.output)  # a symlink: its target is the file written
+                st = os.stat(real) if os.path.exists(real) else None
+                if st is None or stat.S_ISREG(st.st_mode):
+                    fd, tmp = tempfile.mkstemp(prefix=".dat-export-", suffix=".csv.tmp", dir=os.path.dirname(real))
+                    out = os.fdopen(fd, "w", newline="")
+                    try:  # the file's mode, or what open() would give a new one, not mkstemp's 0600
+                        if st is not None:
+                            os.fchmod(fd, stat.S_IMODE(st.st_mode))
+                        else:
+                            umask = os.umask(0)
+                            os.umask(umask)
+                            os.fchmod(fd, 0o666 & ~umask)
+                    except OSError:
+                        pass  # a file system without modes: best effort
                 else:
-                    umask = os.umask(0)
-                    os.umask(umask)
-                    os.chmod(tmp, 0o666 & ~umask)
-            else:
-                out = open(a.output, "w", newline="")
-    except OSError as e:
-        raise ToolError(f"cannot write {a.output}: {e}") from e
-    try:
-        what = _export(a, events, out)
-        if a.output:
-            out.close()
-        if tmp:
-            os.replace(tmp, a.output)
-            tmp = None
-    except OSError as e:
-        raise ToolError(f"cannot write {a.output or 'stdout'}: {e}") from e
+                    out = open(real, "w", newline="")
+        except OSError as e:
+            raise ToolError(f"cannot write {a.output}: {e}") from e
+        try:
+            what = _export(a, events, out)
+            if a.output:
+                out.close()
+            if tmp:
+                os.replace(tmp, real)
+                tmp = None
+        except OSError as e:
+            raise ToolError(f"cannot write {a.output or 'stdout'}: {e}") from e
     finally:
         if a.output and not out.closed:
             out.close()

@@ -282,3 +282,24 @@ def test_output_that_is_not_a_regular_file_is_written_as_given(tmp_path, dat):
     os.chmod(tmp_path / "ro.csv", 0o640)
     assert export.main([str(log), "-o", str(tmp_path / "ro.csv")]) == 0
     assert stat.S_IMODE(os.stat(tmp_path / "ro.csv").st_mode) == 0o640  # its mode kept
+
+
+def test_a_failed_export_leaves_the_old_file_through_a_symlink_too(tmp_path, dat):
+    """The export fails (no TRUTH): a regular file and a symlink's target keep
+    their contents, no temporary file is left; a new file gets the umask's mode."""
+    import stat
+    empty = write_log(tmp_path / "empty.lcm", [(1, PREFIX + "EVENT", b"\x00" * 12)])
+    (tmp_path / "target.csv").write_text("precious")
+    (tmp_path / "link.csv").symlink_to(tmp_path / "target.csv")
+    (tmp_path / "plain.csv").write_text("precious")
+    for out in ("link.csv", "plain.csv"):
+        assert export.main([str(empty), "-o", str(tmp_path / out)]) == 1
+    assert (tmp_path / "target.csv").read_text() == "precious" == (tmp_path / "plain.csv").read_text()
+    assert (tmp_path / "link.csv").is_symlink() and not list(tmp_path.glob(".dat-export-*"))
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10]))
+    old = os.umask(0o027)
+    try:
+        assert export.main([str(log), "-o", str(tmp_path / "new.csv")]) == 0
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(os.stat(tmp_path / "new.csv").st_mode) == 0o640
