@@ -73,9 +73,15 @@ DEPS_STAMP := $(BUILD)/.deps-sil
 DEPS_TEST_STAMP := $(BUILD)/.deps-test
 VENV_STAMP := $(VENV)/.requirements.sha
 
+# a symlinked .venv is another tree's: refused every time (its stamp may look up to date)
+VENV_LINK_CHECK = @[ ! -L $(VENV) ] || { echo "make: $(VENV) is a symlink (to $$(readlink $(VENV))); the project" \
+    "makes its own venv there: remove the link and run make again" >&2; exit 1; }
 deps: $(DEPS_STAMP) $(VENV_STAMP)
+	$(VENV_LINK_CHECK)
 deps-test: $(DEPS_TEST_STAMP) $(VENV_STAMP)
+	$(VENV_LINK_CHECK)
 venv: $(VENV_STAMP)
+	$(VENV_LINK_CHECK)
 
 $(DEPS_STAMP): scripts/install-deps.sh
 	@scripts/install-deps.sh sil
