@@ -210,10 +210,13 @@ def listen(lc, seconds, on_ready=None, clock=time.monotonic):
     # Ctrl-C: liblcm's select is interrupted and handle_timeout raises OSError
     # (not KeyboardInterrupt), so SIGINT only sets a flag the loop looks at
     stop = []
-    on_int = (lambda _sig, _frame: stop.append(1))
-    old = signal.signal(signal.SIGINT, on_int) if threading.current_thread() is threading.main_thread() else None
-    sub = lc.subscribe(".*", handler)
+    ours = threading.current_thread() is threading.main_thread()  # signal handlers: main thread only
+    old = signal.getsignal(signal.SIGINT) if ours else None  # None too for a handler installed from C
+    sub = None
     try:
+        if ours:
+            signal.signal(signal.SIGINT, lambda _sig, _frame: stop.append(1))
+        sub = lc.subscribe(".*", handler)
         if on_ready is not None:
             on_ready()
         end = clock() + seconds
@@ -230,9 +233,10 @@ def listen(lc, seconds, on_ready=None, clock=time.monotonic):
     except KeyboardInterrupt:  # raised by a handler other than ours
         stop.append(1)
     finally:
-        lc.unsubscribe(sub)
-        if old is not None:
-            signal.signal(signal.SIGINT, old)
+        if sub is not None:
+            lc.unsubscribe(sub)
+        if ours:
+            signal.signal(signal.SIGINT, old if old is not None else signal.default_int_handler)
     events.interrupted = bool(stop)
     return events
 
