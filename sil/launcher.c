@@ -1100,8 +1100,15 @@ int main(int argc, char **argv)
                 break;
             }
             if (plant_done && sil_now() - plant_end > 2.0) {
-                fprintf(stderr, "dat-sil: %d agent(s) did not stop within 2 s of the end; killing them\n",
-                        alive_count(0));
+                char ids[256] = "";
+                size_t len = 0;
+                for (int j = 0; j < g_nchild && len + 16 < sizeof ids; ++j) {
+                    if (g_child[j].alive && g_child[j].kind == KIND_AGENT) {
+                        len += (size_t)snprintf(ids + len, sizeof ids - len, "%s%d", len ? ", " : "", g_child[j].agent);
+                    }
+                }
+                fprintf(stderr, "dat-sil: %d agent(s) did not stop within 2 s of the end (%s%s); killing them\n",
+                        alive_count(0), ids, len + 16 >= sizeof ids ? ", ..." : "");
                 break;
             }
             sleep_ms(plant_done ? 5 : 2);

@@ -689,3 +689,25 @@ def test_logger_that_fails_when_stopped_fails_the_run(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert (s["status"], s["dat_achieved"]) == ("log incomplete", False), s
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
+def test_agent_that_does_not_stop_after_the_end_is_named_and_killed(tmp_path):
+    """An agent process still alive 2 s after the plant's end (here a wrapper that
+    sleeps after agent 2 exits) is named and killed; the run completed, so it is ok."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    for prog in ("dat-plant", "dat-logger"):
+        (bindir / prog).symlink_to(BIN / prog)
+    (bindir / "dat-agent").write_text(
+        f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) {BIN / 'dat-agent'} \"$@\"; exec sleep 120;; esac\n"
+        f"exec {BIN / 'dat-agent'} \"$@\"\n")
+    (bindir / "dat-agent").chmod(0o755)
+    out = tmp_path / "o"
+    t0 = time.monotonic()
+    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                          "--bin-dir", str(bindir), "--progress", "0"],
+                         capture_output=True, text=True, env=ENV, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert "dat-sil: 1 agent(s) did not stop within 2 s of the end (2); killing them" in res.stderr, res.stderr
+    assert time.monotonic() - t0 < 20
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
