@@ -36,6 +36,19 @@ def run_sil(scenario: Path, out: Path, *extra, timeout=120):
     )
 
 
+def bin_dir_with(tmp_path: Path, prog: str, script: str) -> Path:
+    """A --bin-dir where `prog` (dat-agent, dat-plant or dat-logger) is the shell
+    script `script` and the other two are the real programs."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    for other in ("dat-agent", "dat-plant", "dat-logger"):
+        if other != prog:
+            (bindir / other).symlink_to(BIN / other)
+    (bindir / prog).write_text(script)
+    (bindir / prog).chmod(0o755)
+    return bindir
+
+
 def processes_of_run(out: Path) -> list[str]:
     """Any process still running whose command line mentions this run's output
     directory or binaries started for it."""
@@ -250,18 +263,11 @@ def test_agent_that_never_joins_is_named_after_the_join_timeout(tmp_path):
     """An agent process that runs but never says HELLO (here a wrapper that sleeps for
     agent 2) is named by the plant after its join timeout (10 s + 0.05 s per agent),
     and the run stops with nothing left running."""
-    bindir = tmp_path / "bin"
-    bindir.mkdir()
-    for prog in ("dat-plant", "dat-logger"):
-        (bindir / prog).symlink_to(BIN / prog)
-    (bindir / "dat-agent").write_text(
-        f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) exec sleep 120;; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
-    (bindir / "dat-agent").chmod(0o755)
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) exec sleep 120;; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
     out = tmp_path / "o"
     t0 = time.monotonic()
-    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
-                          "--bin-dir", str(bindir), "--progress", "0"],
-                         capture_output=True, text=True, env=ENV, timeout=60)
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
     elapsed = time.monotonic() - t0
     assert res.returncode == 1, res.stderr
     assert "plant: agent(s) 2 did not join within 10.2 s" in res.stderr, res.stderr
@@ -636,16 +642,9 @@ def test_a_diverging_loop_is_named_for_its_nonfinite_commands(tmp_path):
 def test_plant_that_exits_0_without_a_summary_fails_the_run_with_one(tmp_path):
     """A plant that exits 0 but writes no summary.json (here a stand-in that exits at
     once): the run fails naming that, and dat-sil writes the summary.json itself."""
-    bindir = tmp_path / "bin"
-    bindir.mkdir()
-    for prog in ("dat-agent", "dat-logger"):
-        (bindir / prog).symlink_to(BIN / prog)
-    (bindir / "dat-plant").write_text("#!/bin/sh\nexit 0\n")
-    (bindir / "dat-plant").chmod(0o755)
+    bindir = bin_dir_with(tmp_path, "dat-plant", "#!/bin/sh\nexit 0\n")
     out = tmp_path / "o"
-    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
-                          "--bin-dir", str(bindir), "--progress", "0"],
-                         capture_output=True, text=True, env=ENV, timeout=60)
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
     assert res.returncode == 1, res.stderr
     want = f"the plant exited with code 0 but wrote no {out / 'summary.json'}"
     assert f"dat-sil: FAILED: {want}" in res.stderr, res.stderr
@@ -660,8 +659,7 @@ def test_previous_output_that_cannot_be_removed_stops_before_start(tmp_path):
     nothing started (it used to run the whole scenario and then fail at the log)."""
     out = tmp_path / "o"
     (out / "log.lcm").mkdir(parents=True)
-    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
-                          "--progress", "0"], capture_output=True, text=True, env=ENV, timeout=30)
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, timeout=30)
     assert res.returncode == 2, res.stderr
     assert res.stderr == f"dat-sil: cannot remove the previous {out / 'log.lcm'}: Is a directory; nothing started\n"
     assert sorted(p.name for p in out.iterdir()) == ["log.lcm"]
@@ -671,18 +669,11 @@ def test_logger_that_fails_when_stopped_fails_the_run(tmp_path):
     """A logger that exits non-zero when stopped at the end (dat-logger exits 1
     when it could not write every event; here a wrapper around the real one that
     says 1) fails a run that was otherwise ok: the log may miss messages."""
-    bindir = tmp_path / "bin"
-    bindir.mkdir()
-    for prog in ("dat-agent", "dat-plant"):
-        (bindir / prog).symlink_to(BIN / prog)
-    (bindir / "dat-logger").write_text(
-        f"#!/bin/sh\n{BIN / 'dat-logger'} \"$@\" & p=$!\n"
-        "trap 'kill -TERM $p; wait $p; exit 1' INT\nwait $p\n")
-    (bindir / "dat-logger").chmod(0o755)
+    bindir = bin_dir_with(tmp_path, "dat-logger",
+                          f"#!/bin/sh\n{BIN / 'dat-logger'} \"$@\" & p=$!\n"
+                          "trap 'kill -TERM $p; wait $p; exit 1' INT\nwait $p\n")
     out = tmp_path / "o"
-    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
-                          "--bin-dir", str(bindir), "--progress", "0"],
-                         capture_output=True, text=True, env=ENV, timeout=60)
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
     assert res.returncode == 1, res.stderr
     assert re.search(r"dat-sil: FAILED: logger \(run bus\) \(pid \d+\) exited with code 1 when stopped at the end "
                      r"of the run", res.stderr), res.stderr
@@ -694,19 +685,12 @@ def test_logger_that_fails_when_stopped_fails_the_run(tmp_path):
 def test_agent_that_does_not_stop_after_the_end_is_named_and_killed(tmp_path):
     """An agent process still alive 2 s after the plant's end (here a wrapper that
     sleeps after agent 2 exits) is named and killed; the run completed, so it is ok."""
-    bindir = tmp_path / "bin"
-    bindir.mkdir()
-    for prog in ("dat-plant", "dat-logger"):
-        (bindir / prog).symlink_to(BIN / prog)
-    (bindir / "dat-agent").write_text(
-        f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) {BIN / 'dat-agent'} \"$@\"; exec sleep 120;; esac\n"
-        f"exec {BIN / 'dat-agent'} \"$@\"\n")
-    (bindir / "dat-agent").chmod(0o755)
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) {BIN / 'dat-agent'} \"$@\"; exec sleep 120;; esac\n"
+                          f"exec {BIN / 'dat-agent'} \"$@\"\n")
     out = tmp_path / "o"
     t0 = time.monotonic()
-    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
-                          "--bin-dir", str(bindir), "--progress", "0"],
-                         capture_output=True, text=True, env=ENV, timeout=60)
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
     assert res.returncode == 0, res.stderr
     assert "dat-sil: 1 agent(s) did not stop within 2 s of the end (2); killing them" in res.stderr, res.stderr
     assert time.monotonic() - t0 < 20
