@@ -222,15 +222,42 @@ def write_channel_csv(events, channel, out, with_utime=False):
     return len(rows)
 
 
+def _open_output(path):
+    """(file to write, its temporary path or None, the path it goes to) for -o
+    path: a regular or new file (through a symlink, its target) by a temporary
+    file beside it, renamed over it by the caller; a device or FIFO directly."""
+    real = os.path.realpath(path)  # a symlink: its target is the file written
+    st = os.stat(real) if os.path.exists(real) else None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        return open(real, "w", newline=""), None, real
+    fd, tmp = tempfile.mkstemp(prefix=".dat-export-", suffix=".csv.tmp", dir=os.path.dirname(real))
+    try:
+        try:  # the file's mode, or what open() would give a new one, not mkstemp's 0600
+            if st is not None:
+                os.fchmod(fd, stat.S_IMODE(st.st_mode))
+            else:
+                umask = os.umask(0)
+                os.umask(umask)
+                os.fchmod(fd, 0o666 & ~umask)
+        except OSError:
+            pass  # a file system without modes: best effort
+        return os.fdopen(fd, "w", newline=""), tmp, real
+    except BaseException:
+        os.close(fd)
+        os.unlink(tmp)
+        raise
+
+
 def summary_truth_every(log):
     """The TRUTH stride of the run in the summary.json next to log (dat-sil's
     `truth_every`, dat-batch's `truth_every_logged`), or None."""
-    import json
     from pathlib import Path
 
+    from .summary import read_summary
+
     try:
-        s = json.loads((Path(log).parent / "summary.json").read_text())
-    except (OSError, ValueError):
+        _, s = read_summary(Path(log).parent / "summary.json")
+    except ToolError:  # none, or not a summary: the stride is inferred
         return None
     v = s.get("truth_every_logged", s.get("truth_every")) if isinstance(s, dict) else None
     return v if isinstance(v, int) and not isinstance(v, bool) and v >= 1 else None
@@ -259,35 +286,16 @@ def _main(argv):
     # would replace it. stdout: written as it goes.
     out, tmp = sys.stdout, None
     try:
-        try:
-            if a.output:
-                real = os.path.realpath(a.output)  # a symlink: its target is the file written
-                st = os.stat(real) if os.path.exists(real) else None
-                if st is None or stat.S_ISREG(st.st_mode):
-                    fd, tmp = tempfile.mkstemp(prefix=".dat-export-", suffix=".csv.tmp", dir=os.path.dirname(real))
-                    out = os.fdopen(fd, "w", newline="")
-                    try:  # the file's mode, or what open() would give a new one, not mkstemp's 0600
-                        if st is not None:
-                            os.fchmod(fd, stat.S_IMODE(st.st_mode))
-                        else:
-                            umask = os.umask(0)
-                            os.umask(umask)
-                            os.fchmod(fd, 0o666 & ~umask)
-                    except OSError:
-                        pass  # a file system without modes: best effort
-                else:
-                    out = open(real, "w", newline="")
-        except OSError as e:
-            raise ToolError(f"cannot write {a.output}: {e}") from e
-        try:
-            what = _export(a, events, out)
-            if a.output:
-                out.close()
-            if tmp:
-                os.replace(tmp, real)
-                tmp = None
-        except OSError as e:
-            raise ToolError(f"cannot write {a.output or 'stdout'}: {e}") from e
+        if a.output:
+            out, tmp, real = _open_output(a.output)
+        what = _export(a, events, out)
+        if a.output:
+            out.close()
+        if tmp:
+            os.replace(tmp, real)
+            tmp = None
+    except OSError as e:
+        raise ToolError(f"cannot write {a.output or 'stdout'}: {e}") from e
     finally:
         if a.output and not out.closed:
             out.close()

@@ -9,6 +9,13 @@ from conftest import PREFIX, RUN, entry_point, synthetic_records, write_log, wri
 from dat_tools import export
 
 
+def end_event(dat, step, reason="ok"):
+    """The plant's EVENT end of run RUN at step."""
+    ev = dat.event_t()
+    ev.run, ev.step, ev.kind, ev.reason = RUN, step, "end", reason
+    return ev
+
+
 def read_csv(path):
     with open(path, newline="") as f:
         return list(csv.reader(f))
@@ -91,8 +98,7 @@ def test_a_lost_truth_0_is_missing_and_counted(tmp_path, dat, capsys):
 def test_a_lost_final_truth_is_missing(tmp_path, dat, capsys):
     """The plant publishes TRUTH at the end step (the final state): with EVENT end
     at 40, a log whose last TRUTH is 30 misses it (it passed: within one stride)."""
-    ev = dat.event_t()
-    ev.run, ev.step, ev.kind, ev.reason = RUN, 40, "end", "ok"
+    ev = end_event(dat, 40)
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 30]),
                           extra=[(1_800_000_000_000_000, PREFIX + "EVENT", ev)])
     assert export.main([str(log)]) == 1
@@ -121,8 +127,7 @@ def test_foreign_truth_channel_and_bad_event_are_skipped(tmp_path, dat, capsys):
     """A log of a shared bus: another system's GPS_TRUTH (not a dat.truth_t) is
     skipped with a note (it failed the export); an EVENT that does not decode is
     skipped with a warning (it was a traceback)."""
-    ev = dat.event_t()
-    ev.run, ev.step, ev.kind, ev.reason = RUN, 20, "end", "ok"
+    ev = end_event(dat, 20)
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20]),
                           extra=[(1_800_000_000_000_000, "GPS_TRUTH", b"\x01" * 40),
                                  (1_800_000_000_000_001, PREFIX + "EVENT", ev.encode()[:12])])
@@ -141,8 +146,7 @@ def test_explicit_truth_every(tmp_path, dat, capsys):
 
 
 def test_missing_end_fails(tmp_path, dat, capsys):
-    ev = dat.event_t()
-    ev.run, ev.step, ev.kind, ev.reason = RUN, 100, "end", ""
+    ev = end_event(dat, 100, "")
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 30]),
                           extra=[(1_800_000_000_000_000, PREFIX + "EVENT", ev)])
     assert export.main([str(log)]) == 1
