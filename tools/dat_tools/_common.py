@@ -230,22 +230,26 @@ _HDR = struct.Struct(">4sqqii")
 _MAX_CHANNEL = 1000  # liblcm's reader refuses a channel length outside 1..999
 
 
-def _header_ok(buf, off, size):
-    """(channel length, data length) if a plausible event header that fits in
-    the file starts at off, else None."""
+def _header(buf, off, size):
+    """(timestamp, channel length, data length, None) if a plausible event
+    header that fits in the file starts at off, else (None, None, None, what is
+    wrong with it, for the message)."""
     if size - off < _HDR.size:
-        return None
-    sync, _num, _utime, clen, dlen = _HDR.unpack_from(buf, off)
-    if sync != _SYNC or not 0 < clen < _MAX_CHANNEL or dlen < 0 or off + _HDR.size + clen + dlen > size:
-        return None
-    return clen, dlen
+        return None, None, None, f"{size - off} bytes, less than an event header"
+    sync, _num, utime, clen, dlen = _HDR.unpack_from(buf, off)
+    why = ("no event sync word" if sync != _SYNC
+           else f"channel length {clen}" if not 0 < clen < _MAX_CHANNEL
+           else f"data length {dlen}" if dlen < 0
+           else f"an event of {clen + dlen} bytes that runs past the next event header"
+           if off + _HDR.size + clen + dlen > size else None)
+    return (None, None, None, why) if why else (utime, clen, dlen, None)
 
 
 def _next_header(buf, start, size):
     """The offset of the next plausible event header at or after start, or None."""
     k = buf.find(_SYNC, start)
     while k >= 0:
-        if _header_ok(buf, k, size):
+        if _header(buf, k, size)[3] is None:
             return k
         k = buf.find(_SYNC, k + 1)
     return None
@@ -274,12 +278,11 @@ def read_log(path, warn=True, salvage=False):
             if size == 0:
                 return events
             with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+                head = bytes(buf[:4])
                 off = 0
                 while off < size:
-                    ok = _header_ok(buf, off, size)
-                    if ok:
-                        clen, dlen = ok
-                        utime = _HDR.unpack_from(buf, off)[2]
+                    utime, clen, dlen, why = _header(buf, off, size)
+                    if why is None:
                         a = off + _HDR.size
                         channel = bytes(buf[a:a + clen]).decode("utf-8", "replace")
                         events.append(Event(channel, utime, bytes(buf[a + clen:a + clen + dlen])))
@@ -289,7 +292,6 @@ def read_log(path, warn=True, salvage=False):
                     if nxt is None:  # nothing whole follows: a torn tail
                         events.torn_tail_bytes = size - off
                         break
-                    why = _damage(buf, off, size)
                     if not salvage:
                         raise ToolError(
                             f"{path}: corrupt log at byte {off}, after {len(events)} whole events ({why}); "
@@ -304,8 +306,6 @@ def read_log(path, warn=True, salvage=False):
         raise ToolError(f"{path}: cannot read: {e.strerror or e}") from e
     events.skipped = tuple(skipped)
     if not events and size > 0:
-        with open(p, "rb") as f:
-            head = f.read(4)
         if _SYNC.startswith(head):
             raise ToolError(f"{path}: no whole event: {size} bytes of a first event that was cut off")
         raise ToolError(f"{path}: not an LCM log (no events could be read)")
@@ -315,20 +315,6 @@ def read_log(path, warn=True, salvage=False):
               f"a whole event (the log was cut off while being written); read {len(events)} events",
               file=sys.stderr)
     return events
-
-
-def _damage(buf, off, size):
-    """What is wrong with the header at off (for the message)."""
-    if size - off < _HDR.size:
-        return f"{size - off} bytes, less than an event header"
-    sync, _num, _utime, clen, dlen = _HDR.unpack_from(buf, off)
-    if sync != _SYNC:
-        return "no event sync word"
-    if not 0 < clen < _MAX_CHANNEL:
-        return f"channel length {clen}"
-    if dlen < 0:
-        return f"data length {dlen}"
-    return f"an event of {clen + dlen} bytes that runs past the next event header"
 
 
 # ---------------------------------------------------------------- step sequences
