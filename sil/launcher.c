@@ -849,7 +849,7 @@ int main(int argc, char **argv)
     }
     const int ttl = dtp_url_ttl(url);
     if (dtp_url_port(url, err, sizeof err) < 0 || ttl < 0) {
-        fprintf(stderr, "dat-sil: --url %s\n", ttl < 0 ? "bad ttl (expected ttl=N once, N in 0..255)" : err);
+        fprintf(stderr, "dat-sil: --url %s\n", ttl < 0 ? DTP_BAD_TTL : err);
         return 2;
     }
     if (ttl > 0 && !multi_host) {

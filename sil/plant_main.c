@@ -821,7 +821,7 @@ int main(int argc, char **argv)
     }
     const int ttl = dtp_url_ttl(url);
     if (ttl < 0) {
-        fprintf(stderr, "plant: --url %s: bad ttl (expected ttl=N once, N in 0..255)\n", url);
+        fprintf(stderr, "plant: --url %s: " DTP_BAD_TTL "\n", url);
         return 2;
     }
     if (ttl > 0 && !multi_host) { /* as dat-sil: nothing leaves this host by mistake */

@@ -173,6 +173,8 @@ double dtp_jitter_rank(const dtp_jitter_t *j, int64_t r);
  * liblcm would take the last).  ttl 0 keeps every
  * datagram on this host; the multi-host setup (issue 6) uses ttl 1. */
 int dtp_url_ttl(const char *url);
+/* What every program says when dtp_url_ttl refuses a URL. */
+#define DTP_BAD_TTL "bad ttl (expected ttl=N once, N in 0..255)"
 /* Sets the endpoint's multicast ttl (dtp_open sets 0); 0 or -1. */
 int dtp_set_ttl(dtp_t *t, int ttl);
 

@@ -784,7 +784,7 @@ int main(int argc, char **argv)
     a.bus_port = dtp_url_port(url, err, sizeof err);
     int ttl = dtp_url_ttl(url);
     if (a.bus_port < 0 || ttl < 0) {
-        fprintf(stderr, "agent %d: --url %s\n", id, a.bus_port < 0 ? err : "bad ttl (expected ttl=N once, N in 0..255)");
+        fprintf(stderr, "agent %d: --url %s\n", id, a.bus_port < 0 ? err : DTP_BAD_TTL);
         return 2;
     }
     if (ttl > 0 && !multi_host) { /* as dat-sil: nothing leaves this host by mistake */
