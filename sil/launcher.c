@@ -1100,15 +1100,19 @@ int main(int argc, char **argv)
                 break;
             }
             if (plant_done && sil_now() - plant_end > 2.0) {
-                char ids[256] = "";
-                size_t len = 0;
-                for (int j = 0; j < g_nchild && len + 16 < sizeof ids; ++j) {
+                static int stopped[SCN_MAX_AGENTS];
+                for (int i = 0; i < g_scn.n; ++i) {
+                    stopped[i] = 1;
+                }
+                for (int j = 0; j < g_nchild; ++j) {
                     if (g_child[j].alive && g_child[j].kind == KIND_AGENT) {
-                        len += (size_t)snprintf(ids + len, sizeof ids - len, "%s%d", len ? ", " : "", g_child[j].agent);
+                        stopped[g_child[j].agent] = 0;
                     }
                 }
-                fprintf(stderr, "dat-sil: %d agent(s) did not stop within 2 s of the end (%s%s); killing them\n",
-                        alive_count(0), ids, len + 16 >= sizeof ids ? ", ..." : "");
+                char ids[256];
+                sil_name_missing(ids, sizeof ids, stopped, g_scn.n);
+                fprintf(stderr, "dat-sil: %d agent(s) did not stop within 2 s of the end (%s); killing them\n",
+                        alive_count(0), ids);
                 break;
             }
             sleep_ms(plant_done ? 5 : 2);

@@ -359,22 +359,6 @@ static void publish_truth(plant_ctx_t *c, int final)
     dat_truth_t_publish(c->bus, ch, &m);
 }
 
-static void name_missing(char *buf, size_t len, const int *have, int n)
-{
-    size_t k = 0;
-    int shown = 0;
-    buf[0] = '\0';
-    for (int i = 0; i < n && k + 16 < len; ++i) {
-        if (!have[i]) {
-            k += (size_t)snprintf(buf + k, len - k, "%s%d", shown ? ", " : "", i);
-            if (++shown >= 20) {
-                snprintf(buf + k, len - k, ", ...");
-                break;
-            }
-        }
-    }
-}
-
 /* {"1": .., "2-4": .., ...}: missed periods by stretch length (dtp_stretch_bin) */
 static void write_stretches(FILE *f, const int64_t by_stretch[DTP_STRETCH_BINS])
 {
@@ -602,11 +586,11 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
                 heard[i] = c->have_cmd[i] || c->waiting[i];
             }
             char miss[256], wait[256];
-            name_missing(miss, sizeof miss, heard, g_scn.n);
+            sil_name_missing(miss, sizeof miss, heard, g_scn.n);
             for (int i = 0; i < g_scn.n; ++i) {
                 heard[i] = !c->waiting[i];
             }
-            name_missing(wait, sizeof wait, heard, g_scn.n);
+            sil_name_missing(wait, sizeof wait, heard, g_scn.n);
             if (miss[0]) {
                 return plant_stop(c, status, "agent silent",
                                   "step %ld (t = %.3f s): no command from agent(s) %s within %.1f s%s%s%s", c->pl.step,
@@ -695,7 +679,7 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
         }
         if (silent) {
             char miss[256];
-            name_missing(miss, sizeof miss, heard, g_scn.n);
+            sil_name_missing(miss, sizeof miss, heard, g_scn.n);
             return plant_stop(c, status, "agent silent", "step %ld (t = %.3f s): no command from agent(s) %s for %.1f s",
                               c->pl.step, c->pl.t, miss, agent_timeout);
         }
@@ -868,7 +852,7 @@ int main(int argc, char **argv)
         }
         if (sil_now() - tj > join_timeout) {
             char miss[256];
-            name_missing(miss, sizeof miss, c.joined, g_scn.n);
+            sil_name_missing(miss, sizeof miss, c.joined, g_scn.n);
             const char *status = "ok";
             plant_stop(&c, &status, "agent silent", "agent(s) %s did not join within %.1f s", miss, join_timeout);
             publish_event(&c, "abort", "join timeout");

@@ -125,3 +125,19 @@ int sil_opt_finite(const char *prog, const char *opt, const char *text, double *
     *out = v;
     return 0;
 }
+
+void sil_name_missing(char *buf, size_t len, const int *have, int n)
+{
+    size_t k = 0;
+    int shown = 0;
+    buf[0] = '\0';
+    for (int i = 0; i < n && k + 16 < len; ++i) {
+        if (!have[i]) {
+            k += (size_t)snprintf(buf + k, len - k, "%s%d", shown ? ", " : "", i);
+            if (++shown >= 20) {
+                snprintf(buf + k, len - k, ", ...");
+                break;
+            }
+        }
+    }
+}

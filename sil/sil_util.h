@@ -31,4 +31,8 @@ int sil_opt_int(const char *prog, const char *opt, const char *text, long lo, lo
  * own checks (e.g. dat_init's for gains) then say what it must be. */
 int sil_opt_finite(const char *prog, const char *opt, const char *text, double *out);
 
+/* "0, 3, 7": the agents i < n with !have[i], comma-separated, at most 20 of
+ * them (then ", ..."), into buf ("" if none). */
+void sil_name_missing(char *buf, size_t len, const int *have, int n);
+
 #endif /* SIL_UTIL_H */
