@@ -46,25 +46,14 @@ $(SIL_UNIT_DIR)/test_eventlog_write-san: $(EVLOG_SRC) tests/unit/unit_rng.h sil/
 	@mkdir -p $(@D)
 	$(CC) $(EVLOG_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(EVLOG_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
 
-TP_FAULT_SRC := tests/unit/test_transport_faults.c sil/transport.c
-
-$(SIL_UNIT_DIR)/test_transport_faults: $(TP_FAULT_SRC) sil/transport.h | $(DEPS_TEST_STAMP)
+# tests/unit/test_transport_<x>.c with sil/transport.c (faults, stats), plain and -san
+$(SIL_UNIT_DIR)/test_transport_%: tests/unit/test_transport_%.c sil/transport.c sil/transport.h | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
-	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(TP_FAULT_SRC) $(SIL_UNIT_LIBS) -o $@
+	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $< sil/transport.c $(SIL_UNIT_LIBS) -o $@
 
-$(SIL_UNIT_DIR)/test_transport_faults-san: $(TP_FAULT_SRC) sil/transport.h | $(DEPS_TEST_STAMP)
+$(SIL_UNIT_DIR)/test_transport_%-san: tests/unit/test_transport_%.c sil/transport.c sil/transport.h | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
-	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(TP_FAULT_SRC) $(SIL_UNIT_LIBS) -o $@
-
-TP_STATS_SRC := tests/unit/test_transport_stats.c sil/transport.c
-
-$(SIL_UNIT_DIR)/test_transport_stats: $(TP_STATS_SRC) sil/transport.h | $(DEPS_TEST_STAMP)
-	@mkdir -p $(@D)
-	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(TP_STATS_SRC) $(SIL_UNIT_LIBS) -o $@
-
-$(SIL_UNIT_DIR)/test_transport_stats-san: $(TP_STATS_SRC) sil/transport.h | $(DEPS_TEST_STAMP)
-	@mkdir -p $(@D)
-	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(TP_STATS_SRC) $(SIL_UNIT_LIBS) -o $@
+	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $< sil/transport.c $(SIL_UNIT_LIBS) -o $@
 
 test-sil-unit: $(SIL_UNIT_DIR)/test_transport_faults $(SIL_UNIT_DIR)/test_transport_faults-san \
                $(SIL_UNIT_DIR)/test_transport_stats $(SIL_UNIT_DIR)/test_transport_stats-san \
