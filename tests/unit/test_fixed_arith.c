@@ -168,6 +168,35 @@ static void test_from_double_saturates(void **state)
     assert_int_equal(dat_from_double(1e9), DAT_FIXED_MAX);
     assert_int_equal(dat_from_double(-1e9), -DAT_FIXED_MAX);
 }
+#else
+/* The floating-point builds: float clamps a finite double beyond +-FLT_MAX
+ * (it would become +-Inf) and counts it; double converts exactly.  Neither
+ * counts anything else, NaN and +-Inf pass through uncounted. */
+static void test_from_double_range(void **state)
+{
+    (void)state;
+    dat_satcount_t sat = 0;
+    assert_same(dat_from_double_sat((double)FLT_MAX, &sat), R((double)FLT_MAX));
+    assert_int_equal(sat, 0);
+#if defined(DAT_ARITH_FLOAT)
+    assert_true(dat_from_double_sat(1e39, &sat) == FLT_MAX);
+    assert_int_equal(sat, 1);
+    assert_true(dat_from_double_sat(-1e300, &sat) == -FLT_MAX);
+    assert_int_equal(sat, 2);
+    assert_true(dat_from_double(1e39) == FLT_MAX); /* NULL counter */
+    assert_true(dat_relpos_from_double_sat(-1e39, &sat) == -FLT_MAX);
+    assert_int_equal(sat, 3);
+#else
+    assert_true(dat_from_double_sat(1e39, &sat) == 1e39);
+    assert_true(dat_from_double_sat(-1e300, &sat) == -1e300);
+    assert_int_equal(sat, 0);
+#endif
+    const dat_satcount_t before = sat;
+    assert_true(isnan(D(dat_from_double_sat((double)NAN, &sat))));
+    assert_true(isinf(D(dat_from_double_sat((double)INFINITY, &sat))));
+    assert_true(D(dat_from_double_sat(-(double)INFINITY, &sat)) < 0.0);
+    assert_int_equal(sat, before);
+}
 #endif
 
 /* ----------------------------------------------------------------- add/sub */
@@ -792,6 +821,8 @@ int main(void)
         cmocka_unit_test(test_from_double_saturates),
         cmocka_unit_test(test_add_sub_carry_edges),
         cmocka_unit_test(test_mul_ties_and_saturation),
+#else
+        cmocka_unit_test(test_from_double_range),
 #endif
         cmocka_unit_test(test_add_sub_against_reference),
         cmocka_unit_test(test_mul_against_reference),

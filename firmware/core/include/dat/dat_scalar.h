@@ -16,6 +16,8 @@
 #ifndef DAT_SCALAR_H
 #define DAT_SCALAR_H
 
+#include <float.h>
+#include <stddef.h>
 #include <stdint.h>
 
 #if defined(DAT_ARITH_FIXED)
@@ -35,18 +37,33 @@ typedef double dat_real_t;
 #define DAT_R(c) ((dat_real_t)(c))
 #endif
 
-/* Saturation counter type, kept for API parity with the fixed build: the
- * floating-point builds never saturate, so it stays 0 there. */
+/* Saturation counter type, as in the fixed build.  The floating-point
+ * arithmetic itself never saturates; the only count here is the float
+ * build's conversion of a finite double beyond +-FLT_MAX (below). */
 typedef uint32_t dat_satcount_t;
 
-static inline dat_real_t dat_from_double(double v) { return (dat_real_t)v; }
-/* Same, with a saturation counter (the fixed build counts out-of-range wire
- * values there; the floating-point builds never do). */
+/* double -> dat_real_t.  Double: exact.  Float: rounded to nearest; a finite
+ * |v| > FLT_MAX (which would become +-Inf, and is undefined behaviour in C11
+ * 6.3.1.5 without Annex F) is clamped to +-FLT_MAX and counted in *sat (sat
+ * may be NULL), as the fixed build clamps and counts beyond its format.  NaN
+ * and +-Inf pass through unchanged (the ports refuse them before). */
 static inline dat_real_t dat_from_double_sat(double v, dat_satcount_t *sat)
 {
+#if defined(DAT_ARITH_FLOAT)
+    if (v > (double)FLT_MAX || v < -(double)FLT_MAX) {
+        if (v - v == 0.0) { /* finite */
+            if (sat != NULL && *sat != UINT32_MAX) {
+                ++*sat;
+            }
+            return v > 0.0 ? FLT_MAX : -FLT_MAX;
+        }
+    }
+#else
     (void)sat;
+#endif
     return (dat_real_t)v;
 }
+static inline dat_real_t dat_from_double(double v) { return dat_from_double_sat(v, NULL); }
 static inline double dat_to_double(dat_real_t v) { return (double)v; }
 static inline dat_real_t dat_add(dat_real_t a, dat_real_t b, dat_satcount_t *sat)
 {
