@@ -171,7 +171,9 @@ endif
 $(B)/dat-plant: $(call OBJ,sil/plant_main.c $(SIL_COMMON_SRC)) $(LCM_OBJ)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
 
-$(B)/dat-sil: $(call OBJ,sil/launcher.c $(SIL_COMMON_SRC)) $(LCM_OBJ)
+# dat-sil checks every agent's configuration as dat-agent will (sil/agent_config.c)
+$(B)/dat-sil: $(call OBJ,sil/launcher.c sil/agent_config.c firmware/port/posix/dat_port_posix.c \
+                      $(SIL_COMMON_SRC) $(CORE_SRC)) $(LCM_OBJ)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
 
 $(B)/dat-scenario: $(call OBJ,sil/scenario_main.c $(SIL_COMMON_SRC))

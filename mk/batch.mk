@@ -5,7 +5,7 @@
 #   make test-batch                          batch == lockstep SIL, byte for byte
 #   make bench-batch [BATCH_REPEAT=15]       build/bench/batch.json and a table
 
-BATCH_SRC := sil/batch_main.c sil/batch_log.c sil/eventlog_write.c sil/truth_encode.c firmware/port/posix/dat_port_posix.c \
+BATCH_SRC := sil/batch_main.c sil/agent_config.c sil/batch_log.c sil/eventlog_write.c sil/truth_encode.c firmware/port/posix/dat_port_posix.c \
              $(SIL_COMMON_SRC) $(CORE_SRC)
 
 $(B)/dat-batch: $(call OBJ,$(BATCH_SRC)) $(LCM_OBJ)

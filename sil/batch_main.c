@@ -58,6 +58,7 @@
 #include <unistd.h>
 
 #include "batch_log.h"
+#include "agent_config.h"
 #include "dat/dat.h"
 #include "dat_command_t.h"
 #include "dat_filter_t.h"
@@ -103,7 +104,7 @@ static void on_signal(int sig) { g_signal = sig; }
 
 /* Sets up agent i as dat-sil starts dat-agent: the scenario's values are
  * passed there as %.17g text and read back with strtod, i.e. exactly. */
-static int agents_init(void)
+static int agents_init(const char *scn_path)
 {
     for (int i = 0; i < g_scn.n; ++i) {
         batch_agent_t *a = &g_ba[i];
@@ -113,26 +114,10 @@ static int agents_init(void)
                     g_scn.degree[i], DAT_MAX_NEIGHBORS);
             return -1;
         }
-        double x0[3], v0[3], r0[3], vr0[3], ups0[3];
-        scenario_initial(&g_scn, i, x0, v0, r0, vr0, ups0);
-        dat_config_t cfg;
-        memset(&cfg, 0, sizeof cfg);
-        cfg.algorithm = (dat_algorithm_t)g_scn.algorithm;
-        cfg.dim = (uint8_t)g_scn.p;
-        cfg.num_neighbors = (uint8_t)g_scn.degree[i];
-        cfg.alpha = dat_port_real(g_scn.alpha);
-        cfg.beta = dat_port_real(g_scn.beta);
-        cfg.gamma = dat_port_real(g_scn.gamma);
-        cfg.kappa = dat_port_real(g_scn.algorithm == 2 ? g_scn.kappa : 0.0);
-        cfg.dt = dat_port_real(g_scn.dt);
-        cfg.dt_fine = dat_dt_from_double(g_scn.dt); /* as dat-agent: the period's own format */
-        cfg.boundary_eps = dat_port_real(g_scn.boundary_eps);
-        for (int k = 0; k < DAT_MAX_DIM; ++k) {
-            cfg.upsilon0[k] = dat_port_real(ups0[k]);
-        }
-        dat_err_t err = dat_init(&a->core, &cfg);
-        if (err != DAT_OK) {
-            fprintf(stderr, "dat-batch: agent %d: invalid configuration: %s\n", i, dat_strerror(err));
+        dat_config_t cfg; /* as dat-agent's, from the same doubles (dat-sil passes them as %.17g) */
+        char cerr[SCN_ERR_LEN];
+        if (sil_agent_config(&g_scn, scn_path, i, &cfg, &a->core, cerr, sizeof cerr) != 0) {
+            fprintf(stderr, "dat-batch: %s\n", cerr);
             return -1;
         }
         a->id.run = 0;
@@ -731,7 +716,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s\n", err);
         return 2;
     }
-    if (agents_init() != 0) {
+    if (agents_init(argv[optind]) != 0) {
         return 2;
     }
     if (bench) {

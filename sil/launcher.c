@@ -48,6 +48,7 @@
 #include <lcm/eventlog.h>
 
 #include "dat_event_t.h"
+#include "agent_config.h"
 #include "scenario.h"
 #include "sil_util.h"
 #include "transport.h"
@@ -880,6 +881,17 @@ int main(int argc, char **argv)
     if (realtime && (faults || kill_agent >= 0 || restart_agent >= 0)) {
         fprintf(stderr, "dat-sil: fault injection is for lockstep mode (not with --realtime)\n");
         return 2;
+    }
+    /* every agent's configuration as its dat-agent will build it (this build's
+     * arithmetic): a value it cannot hold is named with its line, before
+     * anything starts */
+    for (int i = 0; i < g_scn.n; ++i) {
+        static dat_agent_t check_core;
+        dat_config_t check_cfg;
+        if (sil_agent_config(&g_scn, scn_path, i, &check_cfg, &check_core, err, sizeof err) != 0) {
+            fprintf(stderr, "dat-sil: %s; nothing started\n", err);
+            return 2;
+        }
     }
     char bindir_buf[1024];
     if (!bin_dir) {

@@ -628,6 +628,16 @@ int scenario_load(const char *path, scenario_t *scn, char *err, size_t errlen)
     return scenario_parse(path, buf, len, scn, err, errlen);
 }
 
+int scenario_key_line(const scenario_t *scn, const char *key)
+{
+    for (int k = 0; k < K_COUNT; ++k) {
+        if (strcmp(key, key_names[k]) == 0) {
+            return scn->line_of_key[k];
+        }
+    }
+    return 0;
+}
+
 void scenario_initial(const scenario_t *scn, int i, double x0[SCN_MAX_DIM], double v0[SCN_MAX_DIM],
                       double r0[SCN_MAX_DIM], double vr0[SCN_MAX_DIM], double ups0[SCN_MAX_DIM])
 {

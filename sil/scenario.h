@@ -57,6 +57,10 @@ int scenario_load(const char *path, scenario_t *scn, char *err, size_t errlen);
 int scenario_parse(const char *path, const char *text, size_t len, scenario_t *scn,
                    char *err, size_t errlen);
 
+/* The line of the file that set key (its name as written in a scenario file),
+ * 0 where it kept its default or the name is not a key. */
+int scenario_key_line(const scenario_t *scn, const char *key);
+
 /* Evaluates agent i's (0-based) initial conditions and input acceleration. */
 void scenario_initial(const scenario_t *scn, int i, double x0[SCN_MAX_DIM], double v0[SCN_MAX_DIM],
                       double r0[SCN_MAX_DIM], double vr0[SCN_MAX_DIM], double ups0[SCN_MAX_DIM]);

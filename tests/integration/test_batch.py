@@ -219,6 +219,39 @@ def test_small_scenario_batch_equals_lockstep(small_scenarios, name, arith, tmp_
     assert summary(batch)["arith"] == arith
 
 
+@pytest.mark.parametrize("key,value,message", [
+    ("alpha", "100000", "alpha = 100000 is beyond the fixed build's range (|value| <= 65535.99997)"),
+    ("gamma", "1e-6", "gamma = 1e-06 rounds to 0 in the fixed build"),
+    ("upsilon0", "70000, 0", "upsilon0 = 70000 is beyond the fixed build's range (|value| <= 65535.99997)"),
+])
+def test_config_the_arithmetic_cannot_hold_is_refused_before_anything_starts(tmp_path, key, value, message):
+    """A scenario value the fixed build would clamp (or round to 0) would run
+    another configuration than the file's, without a word: dat-sil and
+    dat-batch refuse it with the file's line, and dat-sil starts nothing."""
+    if not (BIN_FIXED / "dat-batch").exists():
+        pytest.skip(f"no fixed build in {BIN_FIXED}")
+    from sil_helpers import scenario_with
+    scn = scenario_with(tmp_path, "cfg-range", **{key: value})
+    line = next(k for k, text in enumerate(scn.read_text().splitlines(), 1) if text.startswith(f"{key} ="))
+    where = f"{scn}:{line}: agent 0: invalid configuration: {message}"
+    out = tmp_path / "lock"
+    res = subprocess.run([str(BIN_FIXED / "dat-sil"), str(scn), "--out", str(out), "--bin-dir", str(BIN_FIXED)],
+                         capture_output=True, text=True, timeout=60, env=ENV)
+    assert res.returncode == 2
+    assert res.stderr == f"dat-sil: {where}; nothing started\n"
+    assert not out.exists()
+    res = subprocess.run([str(BIN_FIXED / "dat-batch"), str(scn), "--out", str(tmp_path / "batch")],
+                         capture_output=True, text=True, timeout=60, env=ENV)
+    assert res.returncode == 2
+    assert res.stderr == f"dat-batch: {where}\n"
+    assert not (tmp_path / "batch").exists()
+    # the double build holds these values: its batch runs the file as written
+    # (1 s; alpha = 1e5 diverges there, which the run then reports itself)
+    res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(tmp_path / "double")],
+                         capture_output=True, text=True, timeout=60, env=ENV)
+    assert "invalid configuration" not in res.stderr
+
+
 def test_paper_case1_fixed_batch_equals_lockstep(tmp_path):
     """ARITH=fixed on case 1, shortened to 2 s (a lockstep run is real time)."""
     if not (BIN_FIXED / "dat-batch").exists():

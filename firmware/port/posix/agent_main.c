@@ -798,20 +798,15 @@ int main(int argc, char **argv)
         fprintf(stderr, "agent %d: --faults: %s\n", id, err);
         return 2;
     }
+    const dat_port_config_t pcfg = {
+        .algorithm = (dat_algorithm_t)alg, .dim = p, .num_neighbors = nnb,
+        .alpha = alpha, .beta = beta, .gamma = gamma_, .kappa = kappa, .dt = dt, .boundary_eps = eps,
+        .upsilon0 = {ups0[0], ups0[1], ups0[2]},
+    };
     dat_config_t cfg;
-    memset(&cfg, 0, sizeof cfg);
-    cfg.algorithm = (dat_algorithm_t)alg;
-    cfg.dim = (uint8_t)(p > 0 && p <= 255 ? p : 0);
-    cfg.num_neighbors = (uint8_t)nnb;
-    cfg.alpha = dat_port_real(alpha);
-    cfg.beta = dat_port_real(beta);
-    cfg.gamma = dat_port_real(gamma_);
-    cfg.kappa = dat_port_real(kappa);
-    cfg.dt = dat_port_real(dt);
-    cfg.dt_fine = dat_port_dt(dt); /* the period's own format (Q0.31 in fixed) */
-    cfg.boundary_eps = dat_port_real(eps);
-    for (int k = 0; k < DAT_MAX_DIM; ++k) {
-        cfg.upsilon0[k] = dat_port_real(ups0[k]);
+    if (dat_port_config(&pcfg, &cfg, NULL, err, sizeof err) != 0) {
+        fprintf(stderr, "agent %d: invalid configuration: %s\n", id, err);
+        return 2;
     }
     dat_err_t derr = dat_init(&a.core, &cfg);
     if (derr != DAT_OK) {

@@ -2,6 +2,7 @@
 #include "dat_port_posix.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 const char *const dat_reject_names[DAT_REJ_COUNT] = {
@@ -123,4 +124,59 @@ void dat_port_command_to_msg(const dat_port_ident_t *id, int64_t step, const dat
         msg->u[k] = dat_to_double(u[k]);
         msg->w[k] = dat_to_double(w[k]);
     }
+}
+
+/* One configuration value: converted, and refused if the arithmetic clamps it
+ * or (a gain) rounds it to 0. */
+static int config_value(const char *name, double v, int gain, dat_real_t *out, char *err, size_t errlen)
+{
+    dat_satcount_t sat = 0;
+    *out = dat_from_double_sat(v, &sat);
+    if (sat != 0) {
+        snprintf(err, errlen, "%s = %.10g is beyond the %s build's range (|value| <= %.10g)", name, v,
+                 DAT_ARITH_NAME, dat_to_double(dat_from_double(1e300)));
+        return -1;
+    }
+    if (gain && v > 0.0 && !dat_gt(*out, dat_zero())) {
+        snprintf(err, errlen, "%s = %.10g rounds to 0 in the %s build", name, v, DAT_ARITH_NAME);
+        return -1;
+    }
+    return 0;
+}
+
+_Static_assert(DAT_MAX_DIM == 3, "dat_port_config lists upsilon0's components one by one");
+
+int dat_port_config(const dat_port_config_t *in, dat_config_t *cfg, const char **field, char *err,
+                    size_t errlen)
+{
+    memset(cfg, 0, sizeof *cfg);
+    cfg->algorithm = in->algorithm;
+    cfg->dim = (uint8_t)(in->dim > 0 && in->dim <= 255 ? in->dim : 0);
+    cfg->num_neighbors = (uint8_t)(in->num_neighbors > 0 && in->num_neighbors <= 255 ? in->num_neighbors : 0);
+    const struct {
+        const char *name;
+        double v;
+        int gain;
+        dat_real_t *out;
+    } values[] = {
+        {"alpha", in->alpha, 1, &cfg->alpha},
+        {"beta", in->beta, 1, &cfg->beta},
+        {"gamma", in->gamma, 1, &cfg->gamma},
+        {"kappa", in->kappa, 1, &cfg->kappa},
+        {"dt", in->dt, 0, &cfg->dt},
+        {"boundary_eps", in->boundary_eps, 0, &cfg->boundary_eps},
+        {"upsilon0", in->upsilon0[0], 0, &cfg->upsilon0[0]},
+        {"upsilon0", in->upsilon0[1], 0, &cfg->upsilon0[1]},
+        {"upsilon0", in->upsilon0[2], 0, &cfg->upsilon0[2]},
+    };
+    for (size_t k = 0; k < sizeof values / sizeof values[0]; ++k) {
+        if (config_value(values[k].name, values[k].v, values[k].gain, values[k].out, err, errlen) != 0) {
+            if (field != NULL) {
+                *field = values[k].name;
+            }
+            return -1;
+        }
+    }
+    cfg->dt_fine = dat_dt_from_double(in->dt); /* the period's own format (Q0.31 in fixed) */
+    return 0;
 }

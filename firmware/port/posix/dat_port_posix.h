@@ -76,6 +76,31 @@ void dat_port_command_to_msg(const dat_port_ident_t *id, int64_t step, const dat
 /* Converts a configuration value given as double (command line) to the core. */
 static inline dat_real_t dat_port_real(double v) { return dat_from_double(v); }
 
+/* A configuration as the command line (dat-agent) or the scenario
+ * (dat-batch) gives it, in SI units: gains in their paper units, dt in s,
+ * boundary_eps in m/s (w's unit), upsilon0 in w's unit. */
+typedef struct {
+    dat_algorithm_t algorithm;
+    int dim;
+    int num_neighbors;
+    double alpha, beta, gamma, kappa; /* kappa: Algorithm 2 only */
+    double dt;
+    double boundary_eps;              /* 0: the exact sgn */
+    double upsilon0[DAT_MAX_DIM];
+} dat_port_config_t;
+
+/* Fills *cfg from *in (every value through dat_from_double_sat, dt also into
+ * its own format cfg.dt_fine) and checks that the arithmetic holds each value:
+ * a finite value it clamps (fixed point: |v| >= 65536; float: |v| > FLT_MAX)
+ * or a gain > 0 that rounds to 0 (fixed point: < 2^-16) would make the core
+ * run another configuration than the one asked for, without a word, so it is
+ * refused here.  Returns 0, or -1 with a message naming the value in err and
+ * (if field is not NULL) the value's name in *field ("alpha", ..., "dt",
+ * "boundary_eps", "upsilon0").  dat_init() still checks the rest (signs,
+ * counts, dt, eps). */
+int dat_port_config(const dat_port_config_t *in, dat_config_t *cfg, const char **field, char *err,
+                    size_t errlen);
+
 /* The control period in s (command line) in its own format, for cfg.dt_fine
  * (Q0.31 in the fixed build; dat_real_t in the others). */
 static inline dat_dt_t dat_port_dt(double seconds) { return dat_dt_from_double(seconds); }
