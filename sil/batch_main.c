@@ -124,6 +124,7 @@ static int agents_init(const char *scn_path)
         a->id.id = i;
         a->id.n = g_scn.n;
         a->id.dim = g_scn.p;
+        a->id.algorithm = g_scn.algorithm;
         a->id.num_neighbors = g_scn.degree[i];
         for (int j = 0; j < g_scn.degree[i]; ++j) {
             a->id.neighbor[j] = g_scn.neighbors[i][j];

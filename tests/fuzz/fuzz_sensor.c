@@ -16,8 +16,9 @@
 #include "dat_sensor_t.h"
 #include "fuzz_common.h"
 
-static void run_core(const dat_port_ident_t *id, const dat_sensors_t *s, int algorithm)
+static void run_core(const dat_port_ident_t *id, const dat_sensors_t *s)
 {
+    const int algorithm = id->algorithm;
     dat_config_t cfg;
     memset(&cfg, 0, sizeof cfg);
     cfg.algorithm = algorithm == 2 ? DAT_ALG2_INI_FREE : DAT_ALG1_VEL_FREE;
@@ -82,6 +83,7 @@ int FUZZ_ENTRY(const uint8_t *data, size_t size)
     own.n = 1000; /* SCN_MAX_AGENTS */
     own.dim = msg.dim;
     own.num_neighbors = msg.num_neighbors;
+    own.algorithm = 1 + (int)(msg.step & 1); /* both algorithms, by the step's parity */
     int shape_ok = msg.dim >= 1 && msg.dim <= DAT_MAX_DIM && msg.num_neighbors >= 0 &&
                    msg.num_neighbors <= DAT_MAX_NEIGHBORS;
     if (shape_ok) {
@@ -91,19 +93,20 @@ int FUZZ_ENTRY(const uint8_t *data, size_t size)
         dat_sensors_t s;
         dat_reject_t why = DAT_REJ_COUNT;
         if (dat_port_sensors_from_msg(&own, &msg, &s, &why) == 0) {
-            run_core(&own, &s, 1 + (int)(msg.step & 1));
+            run_core(&own, &s);
         } else {
             FUZZ_ASSERT(why == DAT_REJ_NONFINITE); /* the only check that can fail here */
         }
     }
 
     /* 2. A fixed identity: most messages are rejected, for one named reason. */
-    dat_port_ident_t fixed = {.run = 7, .id = 0, .n = 4, .num_neighbors = 2, .neighbor = {1, 3}, .dim = 2};
+    dat_port_ident_t fixed = {.run = 7, .id = 0, .n = 4, .num_neighbors = 2, .neighbor = {1, 3}, .dim = 2,
+                              .algorithm = 1 + (int)(msg.step & 1)};
     dat_sensors_t s2;
     dat_reject_t why2 = DAT_REJ_COUNT;
     if (dat_port_sensors_from_msg(&fixed, &msg, &s2, &why2) == 0) {
         FUZZ_ASSERT(msg.run == 7 && msg.agent == 0 && msg.dim == 2 && msg.num_neighbors == 2);
-        run_core(&fixed, &s2, 1 + (int)(msg.step & 1));
+        run_core(&fixed, &s2);
     } else {
         FUZZ_ASSERT(why2 >= 0 && why2 < DAT_REJ_COUNT);
         FUZZ_ASSERT(dat_reject_names[why2] != NULL);

@@ -252,6 +252,22 @@ def test_config_the_arithmetic_cannot_hold_is_refused_before_anything_starts(tmp
     assert "invalid configuration" not in res.stderr
 
 
+def test_fixed_far_from_origin_counts_the_same_in_both_modes(tmp_path):
+    """small-alg1 70 km from the origin in the fixed build: x_i and r_i are
+    beyond Q16.15, but Algorithm 1 reads only x_i - x_j and a_i^r, so neither
+    mode converts or counts them (the lockstep agent used to count 6000
+    saturations that the batch did not), and the runs are the same."""
+    if not (BIN_FIXED / "dat-batch").exists():
+        pytest.skip(f"no fixed build in {BIN_FIXED}")
+    from sil_helpers import scenario_with
+    scn = scenario_with(tmp_path, "far", x0="70000 + 0.1*(i-2), -0.2*(i-2)", r0="70000 + 0.1*(i-2), -0.2*(i-2)")
+    lock = run_sil_complete(BIN_FIXED, scn, tmp_path / "lock")
+    batch = tmp_path / "batch"
+    run_batch(BIN_FIXED, scn, batch)
+    assert_same_run(lock, batch, tmp_path)
+    assert summary(lock)["saturations"] == 0 and summary(lock)["status"] == "ok"
+
+
 def test_paper_case1_fixed_batch_equals_lockstep(tmp_path):
     """ARITH=fixed on case 1, shortened to 2 s (a lockstep run is real time)."""
     if not (BIN_FIXED / "dat-batch").exists():

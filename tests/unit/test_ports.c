@@ -379,12 +379,14 @@ static dat_port_ident_t posix_ident(void)
 
 /* The POSIX port's sensor conversion: rel_pos 3000 m and pos 70000 m are
  * clamped and counted (fixed), exact and not counted (float, double); a
- * message within the formats counts nothing; NULL counts nothing. */
+ * message within the formats counts nothing; NULL counts nothing.  (An
+ * Algorithm 2 agent: it reads pos; Algorithm 1's below.) */
 static void test_posix_sensor_beyond_format_counted(void **state)
 {
     (void)state;
     // Fixture
-    const dat_port_ident_t id = posix_ident();
+    dat_port_ident_t id = posix_ident();
+    id.algorithm = DAT_ALG2_INI_FREE;
     dat_sensor_t *m = sensor_message(0, FAR, 0.0);
     m->pos[1] = 70000.0;
     dat_sensors_t s;
@@ -413,6 +415,47 @@ static void test_posix_sensor_beyond_format_counted(void **state)
     assert_int_equal(sat, 0);
     assert_true(dat_relpos_to_double(s.rel_pos[0][0]) == -2047.5);
     assert_int_equal(dat_port_sensors_from_msg(&id, m, &s, &why), 0);
+}
+
+/* An Algorithm 1 agent reads x_i - x_j and a_i^r only: the port converts
+ * those, and a pos, vel, r or vr beyond the format is neither converted nor
+ * counted (the batch's fast path and the Cortex-M task do the same), while a
+ * non-finite one still rejects the message. */
+static void test_posix_sensor_alg1_converts_what_it_reads(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_port_ident_t id = posix_ident();
+    id.algorithm = DAT_ALG1_VEL_FREE;
+    dat_sensor_t *m = sensor_message(0, 1.0, 0.0);
+    m->pos[0] = 70000.0;
+    m->vel[1] = -70000.0;
+    m->r[0] = 1e39;
+    m->vr[1] = 70000.0;
+    m->ar[1] = 70000.0;
+    dat_sensors_t s;
+    dat_reject_t why;
+    dat_satcount_t sat = 0;
+
+    // Test
+    assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), 0);
+
+    // Assert: only a_i^r is beyond the fixed format (float: 1e39 is not read)
+#if defined(DAT_ARITH_FIXED)
+    assert_int_equal(sat, 1);
+    assert_int_equal(s.ar[1], DAT_FIXED_MAX);
+#else
+    assert_int_equal(sat, 0);
+    assert_true(dat_to_double(s.ar[1]) == 70000.0);
+#endif
+    assert_true(dat_to_double(s.pos[0]) == 0.0 && dat_to_double(s.vel[1]) == 0.0);
+    assert_true(dat_to_double(s.r[0]) == 0.0 && dat_to_double(s.vr[1]) == 0.0);
+    assert_true(dat_relpos_to_double(s.rel_pos[0][0]) == 1.0);
+
+    // Test + Assert: NaN in a field it does not read is still a bad message
+    m->vel[0] = (double)NAN;
+    assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), -1);
+    assert_int_equal(why, DAT_REJ_NONFINITE);
 }
 
 /* The POSIX port's filter conversion: w beyond Q16.15 counted (fixed only). */
@@ -456,6 +499,7 @@ int main(void)
         cmocka_unit_test(test_cm_relpos_beyond_format_counted),
         cmocka_unit_test(test_cm_filter_beyond_format_counted),
         cmocka_unit_test(test_posix_sensor_beyond_format_counted),
+        cmocka_unit_test(test_posix_sensor_alg1_converts_what_it_reads),
         cmocka_unit_test(test_posix_filter_beyond_format_counted),
     };
     return cmocka_run_group_tests_name("ports (" DAT_ARITH_NAME ")", tests, NULL, NULL);

@@ -151,7 +151,7 @@ static void try_step(dat_cm_task_t *task)
  * conversion).  A value beyond the format (fixed point: |x_i - x_j| >= 2048 m
  * in Q11.20, |v| >= 65536 in Q16.15) is clamped and counted in the agent's
  * saturation counter, the one COMMAND reports (docs/fixed-point.md); the
- * floating-point builds never count. */
+ * float build counts only a value beyond +-FLT_MAX, the double build never. */
 _Static_assert(_Generic((dat_relpos_t)0, dat_real_t: 1, default: 0), "dat_relpos_t is dat_real_t's type");
 static void copy_vec_(dat_cm_task_t *task, dat_real_t dst[DAT_MAX_DIM], const double src[3], unsigned dim,
                       int rel)
@@ -221,10 +221,15 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
             copy_vec_(task, task->sensors.rel_pos[j], (const double[3]){0.0, 0.0, 0.0}, 0, 1);
         }
     }
-    copy_vec_(task, task->sensors.pos, m->pos, dim, 0);
-    copy_vec_(task, task->sensors.vel, m->vel, dim, 0);
-    copy_vec_(task, task->sensors.r, m->r, dim, 0);
-    copy_vec_(task, task->sensors.vr, m->vr, dim, 0);
+    /* x_i, v_i, r_i, v_i^r: Algorithm 2 only (ini-free-fil-in, ini-free-fil);
+     * Algorithm 1 reads x_i - x_j and a_i^r alone, so nothing else of the
+     * message is converted, nor counted if it is beyond the format (as the
+     * POSIX port, dat_port_sensors_from_msg_sat) */
+    const unsigned dim2 = task->cfg.core.algorithm == DAT_ALG2_INI_FREE ? dim : 0;
+    copy_vec_(task, task->sensors.pos, m->pos, dim2, 0);
+    copy_vec_(task, task->sensors.vel, m->vel, dim2, 0);
+    copy_vec_(task, task->sensors.r, m->r, dim2, 0);
+    copy_vec_(task, task->sensors.vr, m->vr, dim2, 0);
     copy_vec_(task, task->sensors.ar, m->ar, dim, 0);
 
     /* Phase 1: publish w_i(k) (vel-free-fil) for the neighbours.  Refused

@@ -817,6 +817,7 @@ int main(int argc, char **argv)
     a.id.id = id;
     a.id.n = n;
     a.id.dim = p;
+    a.id.algorithm = alg;
     a.id.num_neighbors = nnb;
     for (int j = 0; j < nnb; ++j) {
         a.id.neighbor[j] = (int32_t)nb[j];

@@ -55,10 +55,12 @@ int dat_port_sensors_from_msg_sat(const dat_port_ident_t *id, const dat_sensor_t
         for (int j = 0; j < id->num_neighbors; ++j) {
             out->rel_pos[j][k] = dat_relpos_from_double_sat(msg->rel_pos[j][k], sat);
         }
-        out->pos[k] = dat_from_double_sat(msg->pos[k], sat);
-        out->vel[k] = dat_from_double_sat(msg->vel[k], sat);
-        out->r[k] = dat_from_double_sat(msg->r[k], sat);
-        out->vr[k] = dat_from_double_sat(msg->vr[k], sat);
+        if (id->algorithm == DAT_ALG2_INI_FREE) { /* ini-free-fil-in, ini-free-control */
+            out->pos[k] = dat_from_double_sat(msg->pos[k], sat);
+            out->vel[k] = dat_from_double_sat(msg->vel[k], sat);
+            out->r[k] = dat_from_double_sat(msg->r[k], sat);
+            out->vr[k] = dat_from_double_sat(msg->vr[k], sat);
+        }
         out->ar[k] = dat_from_double_sat(msg->ar[k], sat);
     }
     return 0;

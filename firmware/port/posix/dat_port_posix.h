@@ -42,10 +42,14 @@ typedef struct {
     int num_neighbors;
     int32_t neighbor[DAT_MAX_NEIGHBORS]; /* ascending, the core's slot order */
     int dim;
+    int algorithm; /* DAT_ALG2_INI_FREE: the sensors' pos, vel, r, vr are converted too */
 } dat_port_ident_t;
 
 /* Checks a sensor message for this agent; on success fills the core's sensor
- * struct (rel_pos in slot order), out-of-range values counted in *sat.
+ * struct (rel_pos in slot order), out-of-range values counted in *sat.  It
+ * converts what the agent's algorithm reads: x_i - x_j and a_i^r, and for
+ * Algorithm 2 also x_i, v_i, r_i, v_i^r (0 otherwise, neither converted nor
+ * counted); every value must be finite all the same.
  * Returns -1 and sets *why on rejection (NaN or Inf: DAT_REJ_NONFINITE). */
 int dat_port_sensors_from_msg_sat(const dat_port_ident_t *id, const dat_sensor_t *msg,
                                   dat_sensors_t *out, dat_satcount_t *sat, dat_reject_t *why);
