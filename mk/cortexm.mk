@@ -193,7 +193,16 @@ qemu-test: | cortexm-tools
 	@fail=0; for t in $(CM_TARGETS); do $(MAKE) --no-print-directory qemu-test-$$t || fail=1; done; \
 	if [ $$fail -ne 0 ]; then echo "qemu-test: FAILED"; exit 1; fi; echo "qemu-test: both images bit-exact with the host build"
 
-size: $(foreach t,$(CM_TARGETS),$(CM_BUILD)/$(t)/dat-firmware.elf)
+# the link budget of one control step (tests/target/link_budget.c), printed by make size
+# (-Wno-unused-parameter: for lcm-gen's code, compiled with it)
+CM_BUDGET_TYPES := dat_sensor_t dat_filter_t dat_command_t
+$(CM_BUILD)/host/link_budget: $(CM_TEST)/link_budget.c firmware/port/cortex-m/dat_cm_board.h \
+        firmware/port/cortex-m/dat_frame.h $(CM_LCM_STAMP)
+	@mkdir -p $(dir $@)
+	$(HOST_CC) -std=c11 -Wall -Wextra -Wno-unused-parameter -Werror -O2 -Ifirmware/core/include -Ifirmware/port/cortex-m -I$(CM_GEN) $< \
+	    $(patsubst %,$(CM_GEN)/%.c,$(CM_BUDGET_TYPES)) -o $@
+
+size: $(foreach t,$(CM_TARGETS),$(CM_BUILD)/$(t)/dat-firmware.elf) $(CM_BUILD)/host/link_budget
 	@{ echo "Production images (periodic task + core + link; no replay, no semihosting), 10-agent ring, DAT_MAX_NEIGHBORS=8, stack $(CM_STACK_SIZE) B"; \
 	  printf '%-11s %-6s %7s %7s %7s %7s %10s %10s\n' target arith text data bss stack flash ram; \
 	  for t in $(CM_TARGETS); do \
@@ -202,7 +211,8 @@ size: $(foreach t,$(CM_TARGETS),$(CM_BUILD)/$(t)/dat-firmware.elf)
 	    stack=$$($(CM_SIZE) -A $$f | awk '$$1==".stack"{print $$2}'); \
 	    case $$t in cortex-m4f) a=$(CM_ARITH_cortex-m4f);; *) a=$(CM_ARITH_cortex-m3);; esac; \
 	    printf '%-11s %-6s %7d %7d %7d %7d %5d/%d %5d/%d\n' $$t $$a $$1 $$2 $$3 $$stack $$(( $$1 + $$2 )) $(CM_FLASH_BUDGET) $$(( $$2 + $$3 )) $(CM_RAM_BUDGET); \
-	  done; echo "(bss includes the stack; flash = text + data, ram = data + bss)"; } | tee $(CM_BUILD)/size.txt
+	  done; echo "(bss includes the stack; flash = text + data, ram = data + bss)"; \
+	  $(CM_BUILD)/host/link_budget; } | tee $(CM_BUILD)/size.txt
 
 bench-target: | cortexm-tools
 	@for t in $(CM_TARGETS); do $(MAKE) --no-print-directory bench-target-$$t || exit 1; done

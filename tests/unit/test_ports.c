@@ -31,6 +31,7 @@
 #include "dat/dat.h"
 #include "dat_cm.h"
 #include "dat_command_t.h"
+#include "dat_event_t.h"
 #include "dat_filter_t.h"
 #include "dat_frame.h"
 #include "dat_link.h"
@@ -86,8 +87,8 @@ static void sent_reset(void)
 
 static dat_cm_task_t task;
 
-/* Agent 0 of a ring, neighbours 1 and 3, p = 2, paper case 1's gains. */
-static void task_start(dat_algorithm_t alg)
+/* Agent 0 of a ring, neighbours 1 and 3, p = 2, paper case 1's gains, run RUN. */
+static void task_config(dat_algorithm_t alg, dat_cm_config_t *out)
 {
     dat_cm_config_t cfg;
     memset(&cfg, 0, sizeof cfg);
@@ -105,10 +106,21 @@ static void task_start(dat_algorithm_t alg)
     cfg.core.dt = dat_from_double(0.001);
     cfg.core.dt_fine = dat_dt_from_double(0.001);
     cfg.core.boundary_eps = dat_zero();
+    *out = cfg;
+}
+
+/* The task of task_config(alg), initialised with run `run` (-1: any). */
+static void task_start_run(dat_algorithm_t alg, int32_t run)
+{
+    dat_cm_config_t cfg;
+    task_config(alg, &cfg);
+    cfg.run = run;
     assert_int_equal(dat_cm_task_init(&task, &cfg), DAT_OK);
     dat_frame_rx_init(&tx_rx);
     sent_reset();
 }
+
+static void task_start(dat_algorithm_t alg) { task_start_run(alg, RUN); }
 
 static uint8_t payload[DAT_FRAME_MAX_PAYLOAD + 8u];
 
@@ -194,6 +206,62 @@ static void assert_refusal(int64_t k)
         assert_true(sent_c[0].u[d] == 0.0);
         assert_true(sent_c[0].w[d] == 0.0);
     }
+}
+
+/* ======================================== Cortex-M task: configuration and events */
+
+/* N_i must be ascending ids other than i (the plant's order): {3, 1} would
+ * never match a SENSOR, {1, 1} never complete a step's filters, so the task
+ * refuses them, and a self or negative id, at init. */
+static void test_cm_init_refuses_bad_neighbor_list(void **state)
+{
+    (void)state;
+    const int32_t bad[][2] = {{3, 1}, {1, 1}, {0, 3}, {-1, 3}};
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; ++k) {
+        dat_cm_config_t cfg;
+        task_config(DAT_ALG1_VEL_FREE, &cfg);
+        cfg.neighbor_id[0] = bad[k][0];
+        cfg.neighbor_id[1] = bad[k][1];
+        assert_int_equal(dat_cm_task_init(&task, &cfg), DAT_ERR_NEIGHBORS);
+    }
+    dat_cm_config_t cfg;
+    task_config(DAT_ALG1_VEL_FREE, &cfg);
+    cfg.agent_id = -1;
+    assert_int_equal(dat_cm_task_init(&task, &cfg), DAT_ERR_NEIGHBORS);
+}
+
+/* EVENT `kind` of run `run` to the task. */
+static void send_event(int32_t run, const char *kind)
+{
+    dat_event_t m;
+    memset(&m, 0, sizeof m);
+    m.run = run;
+    m.step = 0;
+    m.kind = (char *)kind;
+    m.reason = (char *)"";
+    const int n = dat_event_t_encode(payload, 0, (int)sizeof(payload) - 8, &m);
+    assert_true(n > 0);
+    dat_cm_task_on_payload(&task, payload, (uint16_t)n);
+}
+
+/* With run = -1 (the production image) the task takes the run of its first
+ * SENSOR.  An EVENT before that (a previous run's "end") is not this run's:
+ * rejected, and the run that follows is served; after the latch, its own
+ * run's "end" stops the task and another run's is rejected. */
+static void test_cm_event_before_run_latched_is_rejected(void **state)
+{
+    (void)state;
+    task_start_run(DAT_ALG1_VEL_FREE, -1);
+    send_event(RUN - 1, "end");
+    assert_int_equal(task.stopped, 0);
+    assert_int_equal(task.rejected, 1);
+    step_done(0); /* SENSOR(0) of run RUN: FILTER and COMMAND */
+    assert_int_equal(task.run, RUN);
+    send_event(RUN - 1, "end");
+    assert_int_equal(task.stopped, 0);
+    assert_int_equal(task.rejected, 2);
+    send_event(RUN, "end");
+    assert_int_equal(task.stopped, 1);
 }
 
 /* ======================================== Cortex-M task: refused steps */
@@ -492,6 +560,8 @@ static void test_posix_filter_beyond_format_counted(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_cm_init_refuses_bad_neighbor_list),
+        cmocka_unit_test(test_cm_event_before_run_latched_is_rejected),
         cmocka_unit_test(test_cm_refused_step_repeat),
         cmocka_unit_test(test_cm_refused_first_step_repeat),
         cmocka_unit_test(test_cm_alg2_repeat_no_filter),

@@ -44,7 +44,7 @@
 typedef struct {
     int32_t run;                              /* run id to accept; -1: latch the first sensor's */
     int32_t agent_id;                         /* i, 0-based */
-    int32_t neighbor_id[DAT_MAX_NEIGHBORS];   /* N_i in the plant's rel_pos order */
+    int32_t neighbor_id[DAT_MAX_NEIGHBORS];   /* N_i, ascending ids (the plant's rel_pos order) */
     dat_config_t core;                        /* core configuration (num_neighbors = |N_i|) */
 } dat_cm_config_t;
 

@@ -39,6 +39,21 @@ dat_err_t dat_cm_task_init(dat_cm_task_t *task, const dat_cm_config_t *cfg)
     task->cfg = *cfg;
     task->run = cfg->run;
     task->status = dat_init(&task->agent, &cfg->core);
+    /* N_i as the plant lists it in every SENSOR (ascending ids, not i):
+     * another order never matches (sensor_matches), a repeated id never
+     * completes the step's filters (w_mask), so either would leave the task
+     * waiting without a word; refused here as the POSIX agent refuses them */
+    if (task->status == DAT_OK) {
+        if (cfg->agent_id < 0) {
+            task->status = DAT_ERR_NEIGHBORS;
+        }
+        for (unsigned j = 0; j < cfg->core.num_neighbors; ++j) {
+            const int32_t nb = cfg->neighbor_id[j];
+            if (nb < 0 || nb == cfg->agent_id || (j > 0 && nb <= cfg->neighbor_id[j - 1])) {
+                task->status = DAT_ERR_NEIGHBORS;
+            }
+        }
+    }
     dat_frame_rx_init(&task->rx);
     return (dat_err_t)task->status;
 }
@@ -298,7 +313,10 @@ static void on_event(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
         task->rejected++;
         return;
     }
-    if (task->run >= 0 && run != task->run) {
+    /* run < 0: no run latched yet (the first SENSOR latches it), so an event
+     * cannot be this run's: a previous run's "end" must not stop the task
+     * before its run has begun */
+    if (task->run < 0 || run != task->run) {
         task->rejected++;
         return;
     }

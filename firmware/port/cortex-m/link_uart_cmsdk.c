@@ -6,14 +6,21 @@
  * drains.  The ring holds one maximal sensor frame plus the neighbours'
  * filter frames of a step.  Transmission polls TX-full (the control step
  * sends at most one filter and one command frame, about 150 bytes).
+ *
+ * Bandwidth: one step of a ring agent (degree 2) is 326 bytes in and 146 out
+ * (`make size` prints the budget, tests/target/link_budget.c): 3.5 ms and
+ * 1.6 ms at 926 kBd, 2.1 ms in at the CMSDK UART's fastest 1.5625 MBd.  So
+ * this UART cannot carry paper case 1 at 1 kHz on hardware: the receive
+ * ring would overrun (frames then fail their checksum and are dropped) and
+ * the polled transmission would hold the SysTick handler beyond its period.
+ * It is the bring-up and QEMU link (QEMU does not model the baud rate); a
+ * 1 kHz agent needs a link of about 5 Mbit/s behind dat_link.h (SPI, a
+ * faster UART or Ethernet).
  */
 #include "cm_regs.h"
+#include "dat_cm_board.h"
 #include "dat_frame.h"
 #include "dat_link.h"
-
-#ifndef DAT_LINK_UART_BAUDDIV
-#define DAT_LINK_UART_BAUDDIV 27u /* 25 MHz / 27 = 926 kBd, closest to 921600 */
-#endif
 
 #define RING_BYTES 512u /* power of two, >= max sensor frame + neighbour filter frames */
 _Static_assert(RING_BYTES >= DAT_FRAME_MAX_PAYLOAD + DAT_FRAME_OVERHEAD + 2u * 64u,

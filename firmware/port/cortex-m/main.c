@@ -5,17 +5,17 @@
  */
 #include "cm_regs.h"
 #include "dat_cm.h"
+#include "dat_cm_board.h"
 #include "dat_link.h"
 
-#ifndef DAT_CM_AGENT_ID
-#define DAT_CM_AGENT_ID 0
+#if DAT_CM_RING_N < 3
+#error "DAT_CM_RING_N: a ring needs at least 3 agents (two distinct neighbours)"
 #endif
-#ifndef DAT_CM_RING_N
-#define DAT_CM_RING_N 10
-#endif
-#ifndef DAT_CM_RATE_HZ
-#define DAT_CM_RATE_HZ 1000u
-#endif
+/* N_i on the ring, ascending as the plant lists it in SENSOR */
+#define DAT_CM_NB_A ((DAT_CM_AGENT_ID + 1) % DAT_CM_RING_N)
+#define DAT_CM_NB_B ((DAT_CM_AGENT_ID + DAT_CM_RING_N - 1) % DAT_CM_RING_N)
+#define DAT_CM_NB_LO (DAT_CM_NB_A < DAT_CM_NB_B ? DAT_CM_NB_A : DAT_CM_NB_B)
+#define DAT_CM_NB_HI (DAT_CM_NB_A < DAT_CM_NB_B ? DAT_CM_NB_B : DAT_CM_NB_A)
 
 int main(void)
 {
@@ -23,8 +23,7 @@ int main(void)
     dat_cm_config_t cfg = {
         .run = -1,
         .agent_id = DAT_CM_AGENT_ID,
-        .neighbor_id = {(DAT_CM_AGENT_ID + 1) % DAT_CM_RING_N,
-                        (DAT_CM_AGENT_ID + DAT_CM_RING_N - 1) % DAT_CM_RING_N},
+        .neighbor_id = {DAT_CM_NB_LO, DAT_CM_NB_HI},
         .core = {
             .algorithm = DAT_ALG1_VEL_FREE,
             .dim = 2,

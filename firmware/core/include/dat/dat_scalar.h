@@ -19,6 +19,7 @@
 #include <float.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(DAT_ARITH_FIXED)
 #include "dat/dat_fixed.h"
@@ -50,13 +51,18 @@ typedef uint32_t dat_satcount_t;
 static inline dat_real_t dat_from_double_sat(double v, dat_satcount_t *sat)
 {
 #if defined(DAT_ARITH_FLOAT)
-    if (v > (double)FLT_MAX || v < -(double)FLT_MAX) {
-        if (v - v == 0.0) { /* finite */
-            if (sat != NULL && *sat != UINT32_MAX) {
-                ++*sat;
-            }
-            return v > 0.0 ? FLT_MAX : -FLT_MAX;
+    /* on the bits of the binary64 (|v| > FLT_MAX and finite: two integer
+     * compares; a soft-double compare costs some 30 instructions on the
+     * M4F, whose FPU is single precision); FLT_MAX = 0x47EFFFFFE0000000 */
+    _Static_assert(sizeof(double) == sizeof(uint64_t), "double is IEEE-754 binary64");
+    uint64_t bits;
+    memcpy(&bits, &v, sizeof bits);
+    const uint64_t mag = bits & 0x7FFFFFFFFFFFFFFFu;
+    if (mag > 0x47EFFFFFE0000000u && mag < 0x7FF0000000000000u) {
+        if (sat != NULL && *sat != UINT32_MAX) {
+            ++*sat;
         }
+        return (bits >> 63) ? -FLT_MAX : FLT_MAX;
     }
 #else
     (void)sat;
