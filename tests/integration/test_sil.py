@@ -411,10 +411,14 @@ def test_logger_stopped_near_the_end(tmp_path, logger):
 def test_logger_stopped_in_a_lockstep_run(tmp_path):
     """Paper case 1 with its run-bus logger stopped during the run (the watch off:
     --logger-timeout 60): continued at the end, dat-logger drains its socket buffer,
-    which held the rest of the run, so the run is ok and the log has all 2001 TRUTH."""
+    which held the rest of the run, so the run is ok and the log has all 2001 TRUTH.
+    The run bus is a port of its own (ttl=0): on the default one, another run on
+    this host (a second test session) fills the stopped logger's buffer with its
+    own traffic, and the end-of-run probe is lost (a case for the next test)."""
     out = tmp_path / "o"
+    bus = f"udpm://239.255.76.67:{7700 + os.getpid() % 300}?ttl=0"  # below dat-sil's inbox blocks (10240..)
     proc = subprocess.Popen([str(BIN / "dat-sil"), str(REPO / "sil" / "scenarios" / "paper-case1.scn"), "--out",
-                             str(out), "--progress", "0", "--logger-timeout", "60"],
+                             str(out), "--progress", "0", "--logger-timeout", "60", "--url", bus],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
     t0 = time.monotonic()
     while time.monotonic() - t0 < 20 and not ((out / ".log-bus.lcm").exists() and
