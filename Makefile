@@ -176,7 +176,8 @@ $(B)/dat-sil: $(call OBJ,sil/launcher.c sil/agent_config.c firmware/port/posix/d
                       $(SIL_COMMON_SRC) $(CORE_SRC)) $(LCM_OBJ)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
 
-$(B)/dat-scenario: $(call OBJ,sil/scenario_main.c $(SIL_COMMON_SRC))
+$(B)/dat-scenario: $(call OBJ,sil/scenario_main.c sil/agent_config.c firmware/port/posix/dat_port_posix.c \
+                           $(SIL_COMMON_SRC) $(CORE_SRC))
 	$(CC) $(LDFLAGS_HOST) $^ -lm -o $@
 
 # ---------------------------------------------------------------- the SIL run

@@ -193,13 +193,19 @@ qemu-test: | cortexm-tools
 	@fail=0; for t in $(CM_TARGETS); do $(MAKE) --no-print-directory qemu-test-$$t || fail=1; done; \
 	if [ $$fail -ne 0 ]; then echo "qemu-test: FAILED"; exit 1; fi; echo "qemu-test: both images bit-exact with the host build"
 
-# the link budget of one control step (tests/target/link_budget.c), printed by make size
+# the link budget of one control step (tests/target/link_budget.c), printed by make size,
+# with the images' -D board settings (CM_OPT, CM_COMMON: dat_cm_board.h's overrides)
 # (-Wno-unused-parameter: for lcm-gen's code, compiled with it)
 CM_BUDGET_TYPES := dat_sensor_t dat_filter_t dat_command_t
-$(CM_BUILD)/host/link_budget: $(CM_TEST)/link_budget.c firmware/port/cortex-m/dat_cm_board.h \
-        firmware/port/cortex-m/dat_frame.h $(CM_LCM_STAMP)
+CM_BOARD_DEFS   := $(filter -D%,$(CM_COMMON) $(CM_OPT))
+$(CM_BUILD)/host/link_budget.flags: FORCE_CM_FLAGS
 	@mkdir -p $(dir $@)
-	$(HOST_CC) -std=c11 -Wall -Wextra -Wno-unused-parameter -Werror -O2 -Ifirmware/core/include -Ifirmware/port/cortex-m -I$(CM_GEN) $< \
+	@echo '$(CM_BOARD_DEFS)' | cmp -s - $@ || echo '$(CM_BOARD_DEFS)' > $@
+$(CM_BUILD)/host/link_budget: $(CM_TEST)/link_budget.c firmware/port/cortex-m/dat_cm_board.h \
+        firmware/port/cortex-m/dat_frame.h $(CM_LCM_STAMP) $(CM_BUILD)/host/link_budget.flags
+	@mkdir -p $(dir $@)
+	$(HOST_CC) -std=c11 -Wall -Wextra -Wno-unused-parameter -Werror -O2 $(CM_BOARD_DEFS) \
+	    -Ifirmware/core/include -Ifirmware/port/cortex-m -I$(CM_GEN) $< \
 	    $(patsubst %,$(CM_GEN)/%.c,$(CM_BUDGET_TYPES)) -o $@
 
 size: $(foreach t,$(CM_TARGETS),$(CM_BUILD)/$(t)/dat-firmware.elf) $(CM_BUILD)/host/link_budget

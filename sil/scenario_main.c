@@ -1,6 +1,8 @@
 /*
  * dat-scenario - checks a scenario file, or prints it as JSON.
  *   dat-scenario --check FILE          exit 0 if valid; else "file:line: message", exit 2
+ *       (valid: the file, and every agent's firmware configuration in this
+ *       build's arithmetic, as dat-sil and dat-batch check it; both modes)
  *   dat-scenario --json [--bounds] FILE
  *       the parsed scenario as JSON; --bounds adds the input-signal bounds over the
  *       duration (max over agents and steps of ||r_i||_2, ||v_i^r||_2, ||a_i^r||_2 and
@@ -16,6 +18,7 @@
 
 #include "plant.h"
 #include "scenario.h"
+#include "agent_config.h"
 #include "sil_util.h"
 
 static scenario_t scn;
@@ -159,6 +162,16 @@ int main(int argc, char **argv)
     if (scenario_load(path, &scn, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
         return 2;
+    }
+    /* and every agent's firmware configuration in this build's arithmetic,
+     * as dat-sil and dat-batch check it before they start */
+    for (int i = 0; i < scn.n; ++i) {
+        static dat_agent_t core;
+        dat_config_t cfg;
+        if (sil_agent_config(&scn, path, i, &cfg, &core, err, sizeof err) != 0) {
+            fprintf(stderr, "%s\n", err);
+            return 2;
+        }
     }
     if (json) {
         print_json(with_bounds);

@@ -223,6 +223,8 @@ def test_small_scenario_batch_equals_lockstep(small_scenarios, name, arith, tmp_
     ("alpha", "100000", "alpha = 100000 is beyond the fixed build's range (|value| <= 65535.99997)"),
     ("gamma", "1e-6", "gamma = 1e-06 rounds to 0 in the fixed build"),
     ("upsilon0", "70000, 0", "upsilon0 = 70000 is beyond the fixed build's range (|value| <= 65535.99997)"),
+    ("boundary_eps", "1e-5", "boundary_eps = 1e-05 rounds to 0 in the fixed build"),
+    ("dt", "2", "dt = 2 s cannot be held by the fixed build's period format (Q0.31: below 1 s, at least 2^-31 s)"),
 ])
 def test_config_the_arithmetic_cannot_hold_is_refused_before_anything_starts(tmp_path, key, value, message):
     """A scenario value the fixed build would clamp (or round to 0) would run
@@ -231,7 +233,7 @@ def test_config_the_arithmetic_cannot_hold_is_refused_before_anything_starts(tmp
     if not (BIN_FIXED / "dat-batch").exists():
         pytest.skip(f"no fixed build in {BIN_FIXED}")
     from sil_helpers import scenario_with
-    scn = scenario_with(tmp_path, "cfg-range", **{key: value})
+    scn = scenario_with(tmp_path, "cfg-range", **{key: value, **({"duration": "4"} if key == "dt" else {})})
     line = next(k for k, text in enumerate(scn.read_text().splitlines(), 1) if text.startswith(f"{key} ="))
     where = f"{scn}:{line}: agent 0: invalid configuration: {message}"
     out = tmp_path / "lock"
@@ -245,6 +247,9 @@ def test_config_the_arithmetic_cannot_hold_is_refused_before_anything_starts(tmp
     assert res.returncode == 2
     assert res.stderr == f"dat-batch: {where}\n"
     assert not (tmp_path / "batch").exists()
+    res = subprocess.run([str(BIN_FIXED / "dat-scenario"), "--check", str(scn)], capture_output=True, text=True,
+                         timeout=60, env=ENV)
+    assert (res.returncode, res.stderr) == (2, f"{where}\n")
     # the double build holds these values: its batch runs the file as written
     # (1 s; alpha = 1e5 diverges there, which the run then reports itself)
     res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(tmp_path / "double")],
@@ -266,6 +271,25 @@ def test_fixed_far_from_origin_counts_the_same_in_both_modes(tmp_path):
     run_batch(BIN_FIXED, scn, batch)
     assert_same_run(lock, batch, tmp_path)
     assert summary(lock)["saturations"] == 0 and summary(lock)["status"] == "ok"
+
+
+def test_agent_checks_only_the_values_its_configuration_uses():
+    """dat-agent (fixed): kappa is Algorithm 2's gain and upsilon0's third
+    component is beyond p = 2, so neither is checked for an Algorithm 1 agent
+    with p = 2 (the agent then stops at its descending neighbour list, after
+    the configuration); for Algorithm 2 the kappa is refused."""
+    if not (BIN_FIXED / "dat-agent").exists():
+        pytest.skip(f"no fixed build in {BIN_FIXED}")
+    argv = [str(BIN_FIXED / "dat-agent"), "--id", "1", "--n", "4", "--p", "2", "--neighbors", "2,0",
+            "--alpha", "2", "--beta", "1", "--gamma", "1", "--kappa", "100000", "--dt", "0.001", "--run", "7",
+            "--port-base", "40000", "--upsilon0", "0,0,70000"]
+    res = subprocess.run(argv + ["--algorithm", "1"], capture_output=True, text=True, timeout=10, env=ENV,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode == 2 and "--neighbors must be ascending" in res.stderr, res.stderr
+    res = subprocess.run(argv + ["--algorithm", "2"], capture_output=True, text=True, timeout=10, env=ENV,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode == 2
+    assert "invalid configuration: kappa = 100000 is beyond the fixed build's range" in res.stderr, res.stderr
 
 
 def test_paper_case1_fixed_batch_equals_lockstep(tmp_path):

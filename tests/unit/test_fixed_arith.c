@@ -179,6 +179,15 @@ static void test_from_double_range(void **state)
     assert_same(dat_from_double_sat((double)FLT_MAX, &sat), R((double)FLT_MAX));
     assert_int_equal(sat, 0);
 #if defined(DAT_ARITH_FLOAT)
+    /* the first double above FLT_MAX is clamped and counted (it is outside
+     * float's range, though IEEE rounding would give FLT_MAX up to 2^103 above) */
+    assert_true(dat_from_double_sat(nextafter((double)FLT_MAX, (double)INFINITY), &sat) == FLT_MAX);
+    assert_int_equal(sat, 1);
+    assert_true(dat_from_double_sat(-nextafter((double)FLT_MAX, (double)INFINITY), &sat) == -FLT_MAX);
+    assert_int_equal(sat, 2);
+    assert_true(dat_from_double_sat(nextafter((double)FLT_MAX, 0.0), &sat) == FLT_MAX); /* rounds, in range */
+    assert_int_equal(sat, 2);
+    sat = 0;
     assert_true(dat_from_double_sat(1e39, &sat) == FLT_MAX);
     assert_int_equal(sat, 1);
     assert_true(dat_from_double_sat(-1e300, &sat) == -FLT_MAX);

@@ -412,6 +412,46 @@ static void test_cm_relpos_beyond_format_counted(void **state)
     assert_int_equal(sent_c[0].saturations, (int32_t)task.agent.saturations);
 }
 
+/* SENSOR with x_i, v_i, r_i, v_i^r at 70 km (beyond Q16.15) to the task, as
+ * send_sensor(step, 1.5, 0.5, 0) otherwise. */
+static void send_far_state_sensor(int64_t step)
+{
+    dat_sensor_t *m = sensor_message(step, 1.5, 0.5);
+    m->pos[0] = 70000.0;
+    m->vel[1] = -70000.0;
+    m->r[0] = 70000.0;
+    m->vr[1] = 70000.0;
+    const int n = dat_sensor_t_encode(payload, 0, (int)sizeof(payload) - 8, m);
+    assert_true(n > 0);
+    dat_cm_task_on_payload(&task, payload, (uint16_t)n);
+}
+
+/* The task converts what its algorithm reads: Algorithm 1 neither converts
+ * nor counts x_i, v_i, r_i, v_i^r (beyond the fixed format here), so its
+ * step counts nothing; Algorithm 2 reads them: four clamps in fixed point. */
+static void test_cm_converts_what_the_algorithm_reads(void **state)
+{
+    (void)state;
+    task_start(DAT_ALG1_VEL_FREE);
+    send_far_state_sensor(0);
+    assert_int_equal(task.agent.saturations, 0);
+    assert_true(dat_to_double(task.sensors.pos[0]) == 0.0 && dat_to_double(task.sensors.r[0]) == 0.0);
+    send_filter(0, 1, 0.125, 0);
+    send_filter(0, 3, -0.375, 0);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].status, 0);
+    assert_int_equal(sent_c[0].saturations, 0);
+
+    task_start(DAT_ALG2_INI_FREE);
+    send_far_state_sensor(0);
+#if defined(DAT_ARITH_FIXED)
+    assert_true(task.agent.saturations >= 4); /* the four inputs; the step may clamp more */
+    assert_int_equal(task.sensors.pos[0], DAT_FIXED_MAX);
+#else
+    assert_true(dat_to_double(task.sensors.pos[0]) == 70000.0);
+#endif
+}
+
 /* A neighbour's w_j beyond Q16.15 (|w| >= 65536) is counted too. */
 static void test_cm_filter_beyond_format_counted(void **state)
 {
@@ -567,6 +607,7 @@ int main(void)
         cmocka_unit_test(test_cm_alg2_repeat_no_filter),
         cmocka_unit_test(test_cm_trailing_bytes_rejected),
         cmocka_unit_test(test_cm_relpos_beyond_format_counted),
+        cmocka_unit_test(test_cm_converts_what_the_algorithm_reads),
         cmocka_unit_test(test_cm_filter_beyond_format_counted),
         cmocka_unit_test(test_posix_sensor_beyond_format_counted),
         cmocka_unit_test(test_posix_sensor_alg1_converts_what_it_reads),

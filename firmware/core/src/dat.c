@@ -436,7 +436,7 @@ const char *dat_strerror(dat_err_t err)
     case DAT_ERR_NEIGHBORS: return "neighbour count out of range";
     case DAT_ERR_GAIN: return "gains must be finite and > 0";
     case DAT_ERR_DT: return "dt must be finite and > 0";
-    case DAT_ERR_EPS: return "boundary_eps must be finite and >= 0";
+    case DAT_ERR_EPS: return "boundary_eps must be finite and >= 0, and 1/boundary_eps finite";
     case DAT_ERR_INIT: return "upsilon0 must be finite";
     case DAT_ERR_NONFINITE: return "non-finite step input";
     }

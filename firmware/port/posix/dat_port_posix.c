@@ -5,6 +5,12 @@
 #include <stdio.h>
 #include <string.h>
 
+#if defined(DAT_ARITH_FIXED)
+#define DAT_ARITH_FIXED_DT_NOTE " (Q0.31: below 1 s, at least 2^-31 s)"
+#else
+#define DAT_ARITH_FIXED_DT_NOTE ""
+#endif
+
 const char *const dat_reject_names[DAT_REJ_COUNT] = {
     "decode", "run", "agent", "neighbor", "dim", "step", "nonfinite",
 };
@@ -129,17 +135,22 @@ void dat_port_command_to_msg(const dat_port_ident_t *id, int64_t step, const dat
 }
 
 /* One configuration value: converted, and refused if the arithmetic clamps it
- * or (a gain) rounds it to 0. */
-static int config_value(const char *name, double v, int gain, dat_real_t *out, char *err, size_t errlen)
+ * or (nonzero: a gain or boundary_eps) rounds a value > 0 to 0.  A value the
+ * configuration does not use (used = 0) is converted and not checked. */
+static int config_value(const char *name, double v, int nonzero, int used, dat_real_t *out, char *err,
+                        size_t errlen)
 {
     dat_satcount_t sat = 0;
     *out = dat_from_double_sat(v, &sat);
+    if (!used) {
+        return 0;
+    }
     if (sat != 0) {
         snprintf(err, errlen, "%s = %.10g is beyond the %s build's range (|value| <= %.10g)", name, v,
                  DAT_ARITH_NAME, dat_to_double(dat_from_double(1e300)));
         return -1;
     }
-    if (gain && v > 0.0 && !dat_gt(*out, dat_zero())) {
+    if (nonzero && v > 0.0 && !dat_gt(*out, dat_zero())) {
         snprintf(err, errlen, "%s = %.10g rounds to 0 in the %s build", name, v, DAT_ARITH_NAME);
         return -1;
     }
@@ -155,30 +166,42 @@ int dat_port_config(const dat_port_config_t *in, dat_config_t *cfg, const char *
     cfg->algorithm = in->algorithm;
     cfg->dim = (uint8_t)(in->dim > 0 && in->dim <= 255 ? in->dim : 0);
     cfg->num_neighbors = (uint8_t)(in->num_neighbors > 0 && in->num_neighbors <= 255 ? in->num_neighbors : 0);
+    const int alg2 = in->algorithm == DAT_ALG2_INI_FREE;
     const struct {
         const char *name;
         double v;
-        int gain;
+        int nonzero, used;
         dat_real_t *out;
     } values[] = {
-        {"alpha", in->alpha, 1, &cfg->alpha},
-        {"beta", in->beta, 1, &cfg->beta},
-        {"gamma", in->gamma, 1, &cfg->gamma},
-        {"kappa", in->kappa, 1, &cfg->kappa},
-        {"dt", in->dt, 0, &cfg->dt},
-        {"boundary_eps", in->boundary_eps, 0, &cfg->boundary_eps},
-        {"upsilon0", in->upsilon0[0], 0, &cfg->upsilon0[0]},
-        {"upsilon0", in->upsilon0[1], 0, &cfg->upsilon0[1]},
-        {"upsilon0", in->upsilon0[2], 0, &cfg->upsilon0[2]},
+        {"alpha", in->alpha, 1, 1, &cfg->alpha},
+        {"beta", in->beta, 1, 1, &cfg->beta},
+        {"gamma", in->gamma, 1, 1, &cfg->gamma},
+        {"kappa", in->kappa, 1, alg2, &cfg->kappa}, /* Algorithm 2's gain only */
+        {"boundary_eps", in->boundary_eps, 1, 1, &cfg->boundary_eps},
+        {"upsilon0", in->upsilon0[0], 0, in->dim > 0, &cfg->upsilon0[0]},
+        {"upsilon0", in->upsilon0[1], 0, in->dim > 1, &cfg->upsilon0[1]},
+        {"upsilon0", in->upsilon0[2], 0, in->dim > 2, &cfg->upsilon0[2]},
     };
     for (size_t k = 0; k < sizeof values / sizeof values[0]; ++k) {
-        if (config_value(values[k].name, values[k].v, values[k].gain, values[k].out, err, errlen) != 0) {
+        if (config_value(values[k].name, values[k].v, values[k].nonzero, values[k].used, values[k].out, err,
+                         errlen) != 0) {
             if (field != NULL) {
                 *field = values[k].name;
             }
             return -1;
         }
     }
-    cfg->dt_fine = dat_dt_from_double(in->dt); /* the period's own format (Q0.31 in fixed) */
+    /* dt: the core steps with cfg.dt_fine, its own format (Q0.31 in fixed:
+     * 0 < dt < 1 s); cfg.dt is what a core without dt_fine would use */
+    cfg->dt = dat_from_double(in->dt);
+    cfg->dt_fine = dat_dt_from_double(in->dt);
+    if (in->dt > 0.0 && !dat_dt_valid(cfg->dt_fine)) {
+        snprintf(err, errlen, "dt = %.10g s cannot be held by the %s build's period format%s", in->dt,
+                 DAT_ARITH_NAME, DAT_ARITH_FIXED_DT_NOTE);
+        if (field != NULL) {
+            *field = "dt";
+        }
+        return -1;
+    }
     return 0;
 }

@@ -65,7 +65,7 @@ typedef enum {
     DAT_ERR_NEIGHBORS = -4,   /* neighbour count outside 1..DAT_MAX_NEIGHBORS */
     DAT_ERR_GAIN = -5,        /* a gain the algorithm uses is not > 0 (or not finite) */
     DAT_ERR_DT = -6,          /* dt is not > 0 (or not finite) */
-    DAT_ERR_EPS = -7,         /* boundary_eps is negative or not finite */
+    DAT_ERR_EPS = -7,         /* boundary_eps is negative or not finite, or 1/boundary_eps is not */
     DAT_ERR_INIT = -8,        /* upsilon0 is not finite */
     DAT_ERR_NONFINITE = -9    /* a step input is NaN or Inf: state left untouched */
 } dat_err_t;

@@ -44,10 +44,11 @@ typedef double dat_real_t;
 typedef uint32_t dat_satcount_t;
 
 /* double -> dat_real_t.  Double: exact.  Float: rounded to nearest; a finite
- * |v| > FLT_MAX (which would become +-Inf, and is undefined behaviour in C11
- * 6.3.1.5 without Annex F) is clamped to +-FLT_MAX and counted in *sat (sat
- * may be NULL), as the fixed build clamps and counts beyond its format.  NaN
- * and +-Inf pass through unchanged (the ports refuse them before). */
+ * |v| > FLT_MAX, outside float's range (undefined behaviour in C11 6.3.1.5
+ * without Annex F; with IEEE rounding it becomes +-Inf from FLT_MAX + 2^103
+ * on), is clamped to +-FLT_MAX and counted in *sat (sat may be NULL), as the
+ * fixed build clamps and counts beyond its format.  NaN and +-Inf pass
+ * through unchanged (the ports refuse them before). */
 static inline dat_real_t dat_from_double_sat(double v, dat_satcount_t *sat)
 {
 #if defined(DAT_ARITH_FLOAT)
