@@ -52,9 +52,9 @@ int sil_agent_config(const scenario_t *scn, const char *path, int i, dat_config_
     if (rc != 0) {
         const int line = scenario_key_line(scn, field);
         if (line > 0) {
-            snprintf(err, errlen, "%s:%d: agent %d: invalid configuration: %s", path, line, i, why);
+            snprintf(err, errlen, "%s:%d: agent %d (i = %d): invalid configuration: %s", path, line, i, i + 1, why);
         } else {
-            snprintf(err, errlen, "%s: agent %d: invalid configuration: %s", path, i, why);
+            snprintf(err, errlen, "%s: agent %d (i = %d): invalid configuration: %s", path, i, i + 1, why);
         }
     }
     return rc;

@@ -3,13 +3,8 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
-
-#if defined(DAT_ARITH_FIXED)
-#define DAT_ARITH_FIXED_DT_NOTE " (Q0.31: below 1 s, at least 2^-31 s)"
-#else
-#define DAT_ARITH_FIXED_DT_NOTE ""
-#endif
 
 const char *const dat_reject_names[DAT_REJ_COUNT] = {
     "decode", "run", "agent", "neighbor", "dim", "step", "nonfinite",
@@ -134,6 +129,19 @@ void dat_port_command_to_msg(const dat_port_ident_t *id, int64_t step, const dat
     }
 }
 
+/* v with the fewest significant digits (up to 17) that read back as v, so a
+ * message never shows a refused value as one that would be accepted. */
+static const char *shortest(double v, char buf[32])
+{
+    for (int digits = 6; digits <= 17; ++digits) {
+        snprintf(buf, 32, "%.*g", digits, v);
+        if (strtod(buf, NULL) == v) {
+            break;
+        }
+    }
+    return buf;
+}
+
 /* One configuration value: converted, and refused if the arithmetic clamps it
  * or (nonzero: a gain or boundary_eps) rounds a value > 0 to 0.  A value the
  * configuration does not use (used = 0) is converted and not checked. */
@@ -146,12 +154,35 @@ static int config_value(const char *name, double v, int nonzero, int used, dat_r
         return 0;
     }
     if (sat != 0) {
-        snprintf(err, errlen, "%s = %.10g is beyond the %s build's range (|value| <= %.10g)", name, v,
-                 DAT_ARITH_NAME, dat_to_double(dat_from_double(1e300)));
+        char b[32];
+        snprintf(err, errlen, "%s = %s is beyond the %s build's range (it must round to at most %.10g in magnitude)",
+                 name, shortest(v, b), DAT_ARITH_NAME, dat_to_double(dat_from_double(1e300)));
         return -1;
     }
     if (nonzero && v > 0.0 && !dat_gt(*out, dat_zero())) {
-        snprintf(err, errlen, "%s = %.10g rounds to 0 in the %s build", name, v, DAT_ARITH_NAME);
+        char b[32];
+        snprintf(err, errlen, "%s = %s rounds to 0 in the %s build", name, shortest(v, b), DAT_ARITH_NAME);
+        return -1;
+    }
+    return 0;
+}
+
+/* dt in the period's own format (cfg.dt_fine, with which the core steps):
+ * refused if it is not a usable period there (fixed point: Q0.DAT_FIXED_DT_FRAC,
+ * from half its LSB, which rounds up to one, to just below 2^(31 - F) s). */
+static int config_dt(double dt, dat_dt_t *out, char *err, size_t errlen)
+{
+    *out = dat_dt_from_double(dt);
+    if (dt > 0.0 && !dat_dt_valid(*out)) {
+        char b[32];
+#if defined(DAT_ARITH_FIXED)
+        snprintf(err, errlen,
+                 "dt = %s s cannot be held by the fixed build's period format (Q0.%d: %.3g s <= dt < %.10g s)", shortest(dt, b),
+                 DAT_FIXED_DT_FRAC, 0.5 * DAT_FIXED_DT_LSB,
+                 (double)(1LL << (31 - DAT_FIXED_DT_FRAC)) - 0.5 * DAT_FIXED_DT_LSB);
+#else
+        snprintf(err, errlen, "dt = %s s rounds to 0 in the %s build", shortest(dt, b), DAT_ARITH_NAME);
+#endif
         return -1;
     }
     return 0;
@@ -166,42 +197,38 @@ int dat_port_config(const dat_port_config_t *in, dat_config_t *cfg, const char *
     cfg->algorithm = in->algorithm;
     cfg->dim = (uint8_t)(in->dim > 0 && in->dim <= 255 ? in->dim : 0);
     cfg->num_neighbors = (uint8_t)(in->num_neighbors > 0 && in->num_neighbors <= 255 ? in->num_neighbors : 0);
+    /* the period first: in fixed point its own format is the narrower one */
+    if (config_dt(in->dt, &cfg->dt_fine, err, errlen) != 0) {
+        if (field != NULL) {
+            *field = "dt";
+        }
+        return -1;
+    }
     const int alg2 = in->algorithm == DAT_ALG2_INI_FREE;
     const struct {
-        const char *name;
+        const char *key, *name; /* the scenario key; the value's name in the message */
         double v;
         int nonzero, used;
         dat_real_t *out;
     } values[] = {
-        {"alpha", in->alpha, 1, 1, &cfg->alpha},
-        {"beta", in->beta, 1, 1, &cfg->beta},
-        {"gamma", in->gamma, 1, 1, &cfg->gamma},
-        {"kappa", in->kappa, 1, alg2, &cfg->kappa}, /* Algorithm 2's gain only */
-        {"boundary_eps", in->boundary_eps, 1, 1, &cfg->boundary_eps},
-        {"upsilon0", in->upsilon0[0], 0, in->dim > 0, &cfg->upsilon0[0]},
-        {"upsilon0", in->upsilon0[1], 0, in->dim > 1, &cfg->upsilon0[1]},
-        {"upsilon0", in->upsilon0[2], 0, in->dim > 2, &cfg->upsilon0[2]},
+        {"alpha", "alpha", in->alpha, 1, 1, &cfg->alpha},
+        {"beta", "beta", in->beta, 1, 1, &cfg->beta},
+        {"gamma", "gamma", in->gamma, 1, 1, &cfg->gamma},
+        {"kappa", "kappa", in->kappa, 1, alg2, &cfg->kappa}, /* Algorithm 2's gain only */
+        {"dt", "dt", in->dt, 0, 1, &cfg->dt},                 /* what a core without dt_fine uses */
+        {"boundary_eps", "boundary_eps", in->boundary_eps, 1, 1, &cfg->boundary_eps},
+        {"upsilon0", "upsilon0[0]", in->upsilon0[0], 0, in->dim > 0, &cfg->upsilon0[0]},
+        {"upsilon0", "upsilon0[1]", in->upsilon0[1], 0, in->dim > 1, &cfg->upsilon0[1]},
+        {"upsilon0", "upsilon0[2]", in->upsilon0[2], 0, in->dim > 2, &cfg->upsilon0[2]},
     };
     for (size_t k = 0; k < sizeof values / sizeof values[0]; ++k) {
         if (config_value(values[k].name, values[k].v, values[k].nonzero, values[k].used, values[k].out, err,
                          errlen) != 0) {
             if (field != NULL) {
-                *field = values[k].name;
+                *field = values[k].key;
             }
             return -1;
         }
-    }
-    /* dt: the core steps with cfg.dt_fine, its own format (Q0.31 in fixed:
-     * 0 < dt < 1 s); cfg.dt is what a core without dt_fine would use */
-    cfg->dt = dat_from_double(in->dt);
-    cfg->dt_fine = dat_dt_from_double(in->dt);
-    if (in->dt > 0.0 && !dat_dt_valid(cfg->dt_fine)) {
-        snprintf(err, errlen, "dt = %.10g s cannot be held by the %s build's period format%s", in->dt,
-                 DAT_ARITH_NAME, DAT_ARITH_FIXED_DT_NOTE);
-        if (field != NULL) {
-            *field = "dt";
-        }
-        return -1;
     }
     return 0;
 }

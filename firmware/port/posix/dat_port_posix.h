@@ -98,12 +98,13 @@ typedef struct {
  * the configuration uses: a finite value it clamps (fixed point: beyond
  * +-65535.99997 after rounding to the LSB; float: |v| > FLT_MAX), a gain or
  * boundary_eps > 0 that rounds to 0 (fixed point: < 2^-16), or a dt its
- * period format cannot hold (fixed point: Q0.31, dt >= 1 s) would make the
+ * period format cannot hold (fixed point: Q0.31, dt < 2^-32 s or dt >=
+ * 1 - 2^-32 s; it is checked first, in its own format) would make the
  * core run another configuration than the one asked for, without a word, so
  * it is refused here.  kappa is checked for Algorithm 2 only, upsilon0[k] for
  * k < dim only (the core does not read the others).  Returns 0, or -1 with a
- * message naming the value in err and (if field is not NULL) the value's name
- * in *field ("alpha", ..., "dt", "boundary_eps", "upsilon0").  dat_init()
+ * message naming the value in err and (if field is not NULL) the scenario key
+ * of the value in *field ("alpha", ..., "dt", "boundary_eps", "upsilon0").  dat_init()
  * still checks the rest (signs, counts, 1/eps). */
 int dat_port_config(const dat_port_config_t *in, dat_config_t *cfg, const char **field, char *err,
                     size_t errlen);

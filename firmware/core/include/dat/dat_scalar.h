@@ -109,7 +109,7 @@ static inline dat_real_t dat_sgn(dat_real_t a)
 /* The control period.  The floating-point builds keep it in dat_real_t;
  * the fixed build gives it its own, finer format (dat_fixed.h). */
 typedef dat_real_t dat_dt_t;
-static inline dat_dt_t dat_dt_from_double(double v) { return (dat_dt_t)v; }
+static inline dat_dt_t dat_dt_from_double(double v) { return dat_from_double(v); } /* float: clamped, no UB */
 static inline double dat_dt_to_double(dat_dt_t v) { return (double)v; }
 /* cfg.dt -> dat_dt_t (exact here). */
 static inline dat_dt_t dat_dt_from_real(dat_real_t v) { return v; }
