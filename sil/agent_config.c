@@ -59,3 +59,15 @@ int sil_agent_config(const scenario_t *scn, const char *path, int i, dat_config_
     }
     return rc;
 }
+
+int sil_check_agent_configs(const scenario_t *scn, const char *path, char *err, size_t errlen)
+{
+    static dat_agent_t core; /* scratch: only dat_init's verdict is kept */
+    for (int i = 0; i < scn->n; ++i) {
+        dat_config_t cfg;
+        if (sil_agent_config(scn, path, i, &cfg, &core, err, errlen) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}

@@ -22,4 +22,9 @@
 int sil_agent_config(const scenario_t *scn, const char *path, int i, dat_config_t *cfg, dat_agent_t *core,
                      char *err, size_t errlen);
 
+/* sil_agent_config for every agent of the scenario, into a scratch core:
+ * 0, or -1 with the first refusal in err (dat-sil and dat-scenario check a
+ * scenario with it before they start or accept it). */
+int sil_check_agent_configs(const scenario_t *scn, const char *path, char *err, size_t errlen);
+
 #endif /* SIL_AGENT_CONFIG_H */

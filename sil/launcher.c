@@ -885,13 +885,9 @@ int main(int argc, char **argv)
     /* every agent's configuration as its dat-agent will build it (this build's
      * arithmetic): a value it cannot hold is named with its line, before
      * anything starts */
-    for (int i = 0; i < g_scn.n; ++i) {
-        static dat_agent_t check_core;
-        dat_config_t check_cfg;
-        if (sil_agent_config(&g_scn, scn_path, i, &check_cfg, &check_core, err, sizeof err) != 0) {
-            fprintf(stderr, "dat-sil: %s; nothing started\n", err);
-            return 2;
-        }
+    if (sil_check_agent_configs(&g_scn, scn_path, err, sizeof err) != 0) {
+        fprintf(stderr, "dat-sil: %s; nothing started\n", err);
+        return 2;
     }
     char bindir_buf[1024];
     if (!bin_dir) {

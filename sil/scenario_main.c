@@ -165,13 +165,9 @@ int main(int argc, char **argv)
     }
     /* and every agent's firmware configuration in this build's arithmetic,
      * as dat-sil and dat-batch check it before they start */
-    for (int i = 0; i < scn.n; ++i) {
-        static dat_agent_t core;
-        dat_config_t cfg;
-        if (sil_agent_config(&scn, path, i, &cfg, &core, err, sizeof err) != 0) {
-            fprintf(stderr, "%s\n", err);
-            return 2;
-        }
+    if (sil_check_agent_configs(&scn, path, err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
     }
     if (json) {
         print_json(with_bounds);
