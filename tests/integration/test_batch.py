@@ -220,11 +220,11 @@ def test_small_scenario_batch_equals_lockstep(small_scenarios, name, arith, tmp_
 
 
 @pytest.mark.parametrize("key,value,message", [
-    ("alpha", "100000", "alpha = 100000 is beyond the fixed build's range (it must round to at most 65535.99997 in magnitude)"),
+    ("alpha", "100000", "alpha = 100000 is beyond the fixed build's range (|value| must round to at most 65535.99996948242)"),
     ("gamma", "1e-6", "gamma = 1e-06 rounds to 0 in the fixed build"),
-    ("upsilon0", "0, 70000", "upsilon0[1] = 70000 is beyond the fixed build's range (it must round to at most 65535.99997 in magnitude)"),
+    ("upsilon0", "0, 70000", "upsilon0[1] = 70000 is beyond the fixed build's range (|value| must round to at most 65535.99996948242)"),
     ("boundary_eps", "1e-5", "boundary_eps = 1e-05 rounds to 0 in the fixed build"),
-    ("dt", "2", "dt = 2 s cannot be held by the fixed build's period format (Q0.31: 2.33e-10 s <= dt < 0.9999999998 s)"),
+    ("dt", "2", "dt = 2 s cannot be held by the fixed build's period format (Q0.31: 2.3283064365386963e-10 s <= dt < 0.9999999997671694 s)"),
 ])
 def test_config_the_arithmetic_cannot_hold_is_refused_before_anything_starts(tmp_path, key, value, message):
     """A scenario value the fixed build would clamp (or round to 0) would run
@@ -289,7 +289,7 @@ def test_agent_checks_only_the_values_its_configuration_uses():
     res = subprocess.run(argv + ["--algorithm", "2"], capture_output=True, text=True, timeout=10, env=ENV,
                          stdin=subprocess.DEVNULL)
     assert res.returncode == 2
-    assert "invalid configuration: kappa = 100000 is beyond the fixed build's range (it must" in res.stderr, res.stderr
+    assert "invalid configuration: kappa = 100000 is beyond the fixed build's range (|value| must" in res.stderr, res.stderr
 
 
 def test_paper_case1_fixed_batch_equals_lockstep(tmp_path):

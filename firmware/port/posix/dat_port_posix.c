@@ -154,9 +154,16 @@ static int config_value(const char *name, double v, int nonzero, int used, dat_r
         return 0;
     }
     if (sat != 0) {
-        char b[32];
-        snprintf(err, errlen, "%s = %s is beyond the %s build's range (it must round to at most %.10g in magnitude)",
-                 name, shortest(v, b), DAT_ARITH_NAME, dat_to_double(dat_from_double(1e300)));
+        char b[32], lim[32];
+#if defined(DAT_ARITH_FIXED)
+        /* the largest value, +-(2^31 - 1) LSB; what rounds beyond it is clamped */
+        const char *rule = "|value| must round to at most";
+#else
+        /* FLT_MAX; anything beyond it is clamped (dat_from_double_sat) */
+        const char *rule = "|value| must be at most";
+#endif
+        snprintf(err, errlen, "%s = %s is beyond the %s build's range (%s %s)", name, shortest(v, b),
+                 DAT_ARITH_NAME, rule, shortest(dat_to_double(dat_from_double(1e300)), lim));
         return -1;
     }
     if (nonzero && v > 0.0 && !dat_gt(*out, dat_zero())) {
@@ -176,10 +183,12 @@ static int config_dt(double dt, dat_dt_t *out, char *err, size_t errlen)
     if (dt > 0.0 && !dat_dt_valid(*out)) {
         char b[32];
 #if defined(DAT_ARITH_FIXED)
-        snprintf(err, errlen,
-                 "dt = %s s cannot be held by the fixed build's period format (Q0.%d: %.3g s <= dt < %.10g s)", shortest(dt, b),
-                 DAT_FIXED_DT_FRAC, 0.5 * DAT_FIXED_DT_LSB,
-                 (double)(1LL << (31 - DAT_FIXED_DT_FRAC)) - 0.5 * DAT_FIXED_DT_LSB);
+        /* exact bounds: half an LSB rounds up to one; from 2^(31-F) - half an
+         * LSB it rounds beyond the int32 */
+        char lo[32], hi[32];
+        snprintf(err, errlen, "dt = %s s cannot be held by the fixed build's period format (Q%d.%d: %s s <= dt < %s s)",
+                 shortest(dt, b), 31 - DAT_FIXED_DT_FRAC, DAT_FIXED_DT_FRAC, shortest(0.5 * DAT_FIXED_DT_LSB, lo),
+                 shortest((double)(1LL << (31 - DAT_FIXED_DT_FRAC)) - 0.5 * DAT_FIXED_DT_LSB, hi));
 #else
         snprintf(err, errlen, "dt = %s s rounds to 0 in the %s build", shortest(dt, b), DAT_ARITH_NAME);
 #endif

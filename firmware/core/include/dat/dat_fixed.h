@@ -307,7 +307,7 @@ static inline dat_real_t dat_sat_unit(dat_real_t a, dat_real_t inv_eps, dat_satc
 
 /* ------------------------------------------------ the control period dt
  * dt gets its own format, Q0.DAT_FIXED_DT_FRAC (default Q0.31: LSB 2^-31 s
- * = 0.47 ns, 0 < dt < 1 s), because in Q16.15 dt = 1 ms is 33 LSB =
+ * = 0.47 ns, 2^-32 s <= dt < 1 - 2^-32 s), because in Q16.15 dt = 1 ms is 33 LSB =
  * 1.00708 ms (+0.71 %), an error the Euler step of the filter integrates
  * (docs/fixed-point.md).  Used in one product only, dat_mul_dt. */
 #ifndef DAT_FIXED_DT_FRAC
@@ -320,8 +320,9 @@ typedef int32_t dat_dt_t;
 #define DAT_FIXED_DT_LSB (1.0 / (double)(1LL << DAT_FIXED_DT_FRAC))
 
 /* Seconds -> Q0.DAT_FIXED_DT_FRAC, rounded to nearest (ties away from zero).
- * NaN, +-Inf and |v| beyond the format (>= 2^(31 - DAT_FIXED_DT_FRAC) s, i.e.
- * 1 s) give DAT_FIXED_NAN, which dat_config_validate rejects (DAT_ERR_DT). */
+ * NaN, +-Inf and |v| that rounds beyond the format (from 2^(31 - F) s - half
+ * an LSB, i.e. 1 - 2^-32 s) give DAT_FIXED_NAN, which dat_init rejects
+ * (DAT_ERR_DT), as it rejects 0 (|v| < half an LSB, 2^-32 s). */
 static inline dat_dt_t dat_dt_from_double(double v)
 {
     if (!(v - v == 0.0)) {
