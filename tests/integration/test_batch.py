@@ -31,7 +31,7 @@ from pathlib import Path
 
 import pytest
 
-from sil_helpers import BIN, ENV, GEN_PY, REPO, VENV_BIN
+from sil_helpers import BIN, ENV, GEN_PY, REPO, VENV_BIN, scenario_with
 
 BIN_FIXED = Path(os.environ.get("DAT_BIN_FIXED", REPO / "build" / "host-fixed"))
 BIN_FLOAT = Path(os.environ.get("DAT_BIN_FLOAT", REPO / "build" / "host-float"))
@@ -232,7 +232,6 @@ def test_config_the_arithmetic_cannot_hold_is_refused_before_anything_starts(tmp
     dat-batch refuse it with the file's line, and dat-sil starts nothing."""
     if not (BIN_FIXED / "dat-batch").exists():
         pytest.skip(f"no fixed build in {BIN_FIXED}")
-    from sil_helpers import scenario_with
     scn = scenario_with(tmp_path, "cfg-range", **{key: value, **({"duration": "4"} if key == "dt" else {})})
     line = next(k for k, text in enumerate(scn.read_text().splitlines(), 1) if text.startswith(f"{key} ="))
     where = f"{scn}:{line}: agent 0 (i = 1): invalid configuration: {message}"
@@ -242,9 +241,7 @@ def test_config_the_arithmetic_cannot_hold_is_refused_before_anything_starts(tmp
     assert res.returncode == 2
     assert res.stderr == f"dat-sil: {where}; nothing started\n"
     assert not out.exists()
-    res = subprocess.run([str(BIN_FIXED / "dat-batch"), str(scn), "--out", str(tmp_path / "batch")],
-                         capture_output=True, text=True, timeout=60, env=ENV)
-    assert res.returncode == 2
+    res = run_batch(BIN_FIXED, scn, tmp_path / "batch", expect_rc=2)
     assert res.stderr == f"dat-batch: {where}\n"
     assert not (tmp_path / "batch").exists()
     res = subprocess.run([str(BIN_FIXED / "dat-scenario"), "--check", str(scn)], capture_output=True, text=True,
@@ -264,7 +261,6 @@ def test_fixed_far_from_origin_counts_the_same_in_both_modes(tmp_path):
     saturations that the batch did not), and the runs are the same."""
     if not (BIN_FIXED / "dat-batch").exists():
         pytest.skip(f"no fixed build in {BIN_FIXED}")
-    from sil_helpers import scenario_with
     scn = scenario_with(tmp_path, "far", x0="70000 + 0.1*(i-2), -0.2*(i-2)", r0="70000 + 0.1*(i-2), -0.2*(i-2)")
     lock = run_sil_complete(BIN_FIXED, scn, tmp_path / "lock")
     batch = tmp_path / "batch"

@@ -77,7 +77,8 @@ void dat_port_filter_to_msg(const dat_port_ident_t *id, int64_t step, const dat_
 void dat_port_command_to_msg(const dat_port_ident_t *id, int64_t step, const dat_real_t u[DAT_MAX_DIM],
                              const dat_real_t w[DAT_MAX_DIM], dat_command_t *msg);
 
-/* Converts a configuration value given as double (command line) to the core. */
+/* Converts one value given as double to the core, unchecked (a configuration
+ * from the command line or a scenario goes through dat_port_config below). */
 static inline dat_real_t dat_port_real(double v) { return dat_from_double(v); }
 
 /* A configuration as the command line (dat-agent) or the scenario
@@ -108,9 +109,5 @@ typedef struct {
  * still checks the rest (signs, counts, 1/eps). */
 int dat_port_config(const dat_port_config_t *in, dat_config_t *cfg, const char **field, char *err,
                     size_t errlen);
-
-/* The control period in s (command line) in its own format, for cfg.dt_fine
- * (Q0.31 in the fixed build; dat_real_t in the others). */
-static inline dat_dt_t dat_port_dt(double seconds) { return dat_dt_from_double(seconds); }
 
 #endif /* DAT_PORT_POSIX_H */
