@@ -278,6 +278,8 @@ def _main(argv):
     a = ap.parse_args(argv)
     if a.truth_every is not None and a.truth_every < 1:
         ap.error("--truth-every must be >= 1")
+    if a.utime and not a.channel:
+        ap.error("--utime needs --channel (the TRUTH CSV's time column is the plant's t)")
     events = read_log(a.log, salvage=a.salvage)
     # -o a regular file (or a new one; through a symlink, its target): written
     # to a temporary file beside it and renamed over it when whole (no half

@@ -550,7 +550,7 @@ def _main(argv):
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scenario", nargs="?", help="scenario file (.scn), name, or .json")
     ap.add_argument("--scenario-bin", metavar="PATH", help=f"dat-scenario program (default {DEFAULT_SCENARIO_BIN})")
-    ap.add_argument("--json", metavar="FILE", help="read the scenario JSON from FILE instead")
+    ap.add_argument("--json", metavar="FILE", help="read the scenario JSON from FILE instead (the output of dat-scenario --json --bounds)")
     ap.add_argument("--force", action="store_true", help="instability is a warning, exit 0")
     a = ap.parse_args(argv)
     if (a.scenario is None) == (a.json is None):

@@ -28,7 +28,8 @@ object per line, in log order (non-finite numbers as "nan"/"inf"/"-inf").
 
 --live subscribes to every channel on URL (default the LCM default group
 with ttl=0, udpm://239.255.76.67:7667?ttl=0; only ttl=0 is accepted, so
-nothing leaves the host).
+nothing leaves the host; a udpm URL without ttl is opened with ttl=0, as
+dat-sil takes it).
 """
 
 from __future__ import annotations
@@ -182,14 +183,20 @@ def decode_lines(events, channel, out, reg=None):
     return count
 
 
-def check_url(url: str):
-    """Only udpm with ttl=0 (or non-network providers) are allowed."""
+def check_url(url: str) -> str:
+    """Only udpm with ttl=0 (or non-network providers) are allowed.  Returns
+    the URL to open: a udpm URL without ttl (ttl 0, as dat-sil takes it and
+    liblcm defaults) gets ttl=0 spelled out, so that it cannot depend on a
+    library's default."""
     if url.startswith("udpm://"):
         ttls = re.findall(r"[?&]ttl=([^&]*)", url)  # all of them: liblcm takes the last
+        if not ttls:
+            return url + ("&" if "?" in url else "?") + "ttl=0"
         if ttls != ["0"]:
             raise ToolError(f"refusing LCM URL {url!r}: udpm needs ttl=0 (e.g. {DEFAULT_LCM_URL})")
     elif not url.startswith("memq://"):
         raise ToolError(f"refusing LCM URL {url!r}: only udpm://...?ttl=0 or memq:// are supported")
+    return url
 
 
 class Heard(list):
@@ -257,7 +264,7 @@ def _main(argv):
     if a.live:
         if a.seconds <= 0:
             ap.error("--seconds must be > 0")
-        check_url(a.url)
+        a.url = check_url(a.url)
         import lcm
 
         try:

@@ -145,6 +145,18 @@ def test_explicit_truth_every(tmp_path, dat, capsys):
     assert "stride 10" in capsys.readouterr().err
 
 
+def test_utime_needs_channel(tmp_path, dat, capsys):
+    """--utime adds a column to a --channel export only; on the TRUTH CSV it is refused, not ignored."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20]))
+    with pytest.raises(SystemExit) as e:
+        export.main([str(log), "--utime", "-o", str(tmp_path / "a.csv")])
+    assert e.value.code == 2
+    assert "--utime needs --channel" in capsys.readouterr().err
+    assert not (tmp_path / "a.csv").exists()
+    assert export.main([str(log), "--channel", PREFIX + "TRUTH", "--utime", "-o", str(tmp_path / "b.csv")]) == 0
+    assert read_csv(tmp_path / "b.csv")[0][0] == "utime"
+
+
 def test_missing_end_fails(tmp_path, dat, capsys):
     ev = end_event(dat, 100, "")
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 30]),

@@ -150,10 +150,14 @@ def test_a_truncated_message_of_a_known_type_is_named_as_such(tmp_path, dat, cap
 
 
 def test_url_policy():
-    di.check_url(di.DEFAULT_LCM_URL)
-    di.check_url("memq://")
-    for bad in ("udpm://239.255.76.67:7667", "udpm://239.255.76.67:7667?ttl=1", "tcpq://localhost:7700",
-                "udpm://239.255.76.67:7667?ttl=0&ttl=1"):  # liblcm takes the last ttl
+    assert di.check_url(di.DEFAULT_LCM_URL) == di.DEFAULT_LCM_URL
+    assert di.check_url("memq://") == "memq://"
+    # no ttl is ttl 0 (as dat-sil takes it); it is opened with ttl=0 spelled out
+    assert di.check_url("udpm://239.255.76.67:7667") == "udpm://239.255.76.67:7667?ttl=0"
+    assert di.check_url("udpm://239.255.76.67:7667?recv_buf_size=65536") == \
+        "udpm://239.255.76.67:7667?recv_buf_size=65536&ttl=0"
+    for bad in ("udpm://239.255.76.67:7667?ttl=1", "tcpq://localhost:7700",
+                "udpm://239.255.76.67:7667?ttl=0&ttl=1", "udpm://239.255.76.67:7667?ttl="):  # liblcm takes the last ttl
         with pytest.raises(di.ToolError):
             di.check_url(bad)
 
