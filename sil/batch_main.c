@@ -675,6 +675,9 @@ static void usage(void)
 
 int main(int argc, char **argv)
 {
+    /* a closed stdout or stderr (a pipe into head, a closed terminal) must not
+     * kill the run: writes to it fail with EPIPE and the run goes on */
+    signal(SIGPIPE, SIG_IGN);
     const char *out_dir = NULL;
     long truth_every = 0, run_id = -1, bench_steps = 200, repeat = 31;
     int no_log = 0, bench = 0, log_control = 0;
@@ -723,16 +726,15 @@ int main(int argc, char **argv)
     if (bench) {
         return core_bench(bench_steps, (int)repeat);
     }
-    if (sil_mkdirs(out_dir) != 0) {
-        fprintf(stderr, "dat-batch: cannot create %s: %s\n", out_dir, strerror(errno));
-        return 2;
-    }
     char log_path[1100], summary_path[1100];
     snprintf(log_path, sizeof log_path, "%s/log.lcm", out_dir);
     snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
-    unlink(summary_path);
-    if (no_log) {
-        unlink(log_path); /* no stale log of an earlier run next to this summary */
+    /* the directory is this run's (another run's in it is refused); the
+     * previous run's outputs go (log.lcm too with --no-log: no stale log next
+     * to this summary; without, it is truncated when the log is opened) */
+    const char *const old_out[] = {summary_path, no_log ? log_path : NULL, NULL};
+    if (sil_claim_out_dir("dat-batch", out_dir, old_out) != 0) {
+        return 2;
     }
     int32_t run_no = (int32_t)(run_id >= 0 ? run_id : (long)(getpid() & 0x7fffffff));
     int te = truth_every > 0 ? (int)truth_every : g_scn.truth_every;

@@ -736,6 +736,9 @@ static void agent_argv(argv_t *a, const char *agent_bin, int i, const char *run_
 
 int main(int argc, char **argv)
 {
+    /* a closed stdout or stderr (a pipe into head, a closed terminal) must not
+     * kill the run: writes to it fail with EPIPE and the run goes on */
+    signal(SIGPIPE, SIG_IGN);
     const char *out_dir = NULL, *bin_dir = NULL, *url = "udpm://239.255.76.67:7667?ttl=0";
     const char *logger = NULL, *faults = NULL, *retransmit_s = NULL, *rt_prio_s = NULL;
     double agent_timeout = -1, progress = 1.0, logger_timeout = 5.0;
@@ -932,25 +935,16 @@ int main(int argc, char **argv)
         fprintf(stderr, "dat-sil: --port-base must leave room for %d ports in 1024..65535\n", DTP_PORTS(g_scn.n));
         return 2;
     }
-    if (sil_mkdirs(out_dir) != 0) {
-        fprintf(stderr, "dat-sil: cannot create %s: %s\n", out_dir, strerror(errno));
-        return 2;
-    }
     char log_path[1100], summary_path[1100], part_path[2][1100];
     snprintf(log_path, sizeof log_path, "%s/log.lcm", out_dir);
     snprintf(part_path[0], sizeof part_path[0], "%s/.log-bus.lcm", out_dir);
     snprintf(part_path[1], sizeof part_path[1], "%s/.log-control.lcm", out_dir);
     snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
-    /* the previous run's outputs go first; one that cannot be removed (a
-     * directory of that name, no permission) would be left to fail the run at
-     * its end (or be mistaken for this run's), so nothing starts */
-    const char *old_out[] = {part_path[0], part_path[1], log_path, summary_path};
-    for (size_t k = 0; k < sizeof old_out / sizeof old_out[0]; ++k) {
-        if (unlink(old_out[k]) != 0 && errno != ENOENT) {
-            fprintf(stderr, "dat-sil: cannot remove the previous %s: %s; nothing started\n", old_out[k],
-                    strerror(errno));
-            return 2;
-        }
+    /* the directory is this run's (another run's in it is refused) and the
+     * previous run's outputs go, derived ones (CSV, figures) too */
+    const char *const old_out[] = {part_path[0], part_path[1], log_path, summary_path, NULL};
+    if (sil_claim_out_dir("dat-sil", out_dir, old_out) != 0) {
+        return 2;
     }
     const double run_t0 = sil_now();
 

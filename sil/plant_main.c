@@ -730,6 +730,9 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
 
 int main(int argc, char **argv)
 {
+    /* a closed stdout or stderr (a pipe into head, a closed terminal) must not
+     * kill the run: writes to it fail with EPIPE and the run goes on */
+    signal(SIGPIPE, SIG_IGN);
     static plant_ctx_t c;
     memset(&c, 0, sizeof c);
     c.agent_error = -1;

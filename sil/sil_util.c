@@ -2,11 +2,14 @@
 #include "sil_util.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 double sil_now(void)
 {
@@ -140,4 +143,68 @@ void sil_name_missing(char *buf, size_t len, const int *have, int n)
             }
         }
     }
+}
+
+const char *const sil_run_products[] = {"trajectory.csv", "positions.png", "velocities.png", "tracking_error.png",
+                                        "filter.png", "control.png", NULL};
+
+int sil_claim_out_dir(const char *prog, const char *dir, const char *const old[])
+{
+    if (sil_mkdirs(dir) != 0) {
+        fprintf(stderr, "%s: cannot create %s: %s; nothing started\n", prog, dir, strerror(errno));
+        return 2;
+    }
+    char path[1200];
+    if (snprintf(path, sizeof path, "%s/.lock", dir) >= (int)sizeof path) {
+        fprintf(stderr, "%s: output directory path too long: %s; nothing started\n", prog, dir);
+        return 2;
+    }
+    /* never closed: the lock is the process's until it exits (not inherited
+     * by the programs it starts: O_CLOEXEC) */
+    int fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) {
+        fprintf(stderr, "%s: cannot open %s: %s; nothing started\n", prog, path, strerror(errno));
+        return 2;
+    }
+    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+        const int e = errno;
+        char holder[32] = "";
+        ssize_t got = pread(fd, holder, sizeof holder - 1, 0);
+        holder[got > 0 ? got : 0] = '\0';
+        holder[strcspn(holder, "\n")] = '\0';
+        if (e == EWOULDBLOCK) {
+            fprintf(stderr, "%s: %s is in use by another run (pid %s, %s); nothing started\n", prog, dir,
+                    holder[0] ? holder : "unknown", path);
+        } else {
+            fprintf(stderr, "%s: cannot lock %s: %s; nothing started\n", prog, path, strerror(e));
+        }
+        close(fd);
+        return 2;
+    }
+    char pid[32];
+    int len = snprintf(pid, sizeof pid, "%ld\n", (long)getpid());
+    if (ftruncate(fd, 0) != 0 || pwrite(fd, pid, (size_t)len, 0) != len) {
+        fprintf(stderr, "%s: cannot write %s: %s; nothing started\n", prog, path, strerror(errno));
+        close(fd);
+        return 2;
+    }
+    /* the previous run's outputs go first; one that cannot be removed (a
+     * directory of that name, no permission) would be left to fail the run at
+     * its end, or be taken for this run's */
+    for (int pass = 0; pass < 2; ++pass) {
+        const char *const *names = pass == 0 ? old : sil_run_products;
+        for (int k = 0; names && names[k]; ++k) {
+            if (pass == 0) {
+                snprintf(path, sizeof path, "%s", names[k]);
+            } else {
+                snprintf(path, sizeof path, "%s/%s", dir, names[k]);
+            }
+            if (unlink(path) != 0 && errno != ENOENT) {
+                fprintf(stderr, "%s: cannot remove the previous %s: %s; nothing started\n", prog, path,
+                        strerror(errno));
+                return 2;
+            }
+        }
+    }
+    return 0;
 }

@@ -67,6 +67,9 @@ static void on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *us
 
 int main(int argc, char **argv)
 {
+    /* a closed stdout or stderr (a pipe into head, a closed terminal) must not
+     * kill the run: writes to it fail with EPIPE and the run goes on */
+    signal(SIGPIPE, SIG_IGN);
     const char *url = NULL, *channel = ".*", *path = NULL;
     int force = 0, quiet = 0;
     double flush_interval = 0.1;

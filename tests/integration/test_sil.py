@@ -666,7 +666,66 @@ def test_previous_output_that_cannot_be_removed_stops_before_start(tmp_path):
     res = run_sil(SCN / "good" / "small-alg1.scn", out, timeout=30)
     assert res.returncode == 2, res.stderr
     assert res.stderr == f"dat-sil: cannot remove the previous {out / 'log.lcm'}: Is a directory; nothing started\n"
-    assert sorted(p.name for p in out.iterdir()) == ["log.lcm"]
+    assert sorted(p.name for p in out.iterdir()) == [".lock", "log.lcm"]  # .lock: the directory's claim
+
+
+def test_a_second_run_into_the_same_directory_is_refused(tmp_path):
+    """Two runs with one --out would mix (the second removed the first's log and
+    its logger then failed as 'not writing'): the directory's lock refuses the
+    second dat-sil and a dat-batch, exit 2, and the first run is untouched."""
+    out = tmp_path / "o"
+    # the first run lasts seconds (10 s simulated), long enough for the two tries
+    scn = tmp_path / "long.scn"
+    scn.write_text(re.sub(r"(?m)^duration\s*=.*$", "duration = 10", (SCN / "good" / "small-alg1.scn").read_text()))
+    first = subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(out),
+                              "--progress", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        deadline = time.monotonic() + 20
+        while not (out / ".lock").exists() or not (out / ".log-bus.lcm").exists():
+            assert first.poll() is None and time.monotonic() < deadline, "the first run did not start"
+            time.sleep(0.02)
+        for prog in ("dat-sil", "dat-batch"):
+            res = subprocess.run([str(BIN / prog), str(SCN / "good" / "small-alg1.scn"), "--out", str(out)],
+                                 capture_output=True, text=True, timeout=30, env=ENV)
+            assert res.returncode == 2, (prog, res.stderr)
+            assert res.stderr.endswith(f"{prog}: {out} is in use by another run (pid {first.pid}, {out / '.lock'}); "
+                                       "nothing started\n"), res.stderr
+        _, err = first.communicate(timeout=120)
+    finally:
+        if first.poll() is None:
+            first.kill()
+            first.wait()
+    assert first.returncode == 0, err
+    assert json.loads((out / "summary.json").read_text())["status"] == "ok"
+    assert read_log_fully(out / "log.lcm") > 0
+
+
+def test_a_run_removes_the_previous_runs_csv_and_figures(tmp_path):
+    """dat-sil run by hand into a directory that held a make sil run: the earlier
+    trajectory.csv and figures (made from the earlier log) go with it."""
+    out = tmp_path / "o"
+    out.mkdir()
+    old = ["trajectory.csv", "positions.png", "velocities.png", "tracking_error.png", "filter.png", "control.png"]
+    for name in old + ["notes.txt"]:
+        (out / name).write_text("earlier\n")
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in out.iterdir()) == [".lock", "log.lcm", "notes.txt", "summary.json"]
+
+
+def test_a_closed_stderr_does_not_kill_the_run(tmp_path):
+    """dat-sil ... 2>&1 | head: the reader goes away; the launcher and the plant
+    used to die of SIGPIPE at their next progress line (no log.lcm, no summary).
+    Now the run completes and leaves its outputs."""
+    out = tmp_path / "o"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                             "--progress", "0.01"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=ENV)
+    proc.stdout.readline()
+    proc.stdout.close()  # the pipe's only reader is gone
+    assert proc.wait(timeout=120) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
+    assert read_log_fully(out / "log.lcm") > 0
 
 
 def test_logger_that_fails_when_stopped_fails_the_run(tmp_path):

@@ -688,6 +688,9 @@ static int opt_step(const char *opt, const char *text, int64_t *out)
 
 int main(int argc, char **argv)
 {
+    /* a closed stdout or stderr (a pipe into head, a closed terminal) must not
+     * kill the run: writes to it fail with EPIPE and the run goes on */
+    signal(SIGPIPE, SIG_IGN);
     static agent_t a;
     memset(&a, 0, sizeof a);
     double alpha = NAN, beta = NAN, gamma_ = NAN, kappa = 0, dt = NAN, eps = 0;
