@@ -1083,6 +1083,11 @@ int main(int argc, char **argv)
     while (!failed) {
         if (g_signal) {
             fprintf(stderr, "\ndat-sil: %s: stopping all processes\n", strsignal(g_signal));
+            /* summary.json's error (and the log's EVENT abort) say which signal
+             * (Ctrl-C, SIGTERM, SIGHUP), not only the plant's "interrupted" */
+            snprintf(g_fail_msg, sizeof g_fail_msg, "dat-sil got signal %d (%s); every process was stopped",
+                     (int)g_signal, strsignal(g_signal));
+            g_fail_status = "interrupted";
             rc = 130;
             break;
         }

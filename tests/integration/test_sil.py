@@ -290,6 +290,21 @@ def test_sigint_stops_everything_and_keeps_log_readable(tmp_path):
     assert not still
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["error"]) == ("interrupted", "dat-sil got signal 2 (Interrupt); every process was stopped")
+
+
+def test_sigterm_is_named_in_the_summary(tmp_path):
+    """SIGTERM (a service manager, kill) stops the run as Ctrl-C does, exit 130;
+    the summary's error says which signal it was."""
+    proc, out = start_long_run(tmp_path)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 130, err
+    assert processes_of_run(out) == []
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["error"], s["dat_achieved"]) == \
+        ("interrupted", "dat-sil got signal 15 (Terminated); every process was stopped", False), s
 
 
 def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
