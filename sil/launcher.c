@@ -40,6 +40,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -927,8 +928,20 @@ int main(int argc, char **argv)
     int run = (int)(getpid() & 0x7fffffff);
     if (port_base < 0) {
         port_base = dtp_pick_base(run, DTP_PORTS(g_scn.n));
+        if (port_base < 0 && (errno == EMFILE || errno == ENFILE)) {
+            const int e = errno;
+            struct rlimit rl;
+            char lim[32] = "unknown";
+            if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY) {
+                snprintf(lim, sizeof lim, "%llu", (unsigned long long)rl.rlim_cur);
+            }
+            fprintf(stderr, "dat-sil: cannot open the %d sockets of the inboxes: %s (n = %d; ulimit -n is %s); "
+                    "nothing started\n", DTP_PORTS(g_scn.n), strerror(e), g_scn.n, lim);
+            return 1;
+        }
         if (port_base < 0) {
-            fprintf(stderr, "dat-sil: no free block of %d ports for the inboxes\n", DTP_PORTS(g_scn.n));
+            fprintf(stderr, "dat-sil: no free block of %d ports for the inboxes: %s; nothing started\n",
+                    DTP_PORTS(g_scn.n), strerror(errno));
             return 1;
         }
     } else if (port_base < 1024 || port_base + DTP_PORTS(g_scn.n) > 65536) {

@@ -558,7 +558,7 @@ static int reserve_block(int base, int nports, int *fds)
     for (int p = base; p < base + nports && ok; ++p) {
         int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
         if (fd < 0) {
-            ok = 0;
+            ok = -1; /* not about this block (EMFILE: no descriptor left) */
             break;
         }
         fds[nfd++] = fd;
@@ -574,10 +574,12 @@ static int reserve_block(int base, int nports, int *fds)
             ok = 0;
         }
     }
-    if (!ok) {
+    if (ok != 1) {
+        const int e = errno;
         for (int k = 0; k < nfd; ++k) {
             close(fds[k]);
         }
+        errno = e;
     }
     return ok;
 }
@@ -588,15 +590,21 @@ int dtp_pick_base(int run, int nports)
     const int first = 10240, stride = 1024, slots = 53;
     static int fds[1024];
     if (nports > stride) {
+        errno = E2BIG;
         return -1;
     }
     for (int k = 0; k < slots; ++k) {
         int slot = (int)(((unsigned)run + (unsigned)k) % (unsigned)slots);
         int base = first + slot * stride;
-        if (reserve_block(base, nports, fds)) {
+        int r = reserve_block(base, nports, fds);
+        if (r == 1) {
             return base; /* held until this process exits */
         }
+        if (r < 0) {
+            return -1; /* errno from socket() */
+        }
     }
+    errno = EADDRINUSE;
     return -1;
 }
 

@@ -181,7 +181,9 @@ int dtp_set_ttl(dtp_t *t, int ttl);
 /* Chooses a free block of nports ports for a run and reserves it for as
  * long as this process lives (exclusive probe binds, kept open with
  * SO_REUSEADDR set afterwards so that the run's own inboxes can bind; a
- * block another run uses or holds is skipped).  Returns the base or -1. */
+ * block another run uses or holds is skipped).  Returns the base, or -1
+ * with errno EADDRINUSE (every block is in use) or socket()'s (EMFILE: not
+ * enough descriptors for nports sockets). */
 int dtp_pick_base(int run, int nports);
 
 /* Parses "drop=0.01,dup=0.01,reorder=0.01,delay=0.01:3,seed=7" into f;

@@ -728,6 +728,22 @@ def test_a_run_removes_the_previous_runs_csv_and_figures(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == [".lock", "log.lcm", "notes.txt", "summary.json"]
 
 
+def test_too_few_descriptors_are_named_as_such(tmp_path):
+    """With ulimit -n 16, the n + 2 = 42 inbox sockets of n = 40 cannot be opened:
+    the launcher says so (it said 'no free block of 42 ports'), exit 1, nothing started."""
+    import resource
+    scn = tmp_path / "n40.scn"
+    scn.write_text(re.sub(r"(?m)^n\s*=.*$", "n = 40", (SCN / "good" / "small-alg1.scn").read_text()))
+    out = tmp_path / "o"
+    res = subprocess.run([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0"], capture_output=True,
+                         text=True, timeout=30, env=ENV,
+                         preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_NOFILE, (16, 16)))
+    assert res.returncode == 1, res.stderr
+    assert res.stderr.endswith("dat-sil: cannot open the 42 sockets of the inboxes: Too many open files (n = 40; "
+                               "ulimit -n is 16); nothing started\n"), res.stderr
+    assert not out.exists()
+
+
 def test_a_closed_stderr_does_not_kill_the_run(tmp_path):
     """dat-sil ... 2>&1 | head: the reader goes away; the launcher and the plant
     used to die of SIGPIPE at their next progress line (no log.lcm, no summary).
