@@ -1041,7 +1041,8 @@ int main(int argc, char **argv)
         agent_argv(&av, agent_bin, i, run_s, prefix, url, base_s, retransmit_s, realtime, log_control, faults,
                    i == kill_agent ? kill_step : -1, i == restart_agent ? restart_step : -1, 0);
         if (spawn(av.v, KIND_AGENT, i, NULL) < 0) {
-            fprintf(stderr, "dat-sil: cannot start agent %d: %s\n", i, strerror(errno));
+            /* summary.json says so too (the launcher's: no plant was started) */
+            run_failed("start failed", "cannot start agent %d: %s", i, strerror(errno));
             failed = 1;
         }
     }
@@ -1077,7 +1078,7 @@ int main(int argc, char **argv)
         arg(&pv, faults);
     }
     if (!failed && spawn(pv.v, KIND_PLANT, -1, NULL) < 0) {
-        fprintf(stderr, "dat-sil: cannot start the plant: %s\n", strerror(errno));
+        run_failed("start failed", "cannot start the plant: %s", strerror(errno));
         failed = 1;
     }
 
