@@ -52,6 +52,9 @@ void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, const
     const int in_window = pl->step >= pl->window_first;
     num(f, "max_pos_err", in_window ? pl->max_pos_err : (double)NAN);
     num(f, "max_vel_err", in_window ? pl->max_vel_err : (double)NAN);
+    /* how much of the window they are over: less than error_window_s for a run
+     * that stopped inside its window (its maxima are then over a part of it) */
+    num(f, "error_window_done_s", in_window ? (double)(pl->step - pl->window_first) * scn->dt : (double)NAN);
     double final_pos_err, final_vel_err;
     plant_final_errors(pl, &final_pos_err, &final_vel_err);
     num(f, "final_pos_err", final_pos_err);

@@ -44,7 +44,7 @@ pytestmark = pytest.mark.skipif(os.environ.get("DAT_TEST_BATCH") != "1",
 # summary.json fields that must be equal between the two modes (everything
 # except timing, mode and the batch's own log fields)
 METRICS = ("scenario", "status", "arith", "algorithm", "n", "p", "graph", "dt", "duration", "steps",
-           "steps_done", "error_window_s", "max_pos_err", "max_vel_err", "final_pos_err",
+           "steps_done", "error_window_s", "error_window_done_s", "max_pos_err", "max_vel_err", "final_pos_err",
            "final_vel_err", "max_sum_drift", "pos_tol", "vel_tol", "dat_achieved", "saturations",
            "saturations_per_agent")
 

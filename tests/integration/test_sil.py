@@ -744,6 +744,20 @@ def test_too_few_descriptors_are_named_as_such(tmp_path):
     assert not out.exists()
 
 
+def test_a_run_stopped_inside_its_error_window_says_how_much_it_covers(tmp_path):
+    """Agent 1 killed at step 700 of 1000 (window 0.5 s from step 500): the errors
+    are over 0.2 s of the window, and summary.json and the result line say so."""
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--kill-agent", "1@700", timeout=60)
+    assert res.returncode == 1, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "agent died" and s["steps_done"] == 700, s
+    assert (s["error_window_s"], s["error_window_done_s"]) == (0.5, pytest.approx(0.2, abs=1e-12)), s
+    assert s["max_pos_err"] is not None
+    line = subprocess.run([str(VENV_BIN / "dat-summary"), str(out)], capture_output=True, text=True, env=ENV)
+    assert " window=0.20/0.50s " in line.stdout, line.stdout
+
+
 def test_a_closed_stderr_does_not_kill_the_run(tmp_path):
     """dat-sil ... 2>&1 | head: the reader goes away; the launcher and the plant
     used to die of SIGPIPE at their next progress line (no log.lcm, no summary).

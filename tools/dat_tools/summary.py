@@ -9,6 +9,8 @@ prints, e.g.
 arith is left out for a summary without it. A run that did not complete says
 so: status="agent error" (its "status") and, when it stopped before its final
 error window, max_pos_err=n/a max_vel_err=n/a (summary.json has null there);
+when it stopped inside the window, window=2.00/5.00s after the errors (the part
+of the error window they are over: error_window_done_s / error_window_s);
 rtf=n/a when dat-sil wrote the summary because the plant wrote none.
 
 It is a report: the exit status is 0 whether or not DAT was achieved; it is 1,
@@ -71,7 +73,11 @@ def summary_line(d: dict, path="summary.json") -> str:
     arith = f" arith={d['arith']}" if isinstance(d.get("arith"), str) else ""
     status = d.get("status")
     failed = f" status={json.dumps(status)}" if isinstance(status, str) and status != "ok" else ""
-    return (f"result: scenario={d['scenario']}{arith}{failed} max_pos_err={_e(pe)} max_vel_err={_e(ve)} "
+    done, window = d.get("error_window_done_s"), d.get("error_window_s")
+    partial = ""
+    if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in (done, window)) and done < window - 1e-9:
+        partial = f" window={done:.2f}/{window:.2f}s"  # the errors are over a part of the window only
+    return (f"result: scenario={d['scenario']}{arith}{failed} max_pos_err={_e(pe)} max_vel_err={_e(ve)}{partial} "
             f"dat_achieved={'true' if d['dat_achieved'] else 'false'} rtf={'n/a' if rtf is None else f'{rtf:.1f}'}")
 
 
