@@ -72,6 +72,7 @@ static int g_nchild;
 static volatile sig_atomic_t g_signal;
 static const char *g_rt_prio_s; /* --rt-priority, passed on to agents and plant */
 static char g_plant_timeout_s[32] = "5"; /* the agents' --plant-timeout (main) */
+static char g_join_timeout_s[32] = "120"; /* the agents' --join-timeout (main) */
 
 static void on_signal(int sig) { g_signal = sig; }
 
@@ -695,7 +696,7 @@ static void agent_argv(argv_t *a, const char *agent_bin, int i, const char *run_
                            "--neighbors", a_nb, "--alpha", a_alpha, "--beta", a_beta, "--gamma", a_gamma,
                            "--kappa", a_kappa, "--dt", a_dt, "--eps", a_eps, "--upsilon0", a_ups,
                            "--run", run_s, "--prefix", prefix, "--url", url, "--port-base", base_s,
-                           "--plant-timeout", g_plant_timeout_s};
+                           "--plant-timeout", g_plant_timeout_s, "--join-timeout", g_join_timeout_s};
     for (size_t k = 0; k < sizeof fixed / sizeof fixed[0]; ++k) {
         arg(a, fixed[k]);
     }
@@ -1036,6 +1037,12 @@ int main(int argc, char **argv)
      * that have answered hear nothing from it; they must not give up before
      * the plant names the silent one (else a hung agent reads as a silent plant). */
     snprintf(g_plant_timeout_s, sizeof g_plant_timeout_s, "%g", agent_timeout + 2.0 > 5.0 ? agent_timeout + 2.0 : 5.0);
+    /* The agents' --join-timeout (no message from the plant before step 0):
+     * twice the plant's join timeout (10 s + 0.05 s per agent, dat-plant) + 5 s.
+     * The plant names an agent that did not join first, even when the agents
+     * started seconds before it (spawning 1000 of them takes that long); a
+     * plant that hangs before step 0 is named after 26 s at n = 10, not 120 s. */
+    snprintf(g_join_timeout_s, sizeof g_join_timeout_s, "%g", 2.0 * (10.0 + 0.05 * g_scn.n) + 5.0);
     argv_t av;
     for (int i = 0; i < g_scn.n && !failed; ++i) {
         agent_argv(&av, agent_bin, i, run_s, prefix, url, base_s, retransmit_s, realtime, log_control, faults,
@@ -1179,7 +1186,7 @@ int main(int argc, char **argv)
              * the silent one: name it as the cause, with its state. */
             const child_t *pl = child_of(KIND_PLANT, -1); /* alive: not reaped */
             char st = pl ? proc_state(pl->pid) : '?';
-            run_failed("plant silent", "the plant (pid %d) went silent: %s %s during the run (no message from the plant for its plant timeout); the plant is %s",
+            run_failed("plant silent", "the plant (pid %d) went silent: %s %s during the run (no message from the plant for its --plant-timeout, or for its --join-timeout before step 0); the plant is %s",
                     pl ? (int)pl->pid : -1, name, how,
                     silent_state(st, "blocked in the kernel (state D)", "running but sends nothing"));
             rc = 1;

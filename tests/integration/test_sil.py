@@ -279,6 +279,25 @@ def test_agent_that_never_joins_is_named_after_the_join_timeout(tmp_path):
     assert s["steps_done"] == 0 and s["max_pos_err"] is None
 
 
+def test_a_plant_that_never_starts_the_run_is_named_after_the_agents_join_timeout(tmp_path):
+    """A plant that hangs before step 0 (a wrapper that sleeps): the agents give up
+    after their --join-timeout, which dat-sil sets to twice the plant's join
+    timeout + 5 s (25.3 s at n = 3; it was a fixed 120 s), and the plant is named."""
+    bindir = bin_dir_with(tmp_path, "dat-plant", "#!/bin/sh\nexec sleep 300\n")
+    out = tmp_path / "o"
+    t0 = time.monotonic()
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=90)
+    elapsed = time.monotonic() - t0
+    assert res.returncode == 1, res.stderr
+    assert 25 < elapsed < 45, f"took {elapsed:.1f} s"
+    assert re.search(r"agent \d: no message from the plant for 25\.3 s, before its first SENSOR \(--join-timeout\); "
+                     r"exiting", res.stderr), res.stderr
+    assert re.search(r"dat-sil: FAILED: the plant \(pid \d+\) went silent: agent \d \(pid \d+\) exited with code 3",
+                     res.stderr), res.stderr
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+    assert json.loads((out / "summary.json").read_text())["status"] == "plant silent"
+
+
 def test_sigint_stops_everything_and_keeps_log_readable(tmp_path):
     proc, out = start_long_run(tmp_path)
     ours = set(agent_pids(proc.pid))

@@ -24,7 +24,8 @@
  *
  * Exit codes: 0 the plant ended the run (EVENT end/abort); 1 a transport or
  * system error; 2 usage; 3 no message from the plant for --plant-timeout
- * (120 s while joining): the launcher names the plant as silent; 4 a fatal
+ * (--join-timeout, default 120 s, before the first SENSOR; dat-sil passes
+ * twice the plant's join timeout + 5 s): the launcher names the plant as silent; 4 a fatal
  * protocol error (named on stderr); 75 --exit-at-step (fault injection);
  * 128 + N stopped by signal N (SIGINT, SIGTERM) with no other error.
  */
@@ -670,7 +671,7 @@ static void usage(void)
     fprintf(stderr,
             "usage: dat-agent --id I --n N --algorithm 1|2 --p P --neighbors j,k,... --alpha A --beta B\n"
             "                 --gamma G [--kappa K] --dt DT [--eps EPS] [--upsilon0 a,b,c] --run RUN\n"
-            "                 --port-base PORT [--prefix DAT_] [--url BUS_URL] [--plant-timeout S]\n"
+            "                 --port-base PORT [--prefix DAT_] [--url BUS_URL] [--plant-timeout S] [--join-timeout S]\n"
             "                 [--retransmit-ms MS] [--realtime] [--rt-priority P] [--log-control] [--faults SPEC]\n"
             "                 [--kill-at-step K] [--exit-at-step K] [--rejoin] [--multi-host]\n");
 }
@@ -705,6 +706,7 @@ int main(int argc, char **argv)
         {"neighbors", 1, 0, 'N'}, {"alpha", 1, 0, 'A'}, {"beta", 1, 0, 'B'}, {"gamma", 1, 0, 'G'},
         {"kappa", 1, 0, 'K'}, {"dt", 1, 0, 'd'}, {"eps", 1, 0, 'e'}, {"upsilon0", 1, 0, 'U'},
         {"run", 1, 0, 'r'}, {"prefix", 1, 0, 'P'}, {"url", 1, 0, 'u'}, {"plant-timeout", 1, 0, 'T'},
+        {"join-timeout", 1, 0, 'J'},
         {"retransmit-ms", 1, 0, 'R'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'},
         {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {"kill-at-step", 1, 0, 'k'},
         {"exit-at-step", 1, 0, 'x'}, {"rejoin", 0, 0, 'j'}, {"multi-host", 0, 0, 'M'}, {"help", 0, 0, 'h'},
@@ -749,6 +751,7 @@ int main(int argc, char **argv)
         case 'P': prefix = optarg; break;
         case 'u': url = optarg; break;
         case 'T': bad = sil_opt_double("dat-agent", "--plant-timeout", optarg, 1e-3, 1e6, &plant_timeout); break;
+        case 'J': bad = sil_opt_double("dat-agent", "--join-timeout", optarg, 1e-3, 1e6, &join_timeout); break;
         case 'R':
             bad = sil_opt_double("dat-agent", "--retransmit-ms", optarg, 1e-3, 1e6, &retransmit);
             retransmit /= 1000.0;
@@ -973,8 +976,13 @@ int main(int argc, char **argv)
         }
         double limit = a.state == ST_JOINING ? join_timeout : plant_timeout;
         if (t - a.last_plant_msg > limit) {
-            fprintf(stderr, "agent %d: no message from the plant for %.1f s (at step %lld); exiting\n",
-                    id, limit, (long long)a.cur_step);
+            if (a.state == ST_JOINING) {
+                fprintf(stderr, "agent %d: no message from the plant for %.1f s, before its first SENSOR (--join-timeout); "
+                        "exiting\n", id, limit);
+            } else {
+                fprintf(stderr, "agent %d: no message from the plant for %.1f s (at step %lld); exiting\n",
+                        id, limit, (long long)a.cur_step);
+            }
             rc = 3;
             break;
         }
