@@ -56,6 +56,28 @@ def test_agent_bad_number_is_a_usage_error(opt, value, message):
     assert res.stderr == f"dat-agent: {opt} '{value}': {message}\n"
 
 
+@pytest.mark.parametrize("drop,message", [
+    ("--n", "dat-agent: --n N (at least 2) is required"),
+    ("--id", "dat-agent: --id I in 0..3 (n = 4) is required"),
+    ("--neighbors", "dat-agent: --neighbors j,k,... (at least one) is required"),
+    ("--run", "dat-agent: --run RUN is required"),
+])
+def test_agent_missing_option_is_named(drop, message):
+    """A required option left out is named before the usage text (only the usage was printed)."""
+    argv = [str(BIN / "dat-agent")]
+    for k, v in AGENT.items():
+        if k != drop:
+            argv += [k, v]
+    res = run(argv)
+    assert res.returncode == 2
+    assert res.stderr.startswith(message + "\nusage: dat-agent "), res.stderr
+
+
+def test_agent_id_beyond_n_is_named():
+    res = run(agent_argv(id="4"))
+    assert res.returncode == 2 and res.stderr.startswith("dat-agent: --id I in 0..3 (n = 4) is required\n"), res.stderr
+
+
 def test_agent_neighbors_must_be_ids():
     res = run(agent_argv(neighbors="0.5,2"))
     assert res.returncode == 2

@@ -773,6 +773,18 @@ int main(int argc, char **argv)
         }
     }
     if (id < 0 || n < 2 || id >= n || nnb < 1 || run < 0 || optind != argc) {
+        /* say which (a usage text alone leaves the user to guess) */
+        if (optind != argc) {
+            fprintf(stderr, "dat-agent: unexpected argument '%s'\n", argv[optind]);
+        } else if (n < 2) {
+            fprintf(stderr, "dat-agent: --n N (at least 2) is required\n");
+        } else if (id < 0 || id >= n) {
+            fprintf(stderr, "dat-agent: --id I in 0..%d (n = %d) is required\n", n - 1, n);
+        } else if (nnb < 1) {
+            fprintf(stderr, "dat-agent: --neighbors j,k,... (at least one) is required\n");
+        } else {
+            fprintf(stderr, "dat-agent: --run RUN is required\n");
+        }
         usage();
         return 2;
     }
