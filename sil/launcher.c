@@ -1092,6 +1092,11 @@ int main(int argc, char **argv)
     /* 4. watch: the first unexpected exit fails the run, naming the process;
      * so does a logger that stops writing (logwatch_t) */
     int rc = failed ? 1 : 0, plant_done = 0, restarted = 0;
+    struct {
+        pid_t pid;
+        int agent;
+        double at; /* s since the start of the run */
+    } early_exit = {0, -1, 0.0};
     double plant_end = 0;
     logwatch_t watch[2];
     memset(watch, 0, sizeof watch);
@@ -1162,7 +1167,14 @@ int main(int argc, char **argv)
         }
         if (c->kind == KIND_AGENT && WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0) {
             /* an agent exits 0 only on the plant's EVENT end/abort; the plant's
-             * own exit status (reaped next) decides whether the run failed */
+             * own exit status (reaped next) decides whether the run failed.
+             * The first one is kept: if the run fails, it may be why (an
+             * agent, or a wrapper, that exited 0 before it joined) */
+            if (early_exit.pid == 0) {
+                early_exit.pid = c->pid;
+                early_exit.agent = c->agent;
+                early_exit.at = sil_now() - run_t0;
+            }
             continue;
         }
         if (c->kind == KIND_AGENT && c->agent == restart_agent && !restarted && WIFEXITED(c->status) &&
@@ -1197,6 +1209,7 @@ int main(int argc, char **argv)
         rc = 1;
         break;
     }
+    const double stopped_at = sil_now() - run_t0;
     stop_workers(rc == 0 ? 0.5 : 1.0);
     if (rc != 0 && g_fail_status) {
         /* the log says why the run failed, not only the plant's "interrupted"
@@ -1285,6 +1298,13 @@ int main(int argc, char **argv)
         }
     }
     if (rc != 0) {
+        if (early_exit.pid != 0 && stopped_at - early_exit.at > 0.5) {
+            /* long before the run stopped: not the agents' exit on the plant's
+             * EVENT abort, maybe the cause (the plant names it only as silent) */
+            fprintf(stderr, "dat-sil: note: agent %d (pid %d) exited with code 0 %.2f s after the start, %.2f s before "
+                    "the run stopped\n", early_exit.agent, (int)early_exit.pid, early_exit.at,
+                    stopped_at - early_exit.at);
+        }
         fprintf(stderr, "dat-sil: outputs so far in %s%s\n", out_dir,
                 merged == 0 ? " (log.lcm is closed and readable)" : "");
     }

@@ -279,6 +279,21 @@ def test_agent_that_never_joins_is_named_after_the_join_timeout(tmp_path):
     assert s["steps_done"] == 0 and s["max_pos_err"] is None
 
 
+def test_an_agent_that_exits_0_before_joining_is_noted(tmp_path):
+    """An agent (here a wrapper) that exits 0 at once never joins; the plant names
+    it as not joined after its join timeout, and the launcher adds that it had
+    exited with code 0 seconds before (an agent exits 0 only when the run ends)."""
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) exit 0;; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert "plant: agent(s) 2 did not join within 10.2 s" in res.stderr, res.stderr
+    assert re.search(r"dat-sil: note: agent 2 \(pid \d+\) exited with code 0 \d+\.\d\d s after the start, "
+                     r"(9|10)\.\d\d s before the run stopped", res.stderr), res.stderr
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
 def test_a_plant_that_never_starts_the_run_is_named_after_the_agents_join_timeout(tmp_path):
     """A plant that hangs before step 0 (a wrapper that sleeps): the agents give up
     after their --join-timeout, which dat-sil sets to twice the plant's join
