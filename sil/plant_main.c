@@ -34,6 +34,7 @@
 #include <string.h>
 #include <poll.h>
 #include <sys/prctl.h>
+#include <sys/stat.h>
 #include <sys/timerfd.h>
 #include <unistd.h>
 
@@ -789,6 +790,21 @@ int main(int argc, char **argv)
     }
     if (optind + 1 != argc || run < 0 || !out_dir) {
         fprintf(stderr, "usage: dat-plant SCENARIO --run RUN --out DIR --port-base PORT [options]\n");
+        return 2;
+    }
+    /* where summary.json goes must exist and be writable before the join, not
+     * found out at the end of the run (dat-sil creates it; by hand it may not) */
+    struct stat st;
+    const char *bad_out = NULL;
+    if (stat(out_dir, &st) != 0) {
+        bad_out = strerror(errno);
+    } else if (!S_ISDIR(st.st_mode)) {
+        bad_out = "not a directory";
+    } else if (access(out_dir, W_OK | X_OK) != 0) {
+        bad_out = strerror(errno);
+    }
+    if (bad_out) {
+        fprintf(stderr, "plant: --out %s: %s\n", out_dir, bad_out);
         return 2;
     }
     char err[SCN_ERR_LEN];

@@ -101,8 +101,23 @@ def test_agent_gain_checked_by_the_core():
 
 
 def plant_argv(tmp_path, *extra: str) -> list[str]:
+    (tmp_path / "out").mkdir(exist_ok=True)
     return [str(BIN / "dat-plant"), str(SMALL), "--run", "7", "--out", str(tmp_path / "out"),
             "--port-base", "40000", *extra]
+
+
+@pytest.mark.parametrize("what", ["missing", "file"])
+def test_plant_out_must_be_a_directory_before_anything_starts(tmp_path, what):
+    """dat-plant by hand with an --out it cannot write: said at once, exit 2 (it
+    ran the whole join and failed at the end, writing summary.json)."""
+    out = tmp_path / "nodir"
+    if what == "file":
+        out.write_text("x\n")
+    argv = plant_argv(tmp_path)
+    argv[argv.index("--out") + 1] = str(out)
+    res = run(argv)
+    assert res.returncode == 2
+    assert res.stderr == f"plant: --out {out}: {'No such file or directory' if what == 'missing' else 'not a directory'}\n"
 
 
 @pytest.mark.parametrize("opt,value,message", [
