@@ -7,7 +7,9 @@
 #                          tests/unit/test_transport_faults.c with sil/transport.c
 #                          (the seeded fault decisions) and
 #                          tests/unit/test_transport_stats.c with sil/transport.c
-#                          (real-time jitter and missed periods), plain and ASan+UBSan
+#                          (real-time jitter and missed periods) and
+#                          tests/unit/test_scenario_check.c with sil/scenario.c and
+#                          sil/plant.c (the input check over the run), plain and ASan+UBSan
 .PHONY: test-sil-unit
 TEST_TARGETS += test-sil-unit
 
@@ -46,6 +48,17 @@ $(SIL_UNIT_DIR)/test_eventlog_write-san: $(EVLOG_SRC) tests/unit/unit_rng.h sil/
 	@mkdir -p $(@D)
 	$(CC) $(EVLOG_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(EVLOG_SRC) $(SIL_UNIT_LIBS) $(LCM_LIBS) -o $@
 
+SCN_CHECK_SRC := tests/unit/test_scenario_check.c sil/scenario.c sil/plant.c sil/expr.c
+SCN_CHECK_DEPS := $(SCN_CHECK_SRC) sil/scenario.h sil/plant.h sil/expr.h
+
+$(SIL_UNIT_DIR)/test_scenario_check: $(SCN_CHECK_DEPS) | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(SIL_UNIT_CFLAGS) $(SCN_CHECK_SRC) $(SIL_UNIT_LIBS) -o $@
+
+$(SIL_UNIT_DIR)/test_scenario_check-san: $(SCN_CHECK_DEPS) | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(SIL_UNIT_CFLAGS) $(SIL_UNIT_SAN) $(SCN_CHECK_SRC) $(SIL_UNIT_LIBS) -o $@
+
 # tests/unit/test_transport_<x>.c with sil/transport.c (faults, stats), plain and -san
 $(SIL_UNIT_DIR)/test_transport_%: tests/unit/test_transport_%.c sil/transport.c sil/transport.h | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
@@ -58,6 +71,7 @@ $(SIL_UNIT_DIR)/test_transport_%-san: tests/unit/test_transport_%.c sil/transpor
 test-sil-unit: $(SIL_UNIT_DIR)/test_transport_faults $(SIL_UNIT_DIR)/test_transport_faults-san \
                $(SIL_UNIT_DIR)/test_transport_stats $(SIL_UNIT_DIR)/test_transport_stats-san \
                $(SIL_UNIT_DIR)/test_expr $(SIL_UNIT_DIR)/test_expr-san \
+               $(SIL_UNIT_DIR)/test_scenario_check $(SIL_UNIT_DIR)/test_scenario_check-san \
                $(SIL_UNIT_DIR)/test_truth_encode $(SIL_UNIT_DIR)/test_truth_encode-san \
                $(SIL_UNIT_DIR)/test_eventlog_write $(SIL_UNIT_DIR)/test_eventlog_write-san
 	@for b in $^; do echo "--- $$b"; $$b || exit 1; done

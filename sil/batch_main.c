@@ -723,6 +723,10 @@ int main(int argc, char **argv)
     if (agents_init(argv[optind]) != 0) {
         return 2;
     }
+    if (plant_check_inputs(&g_scn, err, sizeof err) != 0) { /* a^r, r, v^r finite at every step */
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
     if (bench) {
         return core_bench(bench_steps, (int)repeat);
     }

@@ -50,6 +50,7 @@
 
 #include "dat_event_t.h"
 #include "agent_config.h"
+#include "plant.h"
 #include "scenario.h"
 #include "sil_util.h"
 #include "transport.h"
@@ -892,6 +893,10 @@ int main(int argc, char **argv)
      * anything starts */
     if (sil_check_agent_configs(&g_scn, scn_path, err, sizeof err) != 0) {
         fprintf(stderr, "dat-sil: %s; nothing started\n", err);
+        return 2;
+    }
+    if (plant_check_inputs(&g_scn, err, sizeof err) != 0) { /* a^r, r, v^r finite at every step */
+        fprintf(stderr, "%s\n", err);
         return 2;
     }
     char bindir_buf[1024];

@@ -2,6 +2,7 @@
 #include "plant.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 void plant_init(plant_t *pl, const scenario_t *scn, plant_agent_t *agents)
@@ -176,5 +177,60 @@ void plant_advance(plant_t *pl)
         for (int i = 0; i < scn->n; ++i) {
             pl->agents[i].ar[d] = ar[i];
         }
+    }
+}
+
+/* Agent i's first non-finite input value of the current step, as a message. */
+static int input_error(const plant_t *pl, int i, char *err, size_t errlen)
+{
+    const scenario_t *scn = pl->scn;
+    const plant_agent_t *a = &pl->agents[i];
+    const int line = scenario_key_line(scn, "ar");
+    char where[160];
+    snprintf(where, sizeof where, "at t = %.10g s (step %ld) for agent %d (i = %d)", pl->t, pl->step, i, i + 1);
+    for (int d = 0; d < scn->p; ++d) {
+        if (!isfinite(a->ar[d])) {
+            snprintf(err, errlen, "%s:%d: ar: component %d is not finite %s", scn->path, line, d, where);
+            return -1;
+        }
+    }
+    /* a^r, r0 and v^r0 are finite here: a sum of finite values that is not
+     * finite has overflowed */
+    for (int d = 0; d < scn->p; ++d) {
+        if (!isfinite(a->r[d]) || !isfinite(a->vr[d])) {
+            snprintf(err, errlen, "%s:%d: ar: the input %s (component %d), integrated from r0, vr0 and ar, overflows %s",
+                     scn->path, line, isfinite(a->r[d]) ? "velocity v^r" : "position r", d, where);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+int plant_check_inputs(const scenario_t *scn, char *err, size_t errlen)
+{
+    static plant_agent_t agents[SCN_MAX_AGENTS]; /* scratch */
+    plant_t pl;
+    plant_init(&pl, scn, agents); /* u = 0: x and v are integrated too, and not looked at */
+    const int n = scn->n, p = scn->p;
+    for (;;) {
+        /* the usual case first: one pass without branches per value */
+        int bad = 0;
+        for (int i = 0; i < n; ++i) {
+            const plant_agent_t *a = &agents[i];
+            for (int d = 0; d < p; ++d) {
+                bad |= !isfinite(a->ar[d]) | !isfinite(a->r[d]) | !isfinite(a->vr[d]);
+            }
+        }
+        if (bad) {
+            for (int i = 0; i < n; ++i) {
+                if (input_error(&pl, i, err, errlen) != 0) {
+                    return -1;
+                }
+            }
+        }
+        if (pl.step >= scn->steps) {
+            return 0;
+        }
+        plant_advance(&pl);
     }
 }

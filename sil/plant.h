@@ -79,4 +79,18 @@ void plant_final_errors(const plant_t *pl, double *pos_err, double *vel_err);
  * and advances to step k+1 (evaluating a^r(t_{k+1})). */
 void plant_advance(plant_t *pl);
 
+/* Checks the scenario's input signals over the whole run before anything
+ * starts: a_i^r(t_k) of every agent, and r_i(t_k), v_i^r(t_k) integrated from
+ * it exactly as plant_advance() integrates them, at every step k = 0..steps
+ * (t = 0, dt, ..., duration; the last one is the final TRUTH's state).
+ * Returns 0 if every value is finite, or -1 with the first step, agent and
+ * component where one is not in err:
+ *   "path:line: ar: component d is not finite at t = T s (step k) for agent j (i = j+1)"
+ *   "path:line: ar: the input position r (component d), integrated from r0,
+ *    vr0 and ar, overflows at t = ..." (or velocity v^r)
+ * (line: the key ar's).  Runs a plant with u = 0 in a static scratch state
+ * (not re-entrant); it costs about what the plant's own evaluation of a^r
+ * costs over the run (README.md, "Scenario files"). */
+int plant_check_inputs(const scenario_t *scn, char *err, size_t errlen);
+
 #endif /* SIL_PLANT_H */

@@ -1,8 +1,10 @@
 /*
  * dat-scenario - checks a scenario file, or prints it as JSON.
  *   dat-scenario --check FILE          exit 0 if valid; else "file:line: message", exit 2
- *       (valid: the file, and every agent's firmware configuration in this
- *       build's arithmetic, as dat-sil and dat-batch check it; both modes)
+ *       (valid: the file, every agent's firmware configuration in this
+ *       build's arithmetic, and the input signals a_i^r, r_i, v_i^r finite at
+ *       every step t = 0, dt, ..., duration, as dat-sil and dat-batch check
+ *       them; both modes)
  *   dat-scenario --json [--bounds] FILE
  *       the parsed scenario as JSON; --bounds adds the input-signal bounds over the
  *       duration (max over agents and steps of ||r_i||_2, ||v_i^r||_2, ||a_i^r||_2 and
@@ -166,6 +168,12 @@ int main(int argc, char **argv)
     /* and every agent's firmware configuration in this build's arithmetic,
      * as dat-sil and dat-batch check it before they start */
     if (sil_check_agent_configs(&scn, path, err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return 2;
+    }
+    /* and the input signals at every step of the run (a^r, and r, v^r as the
+     * plant integrates them), as dat-sil and dat-batch check them */
+    if (plant_check_inputs(&scn, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
         return 2;
     }

@@ -11,7 +11,7 @@ import subprocess
 
 import pytest
 
-from sil_helpers import BIN, ENV, SMALL
+from sil_helpers import BIN, ENV, SCN, SMALL
 
 # a complete, valid agent command line; each case below replaces one value
 AGENT = {"--id": "1", "--n": "4", "--algorithm": "1", "--p": "2", "--neighbors": "0,2",
@@ -178,6 +178,45 @@ def test_scenario_tool_help_bom_and_directory(tmp_path):
     assert res.stdout.replace(str(bom), "F") == plain.stdout.replace(str(SMALL), "F")
     res = run([str(BIN / "dat-scenario"), "--check", str(tmp_path)])
     assert res.returncode == 2 and res.stderr == f"{tmp_path}: read error: Is a directory\n"
+
+
+BAD = sorted((SCN / "bad").glob("*.scn"))
+
+
+@pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
+def test_scenario_check_of_bad_scenario_is_one_clean_line(path):
+    """dat-scenario --check (and --json) refuse every bad scenario with exit 2 and
+    exactly its expected "file:line: message", as dat-sil and dat-batch do; the
+    message is one line of printable ASCII (bytes of the file as \\xNN)."""
+    expect = path.read_bytes().splitlines()[0].decode("ascii")[len("# expect: "):]
+    for mode in ("--check", "--json"):
+        res = subprocess.run([str(BIN / "dat-scenario"), mode, str(path)], capture_output=True, timeout=10,
+                             stdin=subprocess.DEVNULL)
+        assert res.returncode == 2 and res.stdout == b"", (mode, res.stderr)
+        assert res.stderr == f"{path}:{expect}\n".encode(), (mode, res.stderr)
+        assert all(0x20 <= c < 0x7f for c in res.stderr[:-1]), res.stderr
+
+
+def test_scenario_inputs_checked_at_every_step_but_large_finite_ones_pass(tmp_path):
+    """The input check looks at every step up to t = duration (not just t = 0), and
+    a^r, r, v^r that are large but finite at every step pass."""
+    lines = [ln for ln in SMALL.read_text().splitlines() if not ln.startswith(("ar ", "duration "))]
+
+    def check(ar):
+        f = tmp_path / "s.scn"
+        f.write_text("\n".join(lines + ["duration = 2", f"ar = {ar}"]) + "\n")
+        return run([str(BIN / "dat-scenario"), "--check", str(f)])
+    assert check("0, 1e300").returncode == 0
+    assert check("1/(t-1.5), 0").returncode == 2
+    # the last step (t = duration = 2 s) counts: the final TRUTH's state is of it
+    res = check("0, 1/(2-t)")
+    assert res.returncode == 2 and res.stderr.endswith(
+        ": ar: component 1 is not finite at t = 2 s (step 2000) for agent 0 (i = 1)\n"), res.stderr
+    assert check("0, 1/(2.001-t)").returncode == 0
+    # at the first step where one is not finite: the first agent, then its first component
+    res = check("1/(t-1)^(i-1), 1/(t-1)^(3-i)")
+    assert res.returncode == 2 and res.stderr.endswith(
+        ": ar: component 1 is not finite at t = 1 s (step 1000) for agent 0 (i = 1)\n"), res.stderr
 
 
 def test_batch_no_log_with_log_control_is_a_usage_error(tmp_path):

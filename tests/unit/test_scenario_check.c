@@ -1,0 +1,102 @@
+/* test_scenario_check.c - CMocka tests of plant_check_inputs() (sil/plant.c:
+ * a scenario's a_i^r, and r_i, v_i^r as the plant integrates them, finite at
+ * every step k = 0..steps). */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "plant.h"
+#include "scenario.h"
+
+static scenario_t scn;
+static char err[SCN_ERR_LEN];
+
+#define HEAD "algorithm = 1\nn = 3\np = 2\nalpha = 20\ngamma = 5\nbeta = 400\n"
+
+static int parse(const char *text) { return scenario_parse("s.scn", text, strlen(text), &scn, err, sizeof err); }
+
+/* Parses HEAD + rest (must succeed) and returns plant_check_inputs(). */
+static int inputs(const char *rest)
+{
+    char text[1024];
+    snprintf(text, sizeof text, "%s%s", HEAD, rest);
+    err[0] = '\0';
+    if (parse(text) != 0) {
+        fail_msg("parse failed: %s", err);
+    }
+    return plant_check_inputs(&scn, err, sizeof err);
+}
+
+static void test_finite_inputs_pass(void **state)
+{
+    (void)state;
+    assert_int_equal(inputs("duration = 2\nar = 0.1*(sin(5*t) + mod(t,2))*i, 1e300\n"), 0);
+    assert_int_equal(inputs("duration = 2\nr0 = 1e308, 0\nar = 0, 1/(2.0005-t)\n"), 0);
+}
+
+static void test_ar_not_finite_later(void **state)
+{
+    (void)state;
+    assert_int_equal(inputs("duration = 2\nar = 0.1*i, 1/(t-1)\n"), -1);
+    assert_string_equal(err, "s.scn:8: ar: component 1 is not finite at t = 1 s (step 1000) for agent 0 (i = 1)");
+    assert_int_equal(inputs("duration = 2\nar = log(1-t), 0\n"), -1);
+    assert_string_equal(err, "s.scn:8: ar: component 0 is not finite at t = 1 s (step 1000) for agent 0 (i = 1)");
+    assert_int_equal(inputs("duration = 2\nar = sqrt(1.5-t), 0\n"), -1);
+    assert_string_equal(err, "s.scn:8: ar: component 0 is not finite at t = 1.501 s (step 1501) for agent 0 (i = 1)");
+    /* the last step, t = duration, counts too */
+    assert_int_equal(inputs("duration = 2\nar = 0, 1/(2-t)\n"), -1);
+    assert_string_equal(err, "s.scn:8: ar: component 1 is not finite at t = 2 s (step 2000) for agent 0 (i = 1)");
+    /* the first agent at the first step, then its first component */
+    assert_int_equal(inputs("duration = 2\nar = exp(400*i*t), 0\n"), -1);
+    assert_string_equal(err, "s.scn:8: ar: component 0 is not finite at t = 0.592 s (step 592) for agent 2 (i = 3)");
+    assert_int_equal(inputs("duration = 2\nar = 1/(t-1)^(i-1), 1/(t-1)^(3-i)\n"), -1);
+    assert_string_equal(err, "s.scn:8: ar: component 1 is not finite at t = 1 s (step 1000) for agent 0 (i = 1)");
+}
+
+static void test_integrated_overflow(void **state)
+{
+    (void)state;
+    /* v^r = t * 1e308 passes DBL_MAX at t = 1.798 s (a^r stays finite) */
+    assert_int_equal(inputs("duration = 2\nar = 1e308, 0\n"), -1);
+    assert_string_equal(err, "s.scn:8: ar: the input velocity v^r (component 0), integrated from r0, vr0 and ar, "
+                             "overflows at t = 1.798 s (step 1798) for agent 0 (i = 1)");
+    /* r = r0 + t vr0 */
+    assert_int_equal(inputs("duration = 1\nr0 = 0, 1.7e308\nvr0 = 0, 1e308\nar = 0, 0\n"), -1);
+    assert_string_equal(err, "s.scn:10: ar: the input position r (component 1), integrated from r0, vr0 and ar, "
+                             "overflows at t = 0.098 s (step 98) for agent 0 (i = 1)");
+}
+
+/* The check's r, v^r are the plant's, bit for bit (the same code: a plant with u = 0). */
+static void test_same_values_as_the_plant(void **state)
+{
+    (void)state;
+    static plant_agent_t ag[SCN_MAX_AGENTS];
+    /* the step at which plant_advance's r first overflows is the one named */
+    assert_int_equal(inputs("duration = 1\nr0 = 0, 1.7e308\nvr0 = 0, 0.5e308*i\nar = 0, 1e307\n"), -1);
+    plant_t pl;
+    plant_init(&pl, &scn, ag);
+    while (isfinite(ag[0].r[1]) && isfinite(ag[1].r[1]) && isfinite(ag[2].r[1])) {
+        plant_advance(&pl);
+    }
+    char want[64];
+    snprintf(want, sizeof want, "(step %ld)", pl.step);
+    assert_non_null(strstr(err, want));
+    assert_non_null(strstr(err, isfinite(ag[2].r[1]) ? "for agent 1 (i = 2)" : "for agent 2 (i = 3)"));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_finite_inputs_pass),
+        cmocka_unit_test(test_ar_not_finite_later),
+        cmocka_unit_test(test_integrated_overflow),
+        cmocka_unit_test(test_same_values_as_the_plant),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
