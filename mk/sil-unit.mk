@@ -9,7 +9,8 @@
 #                          tests/unit/test_transport_stats.c with sil/transport.c
 #                          (real-time jitter and missed periods) and
 #                          tests/unit/test_scenario_check.c with sil/scenario.c and
-#                          sil/plant.c (the input check over the run), plain and ASan+UBSan
+#                          sil/plant.c (the input check over the run, the parser's
+#                          \xNN and CR line-ending messages), plain and ASan+UBSan
 .PHONY: test-sil-unit
 TEST_TARGETS += test-sil-unit
 

@@ -40,6 +40,34 @@ typedef struct {
     int last_line;
 } ctx_t;
 
+/* Copies src to dst[0..dstlen) with every byte that is not printable ASCII
+ * (control characters, CR, tab, DEL, bytes >= 0x80: Latin-1, UTF-8) written as
+ * \xNN, so that a message quoting the file is one clean line; cut at a whole
+ * character (an escape is never split). */
+static void escape_bytes(char *dst, size_t dstlen, const char *src)
+{
+    if (dstlen == 0) {
+        return;
+    }
+    size_t o = 0;
+    for (const unsigned char *q = (const unsigned char *)src; *q; ++q) {
+        char one[5];
+        size_t l = 1;
+        if (*q >= 0x20 && *q < 0x7f) {
+            one[0] = (char)*q;
+        } else {
+            snprintf(one, sizeof one, "\\x%02x", (unsigned)*q);
+            l = 4;
+        }
+        if (o + l >= dstlen) {
+            break;
+        }
+        memcpy(dst + o, one, l);
+        o += l;
+    }
+    dst[o] = '\0';
+}
+
 static int errf(ctx_t *c, int line, const char *fmt, ...)
 {
     if (c->failed) {
@@ -52,10 +80,12 @@ static int errf(ctx_t *c, int line, const char *fmt, ...)
         k = 0;
     }
     if ((size_t)k < c->errlen) {
+        char msg[SCN_ERR_LEN];
         va_list ap;
         va_start(ap, fmt);
-        vsnprintf(c->err + k, c->errlen - (size_t)k, fmt, ap);
+        vsnprintf(msg, sizeof msg, fmt, ap);
         va_end(ap);
+        escape_bytes(c->err + k, c->errlen - (size_t)k, msg); /* the file's bytes as \xNN */
     }
     return -1;
 }
@@ -439,6 +469,20 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
         pos = end + 1;
         if (memchr(linebuf, 0, l) != NULL) {
             return errf(&c, lineno, "NUL byte in line");
+        }
+        {
+            /* a CR before the line's last non-blank character: CR-only line
+             * endings (then the whole file is "line 1"), or a stray CR; one
+             * at the end (CRLF) is blank and trimmed below */
+            size_t last = l;
+            while (last > 0 && isspace((unsigned char)linebuf[last - 1])) {
+                last--;
+            }
+            if (memchr(linebuf, '\r', last) != NULL) {
+                return errf(&c, lineno, memchr(text, '\n', len) == NULL
+                                            ? "line endings are CR only; use LF or CRLF"
+                                            : "carriage return (CR) inside the line (CR-only line endings?); use LF or CRLF");
+            }
         }
         char *hash = strchr(linebuf, '#');
         if (hash) {

@@ -498,7 +498,7 @@ BAD = sorted((TEST_SCN / "bad").glob("*.scn"))
 
 @pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
 def test_bad_scenario_exits_2_with_file_line_message(path, tmp_path):
-    expect = path.read_text().splitlines()[0][len("# expect: "):]
+    expect = path.read_bytes().splitlines()[0].decode("ascii")[len("# expect: "):]  # bytes: see test_sil
     out = tmp_path / "run"
     res = run_batch(BIN, path, out, expect_rc=2)
     assert res.stderr.strip().splitlines()[-1] == f"{path}:{expect}"

@@ -104,7 +104,8 @@ def test_there_are_many_bad_scenarios():
 @pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
 def test_bad_scenario_rejected_before_anything_starts(path, tmp_path):
     # Fixture
-    expect = path.read_text().splitlines()[0]
+    # bytes: some hold a Latin-1 byte or CR-only line endings (the first line is ASCII)
+    expect = path.read_bytes().splitlines()[0].decode("ascii")
     assert expect.startswith("# expect: ")
     expect = expect[len("# expect: "):]
     out = tmp_path / "run"

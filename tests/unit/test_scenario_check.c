@@ -1,6 +1,8 @@
-/* test_scenario_check.c - CMocka tests of plant_check_inputs() (sil/plant.c:
- * a scenario's a_i^r, and r_i, v_i^r as the plant integrates them, finite at
- * every step k = 0..steps). */
+/* test_scenario_check.c - CMocka tests of the scenario checks that see more
+ * than one line of a file: plant_check_inputs() (sil/plant.c: a_i^r, and r_i,
+ * v_i^r as the plant integrates them, finite at every step k = 0..steps) and
+ * scenario_parse()'s messages for bytes that are not printable ASCII (shown
+ * as \xNN) and CR line endings (sil/scenario.c). */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -90,6 +92,43 @@ static void test_same_values_as_the_plant(void **state)
     assert_non_null(strstr(err, isfinite(ag[2].r[1]) ? "for agent 1 (i = 2)" : "for agent 2 (i = 3)"));
 }
 
+static void test_bytes_shown_as_hex(void **state)
+{
+    (void)state;
+    assert_int_equal(parse("algorithm = 1\nn = 3\np = 2\nalpha = 20\xe9\n"), -1);
+    assert_string_equal(err, "s.scn:4: alpha: bad number '20\\xe9'");
+    assert_int_equal(parse("algorithm = 1\nn = 3\x1b[31m\n"), -1);
+    assert_string_equal(err, "s.scn:2: n: bad integer '3\\x1b[31m'");
+    assert_int_equal(parse("algorithm = 1\nn = 3\tx\n"), -1);
+    assert_string_equal(err, "s.scn:2: n: bad integer '3\\x09x'");
+    assert_int_equal(parse("k\xc3\xa9y = 1\n"), -1);
+    assert_string_equal(err, "s.scn:1: unknown key 'k\\xc3\\xa9y'");
+    /* a small buffer: cut before an escape, never inside one */
+    char small[32];
+    const char *text = "n = \xff\n";
+    for (size_t len = 26; len <= 29; ++len) {
+        assert_int_equal(scenario_parse("s.scn", text, strlen(text), &scn, small, len), -1);
+        assert_string_equal(small, "s.scn:1: n: bad integer '");
+    }
+    assert_int_equal(scenario_parse("s.scn", text, strlen(text), &scn, small, 30), -1);
+    assert_string_equal(small, "s.scn:1: n: bad integer '\\xff");
+    assert_int_equal(scenario_parse("s.scn", text, strlen(text), &scn, small, sizeof small), -1);
+    assert_string_equal(small, "s.scn:1: n: bad integer '\\xff'");
+}
+
+static void test_line_endings(void **state)
+{
+    (void)state;
+    assert_int_equal(parse("# comment\ralgorithm = 1\rn = 3\rp = 2\r"), -1);
+    assert_string_equal(err, "s.scn:1: line endings are CR only; use LF or CRLF");
+    assert_int_equal(parse("algorithm = 1\nn = 3\rp = 2\n"), -1);
+    assert_string_equal(err, "s.scn:2: carriage return (CR) inside the line (CR-only line endings?); use LF or CRLF");
+    /* CRLF, and a CR at a line's end, are fine */
+    const char *crlf = "algorithm = 1\r\nn = 3\r\np = 2\r\nalpha = 20\r\ngamma = 5\r\nbeta = 400\r\nar = 0, t # x\r\r\n";
+    assert_int_equal(parse(crlf), 0);
+    assert_int_equal(scn.n, 3);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -97,6 +136,8 @@ int main(void)
         cmocka_unit_test(test_ar_not_finite_later),
         cmocka_unit_test(test_integrated_overflow),
         cmocka_unit_test(test_same_values_as_the_plant),
+        cmocka_unit_test(test_bytes_shown_as_hex),
+        cmocka_unit_test(test_line_endings),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
