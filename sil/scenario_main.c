@@ -11,7 +11,8 @@
  *       max_ij ||a_i^r - a_j^r||_2), with r and v^r integrated exactly as the plant does,
  *       and "bounds_t": the first time (s) at which each maximum is reached.  These are
  *       maxima over the run's samples t = 0, dt, ..., duration, not the sup over
- *       [0, inf) of the paper's assumptions (bounded-a, bounded-v-a).
+ *       [0, inf) of the paper's assumptions (bounded-a, bounded-v-a).  The inputs
+ *       are finite (checked first); a norm beyond the double range is null.
  */
 #include <math.h>
 #include <stdio.h>
@@ -30,6 +31,20 @@ static double norm2(const double *v, int p)
     double s = 0;
     for (int d = 0; d < p; ++d) {
         s += v[d] * v[d];
+    }
+    if (isinf(s)) { /* a square overflowed (|v_d| > 1.3e154): scaled, Inf only if the norm is */
+        double m = 0;
+        for (int d = 0; d < p; ++d) {
+            m = fmax(m, fabs(v[d]));
+        }
+        if (isinf(m)) {
+            return m; /* e.g. a difference a_i^r - a_j^r beyond the double range */
+        }
+        s = 0;
+        for (int d = 0; d < p; ++d) {
+            s += (v[d] / m) * (v[d] / m);
+        }
+        return m * sqrt(s);
     }
     return sqrt(s);
 }

@@ -462,7 +462,7 @@ def validate(scn, where="scenario JSON") -> dict:
     def num(key, d=scn, positive=False):
         v = d[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ToolError(f"{where}: {key} must be a finite number, got {v!r}")
+            raise ToolError(f"{where}: {key} must be a finite number, got {'null' if v is None else repr(v)}")
         if positive and v <= 0:
             raise ToolError(f"{where}: {key} must be > 0, got {v!r}")
         return float(v)
@@ -490,6 +490,14 @@ def validate(scn, where="scenario JSON") -> dict:
     for k in _BOUND_KEYS:
         if k not in b:
             raise ToolError(f"{where}: bounds.{k} missing")
+        v = b[k]
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            # dat-scenario writes a NaN or Inf as null; it refuses a scenario whose
+            # inputs are not finite (--check), so here a norm or difference overflowed
+            raise ToolError(f"{where}: bounds.{k} is not a finite number ({'null' if v is None else v}): "
+                            "a norm of the scenario's input signals (||r_i||, ||v_i^r||, ||a_i^r|| or "
+                            "||a_i^r - a_j^r||) exceeds the double range, or the JSON is not dat-scenario's "
+                            "(which refuses a scenario whose inputs are NaN or Inf, naming the step and line)")
         b[k] = num(k, b)
     edges = scn["edges"]
     if not isinstance(edges, list):
@@ -504,9 +512,11 @@ def validate(scn, where="scenario JSON") -> dict:
 def load_json(path) -> dict:
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except OSError as e:
         raise ToolError(f"{p}: {e.strerror or e}") from e
+    except UnicodeDecodeError as e:
+        raise ToolError(f"{p}: not UTF-8 text (byte {e.object[e.start]:#04x} at offset {e.start})") from e
     try:
         return validate(json.loads(text), str(p))
     except json.JSONDecodeError as e:
@@ -532,7 +542,10 @@ def load_scenario(scenario, scenario_bin=None) -> dict:
         raise ToolError(f"scenario program {exe} not found or not executable; "
                         "build it (make build) or pass --scenario-bin PATH or --json FILE.json")
     try:
-        r = subprocess.run([str(exe), "--json", "--bounds", str(p)], capture_output=True, text=True, timeout=120)
+        # errors="replace": a message that quotes a byte of the file that is not
+        # UTF-8 (dat-scenario writes such bytes as \xNN, an older one raw) is shown, not a traceback
+        r = subprocess.run([str(exe), "--json", "--bounds", str(p)], capture_output=True, text=True,
+                           encoding="utf-8", errors="replace", timeout=120)
     except (OSError, subprocess.TimeoutExpired) as e:
         raise ToolError(f"running {exe}: {e}") from e
     if r.returncode != 0:

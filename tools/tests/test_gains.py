@@ -326,6 +326,65 @@ cat "{CASE1}"
     assert rc == 2 and "unknown key" in err
 
 
+def test_scenario_bin_output_that_is_not_utf8(tmp_path, capsys):
+    """A dat-scenario message with a byte that is not UTF-8 (an older one echoed the
+    file's bytes raw) is shown with U+FFFD, exit 2, not a UnicodeDecodeError traceback."""
+    scn = tmp_path / "latin.scn"
+    scn.write_bytes(b"alpha = 20\xe9\n")
+    fake = tmp_path / "dat-scenario"
+    fake.write_bytes(b"#!/bin/sh\nprintf 'latin.scn:1: alpha: bad number \\04720\\351\\047\\n' >&2; exit 2\n")
+    fake.chmod(0o755)
+    rc, out, err = run([scn, "--scenario-bin", fake], capsys)
+    assert rc == 2 and "failed (exit 2): latin.scn:1: alpha: bad number '20\ufffd'" in err, err
+
+
+def test_non_finite_bound_names_the_cause(tmp_path, capsys):
+    d = scenario(CASE1)
+    d["bounds"]["ard_bar"] = None  # how dat-scenario writes an Inf
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 2 and "bounds.ard_bar is not a finite number (null): a norm of the scenario's input signals" in err
+    assert "got None" not in err
+    d = scenario(CASE1, alpha=None)
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 2 and "alpha must be a finite number, got null" in err, err
+    p = tmp_path / "latin.json"
+    p.write_bytes(b'{"name": "\xe9"}')
+    rc, out, err = run(["--json", p], capsys)
+    assert rc == 2 and "latin.json: not UTF-8 text (byte 0xe9 at offset 10)" in err, err
+
+
+@pytest.mark.skipif(not gains.DEFAULT_SCENARIO_BIN.exists(), reason="build/host-double/dat-scenario not built")
+def test_real_dat_scenario_bad_bytes_and_non_finite_inputs(tmp_path):
+    """Through the console script and the real dat-scenario: a Latin-1 byte and an a^r
+    that is not finite at t > 0 both give dat-scenario's file:line message, exit 2."""
+    head = b"algorithm = 1\nn = 3\np = 2\nalpha = 20\ngamma = 5\nbeta = 400\nduration = 2\n"
+    latin = tmp_path / "latin.scn"
+    latin.write_bytes(head.replace(b"alpha = 20", b"alpha = 20\xe9") + b"ar = 0, 0\n")
+    pole = tmp_path / "pole.scn"
+    pole.write_bytes(head + b"ar = 1/(t-1), 0\n")
+    for f, msg in ((latin, f"{latin}:4: alpha: bad number '20\\xe9'"),
+                   (pole, f"{pole}:8: ar: component 0 is not finite at t = 1 s (step 1000) for agent 0 (i = 1)")):
+        r = subprocess.run([entry_point("dat-gains"), str(f)], capture_output=True)
+        err = r.stderr.decode("utf-8")
+        assert r.returncode == 2 and err.endswith(msg + "\n") and "Traceback" not in err, err
+
+
+@pytest.mark.skipif(not gains.DEFAULT_SCENARIO_BIN.exists(), reason="build/host-double/dat-scenario not built")
+def test_real_dat_scenario_huge_finite_inputs(tmp_path):
+    """||a_i^r|| of 1e200 is a finite bound (its square overflows: dat-scenario scales it), and a
+    bound beyond the double range (a_3^r - a_1^r = 2e308) is named, not 'got None'."""
+    head = "algorithm = 1\nn = 3\np = 2\nalpha = 20\ngamma = 5\nbeta = 400\nduration = 1\n"
+    big = tmp_path / "big.scn"
+    big.write_text(head + "ar = 1e200*(i-2), 0\n")
+    b = gains.load_scenario(big)["bounds"]
+    assert b["ar_bar"] == pytest.approx(1e200) and b["ard_bar"] == pytest.approx(2e200), b
+    over = tmp_path / "over.scn"
+    over.write_text(head + "ar = 1e308*(i-2), 0\n")
+    r = subprocess.run([entry_point("dat-gains"), str(over)], capture_output=True, text=True)
+    assert r.returncode == 2 and "bounds.ard_bar is not a finite number (null): a norm" in r.stderr, r.stderr
+    assert "None" not in r.stderr
+
+
 def test_bad_input(tmp_path, capsys):
     rc, out, err = run(["--json", tmp_path / "nope.json"], capsys)
     assert rc == 2 and "No such file" in err
