@@ -46,6 +46,7 @@
  * could not be written), 130 interrupted.
  */
 #include <errno.h>
+#include <fcntl.h>
 #include <float.h>
 #include <getopt.h>
 #include <math.h>
@@ -505,17 +506,45 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
 /* summary.json with the fields of dat-plant's (plant_main.c write_summary),
  * "mode": "batch", plus what only the batch has ("log", "truth_every_logged").
  * Could be shared later with plant_main.c. */
+static int g_summary_fd = -1; /* summary.json.tmp, made by reserve_summary */
+
+static void summary_paths(const char *out_dir, char *path, size_t plen, char *tmp, size_t tlen)
+{
+    snprintf(path, plen, "%s/summary.json", out_dir);
+    snprintf(tmp, tlen, "%s/summary.json.tmp", out_dir);
+}
+
+/* Creates summary.json.tmp before the run, with room for the summary
+ * allocated (posix_fallocate; 8 KiB + 256 bytes an agent, more than a
+ * summary takes), so that a log that fills the disk leaves room for the
+ * summary that reports it.  Best effort: without it (a file system without
+ * fallocate, a disk already full) write_summary writes as before. */
+static void reserve_summary(const char *out_dir, int n)
+{
+    char path[1100], tmp[1110];
+    summary_paths(out_dir, path, sizeof path, tmp, sizeof tmp);
+    g_summary_fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (g_summary_fd >= 0) {
+        (void)posix_fallocate(g_summary_fd, 0, (off_t)8192 + (off_t)256 * n);
+    }
+}
+
 static int write_summary(const plant_t *pl, const char *out_dir, const run_result_t *res, int logged,
                          int truth_every)
 {
     char path[1100], tmp[1110];
-    snprintf(path, sizeof path, "%s/summary.json", out_dir);
-    snprintf(tmp, sizeof tmp, "%s.tmp", path);
-    FILE *f = fopen(tmp, "w");
+    summary_paths(out_dir, path, sizeof path, tmp, sizeof tmp);
+    FILE *f = g_summary_fd >= 0 ? fdopen(g_summary_fd, "w") : fopen(tmp, "w");
     if (!f) {
         fprintf(stderr, "dat-batch: cannot write %s: %s\n", tmp, strerror(errno));
+        if (g_summary_fd >= 0) {
+            close(g_summary_fd);
+            unlink(tmp);
+        }
+        g_summary_fd = -1;
         return -1;
     }
+    g_summary_fd = -1; /* f owns it */
     int sat[SCN_MAX_AGENTS];
     for (int i = 0; i < g_scn.n; ++i) {
         sat[i] = (int)g_ba[i].saturations;
@@ -543,7 +572,9 @@ static int write_summary(const plant_t *pl, const char *out_dir, const run_resul
         sil_json_string(f, res->err);
     }
     fputs("\n}\n", f);
-    if (fclose(f) != 0 || rename(tmp, path) != 0) {
+    /* (fflush and ftruncate: the room reserved beyond the summary goes) */
+    int bad = fflush(f) != 0 || ferror(f) || ftruncate(fileno(f), ftello(f)) != 0;
+    if (fclose(f) != 0 || bad || rename(tmp, path) != 0) {
         fprintf(stderr, "dat-batch: cannot write %s: %s\n", path, strerror(errno));
         unlink(tmp); /* no half-written summary left behind */
         return -1;
@@ -750,6 +781,12 @@ int main(int argc, char **argv)
     sa.sa_handler = on_signal;
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
+    /* a file size limit (ulimit -f) makes write(2) fail with EFBIG, which
+     * stops the run as "log error" like a full disk, instead of SIGXFSZ
+     * killing the process without a summary (before the writer thread is
+     * made: a disposition is the process's) */
+    sa.sa_handler = SIG_IGN;
+    sigaction(SIGXFSZ, &sa, NULL);
 
     fprintf(stderr, "dat-batch: %s: algorithm %d, n = %d, p = %d, %s graph, dt = %g s, %ld steps, %s; run %d\n",
             g_scn.name, g_scn.algorithm, g_scn.n, g_scn.p, g_scn.graph, g_scn.dt, g_scn.steps, DAT_ARITH_NAME,
@@ -758,6 +795,7 @@ int main(int argc, char **argv)
     if (batch_log_open(&bl, no_log ? NULL : log_path, run_no, g_scn.n) != 0) {
         return 1;
     }
+    reserve_summary(out_dir, g_scn.n);
     if (log_control && !no_log) {
         g_ctl_log = &bl;
     }

@@ -49,6 +49,49 @@ int evlog_open(evlog_t *l, const char *path, size_t cap)
     return 0;
 }
 
+static uint32_t get32(const uint8_t *p)
+{
+    return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | (uint32_t)p[3];
+}
+
+/* The first off bytes of the buffer reached the file, and the rest could
+ * not be written.  The file is cut back to the end of the last whole event
+ * among those off bytes (the events in the buffer are walked from their
+ * headers, from l->skip on), and what follows it stays buffered. */
+static void keep_written(evlog_t *l, size_t off)
+{
+    size_t b = l->skip; /* the last event boundary <= off */
+    size_t next = b;    /* the first event boundary >= off */
+    if (b > off) {
+        b = 0; /* (off is within the tail of an event begun in an earlier flush) */
+    } else {
+        while (next < off && next + EVLOG_HEADER <= l->len) {
+            const uint8_t *h = l->buf + next;
+            next += EVLOG_HEADER + (size_t)get32(h + 20) + (size_t)get32(h + 24);
+            if (next <= off) {
+                b = next;
+            }
+        }
+    }
+    size_t keep = b; /* bytes that stay in the file, taken out of the buffer */
+    size_t skip = 0;
+    if (l->skip > 0 || ftruncate(l->fd, l->written + (off_t)b) != 0 ||
+        lseek(l->fd, l->written + (off_t)b, SEEK_SET) != l->written + (off_t)b) {
+        /* (not a file that can be cut: /dev/full, a pipe) what was written
+         * stays written, the rest stays buffered, nothing is written twice */
+        keep = off;
+        skip = next > off ? next - off : 0;
+    }
+    memmove(l->buf, l->buf + keep, l->len - keep);
+    l->len -= keep;
+    l->written += (off_t)keep;
+    l->skip = skip;
+    if (l->rec != (size_t)-1) { /* an event begun: it moves with the buffer */
+        l->rec -= keep;
+        l->data -= keep;
+    }
+}
+
 int evlog_flush(evlog_t *l)
 {
     size_t off = 0;
@@ -59,15 +102,8 @@ int evlog_flush(evlog_t *l)
                 continue;
             }
             int e = errno;
-            if (off > 0 && ftruncate(l->fd, l->written) == 0 && lseek(l->fd, l->written, SEEK_SET) == l->written) {
-                /* the part written is cut off again: the file ends with its
-                 * last whole event and the buffer is kept whole */
-            } else if (off > 0) {
-                /* (not a file that can be cut: /dev/full, a pipe) what was
-                 * not written stays buffered, nothing is written twice */
-                memmove(l->buf, l->buf + off, l->len - off);
-                l->len -= off;
-                l->written += (off_t)off;
+            if (off > 0) {
+                keep_written(l, off);
             }
             errno = e;
             return -1;
@@ -76,6 +112,7 @@ int evlog_flush(evlog_t *l)
     }
     l->written += (off_t)l->len;
     l->len = 0;
+    l->skip = 0;
     return 0;
 }
 

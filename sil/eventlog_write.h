@@ -31,6 +31,8 @@ typedef struct {
     size_t data;       /* offset of its data */
     int64_t eventnum;  /* of the next event */
     off_t written;     /* bytes in the file: whole events (see evlog_flush) */
+    size_t skip;       /* bytes at the start of buf that end an event begun in
+                        * the file (only after a file that cannot be cut) */
 } evlog_t;
 
 /* Creates (or truncates) path with mode 0666 & ~umask, as fopen(path, "w")
@@ -52,11 +54,12 @@ void evlog_end(evlog_t *l, int64_t timestamp, size_t datalen);
 
 /* Writes what is buffered (no fsync, like fflush).  0, or -1 with errno.
  * A write that fails part-way through the buffer (a full disk, a file
- * size limit) leaves the file ending with its last whole event: the part
- * written is cut off again with ftruncate(2), and the buffer stays whole,
- * so a later flush that succeeds writes it after that event.  A file that
- * cannot be cut (not a regular file) keeps the part written, and only the
- * rest stays buffered. */
+ * size limit) leaves the file ending with the last whole event that
+ * reached it: the part of an event written after it is cut off again with
+ * ftruncate(2), and that event and the ones after it stay buffered, so a
+ * later flush that succeeds writes them after it.  A file that cannot be
+ * cut (not a regular file) keeps the part written, and only the rest stays
+ * buffered. */
 int evlog_flush(evlog_t *l);
 
 /* Flushes, closes the file and frees the buffer.  0, or -1 with errno if

@@ -455,18 +455,38 @@ def test_fast_and_checked_paths_fail_alike(tmp_path):
     assert runs["fast"][1:] == runs["checked"][1:]
 
 
+def walk_events(data: bytes) -> int:
+    """The number of events in a log's bytes, asserting that they are whole
+    events numbered 0, 1, 2, ... up to the last byte."""
+    off = events = 0
+    while off < len(data):
+        assert data[off:off + 4] == b"\xed\xa1\xda\x01", f"no event at byte {off}"
+        assert int.from_bytes(data[off + 4:off + 12], "big") == events
+        clen, dlen = int.from_bytes(data[off + 20:off + 24], "big"), int.from_bytes(data[off + 24:off + 28], "big")
+        off += 28 + clen + dlen
+        events += 1
+    assert off == len(data), (off, len(data))
+    return events
+
+
+def assert_readable_log(log: Path):
+    """dat-inspect reads the log with no warning and no torn tail."""
+    res = subprocess.run([str(VENV_BIN / "dat-inspect"), "--json", str(log)], capture_output=True, text=True,
+                         env=ENV, timeout=120)
+    assert res.returncode == 0 and "warning" not in res.stderr, res.stderr
+    assert json.loads(res.stdout)["torn_tail_bytes"] == 0, res.stdout[:500]
+
+
 @pytest.mark.parametrize("inline", [False, True], ids=["writer-thread", "inline"])
 def test_log_write_failure_stops_the_run_as_log_error(inline, tmp_path):
     """A log that cannot be written stops the run: exit 1, the reason on stderr,
     "status": "log error" in summary.json, and what reached the file is readable
     (every TRUTH in it, from step 0 on without a gap) and ends with a whole event.  The failure is made by a
-    file size limit of 1 MiB (RLIMIT_FSIZE, SIGXFSZ ignored, so write(2) fails with
-    EFBIG); case 1's log is 3 MB."""
+    file size limit of 1 MiB (RLIMIT_FSIZE, so write(2) fails with EFBIG; dat-batch ignores
+    SIGXFSZ itself); case 1's log is 3 MB."""
     import resource
-    import signal
 
     def limit():
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, 1 << 20))
 
     out = tmp_path / "run"
@@ -481,16 +501,74 @@ def test_log_write_failure_stops_the_run_as_log_error(inline, tmp_path):
     # the file ends with its last whole event (the part of the failed write
     # that reached the file is cut off again), within the 1 MiB
     data = (out / "log.lcm").read_bytes()
-    off = events = 0
-    while off < len(data):
-        assert data[off:off + 4] == b"\xed\xa1\xda\x01", f"no event at byte {off}"
-        assert int.from_bytes(data[off + 4:off + 12], "big") == events
-        clen, dlen = int.from_bytes(data[off + 20:off + 24], "big"), int.from_bytes(data[off + 24:off + 28], "big")
-        off += 28 + clen + dlen
-        events += 1
-    assert off == len(data) and (1 << 20) - 4096 < len(data) <= 1 << 20, (off, len(data))
+    walk_events(data)
+    assert (1 << 20) - 4096 < len(data) <= 1 << 20, len(data)
     steps = sorted(truth_records(out / "log.lcm"))
     assert len(steps) > 300 and steps == list(range(0, 10 * len(steps), 10)), steps[:5]
+
+
+@pytest.mark.parametrize("inline", [False, True], ids=["writer-thread", "inline"])
+def test_file_size_limit_keeps_every_whole_event_written(inline, tmp_path):
+    """A file size limit that is not a multiple of the 1 MiB buffer (200 KiB +
+    123 bytes; the small scenario's log with every TRUTH is 500 KB, so the one
+    write(2), at the end, fails part-way): dat-batch is not killed by SIGXFSZ
+    (the test does not ignore it: dat-batch must), it exits 1 with "log error"
+    in summary.json, and log.lcm keeps every whole event that reached it: it ends
+    within the last event's length of the limit, on a whole event, and
+    dat-inspect reads it without a warning.  (Before, SIGXFSZ killed dat-batch,
+    exit 153, no summary.json, the log torn at the limit; with SIGXFSZ ignored,
+    the log was cut back to the last whole flush: 0 bytes.)"""
+    import resource
+
+    lim = 200 * 1024 + 123
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (lim, lim))
+
+    out = tmp_path / "run"
+    env = {**ENV, **({"DAT_BATCH_LOG_INLINE": "1"} if inline else {})}
+    res = subprocess.run([str(BIN / "dat-batch"), str(TEST_SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                          "--truth-every", "1"], capture_output=True, text=True, timeout=60, env=env,
+                         preexec_fn=limit)
+    assert res.returncode == 1, (res.returncode, res.stderr)
+    assert "dat-batch: cannot write the log: File too large" in res.stderr, res.stderr
+    assert "log error" in res.stderr.splitlines()[-1], res.stderr
+    assert summary(out)["status"] == "log error"
+    data = (out / "log.lcm").read_bytes()
+    events = walk_events(data)
+    # every whole event within the limit is kept: what is missing is less than one event
+    assert events > 300 and lim - 1000 < len(data) <= lim, (events, len(data))
+    assert_readable_log(out / "log.lcm")
+    steps = sorted(truth_records(out / "log.lcm"))
+    assert steps == list(range(len(steps))), steps[:5]
+
+
+def test_full_disk_keeps_the_log_and_the_summary(tmp_path):
+    """The same on a full file system (a 300 KiB tmpfs in a mount namespace of
+    its own; skipped where one cannot be made): ENOSPC stops the run as "log
+    error", log.lcm keeps every whole event that fitted (it fills the file
+    system up to less than an event and a page), and summary.json, whose room
+    dat-batch reserves before the run, is written."""
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    out = tmp_path / "run"
+    script = (f'mount -t tmpfs -o size=300k tmpfs "{mnt}" || exit 99; '
+              f'"{BIN / "dat-batch"}" "{TEST_SCN / "good" / "small-alg1.scn"}" --out "{mnt}/o" --truth-every 1; '
+              f'rc=$?; cp -r "{mnt}/o" "{out}"; exit $rc')
+    try:
+        res = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=60,
+                             env=ENV)
+    except FileNotFoundError:
+        pytest.skip("no unshare")
+    if res.returncode == 99 or "unshare:" in res.stderr:
+        pytest.skip(f"cannot mount a tmpfs in a mount namespace: {res.stderr.strip()}")
+    assert res.returncode == 1, (res.returncode, res.stderr)
+    assert "dat-batch: cannot write the log: No space left on device" in res.stderr, res.stderr
+    assert summary(out)["status"] == "log error"
+    data = (out / "log.lcm").read_bytes()
+    events = walk_events(data)
+    assert events > 300 and 250 * 1024 < len(data), (events, len(data))
+    assert_readable_log(out / "log.lcm")
 
 
 BAD = sorted((TEST_SCN / "bad").glob("*.scn"))

@@ -9,8 +9,8 @@
  * evlog's file back.  Also: an event begun and not ended is not written,
  * one that can never fit is refused with EMSGSIZE, a failing write
  * (/dev/full) is reported by evlog_flush and evlog_close, and a write that
- * fails part-way (a file size limit) leaves the file ending with a whole
- * event, and loses nothing once writing works again. */
+ * fails part-way (a file size limit) leaves the file ending with the last
+ * whole event that reached it, and loses nothing once writing works again. */
 #include <errno.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -268,14 +268,26 @@ static void test_partial_write(void **state)
     int rc = evlog_flush(&l);
     int err = errno;
     assert_int_equal(setrlimit(RLIMIT_FSIZE, &old), 0);
-    signal(SIGXFSZ, old_handler);
     assert_int_equal(rc, -1);
     assert_int_equal(err, EFBIG);
-    /* the file ends with the 5th event, not in the middle of the 8th */
+    /* the file ends with the 7th event, the last whole one within the
+     * limit (at 973 bytes), not in the middle of the 8th, and not with the
+     * 5th (the previous flush) */
     size_t flen;
     free(read_file(path, &flen));
-    assert_int_equal(flen, 5 * ev);
-    assert_int_equal(count_events(path, (int32_t)len), 5);
+    assert_int_equal(flen, 7 * ev);
+    assert_int_equal(count_events(path, (int32_t)len), 7);
+    /* a second failing flush (the limit still there) keeps them */
+    assert_int_equal(setrlimit(RLIMIT_FSIZE, &lim), 0);
+    errno = 0;
+    rc = evlog_flush(&l);
+    err = errno;
+    assert_int_equal(setrlimit(RLIMIT_FSIZE, &old), 0);
+    assert_int_equal(rc, -1);
+    assert_int_equal(err, EFBIG);
+    free(read_file(path, &flen));
+    assert_int_equal(flen, 7 * ev);
+    signal(SIGXFSZ, old_handler);
     /* the limit gone, nothing is lost and nothing written twice */
     add_events(&l, 10, 2, len);
     assert_int_equal(evlog_close(&l), 0);
