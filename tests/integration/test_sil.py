@@ -408,6 +408,95 @@ def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control
     assert read_log_fully(out / "log.lcm") > 0
 
 
+def long_scenario(tmp_path) -> Path:
+    scn = tmp_path / "long.scn"
+    text = (SCN / "good" / "small-alg1.scn").read_text()
+    scn.write_text(re.sub(r"^duration\s*=.*$", "duration = 300", text, flags=re.M))
+    return scn
+
+
+def assert_whole_events(log: Path):
+    """dat-inspect reads the log without a warning: it ends with a whole event."""
+    res = subprocess.run([str(VENV_BIN / "dat-inspect"), "--json", str(log)], capture_output=True, text=True,
+                         env=ENV, timeout=60)
+    assert res.returncode == 0 and "warning" not in res.stderr, res.stderr
+    assert json.loads(res.stdout)["torn_tail_bytes"] == 0
+
+
+def assert_logger_died_at_once(res, elapsed, out, reason):
+    """The run failed as "logger died" because dat-logger exited 1 on its first
+    write error (not 5 s later, when the launcher's probe was not logged)."""
+    err = res.stderr
+    assert res.returncode == 1, err
+    assert re.search(rf"^dat-logger: cannot write {re.escape(str(out))}/\.log-bus\.lcm: {reason}$", err, re.M), err
+    m = re.search(r"^dat-sil: FAILED: logger \(run bus\) \(pid (\d+)\) exited with code 1$", err, re.M)
+    assert m, err
+    assert "probe" not in err and "could not be written" not in err, err
+    assert elapsed < 8, f"took {elapsed:.2f} s"
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "logger died" and s["dat_achieved"] is False, s
+    assert s["error"] == f"logger (run bus) (pid {m.group(1)}) exited with code 1", s
+
+
+def test_logger_file_size_limit_fails_the_run_at_once(tmp_path):
+    """dat-logger under a file size limit (RLIMIT_FSIZE of 150,077 bytes, set by a
+    --bin-dir wrapper only for the logger, so the launcher, the plant and the
+    agents are not limited): dat-logger ignores SIGXFSZ, so write(2) fails with
+    EFBIG; it names the file and the reason and exits 1 at once, the launcher
+    fails the run as "logger died" naming the logger and its exit, and log.lcm
+    keeps every whole event up to the limit (before: SIGXFSZ killed dat-logger,
+    the log torn at the limit; with SIGXFSZ ignored, the run failed only when
+    the launcher's probe was not logged, 5 s later)."""
+    lim = 150_077
+    # (SIGXFSZ back to its default, which python's start ignores and exec keeps:
+    # dat-logger must ignore it itself)
+    wrapper = (f"#!{sys.executable}\nimport os, resource, signal, sys\n"
+               f"resource.setrlimit(resource.RLIMIT_FSIZE, ({lim}, {lim}))\n"
+               f"signal.signal(signal.SIGXFSZ, signal.SIG_DFL)\n"
+               f"os.execv({str(BIN / 'dat-logger')!r}, [{str(BIN / 'dat-logger')!r}] + sys.argv[1:])\n")
+    bindir = bin_dir_with(tmp_path, "dat-logger", wrapper)
+    out = tmp_path / "long"
+    t0 = time.monotonic()
+    res = subprocess.run([str(BIN / "dat-sil"), str(long_scenario(tmp_path)), "--out", str(out), "--bin-dir",
+                          str(bindir), "--progress", "0"], capture_output=True, text=True, timeout=60, env=ENV)
+    assert_logger_died_at_once(res, time.monotonic() - t0, out, "File too large")
+    assert processes_of_run(out) == []
+    size = (out / "log.lcm").stat().st_size
+    assert lim - 4096 < size <= lim, size
+    assert_whole_events(out / "log.lcm")
+
+
+def test_logger_on_a_full_disk_fails_the_run_at_once(tmp_path):
+    """The same on a full file system: the run-bus log is a symlink into a 300
+    KiB tmpfs (in a mount namespace of its own, with the launcher; skipped where
+    one cannot be made), made by a --bin-dir wrapper before it starts
+    dat-logger; the other outputs are on the test's disk.  ENOSPC ends
+    dat-logger at once (before: it went on, the launcher failed the run only
+    when its probe was not logged 5 s later, and dat-logger counted the lost
+    events when stopped)."""
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    wrapper = (f'#!/bin/sh\nfor a; do f=$a; done\nrm -f "$f" && ln -s "{mnt}/bus.lcm" "$f" || exit 98\n'
+               f'exec "{BIN / "dat-logger"}" "$@"\n')
+    bindir = bin_dir_with(tmp_path, "dat-logger", wrapper)
+    out = tmp_path / "long"
+    script = (f'mount -t tmpfs -o size=300k tmpfs "{mnt}" || exit 99; '
+              f'"{BIN / "dat-sil"}" "{long_scenario(tmp_path)}" --out "{out}" --bin-dir "{bindir}" --progress 0; '
+              f'rc=$?; cp "{mnt}/bus.lcm" "{tmp_path}/bus.lcm"; exit $rc')
+    t0 = time.monotonic()
+    try:
+        res = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=60,
+                             env=ENV)
+    except FileNotFoundError:
+        pytest.skip("no unshare")
+    if res.returncode == 99 or "unshare:" in res.stderr:
+        pytest.skip(f"cannot mount a tmpfs in a mount namespace: {res.stderr.strip()}")
+    assert_logger_died_at_once(res, time.monotonic() - t0, out, "No space left on device")
+    assert processes_of_run(out) == []
+    assert (tmp_path / "bus.lcm").stat().st_size > 250 * 1024
+    assert_whole_events(tmp_path / "bus.lcm")
+
+
 def truth_steps(log):
     import lcm
     from dat import truth_t
