@@ -767,7 +767,9 @@ int main(int argc, char **argv)
     /* the directory is this run's (another run's in it is refused); the
      * previous run's outputs go (log.lcm too with --no-log: no stale log next
      * to this summary; without, it is truncated when the log is opened) */
-    const char *const old_out[] = {summary_path, no_log ? log_path : NULL, NULL};
+    char summary_tmp[1110]; /* a killed run's (reserve_summary) */
+    snprintf(summary_tmp, sizeof summary_tmp, "%s.tmp", summary_path);
+    const char *const old_out[] = {summary_path, summary_tmp, no_log ? log_path : NULL, NULL};
     if (sil_claim_out_dir("dat-batch", out_dir, old_out) != 0) {
         return 2;
     }

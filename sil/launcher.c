@@ -961,7 +961,9 @@ int main(int argc, char **argv)
     snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
     /* the directory is this run's (another run's in it is refused) and the
      * previous run's outputs go, derived ones (CSV, figures) too */
-    const char *const old_out[] = {part_path[0], part_path[1], log_path, summary_path, NULL};
+    char summary_tmp[1110]; /* a killed plant's half-written summary */
+    snprintf(summary_tmp, sizeof summary_tmp, "%s.tmp", summary_path);
+    const char *const old_out[] = {part_path[0], part_path[1], log_path, summary_path, summary_tmp, NULL};
     if (sil_claim_out_dir("dat-sil", out_dir, old_out) != 0) {
         return 2;
     }
