@@ -420,6 +420,59 @@ def test_core_bench_replays_the_run(tmp_path):
 
 # ---------------------------------------------------------------- failures and bad input
 
+@pytest.mark.parametrize("name", ["small-alg1", "batch-alg2"])
+def test_summary_errors_are_the_maxima_recomputed_from_the_trajectory(small_scenarios, name, tmp_path):
+    """max_pos_err and max_vel_err, recomputed from every step's TRUTH (truth_every 1)
+    as the README defines them: the maxima over the final error_window of
+    max_i ||x_i - avg r||_inf and max_i ||v_i - avg v^r||_inf. The window is the
+    last error_window / dt steps and the final state; the step just before it
+    must not count."""
+    scn = scenario_variant(small_scenarios[name], tmp_path / "t1.scn", truth_every="1")
+    out = tmp_path / "run"
+    run_batch(BIN, scn, out)
+    s = summary(out)
+    export(out / "log.lcm", tmp_path / "t.csv")
+    with open(tmp_path / "t.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    n, p, dt = s["n"], s["p"], s["dt"]
+    first = s["steps"] - round(s["error_window_s"] / dt)
+
+    def errors(row):
+        pos = vel = 0.0
+        for k in range(p):
+            ar = sum(float(row[f"r{i}_{k}"]) for i in range(n)) / n
+            avr = sum(float(row[f"vr{i}_{k}"]) for i in range(n)) / n
+            pos = max(pos, max(abs(float(row[f"x{i}_{k}"]) - ar) for i in range(n)))
+            vel = max(vel, max(abs(float(row[f"v{i}_{k}"]) - avr) for i in range(n)))
+        return pos, vel
+
+    per_step = [errors(r) for r in rows]
+    assert len(per_step) == s["steps"] + 1
+    window = per_step[first:]
+    assert s["max_pos_err"] == pytest.approx(max(e[0] for e in window), rel=1e-9, abs=1e-15)
+    assert s["max_vel_err"] == pytest.approx(max(e[1] for e in window), rel=1e-9, abs=1e-15)
+    assert s["final_pos_err"] == pytest.approx(per_step[-1][0], rel=1e-9, abs=1e-15)
+    assert s["error_window_done_s"] == pytest.approx(s["error_window_s"], abs=1e-12)
+    # dat_achieved needs both tolerances: the same run with one of them just below its figure fails
+    for key, fig in (("pos_tol", "max_pos_err"), ("vel_tol", "max_vel_err")):
+        tight = scenario_variant(scn, tmp_path / f"{key}.scn", **{key: repr(s[fig] * 0.999)})
+        run_batch(BIN, tight, tmp_path / key, "--no-log")
+        st = summary(tmp_path / key)
+        assert st["status"] == "ok" and st["dat_achieved"] is False, (key, st)
+
+
+def test_a_run_stopped_before_its_window_has_no_errors(tmp_path):
+    """A run that stops before its final error window reports null errors (not
+    the 0 the maxima start from, which would read as perfect tracking)."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "unstable.scn", beta="100000",
+                           duration="5", error_window="1", name="unstable")
+    out = tmp_path / "run"
+    run_batch(BIN, scn, out, expect_rc=1)
+    s = summary(out)
+    assert s["steps_done"] < 4000, s  # before the window [4, 5] s
+    assert (s["max_pos_err"], s["max_vel_err"], s["error_window_done_s"]) == (None, None, None), s
+
+
 def test_unstable_run_fails_naming_agent_and_step(tmp_path):
     scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "unstable.scn", beta="100000",
                            duration="5", name="unstable")

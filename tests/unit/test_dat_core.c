@@ -789,6 +789,34 @@ static void test_boundary_layer_alg1(void **state)
     assert_near(u0[0], 2.625, TOL_ABS);
 }
 
+/* sat(.) is applied per edge, sum_j sat((w_i - w_j)/eps) (vel-free-control,
+ * vel-free-fil-in with sgn replaced), not to a sum of the differences: with
+ * both neighbours at 0.125 (w_i = 0) each edge gives sat(-0.25) = -0.25.  (The
+ * values of test_boundary_layer_alg1 give the same 0.75 for both readings.) */
+static void test_boundary_layer_alg1_per_edge(void **state)
+{
+    (void)state;
+    // Fixture: beta 3, gamma 0.5, dt 0.125 (default_cfg), eps 0.5
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
+    c.boundary_eps = R(0.5);
+    dat_agent_t a;
+    init_agent(&a, &c);
+    dat_sensors_t s;
+    sensors_zero(&s);
+    dat_neighbor_w_t nw;
+    nw_fill(&nw, 0.0);
+    nw[0][0] = R(0.125);
+    nw[1][0] = R(0.125);
+    double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+
+    // Test
+    step_ok(&a, &s, &nw, u, w);
+
+    // Assert: u = beta (-0.25) + gamma (-0.25 - 0.25) = -1; ups = dt (0.75 + 0.25) = 0.125
+    assert_near(u[0], -1.0, TOL_ABS);
+    assert_near(ups(&a, 0), 0.125, TOL_ABS);
+}
+
 /* A positive but subnormal boundary_eps has no finite 1/eps in float/double:
  * dat_config_validate must refuse it (it once passed, and sat(0 * Inf) = NaN
  * then poisoned u and ups while dat_step returned DAT_OK). */
@@ -1942,6 +1970,7 @@ int main(void)
         cmocka_unit_test(test_sgn_tiny_through_step),
         cmocka_unit_test(test_boundary_layer_alg2),
         cmocka_unit_test(test_boundary_layer_alg1),
+        cmocka_unit_test(test_boundary_layer_alg1_per_edge),
         cmocka_unit_test(test_subnormal_eps_refused_or_finite),
         cmocka_unit_test(test_sum_property_ring10),
         cmocka_unit_test(test_sum_property_path5),

@@ -46,6 +46,10 @@ def test_stride_and_gaps():
     assert _common.infer_stride([0, 1, 2, 3, 10, 11, 12]) == 1
     assert _common.infer_stride([5]) is None
     assert _common.step_gaps([0, 10, 30, 40], 10) == [(10, 30)]
+    # ties: the smallest difference (5 and 10 twice each; the final difference left out)
+    assert _common.infer_stride([0, 5, 10, 20, 30, 31]) == 5
+    # a difference of stride + 1 is a gap (steps need not be multiples of the stride)
+    assert _common.step_gaps([0, 10, 21, 31], 10) == [(10, 21)]
 
 
 def test_registry_covers_all_types(dat):

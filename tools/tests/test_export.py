@@ -138,6 +138,14 @@ def test_foreign_truth_channel_and_bad_event_are_skipped(tmp_path, dat, capsys):
     assert len(read_csv(tmp_path / "a.csv")) == 4
 
 
+def test_lost_count_rounds_up_for_a_gap_off_the_stride(tmp_path, dat, capsys):
+    """Steps 0, 10, 20, 45 at stride 10: 30 and 40 are missing, so 'about 2' (a
+    floor of 25 / 10 would say 1)."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 45]))
+    assert export.main([str(log), "--truth-every", "10"]) == 1
+    assert "about 2 message(s) lost: 20->45" in capsys.readouterr().err
+
+
 def test_explicit_truth_every(tmp_path, dat, capsys):
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 20, 40, 60]))
     assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0

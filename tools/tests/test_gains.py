@@ -122,6 +122,10 @@ def test_case1(capsys):
     ard = scenario(CASE1)["bounds"]["ard_bar"]
     assert f"required > {9 * ard:.4g}, given 5: NOT met" in out
     assert f"required > {beta_req:.4g}, given 400: NOT met" in out
+    req = {c.name: c.required for c in gains.conditions(scenario(CASE1), l2, ln)}  # to the last digits
+    assert (req["alpha"], req["gamma"], req["beta"]) == (pytest.approx(1 / l2, rel=1e-12),
+                                                        pytest.approx(9 * ard, rel=1e-12),
+                                                        pytest.approx(beta_req, rel=1e-12))
     assert "WARNING: 2 sufficient condition(s) of Theorem 3.3 not met (gamma, beta)" in out
     assert "(input bounds: maxima over the run's samples, t = 0 .. 20 s; Assumption 3.1 takes the sup" in out
     assert "reached at t" not in out  # ard_bar is reached at t = 14 s, not at the end
@@ -147,6 +151,11 @@ def test_case2(capsys):
     assert f"required > {math.sqrt(10):.4g}, given 10: met" in out
     assert f"required > {gamma_req:.4g}, given 50: NOT met" in out
     assert f"required > {beta_req:.4g}, given 450: NOT met" in out
+    # the bounds themselves, not only their 4 printed digits (the first term of beta's
+    # is 3e-4 of it: a wrong (alpha - 1) l2 there does not show in the printout)
+    req = {c.name: c.required for c in gains.conditions(scenario(CASE2), l2, ln)}
+    assert req["gamma"] == pytest.approx(gamma_req, rel=1e-12)
+    assert req["beta"] == pytest.approx(beta_req, rel=1e-12)
     assert "average mode" in out
     assert "result: the discretised linear loop is stable" in out
     an = gains.analyse(gains.validate(scenario(CASE2)))
