@@ -223,6 +223,7 @@ def test_small_scenario_batch_equals_lockstep(small_scenarios, name, arith, tmp_
     ("alpha", "100000", "alpha = 100000 is beyond the fixed build's range (|value| must round to at most 65535.99996948242)"),
     ("gamma", "1e-6", "gamma = 1e-06 rounds to 0 in the fixed build"),
     ("upsilon0", "0, 70000", "upsilon0[1] = 70000 is beyond the fixed build's range (|value| must round to at most 65535.99996948242)"),
+    ("upsilon0", "-70000, 0", "upsilon0[0] = -70000 is beyond the fixed build's range (|value| must round to at most 65535.99996948242)"),
     ("boundary_eps", "1e-5", "boundary_eps = 1e-05 rounds to 0 in the fixed build"),
     ("dt", "2", "dt = 2 s cannot be held by the fixed build's period format (Q0.31: 2.3283064365386963e-10 s <= dt < 0.9999999997671694 s)"),
 ])

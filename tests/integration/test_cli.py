@@ -232,3 +232,17 @@ def test_fault_agent_out_of_range_is_a_usage_error(tmp_path, opt):
     res = run([str(BIN / "dat-sil"), str(SMALL), "--out", str(tmp_path / "o"), opt, "4294967296@5"])
     assert res.returncode == 2 and res.stderr == f"dat-sil: {opt} '4294967296@5': expected AGENT@STEP\n", res.stderr
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("length,ok", [(4096, True), (4097, False)])
+def test_scenario_line_length_limit_is_exact(tmp_path, length, ok):
+    """A line of 4096 characters (here a comment) is read; one of 4097 is refused, naming the line."""
+    text = SMALL.read_text()
+    scn = tmp_path / "long-line.scn"
+    scn.write_text("#" + "x" * (length - 1) + "\n" + text)
+    res = run([str(BIN / "dat-scenario"), "--check", str(scn)])
+    if ok:
+        assert res.returncode == 0, res.stderr
+    else:
+        assert res.returncode == 2
+        assert res.stderr == f"{scn}:1: line longer than 4096 characters\n"

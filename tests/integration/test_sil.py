@@ -392,7 +392,7 @@ def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control
     (an EVENT every second that must reach the log) catches it within
     --logger-timeout, names it and its state, and fails the run; the logger is
     continued so that it drains, and log.lcm reads to its end."""
-    extra = ["--logger-timeout", "2"] + (["--log-control"] if log_control else [])
+    extra = ["--logger-timeout", "3"] + (["--log-control"] if log_control else [])
     proc, out = start_long_run(tmp_path, extra=extra)
     loggers = child_pids(proc.pid, "dat-logger")
     assert len(loggers) == (2 if log_control else 1), loggers
@@ -400,10 +400,12 @@ def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control
     victim = next(p for p in loggers if part in Path(f"/proc/{p}/cmdline").read_bytes().decode(errors="replace"))
     err, elapsed = stop_and_wait(proc, victim, 20)
     assert proc.returncode == 1, err
-    assert 1.9 < elapsed < 8, f"took {elapsed:.2f} s"
+    # within the timeout and one probe period (1 s), with 1.5 s to spare for a loaded machine;
+    # twice the timeout would be 6 s and more
+    assert 2.9 < elapsed < 5.5, f"took {elapsed:.2f} s"
     which = "control tap" if log_control else "run bus"
     assert re.search(rf"dat-sil: FAILED: logger \({which}\) \(pid {victim}\) has not written the launcher's "
-                     r"probe to .* within 2\.0 s \(--logger-timeout\); it is stopped", err), err
+                     r"probe to .* within 3\.0 s \(--logger-timeout\); it is stopped", err), err
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
 

@@ -101,6 +101,7 @@ def bad_messages(run: int, prefix: str):
         ("agent", sch, sensor() + b"\0\0\0\0", "decode"),              # trailing bytes
         ("agent", fch, filt(agent=99), "agent"),                       # agent id out of range
         ("agent", fch, filt(agent=-1), "agent"),
+        ("agent", fch, filt(agent=N), "agent"),                        # the first id beyond n - 1
         ("agent", f"{prefix}FILTER_{NOT_NEIGHBOR}", filt(agent=NOT_NEIGHBOR), "neighbor"),
         ("agent", sch, sensor(agent=VICTIM + 1), "agent"),             # addressed to another agent
         ("agent", sch, sensor(step=1), "step"),                        # from the past
@@ -109,6 +110,8 @@ def bad_messages(run: int, prefix: str):
         ("agent", fch, filt(step=10**12), "step"),
         ("agent", sch, sensor(pos=[nan, 0.0, 0.0]), "nonfinite"),
         ("agent", sch, sensor(ar=[0.0, inf, 0.0]), "nonfinite"),
+        ("agent", sch, sensor(rel_pos=[[0.0, 0.0, 0.0], [0.0, nan, 0.0]]), "nonfinite"),
+        ("agent", sch, sensor(t=nan), "nonfinite"),
         ("agent", fch, filt(w=[0.0, -inf, 0.0]), "nonfinite"),
         ("agent", fch, filt(w=[nan, 0.0, 0.0]), "nonfinite"),
         ("agent", sch, sensor(run=run + 1), "run"),                    # another run's id
