@@ -744,24 +744,22 @@ def test_realtime_stall_of_plant_and_agents_blames_nobody(tmp_path):
     assert s["status"] == "ok" and s["realtime"]["plant_missed"] >= 1000, (s["status"], s["realtime"])
 
 
-def test_nonfinite_sensor_data_stop_the_run_naming_the_agent(tmp_path):
-    """a^r = 1/(t - 0.5) is Inf at step 500: the plant does not send data every
-    agent would reject (and then stay silent for the agent timeout) but stops
-    at once, naming agent and step in the words dat-batch uses."""
+def test_inputs_nonfinite_later_in_the_run_are_refused_before_anything_starts(tmp_path):
+    """a^r = 1/(t - 0.5) is Inf at step 500: dat-sil and dat-batch refuse the
+    scenario before anything starts, naming the line, the time, the step and the
+    agent, exit 2 (the run used to start and the plant stopped it at step 500)."""
     from sil_helpers import scenario_with
     scn = scenario_with(tmp_path, "nonfinite-ar", ar="1/(t-0.5), 0")
-    t0 = time.monotonic()
+    line = next(k for k, text in enumerate(scn.read_text().splitlines(), 1) if text.startswith("ar"))
+    msg = f"{scn}:{line}: ar: component 0 is not finite at t = 0.5 s (step 500) for agent 0 (i = 1)"
     res = run_sil(scn, tmp_path / "o", timeout=60)
-    assert res.returncode == 1, res.stderr
-    assert time.monotonic() - t0 < 10
-    msg = "agent 0: step 500 (t = 0.500 s): sensor data rejected (nonfinite)"
-    assert f"plant: {msg}" in res.stderr
-    assert "no command from" not in res.stderr
-    s = json.loads((tmp_path / "o" / "summary.json").read_text())
-    assert s["status"] == "agent error" and s["error"].startswith(msg) and s["steps_done"] == 500
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.strip().splitlines()[-1] == msg, res.stderr
+    assert not (tmp_path / "o").exists()
     b = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(tmp_path / "b")],
                        capture_output=True, text=True, timeout=60, env=ENV)
-    assert b.returncode == 1 and msg in b.stderr  # the same words in both modes
+    assert b.returncode == 2 and b.stderr.strip().splitlines()[-1] == msg, b.stderr  # the same words in both modes
+    assert not (tmp_path / "b").exists()
 
 
 def test_a_diverging_loop_is_named_for_its_nonfinite_commands(tmp_path):
