@@ -428,10 +428,13 @@ def test_summary_errors_are_the_maxima_recomputed_from_the_trajectory(small_scen
     max_i ||x_i - avg r||_inf and max_i ||v_i - avg v^r||_inf. The window is the
     last error_window / dt steps and the final state; the step just before it
     must not count."""
-    scn = scenario_variant(small_scenarios[name], tmp_path / "t1.scn", truth_every="1")
+    # tolerances the run meets (batch-alg2 misses the defaults), so that tightening one must fail it
+    scn = scenario_variant(small_scenarios[name], tmp_path / "t1.scn", truth_every="1", pos_tol="100",
+                           vel_tol="100")
     out = tmp_path / "run"
     run_batch(BIN, scn, out)
     s = summary(out)
+    assert s["status"] == "ok" and s["dat_achieved"] is True, s
     export(out / "log.lcm", tmp_path / "t.csv")
     with open(tmp_path / "t.csv", newline="") as f:
         rows = list(csv.DictReader(f))

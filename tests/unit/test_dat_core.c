@@ -791,8 +791,10 @@ static void test_boundary_layer_alg1(void **state)
 
 /* sat(.) is applied per edge, sum_j sat((w_i - w_j)/eps) (vel-free-control,
  * vel-free-fil-in with sgn replaced), not to a sum of the differences: with
- * both neighbours at 0.125 (w_i = 0) each edge gives sat(-0.25) = -0.25.  (The
- * values of test_boundary_layer_alg1 give the same 0.75 for both readings.) */
+ * both neighbours at 0.125 (w_i = 0) each edge gives sat(-0.25) = -0.25, where
+ * a sat of the running sum would give -0.25 + sat(-0.5) = -0.75.  (The values of
+ * test_boundary_layer_alg1 give 0.75 for that reading too; a sat of the whole
+ * sum, 1 there, is caught by that test.) */
 static void test_boundary_layer_alg1_per_edge(void **state)
 {
     (void)state;
