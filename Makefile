@@ -186,18 +186,17 @@ SCENARIO_NAME := $(basename $(notdir $(SCENARIO_FILE)))
 SIL_OUT := $(BUILD)/sil/$(SCENARIO_NAME)$(if $(filter-out double,$(ARITH)),-$(ARITH))
 SIL_ARGS ?=
 TOOLS_ENV := PYTHONPATH=$(TOP)/$(GEN_PY)
-# what make sil / make batch derive from a run's log (dat-export, dat-plot)
-RUN_PRODUCTS := trajectory.csv positions.png velocities.png tracking_error.png filter.png control.png
 
-# $(call RUN_AND_REPORT,COMMAND,OUT): make sil's and make batch's run. The previous run's outputs
-# in OUT go first (a failed run must not sit beside the last run's log, summary or plots); a run
-# that fails still prints its result line (dat-summary of what summary.json it has) and the
-# program's exit code, and the recipe fails with it; a run without a log (--no-log) gets no
-# trajectory.csv and plots.
+# $(call RUN_AND_REPORT,COMMAND,OUT): make sil's and make batch's run. dat-sil and dat-batch
+# take OUT with a lock and remove the previous run's outputs there (log, summary, and what make derives from the log: sil_run_products in sil/sil_util.c;
+# a failed run must not sit beside the last run's), so make removes nothing itself: a run refused
+# because another one is writing into OUT must not delete that run's files. A run that fails still
+# prints its result line (dat-summary of what summary.json it has; not after exit 2, which means
+# nothing started and the summary there, if any, is an earlier run's) and the program's exit code,
+# and the recipe fails with it; a run without a log (--no-log) gets no trajectory.csv and plots.
 define RUN_AND_REPORT
-@rm -f $(addprefix $(2)/,log.lcm summary.json $(RUN_PRODUCTS))
 @echo '$(1)'; rc=0; $(1) || rc=$$?; if [ $$rc -ne 0 ]; then \
-	    [ ! -f $(2)/summary.json ] || $(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json; \
+	    [ $$rc -eq 2 ] || [ ! -f $(2)/summary.json ] || $(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json; \
 	    echo "make $(@:-run=): the run failed (exit $$rc); what it left is in $(2)/" >&2; exit $$rc; fi
 @if [ -f $(2)/log.lcm ]; then \
 	    echo '$(TOOLS_ENV) $(VENV)/bin/dat-export $(2)/log.lcm -o $(2)/trajectory.csv'; \

@@ -254,6 +254,7 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
         setpgid(0, 0);
         signal(SIGINT, SIG_DFL);
         signal(SIGTERM, SIG_DFL);
+        signal(SIGXFSZ, SIG_DFL); /* ignored by dat-sil only (its merge); a program decides for itself */
         if (log_path) {
             int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND, 0644);
             if (fd >= 0) {
@@ -570,7 +571,19 @@ static int merge_logs(const char *a_path, const char *b_path, const char *out_pa
         }
     }
     if (out) {
+        /* the last buffered events reach the file here: a full disk or a file
+         * size limit (EFBIG: SIGXFSZ is ignored) is an error, not an "ok" log
+         * with a torn tail */
+        int e = 0;
+        if (fflush(out->f) != 0 || ferror(out->f)) {
+            e = errno ? errno : EIO;
+            rc = -1;
+        }
         lcm_eventlog_destroy(out);
+        if (rc != 0) {
+            unlink(out_path); /* the parts stay: "the run's log is left in ..." */
+            errno = e ? e : errno;
+        }
     }
     if (rc == 0) {
         unlink(a_path);
@@ -742,6 +755,9 @@ int main(int argc, char **argv)
     /* a closed stdout or stderr (a pipe into head, a closed terminal) must not
      * kill the run: writes to it fail with EPIPE and the run goes on */
     signal(SIGPIPE, SIG_IGN);
+    /* a file size limit (ulimit -f) makes writing the merged log fail with
+     * EFBIG, which the run reports, instead of killing dat-sil mid-merge */
+    signal(SIGXFSZ, SIG_IGN);
     const char *out_dir = NULL, *bin_dir = NULL, *url = "udpm://239.255.76.67:7667?ttl=0";
     const char *logger = NULL, *faults = NULL, *retransmit_s = NULL, *rt_prio_s = NULL;
     double agent_timeout = -1, progress = 1.0, logger_timeout = 5.0;

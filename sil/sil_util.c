@@ -154,40 +154,27 @@ int sil_claim_out_dir(const char *prog, const char *dir, const char *const old[]
         fprintf(stderr, "%s: cannot create %s: %s; nothing started\n", prog, dir, strerror(errno));
         return 2;
     }
-    char path[1200];
-    if (snprintf(path, sizeof path, "%s/.lock", dir) >= (int)sizeof path) {
-        fprintf(stderr, "%s: output directory path too long: %s; nothing started\n", prog, dir);
-        return 2;
-    }
-    /* never closed: the lock is the process's until it exits (not inherited
-     * by the programs it starts: O_CLOEXEC) */
-    int fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    /* the lock is on the directory itself: no file to leave behind or to be
+     * another user's, and anyone who may read the directory can take it.
+     * Never closed: it is the process's until it exits (not inherited by the
+     * programs it starts: O_CLOEXEC). */
+    int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (fd < 0) {
-        fprintf(stderr, "%s: cannot open %s: %s; nothing started\n", prog, path, strerror(errno));
+        fprintf(stderr, "%s: cannot open %s: %s; nothing started\n", prog, dir, strerror(errno));
         return 2;
     }
     if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
         const int e = errno;
-        char holder[32] = "";
-        ssize_t got = pread(fd, holder, sizeof holder - 1, 0);
-        holder[got > 0 ? got : 0] = '\0';
-        holder[strcspn(holder, "\n")] = '\0';
         if (e == EWOULDBLOCK) {
-            fprintf(stderr, "%s: %s is in use by another run (pid %s, %s); nothing started\n", prog, dir,
-                    holder[0] ? holder : "unknown", path);
+            fprintf(stderr, "%s: %s is in use by another run (a dat-sil or dat-batch writes into it); nothing started\n",
+                    prog, dir);
         } else {
-            fprintf(stderr, "%s: cannot lock %s: %s; nothing started\n", prog, path, strerror(e));
+            fprintf(stderr, "%s: cannot lock %s: %s; nothing started\n", prog, dir, strerror(e));
         }
         close(fd);
         return 2;
     }
-    char pid[32];
-    int len = snprintf(pid, sizeof pid, "%ld\n", (long)getpid());
-    if (ftruncate(fd, 0) != 0 || pwrite(fd, pid, (size_t)len, 0) != len) {
-        fprintf(stderr, "%s: cannot write %s: %s; nothing started\n", prog, path, strerror(errno));
-        close(fd);
-        return 2;
-    }
+    char path[1200];
     /* the previous run's outputs go first; one that cannot be removed (a
      * directory of that name, no permission) would be left to fail the run at
      * its end, or be taken for this run's */

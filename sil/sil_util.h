@@ -41,8 +41,8 @@ void sil_name_missing(char *buf, size_t len, const int *have, int n);
 extern const char *const sil_run_products[];
 
 /* Takes DIR (--out) for this run: creates it (mkdir -p), takes an exclusive
- * lock on DIR/.lock (flock, held until the process exits; the file keeps
- * the pid of its holder) and removes the previous run's outputs: the files
+ * lock on the directory itself (flock, held until the process exits) and
+ * removes the previous run's outputs: the files
  * named in old[] (NULL-terminated, paths) and DIR/<sil_run_products>.  A
  * directory in use by another run (dat-sil or dat-batch) or an output that
  * cannot be removed is refused with "PROG: ...; nothing started" on stderr.

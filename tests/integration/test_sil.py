@@ -805,7 +805,7 @@ def test_previous_output_that_cannot_be_removed_stops_before_start(tmp_path):
     res = run_sil(SCN / "good" / "small-alg1.scn", out, timeout=30)
     assert res.returncode == 2, res.stderr
     assert res.stderr == f"dat-sil: cannot remove the previous {out / 'log.lcm'}: Is a directory; nothing started\n"
-    assert sorted(p.name for p in out.iterdir()) == [".lock", "log.lcm"]  # .lock: the directory's claim
+    assert sorted(p.name for p in out.iterdir()) == ["log.lcm"]
 
 
 def test_a_second_run_into_the_same_directory_is_refused(tmp_path):
@@ -820,15 +820,15 @@ def test_a_second_run_into_the_same_directory_is_refused(tmp_path):
                               "--progress", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
     try:
         deadline = time.monotonic() + 20
-        while not (out / ".lock").exists() or not (out / ".log-bus.lcm").exists():
+        while not (out / ".log-bus.lcm").exists():
             assert first.poll() is None and time.monotonic() < deadline, "the first run did not start"
             time.sleep(0.02)
         for prog in ("dat-sil", "dat-batch"):
             res = subprocess.run([str(BIN / prog), str(SCN / "good" / "small-alg1.scn"), "--out", str(out)],
                                  capture_output=True, text=True, timeout=30, env=ENV)
             assert res.returncode == 2, (prog, res.stderr)
-            assert res.stderr.endswith(f"{prog}: {out} is in use by another run (pid {first.pid}, {out / '.lock'}); "
-                                       "nothing started\n"), res.stderr
+            assert res.stderr.endswith(f"{prog}: {out} is in use by another run (a dat-sil or dat-batch writes "
+                                       "into it); nothing started\n"), res.stderr
         _, err = first.communicate(timeout=120)
     finally:
         if first.poll() is None:
@@ -849,7 +849,7 @@ def test_a_run_removes_the_previous_runs_csv_and_figures(tmp_path):
         (out / name).write_text("earlier\n")
     res = run_sil(SCN / "good" / "small-alg1.scn", out, timeout=60)
     assert res.returncode == 0, res.stderr
-    assert sorted(p.name for p in out.iterdir()) == [".lock", "log.lcm", "notes.txt", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["log.lcm", "notes.txt", "summary.json"]
 
 
 def test_too_few_descriptors_are_named_as_such(tmp_path):
@@ -880,6 +880,31 @@ def test_a_run_stopped_inside_its_error_window_says_how_much_it_covers(tmp_path)
     assert s["max_pos_err"] is not None
     line = subprocess.run([str(VENV_BIN / "dat-summary"), str(out)], capture_output=True, text=True, env=ENV)
     assert " window=0.20/0.50s " in line.stdout, line.stdout
+
+
+def test_a_merged_log_beyond_the_file_size_limit_is_log_incomplete(tmp_path):
+    """--log-control under a file size limit each part fits but the merged log
+    does not: dat-sil used to die of SIGXFSZ mid-merge, leaving a torn log.lcm
+    and a summary saying ok. Now the merge's failure is the run's: log
+    incomplete, exit 1, the two parts kept whole and no torn log.lcm."""
+    import resource
+    ref = tmp_path / "ref"
+    res = run_sil(SCN / "good" / "small-alg1.scn", ref, "--log-control", timeout=60)
+    assert res.returncode == 0, res.stderr
+    merged = (ref / "log.lcm").stat().st_size
+    # the run bus part is small (TRUTH every 10 steps), the control part most of the log
+    out = tmp_path / "o"
+    limit = merged - 20_000
+    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                          "--progress", "0", "--log-control"], capture_output=True, text=True, timeout=60, env=ENV,
+                         preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)))
+    assert res.returncode == 1, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "log incomplete", s
+    assert s["error"] == (f"cannot write {out / 'log.lcm'} (File too large); the run's log is left in "
+                          f"{out / '.log-bus.lcm'} and {out / '.log-control.lcm'}"), s["error"]
+    assert not (out / "log.lcm").exists()
+    assert read_log_fully(out / ".log-bus.lcm") > 0 and read_log_fully(out / ".log-control.lcm") > 0
 
 
 def test_a_closed_stderr_does_not_kill_the_run(tmp_path):
