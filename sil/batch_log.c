@@ -27,6 +27,7 @@ typedef struct {
     _Alignas(64) atomic_int writer_asleep;
     atomic_int stop;
     atomic_int failed;               /* a write failed (reported once) */
+    atomic_int failed_errno;         /* its errno (0: encoding failed), set before failed */
     _Alignas(64) unsigned tail_seen; /* the run's thread's last read of tail */
 } batch_log_impl_t;
 
@@ -79,9 +80,21 @@ static int write_slot(batch_log_t *bl, batch_log_slot_t *sl)
 static void note_failure(batch_log_t *bl, int err)
 {
     batch_log_impl_t *im = bl->impl;
-    if (!atomic_exchange(&im->failed, 1)) {
+    int expect = 0; /* the first failure is the one reported (and kept for the summary) */
+    if (atomic_compare_exchange_strong(&im->failed_errno, &expect, err ? err : -1)) {
         fprintf(stderr, "dat-batch: cannot write the log: %s\n", err ? strerror(err) : "encoding failed");
     }
+    atomic_store(&im->failed, 1); /* after failed_errno: a reader that sees failed sees why */
+}
+
+const char *batch_log_failure(const batch_log_t *bl)
+{
+    const batch_log_impl_t *im = bl->impl;
+    if (!im || !atomic_load(&im->failed)) {
+        return NULL;
+    }
+    int e = atomic_load(&im->failed_errno);
+    return e > 0 ? strerror(e) : "encoding failed";
 }
 
 static int has_failed(const batch_log_t *bl)

@@ -92,4 +92,8 @@ int batch_log_flush(batch_log_t *bl);
 /* Closes the log (after a flush); returns -1 if any write failed. */
 int batch_log_close(batch_log_t *bl);
 
+/* Why the first write failed (strerror of its errno, or "encoding failed"),
+ * NULL if none did; for summary.json's error. */
+const char *batch_log_failure(const batch_log_t *bl);
+
 #endif /* SIL_BATCH_LOG_H */

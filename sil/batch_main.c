@@ -822,6 +822,10 @@ int main(int argc, char **argv)
             rc = 1;
         }
     }
+    if (strcmp(res.status, "log error") == 0 && !res.err[0] && batch_log_failure(&bl)) {
+        /* the summary says why (it already said "log error") */
+        snprintf(res.err, sizeof res.err, "cannot write log.lcm: %s", batch_log_failure(&bl));
+    }
     if (write_summary(&pl, out_dir, &res, !no_log, te) != 0 && rc == 0) {
         rc = 1;
     }

@@ -590,7 +590,7 @@ def test_file_size_limit_keeps_every_whole_event_written(inline, tmp_path):
     assert res.returncode == 1, (res.returncode, res.stderr)
     assert "dat-batch: cannot write the log: File too large" in res.stderr, res.stderr
     assert "log error" in res.stderr.splitlines()[-1], res.stderr
-    assert summary(out)["status"] == "log error"
+    assert (summary(out)["status"], summary(out)["error"]) == ("log error", "cannot write log.lcm: File too large")
     data = (out / "log.lcm").read_bytes()
     events = walk_events(data)
     # every whole event within the limit is kept: what is missing is less than one event
@@ -621,7 +621,7 @@ def test_full_disk_keeps_the_log_and_the_summary(tmp_path):
         pytest.skip(f"cannot mount a tmpfs in a mount namespace: {res.stderr.strip()}")
     assert res.returncode == 1, (res.returncode, res.stderr)
     assert "dat-batch: cannot write the log: No space left on device" in res.stderr, res.stderr
-    assert summary(out)["status"] == "log error"
+    assert (summary(out)["status"], summary(out)["error"]) == ("log error", "cannot write log.lcm: No space left on device")
     data = (out / "log.lcm").read_bytes()
     events = walk_events(data)
     assert events > 300 and 250 * 1024 < len(data), (events, len(data))

@@ -74,9 +74,13 @@ def summary_line(d: dict, path="summary.json") -> str:
     status = d.get("status")
     failed = f" status={json.dumps(status)}" if isinstance(status, str) and status != "ok" else ""
     done, window = d.get("error_window_done_s"), d.get("error_window_s")
+    steps, steps_done = d.get("steps"), d.get("steps_done")
     partial = ""
-    if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in (done, window)) and done < window - 1e-9:
-        partial = f" window={done:.2f}/{window:.2f}s"  # the errors are over a part of the window only
+    nums = (done, window, steps, steps_done)
+    if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in nums) and steps_done < steps:
+        # stopped inside its window: the errors are over a part of it only (a run that
+        # completed covered its whole window, even one error_window / dt rounds)
+        partial = f" window={done:.2f}/{window:.2f}s"
     return (f"result: scenario={d['scenario']}{arith}{failed} max_pos_err={_e(pe)} max_vel_err={_e(ve)}{partial} "
             f"dat_achieved={'true' if d['dat_achieved'] else 'false'} rtf={'n/a' if rtf is None else f'{rtf:.1f}'}")
 

@@ -40,11 +40,15 @@ def test_a_run_stopped_inside_its_window_says_over_how_much(tmp_path, capsys):
     """A run stopped at 6 s of 8 (window 5 s from 3 s): its maxima are over 3 of
     the 5 s; the line says window=3.00/5.00s, a complete window says nothing."""
     p = write(tmp_path, dict(GOOD, status="agent died", dat_achieved=False, error_window_s=5.0,
-                             error_window_done_s=3.0))
+                             error_window_done_s=3.0, steps_done=18000))
     assert summary.main([str(p)]) == 0
     assert capsys.readouterr().out == ('result: scenario=paper-case1 status="agent died" max_pos_err=4.82e-04 '
                                        "max_vel_err=2.99e-02 window=3.00/5.00s dat_achieved=false rtf=5.1\n")
-    p = write(tmp_path, dict(GOOD, error_window_s=5.0, error_window_done_s=5.0))
+    p = write(tmp_path, dict(GOOD, error_window_s=5.0, error_window_done_s=5.0, steps_done=20000))
+    assert summary.main([str(p)]) == 0
+    assert "window=" not in capsys.readouterr().out
+    # a completed run whose error_window is not a whole number of periods (0.5004 s at 1 ms: 500 steps)
+    p = write(tmp_path, dict(GOOD, error_window_s=0.5004, error_window_done_s=0.5, steps_done=20000))
     assert summary.main([str(p)]) == 0
     assert "window=" not in capsys.readouterr().out
 
