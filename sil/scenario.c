@@ -462,7 +462,10 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
         lineno++;
         size_t l = end - pos;
         if (l > SCN_MAX_LINE) {
-            return errf(&c, lineno, "line longer than %d characters", SCN_MAX_LINE);
+            /* a long file with CR-only line endings is one long "line 1": say that */
+            return errf(&c, lineno, lineno == 1 && end == len && memchr(text + pos, '\r', l) != NULL
+                                        ? "line endings are CR only; use LF or CRLF"
+                                        : "line longer than %d characters", SCN_MAX_LINE);
         }
         memcpy(linebuf, text + pos, l);
         linebuf[l] = '\0';
