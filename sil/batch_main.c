@@ -769,7 +769,10 @@ int main(int argc, char **argv)
      * to this summary; without, it is truncated when the log is opened) */
     char summary_tmp[1110]; /* a killed run's (reserve_summary) */
     snprintf(summary_tmp, sizeof summary_tmp, "%s.tmp", summary_path);
-    const char *const old_out[] = {summary_path, summary_tmp, no_log ? log_path : NULL, NULL};
+    char part_bus[1100], part_control[1100]; /* a killed dat-sil's logs in the making */
+    snprintf(part_bus, sizeof part_bus, "%s/.log-bus.lcm", out_dir);
+    snprintf(part_control, sizeof part_control, "%s/.log-control.lcm", out_dir);
+    const char *const old_out[] = {summary_path, summary_tmp, part_bus, part_control, no_log ? log_path : NULL, NULL};
     if (sil_claim_out_dir("dat-batch", out_dir, old_out) != 0) {
         return 2;
     }

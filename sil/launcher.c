@@ -254,7 +254,9 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
         setpgid(0, 0);
         signal(SIGINT, SIG_DFL);
         signal(SIGTERM, SIG_DFL);
-        signal(SIGXFSZ, SIG_DFL); /* ignored by dat-sil only (its merge); a program decides for itself */
+        /* ignored by dat-sil (its merge, its stderr); a program decides for itself */
+        signal(SIGXFSZ, SIG_DFL);
+        signal(SIGPIPE, SIG_DFL);
         if (log_path) {
             int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND, 0644);
             if (fd >= 0) {
@@ -959,12 +961,12 @@ int main(int argc, char **argv)
             }
             fprintf(stderr, "dat-sil: cannot open the %d sockets of the inboxes: %s (n = %d; ulimit -n is %s); "
                     "nothing started\n", DTP_PORTS(g_scn.n), strerror(e), g_scn.n, lim);
-            return 1;
+            return 2; /* nothing started (the output directory untouched): as a bad option */
         }
         if (port_base < 0) {
             fprintf(stderr, "dat-sil: no free block of %d ports for the inboxes: %s; nothing started\n",
                     DTP_PORTS(g_scn.n), strerror(errno));
-            return 1;
+            return 2;
         }
     } else if (port_base < 1024 || port_base + DTP_PORTS(g_scn.n) > 65536) {
         fprintf(stderr, "dat-sil: --port-base must leave room for %d ports in 1024..65535\n", DTP_PORTS(g_scn.n));
@@ -1321,9 +1323,11 @@ int main(int argc, char **argv)
         }
     }
     if (rc != 0) {
-        if (early_exit.pid != 0 && stopped_at - early_exit.at > 0.5) {
+        if (early_exit.pid != 0 && stopped_at - early_exit.at > 3.0) {
             /* long before the run stopped: not the agents' exit on the plant's
-             * EVENT abort, maybe the cause (the plant names it only as silent) */
+             * EVENT abort (after which a real-time plant waits up to 2 s for
+             * the agents' statistics), maybe the cause (the plant names it
+             * only as silent) */
             fprintf(stderr, "dat-sil: note: agent %d (pid %d) exited with code 0 %.2f s after the start, %.2f s before "
                     "the run stopped\n", early_exit.agent, (int)early_exit.pid, early_exit.at,
                     stopped_at - early_exit.at);

@@ -252,7 +252,8 @@ def test_a_long_cr_only_file_is_named_as_cr_only(tmp_path):
     """A CR-only file longer than one line's limit is still named for its line
     endings (it was 'line longer than 4096 characters')."""
     scn = tmp_path / "cr-long.scn"
-    scn.write_bytes((SMALL.read_text() + ("#" + "x" * 200 + "\n") * 25).replace("\n", "\r").encode())
-    res = run([str(BIN / "dat-scenario"), "--check", str(scn)])
-    assert res.returncode == 2
-    assert res.stderr == f"{scn}:1: line endings are CR only; use LF or CRLF\n"
+    for tail in (b"", b"\n"):  # also with one LF at the very end
+        scn.write_bytes((SMALL.read_text() + ("#" + "x" * 200 + "\n") * 25).replace("\n", "\r").encode() + tail)
+        res = run([str(BIN / "dat-scenario"), "--check", str(scn)])
+        assert res.returncode == 2
+        assert res.stderr == f"{scn}:1: line endings are CR only; use LF or CRLF\n", tail

@@ -854,7 +854,8 @@ def test_a_run_removes_the_previous_runs_csv_and_figures(tmp_path):
 
 def test_too_few_descriptors_are_named_as_such(tmp_path):
     """With ulimit -n 16, the n + 2 = 42 inbox sockets of n = 40 cannot be opened:
-    the launcher says so (it said 'no free block of 42 ports'), exit 1, nothing started."""
+    the launcher says so (it said 'no free block of 42 ports'), exit 2 (nothing
+    started, the output directory untouched, as for a bad option)."""
     import resource
     scn = tmp_path / "n40.scn"
     scn.write_text(re.sub(r"(?m)^n\s*=.*$", "n = 40", (SCN / "good" / "small-alg1.scn").read_text()))
@@ -862,7 +863,7 @@ def test_too_few_descriptors_are_named_as_such(tmp_path):
     res = subprocess.run([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0"], capture_output=True,
                          text=True, timeout=30, env=ENV,
                          preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_NOFILE, (16, 16)))
-    assert res.returncode == 1, res.stderr
+    assert res.returncode == 2, res.stderr
     assert res.stderr.endswith("dat-sil: cannot open the 42 sockets of the inboxes: Too many open files (n = 40; "
                                "ulimit -n is 16); nothing started\n"), res.stderr
     assert not out.exists()
