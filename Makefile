@@ -190,20 +190,25 @@ TOOLS_ENV := PYTHONPATH=$(TOP)/$(GEN_PY)
 # $(call RUN_AND_REPORT,COMMAND,OUT): make sil's and make batch's run. dat-sil and dat-batch
 # take OUT with a lock and remove the previous run's outputs there (log, summary, and what make derives from the log: sil_run_products in sil/sil_util.c;
 # a failed run must not sit beside the last run's), so make removes nothing itself: a run refused
-# because another one is writing into OUT must not delete that run's files. A run that fails still
+# because another one is writing into OUT must not delete that run's files. The recipe holds the
+# same lock (flock on OUT, passed to the program as DAT_OUT_LOCK_FD) from before the run until the
+# export and the plots are done, in one shell. A run that fails still
 # prints its result line (dat-summary of what summary.json it has; not after exit 2, which means
 # nothing started and the summary there, if any, is an earlier run's) and the program's exit code,
 # and the recipe fails with it; a run without a log (--no-log) gets no trajectory.csv and plots.
 define RUN_AND_REPORT
-@echo '$(1)'; rc=0; $(1) || rc=$$?; if [ $$rc -ne 0 ]; then \
+@mkdir -p $(2) 2>/dev/null; lock=; if [ -d $(2) ]; then exec 9<$(2); \
+	    flock -n 9 || { echo "make $(@:-run=): $(2) is in use by another run (a dat-sil or dat-batch writes into it); nothing started" >&2; exit 2; }; \
+	    lock=DAT_OUT_LOCK_FD=9; fi; \
+	echo '$(1)'; rc=0; env $$lock $(1) || rc=$$?; if [ $$rc -ne 0 ]; then \
 	    [ $$rc -eq 2 ] || [ ! -f $(2)/summary.json ] || $(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json; \
-	    echo "make $(@:-run=): the run failed (exit $$rc); what it left is in $(2)/" >&2; exit $$rc; fi
-@if [ -f $(2)/log.lcm ]; then \
+	    echo "make $(@:-run=): the run failed (exit $$rc); what it left is in $(2)/" >&2; exit $$rc; fi; \
+	if [ -f $(2)/log.lcm ]; then \
 	    echo '$(TOOLS_ENV) $(VENV)/bin/dat-export $(2)/log.lcm -o $(2)/trajectory.csv'; \
 	    $(TOOLS_ENV) $(VENV)/bin/dat-export $(2)/log.lcm -o $(2)/trajectory.csv || exit $$?; \
 	    echo '$(TOOLS_ENV) $(VENV)/bin/dat-plot $(2)'; $(TOOLS_ENV) $(VENV)/bin/dat-plot $(2) || exit $$?; \
-	else echo "make $(@:-run=): no log.lcm (--no-log): no trajectory.csv and no plots"; fi
-@$(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json
+	else echo "make $(@:-run=): no log.lcm (--no-log): no trajectory.csv and no plots"; fi; \
+	$(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json
 endef
 
 # On a fresh machine pkg-config, liblcm-dev, ... arrive during `make sil` or

@@ -148,6 +148,28 @@ void sil_name_missing(char *buf, size_t len, const int *have, int n)
 const char *const sil_run_products[] = {"trajectory.csv", "positions.png", "velocities.png", "tracking_error.png",
                                         "filter.png", "control.png", NULL};
 
+/* DAT_OUT_LOCK_FD=N: descriptor N is open on dir and its caller (make sil's
+ * recipe) holds the directory's lock through it, for the run and what it does
+ * with the outputs afterwards; flock through the same open file succeeds, a
+ * new open() of dir would conflict with it.  -1 if unset or another file. */
+static int inherited_lock_fd(const char *dir)
+{
+    const char *v = getenv("DAT_OUT_LOCK_FD");
+    if (!v || !*v) {
+        return -1;
+    }
+    char *end;
+    errno = 0;
+    long fd = strtol(v, &end, 10);
+    struct stat a, b;
+    if (*end || errno || fd < 0 || fd > 1024 || fstat((int)fd, &a) != 0 || stat(dir, &b) != 0 ||
+        !S_ISDIR(a.st_mode) || a.st_dev != b.st_dev || a.st_ino != b.st_ino) {
+        return -1;
+    }
+    (void)fcntl((int)fd, F_SETFD, FD_CLOEXEC); /* not passed on to the run's processes */
+    return (int)fd;
+}
+
 int sil_claim_out_dir(const char *prog, const char *dir, const char *const old[])
 {
     if (sil_mkdirs(dir) != 0) {
@@ -158,7 +180,10 @@ int sil_claim_out_dir(const char *prog, const char *dir, const char *const old[]
      * another user's, and anyone who may read the directory can take it.
      * Never closed: it is the process's until it exits (not inherited by the
      * programs it starts: O_CLOEXEC). */
-    int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    int fd = inherited_lock_fd(dir);
+    if (fd < 0) {
+        fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    }
     if (fd < 0) {
         fprintf(stderr, "%s: cannot open %s: %s; nothing started\n", prog, dir, strerror(errno));
         return 2;

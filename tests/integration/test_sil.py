@@ -839,6 +839,37 @@ def test_a_second_run_into_the_same_directory_is_refused(tmp_path):
     assert read_log_fully(out / "log.lcm") > 0
 
 
+def test_a_lock_held_by_the_caller_is_passed_down(tmp_path):
+    """make sil holds the directory's lock from before the run until its plots are
+    made and passes it as DAT_OUT_LOCK_FD: the program takes the lock through that
+    descriptor; without it (or with a descriptor of another directory) the held
+    lock refuses the run as another run's."""
+    import fcntl
+    out = tmp_path / "o"
+    out.mkdir()
+    other = tmp_path / "other"
+    other.mkdir()
+    fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+    ofd = os.open(other, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        argv = [str(BIN / "dat-batch"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out), "--no-log"]
+        for env_fd, want in ((fd, 0), (None, 2), (ofd, 2)):
+            env = dict(ENV, DAT_OUT_LOCK_FD=str(env_fd)) if env_fd is not None else ENV
+            res = subprocess.run(argv, capture_output=True, text=True, timeout=60, env=env, pass_fds=(fd, ofd))
+            assert res.returncode == want, (env_fd, res.stderr)
+            if want == 2:
+                assert "is in use by another run" in res.stderr, res.stderr
+        # dat-sil too
+        res = subprocess.run(
+            [str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out), "--progress", "0"],
+            capture_output=True, text=True, timeout=120, env=dict(ENV, DAT_OUT_LOCK_FD=str(fd)), pass_fds=(fd,))
+        assert res.returncode == 0, res.stderr
+    finally:
+        os.close(fd)
+        os.close(ofd)
+
+
 def test_a_run_removes_the_previous_runs_csv_and_figures(tmp_path):
     """dat-sil run by hand into a directory that held a make sil run: the earlier
     trajectory.csv and figures (made from the earlier log) go with it."""
