@@ -270,6 +270,25 @@ def test_fixed_far_from_origin_counts_the_same_in_both_modes(tmp_path):
     assert summary(lock)["saturations"] == 0 and summary(lock)["status"] == "ok"
 
 
+def test_saturations_total_is_the_sum_over_agents(small_scenarios, tmp_path):
+    """Algorithm 2 (it reads x_i and r_i) 70 km from the origin in the fixed build:
+    every agent's conversions clamp, and summary.json's total is the sum of the
+    per-agent counts (not, say, the last agent's)."""
+    if not (BIN_FIXED / "dat-batch").exists():
+        pytest.skip(f"no fixed build in {BIN_FIXED}")
+    scn = scenario_variant(small_scenarios["batch-alg2"], tmp_path / "far2.scn", x0="70000 + 0.3*i, -0.1*i, 0",
+                           r0="70000 + 0.1*i, 0.2, 0", duration="0.1")
+    out = tmp_path / "run"
+    res = subprocess.run([str(BIN_FIXED / "dat-batch"), str(scn), "--out", str(out), "--no-log"],
+                         capture_output=True, text=True, timeout=120, env=ENV)
+    assert res.returncode == 0, res.stderr
+    s = summary(out)
+    assert s["status"] == "ok", s
+    per = s["saturations_per_agent"]
+    assert len(per) == s["n"] and sum(1 for v in per if v > 0) >= 2, per
+    assert s["saturations"] == sum(per), (s["saturations"], per)
+
+
 def test_agent_checks_only_the_values_its_configuration_uses():
     """dat-agent (fixed): kappa is Algorithm 2's gain and upsilon0's third
     component is beyond p = 2, so neither is checked for an Algorithm 1 agent
