@@ -197,10 +197,12 @@ TOOLS_ENV := PYTHONPATH=$(TOP)/$(GEN_PY)
 # nothing started and the summary there, if any, is an earlier run's) and the program's exit code,
 # and the recipe fails with it; a run without a log (--no-log) gets no trajectory.csv and plots.
 define RUN_AND_REPORT
-@mkdir -p $(2) 2>/dev/null; lock=; if [ -d $(2) ]; then exec 9<$(2); \
+@made=; [ -e $(2) ] || { mkdir -p $(2) 2>/dev/null && made=1; }; lock=; \
+	if [ -d $(2) ] && { exec 9<$(2); } 2>/dev/null; then \
 	    flock -n 9 || { echo "make $(@:-run=): $(2) is in use by another run (a dat-sil or dat-batch writes into it); nothing started" >&2; exit 2; }; \
 	    lock=DAT_OUT_LOCK_FD=9; fi; \
-	echo '$(1)'; rc=0; env $$lock $(1) || rc=$$?; if [ $$rc -ne 0 ]; then \
+	echo '$(1)'; rc=0; env $$lock $(1) || rc=$$?; [ $$rc -ne 2 ] || [ -z "$$made" ] || rmdir $(2) 2>/dev/null; \
+	if [ $$rc -ne 0 ]; then \
 	    [ $$rc -eq 2 ] || [ ! -f $(2)/summary.json ] || $(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json; \
 	    echo "make $(@:-run=): the run failed (exit $$rc); what it left is in $(2)/" >&2; exit $$rc; fi; \
 	if [ -f $(2)/log.lcm ]; then \

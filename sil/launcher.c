@@ -254,9 +254,14 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
         setpgid(0, 0);
         signal(SIGINT, SIG_DFL);
         signal(SIGTERM, SIG_DFL);
-        /* ignored by dat-sil (its merge, its stderr); a program decides for itself */
+        /* ignored by dat-sil (its merge, its stderr): the project's agent and
+         * plant decide for themselves (the tests see it if one does not); a
+         * logger may be Debian's lcm-logger, which would die of a closed
+         * stderr at its exit message, so it keeps SIGPIPE ignored */
         signal(SIGXFSZ, SIG_DFL);
-        signal(SIGPIPE, SIG_DFL);
+        if (kind != KIND_LOGGER) {
+            signal(SIGPIPE, SIG_DFL);
+        }
         if (log_path) {
             int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND, 0644);
             if (fd >= 0) {
@@ -1120,8 +1125,9 @@ int main(int argc, char **argv)
     struct {
         pid_t pid;
         int agent;
-        double at; /* s since the start of the run */
-    } early_exit = {0, -1, 0.0};
+        double at;      /* s since the start of the run */
+        double next_at; /* the next agent's exit with code 0, -1 until then */
+    } early_exit = {0, -1, 0.0, -1.0};
     double plant_end = 0;
     logwatch_t watch[2];
     memset(watch, 0, sizeof watch);
@@ -1199,6 +1205,8 @@ int main(int argc, char **argv)
                 early_exit.pid = c->pid;
                 early_exit.agent = c->agent;
                 early_exit.at = sil_now() - run_t0;
+            } else if (early_exit.next_at < 0) {
+                early_exit.next_at = sil_now() - run_t0;
             }
             continue;
         }
@@ -1323,11 +1331,12 @@ int main(int argc, char **argv)
         }
     }
     if (rc != 0) {
-        if (early_exit.pid != 0 && stopped_at - early_exit.at > 3.0) {
-            /* long before the run stopped: not the agents' exit on the plant's
-             * EVENT abort (after which a real-time plant waits up to 2 s for
-             * the agents' statistics), maybe the cause (the plant names it
-             * only as silent) */
+        const double next = early_exit.next_at >= 0 ? early_exit.next_at : stopped_at;
+        if (early_exit.pid != 0 && next - early_exit.at > 0.5) {
+            /* alone, long before the next agent's exit (on the plant's EVENT
+             * abort every agent exits within milliseconds of the others, also
+             * when a real-time plant then waits for their statistics): maybe
+             * the cause, which the plant names only as silent */
             fprintf(stderr, "dat-sil: note: agent %d (pid %d) exited with code 0 %.2f s after the start, %.2f s before "
                     "the run stopped\n", early_exit.agent, (int)early_exit.pid, early_exit.at,
                     stopped_at - early_exit.at);

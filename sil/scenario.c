@@ -463,7 +463,7 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
         size_t l = end - pos;
         if (l > SCN_MAX_LINE) {
             /* a long file with CR-only line endings is one long "line 1": say that */
-            return errf(&c, lineno, lineno == 1 && memchr(text + pos, '\r', l) != NULL
+            return errf(&c, lineno, lineno == 1 && memchr(text + pos, '\r', l - (text[end - 1] == '\r')) != NULL
                                         ? "line endings are CR only; use LF or CRLF"
                                         : "line longer than %d characters", SCN_MAX_LINE);
         }

@@ -149,10 +149,12 @@ const char *const sil_run_products[] = {"trajectory.csv", "positions.png", "velo
                                         "filter.png", "control.png", NULL};
 
 /* DAT_OUT_LOCK_FD=N: descriptor N is open on dir and its caller (make sil's
- * recipe) holds the directory's lock through it, for the run and what it does
- * with the outputs afterwards; flock through the same open file succeeds, a
- * new open() of dir would conflict with it.  -1 if unset or another file. */
-static int inherited_lock_fd(const char *dir)
+ * recipe) holds the directory's lock through it, for the run and for what it
+ * does with the outputs afterwards.  flock through that open file succeeds
+ * where a new open() of dir would conflict with the caller's lock.  The
+ * variable is removed (the run's processes do not see it) and N is not
+ * passed on to them.  -1 if unset, not a number or not an open descriptor. */
+static int passed_lock_fd(void)
 {
     const char *v = getenv("DAT_OUT_LOCK_FD");
     if (!v || !*v) {
@@ -161,17 +163,22 @@ static int inherited_lock_fd(const char *dir)
     char *end;
     errno = 0;
     long fd = strtol(v, &end, 10);
-    struct stat a, b;
-    if (*end || errno || fd < 0 || fd > 1024 || fstat((int)fd, &a) != 0 || stat(dir, &b) != 0 ||
-        !S_ISDIR(a.st_mode) || a.st_dev != b.st_dev || a.st_ino != b.st_ino) {
+    unsetenv("DAT_OUT_LOCK_FD");
+    if (*end || errno || fd < 0 || fd > 65535 || fcntl((int)fd, F_SETFD, FD_CLOEXEC) != 0) {
         return -1;
     }
-    (void)fcntl((int)fd, F_SETFD, FD_CLOEXEC); /* not passed on to the run's processes */
     return (int)fd;
+}
+
+static int same_file(int fd, int other)
+{
+    struct stat a, b;
+    return fstat(fd, &a) == 0 && fstat(other, &b) == 0 && a.st_dev == b.st_dev && a.st_ino == b.st_ino;
 }
 
 int sil_claim_out_dir(const char *prog, const char *dir, const char *const old[])
 {
+    const int passed = passed_lock_fd();
     if (sil_mkdirs(dir) != 0) {
         fprintf(stderr, "%s: cannot create %s: %s; nothing started\n", prog, dir, strerror(errno));
         return 2;
@@ -180,16 +187,20 @@ int sil_claim_out_dir(const char *prog, const char *dir, const char *const old[]
      * another user's, and anyone who may read the directory can take it.
      * Never closed: it is the process's until it exits (not inherited by the
      * programs it starts: O_CLOEXEC). */
-    int fd = inherited_lock_fd(dir);
-    if (fd < 0) {
-        fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    }
+    int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (fd < 0) {
         fprintf(stderr, "%s: cannot open %s: %s; nothing started\n", prog, dir, strerror(errno));
         return 2;
     }
-    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
-        const int e = errno;
+    int locked = flock(fd, LOCK_EX | LOCK_NB) == 0;
+    int e = locked ? 0 : errno;
+    if (!locked && e == EWOULDBLOCK && passed >= 0 && same_file(passed, fd)) {
+        /* held: by the caller through the descriptor it passed (then this
+         * succeeds), or by another run (then it fails too) */
+        locked = flock(passed, LOCK_EX | LOCK_NB) == 0;
+        e = locked ? 0 : errno;
+    }
+    if (!locked) {
         if (e == EWOULDBLOCK) {
             fprintf(stderr, "%s: %s is in use by another run (a dat-sil or dat-batch writes into it); nothing started\n",
                     prog, dir);

@@ -257,3 +257,13 @@ def test_a_long_cr_only_file_is_named_as_cr_only(tmp_path):
         res = run([str(BIN / "dat-scenario"), "--check", str(scn)])
         assert res.returncode == 2
         assert res.stderr == f"{scn}:1: line endings are CR only; use LF or CRLF\n", tail
+
+
+def test_a_crlf_file_with_a_long_first_line_is_a_long_line(tmp_path):
+    """CRLF line endings are fine: a first line longer than 4096 characters in a
+    CRLF file is named as too long, not as CR-only (its CR ends the line)."""
+    scn = tmp_path / "crlf-long.scn"
+    scn.write_bytes((("#" + "x" * 5000 + "\n") + SMALL.read_text()).replace("\n", "\r\n").encode())
+    res = run([str(BIN / "dat-scenario"), "--check", str(scn)])
+    assert res.returncode == 2
+    assert res.stderr == f"{scn}:1: line longer than 4096 characters\n"

@@ -295,6 +295,25 @@ def test_an_agent_that_exits_0_before_joining_is_noted(tmp_path):
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
 
+def test_an_agent_that_exits_0_mid_run_is_noted(tmp_path):
+    """An agent (a wrapper) that exits 0 in the middle of the run: the plant names
+    it as silent after its agent timeout (1 s), and the launcher adds that it had
+    exited with code 0 a second before the others (which exit together on the
+    plant's abort)."""
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          "#!/bin/sh\ncase \" $* \" in *' --id 2 '*) "
+                          f"{BIN / 'dat-agent'} \"$@\" & sleep 1; kill -9 $!; exit 0;; esac\n"
+                          f"exec {BIN / 'dat-agent'} \"$@\"\n")
+    scn = tmp_path / "long.scn"
+    scn.write_text(re.sub(r"(?m)^duration\s*=.*$", "duration = 30", (SCN / "good" / "small-alg1.scn").read_text()))
+    out = tmp_path / "o"
+    res = run_sil(scn, out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert re.search(r"dat-sil: note: agent 2 \(pid \d+\) exited with code 0 \d+\.\d\d s after the start", res.stderr), \
+        res.stderr
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
 def test_a_plant_that_never_starts_the_run_is_named_after_the_agents_join_timeout(tmp_path):
     """A plant that hangs before step 0 (a wrapper that sleeps): the agents give up
     after their --join-timeout, which dat-sil sets to twice the plant's join
@@ -939,13 +958,15 @@ def test_a_merged_log_beyond_the_file_size_limit_is_log_incomplete(tmp_path):
     assert read_log_fully(out / ".log-bus.lcm") > 0 and read_log_fully(out / ".log-control.lcm") > 0
 
 
-def test_a_closed_stderr_does_not_kill_the_run(tmp_path):
+@pytest.mark.parametrize("logger", [[], ["--logger", "/usr/bin/lcm-logger"]], ids=["dat-logger", "lcm-logger"])
+def test_a_closed_stderr_does_not_kill_the_run(tmp_path, logger):
     """dat-sil ... 2>&1 | head: the reader goes away; the launcher and the plant
     used to die of SIGPIPE at their next progress line (no log.lcm, no summary).
-    Now the run completes and leaves its outputs."""
+    Now the run completes and leaves its outputs, also with Debian's lcm-logger
+    (which prints at its exit and does not ignore SIGPIPE itself)."""
     out = tmp_path / "o"
     proc = subprocess.Popen([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
-                             "--progress", "0.01"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=ENV)
+                             "--progress", "0.01", *logger], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=ENV)
     proc.stdout.readline()
     proc.stdout.close()  # the pipe's only reader is gone
     assert proc.wait(timeout=120) == 0
