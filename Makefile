@@ -188,7 +188,7 @@ SIL_ARGS ?=
 TOOLS_ENV := PYTHONPATH=$(TOP)/$(GEN_PY)
 
 # $(call RUN_AND_REPORT,COMMAND,OUT): make sil's and make batch's run. dat-sil and dat-batch
-# take OUT with a lock and remove the previous run's outputs there (log, summary, and what make derives from the log: sil_run_products in sil/sil_util.c;
+# take OUT with a lock and remove the previous run's outputs there (log, summary, and what make derives from the log: run_outputs in sil/sil_util.c;
 # a failed run must not sit beside the last run's), so make removes nothing itself: a run refused
 # because another one is writing into OUT must not delete that run's files. The recipe holds the
 # same lock (flock on OUT, passed to the program as DAT_OUT_LOCK_FD) from before the run until the

@@ -761,19 +761,12 @@ int main(int argc, char **argv)
     if (bench) {
         return core_bench(bench_steps, (int)repeat);
     }
-    char log_path[1100], summary_path[1100];
+    char log_path[1100];
     snprintf(log_path, sizeof log_path, "%s/log.lcm", out_dir);
-    snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
     /* the directory is this run's (another run's in it is refused); the
      * previous run's outputs go (log.lcm too with --no-log: no stale log next
      * to this summary; without, it is truncated when the log is opened) */
-    char summary_tmp[1110]; /* a killed run's (reserve_summary) */
-    snprintf(summary_tmp, sizeof summary_tmp, "%s.tmp", summary_path);
-    char part_bus[1100], part_control[1100]; /* a killed dat-sil's logs in the making */
-    snprintf(part_bus, sizeof part_bus, "%s/.log-bus.lcm", out_dir);
-    snprintf(part_control, sizeof part_control, "%s/.log-control.lcm", out_dir);
-    const char *const old_out[] = {summary_path, summary_tmp, part_bus, part_control, no_log ? log_path : NULL, NULL};
-    if (sil_claim_out_dir("dat-batch", out_dir, old_out) != 0) {
+    if (sil_claim_out_dir("dat-batch", out_dir, no_log) != 0) {
         return 2;
     }
     int32_t run_no = (int32_t)(run_id >= 0 ? run_id : (long)(getpid() & 0x7fffffff));

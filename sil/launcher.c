@@ -983,11 +983,8 @@ int main(int argc, char **argv)
     snprintf(part_path[1], sizeof part_path[1], "%s/.log-control.lcm", out_dir);
     snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
     /* the directory is this run's (another run's in it is refused) and the
-     * previous run's outputs go, derived ones (CSV, figures) too */
-    char summary_tmp[1110]; /* a killed plant's half-written summary */
-    snprintf(summary_tmp, sizeof summary_tmp, "%s.tmp", summary_path);
-    const char *const old_out[] = {part_path[0], part_path[1], log_path, summary_path, summary_tmp, NULL};
-    if (sil_claim_out_dir("dat-sil", out_dir, old_out) != 0) {
+     * previous run's outputs go, log.lcm and derived ones (CSV, figures) too */
+    if (sil_claim_out_dir("dat-sil", out_dir, 1) != 0) {
         return 2;
     }
     const double run_t0 = sil_now();

@@ -145,8 +145,11 @@ void sil_name_missing(char *buf, size_t len, const int *have, int n)
     }
 }
 
-const char *const sil_run_products[] = {"trajectory.csv", "positions.png", "velocities.png", "tracking_error.png",
-                                        "filter.png", "control.png", NULL};
+/* sil_claim_out_dir's list (log.lcm apart); the CSV and the figures are
+ * what make sil and make batch derive from the log (dat-export, dat-plot) */
+static const char *const run_outputs[] = {".log-bus.lcm", ".log-control.lcm", "summary.json", "summary.json.tmp",
+                                          "trajectory.csv", "positions.png", "velocities.png", "tracking_error.png",
+                                          "filter.png", "control.png", NULL};
 
 /* DAT_OUT_LOCK_FD=N: descriptor N is open on dir and its caller (make sil's
  * recipe) holds the directory's lock through it, for the run and for what it
@@ -176,7 +179,18 @@ static int same_file(int fd, int other)
     return fstat(fd, &a) == 0 && fstat(other, &b) == 0 && a.st_dev == b.st_dev && a.st_ino == b.st_ino;
 }
 
-int sil_claim_out_dir(const char *prog, const char *dir, const char *const old[])
+static int remove_previous(const char *prog, const char *dir, const char *name)
+{
+    char path[1200];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    if (unlink(path) != 0 && errno != ENOENT) {
+        fprintf(stderr, "%s: cannot remove the previous %s: %s; nothing started\n", prog, path, strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+int sil_claim_out_dir(const char *prog, const char *dir, int remove_log)
 {
     const int passed = passed_lock_fd();
     if (sil_mkdirs(dir) != 0) {
@@ -210,23 +224,15 @@ int sil_claim_out_dir(const char *prog, const char *dir, const char *const old[]
         close(fd);
         return 2;
     }
-    char path[1200];
     /* the previous run's outputs go first; one that cannot be removed (a
      * directory of that name, no permission) would be left to fail the run at
      * its end, or be taken for this run's */
-    for (int pass = 0; pass < 2; ++pass) {
-        const char *const *names = pass == 0 ? old : sil_run_products;
-        for (int k = 0; names && names[k]; ++k) {
-            if (pass == 0) {
-                snprintf(path, sizeof path, "%s", names[k]);
-            } else {
-                snprintf(path, sizeof path, "%s/%s", dir, names[k]);
-            }
-            if (unlink(path) != 0 && errno != ENOENT) {
-                fprintf(stderr, "%s: cannot remove the previous %s: %s; nothing started\n", prog, path,
-                        strerror(errno));
-                return 2;
-            }
+    if (remove_log && remove_previous(prog, dir, "log.lcm") != 0) {
+        return 2;
+    }
+    for (int k = 0; run_outputs[k]; ++k) {
+        if (remove_previous(prog, dir, run_outputs[k]) != 0) {
+            return 2;
         }
     }
     return 0;

@@ -35,18 +35,15 @@ int sil_opt_finite(const char *prog, const char *opt, const char *text, double *
  * them (then ", ..."), into buf ("" if none). */
 void sil_name_missing(char *buf, size_t len, const int *have, int n);
 
-/* What a run writes into its output directory besides log.lcm and
- * summary.json: dat-export's CSV and dat-plot's figures (made from the log
- * afterwards, by make sil or by hand); NULL-terminated. */
-extern const char *const sil_run_products[];
-
 /* Takes DIR (--out) for this run: creates it (mkdir -p), takes an exclusive
  * lock on the directory itself (flock, held until the process exits) and
- * removes the previous run's outputs: the files
- * named in old[] (NULL-terminated, paths) and DIR/<sil_run_products>.  A
- * directory in use by another run (dat-sil or dat-batch) or an output that
- * cannot be removed is refused with "PROG: ...; nothing started" on stderr.
- * Returns 0, or 2 (bad output directory). */
-int sil_claim_out_dir(const char *prog, const char *dir, const char *const old[]);
+ * removes the previous run's outputs there: summary.json (and a killed
+ * run's summary.json.tmp), dat-sil's part logs .log-bus.lcm and
+ * .log-control.lcm (left by a killed dat-sil), what is made from the log
+ * afterwards (dat-export's trajectory.csv, dat-plot's figures), and log.lcm
+ * if remove_log.  A directory in use by another run (dat-sil or dat-batch)
+ * or an output that cannot be removed is refused with "PROG: ...; nothing
+ * started" on stderr.  Returns 0, or 2 (bad output directory). */
+int sil_claim_out_dir(const char *prog, const char *dir, int remove_log);
 
 #endif /* SIL_UTIL_H */
