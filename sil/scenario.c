@@ -454,6 +454,19 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
     if (len >= 3 && memcmp(text, "\xEF\xBB\xBF", 3) == 0) {
         pos = 3; /* a UTF-8 byte order mark (some editors write one): not part of line 1 */
     }
+    {
+        /* CR-only line endings (a CR not followed by LF, and no LF but maybe
+         * a last one): the whole file would be one "line 1", which the checks
+         * below would call too long or a line with a stray CR */
+        int bare_cr = 0, inner_lf = 0;
+        for (size_t q = pos; q < len; ++q) {
+            bare_cr |= text[q] == '\r' && (q + 1 == len || text[q + 1] != '\n');
+            inner_lf |= text[q] == '\n' && q + 1 < len;
+        }
+        if (bare_cr && !inner_lf) {
+            return errf(&c, 1, "line endings are CR only; use LF or CRLF");
+        }
+    }
     while (pos < len) {
         size_t end = pos;
         while (end < len && text[end] != '\n') {
@@ -462,10 +475,7 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
         lineno++;
         size_t l = end - pos;
         if (l > SCN_MAX_LINE) {
-            /* a long file with CR-only line endings is one long "line 1": say that */
-            return errf(&c, lineno, lineno == 1 && memchr(text + pos, '\r', l - (text[end - 1] == '\r')) != NULL
-                                        ? "line endings are CR only; use LF or CRLF"
-                                        : "line longer than %d characters", SCN_MAX_LINE);
+            return errf(&c, lineno, "line longer than %d characters", SCN_MAX_LINE);
         }
         memcpy(linebuf, text + pos, l);
         linebuf[l] = '\0';
@@ -474,17 +484,15 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
             return errf(&c, lineno, "NUL byte in line");
         }
         {
-            /* a CR before the line's last non-blank character: CR-only line
-             * endings (then the whole file is "line 1"), or a stray CR; one
-             * at the end (CRLF) is blank and trimmed below */
+            /* a CR before the line's last non-blank character: a stray CR (CR-only
+             * line endings are refused above); one at the end (CRLF) is blank
+             * and trimmed below */
             size_t last = l;
             while (last > 0 && isspace((unsigned char)linebuf[last - 1])) {
                 last--;
             }
             if (memchr(linebuf, '\r', last) != NULL) {
-                return errf(&c, lineno, memchr(text, '\n', len) == NULL
-                                            ? "line endings are CR only; use LF or CRLF"
-                                            : "carriage return (CR) inside the line (CR-only line endings?); use LF or CRLF");
+                return errf(&c, lineno, "carriage return (CR) inside the line (CR-only line endings?); use LF or CRLF");
             }
         }
         char *hash = strchr(linebuf, '#');
