@@ -549,7 +549,9 @@ static int write_summary(const plant_t *pl, const char *out_dir, const run_resul
     for (int i = 0; i < g_scn.n; ++i) {
         sat[i] = (int)g_ba[i].saturations;
     }
-    sil_summary_common(f, &g_scn, pl, res->status, "batch", DAT_ARITH_NAME, res->wall, res->cpu, sat);
+    /* every agent's id.run is the run's number (main), the log's too */
+    sil_summary_common(f, &g_scn, pl, (int)g_ba[0].id.run, res->status, "batch", DAT_ARITH_NAME, res->wall, res->cpu,
+                       sat);
     fprintf(f, ",\n  \"truth_every\": %d", truth_every); /* the TRUTH stride (in the log, if written) */
     fprintf(f, ",\n  \"rejected\": 0,\n  \"rejected_by_plant\": 0,\n  \"rejected_per_agent\": [");
     for (int i = 0; i < g_scn.n; ++i) {

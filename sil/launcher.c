@@ -181,7 +181,7 @@ static void summary_mark_failed(const char *path, const char *status, const char
  * so that every failed run (but one whose logger did not start: nothing else
  * was) has one, with its status and
  * message; no errors (null), dat_achieved false. */
-static void summary_write_launcher(const char *path, const char *status, const char *msg, int realtime,
+static void summary_write_launcher(const char *path, int run, const char *status, const char *msg, int realtime,
                                    double wall_s)
 {
     char tmp[1200];
@@ -193,7 +193,7 @@ static void summary_write_launcher(const char *path, const char *status, const c
     sil_json_string(o, g_scn.name);
     fputs(",\n  \"scenario_file\": ", o);
     sil_json_string(o, g_scn.path);
-    fputs(",\n  \"status\": ", o);
+    fprintf(o, ",\n  \"run\": %d,\n  \"status\": ", run);
     sil_json_string(o, status);
     fprintf(o, ",\n  \"written_by\": \"dat-sil (the plant wrote no summary)\",\n  \"mode\": \"%s\"",
             realtime ? "realtime" : "lockstep");
@@ -1324,7 +1324,7 @@ int main(int argc, char **argv)
         if (access(summary_path, F_OK) == 0) {
             summary_mark_failed(summary_path, g_fail_status, g_fail_msg);
         } else {
-            summary_write_launcher(summary_path, g_fail_status, g_fail_msg, realtime, sil_now() - run_t0);
+            summary_write_launcher(summary_path, run, g_fail_status, g_fail_msg, realtime, sil_now() - run_t0);
         }
     }
     if (rc != 0) {

@@ -385,8 +385,8 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
     for (int i = 0; i < g_scn.n; ++i) {
         total_rej += c->agent_rejected[i];
     }
-    sil_summary_common(f, &g_scn, &c->pl, status, c->realtime ? "realtime" : "lockstep", c->arith, wall, -1.0,
-                       c->saturations);
+    sil_summary_common(f, &g_scn, &c->pl, c->run, status, c->realtime ? "realtime" : "lockstep", c->arith, wall,
+                       -1.0, c->saturations);
     fprintf(f, ",\n  \"truth_every\": %d", g_scn.truth_every); /* the TRUTH stride in the log (dat-export) */
     fprintf(f, ",\n  \"rejected\": %ld,\n  \"rejected_by_plant\": %ld,\n  \"rejected_per_agent\": [", total_rej, c->rejected);
     for (int i = 0; i < g_scn.n; ++i) {

@@ -14,8 +14,8 @@ static void num(FILE *f, const char *key, double v)
     sil_json_double(f, v);
 }
 
-void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, const char *status, const char *mode,
-                        const char *arith, double wall, double cpu_s, const int *saturations)
+void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, int run, const char *status,
+                        const char *mode, const char *arith, double wall, double cpu_s, const int *saturations)
 {
     int achieved = !pl->nonfinite && pl->max_pos_err <= scn->pos_tol && pl->max_vel_err <= scn->vel_tol &&
                    strcmp(status, "ok") == 0;
@@ -28,7 +28,7 @@ void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, const
     sil_json_string(f, scn->name);
     fputs(",\n  \"scenario_file\": ", f);
     sil_json_string(f, scn->path);
-    fprintf(f, ",\n  \"status\": ");
+    fprintf(f, ",\n  \"run\": %d,\n  \"status\": ", run);
     sil_json_string(f, status);
     fprintf(f, ",\n  \"mode\": \"%s\",\n  \"arith\": ", mode);
     sil_json_string(f, arith);

@@ -13,10 +13,12 @@
 
 /* Writes "{" and the common fields, from "scenario" through
  * "saturations_per_agent" (the array closed), without a trailing comma or
- * newline.  mode: "lockstep", "realtime" or "batch"; wall: the run's wall time
+ * newline.  run: the run number of every message in the run's log (its
+ * channels' prefix DAT_<run>_), so that a tool can tell a summary.json of
+ * another run next to a log; mode: "lockstep", "realtime" or "batch"; wall: the run's wall time
  * in s; cpu_s: the process's CPU time in s, or a negative value to leave
  * cpu_s/rtf_cpu out; saturations[i]: agent i's count. */
-void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, const char *status, const char *mode,
-                        const char *arith, double wall, double cpu_s, const int *saturations);
+void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, int run, const char *status,
+                        const char *mode, const char *arith, double wall, double cpu_s, const int *saturations);
 
 #endif /* SIL_SUMMARY_H */

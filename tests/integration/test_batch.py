@@ -353,6 +353,7 @@ def test_batch_log_has_the_run_bus_messages_and_tools_read_it(small_scenarios, t
     assert events == [("start", ""), ("end", "ok")]
     assert [m.step for m in truths] == list(range(0, 1001, 10))
     assert len({m.run for m in truths + hellos}) == 1
+    assert json.loads((out / "summary.json").read_text())["run"] == truths[0].run  # ties the summary to its log
     # dat-plot draws from it as from a lockstep run
     res = subprocess.run([str(VENV_BIN / "dat-plot"), str(out)], capture_output=True, text=True, env=ENV,
                          timeout=300)

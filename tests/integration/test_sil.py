@@ -157,6 +157,13 @@ def test_small_run_log_reads_to_end_and_matches_summary(small_run, tmp_path):
     err = max(abs(last[f"x{i}_{k}"] - avg_r[k]) for i in range(3) for k in range(2))
     summary = json.loads((out / "summary.json").read_text())
     assert err == pytest.approx(summary["final_pos_err"], rel=1e-12, abs=1e-15)
+    # summary.json's run is the run of the log's messages (a tool tells a
+    # summary of another run by it): every channel is DAT_<run>_...
+    import lcm
+
+    channels = {e.channel for e in lcm.EventLog(str(out / "log.lcm"), "r")}
+    assert {f"DAT_{summary['run']}_TRUTH", f"DAT_{summary['run']}_EVENT"} <= channels, channels
+    assert all(c.startswith(f"DAT_{summary['run']}_") for c in channels), channels
 
 
 def test_same_scenario_twice_is_byte_identical(small_run, tmp_path):
@@ -814,6 +821,8 @@ def test_plant_that_exits_0_without_a_summary_fails_the_run_with_one(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert (s["status"], s["error"], s["dat_achieved"]) == ("plant failed", want, False), s
     assert s["written_by"].startswith("dat-sil") and s["max_pos_err"] is None
+    log_channels = {e.channel for e in __import__("lcm").EventLog(str(out / "log.lcm"), "r")}
+    assert log_channels and all(c.startswith(f"DAT_{s['run']}_") for c in log_channels), (s, log_channels)
 
 
 def test_previous_output_that_cannot_be_removed_stops_before_start(tmp_path):

@@ -20,7 +20,9 @@ TRUTH, TRUTH of more than one run (different `run` fields or channel
 prefixes), inconsistent n/dim, duplicate steps, or missing steps: a
 difference between consecutive TRUTH steps larger than the TRUTH stride.
 The stride (truth_every) is --truth-every N, or the run's summary.json next to
-the log (`truth_every`, dat-batch's `truth_every_logged`), or else the most
+the log (`truth_every`, dat-batch's `truth_every_logged`; not when that
+summary's `run` is not the log's: a summary of another run is named in a
+warning and not used), or else the most
 common step difference seen (the last difference, to the final step, may be
 shorter; a log that lost every other TRUTH cannot be told from one with twice
 the stride this way).  The first TRUTH must be at step 0 (the plant publishes
@@ -102,11 +104,13 @@ def decode_truth(dat, data):
     return Truth(run, step, t, n, dim, *a)
 
 
-def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_from=""):
+def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_from="", stride_run=None):
     """The run's TRUTH messages, validated and sorted by step (see module doc).
     With allow_gaps, missing steps are reported through warn(message) instead
     of raising ToolError (dat-plot; dat-export --allow-gaps). stride_from: where
-    truth_every came from, for the message (e.g. " from summary.json")."""
+    truth_every came from, for the message (e.g. " from summary.json");
+    stride_run: the run truth_every is of (summary.json's run), or None: a
+    stride of another run than the log's is not used (a warning says so)."""
     dat = load_dat_types()
     fp = dat.truth_t._get_packed_fingerprint()
     msgs, channels, end_steps = [], set(), {}
@@ -145,6 +149,11 @@ def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_
                         "export one run per log")
     if len(channels) > 1:
         raise ToolError(f"the log holds TRUTH on several channels ({', '.join(sorted(p + 'TRUTH' for p in channels))})")
+    if truth_every is not None and stride_run is not None and stride_run != runs[0]:
+        if warn is not None:
+            warn(f"truth_every{stride_from} is of run {stride_run}, the log's TRUTH of run {runs[0]} "
+                 "(a summary of another run): not used, the stride is inferred")
+        truth_every, stride_from = None, ""
     n, dim = msgs[0].n, msgs[0].dim
     if not (1 <= dim <= 3) or n < 1:
         raise ToolError(f"TRUTH step {msgs[0].step}: bad n={n} or dim={dim}")
@@ -249,8 +258,10 @@ def _open_output(path):
 
 
 def summary_truth_every(log):
-    """The TRUTH stride of the run in the summary.json next to log (dat-sil's
-    `truth_every`, dat-batch's `truth_every_logged`), or None."""
+    """(stride, run): the TRUTH stride of the run in the summary.json next to
+    log (dat-sil's `truth_every`, dat-batch's `truth_every_logged`), or None,
+    and that summary's `run` (the run number of its log's messages), or None
+    (no summary, or one written before summary.json had it)."""
     from pathlib import Path
 
     from .summary import read_summary
@@ -258,9 +269,14 @@ def summary_truth_every(log):
     try:
         _, s = read_summary(Path(log).parent / "summary.json")
     except ToolError:  # none, or not a summary: the stride is inferred
-        return None
-    v = s.get("truth_every_logged", s.get("truth_every")) if isinstance(s, dict) else None
-    return v if isinstance(v, int) and not isinstance(v, bool) and v >= 1 else None
+        return None, None
+    if not isinstance(s, dict):
+        return None, None
+
+    def integer(v, lo):
+        return v if isinstance(v, int) and not isinstance(v, bool) and v >= lo else None
+
+    return integer(s.get("truth_every_logged", s.get("truth_every")), 1), integer(s.get("run"), 0)
 
 
 def _main(argv):
@@ -314,12 +330,13 @@ def _export(a, events, buf):
         count = write_channel_csv(events, a.channel, buf, a.utime)
         what = f"{count} messages of {a.channel}"
     else:
-        every, source = a.truth_every, ""
+        every, source, run = a.truth_every, "", None
         if every is None:
-            every = summary_truth_every(a.log)
+            every, run = summary_truth_every(a.log)
             source = " from summary.json" if every else ""
         msgs = collect_truth(events, every, a.allow_gaps,
-                             warn=lambda m: print(f"dat-export: warning: {m}", file=sys.stderr), stride_from=source)
+                             warn=lambda m: print(f"dat-export: warning: {m}", file=sys.stderr), stride_from=source,
+                             stride_run=run)
         write_truth_csv(msgs, buf)
         what = f"{len(msgs)} TRUTH rows (steps {msgs[0].step}..{msgs[-1].step}, n={msgs[0].n}, p={msgs[0].dim})"
     return what

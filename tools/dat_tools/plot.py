@@ -29,7 +29,8 @@ over time instead (one panel per component, initial values as squares and
 dot at t = 0), in place of the 2-D plane plot of p = 2.
 --pdf writes PDF instead of PNG.  The TRUTH at the final step carries
 u = w = 0 (no command exists for it); it is left out of filter/control plots.
-The title comes from RUN_DIR/summary.json when there is one.
+The title comes from RUN_DIR/summary.json when there is one of the log's run
+(its `run`).
 """
 
 from __future__ import annotations
@@ -360,6 +361,8 @@ def _title(run_dir: Path, msgs):
     if s.is_file():
         try:
             _, d = read_summary(s)
+            if isinstance(d.get("run"), int) and d["run"] != msgs[0].run:
+                raise ToolError("a summary of another run")  # its scenario and status are not this log's
             parts = [str(d.get("scenario", run_dir.name))]
             if "algorithm" in d:
                 parts.append(f"Algorithm {d['algorithm']}")

@@ -123,6 +123,21 @@ def test_stride_from_summary_json_catches_every_other_truth_lost(tmp_path, dat, 
     assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0  # ignored: inferred
 
 
+def test_stride_of_a_summary_of_another_run_is_not_used(tmp_path, dat, capsys):
+    """summary.json's run ties it to its log: the stride of a summary of
+    another run (copied next to this log) is named in a warning and not used;
+    that of the log's own run is."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 20, 40, 60]))
+    (tmp_path / "summary.json").write_text(f'{{"run": {RUN + 1}, "truth_every": 10}}')
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0  # inferred 20: whole
+    err = capsys.readouterr().err
+    assert f"truth_every from summary.json is of run {RUN + 1}, the log's TRUTH of run {RUN}" in err, err
+    (tmp_path / "summary.json").write_text(f'{{"run": {RUN}, "truth_every": 10}}')
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 1
+    err = capsys.readouterr().err
+    assert "larger than the stride 10 (truth_every from summary.json)" in err and "another run" not in err, err
+
+
 def test_foreign_truth_channel_and_bad_event_are_skipped(tmp_path, dat, capsys):
     """A log of a shared bus: another system's GPS_TRUTH (not a dat.truth_t) is
     skipped with a note (it failed the export); an EVENT that does not decode is

@@ -233,3 +233,20 @@ def test_decade_ticks():
     t = plot._decade_ticks(-1e301, 1e301, linthresh=1.0)
     assert 0.0 in t and len(t) <= 9 and max(t) == 1e300 and min(t) == -1e300
     assert not any(0 < abs(v) < 1e50 for v in t)  # no decade label on top of 0
+
+
+def test_title_from_the_summary_of_the_log_s_run_only(tmp_path):
+    """The figures' title is the summary's scenario (and a failed run's
+    status) when summary.json is of the log's run, or has no run (older
+    summaries); a summary of another run next to the log is not used."""
+    from types import SimpleNamespace
+
+    d = tmp_path / "dir"
+    d.mkdir()
+    msgs = [SimpleNamespace(run=7)]
+    (d / "summary.json").write_text(json.dumps({"scenario": "case", "algorithm": 1, "status": "agent died", "run": 7}))
+    assert plot._title(d, msgs) == "case, Algorithm 1, agent died"
+    (d / "summary.json").write_text(json.dumps({"scenario": "case", "algorithm": 2}))
+    assert plot._title(d, msgs) == "case, Algorithm 2"
+    (d / "summary.json").write_text(json.dumps({"scenario": "case", "algorithm": 1, "run": 8}))
+    assert plot._title(d, msgs) == "dir (run 7)"
