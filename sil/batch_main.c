@@ -699,9 +699,9 @@ out:
     return rc;
 }
 
-static void usage(void)
+static void usage(FILE *f)
 {
-    fprintf(stderr, "usage: dat-batch SCENARIO --out DIR [--truth-every N] [--no-log] [--log-control] [--progress S]\n"
+    fprintf(f, "usage: dat-batch SCENARIO --out DIR [--truth-every N] [--no-log] [--log-control] [--progress S]\n"
                     "                 [--run ID]\n"
                     "       dat-batch SCENARIO --core-bench [--bench-steps S] [--repeat R]\n");
 }
@@ -733,19 +733,25 @@ int main(int argc, char **argv)
         case 'L': log_control = 1; break;
         case 'S': bad = sil_opt_long("dat-batch", "--bench-steps", optarg, 1, 100000, &bench_steps); break;
         case 'R': bad = sil_opt_long("dat-batch", "--repeat", optarg, 1, 10000, &repeat); break;
-        case 'h': usage(); return 0;
-        default: usage(); return 2;
+        case 'h': usage(stdout); return 0;
+        default: usage(stderr); return 2;
         }
         if (bad) {
             return 2;
         }
     }
     if (optind + 1 != argc || (!bench && !out_dir)) {
-        usage();
+        usage(stderr);
         return 2;
     }
     if (no_log && log_control) {
         fprintf(stderr, "dat-batch: --log-control logs the control messages into the log, which --no-log does not write\n");
+        return 2;
+    }
+    if (bench && (out_dir || no_log || log_control || truth_every > 0)) {
+        /* it writes nothing: an --out would be silently ignored */
+        fprintf(stderr, "dat-batch: --core-bench writes no run: --out, --no-log, --log-control and --truth-every "
+                        "are not for it\n");
         return 2;
     }
     char err[SCN_ERR_LEN];

@@ -608,13 +608,39 @@ static void fmt_list(char *buf, size_t len, const int *v, int n)
     }
 }
 
-static void usage(void)
+/* The usage lines (to stderr after a usage error); with full, for --help (to
+ * stdout), what each option does and its default. */
+static void usage(FILE *f, int full)
 {
-    fprintf(stderr, "usage: dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S]\n"
-                    "               [--logger-timeout S]\n"
-                    "               [--progress S] [--logger PATH] [--port-base PORT] [--log-control]\n"
-                    "               [--realtime [--rt-priority P]] [--retransmit-ms MS] [--faults SPEC]\n"
-                    "               [--kill-agent I@K] [--restart-agent I@K] [--multi-host]\n");
+    fprintf(f, "usage: dat-sil SCENARIO --out DIR [--bin-dir DIR] [--url URL] [--agent-timeout S]\n"
+               "               [--logger-timeout S]\n"
+               "               [--progress S] [--logger PATH] [--port-base PORT] [--log-control]\n"
+               "               [--realtime [--rt-priority P]] [--retransmit-ms MS] [--faults SPEC]\n"
+               "               [--kill-agent I@K] [--restart-agent I@K] [--multi-host]\n");
+    if (!full) {
+        return;
+    }
+    fputs("\nRuns SCENARIO as n dat-agent processes and a dat-plant over LCM, lockstep (deterministic)\n"
+          "unless --realtime; writes DIR/log.lcm (the run bus, by the logger) and DIR/summary.json.\n"
+          "  --out DIR             run directory (created; refused while another run uses it)\n"
+          "  --bin-dir DIR         where dat-agent, dat-plant and dat-logger are (default: dat-sil's own directory)\n"
+          "  --url URL             run bus (default udpm://239.255.76.67:7667?ttl=0; ttl > 0 needs --multi-host)\n"
+          "  --port-base PORT      first port of the n+2 inboxes (default: a free block chosen per run)\n"
+          "  --agent-timeout S     how long the plant waits for an agent's answer (default and 0: 1 s, n/33 s if longer)\n"
+          "  --logger-timeout S    a logger must log the launcher's probe within S (default 5; 0: no watch)\n"
+          "  --retransmit-ms MS    re-send period of missing messages (default 10 in the plant, 5 in the agents)\n"
+          "  --progress S          progress line every S s (default 1; 0: none)\n"
+          "  --logger PATH         run-bus logger (default dat-logger; /usr/bin/lcm-logger works)\n"
+          "  --log-control         also log every SENSOR/FILTER/COMMAND (not lossless at full speed)\n"
+          "  --realtime            free-running: each agent on its own 1/dt timer, the plant on wall time\n"
+          "  --rt-priority P       real-time mode's SCHED_FIFO priority (default 10 where permitted; 0: normal)\n"
+          "  --faults SPEC         lockstep fault injection: drop=P,dup=P,reorder=P,delay=P:STEPS,seed=N\n"
+          "  --kill-agent I@K      agent I kills itself at step K (the run fails naming it)\n"
+          "  --restart-agent I@K   agent I is replaced at step K by a freshly initialised one\n"
+          "  --multi-host          allow a run bus with ttl > 0 (agents on other machines)\n"
+          "Exit: 0 run completed (see dat_achieved in summary.json), 1 a process died or went silent (named),\n"
+          "2 bad scenario or option (nothing started), 130 interrupted.\n",
+          f);
 }
 
 /* "I@K" -> agent I, step K */
@@ -829,12 +855,12 @@ int main(int argc, char **argv)
                 return 2;
             }
             break;
-        case 'h': usage(); return 0;
-        default: usage(); return 2;
+        case 'h': usage(stdout, 1); return 0;
+        default: usage(stderr, 0); return 2;
         }
     }
     if (optind + 1 != argc || !out_dir) {
-        usage();
+        usage(stderr, 0);
         return 2;
     }
     if (faults) {
@@ -848,7 +874,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "dat-sil: --rt-priority needs --realtime and a priority in 0..99 (0: normal priority)\n");
         return 2;
     }
+    if (realtime && (faults || kill_agent >= 0 || restart_agent >= 0)) {
+        fprintf(stderr, "dat-sil: fault injection is for lockstep mode (not with --realtime)\n");
+        return 2;
+    }
     static char rt_default[8];
+    char rt_line[256] = ""; /* printed with the run's first line, once nothing can refuse it */
     if (realtime) {
         /* real-time mode: SCHED_FIFO 10 by default when this process may use
          * it, normal priority with --rt-priority 0; one line says which */
@@ -860,11 +891,12 @@ int main(int argc, char **argv)
         }
         int p = atoi(rt_prio_s);
         if (p > 0) {
-            fprintf(stderr, "dat-sil: real-time mode: agents and plant under SCHED_FIFO priority %d (%s; --rt-priority 0: normal priority)\n",
-                    p, explicit_prio ? "--rt-priority" : "default");
+            snprintf(rt_line, sizeof rt_line,
+                     "dat-sil: real-time mode: agents and plant under SCHED_FIFO priority %d (%s; --rt-priority 0: normal priority)\n",
+                     p, explicit_prio ? "--rt-priority" : "default");
         } else {
-            fprintf(stderr, "dat-sil: real-time mode: agents and plant at normal priority (SCHED_OTHER; %s)\n",
-                    explicit_prio ? "--rt-priority 0" : why);
+            snprintf(rt_line, sizeof rt_line, "dat-sil: real-time mode: agents and plant at normal priority (SCHED_OTHER; %s)\n",
+                     explicit_prio ? "--rt-priority 0" : why);
         }
         g_rt_prio_s = p > 0 ? rt_prio_s : NULL;
         rt_prio_s = g_rt_prio_s;
@@ -905,10 +937,6 @@ int main(int argc, char **argv)
     }
     if (kill_agent >= 0 && kill_agent == restart_agent) {
         fprintf(stderr, "dat-sil: --kill-agent and --restart-agent name the same agent\n");
-        return 2;
-    }
-    if (realtime && (faults || kill_agent >= 0 || restart_agent >= 0)) {
-        fprintf(stderr, "dat-sil: fault injection is for lockstep mode (not with --realtime)\n");
         return 2;
     }
     /* every agent's configuration as its dat-agent will build it (this build's
@@ -1017,6 +1045,7 @@ int main(int argc, char **argv)
     fprintf(stderr, "dat-sil: %s: algorithm %d, n = %d, p = %d, %s graph, dt = %g s, %ld steps; run %d, ports %d..%d%s\n",
             g_scn.name, g_scn.algorithm, g_scn.n, g_scn.p, g_scn.graph, g_scn.dt, g_scn.steps, run, port_base,
             port_base + DTP_PORTS(g_scn.n) - 1, realtime ? ", real-time mode" : "");
+    fputs(rt_line, stderr);
 
     /* 1. the loggers, and proof that each is receiving.  The run bus (HELLO,
      * TRUTH, EVENT) is low-rate, so its lcm-logger never falls behind; with

@@ -749,7 +749,8 @@ int main(int argc, char **argv)
         {"run", 1, 0, 'r'}, {"prefix", 1, 0, 'P'}, {"url", 1, 0, 'u'}, {"out", 1, 0, 'o'},
         {"join-timeout", 1, 0, 'J'}, {"agent-timeout", 1, 0, 'T'}, {"retransmit-ms", 1, 0, 'R'},
         {"progress", 1, 0, 'p'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'},
-        {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {"multi-host", 0, 0, 'M'}, {0, 0, 0, 0},
+        {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {"multi-host", 0, 0, 'M'},
+        {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
     int opt, multi_host = 0;
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
@@ -778,11 +779,14 @@ int main(int argc, char **argv)
         case 'l': log_control = 1; break;
         case 'f': faults = optarg; break;
         case 'M': multi_host = 1; break;
+        case 'h': /* the same text, to stdout, exit 0 */
         default:
-            fprintf(stderr, "usage: dat-plant SCENARIO --run RUN --out DIR --port-base PORT [--prefix P] [--url URL]\n"
-                            "       [--join-timeout S] [--agent-timeout S] [--retransmit-ms MS] [--progress S]\n"
-                            "       [--realtime] [--rt-priority P] [--log-control] [--faults SPEC] [--multi-host]\n");
-            return 2;
+            fprintf(opt == 'h' ? stdout : stderr,
+                    "usage: dat-plant SCENARIO --run RUN --out DIR --port-base PORT [--prefix P] [--url URL]\n"
+                    "       [--join-timeout S] [--agent-timeout S] [--retransmit-ms MS] [--progress S]\n"
+                    "       [--realtime] [--rt-priority P] [--log-control] [--faults SPEC] [--multi-host]\n"
+                    "(started by dat-sil, one per run)\n");
+            return opt == 'h' ? 0 : 2;
         }
         if (bad) {
             return 2;

@@ -171,7 +171,7 @@ int main(int argc, char **argv)
             path = argv[a];
         }
     }
-    if (!path || check == json) {
+    if (!path || check == json || (with_bounds && !json)) { /* --bounds adds to --json's output */
         fprintf(stderr, "usage: dat-scenario --check|--json [--bounds] FILE\n");
         return 2;
     }

@@ -2,6 +2,7 @@
 #include "transport.h"
 
 #include <arpa/inet.h>
+#include <ctype.h>
 #include <errno.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -629,7 +630,8 @@ int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
         errno = 0;
         if (strcmp(key, "seed") == 0) {
             unsigned long long s = strtoull(val, &end, 10);
-            if (end == val || *end || errno) {
+            /* strtoull takes "-1" (as 2^64 - 1), " 1" and "+1": digits only */
+            if (!isdigit((unsigned char)val[0]) || end == val || *end || errno) {
                 snprintf(err, errlen, "fault seed '%s': expected an unsigned integer", val);
                 return -1;
             }

@@ -161,9 +161,15 @@ int main(int argc, char **argv)
             channel = a + 10;
         } else if (strncmp(a, "--lcm-url=", 10) == 0) {
             url = a + 10;
+        } else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            printf("usage: dat-logger [-q|--quiet] [-f|--force] [--flush-interval=MS] [--channel=REGEX] --lcm-url=URL FILE\n"
+                   "lcm-logger's job with a 10^6-message queue: records URL's messages (channels matching REGEX,\n"
+                   "default all) to FILE (refused if it exists, unless --force), flushed every MS ms (default 100);\n"
+                   "exits 1 at the first write error, naming FILE and the reason.\n");
+            return 0;
         } else if (a[0] == '-' || path) {
             fprintf(stderr, "dat-logger: unknown argument '%s'\n"
-                            "usage: dat-logger [--quiet] [--force] [--flush-interval=MS] [--channel=REGEX] --lcm-url=URL FILE\n",
+                            "usage: dat-logger [-q|--quiet] [-f|--force] [--flush-interval=MS] [--channel=REGEX] --lcm-url=URL FILE\n",
                     a);
             return 2;
         } else {
@@ -171,7 +177,7 @@ int main(int argc, char **argv)
         }
     }
     if (!url || !path) {
-        fprintf(stderr, "usage: dat-logger [--quiet] [--force] [--flush-interval=MS] [--channel=REGEX] --lcm-url=URL FILE\n");
+        fprintf(stderr, "usage: dat-logger [-q|--quiet] [-f|--force] [--flush-interval=MS] [--channel=REGEX] --lcm-url=URL FILE\n");
         return 2;
     }
     if (!force && access(path, F_OK) == 0) {

@@ -73,6 +73,60 @@ def test_agent_missing_option_is_named(drop, message):
     assert res.stderr.startswith(message + "\nusage: dat-agent "), res.stderr
 
 
+@pytest.mark.parametrize("drop,message", [
+    ("--algorithm", "dat-agent: --algorithm 1|2 is required"),
+    ("--p", "dat-agent: --p P is required"),
+    ("--alpha", "dat-agent: --alpha A is required"),
+    ("--gamma", "dat-agent: --gamma G is required"),
+    ("--dt", "dat-agent: --dt DT is required"),
+])
+def test_agent_missing_configuration_option_is_named(drop, message):
+    """A gain or dt left out is named (the core's check said only "gains must
+    be finite and > 0")."""
+    argv = [str(BIN / "dat-agent")]
+    for k, v in AGENT.items():
+        if k != drop:
+            argv += [k, v]
+    res = run(argv)
+    assert res.returncode == 2
+    assert res.stderr.startswith(message + "\nusage: dat-agent "), res.stderr
+
+
+def test_agent_algorithm_2_needs_kappa():
+    res = run(agent_argv(algorithm="2"))
+    assert res.returncode == 2
+    assert res.stderr.startswith("dat-agent: --kappa K (Algorithm 2) is required\nusage: dat-agent "), res.stderr
+    res = run(agent_argv(algorithm="2", kappa="0"))  # given, but not a gain: the core's reason
+    assert res.returncode == 2 and "agent 1: invalid configuration: " in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("prog", ["dat-sil", "dat-plant", "dat-agent", "dat-batch", "dat-scenario", "dat-logger"])
+def test_every_program_has_help_on_stdout(prog):
+    """--help: the usage on stdout (dat-sil --help | less shows it), exit 0,
+    nothing on stderr; dat-plant and dat-logger refused it as an unknown option."""
+    res = run([str(BIN / prog), "--help"])
+    assert (res.returncode, res.stderr) == (0, ""), res.stderr
+    assert res.stdout.startswith(f"usage: {prog} "), res.stdout
+
+
+def test_sil_help_gives_the_defaults():
+    out = run([str(BIN / "dat-sil"), "--help"]).stdout
+    for text in ("default udpm://239.255.76.67:7667?ttl=0", "default 5; 0: no watch", "default 10 in the plant, 5 in the agents",
+                 "default 1; 0: none", "default 10 where permitted", "1 s, n/33 s if longer"):
+        assert text in out, text
+
+
+def test_options_that_would_be_ignored_are_refused(tmp_path):
+    """dat-scenario --check --bounds (bounds are part of --json's output) and
+    dat-batch --core-bench --out (the bench writes no run) were accepted and
+    the option ignored."""
+    res = run([str(BIN / "dat-scenario"), "--check", "--bounds", str(SMALL)])
+    assert res.returncode == 2 and res.stderr.startswith("usage: dat-scenario"), res.stderr
+    res = run([str(BIN / "dat-batch"), str(SMALL), "--core-bench", "--out", str(tmp_path / "o")])
+    assert res.returncode == 2 and "--core-bench writes no run" in res.stderr, res.stderr
+    assert not (tmp_path / "o").exists()
+
+
 def test_agent_id_beyond_n_is_named():
     res = run(agent_argv(id="4"))
     assert res.returncode == 2 and res.stderr.startswith("dat-agent: --id I in 0..3 (n = 4) is required\n"), res.stderr

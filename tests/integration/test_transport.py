@@ -277,6 +277,9 @@ def test_restart_agent_with_fresh_state_completes(tmp_path):
     (["--faults", "delay=0.1:"], "fault delay '0.1:': expected P:STEPS"),
     (["--faults", "delay=2:5"], "fault delay '2:5': expected P:STEPS"),
     (["--faults", "drop=0.1x"], "fault drop='0.1x': expected a probability in [0, 1)"),
+    (["--faults", "seed=-1"], "fault seed '-1': expected an unsigned integer"),  # strtoull took it as 2^64 - 1
+    (["--faults", "seed=+1"], "fault seed '+1': expected an unsigned integer"),
+    (["--realtime", "--faults", "drop=0.1"], "fault injection is for lockstep mode"),
     (["--kill-agent", "7@10"], "agent must be <"),
     (["--kill-agent", "x"], "expected AGENT@STEP"),
     (["--restart-agent", "1@99999"], "step <"),

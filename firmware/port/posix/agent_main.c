@@ -666,9 +666,9 @@ static int parse_list(const char *s, double *out, int max)
     return n;
 }
 
-static void usage(void)
+static void usage(FILE *f)
 {
-    fprintf(stderr,
+    fprintf(f,
             "usage: dat-agent --id I --n N --algorithm 1|2 --p P --neighbors j,k,... --alpha A --beta B\n"
             "                 --gamma G [--kappa K] --dt DT [--eps EPS] [--upsilon0 a,b,c] --run RUN\n"
             "                 --port-base PORT [--prefix DAT_] [--url BUS_URL] [--plant-timeout S] [--join-timeout S]\n"
@@ -695,6 +695,7 @@ int main(int argc, char **argv)
     static agent_t a;
     memset(&a, 0, sizeof a);
     double alpha = NAN, beta = NAN, gamma_ = NAN, kappa = 0, dt = NAN, eps = 0;
+    int kappa_set = 0;
     double ups0[DAT_MAX_DIM] = {0}, nb[64];
     int id = -1, n = -1, alg = 0, p = 0, nnb = -1, run = -1, log_control = 0, rt_prio = 0;
     const char *prefix = "DAT_", *url = "udpm://239.255.76.67:7667?ttl=0", *faults = NULL;
@@ -738,7 +739,7 @@ int main(int argc, char **argv)
         case 'A': bad = sil_opt_finite("dat-agent", "--alpha", optarg, &alpha); break;
         case 'B': bad = sil_opt_finite("dat-agent", "--beta", optarg, &beta); break;
         case 'G': bad = sil_opt_finite("dat-agent", "--gamma", optarg, &gamma_); break;
-        case 'K': bad = sil_opt_finite("dat-agent", "--kappa", optarg, &kappa); break;
+        case 'K': bad = sil_opt_finite("dat-agent", "--kappa", optarg, &kappa), kappa_set = 1; break;
         case 'd': bad = sil_opt_finite("dat-agent", "--dt", optarg, &dt); break;
         case 'e': bad = sil_opt_finite("dat-agent", "--eps", optarg, &eps); break;
         case 'U':
@@ -765,8 +766,8 @@ int main(int argc, char **argv)
         case 'x': bad = opt_step("--exit-at-step", optarg, &a.exit_at); break;
         case 'j': a.rejoin = 1; break;
         case 'M': multi_host = 1; break;
-        case 'h': usage(); return 0;
-        default: usage(); return 2;
+        case 'h': usage(stdout); return 0;
+        default: usage(stderr); return 2;
         }
         if (bad) {
             return 2;
@@ -785,7 +786,22 @@ int main(int argc, char **argv)
         } else {
             fprintf(stderr, "dat-agent: --run RUN is required\n");
         }
-        usage();
+        usage(stderr);
+        return 2;
+    }
+    /* the configuration's required options, by name (the core's check would
+     * only say "gains must be finite and > 0") */
+    const char *missing = alg == 0                     ? "--algorithm 1|2"
+                          : p == 0                     ? "--p P"
+                          : isnan(alpha)               ? "--alpha A"
+                          : isnan(beta)                ? "--beta B"
+                          : isnan(gamma_)              ? "--gamma G"
+                          : isnan(dt)                  ? "--dt DT"
+                          : alg == 2 && !kappa_set     ? "--kappa K (Algorithm 2)"
+                                                       : NULL;
+    if (missing) {
+        fprintf(stderr, "dat-agent: %s is required\n", missing);
+        usage(stderr);
         return 2;
     }
     if (a.port_base < 1024 || a.port_base + DTP_PORTS(n) > 65536) {
