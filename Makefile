@@ -168,7 +168,7 @@ $(B)/dat-agent: $(call OBJ,$(AGENT_SRC) $(CORE_SRC)) $(LCM_OBJ)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
 endif
 
-$(B)/dat-plant: $(call OBJ,sil/plant_main.c $(SIL_COMMON_SRC)) $(LCM_OBJ)
+$(B)/dat-plant: $(call OBJ,sil/plant_main.c $(SIL_COMMON_SRC) $(CORE_SRC)) $(LCM_OBJ)
 	$(CC) $(LDFLAGS_HOST) $^ $(LDLIBS_HOST) -o $@
 
 # dat-sil checks every agent's configuration as dat-agent will (sil/agent_config.c)

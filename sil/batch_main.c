@@ -154,6 +154,15 @@ agent_error(const plant_t *pl, int i, char *err, size_t errlen, const char *fmt,
     return -1;
 }
 
+/* A failed dat_filter_output_keep, as dat-agent names it. */
+static int phase1_error(const plant_t *pl, int i, char *err, size_t errlen, dat_err_t e)
+{
+    if (e == DAT_ERR_NONFINITE) {
+        return agent_error(pl, i, err, errlen, "non-finite sensor data");
+    }
+    return agent_error(pl, i, err, errlen, "core error: %s", dat_strerror(e));
+}
+
 /* Phase 1 of step k for agent i: SENSOR_<i>(k) in, FILTER_<i>(k) out. */
 static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
 {
@@ -179,9 +188,10 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
     if (dat_port_sensors_from_msg_sat(&a->id, &m, &a->sensors, &sat, &why) != 0) {
         return agent_error(pl, i, err, errlen, "sensor data rejected (%s)", dat_reject_names[why]);
     }
-    a->core.saturations += sat;
-    if (dat_filter_output_keep(&a->core, &a->sensors, a->w) != DAT_OK) {
-        return agent_error(pl, i, err, errlen, "non-finite sensor data");
+    dat_add_saturations(&a->core, sat);
+    const dat_err_t e = dat_filter_output_keep(&a->core, &a->sensors, a->w);
+    if (e != DAT_OK) {
+        return phase1_error(pl, i, err, errlen, e);
     }
     dat_port_filter_to_msg(&a->id, pl->step, a->w, &a->filter);
     if (g_ctl_log && g_scn.algorithm == DAT_ALG1_VEL_FREE) {
@@ -254,9 +264,10 @@ static inline __attribute__((always_inline)) int phase1_fast(const plant_t *pl, 
             s->vr[d] = dat_from_double_sat(x->vr[d], &sat);
         }
     }
-    a->core.saturations += sat;
-    if (dat_filter_output_keep(&a->core, s, a->w) != DAT_OK) {
-        return agent_error(pl, i, err, errlen, "non-finite sensor data");
+    dat_add_saturations(&a->core, sat);
+    const dat_err_t e = dat_filter_output_keep(&a->core, s, a->w);
+    if (e != DAT_OK) {
+        return phase1_error(pl, i, err, errlen, e);
     }
     /* its other fields are set once (agents_init) as dat_port_filter_to_msg sets them */
     a->filter.step = pl->step;
@@ -289,7 +300,7 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
              * which is neighbors[i][] (checked) */
             dat_satcount_t sat = 0;
             int slot = dat_port_w_from_msg_sat(&a->id, &b->filter, (*nw)[j], &sat, &why);
-            a->core.saturations += sat;
+            dat_add_saturations(&a->core, sat);
             if (slot < 0) {
                 return agent_error(pl, i, err, errlen, "FILTER of agent %d rejected (%s)", b->id.id,
                                    dat_reject_names[why]);
@@ -314,7 +325,7 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
     dat_command_t cmd;
     dat_port_command_to_msg(&a->id, pl->step, u, w, &cmd);
     cmd.status = 0;
-    cmd.saturations = (int32_t)a->core.saturations;
+    cmd.saturations = dat_saturations_i32(&a->core);
     cmd.rejected = 0;
     if (g_ctl_log) {
         batch_log_command(g_ctl_log, i, &cmd);
@@ -358,7 +369,7 @@ static inline __attribute__((always_inline)) int phase2_fast(const plant_t *pl, 
                 (*nw)[j][d] = dat_from_double_sat(wj[d], &sat);
             }
         }
-        a->core.saturations += sat;
+        dat_add_saturations(&a->core, sat);
     }
     dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
     dat_err_t e = dat_step(&a->core, &a->sensors, nw, u, w);
@@ -377,7 +388,7 @@ static inline __attribute__((always_inline)) int phase2_fast(const plant_t *pl, 
         pa->u[d] = dat_to_double(u[d]);
         pa->w[d] = dat_to_double(w[d]);
     }
-    a->saturations = (int32_t)a->core.saturations;
+    a->saturations = dat_saturations_i32(&a->core);
     return 0;
 }
 

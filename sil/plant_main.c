@@ -38,6 +38,7 @@
 #include <sys/timerfd.h>
 #include <unistd.h>
 
+#include "dat/dat.h" /* dat_strerror: an agent's core error by name */
 #include "dat_command_t.h"
 #include "dat_event_t.h"
 #include "dat_hello_t.h"
@@ -196,8 +197,18 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
         return;
     }
     if (m.status != 0) {
-        c->agent_error = i;
-        c->agent_status = m.status;
+        /* a core error: the agent's answer of this step.  The lowest agent
+         * id of the step's errors is named (lockstep_step waits for every
+         * agent's answer), as dat-batch names the first in agent order, not
+         * whichever arrived first */
+        if (c->agent_error < 0 || i < c->agent_error) {
+            c->agent_error = i;
+            c->agent_status = m.status;
+        }
+        if (!c->have_cmd[i]) {
+            c->have_cmd[i] = 1;
+            c->num_cmd++;
+        }
         return;
     }
     for (int d = 0; d < 3; ++d) {
@@ -514,8 +525,9 @@ static int plant_stop(plant_ctx_t *c, const char **status, const char *st, const
 /* An agent reported a core error in its COMMAND (c->agent_error). */
 static int agent_error_stop(plant_ctx_t *c, const char **status)
 {
-    return plant_stop(c, status, "agent error", "step %ld: agent %d reported core error %d", c->pl.step,
-                      c->agent_error, c->agent_status);
+    /* dat-batch's words for the same error (sil/batch_main.c agent_error) */
+    return plant_stop(c, status, "agent error", "agent %d: step %ld (t = %.3f s): core error: %s", c->agent_error,
+                      c->pl.step, c->pl.t, dat_strerror((dat_err_t)c->agent_status));
 }
 
 /* After the sensors of a step went out: if some agent's data were not finite
@@ -551,7 +563,18 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
     if (wait_ms < 1) {
         wait_ms = 1;
     }
-    while (c->num_cmd < g_scn.n && c->agent_error < 0 && !g_signal) {
+    while (c->num_cmd < g_scn.n && !g_signal) {
+        if (c->agent_error >= 0) {
+            /* a core error: the step ends once every agent has answered or
+             * says it waits for a neighbour (one that stopped at the error) */
+            int all = 1;
+            for (int i = 0; i < g_scn.n && all; ++i) {
+                all = c->have_cmd[i] || c->waiting[i];
+            }
+            if (all) {
+                break;
+            }
+        }
         if (pump(c, wait_ms) < 0) {
             fprintf(stderr, "plant: receive error: %s\n", strerror(errno));
             *status = "transport error";
@@ -572,6 +595,9 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
             last_tx = t;
         }
         if (t - ts > agent_timeout) {
+            if (c->agent_error >= 0) {
+                break; /* the error is named (the caller), not the silence it caused */
+            }
             /* an agent whose only commands of this step were non-finite is
              * not silent: it is named for that (as dat-batch does) */
             for (int i = 0; i < g_scn.n; ++i) {

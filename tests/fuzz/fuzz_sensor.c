@@ -8,6 +8,7 @@
  * a fixed identity (agent 0 of 4, neighbours 1 and 3, p = 2, run 7; the seeds
  * use it) so that the reject paths are exercised too.
  */
+#include <math.h>
 #include <string.h>
 
 #include "dat/dat.h"
@@ -38,18 +39,26 @@ static void run_core(const dat_port_ident_t *id, const dat_sensors_t *s)
     }
     dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
     /* The port has checked every value for NaN/Inf; finite but huge values may
-     * still overflow inside the core, which must then say so (not crash). */
+     * still overflow inside the core, which must then say so (DAT_ERR_OVERFLOW,
+     * not crash, and never an OK with a non-finite result). */
     dat_err_t e = dat_filter_output(&agent, s, w);
-    FUZZ_ASSERT(e == DAT_OK || e == DAT_ERR_NONFINITE);
+    FUZZ_ASSERT(e == DAT_OK || e == DAT_ERR_NONFINITE || e == DAT_ERR_OVERFLOW);
     if (e != DAT_OK) {
         return;
+    }
+    for (int k = 0; k < id->dim; ++k) {
+        FUZZ_ASSERT(isfinite(dat_to_double(w[k])));
     }
     dat_neighbor_w_t nw;
     memset(nw, 0, sizeof nw);
     for (int j = 0; j < id->num_neighbors; ++j) {
         memcpy(nw[j], s->rel_pos[j], sizeof nw[j]); /* any finite values */
     }
-    (void)dat_step(&agent, s, &nw, u, w);
+    e = dat_step(&agent, s, &nw, u, w);
+    FUZZ_ASSERT(e == DAT_OK || e == DAT_ERR_OVERFLOW);
+    for (int k = 0; e == DAT_OK && k < id->dim; ++k) {
+        FUZZ_ASSERT(isfinite(dat_to_double(u[k])));
+    }
 }
 
 int FUZZ_ENTRY(const uint8_t *data, size_t size)

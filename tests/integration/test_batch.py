@@ -502,10 +502,13 @@ def test_unstable_run_fails_naming_agent_and_step(tmp_path):
                            duration="5", name="unstable")
     out = tmp_path / "run"
     res = run_batch(BIN, scn, out, expect_rc=1)
-    assert re.search(r"FAILED: agent \d+: step \d+ \(t = [\d.]+ s\): non-finite", res.stderr), res.stderr
+    # the core refuses the step whose result overflows (DAT_ERR_OVERFLOW): named
+    # as a core error, before any non-finite command or plant state exists
+    assert re.search(r"FAILED: agent \d+: step \d+ \(t = [\d.]+ s\): core error: a result of the step is not "
+                     r"finite", res.stderr), res.stderr
     s = summary(out)
     assert s["status"] == "agent error" and s["dat_achieved"] is False and 0 < s["steps_done"] < 5000
-    assert "non-finite" in s["error"]
+    assert "core error: a result of the step is not finite" in s["error"]
     # the log is closed and readable, and says how the run ended
     events = [(m.kind, m.reason) for name, m in log_messages(out / "log.lcm") if name == "EVENT"]
     assert events == [("start", ""), ("abort", "agent error")]
@@ -528,7 +531,7 @@ def test_fast_and_checked_paths_fail_alike(tmp_path):
         s = summary(out)
         runs[label] = (s["error"], s["steps_done"], s["max_sum_drift"], s["final_pos_err"],
                        export(out / "log.lcm", out / "trajectory.csv"))
-    assert runs["fast"][0] == runs["checked"][0] and "non-finite" in runs["fast"][0]
+    assert runs["fast"][0] == runs["checked"][0] and "core error: a result of the step is not finite" in runs["fast"][0]
     assert runs["fast"][1:] == runs["checked"][1:]
 
 

@@ -788,19 +788,23 @@ def test_inputs_nonfinite_later_in_the_run_are_refused_before_anything_starts(tm
     assert not (tmp_path / "b").exists()
 
 
-def test_a_diverging_loop_is_named_for_its_nonfinite_commands(tmp_path):
-    """Paper case 1 with dt = 2 ms is unstable: agent 0's COMMAND becomes
-    non-finite at step 841. The plant rejects it, and when no finite one comes
-    within the agent timeout, it names that instead of calling agent 0 silent;
-    summary.json says the same (status and error as dat-batch's)."""
+def test_a_diverging_loop_is_named_for_its_core_error(tmp_path):
+    """Paper case 1 with dt = 2 ms is unstable: at step 841 agent 0's u_i
+    overflows (double). Its core refuses the step (DAT_ERR_OVERFLOW: before,
+    it returned ok and the agent sent an infinite command with status 0, which
+    the plant had to reject); the agent names it and reports it in its
+    COMMAND, and the plant stops the run naming it, in dat-batch's words
+    (status and error as dat-batch's), not as a silent agent."""
     text = (REPO / "sil" / "scenarios" / "paper-case1.scn").read_text()
     scn = tmp_path / "unstable.scn"
     scn.write_text(re.sub(r"^dt\s*=.*$", "dt = 0.002", text, flags=re.M))
     res = run_sil(scn, tmp_path / "o", timeout=120)
     assert res.returncode == 1, res.stderr
-    msg = "agent 0: step 841 (t = 1.682 s): non-finite command (the plant rejects it)"
+    why = "core error: a result of the step is not finite (the state outgrew the arithmetic: an unstable loop?)"
+    msg = f"agent 0: step 841 (t = 1.682 s): {why}"
     assert f"plant: {msg}" in res.stderr
-    assert "no command from" not in res.stderr
+    assert f"agent 0: step 841: {why}" in res.stderr
+    assert "no command from" not in res.stderr and "non-finite command" not in res.stderr
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert (s["status"], s["error"]) == ("agent error", msg)
     b = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(tmp_path / "b")],

@@ -1622,7 +1622,7 @@ static void test_strerror(void **state)
     // Fixture
     static const dat_err_t codes[] = {DAT_OK, DAT_ERR_NULL, DAT_ERR_ALGORITHM, DAT_ERR_DIM,
                                       DAT_ERR_NEIGHBORS, DAT_ERR_GAIN, DAT_ERR_DT, DAT_ERR_EPS,
-                                      DAT_ERR_INIT, DAT_ERR_NONFINITE};
+                                      DAT_ERR_INIT, DAT_ERR_NONFINITE, DAT_ERR_OVERFLOW};
     const char *unknown = dat_strerror((dat_err_t)-100);
 
     // Test + Assert: every code has its own message, distinct from "unknown"
@@ -1843,9 +1843,10 @@ static void test_keep_cleared_by_failed_step(void **state)
 #endif
 
 #if !defined(DAT_ARITH_FIXED)
-/* The finiteness checks are on the inputs, not on the results: finite inputs
- * whose sum overflows to Inf are accepted (the result is what the arithmetic
- * gives), in both phases and with a kept phase 1. */
+/* Finite inputs whose results overflow (float/double): y = 1.5 MAX makes
+ * w_i +Inf; phase 1 refuses it with DAT_ERR_OVERFLOW (it gave DAT_OK and an
+ * infinite w, and then an infinite command with status 0), in both phases
+ * and with a kept phase 1, and the state is untouched. */
 static void test_finite_inputs_overflowing(void **state)
 {
     (void)state;
@@ -1866,16 +1867,105 @@ static void test_finite_inputs_overflowing(void **state)
     dat_neighbor_w_t nw;
     nw_fill(&nw, 0.0);
     dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        u[k] = R(3.0);
+    }
 
     // Test + Assert
-    assert_int_equal(dat_filter_output(&a, &s, w), DAT_OK);
-    assert_true(isinf(D(w[0])));
-    assert_int_equal(dat_step(&a, &s, &nw, u, NULL), DAT_OK);
-    assert_int_equal(dat_filter_output_keep(&b, &s, w), DAT_OK);
-    assert_int_equal(dat_step(&b, &s, &nw, u, NULL), DAT_OK);
-    assert_int_equal(b.step, 1);
+    assert_int_equal(dat_filter_output(&a, &s, w), DAT_ERR_OVERFLOW);
+    assert_int_equal(dat_step(&a, &s, &nw, u, NULL), DAT_ERR_OVERFLOW);
+    assert_int_equal(dat_filter_output_keep(&b, &s, w), DAT_ERR_OVERFLOW);
+    assert_int_equal(dat_step(&b, &s, &nw, u, NULL), DAT_ERR_OVERFLOW);
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        assert_exact(D(u[k]), 0.0);
+        assert_exact(ups(&b, k), 0.0);
+    }
+    assert_int_equal(a.step, 0);
+    assert_int_equal(b.step, 0);
+}
+
+/* Phase 2's results overflow while phase 1's do not: a filter state of
+ * 0.75 MAX gives a finite w_i(k), but beta times it (Algorithm 2: beta w_i;
+ * Algorithm 1: beta sum_j (w_i - w_j) with w_j = 0) makes u_i(k) and
+ * ups_i(k+1) non-finite.  dat_step refuses with DAT_ERR_OVERFLOW, u zeroed,
+ * ups_i(k) and the step count as before. */
+static void test_phase2_overflow_is_refused(void **state)
+{
+    (void)state;
+#if defined(DAT_ARITH_FLOAT)
+    const double big = 0.75 * (double)FLT_MAX;
+#else
+    const double big = 0.75 * DBL_MAX;
+#endif
+    for (int alg = 1; alg <= 2; ++alg) {
+        // Fixture
+        dat_config_t c = default_cfg(alg == 1 ? DAT_ALG1_VEL_FREE : DAT_ALG2_INI_FREE, 1, 2);
+        c.upsilon0[0] = R(big);
+        dat_agent_t a;
+        init_agent(&a, &c);
+        dat_sensors_t s;
+        sensors_zero(&s);
+        dat_neighbor_w_t nw;
+        nw_fill(&nw, 0.0);
+        dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
+        for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+            u[k] = R(3.0);
+        }
+
+        // Test
+        const dat_err_t e1 = dat_filter_output_keep(&a, &s, w);
+        const dat_err_t e2 = dat_step(&a, &s, &nw, u, NULL);
+
+        // Assert
+        assert_int_equal(e1, DAT_OK);
+        assert_true(isfinite(D(w[0])));
+        assert_int_equal(e2, DAT_ERR_OVERFLOW);
+        for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+            assert_exact(D(u[k]), 0.0);
+        }
+        assert_exact(ups(&a, 0), D(R(big)));
+        assert_int_equal(a.step, 0);
+    }
 }
 #endif
+
+/* The saturation count sticks at its maximum instead of wrapping (it read 1,
+ * 4, 7 after UINT32_MAX - 1 in the fixed build), and its message field is
+ * clamped to INT32_MAX. */
+static void test_saturation_count_sticks_at_max(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
+    dat_agent_t a;
+    init_agent(&a, &c);
+
+    // Test + Assert
+    dat_add_saturations(&a, 5);
+    assert_int_equal(a.saturations, 5);
+    assert_int_equal(dat_saturations_i32(&a), 5);
+    a.saturations = (dat_satcount_t)INT32_MAX + 1u;
+    assert_int_equal(dat_saturations_i32(&a), INT32_MAX);
+    a.saturations = UINT32_MAX - 1u;
+    dat_add_saturations(&a, 3);
+    assert_true(a.saturations == UINT32_MAX);
+    dat_add_saturations(&a, 1);
+    assert_true(a.saturations == UINT32_MAX);
+    assert_int_equal(dat_saturations_i32(&a), INT32_MAX);
+#if defined(DAT_ARITH_FIXED)
+    // and through dat_step: a step that saturates at the count's maximum
+    dat_sensors_t s;
+    sensors_zero(&s);
+    s.rel_pos[0][0] = RP(2000.0);
+    s.rel_pos[1][0] = RP(2000.0); /* alpha y far beyond Q16.15: clamped, counted */
+    dat_neighbor_w_t nw;
+    nw_fill(&nw, 0.0);
+    dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+    a.saturations = UINT32_MAX - 1u;
+    assert_int_equal(dat_step(&a, &s, &nw, u, w), DAT_OK);
+    assert_true(a.saturations == UINT32_MAX);
+#endif
+}
 
 /* cfg.dt_fine, when set, is the period of the Euler step (cfg.dt is then
  * not used); 0 means cfg.dt. */
@@ -2006,7 +2096,9 @@ int main(void)
         cmocka_unit_test(test_dt_fine_invalid),
 #if !defined(DAT_ARITH_FIXED)
         cmocka_unit_test(test_finite_inputs_overflowing),
+        cmocka_unit_test(test_phase2_overflow_is_refused),
 #endif
+        cmocka_unit_test(test_saturation_count_sticks_at_max),
     };
     return cmocka_run_group_tests_name("dat_core[" DAT_ARITH_NAME "]", tests, NULL, NULL);
 }

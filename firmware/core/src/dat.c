@@ -220,6 +220,22 @@ phase1(const dat_agent_t *restrict agent, const dat_sensors_t *restrict s, dat_r
     return acc;
 }
 
+/* Are the step's results a[k] (and b[k] where b is not NULL), k < dim, all
+ * finite?  Their inputs were: in float/double a non-finite result means the
+ * state has outgrown the type (DAT_ERR_OVERFLOW); in fixed point no result
+ * can be the NaN marker (every operation clamps), and this is no code. */
+static inline DAT_ALWAYS_INLINE_ int results_finite(const dat_real_t *a, const dat_real_t *b, unsigned dim)
+{
+    dat_finacc_t acc = DAT_FINACC_INIT;
+    for (unsigned k = 0; k < dim; ++k) {
+        acc = dat_finacc_result(acc, a[k]);
+        if (b != NULL) {
+            acc = dat_finacc_result(acc, b[k]);
+        }
+    }
+    return dat_finacc_ok(acc);
+}
+
 dat_err_t dat_filter_output(const dat_agent_t *agent, const dat_sensors_t *sensors,
                             dat_real_t w_out[DAT_MAX_DIM])
 {
@@ -230,6 +246,9 @@ dat_err_t dat_filter_output(const dat_agent_t *agent, const dat_sensors_t *senso
     dat_real_t y[DAT_MAX_DIM], ay[DAT_MAX_DIM], w[DAT_MAX_DIM];
     if (!dat_finacc_ok(phase1(agent, sensors, y, ay, w, &sat, 0))) {
         return DAT_ERR_NONFINITE;
+    }
+    if (!results_finite(w, NULL, agent->cfg.dim)) {
+        return DAT_ERR_OVERFLOW;
     }
     put_vec(w_out, w, agent->cfg.dim);
     return DAT_OK;
@@ -248,6 +267,9 @@ dat_err_t dat_filter_output_keep(dat_agent_t *agent, const dat_sensors_t *sensor
     if (!dat_finacc_ok(
             phase1(agent, sensors, agent->keep_y, agent->keep_ay, agent->keep_w, &sat, 1))) {
         return DAT_ERR_NONFINITE;
+    }
+    if (!results_finite(agent->keep_w, NULL, agent->cfg.dim)) {
+        return DAT_ERR_OVERFLOW; /* not kept: the next dat_step runs phase 1 and fails alike */
     }
     agent->keep_sat = sat;
     agent->keep_step = agent->step;
@@ -337,9 +359,10 @@ static inline DAT_ALWAYS_INLINE_ dat_finacc_t alg1_phase2(dat_agent_t *restrict 
     return acc;
 }
 
-/* Phase 2 of Algorithm 2 (every input already checked by phase 1). */
+/* Phase 2 of Algorithm 2 (every input already checked by phase 1); the old
+ * ups_i(k) into old[k], for the caller's undo. */
 static void alg2_phase2(dat_agent_t *restrict agent, const dat_sensors_t *restrict s,
-                        dat_real_t *restrict u, dat_satcount_t *restrict sat)
+                        dat_real_t *restrict u, dat_real_t *restrict old, dat_satcount_t *restrict sat)
 {
     const dat_config_t *restrict cfg = &agent->cfg;
     const int layer = dat_gt(agent->inv_eps, dat_zero());
@@ -368,6 +391,7 @@ static void alg2_phase2(dat_agent_t *restrict agent, const dat_sensors_t *restri
         upsilon_dot = dat_sub(upsilon_dot, kappa_r, sat);
         upsilon_dot = dat_sub(upsilon_dot, kappa_vr, sat);
         upsilon_dot = dat_sub(upsilon_dot, s->ar[k], sat);
+        old[k] = agent->upsilon[k];
         agent->upsilon[k] =
             dat_add(agent->upsilon[k], dat_mul_dt(agent->dt, upsilon_dot, sat), sat);
     }
@@ -389,9 +413,10 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
      * results stand), or run now. */
     if (!(agent->keep_valid && agent->keep_step == agent->step && agent->keep_sensors == sensors)) {
         dat_real_t w_scratch[DAT_MAX_DIM];
-        if (dat_filter_output_keep(agent, sensors, w_scratch) != DAT_OK) {
+        const dat_err_t e1 = dat_filter_output_keep(agent, sensors, w_scratch);
+        if (e1 != DAT_OK) {
             zero_vec(u_out);
-            return DAT_ERR_NONFINITE;
+            return e1; /* DAT_ERR_NONFINITE or DAT_ERR_OVERFLOW */
         }
     }
     /* Used from here on, whatever phase 2 gives: a dat_step that fails (a
@@ -401,17 +426,26 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
     agent->keep_valid = 0;
     const unsigned dim = dim_of(&agent->cfg);
     dat_satcount_t sat = agent->keep_sat;
+    dat_real_t old[DAT_MAX_DIM];
+    dat_err_t err = DAT_OK;
     if (alg1) {
-        dat_real_t old[DAT_MAX_DIM];
         if (!dat_finacc_ok(alg1_phase2(agent, sensors, neighbor_w, u_out, old, &sat))) {
-            for (unsigned k = 0; k < dim; ++k) { /* undo: the state is left untouched */
-                agent->upsilon[k] = old[k];
-            }
-            zero_vec(u_out);
-            return DAT_ERR_NONFINITE;
+            err = DAT_ERR_NONFINITE; /* a neighbour's w_j */
         }
     } else {
-        alg2_phase2(agent, sensors, u_out, &sat);
+        alg2_phase2(agent, sensors, u_out, old, &sat);
+    }
+    /* finite inputs, but u_i(k) or ups_i(k+1) not finite: float/double
+     * overflow (e.g. an unstable loop; the fixed build clamps and counts) */
+    if (err == DAT_OK && !results_finite(u_out, agent->upsilon, dim)) {
+        err = DAT_ERR_OVERFLOW;
+    }
+    if (err != DAT_OK) {
+        for (unsigned k = 0; k < dim; ++k) { /* undo: the state is left untouched */
+            agent->upsilon[k] = old[k];
+        }
+        zero_vec(u_out);
+        return err;
     }
     for (unsigned k = 0; k < DAT_MAX_DIM; ++k) { /* constant bound: no memset call */
         if (k >= dim) {
@@ -421,7 +455,7 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
     if (w_out != NULL) {
         put_vec(w_out, agent->keep_w, dim);
     }
-    agent->saturations += sat;
+    dat_add_saturations(agent, sat); /* sticks at its maximum instead of wrapping */
     agent->step++;
     return DAT_OK;
 }
@@ -439,6 +473,7 @@ const char *dat_strerror(dat_err_t err)
     case DAT_ERR_EPS: return "boundary_eps must be finite and >= 0, and 1/boundary_eps finite";
     case DAT_ERR_INIT: return "upsilon0 must be finite";
     case DAT_ERR_NONFINITE: return "non-finite step input";
+    case DAT_ERR_OVERFLOW: return "a result of the step is not finite (the state outgrew the arithmetic: an unstable loop?)";
     }
     return "unknown error";
 }

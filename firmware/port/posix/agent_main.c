@@ -96,6 +96,7 @@ typedef struct {
     double last_progress;
     int stop;                  /* 1 end, 2 abort */
     int fatal;
+    int core_error;            /* the core refused a step (dat_err_t < 0, named on stderr and sent to the plant) */
     int64_t kill_at, exit_at;  /* fault injection: SIGKILL self / exit 75 at this step */
     int rejoin;                /* restarted mid-run: accept the current step as the first */
     double retransmit;         /* s */
@@ -208,6 +209,29 @@ static int neighbors_ready(const agent_t *a, int64_t step)
     return 1;
 }
 
+/* The core refused step k (err): named on stderr and reported to the plant
+ * as COMMAND(k) with status err and u = w = 0 (the plant stops the run naming
+ * it, as dat-batch does: summary.json "agent error"); the agent answers
+ * repeats with it until the plant ends the run (exit 0, as for every run the
+ * plant ended: the plant's summary has the failure).  Until 2026-12-24 a
+ * finite-input step whose result overflowed went out as an infinite command
+ * with status 0. */
+static void report_core_error(agent_t *a, int64_t k, dat_err_t err)
+{
+    fprintf(stderr, "agent %d: step %lld: %s%s\n", a->id.id, (long long)k,
+            err == DAT_ERR_NONFINITE ? "" : "core error: ",
+            err == DAT_ERR_NONFINITE ? "non-finite sensor data" : dat_strerror(err));
+    const dat_real_t zero[DAT_MAX_DIM] = {0};
+    dat_port_command_to_msg(&a->id, k, zero, zero, &a->command_msg);
+    a->command_msg.status = (int32_t)err;
+    a->command_msg.saturations = dat_saturations_i32(&a->core);
+    a->core_error = (int)err;
+    a->have_command = 1;
+    a->command_attempt = 0;
+    a->state = ST_DONE;
+    send_command(a);
+}
+
 static void finish_step(agent_t *a)
 {
     dat_neighbor_w_t nw;
@@ -219,14 +243,12 @@ static void finish_step(agent_t *a)
     dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
     dat_err_t err = dat_step(&a->core, &a->sensors, &nw, u, w);
     if (err != DAT_OK) {
-        fprintf(stderr, "agent %d: step %lld: core error: %s\n", a->id.id, (long long)a->cur_step,
-                dat_strerror(err));
-        a->fatal = 1;
+        report_core_error(a, a->cur_step, err);
         return;
     }
     dat_port_command_to_msg(&a->id, a->cur_step, u, w, &a->command_msg);
     a->command_msg.status = 0;
-    a->command_msg.saturations = (int32_t)a->core.saturations;
+    a->command_msg.saturations = dat_saturations_i32(&a->core);
     a->have_command = 1;
     a->state = ST_DONE;
     a->last_progress = now_s();
@@ -354,16 +376,16 @@ static void on_sensor(agent_t *a, const void *data, size_t len)
     a->last_plant_msg = now_s();
     a->cur_step = k;
     a->sensors = s;
-    a->core.saturations += sat; /* out-of-range wire values of the step's data */
+    dat_add_saturations(&a->core, sat); /* out-of-range wire values of the step's data */
     a->have_filter = 0;
     a->have_command = 0;
     a->filter_attempt = 0;
     a->command_attempt = 0;
     dtp_set_step(&a->tp, k);
     /* phase 1, kept for dat_step of this step (a->sensors stays as it is until then) */
-    if (dat_filter_output_keep(&a->core, &a->sensors, a->w_own) != DAT_OK) {
-        fprintf(stderr, "agent %d: step %lld: non-finite sensor data\n", a->id.id, (long long)k);
-        a->fatal = 1;
+    const dat_err_t err = dat_filter_output_keep(&a->core, &a->sensors, a->w_own);
+    if (err != DAT_OK) { /* non-finite sensor data (the conversion refuses them first), or w_i overflowed */
+        report_core_error(a, k, err);
         return;
     }
     dat_port_filter_to_msg(&a->id, k, a->w_own, &a->filter_msg);
@@ -442,7 +464,7 @@ static void on_filter(agent_t *a, const void *data, size_t len)
     s->valid[p] = 1;
     s->step[p] = msg.step;
     memcpy(s->w[p], w, sizeof s->w[p]);
-    a->core.saturations += sat;
+    dat_add_saturations(&a->core, sat);
     if (a->state == ST_WAIT_NEIGHBORS && msg.step == a->cur_step && neighbors_ready(a, a->cur_step)) {
         finish_step(a);
     }
@@ -486,7 +508,7 @@ static void rt_on_sensor(agent_t *a, const void *data, size_t len)
         return; /* older than what we have (reordered / repeated) */
     }
     a->rt_sensors = s;
-    a->core.saturations += sat;
+    dat_add_saturations(&a->core, sat);
     a->rt_sensor_step = k;
     a->rt_have_sensor = 1;
     a->rt_new_sensor = 1;
@@ -514,13 +536,17 @@ static void rt_on_filter(agent_t *a, const void *data, size_t len)
     s->rt_fresh = 1;
     s->rt_step = msg.step;
     memcpy(s->rt_w, w, sizeof s->rt_w);
-    a->core.saturations += sat;
+    dat_add_saturations(&a->core, sat);
 }
 
 /* the periodic task: one execution on the latest data */
 static void rt_task(agent_t *a)
 {
     if (!a->rt_have_sensor) {
+        return;
+    }
+    if (a->core_error) { /* refused once (named): the plant is told again, the core is not stepped again */
+        send_command(a);
         return;
     }
     a->rt_periods++;
@@ -530,9 +556,9 @@ static void rt_task(agent_t *a)
     a->rt_new_sensor = 0;
     int64_t k = a->rt_sensor_step;
     dat_real_t w_own[DAT_MAX_DIM];
-    if (dat_filter_output(&a->core, &a->rt_sensors, w_own) != DAT_OK) {
-        fprintf(stderr, "agent %d: step %lld: non-finite sensor data\n", a->id.id, (long long)k);
-        a->fatal = 1;
+    const dat_err_t ferr = dat_filter_output(&a->core, &a->rt_sensors, w_own);
+    if (ferr != DAT_OK) {
+        report_core_error(a, k, ferr);
         return;
     }
     dat_neighbor_w_t nw;
@@ -557,12 +583,11 @@ static void rt_task(agent_t *a)
     dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
     dat_err_t err = dat_step(&a->core, &a->rt_sensors, &nw, u, w);
     if (err != DAT_OK) {
-        fprintf(stderr, "agent %d: step %lld: core error: %s\n", a->id.id, (long long)k, dat_strerror(err));
-        a->fatal = 1;
+        report_core_error(a, k, err);
         return;
     }
     dat_port_command_to_msg(&a->id, k, u, w, &a->command_msg);
-    a->command_msg.saturations = (int32_t)a->core.saturations;
+    a->command_msg.saturations = dat_saturations_i32(&a->core);
     a->have_command = 1;
     a->command_attempt = 0;
     send_command(a);

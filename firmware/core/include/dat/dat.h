@@ -67,7 +67,11 @@ typedef enum {
     DAT_ERR_DT = -6,          /* dt is not > 0 (or not finite) */
     DAT_ERR_EPS = -7,         /* boundary_eps is negative or not finite, or 1/boundary_eps is not */
     DAT_ERR_INIT = -8,        /* upsilon0 is not finite */
-    DAT_ERR_NONFINITE = -9    /* a step input is NaN or Inf: state left untouched */
+    DAT_ERR_NONFINITE = -9,   /* a step input is NaN or Inf: state left untouched */
+    DAT_ERR_OVERFLOW = -10    /* float/double: a result of the step (w_i, u_i or ups_i(k+1)) is not
+                                 finite although its inputs are (the state has outgrown the type,
+                                 e.g. an unstable loop): state left untouched; fixed point clamps
+                                 and counts saturations instead */
 } dat_err_t;
 
 typedef enum {
@@ -141,7 +145,8 @@ void dat_reset(dat_agent_t *agent);
 
 /* Phase 1 of step k: w_i(k), the filter output, from ups_i(k) and this
  * period's relative positions ((vel-free-fil) / (ini-free-fil)).  Pure: the
- * state is not changed.  Returns DAT_ERR_NONFINITE if an input is NaN/Inf. */
+ * state is not changed.  Returns DAT_ERR_NONFINITE if an input is NaN/Inf,
+ * DAT_ERR_OVERFLOW (float/double) if w_i(k) is not finite although they are. */
 dat_err_t dat_filter_output(const dat_agent_t *agent, const dat_sensors_t *sensors,
                             dat_real_t w_out[DAT_MAX_DIM]);
 
@@ -164,6 +169,20 @@ dat_err_t dat_filter_output_keep(dat_agent_t *agent, const dat_sensors_t *sensor
 dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
                    const dat_neighbor_w_t *neighbor_w, dat_real_t u_out[DAT_MAX_DIM],
                    dat_real_t w_out[DAT_MAX_DIM]);
+
+/* agent->saturations += n, sticking at UINT32_MAX instead of wrapping (the
+ * core adds each step's count so; a port adds its wire conversions' so). */
+static inline void dat_add_saturations(dat_agent_t *agent, dat_satcount_t n)
+{
+    agent->saturations = n > UINT32_MAX - agent->saturations ? UINT32_MAX : agent->saturations + n;
+}
+
+/* The count as an int32_t message field (COMMAND's saturations): clamped to
+ * INT32_MAX, never negative. */
+static inline int32_t dat_saturations_i32(const dat_agent_t *agent)
+{
+    return agent->saturations > (dat_satcount_t)INT32_MAX ? INT32_MAX : (int32_t)agent->saturations;
+}
 
 /* A short static description of an error code (for ports that print). */
 const char *dat_strerror(dat_err_t err);

@@ -473,6 +473,13 @@ static inline dat_finacc_t dat_finacc(dat_finacc_t acc, dat_real_t x)
     return acc;
 }
 static inline int dat_finacc_ok(dat_finacc_t acc) { return acc == 0u; }
+/* A result of the step's arithmetic is never DAT_FIXED_NAN (every operation
+ * clamps to +-DAT_FIXED_MAX and counts): nothing to check, no code. */
+static inline dat_finacc_t dat_finacc_result(dat_finacc_t acc, dat_real_t x)
+{
+    (void)x;
+    return acc;
+}
 
 /* Exact signum as an int, and n * a for an integer n (exact, clamped and
  * counted): equals dat_mul(a, n * DAT_FIXED_ONE) bit for bit. */
