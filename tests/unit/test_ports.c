@@ -471,6 +471,14 @@ static void test_cm_filter_beyond_format_counted(void **state)
 #endif
 }
 
+/* The task compares with a constant fingerprint of dat_event_t instead of
+ * linking lcm-gen's hash code for it: lcm-gen's value. */
+static void test_cm_event_hash_is_lcm_gens(void **state)
+{
+    (void)state;
+    assert_true(DAT_CM_EVENT_HASH == __dat_event_t_get_hash());
+}
+
 static dat_port_ident_t posix_ident(void)
 {
     dat_port_ident_t id;
@@ -609,6 +617,7 @@ int main(void)
         cmocka_unit_test(test_cm_relpos_beyond_format_counted),
         cmocka_unit_test(test_cm_converts_what_the_algorithm_reads),
         cmocka_unit_test(test_cm_filter_beyond_format_counted),
+        cmocka_unit_test(test_cm_event_hash_is_lcm_gens),
         cmocka_unit_test(test_posix_sensor_beyond_format_counted),
         cmocka_unit_test(test_posix_sensor_alg1_converts_what_it_reads),
         cmocka_unit_test(test_posix_filter_beyond_format_counted),

@@ -71,6 +71,13 @@ typedef struct {
     uint8_t stopped;                /* 0 running, 1 EVENT end, 2 EVENT abort */
 } dat_cm_task_t;
 
+/* lcm-gen's fingerprint of dat_event_t (its __dat_event_t_get_hash(): the
+ * base hash 0x2f4b1242f00f9841 rotated left by one).  The task reads events
+ * in place, without lcm-gen's code, so it compares with this value instead
+ * of linking the hash functions for it (80 B of the M3's flash);
+ * tests/unit/test_ports.c checks it against lcm-gen's. */
+#define DAT_CM_EVENT_HASH ((int64_t)0x5e962485e01f3082LL)
+
 /* Command status "alive, waiting for the neighbours' filters" (POSIX port's). */
 #define DAT_CM_STATUS_WAITING 1
 

@@ -35,7 +35,13 @@ dat_err_t dat_cm_task_init(dat_cm_task_t *task, const dat_cm_config_t *cfg)
     if (task == NULL || cfg == NULL) {
         return DAT_ERR_NULL;
     }
-    memset(task, 0, sizeof(*task));
+    /* zeroed byte by byte through a volatile lvalue (as startup_cm.c zeroes
+     * .bss): a memset call, or a loop the compiler turns into one, would
+     * link newlib's memset (160 B of the M3's flash) for this alone */
+    volatile unsigned char *zero = (volatile unsigned char *)task;
+    for (size_t i = 0; i < sizeof(*task); ++i) {
+        zero[i] = 0u;
+    }
     task->cfg = *cfg;
     task->run = cfg->run;
     task->status = dat_init(&task->agent, &cfg->core);
@@ -47,11 +53,13 @@ dat_err_t dat_cm_task_init(dat_cm_task_t *task, const dat_cm_config_t *cfg)
         if (cfg->agent_id < 0) {
             task->status = DAT_ERR_NEIGHBORS;
         }
+        int32_t prev = -1; /* ascending from 0: also refuses a negative id */
         for (unsigned j = 0; j < cfg->core.num_neighbors; ++j) {
             const int32_t nb = cfg->neighbor_id[j];
-            if (nb < 0 || nb == cfg->agent_id || (j > 0 && nb <= cfg->neighbor_id[j - 1])) {
+            if (nb <= prev || nb == cfg->agent_id) {
                 task->status = DAT_ERR_NEIGHBORS;
             }
+            prev = nb;
         }
     }
     dat_frame_rx_init(&task->rx);
@@ -228,23 +236,23 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
         return;
     }
     const unsigned dim = task->cfg.core.dim;
+    /* The core reads rows j < |N_i| and components k < p of x_i - x_j
+     * alone (dat.c's phase 1), so only those are converted. */
     task->run = m->run;
-    for (unsigned j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
-        if (j < (unsigned)n) {
-            copy_vec_(task, task->sensors.rel_pos[j], m->rel_pos[j], dim, 1);
-        } else {
-            copy_vec_(task, task->sensors.rel_pos[j], (const double[3]){0.0, 0.0, 0.0}, 0, 1);
-        }
+    for (unsigned j = 0; j < (unsigned)n; ++j) {
+        copy_vec_(task, task->sensors.rel_pos[j], m->rel_pos[j], dim, 1);
     }
-    /* x_i, v_i, r_i, v_i^r: Algorithm 2 only (ini-free-fil-in, ini-free-fil);
+    /* x_i, v_i, r_i, v_i^r: Algorithm 2 only (ini-free-fil-in, ini-free-control);
      * Algorithm 1 reads x_i - x_j and a_i^r alone, so nothing else of the
-     * message is converted, nor counted if it is beyond the format (as the
-     * POSIX port, dat_port_sensors_from_msg_sat) */
-    const unsigned dim2 = task->cfg.core.algorithm == DAT_ALG2_INI_FREE ? dim : 0;
-    copy_vec_(task, task->sensors.pos, m->pos, dim2, 0);
-    copy_vec_(task, task->sensors.vel, m->vel, dim2, 0);
-    copy_vec_(task, task->sensors.r, m->r, dim2, 0);
-    copy_vec_(task, task->sensors.vr, m->vr, dim2, 0);
+     * message is converted (the fields stay 0 from dat_cm_task_init), nor
+     * counted if it is beyond the format (as the POSIX port,
+     * dat_port_sensors_from_msg_sat) */
+    if (task->cfg.core.algorithm == DAT_ALG2_INI_FREE) {
+        copy_vec_(task, task->sensors.pos, m->pos, dim, 0);
+        copy_vec_(task, task->sensors.vel, m->vel, dim, 0);
+        copy_vec_(task, task->sensors.r, m->r, dim, 0);
+        copy_vec_(task, task->sensors.vr, m->vr, dim, 0);
+    }
     copy_vec_(task, task->sensors.ar, m->ar, dim, 0);
 
     /* Phase 1: publish w_i(k) (vel-free-fil) for the neighbours.  Refused
@@ -335,7 +343,7 @@ void dat_cm_task_on_payload(dat_cm_task_t *task, const uint8_t *payload, uint16_
         return;
     }
     const int64_t hash = payload_hash(payload);
-    if (hash == __dat_event_t_get_hash()) {
+    if (hash == DAT_CM_EVENT_HASH) {
         on_event(task, payload, len);
         return;
     }

@@ -17,26 +17,28 @@
 #define DAT_CM_NB_LO (DAT_CM_NB_A < DAT_CM_NB_B ? DAT_CM_NB_A : DAT_CM_NB_B)
 #define DAT_CM_NB_HI (DAT_CM_NB_A < DAT_CM_NB_B ? DAT_CM_NB_B : DAT_CM_NB_A)
 
+/* The configuration: a zeroed static (.bss) with the fields set one by one;
+ * an initialiser of a local would zero it with memset, whose 160 B the M3's
+ * flash does not have (the task zeroes its state without it too). */
+static dat_cm_config_t cfg;
+
 int main(void)
 {
     /* Paper case 1 gains (Algorithm 1): alpha 20, beta 400, gamma 5, dt = 1/rate. */
-    dat_cm_config_t cfg = {
-        .run = -1,
-        .agent_id = DAT_CM_AGENT_ID,
-        .neighbor_id = {DAT_CM_NB_LO, DAT_CM_NB_HI},
-        .core = {
-            .algorithm = DAT_ALG1_VEL_FREE,
-            .dim = 2,
-            .num_neighbors = 2,
-            .alpha = dat_from_double(20.0),
-            .beta = dat_from_double(400.0),
-            .gamma = dat_from_double(5.0),
-            .kappa = dat_from_double(1.0),
-            .dt = dat_from_double(1.0 / DAT_CM_RATE_HZ),
-            .dt_fine = dat_dt_from_double(1.0 / DAT_CM_RATE_HZ), /* Q0.31 in fixed point */
-            .boundary_eps = dat_zero(),
-        },
-    };
+    cfg.run = -1;
+    cfg.agent_id = DAT_CM_AGENT_ID;
+    cfg.neighbor_id[0] = DAT_CM_NB_LO;
+    cfg.neighbor_id[1] = DAT_CM_NB_HI;
+    cfg.core.algorithm = DAT_ALG1_VEL_FREE;
+    cfg.core.dim = 2;
+    cfg.core.num_neighbors = 2;
+    cfg.core.alpha = dat_from_double(20.0);
+    cfg.core.beta = dat_from_double(400.0);
+    cfg.core.gamma = dat_from_double(5.0);
+    cfg.core.kappa = dat_from_double(1.0);
+    cfg.core.dt = dat_from_double(1.0 / DAT_CM_RATE_HZ);
+    cfg.core.dt_fine = dat_dt_from_double(1.0 / DAT_CM_RATE_HZ); /* Q0.31 in fixed point */
+    cfg.core.boundary_eps = dat_zero();
     dat_link_init();
     if (dat_cm_start(&cfg, MPS2_SYSCLK_HZ / DAT_CM_RATE_HZ) != DAT_OK) {
         dat_cm_fault(0);
