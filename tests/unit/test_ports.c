@@ -164,21 +164,43 @@ static void send_sensor(int64_t step, double rel00, double ar0, unsigned extra)
     dat_cm_task_on_payload(&task, payload, (uint16_t)((unsigned)n + extra));
 }
 
-/* FILTER(step) of neighbour `from`: w_j = (w0, -0.25); extra trailing bytes. */
-static void send_filter(int64_t step, int32_t from, double w0, unsigned extra)
+/* FILTER(step) of agent `from` of run `run`: w_j = (w0, -0.25, w2). */
+static dat_filter_t filter_message(int32_t run, int64_t step, int32_t from, double w0, double w2)
 {
     dat_filter_t m;
     memset(&m, 0, sizeof m);
-    m.run = RUN;
+    m.run = run;
     m.step = step;
     m.agent = from;
     m.dim = 2;
     m.w[0] = w0;
     m.w[1] = -0.25;
-    const int n = dat_filter_t_encode(payload, 0, (int)sizeof(payload) - 8, &m);
+    m.w[2] = w2;
+    return m;
+}
+
+/* The encoded *m to the task, with extra trailing zero bytes after it. */
+static void send_filter_msg(const dat_filter_t *m, unsigned extra)
+{
+    const int n = dat_filter_t_encode(payload, 0, (int)sizeof(payload) - 8, m);
     assert_true(n > 0);
     memset(payload + n, 0, extra);
     dat_cm_task_on_payload(&task, payload, (uint16_t)((unsigned)n + extra));
+}
+
+/* FILTER(step) of neighbour `from`: w_j = (w0, -0.25); extra trailing bytes. */
+static void send_filter(int64_t step, int32_t from, double w0, unsigned extra)
+{
+    const dat_filter_t m = filter_message(RUN, step, from, w0, 0.0);
+    send_filter_msg(&m, extra);
+}
+
+/* The encoded *m to the task (no trailing bytes). */
+static void send_sensor_msg(const dat_sensor_t *m)
+{
+    const int n = dat_sensor_t_encode(payload, 0, (int)sizeof(payload) - 8, m);
+    assert_true(n > 0);
+    dat_cm_task_on_payload(&task, payload, (uint16_t)n);
 }
 
 /* Step k of Algorithm 1 done: the sensor, both neighbours' filters. */
@@ -194,18 +216,46 @@ static void step_done(int64_t k)
     assert_int_equal(sent_c[0].status, 0);
 }
 
-/* The one COMMAND(k) that refuses step k: error code, u = 0, w = 0, no FILTER. */
-static void assert_refusal(int64_t k)
+static dat_port_ident_t posix_ident(void)
 {
-    assert_int_equal(nf, 0);
+    dat_port_ident_t id;
+    memset(&id, 0, sizeof id);
+    id.run = RUN;
+    id.id = 0;
+    id.n = 4;
+    id.num_neighbors = 2;
+    id.neighbor[0] = 1;
+    id.neighbor[1] = 3;
+    id.dim = 2;
+    return id;
+}
+
+/* A rejected message: counted (rejected went up by one), nothing sent, step
+ * k still to do. */
+static void assert_rejected(int64_t k, int32_t rejected_before)
+{
+    assert_int_equal(task.rejected, rejected_before + 1);
+    assert_int_equal(nf + nc + n_other, 0);
+    assert_int_equal(task.step, k);
+    assert_int_equal(task.have_sensor, 0);
+}
+
+/* u_0(0) of step_done(0) on a fresh task (Algorithm 1, run RUN). */
+static void reference_u0(double u[2])
+{
+    task_start(DAT_ALG1_VEL_FREE);
+    step_done(0);
+    u[0] = sent_c[0].u[0];
+    u[1] = sent_c[0].u[1];
+}
+
+/* The one COMMAND sent: status 0 and u bit for bit u_ref. */
+static void assert_command_u(const double u[2])
+{
     assert_int_equal(nc, 1);
-    assert_int_equal(n_other, 0);
-    assert_int_equal(sent_c[0].step, k);
-    assert_int_equal(sent_c[0].status, DAT_ERR_NONFINITE);
-    for (unsigned d = 0; d < 3; ++d) {
-        assert_true(sent_c[0].u[d] == 0.0);
-        assert_true(sent_c[0].w[d] == 0.0);
-    }
+    assert_int_equal(sent_c[0].status, 0);
+    assert_true(sent_c[0].u[0] == u[0]);
+    assert_true(sent_c[0].u[1] == u[1]);
 }
 
 /* ======================================== Cortex-M task: configuration and events */
@@ -264,63 +314,257 @@ static void test_cm_event_before_run_latched_is_rejected(void **state)
     assert_int_equal(task.stopped, 1);
 }
 
-/* ======================================== Cortex-M task: refused steps */
+/* ======================================== Cortex-M task: non-finite messages */
 
-/* Sensor data the core refuses (a^r NaN) in step k > 0: COMMAND(k) with the
- * error code and no FILTER; a repeated SENSOR(k) gets the same refusal
- * again, not the previous step's w and u with status 0; step k + 1 runs. */
-static void test_cm_refused_step_repeat(void **state)
+/* A SENSOR(k) with a^r NaN (k > 0) is rejected, as by the POSIX port (the
+ * same message: DAT_REJ_NONFINITE): counted, no FILTER, no COMMAND, the step
+ * not consumed; a repeat is rejected again (not answered with the previous
+ * step's w and u); a good SENSOR(k) then runs step k as usual. */
+static void test_cm_nonfinite_sensor_rejected(void **state)
 {
     (void)state;
     // Fixture
     task_start(DAT_ALG1_VEL_FREE);
     step_done(0);
-    const double w_prev = sent_f[0].w[0];
-    assert_true(w_prev != 0.0);
+    dat_port_ident_t id = posix_ident();
+    id.algorithm = DAT_ALG1_VEL_FREE;
+    dat_sensors_t s;
+    dat_reject_t why;
+    dat_satcount_t sat = 0;
+    assert_int_equal(dat_port_sensors_from_msg_sat(&id, sensor_message(1, 1.5, (double)NAN), &s, &sat, &why), -1);
+    assert_int_equal(why, DAT_REJ_NONFINITE);
 
-    // Test + Assert: refused
-    sent_reset();
-    send_sensor(1, 1.5, (double)NAN, 0);
-    assert_refusal(1);
-
-    // Test + Assert: the repeat, twice
-    for (int rep = 0; rep < 2; ++rep) {
+    // Test + Assert: rejected, and its repeat, twice
+    for (int rep = 0; rep < 3; ++rep) {
         sent_reset();
         send_sensor(1, 1.5, (double)NAN, 0);
-        assert_refusal(1);
+        assert_rejected(1, rep);
     }
-    assert_int_equal(task.rejected, 0);
-    assert_int_equal(task.step, 2);
 
-    // Test + Assert: the next step runs as usual, its repeat answered as done
-    step_done(2);
+    // Test + Assert: the good SENSOR(1) runs step 1, its repeat answered as done
+    step_done(1);
+    assert_int_equal(sent_c[0].rejected, 3);
     sent_reset();
-    send_sensor(2, 1.5, 0.5, 0);
+    send_sensor(1, 1.5, 0.5, 0);
     assert_int_equal(nf, 1);
     assert_int_equal(nc, 1);
-    assert_int_equal(sent_f[0].step, 2);
-    assert_int_equal(sent_c[0].step, 2);
+    assert_int_equal(sent_f[0].step, 1);
+    assert_int_equal(sent_c[0].step, 1);
     assert_int_equal(sent_c[0].status, 0);
 }
 
-/* The same at step 0, before any step was done. */
-static void test_cm_refused_first_step_repeat(void **state)
+/* The same at step 0, before any step was done, in both algorithms. */
+static void test_cm_nonfinite_first_sensor_rejected(void **state)
 {
     (void)state;
-    // Fixture
-    task_start(DAT_ALG1_VEL_FREE);
+    const dat_algorithm_t algs[2] = {DAT_ALG1_VEL_FREE, DAT_ALG2_INI_FREE};
+    for (int a = 0; a < 2; ++a) {
+        task_start(algs[a]);
+        send_sensor(0, 1.5, (double)INFINITY, 0);
+        assert_rejected(0, 0);
+        send_sensor(0, 1.5, (double)NAN, 0);
+        assert_rejected(0, 1);
+        send_sensor(0, 1.5, 0.5, 0);
+        assert_int_equal(nf, algs[a] == DAT_ALG1_VEL_FREE ? 1 : 0);
+        assert_int_equal(nc, algs[a] == DAT_ALG2_INI_FREE ? 1 : 0);
+    }
+}
 
-    // Test + Assert
-    send_sensor(0, 1.5, (double)NAN, 0);
-    assert_refusal(0);
-    sent_reset();
-    send_sensor(0, 1.5, (double)NAN, 0);
-    assert_refusal(0);
-    step_done(1);
+/* A NaN or Inf in a field Algorithm 1 does not read (t, x_i, v_i, r_i, v_i^r,
+ * a component of x_i - x_j or a^r beyond p = 2) still makes the message bad:
+ * the POSIX port rejects it (DAT_REJ_NONFINITE), and the task rejects the
+ * same message, without an answer.  (The last case is a value it reads.) */
+static void test_cm_nonfinite_unread_field_rejected(void **state)
+{
+    (void)state;
+    dat_port_ident_t id = posix_ident();
+    id.algorithm = DAT_ALG1_VEL_FREE;
+    for (int field = 0; field < 9; ++field) {
+        for (int inf = 0; inf < 2; ++inf) {
+            // Fixture
+            task_start(DAT_ALG1_VEL_FREE);
+            dat_sensor_t *m = sensor_message(0, 1.5, 0.5);
+            const double bad = inf ? -(double)INFINITY : (double)NAN;
+            switch (field) {
+            case 0: m->t = bad; break;
+            case 1: m->pos[0] = bad; break;
+            case 2: m->vel[1] = bad; break;
+            case 3: m->r[2] = bad; break;
+            case 4: m->vr[0] = bad; break;
+            case 5: sensor_rel[0][2] = bad; break;
+            case 6: sensor_rel[1][2] = bad; break;
+            case 7: m->ar[2] = bad; break;
+            default: sensor_rel[1][1] = bad; break;
+            }
+            dat_sensors_t s;
+            dat_reject_t why;
+            dat_satcount_t sat = 0;
+            assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), -1);
+            assert_int_equal(why, DAT_REJ_NONFINITE);
+
+            // Test
+            send_sensor_msg(m);
+
+            // Assert
+            assert_rejected(0, 0);
+        }
+    }
+}
+
+/* A FILTER(k) with a NaN or Inf in w (also in a component beyond p) is
+ * rejected (POSIX: DAT_REJ_NONFINITE) and not stored: the step waits for a
+ * good copy and then gives the u of a run without the bad one (the old task
+ * stored it and answered status -9, u = 0, after its own FILTER(k) had gone
+ * out: the neighbours finished step k with it, sum u != sum a^r). */
+static void test_cm_nonfinite_filter_rejected(void **state)
+{
+    (void)state;
+    double u_ref[2];
+    reference_u0(u_ref);
+    const dat_port_ident_t id = posix_ident();
+    const double bad[3][2] = {{(double)NAN, 0.0}, {(double)INFINITY, 0.0}, {0.125, (double)NAN}};
+    for (int b = 0; b < 3; ++b) {
+        // Fixture
+        const dat_filter_t m = filter_message(RUN, 0, 1, bad[b][0], bad[b][1]);
+        dat_real_t w[DAT_MAX_DIM];
+        dat_reject_t why;
+        dat_satcount_t sat = 0;
+        assert_int_equal(dat_port_w_from_msg_sat(&id, &m, w, &sat, &why), -1);
+        assert_int_equal(why, DAT_REJ_NONFINITE);
+        task_start(DAT_ALG1_VEL_FREE);
+        send_sensor(0, 1.5, 0.5, 0);
+        assert_int_equal(nf, 1);
+
+        // Test + Assert: rejected, the slot still empty
+        send_filter_msg(&m, 0);
+        assert_int_equal(task.rejected, 1);
+        assert_int_equal(task.w_mask, 0u);
+        send_filter(0, 3, -0.375, 0);
+        assert_int_equal(nc, 0);
+
+        // Test + Assert: the good copy completes the step
+        send_filter(0, 1, 0.125, 0);
+        assert_command_u(u_ref);
+        assert_int_equal(sent_c[0].rejected, 1);
+    }
+}
+
+/* ======================================== Cortex-M task: which FILTER is used */
+
+/* Two FILTER(k) of one neighbour with different w: the first is kept (the
+ * POSIX agent's rule, agent_main.c on_filter), the second ignored and not
+ * counted (a repeat is no error), before and after our SENSOR(k). */
+static void test_cm_filter_first_copy_kept(void **state)
+{
+    (void)state;
+    double u_ref[2];
+    reference_u0(u_ref);
+    for (int before = 0; before < 2; ++before) {
+        task_start(DAT_ALG1_VEL_FREE);
+        if (!before) {
+            send_sensor(0, 1.5, 0.5, 0);
+        }
+        send_filter(0, 1, 0.125, 0);
+        send_filter(0, 1, 7.0, 0);
+        if (before) {
+            send_sensor(0, 1.5, 0.5, 0);
+        }
+        send_filter(0, 3, -0.375, 0);
+        assert_command_u(u_ref);
+        assert_int_equal(task.rejected, 0);
+    }
+}
+
+/* A FILTER of an agent that is not our neighbour is rejected and counted,
+ * as by the POSIX port (DAT_REJ_NEIGHBOR), and not used. */
+static void test_cm_filter_non_neighbor_rejected(void **state)
+{
+    (void)state;
+    double u_ref[2];
+    reference_u0(u_ref);
+    const dat_port_ident_t id = posix_ident();
+    const dat_filter_t m = filter_message(RUN, 0, 2, 9.0, 0.0);
+    dat_real_t w[DAT_MAX_DIM];
+    dat_reject_t why;
+    dat_satcount_t sat = 0;
+    assert_int_equal(dat_port_w_from_msg_sat(&id, &m, w, &sat, &why), -1);
+    assert_int_equal(why, DAT_REJ_NEIGHBOR);
+
+    task_start(DAT_ALG1_VEL_FREE);
+    send_sensor(0, 1.5, 0.5, 0);
+    send_filter_msg(&m, 0);
+    assert_int_equal(task.rejected, 1);
+    assert_int_equal(task.w_mask, 0u);
+    send_filter(0, 1, 0.125, 0);
+    send_filter(0, 3, -0.375, 0);
+    assert_command_u(u_ref);
+    assert_int_equal(sent_c[0].rejected, 1);
+}
+
+/* With run = -1 (the production image) the run is unknown until SENSOR(0):
+ * a neighbour's FILTER(0) of another run that came first is dropped when
+ * SENSOR(0) latches the run, counted rejected, and step 0 waits for this
+ * run's copy (the old task used the other run's w: another u_0(0)). */
+static void test_cm_early_filter_of_other_run_dropped(void **state)
+{
+    (void)state;
+    double u_ref[2];
+    reference_u0(u_ref);
+
+    // Fixture
+    task_start_run(DAT_ALG1_VEL_FREE, -1);
+    const dat_filter_t other = filter_message(RUN - 1, 0, 1, 9.0, 0.0);
+    send_filter_msg(&other, 0);
+    send_filter(0, 3, -0.375, 0);
+    assert_int_equal(task.rejected, 0);
+
+    // Test + Assert: SENSOR(0) latches RUN and drops neighbour 1's filter
+    send_sensor(0, 1.5, 0.5, 0);
+    assert_int_equal(task.run, RUN);
+    assert_int_equal(task.rejected, 1);
+    assert_int_equal(nf, 1);
+    assert_int_equal(nc, 0);
+    send_filter_msg(&other, 0); /* now refused on arrival: another run */
+    assert_int_equal(task.rejected, 2);
+    assert_int_equal(nc, 0);
+
+    // Test + Assert: this run's copy completes the step
+    send_filter(0, 1, 0.125, 0);
+    assert_command_u(u_ref);
+    assert_int_equal(sent_c[0].rejected, 2);
+}
+
+/* Before the run is latched, a neighbour's FILTER(0) is replaced by one of
+ * another run (the first copy is kept within a run), the displaced one
+ * counted: a previous run's stale copy that came first does not keep this
+ * run's out. */
+static void test_cm_early_filter_replaced_by_other_run(void **state)
+{
+    (void)state;
+    double u_ref[2];
+    reference_u0(u_ref);
+    task_start_run(DAT_ALG1_VEL_FREE, -1);
+    const dat_filter_t other = filter_message(RUN - 1, 0, 1, 9.0, 0.0);
+    send_filter_msg(&other, 0);
+    send_filter(0, 1, 0.125, 0);
+    assert_int_equal(task.rejected, 1);
+    send_filter(0, 1, 5.0, 0); /* a repeat within RUN: ignored */
+    send_sensor(0, 1.5, 0.5, 0);
+    send_filter(0, 3, -0.375, 0);
+    assert_command_u(u_ref);
+    assert_int_equal(task.rejected, 1);
+}
+
+/* The task compares with a constant fingerprint of dat_event_t instead of
+ * linking lcm-gen's hash code for it: lcm-gen's value. */
+static void test_cm_event_hash_is_lcm_gens(void **state)
+{
+    (void)state;
+    assert_true(DAT_CM_EVENT_HASH == __dat_event_t_get_hash());
 }
 
 /* Algorithm 2 communicates no w (as the POSIX port): neither a step nor its
- * repeat sends FILTER; a refused step is refused again on a repeat. */
+ * repeat sends FILTER; a non-finite SENSOR is rejected, also on a repeat. */
 static void test_cm_alg2_repeat_no_filter(void **state)
 {
     (void)state;
@@ -340,13 +584,12 @@ static void test_cm_alg2_repeat_no_filter(void **state)
     assert_int_equal(sent_c[0].status, 0);
     assert_true(sent_c[0].u[0] == u0);
 
-    // Test + Assert: refused, and its repeat
+    // Test + Assert: rejected, and its repeat
     sent_reset();
     send_sensor(1, 1.5, (double)NAN, 0);
-    assert_refusal(1);
-    sent_reset();
+    assert_rejected(1, 0);
     send_sensor(1, 1.5, (double)NAN, 0);
-    assert_refusal(1);
+    assert_rejected(1, 1);
 }
 
 /* ======================================== Cortex-M task: trailing bytes */
@@ -471,27 +714,6 @@ static void test_cm_filter_beyond_format_counted(void **state)
 #endif
 }
 
-/* The task compares with a constant fingerprint of dat_event_t instead of
- * linking lcm-gen's hash code for it: lcm-gen's value. */
-static void test_cm_event_hash_is_lcm_gens(void **state)
-{
-    (void)state;
-    assert_true(DAT_CM_EVENT_HASH == __dat_event_t_get_hash());
-}
-
-static dat_port_ident_t posix_ident(void)
-{
-    dat_port_ident_t id;
-    memset(&id, 0, sizeof id);
-    id.run = RUN;
-    id.id = 0;
-    id.n = 4;
-    id.num_neighbors = 2;
-    id.neighbor[0] = 1;
-    id.neighbor[1] = 3;
-    id.dim = 2;
-    return id;
-}
 
 /* The POSIX port's sensor conversion: rel_pos 3000 m and pos 70000 m are
  * clamped and counted (fixed), exact and not counted (float, double); a
@@ -610,14 +832,20 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_cm_init_refuses_bad_neighbor_list),
         cmocka_unit_test(test_cm_event_before_run_latched_is_rejected),
-        cmocka_unit_test(test_cm_refused_step_repeat),
-        cmocka_unit_test(test_cm_refused_first_step_repeat),
+        cmocka_unit_test(test_cm_nonfinite_sensor_rejected),
+        cmocka_unit_test(test_cm_nonfinite_first_sensor_rejected),
+        cmocka_unit_test(test_cm_nonfinite_unread_field_rejected),
+        cmocka_unit_test(test_cm_nonfinite_filter_rejected),
+        cmocka_unit_test(test_cm_filter_first_copy_kept),
+        cmocka_unit_test(test_cm_filter_non_neighbor_rejected),
+        cmocka_unit_test(test_cm_early_filter_of_other_run_dropped),
+        cmocka_unit_test(test_cm_early_filter_replaced_by_other_run),
+        cmocka_unit_test(test_cm_event_hash_is_lcm_gens),
         cmocka_unit_test(test_cm_alg2_repeat_no_filter),
         cmocka_unit_test(test_cm_trailing_bytes_rejected),
         cmocka_unit_test(test_cm_relpos_beyond_format_counted),
         cmocka_unit_test(test_cm_converts_what_the_algorithm_reads),
         cmocka_unit_test(test_cm_filter_beyond_format_counted),
-        cmocka_unit_test(test_cm_event_hash_is_lcm_gens),
         cmocka_unit_test(test_posix_sensor_beyond_format_counted),
         cmocka_unit_test(test_posix_sensor_alg1_converts_what_it_reads),
         cmocka_unit_test(test_posix_filter_beyond_format_counted),

@@ -16,9 +16,11 @@
  * with status 1 ("alive, waiting for neighbours"; u = 0, w = w_i(k)); a
  * repeat of the step just done gets the same answer again: the filter (if it
  * went out: Algorithm 1, which alone communicates w) and the same command.
- * A step whose sensor data the core refuses (dat_filter_output_keep: NaN or
- * Inf) is answered with a command carrying the error code (status < 0,
- * u = w = 0) and no filter, and skipped; a repeat gets that refusal again.
+ * A message with a NaN or Inf in any of its doubles (also one the algorithm
+ * does not read) is rejected: counted in `rejected`, not answered, not used;
+ * of two FILTER(k) of one neighbour the first is kept; a FILTER of a
+ * non-neighbour is rejected - the POSIX port's rules (README.md here,
+ * "Messages the task rejects").
  * Wire values beyond the core's format are clamped and counted in the agent's
  * saturations (reported in every command).
  * A dat_event_t "end" or "abort" of our run stops the task (stopped = 1 or 2):
@@ -57,17 +59,17 @@ typedef struct {
     int64_t step;                   /* k, the step in progress */
     int32_t run;                    /* accepted run id (-1 until known) */
     uint32_t w_mask;                /* bit j: w_j(k) of neighbour slot j is in */
+    int32_t w_run[DAT_MAX_NEIGHBORS]; /* the run of slot j's FILTER (any before the run is latched) */
     uint8_t have_sensor;            /* phase 1 of step k done */
-    int32_t status;                 /* last dat_err_t of the core */
-    int32_t rejected;               /* messages rejected (wrong run/step/agent/shape) */
+    int32_t status;                 /* dat_step of the last step done (dat_init before), for its repeats */
+    int32_t rejected;               /* messages rejected (README.md, "Messages the task rejects") */
     uint32_t ticks;                 /* SysTick periods seen */
     dat_frame_rx_t rx;              /* incoming frame being assembled */
     uint8_t tx[DAT_FRAME_OVERHEAD + 96u]; /* outgoing frame (largest: dat_command_t, 85 B) */
     dat_sensor_t msg;               /* decoded sensor message (arrays in the LCM arena) */
     dat_real_t last_u[DAT_MAX_DIM]; /* u_i of the last step done (for a repeated sensor) */
-    int32_t last_status;            /* its status (< 0: the step was refused) */
     uint8_t last_filter;            /* its FILTER went out (w is that w_i) */
-    uint8_t have_last;              /* a step is done or refused: last_u, last_status, last_filter valid */
+    uint8_t have_last;              /* a step is done: last_u, last_filter valid */
     uint8_t stopped;                /* 0 running, 1 EVENT end, 2 EVENT abort */
 } dat_cm_task_t;
 

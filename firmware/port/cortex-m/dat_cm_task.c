@@ -17,9 +17,13 @@
 _Static_assert(DAT_MAX_NEIGHBORS < 32 && sizeof(unsigned) * 8u >= 32u,
                "dat_cm_task.c: the neighbour bitmasks need DAT_MAX_NEIGHBORS <= 31");
 
-/* Byte offset of num_neighbors in an encoded dat_sensor_t:
- * hash 8, run 4, step 8, t 8, agent 4, dim 1. */
+/* Byte offsets in an encoded dat_sensor_t: hash 8, run 4, step 8, t 8,
+ * agent 4, dim 1, num_neighbors 1, neighbor[n] 4n, then the doubles
+ * rel_pos[n][3], pos, vel, r, vr, ar (3n + 15 of them) to the end. */
+#define SENSOR_T_OFFSET 20
 #define SENSOR_NUM_NEIGHBORS_OFFSET 33
+/* dat_filter_t: hash 8, run 4, step 8, agent 4, dim 1, then w[3] to the end. */
+#define FILTER_W_DOUBLES 3u
 
 static int64_t payload_hash(const uint8_t *p)
 {
@@ -28,6 +32,18 @@ static int64_t payload_hash(const uint8_t *p)
         h = (h << 8) | p[i];
     }
     return (int64_t)h;
+}
+
+/* Any of the n big-endian IEEE 754 doubles at p is NaN or +-Inf (exponent
+ * all ones): read on the wire bytes, before any conversion. */
+static __attribute__((noinline)) int any_nonfinite(const uint8_t *p, unsigned n)
+{
+    for (; n > 0u; --n, p += 8) {
+        if ((p[0] & 0x7fu) == 0x7fu && (p[1] & 0xf0u) == 0xf0u) {
+            return 1;
+        }
+    }
+    return 0;
 }
 
 dat_err_t dat_cm_task_init(dat_cm_task_t *task, const dat_cm_config_t *cfg)
@@ -130,38 +146,26 @@ static void send_command(dat_cm_task_t *task, const dat_real_t u[DAT_MAX_DIM])
     send_command_k(task, task->step, u, task->status);
 }
 
-/* The end of step k, once its sensor is in: phase 2 when every neighbour's
- * w_j(k) is in too, or at once if phase 1 refused the sensor data (status
- * < 0: u = 0, w = 0, as there is no w_i(k); the old w_i(k-1) must not go out
- * as one).  COMMAND(k) goes out and is kept, with whether FILTER(k) went out,
- * for a repeated SENSOR(k), which gets the same answer. */
+/* The end of step k, once its sensor is in and (Algorithm 1) every
+ * neighbour's w_j(k): phase 2 (dat_step), COMMAND(k) out.  It is kept, with
+ * whether FILTER(k) went out, for a repeated SENSOR(k), which gets the same
+ * answer.  The inputs are finite (non-finite messages are rejected before
+ * they are stored), so dat_step does not refuse them; if it still returned
+ * an error, COMMAND(k) would carry it (status < 0, u = 0 from the core). */
 static void try_step(dat_cm_task_t *task)
 {
     const uint32_t all = (1u << task->cfg.core.num_neighbors) - 1u;
     const int alg1 = task->cfg.core.algorithm == DAT_ALG1_VEL_FREE;
-    if (!task->have_sensor) {
+    if (!task->have_sensor || (alg1 && task->w_mask != all)) {
         return;
     }
     dat_real_t u[DAT_MAX_DIM];
-    int filter_sent = 0;
-    if (task->status == DAT_OK) {
-        if (alg1 && task->w_mask != all) {
-            return;
-        }
-        task->status = dat_step(&task->agent, &task->sensors, alg1 ? &task->neighbor_w : NULL, u, NULL);
-        filter_sent = alg1; /* Algorithm 1 sent FILTER(k) in phase 1 */
-    } else {
-        for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
-            u[k] = dat_zero();
-            task->w[k] = dat_zero();
-        }
-    }
+    task->status = dat_step(&task->agent, &task->sensors, alg1 ? &task->neighbor_w : NULL, u, NULL);
     send_command(task, u);
     for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
         task->last_u[k] = u[k];
     }
-    task->last_status = task->status;
-    task->last_filter = (uint8_t)filter_sent;
+    task->last_filter = (uint8_t)alg1; /* Algorithm 1 sent FILTER(k) in phase 1 */
     task->have_last = 1;
     task->step++;
     task->have_sensor = 0;
@@ -206,11 +210,19 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 {
     /* lcm-gen allocates num_neighbors-sized arrays: refuse what the arena
      * (sized for DAT_MAX_NEIGHBORS) cannot hold before decoding.  Trailing
-     * bytes after the message are refused, as by the POSIX port. */
+     * bytes after the message are refused, and so is a NaN or Inf in any of
+     * its doubles, also one the algorithm does not read (t; pos, vel, r, vr
+     * for Algorithm 1; components beyond dim), before the step is looked at:
+     * rejected, not answered (also as a repeat), not used - the POSIX port's
+     * rule (dat_port_sensors_from_msg_sat; README.md here, "Messages the
+     * task rejects").  The decode consumed exactly len bytes, so the 3n + 15
+     * doubles after t are the message's last bytes. */
     const int8_t n = len > SENSOR_NUM_NEIGHBORS_OFFSET ? (int8_t)payload[SENSOR_NUM_NEIGHBORS_OFFSET] : -1;
+    const unsigned nd = 3u * (unsigned)n + 15u;
     dat_lcm_arena_reset();
     if (len <= SENSOR_NUM_NEIGHBORS_OFFSET || n < 0 || n > DAT_MAX_NEIGHBORS ||
-        dat_sensor_t_decode(payload, 0, len, &task->msg) != (int)len || !sensor_matches(task, &task->msg)) {
+        dat_sensor_t_decode(payload, 0, len, &task->msg) != (int)len || !sensor_matches(task, &task->msg) ||
+        any_nonfinite(payload + SENSOR_T_OFFSET, 1u) || any_nonfinite(payload + len - 8u * nd, nd)) {
         task->rejected++;
         return;
     }
@@ -223,12 +235,12 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
         return;
     }
     if (task->have_last && !task->have_sensor && m->step == task->step - 1) {
-        /* a repeat of the step just done (or refused): the same answer again,
-         * FILTER(k) only if it went out (Algorithm 1, phase 1 done) */
+        /* a repeat of the step just done: the same answer again, FILTER(k)
+         * only if it went out (Algorithm 1); task->status is still step k's */
         if (task->last_filter) {
             send_filter_k(task, m->step);
         }
-        send_command_k(task, m->step, task->last_u, task->last_status);
+        send_command_k(task, m->step, task->last_u, task->status);
         return;
     }
     if (m->step != task->step || task->have_sensor) {
@@ -236,10 +248,18 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
         return;
     }
     const unsigned dim = task->cfg.core.dim;
-    /* The core reads rows j < |N_i| and components k < p of x_i - x_j
+    /* The run is ours from here on (latched now if cfg.run was -1): a
+     * neighbour's early FILTER(0) of another run, taken while the run was
+     * unknown, is dropped and counted rejected, as the POSIX port would
+     * have rejected it on arrival (once latched, every slot has our run).
+     * The core reads rows j < |N_i| and components k < p of x_i - x_j
      * alone (dat.c's phase 1), so only those are converted. */
     task->run = m->run;
     for (unsigned j = 0; j < (unsigned)n; ++j) {
+        if (((task->w_mask >> j) & 1u) && task->w_run[j] != m->run) {
+            task->w_mask &= ~(1u << j);
+            task->rejected++;
+        }
         copy_vec_(task, task->sensors.rel_pos[j], m->rel_pos[j], dim, 1);
     }
     /* x_i, v_i, r_i, v_i^r: Algorithm 2 only (ini-free-fil-in, ini-free-control);
@@ -255,13 +275,16 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
     }
     copy_vec_(task, task->sensors.ar, m->ar, dim, 0);
 
-    /* Phase 1: publish w_i(k) (vel-free-fil) for the neighbours.  Refused
-     * (NaN or Inf): no FILTER(k); try_step refuses and skips the step
-     * (COMMAND(k) with the error code), kept like a step done, so that a
-     * repeated SENSOR(k) gets the same refusal. */
-    task->status = dat_filter_output_keep(&task->agent, &task->sensors, task->w);
+    /* Phase 1: publish w_i(k) (vel-free-fil) for the neighbours.  The
+     * inputs are finite (checked above; a clamped value is finite), so the
+     * core does not refuse them; if it did, the message would be rejected
+     * like one with a NaN: no FILTER(k), the step still to do. */
+    if (dat_filter_output_keep(&task->agent, &task->sensors, task->w) != DAT_OK) {
+        task->rejected++;
+        return;
+    }
     task->have_sensor = 1;
-    if (task->status == DAT_OK && task->cfg.core.algorithm == DAT_ALG1_VEL_FREE) {
+    if (task->cfg.core.algorithm == DAT_ALG1_VEL_FREE) {
         send_filter(task);
     }
     try_step(task);
@@ -269,21 +292,38 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 
 static void on_filter(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 {
+    /* Rejected (counted, not used), as by the POSIX port
+     * (dat_port_w_from_msg_sat): bytes after the message, another run, a
+     * step other than ours, another p, a NaN or Inf in w (any of its three
+     * components), a sender that is not our neighbour.  A rejected FILTER
+     * leaves the slot waiting for a good copy. */
     dat_filter_t m;
     if (dat_filter_t_decode(payload, 0, len, &m) != (int)len || (task->run >= 0 && m.run != task->run) ||
-        m.step != task->step || m.dim != (int8_t)task->cfg.core.dim) {
+        m.step != task->step || m.dim != (int8_t)task->cfg.core.dim ||
+        any_nonfinite(payload + len - 8u * FILTER_W_DOUBLES, FILTER_W_DOUBLES)) {
         task->rejected++;
         return;
     }
     for (unsigned j = 0; j < task->cfg.core.num_neighbors; ++j) {
         if (task->cfg.neighbor_id[j] == m.agent) {
+            if ((task->w_mask >> j) & 1u) {
+                /* A second FILTER(k) of this neighbour: the first copy is
+                 * kept (POSIX port).  Before the run is latched the slot's
+                 * copy may be of another run: a copy of a different run
+                 * replaces it, the one displaced is counted rejected. */
+                if (task->w_run[j] == m.run) {
+                    return;
+                }
+                task->rejected++;
+            }
             copy_vec_(task, task->neighbor_w[j], m.w, task->cfg.core.dim, 0);
+            task->w_run[j] = m.run;
             task->w_mask |= 1u << j;
             try_step(task);
             return;
         }
     }
-    /* A filter of an agent that is not our neighbour: not for us, ignore. */
+    task->rejected++; /* not our neighbour's */
 }
 
 static uint32_t be32(const uint8_t *p)
