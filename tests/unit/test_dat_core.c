@@ -1844,9 +1844,11 @@ static void test_keep_cleared_by_failed_step(void **state)
 
 #if !defined(DAT_ARITH_FIXED)
 /* Finite inputs whose results overflow (float/double): y = 1.5 MAX makes
- * w_i +Inf; phase 1 refuses it with DAT_ERR_OVERFLOW (it gave DAT_OK and an
- * infinite w, and then an infinite command with status 0), in both phases
- * and with a kept phase 1, and the state is untouched. */
+ * w_i +Inf.  Phase 1 does not check its result (the M4F step's budget):
+ * dat_filter_output gives DAT_OK and the infinite w_i (the receivers refuse
+ * such a FILTER); dat_step of the step refuses its u_i(k) with
+ * DAT_ERR_OVERFLOW (it gave DAT_OK and an infinite command), also after a
+ * kept phase 1, with u zeroed and the state untouched. */
 static void test_finite_inputs_overflowing(void **state)
 {
     (void)state;
@@ -1872,9 +1874,10 @@ static void test_finite_inputs_overflowing(void **state)
     }
 
     // Test + Assert
-    assert_int_equal(dat_filter_output(&a, &s, w), DAT_ERR_OVERFLOW);
+    assert_int_equal(dat_filter_output(&a, &s, w), DAT_OK);
+    assert_true(isinf(D(w[0])));
     assert_int_equal(dat_step(&a, &s, &nw, u, NULL), DAT_ERR_OVERFLOW);
-    assert_int_equal(dat_filter_output_keep(&b, &s, w), DAT_ERR_OVERFLOW);
+    assert_int_equal(dat_filter_output_keep(&b, &s, w), DAT_OK);
     assert_int_equal(dat_step(&b, &s, &nw, u, NULL), DAT_ERR_OVERFLOW);
     for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
         assert_exact(D(u[k]), 0.0);
@@ -1882,12 +1885,17 @@ static void test_finite_inputs_overflowing(void **state)
     }
     assert_int_equal(a.step, 0);
     assert_int_equal(b.step, 0);
+    // a neighbour's non-finite w_j is still DAT_ERR_NONFINITE, not an overflow
+    s.rel_pos[0][0] = RP(0.5);
+    s.rel_pos[1][0] = RP(0.25);
+    nw[1][0] = R(UNIT_INF);
+    assert_int_equal(dat_step(&b, &s, &nw, u, NULL), DAT_ERR_NONFINITE);
 }
 
-/* Phase 2's results overflow while phase 1's do not: a filter state of
+/* Phase 2's result overflows while phase 1's does not: a filter state of
  * 0.75 MAX gives a finite w_i(k), but beta times it (Algorithm 2: beta w_i;
- * Algorithm 1: beta sum_j (w_i - w_j) with w_j = 0) makes u_i(k) and
- * ups_i(k+1) non-finite.  dat_step refuses with DAT_ERR_OVERFLOW, u zeroed,
+ * Algorithm 1: beta sum_j (w_i - w_j) with w_j = 0) makes u_i(k)
+ * non-finite.  dat_step refuses with DAT_ERR_OVERFLOW, u zeroed,
  * ups_i(k) and the step count as before. */
 static void test_phase2_overflow_is_refused(void **state)
 {

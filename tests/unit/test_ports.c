@@ -655,6 +655,48 @@ static void test_cm_relpos_beyond_format_counted(void **state)
     assert_int_equal(sent_c[0].saturations, (int32_t)task.agent.saturations);
 }
 
+/* A finite x_0 - x_1 whose alpha y overflows the float/double arithmetic
+ * (alpha = 20): w_0(0) is +-Inf (phase 1 does not check its result; the
+ * receivers refuse such a FILTER) and the core refuses u_0(0)
+ * (DAT_ERR_OVERFLOW): the task reports it in COMMAND(0) (status < 0,
+ * u = 0), as the POSIX agent does, also to a repeat.  Before, the core gave
+ * DAT_OK and COMMAND(0) an infinite u with status 0.  Fixed point clamps the
+ * value and steps (counted, status 0). */
+static void test_cm_overflowing_step_reports_the_core_error(void **state)
+{
+    (void)state;
+#if defined(DAT_ARITH_FLOAT)
+    const double big = 1e38;
+#else
+    const double big = 1e307;
+#endif
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+
+    // Test
+    sent_reset();
+    send_sensor(0, big, 0.5, 0);
+    send_filter(0, 1, 0.125, 0);
+    send_filter(0, 3, -0.375, 0);
+
+    // Assert
+    assert_int_equal(nf, 1);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].step, 0);
+#if defined(DAT_ARITH_FIXED)
+    assert_int_equal(sent_c[0].status, 0);
+    assert_true(sent_c[0].saturations >= 1);
+#else
+    assert_int_equal(sent_c[0].status, DAT_ERR_OVERFLOW);
+    assert_true(sent_c[0].u[0] == 0.0 && sent_c[0].u[1] == 0.0);
+    // a repeat of SENSOR(0) gets the same answer
+    sent_reset();
+    send_sensor(0, big, 0.5, 0);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].status, DAT_ERR_OVERFLOW);
+#endif
+}
+
 /* SENSOR with x_i, v_i, r_i, v_i^r at 70 km (beyond Q16.15) to the task, as
  * send_sensor(step, 1.5, 0.5, 0) otherwise. */
 static void send_far_state_sensor(int64_t step)
@@ -844,6 +886,7 @@ int main(void)
         cmocka_unit_test(test_cm_alg2_repeat_no_filter),
         cmocka_unit_test(test_cm_trailing_bytes_rejected),
         cmocka_unit_test(test_cm_relpos_beyond_format_counted),
+        cmocka_unit_test(test_cm_overflowing_step_reports_the_core_error),
         cmocka_unit_test(test_cm_converts_what_the_algorithm_reads),
         cmocka_unit_test(test_cm_filter_beyond_format_counted),
         cmocka_unit_test(test_posix_sensor_beyond_format_counted),

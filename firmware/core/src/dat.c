@@ -9,9 +9,12 @@
 #if defined(__GNUC__) || defined(__clang__)
 #define DAT_ALWAYS_INLINE_ __attribute__((always_inline))
 #define DAT_NOINLINE_ __attribute__((noinline))
+/* a refused step's path: out of line, off the hot path */
+#define DAT_COLD_ __attribute__((cold, noinline))
 #else
 #define DAT_ALWAYS_INLINE_
 #define DAT_NOINLINE_
+#define DAT_COLD_
 #endif
 
 /* Unroll the loops over the components (at most DAT_MAX_DIM iterations). */
@@ -220,22 +223,6 @@ phase1(const dat_agent_t *restrict agent, const dat_sensors_t *restrict s, dat_r
     return acc;
 }
 
-/* Are the step's results a[k] (and b[k] where b is not NULL), k < dim, all
- * finite?  Their inputs were: in float/double a non-finite result means the
- * state has outgrown the type (DAT_ERR_OVERFLOW); in fixed point no result
- * can be the NaN marker (every operation clamps), and this is no code. */
-static inline DAT_ALWAYS_INLINE_ int results_finite(const dat_real_t *a, const dat_real_t *b, unsigned dim)
-{
-    dat_finacc_t acc = DAT_FINACC_INIT;
-    for (unsigned k = 0; k < dim; ++k) {
-        acc = dat_finacc_result(acc, a[k]);
-        if (b != NULL) {
-            acc = dat_finacc_result(acc, b[k]);
-        }
-    }
-    return dat_finacc_ok(acc);
-}
-
 dat_err_t dat_filter_output(const dat_agent_t *agent, const dat_sensors_t *sensors,
                             dat_real_t w_out[DAT_MAX_DIM])
 {
@@ -246,9 +233,6 @@ dat_err_t dat_filter_output(const dat_agent_t *agent, const dat_sensors_t *senso
     dat_real_t y[DAT_MAX_DIM], ay[DAT_MAX_DIM], w[DAT_MAX_DIM];
     if (!dat_finacc_ok(phase1(agent, sensors, y, ay, w, &sat, 0))) {
         return DAT_ERR_NONFINITE;
-    }
-    if (!results_finite(w, NULL, agent->cfg.dim)) {
-        return DAT_ERR_OVERFLOW;
     }
     put_vec(w_out, w, agent->cfg.dim);
     return DAT_OK;
@@ -268,9 +252,6 @@ dat_err_t dat_filter_output_keep(dat_agent_t *agent, const dat_sensors_t *sensor
             phase1(agent, sensors, agent->keep_y, agent->keep_ay, agent->keep_w, &sat, 1))) {
         return DAT_ERR_NONFINITE;
     }
-    if (!results_finite(agent->keep_w, NULL, agent->cfg.dim)) {
-        return DAT_ERR_OVERFLOW; /* not kept: the next dat_step runs phase 1 and fails alike */
-    }
     agent->keep_sat = sat;
     agent->keep_step = agent->step;
     agent->keep_sensors = sensors;
@@ -281,7 +262,8 @@ dat_err_t dat_filter_output_keep(dat_agent_t *agent, const dat_sensors_t *sensor
 
 /* Phase 2 of Algorithm 1, component k: u_i(k) into u[k], ups_i(k+1) into
  * agent->upsilon[k] (the old value into old[k], for the caller's undo when
- * the returned accumulator says a neighbour's w_j was not finite). */
+ * the returned accumulator says that a neighbour's w_j, or u_i(k) itself in
+ * float/double, was not finite). */
 static inline DAT_ALWAYS_INLINE_ dat_finacc_t
 alg1_component(dat_agent_t *restrict agent, const dat_sensors_t *restrict s,
                const dat_neighbor_w_t *restrict nw, dat_real_t *restrict u,
@@ -324,6 +306,7 @@ alg1_component(dat_agent_t *restrict agent, const dat_sensors_t *restrict s,
     /* (vel-free-control): u_i = -alpha y + beta sum(w_i-w_j)
      *                         + gamma sum sgn(w_i-w_j) + a_i^r */
     u[k] = dat_add(dat_add(dat_sub(beta_dw, agent->keep_ay[k], sat), gamma_sgn, sat), ar, sat);
+    acc = dat_finacc_result(acc, u[k]);
     /* (vel-free-fil-in): d/dt ups_i = y - beta sum(w_i-w_j)
      *                                - gamma sum sgn(w_i-w_j) - a_i^r */
     const dat_real_t upsilon_dot =
@@ -360,10 +343,12 @@ static inline DAT_ALWAYS_INLINE_ dat_finacc_t alg1_phase2(dat_agent_t *restrict 
 }
 
 /* Phase 2 of Algorithm 2 (every input already checked by phase 1); the old
- * ups_i(k) into old[k], for the caller's undo. */
-static void alg2_phase2(dat_agent_t *restrict agent, const dat_sensors_t *restrict s,
-                        dat_real_t *restrict u, dat_real_t *restrict old, dat_satcount_t *restrict sat)
+ * ups_i(k) into old[k], for the caller's undo when the returned accumulator
+ * says that u_i(k) is not finite. */
+static dat_finacc_t alg2_phase2(dat_agent_t *restrict agent, const dat_sensors_t *restrict s,
+                                dat_real_t *restrict u, dat_real_t *restrict old, dat_satcount_t *restrict sat)
 {
+    dat_finacc_t uacc = DAT_FINACC_INIT;
     const dat_config_t *restrict cfg = &agent->cfg;
     const int layer = dat_gt(agent->inv_eps, dat_zero());
     const unsigned dim = dim_of(cfg);
@@ -384,6 +369,7 @@ static void alg2_phase2(dat_agent_t *restrict agent, const dat_sensors_t *restri
         uk = dat_add(uk, beta_w, sat);
         uk = dat_add(uk, gamma_sgn, sat);
         u[k] = dat_add(uk, s->ar[k], sat);
+        uacc = dat_finacc_result(uacc, u[k]);
         /* (ini-free-fil-in): d/dt ups_i = y - beta w_i - gamma sgn(w_i)
          *                    - kappa r_i - kappa v_i^r - a_i^r */
         dat_real_t upsilon_dot = dat_sub(agent->keep_y[k], beta_w, sat);
@@ -391,10 +377,42 @@ static void alg2_phase2(dat_agent_t *restrict agent, const dat_sensors_t *restri
         upsilon_dot = dat_sub(upsilon_dot, kappa_r, sat);
         upsilon_dot = dat_sub(upsilon_dot, kappa_vr, sat);
         upsilon_dot = dat_sub(upsilon_dot, s->ar[k], sat);
-        old[k] = agent->upsilon[k];
+        if (DAT_CHECKS_RESULTS) { /* fixed point: old is NULL (nothing to undo) */
+            old[k] = agent->upsilon[k];
+        }
         agent->upsilon[k] =
             dat_add(agent->upsilon[k], dat_mul_dt(agent->dt, upsilon_dot, sat), sat);
     }
+    return uacc;
+}
+
+/* Are the neighbours' w_j (k < p) all finite?  (The slow path of a refused
+ * phase 2: which error.  Fixed point checks no result, so there a refusal is
+ * always a non-finite w_j.) */
+DAT_COLD_ static int w_finite(const dat_agent_t *agent, const dat_neighbor_w_t *nw)
+{
+    if (!DAT_CHECKS_RESULTS) {
+        return 0;
+    }
+    dat_finacc_t acc = DAT_FINACC_INIT;
+    for (unsigned j = 0; j < nn_of(&agent->cfg); ++j) {
+        for (unsigned k = 0; k < dim_of(&agent->cfg); ++k) {
+            acc = dat_finacc(acc, (*nw)[j][k]);
+        }
+    }
+    return dat_finacc_ok(acc);
+}
+
+/* A refused phase 2: ups_i(k) back from old (the state is left untouched),
+ * u zeroed; returns err. */
+DAT_COLD_ static dat_err_t step_refused(dat_agent_t *agent, const dat_real_t *old, dat_real_t *u_out,
+                                        dat_err_t err)
+{
+    for (unsigned k = 0; k < dim_of(&agent->cfg); ++k) {
+        agent->upsilon[k] = old[k];
+    }
+    zero_vec(u_out);
+    return err;
 }
 
 dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
@@ -416,7 +434,7 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
         const dat_err_t e1 = dat_filter_output_keep(agent, sensors, w_scratch);
         if (e1 != DAT_OK) {
             zero_vec(u_out);
-            return e1; /* DAT_ERR_NONFINITE or DAT_ERR_OVERFLOW */
+            return e1;
         }
     }
     /* Used from here on, whatever phase 2 gives: a dat_step that fails (a
@@ -426,26 +444,23 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
     agent->keep_valid = 0;
     const unsigned dim = dim_of(&agent->cfg);
     dat_satcount_t sat = agent->keep_sat;
-    dat_real_t old[DAT_MAX_DIM];
-    dat_err_t err = DAT_OK;
+    /* Refused: a neighbour's w_j not finite, or (float/double) u_i(k) itself,
+     * which with finite inputs is not finite only when the state has outgrown
+     * the type (an unstable loop; fixed point clamps and counts: no code) */
     if (alg1) {
+        dat_real_t old[DAT_MAX_DIM];
         if (!dat_finacc_ok(alg1_phase2(agent, sensors, neighbor_w, u_out, old, &sat))) {
-            err = DAT_ERR_NONFINITE; /* a neighbour's w_j */
+            return step_refused(agent, old, u_out, w_finite(agent, neighbor_w) ? DAT_ERR_OVERFLOW : DAT_ERR_NONFINITE);
         }
     } else {
-        alg2_phase2(agent, sensors, u_out, old, &sat);
-    }
-    /* finite inputs, but u_i(k) or ups_i(k+1) not finite: float/double
-     * overflow (e.g. an unstable loop; the fixed build clamps and counts) */
-    if (err == DAT_OK && !results_finite(u_out, agent->upsilon, dim)) {
-        err = DAT_ERR_OVERFLOW;
-    }
-    if (err != DAT_OK) {
-        for (unsigned k = 0; k < dim; ++k) { /* undo: the state is left untouched */
-            agent->upsilon[k] = old[k];
+#if DAT_CHECKS_RESULTS
+        dat_real_t old[DAT_MAX_DIM];
+        if (!dat_finacc_ok(alg2_phase2(agent, sensors, u_out, old, &sat))) {
+            return step_refused(agent, old, u_out, DAT_ERR_OVERFLOW);
         }
-        zero_vec(u_out);
-        return err;
+#else
+        (void)alg2_phase2(agent, sensors, u_out, NULL, &sat); /* cannot fail: keeps no old */
+#endif
     }
     for (unsigned k = 0; k < DAT_MAX_DIM; ++k) { /* constant bound: no memset call */
         if (k >= dim) {
@@ -455,7 +470,18 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
     if (w_out != NULL) {
         put_vec(w_out, agent->keep_w, dim);
     }
-    dat_add_saturations(agent, sat); /* sticks at its maximum instead of wrapping */
+#if defined(DAT_ARITH_FIXED)
+    /* the step's own saturation events (rare: values beyond Q16.15); the
+     * count sticks at its maximum.  The float/double arithmetic never
+     * saturates (their only count is the port's conversion of a finite double
+     * beyond +-FLT_MAX, dat_scalar.h), so there is nothing to add: no code on
+     * the M4F, whose step is within a few instructions of its budget */
+    if (sat != 0u) {
+        dat_add_saturations(agent, sat);
+    }
+#else
+    (void)sat;
+#endif
     agent->step++;
     return DAT_OK;
 }

@@ -136,7 +136,7 @@ static void send_command_k(dat_cm_task_t *task, int64_t step, const dat_real_t u
         m.w[k] = (k < DAT_MAX_DIM) ? dat_to_double(task->w[k]) : 0.0;
     }
     m.status = status;
-    m.saturations = (int32_t)task->agent.saturations;
+    m.saturations = dat_saturations_i32(&task->agent); /* clamped to INT32_MAX, never negative */
     m.rejected = task->rejected;
     send_frame(task, dat_command_t_encode(TX_ARGS(task), &m));
 }
@@ -183,11 +183,12 @@ _Static_assert(_Generic((dat_relpos_t)0, dat_real_t: 1, default: 0), "dat_relpos
 static void copy_vec_(dat_cm_task_t *task, dat_real_t dst[DAT_MAX_DIM], const double src[3], unsigned dim,
                       int rel)
 {
-    dat_satcount_t *sat = &task->agent.saturations;
+    dat_satcount_t sat = 0;
     for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
         dst[k] = (k >= dim) ? dat_zero()
-                            : (rel ? dat_relpos_from_double_sat(src[k], sat) : dat_from_double_sat(src[k], sat));
+                            : (rel ? dat_relpos_from_double_sat(src[k], &sat) : dat_from_double_sat(src[k], &sat));
     }
+    dat_add_saturations(&task->agent, sat); /* sticks at its maximum, as the core's own count */
 }
 
 /* Run, agent, shape and neighbour list are ours (the step is checked apart). */
@@ -277,8 +278,11 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 
     /* Phase 1: publish w_i(k) (vel-free-fil) for the neighbours.  The
      * inputs are finite (checked above; a clamped value is finite), so the
-     * core does not refuse them; if it did, the message would be rejected
-     * like one with a NaN: no FILTER(k), the step still to do. */
+     * core does not refuse them (it refuses nothing else in phase 1); if it
+     * did, the message would be rejected like one with a NaN: no FILTER(k),
+     * the step still to do.  A w_i(k) that overflowed (float, an unstable
+     * loop) goes out, the neighbours refuse it, and dat_step refuses u_i(k):
+     * COMMAND(k) carries that error (try_step). */
     if (dat_filter_output_keep(&task->agent, &task->sensors, task->w) != DAT_OK) {
         task->rejected++;
         return;

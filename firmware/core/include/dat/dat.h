@@ -68,10 +68,10 @@ typedef enum {
     DAT_ERR_EPS = -7,         /* boundary_eps is negative or not finite, or 1/boundary_eps is not */
     DAT_ERR_INIT = -8,        /* upsilon0 is not finite */
     DAT_ERR_NONFINITE = -9,   /* a step input is NaN or Inf: state left untouched */
-    DAT_ERR_OVERFLOW = -10    /* float/double: a result of the step (w_i, u_i or ups_i(k+1)) is not
-                                 finite although its inputs are (the state has outgrown the type,
-                                 e.g. an unstable loop): state left untouched; fixed point clamps
-                                 and counts saturations instead */
+    DAT_ERR_OVERFLOW = -10    /* float/double, dat_step: u_i(k) is not finite although the step's
+                                 inputs are (the state has outgrown the type, e.g. an unstable
+                                 loop): state left untouched; fixed point clamps and counts
+                                 saturations instead */
 } dat_err_t;
 
 typedef enum {
@@ -145,8 +145,11 @@ void dat_reset(dat_agent_t *agent);
 
 /* Phase 1 of step k: w_i(k), the filter output, from ups_i(k) and this
  * period's relative positions ((vel-free-fil) / (ini-free-fil)).  Pure: the
- * state is not changed.  Returns DAT_ERR_NONFINITE if an input is NaN/Inf,
- * DAT_ERR_OVERFLOW (float/double) if w_i(k) is not finite although they are. */
+ * state is not changed.  Returns DAT_ERR_NONFINITE if an input is NaN/Inf.
+ * w_i(k) itself is not checked (the cost budget of the M4F step): in
+ * float/double an overflowing state can make it +-Inf with finite inputs;
+ * the receivers refuse such a FILTER, and dat_step of the same step then
+ * refuses its u_i(k) (DAT_ERR_OVERFLOW), so no command with it goes out. */
 dat_err_t dat_filter_output(const dat_agent_t *agent, const dat_sensors_t *sensors,
                             dat_real_t w_out[DAT_MAX_DIM]);
 
@@ -163,7 +166,9 @@ dat_err_t dat_filter_output_keep(dat_agent_t *agent, const dat_sensors_t *sensor
  * ups_i(k+1) by forward Euler of (vel-free-fil-in) / (ini-free-fil-in).
  * neighbor_w holds w_j(k) of the same step k (Algorithm 1; may be NULL for
  * Algorithm 2).  w_out (may be NULL) receives w_i(k).  On error the state is
- * left untouched and u_out is zeroed.  Every call, successful or not, uses
+ * left untouched and u_out is zeroed: DAT_ERR_NONFINITE for a non-finite
+ * input, DAT_ERR_OVERFLOW (float/double) for finite inputs whose u_i(k) is
+ * not finite, so a DAT_OK step's u_i(k) is always finite.  Every call, successful or not, uses
  * up a kept phase 1: the next dat_step runs phase 1 itself unless
  * dat_filter_output_keep is called again. */
 dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,

@@ -475,6 +475,7 @@ static inline dat_finacc_t dat_finacc(dat_finacc_t acc, dat_real_t x)
 static inline int dat_finacc_ok(dat_finacc_t acc) { return acc == 0u; }
 /* A result of the step's arithmetic is never DAT_FIXED_NAN (every operation
  * clamps to +-DAT_FIXED_MAX and counts): nothing to check, no code. */
+#define DAT_CHECKS_RESULTS 0 /* dat_finacc_result checks something */
 static inline dat_finacc_t dat_finacc_result(dat_finacc_t acc, dat_real_t x)
 {
     (void)x;

@@ -173,10 +173,11 @@ typedef dat_real_t dat_finacc_t;
 #define DAT_FINACC_INIT ((dat_finacc_t)0)
 static inline dat_finacc_t dat_finacc(dat_finacc_t acc, dat_real_t x) { return acc + (x - x); }
 static inline int dat_finacc_ok(dat_finacc_t acc) { return acc == (dat_finacc_t)0; }
-/* The same check on a result of the step's arithmetic (w, u, ups(k+1)): with
- * finite inputs a float/double result overflows to +-Inf (or becomes NaN)
- * only when the state has grown beyond the type's range (an unstable loop);
- * fixed point clamps instead and counts it (dat_fixed.h: the identity). */
+/* The same check on a result of the step's arithmetic (u_i(k)): with finite
+ * inputs a float/double result overflows to +-Inf (or becomes NaN) only when
+ * the state has grown beyond the type's range (an unstable loop); fixed
+ * point clamps instead and counts it (dat_fixed.h: the identity). */
+#define DAT_CHECKS_RESULTS 1 /* dat_finacc_result checks something */
 static inline dat_finacc_t dat_finacc_result(dat_finacc_t acc, dat_real_t x) { return dat_finacc(acc, x); }
 
 /* Exact signum as an int (+1, -1, 0; 0 for NaN), and n * a for a small
