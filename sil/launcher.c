@@ -434,8 +434,10 @@ typedef struct {
 } probe_t;
 
 /* Publishes probe events until the logger has written one to the log: then
- * everything published before it has been logged too.  *p: the probe. */
-static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_path, double timeout, probe_t *p)
+ * everything published before it has been logged too.  *p: the probe.  With
+ * stop_on_signal (the start), a Ctrl-C or SIGTERM ends the wait at once (-1). */
+static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_path, double timeout, probe_t *p,
+                       int stop_on_signal)
 {
     static int seq;
     char *token = p->token, ch[160];
@@ -445,7 +447,7 @@ static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_
     p->from = file_size(log_path);
     long from = p->from;
     double t0 = sil_now(), last = 0;
-    while (sil_now() - t0 < timeout) {
+    while (sil_now() - t0 < timeout && !(stop_on_signal && g_signal)) {
         if (sil_now() - last > 0.05) {
             dat_event_t_publish(lcm, ch, &ev);
             last = sil_now();
@@ -1059,9 +1061,22 @@ int main(int argc, char **argv)
         char *largv[] = {(char *)logger, (char *)"--quiet", (char *)"--force", (char *)"--flush-interval=10",
                          lchan, lurl[b], part_path[b], NULL};
         probe_t probe;
-        if (spawn(largv, KIND_LOGGER, b, NULL) < 0 ||
-            logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0, &probe) != 0) {
+        if (g_signal || spawn(largv, KIND_LOGGER, b, NULL) < 0 ||
+            logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0, &probe, 1) != 0) {
             const child_t *lg = child_of(KIND_LOGGER, b);
+            if (g_signal) {
+                /* Ctrl-C while the logger starts: it is stopped, nothing else is started
+                 * (no summary.json: as when the logger does not start) */
+                fprintf(stderr, "\ndat-sil: %s while starting the logger: stopping it; nothing else was started\n",
+                        strsignal(g_signal));
+                stop_logger();
+                for (int k = 0; k < nbus; ++k) {
+                    if (lcm_part[k]) {
+                        lcm_destroy(lcm_part[k]);
+                    }
+                }
+                return 130;
+            }
             if (lg && !lg->alive) { /* it exited (a wrong --logger, a log it cannot write) */
                 char how[96];
                 describe_status(lg->status, how, sizeof how);
@@ -1100,7 +1115,8 @@ int main(int argc, char **argv)
      * plant that hangs before step 0 is named after 26 s at n = 10, not 120 s. */
     snprintf(g_join_timeout_s, sizeof g_join_timeout_s, "%g", 2.0 * (10.0 + 0.05 * g_scn.n) + 5.0);
     argv_t av;
-    for (int i = 0; i < g_scn.n && !failed; ++i) {
+    /* a Ctrl-C or SIGTERM meanwhile: nothing more is started (the watch below stops the rest) */
+    for (int i = 0; i < g_scn.n && !failed && !g_signal; ++i) {
         agent_argv(&av, agent_bin, i, run_s, prefix, url, base_s, retransmit_s, realtime, log_control, faults,
                    i == kill_agent ? kill_step : -1, i == restart_agent ? restart_step : -1, 0);
         if (spawn(av.v, KIND_AGENT, i, NULL) < 0) {
@@ -1140,7 +1156,7 @@ int main(int argc, char **argv)
         arg(&pv, "--faults");
         arg(&pv, faults);
     }
-    if (!failed && spawn(pv.v, KIND_PLANT, -1, NULL) < 0) {
+    if (!failed && !g_signal && spawn(pv.v, KIND_PLANT, -1, NULL) < 0) {
         run_failed("start failed", "cannot start the plant: %s", strerror(errno));
         failed = 1;
     }
@@ -1282,7 +1298,7 @@ int main(int argc, char **argv)
     }
     for (int b = 0; b < nbus; ++b) {
         probe_t probe;
-        int synced = logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0, &probe) == 0;
+        int synced = logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0, &probe, 0) == 0;
         child_t *lg = child_of(KIND_LOGGER, b);
         if (!synced && rc == 0 && own_logger && lg && lg->alive && state_stopped(proc_state(lg->pid))) {
             /* A logger stopped (SIGSTOP, a debugger) drains nothing, so its socket

@@ -1018,3 +1018,37 @@ def test_agent_that_does_not_stop_after_the_end_is_named_and_killed(tmp_path):
     assert "dat-sil: 1 agent(s) did not stop within 2 s of the end (2); killing them" in res.stderr, res.stderr
     assert time.monotonic() - t0 < 20
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+# ---------------------------------------------------------------- signals during start-up
+
+def test_sigint_while_the_logger_starts_stops_at_once_and_starts_nothing_more(tmp_path):
+    """Ctrl-C while dat-sil waits for a slow logger (a wrapper that takes 2 s to
+    start): the launcher stops the logger at once and starts no agent and no plant
+    (it went on waiting, then started and stopped them all)."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    started = tmp_path / "started"
+    # (the trap: the wrapper itself stops at once on the launcher's SIGINT; its sleep,
+    # left to end by itself, holds no pipe of the test)
+    (bindir / "dat-logger").write_text(f"#!/bin/sh\ntrap 'exit 130' INT\nsleep 2 >/dev/null 2>&1 & wait $!\n"
+                                       f"exec {BIN / 'dat-logger'} \"$@\"\n")
+    for prog in ("dat-agent", "dat-plant"):
+        (bindir / prog).write_text(f"#!/bin/sh\necho {prog} >> {started}\nexec {BIN / prog} \"$@\"\n")
+    for prog in ("dat-logger", "dat-agent", "dat-plant"):
+        (bindir / prog).chmod(0o755)
+    out = tmp_path / "o"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                             "--progress", "0", "--bin-dir", str(bindir)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    with reaped(proc):
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        _, err = proc.communicate(timeout=20)
+        elapsed = time.monotonic() - t0
+    assert proc.returncode == 130, err
+    assert elapsed < 0.5, f"took {elapsed:.2f} s after the signal"
+    assert not started.exists(), started.read_text()
+    assert "Interrupt" in err and "nothing else was started" in err, err
+    time.sleep(2)  # the wrapper's sleep (its shell was stopped) ends by itself
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
