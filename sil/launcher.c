@@ -240,11 +240,30 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
         errno = EMFILE;
         return -1;
     }
+    /* SIGINT, SIGTERM and SIGHUP are blocked across fork(): the child starts with
+     * dat-sil's handler (on_signal), and one that arrived before it reset them
+     * (dat-sil's SIGTERM when the run is stopped right after the fork, the child
+     * not yet scheduled) was swallowed by that handler, so the child ran on until
+     * SIGKILL after the grace. Now it stays pending until the child has its
+     * default actions, and then stops it. */
+    sigset_t stop_sigs, old_mask;
+    sigemptyset(&stop_sigs);
+    sigaddset(&stop_sigs, SIGINT);
+    sigaddset(&stop_sigs, SIGTERM);
+    sigaddset(&stop_sigs, SIGHUP);
+    sigprocmask(SIG_BLOCK, &stop_sigs, &old_mask);
     pid_t pid = fork();
     if (pid < 0) {
+        const int e = errno;
+        sigprocmask(SIG_SETMASK, &old_mask, NULL);
+        errno = e;
         return -1;
     }
     if (pid == 0) {
+        signal(SIGINT, SIG_DFL);
+        signal(SIGTERM, SIG_DFL);
+        signal(SIGHUP, SIG_DFL);
+        sigprocmask(SIG_SETMASK, &old_mask, NULL); /* a pending stop signal acts here */
         prctl(PR_SET_PDEATHSIG, SIGKILL);
         if (getppid() == 1) {
             _exit(127);
@@ -252,8 +271,6 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
         /* own process group: Ctrl-C reaches the launcher only, which stops the
          * children in order (agents and plant first, the logger last) */
         setpgid(0, 0);
-        signal(SIGINT, SIG_DFL);
-        signal(SIGTERM, SIG_DFL);
         /* ignored by dat-sil (its merge, its stderr): the project's agent and
          * plant decide for themselves (the tests see it if one does not); a
          * logger may be Debian's lcm-logger, which would die of a closed
@@ -278,6 +295,7 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
     g_child[g_nchild].agent = agent;
     g_child[g_nchild].alive = 1;
     g_nchild++;
+    sigprocmask(SIG_SETMASK, &old_mask, NULL); /* the child is recorded: stop_workers reaches it */
     return pid;
 }
 

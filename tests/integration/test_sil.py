@@ -1052,3 +1052,45 @@ def test_sigint_while_the_logger_starts_stops_at_once_and_starts_nothing_more(tm
     assert "Interrupt" in err and "nothing else was started" in err, err
     time.sleep(2)  # the wrapper's sleep (its shell was stopped) ends by itself
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
+def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
+    """SIGTERM to dat-sil at many short delays after its first line (its handlers are
+    set), i.e. while it starts the logger, forks 100 agents and the plant, or the run
+    steps: every time it exits 130 within 0.6 s, leaves nothing running, and (but
+    while the logger starts) a summary.json saying "interrupted". A signal that
+    reached a child between fork() and the reset of dat-sil's handler was swallowed
+    by it: that child ran on until SIGKILL after the 1 s grace (4 of these 30
+    delays with the fork unguarded, each run 1.09 s). Whether the plant or dat-sil
+    writes the summary depends on whether the plant was running yet: both are
+    accepted, and the later delays must have the plant's."""
+    scn = tmp_path / "long.scn"
+    text = re.sub(r"(?m)^duration\s*=.*$", "duration = 30", (SCN / "good" / "small-alg1.scn").read_text())
+    scn.write_text(re.sub(r"(?m)^n\s*=.*$", "n = 100", text))
+    slow, written_by = [], set()
+    for k in range(40):
+        delay = 0.005 * k
+        out = tmp_path / f"o{k}"
+        proc = subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=ENV)
+        with reaped(proc):
+            first = proc.stderr.readline()
+            time.sleep(delay)
+            proc.send_signal(signal.SIGTERM)
+            t0 = time.monotonic()
+            proc.wait(timeout=20)
+            elapsed = time.monotonic() - t0
+            err = first + proc.stderr.read()
+        assert proc.returncode == 130, err
+        if elapsed > 0.6:
+            slow.append((delay, round(elapsed, 2)))
+        assert processes_of_run(out) == []
+        if "while starting the logger" in err:
+            # nothing but the logger was started: no summary (as when the logger does not start)
+            assert not (out / "summary.json").exists()
+            continue
+        s = json.loads((out / "summary.json").read_text())
+        assert (s["status"], s["dat_achieved"]) == ("interrupted", False), s
+        written_by.add(s.get("written_by", "the plant"))
+    assert not slow, f"(delay, seconds to exit) over 0.6 s: {slow}"
+    assert "the plant" in written_by, written_by  # the later delays: the plant's own summary
