@@ -336,6 +336,146 @@ static child_t *child_of(child_kind_t kind, int index)
     return NULL;
 }
 
+/* The last child of agent i (a restarted agent's successor, if any), or NULL. */
+static child_t *agent_child(int i)
+{
+    child_t *c = NULL;
+    for (int k = 0; k < g_nchild; ++k) {
+        if (g_child[k].kind == KIND_AGENT && g_child[k].agent == i) {
+            c = &g_child[k];
+        }
+    }
+    return c;
+}
+
+/* What a silent agent is, after "; it ": its state (/proc), or how it ended
+ * (reaped here if it is a zombie: it died while the plant waited for it). */
+static void agent_state_words(child_t *a, char *buf, size_t len)
+{
+    char st = a->alive ? proc_state(a->pid) : '?';
+    if (a->alive && st == 'Z') {
+        int ws;
+        if (waitpid(a->pid, &ws, 0) == a->pid) {
+            a->alive = 0;
+            a->status = ws;
+        }
+    }
+    if (!a->alive) {
+        describe_status(a->status, buf, len);
+        return;
+    }
+    snprintf(buf, len, "is %s", state_stopped(st) ? "stopped (SIGSTOP or a debugger)"
+                                : st == 'D'       ? "blocked in the kernel (state D)"
+                                : st == 'S'       ? "sleeping (alive, but it sends nothing)"
+                                : st == 'R'       ? "running, but it sends nothing"
+                                                  : "in an unknown state");
+}
+
+/* The value of the top-level "key": "..." of a summary.json (a JSON string as
+ * sil_json_string writes it: \" \\ and \u00XX escapes), into buf; 0 or -1. */
+static int json_string_of(const char *text, const char *key, char *buf, size_t len)
+{
+    char pat[64];
+    snprintf(pat, sizeof pat, "\n  \"%s\": \"", key);
+    const char *v = strstr(text, pat);
+    if (!v || len == 0) {
+        return -1;
+    }
+    v += strlen(pat);
+    size_t k = 0;
+    while (*v && *v != '"' && k + 1 < len) {
+        if (v[0] == '\\' && v[1] == 'u' && v[2] && v[3] && v[4] && v[5]) {
+            char hex[5] = {v[2], v[3], v[4], v[5], 0};
+            buf[k++] = (char)strtol(hex, NULL, 16); /* only control characters are written so */
+            v += 6;
+        } else if (v[0] == '\\' && v[1]) {
+            buf[k++] = v[1];
+            v += 2;
+        } else {
+            buf[k++] = *v++;
+        }
+    }
+    buf[k] = 0;
+    return 0;
+}
+
+/* The plant exited with code 3: it stopped the run for the agents' sake and
+ * says why in its summary.json (status, error, and for "agent silent" which
+ * agents: "silent"). The run fails with the plant's status (so the log's
+ * abort EVENT agrees with the summary), naming each silent agent with its pid
+ * and state (the plant cannot know them). 0, or -1 if there is no such
+ * summary (then the plant is named as failed). */
+static int plant_stopped_run(const char *summary_path, pid_t plant_pid)
+{
+    FILE *f = fopen(summary_path, "r");
+    if (!f) {
+        return -1;
+    }
+    static char text[1 << 22];
+    const size_t len = fread(text, 1, sizeof text - 1, f);
+    fclose(f);
+    text[len] = 0;
+    static char status[64], error[400];
+    if (json_string_of(text, "status", status, sizeof status) != 0 || strcmp(status, "ok") == 0 ||
+        strcmp(status, "interrupted") == 0) {
+        return -1;
+    }
+    if (json_string_of(text, "error", error, sizeof error) != 0) {
+        snprintf(error, sizeof error, "(the plant gave no error)");
+    }
+    static const char key[] = "\n  \"silent\": {\"agents\": [";
+    const char *sl = strcmp(status, "agent silent") == 0 ? strstr(text, key) : NULL;
+    int at_join = 0;
+    double timeout = 0;
+    if (sl) {
+        const char *aj = strstr(sl, "\"at_join\": "), *to = strstr(sl, "\"timeout_s\": ");
+        at_join = aj && strncmp(aj + 11, "true", 4) == 0;
+        timeout = to ? strtod(to + 13, NULL) : 0;
+        sl += sizeof key - 1;
+    }
+    /* "agent 3 (pid N) went silent (no command for 1.0 s); it is stopped (SIGSTOP
+     * or a debugger); and agent ..." */
+    char msg[sizeof g_fail_msg];
+    size_t k = 0;
+    int named = 0, more = 0;
+    while (sl && *sl != ']' && *sl) {
+        char *end;
+        const long i = strtol(sl, &end, 10);
+        if (end == sl) {
+            break;
+        }
+        sl = *end == ',' ? end + 2 : end;
+        child_t *a = i >= 0 && i < g_scn.n ? agent_child((int)i) : NULL;
+        if (!a) {
+            continue;
+        }
+        if (named >= 8 || k + 200 >= sizeof msg) {
+            more++;
+            continue;
+        }
+        char words[128];
+        agent_state_words(a, words, sizeof words);
+        char what[64];
+        if (at_join) {
+            snprintf(what, sizeof what, "did not join within %.1f s", timeout);
+        } else {
+            snprintf(what, sizeof what, "went silent (no command for %.1f s)", timeout);
+        }
+        k += (size_t)snprintf(msg + k, sizeof msg - k, "%sagent %ld (pid %d) %s; it %s", named ? "; and " : "", i,
+                              (int)a->pid, what, words);
+        named++;
+    }
+    if (named == 0) {
+        /* not one silent agent (they wait for neighbours), or an agent error: the plant's words */
+        run_failed(status, "%s (found by the plant, pid %d, which stopped the run)", error, (int)plant_pid);
+    } else if (more) {
+        run_failed(status, "%s; and %d more (summary.json: silent)", msg, more);
+    } else {
+        run_failed(status, "%s", msg);
+    }
+    return 0;
+}
+
 /* The run fails because the logger lg (may be NULL) has not written a probe
  * (what) to path within `within` s (how: "" or why that bound): named with
  * its state, and continued if stopped, so that it can still drain and close
@@ -1252,7 +1392,9 @@ int main(int argc, char **argv)
                 plant_end = sil_now();
                 continue;
             }
-            run_failed("plant failed", "the plant (pid %d) %s", (int)c->pid, how);
+            if (!(WIFEXITED(c->status) && WEXITSTATUS(c->status) == 3 && plant_stopped_run(summary_path, c->pid) == 0)) {
+                run_failed("plant failed", "the plant (pid %d) %s", (int)c->pid, how);
+            }
             rc = 1;
             break;
         }

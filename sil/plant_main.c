@@ -101,6 +101,11 @@ typedef struct {
     int sensor_bad;        /* first agent whose sensor data are not finite, or -1 */
     long nonfinite_cmd_step[SCN_MAX_AGENTS]; /* step of its last non-finite COMMAND (-1: none) */
     char error[320];       /* why the run stopped, for summary.json ("" if it did not) */
+    /* the run stopped for silent agents (summary.json "silent", which dat-sil reads to
+     * name each with its pid and state): which, before the join or after, the bound */
+    int silent_known, silent_at_join;
+    double silent_timeout;
+    int silent[SCN_MAX_AGENTS];
 } plant_ctx_t;
 
 static void on_signal(int sig) { g_signal = sig; }
@@ -477,6 +482,21 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
         sil_json_double(f, worst_max);
         fputs("\n  }", f);
     }
+    if (c->silent_known) {
+        /* the agents the plant found silent (status "agent silent"), machine-readable:
+         * dat-sil names each with its pid and process state (the format is fixed: it
+         * parses it) */
+        fputs(",\n  \"silent\": {\"agents\": [", f);
+        for (int i = 0, first = 1; i < g_scn.n; ++i) {
+            if (c->silent[i]) {
+                fprintf(f, "%s%d", first ? "" : ", ", i);
+                first = 0;
+            }
+        }
+        fprintf(f, "], \"at_join\": %s, \"timeout_s\": ", c->silent_at_join ? "true" : "false");
+        sil_json_double(f, c->silent_timeout);
+        fputc('}', f);
+    }
     if (c->error[0]) { /* why the run stopped (as dat-batch's "error") */
         fputs(",\n  \"error\": ", f);
         sil_json_string(f, c->error);
@@ -520,6 +540,18 @@ static int plant_stop(plant_ctx_t *c, const char **status, const char *st, const
     fprintf(stderr, "plant: %s\n", c->error);
     *status = st;
     return 3;
+}
+
+/* The agents with heard[i] == 0 are the silent ones (summary.json "silent"), found
+ * after timeout s, before the join (at_join) or during the run. */
+static void note_silent(plant_ctx_t *c, const int *heard, int at_join, double timeout)
+{
+    c->silent_known = 1;
+    c->silent_at_join = at_join;
+    c->silent_timeout = timeout;
+    for (int i = 0; i < g_scn.n; ++i) {
+        c->silent[i] = !heard[i];
+    }
 }
 
 /* An agent reported a core error in its COMMAND (c->agent_error). */
@@ -614,6 +646,7 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
             }
             char miss[256], wait[256];
             sil_name_missing(miss, sizeof miss, heard, g_scn.n);
+            note_silent(c, heard, 0, agent_timeout); /* none if every missing one is waiting for neighbours */
             for (int i = 0; i < g_scn.n; ++i) {
                 heard[i] = !c->waiting[i];
             }
@@ -707,6 +740,7 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
         if (silent) {
             char miss[256];
             sil_name_missing(miss, sizeof miss, heard, g_scn.n);
+            note_silent(c, heard, 0, agent_timeout);
             return plant_stop(c, status, "agent silent", "step %ld (t = %.3f s): no command from agent(s) %s for %.1f s",
                               c->pl.step, c->pl.t, miss, agent_timeout);
         }
@@ -902,6 +936,7 @@ int main(int argc, char **argv)
         if (sil_now() - tj > join_timeout) {
             char miss[256];
             sil_name_missing(miss, sizeof miss, c.joined, g_scn.n);
+            note_silent(&c, c.joined, 1, join_timeout);
             const char *status = "ok";
             plant_stop(&c, &status, "agent silent", "agent(s) %s did not join within %.1f s", miss, join_timeout);
             publish_event(&c, "abort", "join timeout");

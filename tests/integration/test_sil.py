@@ -92,6 +92,19 @@ def export(log: Path, csv_path: Path):
     return csv_path
 
 
+def launcher_aborts(log: Path) -> list[str]:
+    """The reasons of dat-sil's own EVENT aborts (step -1) in a run's log."""
+    import dat
+    import lcm
+    reasons = []
+    for ev in lcm.EventLog(str(log), "r"):
+        if ev.channel.endswith("_EVENT"):
+            m = dat.event_t.decode(ev.data)
+            if m.kind == "abort" and m.step == -1:
+                reasons.append(m.reason)
+    return reasons
+
+
 # ---------------------------------------------------------------- bad scenarios
 
 BAD = sorted((SCN / "bad").glob("*.scn"))
@@ -280,11 +293,18 @@ def test_agent_that_never_joins_is_named_after_the_join_timeout(tmp_path):
     assert res.returncode == 1, res.stderr
     assert "plant: agent(s) 2 did not join within 10.2 s" in res.stderr, res.stderr
     assert 10 < elapsed < 30, f"took {elapsed:.1f} s"
+    # the launcher names the agent, its pid and its state, not the plant's exit code
+    m = re.search(r"dat-sil: FAILED: agent 2 \(pid (\d+)\) did not join within 10\.2 s; it is sleeping", res.stderr)
+    assert m, res.stderr
+    assert "the plant (pid" not in res.stderr, res.stderr
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
     s = json.loads((out / "summary.json").read_text())  # the plant's, with its reason
     assert (s["status"], s["error"], s["dat_achieved"]) == \
         ("agent silent", "agent(s) 2 did not join within 10.2 s", False), s
     assert s["steps_done"] == 0 and s["max_pos_err"] is None
+    assert s["silent"] == {"agents": [2], "at_join": True, "timeout_s": 10.15}, s
+    # the log's abort EVENT of the launcher agrees with the summary's status
+    assert [r.split(": ")[1] for r in launcher_aborts(out / "log.lcm")] == ["agent silent"]
 
 
 def test_an_agent_that_exits_0_before_joining_is_noted(tmp_path):
@@ -706,12 +726,26 @@ def test_stopped_agent_is_named_by_the_plant(tmp_path):
     pids = agent_pids(proc.pid)
     victim_pid, victim = next((p, a) for p, a in pids.items() if a == 2)
     err, elapsed = stop_and_wait(proc, victim_pid, 15)
-    assert proc.returncode not in (0, None)
+    assert proc.returncode == 1, err
     # the default agent timeout: 1 s for n <= 33 (README); the lower bound cannot flake
     assert 0.9 < elapsed < 5, f"took {elapsed:.2f} s"
     assert re.search(rf"no command from agent\(s\) {victim} within 1\.0 s", err), err
+    assert_agent_named_silent(err, out, victim, victim_pid)
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
+
+
+def assert_agent_named_silent(err: str, out: Path, victim: int, victim_pid: int, timeout: str = "1.0"):
+    """The launcher names a stopped agent (not the plant's exit code), and the
+    log's abort EVENT of the launcher agrees with the summary's status."""
+    line = (f"dat-sil: FAILED: agent {victim} (pid {victim_pid}) went silent (no command for {timeout} s); "
+            "it is stopped (SIGSTOP or a debugger)")
+    assert line in err, err
+    assert "the plant (pid" not in err, err
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["dat_achieved"]) == ("agent silent", False), s
+    assert s["silent"] == {"agents": [victim], "at_join": False, "timeout_s": float(timeout)}, s
+    assert launcher_aborts(out / "log.lcm") == ["dat-sil: agent silent: " + line.split("FAILED: ")[1]]
 
 
 def test_stopped_agent_is_named_with_an_agent_timeout_longer_than_5s(tmp_path):
@@ -727,8 +761,9 @@ def test_stopped_agent_is_named_with_an_agent_timeout_longer_than_5s(tmp_path):
     assert proc.returncode not in (0, None)
     assert 5.9 < elapsed < 12, f"took {elapsed:.2f} s"
     assert re.search(rf"no command from agent\(s\) {victim} within 6\.0 s", err), err
-    assert "went silent" not in err and "no message from the plant" not in err, err
+    assert "the plant (pid" not in err and "no message from the plant" not in err, err
     assert json.loads((out / "summary.json").read_text())["status"] != "plant silent"
+    assert_agent_named_silent(err, out, victim, victim_pid, "6.0")
     assert processes_of_run(out) == []
 
 
@@ -743,8 +778,7 @@ def test_stopped_agent_is_named_in_realtime_mode(tmp_path):
     assert proc.returncode not in (0, None), err
     assert 0.9 < elapsed < 5, f"took {elapsed:.2f} s"
     assert re.search(rf"plant: step \d+ \(t = [\d.]+ s\): no command from agent\(s\) {victim} for 1\.0 s", err), err
-    s = json.loads((out / "summary.json").read_text())
-    assert (s["status"], s["dat_achieved"]) == ("agent silent", False), s
+    assert_agent_named_silent(err, out, victim, victim_pid)
     assert processes_of_run(out) == []
 
 
@@ -1018,6 +1052,7 @@ def test_agent_that_does_not_stop_after_the_end_is_named_and_killed(tmp_path):
     assert "dat-sil: 1 agent(s) did not stop within 2 s of the end (2); killing them" in res.stderr, res.stderr
     assert time.monotonic() - t0 < 20
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
 
 # ---------------------------------------------------------------- signals during start-up
 
