@@ -14,9 +14,9 @@
  *
  * Transport (docs/transport.md): every process has an inbox port on
  * 239.255.76.67 (ttl 0) in a block of n+2 ports chosen per run (--port-base,
- * default: a free block derived from the run id), so two runs on one host do
- * not hear each other.  The run bus (--url: HELLO, TRUTH, EVENT) is always
- * logged; the per-step control traffic only with --log-control (every sender
+ * default: a free block derived from the run id; a given one is reserved the
+ * same way, and refused if in use), so two runs on one host do not hear
+ * each other.  The run bus (--url: HELLO, TRUTH, EVENT) is always logged; the per-step control traffic only with --log-control (every sender
  * then also sends a copy to a tap port that a second logger records).  The
  * logger is dat-logger (lcm-logger with a large queue); --logger PATH runs
  * another one with lcm-logger's command line, e.g. /usr/bin/lcm-logger.
@@ -1164,6 +1164,31 @@ int main(int argc, char **argv)
     } else if (port_base < 1024 || port_base + DTP_PORTS(g_scn.n) > 65536) {
         fprintf(stderr, "dat-sil: --port-base must leave room for %d ports in 1024..65535\n", DTP_PORTS(g_scn.n));
         return 2;
+    } else {
+        /* the user's block is reserved as a chosen one is: a block another run (or
+         * program) uses is refused, as two runs sharing inboxes would reject each
+         * other's messages by the thousand */
+        int busy[20];
+        const int nb = dtp_reserve_base(port_base, DTP_PORTS(g_scn.n), busy, 20);
+        if (nb != 0) {
+            char list[256] = "";
+            size_t k = 0;
+            for (int j = 0; j < nb && j < 20; ++j) {
+                k += (size_t)snprintf(list + k, sizeof list - k, "%s%d", j ? ", " : "", busy[j]);
+            }
+            if (nb > 20) {
+                snprintf(list + k, sizeof list - k, ", ...");
+            }
+            if (nb < 0) {
+                fprintf(stderr, "dat-sil: --port-base %d: cannot reserve ports %d..%d: %s; nothing started\n",
+                        port_base, port_base, port_base + DTP_PORTS(g_scn.n) - 1, strerror(errno));
+            } else {
+                fprintf(stderr, "dat-sil: --port-base %d: port(s) %s of the block %d..%d in use (another run, or "
+                        "another program); nothing started (without --port-base dat-sil picks a free block)\n",
+                        port_base, list, port_base, port_base + DTP_PORTS(g_scn.n) - 1);
+            }
+            return 2;
+        }
     }
     char log_path[1100], summary_path[1100], part_path[2][1100];
     snprintf(log_path, sizeof log_path, "%s/log.lcm", out_dir);

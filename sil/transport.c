@@ -609,6 +609,47 @@ int dtp_pick_base(int run, int nports)
     return -1;
 }
 
+int dtp_reserve_base(int base, int nports, int *busy, int max_busy)
+{
+    static int fds[1024];
+    if (nports > (int)(sizeof fds / sizeof fds[0])) {
+        errno = E2BIG;
+        return -1;
+    }
+    for (int attempt = 0; attempt < 2; ++attempt) {
+        const int r = reserve_block(base, nports, fds);
+        if (r != 0) {
+            return r == 1 ? 0 : -1; /* reserved (held until this process exits), or errno from socket() */
+        }
+        /* which ports are in use: each probed alone (exclusive bind, closed again) */
+        int nb = 0;
+        for (int p = base; p < base + nports; ++p) {
+            int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+            if (fd < 0) {
+                return -1;
+            }
+            struct sockaddr_in a;
+            memset(&a, 0, sizeof a);
+            a.sin_family = AF_INET;
+            a.sin_port = htons((uint16_t)p);
+            a.sin_addr.s_addr = htonl(INADDR_ANY);
+            if (bind(fd, (struct sockaddr *)&a, sizeof a) != 0) {
+                if (nb < max_busy) {
+                    busy[nb] = p;
+                }
+                nb++;
+            }
+            close(fd);
+        }
+        if (nb > 0) {
+            return nb;
+        }
+        /* freed meanwhile: once more */
+    }
+    errno = EADDRINUSE;
+    return -1;
+}
+
 int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
 {
     memset(f, 0, sizeof *f);

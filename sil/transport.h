@@ -185,6 +185,11 @@ int dtp_set_ttl(dtp_t *t, int ttl);
  * with errno EADDRINUSE (every block is in use) or socket()'s (EMFILE: not
  * enough descriptors for nports sockets). */
 int dtp_pick_base(int run, int nports);
+/* Reserves the block of nports ports from base (a user's --port-base) the
+ * same way, for as long as this process lives.  Returns 0 (reserved), the
+ * number of ports in use (> 0: the first max_busy of them in busy[]; nothing
+ * reserved), or -1 with errno (socket()'s, e.g. EMFILE). */
+int dtp_reserve_base(int base, int nports, int *busy, int max_busy);
 
 /* Parses "drop=0.01,dup=0.01,reorder=0.01,delay=0.01:3,seed=7" into f;
  * returns 0 or -1 with a message. */

@@ -1129,3 +1129,29 @@ def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
         written_by.add(s.get("written_by", "the plant"))
     assert not slow, f"(delay, seconds to exit) over 0.6 s: {slow}"
     assert "the plant" in written_by, written_by  # the later delays: the plant's own summary
+
+
+# ---------------------------------------------------------------- --port-base of a running run
+
+def test_a_port_base_in_use_by_another_run_is_refused(tmp_path):
+    """Two runs given the same --port-base (or overlapping blocks) would share
+    inboxes: the second is refused with exit 2 before anything starts, naming the
+    ports in use, and the first goes on undisturbed (nothing rejected)."""
+    from sil_helpers import free_port_base
+    base = free_port_base()
+    proc, out = start_long_run(tmp_path, extra=("--port-base", str(base)))
+    with reaped(proc):
+        for other in (base, base + 3):
+            out2 = tmp_path / f"second-{other}"
+            res = run_sil(SCN / "good" / "small-alg1.scn", out2, "--port-base", str(other), timeout=30)
+            assert res.returncode == 2, res.stderr
+            assert f"--port-base {other}: port(s) " in res.stderr and "in use" in res.stderr, res.stderr
+            assert f"{base + 4}" in res.stderr.split("in use")[0], res.stderr
+            assert "nothing started" in res.stderr, res.stderr
+            assert not out2.exists()
+        assert proc.poll() is None, "the first run ended before the second was tried"
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 130, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and s["steps_done"] > 0 and s["rejected"] == 0, s
