@@ -1155,3 +1155,15 @@ def test_a_port_base_in_use_by_another_run_is_refused(tmp_path):
     assert proc.returncode == 130, err
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and s["steps_done"] > 0 and s["rejected"] == 0, s
+
+
+# ---------------------------------------------------------------- real-time: a silent plant's step
+
+def test_agents_name_the_step_of_a_silent_realtime_plant(tmp_path):
+    """Real-time mode: the agents leaving a stopped plant name the step they were
+    at, as in lockstep (they said "at step -1": the real-time path did not count)."""
+    proc, out = start_long_run(tmp_path, extra=("--realtime", "--rt-priority", "0"))
+    plant = child_pids(proc.pid, "dat-plant")[0]
+    err, _ = stop_and_wait(proc, plant, 20)
+    steps = [int(k) for k in re.findall(r"no message from the plant for 5\.0 s \(at step (-?\d+)\)", err)]
+    assert steps and min(steps) > 0, err

@@ -555,6 +555,7 @@ static void rt_task(agent_t *a)
     }
     a->rt_new_sensor = 0;
     int64_t k = a->rt_sensor_step;
+    a->cur_step = k; /* the step worked on: named if the plant goes silent */
     dat_real_t w_own[DAT_MAX_DIM];
     const dat_err_t ferr = dat_filter_output(&a->core, &a->rt_sensors, w_own);
     if (ferr != DAT_OK) {
