@@ -1464,8 +1464,11 @@ int main(int argc, char **argv)
             rc = 1;
             break;
         }
+        /* dat-agent's exit code 2: its command line was refused, before it could join */
+        const int usage = c->kind == KIND_AGENT && WIFEXITED(c->status) && WEXITSTATUS(c->status) == 2;
         run_failed(c->kind == KIND_AGENT ? "agent died" : "logger died", "%s %s%s", name, how,
-               c->kind == KIND_AGENT ? (plant_done ? " after the end" : " during the run") : "");
+               c->kind != KIND_AGENT ? "" : usage ? " (its options were refused) before it joined"
+                                        : plant_done ? " after the end" : " during the run");
         rc = 1;
         break;
     }

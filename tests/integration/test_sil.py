@@ -1167,3 +1167,21 @@ def test_agents_name_the_step_of_a_silent_realtime_plant(tmp_path):
     err, _ = stop_and_wait(proc, plant, 20)
     steps = [int(k) for k in re.findall(r"no message from the plant for 5\.0 s \(at step (-?\d+)\)", err)]
     assert steps and min(steps) > 0, err
+
+
+# ---------------------------------------------------------------- an agent that refuses its options
+
+def test_an_agent_that_refuses_its_options_is_named_before_it_joined(tmp_path):
+    """dat-agent exits 2 when its command line is refused, before it joins: the
+    launcher says so ("during the run" was wrong)."""
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --id 1 '*) exec {BIN / 'dat-agent'} \"$@\" --no-such-option;; esac\n"
+                          f"exec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert re.search(r"dat-sil: FAILED: agent 1 \(pid \d+\) exited with code 2 \(its options were refused\) "
+                     r"before it joined", res.stderr), res.stderr
+    assert "during the run" not in res.stderr, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "agent died", s
