@@ -5,6 +5,7 @@
 #include <ctype.h>
 #include <errno.h>
 #include <netinet/in.h>
+#include <math.h>
 #include <poll.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -517,6 +518,18 @@ double dtp_jitter_rank(const dtp_jitter_t *j, int64_t r)
         }
     }
     return j->max_us;
+}
+
+int64_t dtp_nearest_rank(int64_t n, double q)
+{
+    /* ceil(q n) - 1; the 1e-9 keeps q n = 99 (0.99 * 100 in binary) from rounding up to 100 */
+    int64_t r = (int64_t)ceil(q * (double)n - 1e-9) - 1;
+    return r < 0 ? 0 : r > n - 1 ? n - 1 : r;
+}
+
+double dtp_jitter_pct(const dtp_jitter_t *j, double q)
+{
+    return j->n > 0 ? dtp_jitter_rank(j, dtp_nearest_rank(j->n, q)) : 0.0;
 }
 
 int dtp_url_ttl(const char *url)

@@ -166,8 +166,15 @@ typedef struct {
 void dtp_jitter_add(dtp_jitter_t *j, double us);
 /* The sample of rank r (0-based, in ascending order; r < n) to within half a
  * bin (0.05 us): its bin's middle; in the top bin, the maximum (an upper
- * bound). The old sorted-buffer figures: p50 rank n/2, p99 (n-1)*0.99, max n-1. */
+ * bound); rank n-1, the maximum (exact). Nondecreasing in r. */
 double dtp_jitter_rank(const dtp_jitter_t *j, int64_t r);
+/* The nearest-rank rule for the q-quantile (0 < q <= 1) of n >= 1 samples:
+ * rank ceil(q n) - 1 (0-based), in 0..n-1. One rule for every percentile, so
+ * that p50 <= p99 <= max for any n (the old ranks n/2 and (n-1)*0.99 gave
+ * p50 the maximum and p99 the minimum of two samples). */
+int64_t dtp_nearest_rank(int64_t n, double q);
+/* The q-quantile of the jitter by that rule (0 with no sample). */
+double dtp_jitter_pct(const dtp_jitter_t *j, double q);
 
 /* The ttl=N of an LCM URL (0 if absent, -1 if malformed or given more than once:
  * liblcm would take the last).  ttl 0 keeps every

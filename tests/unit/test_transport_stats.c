@@ -1,10 +1,11 @@
 /* test_transport_stats.c - CMocka tests of sil/transport.c's real-time
  * statistics that dat-agent reports in RTSTATS (docs/transport.md):
  *   - dtp_jitter_t: the p50/p99/max of the period jitter over a whole run in
- *     fixed memory, against the sorted samples (the rule dat-agent used
- *     before, over its first 65536 periods only): within half a bin
- *     (0.05 us) below the top bin, the maximum exact, a sample past 6553.6 us
- *     and one after 10^6 samples counted;
+ *     fixed memory, against the sorted samples (dat-agent used such a
+ *     buffer before, over its first 65536 periods only), both by the
+ *     nearest-rank rule: within half a bin (0.05 us) below the top bin, the
+ *     maximum exact, a sample past 6553.6 us and one after 10^6 samples
+ *     counted; p50 <= p99 <= max with 1, 2 and 3 samples;
  *   - dtp_count_missed: timerfd expirations beyond the first are missed
  *     periods, in their stretch bin. */
 #include <setjmp.h>
@@ -27,19 +28,20 @@ static int cmp_double(const void *x, const void *y)
     return (a > b) - (a < b);
 }
 
-/* p50, p99, max by the old rule from the sorted samples s[0..n) */
+/* p50, p99, max by the nearest-rank rule (ceil(q n) - 1) from the sorted samples s[0..n) */
 static void sorted_figures(double *s, size_t n, double out[3])
 {
     qsort(s, n, sizeof *s, cmp_double);
-    out[0] = s[n / 2];
-    out[1] = s[(size_t)((double)(n - 1) * 0.99)];
+    out[0] = s[(size_t)ceil(0.50 * (double)n) - 1];
+    out[1] = s[(size_t)ceil(0.99 * (double)n - 1e-9) - 1];
     out[2] = s[n - 1];
 }
 
+/* what dat-agent reports in RTSTATS */
 static void jitter_figures(const dtp_jitter_t *j, double out[3])
 {
-    out[0] = dtp_jitter_rank(j, j->n / 2);
-    out[1] = dtp_jitter_rank(j, (int64_t)((double)(j->n - 1) * 0.99));
+    out[0] = dtp_jitter_pct(j, 0.50);
+    out[1] = dtp_jitter_pct(j, 0.99);
     out[2] = j->max_us;
 }
 
@@ -116,6 +118,40 @@ static void test_jitter_edges(void **state)
     assert_int_equal(g_j.bin[DTP_JITTER_BINS - 1], 1);
 }
 
+/* 1, 2, 3 samples: p50 <= p99 <= max (the old ranks n/2 and (n-1)*0.99 gave two
+ * samples p50 = the larger, p99 = the smaller), and the nearest ranks themselves */
+static void test_jitter_percentiles_of_few_samples(void **state)
+{
+    (void)state;
+    const double samples[3] = {40.0, 2.0, 7.0};
+    for (int n = 1; n <= 3; ++n) {
+        memset(&g_j, 0, sizeof g_j);
+        for (int k = 0; k < n; ++k) {
+            dtp_jitter_add(&g_j, samples[k]);
+        }
+        double got[3];
+        jitter_figures(&g_j, got);
+        assert_true(got[0] <= got[1]);
+        assert_true(got[1] <= got[2]);
+        assert_true(got[2] == 40.0); /* the max, exact */
+        assert_true(got[1] == 40.0); /* p99 of 1..3 samples: the largest */
+    }
+    assert_true(dtp_jitter_pct(&g_j, 0.50) == 7.05); /* 2, 7, 40: the middle one's bin */
+    memset(&g_j, 0, sizeof g_j);
+    dtp_jitter_add(&g_j, 40.0);
+    dtp_jitter_add(&g_j, 2.0);
+    assert_true(dtp_jitter_pct(&g_j, 0.50) == 2.05); /* of two: the smaller */
+    assert_int_equal(dtp_nearest_rank(1, 0.5), 0);
+    assert_int_equal(dtp_nearest_rank(2, 0.5), 0);
+    assert_int_equal(dtp_nearest_rank(3, 0.5), 1);
+    assert_int_equal(dtp_nearest_rank(2, 0.99), 1);
+    assert_int_equal(dtp_nearest_rank(100, 0.99), 98);
+    assert_int_equal(dtp_nearest_rank(101, 0.99), 99);
+    assert_int_equal(dtp_nearest_rank(100, 1.0), 99);
+    memset(&g_j, 0, sizeof g_j);
+    assert_true(dtp_jitter_pct(&g_j, 0.99) == 0.0); /* no sample */
+}
+
 static void test_missed_periods_by_stretch(void **state)
 {
     (void)state;
@@ -138,6 +174,7 @@ int main(void)
         cmocka_unit_test(test_jitter_figures_match_sorted_samples),
         cmocka_unit_test(test_jitter_counts_the_whole_run),
         cmocka_unit_test(test_jitter_edges),
+        cmocka_unit_test(test_jitter_percentiles_of_few_samples),
         cmocka_unit_test(test_missed_periods_by_stretch),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -615,8 +615,8 @@ static void rt_send_stats(agent_t *a)
     }
     const dtp_jitter_t *j = a->rt_jitter;
     if (j && j->n > 0) {
-        m.jitter_p50_us = dtp_jitter_rank(j, j->n / 2);
-        m.jitter_p99_us = dtp_jitter_rank(j, (int64_t)((double)(j->n - 1) * 0.99));
+        m.jitter_p50_us = dtp_jitter_pct(j, 0.50); /* nearest rank: p50 <= p99 <= max */
+        m.jitter_p99_us = dtp_jitter_pct(j, 0.99);
         m.jitter_max_us = j->max_us;
     }
     unsigned char buf[512];
