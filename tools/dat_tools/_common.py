@@ -39,17 +39,80 @@ class ToolError(Exception):
     """A user-facing error: printed as 'tool: error: message'; run_main exits 1 (dat-gains exits 2)."""
 
 
-def run_main(prog, fn, argv=None):
-    """Runs fn(argv) and turns ToolError into a message and exit status 1."""
+class StdoutError(ToolError):
+    """A write to stdout failed (not a closed pipe): "cannot write stdout: ..."."""
+
+
+class _Stdout:
+    """sys.stdout while a tool runs: a failed write or flush (a full disk,
+    ENOSPC; a file size limit, EFBIG) is a StdoutError, not a traceback; a
+    closed pipe (BrokenPipeError) is passed on as it is."""
+
+    def __init__(self, f):
+        self._f = f
+
+    def _guard(self, op, *args):
+        try:
+            return op(*args)
+        except BrokenPipeError:
+            raise
+        except OSError as e:
+            raise StdoutError(f"cannot write stdout: {e}") from e
+
+    def write(self, s):
+        return self._guard(self._f.write, s)
+
+    def writelines(self, lines):
+        return self._guard(self._f.writelines, lines)
+
+    def flush(self):
+        return self._guard(self._f.flush)
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+
+def _settle_stdout(f):
+    """Flushes stdout f after an error; if that fails too (or for a closed
+    pipe), points its descriptor at /dev/null, so that the interpreter's flush
+    at exit is not a second error (a traceback-like 'Exception ignored')."""
+    try:
+        f.flush()
+        return
+    except OSError:
+        pass
+    try:
+        fd = f.fileno()
+    except (AttributeError, OSError, ValueError):  # not a real file (a test's capture)
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
+
+
+def run_main(prog, fn, argv=None, error_status=1):
+    """Runs fn(argv) and turns ToolError into 'prog: error: message' on stderr
+    and exit status error_status (1).  stdout is flushed before it returns: a
+    write to it that fails is the error "cannot write stdout: ..." (exit
+    error_status), while a closed pipe (`dat-export LOG | head`) is not an
+    error: exit 0, quietly."""
+    real = sys.stdout
+    sys.stdout = _Stdout(real)
     try:
         rc = fn(argv)
+        sys.stdout.flush()
     except ToolError as e:
+        sys.stdout = real
         print(f"{prog}: error: {e}", file=sys.stderr)
-        return 1
+        _settle_stdout(real)
+        return error_status
     except BrokenPipeError:  # e.g. `dat-inspect --decode X | head`
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())  # no second error at interpreter exit
+        sys.stdout = real
+        _settle_stdout(real)
         return 0
+    finally:
+        if isinstance(sys.stdout, _Stdout):
+            sys.stdout = real
     return 0 if rc is None else rc
 
 
@@ -134,17 +197,19 @@ def decode(reg, data: bytes):
 
 def channel_messages(events, channel, reg):
     """Yields (event, class, message) for every event on `channel`, decoded by
-    fingerprint; a message no generated type decodes is a ToolError."""
+    fingerprint; a message no generated type decodes is a ToolError (naming
+    the log, for events read by read_log)."""
     count = 0
+    where = f"{events.path}: " if getattr(events, "path", None) is not None else ""
     for ev in events:
         if ev.channel != channel:
             continue
         cls, msg = decode(reg, ev.data)
         if cls is None:
-            raise ToolError(f"channel {channel}: message {count} has unknown fingerprint "
+            raise ToolError(f"{where}channel {channel}: message {count} has unknown fingerprint "
                             f"{bytes(ev.data[:8]).hex()} (not one of the generated dat types)")
         if msg is None:
-            raise ToolError(f"channel {channel}: message {count} has {type_name(cls)}'s fingerprint but does not "
+            raise ToolError(f"{where}channel {channel}: message {count} has {type_name(cls)}'s fingerprint but does not "
                             f"decode ({len(ev.data)} bytes: truncated or corrupt)")
         count += 1
         yield ev, cls, msg
@@ -218,6 +283,14 @@ class LogEvents(list):
 
     torn_tail_bytes = 0
     skipped = ()
+    path = None  # the file read, for messages
+
+
+def log_path(path) -> Path:
+    """The log file for a LOG argument: the file itself, or RUN_DIR/log.lcm
+    for a run directory (as dat-plot takes it)."""
+    p = Path(path)
+    return p / "log.lcm" if p.is_dir() else p
 
 
 # An lcm-logger log is a sequence of events, each a 28-byte header (the sync
@@ -267,10 +340,14 @@ def read_log(path, warn=True, salvage=False):
       skipped up to the next event header, and a warning names each one."""
     import mmap
 
-    p = Path(path)
+    p = log_path(path)
     if not p.is_file():
+        if p != Path(path):
+            raise ToolError(f"{p}: no such log file (the directory {path} has no log.lcm)")
         raise ToolError(f"{path}: no such log file")
+    path = p
     events = LogEvents()
+    events.path = p
     skipped = []
     try:
         with open(p, "rb") as f:

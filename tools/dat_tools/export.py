@@ -1,8 +1,9 @@
 """dat-export: an SIL log (lcm-logger) to CSV.
 
-    dat-export LOG [-o CSV] [--channel CHAN] [--truth-every N] [--utime]
+    dat-export LOG|RUN_DIR [-o CSV] [--channel CHAN] [--truth-every N] [--utime]
 
-Default: the TRUTH messages (channel <prefix>TRUTH, type dat.truth_t), one CSV
+LOG is an lcm-logger log; a run directory stands for its log.lcm (as for
+dat-plot).  Default: the TRUTH messages (channel <prefix>TRUTH, type dat.truth_t), one CSV
 row per message, sorted by step.  Columns:
 
     t, then for each agent i = 0..n-1:
@@ -27,7 +28,9 @@ common step difference seen (the last difference, to the final step, may be
 shorter; a log that lost every other TRUTH cannot be told from one with twice
 the stride this way).  The first TRUTH must be at step 0 (the plant publishes
 the initial state), and if the log has the run's EVENT "end", the last TRUTH
-must be at its step (the final state).
+must be at its step (the final state); a log without it (cut off after the
+run) is held to the summary.json of its run next to it instead, when that
+says status "ok": the last TRUTH must be at its steps_done.
 --allow-gaps turns missing steps into a warning (the rows present are written).
 
 --channel CHAN exports every message of channel CHAN instead, decoded by its
@@ -36,7 +39,8 @@ with all fields flattened (arrays as name_i, name_i_j; columns from the union
 over the messages, empty where a variable-length array is shorter).  --utime
 adds the log timestamp (us) as the first column.
 
-Output goes to CSV (-o), or stdout.
+Output goes to CSV (-o), or stdout (a closed pipe, as with `| head`, is not
+an error).  -o naming the log itself (or a link to it) is refused.
 """
 
 from __future__ import annotations
@@ -59,6 +63,7 @@ from ._common import (
     fmt_float,
     infer_stride,
     load_dat_types,
+    log_path,
     msg_to_dict,
     read_log,
     run_main,
@@ -104,13 +109,19 @@ def decode_truth(dat, data):
     return Truth(run, step, t, n, dim, *a)
 
 
-def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_from="", stride_run=None):
+def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_from="", stride_run=None,
+                  end_step=None, end_run=None):
     """The run's TRUTH messages, validated and sorted by step (see module doc).
     With allow_gaps, missing steps are reported through warn(message) instead
     of raising ToolError (dat-plot; dat-export --allow-gaps). stride_from: where
     truth_every came from, for the message (e.g. " from summary.json");
     stride_run: the run truth_every is of (summary.json's run), or None: a
-    stride of another run than the log's is not used (a warning says so)."""
+    stride of another run than the log's is not used (a warning says so).
+    end_step, end_run: the final step of a run that completed and that run's
+    number (summary.json's steps_done and run, see summary_of_log): used when
+    end_run is the log's run and the log has no EVENT "end" (lost in a cut).
+    Errors name the log (events.path of read_log's events)."""
+    where = f"{events.path}: " if getattr(events, "path", None) is not None else ""
     dat = load_dat_types()
     fp = dat.truth_t._get_packed_fingerprint()
     msgs, channels, end_steps = [], set(), {}
@@ -138,17 +149,19 @@ def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_
         try:
             m = decode_truth(dat, ev.data)
         except Exception as e:
-            raise ToolError(f"channel {ev.channel}: undecodable dat.truth_t: {e}") from e
+            raise ToolError(f"{where}channel {ev.channel}: undecodable dat.truth_t: {e}") from e
         channels.add(prefix)
         msgs.append(m)
     if not msgs:
-        raise ToolError("no TRUTH messages in the log (channel <prefix>TRUTH)")
+        if not events and getattr(events, "path", None) is not None:
+            raise ToolError(f"{where}empty file (0 bytes): no TRUTH messages")
+        raise ToolError(f"{where}no TRUTH messages in the log (channel <prefix>TRUTH)")
     runs = sorted({m.run for m in msgs})
     if len(runs) > 1:
-        raise ToolError(f"the log holds TRUTH of {len(runs)} different runs (run ids {runs}); "
+        raise ToolError(f"{where}the log holds TRUTH of {len(runs)} different runs (run ids {runs}); "
                         "export one run per log")
     if len(channels) > 1:
-        raise ToolError(f"the log holds TRUTH on several channels ({', '.join(sorted(p + 'TRUTH' for p in channels))})")
+        raise ToolError(f"{where}the log holds TRUTH on several channels ({', '.join(sorted(p + 'TRUTH' for p in channels))})")
     if truth_every is not None and stride_run is not None and stride_run != runs[0]:
         if warn is not None:
             warn(f"truth_every{stride_from} is of run {stride_run}, the log's TRUTH of run {runs[0]} "
@@ -156,15 +169,15 @@ def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_
         truth_every, stride_from = None, ""
     n, dim = msgs[0].n, msgs[0].dim
     if not (1 <= dim <= 3) or n < 1:
-        raise ToolError(f"TRUTH step {msgs[0].step}: bad n={n} or dim={dim}")
+        raise ToolError(f"{where}TRUTH step {msgs[0].step}: bad n={n} or dim={dim}")
     for m in msgs:
         if (m.n, m.dim) != (n, dim):
-            raise ToolError(f"TRUTH step {m.step}: n={m.n} dim={m.dim} differ from n={n} dim={dim} before")
+            raise ToolError(f"{where}TRUTH step {m.step}: n={m.n} dim={m.dim} differ from n={n} dim={dim} before")
     msgs.sort(key=lambda m: m.step)
     steps = [m.step for m in msgs]
     dups = sorted({a for a, b in zip(steps, steps[1:]) if a == b})
     if dups:
-        raise ToolError(f"duplicate TRUTH steps: {dups[:10]}")
+        raise ToolError(f"{where}duplicate TRUTH steps: {dups[:10]}")
     stride = truth_every or infer_stride(steps)
     gaps = step_gaps(steps, stride)
     if stride is not None:
@@ -174,13 +187,16 @@ def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_
             lost += -(-steps[0] // stride)
     if gaps:
         desc = ", ".join(f"{a}->{b}" for a, b in gaps[:10])
-        problems.append(f"missing TRUTH steps: {len(gaps)} gap(s) larger than the stride {stride} "
+        problems.append(f"{where}missing TRUTH steps: {len(gaps)} gap(s) larger than the stride {stride} "
                         f"(truth_every{stride_from}), about {lost} message(s) lost: {desc}"
                         f"{' ...' if len(gaps) > 10 else ''}")
-    end = end_steps.get((next(iter(channels)), runs[0]))
+    end, end_from = end_steps.get((next(iter(channels)), runs[0])), ""
+    if end is None and end_step is not None and end_run == runs[0]:
+        # the log was cut off after the run completed: its EVENT end is lost, the summary has the end
+        end, end_from = end_step, "steps_done of summary.json, status ok; "
     if end is not None and steps[-1] != end:
-        problems.append(f"missing TRUTH steps at the end: last TRUTH step {steps[-1]}, run ended at step {end} "
-                        "(the plant publishes the final state at that step)")
+        problems.append(f"{where}missing TRUTH steps at the end: last TRUTH step {steps[-1]}, run ended at step "
+                        f"{end} ({end_from}the plant publishes the final state at that step)")
     for p in problems:
         if not allow_gaps:
             raise ToolError(p)
@@ -257,32 +273,56 @@ def _open_output(path):
         raise
 
 
-def summary_truth_every(log):
-    """(stride, run): the TRUTH stride of the run in the summary.json next to
-    log (dat-sil's `truth_every`, dat-batch's `truth_every_logged`), or None,
-    and that summary's `run` (the run number of its log's messages), or None
-    (no summary, or one written before summary.json had it)."""
+def summary_of_log(log):
+    """What the summary.json next to log says of its run, for the checks:
+    {"truth_every": the TRUTH stride (dat-sil's `truth_every`, dat-batch's
+    `truth_every_logged`) or None, "run": that summary's `run` (the run number
+    of its log's messages) or None (no summary, or one written before
+    summary.json had it), "end_step": `steps_done` of a run whose status is
+    "ok" (it completed: its final TRUTH is at that step), else None}."""
     from pathlib import Path
 
     from .summary import read_summary
 
+    none = {"truth_every": None, "run": None, "end_step": None}
     try:
         _, s = read_summary(Path(log).parent / "summary.json")
     except ToolError:  # none, or not a summary: the stride is inferred
-        return None, None
+        return none
     if not isinstance(s, dict):
-        return None, None
+        return none
 
     def integer(v, lo):
         return v if isinstance(v, int) and not isinstance(v, bool) and v >= lo else None
 
-    return integer(s.get("truth_every_logged", s.get("truth_every")), 1), integer(s.get("run"), 0)
+    return {"truth_every": integer(s.get("truth_every_logged", s.get("truth_every")), 1),
+            "run": integer(s.get("run"), 0),
+            "end_step": integer(s.get("steps_done"), 0) if s.get("status") == "ok" else None}
+
+
+def summary_truth_every(log):
+    """(stride, run) of summary_of_log(log)."""
+    d = summary_of_log(log)
+    return d["truth_every"], d["run"]
+
+
+def _refuse_output_onto_log(output, log):
+    """-o naming the log itself (or a link to it, or another name of it) would
+    replace the log by its CSV: a ToolError, by device and inode."""
+    try:
+        same = os.path.samestat(os.stat(output), os.stat(log))
+    except OSError:  # no such output yet (or no log: read_log says so)
+        return
+    if same:
+        raise ToolError(f"{output}: the output is the input log {log} (it would be replaced by the CSV); "
+                        "give another -o")
 
 
 def _main(argv):
     ap = argparse.ArgumentParser(prog="dat-export", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("log", help="lcm-logger log (e.g. build/sil/<name>/log.lcm)")
+    ap.add_argument("log", metavar="LOG|RUN_DIR",
+                    help="lcm-logger log (e.g. build/sil/<name>/log.lcm), or the run directory holding log.lcm")
     ap.add_argument("-o", "--output", metavar="CSV", help="output file (default: stdout)")
     ap.add_argument("--channel", metavar="CHAN", help="export this channel's messages (flattened) instead of TRUTH")
     ap.add_argument("--truth-every", type=int, metavar="N",
@@ -296,7 +336,13 @@ def _main(argv):
         ap.error("--truth-every must be >= 1")
     if a.utime and not a.channel:
         ap.error("--utime needs --channel (the TRUTH CSV's time column is the plant's t)")
-    events = read_log(a.log, salvage=a.salvage)
+    log = log_path(a.log)  # a run directory: its log.lcm
+    if a.output:
+        _refuse_output_onto_log(a.output, log)
+    events = read_log(a.log, salvage=a.salvage)  # (its message names a directory without log.lcm)
+    if not events:
+        raise ToolError(f"{log}: empty file (0 bytes): nothing to export")
+    a.log = str(log)
     # -o a regular file (or a new one; through a symlink, its target): written
     # to a temporary file beside it and renamed over it when whole (no half
     # file, the old one kept if the export fails, no copy of the whole text in
@@ -312,6 +358,10 @@ def _main(argv):
         if tmp:
             os.replace(tmp, real)
             tmp = None
+    except BrokenPipeError:
+        if not a.output:
+            raise  # a closed pipe (`dat-export LOG | head`): not an error (run_main: exit 0)
+        raise ToolError(f"cannot write {a.output}: the reader closed the pipe") from None
     except OSError as e:
         raise ToolError(f"cannot write {a.output or 'stdout'}: {e}") from e
     finally:
@@ -331,12 +381,13 @@ def _export(a, events, buf):
         what = f"{count} messages of {a.channel}"
     else:
         every, source, run = a.truth_every, "", None
+        summ = summary_of_log(a.log)
         if every is None:
-            every, run = summary_truth_every(a.log)
+            every, run = summ["truth_every"], summ["run"]
             source = " from summary.json" if every else ""
         msgs = collect_truth(events, every, a.allow_gaps,
                              warn=lambda m: print(f"dat-export: warning: {m}", file=sys.stderr), stride_from=source,
-                             stride_run=run)
+                             stride_run=run, end_step=summ["end_step"], end_run=summ["run"])
         write_truth_csv(msgs, buf)
         what = f"{len(msgs)} TRUTH rows (steps {msgs[0].step}..{msgs[-1].step}, n={msgs[0].n}, p={msgs[0].dim})"
     return what

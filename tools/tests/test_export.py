@@ -1,8 +1,10 @@
 import csv
 import io
+import json
 import os
 import subprocess
 
+import numpy as np
 import pytest
 
 from conftest import PREFIX, RUN, entry_point, synthetic_records, write_log, write_truth_log
@@ -263,7 +265,7 @@ def test_allow_gaps_warns_and_writes(tmp_path, dat, capsys):
     out = tmp_path / "x.csv"
     assert export.main([str(log), "-o", str(out), "--allow-gaps"]) == 0
     err = capsys.readouterr().err
-    assert "warning: missing TRUTH steps" in err and "about 1 message(s) lost" in err
+    assert f"warning: {log}: missing TRUTH steps" in err and "about 1 message(s) lost" in err
     assert len(read_csv(out)) == 1 + 6
 
 
@@ -311,16 +313,24 @@ def test_output_that_is_not_a_regular_file_is_written_as_given(tmp_path, dat):
     assert export.main([str(log), "-o", str(fifo)]) == 0
     reader.join(10)
     assert got == [want] and stat.S_ISFIFO(os.lstat(fifo).st_mode)
-    try:
-        os.mknod(tmp_path / "null", 0o666 | stat.S_IFCHR, os.makedev(1, 3))
-    except PermissionError:
-        return  # not root: no device node to try
-    assert export.main([str(log), "-o", str(tmp_path / "null")]) == 0
-    assert stat.S_ISCHR(os.lstat(tmp_path / "null").st_mode), "the device node was replaced"
     (tmp_path / "ro.csv").write_text("x")
     os.chmod(tmp_path / "ro.csv", 0o640)
     assert export.main([str(log), "-o", str(tmp_path / "ro.csv")]) == 0
     assert stat.S_IMODE(os.stat(tmp_path / "ro.csv").st_mode) == 0o640  # its mode kept
+    assert (tmp_path / "ro.csv").read_bytes() == want
+
+
+def test_output_onto_a_device_node_is_written_into_it(tmp_path, dat):
+    """-o onto a character device (a copy of /dev/null's node, made here; root
+    only) writes into it, and does not replace it by the CSV."""
+    import stat
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20]))
+    try:
+        os.mknod(tmp_path / "null", 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    except PermissionError:
+        pytest.skip("not root: no device node to try")
+    assert export.main([str(log), "-o", str(tmp_path / "null")]) == 0
+    assert stat.S_ISCHR(os.lstat(tmp_path / "null").st_mode), "the device node was replaced"
 
 
 def test_a_failed_export_leaves_the_old_file_through_a_symlink_too(tmp_path, dat):
@@ -342,3 +352,116 @@ def test_a_failed_export_leaves_the_old_file_through_a_symlink_too(tmp_path, dat
     finally:
         os.umask(old)
     assert stat.S_IMODE(os.stat(tmp_path / "new.csv").st_mode) == 0o640
+
+
+def test_output_that_is_the_log_is_refused(tmp_path, dat, capsys):
+    """-o LOG (or a link to it, or a hard link, with --channel too) replaced
+    the log by the CSV, exit 0: refused, the log kept."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20]))
+    data = log.read_bytes()
+    (tmp_path / "link.lcm").symlink_to(log)
+    os.link(log, tmp_path / "hard.lcm")
+    for out, extra in ((log, []), (log, ["--channel", PREFIX + "TRUTH"]), (tmp_path / "link.lcm", []),
+                       (tmp_path / "hard.lcm", []), (log, ["--allow-gaps"])):
+        assert export.main([str(log), "-o", str(out)] + extra) == 1, (out, extra)
+        err = capsys.readouterr().err
+        assert f"dat-export: error: {out}: the output is the input log {log}" in err, err
+        assert log.read_bytes() == data
+    assert export.main([str(tmp_path), "-o", str(log)]) == 1  # the run directory's log.lcm
+    assert "the output is the input log" in capsys.readouterr().err and log.read_bytes() == data
+    assert export.main([str(log), "-o", str(tmp_path / "t.csv")]) == 0  # another file: written
+
+
+def summary_of(status="ok", steps_done=40, run=RUN, **more):
+    return json.dumps(dict({"run": run, "status": status, "steps_done": steps_done}, **more))
+
+
+def test_a_cut_off_log_of_a_completed_run_misses_its_end(tmp_path, dat, capsys):
+    """A log cut off after the run completed has lost its EVENT end: the
+    summary of its run (status ok, steps_done 40) says where the last TRUTH
+    must be; it exported short, exit 0.  Not held to a summary of another run
+    or of a run that stopped early."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 30]))
+    (tmp_path / "summary.json").write_text(summary_of())
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 1
+    err = capsys.readouterr().err
+    assert (f"dat-export: error: {log}: missing TRUTH steps at the end: last TRUTH step 30, run ended at step 40 "
+            "(steps_done of summary.json, status ok; the plant publishes") in err, err
+    assert not (tmp_path / "a.csv").exists()
+    assert export.main([str(log), "--allow-gaps", "-o", str(tmp_path / "a.csv")]) == 0
+    assert "warning:" in capsys.readouterr().err and len(read_csv(tmp_path / "a.csv")) == 5
+    for other in (summary_of(run=RUN + 1), summary_of(status="agent error"), summary_of(steps_done=None)):
+        (tmp_path / "summary.json").write_text(other)
+        assert export.main([str(log), "-o", str(tmp_path / "b.csv")]) == 0, other
+    (tmp_path / "summary.json").write_text(summary_of(steps_done=30))
+    assert export.main([str(log), "-o", str(tmp_path / "c.csv")]) == 0
+    assert (tmp_path / "c.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+
+
+def test_errors_name_the_log(tmp_path, dat, capsys):
+    """Every error about the log's content names the file."""
+    c = dat.command_t()
+    cases = [
+        (write_log(tmp_path / "none.lcm", [(1, PREFIX + "COMMAND_0", c)]), [], "no TRUTH messages in the log"),
+        (write_truth_log(tmp_path / "dup.lcm", dat, synthetic_records([0, 10, 10, 20])), [],
+         "duplicate TRUTH steps"),
+        (write_truth_log(tmp_path / "gap.lcm", dat, synthetic_records([0, 10, 20, 40, 50])), [],
+         "missing TRUTH steps: 1 gap(s)"),
+        (write_truth_log(tmp_path / "n0.lcm", dat, [dict(synthetic_records([0])[0], x=np.zeros((0, 2)))]), [],
+         "TRUTH step 0: bad n=0"),
+        (write_log(tmp_path / "junk.lcm", [(1, "X", b"\x01" * 16)]), ["--channel", "X"],
+         "channel X: message 0 has unknown fingerprint"),
+    ]
+    for log, extra, what in cases:
+        assert export.main([str(log)] + extra) == 1, log
+        err = capsys.readouterr().err
+        assert f"dat-export: error: {log}: {what}" in err, err
+
+
+def test_a_run_directory_and_an_empty_log(tmp_path, dat, capsys):
+    """dat-export RUN_DIR exports RUN_DIR/log.lcm, as dat-plot takes it (it said
+    'no such log file'); a 0-byte log says it is empty; a directory without a
+    log says so."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20]))
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0
+    assert export.main([str(tmp_path), "-o", str(tmp_path / "b.csv")]) == 0
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "empty" / "log.lcm").write_bytes(b"")
+    for extra in ([], ["--channel", PREFIX + "TRUTH"]):
+        assert export.main([str(tmp_path / "empty" / "log.lcm")] + extra) == 1
+        assert f"{tmp_path / 'empty' / 'log.lcm'}: empty file (0 bytes)" in capsys.readouterr().err
+    (tmp_path / "nolog").mkdir()
+    assert export.main([str(tmp_path / "nolog")]) == 1
+    assert f"{tmp_path / 'nolog' / 'log.lcm'}: no such log file (the directory {tmp_path / 'nolog'} has no log.lcm)" \
+        in capsys.readouterr().err
+
+
+def _run_limited(args, tmp_path, limit=0):
+    """A tool as a process, stdout to a file under a file size limit (writes
+    fail with EFBIG, as on a full disk with ENOSPC)."""
+    import resource
+    import sys
+
+    with open(tmp_path / "stdout.txt", "wb") as out:
+        return subprocess.run([sys.executable, "-B", "-m"] + args, stdout=out, stderr=subprocess.PIPE, text=True,
+                              preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)))
+
+
+def test_stdout_errors(tmp_path, dat):
+    """stdout that cannot be written: one line, exit 1; a closed pipe
+    (`dat-export LOG | head -c 10`): exit 0 quietly (it was 'error: cannot
+    write stdout: Broken pipe', exit 1), as dat-inspect does."""
+    import sys
+
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records(range(0, 20000, 10)))
+    r = _run_limited(["dat_tools.export", str(log)], tmp_path)
+    assert r.returncode == 1 and r.stderr == "dat-export: error: cannot write stdout: [Errno 27] File too large\n", \
+        r.stderr
+    for prog in ("dat_tools.export", "dat_tools.inspect"):
+        p = subprocess.Popen([sys.executable, "-B", "-m", prog, str(log)] + (["--decode", PREFIX + "TRUTH"]
+                             if prog.endswith("inspect") else []), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        assert len(p.stdout.read(10)) == 10
+        p.stdout.close()
+        err = p.stderr.read().decode()
+        assert p.wait() == 0 and err == "", (prog, err)

@@ -115,7 +115,7 @@ def test_console_script(run_dir):
 def test_gaps_are_only_a_warning(tmp_path, dat, capsys):
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 40, 50], n=2, p=2))
     assert plot.main([str(tmp_path)]) == 0
-    assert "warning: missing TRUTH steps" in capsys.readouterr().err
+    assert f"warning: {log}: missing TRUTH steps" in capsys.readouterr().err
     assert (tmp_path / "positions.png").read_bytes()[:8] == PNG
 
 
