@@ -24,19 +24,29 @@ panel says how many), and the figure's title gives the peak and when it was
 reached.  A figure that still cannot be drawn is reported on one line and the
 others are written (exit 1).
 
+Each figure is written whole or not at all (into a temporary file beside it,
+renamed into place).  When one cannot be written (a full disk, no permission)
+dat-plot stops (exit 1); whenever a figure was not drawn or not written, the
+figure files of an older run that this run did not replace are removed (the
+message names them), so that no stale figure sits beside the new ones.
+--out DIR is created if missing; a regular file of that name is an error.
+
 For p = 1 and p = 3, positions.png and velocities.png show the components
 over time instead (one panel per component, initial values as squares and
 dot at t = 0), in place of the 2-D plane plot of p = 2.
 --pdf writes PDF instead of PNG.  The TRUTH at the final step carries
 u = w = 0 (no command exists for it); it is left out of filter/control plots.
 The title comes from RUN_DIR/summary.json when there is one of the log's run
-(its `run`).
+(its `run`); a completed run's steps_done there is the final TRUTH step when
+the log has lost its EVENT "end" (a warning, as for missing steps).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -46,8 +56,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import FixedLocator, NullLocator  # noqa: E402
 
-from ._common import ToolError, read_log, run_main  # noqa: E402
-from .export import collect_truth  # noqa: E402
+from ._common import ToolError, log_path, read_log, run_main  # noqa: E402
+from .export import collect_truth, summary_of_log  # noqa: E402
 from .summary import read_summary  # noqa: E402
 
 FIGURES = ("positions", "velocities", "tracking_error", "filter", "control")
@@ -350,10 +360,8 @@ def make_figures(run: Run, title: str):
 
 
 def _resolve(path):
-    p = Path(path)
-    if p.is_dir():
-        return p / "log.lcm", p
-    return p, p.parent
+    log = log_path(path)
+    return log, log.parent
 
 
 def _title(run_dir: Path, msgs):
@@ -374,43 +382,102 @@ def _title(run_dir: Path, msgs):
     return f"{run_dir.name or 'run'} (run {msgs[0].run})"
 
 
+def _save(fig, f, pdf):
+    """Writes fig to f whole or not at all: into a temporary file beside f
+    (named .<name>.*.tmp), renamed over f when complete; the temporary file
+    is removed if that fails."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{f.name}.", suffix=".tmp", dir=f.parent)
+    try:
+        try:  # what open() would give a new file, not mkstemp's 0600
+            umask = os.umask(0)
+            os.umask(umask)
+            os.fchmod(fd, 0o666 & ~umask)
+        except OSError:
+            pass  # a file system without modes: best effort
+        with os.fdopen(fd, "wb") as fh:
+            fd = None
+            fig.savefig(fh, format=f.suffix[1:], dpi=120, bbox_inches="tight",
+                        metadata={"CreationDate": None} if pdf else {"Software": None})
+        os.replace(tmp, f)
+        tmp = None
+    finally:
+        if fd is not None:
+            os.close(fd)
+        if tmp is not None:
+            os.unlink(tmp)
+
+
+def _remove_stale(out, ext, written):
+    """Removes the figure files of FIGURES in out that this run did not write
+    (an older run's: they must not look like this one's); returns what to add
+    to the message about them."""
+    gone, kept = [], []
+    for name in FIGURES:
+        f = out / f"{name}.{ext}"
+        if f in written:
+            continue
+        try:
+            f.unlink()
+            gone.append(f.name)
+        except FileNotFoundError:
+            pass
+        except OSError as e:
+            kept.append(f"{f.name} ({e.strerror or e})")
+    return ((f"; removed the older {', '.join(gone)} (not of this run)" if gone else "")
+            + (f"; could not remove the older {', '.join(kept)}: they are not of this run" if kept else ""))
+
+
 def plot(path, out_dir=None, pdf=False, salvage=False):
-    """Writes FIGURES; returns their files.  A figure that cannot be drawn is
-    reported on stderr (and an old file of it removed: it is not this run's);
-    after the others are written, a ToolError names them."""
+    """Writes FIGURES; returns their files.  Each is written whole or not at
+    all (a temporary file renamed into place).  A figure that cannot be drawn
+    is reported on stderr and the others are written; then a ToolError names
+    it.  A figure that cannot be written stops the run: a ToolError.  Either
+    way the figure files that this run did not write (an older run's) are
+    removed, so that none of them looks current, and the message says so."""
     log, run_dir = _resolve(path)
+    summ = summary_of_log(log)
     msgs = collect_truth(read_log(log, salvage=salvage), allow_gaps=True,
-                         warn=lambda m: print(f"dat-plot: warning: {m} (plotted without them)", file=sys.stderr))
+                         warn=lambda m: print(f"dat-plot: warning: {m} (plotted without them)", file=sys.stderr),
+                         end_step=summ["end_step"], end_run=summ["run"])
     run = Run(msgs)
     out = Path(out_dir) if out_dir else run_dir
+    if out.exists() and not out.is_dir():
+        raise ToolError(f"--out {out}: not a directory (a file of that name exists)")
     try:
         out.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError) as e:
+        raise ToolError(f"cannot create the output directory {out}: {e.filename or out} is not a directory") from e
     except OSError as e:
         raise ToolError(f"cannot create the output directory {out}: {e.strerror or e}") from e
     ext = "pdf" if pdf else "png"
     title = _title(run_dir, msgs)
     written, failed = [], []
+
+    def wrote():
+        return f"; wrote {', '.join(str(f) for f in written)}" if written else ""
+
+    def removed():
+        return _remove_stale(out, ext, written)
+
     for name in FIGURES:
         f = out / f"{name}.{ext}"
         fig = None
         try:
             fig = BUILDERS[name](run, title, name)
-            fig.savefig(f, dpi=120, bbox_inches="tight",
-                        metadata={"CreationDate": None} if pdf else {"Software": None})
+            _save(fig, f, pdf)
         except OSError as e:
-            raise ToolError(f"cannot write {f}: {e}") from e
+            raise ToolError(f"cannot write {f}: {e.strerror or e}{removed()}{wrote()}") from e
         except Exception as e:  # a matplotlib failure on odd data: report it, draw the rest
             print(f"dat-plot: error: cannot draw {f.name}: {type(e).__name__}: {e}", file=sys.stderr)
             failed.append(f.name)
-            f.unlink(missing_ok=True)
             continue
         finally:
             if fig is not None:
                 plt.close(fig)
         written.append(f)
     if failed:
-        raise ToolError(f"{len(failed)} of {len(FIGURES)} figures not drawn ({', '.join(failed)})"
-                        + (f"; wrote {', '.join(str(f) for f in written)}" if written else ""))
+        raise ToolError(f"{len(failed)} of {len(FIGURES)} figures not drawn ({', '.join(failed)}){removed()}"
+                        + wrote())
     return written
 
 

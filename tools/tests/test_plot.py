@@ -1,5 +1,8 @@
 import json
+import os
+import stat
 import subprocess
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -102,8 +105,14 @@ def test_errors(tmp_path, capsys):
 def test_out_that_cannot_be_a_directory_is_an_error(run_dir, tmp_path, capsys):
     (tmp_path / "afile").write_text("x")
     assert plot.main([str(run_dir / "log.lcm"), "--out", str(tmp_path / "afile")]) == 1  # was a traceback
-    assert f"dat-plot: error: cannot create the output directory {tmp_path / 'afile'}: File exists" \
-        in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"dat-plot: error: --out {tmp_path / 'afile'}: not a directory (a file of that name exists)" in err, err
+    assert plot.main([str(run_dir / "log.lcm"), "--out", str(tmp_path / "afile" / "sub")]) == 1
+    err = capsys.readouterr().err
+    assert (f"dat-plot: error: cannot create the output directory {tmp_path / 'afile' / 'sub'}: "
+            f"{tmp_path / 'afile' / 'sub'} is not a directory") in err or \
+        f"{tmp_path / 'afile'} is not a directory" in err, err
+    assert "File exists" not in err
 
 
 def test_console_script(run_dir):
@@ -218,11 +227,13 @@ def test_a_figure_that_cannot_be_drawn(run_dir, monkeypatch, capsys):
     def broken(run, title, name):
         raise ValueError("arange: cannot compute length")
 
+    (run_dir / "control.png").write_bytes(PNG + b"an older run's")  # not this run's: removed
     monkeypatch.setitem(plot.BUILDERS, "control", broken)
     assert plot.main([str(run_dir)]) == 1
     err = capsys.readouterr().err
     assert "dat-plot: error: cannot draw control.png: ValueError: arange: cannot compute length" in err
-    assert "1 of 5 figures not drawn (control.png)" in err and "Traceback" not in err
+    assert "1 of 5 figures not drawn (control.png); removed the older control.png (not of this run)" in err
+    assert "Traceback" not in err
     assert not (run_dir / "control.png").exists()
     for name in ("positions", "velocities", "tracking_error", "filter"):
         assert (run_dir / f"{name}.png").read_bytes()[:8] == PNG
@@ -250,3 +261,92 @@ def test_title_from_the_summary_of_the_log_s_run_only(tmp_path):
     assert plot._title(d, msgs) == "case, Algorithm 2"
     (d / "summary.json").write_text(json.dumps({"scenario": "case", "algorithm": 1, "run": 8}))
     assert plot._title(d, msgs) == "dir (run 7)"
+
+
+def _old_figures(d):
+    for name in plot.FIGURES:
+        (d / f"{name}.png").write_bytes(PNG + b"an older run's " + name.encode())
+
+
+def test_a_file_size_limit_leaves_no_truncated_or_stale_figure(run_dir):
+    """`ulimit -f` below a figure's size: the write fails (EFBIG); no
+    truncated positions.png is left (it was, beside the previous run's other
+    four figures), the older figures are removed, the message says so, exit 1."""
+    import resource
+    import sys
+
+    _old_figures(run_dir)
+    r = subprocess.run([sys.executable, "-B", "-m", "dat_tools.plot", str(run_dir)], capture_output=True, text=True,
+                       preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (8192, 8192)))
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr
+    assert f"dat-plot: error: cannot write {run_dir / 'positions.png'}: File too large" in r.stderr, r.stderr
+    assert "removed the older positions.png, velocities.png, tracking_error.png, filter.png, control.png " \
+           "(not of this run)" in r.stderr, r.stderr
+    assert sorted(f.name for f in run_dir.iterdir()) == ["log.lcm", "summary.json"]  # no temporary file either
+
+
+def test_a_figure_that_cannot_be_written_leaves_no_stale_figure(run_dir, capsys):
+    """tracking_error.png cannot be replaced (a directory of that name): the
+    two figures before it are this run's, and filter.png and control.png of
+    the previous run are removed (they were kept, looking current)."""
+    _old_figures(run_dir)
+    (run_dir / "tracking_error.png").unlink()
+    (run_dir / "tracking_error.png").mkdir()
+    assert plot.main([str(run_dir)]) == 1
+    err = capsys.readouterr().err
+    assert f"dat-plot: error: cannot write {run_dir / 'tracking_error.png'}: Is a directory" in err, err
+    assert "removed the older filter.png, control.png (not of this run)" in err, err
+    assert f"wrote {run_dir / 'positions.png'}, {run_dir / 'velocities.png'}" in err
+    for name in ("positions", "velocities"):
+        data = (run_dir / f"{name}.png").read_bytes()
+        assert data[:8] == PNG and b"older run" not in data
+    assert not (run_dir / "filter.png").exists() and not (run_dir / "control.png").exists()
+    assert not list(run_dir.glob(".*.tmp"))
+
+
+def test_figures_are_the_same_bytes_as_before(run_dir, tmp_path):
+    """Through the temporary file: the same bytes as matplotlib writes to the
+    path itself (the figures of a good run are unchanged), with a new file's mode."""
+    import matplotlib.pyplot as plt
+    from dat_tools._common import read_log
+    from dat_tools.export import collect_truth
+
+    old = os.umask(0o022)
+    try:
+        assert plot.main([str(run_dir), "--out", str(tmp_path / "a")]) == 0
+    finally:
+        os.umask(old)
+    run = plot.Run(collect_truth(read_log(run_dir / "log.lcm")))
+    fig = plot.BUILDERS["control"](run, plot._title(run_dir, [SimpleNamespace(run=4242)]), "control")
+    fig.savefig(tmp_path / "ref.png", dpi=120, bbox_inches="tight", metadata={"Software": None})
+    plt.close(fig)
+    assert (tmp_path / "a" / "control.png").read_bytes() == (tmp_path / "ref.png").read_bytes()
+    assert stat.S_IMODE(os.stat(tmp_path / "a" / "control.png").st_mode) == 0o644
+
+
+def test_command_slice_drops_only_a_final_row_without_a_command(dat):
+    """The final TRUTH (u = w = 0) is left out; a last row with a command is not."""
+    from conftest import truth_msg
+
+    recs = synthetic_records([0, 10, 20, 30], n=2, p=2)  # u = 1, w = 0.5 on every row
+    run = plot.Run([truth_msg(dat, r) for r in recs])
+    assert run.command_slice() == slice(0, 4)
+    recs[-1]["u"] = 0 * recs[-1]["u"]
+    run = plot.Run([truth_msg(dat, r) for r in recs])
+    assert run.command_slice() == slice(0, 4)  # w is not 0: a command
+    recs[-1]["w"] = 0 * recs[-1]["w"]
+    run = plot.Run([truth_msg(dat, r) for r in recs])
+    assert run.command_slice() == slice(0, 3)
+
+
+def test_a_cut_off_log_of_a_completed_run_warns_of_its_lost_end(tmp_path, dat, capsys):
+    """No EVENT end (lost in the cut): the summary of the log's run, status ok,
+    steps_done 50, says where the last TRUTH must be: a warning, figures drawn."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 30], n=2, p=2))
+    (tmp_path / "summary.json").write_text(json.dumps({"run": 4242, "status": "ok", "steps_done": 50}))
+    assert plot.main([str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert (f"dat-plot: warning: {log}: missing TRUTH steps at the end: last TRUTH step 30, run ended at step 50"
+            in err), err
+    assert (tmp_path / "control.png").read_bytes()[:8] == PNG
