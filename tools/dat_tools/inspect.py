@@ -1,8 +1,10 @@
 """dat-inspect: what is in an SIL log (or on the LCM bus), like lcm-spy.
 
-    dat-inspect LOG                     a table, one row per channel
-    dat-inspect LOG --decode CHANNEL    each message of CHANNEL as one JSON line
+    dat-inspect LOG|RUN_DIR                     a table, one row per channel
+    dat-inspect LOG|RUN_DIR --decode CHANNEL    each message of CHANNEL as one JSON line
     dat-inspect --live [--url URL] [--seconds S]   listen S seconds, then the table
+
+A run directory stands for its log.lcm (as for dat-plot).
 
 Table columns, per channel:
   type     the LCM type, matched by the 8-byte fingerprint at the start of each
@@ -11,10 +13,11 @@ Table columns, per channel:
   count    messages
   rate_hz  mean rate, (count - 1) / (last - first)
   stride   for types with a `step` field (except dat.event_t, sent only at
-           start/end/abort): the expected step difference, the most common
-           one (1 for per-step channels, truth_every for TRUTH)
+           start/end/abort: its messages are left out, also on a channel it
+           shares with other types): the expected step difference, the most
+           common one (1 for per-step channels, truth_every for TRUTH)
   gaps     step differences larger than the stride, in arrival order
-  missing  messages those gaps lack (sum of diff/stride - 1)
+  missing  messages those gaps lack (sum of ceil(diff/stride) - 1)
   dup      step differences <= 0 (repeats or reordering)
   steps    distinct step values seen (what a lossless per-step channel must
            match: the run's step count; TRUTH: steps / truth_every + 1)
@@ -29,7 +32,8 @@ object per line, in log order (non-finite numbers as "nan"/"inf"/"-inf").
 --live subscribes to every channel on URL (default the LCM default group
 with ttl=0, udpm://239.255.76.67:7667?ttl=0; only ttl=0 is accepted, so
 nothing leaves the host; a udpm URL without ttl is opened with ttl=0, as
-dat-sil takes it).
+dat-sil takes it).  --seconds S: a finite number, 0 < S <= 1e6 (Ctrl-C stops
+earlier and keeps what was heard).
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ import argparse
 import collections
 import datetime
 import json
+import math
 import re
 import signal
 import sys
@@ -60,6 +65,9 @@ from ._common import (
 )
 
 
+MAX_SECONDS = 1e6  # --live --seconds: at most this (11.6 days)
+
+
 class ChannelStats:
     def __init__(self, name):
         self.name = name
@@ -77,7 +85,9 @@ class ChannelStats:
         if self.first is None:
             self.first = utime
         self.last = utime
-        if msg is not None and "step" in getattr(msg, "__slots__", ()):
+        # steps: of the decodable messages of a stepped type; dat.event_t's (sent only at
+        # start/end/abort) are left out, on a channel of its own or one it shares
+        if msg is not None and "step" in getattr(msg, "__slots__", ()) and type_name(cls) != "dat.event_t":
             self.steps.append(msg.step)
 
     def rate_hz(self):
@@ -86,9 +96,10 @@ class ChannelStats:
         return (self.count - 1) / ((self.last - self.first) * 1e-6)
 
     def step_stats(self):
-        """(stride, gaps, missing, dup), or None if the type has no step (or is
-        dat.event_t, whose steps are sparse by nature)."""
-        if not self.steps or set(self.types) == {"dat.event_t"}:
+        """(stride, gaps, missing, dup) over the messages with a step (see add),
+        or None if there are none (no type with a step, or only dat.event_t,
+        whose steps are sparse by nature)."""
+        if not self.steps:
             return None
         st = infer_stride(self.steps)
         gaps = missing = dup = 0
@@ -251,7 +262,7 @@ def listen(lc, seconds, on_ready=None, clock=time.monotonic):
 def _main(argv):
     ap = argparse.ArgumentParser(prog="dat-inspect", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=None)
-    ap.add_argument("log", nargs="?", help="lcm-logger log")
+    ap.add_argument("log", nargs="?", metavar="LOG|RUN_DIR", help="lcm-logger log, or the run directory holding log.lcm")
     ap.add_argument("--decode", metavar="CHANNEL", help="print CHANNEL's messages as JSON lines")
     ap.add_argument("--json", action="store_true", help="print the table as one JSON object")
     ap.add_argument("--live", action="store_true", help="listen on the LCM bus instead of reading a log")
@@ -262,8 +273,9 @@ def _main(argv):
     if a.live == (a.log is not None):
         ap.error("give either LOG or --live")
     if a.live:
-        if a.seconds <= 0:
-            ap.error("--seconds must be > 0")
+        if not (math.isfinite(a.seconds) and 0 < a.seconds <= MAX_SECONDS):  # nan, inf, 1e400: a traceback
+            ap.error(f"--seconds must be a finite number of seconds, > 0 and at most {MAX_SECONDS:g} "
+                     f"({MAX_SECONDS / 86400:.1f} days; Ctrl-C stops earlier), got {a.seconds:g}")
         a.url = check_url(a.url)
         import lcm
 

@@ -276,3 +276,82 @@ def test_console_script(tmp_path, dat):
     r = subprocess.run([entry_point("dat-inspect"), str(log)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "dat.truth_t" in r.stdout
+
+
+@pytest.mark.parametrize("bad", ["nan", "inf", "-inf", "1e400", "1e7", "0", "-1"])
+def test_live_seconds_that_are_not_a_sane_duration_are_refused(bad, capsys):
+    """nan, inf (1e400 is inf) were a traceback after 'listening ... for nan s':
+    refused before listening, a usage error (exit 2)."""
+    with pytest.raises(SystemExit) as e:
+        di.main(["--live", f"--seconds={bad}"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "--seconds must be a finite number of seconds, > 0 and at most 1e+06" in err, err
+    assert "listening" not in err and "Traceback" not in err
+
+
+def test_event_t_on_a_mixed_channel_has_no_gaps(tmp_path, dat, capsys):
+    """Our dat.event_t (start at 0, end at 2000) on a channel shared with
+    another application's payloads: no step analysis (it said stride 1 gaps 1
+    missing 2000); on a channel shared with a stepped type, that type's steps only."""
+    items = []
+    for k, (kind, step) in enumerate((("start", 0), ("end", 2000))):
+        e = dat.event_t()
+        e.run, e.step, e.kind, e.reason = RUN, step, kind, ""
+        items += [(10 * k, PREFIX + "EVENT", e), (10 * k + 1, PREFIX + "EVENT", b"\x07" * 24),
+                  (10 * k + 2, "MIX", e)]
+    for k in range(5):
+        c = dat.command_t()
+        c.run, c.step = RUN, k
+        items.append((3 + k, "MIX", c))
+    items.sort(key=lambda it: it[0])
+    log = write_log(tmp_path / "log.lcm", items)
+    assert di.main([str(log), "--json"]) == 0
+    ch = json.loads(capsys.readouterr().out)["channels"]
+    ev = ch[PREFIX + "EVENT"]
+    assert set(ev["type"].split("+")) == {"?", "dat.event_t"}
+    assert (ev["stride"], ev["gaps"], ev["missing"], ev["dup"], ev["steps"]) == (None,) * 5, ev
+    mix = ch["MIX"]
+    assert (mix["stride"], mix["gaps"], mix["missing"], mix["dup"], mix["steps"]) == (1, 0, 0, 0, 5), mix
+    assert di.main([str(log)]) == 0
+    row = table_rows(capsys.readouterr().out)[PREFIX + "EVENT"]
+    assert (row["stride"], row["gaps"], row["missing"]) == ("-", "-", "-")
+
+
+def test_missing_rounds_up_for_a_gap_off_the_stride(tmp_path, dat, capsys):
+    """TRUTH every 10 with 20 -> 45: 30 and 40 are missing, 2 (a floor of
+    25 / 10 would say 1); 50 -> 80 lacks 60 and 70."""
+    items = [(rec["step"], PREFIX + "TRUTH", truth_msg(dat, rec))
+             for rec in synthetic_records([0, 10, 20, 45, 50, 80, 90, 100], n=1, p=1)]
+    log = write_log(tmp_path / "log.lcm", items)
+    assert di.main([str(log), "--json"]) == 0
+    t = json.loads(capsys.readouterr().out)["channels"][PREFIX + "TRUTH"]
+    assert (t["stride"], t["gaps"], t["missing"]) == (10, 2, 4), t
+
+
+def test_a_run_directory_and_errors_that_name_the_log(tmp_path, dat, capsys):
+    """dat-inspect RUN_DIR reads RUN_DIR/log.lcm (it said 'no such log file');
+    --decode's unknown fingerprint names the log."""
+    log = make_log(tmp_path, dat)
+    assert di.main([str(log)]) == 0
+    want = capsys.readouterr().out
+    assert di.main([str(tmp_path)]) == 0
+    assert capsys.readouterr().out == want
+    assert di.main([str(tmp_path), "--decode", "JUNK"]) == 1
+    assert f"dat-inspect: error: {log}: channel JUNK: message 0 has unknown fingerprint" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra", [[], ["--decode", PREFIX + "TRUTH"], ["--json"]])
+def test_stdout_that_cannot_be_written(tmp_path, dat, extra):
+    """stdout on a full disk (here a file size limit: EFBIG, as ENOSPC on
+    /dev/full) was a traceback: one line, exit 1."""
+    import resource
+    import sys
+
+    log = make_log(tmp_path, dat)
+    with open(tmp_path / "out.txt", "wb") as out:
+        r = subprocess.run([sys.executable, "-B", "-m", "dat_tools.inspect", str(log)] + extra, stdout=out,
+                           stderr=subprocess.PIPE, text=True,
+                           preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0)))
+    assert r.returncode == 1 and r.stderr == "dat-inspect: error: cannot write stdout: [Errno 27] File too large\n", \
+        r.stderr
