@@ -17,7 +17,11 @@ It is a report: the exit status is 0 whether or not DAT was achieved; it is 1,
 with one line saying what is wrong, if the file is missing (or the directory
 has no summary.json), is not UTF-8 text (e.g. the run's log.lcm), is not JSON,
 is not a JSON object, or lacks (or has ill-typed) keys scenario, max_pos_err,
-max_vel_err, dat_achieved, rtf.
+max_vel_err, dat_achieved, rtf, or has an ill-typed arith or status (strings),
+error_window_s, error_window_done_s (numbers), steps or steps_done (integers;
+these four may be null); NaN and Infinity, which are not JSON, are refused.
+A scenario or arith with control characters (a newline) is shown quoted with
+them escaped; numbers past 1e6 are shown in %g style.
 """
 
 from __future__ import annotations
@@ -50,6 +54,54 @@ def _e(x):
     return f"{x:.2e}" if math.isfinite(x) else str(x)
 
 
+def _f(x, digits):
+    """x with `digits` decimals, or in %g style (not 309 digits) past 1e6 in magnitude."""
+    return f"{x:.{digits}f}" if abs(x) < 1e6 else f"{x:.{digits + 2}g}"
+
+
+def _text(s):
+    """A string field as written in the line: as it is if printable, else
+    quoted with its control characters escaped (a newline in it split the
+    one line)."""
+    if s.isprintable():
+        return s
+    esc = {"\n": "\\n", "\r": "\\r", "\t": "\\t", '"': '\\"', "\\": "\\\\"}
+    out = []
+    for c in s:
+        if c in esc:
+            out.append(esc[c])
+        elif c.isprintable() or c == " ":
+            out.append(c)
+        else:
+            out.append(f"\\x{ord(c):02x}" if ord(c) < 0x100 else f"\\u{ord(c):04x}" if ord(c) < 0x10000
+                       else f"\\U{ord(c):08x}")
+    return '"' + "".join(out) + '"'
+
+
+# optional keys: what each must be when present (null allowed for the numbers: dat-sil writes null
+# for what a run did not reach)
+_OPTIONAL = {"arith": "string", "status": "string", "error_window_done_s": "number", "error_window_s": "number",
+             "steps": "integer", "steps_done": "integer"}
+
+
+def _check_optional(d, path):
+    for key, kind in _OPTIONAL.items():
+        if key not in d:
+            continue
+        v = d[key]
+        if kind == "string":
+            ok = isinstance(v, str)
+        elif v is None:
+            ok = True
+        elif kind == "number":
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool)
+        else:
+            ok = isinstance(v, int) and not isinstance(v, bool)
+        if not ok:
+            what = {"string": "a string", "number": "a number or null", "integer": "an integer or null"}[kind]
+            raise ToolError(f"{path}: '{key}' must be {what}, got {json.dumps(v)}")
+
+
 def _json_kind(v):
     for t, name in ((bool, "a boolean"), (str, "a string"), (int, "a number"), (float, "a number"),
                     (list, "an array")):
@@ -70,7 +122,8 @@ def summary_line(d: dict, path="summary.json") -> str:
         raise ToolError(f"{path}: 'dat_achieved' must be true or false, got {json.dumps(d['dat_achieved'])}")
     pe, ve = (_num(d, k, path, nullable=True) for k in ("max_pos_err", "max_vel_err"))
     rtf = _num(d, "rtf", path, nullable=True)  # null: the launcher wrote the summary (the plant could not)
-    arith = f" arith={d['arith']}" if isinstance(d.get("arith"), str) else ""
+    _check_optional(d, path)
+    arith = f" arith={_text(d['arith'])}" if "arith" in d else ""
     status = d.get("status")
     failed = f" status={json.dumps(status)}" if isinstance(status, str) and status != "ok" else ""
     done, window = d.get("error_window_done_s"), d.get("error_window_s")
@@ -80,9 +133,10 @@ def summary_line(d: dict, path="summary.json") -> str:
     if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in nums) and steps_done < steps:
         # stopped inside its window: the errors are over a part of it only (a run that
         # completed covered its whole window, even one error_window / dt rounds)
-        partial = f" window={done:.2f}/{window:.2f}s"
-    return (f"result: scenario={d['scenario']}{arith}{failed} max_pos_err={_e(pe)} max_vel_err={_e(ve)}{partial} "
-            f"dat_achieved={'true' if d['dat_achieved'] else 'false'} rtf={'n/a' if rtf is None else f'{rtf:.1f}'}")
+        partial = f" window={_f(done, 2)}/{_f(window, 2)}s"
+    return (f"result: scenario={_text(d['scenario'])}{arith}{failed} max_pos_err={_e(pe)} max_vel_err={_e(ve)}"
+            f"{partial} dat_achieved={'true' if d['dat_achieved'] else 'false'} "
+            f"rtf={'n/a' if rtf is None else _f(rtf, 1)}")
 
 
 def _main(argv):
@@ -116,9 +170,12 @@ def read_summary(path):
                         f"0x{data[e.start]:02x}); {EXPECTED}") from e
     if not text.strip():
         raise ToolError(f"{p}: empty file; {EXPECTED}")
+    def no_constant(name):  # NaN, Infinity, -Infinity: Python's json takes them, JSON has none
+        raise ValueError(f"{name} is not JSON (dat-sil writes null for a number that is not finite)")
+
     try:
-        return p, json.loads(text)
-    except json.JSONDecodeError as e:
+        return p, json.loads(text, parse_constant=no_constant)
+    except ValueError as e:  # json.JSONDecodeError too
         raise ToolError(f"{p}: invalid JSON: {e}; {EXPECTED}") from e
     except RecursionError as e:
         raise ToolError(f"{p}: invalid JSON: nested too deeply; {EXPECTED}") from e

@@ -142,3 +142,64 @@ def test_utf8_bom_is_accepted(tmp_path, capsys):
     p.write_bytes(b"\xef\xbb\xbf" + json.dumps(GOOD).encode())
     assert summary.main([str(tmp_path)]) == 0
     assert capsys.readouterr().out.startswith("result: scenario=paper-case1 ")
+
+
+def test_ill_typed_fields_are_refused_naming_the_field(tmp_path, capsys):
+    """A status that is an object was ignored (the line read like a normal
+    result); the optional fields the line uses must have their types."""
+    cases = [("status", {"kind": "agent error"}, "'status' must be a string, got {\"kind\": \"agent error\"}"),
+             ("status", None, "'status' must be a string, got null"),
+             ("arith", 64, "'arith' must be a string, got 64"),
+             ("steps_done", "all", "'steps_done' must be an integer or null, got \"all\""),
+             ("steps", 2.5, "'steps' must be an integer or null, got 2.5"),
+             ("error_window_s", [5], "'error_window_s' must be a number or null, got [5]"),
+             ("error_window_done_s", True, "'error_window_done_s' must be a number or null, got true")]
+    for key, val, what in cases:
+        p = write(tmp_path, dict(GOOD, **{key: val}))
+        assert summary.main([str(p)]) == 1, key
+        out, err = capsys.readouterr()
+        assert out == "" and err == f"dat-summary: error: {p}: {what}\n", err
+    p = write(tmp_path, dict(GOOD, steps_done=None, error_window_s=None, error_window_done_s=None))
+    assert summary.main([str(p)]) == 0  # null: what dat-sil writes for what the run did not reach
+    assert "window=" not in capsys.readouterr().out
+
+
+def test_nan_and_infinity_are_not_json(tmp_path, capsys):
+    for lit in ("NaN", "Infinity", "-Infinity"):
+        p = write(tmp_path, json.dumps(GOOD).replace('"rtf": 5.123', f'"rtf": {lit}'))
+        assert lit in p.read_text()
+        assert summary.main([str(p)]) == 1, lit
+        out, err = capsys.readouterr()
+        assert out == "" and err.startswith(f"dat-summary: error: {p}: invalid JSON: {lit} is not JSON"), err
+
+
+def test_control_characters_are_escaped_and_numbers_short(tmp_path, capsys):
+    """A newline in scenario split the one line; rtf 1e308 printed 309 digits."""
+    p = write(tmp_path, dict(GOOD, scenario="case\nresult: scenario=fake\x1b[2J", arith="dou\tble"))
+    assert summary.main([str(p)]) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1, out
+    assert out.startswith('result: scenario="case\\nresult: scenario=fake\\x1b[2J" arith="dou\\tble" '), out
+    p = write(tmp_path, dict(GOOD, rtf=1e308, status="agent died", error_window_s=1e300, error_window_done_s=3.0,
+                             steps_done=1, steps=2))
+    assert summary.main([str(p)]) == 0
+    out = capsys.readouterr().out
+    assert out.endswith(" window=3.00/1e+300s dat_achieved=true rtf=1e+308\n"), out
+    p = write(tmp_path, dict(GOOD, rtf=123456.78))
+    assert summary.main([str(p)]) == 0
+    assert capsys.readouterr().out.endswith(" rtf=123456.8\n")  # below 1e6: as before
+
+
+def test_stdout_that_cannot_be_written(tmp_path):
+    """stdout on a full disk (a file size limit here: EFBIG) was a traceback."""
+    import resource
+    import sys
+
+    p = write(tmp_path, GOOD)
+    with open(tmp_path / "out.txt", "wb") as out:
+        r = subprocess.run([sys.executable, "-B", "-m", "dat_tools.summary", str(tmp_path)], stdout=out,
+                           stderr=subprocess.PIPE, text=True,
+                           preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0)))
+    assert r.returncode == 1 and r.stderr == "dat-summary: error: cannot write stdout: [Errno 27] File too large\n", \
+        r.stderr
+    assert p.exists()
