@@ -54,7 +54,10 @@ Verdict and exit status: unmet sufficient conditions -> WARNING, exit 0 (the
 paper's own simulations violate some); spectral radius >= 1, of the loop or of
 the boundary layer's linear region -> ERROR, exit 1, unless --force (then the
 error is printed as a warning, exit 0).  Bad input (missing file, invalid JSON,
-a gain <= 0, disconnected graph, ...) -> exit 2.
+a gain <= 0, disconnected graph, more than 1000 agents, ...), input it cannot
+analyse (gains so large that the one-step map or the conditions overflow the
+double range) or a stdout that cannot be written -> a message, exit 2.
+Numbers past 1e6 in magnitude are printed in %g style.
 """
 
 from __future__ import annotations
@@ -70,10 +73,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import REPO_ROOT, ToolError
+from ._common import REPO_ROOT, ToolError, run_main
 
 DEFAULT_SCENARIO_BIN = REPO_ROOT / "build" / "host-double" / "dat-scenario"
 SCENARIO_DIR = REPO_ROOT / "sil" / "scenarios"
+MAX_AGENTS = 1000  # SCN_MAX_AGENTS in sil/scenario.h: the most agents a scenario has
 NEAR_M1_ABS = 0.9          # |z| above this ...
 NEAR_M1_ANGLE = 0.9 * math.pi  # ... and |arg z| above this: lightly damped near z = -1
 
@@ -169,14 +173,17 @@ def conditions(scn: dict, lam2: float, lamn: float):
 def mode_matrix(alg: int, lam: float, alpha: float, beta: float, kappa: float, dt: float) -> np.ndarray:
     """The one-step map of (x, v, ups) on a Laplacian eigenvector with eigenvalue
     lam, sgn terms and inputs removed (see module doc)."""
+    # (the alpha beta lam terms are 0 at lam = 0 also where alpha beta overflows: not inf * 0 = nan)
     if alg == 1:
         # u = -alpha lam x + beta lam (ups - alpha lam x);  ups' = ups + dt (lam x - beta lam w)
-        ax, av, au = -(alpha * lam + alpha * beta * lam * lam), 0.0, beta * lam
-        bx, bu = lam + alpha * beta * lam * lam, -beta * lam
+        abl = alpha * beta * lam * lam if lam != 0.0 else 0.0
+        ax, av, au = -(alpha * lam + abl), 0.0, beta * lam
+        bx, bu = lam + abl, -beta * lam
     elif alg == 2:
         # u = -kappa x - kappa v - alpha lam x + beta (ups - alpha lam x);  ups' = ups + dt (lam x - beta w)
-        ax, av, au = -(kappa + alpha * lam + alpha * beta * lam), -kappa, beta
-        bx, bu = lam + alpha * beta * lam, -beta
+        abl = alpha * beta * lam if lam != 0.0 else 0.0
+        ax, av, au = -(kappa + alpha * lam + abl), -kappa, beta
+        bx, bu = lam + abl, -beta
     else:
         raise ValueError(f"algorithm must be 1 or 2, got {alg}")
     h, h2 = dt, 0.5 * dt * dt
@@ -188,6 +195,10 @@ def mode_matrix(alg: int, lam: float, alpha: float, beta: float, kappa: float, d
 
 
 def spectral_radius(A: np.ndarray) -> float:
+    """The spectral radius; inf for a map whose entries overflow the double
+    range (huge gains at a long period in the scans: unstable)."""
+    if not np.all(np.isfinite(A)):
+        return math.inf
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
@@ -302,6 +313,11 @@ class Analysis:
         return self.radius_verdict < 1.0
 
 
+def _gains_text(scn) -> str:
+    keys = ("kappa", "alpha", "beta", "gamma") if scn["algorithm"] == 2 else ("alpha", "beta", "gamma")
+    return ", ".join(f"{k} = {scn[k]:g}" for k in keys)
+
+
 def analyse(scn: dict) -> Analysis:
     n, alg = scn["n"], scn["algorithm"]
     L = laplacian(n, scn["edges"])
@@ -314,13 +330,22 @@ def analyse(scn: dict) -> Analysis:
     modes = []
     for lam in distinct(eigs):
         mult = int(np.sum(np.abs(eigs - lam) <= 1e-9 * max(1.0, lam)))
-        z = np.linalg.eigvals(mode_matrix(alg, lam, g["alpha"], g["beta"], g["kappa"], dt))
+        A = mode_matrix(alg, lam, g["alpha"], g["beta"], g["kappa"], dt)
+        if not np.all(np.isfinite(A)):
+            raise ToolError(f"cannot analyse these gains: the one-step map at lambda = {lam:.4g} overflows the "
+                            f"double range ({_gains_text(scn)}, dt = {dt:g} s): the gains are too large")
+        z = np.linalg.eigvals(A)
         modes.append(Mode(lam, mult, z, float(np.max(np.abs(z))), alg == 2 or lam > 0.0))
     radius = max(m.radius for m in modes if m.lam > 0.0)
     radius_verdict = max(m.radius for m in modes if m.counted)
     lams = relevant_lambdas(alg, eigs)
     dt_max = largest_stable_dt(alg, lams, g)
-    a = Analysis(scn, eigs, lam2, lamn, conditions(scn, lam2, lamn), modes, radius, radius_verdict, dt_max,
+    try:
+        conds = conditions(scn, lam2, lamn)
+    except OverflowError as e:  # alpha ** 4 of alpha = 1e300
+        raise ToolError(f"cannot analyse these gains: the sufficient conditions overflow the double range "
+                        f"({_gains_text(scn)}): the gains are too large") from e
+    a = Analysis(scn, eigs, lam2, lamn, conds, modes, radius, radius_verdict, dt_max,
                  analyse_layer(scn, lams, g))
     # the input bounds are maxima over the run (dat-scenario --bounds): one reached in the run's
     # last 1 % may still be growing, and the theorem needs the sup over [0, inf)
@@ -340,8 +365,8 @@ def analyse(scn: dict) -> Analysis:
             if z.imag < 0:
                 continue  # report a conjugate pair once
             a.warnings.append(
-                f"lightly damped mode near z = -1 at lambda = {m.lam:.3f}: z = {_zfmt(z)} "
-                f"(|z| = {abs(z):.4f}, angle = {math.degrees(abs(np.angle(z))):.1f} deg); "
+                f"lightly damped mode near z = -1 at lambda = {_fx(m.lam, 3)}: z = {_zfmt(z)} "
+                f"(|z| = {_fx(abs(z), 4)}, angle = {math.degrees(abs(np.angle(z))):.1f} deg); "
                 "sgn's period-2 chattering excites it")
     return a
 
@@ -353,10 +378,18 @@ def _g(x: float) -> str:
     return f"{x:.4g}"
 
 
+def _fx(x: float, digits: int, sign: str = "") -> str:
+    """x with `digits` decimals, as before, up to 1e6 in magnitude; past that
+    (huge gains) in %g style, not a number of hundreds of digits."""
+    if math.isfinite(x) and abs(x) < 1e6:
+        return f"{x:{sign}.{digits}f}"
+    return f"{x:{sign}.{digits + 1}g}"
+
+
 def _zfmt(z: complex) -> str:
     if abs(z.imag) < 1e-12:
-        return f"{z.real:+.4f}"
-    return f"{z.real:+.4f}{z.imag:+.4f}j"
+        return _fx(z.real, 4, "+")
+    return f"{_fx(z.real, 4, '+')}{_fx(z.imag, 4, '+')}j"
 
 
 def _dtfmt(dt) -> str:
@@ -380,7 +413,7 @@ def report(a: Analysis):
     if alg == 2:
         gains = f"kappa = {s['kappa']:g}, " + gains
     out.append(f"gains: {gains}")
-    out.append(f"graph Laplacian: lambda2(L) = {a.lam2:.3f}, lambdan(L) = {a.lamn:.3f}")
+    out.append(f"graph Laplacian: lambda2(L) = {_fx(a.lam2, 3)}, lambdan(L) = {_fx(a.lamn, 3)}")
     out.append(f"{thm} sufficient conditions (Algorithm {alg}):")
     w = max(len(c.name) for c in a.conds)
     for c in a.conds:
@@ -398,10 +431,10 @@ def report(a: Analysis):
         tag = "" if m.counted else "  (average mode, not counted)"
         if alg == 2 and m.lam == 0.0:
             tag = "  (average mode)"
-        out.append(f"  lambda = {m.lam:.3f} (x{m.multiplicity}): |z|max = {m.radius:.6f}   z = {zs}{tag}")
-    out.append(f"  spectral radius on the disagreement subspace (lambda2..lambdan): {a.radius:.6f}")
+        out.append(f"  lambda = {_fx(m.lam, 3)} (x{m.multiplicity}): |z|max = {_fx(m.radius, 6)}   z = {zs}{tag}")
+    out.append(f"  spectral radius on the disagreement subspace (lambda2..lambdan): {_fx(a.radius, 6)}")
     if alg == 2:
-        out.append(f"  spectral radius including the average mode (lambda = 0): {a.radius_verdict:.6f}")
+        out.append(f"  spectral radius including the average mode (lambda = 0): {_fx(a.radius_verdict, 6)}")
     out.append(f"  largest stable period: {_dtfmt(a.dt_max)}")
     ly = a.layer
     if ly is not None:
@@ -413,7 +446,7 @@ def report(a: Analysis):
             es = f"eps* = {ly.eps_star:.6g}"
         out.append(f"boundary layer eps = {ly.eps:g} (sat(s/eps) for sgn): inside it the loop is linear with "
                    f"beta + gamma/eps = {ly.gain:.6g} in place of beta:")
-        out.append(f"  spectral radius: {ly.radius:.6f} ({'stable' if ly.stable else 'UNSTABLE'}); smallest stable "
+        out.append(f"  spectral radius: {_fx(ly.radius, 6)} ({'stable' if ly.stable else 'UNSTABLE'}); smallest stable "
                    f"eps at dt = {s['dt']:g} s: {es}; largest stable period with this eps: {_dtfmt(ly.dt_max)}")
     warns = list(a.warnings)
     unmet = [c.name for c in a.conds if not c.met]
@@ -428,13 +461,13 @@ def report(a: Analysis):
         z = worst.dominant()
         kind = (", a period-2 oscillation" if abs(np.angle(z)) >= NEAR_M1_ANGLE
                 else ", a growing oscillation" if abs(z.imag) > 1e-12 else "")
-        err = (f"the discretised closed loop is unstable: spectral radius {a.radius_verdict:.6f} >= 1 "
-               f"(z = {_zfmt(z)} at lambda = {worst.lam:.3f}{kind}) at the period dt = {s['dt']:g} s; "
+        err = (f"the discretised closed loop is unstable: spectral radius {_fx(a.radius_verdict, 6)} >= 1 "
+               f"(z = {_zfmt(z)} at lambda = {_fx(worst.lam, 3)}{kind}) at the period dt = {s['dt']:g} s; "
                f"largest stable period {_dtfmt(a.dt_max)}")
     elif ly is not None and not ly.stable:
         below = (f"eps must exceed eps* = {ly.eps_star:.6g} at this period" if ly.eps_star
                  else "no eps is stable at this period")
-        err = (f"the boundary layer's linear region is unstable: spectral radius {ly.radius:.6f} >= 1 with "
+        err = (f"the boundary layer's linear region is unstable: spectral radius {_fx(ly.radius, 6)} >= 1 with "
                f"beta + gamma/eps = {ly.gain:.6g} (eps = {ly.eps:g}) at the period dt = {s['dt']:g} s; {below}, "
                f"or the period at most {_dtfmt(ly.dt_max)}; with this eps the loop chatters as with sgn")
     return out, err
@@ -458,6 +491,9 @@ def validate(scn, where="scenario JSON") -> dict:
     n = scn["n"]
     if not isinstance(n, int) or isinstance(n, bool) or n < 2:
         raise ToolError(f"{where}: n must be an integer >= 2, got {n!r}")
+    if n > MAX_AGENTS:  # an n x n Laplacian of n = 100000 does not fit in memory
+        raise ToolError(f"{where}: n = {n} agents: more than {MAX_AGENTS}, the most a scenario has "
+                        "(dat-scenario's limit)")
 
     def num(key, d=scn, positive=False):
         v = d[key]
@@ -521,6 +557,8 @@ def load_json(path) -> dict:
         return validate(json.loads(text), str(p))
     except json.JSONDecodeError as e:
         raise ToolError(f"{p}: invalid JSON: {e}") from e
+    except RecursionError as e:
+        raise ToolError(f"{p}: invalid JSON: nested too deeply") from e
 
 
 def load_scenario(scenario, scenario_bin=None) -> dict:
@@ -554,6 +592,8 @@ def load_scenario(scenario, scenario_bin=None) -> dict:
         d = json.loads(r.stdout)
     except json.JSONDecodeError as e:
         raise ToolError(f"{exe} printed invalid JSON: {e}") from e
+    except RecursionError as e:
+        raise ToolError(f"{exe} printed invalid JSON: nested too deeply") from e
     return validate(d, f"{exe} --json --bounds {p}")
 
 
@@ -569,8 +609,12 @@ def _main(argv):
     if (a.scenario is None) == (a.json is None):
         ap.error("give either SCENARIO or --json FILE")
     scn = load_json(a.json) if a.json else load_scenario(a.scenario, a.scenario_bin)
-    an = analyse(scn)
-    lines, err = report(an)
+    try:
+        an = analyse(scn)
+        lines, err = report(an)
+    except (ArithmeticError, np.linalg.LinAlgError, MemoryError) as e:  # any case the checks above miss
+        raise ToolError(f"cannot analyse this scenario ({_gains_text(scn)}, n = {scn['n']}, dt = {scn['dt']:g} s): "
+                        f"{type(e).__name__}: {e}") from e
     print("\n".join(lines))
     if err is None:
         print("result: the discretised linear loop is stable")
@@ -584,11 +628,9 @@ def _main(argv):
 
 
 def main(argv=None):
-    try:
-        return _main(argv)
-    except ToolError as e:
-        print(f"dat-gains: error: {e}", file=sys.stderr)
-        return 2
+    # errors (bad input, input it cannot analyse, a stdout that cannot be written): exit 2, as
+    # 1 is its verdict "unstable"; a closed pipe is not an error
+    return run_main("dat-gains", _main, argv, error_status=2)
 
 
 if __name__ == "__main__":

@@ -491,3 +491,42 @@ def test_dat_scenario_bounds_match_an_independent_computation(name):
         assert real["bounds"][k] == pytest.approx(v, rel=1e-12, abs=1e-12), k
     # and the fixtures are the real program's output
     assert scenario(CASE1 if name == "paper-case1" else CASE2)["bounds"] == real["bounds"]
+
+
+def test_input_it_cannot_analyse_is_a_clear_error(tmp_path, capsys):
+    """Inputs dat-scenario accepts that were a traceback with exit 1 (its
+    'unstable'): a message, exit 2, with --force too; no 200-digit numbers."""
+    cases = [(dict(beta=1e308), "the one-step map at lambda = 0.382 overflows the double range "
+                                "(alpha = 20, beta = 1e+308, gamma = 5, dt = 0.001 s)"),
+             (dict(alpha=1e300), "the sufficient conditions overflow the double range (alpha = 1e+300, "),
+             (dict(n=100000), "n = 100000 agents: more than 1000")]
+    for over, what in cases:
+        for force in ([], ["--force"]):
+            rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, **over))] + force, capsys)
+            assert rc == 2 and what in err and "Traceback" not in err, (over, err)
+            assert err.startswith("dat-gains: error: ") and err.count("\n") == 1, err
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100_000)
+    rc, out, err = run(["--json", deep], capsys)
+    assert rc == 2 and err == f"dat-gains: error: {deep}: invalid JSON: nested too deeply\n", err
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, beta=1e200))], capsys)
+    assert rc == 1 and "spectral radius 4.16e+197 >= 1" in err, err
+    import re
+    assert max(len(d) for d in re.findall(r"\d+", out + err)) < 10, out  # %g style: no number of ~200 digits
+    assert "|z|max = 4.16e+197" in out
+    rc, out, err = run(["--json", CASE1], capsys)  # as before for good input
+    assert "lambda = 0.382 (x2): |z|max = 0.99" in out and "lambda2(L) = 0.382, lambdan(L) = 4.000" in out
+
+
+def test_stdout_that_cannot_be_written(tmp_path):
+    """stdout on a full disk (a file size limit here: EFBIG, as ENOSPC) was a
+    traceback: a message, exit 2 (1 is the verdict 'unstable')."""
+    import resource
+    import sys
+
+    with open(tmp_path / "out.txt", "wb") as out:
+        r = subprocess.run([sys.executable, "-B", "-m", "dat_tools.gains", "--json", str(CASE1)], stdout=out,
+                           stderr=subprocess.PIPE, text=True,
+                           preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0)))
+    assert r.returncode == 2 and r.stderr == "dat-gains: error: cannot write stdout: [Errno 27] File too large\n", \
+        r.stderr
