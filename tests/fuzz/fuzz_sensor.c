@@ -39,15 +39,13 @@ static void run_core(const dat_port_ident_t *id, const dat_sensors_t *s)
     }
     dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
     /* The port has checked every value for NaN/Inf; finite but huge values may
-     * still overflow inside the core, which must then say so (DAT_ERR_OVERFLOW,
-     * not crash, and never an OK with a non-finite result). */
+     * still overflow inside the core.  Phase 1 does not check its w_i (it may
+     * be +-Inf then); dat_step must say so (DAT_ERR_OVERFLOW), not crash, and
+     * never return OK with a non-finite u_i. */
     dat_err_t e = dat_filter_output(&agent, s, w);
-    FUZZ_ASSERT(e == DAT_OK || e == DAT_ERR_NONFINITE || e == DAT_ERR_OVERFLOW);
+    FUZZ_ASSERT(e == DAT_OK || e == DAT_ERR_NONFINITE);
     if (e != DAT_OK) {
         return;
-    }
-    for (int k = 0; k < id->dim; ++k) {
-        FUZZ_ASSERT(isfinite(dat_to_double(w[k])));
     }
     dat_neighbor_w_t nw;
     memset(nw, 0, sizeof nw);
