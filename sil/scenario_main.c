@@ -134,6 +134,31 @@ static void print_json(int with_bounds)
         sil_json_double(f, nums[q].v);
     }
     fprintf(f, ", \"steps\": %ld, \"truth_every\": %d", scn.steps, scn.truth_every);
+    /* sum_i of x_i(0), v_i(0), r_i(0), v_i^r(0) per component: Algorithm 1's
+     * Assumption 3.2 (initial) asks sum x(0) = sum r(0), sum v(0) = sum v^r(0)
+     * (dat-gains checks it) */
+    double sums[4][SCN_MAX_DIM] = {{0}};
+    for (int i = 0; i < scn.n; ++i) {
+        double x0[SCN_MAX_DIM], v0[SCN_MAX_DIM], r0[SCN_MAX_DIM], vr0[SCN_MAX_DIM], ups0[SCN_MAX_DIM];
+        scenario_initial(&scn, i, x0, v0, r0, vr0, ups0);
+        for (int d = 0; d < scn.p; ++d) {
+            sums[0][d] += x0[d];
+            sums[1][d] += v0[d];
+            sums[2][d] += r0[d];
+            sums[3][d] += vr0[d];
+        }
+    }
+    static const char *const sum_names[4] = {"x", "v", "r", "vr"};
+    fputs(", \"initial_sums\": {", f);
+    for (int q = 0; q < 4; ++q) {
+        fprintf(f, "%s\"%s\": [", q ? ", " : "", sum_names[q]);
+        for (int d = 0; d < scn.p; ++d) {
+            fputs(d ? ", " : "", f);
+            sil_json_double(f, sums[q][d]);
+        }
+        fputs("]", f);
+    }
+    fputs("}", f);
     if (with_bounds) {
         static const char *const names[B_COUNT] = {"r_bar", "vr_bar", "ar_bar", "ard_bar"};
         double bar[B_COUNT], t[B_COUNT];

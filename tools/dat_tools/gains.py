@@ -10,6 +10,7 @@ or a .json file.  For .scn, the scenario is read from
   {"path","name","algorithm","n","p","graph","edges":[[a,b],...],
    "alpha","beta","gamma","kappa","dt","duration","steps","truth_every",
    "error_window","pos_tol","vel_tol","boundary_eps",
+   "initial_sums":{"x","v","r","vr"}   (sums over i per component; optional),
    "bounds":{"r_bar","vr_bar","ar_bar","ard_bar"},
    "bounds_t":{...: the first time each bound is reached}}   (bounds_t optional)
 
@@ -43,6 +44,9 @@ It prints
    in the verdict too; for Algorithm 1 that mode is the open-loop double
    integrator of the sums (kept on the input average by initialisation), not
    a disagreement mode, and is left out.
+   For Algorithm 1 with initial_sums: Assumption 3.2 (initial), sum x(0) =
+   sum r(0) and sum v(0) = sum v^r(0), met or NOT met (a WARNING, with the
+   offset the agents will then track);
 4. with boundary_eps = eps > 0 (sat(s/eps) instead of sgn): inside the layer
    the switching term is linear, gamma/eps times its argument, so the loop there
    is the map of 3. with beta + gamma/eps in place of beta (both algorithms).
@@ -307,6 +311,7 @@ class Analysis:
     dt_max: float | None
     layer: Layer | None = None
     warnings: list = field(default_factory=list)
+    initial: tuple | None = None  # Algorithm 1: (max |sum x(0) - sum r(0)|, max |sum v(0) - sum v^r(0)|, met)
 
     @property
     def stable(self) -> bool:
@@ -316,6 +321,23 @@ class Analysis:
 def _gains_text(scn) -> str:
     keys = ("kappa", "alpha", "beta", "gamma") if scn["algorithm"] == 2 else ("alpha", "beta", "gamma")
     return ", ".join(f"{k} = {scn[k]:g}" for k in keys)
+
+
+def initial_condition(scn: dict):
+    """Algorithm 1's Assumption 3.2 (initial): sum x(0) = sum r(0) and
+    sum v(0) = sum v^r(0), from dat-scenario's "initial_sums" (None for
+    Algorithm 2, which needs no such thing, or a JSON without them):
+    (max over components of |sum x(0) - sum r(0)|, the same for v, met).
+    Met within rounding: 1e-9 of the sums' magnitude (the scenario's
+    expressions are summed in double)."""
+    sums = scn.get("initial_sums")
+    if scn["algorithm"] != 1 or sums is None:
+        return None
+    x, v, r, vr = (sums[k] for k in ("x", "v", "r", "vr"))
+    dx = max(abs(a - b) for a, b in zip(x, r))
+    dv = max(abs(a - b) for a, b in zip(v, vr))
+    scale = 1.0 + max(abs(c) for c in (*x, *v, *r, *vr))
+    return dx, dv, dx <= 1e-9 * scale and dv <= 1e-9 * scale
 
 
 def analyse(scn: dict) -> Analysis:
@@ -358,6 +380,14 @@ def analyse(scn: dict) -> Analysis:
                 f"{key} = {scn['bounds'][key]:.4g} is reached at t = {t:g} s, in the run's last 1 % "
                 f"(duration {dur:g} s): the input may still be growing, and the theorem needs the sup "
                 "over [0, inf); the conditions that use it hold for this run's horizon at most")
+    a.initial = initial_condition(scn)
+    if a.initial is not None and not a.initial[2]:
+        dx, dv, _ = a.initial
+        a.warnings.append(
+            f"Assumption 3.2 (initial) does not hold: max_k |sum_i x_i(0) - sum_i r_i(0)| = {dx:.4g}, "
+            f"max_k |sum_i v_i(0) - sum_i v_i^r(0)| = {dv:.4g}; Algorithm 1 keeps sum x - sum r on its initial "
+            "value plus t times the velocity offset (its sum dynamics are a double integrator), so the agents "
+            f"track the average offset by up to {dx / scn['n']:.4g} + {dv / scn['n']:.4g} t per component")
     for m in modes:
         if not m.counted:
             continue
@@ -425,6 +455,10 @@ def report(a: Analysis):
     dur = s.get("duration")
     out.append(f"  (input bounds: maxima over the run's samples{f', t = 0 .. {dur:g} s' if dur else ''}; "
                f"Assumption {'3.1' if alg == 1 else '4.1'} takes the sup over [0, inf))")
+    if a.initial is not None:
+        dx, dv, ok = a.initial
+        out.append(f"Assumption 3.2 (initial) sum x(0) = sum r(0), sum v(0) = sum v^r(0): "
+                   f"{'met' if ok else 'NOT met'} (max |difference| {_g(dx)} m, {_g(dv)} m/s)")
     out.append(f"discrete-time closed loop, linear part (sgn removed), dt = {s['dt']:g} s:")
     for m in a.modes:
         zs = ", ".join(_zfmt(z) for z in sorted(m.eigenvalues, key=lambda z: (-abs(z), z.imag)))
@@ -515,6 +549,16 @@ def validate(scn, where="scenario JSON") -> dict:
             raise ToolError(f"{where}: boundary_eps must be >= 0, got {scn['boundary_eps']!r}")
     if "duration" in scn:
         scn["duration"] = num("duration", positive=True)
+    if "initial_sums" in scn:  # dat-scenario's sums of x0, v0, r0, vr0 (optional: older JSON has none)
+        sums = scn["initial_sums"]
+        if not isinstance(sums, dict) or any(
+                not isinstance(sums.get(k), list) or not sums[k] for k in ("x", "v", "r", "vr")):
+            raise ToolError(f"{where}: initial_sums must be an object of lists x, v, r, vr")
+        for k in ("x", "v", "r", "vr"):
+            vals = sums[k]
+            if len(vals) != len(sums["x"]):
+                raise ToolError(f"{where}: initial_sums.{k} has {len(vals)} components, x has {len(sums['x'])}")
+            sums[k] = [num(j, dict(enumerate(vals))) for j in range(len(vals))]
     if "bounds_t" in scn:
         if not isinstance(scn["bounds_t"], dict):
             raise ToolError(f"{where}: bounds_t must be an object")

@@ -530,3 +530,50 @@ def test_stdout_that_cannot_be_written(tmp_path):
                            preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0)))
     assert r.returncode == 2 and r.stderr == "dat-gains: error: cannot write stdout: [Errno 27] File too large\n", \
         r.stderr
+
+
+SUMS_MET = {"x": [0.5, -1.0], "v": [1.0, 0.5], "r": [0.5, -1.0], "vr": [1.0, 0.5]}
+
+
+def test_initial_sums_assumption_3_2(tmp_path, capsys):
+    """Algorithm 1's Assumption 3.2 (initial): sum x(0) = sum r(0), sum v(0) =
+    sum v^r(0), from dat-scenario's initial_sums; not met is a WARNING (exit 0)
+    that says what the agents then track; Algorithm 2 needs no such thing; a
+    JSON without the sums (older dat-scenario) has no line; malformed ones are
+    bad input."""
+    line = "Assumption 3.2 (initial) sum x(0) = sum r(0), sum v(0) = sum v^r(0): "
+    rc, out, err = run([write(tmp_path, scenario(CASE1, initial_sums=SUMS_MET))], capsys)
+    assert rc == 0 and line + "met (max |difference| 0 m, 0 m/s)" in out, out
+    assert "Assumption 3.2 (initial) does not hold" not in out
+    off = dict(SUMS_MET, r=[0.5 - 1e-12, -1.0], x=[0.5, -1.0])  # rounding of the sums: met
+    rc, out, err = run([write(tmp_path, scenario(CASE1, initial_sums=off))], capsys)
+    assert rc == 0 and line + "met" in out, out
+    bad = dict(SUMS_MET, r=[0.0, 0.0], vr=[1.0, 0.3])  # r0 = 0: case 1 with the inputs' start moved
+    rc, out, err = run([write(tmp_path, scenario(CASE1, initial_sums=bad))], capsys)
+    assert rc == 0, err
+    assert line + "NOT met (max |difference| 1 m, 0.2 m/s)" in out, out
+    assert ("WARNING: Assumption 3.2 (initial) does not hold: max_k |sum_i x_i(0) - sum_i r_i(0)| = 1, "
+            "max_k |sum_i v_i(0) - sum_i v_i^r(0)| = 0.2;") in out, out
+    assert "offset by up to 0.1 + 0.02 t per component" in out, out
+    rc, out, err = run([write(tmp_path, scenario(CASE1))], capsys)  # no initial_sums
+    assert rc == 0 and "Assumption 3.2" not in out
+    rc, out, err = run([write(tmp_path, scenario(CASE2, initial_sums=dict(SUMS_MET, r=[0.0, 0.0])))], capsys)
+    assert rc == 0 and "Assumption 3.2" not in out  # Algorithm 2 is initialisation-free
+    for broken in ({"x": [0.5], "v": [1.0, 0.5], "r": [0.5, -1.0], "vr": [1.0, 0.5]}, {"x": [0.5, -1.0]},
+                   dict(SUMS_MET, v=[None, 0.5]), [0.5]):
+        rc, out, err = run([write(tmp_path, scenario(CASE1, initial_sums=broken))], capsys)
+        assert rc == 2 and ("initial_sums" in err or "must be a finite number" in err), (broken, err)
+
+
+@pytest.mark.skipif(not REAL_BIN.exists(), reason="build/host-double/dat-scenario not built")
+def test_dat_scenario_initial_sums_of_the_paper_cases():
+    """dat-scenario's initial_sums against the paper's initial values summed
+    here (b_i = i - 5, i = 1..10): case 1 has x_i(0) = r_i(0), v_i(0) = v_i^r(0)
+    (Assumption 3.2 met); case 2 starts its inputs elsewhere."""
+    c1 = gains.load_scenario("paper-case1")["initial_sums"]
+    b = np.arange(1, 11) - 5
+    for k, want in (("x", [0.1 * b.sum(), -0.2 * b.sum()]), ("v", [0.2 * b.sum(), 0.1 * b.sum()])):
+        assert c1[k] == pytest.approx(want, abs=1e-12), k
+    assert c1["r"] == pytest.approx(c1["x"], abs=1e-12) and c1["vr"] == pytest.approx(c1["v"], abs=1e-12)
+    c2 = gains.load_scenario("paper-case2")["initial_sums"]
+    assert c2["r"] == [0, 0] and c2["vr"] == pytest.approx([-5.5, -5.5], abs=1e-12)
