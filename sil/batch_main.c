@@ -286,7 +286,10 @@ static int refuse_command(const plant_t *pl, int i, char *err, size_t errlen)
 }
 
 /* Phase 2 of step k for agent i: the neighbours' FILTER(k) in, COMMAND_<i>(k)
- * out and taken by the plant. */
+ * out and taken by the plant.  0, -1 on an error (in err), or -2 (in err too)
+ * if a neighbour's FILTER was refused as non-finite: the SIL's agent then
+ * waits for a good copy (its core not stepped), which phase2_all() takes
+ * into account. */
 static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
 {
     batch_agent_t *a = &g_ba[i];
@@ -302,8 +305,8 @@ static int phase2(const plant_t *pl, int i, char *err, size_t errlen)
             int slot = dat_port_w_from_msg_sat(&a->id, &b->filter, (*nw)[j], &sat, &why);
             dat_add_saturations(&a->core, sat);
             if (slot < 0) {
-                return agent_error(pl, i, err, errlen, "FILTER of agent %d rejected (%s)", b->id.id,
-                                   dat_reject_names[why]);
+                agent_error(pl, i, err, errlen, "FILTER of agent %d rejected (%s)", b->id.id, dat_reject_names[why]);
+                return why == DAT_REJ_NONFINITE ? -2 : -1;
             }
             if (slot != j) {
                 snprintf(err, errlen, "agent %d: internal error: neighbour %d in slot %d, not %d", i, b->id.id,
@@ -392,6 +395,33 @@ static inline __attribute__((always_inline)) int phase2_fast(const plant_t *pl, 
     return 0;
 }
 
+/* Phase 2 of step k, every agent, on the checked path, as the lockstep SIL
+ * ends it: an agent whose neighbour's FILTER is not finite waits (its core is
+ * not stepped); a core error (or any other error) of the lowest agent id
+ * stops the run, as the plant names the lowest id of the step's errors; only
+ * if there is none, the first agent left waiting is named. */
+static int phase2_all(const plant_t *pl, char *err, size_t errlen)
+{
+    char waiting[256] = "";
+    for (int i = 0; i < g_scn.n; ++i) {
+        const int r = phase2(pl, i, err, errlen);
+        if (r == -2) {
+            if (!waiting[0]) {
+                snprintf(waiting, sizeof waiting, "%s", err);
+            }
+            continue;
+        }
+        if (r != 0) {
+            return r;
+        }
+    }
+    if (waiting[0]) {
+        snprintf(err, errlen, "%s", waiting);
+        return -1;
+    }
+    return 0;
+}
+
 /* Step k on the fast path, p = the scenario's p; nonzero on an error (in err). */
 static inline __attribute__((always_inline)) int fast_step(const plant_t *pl, const int p, char *err,
                                                            size_t errlen)
@@ -403,9 +433,11 @@ static inline __attribute__((always_inline)) int fast_step(const plant_t *pl, co
         bad = r < 0;
         w_ok &= r > 0;
     }
-    /* a non-finite w_j: the checked phase 2 names who rejects it first */
+    if (!bad && !w_ok) { /* a non-finite w_j: the checked phase 2, as the SIL ends such a step */
+        return phase2_all(pl, err, errlen);
+    }
     for (int i = 0; i < n && !bad; ++i) {
-        bad = w_ok ? phase2_fast(pl, i, p, err, errlen) : phase2(pl, i, err, errlen);
+        bad = phase2_fast(pl, i, p, err, errlen);
     }
     return bad;
 }
@@ -469,8 +501,8 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
             for (int i = 0; i < n && !bad; ++i) {
                 bad = phase1(pl, i, res->err, sizeof res->err);
             }
-            for (int i = 0; i < n && !bad; ++i) {
-                bad = phase2(pl, i, res->err, sizeof res->err);
+            if (!bad) {
+                bad = phase2_all(pl, res->err, sizeof res->err);
             }
         }
         if (bad) {
@@ -792,6 +824,7 @@ int main(int argc, char **argv)
     int te = truth_every > 0 ? (int)truth_every : g_scn.truth_every;
     for (int i = 0; i < g_scn.n; ++i) {
         g_ba[i].id.run = run_no;
+        g_ba[i].filter.run = run_no; /* agents_init built it with run 0: phase1_fast sets only step and w */
     }
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);

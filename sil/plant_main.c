@@ -170,8 +170,10 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
         }
         if (m.status != 0 || !finite || m.step > c->pl.step) {
             if (m.status < 0) {
-                c->agent_error = i;
-                c->agent_status = m.status;
+                if (c->agent_error < 0 || i < c->agent_error) { /* the lowest id of the tick's errors, as in lockstep */
+                    c->agent_error = i;
+                    c->agent_status = m.status;
+                }
             } else {
                 plant_reject(c, !finite ? PR_NONFINITE : PR_STEP);
             }

@@ -196,7 +196,11 @@ int main(int argc, char **argv)
             path = argv[a];
         }
     }
-    if (!path || check == json || (with_bounds && !json)) { /* --bounds adds to --json's output */
+    if (with_bounds && !json) {
+        fprintf(stderr, "dat-scenario: --bounds adds the input bounds to --json's output; it is not for --check\n");
+        return 2;
+    }
+    if (!path || check == json) {
         fprintf(stderr, "usage: dat-scenario --check|--json [--bounds] FILE\n");
         return 2;
     }

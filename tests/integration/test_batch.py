@@ -535,6 +535,30 @@ def test_fast_and_checked_paths_fail_alike(tmp_path):
     assert runs["fast"][1:] == runs["checked"][1:]
 
 
+def test_an_overflowing_filter_output_is_named_alike_in_every_path(tmp_path):
+    """Agent 2's w(0) overflows (x0, r0 = -1e300 (i-2), upsilon0 = DBL_MAX (i-2)):
+    its neighbours refuse its FILTER and wait, its own u overflows, and the
+    lockstep SIL names agent 2's core error. dat-batch names the same, on the
+    fast path (it named agent 1's FILTER 'rejected (run)': the FILTERs built
+    before the run number was set kept run 0) and on the checked path (it
+    named agent 0 for refusing agent 2's FILTER)."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "wover.scn",
+                           x0="-1e300*max(0,i-2), 0", r0="-1e300*max(0,i-2), 0",
+                           upsilon0="1.7976931e308*max(0,i-2), 0")
+    want = ("agent 2: step 0 (t = 0.000 s): core error: a result of the step is not finite "
+            "(the state outgrew the arithmetic: an unstable loop?)")
+    for label, extra_env in (("fast", {}), ("checked", {"DAT_BATCH_SLOW": "1"})):
+        res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(tmp_path / label), "--run", "5"],
+                             capture_output=True, text=True, timeout=60, env={**ENV, **extra_env})
+        assert res.returncode == 1 and f"FAILED: {want}\n" in res.stderr, (label, res.stderr)
+        assert summary(tmp_path / label)["error"] == want
+    res = subprocess.run([str(BIN / "dat-sil"), str(scn), "--out", str(tmp_path / "sil"), "--bin-dir", str(BIN),
+                          "--progress", "0"], capture_output=True, text=True, timeout=120, env=ENV)
+    assert res.returncode == 1 and f"plant: {want}\n" in res.stderr, res.stderr
+    s = summary(tmp_path / "sil")
+    assert (s["status"], s["error"]) == ("agent error", want), s
+
+
 def walk_events(data: bytes) -> int:
     """The number of events in a log's bytes, asserting that they are whole
     events numbered 0, 1, 2, ... up to the last byte."""

@@ -121,7 +121,8 @@ def test_options_that_would_be_ignored_are_refused(tmp_path):
     dat-batch --core-bench --out (the bench writes no run) were accepted and
     the option ignored."""
     res = run([str(BIN / "dat-scenario"), "--check", "--bounds", str(SMALL)])
-    assert res.returncode == 2 and res.stderr.startswith("usage: dat-scenario"), res.stderr
+    assert res.returncode == 2 and res.stderr == ("dat-scenario: --bounds adds the input bounds to --json's output; "
+                                                  "it is not for --check\n"), res.stderr
     res = run([str(BIN / "dat-batch"), str(SMALL), "--core-bench", "--out", str(tmp_path / "o")])
     assert res.returncode == 2 and "--core-bench writes no run" in res.stderr, res.stderr
     assert not (tmp_path / "o").exists()

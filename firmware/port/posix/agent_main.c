@@ -384,7 +384,7 @@ static void on_sensor(agent_t *a, const void *data, size_t len)
     dtp_set_step(&a->tp, k);
     /* phase 1, kept for dat_step of this step (a->sensors stays as it is until then) */
     const dat_err_t err = dat_filter_output_keep(&a->core, &a->sensors, a->w_own);
-    if (err != DAT_OK) { /* non-finite sensor data (the conversion refuses them first), or w_i overflowed */
+    if (err != DAT_OK) { /* non-finite sensor data: cannot happen (the conversion refuses them first) */
         report_core_error(a, k, err);
         return;
     }

@@ -168,7 +168,9 @@ dat_err_t dat_filter_output_keep(dat_agent_t *agent, const dat_sensors_t *sensor
  * Algorithm 2).  w_out (may be NULL) receives w_i(k).  On error the state is
  * left untouched and u_out is zeroed: DAT_ERR_NONFINITE for a non-finite
  * input, DAT_ERR_OVERFLOW (float/double) for finite inputs whose u_i(k) is
- * not finite, so a DAT_OK step's u_i(k) is always finite.  Every call, successful or not, uses
+ * not finite, so a DAT_OK step's u_i(k) is always finite.  ups_i(k+1) is not
+ * checked (the M4F budget): one that overflowed with a finite u_i(k) makes
+ * the next step's u_i refused.  Every call, successful or not, uses
  * up a kept phase 1: the next dat_step runs phase 1 itself unless
  * dat_filter_output_keep is called again. */
 dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
