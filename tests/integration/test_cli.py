@@ -61,28 +61,15 @@ def test_agent_bad_number_is_a_usage_error(opt, value, message):
     ("--id", "dat-agent: --id I in 0..3 (n = 4) is required"),
     ("--neighbors", "dat-agent: --neighbors j,k,... (at least one) is required"),
     ("--run", "dat-agent: --run RUN is required"),
-])
-def test_agent_missing_option_is_named(drop, message):
-    """A required option left out is named before the usage text (only the usage was printed)."""
-    argv = [str(BIN / "dat-agent")]
-    for k, v in AGENT.items():
-        if k != drop:
-            argv += [k, v]
-    res = run(argv)
-    assert res.returncode == 2
-    assert res.stderr.startswith(message + "\nusage: dat-agent "), res.stderr
-
-
-@pytest.mark.parametrize("drop,message", [
+    # a gain or dt left out (the core's check said only "gains must be finite and > 0")
     ("--algorithm", "dat-agent: --algorithm 1|2 is required"),
     ("--p", "dat-agent: --p P is required"),
     ("--alpha", "dat-agent: --alpha A is required"),
     ("--gamma", "dat-agent: --gamma G is required"),
     ("--dt", "dat-agent: --dt DT is required"),
 ])
-def test_agent_missing_configuration_option_is_named(drop, message):
-    """A gain or dt left out is named (the core's check said only "gains must
-    be finite and > 0")."""
+def test_agent_missing_option_is_named(drop, message):
+    """A required option left out is named before the usage text (only the usage was printed)."""
     argv = [str(BIN / "dat-agent")]
     for k, v in AGENT.items():
         if k != drop:
