@@ -1098,11 +1098,11 @@ def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
     by it: that child ran on until SIGKILL after the 1 s grace (4 of these 30
     delays with the fork unguarded, each run 1.09 s). Whether the plant or dat-sil
     writes the summary depends on whether the plant was running yet: both are
-    accepted, and the later delays must have the plant's."""
+    accepted, and a run stopped once the plant steps must have the plant's."""
     scn = tmp_path / "long.scn"
     text = re.sub(r"(?m)^duration\s*=.*$", "duration = 30", (SCN / "good" / "small-alg1.scn").read_text())
     scn.write_text(re.sub(r"(?m)^n\s*=.*$", "n = 100", text))
-    slow, written_by = [], set()
+    slow = []
     for k in range(40):
         delay = 0.005 * k
         out = tmp_path / f"o{k}"
@@ -1126,9 +1126,25 @@ def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
             continue
         s = json.loads((out / "summary.json").read_text())
         assert (s["status"], s["dat_achieved"]) == ("interrupted", False), s
-        written_by.add(s.get("written_by", "the plant"))
     assert not slow, f"(delay, seconds to exit) over 0.6 s: {slow}"
-    assert "the plant" in written_by, written_by  # the later delays: the plant's own summary
+    # and once the plant steps (its first progress line; the delays above may all
+    # fall before that on a slow build, e.g. under ASan), the summary is the plant's
+    out = tmp_path / "stepping"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0.2"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=ENV)
+    with reaped(proc):
+        lines = []
+        while not (lines and lines[-1].startswith("progress:")):
+            lines.append(proc.stderr.readline())
+            assert lines[-1], "".join(lines)  # EOF before the plant stepped
+        proc.send_signal(signal.SIGTERM)
+        t0 = time.monotonic()
+        proc.wait(timeout=20)
+        elapsed = time.monotonic() - t0
+        err = "".join(lines) + proc.stderr.read()
+    assert proc.returncode == 130 and elapsed < 0.6, (elapsed, err)
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], "written_by" in s) == ("interrupted", False), s
 
 
 # ---------------------------------------------------------------- --port-base of a running run
