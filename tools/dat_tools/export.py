@@ -366,7 +366,10 @@ def _main(argv):
         raise ToolError(f"cannot write {a.output or 'stdout'}: {e}") from e
     finally:
         if a.output and not out.closed:
-            out.close()
+            try:
+                out.close()  # after a failed write, closing flushes the rest and fails again
+            except OSError:
+                pass
         if tmp:
             os.unlink(tmp)
     if a.output:

@@ -558,7 +558,7 @@ def validate(scn, where="scenario JSON") -> dict:
             vals = sums[k]
             if len(vals) != len(sums["x"]):
                 raise ToolError(f"{where}: initial_sums.{k} has {len(vals)} components, x has {len(sums['x'])}")
-            sums[k] = [num(j, dict(enumerate(vals))) for j in range(len(vals))]
+            sums[k] = [num(f"initial_sums.{k}[{j}]", {f"initial_sums.{k}[{j}]": v}) for j, v in enumerate(vals)]
     if "bounds_t" in scn:
         if not isinstance(scn["bounds_t"], dict):
             raise ToolError(f"{where}: bounds_t must be an object")

@@ -360,7 +360,11 @@ def make_figures(run: Run, title: str):
 
 
 def _resolve(path):
+    """(the log, its run directory); a missing log is named as read_log names it
+    (for a run directory: "the directory ... has no log.lcm")."""
     log = log_path(path)
+    if not log.is_file():
+        read_log(path)  # raises ToolError with the message for path
     return log, log.parent
 
 
@@ -423,8 +427,11 @@ def _remove_stale(out, ext, written):
             pass
         except OSError as e:
             kept.append(f"{f.name} ({e.strerror or e})")
-    return ((f"; removed the older {', '.join(gone)} (not of this run)" if gone else "")
-            + (f"; could not remove the older {', '.join(kept)}: they are not of this run" if kept else ""))
+    # dat-plot cannot tell whose they are (an older run's, or this log's from an earlier dat-plot):
+    # not written now, they must not look like this run's figures
+    return ((f"; removed {', '.join(gone)} (not written by this dat-plot, so possibly of an older run)" if gone else "")
+            + (f"; could not remove {', '.join(kept)}: not written by this dat-plot, possibly of an older run"
+               if kept else ""))
 
 
 def plot(path, out_dir=None, pdf=False, salvage=False):
@@ -446,7 +453,9 @@ def plot(path, out_dir=None, pdf=False, salvage=False):
     try:
         out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError) as e:
-        raise ToolError(f"cannot create the output directory {out}: {e.filename or out} is not a directory") from e
+        # e.filename is the directory being made; the file in the way is the first existing non-directory
+        blocker = next((q for q in [out, *out.parents] if q.exists() and not q.is_dir()), out)
+        raise ToolError(f"cannot create the output directory {out}: {blocker} is not a directory") from e
     except OSError as e:
         raise ToolError(f"cannot create the output directory {out}: {e.strerror or e}") from e
     ext = "pdf" if pdf else "png"

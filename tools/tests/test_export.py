@@ -465,3 +465,23 @@ def test_stdout_errors(tmp_path, dat):
         p.stdout.close()
         err = p.stderr.read().decode()
         assert p.wait() == 0 and err == "", (prog, err)
+
+
+def test_output_file_beyond_the_size_limit_is_one_line_and_no_temp_file(tmp_path, dat):
+    """-o onto a file whose write fails (a file size limit; ENOSPC takes the
+    same path): one line naming it, exit 1, the temporary file removed (the
+    close after the failed write failed again, with a chained traceback, and
+    left the .tmp behind)."""
+    import resource
+    import sys
+
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records(range(0, 20000, 10)))
+    (tmp_path / "o").mkdir()
+    for extra in ([], ["--channel", PREFIX + "TRUTH"]):
+        r = subprocess.run([sys.executable, "-B", "-m", "dat_tools.export", str(log), "-o", str(tmp_path / "o" / "y.csv")]
+                           + extra, capture_output=True, text=True,
+                           preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (20480, 20480)))
+        assert r.returncode == 1, r.stderr
+        assert r.stderr == f"dat-export: error: cannot write {tmp_path / 'o' / 'y.csv'}: [Errno 27] File too large\n", \
+            r.stderr
+        assert list((tmp_path / "o").iterdir()) == [], list((tmp_path / "o").iterdir())

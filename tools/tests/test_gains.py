@@ -559,10 +559,14 @@ def test_initial_sums_assumption_3_2(tmp_path, capsys):
     assert rc == 0 and "Assumption 3.2" not in out
     rc, out, err = run([write(tmp_path, scenario(CASE2, initial_sums=dict(SUMS_MET, r=[0.0, 0.0])))], capsys)
     assert rc == 0 and "Assumption 3.2" not in out  # Algorithm 2 is initialisation-free
-    for broken in ({"x": [0.5], "v": [1.0, 0.5], "r": [0.5, -1.0], "vr": [1.0, 0.5]}, {"x": [0.5, -1.0]},
-                   dict(SUMS_MET, v=[None, 0.5]), [0.5]):
+    for broken, why in (({"x": [0.5], "v": [1.0, 0.5], "r": [0.5, -1.0], "vr": [1.0, 0.5]},
+                         "initial_sums.v has 2 components, x has 1"),
+                        ({"x": [0.5, -1.0]}, "initial_sums must be an object of lists x, v, r, vr"),
+                        (dict(SUMS_MET, v=[None, 0.5]), "initial_sums.v[0] must be a finite number, got null"),
+                        (dict(SUMS_MET, x=[0.5, "a"]), "initial_sums.x[1] must be a finite number, got 'a'"),
+                        ([0.5], "initial_sums must be an object of lists x, v, r, vr")):
         rc, out, err = run([write(tmp_path, scenario(CASE1, initial_sums=broken))], capsys)
-        assert rc == 2 and ("initial_sums" in err or "must be a finite number" in err), (broken, err)
+        assert rc == 2 and why in err, (broken, err)
 
 
 @pytest.mark.skipif(not REAL_BIN.exists(), reason="build/host-double/dat-scenario not built")

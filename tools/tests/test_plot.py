@@ -109,9 +109,9 @@ def test_out_that_cannot_be_a_directory_is_an_error(run_dir, tmp_path, capsys):
     assert f"dat-plot: error: --out {tmp_path / 'afile'}: not a directory (a file of that name exists)" in err, err
     assert plot.main([str(run_dir / "log.lcm"), "--out", str(tmp_path / "afile" / "sub")]) == 1
     err = capsys.readouterr().err
+    # the path in the way is named: afile, not the afile/sub being made
     assert (f"dat-plot: error: cannot create the output directory {tmp_path / 'afile' / 'sub'}: "
-            f"{tmp_path / 'afile' / 'sub'} is not a directory") in err or \
-        f"{tmp_path / 'afile'} is not a directory" in err, err
+            f"{tmp_path / 'afile'} is not a directory\n") in err, err
     assert "File exists" not in err
 
 
@@ -232,7 +232,8 @@ def test_a_figure_that_cannot_be_drawn(run_dir, monkeypatch, capsys):
     assert plot.main([str(run_dir)]) == 1
     err = capsys.readouterr().err
     assert "dat-plot: error: cannot draw control.png: ValueError: arange: cannot compute length" in err
-    assert "1 of 5 figures not drawn (control.png); removed the older control.png (not of this run)" in err
+    assert ("1 of 5 figures not drawn (control.png); removed control.png (not written by this dat-plot, so "
+            "possibly of an older run)") in err, err
     assert "Traceback" not in err
     assert not (run_dir / "control.png").exists()
     for name in ("positions", "velocities", "tracking_error", "filter"):
@@ -281,8 +282,8 @@ def test_a_file_size_limit_leaves_no_truncated_or_stale_figure(run_dir):
     assert r.returncode == 1, r.stderr
     assert "Traceback" not in r.stderr
     assert f"dat-plot: error: cannot write {run_dir / 'positions.png'}: File too large" in r.stderr, r.stderr
-    assert "removed the older positions.png, velocities.png, tracking_error.png, filter.png, control.png " \
-           "(not of this run)" in r.stderr, r.stderr
+    assert "removed positions.png, velocities.png, tracking_error.png, filter.png, control.png " \
+           "(not written by this dat-plot, so possibly of an older run)" in r.stderr, r.stderr
     assert sorted(f.name for f in run_dir.iterdir()) == ["log.lcm", "summary.json"]  # no temporary file either
 
 
@@ -296,7 +297,7 @@ def test_a_figure_that_cannot_be_written_leaves_no_stale_figure(run_dir, capsys)
     assert plot.main([str(run_dir)]) == 1
     err = capsys.readouterr().err
     assert f"dat-plot: error: cannot write {run_dir / 'tracking_error.png'}: Is a directory" in err, err
-    assert "removed the older filter.png, control.png (not of this run)" in err, err
+    assert "removed filter.png, control.png (not written by this dat-plot, so possibly of an older run)" in err, err
     assert f"wrote {run_dir / 'positions.png'}, {run_dir / 'velocities.png'}" in err
     for name in ("positions", "velocities"):
         data = (run_dir / f"{name}.png").read_bytes()
@@ -350,3 +351,13 @@ def test_a_cut_off_log_of_a_completed_run_warns_of_its_lost_end(tmp_path, dat, c
     assert (f"dat-plot: warning: {log}: missing TRUTH steps at the end: last TRUTH step 30, run ended at step 50"
             in err), err
     assert (tmp_path / "control.png").read_bytes()[:8] == PNG
+
+
+def test_a_run_directory_without_a_log_is_named_as_such(tmp_path, capsys):
+    """A run directory without log.lcm (dat-batch --no-log): the message says so,
+    as dat-export's and dat-inspect's do (it said only 'DIR/log.lcm: no such log file')."""
+    (tmp_path / "nolog").mkdir()
+    assert plot.main([str(tmp_path / "nolog")]) == 1
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'nolog' / 'log.lcm'}: no such log file (the directory {tmp_path / 'nolog'} has no log.lcm)" \
+        in err, err
