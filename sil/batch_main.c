@@ -154,15 +154,6 @@ agent_error(const plant_t *pl, int i, char *err, size_t errlen, const char *fmt,
     return -1;
 }
 
-/* A failed dat_filter_output_keep, as dat-agent names it. */
-static int phase1_error(const plant_t *pl, int i, char *err, size_t errlen, dat_err_t e)
-{
-    if (e == DAT_ERR_NONFINITE) {
-        return agent_error(pl, i, err, errlen, "non-finite sensor data");
-    }
-    return agent_error(pl, i, err, errlen, "core error: %s", dat_strerror(e));
-}
-
 /* Phase 1 of step k for agent i: SENSOR_<i>(k) in, FILTER_<i>(k) out. */
 static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
 {
@@ -189,9 +180,8 @@ static int phase1(const plant_t *pl, int i, char *err, size_t errlen)
         return agent_error(pl, i, err, errlen, "sensor data rejected (%s)", dat_reject_names[why]);
     }
     dat_add_saturations(&a->core, sat);
-    const dat_err_t e = dat_filter_output_keep(&a->core, &a->sensors, a->w);
-    if (e != DAT_OK) {
-        return phase1_error(pl, i, err, errlen, e);
+    if (dat_filter_output_keep(&a->core, &a->sensors, a->w) != DAT_OK) { /* it refuses non-finite inputs only */
+        return agent_error(pl, i, err, errlen, "non-finite sensor data");
     }
     dat_port_filter_to_msg(&a->id, pl->step, a->w, &a->filter);
     if (g_ctl_log && g_scn.algorithm == DAT_ALG1_VEL_FREE) {
@@ -265,9 +255,8 @@ static inline __attribute__((always_inline)) int phase1_fast(const plant_t *pl, 
         }
     }
     dat_add_saturations(&a->core, sat);
-    const dat_err_t e = dat_filter_output_keep(&a->core, s, a->w);
-    if (e != DAT_OK) {
-        return phase1_error(pl, i, err, errlen, e);
+    if (dat_filter_output_keep(&a->core, s, a->w) != DAT_OK) { /* it refuses non-finite inputs only */
+        return agent_error(pl, i, err, errlen, "non-finite sensor data");
     }
     /* its other fields are set once (agents_init) as dat_port_filter_to_msg sets them */
     a->filter.step = pl->step;

@@ -300,12 +300,6 @@ def summary_of_log(log):
             "end_step": integer(s.get("steps_done"), 0) if s.get("status") == "ok" else None}
 
 
-def summary_truth_every(log):
-    """(stride, run) of summary_of_log(log)."""
-    d = summary_of_log(log)
-    return d["truth_every"], d["run"]
-
-
 def _refuse_output_onto_log(output, log):
     """-o naming the log itself (or a link to it, or another name of it) would
     replace the log by its CSV: a ToolError, by device and inode."""
