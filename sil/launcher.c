@@ -364,11 +364,10 @@ static void agent_state_words(child_t *a, char *buf, size_t len)
         describe_status(a->status, buf, len);
         return;
     }
-    snprintf(buf, len, "is %s", state_stopped(st) ? "stopped (SIGSTOP or a debugger)"
-                                : st == 'D'       ? "blocked in the kernel (state D)"
-                                : st == 'S'       ? "sleeping (alive, but it sends nothing)"
-                                : st == 'R'       ? "running, but it sends nothing"
-                                                  : "in an unknown state");
+    const char *awake = st == 'S'   ? "sleeping (alive, but it sends nothing)"
+                        : st == 'R' ? "running, but it sends nothing"
+                                    : "in an unknown state";
+    snprintf(buf, len, "is %s", silent_state(st, "blocked in the kernel (state D)", awake));
 }
 
 /* The value of the top-level "key": "..." of a summary.json (a JSON string as

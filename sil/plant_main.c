@@ -146,6 +146,17 @@ static void on_hello(plant_ctx_t *c, const void *data, size_t size)
     dat_hello_t_decode_cleanup(&h);
 }
 
+/* Agent i reported core error status in its COMMAND: of the step's (or, in
+ * real time, the tick's) errors the lowest agent id is named, as dat-batch
+ * names the first in agent order, not whichever arrived first. */
+static void note_agent_error(plant_ctx_t *c, int i, int32_t status)
+{
+    if (c->agent_error < 0 || i < c->agent_error) {
+        c->agent_error = i;
+        c->agent_status = status;
+    }
+}
+
 static void on_command(plant_ctx_t *c, const void *data, size_t size)
 {
     dat_command_t m;
@@ -170,10 +181,7 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
         }
         if (m.status != 0 || !finite || m.step > c->pl.step) {
             if (m.status < 0) {
-                if (c->agent_error < 0 || i < c->agent_error) { /* the lowest id of the tick's errors, as in lockstep */
-                    c->agent_error = i;
-                    c->agent_status = m.status;
-                }
+                note_agent_error(c, i, m.status);
             } else {
                 plant_reject(c, !finite ? PR_NONFINITE : PR_STEP);
             }
@@ -204,14 +212,9 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
         return;
     }
     if (m.status != 0) {
-        /* a core error: the agent's answer of this step.  The lowest agent
-         * id of the step's errors is named (lockstep_step waits for every
-         * agent's answer), as dat-batch names the first in agent order, not
-         * whichever arrived first */
-        if (c->agent_error < 0 || i < c->agent_error) {
-            c->agent_error = i;
-            c->agent_status = m.status;
-        }
+        /* a core error: the agent's answer of this step (lockstep_step waits
+         * for every agent's answer, then the lowest id is named) */
+        note_agent_error(c, i, m.status);
         if (!c->have_cmd[i]) {
             c->have_cmd[i] = 1;
             c->num_cmd++;
