@@ -105,3 +105,18 @@ def reaped(proc: subprocess.Popen):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def on_full_tmpfs(mnt: Path, commands: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    """sh -c commands in a mount namespace of its own with a 300 KiB tmpfs
+    mounted on mnt (a directory): a file system that fills up, for the
+    full-disk tests; the test is skipped where such a mount cannot be made."""
+    script = f'mount -t tmpfs -o size=300k tmpfs "{mnt}" || exit 99; {commands}'
+    try:
+        res = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True,
+                             timeout=timeout, env=ENV)
+    except FileNotFoundError:
+        pytest.skip("no unshare")
+    if res.returncode == 99 or "unshare:" in res.stderr:
+        pytest.skip(f"cannot mount a tmpfs in a mount namespace: {res.stderr.strip()}")
+    return res

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import pytest
 
-from sil_helpers import BIN, ENV, GEN_PY, REPO, VENV_BIN, scenario_with
+from sil_helpers import BIN, ENV, GEN_PY, REPO, VENV_BIN, on_full_tmpfs, scenario_with
 
 BIN_FIXED = Path(os.environ.get("DAT_BIN_FIXED", REPO / "build" / "host-fixed"))
 BIN_FLOAT = Path(os.environ.get("DAT_BIN_FLOAT", REPO / "build" / "host-float"))
@@ -656,16 +656,8 @@ def test_full_disk_keeps_the_log_and_the_summary(tmp_path):
     mnt = tmp_path / "mnt"
     mnt.mkdir()
     out = tmp_path / "run"
-    script = (f'mount -t tmpfs -o size=300k tmpfs "{mnt}" || exit 99; '
-              f'"{BIN / "dat-batch"}" "{TEST_SCN / "good" / "small-alg1.scn"}" --out "{mnt}/o" --truth-every 1; '
-              f'rc=$?; cp -r "{mnt}/o" "{out}"; exit $rc')
-    try:
-        res = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=60,
-                             env=ENV)
-    except FileNotFoundError:
-        pytest.skip("no unshare")
-    if res.returncode == 99 or "unshare:" in res.stderr:
-        pytest.skip(f"cannot mount a tmpfs in a mount namespace: {res.stderr.strip()}")
+    res = on_full_tmpfs(mnt, f'"{BIN / "dat-batch"}" "{TEST_SCN / "good" / "small-alg1.scn"}" --out "{mnt}/o" '
+                             f'--truth-every 1; rc=$?; cp -r "{mnt}/o" "{out}"; exit $rc')
     assert res.returncode == 1, (res.returncode, res.stderr)
     assert "dat-batch: cannot write the log: No space left on device" in res.stderr, res.stderr
     assert (summary(out)["status"], summary(out)["error"]) == ("log error", "cannot write log.lcm: No space left on device")

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from sil_helpers import child_pids, reaped
+from sil_helpers import child_pids, on_full_tmpfs, reaped
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
@@ -528,17 +528,9 @@ def test_logger_on_a_full_disk_fails_the_run_at_once(tmp_path):
                f'exec "{BIN / "dat-logger"}" "$@"\n')
     bindir = bin_dir_with(tmp_path, "dat-logger", wrapper)
     out = tmp_path / "long"
-    script = (f'mount -t tmpfs -o size=300k tmpfs "{mnt}" || exit 99; '
-              f'"{BIN / "dat-sil"}" "{long_scenario(tmp_path)}" --out "{out}" --bin-dir "{bindir}" --progress 0; '
-              f'rc=$?; cp "{mnt}/bus.lcm" "{tmp_path}/bus.lcm"; exit $rc')
     t0 = time.monotonic()
-    try:
-        res = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=60,
-                             env=ENV)
-    except FileNotFoundError:
-        pytest.skip("no unshare")
-    if res.returncode == 99 or "unshare:" in res.stderr:
-        pytest.skip(f"cannot mount a tmpfs in a mount namespace: {res.stderr.strip()}")
+    res = on_full_tmpfs(mnt, f'"{BIN / "dat-sil"}" "{long_scenario(tmp_path)}" --out "{out}" --bin-dir "{bindir}" '
+                             f'--progress 0; rc=$?; cp "{mnt}/bus.lcm" "{tmp_path}/bus.lcm"; exit $rc')
     assert_logger_died_at_once(res, time.monotonic() - t0, out, "No space left on device")
     assert processes_of_run(out) == []
     assert (tmp_path / "bus.lcm").stat().st_size > 250 * 1024
