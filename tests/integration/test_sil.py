@@ -838,6 +838,30 @@ def test_a_diverging_loop_is_named_for_its_core_error(tmp_path):
     assert b.returncode == 1 and msg in b.stderr
 
 
+def test_real_time_agent_names_its_own_overflowing_w_as_a_core_result_not_as_sensor_data(tmp_path):
+    """Real-time mode: agent 2 starts with x0 = r0 = -1e300 and upsilon0 = DBL_MAX,
+    so its own w_2(k) overflows while its sensor data are finite. Until a
+    neighbour's FILTER has arrived, the agent stands its own w_i in for w_j (no
+    edge force); the core then met that infinite stand-in and refused the step
+    as a non-finite input, which the agent named "non-finite sensor data" and
+    the plant "core error: non-finite step input" (in 2 to 3 of 5 runs when
+    this test was written; in the others a neighbour's FILTER came first). It
+    is a result of the agent's state, and is now named as the lockstep SIL
+    names it (test_an_overflowing_filter_output_is_named_alike_in_every_path)."""
+    from sil_helpers import scenario_with
+    scn = scenario_with(tmp_path, "rt-wover", x0="-1e300*max(0,i-2), 0", r0="-1e300*max(0,i-2), 0",
+                        upsilon0="1.7976931e308*max(0,i-2), 0")
+    why = "core error: a result of the step is not finite (the state outgrew the arithmetic: an unstable loop?)"
+    for k in range(6):
+        out = tmp_path / f"o{k}"
+        res = run_sil(scn, out, "--realtime", "--rt-priority", "0", timeout=120)
+        assert res.returncode == 1, res.stderr
+        assert re.search(rf"^plant: agent 2: step \d+ \(t = [\d.]+ s\): {re.escape(why)}$", res.stderr, flags=re.M), res.stderr
+        assert "non-finite sensor data" not in res.stderr and "non-finite step input" not in res.stderr, res.stderr
+        s = json.loads((out / "summary.json").read_text())
+        assert s["status"] == "agent error" and s["error"].startswith("agent 2: step ") and s["error"].endswith(why), s
+
+
 def test_plant_that_exits_0_without_a_summary_fails_the_run_with_one(tmp_path):
     """A plant that exits 0 but writes no summary.json (here a stand-in that exits at
     once): the run fails naming that, and dat-sil writes the summary.json itself."""

@@ -564,6 +564,7 @@ static void rt_task(agent_t *a)
     }
     dat_neighbor_w_t nw;
     memset(nw, 0, sizeof nw);
+    int stand_in = 0; /* some w_j is this agent's own w_i (nothing received from j yet) */
     if (a->core.cfg.algorithm == DAT_ALG1_VEL_FREE) {
         dat_port_filter_to_msg(&a->id, a->rt_periods, w_own, &a->filter_msg);
         a->have_filter = 1;
@@ -578,11 +579,19 @@ static void rt_task(agent_t *a)
             } else {
                 memcpy(nw[j], w_own, sizeof nw[j]); /* nothing yet: no edge force */
                 a->rt_stale_filter++;
+                stand_in = 1;
             }
         }
     }
     dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
     dat_err_t err = dat_step(&a->core, &a->rt_sensors, &nw, u, w);
+    if (err == DAT_ERR_NONFINITE && stand_in) {
+        /* The sensors passed phase 1 and every received w_j was finite (the
+         * port refuses others), so the non-finite w_j is the stand-in: this
+         * agent's own w_i(k) overflowed, a result of its state, not an input
+         * (it was named "non-finite sensor data" until 2026-12-24) */
+        err = DAT_ERR_OVERFLOW;
+    }
     if (err != DAT_OK) {
         report_core_error(a, k, err);
         return;
