@@ -866,6 +866,11 @@ int main(int argc, char **argv)
     if (write_summary(&pl, out_dir, &res, !no_log, te) != 0 && rc == 0) {
         rc = 1;
     }
+    int sat[SCN_MAX_AGENTS];
+    for (int i = 0; i < g_scn.n; ++i) {
+        sat[i] = (int)g_ba[i].saturations;
+    }
+    sil_warn_saturations("dat-batch", &g_scn, sat);
     fprintf(stderr, "dat-batch: %s: %ld steps in %.3f s, rtf %.1f%s%s%s\n", res.status, pl.step, res.wall,
             res.wall > 0 ? (double)pl.step * g_scn.dt / res.wall : 0.0, no_log ? " (no log)" : "",
             rc ? "; outputs so far in " : "", rc ? out_dir : "");

@@ -140,8 +140,9 @@ void plant_final_errors(const plant_t *pl, double *pos_err, double *vel_err)
     errors_p(pl, pl->scn->p, pl->avg_r, pl->avg_vr, pos_err, vel_err);
 }
 
-/* The ZOH step of plant_advance() with p a constant (the loop unrolls). */
-static inline __attribute__((always_inline)) void integrate_p(plant_t *pl, const int p)
+/* The ZOH step of plant_advance() with p a constant (the loop unrolls);
+ * held: the input signals too, with a^r(t_k) held (inputs = held). */
+static inline __attribute__((always_inline)) void integrate_p(plant_t *pl, const int p, const int held)
 {
     const scenario_t *scn = pl->scn;
     const double dt = scn->dt, h = 0.5 * dt * dt;
@@ -151,9 +152,33 @@ static inline __attribute__((always_inline)) void integrate_p(plant_t *pl, const
             /* exact zero-order-hold integration of x' = v, v' = u (non-agents-dynamic) */
             a->x[d] = a->x[d] + dt * a->v[d] + h * a->u[d];
             a->v[d] = a->v[d] + dt * a->u[d];
-            /* and of r' = v^r, v^r' = a^r (ref-dynamic) with a^r(t_k) held */
-            a->r[d] = a->r[d] + dt * a->vr[d] + h * a->ar[d];
-            a->vr[d] = a->vr[d] + dt * a->ar[d];
+            if (held) {
+                /* and of r' = v^r, v^r' = a^r (ref-dynamic) with a^r(t_k) held */
+                a->r[d] = a->r[d] + dt * a->vr[d] + h * a->ar[d];
+                a->vr[d] = a->vr[d] + dt * a->ar[d];
+            }
+        }
+    }
+}
+
+/* inputs = continuous: r' = v^r, v^r' = a^r(t) (ref-dynamic) over
+ * [t_k, t_k + dt] by two-point Gauss-Legendre quadrature (plant.h). */
+static void integrate_inputs_continuous(plant_t *pl)
+{
+    const scenario_t *scn = pl->scn;
+    const double dt = scn->dt, tk = (double)pl->step * dt;
+    const double c = 0.5 - 0.28867513459481288225; /* 1/2 - sqrt(3)/6 */
+    const double s[2] = {c * dt, (1.0 - c) * dt};
+    double ar[2][SCN_MAX_AGENTS];
+    for (int d = 0; d < scn->p; ++d) {
+        scenario_ar_component(scn, d, tk + s[0], ar[0]);
+        scenario_ar_component(scn, d, tk + s[1], ar[1]);
+        for (int i = 0; i < scn->n; ++i) {
+            plant_agent_t *a = &pl->agents[i];
+            a->ar_node[0][d] = ar[0][i];
+            a->ar_node[1][d] = ar[1][i];
+            a->r[d] = a->r[d] + dt * a->vr[d] + 0.5 * dt * ((dt - s[0]) * ar[0][i] + (dt - s[1]) * ar[1][i]);
+            a->vr[d] = a->vr[d] + 0.5 * dt * (ar[0][i] + ar[1][i]);
         }
     }
 }
@@ -161,10 +186,15 @@ static inline __attribute__((always_inline)) void integrate_p(plant_t *pl, const
 void plant_advance(plant_t *pl)
 {
     const scenario_t *scn = pl->scn;
-    switch (scn->p) {
-    case 1: integrate_p(pl, 1); break;
-    case 2: integrate_p(pl, 2); break;
-    default: integrate_p(pl, scn->p); break;
+    if (scn->inputs_continuous) {
+        integrate_inputs_continuous(pl);
+        integrate_p(pl, scn->p, 0);
+    } else {
+        switch (scn->p) {
+        case 1: integrate_p(pl, 1, 1); break;
+        case 2: integrate_p(pl, 2, 1); break;
+        default: integrate_p(pl, scn->p, 1); break;
+        }
     }
     const double dt = scn->dt;
     pl->step++;
@@ -187,6 +217,21 @@ static int input_error(const plant_t *pl, int i, char *err, size_t errlen)
     const plant_agent_t *a = &pl->agents[i];
     const int line = scenario_key_line(scn, "ar");
     char where[160];
+    if (scn->inputs_continuous && pl->step > 0) {
+        /* the last period's quadrature nodes come before t_k */
+        const double c = 0.5 - 0.28867513459481288225, tk = (double)(pl->step - 1) * scn->dt;
+        for (int m = 0; m < 2; ++m) {
+            for (int d = 0; d < scn->p; ++d) {
+                if (!isfinite(a->ar_node[m][d])) {
+                    snprintf(err, errlen,
+                             "%s:%d: ar: component %d is not finite at t = %.10g s (a quadrature node of step %ld's "
+                             "period, inputs = continuous) for agent %d (i = %d)",
+                             scn->path, line, d, tk + (m ? 1.0 - c : c) * scn->dt, pl->step - 1, i, i + 1);
+                    return -1;
+                }
+            }
+        }
+    }
     snprintf(where, sizeof where, "at t = %.10g s (step %ld) for agent %d (i = %d)", pl->t, pl->step, i, i + 1);
     for (int d = 0; d < scn->p; ++d) {
         if (!isfinite(a->ar[d])) {
@@ -218,7 +263,8 @@ int plant_check_inputs(const scenario_t *scn, char *err, size_t errlen)
         for (int i = 0; i < n; ++i) {
             const plant_agent_t *a = &agents[i];
             for (int d = 0; d < p; ++d) {
-                bad |= !isfinite(a->ar[d]) | !isfinite(a->r[d]) | !isfinite(a->vr[d]);
+                bad |= !isfinite(a->ar[d]) | !isfinite(a->r[d]) | !isfinite(a->vr[d]) |
+                       !isfinite(a->ar_node[0][d]) | !isfinite(a->ar_node[1][d]); /* 0 unless continuous */
             }
         }
         if (bad) {

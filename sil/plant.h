@@ -7,9 +7,24 @@
  * Physics (paper (non-agents-dynamic)): x' = v, v' = u, with u_i(k) held
  * constant over [t_k, t_k + dt) (zero-order hold), integrated exactly:
  *     x(k+1) = x(k) + dt v(k) + dt^2/2 u(k),   v(k+1) = v(k) + dt u(k).
- * Input signals (paper (ref-dynamic)): r' = v^r, v^r' = a^r, with a^r(t_k)
- * held over the period and integrated the same exact way, so that the input
- * signal the agents track is exactly the one their a_i^r samples describe.
+ * Input signals (paper (ref-dynamic)): r' = v^r, v^r' = a^r, in one of two
+ * models (scenario key inputs):
+ *   held (default): a^r(t_k) held over the period and integrated the same
+ *     exact way, so that the input signal the agents track is exactly the one
+ *     their a_i^r samples describe (a reference generated digitally at the
+ *     control period);
+ *   continuous: a^r(t) at every instant, the scenario's expression being the
+ *     signal's acceleration in continuous time; each period by two-point
+ *     Gauss-Legendre quadrature (nodes t_k + dt (1/2 -+ sqrt(3)/6), inside
+ *     the period, so a jump of a^r at a sample instant, as mod(t,2)'s at
+ *     t = 2, 4, ..., is integrated exactly): with s_m the nodes' offsets,
+ *       v^r(k+1) = v^r(k) + dt/2 (a^r(s_1) + a^r(s_2)),
+ *       r(k+1) = r(k) + dt v^r(k) + dt/2 ((dt - s_1) a^r(s_1) + (dt - s_2) a^r(s_2)),
+ *     exact for a^r cubic within the period (the error over a run is O(dt^4);
+ *     a jump inside a period costs O(dt) of it once).  The agents still sense
+ *     a^r(t_k) (and r, v^r at t_k), so Algorithm 1 integrates the samples
+ *     while the signal integrates the expression: README, "Finding: sampled
+ *     a^r".  Costs two more evaluations of a^r per agent and step.
  */
 #ifndef SIL_PLANT_H
 #define SIL_PLANT_H
@@ -24,6 +39,8 @@ typedef struct {
     double ar[SCN_MAX_DIM];                  /* a_i^r(t_k), m/s^2 */
     double u[SCN_MAX_DIM];                   /* last applied command, m/s^2 */
     double w[SCN_MAX_DIM];                   /* last reported filter output */
+    double ar_node[2][SCN_MAX_DIM];          /* inputs = continuous: a_i^r at the last period's
+                                                two quadrature nodes, m/s^2 (else 0) */
 } plant_agent_t;
 
 /* |x| + |v| + |r| + |v^r| + |a^r| of component d of agent a: NaN or +Inf if

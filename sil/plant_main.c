@@ -1044,6 +1044,7 @@ int main(int argc, char **argv)
     if (write_summary(&c, out_dir, wall, status) != 0 && rc == 0) {
         rc = 1;
     }
+    sil_warn_saturations("plant", &g_scn, c.saturations);
     if (tfd >= 0) {
         close(tfd);
     }

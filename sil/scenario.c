@@ -12,13 +12,13 @@
 enum {
     K_NAME, K_ALGORITHM, K_N, K_P, K_GRAPH, K_EDGES, K_NEIGHBORS, K_ALPHA, K_BETA, K_GAMMA,
     K_KAPPA, K_DT, K_DURATION, K_TRUTH_EVERY, K_ERROR_WINDOW, K_POS_TOL, K_VEL_TOL,
-    K_BOUNDARY_EPS, K_X0, K_V0, K_R0, K_VR0, K_UPSILON0, K_AR, K_COUNT
+    K_BOUNDARY_EPS, K_X0, K_V0, K_R0, K_VR0, K_UPSILON0, K_AR, K_INPUTS, K_COUNT
 };
 
 static const char *const key_names[K_COUNT] = {
     "name", "algorithm", "n", "p", "graph", "edges", "neighbors", "alpha", "beta", "gamma",
     "kappa", "dt", "duration", "truth_every", "error_window", "pos_tol", "vel_tol",
-    "boundary_eps", "x0", "v0", "r0", "vr0", "upsilon0", "ar",
+    "boundary_eps", "x0", "v0", "r0", "vr0", "upsilon0", "ar", "inputs",
 };
 
 #define SCN_MAX_FILE (1 << 20)
@@ -575,6 +575,15 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
         case K_VR0: rc = parse_vector(&c, lineno, k, val, scn->vr0, 0); break;
         case K_UPSILON0: rc = parse_vector(&c, lineno, k, val, scn->upsilon0, 0); break;
         case K_AR: rc = parse_vector(&c, lineno, k, val, scn->ar, 1); break;
+        case K_INPUTS:
+            if (strcmp(val, "held") == 0) {
+                scn->inputs_continuous = 0;
+            } else if (strcmp(val, "continuous") == 0) {
+                scn->inputs_continuous = 1;
+            } else {
+                return errf(&c, lineno, "inputs: unknown input model '%.30s' (held, continuous)", val);
+            }
+            break;
         default: break;
         }
         if (rc != 0) {

@@ -43,6 +43,9 @@ typedef struct {
     double pos_tol;       /* dat_achieved needs max_pos_err <= pos_tol (default 1e-2) */
     double vel_tol;       /* ... and max_vel_err <= vel_tol (default 1e-1) */
     double boundary_eps;  /* 0 = exact sgn (default) */
+    int inputs_continuous; /* key inputs: 0 = held (default): r_i, v_i^r are integrated from
+                              a_i^r(t_k) held over each period; 1 = continuous: from a_i^r(t)
+                              at every instant (plant.h) */
     /* Per-component expressions; x0..upsilon0 in (i, n), ar in (t, i, n). */
     expr_t x0[SCN_MAX_DIM], v0[SCN_MAX_DIM], r0[SCN_MAX_DIM], vr0[SCN_MAX_DIM];
     expr_t upsilon0[SCN_MAX_DIM], ar[SCN_MAX_DIM];

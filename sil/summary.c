@@ -14,6 +14,35 @@ static void num(FILE *f, const char *key, double v)
     sil_json_double(f, v);
 }
 
+void sil_warn_saturations(const char *who, const scenario_t *scn, const int *saturations)
+{
+    long total = 0;
+    int agents = 0;
+    for (int i = 0; i < scn->n; ++i) {
+        total += saturations[i];
+        agents += saturations[i] > 0;
+    }
+    if (total <= 0) {
+        return;
+    }
+    char list[256];
+    size_t len = 0;
+    int shown = 0;
+    list[0] = '\0';
+    for (int i = 0; i < scn->n && shown < 5; ++i) {
+        if (saturations[i] > 0) {
+            int w = snprintf(list + len, sizeof list - len, "%sagent %d: %d", shown ? ", " : "", i, saturations[i]);
+            len += w > 0 && (size_t)w < sizeof list - len ? (size_t)w : 0;
+            shown++;
+        }
+    }
+    fprintf(stderr,
+            "%s: warning: %ld fixed-point saturations (%s%s): values were clamped, so these figures are not "
+            "the unclamped algorithm's (%sdocs/fixed-point.md, Saturation)\n",
+            who, total, list, agents > shown ? ", ..." : "",
+            scn->algorithm == 1 ? "a clamped u breaks Algorithm 1's sum property for the rest of the run; " : "");
+}
+
 void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, int run, const char *status,
                         const char *mode, const char *arith, double wall, double cpu_s, const int *saturations)
 {
@@ -34,6 +63,9 @@ void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, int r
     sil_json_string(f, arith);
     fprintf(f, ",\n  \"algorithm\": %d,\n  \"n\": %d,\n  \"p\": %d,\n  \"graph\": ", scn->algorithm, scn->n, scn->p);
     sil_json_string(f, scn->graph);
+    /* the input signals' model (scenario key inputs, plant.h): what avg r and
+     * avg v^r of the errors below are */
+    fprintf(f, ",\n  \"inputs\": \"%s\"", scn->inputs_continuous ? "continuous" : "held");
     num(f, "dt", scn->dt);
     num(f, "duration", scn->duration);
     fprintf(f, ",\n  \"steps\": %ld,\n  \"steps_done\": %ld,\n  \"wall_s\": ", scn->steps, pl->step);

@@ -18,6 +18,12 @@
  * another run next to a log; mode: "lockstep", "realtime" or "batch"; wall: the run's wall time
  * in s; cpu_s: the process's CPU time in s, or a negative value to leave
  * cpu_s/rtf_cpu out; saturations[i]: agent i's count. */
+/* If any agent's saturation count is > 0 (fixed point clamped values), one
+ * stderr line "WHO: warning: N fixed-point saturations (agent i: c, ...)"
+ * saying the figures are not those of the unclamped algorithm: summary.json
+ * has the counts, but a clamped run reads like a clean one otherwise. */
+void sil_warn_saturations(const char *who, const scenario_t *scn, const int *saturations);
+
 void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, int run, const char *status,
                         const char *mode, const char *arith, double wall, double cpu_s, const int *saturations);
 

@@ -287,6 +287,39 @@ def test_saturations_total_is_the_sum_over_agents(small_scenarios, tmp_path):
     per = s["saturations_per_agent"]
     assert len(per) == s["n"] and sum(1 for v in per if v > 0) >= 2, per
     assert s["saturations"] == sum(per), (s["saturations"], per)
+    # and said on stderr: the run otherwise reads like a clean one (exit 0, status ok)
+    counts = ", ".join(f"agent {i}: {v}" for i, v in enumerate(per) if v > 0)
+    assert (f"dat-batch: warning: {s['saturations']} fixed-point saturations ({counts}): values were clamped, "
+            "so these figures are not the unclamped algorithm's (docs/fixed-point.md, Saturation)\n") in res.stderr
+    line = subprocess.run([str(VENV_BIN / "dat-summary"), str(out)], capture_output=True, text=True, env=ENV)
+    assert f" saturations={s['saturations']} dat_achieved=" in line.stdout, line.stdout
+
+
+def test_a_clamped_command_is_warned_of_in_both_modes(tmp_path):
+    """Paper case 1 with a 1.5x wider formation (x0 = r0): the fixed build's u
+    saturates at step 0 (docs/fixed-point.md: 1.36x is the edge), which moves
+    the average for the rest of the run (max_pos_err 2.35e-3 against 4.9e-4
+    unclamped) while the run ends ok. Both modes say so on stderr, with
+    Algorithm 1's sum property named; the lockstep run's plant does."""
+    if not (BIN_FIXED / "dat-batch").exists():
+        pytest.skip(f"no fixed build in {BIN_FIXED}")
+    scn = scenario_variant(SCN_DIR / "paper-case1.scn", tmp_path / "wide.scn", x0="0.15*(i-5), -0.3*(i-5)",
+                           r0="0.15*(i-5), -0.3*(i-5)", duration="1")
+    why = ("values were clamped, so these figures are not the unclamped algorithm's (a clamped u breaks "
+           "Algorithm 1's sum property for the rest of the run; docs/fixed-point.md, Saturation)")
+    res = run_batch(BIN_FIXED, scn, tmp_path / "batch", "--no-log")
+    s = summary(tmp_path / "batch")
+    assert s["status"] == "ok" and s["saturations"] > 0, s
+    assert re.search(rf"^dat-batch: warning: {s['saturations']} fixed-point saturations \(agent \d+: \d+.*\): "
+                     rf"{re.escape(why)}$", res.stderr, flags=re.M), res.stderr
+    res = subprocess.run([str(BIN_FIXED / "dat-sil"), str(scn), "--out", str(tmp_path / "sil"), "--bin-dir",
+                          str(BIN_FIXED), "--progress", "0"], capture_output=True, text=True, timeout=120, env=ENV)
+    assert res.returncode == 0, res.stderr
+    assert summary(tmp_path / "sil")["saturations"] == s["saturations"]
+    assert f"plant: warning: {s['saturations']} fixed-point saturations" in res.stderr and why in res.stderr
+    # the double build clamps nothing and says nothing
+    res = run_batch(BIN, scn, tmp_path / "double", "--no-log")
+    assert "warning" not in res.stderr and summary(tmp_path / "double")["saturations"] == 0
 
 
 def test_agent_checks_only_the_values_its_configuration_uses():

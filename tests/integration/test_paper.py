@@ -88,3 +88,76 @@ def test_case2_as_printed_reaches_consensus_but_not_the_average(tmp_path):
     avg_r = sum(last[f"r{i}_1"] for i in range(10)) / 10
     assert max(xs) - min(xs) < 1e-2         # consensus among the agents
     assert abs(sum(xs) / 10 - avg_r) > 5    # but far from the input average
+
+
+def case1_inputs(t):
+    """Case 1's inputs in closed form (paper Section V), agents i = 1..10 by rows:
+    a^r, and r, v^r integrated in continuous time from r_i(0) = x_i(0), v_i^r(0) = v_i(0).
+    With m = floor(t/2), tau = mod(t, 2): int_0^t mod = 2m + tau^2/2, and its
+    integral 2m(m-1) + 4m/3 + 2m tau + tau^3/6."""
+    import numpy as np
+    i = np.arange(1, 11, dtype=float)[:, None]
+    b = i - 5
+    m = np.floor(t / 2)
+    tau = t - 2 * m
+    s1 = 2 * m + tau ** 2 / 2
+    s2 = 2 * m * (m - 1) + 4 * m / 3 + 2 * m * tau + tau ** 3 / 6
+    ar = (0.1 * i * (np.sin(5 * t) + tau), 0.1 * i * (np.cos(5 * t) + tau))
+    vr = (0.2 * b + 0.1 * i * ((1 - np.cos(5 * t)) / 5 + s1), 0.1 * b + 0.1 * i * (np.sin(5 * t) / 5 + s1))
+    r = (0.1 * b + 0.2 * b * t + 0.1 * i * (t / 5 - np.sin(5 * t) / 25 + s2),
+         -0.2 * b + 0.1 * b * t + 0.1 * i * ((1 - np.cos(5 * t)) / 25 + s2))
+    return ar, r, vr
+
+
+def held_sums(ar_k, r0, vr0, dt):
+    """r, v^r at every t_k from the samples a^r(t_k) held over each period (the
+    default input model; what Algorithm 1's sum property makes sum x follow)."""
+    import numpy as np
+    vr = vr0[:, None] + dt * np.concatenate([np.zeros((ar_k.shape[0], 1)), np.cumsum(ar_k[:, :-1], axis=1)], axis=1)
+    inc = dt * vr[:, :-1] + 0.5 * dt * dt * ar_k[:, :-1]
+    r = r0[:, None] + np.concatenate([np.zeros((ar_k.shape[0], 1)), np.cumsum(inc, axis=1)], axis=1)
+    return r, vr
+
+
+def test_case1_with_continuous_inputs_drifts_by_the_sampling_of_ar(case1, tmp_path):
+    """README, "Finding: sampled a^r". paper-case1 (inputs = held) tracks r_i
+    integrated from the samples a_i^r(t_k) held over each period: its r columns
+    are those held sums. With inputs = continuous the plant integrates the
+    expression itself (its r columns are the closed form to rounding), the
+    agents still sense a_i^r(t_k), and sum x - sum r is exactly the difference
+    between the held sums and the closed form (computed here from the paper's
+    formulas, not by the plant): 0.55 m at 20 s, growing as t^2, so max_pos_err
+    is about 0.055 m and DAT is not achieved."""
+    import csv
+    import numpy as np
+    dt = 0.001
+    k = np.arange(20001)
+    ar_k, r_c, vr_c = case1_inputs(k * dt)
+    _, r0, vr0 = case1_inputs(np.zeros(1))
+    out, held = case1
+    rows = np.array([list(map(float, r)) for r in list(csv.reader((out / "trajectory.csv").open()))[1:]])
+    step = np.rint(rows[:, 0] / dt).astype(int)
+    head = next(csv.reader((out / "trajectory.csv").open()))
+    col = {name: j for j, name in enumerate(head)}
+    for d in range(2):
+        r_h, vr_h = held_sums(ar_k[d], r0[d][:, 0], vr0[d][:, 0], dt)
+        for i in range(10):
+            assert np.abs(rows[:, col[f"r{i}_{d}"]] - r_h[i, step]).max() < 1e-9
+            assert np.abs(rows[:, col[f"vr{i}_{d}"]] - vr_h[i, step]).max() < 1e-10
+    assert held["inputs"] == "held" and held["max_pos_err"] <= 1e-3
+
+    s = run_case("paper-case1-continuous", tmp_path)
+    assert s["status"] == "ok" and s["steps_done"] == 20000 and s["inputs"] == "continuous"
+    rows = np.array([list(map(float, r)) for r in list(csv.reader((tmp_path / "trajectory.csv").open()))[1:]])
+    step = np.rint(rows[:, 0] / dt).astype(int)
+    for d in range(2):
+        r_h, _ = held_sums(ar_k[d], r0[d][:, 0], vr0[d][:, 0], dt)
+        for i in range(10):
+            assert np.abs(rows[:, col[f"r{i}_{d}"]] - r_c[d][i, step]).max() < 1e-9
+            assert np.abs(rows[:, col[f"vr{i}_{d}"]] - vr_c[d][i, step]).max() < 1e-10
+        sum_x = rows[:, [col[f"x{i}_{d}"] for i in range(10)]].sum(axis=1)
+        sum_r = rows[:, [col[f"r{i}_{d}"] for i in range(10)]].sum(axis=1)
+        predicted = r_h.sum(axis=0)[step] - r_c[d].sum(axis=0)[step]  # held sums minus the signal
+        assert np.abs((sum_x - sum_r) - predicted).max() < 1e-8
+    assert 0.54 < s["max_sum_drift"] < 0.56 and 0.054 < s["max_pos_err"] < 0.056
+    assert s["dat_achieved"] is False

@@ -92,6 +92,55 @@ static void test_same_values_as_the_plant(void **state)
     assert_non_null(strstr(err, isfinite(ag[2].r[1]) ? "for agent 1 (i = 2)" : "for agent 2 (i = 3)"));
 }
 
+/* inputs = held (default): r, v^r from a^r(t_k) held over each period;
+ * inputs = continuous: from a^r(t), by two-point Gauss-Legendre per period,
+ * exact for a^r quadratic (r) and cubic (v^r).  With a^r = 6 t, i.e. r = t^3,
+ * v^r = 3 t^2 (r0 = vr0 = 0), and a^r = 6 t^2, i.e. r = t^4/2, v^r = 2 t^3:
+ * continuous gives them to rounding; held gives the sums of the held samples,
+ * v^r(t_k) = 3 t_k (t_k - dt), r(t_k) = t_k (t_k - dt) (t_k - dt/2) for the
+ * first (summed in closed form below), which differ from the signal by the
+ * O(dt) that the README's finding (sampled a^r) is about. */
+static void test_input_models(void **state)
+{
+    (void)state;
+    static plant_agent_t ag[SCN_MAX_AGENTS];
+    const double dt = 0.001;
+    for (int cont = 0; cont <= 1; ++cont) {
+        char text[512];
+        snprintf(text, sizeof text, "%sduration = 2\nar = 6*t, 6*t*t\n%s", HEAD, cont ? "inputs = continuous\n" : "");
+        assert_int_equal(parse(text), 0);
+        assert_int_equal(scn.inputs_continuous, cont);
+        plant_t pl;
+        plant_init(&pl, &scn, ag);
+        while (pl.step < scn.steps) {
+            plant_advance(&pl);
+        }
+        const double t = pl.t, k = (double)pl.step;
+        assert_true(fabs(t - 2.0) < 1e-12);
+        if (cont) {
+            assert_true(fabs(ag[0].vr[0] - 3 * t * t) < 1e-11);
+            assert_true(fabs(ag[0].r[0] - t * t * t) < 1e-11);
+            assert_true(fabs(ag[0].vr[1] - 2 * t * t * t) < 1e-11); /* a^r = 6 t^2: v^r = 2 t^3 */
+            assert_true(fabs(ag[0].r[1] - 0.5 * t * t * t * t) < 1e-10);
+        } else {
+            /* v_k = sum_{j<k} dt a_j = 6 dt^2 k(k-1)/2;
+             * r_k = sum_{j<k} (dt v_j + dt^2/2 a_j) = dt^3 (k(k-1)(k-2) + 3 k(k-1)/2) */
+            const double v = 3 * dt * dt * k * (k - 1);
+            const double r = dt * dt * dt * (k * (k - 1) * (k - 2) + 1.5 * k * (k - 1));
+            assert_true(fabs(ag[0].vr[0] - v) < 1e-11);
+            assert_true(fabs(ag[0].r[0] - r) < 1e-11);
+            assert_true(fabs(ag[0].vr[0] - 3 * t * t) > 5e-3); /* 3 t dt = 6e-3 below the signal's */
+        }
+    }
+    /* a^r finite at every t_k but not between them: only the continuous model meets it */
+    assert_int_equal(inputs("duration = 0.01\nar = log(0.5 - abs(sin(1000*pi*t))), 0\n"), 0);
+    assert_int_equal(inputs("duration = 0.01\nar = log(0.5 - abs(sin(1000*pi*t))), 0\ninputs = continuous\n"), -1);
+    assert_string_equal(err, "s.scn:8: ar: component 0 is not finite at t = 0.0002113248654 s (a quadrature node of "
+                             "step 0's period, inputs = continuous) for agent 0 (i = 1)");
+    assert_int_equal(parse(HEAD "ar = 0, 0\ninputs = zoh\n"), -1);
+    assert_string_equal(err, "s.scn:8: inputs: unknown input model 'zoh' (held, continuous)");
+}
+
 static void test_bytes_shown_as_hex(void **state)
 {
     (void)state;
@@ -136,6 +185,7 @@ int main(void)
         cmocka_unit_test(test_ar_not_finite_later),
         cmocka_unit_test(test_integrated_overflow),
         cmocka_unit_test(test_same_values_as_the_plant),
+        cmocka_unit_test(test_input_models),
         cmocka_unit_test(test_bytes_shown_as_hex),
         cmocka_unit_test(test_line_endings),
     };

@@ -11,15 +11,19 @@ so: status="agent error" (its "status") and, when it stopped before its final
 error window, max_pos_err=n/a max_vel_err=n/a (summary.json has null there);
 when it stopped inside the window, window=2.00/5.00s after the errors (the part
 of the error window they are over: error_window_done_s / error_window_s);
-rtf=n/a when dat-sil wrote the summary because the plant wrote none.
+rtf=n/a when dat-sil wrote the summary because the plant wrote none;
+saturations=N after the errors when the fixed-point build clamped N values
+(summary.json "saturations" > 0: the figures are then not the unclamped
+algorithm's); inputs=continuous after arith when the scenario's input model
+is not the default held one (README, "Finding: sampled a^r").
 
 It is a report: the exit status is 0 whether or not DAT was achieved; it is 1,
 with one line saying what is wrong, if the file is missing (or the directory
 has no summary.json), is not UTF-8 text (e.g. the run's log.lcm), is not JSON,
 is not a JSON object, or lacks (or has ill-typed) keys scenario, max_pos_err,
-max_vel_err, dat_achieved, rtf, or has an ill-typed arith or status (strings),
-error_window_s, error_window_done_s (numbers), steps or steps_done (integers;
-these four may be null); NaN and Infinity, which are not JSON, are refused.
+max_vel_err, dat_achieved, rtf, or has an ill-typed arith, status or inputs
+(strings), error_window_s, error_window_done_s (numbers), steps,
+steps_done or saturations (integers; these five may be null); NaN and Infinity, which are not JSON, are refused.
 A scenario or arith with control characters (a newline) is shown quoted with
 them escaped; numbers past 1e6 are shown in %g style.
 """
@@ -80,8 +84,8 @@ def _text(s):
 
 # optional keys: what each must be when present (null allowed for the numbers: dat-sil writes null
 # for what a run did not reach)
-_OPTIONAL = {"arith": "string", "status": "string", "error_window_done_s": "number", "error_window_s": "number",
-             "steps": "integer", "steps_done": "integer"}
+_OPTIONAL = {"arith": "string", "status": "string", "inputs": "string", "error_window_done_s": "number", "error_window_s": "number",
+             "steps": "integer", "steps_done": "integer", "saturations": "integer"}
 
 
 def _check_optional(d, path):
@@ -124,6 +128,9 @@ def summary_line(d: dict, path="summary.json") -> str:
     rtf = _num(d, "rtf", path, nullable=True)  # null: the launcher wrote the summary (the plant could not)
     _check_optional(d, path)
     arith = f" arith={_text(d['arith'])}" if "arith" in d else ""
+    # the input model when it is not the default: the errors are against a^r integrated in continuous time
+    if d.get("inputs", "held") != "held":
+        arith += f" inputs={_text(d['inputs'])}"
     status = d.get("status")
     failed = f" status={json.dumps(status)}" if isinstance(status, str) and status != "ok" else ""
     done, window = d.get("error_window_done_s"), d.get("error_window_s")
@@ -134,6 +141,11 @@ def summary_line(d: dict, path="summary.json") -> str:
         # stopped inside its window: the errors are over a part of it only (a run that
         # completed covered its whole window, even one error_window / dt rounds)
         partial = f" window={_f(done, 2)}/{_f(window, 2)}s"
+    sat = d.get("saturations")
+    if isinstance(sat, int) and sat > 0:
+        # fixed point clamped a value: the figures are not those of the unclamped algorithm (a clamp of u
+        # breaks Algorithm 1's sum property for the rest of the run), so it is on the line
+        partial += f" saturations={sat}"
     return (f"result: scenario={_text(d['scenario'])}{arith}{failed} max_pos_err={_e(pe)} max_vel_err={_e(ve)}"
             f"{partial} dat_achieved={'true' if d['dat_achieved'] else 'false'} "
             f"rtf={'n/a' if rtf is None else _f(rtf, 1)}")

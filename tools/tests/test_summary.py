@@ -36,6 +36,25 @@ def test_arith_status_and_no_window(tmp_path, capsys):
                                        "max_pos_err=n/a max_vel_err=n/a dat_achieved=false rtf=5.1\n")
 
 
+def test_saturations_and_a_continuous_input_model_are_on_the_line(tmp_path, capsys):
+    """A fixed-point run that clamped values says how many (its figures are not
+    the unclamped algorithm's; the line used to read like a clean run), and a
+    scenario with inputs = continuous says so after arith; 0 saturations and
+    the default held model add nothing."""
+    p = write(tmp_path, dict(GOOD, arith="fixed", saturations=12, inputs="continuous"))
+    assert summary.main([str(p)]) == 0
+    assert capsys.readouterr().out == ("result: scenario=paper-case1 arith=fixed inputs=continuous "
+                                       "max_pos_err=4.82e-04 max_vel_err=2.99e-02 saturations=12 "
+                                       "dat_achieved=true rtf=5.1\n")
+    p = write(tmp_path, dict(GOOD, inputs="held"))
+    assert summary.main([str(p)]) == 0
+    out = capsys.readouterr().out
+    assert "saturations=" not in out and "inputs=" not in out
+    for bad in (dict(GOOD, saturations="12"), dict(GOOD, saturations=1.5), dict(GOOD, inputs=1)):
+        assert summary.main([str(write(tmp_path, bad))]) == 1
+        assert "must be" in capsys.readouterr().err
+
+
 def test_a_run_stopped_inside_its_window_says_over_how_much(tmp_path, capsys):
     """A run stopped at 6 s of 8 (window 5 s from 3 s): its maxima are over 3 of
     the 5 s; the line says window=3.00/5.00s, a complete window says nothing."""
