@@ -10,7 +10,10 @@
  *   - add, sub, neg, sgn, to_double, the saturation counts: exact (0 LSB);
  *   - mul: exact whenever the double product is exact, otherwise within
  *     0.5 LSB of the true product (fixed) / correctly rounded (float);
- *   - recip, sat_unit: 0.5 LSB of the double reference (fixed), 1 ulp (float).
+ *   - recip, sat_unit: 0.5 LSB of the double reference (fixed), 1 ulp (float);
+ *     at their edges (fixed build, test_recip_rounding, test_sat_unit_rounding)
+ *     0 LSB from the correctly rounded reference, exact ties included: within
+ *     0.5 LSB of the true value, ties away from zero.
  * Fixed-point-only cases (ties, +-1 LSB, carries, saturation) are compiled
  * in the fixed build only; the float and double builds check the same
  * identities where they are meaningful (exactness, antisymmetry, no count).
@@ -26,6 +29,7 @@
 #include <math.h>
 
 #include "dat/dat.h"
+#include "unit_rng.h"
 
 #if defined(DAT_ARITH_FIXED)
 #define LSB (DAT_FIXED_LSB)
@@ -117,6 +121,14 @@ static void test_nonfinite(void **state)
     assert_true(isnan(D(R((double)NAN))));
     assert_true(dat_is_finite(R(0.0)));
     assert_true(D(dat_sgn(R((double)NAN))) == 0.0); /* like sgn(NaN) == 0 in float */
+    /* dat_neg of the non-finite value stays non-finite (dat_fixed.h: "DAT_FIXED_NAN
+     * stays DAT_FIXED_NAN"; negating INT32_MIN would be -INT32_MAX or overflow) */
+    assert_true(isnan(D(dat_neg(R((double)NAN)))));
+    assert_false(dat_is_finite(dat_neg(R((double)NAN))));
+#if defined(DAT_ARITH_FIXED)
+    assert_int_equal(dat_neg(DAT_FIXED_NAN), DAT_FIXED_NAN);
+    assert_int_equal(dat_neg(R((double)INFINITY)), DAT_FIXED_NAN);
+#endif
 }
 
 #if defined(DAT_ARITH_FIXED)
@@ -450,6 +462,138 @@ static void test_sat_unit(void **state)
     assert_int_equal(sat, 0);
 #endif
 }
+
+#if defined(DAT_ARITH_FIXED)
+/* Rounding of dat_recip and dat_sat_unit at their edges.  Reference: the
+ * double result, put through ref() (dat_from_double_sat: nearest, ties away
+ * from zero).  Tolerance 0 LSB against that reference, i.e. within 0.5 LSB of
+ * the exact value, ties away from zero:
+ *   - dat_recip(a): 1.0 / D(a) is the correctly rounded double of 2^30 / a
+ *     (in LSB); its error, below 2^-22 LSB, cannot move it across a rounding
+ *     boundary of Q16.15, because 2^30 / m for 1 <= m <= 2^31 - 1 is never a
+ *     tie and is at least 1 / (2m) LSB away from one, always more than that
+ *     error (so the reference is exact);
+ *   - dat_sat_unit(a, g): D(a) * D(g) is exact in double whenever it is below
+ *     1 in magnitude (|a g| < 2^30 LSB^2), so the reference is exact, ties
+ *     included; beyond it the result is +-1 exactly. */
+static void check_recip_exact(dat_real_t a)
+{
+    dat_satcount_t sat = 0;
+    const dat_real_t got = dat_recip(a, &sat);
+    const dat_real_t want = ref(1.0 / D(a), NULL);
+    if (got != want) {
+        print_error("dat_recip(%ld LSB) = %ld LSB, expected %ld LSB (1/%.17g = %.17g)\n", (long)a, (long)got,
+                    (long)want, D(a), 1.0 / D(a));
+        fail();
+    }
+    assert_int_equal(sat, 0);
+    assert_int_equal(dat_recip(dat_neg(a), NULL), dat_neg(got)); /* antisymmetric */
+}
+
+static void test_recip_rounding(void **state)
+{
+    (void)state;
+    /* exact values: 2^30 / m, rounded to nearest (ties cannot occur) */
+    assert_int_equal(dat_recip(6, NULL), 178956971);   /* 178956970.67: up, not truncated */
+    assert_int_equal(dat_recip(5, NULL), 214748365);   /* 214748364.8 */
+    assert_int_equal(dat_recip(3, NULL), 357913941);   /* 357913941.33: down */
+    assert_int_equal(dat_recip(-6, NULL), -178956971); /* the magnitude is rounded */
+    /* eps = 0.05 is 1638 LSB (0.0499878); 1/eps = 655520.04 LSB -> 655520 = 20.00488 */
+    assert_int_equal(DAT_R(0.05), 1638);
+    assert_int_equal(dat_recip(DAT_R(0.05), NULL), 655520);
+    assert_int_equal(dat_recip(DAT_R(2.0), NULL), DAT_FIXED_ONE / 2); /* eps = 2: exact */
+    assert_int_equal(dat_recip(DAT_FIXED_MAX, NULL), 1);          /* 2^30 / (2^31 - 1) = 0.50000000023 LSB: 1 */
+    assert_int_equal(dat_recip(DAT_FIXED_MAX / 2, NULL), 1);      /* 2^30 / (2^30 - 1) = 1.000000001 LSB */
+    assert_int_equal(dat_recip(DAT_FIXED_MAX / 2 + 2, NULL), 1);  /* 2^30 / (2^30 + 1) = 0.999999999 LSB */
+    /* every small magnitude (fractions of both sides of 0.5), and edge values */
+    for (dat_real_t m = 1; m <= 5000; ++m) {
+        check_recip_exact(m);
+    }
+    static const dat_real_t edges[] = {
+        DAT_FIXED_ONE - 1, DAT_FIXED_ONE + 1, 3 * DAT_FIXED_ONE, 7 * DAT_FIXED_ONE + 3,
+        (dat_real_t)1 << 20, ((dat_real_t)1 << 20) + 1, 43691, 43690, 87381,
+        (dat_real_t)1 << 29, ((dat_real_t)1 << 29) + 1, ((dat_real_t)1 << 30) - 1, (dat_real_t)1 << 30,
+        ((dat_real_t)1 << 30) + 1, DAT_FIXED_MAX - 1, DAT_FIXED_MAX,
+    };
+    for (size_t i = 0; i < sizeof edges / sizeof edges[0]; ++i) {
+        check_recip_exact(edges[i]);
+    }
+    uint64_t rng = 0x9e3779b97f4a7c15u;
+    int above_half = 0;
+    for (int i = 0; i < 20000; ++i) {
+        const dat_real_t m = (dat_real_t)(unit_rng_next(&rng) % (uint64_t)DAT_FIXED_MAX) + 1;
+        check_recip_exact(m);
+        above_half += ((((uint64_t)1 << 30) % (uint64_t)m) * 2u >= (uint64_t)m);
+    }
+    assert_true(above_half > 1000); /* the draws do round up, not only down */
+}
+
+static void check_sat_unit_exact(dat_real_t a, dat_real_t g)
+{
+    dat_satcount_t sat = 0;
+    const dat_real_t got = dat_sat_unit(a, g, &sat);
+    double p = D(a) * D(g); /* exact when |p| < 1 (above); +-1 beyond */
+    p = p > 1.0 ? 1.0 : (p < -1.0 ? -1.0 : p);
+    const dat_real_t want = ref(p, NULL);
+    if (got != want) {
+        print_error("dat_sat_unit(%ld, %ld LSB) = %ld LSB, expected %ld LSB (%.17g * %.17g)\n", (long)a, (long)g,
+                    (long)got, (long)want, D(a), D(g));
+        fail();
+    }
+    assert_int_equal(sat, 0); /* the clamp to +-1 is the function: never counted */
+    assert_int_equal(dat_sat_unit(dat_neg(a), g, NULL), dat_neg(got));
+    assert_int_equal(dat_sat_unit(a, dat_neg(g), NULL), dat_neg(got));
+}
+
+static void test_sat_unit_rounding(void **state)
+{
+    (void)state;
+    /* exact ties: p = (2k + 1) 2^14 LSB^2 rounds away from zero */
+    assert_int_equal(dat_sat_unit(1, DAT_FIXED_ONE / 2, NULL), 1);  /* 0.5 LSB -> 1 */
+    assert_int_equal(dat_sat_unit(-1, DAT_FIXED_ONE / 2, NULL), -1);
+    assert_int_equal(dat_sat_unit(3, DAT_FIXED_ONE / 2, NULL), 2);  /* 1.5 LSB -> 2 */
+    assert_int_equal(dat_sat_unit(5, DAT_FIXED_ONE / 2, NULL), 3);  /* 2.5 LSB -> 3, not 2 (even) */
+    assert_int_equal(dat_sat_unit(-5, DAT_FIXED_ONE / 2, NULL), -3);
+    /* just either side of a tie */
+    assert_int_equal(dat_sat_unit(1, DAT_FIXED_ONE / 2 + 1, NULL), 1); /* 0.50003 LSB */
+    assert_int_equal(dat_sat_unit(1, DAT_FIXED_ONE / 2 - 1, NULL), 0); /* 0.49997 LSB */
+    /* not exact products, fraction above 0.5: rounded up, not truncated */
+    assert_int_equal(dat_sat_unit(3, 3 * DAT_FIXED_ONE / 4, NULL), 2); /* 2.25 -> 2 */
+    assert_int_equal(dat_sat_unit(7, 3 * DAT_FIXED_ONE / 4, NULL), 5); /* 5.25 -> 5 */
+    assert_int_equal(dat_sat_unit(1, 3 * DAT_FIXED_ONE / 4, NULL), 1); /* 0.75 -> 1 */
+    assert_int_equal(dat_sat_unit(DAT_R(0.01), 655520, NULL), 6562); /* 328 LSB * 20.00488: 6561.60 LSB */
+    /* the clamp edge: |a g| just below, at and above 2^30 LSB^2 (= 1.0) */
+    assert_int_equal(dat_sat_unit(DAT_FIXED_ONE - 1, DAT_FIXED_ONE, NULL), DAT_FIXED_ONE - 1);
+    assert_int_equal(dat_sat_unit(DAT_FIXED_ONE, DAT_FIXED_ONE, NULL), DAT_FIXED_ONE);
+    assert_int_equal(dat_sat_unit(DAT_FIXED_ONE + 1, DAT_FIXED_ONE, NULL), DAT_FIXED_ONE);
+    assert_int_equal(dat_sat_unit(2 * DAT_FIXED_ONE - 1, DAT_FIXED_ONE / 2, NULL), DAT_FIXED_ONE); /* 32767.5 */
+    assert_int_equal(dat_sat_unit(2 * DAT_FIXED_ONE - 3, DAT_FIXED_ONE / 2, NULL), DAT_FIXED_ONE - 1); /* 32766.5 */
+    assert_int_equal(dat_sat_unit(-(2 * DAT_FIXED_ONE - 1), DAT_FIXED_ONE / 2, NULL), -DAT_FIXED_ONE);
+    /* a grid of small operands (every rounding case) and the boundary layer's 1/eps */
+    for (dat_real_t a = -300; a <= 300; ++a) {
+        for (dat_real_t g = 0; g <= 3 * DAT_FIXED_ONE; g += 997) {
+            check_sat_unit_exact(a, g);
+        }
+        check_sat_unit_exact(a, DAT_FIXED_ONE / 2);
+        check_sat_unit_exact(a, 655520); /* 1/R(0.05) */
+        check_sat_unit_exact(a, dat_recip(DAT_R(0.07), NULL));
+    }
+    static const dat_real_t big[] = {0, 1, DAT_FIXED_ONE, DAT_FIXED_MAX - 1, DAT_FIXED_MAX};
+    for (size_t i = 0; i < sizeof big / sizeof big[0]; ++i) {
+        for (size_t j = 0; j < sizeof big / sizeof big[0]; ++j) {
+            check_sat_unit_exact(big[i], big[j]);
+        }
+    }
+    uint64_t rng = 0x2545f4914f6cdd1du;
+    for (int i = 0; i < 20000; ++i) {
+        const uint64_t r = unit_rng_next(&rng);
+        /* |a| up to 2^(r % 31), g up to 2^16 LSB: both sides of the clamp */
+        const dat_real_t a = (dat_real_t)((r >> 8) % ((uint64_t)1 << (r % 31))) * ((r & 128) ? -1 : 1);
+        const dat_real_t g = (dat_real_t)((r >> 40) % ((uint64_t)1 << 21));
+        check_sat_unit_exact(a, g);
+    }
+}
+#endif
 
 /* --------------------------------------------- counting through the core */
 
@@ -830,6 +974,8 @@ int main(void)
         cmocka_unit_test(test_from_double_saturates),
         cmocka_unit_test(test_add_sub_carry_edges),
         cmocka_unit_test(test_mul_ties_and_saturation),
+        cmocka_unit_test(test_recip_rounding),
+        cmocka_unit_test(test_sat_unit_rounding),
 #else
         cmocka_unit_test(test_from_double_range),
 #endif
