@@ -3,7 +3,9 @@
 #   make numerics-build             build/numerics[-san]/<arith>/dat-numerics, arith = double float fixed
 #   make test-numerics              both paper scenarios, full duration, every arithmetic: the
 #                                   maxima of every stored quantity against the documented ranges
-#                                   (docs/fixed-point.md, JSON block), 0 saturations in fixed point
+#                                   (docs/fixed-point.md, JSON block and ranges table), the fixed
+#                                   build's formats against the document's, 0 saturations in fixed
+#                                   point; then test_check_ranges.py (altered documents are refused)
 #   make numerics-bl-sweep          the boundary-layer eps sweep of docs/boundary-layer.md
 #                                   (case 1, every arithmetic) -> build/numerics/bl-sweep.txt
 #   make test-numerics-bl           the boundary-layer acceptance (issue 3, 4): paper-case1-bl.scn
@@ -41,6 +43,8 @@ test-numerics: $(NUM_BINS)
 	@set -e; for a in $(NUM_ARITHS); do for s in $(NUM_SCNS); do \
 	    $(NUM_DIR)/$$a/dat-numerics sil/scenarios/$$s.scn --json $(NUM_DIR)/$$s-$$a.json; done; done
 	$(NUM_PY) tests/numerics/check_ranges.py docs/fixed-point.md \
+	    $(foreach a,$(NUM_ARITHS),$(foreach s,$(NUM_SCNS),$(NUM_DIR)/$(s)-$(a).json))
+	$(NUM_PY) tests/numerics/test_check_ranges.py docs/fixed-point.md \
 	    $(foreach a,$(NUM_ARITHS),$(foreach s,$(NUM_SCNS),$(NUM_DIR)/$(s)-$(a).json))
 
 TEST_TARGETS += test-numerics

@@ -9,7 +9,8 @@
  *
  * The loop is the lockstep SIL's (README "Step protocol", sil/batch_main.c):
  * per step k, plant_measure; every agent's sensors (sil/plant.c) converted
- * with dat_from_double, dat_filter_output_keep -> w_i(k); then every agent's
+ * with dat_from_double (x_i, v_i, r_i, v_i^r for Algorithm 2 only, as in
+ * the ports), dat_filter_output_keep -> w_i(k); then every agent's
  * dat_step with its neighbours' w_j(k) of the same step (through double, as
  * on the wire); u_i(k) -> dat_to_double -> the plant; plant_advance.
  *
@@ -33,7 +34,12 @@
  *
  * Output: one JSON object (stdout, or FILE): scenario, arith, eps, dt, dt_mode,
  * steps, max_pos_err, max_vel_err (plant.c, final window), max_sum_drift,
- * saturations (sum over agents), and "max" / "max_tail": quantity -> max |v|.
+ * saturations (sum over agents), fixed_format (the fixed build's formats:
+ * fraction bits, LSB and largest value of dat_real_t, dat_dt_t and
+ * dat_relpos_t; null in float and double), "max" / "max_tail": quantity ->
+ * max |v| of what the agent stores (including the configuration: gain = the
+ * largest gain, dt, eps, inv_eps), and "unconverted_max" / "_tail": the
+ * plant's x, v, r, v^r where the algorithm does not read them (Algorithm 1).
  * Exit 0 ok, 1 bad arguments/scenario, 2 core error, 3 recomputation mismatch.
  */
 #include <errno.h>
@@ -53,6 +59,7 @@ enum {
     Q_Y, Q_ALPHA_Y, Q_DW, Q_DW_SUM, Q_BETA_DW, Q_BETA_W, Q_SWITCH_SUM, Q_GAMMA_SGN,
     Q_KAPPA_R, Q_KAPPA_VR, Q_POS_ERR, Q_VEL_ERR, Q_KAPPA_EX, Q_KAPPA_EV,
     Q_U_PARTIAL, Q_UPSILON_DOT, Q_UPSILON_DOT_PARTIAL, Q_DT_UPSILON_DOT,
+    Q_GAIN, Q_DT, Q_EPS, Q_INV_EPS,         /* configuration, constant over the run */
     Q_COUNT
 };
 static const char *const q_name[Q_COUNT] = {
@@ -61,6 +68,7 @@ static const char *const q_name[Q_COUNT] = {
     "y", "alpha_y", "dw", "dw_sum", "beta_dw", "beta_w", "switch_sum", "gamma_sgn",
     "kappa_r", "kappa_vr", "pos_minus_r", "vel_minus_vr", "kappa_ex", "kappa_ev",
     "u_partial", "upsilon_dot", "upsilon_dot_partial", "dt_upsilon_dot",
+    "gain", "dt", "eps", "inv_eps",
 };
 /* Quantities of one algorithm only (-1 = both). */
 static const int q_alg[Q_COUNT] = {
@@ -69,7 +77,13 @@ static const int q_alg[Q_COUNT] = {
     -1, -1, 1, 1, 1, 2, -1, -1,
     2, 2, 2, 2, 2, 2,
     -1, -1, -1, -1,
+    -1, -1, -1, -1,
 };
+/* The sensed own state x_i, v_i, r_i, v_i^r: read by Algorithm 2 only, and
+ * converted by the ports (dat_port_posix.c, dat_cm_task.c, batch_main.c) and
+ * here for it only.  Under Algorithm 1 their maxima are the plant's, written
+ * as "unconverted_max" instead of "max": no stored quantity of the agent. */
+static int q_plant_state(int q) { return q == Q_POS || q == Q_VEL || q == Q_R || q == Q_VR; }
 
 static double g_max[Q_COUNT], g_max_tail[Q_COUNT];
 static int g_in_tail;
@@ -81,6 +95,18 @@ static void rec(int q, dat_real_t v)
         g_max[q] = a;
     }
     if (g_in_tail && a > g_max_tail[q]) {
+        g_max_tail[q] = a;
+    }
+}
+
+/* A configuration value: the same over the whole run (and its tail). */
+static void rec_const(int q, double v)
+{
+    const double a = fabs(v);
+    if (a > g_max[q]) {
+        g_max[q] = a;
+    }
+    if (a > g_max_tail[q]) {
         g_max_tail[q] = a;
     }
 }
@@ -322,6 +348,17 @@ int main(int argc, char **argv)
         for (int k = 0; k < g_scn.p; ++k) {
             rec(Q_UPSILON, ag[i].upsilon[k]);
         }
+        /* the stored configuration: gains (kappa only where Algorithm 2 uses
+         * it), the period in its own format, eps and 1/eps (0: sgn) */
+        rec_const(Q_GAIN, dat_to_double(ag[i].cfg.alpha));
+        rec_const(Q_GAIN, dat_to_double(ag[i].cfg.beta));
+        rec_const(Q_GAIN, dat_to_double(ag[i].cfg.gamma));
+        if (c.algorithm == DAT_ALG2_INI_FREE) {
+            rec_const(Q_GAIN, dat_to_double(ag[i].cfg.kappa));
+        }
+        rec_const(Q_DT, dat_dt_to_double(ag[i].dt));
+        rec_const(Q_EPS, dat_to_double(ag[i].cfg.boundary_eps));
+        rec_const(Q_INV_EPS, dat_to_double(ag[i].inv_eps));
     }
     plant_t pl;
     plant_init(&pl, &g_scn, pa);
@@ -365,10 +402,12 @@ int main(int argc, char **argv)
                     s->rel_pos[j][k] = dat_relpos_from_double(rp[j][k]);
                     rec_d(Q_REL_POS, dat_relpos_to_double(s->rel_pos[j][k]));
                 }
-                s->pos[k] = dat_from_double(pos[k]);
-                s->vel[k] = dat_from_double(vel[k]);
-                s->r[k] = dat_from_double(r[k]);
-                s->vr[k] = dat_from_double(vr[k]);
+                if (g_scn.algorithm == DAT_ALG2_INI_FREE) { /* as the ports: Algorithm 1 does not read them */
+                    s->pos[k] = dat_from_double(pos[k]);
+                    s->vel[k] = dat_from_double(vel[k]);
+                    s->r[k] = dat_from_double(r[k]);
+                    s->vr[k] = dat_from_double(vr[k]);
+                }
                 s->ar[k] = dat_from_double(ar[k]);
                 rec(Q_AR, s->ar[k]);
             }
@@ -441,17 +480,37 @@ int main(int argc, char **argv)
     fprintf(f, "  \"final_pos_err\": %.17g,\n  \"final_vel_err\": %.17g,\n", final_pos_err, final_vel_err);
     fprintf(f, "  \"saturations\": %lu,\n  \"nonfinite\": %d,\n  \"tail_from_s\": %.17g,\n", sat, pl.nonfinite,
             tail);
-    for (int pass = 0; pass < 2; ++pass) {
-        fprintf(f, "  \"%s\": {", pass == 0 ? "max" : "max_tail");
+    /* The build's formats (dat_fixed.h), which docs/fixed-point.md states and
+     * tests/numerics/check_ranges.py compares with it; null in float/double. */
+#if defined(DAT_ARITH_FIXED)
+    fprintf(f,
+            "  \"fixed_format\": {\n    \"fraction_bits\": %d,\n    \"lsb\": %.17g,\n"
+            "    \"max_representable\": %.17g,\n    \"dt_fraction_bits\": %d,\n    \"dt_lsb\": %.17g,\n"
+            "    \"relpos_fraction_bits\": %d,\n    \"relpos_lsb\": %.17g,\n"
+            "    \"relpos_max_representable\": %.17g\n  },\n",
+            DAT_FIXED_FRAC, DAT_FIXED_LSB, dat_to_double(DAT_FIXED_MAX), DAT_FIXED_DT_FRAC, DAT_FIXED_DT_LSB,
+            DAT_FIXED_RELPOS_FRAC, DAT_FIXED_RELPOS_LSB, dat_relpos_to_double(DAT_FIXED_MAX));
+#else
+    fprintf(f, "  \"fixed_format\": null,\n");
+#endif
+    /* passes: max, max_tail (what the agent stores); unconverted_max(_tail):
+     * the plant's x, v, r, v^r under Algorithm 1, which no port converts */
+    static const char *const section[4] = {"max", "max_tail", "unconverted_max", "unconverted_max_tail"};
+    for (int pass = 0; pass < 4; ++pass) {
+        fprintf(f, "  \"%s\": {", section[pass]);
         int first = 1;
         for (int q = 0; q < Q_COUNT; ++q) {
             if (q_alg[q] != -1 && q_alg[q] != g_scn.algorithm) {
                 continue;
             }
-            fprintf(f, "%s\n    \"%s\": %.9g", first ? "" : ",", q_name[q], pass == 0 ? g_max[q] : g_max_tail[q]);
+            const int stored = !q_plant_state(q) || g_scn.algorithm == DAT_ALG2_INI_FREE;
+            if (stored != (pass < 2)) {
+                continue;
+            }
+            fprintf(f, "%s\n    \"%s\": %.9g", first ? "" : ",", q_name[q], (pass % 2 == 0) ? g_max[q] : g_max_tail[q]);
             first = 0;
         }
-        fprintf(f, "\n  }%s\n", pass == 0 ? "," : "");
+        fprintf(f, "%s}%s\n", first ? "" : "\n  ", pass < 3 ? "," : "");
     }
     fprintf(f, "}\n");
     if (f != stdout && fclose(f) != 0) {
