@@ -7,9 +7,14 @@
  * +-65535.99997.  The format was chosen by the range analysis in
  * docs/fixed-point.md: the largest value the paper's scenarios produce is
  * |u| = 48051 (case 1, step 0), which needs 16 integer bits; everything else
- * gets the remaining 15 fraction bits.  -DDAT_FIXED_FRAC=n (8..24) selects
- * another binary point for other scenarios; the whole core follows.  The
- * control period has its own format, dat_dt_t = Q0.31 (below), used in the
+ * gets the remaining 15 fraction bits.  Only this default is verified: the
+ * code is written for -DDAT_FIXED_FRAC=n (it compiles for 8..24, the #error
+ * below), but nothing builds or tests another n (the unit tests' edge values
+ * are Q16.15's and fail for other n, and make test-numerics refuses a build
+ * whose formats differ from docs/fixed-point.md's); another binary point needs
+ * its analysis and tests first.  Likewise -DDAT_FIXED_DT_FRAC (only 31 is
+ * built); -DDAT_FIXED_RELPOS_FRAC is tested for 15, 20 and 23 (mk/fixed.mk).
+ * The control period has its own format, dat_dt_t = Q0.31 (below), used in the
  * one product dt * d/dt ups (dat_mul_dt), and so have the sensed relative
  * positions, dat_relpos_t = Q11.20 by default (5 bits finer than dat_real_t,
  * -DDAT_FIXED_RELPOS_FRAC=n, DAT_FIXED_FRAC..30; below).
