@@ -480,10 +480,11 @@ def test_summary_errors_are_the_maxima_recomputed_from_the_trajectory(small_scen
     as the README defines them: the maxima over the final error_window of
     max_i ||x_i - avg r||_inf and max_i ||v_i - avg v^r||_inf. The window is the
     last error_window / dt steps and the final state; the step just before it
-    must not count."""
+    must not count. error_window = 0.102 s is 101.99999999999999 periods in
+    floating point: the window has 102 (truncating it lost one and passed)."""
     # tolerances the run meets (batch-alg2 misses the defaults), so that tightening one must fail it
     scn = scenario_variant(small_scenarios[name], tmp_path / "t1.scn", truth_every="1", pos_tol="100",
-                           vel_tol="100")
+                           vel_tol="100", error_window="0.102")
     out = tmp_path / "run"
     run_batch(BIN, scn, out)
     s = summary(out)
@@ -509,6 +510,8 @@ def test_summary_errors_are_the_maxima_recomputed_from_the_trajectory(small_scen
     assert s["max_pos_err"] == pytest.approx(max(e[0] for e in window), rel=1e-9, abs=1e-15)
     assert s["max_vel_err"] == pytest.approx(max(e[1] for e in window), rel=1e-9, abs=1e-15)
     assert s["final_pos_err"] == pytest.approx(per_step[-1][0], rel=1e-9, abs=1e-15)
+    assert s["final_vel_err"] == pytest.approx(per_step[-1][1], rel=1e-9, abs=1e-15)
+    assert s["error_window_s"] == pytest.approx(0.102, abs=1e-15)
     assert s["error_window_done_s"] == pytest.approx(s["error_window_s"], abs=1e-12)
     # dat_achieved needs both tolerances: the same run with one of them just below its figure fails
     for key, fig in (("pos_tol", "max_pos_err"), ("vel_tol", "max_vel_err")):
@@ -516,6 +519,16 @@ def test_summary_errors_are_the_maxima_recomputed_from_the_trajectory(small_scen
         run_batch(BIN, tight, tmp_path / key, "--no-log")
         st = summary(tmp_path / key)
         assert st["status"] == "ok" and st["dat_achieved"] is False, (key, st)
+
+
+def test_an_error_window_longer_than_the_run_is_the_whole_run(tmp_path):
+    """error_window = 5 s on a 1 s run: the errors are over the whole run, and
+    error_window_s says so (1, not the 5 asked for), as the README promises."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "w5.scn", error_window="5")
+    run_batch(BIN, scn, tmp_path / "run", "--no-log")
+    s = summary(tmp_path / "run")
+    assert s["status"] == "ok" and s["duration"] == 1
+    assert (s["error_window_s"], s["error_window_done_s"]) == (1, 1), s
 
 
 def test_a_run_stopped_before_its_window_has_no_errors(tmp_path):

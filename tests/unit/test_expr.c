@@ -118,6 +118,15 @@ static void test_documented_values(void **state)
         {"pow(2, -1)", 0.5},       {"1e3 + .5", 1000.5},    {"i/n", 0.3},           {"10 - 2 - 3", 5.0},
         {"8 / 4 / 2", 1.0},        {"1 + 2 * 3", 7.0},      {"sqrt(16) + exp(0)", 5.0},
         {"0.1*(sin(5*t) + mod(t,2))*i", 0.1 * (0.59847214410395655 + 0.5) * 3.0}, /* sin(2.5) */
+        /* every function at a worked-out value (t = 0.5; decimal expansions, not libm calls:
+         * a tan evaluated as atan, log as log10 or cos as sin passed the tests that only
+         * compared the evaluator with itself) */
+        {"sin(t)", 0.47942553860420301},   {"cos(t)", 0.87758256189037276},  {"tan(t)", 0.54630248984379051},
+        {"exp(1)", 2.7182818284590452},    {"log(2)", 0.69314718055994531},  {"sqrt(2)", 1.4142135623730951},
+        {"pi", 3.1415926535897932},        {"floor(2.7)", 2.0},              {"abs(-1.25)", 1.25},
+        {"pow(t, 3)", 0.125},              {"cos(5*t)", -0.80114361554693370}, /* cos(2.5) */
+        /* a unary minus in an exponent (right operand of ^) */
+        {"2^-1", 0.5},                     {"(t+1)^-1", 0.66666666666666667}, {"2^-t*4", 2.8284271247461901},
     };
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
         expr_t e;

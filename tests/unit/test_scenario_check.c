@@ -141,6 +141,47 @@ static void test_input_models(void **state)
     assert_string_equal(err, "s.scn:8: inputs: unknown input model 'zoh' (held, continuous)");
 }
 
+/* The plant's physics against closed forms: with u_i and a_i^r constant, the
+ * zero-order hold is exact, x = x0 + v0 t + u t^2/2, v = v0 + u t, and so are
+ * r, v^r (both input models).  A wrong coefficient of the hold (dt^2 for
+ * dt^2/2) kept sum x - sum r at 0 and passed every other test.  Also a^r at
+ * step 0 and at t_k of the 1-based agent number i. */
+static void test_plant_against_closed_forms(void **state)
+{
+    (void)state;
+    static plant_agent_t ag[SCN_MAX_AGENTS];
+    for (int cont = 0; cont <= 1; ++cont) {
+        char text[512];
+        snprintf(text, sizeof text,
+                 "%sduration = 1\nx0 = 0.5*i, 1\nv0 = i, -2\nr0 = -i, 3\nvr0 = 0.25, i\nar = 2*i, -1\n%s", HEAD,
+                 cont ? "inputs = continuous\n" : "");
+        assert_int_equal(parse(text), 0);
+        plant_t pl;
+        plant_init(&pl, &scn, ag);
+        for (int i = 0; i < scn.n; ++i) {
+            assert_true(ag[i].ar[0] == 2.0 * (i + 1) && ag[i].ar[1] == -1.0); /* step 0, i = id + 1 */
+            ag[i].u[0] = 3.0;
+            ag[i].u[1] = -(double)(i + 1);
+        }
+        while (pl.step < scn.steps) {
+            plant_advance(&pl);
+        }
+        const double t = pl.t;
+        for (int i = 0; i < scn.n; ++i) {
+            const double ii = i + 1;
+            const double x[2] = {0.5 * ii + ii * t + 1.5 * t * t, 1 - 2 * t - 0.5 * ii * t * t};
+            const double v[2] = {ii + 3 * t, -2 - ii * t};
+            const double r[2] = {-ii + 0.25 * t + ii * t * t, 3 + ii * t - 0.5 * t * t};
+            const double vr[2] = {0.25 + 2 * ii * t, ii - t};
+            for (int d = 0; d < 2; ++d) {
+                assert_true(fabs(ag[i].x[d] - x[d]) < 1e-12 && fabs(ag[i].v[d] - v[d]) < 1e-12);
+                assert_true(fabs(ag[i].r[d] - r[d]) < 1e-12 && fabs(ag[i].vr[d] - vr[d]) < 1e-12);
+            }
+            assert_true(ag[i].ar[0] == 2.0 * ii); /* at t_k too */
+        }
+    }
+}
+
 static void test_bytes_shown_as_hex(void **state)
 {
     (void)state;
@@ -186,6 +227,7 @@ int main(void)
         cmocka_unit_test(test_integrated_overflow),
         cmocka_unit_test(test_same_values_as_the_plant),
         cmocka_unit_test(test_input_models),
+        cmocka_unit_test(test_plant_against_closed_forms),
         cmocka_unit_test(test_bytes_shown_as_hex),
         cmocka_unit_test(test_line_endings),
     };
