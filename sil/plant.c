@@ -177,8 +177,10 @@ static void integrate_inputs_continuous(plant_t *pl)
             plant_agent_t *a = &pl->agents[i];
             a->ar_node[0][d] = ar[0][i];
             a->ar_node[1][d] = ar[1][i];
-            a->r[d] = a->r[d] + dt * a->vr[d] + 0.5 * dt * ((dt - s[0]) * ar[0][i] + (dt - s[1]) * ar[1][i]);
-            a->vr[d] = a->vr[d] + 0.5 * dt * (ar[0][i] + ar[1][i]);
+            /* each node's term scaled before the sum: a^r near DBL_MAX must not
+             * overflow a sum whose result is finite */
+            a->r[d] = a->r[d] + dt * a->vr[d] + (0.5 * dt * (dt - s[0]) * ar[0][i] + 0.5 * dt * (dt - s[1]) * ar[1][i]);
+            a->vr[d] = a->vr[d] + (0.5 * dt * ar[0][i] + 0.5 * dt * ar[1][i]);
         }
     }
 }
@@ -210,39 +212,41 @@ void plant_advance(plant_t *pl)
     }
 }
 
-/* Agent i's first non-finite input value of the current step, as a message. */
-static int input_error(const plant_t *pl, int i, char *err, size_t errlen)
+/* Agent i's non-finite input value of kind `what` at the current step, as a
+ * message: 0 and 1 a^r at the last period's first / second quadrature node
+ * (inputs = continuous; both before t_k), 2 a^r(t_k), 3 r or v^r at t_k
+ * overflowed.  Returns -1 with err set, or 0. */
+static int input_error(const plant_t *pl, int i, int what, char *err, size_t errlen)
 {
     const scenario_t *scn = pl->scn;
     const plant_agent_t *a = &pl->agents[i];
     const int line = scenario_key_line(scn, "ar");
     char where[160];
-    if (scn->inputs_continuous && pl->step > 0) {
-        /* the last period's quadrature nodes come before t_k */
+    if (what < 2) {
+        if (!scn->inputs_continuous || pl->step == 0) {
+            return 0;
+        }
         const double c = 0.5 - 0.28867513459481288225, tk = (double)(pl->step - 1) * scn->dt;
-        for (int m = 0; m < 2; ++m) {
-            for (int d = 0; d < scn->p; ++d) {
-                if (!isfinite(a->ar_node[m][d])) {
-                    snprintf(err, errlen,
-                             "%s:%d: ar: component %d is not finite at t = %.10g s (a quadrature node of step %ld's "
-                             "period, inputs = continuous) for agent %d (i = %d)",
-                             scn->path, line, d, tk + (m ? 1.0 - c : c) * scn->dt, pl->step - 1, i, i + 1);
-                    return -1;
-                }
+        for (int d = 0; d < scn->p; ++d) {
+            if (!isfinite(a->ar_node[what][d])) {
+                snprintf(err, errlen,
+                         "%s:%d: ar: component %d is not finite at t = %.10g s (a quadrature node of step %ld's "
+                         "period, inputs = continuous) for agent %d (i = %d)",
+                         scn->path, line, d, tk + (what ? 1.0 - c : c) * scn->dt, pl->step - 1, i, i + 1);
+                return -1;
             }
         }
+        return 0;
     }
     snprintf(where, sizeof where, "at t = %.10g s (step %ld) for agent %d (i = %d)", pl->t, pl->step, i, i + 1);
     for (int d = 0; d < scn->p; ++d) {
-        if (!isfinite(a->ar[d])) {
+        if (what == 2 && !isfinite(a->ar[d])) {
             snprintf(err, errlen, "%s:%d: ar: component %d is not finite %s", scn->path, line, d, where);
             return -1;
         }
-    }
-    /* a^r, r0 and v^r0 are finite here: a sum of finite values that is not
-     * finite has overflowed */
-    for (int d = 0; d < scn->p; ++d) {
-        if (!isfinite(a->r[d]) || !isfinite(a->vr[d])) {
+        /* a^r (at t_k and at the nodes), r0 and v^r0 are finite here: a sum of
+         * finite values that is not finite has overflowed */
+        if (what == 3 && (!isfinite(a->r[d]) || !isfinite(a->vr[d]))) {
             snprintf(err, errlen, "%s:%d: ar: the input %s (component %d), integrated from r0, vr0 and ar, overflows %s",
                      scn->path, line, isfinite(a->r[d]) ? "velocity v^r" : "position r", d, where);
             return -1;
@@ -268,9 +272,13 @@ int plant_check_inputs(const scenario_t *scn, char *err, size_t errlen)
             }
         }
         if (bad) {
-            for (int i = 0; i < n; ++i) {
-                if (input_error(&pl, i, err, errlen) != 0) {
-                    return -1;
+            /* the first in time: every agent's first node, then second node
+             * (inside the last period), then a^r(t_k), then r, v^r at t_k */
+            for (int what = 0; what < 4; ++what) {
+                for (int i = 0; i < n; ++i) {
+                    if (input_error(&pl, i, what, err, errlen) != 0) {
+                        return -1;
+                    }
                 }
             }
         }

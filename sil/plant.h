@@ -20,8 +20,10 @@
  *     t = 2, 4, ..., is integrated exactly): with s_m the nodes' offsets,
  *       v^r(k+1) = v^r(k) + dt/2 (a^r(s_1) + a^r(s_2)),
  *       r(k+1) = r(k) + dt v^r(k) + dt/2 ((dt - s_1) a^r(s_1) + (dt - s_2) a^r(s_2)),
- *     exact for a^r cubic within the period (the error over a run is O(dt^4);
- *     a jump inside a period costs O(dt) of it once).  The agents still sense
+ *     v^r exact for a^r cubic within the period, r for a^r quadratic (the
+ *     integrand (dt - s) a^r is then cubic; the error over a run is O(dt^4),
+ *     T dt^4 / 180 for a^r = t^3); a jump inside a period costs O(dt) of
+ *     it once.  The agents still sense
  *     a^r(t_k) (and r, v^r at t_k), so Algorithm 1 integrates the samples
  *     while the signal integrates the expression: README, "Finding: sampled
  *     a^r".  Costs two more evaluations of a^r per agent and step.

@@ -137,6 +137,21 @@ static void test_input_models(void **state)
     assert_int_equal(inputs("duration = 0.01\nar = log(0.5 - abs(sin(1000*pi*t))), 0\ninputs = continuous\n"), -1);
     assert_string_equal(err, "s.scn:8: ar: component 0 is not finite at t = 0.0002113248654 s (a quadrature node of "
                              "step 0's period, inputs = continuous) for agent 0 (i = 1)");
+    /* only the second node of step 5's period (t = 0.0052113) is not finite; and of two agents, the one
+     * whose non-finite value comes first in time is named (agent 1 at a node before agent 0 at t_6) */
+    assert_int_equal(inputs("duration = 0.01\nar = log(abs(t-0.00522)-0.00005), 0\ninputs = continuous\n"), -1);
+    assert_string_equal(err, "s.scn:8: ar: component 0 is not finite at t = 0.005211324865 s (a quadrature node of "
+                             "step 5's period, inputs = continuous) for agent 0 (i = 1)");
+    assert_int_equal(inputs("duration = 0.02\nar = log(abs(t-0.00575)-0.00005*max(0,1-abs(i-2))) + "
+                            "log(abs(t-0.006)+(i-1)), 0\ninputs = continuous\n"),
+                     -1);
+    assert_string_equal(err, "s.scn:8: ar: component 0 is not finite at t = 0.005788675135 s (a quadrature node of "
+                             "step 5's period, inputs = continuous) for agent 1 (i = 2)");
+    /* a^r near DBL_MAX: v^r = 1e308 t overflows at 1.798 s in both models (the sum of the two nodes'
+     * values overflowed at the first step) */
+    assert_int_equal(inputs("duration = 2\nar = 1e308, 0\ninputs = continuous\n"), -1);
+    assert_string_equal(err, "s.scn:8: ar: the input velocity v^r (component 0), integrated from r0, vr0 and ar, "
+                             "overflows at t = 1.798 s (step 1798) for agent 0 (i = 1)");
     assert_int_equal(parse(HEAD "ar = 0, 0\ninputs = zoh\n"), -1);
     assert_string_equal(err, "s.scn:8: inputs: unknown input model 'zoh' (held, continuous)");
 }
