@@ -994,6 +994,14 @@ def test_a_run_stopped_inside_its_error_window_says_how_much_it_covers(tmp_path)
     assert s["max_pos_err"] is not None
     line = subprocess.run([str(VENV_BIN / "dat-summary"), str(out)], capture_output=True, text=True, env=ENV)
     assert " window=0.20/0.50s " in line.stdout, line.stdout
+    # stopped at the window's first step (500): its errors are of that one state, not null
+    out = tmp_path / "o500"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--kill-agent", "1@500", timeout=60)
+    assert res.returncode == 1, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "agent died" and s["steps_done"] == 500, s
+    assert s["error_window_done_s"] == 0 and s["max_pos_err"] is not None and s["max_pos_err"] > 0, s
+    assert s["max_pos_err"] == s["final_pos_err"] and s["max_vel_err"] == s["final_vel_err"], s
 
 
 def test_a_merged_log_beyond_the_file_size_limit_is_log_incomplete(tmp_path):
