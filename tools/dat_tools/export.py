@@ -40,7 +40,9 @@ over the messages, empty where a variable-length array is shorter).  --utime
 adds the log timestamp (us) as the first column.
 
 Output goes to CSV (-o), or stdout (a closed pipe, as with `| head`, is not
-an error).  -o naming the log itself (or a link to it) is refused.
+an error).  -o naming the log itself (or a link to it) is refused; an -o
+that cannot be opened (its directory missing, a directory itself) is one
+error line naming it (exit 1), and nothing is created.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ from __future__ import annotations
 import argparse
 import collections
 import csv
+import errno
 import os
 import stat
 import struct
@@ -273,6 +276,17 @@ def _open_output(path):
         raise
 
 
+def _open_error(output, e):
+    """Why -o output could not be opened, without the temporary file's name
+    that mkstemp's error carries: "[Errno 2] No such file or directory (no
+    directory DIR)", "[Errno 21] Is a directory"."""
+    why = f"[Errno {e.errno}] {e.strerror}" if e.errno is not None and e.strerror else str(e)
+    parent = os.path.dirname(os.path.realpath(output)) or "."
+    if e.errno == errno.ENOENT and not os.path.isdir(parent):
+        return f"{why} (no directory {os.path.dirname(output) or parent})"
+    return why
+
+
 def summary_of_log(log):
     """What the summary.json next to log says of its run, for the checks:
     {"truth_every": the TRUTH stride (dat-sil's `truth_every`, dat-batch's
@@ -342,10 +356,13 @@ def _main(argv):
     # file, the old one kept if the export fails, no copy of the whole text in
     # memory). A device or a FIFO (/dev/null) is written as given: a rename
     # would replace it. stdout: written as it goes.
-    out, tmp = sys.stdout, None
+    out, tmp = (None if a.output else sys.stdout), None  # out: set once -o is open (stdout is not closed)
     try:
         if a.output:
-            out, tmp, real = _open_output(a.output)
+            try:
+                out, tmp, real = _open_output(a.output)
+            except OSError as e:  # named as given: not the temporary file, nor a symlink's target
+                raise ToolError(f"cannot write {a.output}: {_open_error(a.output, e)}") from None
         what = _export(a, events, out)
         if a.output:
             out.close()
@@ -359,7 +376,7 @@ def _main(argv):
     except OSError as e:
         raise ToolError(f"cannot write {a.output or 'stdout'}: {e}") from e
     finally:
-        if a.output and not out.closed:
+        if a.output and out is not None and not out.closed:
             try:
                 out.close()  # after a failed write, closing flushes the rest and fails again
             except OSError:

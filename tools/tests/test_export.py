@@ -485,3 +485,26 @@ def test_output_file_beyond_the_size_limit_is_one_line_and_no_temp_file(tmp_path
         assert r.stderr == f"dat-export: error: cannot write {tmp_path / 'o' / 'y.csv'}: [Errno 27] File too large\n", \
             r.stderr
         assert list((tmp_path / "o").iterdir()) == [], list((tmp_path / "o").iterdir())
+
+
+def test_an_output_that_cannot_be_opened_is_one_line_naming_it(tmp_path, dat):
+    """-o in a directory that does not exist, -o an existing directory, -o
+    under a regular file (with and without --channel): one line naming the -o
+    given (not the temporary file beside it), exit 1, nothing created. It was
+    that line and then three chained tracebacks ending in 'I/O operation on
+    closed file': the failed open left stdout as the output, which was closed."""
+    import sys
+
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20]))
+    (tmp_path / "adir").mkdir()
+    before = sorted(tmp_path.rglob("*"))
+    cases = [(tmp_path / "no" / "dir" / "x.csv", f"[Errno 2] No such file or directory (no directory {tmp_path / 'no' / 'dir'})"),
+             (tmp_path / "adir", "[Errno 21] Is a directory"),
+             (tmp_path / "log.lcm" / "x.csv", "[Errno 20] Not a directory")]
+    for out, why in cases:
+        for extra in ([], ["--channel", PREFIX + "TRUTH"]):
+            r = subprocess.run([sys.executable, "-B", "-m", "dat_tools.export", str(log), "-o", str(out)] + extra,
+                               capture_output=True, text=True)
+            assert (r.returncode, r.stderr, r.stdout) == (1, f"dat-export: error: cannot write {out}: {why}\n", ""), \
+                (out, extra, r.stderr)
+            assert sorted(tmp_path.rglob("*")) == before, (out, extra)
