@@ -195,24 +195,56 @@ def decode(reg, data: bytes):
         return cls, None
 
 
-def channel_messages(events, channel, reg):
+def message_position(ev, last_step=None):
+    """Where a message is, for messages: "log event N at byte B" (the event
+    number of its header in the log, and the header's offset; nothing for a
+    message heard live), and ", after step S" when the last good message
+    before it on its channel had a step."""
+    num, byte = getattr(ev, "num", None), getattr(ev, "byte", None)
+    where = " ".join(([f"log event {num}"] if num is not None else [])
+                     + ([f"at byte {byte}"] if byte is not None else []))
+    after = f"after step {last_step}" if last_step is not None else ""
+    return ", ".join(x for x in (where, after) if x)
+
+
+def undecodable_summary(bad, total, what="message"):
+    """The one warning line's text for the messages skipped as undecodable:
+    bad = [(index on the channel, position, why)]."""
+    first = "; ".join(f"{what} {k} ({pos}) {why}" if pos else f"{what} {k} {why}" for k, pos, why in bad[:3])
+    return (f"skipped {len(bad)} undecodable {what}(s) of {total}: {first}"
+            f"{' ...' if len(bad) > 3 else ''}")
+
+
+def channel_messages(events, channel, reg, salvage=False, warn=None, hint=""):
     """Yields (event, class, message) for every event on `channel`, decoded by
-    fingerprint; a message no generated type decodes is a ToolError (naming
-    the log, for events read by read_log)."""
-    count = 0
+    fingerprint.  A message no generated type decodes (an unknown fingerprint,
+    or a known one whose data do not decode) is a ToolError naming it: its
+    index on the channel, its log event number and byte, the step of the good
+    message before it (hint is added, e.g. how to skip it); with `salvage` it
+    is skipped, and when the channel is read to its end one line through
+    warn(message) counts the skipped ones and names the first.  Messages name
+    the log, for events read by read_log."""
     where = f"{events.path}: " if getattr(events, "path", None) is not None else ""
+    index, last_step, bad = 0, None, []
     for ev in events:
         if ev.channel != channel:
             continue
+        k, index = index, index + 1
         cls, msg = decode(reg, ev.data)
-        if cls is None:
-            raise ToolError(f"{where}channel {channel}: message {count} has unknown fingerprint "
-                            f"{bytes(ev.data[:8]).hex()} (not one of the generated dat types)")
-        if msg is None:
-            raise ToolError(f"{where}channel {channel}: message {count} has {type_name(cls)}'s fingerprint but does not "
-                            f"decode ({len(ev.data)} bytes: truncated or corrupt)")
-        count += 1
-        yield ev, cls, msg
+        if cls is not None and msg is not None:
+            if "step" in getattr(msg, "__slots__", ()):
+                last_step = msg.step
+            yield ev, cls, msg
+            continue
+        why = (f"unknown fingerprint {bytes(ev.data[:8]).hex()} (not one of the generated dat types)"
+               if cls is None else
+               f"{type_name(cls)}'s fingerprint but does not decode ({len(ev.data)} bytes: truncated or corrupt)")
+        pos = message_position(ev, last_step)
+        if not salvage:
+            raise ToolError(f"{where}channel {channel}: message {k}{f' ({pos})' if pos else ''} has {why}{hint}")
+        bad.append((k, pos, "has " + why))
+    if bad and warn is not None:
+        warn(f"{where}channel {channel}: {undecodable_summary(bad, index)}")
 
 
 def _plain(v):
@@ -273,7 +305,9 @@ def split_channel(channel: str):
     return m.group("prefix"), m.group("name")
 
 
-Event = collections.namedtuple("Event", "channel utime data")
+# num, byte: the event number in the log's event header and the header's
+# offset in the file (None for a message heard live), for messages.
+Event = collections.namedtuple("Event", "channel utime data num byte", defaults=(None, None))
 
 
 class LogEvents(list):
@@ -362,7 +396,8 @@ def read_log(path, warn=True, salvage=False):
                     if why is None:
                         a = off + _HDR.size
                         channel = bytes(buf[a:a + clen]).decode("utf-8", "replace")
-                        events.append(Event(channel, utime, bytes(buf[a + clen:a + clen + dlen])))
+                        events.append(Event(channel, utime, bytes(buf[a + clen:a + clen + dlen]),
+                                            _HDR.unpack_from(buf, off)[1], off))
                         off = a + clen + dlen
                         continue
                     nxt = _next_header(buf, off + 1, size)

@@ -32,12 +32,19 @@ must be at its step (the final state); a log without it (cut off after the
 run) is held to the summary.json of its run next to it instead, when that
 says status "ok": the last TRUTH must be at its steps_done.
 --allow-gaps turns missing steps into a warning (the rows present are written).
+A TRUTH that does not decode (data that do not fit dat.truth_t, or another
+fingerprint among the channel's dat.truth_t: a corrupt message) is an error
+naming it (its index on the channel, log event number and byte, the step of
+the TRUTH before it); --salvage --allow-gaps skips it with a warning (its row
+is then missing: --salvage alone still refuses).
 
 --channel CHAN exports every message of channel CHAN instead, decoded by its
 fingerprint against the generated types, one row per message in log order,
 with all fields flattened (arrays as name_i, name_i_j; columns from the union
 over the messages, empty where a variable-length array is shorter).  --utime
-adds the log timestamp (us) as the first column.
+adds the log timestamp (us) as the first column.  A message that does not
+decode is an error naming it, as for TRUTH; --salvage skips such messages
+(one warning line counts them) and exports the rest.
 
 Output goes to CSV (-o), or stdout (a closed pipe, as with `| head`, is not
 an error).  -o naming the log itself (or a link to it) is refused; an -o
@@ -67,6 +74,7 @@ from ._common import (
     infer_stride,
     load_dat_types,
     log_path,
+    message_position,
     msg_to_dict,
     read_log,
     run_main,
@@ -74,6 +82,7 @@ from ._common import (
     step_gaps,
     type_name,
     type_registry,
+    undecodable_summary,
 )
 
 TRUTH_FIELDS = ("x", "v", "r", "vr")
@@ -113,7 +122,7 @@ def decode_truth(dat, data):
 
 
 def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_from="", stride_run=None,
-                  end_step=None, end_run=None):
+                  end_step=None, end_run=None, salvage=False, hint=""):
     """The run's TRUTH messages, validated and sorted by step (see module doc).
     With allow_gaps, missing steps are reported through warn(message) instead
     of raising ToolError (dat-plot; dat-export --allow-gaps). stride_from: where
@@ -123,13 +132,20 @@ def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_
     end_step, end_run: the final step of a run that completed and that run's
     number (summary.json's steps_done and run, see summary_of_log): used when
     end_run is the log's run and the log has no EVENT "end" (lost in a cut).
+    A TRUTH that does not decode (data that do not fit dat.truth_t, or another
+    fingerprint on a channel that also has dat.truth_t: a corrupt one) is a
+    ToolError naming it (its index on the channel, log event and byte, the
+    step before it; hint added), or with salvage skipped: one line through
+    warn counts them, and the step it held is then missing (allow_gaps).
     Errors name the log (events.path of read_log's events)."""
     where = f"{events.path}: " if getattr(events, "path", None) is not None else ""
     dat = load_dat_types()
     fp = dat.truth_t._get_packed_fingerprint()
     msgs, channels, end_steps = [], set(), {}
     ev_fp = dat.event_t._get_packed_fingerprint()
-    problems, foreign = [], set()
+    problems, good = [], set()
+    index, last_step, bad = collections.Counter(), {}, []  # per TRUTH channel; bad: (channel, k, position, why)
+    foreign = {}  # TRUTH channel: the first fingerprint on it that is not dat.truth_t's
     for ev in events:
         prefix, name = split_channel(ev.channel)
         if name == "EVENT" and ev.data[:8] == ev_fp:
@@ -137,24 +153,42 @@ def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_
                 e = dat.event_t.decode(ev.data)
             except Exception as exc:
                 if warn is not None:
-                    warn(f"channel {ev.channel}: an undecodable dat.event_t ({exc}); skipped")
+                    warn(f"channel {ev.channel}: an undecodable dat.event_t ({message_position(ev)}: {exc}); "
+                         "skipped")
                 continue
             if e.kind == "end":
                 end_steps[(prefix, e.run)] = e.step
         if name != "TRUTH":
             continue
-        if ev.data[:8] != fp:  # another system's channel of that name (a log of a shared bus)
-            if ev.channel not in foreign and warn is not None:
-                warn(f"channel {ev.channel}: its messages are not dat.truth_t (fingerprint "
-                     f"{bytes(ev.data[:8]).hex()}); skipped")
-            foreign.add(ev.channel)
+        k = index[ev.channel]
+        index[ev.channel] += 1
+        if ev.data[:8] != fp:  # another system's channel of that name (a log of a shared bus), or corrupt
+            fph = bytes(ev.data[:8]).hex()
+            foreign.setdefault(ev.channel, fph)
+            bad.append((ev.channel, k, message_position(ev, last_step.get(ev.channel)),
+                        f"has fingerprint {fph}, not dat.truth_t's"))
             continue
         try:
             m = decode_truth(dat, ev.data)
         except Exception as e:
-            raise ToolError(f"{where}channel {ev.channel}: undecodable dat.truth_t: {e}") from e
+            bad.append((ev.channel, k, message_position(ev, last_step.get(ev.channel)),
+                        f"does not decode as dat.truth_t ({len(ev.data)} bytes: truncated or corrupt: {e})"))
+            continue
+        good.add(ev.channel)
+        last_step[ev.channel] = m.step
         channels.add(prefix)
         msgs.append(m)
+    for c in sorted(set(foreign) - good):  # no dat.truth_t on it at all: another system's channel
+        if warn is not None:
+            warn(f"channel {c}: its messages are not dat.truth_t (fingerprint {foreign[c]}); skipped")
+    bad = [b for b in bad if b[0] in good]
+    for c in sorted({c for c, *_ in bad}):
+        mine = [(k, pos, why) for ch, k, pos, why in bad if ch == c]
+        if not salvage:
+            k, pos, why = mine[0]
+            raise ToolError(f"{where}channel {c}: TRUTH message {k}{f' ({pos})' if pos else ''} {why}{hint}")
+        if warn is not None:
+            warn(f"{where}channel {c}: {undecodable_summary(mine, index[c], 'TRUTH message')}")
     if not msgs:
         if not events and getattr(events, "path", None) is not None:
             raise ToolError(f"{where}empty file (0 bytes): no TRUTH messages")
@@ -224,14 +258,20 @@ def _cell(v):
     return fmt_float(v)
 
 
-def write_channel_csv(events, channel, out, with_utime=False):
+def write_channel_csv(events, channel, out, with_utime=False, salvage=False, warn=None):
+    """Writes channel's messages as CSV to out; returns how many.  An
+    undecodable message is an error naming it, or with salvage skipped (one
+    line through warn counts them)."""
     reg = type_registry()
     rows, cols, seen, tname = [], [], set(), None
-    for ev, cls, m in channel_messages(events, channel, reg):
+    for ev, cls, m in channel_messages(events, channel, reg, salvage=salvage, warn=warn,
+                                       hint=" (--salvage skips undecodable messages and exports the rest)"):
         if tname is None:
             tname = type_name(cls)
         elif tname != type_name(cls):
-            raise ToolError(f"channel {channel}: mixed types {tname} and {type_name(cls)}")
+            where = f"{events.path}: " if getattr(events, "path", None) is not None else ""
+            raise ToolError(f"{where}channel {channel}: mixed types {tname} and {type_name(cls)} "
+                            f"({message_position(ev)}; {len(rows)} messages before it)")
         flat = flatten(msg_to_dict(m))
         if with_utime:
             flat.insert(0, ("utime", ev.utime))
@@ -241,6 +281,9 @@ def write_channel_csv(events, channel, out, with_utime=False):
                 cols.append(k)
         rows.append(dict(flat))
     if not rows:
+        on = sum(ev.channel == channel for ev in events)
+        if on:
+            raise ToolError(f"no decodable messages on channel {channel} (all {on} undecodable)")
         have = sorted({ev.channel for ev in events})
         raise ToolError(f"no messages on channel {channel} (channels in the log: {', '.join(have) or 'none'})")
     w = csv.writer(out, lineterminator="\n")
@@ -338,7 +381,7 @@ def _main(argv):
     ap.add_argument("--utime", action="store_true", help="with --channel: add the log timestamp column")
     ap.add_argument("--allow-gaps", action="store_true",
                     help="missing TRUTH steps are a warning, not an error (the rows that exist are written)")
-    ap.add_argument("--salvage", action="store_true", help="skip damaged stretches of the log (a bad event header with whole events after it) with a warning each, instead of stopping there")
+    ap.add_argument("--salvage", action="store_true", help="skip damaged stretches of the log (a bad event header with whole events after it) with a warning each, instead of stopping there; also skip undecodable messages (TRUTH: only with --allow-gaps), one warning counting them")
     a = ap.parse_args(argv)
     if a.truth_every is not None and a.truth_every < 1:
         ap.error("--truth-every must be >= 1")
@@ -391,7 +434,7 @@ def _main(argv):
 def _export(a, events, buf):
     """Writes the CSV a asks for to buf; returns what was written, for the message."""
     if a.channel:
-        count = write_channel_csv(events, a.channel, buf, a.utime)
+        count = write_channel_csv(events, a.channel, buf, a.utime, salvage=a.salvage, warn=_warn)
         what = f"{count} messages of {a.channel}"
     else:
         every, source, run = a.truth_every, "", None
@@ -399,12 +442,19 @@ def _export(a, events, buf):
         if every is None:
             every, run = summ["truth_every"], summ["run"]
             source = " from summary.json" if every else ""
-        msgs = collect_truth(events, every, a.allow_gaps,
-                             warn=lambda m: print(f"dat-export: warning: {m}", file=sys.stderr), stride_from=source,
-                             stride_run=run, end_step=summ["end_step"], end_run=summ["run"])
+        # an undecodable TRUTH: skipped only with --salvage and --allow-gaps (its row is missing from the CSV)
+        hint = (" (--salvage skips it only with --allow-gaps: the CSV would lack that TRUTH's row)" if a.salvage
+                else " (--salvage --allow-gaps skips it: the CSV then lacks that TRUTH's row)")
+        msgs = collect_truth(events, every, a.allow_gaps, warn=_warn, stride_from=source,
+                             stride_run=run, end_step=summ["end_step"], end_run=summ["run"],
+                             salvage=a.salvage and a.allow_gaps, hint=hint)
         write_truth_csv(msgs, buf)
         what = f"{len(msgs)} TRUTH rows (steps {msgs[0].step}..{msgs[-1].step}, n={msgs[0].n}, p={msgs[0].dim})"
     return what
+
+
+def _warn(message):
+    print(f"dat-export: warning: {message}", file=sys.stderr)
 
 
 def main(argv=None):

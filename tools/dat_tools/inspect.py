@@ -28,6 +28,10 @@ as numbers, absent columns as null) for scripts and tests.
 
 --decode prints all fields of each message (arrays as lists) as one JSON
 object per line, in log order (non-finite numbers as "nan"/"inf"/"-inf").
+A message that does not decode (an unknown fingerprint, or data that do not
+fit its type) is an error naming it: its index on the channel, its log event
+number and byte, and the step of the message before it; with --salvage such
+messages are skipped, one warning line counting them, and the rest printed.
 
 --live subscribes to every channel on URL (default the LCM default group
 with ttl=0, udpm://239.255.76.67:7667?ttl=0; only ttl=0 is accepted, so
@@ -182,13 +186,24 @@ def describe(events, stats):
             f"starting {start.isoformat(timespec='microseconds')}\n")
 
 
-def decode_lines(events, channel, out, reg=None):
+def _warn(message):
+    print(f"dat-inspect: warning: {message}", file=sys.stderr)
+
+
+def decode_lines(events, channel, out, reg=None, salvage=False):
+    """Writes channel's messages as JSON lines to out; returns how many.  An
+    undecodable message is an error naming it, or with salvage skipped (one
+    warning line counts them)."""
     reg = reg or type_registry()
     count = 0
-    for _ev, _cls, msg in channel_messages(events, channel, reg):
+    for _ev, _cls, msg in channel_messages(events, channel, reg, salvage=salvage, warn=_warn,
+                                           hint=" (--salvage skips undecodable messages and decodes the rest)"):
         out.write(json.dumps(json_safe(msg_to_dict(msg)), allow_nan=False) + "\n")
         count += 1
     if count == 0:
+        on = sum(ev.channel == channel for ev in events)
+        if on:
+            raise ToolError(f"no decodable messages on channel {channel} (all {on} undecodable)")
         have = sorted({ev.channel for ev in events}, key=_chan_key)
         raise ToolError(f"no messages on channel {channel} (channels: {', '.join(have) or 'none'})")
     return count
@@ -268,7 +283,7 @@ def _main(argv):
     ap.add_argument("--live", action="store_true", help="listen on the LCM bus instead of reading a log")
     ap.add_argument("--url", default=DEFAULT_LCM_URL, help=f"with --live (default {DEFAULT_LCM_URL})")
     ap.add_argument("--seconds", type=float, default=5.0, metavar="S", help="with --live: how long (default 5)")
-    ap.add_argument("--salvage", action="store_true", help="skip damaged stretches of the log (a bad event header with whole events after it) with a warning each, instead of stopping there")
+    ap.add_argument("--salvage", action="store_true", help="skip damaged stretches of the log (a bad event header with whole events after it) with a warning each, instead of stopping there; with --decode, also skip the channel's undecodable messages (one warning counts them)")
     a = ap.parse_args(argv)
     if a.live == (a.log is not None):
         ap.error("give either LOG or --live")
@@ -291,7 +306,7 @@ def _main(argv):
         events = read_log(a.log, salvage=a.salvage)
     rc = 130 if getattr(events, "interrupted", False) else 0
     if a.decode:
-        decode_lines(events, a.decode, sys.stdout)
+        decode_lines(events, a.decode, sys.stdout, salvage=a.salvage)
         return rc
     stats = gather(events) if events else {}
     if a.json:  # the same keys for an empty log

@@ -39,6 +39,8 @@ u = w = 0 (no command exists for it); it is left out of filter/control plots.
 The title comes from RUN_DIR/summary.json when there is one of the log's run
 (its `run`); a completed run's steps_done there is the final TRUTH step when
 the log has lost its EVENT "end" (a warning, as for missing steps).
+A TRUTH that does not decode is an error naming it (its index, log event,
+byte and the step before it); --salvage skips it (a warning) and plots the rest.
 """
 
 from __future__ import annotations
@@ -445,7 +447,8 @@ def plot(path, out_dir=None, pdf=False, salvage=False):
     summ = summary_of_log(log)
     msgs = collect_truth(read_log(log, salvage=salvage), allow_gaps=True,
                          warn=lambda m: print(f"dat-plot: warning: {m} (plotted without them)", file=sys.stderr),
-                         end_step=summ["end_step"], end_run=summ["run"])
+                         end_step=summ["end_step"], end_run=summ["run"], salvage=salvage,
+                         hint=" (--salvage skips it and plots the rest)")
     run = Run(msgs)
     out = Path(out_dir) if out_dir else run_dir
     if out.exists() and not out.is_dir():
@@ -496,7 +499,7 @@ def _main(argv):
     ap.add_argument("path", metavar="LOG|DIR", help="log.lcm or the run directory holding it")
     ap.add_argument("--pdf", action="store_true", help="PDF instead of PNG")
     ap.add_argument("--out", metavar="DIR", help="output directory (default: the run directory)")
-    ap.add_argument("--salvage", action="store_true", help="skip damaged stretches of the log (a bad event header with whole events after it) with a warning each, instead of stopping there")
+    ap.add_argument("--salvage", action="store_true", help="skip damaged stretches of the log (a bad event header with whole events after it) with a warning each, instead of stopping there; also skip TRUTH messages that do not decode, one warning counting them")
     a = ap.parse_args(argv)
     files = plot(a.path, a.out, a.pdf, a.salvage)
     print(f"dat-plot: wrote {', '.join(str(f) for f in files)}", file=sys.stderr)

@@ -112,3 +112,43 @@ def write_truth_log(path, dat, recs, prefix=PREFIX, run=RUN, t0=1_700_000_000_00
     items += list(extra)
     items.sort(key=lambda it: it[0])
     return write_log(path, items)
+
+
+def patch_message(path, channel, index, patch):
+    """Corrupts, in place, the data of the index-th message of channel in the
+    lcm-logger log at path (its length kept, so the log's framing stays whole):
+    patch(bytearray of the data) edits it.  Returns (its event number in the
+    log, the byte its event header starts at, its data before the change);
+    the log is walked here, by its 28-byte event headers."""
+    import struct
+    from types import SimpleNamespace
+
+    buf = bytearray(path.read_bytes())
+    off, k = 0, 0
+    while off < len(buf):
+        _sync, num, _utime, clen, dlen = struct.unpack_from(">4sqqii", buf, off)
+        a = off + 28 + clen
+        if buf[off + 28:a].decode() == channel:
+            if k == index:
+                data = bytearray(buf[a:a + dlen])
+                old = bytes(data)
+                patch(data)
+                assert len(data) == dlen
+                buf[a:a + dlen] = data
+                path.write_bytes(bytes(buf))
+                return SimpleNamespace(num=num, byte=off, data=old)
+            k += 1
+        off = a + dlen
+    raise AssertionError(f"{path}: no message {index} on {channel}")
+
+
+def set_truth_n(data, n=100000):
+    """patch_message's patch: dat.truth_t's n field (after the fingerprint, run, step, t) set to n."""
+    import struct
+
+    struct.pack_into(">i", data, 28, n)
+
+
+def flip_fingerprint(data):
+    """patch_message's patch: the fingerprint's first byte inverted (no generated type has it)."""
+    data[0] ^= 0xFF

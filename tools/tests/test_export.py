@@ -410,7 +410,7 @@ def test_errors_name_the_log(tmp_path, dat, capsys):
         (write_truth_log(tmp_path / "n0.lcm", dat, [dict(synthetic_records([0])[0], x=np.zeros((0, 2)))]), [],
          "TRUTH step 0: bad n=0"),
         (write_log(tmp_path / "junk.lcm", [(1, "X", b"\x01" * 16)]), ["--channel", "X"],
-         "channel X: message 0 has unknown fingerprint"),
+         "channel X: message 0 (log event 0 at byte 0) has unknown fingerprint"),
     ]
     for log, extra, what in cases:
         assert export.main([str(log)] + extra) == 1, log
@@ -508,3 +508,62 @@ def test_an_output_that_cannot_be_opened_is_one_line_naming_it(tmp_path, dat):
             assert (r.returncode, r.stderr, r.stdout) == (1, f"dat-export: error: cannot write {out}: {why}\n", ""), \
                 (out, extra, r.stderr)
             assert sorted(tmp_path.rglob("*")) == before, (out, extra)
+
+
+def test_an_undecodable_channel_message_is_named_and_salvage_exports_the_rest(tmp_path, dat, capsys):
+    """--channel: one message with a flipped fingerprint byte stopped the
+    export ('message 15 has unknown fingerprint', no position; --salvage did
+    not help). Now the error names its log event, byte and the step before it;
+    --salvage skips it (one warning line) and exports the other rows."""
+    from conftest import flip_fingerprint, patch_message
+
+    items = []
+    for k in range(30):
+        c = dat.command_t()
+        c.run, c.step, c.agent, c.dim = RUN, k, 0, 2
+        items.append((1000 + k, PREFIX + "COMMAND_0", c))
+    log = write_log(tmp_path / "log.lcm", items)
+    ev = patch_message(log, PREFIX + "COMMAND_0", 15, flip_fingerprint)
+    pos = f"message 15 (log event {ev.num} at byte {ev.byte}, after step 14) has unknown fingerprint"
+    out = tmp_path / "c.csv"
+    assert export.main([str(log), "--channel", PREFIX + "COMMAND_0", "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"dat-export: error: {log}: channel {PREFIX}COMMAND_0: {pos} ") and \
+        err.endswith("(--salvage skips undecodable messages and exports the rest)\n"), err
+    assert not out.exists()
+    assert export.main([str(log), "--channel", PREFIX + "COMMAND_0", "-o", str(out), "--salvage"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith(f"dat-export: warning: {log}: channel {PREFIX}COMMAND_0: skipped 1 undecodable "
+                             f"message(s) of 30: {pos} ") and len(err) == 2, err
+    rows = read_csv(out)
+    assert [int(r[rows[0].index("step")]) for r in rows[1:]] == [k for k in range(30) if k != 15]
+
+
+def test_an_undecodable_truth_is_named_and_skipped_only_with_salvage_and_allow_gaps(tmp_path, dat, capsys):
+    """A TRUTH whose n is 100000 (its data too short for that) failed with
+    'undecodable dat.truth_t: unpack requires a buffer of 24 bytes', naming
+    no message. Now its index, log event, byte and the step before it; the
+    CSV would lack its row, so --salvage alone still refuses and --salvage
+    --allow-gaps writes the rest (warnings: the skip, and the gap). A TRUTH
+    with a flipped fingerprint byte among dat.truth_t messages is corrupt too
+    (it was taken for another system's channel, then a 'missing TRUTH steps')."""
+    from conftest import flip_fingerprint, patch_message, set_truth_n
+
+    recs = synthetic_records(range(0, 60, 10))
+    for patch, why in ((set_truth_n, "does not decode as dat.truth_t (465 bytes: truncated or corrupt: "),
+                       (flip_fingerprint, "has fingerprint ")):
+        log = write_truth_log(tmp_path / "log.lcm", dat, recs)
+        ev = patch_message(log, PREFIX + "TRUTH", 2, patch)
+        pos = f"channel {PREFIX}TRUTH: TRUTH message 2 (log event {ev.num} at byte {ev.byte}, after step 10) {why}"
+        out = tmp_path / "t.csv"
+        for extra in ([], ["--salvage"], ["--allow-gaps"]):
+            assert export.main([str(log), "-o", str(out)] + extra) == 1, (why, extra)
+            err = capsys.readouterr().err
+            assert err.startswith(f"dat-export: error: {log}: {pos}") and err.count("\n") == 1, (extra, err)
+            assert "--allow-gaps" in err and not out.exists()
+        assert export.main([str(log), "-o", str(out), "--salvage", "--allow-gaps"]) == 0
+        err = capsys.readouterr().err.splitlines()
+        assert err[0].startswith(f"dat-export: warning: {log}: {pos.replace('TRUTH message 2', 'skipped 1 undecodable TRUTH message(s) of 6: TRUTH message 2')}"), err
+        assert "missing TRUTH steps: 1 gap(s)" in err[1] and "10->30" in err[1], err
+        assert [r[0] for r in read_csv(out)[1:]] == ["0.0", "0.01", "0.03", "0.04", "0.05"]
+        out.unlink()

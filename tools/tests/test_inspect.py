@@ -145,7 +145,7 @@ def test_a_truncated_message_of_a_known_type_is_named_as_such(tmp_path, dat, cap
     assert doc["channels"][PREFIX + "EVENT"]["type"] in ("dat.event_t+dat.event_t (undecodable)",
                                                           "dat.event_t (undecodable)+dat.event_t")
     assert di.main([str(log), "--decode", PREFIX + "EVENT"]) == 1
-    assert (f"channel {PREFIX}EVENT: message 0 has dat.event_t's fingerprint but does not decode (12 bytes: "
+    assert (f"channel {PREFIX}EVENT: message 0 (log event 0 at byte 0) has dat.event_t's fingerprint but does not decode (12 bytes: "
             "truncated or corrupt)") in capsys.readouterr().err
 
 
@@ -338,7 +338,8 @@ def test_a_run_directory_and_errors_that_name_the_log(tmp_path, dat, capsys):
     assert di.main([str(tmp_path)]) == 0
     assert capsys.readouterr().out == want
     assert di.main([str(tmp_path), "--decode", "JUNK"]) == 1
-    assert f"dat-inspect: error: {log}: channel JUNK: message 0 has unknown fingerprint" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"dat-inspect: error: {log}: channel JUNK: message 0 (log event " in err and ") has unknown fingerprint" in err
 
 
 @pytest.mark.parametrize("extra", [[], ["--decode", PREFIX + "TRUTH"], ["--json"]])
@@ -355,3 +356,41 @@ def test_stdout_that_cannot_be_written(tmp_path, dat, extra):
                            preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0)))
     assert r.returncode == 1 and r.stderr == "dat-inspect: error: cannot write stdout: [Errno 27] File too large\n", \
         r.stderr
+
+
+def _command_log(tmp_path, dat, steps=30):
+    items = []
+    for k in range(steps):
+        c = dat.command_t()
+        c.run, c.step, c.agent, c.dim = RUN, k, 0, 2
+        items.append((1000 + k, PREFIX + "COMMAND_0", c))
+        if k == 20:  # a known fingerprint whose data do not decode
+            items.append((1000 + k, PREFIX + "COMMAND_0", c.encode()[:20]))
+    return write_log(tmp_path / "log.lcm", items)
+
+
+def test_an_undecodable_message_is_named_and_salvage_decodes_the_rest(tmp_path, dat, capsys):
+    """One corrupt message (a flipped fingerprint byte) ended --decode of the
+    whole channel ('message 15 has unknown fingerprint', exit 1), with no
+    position in the log, and --salvage did not help. Now the error names its
+    log event, byte and the step before it; --salvage skips the undecodable
+    ones (one warning line counts them) and prints the rest."""
+    from conftest import flip_fingerprint, patch_message
+
+    log = _command_log(tmp_path, dat)
+    ev = patch_message(log, PREFIX + "COMMAND_0", 15, flip_fingerprint)
+    assert di.main([str(log), "--decode", PREFIX + "COMMAND_0"]) == 1
+    cap = capsys.readouterr()
+    assert cap.err.startswith(f"dat-inspect: error: {log}: channel {PREFIX}COMMAND_0: message 15 (log event {ev.num} "
+                              f"at byte {ev.byte}, after step 14) has unknown fingerprint "), cap.err
+    assert f"(--salvage skips undecodable messages and decodes the rest)\n" in cap.err
+    assert [json.loads(x)["step"] for x in cap.out.splitlines()] == list(range(15))
+    assert di.main([str(log), "--decode", PREFIX + "COMMAND_0", "--salvage"]) == 0
+    cap = capsys.readouterr()
+    assert [json.loads(x)["step"] for x in cap.out.splitlines()] == [k for k in range(30) if k != 15]
+    lines = cap.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        f"dat-inspect: warning: {log}: channel {PREFIX}COMMAND_0: skipped 2 undecodable message(s) of 31: "
+        f"message 15 (log event {ev.num} at byte {ev.byte}, after step 14) has unknown fingerprint "), lines
+    assert "; message 21 (log event " in lines[0] and (
+        ", after step 20) has dat.command_t's fingerprint but does not decode (20 bytes") in lines[0], lines

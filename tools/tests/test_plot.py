@@ -361,3 +361,25 @@ def test_a_run_directory_without_a_log_is_named_as_such(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"{tmp_path / 'nolog' / 'log.lcm'}: no such log file (the directory {tmp_path / 'nolog'} has no log.lcm)" \
         in err, err
+
+
+def test_an_undecodable_truth_is_named_and_salvage_plots_the_rest(run_dir, capsys):
+    """A TRUTH whose n is 100000 failed the plot with 'undecodable dat.truth_t:
+    unpack requires a buffer of 24 bytes', naming no message. Now its index,
+    log event, byte and the step before it (exit 1, nothing drawn); with
+    --salvage it is skipped with a warning and the rest are plotted."""
+    from conftest import PREFIX, patch_message, set_truth_n
+
+    log = run_dir / "log.lcm"
+    ev = patch_message(log, PREFIX + "TRUTH", 7, set_truth_n)
+    pos = (f"channel {PREFIX}TRUTH: TRUTH message 7 (log event {ev.num} at byte {ev.byte}, after step 60) "
+           "does not decode as dat.truth_t (")
+    assert plot.main([str(run_dir)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"dat-plot: error: {log}: {pos}") and err.endswith(
+        " (--salvage skips it and plots the rest)\n") and err.count("\n") == 1, err
+    assert not list(run_dir.glob("*.png"))
+    assert plot.main([str(run_dir), "--salvage"]) == 0
+    err = capsys.readouterr().err
+    assert f"dat-plot: warning: {log}: {pos.replace('TRUTH message 7', 'skipped 1 undecodable TRUTH message(s) of 151: TRUTH message 7')}" in err, err
+    assert all((run_dir / f"{name}.png").read_bytes()[:8] == PNG for name in plot.FIGURES)
