@@ -18,6 +18,20 @@
  * Stops on SIGINT/SIGTERM after draining what was already received, flushes
  * and closes the log, so that it reads to its end.
  *
+ * Receipt times: for a udpm:// URL the logger reads the socket itself
+ * (recvmmsg in its one thread, no liblcm receive thread) and stamps every
+ * event with the kernel's receive timestamp (SO_TIMESTAMPNS, CLOCK_REALTIME
+ * as liblcm's), however far behind it is.  liblcm 1.3.1 took the kernel's
+ * timestamp only for a receive buffer it had just allocated (its
+ * recv_utime still 0); a recycled buffer kept its old recv_utime, so the
+ * packet was stamped with the time its receive thread read it.  A logger
+ * that fell behind (the control tap at full speed on 2 cores) so wrote
+ * events stamped up to 0.7 s late, mixed with exact ones whenever liblcm
+ * allocated new buffers: its own log was not in time order.  Datagrams the
+ * kernel dropped because the socket buffer was full (SO_RXQ_OVFL) are
+ * counted and reported on stderr at the end, --quiet or not.  Other URLs
+ * (file://, memq://, ...) still go through liblcm.
+ *
  * A write that fails (a full disk; a file size limit: SIGXFSZ is ignored,
  * so write(2) fails with EFBIG) ends the logger at once with exit 1 and
  * "dat-logger: cannot write FILE: REASON", so that dat-sil fails the run
@@ -26,8 +40,15 @@
  * what was still buffered is dropped (nothing is written after the cut).
  * A write error at the end (the last flush) is reported the same way.
  */
+#include <arpa/inet.h>
 #include <errno.h>
+#include <linux/sock_diag.h> /* SK_MEMINFO_DROPS */
+#include <netinet/in.h>
+#include <poll.h>
+#include <regex.h>
+#include <stdint.h>
 #include <stdio_ext.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
@@ -114,17 +135,16 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static void on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+static void log_event(int64_t utime, const char *channel, const void *data, size_t len)
 {
-    (void)user;
     lcm_eventlog_event_t ev;
     memset(&ev, 0, sizeof ev);
     ev.eventnum = g_events;
-    ev.timestamp = rbuf->recv_utime;
+    ev.timestamp = utime;
     ev.channellen = (int32_t)strlen(channel);
-    ev.datalen = (int32_t)rbuf->data_size;
+    ev.datalen = (int32_t)len;
     ev.channel = (char *)channel;
-    ev.data = rbuf->data;
+    ev.data = (void *)data;
     if (g_write_errno) {
         return; /* (the logger is stopping: see main) */
     }
@@ -136,6 +156,264 @@ static void on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *us
     g_events++;
     g_pos += (off_t)(4 + 8 + 8 + 4 + 4) + ev.channellen + ev.datalen;
     note_end();
+}
+
+static void on_message(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)user;
+    log_event(rbuf->recv_utime, channel, rbuf->data, rbuf->data_size);
+}
+
+/* ---- the udpm receiver: LCM's wire format read from the socket here ---- */
+
+#define LC02 0x4c433032u /* short message: magic, seqno, channel NUL, payload */
+#define LC03 0x4c433033u /* fragment: magic, seqno, size, offset, number, count, [channel NUL], data */
+#define RX_BATCH 64
+#define RX_PKT 65536
+#define MAX_CHANNEL 63
+#define NFRAG 16
+
+typedef struct {
+    int used;
+    struct sockaddr_in from;
+    uint32_t seqno, size, remaining;
+    uint16_t count;
+    uint64_t age;
+    char channel[MAX_CHANNEL + 1];
+    unsigned char *data;
+} frag_t;
+
+typedef struct {
+    int fd;
+    regex_t re;
+    uint32_t kernel_drops; /* SO_RXQ_OVFL: datagrams the socket dropped (buffer full) */
+    long bad;              /* not LCM, truncated, malformed */
+    uint64_t frag_age;
+    frag_t frag[NFRAG];
+    unsigned char (*buf)[RX_PKT];
+} udpm_rx_t;
+
+static uint32_t rd32(const unsigned char *p)
+{
+    uint32_t v;
+    memcpy(&v, p, 4);
+    return ntohl(v);
+}
+
+/* udpm://ADDR:PORT?opt=v&...: the group, the port, recv_buf_size; -1 if the
+ * URL is not udpm (liblcm then does the work) */
+static int udpm_parse(const char *url, struct in_addr *group, int *port, int *rcvbuf)
+{
+    if (strncmp(url, "udpm://", 7) != 0) {
+        return -1;
+    }
+    char host[256];
+    const char *a = url + 7, *q = strchr(a, '?');
+    size_t n = q ? (size_t)(q - a) : strlen(a);
+    if (n >= sizeof host) {
+        return -2;
+    }
+    memcpy(host, a, n);
+    host[n] = 0;
+    *port = 7667;
+    char *colon = strchr(host, ':');
+    if (colon) {
+        *colon = 0;
+        char *e;
+        long p = strtol(colon + 1, &e, 10);
+        if (e == colon + 1 || *e || p <= 0 || p > 65535) {
+            return -2;
+        }
+        *port = (int)p;
+    }
+    if (!host[0]) {
+        snprintf(host, sizeof host, "239.255.76.67");
+    }
+    if (inet_aton(host, group) == 0) {
+        return -2;
+    }
+    *rcvbuf = 0;
+    for (const char *o = q; o; o = strchr(o + 1, '&')) {
+        if (strncmp(o + 1, "recv_buf_size=", 14) == 0) {
+            *rcvbuf = atoi(o + 15);
+        }
+    }
+    return 0;
+}
+
+static int udpm_open(udpm_rx_t *u, struct in_addr group, int port, int rcvbuf)
+{
+    int one = 1;
+    u->fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (u->fd < 0) {
+        return -1;
+    }
+    struct sockaddr_in addr;
+    memset(&addr, 0, sizeof addr);
+    addr.sin_family = AF_INET;
+    addr.sin_addr = group; /* as liblcm: bound to the group, shared with every other listener */
+    addr.sin_port = htons((uint16_t)port);
+    struct ip_mreq mreq = {.imr_multiaddr = group, .imr_interface.s_addr = htonl(INADDR_ANY)};
+    if (setsockopt(u->fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one) != 0 ||
+        (rcvbuf > 0 && setsockopt(u->fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf) != 0) ||
+        setsockopt(u->fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) != 0 ||
+        setsockopt(u->fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) != 0 ||
+        bind(u->fd, (struct sockaddr *)&addr, sizeof addr) != 0 ||
+        setsockopt(u->fd, IPPROTO_IP, IP_ADD_MEMBERSHIP, &mreq, sizeof mreq) != 0) {
+        return -1;
+    }
+    u->buf = malloc(sizeof *u->buf * RX_BATCH);
+    return u->buf ? 0 : -1;
+}
+
+static void udpm_message(udpm_rx_t *u, int64_t utime, const char *channel, const void *data, size_t len)
+{
+    if (regexec(&u->re, channel, 0, NULL, 0) == 0) {
+        log_event(utime, channel, data, len);
+    }
+}
+
+/* one LC03 fragment (messages over 64 KB; none of the SIL's at n <= 100) */
+static void udpm_fragment(udpm_rx_t *u, const struct sockaddr_in *from, int64_t utime, const unsigned char *p,
+                          size_t len)
+{
+    if (len < 20) {
+        u->bad++;
+        return;
+    }
+    uint32_t seqno = rd32(p + 4), size = rd32(p + 8), off = rd32(p + 12);
+    uint16_t no = (uint16_t)((p[16] << 8) | p[17]), count = (uint16_t)((p[18] << 8) | p[19]);
+    const unsigned char *d = p + 20;
+    size_t dl = len - 20;
+    const char *channel = NULL;
+    if (no == 0) {
+        channel = (const char *)d;
+        size_t cl = strnlen(channel, dl);
+        if (cl == dl || cl > MAX_CHANNEL) {
+            u->bad++;
+            return;
+        }
+        d += cl + 1;
+        dl -= cl + 1;
+    }
+    if (size > (64u << 20) || count == 0 || off > size || dl > size - off) {
+        u->bad++;
+        return;
+    }
+    frag_t *f = NULL, *oldest = &u->frag[0];
+    for (int k = 0; k < NFRAG; ++k) {
+        frag_t *c = &u->frag[k];
+        if (c->used && c->seqno == seqno && c->from.sin_addr.s_addr == from->sin_addr.s_addr &&
+            c->from.sin_port == from->sin_port) {
+            f = c;
+            break;
+        }
+        if (!c->used || (oldest->used && c->age < oldest->age)) {
+            oldest = c;
+        }
+    }
+    if (f && f->size != size) {
+        free(f->data);
+        f->used = 0;
+        f = NULL;
+    }
+    if (!f) {
+        f = oldest; /* a message still incomplete when NFRAG newer ones started is given up */
+        free(f->used ? f->data : NULL);
+        memset(f, 0, sizeof *f);
+        f->data = malloc(size ? size : 1);
+        if (!f->data) {
+            return;
+        }
+        f->used = 1;
+        f->from = *from;
+        f->seqno = seqno;
+        f->size = size;
+        f->count = count;
+        f->remaining = count;
+        f->age = ++u->frag_age;
+    }
+    if (channel) {
+        snprintf(f->channel, sizeof f->channel, "%s", channel);
+    }
+    memcpy(f->data + off, d, dl);
+    if (--f->remaining == 0) {
+        if (f->channel[0]) {
+            udpm_message(u, utime, f->channel, f->data, f->size); /* stamped at its last fragment, as liblcm */
+        }
+        free(f->data);
+        f->used = 0;
+    }
+}
+
+/* Receives what is queued (waiting up to timeout_ms for the first datagram)
+ * and logs it; the number of datagrams read, or -1 on a socket error. */
+static int udpm_handle(udpm_rx_t *u, int timeout_ms)
+{
+    struct pollfd pf = {u->fd, POLLIN, 0};
+    int r = poll(&pf, 1, timeout_ms);
+    if (r <= 0) {
+        return r < 0 && errno != EINTR ? -1 : 0;
+    }
+    static struct mmsghdr mm[RX_BATCH];
+    static struct iovec iov[RX_BATCH];
+    static struct sockaddr_in from[RX_BATCH];
+    static char ctl[RX_BATCH][CMSG_SPACE(sizeof(struct timespec)) + CMSG_SPACE(sizeof(uint32_t)) + 64];
+    for (int k = 0; k < RX_BATCH; ++k) {
+        iov[k].iov_base = u->buf[k];
+        iov[k].iov_len = RX_PKT;
+        memset(&mm[k], 0, sizeof mm[k]);
+        mm[k].msg_hdr.msg_name = &from[k];
+        mm[k].msg_hdr.msg_namelen = sizeof from[k];
+        mm[k].msg_hdr.msg_iov = &iov[k];
+        mm[k].msg_hdr.msg_iovlen = 1;
+        mm[k].msg_hdr.msg_control = ctl[k];
+        mm[k].msg_hdr.msg_controllen = sizeof ctl[k];
+    }
+    r = recvmmsg(u->fd, mm, RX_BATCH, MSG_DONTWAIT, NULL);
+    if (r < 0) {
+        return (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) ? 0 : -1;
+    }
+    for (int k = 0; k < r; ++k) {
+        struct msghdr *h = &mm[k].msg_hdr;
+        int64_t utime = -1;
+        for (struct cmsghdr *c = CMSG_FIRSTHDR(h); c; c = CMSG_NXTHDR(h, c)) {
+            if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+                struct timespec ts;
+                memcpy(&ts, CMSG_DATA(c), sizeof ts);
+                utime = (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+            } else if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
+                uint32_t drops;
+                memcpy(&drops, CMSG_DATA(c), sizeof drops);
+                u->kernel_drops = drops; /* the socket's count so far */
+            }
+        }
+        if (utime < 0) { /* (no timestamp: cannot happen with SO_TIMESTAMPNS set) */
+            struct timespec ts;
+            clock_gettime(CLOCK_REALTIME, &ts);
+            utime = (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+        }
+        const unsigned char *p = u->buf[k];
+        size_t len = mm[k].msg_len;
+        if ((h->msg_flags & MSG_TRUNC) || len < 8) {
+            u->bad++;
+            continue;
+        }
+        if (rd32(p) == LC02) {
+            const char *channel = (const char *)p + 8;
+            size_t cl = strnlen(channel, len - 8);
+            if (cl == len - 8 || cl > MAX_CHANNEL) {
+                u->bad++;
+                continue;
+            }
+            udpm_message(u, utime, channel, p + 8 + cl + 1, len - 8 - cl - 1);
+        } else if (rd32(p) == LC03) {
+            udpm_fragment(u, &from[k], utime, p, len);
+        } else {
+            u->bad++;
+        }
+    }
+    return r;
 }
 
 int main(int argc, char **argv)
@@ -203,21 +481,46 @@ int main(int argc, char **argv)
         fprintf(stderr, "dat-logger: cannot write %s: %s\n", path, strerror(errno));
         return 1;
     }
-    lcm_t *lcm = lcm_create(full_url);
-    if (!lcm) {
-        fprintf(stderr, "dat-logger: cannot create LCM on %s\n", full_url);
+    static udpm_rx_t u;
+    struct in_addr group;
+    int port = 0, rcvbuf = 0;
+    const int own = udpm_parse(full_url, &group, &port, &rcvbuf);
+    lcm_t *lcm = NULL;
+    if (own == -2) {
+        fprintf(stderr, "dat-logger: bad URL %s\n", url);
         lcm_eventlog_destroy(g_log);
-        return 1;
+        return 2;
     }
-    lcm_subscription_t *sub = lcm_subscribe(lcm, channel, on_message, NULL);
-    if (!sub) {
-        fprintf(stderr, "dat-logger: cannot subscribe to '%s'\n", channel);
-        return 1;
+    if (own == 0) {
+        char re[600];
+        snprintf(re, sizeof re, "^(%s)$", channel); /* liblcm's subscription: the whole name */
+        if (regcomp(&u.re, re, REG_EXTENDED | REG_NOSUB) != 0) {
+            fprintf(stderr, "dat-logger: cannot subscribe to '%s' (not a regular expression)\n", channel);
+            lcm_eventlog_destroy(g_log);
+            return 1;
+        }
+        if (udpm_open(&u, group, port, rcvbuf) != 0) {
+            fprintf(stderr, "dat-logger: cannot listen on %s: %s\n", url, strerror(errno));
+            lcm_eventlog_destroy(g_log);
+            return 1;
+        }
+    } else {
+        lcm = lcm_create(full_url);
+        if (!lcm) {
+            fprintf(stderr, "dat-logger: cannot create LCM on %s\n", full_url);
+            lcm_eventlog_destroy(g_log);
+            return 1;
+        }
+        lcm_subscription_t *sub = lcm_subscribe(lcm, channel, on_message, NULL);
+        if (!sub) {
+            fprintf(stderr, "dat-logger: cannot subscribe to '%s'\n", channel);
+            return 1;
+        }
+        lcm_subscription_set_queue_capacity(sub, 1000000);
     }
-    lcm_subscription_set_queue_capacity(sub, 1000000);
     double last_flush = now_s();
     while (!g_stop && !g_write_errno) {
-        int r = lcm_handle_timeout(lcm, 50);
+        int r = lcm ? lcm_handle_timeout(lcm, 50) : udpm_handle(&u, 50);
         if (r < 0 && errno != EINTR) {
             fprintf(stderr, "dat-logger: LCM receive error\n");
             break;
@@ -229,7 +532,23 @@ int main(int argc, char **argv)
     }
     /* drain what liblcm already holds, then close the log cleanly */
     double t0 = now_s();
-    while (!g_write_errno && lcm_handle_timeout(lcm, 20) > 0 && now_s() - t0 < 2.0) {
+    while (!g_write_errno && (lcm ? lcm_handle_timeout(lcm, 20) : udpm_handle(&u, 20)) > 0 && now_s() - t0 < 2.0) {
+    }
+    if (!lcm) {
+        /* the socket's own count: drops after the last datagram read are in
+         * no datagram's SO_RXQ_OVFL */
+        uint32_t mi[SK_MEMINFO_VARS];
+        socklen_t ml = sizeof mi;
+        if (getsockopt(u.fd, SOL_SOCKET, SO_MEMINFO, mi, &ml) == 0 && ml > SK_MEMINFO_DROPS * sizeof mi[0] &&
+            mi[SK_MEMINFO_DROPS] > u.kernel_drops) {
+            u.kernel_drops = mi[SK_MEMINFO_DROPS];
+        }
+    }
+    if (!lcm && (u.kernel_drops || u.bad)) {
+        /* said even with --quiet: the log misses these */
+        fprintf(stderr, "dat-logger: %s: %lu datagram(s) dropped by the kernel (socket receive buffer full), "
+                        "%ld not LCM or malformed; the log misses them\n",
+                url, (unsigned long)u.kernel_drops, u.bad);
     }
     if (!g_write_errno) {
         flush_log();
@@ -240,12 +559,16 @@ int main(int argc, char **argv)
         long kept = cut_log();
         fprintf(stderr, "dat-logger: stopped; %s keeps the %ld whole events written\n", path, kept);
         lcm_eventlog_destroy(g_log); /* (stdio's buffer purged: writes nothing) */
-        lcm_destroy(lcm);
+        if (lcm) {
+            lcm_destroy(lcm);
+        }
         free(g_ends);
         return 1;
     }
     lcm_eventlog_destroy(g_log); /* (flushed: only closes) */
-    lcm_destroy(lcm);
+    if (lcm) {
+        lcm_destroy(lcm);
+    }
     free(g_ends);
     if (!quiet) {
         fprintf(stderr, "dat-logger: %ld events written to %s\n", g_events, path);

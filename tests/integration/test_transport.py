@@ -139,6 +139,105 @@ def test_log_control_records_the_step_traffic_with_lcm_logger(tmp_path, logger):
     export(out)
 
 
+def _lc02(channel: str, payload: bytes, seq: int) -> bytes:
+    import struct
+    return struct.pack(">II", 0x4C433032, seq) + channel.encode() + b"\0" + payload
+
+
+def _start_logger(tmp_path: Path, port: int):
+    """dat-logger alone on udpm://239.255.76.67:port?ttl=0, proven to record
+    (a first message is in its log); returns (proc, log path, sender socket)."""
+    import socket
+    import lcm
+    log = tmp_path / "alone.lcm"
+    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", "--flush-interval=10",
+                             f"--lcm-url=udpm://239.255.76.67:{port}?ttl=0", str(log)],
+                            stderr=subprocess.PIPE, text=True, env=ENV)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+    tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 10:
+        tx.sendto(_lc02("T_START", b"x", 0), ("239.255.76.67", port))
+        time.sleep(0.05)
+        if log.exists() and any(ev.channel == "T_START" for ev in lcm.EventLog(str(log), "r")):
+            return proc, log, tx
+    proc.kill()
+    pytest.fail("dat-logger did not start logging within 10 s")
+
+
+def test_logger_stamps_events_at_receipt_even_when_it_is_behind(tmp_path):
+    """dat-logger used liblcm 1.3.1's receive thread, which stamps a packet with
+    the kernel's receive time only in a receive buffer it has just allocated;
+    a recycled one (after its first 2000-odd packets) got the time the thread
+    read it. A logger that fell behind (the control tap at full speed) wrote
+    events stamped up to 0.7 s late, mixed with exact ones: SENSOR(k) after
+    TRUTH(k) in log.lcm and the log out of time order. Now every event carries
+    the kernel's receive timestamp: after 3000 messages, the logger is stopped
+    for 0.6 s while 200 more are sent, and each is stamped within 50 ms of when
+    it was sent, not when the logger got to it."""
+    import lcm
+    port = free_port_base(1)
+    proc, log, tx = _start_logger(tmp_path, port)
+    try:
+        for k in range(3000):  # past liblcm's pool of fresh receive buffers
+            tx.sendto(_lc02("T_WARM", b"w" * 100, k), ("239.255.76.67", port))
+            if k % 100 == 99:
+                time.sleep(0.01)
+        time.sleep(0.5)
+        sent = {}
+        os.kill(proc.pid, signal.SIGSTOP)  # (our own child)
+        try:
+            for k in range(200):
+                sent[k] = time.time()
+                tx.sendto(_lc02("T_LATE", k.to_bytes(4, "big"), 5000 + k), ("239.255.76.67", port))
+                time.sleep(0.001)
+            time.sleep(0.6)
+        finally:
+            os.kill(proc.pid, signal.SIGCONT)
+        time.sleep(0.5)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+        tx.close()
+    assert proc.returncode == 0, err
+    late = {int.from_bytes(ev.data, "big"): ev.timestamp / 1e6 for ev in lcm.EventLog(str(log), "r")
+            if ev.channel == "T_LATE"}
+    assert len(late) == 200, len(late)
+    lag = max(late[k] - sent[k] for k in late)
+    assert lag < 0.05, f"stamped up to {lag:.3f} s after it was sent"
+    stamps = [ev.timestamp for ev in lcm.EventLog(str(log), "r")]
+    assert len(stamps) >= 3200
+
+
+def test_logger_reports_datagrams_the_kernel_dropped(tmp_path):
+    """A stopped dat-logger's socket buffer (4 MiB) overflows: the kernel drops
+    datagrams, and dat-logger used to say nothing (the log just missed them).
+    Now it counts them (SO_RXQ_OVFL) and says so at the end, --quiet or not."""
+    import lcm
+    port = free_port_base(1)
+    proc, log, tx = _start_logger(tmp_path, port)
+    n = 20000
+    try:
+        os.kill(proc.pid, signal.SIGSTOP)  # (our own child)
+        try:
+            for k in range(n):
+                tx.sendto(_lc02("T_FLOOD", b"f" * 900, k), ("239.255.76.67", port))
+        finally:
+            os.kill(proc.pid, signal.SIGCONT)
+        time.sleep(1.0)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+        tx.close()
+    assert proc.returncode == 0, err
+    logged = sum(1 for ev in lcm.EventLog(str(log), "r") if ev.channel == "T_FLOOD")
+    assert logged < n, "the 4 MiB socket buffer held all 20000 datagrams of 900 B: no drop to report"
+    m = re.search(r"dat-logger: udpm://\S+: (\d+) datagram\(s\) dropped by the kernel", err)
+    assert m, err
+    assert int(m.group(1)) == n - logged, (m.group(1), n, logged)
+
+
 def test_default_log_is_the_run_bus_only(tmp_path):
     import lcm
     out = tmp_path / "plain"
