@@ -710,29 +710,118 @@ static const child_t *stop_logger(void)
     return bad;
 }
 
-/* Merges two lcm-logger logs by receive time (stable: the run bus first on
- * ties) into one, then removes the parts.  Event numbers are renumbered. */
-static int merge_logs(const char *a_path, const char *b_path, const char *out_path)
+/* Control messages (SENSOR/FILTER/COMMAND) found in the control part. */
+typedef struct {
+    long sensor, filter, command;
+} ctl_count_t;
+
+typedef struct {
+    int64_t ts;
+    off_t off;
+    size_t pos; /* in the index: the run bus part first, then the control part */
+    int part;
+} log_ix_t;
+
+static int log_ix_cmp(const void *a, const void *b)
 {
-    lcm_eventlog_t *in[2] = {lcm_eventlog_create(a_path, "r"), lcm_eventlog_create(b_path, "r")};
-    lcm_eventlog_t *out = lcm_eventlog_create(out_path, "w");
-    int rc = (in[0] && in[1] && out) ? 0 : -1;
-    lcm_eventlog_event_t *ev[2] = {NULL, NULL};
-    for (int k = 0; k < 2 && rc == 0; ++k) {
-        ev[k] = lcm_eventlog_read_next_event(in[k]);
+    const log_ix_t *x = a, *y = b;
+    if (x->ts != y->ts) {
+        return x->ts < y->ts ? -1 : 1;
     }
-    while (rc == 0 && (ev[0] || ev[1])) {
-        int k = !ev[0] ? 1 : !ev[1] ? 0 : (ev[1]->timestamp < ev[0]->timestamp);
-        if (lcm_eventlog_write_event(out, ev[k]) != 0) {
+    return x->pos < y->pos ? -1 : x->pos > y->pos;
+}
+
+static void count_control(const char *channel, ctl_count_t *c)
+{
+    const char *k = strrchr(channel, '_'); /* DAT_<run>_<KIND>_<i> */
+    size_t n = k ? (size_t)(k - channel) : 0;
+    if (n >= 7 && strncmp(channel + n - 7, "_SENSOR", 7) == 0) {
+        c->sensor++;
+    } else if (n >= 7 && strncmp(channel + n - 7, "_FILTER", 7) == 0) {
+        c->filter++;
+    } else if (n >= 8 && strncmp(channel + n - 8, "_COMMAND", 8) == 0) {
+        c->command++;
+    }
+}
+
+/* Writes the events of the logger parts (1 or 2) into out_path sorted by
+ * their receive timestamp (stable: the run bus first on ties, then each
+ * logger's order), then removes the parts.  Each logger writes in the order
+ * it read its socket, which is not quite the kernel's timestamp order (two
+ * cores enqueue datagrams; lcm-logger's liblcm stamps are not monotonic, see
+ * dat-logger), so a merge that assumed each part sorted wrote a log that
+ * jumped back in time; the whole index is sorted instead (24 bytes an event).
+ * One part already in order is renamed, as before.  Event numbers are
+ * renumbered.  The control messages of part 1 are counted into *ctl. */
+static int merge_logs(int nparts, char part_path[][1100], const char *out_path, ctl_count_t *ctl)
+{
+    lcm_eventlog_t *in[2] = {NULL, NULL};
+    log_ix_t *ix = NULL;
+    size_t n = 0, cap = 0;
+    int rc = 0, sorted = 1;
+    memset(ctl, 0, sizeof *ctl);
+    for (int k = 0; k < nparts && rc == 0; ++k) {
+        in[k] = lcm_eventlog_create(part_path[k], "r");
+        if (!in[k]) {
+            rc = -1;
+            break;
+        }
+        for (;;) {
+            off_t off = ftello(in[k]->f);
+            lcm_eventlog_event_t *ev = lcm_eventlog_read_next_event(in[k]);
+            if (!ev) {
+                break;
+            }
+            if (n == cap) {
+                size_t c2 = cap ? 2 * cap : 65536;
+                log_ix_t *p = realloc(ix, c2 * sizeof *p);
+                if (!p) {
+                    lcm_eventlog_free_event(ev);
+                    errno = ENOMEM;
+                    rc = -1;
+                    break;
+                }
+                ix = p;
+                cap = c2;
+            }
+            ix[n] = (log_ix_t){ev->timestamp, off, n, k};
+            if (n > 0 && ix[n - 1].part == k && ev->timestamp < ix[n - 1].ts) {
+                sorted = 0;
+            }
+            n++;
+            if (k == 1) {
+                count_control(ev->channel, ctl);
+            }
+            lcm_eventlog_free_event(ev);
+        }
+    }
+    if (rc == 0 && nparts == 1 && sorted) {
+        lcm_eventlog_destroy(in[0]);
+        free(ix);
+        return rename(part_path[0], out_path);
+    }
+    lcm_eventlog_t *out = rc == 0 ? lcm_eventlog_create(out_path, "w") : NULL;
+    if (!out) {
+        rc = -1;
+    }
+    if (rc == 0) {
+        qsort(ix, n, sizeof *ix, log_ix_cmp);
+    }
+    for (size_t j = 0; j < n && rc == 0; ++j) {
+        lcm_eventlog_event_t *ev = NULL;
+        if (fseeko(in[ix[j].part]->f, ix[j].off, SEEK_SET) != 0 ||
+            !(ev = lcm_eventlog_read_next_event(in[ix[j].part]))) {
+            errno = errno ? errno : EIO;
+            rc = -1;
+            break;
+        }
+        if (lcm_eventlog_write_event(out, ev) != 0) {
             rc = -1;
         }
-        lcm_eventlog_free_event(ev[k]);
-        ev[k] = lcm_eventlog_read_next_event(in[k]);
+        lcm_eventlog_free_event(ev);
     }
+    free(ix);
     for (int k = 0; k < 2; ++k) {
-        if (ev[k]) {
-            lcm_eventlog_free_event(ev[k]);
-        }
         if (in[k]) {
             lcm_eventlog_destroy(in[k]);
         }
@@ -753,10 +842,104 @@ static int merge_logs(const char *a_path, const char *b_path, const char *out_pa
         }
     }
     if (rc == 0) {
-        unlink(a_path);
-        unlink(b_path);
+        for (int k = 0; k < nparts; ++k) {
+            unlink(part_path[k]);
+        }
     }
     return rc;
+}
+
+/* Adds "key": value (JSON text) as the last field of summary.json; nothing if
+ * there is none or it cannot be read whole. */
+static void summary_add_field(const char *path, const char *key, const char *value)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        return;
+    }
+    static char text[1 << 22];
+    size_t len = fread(text, 1, sizeof text - 1, f);
+    const int whole = feof(f) && !ferror(f);
+    fclose(f);
+    if (!whole) {
+        return;
+    }
+    text[len] = 0;
+    char *end = strrchr(text, '}');
+    if (!end) {
+        return;
+    }
+    while (end > text && (end[-1] == '\n' || end[-1] == ' ')) {
+        end--;
+    }
+    char tmp[1200];
+    FILE *o = open_tmp(path, tmp, sizeof tmp);
+    if (!o) {
+        return;
+    }
+    fwrite(text, 1, (size_t)(end - text), o);
+    fprintf(o, ",\n  \"%s\": %s\n}\n", key, value);
+    close_tmp(o, tmp, path);
+}
+
+/* --log-control: the tap copies the processes sent (their reports in the
+ * pipe) against the control messages in the log; a warning on stderr when
+ * the log misses some, or when not every process reported; the JSON of
+ * summary.json's control_log into json. */
+static void ctl_json_and_warn(int tap_report[2], const ctl_count_t *ctl, int merged, char *json, size_t len)
+{
+    long sent = 0;
+    int reports = 0, procs = 0;
+    for (int k = 0; k < g_nchild; ++k) {
+        procs += g_child[k].kind != KIND_LOGGER;
+    }
+    if (tap_report[0] >= 0) {
+        static char buf[1 << 16];
+        size_t have = 0;
+        ssize_t r;
+        while (have < sizeof buf - 1 && (r = read(tap_report[0], buf + have, sizeof buf - 1 - have)) > 0) {
+            have += (size_t)r;
+        }
+        buf[have] = 0;
+        for (char *line = buf; *line;) {
+            char *nl = strchr(line, '\n');
+            if (!nl) {
+                break;
+            }
+            *nl = 0;
+            int port;
+            long n;
+            if (sscanf(line, "dtp-tap %d %ld", &port, &n) == 2 && n >= 0) {
+                sent += n;
+                reports++;
+            }
+            line = nl + 1;
+        }
+        close(tap_report[0]);
+        close(tap_report[1]);
+    }
+    const long logged = ctl->sensor + ctl->filter + ctl->command;
+    const int known = tap_report[0] >= 0 && reports == procs && merged;
+    if (known) {
+        snprintf(json, len, "{\"sent\": %ld, \"logged\": %ld, \"lost\": %ld, \"logged_by_kind\": {\"SENSOR\": %ld, "
+                 "\"FILTER\": %ld, \"COMMAND\": %ld}, \"processes\": %d, \"processes_reported\": %d}",
+                 sent, logged, sent - logged, ctl->sensor, ctl->filter, ctl->command, procs, reports);
+    } else {
+        snprintf(json, len, "{\"sent\": null, \"logged\": %ld, \"lost\": null, \"logged_by_kind\": {\"SENSOR\": %ld, "
+                 "\"FILTER\": %ld, \"COMMAND\": %ld}, \"processes\": %d, \"processes_reported\": %d}",
+                 logged, ctl->sensor, ctl->filter, ctl->command, procs, reports);
+    }
+    if (!merged) {
+        return; /* (the run failed on it: said above) */
+    }
+    if (!known) {
+        fprintf(stderr, "dat-sil: --log-control: the log holds %ld control messages; how many were sent is unknown "
+                "(%d of %d processes reported their count)\n", logged, reports, procs);
+    } else if (logged < sent) {
+        fprintf(stderr, "dat-sil: warning: --log-control: log.lcm misses %ld of the %ld control messages sent "
+                "(%.2f %%: the control logger fell behind; summary.json control_log, dat-inspect shows the gaps)\n",
+                sent - logged, sent, 100.0 * (double)(sent - logged) / (double)sent);
+    }
 }
 
 static void fmt_list(char *buf, size_t len, const int *v, int n)
@@ -1279,7 +1462,17 @@ int main(int argc, char **argv)
         }
     }
 
-    /* 2. the agents, 3. the plant */
+    /* 2. the agents, 3. the plant.  With --log-control each reports, when it
+     * closes its endpoint, how many tap copies it sent (transport.h,
+     * DTP_TAP_REPORT_ENV), into this pipe: the launcher then says how many
+     * of them the control log holds. */
+    int tap_report[2] = {-1, -1};
+    if (log_control && pipe2(tap_report, O_CLOEXEC | O_NONBLOCK) == 0) {
+        char fds[16];
+        snprintf(fds, sizeof fds, "%d", tap_report[1]);
+        fcntl(tap_report[1], F_SETFD, 0); /* the write end is inherited */
+        setenv(DTP_TAP_REPORT_ENV, fds, 1);
+    }
     int failed = 0;
     if (agent_timeout <= 0) {
         /* 1 s, longer for big swarms: 100 agent processes on 2 loaded cores
@@ -1542,12 +1735,23 @@ int main(int argc, char **argv)
     for (int b = 0; b < nbus; ++b) {
         lcm_destroy(lcm_part[b]);
     }
-    int merged = nbus == 2 ? merge_logs(part_path[0], part_path[1], log_path) : rename(part_path[0], log_path);
+    ctl_count_t ctl;
+    int merged = merge_logs(nbus, part_path, log_path, &ctl);
+    if (merged != 0 && nbus == 1 && access(part_path[0], F_OK) == 0 && rename(part_path[0], log_path) == 0) {
+        /* the run bus alone, not in time order, and no room for a sorted copy */
+        fprintf(stderr, "dat-sil: log.lcm is in the order the logger received its events, not sorted by their "
+                        "timestamps (cannot write a sorted copy: %s)\n", strerror(errno));
+        merged = 0;
+    }
     if (merged != 0) {
         const int e = errno;
         run_failed("log incomplete", "cannot write %s (%s); the run's log is left in %s%s%s", log_path, strerror(e),
                    part_path[0], nbus == 2 ? " and " : "", nbus == 2 ? part_path[1] : "");
         rc = 1;
+    }
+    char ctl_json[512] = "";
+    if (log_control) {
+        ctl_json_and_warn(tap_report, &ctl, merged == 0, ctl_json, sizeof ctl_json);
     }
     if (rc == 0 && access(summary_path, R_OK) != 0) {
         run_failed("plant failed", "the plant exited with code 0 but wrote no %s", summary_path);
@@ -1559,6 +1763,9 @@ int main(int argc, char **argv)
         } else {
             summary_write_launcher(summary_path, run, g_fail_status, g_fail_msg, realtime, sil_now() - run_t0);
         }
+    }
+    if (ctl_json[0]) {
+        summary_add_field(summary_path, "control_log", ctl_json);
     }
     if (rc != 0) {
         const double next = early_exit.next_at >= 0 ? early_exit.next_at : stopped_at;

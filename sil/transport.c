@@ -101,6 +101,20 @@ void dtp_close(dtp_t *t)
         dtp_flush(t);
         close(t->fd);
         t->fd = -1;
+        const char *env = t->tap_port > 0 ? getenv(DTP_TAP_REPORT_ENV) : NULL;
+        if (env && *env) {
+            char *e;
+            long fd = strtol(env, &e, 10);
+            if (!*e && fd > 2 && fd < INT32_MAX) {
+                char line[64];
+                int n = snprintf(line, sizeof line, "dtp-tap %d %ld\n", t->rx_port, t->tap_sent);
+                /* one write (< PIPE_BUF: atomic among the run's processes); a
+                 * full or closed pipe loses the report, which the launcher says */
+                if (write((int)fd, line, (size_t)n) != n) {
+                    /* not counted by the launcher: it says the count is unknown */
+                }
+            }
+        }
     }
 }
 
@@ -281,6 +295,11 @@ int dtp_flush(dtp_t *t)
             }
             t->tx_n = 0;
             return -1;
+        }
+        if (t->tap_port > 0) {
+            for (int k = 0; k < r; ++k) {
+                t->tap_sent += t->tx_port[done + k] == t->tap_port;
+            }
         }
         done += r;
         t->sent += r;

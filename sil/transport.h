@@ -89,11 +89,19 @@ typedef struct {
     dtp_held_t held[DTP_HOLD_MAX];
     /* counters */
     long sent, received, bad, dropped, duplicated, reordered, delayed;
+    long tap_sent;        /* of sent: the copies to tap_port (dtp_close reports them, see below) */
 } dtp_t;
+
+/* dat-sil --log-control passes its children DAT_DTP_TAP_REPORT_FD=N, the
+ * write end of a pipe: dtp_close of an endpoint with a tap port writes one
+ * line "dtp-tap PORT SENT\n" there (PORT: its inbox, SENT: tap_sent), so that
+ * the launcher can compare the control messages logged with those sent. */
+#define DTP_TAP_REPORT_ENV "DAT_DTP_TAP_REPORT_FD"
 
 /* Opens an endpoint; rx_port < 0 makes it send-only.  Returns 0, or -1 with
  * a message in err. */
 int dtp_open(dtp_t *t, int rx_port, char *err, size_t errlen);
+/* Flushes and closes; with a tap port, reports tap_sent (DTP_TAP_REPORT_ENV). */
 void dtp_close(dtp_t *t);
 int dtp_fd(const dtp_t *t);
 

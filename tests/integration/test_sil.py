@@ -1225,3 +1225,135 @@ def test_an_agent_that_refuses_its_options_is_named_before_it_joined(tmp_path):
     assert "during the run" not in res.stderr, res.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "agent died", s
+
+
+def _log_stamps(log: Path):
+    import lcm
+    return [(ev.timestamp, ev.channel) for ev in lcm.EventLog(str(log), "r")]
+
+
+def test_a_lossy_control_log_is_said_and_counted(tmp_path):
+    """--log-control with the control-tap logger stopped for 1 s mid-run (the
+    watch at 60 s): its 4 MiB socket buffer overflows and control messages are
+    lost. dat-sil used to say nothing (only dat-inspect showed the gaps); now it
+    warns on stderr, and summary.json control_log has the tap copies the
+    processes sent (their dtp counts), those logged (per kind) and the lost.
+    The merged log stays in timestamp order and lockstep results are unchanged."""
+    import lcm
+    scn = tmp_path / "c1.scn"
+    scn.write_text(re.sub(r"^duration\s*=.*$", "duration = 6",
+                          (REPO / "sil" / "scenarios" / "paper-case1.scn").read_text(), flags=re.M))
+    out = tmp_path / "o"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--progress", "0",
+                             "--logger-timeout", "60", "--log-control"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    with reaped(proc):
+        part = out / ".log-control.lcm"
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 20 and not (part.exists() and part.stat().st_size > 10_000):
+            time.sleep(0.02)
+        loggers = child_pids(proc.pid, "dat-logger")
+        victim = next(p for p in loggers if ".log-control.lcm" in Path(f"/proc/{p}/cmdline").read_bytes().decode())
+        os.kill(victim, signal.SIGSTOP)
+        try:
+            time.sleep(1.0)
+        finally:
+            os.kill(victim, signal.SIGCONT)
+        _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["steps_done"]) == ("ok", s["steps"]), s
+    c = s["control_log"]
+    logged = {"SENSOR": 0, "FILTER": 0, "COMMAND": 0}
+    for ts, ch in _log_stamps(out / "log.lcm"):
+        m = re.fullmatch(r"DAT_\d+_(SENSOR|FILTER|COMMAND)_\d+", ch)
+        if m:
+            logged[m.group(1)] += 1
+    assert c["logged_by_kind"] == logged, (c, logged)
+    assert c["logged"] == sum(logged.values())
+    assert c["processes"] == c["processes_reported"] == 11, c
+    # every step's SENSOR x10, FILTER x10, COMMAND x10 at least (retransmissions on top)
+    assert c["sent"] >= 30 * s["steps"], c
+    assert c["lost"] == c["sent"] - c["logged"] > 0, c
+    assert (f"dat-sil: warning: --log-control: log.lcm misses {c['lost']} of the {c['sent']} control messages "
+            "sent") in err, err
+    # the kernel's count of what the stopped logger's socket dropped, said by dat-logger
+    m = re.search(r"dat-logger: udpm://\S+: (\d+) datagram\(s\) dropped by the kernel", err)
+    assert m and int(m.group(1)) >= c["lost"], err
+    stamps = [ts for ts, _ in _log_stamps(out / "log.lcm")]
+    assert all(a <= b for a, b in zip(stamps, stamps[1:])), "log.lcm is not in timestamp order"
+
+
+def test_a_log_control_run_is_in_time_order_and_complete(tmp_path):
+    """--log-control on a small run: log.lcm's timestamps never go back (the
+    logger stamps at receipt, the merge sorts), every SENSOR(k) is stamped
+    before TRUTH(k) of its step, and control_log says nothing was lost."""
+    import lcm
+    sys.path.insert(0, str(GEN_PY))
+    from dat import sensor_t, truth_t
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--log-control", timeout=60)
+    assert res.returncode == 0, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["control_log"]["lost"] == 0 and s["control_log"]["sent"] == s["control_log"]["logged"], s
+    assert "control messages" not in res.stderr, res.stderr
+    prev, sensor, truth = None, {}, {}
+    for ev in lcm.EventLog(str(out / "log.lcm"), "r"):
+        assert prev is None or ev.timestamp >= prev, (ev.channel, prev - ev.timestamp)
+        prev = ev.timestamp
+        if re.fullmatch(r"DAT_\d+_SENSOR_0", ev.channel):
+            sensor.setdefault(sensor_t.decode(ev.data).step, ev.timestamp)
+        elif re.fullmatch(r"DAT_\d+_TRUTH", ev.channel):
+            truth[truth_t.decode(ev.data).step] = ev.timestamp
+    late = [k for k in truth if k in sensor and sensor[k] > truth[k]]
+    assert len(sensor) > 100 and not late, late[:5]
+
+
+def test_a_logger_whose_log_is_out_of_time_order_is_sorted(tmp_path):
+    """A --logger whose stamps are not monotonic (lcm-logger's liblcm 1.3.1
+    stamps a recycled receive buffer when it reads it, a fresh one with the
+    kernel's time): log.lcm used to be its part renamed (or merged assuming
+    each part sorted), out of order. A stand-in logger that writes every other
+    event 50 ms early: log.lcm is now sorted by timestamp, with every event."""
+    fake = tmp_path / "jitter-logger"
+    fake.write_text(f"""#!{sys.executable}
+import re, signal, struct, sys, lcm
+args = sys.argv[1:]
+url = next(a[10:] for a in args if a.startswith("--lcm-url="))
+chan = next((a[10:] for a in args if a.startswith("--channel=")), ".*")
+path = [a for a in args if not a.startswith("-")][-1]
+f = open(path, "wb")
+n = [0]
+def on(ch, data):
+    import time
+    ts = int(time.time() * 1e6) - (50000 if n[0] % 2 else 0)
+    c = ch.encode()
+    f.write(struct.pack(">IqqII", 0xEDA1DA01, n[0], ts, len(c), len(data)) + c + data)
+    f.flush()
+    n[0] += 1
+stop = [False]
+signal.signal(signal.SIGINT, lambda *a: stop.__setitem__(0, True))
+signal.signal(signal.SIGTERM, lambda *a: stop.__setitem__(0, True))
+lc = lcm.LCM(url)
+lc.subscribe(chan, on)
+def handle():
+    try:
+        return lc.handle_timeout(20)
+    except OSError:  # (EINTR: the stop signal)
+        return 0
+while not stop[0]:
+    handle()
+for _ in range(20):
+    if handle() <= 0:
+        break
+f.close()
+""")
+    fake.chmod(0o755)
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--logger", str(fake), timeout=90)
+    assert res.returncode == 0, res.stderr
+    stamps = [ts for ts, _ in _log_stamps(out / "log.lcm")]
+    assert len(stamps) > 100
+    back = sum(1 for a, b in zip(stamps, stamps[1:]) if b < a)
+    assert back == 0, f"log.lcm goes back in time {back} times"
+    assert not (out / ".log-bus.lcm").exists()
