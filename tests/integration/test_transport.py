@@ -497,3 +497,50 @@ def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
     chans = {ev.channel for ev in lcm.EventLog(str(out / "log.lcm"), "r")}
     assert len([c for c in chans if re.search(r"_RTSTATS_\d$", c)]) == 3
     export(out)
+
+
+def test_logger_reassembles_fragmented_messages(tmp_path):
+    """dat-logger reads udpm itself (not liblcm's receive thread): messages over
+    one datagram, which liblcm sends as LC03 fragments (a TRUTH of n = 1000 is
+    144 kB), are logged whole, byte for byte, on their channel, interleaved with
+    short ones, and the channel regex (--channel) is matched on the whole name."""
+    import lcm
+    import random
+    port = free_port_base(1)
+    proc, log, tx = _start_logger(tmp_path, port)
+    rng = random.Random(7)
+    big = [bytes(rng.getrandbits(8) for _ in range(size)) for size in (65536, 144_123, 300_001)]
+    try:
+        lc = lcm.LCM(f"udpm://239.255.76.67:{port}?ttl=0")
+        for k, data in enumerate(big):
+            lc.publish("T_BIG", data)
+            lc.publish("T_SMALL", k.to_bytes(4, "big"))
+            time.sleep(0.05)
+        time.sleep(0.5)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+        tx.close()
+    assert proc.returncode == 0, err
+    events = [ev for ev in lcm.EventLog(str(log), "r") if ev.channel in ("T_BIG", "T_SMALL")]
+    assert [ev.data for ev in events if ev.channel == "T_BIG"] == big
+    assert [int.from_bytes(ev.data, "big") for ev in events if ev.channel == "T_SMALL"] == [0, 1, 2]
+    # and a logger that takes one channel records only the whole name's matches
+    log2 = tmp_path / "only.lcm"
+    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", "--flush-interval=10", "--channel=T_BIG",
+                             f"--lcm-url=udpm://239.255.76.67:{port}?ttl=0", str(log2)],
+                            stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        time.sleep(0.5)
+        for k in range(3):
+            lc.publish("T_BIG", big[0])
+            lc.publish("T_BIGGER", b"no")
+            lc.publish("XT_BIG", b"no")
+            time.sleep(0.05)
+        time.sleep(0.5)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+    chans = [ev.channel for ev in lcm.EventLog(str(log2), "r")]
+    assert chans and set(chans) == {"T_BIG"} and len(chans) <= 3, chans
