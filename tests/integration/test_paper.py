@@ -71,6 +71,9 @@ def test_case1_under_injected_faults_is_byte_identical(case1, tmp_path, faults):
         if f"{kind}=" in faults:
             assert t[f"plant_injected_{kind}s"] > 0, (kind, t)
     assert (tmp_path / "trajectory.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
+    # a repeat of a finished step or a duplicate is taken for what it is, not rejected (a plant that counted
+    # the previous step's repeated COMMANDs as "step" rejections passed: 22 at drop=0.05)
+    assert s["rejected_by_plant"] == 0 and sum(s["rejected_by_plant_reason"].values()) == 0, s
 
 
 def test_case2_as_printed_reaches_consensus_but_not_the_average(tmp_path):

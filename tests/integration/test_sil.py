@@ -1297,6 +1297,12 @@ def test_a_log_control_run_is_in_time_order_and_complete(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["control_log"]["lost"] == 0 and s["control_log"]["sent"] == s["control_log"]["logged"], s
     assert "control messages" not in res.stderr, res.stderr
+    # a healthy lockstep run sends each message about once: one FILTER per agent and step (steps 0..999),
+    # a few resends at most (an agent whose first FILTER of every step missed a neighbour made each step
+    # wait a retransmit period and sent twice as many, 30x slower, with status ok and nothing else said)
+    kinds, steps, n = s["control_log"]["logged_by_kind"], s["steps"], s["n"]
+    for kind in ("SENSOR", "FILTER", "COMMAND"):
+        assert n * steps <= kinds[kind] <= 1.1 * n * steps, (kind, kinds)
     prev, sensor, truth = None, {}, {}
     for ev in lcm.EventLog(str(out / "log.lcm"), "r"):
         assert prev is None or ev.timestamp >= prev, (ev.channel, prev - ev.timestamp)
