@@ -10,14 +10,21 @@
  *     message, for drop, delay, dup and reorder;
  *   - the same seed gives the same decisions in two endpoints, another seed
  *     other ones, another sender other ones;
- *   - the rates are near P.
- * Nothing is sent: the endpoint has no socket and its send queue is emptied
- * after every call. */
+ *   - the rates are near P;
+ *   - when a held message goes: a reordered one right after the sender's next
+ *     message and before dtp_recv blocks, a delayed one exactly STEPS steps
+ *     later, the oldest one early (not discarded) when the hold buffer is full.
+ * Nothing is sent (the endpoint has no socket; the send queue is looked at and
+ * emptied), except by test_reordered_message_goes_before_the_sender_blocks,
+ * which sends one message to its own inbox (a port dtp_pick_base reserves). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <cmocka.h>
 
@@ -164,12 +171,174 @@ static void test_untagged_and_fault_free_messages_are_sent(void **state)
     assert_int_equal(queue_one(&g_t, &g), 's');
 }
 
+/* ---- When held messages go (docs/transport.md: "reorder holds it and sends
+ * it after the sender's next message (or when the sender is about to block,
+ * so that a held message never stalls the lockstep); delay holds it until the
+ * sender is STEPS steps further").  The send queue (tx_buf) is looked at
+ * directly: it is flushed only when full (DTP_TX_BATCH) or by dtp_flush. */
+
+#define CH "DAT_1_SENSOR_0"
+
+/* the id of queued message k (payload "m<id>", after the header and the channel) */
+static int queued_id(const dtp_t *t, int k)
+{
+    const unsigned char *b = t->tx_buf[k];
+    const size_t off = 8 + sizeof CH; /* sizeof counts the NUL */
+    assert_true(t->tx_len[k] > off + 1);
+    assert_int_equal(b[off], 'm');
+    return atoi((const char *)b + off + 1);
+}
+
+static void queue_id(dtp_t *t, int port, int id, const dtp_tag_t *g)
+{
+    char p[16];
+    const int n = snprintf(p, sizeof p, "m%d", id);
+    assert_int_equal(dtp_queue(t, port, CH, p, (size_t)n + 1, g), 0);
+}
+
+/* a tag (kind 1, step >= from) that f's reorder fault hits (want 1) or does not (want 0) */
+static dtp_tag_t reorder_tag(const dtp_fault_t *f, uint32_t sender, int want, int from)
+{
+    for (int k = from; k < from + 1000; ++k) {
+        dtp_tag_t g = {1, k, 0, 0};
+        if ((ref_u(f->seed, sender, &g, 4) < f->reorder) == want) {
+            return g;
+        }
+    }
+    fail_msg("no such tag");
+    dtp_tag_t none = {0, 0, 0, 0};
+    return none;
+}
+
+static void test_reordered_message_goes_right_after_the_next_one(void **state)
+{
+    (void)state;
+    const dtp_fault_t f = {.reorder = 0.5, .seed = 21};
+    endpoint(&g_t, &f, 2);
+    const dtp_tag_t a = reorder_tag(&f, 2, 1, 0);
+    const dtp_tag_t b = reorder_tag(&f, 2, 0, (int)a.step + 1);
+    queue_id(&g_t, 40000, 1, &a);
+    assert_int_equal(g_t.reordered, 1);
+    assert_int_equal(g_t.tx_n, 0); /* held */
+    assert_int_equal(g_t.held_n, 1);
+    queue_id(&g_t, 40000, 2, &b);
+    /* the next message, then the held one (out of order), nothing left held */
+    assert_int_equal(g_t.reordered, 1);
+    assert_int_equal(g_t.tx_n, 2);
+    assert_int_equal(queued_id(&g_t, 0), 2);
+    assert_int_equal(queued_id(&g_t, 1), 1);
+    assert_int_equal(g_t.held_n, 0);
+}
+
+static void check_delay(int steps)
+{
+    const dtp_fault_t f = {.delay = 1.0, .delay_steps = steps, .seed = 5}; /* every message */
+    endpoint(&g_t, &f, 1);
+    dtp_set_step(&g_t, 100);
+    const dtp_tag_t g = {1, 100, 0, 0};
+    queue_id(&g_t, 40000, 7, &g);
+    assert_int_equal(g_t.delayed, 1);
+    assert_int_equal(g_t.tx_n, 0);
+    for (int s = 1; s < steps; ++s) {
+        dtp_set_step(&g_t, 100 + s);
+        assert_int_equal(g_t.tx_n, 0); /* still held */
+        assert_int_equal(g_t.held_n, 1);
+    }
+    dtp_set_step(&g_t, 100 + steps); /* STEPS steps further: sent, not one step later */
+    assert_int_equal(g_t.tx_n, 1);
+    assert_int_equal(queued_id(&g_t, 0), 7);
+    assert_int_equal(g_t.held_n, 0);
+}
+
+static void test_delayed_message_goes_exactly_steps_later(void **state)
+{
+    (void)state;
+    check_delay(1);
+    check_delay(3);
+}
+
+static void test_full_hold_buffer_sends_the_oldest_rather_than_lose_it(void **state)
+{
+    (void)state;
+    const dtp_fault_t f = {.delay = 1.0, .delay_steps = 1000, .seed = 5};
+    endpoint(&g_t, &f, 1);
+    for (int k = 0; k < DTP_HOLD_MAX + 3; ++k) {
+        const dtp_tag_t g = {1, k, 0, 0};
+        queue_id(&g_t, 40000, k, &g);
+    }
+    assert_int_equal(g_t.delayed, DTP_HOLD_MAX + 3);
+    assert_int_equal(g_t.held_n, DTP_HOLD_MAX);
+    assert_int_equal(g_t.dropped, 0);
+    /* the three oldest were sent early, in order, not discarded */
+    assert_int_equal(g_t.tx_n, 3);
+    for (int k = 0; k < 3; ++k) {
+        assert_int_equal(queued_id(&g_t, k), k);
+    }
+    /* the held ones are the 256 newest, oldest first */
+    for (int k = 0; k < DTP_HOLD_MAX; ++k) {
+        const unsigned char *b = g_t.held[k].buf;
+        assert_int_equal(atoi((const char *)b + 8 + sizeof CH + 1), k + 3);
+    }
+}
+
+/* A real endpoint (its own inbox on DTP_GROUP, ttl 0, multicast loopback):
+ * a message held by the reorder fault and addressed to itself must be sent
+ * when dtp_recv is about to block, so the receive gets it (were it kept until
+ * the sender's next message, a lockstep peer waiting for it would wait for
+ * the retransmission). */
+static void test_reordered_message_goes_before_the_sender_blocks(void **state)
+{
+    (void)state;
+    static dtp_t t;
+    char err[160];
+    const int base = dtp_pick_base((int)getpid(), 1); /* a free port, reserved by this process */
+    assert_true(base > 0);
+    assert_int_equal(dtp_open(&t, base, err, sizeof err), 0);
+    const dtp_fault_t f = {.reorder = 1.0, .seed = 3}; /* every tagged message */
+    dtp_set_faults(&t, &f, 1);
+    const dtp_tag_t g = {1, 0, 0, 0};
+    queue_id(&t, base, 42, &g);
+    assert_int_equal(dtp_flush(&t), 0);
+    assert_int_equal(t.reordered, 1);
+    assert_int_equal(t.held_n, 1);
+    assert_int_equal(t.sent, 0);
+    const char *ch;
+    const void *data;
+    size_t len;
+    int r = 0;
+    /* 1 ms, the short (poll) path, then 50 ms, the SO_RCVTIMEO path: a
+     * loopback datagram takes microseconds */
+    r = dtp_recv(&t, 1, &ch, &data, &len);
+    assert_int_equal(t.held_n, 0);
+    assert_int_equal(t.sent, 1);
+    if (r == 0) {
+        r = dtp_recv(&t, 50, &ch, &data, &len);
+    }
+    assert_int_equal(r, 1);
+    assert_string_equal(ch, CH);
+    assert_int_equal(len, 4);
+    assert_memory_equal(data, "m42", 4);
+    /* the SO_RCVTIMEO path releases too */
+    const dtp_tag_t g2 = {1, 1, 0, 0};
+    queue_id(&t, base, 43, &g2);
+    assert_int_equal(t.held_n, 1);
+    r = dtp_recv(&t, DTP_RCVTIMEO_MIN_MS, &ch, &data, &len);
+    assert_int_equal(t.held_n, 0);
+    assert_int_equal(r, 1);
+    assert_memory_equal(data, "m43", 4);
+    dtp_close(&t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_decisions_are_the_documented_hash),
         cmocka_unit_test(test_same_seed_same_decisions_other_seed_or_sender_others),
         cmocka_unit_test(test_untagged_and_fault_free_messages_are_sent),
+        cmocka_unit_test(test_reordered_message_goes_right_after_the_next_one),
+        cmocka_unit_test(test_delayed_message_goes_exactly_steps_later),
+        cmocka_unit_test(test_full_hold_buffer_sends_the_oldest_rather_than_lose_it),
+        cmocka_unit_test(test_reordered_message_goes_before_the_sender_blocks),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
