@@ -869,6 +869,63 @@ static void test_posix_filter_beyond_format_counted(void **state)
     assert_true(dat_to_double(w[1]) == 0.5);
 }
 
+/* A SENSOR with the right number of neighbours but other ids (one id
+ * another agent's, or both swapped: rel_pos row j belongs to neighbour j) is
+ * rejected by the POSIX port (DAT_REJ_NEIGHBOR) and by the task, without an
+ * answer; the same message with our ids is accepted. */
+static void test_posix_sensor_other_neighbor_ids_rejected(void **state)
+{
+    (void)state;
+    const int32_t other[3][2] = {{1, 2}, {0, 3}, {3, 1}};
+    for (int c = 0; c < 3; ++c) {
+        // Fixture
+        dat_port_ident_t id = posix_ident();
+        id.algorithm = DAT_ALG1_VEL_FREE;
+        dat_sensor_t *m = sensor_message(0, 1.5, 0.5);
+        dat_sensors_t s;
+        dat_reject_t why = DAT_REJ_COUNT;
+        dat_satcount_t sat = 0;
+        assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), 0);
+        sensor_nb[0] = other[c][0];
+        sensor_nb[1] = other[c][1];
+
+        // Test + Assert
+        assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), -1);
+        assert_int_equal(why, DAT_REJ_NEIGHBOR);
+        task_start(DAT_ALG1_VEL_FREE);
+        send_sensor_msg(m);
+        assert_rejected(0, 0);
+    }
+}
+
+/* A FILTER of a neighbour whose dim is not ours (1 or 3 for p = 2, also
+ * with w finite in every component) is rejected by the POSIX port
+ * (DAT_REJ_DIM) and by the task, and not stored. */
+static void test_posix_filter_wrong_dim_rejected(void **state)
+{
+    (void)state;
+    const int8_t dims[3] = {1, 3, 0};
+    for (int c = 0; c < 3; ++c) {
+        // Fixture
+        const dat_port_ident_t id = posix_ident();
+        dat_filter_t m = filter_message(RUN, 0, 1, 0.125, 0.0);
+        dat_real_t w[DAT_MAX_DIM];
+        dat_reject_t why = DAT_REJ_COUNT;
+        dat_satcount_t sat = 0;
+        assert_int_equal(dat_port_w_from_msg_sat(&id, &m, w, &sat, &why), 0); /* slot 0 */
+        m.dim = dims[c];
+
+        // Test + Assert
+        assert_int_equal(dat_port_w_from_msg_sat(&id, &m, w, &sat, &why), -1);
+        assert_int_equal(why, DAT_REJ_DIM);
+        task_start(DAT_ALG1_VEL_FREE);
+        send_sensor(0, 1.5, 0.5, 0);
+        send_filter_msg(&m, 0);
+        assert_int_equal(task.rejected, 1);
+        assert_int_equal(task.w_mask, 0u);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -892,6 +949,8 @@ int main(void)
         cmocka_unit_test(test_posix_sensor_beyond_format_counted),
         cmocka_unit_test(test_posix_sensor_alg1_converts_what_it_reads),
         cmocka_unit_test(test_posix_filter_beyond_format_counted),
+        cmocka_unit_test(test_posix_sensor_other_neighbor_ids_rejected),
+        cmocka_unit_test(test_posix_filter_wrong_dim_rejected),
     };
     return cmocka_run_group_tests_name("ports (" DAT_ARITH_NAME ")", tests, NULL, NULL);
 }
