@@ -14,6 +14,9 @@ Then it checks that each was rejected and counted (the agent's per-reason
 counts it prints at exit, the summary's rejected_per_agent / rejected_by_plant)
 and never used: the run's trajectory is byte-identical to the same scenario run
 without the attack.
+
+test_filter_step_window_edges runs one dat-agent alone, as its plant and
+neighbours, and sends FILTERs at the edges of the step window (k - 2 .. k + 2).
 """
 
 from __future__ import annotations
@@ -202,3 +205,96 @@ def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
     n_plant = sum(1 for t, *_ in msgs if t == "plant") * rounds
     assert s["rejected_by_plant"] >= n_plant, (s["rejected_by_plant"], n_plant)
     assert s["status"] == "ok" and s["steps_done"] == s["steps"]
+
+
+# ---------------------------------------------------------------- the FILTER step window, at its edges
+
+def _recv_lc02(sock: socket.socket, channel: str, timeout: float) -> bytes:
+    """The payload of the next LC02 message on channel (others skipped)."""
+    end = time.monotonic() + timeout
+    while True:
+        left = end - time.monotonic()
+        assert left > 0, f"no {channel} within {timeout} s"
+        sock.settimeout(left)
+        try:
+            pkt = sock.recv(65536)
+        except socket.timeout:
+            continue
+        nul = pkt.index(b"\0", 8)
+        if struct.unpack(">I", pkt[:4])[0] == 0x4C433032 and pkt[8:nul].decode() == channel:
+            return pkt[nul + 1:]
+
+
+def test_filter_step_window_edges():
+    """A neighbour can be at most one step ahead of the agent or repeat the
+    previous step (agent_main.c on_filter): with the agent at step k, a
+    FILTER(k + 1) is kept and used, a FILTER(k - 1) is ignored without a count,
+    FILTER(k + 2) and FILTER(k - 2) are rejected with reason step.  dat-agent
+    runs alone; this test is its plant (SENSOR, EVENT end; COMMANDs read on the
+    plant's inbox) and its neighbours 0 and 2.  Checked at k = 0 and k = 1."""
+    from dat import command_t, event_t, filter_t, sensor_t
+
+    base = free_port_base(N + 2)
+    run = 4242 + base % 1000
+    prefix = f"DAT_{run}_"
+    plant = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+    plant.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    plant.bind((GROUP, base))
+    plant.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
+                     struct.pack("4s4s", socket.inet_aton(GROUP), socket.inet_aton("0.0.0.0")))
+    inbox = base + 2 + VICTIM
+    inj = Injector()
+
+    def sensor(step):
+        m = sensor_t()
+        m.run, m.step, m.t, m.agent, m.dim = run, step, step * 1e-3, VICTIM, 2
+        m.num_neighbors, m.neighbor = 2, [0, 2]
+        m.rel_pos = [[0.5, 0.0, 0.0], [-0.25, 0.0, 0.0]]
+        m.pos = m.vel = m.r = m.vr = [0.0, 0.0, 0.0]
+        m.ar = [0.125, 0.0, 0.0]
+        inj.send(inbox, f"{prefix}SENSOR_{VICTIM}", m.encode())
+
+    def filt(step, agent):
+        m = filter_t()
+        m.run, m.step, m.agent, m.dim, m.w = run, step, agent, 2, [0.0625 * agent, 0.0, 0.0]
+        inj.send(inbox, f"{prefix}FILTER_{agent}", m.encode())
+
+    def command(step):
+        while True:
+            c = command_t.decode(_recv_lc02(plant, f"{prefix}COMMAND_{VICTIM}", 10))
+            if c.step == step and c.status == 0:
+                return c
+
+    argv = [str(BIN / "dat-agent"), "--id", str(VICTIM), "--n", str(N), "--algorithm", "1", "--p", "2",
+            "--neighbors", "0,2", "--alpha", "20", "--beta", "400", "--gamma", "5", "--dt", "0.001",
+            "--run", str(run), "--prefix", prefix, "--url", f"udpm://{GROUP}:{base + 1}?ttl=0",
+            "--port-base", str(base), "--plant-timeout", "30", "--join-timeout", "30"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
+                            stdin=subprocess.DEVNULL)
+    with reaped(proc):
+        _recv_lc02(plant, f"{prefix}HELLO", 10)  # its inbox is open
+        # step 0, done normally
+        sensor(0)
+        filt(0, 0)
+        filt(0, 2)
+        command(0)
+        # at step 0: neighbour 0's edges; FILTER(1) is kept for step 1
+        for step in (2, -2, -1, 1):
+            filt(step, 0)
+        time.sleep(0.1)
+        # step 1 completes with the kept FILTER_0(1) and neighbour 2's alone
+        sensor(1)
+        filt(1, 2)
+        command(1)
+        # at step 1: neighbour 2's edges (FILTER(2) is a step ahead: kept, unused)
+        for step in (3, -1, 0, 2):
+            filt(step, 2)
+        time.sleep(0.2)
+        e = event_t()
+        e.run, e.step, e.kind, e.reason = run, 1, "end", ""
+        inj.send(inbox, f"{prefix}EVENT", e.encode())
+        _, err = proc.communicate(timeout=10)
+    plant.close()
+    assert proc.returncode == 0, err
+    # exactly the four beyond the window, with reason step
+    assert agent_reject_counts(err, VICTIM) == {"step": 4}, err
