@@ -85,6 +85,13 @@ static void child(int wfd, double duration, double dt, int prio)
         }
         uint64_t e = 0;
         if (pr > 0 && read(tfd, &e, sizeof e) == (ssize_t)sizeof e && e > 0) {
+            /* a late last read can return expirations past the measured
+             * duration: those periods are not in it (every period of the
+             * duration is run or missed, no more: 901 of 900 under ASan) */
+            const int64_t left = total - (r.periods + r.missed);
+            if ((int64_t)e > left) {
+                e = (uint64_t)left;
+            }
             const double t = now_s();
             if (r.periods > 0) {
                 const double late = fabs(t - last - dt) * 1e6;

@@ -61,3 +61,29 @@ def test_a_stall_lands_in_the_longest_stretch_bin():
     assert d["periods"] + d["missed"] == 1500
     assert d["missed_by_stretch"][">=50"] >= 150, d
     assert d["max_late_us"] >= 150000, d
+
+
+def test_a_stall_across_the_end_counts_only_the_duration():
+    """The process stopped over the end of its 0.5 s (from 0.4 s for 0.3 s): its
+    last timerfd read returns about 300 expirations, of which only about 100 are
+    in the duration. It counted all of them (600 periods of 500; 901 of 900 under
+    ASan, where the last read is often late by one)."""
+    import time
+    p = subprocess.Popen([str(TIMER), "--n", "1", "--duration", "0.5", "--rt-priority", "0"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    with reaped(p):
+        child = None
+        for _ in range(200):
+            kids = child_pids(p.pid)
+            if kids:
+                child = kids[0]
+                break
+            time.sleep(0.005)
+        assert child is not None, "dat-bench-timer forked no process"
+        time.sleep(0.4)
+        pause(child, 0.3)
+        out, err = p.communicate(timeout=30)
+    assert p.returncode == 0, err
+    d = json.loads(out)
+    assert d["periods"] + d["missed"] == 500, d
+    assert d["missed"] >= 1 and sum(d["missed_by_stretch"].values()) == d["missed"], d
