@@ -750,7 +750,7 @@ static void count_control(const char *channel, ctl_count_t *c)
  * it read its socket, which is not quite the kernel's timestamp order (two
  * cores enqueue datagrams; lcm-logger's liblcm stamps are not monotonic, see
  * dat-logger), so a merge that assumed each part sorted wrote a log that
- * jumped back in time; the whole index is sorted instead (24 bytes an event).
+ * jumped back in time; the whole index is sorted instead (32 bytes an event).
  * One part already in order is renamed, as before.  Event numbers are
  * renumbered.  The control messages of part 1 are counted into *ctl. */
 static int merge_logs(int nparts, char part_path[][1100], const char *out_path, ctl_count_t *ctl)

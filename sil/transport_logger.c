@@ -45,7 +45,7 @@
 #include <linux/sock_diag.h> /* SK_MEMINFO_DROPS */
 #include <netinet/in.h>
 #include <poll.h>
-#include <regex.h>
+#include <glib.h> /* GRegex: liblcm's channel regex, so the same --channel means the same */
 #include <stdint.h>
 #include <stdio_ext.h>
 #include <sys/socket.h>
@@ -62,7 +62,7 @@
 #include "sil_util.h"
 
 static volatile sig_atomic_t g_stop;
-static lcm_eventlog_t *g_log;
+static lcm_eventlog_t *g_evlog;
 static long g_events;
 static int g_write_errno; /* of the first write that failed; 0: none */
 /* Where whole events end in the file: g_pos, the end of the last event
@@ -89,7 +89,7 @@ static void note_end(void)
 
 static int flush_log(void)
 {
-    if (fflush(g_log->f) != 0) {
+    if (fflush(g_evlog->f) != 0) {
         g_write_errno = errno ? errno : EIO;
         return -1;
     }
@@ -103,7 +103,7 @@ static int flush_log(void)
  * nothing more.  Returns the events kept. */
 static long cut_log(void)
 {
-    FILE *f = g_log->f;
+    FILE *f = g_evlog->f;
     int fd = fileno(f);
     struct stat st;
     off_t keep = g_synced;
@@ -149,7 +149,7 @@ static void log_event(int64_t utime, const char *channel, const void *data, size
         return; /* (the logger is stopping: see main) */
     }
     errno = 0;
-    if (lcm_eventlog_write_event(g_log, &ev) != 0) {
+    if (lcm_eventlog_write_event(g_evlog, &ev) != 0) {
         g_write_errno = errno ? errno : EIO;
         return;
     }
@@ -181,11 +181,12 @@ typedef struct {
     uint64_t age;
     char channel[MAX_CHANNEL + 1];
     unsigned char *data;
+    unsigned char *got; /* got[no]: fragment no arrived (a duplicate is not counted twice) */
 } frag_t;
 
 typedef struct {
     int fd;
-    regex_t re;
+    GRegex *re;
     uint32_t kernel_drops; /* SO_RXQ_OVFL: datagrams the socket dropped (buffer full) */
     long bad;              /* not LCM, truncated, malformed */
     uint64_t frag_age;
@@ -268,7 +269,7 @@ static int udpm_open(udpm_rx_t *u, struct in_addr group, int port, int rcvbuf)
 
 static void udpm_message(udpm_rx_t *u, int64_t utime, const char *channel, const void *data, size_t len)
 {
-    if (regexec(&u->re, channel, 0, NULL, 0) == 0) {
+    if (g_regex_match(u->re, channel, 0, NULL)) {
         log_event(utime, channel, data, len);
     }
 }
@@ -296,7 +297,7 @@ static void udpm_fragment(udpm_rx_t *u, const struct sockaddr_in *from, int64_t 
         d += cl + 1;
         dl -= cl + 1;
     }
-    if (size > (64u << 20) || count == 0 || off > size || dl > size - off) {
+    if (size > (64u << 20) || count == 0 || no >= count || off > size || dl > size - off) {
         u->bad++;
         return;
     }
@@ -312,17 +313,25 @@ static void udpm_fragment(udpm_rx_t *u, const struct sockaddr_in *from, int64_t 
             oldest = c;
         }
     }
-    if (f && f->size != size) {
+    if (f && (f->size != size || f->count != count)) {
         free(f->data);
+        free(f->got);
         f->used = 0;
         f = NULL;
     }
     if (!f) {
         f = oldest; /* a message still incomplete when NFRAG newer ones started is given up */
-        free(f->used ? f->data : NULL);
+        if (f->used) {
+            free(f->data);
+            free(f->got);
+        }
         memset(f, 0, sizeof *f);
         f->data = malloc(size ? size : 1);
-        if (!f->data) {
+        f->got = calloc(count, 1);
+        if (!f->data || !f->got) {
+            free(f->data);
+            free(f->got);
+            memset(f, 0, sizeof *f);
             return;
         }
         f->used = 1;
@@ -333,6 +342,10 @@ static void udpm_fragment(udpm_rx_t *u, const struct sockaddr_in *from, int64_t 
         f->remaining = count;
         f->age = ++u->frag_age;
     }
+    if (f->got[no]) {
+        return; /* a duplicated datagram: counting it would complete a message one fragment short */
+    }
+    f->got[no] = 1;
     if (channel) {
         snprintf(f->channel, sizeof f->channel, "%s", channel);
     }
@@ -342,6 +355,7 @@ static void udpm_fragment(udpm_rx_t *u, const struct sockaddr_in *from, int64_t 
             udpm_message(u, utime, f->channel, f->data, f->size); /* stamped at its last fragment, as liblcm */
         }
         free(f->data);
+        free(f->got);
         f->used = 0;
     }
 }
@@ -476,8 +490,8 @@ int main(int argc, char **argv)
     sigaction(SIGHUP, &sa, NULL);
     sa.sa_handler = SIG_IGN; /* a file size limit: EFBIG, reported as any write error */
     sigaction(SIGXFSZ, &sa, NULL);
-    g_log = lcm_eventlog_create(path, "w");
-    if (!g_log) {
+    g_evlog = lcm_eventlog_create(path, "w");
+    if (!g_evlog) {
         fprintf(stderr, "dat-logger: cannot write %s: %s\n", path, strerror(errno));
         return 1;
     }
@@ -488,27 +502,35 @@ int main(int argc, char **argv)
     lcm_t *lcm = NULL;
     if (own == -2) {
         fprintf(stderr, "dat-logger: bad URL %s\n", url);
-        lcm_eventlog_destroy(g_log);
+        lcm_eventlog_destroy(g_evlog);
         return 2;
     }
     if (own == 0) {
+        /* liblcm's lcm_subscribe to the letter: GLib's regex of "^" RE "$" (so 'A|B'
+         * also matches AX and XB, as lcm-logger's does, and '\\d' is a digit) */
         char re[600];
-        snprintf(re, sizeof re, "^(%s)$", channel); /* liblcm's subscription: the whole name */
-        if (regcomp(&u.re, re, REG_EXTENDED | REG_NOSUB) != 0) {
-            fprintf(stderr, "dat-logger: cannot subscribe to '%s' (not a regular expression)\n", channel);
-            lcm_eventlog_destroy(g_log);
+        snprintf(re, sizeof re, "^%s$", channel);
+        GError *gerr = NULL;
+        u.re = g_regex_new(re, (GRegexCompileFlags)0, (GRegexMatchFlags)0, &gerr);
+        if (!u.re) {
+            fprintf(stderr, "dat-logger: cannot subscribe to '%s' (not a regular expression: %s)\n", channel,
+                    gerr ? gerr->message : "?");
+            if (gerr) {
+                g_error_free(gerr);
+            }
+            lcm_eventlog_destroy(g_evlog);
             return 1;
         }
         if (udpm_open(&u, group, port, rcvbuf) != 0) {
             fprintf(stderr, "dat-logger: cannot listen on %s: %s\n", url, strerror(errno));
-            lcm_eventlog_destroy(g_log);
+            lcm_eventlog_destroy(g_evlog);
             return 1;
         }
     } else {
         lcm = lcm_create(full_url);
         if (!lcm) {
             fprintf(stderr, "dat-logger: cannot create LCM on %s\n", full_url);
-            lcm_eventlog_destroy(g_log);
+            lcm_eventlog_destroy(g_evlog);
             return 1;
         }
         lcm_subscription_t *sub = lcm_subscribe(lcm, channel, on_message, NULL);
@@ -558,14 +580,14 @@ int main(int argc, char **argv)
         fprintf(stderr, "dat-logger: cannot write %s: %s\n", path, strerror(g_write_errno));
         long kept = cut_log();
         fprintf(stderr, "dat-logger: stopped; %s keeps the %ld whole events written\n", path, kept);
-        lcm_eventlog_destroy(g_log); /* (stdio's buffer purged: writes nothing) */
+        lcm_eventlog_destroy(g_evlog); /* (stdio's buffer purged: writes nothing) */
         if (lcm) {
             lcm_destroy(lcm);
         }
         free(g_ends);
         return 1;
     }
-    lcm_eventlog_destroy(g_log); /* (flushed: only closes) */
+    lcm_eventlog_destroy(g_evlog); /* (flushed: only closes) */
     if (lcm) {
         lcm_destroy(lcm);
     }

@@ -544,3 +544,60 @@ def test_logger_reassembles_fragmented_messages(tmp_path):
     assert proc.returncode == 0, err
     chans = [ev.channel for ev in lcm.EventLog(str(log2), "r")]
     assert chans and set(chans) == {"T_BIG"} and len(chans) <= 3, chans
+
+
+def _lc03(channel: str, payload: bytes, seq: int, no: int, count: int, chunk: int) -> bytes:
+    """Fragment no of count of payload (LCM's LC03), chunk bytes of data each; the channel in fragment 0."""
+    import struct
+    off = no * chunk
+    head = struct.pack(">IIIIHH", 0x4C433033, seq, len(payload), off, no, count)
+    return head + (channel.encode() + b"\0" if no == 0 else b"") + payload[off:off + chunk]
+
+
+def test_logger_channel_regex_is_liblcms(tmp_path):
+    """dat-logger's own udpm receiver: --channel is liblcm's regex (GLib's, "^RE$":
+    'S_\\d+' matched nothing with POSIX regex, '(?:A|B)' was refused, while
+    lcm-logger and dat-logger's own file:// path took them). (And a fragmented
+    message with a duplicated fragment and a lost one was logged, one fragment
+    short, with uninitialised bytes in its place: the next test.)"""
+    import lcm
+    port = free_port_base(1)
+    for k, (pattern, want) in enumerate(((r"S_\d+", ["S_1", "S_12"]), ("(?:A|B)", ["A", "B"]))):
+        log = tmp_path / f"re{k}.lcm"
+        proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", "--flush-interval=10", f"--channel={pattern}",
+                                 f"--lcm-url=udpm://239.255.76.67:{port}?ttl=0", str(log)],
+                                stderr=subprocess.PIPE, text=True, env=ENV)
+        try:
+            lc = lcm.LCM(f"udpm://239.255.76.67:{port}?ttl=0")
+            time.sleep(0.5)
+            for ch in ("S_1", "S_12", "S_X", "XS_1", "A", "B", "AB", "AX"):
+                lc.publish(ch, b"x")
+            time.sleep(0.3)
+        finally:
+            proc.send_signal(signal.SIGINT)
+            _, err = proc.communicate(timeout=10)
+        assert proc.returncode == 0, err
+        assert sorted({ev.channel for ev in lcm.EventLog(str(log), "r")}) == want, (pattern, err)
+
+
+def test_logger_drops_a_message_with_a_duplicated_and_a_lost_fragment(tmp_path):
+    """dat-logger's own udpm receiver: fragment 1 twice
+    and fragment 3 never made a whole-looking message; it is not logged, and the
+    complete one after it (its fragments in reverse order) is."""
+    import lcm
+    port = free_port_base(1)
+    proc, log, tx = _start_logger(tmp_path, port)
+    payload = bytes(range(256)) * 800  # 204800 B in 4 fragments of 60000 B
+    try:
+        for no in (0, 1, 1, 2):  # fragment 1 twice, fragment 3 never
+            tx.sendto(_lc03("T_FRAG", payload, 77, no, 4, 60000), ("239.255.76.67", port))
+        for no in (3, 2, 1, 0):  # the next message complete (in any order)
+            tx.sendto(_lc03("T_FRAG", payload[::-1], 78, no, 4, 60000), ("239.255.76.67", port))
+        time.sleep(0.5)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+        tx.close()
+    assert proc.returncode == 0, err
+    frags = [ev.data for ev in lcm.EventLog(str(log), "r") if ev.channel == "T_FRAG"]
+    assert frags == [payload[::-1]], [len(f) for f in frags]
