@@ -125,20 +125,34 @@ static void close_tmp(FILE *o, const char *tmp, const char *path)
  * "ok" or "interrupted" (the plant was stopped by the launcher and cannot
  * know why), the launcher's status replaces it, and an "error" with the
  * launcher's message is added unless the plant wrote one. */
-static void summary_mark_failed(const char *path, const char *status, const char *msg)
+/* summary.json's text, NUL-terminated, in one static buffer that the next
+ * call reuses, and its length; NULL if there is none or it cannot be read
+ * whole (larger than the buffer, or unreadable). */
+static char *summary_text(const char *path, size_t *len_out)
 {
     FILE *f = fopen(path, "r");
     if (!f) {
-        return;
+        return NULL;
     }
     static char text[1 << 22];
     size_t len = fread(text, 1, sizeof text - 1, f);
     const int whole = feof(f) && !ferror(f);
     fclose(f);
     if (!whole) {
-        return; /* larger than the buffer (or unreadable): left as the plant wrote it */
+        return NULL;
     }
     text[len] = 0;
+    *len_out = len;
+    return text;
+}
+
+static void summary_mark_failed(const char *path, const char *status, const char *msg)
+{
+    size_t len;
+    char *text = summary_text(path, &len);
+    if (!text) {
+        return; /* none, or larger than the buffer (or unreadable): left as the plant wrote it */
+    }
     static const char key[] = "\n  \"status\": \"";
     char *s = strstr(text, key);
     char *end = strrchr(text, '}');
@@ -853,18 +867,11 @@ static int merge_logs(int nparts, char part_path[][1100], const char *out_path, 
  * there is none or it cannot be read whole. */
 static void summary_add_field(const char *path, const char *key, const char *value)
 {
-    FILE *f = fopen(path, "r");
-    if (!f) {
+    size_t len;
+    char *text = summary_text(path, &len);
+    if (!text) {
         return;
     }
-    static char text[1 << 22];
-    size_t len = fread(text, 1, sizeof text - 1, f);
-    const int whole = feof(f) && !ferror(f);
-    fclose(f);
-    if (!whole) {
-        return;
-    }
-    text[len] = 0;
     char *end = strrchr(text, '}');
     if (!end) {
         return;
