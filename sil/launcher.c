@@ -214,7 +214,7 @@ static void summary_write_launcher(const char *path, int run, const char *status
     fprintf(o, ",\n  \"algorithm\": %d,\n  \"n\": %d,\n  \"p\": %d,\n  \"graph\": ", g_scn.algorithm, g_scn.n,
             g_scn.p);
     sil_json_string(o, g_scn.graph);
-    fprintf(o, ",\n  \"inputs\": \"%s\"", g_scn.inputs_continuous ? "continuous" : "held");
+    fprintf(o, ",\n  \"inputs\": \"%s\"", scenario_inputs_name(&g_scn));
     fputs(",\n  \"dt\": ", o);
     sil_json_double(o, g_scn.dt);
     fputs(",\n  \"duration\": ", o);

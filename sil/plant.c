@@ -161,14 +161,21 @@ static inline __attribute__((always_inline)) void integrate_p(plant_t *pl, const
     }
 }
 
+/* Node m (0, 1) of two-point Gauss-Legendre quadrature on [0, 1]:
+ * 1/2 -+ sqrt(3)/6 (inputs = continuous: node m of step k is at t_k + gl_node(m) dt). */
+static inline double gl_node(int m)
+{
+    const double c = 0.5 - 0.28867513459481288225;
+    return m ? 1.0 - c : c;
+}
+
 /* inputs = continuous: r' = v^r, v^r' = a^r(t) (ref-dynamic) over
  * [t_k, t_k + dt] by two-point Gauss-Legendre quadrature (plant.h). */
 static void integrate_inputs_continuous(plant_t *pl)
 {
     const scenario_t *scn = pl->scn;
     const double dt = scn->dt, tk = (double)pl->step * dt;
-    const double c = 0.5 - 0.28867513459481288225; /* 1/2 - sqrt(3)/6 */
-    const double s[2] = {c * dt, (1.0 - c) * dt};
+    const double s[2] = {gl_node(0) * dt, gl_node(1) * dt};
     double ar[2][SCN_MAX_AGENTS];
     for (int d = 0; d < scn->p; ++d) {
         scenario_ar_component(scn, d, tk + s[0], ar[0]);
@@ -226,13 +233,13 @@ static int input_error(const plant_t *pl, int i, int what, char *err, size_t err
         if (!scn->inputs_continuous || pl->step == 0) {
             return 0;
         }
-        const double c = 0.5 - 0.28867513459481288225, tk = (double)(pl->step - 1) * scn->dt;
+        const double tk = (double)(pl->step - 1) * scn->dt;
         for (int d = 0; d < scn->p; ++d) {
             if (!isfinite(a->ar_node[what][d])) {
                 snprintf(err, errlen,
                          "%s:%d: ar: component %d is not finite at t = %.10g s (a quadrature node of step %ld's "
                          "period, inputs = continuous) for agent %d (i = %d)",
-                         scn->path, line, d, tk + (what ? 1.0 - c : c) * scn->dt, pl->step - 1, i, i + 1);
+                         scn->path, line, d, tk + gl_node(what) * scn->dt, pl->step - 1, i, i + 1);
                 return -1;
             }
         }

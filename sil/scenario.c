@@ -692,6 +692,11 @@ int scenario_load(const char *path, scenario_t *scn, char *err, size_t errlen)
     return scenario_parse(path, buf, len, scn, err, errlen);
 }
 
+const char *scenario_inputs_name(const scenario_t *scn)
+{
+    return scn->inputs_continuous ? "continuous" : "held";
+}
+
 int scenario_key_line(const scenario_t *scn, const char *key)
 {
     for (int k = 0; k < K_COUNT; ++k) {

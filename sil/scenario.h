@@ -60,6 +60,9 @@ int scenario_load(const char *path, scenario_t *scn, char *err, size_t errlen);
 int scenario_parse(const char *path, const char *text, size_t len, scenario_t *scn,
                    char *err, size_t errlen);
 
+/* The input model as the key inputs writes it: "held" or "continuous". */
+const char *scenario_inputs_name(const scenario_t *scn);
+
 /* The line of the file that set key (its name as written in a scenario file),
  * 0 where it kept its default or the name is not a key. */
 int scenario_key_line(const scenario_t *scn, const char *key);

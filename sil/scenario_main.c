@@ -134,7 +134,7 @@ static void print_json(int with_bounds)
         sil_json_double(f, nums[q].v);
     }
     fprintf(f, ", \"steps\": %ld, \"truth_every\": %d, \"inputs\": \"%s\"", scn.steps, scn.truth_every,
-            scn.inputs_continuous ? "continuous" : "held");
+            scenario_inputs_name(&scn));
     /* sum_i of x_i(0), v_i(0), r_i(0), v_i^r(0) per component: Algorithm 1's
      * Assumption 3.2 (initial) asks sum x(0) = sum r(0), sum v(0) = sum v^r(0)
      * (dat-gains checks it) */

@@ -65,7 +65,7 @@ void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, int r
     sil_json_string(f, scn->graph);
     /* the input signals' model (scenario key inputs, plant.h): what avg r and
      * avg v^r of the errors below are */
-    fprintf(f, ",\n  \"inputs\": \"%s\"", scn->inputs_continuous ? "continuous" : "held");
+    fprintf(f, ",\n  \"inputs\": \"%s\"", scenario_inputs_name(scn));
     num(f, "dt", scn->dt);
     num(f, "duration", scn->duration);
     fprintf(f, ",\n  \"steps\": %ld,\n  \"steps_done\": %ld,\n  \"wall_s\": ", scn->steps, pl->step);
