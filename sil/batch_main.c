@@ -535,6 +535,14 @@ static void run(plant_t *pl, batch_log_t *bl, int truth_every, long max_steps, d
     }
 }
 
+/* Every agent's saturation count as its last COMMAND reported it (summary.json, the warning). */
+static void batch_saturations(int sat[SCN_MAX_AGENTS])
+{
+    for (int i = 0; i < g_scn.n; ++i) {
+        sat[i] = (int)g_ba[i].saturations;
+    }
+}
+
 /* summary.json with the fields of dat-plant's (plant_main.c write_summary),
  * "mode": "batch", plus what only the batch has ("log", "truth_every_logged").
  * Could be shared later with plant_main.c. */
@@ -578,9 +586,7 @@ static int write_summary(const plant_t *pl, const char *out_dir, const run_resul
     }
     g_summary_fd = -1; /* f owns it */
     int sat[SCN_MAX_AGENTS];
-    for (int i = 0; i < g_scn.n; ++i) {
-        sat[i] = (int)g_ba[i].saturations;
-    }
+    batch_saturations(sat);
     /* every agent's id.run is the run's number (main), the log's too */
     sil_summary_common(f, &g_scn, pl, (int)g_ba[0].id.run, res->status, "batch", DAT_ARITH_NAME, res->wall, res->cpu,
                        sat);
@@ -867,9 +873,7 @@ int main(int argc, char **argv)
         rc = 1;
     }
     int sat[SCN_MAX_AGENTS];
-    for (int i = 0; i < g_scn.n; ++i) {
-        sat[i] = (int)g_ba[i].saturations;
-    }
+    batch_saturations(sat);
     sil_warn_saturations("dat-batch", &g_scn, sat);
     fprintf(stderr, "dat-batch: %s: %ld steps in %.3f s, rtf %.1f%s%s%s\n", res.status, pl.step, res.wall,
             res.wall > 0 ? (double)pl.step * g_scn.dt / res.wall : 0.0, no_log ? " (no log)" : "",

@@ -430,6 +430,13 @@ static int udpm_handle(udpm_rx_t *u, int timeout_ms)
     return r;
 }
 
+/* One receive of up to timeout_ms: through liblcm (not a udpm URL) or the
+ * logger's own udpm receiver; > 0 if something was received. */
+static int receive(lcm_t *lcm, udpm_rx_t *u, int timeout_ms)
+{
+    return lcm ? lcm_handle_timeout(lcm, timeout_ms) : udpm_handle(u, timeout_ms);
+}
+
 int main(int argc, char **argv)
 {
     /* a closed stdout or stderr (a pipe into head, a closed terminal) must not
@@ -542,7 +549,7 @@ int main(int argc, char **argv)
     }
     double last_flush = now_s();
     while (!g_stop && !g_write_errno) {
-        int r = lcm ? lcm_handle_timeout(lcm, 50) : udpm_handle(&u, 50);
+        int r = receive(lcm, &u, 50);
         if (r < 0 && errno != EINTR) {
             fprintf(stderr, "dat-logger: LCM receive error\n");
             break;
@@ -554,7 +561,7 @@ int main(int argc, char **argv)
     }
     /* drain what liblcm already holds, then close the log cleanly */
     double t0 = now_s();
-    while (!g_write_errno && (lcm ? lcm_handle_timeout(lcm, 20) : udpm_handle(&u, 20)) > 0 && now_s() - t0 < 2.0) {
+    while (!g_write_errno && receive(lcm, &u, 20) > 0 && now_s() - t0 < 2.0) {
     }
     if (!lcm) {
         /* the socket's own count: drops after the last datagram read are in
