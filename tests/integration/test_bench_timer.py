@@ -39,25 +39,31 @@ def test_bad_usage_exits_2_naming_the_option():
         assert r.stdout == ""
 
 
-def test_a_stall_lands_in_the_longest_stretch_bin():
-    # stop the timer process for 0.2 s: one stretch of about 200 missed periods (dtp_stretch_bin)
+def stalled(duration: float, at: float, stall: float) -> dict:
+    """dat-bench-timer with one process, stopped (SIGSTOP) `at` s after it forks
+    for `stall` s; its JSON."""
     import time
-    p = subprocess.Popen([str(TIMER), "--n", "1", "--duration", "1.5", "--rt-priority", "0"],
+    p = subprocess.Popen([str(TIMER), "--n", "1", "--duration", str(duration), "--rt-priority", "0"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     with reaped(p):
         child = None
-        for _ in range(200):  # its one child, once forked
+        for _ in range(400):  # its one child, once forked
             kids = child_pids(p.pid)
             if kids:
                 child = kids[0]
                 break
-            time.sleep(0.01)
+            time.sleep(0.005)
         assert child is not None, "dat-bench-timer forked no process"
-        time.sleep(0.3)
-        pause(child, 0.2)
+        time.sleep(at)
+        pause(child, stall)
         out, err = p.communicate(timeout=30)
     assert p.returncode == 0, err
-    d = json.loads(out)
+    return json.loads(out)
+
+
+def test_a_stall_lands_in_the_longest_stretch_bin():
+    # stop the timer process for 0.2 s: one stretch of about 200 missed periods (dtp_stretch_bin)
+    d = stalled(1.5, 0.3, 0.2)
     assert d["periods"] + d["missed"] == 1500
     assert d["missed_by_stretch"][">=50"] >= 150, d
     assert d["max_late_us"] >= 150000, d
@@ -68,22 +74,6 @@ def test_a_stall_across_the_end_counts_only_the_duration():
     last timerfd read returns about 300 expirations, of which only about 100 are
     in the duration. It counted all of them (600 periods of 500; 901 of 900 under
     ASan, where the last read is often late by one)."""
-    import time
-    p = subprocess.Popen([str(TIMER), "--n", "1", "--duration", "0.5", "--rt-priority", "0"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    with reaped(p):
-        child = None
-        for _ in range(200):
-            kids = child_pids(p.pid)
-            if kids:
-                child = kids[0]
-                break
-            time.sleep(0.005)
-        assert child is not None, "dat-bench-timer forked no process"
-        time.sleep(0.4)
-        pause(child, 0.3)
-        out, err = p.communicate(timeout=30)
-    assert p.returncode == 0, err
-    d = json.loads(out)
+    d = stalled(0.5, 0.4, 0.3)
     assert d["periods"] + d["missed"] == 500, d
     assert d["missed"] >= 1 and sum(d["missed_by_stretch"].values()) == d["missed"], d

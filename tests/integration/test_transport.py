@@ -166,6 +166,16 @@ def _start_logger(tmp_path: Path, port: int):
     pytest.fail("dat-logger did not start logging within 10 s")
 
 
+def _stop_logger(proc, tx=None) -> str:
+    """Stops a dat-logger of these tests as dat-sil does (SIGINT: it drains what
+    it has and closes its log), closes the test's sender socket; its stderr."""
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=10)
+    if tx is not None:
+        tx.close()
+    return err
+
+
 def test_logger_stamps_events_at_receipt_even_when_it_is_behind(tmp_path):
     """dat-logger used liblcm 1.3.1's receive thread, which stamps a packet with
     the kernel's receive time only in a receive buffer it has just allocated;
@@ -197,9 +207,7 @@ def test_logger_stamps_events_at_receipt_even_when_it_is_behind(tmp_path):
             os.kill(proc.pid, signal.SIGCONT)
         time.sleep(0.5)
     finally:
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=10)
-        tx.close()
+        err = _stop_logger(proc, tx)
     assert proc.returncode == 0, err
     late = {int.from_bytes(ev.data, "big"): ev.timestamp / 1e6 for ev in lcm.EventLog(str(log), "r")
             if ev.channel == "T_LATE"}
@@ -227,9 +235,7 @@ def test_logger_reports_datagrams_the_kernel_dropped(tmp_path):
             os.kill(proc.pid, signal.SIGCONT)
         time.sleep(1.0)
     finally:
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=10)
-        tx.close()
+        err = _stop_logger(proc, tx)
     assert proc.returncode == 0, err
     logged = sum(1 for ev in lcm.EventLog(str(log), "r") if ev.channel == "T_FLOOD")
     assert logged < n, "the 4 MiB socket buffer held all 20000 datagrams of 900 B: no drop to report"
@@ -518,9 +524,7 @@ def test_logger_reassembles_fragmented_messages(tmp_path):
             time.sleep(0.05)
         time.sleep(0.5)
     finally:
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=10)
-        tx.close()
+        err = _stop_logger(proc, tx)
     assert proc.returncode == 0, err
     events = [ev for ev in lcm.EventLog(str(log), "r") if ev.channel in ("T_BIG", "T_SMALL")]
     assert [ev.data for ev in events if ev.channel == "T_BIG"] == big
@@ -539,8 +543,7 @@ def test_logger_reassembles_fragmented_messages(tmp_path):
             time.sleep(0.05)
         time.sleep(0.5)
     finally:
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=10)
+        err = _stop_logger(proc)
     assert proc.returncode == 0, err
     chans = [ev.channel for ev in lcm.EventLog(str(log2), "r")]
     assert chans and set(chans) == {"T_BIG"} and len(chans) <= 3, chans
@@ -574,8 +577,7 @@ def test_logger_channel_regex_is_liblcms(tmp_path):
                 lc.publish(ch, b"x")
             time.sleep(0.3)
         finally:
-            proc.send_signal(signal.SIGINT)
-            _, err = proc.communicate(timeout=10)
+            err = _stop_logger(proc)
         assert proc.returncode == 0, err
         assert sorted({ev.channel for ev in lcm.EventLog(str(log), "r")}) == want, (pattern, err)
 
@@ -595,9 +597,7 @@ def test_logger_drops_a_message_with_a_duplicated_and_a_lost_fragment(tmp_path):
             tx.sendto(_lc03("T_FRAG", payload[::-1], 78, no, 4, 60000), ("239.255.76.67", port))
         time.sleep(0.5)
     finally:
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=10)
-        tx.close()
+        err = _stop_logger(proc, tx)
     assert proc.returncode == 0, err
     frags = [ev.data for ev in lcm.EventLog(str(log), "r") if ev.channel == "T_FRAG"]
     assert frags == [payload[::-1]], [len(f) for f in frags]

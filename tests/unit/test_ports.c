@@ -475,6 +475,24 @@ static void test_cm_filter_first_copy_kept(void **state)
     }
 }
 
+/* FILTER m is refused by the POSIX port with reason want, and by a task at
+ * step 0 (counted as rejected, its slot left empty); the task stays started
+ * at step 0 for the caller. */
+static void assert_filter_refused_by_both(const dat_filter_t *m, dat_reject_t want)
+{
+    const dat_port_ident_t id = posix_ident();
+    dat_real_t w[DAT_MAX_DIM];
+    dat_reject_t why = DAT_REJ_COUNT;
+    dat_satcount_t sat = 0;
+    assert_int_equal(dat_port_w_from_msg_sat(&id, m, w, &sat, &why), -1);
+    assert_int_equal(why, want);
+    task_start(DAT_ALG1_VEL_FREE);
+    send_sensor(0, 1.5, 0.5, 0);
+    send_filter_msg(m, 0);
+    assert_int_equal(task.rejected, 1);
+    assert_int_equal(task.w_mask, 0u);
+}
+
 /* A FILTER of an agent that is not our neighbour is rejected and counted,
  * as by the POSIX port (DAT_REJ_NEIGHBOR), and not used. */
 static void test_cm_filter_non_neighbor_rejected(void **state)
@@ -482,19 +500,8 @@ static void test_cm_filter_non_neighbor_rejected(void **state)
     (void)state;
     double u_ref[2];
     reference_u0(u_ref);
-    const dat_port_ident_t id = posix_ident();
     const dat_filter_t m = filter_message(RUN, 0, 2, 9.0, 0.0);
-    dat_real_t w[DAT_MAX_DIM];
-    dat_reject_t why;
-    dat_satcount_t sat = 0;
-    assert_int_equal(dat_port_w_from_msg_sat(&id, &m, w, &sat, &why), -1);
-    assert_int_equal(why, DAT_REJ_NEIGHBOR);
-
-    task_start(DAT_ALG1_VEL_FREE);
-    send_sensor(0, 1.5, 0.5, 0);
-    send_filter_msg(&m, 0);
-    assert_int_equal(task.rejected, 1);
-    assert_int_equal(task.w_mask, 0u);
+    assert_filter_refused_by_both(&m, DAT_REJ_NEIGHBOR);
     send_filter(0, 1, 0.125, 0);
     send_filter(0, 3, -0.375, 0);
     assert_command_u(u_ref);
@@ -916,13 +923,7 @@ static void test_posix_filter_wrong_dim_rejected(void **state)
         m.dim = dims[c];
 
         // Test + Assert
-        assert_int_equal(dat_port_w_from_msg_sat(&id, &m, w, &sat, &why), -1);
-        assert_int_equal(why, DAT_REJ_DIM);
-        task_start(DAT_ALG1_VEL_FREE);
-        send_sensor(0, 1.5, 0.5, 0);
-        send_filter_msg(&m, 0);
-        assert_int_equal(task.rejected, 1);
-        assert_int_equal(task.w_mask, 0u);
+        assert_filter_refused_by_both(&m, DAT_REJ_DIM);
     }
 }
 
