@@ -222,8 +222,9 @@ def channel_messages(events, channel, reg, salvage=False, warn=None, hint=""):
     index on the channel, its log event number and byte, the step of the good
     message before it (hint is added, e.g. how to skip it); with `salvage` it
     is skipped, and when the channel is read to its end one line through
-    warn(message) counts the skipped ones and names the first.  Messages name
-    the log, for events read by read_log."""
+    warn(message) counts the skipped ones and names the first (a ToolError
+    follows if none was left).  Messages name the log, for events read by
+    read_log."""
     where = f"{events.path}: " if getattr(events, "path", None) is not None else ""
     index, last_step, bad = 0, None, []
     for ev in events:
@@ -245,6 +246,8 @@ def channel_messages(events, channel, reg, salvage=False, warn=None, hint=""):
         bad.append((k, pos, "has " + why))
     if bad and warn is not None:
         warn(f"{where}channel {channel}: {undecodable_summary(bad, index)}")
+    if bad and len(bad) == index:  # salvage skipped every one: nothing to print or export
+        raise ToolError(f"no decodable messages on channel {channel} (all {index} undecodable)")
 
 
 def _plain(v):

@@ -281,9 +281,6 @@ def write_channel_csv(events, channel, out, with_utime=False, salvage=False, war
                 cols.append(k)
         rows.append(dict(flat))
     if not rows:
-        on = sum(ev.channel == channel for ev in events)
-        if on:
-            raise ToolError(f"no decodable messages on channel {channel} (all {on} undecodable)")
         have = sorted({ev.channel for ev in events})
         raise ToolError(f"no messages on channel {channel} (channels in the log: {', '.join(have) or 'none'})")
     w = csv.writer(out, lineterminator="\n")

@@ -201,9 +201,6 @@ def decode_lines(events, channel, out, reg=None, salvage=False):
         out.write(json.dumps(json_safe(msg_to_dict(msg)), allow_nan=False) + "\n")
         count += 1
     if count == 0:
-        on = sum(ev.channel == channel for ev in events)
-        if on:
-            raise ToolError(f"no decodable messages on channel {channel} (all {on} undecodable)")
         have = sorted({ev.channel for ev in events}, key=_chan_key)
         raise ToolError(f"no messages on channel {channel} (channels: {', '.join(have) or 'none'})")
     return count
