@@ -12,6 +12,10 @@ SCENARIO ?= paper-case1
 FORCE    ?= 0
 
 TOP     := $(CURDIR)
+# $(call sq,WORDS): WORDS as one single-quoted shell word, for paths a recipe's shell
+# gets that may hold spaces or quotes: the checkout's ($(TOP): make itself only ever sees
+# the relative paths below), SCENARIO=, SIL_OUT=, BATCH_OUT=
+sq = '$(subst ','\'',$(1))'
 BUILD   := build
 GEN     := $(BUILD)/gen
 GEN_C   := $(GEN)/c
@@ -181,11 +185,12 @@ $(B)/dat-scenario: $(call OBJ,sil/scenario_main.c sil/agent_config.c firmware/po
 	$(CC) $(LDFLAGS_HOST) $^ -lm -o $@
 
 # ---------------------------------------------------------------- the SIL run
-SCENARIO_FILE := $(if $(wildcard $(SCENARIO)),$(SCENARIO),sil/scenarios/$(SCENARIO).scn)
+# (a file test, not $(wildcard): that would split a path with spaces)
+SCENARIO_FILE := $(if $(shell [ -f $(call sq,$(SCENARIO)) ] && echo y),$(SCENARIO),sil/scenarios/$(SCENARIO).scn)
 SCENARIO_NAME := $(basename $(notdir $(SCENARIO_FILE)))
 SIL_OUT := $(BUILD)/sil/$(SCENARIO_NAME)$(if $(filter-out double,$(ARITH)),-$(ARITH))
 SIL_ARGS ?=
-TOOLS_ENV := PYTHONPATH=$(TOP)/$(GEN_PY)
+TOOLS_ENV := PYTHONPATH=$(call sq,$(TOP)/$(GEN_PY))
 
 # $(call RUN_AND_REPORT,COMMAND,OUT): make sil's and make batch's run. dat-sil and dat-batch
 # take OUT with a lock and remove the previous run's outputs there (log, summary, and what make derives from the log: run_outputs in sil/sil_util.c;
@@ -197,20 +202,28 @@ TOOLS_ENV := PYTHONPATH=$(TOP)/$(GEN_PY)
 # nothing started and the summary there, if any, is an earlier run's) and the program's exit code,
 # and the recipe fails with it; a run without a log (--no-log) gets no trajectory.csv and plots.
 define RUN_AND_REPORT
-@made=; [ -e $(2) ] || { mkdir -p $(2) 2>/dev/null && made=1; }; lock=; \
-	if [ -d $(2) ] && { exec 9<$(2); } 2>/dev/null; then \
-	    flock -n 9 || { echo "make $(@:-run=): $(2) is in use by another run (a dat-sil or dat-batch writes into it); nothing started" >&2; exit 2; }; \
+@out=$(call sq,$(2)); made=; [ -e "$$out" ] || { mkdir -p "$$out" 2>/dev/null && made=1; }; lock=; \
+	if [ -d "$$out" ] && { exec 9<"$$out"; } 2>/dev/null; then \
+	    flock -n 9 || { echo "make $(@:-run=): $$out is in use by another run (a dat-sil or dat-batch writes into it); nothing started" >&2; exit 2; }; \
 	    lock=DAT_OUT_LOCK_FD=9; fi; \
-	echo '$(1)'; rc=0; env $$lock $(1) || rc=$$?; [ $$rc -ne 2 ] || [ -z "$$made" ] || rmdir $(2) 2>/dev/null; \
+	echo $(call sq,$(1)); rc=0; env $$lock $(1) || rc=$$?; [ $$rc -ne 2 ] || [ -z "$$made" ] || rmdir "$$out" 2>/dev/null; \
 	if [ $$rc -ne 0 ]; then \
-	    [ $$rc -eq 2 ] || [ ! -f $(2)/summary.json ] || $(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json; \
-	    echo "make $(@:-run=): the run failed (exit $$rc); what it left is in $(2)/" >&2; exit $$rc; fi; \
-	if [ -f $(2)/log.lcm ]; then \
-	    echo '$(TOOLS_ENV) $(VENV)/bin/dat-export $(2)/log.lcm -o $(2)/trajectory.csv'; \
-	    $(TOOLS_ENV) $(VENV)/bin/dat-export $(2)/log.lcm -o $(2)/trajectory.csv || exit $$?; \
-	    echo '$(TOOLS_ENV) $(VENV)/bin/dat-plot $(2)'; $(TOOLS_ENV) $(VENV)/bin/dat-plot $(2) || exit $$?; \
+	    [ $$rc -eq 2 ] || [ ! -f "$$out/summary.json" ] || $(TOOLS_ENV) $(VENV)/bin/dat-summary "$$out/summary.json"; \
+	    echo "make $(@:-run=): the run failed (exit $$rc); what it left is in $$out/" >&2; exit $$rc; fi; \
+	if [ -f "$$out/log.lcm" ]; then \
+	    echo $(call sq,$(TOOLS_ENV) $(VENV)/bin/dat-export $(call sq,$(2)/log.lcm) -o $(call sq,$(2)/trajectory.csv)); \
+	    $(TOOLS_ENV) $(VENV)/bin/dat-export "$$out/log.lcm" -o "$$out/trajectory.csv" || exit $$?; \
+	    echo $(call sq,$(TOOLS_ENV) $(VENV)/bin/dat-plot $(call sq,$(2))); $(TOOLS_ENV) $(VENV)/bin/dat-plot "$$out" || exit $$?; \
 	else echo "make $(@:-run=): no log.lcm (--no-log): no trajectory.csv and no plots"; fi; \
-	$(TOOLS_ENV) $(VENV)/bin/dat-summary $(2)/summary.json
+	$(TOOLS_ENV) $(VENV)/bin/dat-summary "$$out/summary.json"
+endef
+
+# $(CHECK_SCENARIO): make sil's and make batch's first step: SCENARIO= names a file or one of
+# sil/scenarios, and dat-scenario accepts it (file:line messages), before anything starts
+define CHECK_SCENARIO
+@[ -f $(call sq,$(SCENARIO_FILE)) ] || { echo "make $(@:-run=): no scenario '$(SCENARIO)': neither a file nor sil/scenarios/$(SCENARIO).scn" \
+	    "(there: $(notdir $(basename $(wildcard sil/scenarios/*.scn))); or SCENARIO=path/to/file.scn)" >&2; exit 2; }; \
+	$(B)/dat-scenario --check $(call sq,$(SCENARIO_FILE))
 endef
 
 # On a fresh machine pkg-config, liblcm-dev, ... arrive during `make sil` or
@@ -221,13 +234,11 @@ sil: deps
 	@$(MAKE) --no-print-directory sil-run
 .PHONY: sil-run
 sil-run: build
-	@[ -f $(SCENARIO_FILE) ] || { echo "make sil: no scenario '$(SCENARIO)': neither a file nor sil/scenarios/$(SCENARIO).scn" \
-	    "(there: $(notdir $(basename $(wildcard sil/scenarios/*.scn))); or SCENARIO=path/to/file.scn)" >&2; exit 2; }
-	@$(B)/dat-scenario --check $(SCENARIO_FILE)
+	$(CHECK_SCENARIO)
 	@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
-	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(SCENARIO_FILE) --scenario-bin $(B)/dat-scenario \
+	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(call sq,$(SCENARIO_FILE)) --scenario-bin $(B)/dat-scenario \
 	        $(if $(filter 1,$(FORCE)),--force) || exit $$?; fi
-	$(call RUN_AND_REPORT,$(B)/dat-sil $(SCENARIO_FILE) --out $(SIL_OUT) --bin-dir $(B) $(SIL_ARGS),$(SIL_OUT))
+	$(call RUN_AND_REPORT,$(B)/dat-sil $(call sq,$(SCENARIO_FILE)) --out $(call sq,$(SIL_OUT)) --bin-dir $(B) $(SIL_ARGS),$(SIL_OUT))
 
 # ---------------------------------------------------------------- tests
 # Each mk/*.mk adds its targets to TEST_TARGETS (and may define more goals,

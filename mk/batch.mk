@@ -21,11 +21,11 @@ BATCH_ARGS ?=
 batch: deps  # then a second make, as make sil (Makefile)
 	@$(MAKE) --no-print-directory batch-run
 batch-run: $(B)/dat-batch $(B)/dat-scenario $(LCM_STAMP_PY) $(VENV_STAMP)
-	@$(B)/dat-scenario --check $(SCENARIO_FILE)
+	$(CHECK_SCENARIO)
 	@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
-	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(SCENARIO_FILE) --scenario-bin $(B)/dat-scenario \
+	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(call sq,$(SCENARIO_FILE)) --scenario-bin $(B)/dat-scenario \
 	        $(if $(filter 1,$(FORCE)),--force) || exit $$?; fi
-	$(call RUN_AND_REPORT,$(B)/dat-batch $(SCENARIO_FILE) --out $(BATCH_OUT) $(BATCH_ARGS),$(BATCH_OUT))
+	$(call RUN_AND_REPORT,$(B)/dat-batch $(call sq,$(SCENARIO_FILE)) --out $(call sq,$(BATCH_OUT)) $(BATCH_ARGS),$(BATCH_OUT))
 
 # ---------------------------------------------------------------- test
 # The lockstep runs (dat-sil) come from $(B) too; ARITH=float and fixed are
@@ -35,9 +35,9 @@ TEST_TARGETS += test-batch
 test-batch: build $(VENV_STAMP) $(LCM_STAMP_PY)
 	@$(MAKE) --no-print-directory ARITH=float SAN=$(SAN) build
 	@$(MAKE) --no-print-directory ARITH=fixed SAN=$(SAN) build
-	DAT_TEST_BATCH=1 DAT_BIN=$(TOP)/$(B) DAT_BIN_FIXED=$(TOP)/$(BUILD)/host-fixed$(if $(filter 1,$(SAN)),-san) \
-	    DAT_BIN_FLOAT=$(TOP)/$(BUILD)/host-float$(if $(filter 1,$(SAN)),-san) \
-	    PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tests/integration/test_batch.py; \
+	DAT_TEST_BATCH=1 DAT_BIN=$(call sq,$(TOP)/$(B)) DAT_BIN_FIXED=$(call sq,$(TOP)/$(BUILD)/host-fixed$(if $(filter 1,$(SAN)),-san)) \
+	    DAT_BIN_FLOAT=$(call sq,$(TOP)/$(BUILD)/host-float$(if $(filter 1,$(SAN)),-san)) \
+	    PYTHONPATH=$(call sq,$(TOP)/$(GEN_PY)) $(PY) -m pytest -q -p no:cacheprovider tests/integration/test_batch.py; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "test-batch: no tests ran"; exit 1; fi; exit $$rc
 
 # ---------------------------------------------------------------- bench

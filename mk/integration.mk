@@ -3,7 +3,7 @@
 TEST_TARGETS += test-integration
 
 test-integration: build $(VENV_STAMP) $(LCM_STAMP_PY)
-	DAT_BIN=$(TOP)/$(B) PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -rs -p no:cacheprovider tests/integration --ignore=tests/integration/test_paper.py \
+	DAT_BIN=$(call sq,$(TOP)/$(B)) PYTHONPATH=$(call sq,$(TOP)/$(GEN_PY)) $(PY) -m pytest -q -rs -p no:cacheprovider tests/integration --ignore=tests/integration/test_paper.py \
 	    --ignore=tests/integration/test_batch.py --ignore=tests/integration/test_valgrind.py; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "test-integration: no tests ran"; exit 1; fi; exit $$rc
 
@@ -11,7 +11,7 @@ test-integration: build $(VENV_STAMP) $(LCM_STAMP_PY)
 .PHONY: test-paper
 TEST_TARGETS += test-paper
 test-paper: build $(VENV_STAMP) $(LCM_STAMP_PY)
-	DAT_BIN=$(TOP)/$(B) PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -rs -p no:cacheprovider tests/integration/test_paper.py; \
+	DAT_BIN=$(call sq,$(TOP)/$(B)) PYTHONPATH=$(call sq,$(TOP)/$(GEN_PY)) $(PY) -m pytest -q -rs -p no:cacheprovider tests/integration/test_paper.py; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "test-paper: no tests ran"; exit 1; fi; exit $$rc
 
 # The SIL transport (sil/transport.c: per-recipient inboxes in LCM's udpm wire

@@ -19,7 +19,7 @@ SAN_PLAIN_BIN := $(BUILD)/host-double-dyn
 test-valgrind: $(VENV_STAMP) $(LCM_STAMP_PY)
 	@command -v valgrind >/dev/null || { echo "test-valgrind: valgrind not found (apt-get install -y valgrind)"; exit 1; }
 	@$(MAKE) --no-print-directory build SAN=0 ARITH=double AGENT_LINK=dynamic
-	@rc=0; DAT_TEST_VALGRIND=1 DAT_VALGRIND_BIN=$(TOP)/$(SAN_PLAIN_BIN) PYTHONPATH=$(TOP)/$(GEN_PY) \
+	@rc=0; DAT_TEST_VALGRIND=1 DAT_VALGRIND_BIN=$(call sq,$(TOP)/$(SAN_PLAIN_BIN)) PYTHONPATH=$(call sq,$(TOP)/$(GEN_PY)) \
 	    $(PY) -m pytest -q -p no:cacheprovider -rs tests/integration/test_valgrind.py || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "test-valgrind: no tests ran" >&2; exit 1; fi; exit $$rc
 

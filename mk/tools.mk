@@ -12,6 +12,6 @@ TEST_TARGETS += test-tools
 # rather than skip.
 test-tools: $(VENV_STAMP) $(LCM_STAMP_PY)
 	@$(MAKE) --no-print-directory ARITH=double SAN=0 AGENT_LINK=static $(BUILD)/host-double/dat-scenario
-	@rc=0; PYTHONPATH=$(TOP)/$(GEN_PY) $(PY) -m pytest -q -p no:cacheprovider tools/tests || rc=$$?; \
+	@rc=0; PYTHONPATH=$(call sq,$(TOP)/$(GEN_PY)) $(PY) -m pytest -q -p no:cacheprovider tools/tests || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "test-tools: FAILED: pytest collected no tests (exit 5)" >&2; exit 1; fi; \
 	exit $$rc

@@ -1,0 +1,77 @@
+"""`make sil` and `make batch` in a checkout whose path has a space and a quote.
+
+Users clone into paths such as `~/My Projects/dat`. The Makefile's recipes hand
+the checkout's absolute path (PYTHONPATH of the tools, DAT_BIN of the tests) and
+the user's SCENARIO=, SIL_OUT=, BATCH_OUT= to the shell; unquoted, a space split
+them (`make sil` failed after the run with "ace/m/build/gen/python: No such file
+or directory", exit 127). This copies the source tree to such a path, builds
+there and runs both goals' recipes on a short scenario whose file and output
+directory have spaces too.
+
+The copy uses this checkout's venv (VENV=): making a second one would only test
+pip. Slow (a build of the host programs in the copy): selected by `make
+test-make-sil`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+VENV = Path(sys.executable).parent.parent
+ENV = dict(os.environ)
+for k in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS", "SAN", "ARITH", "SCENARIO", "FORCE", "SIL_ARGS", "AGENT_LINK",
+          "PYTHONPATH"):
+    ENV.pop(k, None)
+
+SHORT = (REPO / "sil" / "scenarios" / "paper-case1.scn").read_text().replace(
+    "duration  = 20 ", "duration  = 0.2")
+
+
+@pytest.fixture(scope="module")
+def tree(tmp_path_factory):
+    assert "duration  = 0.2" in SHORT, "paper-case1.scn's duration line changed: update SHORT"
+    top = tmp_path_factory.mktemp("paths") / "my projects" / "dat 'q'"
+    # copy2 keeps the times: the copied tools/requirements.txt must not look newer than VENV's stamp
+    shutil.copytree(REPO, top, symlinks=True, copy_function=shutil.copy2,
+                    ignore=shutil.ignore_patterns("build", ".venv", ".git", "__pycache__", "*.pyc"))
+    scn = top.parent / "short case.scn"
+    scn.write_text(SHORT)
+    return top, scn
+
+
+def make(top: Path, *args: str):
+    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), f"VENV={VENV}", *args],
+                         capture_output=True, text=True, timeout=900, env=ENV, stdin=subprocess.DEVNULL)
+    return res, res.stdout + res.stderr
+
+
+@pytest.mark.parametrize("goal,outvar", [("sil-run", "SIL_OUT"), ("batch-run", "BATCH_OUT")])
+def test_make_runs_in_a_path_with_spaces_and_quotes(tree, goal, outvar):
+    top, scn = tree
+    out = top.parent / f"out {goal}" / "it's here"
+    res, text = make(top, goal, f"SCENARIO={scn}", f"{outvar}={out}")
+    assert res.returncode == 0, text[-4000:]
+    assert "No such file" not in text, text[-4000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["steps"] == 200 and summary["n"] == 10
+    assert (out / "trajectory.csv").read_text().count("\n") == 22   # header + steps 0, 10, ..., 200 (truth_every 10)
+    for fig in ("positions", "velocities", "tracking_error", "filter", "control"):
+        assert (out / f"{fig}.png").stat().st_size > 1000, fig
+    assert "result: scenario=paper-case1 " in res.stdout
+
+
+def test_make_names_a_missing_scenario_with_spaces(tree):
+    top, _ = tree
+    for goal in ("sil-run", "batch-run"):
+        res, text = make(top, goal, "SCENARIO=no such case")
+        assert res.returncode == 2, text[-2000:]
+        first = f"make {goal[:-4]}: no scenario 'no such case': neither a file nor sil/scenarios/no such case.scn"
+        assert first in res.stderr, res.stderr
