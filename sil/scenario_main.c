@@ -9,7 +9,9 @@
  *       the parsed scenario as JSON; --bounds adds the input-signal bounds over the
  *       duration (max over agents and steps of ||r_i||_2, ||v_i^r||_2, ||a_i^r||_2 and
  *       max_ij ||a_i^r - a_j^r||_2), with r and v^r integrated exactly as the plant does,
- *       and "bounds_t": the first time (s) at which each maximum is reached.  These are
+ *       "bounds_t": the first time (s) at which each maximum is reached, and
+ *       "bounds_half": the same maxima over the run's first half (t <= duration / 2;
+ *       dat-gains compares them, to see an input still growing).  These are
  *       maxima over the run's samples t = 0, dt, ..., duration, not the sup over
  *       [0, inf) of the paper's assumptions (bounded-a, bounded-v-a).  The inputs
  *       are finite (checked first); a norm beyond the double range is null.
@@ -49,7 +51,8 @@ static double norm2(const double *v, int p)
     return sqrt(s);
 }
 
-/* The input-signal bounds over the run and, in t[], the first time (s) each is reached. */
+/* The input-signal bounds over the run, in t[] the first time (s) each is reached,
+ * and in half[] the bounds over the run's first half (steps k <= steps / 2). */
 enum { B_R, B_VR, B_AR, B_ARD, B_COUNT };
 
 static void keep_max(double *bar, double *t_of, double v, double t)
@@ -60,7 +63,7 @@ static void keep_max(double *bar, double *t_of, double v, double t)
     }
 }
 
-static void bounds(double bar[B_COUNT], double t[B_COUNT])
+static void bounds(double bar[B_COUNT], double t[B_COUNT], double half[B_COUNT])
 {
     static plant_agent_t agents[SCN_MAX_AGENTS];
     plant_t pl;
@@ -103,6 +106,9 @@ static void bounds(double bar[B_COUNT], double t[B_COUNT])
                 diff[d] = amax[d] - amin[d];
             }
             keep_max(&bar[B_ARD], &t[B_ARD], norm2(diff, scn.p), tk);
+        }
+        if (2 * k <= scn.steps) {
+            memcpy(half, bar, sizeof bar[0] * B_COUNT);
         }
         if (k < scn.steps) {
             plant_advance(&pl);
@@ -162,13 +168,15 @@ static void print_json(int with_bounds)
     fputs("}", f);
     if (with_bounds) {
         static const char *const names[B_COUNT] = {"r_bar", "vr_bar", "ar_bar", "ard_bar"};
-        double bar[B_COUNT], t[B_COUNT];
-        bounds(bar, t);
-        for (int pass = 0; pass < 2; ++pass) {
-            fputs(pass ? ", \"bounds_t\": {" : ", \"bounds\": {", f);
+        static const char *const keys[3] = {", \"bounds\": {", ", \"bounds_t\": {", ", \"bounds_half\": {"};
+        double bar[B_COUNT], t[B_COUNT], half[B_COUNT];
+        bounds(bar, t, half);
+        const double *const vals[3] = {bar, t, half};
+        for (int pass = 0; pass < 3; ++pass) {
+            fputs(keys[pass], f);
             for (int b = 0; b < B_COUNT; ++b) {
                 fprintf(f, "%s\"%s\": ", b ? ", " : "", names[b]);
-                sil_json_double(f, pass ? t[b] : bar[b]);
+                sil_json_double(f, vals[pass][b]);
             }
             fputs("}", f);
         }

@@ -164,3 +164,36 @@ def test_case1_with_continuous_inputs_drifts_by_the_sampling_of_ar(case1, tmp_pa
         assert np.abs((sum_x - sum_r) - predicted).max() < 1e-8
     assert 0.54 < s["max_sum_drift"] < 0.56 and 0.054 < s["max_pos_err"] < 0.056
     assert s["dat_achieved"] is False
+
+
+def test_alg2_with_every_condition_of_theorem_4_2_met_does_not_track(tmp_path):
+    """The finding on Algorithm 2 is not about case 2's gains or its unbounded r_i: with
+    bounded inputs (r_i = -0.1 i (sin t, cos t), whose average is not 0) and gains that meet
+    every sufficient condition of Theorem 4.2 (dat-gains: all met, loop stable, and its
+    warning that the proof does not hold as printed), the agents agree, at the origin."""
+    scn = REPO / "tests" / "scenarios" / "good" / "alg2-theorem-met.scn"
+    g = subprocess.run([str(VENV_BIN / "dat-gains"), str(scn), "--scenario-bin", str(BIN / "dat-scenario")],
+                       capture_output=True, text=True, env=ENV, timeout=120)
+    assert g.returncode == 0, g.stderr
+    assert g.stdout.count(": met") == 4 and "NOT met" not in g.stdout, g.stdout
+    assert "WARNING: Theorem 4.2's proof does not hold as printed, whatever the gains" in g.stdout
+    assert "result: the discretised linear loop is stable" in g.stdout
+    res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=300, env=ENV)
+    assert res.returncode == 0, res.stderr
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "ok" and s["dat_achieved"] is False
+    assert 0.45 < s["max_pos_err"] < 0.55   # the input average's amplitude, 0.5 m: the agents stay at 0
+    exp = subprocess.run([str(VENV_BIN / "dat-export"), str(tmp_path / "log.lcm"), "-o",
+                          str(tmp_path / "trajectory.csv")], capture_output=True, text=True, env=ENV)
+    assert exp.returncode == 0, exp.stderr
+    import csv
+    rows = list(csv.reader((tmp_path / "trajectory.csv").open()))
+    last = dict(zip(rows[0], map(float, rows[-1])))
+    for d in (0, 1):
+        xs = [last[f"x{i}_{d}"] for i in range(9)]
+        avg_r = sum(last[f"r{i}_{d}"] for i in range(9)) / 9
+        assert max(xs) - min(xs) < 1e-2                  # consensus among the agents
+        assert abs(sum(xs) / 9) < 1e-2                   # at the origin
+    assert abs(sum(last[f"r{i}_0"] for i in range(9)) / 9) + abs(
+        sum(last[f"r{i}_1"] for i in range(9)) / 9) > 0.2  # while the input average is not there

@@ -12,7 +12,8 @@ or a .json file.  For .scn, the scenario is read from
    "error_window","pos_tol","vel_tol","boundary_eps",
    "initial_sums":{"x","v","r","vr"}   (sums over i per component; optional),
    "bounds":{"r_bar","vr_bar","ar_bar","ard_bar"},
-   "bounds_t":{...: the first time each bound is reached}}   (bounds_t optional)
+   "bounds_t":{...: the first time each bound is reached},
+   "bounds_half":{...: the bounds over the run's first half}}   (bounds_t, bounds_half optional)
 
 It prints
 
@@ -24,7 +25,11 @@ It prints
    over the run's samples (dat-scenario --bounds), not the sup over [0, inf) that
    Assumptions 3.1 (bounded-a) and 4.1 (bounded-v-a) ask for: a bound the run
    reaches in its last 1 % may be exceeded later (it is still growing; case 2's
-   r_i grows without bound), which is a WARNING;
+   r_i grows without bound), and so may one more than GROWTH (1 %) above its
+   maximum over the run's first half (bounds_half; case 1's ard_bar), each a
+   WARNING.  For Algorithm 2 a WARNING always says that the proof of Theorem 4.2
+   does not hold as printed (README, the finding on Algorithm 2): its conditions
+   met do not give tracking;
 3. the discrete-time stability of the linear part of the closed loop (sgn
    terms removed), discretised exactly as firmware and plant do it.  Per step
    k, per component, with y = L x and w = ups - alpha y:
@@ -113,6 +118,9 @@ def distinct(vals, tol=1e-9):
             out.append(float(v))
     return out
 
+
+# an input bound more than this (relative) above its maximum over the run's first half is still rising
+GROWTH = 0.01
 
 # ---------------------------------------------------------------- theorems
 @dataclass
@@ -369,17 +377,31 @@ def analyse(scn: dict) -> Analysis:
                         f"({_gains_text(scn)}): the gains are too large") from e
     a = Analysis(scn, eigs, lam2, lamn, conds, modes, radius, radius_verdict, dt_max,
                  analyse_layer(scn, lams, g))
-    # the input bounds are maxima over the run (dat-scenario --bounds): one reached in the run's
-    # last 1 % may still be growing, and the theorem needs the sup over [0, inf)
+    # the input bounds are maxima over the run (dat-scenario --bounds), and the theorem needs the sup
+    # over [0, inf): one reached in the run's last 1 %, or more than GROWTH above its maximum over the
+    # run's first half (bounds_half), may still be growing
     used = ("ard_bar",) if alg == 1 else ("r_bar", "vr_bar", "ar_bar")
-    t_of, dur = scn.get("bounds_t") or {}, scn.get("duration")
+    t_of, half, dur = scn.get("bounds_t") or {}, scn.get("bounds_half") or {}, scn.get("duration")
     for key in used:
-        t = t_of.get(key)
+        t, h, bar = t_of.get(key), half.get(key), scn["bounds"][key]
         if t is not None and dur and t >= 0.99 * dur:
             a.warnings.append(
-                f"{key} = {scn['bounds'][key]:.4g} is reached at t = {t:g} s, in the run's last 1 % "
+                f"{key} = {bar:.4g} is reached at t = {t:g} s, in the run's last 1 % "
                 f"(duration {dur:g} s): the input may still be growing, and the theorem needs the sup "
                 "over [0, inf); the conditions that use it hold for this run's horizon at most")
+        elif h is not None and dur and bar > (1.0 + GROWTH) * h:
+            a.warnings.append(
+                f"{key} = {bar:.4g} over t = 0 .. {dur:g} s is {100.0 * (bar / h - 1.0):.2g} % above its maximum "
+                f"over the run's first half ({h:.4g}): the input's maxima still rose in the second half, so the "
+                "sup over [0, inf) that the theorem needs may be larger; the conditions that use it hold for "
+                "this run's horizon at most")
+    if alg == 2:
+        a.warnings.append(
+            "Theorem 4.2's proof does not hold as printed, whatever the gains: the r, v^r and a^r terms of "
+            "(ini-free-control) and (ini-free-fil-in) cancel, so sum x follows "
+            "d2/dt2 sum x = -kappa sum x - kappa d/dt sum x - d/dt sum w and, once the agents agree, their centroid "
+            "goes to the origin, not to the input average (README, 'Finding: Algorithm 2 as printed reaches consensus but "
+            "does not track the average'); expect tracking only where the input average itself goes to 0")
     a.initial = initial_condition(scn)
     if a.initial is not None and not a.initial[2]:
         dx, dv, _ = a.initial
@@ -453,8 +475,11 @@ def report(a: Analysis):
             line += f"  ({c.note})"
         out.append(line)
     dur = s.get("duration")
-    out.append(f"  (input bounds: maxima over the run's samples{f', t = 0 .. {dur:g} s' if dur else ''}; "
-               f"Assumption {'3.1' if alg == 1 else '4.1'} takes the sup over [0, inf))")
+    between = ("; with inputs = continuous, a^r between the sample instants is not seen"
+               if s.get("inputs") == "continuous" else "")
+    out.append(f"  (input bounds: maxima over the run's samples{f', t = 0 .. {dur:g} s' if dur else ''}{between}; "
+               f"Assumption {'3.1' if alg == 1 else '4.1'} takes the sup over [0, inf): a condition met here "
+               "is met for this run's bounds)")
     if a.initial is not None:
         dx, dv, ok = a.initial
         out.append(f"Assumption 3.2 (initial) sum x(0) = sum r(0), sum v(0) = sum v^r(0): "
@@ -579,6 +604,12 @@ def validate(scn, where="scenario JSON") -> dict:
                             "||a_i^r - a_j^r||) exceeds the double range, or the JSON is not dat-scenario's "
                             "(which refuses a scenario whose inputs are NaN or Inf, naming the step and line)")
         b[k] = num(k, b)
+    if "bounds_half" in scn:  # optional: older JSON has none
+        h = scn["bounds_half"]
+        if not isinstance(h, dict):
+            raise ToolError(f"{where}: bounds_half must be an object")
+        for k in list(h):
+            h[k] = num(f"bounds_half.{k}", {f"bounds_half.{k}": h[k]})
     edges = scn["edges"]
     if not isinstance(edges, list):
         raise ToolError(f"{where}: edges must be a list of [a, b]")

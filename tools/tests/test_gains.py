@@ -168,8 +168,10 @@ def test_case2(capsys):
 
 def test_bounds_warning_needs_the_end_of_the_run(tmp_path, capsys):
     # the same bound reached at 19.7 s of 20 (not the last 1 %) is not flagged; at 19.9 s it is
+    # (bounds_half = bounds: the maxima did not rise in the run's second half, the other rule)
     for t, flagged in ((19.7, False), (19.9, True)):
         d = scenario(CASE2)
+        d["bounds_half"] = dict(d["bounds"])
         d["bounds_t"]["r_bar"] = t
         rc, out, err = run(["--json", write(tmp_path, d)], capsys)
         assert rc == 0 and ("WARNING: r_bar" in out) == flagged
@@ -182,6 +184,60 @@ def test_bounds_warning_needs_the_end_of_the_run(tmp_path, capsys):
     del d["bounds_t"]  # optional: older JSON has none
     rc, out, err = run(["--json", write(tmp_path, d)], capsys)
     assert rc == 0 and "reached at t" not in out
+
+
+def test_bounds_warning_when_the_maxima_still_rise_in_the_second_half(tmp_path, capsys):
+    """A bound reached before the run's last 1 % but more than 1 % above its maximum over the
+    run's first half is still rising (e.g. r_i = 0.1 i (1 + 0.05 t) sin t: its maxima grow,
+    the last one at 17.3 s of 19.6): flagged, with both figures; 1 % or less is not."""
+    for rise, flagged in ((1.011, True), (1.009, False)):
+        d = scenario(CASE2)
+        d["bounds_t"]["r_bar"] = 17.3
+        d["bounds_half"] = dict(d["bounds"], r_bar=d["bounds"]["r_bar"] / rise)
+        rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+        assert rc == 0 and ("WARNING: r_bar" in out) == flagged, out
+    b = scenario(CASE2)["bounds"]["r_bar"]
+    assert (f"WARNING: r_bar = {b:.4g} over t = 0 .. 20 s is 1.1 % above its maximum over the run's first half "
+            f"({b / 1.011:.4g}): the input's maxima still rose in the second half, so the sup over [0, inf) that "
+            "the theorem needs may be larger") in run(["--json", write(tmp_path, dict(
+                scenario(CASE2), bounds_t=dict(scenario(CASE2)["bounds_t"], r_bar=17.3),
+                bounds_half=dict(scenario(CASE2)["bounds"], r_bar=b / 1.011)))], capsys)[1]
+    # Algorithm 1 uses ard_bar only: a rising r_bar is not its concern
+    d = scenario(CASE1)
+    d["bounds_half"] = dict(d["bounds"], r_bar=d["bounds"]["r_bar"] / 2)
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert "WARNING: ard_bar" not in out and "WARNING: r_bar" not in out
+    d["bounds_half"]["ard_bar"] = d["bounds"]["ard_bar"] / 1.02
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert "WARNING: ard_bar = " in out and "is 2 % above its maximum over the run's first half" in out
+    d["bounds_half"]["ard_bar"] = None
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 2 and "bounds_half.ard_bar must be a finite number, got null" in err
+
+
+@pytest.mark.skipif(not gains.DEFAULT_SCENARIO_BIN.exists(), reason="build/host-double/dat-scenario not built")
+def test_case1_bounds_half_is_the_maximum_over_the_first_half():
+    """The real dat-scenario's bounds and bounds_half for paper case 1 against a^r computed
+    here from the paper's formula: ard_bar over the samples t_k = k dt of 0..20 s and of
+    0..10 s. The maxima of the quasi-periodic a^r still rise after 10 s (3.401 -> 3.441),
+    so dat-gains flags case 1's ard_bar. The test data (CASE1) is that output."""
+    def ard(t):
+        i = np.arange(1, 11)[:, None]
+        m = np.mod(t, 2.0)
+        a1, a2 = 0.1 * (np.sin(5 * t) + m) * i, 0.1 * (np.cos(5 * t) + m) * i
+        # the largest ||a_i - a_j||_2 of the 10 agents is between agents 1 and 10
+        return np.hypot(a1[-1] - a1[0], a2[-1] - a2[0])
+    k = np.arange(0, 20001)
+    full, half = ard(k * 1e-3), ard(k[:10001] * 1e-3)
+    res = subprocess.run([str(gains.DEFAULT_SCENARIO_BIN), "--json", "--bounds",
+                          str(gains.REPO_ROOT / "sil" / "scenarios" / "paper-case1.scn")],
+                         capture_output=True, text=True, check=True)
+    d = json.loads(res.stdout)
+    assert d["bounds"]["ard_bar"] == pytest.approx(full.max(), rel=1e-12)
+    assert d["bounds_half"]["ard_bar"] == pytest.approx(half.max(), rel=1e-12)
+    assert d["bounds_half"]["ard_bar"] < d["bounds"]["ard_bar"] / 1.01
+    assert d["bounds_half"]["r_bar"] < d["bounds"]["r_bar"]      # r_i grows: its half is lower
+    assert scenario(CASE1)["bounds_half"] == d["bounds_half"]
 
 
 def test_conditions_are_strict(tmp_path, capsys):
@@ -297,6 +353,7 @@ def test_alg1_beta_undefined_and_met(tmp_path, capsys):
     # a complete graph K4 (lambda2 = lambdan = 4) with gains that meet everything
     edges = [[a, b] for a in range(4) for b in range(a + 1, 4)]
     d = scenario(CASE1, n=4, edges=edges, graph="complete", alpha=3.0, beta=1e5, gamma=100.0, dt=1e-6)
+    d["bounds_half"] = dict(d["bounds"])  # bounds that no longer rise (case 1's ard_bar does: a WARNING)
     rc, out, err = run(["--json", write(tmp_path, d)], capsys)
     assert rc == 0
     assert "lambda2(L) = 4.000, lambdan(L) = 4.000" in out
