@@ -95,8 +95,12 @@ $(DEPS_TEST_STAMP): scripts/install-deps.sh
 	@scripts/install-deps.sh test
 	@mkdir -p $(BUILD) && touch $@ $(DEPS_STAMP)
 
-# after the packages: python3-venv is one of them
-$(VENV_STAMP): tools/requirements.txt tools/pyproject.toml scripts/install-deps.sh | $(DEPS_STAMP)
+# after the packages: python3-venv is one of them.  install-deps.sh runs every time (venv-verify):
+# the stamp holds a hash of the requirements and of the venv's own path, and a copied or moved
+# tree's venv (its scripts' #! lines and the editable install name the old tree) has file times
+# that look up to date; when the hash matches it returns at once
+.PHONY: venv-verify
+$(VENV_STAMP): tools/requirements.txt tools/pyproject.toml scripts/install-deps.sh venv-verify | $(DEPS_STAMP)
 	@scripts/install-deps.sh venv
 
 # ---------------------------------------------------------------- generated code
@@ -209,7 +213,8 @@ define RUN_AND_REPORT
 	echo $(call sq,$(1)); rc=0; env $$lock $(1) || rc=$$?; [ $$rc -ne 2 ] || [ -z "$$made" ] || rmdir "$$out" 2>/dev/null; \
 	if [ $$rc -ne 0 ]; then \
 	    [ $$rc -eq 2 ] || [ ! -f "$$out/summary.json" ] || $(TOOLS_ENV) $(VENV)/bin/dat-summary "$$out/summary.json"; \
-	    echo "make $(@:-run=): the run failed (exit $$rc); what it left is in $$out/" >&2; exit $$rc; fi; \
+	    if [ $$rc -eq 2 ]; then echo "make $(@:-run=): the run was refused (exit 2); nothing was started" >&2; \
+	    else echo "make $(@:-run=): the run failed (exit $$rc); what it left is in $$out/" >&2; fi; exit $$rc; fi; \
 	if [ -f "$$out/log.lcm" ]; then \
 	    echo $(call sq,$(TOOLS_ENV) $(VENV)/bin/dat-export $(call sq,$(2)/log.lcm) -o $(call sq,$(2)/trajectory.csv)); \
 	    $(TOOLS_ENV) $(VENV)/bin/dat-export "$$out/log.lcm" -o "$$out/trajectory.csv" || exit $$?; \
@@ -226,6 +231,17 @@ define CHECK_SCENARIO
 	$(B)/dat-scenario --check $(call sq,$(SCENARIO_FILE))
 endef
 
+# $(RUN_GAINS): dat-gains on the scenario before the run (an unstable loop stops it unless FORCE=1);
+# without a working venv (make sil-run or batch-run called alone, a VENV= that is not one) nothing
+# starts: the export and the plots after the run need it too
+define RUN_GAINS
+@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
+	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(call sq,$(SCENARIO_FILE)) --scenario-bin $(B)/dat-scenario \
+	        $(if $(filter 1,$(FORCE)),--force) || exit $$?; \
+	else echo "make $(@:-run=): $(VENV) has no working dat_tools, which dat-gains, dat-export and dat-plot need" \
+	    "(make venv makes it); nothing started" >&2; exit 2; fi
+endef
+
 # On a fresh machine pkg-config, liblcm-dev, ... arrive during `make sil` or
 # `make test`, after this Makefile was read (LCM_CFLAGS, LCM_LIBS came out
 # empty and the link would fail): these goals install first, then build and run
@@ -235,9 +251,7 @@ sil: deps
 .PHONY: sil-run
 sil-run: build
 	$(CHECK_SCENARIO)
-	@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
-	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(call sq,$(SCENARIO_FILE)) --scenario-bin $(B)/dat-scenario \
-	        $(if $(filter 1,$(FORCE)),--force) || exit $$?; fi
+	$(RUN_GAINS)
 	$(call RUN_AND_REPORT,$(B)/dat-sil $(call sq,$(SCENARIO_FILE)) --out $(call sq,$(SIL_OUT)) --bin-dir $(B) $(SIL_ARGS),$(SIL_OUT))
 
 # ---------------------------------------------------------------- tests

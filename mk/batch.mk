@@ -22,9 +22,7 @@ batch: deps  # then a second make, as make sil (Makefile)
 	@$(MAKE) --no-print-directory batch-run
 batch-run: $(B)/dat-batch $(B)/dat-scenario $(LCM_STAMP_PY) $(VENV_STAMP)
 	$(CHECK_SCENARIO)
-	@if [ -x $(VENV)/bin/dat-gains ] && $(PY) -c 'import dat_tools.gains' 2>/dev/null; then \
-	    $(TOOLS_ENV) $(VENV)/bin/dat-gains $(call sq,$(SCENARIO_FILE)) --scenario-bin $(B)/dat-scenario \
-	        $(if $(filter 1,$(FORCE)),--force) || exit $$?; fi
+	$(RUN_GAINS)
 	$(call RUN_AND_REPORT,$(B)/dat-batch $(call sq,$(SCENARIO_FILE)) --out $(call sq,$(BATCH_OUT)) $(BATCH_ARGS),$(BATCH_OUT))
 
 # ---------------------------------------------------------------- test

@@ -75,3 +75,39 @@ def test_make_names_a_missing_scenario_with_spaces(tree):
         assert res.returncode == 2, text[-2000:]
         first = f"make {goal[:-4]}: no scenario 'no such case': neither a file nor sil/scenarios/no such case.scn"
         assert first in res.stderr, res.stderr
+
+
+def test_a_copied_trees_venv_is_not_taken_for_its_own(tree):
+    """A copied or moved checkout's .venv names the old tree (its scripts' #! lines, the
+    editable install of dat_tools): its stamp holds the venv's path, but make only compared
+    file times, so `make venv` in the copy did nothing and every tool ran the other tree's code
+    (or failed after the run: 'cannot execute: required file not found'). Now install-deps.sh
+    is asked every time and makes a new venv. Here with the original's stamp and python in
+    the copy, and PYTHON=/bin/false, so that making it fails at once instead of installing."""
+    top, _ = tree
+    (top / ".venv" / "bin").mkdir(parents=True, exist_ok=True)
+    shutil.copy2(VENV / ".requirements.sha", top / ".venv" / ".requirements.sha")
+    os.utime(top / ".venv" / ".requirements.sha")  # newer than the requirements, as in a copy of a made tree
+    py = top / ".venv" / "bin" / "python"
+    if not py.exists():
+        py.symlink_to(VENV / "bin" / "python")
+    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), "venv"], capture_output=True, text=True,
+                         timeout=300, env=dict(ENV, PYTHON="/bin/false"), stdin=subprocess.DEVNULL)
+    assert f"install-deps: creating Python venv {top}/.venv" in res.stderr, res.stdout + res.stderr
+    assert res.returncode != 0
+
+
+def test_make_without_a_working_venv_starts_nothing(tree, tmp_path):
+    """The tools make runs after the run (dat-export, dat-plot) and dat-gains before it need the
+    venv: without one, make sil-run / batch-run used to skip dat-gains without a word, run, and
+    then fail at dat-export with exit 127 and no result line. Now: a message, exit 2, no run."""
+    top, scn = tree
+    for goal, outvar in (("sil-run", "SIL_OUT"), ("batch-run", "BATCH_OUT")):
+        out = tmp_path / goal
+        res = subprocess.run(["make", "--no-print-directory", "-C", str(top), goal, f"VENV={tmp_path}/none",
+                              f"SCENARIO={scn}", f"{outvar}={out}"], capture_output=True, text=True, timeout=900,
+                             env=ENV, stdin=subprocess.DEVNULL)
+        assert res.returncode == 2, res.stdout[-2000:] + res.stderr[-2000:]
+        assert (f"make {goal[:-4]}: {tmp_path}/none has no working dat_tools, which dat-gains, dat-export and "
+                "dat-plot need (make venv makes it); nothing started") in res.stderr, res.stderr
+        assert not out.exists()
