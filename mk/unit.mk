@@ -127,3 +127,12 @@ test-unit-one: $(UNIT_DIR)/$(UNIT_ONE_V)/test_dat_core \
 	$(call unit_run,$^)
 
 TEST_TARGETS += test-unit
+
+# The core's compile- and link-time guards (IEEE semantics, FMA contraction,
+# ABI flavour, C++, binary64): tests/unit/core_build_guards.sh compiles small
+# programs with the offending flags and expects the guard's message.
+.PHONY: test-core-guards
+test-core-guards:
+	CC=$(CC) ARM_CC=$(CROSS_COMPILE)gcc bash tests/unit/core_build_guards.sh $(BUILD)/core-guards
+
+TEST_TARGETS += test-core-guards

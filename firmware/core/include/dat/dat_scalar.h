@@ -21,6 +21,17 @@
 #include <stdint.h>
 #include <string.h>
 
+/* IEEE-754 semantics are required, in dat.c and in every file that includes
+ * dat.h (its inline functions are compiled with that file's flags): the
+ * non-finite checks (x - x == 0, DAT_ERR_NONFINITE, DAT_ERR_OVERFLOW) and the
+ * fixed build's NaN marker (dat_from_double(NaN) == DAT_FIXED_NAN) rest on
+ * NaN and Inf behaving as IEEE says.  -ffast-math, -ffinite-math-only and
+ * -Ofast let the compiler assume there are none: the checks then silently
+ * fold to "finite" (a NaN command returned with DAT_OK).  They are refused. */
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "dat: the core's NaN/Inf checks need IEEE-754 semantics; build the core and every file including dat.h without -ffast-math, -ffinite-math-only and -Ofast (or with -fno-fast-math after them)"
+#endif
+
 #if defined(DAT_ARITH_FIXED)
 #include "dat/dat_fixed.h"
 #else
@@ -168,7 +179,7 @@ static inline dat_real_t dat_relpos_to_real(dat_relpos_t r, dat_satcount_t *sat)
  * acc = DAT_FINACC_INIT; acc = dat_finacc(acc, x)...; dat_finacc_ok(acc).
  * x - x is +0 for every finite x and NaN for NaN and +-Inf; 0 + NaN is NaN;
  * so acc stays exactly 0 iff every x was finite (two FPU instructions per
- * value; -ffast-math would break it, the build never uses it). */
+ * value; -ffast-math would break it, refused at the top of this file). */
 typedef dat_real_t dat_finacc_t;
 #define DAT_FINACC_INIT ((dat_finacc_t)0)
 static inline dat_finacc_t dat_finacc(dat_finacc_t acc, dat_real_t x) { return acc + (x - x); }
