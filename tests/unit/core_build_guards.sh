@@ -66,5 +66,43 @@ for a in $ARITHS; do
     expect_ok "ieee-${a,,}-plain" "$CC" -std=c11 $WARN -O2 -DDAT_ARITH_$a $INC -c "$CORE" -o "$OUT/ieee.o"
 done
 
+# ---------------------------------------------------------------- 2. no FMA contraction
+# dat.c switches contraction off itself: GCC's gnu11/gnu17 default is
+# -ffp-contract=fast.  Target: no fused instruction in the M4F dat.o.
+FUSED_RE='[[:space:]](vfma|vfms|vfnma|vfnms|vmla|vmls|vnmla|vnmls)'
+M4F="-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard"
+if command -v "$ARM_CC" >/dev/null 2>&1; then
+    for std in gnu17 gnu11 c11; do
+        name="fma-m4f-float-$std"
+        cases=$((cases + 1))
+        if "$ARM_CC" -std=$std $WARN -O2 $M4F -DDAT_ARITH_FLOAT $INC -c "$CORE" -o "$OUT/$name.o" >"$OUT/$name.log" 2>&1; then
+            n=$("$ARM_OBJDUMP" -d "$OUT/$name.o" | grep -cE "$FUSED_RE")
+            [ "$n" -eq 0 ] && pass "$name" || fail "$name" "$n fused multiply-add instructions in dat.o"
+        else
+            fail "$name" "compile failed" "$(head -n 5 "$OUT/$name.log")"
+        fi
+    done
+else
+    fail "fma-m4f" "$ARM_CC not installed"
+fi
+# Host: dat.h's promise, w of dat_filter_output == w dat_step uses, with
+# contraction allowed and FMA available (needs a CPU with FMA to run).
+if grep -qw fma /proc/cpuinfo 2>/dev/null; then
+    for a in DOUBLE FLOAT; do
+        for cc in "$CC"; do
+            name="fma-host-$(basename "$cc")-${a,,}"
+            cases=$((cases + 1))
+            if "$cc" -std=gnu11 $WARN -O2 -mfma -DDAT_ARITH_$a $INC "$TOP/tests/unit/core_w_same.c" "$CORE" \
+                    -o "$OUT/$name" >"$OUT/$name.log" 2>&1; then
+                if "$OUT/$name" >>"$OUT/$name.log" 2>&1; then pass "$name"; else fail "$name" "$(tail -n 1 "$OUT/$name.log")"; fi
+            else
+                fail "$name" "compile failed" "$(head -n 5 "$OUT/$name.log")"
+            fi
+        done
+    done
+else
+    echo "SKIP  fma-host-*: this CPU has no FMA"
+fi
+
 echo "core build guards: $((cases - fails)) of $cases cases passed"
 [ $fails -eq 0 ]

@@ -2,6 +2,22 @@
  * dat.c - the two DAT algorithms of the paper, one period at a time.
  * See dat.h for the equations, the discretisation and the step protocol.
  */
+
+/* No contraction of a * b + c into a fused multiply-add, whatever the
+ * command line says: GCC's default for -std=gnu11/gnu17 (what
+ * arm-none-eabi-gcc and vendor IDEs use) is -ffp-contract=fast, which fuses
+ * where the optimiser happens to see a * b + c, differently in each inlined
+ * copy of the same expression, so the w_i(k) dat_filter_output returns
+ * would differ from the one dat_step uses, and target and host results would
+ * differ.  Before any #include, so that the headers' inline functions
+ * compiled into this file are covered too.  (Files of the user's that call
+ * the headers' inline functions need -ffp-contract=off themselves: dat.h.) */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#endif
+
 #include "dat/dat.h"
 
 #include <stddef.h>

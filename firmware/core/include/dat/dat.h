@@ -40,6 +40,18 @@
  * Optional boundary layer (off by default, then exactly the paper): every
  * sgn(s) is replaced by sat(s / eps), eps = cfg.boundary_eps > 0.
  *
+ * Floating-point requirements (float and double builds): IEEE-754
+ * semantics, no -ffast-math / -ffinite-math-only / -Ofast (refused by
+ * dat_scalar.h), and no contraction of a * b + c into a fused multiply-add.
+ * dat.c switches contraction off itself (its first lines: GCC and clang's
+ * default -ffp-contract=on; clang's -ffp-contract=fast disregards that
+ * pragma, do not use it), so that w_i(k) of dat_filter_output is bit for bit
+ * the w_i(k) dat_step uses and the host and target builds agree.  The inline
+ * functions of these headers are compiled with the flags of the file that
+ * calls them: build such files with -ffp-contract=off too (GCC's -std=gnu11
+ * and -std=gnu17 default to -ffp-contract=fast) where their float results
+ * must match another build's bit for bit.
+ *
  * Units: positions in m, velocities in m/s, accelerations in m/s^2, dt in s,
  * w and ups in the units the filter equations give them (m/s for Algorithm 1,
  * where ups_i integrates accelerations; likewise for Algorithm 2).
