@@ -104,5 +104,41 @@ else
     echo "SKIP  fma-host-*: this CPU has no FMA"
 fi
 
+# ---------------------------------------------------------------- 3. ABI flavour at link time
+# dat.o and the application built with different arithmetics or layout
+# limits must not link: the undefined reference names the application's
+# flavour, and dat.o's own symbol names the other.
+APP="$TOP/tests/unit/guards/abi_app.c"
+# abi_case NAME "CORE FLAGS" "APP FLAGS" APP-NAME-REGEX CORE-NAME-REGEX
+abi_case() {
+    local name=$1 cf=$2 af=$3 app_re=$4 core_re=$5
+    "$CC" -std=c11 $WARN -O2 $cf $INC -c "$CORE" -o "$OUT/$name-dat.o" >"$OUT/$name-dat.log" 2>&1 &&
+        "$CC" -std=c11 $WARN -O2 $af $INC -c "$APP" -o "$OUT/$name-app.o" >"$OUT/$name-app.log" 2>&1 || {
+        cases=$((cases + 1))
+        fail "$name" "compile failed" "$(cat "$OUT/$name-dat.log" "$OUT/$name-app.log" | head -n 5)"
+        return
+    }
+    expect_refused "$name" "undefined reference to .$app_re'" \
+        "$CC" "$OUT/$name-app.o" "$OUT/$name-dat.o" -o "$OUT/$name"
+    cases=$((cases + 1))
+    if nm "$OUT/$name-dat.o" | grep -Eq " T $core_re\$"; then pass "$name-core-symbol"; else
+        fail "$name-core-symbol" "dat.o does not define $core_re"; fi
+}
+abi_case abi-fixed-vs-double "-DDAT_ARITH_FIXED" "" dat_init_double_n8_d3 dat_init_fixed_q15_dt31_rp20_n8_d3
+abi_case abi-double-vs-float "-DDAT_ARITH_DOUBLE" "-DDAT_ARITH_FLOAT" dat_init_float_n8_d3 dat_init_double_n8_d3
+abi_case abi-neighbors "-DDAT_ARITH_FLOAT -DDAT_MAX_NEIGHBORS=4" "-DDAT_ARITH_FLOAT" dat_init_float_n8_d3 dat_init_float_n4_d3
+abi_case abi-dim "-DDAT_ARITH_DOUBLE -DDAT_MAX_DIM=2" "-DDAT_ARITH_DOUBLE" dat_init_double_n8_d3 dat_init_double_n8_d2
+abi_case abi-fixed-frac "-DDAT_ARITH_FIXED -DDAT_FIXED_FRAC=12" "-DDAT_ARITH_FIXED" \
+    dat_init_fixed_q15_dt31_rp20_n8_d3 dat_init_fixed_q12_dt31_rp17_n8_d3
+abi_case abi-fixed-relpos "-DDAT_ARITH_FIXED -DDAT_FIXED_RELPOS_FRAC=23" "-DDAT_ARITH_FIXED" \
+    dat_init_fixed_q15_dt31_rp20_n8_d3 dat_init_fixed_q15_dt31_rp23_n8_d3
+# the same settings on both sides (an expression as the limit, as a user
+# configuration header may write it): links and runs
+for a in DOUBLE FLOAT FIXED; do
+    name="abi-same-${a,,}"
+    expect_ok "$name" "$CC" -std=c11 $WARN -O2 -DDAT_ARITH_$a "-DDAT_MAX_NEIGHBORS=(2*5)" $INC "$APP" "$CORE" -o "$OUT/$name"
+    expect_ok "$name-runs" "$OUT/$name"
+done
+
 echo "core build guards: $((cases - fails)) of $cases cases passed"
 [ $fails -eq 0 ]

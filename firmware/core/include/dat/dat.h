@@ -63,6 +63,7 @@
 
 #include "dat/dat_config.h"
 #include "dat/dat_scalar.h"
+#include "dat/dat_abi.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -149,7 +150,15 @@ typedef dat_real_t dat_neighbor_w_t[DAT_MAX_NEIGHBORS][DAT_MAX_DIM];
 /* Checks a configuration; returns DAT_OK or the first violated rule. */
 dat_err_t dat_config_validate(const dat_config_t *cfg);
 
-/* Validates cfg, copies it into agent and resets the filter state. */
+/* Validates cfg, copies it into agent and resets the filter state.
+ * Link-time ABI check: dat_init is a macro for a name that spells out the
+ * arithmetic, DAT_MAX_NEIGHBORS, DAT_MAX_DIM and (fixed) the formats, e.g.
+ * dat_init_fixed_q15_dt31_rp20_n8_d3 (dat_abi.h).  A dat.c built with other
+ * settings than the calling file does not define it, so the link fails
+ * ("undefined reference to `dat_init_float_n8_d3'") instead of the two
+ * disagreeing on sizeof(dat_agent_t) or on what the bits mean.  Call it as
+ * dat_init(); a debugger or map file shows the long name. */
+#define dat_init DAT_ABI_NAME(dat_init)
 dat_err_t dat_init(dat_agent_t *agent, const dat_config_t *cfg);
 
 /* ups_i <- upsilon0, step <- 0 (a fresh start with the same configuration). */
