@@ -140,5 +140,24 @@ for a in DOUBLE FLOAT FIXED; do
     expect_ok "$name-runs" "$OUT/$name"
 done
 
+# ---------------------------------------------------------------- 4. dat.h from C++
+CXX=${CXX:-g++}
+for a in $ARITHS; do
+    name="cxx17-${a,,}"
+    cases=$((cases + 1))
+    if ! "$CC" -std=c11 $WARN -O2 -DDAT_ARITH_$a $INC -c "$CORE" -o "$OUT/$name-dat.o" >"$OUT/$name.log" 2>&1; then
+        fail "$name" "dat.c compile failed" "$(head -n 5 "$OUT/$name.log")"
+    elif ! "$CXX" -std=c++17 $WARN -O2 -DDAT_ARITH_$a $INC -c "$TOP/tests/unit/guards/cxx_app.cpp" \
+            -o "$OUT/$name-app.o" >>"$OUT/$name.log" 2>&1; then
+        fail "$name" "g++ -std=c++17 failed on dat.h" "$(grep -m 3 error "$OUT/$name.log")"
+    elif ! "$CXX" "$OUT/$name-app.o" "$OUT/$name-dat.o" -o "$OUT/$name" >>"$OUT/$name.log" 2>&1; then
+        fail "$name" "link failed" "$(tail -n 3 "$OUT/$name.log")"
+    elif ! "$OUT/$name"; then
+        fail "$name" "the C++ program's step gave a wrong result (exit $?)"
+    else
+        pass "$name"
+    fi
+done
+
 echo "core build guards: $((cases - fails)) of $cases cases passed"
 [ $fails -eq 0 ]

@@ -234,7 +234,7 @@ static inline dat_real_t dat_sub(dat_real_t a, dat_real_t b, dat_satcount_t *sat
  * copies; a run-time shift made the core 7 % slower on the M3, 535 against 500
  * instructions per step, measured 2026-12-13). */
 #if (defined(__GNUC__) || defined(__clang__)) && !defined(DAT_FIXED_PORTABLE)
-_Static_assert((-3 >> 1) == -2, "dat_fixed.h: arithmetic right shift expected");
+DAT_STATIC_ASSERT((-3 >> 1) == -2, "dat_fixed.h: arithmetic right shift expected");
 #define DAT_FIXED_DEFINE_MUL_(NAME, TA, TB, SHIFT)                                             \
     static inline dat_real_t NAME(TA a, TB b, dat_satcount_t *sat)                              \
     {                                                                                           \

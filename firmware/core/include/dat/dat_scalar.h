@@ -32,6 +32,14 @@
 #error "dat: the core's NaN/Inf checks need IEEE-754 semantics; build the core and every file including dat.h without -ffast-math, -ffinite-math-only and -Ofast (or with -fno-fast-math after them)"
 #endif
 
+/* A compile-time check in C11 and C++ (dat.h may be included from C++:
+ * _Static_assert is C's keyword, static_assert C++11's). */
+#ifdef __cplusplus
+#define DAT_STATIC_ASSERT(cond, msg) static_assert(cond, msg)
+#else
+#define DAT_STATIC_ASSERT(cond, msg) _Static_assert(cond, msg)
+#endif
+
 #if defined(DAT_ARITH_FIXED)
 #include "dat/dat_fixed.h"
 #else
@@ -66,7 +74,7 @@ static inline dat_real_t dat_from_double_sat(double v, dat_satcount_t *sat)
     /* on the bits of the binary64 (|v| > FLT_MAX and finite: two integer
      * compares; a soft-double compare costs some 30 instructions on the
      * M4F, whose FPU is single precision); FLT_MAX = 0x47EFFFFFE0000000 */
-    _Static_assert(sizeof(double) == sizeof(uint64_t), "double is IEEE-754 binary64");
+    DAT_STATIC_ASSERT(sizeof(double) == sizeof(uint64_t), "double is IEEE-754 binary64");
     uint64_t bits;
     memcpy(&bits, &v, sizeof bits);
     const uint64_t mag = bits & 0x7FFFFFFFFFFFFFFFu;
