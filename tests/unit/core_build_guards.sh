@@ -159,5 +159,21 @@ for a in $ARITHS; do
     fi
 done
 
+# ---------------------------------------------------------------- 6. double is binary64
+# clang --target=avr: double is 32 bits unless -mdouble=64.  No C library
+# for AVR here: tests/unit/guards/freestanding stands in for string.h/math.h.
+FS="-ffreestanding -isystem $TOP/tests/unit/guards/freestanding"
+B64_RE='double must be IEEE-754 binary64'
+if command -v clang >/dev/null 2>&1 && clang --target=avr -mmcu=atmega328p -x c -c /dev/null -o "$OUT/avr-probe.o" 2>/dev/null; then
+    for a in $ARITHS; do
+        expect_refused "binary64-avr-${a,,}" "$B64_RE" \
+            clang --target=avr -mmcu=atmega328p $FS -std=c11 $WARN -O2 -DDAT_ARITH_$a $INC -c "$CORE" -o "$OUT/avr.o"
+        expect_ok "binary64-avr-mdouble64-${a,,}" \
+            clang --target=avr -mmcu=atmega328p -mdouble=64 $FS -std=c11 $WARN -O2 -DDAT_ARITH_$a $INC -c "$CORE" -o "$OUT/avr.o"
+    done
+else
+    fail "binary64-avr" "clang with the AVR target not available"
+fi
+
 echo "core build guards: $((cases - fails)) of $cases cases passed"
 [ $fails -eq 0 ]

@@ -40,6 +40,23 @@
 #define DAT_STATIC_ASSERT(cond, msg) _Static_assert(cond, msg)
 #endif
 
+/* double must be IEEE-754 binary64 in every build: the ports and the
+ * configuration hand the core doubles, and dat_from_double and friends rely
+ * on it (fixed: exact scaling and rounding of every int32 times a power of
+ * 2, 53 bits; float: the binary64 bit pattern; double: the arithmetic
+ * itself).  Some targets' double is 32 bits (avr-gcc's and clang's AVR
+ * default, -fshort-double, -mdouble=32): refused here instead of computing
+ * silently with another precision. */
+DAT_STATIC_ASSERT(FLT_RADIX == 2 && DBL_MANT_DIG == 53 && DBL_MAX_EXP == 1024 && DBL_MIN_EXP == -1021,
+                  "dat: double must be IEEE-754 binary64 (DBL_MANT_DIG 53); this target's double is not "
+                  "(e.g. AVR: build with -mdouble=64)");
+#if defined(DAT_ARITH_FLOAT)
+/* The float build's dat_real_t, its range clamp (FLT_MAX) and the host's
+ * bit-exact replay assume IEEE-754 binary32. */
+DAT_STATIC_ASSERT(FLT_MANT_DIG == 24 && FLT_MAX_EXP == 128 && FLT_MIN_EXP == -125,
+                  "dat: DAT_ARITH_FLOAT needs float to be IEEE-754 binary32 (FLT_MANT_DIG 24)");
+#endif
+
 #if defined(DAT_ARITH_FIXED)
 #include "dat/dat_fixed.h"
 #else
