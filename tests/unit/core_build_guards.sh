@@ -175,5 +175,13 @@ else
     fail "binary64-avr" "clang with the AVR target not available"
 fi
 
+# ---------------------------------------------------------------- DAT_R of an integer
+for a in $ARITHS; do
+    name="dat-r-${a,,}"
+    expect_ok "$name" "$CC" -std=c11 $WARN -Wdouble-promotion -O2 -DDAT_ARITH_$a $INC \
+        "$TOP/tests/unit/guards/dat_r.c" -o "$OUT/$name"
+    expect_ok "$name-runs" "$OUT/$name"
+done
+
 echo "core build guards: $((cases - fails)) of $cases cases passed"
 [ $fails -eq 0 ]

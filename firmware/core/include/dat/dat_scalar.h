@@ -64,7 +64,10 @@ DAT_STATIC_ASSERT(FLT_MANT_DIG == 24 && FLT_MAX_EXP == 128 && FLT_MIN_EXP == -12
 #if defined(DAT_ARITH_FLOAT)
 typedef float dat_real_t;
 #define DAT_ARITH_NAME "float"
-#define DAT_R(c) ((dat_real_t)(c##f))
+/* A compile-time constant: c converted from double, so DAT_R(c) ==
+ * dat_from_double(c) bit for bit, as in the other builds; any arithmetic
+ * constant works (DAT_R(400) too: the old c##f made 400f). */
+#define DAT_R(c) ((dat_real_t)(c))
 #else
 #ifndef DAT_ARITH_DOUBLE
 #define DAT_ARITH_DOUBLE 1
