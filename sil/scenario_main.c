@@ -16,6 +16,7 @@
  *       [0, inf) of the paper's assumptions (bounded-a, bounded-v-a).  The inputs
  *       are finite (checked first); a norm beyond the double range is null.
  */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -232,6 +233,11 @@ int main(int argc, char **argv)
     }
     if (json) {
         print_json(with_bounds);
+        /* a full disk, /dev/full or a closed stdout: the JSON is lost, which is an error */
+        if (fflush(stdout) != 0 || ferror(stdout)) {
+            fprintf(stderr, "dat-scenario: cannot write stdout: %s\n", strerror(errno));
+            return 1;
+        }
     }
     return 0;
 }

@@ -222,6 +222,23 @@ def test_scenario_tool_help_bom_and_directory(tmp_path):
     assert res.returncode == 2 and res.stderr == f"{tmp_path}: read error: Is a directory\n"
 
 
+def test_scenario_json_that_cannot_be_written_is_an_error():
+    """dat-scenario --json into /dev/full (a full disk) or a closed stdout lost the JSON and
+    still exited 0 (dat-gains then read nothing); now one line naming stdout, exit 1.
+    --check writes nothing, so a closed stdout does not matter to it."""
+    import os
+    with open("/dev/full", "w") as full:
+        res = subprocess.run([str(BIN / "dat-scenario"), "--json", "--bounds", str(SMALL)], stdout=full,
+                             stderr=subprocess.PIPE, text=True, timeout=60)
+    assert res.returncode == 1 and res.stderr == "dat-scenario: cannot write stdout: No space left on device\n"
+    res = subprocess.run([str(BIN / "dat-scenario"), "--json", str(SMALL)], stderr=subprocess.PIPE, text=True,
+                         timeout=60, preexec_fn=lambda: os.close(1))
+    assert res.returncode == 1 and res.stderr == "dat-scenario: cannot write stdout: Bad file descriptor\n"
+    res = subprocess.run([str(BIN / "dat-scenario"), "--check", str(SMALL)], stderr=subprocess.PIPE, text=True,
+                         timeout=60, preexec_fn=lambda: os.close(1))
+    assert res.returncode == 0 and res.stderr == ""
+
+
 BAD = sorted((SCN / "bad").glob("*.scn"))
 
 

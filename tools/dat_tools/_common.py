@@ -95,12 +95,23 @@ def run_main(prog, fn, argv=None, error_status=1):
     and exit status error_status (1).  stdout is flushed before it returns: a
     write to it that fails is the error "cannot write stdout: ..." (exit
     error_status), while a closed pipe (`dat-export LOG | head`) is not an
-    error: exit 0, quietly."""
+    error: exit 0, quietly.  A closed stdout or stderr (`>&-`: Python makes it None) is
+    written to /dev/null instead, as a closed pipe would take it.  Ctrl-C is
+    'prog: interrupted', exit 130, not a traceback."""
+    if sys.stderr is None:
+        sys.stderr = open(os.devnull, "w")
+    if sys.stdout is None:
+        sys.stdout = open(os.devnull, "w")
     real = sys.stdout
     sys.stdout = _Stdout(real)
     try:
         rc = fn(argv)
         sys.stdout.flush()
+    except KeyboardInterrupt:
+        sys.stdout = real
+        print(f"\n{prog}: interrupted", file=sys.stderr)
+        _settle_stdout(real)
+        return 130
     except ToolError as e:
         sys.stdout = real
         print(f"{prog}: error: {e}", file=sys.stderr)

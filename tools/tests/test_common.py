@@ -169,3 +169,30 @@ def test_a_log_cut_inside_its_first_event_says_so(tmp_path, dat):
         _common.read_log(tmp_path / "text.lcm")
     (tmp_path / "empty.lcm").write_bytes(b"")
     assert _common.read_log(tmp_path / "empty.lcm") == []
+
+
+def _close_stdout():
+    os.close(1)
+
+
+def test_every_tool_runs_with_stdout_closed(tmp_path, dat):
+    """`tool >&-` (cron, a daemon, make sil >&-): Python makes sys.stdout None, and every tool
+    crashed with "AttributeError: 'NoneType' object has no attribute 'write'" (so make sil and
+    make batch stopped at dat-gains). Now what it prints goes nowhere and it does its work."""
+    log = tmp_path / "log.lcm"
+    write_truth_log(log, dat, synthetic_records(range(0, 50, 10)))
+    csv = tmp_path / "t.csv"
+    for args in (["dat-export", str(log), "-o", str(csv)], ["dat-inspect", str(log)],
+                 ["dat-gains", "--json", str(os.path.join(os.path.dirname(__file__), "data", "paper-case1.json"))]):
+        res = subprocess.run([entry_point(args[0]), *args[1:]], capture_output=False, stderr=subprocess.PIPE,
+                             text=True, preexec_fn=_close_stdout, timeout=120)
+        assert res.returncode == 0 and "Traceback" not in res.stderr, (args, res.stderr)
+    assert csv.read_text().startswith("t,")
+
+
+def test_ctrl_c_is_one_line_and_exit_130(capsys):
+    def interrupted(argv):
+        raise KeyboardInterrupt
+    assert _common.run_main("dat-x", interrupted, []) == 130
+    out, err = capsys.readouterr()
+    assert err == "\ndat-x: interrupted\n" and out == ""
