@@ -224,6 +224,24 @@ int sil_claim_out_dir(const char *prog, const char *dir, int remove_log)
         close(fd);
         return 2;
     }
+    /* a directory this user cannot write in (another user's, a read-only
+     * mount) would fail the run after its start, at the first log write:
+     * found here with a file made and removed again */
+    char probe[1100];
+    if (snprintf(probe, sizeof probe, "%s/.dat-write-probe-%ld", dir, (long)getpid()) >= (int)sizeof probe) {
+        fprintf(stderr, "%s: %s: the path is too long (at most %zu characters); nothing started\n", prog, dir,
+                sizeof probe - 40);
+        close(fd);
+        return 2;
+    }
+    const int pfd = open(probe, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    if (pfd < 0) {
+        fprintf(stderr, "%s: cannot write in %s: %s; nothing started\n", prog, dir, strerror(errno));
+        close(fd);
+        return 2;
+    }
+    close(pfd);
+    unlink(probe);
     /* the previous run's outputs go first; one that cannot be removed (a
      * directory of that name, no permission) would be left to fail the run at
      * its end, or be taken for this run's */

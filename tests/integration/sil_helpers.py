@@ -107,11 +107,12 @@ def reaped(proc: subprocess.Popen):
             proc.wait()
 
 
-def on_full_tmpfs(mnt: Path, commands: str, timeout: float = 60) -> subprocess.CompletedProcess:
+def on_full_tmpfs(mnt: Path, commands: str, timeout: float = 60, opts: str = "size=300k") -> subprocess.CompletedProcess:
     """sh -c commands in a mount namespace of its own with a 300 KiB tmpfs
     mounted on mnt (a directory): a file system that fills up, for the
-    full-disk tests; the test is skipped where such a mount cannot be made."""
-    script = f'mount -t tmpfs -o size=300k tmpfs "{mnt}" || exit 99; {commands}'
+    full-disk tests (opts="ro": one that cannot be written); the test is
+    skipped where such a mount cannot be made."""
+    script = f'mount -t tmpfs -o {opts} tmpfs "{mnt}" || exit 99; {commands}'
     try:
         res = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True,
                              timeout=timeout, env=ENV)

@@ -748,3 +748,20 @@ def test_out_that_is_a_file_is_a_usage_error(tmp_path):
 def test_missing_scenario_file_is_named(tmp_path):
     res = run_batch(BIN, tmp_path / "nope.scn", tmp_path / "run", expect_rc=2)
     assert "nope.scn" in res.stderr
+
+
+def test_an_out_dir_that_cannot_be_written_starts_nothing(tmp_path):
+    """An existing --out this user cannot write in (a read-only mount here; another user's
+    directory alike) started the run, which then failed at its first log write with exit 1
+    ('cannot create .../log.lcm: Read-only file system'; dat-sil after starting its logger).
+    Now both refuse it before anything starts: exit 2, the directory named."""
+    mnt = tmp_path / "ro"
+    mnt.mkdir()
+    scn = TEST_SCN / "good" / "small-alg1.scn"
+    res = on_full_tmpfs(mnt, f'"{BIN / "dat-batch"}" "{scn}" --out "{mnt}"; echo "batch=$?"; '
+                             f'"{BIN / "dat-sil"}" "{scn}" --out "{mnt}" --bin-dir "{BIN}"; echo "sil=$?"',
+                        opts="ro")
+    assert "batch=2" in res.stdout and "sil=2" in res.stdout, res.stdout + res.stderr
+    for prog in ("dat-batch", "dat-sil"):
+        assert f"{prog}: cannot write in {mnt}: Read-only file system; nothing started" in res.stderr, res.stderr
+    assert "logger" not in res.stderr and "run " not in res.stderr
