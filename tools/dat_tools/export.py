@@ -371,7 +371,7 @@ def _main(argv):
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("log", metavar="LOG|RUN_DIR",
                     help="lcm-logger log (e.g. build/sil/<name>/log.lcm), or the run directory holding log.lcm")
-    ap.add_argument("-o", "--output", metavar="CSV", help="output file (default: stdout)")
+    ap.add_argument("-o", "--output", metavar="CSV", help="output file (default, or -: stdout)")
     ap.add_argument("--channel", metavar="CHAN", help="export this channel's messages (flattened) instead of TRUTH")
     ap.add_argument("--truth-every", type=int, metavar="N",
                     help="expected TRUTH stride (default: the summary.json next to the log, else inferred)")
@@ -385,6 +385,8 @@ def _main(argv):
     if a.utime and not a.channel:
         ap.error("--utime needs --channel (the TRUTH CSV's time column is the plant's t)")
     log = log_path(a.log)  # a run directory: its log.lcm
+    if a.output == "-":  # as usual for a file argument: stdout, not a file named '-'
+        a.output = None
     if a.output:
         _refuse_output_onto_log(a.output, log)
     events = read_log(a.log, salvage=a.salvage)  # (its message names a directory without log.lcm)

@@ -63,12 +63,16 @@ def test_sorted_by_step_and_deterministic(tmp_path, dat):
     assert [float(r[1]) for r in rows[1:]] == [0.0, 10.0, 20.0, 30.0]
 
 
-def test_dim3_and_stdout(tmp_path, dat, capsys):
+def test_dim3_and_stdout(tmp_path, dat, capsys, monkeypatch):
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 1, 2], n=1, p=3))
     assert export.main([str(log)]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].split(",") == ["t"] + [f"{f}0_{k}" for f in ("x", "v", "r", "vr") for k in range(3)]
     assert len(lines) == 4
+    # -o - is stdout too (it wrote a file named '-' into the current directory)
+    monkeypatch.chdir(tmp_path)
+    assert export.main([str(log), "-o", "-"]) == 0
+    assert capsys.readouterr().out.splitlines() == lines and not (tmp_path / "-").exists()
 
 
 def test_missing_steps_fail(tmp_path, dat, capsys):
