@@ -198,6 +198,18 @@ def test_repeated_ttl_is_refused_by_every_program(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_sil_logger_given_by_name_says_a_path_is_needed(tmp_path, monkeypatch):
+    """--logger lcm-logger (a name; PATH is not searched) was 'missing executable: lcm-logger',
+    although lcm-logger is on PATH: now the message says to give its path. Nothing starts."""
+    monkeypatch.chdir(tmp_path)
+    res = run([str(BIN / "dat-sil"), str(SMALL), "--out", str(tmp_path / "o"), "--logger", "lcm-logger"])
+    assert res.returncode == 2
+    assert res.stderr == ("dat-sil: --logger lcm-logger: no such executable file here; give its path, "
+                          "e.g. --logger /usr/bin/lcm-logger (PATH is not searched)\n")
+    res = run([str(BIN / "dat-sil"), str(SMALL), "--out", str(tmp_path / "o"), "--logger", "./nope"])
+    assert res.returncode == 2 and res.stderr == "dat-sil: missing executable: ./nope\n"
+
+
 def test_logger_bad_flush_interval_is_a_usage_error(tmp_path):
     res = run([str(BIN / "dat-logger"), "--flush-interval=1x", "--lcm-url=udpm://239.255.76.67:7667?ttl=0",
                str(tmp_path / "log.lcm")])
