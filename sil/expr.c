@@ -39,13 +39,16 @@ static void fail(parser_t *p, const char *msg)
     }
 }
 
+#define DAT_STR_(x) #x
+#define DAT_XSTR_(x) DAT_STR_(x)
+
 static void emit(parser_t *p, int op, double v)
 {
     if (p->failed) {
         return;
     }
     if (p->e->nops >= EXPR_MAX_OPS) {
-        fail(p, "expression too long");
+        fail(p, "expression has more than " DAT_XSTR_(EXPR_MAX_OPS) " operations (numbers, names, operators, calls: the limit)");
         return;
     }
     p->e->ops[p->e->nops].op = op;

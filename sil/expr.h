@@ -14,7 +14,7 @@
 
 #include <stddef.h>
 
-#define EXPR_MAX_OPS 96
+#define EXPR_MAX_OPS 256 /* operations (numbers, names, operators, calls) per expression */
 #define EXPR_SRC_LEN 256
 
 typedef struct {

@@ -11,6 +11,7 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <string.h>
 
 #include <cmocka.h>
@@ -141,6 +142,44 @@ static void test_documented_values(void **state)
     }
 }
 
+/* The documented limit (README, Scenario files): EXPR_MAX_OPS = 256 operations per expression.
+ * A sum of 36 sines, 0.1*sin(1*t) + ... (7 operations a term, 251 in all), compiles and gives
+ * the sum; one more term is refused by name. (The limit was 96: 14 such terms failed, with
+ * "expression too long".) The range evaluation, whose arrays are EXPR_MAX_OPS long, agrees. */
+static void test_long_expressions_up_to_the_limit(void **state)
+{
+    (void)state;
+    char src[2048];
+    for (int terms = 36; terms <= 37; ++terms) {
+        size_t len = 0;
+        for (int j = 1; j <= terms; ++j) {
+            len += (size_t)snprintf(src + len, sizeof src - len, "%s0.1*sin(%d*t)", j > 1 ? " + " : "", j);
+        }
+        expr_t e;
+        char err[400];
+        const int rc = expr_compile(src, len, &e, err, sizeof err);
+        if (terms == 36) {
+            if (rc != 0) {
+                fail_msg("%d terms: %s", terms, err);
+            }
+            assert_int_equal(e.nops, 7 * terms - 1);
+            double want = 0;
+            for (int j = 1; j <= terms; ++j) {
+                want += 0.1 * sin(j * 0.5);
+            }
+            assert_true(fabs(expr_eval(&e, 0.5, 3.0, 10.0) - want) < 1e-14);
+            double out[40];
+            expr_eval_range(&e, 0.5, 1, 40, 10.0, out);
+            for (int k = 0; k < 40; ++k) {
+                assert_memory_equal(&out[k], &out[0], sizeof out[0]);
+            }
+        } else {
+            assert_int_equal(rc, -1);
+            assert_non_null(strstr(err, "expression has more than 256 operations"));
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -148,6 +187,7 @@ int main(void)
         cmocka_unit_test(test_range_from_another_first_agent),
         cmocka_unit_test(test_constant_expression),
         cmocka_unit_test(test_documented_values),
+        cmocka_unit_test(test_long_expressions_up_to_the_limit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
