@@ -98,10 +98,11 @@ $(DEPS_TEST_STAMP): scripts/install-deps.sh
 # after the packages: python3-venv is one of them.  install-deps.sh runs every time (venv-verify):
 # the stamp holds a hash of the requirements and of the venv's own path, and a copied or moved
 # tree's venv (its scripts' #! lines and the editable install name the old tree) has file times
-# that look up to date; when the hash matches it returns at once
+# that look up to date; when the hash matches it returns at once.  It checks (or makes) $(VENV),
+# so VENV=/another/tree/.venv is that venv, checked against this tree's requirements
 .PHONY: venv-verify
 $(VENV_STAMP): tools/requirements.txt tools/pyproject.toml scripts/install-deps.sh venv-verify | $(DEPS_STAMP)
-	@scripts/install-deps.sh venv
+	@scripts/install-deps.sh venv $(call sq,$(VENV))
 
 # ---------------------------------------------------------------- generated code
 lcm-gen: $(LCM_STAMP_C) $(LCM_STAMP_PY)
@@ -191,7 +192,8 @@ $(B)/dat-scenario: $(call OBJ,sil/scenario_main.c sil/agent_config.c firmware/po
 # ---------------------------------------------------------------- the SIL run
 # (a file test, not $(wildcard): that would split a path with spaces)
 SCENARIO_FILE := $(if $(shell [ -f $(call sq,$(SCENARIO)) ] && echo y),$(SCENARIO),sil/scenarios/$(SCENARIO).scn)
-SCENARIO_NAME := $(basename $(notdir $(SCENARIO_FILE)))
+# the file's name without its extension (in the shell: make's notdir and basename split a path with spaces)
+SCENARIO_NAME := $(shell f=$(call sq,$(SCENARIO_FILE)); f=$${f##*/}; echo "$${f%.*}")
 SIL_OUT := $(BUILD)/sil/$(SCENARIO_NAME)$(if $(filter-out double,$(ARITH)),-$(ARITH))
 SIL_ARGS ?=
 TOOLS_ENV := PYTHONPATH=$(call sq,$(TOP)/$(GEN_PY))
@@ -226,8 +228,9 @@ endef
 # $(CHECK_SCENARIO): make sil's and make batch's first step: SCENARIO= names a file or one of
 # sil/scenarios, and dat-scenario accepts it (file:line messages), before anything starts
 define CHECK_SCENARIO
-@[ -f $(call sq,$(SCENARIO_FILE)) ] || { echo "make $(@:-run=): no scenario '$(SCENARIO)': neither a file nor sil/scenarios/$(SCENARIO).scn" \
-	    "(there: $(notdir $(basename $(wildcard sil/scenarios/*.scn))); or SCENARIO=path/to/file.scn)" >&2; exit 2; }; \
+@[ -f $(call sq,$(SCENARIO_FILE)) ] || { printf "make %s: no scenario '%s': neither a file nor %s (there: %s; or SCENARIO=path/to/file.scn)\n" \
+	    $(@:-run=) $(call sq,$(SCENARIO)) $(call sq,sil/scenarios/$(SCENARIO).scn) \
+	    '$(notdir $(basename $(wildcard sil/scenarios/*.scn)))' >&2; exit 2; }; \
 	$(B)/dat-scenario --check $(call sq,$(SCENARIO_FILE))
 endef
 

@@ -3,7 +3,7 @@
 #   scripts/install-deps.sh sil     Debian packages for building and running the SIL
 #   scripts/install-deps.sh test    ... plus everything the tests need
 #   scripts/install-deps.sh spy     ... plus a JRE with AWT, for lcm-spy's window (make spy)
-#   scripts/install-deps.sh venv    the project's Python venv (.venv) with pinned packages
+#   scripts/install-deps.sh venv [DIR]  the project's Python venv (DIR, default .venv) with pinned packages
 # Debian packages need root (or sudo); 'apt-get update' runs once, only if something is missing.
 set -euo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd -P)  # physical: the same tree by any path is one venv stamp
@@ -48,7 +48,9 @@ need_pkgs() {
 }
 
 make_venv() {
-    local venv="$top/.venv" req="$top/tools/requirements.txt"
+    # the venv make uses (its VENV=; relative to the tree), by default the tree's .venv
+    local venv="${1:-.venv}" req="$top/tools/requirements.txt"
+    case "$venv" in /*) ;; *) venv="$top/$venv" ;; esac
     local stamp="$venv/.requirements.sha"
     local want
     # the venv's own path is in the stamp: a venv has absolute paths (scripts'
@@ -74,6 +76,6 @@ case "${1:-}" in
     sil)  need_pkgs "${pkgs_sil[@]}" ;;
     test) need_pkgs "${pkgs_test[@]}" ;;
     spy)  need_pkgs "${pkgs_spy[@]}" ;;
-    venv) make_venv ;;
+    venv) make_venv "${2:-}" ;;
     *) echo "usage: $0 sil|test|spy|venv" >&2; exit 2 ;;
 esac

@@ -1328,10 +1328,14 @@ int main(int argc, char **argv)
      * its socket buffer without loss (lcm-logger's queue of 30 would not) */
     const int own_logger = logger == logger_bin;
     if (access(agent_bin, X_OK) || access(plant_bin, X_OK) || access(logger, X_OK)) {
+        if (!own_logger && !access(agent_bin, X_OK) && !access(plant_bin, X_OK) && !logger[0]) {
+            fprintf(stderr, "dat-sil: --logger: empty; give the logger's path, e.g. --logger /usr/bin/lcm-logger\n");
+            return 2;
+        }
         if (!own_logger && !access(agent_bin, X_OK) && !access(plant_bin, X_OK) && !strchr(logger, '/')) {
             /* --logger lcm-logger: a name, which is taken as a file here (PATH is not searched) */
             fprintf(stderr, "dat-sil: --logger %s: no such executable file here; give its path, e.g. "
-                            "--logger /usr/bin/%s (PATH is not searched)\n", logger, logger);
+                            "--logger /usr/bin/lcm-logger (PATH is not searched)\n", logger);
             return 2;
         }
         fprintf(stderr, "dat-sil: missing executable: %s\n",

@@ -228,13 +228,13 @@ int sil_claim_out_dir(const char *prog, const char *dir, int remove_log)
      * mount) would fail the run after its start, at the first log write:
      * found here with a file made and removed again */
     char probe[1100];
-    if (snprintf(probe, sizeof probe, "%s/.dat-write-probe-%ld", dir, (long)getpid()) >= (int)sizeof probe) {
+    if (snprintf(probe, sizeof probe, "%s/.dat-write-probe-XXXXXX", dir) >= (int)sizeof probe) {
         fprintf(stderr, "%s: %s: the path is too long (at most %zu characters); nothing started\n", prog, dir,
                 sizeof probe - 40);
         close(fd);
         return 2;
     }
-    const int pfd = open(probe, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    const int pfd = mkostemp(probe, O_CLOEXEC); /* a unique name: a stale probe of a crashed run is no obstacle */
     if (pfd < 0) {
         fprintf(stderr, "%s: cannot write in %s: %s; nothing started\n", prog, dir, strerror(errno));
         close(fd);

@@ -66,6 +66,17 @@ def test_make_runs_in_a_path_with_spaces_and_quotes(tree, goal, outvar):
     for fig in ("positions", "velocities", "tracking_error", "filter", "control"):
         assert (out / f"{fig}.png").stat().st_size > 1000, fig
     assert "result: scenario=paper-case1 " in res.stdout
+    # VENV= is the venv make uses and checks: the copy made no second one (with pip)
+    assert not (top / ".venv" / "pyvenv.cfg").exists()
+
+
+def test_make_batch_default_output_of_a_scenario_with_spaces(tree):
+    """Without BATCH_OUT= the output is build/batch/<the file's name without .scn>: make's
+    notdir/basename split 'short case.scn' into 'short' and 'case' (build/batch/<dirs> short case)."""
+    top, scn = tree
+    res, text = make(top, "batch-run", f"SCENARIO={scn}")
+    assert res.returncode == 0, text[-4000:]
+    assert json.loads((top / "build" / "batch" / "short case" / "summary.json").read_text())["steps"] == 200
 
 
 def test_make_names_a_missing_scenario_with_spaces(tree):
@@ -99,15 +110,22 @@ def test_a_copied_trees_venv_is_not_taken_for_its_own(tree):
 
 def test_make_without_a_working_venv_starts_nothing(tree, tmp_path):
     """The tools make runs after the run (dat-export, dat-plot) and dat-gains before it need the
-    venv: without one, make sil-run / batch-run used to skip dat-gains without a word, run, and
-    then fail at dat-export with exit 127 and no result line. Now: a message, exit 2, no run."""
+    venv: without one, make sil-run used to skip dat-gains without a word, run, and then fail
+    at dat-export with exit 127 and no result line. Now: a message, exit 2, no run. (batch-run
+    makes the venv VENV= names first, as make batch does: with PYTHON=/bin/false that fails,
+    and nothing runs either.)"""
     top, scn = tree
-    for goal, outvar in (("sil-run", "SIL_OUT"), ("batch-run", "BATCH_OUT")):
-        out = tmp_path / goal
-        res = subprocess.run(["make", "--no-print-directory", "-C", str(top), goal, f"VENV={tmp_path}/none",
-                              f"SCENARIO={scn}", f"{outvar}={out}"], capture_output=True, text=True, timeout=900,
-                             env=ENV, stdin=subprocess.DEVNULL)
-        assert res.returncode == 2, res.stdout[-2000:] + res.stderr[-2000:]
-        assert (f"make {goal[:-4]}: {tmp_path}/none has no working dat_tools, which dat-gains, dat-export and "
-                "dat-plot need (make venv makes it); nothing started") in res.stderr, res.stderr
-        assert not out.exists()
+    out = tmp_path / "sil"
+    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), "sil-run", f"VENV={tmp_path}/none",
+                          f"SCENARIO={scn}", f"SIL_OUT={out}"], capture_output=True, text=True, timeout=900,
+                         env=ENV, stdin=subprocess.DEVNULL)
+    assert res.returncode == 2, res.stdout[-2000:] + res.stderr[-2000:]
+    assert (f"make sil: {tmp_path}/none has no working dat_tools, which dat-gains, dat-export and "
+            "dat-plot need (make venv makes it); nothing started") in res.stderr, res.stderr
+    assert not out.exists()
+    out = tmp_path / "batch"
+    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), "batch-run", f"VENV={tmp_path}/none",
+                          f"SCENARIO={scn}", f"BATCH_OUT={out}"], capture_output=True, text=True, timeout=900,
+                         env=dict(ENV, PYTHON="/bin/false"), stdin=subprocess.DEVNULL)
+    assert res.returncode != 0 and f"install-deps: creating Python venv {tmp_path}/none" in res.stderr, res.stderr
+    assert not out.exists()

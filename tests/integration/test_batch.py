@@ -765,3 +765,17 @@ def test_an_out_dir_that_cannot_be_written_starts_nothing(tmp_path):
     for prog in ("dat-batch", "dat-sil"):
         assert f"{prog}: cannot write in {mnt}: Read-only file system; nothing started" in res.stderr, res.stderr
     assert "logger" not in res.stderr and "run " not in res.stderr
+
+
+def test_a_stale_write_probe_is_no_obstacle(tmp_path):
+    """The write probe of the output directory had the process id in its name: a probe left by
+    a crashed run whose pid came round again refused the run ('cannot write in DIR: File
+    exists'). It has a unique name now, and is removed."""
+    out = tmp_path / "o"
+    out.mkdir()
+    scn = TEST_SCN / "good" / "small-alg1.scn"
+    res = subprocess.run(["bash", "-c", f'touch "{out}/.dat-write-probe-$$"; exec "{BIN / "dat-batch"}" "{scn}" '
+                          f'--out "{out}"'], capture_output=True, text=True, timeout=60, env=ENV)
+    assert res.returncode == 0, res.stderr
+    assert (out / "summary.json").exists()
+    assert len([p for p in out.iterdir() if p.name.startswith(".dat-write")]) == 1  # only the stale one

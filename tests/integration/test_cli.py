@@ -208,6 +208,10 @@ def test_sil_logger_given_by_name_says_a_path_is_needed(tmp_path, monkeypatch):
                           "e.g. --logger /usr/bin/lcm-logger (PATH is not searched)\n")
     res = run([str(BIN / "dat-sil"), str(SMALL), "--out", str(tmp_path / "o"), "--logger", "./nope"])
     assert res.returncode == 2 and res.stderr == "dat-sil: missing executable: ./nope\n"
+    res = run([str(BIN / "dat-sil"), str(SMALL), "--out", str(tmp_path / "o"), "--logger", ""])
+    assert res.returncode == 2
+    assert res.stderr == "dat-sil: --logger: empty; give the logger's path, e.g. --logger /usr/bin/lcm-logger\n"
+    assert not (tmp_path / "o").exists()
 
 
 def test_logger_bad_flush_interval_is_a_usage_error(tmp_path):

@@ -90,17 +90,31 @@ def _settle_stdout(f):
     os.close(devnull)
 
 
+_stdout_closed = False
+
+
+def require_stdout(hint: str = ""):
+    """For a tool whose data goes to stdout (dat-export's CSV, dat-inspect's table): a closed
+    stdout would lose it, so it is the error 'cannot write stdout' (run_main sends what the
+    other tools print there to /dev/null instead)."""
+    if _stdout_closed:
+        raise ToolError("cannot write stdout: it is closed" + (f" ({hint})" if hint else ""))
+
+
 def run_main(prog, fn, argv=None, error_status=1):
     """Runs fn(argv) and turns ToolError into 'prog: error: message' on stderr
     and exit status error_status (1).  stdout is flushed before it returns: a
     write to it that fails is the error "cannot write stdout: ..." (exit
     error_status), while a closed pipe (`dat-export LOG | head`) is not an
     error: exit 0, quietly.  A closed stdout or stderr (`>&-`: Python makes it None) is
-    written to /dev/null instead, as a closed pipe would take it.  Ctrl-C is
+    written to /dev/null instead, as a closed pipe would take it, except where the tool's
+    data goes there (require_stdout).  Ctrl-C is
     'prog: interrupted', exit 130, not a traceback."""
+    global _stdout_closed
     if sys.stderr is None:
         sys.stderr = open(os.devnull, "w")
-    if sys.stdout is None:
+    _stdout_closed = sys.stdout is None
+    if _stdout_closed:
         sys.stdout = open(os.devnull, "w")
     real = sys.stdout
     sys.stdout = _Stdout(real)

@@ -77,6 +77,7 @@ from ._common import (
     message_position,
     msg_to_dict,
     read_log,
+    require_stdout,
     run_main,
     split_channel,
     step_gaps,
@@ -387,6 +388,8 @@ def _main(argv):
     log = log_path(a.log)  # a run directory: its log.lcm
     if a.output == "-":  # as usual for a file argument: stdout, not a file named '-'
         a.output = None
+    if not a.output:
+        require_stdout("the CSV goes there; -o FILE writes it to a file")
     if a.output:
         _refuse_output_onto_log(a.output, log)
     events = read_log(a.log, salvage=a.salvage)  # (its message names a directory without log.lcm)

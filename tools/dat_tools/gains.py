@@ -390,8 +390,9 @@ def analyse(scn: dict) -> Analysis:
                 f"(duration {dur:g} s): the input may still be growing, and the theorem needs the sup "
                 "over [0, inf); the conditions that use it hold for this run's horizon at most")
         elif h is not None and dur and bar > (1.0 + GROWTH) * h:
+            above = f"{100.0 * (bar / h - 1.0):.2g} % above" if h > 0 else "above"  # h = 0: an input that starts late
             a.warnings.append(
-                f"{key} = {bar:.4g} over t = 0 .. {dur:g} s is {100.0 * (bar / h - 1.0):.2g} % above its maximum "
+                f"{key} = {bar:.4g} over t = 0 .. {dur:g} s is {above} its maximum "
                 f"over the run's first half ({h:.4g}): the input's maxima still rose in the second half, so the "
                 "sup over [0, inf) that the theorem needs may be larger; the conditions that use it hold for "
                 "this run's horizon at most")

@@ -63,6 +63,7 @@ from ._common import (
     json_safe,
     msg_to_dict,
     read_log,
+    require_stdout,
     run_main,
     type_name,
     type_registry,
@@ -284,6 +285,7 @@ def _main(argv):
     a = ap.parse_args(argv)
     if a.live == (a.log is not None):
         ap.error("give either LOG or --live")
+    require_stdout("the table or the messages go there")
     if a.live:
         if not (math.isfinite(a.seconds) and 0 < a.seconds <= MAX_SECONDS):  # nan, inf, 1e400: a traceback
             ap.error(f"--seconds must be a finite number of seconds, > 0 and at most {MAX_SECONDS:g} "

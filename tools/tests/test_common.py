@@ -175,19 +175,30 @@ def _close_stdout():
     os.close(1)
 
 
-def test_every_tool_runs_with_stdout_closed(tmp_path, dat):
+def test_tools_with_stdout_closed(tmp_path, dat):
     """`tool >&-` (cron, a daemon, make sil >&-): Python makes sys.stdout None, and every tool
     crashed with "AttributeError: 'NoneType' object has no attribute 'write'" (so make sil and
-    make batch stopped at dat-gains). Now what it prints goes nowhere and it does its work."""
+    make batch stopped at dat-gains). Now a tool whose stdout is only a report (dat-gains,
+    dat-export -o FILE) does its work and the report goes nowhere; one whose data goes to
+    stdout (dat-export without -o, dat-inspect) says it cannot write it, exit 1, as
+    dat-scenario --json does, instead of losing the data with exit 0."""
     log = tmp_path / "log.lcm"
     write_truth_log(log, dat, synthetic_records(range(0, 50, 10)))
     csv = tmp_path / "t.csv"
-    for args in (["dat-export", str(log), "-o", str(csv)], ["dat-inspect", str(log)],
-                 ["dat-gains", "--json", str(os.path.join(os.path.dirname(__file__), "data", "paper-case1.json"))]):
-        res = subprocess.run([entry_point(args[0]), *args[1:]], capture_output=False, stderr=subprocess.PIPE,
-                             text=True, preexec_fn=_close_stdout, timeout=120)
+    gains_json = os.path.join(os.path.dirname(__file__), "data", "paper-case1.json")
+
+    def closed(args):
+        return subprocess.run([entry_point(args[0]), *args[1:]], stderr=subprocess.PIPE, text=True,
+                              preexec_fn=_close_stdout, timeout=120)
+    for args in (["dat-export", str(log), "-o", str(csv)], ["dat-gains", "--json", gains_json]):
+        res = closed(args)
         assert res.returncode == 0 and "Traceback" not in res.stderr, (args, res.stderr)
     assert csv.read_text().startswith("t,")
+    for args, hint in ((["dat-export", str(log)], "the CSV goes there; -o FILE writes it to a file"),
+                       (["dat-inspect", str(log)], "the table or the messages go there")):
+        res = closed(args)
+        assert res.returncode == 1, (args, res.stderr)
+        assert res.stderr == f"{args[0]}: error: cannot write stdout: it is closed ({hint})\n", res.stderr
 
 
 def test_ctrl_c_is_one_line_and_exit_130(capsys):

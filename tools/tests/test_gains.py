@@ -210,6 +210,11 @@ def test_bounds_warning_when_the_maxima_still_rise_in_the_second_half(tmp_path, 
     d["bounds_half"]["ard_bar"] = d["bounds"]["ard_bar"] / 1.02
     rc, out, err = run(["--json", write(tmp_path, d)], capsys)
     assert "WARNING: ard_bar = " in out and "is 2 % above its maximum over the run's first half" in out
+    # an input that is 0 over the whole first half (switched on later): flagged, not a ZeroDivisionError
+    d["bounds_half"]["ard_bar"] = 0.0
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 0 and (f"WARNING: ard_bar = {d['bounds']['ard_bar']:.4g} over t = 0 .. 20 s is above its maximum "
+                        "over the run's first half (0): the input's maxima still rose") in out, err
     d["bounds_half"]["ard_bar"] = None
     rc, out, err = run(["--json", write(tmp_path, d)], capsys)
     assert rc == 2 and "bounds_half.ard_bar must be a finite number, got null" in err
