@@ -12,9 +12,13 @@ void plant_init(plant_t *pl, const scenario_t *scn, plant_agent_t *agents)
     pl->agents = agents;
     pl->step = 0;
     pl->t = 0.0;
-    /* final window [duration - error_window, duration], by step index (no float compare drift) */
+    /* final window [duration - error_window, duration], by step index (no float compare drift):
+     * the samples t_k >= duration - error_window, so a window that is not a whole number of
+     * periods is rounded down to one (rounded to nearest, 0.0005 s at dt = 1 ms took a sample
+     * 1 ms before the end, and 0.0999 s of a 0.1 s run took t = 0); the 1e-6 step is for the
+     * division's rounding (5 / 0.001 is not exactly 5000 in binary) */
     double window = scn->error_window < scn->duration ? scn->error_window : scn->duration;
-    pl->window_first = scn->steps - (long)llround(window / scn->dt);
+    pl->window_first = scn->steps - (long)floor(window / scn->dt + 1e-6);
     pl->errs_step = -1;
     for (int i = 0; i < scn->n; ++i) {
         plant_agent_t *a = &agents[i];

@@ -779,3 +779,27 @@ def test_a_stale_write_probe_is_no_obstacle(tmp_path):
     assert res.returncode == 0, res.stderr
     assert (out / "summary.json").exists()
     assert len([p for p in out.iterdir() if p.name.startswith(".dat-write")]) == 1  # only the stale one
+
+
+def test_an_error_window_between_periods_is_rounded_down(tmp_path):
+    """error_window = 0.0995 s at dt = 1 ms: the samples t_k >= duration - 0.0995 are the last
+    99 periods' (and the final sample). Rounded to the nearest, it took 100, one sample before
+    the window; error_window = 0.0999 of a 0.1 s run took the error at t = 0."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "w.scn", truth_every="1",
+                           error_window="0.0995")
+    out = tmp_path / "run"
+    run_batch(BIN, scn, out)
+    s = summary(out)
+    assert s["error_window_done_s"] == pytest.approx(0.099, abs=1e-12), s
+    export(out / "log.lcm", tmp_path / "t.csv")
+    with open(tmp_path / "t.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    n, p = s["n"], s["p"]
+
+    def pos_err(row):
+        return max(abs(float(row[f"x{i}_{k}"]) - sum(float(row[f"r{j}_{k}"]) for j in range(n)) / n)
+                   for i in range(n) for k in range(p))
+    errs = [pos_err(r) for r in rows]
+    first = s["steps"] - 99
+    assert s["max_pos_err"] == pytest.approx(max(errs[first:]), rel=1e-12)
+    assert max(errs[first - 1:]) > max(errs[first:])  # the sample before the window would have counted
