@@ -428,6 +428,13 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
         if (dot && strcmp(dot, ".scn") == 0) {
             *dot = '\0';
         }
+        /* the rule of the name key, which summary.json and the result line
+         * (scenario=NAME, split on spaces) rely on: 'my case.scn' is my_case */
+        for (char *q = scn->name; *q; ++q) {
+            if (!isalnum((unsigned char)*q) && *q != '-' && *q != '_' && *q != '.') {
+                *q = '_';
+            }
+        }
     }
     snprintf(scn->graph, sizeof scn->graph, "ring");
     scn->dt = 0.001;

@@ -255,6 +255,18 @@ def test_scenario_json_that_cannot_be_written_is_an_error():
     assert res.returncode == 0 and res.stderr == ""
 
 
+def test_default_name_follows_the_name_rule(tmp_path):
+    """Without a name key the name is the file's: 'my café,x.scn' gave the name 'my café,x',
+    which reached summary.json and the result line (scenario=my café,x ..., split on spaces),
+    while name = 'my case' is refused. Other characters than letters, digits and -_. are _."""
+    import json
+    f = tmp_path / "my café,x.scn"
+    f.write_text("".join(line for line in SMALL.read_text().splitlines(True) if not line.startswith("name")))
+    res = run([str(BIN / "dat-scenario"), "--json", str(f)])
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["name"] == "my_caf___x"   # é is two bytes in UTF-8, then the comma
+
+
 BAD = sorted((SCN / "bad").glob("*.scn"))
 
 
