@@ -1052,6 +1052,53 @@ static int fifo_permitted(int prio, char *why, size_t len)
     return ok;
 }
 
+/* --bin-dir of another build (e.g. this dat-sil is the double build's and the
+ * agents the fixed build's): the agents check their configuration in their own
+ * arithmetic (alpha = 1e-5 rounds to 0 in fixed point), so the check above, in
+ * this build's, can pass and each agent refuse it after the start.  That
+ * build's dat-scenario --check is the same check in the agents' arithmetic: run
+ * before anything starts.  0: accepted (or no dat-scenario there, or the same
+ * build); 2: refused (its message is on stderr); -1: it could not be run. */
+static int check_with_bin_dir(const char *bin_dir, const char *scn_path)
+{
+    char self[1024], own[PATH_MAX], other[PATH_MAX], scn_bin[1100];
+    ssize_t l = readlink("/proc/self/exe", self, sizeof self - 1);
+    if (l <= 0) {
+        return 0;
+    }
+    self[l] = '\0';
+    char *slash = strrchr(self, '/');
+    if (slash) {
+        *slash = '\0';
+    }
+    if (!realpath(self, own) || !realpath(bin_dir, other) || strcmp(own, other) == 0) {
+        return 0;
+    }
+    snprintf(scn_bin, sizeof scn_bin, "%s/dat-scenario", bin_dir);
+    if (access(scn_bin, X_OK) != 0) {
+        return 0;
+    }
+    pid_t pid = fork();
+    if (pid < 0) {
+        return -1;
+    }
+    if (pid == 0) {
+        int dn = open("/dev/null", O_WRONLY);
+        if (dn >= 0) {
+            dup2(dn, STDOUT_FILENO);
+        }
+        execl(scn_bin, scn_bin, "--check", scn_path, (char *)NULL);
+        _exit(127);
+    }
+    int st = 0;
+    while (waitpid(pid, &st, 0) < 0 && errno == EINTR) {
+    }
+    if (!WIFEXITED(st) || WEXITSTATUS(st) == 127) {
+        return -1;
+    }
+    return WEXITSTATUS(st) == 0 ? 0 : 2;
+}
+
 #define MAX_ARGS 64
 
 typedef struct {
@@ -1341,6 +1388,15 @@ int main(int argc, char **argv)
         fprintf(stderr, "dat-sil: missing executable: %s\n",
                 access(agent_bin, X_OK) ? agent_bin : access(plant_bin, X_OK) ? plant_bin : logger);
         return 2;
+    }
+    {
+        const int rc = check_with_bin_dir(bin_dir, scn_path);
+        if (rc != 0) {
+            fprintf(stderr, rc == 2 ? "dat-sil: the programs of --bin-dir %s (another build) refuse the scenario "
+                                      "(their dat-scenario --check, above); nothing started\n"
+                                    : "dat-sil: cannot run %s/dat-scenario --check; nothing started\n", bin_dir);
+            return 2;
+        }
     }
     int run = (int)(getpid() & 0x7fffffff);
     if (port_base < 0) {

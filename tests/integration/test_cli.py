@@ -267,6 +267,26 @@ def test_default_name_follows_the_name_rule(tmp_path):
     assert json.loads(res.stdout)["name"] == "my_caf___x"   # é is two bytes in UTF-8, then the comma
 
 
+@pytest.mark.skipif(not (BIN.parent / "host-fixed" / "dat-agent").exists(), reason="no fixed build")
+def test_bin_dir_of_another_build_checks_in_its_arithmetic(tmp_path):
+    """The double build's dat-sil with the fixed build's agents (--bin-dir): alpha = 1e-5 is
+    fine in double and rounds to 0 in fixed point. It passed the launcher's check, started the
+    plant and the agents, each of which refused it, and failed with exit 1 and a log. Now the
+    other build's dat-scenario --check is run first: its message, exit 2, nothing started."""
+    fixed = BIN.parent / "host-fixed"
+    scn = tmp_path / "a5.scn"
+    scn.write_text("".join(("alpha = 1e-5\n" if line.startswith("alpha") else line)
+                           for line in SMALL.read_text().splitlines(True)))
+    line = 1 + [ln.startswith("alpha") for ln in SMALL.read_text().splitlines()].index(True)
+    out = tmp_path / "o"
+    res = run([str(BIN / "dat-sil"), str(scn), "--out", str(out), "--bin-dir", str(fixed)])
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == (f"{scn}:{line}: agent 0 (i = 1): invalid configuration: alpha = 1e-05 rounds to 0 in "
+                          f"the fixed build\ndat-sil: the programs of --bin-dir {fixed} (another build) refuse the "
+                          "scenario (their dat-scenario --check, above); nothing started\n")
+    assert not out.exists()
+
+
 BAD = sorted((SCN / "bad").glob("*.scn"))
 
 
