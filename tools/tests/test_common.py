@@ -207,3 +207,19 @@ def test_ctrl_c_is_one_line_and_exit_130(capsys):
     assert _common.run_main("dat-x", interrupted, []) == 130
     out, err = capsys.readouterr()
     assert err == "\ndat-x: interrupted\n" and out == ""
+
+
+def test_ctrl_c_while_a_tool_is_still_importing(tmp_path):
+    """The console scripts import numpy and matplotlib (up to ~0.6 s) before run_main: a Ctrl-C
+    then was a 30-line traceback of the import. _cli sets its handler before the import. Here a
+    module that sends itself SIGINT while it is imported stands in for the slow import."""
+    (tmp_path / "slow_tool.py").write_text(
+        "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(5)\n"
+        "def main():\n    return 0\n")
+    res = subprocess.run([sys.executable, "-c", "from dat_tools import _cli; _cli._run('dat-x', 'slow_tool')"],
+                         capture_output=True, text=True, timeout=60,
+                         env=dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"))
+    assert res.returncode == 130 and res.stderr == "\ndat-x: interrupted\n", res.stderr
+    # every console script goes through _cli (a new one that did not would import unguarded)
+    for name in ("dat-export", "dat-plot", "dat-inspect", "dat-gains", "dat-summary"):
+        assert "from dat_tools._cli import" in open(entry_point(name)).read(), name
