@@ -95,7 +95,11 @@ static int parse_double(ctx_t *c, int line, const char *key, const char *v, doub
     char *end = NULL;
     errno = 0;
     double d = strtod(v, &end);
-    if (end == v || *end != '\0' || errno == ERANGE || !isfinite(d)) {
+    if (end != v && *end == '\0' && errno == ERANGE) { /* a number, but not one a double holds */
+        return errf(c, line, "%s: '%s' is %s", key, v,
+                    fabs(d) < 1.0 ? "too close to 0 for a double (below 2.2e-308)" : "beyond the double range");
+    }
+    if (end == v || *end != '\0' || !isfinite(d)) {
         return errf(c, line, "%s: bad number '%s'", key, v);
     }
     *out = d;
@@ -644,7 +648,8 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
     double steps = scn->duration / scn->dt;
     if (steps > 100000000.5) { /* before llround: beyond long's range it has no meaningful result */
         return errf(&c, scn->line_of_key[K_DURATION] ? scn->line_of_key[K_DURATION] : c.last_line,
-                    "duration / dt = %.3g steps is more than 1e8", steps);
+                    steps < 1e15 ? "duration / dt = %.0f steps is more than 1e8" : "duration / dt = %.3g steps is more than 1e8",
+                    steps);
     }
     scn->steps = (long)llround(steps);
     if (scn->steps < 1 || fabs(steps - (double)scn->steps) > 1e-6 * (steps > 1 ? steps : 1)) {
