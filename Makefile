@@ -30,6 +30,10 @@ AGENT_STATIC := $(if $(filter 1,$(SAN)),,$(filter static,$(AGENT_LINK)))
 HOST_TAG := host-$(ARITH)$(if $(filter 1,$(SAN)),-san,$(if $(AGENT_STATIC),,-dyn))
 B       := $(BUILD)/$(HOST_TAG)
 VENV    := .venv
+# make names files in it (its stamp is a target): a path with spaces cannot be one
+ifneq ($(words $(VENV)),1)
+$(error VENV must be one path without spaces (got '$(VENV)'))
+endif
 PY      := $(VENV)/bin/python
 LCM_GEN := /usr/bin/lcm-gen
 
@@ -192,8 +196,9 @@ $(B)/dat-scenario: $(call OBJ,sil/scenario_main.c sil/agent_config.c firmware/po
 # ---------------------------------------------------------------- the SIL run
 # (a file test, not $(wildcard): that would split a path with spaces)
 SCENARIO_FILE := $(if $(shell [ -f $(call sq,$(SCENARIO)) ] && echo y),$(SCENARIO),sil/scenarios/$(SCENARIO).scn)
-# the file's name without its extension (in the shell: make's notdir and basename split a path with spaces)
-SCENARIO_NAME := $(shell f=$(call sq,$(SCENARIO_FILE)); f=$${f##*/}; echo "$${f%.*}")
+# the file's name without .scn (in the shell: make's notdir and basename split a path with spaces;
+# a file named .scn: scenario, as dat-scenario names it)
+SCENARIO_NAME := $(shell f=$(call sq,$(SCENARIO_FILE)); f=$${f##*/}; f=$${f%.scn}; echo "$${f:-scenario}")
 SIL_OUT := $(BUILD)/sil/$(SCENARIO_NAME)$(if $(filter-out double,$(ARITH)),-$(ARITH))
 SIL_ARGS ?=
 TOOLS_ENV := PYTHONPATH=$(call sq,$(TOP)/$(GEN_PY))

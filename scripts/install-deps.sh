@@ -59,6 +59,14 @@ make_venv() {
     if [ -x "$venv/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
         return 0
     fi
+    # a venv VENV= names (not this tree's .venv) may be another tree's: made here only where
+    # there is none yet, never cleared (--clear would rebuild that tree's around this one)
+    if [ "$venv" != "$top/.venv" ] && [ -e "$venv" ] && [ -n "$(ls -A "$venv" 2>/dev/null)" ]; then
+        echo "install-deps: VENV=$venv is not this tree's venv as it stands (made for other requirements or" \
+             "for another tree): it is not remade here, since it may be another tree's; make it in its own" \
+             "tree, or give VENV= a new directory, or leave VENV= out for this tree's .venv" >&2
+        exit 1
+    fi
     if [ -L "$venv" ]; then # --clear would empty the link's target, another tree's venv
         echo "install-deps: $venv is a symlink (to $(readlink "$venv")); the project makes its own venv there:" \
              "remove the link and run make again" >&2

@@ -1052,34 +1052,48 @@ static int fifo_permitted(int prio, char *why, size_t len)
     return ok;
 }
 
-/* --bin-dir of another build (e.g. this dat-sil is the double build's and the
- * agents the fixed build's): the agents check their configuration in their own
- * arithmetic (alpha = 1e-5 rounds to 0 in fixed point), so the check above, in
- * this build's, can pass and each agent refuse it after the start.  That
- * build's dat-scenario --check is the same check in the agents' arithmetic: run
- * before anything starts.  0: accepted (or no dat-scenario there, or the same
- * build); 2: refused (its message is on stderr); -1: it could not be run. */
-static int check_with_bin_dir(const char *bin_dir, const char *scn_path)
+/* Is bin_dir another build's directory than this dat-sil's (e.g. this one is the
+ * double build's and the agents the fixed build's)?  The same directory by
+ * another path (a symlink, a relative path) is not. */
+static int bin_dir_is_other_build(const char *bin_dir)
 {
-    char self[1024], own[PATH_MAX], other[PATH_MAX], scn_bin[1100];
+    char self[1024], own[PATH_MAX], other[PATH_MAX];
+    if (!bin_dir) {
+        return 0;
+    }
     ssize_t l = readlink("/proc/self/exe", self, sizeof self - 1);
     if (l <= 0) {
-        return 0;
+        return 1; /* not known: checked as another build's, which costs one dat-scenario run */
     }
     self[l] = '\0';
     char *slash = strrchr(self, '/');
     if (slash) {
         *slash = '\0';
     }
-    if (!realpath(self, own) || !realpath(bin_dir, other) || strcmp(own, other) == 0) {
-        return 0;
-    }
+    return !realpath(self, own) || !realpath(bin_dir, other) || strcmp(own, other) != 0;
+}
+
+/* The agents and the plant of another build check their configuration in their
+ * own arithmetic (alpha = 1e-5 rounds to 0 in fixed point): that build's
+ * dat-scenario --check is that check, run before anything starts in place of
+ * this build's (its message goes to stderr).  0: accepted; 1: there is no
+ * dat-scenario in bin_dir (this build's check is to be made); -1: the reason
+ * is in why (a refusal, or that it could not be run or did not end). */
+#define BIN_DIR_CHECK_S 60.0
+static int check_with_bin_dir(const char *bin_dir, const char *scn_path, char *why, size_t len)
+{
+    char scn_bin[1100];
     snprintf(scn_bin, sizeof scn_bin, "%s/dat-scenario", bin_dir);
     if (access(scn_bin, X_OK) != 0) {
-        return 0;
+        /* a directory of wrappers (a dat-agent that runs the real one in a namespace, under a
+         * debugger, ...) may have none: this build's check, said so */
+        fprintf(stderr, "dat-sil: note: --bin-dir %s has no dat-scenario (%s): the scenario is checked in this "
+                "build's arithmetic\n", bin_dir, strerror(errno));
+        return 1;
     }
     pid_t pid = fork();
     if (pid < 0) {
+        snprintf(why, len, "cannot run %s: fork: %s", scn_bin, strerror(errno));
         return -1;
     }
     if (pid == 0) {
@@ -1088,15 +1102,36 @@ static int check_with_bin_dir(const char *bin_dir, const char *scn_path)
             dup2(dn, STDOUT_FILENO);
         }
         execl(scn_bin, scn_bin, "--check", scn_path, (char *)NULL);
+        fprintf(stderr, "dat-sil: cannot run %s: %s\n", scn_bin, strerror(errno));
         _exit(127);
     }
     int st = 0;
-    while (waitpid(pid, &st, 0) < 0 && errno == EINTR) {
+    const double t0 = sil_now();
+    pid_t w;
+    while ((w = waitpid(pid, &st, WNOHANG)) == 0 || (w < 0 && errno == EINTR)) {
+        if (sil_now() - t0 > BIN_DIR_CHECK_S || g_signal) {
+            kill(pid, SIGKILL);
+            waitpid(pid, &st, 0);
+            if (g_signal) {
+                return 0; /* main reports the signal */
+            }
+            snprintf(why, len, "%s --check did not end within %.0f s", scn_bin, BIN_DIR_CHECK_S);
+            return -1;
+        }
+        sleep_ms(2);
     }
-    if (!WIFEXITED(st) || WEXITSTATUS(st) == 127) {
-        return -1;
+    if (WIFEXITED(st) && WEXITSTATUS(st) == 0) {
+        return 0;
     }
-    return WEXITSTATUS(st) == 0 ? 0 : 2;
+    if (WIFEXITED(st) && WEXITSTATUS(st) == 2) {
+        snprintf(why, len, "the programs of --bin-dir %s (another build) refuse the scenario (their dat-scenario "
+                 "--check, above)", bin_dir);
+    } else if (WIFEXITED(st)) {
+        snprintf(why, len, "%s --check failed (exit %d)", scn_bin, WEXITSTATUS(st));
+    } else {
+        snprintf(why, len, "%s --check was killed by signal %d (%s)", scn_bin, WTERMSIG(st), strsignal(WTERMSIG(st)));
+    }
+    return -1;
 }
 
 #define MAX_ARGS 64
@@ -1188,6 +1223,15 @@ int main(int argc, char **argv)
     /* a file size limit (ulimit -f) makes writing the merged log fail with
      * EFBIG, which the run reports, instead of killing dat-sil mid-merge */
     signal(SIGXFSZ, SIG_IGN);
+    /* Ctrl-C, SIGTERM, SIGHUP: from the first moment (before, a signal during the
+     * checks of a large scenario killed dat-sil with 143 or 129 and no word); the
+     * run looks at g_signal at each stage */
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGHUP, &sa, NULL);
     const char *out_dir = NULL, *bin_dir = NULL, *url = "udpm://239.255.76.67:7667?ttl=0";
     const char *logger = NULL, *faults = NULL, *retransmit_s = NULL, *rt_prio_s = NULL;
     double agent_timeout = -1, progress = 1.0, logger_timeout = 5.0;
@@ -1339,7 +1383,9 @@ int main(int argc, char **argv)
     /* every agent's configuration as its dat-agent will build it (this build's
      * arithmetic): a value it cannot hold is named with its line, before
      * anything starts */
-    if (sil_check_agent_configs(&g_scn, scn_path, err, sizeof err) != 0) {
+    /* (with --bin-dir of another build, that build's check instead: below) */
+    const int other_build = bin_dir_is_other_build(bin_dir);
+    if (!other_build && sil_check_agent_configs(&g_scn, scn_path, err, sizeof err) != 0) {
         fprintf(stderr, "dat-sil: %s; nothing started\n", err);
         return 2;
     }
@@ -1389,12 +1435,15 @@ int main(int argc, char **argv)
                 access(agent_bin, X_OK) ? agent_bin : access(plant_bin, X_OK) ? plant_bin : logger);
         return 2;
     }
-    {
-        const int rc = check_with_bin_dir(bin_dir, scn_path);
-        if (rc != 0) {
-            fprintf(stderr, rc == 2 ? "dat-sil: the programs of --bin-dir %s (another build) refuse the scenario "
-                                      "(their dat-scenario --check, above); nothing started\n"
-                                    : "dat-sil: cannot run %s/dat-scenario --check; nothing started\n", bin_dir);
+    if (other_build) {
+        char why[1400];
+        const int rc = check_with_bin_dir(bin_dir, scn_path, why, sizeof why);
+        if (rc < 0) {
+            fprintf(stderr, "dat-sil: %s; nothing started\n", why);
+            return 2;
+        }
+        if (rc > 0 && sil_check_agent_configs(&g_scn, scn_path, err, sizeof err) != 0) {
+            fprintf(stderr, "dat-sil: %s; nothing started\n", err);
             return 2;
         }
     }
@@ -1453,6 +1502,10 @@ int main(int argc, char **argv)
     snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
     /* the directory is this run's (another run's in it is refused) and the
      * previous run's outputs go, log.lcm and derived ones (CSV, figures) too */
+    if (g_signal) { /* during the checks above (a large scenario's input check takes a while) */
+        fprintf(stderr, "\ndat-sil: %s before the run started: nothing started\n", strsignal(g_signal));
+        return 130;
+    }
     if (sil_claim_out_dir("dat-sil", out_dir, 1) != 0) {
         return 2;
     }
@@ -1464,12 +1517,10 @@ int main(int argc, char **argv)
     snprintf(run_s, sizeof run_s, "%d", run);
     snprintf(base_s, sizeof base_s, "%d", port_base);
 
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-    sigaction(SIGHUP, &sa, NULL);
+    if (g_signal) { /* while the directory was taken */
+        fprintf(stderr, "\ndat-sil: %s before the run started: nothing started\n", strsignal(g_signal));
+        return 130;
+    }
 
     char tap_url[128];
     snprintf(tap_url, sizeof tap_url, "udpm://%s:%d?ttl=%d", DTP_GROUP, DTP_PORT_TAP(port_base), dtp_url_ttl(url));

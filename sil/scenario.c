@@ -97,7 +97,8 @@ static int parse_double(ctx_t *c, int line, const char *key, const char *v, doub
     double d = strtod(v, &end);
     if (end != v && *end == '\0' && errno == ERANGE) { /* a number, but not one a double holds */
         return errf(c, line, "%s: '%s' is %s", key, v,
-                    fabs(d) < 1.0 ? "too close to 0 for a double (below 2.2e-308)" : "beyond the double range");
+                    fabs(d) < 1.0 ? "below the smallest normal double, 2.2250738585072014e-308"
+                                   : "beyond the double range");
     }
     if (end == v || *end != '\0' || !isfinite(d)) {
         return errf(c, line, "%s: bad number '%s'", key, v);
@@ -438,6 +439,9 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
             if (!isalnum((unsigned char)*q) && *q != '-' && *q != '_' && *q != '.') {
                 *q = '_';
             }
+        }
+        if (!scn->name[0]) { /* a file named .scn */
+            snprintf(scn->name, sizeof scn->name, "scenario");
         }
     }
     snprintf(scn->graph, sizeof scn->graph, "ring");

@@ -52,7 +52,9 @@ void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, int r
     for (int i = 0; i < scn->n; ++i) {
         total_sat += saturations[i];
     }
-    double window = scn->error_window < scn->duration ? scn->error_window : scn->duration;
+    /* the window the errors are taken over: whole periods (plant_init: error_window rounded
+     * down, at most the run), so that a completed run's error_window_done_s equals it */
+    const double window = (double)(scn->steps - pl->window_first) * scn->dt;
     fputs("{\n  \"scenario\": ", f);
     sil_json_string(f, scn->name);
     fputs(",\n  \"scenario_file\": ", f);

@@ -129,3 +129,21 @@ def test_make_without_a_working_venv_starts_nothing(tree, tmp_path):
                          env=dict(ENV, PYTHON="/bin/false"), stdin=subprocess.DEVNULL)
     assert res.returncode != 0 and f"install-deps: creating Python venv {tmp_path}/none" in res.stderr, res.stderr
     assert not out.exists()
+
+
+def test_a_venv_named_by_venv_is_never_remade_over(tree, tmp_path):
+    """VENV= may name another tree's venv: when it did not match this tree's requirements,
+    install-deps remade it (--clear) around this tree, and the two trees then kept remaking
+    each other's. Now an existing one that does not match is refused, its files untouched."""
+    top, _ = tree
+    other = tmp_path / "other-venv"
+    (other / "bin").mkdir(parents=True)
+    (other / "keep").write_text("another tree's\n")
+    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), "venv", f"VENV={other}"],
+                         capture_output=True, text=True, timeout=300, env=ENV, stdin=subprocess.DEVNULL)
+    assert res.returncode != 0
+    assert f"install-deps: VENV={other} is not this tree's venv as it stands" in res.stderr, res.stderr
+    assert (other / "keep").read_text() == "another tree's\n" and sorted(p.name for p in other.iterdir()) == ["bin", "keep"]
+    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), "venv", "VENV=/tmp/a b"],
+                         capture_output=True, text=True, timeout=300, env=ENV, stdin=subprocess.DEVNULL)
+    assert res.returncode == 2 and "VENV must be one path without spaces (got '/tmp/a b')" in res.stderr

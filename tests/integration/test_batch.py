@@ -791,6 +791,7 @@ def test_an_error_window_between_periods_is_rounded_down(tmp_path):
     run_batch(BIN, scn, out)
     s = summary(out)
     assert s["error_window_done_s"] == pytest.approx(0.099, abs=1e-12), s
+    assert s["error_window_s"] == s["error_window_done_s"]   # the window used: whole periods (was 0.0995)
     export(out / "log.lcm", tmp_path / "t.csv")
     with open(tmp_path / "t.csv", newline="") as f:
         rows = list(csv.DictReader(f))

@@ -265,6 +265,10 @@ def test_default_name_follows_the_name_rule(tmp_path):
     res = run([str(BIN / "dat-scenario"), "--json", str(f)])
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["name"] == "my_caf___x"   # é is two bytes in UTF-8, then the comma
+    dot = tmp_path / ".scn"   # no name at all: 'scenario' (the empty name sent make's outputs into build/batch/)
+    dot.write_text(f.read_text())
+    res = run([str(BIN / "dat-scenario"), "--json", str(dot)])
+    assert res.returncode == 0 and json.loads(res.stdout)["name"] == "scenario", res.stderr
 
 
 @pytest.mark.skipif(not (BIN.parent / "host-fixed" / "dat-agent").exists(), reason="no fixed build")
@@ -285,6 +289,55 @@ def test_bin_dir_of_another_build_checks_in_its_arithmetic(tmp_path):
                           f"the fixed build\ndat-sil: the programs of --bin-dir {fixed} (another build) refuse the "
                           "scenario (their dat-scenario --check, above); nothing started\n")
     assert not out.exists()
+
+
+@pytest.mark.skipif(not (BIN.parent / "host-fixed" / "dat-agent").exists(), reason="no fixed build")
+def test_bin_dir_of_another_build_needs_its_check_and_replaces_this_builds(tmp_path):
+    """A --bin-dir without dat-scenario (wrappers, or a partial copy of another build): this
+    build's check, and a note that says so. And this build's own check gives way to the other
+    build's: the fixed dat-sil with the double agents runs alpha = 1e-5, which the double build
+    holds (it refused it in fixed point)."""
+    import os
+    import shutil
+    fixed = BIN.parent / "host-fixed"
+    scn = tmp_path / "a5.scn"
+    scn.write_text("".join(("alpha = 1e-5\n" if line.startswith("alpha") else
+                            "duration = 0.05\n" if line.startswith("duration") else line)
+                           for line in SMALL.read_text().splitlines(True)))
+    partial = tmp_path / "partial"
+    partial.mkdir()
+    for prog in ("dat-agent", "dat-plant", "dat-logger"):
+        shutil.copy2(fixed / prog, partial / prog)
+    res = run([str(fixed / "dat-sil"), str(scn), "--out", str(tmp_path / "o1"), "--bin-dir", str(partial)])
+    assert res.returncode == 2 and res.stderr == (
+        f"dat-sil: note: --bin-dir {partial} has no dat-scenario (No such file or directory): the scenario is "
+        f"checked in this build's arithmetic\ndat-sil: {scn}:6: agent 0 (i = 1): invalid configuration: alpha = "
+        "1e-05 rounds to 0 in the fixed build; nothing started\n"), res.stderr
+    assert not (tmp_path / "o1").exists()
+    res = subprocess.run([str(fixed / "dat-sil"), str(scn), "--out", str(tmp_path / "o2"), "--bin-dir", str(BIN),
+                          "--progress", "0"], capture_output=True, text=True, timeout=120, env=ENV,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode == 0, res.stderr
+    assert os.path.exists(tmp_path / "o2" / "summary.json")
+
+
+def test_a_signal_during_the_checks_is_named_and_starts_nothing(tmp_path):
+    """The signal handlers came after the scenario's checks: a SIGTERM or SIGHUP while a large
+    scenario's inputs were checked (n = 1000 over 200 s: seconds) killed dat-sil with 143 or
+    129 and no word. Now: 'Terminated before the run started: nothing started', exit 130."""
+    import signal
+    import time
+    scn = tmp_path / "big.scn"
+    scn.write_text("algorithm = 1\nn = 1000\np = 2\nalpha = 20\nbeta = 400\ngamma = 5\nduration = 200\n"
+                   "ar = 0.1*(sin(5*t) + mod(t,2))*i, 0.1*(cos(5*t) + mod(t,2))*i\n")
+    for sig, name in ((signal.SIGTERM, "Terminated"), (signal.SIGHUP, "Hangup")):
+        p = subprocess.Popen([str(BIN / "dat-sil"), str(scn), "--out", str(tmp_path / "o")], env=ENV,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+        time.sleep(0.2)
+        p.send_signal(sig)
+        err = p.communicate(timeout=120)[1]
+        assert p.returncode == 130 and err.endswith(f"dat-sil: {name} before the run started: nothing started\n"), err
+        assert not (tmp_path / "o").exists()
 
 
 BAD = sorted((SCN / "bad").glob("*.scn"))

@@ -41,7 +41,7 @@ def bin_dir_with(tmp_path: Path, prog: str, script: str) -> Path:
     script `script` and the other two are the real programs."""
     bindir = tmp_path / "bin"
     bindir.mkdir()
-    for other in ("dat-agent", "dat-plant", "dat-logger"):
+    for other in ("dat-agent", "dat-plant", "dat-logger", "dat-scenario"):
         if other != prog:
             (bindir / other).symlink_to(BIN / other)
     (bindir / prog).write_text(script)

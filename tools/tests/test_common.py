@@ -214,12 +214,20 @@ def test_ctrl_c_while_a_tool_is_still_importing(tmp_path):
     then was a 30-line traceback of the import. _cli sets its handler before the import. Here a
     module that sends itself SIGINT while it is imported stands in for the slow import."""
     (tmp_path / "slow_tool.py").write_text(
-        "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(5)\n"
+        "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(0.5)\n"
         "def main():\n    return 0\n")
     res = subprocess.run([sys.executable, "-c", "from dat_tools import _cli; _cli._run('dat-x', 'slow_tool')"],
                          capture_output=True, text=True, timeout=60,
                          env=dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"))
     assert res.returncode == 130 and res.stderr == "\ndat-x: interrupted\n", res.stderr
+    # started with SIGINT ignored (`tool &` in a script): it stays ignored, the tool runs to its end
+    import signal
+    res = subprocess.run([sys.executable, "-c", "from dat_tools import _cli; import sys; "
+                          "sys.exit(_cli._run('dat-x', 'slow_tool'))"],
+                         capture_output=True, text=True, timeout=60,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+                         env=dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"))
+    assert res.returncode == 0 and res.stderr == "", res.stderr
     # every console script goes through _cli (a new one that did not would import unguarded)
     for name in ("dat-export", "dat-plot", "dat-inspect", "dat-gains", "dat-summary"):
         assert "from dat_tools._cli import" in open(entry_point(name)).read(), name
