@@ -1215,6 +1215,22 @@ static void agent_argv(argv_t *a, const char *agent_bin, int i, const char *run_
     }
 }
 
+/* The logger did not start (a wrong --logger, Ctrl-C while it started): nothing
+ * else was, and nothing of the run is to be left: its empty partial logs go, and
+ * the output directory too when this run made it (and it is empty). */
+static void discard_unstarted(char part_path[][1100], int nbus, const char *out_dir, int out_existed)
+{
+    for (int b = 0; b < nbus; ++b) {
+        struct stat st;
+        if (stat(part_path[b], &st) == 0 && S_ISREG(st.st_mode) && st.st_size == 0) {
+            unlink(part_path[b]);
+        }
+    }
+    if (!out_existed) {
+        rmdir(out_dir);
+    }
+}
+
 int main(int argc, char **argv)
 {
     /* a closed stdout or stderr (a pipe into head, a closed terminal) must not
@@ -1506,6 +1522,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "\ndat-sil: %s before the run started: nothing started\n", strsignal(g_signal));
         return 130;
     }
+    const int out_existed = access(out_dir, F_OK) == 0;
     if (sil_claim_out_dir("dat-sil", out_dir, 1) != 0) {
         return 2;
     }
@@ -1565,6 +1582,7 @@ int main(int argc, char **argv)
                         lcm_destroy(lcm_part[k]);
                     }
                 }
+                discard_unstarted(part_path, nbus, out_dir, out_existed);
                 return 130;
             }
             if (lg && !lg->alive) { /* it exited (a wrong --logger, a log it cannot write) */
@@ -1582,6 +1600,7 @@ int main(int argc, char **argv)
                     lcm_destroy(lcm_part[k]);
                 }
             }
+            discard_unstarted(part_path, nbus, out_dir, out_existed);
             return 1;
         }
     }

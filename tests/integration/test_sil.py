@@ -698,6 +698,12 @@ def test_logger_that_exits_at_once_is_named_with_its_exit(tmp_path):
     assert "within 5 s" not in res.stderr
     assert time.monotonic() - t0 < 4
     assert processes_of_run(tmp_path / "o") == []
+    # nothing of the run is left: the --out it made went again (it was left, empty), and in an
+    # existing one the empty partial log (.log-bus.lcm) goes
+    assert not (tmp_path / "o").exists()
+    (tmp_path / "e").mkdir()
+    res = run_sil(SCN / "good" / "small-alg1.scn", tmp_path / "e", "--logger", "/bin/false", timeout=30)
+    assert res.returncode == 1 and list((tmp_path / "e").iterdir()) == []
 
 
 def test_ttl_above_zero_needs_multi_host(tmp_path):
