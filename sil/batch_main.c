@@ -771,7 +771,22 @@ int main(int argc, char **argv)
         case 'L': log_control = 1; break;
         case 'S': bad = sil_opt_long("dat-batch", "--bench-steps", optarg, 1, 100000, &bench_steps); break;
         case 'R': bad = sil_opt_long("dat-batch", "--repeat", optarg, 1, 10000, &repeat); break;
-        case 'h': usage(stdout); return 0;
+        case 'h':
+            usage(stdout);
+            fputs("\nRuns SCENARIO (a .scn file) in one process: all n firmware cores and the plant, no IPC;\n"
+                  "the same results as the lockstep SIL (dat-sil), byte for byte (docs/batch.md). Writes\n"
+                  "DIR/log.lcm (HELLO, TRUTH, EVENT) and DIR/summary.json.\n"
+                  "  --out DIR          run directory (created; refused while another run uses it)\n"
+                  "  --truth-every N    TRUTH every N steps (default: the scenario's truth_every)\n"
+                  "  --no-log           write no log.lcm (the metrics are the same)\n"
+                  "  --log-control      also log every SENSOR/FILTER/COMMAND, as dat-sil --log-control\n"
+                  "  --progress S       progress line every S s (default 0: none)\n"
+                  "  --run ID           the run number in the channel names (default: the process id)\n"
+                  "  --core-bench       host core step cost: a replay of the run's first steps, checked\n"
+                  "                     bit for bit (--bench-steps S, default 200; --repeat R, default 31)\n"
+                  "Exit: 0 run completed (see dat_achieved in summary.json), 1 the run failed (named),\n"
+                  "2 bad scenario or option (nothing started), 130 interrupted.\n", stdout);
+            return 0;
         default: usage(stderr); return 2;
         }
         if (bad) {

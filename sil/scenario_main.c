@@ -197,7 +197,14 @@ int main(int argc, char **argv)
         } else if (strcmp(argv[a], "--bounds") == 0) {
             with_bounds = 1;
         } else if (strcmp(argv[a], "--help") == 0 || strcmp(argv[a], "-h") == 0) {
-            printf("usage: dat-scenario --check|--json [--bounds] FILE\n");
+            printf("usage: dat-scenario --check|--json [--bounds] FILE\n\n"
+                   "  --check    exit 0 if FILE is a valid scenario for this build (the file, every agent's\n"
+                   "             configuration in this build's arithmetic, the input signals finite at every\n"
+                   "             step), else one line 'file:line: message' and exit 2\n"
+                   "  --json     the parsed scenario as JSON on stdout (the same checks first)\n"
+                   "  --bounds   with --json: the input signals' bounds over the run (bounds), when each is\n"
+                   "             first reached (bounds_t) and over the run's first half (bounds_half)\n"
+                   "Exit: 0 valid, 2 not (the message names file and line), 1 stdout cannot be written.\n");
             return 0;
         } else if (argv[a][0] == '-' || path) {
             fprintf(stderr, "usage: dat-scenario --check|--json [--bounds] FILE\n");

@@ -103,6 +103,18 @@ def test_sil_help_gives_the_defaults():
         assert text in out, text
 
 
+def test_batch_and_scenario_help_describe_their_options():
+    """dat-batch --help and dat-scenario --help were usage lines only: no option described."""
+    out = run([str(BIN / "dat-batch"), "--help"]).stdout
+    for text in ("--no-log           write no log.lcm", "--run ID           the run number", "default 200",
+                 "default 31", "default: the scenario's truth_every", "Exit: 0 run completed"):
+        assert text in out, text
+    out = run([str(BIN / "dat-scenario"), "--help"]).stdout
+    for text in ("--check    exit 0 if FILE is a valid scenario", "--bounds   with --json", "bounds_half",
+                 "1 stdout cannot be written"):
+        assert text in out, text
+
+
 def test_options_that_would_be_ignored_are_refused(tmp_path):
     """dat-scenario --check --bounds (bounds are part of --json's output) and
     dat-batch --core-bench --out (the bench writes no run) were accepted and
