@@ -1022,6 +1022,26 @@ static int valid_prio(const char *s)
     return end != s && !*end && p >= 0 && p <= 99;
 }
 
+/* Waits for the child pid (a short check of dat-sil's own, not one of the run's
+ * processes) for at most seconds, and with stop_on_signal only until a signal
+ * of the run's (g_signal) comes; then it is killed.  0: it ended (*st its
+ * status), 1: it was killed at the limit, 2: for the signal. */
+static int wait_child_for(pid_t pid, double seconds, int stop_on_signal, int *st)
+{
+    const double t0 = sil_now();
+    pid_t w;
+    while ((w = waitpid(pid, st, WNOHANG)) == 0 || (w < 0 && errno == EINTR)) {
+        const int stop = stop_on_signal && g_signal;
+        if (stop || sil_now() - t0 > seconds) {
+            kill(pid, SIGKILL);
+            waitpid(pid, st, 0);
+            return stop ? 2 : 1;
+        }
+        sleep_ms(1);
+    }
+    return 0;
+}
+
 /* May this process's children use SCHED_FIFO at prio?  A child tries it
  * (the launcher itself stays at normal priority); why: the reason if not. */
 static int fifo_permitted(int prio, char *why, size_t len)
@@ -1036,20 +1056,27 @@ static int fifo_permitted(int prio, char *why, size_t len)
         _exit(dtp_rt_priority(prio, e, sizeof e) == 0 ? 0 : 1);
     }
     int st = 0;
-    double t0 = sil_now();
-    while (waitpid(pid, &st, WNOHANG) == 0) {
-        if (sil_now() - t0 > 5.0) {
-            kill(pid, SIGKILL);
-            waitpid(pid, &st, 0);
-            break;
-        }
-        sleep_ms(1);
-    }
+    wait_child_for(pid, 5.0, 0, &st);
     int ok = WIFEXITED(st) && WEXITSTATUS(st) == 0;
     if (!ok) {
         snprintf(why, len, "SCHED_FIFO is not permitted here");
     }
     return ok;
+}
+
+/* The directory of this executable (the default --bin-dir) into buf; -1 if unknown. */
+static int own_dir(char *buf, size_t len)
+{
+    ssize_t l = readlink("/proc/self/exe", buf, len - 1);
+    if (l <= 0) {
+        return -1;
+    }
+    buf[l] = '\0';
+    char *slash = strrchr(buf, '/');
+    if (slash) {
+        *slash = '\0';
+    }
+    return 0;
 }
 
 /* Is bin_dir another build's directory than this dat-sil's (e.g. this one is the
@@ -1061,14 +1088,8 @@ static int bin_dir_is_other_build(const char *bin_dir)
     if (!bin_dir) {
         return 0;
     }
-    ssize_t l = readlink("/proc/self/exe", self, sizeof self - 1);
-    if (l <= 0) {
+    if (own_dir(self, sizeof self) != 0) {
         return 1; /* not known: checked as another build's, which costs one dat-scenario run */
-    }
-    self[l] = '\0';
-    char *slash = strrchr(self, '/');
-    if (slash) {
-        *slash = '\0';
     }
     return !realpath(self, own) || !realpath(bin_dir, other) || strcmp(own, other) != 0;
 }
@@ -1106,30 +1127,19 @@ static int check_with_bin_dir(const char *bin_dir, const char *scn_path, char *w
         _exit(127);
     }
     int st = 0;
-    const double t0 = sil_now();
-    pid_t w;
-    while ((w = waitpid(pid, &st, WNOHANG)) == 0 || (w < 0 && errno == EINTR)) {
-        if (sil_now() - t0 > BIN_DIR_CHECK_S || g_signal) {
-            kill(pid, SIGKILL);
-            waitpid(pid, &st, 0);
-            if (g_signal) {
-                return 0; /* main reports the signal */
-            }
-            snprintf(why, len, "%s --check did not end within %.0f s", scn_bin, BIN_DIR_CHECK_S);
-            return -1;
-        }
-        sleep_ms(2);
+    const int waited = wait_child_for(pid, BIN_DIR_CHECK_S, 1, &st);
+    if (waited == 2 || (waited == 0 && WIFEXITED(st) && WEXITSTATUS(st) == 0)) {
+        return 0; /* accepted, or a signal, which main reports */
     }
-    if (WIFEXITED(st) && WEXITSTATUS(st) == 0) {
-        return 0;
-    }
-    if (WIFEXITED(st) && WEXITSTATUS(st) == 2) {
+    if (waited == 1) {
+        snprintf(why, len, "%s --check did not end within %.0f s", scn_bin, BIN_DIR_CHECK_S);
+    } else if (WIFEXITED(st) && WEXITSTATUS(st) == 2) {
         snprintf(why, len, "the programs of --bin-dir %s (another build) refuse the scenario (their dat-scenario "
                  "--check, above)", bin_dir);
-    } else if (WIFEXITED(st)) {
-        snprintf(why, len, "%s --check failed (exit %d)", scn_bin, WEXITSTATUS(st));
     } else {
-        snprintf(why, len, "%s --check was killed by signal %d (%s)", scn_bin, WTERMSIG(st), strsignal(WTERMSIG(st)));
+        char how[96];
+        describe_status(st, how, sizeof how);
+        snprintf(why, len, "%s --check %s", scn_bin, how);
     }
     return -1;
 }
@@ -1213,6 +1223,15 @@ static void agent_argv(argv_t *a, const char *agent_bin, int i, const char *run_
     if (rejoin) {
         arg(a, "--rejoin");
     }
+}
+
+/* A signal of the run's (g_signal) before anything was started: said so; 1 then. */
+static int stopped_before_start(void)
+{
+    if (g_signal) {
+        fprintf(stderr, "\ndat-sil: %s before the run started: nothing started\n", strsignal(g_signal));
+    }
+    return g_signal != 0;
 }
 
 /* The logger did not start (a wrong --logger, Ctrl-C while it started): nothing
@@ -1412,15 +1431,9 @@ int main(int argc, char **argv)
     char bindir_buf[1024];
     if (!bin_dir) {
         /* default: the directory of this executable */
-        ssize_t l = readlink("/proc/self/exe", bindir_buf, sizeof bindir_buf - 1);
-        if (l <= 0) {
+        if (own_dir(bindir_buf, sizeof bindir_buf) != 0) {
             fprintf(stderr, "dat-sil: cannot locate myself; give --bin-dir\n");
             return 2;
-        }
-        bindir_buf[l] = '\0';
-        char *slash = strrchr(bindir_buf, '/');
-        if (slash) {
-            *slash = '\0';
         }
         bin_dir = bindir_buf;
     }
@@ -1518,8 +1531,7 @@ int main(int argc, char **argv)
     snprintf(summary_path, sizeof summary_path, "%s/summary.json", out_dir);
     /* the directory is this run's (another run's in it is refused) and the
      * previous run's outputs go, log.lcm and derived ones (CSV, figures) too */
-    if (g_signal) { /* during the checks above (a large scenario's input check takes a while) */
-        fprintf(stderr, "\ndat-sil: %s before the run started: nothing started\n", strsignal(g_signal));
+    if (stopped_before_start()) { /* during the checks above (a large scenario's input check takes a while) */
         return 130;
     }
     const int out_existed = access(out_dir, F_OK) == 0;
@@ -1534,8 +1546,7 @@ int main(int argc, char **argv)
     snprintf(run_s, sizeof run_s, "%d", run);
     snprintf(base_s, sizeof base_s, "%d", port_base);
 
-    if (g_signal) { /* while the directory was taken */
-        fprintf(stderr, "\ndat-sil: %s before the run started: nothing started\n", strsignal(g_signal));
+    if (stopped_before_start()) { /* while the directory was taken */
         return 130;
     }
 

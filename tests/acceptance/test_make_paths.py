@@ -47,9 +47,10 @@ def tree(tmp_path_factory):
     return top, scn
 
 
-def make(top: Path, *args: str):
-    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), f"VENV={VENV}", *args],
-                         capture_output=True, text=True, timeout=900, env=ENV, stdin=subprocess.DEVNULL)
+def make(top: Path, *args: str, venv=VENV, env=None, timeout=900):
+    """make in top with VENV=venv (None: the tree's own .venv) and the environment env (default ENV)."""
+    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), *([f"VENV={venv}"] if venv else []), *args],
+                         capture_output=True, text=True, timeout=timeout, env=env or ENV, stdin=subprocess.DEVNULL)
     return res, res.stdout + res.stderr
 
 
@@ -102,8 +103,7 @@ def test_a_copied_trees_venv_is_not_taken_for_its_own(tree):
     py = top / ".venv" / "bin" / "python"
     if not py.exists():
         py.symlink_to(VENV / "bin" / "python")
-    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), "venv"], capture_output=True, text=True,
-                         timeout=300, env=dict(ENV, PYTHON="/bin/false"), stdin=subprocess.DEVNULL)
+    res, _ = make(top, "venv", venv=None, env=dict(ENV, PYTHON="/bin/false"), timeout=300)
     assert f"install-deps: creating Python venv {top}/.venv" in res.stderr, res.stdout + res.stderr
     assert res.returncode != 0
 
@@ -116,17 +116,14 @@ def test_make_without_a_working_venv_starts_nothing(tree, tmp_path):
     and nothing runs either.)"""
     top, scn = tree
     out = tmp_path / "sil"
-    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), "sil-run", f"VENV={tmp_path}/none",
-                          f"SCENARIO={scn}", f"SIL_OUT={out}"], capture_output=True, text=True, timeout=900,
-                         env=ENV, stdin=subprocess.DEVNULL)
+    res, _ = make(top, "sil-run", f"SCENARIO={scn}", f"SIL_OUT={out}", venv=f"{tmp_path}/none")
     assert res.returncode == 2, res.stdout[-2000:] + res.stderr[-2000:]
     assert (f"make sil: {tmp_path}/none has no working dat_tools, which dat-gains, dat-export and "
             "dat-plot need (make venv makes it); nothing started") in res.stderr, res.stderr
     assert not out.exists()
     out = tmp_path / "batch"
-    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), "batch-run", f"VENV={tmp_path}/none",
-                          f"SCENARIO={scn}", f"BATCH_OUT={out}"], capture_output=True, text=True, timeout=900,
-                         env=dict(ENV, PYTHON="/bin/false"), stdin=subprocess.DEVNULL)
+    res, _ = make(top, "batch-run", f"SCENARIO={scn}", f"BATCH_OUT={out}", venv=f"{tmp_path}/none",
+                  env=dict(ENV, PYTHON="/bin/false"))
     assert res.returncode != 0 and f"install-deps: creating Python venv {tmp_path}/none" in res.stderr, res.stderr
     assert not out.exists()
 
@@ -139,11 +136,9 @@ def test_a_venv_named_by_venv_is_never_remade_over(tree, tmp_path):
     other = tmp_path / "other-venv"
     (other / "bin").mkdir(parents=True)
     (other / "keep").write_text("another tree's\n")
-    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), "venv", f"VENV={other}"],
-                         capture_output=True, text=True, timeout=300, env=ENV, stdin=subprocess.DEVNULL)
+    res, _ = make(top, "venv", venv=other, timeout=300)
     assert res.returncode != 0
     assert f"install-deps: VENV={other} is not this tree's venv as it stands" in res.stderr, res.stderr
     assert (other / "keep").read_text() == "another tree's\n" and sorted(p.name for p in other.iterdir()) == ["bin", "keep"]
-    res = subprocess.run(["make", "--no-print-directory", "-C", str(top), "venv", "VENV=/tmp/a b"],
-                         capture_output=True, text=True, timeout=300, env=ENV, stdin=subprocess.DEVNULL)
+    res, _ = make(top, "venv", venv="/tmp/a b", timeout=300)
     assert res.returncode == 2 and "VENV must be one path without spaces (got '/tmp/a b')" in res.stderr
