@@ -585,11 +585,6 @@ def validate(scn, where="scenario JSON") -> dict:
             if len(vals) != len(sums["x"]):
                 raise ToolError(f"{where}: initial_sums.{k} has {len(vals)} components, x has {len(sums['x'])}")
             sums[k] = [num(f"initial_sums.{k}[{j}]", {f"initial_sums.{k}[{j}]": v}) for j, v in enumerate(vals)]
-    if "bounds_t" in scn:
-        if not isinstance(scn["bounds_t"], dict):
-            raise ToolError(f"{where}: bounds_t must be an object")
-        for k in list(scn["bounds_t"]):
-            scn["bounds_t"][k] = num(k, scn["bounds_t"])
     b = scn["bounds"]
     if not isinstance(b, dict):
         raise ToolError(f"{where}: bounds must be an object")
@@ -605,12 +600,13 @@ def validate(scn, where="scenario JSON") -> dict:
                             "||a_i^r - a_j^r||) exceeds the double range, or the JSON is not dat-scenario's "
                             "(which refuses a scenario whose inputs are NaN or Inf, naming the step and line)")
         b[k] = num(k, b)
-    if "bounds_half" in scn:  # optional: older JSON has none
-        h = scn["bounds_half"]
-        if not isinstance(h, dict):
-            raise ToolError(f"{where}: bounds_half must be an object")
-        for k in list(h):
-            h[k] = num(f"bounds_half.{k}", {f"bounds_half.{k}": h[k]})
+    for extra in ("bounds_t", "bounds_half"):  # optional: older JSON has neither
+        if extra in scn:
+            d = scn[extra]
+            if not isinstance(d, dict):
+                raise ToolError(f"{where}: {extra} must be an object")
+            for k in list(d):
+                d[k] = num(f"{extra}.{k}", {f"{extra}.{k}": d[k]})
     edges = scn["edges"]
     if not isinstance(edges, list):
         raise ToolError(f"{where}: edges must be a list of [a, b]")
