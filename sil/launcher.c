@@ -702,6 +702,30 @@ static int log_scan(const char *path, long *from, const char *token)
     return found;
 }
 
+/* Whether the run bus's log (written by the logger as the run goes) holds the
+ * plant's EVENT start of this run: the plant publishes it once every agent has
+ * joined, right before SENSOR(0). 1 yes, 0 no, -1 the log cannot be read. */
+static int log_has_start(const char *path, const char *event_channel, int run)
+{
+    lcm_eventlog_t *in = lcm_eventlog_create(path, "r");
+    if (!in) {
+        return -1;
+    }
+    int found = 0;
+    lcm_eventlog_event_t *ev;
+    while (!found && (ev = lcm_eventlog_read_next_event(in)) != NULL) {
+        dat_event_t e;
+        if (strcmp(ev->channel, event_channel) == 0 && ev->datalen <= INT_MAX &&
+            dat_event_t_decode(ev->data, 0, (int)ev->datalen, &e) >= 0) {
+            found = e.run == run && e.kind && strcmp(e.kind, "start") == 0;
+            dat_event_t_decode_cleanup(&e);
+        }
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(in);
+    return found;
+}
+
 static long file_size(const char *path)
 {
     struct stat st;
@@ -1990,7 +2014,13 @@ int main(int argc, char **argv)
             snprintf(when, sizeof when, " %.2f s after its start (dat-agent's code for refused options, before it joins)",
                      lived);
         } else if (c->kind == KIND_AGENT) {
-            snprintf(when, sizeof when, " during the run");
+            char ev_channel[96];
+            snprintf(ev_channel, sizeof ev_channel, "%sEVENT", prefix);
+            const int started = log_has_start(part_path[0], ev_channel, run);
+            snprintf(when, sizeof when, "%s", started > 0    ? " during the run"
+                                              : started == 0 ? " before the run started, while the plant waited "
+                                                               "for every agent to join"
+                                                             : "");
             if (code3 && too_soon_for_3) {
                 snprintf(when + strlen(when), sizeof when - strlen(when),
                          " (%.2f s after its start: too soon for dat-agent's plant timeout of %s s, so not its code 3)",

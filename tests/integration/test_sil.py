@@ -345,8 +345,8 @@ def test_an_agent_that_exits_3_at_once_is_named_not_the_plant(tmp_path):
     out = tmp_path / "o"
     res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
     assert res.returncode == 1, res.stderr
-    assert re.search(r"dat-sil: FAILED: agent 1 \(pid \d+\) exited with code 3 during the run \(\d+\.\d\d s after its "
-                     r"start: too soon for dat-agent's plant timeout of 5 s, so not its code 3\)", res.stderr), res.stderr
+    assert re.search(r"dat-sil: FAILED: agent 1 \(pid \d+\) exited with code 3 before the run started, while the plant "
+                     r"waited for every agent to join \(\d+\.\d\d s after its start: too soon for dat-agent's plant timeout of 5 s, so not its code 3\)", res.stderr), res.stderr
     assert "went silent" not in res.stderr, res.stderr
     assert json.loads((out / "summary.json").read_text())["status"] == "agent died"
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
