@@ -705,7 +705,7 @@ static int log_scan(const char *path, long *from, const char *token)
 /* Whether the run bus's log (written by the logger as the run goes) holds the
  * plant's EVENT start of this run: the plant publishes it once every agent has
  * joined, right before SENSOR(0). 1 yes, 0 no, -1 the log cannot be read. */
-static int log_has_start(const char *path, const char *event_channel, int run)
+static int log_has_start_now(const char *path, const char *event_channel, int run)
 {
     lcm_eventlog_t *in = lcm_eventlog_create(path, "r");
     if (!in) {
@@ -724,6 +724,20 @@ static int log_has_start(const char *path, const char *event_channel, int run)
     }
     lcm_eventlog_destroy(in);
     return found;
+}
+
+/* The same, given the logger its flush interval (10 ms) and some: an agent that
+ * exits at step 0 does so a moment after the plant published its start. */
+static int log_has_start(const char *path, const char *prefix, int run)
+{
+    char channel[96];
+    snprintf(channel, sizeof channel, "%sEVENT", prefix);
+    int r = log_has_start_now(path, channel, run);
+    for (const double t0 = sil_now(); r == 0 && sil_now() - t0 < 0.3;) {
+        sleep_ms(20);
+        r = log_has_start_now(path, channel, run);
+    }
+    return r;
 }
 
 static long file_size(const char *path)
@@ -1959,8 +1973,10 @@ int main(int argc, char **argv)
             continue;
         }
         if (c->kind == KIND_AGENT && c->agent == restart_agent && !restarted && WIFEXITED(c->status) &&
-            WEXITSTATUS(c->status) == 75) {
-            /* fault injection: the agent stopped at its step; a fresh one takes its place */
+            WEXITSTATUS(c->status) == 75 && log_has_start(part_path[0], prefix, run) != 0) {
+            /* fault injection: the agent stopped at its step (so after the plant's
+             * start: an exit 75 before it, e.g. a --bin-dir wrapper's, is not that
+             * stop and fails the run below); a fresh one takes its place */
             restarted = 1;
             agent_argv(&av, agent_bin, c->agent, run_s, prefix, url, base_s, retransmit_s, realtime,
                        log_control, faults, -1, -1, 1);
@@ -2014,9 +2030,7 @@ int main(int argc, char **argv)
             snprintf(when, sizeof when, " %.2f s after its start (dat-agent's code for refused options, before it joins)",
                      lived);
         } else if (c->kind == KIND_AGENT) {
-            char ev_channel[96];
-            snprintf(ev_channel, sizeof ev_channel, "%sEVENT", prefix);
-            const int started = log_has_start(part_path[0], ev_channel, run);
+            const int started = log_has_start(part_path[0], prefix, run);
             snprintf(when, sizeof when, "%s", started > 0    ? " during the run"
                                               : started == 0 ? " before the run started, while the plant waited "
                                                                "for every agent to join"

@@ -601,3 +601,22 @@ def test_logger_drops_a_message_with_a_duplicated_and_a_lost_fragment(tmp_path):
     assert proc.returncode == 0, err
     frags = [ev.data for ev in lcm.EventLog(str(log), "r") if ev.channel == "T_FRAG"]
     assert frags == [payload[::-1]], [len(f) for f in frags]
+
+
+def test_an_exit_75_before_the_run_started_is_no_restart(tmp_path):
+    """--restart-agent I@K replaces agent I when it exits 75 (dat-agent's
+    --exit-at-step K), which comes after the plant's start. A --bin-dir wrapper
+    that exits 75 at once, before the run started, is not that stop: the launcher
+    said "restarting agent 1 with fresh state at step 300" and the run went on
+    with the agent restarted at step 0. It is a failed agent, named with when."""
+    from sil_helpers import bin_dir_with
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --exit-at-step '*) exit 75;; esac\n"
+                          f"exec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    res = run_sil(SMALL, out, "--restart-agent", "1@300", "--bin-dir", str(bindir))
+    assert res.returncode == 1, res.stderr
+    assert "restarting agent" not in res.stderr, res.stderr
+    assert re.search(r"dat-sil: FAILED: agent 1 \(pid \d+\) exited with code 75 before the run started, while the "
+                     r"plant waited for every agent to join", res.stderr), res.stderr
+    assert json.loads((out / "summary.json").read_text())["status"] == "agent died"
