@@ -2013,8 +2013,15 @@ int main(int argc, char **argv)
              * the silent one: name it as the cause, with its state. */
             const child_t *pl = child_of(KIND_PLANT, -1); /* alive: not reaped */
             char st = pl ? proc_state(pl->pid) : '?';
-            run_failed("plant silent", "the plant (pid %d) went silent: %s %s during the run (no message from the plant for its --plant-timeout, or for its --join-timeout before step 0); the plant is %s",
-                    pl ? (int)pl->pid : -1, name, how,
+            const int started = log_has_start(part_path[0], prefix, run);
+            char phase[200];
+            snprintf(phase, sizeof phase, "%s", started > 0 ? "during the run (no message from the plant for its --plant-timeout"
+                                                : started == 0 ? "before the run started (no message from the plant for its "
+                                                                 "--join-timeout"
+                                                               : "(no message from the plant for its --plant-timeout, or "
+                                                                 "for its --join-timeout before step 0");
+            run_failed("plant silent", "the plant (pid %d) went silent: %s %s %s); the plant is %s",
+                    pl ? (int)pl->pid : -1, name, how, phase,
                     silent_state(st, "blocked in the kernel (state D)", "running but sends nothing"));
             rc = 1;
             break;

@@ -524,7 +524,8 @@ def test_a_plant_that_never_starts_the_run_is_named_after_the_agents_join_timeou
     assert 25 < elapsed < 45, f"took {elapsed:.1f} s"
     assert re.search(r"agent \d: no message from the plant for 25\.3 s, before its first SENSOR \(--join-timeout\); "
                      r"exiting", res.stderr), res.stderr
-    assert re.search(r"dat-sil: FAILED: the plant \(pid \d+\) went silent: agent \d \(pid \d+\) exited with code 3",
+    assert re.search(r"dat-sil: FAILED: the plant \(pid \d+\) went silent: agent \d \(pid \d+\) exited with code 3 "
+                     r"before the run started \(no message from the plant for its --join-timeout\); the plant is",
                      res.stderr), res.stderr
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
     assert json.loads((out / "summary.json").read_text())["status"] == "plant silent"
@@ -573,7 +574,8 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
     assert re.search(r"agent \d+: no message from the plant for 5\.0 s \(at step \d+\); exiting", err), err
     # the launcher names the plant as the cause, and its state
     assert re.search(rf"dat-sil: FAILED: the plant \(pid {plants[0]}\) went silent: agent \d+ \(pid \d+\) "
-                     r"exited with code 3 during the run .*; the plant is stopped", err), err
+                     r"exited with code 3 during the run \(no message from the plant for its --plant-timeout\); the plant is stopped",
+                     err), err
     assert not set(agent_pids()) & ours
     assert processes_of_run(out) == []
     # the plant wrote no summary (it was stopped, then killed): the launcher writes one
