@@ -481,6 +481,13 @@ static void on_lcm(const char *channel, const void *data, size_t len)
         /* forwarded */
     } else if (strcmp(rest, "EVENT") == 0) {
         on_event(data, len);
+        if (!g.joined) {
+            /* read here (an end or abort stops the bridge and QEMU), not
+             * forwarded: the image rejects an EVENT before SENSOR(0) latched
+             * its run, which dat-agent, knowing its run, takes (the start
+             * event would count as the image's one rejection of every run) */
+            return;
+        }
     } else {
         g.rejected[DAT_REJ_DECODE]++; /* not a channel an agent reads */
         return;
