@@ -1,0 +1,315 @@
+"""Processor in the loop (make pil-test): the Cortex-M production image under
+QEMU as agent 0 of a closed-loop lockstep dat-sil run, through dat-pil-agent
+(sil/pil_agent.c, mk/pil.mk; firmware/port/cortex-m/README.md, "Processor in
+the loop").
+
+- closed loop, per target of $DAT_PIL_TARGETS: a short paper case 1
+  ($DAT_PIL_DURATION s) with the image as agent 0 is bit-identical to the
+  all-host lockstep run of the same scenario in the image's arithmetic
+  (every TRUTH message's t, x, v, u, w), and QEMU is gone after it;
+- dat-pil-agent's refusals (exit 2: a configuration the image was not built
+  for, another arithmetic, --realtime, --rejoin, no image);
+- its QEMU error paths, with a stand-in for qemu-system-arm (fake_qemu.py):
+  QEMU missing, exiting before or after connecting UART0, never connecting,
+  silent, an image that is another agent; each exits non-zero naming QEMU,
+  and the stand-in is stopped;
+- with the real image and no plant: its HELLO reaches the plant's inbox with
+  the run id and the bridge's pid, the join timeout ends it (exit 3), and
+  SIGTERM or SIGKILL of the bridge takes QEMU with it.
+
+Directories: $DAT_BUILD (build/), $DAT_PIL_WORK (build/pil-test: the
+scenario copy, the runs and the --bin-dir wrappers mk/pil.mk made there).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "integration"))
+from sil_helpers import ENV, GEN_PY, REPO, free_port_base, reaped  # noqa: E402
+
+BUILD = Path(os.environ.get("DAT_BUILD", REPO / "build"))
+WORK = Path(os.environ.get("DAT_PIL_WORK", BUILD / "pil-test"))
+TARGETS = os.environ.get("DAT_PIL_TARGETS", "cortex-m4f cortex-m3 cortex-m0").split()
+DURATION = float(os.environ.get("DAT_PIL_DURATION", "1"))
+ARITH = {"cortex-m4f": "float", "cortex-m3": "fixed", "cortex-m0": "fixed"}
+CASE1 = REPO / "sil" / "scenarios" / "paper-case1.scn"
+FAKE = Path(__file__).resolve().parent / "fake_qemu.py"
+
+
+def image(target: str) -> Path:
+    return BUILD / "target" / target / "dat-firmware.elf"
+
+
+def bridge(arith: str) -> Path:
+    return BUILD / f"host-{arith}" / "dat-pil-agent"
+
+
+def alive(pid: int) -> bool:
+    """pid exists and is not a zombie (an orphan under a pid 1 that does not reap)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def gone_within(pid: int, seconds: float) -> bool:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        if not alive(pid):
+            return True
+        time.sleep(0.05)
+    return not alive(pid)
+
+
+def qemu_pid(stderr: str) -> int:
+    m = re.search(r"under QEMU \(pid (\d+)\)", stderr)
+    assert m, f"no QEMU start in:\n{stderr}"
+    return int(m.group(1))
+
+
+# ---------------------------------------------------------------- closed loop
+
+def short_case1() -> Path:
+    WORK.mkdir(parents=True, exist_ok=True)
+    text = re.sub(r"^duration\s*=.*$", f"duration  = {DURATION:g}", CASE1.read_text(), flags=re.M)
+    p = WORK / "paper-case1-short.scn"
+    p.write_text(text)
+    return p
+
+
+def truth(log: Path) -> dict:
+    import lcm
+    sys.path.insert(0, str(GEN_PY))
+    from dat import truth_t
+    out = {}
+    for ev in lcm.EventLog(str(log), "r"):
+        if ev.channel.endswith("_TRUTH"):
+            m = truth_t.decode(ev.data)
+            assert m.step not in out, f"{log}: TRUTH({m.step}) twice"
+            out[m.step] = (m.t, m.x, m.v, m.u, m.w)  # doubles as Python floats: compared exactly
+    return out
+
+
+def sil(arith: str, scn: Path, out: Path, bin_dir: Path, timeout: float):
+    res = subprocess.run([str(BUILD / f"host-{arith}" / "dat-sil"), str(scn), "--out", str(out),
+                          "--bin-dir", str(bin_dir)], capture_output=True, text=True, timeout=timeout, env=ENV)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return res
+
+
+_host_runs: dict[str, dict] = {}
+
+
+def host_truth(arith: str, scn: Path) -> dict:
+    if arith not in _host_runs:
+        out = WORK / f"host-{arith}"
+        sil(arith, scn, out, BUILD / f"host-{arith}", timeout=120)
+        _host_runs[arith] = truth(out / "log.lcm")
+    return _host_runs[arith]
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_closed_loop_is_bit_identical_to_the_host_run(target):
+    arith = ARITH[target]
+    scn = short_case1()
+    bin_dir = WORK / f"bin-{target}"
+    assert (bin_dir / "dat-agent").exists(), f"{bin_dir}: made by make pil-test (mk/pil.mk)"
+    out = WORK / target
+    t0 = time.monotonic()
+    res = sil(arith, scn, out, bin_dir, timeout=60 + 200 * DURATION)
+    wall = time.monotonic() - t0
+    # the image really was agent 0 (not a host dat-agent by a wrapper's mistake)
+    assert f"agent 0: {target} image {image(target)} under QEMU" in res.stderr, res.stderr[-2000:]
+    steps = round(DURATION / 1e-3)
+    m = re.search(r"agent 0: image frames in (\d+), out (\d+)", res.stderr)
+    assert m and int(m.group(1)) >= 2 * steps and int(m.group(2)) >= 3 * steps, res.stderr[-2000:]
+    assert not alive(qemu_pid(res.stderr)), "QEMU outlived the run"
+    pil = truth(out / "log.lcm")
+    host = host_truth(arith, scn)
+    assert len(host) == steps // 10 + 1, sorted(host)[-3:]
+    assert sorted(pil) == sorted(host), "the PIL run's TRUTH steps differ from the host run's"
+    differing = [k for k in sorted(host) if pil[k] != host[k]]
+    assert not differing, (f"{target}: {len(differing)} of {len(host)} TRUTH messages differ from the all-host "
+                           f"{arith} run, first at step {differing[0]}")
+    print(f"{target}: {steps} steps in {wall:.1f} s, {len(host)} TRUTH bit-identical to host-{arith}")
+
+
+# ---------------------------------------------------------------- refusals
+
+def agent_args(base: int, **repl) -> list[str]:
+    """agent 0's command line as dat-sil gives it for paper case 1 (sil/launcher.c, agent_argv)."""
+    args = {"--id": "0", "--n": "10", "--algorithm": "1", "--p": "2", "--neighbors": "1,9", "--alpha": "20",
+            "--beta": "400", "--gamma": "5", "--kappa": "0", "--dt": "0.001", "--eps": "0",
+            "--upsilon0": "0,0,0", "--run": "7", "--prefix": "DAT_7_",
+            "--url": f"udpm://239.255.76.67:{base + 15}?ttl=0", "--port-base": str(base),
+            "--plant-timeout": "5", "--join-timeout": "3"}
+    args.update(repl)
+    out = []
+    for k, v in args.items():
+        if v is not None:
+            out += [k, v]
+    return out
+
+
+def run_bridge(arith: str, target: str, img, base: int, *extra, timeout=30, env=None, **repl):
+    cmd = [str(bridge(arith)), "--target", target, "--image", str(img), *extra, *agent_args(base, **repl)]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env or ENV)
+
+
+@pytest.mark.parametrize("opt,value,named", [
+    ("--id", "1", "--id 1, but the image"),
+    ("--n", "12", "--n 12, but the image"),
+    ("--algorithm", "2", "--algorithm 2, but the image"),
+    ("--p", "3", "--p 3, but the image"),
+    ("--neighbors", "1,2", "--neighbors 1,2, but the image"),
+    ("--alpha", "21", "--alpha 21, but the image"),
+    ("--beta", "300", "--beta 300, but the image"),
+    ("--gamma", "5.5", "--gamma 5.5, but the image"),
+    ("--dt", "0.002", "--dt 0.002, but the image"),
+    ("--eps", "0.01", "--eps 0.01, but the image"),
+    ("--upsilon0", "0,0.5", "--upsilon0 (each component) 0.5, but the image"),
+])
+def test_a_configuration_the_image_was_not_built_for_is_refused(opt, value, named):
+    base = free_port_base()
+    res = run_bridge("float", "cortex-m4f", image("cortex-m4f"), base, **{opt: value})
+    assert res.returncode == 2, res.stderr
+    assert named in res.stderr and "nothing started" in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("arith,target", [("double", "cortex-m4f"), ("float", "cortex-m3"), ("fixed", "cortex-m4f")])
+def test_another_arithmetic_than_the_image_s_is_refused(arith, target):
+    res = run_bridge(arith, target, image(target), free_port_base())
+    assert res.returncode == 2, res.stderr
+    assert f"the {target} image computes in {ARITH[target]}" in res.stderr, res.stderr
+    assert f"build/host-{ARITH[target]}/dat-pil-agent" in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("extra,named", [
+    (["--realtime"], "--realtime: the image runs the lockstep protocol only"),
+    (["--rejoin"], "--rejoin: a fresh image waits for SENSOR(0)"),
+    (["--target", "cortex-m7"], "--target cortex-m7: expected cortex-m4f, cortex-m3 or cortex-m0"),
+])
+def test_what_the_image_cannot_do_is_refused(extra, named):
+    res = run_bridge("float", "cortex-m4f", image("cortex-m4f"), free_port_base(), *extra)
+    assert res.returncode == 2, res.stderr
+    assert named in res.stderr, res.stderr
+
+
+def test_a_missing_image_is_named():
+    res = run_bridge("float", "cortex-m4f", "/nonexistent/dat-firmware.elf", free_port_base())
+    assert res.returncode == 2, res.stderr
+    assert "--image /nonexistent/dat-firmware.elf: No such file or directory" in res.stderr, res.stderr
+    assert "make firmware TARGET=cortex-m4f" in res.stderr, res.stderr
+
+
+# ---------------------------------------------------------------- QEMU error paths (stand-in)
+
+@pytest.mark.parametrize("mode,rc,named", [
+    ("exit3", 1, "exited with code 3 before it connected UART0"),
+    ("no-connect", 1, "did not connect UART0"),
+    ("silent", 1, "sent nothing on UART0 for"),
+    ("die", 1, "exited with code 5 during the run"),
+    ("wrong-hello", 2, "is not the agent asked for: its HELLO says agent 3"),
+])
+def test_a_dead_silent_or_wrong_qemu_is_named_and_stopped(tmp_path, mode, rc, named):
+    pidfile = tmp_path / "fake.pid"
+    env = dict(ENV, FAKE_QEMU_MODE=mode, FAKE_QEMU_PIDFILE=str(pidfile), FAKE_QEMU_GEN_PY=str(GEN_PY))
+    fake = tmp_path / "qemu"
+    fake.write_text(f"#!/bin/sh\nexec {sys.executable} {FAKE} \"$@\"\n")
+    fake.chmod(0o755)
+    t0 = time.monotonic()
+    try:
+        res = run_bridge("float", "cortex-m4f", image("cortex-m4f"), free_port_base(), "--qemu", str(fake),
+                         "--silence-timeout", "1", "--connect-timeout", "1.5", env=env, timeout=20)
+        took = time.monotonic() - t0
+        assert res.returncode == rc, res.stderr
+        assert named in res.stderr, res.stderr
+        assert took < 10, f"took {took:.1f} s"
+        assert pidfile.exists(), "the stand-in was not started"
+        assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
+    finally:
+        if pidfile.exists() and alive(int(pidfile.read_text())):
+            os.kill(int(pidfile.read_text()), signal.SIGKILL)  # the stand-in this test started
+
+
+def test_a_qemu_that_cannot_be_run_is_named():
+    res = run_bridge("float", "cortex-m4f", image("cortex-m4f"), free_port_base(), "--qemu", "/nonexistent/qemu")
+    assert res.returncode == 1, res.stderr
+    assert "cannot run /nonexistent/qemu" in res.stderr, res.stderr
+    assert "exited with code 127 before it connected UART0" in res.stderr, res.stderr
+
+
+# ---------------------------------------------------------------- the real image, no plant
+
+def start_bridge(target: str, base: int, err: Path, **repl) -> subprocess.Popen:
+    """dat-pil-agent with the real image; its stderr into the file err (not a pipe: a QEMU
+    left running would hold a pipe open and a read of it would wait for ever)."""
+    with open(err, "w") as f:
+        return subprocess.Popen([str(bridge(ARITH[target])), "--target", target, "--image", str(image(target)),
+                                 *agent_args(base, **repl)], stderr=f, text=True, env=ENV)
+
+
+def wait_qemu_child(proc: subprocess.Popen, seconds: float = 10) -> int:
+    from sil_helpers import child_pids
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        kids = child_pids(proc.pid, "qemu-system-arm")
+        if kids:
+            return kids[0]
+        assert proc.poll() is None, f"dat-pil-agent exited with {proc.returncode}"
+        time.sleep(0.05)
+    pytest.fail("no QEMU child within 10 s")
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_the_image_s_hello_reaches_the_plant_with_the_run_and_no_plant_ends_it(tmp_path, target):
+    import lcm
+    sys.path.insert(0, str(GEN_PY))
+    from dat import hello_t
+    base = free_port_base()
+    got = []
+    lc = lcm.LCM(f"udpm://239.255.76.67:{base}?ttl=0")  # the plant's inbox
+    lc.subscribe("DAT_7_HELLO", lambda ch, data: got.append(hello_t.decode(data)))
+    t0 = time.monotonic()
+    with reaped(start_bridge(target, base, tmp_path / "stderr", **{"--join-timeout": "2"})) as proc:
+        q = wait_qemu_child(proc)
+        while proc.poll() is None and time.monotonic() - t0 < 15:
+            lc.handle_timeout(50)
+        rc = proc.wait(timeout=15)
+    err = (tmp_path / "stderr").read_text()
+    try:
+        assert rc == 3, err
+        assert not alive(q), "QEMU outlived dat-pil-agent"
+    finally:
+        if alive(q):
+            os.kill(q, signal.SIGKILL)
+    assert "no message from the plant for 2.0 s, before its first SENSOR (--join-timeout)" in err, err
+    assert len(got) >= 10, f"{len(got)} hellos in 2 s (the image sends one every 20 ms)"
+    h = got[0]
+    assert (h.run, h.agent, h.pid, h.algorithm, h.dim, list(h.neighbor), h.arith) == \
+        (7, 0, proc.pid, 1, 2, [1, 9], ARITH[target])
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_qemu_is_stopped_with_the_bridge(tmp_path, sig):
+    with reaped(start_bridge("cortex-m4f", free_port_base(), tmp_path / "stderr")) as proc:
+        q = wait_qemu_child(proc)
+        time.sleep(0.3)
+        proc.send_signal(sig)
+        rc = proc.wait(timeout=10)
+    try:
+        assert rc == (128 + sig if sig == signal.SIGTERM else -sig), (rc, (tmp_path / "stderr").read_text())
+        assert gone_within(q, 5), f"QEMU (pid {q}) outlived dat-pil-agent's {sig.name}"
+    finally:
+        if alive(q):
+            os.kill(q, signal.SIGKILL)  # the test's own QEMU (a child of the bridge it started)
