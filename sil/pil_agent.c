@@ -22,8 +22,8 @@
  * PR_SET_PDEATHSIG SIGKILL, so a SIGKILL of this process takes QEMU too.
  * A QEMU that dies, or an image that says nothing on UART0 for
  * --silence-timeout seconds while it should (joining: hellos every 20 ms;
- * after a SENSOR it was given: the answer), ends the run with exit 1 and a
- * message naming it.
+ * after a SENSOR it was given: a FILTER or COMMAND), ends the run with exit 1
+ * and a message naming it.
  *
  * Exit codes (dat-agent's): 0 the plant ended the run; 1 QEMU or transport
  * error; 2 usage, or a configuration the image was not built for; 3 no
@@ -63,7 +63,7 @@
 #include "transport.h"
 
 /* The production image's configuration (firmware/port/cortex-m/main.c with
- * dat_cm_board.h's defaults; tests/integration/test_pil.py checks these
+ * dat_cm_board.h's defaults; tests/pil/test_pil.py checks these
  * against main.c's text): agent DAT_CM_AGENT_ID of the DAT_CM_RING_N ring,
  * Algorithm 1, p = 2, alpha 20, beta 400, gamma 5, dt = 1 / DAT_CM_RATE_HZ,
  * boundary eps 0, upsilon(0) = 0 (its static cfg is zeroed). */
@@ -537,12 +537,14 @@ static void on_frame(const uint8_t *p, uint16_t len)
 {
     g.frames_in++;
     g.last_frame = now_s();
-    g.sensor_since = 0;
     if (len < 8) {
         g.unknown_frames++;
         return;
     }
     const int64_t hash = (int64_t)be_u64(p);
+    if ((hash == __dat_filter_t_get_hash() || hash == __dat_command_t_get_hash()) && len >= 20) {
+        g.sensor_since = 0; /* an answer (a HELLO is not one: an image stuck before step 0 says hello) */
+    }
     if (hash == __dat_filter_t_get_hash() && len >= 20) {
         const int64_t k = (int64_t)be_u64(p + 12);
         if (k != g.filter_step) {

@@ -8,6 +8,8 @@ says:
   silent         connect UART0, send nothing, sleep
   die            connect UART0, exit 5 after 0.5 s
   wrong-hello    connect UART0, send agent 3's HELLO (framed), then sleep
+  hello-only     connect UART0, send agent 0's HELLO every 20 ms and nothing else
+  no-read        connect UART0, never read it, sleep
 """
 
 import os
@@ -47,14 +49,14 @@ def frame(payload: bytes) -> bytes:
 if mode == "die":
     time.sleep(0.5)
     sys.exit(5)
-if mode == "wrong-hello":
+if mode in ("wrong-hello", "hello-only"):
     sys.path.insert(0, os.environ["FAKE_QEMU_GEN_PY"])
     from dat import hello_t
 
     h = hello_t()
-    h.run, h.agent, h.pid, h.algorithm, h.dim = -1, 3, 0, 1, 2
-    h.num_neighbors, h.neighbor, h.arith = 2, [2, 4], "float"
-    for _ in range(50):
+    h.run, h.pid, h.algorithm, h.dim, h.num_neighbors, h.arith = -1, 0, 1, 2, 2, "float"
+    h.agent, h.neighbor = (3, [2, 4]) if mode == "wrong-hello" else (0, [1, 9])
+    for _ in range(50 if mode == "wrong-hello" else 3000):
         s.sendall(frame(h.encode()))
         time.sleep(0.02)
 time.sleep(60)

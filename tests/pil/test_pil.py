@@ -26,6 +26,8 @@ from __future__ import annotations
 import os
 import re
 import signal
+import socket
+import struct
 import subprocess
 import sys
 import time
@@ -166,6 +168,32 @@ def run_bridge(arith: str, target: str, img, base: int, *extra, timeout=30, env=
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env or ENV)
 
 
+def test_the_configuration_accepted_is_main_c_s():
+    """dat-pil-agent's copy of the image's configuration (sil/pil_agent.c, IMG_*, accepted with
+    agent_args(), which the closed loop runs) is what main.c and dat_cm_board.h build."""
+    main = (REPO / "firmware/port/cortex-m/main.c").read_text()
+    board = (REPO / "firmware/port/cortex-m/dat_cm_board.h").read_text()
+
+    def core(field):
+        m = re.search(rf"cfg\.core\.{field} = (.*);", main)
+        assert m, f"main.c sets no cfg.core.{field}"
+        return m.group(1)
+
+    define = {k: int(v) for k, v in re.findall(r"#define (DAT_CM_\w+) (\d+)u?\n", board)}
+    n = define["DAT_CM_RING_N"]
+    me = define["DAT_CM_AGENT_ID"]
+    args = dict(zip(agent_args(1024)[::2], agent_args(1024)[1::2]))
+    assert core("algorithm") == "DAT_ALG1_VEL_FREE" and args["--algorithm"] == "1"
+    assert int(core("dim")) == int(args["--p"]) and int(core("num_neighbors")) == 2
+    for field in ("alpha", "beta", "gamma"):
+        assert core(field) == f"dat_from_double({float(args['--' + field])!r})", (field, core(field))
+    assert core("dt") == "dat_from_double(1.0 / DAT_CM_RATE_HZ)" and 1.0 / define["DAT_CM_RATE_HZ"] == float(args["--dt"])
+    assert core("boundary_eps") == "dat_zero()" and float(args["--eps"]) == 0
+    assert "upsilon0" not in main and args["--upsilon0"] == "0,0,0"  # the static cfg's zeros
+    assert (me, n) == (int(args["--id"]), int(args["--n"]))
+    assert sorted({(me + 1) % n, (me + n - 1) % n}) == [int(j) for j in args["--neighbors"].split(",")]
+
+
 @pytest.mark.parametrize("opt,value,named", [
     ("--id", "1", "--id 1, but the image"),
     ("--n", "12", "--n 12, but the image"),
@@ -238,6 +266,56 @@ def test_a_dead_silent_or_wrong_qemu_is_named_and_stopped(tmp_path, mode, rc, na
         assert pidfile.exists(), "the stand-in was not started"
         assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
     finally:
+        if pidfile.exists() and alive(int(pidfile.read_text())):
+            os.kill(int(pidfile.read_text()), signal.SIGKILL)  # the stand-in this test started
+
+
+def lc02(channel: str, payload: bytes, seq: int) -> bytes:
+    """An LCM short message (docs/transport.md), as dtp and liblcm send it."""
+    return struct.pack(">II", 0x4C433032, seq) + channel.encode() + b"\0" + payload
+
+
+def sensor_like(step: int) -> bytes:
+    """170 bytes with the step where a SENSOR has it (byte 12): enough for the bridge, which
+    frames what the image is to judge."""
+    return bytes(12) + struct.pack(">q", step) + bytes(150)
+
+
+@pytest.mark.parametrize("mode,sensors,named", [
+    ("hello-only", 1, "has not answered the SENSOR given to it"),
+    ("no-read", 3000, "takes no UART0 input"),
+])
+def test_an_image_that_does_not_answer_or_read_is_named_and_stopped(tmp_path, mode, sensors, named):
+    pidfile = tmp_path / "fake.pid"
+    env = dict(ENV, FAKE_QEMU_MODE=mode, FAKE_QEMU_PIDFILE=str(pidfile), FAKE_QEMU_GEN_PY=str(GEN_PY))
+    fake = tmp_path / "qemu"
+    fake.write_text(f"#!/bin/sh\nexec {sys.executable} {FAKE} \"$@\"\n")
+    fake.chmod(0o755)
+    base = free_port_base()
+    err = tmp_path / "stderr"
+    with open(err, "w") as f:
+        proc = subprocess.Popen([str(bridge("float")), "--target", "cortex-m4f", "--image", str(image("cortex-m4f")),
+                                 "--qemu", str(fake), "--silence-timeout", "1.5" if mode == "hello-only" else "60",
+                                 *agent_args(base)], stderr=f, env=env)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+    try:
+        with reaped(proc):
+            t0 = time.monotonic()
+            while not pidfile.exists() and time.monotonic() - t0 < 10:
+                time.sleep(0.05)
+            time.sleep(0.5)  # connected, (hello-only) saying hello
+            for k in range(sensors):
+                tx.sendto(lc02("DAT_7_SENSOR_0", sensor_like(k), k), ("239.255.76.67", base + 2))
+                if k % 50 == 49:
+                    time.sleep(0.005)  # not faster than the bridge's inbox takes them
+            rc = proc.wait(timeout=20)
+        text = err.read_text()
+        assert rc == 1, text
+        assert named in text, text
+        assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
+    finally:
+        tx.close()
         if pidfile.exists() and alive(int(pidfile.read_text())):
             os.kill(int(pidfile.read_text()), signal.SIGKILL)  # the stand-in this test started
 
