@@ -579,27 +579,6 @@ static void on_frame(const uint8_t *p, uint16_t len)
 
 /* ---------------------------------------------------------- main */
 
-static int parse_list(const char *s, double *out, int max)
-{
-    int n = 0;
-    while (*s) {
-        char *end;
-        errno = 0;
-        double v = strtod(s, &end);
-        if (end == s || errno || n >= max) {
-            return -1;
-        }
-        out[n++] = v;
-        s = end;
-        if (*s == ',') {
-            s++;
-        } else if (*s) {
-            return -1;
-        }
-    }
-    return n;
-}
-
 static void usage(FILE *f)
 {
     fprintf(f, "usage: dat-pil-agent --target cortex-m4f|cortex-m3|cortex-m0 --image ELF [--qemu PATH]\n"
@@ -666,7 +645,7 @@ int main(int argc, char **argv)
         case 'a': bad = sil_opt_int(P, "--algorithm", optarg, 1, 2, &alg); break;
         case 'p': bad = sil_opt_int(P, "--p", optarg, 1, DAT_MAX_DIM, &p); break;
         case 'N':
-            nnb = parse_list(optarg, nb, 64);
+            nnb = sil_parse_list(optarg, nb, 64);
             if (nnb < 1) {
                 fprintf(stderr, "%s: --neighbors '%s': expected agent ids separated by commas\n", P, optarg);
                 bad = 1;
@@ -679,7 +658,7 @@ int main(int argc, char **argv)
         case 'd': bad = sil_opt_finite(P, "--dt", optarg, &dt); break;
         case 'e': bad = sil_opt_finite(P, "--eps", optarg, &eps); break;
         case 'U':
-            if (parse_list(optarg, ups0, DAT_MAX_DIM) < 0) {
+            if (sil_parse_list(optarg, ups0, DAT_MAX_DIM) < 0) {
                 fprintf(stderr, "%s: bad --upsilon0 '%s'\n", P, optarg);
                 return 2;
             }

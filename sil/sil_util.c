@@ -291,3 +291,24 @@ void sil_on_stop_signals(void (*handler)(int))
     sigaction(SIGTERM, &sa, NULL);
     sigaction(SIGHUP, &sa, NULL);
 }
+
+int sil_parse_list(const char *s, double *out, int max)
+{
+    int n = 0;
+    while (*s) {
+        char *end;
+        errno = 0;
+        double v = strtod(s, &end);
+        if (end == s || errno || n >= max) {
+            return -1;
+        }
+        out[n++] = v;
+        s = end;
+        if (*s == ',') {
+            s++;
+        } else if (*s) {
+            return -1;
+        }
+    }
+    return n;
+}

@@ -24,6 +24,11 @@ void sil_json_double(FILE *f, double v);
  *   "PROG: OPT 'TEXT': expected an integer in LO..HI" (sil_opt_long)
  * goes to stderr and the result is -1 (*out untouched); 0 on success. */
 int sil_opt_double(const char *prog, const char *opt, const char *text, double lo, double hi, double *out);
+
+/* A comma-separated list of numbers ("1,9", "0,0,0"; no spaces) into out[0..max-1]:
+ * their count, or -1 for an empty entry, a non-number, an out-of-range value or
+ * more than max of them. */
+int sil_parse_list(const char *s, double *out, int max);
 int sil_opt_long(const char *prog, const char *opt, const char *text, long lo, long hi, long *out);
 /* sil_opt_long into an int (lo..hi within int's range) */
 int sil_opt_int(const char *prog, const char *opt, const char *text, long lo, long hi, int *out);

@@ -680,27 +680,6 @@ static void send_hello(agent_t *a)
     }
 }
 
-static int parse_list(const char *s, double *out, int max)
-{
-    int n = 0;
-    while (*s) {
-        char *end;
-        errno = 0;
-        double v = strtod(s, &end);
-        if (end == s || errno || n >= max) {
-            return -1;
-        }
-        out[n++] = v;
-        s = end;
-        if (*s == ',') {
-            s++;
-        } else if (*s) {
-            return -1;
-        }
-    }
-    return n;
-}
-
 static void usage(FILE *f)
 {
     fprintf(f,
@@ -757,7 +736,7 @@ int main(int argc, char **argv)
         case 'a': bad = sil_opt_int("dat-agent", "--algorithm", optarg, 1, 2, &alg); break;
         case 'p': bad = sil_opt_int("dat-agent", "--p", optarg, 1, DAT_MAX_DIM, &p); break;
         case 'N':
-            nnb = parse_list(optarg, nb, 64);
+            nnb = sil_parse_list(optarg, nb, 64);
             for (int j = 0; j < nnb; ++j) {
                 /* an id as --id takes it, 0..65535, before the conversion
                  * (NaN, 1e10 or 4294967297 would not fit an int32_t) */
@@ -778,7 +757,7 @@ int main(int argc, char **argv)
         case 'd': bad = sil_opt_finite("dat-agent", "--dt", optarg, &dt); break;
         case 'e': bad = sil_opt_finite("dat-agent", "--eps", optarg, &eps); break;
         case 'U':
-            if (parse_list(optarg, ups0, DAT_MAX_DIM) < 0) {
+            if (sil_parse_list(optarg, ups0, DAT_MAX_DIM) < 0) {
                 fprintf(stderr, "dat-agent: bad --upsilon0 '%s'\n", optarg);
                 return 2;
             }
