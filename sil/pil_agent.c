@@ -131,6 +131,14 @@ typedef struct {
     } fwd[8];
     double repeat_s;
     long repeats_held;
+    /* the image's last FILTER (as dat-agent, the bridge answers a neighbour's
+     * repeated FILTER_j(k) with it: the image does not, and a neighbour that
+     * lost it would wait for ever; the plant re-sends SENSOR(k) only to
+     * agents without a COMMAND(k)) */
+    unsigned char own_filter[DAT_FRAME_MAX_PAYLOAD];
+    size_t own_filter_len;
+    double retransmit_s, last_reply[2];
+    long filter_replies;
     const char *qemu_args[16];
     int nqemu_args;
 } pil_t;
@@ -445,6 +453,38 @@ static int repeat_ok(const char *channel, int64_t step)
     return 1;
 }
 
+/* Whether FILTER (channel) of step k or a later one has been given to the
+ * image already. */
+static int filter_seen(const char *channel, int64_t step)
+{
+    for (int i = 0; i < (int)(sizeof g.fwd / sizeof g.fwd[0]); ++i) {
+        if (strcmp(g.fwd[i].channel, channel) == 0) {
+            return step <= g.fwd[i].step;
+        }
+    }
+    return 0;
+}
+
+/* The image's FILTER(k) again, to neighbour `who` (the channel's suffix),
+ * if the image has sent it: dat-agent's answer to a repeated FILTER(k). */
+static void reply_filter(const char *who, int64_t step)
+{
+    int j = -1;
+    for (int k = 0; k < 2; ++k) {
+        char id[16];
+        snprintf(id, sizeof id, "%d", g.nb[k]);
+        j = strcmp(who, id) == 0 ? k : j;
+    }
+    const double t = now_s();
+    if (j < 0 || step != g.filter_step || g.own_filter_len == 0 || t - g.last_reply[j] < g.retransmit_s) {
+        return;
+    }
+    g.last_reply[j] = t;
+    dtp_tag_t tag = {KIND_FILTER, step, g.nb[j], g.filter_attempt++};
+    dtp_send(&g.tp, DTP_PORT_AGENT(g.port_base, g.nb[j]), g.ch_filter, g.own_filter, g.own_filter_len, &tag);
+    g.filter_replies++;
+}
+
 /* A message from the inbox: the image's messages go to UART0 (it checks
  * them itself, by the ports' common rule), the EVENT is read here too. */
 static void on_lcm(const char *channel, const void *data, size_t len)
@@ -478,7 +518,15 @@ static void on_lcm(const char *channel, const void *data, size_t len)
             g.sensor_since = now_s();
         }
     } else if (strncmp(rest, "FILTER_", 7) == 0) {
-        /* forwarded */
+        if (filter_seen(channel, msg_step)) {
+            /* A repeat (or an older step) of a neighbour's FILTER already
+             * given to the image: the image needs no second copy (the socket
+             * loses nothing). The neighbour is still waiting, so it may lack
+             * the image's FILTER(k): answered with it, as dat-agent does,
+             * at most once per --retransmit-ms, to that neighbour only. */
+            reply_filter(rest + 7, msg_step);
+            return;
+        }
     } else if (strcmp(rest, "EVENT") == 0) {
         on_event(data, len);
         if (!g.joined) {
@@ -552,6 +600,8 @@ static void on_frame(const uint8_t *p, uint16_t len)
             g.filter_attempt = 0;
             dtp_set_step(&g.tp, k);
         }
+        memcpy(g.own_filter, p, len);
+        g.own_filter_len = len;
         for (int j = 0; j < 2; ++j) {
             dtp_tag_t tag = {KIND_FILTER, k, g.nb[j], g.filter_attempt};
             dtp_queue(&g.tp, DTP_PORT_AGENT(g.port_base, g.nb[j]), g.ch_filter, p, len, &tag);
@@ -618,7 +668,7 @@ int main(int argc, char **argv)
     int n = -1, alg = 0, p = 0, nnb = -1, realtime = 0, log_control = 0, multi_host = 0, rejoin = 0;
     const char *prefix = "DAT_", *url = "udpm://239.255.76.67:7667?ttl=0", *faults = NULL;
     const char *target = NULL, *qemu_bin = "qemu-system-arm";
-    double plant_timeout = 5.0, join_timeout = 120.0, silence = 5.0, connect_timeout = 10.0, ignored;
+    double plant_timeout = 5.0, join_timeout = 120.0, silence = 5.0, connect_timeout = 10.0, retransmit_ms = 5.0, ignored;
     g.run = -1;
     g.port_base = -1;
     g.repeat_s = 0.1;
@@ -668,7 +718,7 @@ int main(int argc, char **argv)
         case 'u': url = optarg; break;
         case 'T': bad = sil_opt_double(P, "--plant-timeout", optarg, 1e-3, 1e6, &plant_timeout); break;
         case 'J': bad = sil_opt_double(P, "--join-timeout", optarg, 1e-3, 1e6, &join_timeout); break;
-        case 'R': bad = sil_opt_double(P, "--retransmit-ms", optarg, 1e-3, 1e6, &ignored); break; /* the image has no timer */
+        case 'R': bad = sil_opt_double(P, "--retransmit-ms", optarg, 1e-3, 1e6, &retransmit_ms); break; /* the bridge's FILTER replies */
         case 'b': bad = sil_opt_int(P, "--port-base", optarg, 1024, 65535, &g.port_base); break;
         case 't': realtime = 1; break;
         case 'Y': bad = sil_opt_double(P, "--rt-priority", optarg, 0, 99, &ignored); break;
@@ -823,6 +873,7 @@ int main(int argc, char **argv)
     snprintf(g.ch_filter, sizeof g.ch_filter, "%sFILTER_%d", prefix, g.id);
     snprintf(g.ch_hello, sizeof g.ch_hello, "%sHELLO", prefix);
     snprintf(g.ch_rtstats, sizeof g.ch_rtstats, "%sRTSTATS_%d", prefix, g.id);
+    g.retransmit_s = retransmit_ms / 1000.0;
     dat_frame_rx_init(&g.rx);
 
     prctl(PR_SET_PDEATHSIG, SIGTERM); /* never outlive the launcher */
@@ -946,8 +997,9 @@ int main(int argc, char **argv)
     }
     stop_qemu();
     fprintf(stderr, "agent %d: image frames in %ld, out %ld (%ld repeats held back), bad %ld, unknown %ld; the image "
-                    "rejected %lld messages\n", g.id, g.frames_in, g.frames_out, g.repeats_held, g.frame_errors,
-            g.unknown_frames, (long long)g.image_rejected);
+                    "rejected %lld messages; %ld repeated FILTERs answered with the image's\n", g.id, g.frames_in,
+            g.frames_out, g.repeats_held, g.frame_errors, g.unknown_frames, (long long)g.image_rejected,
+            g.filter_replies);
     uint32_t own = 0;
     for (int k = 0; k < DAT_REJ_COUNT; ++k) {
         own += g.rejected[k];

@@ -146,6 +146,33 @@ def test_closed_loop_is_bit_identical_to_the_host_run(target):
     print(f"{target}: {steps} steps in {wall:.1f} s, {len(host)} TRUTH bit-identical to host-{arith}")
 
 
+@pytest.mark.skipif("cortex-m0" not in TARGETS, reason="the M0 (the fastest under QEMU) is not in DAT_PIL_TARGETS")
+def test_closed_loop_with_lost_duplicated_and_reordered_messages_is_bit_identical():
+    """Lockstep with fault injection (every process's sends): the run stays
+    bit-identical to the loss-free all-host run. A lost FILTER of the image's
+    stalled the run ("agent(s) 1 still wait for neighbours after 1.0 s"): the
+    image does not answer a neighbour's repeated FILTER(k), dat-agent does, and
+    the plant re-sends SENSOR(k) only to agents without a COMMAND(k); the bridge
+    answers it now. Repeats and older steps of a neighbour's FILTER no longer
+    reach the image (it counted them as rejected; dat-agent ignores them)."""
+    target, arith = "cortex-m0", "fixed"
+    scn = short_case1()
+    out = WORK / f"{target}-faults"
+    res = subprocess.run([str(BUILD / f"host-{arith}" / "dat-sil"), str(scn), "--out", str(out),
+                          "--bin-dir", str(WORK / f"bin-{target}"),
+                          "--faults", "drop=0.02,dup=0.02,reorder=0.02,seed=3"],
+                         capture_output=True, text=True, timeout=60 + 200 * DURATION, env=ENV)
+    assert res.returncode == 0, res.stderr[-3000:]
+    m = re.search(r"the image rejected (\d+) messages; (\d+) repeated FILTERs answered", res.stderr)
+    assert m, res.stderr[-2000:]
+    assert int(m.group(1)) == 0 and int(m.group(2)) > 0, m.group(0)
+    pil = truth(out / "log.lcm")
+    host = host_truth(arith, scn)
+    assert sorted(pil) == sorted(host)
+    differing = [k for k in sorted(host) if pil[k] != host[k]]
+    assert not differing, f"{len(differing)} of {len(host)} TRUTH messages differ, first at step {differing[0]}"
+
+
 # ---------------------------------------------------------------- refusals
 
 def agent_args(base: int, **repl) -> list[str]:
