@@ -59,6 +59,7 @@
 #include "dat_port_posix.h"
 #include "dat_rtstats_t.h"
 #include "dat_sensor_t.h"
+#include "scenario.h"
 #include "sil_util.h"
 #include "transport.h"
 
@@ -639,10 +640,13 @@ static void usage(FILE *f)
 }
 
 /* a value differs from the image's: said, exit 2 */
+static const char *g_check_path; /* --check-scenario FILE */
+
 static int refuse(const char *what, const char *given, const char *image_has)
 {
-    fprintf(stderr, "agent %d: %s %s, but the image %s was built for %s (firmware/port/cortex-m/main.c, "
-                    "dat_cm_board.h); nothing started\n", g.id, what, given, g.image, image_has);
+    fprintf(stderr, "%s%sagent %d: %s %s, but the image %s was built for %s (firmware/port/cortex-m/main.c, "
+                    "dat_cm_board.h); nothing started\n", g_check_path ? g_check_path : "", g_check_path ? ": " : "",
+            g.id, what, given, g.image, image_has);
     return 2;
 }
 
@@ -680,7 +684,7 @@ int main(int argc, char **argv)
         {"join-timeout", 1, 0, 'J'}, {"retransmit-ms", 1, 0, 'R'}, {"port-base", 1, 0, 'b'},
         {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'}, {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'},
         {"kill-at-step", 1, 0, 'k'}, {"exit-at-step", 1, 0, 'x'}, {"rejoin", 0, 0, 'j'},
-        {"multi-host", 0, 0, 'M'}, {"target", 1, 0, 'X'}, {"image", 1, 0, 'I'}, {"qemu", 1, 0, 'Q'},
+        {"multi-host", 0, 0, 'M'}, {"target", 1, 0, 'X'}, {"check-scenario", 1, 0, 'Z'}, {"image", 1, 0, 'I'}, {"qemu", 1, 0, 'Q'},
         {"silence-timeout", 1, 0, 'S'}, {"connect-timeout", 1, 0, 'C'}, {"repeat-ms", 1, 0, 'W'},
         {"qemu-arg", 1, 0, 'q'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
@@ -729,6 +733,7 @@ int main(int argc, char **argv)
         case 'j': rejoin = 1; break;
         case 'M': multi_host = 1; break;
         case 'X': target = optarg; break;
+        case 'Z': g_check_path = optarg; break;
         case 'I': g.image = optarg; break;
         case 'Q': qemu_bin = optarg; break;
         case 'S': bad = sil_opt_double(P, "--silence-timeout", optarg, 0.01, 1e6, &silence); break;
@@ -755,6 +760,37 @@ int main(int argc, char **argv)
     if (optind != argc) {
         fprintf(stderr, "%s: unexpected argument '%s'\n", P, argv[optind]);
         return 2;
+    }
+    if (g_check_path) {
+        /* agent 0 of the scenario as dat-sil would start it (sil/launcher.c,
+         * agent_argv: the same doubles), checked below and nothing started:
+         * make pil runs this before dat-sil */
+        static scenario_t scn;
+        char err[512];
+        if (scenario_load(g_check_path, &scn, err, sizeof err) != 0) {
+            fprintf(stderr, "%s\n", err);
+            return 2;
+        }
+        double x0[SCN_MAX_DIM], v0[SCN_MAX_DIM], r0[SCN_MAX_DIM], vr0[SCN_MAX_DIM], u0[SCN_MAX_DIM];
+        g.id = DAT_CM_AGENT_ID;
+        scenario_initial(&scn, g.id, x0, v0, r0, vr0, u0);
+        n = scn.n;
+        alg = scn.algorithm;
+        p = scn.p;
+        nnb = scn.degree[g.id] < 64 ? scn.degree[g.id] : 64;
+        for (int j = 0; j < nnb; ++j) {
+            nb[j] = scn.neighbors[g.id][j];
+        }
+        alpha = scn.alpha;
+        beta = scn.beta;
+        gamma_ = scn.gamma;
+        dt = scn.dt;
+        eps = scn.boundary_eps;
+        for (int k = 0; k < DAT_MAX_DIM && k < SCN_MAX_DIM; ++k) {
+            ups0[k] = u0[k];
+        }
+        g.run = 0;
+        g.port_base = 1024;
     }
     for (size_t k = 0; target && k < sizeof targets / sizeof targets[0]; ++k) {
         if (strcmp(target, targets[k].name) == 0) {
@@ -867,6 +903,10 @@ int main(int argc, char **argv)
                 g.image, strerror(errno), g.target->name);
         return 2;
     }
+    if (g_check_path) {
+        printf("%s: agent 0 is the configuration of the %s image %s\n", g_check_path, g.target->name, g.image);
+        return 0;
+    }
     snprintf(g.prefix, sizeof g.prefix, "%s", prefix);
     g.prefix_len = strlen(g.prefix);
     snprintf(g.ch_command, sizeof g.ch_command, "%sCOMMAND_%d", prefix, g.id);
@@ -944,7 +984,7 @@ int main(int argc, char **argv)
                     usleep(10000);
                 }
                 if (qemu_ended()) {
-                    qemu_dead_message("during the run");
+                    qemu_dead_message(g.joined ? "during the run" : "before the run started (before SENSOR(0))");
                 } else {
                     fprintf(stderr, "agent %d: QEMU (pid %d) closed UART0 (%s); stopping it\n", g.id, (int)g.qemu,
                             m == 0 ? "end of file" : strerror(errno));
@@ -962,7 +1002,7 @@ int main(int argc, char **argv)
         }
         const double t = now_s();
         if (qemu_ended()) {
-            qemu_dead_message("during the run");
+            qemu_dead_message(g.joined ? "during the run" : "before the run started (before SENSOR(0))");
             rc = 1;
             break;
         }
@@ -987,6 +1027,28 @@ int main(int argc, char **argv)
             rc = 3;
             break;
         }
+    }
+    if (g.stop == 2 && g.sensor_since > 0 && !qemu_ended()) {
+        /* the plant gave up on this agent first (its agent timeout is shorter
+         * than --silence-timeout): say that it is the image, and QEMU's state */
+        char path[64], stat[512] = "";
+        snprintf(path, sizeof path, "/proc/%d/stat", (int)g.qemu);
+        FILE *f = fopen(path, "r");
+        if (f) {
+            if (!fgets(stat, sizeof stat, f)) {
+                stat[0] = '\0';
+            }
+            fclose(f);
+        }
+        const char *rp = strrchr(stat, ')');
+        const char st = rp && rp[1] == ' ' ? rp[2] : '?';
+        fprintf(stderr, "agent %d: the run was aborted while the image had not answered the SENSOR given to it %.1f s "
+                        "before (QEMU pid %d, %s, %s, is %s)\n", g.id, now_s() - g.sensor_since, (int)g.qemu,
+                g.target->name, g.image,
+                st == 'T' || st == 't' ? "stopped (SIGSTOP or a debugger)"
+                : st == 'R'            ? "running: the image is stuck or too slow"
+                : st == 'D'            ? "blocked in the kernel (state D)"
+                                       : "sleeping: the image does not answer");
     }
     if (g.stop) {
         uart_flush(); /* the EVENT to the image too (it stops), as far as QEMU takes it */

@@ -173,6 +173,39 @@ def test_closed_loop_with_lost_duplicated_and_reordered_messages_is_bit_identica
     assert not differing, f"{len(differing)} of {len(host)} TRUTH messages differ, first at step {differing[0]}"
 
 
+@pytest.mark.skipif("cortex-m0" not in TARGETS, reason="the M0 (the fastest under QEMU) is not in DAT_PIL_TARGETS")
+def test_an_image_stopped_mid_run_is_named_by_the_bridge(tmp_path):
+    """QEMU stopped (SIGSTOP) while the run steps: the plant's agent timeout (1 s) fires before
+    the bridge's --silence-timeout (5 s), so only dat-sil's "agent 0 went silent" named it, and
+    neither QEMU nor the image was mentioned. The bridge now says, at the plant's abort, that
+    the image had not answered its SENSOR, and QEMU's state; QEMU does not outlive the run."""
+    scn = tmp_path / "c1.scn"
+    scn.write_text(re.sub(r"^duration\s*=.*$", "duration = 60", CASE1.read_text(), flags=re.M))
+    out = tmp_path / "o"
+    proc = subprocess.Popen([str(BUILD / "host-fixed" / "dat-sil"), str(scn), "--out", str(out), "--progress", "0.2",
+                             "--bin-dir", str(WORK / "bin-cortex-m0")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=ENV)
+    qemu = None
+    with reaped(proc):
+        lines = []
+        while not (qemu and lines[-1].startswith("progress:")):
+            lines.append(proc.stderr.readline())
+            assert lines[-1], "".join(lines)  # EOF before the run stepped
+            m = re.search(r"under QEMU \(pid (\d+)\)", lines[-1])
+            qemu = int(m.group(1)) if m else qemu
+        os.kill(qemu, signal.SIGSTOP)  # the QEMU this test's run started
+        try:
+            err = "".join(lines) + proc.stderr.read()
+            proc.wait(timeout=30)
+        finally:
+            if alive(qemu):
+                os.kill(qemu, signal.SIGKILL)
+    assert proc.returncode == 1, err
+    assert re.search(rf"agent 0: the run was aborted while the image had not answered the SENSOR given to it "
+                     rf"[\d.]+ s before \(QEMU pid {qemu}, cortex-m0, .*dat-firmware\.elf, is stopped \(SIGSTOP", err), err
+    assert gone_within(qemu, 2), "QEMU outlived the run"
+
+
 # ---------------------------------------------------------------- refusals
 
 def agent_args(base: int, **repl) -> list[str]:
@@ -273,7 +306,7 @@ def test_a_missing_image_is_named():
     ("exit3", 1, "exited with code 3 before it connected UART0"),
     ("no-connect", 1, "did not connect UART0"),
     ("silent", 1, "sent nothing on UART0 for"),
-    ("die", 1, "exited with code 5 during the run"),
+    ("die", 1, "exited with code 5 before the run started (before SENSOR(0))"),
     ("wrong-hello", 2, "is not the agent asked for: its HELLO says agent 3"),
 ])
 def test_a_dead_silent_or_wrong_qemu_is_named_and_stopped(tmp_path, mode, rc, named):
@@ -284,8 +317,11 @@ def test_a_dead_silent_or_wrong_qemu_is_named_and_stopped(tmp_path, mode, rc, na
     fake.chmod(0o755)
     t0 = time.monotonic()
     try:
+        # a short silence timeout only where silence is the point: a stand-in held up on a
+        # loaded machine must not be taken for a silent one in the other modes
         res = run_bridge("float", "cortex-m4f", image("cortex-m4f"), free_port_base(), "--qemu", str(fake),
-                         "--silence-timeout", "1", "--connect-timeout", "1.5", env=env, timeout=20)
+                         "--silence-timeout", "1" if mode == "silent" else "8", "--connect-timeout", "1.5",
+                         env=env, timeout=20)
         took = time.monotonic() - t0
         assert res.returncode == rc, res.stderr
         assert named in res.stderr, res.stderr
@@ -418,3 +454,28 @@ def test_qemu_is_stopped_with_the_bridge(tmp_path, sig):
     finally:
         if alive(q):
             os.kill(q, signal.SIGKILL)  # the test's own QEMU (a child of the bridge it started)
+
+
+@pytest.mark.parametrize("scenario,rc,said", [
+    ("paper-case1.scn", 0, "paper-case1.scn: agent 0 is the configuration of the cortex-m0 image"),
+    ("paper-case2.scn", 2, "paper-case2.scn: agent 0: --algorithm 2, but the image"),
+    ("paper-case1-bl.scn", 2, "paper-case1-bl.scn: agent 0: --eps 0.070000000000000007, but the image"),
+])
+def test_check_scenario_says_whether_the_image_can_be_agent_0(scenario, rc, said):
+    """make pil runs dat-pil-agent --check-scenario before dat-sil: a scenario the image cannot
+    run was started (plant, logger, nine agents) and failed as "agent 0 died" (exit 1), and
+    the previous run's outputs were gone; now nothing starts (exit 2)."""
+    res = subprocess.run([str(bridge("fixed")), "--target", "cortex-m0", "--image", str(image("cortex-m0")),
+                          "--check-scenario", str(REPO / "sil" / "scenarios" / scenario)],
+                         capture_output=True, text=True, timeout=20, env=ENV)
+    assert res.returncode == rc, res.stderr
+    assert said in res.stdout + res.stderr
+
+
+def test_make_pil_refuses_a_scenario_the_image_cannot_run_before_anything_starts(tmp_path):
+    res = subprocess.run(["make", "--no-print-directory", "-C", str(REPO), "pil-run", "TARGET=cortex-m0",
+                          "PIL_SCENARIO=sil/scenarios/paper-case2.scn"],
+                         capture_output=True, text=True, timeout=120, env=ENV)
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert "is not a run the cortex-m0 image can be agent 0 of; nothing started" in res.stderr, res.stderr
+    assert "dat-sil" not in res.stdout, res.stdout
