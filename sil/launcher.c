@@ -726,10 +726,19 @@ static int log_has_start_now(const char *path, const char *event_channel, int ru
     return found;
 }
 
+/* Whether the run-bus logger is dat-logger, which writes what it got every
+ * 10 ms (--flush-interval): another one (--logger /usr/bin/lcm-logger) may keep
+ * the start in its buffer until the end, so its log cannot say "not started". */
+static int g_logger_flushes;
+
 /* The same, given the logger its flush interval (10 ms) and some: an agent that
- * exits at step 0 does so a moment after the plant published its start. */
+ * exits at step 0 does so a moment after the plant published its start. -1
+ * (not known) with a logger of another kind. */
 static int log_has_start(const char *path, const char *prefix, int run)
 {
+    if (!g_logger_flushes) {
+        return -1;
+    }
     char channel[96];
     snprintf(channel, sizeof channel, "%sEVENT", prefix);
     int r = log_has_start_now(path, channel, run);
@@ -1594,6 +1603,7 @@ int main(int argc, char **argv)
     /* dat-logger's queue holds 10^6 messages: continued after a stop, it drains
      * its socket buffer without loss (lcm-logger's queue of 30 would not) */
     const int own_logger = logger == logger_bin;
+    g_logger_flushes = own_logger;
     if (access(agent_bin, X_OK) || access(plant_bin, X_OK) || access(logger, X_OK)) {
         if (!own_logger && !access(agent_bin, X_OK) && !access(plant_bin, X_OK) && !logger[0]) {
             fprintf(stderr, "dat-sil: --logger: empty; give the logger's path, e.g. --logger /usr/bin/lcm-logger\n");

@@ -138,8 +138,9 @@ typedef struct {
      * agents without a COMMAND(k)) */
     unsigned char own_filter[DAT_FRAME_MAX_PAYLOAD];
     size_t own_filter_len;
-    double retransmit_s, last_reply[2];
-    long filter_replies;
+    double retransmit_s, last_reply[2], last_retransmit;
+    long filter_replies, filter_retransmits;
+    char ch_nb_filter[2][128];      /* the neighbours' FILTER channels */
     const char *qemu_args[16];
     int nqemu_args;
 } pil_t;
@@ -484,6 +485,30 @@ static void reply_filter(const char *who, int64_t step)
     dtp_tag_t tag = {KIND_FILTER, step, g.nb[j], g.filter_attempt++};
     dtp_send(&g.tp, DTP_PORT_AGENT(g.port_base, g.nb[j]), g.ch_filter, g.own_filter, g.own_filter_len, &tag);
     g.filter_replies++;
+}
+
+/* A waiting dat-agent re-sends its FILTER(k) every --retransmit-ms to the
+ * neighbours whose FILTER(k) it lacks (they answer a repeat with theirs);
+ * the image keeps no such timer (it repeats its FILTER(k) only to a repeated
+ * SENSOR(k), which the plant sends every 10 ms and the bridge passes on every
+ * --repeat-ms), so the bridge does it for it: while the image has sent
+ * FILTER(k) and no COMMAND(k), to each neighbour whose FILTER_j(k) it has not
+ * given the image. Without it a neighbour's lost FILTER(k) (a finished
+ * neighbour keeps no timer either) was waited for ever under heavy loss. */
+static void retransmit_filter(double t)
+{
+    if (g.own_filter_len == 0 || g.filter_step < 0 || g.command_step >= g.filter_step ||
+        t - g.last_retransmit < g.retransmit_s) {
+        return;
+    }
+    g.last_retransmit = t;
+    for (int j = 0; j < 2; ++j) {
+        if (!filter_seen(g.ch_nb_filter[j], g.filter_step)) {
+            dtp_tag_t tag = {KIND_FILTER, g.filter_step, g.nb[j], g.filter_attempt++};
+            dtp_send(&g.tp, DTP_PORT_AGENT(g.port_base, g.nb[j]), g.ch_filter, g.own_filter, g.own_filter_len, &tag);
+            g.filter_retransmits++;
+        }
+    }
 }
 
 /* A message from the inbox: the image's messages go to UART0 (it checks
@@ -913,6 +938,9 @@ int main(int argc, char **argv)
     snprintf(g.ch_filter, sizeof g.ch_filter, "%sFILTER_%d", prefix, g.id);
     snprintf(g.ch_hello, sizeof g.ch_hello, "%sHELLO", prefix);
     snprintf(g.ch_rtstats, sizeof g.ch_rtstats, "%sRTSTATS_%d", prefix, g.id);
+    for (int j = 0; j < 2; ++j) {
+        snprintf(g.ch_nb_filter[j], sizeof g.ch_nb_filter[j], "%sFILTER_%d", prefix, g.nb[j]);
+    }
     g.retransmit_s = retransmit_ms / 1000.0;
     dat_frame_rx_init(&g.rx);
 
@@ -945,7 +973,8 @@ int main(int argc, char **argv)
     rc = 0;
     while (!g_signal && !g.stop && !g.fatal) {
         struct pollfd pf[2] = {{dtp_fd(&g.tp), POLLIN, 0}, {g.uart, (short)(POLLIN | (g.outq_len ? POLLOUT : 0)), 0}};
-        int r = poll(pf, 2, 20);
+        const int waiting = g.own_filter_len && g.filter_step >= 0 && g.command_step < g.filter_step;
+        int r = poll(pf, 2, waiting ? (int)(g.retransmit_s * 1000 + 0.5) : 20); /* retransmit_filter's period */
         if (r < 0 && errno != EINTR) {
             fprintf(stderr, "agent %d: poll: %s\n", g.id, strerror(errno));
             rc = 1;
@@ -1001,6 +1030,7 @@ int main(int argc, char **argv)
             break;
         }
         const double t = now_s();
+        retransmit_filter(t);
         if (qemu_ended()) {
             qemu_dead_message(g.joined ? "during the run" : "before the run started (before SENSOR(0))");
             rc = 1;
@@ -1059,9 +1089,9 @@ int main(int argc, char **argv)
     }
     stop_qemu();
     fprintf(stderr, "agent %d: image frames in %ld, out %ld (%ld repeats held back), bad %ld, unknown %ld; the image "
-                    "rejected %lld messages; %ld repeated FILTERs answered with the image's\n", g.id, g.frames_in,
-            g.frames_out, g.repeats_held, g.frame_errors, g.unknown_frames, (long long)g.image_rejected,
-            g.filter_replies);
+                    "rejected %lld messages; %ld repeated FILTERs answered with the image's, %ld re-sent to a neighbour "
+                    "whose FILTER was missing\n", g.id, g.frames_in, g.frames_out, g.repeats_held, g.frame_errors,
+            g.unknown_frames, (long long)g.image_rejected, g.filter_replies, g.filter_retransmits);
     uint32_t own = 0;
     for (int k = 0; k < DAT_REJ_COUNT; ++k) {
         own += g.rejected[k];

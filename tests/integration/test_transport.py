@@ -363,11 +363,17 @@ def test_kill_agent_at_step_fails_the_run_naming_it(tmp_path):
         (e.step, e.reason) for e in aborts]
 
 
-def test_restart_agent_with_fresh_state_completes(tmp_path):
+@pytest.mark.parametrize("step", [0, 300])
+@pytest.mark.parametrize("logger", [[], ["--logger", "/usr/bin/lcm-logger"]], ids=["dat-logger", "lcm-logger"])
+def test_restart_agent_with_fresh_state_completes(tmp_path, logger, step):
+    """Also at step 0 and with lcm-logger, whose log may not hold the plant's start yet when
+    the agent stops (it writes late): the restart was refused as an exit 75 "before the start"."""
+    if logger and not Path(logger[1]).exists():
+        pytest.skip("lcm-logger not installed")
     out = tmp_path / "restarted"
-    res = run_sil(SMALL, out, "--restart-agent", "1@300")
+    res = run_sil(SMALL, out, "--restart-agent", f"1@{step}", *logger)
     assert res.returncode == 0, res.stderr
-    assert "restarting agent 1 with fresh state at step 300" in res.stderr
+    assert f"restarting agent 1 with fresh state at step {step}" in res.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "ok" and s["steps_done"] == s["steps"]
 

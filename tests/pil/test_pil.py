@@ -154,21 +154,26 @@ def test_closed_loop_with_lost_duplicated_and_reordered_messages_is_bit_identica
     image does not answer a neighbour's repeated FILTER(k), dat-agent does, and
     the plant re-sends SENSOR(k) only to agents without a COMMAND(k); the bridge
     answers it now. Repeats and older steps of a neighbour's FILTER no longer
-    reach the image (it counted them as rejected; dat-agent ignores them)."""
+    reach the image (it counted them as rejected; dat-agent ignores them). Under heavier
+    loss (these rates) a neighbour's lost FILTER(k) stalled it too (at step 429): a waiting
+    dat-agent re-sends its FILTER(k) to the neighbours it lacks every --retransmit-ms, the
+    image keeps no timer; the bridge does that for it now."""
     target, arith = "cortex-m0", "fixed"
-    scn = short_case1()
+    scn = WORK / "paper-case1-faults.scn"  # 0.5 s: heavy loss makes each step slow; the stall was at step 429
+    scn.write_text(re.sub(r"^duration\s*=.*$", "duration  = 0.5", CASE1.read_text(), flags=re.M))
     out = WORK / f"{target}-faults"
     res = subprocess.run([str(BUILD / f"host-{arith}" / "dat-sil"), str(scn), "--out", str(out),
                           "--bin-dir", str(WORK / f"bin-{target}"),
-                          "--faults", "drop=0.02,dup=0.02,reorder=0.02,seed=3"],
+                          "--faults", "drop=0.2,dup=0.1,reorder=0.1,delay=0.05:5,seed=12"],
                          capture_output=True, text=True, timeout=60 + 200 * DURATION, env=ENV)
     assert res.returncode == 0, res.stderr[-3000:]
-    m = re.search(r"the image rejected (\d+) messages; (\d+) repeated FILTERs answered", res.stderr)
+    m = re.search(r"(\d+) repeated FILTERs answered with the image's, (\d+) re-sent to a neighbour", res.stderr)
     assert m, res.stderr[-2000:]
-    assert int(m.group(1)) == 0 and int(m.group(2)) > 0, m.group(0)
+    assert int(m.group(1)) > 0 and int(m.group(2)) > 0, m.group(0)
     pil = truth(out / "log.lcm")
-    host = host_truth(arith, scn)
-    assert sorted(pil) == sorted(host)
+    sil(arith, scn, WORK / f"host-{arith}-faults", BUILD / f"host-{arith}", timeout=120)  # loss-free
+    host = truth(WORK / f"host-{arith}-faults" / "log.lcm")
+    assert len(host) == 51 and sorted(pil) == sorted(host)
     differing = [k for k in sorted(host) if pil[k] != host[k]]
     assert not differing, f"{len(differing)} of {len(host)} TRUTH messages differ, first at step {differing[0]}"
 
