@@ -57,8 +57,9 @@ pil-prereqs-%: | cortexm-tools
 
 pil-target-check:
 	@$(if $(PIL_ARITH_$(PIL_TARGET)),,echo "make pil: TARGET=$(PIL_TARGET): expected one of $(PIL_TARGETS)" >&2; exit 2)
+pil-test-target-check:
 	@$(foreach t,$(PIL_TEST_TARGETS),$(if $(PIL_ARITH_$(t)),,echo "make pil-test: PIL_TEST_TARGETS has $(t): expected some of $(PIL_TARGETS)" >&2; exit 2;))
-.PHONY: pil-target-check
+.PHONY: pil-target-check pil-test-target-check
 
 pil: pil-target-check
 	@$(MAKE) --no-print-directory deps
@@ -68,7 +69,7 @@ pil: pil-target-check
 pil-run: $(VENV_STAMP) $(LCM_STAMP_PY)
 	@$(BUILD)/host-$(PIL_ARITH_$(PIL_TARGET))/dat-pil-agent --target $(PIL_TARGET) \
 	    --image $(BUILD)/target/$(PIL_TARGET)/dat-firmware.elf --check-scenario $(call sq,$(PIL_SCENARIO)) >/dev/null \
-	    || { echo "make pil: $(PIL_SCENARIO) is not a run the $(PIL_TARGET) image can be agent 0 of; nothing started" >&2; exit 2; }
+	    || { echo "make pil: $(PIL_SCENARIO): refused for the $(PIL_TARGET) image as agent 0 (above); nothing started" >&2; exit 2; }
 	$(call PIL_BIN_DIR,$(PIL_TARGET),$(TOP)/$(BUILD)/pil/bin-$(PIL_TARGET))
 	$(call RUN_AND_REPORT,$(BUILD)/host-$(PIL_ARITH_$(PIL_TARGET))/dat-sil $(call sq,$(PIL_SCENARIO)) --out $(call sq,$(PIL_OUT)) \
 	    --bin-dir $(call sq,$(TOP)/$(BUILD)/pil/bin-$(PIL_TARGET)),$(PIL_OUT))
@@ -81,7 +82,7 @@ PIL_WORK := $(BUILD)/pil-test
 pil-bin-%:
 	$(call PIL_BIN_DIR,$*,$(TOP)/$(PIL_WORK)/bin-$*)
 
-pil-test: pil-target-check build $(VENV_STAMP) $(LCM_STAMP_PY)
+pil-test: pil-test-target-check build $(VENV_STAMP) $(LCM_STAMP_PY)
 	@for t in $(PIL_TEST_TARGETS); do $(MAKE) --no-print-directory pil-prereqs-$$t pil-bin-$$t || exit 1; done
 	DAT_PIL_TARGETS='$(PIL_TEST_TARGETS)' DAT_PIL_DURATION=$(PIL_TEST_DURATION) DAT_PIL_WORK=$(call sq,$(TOP)/$(PIL_WORK)) \
 	    DAT_BUILD=$(call sq,$(TOP)/$(BUILD)) DAT_BIN=$(call sq,$(TOP)/$(B)) PYTHONPATH=$(call sq,$(TOP)/$(GEN_PY)) \

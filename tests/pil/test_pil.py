@@ -482,5 +482,5 @@ def test_make_pil_refuses_a_scenario_the_image_cannot_run_before_anything_starts
                           "PIL_SCENARIO=sil/scenarios/paper-case2.scn"],
                          capture_output=True, text=True, timeout=120, env=ENV)
     assert res.returncode == 2, res.stdout + res.stderr
-    assert "is not a run the cortex-m0 image can be agent 0 of; nothing started" in res.stderr, res.stderr
+    assert "paper-case2.scn: refused for the cortex-m0 image as agent 0 (above); nothing started" in res.stderr, res.stderr
     assert "dat-sil" not in res.stdout, res.stdout
