@@ -322,20 +322,7 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
 }
 
 /* The state letter of /proc/PID/stat (R, S, D, T, Z, ...), or '?'. */
-static char proc_state(pid_t pid)
-{
-    char path[64], buf[512];
-    snprintf(path, sizeof path, "/proc/%d/stat", (int)pid);
-    FILE *f = fopen(path, "r");
-    if (!f) {
-        return '?';
-    }
-    size_t len = fread(buf, 1, sizeof buf - 1, f);
-    fclose(f);
-    buf[len] = 0;
-    const char *rp = strrchr(buf, ')'); /* the command name may hold spaces and ')' */
-    return rp && rp[1] == ' ' && rp[2] ? rp[2] : '?';
-}
+static char proc_state(pid_t pid) { return sil_proc_state((int)pid); }
 
 static int state_stopped(char st) { return st == 'T' || st == 't'; }
 

@@ -1061,17 +1061,7 @@ int main(int argc, char **argv)
     if (g.stop == 2 && g.sensor_since > 0 && !qemu_ended()) {
         /* the plant gave up on this agent first (its agent timeout is shorter
          * than --silence-timeout): say that it is the image, and QEMU's state */
-        char path[64], stat[512] = "";
-        snprintf(path, sizeof path, "/proc/%d/stat", (int)g.qemu);
-        FILE *f = fopen(path, "r");
-        if (f) {
-            if (!fgets(stat, sizeof stat, f)) {
-                stat[0] = '\0';
-            }
-            fclose(f);
-        }
-        const char *rp = strrchr(stat, ')');
-        const char st = rp && rp[1] == ' ' ? rp[2] : '?';
+        const char st = sil_proc_state((int)g.qemu);
         fprintf(stderr, "agent %d: the run was aborted while the image had not answered the SENSOR given to it %.1f s "
                         "before (QEMU pid %d, %s, %s, is %s)\n", g.id, now_s() - g.sensor_since, (int)g.qemu,
                 g.target->name, g.image,

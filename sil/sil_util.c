@@ -312,3 +312,18 @@ int sil_parse_list(const char *s, double *out, int max)
     }
     return n;
 }
+
+char sil_proc_state(int pid)
+{
+    char path[64], buf[512];
+    snprintf(path, sizeof path, "/proc/%d/stat", pid);
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        return '?';
+    }
+    size_t len = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[len] = 0;
+    const char *rp = strrchr(buf, ')'); /* the command name may hold spaces and ')' */
+    return rp && rp[1] == ' ' && rp[2] ? rp[2] : '?';
+}

@@ -29,6 +29,10 @@ int sil_opt_double(const char *prog, const char *opt, const char *text, double l
  * their count, or -1 for an empty entry, a non-number, an out-of-range value or
  * more than max of them. */
 int sil_parse_list(const char *s, double *out, int max);
+
+/* The state letter of process pid from /proc/pid/stat ('R', 'S', 'D', 'T',
+ * 'Z', ...), or '?' if it cannot be read. */
+char sil_proc_state(int pid);
 int sil_opt_long(const char *prog, const char *opt, const char *text, long lo, long hi, long *out);
 /* sil_opt_long into an int (lo..hi within int's range) */
 int sil_opt_int(const char *prog, const char *opt, const char *text, long lo, long hi, int *out);
