@@ -150,13 +150,6 @@ static void on_signal(int sig) { g_signal = sig; }
 
 static pil_t g;
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static uint64_t be_u64(const uint8_t *p)
 {
     uint64_t v = 0;
@@ -299,7 +292,7 @@ static int start_qemu(const char *qemu_bin, double timeout_s)
         fprintf(stderr, "agent %d: cannot run %s: %s\n", g.id, qemu_bin, strerror(errno));
         _exit(127);
     }
-    const double t0 = now_s();
+    const double t0 = sil_now();
     for (;;) {
         struct pollfd p = {ls, POLLIN, 0};
         int r = poll(&p, 1, 50);
@@ -323,7 +316,7 @@ static int start_qemu(const char *qemu_bin, double timeout_s)
             close(ls);
             return -1;
         }
-        if (now_s() - t0 > timeout_s) {
+        if (sil_now() - t0 > timeout_s) {
             fprintf(stderr, "agent %d: QEMU (pid %d) did not connect UART0 to %s within %.1f s; stopping it\n", g.id,
                     (int)g.qemu, g.sock_path, timeout_s);
             close(ls);
@@ -407,7 +400,7 @@ static void on_event(const void *data, size_t len)
     if (used != (int)len || !msg.kind) {
         g.rejected[DAT_REJ_DECODE]++;
     } else if (msg.run == g.run) {
-        g.last_plant_msg = now_s();
+        g.last_plant_msg = sil_now();
         if (strcmp(msg.kind, "end") == 0) {
             g.stop = 1;
         } else if (strcmp(msg.kind, "abort") == 0) {
@@ -431,7 +424,7 @@ static void on_event(const void *data, size_t len)
  * 1: forward it; 0: held back (counted). */
 static int repeat_ok(const char *channel, int64_t step)
 {
-    const double t = now_s();
+    const double t = sil_now();
     int slot = -1, oldest = 0;
     for (int i = 0; i < (int)(sizeof g.fwd / sizeof g.fwd[0]); ++i) {
         if (strcmp(g.fwd[i].channel, channel) == 0) {
@@ -477,7 +470,7 @@ static void reply_filter(const char *who, int64_t step)
         snprintf(id, sizeof id, "%d", g.nb[k]);
         j = strcmp(who, id) == 0 ? k : j;
     }
-    const double t = now_s();
+    const double t = sil_now();
     if (j < 0 || step != g.filter_step || g.own_filter_len == 0 || t - g.last_reply[j] < g.retransmit_s) {
         return;
     }
@@ -539,9 +532,9 @@ static void on_lcm(const char *channel, const void *data, size_t len)
                 g.joined = 1;
             }
         }
-        g.last_plant_msg = now_s();
+        g.last_plant_msg = sil_now();
         if (g.sensor_since == 0) {
-            g.sensor_since = now_s();
+            g.sensor_since = sil_now();
         }
     } else if (strncmp(rest, "FILTER_", 7) == 0) {
         if (filter_seen(channel, msg_step)) {
@@ -610,7 +603,7 @@ static void on_image_hello(const uint8_t *p, uint16_t len)
 static void on_frame(const uint8_t *p, uint16_t len)
 {
     g.frames_in++;
-    g.last_frame = now_s();
+    g.last_frame = sil_now();
     if (len < 8) {
         g.unknown_frames++;
         return;
@@ -967,7 +960,7 @@ int main(int argc, char **argv)
         return g_signal ? 128 + (int)g_signal : 1;
     }
     fprintf(stderr, "agent %d: %s image %s under QEMU (pid %d)\n", g.id, g.target->name, g.image, (int)g.qemu);
-    const double t0 = now_s();
+    const double t0 = sil_now();
     g.last_frame = t0;
     g.last_plant_msg = t0;
     rc = 0;
@@ -1029,7 +1022,7 @@ int main(int argc, char **argv)
             rc = 1;
             break;
         }
-        const double t = now_s();
+        const double t = sil_now();
         retransmit_filter(t);
         if (qemu_ended()) {
             qemu_dead_message(g.joined ? "during the run" : "before the run started (before SENSOR(0))");
@@ -1063,7 +1056,7 @@ int main(int argc, char **argv)
          * than --silence-timeout): say that it is the image, and QEMU's state */
         const char st = sil_proc_state((int)g.qemu);
         fprintf(stderr, "agent %d: the run was aborted while the image had not answered the SENSOR given to it %.1f s "
-                        "before (QEMU pid %d, %s, %s, is %s)\n", g.id, now_s() - g.sensor_since, (int)g.qemu,
+                        "before (QEMU pid %d, %s, %s, is %s)\n", g.id, sil_now() - g.sensor_since, (int)g.qemu,
                 g.target->name, g.image,
                 st == 'T' || st == 't' ? "stopped (SIGSTOP or a debugger)"
                 : st == 'R'            ? "running: the image is stuck or too slow"

@@ -128,13 +128,6 @@ static void on_signal(int sig)
     g_stop = 1;
 }
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static void log_event(int64_t utime, const char *channel, const void *data, size_t len)
 {
     lcm_eventlog_event_t ev;
@@ -541,21 +534,21 @@ int main(int argc, char **argv)
         }
         lcm_subscription_set_queue_capacity(sub, 1000000);
     }
-    double last_flush = now_s();
+    double last_flush = sil_now();
     while (!g_stop && !g_write_errno) {
         int r = receive(lcm, &u, 50);
         if (r < 0 && errno != EINTR) {
             fprintf(stderr, "dat-logger: LCM receive error\n");
             break;
         }
-        if (!g_write_errno && now_s() - last_flush >= flush_interval) {
+        if (!g_write_errno && sil_now() - last_flush >= flush_interval) {
             flush_log();
-            last_flush = now_s();
+            last_flush = sil_now();
         }
     }
     /* drain what liblcm already holds, then close the log cleanly */
-    double t0 = now_s();
-    while (!g_write_errno && receive(lcm, &u, 20) > 0 && now_s() - t0 < 2.0) {
+    double t0 = sil_now();
+    while (!g_write_errno && receive(lcm, &u, 20) > 0 && sil_now() - t0 < 2.0) {
     }
     if (!lcm) {
         /* the socket's own count: drops after the last datagram read are in

@@ -116,13 +116,6 @@ static volatile sig_atomic_t g_signal;
 
 static void on_signal(int sig) { g_signal = sig; }
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static void reject(agent_t *a, dat_reject_t why)
 {
     a->rejected[why]++;
@@ -251,7 +244,7 @@ static void finish_step(agent_t *a)
     a->command_msg.saturations = dat_saturations_i32(&a->core);
     a->have_command = 1;
     a->state = ST_DONE;
-    a->last_progress = now_s();
+    a->last_progress = sil_now();
     send_command(a);
 }
 
@@ -342,7 +335,7 @@ static void on_sensor(agent_t *a, const void *data, size_t len)
     }
     if (a->state != ST_JOINING && k == a->cur_step) {
         /* a repeat of the current step: answer idempotently */
-        a->last_plant_msg = now_s();
+        a->last_plant_msg = sil_now();
         send_filter(a);
         if (a->state == ST_DONE) {
             send_command(a);
@@ -373,7 +366,7 @@ static void on_sensor(agent_t *a, const void *data, size_t len)
         a->fatal = 75;
         return;
     }
-    a->last_plant_msg = now_s();
+    a->last_plant_msg = sil_now();
     a->cur_step = k;
     a->sensors = s;
     dat_add_saturations(&a->core, sat); /* out-of-range wire values of the step's data */
@@ -390,7 +383,7 @@ static void on_sensor(agent_t *a, const void *data, size_t len)
     }
     dat_port_filter_to_msg(&a->id, k, a->w_own, &a->filter_msg);
     a->have_filter = 1;
-    a->last_progress = now_s();
+    a->last_progress = sil_now();
     if (a->core.cfg.algorithm == DAT_ALG1_VEL_FREE) {
         a->state = ST_WAIT_NEIGHBORS;
         send_filter(a);
@@ -454,7 +447,7 @@ static void on_filter(agent_t *a, const void *data, size_t len)
         /* a repeat: the neighbour is still waiting (a waiting agent re-sends
          * its FILTER(k) to the neighbours it lacks), so it may lack ours:
          * answer with our FILTER(k), to it only, at most once per period */
-        double t = now_s();
+        double t = sil_now();
         if (msg.step == a->cur_step && a->have_filter && t - s->last_reply >= a->retransmit) {
             s->last_reply = t;
             send_filter_to(a, 1u << slot);
@@ -503,7 +496,7 @@ static void rt_on_sensor(agent_t *a, const void *data, size_t len)
     if (decode_sensor(a, data, len, &s, &k, &sat) != 0) {
         return;
     }
-    a->last_plant_msg = now_s();
+    a->last_plant_msg = sil_now();
     if (a->rt_have_sensor && k <= a->rt_sensor_step) {
         return; /* older than what we have (reordered / repeated) */
     }
@@ -919,7 +912,7 @@ int main(int argc, char **argv)
 
     a.state = ST_JOINING;
     a.cur_step = -1;
-    double t0 = now_s(), last_hello = 0;
+    double t0 = sil_now(), last_hello = 0;
     a.last_plant_msg = t0;
     a.last_progress = t0;
     int rc = 0;
@@ -939,7 +932,7 @@ int main(int argc, char **argv)
     idle_ms = idle_ms > 100 ? 100 : idle_ms < DTP_RCVTIMEO_MIN_MS ? DTP_RCVTIMEO_MIN_MS : idle_ms;
     while (!g_signal && !a.stop && !a.fatal) {
         double t = 0; /* now: each branch below sets it after its wait */
-        if (a.state == ST_JOINING && (t = now_s()) - last_hello >= 0.02) {
+        if (a.state == ST_JOINING && (t = sil_now()) - last_hello >= 0.02) {
             send_hello(&a);
             last_hello = t;
         }
@@ -954,7 +947,7 @@ int main(int argc, char **argv)
                 its.it_value = its.it_interval;
                 timerfd_settime(tfd, 0, &its, NULL);
                 timer_armed = 1;
-                a.rt_last_tick = now_s();
+                a.rt_last_tick = sil_now();
             }
             /* once the task runs, only its timer wakes the agent: what arrived
              * meanwhile waits in the inbox and is taken in at the tick (one
@@ -969,7 +962,7 @@ int main(int argc, char **argv)
             if (r > 0 && (pfd[0].revents & POLLIN)) {
                 uint64_t exp = 0;
                 if (read(tfd, &exp, sizeof exp) == (ssize_t)sizeof exp && exp > 0) {
-                    double tick = now_s();
+                    double tick = sil_now();
                     dtp_count_missed(exp, &a.rt_missed, a.rt_missed_by_stretch);
                     if (a.rt_periods > 0) {
                         dtp_jitter_add(a.rt_jitter, fabs(tick - a.rt_last_tick - dt) * 1e6);
@@ -993,7 +986,7 @@ int main(int argc, char **argv)
                     dispatch(&a, ch, d, l);
                 }
             }
-            t = now_s();
+            t = sil_now();
         } else {
             const char *ch;
             const void *d;
@@ -1008,7 +1001,7 @@ int main(int argc, char **argv)
             if (got > 0) {
                 dispatch(&a, ch, d, l);
             }
-            t = now_s();
+            t = sil_now();
             if (a.state == ST_WAIT_NEIGHBORS && t - a.last_progress >= retransmit) {
                 /* a neighbour's FILTER(k) is missing: re-send ours to it; it
                  * answers a repeat with its own (a finished agent keeps no timer) */
