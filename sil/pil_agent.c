@@ -448,6 +448,20 @@ static int repeat_ok(const char *channel, int64_t step)
     return 1;
 }
 
+/* The image's last FILTER to the neighbours in mask (bit j: g.nb[j]), as one
+ * attempt (dat-agent's send_filter_to). */
+static void send_own_filter(unsigned mask)
+{
+    for (int j = 0; j < 2; ++j) {
+        if (mask & (1u << j)) {
+            dtp_tag_t tag = {KIND_FILTER, g.filter_step, g.nb[j], g.filter_attempt};
+            dtp_queue(&g.tp, DTP_PORT_AGENT(g.port_base, g.nb[j]), g.ch_filter, g.own_filter, g.own_filter_len, &tag);
+        }
+    }
+    g.filter_attempt++;
+    dtp_flush(&g.tp);
+}
+
 /* Whether FILTER (channel) of step k or a later one has been given to the
  * image already. */
 static int filter_seen(const char *channel, int64_t step)
@@ -475,8 +489,7 @@ static void reply_filter(const char *who, int64_t step)
         return;
     }
     g.last_reply[j] = t;
-    dtp_tag_t tag = {KIND_FILTER, step, g.nb[j], g.filter_attempt++};
-    dtp_send(&g.tp, DTP_PORT_AGENT(g.port_base, g.nb[j]), g.ch_filter, g.own_filter, g.own_filter_len, &tag);
+    send_own_filter(1u << j);
     g.filter_replies++;
 }
 
@@ -495,12 +508,15 @@ static void retransmit_filter(double t)
         return;
     }
     g.last_retransmit = t;
+    unsigned missing = 0;
     for (int j = 0; j < 2; ++j) {
         if (!filter_seen(g.ch_nb_filter[j], g.filter_step)) {
-            dtp_tag_t tag = {KIND_FILTER, g.filter_step, g.nb[j], g.filter_attempt++};
-            dtp_send(&g.tp, DTP_PORT_AGENT(g.port_base, g.nb[j]), g.ch_filter, g.own_filter, g.own_filter_len, &tag);
+            missing |= 1u << j;
             g.filter_retransmits++;
         }
+    }
+    if (missing) {
+        send_own_filter(missing);
     }
 }
 
@@ -517,7 +533,7 @@ static void on_lcm(const char *channel, const void *data, size_t len)
     const int64_t msg_step = len >= 20 ? (int64_t)be_u64((const uint8_t *)data + 12) : INT64_MIN;
     if (strncmp(rest, "SENSOR_", 7) == 0) {
         if (len >= 20) {
-            const int64_t k = (int64_t)be_u64((const uint8_t *)data + 12);
+            const int64_t k = msg_step;
             if (k == g.kill_at) {
                 fprintf(stderr, "agent %d: fault injection: killing myself (and so QEMU) at step %lld\n", g.id,
                         (long long)k);
@@ -534,7 +550,7 @@ static void on_lcm(const char *channel, const void *data, size_t len)
         }
         g.last_plant_msg = sil_now();
         if (g.sensor_since == 0) {
-            g.sensor_since = sil_now();
+            g.sensor_since = g.last_plant_msg;
         }
     } else if (strncmp(rest, "FILTER_", 7) == 0) {
         if (filter_seen(channel, msg_step)) {
@@ -612,8 +628,8 @@ static void on_frame(const uint8_t *p, uint16_t len)
     if ((hash == __dat_filter_t_get_hash() || hash == __dat_command_t_get_hash()) && len >= 20) {
         g.sensor_since = 0; /* an answer (a HELLO is not one: an image stuck before step 0 says hello) */
     }
+    const int64_t k = len >= 20 ? (int64_t)be_u64(p + 12) : -1; /* FILTER, COMMAND: the step after hash and run */
     if (hash == __dat_filter_t_get_hash() && len >= 20) {
-        const int64_t k = (int64_t)be_u64(p + 12);
         if (k != g.filter_step) {
             g.filter_step = k;
             g.filter_attempt = 0;
@@ -621,14 +637,8 @@ static void on_frame(const uint8_t *p, uint16_t len)
         }
         memcpy(g.own_filter, p, len);
         g.own_filter_len = len;
-        for (int j = 0; j < 2; ++j) {
-            dtp_tag_t tag = {KIND_FILTER, k, g.nb[j], g.filter_attempt};
-            dtp_queue(&g.tp, DTP_PORT_AGENT(g.port_base, g.nb[j]), g.ch_filter, p, len, &tag);
-        }
-        g.filter_attempt++;
-        dtp_flush(&g.tp);
+        send_own_filter(3u);
     } else if (hash == __dat_command_t_get_hash() && len >= 20) {
-        const int64_t k = (int64_t)be_u64(p + 12);
         if (k != g.command_step) {
             g.command_step = k;
             g.command_attempt = 0;
