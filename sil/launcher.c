@@ -723,8 +723,12 @@ static int g_logger_flushes;
  * (not known) with a logger of another kind. */
 static int log_has_start(const char *path, const char *prefix, int run)
 {
+    static int seen; /* once in the log, the start stays there: not read again */
     if (!g_logger_flushes) {
         return -1;
+    }
+    if (seen) {
+        return 1;
     }
     char channel[96];
     snprintf(channel, sizeof channel, "%sEVENT", prefix);
@@ -733,7 +737,17 @@ static int log_has_start(const char *path, const char *prefix, int run)
         sleep_ms(20);
         r = log_has_start_now(path, channel, run);
     }
+    seen = r == 1;
     return r;
+}
+
+/* log_has_start once per *memo (-2: not looked up yet) */
+static int start_once(int *memo, const char *path, const char *prefix, int run)
+{
+    if (*memo == -2) {
+        *memo = log_has_start(path, prefix, run);
+    }
+    return *memo;
 }
 
 static long file_size(const char *path)
@@ -1916,6 +1930,7 @@ int main(int argc, char **argv)
             continue;
         }
         child_t *c = &g_child[k];
+        int start_memo = -2; /* log_has_start for this exit: looked up once, when a branch below needs it */
         char name[64], how[96];
         child_name(c, name, sizeof name);
         describe_status(c->status, how, sizeof how);
@@ -1970,7 +1985,7 @@ int main(int argc, char **argv)
             continue;
         }
         if (c->kind == KIND_AGENT && c->agent == restart_agent && !restarted && WIFEXITED(c->status) &&
-            WEXITSTATUS(c->status) == 75 && log_has_start(part_path[0], prefix, run) != 0) {
+            WEXITSTATUS(c->status) == 75 && start_once(&start_memo, part_path[0], prefix, run) != 0) {
             /* fault injection: the agent stopped at its step (so after the plant's
              * start: an exit 75 before it, e.g. a --bin-dir wrapper's, is not that
              * stop and fails the run below); a fresh one takes its place */
@@ -2010,7 +2025,7 @@ int main(int argc, char **argv)
              * the silent one: name it as the cause, with its state. */
             const child_t *pl = child_of(KIND_PLANT, -1); /* alive: not reaped */
             char st = pl ? proc_state(pl->pid) : '?';
-            const int started = log_has_start(part_path[0], prefix, run);
+            const int started = start_once(&start_memo, part_path[0], prefix, run);
             char phase[200];
             snprintf(phase, sizeof phase, "%s", started > 0 ? "during the run (no message from the plant for its --plant-timeout"
                                                 : started == 0 ? "before the run started (no message from the plant for its "
@@ -2034,7 +2049,7 @@ int main(int argc, char **argv)
             snprintf(when, sizeof when, " %.2f s after its start (dat-agent's code for refused options, before it joins)",
                      lived);
         } else if (c->kind == KIND_AGENT) {
-            const int started = log_has_start(part_path[0], prefix, run);
+            const int started = start_once(&start_memo, part_path[0], prefix, run);
             snprintf(when, sizeof when, "%s", started > 0    ? " during the run"
                                               : started == 0 ? " before the run started, while the plant waited "
                                                                "for every agent to join"
