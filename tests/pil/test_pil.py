@@ -307,6 +307,23 @@ def test_a_missing_image_is_named():
 
 # ---------------------------------------------------------------- QEMU error paths (stand-in)
 
+def stand_in(tmp_path: Path, mode: str) -> tuple[Path, dict, Path]:
+    """A qemu-system-arm stand-in (fake_qemu.py in MODE) for --qemu: its path, the environment
+    that selects the mode, and the file it writes its pid to."""
+    pidfile = tmp_path / "fake.pid"
+    env = dict(ENV, FAKE_QEMU_MODE=mode, FAKE_QEMU_PIDFILE=str(pidfile), FAKE_QEMU_GEN_PY=str(GEN_PY))
+    fake = tmp_path / "qemu"
+    fake.write_text(f"#!/bin/sh\nexec {sys.executable} {FAKE} \"$@\"\n")
+    fake.chmod(0o755)
+    return fake, env, pidfile
+
+
+def kill_stand_in(pidfile: Path) -> None:
+    """SIGKILL the stand-in this test started, if it outlived the bridge (the test has failed then)."""
+    if pidfile.exists() and alive(int(pidfile.read_text())):
+        os.kill(int(pidfile.read_text()), signal.SIGKILL)
+
+
 @pytest.mark.parametrize("mode,rc,named", [
     ("exit3", 1, "exited with code 3 before it connected UART0"),
     ("no-connect", 1, "did not connect UART0"),
@@ -315,11 +332,7 @@ def test_a_missing_image_is_named():
     ("wrong-hello", 2, "is not the agent asked for: its HELLO says agent 3"),
 ])
 def test_a_dead_silent_or_wrong_qemu_is_named_and_stopped(tmp_path, mode, rc, named):
-    pidfile = tmp_path / "fake.pid"
-    env = dict(ENV, FAKE_QEMU_MODE=mode, FAKE_QEMU_PIDFILE=str(pidfile), FAKE_QEMU_GEN_PY=str(GEN_PY))
-    fake = tmp_path / "qemu"
-    fake.write_text(f"#!/bin/sh\nexec {sys.executable} {FAKE} \"$@\"\n")
-    fake.chmod(0o755)
+    fake, env, pidfile = stand_in(tmp_path, mode)
     t0 = time.monotonic()
     try:
         # a short silence timeout only where silence is the point: a stand-in held up on a
@@ -334,8 +347,7 @@ def test_a_dead_silent_or_wrong_qemu_is_named_and_stopped(tmp_path, mode, rc, na
         assert pidfile.exists(), "the stand-in was not started"
         assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
     finally:
-        if pidfile.exists() and alive(int(pidfile.read_text())):
-            os.kill(int(pidfile.read_text()), signal.SIGKILL)  # the stand-in this test started
+        kill_stand_in(pidfile)
 
 
 def lc02(channel: str, payload: bytes, seq: int) -> bytes:
@@ -354,11 +366,7 @@ def sensor_like(step: int) -> bytes:
     ("no-read", 3000, "takes no UART0 input"),
 ])
 def test_an_image_that_does_not_answer_or_read_is_named_and_stopped(tmp_path, mode, sensors, named):
-    pidfile = tmp_path / "fake.pid"
-    env = dict(ENV, FAKE_QEMU_MODE=mode, FAKE_QEMU_PIDFILE=str(pidfile), FAKE_QEMU_GEN_PY=str(GEN_PY))
-    fake = tmp_path / "qemu"
-    fake.write_text(f"#!/bin/sh\nexec {sys.executable} {FAKE} \"$@\"\n")
-    fake.chmod(0o755)
+    fake, env, pidfile = stand_in(tmp_path, mode)
     base = free_port_base()
     err = tmp_path / "stderr"
     with open(err, "w") as f:
@@ -384,8 +392,7 @@ def test_an_image_that_does_not_answer_or_read_is_named_and_stopped(tmp_path, mo
         assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
     finally:
         tx.close()
-        if pidfile.exists() and alive(int(pidfile.read_text())):
-            os.kill(int(pidfile.read_text()), signal.SIGKILL)  # the stand-in this test started
+        kill_stand_in(pidfile)
 
 
 def test_a_qemu_that_cannot_be_run_is_named():
