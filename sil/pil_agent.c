@@ -501,10 +501,14 @@ static void reply_filter(const char *who, int64_t step)
  * FILTER(k) and no COMMAND(k), to each neighbour whose FILTER_j(k) it has not
  * given the image. Without it a neighbour's lost FILTER(k) (a finished
  * neighbour keeps no timer either) was waited for ever under heavy loss. */
+static int image_waits(void)
+{
+    return g.own_filter_len > 0 && g.filter_step >= 0 && g.command_step < g.filter_step; /* FILTER(k), no COMMAND(k) */
+}
+
 static void retransmit_filter(double t)
 {
-    if (g.own_filter_len == 0 || g.filter_step < 0 || g.command_step >= g.filter_step ||
-        t - g.last_retransmit < g.retransmit_s) {
+    if (!image_waits() || t - g.last_retransmit < g.retransmit_s) {
         return;
     }
     g.last_retransmit = t;
@@ -976,8 +980,7 @@ int main(int argc, char **argv)
     rc = 0;
     while (!g_signal && !g.stop && !g.fatal) {
         struct pollfd pf[2] = {{dtp_fd(&g.tp), POLLIN, 0}, {g.uart, (short)(POLLIN | (g.outq_len ? POLLOUT : 0)), 0}};
-        const int waiting = g.own_filter_len && g.filter_step >= 0 && g.command_step < g.filter_step;
-        int r = poll(pf, 2, waiting ? (int)(g.retransmit_s * 1000 + 0.5) : 20); /* retransmit_filter's period */
+        int r = poll(pf, 2, image_waits() ? (int)(g.retransmit_s * 1000 + 0.5) : 20); /* retransmit_filter's period */
         if (r < 0 && errno != EINTR) {
             fprintf(stderr, "agent %d: poll: %s\n", g.id, strerror(errno));
             rc = 1;
