@@ -96,6 +96,9 @@ typedef struct {
     long rejected;         /* commands/hellos the plant rejected */
     long rejected_why[PR_COUNT]; /* the same by reason */
     long retransmits;      /* SENSOR messages sent again */
+    double slowest_s;      /* lockstep: the longest step, wall s from its SENSORs out to its last COMMAND in */
+    long slowest_step;     /* its k (-1: no step completed) */
+    double agent_timeout;  /* s: what a step may take (--agent-timeout) */
     int agent_error;       /* agent id that reported a core error, or -1 */
     int agent_status;
     int sensor_bad;        /* first agent whose sensor data are not finite, or -1 */
@@ -432,6 +435,15 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
         fputc('}', f);
     }
     fprintf(f, "],\n  \"retransmits\": %ld,\n", c->retransmits);
+    if (!c->realtime) {
+        /* how near the run came to the agent timeout (a step over it stops the run) */
+        if (c->slowest_step >= 0) {
+            fprintf(f, "  \"slowest_step\": {\"step\": %ld, \"wall_s\": %.6f, \"agent_timeout_s\": %.6g},\n",
+                    c->slowest_step, c->slowest_s, c->agent_timeout);
+        } else {
+            fprintf(f, "  \"slowest_step\": null,\n");
+        }
+    }
     fprintf(f, "  \"transport\": {\"kind\": \"dtp inboxes (LCM udpm wire format)\", \"port_base\": %d, "
                "\"plant_sent\": %ld, \"plant_received\": %ld, \"plant_bad_packets\": %ld, "
                "\"plant_injected_drops\": %ld, \"plant_injected_dups\": %ld, \"plant_injected_reorders\": %ld, "
@@ -667,6 +679,13 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
                               c->pl.t, wait, agent_timeout);
         }
     }
+    if (c->num_cmd >= g_scn.n) {
+        const double took = sil_now() - ts;
+        if (c->slowest_step < 0 || took > c->slowest_s) {
+            c->slowest_s = took;
+            c->slowest_step = c->pl.step;
+        }
+    }
     return 0;
 }
 
@@ -801,6 +820,7 @@ int main(int argc, char **argv)
     signal(SIGPIPE, SIG_IGN);
     static plant_ctx_t c;
     memset(&c, 0, sizeof c);
+    c.slowest_step = -1;
     c.agent_error = -1;
     c.sensor_bad = -1;
     for (int i = 0; i < SCN_MAX_AGENTS; ++i) {
@@ -989,6 +1009,7 @@ int main(int argc, char **argv)
             c.cmd_step[i] = -1;
         }
     }
+    c.agent_timeout = agent_timeout;
     if (stopped_at_join) {
         status = "interrupted";
         rc = 130;
