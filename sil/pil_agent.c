@@ -94,6 +94,7 @@ static const pil_target_t targets[] = {
 };
 
 #define OUTQ_MAX 65536 /* bytes waiting for QEMU to take them into UART0 */
+#define CMD_STATUS_WAITING 1 /* dat_command_t.status: alive, waiting for neighbours (lcm_types/dat_command_t.lcm) */
 
 typedef struct {
     dtp_t tp;
@@ -119,6 +120,7 @@ typedef struct {
     double sensor_since;            /* a SENSOR forwarded and no frame since (0: none pending) */
     double last_plant_msg;
     int64_t filter_step, command_step;
+    int64_t done_step;              /* the image's last COMMAND(k) that was not "waiting" (status 1) */
     int filter_attempt, command_attempt;
     int64_t kill_at, exit_at;
     uint32_t rejected[DAT_REJ_COUNT]; /* this bridge's own (not the image's) */
@@ -140,6 +142,16 @@ typedef struct {
     size_t own_filter_len;
     double retransmit_s, last_reply[2], last_retransmit;
     long filter_replies, filter_retransmits;
+    /* the image's last COMMAND(done_step) that was not "waiting", and the
+     * SENSOR(sensor_step) given to it (the newest step's first copy;
+     * sensor_uniform: every copy given to it before its COMMAND was the same
+     * bytes): a repeat of that SENSOR, byte for byte, is answered by the
+     * bridge as the image would (answer_repeated_sensor) */
+    unsigned char own_command[DAT_FRAME_MAX_PAYLOAD], last_sensor[DAT_FRAME_MAX_PAYLOAD];
+    size_t own_command_len, last_sensor_len;
+    int64_t sensor_step;
+    int sensor_uniform;
+    long sensor_replies;
     char ch_nb_filter[2][128];      /* the neighbours' FILTER channels */
     const char *qemu_args[16];
     int nqemu_args;
@@ -503,7 +515,10 @@ static void reply_filter(const char *who, int64_t step)
  * neighbour keeps no timer either) was waited for ever under heavy loss. */
 static int image_waits(void)
 {
-    return g.own_filter_len > 0 && g.filter_step >= 0 && g.command_step < g.filter_step; /* FILTER(k), no COMMAND(k) */
+    /* FILTER(k), no COMMAND(k) but the "waiting" one, which the image sends to every repeated SENSOR(k)
+     * while it waits: until 2026-12-24 that one ended the retransmission (command_step), and a step
+     * whose SENSOR had been repeated once (after --repeat-ms) waited on the plant's repeats alone */
+    return g.own_filter_len > 0 && g.filter_step >= 0 && g.done_step < g.filter_step;
 }
 
 static void retransmit_filter(double t)
@@ -522,6 +537,45 @@ static void retransmit_filter(double t)
     if (missing) {
         send_own_filter(missing);
     }
+}
+
+/* A SENSOR(k) given to the image: the first of a newer step is kept; one of
+ * the same step that differs, before the image's COMMAND(k), makes which copy
+ * the image used unknown (the bridge then answers no repeat of k). */
+static void note_sensor(const void *data, size_t len, int64_t k)
+{
+    if (k > g.sensor_step && len <= sizeof g.last_sensor) {
+        memcpy(g.last_sensor, data, len);
+        g.last_sensor_len = len;
+        g.sensor_step = k;
+        g.sensor_uniform = 1;
+    } else if (k == g.sensor_step && g.done_step < k &&
+               (len != g.last_sensor_len || memcmp(data, g.last_sensor, len) != 0)) {
+        g.sensor_uniform = 0;
+    }
+}
+
+/* A repeated SENSOR(k) of a step the image has finished (the plant lost its
+ * COMMAND(k)), the same bytes as the SENSOR(k) it was given: answered here
+ * with what the image answers it with, its FILTER(k) to both neighbours and
+ * its COMMAND(k) (dat_cm_task.c, on_sensor), without the ~20 ms of UART0 and
+ * the --repeat-ms hold-back (a lost COMMAND of the image cost 100 ms a try,
+ * and a few in a row under heavy loss took a step near the plant's 1 s
+ * agent timeout). Only the COMMAND's count of rejected messages may be
+ * older than the image's now. 1: answered. */
+static int answer_repeated_sensor(const void *data, size_t len, int64_t k)
+{
+    if (k < 0 || k != g.done_step || k != g.sensor_step || !g.sensor_uniform || !g.own_command_len ||
+        len != g.last_sensor_len || memcmp(data, g.last_sensor, len) != 0) {
+        return 0;
+    }
+    if (g.filter_step == k && g.own_filter_len) {
+        send_own_filter(3u);
+    }
+    dtp_tag_t tag = {KIND_COMMAND, k, -1, g.command_attempt++};
+    dtp_send(&g.tp, DTP_PORT_PLANT(g.port_base), g.ch_command, g.own_command, g.own_command_len, &tag);
+    g.sensor_replies++;
+    return 1;
 }
 
 /* A message from the inbox: the image's messages go to UART0 (it checks
@@ -553,6 +607,9 @@ static void on_lcm(const char *channel, const void *data, size_t len)
             }
         }
         g.last_plant_msg = sil_now();
+        if (answer_repeated_sensor(data, len, msg_step)) {
+            return;
+        }
         if (g.sensor_since == 0) {
             g.sensor_since = g.last_plant_msg;
         }
@@ -579,8 +636,13 @@ static void on_lcm(const char *channel, const void *data, size_t len)
         g.rejected[DAT_REJ_DECODE]++; /* not a channel an agent reads */
         return;
     }
-    if (repeat_ok(channel, msg_step) && uart_send(data, len) != 0) {
-        g.fatal = 1;
+    if (repeat_ok(channel, msg_step)) {
+        if (strncmp(rest, "SENSOR_", 7) == 0) {
+            note_sensor(data, len, msg_step);
+        }
+        if (uart_send(data, len) != 0) {
+            g.fatal = 1;
+        }
     }
 }
 
@@ -650,6 +712,11 @@ static void on_frame(const uint8_t *p, uint16_t len)
         dat_command_t c;
         if (dat_command_t_decode(p, 0, len, &c) == (int)len) {
             g.image_rejected = c.rejected;
+            if (c.status != CMD_STATUS_WAITING && k >= g.done_step) {
+                g.done_step = k;
+                memcpy(g.own_command, p, len);
+                g.own_command_len = len;
+            }
         }
         dtp_tag_t tag = {KIND_COMMAND, k, -1, g.command_attempt++};
         dtp_send(&g.tp, DTP_PORT_PLANT(g.port_base), g.ch_command, p, len, &tag);
@@ -699,7 +766,7 @@ int main(int argc, char **argv)
     g.uart = -1;
     g.id = -1;
     g.kill_at = g.exit_at = -1;
-    g.filter_step = g.command_step = -1;
+    g.filter_step = g.command_step = g.done_step = g.sensor_step = -1;
     double alpha = NAN, beta = NAN, gamma_ = NAN, dt = NAN, eps = 0, ups0[DAT_MAX_DIM] = {0}, nb[64];
     int n = -1, alg = 0, p = 0, nnb = -1, realtime = 0, log_control = 0, multi_host = 0, rejoin = 0;
     const char *prefix = "DAT_", *url = "udpm://239.255.76.67:7667?ttl=0", *faults = NULL;
@@ -1086,8 +1153,9 @@ int main(int argc, char **argv)
     stop_qemu();
     fprintf(stderr, "agent %d: image frames in %ld, out %ld (%ld repeats held back), bad %ld, unknown %ld; the image "
                     "rejected %lld messages; %ld repeated FILTERs answered with the image's, %ld re-sent to a neighbour "
-                    "whose FILTER was missing\n", g.id, g.frames_in, g.frames_out, g.repeats_held, g.frame_errors,
-            g.unknown_frames, (long long)g.image_rejected, g.filter_replies, g.filter_retransmits);
+                    "whose FILTER was missing, %ld repeated SENSORs of a finished step answered with its COMMAND\n",
+            g.id, g.frames_in, g.frames_out, g.repeats_held, g.frame_errors, g.unknown_frames,
+            (long long)g.image_rejected, g.filter_replies, g.filter_retransmits, g.sensor_replies);
     uint32_t own = 0;
     for (int k = 0; k < DAT_REJ_COUNT; ++k) {
         own += g.rejected[k];

@@ -23,6 +23,7 @@ scenario copy, the runs and the --bin-dir wrappers mk/pil.mk made there).
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -157,7 +158,10 @@ def test_closed_loop_with_lost_duplicated_and_reordered_messages_is_bit_identica
     reach the image (it counted them as rejected; dat-agent ignores them). Under heavier
     loss (these rates) a neighbour's lost FILTER(k) stalled it too (at step 429): a waiting
     dat-agent re-sends its FILTER(k) to the neighbours it lacks every --retransmit-ms, the
-    image keeps no timer; the bridge does that for it now."""
+    image keeps no timer; the bridge does that for it now. A lost COMMAND of the image cost
+    100 ms a try (its answer to the repeated SENSOR went through UART0 after --repeat-ms), and a
+    CI run went over the plant's 1 s agent timeout (step 414); the bridge answers a repeated
+    SENSOR of a finished step now (the test after this one)."""
     target, arith = "cortex-m0", "fixed"
     scn = WORK / "paper-case1-faults.scn"  # 0.5 s: heavy loss makes each step slow; the stall was at step 429
     scn.write_text(re.sub(r"^duration\s*=.*$", "duration  = 0.5", CASE1.read_text(), flags=re.M))
@@ -167,9 +171,12 @@ def test_closed_loop_with_lost_duplicated_and_reordered_messages_is_bit_identica
                           "--faults", "drop=0.2,dup=0.1,reorder=0.1,delay=0.05:5,seed=12"],
                          capture_output=True, text=True, timeout=60 + 200 * DURATION, env=ENV)
     assert res.returncode == 0, res.stderr[-3000:]
-    m = re.search(r"(\d+) repeated FILTERs answered with the image's, (\d+) re-sent to a neighbour", res.stderr)
+    m = re.search(r"(\d+) repeated FILTERs answered with the image's, (\d+) re-sent to a neighbour whose FILTER "
+                  r"was missing, (\d+) repeated SENSORs of a finished step answered", res.stderr)
     assert m, res.stderr[-2000:]
-    assert int(m.group(1)) > 0 and int(m.group(2)) > 0, m.group(0)
+    assert int(m.group(1)) > 0 and int(m.group(2)) > 0 and int(m.group(3)) > 0, m.group(0)
+    slowest = json.loads((out / "summary.json").read_text())["slowest_step"]
+    assert 0 <= slowest["step"] < 500 and 0 < slowest["wall_s"] < slowest["agent_timeout_s"] == 1, slowest
     pil = truth(out / "log.lcm")
     sil(arith, scn, WORK / f"host-{arith}-faults", BUILD / f"host-{arith}", timeout=120)  # loss-free
     host = truth(WORK / f"host-{arith}-faults" / "log.lcm")
@@ -491,3 +498,134 @@ def test_make_pil_refuses_a_scenario_the_image_cannot_run_before_anything_starts
     assert res.returncode == 2, res.stdout + res.stderr
     assert "paper-case2.scn: refused for the cortex-m0 image as agent 0 (above); nothing started" in res.stderr, res.stderr
     assert "dat-sil" not in res.stdout, res.stdout
+
+
+# ---------------------------------------------------------------- the bridge's retransmission, the real image
+
+class Wire:
+    """The plant's and agent 0's neighbours' inboxes (lcm, ttl=0) and sends to agent 0's inbox,
+    for one run (run 7, prefix DAT_7_, agent_args())."""
+
+    def __init__(self, base: int):
+        import lcm
+        sys.path.insert(0, str(GEN_PY))
+        from dat import command_t, filter_t, hello_t
+        self.base, self.seq, self.got = base, 0, []
+        self.inboxes = {who: lcm.LCM(f"udpm://239.255.76.67:{base + (0 if who == 'plant' else 2 + who)}?ttl=0")
+                        for who in ("plant", 1, 9)}
+        decode = {"DAT_7_HELLO": hello_t.decode, "DAT_7_COMMAND_0": command_t.decode, "DAT_7_FILTER_0": filter_t.decode}
+        for who, lc in self.inboxes.items():
+            for ch, dec in decode.items():
+                lc.subscribe(ch, lambda c, data, who=who, dec=dec: self.got.append((time.monotonic(), who, dec(data))))
+        self.tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+
+    def send(self, channel: str, msg) -> None:
+        self.tx.sendto(lc02(channel, msg.encode(), self.seq), ("239.255.76.67", self.base + 2))
+        self.seq += 1
+
+    def pump(self, seconds: float) -> None:
+        import select
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            ready, _, _ = select.select([lc.fileno() for lc in self.inboxes.values()], [], [], left)
+            for lc in self.inboxes.values():
+                if lc.fileno() in ready:
+                    lc.handle()
+
+    def wait_for(self, what, seconds: float, since: float = 0.0):
+        """the first message got after `since` for which what(who, msg) holds, pumping up to `seconds`"""
+        end = time.monotonic() + seconds
+        while True:
+            for t, who, m in self.got:
+                if t > since and what(who, m):
+                    return t, m
+            if time.monotonic() > end:
+                return None
+            self.pump(0.02)
+
+    def close(self) -> None:
+        self.tx.close()
+
+
+def sensor_0(step: int):
+    from dat import sensor_t
+    m = sensor_t()
+    m.run, m.step, m.t, m.agent, m.dim, m.num_neighbors, m.neighbor = 7, step, step * 0.001, 0, 2, 2, [1, 9]
+    m.rel_pos = [[0.5, -0.25, 0.0], [-1.0, 0.5, 0.0]]
+    m.pos, m.vel, m.r, m.vr, m.ar = [1.0, 2.0, 0.0], [0.0] * 3, [0.5, 0.5, 0.0], [0.0] * 3, [0.0] * 3
+    return m
+
+
+def filter_of(agent: int, step: int):
+    from dat import filter_t
+    m = filter_t()
+    m.run, m.step, m.agent, m.dim, m.w = 7, step, agent, 2, [0.125, -0.25, 0.0]
+    return m
+
+
+@pytest.mark.skipif("cortex-m0" not in TARGETS, reason="the M0 (the fastest under QEMU) is not in DAT_PIL_TARGETS")
+def test_the_bridge_re_sends_the_image_s_filter_while_it_waits_and_answers_a_repeated_sensor_after(tmp_path):
+    """1. The image keeps no retransmission timer; while it has sent FILTER(k) and no COMMAND(k),
+    the bridge re-sends that FILTER(k) every --retransmit-ms to the neighbour whose FILTER(k) it
+    has not given the image (a finished neighbour answers a repeat with its own). To every
+    repeated SENSOR(k) the image answers "waiting" (COMMAND(k), status 1); until 2026-12-24 that
+    answer ended the bridge's retransmission, and a step waited on the plant's repeats alone.
+    2. A repeat of the SENSOR(k) of a step the image has finished (the plant lost its COMMAND(k))
+    is answered by the bridge with the image's COMMAND(k), here with QEMU stopped; before, it
+    went to the image after --repeat-ms (100 ms), so each lost COMMAND of the image cost 100 ms,
+    and under heavy loss (make pil-test's fault run, seed 12; the CI of 2026-12-24) a step of
+    the closed loop went over the plant's 1 s agent timeout. A SENSOR(k) that differs from the
+    one the image was given is the image's to judge: not answered by the bridge."""
+    base = free_port_base()
+    wire = Wire(base)
+    try:
+        with reaped(start_bridge("cortex-m0", base, tmp_path / "stderr", **{"--join-timeout": "20"})) as proc:
+            wait_qemu_child(proc)
+            assert wire.wait_for(lambda who, m: who == "plant" and hasattr(m, "arith"), 10), "no HELLO from the image"
+            wire.send("DAT_7_SENSOR_0", sensor_0(0))
+            first = wire.wait_for(lambda who, m: who == 1 and getattr(m, "step", None) == 0 and hasattr(m, "w"), 10)
+            assert first, "no FILTER_0(0) at neighbour 1"
+            wire.send("DAT_7_FILTER_9", filter_of(9, 0))  # 9's is in, 1's is not: the image waits for 1
+            wire.pump(0.25)  # past --repeat-ms (100 ms): the next SENSOR(0) goes to the image
+            wire.send("DAT_7_SENSOR_0", sensor_0(0))
+            said = wire.wait_for(lambda who, m: who == "plant" and hasattr(m, "status") and m.status == 1, 10)
+            assert said, "the image did not answer the repeated SENSOR(0) with \"waiting\""
+            t_wait = said[0]
+            wire.pump(0.5)
+            to = {who: sum(1 for t, w, m in wire.got if t > t_wait + 0.05 and w == who and hasattr(m, "w")
+                           and not hasattr(m, "u")) for who in (1, 9)}
+            assert to[1] >= 20, f"{to[1]} FILTER_0(0) re-sent to neighbour 1 in the 0.45 s after \"waiting\" " \
+                                f"(--retransmit-ms 5)"
+            assert to[9] == 0, f"{to[9]} FILTER_0(0) re-sent to neighbour 9, whose FILTER(0) the image has"
+            wire.send("DAT_7_FILTER_1", filter_of(1, 0))
+            done = wire.wait_for(lambda who, m: who == "plant" and hasattr(m, "status") and m.status == 0, 10)
+            assert done, "no COMMAND(0) after both neighbours' FILTER(0)"
+            t_done = done[0]
+            wire.pump(0.3)
+            after = sum(1 for t, w, m in wire.got if t > t_done + 0.05 and w == 1 and hasattr(m, "w")
+                        and not hasattr(m, "u"))
+            assert after == 0, f"{after} FILTER_0(0) re-sent after the image's COMMAND(0)"
+            q = wait_qemu_child(proc)
+            os.kill(q, signal.SIGSTOP)  # this test's QEMU: from here only the bridge can answer
+            try:
+                t_stop = time.monotonic()
+                other = sensor_0(0)
+                other.pos = [1.0, 2.5, 0.0]  # not the SENSOR(0) the image was given
+                wire.send("DAT_7_SENSOR_0", other)
+                assert not wire.wait_for(lambda who, m: who == "plant" and hasattr(m, "status"), 0.5, t_stop), \
+                    "the bridge answered a SENSOR(0) that is not the one the image was given"
+                t_rep = time.monotonic()
+                wire.send("DAT_7_SENSOR_0", sensor_0(0))
+                rep = wire.wait_for(lambda who, m: who == "plant" and hasattr(m, "status"), 2, t_rep)
+                assert rep, "no answer to the repeated SENSOR(0) of the finished step with the image stopped"
+                assert (rep[1].step, rep[1].status, list(rep[1].u), list(rep[1].w)) == \
+                    (0, 0, list(done[1].u), list(done[1].w)), "the answer is not the image's COMMAND(0)"
+                assert wire.wait_for(lambda who, m: who == 9 and hasattr(m, "w") and not hasattr(m, "u"), 2, t_rep), \
+                    "the answer did not include the image's FILTER(0) (the image sends both)"
+            finally:
+                os.kill(q, signal.SIGCONT)
+            proc.terminate()
+            proc.wait(timeout=10)
+    finally:
+        wire.close()
