@@ -609,7 +609,7 @@ static int write_summary(const plant_t *pl, const char *out_dir, const run_resul
         }
         fputc('}', f);
     }
-    fprintf(f, "],\n  \"retransmits\": 0,\n  \"transport\": {\"kind\": \"none (in-process batch)\"},\n  \"log\": \"%s\",\n  \"truth_every_logged\": %d", logged ? "full" : "none",
+    fprintf(f, "],\n  \"retransmits\": 0,\n  \"slowest_step\": null,\n  \"transport\": {\"kind\": \"none (in-process batch)\"},\n  \"log\": \"%s\",\n  \"truth_every_logged\": %d", logged ? "full" : "none",
             logged ? truth_every : 0);
     if (res->err[0]) {
         fputs(",\n  \"error\": ", f);
