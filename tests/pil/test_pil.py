@@ -629,3 +629,30 @@ def test_the_bridge_re_sends_the_image_s_filter_while_it_waits_and_answers_a_rep
             proc.wait(timeout=10)
     finally:
         wire.close()
+
+
+@pytest.mark.skipif("cortex-m0" not in TARGETS, reason="the M0 (the fastest under QEMU) is not in DAT_PIL_TARGETS")
+@pytest.mark.parametrize("how,said", [
+    ("--kill-agent", r"agent 0 \(pid (\d+)\) was killed by signal 9"),
+    ("--restart-agent", r"agent 0: --rejoin: a fresh image waits for SENSOR\(0\), it cannot join a run under way "
+                        r"\(--restart-agent\); nothing started\n(.*\n)*dat-sil: FAILED: agent 0 \(pid \d+\) exited with code 2"),
+])
+def test_the_image_s_agent_killed_or_restarted_mid_run_is_named_and_qemu_is_gone(tmp_path, how, said):
+    """dat-sil's fault injection on agent 0 with the image in the loop: --kill-agent 0@K makes the
+    bridge SIGKILL itself at SENSOR(K) (QEMU, its child, goes with it: PR_SET_PDEATHSIG), and
+    --restart-agent 0@K starts a second bridge with --rejoin, which the image cannot do (it
+    keeps no state to rejoin with: refused, exit 2). Either way the run fails (exit 1) naming
+    agent 0, before the end, and no QEMU is left."""
+    scn = tmp_path / "case1-short.scn"
+    scn.write_text(re.sub(r"^duration\s*=.*$", "duration  = 0.2", CASE1.read_text(), flags=re.M))
+    out = tmp_path / "out"
+    res = subprocess.run([str(BUILD / "host-fixed" / "dat-sil"), str(scn), "--out", str(out),
+                          "--bin-dir", str(WORK / "bin-cortex-m0"), how, "0@40"],
+                         capture_output=True, text=True, timeout=120, env=ENV)
+    assert res.returncode == 1, res.stderr[-3000:]
+    assert re.search(said, res.stderr), res.stderr[-3000:]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] != "ok" and s["steps_done"] < 200, s
+    qemus = [int(p) for p in re.findall(r"agent 0: cortex-m0 image .* under QEMU \(pid (\d+)\)", res.stderr)]
+    assert qemus, res.stderr[-3000:]
+    assert all(gone_within(q, 5) for q in qemus), f"QEMU {qemus} outlived the run"
