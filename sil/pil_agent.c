@@ -37,6 +37,7 @@
 #include <math.h>
 #include <poll.h>
 #include <signal.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -106,7 +107,7 @@ typedef struct {
     pid_t qemu;
     int qemu_status, qemu_reaped;
     int uart;                       /* connected socket, QEMU's UART0 */
-    char sock_dir[64], sock_path[108];
+    char sock_path[64];             /* UART0's socket, abstract namespace (no file) */
     const pil_target_t *target;
     const char *image;
     unsigned char outq[OUTQ_MAX];
@@ -173,18 +174,6 @@ static uint64_t be_u64(const uint8_t *p)
 
 /* -------------------------------------------------------------- QEMU */
 
-static void remove_socket(void)
-{
-    if (g.sock_path[0]) {
-        unlink(g.sock_path);
-        g.sock_path[0] = '\0';
-    }
-    if (g.sock_dir[0]) {
-        rmdir(g.sock_dir);
-        g.sock_dir[0] = '\0';
-    }
-}
-
 /* Reaps QEMU if it has ended (1), 0 if it runs. */
 static int qemu_ended(void)
 {
@@ -227,7 +216,6 @@ static void stop_qemu(void)
         close(g.uart);
         g.uart = -1;
     }
-    remove_socket();
 }
 
 static void qemu_dead_message(const char *when)
@@ -238,36 +226,37 @@ static void qemu_dead_message(const char *when)
             g.target->name, g.image, how, when);
 }
 
-/* Listens on a fresh unix socket, starts QEMU connected to it as UART0's
- * chardev and accepts its connection.  0, or -1 with the reason said. */
+/* Listens on a fresh unix socket in the abstract namespace (no file: nothing
+ * is left behind whatever ends this process; until 2026-12-24 a directory
+ * under $TMPDIR, which a SIGKILL before QEMU connected left there), starts
+ * QEMU connected to it as UART0's chardev (abstract=on) and accepts its
+ * connection.  0, or -1 with the reason said. */
 static int start_qemu(const char *qemu_bin, double timeout_s)
 {
-    const char *tmp = getenv("TMPDIR");
-    if (!tmp || !*tmp || strlen(tmp) > 40) {
-        tmp = "/tmp";
-    }
-    snprintf(g.sock_dir, sizeof g.sock_dir, "%s/dat-pil-XXXXXX", tmp);
-    if (!mkdtemp(g.sock_dir)) {
-        fprintf(stderr, "agent %d: cannot make a directory for QEMU's UART socket (%s): %s\n", g.id, g.sock_dir,
-                strerror(errno));
-        g.sock_dir[0] = '\0';
-        return -1;
-    }
-    snprintf(g.sock_path, sizeof g.sock_path, "%s/uart0", g.sock_dir);
+    /* a name no other process has: our pid and 64 bits of the clock and pid mixed */
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    uint64_t h = ((uint64_t)ts.tv_sec * 1000000000ull + (uint64_t)ts.tv_nsec) ^ ((uint64_t)getpid() << 40);
+    h ^= h >> 33;
+    h *= 0xff51afd7ed558ccdull;
+    h ^= h >> 33;
+    snprintf(g.sock_path, sizeof g.sock_path, "dat-pil-%d-%016llx", (int)getpid(), (unsigned long long)h);
     int ls = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
     struct sockaddr_un sa;
     memset(&sa, 0, sizeof sa);
     sa.sun_family = AF_UNIX;
-    snprintf(sa.sun_path, sizeof sa.sun_path, "%s", g.sock_path);
-    if (ls < 0 || bind(ls, (struct sockaddr *)&sa, sizeof sa) != 0 || listen(ls, 1) != 0) {
-        fprintf(stderr, "agent %d: UART socket %s: %s\n", g.id, g.sock_path, strerror(errno));
+    const size_t nl = strlen(g.sock_path);
+    memcpy(sa.sun_path + 1, g.sock_path, nl); /* sun_path[0] = 0: abstract */
+    const socklen_t sl = (socklen_t)(offsetof(struct sockaddr_un, sun_path) + 1 + nl); /* QEMU's tight=on */
+    if (ls < 0 || bind(ls, (struct sockaddr *)&sa, sl) != 0 || listen(ls, 1) != 0) {
+        fprintf(stderr, "agent %d: UART socket @%s: %s\n", g.id, g.sock_path, strerror(errno));
         if (ls >= 0) {
             close(ls);
         }
         return -1;
     }
     char chardev[200];
-    snprintf(chardev, sizeof chardev, "socket,id=u0,path=%s", g.sock_path);
+    snprintf(chardev, sizeof chardev, "socket,id=u0,path=%s,abstract=on", g.sock_path);
     const char *argv[40];
     int k = 0;
     argv[k++] = qemu_bin;
@@ -329,14 +318,13 @@ static int start_qemu(const char *qemu_bin, double timeout_s)
             return -1;
         }
         if (sil_now() - t0 > timeout_s) {
-            fprintf(stderr, "agent %d: QEMU (pid %d) did not connect UART0 to %s within %.1f s; stopping it\n", g.id,
+            fprintf(stderr, "agent %d: QEMU (pid %d) did not connect UART0 to @%s within %.1f s; stopping it\n", g.id,
                     (int)g.qemu, g.sock_path, timeout_s);
             close(ls);
             return -1;
         }
     }
-    close(ls);
-    remove_socket(); /* connected: the name is no longer needed */
+    close(ls); /* connected: the name is free again */
     return 0;
 }
 

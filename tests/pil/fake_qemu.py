@@ -28,6 +28,8 @@ for i, a in enumerate(args):
     if a == "-chardev":
         opts = dict(kv.split("=", 1) for kv in args[i + 1].split(",")[1:] if "=" in kv)
         path = opts.get("path")
+        if opts.get("abstract") == "on":
+            path = "\0" + path  # dat-pil-agent's socket has no file (abstract namespace)
 if mode == "exit3":
     sys.exit(3)
 if mode == "no-connect":

@@ -357,6 +357,34 @@ def test_a_dead_silent_or_wrong_qemu_is_named_and_stopped(tmp_path, mode, rc, na
         kill_stand_in(pidfile)
 
 
+def test_a_bridge_killed_before_qemu_connects_leaves_no_file(tmp_path):
+    """UART0's socket is in the abstract namespace: a SIGKILL of the bridge while it waits for
+    QEMU to connect leaves nothing in $TMPDIR (until 2026-12-24 it left its dat-pil-XXXXXX
+    directory with the socket file in it), and the socket is gone with the process."""
+    fake, env, pidfile = stand_in(tmp_path, "no-connect")
+    tmpdir = tmp_path / "tmpdir"
+    tmpdir.mkdir()
+    env = dict(env, TMPDIR=str(tmpdir))
+    try:
+        with reaped(subprocess.Popen([str(bridge("float")), "--target", "cortex-m4f", "--image",
+                                      str(image("cortex-m4f")), "--qemu", str(fake), "--connect-timeout", "30",
+                                      *agent_args(free_port_base())], stderr=subprocess.DEVNULL, env=env)) as proc:
+            t0 = time.monotonic()
+            while not pidfile.exists() and time.monotonic() - t0 < 10:
+                time.sleep(0.05)
+            assert pidfile.exists(), "the stand-in did not start"
+            name = f"@dat-pil-{proc.pid}-"
+            assert any(name in line for line in Path("/proc/net/unix").read_text().splitlines()), \
+                "the bridge's socket is not in the abstract namespace"
+            proc.kill()
+            proc.wait(timeout=10)
+        assert list(tmpdir.iterdir()) == [], list(tmpdir.iterdir())
+        assert not any(name in line for line in Path("/proc/net/unix").read_text().splitlines())
+        assert gone_within(int(pidfile.read_text()), 5), "the stand-in outlived the bridge (PR_SET_PDEATHSIG)"
+    finally:
+        kill_stand_in(pidfile)
+
+
 def lc02(channel: str, payload: bytes, seq: int) -> bytes:
     """An LCM short message (docs/transport.md), as dtp and liblcm send it."""
     return struct.pack(">II", 0x4C433032, seq) + channel.encode() + b"\0" + payload
