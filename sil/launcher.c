@@ -1144,7 +1144,8 @@ static void usage(FILE *f, int full)
           "  --rt-priority P       real-time mode's SCHED_FIFO priority (default 10 where permitted; 0: normal)\n"
           "  --faults SPEC         lockstep fault injection: drop=P,dup=P,reorder=P,delay=P:STEPS,seed=N\n"
           "  --kill-agent I@K      agent I kills itself at step K (the run fails naming it)\n"
-          "  --restart-agent I@K   agent I is replaced at step K by a freshly initialised one\n"
+          "  --restart-agent I@K   agent I is replaced at step K by a freshly initialised one (its command line\n"
+          "                        checked first by the agent program, --check-only: refused, nothing starts)\n"
           "  --multi-host          allow a run bus with ttl > 0 (agents on other machines)\n"
           "Exit: 0 run completed (see dat_achieved in summary.json), 1 a process died or went silent (named),\n"
           "2 bad scenario or option (nothing started), 130 interrupted.\n",
@@ -1390,6 +1391,53 @@ static int stopped_before_start(void)
         fprintf(stderr, "\ndat-sil: %s before the run started: nothing started\n", strsignal(g_signal));
     }
     return g_signal != 0;
+}
+
+/* --restart-agent I@K: the fresh agent's command line (--rejoin) checked
+ * before anything starts, by the agent program itself (--check-only, exit 0
+ * or 2 naming what it refuses): a program that cannot rejoin (dat-pil-agent:
+ * a fresh image waits for SENSOR(0)) refused it only when the restart came,
+ * with the run half done. 0: accepted; 2: refused (said). */
+static int check_restart_argv(argv_t *av, const char *agent_bin, int i, long step)
+{
+    arg(av, "--check-only");
+    pid_t pid = fork();
+    if (pid < 0) {
+        fprintf(stderr, "dat-sil: --restart-agent %d@%ld: cannot check the restarted agent's command line: fork: %s; "
+                        "nothing started\n", i, step, strerror(errno));
+        return 2;
+    }
+    if (pid == 0) {
+        int dn = open("/dev/null", O_RDWR);
+        if (dn >= 0) {
+            dup2(dn, STDIN_FILENO);
+            dup2(dn, STDOUT_FILENO); /* stderr stays ours: the agent's reason */
+        }
+        execv(agent_bin, av->v);
+        fprintf(stderr, "dat-sil: cannot run %s: %s\n", agent_bin, strerror(errno));
+        _exit(127);
+    }
+    int st = 0;
+    const double t0 = sil_now();
+    pid_t r;
+    while ((r = waitpid(pid, &st, WNOHANG)) == 0 && sil_now() - t0 < 10.0) {
+        usleep(5000);
+    }
+    if (r == 0) {
+        kill(pid, SIGKILL);
+        waitpid(pid, &st, 0);
+        fprintf(stderr, "dat-sil: --restart-agent %d@%ld: %s --check-only did not answer within 10 s; nothing started\n",
+                i, step, agent_bin);
+        return 2;
+    }
+    if (r < 0 || !WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+        char how[96];
+        describe_status(st, how, sizeof how);
+        fprintf(stderr, "dat-sil: --restart-agent %d@%ld: agent %d's program %s refuses the restarted agent's command "
+                        "line (--rejoin; it %s, above); nothing started\n", i, step, i, agent_bin, how);
+        return 2;
+    }
+    return 0;
 }
 
 /* The logger did not start (a wrong --logger, Ctrl-C while it started): nothing
@@ -1689,6 +1737,17 @@ int main(int argc, char **argv)
      * previous run's outputs go, log.lcm and derived ones (CSV, figures) too */
     if (stopped_before_start()) { /* during the checks above (a large scenario's input check takes a while) */
         return 130;
+    }
+    if (restart_agent >= 0) {
+        char crun[16], cbase[16];
+        snprintf(crun, sizeof crun, "%d", run);
+        snprintf(cbase, sizeof cbase, "%d", port_base);
+        argv_t cav;
+        agent_argv(&cav, agent_bin, restart_agent, crun, "DAT_", url, cbase, retransmit_s, realtime, log_control,
+                   faults, -1, -1, 1);
+        if (check_restart_argv(&cav, agent_bin, restart_agent, restart_step) != 0) {
+            return 2;
+        }
     }
     const int out_existed = access(out_dir, F_OK) == 0;
     if (sil_claim_out_dir("dat-sil", out_dir, 1) != 0) {

@@ -756,7 +756,7 @@ int main(int argc, char **argv)
     g.kill_at = g.exit_at = -1;
     g.filter_step = g.command_step = g.done_step = g.sensor_step = -1;
     double alpha = NAN, beta = NAN, gamma_ = NAN, dt = NAN, eps = 0, ups0[DAT_MAX_DIM] = {0}, nb[64];
-    int n = -1, alg = 0, p = 0, nnb = -1, realtime = 0, log_control = 0, multi_host = 0, rejoin = 0;
+    int n = -1, alg = 0, p = 0, nnb = -1, realtime = 0, log_control = 0, multi_host = 0, rejoin = 0, check_only = 0;
     const char *prefix = "DAT_", *url = "udpm://239.255.76.67:7667?ttl=0", *faults = NULL;
     const char *target = NULL, *qemu_bin = "qemu-system-arm";
     double plant_timeout = 5.0, join_timeout = 120.0, silence = 5.0, connect_timeout = 10.0, retransmit_ms = 5.0, ignored;
@@ -773,7 +773,7 @@ int main(int argc, char **argv)
         {"kill-at-step", 1, 0, 'k'}, {"exit-at-step", 1, 0, 'x'}, {"rejoin", 0, 0, 'j'},
         {"multi-host", 0, 0, 'M'}, {"target", 1, 0, 'X'}, {"check-scenario", 1, 0, 'Z'}, {"image", 1, 0, 'I'}, {"qemu", 1, 0, 'Q'},
         {"silence-timeout", 1, 0, 'S'}, {"connect-timeout", 1, 0, 'C'}, {"repeat-ms", 1, 0, 'W'},
-        {"qemu-arg", 1, 0, 'q'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
+        {"qemu-arg", 1, 0, 'q'}, {"check-only", 0, 0, 'O'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
     const char *P = "dat-pil-agent";
     int c;
@@ -821,6 +821,7 @@ int main(int argc, char **argv)
         case 'M': multi_host = 1; break;
         case 'X': target = optarg; break;
         case 'Z': g_check_path = optarg; break;
+        case 'O': check_only = 1; break;
         case 'I': g.image = optarg; break;
         case 'Q': qemu_bin = optarg; break;
         case 'S': bad = sil_opt_double(P, "--silence-timeout", optarg, 0.01, 1e6, &silence); break;
@@ -993,6 +994,9 @@ int main(int argc, char **argv)
     if (g_check_path) {
         printf("%s: agent 0 is the configuration of the %s image %s\n", g_check_path, g.target->name, g.image);
         return 0;
+    }
+    if (check_only) {
+        return 0; /* --check-only (dat-agent's): the command line is one the image can run; nothing started */
     }
     snprintf(g.prefix, sizeof g.prefix, "%s", prefix);
     g.prefix_len = strlen(g.prefix);

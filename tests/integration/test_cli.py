@@ -8,6 +8,7 @@ socket is opened; nothing here sends anything."""
 from __future__ import annotations
 
 import subprocess
+import time
 
 import pytest
 
@@ -142,6 +143,20 @@ def test_agent_ttl_above_zero_needs_multi_host():
     res = run(agent_argv(url="udpm://239.255.76.67:7667?ttl=1"))
     assert res.returncode == 2
     assert "agent 1: --url ttl=1 would send multicast off this host (add --multi-host" in res.stderr
+
+
+def test_agent_check_only_checks_everything_and_starts_nothing():
+    """--check-only (dat-sil's check of a --restart-agent command line before the run): exit 0
+    for a command line the agent would run, with nothing bound (it would wait for the plant
+    for --join-timeout otherwise); exit 2 with the same reason as a run for one it refuses,
+    also one only the core rejects."""
+    t0 = time.monotonic()
+    res = run(agent_argv(join_timeout="5") + ["--check-only"])
+    assert res.returncode == 0 and res.stderr == "" and time.monotonic() - t0 < 5, res.stderr
+    res = run(agent_argv(alpha="-2") + ["--check-only"])
+    assert res.returncode == 2 and "agent 1: invalid configuration" in res.stderr, res.stderr
+    res = run(agent_argv(url="udpm://239.255.76.67:7667?ttl=1") + ["--check-only"])
+    assert res.returncode == 2 and "would send multicast off this host" in res.stderr, res.stderr
 
 
 def test_agent_gain_checked_by_the_core():

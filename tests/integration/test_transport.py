@@ -609,6 +609,26 @@ def test_logger_drops_a_message_with_a_duplicated_and_a_lost_fragment(tmp_path):
     assert frags == [payload[::-1]], [len(f) for f in frags]
 
 
+def test_a_restart_the_agent_program_refuses_starts_nothing(tmp_path):
+    """--restart-agent I@K: the fresh agent's command line (--rejoin) is checked by the agent
+    program (--check-only) before anything starts. A program that refuses --rejoin (as
+    dat-pil-agent does: a fresh image cannot join a run under way) failed the run only when
+    the restart came, at step K; now dat-sil says so at once, exit 2, and starts nothing."""
+    from sil_helpers import bin_dir_with
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --rejoin '*) echo 'stand-in: cannot rejoin' >&2; exit 2;; "
+                          f"esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    res = run_sil(SMALL, out, "--restart-agent", "1@300", "--bin-dir", str(bindir))
+    assert res.returncode == 2, res.stderr
+    assert "stand-in: cannot rejoin\n" in res.stderr, res.stderr
+    assert re.search(r"dat-sil: --restart-agent 1@300: agent 1's program .*/dat-agent refuses the restarted agent's "
+                     r"command line \(--rejoin; it exited with code 2, above\); nothing started", res.stderr), res.stderr
+    assert not out.exists() and "algorithm" not in res.stderr, res.stderr  # not even the run's first line
+    res = run_sil(SMALL, out, "--bin-dir", str(bindir))  # the same program runs the scenario without a restart
+    assert res.returncode == 0, res.stderr
+
+
 def test_an_exit_75_before_the_run_started_is_no_restart(tmp_path):
     """--restart-agent I@K replaces agent I when it exits 75 (dat-agent's
     --exit-at-step K), which comes after the plant's start. A --bin-dir wrapper

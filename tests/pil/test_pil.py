@@ -659,28 +659,42 @@ def test_the_bridge_re_sends_the_image_s_filter_while_it_waits_and_answers_a_rep
         wire.close()
 
 
-@pytest.mark.skipif("cortex-m0" not in TARGETS, reason="the M0 (the fastest under QEMU) is not in DAT_PIL_TARGETS")
-@pytest.mark.parametrize("how,said", [
-    ("--kill-agent", r"agent 0 \(pid (\d+)\) was killed by signal 9"),
-    ("--restart-agent", r"agent 0: --rejoin: a fresh image waits for SENSOR\(0\), it cannot join a run under way "
-                        r"\(--restart-agent\); nothing started\n(.*\n)*dat-sil: FAILED: agent 0 \(pid \d+\) exited with code 2"),
-])
-def test_the_image_s_agent_killed_or_restarted_mid_run_is_named_and_qemu_is_gone(tmp_path, how, said):
-    """dat-sil's fault injection on agent 0 with the image in the loop: --kill-agent 0@K makes the
-    bridge SIGKILL itself at SENSOR(K) (QEMU, its child, goes with it: PR_SET_PDEATHSIG), and
-    --restart-agent 0@K starts a second bridge with --rejoin, which the image cannot do (it
-    keeps no state to rejoin with: refused, exit 2). Either way the run fails (exit 1) naming
-    agent 0, before the end, and no QEMU is left."""
+def short_scenario(tmp_path: Path, seconds: float) -> Path:
     scn = tmp_path / "case1-short.scn"
-    scn.write_text(re.sub(r"^duration\s*=.*$", "duration  = 0.2", CASE1.read_text(), flags=re.M))
+    scn.write_text(re.sub(r"^duration\s*=.*$", f"duration  = {seconds}", CASE1.read_text(), flags=re.M))
+    return scn
+
+
+@pytest.mark.skipif("cortex-m0" not in TARGETS, reason="the M0 (the fastest under QEMU) is not in DAT_PIL_TARGETS")
+def test_the_image_s_agent_killed_mid_run_is_named_and_qemu_is_gone(tmp_path):
+    """dat-sil --kill-agent 0@K with the image in the loop: the bridge SIGKILLs itself at
+    SENSOR(K) (QEMU, its child, goes with it: PR_SET_PDEATHSIG); the run fails (exit 1) naming
+    agent 0, before the end, and no QEMU is left."""
     out = tmp_path / "out"
-    res = subprocess.run([str(BUILD / "host-fixed" / "dat-sil"), str(scn), "--out", str(out),
-                          "--bin-dir", str(WORK / "bin-cortex-m0"), how, "0@40"],
+    res = subprocess.run([str(BUILD / "host-fixed" / "dat-sil"), str(short_scenario(tmp_path, 0.2)), "--out", str(out),
+                          "--bin-dir", str(WORK / "bin-cortex-m0"), "--kill-agent", "0@40"],
                          capture_output=True, text=True, timeout=120, env=ENV)
     assert res.returncode == 1, res.stderr[-3000:]
-    assert re.search(said, res.stderr), res.stderr[-3000:]
+    assert re.search(r"agent 0 \(pid (\d+)\) was killed by signal 9", res.stderr), res.stderr[-3000:]
     s = json.loads((out / "summary.json").read_text())
-    assert s["status"] != "ok" and s["steps_done"] < 200, s
+    assert s["status"] == "agent died" and s["steps_done"] < 200, s
     qemus = [int(p) for p in re.findall(r"agent 0: cortex-m0 image .* under QEMU \(pid (\d+)\)", res.stderr)]
     assert qemus, res.stderr[-3000:]
     assert all(gone_within(q, 5) for q in qemus), f"QEMU {qemus} outlived the run"
+
+
+def test_a_restart_of_the_image_s_agent_is_refused_before_anything_starts(tmp_path):
+    """dat-sil --restart-agent 0@K starts a fresh agent 0 with --rejoin at step K, which the image
+    cannot do (a fresh image waits for SENSOR(0)): dat-pil-agent refuses it (exit 2). That came
+    when the restart came, with the run half done ("agent 0 exited with code 2"); dat-sil now
+    asks the agent program first (--check-only) and starts nothing (exit 2, no output directory)."""
+    out = tmp_path / "out"
+    res = subprocess.run([str(BUILD / "host-fixed" / "dat-sil"), str(short_scenario(tmp_path, 0.2)), "--out", str(out),
+                          "--bin-dir", str(WORK / "bin-cortex-m0"), "--restart-agent", "0@40"],
+                         capture_output=True, text=True, timeout=60, env=ENV)
+    assert res.returncode == 2, res.stderr[-3000:]
+    assert "agent 0: --rejoin: a fresh image waits for SENSOR(0), it cannot join a run under way" in res.stderr
+    assert re.search(r"dat-sil: --restart-agent 0@40: agent 0's program .*bin-cortex-m0/dat-agent refuses the "
+                     r"restarted agent's command line \(--rejoin; it exited with code 2, above\); nothing started",
+                     res.stderr), res.stderr
+    assert "under QEMU" not in res.stderr and not out.exists(), res.stderr

@@ -680,7 +680,8 @@ static void usage(FILE *f)
             "                 --gamma G [--kappa K] --dt DT [--eps EPS] [--upsilon0 a,b,c] --run RUN\n"
             "                 --port-base PORT [--prefix DAT_] [--url BUS_URL] [--plant-timeout S] [--join-timeout S]\n"
             "                 [--retransmit-ms MS] [--realtime] [--rt-priority P] [--log-control] [--faults SPEC]\n"
-            "                 [--kill-at-step K] [--exit-at-step K] [--rejoin] [--multi-host]\n");
+            "                 [--kill-at-step K] [--exit-at-step K] [--rejoin] [--multi-host] [--check-only]\n"
+            "  --check-only: check the command line as for a run (exit 0, or 2 naming what is wrong), start nothing\n");
 }
 
 /* a step option (sil_opt_long into int64_t): a typo is exit 2, not a silent 0 */
@@ -704,7 +705,7 @@ int main(int argc, char **argv)
     double alpha = NAN, beta = NAN, gamma_ = NAN, kappa = 0, dt = NAN, eps = 0;
     int kappa_set = 0;
     double ups0[DAT_MAX_DIM] = {0}, nb[64];
-    int id = -1, n = -1, alg = 0, p = 0, nnb = -1, run = -1, log_control = 0, rt_prio = 0;
+    int id = -1, n = -1, alg = 0, p = 0, nnb = -1, run = -1, log_control = 0, rt_prio = 0, check_only = 0;
     const char *prefix = "DAT_", *url = "udpm://239.255.76.67:7667?ttl=0", *faults = NULL;
     double plant_timeout = 5.0, join_timeout = 120.0, retransmit = 0.005;
     a.port_base = -1;
@@ -717,7 +718,7 @@ int main(int argc, char **argv)
         {"join-timeout", 1, 0, 'J'},
         {"retransmit-ms", 1, 0, 'R'}, {"port-base", 1, 0, 'b'}, {"realtime", 0, 0, 't'}, {"rt-priority", 1, 0, 'Y'},
         {"log-control", 0, 0, 'l'}, {"faults", 1, 0, 'f'}, {"kill-at-step", 1, 0, 'k'},
-        {"exit-at-step", 1, 0, 'x'}, {"rejoin", 0, 0, 'j'}, {"multi-host", 0, 0, 'M'}, {"help", 0, 0, 'h'},
+        {"exit-at-step", 1, 0, 'x'}, {"rejoin", 0, 0, 'j'}, {"multi-host", 0, 0, 'M'}, {"check-only", 0, 0, 'O'}, {"help", 0, 0, 'h'},
         {0, 0, 0, 0},
     };
     int c, multi_host = 0;
@@ -773,6 +774,7 @@ int main(int argc, char **argv)
         case 'x': bad = opt_step("--exit-at-step", optarg, &a.exit_at); break;
         case 'j': a.rejoin = 1; break;
         case 'M': multi_host = 1; break;
+        case 'O': check_only = 1; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
         }
@@ -876,6 +878,9 @@ int main(int argc, char **argv)
     snprintf(a.ch_hello, sizeof a.ch_hello, "%sHELLO", prefix);
     snprintf(a.ch_rtstats, sizeof a.ch_rtstats, "%sRTSTATS_%d", prefix, id);
 
+    if (check_only) {
+        return 0; /* --check-only: the command line is one this agent would run (dat-sil's check before a restart) */
+    }
     prctl(PR_SET_PDEATHSIG, SIGTERM); /* never outlive the launcher */
     signal(SIGTERM, on_signal);
     signal(SIGINT, on_signal);
