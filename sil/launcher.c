@@ -306,6 +306,10 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
                 close(fd);
             }
         }
+        /* none of dat-sil's own descriptors (its LCM sockets and pipes, opened
+         * without close-on-exec by liblcm) reach the child: every agent and
+         * QEMU behind a dat-pil-agent held them */
+        closefrom(3);
         execv(argv[0], argv);
         fprintf(stderr, "dat-sil: cannot run %s: %s\n", argv[0], strerror(errno));
         _exit(127);

@@ -289,6 +289,7 @@ static int start_qemu(const char *qemu_bin, double timeout_s)
             dup2(dn, STDIN_FILENO);
             dup2(dn, STDOUT_FILENO); /* -display none: it prints nothing there; stderr stays ours */
         }
+        closefrom(3); /* the bridge's sockets (and what it inherited) are not QEMU's */
         execvp(qemu_bin, (char *const *)argv);
         fprintf(stderr, "agent %d: cannot run %s: %s\n", g.id, qemu_bin, strerror(errno));
         _exit(127);
@@ -300,7 +301,18 @@ static int start_qemu(const char *qemu_bin, double timeout_s)
         if (r > 0) {
             g.uart = accept4(ls, NULL, NULL, SOCK_NONBLOCK | SOCK_CLOEXEC);
             if (g.uart >= 0) {
-                break;
+                /* An abstract name has no file permissions: any local process
+                 * can connect. Only the QEMU started here is UART0; another
+                 * peer is shut out (said) and the wait goes on. */
+                struct ucred cr;
+                socklen_t crl = sizeof cr;
+                if (getsockopt(g.uart, SOL_SOCKET, SO_PEERCRED, &cr, &crl) == 0 && cr.pid == g.qemu) {
+                    break;
+                }
+                fprintf(stderr, "agent %d: a process other than QEMU (pid %d) connected to UART0's socket @%s: shut "
+                                "out\n", g.id, crl == sizeof cr ? (int)cr.pid : -1, g.sock_path);
+                close(g.uart);
+                g.uart = -1;
             }
         }
         if (r < 0 && errno != EINTR) {
@@ -1039,6 +1051,9 @@ int main(int argc, char **argv)
     rc = 0;
     while (!g_signal && !g.stop && !g.fatal) {
         struct pollfd pf[2] = {{dtp_fd(&g.tp), POLLIN, 0}, {g.uart, (short)(POLLIN | (g.outq_len ? POLLOUT : 0)), 0}};
+        /* a message held back by --faults reorder goes before we block, as dat-agent's do (dtp_recv with a
+         * timeout): held until the bridge's next send, a COMMAND of the image waited for the plant's repeat */
+        dtp_release_reordered(&g.tp);
         int r = poll(pf, 2, image_waits() ? (int)(g.retransmit_s * 1000 + 0.5) : 20); /* retransmit_filter's period */
         if (r < 0 && errno != EINTR) {
             fprintf(stderr, "agent %d: poll: %s\n", g.id, strerror(errno));

@@ -96,7 +96,8 @@ typedef struct {
     long rejected;         /* commands/hellos the plant rejected */
     long rejected_why[PR_COUNT]; /* the same by reason */
     long retransmits;      /* SENSOR messages sent again */
-    double slowest_s;      /* lockstep: the longest step, wall s from its SENSORs out to its last COMMAND in */
+    double slowest_s;      /* lockstep: the longest step, wall s from its SENSORs out to its last COMMAND in
+                            * (or to the agent timeout that stopped the run) */
     long slowest_step;     /* its k (-1: no step completed) */
     double agent_timeout;  /* s: what a step may take (--agent-timeout) */
     int agent_error;       /* agent id that reported a core error, or -1 */
@@ -647,6 +648,10 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
             if (c->agent_error >= 0) {
                 break; /* the error is named (the caller), not the silence it caused */
             }
+            /* the step that stops the run is the slowest (wall_s > agent_timeout_s): the summary says
+             * so, not the slowest step that completed */
+            c->slowest_s = t - ts;
+            c->slowest_step = c->pl.step;
             /* an agent whose only commands of this step were non-finite is
              * not silent: it is named for that (as dat-batch does) */
             for (int i = 0; i < g_scn.n; ++i) {

@@ -916,6 +916,10 @@ def test_stopped_agent_is_named_by_the_plant(tmp_path):
     assert_agent_named_silent(err, out, victim, victim_pid)
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
+    # the step that timed out is the slowest (it said the slowest completed one, well under 1 s)
+    s = json.loads((out / "summary.json").read_text())
+    slow = s["slowest_step"]
+    assert slow["step"] == s["steps_done"] and slow["wall_s"] > slow["agent_timeout_s"] == 1, (slow, s["steps_done"])
 
 
 def assert_agent_named_silent(err: str, out: Path, victim: int, victim_pid: int, timeout: str = "1.0"):

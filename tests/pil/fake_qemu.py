@@ -56,7 +56,7 @@ if mode in ("wrong-hello", "hello-only"):
     from dat import hello_t
 
     h = hello_t()
-    h.run, h.pid, h.algorithm, h.dim, h.num_neighbors, h.arith = -1, 0, 1, 2, 2, "float"
+    h.run, h.pid, h.algorithm, h.dim, h.num_neighbors, h.arith = -1, 0, 1, 2, 2, os.environ.get("FAKE_QEMU_ARITH", "float")
     h.agent, h.neighbor = (3, [2, 4]) if mode == "wrong-hello" else (0, [1, 9])
     for _ in range(50 if mode == "wrong-hello" else 3000):
         s.sendall(frame(h.encode()))

@@ -44,6 +44,9 @@ WORK = Path(os.environ.get("DAT_PIL_WORK", BUILD / "pil-test"))
 TARGETS = os.environ.get("DAT_PIL_TARGETS", "cortex-m4f cortex-m3 cortex-m0").split()
 DURATION = float(os.environ.get("DAT_PIL_DURATION", "1"))
 ARITH = {"cortex-m4f": "float", "cortex-m3": "fixed", "cortex-m0": "fixed"}
+# the target of the refusal and error-path tests: one whose image make pil-test built
+# (PIL_TEST_TARGETS=cortex-m0 builds the M0's only)
+ONE = "cortex-m4f" if "cortex-m4f" in TARGETS else TARGETS[0]
 CASE1 = REPO / "sil" / "scenarios" / "paper-case1.scn"
 FAKE = Path(__file__).resolve().parent / "fake_qemu.py"
 
@@ -281,13 +284,15 @@ def test_the_configuration_accepted_is_main_c_s():
 ])
 def test_a_configuration_the_image_was_not_built_for_is_refused(opt, value, named):
     base = free_port_base()
-    res = run_bridge("float", "cortex-m4f", image("cortex-m4f"), base, **{opt: value})
+    res = run_bridge(ARITH[ONE], ONE, image(ONE), base, **{opt: value})
     assert res.returncode == 2, res.stderr
     assert named in res.stderr and "nothing started" in res.stderr, res.stderr
 
 
 @pytest.mark.parametrize("arith,target", [("double", "cortex-m4f"), ("float", "cortex-m3"), ("fixed", "cortex-m4f")])
 def test_another_arithmetic_than_the_image_s_is_refused(arith, target):
+    if target not in TARGETS:
+        pytest.skip(f"{target} is not in DAT_PIL_TARGETS")
     res = run_bridge(arith, target, image(target), free_port_base())
     assert res.returncode == 2, res.stderr
     assert f"the {target} image computes in {ARITH[target]}" in res.stderr, res.stderr
@@ -300,16 +305,16 @@ def test_another_arithmetic_than_the_image_s_is_refused(arith, target):
     (["--target", "cortex-m7"], "--target cortex-m7: expected cortex-m4f, cortex-m3 or cortex-m0"),
 ])
 def test_what_the_image_cannot_do_is_refused(extra, named):
-    res = run_bridge("float", "cortex-m4f", image("cortex-m4f"), free_port_base(), *extra)
+    res = run_bridge(ARITH[ONE], ONE, image(ONE), free_port_base(), *extra)
     assert res.returncode == 2, res.stderr
     assert named in res.stderr, res.stderr
 
 
 def test_a_missing_image_is_named():
-    res = run_bridge("float", "cortex-m4f", "/nonexistent/dat-firmware.elf", free_port_base())
+    res = run_bridge(ARITH[ONE], ONE, "/nonexistent/dat-firmware.elf", free_port_base())
     assert res.returncode == 2, res.stderr
     assert "--image /nonexistent/dat-firmware.elf: No such file or directory" in res.stderr, res.stderr
-    assert "make firmware TARGET=cortex-m4f" in res.stderr, res.stderr
+    assert f"make firmware TARGET={ONE}" in res.stderr, res.stderr
 
 
 # ---------------------------------------------------------------- QEMU error paths (stand-in)
@@ -318,7 +323,8 @@ def stand_in(tmp_path: Path, mode: str) -> tuple[Path, dict, Path]:
     """A qemu-system-arm stand-in (fake_qemu.py in MODE) for --qemu: its path, the environment
     that selects the mode, and the file it writes its pid to."""
     pidfile = tmp_path / "fake.pid"
-    env = dict(ENV, FAKE_QEMU_MODE=mode, FAKE_QEMU_PIDFILE=str(pidfile), FAKE_QEMU_GEN_PY=str(GEN_PY))
+    env = dict(ENV, FAKE_QEMU_MODE=mode, FAKE_QEMU_PIDFILE=str(pidfile), FAKE_QEMU_GEN_PY=str(GEN_PY),
+               FAKE_QEMU_ARITH=ARITH[ONE])
     fake = tmp_path / "qemu"
     fake.write_text(f"#!/bin/sh\nexec {sys.executable} {FAKE} \"$@\"\n")
     fake.chmod(0o755)
@@ -344,7 +350,7 @@ def test_a_dead_silent_or_wrong_qemu_is_named_and_stopped(tmp_path, mode, rc, na
     try:
         # a short silence timeout only where silence is the point: a stand-in held up on a
         # loaded machine must not be taken for a silent one in the other modes
-        res = run_bridge("float", "cortex-m4f", image("cortex-m4f"), free_port_base(), "--qemu", str(fake),
+        res = run_bridge(ARITH[ONE], ONE, image(ONE), free_port_base(), "--qemu", str(fake),
                          "--silence-timeout", "1" if mode == "silent" else "8", "--connect-timeout", "1.5",
                          env=env, timeout=20)
         took = time.monotonic() - t0
@@ -365,14 +371,15 @@ def test_a_bridge_killed_before_qemu_connects_leaves_no_file(tmp_path):
     tmpdir = tmp_path / "tmpdir"
     tmpdir.mkdir()
     env = dict(env, TMPDIR=str(tmpdir))
+    err = tmp_path / "stderr"
     try:
-        with reaped(subprocess.Popen([str(bridge("float")), "--target", "cortex-m4f", "--image",
-                                      str(image("cortex-m4f")), "--qemu", str(fake), "--connect-timeout", "30",
-                                      *agent_args(free_port_base())], stderr=subprocess.DEVNULL, env=env)) as proc:
+        with open(err, "w") as f, reaped(subprocess.Popen(
+                [str(bridge(ARITH[ONE])), "--target", ONE, "--image", str(image(ONE)), "--qemu", str(fake),
+                 "--connect-timeout", "30", *agent_args(free_port_base())], stderr=f, env=env)) as proc:
             t0 = time.monotonic()
             while not pidfile.exists() and time.monotonic() - t0 < 10:
                 time.sleep(0.05)
-            assert pidfile.exists(), "the stand-in did not start"
+            assert pidfile.exists(), f"the stand-in did not start: {err.read_text()}"
             name = f"@dat-pil-{proc.pid}-"
             assert any(name in line for line in Path("/proc/net/unix").read_text().splitlines()), \
                 "the bridge's socket is not in the abstract namespace"
@@ -382,6 +389,37 @@ def test_a_bridge_killed_before_qemu_connects_leaves_no_file(tmp_path):
         assert not any(name in line for line in Path("/proc/net/unix").read_text().splitlines())
         assert gone_within(int(pidfile.read_text()), 5), "the stand-in outlived the bridge (PR_SET_PDEATHSIG)"
     finally:
+        kill_stand_in(pidfile)
+
+
+def test_only_the_qemu_the_bridge_started_can_be_uart0(tmp_path):
+    """An abstract socket has no file permissions: any local process can connect to it. One that
+    connects before QEMU was taken for UART0 (QEMU then found the socket refused); the bridge
+    checks the peer (SO_PEERCRED) and shuts out every process but its QEMU. Here the stand-in
+    never connects: the interloper is shut out, named, and the bridge still waits for QEMU
+    (exit 1 after --connect-timeout, "did not connect UART0")."""
+    fake, env, pidfile = stand_in(tmp_path, "no-connect")
+    err = tmp_path / "stderr"
+    me = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        with open(err, "w") as f, reaped(subprocess.Popen(
+                [str(bridge(ARITH[ONE])), "--target", ONE, "--image", str(image(ONE)), "--qemu", str(fake),
+                 "--connect-timeout", "3", *agent_args(free_port_base())], stderr=f, env=env)) as proc:
+            name, t0 = None, time.monotonic()
+            while name is None and time.monotonic() - t0 < 10:
+                for line in Path("/proc/net/unix").read_text().splitlines():
+                    m = re.search(rf"@(dat-pil-{proc.pid}-[0-9a-f]+)$", line)
+                    name = m.group(1) if m else name
+                time.sleep(0.02)
+            assert name, f"no socket of the bridge: {err.read_text()}"
+            me.connect("\0" + name)
+            rc = proc.wait(timeout=20)
+        text = err.read_text()
+        assert rc == 1, text
+        assert f"a process other than QEMU (pid {os.getpid()}) connected to UART0's socket @{name}: shut out" in text, text
+        assert "did not connect UART0" in text and "under QEMU" not in text, text
+    finally:
+        me.close()
         kill_stand_in(pidfile)
 
 
@@ -405,7 +443,7 @@ def test_an_image_that_does_not_answer_or_read_is_named_and_stopped(tmp_path, mo
     base = free_port_base()
     err = tmp_path / "stderr"
     with open(err, "w") as f:
-        proc = subprocess.Popen([str(bridge("float")), "--target", "cortex-m4f", "--image", str(image("cortex-m4f")),
+        proc = subprocess.Popen([str(bridge(ARITH[ONE])), "--target", ONE, "--image", str(image(ONE)),
                                  "--qemu", str(fake), "--silence-timeout", "1.5" if mode == "hello-only" else "60",
                                  *agent_args(base)], stderr=f, env=env)
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -431,7 +469,7 @@ def test_an_image_that_does_not_answer_or_read_is_named_and_stopped(tmp_path, mo
 
 
 def test_a_qemu_that_cannot_be_run_is_named():
-    res = run_bridge("float", "cortex-m4f", image("cortex-m4f"), free_port_base(), "--qemu", "/nonexistent/qemu")
+    res = run_bridge(ARITH[ONE], ONE, image(ONE), free_port_base(), "--qemu", "/nonexistent/qemu")
     assert res.returncode == 1, res.stderr
     assert "cannot run /nonexistent/qemu" in res.stderr, res.stderr
     assert "exited with code 127 before it connected UART0" in res.stderr, res.stderr
@@ -490,7 +528,7 @@ def test_the_image_s_hello_reaches_the_plant_with_the_run_and_no_plant_ends_it(t
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
 def test_qemu_is_stopped_with_the_bridge(tmp_path, sig):
-    with reaped(start_bridge("cortex-m4f", free_port_base(), tmp_path / "stderr")) as proc:
+    with reaped(start_bridge(ONE, free_port_base(), tmp_path / "stderr")) as proc:
         q = wait_qemu_child(proc)
         time.sleep(0.3)
         proc.send_signal(sig)
