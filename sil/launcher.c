@@ -256,6 +256,8 @@ static void describe_status(int status, char *buf, size_t len)
     }
 }
 
+static int g_keep_fd = -1; /* the one descriptor above 2 a child inherits (the tap report pipe) */
+
 static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char *log_path)
 {
     if (g_nchild >= MAX_CHILDREN) { /* cannot happen with the sizes above: refused, never written past */
@@ -308,8 +310,16 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
         }
         /* none of dat-sil's own descriptors (its LCM sockets and pipes, opened
          * without close-on-exec by liblcm) reach the child: every agent and
-         * QEMU behind a dat-pil-agent held them */
-        closefrom(3);
+         * QEMU behind a dat-pil-agent held them. The one meant for the child
+         * stays: the --log-control report pipe's write end (g_keep_fd). */
+        if (g_keep_fd > 2) {
+            for (int fd = 3; fd < g_keep_fd; ++fd) {
+                close(fd);
+            }
+            closefrom(g_keep_fd + 1);
+        } else {
+            closefrom(3);
+        }
         execv(argv[0], argv);
         fprintf(stderr, "dat-sil: cannot run %s: %s\n", argv[0], strerror(errno));
         _exit(127);
@@ -1846,6 +1856,7 @@ int main(int argc, char **argv)
         char fds[16];
         snprintf(fds, sizeof fds, "%d", tap_report[1]);
         fcntl(tap_report[1], F_SETFD, 0); /* the write end is inherited */
+        g_keep_fd = tap_report[1];
         setenv(DTP_TAP_REPORT_ENV, fds, 1);
     }
     int failed = 0;

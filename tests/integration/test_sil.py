@@ -245,6 +245,37 @@ def test_killed_agent_fails_run_within_2s_naming_it(tmp_path):
     assert s["error"] == f"agent {victim} (pid {victim_pid}) was killed by signal 9 (Killed) during the run"
 
 
+def open_files(pid: int, lowest: int = 0) -> dict[int, str]:
+    """fd -> what it is (readlink of /proc/PID/fd/N: a path, pipe:[inode], socket:[inode])."""
+    out = {}
+    for e in Path(f"/proc/{pid}/fd").iterdir():
+        if int(e.name) >= lowest:
+            try:
+                out[int(e.name)] = os.readlink(e)
+            except OSError:
+                pass  # closed meanwhile
+    return out
+
+
+@pytest.mark.parametrize("extra", [(), ("--log-control",)])
+def test_children_inherit_none_of_the_launcher_s_descriptors(tmp_path, extra):
+    """Every agent, the plant and the loggers held dat-sil's LCM pipe and socket (liblcm opens
+    them without close-on-exec; so did QEMU behind a dat-pil-agent). Above 2 a child now has
+    only its own, and with --log-control the report pipe's write end, which it is meant to have."""
+    proc, out = start_long_run(tmp_path, extra=extra)
+    with reaped(proc):
+        mine = set(open_files(proc.pid, 3).values())
+        kids = child_pids(proc.pid)
+        assert len(kids) >= 5, kids
+        for k in kids:
+            env = dict(v.split("=", 1) for v in Path(f"/proc/{k}/environ").read_text().split("\0") if "=" in v)
+            meant = int(env["DAT_DTP_TAP_REPORT_FD"]) if extra and "DAT_DTP_TAP_REPORT_FD" in env else -1
+            shared = {fd: f for fd, f in open_files(k, 3).items() if f in mine and fd != meant}
+            assert not shared, (k, Path(f"/proc/{k}/comm").read_text().strip(), shared)
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=20)
+
+
 def test_every_child_dies_with_a_killed_launcher(tmp_path):
     """SIGKILL of dat-sil itself (nothing of it runs to clean up): every child (agents,
     plant, logger) has PR_SET_PDEATHSIG and dies with it (README)."""
