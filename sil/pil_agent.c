@@ -740,12 +740,45 @@ static void usage(FILE *f)
 
 /* a value differs from the image's: said, exit 2 */
 static const char *g_check_path; /* --check-scenario FILE */
+static scenario_t g_check_scn;   /* ... as loaded */
+
+/* The line of the --check-scenario file that set what the option `what`
+ * carries (0: a default, or no such key). */
+static int check_line(const char *what)
+{
+    static const struct {
+        const char *opt, *keys[3];
+    } map[] = {
+        {"--n", {"n"}}, {"--algorithm", {"algorithm"}}, {"--p", {"p"}},
+        {"--neighbors", {"graph", "edges", "neighbors"}}, {"--alpha", {"alpha"}}, {"--beta", {"beta"}},
+        {"--gamma", {"gamma"}}, {"--dt", {"dt"}}, {"--eps", {"boundary_eps"}}, {"--upsilon0", {"upsilon0"}},
+    };
+    int line = 0;
+    for (size_t i = 0; i < sizeof map / sizeof map[0]; ++i) {
+        if (strncmp(what, map[i].opt, strlen(map[i].opt)) == 0 &&
+            (what[strlen(map[i].opt)] == '\0' || what[strlen(map[i].opt)] == ' ')) {
+            for (int k = 0; k < 3 && map[i].keys[k]; ++k) {
+                const int l = scenario_key_line(&g_check_scn, map[i].keys[k]);
+                line = l > line ? l : line;
+            }
+        }
+    }
+    return line;
+}
 
 static int refuse(const char *what, const char *given, const char *image_has)
 {
-    fprintf(stderr, "%s%sagent %d: %s %s, but the image %s was built for %s (firmware/port/cortex-m/main.c, "
-                    "dat_cm_board.h); nothing started\n", g_check_path ? g_check_path : "", g_check_path ? ": " : "",
-            g.id, what, given, g.image, image_has);
+    char where[1200] = "";
+    if (g_check_path) {
+        const int line = check_line(what);
+        if (line > 0) {
+            snprintf(where, sizeof where, "%s:%d: ", g_check_path, line);
+        } else {
+            snprintf(where, sizeof where, "%s: ", g_check_path);
+        }
+    }
+    fprintf(stderr, "%sagent %d: %s %s, but the image %s was built for %s (firmware/port/cortex-m/main.c, "
+                    "dat_cm_board.h); nothing started\n", where, g.id, what, given, g.image, image_has);
     return 2;
 }
 
@@ -865,27 +898,26 @@ int main(int argc, char **argv)
         /* agent 0 of the scenario as dat-sil would start it (sil/launcher.c,
          * agent_argv: the same doubles), checked below and nothing started:
          * make pil runs this before dat-sil */
-        static scenario_t scn;
         char err[512];
-        if (scenario_load(g_check_path, &scn, err, sizeof err) != 0) {
+        if (scenario_load(g_check_path, &g_check_scn, err, sizeof err) != 0) {
             fprintf(stderr, "%s\n", err);
             return 2;
         }
         double x0[SCN_MAX_DIM], v0[SCN_MAX_DIM], r0[SCN_MAX_DIM], vr0[SCN_MAX_DIM], u0[SCN_MAX_DIM];
         g.id = DAT_CM_AGENT_ID;
-        scenario_initial(&scn, g.id, x0, v0, r0, vr0, u0);
-        n = scn.n;
-        alg = scn.algorithm;
-        p = scn.p;
-        nnb = scn.degree[g.id] < 64 ? scn.degree[g.id] : 64;
+        scenario_initial(&g_check_scn, g.id, x0, v0, r0, vr0, u0);
+        n = g_check_scn.n;
+        alg = g_check_scn.algorithm;
+        p = g_check_scn.p;
+        nnb = g_check_scn.degree[g.id] < 64 ? g_check_scn.degree[g.id] : 64;
         for (int j = 0; j < nnb; ++j) {
-            nb[j] = scn.neighbors[g.id][j];
+            nb[j] = g_check_scn.neighbors[g.id][j];
         }
-        alpha = scn.alpha;
-        beta = scn.beta;
-        gamma_ = scn.gamma;
-        dt = scn.dt;
-        eps = scn.boundary_eps;
+        alpha = g_check_scn.alpha;
+        beta = g_check_scn.beta;
+        gamma_ = g_check_scn.gamma;
+        dt = g_check_scn.dt;
+        eps = g_check_scn.boundary_eps;
         for (int k = 0; k < DAT_MAX_DIM && k < SCN_MAX_DIM; ++k) {
             ups0[k] = u0[k];
         }

@@ -543,13 +543,14 @@ def test_qemu_is_stopped_with_the_bridge(tmp_path, sig):
 
 @pytest.mark.parametrize("scenario,rc,said", [
     ("paper-case1.scn", 0, "paper-case1.scn: agent 0 is the configuration of the cortex-m0 image"),
-    ("paper-case2.scn", 2, "paper-case2.scn: agent 0: --algorithm 2, but the image"),
-    ("paper-case1-bl.scn", 2, "paper-case1-bl.scn: agent 0: --eps 0.070000000000000007, but the image"),
+    ("paper-case2.scn", 2, "paper-case2.scn:4: agent 0: --algorithm 2, but the image"),
+    ("paper-case1-bl.scn", 2, "paper-case1-bl.scn:24: agent 0: --eps 0.070000000000000007, but the image"),
 ])
 def test_check_scenario_says_whether_the_image_can_be_agent_0(scenario, rc, said):
     """make pil runs dat-pil-agent --check-scenario before dat-sil: a scenario the image cannot
     run was started (plant, logger, nine agents) and failed as "agent 0 died" (exit 1), and
-    the previous run's outputs were gone; now nothing starts (exit 2)."""
+    the previous run's outputs were gone; now nothing starts (exit 2). The refusal names the
+    file and the line of the key (file:line)."""
     res = subprocess.run([str(bridge("fixed")), "--target", "cortex-m0", "--image", str(image("cortex-m0")),
                           "--check-scenario", str(REPO / "sil" / "scenarios" / scenario)],
                          capture_output=True, text=True, timeout=20, env=ENV)
