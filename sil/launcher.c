@@ -1215,6 +1215,27 @@ static int wait_child_for(pid_t pid, double seconds, int stop_on_signal, int *st
     return 0;
 }
 
+/* Runs argv (argv[0] a path) as a short check of dat-sil's own: its stdout
+ * to /dev/null, its stderr (its reason) ours, waited for by wait_child_for.
+ * -1 if it could not be forked (errno), else wait_child_for's result. */
+static int run_check(char *const argv[], double seconds, int *st)
+{
+    pid_t pid = fork();
+    if (pid < 0) {
+        return -1;
+    }
+    if (pid == 0) {
+        int dn = open("/dev/null", O_WRONLY);
+        if (dn >= 0) {
+            dup2(dn, STDOUT_FILENO);
+        }
+        execv(argv[0], argv);
+        fprintf(stderr, "dat-sil: cannot run %s: %s\n", argv[0], strerror(errno));
+        _exit(127);
+    }
+    return wait_child_for(pid, seconds, 1, st);
+}
+
 /* May this process's children use SCHED_FIFO at prio?  A child tries it
  * (the launcher itself stays at normal priority); why: the reason if not. */
 static int fifo_permitted(int prio, char *why, size_t len)
@@ -1285,22 +1306,13 @@ static int check_with_bin_dir(const char *bin_dir, const char *scn_path, char *w
                 "build's arithmetic\n", bin_dir, strerror(errno));
         return 1;
     }
-    pid_t pid = fork();
-    if (pid < 0) {
+    char *const argv[] = {scn_bin, (char *)"--check", (char *)scn_path, NULL};
+    int st = 0;
+    const int waited = run_check(argv, BIN_DIR_CHECK_S, &st);
+    if (waited < 0) {
         snprintf(why, len, "cannot run %s: fork: %s", scn_bin, strerror(errno));
         return -1;
     }
-    if (pid == 0) {
-        int dn = open("/dev/null", O_WRONLY);
-        if (dn >= 0) {
-            dup2(dn, STDOUT_FILENO);
-        }
-        execl(scn_bin, scn_bin, "--check", scn_path, (char *)NULL);
-        fprintf(stderr, "dat-sil: cannot run %s: %s\n", scn_bin, strerror(errno));
-        _exit(127);
-    }
-    int st = 0;
-    const int waited = wait_child_for(pid, BIN_DIR_CHECK_S, 1, &st);
     if (waited == 2 || (waited == 0 && WIFEXITED(st) && WEXITSTATUS(st) == 0)) {
         return 0; /* accepted, or a signal, which main reports */
     }
@@ -1415,36 +1427,22 @@ static int stopped_before_start(void)
 static int check_restart_argv(argv_t *av, const char *agent_bin, int i, long step)
 {
     arg(av, "--check-only");
-    pid_t pid = fork();
-    if (pid < 0) {
+    int st = 0;
+    const int waited = run_check(av->v, 10.0, &st);
+    if (waited < 0) {
         fprintf(stderr, "dat-sil: --restart-agent %d@%ld: cannot check the restarted agent's command line: fork: %s; "
                         "nothing started\n", i, step, strerror(errno));
         return 2;
     }
-    if (pid == 0) {
-        int dn = open("/dev/null", O_RDWR);
-        if (dn >= 0) {
-            dup2(dn, STDIN_FILENO);
-            dup2(dn, STDOUT_FILENO); /* stderr stays ours: the agent's reason */
-        }
-        execv(agent_bin, av->v);
-        fprintf(stderr, "dat-sil: cannot run %s: %s\n", agent_bin, strerror(errno));
-        _exit(127);
+    if (waited == 2) {
+        return 0; /* a signal of the run's: main says it, nothing started */
     }
-    int st = 0;
-    const double t0 = sil_now();
-    pid_t r;
-    while ((r = waitpid(pid, &st, WNOHANG)) == 0 && sil_now() - t0 < 10.0) {
-        usleep(5000);
-    }
-    if (r == 0) {
-        kill(pid, SIGKILL);
-        waitpid(pid, &st, 0);
+    if (waited == 1) {
         fprintf(stderr, "dat-sil: --restart-agent %d@%ld: %s --check-only did not answer within 10 s; nothing started\n",
                 i, step, agent_bin);
         return 2;
     }
-    if (r < 0 || !WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+    if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
         char how[96];
         describe_status(st, how, sizeof how);
         fprintf(stderr, "dat-sil: --restart-agent %d@%ld: agent %d's program %s refuses the restarted agent's command "
@@ -1761,6 +1759,9 @@ int main(int argc, char **argv)
                    faults, -1, -1, 1);
         if (check_restart_argv(&cav, agent_bin, restart_agent, restart_step) != 0) {
             return 2;
+        }
+        if (stopped_before_start()) { /* during that check */
+            return 130;
         }
     }
     const int out_existed = access(out_dir, F_OK) == 0;

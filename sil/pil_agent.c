@@ -474,6 +474,13 @@ static void send_own_filter(unsigned mask)
     dtp_flush(&g.tp);
 }
 
+/* A COMMAND(k) of the image's (its frame's bytes) to the plant, as one attempt. */
+static void send_command(const void *p, size_t len, int64_t k)
+{
+    dtp_tag_t tag = {KIND_COMMAND, k, -1, g.command_attempt++};
+    dtp_send(&g.tp, DTP_PORT_PLANT(g.port_base), g.ch_command, p, len, &tag);
+}
+
 /* Whether FILTER (channel) of step k or a later one has been given to the
  * image already. */
 static int filter_seen(const char *channel, int64_t step)
@@ -572,8 +579,7 @@ static int answer_repeated_sensor(const void *data, size_t len, int64_t k)
     if (g.filter_step == k && g.own_filter_len) {
         send_own_filter(3u);
     }
-    dtp_tag_t tag = {KIND_COMMAND, k, -1, g.command_attempt++};
-    dtp_send(&g.tp, DTP_PORT_PLANT(g.port_base), g.ch_command, g.own_command, g.own_command_len, &tag);
+    send_command(g.own_command, g.own_command_len, k);
     g.sensor_replies++;
     return 1;
 }
@@ -589,7 +595,8 @@ static void on_lcm(const char *channel, const void *data, size_t len)
     const char *rest = channel + g.prefix_len;
     /* SENSOR, FILTER, EVENT: the step at byte 12 of each (after hash 8 and run 4) */
     const int64_t msg_step = len >= 20 ? (int64_t)be_u64((const uint8_t *)data + 12) : INT64_MIN;
-    if (strncmp(rest, "SENSOR_", 7) == 0) {
+    const int is_sensor = strncmp(rest, "SENSOR_", 7) == 0;
+    if (is_sensor) {
         if (len >= 20) {
             const int64_t k = msg_step;
             if (k == g.kill_at) {
@@ -637,7 +644,7 @@ static void on_lcm(const char *channel, const void *data, size_t len)
         return;
     }
     if (repeat_ok(channel, msg_step)) {
-        if (strncmp(rest, "SENSOR_", 7) == 0) {
+        if (is_sensor) {
             note_sensor(data, len, msg_step);
         }
         if (uart_send(data, len) != 0) {
@@ -718,8 +725,7 @@ static void on_frame(const uint8_t *p, uint16_t len)
                 g.own_command_len = len;
             }
         }
-        dtp_tag_t tag = {KIND_COMMAND, k, -1, g.command_attempt++};
-        dtp_send(&g.tp, DTP_PORT_PLANT(g.port_base), g.ch_command, p, len, &tag);
+        send_command(p, len, k);
     } else if (hash == __dat_hello_t_get_hash()) {
         on_image_hello(p, len);
     } else {

@@ -98,7 +98,7 @@ typedef struct {
     long retransmits;      /* SENSOR messages sent again */
     double slowest_s;      /* lockstep: the longest step, wall s from its SENSORs out to its last COMMAND in
                             * (or to the agent timeout that stopped the run) */
-    long slowest_step;     /* its k (-1: no step completed) */
+    long slowest_step;     /* its k (-1: none completed or timed out yet) */
     double agent_timeout;  /* s: what a step may take (--agent-timeout) */
     int agent_error;       /* agent id that reported a core error, or -1 */
     int agent_status;

@@ -609,17 +609,22 @@ def test_logger_drops_a_message_with_a_duplicated_and_a_lost_fragment(tmp_path):
     assert frags == [payload[::-1]], [len(f) for f in frags]
 
 
+def restart_with_agent_that(tmp_path, opt: str, action: str):
+    """dat-sil --restart-agent 1@300 with a --bin-dir dat-agent that runs the shell `action` when
+    its command line has opt, and the real dat-agent otherwise: (bin dir, out dir, result)."""
+    from sil_helpers import bin_dir_with
+    bindir = bin_dir_with(tmp_path, "dat-agent", f"#!/bin/sh\ncase \" $* \" in *' {opt} '*) {action};; esac\n"
+                                                 f"exec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    return bindir, out, run_sil(SMALL, out, "--restart-agent", "1@300", "--bin-dir", str(bindir))
+
+
 def test_a_restart_the_agent_program_refuses_starts_nothing(tmp_path):
     """--restart-agent I@K: the fresh agent's command line (--rejoin) is checked by the agent
     program (--check-only) before anything starts. A program that refuses --rejoin (as
     dat-pil-agent does: a fresh image cannot join a run under way) failed the run only when
     the restart came, at step K; now dat-sil says so at once, exit 2, and starts nothing."""
-    from sil_helpers import bin_dir_with
-    bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --rejoin '*) echo 'stand-in: cannot rejoin' >&2; exit 2;; "
-                          f"esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
-    out = tmp_path / "o"
-    res = run_sil(SMALL, out, "--restart-agent", "1@300", "--bin-dir", str(bindir))
+    bindir, out, res = restart_with_agent_that(tmp_path, "--rejoin", "echo 'stand-in: cannot rejoin' >&2; exit 2")
     assert res.returncode == 2, res.stderr
     assert "stand-in: cannot rejoin\n" in res.stderr, res.stderr
     assert re.search(r"dat-sil: --restart-agent 1@300: agent 1's program .*/dat-agent refuses the restarted agent's "
@@ -635,12 +640,7 @@ def test_an_exit_75_before_the_run_started_is_no_restart(tmp_path):
     that exits 75 at once, before the run started, is not that stop: the launcher
     said "restarting agent 1 with fresh state at step 300" and the run went on
     with the agent restarted at step 0. It is a failed agent, named with when."""
-    from sil_helpers import bin_dir_with
-    bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --exit-at-step '*) exit 75;; esac\n"
-                          f"exec {BIN / 'dat-agent'} \"$@\"\n")
-    out = tmp_path / "o"
-    res = run_sil(SMALL, out, "--restart-agent", "1@300", "--bin-dir", str(bindir))
+    _, out, res = restart_with_agent_that(tmp_path, "--exit-at-step", "exit 75")
     assert res.returncode == 1, res.stderr
     assert "restarting agent" not in res.stderr, res.stderr
     assert re.search(r"dat-sil: FAILED: agent 1 \(pid \d+\) exited with code 75 before the run started, while the "

@@ -85,12 +85,15 @@ def qemu_pid(stderr: str) -> int:
 
 # ---------------------------------------------------------------- closed loop
 
+def case1_lasting(seconds: float, path: Path) -> Path:
+    """paper case 1 with duration = seconds, written to path."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(re.sub(r"^duration\s*=.*$", f"duration  = {seconds:g}", CASE1.read_text(), flags=re.M))
+    return path
+
+
 def short_case1() -> Path:
-    WORK.mkdir(parents=True, exist_ok=True)
-    text = re.sub(r"^duration\s*=.*$", f"duration  = {DURATION:g}", CASE1.read_text(), flags=re.M)
-    p = WORK / "paper-case1-short.scn"
-    p.write_text(text)
-    return p
+    return case1_lasting(DURATION, WORK / "paper-case1-short.scn")
 
 
 def truth(log: Path) -> dict:
@@ -166,8 +169,8 @@ def test_closed_loop_with_lost_duplicated_and_reordered_messages_is_bit_identica
     CI run went over the plant's 1 s agent timeout (step 414); the bridge answers a repeated
     SENSOR of a finished step now (the test after this one)."""
     target, arith = "cortex-m0", "fixed"
-    scn = WORK / "paper-case1-faults.scn"  # 0.5 s: heavy loss makes each step slow; the stall was at step 429
-    scn.write_text(re.sub(r"^duration\s*=.*$", "duration  = 0.5", CASE1.read_text(), flags=re.M))
+    # 0.5 s: heavy loss makes each step slow; the stall was at step 429
+    scn = case1_lasting(0.5, WORK / "paper-case1-faults.scn")
     out = WORK / f"{target}-faults"
     res = subprocess.run([str(BUILD / f"host-{arith}" / "dat-sil"), str(scn), "--out", str(out),
                           "--bin-dir", str(WORK / f"bin-{target}"),
@@ -194,8 +197,7 @@ def test_an_image_stopped_mid_run_is_named_by_the_bridge(tmp_path):
     the bridge's --silence-timeout (5 s), so only dat-sil's "agent 0 went silent" named it, and
     neither QEMU nor the image was mentioned. The bridge now says, at the plant's abort, that
     the image had not answered its SENSOR, and QEMU's state; QEMU does not outlive the run."""
-    scn = tmp_path / "c1.scn"
-    scn.write_text(re.sub(r"^duration\s*=.*$", "duration = 60", CASE1.read_text(), flags=re.M))
+    scn = case1_lasting(60, tmp_path / "c1.scn")
     out = tmp_path / "o"
     proc = subprocess.Popen([str(BUILD / "host-fixed" / "dat-sil"), str(scn), "--out", str(out), "--progress", "0.2",
                              "--bin-dir", str(WORK / "bin-cortex-m0")],
@@ -698,19 +700,13 @@ def test_the_bridge_re_sends_the_image_s_filter_while_it_waits_and_answers_a_rep
         wire.close()
 
 
-def short_scenario(tmp_path: Path, seconds: float) -> Path:
-    scn = tmp_path / "case1-short.scn"
-    scn.write_text(re.sub(r"^duration\s*=.*$", f"duration  = {seconds}", CASE1.read_text(), flags=re.M))
-    return scn
-
-
 @pytest.mark.skipif("cortex-m0" not in TARGETS, reason="the M0 (the fastest under QEMU) is not in DAT_PIL_TARGETS")
 def test_the_image_s_agent_killed_mid_run_is_named_and_qemu_is_gone(tmp_path):
     """dat-sil --kill-agent 0@K with the image in the loop: the bridge SIGKILLs itself at
     SENSOR(K) (QEMU, its child, goes with it: PR_SET_PDEATHSIG); the run fails (exit 1) naming
     agent 0, before the end, and no QEMU is left."""
     out = tmp_path / "out"
-    res = subprocess.run([str(BUILD / "host-fixed" / "dat-sil"), str(short_scenario(tmp_path, 0.2)), "--out", str(out),
+    res = subprocess.run([str(BUILD / "host-fixed" / "dat-sil"), str(case1_lasting(0.2, tmp_path / "case1-short.scn")), "--out", str(out),
                           "--bin-dir", str(WORK / "bin-cortex-m0"), "--kill-agent", "0@40"],
                          capture_output=True, text=True, timeout=120, env=ENV)
     assert res.returncode == 1, res.stderr[-3000:]
@@ -728,7 +724,7 @@ def test_a_restart_of_the_image_s_agent_is_refused_before_anything_starts(tmp_pa
     when the restart came, with the run half done ("agent 0 exited with code 2"); dat-sil now
     asks the agent program first (--check-only) and starts nothing (exit 2, no output directory)."""
     out = tmp_path / "out"
-    res = subprocess.run([str(BUILD / "host-fixed" / "dat-sil"), str(short_scenario(tmp_path, 0.2)), "--out", str(out),
+    res = subprocess.run([str(BUILD / "host-fixed" / "dat-sil"), str(case1_lasting(0.2, tmp_path / "case1-short.scn")), "--out", str(out),
                           "--bin-dir", str(WORK / "bin-cortex-m0"), "--restart-agent", "0@40"],
                          capture_output=True, text=True, timeout=60, env=ENV)
     assert res.returncode == 2, res.stderr[-3000:]
