@@ -665,8 +665,16 @@ static void stop_workers(double grace)
             sleep_ms(5);
         }
     }
+    while (reap() >= 0) {
+        /* those that exited at the end of the grace are not named below */
+    }
     for (int k = 0; k < g_nchild; ++k) {
-        if (g_child[k].kind != KIND_LOGGER) {
+        if (g_child[k].kind != KIND_LOGGER && g_child[k].alive) {
+            /* a child that ignores or swallows SIGTERM (or hangs in its exit) is named: that is a defect
+             * of the child, not the run's result */
+            char name[96];
+            fprintf(stderr, "dat-sil: %s did not stop within %.1f s of SIGTERM: sent SIGKILL\n",
+                    child_name(&g_child[k], name, sizeof name), grace);
             signal_child(&g_child[k], SIGKILL);
         }
     }

@@ -1302,6 +1302,27 @@ def test_agent_that_does_not_stop_after_the_end_is_named_and_killed(tmp_path):
     assert res.returncode == 0, res.stderr
     assert "dat-sil: 1 agent(s) did not stop within 2 s of the end (2); killing them" in res.stderr, res.stderr
     assert time.monotonic() - t0 < 20
+    assert "of SIGTERM: sent SIGKILL" not in res.stderr, res.stderr  # the wrapper's sleep stops on SIGTERM
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
+def test_agent_that_ignores_sigterm_is_named_when_killed(tmp_path):
+    """An agent process that ignores SIGTERM (here a wrapper that, after agent 2
+    exits, sleeps with SIGTERM ignored) is killed with SIGKILL after the launcher's
+    grace, and named so: it was killed silently before."""
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) {BIN / 'dat-agent'} \"$@\"; trap '' TERM; "
+                          "exec sleep 120;; esac\n"
+                          f"exec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    t0 = time.monotonic()
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert "dat-sil: 1 agent(s) did not stop within 2 s of the end (2); killing them" in res.stderr, res.stderr
+    assert re.search(r"dat-sil: agent 2 \(pid \d+\) did not stop within 0\.5 s of SIGTERM: sent SIGKILL\n",
+                     res.stderr), res.stderr
+    assert res.stderr.count("of SIGTERM: sent SIGKILL") == 1, res.stderr
+    assert time.monotonic() - t0 < 20
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
 
@@ -1343,7 +1364,9 @@ def test_sigint_while_the_logger_starts_stops_at_once_and_starts_nothing_more(tm
 def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
     """SIGTERM to dat-sil at many short delays after its first line (its handlers are
     set), i.e. while it starts the logger, forks 100 agents and the plant, or the run
-    steps: every time it exits 130 within 0.6 s, leaves nothing running, and (but
+    steps: every time it exits 130 without a child that needed SIGKILL (dat-sil names
+    such a child) and within 0.9 s (the SIGKILL comes after a grace of 1 s; the bound
+    was 0.6 s, which a loaded machine once exceeded), leaves nothing running, and (but
     while the logger starts) a summary.json saying "interrupted". A signal that
     reached a child between fork() and the reset of dat-sil's handler was swallowed
     by it: that child ran on until SIGKILL after the 1 s grace (4 of these 30
@@ -1368,7 +1391,8 @@ def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
             elapsed = time.monotonic() - t0
             err = first + proc.stderr.read()
         assert proc.returncode == 130, err
-        if elapsed > 0.6:
+        assert "of SIGTERM: sent SIGKILL" not in err, err
+        if elapsed > 0.9:
             slow.append((delay, round(elapsed, 2)))
         assert processes_of_run(out) == []
         if "while starting the logger" in err:
@@ -1377,7 +1401,7 @@ def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
             continue
         s = json.loads((out / "summary.json").read_text())
         assert (s["status"], s["dat_achieved"]) == ("interrupted", False), s
-    assert not slow, f"(delay, seconds to exit) over 0.6 s: {slow}"
+    assert not slow, f"(delay, seconds to exit) over 0.9 s: {slow}"
     # and once the plant steps (its first progress line; the delays above may all
     # fall before that on a slow build, e.g. under ASan), the summary is the plant's
     out = tmp_path / "stepping"
@@ -1393,7 +1417,7 @@ def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
         proc.wait(timeout=20)
         elapsed = time.monotonic() - t0
         err = "".join(lines) + proc.stderr.read()
-    assert proc.returncode == 130 and elapsed < 0.6, (elapsed, err)
+    assert proc.returncode == 130 and elapsed < 0.9 and "of SIGTERM: sent SIGKILL" not in err, (elapsed, err)
     s = json.loads((out / "summary.json").read_text())
     assert (s["status"], "written_by" in s) == ("interrupted", False), s
 
