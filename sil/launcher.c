@@ -1589,6 +1589,14 @@ int main(int argc, char **argv)
             rt_prio_s = rt_default;
         }
         int p = atoi(rt_prio_s);
+        if (explicit_prio && p > 0 && !fifo_permitted(p, why, sizeof why)) {
+            /* asked for by name, so not quietly replaced by normal priority (whose timing
+             * the run would then report) */
+            fprintf(stderr, "dat-sil: --rt-priority %d: %s; nothing started (SCHED_FIFO needs CAP_SYS_NICE or an "
+                    "RLIMIT_RTPRIO of at least %d). --rt-priority 0 runs at normal priority; without --rt-priority "
+                    "dat-sil uses SCHED_FIFO %d where it is permitted\n", p, why, p, DEFAULT_RT_PRIO);
+            return 2;
+        }
         if (p > 0) {
             snprintf(rt_line, sizeof rt_line,
                      "dat-sil: real-time mode: agents and plant under SCHED_FIFO priority %d (%s; --rt-priority 0: normal priority)\n",
@@ -2007,6 +2015,15 @@ int main(int argc, char **argv)
                 sil_name_missing(ids, sizeof ids, stopped, g_scn.n);
                 fprintf(stderr, "dat-sil: %d agent(s) did not stop within 2 s of the end (%s); killing them\n",
                         alive_count(0), ids);
+                for (int j = 0; j < g_nchild; ++j) {
+                    const char st = g_child[j].alive && g_child[j].kind == KIND_AGENT ? proc_state(g_child[j].pid) : 0;
+                    if (state_stopped(st) || st == 'D') {
+                        /* why it missed the end (in real time the plant held its last command meanwhile) */
+                        char aname[64];
+                        fprintf(stderr, "dat-sil: %s is %s\n", child_name(&g_child[j], aname, sizeof aname),
+                                silent_state(st, "blocked in the kernel (state D)", ""));
+                    }
+                }
                 break;
             }
             sleep_ms(plant_done ? 5 : 2);

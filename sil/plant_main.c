@@ -84,6 +84,7 @@ typedef struct {
     int have_stats[SCN_MAX_AGENTS];
     int num_stats;
     dat_rtstats_t stats[SCN_MAX_AGENTS];
+    char rt_warning[400];              /* why the run did not keep real time ("" if it did) */
     plant_t pl;
     int joined[SCN_MAX_AGENTS];
     int num_joined;
@@ -102,6 +103,7 @@ typedef struct {
     double agent_timeout;  /* s: what a step may take (--agent-timeout) */
     int agent_error;       /* agent id that reported a core error, or -1 */
     int agent_status;
+    int64_t agent_error_step; /* the step of its COMMAND (in real time it can be before the plant's step) */
     int sensor_bad;        /* first agent whose sensor data are not finite, or -1 */
     long nonfinite_cmd_step[SCN_MAX_AGENTS]; /* step of its last non-finite COMMAND (-1: none) */
     char error[320];       /* why the run stopped, for summary.json ("" if it did not) */
@@ -113,6 +115,8 @@ typedef struct {
 } plant_ctx_t;
 
 static void on_signal(int sig) { g_signal = sig; }
+
+#define STATS_ON_SIGNAL_S 0.3 /* how long an interrupted run waits for the agents' statistics */
 
 static const char *const plant_reject_names[PR_COUNT] = {"decode", "run", "agent", "dim", "step", "nonfinite", "hello"};
 /* The agents' reasons, in the order of dat_rtstats_t.rejected (= dat_reject_names of
@@ -150,14 +154,17 @@ static void on_hello(plant_ctx_t *c, const void *data, size_t size)
     dat_hello_t_decode_cleanup(&h);
 }
 
-/* Agent i reported core error status in its COMMAND: of the step's (or, in
- * real time, the tick's) errors the lowest agent id is named, as dat-batch
- * names the first in agent order, not whichever arrived first. */
-static void note_agent_error(plant_ctx_t *c, int i, int32_t status)
+/* Agent i reported core error status in its COMMAND of step k: of the
+ * step's errors the lowest agent id is named, as dat-batch names the first in
+ * agent order, not whichever arrived first. In real time one tick can bring
+ * errors of different steps: the earliest step's is named (then the lowest
+ * id), with its own step. */
+static void note_agent_error(plant_ctx_t *c, int i, int32_t status, int64_t k)
 {
-    if (c->agent_error < 0 || i < c->agent_error) {
+    if (c->agent_error < 0 || k < c->agent_error_step || (k == c->agent_error_step && i < c->agent_error)) {
         c->agent_error = i;
         c->agent_status = status;
+        c->agent_error_step = k;
     }
 }
 
@@ -185,7 +192,7 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
         }
         if (m.status != 0 || !finite || m.step > c->pl.step) {
             if (m.status < 0) {
-                note_agent_error(c, i, m.status);
+                note_agent_error(c, i, m.status, m.step);
             } else {
                 plant_reject(c, !finite ? PR_NONFINITE : PR_STEP);
             }
@@ -218,7 +225,7 @@ static void on_command(plant_ctx_t *c, const void *data, size_t size)
     if (m.status != 0) {
         /* a core error: the agent's answer of this step (lockstep_step waits
          * for every agent's answer, then the lowest id is named) */
-        note_agent_error(c, i, m.status);
+        note_agent_error(c, i, m.status, m.step);
         if (!c->have_cmd[i]) {
             c->have_cmd[i] = 1;
             c->num_cmd++;
@@ -395,6 +402,35 @@ static void write_stretches(FILE *f, const int64_t by_stretch[DTP_STRETCH_BINS])
     fputc('}', f);
 }
 
+/* A real-time run that did not keep real time (the plant or the agents missed
+ * more than RT_MISSED_WARN of their periods, or more than that share of the
+ * agent-periods was integrated with a command of an older step) is a run whose
+ * figures are not those of the loop at dt: c->rt_warning says so (stderr and
+ * summary.json realtime.warning). */
+#define RT_MISSED_WARN 0.05
+static void realtime_check(plant_ctx_t *c)
+{
+    const long steps = c->plant_periods + c->plant_missed;
+    long long ap = 0, am = 0;
+    for (int i = 0; i < g_scn.n; ++i) {
+        if (c->have_stats[i]) {
+            ap += c->stats[i].periods;
+            am += c->stats[i].missed;
+        }
+    }
+    const double plant_rate = steps > 0 ? (double)c->plant_missed / (double)steps : 0;
+    const double agent_rate = ap + am > 0 ? (double)am / (double)(ap + am) : 0;
+    const double late_rate = steps > 0 ? (double)c->late_commands / ((double)steps * g_scn.n) : 0;
+    c->rt_warning[0] = '\0';
+    if (plant_rate > RT_MISSED_WARN || agent_rate > RT_MISSED_WARN || late_rate > RT_MISSED_WARN) {
+        snprintf(c->rt_warning, sizeof c->rt_warning,
+                 "the run did not keep real time at dt = %g s: the plant missed %.1f %% of its periods, the agents "
+                 "%.1f %% of theirs, and %.1f %% of the agent-periods were integrated with an older step's command "
+                 "(over %.0f %% is this warning); its figures are not those of the loop at that period",
+                 g_scn.dt, 100 * plant_rate, 100 * agent_rate, 100 * late_rate, 100 * RT_MISSED_WARN);
+    }
+}
+
 static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const char *status)
 {
     char path[1100];
@@ -457,12 +493,25 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
         double worst_p99 = 0, worst_max = 0;
         fprintf(f, ",\n  \"realtime\": {\n    \"policy\": \"%s\",\n    \"memory_locked\": %s,\n"
                    "    \"plant_periods\": %ld,\n    \"plant_missed\": %ld,\n"
-                   "    \"late_commands\": %ld,\n    \"sum_u_minus_sum_ar\": {\"max\": ",
+                   "    \"late_commands\": %ld,\n    \"sum_u_minus_sum_ar\": ",
                 c->policy, c->memory_locked ? "true" : "false", c->plant_periods, c->plant_missed, c->late_commands);
-        sil_json_double(f, c->sum_resid_max);
-        fputs(", \"rms\": ", f);
-        sil_json_double(f, c->sum_resid_n ? sqrt(c->sum_resid_sq / (double)(c->sum_resid_n * g_scn.p)) : 0);
-        fprintf(f, "},\n    \"agents_reporting\": %d,\n    \"agents\": [", c->num_stats);
+        if (g_scn.algorithm == 1 && c->sum_resid_n > 0) {
+            /* Algorithm 1's sum property (Theorem 3.3): Algorithm 2's control law has none, null */
+            fputs("{\"max\": ", f);
+            sil_json_double(f, c->sum_resid_max);
+            fputs(", \"rms\": ", f);
+            sil_json_double(f, sqrt(c->sum_resid_sq / (double)(c->sum_resid_n * g_scn.p)));
+            fputc('}', f);
+        } else {
+            fputs("null", f);
+        }
+        fputs(",\n    \"warning\": ", f);
+        if (c->rt_warning[0]) {
+            sil_json_string(f, c->rt_warning);
+        } else {
+            fputs("null", f);
+        }
+        fprintf(f, ",\n    \"agents_reporting\": %d,\n    \"agents\": [", c->num_stats);
         for (int i = 0; i < g_scn.n; ++i) {
             const dat_rtstats_t *m = &c->stats[i];
             if (!c->have_stats[i]) {
@@ -490,15 +539,21 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
                 by_stretch[k] += m->missed_by_stretch[k];
             }
         }
+        /* over the agents reporting; null if none did (not a perfect 0) */
         fputs("\n    ],\n    \"missed_rate\": ", f);
-        sil_json_double(f, periods + missed > 0 ? (double)missed / (double)(periods + missed) : 0);
-        fputs(",\n    \"missed_by_stretch\": ", f);
-        write_stretches(f, by_stretch);
-        fputs(",\n    \"worst_jitter_p99_us\": ", f);
-        sil_json_double(f, worst_p99);
-        fputs(",\n    \"worst_jitter_max_us\": ", f);
-        sil_json_double(f, worst_max);
-        fputs("\n  }", f);
+        if (c->num_stats == 0) {
+            fputs("null,\n    \"missed_by_stretch\": null,\n    \"worst_jitter_p99_us\": null,\n"
+                  "    \"worst_jitter_max_us\": null\n  }", f);
+        } else {
+            sil_json_double(f, periods + missed > 0 ? (double)missed / (double)(periods + missed) : 0);
+            fputs(",\n    \"missed_by_stretch\": ", f);
+            write_stretches(f, by_stretch);
+            fputs(",\n    \"worst_jitter_p99_us\": ", f);
+            sil_json_double(f, worst_p99);
+            fputs(",\n    \"worst_jitter_max_us\": ", f);
+            sil_json_double(f, worst_max);
+            fputs("\n  }", f);
+        }
     }
     if (c->silent_known) {
         /* the agents the plant found silent (status "agent silent"), machine-readable:
@@ -576,8 +631,9 @@ static void note_silent(plant_ctx_t *c, const int *heard, int at_join, double ti
 static int agent_error_stop(plant_ctx_t *c, const char **status)
 {
     /* dat-batch's words for the same error (sil/batch_main.c agent_error) */
-    return plant_stop(c, status, "agent error", "agent %d: step %ld (t = %.3f s): core error: %s", c->agent_error,
-                      c->pl.step, c->pl.t, dat_strerror((dat_err_t)c->agent_status));
+    return plant_stop(c, status, "agent error", "agent %d: step %lld (t = %.3f s): core error: %s", c->agent_error,
+                      (long long)c->agent_error_step, (double)c->agent_error_step * g_scn.dt,
+                      dat_strerror((dat_err_t)c->agent_status));
 }
 
 /* After the sensors of a step went out: if some agent's data were not finite
@@ -747,8 +803,6 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
         if (exp > left) {
             exp = left;
         }
-        c->plant_missed += (long)(exp - 1);
-        c->plant_periods++;
         c->silence_clock += (long)(exp < stall_cap ? exp : stall_cap);
         if (pump(c, 0) < 0) {
             *status = "transport error";
@@ -773,6 +827,10 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
             return plant_stop(c, status, "agent silent", "step %ld (t = %.3f s): no command from agent(s) %s for %.1f s",
                               c->pl.step, c->pl.t, miss, agent_timeout);
         }
+        /* counted once it is integrated (a tick that stops the run is not: plant_periods +
+         * plant_missed = the steps integrated) */
+        c->plant_missed += (long)(exp - 1);
+        c->plant_periods++;
         /* wall time: every period that has elapsed is integrated (missed ones
          * with the commands held), the sensors go out once, for the last */
         for (uint64_t e = 0; e < exp; ++e) {
@@ -1065,7 +1123,9 @@ int main(int argc, char **argv)
     if (c.realtime || rc == 0) {
         /* the agents answer "end" with their statistics (a failed lockstep run does not wait) */
         double te = sil_now(), last_ev = te;
-        while (c.num_stats < g_scn.n && sil_now() - te < 2.0 && !g_signal) {
+        /* interrupted (or a signal while waiting): 0.3 s at most, for what the agents stopped
+         * by the same signal send (a real-time agent sends its statistics then too) */
+        while (c.num_stats < g_scn.n && sil_now() - te < (g_signal ? STATS_ON_SIGNAL_S : 2.0)) {
             pump(&c, 20);
             if (c.num_stats < g_scn.n && sil_now() - last_ev > 0.1) {
                 publish_event(&c, rc ? "abort" : "end", status);
@@ -1074,6 +1134,12 @@ int main(int argc, char **argv)
         }
         if (c.num_stats < g_scn.n && rc == 0) {
             fprintf(stderr, "plant: only %d of %d agents reported their end-of-run statistics\n", c.num_stats, g_scn.n);
+        }
+    }
+    if (c.realtime) {
+        realtime_check(&c);
+        if (c.rt_warning[0]) {
+            fprintf(stderr, "plant: warning: %s\n", c.rt_warning);
         }
     }
     if (write_summary(&c, out_dir, wall, status) != 0 && rc == 0) {

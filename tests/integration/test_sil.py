@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from sil_helpers import bin_dir_with, child_pids, on_full_tmpfs, reaped
+from sil_helpers import bin_dir_with, child_pids, on_full_tmpfs, reaped, scenario_with
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
@@ -997,6 +997,85 @@ def test_stopped_agent_is_named_in_realtime_mode(tmp_path):
     assert 0.9 < elapsed < 5, f"took {elapsed:.2f} s"
     assert re.search(rf"plant: step \d+ \(t = [\d.]+ s\): no command from agent\(s\) {victim} for 1\.0 s", err), err
     assert_agent_named_silent(err, out, victim, victim_pid)
+    assert processes_of_run(out) == []
+
+
+def test_interrupted_realtime_run_keeps_the_agents_statistics(tmp_path):
+    """SIGTERM to dat-sil during a real-time run: exit 130, and summary.json has
+    every agent's real-time statistics so far (an agent stopped by the signal sends
+    them; the interrupted plant waits up to 0.3 s for them). Before, every agent's
+    entry was null, and missed_rate and the worst jitter said a perfect 0."""
+    proc, out = start_long_run(tmp_path, extra=("--realtime", "--rt-priority", "0"))
+    with reaped(proc):
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    s = json.loads((out / "summary.json").read_text())
+    rt = s["realtime"]
+    assert s["status"] == "interrupted" and rt["agents_reporting"] == s["n"], (rt, err)
+    assert all(a is not None and a["periods"] > 0 for a in rt["agents"]), rt["agents"]
+    assert 0 <= rt["missed_rate"] <= 1 and rt["worst_jitter_max_us"] >= rt["worst_jitter_p99_us"] > 0, rt
+    # the ticks counted are the steps integrated
+    assert rt["plant_periods"] + rt["plant_missed"] == s["steps_done"] > 0, (rt, s["steps_done"])
+    assert "of SIGTERM: sent SIGKILL" not in err, err
+    assert processes_of_run(out) == []
+
+
+def test_realtime_summary_without_any_agents_statistics_says_null_not_0(tmp_path):
+    """Every agent killed (SIGKILL: none can send its statistics): the run fails
+    naming a dead agent, and the plant's summary.json has no agent's statistics:
+    missed_rate, missed_by_stretch and the worst jitter are null (they were 0, a
+    perfect figure nobody measured)."""
+    proc, out = start_long_run(tmp_path, extra=("--realtime", "--rt-priority", "0"))
+    with reaped(proc):
+        for pid in agent_pids(proc.pid):
+            os.kill(pid, signal.SIGKILL)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 1, err
+    assert re.search(r"dat-sil: FAILED: agent \d \(pid \d+\) was killed by signal 9", err), err
+    s = json.loads((out / "summary.json").read_text())
+    rt = s["realtime"]
+    assert rt["agents_reporting"] == 0 and rt["agents"] == [None] * s["n"], rt
+    assert (rt["missed_rate"], rt["missed_by_stretch"], rt["worst_jitter_p99_us"], rt["worst_jitter_max_us"]) == \
+        (None, None, None, None), rt
+    assert processes_of_run(out) == []
+
+
+def test_realtime_core_error_is_named_with_the_agents_own_step(tmp_path):
+    """An unstable real-time run (beta = 1e7 at dt = 0.1 ms: every agent's state
+    outgrows the arithmetic; at 10 kHz commands often come a tick late): the plant
+    names an agent's core error with the step of that agent's COMMAND, the step the
+    agent itself names, not the plant's own step at the tick when the error came (it
+    named the plant's: 1 of 3 runs failed this test)."""
+    scn = scenario_with(tmp_path, "unstable", dt="0.0001", beta="1e7", duration="5")
+    out = tmp_path / "o"
+    res = run_sil(scn, out, "--realtime", "--rt-priority", "0", timeout=60)
+    assert res.returncode == 1, res.stderr
+    m = re.search(r"dat-sil: FAILED: .*agent (\d+): step (\d+) \(t = ([\d.]+) s\): core error", res.stderr)
+    assert m, res.stderr
+    agent, step, t = int(m.group(1)), int(m.group(2)), float(m.group(3))
+    assert abs(t - step * 0.0001) < 5e-4  # printed to 3 decimals
+    own = [int(k) for k in re.findall(rf"(?m)^agent {agent}: step (\d+): core error", res.stderr)]
+    assert own == [step], (own, res.stderr)
+    assert json.loads((out / "summary.json").read_text())["status"] == "agent error"
+
+
+def test_agent_stopped_at_the_end_of_a_realtime_run_is_named(tmp_path):
+    """An agent stopped (SIGSTOP) during a real-time run whose agent timeout is
+    longer than what is left of it: the plant holds its last command to the end
+    (the run is ok), and dat-sil names the agent that did not stop at the end with
+    its state, then SIGKILLs it and says so (before: only "did not stop within 2 s of
+    the end (1)")."""
+    proc, out = start_long_run(tmp_path, duration="3", extra=("--realtime", "--rt-priority", "0",
+                                                               "--agent-timeout", "10"))
+    victim_pid = next(p for p, a in agent_pids(proc.pid).items() if a == 1)
+    err, _ = stop_and_wait(proc, victim_pid, 40)
+    assert proc.returncode == 0, err
+    assert "dat-sil: 1 agent(s) did not stop within 2 s of the end (1); killing them" in err, err
+    assert f"dat-sil: agent 1 (pid {victim_pid}) is stopped (SIGSTOP or a debugger)\n" in err, err
+    assert f"dat-sil: agent 1 (pid {victim_pid}) did not stop within 0.5 s of SIGTERM: sent SIGKILL" in err, err
+    assert "plant: only 2 of 3 agents reported their end-of-run statistics" in err, err
     assert processes_of_run(out) == []
 
 

@@ -9,6 +9,7 @@ import csv
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import time
@@ -483,7 +484,9 @@ def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
         want = "SCHED_OTHER"
         assert "normal priority (SCHED_OTHER; --rt-priority 0)" in notice[0], notice[0]
     else:
-        want = "SCHED_FIFO 5" if fifo else "SCHED_OTHER"  # not permitted: the plant says so and runs without
+        if not fifo:  # asked for by name and not permitted: refused (test_explicit_rt_priority_not_permitted...)
+            pytest.skip("SCHED_FIFO is not permitted here")
+        want = "SCHED_FIFO 5"
         assert "SCHED_FIFO priority 5 (--rt-priority" in notice[0], notice[0]
     assert rt["policy"] == want, (rt["policy"], res.stderr)
     assert isinstance(rt["memory_locked"], bool)
@@ -492,6 +495,8 @@ def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
     assert rt["plant_periods"] + rt["plant_missed"] == s["steps"]
     assert s["wall_s"] >= 0.95 * s["duration"]
     assert rt["sum_u_minus_sum_ar"]["max"] >= rt["sum_u_minus_sum_ar"]["rms"] >= 0
+    # null, or why the run did not keep real time (test_a_realtime_run_that_cannot_keep_up_says_so)
+    assert rt["warning"] is None or rt["warning"].startswith("the run did not keep real time"), rt["warning"]
     for a in rt["agents"]:
         # each agent ran its task from its own clock for about the run's length
         assert a["periods"] + a["missed"] > 0.5 * s["steps"]
@@ -509,6 +514,52 @@ def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
     chans = {ev.channel for ev in lcm.EventLog(str(out / "log.lcm"), "r")}
     assert len([c for c in chans if re.search(r"_RTSTATS_\d$", c)]) == 3
     export(out)
+
+
+def test_explicit_rt_priority_not_permitted_is_refused_before_anything_starts(tmp_path):
+    """--rt-priority P > 0 where SCHED_FIFO is not permitted (here: without
+    CAP_SYS_NICE, setpriv): refused, exit 2, nothing started and no output
+    directory, instead of a notice line claiming SCHED_FIFO P and a run at normal
+    priority (every agent then said "running without")."""
+    setpriv = shutil.which("setpriv")
+    if fifo_permitted():
+        if os.geteuid() != 0 or not setpriv:
+            pytest.skip("SCHED_FIFO is permitted and cannot be taken away here (needs root and setpriv)")
+        cmd = [setpriv, "--bounding-set", "-sys_nice", "--inh-caps", "-sys_nice"]
+    else:
+        cmd = []
+    out = tmp_path / "rt"
+    res = subprocess.run(cmd + [str(BIN / "dat-sil"), str(SMALL), "--out", str(out), "--progress", "0",
+                                "--realtime", "--rt-priority", "20"],
+                         capture_output=True, text=True, env=ENV, timeout=60)
+    if cmd and "Operation not permitted" in res.stderr and "setpriv" in res.stderr:
+        pytest.skip(f"setpriv cannot drop CAP_SYS_NICE here: {res.stderr.strip()}")
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.startswith("dat-sil: --rt-priority 20: SCHED_FIFO is not permitted here; nothing started "
+                                 "(SCHED_FIFO needs CAP_SYS_NICE or an RLIMIT_RTPRIO of at least 20)"), res.stderr
+    assert len(res.stderr.splitlines()) == 1, res.stderr
+    assert not out.exists()
+
+
+def test_a_realtime_run_that_cannot_keep_up_says_so(tmp_path):
+    """A real-time run at dt = 10 µs (100 kHz: no host keeps that with its agents
+    as processes over UDP) completes, and the plant warns that it did not keep real
+    time, with the missed and late shares, on stderr and in summary.json
+    realtime.warning (it said nothing: ok and exit 0 with most periods missed)."""
+    scn = scenario_with(tmp_path, "fast", dt="0.00001", duration="0.2", error_window="0.1")
+    out = tmp_path / "rt"
+    res = run_sil(scn, out, "--realtime", "--rt-priority", "0")
+    assert res.returncode == 0, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    rt = s["realtime"]
+    assert s["status"] == "ok" and rt["warning"], rt
+    assert rt["plant_missed"] > 0.05 * s["steps"] or rt["missed_rate"] > 0.05 or \
+        rt["late_commands"] > 0.05 * s["steps"] * s["n"], rt
+    m = re.search(r"(?m)^plant: warning: (the run did not keep real time at dt = 1e-05 s: the plant missed "
+                  r"[\d.]+ % of its periods, the agents [\d.]+ % of theirs, and [\d.]+ % of the agent-periods "
+                  r"were integrated with an older step's command \(over 5 % is this warning\); its figures are not "
+                  r"those of the loop at that period)$", res.stderr)
+    assert m and m.group(1) == rt["warning"], (res.stderr, rt["warning"])
 
 
 def test_logger_reassembles_fragmented_messages(tmp_path):

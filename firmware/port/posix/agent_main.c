@@ -1027,8 +1027,10 @@ int main(int argc, char **argv)
             break;
         }
     }
-    if (a.stop) {
-        /* the end of the run: statistics (real-time figures, rejections by reason) for the summary */
+    if (a.stop || (a.realtime && g_signal && a.state != ST_JOINING)) {
+        /* the end of the run: statistics (real-time figures, rejections by reason) for the summary;
+         * in real time also when stopped by a signal (an interrupted run: the plant, stopped by the
+         * same signal, waits a little for them, so that what was measured so far is not lost) */
         rt_send_stats(&a);
     }
     if (a.fatal) {
