@@ -998,6 +998,9 @@ def test_stopped_agent_is_named_in_realtime_mode(tmp_path):
     assert re.search(rf"plant: step \d+ \(t = [\d.]+ s\): no command from agent\(s\) {victim} for 1\.0 s", err), err
     assert_agent_named_silent(err, out, victim, victim_pid)
     assert processes_of_run(out) == []
+    # the tick that found the silence integrated nothing and is not counted (it was: the sum was steps_done + 1)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["realtime"]["plant_periods"] + s["realtime"]["plant_missed"] == s["steps_done"], (s["realtime"], s)
 
 
 def test_interrupted_realtime_run_keeps_the_agents_statistics(tmp_path):
