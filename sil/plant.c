@@ -20,6 +20,7 @@ void plant_init(plant_t *pl, const scenario_t *scn, plant_agent_t *agents)
     double window = scn->error_window < scn->duration ? scn->error_window : scn->duration;
     pl->window_first = scn->steps - (long)floor(window / scn->dt + 1e-6);
     pl->errs_step = -1;
+    pl->measured_step = -1;
     for (int i = 0; i < scn->n; ++i) {
         plant_agent_t *a = &agents[i];
         double ups0[SCN_MAX_DIM];
@@ -106,6 +107,7 @@ static inline __attribute__((always_inline)) void measure_p(plant_t *pl, const i
         pl->nonfinite = 1;
     }
     pl->max_sum_drift = max_acc(pl->max_sum_drift, drift);
+    pl->measured_step = pl->step;
     /* Below the bound, |x_i| and |avg r| are <= about 2^1020 (abs_sum is at
      * least each of its terms and about their sum), so x_i - avg r cannot
      * overflow: every error is finite and only the window needs them. */

@@ -64,6 +64,7 @@ typedef struct {
     /* the errors of the last plant_measure() (plant_final_errors() has them) */
     double final_pos_err, final_vel_err;
     long errs_step;            /* the step final_*_err are of (-1: none yet) */
+    long measured_step;        /* the step of the last plant_measure() (-1: none yet: avg r unknown) */
     double avg_r[SCN_MAX_DIM], avg_vr[SCN_MAX_DIM]; /* avg r, avg v^r at the last plant_measure() */
     int nonfinite;             /* a NaN/Inf state was seen */
     long window_first;         /* the first step k of the final window */

@@ -986,6 +986,7 @@ int main(int argc, char **argv)
     if (join_timeout < 0) {
         join_timeout = 10.0 + 0.05 * g_scn.n;
     }
+    const pid_t parent = getppid(); /* the launcher: PR_SET_PDEATHSIG's SIGTERM comes when it is gone */
     prctl(PR_SET_PDEATHSIG, SIGTERM);
     signal(SIGTERM, on_signal);
     signal(SIGINT, on_signal);
@@ -1141,6 +1142,12 @@ int main(int argc, char **argv)
         if (c.rt_warning[0]) {
             fprintf(stderr, "plant: warning: %s\n", c.rt_warning);
         }
+    }
+    if (rc == 130 && !c.error[0] && g_signal) {
+        /* dat-sil replaces this with its own reason when it is there to; if it is not (killed), the
+         * summary still says why */
+        snprintf(c.error, sizeof c.error, "the plant got signal %d (%s)%s", (int)g_signal, strsignal((int)g_signal),
+                 getppid() != parent ? "; its parent process (the launcher) is gone, so the run was stopped" : "");
     }
     if (write_summary(&c, out_dir, wall, status) != 0 && rc == 0) {
         rc = 1;

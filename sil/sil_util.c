@@ -150,7 +150,8 @@ void sil_name_missing(char *buf, size_t len, const int *have, int n)
  * what make sil and make batch derive from the log (dat-export, dat-plot) */
 static const char *const run_outputs[] = {".log-bus.lcm", ".log-control.lcm", "summary.json", "summary.json.tmp",
                                           "trajectory.csv", "positions.png", "velocities.png", "tracking_error.png",
-                                          "filter.png", "control.png", NULL};
+                                          "filter.png", "control.png", "positions.pdf", "velocities.pdf",
+                                          "tracking_error.pdf", "filter.pdf", "control.pdf", NULL}; /* dat-plot [--pdf] */
 
 /* DAT_OUT_LOCK_FD=N: descriptor N is open on dir and its caller (make sil's
  * recipe) holds the directory's lock through it, for the run and for what it

@@ -82,18 +82,22 @@ void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, int r
     }
     num(f, "error_window_s", window);
     /* a run that stopped before its final window has no errors over it: null,
-     * not the 0 the maxima start from (which would read as perfect tracking) */
-    const int in_window = pl->step >= pl->window_first;
+     * not the 0 the maxima start from (which would read as perfect tracking);
+     * so has one whose window is the whole run but that never measured a step
+     * (an agent never joined, a signal during the join) */
+    const int in_window = pl->step >= pl->window_first && pl->errs_step >= pl->window_first;
     num(f, "max_pos_err", in_window ? pl->max_pos_err : (double)NAN);
     num(f, "max_vel_err", in_window ? pl->max_vel_err : (double)NAN);
     /* how much of the window they are over: less than error_window_s for a run
      * that stopped inside its window (its maxima are then over a part of it) */
     num(f, "error_window_done_s", in_window ? (double)(pl->step - pl->window_first) * scn->dt : (double)NAN);
-    double final_pos_err, final_vel_err;
-    plant_final_errors(pl, &final_pos_err, &final_vel_err);
+    double final_pos_err = (double)NAN, final_vel_err = (double)NAN; /* null: never measured (avg r unknown) */
+    if (pl->measured_step >= 0) {
+        plant_final_errors(pl, &final_pos_err, &final_vel_err);
+    }
     num(f, "final_pos_err", final_pos_err);
     num(f, "final_vel_err", final_vel_err);
-    num(f, "max_sum_drift", pl->max_sum_drift);
+    num(f, "max_sum_drift", pl->measured_step >= 0 ? pl->max_sum_drift : (double)NAN);
     num(f, "pos_tol", scn->pos_tol);
     num(f, "vel_tol", scn->vel_tol);
     fprintf(f, ",\n  \"dat_achieved\": %s,\n", achieved ? "true" : "false");

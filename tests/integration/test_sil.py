@@ -296,6 +296,11 @@ def test_every_child_dies_with_a_killed_launcher(tmp_path):
         time.sleep(0.05)
     assert not [names[k] for k in kids if alive(k)], "left running after the launcher was killed"
     assert processes_of_run(out) == []
+    # the plant's summary says why it stopped (dat-sil, which gives the reason otherwise, was gone:
+    # the summary had "interrupted" and no error)
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["error"]) == ("interrupted", "the plant got signal 15 (Terminated); its parent process "
+                                                        "(the launcher) is gone, so the run was stopped"), s
 
 
 def test_agent_that_never_joins_is_named_after_the_join_timeout(tmp_path):
@@ -482,6 +487,27 @@ def test_a_run_stopped_before_every_agent_joined_logs_no_start(tmp_path):
     assert "start" not in kinds and kinds.count("abort") == 2, kinds
     s = json.loads((out / "summary.json").read_text())
     assert (s["status"], s["steps_done"]) == ("agent died", 0), s
+
+
+def test_a_run_that_never_stepped_has_no_errors_even_when_its_window_is_the_whole_run(tmp_path):
+    """error_window = duration (the window starts at step 0) and an agent that
+    never joins: the plant, stopped in its join, measured nothing, so its
+    summary has null errors (n/a in the result line), not max_pos_err = 0 (read
+    as perfect tracking) and final errors against an avg r it never computed."""
+    scn = scenario_with(tmp_path, "whole-window", error_window="1")
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --id 0 '*) sleep 1; exit 1;; esac\n"
+                          f"exec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    res = run_sil(scn, out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 1, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert "written_by" not in s and s["steps_done"] == 0 and s["error_window_s"] == 1, s
+    assert [s[k] for k in ("max_pos_err", "max_vel_err", "error_window_done_s", "final_pos_err", "final_vel_err",
+                      "max_sum_drift")] == [None] * 6, s
+    line = subprocess.run([str(VENV_BIN / "dat-summary"), str(out)], capture_output=True, text=True, env=ENV,
+                          timeout=60).stdout
+    assert "max_pos_err=n/a max_vel_err=n/a" in line, line
 
 
 def test_what_a_wrapper_started_is_stopped_with_it(tmp_path):
@@ -1263,10 +1289,12 @@ def test_a_lock_held_by_the_caller_is_passed_down(tmp_path):
 
 def test_a_run_removes_the_previous_runs_csv_and_figures(tmp_path):
     """dat-sil run by hand into a directory that held a make sil run: the earlier
-    trajectory.csv and figures (made from the earlier log) go with it."""
+    trajectory.csv and figures (made from the earlier log), dat-plot's PNGs and its
+    --pdf PDFs (these stayed until 2026-12-24), go with it."""
+    from dat_tools.plot import FIGURES
     out = tmp_path / "o"
     out.mkdir()
-    old = ["trajectory.csv", "positions.png", "velocities.png", "tracking_error.png", "filter.png", "control.png"]
+    old = ["trajectory.csv"] + [f"{name}.{ext}" for name in FIGURES for ext in ("png", "pdf")]
     for name in old + ["notes.txt"]:
         (out / name).write_text("earlier\n")
     res = run_sil(SCN / "good" / "small-alg1.scn", out, timeout=60)
