@@ -1143,11 +1143,11 @@ int main(int argc, char **argv)
             fprintf(stderr, "plant: warning: %s\n", c.rt_warning);
         }
     }
-    if (rc == 130 && !c.error[0] && g_signal) {
-        /* dat-sil replaces this with its own reason when it is there to; if it is not (killed), the
-         * summary still says why */
-        snprintf(c.error, sizeof c.error, "the plant got signal %d (%s)%s", (int)g_signal, strsignal((int)g_signal),
-                 getppid() != parent ? "; its parent process (the launcher) is gone, so the run was stopped" : "");
+    if (rc == 130 && !c.error[0] && g_signal && getppid() != parent) {
+        /* a live dat-sil writes its own reason into the summary (and takes an error of the
+         * plant's for the reason); a launcher that is gone (killed) cannot, so the plant says why */
+        snprintf(c.error, sizeof c.error, "the plant got signal %d (%s); its parent process (the launcher) is gone, "
+                 "so the run was stopped", (int)g_signal, strsignal((int)g_signal));
     }
     if (write_summary(&c, out_dir, wall, status) != 0 && rc == 0) {
         rc = 1;

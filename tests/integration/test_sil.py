@@ -1400,38 +1400,24 @@ def test_logger_that_fails_when_stopped_fails_the_run(tmp_path):
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
 
-def test_agent_that_does_not_stop_after_the_end_is_named_and_killed(tmp_path):
+@pytest.mark.parametrize("ignores_term", [False, True], ids=["stops-on-sigterm", "ignores-sigterm"])
+def test_agent_that_does_not_stop_after_the_end_is_named_and_killed(tmp_path, ignores_term):
     """An agent process still alive 2 s after the plant's end (here a wrapper that
-    sleeps after agent 2 exits) is named and killed; the run completed, so it is ok."""
+    sleeps after agent 2 exits) is named and killed; the run completed, so it is ok.
+    One that ignores SIGTERM too (the wrapper's sleep with SIGTERM ignored) gets
+    SIGKILL after the launcher's grace and is named so (it was killed silently)."""
+    trap = "trap '' TERM; " if ignores_term else ""
     bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) {BIN / 'dat-agent'} \"$@\"; exec sleep 120;; esac\n"
-                          f"exec {BIN / 'dat-agent'} \"$@\"\n")
+                          f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) {BIN / 'dat-agent'} \"$@\"; {trap}exec sleep 120;; "
+                          f"esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
     out = tmp_path / "o"
     t0 = time.monotonic()
     res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
     assert res.returncode == 0, res.stderr
     assert "dat-sil: 1 agent(s) did not stop within 2 s of the end (2); killing them" in res.stderr, res.stderr
-    assert time.monotonic() - t0 < 20
-    assert "of SIGTERM: sent SIGKILL" not in res.stderr, res.stderr  # the wrapper's sleep stops on SIGTERM
-    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
-
-
-def test_agent_that_ignores_sigterm_is_named_when_killed(tmp_path):
-    """An agent process that ignores SIGTERM (here a wrapper that, after agent 2
-    exits, sleeps with SIGTERM ignored) is killed with SIGKILL after the launcher's
-    grace, and named so: it was killed silently before."""
-    bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) {BIN / 'dat-agent'} \"$@\"; trap '' TERM; "
-                          "exec sleep 120;; esac\n"
-                          f"exec {BIN / 'dat-agent'} \"$@\"\n")
-    out = tmp_path / "o"
-    t0 = time.monotonic()
-    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
-    assert res.returncode == 0, res.stderr
-    assert "dat-sil: 1 agent(s) did not stop within 2 s of the end (2); killing them" in res.stderr, res.stderr
-    assert re.search(r"dat-sil: agent 2 \(pid \d+\) did not stop within 0\.5 s of SIGTERM: sent SIGKILL\n",
-                     res.stderr), res.stderr
-    assert res.stderr.count("of SIGTERM: sent SIGKILL") == 1, res.stderr
+    killed = re.findall(r"dat-sil: agent 2 \(pid \d+\) did not stop within 0\.5 s of SIGTERM: sent SIGKILL\n",
+                        res.stderr)
+    assert len(killed) == ignores_term and res.stderr.count("of SIGTERM: sent SIGKILL") == ignores_term, res.stderr
     assert time.monotonic() - t0 < 20
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
