@@ -657,6 +657,11 @@ static void stop_workers(double grace)
     for (int k = 0; k < g_nchild; ++k) {
         if (g_child[k].kind != KIND_LOGGER) {
             signal_child(&g_child[k], SIGTERM);
+            if (g_child[k].alive && state_stopped(proc_state(g_child[k].pid))) {
+                /* a stopped process (SIGSTOP) takes SIGTERM only once continued: without this it
+                 * waited out the grace for its SIGKILL (a debugger's 't' stop stays, and is killed) */
+                signal_child(&g_child[k], SIGCONT);
+            }
         }
     }
     double t0 = sil_now();

@@ -403,10 +403,12 @@ static void write_stretches(FILE *f, const int64_t by_stretch[DTP_STRETCH_BINS])
 }
 
 /* A real-time run that did not keep real time (the plant or the agents missed
- * more than RT_MISSED_WARN of their periods, or more than that share of the
- * agent-periods was integrated with a command of an older step) is a run whose
- * figures are not those of the loop at dt: c->rt_warning says so (stderr and
- * summary.json realtime.warning). */
+ * more than RT_MISSED_WARN of their periods) is a run whose figures are not
+ * those of the loop at dt: c->rt_warning says so (stderr and summary.json
+ * realtime.warning), with the late share too. Late commands alone do not warn:
+ * free-running agents' timers are not in phase with the plant's, so at normal
+ * priority 5-13 % of the agent-periods can be late in a run that missed under
+ * 1 % (and an agent that went silent makes all of its periods late). */
 #define RT_MISSED_WARN 0.05
 static void realtime_check(plant_ctx_t *c)
 {
@@ -422,11 +424,11 @@ static void realtime_check(plant_ctx_t *c)
     const double agent_rate = ap + am > 0 ? (double)am / (double)(ap + am) : 0;
     const double late_rate = steps > 0 ? (double)c->late_commands / ((double)steps * g_scn.n) : 0;
     c->rt_warning[0] = '\0';
-    if (plant_rate > RT_MISSED_WARN || agent_rate > RT_MISSED_WARN || late_rate > RT_MISSED_WARN) {
+    if (plant_rate > RT_MISSED_WARN || agent_rate > RT_MISSED_WARN) {
         snprintf(c->rt_warning, sizeof c->rt_warning,
                  "the run did not keep real time at dt = %g s: the plant missed %.1f %% of its periods, the agents "
                  "%.1f %% of theirs, and %.1f %% of the agent-periods were integrated with an older step's command "
-                 "(over %.0f %% is this warning); its figures are not those of the loop at that period",
+                 "(missing over %.0f %% is this warning); its figures are not those of the loop at that period",
                  g_scn.dt, 100 * plant_rate, 100 * agent_rate, 100 * late_rate, 100 * RT_MISSED_WARN);
     }
 }

@@ -635,10 +635,12 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
                      err), err
     assert not set(agent_pids()) & ours
     assert processes_of_run(out) == []
-    # the plant wrote no summary (it was stopped, then killed): the launcher writes one
+    # the stopped plant is continued with its SIGTERM and writes its summary (the steps it did), with
+    # the launcher's status and reason (it was killed after the grace, and the launcher wrote one)
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "plant silent" and s["dat_achieved"] is False, s
-    assert s["written_by"].startswith("dat-sil") and s["max_pos_err"] is None and s["rtf"] is None
+    assert "written_by" not in s and s["steps_done"] > 0 and s["max_pos_err"] is None, s
+    assert "of SIGTERM: sent SIGKILL" not in err, err
     assert re.match(rf"the plant \(pid {plants[0]}\) went silent", s["error"]), s["error"]
 
 
@@ -1083,8 +1085,8 @@ def test_realtime_core_error_is_named_with_the_agents_own_step(tmp_path):
     assert res.returncode == 1, res.stderr
     m = re.search(r"dat-sil: FAILED: .*agent (\d+): step (\d+) \(t = ([\d.]+) s\): core error", res.stderr)
     assert m, res.stderr
-    agent, step, t = int(m.group(1)), int(m.group(2)), float(m.group(3))
-    assert abs(t - step * 0.0001) < 5e-4  # printed to 3 decimals
+    agent, step = int(m.group(1)), int(m.group(2))
+    assert m.group(3) == f"{step * 0.0001:.3f}", m.group(0)  # t = k dt, printed as the plant prints it
     own = [int(k) for k in re.findall(rf"(?m)^agent {agent}: step (\d+): core error", res.stderr)]
     assert own == [step], (own, res.stderr)
     assert json.loads((out / "summary.json").read_text())["status"] == "agent error"
@@ -1094,8 +1096,9 @@ def test_agent_stopped_at_the_end_of_a_realtime_run_is_named(tmp_path):
     """An agent stopped (SIGSTOP) during a real-time run whose agent timeout is
     longer than what is left of it: the plant holds its last command to the end
     (the run is ok), and dat-sil names the agent that did not stop at the end with
-    its state, then SIGKILLs it and says so (before: only "did not stop within 2 s of
-    the end (1)")."""
+    its state (before: only "did not stop within 2 s of the end (1)"), and continues
+    it with its SIGTERM, so that it stops at once (it waited out the 0.5 s grace for
+    a SIGKILL)."""
     proc, out = start_long_run(tmp_path, duration="3", extra=("--realtime", "--rt-priority", "0",
                                                                "--agent-timeout", "10"))
     victim_pid = next(p for p, a in agent_pids(proc.pid).items() if a == 1)
@@ -1103,7 +1106,7 @@ def test_agent_stopped_at_the_end_of_a_realtime_run_is_named(tmp_path):
     assert proc.returncode == 0, err
     assert "dat-sil: 1 agent(s) did not stop within 2 s of the end (1); killing them" in err, err
     assert f"dat-sil: agent 1 (pid {victim_pid}) is stopped (SIGSTOP or a debugger)\n" in err, err
-    assert f"dat-sil: agent 1 (pid {victim_pid}) did not stop within 0.5 s of SIGTERM: sent SIGKILL" in err, err
+    assert "of SIGTERM: sent SIGKILL" not in err, err
     assert "plant: only 2 of 3 agents reported their end-of-run statistics" in err, err
     assert processes_of_run(out) == []
 
@@ -1461,8 +1464,9 @@ def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
     """SIGTERM to dat-sil at many short delays after its first line (its handlers are
     set), i.e. while it starts the logger, forks 100 agents and the plant, or the run
     steps: every time it exits 130 without a child that needed SIGKILL (dat-sil names
-    such a child) and within 0.9 s (the SIGKILL comes after a grace of 1 s; the bound
-    was 0.6 s, which a loaded machine once exceeded), leaves nothing running, and (but
+    such a child: the check of "at once"), within 3 s (the end's log sync waits up
+    to 2 s for a logger starved by 100 starting agents: 2.1 s under ASan on a loaded
+    machine; the bound was 0.6 s), leaves nothing running, and (but
     while the logger starts) a summary.json saying "interrupted". A signal that
     reached a child between fork() and the reset of dat-sil's handler was swallowed
     by it: that child ran on until SIGKILL after the 1 s grace (4 of these 30
@@ -1488,7 +1492,7 @@ def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
             err = first + proc.stderr.read()
         assert proc.returncode == 130, err
         assert "of SIGTERM: sent SIGKILL" not in err, err
-        if elapsed > 0.9:
+        if elapsed > 3.0:
             slow.append((delay, round(elapsed, 2)))
         assert processes_of_run(out) == []
         if "while starting the logger" in err:
@@ -1497,7 +1501,7 @@ def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
             continue
         s = json.loads((out / "summary.json").read_text())
         assert (s["status"], s["dat_achieved"]) == ("interrupted", False), s
-    assert not slow, f"(delay, seconds to exit) over 0.9 s: {slow}"
+    assert not slow, f"(delay, seconds to exit) over 3 s: {slow}"
     # and once the plant steps (its first progress line; the delays above may all
     # fall before that on a slow build, e.g. under ASan), the summary is the plant's
     out = tmp_path / "stepping"
@@ -1513,7 +1517,7 @@ def test_sigterm_at_any_moment_of_the_start_stops_the_run_at_once(tmp_path):
         proc.wait(timeout=20)
         elapsed = time.monotonic() - t0
         err = "".join(lines) + proc.stderr.read()
-    assert proc.returncode == 130 and elapsed < 0.9 and "of SIGTERM: sent SIGKILL" not in err, (elapsed, err)
+    assert proc.returncode == 130 and elapsed < 3.0 and "of SIGTERM: sent SIGKILL" not in err, (elapsed, err)
     s = json.loads((out / "summary.json").read_text())
     assert (s["status"], "written_by" in s) == ("interrupted", False), s
 

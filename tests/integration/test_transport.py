@@ -553,11 +553,10 @@ def test_a_realtime_run_that_cannot_keep_up_says_so(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     rt = s["realtime"]
     assert s["status"] == "ok" and rt["warning"], rt
-    assert rt["plant_missed"] > 0.05 * s["steps"] or rt["missed_rate"] > 0.05 or \
-        rt["late_commands"] > 0.05 * s["steps"] * s["n"], rt
+    assert rt["plant_missed"] > 0.05 * s["steps"] or rt["missed_rate"] > 0.05, rt
     m = re.search(r"(?m)^plant: warning: (the run did not keep real time at dt = 1e-05 s: the plant missed "
                   r"[\d.]+ % of its periods, the agents [\d.]+ % of theirs, and [\d.]+ % of the agent-periods "
-                  r"were integrated with an older step's command \(over 5 % is this warning\); its figures are not "
+                  r"were integrated with an older step's command \(missing over 5 % is this warning\); its figures are not "
                   r"those of the loop at that period)$", res.stderr)
     assert m and m.group(1) == rt["warning"], (res.stderr, rt["warning"])
 
