@@ -190,10 +190,14 @@ static int parse_edges(ctx_t *c, scenario_t *scn, int line, const char *v)
         char *end;
         errno = 0;
         long a = strtol(s, &end, 10);
-        if (end == s || *end != '-' || errno) {
+        const char *dash = end;
+        while (*dash == ' ' || *dash == '\t') {
+            dash++; /* "0 - 1" as "0-1" (strtol skips the blanks before b) */
+        }
+        if (end == s || *dash != '-' || errno) {
             return errf(c, line, "edges: expected 'a-b' (0-based agent ids), got '%.20s'", s);
         }
-        s = end + 1;
+        s = dash + 1;
         long b = strtol(s, &end, 10);
         if (end == s || errno || (*end && *end != ' ' && *end != '\t' && *end != ',')) {
             return errf(c, line, "edges: expected 'a-b' (0-based agent ids), got '%.20s'", s);

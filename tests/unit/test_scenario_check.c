@@ -234,6 +234,22 @@ static void test_line_endings(void **state)
     assert_int_equal(scn.n, 3);
 }
 
+/* edges: blanks around the '-' are allowed ("0 - 1" was refused), commas and
+ * blanks separate; a pair without its '-' is still refused, naming it. */
+static void test_edge_list_blanks(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\ngraph = edges\nedges = 0 - 1,1 -2\t, 2-\t0\n"), 0);
+    assert_int_equal(scn.num_edges, 3);
+    const int want[3][2] = {{0, 1}, {1, 2}, {2, 0}};
+    for (int k = 0; k < 3; ++k) {
+        assert_int_equal(scn.edges[k].a, want[k][0]);
+        assert_int_equal(scn.edges[k].b, want[k][1]);
+    }
+    assert_int_equal(parse(HEAD "ar = 0, 0\ngraph = edges\nedges = 0-1, 1 2, 2-0\n"), -1);
+    assert_string_equal(err, "s.scn:9: edges: expected 'a-b' (0-based agent ids), got '1 2, 2-0'");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -245,6 +261,7 @@ int main(void)
         cmocka_unit_test(test_plant_against_closed_forms),
         cmocka_unit_test(test_bytes_shown_as_hex),
         cmocka_unit_test(test_line_endings),
+        cmocka_unit_test(test_edge_list_blanks),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
