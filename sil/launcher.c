@@ -1432,34 +1432,38 @@ static int stopped_before_start(void)
     return g_signal != 0;
 }
 
-/* --restart-agent I@K: the fresh agent's command line (--rejoin) checked
- * before anything starts, by the agent program itself (--check-only, exit 0
- * or 2 naming what it refuses): a program that cannot rejoin (dat-pil-agent:
- * a fresh image waits for SENSOR(0)) refused it only when the restart came,
- * with the run half done. 0: accepted; 2: refused (said). */
-static int check_restart_argv(argv_t *av, const char *agent_bin, int i, long step)
+/* An agent's command line checked before anything starts, by the agent
+ * program itself (--check-only, exit 0 or 2 naming what it refuses): agent 0's
+ * (the one a processor-in-the-loop --bin-dir replaces: dat-pil-agent refuses
+ * --realtime, which it said only once the run had started) and, for
+ * --restart-agent I@K, the fresh agent's (--rejoin; dat-pil-agent: a fresh
+ * image waits for SENSOR(0), refused only when the restart came, with the run
+ * half done). `what` names it ("agent 0", "--restart-agent 3@40"), `whose` the
+ * command line ("its", "the restarted agent's"), `note` what is special in it
+ * ("", "--rejoin; "). 0: accepted; 2: refused (said). */
+static int check_agent_argv(argv_t *av, const char *agent_bin, int i, const char *what, const char *whose,
+                            const char *note)
 {
     arg(av, "--check-only");
     int st = 0;
     const int waited = run_check(av->v, 10.0, &st);
     if (waited < 0) {
-        fprintf(stderr, "dat-sil: --restart-agent %d@%ld: cannot check the restarted agent's command line: fork: %s; "
-                        "nothing started\n", i, step, strerror(errno));
+        fprintf(stderr, "dat-sil: %s: cannot check %s command line: fork: %s; nothing started\n", what, whose,
+                strerror(errno));
         return 2;
     }
     if (waited == 2) {
         return 0; /* a signal of the run's: main says it, nothing started */
     }
     if (waited == 1) {
-        fprintf(stderr, "dat-sil: --restart-agent %d@%ld: %s --check-only did not answer within 10 s; nothing started\n",
-                i, step, agent_bin);
+        fprintf(stderr, "dat-sil: %s: %s --check-only did not answer within 10 s; nothing started\n", what, agent_bin);
         return 2;
     }
     if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
         char how[96];
         describe_status(st, how, sizeof how);
-        fprintf(stderr, "dat-sil: --restart-agent %d@%ld: agent %d's program %s refuses the restarted agent's command "
-                        "line (--rejoin; it %s, above); nothing started\n", i, step, i, agent_bin, how);
+        fprintf(stderr, "dat-sil: %s: agent %d's program %s refuses %s command line (%sit %s, above); nothing "
+                        "started\n", what, i, agent_bin, whose, note, how);
         return 2;
     }
     return 0;
@@ -1771,17 +1775,25 @@ int main(int argc, char **argv)
     if (stopped_before_start()) { /* during the checks above (a large scenario's input check takes a while) */
         return 130;
     }
-    if (restart_agent >= 0) {
-        char crun[16], cbase[16];
+    {
+        char crun[16], cbase[16], what[64];
         snprintf(crun, sizeof crun, "%d", run);
         snprintf(cbase, sizeof cbase, "%d", port_base);
         argv_t cav;
-        agent_argv(&cav, agent_bin, restart_agent, crun, "DAT_", url, cbase, retransmit_s, realtime, log_control,
-                   faults, -1, -1, 1);
-        if (check_restart_argv(&cav, agent_bin, restart_agent, restart_step) != 0) {
+        agent_argv(&cav, agent_bin, 0, crun, "DAT_", url, cbase, retransmit_s, realtime, log_control, faults,
+                   kill_agent == 0 ? kill_step : -1, restart_agent == 0 ? restart_step : -1, 0);
+        if (check_agent_argv(&cav, agent_bin, 0, "agent 0", "its", "") != 0) {
             return 2;
         }
-        if (stopped_before_start()) { /* during that check */
+        if (restart_agent >= 0) {
+            agent_argv(&cav, agent_bin, restart_agent, crun, "DAT_", url, cbase, retransmit_s, realtime, log_control,
+                       faults, -1, -1, 1);
+            snprintf(what, sizeof what, "--restart-agent %d@%ld", restart_agent, restart_step);
+            if (check_agent_argv(&cav, agent_bin, restart_agent, what, "the restarted agent's", "--rejoin; ") != 0) {
+                return 2;
+            }
+        }
+        if (stopped_before_start()) { /* during those checks */
             return 130;
         }
     }

@@ -42,6 +42,12 @@ def scenario_with(tmp_path: Path, name: str, **keys) -> Path:
     return p
 
 
+# A line for a dat-agent wrapper's shell script (after its #!/bin/sh): dat-sil's check of agent 0's
+# command line before anything starts (--check-only) goes to the real program, so that a wrapper that
+# fails agent 0 on purpose at run time is not refused before the run, and is not counted as started.
+CHECK_ONLY_TO_THE_REAL_AGENT = f"case \" $* \" in *' --check-only '*) exec {BIN / 'dat-agent'} \"$@\";; esac\n"
+
+
 def bin_dir_with(tmp_path: Path, prog: str, script: str, also: dict[str, str] | None = None) -> Path:
     """A --bin-dir where `prog` (dat-agent, dat-plant or dat-logger) is the shell
     script `script` (and each program of `also` its script there) and the

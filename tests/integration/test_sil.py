@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from sil_helpers import bin_dir_with, child_pids, on_full_tmpfs, reaped, scenario_with
+from sil_helpers import CHECK_ONLY_TO_THE_REAL_AGENT, bin_dir_with, child_pids, on_full_tmpfs, reaped, scenario_with
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("DAT_BIN", REPO / "build" / "host-double"))
@@ -350,7 +350,7 @@ def run_with_agent_exiting_mid_run(tmp_path, agent: int, code: int, after_s: flo
     dat-agent for `after_s` s, kills it and exits with `code`. Returns
     (result, out, bindir)."""
     bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --id {agent} '*) "
+                          f"#!/bin/sh\n{CHECK_ONLY_TO_THE_REAL_AGENT}case \" $* \" in *' --id {agent} '*) "
                           f"{BIN / 'dat-agent'} \"$@\" & sleep {after_s}; kill -9 $!; exit {code};; esac\n"
                           f"exec {BIN / 'dat-agent'} \"$@\"\n")
     scn = tmp_path / "long.scn"
@@ -421,7 +421,8 @@ def test_an_agent_that_exits_1_after_the_end_is_named_after_the_end(tmp_path):
     valgrind --error-exitcode would): the run fails, and the launcher says the
     agent exited after the end, not "during the run"."""
     bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --id 0 '*) {BIN / 'dat-agent'} \"$@\"; exit 1;; esac\n"
+                          f"#!/bin/sh\n{CHECK_ONLY_TO_THE_REAL_AGENT}"
+                          f"case \" $* \" in *' --id 0 '*) {BIN / 'dat-agent'} \"$@\"; exit 1;; esac\n"
                           f"exec {BIN / 'dat-agent'} \"$@\"\n")
     out = tmp_path / "o"
     res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
@@ -478,7 +479,7 @@ def test_a_run_stopped_before_every_agent_joined_logs_no_start(tmp_path):
     launcher stops the plant in its join. The plant published EVENT start (and
     wrote arith and a wall time of 2e-6 s) for a run that never started."""
     bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --id 0 '*) sleep 1; exit 1;; esac\n"
+                          f"#!/bin/sh\n{CHECK_ONLY_TO_THE_REAL_AGENT}case \" $* \" in *' --id 0 '*) sleep 1; exit 1;; esac\n"
                           f"exec {BIN / 'dat-agent'} \"$@\"\n")
     out = tmp_path / "o"
     res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
@@ -496,7 +497,7 @@ def test_a_run_that_never_stepped_has_no_errors_even_when_its_window_is_the_whol
     as perfect tracking) and final errors against an avg r it never computed."""
     scn = scenario_with(tmp_path, "whole-window", error_window="1")
     bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --id 0 '*) sleep 1; exit 1;; esac\n"
+                          f"#!/bin/sh\n{CHECK_ONLY_TO_THE_REAL_AGENT}case \" $* \" in *' --id 0 '*) sleep 1; exit 1;; esac\n"
                           f"exec {BIN / 'dat-agent'} \"$@\"\n")
     out = tmp_path / "o"
     res = run_sil(scn, out, "--bin-dir", str(bindir), timeout=60)
@@ -1439,7 +1440,8 @@ def test_sigint_while_the_logger_starts_stops_at_once_and_starts_nothing_more(tm
     (bindir / "dat-logger").write_text(f"#!/bin/sh\ntrap 'exit 130' INT\nsleep 2 >/dev/null 2>&1 & wait $!\n"
                                        f"exec {BIN / 'dat-logger'} \"$@\"\n")
     for prog in ("dat-agent", "dat-plant"):
-        (bindir / prog).write_text(f"#!/bin/sh\necho {prog} >> {started}\nexec {BIN / prog} \"$@\"\n")
+        (bindir / prog).write_text(f"#!/bin/sh\n{CHECK_ONLY_TO_THE_REAL_AGENT if prog == 'dat-agent' else ''}"
+                                   f"echo {prog} >> {started}\nexec {BIN / prog} \"$@\"\n")
     for prog in ("dat-logger", "dat-agent", "dat-plant"):
         (bindir / prog).chmod(0o755)
     out = tmp_path / "o"

@@ -733,3 +733,19 @@ def test_a_restart_of_the_image_s_agent_is_refused_before_anything_starts(tmp_pa
                      r"restarted agent's command line \(--rejoin; it exited with code 2, above\); nothing started",
                      res.stderr), res.stderr
     assert "under QEMU" not in res.stderr and not out.exists(), res.stderr
+
+
+def test_real_time_mode_with_the_image_is_refused_before_anything_starts(tmp_path):
+    """dat-sil --realtime with the image as agent 0: dat-pil-agent refuses --realtime (the image
+    runs the lockstep protocol only). That came once the logger, the plant and the other agents
+    had started ("agent 0 exited with code 2", exit 1); dat-sil now checks agent 0's command line
+    with its program first (--check-only) and starts nothing (exit 2, no output directory)."""
+    out = tmp_path / "out"
+    res = subprocess.run([str(BUILD / "host-fixed" / "dat-sil"), str(case1_lasting(0.2, tmp_path / "case1-short.scn")),
+                          "--out", str(out), "--bin-dir", str(WORK / "bin-cortex-m0"), "--realtime", "--rt-priority", "0"],
+                         capture_output=True, text=True, timeout=60, env=ENV)
+    assert res.returncode == 2, res.stderr[-3000:]
+    assert "agent 0: --realtime: the image runs the lockstep protocol only" in res.stderr, res.stderr
+    assert re.search(r"dat-sil: agent 0: agent 0's program .*bin-cortex-m0/dat-agent refuses its command line \(it "
+                     r"exited with code 2, above\); nothing started", res.stderr), res.stderr
+    assert "under QEMU" not in res.stderr and "real-time mode:" not in res.stderr and not out.exists(), res.stderr
