@@ -121,7 +121,7 @@ def test_sil_run_under_valgrind(tmp_path, alg):
     # every process of ours ran under valgrind and wrote its summary
     assert len(found.get("dat-sil", [])) == 1, found
     assert len(found.get("dat-plant", [])) == 1, found
-    assert len(found.get("dat-agent", [])) == 3, found
+    assert len(found.get("dat-agent", [])) == 3 + 1, found  # the 3 agents and the check of agent 0's command line
     assert_clean(found)
 
 
