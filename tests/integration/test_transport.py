@@ -516,6 +516,19 @@ def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
     export(out)
 
 
+def test_realtime_algorithm_2_has_no_sum_residual(tmp_path):
+    """Real time, Algorithm 2: sum_u_minus_sum_ar is Algorithm 1's sum property
+    (Theorem 3.3); Algorithm 2's control law has none (its Σu - Σa^r is
+    -κ S1 - κ S2 + β Σw + γ Σ sgn(w) by design, hundreds of m/s² at t = 0), so the
+    field is null, not a figure that reads as a timing error."""
+    scn = scenario_with(tmp_path, "alg2-rt", algorithm="2", kappa="2", duration="0.5", error_window="0.2")
+    out = tmp_path / "rt"
+    res = run_sil(scn, out, "--realtime", "--rt-priority", "0")
+    assert res.returncode == 0, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["algorithm"], s["status"], s["realtime"]["sum_u_minus_sum_ar"]) == (2, "ok", None), s["realtime"]
+
+
 def test_explicit_rt_priority_not_permitted_is_refused_before_anything_starts(tmp_path):
     """--rt-priority P > 0 where SCHED_FIFO is not permitted (here: without
     CAP_SYS_NICE, setpriv): refused, exit 2, nothing started and no output
