@@ -1775,18 +1775,39 @@ int main(int argc, char **argv)
     if (stopped_before_start()) { /* during the checks above (a large scenario's input check takes a while) */
         return 130;
     }
+    char prefix[64], chan_re[80], run_s[16], base_s[16];
+    snprintf(prefix, sizeof prefix, "DAT_%d_", run);
+    snprintf(chan_re, sizeof chan_re, "DAT_%d_.*", run);
+    snprintf(run_s, sizeof run_s, "%d", run);
+    snprintf(base_s, sizeof base_s, "%d", port_base);
+
+    if (agent_timeout <= 0) {
+        /* 1 s, longer for big swarms: 100 agent processes on 2 loaded cores
+         * can leave one unscheduled for over a second (seen in make bench) */
+        agent_timeout = g_scn.n / 33.0 > 1.0 ? g_scn.n / 33.0 : 1.0;
+    }
+    /* The agents' --plant-timeout: 5 s, or the plant's agent timeout + 2 s if
+     * that is longer. While the plant waits for a silent agent, the agents
+     * that have answered hear nothing from it; they must not give up before
+     * the plant names the silent one (else a hung agent reads as a silent plant). */
+    snprintf(g_plant_timeout_s, sizeof g_plant_timeout_s, "%g", agent_timeout + 2.0 > 5.0 ? agent_timeout + 2.0 : 5.0);
+    /* The agents' --join-timeout (no message from the plant before step 0):
+     * twice the plant's join timeout (10 s + 0.05 s per agent, dat-plant) + 5 s.
+     * The plant names an agent that did not join first, even when the agents
+     * started seconds before it (spawning 1000 of them takes that long); a
+     * plant that hangs before step 0 is named after 26 s at n = 10, not 120 s. */
+    snprintf(g_join_timeout_s, sizeof g_join_timeout_s, "%g", 2.0 * (10.0 + 0.05 * g_scn.n) + 5.0);
     {
-        char crun[16], cbase[16], what[64];
-        snprintf(crun, sizeof crun, "%d", run);
-        snprintf(cbase, sizeof cbase, "%d", port_base);
+        /* the command lines exactly as the agents will get them (below) */
+        char what[64];
         argv_t cav;
-        agent_argv(&cav, agent_bin, 0, crun, "DAT_", url, cbase, retransmit_s, realtime, log_control, faults,
+        agent_argv(&cav, agent_bin, 0, run_s, prefix, url, base_s, retransmit_s, realtime, log_control, faults,
                    kill_agent == 0 ? kill_step : -1, restart_agent == 0 ? restart_step : -1, 0);
         if (check_agent_argv(&cav, agent_bin, 0, "agent 0", "its", "") != 0) {
             return 2;
         }
         if (restart_agent >= 0) {
-            agent_argv(&cav, agent_bin, restart_agent, crun, "DAT_", url, cbase, retransmit_s, realtime, log_control,
+            agent_argv(&cav, agent_bin, restart_agent, run_s, prefix, url, base_s, retransmit_s, realtime, log_control,
                        faults, -1, -1, 1);
             snprintf(what, sizeof what, "--restart-agent %d@%ld", restart_agent, restart_step);
             if (check_agent_argv(&cav, agent_bin, restart_agent, what, "the restarted agent's", "--rejoin; ") != 0) {
@@ -1802,12 +1823,6 @@ int main(int argc, char **argv)
         return 2;
     }
     const double run_t0 = sil_now();
-
-    char prefix[64], chan_re[80], run_s[16], base_s[16];
-    snprintf(prefix, sizeof prefix, "DAT_%d_", run);
-    snprintf(chan_re, sizeof chan_re, "DAT_%d_.*", run);
-    snprintf(run_s, sizeof run_s, "%d", run);
-    snprintf(base_s, sizeof base_s, "%d", port_base);
 
     if (stopped_before_start()) { /* while the directory was taken */
         return 130;
@@ -1894,22 +1909,6 @@ int main(int argc, char **argv)
         setenv(DTP_TAP_REPORT_ENV, fds, 1);
     }
     int failed = 0;
-    if (agent_timeout <= 0) {
-        /* 1 s, longer for big swarms: 100 agent processes on 2 loaded cores
-         * can leave one unscheduled for over a second (seen in make bench) */
-        agent_timeout = g_scn.n / 33.0 > 1.0 ? g_scn.n / 33.0 : 1.0;
-    }
-    /* The agents' --plant-timeout: 5 s, or the plant's agent timeout + 2 s if
-     * that is longer. While the plant waits for a silent agent, the agents
-     * that have answered hear nothing from it; they must not give up before
-     * the plant names the silent one (else a hung agent reads as a silent plant). */
-    snprintf(g_plant_timeout_s, sizeof g_plant_timeout_s, "%g", agent_timeout + 2.0 > 5.0 ? agent_timeout + 2.0 : 5.0);
-    /* The agents' --join-timeout (no message from the plant before step 0):
-     * twice the plant's join timeout (10 s + 0.05 s per agent, dat-plant) + 5 s.
-     * The plant names an agent that did not join first, even when the agents
-     * started seconds before it (spawning 1000 of them takes that long); a
-     * plant that hangs before step 0 is named after 26 s at n = 10, not 120 s. */
-    snprintf(g_join_timeout_s, sizeof g_join_timeout_s, "%g", 2.0 * (10.0 + 0.05 * g_scn.n) + 5.0);
     argv_t av;
     /* a Ctrl-C or SIGTERM meanwhile: nothing more is started (the watch below stops the rest) */
     for (int i = 0; i < g_scn.n && !failed && !g_signal; ++i) {

@@ -85,7 +85,7 @@ void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, int r
      * not the 0 the maxima start from (which would read as perfect tracking);
      * so has one whose window is the whole run but that never measured a step
      * (an agent never joined, a signal during the join) */
-    const int in_window = pl->step >= pl->window_first && pl->errs_step >= pl->window_first;
+    const int in_window = pl->errs_step >= pl->window_first; /* a step of the window measured (errs_step <= step) */
     num(f, "max_pos_err", in_window ? pl->max_pos_err : (double)NAN);
     num(f, "max_vel_err", in_window ? pl->max_vel_err : (double)NAN);
     /* how much of the window they are over: less than error_window_s for a run
