@@ -8,7 +8,10 @@
  *   dat-scenario --json [--bounds] FILE
  *       the parsed scenario as JSON; --bounds adds the input-signal bounds over the
  *       duration (max over agents and steps of ||r_i||_2, ||v_i^r||_2, ||a_i^r||_2 and
- *       max_ij ||a_i^r - a_j^r||_2), with r and v^r integrated exactly as the plant does,
+ *       max_ij ||a_i^r - a_j^r||_2), with r and v^r integrated exactly as the plant does
+ *       (the last one pairwise for n <= 64; for n > 64 and p > 1 an upper bound, the
+ *       diagonal of the a_i^r's bounding box, at most sqrt(p) times the maximum:
+ *       "ard_bar_is_bound": true),
  *       "bounds_t": the first time (s) at which each maximum is reached, and
  *       "bounds_half": the same maxima over the run's first half (t <= duration / 2;
  *       dat-gains compares them, to see an input still growing).  These are
@@ -64,6 +67,11 @@ static void keep_max(double *bar, double *t_of, double v, double t)
     }
 }
 
+/* max_ij ||a_i^r - a_j^r||_2 pairwise when cheap, else the diagonal of the
+ * a_i^r's bounding box: exact for p = 1 (its width), an upper bound for p > 1 */
+#define ARD_PAIRWISE(s) ((long)(s).n * (s).n <= 4096)
+#define ARD_IS_BOUND(s) (!ARD_PAIRWISE(s) && (s).p > 1)
+
 static void bounds(double bar[B_COUNT], double t[B_COUNT], double half[B_COUNT])
 {
     static plant_agent_t agents[SCN_MAX_AGENTS];
@@ -91,7 +99,7 @@ static void bounds(double bar[B_COUNT], double t[B_COUNT], double half[B_COUNT])
             }
         }
         /* max_ij ||a_i - a_j||_2: exact for p = 1; for p > 1 computed pairwise when cheap */
-        if ((long)scn.n * scn.n <= 4096) {
+        if (ARD_PAIRWISE(scn)) {
             for (int i = 0; i < scn.n; ++i) {
                 for (int j = i + 1; j < scn.n; ++j) {
                     double diff[SCN_MAX_DIM];
@@ -181,6 +189,7 @@ static void print_json(int with_bounds)
             }
             fputs("}", f);
         }
+        fprintf(f, ", \"ard_bar_is_bound\": %s", ARD_IS_BOUND(scn) ? "true" : "false");
     }
     fputs("}\n", f);
 }

@@ -101,6 +101,22 @@ def require_stdout(hint: str = ""):
         raise ToolError("cannot write stdout: it is closed" + (f" ({hint})" if hint else ""))
 
 
+def parser(prog: str, doc: str):
+    """An argparse parser whose --help is the tool's whole module docstring:
+    its first paragraph as the description, and the rest after the options
+    (what is read, what is printed, the exit status), but not the usage
+    block (the paragraphs between the first and the first one that is not
+    indented), which argparse prints itself."""
+    import argparse
+
+    paras = doc.strip("\n").split("\n\n")
+    rest = paras[1:]
+    while rest and rest[0].startswith("    "):
+        rest = rest[1:]
+    return argparse.ArgumentParser(prog=prog, description=paras[0], epilog="\n\n".join(rest) or None,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
 def run_main(prog, fn, argv=None, error_status=1):
     """Runs fn(argv) and turns ToolError into 'prog: error: message' on stderr
     and exit status error_status (1).  stdout is flushed before it returns: a

@@ -54,7 +54,6 @@ error line naming it (exit 1), and nothing is created.
 
 from __future__ import annotations
 
-import argparse
 import collections
 import csv
 import errno
@@ -76,6 +75,7 @@ from ._common import (
     log_path,
     message_position,
     msg_to_dict,
+    parser,
     read_log,
     require_stdout,
     run_main,
@@ -368,8 +368,7 @@ def _refuse_output_onto_log(output, log):
 
 
 def _main(argv):
-    ap = argparse.ArgumentParser(prog="dat-export", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser("dat-export", __doc__)
     ap.add_argument("log", metavar="LOG|RUN_DIR",
                     help="lcm-logger log (e.g. build/sil/<name>/log.lcm), or the run directory holding log.lcm")
     ap.add_argument("-o", "--output", metavar="CSV", help="output file (default, or -: stdout)")

@@ -13,7 +13,9 @@ or a .json file.  For .scn, the scenario is read from
    "initial_sums":{"x","v","r","vr"}   (sums over i per component; optional),
    "bounds":{"r_bar","vr_bar","ar_bar","ard_bar"},
    "bounds_t":{...: the first time each bound is reached},
-   "bounds_half":{...: the bounds over the run's first half}}   (bounds_t, bounds_half optional)
+   "bounds_half":{...: the bounds over the run's first half},
+   "ard_bar_is_bound": true for n > 64 and p > 1, where ard_bar is an upper bound}
+                                           (bounds_t, bounds_half, ard_bar_is_bound optional)
 
 It prints
 
@@ -43,7 +45,13 @@ It prints
    modes lambda2..lambdan, lightly damped modes near z = -1 (|z| > 0.9, angle
    within 0.1 pi of pi: sgn's period-2 chattering excites them), and the
    largest stable period (the first dt, scanning upwards, at which the
-   spectral radius reaches 1, refined by bisection).
+   spectral radius reaches 1, refined by bisection).  A radius that prints
+   as 1.000000 but is not 1 is followed by its distance from 1.
+   This is the linear part only: exact for what the period does to the
+   linear gains (an instability near z = -1 at too long a period diverges),
+   but it can be conservative for a slow mode near z = +1, which the sgn
+   term may hold (README, Tools: case 1 with beta = 0.01 is "unstable", e-fold
+   every 52 s, and tracks over 300 s); the error gives the e-folding time.
    For Algorithm 2 the lambda = 0 (average) mode is fed back as well (the sums
    S1, S2 in the proof of Theorem 4.2 obey it), so it is reported and counted
    in the verdict too; for Algorithm 1 that mode is the open-loop double
@@ -56,7 +64,10 @@ It prints
    the switching term is linear, gamma/eps times its argument, so the loop there
    is the map of 3. with beta + gamma/eps in place of beta (both algorithms).
    Reported: its spectral radius, the smallest stable eps at this period (eps*)
-   and the largest stable period with this eps.  Below eps* the layer's linear
+   and the largest stable period with this eps.  When the loop is unstable at
+   beta itself (eps -> inf), the stable eps, if any, are a window
+   eps* <= eps <= eps_max (the gains beta + gamma/eps at which the loop is
+   stable; a window narrower than the 5 % scan step is not seen).  Below eps* the layer's linear
    region is unstable and the loop chatters as with sgn (docs/boundary-layer.md).
 
 Verdict and exit status: unmet sufficient conditions -> WARNING, exit 0 (the
@@ -71,7 +82,6 @@ Numbers past 1e6 in magnitude are printed in %g style.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -82,7 +92,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import REPO_ROOT, ToolError, run_main
+from ._common import REPO_ROOT, ToolError, parser, run_main
 
 DEFAULT_SCENARIO_BIN = REPO_ROOT / "build" / "host-double" / "dat-scenario"
 SCENARIO_DIR = REPO_ROOT / "sil" / "scenarios"
@@ -145,8 +155,12 @@ def conditions(scn: dict, lam2: float, lamn: float):
     if alg == 1:
         out.append(Condition("alpha", "max{1, 1/l2, (l2+1)/(2 l2)}",
                              max(1.0, 1.0 / lam2, (lam2 + 1.0) / (2.0 * lam2)), al))
+        # dat-scenario's ard_bar for n > 64 agents and p > 1: the diagonal of the a_i^r's bounding
+        # box, an upper bound (at most sqrt(p) times max_ij ||a_i^r - a_j^r||), said so
+        bound = (" (an upper bound for n > 64: the diagonal of the a_i^r's bounding box, at most "
+                 "sqrt(p) times the maximum)" if scn.get("ard_bar_is_bound") else "")
         out.append(Condition("gamma", "(n-1) ard_bar", (n - 1) * b["ard_bar"], ga,
-                             f"ard_bar = {b['ard_bar']:.4g}"))
+                             f"ard_bar = {b['ard_bar']:.4g}{bound}"))
         den = 4.0 * lam2 * (al * lam2 - 1.0) * (al - 1.0)
         if al > 1.0 and al * lam2 > 1.0:
             req, note = (1.0 + al ** 4 * lamn ** 2) / den, ""
@@ -258,14 +272,40 @@ def largest_stable_gain(alg, lams, g, dt, k_max=1e12):
     return _first_unstable(lambda k: max_radius(alg, lams, dict(g, beta=k), dt) >= 1.0, g["beta"], k_max)
 
 
+def smallest_stable_gain(alg, lams, g, dt, k_max=1e12, factor=1.05, rtol=1e-10):
+    """For a loop unstable at K = g["beta"]: the smallest stable K above it at period dt (scan
+    upwards by factor, then bisection; the value returned is on the stable side), or None if
+    no K up to k_max is stable.  A stable window narrower than one scan step (5 %) is not seen."""
+    def unstable(k):
+        return max_radius(alg, lams, dict(g, beta=k), dt) >= 1.0
+    lo = g["beta"]
+    while True:
+        hi = lo * factor
+        if hi > k_max:
+            return None
+        if not unstable(hi):
+            break
+        lo = hi
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if unstable(mid):
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
 @dataclass
 class Layer:
-    """The boundary layer's linear region: the loop with beta + gamma/eps in place of beta."""
+    """The boundary layer's linear region: the loop with beta + gamma/eps in place of beta.
+    The stable eps at this period are eps_star < eps < eps_max (K = beta + gamma/eps in the
+    stable window of K): eps_max is inf when the loop is stable at K = beta (eps -> inf)."""
     eps: float
     gain: float              # beta + gamma / eps
     radius: float            # over the modes the verdict counts
     eps_star: float | None   # smallest stable eps at this period; None: none is; 0.0: every eps is
     dt_max: float | None     # largest stable period with this eps
+    eps_max: float = math.inf  # largest stable eps at this period (inf: every eps above eps_star)
 
     @property
     def stable(self) -> bool:
@@ -276,17 +316,26 @@ def analyse_layer(scn, lams, g) -> Layer | None:
     eps = scn.get("boundary_eps") or 0.0
     if eps <= 0.0:
         return None
-    k = g["beta"] + scn["gamma"] / eps
+    alg, dt, gamma = scn["algorithm"], scn["dt"], scn["gamma"]
+    k = g["beta"] + gamma / eps
     gl = dict(g, beta=k)
-    k_star = largest_stable_gain(scn["algorithm"], lams, g, scn["dt"])
-    if k_star is None or k_star <= g["beta"]:  # unstable at beta, or just above it
+    eps_max = math.inf
+    k_star = largest_stable_gain(alg, lams, g, dt)
+    if k_star is None:
+        # unstable at beta itself (eps -> inf): a stable window of K above beta, if any, is a
+        # window of eps, eps_star < eps < eps_max
+        k_lo = smallest_stable_gain(alg, lams, g, dt)
+        if k_lo is not None:
+            eps_max = gamma / (k_lo - g["beta"])
+            k_star = largest_stable_gain(alg, lams, dict(g, beta=k_lo), dt)
+    if k_star is None or k_star <= g["beta"]:  # no stable K, or stable just at beta
         eps_star = None
     elif math.isinf(k_star):
         eps_star = 0.0
     else:
-        eps_star = scn["gamma"] / (k_star - g["beta"])
-    return Layer(eps, k, max_radius(scn["algorithm"], lams, gl, scn["dt"]), eps_star,
-                 largest_stable_dt(scn["algorithm"], lams, gl))
+        eps_star = gamma / (k_star - g["beta"])
+    return Layer(eps, k, max_radius(alg, lams, gl, dt), eps_star, largest_stable_dt(alg, lams, gl),
+                 eps_max if eps_star is not None else math.inf)
 
 
 @dataclass
@@ -439,6 +488,24 @@ def _fx(x: float, digits: int, sign: str = "") -> str:
     return f"{x:{sign}.{digits + 1}g}"
 
 
+def _rfmt(r: float) -> str:
+    """A spectral radius with 6 decimals; one that rounds to 1.000000 but is
+    not 1 also gets its distance from 1 (1 + 3.6e-07 is unstable, 1 - 9.9e-08
+    stable, and both print as 1.000000)."""
+    t = _fx(r, 6)
+    if t == "1.000000" and r != 1.0:
+        t += f" (1 {'+' if r > 1.0 else '-'} {abs(r - 1.0):.2g})"
+    return t
+
+
+def _efold(r: float, dt: float) -> str:
+    """How fast a mode of spectral radius r > 1 grows: its e-folding time."""
+    if not math.isfinite(r):
+        return ""
+    k = 1.0 / math.log(r)
+    return f"; it grows e-fold every {k * dt:.3g} s ({k:.3g} periods)"
+
+
 def _zfmt(z: complex) -> str:
     if abs(z.imag) < 1e-12:
         return _fx(z.real, 4, "+")
@@ -491,22 +558,26 @@ def report(a: Analysis):
         tag = "" if m.counted else "  (average mode, not counted)"
         if alg == 2 and m.lam == 0.0:
             tag = "  (average mode)"
-        out.append(f"  lambda = {_fx(m.lam, 3)} (x{m.multiplicity}): |z|max = {_fx(m.radius, 6)}   z = {zs}{tag}")
-    out.append(f"  spectral radius on the disagreement subspace (lambda2..lambdan): {_fx(a.radius, 6)}")
+        out.append(f"  lambda = {_fx(m.lam, 3)} (x{m.multiplicity}): |z|max = {_rfmt(m.radius)}   z = {zs}{tag}")
+    out.append(f"  spectral radius on the disagreement subspace (lambda2..lambdan): {_rfmt(a.radius)}")
     if alg == 2:
-        out.append(f"  spectral radius including the average mode (lambda = 0): {_fx(a.radius_verdict, 6)}")
+        out.append(f"  spectral radius including the average mode (lambda = 0): {_rfmt(a.radius_verdict)}")
     out.append(f"  largest stable period: {_dtfmt(a.dt_max)}")
     ly = a.layer
     if ly is not None:
         if ly.eps_star is None:
             es = "none (no eps is stable at this period)"
+        elif math.isfinite(ly.eps_max):
+            es = (f"{'every eps' if ly.eps_star == 0.0 else f'eps* = {ly.eps_star:.6g} <= eps'} <= "
+                  f"{ly.eps_max:.6g} (a larger eps leaves beta + gamma/eps in the gains at which the loop "
+                  "is unstable)")
         elif ly.eps_star == 0.0:
             es = "every eps > 0"
         else:
             es = f"eps* = {ly.eps_star:.6g}"
         out.append(f"boundary layer eps = {ly.eps:g} (sat(s/eps) for sgn): inside it the loop is linear with "
                    f"beta + gamma/eps = {ly.gain:.6g} in place of beta:")
-        out.append(f"  spectral radius: {_fx(ly.radius, 6)} ({'stable' if ly.stable else 'UNSTABLE'}); smallest stable "
+        out.append(f"  spectral radius: {_rfmt(ly.radius)} ({'stable' if ly.stable else 'UNSTABLE'}); smallest stable "
                    f"eps at dt = {s['dt']:g} s: {es}; largest stable period with this eps: {_dtfmt(ly.dt_max)}")
     warns = list(a.warnings)
     unmet = [c.name for c in a.conds if not c.met]
@@ -521,13 +592,15 @@ def report(a: Analysis):
         z = worst.dominant()
         kind = (", a period-2 oscillation" if abs(np.angle(z)) >= NEAR_M1_ANGLE
                 else ", a growing oscillation" if abs(z.imag) > 1e-12 else "")
-        err = (f"the discretised closed loop is unstable: spectral radius {_fx(a.radius_verdict, 6)} >= 1 "
-               f"(z = {_zfmt(z)} at lambda = {_fx(worst.lam, 3)}{kind}) at the period dt = {s['dt']:g} s; "
-               f"largest stable period {_dtfmt(a.dt_max)}")
+        err = (f"the discretised loop's linear part (sgn removed) is unstable: spectral radius "
+               f"{_rfmt(a.radius_verdict)} >= 1 (z = {_zfmt(z)} at lambda = {_fx(worst.lam, 3)}{kind}{_efold(a.radius_verdict, s['dt'])}) "
+               f"at the period dt = {s['dt']:g} s; largest stable period {_dtfmt(a.dt_max)}")
     elif ly is not None and not ly.stable:
+        # (an eps above eps_max leaves K = beta + gamma/eps where the loop is unstable at beta
+        # already: that is the error above)
         below = (f"eps must exceed eps* = {ly.eps_star:.6g} at this period" if ly.eps_star
                  else "no eps is stable at this period")
-        err = (f"the boundary layer's linear region is unstable: spectral radius {_fx(ly.radius, 6)} >= 1 with "
+        err = (f"the boundary layer's linear region is unstable: spectral radius {_rfmt(ly.radius)} >= 1 with "
                f"beta + gamma/eps = {ly.gain:.6g} (eps = {ly.eps:g}) at the period dt = {s['dt']:g} s; {below}, "
                f"or the period at most {_dtfmt(ly.dt_max)}; with this eps the loop chatters as with sgn")
     return out, err
@@ -600,6 +673,10 @@ def validate(scn, where="scenario JSON") -> dict:
                             "||a_i^r - a_j^r||) exceeds the double range, or the JSON is not dat-scenario's "
                             "(which refuses a scenario whose inputs are NaN or Inf, naming the step and line)")
         b[k] = num(k, b)
+        if b[k] < 0:
+            raise ToolError(f"{where}: bounds.{k} must be >= 0 (a norm), got {b[k]!r}")
+    if not isinstance(scn.get("ard_bar_is_bound", False), bool):
+        raise ToolError(f"{where}: ard_bar_is_bound must be true or false, got {scn['ard_bar_is_bound']!r}")
     for extra in ("bounds_t", "bounds_half"):  # optional: older JSON has neither
         if extra in scn:
             d = scn[extra]
@@ -614,6 +691,16 @@ def validate(scn, where="scenario JSON") -> dict:
         if (not isinstance(e, list) or len(e) != 2 or not all(isinstance(x, int) for x in e)
                 or not all(0 <= x < n for x in e)):
             raise ToolError(f"{where}: bad edge {e!r} (need [a, b] with 0 <= a, b < n = {n})")
+    # as dat-scenario refuses them: a self-loop or a repeated edge would be dropped by the
+    # Laplacian, so the graph analysed would not be the graph listed (nor the edge count printed)
+    seen = set()
+    for e in edges:
+        if e[0] == e[1]:
+            raise ToolError(f"{where}: edge {e!r} joins agent {e[0]} to itself")
+        key = (min(e), max(e))
+        if key in seen:
+            raise ToolError(f"{where}: edge {e!r} is listed twice (as [{key[0]}, {key[1]}] or [{key[1]}, {key[0]}])")
+        seen.add(key)
     return scn
 
 
@@ -671,8 +758,7 @@ def load_scenario(scenario, scenario_bin=None) -> dict:
 
 # ---------------------------------------------------------------- main
 def _main(argv):
-    ap = argparse.ArgumentParser(prog="dat-gains", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser("dat-gains", __doc__)
     ap.add_argument("scenario", nargs="?", help="scenario file (.scn), name, or .json")
     ap.add_argument("--scenario-bin", metavar="PATH", help=f"dat-scenario program (default {DEFAULT_SCENARIO_BIN})")
     ap.add_argument("--json", metavar="FILE", help="read the scenario JSON from FILE instead (the output of dat-scenario --json --bounds)")

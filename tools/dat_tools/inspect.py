@@ -42,7 +42,6 @@ earlier and keeps what was heard).
 
 from __future__ import annotations
 
-import argparse
 import collections
 import datetime
 import json
@@ -62,6 +61,7 @@ from ._common import (
     infer_stride,
     json_safe,
     msg_to_dict,
+    parser,
     read_log,
     require_stdout,
     run_main,
@@ -273,8 +273,7 @@ def listen(lc, seconds, on_ready=None, clock=time.monotonic):
 
 
 def _main(argv):
-    ap = argparse.ArgumentParser(prog="dat-inspect", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=None)
+    ap = parser("dat-inspect", __doc__)
     ap.add_argument("log", nargs="?", metavar="LOG|RUN_DIR", help="lcm-logger log, or the run directory holding log.lcm")
     ap.add_argument("--decode", metavar="CHANNEL", help="print CHANNEL's messages as JSON lines")
     ap.add_argument("--json", action="store_true", help="print the table as one JSON object")

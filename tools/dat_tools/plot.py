@@ -45,7 +45,6 @@ byte and the step before it); --salvage skips it (a warning) and plots the rest.
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import tempfile
@@ -58,7 +57,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import FixedLocator, NullLocator  # noqa: E402
 
-from ._common import ToolError, log_path, read_log, run_main  # noqa: E402
+from ._common import ToolError, log_path, parser, read_log, run_main  # noqa: E402
 from .export import collect_truth, summary_of_log  # noqa: E402
 from .summary import read_summary  # noqa: E402
 
@@ -494,8 +493,7 @@ def plot(path, out_dir=None, pdf=False, salvage=False):
 
 
 def _main(argv):
-    ap = argparse.ArgumentParser(prog="dat-plot", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser("dat-plot", __doc__)
     ap.add_argument("path", metavar="LOG|DIR", help="log.lcm or the run directory holding it")
     ap.add_argument("--pdf", action="store_true", help="PDF instead of PNG")
     ap.add_argument("--out", metavar="DIR", help="output directory (default: the run directory)")

@@ -30,13 +30,12 @@ them escaped; numbers past 1e6 are shown in %g style.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
 from pathlib import Path
 
-from ._common import ToolError, run_main
+from ._common import ToolError, parser, run_main
 
 REQUIRED = ("scenario", "max_pos_err", "max_vel_err", "dat_achieved", "rtf")
 EXPECTED = "expected an SIL run's summary.json or its run directory"
@@ -152,7 +151,7 @@ def summary_line(d: dict, path="summary.json") -> str:
 
 
 def _main(argv):
-    ap = argparse.ArgumentParser(prog="dat-summary", description=__doc__.split("\n\n")[0])
+    ap = parser("dat-summary", __doc__)
     ap.add_argument("summary", help="summary.json of an SIL run, or the run directory")
     a = ap.parse_args(argv)
     p, d = read_summary(a.summary)

@@ -231,3 +231,21 @@ def test_ctrl_c_while_a_tool_is_still_importing(tmp_path):
     # every console script goes through _cli (a new one that did not would import unguarded)
     for name in ("dat-export", "dat-plot", "dat-inspect", "dat-gains", "dat-summary"):
         assert "from dat_tools._cli import" in open(entry_point(name)).read(), name
+
+
+def test_help_is_the_whole_module_doc():
+    """--help was the docstring's first line only: what a tool reads and prints and its exit
+    status were in the source alone.  Now each tool's --help (stdout, exit 0) carries every
+    paragraph of its docstring after the usage block, the last one included."""
+    import importlib
+    for tool in ("export", "gains", "inspect", "plot", "summary"):
+        mod = importlib.import_module(f"dat_tools.{tool}")
+        r = subprocess.run([entry_point(f"dat-{tool}"), "--help"], capture_output=True, text=True)
+        assert r.returncode == 0 and r.stderr == "", (tool, r.stderr)
+        paras = mod.__doc__.strip("\n").split("\n\n")
+        assert paras[0] in r.stdout, tool
+        assert paras[-1].strip() in r.stdout, (tool, paras[-1])
+        body = [p for p in paras[1:] if not p.startswith("    ")]
+        assert all(p in r.stdout for p in body), tool
+    r = subprocess.run([entry_point("dat-gains"), "--help"], capture_output=True, text=True)
+    assert "Verdict and exit status" in r.stdout and "exit 2" in r.stdout

@@ -2,6 +2,7 @@ import json
 import math
 import os
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -272,7 +273,7 @@ def test_unstable_period(tmp_path, capsys):
     assert "period-2" in err
     rc, out, err = run(["--json", p, "--force"], capsys)
     assert rc == 0 and err == ""
-    assert "WARNING (--force): the discretised closed loop is unstable" in out
+    assert "WARNING (--force): the discretised loop's linear part (sgn removed) is unstable" in out
 
 
 def test_largest_stable_period_is_the_boundary():
@@ -643,3 +644,90 @@ def test_dat_scenario_initial_sums_of_the_paper_cases():
     assert c1["r"] == pytest.approx(c1["x"], abs=1e-12) and c1["vr"] == pytest.approx(c1["v"], abs=1e-12)
     c2 = gains.load_scenario("paper-case2")["initial_sums"]
     assert c2["r"] == [0, 0] and c2["vr"] == pytest.approx([-5.5, -5.5], abs=1e-12)
+
+
+def test_layer_window_when_the_loop_is_unstable_at_beta(tmp_path, capsys):
+    """Case 1 with beta = 0.01: the loop's linear part is unstable at beta (a slow mode near
+    z = +1), but beta + gamma/eps is stable for a window of eps.  The layer's line said "no eps
+    is stable at this period" next to "(stable)" at eps = 0.05 itself."""
+    d = scenario(CASE1, beta=0.01, boundary_eps=0.05)
+    an = gains.analyse(gains.validate(d))
+    ly = an.layer
+    assert not an.stable and ly.stable
+    assert ly.eps_star is not None and 0.0 < ly.eps_star < 0.05 < ly.eps_max < math.inf
+    lams = gains.relevant_lambdas(1, an.eigs)
+
+    def radius(eps):
+        return gains.max_radius(1, lams, dict(d, beta=0.01 + 5 / eps), 0.001)
+    # the window's ends, checked against the map itself: stable just inside, unstable just outside
+    for e in (ly.eps_star, ly.eps_max, 0.05):
+        assert radius(e) < 1.0
+    assert radius(ly.eps_star * (1 - 1e-6)) >= 1.0 and radius(ly.eps_max * (1 + 1e-6)) >= 1.0
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 1
+    assert f"eps* = {ly.eps_star:.6g} <= eps <= {ly.eps_max:.6g}" in out and "none (no eps" not in out
+
+
+def test_unstable_linear_part_error_says_what_was_checked_and_how_fast(tmp_path, capsys):
+    """The error names the linear part (sgn removed), not "the closed loop", and gives the
+    e-folding time; a radius that rounds to 1.000000 is printed with its distance from 1."""
+    d = scenario(CASE1, beta=0.01)
+    an = gains.analyse(gains.validate(d))
+    rho = an.radius_verdict
+    assert 1.0 < rho < 1.0 + 1e-4
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 1
+    assert "the discretised loop's linear part (sgn removed) is unstable" in err
+    assert f"spectral radius 1.000019 >= 1" in err
+    tau = 0.001 / math.log(rho)
+    assert f"it grows e-fold every {tau:.3g} s ({tau / 0.001:.3g} periods)" in err
+    assert gains._rfmt(1.0 + 3.6e-7) == "1.000000 (1 + 3.6e-07)"
+    assert gains._rfmt(1.0 - 9.9e-8) == "1.000000 (1 - 9.9e-08)"
+    assert gains._rfmt(1.0) == "1.000000" and gains._rfmt(0.583) == "0.583000"
+
+
+@pytest.mark.parametrize("edit, msg", [
+    (lambda d: d["bounds"].update(ard_bar=-1.0), "bounds.ard_bar must be >= 0 (a norm), got -1.0"),
+    (lambda d: d["edges"].__setitem__(-1, [9, 9]), "edge [9, 9] joins agent 9 to itself"),
+    (lambda d: d["edges"].append([1, 0]), "edge [1, 0] is listed twice (as [0, 1] or [1, 0])"),
+    (lambda d: d.update(ard_bar_is_bound="yes"), "ard_bar_is_bound must be true or false, got 'yes'"),
+])
+def test_hand_written_json_that_dat_scenario_would_not_write(tmp_path, capsys, edit, msg):
+    """A negative bound was accepted (gamma > -9: met); a self-loop or a repeated edge was
+    dropped by the Laplacian while the edge count printed still had it."""
+    d = scenario(CASE1)
+    edit(d)
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 2 and msg in err and out == "", err
+
+
+def test_ard_bar_that_is_a_bound_is_said_so(tmp_path, capsys):
+    d = scenario(CASE1, ard_bar_is_bound=True)
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 0 and "(an upper bound for n > 64: the diagonal of the a_i^r's bounding box" in out
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE1))], capsys)
+    assert rc == 0 and "an upper bound" not in out
+
+
+@pytest.mark.skipif(not gains.DEFAULT_SCENARIO_BIN.exists(), reason="build/host-double/dat-scenario not built")
+@pytest.mark.parametrize("n, p, is_bound, ard", [(64, 2, False, 2.0), (65, 2, True, 2.0 * math.sqrt(2.0)),
+                                                 (65, 1, False, 2.0)])
+def test_dat_scenario_says_when_ard_bar_is_a_bound(tmp_path, n, p, is_bound, ard):
+    """For n > 64 and p > 1 dat-scenario's ard_bar is the bounding box's diagonal, not the
+    maximum: a^r on a circle of radius 1 (the true maximum is about the diameter, 2; the box's
+    diagonal 2 sqrt 2), and dat-gains says so."""
+    comp = "cos(6.283185307179586*i/N), sin(6.283185307179586*i/N)" if p == 2 else "cos(6.283185307179586*i/N)"
+    zero = "0, 0" if p == 2 else "0"
+    scn = tmp_path / "circle.scn"
+    scn.write_text(f"name = circle\nalgorithm = 1\nn = {n}\np = {p}\ngraph = ring\nalpha = 20\ngamma = 500\n"
+                   f"beta = 400\ndt = 0.001\nduration = 0.01\nx0 = {zero}\nv0 = {zero}\nr0 = {zero}\n"
+                   f"vr0 = {zero}\nupsilon0 = {zero}\nar = {comp}\n".replace("/N", f"/{n}"))
+    res = subprocess.run([str(gains.DEFAULT_SCENARIO_BIN), "--json", "--bounds", str(scn)],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert d["ard_bar_is_bound"] is is_bound
+    assert d["bounds"]["ard_bar"] == pytest.approx(ard, rel=2e-3)
+    r = subprocess.run([sys.executable, "-m", "dat_tools.gains", str(scn)], capture_output=True, text=True,
+                       env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
+    assert ("an upper bound for n > 64" in r.stdout) is is_bound, r.stdout + r.stderr
