@@ -645,6 +645,104 @@ static void test_core_counts_saturations(void **state)
 #endif
 }
 
+/* One saturating operation of dat_step at a time, with an exact count: each
+ * case's inputs make exactly one of the core's operations leave Q16.15
+ * (+-65536), derived below with every other operation of the step in range,
+ * so that the count is 1 in fixed point and 0 in float/double.  (The test
+ * above asks only "some"; an operation whose count was dropped, one at a time,
+ * passed it.)  dt = 2^-10 s; w_j = w_i - dw for every neighbour j;
+ * relative positions are at most 100 m, inside Q8.23 too. */
+typedef struct {
+    const char *what;
+    int alg;
+    unsigned nn;                          /* neighbours (Algorithm 1) */
+    double alpha, beta, gamma, kappa, ups0;
+    double rel0;                          /* x_i - x_0; the other neighbours' 0 */
+    double dw;                            /* w_i - w_j (Algorithm 1) */
+    double pos, vel, r, vr, ar;
+    double u;                             /* the fixed build's u_i, or NAN: not checked */
+} one_sat_case_t;
+
+static const one_sat_case_t one_sat_cases[] = {
+    /* y = -100, alpha y = -10000, w = 60000 + 10000 = 70000: clamped (1); beta w = 32768,
+     * u = 10000 + 32768 + 50, d/dt ups = -100 - 32768 - 50, ups' = 60000 - 32: in range */
+    {"w = ups - alpha y", 2, 1, 100, 0.5, 50, 2, 60000, -100, 0, 0, 0, 0, 0, 0, 10000 + 32768 + 50},
+    /* y = -100, w = -1150 + 1000 = -150, beta w = -67500: clamped (1); kappa (x - r) = -200,
+     * u = 200 + 1000 - 65536 - 50, d/dt ups = -100 + 65536 + 50: in range */
+    {"beta w (Algorithm 2)", 2, 1, 10, 450, 50, 2, -1150, -100, 0, -100, 0, 0, 0, 0, NAN},
+    /* w = 0, sgn 0; kappa (x - r) = 80000: clamped (1); kappa (v - v^r) = -200, u = -(65536 - 200) */
+    {"kappa (x - r)", 2, 1, 10, 450, 50, 2, 0, 0, 0, 40000, -100, 0, 0, 0, NAN},
+    /* w = 65500, beta w = 655.6 (beta 0.01 rounded), u = 705.6; d/dt ups = -705.6 + 60000,
+     * ups' = 65500 + 57.9: clamped (1) */
+    {"ups + dt d/dt ups (Algorithm 2)", 2, 1, 10, 0.01, 50, 2, 65500, 0, 0, -30000, 0, -30000, 0, 0, NAN},
+    /* 8 neighbours, w_j = w_i - 1 LSB: gamma sum sgn = 8 * 10000: clamped (1); beta sum dw = 400 * 8 LSB,
+     * u = 0.1 - 200 + 65536, d/dt ups = 10 - 0.1 - 65536: in range */
+    {"gamma sum sgn (w_i - w_j)", 1, 8, 20, 400, 10000, 0, 0, 10, LSB, 0, 0, 0, 0, 0, NAN},
+    /* w_i = -200, dw = 200: beta dw = 80000: clamped (1); u = 65536 - 200 + 5, d/dt ups = 10 - 65536 - 5 */
+    {"beta sum (w_i - w_j)", 1, 1, 20, 400, 5, 0, 0, 10, 200, 0, 0, 0, 0, 0, NAN},
+    /* y = -100, alpha y = -2000, dw = 157.5, beta dw = 63000: u = 63000 + 2000 + 5 + 1000 = 66005:
+     * clamped (1); d/dt ups = -100 - 63000 - 5 - 1000 = -64105: in range */
+    {"u (Algorithm 1)", 1, 1, 20, 400, 5, 0, 0, -100, 157.5, 0, 0, 0, 0, 1000, 65536},
+    /* y = 100, alpha y = 20000, w_i = 0, dw = 150, beta dw = 60000: u = 40000 + 5 + 7000 in range;
+     * d/dt ups = 100 - 60000 - 5 - 7000 = -66905: clamped (1); ups' = 20000 - 64 */
+    {"d/dt ups (Algorithm 1)", 1, 1, 200, 400, 5, 0, 20000, 100, 150, 0, 0, 0, 0, 7000, 47005},
+    /* w_i = w_j = 65500: u = a^r = -60000, d/dt ups = 60000, ups' = 65500 + 58.6: clamped (1) */
+    {"ups + dt d/dt ups (Algorithm 1)", 1, 1, 20, 400, 5, 0, 65500, 0, 0, 0, 0, 0, 0, -60000, -60000},
+};
+
+static void test_core_counts_each_saturating_operation_once(void **state)
+{
+    (void)state;
+    for (size_t c = 0; c < sizeof one_sat_cases / sizeof one_sat_cases[0]; ++c) {
+        const one_sat_case_t *t = &one_sat_cases[c];
+        dat_config_t cfg;
+        memset(&cfg, 0, sizeof cfg);
+        cfg.algorithm = t->alg == 1 ? DAT_ALG1_VEL_FREE : DAT_ALG2_INI_FREE;
+        cfg.dim = 1;
+        cfg.num_neighbors = (uint8_t)t->nn;
+        cfg.alpha = R(t->alpha);
+        cfg.beta = R(t->beta);
+        cfg.gamma = R(t->gamma);
+        cfg.kappa = R(t->kappa);
+        cfg.dt = R(0.0009765625);
+        cfg.upsilon0[0] = R(t->ups0);
+        dat_agent_t ag;
+        assert_int_equal(dat_init(&ag, &cfg), DAT_OK);
+        dat_sensors_t s;
+        memset(&s, 0, sizeof s);
+        for (unsigned j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
+            s.rel_pos[j][0] = RP(j == 0 ? t->rel0 : 0.0);
+        }
+        s.pos[0] = R(t->pos);
+        s.vel[0] = R(t->vel);
+        s.r[0] = R(t->r);
+        s.vr[0] = R(t->vr);
+        s.ar[0] = R(t->ar);
+        /* w_i = ups0 - alpha y, exact for these values; w_j = w_i - dw */
+        const double wi = t->ups0 - t->alpha * t->rel0;
+        dat_neighbor_w_t nw;
+        memset(&nw, 0, sizeof nw);
+        for (unsigned j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
+            nw[j][0] = R(wi - t->dw);
+        }
+        dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+        assert_int_equal(dat_step(&ag, &s, t->alg == 1 ? &nw : NULL, u, w), DAT_OK);
+#if defined(DAT_ARITH_FIXED)
+        if (ag.saturations != 1) {
+            print_error("%s: %u saturation events, expected exactly 1\n", t->what, (unsigned)ag.saturations);
+        }
+        assert_int_equal(ag.saturations, 1);
+        if (!isnan(t->u)) {
+            const double want = fabs(t->u) >= MAXV ? copysign(MAXV, t->u) : t->u;
+            assert_true(fabs(D(u[0]) - want) <= 2.0 * LSB);
+        }
+#else
+        assert_int_equal(ag.saturations, 0);
+        (void)w;
+#endif
+    }
+}
+
 /* ------------------------------------------- the period's format, dt * x */
 
 /* Periods a controller uses, and format edges. */
@@ -678,7 +776,7 @@ static void test_dt_from_double(void **state)
         assert_within(dat_dt_to_double(q), periods[i], 0.5 * DAT_FIXED_DT_LSB);
         assert_int_equal(dat_dt_from_double(dat_dt_to_double(q)), q); /* exact round trip */
     }
-    /* 1 ms: 4.7e-10 s off (2.3e-7 relative), against 7.08e-3 in Q16.15 */
+    /* 1 ms: 1.64e-10 s off (0.352 LSB, 1.6e-7 relative), against 7.08e-3 in Q16.15 */
     assert_within(dat_dt_to_double(dat_dt_from_double(0.001)), 0.001, 0.5e-9);
     /* cfg.dt (Q16.15) -> the period's format: exact, and refused from 1 s on */
     assert_true(dat_dt_to_double(dat_dt_from_real(R(0.001))) == D(R(0.001)));
@@ -986,6 +1084,7 @@ int main(void)
         cmocka_unit_test(test_recip),
         cmocka_unit_test(test_sat_unit),
         cmocka_unit_test(test_core_counts_saturations),
+        cmocka_unit_test(test_core_counts_each_saturating_operation_once),
         cmocka_unit_test(test_dt_from_double),
         cmocka_unit_test(test_mul_dt_against_reference),
         cmocka_unit_test(test_mul_dt_equals_mul_for_real_dt),
