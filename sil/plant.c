@@ -21,6 +21,9 @@ void plant_init(plant_t *pl, const scenario_t *scn, plant_agent_t *agents)
     pl->window_first = scn->steps - (long)floor(window / scn->dt + 1e-6);
     pl->errs_step = -1;
     pl->measured_step = -1;
+    pl->max_abs_u_step = -1;
+    pl->max_abs_u_agent = -1;
+    pl->max_abs_u_window = -1.0;
     for (int i = 0; i < scn->n; ++i) {
         plant_agent_t *a = &agents[i];
         double ups0[SCN_MAX_DIM];
@@ -198,9 +201,35 @@ static void integrate_inputs_continuous(plant_t *pl)
     }
 }
 
+/* max |u_i(k)| of the commands about to be applied at step k (plant.h) */
+static void keep_max_abs_u(plant_t *pl)
+{
+    const scenario_t *scn = pl->scn;
+    double m = 0.0;
+    int who = 0;
+    for (int i = 0; i < scn->n; ++i) {
+        for (int d = 0; d < scn->p; ++d) {
+            const double a = fabs(pl->agents[i].u[d]);
+            if (a > m || (isnan(a) && !isnan(m))) {
+                m = a;
+                who = i;
+            }
+        }
+    }
+    if (pl->max_abs_u_step < 0 || m > pl->max_abs_u || (isnan(m) && !isnan(pl->max_abs_u))) {
+        pl->max_abs_u = m;
+        pl->max_abs_u_step = pl->step;
+        pl->max_abs_u_agent = who;
+    }
+    if (pl->step >= pl->window_first && !isnan(pl->max_abs_u_window) && !(m <= pl->max_abs_u_window)) {
+        pl->max_abs_u_window = m;
+    }
+}
+
 void plant_advance(plant_t *pl)
 {
     const scenario_t *scn = pl->scn;
+    keep_max_abs_u(pl);
     if (scn->inputs_continuous) {
         integrate_inputs_continuous(pl);
         integrate_p(pl, scn->p, 0);

@@ -71,6 +71,14 @@ typedef struct {
     /* sum over agents and d < p of plant_abs_terms() at the last
      * plant_measure(): NaN or +Inf if a value is; a bound on every value */
     double abs_sum;
+    /* the commands applied (plant_advance), m/s^2: max over agents, components and
+     * steps of |u_i(k)|, the first step and agent where it is reached (-1: no step
+     * applied yet), and the same maximum over the steps of the final window only
+     * (-1: none of its steps applied yet); a non-finite u is NaN here */
+    double max_abs_u;
+    long max_abs_u_step;
+    int max_abs_u_agent;
+    double max_abs_u_window;
 } plant_t;
 
 /* Sets up step 0 from the scenario's initial conditions. */
@@ -96,7 +104,7 @@ void plant_measure(plant_t *pl);
 void plant_final_errors(const plant_t *pl, double *pos_err, double *vel_err);
 
 /* Applies every agent's u (already stored in agents[i].u) over one period
- * and advances to step k+1 (evaluating a^r(t_{k+1})). */
+ * and advances to step k+1 (evaluating a^r(t_{k+1})); keeps max_abs_u. */
 void plant_advance(plant_t *pl);
 
 /* Checks the scenario's input signals over the whole run before anything

@@ -592,7 +592,16 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
         case K_V0: rc = parse_vector(&c, lineno, k, val, scn->v0, 0); break;
         case K_R0: rc = parse_vector(&c, lineno, k, val, scn->r0, 0); break;
         case K_VR0: rc = parse_vector(&c, lineno, k, val, scn->vr0, 0); break;
-        case K_UPSILON0: rc = parse_vector(&c, lineno, k, val, scn->upsilon0, 0); break;
+        case K_UPSILON0:
+            /* w0: ups_i(0) = alpha sum_j (x_i(0) - x_j(0)), so that w_i(0) = 0 (scenario_initial) */
+            scn->upsilon0_w0 = strcmp(val, "w0") == 0;
+            if (scn->upsilon0_w0) {
+                c.ncomp[k] = scn->p; /* every component; p may be set later: checked below */
+                rc = 0;
+            } else {
+                rc = parse_vector(&c, lineno, k, val, scn->upsilon0, 0);
+            }
+            break;
         case K_AR: rc = parse_vector(&c, lineno, k, val, scn->ar, 1); break;
         case K_INPUTS:
             if (strcmp(val, "held") == 0) {
@@ -642,6 +651,9 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
     }
     if (scn->algorithm == 1 && scn->line_of_key[K_KAPPA]) {
         return errf(&c, scn->line_of_key[K_KAPPA], "kappa: algorithm 1 has no gain kappa");
+    }
+    if (scn->upsilon0_w0) {
+        c.ncomp[K_UPSILON0] = scn->p; /* w0 has no components of its own: as many as p */
     }
     /* component counts must equal p */
     static const int vec_keys[] = {K_X0, K_V0, K_R0, K_VR0, K_UPSILON0, K_AR};
@@ -737,7 +749,25 @@ void scenario_initial(const scenario_t *scn, int i, double x0[SCN_MAX_DIM], doub
         v0[d] = on ? expr_eval(&scn->v0[d], 0, ii, nn) : 0;
         r0[d] = on ? expr_eval(&scn->r0[d], 0, ii, nn) : 0;
         vr0[d] = on ? expr_eval(&scn->vr0[d], 0, ii, nn) : 0;
-        ups0[d] = on ? expr_eval(&scn->upsilon0[d], 0, ii, nn) : 0;
+        ups0[d] = on && !scn->upsilon0_w0 ? expr_eval(&scn->upsilon0[d], 0, ii, nn) : 0;
+    }
+    if (scn->upsilon0_w0) {
+        /* upsilon0 = w0: ups_i(0) = alpha sum_{j in N_i} (x_i(0) - x_j(0)), what agent i
+         * can compute from its own relative positions at t = 0, so that its filter output
+         * w_i(0) = ups_i(0) - alpha y_i(0) starts at 0 (with 0 the paper's initial
+         * value is free: (vel-free-fil), (ini-free-fil)) */
+        for (int e = 0; e < scn->num_edges; ++e) {
+            const int a = scn->edges[e].a, b = scn->edges[e].b;
+            if (a != i && b != i) {
+                continue;
+            }
+            double xj[SCN_MAX_DIM];
+            const double jj = (double)((a == i ? b : a) + 1), nn = (double)scn->n;
+            for (int d = 0; d < scn->p; ++d) {
+                xj[d] = expr_eval(&scn->x0[d], 0, jj, nn);
+                ups0[d] += scn->alpha * (x0[d] - xj[d]);
+            }
+        }
     }
 }
 

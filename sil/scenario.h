@@ -43,6 +43,8 @@ typedef struct {
     double pos_tol;       /* dat_achieved needs max_pos_err <= pos_tol (default 1e-2) */
     double vel_tol;       /* ... and max_vel_err <= vel_tol (default 1e-1) */
     double boundary_eps;  /* 0 = exact sgn (default) */
+    int upsilon0_w0;      /* upsilon0 = w0: ups_i(0) = alpha sum_j (x_i(0) - x_j(0)), w_i(0) = 0
+                             (scenario_initial); 0: the upsilon0 expressions (default 0) */
     int inputs_continuous; /* key inputs: 0 = held (default): r_i, v_i^r are integrated from
                               a_i^r(t_k) held over each period; 1 = continuous: from a_i^r(t)
                               at every instant (plant.h) */

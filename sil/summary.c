@@ -98,6 +98,17 @@ void sil_summary_common(FILE *f, const scenario_t *scn, const plant_t *pl, int r
     num(f, "final_pos_err", final_pos_err);
     num(f, "final_vel_err", final_vel_err);
     num(f, "max_sum_drift", pl->measured_step >= 0 ? pl->max_sum_drift : (double)NAN);
+    /* the commands the plant applied: what an actuator must deliver (null: none applied;
+     * a non-finite one is null too) */
+    const int applied = pl->max_abs_u_step >= 0;
+    num(f, "max_abs_u", applied ? pl->max_abs_u : (double)NAN);
+    if (applied) {
+        fprintf(f, ",\n  \"max_abs_u_step\": %ld,\n  \"max_abs_u_agent\": %d", pl->max_abs_u_step,
+                pl->max_abs_u_agent);
+    } else {
+        fputs(",\n  \"max_abs_u_step\": null,\n  \"max_abs_u_agent\": null", f);
+    }
+    num(f, "max_abs_u_window", pl->max_abs_u_window >= 0 ? pl->max_abs_u_window : (double)NAN);
     num(f, "pos_tol", scn->pos_tol);
     num(f, "vel_tol", scn->vel_tol);
     fprintf(f, ",\n  \"dat_achieved\": %s,\n", achieved ? "true" : "false");

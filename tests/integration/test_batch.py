@@ -45,8 +45,8 @@ pytestmark = pytest.mark.skipif(os.environ.get("DAT_TEST_BATCH") != "1",
 # except timing, mode and the batch's own log fields)
 METRICS = ("scenario", "status", "arith", "algorithm", "n", "p", "graph", "dt", "duration", "steps",
            "steps_done", "error_window_s", "error_window_done_s", "max_pos_err", "max_vel_err", "final_pos_err",
-           "final_vel_err", "max_sum_drift", "pos_tol", "vel_tol", "dat_achieved", "saturations",
-           "saturations_per_agent")
+           "final_vel_err", "max_sum_drift", "max_abs_u", "max_abs_u_step", "max_abs_u_agent", "max_abs_u_window",
+           "pos_tol", "vel_tol", "dat_achieved", "saturations", "saturations_per_agent")
 
 
 def run_sil(bindir: Path, scenario: Path, out: Path, *extra, timeout=600):
@@ -519,6 +519,62 @@ def test_summary_errors_are_the_maxima_recomputed_from_the_trajectory(small_scen
         run_batch(BIN, tight, tmp_path / key, "--no-log")
         st = summary(tmp_path / key)
         assert st["status"] == "ok" and st["dat_achieved"] is False, (key, st)
+
+
+@pytest.mark.parametrize("name", ["small-alg1", "batch-alg2"])
+def test_max_abs_u_is_the_maximum_recomputed_from_the_trajectory(small_scenarios, name, tmp_path):
+    """max_abs_u (and its step and agent) and max_abs_u_window, recomputed from every
+    step's TRUTH u_i(k) (truth_every 1): the commands applied at steps 0 .. steps-1, and
+    those of the final error window's steps."""
+    scn = scenario_variant(small_scenarios[name], tmp_path / "t1.scn", truth_every="1", error_window="0.102")
+    out = tmp_path / "run"
+    run_batch(BIN, scn, out)
+    s = summary(out)
+    assert s["status"] == "ok", s
+    truth = sorted((m for name, m in log_messages(out / "log.lcm") if name == "TRUTH"), key=lambda m: m.step)
+    assert [m.step for m in truth] == list(range(s["steps"] + 1))
+    n, p = s["n"], s["p"]
+    u = [[[abs(m.u[i][k]) for k in range(p)] for i in range(n)] for m in truth[:-1]]  # steps 0 .. steps-1
+    per_step = [max(max(row) for row in uk) for uk in u]
+    best = max(range(len(per_step)), key=lambda k: (per_step[k], -k))  # the first step reaching it
+    assert s["max_abs_u"] == per_step[best] and s["max_abs_u_step"] == best, (s, per_step[best])
+    # the lowest-numbered agent with a component at the maximum
+    assert s["max_abs_u_agent"] == min(i for i in range(n) if max(u[best][i]) == per_step[best])
+    first = s["steps"] - round(s["error_window_s"] / s["dt"])
+    assert s["max_abs_u_window"] == max(per_step[first:])
+    assert s["max_abs_u"] > s["max_abs_u_window"] > 0
+
+
+def test_paper_case1_step0_command_and_the_w0_start(tmp_path):
+    """paper-case1 (ups(0) = 0) commands 48051 m/s^2 at step 0: computed here from
+    the paper's numbers, w(0) = -alpha L x(0) on the ring, u(0) = -alpha L x(0) +
+    beta L w(0) + gamma sum sgn + a^r(0).  paper-case1-w0 (upsilon0 = w0) starts at
+    w(0) = 0 and tracks the same, with commands below 100 m/s^2."""
+    import numpy as np
+    n, alpha, beta, gamma = 10, 20.0, 400.0, 5.0
+    i = np.arange(1, n + 1)
+    x0 = np.stack([0.1 * (i - 5), -0.2 * (i - 5)], axis=1)
+    L = 2 * np.eye(n) - np.roll(np.eye(n), 1, axis=1) - np.roll(np.eye(n), -1, axis=1)
+    y = L @ x0
+    w = -alpha * y
+    nbrs = [((k - 1) % n, (k + 1) % n) for k in range(n)]
+    sgn = np.array([[sum(np.sign(w[k, d] - w[j, d]) for j in nbrs[k]) for d in range(2)] for k in range(n)])
+    ar0 = np.stack([0.1 * (np.sin(0) + 0) * i, 0.1 * (np.cos(0) + 0) * i], axis=1)
+    u0 = -alpha * y + beta * (L @ w) + gamma * sgn + ar0
+    runs = {}
+    for name in ("paper-case1", "paper-case1-w0"):
+        run_batch(BIN, SCN_DIR / f"{name}.scn", tmp_path / name)
+        runs[name] = summary(tmp_path / name)
+    s = runs["paper-case1"]
+    assert s["max_abs_u"] == pytest.approx(np.max(np.abs(u0)), rel=1e-12) and s["max_abs_u_step"] == 0
+    assert s["max_abs_u"] == pytest.approx(48051, abs=1)
+    w0 = runs["paper-case1-w0"]
+    assert w0["max_abs_u"] < 100 and w0["saturations"] == 0 and w0["dat_achieved"] is True, w0
+    assert abs(w0["max_pos_err"] - s["max_pos_err"]) < 1e-5 and w0["max_vel_err"] <= s["max_vel_err"]
+    assert w0["max_sum_drift"] < 1e-9
+    # the filter's outputs of step 0, in the log's first TRUTH: 0 (rounding of alpha y only)
+    first = next(m for name, m in log_messages(tmp_path / "paper-case1-w0" / "log.lcm") if name == "TRUTH")
+    assert first.step == 0 and max(abs(c) for row in first.w for c in row[:2]) < 1e-12
 
 
 def test_an_error_window_longer_than_the_run_is_the_whole_run(tmp_path):

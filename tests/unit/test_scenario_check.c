@@ -250,6 +250,36 @@ static void test_edge_list_blanks(void **state)
     assert_string_equal(err, "s.scn:9: edges: expected 'a-b' (0-based agent ids), got '1 2, 2-0'");
 }
 
+/* upsilon0 = w0: ups_i(0) = alpha sum_{j in N_i} (x_i(0) - x_j(0)), so that
+ * w_i(0) = ups_i(0) - alpha y_i(0) = 0; on the path 0 - 1 - 2 with x0 = (i^2, -i)
+ * (i = 1..3: x = (1, -1), (4, -2), (9, -3)), alpha = 20. */
+static void test_upsilon0_w0(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\ngraph = edges\nedges = 0-1, 1-2\nx0 = i*i, -i\n"
+                                "upsilon0 = w0   # w_i(0) = 0\n"), 0);
+    assert_true(scn.upsilon0_w0);
+    const double want[3][2] = {{20.0 * (1 - 4), 20.0 * (-1 + 2)},
+                               {20.0 * ((4 - 1) + (4 - 9)), 20.0 * ((-2 + 1) + (-2 + 3))},
+                               {20.0 * (9 - 4), 20.0 * (-3 + 2)}};
+    for (int i = 0; i < 3; ++i) {
+        double x0[SCN_MAX_DIM], v0[SCN_MAX_DIM], r0[SCN_MAX_DIM], vr0[SCN_MAX_DIM], ups0[SCN_MAX_DIM];
+        scenario_initial(&scn, i, x0, v0, r0, vr0, ups0);
+        for (int d = 0; d < 2; ++d) {
+            assert_true(ups0[d] == want[i][d]);
+        }
+        assert_true(ups0[2] == 0.0);
+    }
+    /* p may come after it; an expression is still one */
+    assert_int_equal(parse("upsilon0 = w0\nalgorithm = 1\nn = 3\np = 1\nalpha = 2\ngamma = 5\nbeta = 400\n"
+                           "ar = 0\nx0 = i\n"), 0);
+    assert_true(scn.upsilon0_w0);
+    assert_int_equal(parse(HEAD "ar = 0, 0\nupsilon0 = 1, 2\n"), 0);
+    assert_false(scn.upsilon0_w0);
+    assert_int_equal(parse(HEAD "ar = 0, 0\nupsilon0 = w0, 0\n"), -1);
+    assert_non_null(strstr(err, "s.scn:8: upsilon0: component 0: "));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -262,6 +292,7 @@ int main(void)
         cmocka_unit_test(test_bytes_shown_as_hex),
         cmocka_unit_test(test_line_endings),
         cmocka_unit_test(test_edge_list_blanks),
+        cmocka_unit_test(test_upsilon0_w0),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
