@@ -175,6 +175,28 @@ static void print_json(int with_bounds)
         fputs("]", f);
     }
     fputs("}", f);
+    /* the gains, period and 1/eps as agent 0's core stores them in this build's
+     * arithmetic (dat-gains analyses these in a fixed or float build: a fixed
+     * build's eps = 0.050002 is 1638/32768 = 0.0499878, on the other side of
+     * case 1's eps* = 0.05); inv_eps 0: no boundary layer */
+    {
+        static dat_config_t cfg;
+        static dat_agent_t core;
+        char err[SCN_ERR_LEN];
+        if (sil_agent_config(&scn, scn.path, 0, &cfg, &core, err, sizeof err) == 0) {
+            const struct { const char *k; double v; } c[] = {
+                {"alpha", dat_to_double(core.cfg.alpha)}, {"beta", dat_to_double(core.cfg.beta)},
+                {"gamma", dat_to_double(core.cfg.gamma)}, {"kappa", dat_to_double(core.cfg.kappa)},
+                {"dt", dat_dt_to_double(core.dt)}, {"inv_eps", dat_to_double(core.inv_eps)},
+            };
+            fputs(", \"core\": {\"arith\": \"" DAT_ARITH_NAME "\"", f);
+            for (size_t q = 0; q < sizeof c / sizeof c[0]; ++q) {
+                fprintf(f, ", \"%s\": ", c[q].k);
+                sil_json_double(f, c[q].v);
+            }
+            fputs("}", f);
+        }
+    }
     if (with_bounds) {
         static const char *const names[B_COUNT] = {"r_bar", "vr_bar", "ar_bar", "ard_bar"};
         static const char *const keys[3] = {", \"bounds\": {", ", \"bounds_t\": {", ", \"bounds_half\": {"};

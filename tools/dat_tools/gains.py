@@ -14,8 +14,11 @@ or a .json file.  For .scn, the scenario is read from
    "bounds":{"r_bar","vr_bar","ar_bar","ard_bar"},
    "bounds_t":{...: the first time each bound is reached},
    "bounds_half":{...: the bounds over the run's first half},
-   "ard_bar_is_bound": true for n > 64 and p > 1, where ard_bar is an upper bound}
-                                           (bounds_t, bounds_half, ard_bar_is_bound optional)
+   "ard_bar_is_bound": true for n > 64 and p > 1, where ard_bar is an upper bound,
+   "core":{"arith","alpha","beta","gamma","kappa","dt","inv_eps"}: as agent 0's core
+          stores them in the build's arithmetic; in a fixed or float build the
+          gains and eps = 1/inv_eps analysed are these (printed when they differ)}
+                                   (bounds_t, bounds_half, ard_bar_is_bound, core optional)
 
 It prints
 
@@ -533,6 +536,14 @@ def report(a: Analysis):
     if alg == 2:
         gains = f"kappa = {s['kappa']:g}, " + gains
     out.append(f"gains: {gains}")
+    if s.get("nominal"):
+        nom = s["nominal"]
+        keys = [k for k in ("kappa", "alpha", "beta", "gamma") if k in nom]
+        diff = [f"{k} = {s[k]:.9g} ({nom[k]:g})" for k in keys if s[k] != nom[k]]
+        if nom["boundary_eps"] > 0 and s["boundary_eps"] != nom["boundary_eps"]:
+            diff.append(f"eps = {s['boundary_eps']:.9g} ({nom['boundary_eps']:g}; 1/eps = {1.0 / s['boundary_eps']:.9g})")
+        out.append(f"  as the {s['core']['arith']} build's core stores them (the scenario's in brackets), "
+                   f"analysed below: {', '.join(diff)}")
     out.append(f"graph Laplacian: lambda2(L) = {_fx(a.lam2, 3)}, lambdan(L) = {_fx(a.lamn, 3)}")
     out.append(f"{thm} sufficient conditions (Algorithm {alg}):")
     w = max(len(c.name) for c in a.conds)
@@ -684,6 +695,8 @@ def validate(scn, where="scenario JSON") -> dict:
                 raise ToolError(f"{where}: {extra} must be an object")
             for k in list(d):
                 d[k] = num(f"{extra}.{k}", {f"{extra}.{k}": d[k]})
+    if "core" in scn:
+        core_values(scn, where)
     edges = scn["edges"]
     if not isinstance(edges, list):
         raise ToolError(f"{where}: edges must be a list of [a, b]")
@@ -702,6 +715,40 @@ def validate(scn, where="scenario JSON") -> dict:
             raise ToolError(f"{where}: edge {e!r} is listed twice (as [{key[0]}, {key[1]}] or [{key[1]}, {key[0]}])")
         seen.add(key)
     return scn
+
+
+def core_values(scn, where):
+    """dat-scenario's "core" (the gains and 1/eps as agent 0's core stores them in the
+    build's arithmetic): in a fixed or float build they replace the scenario's, which
+    are kept in scn["nominal"], so that what is analysed is what the firmware runs (a
+    fixed build's eps = 0.050002 is 1/eps = 20.0049 -> eps 0.0499878, below case 1's
+    eps* = 0.05).  The period stays the scenario's: the plant integrates with it, and
+    the filter's dt in Q0.31 is within 2.3e-7 of it."""
+    c = scn["core"]
+    if not isinstance(c, dict) or c.get("arith") not in ("double", "float", "fixed"):
+        raise ToolError(f"{where}: core must be an object with arith double, float or fixed")
+    keys = ("alpha", "beta", "gamma", "kappa", "inv_eps")
+    for k in keys:
+        if k not in c:
+            raise ToolError(f"{where}: core.{k} missing")
+        v = c[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise ToolError(f"{where}: core.{k} must be a finite number >= 0, got {v!r}")
+    if c["arith"] == "double":
+        return  # the doubles given: nothing rounded
+    gains = ("alpha", "beta", "gamma") + (("kappa",) if scn["algorithm"] == 2 else ())
+    eps = scn.get("boundary_eps") or 0.0
+    core_eps = 1.0 / c["inv_eps"] if c["inv_eps"] > 0 else 0.0
+    if all(float(c[k]) == scn[k] for k in gains) and core_eps == eps:
+        return
+    scn["nominal"] = {k: scn[k] for k in gains}
+    scn["nominal"]["boundary_eps"] = eps
+    for k in gains:
+        if c[k] <= 0:
+            raise ToolError(f"{where}: core.{k} must be > 0, got {c[k]!r}")
+        scn[k] = float(c[k])
+    if eps > 0:
+        scn["boundary_eps"] = core_eps
 
 
 def load_json(path) -> dict:

@@ -1,6 +1,7 @@
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -731,3 +732,53 @@ def test_dat_scenario_says_when_ard_bar_is_a_bound(tmp_path, n, p, is_bound, ard
     r = subprocess.run([sys.executable, "-m", "dat_tools.gains", str(scn)], capture_output=True, text=True,
                        env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
     assert ("an upper bound for n > 64" in r.stdout) is is_bound, r.stdout + r.stderr
+
+
+def test_fixed_build_values_are_what_is_analysed(tmp_path, capsys):
+    """A fixed build stores eps = 0.050002 as 1/eps = 20.0048828 (eps 0.0499878), below case 1's
+    eps* = 0.05: the layer the firmware runs is unstable although the scenario's eps is not.
+    With dat-scenario's "core" of a fixed build that is what is analysed and said."""
+    inv = 655520 / 32768  # 20.0048828125: the Q16.15 1/eps of the fixed build for eps = 0.050002
+    core = {"arith": "fixed", "alpha": 20.0, "beta": 400.0, "gamma": 5.0, "kappa": 0.0, "dt": 0.001,
+            "inv_eps": inv}
+    d = scenario(CASE1, boundary_eps=0.050002)
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 0 and "as the fixed build's core" not in out
+    rc, out, err = run(["--json", write(tmp_path, dict(d, core=core))], capsys)
+    assert rc == 1 and "(UNSTABLE)" in out
+    assert ("as the fixed build's core stores them (the scenario's in brackets), analysed below: "
+            f"eps = {1 / inv:.9g} (0.050002; 1/eps = {inv:.9g})") in out
+    an = gains.analyse(gains.validate(dict(scenario(CASE1, boundary_eps=0.050002), core=core)))
+    assert an.layer.gain == 400.0 + 5.0 * inv
+    # a double build's core is the scenario's doubles: nothing replaced, nothing printed
+    rc, out, err = run(["--json", write(tmp_path, dict(d, core=dict(core, arith="double")))], capsys)
+    assert rc == 0 and "core stores" not in out
+    # a gain the fixed build rounds: analysed rounded
+    rc, out, err = run(["--json", write(tmp_path, dict(scenario(CASE1), core=dict(core, beta=400.000030517578125,
+                                                                                   inv_eps=0.0)))], capsys)
+    assert rc == 0 and "beta = 400.000031 (400)" in out
+    for bad, msg in ((dict(core, arith="q15"), "core must be an object with arith double, float or fixed"),
+                     (dict(core, gamma=None), "core.gamma must be a finite number >= 0, got None"),
+                     ({k: v for k, v in core.items() if k != "beta"}, "core.beta missing")):
+        rc, out, err = run(["--json", write(tmp_path, dict(d, core=bad))], capsys)
+        assert rc == 2 and msg in err, err
+
+
+FIXED_SCENARIO_BIN = gains.REPO_ROOT / "build" / "host-fixed" / "dat-scenario"
+
+
+@pytest.mark.skipif(not FIXED_SCENARIO_BIN.exists(), reason="build/host-fixed/dat-scenario not built")
+def test_real_fixed_dat_scenario_core_values(tmp_path):
+    scn = tmp_path / "blq.scn"
+    src = (gains.REPO_ROOT / "sil" / "scenarios" / "paper-case1-bl.scn").read_text()
+    scn.write_text(re.sub(r"(?m)^boundary_eps\s*=.*$", "boundary_eps = 0.050002", src))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    for exe, rc_want in ((gains.DEFAULT_SCENARIO_BIN, 0), (FIXED_SCENARIO_BIN, 1)):
+        r = subprocess.run([sys.executable, "-m", "dat_tools.gains", str(scn), "--scenario-bin", str(exe)],
+                           capture_output=True, text=True, env=env)
+        assert r.returncode == rc_want, r.stdout + r.stderr
+    assert "eps = 0.0499877959 (0.050002; 1/eps = 20.0048828)" in r.stdout
+    d = json.loads(subprocess.run([str(FIXED_SCENARIO_BIN), "--json", str(scn)], capture_output=True,
+                                  text=True).stdout)
+    assert d["core"] == {"arith": "fixed", "alpha": 20, "beta": 400, "gamma": 5, "kappa": 0,
+                         "dt": round(0.001 * 2**31) / 2**31, "inv_eps": 655520 / 32768}
