@@ -290,6 +290,62 @@ def check_table(doc_path, text, doc, results, problems):
     return cells
 
 
+MEASURED_ROWS = (("double", "double"), ("float", "float"),
+                 ("fixed Q16.15, dt Q0.31 (`dt_fine` set), relative positions Q11.20", "fixed"))
+
+
+def check_measured(doc_path, text, results, problems):
+    """The "Measured" section's case-1 table: the double, float and fixed (dt_fine set)
+    rows' max_pos_err, max_vel_err (each as shown, within half a unit of its last digit;
+    a "(R x float)" ratio within half a unit of its last digit too) and saturations
+    against the paper-case1 results.  The row of the fixed build without dt_fine is not
+    made by make test-numerics and is left.  Returns the number of figures checked."""
+    m = re.search(r"^## Measured.*?\n(.*?)(?=^## |\Z)", text, re.S | re.M)
+    if not m:
+        problems.append(f"{doc_path}: no '## Measured' section")
+        return 0
+    rows = {}
+    for line in m.group(1).splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("|") and len(cells) == 4:
+            rows[cells[0]] = cells[1:]
+    by = {r["arith"]: r for r in results if r["scenario"] == "paper-case1" and not r.get("eps")}
+    figures = 0
+    for label, arith in MEASURED_ROWS:
+        where = f"{doc_path}: Measured, row '{label}'"
+        row, r = rows.get(label), by.get(arith)
+        if row is None:
+            problems.append(f"{where}: missing")
+            continue
+        if r is None:
+            problems.append(f"{where}: no paper-case1 result of the {arith} build to check it against")
+            continue
+        for cell, key in zip(row[:2], ("max_pos_err", "max_vel_err")):
+            mm = re.fullmatch(r"(\S+)(?: \((\S+)x float\))?", cell)
+            nums = parse_numbers(mm.group(1)) if mm else None
+            if not nums or len(nums) != 1:
+                problems.append(f"{where}: {key} cell {cell!r} is not a number")
+                continue
+            (v, unit), = nums
+            figures += 1
+            if abs(r[key] - v) > 0.5 * unit * (1 + 1e-9):
+                problems.append(f"{where}: {key} {v:g}, the {arith} build measured {r[key]:.6g}")
+            if mm.group(2):
+                fl = by.get("float")
+                ratio = parse_numbers(mm.group(2))
+                if fl is None or not ratio:
+                    problems.append(f"{where}: {key}: cannot check the ratio {mm.group(2)}x float")
+                    continue
+                figures += 1
+                (q, qu), = ratio
+                if abs(r[key] / fl[key] - q) > 0.5 * qu * (1 + 1e-9):
+                    problems.append(f"{where}: {key}: {q:g}x float, measured {r[key] / fl[key]:.4g}x")
+        figures += 1
+        if row[2] != str(r["saturations"]):
+            problems.append(f"{where}: saturations {row[2]}, the {arith} build counted {r['saturations']}")
+    return figures
+
+
 def check(doc_path, result_paths):
     text, doc = read_doc(doc_path)
     results = [load_result(p) for p in result_paths]
@@ -297,6 +353,7 @@ def check(doc_path, result_paths):
     check_formats(doc_path, text, doc, results, problems)
     checked = check_block(doc_path, doc, results, problems)
     cells = check_table(doc_path, text, doc, results, problems)
+    measured = check_measured(doc_path, text, results, problems)
     for p in problems:
         print("check_ranges: " + p)
     if problems:
@@ -304,7 +361,8 @@ def check(doc_path, result_paths):
         return 1
     print(f"check_ranges: formats {doc['format']}, dt {doc['dt_format']}, relative positions "
           f"{doc['relpos_format']} as built; {checked} maxima of {len(results)} runs within the documented "
-          f"ranges (headroom {100 * float(doc['headroom']):g} %, 0 saturations); {cells} table figures as measured")
+          f"ranges (headroom {100 * float(doc['headroom']):g} %, 0 saturations); {cells} table figures as measured; "
+          f"{measured} figures of the Measured table (case 1) as measured")
     return 0
 
 

@@ -7,7 +7,8 @@ no longer matches the code or the measurements.
 Runs check_ranges.check() on the real document and results (it must pass),
 then on altered copies of them, each of which it must refuse: a core built
 with another DAT_FIXED_FRAC, a changed table cell or integer-bits cell, a
-stale t >= 0.5 s figure, a changed gain / dt / 1/eps, a missing row, case 1's
+stale t >= 0.5 s figure, a changed gain / dt / 1/eps, a missing row, a changed
+figure of the Measured table (case 1's errors, ratios, saturations), case 1's
 x_i documented as stored although Algorithm 1 does not read it, no fixed
 result.  Exit 0 if every case behaves, 1 otherwise.
 """
@@ -92,6 +93,17 @@ def main(argv):
         ("the first paragraph says Q17.14", replace_once(doc, "a signed 32-bit\n**Q16.15** number",
                                                           "a signed 32-bit\n**Q17.14** number"), results),
         ("no fixed result", doc, [r for r in results if r["arith"] != "fixed"]),
+        # the Measured table of case 1 (acceptance 2's figures)
+        ("Measured: fixed max_pos_err 4.884e-4 -> 9.999e-4", replace_once(doc, "| 4.884e-4 (1.01x float) |",
+                                                                           "| 9.999e-4 (1.01x float) |"), results),
+        ("Measured: fixed max_pos_err ratio 1.01x -> 2.07x", replace_once(doc, "| 4.884e-4 (1.01x float) |",
+                                                                           "| 4.884e-4 (2.07x float) |"), results),
+        ("Measured: float max_vel_err 0.02989 -> 0.09996", replace_once(doc, "| float | 4.835e-4 | 0.02989 | 0 |",
+                                                                         "| float | 4.835e-4 | 0.09996 | 0 |"), results),
+        ("Measured: fixed saturations 0 -> 7", replace_once(doc, "| 0.02996 (1.00x float) | 0 |",
+                                                             "| 0.02996 (1.00x float) | 7 |"), results),
+        ("Measured: the double row removed", "\n".join(l for l in doc.split("\n") if not l.startswith("| double |")),
+         results),
     ]
     bad = 0
     with tempfile.TemporaryDirectory() as tmp:
