@@ -672,7 +672,10 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
                     steps);
     }
     scn->steps = (long)llround(steps);
-    if (scn->steps < 1 || fabs(steps - (double)scn->steps) > 1e-6 * (steps > 1 ? steps : 1)) {
+    /* within 1e-6 of a period (the division's rounding is below 1e-7 periods at 1e8 steps);
+     * a tolerance relative to the number of steps let 20 s at dt = 0.00126 s (15873.016
+     * periods) run as 15873 periods, 19.99998 s, while the summary said 20 */
+    if (scn->steps < 1 || fabs(steps - (double)scn->steps) > 1e-6) {
         int line = scn->line_of_key[K_DURATION] ? scn->line_of_key[K_DURATION] : scn->line_of_key[K_DT];
         return errf(&c, line ? line : c.last_line, "duration %g s is not a whole number (>= 1) of periods dt = %g s",
                     scn->duration, scn->dt);
@@ -754,19 +757,22 @@ void scenario_initial(const scenario_t *scn, int i, double x0[SCN_MAX_DIM], doub
     if (scn->upsilon0_w0) {
         /* upsilon0 = w0: ups_i(0) = alpha sum_{j in N_i} (x_i(0) - x_j(0)), what agent i
          * can compute from its own relative positions at t = 0, so that its filter output
-         * w_i(0) = ups_i(0) - alpha y_i(0) starts at 0 (with 0 the paper's initial
-         * value is free: (vel-free-fil), (ini-free-fil)) */
-        for (int e = 0; e < scn->num_edges; ++e) {
-            const int a = scn->edges[e].a, b = scn->edges[e].b;
-            if (a != i && b != i) {
-                continue;
-            }
+         * w_i(0) = ups_i(0) - alpha y_i(0) starts at 0 (the paper leaves ups_i(0) free:
+         * (vel-free-fil), (ini-free-fil)).  Summed in the plant's neighbour order, as the
+         * double core sums its rel_pos, then times alpha: w_i(0) is exactly 0 in the
+         * double build; the float and fixed builds round ups_i(0) and alpha y_i(0) each
+         * their own way (a residue of a few ulp / 1 LSB, whose sgn still counts) */
+        double y[SCN_MAX_DIM] = {0};
+        for (int j = 0; j < scn->degree[i]; ++j) {
             double xj[SCN_MAX_DIM];
-            const double jj = (double)((a == i ? b : a) + 1), nn = (double)scn->n;
+            const double jj = (double)(scn->neighbors[i][j] + 1), nn = (double)scn->n;
             for (int d = 0; d < scn->p; ++d) {
                 xj[d] = expr_eval(&scn->x0[d], 0, jj, nn);
-                ups0[d] += scn->alpha * (x0[d] - xj[d]);
+                y[d] += x0[d] - xj[d];
             }
+        }
+        for (int d = 0; d < scn->p; ++d) {
+            ups0[d] = scn->alpha * y[d];
         }
     }
 }

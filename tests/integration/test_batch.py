@@ -570,11 +570,13 @@ def test_paper_case1_step0_command_and_the_w0_start(tmp_path):
     assert s["max_abs_u"] == pytest.approx(48051, abs=1)
     w0 = runs["paper-case1-w0"]
     assert w0["max_abs_u"] < 100 and w0["saturations"] == 0 and w0["dat_achieved"] is True, w0
-    assert abs(w0["max_pos_err"] - s["max_pos_err"]) < 1e-5 and w0["max_vel_err"] <= s["max_vel_err"]
+    assert abs(w0["max_pos_err"] - s["max_pos_err"]) < 1e-6 and abs(w0["max_vel_err"] - s["max_vel_err"]) < 1e-6
     assert w0["max_sum_drift"] < 1e-9
-    # the filter's outputs of step 0, in the log's first TRUTH: 0 (rounding of alpha y only)
+    # the filter's outputs of step 0, in the log's first TRUTH: exactly 0 in the double build (ups(0)
+    # is summed in the plant's neighbour order, as the core sums alpha y), and u(0) = -alpha y + a^r(0)
     first = next(m for name, m in log_messages(tmp_path / "paper-case1-w0" / "log.lcm") if name == "TRUTH")
-    assert first.step == 0 and max(abs(c) for row in first.w for c in row[:2]) < 1e-12
+    assert first.step == 0 and all(c == 0.0 for row in first.w for c in row[:2])
+    assert np.allclose([row[:2] for row in first.u], -alpha * y + ar0, rtol=0, atol=1e-12)
 
 
 def test_an_error_window_longer_than_the_run_is_the_whole_run(tmp_path):

@@ -24,6 +24,10 @@ import pytest
 
 from sil_helpers import BIN, ENV, scenario_with
 
+# how soon dat-sil must exit after the kill: 2 s; 3 s for the ASan+UBSan build of make test-san
+# (build/host-double-san), whose launcher and logger are slower to stop: on a loaded 2-core
+# machine it took 2.09 s and 2.60 s there (the end-of-run probe alone may wait 2 s for the logger)
+EXIT_BOUND_S = 3.0 if BIN.name.endswith("-san") else 2.0
 N = 6
 TRIALS = 20
 SEED = 20261213
@@ -123,7 +127,7 @@ def test_kill_random_agent_at_random_step(trial, plan, tmp_path):
     print(f"trial {trial}: agent {victim} killed {delay:.2f} s after start, last logged step {last_step}, "
           f"launcher exit {proc.returncode} {elapsed:.3f} s after the kill")
     assert proc.returncode not in (0, None)
-    assert elapsed < 2.0, f"took {elapsed:.2f} s after the kill"
+    assert elapsed < EXIT_BOUND_S, f"took {elapsed:.2f} s after the kill (bound {EXIT_BOUND_S} s)"
     assert f"agent {victim} (pid {victim_pid}) was killed by signal 9" in err, err
     # nothing of the run is left
     time.sleep(0.05)

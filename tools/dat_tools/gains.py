@@ -503,7 +503,7 @@ def _rfmt(r: float) -> str:
 
 def _efold(r: float, dt: float) -> str:
     """How fast a mode of spectral radius r > 1 grows: its e-folding time."""
-    if not math.isfinite(r):
+    if not math.isfinite(r) or r <= 1.0:  # r = 1 exactly (alpha = 1 in Algorithm 1): no growth rate
         return ""
     k = 1.0 / math.log(r)
     return f"; it grows e-fold every {k * dt:.3g} s ({k:.3g} periods)"

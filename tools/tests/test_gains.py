@@ -782,3 +782,14 @@ def test_real_fixed_dat_scenario_core_values(tmp_path):
                                   text=True).stdout)
     assert d["core"] == {"arith": "fixed", "alpha": 20, "beta": 400, "gamma": 5, "kappa": 0,
                          "dt": round(0.001 * 2**31) / 2**31, "inv_eps": 655520 / 32768}
+
+
+def test_radius_exactly_1_is_an_error_not_a_crash(tmp_path, capsys):
+    """Algorithm 1 with alpha = 1 has an exact z = 1 mode: the e-folding time (1 / ln 1) divided
+    by zero, exit 2 'cannot analyse', which --force (FORCE=1) could not get past."""
+    d = scenario(CASE1, alpha=1.0)
+    assert gains.analyse(gains.validate(scenario(CASE1, alpha=1.0))).radius_verdict == 1.0
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 1 and "is unstable: spectral radius 1.000000 >= 1" in err and "e-fold" not in err, err
+    rc, out, err = run(["--json", write(tmp_path, d), "--force"], capsys)
+    assert rc == 0 and "WARNING (--force)" in out, err
