@@ -646,55 +646,151 @@ static void test_core_counts_saturations(void **state)
 }
 
 /* One saturating operation of dat_step at a time, with an exact count: each
- * case's inputs make exactly one of the core's operations leave Q16.15
- * (+-65536), derived below with every other operation of the step in range,
- * so that the count is 1 in fixed point and 0 in float/double.  (The test
- * above asks only "some"; an operation whose count was dropped, one at a time,
- * passed it.)  dt = 2^-10 s; w_j = w_i - dw for every neighbour j;
- * relative positions are at most 100 m, inside Q8.23 too. */
+ * case's inputs make exactly one of the core's counted operations leave its
+ * format (Q16.15: +-65536; the relative positions' sum: their own), derived
+ * below with every other operation of the step in range, so that the count is
+ * 1 in fixed point and 0 in float/double (2 where two operations of the same
+ * sign cannot be separated, said so).  (The test above asks only "some"; an
+ * operation whose count was dropped passed it.)  Every counted call of dat.c
+ * that can saturate has a case; the ones that cannot are dt * d/dt ups
+ * (|dt| < 1), gamma times a sign or a sat() in [-1, 1], the sum of at most 8
+ * sat() values, and the calls whose sat the fixed build ignores (alpha y's
+ * end, y's conversion, sat() itself).  dt = 2^-10 s; w_j =
+ * w_i - dw for every neighbour j, but w_1 = w_i - dw1 when dw1 != 0; relative
+ * positions at most 100 m (inside Q8.23 too), or rel_scale times the largest
+ * relative position of the format (then ups0 is ups0 times it too). */
 typedef struct {
     const char *what;
     int alg;
-    unsigned nn;                          /* neighbours (Algorithm 1) */
+    unsigned nn;                          /* neighbours */
     double alpha, beta, gamma, kappa, ups0;
-    double rel0;                          /* x_i - x_0; the other neighbours' 0 */
+    double rel0, rel1;                    /* x_i - x_0, x_i - x_1; the other neighbours' 0 */
     double dw;                            /* w_i - w_j (Algorithm 1) */
     double pos, vel, r, vr, ar;
     double u;                             /* the fixed build's u_i, or NAN: not checked */
+    double dw1;                           /* w_i - w_1 if != 0 (Algorithm 1) */
+    double eps;                           /* boundary layer (0: sgn) */
+    double rel_scale;                     /* != 0: rel0 = rel1 = rel_scale * the largest relative position */
+    int expect;                           /* saturation events in fixed point (0: 1) */
 } one_sat_case_t;
 
 static const one_sat_case_t one_sat_cases[] = {
     /* y = -100, alpha y = -10000, w = 60000 + 10000 = 70000: clamped (1); beta w = 32768,
      * u = 10000 + 32768 + 50, d/dt ups = -100 - 32768 - 50, ups' = 60000 - 32: in range */
-    {"w = ups - alpha y", 2, 1, 100, 0.5, 50, 2, 60000, -100, 0, 0, 0, 0, 0, 0, 10000 + 32768 + 50},
+    {"w = ups - alpha y", 2, 1, 100, 0.5, 50, 2, 60000, -100, 0, 0, 0, 0, 0, 0, 0, 10000 + 32768 + 50, 0, 0, 0, 0},
     /* y = -100, w = -1150 + 1000 = -150, beta w = -67500: clamped (1); kappa (x - r) = -200,
      * u = 200 + 1000 - 65536 - 50, d/dt ups = -100 + 65536 + 50: in range */
-    {"beta w (Algorithm 2)", 2, 1, 10, 450, 50, 2, -1150, -100, 0, -100, 0, 0, 0, 0, NAN},
+    {"beta w (Algorithm 2)", 2, 1, 10, 450, 50, 2, -1150, -100, 0, 0, -100, 0, 0, 0, 0, NAN, 0, 0, 0, 0},
     /* w = 0, sgn 0; kappa (x - r) = 80000: clamped (1); kappa (v - v^r) = -200, u = -(65536 - 200) */
-    {"kappa (x - r)", 2, 1, 10, 450, 50, 2, 0, 0, 0, 40000, -100, 0, 0, 0, NAN},
+    {"kappa (x - r)", 2, 1, 10, 450, 50, 2, 0, 0, 0, 0, 40000, -100, 0, 0, 0, -(65536 - 200), 0, 0, 0, 0},
     /* w = 65500, beta w = 655.6 (beta 0.01 rounded), u = 705.6; d/dt ups = -705.6 + 60000,
      * ups' = 65500 + 57.9: clamped (1) */
-    {"ups + dt d/dt ups (Algorithm 2)", 2, 1, 10, 0.01, 50, 2, 65500, 0, 0, -30000, 0, -30000, 0, 0, NAN},
+    {"ups + dt d/dt ups (Algorithm 2)", 2, 1, 10, 0.01, 50, 2, 65500, 0, 0, 0, -30000, 0, -30000, 0, 0, NAN, 0, 0, 0, 0},
     /* 8 neighbours, w_j = w_i - 1 LSB: gamma sum sgn = 8 * 10000: clamped (1); beta sum dw = 400 * 8 LSB,
      * u = 0.1 - 200 + 65536, d/dt ups = 10 - 0.1 - 65536: in range */
-    {"gamma sum sgn (w_i - w_j)", 1, 8, 20, 400, 10000, 0, 0, 10, LSB, 0, 0, 0, 0, 0, NAN},
+    {"gamma sum sgn (w_i - w_j)", 1, 8, 20, 400, 10000, 0, 0, 10, 0, LSB, 0, 0, 0, 0, 0, NAN, 0, 0, 0, 0},
     /* w_i = -200, dw = 200: beta dw = 80000: clamped (1); u = 65536 - 200 + 5, d/dt ups = 10 - 65536 - 5 */
-    {"beta sum (w_i - w_j)", 1, 1, 20, 400, 5, 0, 0, 10, 200, 0, 0, 0, 0, 0, NAN},
+    {"beta sum (w_i - w_j)", 1, 1, 20, 400, 5, 0, 0, 10, 0, 200, 0, 0, 0, 0, 0, NAN, 0, 0, 0, 0},
     /* y = -100, alpha y = -2000, dw = 157.5, beta dw = 63000: u = 63000 + 2000 + 5 + 1000 = 66005:
-     * clamped (1); d/dt ups = -100 - 63000 - 5 - 1000 = -64105: in range */
-    {"u (Algorithm 1)", 1, 1, 20, 400, 5, 0, 0, -100, 157.5, 0, 0, 0, 0, 1000, 65536},
+     * clamped (1) in the last addition; d/dt ups = -100 - 63000 - 5 - 1000 = -64105: in range */
+    {"u (Algorithm 1), + a^r", 1, 1, 20, 400, 5, 0, 0, -100, 0, 157.5, 0, 0, 0, 0, 1000, 65536, 0, 0, 0, 0},
     /* y = 100, alpha y = 20000, w_i = 0, dw = 150, beta dw = 60000: u = 40000 + 5 + 7000 in range;
      * d/dt ups = 100 - 60000 - 5 - 7000 = -66905: clamped (1); ups' = 20000 - 64 */
-    {"d/dt ups (Algorithm 1)", 1, 1, 200, 400, 5, 0, 20000, 100, 150, 0, 0, 0, 0, 7000, 47005},
+    {"d/dt ups (Algorithm 1)", 1, 1, 200, 400, 5, 0, 20000, 100, 0, 150, 0, 0, 0, 0, 7000, 47005, 0, 0, 0, 0},
     /* w_i = w_j = 65500: u = a^r = -60000, d/dt ups = 60000, ups' = 65500 + 58.6: clamped (1) */
-    {"ups + dt d/dt ups (Algorithm 1)", 1, 1, 20, 400, 5, 0, 65500, 0, 0, 0, 0, 0, 0, -60000, -60000},
+    {"ups + dt d/dt ups (Algorithm 1)", 1, 1, 20, 400, 5, 0, 65500, 0, 0, 0, 0, 0, 0, 0, -60000, -60000, 0, 0, 0, 0},
+    /* one edge: alpha (x_i - x_0) = 1000 * 100: clamped (1), alpha y = 65536; w = 65000 - 65536 = -536,
+     * beta w = -134, gamma sgn = -50, kappa (x - r) = -2000: u = 2000 - 65536 - 134 - 50,
+     * d/dt ups = 100 + 134 + 50: in range */
+    {"alpha (x_i - x_j), one edge", 2, 1, 1000, 0.25, 50, 2, 65000, 100, 0, 0, -1000, 0, 0, 0, 0, NAN, 0, 0, 0, 0},
+    /* two edges of 400 * 100 = 40000 each: their sum 80000 clamped (1); y = 200, the rest as above */
+    {"sum of alpha (x_i - x_j)", 2, 2, 400, 0.25, 50, 2, 65000, 100, 100, 0, -1000, 0, 0, 0, 0, NAN, 0, 0, 0, 0},
+    /* two neighbours at 0.75 of the largest relative position: their sum, 1.5 of it, clamped (1);
+     * alpha = 0.25: alpha y = 0.375 of it = ups(0), w = 0; u = -alpha y, d/dt ups = y (the clamped
+     * sum, at most 65536), ups' = ups + dt y: in range in every relative-position format */
+    {"sum_j (x_i - x_j) (relative-position format)", 2, 2, 0.25, 450, 50, 2, 0.375, 0, 0, 0, 0, 0, 0, 0, 0, NAN,
+     0, 0, 0.75, 0},
+    /* w_i = 40000, w_0 = -40000: w_i - w_0 = 80000 clamped (1); beta (0.5) dw = 32768, u = 32768 + 5,
+     * d/dt ups = -32768 - 5, ups' = 40000 - 32 */
+    {"w_i - w_j", 1, 1, 20, 0.5, 5, 0, 40000, 0, 0, 80000, 0, 0, 0, 0, 0, 32768 + 5, 0, 0, 0, 0},
+    /* two neighbours with w_i - w_j = 40000 each: their sum 80000 clamped (1); beta 0.5: 32768,
+     * u = 32768 + 10, d/dt ups = -32778 */
+    {"sum_j (w_i - w_j)", 1, 2, 20, 0.5, 5, 0, 40000, 0, 0, 40000, 0, 0, 0, 0, 0, 32768 + 10, 0, 0, 0, 0},
+    /* beta sum dw = 400 * (200 - 50) = 60000, alpha y = -10000: 60000 + 10000 = 70000 clamped (1),
+     * the signs cancel (gamma sgn 0), u = 65536 - 100; d/dt ups = -100 - 60000 + 100 */
+    {"beta sum (w_i - w_j) - alpha y (Algorithm 1)", 1, 2, 100, 400, 5, 0, 0, -100, 0, 200, 0, 0, 0, 0, -100,
+     65536 - 100, -50, 0, 0, 0},
+    /* y = -100, alpha y = -2000, beta dw = 63000: 65000 + gamma sgn 1000 = 66000 clamped (1);
+     * + a^r (-100) in range; d/dt ups = -100 - 63000 - 1000 + 100 = -64000 */
+    {"... + gamma sum sgn (Algorithm 1)", 1, 1, 20, 400, 1000, 0, 0, -100, 0, 157.5, 0, 0, 0, 0, -100, 65536 - 100,
+     0, 0, 0, 0},
+    /* boundary layer eps = 1, 8 neighbours with dw = 1: sum sat = 8, gamma 10000 times it: clamped (1);
+     * beta 0.001 dw_sum = 0.008, u = 0.008 - 200 + 65536, d/dt ups = 10 - 0.008 - 65536 */
+    {"gamma sum sat((w_i - w_j) / eps)", 1, 8, 20, 0.001, 10000, 0, 0, 10, 0, 1, 0, 0, 0, 0, 0, NAN, 0, 1, 0, 0},
+    /* w = 0; kappa r = 2 * 40000: clamped (1) (x = r: kappa (x - r) = 0); d/dt ups = -65536 */
+    {"kappa r", 2, 1, 10, 450, 50, 2, 0, 0, 0, 0, 40000, 0, 40000, 0, 0, 0, 0, 0, 0, 0},
+    /* w = 0; kappa (v - v^r) = 2 * 40000: clamped (1); u = -65536, d/dt ups = 0 */
+    {"kappa (v - v^r)", 2, 1, 10, 450, 50, 2, 0, 0, 0, 0, 0, 40000, 0, 0, 0, -65536, 0, 0, 0, 0},
+    /* w = 0; kappa (x - r) = -65000: u = 65000 + a^r 1000 = 66000 clamped (1); d/dt ups = -1000 */
+    {"u (Algorithm 2), + a^r", 2, 1, 10, 450, 50, 2, 0, 0, 0, 0, -32500, 0, 0, 0, 1000, 65536, 0, 0, 0, 0},
+    /* w = 0; x = r = -30000: kappa r = -60000; d/dt ups = 60000 - a^r (-6000) = 66000 clamped (1);
+     * u = a^r = -6000 */
+    {"d/dt ups (Algorithm 2), - a^r", 2, 1, 10, 450, 50, 2, 0, 0, 0, 0, -30000, 0, -30000, 0, -6000, -6000, 0, 0, 0, 0},
+    /* w = 0; x = 0, v = v^r = 40000: kappa v^r = 80000 clamped (1); d/dt ups = -65536, u = 0 */
+    {"kappa v^r", 2, 1, 10, 450, 50, 2, 0, 0, 0, 0, 0, 40000, 0, 40000, 0, 0, 0, 0, 0, 0},
+    /* kappa 0.5; x - r = 40000 + 40000 clamped (1): kappa (x - r) = 32768, kappa r = -20000;
+     * u = -32768, d/dt ups = 20000 */
+    {"x - r", 2, 1, 10, 450, 50, 0.5, 0, 0, 0, 0, 40000, 0, -40000, 0, 0, NAN, 0, 0, 0, 0},
+    /* the same for v - v^r */
+    {"v - v^r", 2, 1, 10, 450, 50, 0.5, 0, 0, 0, 0, 0, 40000, 0, -40000, 0, NAN, 0, 0, 0, 0},
+    /* kappa (x - r) = kappa (v - v^r) = 40000: their sum 80000 clamped (1); u = -65536, d/dt ups = 0 */
+    {"kappa (x - r) + kappa (v - v^r)", 2, 1, 10, 450, 50, 2, 0, 0, 0, 0, 20000, 20000, 0, 0, 0, -65536, 0, 0, 0, 0},
+    /* -kappa (x - r) = -60000, alpha y = 100 * 100: -70000 clamped (1); w = 0; d/dt ups = y = 100 */
+    {"-kappa (...) - alpha y (Algorithm 2)", 2, 1, 100, 450, 50, 2, 10000, 100, 0, 0, 30000, 0, 0, 0, 0, -65536,
+     0, 0, 0, 0},
+    /* w = -100, beta 300: beta w = -30000, gamma sgn = -50; -40000 - 30000 clamped (1), and - 50 clamped
+     * again (2): they have the same sign, so this one cannot be alone; d/dt ups = 30000 + 50 */
+    {"... + beta w (Algorithm 2), then + gamma sgn", 2, 1, 10, 300, 50, 2, -100, 0, 0, 0, 20000, 0, 0, 0, 0, -65536,
+     0, 0, 0, 2},
+    /* -35500 - 30000 = -65500 in range, - 50: clamped (1); d/dt ups = 30050 */
+    {"... + gamma sgn (Algorithm 2)", 2, 1, 10, 300, 50, 2, -100, 0, 0, 0, 17750, 0, 0, 0, 0, -65536, 0, 0, 0, 0},
+    /* y = 100, alpha y = 1000, w = -131.2, beta 499: beta w = -65468.8; y - beta w = 65568.8 clamped (1),
+     * + 50 clamped again (2, the same sign); kappa (x - r) = -2000: u = 2000 - 1000 - 65468.8 - 50 */
+    {"y - beta w (Algorithm 2), then - gamma sgn", 2, 1, 10, 499, 50, 2, 868.8, 100, 0, 0, -1000, 0, 0, 0, 0, NAN,
+     0, 0, 0, 2},
+    /* w = -130.8, beta 500: y - beta w = 65500 in range, + 50: clamped (1); u = 2000 - 1000 - 65400 - 50 */
+    {"... - gamma sgn (Algorithm 2)", 2, 1, 10, 500, 50, 2, 869.2, 100, 0, 0, -1000, 0, 0, 0, 0, NAN, 0, 0, 0, 0},
+    /* w = -20: y - beta w - gamma sgn = 100 + 9000 + 50, - kappa r (-60000): 69150 clamped (1);
+     * x = r: u = -1000 - 9000 - 50 */
+    {"... - kappa r (Algorithm 2)", 2, 1, 10, 450, 50, 2, 980, 100, 0, 0, -30000, 0, -30000, 0, 0, -10050, 0, 0, 0, 0},
+    /* the same through - kappa v^r (v = v^r = -30000) */
+    {"... - kappa v^r (Algorithm 2)", 2, 1, 10, 450, 50, 2, 980, 100, 0, 0, 0, -30000, 0, -30000, 0, -10050, 0, 0, 0, 0},
+    /* alpha 0.5, y = 100, w_i = 0, dw = -200 and 36.31: beta sum dw = -65476, the signs cancel;
+     * y - beta sum dw = 65576 clamped (1), - a^r 1000; u = -65476 - 50 + 1000 (-65526 before a^r) */
+    {"y - beta sum (w_i - w_j) (Algorithm 1)", 1, 2, 0.5, 400, 5, 0, 50, 100, 0, -200, 0, 0, 0, 0, 1000, NAN,
+     36.31, 0, 0, 0},
+    /* alpha 0.5, y = 100, w_i = 0, dw = -163.5: beta dw = -65400, gamma sgn = -60: y - beta dw = 65500,
+     * + 60 clamped (1); u = -65400 - 50 - 60 = -65510 in range */
+    {"... - gamma sum sgn (Algorithm 1)", 1, 1, 0.5, 400, 60, 0, 50, 100, 0, -163.5, 0, 0, 0, 0, 0, -65510, 0, 0, 0, 0},
+    /* as "w_i - w_j" with the boundary layer eps = 1: sat(65536) = 1, gamma sat = 5 */
+    {"w_i - w_j (boundary layer)", 1, 1, 20, 0.5, 5, 0, 40000, 0, 0, 80000, 0, 0, 0, 0, 0, 32768 + 5, 0, 1, 0, 0},
+    /* as "sum_j (w_i - w_j)" with the boundary layer eps = 1: sum sat = 2, gamma sat = 10 */
+    {"sum_j (w_i - w_j) (boundary layer)", 1, 2, 20, 0.5, 5, 0, 40000, 0, 0, 40000, 0, 0, 0, 0, 0, 32768 + 10, 0, 1, 0, 0},
 };
 
 static void test_core_counts_each_saturating_operation_once(void **state)
 {
     (void)state;
+#if defined(DAT_ARITH_FIXED)
+    const double rel_max = (double)DAT_FIXED_MAX * DAT_FIXED_RELPOS_LSB; /* the largest relative position */
+#else
+    const double rel_max = 2048.0; /* any: nothing saturates here */
+#endif
     for (size_t c = 0; c < sizeof one_sat_cases / sizeof one_sat_cases[0]; ++c) {
         const one_sat_case_t *t = &one_sat_cases[c];
+        const double rel0 = t->rel_scale != 0 ? t->rel_scale * rel_max : t->rel0;
+        const double rel1 = t->rel_scale != 0 ? t->rel_scale * rel_max : t->rel1;
+        const double ups0 = t->rel_scale != 0 ? t->ups0 * rel_max : t->ups0;
         dat_config_t cfg;
         memset(&cfg, 0, sizeof cfg);
         cfg.algorithm = t->alg == 1 ? DAT_ALG1_VEL_FREE : DAT_ALG2_INI_FREE;
@@ -705,13 +801,14 @@ static void test_core_counts_each_saturating_operation_once(void **state)
         cfg.gamma = R(t->gamma);
         cfg.kappa = R(t->kappa);
         cfg.dt = R(0.0009765625);
-        cfg.upsilon0[0] = R(t->ups0);
+        cfg.boundary_eps = R(t->eps);
+        cfg.upsilon0[0] = R(ups0);
         dat_agent_t ag;
         assert_int_equal(dat_init(&ag, &cfg), DAT_OK);
         dat_sensors_t s;
         memset(&s, 0, sizeof s);
         for (unsigned j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
-            s.rel_pos[j][0] = RP(j == 0 ? t->rel0 : 0.0);
+            s.rel_pos[j][0] = RP(j == 0 ? rel0 : j == 1 ? rel1 : 0.0);
         }
         s.pos[0] = R(t->pos);
         s.vel[0] = R(t->vel);
@@ -719,24 +816,31 @@ static void test_core_counts_each_saturating_operation_once(void **state)
         s.vr[0] = R(t->vr);
         s.ar[0] = R(t->ar);
         /* w_i = ups0 - alpha y, exact for these values; w_j = w_i - dw */
-        const double wi = t->ups0 - t->alpha * t->rel0;
+        const double wi = ups0 - t->alpha * (rel0 + (t->nn > 1 ? rel1 : 0.0));
         dat_neighbor_w_t nw;
         memset(&nw, 0, sizeof nw);
         for (unsigned j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
-            nw[j][0] = R(wi - t->dw);
+            nw[j][0] = R(wi - (j == 1 && t->dw1 != 0 ? t->dw1 : t->dw));
         }
         dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
         assert_int_equal(dat_step(&ag, &s, t->alg == 1 ? &nw : NULL, u, w), DAT_OK);
 #if defined(DAT_ARITH_FIXED)
-        if (ag.saturations != 1) {
-            print_error("%s: %u saturation events, expected exactly 1\n", t->what, (unsigned)ag.saturations);
+        const unsigned expect = t->expect ? (unsigned)t->expect : 1u;
+        if (ag.saturations != expect) {
+            print_error("%s: %u saturation events, expected exactly %u\n", t->what, (unsigned)ag.saturations, expect);
         }
-        assert_int_equal(ag.saturations, 1);
+        assert_int_equal(ag.saturations, expect);
         if (!isnan(t->u)) {
             const double want = fabs(t->u) >= MAXV ? copysign(MAXV, t->u) : t->u;
+            if (!(fabs(D(u[0]) - want) <= 2.0 * LSB)) {
+                print_error("%s: u = %.17g, expected %.17g\n", t->what, D(u[0]), want);
+            }
             assert_true(fabs(D(u[0]) - want) <= 2.0 * LSB);
         }
 #else
+        if (ag.saturations != 0) {
+            print_error("%s: %u saturation events, expected none\n", t->what, (unsigned)ag.saturations);
+        }
         assert_int_equal(ag.saturations, 0);
         (void)w;
 #endif
