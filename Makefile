@@ -272,8 +272,9 @@ BENCH_TARGETS :=
 # mk/*.mk are read, whose pkg-config calls and compilers need them (`make test-unit` on a fresh
 # machine said only "cmocka.h: No such file or directory")
 DEPS_TEST_GOALS := test-% qemu-test% pil% fuzz% firmware% size fixed-m3-check bench-% spy%
+# (not under make -n/-q: a dry run installs nothing)
 ifneq ($(filter $(DEPS_TEST_GOALS),$(MAKECMDGOALS)),)
-ifeq ($(wildcard $(DEPS_TEST_STAMP)),)
+ifeq ($(wildcard $(DEPS_TEST_STAMP))$(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS))),)
 $(info make: $(filter $(DEPS_TEST_GOALS),$(MAKECMDGOALS)) needs the test packages: scripts/install-deps.sh test)
 DEPS_TEST_RESULT := $(shell scripts/install-deps.sh test >&2 && mkdir -p $(BUILD) && \
     touch $(DEPS_TEST_STAMP) $(DEPS_STAMP) && echo ok)
