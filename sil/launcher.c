@@ -2073,7 +2073,11 @@ int main(int argc, char **argv)
                 continue;
             }
             if (!(WIFEXITED(c->status) && WEXITSTATUS(c->status) == 3 && plant_stopped_run(summary_path, c->pid) == 0)) {
-                run_failed("plant failed", "the plant (pid %d) %s", (int)c->pid, how);
+                /* 130: the plant's code for SIGINT, SIGTERM or SIGHUP, which dat-sil had not sent */
+                const int sig130 = WIFEXITED(c->status) && WEXITSTATUS(c->status) == 130;
+                run_failed("plant failed", "the plant (pid %d) %s%s", (int)c->pid, how,
+                           sig130 ? " (its code for SIGINT, SIGTERM or SIGHUP: a signal from outside dat-sil stopped it)"
+                                  : "");
             }
             rc = 1;
             break;

@@ -688,7 +688,10 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
             *status = "transport error";
             return 1;
         }
-        if (c->num_cmd >= g_scn.n) {
+        if (c->num_cmd >= g_scn.n || g_signal) {
+            /* a signal: the run is interrupted, and the wait it cut short judges no agent (a
+             * plant stopped with SIGSTOP mid-step and continued with dat-sil's SIGTERM took the
+             * seconds it was stopped for the agents' silence, and said "agent silent") */
             break;
         }
         double t = sil_now();
@@ -1024,7 +1027,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "plant: receive error: %s\n", strerror(errno));
             return 1;
         }
-        if (sil_now() - tj > join_timeout) {
+        if (sil_now() - tj > join_timeout && !g_signal) { /* a signal: stopped, no agent judged */
             char miss[256];
             sil_name_missing(miss, sizeof miss, c.joined, g_scn.n);
             note_silent(&c, c.joined, 1, join_timeout);

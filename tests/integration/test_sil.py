@@ -645,6 +645,41 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
     assert re.match(rf"the plant \(pid {plants[0]}\) went silent", s["error"]), s["error"]
 
 
+def test_a_plant_stopped_mid_step_then_terminated_judges_no_agent(tmp_path):
+    """The plant waits in a step for agent 1 (SIGSTOPped), is itself stopped past its
+    agent timeout (1 s), then gets SIGTERM and SIGCONT, as dat-sil's stop_workers sends
+    them: it is interrupted, and the wait the signal cut short names no agent. (It said
+    "agent silent", agent 1, counting the seconds it was stopped as the agents'
+    silence; test_agents_leave_a_silent_plant_after_the_plant_timeout failed so when the
+    plant was stopped while it sent a step's SENSORs.)"""
+    proc, out = start_long_run(tmp_path)
+    plant = child_pids(proc.pid, "dat-plant")[0]
+    agent1 = next(p for p, a in agent_pids(proc.pid).items() if a == 1)
+    with reaped(proc):
+        try:
+            os.kill(agent1, signal.SIGSTOP)
+            time.sleep(0.3)  # the plant waits for agent 1's command (its agent timeout: 1 s)
+            os.kill(plant, signal.SIGSTOP)
+            time.sleep(1.5)
+            os.kill(plant, signal.SIGTERM)
+            os.kill(plant, signal.SIGCONT)
+            _, err = proc.communicate(timeout=20)
+        finally:
+            for p in (agent1, plant):
+                try:
+                    os.kill(p, signal.SIGCONT)
+                except ProcessLookupError:
+                    pass
+    assert proc.returncode not in (0, None)
+    assert "no command from agent(s)" not in err, err
+    assert re.search(rf"dat-sil: FAILED: the plant \(pid {plant}\) exited with code 130 \(its code for SIGINT, "
+                     r"SIGTERM or SIGHUP: a signal from outside dat-sil stopped it\)", err), err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] != "agent silent" and "silent" not in s, s
+    assert s["steps_done"] > 0 and s["dat_achieved"] is False, s
+    assert processes_of_run(out) == []
+
+
 def test_killed_plant_fails_the_run_naming_it(tmp_path):
     proc, out = start_long_run(tmp_path)
     plants = child_pids(proc.pid, "dat-plant")
