@@ -1154,6 +1154,9 @@ int main(int argc, char **argv)
             rc = 1;
             break;
         }
+        if (g_signal) {
+            break; /* the wait a signal cut short judges neither the image nor the plant (agent_main.c) */
+        }
         if (!g.joined && t - g.last_frame > silence) {
             fprintf(stderr, "agent %d: QEMU (pid %d) runs, but the image sent nothing on UART0 for %.1f s (%s: a "
                             "HELLO every 20 ms until SENSOR(0)); stopping it\n", g.id, (int)g.qemu, t - g.last_frame,

@@ -680,6 +680,30 @@ def test_a_plant_stopped_mid_step_then_terminated_judges_no_agent(tmp_path):
     assert processes_of_run(out) == []
 
 
+def test_an_agent_stopped_past_its_join_timeout_then_terminated_judges_no_plant():
+    """A dat-agent waiting for its first SENSOR, stopped past its --join-timeout and
+    continued with SIGTERM (as dat-sil stops a run), exits for the signal (143), not
+    with its code for a silent plant (3, "no message from the plant", which it said)."""
+    from sil_helpers import free_port_base
+    base = free_port_base(4)
+    argv = [str(BIN / "dat-agent"), "--id", "0", "--n", "2", "--algorithm", "1", "--p", "2", "--neighbors", "1",
+            "--alpha", "20", "--beta", "400", "--gamma", "5", "--dt", "0.001", "--run", "7",
+            "--url", f"udpm://239.255.76.67:{base + 1}?ttl=0", "--port-base", str(base),
+            "--plant-timeout", "1", "--join-timeout", "1"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
+                            stdin=subprocess.DEVNULL)
+    with reaped(proc):
+        time.sleep(0.3)  # it joins (its HELLOs go to a plant that is not there)
+        assert proc.poll() is None
+        os.kill(proc.pid, signal.SIGSTOP)
+        time.sleep(1.5)
+        os.kill(proc.pid, signal.SIGTERM)
+        os.kill(proc.pid, signal.SIGCONT)
+        _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "no message from the plant" not in err, err
+
+
 def test_killed_plant_fails_the_run_naming_it(tmp_path):
     proc, out = start_long_run(tmp_path)
     plants = child_pids(proc.pid, "dat-plant")

@@ -1015,7 +1015,9 @@ int main(int argc, char **argv)
             }
         }
         double limit = a.state == ST_JOINING ? join_timeout : plant_timeout;
-        if (t - a.last_plant_msg > limit) {
+        /* not after a signal: the wait it cut short judges no plant (an agent stopped with SIGSTOP
+         * past its timeout and continued with SIGTERM said the plant was silent, and exited 3) */
+        if (!g_signal && t - a.last_plant_msg > limit) {
             if (a.state == ST_JOINING) {
                 fprintf(stderr, "agent %d: no message from the plant for %.1f s, before its first SENSOR (--join-timeout); "
                         "exiting\n", id, limit);
