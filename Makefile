@@ -267,23 +267,20 @@ sil-run: build
 # e.g. firmware, qemu-test, size, bench, fuzz).  `make test` runs them all.
 TEST_TARGETS :=
 BENCH_TARGETS :=
-# A single test group, the Cortex-M images or the fuzzers made on their own (make test and make
-# bench run deps-test first) install the test packages when this tree never has: before the
-# mk/*.mk are read, whose pkg-config calls and compilers need them (`make test-unit` on a fresh
-# machine said only "cmocka.h: No such file or directory")
-DEPS_TEST_GOALS := test-% qemu-test% pil% fuzz% firmware% size fixed-m3-check bench-% spy%
-# (not under make -n/-q: a dry run installs nothing)
-ifneq ($(filter $(DEPS_TEST_GOALS),$(MAKECMDGOALS)),)
-ifeq ($(wildcard $(DEPS_TEST_STAMP))$(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS))),)
-$(info make: $(filter $(DEPS_TEST_GOALS),$(MAKECMDGOALS)) needs the test packages: scripts/install-deps.sh test)
-DEPS_TEST_RESULT := $(shell scripts/install-deps.sh test >&2 && mkdir -p $(BUILD) && \
-    touch $(DEPS_TEST_STAMP) $(DEPS_STAMP) && echo ok)
-ifneq ($(DEPS_TEST_RESULT),ok)
-$(error scripts/install-deps.sh test failed (its message is above); nothing was built)
-endif
-endif
-endif
 -include mk/*.mk
+# A single test group, the Cortex-M images or the fuzzers made on their own (make test and make
+# bench run deps-test first) install the test packages when this tree never has (`make test-unit`
+# on a fresh machine said only "cmocka.h: No such file or directory"): the stamp is included, so
+# make remakes it (scripts/install-deps.sh test) and then reads the makefiles again, whose
+# pkg-config calls (LCM_CFLAGS above, cmocka's) see the new packages.  An install that fails (not
+# root, no sudo) is said by the script and make goes on: a group that needs nothing missing runs.
+# Not under make -n/-q/-t: a dry run installs nothing.
+DEPS_TEST_GOALS := test-% qemu-test% pil% fuzz% firmware% size fixed-m3-check bench-% spy%
+ifneq ($(filter $(DEPS_TEST_GOALS),$(MAKECMDGOALS)),)
+ifeq ($(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS)))$(findstring t,$(firstword -$(MAKEFLAGS))),)
+-include $(DEPS_TEST_STAMP)
+endif
+endif
 # image sizes are a bench figure too (issue 4): make size writes build/target/size.txt
 BENCH_TARGETS += size
 
