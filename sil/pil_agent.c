@@ -1098,6 +1098,11 @@ int main(int argc, char **argv)
             rc = 1;
             break;
         }
+        if (g_signal) {
+            /* the wait a signal cut short judges neither the image, nor QEMU (dat-sil's SIGTERM goes to
+             * the process group: QEMU ends by the same signal), nor the plant (agent_main.c) */
+            break;
+        }
         const char *ch;
         const void *d;
         size_t l;
@@ -1125,6 +1130,9 @@ int main(int argc, char **argv)
                 }
             }
             g.frame_errors = (long)g.rx.errors;
+            if ((m == 0 || (m < 0 && errno != EAGAIN && errno != EINTR)) && g_signal) {
+                break; /* QEMU ends by the signal that stops the bridge */
+            }
             if (m == 0 || (m < 0 && errno != EAGAIN && errno != EINTR)) {
                 /* QEMU closed UART0: it is ending, or has */
                 for (int w = 0; w < 100 && !qemu_ended(); ++w) {
@@ -1148,14 +1156,14 @@ int main(int argc, char **argv)
             break;
         }
         const double t = sil_now();
+        if (g_signal) {
+            break; /* as after the poll: a signal while the messages and frames were handled */
+        }
         retransmit_filter(t);
         if (qemu_ended()) {
             qemu_dead_message(g.joined ? "during the run" : "before the run started (before SENSOR(0))");
             rc = 1;
             break;
-        }
-        if (g_signal) {
-            break; /* the wait a signal cut short judges neither the image nor the plant (agent_main.c) */
         }
         if (!g.joined && t - g.last_frame > silence) {
             fprintf(stderr, "agent %d: QEMU (pid %d) runs, but the image sent nothing on UART0 for %.1f s (%s: a "

@@ -543,6 +543,28 @@ def test_qemu_is_stopped_with_the_bridge(tmp_path, sig):
             os.kill(q, signal.SIGKILL)  # the test's own QEMU (a child of the bridge it started)
 
 
+def test_a_bridge_stopped_and_terminated_with_its_qemu_exits_for_the_signal(tmp_path):
+    """dat-sil stops a run with SIGTERM to each agent's process group, so QEMU ends by the same
+    signal as the bridge; a bridge that was stopped (SIGSTOP) and is continued after its QEMU
+    is gone exits for the signal (143). It said "QEMU ... exited with code 0 before the run
+    started" and exited 1 (a review's reproduction)."""
+    with reaped(start_bridge(ONE, free_port_base(), tmp_path / "stderr")) as proc:
+        q = wait_qemu_child(proc)
+        time.sleep(0.3)
+        try:
+            proc.send_signal(signal.SIGSTOP)
+            proc.send_signal(signal.SIGTERM)
+            os.kill(q, signal.SIGTERM)
+            assert gone_within(q, 5), f"QEMU (pid {q}) did not end by its SIGTERM"
+            time.sleep(0.3)
+        finally:
+            proc.send_signal(signal.SIGCONT)
+        rc = proc.wait(timeout=10)
+    err = (tmp_path / "stderr").read_text()
+    assert rc == 128 + signal.SIGTERM, (rc, err)
+    assert "exited with code" not in err and "closed UART0" not in err, err
+
+
 @pytest.mark.parametrize("scenario,rc,said", [
     ("paper-case1.scn", 0, "paper-case1.scn: agent 0 is the configuration of the cortex-m0 image"),
     ("paper-case2.scn", 2, "paper-case2.scn:4: agent 0: --algorithm 2, but the image"),
