@@ -688,13 +688,14 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
             *status = "transport error";
             return 1;
         }
+        /* the time first, then the signal: a stop between the two is seen by the check */
+        double t = sil_now();
         if (c->num_cmd >= g_scn.n || g_signal) {
             /* a signal: the run is interrupted, and the wait it cut short judges no agent (a
              * plant stopped with SIGSTOP mid-step and continued with dat-sil's SIGTERM took the
              * seconds it was stopped for the agents' silence, and said "agent silent") */
             break;
         }
-        double t = sil_now();
         if (t - last_tx >= retransmit) {
             for (int i = 0; i < g_scn.n; ++i) {
                 if (!c->have_cmd[i]) {
@@ -993,8 +994,7 @@ int main(int argc, char **argv)
     }
     const pid_t parent = getppid(); /* the launcher: PR_SET_PDEATHSIG's SIGTERM comes when it is gone */
     prctl(PR_SET_PDEATHSIG, SIGTERM);
-    signal(SIGTERM, on_signal);
-    signal(SIGINT, on_signal);
+    sil_on_stop_signals(on_signal); /* SIGINT, SIGTERM, SIGHUP (a closed terminal): interrupted, with a summary */
     c.run = run;
     snprintf(c.prefix, sizeof c.prefix, "%s", prefix);
     c.prefix_len = strlen(c.prefix);

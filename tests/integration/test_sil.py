@@ -704,6 +704,28 @@ def test_an_agent_stopped_past_its_join_timeout_then_terminated_judges_no_plant(
     assert "no message from the plant" not in err, err
 
 
+def test_a_sighup_to_the_plant_or_an_agent_stops_it_as_sigterm_does(tmp_path):
+    """SIGHUP (a closed terminal) is one of the stop signals of the plant and the agents, as of
+    dat-sil: the plant writes its summary (the steps it did) and exits 130, an agent exits 129.
+    (Both were killed by it: the plant's summary was dat-sil's, 'the plant wrote no summary'.)"""
+    proc, out = start_long_run(tmp_path)
+    plant = child_pids(proc.pid, "dat-plant")[0]
+    with reaped(proc):
+        os.kill(plant, signal.SIGHUP)
+        _, err = proc.communicate(timeout=20)
+    assert re.search(rf"the plant \(pid {plant}\) exited with code 130 \(its code for SIGINT, SIGTERM or SIGHUP",
+                     err), err
+    s = json.loads((out / "summary.json").read_text())
+    assert "written_by" not in s and s["steps_done"] > 0 and s["status"] == "plant failed", s
+    (tmp_path / "agent").mkdir()
+    proc, out = start_long_run(tmp_path / "agent")
+    victim, who = next(iter(agent_pids(proc.pid).items()))
+    with reaped(proc):
+        os.kill(victim, signal.SIGHUP)
+        _, err = proc.communicate(timeout=20)
+    assert re.search(rf"agent {who} \(pid {victim}\) exited with code 129", err), err
+
+
 def test_killed_plant_fails_the_run_naming_it(tmp_path):
     proc, out = start_long_run(tmp_path)
     plants = child_pids(proc.pid, "dat-plant")

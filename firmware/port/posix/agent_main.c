@@ -27,7 +27,7 @@
  * (--join-timeout, default 120 s, before the first SENSOR; dat-sil passes
  * twice the plant's join timeout + 5 s): the launcher names the plant as silent; 4 a fatal
  * protocol error (named on stderr); 75 --exit-at-step (fault injection);
- * 128 + N stopped by signal N (SIGINT, SIGTERM) with no other error.
+ * 128 + N stopped by signal N (SIGINT, SIGTERM, SIGHUP) with no other error.
  */
 #include <errno.h>
 #include <getopt.h>
@@ -882,8 +882,7 @@ int main(int argc, char **argv)
         return 0; /* --check-only: the command line is one this agent would run (dat-sil's check before a restart) */
     }
     prctl(PR_SET_PDEATHSIG, SIGTERM); /* never outlive the launcher */
-    signal(SIGTERM, on_signal);
-    signal(SIGINT, on_signal);
+    sil_on_stop_signals(on_signal); /* SIGINT, SIGTERM, SIGHUP: exit 128 + the signal, statistics said */
 
     if (dtp_open(&a.tp, DTP_PORT_AGENT(a.port_base, id), err, sizeof err) != 0) {
         fprintf(stderr, "agent %d: transport: %s\n", id, err);
