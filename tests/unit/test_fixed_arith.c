@@ -649,8 +649,8 @@ static void test_core_counts_saturations(void **state)
  * case's inputs make exactly one of the core's counted operations leave its
  * format (Q16.15: +-65536; the relative positions' sum: their own), derived
  * below with every other operation of the step in range, so that the count is
- * 1 in fixed point and 0 in float/double (2 where two operations of the same
- * sign cannot be separated, said so).  (The test above asks only "some"; an
+ * 1 in fixed point (2 where two operations of the same sign cannot be separated,
+ * said so; float and double count none, and run the cases for DAT_OK only).  (The test above asks only "some"; an
  * operation whose count was dropped passed it.)  Every counted call of dat.c
  * that can saturate has a case; the ones that cannot are dt * d/dt ups
  * (|dt| < 1), gamma times a sign or a sat() in [-1, 1], the sum of at most 8
@@ -838,10 +838,9 @@ static void test_core_counts_each_saturating_operation_once(void **state)
             assert_true(fabs(D(u[0]) - want) <= 2.0 * LSB);
         }
 #else
-        if (ag.saturations != 0) {
-            print_error("%s: %u saturation events, expected none\n", t->what, (unsigned)ag.saturations);
-        }
-        assert_int_equal(ag.saturations, 0);
+        /* float and double count no saturation events at all (dat_scalar.h): a count of 0 here
+         * could not fail, so none is asserted; these builds check only that every case's
+         * inputs are a valid step (DAT_OK above) */
         (void)w;
 #endif
     }
