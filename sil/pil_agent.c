@@ -1130,10 +1130,10 @@ int main(int argc, char **argv)
                 }
             }
             g.frame_errors = (long)g.rx.errors;
-            if ((m == 0 || (m < 0 && errno != EAGAIN && errno != EINTR)) && g_signal) {
-                break; /* QEMU ends by the signal that stops the bridge */
-            }
             if (m == 0 || (m < 0 && errno != EAGAIN && errno != EINTR)) {
+                if (g_signal) {
+                    break; /* QEMU ends by the signal that stops the bridge */
+                }
                 /* QEMU closed UART0: it is ending, or has */
                 for (int w = 0; w < 100 && !qemu_ended(); ++w) {
                     usleep(10000);

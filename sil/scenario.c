@@ -594,13 +594,8 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
         case K_VR0: rc = parse_vector(&c, lineno, k, val, scn->vr0, 0); break;
         case K_UPSILON0:
             /* w0: ups_i(0) = alpha sum_j (x_i(0) - x_j(0)), so that w_i(0) = 0 (scenario_initial) */
-            scn->upsilon0_w0 = strcmp(val, "w0") == 0;
-            if (scn->upsilon0_w0) {
-                c.ncomp[k] = scn->p; /* every component; p may be set later: checked below */
-                rc = 0;
-            } else {
-                rc = parse_vector(&c, lineno, k, val, scn->upsilon0, 0);
-            }
+            scn->upsilon0_w0 = strcmp(val, "w0") == 0; /* its component count is p's: set below */
+            rc = scn->upsilon0_w0 ? 0 : parse_vector(&c, lineno, k, val, scn->upsilon0, 0);
             break;
         case K_AR: rc = parse_vector(&c, lineno, k, val, scn->ar, 1); break;
         case K_INPUTS:

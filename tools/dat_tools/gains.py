@@ -241,25 +241,34 @@ def max_radius(alg, lams, g, dt) -> float:
     return max(spectral_radius(mode_matrix(alg, l, g["alpha"], g["beta"], g["kappa"], dt)) for l in lams)
 
 
-def _first_unstable(unstable, lo, hi_max, factor=1.05, rtol=1e-10):
-    """The smallest x >= lo at which unstable(x) holds, for unstable() false below it: scan
-    upwards by factor, then bisection; None if unstable at lo already, inf if stable up to hi_max."""
-    if unstable(lo):
-        return None
+def _bracket(flipped, lo, hi_max, factor=1.05, rtol=1e-10):
+    """For flipped() false at lo: scan upwards by factor to the first x where flipped(x)
+    holds, then bisect; (last x where it does not, first x where it does), within rtol,
+    or None if it does not flip up to hi_max."""
     while True:
         hi = lo * factor
         if hi > hi_max:
-            return math.inf
-        if unstable(hi):
+            return None
+        if flipped(hi):
             break
         lo = hi
     while hi - lo > rtol * hi:
         mid = 0.5 * (lo + hi)
-        if unstable(mid):
+        if flipped(mid):
             hi = mid
         else:
             lo = mid
-    return lo
+    return lo, hi
+
+
+def _first_unstable(unstable, lo, hi_max):
+    """The smallest x >= lo at which unstable(x) holds, for unstable() false below it: scan
+    upwards, then bisection (_bracket; the value returned is on the stable side); None if
+    unstable at lo already, inf if stable up to hi_max."""
+    if unstable(lo):
+        return None
+    b = _bracket(unstable, lo, hi_max)
+    return math.inf if b is None else b[0]
 
 
 def largest_stable_dt(alg, lams, g, dt_min=1e-9, dt_max=100.0):
@@ -275,27 +284,12 @@ def largest_stable_gain(alg, lams, g, dt, k_max=1e12):
     return _first_unstable(lambda k: max_radius(alg, lams, dict(g, beta=k), dt) >= 1.0, g["beta"], k_max)
 
 
-def smallest_stable_gain(alg, lams, g, dt, k_max=1e12, factor=1.05, rtol=1e-10):
+def smallest_stable_gain(alg, lams, g, dt, k_max=1e12):
     """For a loop unstable at K = g["beta"]: the smallest stable K above it at period dt (scan
-    upwards by factor, then bisection; the value returned is on the stable side), or None if
+    upwards, then bisection: _bracket; the value returned is on the stable side), or None if
     no K up to k_max is stable.  A stable window narrower than one scan step (5 %) is not seen."""
-    def unstable(k):
-        return max_radius(alg, lams, dict(g, beta=k), dt) >= 1.0
-    lo = g["beta"]
-    while True:
-        hi = lo * factor
-        if hi > k_max:
-            return None
-        if not unstable(hi):
-            break
-        lo = hi
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        if unstable(mid):
-            lo = mid
-        else:
-            hi = mid
-    return hi
+    b = _bracket(lambda k: not max_radius(alg, lams, dict(g, beta=k), dt) >= 1.0, g["beta"], k_max)
+    return None if b is None else b[1]
 
 
 @dataclass
