@@ -1139,7 +1139,14 @@ int main(int argc, char **argv)
             }
         }
         if (c.num_stats < g_scn.n && rc == 0) {
-            fprintf(stderr, "plant: only %d of %d agents reported their end-of-run statistics\n", c.num_stats, g_scn.n);
+            if (g_signal) {
+                /* the run was complete; a signal during the wait cut it to STATS_ON_SIGNAL_S */
+                fprintf(stderr, "plant: only %d of %d agents reported their end-of-run statistics before signal %d "
+                        "(%s) ended the wait\n", c.num_stats, g_scn.n, (int)g_signal, strsignal((int)g_signal));
+            } else {
+                fprintf(stderr, "plant: only %d of %d agents reported their end-of-run statistics\n", c.num_stats,
+                        g_scn.n);
+            }
         }
     }
     if (c.realtime) {
