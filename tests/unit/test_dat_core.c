@@ -1842,6 +1842,44 @@ static void test_keep_cleared_by_failed_step(void **state)
 }
 #endif
 
+/* A dat_step refused for a NULL argument uses up a kept phase 1 too (dat.h:
+ * "every call, successful or not"): it returned before clearing it, and the
+ * next dat_step with the same sensors pointer took the old y, alpha y and
+ * w_i(k) without reading *sensors again (a review's reproduction: a NaN
+ * relative position set after the refused call was not seen). */
+static void test_keep_cleared_by_null_argument_step(void **state)
+{
+    (void)state;
+    for (int which = 0; which < 2; ++which) { /* 0: neighbor_w NULL, 1: u_out NULL */
+        // Fixture
+        dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
+        dat_agent_t a, fresh;
+        init_agent(&a, &c);
+        init_agent(&fresh, &c);
+        dat_sensors_t s;
+        dat_neighbor_w_t nw;
+        keep_random_inputs(&s, &nw, 2, 2);
+        dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM], uf[DAT_MAX_DIM], wa[DAT_MAX_DIM], wf[DAT_MAX_DIM];
+        assert_int_equal(dat_filter_output_keep(&a, &s, w), DAT_OK);
+        assert_int_equal(which == 0 ? dat_step(&a, &s, NULL, u, NULL) : dat_step(&a, &s, &nw, NULL, NULL),
+                         DAT_ERR_NULL);
+
+        // Test: new data in the same buffer
+        s.rel_pos[0][0] = RP(1.5);
+        s.rel_pos[1][1] = RP(-0.75);
+        assert_int_equal(dat_step(&a, &s, &nw, u, wa), DAT_OK);
+        assert_int_equal(dat_step(&fresh, &s, &nw, uf, wf), DAT_OK);
+
+        // Assert
+        for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+            assert_exact(D(u[k]), D(uf[k]));
+            assert_exact(D(wa[k]), D(wf[k]));
+            assert_exact(ups(&a, k), ups(&fresh, k));
+        }
+        assert_int_equal(a.step, 1);
+    }
+}
+
 #if !defined(DAT_ARITH_FIXED)
 /* Finite inputs whose results overflow (float/double): y = 1.5 MAX makes
  * w_i +Inf.  Phase 1 does not check its result (the M4F step's budget):
@@ -2096,6 +2134,7 @@ int main(void)
         cmocka_unit_test(test_strerror),
         cmocka_unit_test(test_keep_matches_plain),
         cmocka_unit_test(test_keep_not_reused),
+        cmocka_unit_test(test_keep_cleared_by_null_argument_step),
 #if UNIT_HAVE_NONFINITE
         cmocka_unit_test(test_keep_nonfinite),
         cmocka_unit_test(test_keep_cleared_by_failed_step),

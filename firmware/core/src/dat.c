@@ -435,7 +435,18 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
                    const dat_neighbor_w_t *neighbor_w, dat_real_t u_out[DAT_MAX_DIM],
                    dat_real_t w_out[DAT_MAX_DIM])
 {
-    if (agent == NULL || sensors == NULL || u_out == NULL) {
+    if (agent == NULL) {
+        return DAT_ERR_NULL;
+    }
+    /* Phase 1 of this step: kept by dat_filter_output_keep (its checks and
+     * results stand), or run below.  Used up by this call whatever it gives,
+     * a refused argument included: a dat_step that fails must not leave
+     * phase 1 kept, or a later dat_step with the same sensors pointer would
+     * take the old y, alpha y and w_i(k) without re-reading (or re-checking)
+     * *sensors. */
+    const int kept = agent->keep_valid && agent->keep_step == agent->step && agent->keep_sensors == sensors;
+    agent->keep_valid = 0;
+    if (sensors == NULL || u_out == NULL) {
         return DAT_ERR_NULL;
     }
     const int alg1 = agent->cfg.algorithm == DAT_ALG1_VEL_FREE;
@@ -443,21 +454,15 @@ dat_err_t dat_step(dat_agent_t *agent, const dat_sensors_t *sensors,
         zero_vec(u_out);
         return DAT_ERR_NULL;
     }
-    /* Phase 1 of this step: kept by dat_filter_output_keep (its checks and
-     * results stand), or run now. */
-    if (!(agent->keep_valid && agent->keep_step == agent->step && agent->keep_sensors == sensors)) {
+    if (!kept) {
         dat_real_t w_scratch[DAT_MAX_DIM];
         const dat_err_t e1 = dat_filter_output_keep(agent, sensors, w_scratch);
         if (e1 != DAT_OK) {
             zero_vec(u_out);
             return e1;
         }
+        agent->keep_valid = 0; /* set by dat_filter_output_keep; used up here */
     }
-    /* Used from here on, whatever phase 2 gives: a dat_step that fails (a
-     * non-finite w_j) must not leave phase 1 kept, or a later dat_step with
-     * the same sensors pointer would take the old y, alpha y and w_i(k)
-     * without re-reading (or re-checking) *sensors. */
-    agent->keep_valid = 0;
     const unsigned dim = dim_of(&agent->cfg);
     dat_satcount_t sat = agent->keep_sat;
     /* Refused: a neighbour's w_j not finite, or (float/double) u_i(k) itself,
