@@ -455,9 +455,11 @@ int main(int argc, char **argv)
             url = a + 10;
         } else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
             printf("usage: dat-logger [-q|--quiet] [-f|--force] [--flush-interval=MS] [--channel=REGEX] --lcm-url=URL FILE\n"
-                   "lcm-logger's job with a 10^6-message queue: records URL's messages (channels matching REGEX,\n"
-                   "default all) to FILE (refused if it exists, unless --force), flushed every MS ms (default 100);\n"
-                   "exits 1 at the first write error, naming FILE and the reason.\n");
+                   "lcm-logger's job: records URL's messages (channels matching REGEX, default all) to FILE\n"
+                   "(refused if it exists, unless --force), flushed every MS ms (default 100); exits 1 at the first\n"
+                   "write error, naming FILE and the reason.  A udpm:// URL is read from the socket itself (4 MiB\n"
+                   "receive buffer, the kernel's receive timestamps, datagrams the kernel dropped counted on stderr);\n"
+                   "other URLs through liblcm, with a 10^6-message subscription queue.\n");
             return 0;
         } else if (a[0] == '-' || path) {
             fprintf(stderr, "dat-logger: unknown argument '%s'\n"

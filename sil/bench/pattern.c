@@ -416,8 +416,11 @@ int main(int argc, char **argv)
     static const struct option opts[] = {
         {"mode", 1, 0, 'm'}, {"n", 1, 0, 'n'}, {"steps", 1, 0, 's'}, {"phases", 1, 0, 'p'},
         {"port-base", 1, 0, 'b'}, {"yield", 0, 0, 'y'}, {"sched", 1, 0, 'S'}, {"pin", 1, 0, 'C'},
-        {"wait-once", 0, 0, 'w'}, {"yield-wait", 0, 0, 'W'}, {0, 0, 0, 0},
+        {"wait-once", 0, 0, 'w'}, {"yield-wait", 0, 0, 'W'}, {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
+    static const char usage[] =
+        "usage: dat-bench-pattern --mode raw|lcm-single|lcm-inbox --n N --steps S [--phases 2|3] [--port-base P]\n"
+        "                         [--yield | --yield-wait] [--wait-once] [--sched normal|batch] [--pin none|seg]\n";
     const char *mode = NULL;
     int opt;
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
@@ -440,12 +443,12 @@ int main(int argc, char **argv)
             break;
         case 'w': g_waitone = 1; break;
         case 'W': g_yield = 2; break;
-        default: return 2;
+        case 'h': fputs(usage, stdout); return 0;
+        default: fputs(usage, stderr); return 2;
         }
     }
     if (!mode || g_n < 2 || g_n > MAXN || g_steps < 1 || (g_phases != 2 && g_phases != 3)) {
-        fprintf(stderr, "usage: dat-bench-pattern --mode raw|lcm-single|lcm-inbox --n N --steps S [--phases 2|3] [--port-base P]\n"
-                        "                         [--yield | --yield-wait] [--wait-once] [--sched normal|batch] [--pin none|seg]\n");
+        fputs(usage, stderr);
         return 2;
     }
     g_mode = strcmp(mode, "raw") == 0 ? MODE_RAW : strcmp(mode, "lcm-single") == 0 ? MODE_LCM_SINGLE
