@@ -719,7 +719,7 @@ static int log_scan(const char *path, long *from, const char *token)
 /* Whether the run bus's log (written by the logger as the run goes) holds the
  * plant's EVENT start of this run: the plant publishes it once every agent has
  * joined, right before SENSOR(0). 1 yes, 0 no, -1 the log cannot be read. */
-static int log_has_start_now(const char *path, const char *event_channel, int run)
+static int log_has_event_now(const char *path, const char *event_channel, int run, int any_plant_kind)
 {
     lcm_eventlog_t *in = lcm_eventlog_create(path, "r");
     if (!in) {
@@ -731,7 +731,9 @@ static int log_has_start_now(const char *path, const char *event_channel, int ru
         dat_event_t e;
         if (strcmp(ev->channel, event_channel) == 0 && ev->datalen <= INT_MAX &&
             dat_event_t_decode(ev->data, 0, (int)ev->datalen, &e) >= 0) {
-            found = e.run == run && e.kind && strcmp(e.kind, "start") == 0;
+            found = e.run == run && e.kind &&
+                    (strcmp(e.kind, "start") == 0 ||
+                     (any_plant_kind && e.step >= 0 && (strcmp(e.kind, "end") == 0 || strcmp(e.kind, "abort") == 0)));
             dat_event_t_decode_cleanup(&e);
         }
         lcm_eventlog_free_event(ev);
@@ -759,12 +761,30 @@ static int log_has_start(const char *path, const char *prefix, int run)
     }
     char channel[96];
     snprintf(channel, sizeof channel, "%sEVENT", prefix);
-    int r = log_has_start_now(path, channel, run);
+    int r = log_has_event_now(path, channel, run, 0);
     for (const double t0 = sil_now(); r == 0 && sil_now() - t0 < 0.3;) {
         sleep_ms(20);
-        r = log_has_start_now(path, channel, run);
+        r = log_has_event_now(path, channel, run, 0);
     }
     seen = r == 1;
+    return r;
+}
+
+/* Whether the log holds any EVENT of the plant's for this run (start, end or
+ * abort; dat-sil's own abort has step -1), given the logger 0.3 s as
+ * log_has_start: 1 yes, 0 no, -1 not known (another logger, or unreadable). */
+static int log_has_plant_event(const char *path, const char *prefix, int run)
+{
+    if (!g_logger_flushes) {
+        return -1;
+    }
+    char channel[96];
+    snprintf(channel, sizeof channel, "%sEVENT", prefix);
+    int r = log_has_event_now(path, channel, run, 1);
+    for (const double t0 = sil_now(); r == 0 && sil_now() - t0 < 0.3;) {
+        sleep_ms(20);
+        r = log_has_event_now(path, channel, run, 1);
+    }
     return r;
 }
 
@@ -1219,7 +1239,11 @@ static int wait_child_for(pid_t pid, double seconds, int stop_on_signal, int *st
     while ((w = waitpid(pid, st, WNOHANG)) == 0 || (w < 0 && errno == EINTR)) {
         const int stop = stop_on_signal && g_signal;
         if (stop || sil_now() - t0 > seconds) {
-            kill(pid, SIGKILL);
+            /* its process group (run_check's children have their own): a wrapper
+             * script's own children too, which held our stderr open */
+            if (kill(-pid, SIGKILL) != 0) {
+                kill(pid, SIGKILL);
+            }
             waitpid(pid, st, 0);
             return stop ? 2 : 1;
         }
@@ -1238,6 +1262,11 @@ static int run_check(char *const argv[], double seconds, int *st)
         return -1;
     }
     if (pid == 0) {
+        /* a process group of its own, which is killed whole when it times out or
+         * when it is done (a --bin-dir wrapper that did not exec its program left
+         * that running, holding our stderr), and gone with dat-sil */
+        setpgid(0, 0);
+        prctl(PR_SET_PDEATHSIG, SIGKILL);
         int dn = open("/dev/null", O_WRONLY);
         if (dn >= 0) {
             dup2(dn, STDOUT_FILENO);
@@ -1246,7 +1275,10 @@ static int run_check(char *const argv[], double seconds, int *st)
         fprintf(stderr, "dat-sil: cannot run %s: %s\n", argv[0], strerror(errno));
         _exit(127);
     }
-    return wait_child_for(pid, seconds, 1, st);
+    setpgid(pid, pid);
+    const int r = wait_child_for(pid, seconds, 1, st);
+    kill(-pid, SIGKILL); /* what the check left behind in its group (ESRCH: nothing) */
+    return r;
 }
 
 /* May this process's children use SCHED_FIFO at prio?  A child tries it
@@ -1641,6 +1673,20 @@ int main(int argc, char **argv)
                         "(meant for agents on several hosts or network namespaces only)\n", ttl);
     }
     const char *scn_path = argv[optind];
+    struct stat scn_st;
+    if (stat(scn_path, &scn_st) == 0 && !S_ISREG(scn_st.st_mode)) {
+        /* the plant (and --bin-dir's dat-scenario --check) read the file again: a pipe
+         * (a <(...) process substitution, /dev/stdin) would reach them empty, after
+         * the logger and the agents had started */
+        if (S_ISDIR(scn_st.st_mode)) {
+            fprintf(stderr, "dat-sil: %s: a directory, not a scenario file; nothing started\n", scn_path);
+        } else {
+            fprintf(stderr, "dat-sil: %s: not a regular file (%s); the plant reads the scenario again, so give "
+                    "a file; nothing started\n", scn_path, S_ISFIFO(scn_st.st_mode) ? "a pipe"
+                    : S_ISCHR(scn_st.st_mode) ? "a character device" : "a socket or device");
+        }
+        return 2;
+    }
     if (scenario_load(scn_path, &g_scn, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
         return 2;
@@ -2050,6 +2096,7 @@ int main(int argc, char **argv)
         char name[64], how[96];
         child_name(c, name, sizeof name);
         describe_status(c->status, how, sizeof how);
+        const double reaped_after = sil_now() - c->started; /* before the waits for the log below */
         if (c->kind == KIND_PLANT) {
             if (WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0) {
                 /* dat-plant exits 0 only after an "ok" summary: anything else (a
@@ -2082,11 +2129,23 @@ int main(int argc, char **argv)
             rc = 1;
             break;
         }
+        if (c->kind == KIND_AGENT && WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0 && !plant_done &&
+            start_once(&start_memo, part_path[0], prefix, run) == 0 &&
+            log_has_plant_event(part_path[0], prefix, run) == 0) {
+            /* before the plant's start and with no end or abort of the plant's in the
+             * log: not dat-agent's exit 0 (a --bin-dir wrapper's, another program's).
+             * The plant would wait its whole join timeout (10 s + 0.05 s per agent)
+             * for an agent that is already gone */
+            run_failed("agent died", "%s exited with code 0 %.2f s after its start, before the run started and "
+                       "with no end or abort from the plant (dat-agent exits 0 only for those)", name, reaped_after);
+            rc = 1;
+            break;
+        }
         if (c->kind == KIND_AGENT && WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0) {
             /* an agent exits 0 only on the plant's EVENT end/abort; the plant's
              * own exit status (reaped next) decides whether the run failed.
              * The first one is kept: if the run fails, it may be why (an
-             * agent, or a wrapper, that exited 0 before it joined) */
+             * agent, or a wrapper, that exited 0 after the start) */
             if (early_exit.pid == 0) {
                 early_exit.pid = c->pid;
                 early_exit.agent = c->agent;

@@ -330,18 +330,25 @@ def test_agent_that_never_joins_is_named_after_the_join_timeout(tmp_path):
     assert [r.split(": ")[1] for r in launcher_aborts(out / "log.lcm")] == ["agent silent"]
 
 
-def test_an_agent_that_exits_0_before_joining_is_noted(tmp_path):
-    """An agent (here a wrapper) that exits 0 at once never joins; the plant names
-    it as not joined after its join timeout, and the launcher adds that it had
-    exited with code 0 seconds before (an agent exits 0 only when the run ends)."""
+def test_an_agent_that_exits_0_before_joining_fails_the_run_at_once(tmp_path):
+    """An agent (here a wrapper) that exits 0 at once never joins. dat-agent exits 0
+    only for the plant's end or abort, so dat-sil fails the run at once, naming it
+    (it let the plant wait its whole join timeout, 10.2 s here, 10 + 0.05 n s, and
+    only noted the exit afterwards)."""
     bindir = bin_dir_with(tmp_path, "dat-agent",
                           f"#!/bin/sh\ncase \" $* \" in *' --id 2 '*) exit 0;; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
     out = tmp_path / "o"
+    t0 = time.monotonic()
     res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
     assert res.returncode == 1, res.stderr
-    assert "plant: agent(s) 2 did not join within 10.2 s" in res.stderr, res.stderr
-    assert re.search(r"dat-sil: note: agent 2 \(pid \d+\) exited with code 0 \d+\.\d\d s after the start, "
-                     r"(9|10)\.\d\d s before the run stopped", res.stderr), res.stderr
+    assert re.search(r"dat-sil: FAILED: agent 2 \(pid \d+\) exited with code 0 \d\.\d\d s after its start, before "
+                     r"the run started and with no end or abort from the plant \(dat-agent exits 0 only for those\)",
+                     res.stderr), res.stderr
+    assert time.monotonic() - t0 < 8, "waited for the plant's join timeout"
+    assert "did not join" not in res.stderr, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "agent died" and s["dat_achieved"] is False, s
+    assert [r.split(": ")[1] for r in launcher_aborts(out / "log.lcm")] == ["agent died"]
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
 
