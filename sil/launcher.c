@@ -1514,6 +1514,7 @@ static void discard_unstarted(char part_path[][1100], int nbus, const char *out_
     }
     if (!out_existed) {
         rmdir(out_dir);
+        sil_undo_mkdirs(); /* and the parents this run made for it */
     }
 }
 
@@ -1760,6 +1761,24 @@ int main(int argc, char **argv)
         }
         if (rc > 0 && sil_check_agent_configs(&g_scn, scn_path, err, sizeof err) != 0) {
             fprintf(stderr, "dat-sil: %s; nothing started\n", err);
+            return 2;
+        }
+    }
+    {
+        /* dat-sil's own descriptors: stdin/out/err, the inbox sockets it holds for
+         * the run, and at most 6 more during a run (measured: the run bus, the
+         * log it reads, the summary; n + 11 in all at n = 3, 10, 40), 11 with
+         * --log-control (a second bus and log, the report pipe; n + 16), here
+         * with a margin of 6.  Refused before anything is made, instead of found
+         * out by an open that fails halfway (that read as a logger that did not
+         * log, and left a half-made output directory) */
+        struct rlimit rl;
+        const int need = 3 + DTP_PORTS(g_scn.n) + (log_control ? 17 : 12);
+        if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY && (rlim_t)need > rl.rlim_cur) {
+            fprintf(stderr, "dat-sil: ulimit -n is %llu, and a run of n = %d%s needs about %d file descriptors in "
+                    "dat-sil (the %d inbox sockets, the run bus, the logs); raise it (ulimit -n %d or more); nothing "
+                    "started\n", (unsigned long long)rl.rlim_cur, g_scn.n, log_control ? " with --log-control" : "",
+                    need, DTP_PORTS(g_scn.n), need);
             return 2;
         }
     }

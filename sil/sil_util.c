@@ -19,10 +19,37 @@ double sil_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* The directories the last sil_mkdirs made, deepest last (for sil_undo_mkdirs):
+ * ends in buf, each an offset of its '\0' in g_made_path. */
+static char g_made_path[1024];
+static size_t g_made_end[64];
+static int g_made;
+
+static void made(const char *buf, size_t len)
+{
+    if (g_made < (int)(sizeof g_made_end / sizeof g_made_end[0])) {
+        memcpy(g_made_path, buf, len + 1);
+        g_made_end[g_made++] = len;
+    }
+}
+
+void sil_undo_mkdirs(void)
+{
+    const int e = errno;
+    while (g_made > 0) {
+        g_made_path[g_made_end[--g_made]] = '\0';
+        if (rmdir(g_made_path) != 0) { /* not empty (a file in it): it stays, and so do its parents */
+            g_made = 0;
+        }
+    }
+    errno = e;
+}
+
 int sil_mkdirs(const char *path)
 {
     char buf[1024];
     size_t len = strlen(path);
+    g_made = 0;
     if (len == 0 || len >= sizeof buf) {
         errno = ENAMETOOLONG;
         return -1;
@@ -31,13 +58,19 @@ int sil_mkdirs(const char *path)
     for (char *p = buf + 1; *p; ++p) {
         if (*p == '/') {
             *p = '\0';
-            if (mkdir(buf, 0777) != 0 && errno != EEXIST) {
+            if (mkdir(buf, 0777) == 0) {
+                made(buf, (size_t)(p - buf));
+            } else if (errno != EEXIST) {
+                sil_undo_mkdirs();
                 return -1;
             }
             *p = '/';
         }
     }
-    if (mkdir(buf, 0777) != 0 && errno != EEXIST) {
+    if (mkdir(buf, 0777) == 0) {
+        made(buf, len);
+    } else if (errno != EEXIST) {
+        sil_undo_mkdirs();
         return -1;
     }
     struct stat st; /* an existing path must be a directory, not a file */
@@ -192,7 +225,18 @@ static int remove_previous(const char *prog, const char *dir, const char *name)
     return 0;
 }
 
+static int claim_out_dir(const char *prog, const char *dir, int remove_log);
+
 int sil_claim_out_dir(const char *prog, const char *dir, int remove_log)
+{
+    const int r = claim_out_dir(prog, dir, remove_log);
+    if (r != 0) {
+        sil_undo_mkdirs(); /* refused: no directory of this run's is left (a path too long, not writable) */
+    }
+    return r;
+}
+
+static int claim_out_dir(const char *prog, const char *dir, int remove_log)
 {
     const int passed = passed_lock_fd();
     if (dir[0] == '\0') {

@@ -11,6 +11,10 @@ double sil_now(void);
  * directory). */
 int sil_mkdirs(const char *path);
 
+/* Removes the directories the last sil_mkdirs made (deepest first, each only
+ * if empty): a run refused after it made its --out leaves no directory. */
+void sil_undo_mkdirs(void);
+
 /* Writes s as a JSON string literal (with quotes). */
 void sil_json_string(FILE *f, const char *s);
 

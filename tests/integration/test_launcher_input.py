@@ -8,7 +8,7 @@ import signal
 import subprocess
 import time
 
-from sil_helpers import BIN, ENV, SMALL
+from sil_helpers import BIN, ENV, SMALL, scenario_with
 
 
 def run(argv, **kw):
@@ -54,3 +54,33 @@ def test_a_check_that_times_out_is_killed_with_its_children(tmp_path):
     for pid in left:
         os.kill(int(pid), signal.SIGKILL)
     assert left == [], "the check's child was left running"
+
+
+def test_too_few_file_descriptors_are_named_before_anything_starts(tmp_path):
+    """Under `ulimit -n 20`, a run of n = 10 waited 5 s and then said that the logger
+    did not start logging (dat-sil's own open of the log had failed with EMFILE),
+    exit 1, leaving a half-made output directory; lower limits left an empty one."""
+    out = tmp_path / "o"
+    scn = scenario_with(tmp_path, "n10", n="10")
+    for limit in (12, 16, 20, 26):
+        t0 = time.monotonic()
+        res = run(["bash", "-c", f'ulimit -n {limit} && exec "$0" "$1" --out "$2"', BIN / "dat-sil", scn, out])
+        assert res.returncode == 2, (limit, res.stderr)
+        assert (f"dat-sil: ulimit -n is {limit}, and a run of n = 10 needs about 27 file descriptors in dat-sil "
+                "(the 12 inbox sockets, the run bus, the logs); raise it (ulimit -n 27 or more); nothing started"
+                in res.stderr), (limit, res.stderr)
+        assert time.monotonic() - t0 < 5
+        assert not out.exists(), limit
+    res = run(["bash", "-c", 'ulimit -n 27 && exec "$0" "$1" --out "$2"', BIN / "dat-sil", scn, out])
+    assert res.returncode == 0, res.stderr
+
+
+def test_a_refused_out_leaves_no_directory_it_made(tmp_path):
+    """--out with a last part longer than the file system allows: refused (exit 2),
+    but its parents, made first, were left behind (dat-sil and dat-batch)."""
+    for prog in ("dat-sil", "dat-batch"):
+        top = tmp_path / prog
+        res = run([BIN / prog, SMALL, "--out", top / "a" / "b" / ("x" * 300)])
+        assert res.returncode == 2, res.stderr
+        assert "File name too long; nothing started" in res.stderr, res.stderr
+        assert not top.exists(), list(top.rglob("*"))
