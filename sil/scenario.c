@@ -176,8 +176,34 @@ static int add_edge(ctx_t *c, scenario_t *scn, int line, int a, int b)
     return 0;
 }
 
+/* The end of the word at s: the first blank, comma or NUL (what separates the
+ * entries of an edge or neighbour list). */
+static const char *word_end(const char *s)
+{
+    while (*s && *s != ' ' && *s != '\t' && *s != ',') {
+        s++;
+    }
+    return s;
+}
+
+static const char *skip_blanks(const char *s)
+{
+    while (*s == ' ' || *s == '\t') {
+        s++;
+    }
+    return s;
+}
+
+/* Refuses the malformed list entry [tok, tok_end), quoted (at most 60 characters). */
+static int bad_entry(ctx_t *c, int line, const char *what, const char *tok, const char *tok_end)
+{
+    const int len = (int)(tok_end - tok);
+    return errf(c, line, "%s'%.*s%s'", what, len > 60 ? 60 : len, tok, len > 60 ? "..." : "");
+}
+
 static int parse_edges(ctx_t *c, scenario_t *scn, int line, const char *v)
 {
+    static const char what[] = "edges: expected 'a-b' (0-based agent ids), got ";
     const char *s = v;
     int any = 0;
     while (*s) {
@@ -190,17 +216,28 @@ static int parse_edges(ctx_t *c, scenario_t *scn, int line, const char *v)
         char *end;
         errno = 0;
         long a = strtol(s, &end, 10);
-        const char *dash = end;
-        while (*dash == ' ' || *dash == '\t') {
-            dash++; /* "0 - 1" as "0-1" (strtol skips the blanks before b) */
+        const int a_range = errno;
+        const char *dash = skip_blanks(end); /* "0 - 1" as "0-1" (strtol skips the blanks before b) */
+        if (end == s || *dash != '-') {
+            /* the entry: its word ("1x2", "abc"), or a pair of numbers without the '-' ("1 2") */
+            const char *tok_end = word_end(s);
+            if (end != s && tok_end == end && isdigit((unsigned char)*dash)) {
+                const char *w = dash;
+                while (isdigit((unsigned char)*w)) {
+                    w++;
+                }
+                if (w == word_end(dash)) {
+                    tok_end = w;
+                }
+            }
+            return bad_entry(c, line, what, s, tok_end);
         }
-        if (end == s || *dash != '-' || errno) {
-            return errf(c, line, "edges: expected 'a-b' (0-based agent ids), got '%.20s'", s);
-        }
-        s = dash + 1;
-        long b = strtol(s, &end, 10);
-        if (end == s || errno || (*end && *end != ' ' && *end != '\t' && *end != ',')) {
-            return errf(c, line, "edges: expected 'a-b' (0-based agent ids), got '%.20s'", s);
+        /* the entry, if it is malformed: up to the end of the word after the '-' */
+        const char *tok_end = word_end(skip_blanks(dash + 1));
+        errno = 0;
+        long b = strtol(dash + 1, &end, 10);
+        if (a_range || end == dash + 1 || errno || (*end && *end != ' ' && *end != '\t' && *end != ',')) {
+            return bad_entry(c, line, what, s, tok_end);
         }
         if (a < 0 || b < 0 || a >= SCN_MAX_AGENTS || b >= SCN_MAX_AGENTS) {
             return errf(c, line, "edges: agent id out of range in %ld-%ld", a, b);
@@ -243,7 +280,9 @@ static int parse_neighbor_list(ctx_t *c, int line, const char *key, const char *
         }
         long j = strtol(s, &end, 10);
         if (end == s || (*end && *end != ' ' && *end != '\t' && *end != ',')) {
-            return errf(c, line, "%s: bad agent id '%.20s'", key, s);
+            char what[SCN_ERR_LEN];
+            snprintf(what, sizeof what, "%s: bad agent id ", key);
+            return bad_entry(c, line, what, s, word_end(s));
         }
         if (len >= SCN_MAX_DEGREE) {
             return errf(c, line, "%s: agent %ld has more than %d neighbours (the firmware's DAT_MAX_NEIGHBORS)",

@@ -247,7 +247,40 @@ static void test_edge_list_blanks(void **state)
         assert_int_equal(scn.edges[k].b, want[k][1]);
     }
     assert_int_equal(parse(HEAD "ar = 0, 0\ngraph = edges\nedges = 0-1, 1 2, 2-0\n"), -1);
-    assert_string_equal(err, "s.scn:9: edges: expected 'a-b' (0-based agent ids), got '1 2, 2-0'");
+    assert_string_equal(err, "s.scn:9: edges: expected 'a-b' (0-based agent ids), got '1 2'");
+}
+
+/* A malformed entry of an edge or neighbour list is quoted alone: the message
+ * quoted the first entry (a valid one, '0-1', for "... 2-0-1") or the rest of
+ * the line from the entry's second id ('1-2 1-2' for "0-1-2 1-2"). */
+static void test_list_errors_quote_the_entry(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *edges, *got;
+    } cases[] = {
+        {"0-1 1-2 2-0-1", "2-0-1"},
+        {"0-1-2 1-2", "0-1-2"},
+        {"0-1 1x2 2-0", "1x2"},
+        {"0-1 abc 2-0", "abc"},
+        {"0-1, 1 - x, 2-0", "1 - x"},
+        {"0-1, 1 -", "1 -"},
+        {"0-1, 1-, 2-0", "1-"},
+        {"0-1 1 2-0", "1"},
+        {"0-1 99999999999999999999-1", "99999999999999999999-1"},
+        {"0-1 1-99999999999999999999 2-0", "1-99999999999999999999"},
+        {"0-1 1-2-3-4-5-6-7-8-9-10-11-12-13-14-15-16-17-18-19-20-21-22-23-24-25",
+         "1-2-3-4-5-6-7-8-9-10-11-12-13-14-15-16-17-18-19-20-21-22-23-..."},
+    };
+    for (size_t q = 0; q < sizeof cases / sizeof cases[0]; ++q) {
+        char text[512], want[512];
+        snprintf(text, sizeof text, HEAD "ar = 0, 0\ngraph = edges\nedges = %s\n", cases[q].edges);
+        snprintf(want, sizeof want, "s.scn:9: edges: expected 'a-b' (0-based agent ids), got '%s'", cases[q].got);
+        assert_int_equal(parse(text), -1);
+        assert_string_equal(err, want);
+    }
+    assert_int_equal(parse(HEAD "ar = 0, 0\ngraph = edges\nneighbors.0 = 1 2x 3\n"), -1);
+    assert_string_equal(err, "s.scn:9: neighbors.0: bad agent id '2x'");
 }
 
 /* upsilon0 = w0: ups_i(0) = alpha sum_{j in N_i} (x_i(0) - x_j(0)), so that
@@ -292,6 +325,7 @@ int main(void)
         cmocka_unit_test(test_bytes_shown_as_hex),
         cmocka_unit_test(test_line_endings),
         cmocka_unit_test(test_edge_list_blanks),
+        cmocka_unit_test(test_list_errors_quote_the_entry),
         cmocka_unit_test(test_upsilon0_w0),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
