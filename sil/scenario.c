@@ -721,7 +721,7 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
     if (build_graph(&c, scn) != 0) {
         return -1;
     }
-    /* every initial value must be finite for every agent, and a^r at t = 0 */
+    /* every initial value must be finite for every agent, and a^r at t = 0 (step 0) */
     for (int i = 0; i < scn->n; ++i) {
         for (size_t q = 0; q < sizeof vec_keys / sizeof vec_keys[0]; ++q) {
             int k = vec_keys[q];
@@ -730,8 +730,10 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
             for (int d = 0; d < scn->p; ++d) {
                 double v = expr_eval(&e[d], 0.0, (double)(i + 1), (double)scn->n);
                 if (!isfinite(v)) {
+                    /* a^r in plant_check_inputs()'s form for a later step (sil/plant.h) */
                     return errf(&c, scn->line_of_key[k] ? scn->line_of_key[k] : c.last_line,
-                                "%s: component %d is not finite for agent %d (i = %d)", key_names[k], d, i, i + 1);
+                                "%s: component %d is not finite %sfor agent %d (i = %d)", key_names[k], d,
+                                k == K_AR ? "at t = 0 s (step 0) " : "", i, i + 1);
                 }
             }
         }

@@ -59,6 +59,14 @@ static void test_ar_not_finite_later(void **state)
     assert_string_equal(err, "s.scn:8: ar: component 0 is not finite at t = 0.592 s (step 592) for agent 2 (i = 3)");
     assert_int_equal(inputs("duration = 2\nar = 1/(t-1)^(i-1), 1/(t-1)^(3-i)\n"), -1);
     assert_string_equal(err, "s.scn:8: ar: component 1 is not finite at t = 1 s (step 1000) for agent 0 (i = 1)");
+    /* at step 0 (the parser's check) in the same form: it left "at t = 0 s (step 0)" out */
+    assert_int_equal(parse(HEAD "ar = log(-t), 0\n"), -1);
+    assert_string_equal(err, "s.scn:7: ar: component 0 is not finite at t = 0 s (step 0) for agent 0 (i = 1)");
+    assert_int_equal(parse(HEAD "ar = 0, 1e308*10*t\n"), -1);
+    assert_string_equal(err, "s.scn:7: ar: component 1 is not finite at t = 0 s (step 0) for agent 0 (i = 1)");
+    /* an initial value has no time: no "at t" */
+    assert_int_equal(parse(HEAD "ar = 0, 0\nx0 = 0, 1/(i-2)\n"), -1);
+    assert_string_equal(err, "s.scn:8: x0: component 1 is not finite for agent 1 (i = 2)");
 }
 
 static void test_integrated_overflow(void **state)
