@@ -90,11 +90,46 @@ static int errf(ctx_t *c, int line, const char *fmt, ...)
     return -1;
 }
 
+/* 1 if v is a decimal number as the expressions write one, with an optional
+ * sign: [+-] digits [. digits] or [+-] . digits, then [eE [+-] digits] (no
+ * hexadecimal, inf or nan, which strtod also reads). */
+static int is_decimal(const char *v)
+{
+    const char *s = v + (*v == '+' || *v == '-');
+    int digits = 0;
+    while (isdigit((unsigned char)*s)) {
+        s++, digits++;
+    }
+    if (*s == '.') {
+        s++;
+        while (isdigit((unsigned char)*s)) {
+            s++, digits++;
+        }
+    }
+    if (!digits) {
+        return 0;
+    }
+    if (*s == 'e' || *s == 'E') {
+        s++;
+        s += *s == '+' || *s == '-';
+        if (!isdigit((unsigned char)*s)) {
+            return 0;
+        }
+        while (isdigit((unsigned char)*s)) {
+            s++;
+        }
+    }
+    return *s == '\0';
+}
+
 static int parse_double(ctx_t *c, int line, const char *key, const char *v, double *out)
 {
     char *end = NULL;
     errno = 0;
     double d = strtod(v, &end);
+    if (end != v && *end == '\0' && !is_decimal(v)) { /* 0x10, 0x1p-10, inf, nan: strtod's, not ours */
+        return errf(c, line, "%s: '%s' is not a decimal number", key, v);
+    }
     if (end != v && *end == '\0' && errno == ERANGE) { /* a number, but not one a double holds */
         return errf(c, line, "%s: '%s' is %s", key, v,
                     fabs(d) < 1.0 ? "below the smallest normal double, 2.2250738585072014e-308"

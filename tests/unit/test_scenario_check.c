@@ -291,6 +291,38 @@ static void test_list_errors_quote_the_entry(void **state)
     assert_string_equal(err, "s.scn:9: neighbors.0: bad agent id '2x'");
 }
 
+/* Numeric keys take decimal numbers as the expressions write them (with a
+ * sign): strtod's hexadecimal (alpha = 0x10 was 16, dt = 0x1p-10 was taken),
+ * inf and nan are refused naming the key and the value. */
+static void test_numbers_are_decimal(void **state)
+{
+    (void)state;
+    static const char *const refused[] = {"0x10", "0X10", "-0x10", "0x1p-10", "0x1p99999", "inf", "-inf",
+                                          "infinity", "nan", "NAN", "nan(1)"};
+    for (size_t q = 0; q < sizeof refused / sizeof refused[0]; ++q) {
+        char text[256], want[128];
+        snprintf(text, sizeof text, "algorithm = 1\nn = 3\np = 2\nalpha = %s\n", refused[q]);
+        snprintf(want, sizeof want, "s.scn:4: alpha: '%s' is not a decimal number", refused[q]);
+        assert_int_equal(parse(text), -1);
+        assert_string_equal(err, want);
+    }
+    static const struct {
+        const char *text;
+        double value;
+    } taken[] = {{"20", 20}, {"+20", 20}, {".5", 0.5}, {"5.", 5}, {"1e3", 1e3}, {"1E+3", 1e3}, {"2.5e-3", 2.5e-3}};
+    for (size_t q = 0; q < sizeof taken / sizeof taken[0]; ++q) {
+        char text[256];
+        snprintf(text, sizeof text, "algorithm = 1\nn = 3\np = 2\nalpha = %s\ngamma = 5\nbeta = 400\nar = 0, 0\n",
+                 taken[q].text);
+        assert_int_equal(parse(text), 0);
+        assert_true(scn.alpha == taken[q].value);
+    }
+    assert_int_equal(parse("algorithm = 1\nn = 3\np = 2\nalpha = 1e\n"), -1);
+    assert_string_equal(err, "s.scn:4: alpha: bad number '1e'");
+    assert_int_equal(parse(HEAD "ar = 0, 0\ndt = 0x1p-10\n"), -1);
+    assert_string_equal(err, "s.scn:8: dt: '0x1p-10' is not a decimal number");
+}
+
 /* upsilon0 = w0: ups_i(0) = alpha sum_{j in N_i} (x_i(0) - x_j(0)), so that
  * w_i(0) = ups_i(0) - alpha y_i(0) = 0; on the path 0 - 1 - 2 with x0 = (i^2, -i)
  * (i = 1..3: x = (1, -1), (4, -2), (9, -3)), alpha = 20. */
@@ -334,6 +366,7 @@ int main(void)
         cmocka_unit_test(test_line_endings),
         cmocka_unit_test(test_edge_list_blanks),
         cmocka_unit_test(test_list_errors_quote_the_entry),
+        cmocka_unit_test(test_numbers_are_decimal),
         cmocka_unit_test(test_upsilon0_w0),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
