@@ -7,7 +7,11 @@
  *              --lcm-url=URL FILE
  *
  * (the subset of lcm-logger's command line that dat-sil uses; dat-sil
- * --logger /usr/bin/lcm-logger still runs lcm-logger instead).
+ * --logger /usr/bin/lcm-logger still runs lcm-logger instead).  A bad
+ * argument (an unknown one, --flush-interval, a --channel that is not a
+ * regular expression, a malformed udpm:// URL, an existing FILE without
+ * --force) is exit 2, and a bus that cannot be opened exit 1, both before
+ * FILE is created.
  *
  * Why: lcm-logger 1.3.1 keeps liblcm's default subscription queue of 30
  * messages.  With the per-recipient transport the lockstep runs several
@@ -484,57 +488,66 @@ int main(int argc, char **argv)
     } else {
         snprintf(full_url, sizeof full_url, "%s", url);
     }
-    sil_on_stop_signals(on_signal);
-    signal(SIGXFSZ, SIG_IGN); /* a file size limit: EFBIG, reported as any write error */
-    g_evlog = lcm_eventlog_create(path, "w");
-    if (!g_evlog) {
-        fprintf(stderr, "dat-logger: cannot write %s: %s\n", path, strerror(errno));
-        return 1;
-    }
+    /* Every check of the arguments, then the bus, then the file: a bad --channel
+     * or URL (exit 2) or a bus that cannot be opened (exit 1) leaves no file. */
     static udpm_rx_t u;
     struct in_addr group;
     int port = 0, rcvbuf = 0;
     const int own = udpm_parse(full_url, &group, &port, &rcvbuf);
-    lcm_t *lcm = NULL;
     if (own == -2) {
         fprintf(stderr, "dat-logger: bad URL %s\n", url);
-        lcm_eventlog_destroy(g_evlog);
         return 2;
     }
-    if (own == 0) {
+    {
         /* liblcm's lcm_subscribe to the letter: GLib's regex of "^" RE "$" (so 'A|B'
-         * also matches AX and XB, as lcm-logger's does, and '\\d' is a digit) */
-        char re[600];
-        snprintf(re, sizeof re, "^%s$", channel);
+         * also matches AX and XB, as lcm-logger's does, and '\\d' is a digit); the
+         * udpm receiver uses it, and through liblcm it is checked here the same way */
+        gchar *re = g_strdup_printf("^%s$", channel);
         GError *gerr = NULL;
         u.re = g_regex_new(re, (GRegexCompileFlags)0, (GRegexMatchFlags)0, &gerr);
+        g_free(re);
         if (!u.re) {
             fprintf(stderr, "dat-logger: cannot subscribe to '%s' (not a regular expression: %s)\n", channel,
                     gerr ? gerr->message : "?");
             if (gerr) {
                 g_error_free(gerr);
             }
-            lcm_eventlog_destroy(g_evlog);
-            return 1;
+            return 2;
         }
+        if (own != 0) {
+            g_regex_unref(u.re);
+            u.re = NULL;
+        }
+    }
+    sil_on_stop_signals(on_signal);
+    signal(SIGXFSZ, SIG_IGN); /* a file size limit: EFBIG, reported as any write error */
+    lcm_t *lcm = NULL;
+    if (own == 0) {
         if (udpm_open(&u, group, port, rcvbuf) != 0) {
             fprintf(stderr, "dat-logger: cannot listen on %s: %s\n", url, strerror(errno));
-            lcm_eventlog_destroy(g_evlog);
             return 1;
         }
     } else {
         lcm = lcm_create(full_url);
         if (!lcm) {
             fprintf(stderr, "dat-logger: cannot create LCM on %s\n", full_url);
-            lcm_eventlog_destroy(g_evlog);
             return 1;
         }
         lcm_subscription_t *sub = lcm_subscribe(lcm, channel, on_message, NULL);
         if (!sub) {
             fprintf(stderr, "dat-logger: cannot subscribe to '%s'\n", channel);
+            lcm_destroy(lcm);
             return 1;
         }
         lcm_subscription_set_queue_capacity(sub, 1000000);
+    }
+    g_evlog = lcm_eventlog_create(path, "w");
+    if (!g_evlog) {
+        fprintf(stderr, "dat-logger: cannot write %s: %s\n", path, strerror(errno));
+        if (lcm) {
+            lcm_destroy(lcm);
+        }
+        return 1;
     }
     double last_flush = sil_now();
     while (!g_stop && !g_write_errno) {

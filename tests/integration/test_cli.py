@@ -249,6 +249,55 @@ def test_logger_bad_flush_interval_is_a_usage_error(tmp_path):
     assert not (tmp_path / "log.lcm").exists()
 
 
+LOGGER_URL = "--lcm-url=udpm://239.255.76.67:7667?ttl=0"
+
+
+@pytest.mark.parametrize("args, rc, message", [
+    # the regex was compiled after FILE was created: exit 1 and a 0-byte FILE left behind
+    ([LOGGER_URL, "--channel=("], 2, "dat-logger: cannot subscribe to '(' (not a regular expression: "),
+    (["--lcm-url=memq://", "--channel=("], 2, "dat-logger: cannot subscribe to '(' (not a regular expression: "),
+    # a malformed udpm URL was exit 2, but after FILE was created
+    (["--lcm-url=udpm://239.255.76.67:99999?ttl=0"], 2, "dat-logger: bad URL udpm://239.255.76.67:99999?ttl=0\n"),
+    # a bus liblcm cannot create is not a usage error (exit 1), but it left FILE too
+    (["--lcm-url=bogus://x"], 1, "dat-logger: cannot create LCM on bogus://x?recv_buf_size=4194304\n"),
+    (["--bogus", LOGGER_URL], 2, "dat-logger: unknown argument '--bogus'\n"),
+    (["--flush-interval=-1", LOGGER_URL], 2, "dat-logger: --flush-interval '-1': expected a number in 0..1e+06\n"),
+    (["--quiet"], 2, "usage: dat-logger "),
+], ids=["regex", "regex-memq", "udpm-port", "no-provider", "unknown", "flush-interval", "no-url"])
+def test_logger_argument_errors_create_no_file(tmp_path, args, rc, message):
+    """dat-logger refuses a bad argument before FILE is created (and opens no socket for it);
+    a bus that cannot be opened is exit 1, also with no FILE."""
+    log = tmp_path / "lg.lcm"
+    res = run([str(BIN / "dat-logger"), *args, str(log)])
+    assert res.returncode == rc, res.stderr
+    assert message in res.stderr, res.stderr
+    assert not log.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_logger_existing_file_is_kept_and_a_long_channel_regex_is_not_cut(tmp_path):
+    """An existing FILE without --force is exit 2 and left as it was. A --channel of
+    over 597 characters was cut in a 600-byte buffer before '$' (another regex: here
+    one without its ')', refused); it is compiled whole."""
+    import signal
+    log = tmp_path / "lg.lcm"
+    log.write_bytes(b"keep")
+    res = run([str(BIN / "dat-logger"), LOGGER_URL, str(log)])
+    assert res.returncode == 2 and res.stderr == f"dat-logger: {log} exists (use --force)\n", res.stderr
+    assert log.read_bytes() == b"keep"
+    log2 = tmp_path / "lg2.lcm"
+    p = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", LOGGER_URL, "--channel=(" + "A" * 600 + ")", str(log2)],
+                         stderr=subprocess.PIPE, text=True, env=ENV, stdin=subprocess.DEVNULL)
+    for _ in range(100):  # the file is created once the bus is open
+        if log2.exists() or p.poll() is not None:
+            break
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    err = p.communicate(timeout=10)[1]
+    assert p.returncode == 0 and err == "", err
+    assert log2.exists() and log2.stat().st_size == 0
+
+
 def test_scenario_tool_help_bom_and_directory(tmp_path):
     """dat-scenario --help is exit 0; a file that starts with a UTF-8 byte order
     mark (some editors write one) reads as without it; a directory is named as
