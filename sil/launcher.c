@@ -1548,7 +1548,11 @@ int main(int argc, char **argv)
     };
     int opt;
     char err[SCN_ERR_LEN];
+    unsigned char opt_seen[256] = {0};
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
+        if (sil_opt_once("dat-sil", opts, opt, opt_seen) != 0) {
+            return 2;
+        }
         switch (opt) {
         case 'o': out_dir = optarg; break;
         case 'b': bin_dir = optarg; break;
@@ -1654,8 +1658,11 @@ int main(int argc, char **argv)
     if (retransmit_s && sil_opt_double("dat-sil", "--retransmit-ms", retransmit_s, 0, 1e6, &retransmit_ms) != 0) {
         return 2;
     }
-    if (retransmit_s && !(retransmit_ms >= 1e-3)) { /* what dat-agent and dat-plant take */
-        fprintf(stderr, "dat-sil: --retransmit-ms '%s': expected a number in 0.001..1e+06\n", retransmit_s);
+    if (retransmit_s && !(retransmit_ms >= 1)) {
+        /* what dat-agent and dat-plant take: their waits are whole milliseconds, and
+         * below 0.5 ms they rounded to 0, a busy poll that starved the run (0.001:
+         * "agent(s) 0..9 still wait for neighbours", blamed on the agents) */
+        fprintf(stderr, "dat-sil: --retransmit-ms '%s': expected a number in 1..1e+06 (ms)\n", retransmit_s);
         return 2;
     }
     const int ttl = dtp_url_ttl(url);
@@ -1751,6 +1758,19 @@ int main(int argc, char **argv)
         fprintf(stderr, "dat-sil: missing executable: %s\n",
                 access(agent_bin, X_OK) ? agent_bin : access(plant_bin, X_OK) ? plant_bin : logger);
         return 2;
+    }
+    {
+        /* a directory passes access(X_OK) (it can be searched), then cannot be run:
+         * the logger's exit 127 after the start, exit 1, for what is a bad option */
+        const char *progs[] = {agent_bin, plant_bin, logger};
+        for (int k = 0; k < 3; ++k) {
+            struct stat st;
+            if (stat(progs[k], &st) == 0 && !S_ISREG(st.st_mode)) {
+                fprintf(stderr, "dat-sil: %s%s is not a program (%s); nothing started\n", k == 2 && !own_logger
+                        ? "--logger " : "", progs[k], S_ISDIR(st.st_mode) ? "a directory" : "not a regular file");
+                return 2;
+            }
+        }
     }
     if (other_build) {
         char why[1400];

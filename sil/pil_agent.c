@@ -860,7 +860,7 @@ int main(int argc, char **argv)
         case 'u': url = optarg; break;
         case 'T': bad = sil_opt_double(P, "--plant-timeout", optarg, 1e-3, 1e6, &plant_timeout); break;
         case 'J': bad = sil_opt_double(P, "--join-timeout", optarg, 1e-3, 1e6, &join_timeout); break;
-        case 'R': bad = sil_opt_double(P, "--retransmit-ms", optarg, 1e-3, 1e6, &retransmit_ms); break; /* the bridge's FILTER replies */
+        case 'R': bad = sil_opt_double(P, "--retransmit-ms", optarg, 1, 1e6, &retransmit_ms); break; /* the bridge's FILTER replies */
         case 'b': bad = sil_opt_int(P, "--port-base", optarg, 1024, 65535, &g.port_base); break;
         case 't': realtime = 1; break;
         case 'Y': bad = sil_opt_double(P, "--rt-priority", optarg, 0, 99, &ignored); break;

@@ -919,7 +919,7 @@ int main(int argc, char **argv)
         case 'J': bad = sil_opt_double("dat-plant", "--join-timeout", optarg, 1e-3, 1e6, &join_timeout); break;
         case 'T': bad = sil_opt_double("dat-plant", "--agent-timeout", optarg, 1e-3, 1e6, &agent_timeout); break;
         case 'R':
-            bad = sil_opt_double("dat-plant", "--retransmit-ms", optarg, 1e-3, 1e6, &retransmit);
+            bad = sil_opt_double("dat-plant", "--retransmit-ms", optarg, 1, 1e6, &retransmit) /* whole-ms waits */;
             retransmit /= 1000.0;
             break;
         case 'p': bad = sil_opt_double("dat-plant", "--progress", optarg, 0, 1e6, &progress_period); break;

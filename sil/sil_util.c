@@ -2,6 +2,7 @@
 #include "sil_util.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <fcntl.h>
 #include <math.h>
 #include <signal.h>
@@ -31,6 +32,24 @@ static void made(const char *buf, size_t len)
         memcpy(g_made_path, buf, len + 1);
         g_made_end[g_made++] = len;
     }
+}
+
+int sil_opt_once(const char *prog, const struct option *opts, int val, unsigned char seen[256])
+{
+    if (val < 0 || val > 255) {
+        return 0;
+    }
+    for (const struct option *o = opts; o->name; ++o) {
+        if (o->val == val && o->has_arg != no_argument) {
+            if (seen[val]) {
+                fprintf(stderr, "%s: --%s given twice; give it once\n", prog, o->name);
+                return -1;
+            }
+            seen[val] = 1;
+            return 0;
+        }
+    }
+    return 0;
 }
 
 void sil_undo_mkdirs(void)

@@ -11,6 +11,13 @@ double sil_now(void);
  * directory). */
 int sil_mkdirs(const char *path);
 
+/* getopt_long's option val of opts (its has_arg options only) given a second
+ * time: "PROG: --NAME given twice; give it once" on stderr and -1 (the later
+ * value silently won, e.g. the second --out); 0 otherwise.  seen: 256 flags,
+ * zeroed by the caller. */
+struct option;
+int sil_opt_once(const char *prog, const struct option *opts, int val, unsigned char seen[256]);
+
 /* Removes the directories the last sil_mkdirs made (deepest first, each only
  * if empty): a run refused after it made its --out leaves no directory. */
 void sil_undo_mkdirs(void);

@@ -690,7 +690,16 @@ int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
         snprintf(err, errlen, "fault spec too long");
         return -1;
     }
+    const size_t len = strlen(spec);
+    if (len == 0 || spec[0] == ',' || spec[len - 1] == ',' || strstr(spec, ",,")) {
+        /* strtok_r would skip the empty entries: '' and 'drop=0.1,' meant nothing */
+        snprintf(err, errlen, "fault spec '%s': %s (drop=P, dup=P, reorder=P, delay=P:STEPS, seed=N, "
+                 "comma-separated)", spec, len == 0 ? "empty" : "an empty entry");
+        return -1;
+    }
     strcpy(buf, spec);
+    static const char *const keys[] = {"seed", "drop", "dup", "reorder", "delay"};
+    unsigned seen = 0;
     for (char *save = NULL, *tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
         char *eq = strchr(tok, '=');
         if (!eq) {
@@ -699,6 +708,15 @@ int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
         }
         *eq = '\0';
         const char *key = tok, *val = eq + 1;
+        for (unsigned k = 0; k < sizeof keys / sizeof keys[0]; ++k) {
+            if (strcmp(key, keys[k]) == 0) {
+                if (seen & (1u << k)) { /* the later one silently won */
+                    snprintf(err, errlen, "fault '%s' given twice", key);
+                    return -1;
+                }
+                seen |= 1u << k;
+            }
+        }
         char *end;
         errno = 0;
         if (strcmp(key, "seed") == 0) {

@@ -47,7 +47,7 @@ def run(argv: list[str]) -> subprocess.CompletedProcess:
     ("--eps", "nan", "expected a finite number"),
     ("--gamma", "inf", "expected a finite number"),
     ("--plant-timeout", "0", "expected a number in 0.001..1e+06"),
-    ("--retransmit-ms", "5x", "expected a number in 0.001..1e+06"),
+    ("--retransmit-ms", "5x", "expected a number in 1..1e+06"),
     ("--rt-priority", "high", "expected an integer in 0..99"),
     ("--kill-at-step", "-3", "expected an integer in 0..9223372036854775807"),
 ])
@@ -194,7 +194,7 @@ def test_plant_out_must_be_a_directory_before_anything_starts(tmp_path, what):
     ("--port-base", "12ab", "expected an integer in 1024..65535"),
     ("--join-timeout", "soon", "expected a number in 0.001..1e+06"),
     ("--agent-timeout", "0", "expected a number in 0.001..1e+06"),
-    ("--retransmit-ms", "-5", "expected a number in 0.001..1e+06"),
+    ("--retransmit-ms", "-5", "expected a number in 1..1e+06"),
     ("--progress", "1s", "expected a number in 0..1e+06"),
     ("--rt-priority", "100", "expected an integer in 0..99"),
 ])

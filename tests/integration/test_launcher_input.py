@@ -8,6 +8,8 @@ import signal
 import subprocess
 import time
 
+import pytest
+
 from sil_helpers import BIN, ENV, SMALL, scenario_with
 
 
@@ -84,3 +86,29 @@ def test_a_refused_out_leaves_no_directory_it_made(tmp_path):
         assert res.returncode == 2, res.stderr
         assert "File name too long; nothing started" in res.stderr, res.stderr
         assert not top.exists(), list(top.rglob("*"))
+
+
+@pytest.mark.parametrize("prog,args,message", [
+    ("dat-sil", ["--out", "{o}", "--out", "{o}2"], "dat-sil: --out given twice; give it once"),
+    ("dat-batch", ["--out", "{o}", "--out", "{o}2"], "dat-batch: --out given twice; give it once"),
+    ("dat-sil", ["--out", "{o}", "--kill-agent", "1@5", "--kill-agent", "2@5"],
+     "dat-sil: --kill-agent given twice; give it once"),
+    ("dat-sil", ["--out", "{o}", "--faults", "drop=0.1,drop=0.2"], "dat-sil: --faults: fault 'drop' given twice"),
+    ("dat-sil", ["--out", "{o}", "--faults", ""], "dat-sil: --faults: fault spec '': empty"),
+    ("dat-sil", ["--out", "{o}", "--faults", "drop=0.1,"], "dat-sil: --faults: fault spec 'drop=0.1,': an empty entry"),
+    ("dat-sil", ["--out", "{o}", "--faults", "drop=0.1,,seed=2"], "an empty entry"),
+    ("dat-sil", ["--out", "{o}", "--logger", "{tmp}"], "dat-sil: --logger {tmp} is not a program (a directory); "
+                                                       "nothing started"),
+    ("dat-sil", ["--out", "{o}", "--retransmit-ms", "0.001"], "dat-sil: --retransmit-ms '0.001': expected a number "
+                                                               "in 1..1e+06 (ms)"),
+])
+def test_options_given_twice_empty_or_unusable_are_refused(tmp_path, prog, args, message):
+    """The later of two --out (--kill-agent, ...) silently won, an empty --faults entry
+    or a repeated fault key meant nothing or the last, a directory as --logger passed
+    the check and failed the run after its start (exit 1), and --retransmit-ms 0.001
+    made the agents' wait 0 ms: a busy poll that failed the run, blaming the agents."""
+    subst = {"o": str(tmp_path / "o"), "tmp": str(tmp_path)}
+    res = run([BIN / prog, SMALL, *[a.format(**subst) for a in args]])
+    assert res.returncode == 2, res.stderr
+    assert message.format(**subst) in res.stderr, res.stderr
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o2").exists()

@@ -986,7 +986,7 @@ def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
     ("--retransmit-ms", "5x", "expected a number in 0..1e+06"),
     # what dat-plant and dat-agent take: refused here, before anything starts
     ("--agent-timeout", "0.0005", "expected 0 (the default) or a number in 0.001..1e+06"),
-    ("--retransmit-ms", "0.0005", "expected a number in 0.001..1e+06"),
+    ("--retransmit-ms", "0.5", "expected a number in 1..1e+06 (ms)"),
 ])
 def test_bad_number_option_is_a_usage_error(tmp_path, opt, value, message):
     """A typo in a numeric option is exit 2 naming it, not a silent 0 (which

@@ -395,7 +395,7 @@ def test_restart_agent_with_fresh_state_completes(tmp_path, logger, step):
     (["--kill-agent", "7@10"], "agent must be <"),
     (["--kill-agent", "x"], "expected AGENT@STEP"),
     (["--restart-agent", "1@99999"], "step <"),
-    (["--retransmit-ms", "0"], "expected a number in 0.001..1e+06"),
+    (["--retransmit-ms", "0"], "expected a number in 1..1e+06"),
     (["--url", "udpm://10.0.0.1:7667"], "only udpm://239.255.76.67"),
     (["--rt-priority", "5"], "needs --realtime"),
     (["--realtime", "--rt-priority", "100"], "0..99"),

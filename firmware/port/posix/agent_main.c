@@ -762,7 +762,7 @@ int main(int argc, char **argv)
         case 'T': bad = sil_opt_double("dat-agent", "--plant-timeout", optarg, 1e-3, 1e6, &plant_timeout); break;
         case 'J': bad = sil_opt_double("dat-agent", "--join-timeout", optarg, 1e-3, 1e6, &join_timeout); break;
         case 'R':
-            bad = sil_opt_double("dat-agent", "--retransmit-ms", optarg, 1e-3, 1e6, &retransmit);
+            bad = sil_opt_double("dat-agent", "--retransmit-ms", optarg, 1, 1e6, &retransmit) /* whole-ms waits */;
             retransmit /= 1000.0;
             break;
         case 'b': bad = sil_opt_int("dat-agent", "--port-base", optarg, 1024, 65535, &a.port_base); break;
