@@ -364,6 +364,37 @@ class LogEvents(list):
     path = None  # the file read, for messages
 
 
+def file_kind(p) -> str | None:
+    """What p is when it exists but is not a regular file (following symlinks):
+    "a directory", "a character device" (/dev/null), "a block device", "a named
+    pipe", "a socket"; None for a regular file or a path that does not exist
+    (or cannot be looked at: opening it then says why)."""
+    import stat
+
+    try:
+        mode = os.stat(p).st_mode
+    except (OSError, ValueError):
+        return None
+    for test, what in ((stat.S_ISREG, None), (stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a named pipe"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return what
+    return "not a file"
+
+
+def not_regular(p, allow_pipe=False) -> str | None:
+    """For an input file p that exists: "not a regular file (a character device)"
+    (or the like) when it is not one, else None.  A named pipe (a shell's
+    <(...), /dev/stdin from a pipe) passes with allow_pipe: read to its end, it
+    is a file's text; a device passes never (/dev/null reads as empty, /dev/zero
+    without end)."""
+    kind = file_kind(p)
+    if kind is None or (allow_pipe and kind == "a named pipe"):
+        return None
+    return f"not a regular file ({kind})"
+
+
 def log_path(path) -> Path:
     """The log file for a LOG argument: the file itself, or RUN_DIR/log.lcm
     for a run directory (as dat-plot takes it)."""
@@ -419,6 +450,11 @@ def read_log(path, warn=True, salvage=False):
     import mmap
 
     p = log_path(path)
+    why = not_regular(p)  # (mmap, below, needs a regular file)
+    if why:
+        if p != Path(path):
+            raise ToolError(f"{p}: {why}, not a log file (in the directory {path})")
+        raise ToolError(f"{path}: {why}, not a log file")
     if not p.is_file():
         if p != Path(path):
             raise ToolError(f"{p}: no such log file (the directory {path} has no log.lcm)")

@@ -95,7 +95,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import REPO_ROOT, ToolError, parser, run_main
+from ._common import REPO_ROOT, ToolError, not_regular, parser, run_main
 
 DEFAULT_SCENARIO_BIN = REPO_ROOT / "build" / "host-double" / "dat-scenario"
 SCENARIO_DIR = REPO_ROOT / "sil" / "scenarios"
@@ -747,6 +747,9 @@ def core_values(scn, where):
 
 def load_json(path) -> dict:
     p = Path(path)
+    why = not_regular(p, allow_pipe=True)
+    if why:  # /dev/null read as invalid JSON, /dev/zero without end
+        raise ToolError(f"{p}: {why}, not a scenario JSON file")
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as e:
@@ -767,7 +770,10 @@ def load_scenario(scenario, scenario_bin=None) -> dict:
         return load_json(p)
     if p.is_dir():
         raise ToolError(f"{scenario}: is a directory, not a scenario file")
-    if not p.is_file():
+    why = not_regular(p)  # (dat-scenario opens it by name: a pipe of this process is not its)
+    if why:  # /dev/null: it said "no such scenario file"
+        raise ToolError(f"{scenario}: {why}, not a scenario file")
+    if not p.exists():
         cand = SCENARIO_DIR / f"{scenario}.scn"
         if cand.is_file():
             p = cand

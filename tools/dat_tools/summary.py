@@ -19,7 +19,8 @@ is not the default held one (README, "Finding: sampled a^r").
 
 It is a report: the exit status is 0 whether or not DAT was achieved; it is 1,
 with one line saying what is wrong, if the file is missing (or the directory
-has no summary.json), is not UTF-8 text (e.g. the run's log.lcm), is not JSON,
+has no summary.json), is not a regular file (a device such as /dev/null; a
+named pipe is read), is not UTF-8 text (e.g. the run's log.lcm), is not JSON,
 is not a JSON object, or lacks (or has ill-typed) keys scenario, max_pos_err,
 max_vel_err, dat_achieved, rtf, or has an ill-typed arith, status or inputs
 (strings), error_window_s, error_window_done_s (numbers), steps,
@@ -35,7 +36,7 @@ import math
 import sys
 from pathlib import Path
 
-from ._common import ToolError, parser, run_main
+from ._common import ToolError, not_regular, parser, run_main
 
 REQUIRED = ("scenario", "max_pos_err", "max_vel_err", "dat_achieved", "rtf")
 EXPECTED = "expected an SIL run's summary.json or its run directory"
@@ -167,6 +168,9 @@ def read_summary(path):
         if not (p / "summary.json").exists():
             raise ToolError(f"{p}: no summary.json in this directory; {EXPECTED}")
         p = p / "summary.json"
+    why = not_regular(p, allow_pipe=True)
+    if why:  # /dev/null read as an "empty file", /dev/zero without end
+        raise ToolError(f"{p}: {why}; {EXPECTED}")
     try:
         data = p.read_bytes()
     except OSError as e:

@@ -249,3 +249,34 @@ def test_help_is_the_whole_module_doc():
         assert all(p in r.stdout for p in body), tool
     r = subprocess.run([entry_point("dat-gains"), "--help"], capture_output=True, text=True)
     assert "Verdict and exit status" in r.stdout and "exit 2" in r.stdout
+
+
+def test_an_input_that_is_not_a_regular_file_is_named_as_such(tmp_path, dat, capsys):
+    """`dat-export /dev/null` said "/dev/null: no such log file", though it exists (a
+    character device); so did dat-inspect and dat-plot (read_log), and dat-gains for a
+    scenario; dat-summary read it as an "empty file" (and /dev/zero without end).  Now each
+    says what it is, "not a regular file (...)", with the tool's error status, and a named
+    pipe given as a log is refused before it is opened (mmap needs a file; it would block)."""
+    from dat_tools import export, gains, inspect, plot, summary
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    run_dir = tmp_path / "run"
+    (run_dir / "log.lcm").mkdir(parents=True)
+    plot_out = ["--out", str(tmp_path / "figs")]
+    for tool, args, rc in ((export, [], 1), (inspect, [], 1), (plot, plot_out, 1)):
+        for path, what in (("/dev/null", "/dev/null: not a regular file (a character device), not a log file"),
+                           (str(fifo), f"{fifo}: not a regular file (a named pipe), not a log file"),
+                           (str(run_dir), f"{run_dir / 'log.lcm'}: not a regular file (a directory), not a log "
+                                          f"file (in the directory {run_dir})")):
+            assert tool.main([path, *args]) == rc, (tool, path)
+            err = capsys.readouterr().err
+            assert err.endswith(f": error: {what}\n") and "no such" not in err, (tool, err)
+    assert not (tmp_path / "figs").exists()
+    assert summary.main(["/dev/null"]) == 1
+    assert "/dev/null: not a regular file (a character device); expected an SIL run's summary.json" \
+        in capsys.readouterr().err
+    for args, what in ((["/dev/null"], "not a scenario file"), (["--json", "/dev/null"], "not a scenario JSON file")):
+        assert gains.main(args) == 2, args
+        assert capsys.readouterr().err == \
+            f"dat-gains: error: /dev/null: not a regular file (a character device), {what}\n", args
