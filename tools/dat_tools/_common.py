@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import collections
 import importlib
+import json
 import math
 import os
 import re
@@ -338,6 +339,55 @@ def json_safe(v):
     if isinstance(v, dict):
         return {k: json_safe(x) for k, x in v.items()}
     return v
+
+
+class JSONNumberError(ValueError):
+    """A JSON input holds a number that is not a double: NaN, Infinity or
+    -Infinity (Python's json takes them, JSON has none), or a number past the
+    double range (1e999, which json.loads would read as inf).  key: where, as
+    'max_pos_err', 'bounds.r_bar', 'initial_sums.x[0]' ('' for the top level);
+    text: the number as written."""
+
+    def __init__(self, key, text, why):
+        self.key, self.text, self.why = key, text, why
+        super().__init__(f"{f'{key!r}: ' if key else ''}{text} {why}")
+
+
+class _Unrepresentable:
+    def __init__(self, text, why):
+        self.text, self.why = text, why
+
+
+def loads_json(text):
+    """json.loads(text), but a number that is not a finite double (NaN, Infinity,
+    -Infinity, or a literal past the double range such as 1e999 or a 400-digit
+    integer) is a JSONNumberError naming its key, not a float inf or nan taken
+    for data (or an int that float() cannot convert).  JSONDecodeError as json's."""
+    def constant(name):
+        return _Unrepresentable(name, "is not JSON")
+
+    def number(s, conv):
+        v = conv(s)
+        if abs(v) > sys.float_info.max:
+            shown = s if len(s) <= 24 else f"{s[:12]}... ({len(s)} characters)"
+            return _Unrepresentable(shown, "is beyond the double range (about 1.8e308 in magnitude)")
+        return v
+
+    doc = json.loads(text, parse_constant=constant, parse_float=lambda s: number(s, float),
+                     parse_int=lambda s: number(s, int))
+
+    def walk(v, key):
+        if isinstance(v, _Unrepresentable):
+            raise JSONNumberError(key, v.text, v.why)
+        if isinstance(v, dict):
+            for k, x in v.items():
+                walk(x, f"{key}.{k}" if key else k)
+        elif isinstance(v, list):
+            for j, x in enumerate(v):
+                walk(x, f"{key}[{j}]")
+
+    walk(doc, "")
+    return doc
 
 
 # ---------------------------------------------------------------- channels, logs

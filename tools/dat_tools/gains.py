@@ -95,7 +95,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import REPO_ROOT, ToolError, not_regular, parser, run_main
+from ._common import REPO_ROOT, JSONNumberError, ToolError, loads_json, not_regular, parser, run_main
 
 DEFAULT_SCENARIO_BIN = REPO_ROOT / "build" / "host-double" / "dat-scenario"
 SCENARIO_DIR = REPO_ROOT / "sil" / "scenarios"
@@ -757,7 +757,10 @@ def load_json(path) -> dict:
     except UnicodeDecodeError as e:
         raise ToolError(f"{p}: not UTF-8 text (byte {e.object[e.start]:#04x} at offset {e.start})") from e
     try:
-        return validate(json.loads(text), str(p))
+        # (1e999, NaN, Infinity: refused naming the key; json.loads made 1e999 inf)
+        return validate(loads_json(text), str(p))
+    except JSONNumberError as e:
+        raise ToolError(f"{p}: invalid JSON: {e} (dat-scenario writes null for a number that is not finite)") from e
     except json.JSONDecodeError as e:
         raise ToolError(f"{p}: invalid JSON: {e}") from e
     except RecursionError as e:
@@ -795,8 +798,8 @@ def load_scenario(scenario, scenario_bin=None) -> dict:
     if r.returncode != 0:
         raise ToolError(f"{exe} --json --bounds {p} failed (exit {r.returncode}): {r.stderr.strip()}")
     try:
-        d = json.loads(r.stdout)
-    except json.JSONDecodeError as e:
+        d = loads_json(r.stdout)
+    except (JSONNumberError, json.JSONDecodeError) as e:
         raise ToolError(f"{exe} printed invalid JSON: {e}") from e
     except RecursionError as e:
         raise ToolError(f"{exe} printed invalid JSON: nested too deeply") from e

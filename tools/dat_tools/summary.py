@@ -24,7 +24,8 @@ named pipe is read), is not UTF-8 text (e.g. the run's log.lcm), is not JSON,
 is not a JSON object, or lacks (or has ill-typed) keys scenario, max_pos_err,
 max_vel_err, dat_achieved, rtf, or has an ill-typed arith, status or inputs
 (strings), error_window_s, error_window_done_s (numbers), steps,
-steps_done or saturations (integers; these five may be null); NaN and Infinity, which are not JSON, are refused.
+steps_done or saturations (integers; these five may be null); NaN and Infinity, which are not JSON, are refused,
+and so is a number past the double range (1e999), naming its key.
 A scenario or arith with control characters (a newline) is shown quoted with
 them escaped; numbers past 1e6 are shown in %g style.
 """
@@ -36,7 +37,7 @@ import math
 import sys
 from pathlib import Path
 
-from ._common import ToolError, not_regular, parser, run_main
+from ._common import JSONNumberError, ToolError, loads_json, not_regular, parser, run_main
 
 REQUIRED = ("scenario", "max_pos_err", "max_vel_err", "dat_achieved", "rtf")
 EXPECTED = "expected an SIL run's summary.json or its run directory"
@@ -185,12 +186,14 @@ def read_summary(path):
                         f"0x{data[e.start]:02x}); {EXPECTED}") from e
     if not text.strip():
         raise ToolError(f"{p}: empty file; {EXPECTED}")
-    def no_constant(name):  # NaN, Infinity, -Infinity: Python's json takes them, JSON has none
-        raise ValueError(f"{name} is not JSON (dat-sil writes null for a number that is not finite)")
-
     try:
-        return p, json.loads(text, parse_constant=no_constant)
-    except ValueError as e:  # json.JSONDecodeError too
+        # NaN, Infinity, -Infinity (Python's json takes them, JSON has none) and a number past
+        # the double range (1e999: json.loads makes it inf, printed as max_pos_err=inf) are refused
+        return p, loads_json(text)
+    except JSONNumberError as e:
+        raise ToolError(f"{p}: invalid JSON: {e} (dat-sil writes null for a number that is not finite); "
+                        f"{EXPECTED}") from e
+    except ValueError as e:  # json.JSONDecodeError
         raise ToolError(f"{p}: invalid JSON: {e}; {EXPECTED}") from e
     except RecursionError as e:
         raise ToolError(f"{p}: invalid JSON: nested too deeply; {EXPECTED}") from e

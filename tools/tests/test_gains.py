@@ -793,3 +793,19 @@ def test_radius_exactly_1_is_an_error_not_a_crash(tmp_path, capsys):
     assert rc == 1 and "is unstable: spectral radius 1.000000 >= 1" in err and "e-fold" not in err, err
     rc, out, err = run(["--json", write(tmp_path, d), "--force"], capsys)
     assert rc == 0 and "WARNING (--force)" in out, err
+
+
+def test_a_number_past_the_double_range_is_refused_naming_its_key(tmp_path, capsys):
+    """--json FILE with alpha = 1e999 said "alpha must be a finite number, got inf" (json.loads
+    made it inf), and a NaN bound was taken for an overflowed norm; now the key and the number
+    as written are named: bad input, exit 2."""
+    text = json.dumps(scenario(CASE1, alpha=0.5, bounds=dict(scenario(CASE1)["bounds"], r_bar=0.25)))
+    for old, lit, key, why in (('"alpha": 0.5', "1e999", "alpha", "is beyond the double range"),
+                               ('"r_bar": 0.25', "-1e400", "bounds.r_bar", "is beyond the double range"),
+                               ('"r_bar": 0.25', "NaN", "bounds.r_bar", "is not JSON")):
+        p = tmp_path / "s.json"
+        p.write_text(text.replace(old, old.split(":")[0] + ": " + lit))
+        assert lit in p.read_text()
+        rc, out, err = run(["--json", p], capsys)
+        assert rc == 2 and out == "", err
+        assert err.startswith(f"dat-gains: error: {p}: invalid JSON: '{key}': {lit} {why}"), err

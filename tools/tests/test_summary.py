@@ -189,7 +189,27 @@ def test_nan_and_infinity_are_not_json(tmp_path, capsys):
         assert lit in p.read_text()
         assert summary.main([str(p)]) == 1, lit
         out, err = capsys.readouterr()
-        assert out == "" and err.startswith(f"dat-summary: error: {p}: invalid JSON: {lit} is not JSON"), err
+        assert out == "" and err.startswith(f"dat-summary: error: {p}: invalid JSON: 'rtf': {lit} is not JSON"), err
+
+
+def test_a_number_past_the_double_range_is_refused_naming_its_key(tmp_path, capsys):
+    """1e999 is JSON text, but no double: json.loads made it inf, and dat-summary printed
+    max_pos_err=inf (a 400-digit integer was a traceback, float() of it an OverflowError),
+    though Infinity itself is refused.  Now it is refused like Infinity, naming the key."""
+    big = "1" + "0" * 400
+    for key, lit, shown in (("max_pos_err", "1e999", "1e999"), ("rtf", "-1e400", "-1e400"),
+                            ("max_vel_err", big, "100000000000... (401 characters)"),
+                            ("error_window_s", "2e308", "2e308")):
+        p = write(tmp_path, json.dumps(dict(GOOD, **{key: 0.5})).replace(f'"{key}": 0.5', f'"{key}": {lit}'))
+        assert lit in p.read_text()
+        assert summary.main([str(p)]) == 1, key
+        out, err = capsys.readouterr()
+        assert out == "" and err == (f"dat-summary: error: {p}: invalid JSON: '{key}': {shown} is beyond the double "
+                                     "range (about 1.8e308 in magnitude) (dat-sil writes null for a number that is not "
+                                     "finite); expected an SIL run's summary.json or its run directory\n"), err
+    p = write(tmp_path, json.dumps(dict(GOOD, max_pos_err=1.7e308, max_sum_drift=1e-999)))  # in range: a line
+    assert summary.main([str(p)]) == 0
+    assert "max_pos_err=1.70e+308" in capsys.readouterr().out
 
 
 def test_control_characters_are_escaped_and_numbers_short(tmp_path, capsys):
