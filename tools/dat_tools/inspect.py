@@ -37,7 +37,9 @@ messages are skipped, one warning line counting them, and the rest printed.
 with ttl=0, udpm://239.255.76.67:7667?ttl=0; only ttl=0 is accepted, so
 nothing leaves the host; a udpm URL without ttl is opened with ttl=0, as
 dat-sil takes it).  --seconds S: a finite number, 0 < S <= 1e6 (Ctrl-C stops
-earlier and keeps what was heard).
+earlier and keeps what was heard).  --url and --seconds without --live, --salvage
+with --live but without --decode, and --json with --decode are usage errors
+(exit 2): they would do nothing.
 """
 
 from __future__ import annotations
@@ -278,12 +280,24 @@ def _main(argv):
     ap.add_argument("--decode", metavar="CHANNEL", help="print CHANNEL's messages as JSON lines")
     ap.add_argument("--json", action="store_true", help="print the table as one JSON object")
     ap.add_argument("--live", action="store_true", help="listen on the LCM bus instead of reading a log")
-    ap.add_argument("--url", default=DEFAULT_LCM_URL, help=f"with --live (default {DEFAULT_LCM_URL})")
-    ap.add_argument("--seconds", type=float, default=5.0, metavar="S", help="with --live: how long (default 5)")
+    # (default None: given without --live, they are refused, not ignored)
+    ap.add_argument("--url", help=f"with --live (default {DEFAULT_LCM_URL})")
+    ap.add_argument("--seconds", type=float, metavar="S", help="with --live: how long (default 5)")
     ap.add_argument("--salvage", action="store_true", help="skip damaged stretches of the log (a bad event header with whole events after it) with a warning each, instead of stopping there; with --decode, also skip the channel's undecodable messages (one warning counts them)")
     a = ap.parse_args(argv)
     if a.live == (a.log is not None):
         ap.error("give either LOG or --live")
+    # an option of the other mode was ignored without a word (dat-inspect LOG --seconds 3)
+    if not a.live:
+        for opt, v in (("--seconds", a.seconds), ("--url", a.url)):
+            if v is not None:
+                ap.error(f"{opt} applies only with --live (a LOG is read whole)")
+    elif a.salvage and not a.decode:
+        ap.error("--salvage applies to a LOG, or with --live to --decode's undecodable messages")
+    if a.json and a.decode:
+        ap.error("--json applies only to the table, not with --decode (its lines are JSON already)")
+    a.url = DEFAULT_LCM_URL if a.url is None else a.url
+    a.seconds = 5.0 if a.seconds is None else a.seconds
     require_stdout("the table or the messages go there")
     if a.live:
         if not (math.isfinite(a.seconds) and 0 < a.seconds <= MAX_SECONDS):  # nan, inf, 1e400: a traceback

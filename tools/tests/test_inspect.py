@@ -394,3 +394,23 @@ def test_an_undecodable_message_is_named_and_salvage_decodes_the_rest(tmp_path, 
         f"message 15 (log event {ev.num} at byte {ev.byte}, after step 14) has unknown fingerprint "), lines
     assert "; message 21 (log event " in lines[0] and (
         ", after step 20) has dat.command_t's fingerprint but does not decode (20 bytes") in lines[0], lines
+
+
+def test_an_option_of_the_other_mode_is_a_usage_error(tmp_path, dat, capsys):
+    """dat-inspect LOG --seconds 3 read the log and ignored --seconds without a word (so did
+    --url without --live, --salvage with --live but no --decode, --json with --decode): each
+    is a usage error now, exit 2, naming the option, before anything is read or heard."""
+    log = make_log(tmp_path, dat)
+    for args, why in (([str(log), "--seconds", "3"], "--seconds applies only with --live"),
+                      ([str(log), "--url", di.DEFAULT_LCM_URL], "--url applies only with --live"),
+                      (["--live", "--seconds", "0.1", "--salvage"],
+                       "--salvage applies to a LOG, or with --live to --decode's undecodable messages"),
+                      ([str(log), "--decode", PREFIX + "TRUTH", "--json"],
+                       "--json applies only to the table, not with --decode")):
+        with pytest.raises(SystemExit) as e:
+            di.main(args)
+        out, err = capsys.readouterr()
+        assert e.value.code == 2 and out == "", (args, out)
+        assert f"dat-inspect: error: {why}" in err and "listening" not in err, (args, err)
+    assert di.main([str(log), "--decode", PREFIX + "TRUTH", "--salvage"]) == 0  # still fine together
+    capsys.readouterr()
