@@ -42,7 +42,9 @@ is then missing: --salvage alone still refuses).
 fingerprint against the generated types, one row per message in log order,
 with all fields flattened (arrays as name_i, name_i_j; columns from the union
 over the messages, empty where a variable-length array is shorter).  --utime
-adds the log timestamp (us) as the first column.  A message that does not
+adds the log timestamp (us) as the first column (and needs --channel;
+--truth-every and --allow-gaps are for TRUTH only: with --channel they are a
+usage error, exit 2).  A message that does not
 decode is an error naming it, as for TRUTH; --salvage skips such messages
 (one warning line counts them) and exports the rest.
 
@@ -384,6 +386,11 @@ def _main(argv):
         ap.error("--truth-every must be >= 1")
     if a.utime and not a.channel:
         ap.error("--utime needs --channel (the TRUTH CSV's time column is the plant's t)")
+    if a.channel:  # they were ignored without a word: a channel's messages are exported as they are
+        for opt, given in (("--truth-every", a.truth_every is not None), ("--allow-gaps", a.allow_gaps)):
+            if given:
+                ap.error(f"{opt} applies only to the TRUTH export, not with --channel (a channel's messages "
+                         "are exported as they are, gaps or not)")
     log = log_path(a.log)  # a run directory: its log.lcm
     if a.output == "-":  # as usual for a file argument: stdout, not a file named '-'
         a.output = None

@@ -816,6 +816,9 @@ def _main(argv):
     a = ap.parse_args(argv)
     if (a.scenario is None) == (a.json is None):
         ap.error("give either SCENARIO or --json FILE")
+    if a.scenario_bin is not None and (a.json is not None or Path(a.scenario).suffix == ".json"):
+        # it was ignored without a word: a .json is read as it is, no dat-scenario runs
+        ap.error("--scenario-bin applies only to a .scn scenario (or a name), not to a .json file")
     scn = load_json(a.json) if a.json else load_scenario(a.scenario, a.scenario_bin)
     try:
         an = analyse(scn)

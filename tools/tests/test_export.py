@@ -186,6 +186,21 @@ def test_utime_needs_channel(tmp_path, dat, capsys):
     assert read_csv(tmp_path / "b.csv")[0][0] == "utime"
 
 
+def test_truth_only_options_with_channel_are_refused(tmp_path, dat, capsys):
+    """--truth-every and --allow-gaps are about the TRUTH export; with --channel they were
+    ignored without a word (the channel's CSV written, exit 0). Now a usage error, exit 2,
+    naming the option, and no CSV is made."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20]))
+    out = tmp_path / "a.csv"
+    for opt in (["--truth-every", "10"], ["--allow-gaps"]):
+        with pytest.raises(SystemExit) as e:
+            export.main([str(log), "--channel", PREFIX + "TRUTH", *opt, "-o", str(out)])
+        assert e.value.code == 2, opt
+        assert (f"dat-export: error: {opt[0]} applies only to the TRUTH export, not with --channel"
+                in capsys.readouterr().err), opt
+        assert not out.exists()
+
+
 def test_missing_end_fails(tmp_path, dat, capsys):
     ev = end_event(dat, 100, "")
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 30]),

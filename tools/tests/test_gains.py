@@ -809,3 +809,16 @@ def test_a_number_past_the_double_range_is_refused_naming_its_key(tmp_path, caps
         rc, out, err = run(["--json", p], capsys)
         assert rc == 2 and out == "", err
         assert err.startswith(f"dat-gains: error: {p}: invalid JSON: '{key}': {lit} {why}"), err
+
+
+def test_scenario_bin_with_a_json_file_is_a_usage_error(tmp_path, capsys):
+    """A .json scenario is read as it is (no dat-scenario runs), so --scenario-bin with it was
+    ignored without a word (the analysis printed, exit 0): a usage error now, exit 2."""
+    for args in (["--json", CASE1, "--scenario-bin", "/nonexistent/dat-scenario"],
+                 [CASE1, "--scenario-bin", "/nonexistent/dat-scenario"]):
+        with pytest.raises(SystemExit) as e:
+            run(args, capsys)
+        out, err = capsys.readouterr()
+        assert e.value.code == 2 and out == "", args
+        assert "dat-gains: error: --scenario-bin applies only to a .scn scenario (or a name), not to a .json file" \
+            in err, (args, err)
