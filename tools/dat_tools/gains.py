@@ -62,7 +62,9 @@ It prints
    a disagreement mode, and is left out.
    For Algorithm 1 with initial_sums: Assumption 3.2 (initial), sum x(0) =
    sum r(0) and sum v(0) = sum v^r(0), met or NOT met (a WARNING, with the
-   offset the agents will then track);
+   offset the agents will then track), or NOT CHECKED where a sum is not
+   finite in double (null in initial_sums: x0 = 1e308 over 10 agents; a
+   WARNING naming it; the rest is analysed and never taken as met);
 4. with boundary_eps = eps > 0 (sat(s/eps) instead of sgn): inside the layer
    the switching term is linear, gamma/eps times its argument, so the loop there
    is the map of 3. with beta + gamma/eps in place of beta (both algorithms).
@@ -365,7 +367,7 @@ class Analysis:
     dt_max: float | None
     layer: Layer | None = None
     warnings: list = field(default_factory=list)
-    initial: tuple | None = None  # Algorithm 1: (max |sum x(0) - sum r(0)|, max |sum v(0) - sum v^r(0)|, met)
+    initial: "Initial | None" = None  # Algorithm 1's Assumption 3.2, with initial_sums
 
     @property
     def stable(self) -> bool:
@@ -377,21 +379,68 @@ def _gains_text(scn) -> str:
     return ", ".join(f"{k} = {scn[k]:g}" for k in keys)
 
 
+# initial_sums' keys as the scenario file names what is summed
+SUM_NAMES = {"x": "x0", "v": "v0", "r": "r0", "vr": "vr0"}
+
+
+@dataclass
+class Initial:
+    """Algorithm 1's Assumption 3.2 (initial).  dx, dv: max over the components of
+    |sum x(0) - sum r(0)| and of |sum v(0) - sum v^r(0)|, over the components whose two
+    sums are finite (None: none is; inf: a difference beyond the double range);
+    dx_all, dv_all: whether that was every component; met: True, False, or None when
+    no component was found off but some could not be checked; not_finite: the sums
+    that are not finite in double, [(key of initial_sums, component)]."""
+    dx: float | None
+    dv: float | None
+    dx_all: bool
+    dv_all: bool
+    met: bool | None
+    not_finite: list
+
+
 def initial_condition(scn: dict):
     """Algorithm 1's Assumption 3.2 (initial): sum x(0) = sum r(0) and
     sum v(0) = sum v^r(0), from dat-scenario's "initial_sums" (None for
-    Algorithm 2, which needs no such thing, or a JSON without them):
-    (max over components of |sum x(0) - sum r(0)|, the same for v, met).
-    Met within rounding: 1e-9 of the sums' magnitude (the scenario's
-    expressions are summed in double)."""
+    Algorithm 2, which needs no such thing, or a JSON without them): an
+    Initial.  Met within rounding: 1e-9 of the sums' magnitude (the scenario's
+    expressions are summed in double).  A sum that is not finite in double
+    (null in the JSON: x0 = 1e308 for 10 agents overflows) leaves its
+    components not checked: never met, NOT met only where a component that
+    could be checked is off."""
     sums = scn.get("initial_sums")
     if scn["algorithm"] != 1 or sums is None:
         return None
-    x, v, r, vr = (sums[k] for k in ("x", "v", "r", "vr"))
-    dx = max(abs(a - b) for a, b in zip(x, r))
-    dv = max(abs(a - b) for a, b in zip(v, vr))
-    scale = 1.0 + max(abs(c) for c in (*x, *v, *r, *vr))
-    return dx, dv, dx <= 1e-9 * scale and dv <= 1e-9 * scale
+    not_finite = [(k, j) for k in ("x", "v", "r", "vr") for j, c in enumerate(sums[k]) if c is None]
+    finite = [c for k in ("x", "v", "r", "vr") for c in sums[k] if c is not None]
+    tol = 1e-9 * (1.0 + max((abs(c) for c in finite), default=0.0))
+
+    def offset(a, b):  # (max |a_j - b_j| over the components with both finite, every one?, any off?)
+        d = [abs(p - q) for p, q in zip(a, b) if p is not None and q is not None]
+        return (max(d) if d else None), len(d) == len(a), any(not e <= tol for e in d)
+
+    dx, dx_all, x_off = offset(sums["x"], sums["r"])
+    dv, dv_all, v_off = offset(sums["v"], sums["vr"])
+    met = False if (x_off or v_off) else (True if dx_all and dv_all else None)
+    return Initial(dx, dv, dx_all, dv_all, met, not_finite)
+
+
+def _not_finite_text(scn, ini) -> str:
+    """'the sum of x0 over the 10 agents (component 0) is not finite in double' (or the like)."""
+    by = {}
+    for k, j in ini.not_finite:
+        by.setdefault(SUM_NAMES[k], []).append(j)
+    parts = [f"{name} (component{'s' if len(js) > 1 else ''} {', '.join(map(str, js))})" for name, js in by.items()]
+    what = parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
+    return (f"the sum{'s' if len(ini.not_finite) > 1 else ''} of {what} over the {scn['n']} agents "
+            f"{'are' if len(ini.not_finite) > 1 else 'is'} not finite in double")
+
+
+def _offset_text(d, complete, unit) -> str:
+    if d is None:
+        return "not checked"
+    text = "beyond the double range" if math.isinf(d) else f"{d:.4g}{unit}"
+    return text if complete else f"at least {text} (not every component checked)"
 
 
 def analyse(scn: dict) -> Analysis:
@@ -449,14 +498,23 @@ def analyse(scn: dict) -> Analysis:
             "d2/dt2 sum x = -kappa sum x - kappa d/dt sum x - d/dt sum w and, once the agents agree, their centroid "
             "goes to the origin, not to the input average (README, 'Finding: Algorithm 2 as printed reaches consensus but "
             "does not track the average'); expect tracking only where the input average itself goes to 0")
-    a.initial = initial_condition(scn)
-    if a.initial is not None and not a.initial[2]:
-        dx, dv, _ = a.initial
+    a.initial = ini = initial_condition(scn)
+    if ini is not None and ini.met is False:
+        n = scn["n"]
+        track = (f"by up to {ini.dx / n:.4g} + {ini.dv / n:.4g} t per component"
+                 if ini.dx_all and ini.dv_all and math.isfinite(ini.dx + ini.dv) else "by the offsets over n")
         a.warnings.append(
-            f"Assumption 3.2 (initial) does not hold: max_k |sum_i x_i(0) - sum_i r_i(0)| = {dx:.4g}, "
-            f"max_k |sum_i v_i(0) - sum_i v_i^r(0)| = {dv:.4g}; Algorithm 1 keeps sum x - sum r on its initial "
+            f"Assumption 3.2 (initial) does not hold: max_k |sum_i x_i(0) - sum_i r_i(0)| = "
+            f"{_offset_text(ini.dx, ini.dx_all, '')}, max_k |sum_i v_i(0) - sum_i v_i^r(0)| = "
+            f"{_offset_text(ini.dv, ini.dv_all, '')}; Algorithm 1 keeps sum x - sum r on its initial "
             "value plus t times the velocity offset (its sum dynamics are a double integrator), so the agents "
-            f"track the average offset by up to {dx / scn['n']:.4g} + {dv / scn['n']:.4g} t per component")
+            f"track the average offset {track}")
+    if ini is not None and ini.not_finite:
+        src = scn.get("path")
+        a.warnings.append(
+            f"Assumption 3.2 (initial) cannot be checked{f' for {src}' if isinstance(src, str) else ''}: "
+            f"{_not_finite_text(scn, ini)}; dat-gains cannot check the initial-sum condition there "
+            "(it is not taken as met)")
     for m in modes:
         if not m.counted:
             continue
@@ -553,10 +611,14 @@ def report(a: Analysis):
     out.append(f"  (input bounds: maxima over the run's samples{f', t = 0 .. {dur:g} s' if dur else ''}{between}; "
                f"Assumption {'3.1' if alg == 1 else '4.1'} takes the sup over [0, inf): a condition met here "
                "is met for this run's bounds)")
-    if a.initial is not None:
-        dx, dv, ok = a.initial
+    ini = a.initial
+    if ini is not None:
+        verdict = {True: "met", False: "NOT met", None: "NOT CHECKED"}[ini.met]
+        if ini.not_finite:
+            verdict += f"{':' if ini.met is None else ';'} {_not_finite_text(s, ini)}"
         out.append(f"Assumption 3.2 (initial) sum x(0) = sum r(0), sum v(0) = sum v^r(0): "
-                   f"{'met' if ok else 'NOT met'} (max |difference| {_g(dx)} m, {_g(dv)} m/s)")
+                   f"{verdict} (max |difference| {_offset_text(ini.dx, ini.dx_all, ' m')}, "
+                   f"{_offset_text(ini.dv, ini.dv_all, ' m/s')})")
     out.append(f"discrete-time closed loop, linear part (sgn removed), dt = {s['dt']:g} s:")
     for m in a.modes:
         zs = ", ".join(_zfmt(z) for z in sorted(m.eigenvalues, key=lambda z: (-abs(z), z.imag)))
@@ -662,7 +724,10 @@ def validate(scn, where="scenario JSON") -> dict:
             vals = sums[k]
             if len(vals) != len(sums["x"]):
                 raise ToolError(f"{where}: initial_sums.{k} has {len(vals)} components, x has {len(sums['x'])}")
-            sums[k] = [num(f"initial_sums.{k}[{j}]", {f"initial_sums.{k}[{j}]": v}) for j, v in enumerate(vals)]
+            # null: dat-scenario's sum that is not finite in double (x0 = 1e308 for 10 agents); kept
+            # as None: that part of Assumption 3.2 is reported as not checked, the rest analysed
+            sums[k] = [None if v is None or (isinstance(v, float) and not math.isfinite(v))
+                       else num(f"initial_sums.{k}[{j}]", {f"initial_sums.{k}[{j}]": v}) for j, v in enumerate(vals)]
     b = scn["bounds"]
     if not isinstance(b, dict):
         raise ToolError(f"{where}: bounds must be an object")

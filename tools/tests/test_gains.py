@@ -626,11 +626,50 @@ def test_initial_sums_assumption_3_2(tmp_path, capsys):
     for broken, why in (({"x": [0.5], "v": [1.0, 0.5], "r": [0.5, -1.0], "vr": [1.0, 0.5]},
                          "initial_sums.v has 2 components, x has 1"),
                         ({"x": [0.5, -1.0]}, "initial_sums must be an object of lists x, v, r, vr"),
-                        (dict(SUMS_MET, v=[None, 0.5]), "initial_sums.v[0] must be a finite number, got null"),
+                        (dict(SUMS_MET, v=[True, 0.5]), "initial_sums.v[0] must be a finite number, got True"),
                         (dict(SUMS_MET, x=[0.5, "a"]), "initial_sums.x[1] must be a finite number, got 'a'"),
                         ([0.5], "initial_sums must be an object of lists x, v, r, vr")):
         rc, out, err = run([write(tmp_path, scenario(CASE1, initial_sums=broken))], capsys)
         assert rc == 2 and why in err, (broken, err)
+
+
+def test_initial_sums_not_finite_in_double_are_not_checked(tmp_path, capsys):
+    """x0 = 1e308 for 10 agents: dat-scenario --check accepts it, but the sum of x0 overflows
+    and dat-scenario writes null; dat-gains refused the scenario with "initial_sums.x[0] must
+    be a finite number, got null" (exit 2).  Now the gains analysis is reported, Assumption
+    3.2 is NOT CHECKED (never met) with a WARNING naming the scenario file and the sum that is
+    not finite; a component that can be checked and is off is still NOT met."""
+    line = "Assumption 3.2 (initial) sum x(0) = sum r(0), sum v(0) = sum v^r(0): "
+    d = scenario(CASE1, initial_sums=dict(SUMS_MET, x=[None, None]))
+    rc, out, err = run([write(tmp_path, d)], capsys)
+    assert rc == 0 and err == "", err
+    assert (line + "NOT CHECKED: the sums of x0 (components 0, 1) over the 10 agents are not finite in double "
+            "(max |difference| not checked, 0 m/s)") in out, out
+    assert ("WARNING: Assumption 3.2 (initial) cannot be checked for sil/scenarios/paper-case1.scn: the sums of x0 "
+            "(components 0, 1) over the 10 agents are not finite in double; dat-gains cannot check the initial-sum "
+            "condition there (it is not taken as met)") in out, out
+    assert "does not hold" not in out and "result: the discretised linear loop is stable" in out
+    d = scenario(CASE1, initial_sums=dict(SUMS_MET, vr=[1.0, None]))  # x part met, v part half checked
+    rc, out, err = run([write(tmp_path, d)], capsys)
+    assert rc == 0 and line + "NOT CHECKED: the sum of vr0 (component 1) over the 10 agents is not finite" in out, out
+    assert "max |difference| 0 m, at least 0 m/s (not every component checked))" in out, out
+    d = scenario(CASE1, initial_sums=dict(SUMS_MET, x=[None, 0.0]))  # component 1 is off by 1: NOT met
+    rc, out, err = run([write(tmp_path, d)], capsys)
+    assert rc == 0 and line + "NOT met; the sum of x0 (component 0) over the 10 agents is not finite" in out, out
+    assert "WARNING: Assumption 3.2 (initial) does not hold: max_k |sum_i x_i(0) - sum_i r_i(0)| = at least 1" in out
+    assert "WARNING: Assumption 3.2 (initial) cannot be checked" in out
+
+
+@pytest.mark.skipif(not REAL_BIN.exists(), reason="build/host-double/dat-scenario not built")
+def test_a_scenario_whose_x0_sum_overflows_is_analysed_with_assumption_3_2_not_checked(tmp_path, capsys):
+    """The reviewer's case through dat-scenario: paper-case1 with x0 = 1e308, 1e308."""
+    text = (gains.SCENARIO_DIR / "paper-case1.scn").read_text()
+    scn = tmp_path / "x0big.scn"
+    scn.write_text(re.sub(r"(?m)^x0\s*=.*$", "x0 = 1e308, 1e308", text))
+    rc, out, err = run([scn, "--scenario-bin", REAL_BIN], capsys)
+    assert rc == 0 and err == "", err
+    assert f"WARNING: Assumption 3.2 (initial) cannot be checked for {scn}: the sums of x0 (components 0, 1)" in out
+    assert ": NOT CHECKED: " in out and "lambda2(L) = 0.382" in out, out
 
 
 @pytest.mark.skipif(not REAL_BIN.exists(), reason="build/host-double/dat-scenario not built")
