@@ -231,10 +231,17 @@ define RUN_AND_REPORT
 endef
 
 # $(CHECK_SCENARIO): make sil's and make batch's first step: SCENARIO= names a file or one of
-# sil/scenarios, and dat-scenario accepts it (file:line messages), before anything starts
+# sil/scenarios, and dat-scenario accepts it (file:line messages), before anything starts.
+# SCENARIO= a directory (or a device, a pipe) is said to be one, not "neither a file nor
+# sil/scenarios//tmp/somedir.scn", unless sil/scenarios has a scenario of that name
 define CHECK_SCENARIO
-@[ -f $(call sq,$(SCENARIO_FILE)) ] || { printf "make %s: no scenario '%s': neither a file nor %s (there: %s; or SCENARIO=path/to/file.scn)\n" \
-	    $(@:-run=) $(call sq,$(SCENARIO)) $(call sq,sil/scenarios/$(SCENARIO).scn) \
+@[ -f $(call sq,$(SCENARIO_FILE)) ] || { s=$(call sq,$(SCENARIO)); \
+	    if [ -d "$$s" ]; then what="is a directory, not a scenario file"; \
+	    elif [ -e "$$s" ]; then what="is not a regular file, not a scenario file"; fi; \
+	    if [ -n "$$what" ]; then printf "make %s: SCENARIO=%s %s (give a .scn file, or one of sil/scenarios: %s)\n" \
+	        $(@:-run=) "$$s" "$$what" '$(notdir $(basename $(wildcard sil/scenarios/*.scn)))' >&2; exit 2; fi; \
+	    printf "make %s: no scenario '%s': neither a file nor %s (there: %s; or SCENARIO=path/to/file.scn)\n" \
+	    $(@:-run=) "$$s" $(call sq,sil/scenarios/$(SCENARIO).scn) \
 	    '$(notdir $(basename $(wildcard sil/scenarios/*.scn)))' >&2; exit 2; }; \
 	$(B)/dat-scenario --check $(call sq,$(SCENARIO_FILE))
 endef
