@@ -1437,7 +1437,8 @@ def test_a_run_removes_the_previous_runs_csv_and_figures(tmp_path):
 
 def test_too_few_descriptors_are_named_as_such(tmp_path):
     """With ulimit -n 16, the n + 2 = 42 inbox sockets of n = 40 cannot be opened:
-    the launcher says so (it said 'no free block of 42 ports'), exit 2 (nothing
+    the launcher says so (it said 'no free block of 42 ports'; since its check of the
+    limit it names the descriptors it needs before it opens any), exit 2 (nothing
     started, the output directory untouched, as for a bad option)."""
     import resource
     scn = tmp_path / "n40.scn"
@@ -1447,8 +1448,9 @@ def test_too_few_descriptors_are_named_as_such(tmp_path):
                          text=True, timeout=30, env=ENV,
                          preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_NOFILE, (16, 16)))
     assert res.returncode == 2, res.stderr
-    assert res.stderr.endswith("dat-sil: cannot open the 42 sockets of the inboxes: Too many open files (n = 40; "
-                               "ulimit -n is 16); nothing started\n"), res.stderr
+    assert res.stderr.endswith("dat-sil: ulimit -n is 16, and a run of n = 40 needs about 57 file descriptors in "
+                               "dat-sil (the 42 inbox sockets, the run bus, the logs); raise it (ulimit -n 57 or more); "
+                               "nothing started\n"), res.stderr
     assert not out.exists()
 
 
