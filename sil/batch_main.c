@@ -779,11 +779,7 @@ int main(int argc, char **argv)
         {"help", 0, 0, 'h'}, {0, 0, 0, 0},
     };
     int opt;
-    unsigned char opt_seen[256] = {0};
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
-        if (sil_opt_once("dat-batch", opts, opt, opt_seen) != 0) {
-            return 2;
-        }
         int bad = 0;
         switch (opt) {
         case 'o': out_dir = optarg; break;

@@ -1550,7 +1550,7 @@ int main(int argc, char **argv)
     char err[SCN_ERR_LEN];
     unsigned char opt_seen[256] = {0};
     while ((opt = getopt_long(argc, argv, "", opts, NULL)) != -1) {
-        if (sil_opt_once("dat-sil", opts, opt, opt_seen) != 0) {
+        if (sil_opt_once("dat-sil", opts, "kKf", opt, opt_seen) != 0) { /* --kill-agent, --restart-agent, --faults */
             return 2;
         }
         switch (opt) {

@@ -34,9 +34,9 @@ static void made(const char *buf, size_t len)
     }
 }
 
-int sil_opt_once(const char *prog, const struct option *opts, int val, unsigned char seen[256])
+int sil_opt_once(const char *prog, const struct option *opts, const char *once, int val, unsigned char seen[256])
 {
-    if (val < 0 || val > 255) {
+    if (val <= 0 || val > 255 || !strchr(once, val)) {
         return 0;
     }
     for (const struct option *o = opts; o->name; ++o) {
@@ -131,6 +131,11 @@ void sil_json_double(FILE *f, double v)
 /* the whole of text is one number (no overflow): 0, else -1 */
 static int whole_double(const char *text, double *v)
 {
+    /* decimal only, as the scenario files: strtod also reads 0x10 (16), inf, nan
+     * and leading blanks */
+    if (text[strspn(text, "0123456789+-.eE")] != '\0') {
+        return -1;
+    }
     char *end;
     errno = 0;
     *v = strtod(text, &end);

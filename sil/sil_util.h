@@ -11,12 +11,14 @@ double sil_now(void);
  * directory). */
 int sil_mkdirs(const char *path);
 
-/* getopt_long's option val of opts (its has_arg options only) given a second
- * time: "PROG: --NAME given twice; give it once" on stderr and -1 (the later
- * value silently won, e.g. the second --out); 0 otherwise.  seen: 256 flags,
- * zeroed by the caller. */
+/* An option of `once` (getopt_long vals, e.g. "kK") given a second time:
+ * "PROG: --NAME given twice; give it once" on stderr and -1; 0 otherwise.
+ * For the options whose repeats a user would expect to add up (two
+ * --kill-agent) but that hold one value; any other repeated option keeps the
+ * convention that the last one counts (make sil's SIL_ARGS overrides the
+ * --bin-dir it passes).  seen: 256 flags, zeroed by the caller. */
 struct option;
-int sil_opt_once(const char *prog, const struct option *opts, int val, unsigned char seen[256]);
+int sil_opt_once(const char *prog, const struct option *opts, const char *once, int val, unsigned char seen[256]);
 
 /* Removes the directories the last sil_mkdirs made (deepest first, each only
  * if empty): a run refused after it made its --out leaves no directory. */

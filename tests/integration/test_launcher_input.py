@@ -89,10 +89,12 @@ def test_a_refused_out_leaves_no_directory_it_made(tmp_path):
 
 
 @pytest.mark.parametrize("prog,args,message", [
-    ("dat-sil", ["--out", "{o}", "--out", "{o}2"], "dat-sil: --out given twice; give it once"),
-    ("dat-batch", ["--out", "{o}", "--out", "{o}2"], "dat-batch: --out given twice; give it once"),
     ("dat-sil", ["--out", "{o}", "--kill-agent", "1@5", "--kill-agent", "2@5"],
      "dat-sil: --kill-agent given twice; give it once"),
+    ("dat-sil", ["--out", "{o}", "--restart-agent", "1@5", "--restart-agent", "2@5"],
+     "dat-sil: --restart-agent given twice; give it once"),
+    ("dat-sil", ["--out", "{o}", "--faults", "drop=0.1", "--faults", "dup=0.1"],
+     "dat-sil: --faults given twice; give it once"),
     ("dat-sil", ["--out", "{o}", "--faults", "drop=0.1,drop=0.2"], "dat-sil: --faults: fault 'drop' given twice"),
     ("dat-sil", ["--out", "{o}", "--faults", ""], "dat-sil: --faults: fault spec '': empty"),
     ("dat-sil", ["--out", "{o}", "--faults", "drop=0.1,"], "dat-sil: --faults: fault spec 'drop=0.1,': an empty entry"),
@@ -101,9 +103,12 @@ def test_a_refused_out_leaves_no_directory_it_made(tmp_path):
                                                        "nothing started"),
     ("dat-sil", ["--out", "{o}", "--retransmit-ms", "0.001"], "dat-sil: --retransmit-ms '0.001': expected a number "
                                                                "in 1..1e+06 (ms)"),
+    # decimal numbers only, as in the scenario files (strtod read 0x10 as 16)
+    ("dat-sil", ["--out", "{o}", "--progress", "0x10"], "dat-sil: --progress '0x10': expected a number in 0..1e+06"),
+    ("dat-batch", ["--out", "{o}", "--progress", " 5"], "dat-batch: --progress ' 5': expected a number in 0..1e+06"),
 ])
 def test_options_given_twice_empty_or_unusable_are_refused(tmp_path, prog, args, message):
-    """The later of two --out (--kill-agent, ...) silently won, an empty --faults entry
+    """The later of two --kill-agent (--restart-agent, --faults) silently won, an empty --faults entry
     or a repeated fault key meant nothing or the last, a directory as --logger passed
     the check and failed the run after its start (exit 1), and --retransmit-ms 0.001
     made the agents' wait 0 ms: a busy poll that failed the run, blaming the agents."""
