@@ -235,7 +235,7 @@ endef
 # SCENARIO= a directory (or a device, a pipe) is said to be one, not "neither a file nor
 # sil/scenarios//tmp/somedir.scn", unless sil/scenarios has a scenario of that name
 define CHECK_SCENARIO
-@[ -f $(call sq,$(SCENARIO_FILE)) ] || { s=$(call sq,$(SCENARIO)); \
+@[ -f $(call sq,$(SCENARIO_FILE)) ] || { s=$(call sq,$(SCENARIO)); what=; \
 	    if [ -d "$$s" ]; then what="is a directory, not a scenario file"; \
 	    elif [ -e "$$s" ]; then what="is not a regular file, not a scenario file"; fi; \
 	    if [ -n "$$what" ]; then printf "make %s: SCENARIO=%s %s (give a .scn file, or one of sil/scenarios: %s)\n" \

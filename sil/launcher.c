@@ -770,24 +770,6 @@ static int log_has_start(const char *path, const char *prefix, int run)
     return r;
 }
 
-/* Whether the log holds any EVENT of the plant's for this run (start, end or
- * abort; dat-sil's own abort has step -1), given the logger 0.3 s as
- * log_has_start: 1 yes, 0 no, -1 not known (another logger, or unreadable). */
-static int log_has_plant_event(const char *path, const char *prefix, int run)
-{
-    if (!g_logger_flushes) {
-        return -1;
-    }
-    char channel[96];
-    snprintf(channel, sizeof channel, "%sEVENT", prefix);
-    int r = log_has_event_now(path, channel, run, 1);
-    for (const double t0 = sil_now(); r == 0 && sil_now() - t0 < 0.3;) {
-        sleep_ms(20);
-        r = log_has_event_now(path, channel, run, 1);
-    }
-    return r;
-}
-
 /* log_has_start once per *memo (-2: not looked up yet) */
 static int start_once(int *memo, const char *path, const char *prefix, int run)
 {
@@ -839,6 +821,45 @@ static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_
         }
     }
     return -1;
+}
+
+/* Whether the plant has published an EVENT of this run (start, end or abort;
+ * dat-sil's own have step -1), as the log shows it once a fresh probe of
+ * dat-sil's is in it, so that everything published before the probe has been
+ * logged (a logger that lags is waited for, up to 2 s): 1 yes, 0 no, -1 not
+ * known (another kind of logger, a probe not logged in time, an unreadable
+ * log).  Children are not reaped here (the caller's loop does that).  Once
+ * seen, remembered: the log is scanned (from its start, to the first plant
+ * event) at most once per yes. */
+static int plant_has_spoken(lcm_t *lcm, const char *path, const char *prefix, int run)
+{
+    static int seen, seq;
+    if (seen) {
+        return 1;
+    }
+    if (!g_logger_flushes) {
+        return -1;
+    }
+    char token[64], ch[160];
+    snprintf(token, sizeof token, "exit-probe-%d-%d", run, ++seq);
+    snprintf(ch, sizeof ch, "%sEVENT", prefix);
+    dat_event_t ev = {.run = run, .step = -1, .kind = (char *)"probe", .reason = token};
+    long from = file_size(path);
+    int logged = 0;
+    for (double t0 = sil_now(), last = 0; !logged && sil_now() - t0 < 2.0;) {
+        if (sil_now() - last > 0.05) {
+            dat_event_t_publish(lcm, ch, &ev);
+            last = sil_now();
+        }
+        sleep_ms(5);
+        logged = log_scan(path, &from, token);
+    }
+    if (!logged) {
+        return -1;
+    }
+    const int r = log_has_event_now(path, ch, run, 1);
+    seen = r == 1;
+    return r;
 }
 
 /* The loggers' watchdog during the run: a logger that is alive but has
@@ -2169,12 +2190,11 @@ int main(int argc, char **argv)
             break;
         }
         if (c->kind == KIND_AGENT && WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0 && !plant_done &&
-            start_once(&start_memo, part_path[0], prefix, run) == 0 &&
-            log_has_plant_event(part_path[0], prefix, run) == 0) {
-            /* before the plant's start and with no end or abort of the plant's in the
-             * log: not dat-agent's exit 0 (a --bin-dir wrapper's, another program's).
-             * The plant would wait its whole join timeout (10 s + 0.05 s per agent)
-             * for an agent that is already gone */
+            early_exit.pid == 0 && plant_has_spoken(lcm_part[0], part_path[0], prefix, run) == 0) {
+            /* the first agent's exit 0, and the plant has published no start, end or
+             * abort: not dat-agent's exit 0 (a --bin-dir wrapper's, another
+             * program's). The plant would wait its whole join timeout (10 s + 0.05 s
+             * per agent) for an agent that is already gone */
             run_failed("agent died", "%s exited with code 0 %.2f s after its start, before the run started and "
                        "with no end or abort from the plant (dat-agent exits 0 only for those)", name, reaped_after);
             rc = 1;

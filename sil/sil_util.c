@@ -57,7 +57,7 @@ void sil_undo_mkdirs(void)
     const int e = errno;
     while (g_made > 0) {
         g_made_path[g_made_end[--g_made]] = '\0';
-        if (rmdir(g_made_path) != 0) { /* not empty (a file in it): it stays, and so do its parents */
+        if (rmdir(g_made_path) != 0 && errno != ENOENT) { /* not empty (a file in it): it stays, and so do its parents */
             g_made = 0;
         }
     }
@@ -250,12 +250,15 @@ static int remove_previous(const char *prog, const char *dir, const char *name)
 }
 
 static int claim_out_dir(const char *prog, const char *dir, int remove_log);
+static int g_locked_by_other; /* claim_out_dir found the directory locked by another run */
 
 int sil_claim_out_dir(const char *prog, const char *dir, int remove_log)
 {
     const int r = claim_out_dir(prog, dir, remove_log);
-    if (r != 0) {
-        sil_undo_mkdirs(); /* refused: no directory of this run's is left (a path too long, not writable) */
+    if (r != 0 && !g_locked_by_other) {
+        /* refused: no directory of this run's is left (a path too long, not writable);
+         * but one another run holds is that run's, even if this one made it first */
+        sil_undo_mkdirs();
     }
     return r;
 }
@@ -290,6 +293,7 @@ static int claim_out_dir(const char *prog, const char *dir, int remove_log)
     }
     if (!locked) {
         if (e == EWOULDBLOCK) {
+            g_locked_by_other = 1;
             fprintf(stderr, "%s: %s is in use by another run (a dat-sil or dat-batch writes into it); nothing started\n",
                     prog, dir);
         } else {

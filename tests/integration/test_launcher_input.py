@@ -117,3 +117,14 @@ def test_options_given_twice_empty_or_unusable_are_refused(tmp_path, prog, args,
     assert res.returncode == 2, res.stderr
     assert message.format(**subst) in res.stderr, res.stderr
     assert not (tmp_path / "o").exists() and not (tmp_path / "o2").exists()
+
+
+def test_a_logger_that_fails_at_once_leaves_no_directory_made_for_the_run(tmp_path):
+    """A logger that exits before it logs anything: the run is discarded with every
+    directory dat-sil made for --out, its parents too (the first version of the
+    undo removed the output directory only: its own record of it failed first)."""
+    top = tmp_path / "new"
+    res = run([BIN / "dat-sil", SMALL, "--out", top / "a" / "b", "--logger", "/bin/false"])
+    assert res.returncode == 1, res.stderr
+    assert "the logger (/bin/false) exited with code 1 before it logged anything" in res.stderr, res.stderr
+    assert not top.exists(), list(top.rglob("*"))
