@@ -1815,6 +1815,17 @@ int main(int argc, char **argv)
          * log, and left a half-made output directory) */
         struct rlimit rl;
         const int need = 3 + DTP_PORTS(g_scn.n) + (log_control ? 17 : 12);
+        if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY && (rlim_t)need > rl.rlim_cur &&
+            (rl.rlim_max == RLIM_INFINITY || (rlim_t)need <= rl.rlim_max)) {
+            /* the soft limit, up to the hard one, as a program that needs more may
+             * (the run's processes inherit it) */
+            const rlim_t was = rl.rlim_cur;
+            rl.rlim_cur = (rlim_t)need;
+            if (setrlimit(RLIMIT_NOFILE, &rl) == 0) {
+                fprintf(stderr, "dat-sil: note: raised ulimit -n from %llu to %d (the run needs about that many "
+                        "file descriptors)\n", (unsigned long long)was, need);
+            }
+        }
         if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY && (rlim_t)need > rl.rlim_cur) {
             fprintf(stderr, "dat-sil: ulimit -n is %llu, and a run of n = %d%s needs about %d file descriptors in "
                     "dat-sil (the %d inbox sockets, the run bus, the logs); raise it (ulimit -n %d or more); nothing "

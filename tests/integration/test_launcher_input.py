@@ -75,6 +75,12 @@ def test_too_few_file_descriptors_are_named_before_anything_starts(tmp_path):
         assert not out.exists(), limit
     res = run(["bash", "-c", 'ulimit -n 27 && exec "$0" "$1" --out "$2"', BIN / "dat-sil", scn, out])
     assert res.returncode == 0, res.stderr
+    assert "raised ulimit" not in res.stderr, res.stderr
+    # a soft limit below the need, under a hard one that allows it: raised, and the run works
+    res = run(["bash", "-c", 'ulimit -Sn 20 && ulimit -Hn 100 && exec "$0" "$1" --out "$2"', BIN / "dat-sil", scn, out])
+    assert res.returncode == 0, res.stderr
+    assert "dat-sil: note: raised ulimit -n from 20 to 27 (the run needs about that many file descriptors)" \
+        in res.stderr, res.stderr
 
 
 def test_a_refused_out_leaves_no_directory_it_made(tmp_path):
