@@ -737,7 +737,15 @@ int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
             snprintf(err, errlen, "fault '%s=%s': unknown (drop=P, dup=P, reorder=P, delay=P:STEPS, seed=N)", key, val);
             return -1;
         }
+        /* a decimal number, as in the scenario files (1e-3 too): strtod also takes
+         * 0x0.1, inf, nan, a sign and leading blanks */
+        const size_t shape = strspn(val, "0123456789.eE+-");
         double v = strtod(val, &end);
+        if (!isdigit((unsigned char)val[0]) && val[0] != '.') {
+            end = (char *)val; /* not a probability: refused below */
+        } else if (end > val + shape) {
+            end = (char *)val + shape; /* stop where the decimal digits stop: refused below */
+        }
         /* drop and delay with P = 1 hit every message: no step could ever complete */
         const int every_ok = prob == &f->dup || prob == &f->reorder;
         const int p_ok = end != val && !errno && v >= 0 && (every_ok ? v <= 1 : v < 1);

@@ -112,6 +112,11 @@ def test_a_refused_out_leaves_no_directory_it_made(tmp_path):
     # decimal numbers only, as in the scenario files (strtod read 0x10 as 16)
     ("dat-sil", ["--out", "{o}", "--progress", "0x10"], "dat-sil: --progress '0x10': expected a number in 0..1e+06"),
     ("dat-batch", ["--out", "{o}", "--progress", " 5"], "dat-batch: --progress ' 5': expected a number in 0..1e+06"),
+    ("dat-sil", ["--out", "{o}", "--port-base", "+30000"], "dat-sil: --port-base '+30000': expected an integer in "
+                                                           "1024..65535"),
+    ("dat-sil", ["--out", "{o}", "--faults", "drop=0x0.1"], "dat-sil: --faults: fault drop='0x0.1': expected a "
+                                                            "probability in [0, 1)"),
+    ("dat-sil", ["--out", "{o}", "--faults", "delay=inf:5"], "dat-sil: --faults: fault delay 'inf:5': expected P:STEPS"),
 ])
 def test_options_given_twice_empty_or_unusable_are_refused(tmp_path, prog, args, message):
     """The later of two --kill-agent (--restart-agent, --faults) silently won, an empty --faults entry
