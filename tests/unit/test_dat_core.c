@@ -1764,6 +1764,24 @@ static void test_keep_not_reused(void **state)
     assert_int_equal(kept.step, 3); /* reset in test 2, then three steps */
 }
 
+/* After a dat_step that should have used up a kept phase 1: new data in the
+ * same sensors buffer, then a step of a and of a fresh agent with it: a must
+ * give exactly what the fresh one gives (it read *s again), and be at step 1. */
+static void assert_new_data_seen(dat_agent_t *a, dat_agent_t *fresh, dat_sensors_t *s, const dat_neighbor_w_t *nw)
+{
+    dat_real_t u[DAT_MAX_DIM], uf[DAT_MAX_DIM], wa[DAT_MAX_DIM], wf[DAT_MAX_DIM];
+    s->rel_pos[0][0] = RP(1.5);
+    s->rel_pos[1][1] = RP(-0.75);
+    assert_int_equal(dat_step(a, s, nw, u, wa), DAT_OK);
+    assert_int_equal(dat_step(fresh, s, nw, uf, wf), DAT_OK);
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        assert_exact(D(u[k]), D(uf[k]));
+        assert_exact(D(wa[k]), D(wf[k]));
+        assert_exact(ups(a, k), ups(fresh, k));
+    }
+    assert_int_equal(a->step, 1);
+}
+
 #if UNIT_HAVE_NONFINITE
 /* A non-finite input: dat_filter_output_keep refuses it (nothing kept), and
  * a neighbour's non-finite w_j in dat_step after a kept phase 1 leaves the
@@ -1822,23 +1840,12 @@ static void test_keep_cleared_by_failed_step(void **state)
     keep_random_inputs(&s, &nw, 2, 2);
     memcpy(bad_nw, nw, sizeof bad_nw);
     bad_nw[0][1] = R(UNIT_NAN);
-    dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM], uf[DAT_MAX_DIM], wa[DAT_MAX_DIM], wf[DAT_MAX_DIM];
+    dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
     assert_int_equal(dat_filter_output_keep(&a, &s, w), DAT_OK);
     assert_int_equal(dat_step(&a, &s, &bad_nw, u, NULL), DAT_ERR_NONFINITE);
 
-    // Test: new data in the same buffer, good neighbours' w
-    s.rel_pos[0][0] = RP(1.5);
-    s.rel_pos[1][1] = RP(-0.75);
-    assert_int_equal(dat_step(&a, &s, &nw, u, wa), DAT_OK);
-    assert_int_equal(dat_step(&fresh, &s, &nw, uf, wf), DAT_OK);
-
-    // Assert
-    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
-        assert_exact(D(u[k]), D(uf[k]));
-        assert_exact(D(wa[k]), D(wf[k]));
-        assert_exact(ups(&a, k), ups(&fresh, k));
-    }
-    assert_int_equal(a.step, 1);
+    // Test and assert: new data in the same buffer, good neighbours' w
+    assert_new_data_seen(&a, &fresh, &s, &nw);
 }
 #endif
 
@@ -1859,24 +1866,13 @@ static void test_keep_cleared_by_null_argument_step(void **state)
         dat_sensors_t s;
         dat_neighbor_w_t nw;
         keep_random_inputs(&s, &nw, 2, 2);
-        dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM], uf[DAT_MAX_DIM], wa[DAT_MAX_DIM], wf[DAT_MAX_DIM];
+        dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
         assert_int_equal(dat_filter_output_keep(&a, &s, w), DAT_OK);
         assert_int_equal(which == 0 ? dat_step(&a, &s, NULL, u, NULL) : dat_step(&a, &s, &nw, NULL, NULL),
                          DAT_ERR_NULL);
 
-        // Test: new data in the same buffer
-        s.rel_pos[0][0] = RP(1.5);
-        s.rel_pos[1][1] = RP(-0.75);
-        assert_int_equal(dat_step(&a, &s, &nw, u, wa), DAT_OK);
-        assert_int_equal(dat_step(&fresh, &s, &nw, uf, wf), DAT_OK);
-
-        // Assert
-        for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
-            assert_exact(D(u[k]), D(uf[k]));
-            assert_exact(D(wa[k]), D(wf[k]));
-            assert_exact(ups(&a, k), ups(&fresh, k));
-        }
-        assert_int_equal(a.step, 1);
+        // Test and assert: new data in the same buffer
+        assert_new_data_seen(&a, &fresh, &s, &nw);
     }
 }
 
