@@ -794,9 +794,11 @@ typedef struct {
 
 /* Publishes probe events until the logger has written one to the log: then
  * everything published before it has been logged too.  *p: the probe.  With
- * stop_on_signal (the start), a Ctrl-C or SIGTERM ends the wait at once (-1). */
+ * stop_on_signal (the start), a Ctrl-C or SIGTERM ends the wait at once (-1).
+ * With reaping, a logger that exits meanwhile ends it too (-1); without, no
+ * child is reaped, for a caller whose own loop reaps them. */
 static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_path, double timeout, probe_t *p,
-                       int stop_on_signal)
+                       int stop_on_signal, int reaping)
 {
     static int seq;
     char *token = p->token, ch[160];
@@ -815,7 +817,7 @@ static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_
         if (log_scan(log_path, &from, token)) {
             return 0;
         }
-        int k = reap();
+        int k = reaping ? reap() : -1;
         if (k >= 0 && g_child[k].kind == KIND_LOGGER) {
             return -1;
         }
@@ -833,30 +835,19 @@ static int logger_sync(lcm_t *lcm, const char *prefix, int run, const char *log_
  * event) at most once per yes. */
 static int plant_has_spoken(lcm_t *lcm, const char *path, const char *prefix, int run)
 {
-    static int seen, seq;
+    static int seen;
     if (seen) {
         return 1;
     }
     if (!g_logger_flushes) {
         return -1;
     }
-    char token[64], ch[160];
-    snprintf(token, sizeof token, "exit-probe-%d-%d", run, ++seq);
-    snprintf(ch, sizeof ch, "%sEVENT", prefix);
-    dat_event_t ev = {.run = run, .step = -1, .kind = (char *)"probe", .reason = token};
-    long from = file_size(path);
-    int logged = 0;
-    for (double t0 = sil_now(), last = 0; !logged && sil_now() - t0 < 2.0;) {
-        if (sil_now() - last > 0.05) {
-            dat_event_t_publish(lcm, ch, &ev);
-            last = sil_now();
-        }
-        sleep_ms(5);
-        logged = log_scan(path, &from, token);
-    }
-    if (!logged) {
+    probe_t probe;
+    if (logger_sync(lcm, prefix, run, path, 2.0, &probe, 0, 0) != 0) {
         return -1;
     }
+    char ch[160];
+    snprintf(ch, sizeof ch, "%sEVENT", prefix);
     const int r = log_has_event_now(path, ch, run, 1);
     seen = r == 1;
     return r;
@@ -1525,7 +1516,7 @@ static int check_agent_argv(argv_t *av, const char *agent_bin, int i, const char
 /* The logger did not start (a wrong --logger, Ctrl-C while it started): nothing
  * else was, and nothing of the run is to be left: its empty partial logs go, and
  * the output directory too when this run made it (and it is empty). */
-static void discard_unstarted(char part_path[][1100], int nbus, const char *out_dir, int out_existed)
+static void discard_unstarted(char part_path[][1100], int nbus)
 {
     for (int b = 0; b < nbus; ++b) {
         struct stat st;
@@ -1533,10 +1524,7 @@ static void discard_unstarted(char part_path[][1100], int nbus, const char *out_
             unlink(part_path[b]);
         }
     }
-    if (!out_existed) {
-        rmdir(out_dir);
-        sil_undo_mkdirs(); /* and the parents this run made for it */
-    }
+    sil_undo_mkdirs(); /* the directory this run made for it, and its parents (none if it existed) */
 }
 
 int main(int argc, char **argv)
@@ -1935,7 +1923,6 @@ int main(int argc, char **argv)
             return 130;
         }
     }
-    const int out_existed = access(out_dir, F_OK) == 0;
     if (sil_claim_out_dir("dat-sil", out_dir, 1) != 0) {
         return 2;
     }
@@ -1975,7 +1962,7 @@ int main(int argc, char **argv)
                          lchan, lurl[b], part_path[b], NULL};
         probe_t probe;
         if (g_signal || spawn(largv, KIND_LOGGER, b, NULL) < 0 ||
-            logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0, &probe, 1) != 0) {
+            logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0, &probe, 1, 1) != 0) {
             const child_t *lg = child_of(KIND_LOGGER, b);
             if (g_signal) {
                 /* Ctrl-C while the logger starts: it is stopped, nothing else is started
@@ -1988,7 +1975,7 @@ int main(int argc, char **argv)
                         lcm_destroy(lcm_part[k]);
                     }
                 }
-                discard_unstarted(part_path, nbus, out_dir, out_existed);
+                discard_unstarted(part_path, nbus);
                 return 130;
             }
             if (lg && !lg->alive) { /* it exited (a wrong --logger, a log it cannot write) */
@@ -2008,7 +1995,7 @@ int main(int argc, char **argv)
                     lcm_destroy(lcm_part[k]);
                 }
             }
-            discard_unstarted(part_path, nbus, out_dir, out_existed);
+            discard_unstarted(part_path, nbus);
             return 1;
         }
     }
@@ -2332,7 +2319,7 @@ int main(int argc, char **argv)
     }
     for (int b = 0; b < nbus; ++b) {
         probe_t probe;
-        int synced = logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0, &probe, 0) == 0;
+        int synced = logger_sync(lcm_part[b], prefix, run, part_path[b], 2.0, &probe, 0, 1) == 0;
         child_t *lg = child_of(KIND_LOGGER, b);
         if (!synced && rc == 0 && own_logger && lg && lg->alive && state_stopped(proc_state(lg->pid))) {
             /* A logger stopped (SIGSTOP, a debugger) drains nothing, so its socket

@@ -159,7 +159,7 @@ int sil_opt_long(const char *prog, const char *opt, const char *text, long lo, l
     char *end;
     errno = 0;
     /* digits, with a '-' only: strtol also takes leading blanks and a '+' */
-    const int shape = isdigit((unsigned char)text[text[0] == '-'] );
+    const int shape = isdigit((unsigned char)text[text[0] == '-']);
     const long v = strtol(text, &end, 10);
     if (!shape || end == text || *end != '\0' || errno != 0 || v < lo || v > hi) {
         fprintf(stderr, "%s: %s '%s': expected an integer in %ld..%ld\n", prog, opt, text, lo, hi);
