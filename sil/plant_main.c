@@ -1139,14 +1139,13 @@ int main(int argc, char **argv)
             }
         }
         if (c.num_stats < g_scn.n && rc == 0) {
+            char cut[96] = ""; /* the run was complete; a signal during the wait cut it to STATS_ON_SIGNAL_S */
             if (g_signal) {
-                /* the run was complete; a signal during the wait cut it to STATS_ON_SIGNAL_S */
-                fprintf(stderr, "plant: only %d of %d agents reported their end-of-run statistics before signal %d "
-                        "(%s) ended the wait\n", c.num_stats, g_scn.n, (int)g_signal, strsignal((int)g_signal));
-            } else {
-                fprintf(stderr, "plant: only %d of %d agents reported their end-of-run statistics\n", c.num_stats,
-                        g_scn.n);
+                snprintf(cut, sizeof cut, " before signal %d (%s) ended the wait", (int)g_signal,
+                         strsignal((int)g_signal));
             }
+            fprintf(stderr, "plant: only %d of %d agents reported their end-of-run statistics%s\n", c.num_stats,
+                    g_scn.n, cut);
         }
     }
     if (c.realtime) {
