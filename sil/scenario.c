@@ -142,11 +142,23 @@ static int parse_double(ctx_t *c, int line, const char *key, const char *v, doub
     return 0;
 }
 
+/* strtol for the integers of a scenario: an optional '-' and decimal digits,
+ * nothing before them (strtol alone also reads a '+' and leading blanks: "+3",
+ * " 3", and the "0-+1" of an edge). Not a number: *end = s, 0. */
+static long read_integer(const char *s, char **end)
+{
+    if (!isdigit((unsigned char)s[*s == '-'])) {
+        *end = (char *)s;
+        return 0;
+    }
+    return strtol(s, end, 10);
+}
+
 static int parse_int(ctx_t *c, int line, const char *key, const char *v, long lo, long hi, int *out)
 {
     char *end = NULL;
     errno = 0;
-    long x = strtol(v, &end, 10);
+    long x = read_integer(v, &end);
     if (end == v || *end != '\0' || errno == ERANGE) {
         return errf(c, line, "%s: bad integer '%s'", key, v);
     }
@@ -250,9 +262,9 @@ static int parse_edges(ctx_t *c, scenario_t *scn, int line, const char *v)
         }
         char *end;
         errno = 0;
-        long a = strtol(s, &end, 10);
+        long a = read_integer(s, &end);
         const int a_range = errno;
-        const char *dash = skip_blanks(end); /* "0 - 1" as "0-1" (strtol skips the blanks before b) */
+        const char *dash = skip_blanks(end); /* "0 - 1" as "0-1" */
         if (end == s || *dash != '-') {
             /* the entry: its word ("1x2", "abc"), or a pair of numbers without the '-' ("1 2") */
             const char *tok_end = word_end(s);
@@ -268,10 +280,11 @@ static int parse_edges(ctx_t *c, scenario_t *scn, int line, const char *v)
             return bad_entry(c, line, what, s, tok_end);
         }
         /* the entry, if it is malformed: up to the end of the word after the '-' */
-        const char *tok_end = word_end(skip_blanks(dash + 1));
+        const char *b_start = skip_blanks(dash + 1);
+        const char *tok_end = word_end(b_start);
         errno = 0;
-        long b = strtol(dash + 1, &end, 10);
-        if (a_range || end == dash + 1 || errno || (*end && *end != ' ' && *end != '\t' && *end != ',')) {
+        long b = read_integer(b_start, &end);
+        if (a_range || end == b_start || errno || (*end && *end != ' ' && *end != '\t' && *end != ',')) {
             return bad_entry(c, line, what, s, tok_end);
         }
         if (a < 0 || b < 0 || a >= SCN_MAX_AGENTS || b >= SCN_MAX_AGENTS) {
@@ -295,7 +308,7 @@ static int parse_neighbor_list(ctx_t *c, int line, const char *key, const char *
     const char *dot = key + strlen("neighbors");
     char *end;
     errno = 0;
-    long i = strtol(dot + 1, &end, 10);
+    long i = *dot == '.' ? read_integer(dot + 1, &end) : 0;
     if (*dot != '.' || end == dot + 1 || *end || errno || i < 0 || i >= SCN_MAX_AGENTS) {
         return errf(c, line, "%s: expected neighbors.<agent id> = <ids>", key);
     }
@@ -313,7 +326,7 @@ static int parse_neighbor_list(ctx_t *c, int line, const char *key, const char *
         if (!*s) {
             break;
         }
-        long j = strtol(s, &end, 10);
+        long j = read_integer(s, &end);
         if (end == s || (*end && *end != ' ' && *end != '\t' && *end != ',')) {
             char what[SCN_ERR_LEN];
             snprintf(what, sizeof what, "%s: bad agent id ", key);
