@@ -166,6 +166,9 @@ def conditions(scn: dict, lam2: float, lamn: float):
                  "sqrt(p) times the maximum)" if scn.get("ard_bar_is_bound") else "")
         out.append(Condition("gamma", "(n-1) ard_bar", (n - 1) * b["ard_bar"], ga,
                              f"ard_bar = {b['ard_bar']:.4g}{bound}"))
+        # Theorem 3.3's beta bound as the theorem states it. Its proof prints Q_23 = I - alpha^2 L
+        # without the 1/2 that the bound's 4 implies (Section IV's P_23 has it); with Q_23 as
+        # printed the bound would be 4 times this one. The theorem's statement is checked.
         den = 4.0 * lam2 * (al * lam2 - 1.0) * (al - 1.0)
         if al > 1.0 and al * lam2 > 1.0:
             req, note = (1.0 + al ** 4 * lamn ** 2) / den, ""
