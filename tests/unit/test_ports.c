@@ -628,6 +628,28 @@ static void test_cm_trailing_bytes_rejected(void **state)
     assert_int_equal(sent_c[0].rejected, 2);
 }
 
+/* The count of rejected messages (int32, carried by every COMMAND) sticks at
+ * INT32_MAX: a long-running link's 2^31st rejection must not overflow it
+ * (undefined behaviour; with wrapping, a negative count on the wire). */
+static void test_cm_rejected_count_sticks_at_its_maximum(void **state)
+{
+    (void)state;
+    // Fixture: a task whose count is one below its maximum
+    task_start(DAT_ALG1_VEL_FREE);
+    task.rejected = INT32_MAX - 1;
+    const uint8_t short_payload[4] = {0};
+
+    // Test: three rejected messages (shorter than a type hash), then a step
+    dat_cm_task_on_payload(&task, short_payload, sizeof short_payload);
+    dat_cm_task_on_payload(&task, short_payload, sizeof short_payload);
+    send_sensor(0, 1.5, 0.5, 1); /* trailing byte: rejected */
+    step_done(0);
+
+    // Assert
+    assert_int_equal(task.rejected, INT32_MAX);
+    assert_int_equal(sent_c[0].rejected, INT32_MAX);
+}
+
 /* ======================================== conversions: counted saturation */
 
 /* x_0 - x_1 = 3000 m: fixed point clamps it to Q11.20's bound, +2048 - 2^-20 m,
@@ -943,6 +965,7 @@ int main(void)
         cmocka_unit_test(test_cm_event_hash_is_lcm_gens),
         cmocka_unit_test(test_cm_alg2_repeat_no_filter),
         cmocka_unit_test(test_cm_trailing_bytes_rejected),
+        cmocka_unit_test(test_cm_rejected_count_sticks_at_its_maximum),
         cmocka_unit_test(test_cm_relpos_beyond_format_counted),
         cmocka_unit_test(test_cm_overflowing_step_reports_the_core_error),
         cmocka_unit_test(test_cm_converts_what_the_algorithm_reads),

@@ -62,7 +62,7 @@ typedef struct {
     int32_t w_run[DAT_MAX_NEIGHBORS]; /* the run of slot j's FILTER (any before the run is latched) */
     uint8_t have_sensor;            /* phase 1 of step k done */
     int32_t status;                 /* dat_step of the last step done (dat_init before), for its repeats */
-    int32_t rejected;               /* messages rejected (README.md, "Messages the task rejects") */
+    int32_t rejected;               /* messages rejected (README.md, "Messages the task rejects"); sticks at INT32_MAX */
     uint32_t ticks;                 /* SysTick periods seen */
     dat_frame_rx_t rx;              /* incoming frame being assembled */
     uint8_t tx[DAT_FRAME_OVERHEAD + 96u]; /* outgoing frame (largest: dat_command_t, 85 B) */

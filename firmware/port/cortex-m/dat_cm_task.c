@@ -46,6 +46,15 @@ static __attribute__((noinline)) int any_nonfinite(const uint8_t *p, unsigned n)
     return 0;
 }
 
+/* A rejected message (README.md, "Messages the task rejects"): counted in
+ * the int32 `rejected` that COMMAND carries, which sticks at INT32_MAX (as the
+ * saturation count does) instead of overflowing: undefined behaviour, and a
+ * negative count on the wire, after 2^31 rejections of a long-running link. */
+static __attribute__((noinline)) void count_rejected(dat_cm_task_t *task)
+{
+    task->rejected += task->rejected != INT32_MAX;
+}
+
 dat_err_t dat_cm_task_init(dat_cm_task_t *task, const dat_cm_config_t *cfg)
 {
     if (task == NULL || cfg == NULL) {
@@ -224,7 +233,7 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
     if (len <= SENSOR_NUM_NEIGHBORS_OFFSET || n < 0 || n > DAT_MAX_NEIGHBORS ||
         dat_sensor_t_decode(payload, 0, len, &task->msg) != (int)len || !sensor_matches(task, &task->msg) ||
         any_nonfinite(payload + SENSOR_T_OFFSET, 1u) || any_nonfinite(payload + len - 8u * nd, nd)) {
-        task->rejected++;
+        count_rejected(task);
         return;
     }
     const dat_sensor_t *m = &task->msg;
@@ -245,7 +254,7 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
         return;
     }
     if (m->step != task->step || task->have_sensor) {
-        task->rejected++;
+        count_rejected(task);
         return;
     }
     const unsigned dim = task->cfg.core.dim;
@@ -259,7 +268,7 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
     for (unsigned j = 0; j < (unsigned)n; ++j) {
         if (((task->w_mask >> j) & 1u) && task->w_run[j] != m->run) {
             task->w_mask &= ~(1u << j);
-            task->rejected++;
+            count_rejected(task);
         }
         copy_vec_(task, task->sensors.rel_pos[j], m->rel_pos[j], dim, 1);
     }
@@ -284,7 +293,7 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
      * loop) goes out, the neighbours refuse it, and dat_step refuses u_i(k):
      * COMMAND(k) carries that error (try_step). */
     if (dat_filter_output_keep(&task->agent, &task->sensors, task->w) != DAT_OK) {
-        task->rejected++;
+        count_rejected(task);
         return;
     }
     task->have_sensor = 1;
@@ -305,7 +314,7 @@ static void on_filter(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
     if (dat_filter_t_decode(payload, 0, len, &m) != (int)len || (task->run >= 0 && m.run != task->run) ||
         m.step != task->step || m.dim != (int8_t)task->cfg.core.dim ||
         any_nonfinite(payload + len - 8u * FILTER_W_DOUBLES, FILTER_W_DOUBLES)) {
-        task->rejected++;
+        count_rejected(task);
         return;
     }
     for (unsigned j = 0; j < task->cfg.core.num_neighbors; ++j) {
@@ -318,7 +327,7 @@ static void on_filter(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
                 if (task->w_run[j] == m.run) {
                     return;
                 }
-                task->rejected++;
+                count_rejected(task);
             }
             copy_vec_(task, task->neighbor_w[j], m.w, task->cfg.core.dim, 0);
             task->w_run[j] = m.run;
@@ -327,7 +336,7 @@ static void on_filter(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
             return;
         }
     }
-    task->rejected++; /* not our neighbour's */
+    count_rejected(task); /* not our neighbour's */
 }
 
 static uint32_t be32(const uint8_t *p)
@@ -356,20 +365,20 @@ static int bytes_equal(const uint8_t *p, uint32_t n, const char *s)
 static void on_event(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 {
     if (len < 8u + 4u + 8u + 4u) {
-        task->rejected++;
+        count_rejected(task);
         return;
     }
     const int32_t run = (int32_t)be32(payload + 8);
     const uint32_t klen = be32(payload + 20);
     if (klen < 1u || klen > (uint32_t)len - 24u || payload[24u + klen - 1u] != 0u) {
-        task->rejected++;
+        count_rejected(task);
         return;
     }
     /* run < 0: no run latched yet (the first SENSOR latches it), so an event
      * cannot be this run's: a previous run's "end" must not stop the task
      * before its run has begun */
     if (task->run < 0 || run != task->run) {
-        task->rejected++;
+        count_rejected(task);
         return;
     }
     const uint8_t *kind = payload + 24;
@@ -383,7 +392,7 @@ static void on_event(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 void dat_cm_task_on_payload(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
 {
     if (len < 8) {
-        task->rejected++;
+        count_rejected(task);
         return;
     }
     const int64_t hash = payload_hash(payload);
