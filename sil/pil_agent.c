@@ -342,6 +342,20 @@ static int start_qemu(const char *qemu_bin, double timeout_s)
 
 /* -------------------------------------------------------------- UART side */
 
+/* UART0's connection is gone (QEMU closed it: `why`): QEMU is ending, or has.
+ * Gives it a second to end, then names its end, or says it still runs. */
+static void uart_lost(const char *why)
+{
+    for (int w = 0; w < 100 && !qemu_ended(); ++w) {
+        usleep(10000);
+    }
+    if (qemu_ended()) {
+        qemu_dead_message(g.joined ? "during the run" : "before the run started (before SENSOR(0))");
+    } else {
+        fprintf(stderr, "agent %d: QEMU (pid %d) closed UART0 (%s); stopping it\n", g.id, (int)g.qemu, why);
+    }
+}
+
 static int uart_flush(void)
 {
     while (g.outq_len > 0) {
@@ -349,6 +363,10 @@ static int uart_flush(void)
         if (w < 0) {
             if (errno == EAGAIN || errno == EINTR) {
                 return 0;
+            }
+            if (errno == EPIPE || errno == ECONNRESET) { /* as a read of 0 bytes: QEMU closed UART0 */
+                uart_lost(strerror(errno));
+                return -1;
             }
             fprintf(stderr, "agent %d: writing to QEMU's UART0: %s\n", g.id, strerror(errno));
             return -1;
@@ -1134,16 +1152,7 @@ int main(int argc, char **argv)
                 if (g_signal) {
                     break; /* QEMU ends by the signal that stops the bridge */
                 }
-                /* QEMU closed UART0: it is ending, or has */
-                for (int w = 0; w < 100 && !qemu_ended(); ++w) {
-                    usleep(10000);
-                }
-                if (qemu_ended()) {
-                    qemu_dead_message(g.joined ? "during the run" : "before the run started (before SENSOR(0))");
-                } else {
-                    fprintf(stderr, "agent %d: QEMU (pid %d) closed UART0 (%s); stopping it\n", g.id, (int)g.qemu,
-                            m == 0 ? "end of file" : strerror(errno));
-                }
+                uart_lost(m == 0 ? "end of file" : strerror(errno));
                 rc = 1;
                 break;
             }

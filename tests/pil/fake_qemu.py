@@ -10,6 +10,7 @@ says:
   wrong-hello    connect UART0, send agent 3's HELLO (framed), then sleep
   hello-only     connect UART0, send agent 0's HELLO every 20 ms and nothing else
   no-read        connect UART0, never read it, sleep
+  shut-die       connect UART0, shut its reading side (a write to it fails: EPIPE), exit 6 after 1 s
 """
 
 import os
@@ -51,6 +52,10 @@ def frame(payload: bytes) -> bytes:
 if mode == "die":
     time.sleep(0.5)
     sys.exit(5)
+if mode == "shut-die":
+    s.shutdown(socket.SHUT_RD)
+    time.sleep(1.0)
+    sys.exit(6)
 if mode in ("wrong-hello", "hello-only"):
     sys.path.insert(0, os.environ["FAKE_QEMU_GEN_PY"])
     from dat import hello_t

@@ -470,6 +470,39 @@ def test_an_image_that_does_not_answer_or_read_is_named_and_stopped(tmp_path, mo
         kill_stand_in(pidfile)
 
 
+def test_a_qemu_that_closed_uart0_when_a_message_is_written_is_named(tmp_path):
+    """QEMU gone just as the bridge writes to UART0 (the write fails with EPIPE before a read sees
+    the end): the bridge names QEMU's end as when a read sees it, not only "writing to QEMU's
+    UART0: Broken pipe". The stand-in shuts UART0's reading side and exits 6 a second later."""
+    fake, env, pidfile = stand_in(tmp_path, "shut-die")
+    base = free_port_base()
+    err = tmp_path / "stderr"
+    with open(err, "w") as f:
+        proc = subprocess.Popen([str(bridge(ARITH[ONE])), "--target", ONE, "--image", str(image(ONE)),
+                                 "--qemu", str(fake), "--silence-timeout", "60", *agent_args(base)],
+                                stderr=f, env=env)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+    try:
+        with reaped(proc):
+            t0 = time.monotonic()
+            while not pidfile.exists() and time.monotonic() - t0 < 10:
+                time.sleep(0.05)
+            time.sleep(0.3)  # connected, its reading side shut
+            tx.sendto(lc02("DAT_7_SENSOR_0", sensor_like(0), 0), ("239.255.76.67", base + 2))
+            rc = proc.wait(timeout=20)
+        text = err.read_text()
+        assert rc == 1, text
+        assert "writing to QEMU's UART0" not in text, text
+        # QEMU's end is named when it comes within the bridge's second of grace (it does, unless
+        # the machine holds the stand-in up), else that QEMU closed UART0
+        assert "exited with code 6" in text or "closed UART0 (Broken pipe); stopping it" in text, text
+        assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
+    finally:
+        tx.close()
+        kill_stand_in(pidfile)
+
+
 def test_a_qemu_that_cannot_be_run_is_named():
     res = run_bridge(ARITH[ONE], ONE, image(ONE), free_port_base(), "--qemu", "/nonexistent/qemu")
     assert res.returncode == 1, res.stderr
