@@ -219,6 +219,14 @@ int main(void)
     replay_case1_config(&cfg);
     dat_link_init();
     dat_frame_rx_init(&out_rx);
+#if !defined(DAT_CM_BOARD_NRF51)
+    /* periods SysTick cannot make are refused before it is touched: 1 cycle (RVR 0 never
+     * fires) and 2^24 + 1 (RVR beyond 24 bits) */
+    if (dat_cm_start(&cfg, 1u) != DAT_ERR_DT || dat_cm_start(&cfg, (1u << 24) + 1u) != DAT_ERR_DT) {
+        sh_puts("replay: dat_cm_start took a period SysTick cannot make\n");
+        sh_exit(2);
+    }
+#endif
     if (dat_cm_start(&cfg, 0) != DAT_OK) {
         sh_puts("replay: dat_cm_start failed\n");
         sh_exit(2);

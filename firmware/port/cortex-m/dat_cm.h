@@ -98,8 +98,8 @@ extern dat_cm_task_t dat_cm_the_task;
 /* Initialises the task and starts the tick with the given period in core
  * clock cycles (0: the tick left stopped; it then runs only when pended by
  * software, dat_cm_pend_tick, as the replay image does). DAT_ERR_DT if the
- * period cannot be made exactly (SysTick: more than 2^24 cycles; TIMER1: no
- * prescaler 2^0..2^9 divides it into 16 bits). */
+ * period cannot be made exactly (SysTick: 1 cycle, which never ticks, or more
+ * than 2^24 cycles; TIMER1: no prescaler 2^0..2^9 divides it into 16 bits). */
 dat_err_t dat_cm_start(const dat_cm_config_t *cfg, uint32_t period_cycles);
 /* Pends the tick exception (the task runs once, when it is taken). */
 void dat_cm_pend_tick(void);

@@ -79,8 +79,11 @@ static dat_err_t start_tick(uint32_t period_cycles)
     if (period_cycles == 0u) {
         return DAT_OK;
     }
-    if (period_cycles - 1u > SYST_MAX_RELOAD) {
-        return DAT_ERR_DT; /* longer than SysTick's 24 bits: refused, not run at another rate */
+    /* RVR = period - 1 in 1..2^24 - 1: a longer period does not fit SysTick's 24 bits,
+     * and RVR = 0 (a period of 1 cycle) never fires (ARMv7-M ARM B3.3.1): both refused,
+     * not run at another rate or not at all (period 1 wraps to 2^32 - 1 here) */
+    if (period_cycles - 2u > SYST_MAX_RELOAD - 1u) {
+        return DAT_ERR_DT;
     }
     SYST_RVR = period_cycles - 1u;
     SYST_CVR = 0u;

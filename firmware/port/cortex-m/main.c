@@ -41,6 +41,10 @@ int main(void)
     cfg.core.dt_fine = dat_dt_from_double(1.0 / DAT_CM_RATE_HZ); /* Q0.31 in fixed point */
     cfg.core.boundary_eps = dat_zero();
     dat_link_init();
+    /* the period in whole clock cycles: a rate that does not divide the clock would run
+     * at another rate than asked (300 Hz on MPS2's 25 MHz: 300.0012 Hz) */
+    _Static_assert(DAT_CM_RATE_HZ > 0u && CM_SYSCLK_HZ % DAT_CM_RATE_HZ == 0u,
+                   "DAT_CM_RATE_HZ must divide the core clock CM_SYSCLK_HZ");
     if (dat_cm_start(&cfg, CM_SYSCLK_HZ / DAT_CM_RATE_HZ) != DAT_OK) {
         dat_cm_fault(0);
     }
