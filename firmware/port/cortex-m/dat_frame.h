@@ -4,7 +4,10 @@
  * A frame is  0xD4 0x7A  len_lo len_hi  payload[len]  ck0 ck1
  * where payload is one lcm-gen encoded message (8-byte type hash first) and
  * ck0/ck1 are the two Fletcher-16 sums over len_lo, len_hi and the payload.
- * The receiver resynchronises on the sync bytes after any error.
+ * The receiver resynchronises on the next sync bytes after any error, looking
+ * only at the bytes after the broken frame (the ones it took as its payload are
+ * dropped, a good frame in them too), and Fletcher-16 does not see a byte that
+ * turns 0x00 into 0xFF or back (README, "What the framing does not do").
  */
 #ifndef DAT_FRAME_H
 #define DAT_FRAME_H
