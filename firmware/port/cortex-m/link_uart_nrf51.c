@@ -23,6 +23,7 @@
 #define NRF_GPIO_BASE 0x50000000u
 #define GPIO_OUTSET CM_REG32(NRF_GPIO_BASE + 0x508u)
 #define GPIO_DIRSET CM_REG32(NRF_GPIO_BASE + 0x518u)
+#define GPIO_PIN_CNF(pin) CM_REG32(NRF_GPIO_BASE + 0x700u + 4u * (pin))
 #define NRF_UART0_BASE 0x40002000u
 #define UART0_TASKS_STARTRX CM_REG32(NRF_UART0_BASE + 0x000u)
 #define UART0_TASKS_STARTTX CM_REG32(NRF_UART0_BASE + 0x008u)
@@ -73,6 +74,10 @@ void dat_link_init(void)
     }
     GPIO_OUTSET = 1u << DAT_LINK_NRF51_TXD_PIN; /* TXD idles high */
     GPIO_DIRSET = 1u << DAT_LINK_NRF51_TXD_PIN;
+    /* RXD a GPIO input with its input buffer connected, no pull (the reference manual's
+     * UART pin table: RXD input, TXD output 1; PIN_CNF's reset value 2 has the buffer
+     * disconnected), as Nordic's drivers set it. QEMU does not model it: untested on a chip. */
+    GPIO_PIN_CNF(DAT_LINK_NRF51_RXD_PIN) = 0u;
     UART0_PSELTXD = DAT_LINK_NRF51_TXD_PIN;
     UART0_PSELRXD = DAT_LINK_NRF51_RXD_PIN;
     UART0_PSELRTS = UART_PSEL_DISCONNECTED;
