@@ -650,6 +650,34 @@ static void test_cm_rejected_count_sticks_at_its_maximum(void **state)
     assert_int_equal(sent_c[0].rejected, INT32_MAX);
 }
 
+/* dat_frame.h's payload sizes, which size the frame buffer and the UART ring, are
+ * lcm-gen's: a sensor message with DAT_MAX_NEIGHBORS neighbours and a filter message. */
+static void test_cm_frame_sizes_are_lcm_gens(void **state)
+{
+    (void)state;
+    // Fixture: the largest sensor message and a filter message
+    static int32_t nb[DAT_MAX_NEIGHBORS];
+    static double rel[DAT_MAX_NEIGHBORS][3];
+    static double *rows[DAT_MAX_NEIGHBORS];
+    for (int j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
+        nb[j] = j + 1;
+        rows[j] = rel[j];
+    }
+    dat_sensor_t m = *sensor_message(0, 0.0, 0.0);
+    m.num_neighbors = DAT_MAX_NEIGHBORS;
+    m.neighbor = nb;
+    m.rel_pos = rows;
+    const dat_filter_t f = filter_message(RUN, 0, 1, 0.0, 0.0);
+
+    // Test
+    const int ns = dat_sensor_t_encoded_size(&m);
+    const int nfilter = dat_filter_t_encoded_size(&f);
+
+    // Assert
+    assert_int_equal(ns, DAT_FRAME_MAX_PAYLOAD);
+    assert_int_equal(nfilter, DAT_FRAME_FILTER_PAYLOAD);
+}
+
 /* ======================================== conversions: counted saturation */
 
 /* x_0 - x_1 = 3000 m: fixed point clamps it to Q11.20's bound, +2048 - 2^-20 m,
@@ -966,6 +994,7 @@ int main(void)
         cmocka_unit_test(test_cm_alg2_repeat_no_filter),
         cmocka_unit_test(test_cm_trailing_bytes_rejected),
         cmocka_unit_test(test_cm_rejected_count_sticks_at_its_maximum),
+        cmocka_unit_test(test_cm_frame_sizes_are_lcm_gens),
         cmocka_unit_test(test_cm_relpos_beyond_format_counted),
         cmocka_unit_test(test_cm_overflowing_step_reports_the_core_error),
         cmocka_unit_test(test_cm_converts_what_the_algorithm_reads),

@@ -27,6 +27,8 @@
  * (hash 8 + run 4 + step 8 + t 8 + agent 4 + dim 1 + num_neighbors 1
  *  + neighbor 4n + rel_pos 24n + pos, vel, r, vr, ar 5*24). */
 #define DAT_FRAME_MAX_PAYLOAD (34u + 28u * DAT_MAX_NEIGHBORS + 120u)
+/* A dat_filter_t's payload (hash 8 + run 4 + step 8 + agent 4 + dim 1 + w 24). */
+#define DAT_FRAME_FILTER_PAYLOAD 49u
 /* The Fletcher sums are reduced once per frame (the residues mod 255 are the
  * same as with a reduction per byte); sum1 < 255 (n+2)^2 / 2 must fit 32 bits. */
 _Static_assert(DAT_FRAME_MAX_PAYLOAD + 2u < 5000u, "frame too long for deferred Fletcher reduction");

@@ -13,8 +13,11 @@
 
 #include "dat_frame.h"
 
-#define DAT_LINK_RING_BYTES 512u /* power of two, >= max sensor frame + neighbour filter frames */
-_Static_assert(DAT_LINK_RING_BYTES >= DAT_FRAME_MAX_PAYLOAD + DAT_FRAME_OVERHEAD + 2u * 64u,
+/* a power of two; holds DAT_LINK_RING_BYTES - 1 bytes (one slot tells full from empty):
+ * the largest sensor frame and a ring agent's two filter frames, 384 + 2 * 55 = 494 B */
+#define DAT_LINK_RING_BYTES 512u
+_Static_assert(DAT_LINK_RING_BYTES - 1u >= DAT_FRAME_MAX_PAYLOAD + DAT_FRAME_OVERHEAD +
+                                              2u * (DAT_FRAME_FILTER_PAYLOAD + DAT_FRAME_OVERHEAD),
                "UART ring too small for one step's frames");
 _Static_assert((DAT_LINK_RING_BYTES & (DAT_LINK_RING_BYTES - 1u)) == 0u, "UART ring: a power of two");
 
