@@ -819,6 +819,53 @@ static void test_boundary_layer_alg1_per_edge(void **state)
     assert_near(ups(&a, 0), 0.125, TOL_ABS);
 }
 
+/* The boundary-layer path of Algorithm 1 reads w_j(k) of its own component k
+ * (every other boundary-layer test has p = 1, and test_keep_matches_plain
+ * compares two paths of the core with each other, not with values).  eps =
+ * 0.5 (sat(dw / eps) = sat(2 dw)), p = 3, two neighbours, no rel_pos, so
+ * w_i = ups0:
+ *   k = 0: w_i = 0,     w_j = {0.125, -1.0}: dw = {-0.125, 1.0},  sat = {-0.25, 1}
+ *          u = 3*0.875 + 0.5*0.75 = 3.0;      ups = 0 - 0.125*3.0 = -0.375
+ *   k = 1: w_i = 0.5,   w_j = {0.5, 0.25}:   dw = {0, 0.25},      sat = {0, 0.5}
+ *          u = 3*0.25 + 0.5*0.5 = 1.0;        ups = 0.5 - 0.125*1.0 = 0.375
+ *   k = 2: w_i = -0.25, w_j = {1.75, -0.5}:  dw = {-2.0, 0.25},   sat = {-1, 0.5}
+ *          u = 3*(-1.75) + 0.5*(-0.5) = -5.5; ups = -0.25 + 0.125*5.5 = 0.4375
+ * (w_j(0) in every component would give u = {3.0, 6.0, -3.375}.) */
+static void test_boundary_layer_alg1_components(void **state)
+{
+    (void)state;
+    // Fixture: beta 3, gamma 0.5, dt 0.125 (default_cfg), eps 0.5
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 3, 2);
+    c.boundary_eps = R(0.5);
+    c.upsilon0[0] = R(0.0);
+    c.upsilon0[1] = R(0.5);
+    c.upsilon0[2] = R(-0.25);
+    dat_agent_t a;
+    init_agent(&a, &c);
+    dat_sensors_t s;
+    sensors_zero(&s);
+    dat_neighbor_w_t nw;
+    nw_fill(&nw, 0.0);
+    nw[0][0] = R(0.125);
+    nw[1][0] = R(-1.0);
+    nw[0][1] = R(0.5);
+    nw[1][1] = R(0.25);
+    nw[0][2] = R(1.75);
+    nw[1][2] = R(-0.5);
+    double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+
+    // Test
+    step_ok(&a, &s, &nw, u, w);
+
+    // Assert: dyadic values, TOL_ABS (unit_arith.h)
+    assert_near(u[0], 3.0, TOL_ABS);
+    assert_near(u[1], 1.0, TOL_ABS);
+    assert_near(u[2], -5.5, TOL_ABS);
+    assert_near(ups(&a, 0), -0.375, TOL_ABS);
+    assert_near(ups(&a, 1), 0.375, TOL_ABS);
+    assert_near(ups(&a, 2), 0.4375, TOL_ABS);
+}
+
 /* A positive but subnormal boundary_eps has no finite 1/eps in float/double:
  * dat_config_validate must refuse it (it once passed, and sat(0 * Inf) = NaN
  * then poisoned u and ups while dat_step returned DAT_OK). */
@@ -1847,6 +1894,70 @@ static void test_keep_cleared_by_failed_step(void **state)
     // Test and assert: new data in the same buffer, good neighbours' w
     assert_new_data_seen(&a, &fresh, &s, &nw);
 }
+
+/* The same for a dat_step that ran phase 1 itself (no dat_filter_output_keep
+ * before it) and then failed in phase 2: its own phase 1 is used up too,
+ * although the failed step leaves the step count, and so keep_step == step,
+ * as it was. */
+static void test_own_phase1_cleared_by_failed_step(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
+    dat_agent_t a, fresh;
+    init_agent(&a, &c);
+    init_agent(&fresh, &c);
+    dat_sensors_t s;
+    dat_neighbor_w_t nw, bad_nw;
+    keep_random_inputs(&s, &nw, 2, 2);
+    memcpy(bad_nw, nw, sizeof bad_nw);
+    bad_nw[1][0] = R(UNIT_NAN);
+    dat_real_t u[DAT_MAX_DIM];
+    assert_int_equal(dat_step(&a, &s, &bad_nw, u, NULL), DAT_ERR_NONFINITE);
+
+    // Test and assert: new data in the same buffer, good neighbours' w
+    assert_new_data_seen(&a, &fresh, &s, &nw);
+}
+
+/* A dat_filter_output_keep that refuses its input drops what an earlier one
+ * of the same step kept: kept from good data, then the caller puts a NaN
+ * into the same buffer and calls it again (DAT_ERR_NONFINITE); the dat_step
+ * that follows must read the buffer again and refuse it too (not step with
+ * the old y, alpha y and w_i and return DAT_OK): state and step count
+ * untouched, u zeroed. */
+static void test_keep_refused_drops_earlier_keep(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
+    c.upsilon0[0] = R(0.5);
+    c.upsilon0[1] = R(-0.25);
+    dat_agent_t a;
+    init_agent(&a, &c);
+    dat_sensors_t s;
+    dat_neighbor_w_t nw;
+    keep_random_inputs(&s, &nw, 2, 2);
+    dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        u[k] = R(3.0);
+    }
+    assert_int_equal(dat_filter_output_keep(&a, &s, w), DAT_OK);
+    s.rel_pos[1][1] = RP(UNIT_NAN);
+
+    // Test
+    const dat_err_t ek = dat_filter_output_keep(&a, &s, w);
+    const dat_err_t es = dat_step(&a, &s, &nw, u, NULL);
+
+    // Assert
+    assert_int_equal(ek, DAT_ERR_NONFINITE);
+    assert_int_equal(es, DAT_ERR_NONFINITE);
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        assert_exact(D(u[k]), 0.0);
+    }
+    assert_exact(ups(&a, 0), 0.5);
+    assert_exact(ups(&a, 1), -0.25);
+    assert_int_equal(a.step, 0);
+}
 #endif
 
 /* A dat_step refused for a NULL argument uses up a kept phase 1 too (dat.h:
@@ -1874,6 +1985,68 @@ static void test_keep_cleared_by_null_argument_step(void **state)
         // Test and assert: new data in the same buffer
         assert_new_data_seen(&a, &fresh, &s, &nw);
     }
+}
+
+/* dat_reset uses up a kept phase 1 also at step 0, where keep_step == step
+ * still holds after the reset (test_keep_not_reused resets at step 1, where
+ * the step comparison alone already refuses the kept values): new data in
+ * the same sensors buffer after the reset must be seen. */
+static void test_keep_cleared_by_reset_at_step0(void **state)
+{
+    (void)state;
+    // Fixture: kept at step 0
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
+    dat_agent_t a, fresh;
+    init_agent(&a, &c);
+    init_agent(&fresh, &c);
+    dat_sensors_t s;
+    dat_neighbor_w_t nw;
+    keep_random_inputs(&s, &nw, 2, 2);
+    dat_real_t w[DAT_MAX_DIM];
+    assert_int_equal(dat_filter_output_keep(&a, &s, w), DAT_OK);
+
+    // Test
+    dat_reset(&a);
+
+    // Assert: new data in the same buffer
+    assert_new_data_seen(&a, &fresh, &s, &nw);
+}
+
+/* dat_filter_output and dat_filter_output_keep refuse each NULL argument
+ * with DAT_ERR_NULL (test_step_null_args covers only dat_filter_output's
+ * NULL w_out), without reading or writing through it, and a refused
+ * dat_filter_output_keep keeps nothing: the next dat_step gives what a fresh
+ * agent gives. */
+static void test_filter_output_null_args(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
+    c.upsilon0[0] = R(0.5);
+    dat_agent_t a, fresh;
+    init_agent(&a, &c);
+    init_agent(&fresh, &c);
+    dat_sensors_t s;
+    dat_neighbor_w_t nw;
+    keep_random_inputs(&s, &nw, 2, 2);
+    dat_real_t w[DAT_MAX_DIM];
+
+    // Test
+    const dat_err_t e_fa = dat_filter_output(NULL, &s, w);
+    const dat_err_t e_fs = dat_filter_output(&a, NULL, w);
+    const dat_err_t e_ka = dat_filter_output_keep(NULL, &s, w);
+    const dat_err_t e_ks = dat_filter_output_keep(&a, NULL, w);
+    const dat_err_t e_kw = dat_filter_output_keep(&a, &s, NULL);
+
+    // Assert
+    assert_int_equal(e_fa, DAT_ERR_NULL);
+    assert_int_equal(e_fs, DAT_ERR_NULL);
+    assert_int_equal(e_ka, DAT_ERR_NULL);
+    assert_int_equal(e_ks, DAT_ERR_NULL);
+    assert_int_equal(e_kw, DAT_ERR_NULL);
+    assert_int_equal(a.step, 0);
+    assert_exact(ups(&a, 0), 0.5);
+    assert_new_data_seen(&a, &fresh, &s, &nw);
 }
 
 #if !defined(DAT_ARITH_FIXED)
@@ -2041,6 +2214,37 @@ static void test_dt_fine(void **state)
     assert_exact(dat_dt_to_double(a2.dt), 0.0625);
 }
 
+/* The same for Algorithm 2's Euler step (test_dt_fine covers Algorithm 1's
+ * only): dt = 0.0625 given as cfg.dt, or as cfg.dt_fine with a cfg.dt of
+ * 0.125 that must not be used.  a^r = 0.75 alone: ups = 0 - dt * 0.75. */
+static void test_dt_fine_alg2(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_config_t c1 = default_cfg(DAT_ALG2_INI_FREE, 1, 1);
+    c1.dt = R(0.0625);
+    dat_config_t c2 = default_cfg(DAT_ALG2_INI_FREE, 1, 1);
+    c2.dt = R(0.125); /* ignored */
+    c2.dt_fine = dat_dt_from_double(0.0625);
+    dat_agent_t a1, a2;
+    init_agent(&a1, &c1);
+    init_agent(&a2, &c2);
+    dat_sensors_t s;
+    sensors_zero(&s);
+    s.ar[0] = R(0.75);
+    double u1[DAT_MAX_DIM], w1[DAT_MAX_DIM], u2[DAT_MAX_DIM], w2[DAT_MAX_DIM];
+
+    // Test
+    step_ok(&a1, &s, NULL, u1, w1);
+    step_ok(&a2, &s, NULL, u2, w2);
+
+    // Assert: dyadic, exact in every arithmetic (dt = 0.125 would give -0.09375)
+    assert_exact(u1[0], 0.75);
+    assert_exact(u2[0], 0.75);
+    assert_exact(ups(&a1, 0), -0.046875);
+    assert_exact(ups(&a2, 0), -0.046875);
+}
+
 static void test_dt_fine_invalid(void **state)
 {
     (void)state;
@@ -2105,6 +2309,7 @@ int main(void)
         cmocka_unit_test(test_boundary_layer_alg2),
         cmocka_unit_test(test_boundary_layer_alg1),
         cmocka_unit_test(test_boundary_layer_alg1_per_edge),
+        cmocka_unit_test(test_boundary_layer_alg1_components),
         cmocka_unit_test(test_subnormal_eps_refused_or_finite),
         cmocka_unit_test(test_sum_property_ring10),
         cmocka_unit_test(test_sum_property_path5),
@@ -2131,11 +2336,16 @@ int main(void)
         cmocka_unit_test(test_keep_matches_plain),
         cmocka_unit_test(test_keep_not_reused),
         cmocka_unit_test(test_keep_cleared_by_null_argument_step),
+        cmocka_unit_test(test_keep_cleared_by_reset_at_step0),
+        cmocka_unit_test(test_filter_output_null_args),
 #if UNIT_HAVE_NONFINITE
         cmocka_unit_test(test_keep_nonfinite),
         cmocka_unit_test(test_keep_cleared_by_failed_step),
+        cmocka_unit_test(test_own_phase1_cleared_by_failed_step),
+        cmocka_unit_test(test_keep_refused_drops_earlier_keep),
 #endif
         cmocka_unit_test(test_dt_fine),
+        cmocka_unit_test(test_dt_fine_alg2),
         cmocka_unit_test(test_dt_fine_invalid),
 #if !defined(DAT_ARITH_FIXED)
         cmocka_unit_test(test_finite_inputs_overflowing),
