@@ -2147,6 +2147,25 @@ static void test_phase2_overflow_is_refused(void **state)
 /* The saturation count sticks at its maximum instead of wrapping (it read 1,
  * 4, 7 after UINT32_MAX - 1 in the fixed build), and its message field is
  * clamped to INT32_MAX. */
+/* dat_reset is a fresh start: the saturation count of the run before is 0 again
+ * (dat.h), as after dat_init. */
+static void test_reset_clears_saturations(void **state)
+{
+    (void)state;
+    // Fixture: an agent that has counted saturations
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
+    dat_agent_t a;
+    init_agent(&a, &c);
+    dat_add_saturations(&a, 7);
+
+    // Test
+    dat_reset(&a);
+
+    // Assert
+    assert_int_equal(a.saturations, 0);
+    assert_int_equal(dat_saturations_i32(&a), 0);
+}
+
 static void test_saturation_count_sticks_at_max(void **state)
 {
     (void)state;
@@ -2352,6 +2371,7 @@ int main(void)
         cmocka_unit_test(test_phase2_overflow_is_refused),
 #endif
         cmocka_unit_test(test_saturation_count_sticks_at_max),
+        cmocka_unit_test(test_reset_clears_saturations),
     };
     return cmocka_run_group_tests_name("dat_core[" DAT_ARITH_NAME "]", tests, NULL, NULL);
 }

@@ -161,7 +161,8 @@ dat_err_t dat_config_validate(const dat_config_t *cfg);
 #define dat_init DAT_ABI_NAME(dat_init)
 dat_err_t dat_init(dat_agent_t *agent, const dat_config_t *cfg);
 
-/* ups_i <- upsilon0, step <- 0 (a fresh start with the same configuration). */
+/* ups_i <- upsilon0, step <- 0, the saturation count <- 0, a kept phase 1
+ * dropped (a fresh start with the same configuration). */
 void dat_reset(dat_agent_t *agent);
 
 /* Phase 1 of step k: w_i(k), the filter output, from ups_i(k) and this
