@@ -861,3 +861,122 @@ def test_scenario_bin_with_a_json_file_is_a_usage_error(tmp_path, capsys):
         assert e.value.code == 2 and out == "", args
         assert "dat-gains: error: --scenario-bin applies only to a .scn scenario (or a name), not to a .json file" \
             in err, (args, err)
+
+
+# ---------------------------------------------------------------- from a hand mutation audit
+# The paper cases have kappa = 2 (where (k-1)^2 = k-1 and k^2 = 2k) and a ring (whose lambda2 is
+# double, so lambda2 = lambda3): a wrong exponent there, or lambda3 taken for lambda2, did not show.
+PATH4 = [[0, 1], [1, 2], [2, 3]]  # path graph P4: lambda_k = 2 - 2 cos(k pi / 4), all simple
+
+
+@pytest.mark.parametrize("alg", [1, 2])
+def test_conditions_on_a_graph_with_simple_lambda2_and_kappa_not_2(alg, capsys, tmp_path):
+    l2, ln, n = 2 - math.sqrt(2), 2 + math.sqrt(2), 4  # lambda3 = 2
+    base = CASE1 if alg == 1 else CASE2
+    d = scenario(base, n=4, edges=PATH4, graph="path", alpha=5.0, beta=300.0, gamma=40.0, kappa=3.0)
+    b = d["bounds"]
+    a, k = 5.0, 3.0
+    if alg == 1:
+        want = {"alpha": 1 / l2, "gamma": 3 * b["ard_bar"],
+                "beta": (1 + a ** 4 * ln ** 2) / (4 * l2 * (a * l2 - 1) * (a - 1))}
+    else:
+        want = {"kappa": 1.0, "alpha": 2.0,
+                "gamma": (a + 1) / (a - 2) * (k * b["r_bar"] + k * b["vr_bar"] + b["ar_bar"]),
+                "beta": (k ** 2 / (k + (a - 1) * l2)
+                         + ((k - 1) ** 2 + 2 * a ** 2 * (k - 1) * ln + a ** 4 * ln ** 2) / (a * l2 + k - 1))
+                        / (4 * (a - 1))}
+    an = gains.analyse(gains.validate(d))
+    assert an.lam2 == pytest.approx(l2, rel=1e-12) and an.lamn == pytest.approx(ln, rel=1e-12)
+    got = {c.name: c.required for c in an.conds}
+    assert got == {key: pytest.approx(v, rel=1e-12) for key, v in want.items()}
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert "lambda2(L) = 0.586, lambdan(L) = 3.414" in out
+
+
+def test_alg1_beta_undefined_when_alpha_l2_is_at_most_1(tmp_path, capsys):
+    """alpha = 2 > 1 on the ring (l2 = 0.382): alpha l2 = 0.76 < 1 makes the bound's denominator
+    negative: the bound is undefined (NOT met), not a negative number any beta 'meets'."""
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, alpha=2.0))], capsys)
+    beta_line = [ln for ln in out.splitlines() if ln.lstrip().startswith("beta")][0]
+    assert "required > undefined" in beta_line and "NOT met" in beta_line, beta_line
+    assert "needs alpha > 1 and alpha l2 > 1" in beta_line
+
+
+def test_alg1_beta_undefined_at_alpha_1_with_alpha_l2_above_1(tmp_path, capsys):
+    """K4 (l2 = 4) with alpha = 1: alpha l2 = 4 > 1 but (alpha - 1) = 0 in the denominator: the
+    bound is undefined, not a ZeroDivisionError (exit 2). alpha = 1 conserves v + ups exactly
+    (u = -dups/dt), a z = 1 mode: unstable, exit 1."""
+    edges = [[a, b] for a in range(4) for b in range(a + 1, 4)]
+    d = scenario(CASE1, n=4, edges=edges, graph="complete", alpha=1.0)
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 1, err
+    beta_line = [ln for ln in out.splitlines() if ln.lstrip().startswith("beta")][0]
+    assert "required > undefined" in beta_line and "needs alpha > 1" in beta_line, beta_line
+
+
+def test_alg2_gamma_undefined_when_alpha_is_at_most_sqrt_n(tmp_path, capsys):
+    """1 < alpha = 2 < sqrt(10): (alpha + 1)/(alpha - sqrt n) < 0; the gamma bound is undefined,
+    NOT met (the beta bound is defined here)."""
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE2, alpha=2.0))], capsys)
+    gamma_line = [ln for ln in out.splitlines() if ln.lstrip().startswith("gamma")][0]
+    assert "required > undefined" in gamma_line and "NOT met" in gamma_line, gamma_line
+    assert "undefined: needs alpha > sqrt(n)" in gamma_line
+
+
+def test_radius_exactly_1_is_unstable_everywhere(monkeypatch):
+    """A spectral radius of exactly 1 is unstable (as the verdict), for the boundary layer and
+    for the largest-stable-period scan (whose period is where the radius reaches 1, not passes it)."""
+    assert not gains.Layer(0.1, 1.0, 1.0, None, None).stable
+    assert gains.Layer(0.1, 1.0, math.nextafter(1.0, 0.0), None, None).stable
+    # a radius 0.5 below dt = 0.002, exactly 1 on [0.002, 0.004), 2 above: the boundary is 0.002
+    fake = lambda alg, lams, g, dt: 0.5 if dt < 0.002 else 1.0 if dt < 0.004 else 2.0
+    with monkeypatch.context() as m:
+        m.setattr(gains, "max_radius", fake)
+        dtm = gains.largest_stable_dt(1, [1.0], {})
+    assert dtm == pytest.approx(0.002, rel=1e-9) and dtm < 0.002
+    # end to end: alpha = 1 conserves v + ups (z = 1 exactly at every period), with the layer too
+    d = scenario(CASE1, alpha=1.0, boundary_eps=0.07)
+    an = gains.analyse(gains.validate(d))
+    assert not an.layer.stable and an.dt_max is None
+
+
+def test_bound_reached_exactly_at_99_percent_is_flagged(tmp_path, capsys):
+    """The last 1 % of a 20 s run starts at 19.8 s (0.99 * 20 == 19.8 in double): included."""
+    d = scenario(CASE2)
+    d["bounds_half"] = dict(d["bounds"])
+    d["bounds_t"]["r_bar"] = 19.8
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert rc == 0 and "WARNING: r_bar = " in out and "reached at t = 19.8 s" in out
+
+
+def test_one_warning_per_bound(capsys):
+    """Case 2's r_bar is both reached at the end and far above its first-half maximum: one warning."""
+    rc, out, err = run(["--json", CASE2], capsys)
+    assert out.count("WARNING: r_bar") == 1, out
+
+
+@pytest.mark.parametrize("key", ["r_bar", "vr_bar", "ar_bar"])
+def test_alg2_warns_for_every_bound_its_gamma_uses(key, tmp_path, capsys):
+    """Theorem 4.2's gamma bound uses r_bar, vr_bar and ar_bar: each one reached late, or still
+    rising, is flagged."""
+    d = scenario(CASE2)
+    d["bounds_half"] = dict(d["bounds"])
+    d["bounds_t"] = {k: 1.0 for k in d["bounds_t"]}
+    d["bounds_t"][key] = 20.0
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert f"WARNING: {key} = " in out and "reached at t = 20 s" in out, out
+    d["bounds_t"][key] = 1.0
+    d["bounds_half"][key] = d["bounds"][key] / 1.02
+    rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+    assert f"WARNING: {key} = " in out and "2 % above its maximum" in out, out
+
+
+def test_initial_sums_tolerance(tmp_path, capsys):
+    """Met within 1e-9 (1 + the largest |sum|): an absolute 1e-9 for sums near 0, relative above."""
+    line = "Assumption 3.2 (initial) sum x(0) = sum r(0), sum v(0) = sum v^r(0): "
+    zero = {"x": [1e-16, 0.0], "v": [0.0, 0.0], "r": [0.0, 0.0], "vr": [0.0, -1e-16]}  # rounding of 0
+    for sums, verdict in ((zero, "met"),
+                          (dict(SUMS_MET, r=[0.5, -1.0 + 1e-9]), "met"),       # 1e-9 < 1e-9 (1 + 1)
+                          (dict(SUMS_MET, r=[0.5, -1.0 + 1e-8]), "NOT met")):  # 1e-8 > 2e-9
+        rc, out, err = run([write(tmp_path, scenario(CASE1, initial_sums=sums))], capsys)
+        assert rc == 0 and line + verdict + " (" in out, (sums, out)
