@@ -600,16 +600,21 @@ def test_a_bridge_stopped_and_terminated_with_its_qemu_exits_for_the_signal(tmp_
 
 @pytest.mark.parametrize("scenario,rc,said", [
     ("paper-case1.scn", 0, "paper-case1.scn: agent 0 is the configuration of the cortex-m0 image"),
-    ("paper-case2.scn", 2, "paper-case2.scn:4: agent 0: --algorithm 2, but the image"),
-    ("paper-case1-bl.scn", 2, "paper-case1-bl.scn:24: agent 0: --eps 0.070000000000000007, but the image"),
+    ("paper-case2.scn", 2, "paper-case2.scn:{algorithm}: agent 0: --algorithm 2, but the image"),
+    ("paper-case1-bl.scn", 2, "paper-case1-bl.scn:{boundary_eps}: agent 0: --eps 0.070000000000000007, but the image"),
 ])
 def test_check_scenario_says_whether_the_image_can_be_agent_0(scenario, rc, said):
     """make pil runs dat-pil-agent --check-scenario before dat-sil: a scenario the image cannot
     run was started (plant, logger, nine agents) and failed as "agent 0 died" (exit 1), and
     the previous run's outputs were gone; now nothing starts (exit 2). The refusal names the
     file and the line of the key (file:line)."""
+    scn = REPO / "sil" / "scenarios" / scenario
+    # {key}: the number of the line that sets key (the files' comments may move it)
+    lines = {m.group(1): i for i, line in enumerate(scn.read_text().splitlines(), 1)
+             if (m := re.match(r"\s*(\w+)\s*=", line))}
+    said = re.sub(r"\{(\w+)\}", lambda m: str(lines[m.group(1)]), said)
     res = subprocess.run([str(bridge("fixed")), "--target", "cortex-m0", "--image", str(image("cortex-m0")),
-                          "--check-scenario", str(REPO / "sil" / "scenarios" / scenario)],
+                          "--check-scenario", str(scn)],
                          capture_output=True, text=True, timeout=20, env=ENV)
     assert res.returncode == rc, res.stderr
     assert said in res.stdout + res.stderr
