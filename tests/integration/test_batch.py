@@ -589,6 +589,53 @@ def test_an_error_window_longer_than_the_run_is_the_whole_run(tmp_path):
     assert (s["error_window_s"], s["error_window_done_s"]) == (1, 1), s
 
 
+def test_figures_equal_to_their_tolerances_achieve_dat(tmp_path):
+    """dat_criterion is max_pos_err <= pos_tol and max_vel_err <= vel_tol: a run whose
+    tolerances are its own figures exactly (%.17g, read back by strtod: the same doubles)
+    achieves DAT; a strict < made it fail (and the tightened tolerances of
+    test_summary_errors_are_the_maxima_recomputed_from_the_trajectory cannot tell)."""
+    # Fixture: the figures of a run with tolerances it meets
+    base = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "b.scn", pos_tol="100", vel_tol="100")
+    run_batch(BIN, base, tmp_path / "base", "--no-log")
+    s0 = summary(tmp_path / "base")
+    assert s0["status"] == "ok" and s0["max_pos_err"] > 0 and s0["max_vel_err"] > 0, s0
+    # Test: the same run with pos_tol, vel_tol equal to them
+    eq = scenario_variant(base, tmp_path / "eq.scn", pos_tol=repr(s0["max_pos_err"]), vel_tol=repr(s0["max_vel_err"]))
+    run_batch(BIN, eq, tmp_path / "eq", "--no-log")
+    s = summary(tmp_path / "eq")
+    # Assert
+    assert (s["pos_tol"], s["vel_tol"]) == (s0["max_pos_err"], s0["max_vel_err"])
+    assert (s["max_pos_err"], s["max_vel_err"]) == (s0["max_pos_err"], s0["max_vel_err"])
+    assert s["status"] == "ok" and s["dat_achieved"] is True, s
+
+
+def test_an_error_window_under_one_period_is_the_final_sample(tmp_path):
+    """error_window = 0.0005 s at dt = 1 ms: the samples t_k >= duration - 0.0005 are the final
+    one only (0 whole periods): error_window_s is 0, and max_pos_err, max_vel_err are that
+    sample's errors, recomputed here from the last TRUTH (max_i ||x_i - avg r||_inf), not
+    null as for a run that measured no step of its window."""
+    # Fixture
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "w.scn", error_window="0.0005",
+                           pos_tol="100", vel_tol="100")
+    out = tmp_path / "run"
+    # Test
+    run_batch(BIN, scn, out)
+    s = summary(out)
+    # Assert
+    assert s["status"] == "ok", s
+    assert (s["error_window_s"], s["error_window_done_s"]) == (0, 0), s
+    last = max((m for name, m in log_messages(out / "log.lcm") if name == "TRUTH"), key=lambda m: m.step)
+    assert last.step == s["steps"]
+    n, p = s["n"], s["p"]
+    ar = [sum(last.r[i][k] for i in range(n)) / n for k in range(p)]
+    avr = [sum(last.vr[i][k] for i in range(n)) / n for k in range(p)]
+    pos = max(abs(last.x[i][k] - ar[k]) for i in range(n) for k in range(p))
+    vel = max(abs(last.v[i][k] - avr[k]) for i in range(n) for k in range(p))
+    assert s["max_pos_err"] == pytest.approx(pos, rel=1e-12) and s["max_vel_err"] == pytest.approx(vel, rel=1e-12)
+    assert (s["max_pos_err"], s["max_vel_err"]) == (s["final_pos_err"], s["final_vel_err"])
+    assert s["dat_achieved"] is True
+
+
 def test_a_run_stopped_before_its_window_has_no_errors(tmp_path):
     """A run that stops before its final error window reports null errors (not
     the 0 the maxima start from, which would read as perfect tracking)."""

@@ -2,7 +2,9 @@
  * than one line of a file: plant_check_inputs() (sil/plant.c: a_i^r, and r_i,
  * v_i^r as the plant integrates them, finite at every step k = 0..steps) and
  * scenario_parse()'s messages for bytes that are not printable ASCII (shown
- * as \xNN) and CR line endings (sil/scenario.c). */
+ * as \xNN) and CR line endings (sil/scenario.c); also the plant's physics,
+ * its figures (plant_measure) and sensing (plant_sensors) against values
+ * worked out by hand. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -353,6 +355,110 @@ static void test_upsilon0_w0(void **state)
     assert_non_null(strstr(err, "s.scn:8: upsilon0: component 0: "));
 }
 
+/* plant_measure()'s figures against values worked out by hand from their
+ * definitions (plant.h, docs/summary.md), on states set directly (no
+ * integration): n = 3, r_0 = 3 and v^r_2 = 6 in every component, the other r
+ * and v^r 0, so avg r = 1, avg v^r = 2 and sum r = 3; each step k = 0..10
+ * sets x_i = 1 + dx_i, v_i = 2 + dv_i with the offsets below, so that
+ *   pos err(k) = max_{i,d} |dx_i[d]|,  vel err(k) = max_{i,d} |dv_i[d]|,
+ *   drift(k) = max_d |sum_i dx_i[d]|  (sum x - sum r).
+ * duration = 0.01 s (10 steps), error_window = 0.0029999995 s: 2.9999995
+ * periods, 3 within the 1e-6 (docs/summary.md), so the window is k = 7..10.
+ *   k = 0: dx_2[q] = 0.5                      pos 0.5, drift 0.5
+ *   k = 2: dx_0[0] = dx_1[0] = 0.5, dx_2[q] = 0.25   drift max(1, 0.25) = 1
+ *   k = 5: dv_2[q] = 8                        vel 8 (before the window)
+ *   k = 6: dx_2[q] = 4, dx_1[q] = -4          pos 4 (before the window), drift 0
+ *   k = 7: dx_2[q] = 2, dx_1[q] = -1.5, dx_0[q] = -0.5; dv_0[0] = 0.5   pos 2, vel 0.5
+ *   k = 8: dx_0[0] = 1, dx_1[0] = -1          pos 1
+ *   k = 9: dv_2[q] = 1.5                      vel 1.5
+ *   k = 10: dx_2[q] = 0.125, dx_0[q] = -0.125; dv_1[0] = 0.25   pos 0.125, vel 0.25
+ * (q = p - 1, the last component; the rest 0).  Expected: max_pos_err 2 (k = 7,
+ * the window's first step, by the last agent's last component), max_vel_err
+ * 1.5 (k = 9, likewise), final errors 0.125 and 0.25 (k = 10), max_sum_drift
+ * 1 (k = 2, before the window; its 1-norm would be 1.25, that of the
+ * averages 1/3).  Every value is a dyadic fraction: the sums are exact. */
+static void test_measure_figures_by_hand(void **state)
+{
+    (void)state;
+    static plant_agent_t ag[SCN_MAX_AGENTS];
+    for (int p = 2; p <= 3; ++p) {
+        // Fixture
+        char text[512];
+        snprintf(text, sizeof text,
+                 "algorithm = 1\nn = 3\np = %d\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0%s\n"
+                 "duration = 0.01\nerror_window = 0.0029999995\n",
+                 p, p == 3 ? ", 0, 0" : ", 0");
+        assert_int_equal(parse(text), 0);
+        plant_t pl;
+        plant_init(&pl, &scn, ag);
+        assert_int_equal(pl.window_first, 7);
+        const int q = p - 1;
+
+        // Test
+        for (long k = 0; k <= 10; ++k) {
+            double dx[3][SCN_MAX_DIM] = {{0}}, dv[3][SCN_MAX_DIM] = {{0}};
+            switch (k) {
+            case 0: dx[2][q] = 0.5; break;
+            case 2: dx[0][0] = dx[1][0] = 0.5; dx[2][q] = 0.25; break;
+            case 5: dv[2][q] = 8; break;
+            case 6: dx[2][q] = 4; dx[1][q] = -4; break;
+            case 7: dx[2][q] = 2; dx[1][q] = -1.5; dx[0][q] = -0.5; dv[0][0] = 0.5; break;
+            case 8: dx[0][0] = 1; dx[1][0] = -1; break;
+            case 9: dv[2][q] = 1.5; break;
+            case 10: dx[2][q] = 0.125; dx[0][q] = -0.125; dv[1][0] = 0.25; break;
+            default: break;
+            }
+            for (int i = 0; i < 3; ++i) {
+                for (int d = 0; d < p; ++d) {
+                    ag[i].r[d] = i == 0 ? 3.0 : 0.0;
+                    ag[i].vr[d] = i == 2 ? 6.0 : 0.0;
+                    ag[i].x[d] = 1.0 + dx[i][d];
+                    ag[i].v[d] = 2.0 + dv[i][d];
+                }
+            }
+            pl.step = k;
+            plant_measure(&pl);
+        }
+
+        // Assert
+        assert_false(pl.nonfinite);
+        assert_true(pl.max_pos_err == 2.0);
+        assert_true(pl.max_vel_err == 1.5);
+        assert_true(pl.max_sum_drift == 1.0);
+        assert_true(pl.avg_r[q] == 1.0 && pl.avg_vr[q] == 2.0);
+        double pe, ve;
+        plant_final_errors(&pl, &pe, &ve);
+        assert_true(pe == 0.125 && ve == 0.25);
+    }
+}
+
+/* plant_sensors(): rel_pos[j] is x_i - x_j of the j-th neighbour (plant.h),
+ * not x_j - x_i; on the path 0 - 1 - 2 with x0 = (i^2, -i) (i = 1..3: x =
+ * (1, -1), (4, -2), (9, -3)), agent 1's neighbours are 0 and 2. */
+static void test_sensors_relative_positions(void **state)
+{
+    (void)state;
+    static plant_agent_t ag[SCN_MAX_AGENTS];
+    // Fixture
+    assert_int_equal(parse(HEAD "ar = 0, 0\ngraph = edges\nedges = 0-1, 1-2\nx0 = i*i, -i\n"), 0);
+    plant_t pl;
+    plant_init(&pl, &scn, ag);
+    double rel[SCN_MAX_DEGREE][SCN_MAX_DIM], pos[SCN_MAX_DIM], vel[SCN_MAX_DIM], r[SCN_MAX_DIM],
+        vr[SCN_MAX_DIM], ar[SCN_MAX_DIM];
+
+    // Test
+    plant_sensors(&pl, 1, rel, pos, vel, r, vr, ar);
+
+    // Assert
+    assert_int_equal(scn.degree[1], 2);
+    for (int j = 0; j < 2; ++j) {
+        const int nb = scn.neighbors[1][j];
+        const double want[2] = {4.0 - (nb + 1) * (nb + 1), -2.0 + (nb + 1)};
+        assert_true(rel[j][0] == want[0] && rel[j][1] == want[1]);
+    }
+    assert_true(pos[0] == 4.0 && pos[1] == -2.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -362,6 +468,8 @@ int main(void)
         cmocka_unit_test(test_same_values_as_the_plant),
         cmocka_unit_test(test_input_models),
         cmocka_unit_test(test_plant_against_closed_forms),
+        cmocka_unit_test(test_measure_figures_by_hand),
+        cmocka_unit_test(test_sensors_relative_positions),
         cmocka_unit_test(test_bytes_shown_as_hex),
         cmocka_unit_test(test_line_endings),
         cmocka_unit_test(test_edge_list_blanks),
