@@ -14,9 +14,16 @@
  *   - when a held message goes: a reordered one right after the sender's next
  *     message and before dtp_recv blocks, a delayed one exactly STEPS steps
  *     later, the oldest one early (not discarded) when the hold buffer is full.
+ * And the gaps a hand mutation audit found (section at the end): dup's second
+ * copy, sequence numbers, dtp_queue's size limits, send errors, the tap's one
+ * copy per message, bad packets counted, waits that end, dtp_url_port.
  * Nothing is sent (the endpoint has no socket; the send queue is looked at and
- * emptied), except by test_reordered_message_goes_before_the_sender_blocks,
- * which sends one message to its own inbox (a port dtp_pick_base reserves). */
+ * emptied), except by test_reordered_message_goes_before_the_sender_blocks and
+ * test_bad_packets_are_counted_and_waits_end, which send to their own inbox (a
+ * port dtp_pick_base reserves; DTP_GROUP, ttl 0). */
+#include <arpa/inet.h>
+#include <errno.h>
+#include <netinet/in.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -24,6 +31,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cmocka.h>
@@ -329,6 +338,270 @@ static void test_reordered_message_goes_before_the_sender_blocks(void **state)
     dtp_close(&t);
 }
 
+/* ---- Gaps found by hand mutation testing of sil/transport.c (2026-12-24):
+ * mutants that every test above and tests/integration/test_transport.py let
+ * through.  Each test names the mutants it kills. */
+
+/* dup sends the message twice, byte for byte (in the reorder branch: holds
+ * two copies), and a dup-only fault spec turns fault injection on.  Kills: the
+ * second copy never queued (only counted); only one copy held when reorder and
+ * dup hit together; `dup > 0` left out of faults_on. */
+static void test_dup_sends_two_identical_copies(void **state)
+{
+    (void)state;
+    /* Fixture: every tagged message duplicated, nothing else */
+    const dtp_fault_t f = {.dup = 1.0, .seed = 8};
+    endpoint(&g_t, &f, 1);
+    const dtp_tag_t g = {1, 0, 0, 0};
+    /* Test */
+    queue_id(&g_t, 40000, 5, &g);
+    /* Assert: two identical datagrams to the same port, counted once */
+    assert_int_equal(g_t.duplicated, 1);
+    assert_int_equal(g_t.tx_n, 2);
+    assert_int_equal(g_t.tx_len[0], g_t.tx_len[1]);
+    assert_memory_equal(g_t.tx_buf[0], g_t.tx_buf[1], g_t.tx_len[0]);
+    assert_int_equal(g_t.tx_port[0], 40000);
+    assert_int_equal(g_t.tx_port[1], 40000);
+    assert_int_equal(queued_id(&g_t, 0), 5);
+
+    /* Fixture: reorder and dup hit every message */
+    const dtp_fault_t fr = {.dup = 1.0, .reorder = 1.0, .seed = 8};
+    endpoint(&g_t, &fr, 1);
+    /* Test */
+    queue_id(&g_t, 40000, 6, &g);
+    /* Assert: both copies held, then both released before the sender blocks */
+    assert_int_equal(g_t.reordered, 1);
+    assert_int_equal(g_t.duplicated, 1);
+    assert_int_equal(g_t.tx_n, 0);
+    assert_int_equal(g_t.held_n, 2);
+    assert_int_equal(g_t.held[0].len, g_t.held[1].len);
+    assert_memory_equal(g_t.held[0].buf, g_t.held[1].buf, g_t.held[0].len);
+    g_t.held_n = 0;
+}
+
+/* Consecutive messages carry consecutive sequence numbers after the LC02
+ * magic, as lcm_publish does.  Kills: the sequence number never incremented. */
+static void test_sequence_numbers_count_up(void **state)
+{
+    (void)state;
+    /* Fixture */
+    endpoint(&g_t, &(dtp_fault_t){.seed = 1}, 1);
+    g_t.seq = 0xfffffffeu; /* and wrap around */
+    /* Test */
+    for (int k = 0; k < 3; ++k) {
+        queue_id(&g_t, 40000, k, NULL);
+    }
+    /* Assert */
+    assert_int_equal(g_t.tx_n, 3);
+    const uint32_t want[3] = {0xfffffffeu, 0xffffffffu, 0};
+    for (int k = 0; k < 3; ++k) {
+        const unsigned char *b = g_t.tx_buf[k];
+        assert_memory_equal(b, "LC02", 4);
+        const uint32_t seq = (uint32_t)b[4] << 24 | (uint32_t)b[5] << 16 | (uint32_t)b[6] << 8 | b[7];
+        assert_int_equal(seq, want[k]);
+    }
+    g_t.tx_n = 0;
+}
+
+/* dtp_queue's limits: a channel of 63 characters (LCM's maximum) and a
+ * datagram of exactly DTP_MAX_PKT bytes go; one character or byte more is
+ * refused with EMSGSIZE.  Kills: `> DTP_MAX_PKT` as `>=`; the channel length
+ * check left out. */
+static void test_queue_limits_channel_63_and_packet_max(void **state)
+{
+    (void)state;
+    /* Fixture */
+    static unsigned char payload[DTP_MAX_PKT];
+    memset(payload, 0xa5, sizeof payload);
+    char ch63[65], ch64[66];
+    memset(ch63, 'C', 63);
+    ch63[63] = '\0';
+    memset(ch64, 'C', 64);
+    ch64[64] = '\0';
+    endpoint(&g_t, &(dtp_fault_t){.seed = 1}, 1);
+    const size_t fit = DTP_MAX_PKT - 8 - sizeof CH; /* header, channel, NUL: exactly DTP_MAX_PKT */
+    /* Test, Assert */
+    assert_int_equal(dtp_queue(&g_t, 40000, CH, payload, fit, NULL), 0);
+    assert_int_equal(g_t.tx_len[0], DTP_MAX_PKT);
+    errno = 0;
+    assert_int_equal(dtp_queue(&g_t, 40000, CH, payload, fit + 1, NULL), -1);
+    assert_int_equal(errno, EMSGSIZE);
+    assert_int_equal(dtp_queue(&g_t, 40000, ch63, "x", 1, NULL), 0);
+    errno = 0;
+    assert_int_equal(dtp_queue(&g_t, 40000, ch64, "x", 1, NULL), -1);
+    assert_int_equal(errno, EMSGSIZE);
+    assert_int_equal(g_t.tx_n, 2);
+    g_t.tx_n = 0;
+}
+
+/* A send that fails is reported: dtp_flush returns -1 (and empties the
+ * queue), and dtp_queue returns -1 when the full queue cannot be flushed.
+ * The endpoint's socket is -1, so sendmmsg fails with EBADF and nothing is
+ * sent.  Kills: a sendmmsg error ignored by dtp_flush; enqueue_raw ignoring
+ * the failed flush of a full queue. */
+static void test_send_errors_are_reported(void **state)
+{
+    (void)state;
+    /* Fixture */
+    endpoint(&g_t, &(dtp_fault_t){.seed = 1}, 1);
+    /* Test, Assert: an explicit flush */
+    queue_id(&g_t, 40000, 1, NULL);
+    assert_int_equal(dtp_flush(&g_t), -1);
+    assert_int_equal(g_t.tx_n, 0);
+    assert_int_equal(g_t.sent, 0);
+    /* Test, Assert: the flush of a full queue inside dtp_queue */
+    for (int k = 0; k < DTP_TX_BATCH; ++k) {
+        queue_id(&g_t, 40000, k, NULL);
+    }
+    char p[] = "m99";
+    assert_int_equal(dtp_queue(&g_t, 40000, CH, p, sizeof p, NULL), -1);
+    assert_int_equal(g_t.sent, 0);
+    g_t.tx_n = 0;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+/* A real endpoint on its own inbox (a port dtp_pick_base reserves): packets
+ * that are not LC02 short messages are skipped and counted in bad, a good
+ * one after them is received and counted in received, and a wait with
+ * nothing to receive ends at its timeout (both paths: poll below
+ * DTP_RCVTIMEO_MIN_MS, SO_RCVTIMEO from it).  The bad packets are sent with
+ * a plain socket to DTP_GROUP with ttl 0 (loopback only), in order before the
+ * good one.  Kills: received or bad not incremented; the magic not checked;
+ * truncated datagrams (> DTP_MAX_PKT) accepted; a 9-byte packet (empty
+ * channel, no payload) accepted; a channel over 63 characters accepted;
+ * SO_RCVTIMEO's milliseconds taken as seconds; a wait that never times out. */
+static void test_bad_packets_are_counted_and_waits_end(void **state)
+{
+    (void)state;
+    /* Fixture */
+    static dtp_t t;
+    char err[160];
+    alarm(60); /* a wait that never ends fails the test (SIGALRM) instead of hanging it */
+    const int base = dtp_pick_base((int)getpid() + 7, 1);
+    assert_true(base > 0);
+    assert_int_equal(dtp_open(&t, base, err, sizeof err), 0);
+    const int s = socket(AF_INET, SOCK_DGRAM, 0);
+    assert_true(s >= 0);
+    unsigned char ttl = 0, loop = 1;
+    assert_int_equal(setsockopt(s, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, sizeof ttl), 0);
+    assert_int_equal(setsockopt(s, IPPROTO_IP, IP_MULTICAST_LOOP, &loop, sizeof loop), 0);
+    struct sockaddr_in to;
+    memset(&to, 0, sizeof to);
+    to.sin_family = AF_INET;
+    to.sin_port = htons((uint16_t)base);
+    to.sin_addr.s_addr = inet_addr(DTP_GROUP);
+    static unsigned char pkt[DTP_MAX_PKT + 100];
+    const char *ch;
+    const void *data;
+    size_t len;
+
+    /* Test, Assert: an empty inbox, each wait returns 0 after its timeout */
+    const int waits[2] = {5, DTP_RCVTIMEO_MIN_MS + 10};
+    for (int k = 0; k < 2; ++k) {
+        const double t0 = now_s();
+        assert_int_equal(dtp_recv(&t, waits[k], &ch, &data, &len), 0);
+        const double dt = now_s() - t0;
+        assert_true(dt < 2.0); /* generous: a loaded host; the mutants wait 30 s or forever */
+    }
+
+    /* Fixture: four bad packets, then a good one */
+    size_t n;
+    /* 1. LC03 magic, otherwise a well-formed short message */
+    n = 0;
+    memcpy(pkt, "LC03\0\0\0\1" CH, 8 + sizeof CH);
+    n = 8 + sizeof CH;
+    memcpy(pkt + n, "bad1", 4);
+    n += 4;
+    assert_int_equal(sendto(s, pkt, n, 0, (struct sockaddr *)&to, sizeof to), (ssize_t)n);
+    /* 2. 9 bytes: header and a NUL (empty channel, no payload) */
+    memcpy(pkt, "LC02\0\0\0\2", 9);
+    assert_int_equal(sendto(s, pkt, 9, 0, (struct sockaddr *)&to, sizeof to), 9);
+    /* 3. longer than DTP_MAX_PKT: truncated on receipt */
+    memcpy(pkt, "LC02\0\0\0\3" CH, 8 + sizeof CH);
+    memset(pkt + 8 + sizeof CH, 'b', sizeof pkt - 8 - sizeof CH);
+    assert_int_equal(sendto(s, pkt, sizeof pkt, 0, (struct sockaddr *)&to, sizeof to), (ssize_t)sizeof pkt);
+    /* 4. a channel of 64 characters (LCM allows 63) */
+    memcpy(pkt, "LC02\0\0\0\4", 8);
+    memset(pkt + 8, 'C', 64);
+    pkt[72] = '\0';
+    memcpy(pkt + 73, "bad4", 4);
+    assert_int_equal(sendto(s, pkt, 77, 0, (struct sockaddr *)&to, sizeof to), 77);
+    /* 5. good */
+    memcpy(pkt, "LC02\0\0\0\5" CH, 8 + sizeof CH);
+    memcpy(pkt + 8 + sizeof CH, "good", 4);
+    n = 8 + sizeof CH + 4;
+    assert_int_equal(sendto(s, pkt, n, 0, (struct sockaddr *)&to, sizeof to), (ssize_t)n);
+
+    /* Test: the first message received */
+    int r = 0;
+    for (int k = 0; k < 100 && r == 0; ++k) {
+        r = dtp_recv(&t, 50, &ch, &data, &len);
+    }
+    /* Assert: it is the good one, after the four bad ones were counted */
+    assert_int_equal(r, 1);
+    assert_string_equal(ch, CH);
+    assert_int_equal(len, 4);
+    assert_memory_equal(data, "good", 4);
+    assert_int_equal(t.bad, 4);
+    assert_int_equal(t.received, 1);
+    close(s);
+    dtp_close(&t);
+    alarm(0);
+}
+
+/* --log-control's tap (docs/transport.md): one copy per message, not per
+ * destination; a retransmission (another attempt) is a new message, and so is
+ * another channel with the same kind, step and attempt (the plant's SENSOR_i
+ * to each agent).  Kills: channels compared by prefix; the attempt left out. */
+static void test_tap_copies_once_per_message(void **state)
+{
+    (void)state;
+    /* Fixture: tap port 40001, no faults, no socket (the queue is looked at) */
+    endpoint(&g_t, &(dtp_fault_t){.seed = 1}, 1);
+    g_t.tap_port = 40001;
+    const dtp_tag_t s0 = {1, 4, 0, 0}, s1 = {1, 4, 1, 0};
+    const dtp_tag_t f2 = {2, 4, 2, 0}, f3 = {2, 4, 3, 0}, f3again = {2, 4, 3, 1};
+    /* Test: SENSOR_0 and SENSOR_1 of step 4; FILTER_0 to agents 2 and 3;
+     * FILTER_0 to agent 3 once more (attempt 1) */
+    assert_int_equal(dtp_queue(&g_t, 40002, "DAT_1_SENSOR_0", "s", 1, &s0), 0);
+    assert_int_equal(dtp_queue(&g_t, 40003, "DAT_1_SENSOR_1", "s", 1, &s1), 0);
+    assert_int_equal(dtp_queue(&g_t, 40004, "DAT_1_FILTER_0", "f", 1, &f2), 0);
+    assert_int_equal(dtp_queue(&g_t, 40005, "DAT_1_FILTER_0", "f", 1, &f3), 0);
+    assert_int_equal(dtp_queue(&g_t, 40005, "DAT_1_FILTER_0", "f", 1, &f3again), 0);
+    /* Assert: a tap copy before each new message, none for the FILTER's second destination */
+    const int ports[] = {40001, 40002, 40001, 40003, 40001, 40004, 40005, 40001, 40005};
+    const int n = (int)(sizeof ports / sizeof ports[0]);
+    assert_int_equal(g_t.tx_n, n);
+    for (int k = 0; k < n; ++k) {
+        assert_int_equal(g_t.tx_port[k], ports[k]);
+    }
+    assert_memory_equal(g_t.tx_buf[2] + 8, "DAT_1_SENSOR_1", sizeof "DAT_1_SENSOR_1");
+    g_t.tx_n = 0;
+}
+
+/* dtp_url_port: the port of udpm://239.255.76.67:PORT, followed by nothing or
+ * by options; anything else after the digits is refused.  Kills: trailing
+ * characters after the port accepted. */
+static void test_url_port_refuses_trailing_garbage(void **state)
+{
+    (void)state;
+    /* Fixture */
+    char err[160];
+    /* Test, Assert */
+    assert_int_equal(dtp_url_port("udpm://239.255.76.67:7667", err, sizeof err), 7667);
+    assert_int_equal(dtp_url_port("udpm://239.255.76.67:7667?ttl=0", err, sizeof err), 7667);
+    assert_int_equal(dtp_url_port("udpm://239.255.76.67:7667x", err, sizeof err), -1);
+    assert_int_equal(dtp_url_port("udpm://239.255.76.67:7667/ttl=0", err, sizeof err), -1);
+    assert_int_equal(dtp_url_port("udpm://239.255.76.67:0", err, sizeof err), -1);
+    assert_int_equal(dtp_url_port("udpm://239.255.76.68:7667", err, sizeof err), -1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -339,6 +612,13 @@ int main(void)
         cmocka_unit_test(test_delayed_message_goes_exactly_steps_later),
         cmocka_unit_test(test_full_hold_buffer_sends_the_oldest_rather_than_lose_it),
         cmocka_unit_test(test_reordered_message_goes_before_the_sender_blocks),
+        cmocka_unit_test(test_dup_sends_two_identical_copies),
+        cmocka_unit_test(test_sequence_numbers_count_up),
+        cmocka_unit_test(test_queue_limits_channel_63_and_packet_max),
+        cmocka_unit_test(test_send_errors_are_reported),
+        cmocka_unit_test(test_tap_copies_once_per_message),
+        cmocka_unit_test(test_bad_packets_are_counted_and_waits_end),
+        cmocka_unit_test(test_url_port_refuses_trailing_garbage),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
