@@ -977,6 +977,178 @@ static void test_posix_filter_wrong_dim_rejected(void **state)
     }
 }
 
+/* A SENSOR that is not this agent's is rejected by the POSIX port, each for
+ * its reason: another run (DAT_REJ_RUN), another agent (DAT_REJ_AGENT),
+ * another dim (DAT_REJ_DIM), one neighbour fewer or more (DAT_REJ_NEIGHBOR,
+ * also when the first two ids and rows are ours); the same message
+ * otherwise unchanged is accepted. */
+static void test_posix_sensor_of_another_run_agent_dim_or_count_rejected(void **state)
+{
+    (void)state;
+    int32_t nb3[3] = {1, 3, 2};
+    double rel3[3][3] = {{1.5, 0.25, 0.0}, {-0.5, 0.125, 0.0}, {0.0, 0.0, 0.0}};
+    double *rows3[3] = {rel3[0], rel3[1], rel3[2]};
+    for (int c = 0; c < 6; ++c) {
+        // Fixture
+        dat_port_ident_t id = posix_ident();
+        id.algorithm = DAT_ALG1_VEL_FREE;
+        dat_sensor_t *m = sensor_message(0, 1.5, 0.5);
+        dat_sensors_t s;
+        dat_reject_t why = DAT_REJ_COUNT;
+        dat_satcount_t sat = 0;
+        assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), 0);
+        dat_reject_t want = DAT_REJ_NEIGHBOR;
+        switch (c) {
+        case 0: m->run = RUN + 1; want = DAT_REJ_RUN; break;
+        case 1: m->agent = 1; want = DAT_REJ_AGENT; break;
+        case 2: m->dim = 3; want = DAT_REJ_DIM; break;
+        case 3: m->dim = 1; want = DAT_REJ_DIM; break;
+        case 4: m->num_neighbors = 1; break;
+        default: m->num_neighbors = 3, m->neighbor = nb3, m->rel_pos = rows3; break;
+        }
+
+        // Test
+        const int r = dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why);
+
+        // Assert
+        assert_int_equal(r, -1);
+        assert_int_equal(why, want);
+    }
+}
+
+/* An Algorithm 2 agent's sensor conversion takes each field from its own
+ * wire field, component by component (x_i, v_i, r_i, v_i^r, a_i^r and the
+ * rows of x_i - x_j all distinct), and counts a value beyond the fixed
+ * format in each of v_i, r_i, v_i^r (one each; float, double: none). */
+static void test_posix_sensor_alg2_fields_from_their_own_wire_fields(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_port_ident_t id = posix_ident();
+    id.algorithm = DAT_ALG2_INI_FREE;
+    dat_sensor_t *m = sensor_message(0, 1.5, 0.5);
+    const double pos[2] = {1.0, 2.0}, vel[2] = {3.0, 4.0}, r[2] = {5.0, 6.0}, vr[2] = {7.0, 8.0};
+    for (int k = 0; k < 2; ++k) {
+        m->pos[k] = pos[k];
+        m->vel[k] = vel[k];
+        m->r[k] = r[k];
+        m->vr[k] = vr[k];
+    }
+    dat_sensors_t s;
+    dat_reject_t why;
+    dat_satcount_t sat = 0;
+
+    // Test
+    assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), 0);
+
+    // Assert
+    assert_int_equal(sat, 0);
+    for (int k = 0; k < 2; ++k) {
+        assert_true(dat_to_double(s.pos[k]) == pos[k]);
+        assert_true(dat_to_double(s.vel[k]) == vel[k]);
+        assert_true(dat_to_double(s.r[k]) == r[k]);
+        assert_true(dat_to_double(s.vr[k]) == vr[k]);
+    }
+    assert_true(dat_to_double(s.ar[0]) == 0.5 && dat_to_double(s.ar[1]) == 0.0625);
+    assert_true(dat_relpos_to_double(s.rel_pos[0][0]) == 1.5 && dat_relpos_to_double(s.rel_pos[0][1]) == 0.25);
+    assert_true(dat_relpos_to_double(s.rel_pos[1][0]) == -0.5 && dat_relpos_to_double(s.rel_pos[1][1]) == 0.125);
+
+    // Test + Assert: beyond Q16.15 in v_i, r_i and v_i^r, one component each
+    m->vel[0] = 70000.0;
+    m->r[1] = -70000.0;
+    m->vr[0] = 70000.0;
+    sat = 0;
+    assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), 0);
+#if defined(DAT_ARITH_FIXED)
+    assert_int_equal(sat, 3);
+    assert_int_equal(s.vr[0], DAT_FIXED_MAX);
+#else
+    assert_int_equal(sat, 0);
+    assert_true(dat_to_double(s.vr[0]) == 70000.0);
+#endif
+}
+
+/* A FILTER that is not for this agent is rejected by the POSIX port, each
+ * for its reason: another run (DAT_REJ_RUN), a sender that is no agent of
+ * the run (-1 or n: DAT_REJ_AGENT, not DAT_REJ_NEIGHBOR). */
+static void test_posix_filter_of_another_run_or_no_agent_rejected(void **state)
+{
+    (void)state;
+    const struct {
+        int32_t run, from;
+        dat_reject_t want;
+    } cases[3] = {{RUN + 1, 1, DAT_REJ_RUN}, {RUN, 4, DAT_REJ_AGENT}, {RUN, -1, DAT_REJ_AGENT}};
+    for (int c = 0; c < 3; ++c) {
+        // Fixture
+        const dat_port_ident_t id = posix_ident(); /* n = 4 */
+        const dat_filter_t m = filter_message(cases[c].run, 0, cases[c].from, 0.125, 0.0);
+        dat_real_t w[DAT_MAX_DIM];
+        dat_reject_t why = DAT_REJ_COUNT;
+        dat_satcount_t sat = 0;
+
+        // Test
+        const int slot = dat_port_w_from_msg_sat(&id, &m, w, &sat, &why);
+
+        // Assert
+        assert_int_equal(slot, -1);
+        assert_int_equal(why, cases[c].want);
+    }
+}
+
+/* A neighbour's w beyond p (here w[2] = 1e6 for p = 2) is neither kept
+ * (0 in the core's w) nor counted as a saturation, in every arithmetic. */
+static void test_posix_filter_component_beyond_dim_ignored(void **state)
+{
+    (void)state;
+    // Fixture
+    const dat_port_ident_t id = posix_ident();
+    const dat_filter_t m = filter_message(RUN, 0, 3, 0.125, 1e6);
+    dat_real_t w[DAT_MAX_DIM];
+    dat_reject_t why;
+    dat_satcount_t sat = 0;
+
+    // Test
+    assert_int_equal(dat_port_w_from_msg_sat(&id, &m, w, &sat, &why), 1);
+
+    // Assert
+    assert_int_equal(sat, 0);
+    assert_true(dat_to_double(w[0]) == 0.125 && dat_to_double(w[1]) == -0.25);
+    assert_true(dat_to_double(w[2]) == 0.0);
+}
+
+/* The POSIX port's outgoing FILTER and COMMAND (p = 3): run, step, agent,
+ * dim, and every component of u and w in its own field. */
+static void test_posix_filter_and_command_to_msg(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_port_ident_t id = posix_ident();
+    id.dim = 3;
+    const dat_real_t u[DAT_MAX_DIM] = {dat_from_double(1.5), dat_from_double(-2.0), dat_from_double(0.25)};
+    const dat_real_t w[DAT_MAX_DIM] = {dat_from_double(-0.5), dat_from_double(3.0), dat_from_double(-4.0)};
+    dat_filter_t f;
+    dat_command_t c;
+
+    // Test
+    dat_port_filter_to_msg(&id, 42, w, &f);
+    dat_port_command_to_msg(&id, 42, u, w, &c);
+
+    // Assert
+    assert_int_equal(f.run, RUN);
+    assert_int_equal(f.step, 42);
+    assert_int_equal(f.agent, 0);
+    assert_int_equal(f.dim, 3);
+    assert_int_equal(c.run, RUN);
+    assert_int_equal(c.step, 42);
+    assert_int_equal(c.agent, 0);
+    assert_int_equal(c.dim, 3);
+    for (int k = 0; k < 3; ++k) {
+        assert_true(f.w[k] == dat_to_double(w[k]));
+        assert_true(c.w[k] == dat_to_double(w[k]));
+        assert_true(c.u[k] == dat_to_double(u[k]));
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1004,6 +1176,11 @@ int main(void)
         cmocka_unit_test(test_posix_filter_beyond_format_counted),
         cmocka_unit_test(test_posix_sensor_other_neighbor_ids_rejected),
         cmocka_unit_test(test_posix_filter_wrong_dim_rejected),
+        cmocka_unit_test(test_posix_sensor_of_another_run_agent_dim_or_count_rejected),
+        cmocka_unit_test(test_posix_sensor_alg2_fields_from_their_own_wire_fields),
+        cmocka_unit_test(test_posix_filter_of_another_run_or_no_agent_rejected),
+        cmocka_unit_test(test_posix_filter_component_beyond_dim_ignored),
+        cmocka_unit_test(test_posix_filter_and_command_to_msg),
     };
     return cmocka_run_group_tests_name("ports (" DAT_ARITH_NAME ")", tests, NULL, NULL);
 }
