@@ -709,3 +709,40 @@ def test_an_exit_75_before_the_run_started_is_no_restart(tmp_path):
     assert re.search(r"dat-sil: FAILED: agent 1 \(pid \d+\) exited with code 75 before the run started, while the "
                      r"plant waited for every agent to join", res.stderr), res.stderr
     assert json.loads((out / "summary.json").read_text())["status"] == "agent died"
+
+
+def test_agent_stops_on_its_runs_abort_and_ignores_another_runs_end(tmp_path):
+    """A joining dat-agent (run 7) stays up on an EVENT "end" of another run
+    (run 8) in its inbox and exits 0 at once on its own run's EVENT "abort"
+    (not after its --join-timeout, which would be exit 3); the other run's
+    event is counted as rejected for its run."""
+    import lcm
+    from dat import event_t
+    base = free_port_base()
+    argv = [str(BIN / "dat-agent"), "--id", "0", "--n", "2", "--algorithm", "1", "--p", "2",
+            "--neighbors", "1", "--alpha", "2", "--beta", "1", "--gamma", "1", "--dt", "0.001",
+            "--run", "7", "--port-base", str(base), "--join-timeout", "30"]
+    proc = subprocess.Popen(argv, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    with reaped(proc):
+        lc = lcm.LCM(f"udpm://239.255.76.67:{base + 2}?ttl=0")  # agent 0's inbox
+        time.sleep(0.3)
+        other = event_t()
+        other.run, other.step, other.kind, other.reason = 8, 0, "end", ""
+        for _ in range(3):
+            lc.publish("DAT_EVENT", other.encode())
+            time.sleep(0.05)
+        time.sleep(0.3)
+        assert proc.poll() is None, "another run's end stopped the agent"
+        own = event_t()
+        own.run, own.step, own.kind, own.reason = 7, 0, "abort", "test"
+        t0 = time.monotonic()
+        rc = None
+        while rc is None and time.monotonic() - t0 < 5:
+            lc.publish("DAT_EVENT", own.encode())
+            try:
+                rc = proc.wait(timeout=0.1)
+            except subprocess.TimeoutExpired:
+                pass
+        _, err = proc.communicate(timeout=10)
+    assert rc == 0, err
+    assert "run=" in err, err
