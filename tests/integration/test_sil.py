@@ -134,6 +134,9 @@ def test_small_run_completes(small_run):
     assert summary["status"] == "ok"
     assert summary["n"] == 3 and summary["p"] == 2 and summary["algorithm"] == 1
     assert summary["steps"] == 1000 and summary["steps_done"] == 1000
+    # nothing refused in a clean run: a neighbour's FILTER(k+1) before our
+    # SENSOR(k+1) is kept for step k+1, not rejected as of a wrong step
+    assert summary["rejected"] == 0, summary
     assert summary["rtf"] > 0
     # Algorithm 1's sum property: sum x_i tracks sum r_i exactly up to rounding
     assert summary["max_sum_drift"] < 1e-9
