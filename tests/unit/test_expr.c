@@ -180,6 +180,144 @@ static void test_long_expressions_up_to_the_limit(void **state)
     }
 }
 
+/* The limit is exact: EXPR_MAX_OPS = 256 operations compile, 257 do not.  The sums of sines
+ * above have 251 and 258 operations, so a limit of 255 or 257 passed them.  "-1 + 1 + ... + 1"
+ * with k ones is 2k operations (a number and an operator per term, and the unary minus):
+ * k = 128 is 256 = -1 + 127 = 126; "1 + 1 + ... + 1" with 129 ones is 257. */
+static void test_operation_limit_is_exact(void **state)
+{
+    (void)state;
+    // Fixture
+    char at_limit[1024], over[1024];
+    size_t la = (size_t)snprintf(at_limit, sizeof at_limit, "-1");
+    size_t lo = (size_t)snprintf(over, sizeof over, "1");
+    for (int k = 1; k < 128; ++k) {
+        la += (size_t)snprintf(at_limit + la, sizeof at_limit - la, "+1");
+    }
+    for (int k = 1; k < 129; ++k) {
+        lo += (size_t)snprintf(over + lo, sizeof over - lo, "+1");
+    }
+    expr_t e;
+    char err[400];
+
+    // Test
+    const int rc_at = expr_compile(at_limit, la, &e, err, sizeof err);
+    if (rc_at != 0) {
+        fail_msg("256 operations: %s", err);
+    }
+    const int nops_at = e.nops;
+    const double v_at = expr_eval(&e, 0.0, 1.0, 1.0);
+    const int rc_over = expr_compile(over, lo, &e, err, sizeof err);
+
+    // Assert
+    assert_int_equal(nops_at, 256);
+    assert_true(v_at == 126.0);
+    assert_int_equal(rc_over, -1);
+    assert_non_null(strstr(err, "expression has more than 256 operations"));
+}
+
+/* The documented nesting limit (README, Scenario files): 31 levels of parentheses or
+ * calls compile, 32 are refused ("expression nested too deeply"); a limit one lower (30
+ * levels) passed every other test.  And a chain of unary minuses, each of which is one
+ * level of the parser's recursion as half a parenthesis is: 62 compile, 63 do not (the
+ * bound that keeps the recursion's stack use fixed; not a documented figure). */
+static void test_nesting_limit_is_exact(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *open, *close;
+        int levels;
+        int ok;
+        double want;
+    } cases[] = {
+        {"(", ")", 31, 1, 2.0},       {"(", ")", 32, 0, 0.0},
+        {"abs(", ")", 31, 1, 2.0},    {"abs(", ")", 32, 0, 0.0},
+        {"min(9, ", ")", 31, 1, 2.0}, {"min(9, ", ")", 32, 0, 0.0},
+        {"-", "", 62, 1, 2.0},        {"-", "", 63, 0, 0.0},
+    };
+    for (size_t q = 0; q < sizeof cases / sizeof cases[0]; ++q) {
+        // Fixture
+        char src[1024];
+        size_t len = 0;
+        for (int k = 0; k < cases[q].levels; ++k) {
+            len += (size_t)snprintf(src + len, sizeof src - len, "%s", cases[q].open);
+        }
+        len += (size_t)snprintf(src + len, sizeof src - len, "2");
+        for (int k = 0; k < cases[q].levels; ++k) {
+            len += (size_t)snprintf(src + len, sizeof src - len, "%s", cases[q].close);
+        }
+        expr_t e;
+        char err[1400];
+
+        // Test
+        const int rc = expr_compile(src, len, &e, err, sizeof err);
+
+        // Assert
+        if (cases[q].ok) {
+            if (rc != 0) {
+                fail_msg("%d x '%s': %s", cases[q].levels, cases[q].open, err);
+            }
+            assert_true(expr_eval(&e, 0.0, 1.0, 1.0) == cases[q].want);
+        } else {
+            if (rc != -1) {
+                fail_msg("%d x '%s' compiled", cases[q].levels, cases[q].open);
+            }
+            assert_non_null(strstr(err, "expression nested too deeply"));
+        }
+    }
+}
+
+/* pi is the double nearest to pi, 3.141592653589793115997963... = 0x1.921fb54442d18p+1,
+ * exactly: the documented values' 1e-15 relative tolerance is 7 ulp there, which a pi cut
+ * to 15 digits (3.14159265358979) passed. */
+static void test_pi_exact(void **state)
+{
+    (void)state;
+    // Fixture
+    expr_t e;
+    char err[200];
+    assert_int_equal(expr_compile("pi", 2, &e, err, sizeof err), 0);
+
+    // Test
+    const double got = expr_eval(&e, 0.0, 1.0, 1.0);
+
+    // Assert
+    const uint64_t want_bits = 0x400921FB54442D18u;
+    uint64_t got_bits;
+    memcpy(&got_bits, &got, sizeof got_bits);
+    if (got_bits != want_bits) {
+        fail_msg("pi = %.17g (bits %016llx), want 3.1415926535897931 (bits %016llx)", got,
+                 (unsigned long long)got_bits, (unsigned long long)want_bits);
+    }
+}
+
+/* A unary plus is no operation: +2 = 2, -+2 = -2, 2*+3 = 6, 2^+t = sqrt(2) at t = 0.5;
+ * a plus that negated, or was taken as a minus, passed every other test. */
+static void test_unary_plus(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *src;
+        double want;
+    } cases[] = {{"+2", 2.0}, {"-+2", -2.0}, {"2*+3", 6.0}, {"+-+i", -3.0}, {"2^+t", 1.4142135623730951}};
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
+        // Fixture
+        expr_t e;
+        char err[200];
+        if (expr_compile(cases[k].src, strlen(cases[k].src), &e, err, sizeof err) != 0) {
+            fail_msg("%s: %s", cases[k].src, err);
+        }
+
+        // Test
+        const double got = expr_eval(&e, 0.5, 3.0, 10.0);
+
+        // Assert
+        if (fabs(got - cases[k].want) > 1e-15 * fmax(1.0, fabs(cases[k].want))) {
+            fail_msg("%s = %.17g, want %.17g", cases[k].src, got, cases[k].want);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -188,6 +326,10 @@ int main(void)
         cmocka_unit_test(test_constant_expression),
         cmocka_unit_test(test_documented_values),
         cmocka_unit_test(test_long_expressions_up_to_the_limit),
+        cmocka_unit_test(test_operation_limit_is_exact),
+        cmocka_unit_test(test_nesting_limit_is_exact),
+        cmocka_unit_test(test_pi_exact),
+        cmocka_unit_test(test_unary_plus),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
