@@ -4,7 +4,8 @@
  * scenario_parse()'s messages for bytes that are not printable ASCII (shown
  * as \xNN) and CR line endings (sil/scenario.c); also the plant's physics,
  * its figures (plant_measure) and sensing (plant_sensors) against values
- * worked out by hand. */
+ * worked out by hand; and scenario_parse()'s defaults, named graphs, exact limits
+ * (degree, whole number of periods), repeated keys and the values of i and n. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -459,6 +460,202 @@ static void test_sensors_relative_positions(void **state)
     assert_true(pos[0] == 4.0 && pos[1] == -2.0);
 }
 
+/* The defaults of the keys a scenario may leave out (README, Scenario files, the table):
+ * dt 0.001 s, duration 20 s (so 20000 steps), truth_every 10, error_window 5 s,
+ * pos_tol 0.01, vel_tol 0.1, boundary_eps 0, graph ring, inputs held, and every initial
+ * value 0; nothing else in the tests read them. */
+static void test_defaults(void **state)
+{
+    (void)state;
+    // Fixture
+    const char *text = HEAD "ar = 0, 0\n";
+
+    // Test
+    const int rc = parse(text);
+
+    // Assert
+    assert_int_equal(rc, 0);
+    assert_true(scn.dt == 0.001);
+    assert_true(scn.duration == 20.0);
+    assert_int_equal(scn.steps, 20000);
+    assert_int_equal(scn.truth_every, 10);
+    assert_true(scn.error_window == 5.0);
+    assert_true(scn.pos_tol == 0.01);
+    assert_true(scn.vel_tol == 0.1);
+    assert_true(scn.boundary_eps == 0.0);
+    assert_string_equal(scn.graph, "ring");
+    assert_int_equal(scn.inputs_continuous, 0);
+    assert_string_equal(scenario_inputs_name(&scn), "held");
+    assert_false(scn.upsilon0_w0);
+    double x0[SCN_MAX_DIM], v0[SCN_MAX_DIM], r0[SCN_MAX_DIM], vr0[SCN_MAX_DIM], ups0[SCN_MAX_DIM];
+    scenario_initial(&scn, 2, x0, v0, r0, vr0, ups0);
+    for (int d = 0; d < SCN_MAX_DIM; ++d) {
+        assert_true(x0[d] == 0.0 && v0[d] == 0.0 && r0[d] == 0.0 && vr0[d] == 0.0 && ups0[d] == 0.0);
+    }
+}
+
+/* The named graphs' edges, as sorted neighbour lists, for n = 5 (ids 0..4):
+ *   ring:     i ~ i+1 and 4 ~ 0: 5 edges, every agent 2 neighbours, 0: {1, 4}
+ *   path:     i ~ i+1: 4 edges, the ends 0 and 4 one neighbour each
+ *   star:     0 ~ i: 4 edges, 0: {1, 2, 3, 4}, the others {0}
+ *   complete: every pair: 10 edges, every agent the 4 others
+ * and the ring of n = 2 is the one edge 0-1 (not 0-1 twice). */
+static void test_named_graphs(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *graph;
+        int n, edges;
+        int degree[5];
+        int nb[5][4];
+    } cases[] = {
+        {"ring", 5, 5, {2, 2, 2, 2, 2}, {{1, 4}, {0, 2}, {1, 3}, {2, 4}, {0, 3}}},
+        {"path", 5, 4, {1, 2, 2, 2, 1}, {{1}, {0, 2}, {1, 3}, {2, 4}, {3}}},
+        {"star", 5, 4, {4, 1, 1, 1, 1}, {{1, 2, 3, 4}, {0}, {0}, {0}, {0}}},
+        {"complete", 5, 10, {4, 4, 4, 4, 4}, {{1, 2, 3, 4}, {0, 2, 3, 4}, {0, 1, 3, 4}, {0, 1, 2, 4}, {0, 1, 2, 3}}},
+        {"ring", 2, 1, {1, 1}, {{1}, {0}}},
+    };
+    for (size_t q = 0; q < sizeof cases / sizeof cases[0]; ++q) {
+        // Fixture
+        char text[256];
+        snprintf(text, sizeof text, "algorithm = 1\nn = %d\np = 1\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0\ngraph = %s\n",
+                 cases[q].n, cases[q].graph);
+
+        // Test
+        const int rc = parse(text);
+
+        // Assert
+        if (rc != 0) {
+            fail_msg("%s, n = %d: %s", cases[q].graph, cases[q].n, err);
+        }
+        assert_string_equal(scn.graph, cases[q].graph);
+        assert_int_equal(scn.num_edges, cases[q].edges);
+        for (int i = 0; i < cases[q].n; ++i) {
+            assert_int_equal(scn.degree[i], cases[q].degree[i]);
+            for (int k = 0; k < cases[q].degree[i]; ++k) {
+                assert_int_equal(scn.neighbors[i][k], cases[q].nb[i][k]);
+            }
+        }
+    }
+}
+
+/* The degree limit is exact: an agent may have SCN_MAX_DEGREE = 8 neighbours (the star of
+ * n = 9, or 8 edges of agent 0), not 9 (n = 10: its edge 0-9 is refused, the line of graph). */
+static void test_degree_limit_is_exact(void **state)
+{
+    (void)state;
+    // Fixture
+    const char *star9 = "algorithm = 1\nn = 9\np = 1\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0\ngraph = star\n";
+    const char *star10 = "algorithm = 1\nn = 10\np = 1\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0\ngraph = star\n";
+    const char *edges8 = "algorithm = 1\nn = 9\np = 1\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0\n"
+                         "edges = 1-0 0-2 0-3 0-4 0-5 0-6 0-7 8-0\n";
+    const char *lists8 = "algorithm = 1\nn = 9\np = 1\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0\n"
+                         "neighbors.0 = 1 2 3 4 5 6 7 8\nneighbors.1 = 0\nneighbors.2 = 0\nneighbors.3 = 0\n"
+                         "neighbors.4 = 0\nneighbors.5 = 0\nneighbors.6 = 0\nneighbors.7 = 0\nneighbors.8 = 0\n";
+
+    // Test, Assert
+    assert_int_equal(parse(star9), 0);
+    assert_int_equal(scn.degree[0], 8);
+    assert_int_equal(parse(edges8), 0);
+    assert_int_equal(scn.degree[0], 8);
+    assert_int_equal(scn.degree[8], 1);
+    assert_int_equal(parse(lists8), 0);
+    assert_int_equal(scn.degree[0], 8);
+    assert_int_equal(parse(star10), -1);
+    assert_string_equal(err, "s.scn:8: edge 0-9: agent 0 would have more than 8 neighbours (the firmware's DAT_MAX_NEIGHBORS)");
+}
+
+/* duration / dt must be within 1e-6 of a whole number >= 1: 1.0000001 s at dt = 0.001 s is
+ * 1000.0001 periods (1e-4 off: refused, though a looser 1e-3 took it), 1.0000000001 s is
+ * 1000.0000001 (1e-7 off: 1000 steps); 1e-7 s at dt = 1 s rounds to 0 periods (refused,
+ * the ">= 1"), as does 0.4 s at dt = 1 s. */
+static void test_whole_number_of_periods(void **state)
+{
+    (void)state;
+    // Test, Assert
+    assert_int_equal(parse(HEAD "ar = 0, 0\nduration = 1.0000001\n"), -1);
+    assert_string_equal(err, "s.scn:8: duration 1 s is not a whole number (>= 1) of periods dt = 0.001 s");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nduration = 1.0000000001\n"), 0);
+    assert_int_equal(scn.steps, 1000);
+    assert_int_equal(parse(HEAD "ar = 0, 0\ndt = 1\nduration = 1e-7\n"), -1);
+    assert_string_equal(err, "s.scn:9: duration 1e-07 s is not a whole number (>= 1) of periods dt = 1 s");
+    assert_int_equal(parse(HEAD "ar = 0, 0\ndt = 1\nduration = 0.4\n"), -1);
+    assert_string_equal(err, "s.scn:9: duration 0.4 s is not a whole number (>= 1) of periods dt = 1 s");
+    assert_int_equal(parse(HEAD "ar = 0, 0\ndt = 1\nduration = 1\n"), 0);
+    assert_int_equal(scn.steps, 1);
+}
+
+/* Every key but edges and neighbors.<i> (which may repeat over lines) is refused when set
+ * a second time, naming the first line; the bad example covers only alpha.  HEAD's keys and
+ * ar (lines 1-7) are refused at their repetition on line 8, the others at line 9. */
+static void test_every_key_set_twice(void **state)
+{
+    (void)state;
+    static const char *const again[] = {
+        "name = a", "algorithm = 1", "n = 3", "p = 2", "graph = ring", "alpha = 20", "beta = 400",
+        "gamma = 5", "dt = 0.001", "duration = 2", "truth_every = 10", "error_window = 1",
+        "pos_tol = 0.01", "vel_tol = 0.1", "boundary_eps = 0", "x0 = 0, 0", "v0 = 0, 0", "r0 = 0, 0",
+        "vr0 = 0, 0", "upsilon0 = 0, 0", "ar = 0, 0", "inputs = held",
+    };
+    for (size_t q = 0; q < sizeof again / sizeof again[0]; ++q) {
+        // Fixture
+        char text[512], want[256], key[32];
+        snprintf(text, sizeof text, "%s\n%s\n%s\n", HEAD "ar = 0, 0", again[q], again[q]);
+        const char *first = strstr(text, again[q]);
+        int first_line = 1;
+        for (const char *c = text; c < first; ++c) {
+            first_line += *c == '\n';
+        }
+        snprintf(key, sizeof key, "%.*s", (int)strcspn(again[q], " "), again[q]);
+        snprintf(want, sizeof want, "s.scn:%d: %s: set twice (first at line %d)", first_line < 8 ? 8 : 9, key,
+                 first_line);
+
+        // Test
+        const int rc = parse(text);
+
+        // Assert
+        if (rc != -1) {
+            fail_msg("%s twice was taken", again[q]);
+        }
+        assert_string_equal(err, want);
+    }
+}
+
+/* The names in the expressions: i is the 1-based agent number (agent a has i = a + 1) and
+ * n the number of agents, in every initial value and in a^r by both of its evaluations
+ * (scenario_ar per agent, scenario_ar_component for all agents, the plant's).  n = 3, at
+ * t = 0.5: agent a (i = a + 1) has
+ *   x0 = (i, n) = (a + 1, 3)          v0 = (n*i, -n) = (3 (a + 1), -3)
+ *   r0 = (n - i, 0) = (2 - a, 0)      vr0 = (n/i, 1) = (3 / (a + 1), 1)
+ *   upsilon0 = (n^2, i) = (9, a + 1)  ar = (i + 10 n, n t) = (a + 31, 1.5). */
+static void test_i_and_n_in_every_expression(void **state)
+{
+    (void)state;
+    // Fixture
+    const char *text = HEAD "x0 = i, n\nv0 = n*i, -n\nr0 = n - i, 0\nvr0 = n/i, 1\nupsilon0 = n^2, i\n"
+                            "ar = i + 10*n, n*t\n";
+    assert_int_equal(parse(text), 0);
+    double col0[3], col1[3];
+
+    // Test
+    scenario_ar_component(&scn, 0, 0.5, col0);
+    scenario_ar_component(&scn, 1, 0.5, col1);
+
+    // Assert
+    for (int a = 0; a < 3; ++a) {
+        double x0[SCN_MAX_DIM], v0[SCN_MAX_DIM], r0[SCN_MAX_DIM], vr0[SCN_MAX_DIM], ups0[SCN_MAX_DIM], ar[SCN_MAX_DIM];
+        scenario_initial(&scn, a, x0, v0, r0, vr0, ups0);
+        scenario_ar(&scn, a, 0.5, ar);
+        assert_true(x0[0] == a + 1 && x0[1] == 3.0);
+        assert_true(v0[0] == 3.0 * (a + 1) && v0[1] == -3.0);
+        assert_true(r0[0] == 2 - a && r0[1] == 0.0);
+        assert_true(vr0[0] == 3.0 / (a + 1) && vr0[1] == 1.0);
+        assert_true(ups0[0] == 9.0 && ups0[1] == a + 1);
+        assert_true(ar[0] == a + 31 && ar[1] == 1.5);
+        assert_true(col0[a] == a + 31 && col1[a] == 1.5);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -476,6 +673,12 @@ int main(void)
         cmocka_unit_test(test_list_errors_quote_the_entry),
         cmocka_unit_test(test_numbers_are_decimal),
         cmocka_unit_test(test_upsilon0_w0),
+        cmocka_unit_test(test_defaults),
+        cmocka_unit_test(test_named_graphs),
+        cmocka_unit_test(test_degree_limit_is_exact),
+        cmocka_unit_test(test_whole_number_of_periods),
+        cmocka_unit_test(test_every_key_set_twice),
+        cmocka_unit_test(test_i_and_n_in_every_expression),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
