@@ -355,8 +355,10 @@ static inline double binary(int op, double a, double b)
     case OP_POW:
     case OP_POWF: return pow(a, b);
     case OP_MOD: return a - b * floor(a / b);
-    case OP_MIN: return a < b ? a : b;
-    case OP_MAX: return a > b ? a : b;
+    /* a NaN operand gives NaN, whichever it is (a < b alone dropped a NaN a:
+     * min(log(-1), 1) was 1, and the check of the inputs never saw it) */
+    case OP_MIN: return (a < b || isnan(a)) ? a : b;
+    case OP_MAX: return (a > b || isnan(a)) ? a : b;
     default: return NAN;
     }
 }

@@ -318,6 +318,38 @@ static void test_unary_plus(void **state)
     }
 }
 
+/* min and max of a NaN operand are NaN, in either place, so that the check of the
+ * inputs over the run (scenario.c) refuses them; they dropped a NaN first operand. */
+static void test_min_max_keep_nan(void **state)
+{
+    (void)state;
+    static const char *const srcs[] = {"min(log(-1), 1)", "min(1, log(-1))", "max(log(-1), 1)",
+                                       "max(1, log(-1))", "min(sqrt(t - i), i)", "max(0/0, -i)"};
+    for (size_t k = 0; k < sizeof srcs / sizeof srcs[0]; ++k) {
+        // Fixture
+        expr_t e;
+        char err[200];
+        if (expr_compile(srcs[k], strlen(srcs[k]), &e, err, sizeof err) != 0) {
+            fail_msg("%s: %s", srcs[k], err);
+        }
+
+        // Test
+        const double got = expr_eval(&e, 0.5, 3.0, 10.0);
+        double range[4];
+        expr_eval_range(&e, 0.5, 1, 4, 10.0, range);
+
+        // Assert
+        if (!isnan(got)) {
+            fail_msg("%s = %.17g, want NaN", srcs[k], got);
+        }
+        for (int j = 0; j < 4; ++j) {
+            if (!isnan(range[j])) {
+                fail_msg("%s at i = %d: %.17g in a range, want NaN", srcs[k], j + 1, range[j]);
+            }
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -330,6 +362,7 @@ int main(void)
         cmocka_unit_test(test_nesting_limit_is_exact),
         cmocka_unit_test(test_pi_exact),
         cmocka_unit_test(test_unary_plus),
+        cmocka_unit_test(test_min_max_keep_nan),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
