@@ -7,6 +7,8 @@
  *    through its entry point for a received payload, dat_cm_task_on_payload();
  *    the link (dat_link.h) is this file's: every frame the task sends is
  *    parsed back (dat_frame.c) and decoded;
+ *  - the Cortex-M byte framing itself (dat_frame.c): lengths, resync, check
+ *    bytes;
  *  - the POSIX port's wire-to-core conversions (firmware/port/posix/
  *    dat_port_posix.c).
  *
@@ -34,6 +36,7 @@
 #include "dat_event_t.h"
 #include "dat_filter_t.h"
 #include "dat_frame.h"
+#include "dat_hello_t.h"
 #include "dat_link.h"
 #include "dat_port_posix.h"
 #include "dat_sensor_t.h"
@@ -353,6 +356,32 @@ static void test_cm_nonfinite_sensor_rejected(void **state)
     assert_int_equal(sent_c[0].status, 0);
 }
 
+/* A repeated SENSOR with a NaN in x_0 - x_1 (the first double after t, a
+ * value the algorithm reads) is rejected like any other non-finite message:
+ * neither the repeat of the step just done nor the one of the step in
+ * progress is answered (the check comes before the step is looked at). */
+static void test_cm_nonfinite_repeat_rejected(void **state)
+{
+    (void)state;
+    // Fixture: step 0 done
+    task_start(DAT_ALG1_VEL_FREE);
+    step_done(0);
+
+    // Test + Assert: a repeat of step 0, done
+    sent_reset();
+    send_sensor(0, (double)NAN, 0.5, 0);
+    assert_rejected(1, 0);
+
+    // Test + Assert: a repeat of step 1, in progress (waiting for its filters)
+    send_sensor(1, 1.5, 0.5, 0);
+    assert_int_equal(nf, 1);
+    sent_reset();
+    send_sensor(1, -(double)INFINITY, 0.5, 0);
+    assert_int_equal(task.rejected, 2);
+    assert_int_equal(nf + nc + n_other, 0);
+    assert_int_equal(task.have_sensor, 1);
+}
+
 /* The same at step 0, before any step was done, in both algorithms. */
 static void test_cm_nonfinite_first_sensor_rejected(void **state)
 {
@@ -373,13 +402,13 @@ static void test_cm_nonfinite_first_sensor_rejected(void **state)
 /* A NaN or Inf in a field Algorithm 1 does not read (t, x_i, v_i, r_i, v_i^r,
  * a component of x_i - x_j or a^r beyond p = 2) still makes the message bad:
  * the POSIX port rejects it (DAT_REJ_NONFINITE), and the task rejects the
- * same message, without an answer.  (The last case is a value it reads.) */
+ * same message, without an answer.  (The last two cases are values it reads.) */
 static void test_cm_nonfinite_unread_field_rejected(void **state)
 {
     (void)state;
     dat_port_ident_t id = posix_ident();
     id.algorithm = DAT_ALG1_VEL_FREE;
-    for (int field = 0; field < 9; ++field) {
+    for (int field = 0; field < 10; ++field) {
         for (int inf = 0; inf < 2; ++inf) {
             // Fixture
             task_start(DAT_ALG1_VEL_FREE);
@@ -394,6 +423,7 @@ static void test_cm_nonfinite_unread_field_rejected(void **state)
             case 5: sensor_rel[0][2] = bad; break;
             case 6: sensor_rel[1][2] = bad; break;
             case 7: m->ar[2] = bad; break;
+            case 8: sensor_rel[0][0] = bad; break; /* the first double after t */
             default: sensor_rel[1][1] = bad; break;
             }
             dat_sensors_t s;
@@ -676,6 +706,288 @@ static void test_cm_frame_sizes_are_lcm_gens(void **state)
     // Assert
     assert_int_equal(ns, DAT_FRAME_MAX_PAYLOAD);
     assert_int_equal(nfilter, DAT_FRAME_FILTER_PAYLOAD);
+}
+
+/* ======================================== Cortex-M task: SENSOR of another agent */
+
+/* A SENSOR whose run, agent, p, |N_i| or neighbour list is not the task's is
+ * rejected (counted, not answered, not used), as by the POSIX port; the
+ * configured message then runs step 0. */
+static void test_cm_sensor_not_ours_rejected(void **state)
+{
+    (void)state;
+    dat_port_ident_t id = posix_ident();
+    id.algorithm = DAT_ALG1_VEL_FREE;
+    task_start(DAT_ALG1_VEL_FREE);
+    for (int c = 0; c < 5; ++c) {
+        // Fixture: step 0's message with one field not ours
+        dat_sensor_t *m = sensor_message(0, 1.5, 0.5);
+        switch (c) {
+        case 0: m->run = RUN + 1; break;
+        case 1: m->agent = 2; break;
+        case 2: m->dim = 3; break;
+        case 3: m->num_neighbors = 1; break; /* N_i = {1} */
+        default: sensor_nb[1] = 2; break;    /* N_i = {1, 2} */
+        }
+        dat_sensors_t s;
+        dat_reject_t why;
+        dat_satcount_t sat = 0;
+        assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), -1);
+        sent_reset();
+
+        // Test
+        send_sensor_msg(m);
+
+        // Assert
+        assert_rejected(0, c);
+    }
+    step_done(0);
+    assert_int_equal(sent_c[0].rejected, 5);
+}
+
+/* ======================================== Cortex-M task: hello and the end of the run */
+
+/* `ticks` ticks of the task (the link has nothing to read). */
+static void run_ticks(unsigned ticks)
+{
+    for (unsigned t = 0; t < ticks; ++t) {
+        dat_cm_task_tick(&task);
+    }
+}
+
+/* Until SENSOR(0) the task says hello every DAT_CM_HELLO_TICKS ticks, from
+ * its first tick; not while step 0 waits for its filters, nor after it. */
+static void test_cm_hello_until_step_0(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+
+    // Test + Assert: ticks 0, H and 2H say hello
+    run_ticks(2u * DAT_CM_HELLO_TICKS + 1u);
+    assert_int_equal(n_other, 3);
+    assert_int_equal(nf + nc, 0);
+    run_ticks(DAT_CM_HELLO_TICKS - 1u); /* up to tick 3H - 1: none */
+    assert_int_equal(n_other, 3);
+
+    // Test + Assert: SENSOR(0) in, its filters not yet: silent
+    send_sensor(0, 1.5, 0.5, 0);
+    sent_reset();
+    run_ticks(2u * DAT_CM_HELLO_TICKS);
+    assert_int_equal(n_other, 0);
+
+    // Test + Assert: step 0 done: silent
+    send_filter(0, 1, 0.125, 0);
+    send_filter(0, 3, -0.375, 0);
+    assert_int_equal(nc, 1);
+    sent_reset();
+    run_ticks(2u * DAT_CM_HELLO_TICKS);
+    assert_int_equal(n_other, 0);
+}
+
+/* EVENT end or abort of the task's run stops it (stopped = 1 / 2): no more
+ * hellos (also at step 0), SENSOR and FILTER ignored (not answered, not
+ * counted); an event of another kind does not stop it. */
+static void test_cm_end_and_abort_stop_the_task(void **state)
+{
+    (void)state;
+    const char *kinds[2] = {"end", "abort"};
+    for (int e = 0; e < 2; ++e) {
+        // Fixture
+        task_start(DAT_ALG1_VEL_FREE);
+        send_event(RUN, "pause");
+        assert_int_equal(task.stopped, 0);
+
+        // Test
+        send_event(RUN, kinds[e]);
+        run_ticks(2u * DAT_CM_HELLO_TICKS);
+        send_sensor(0, 1.5, 0.5, 0);
+        send_filter(0, 1, 0.125, 0);
+
+        // Assert
+        assert_int_equal(task.stopped, e + 1);
+        assert_int_equal(nf + nc + n_other, 0);
+        assert_int_equal(task.rejected, 0);
+        assert_int_equal(task.have_sensor, 0);
+        assert_int_equal(task.w_mask, 0u);
+    }
+
+    // Test + Assert: before the run is latched (run -1), no event is the run's, not even one of run -1
+    task_start_run(DAT_ALG1_VEL_FREE, -1);
+    send_event(-1, "end");
+    assert_int_equal(task.stopped, 0);
+    assert_int_equal(task.rejected, 1);
+}
+
+/* ======================================== Cortex-M framing (dat_frame.c) */
+
+static uint8_t frame_buf[2u * (DAT_FRAME_MAX_PAYLOAD + DAT_FRAME_OVERHEAD) + 8u];
+
+/* A frame of n payload bytes (byte i = 37 i + 1) sealed at buf: its length. */
+static size_t frame_of(uint8_t *buf, size_t n)
+{
+    for (size_t i = 0; i < n; ++i) {
+        buf[DAT_FRAME_HEADER + i] = (uint8_t)(i * 37u + 1u);
+    }
+    return dat_frame_seal(buf, n);
+}
+
+/* The n bytes at b fed to rx: the number of frames it returned, the length
+ * of the last in *last. */
+static unsigned frames_fed(dat_frame_rx_t *rx, const uint8_t *b, size_t n, uint16_t *last)
+{
+    unsigned frames = 0;
+    for (size_t i = 0; i < n; ++i) {
+        const uint16_t len = dat_frame_rx_feed(rx, b[i]);
+        if (len > 0) {
+            frames++;
+            *last = len;
+        }
+    }
+    return frames;
+}
+
+/* The largest payload (a SENSOR of DAT_MAX_NEIGHBORS neighbours, more than
+ * 255 bytes) is sealed with both length bytes (little-endian) and received;
+ * a length of 0 or beyond the largest is a frame error, and the parser is in
+ * sync again for the frame after it. */
+static void test_cm_frame_lengths(void **state)
+{
+    (void)state;
+    static dat_frame_rx_t rx;
+    uint16_t last = 0;
+    const size_t max = DAT_FRAME_MAX_PAYLOAD;
+    assert_true(max > 255u);
+
+    // Test + Assert: the largest frame
+    dat_frame_rx_init(&rx);
+    const size_t n = frame_of(frame_buf, max);
+    assert_int_equal(n, max + DAT_FRAME_OVERHEAD);
+    assert_int_equal(frame_buf[0], DAT_FRAME_SYNC0);
+    assert_int_equal(frame_buf[1], DAT_FRAME_SYNC1);
+    assert_int_equal(frame_buf[2], max & 0xFFu);
+    assert_int_equal(frame_buf[3], max >> 8);
+    assert_int_equal(frames_fed(&rx, frame_buf, n, &last), 1);
+    assert_int_equal(last, max);
+    assert_memory_equal(rx.payload, frame_buf + DAT_FRAME_HEADER, max);
+    assert_int_equal(rx.errors, 0);
+
+    // Test + Assert: length 0, then length max + 1, each followed by a good frame
+    const uint16_t bad_len[2] = {0u, (uint16_t)(max + 1u)};
+    for (int b = 0; b < 2; ++b) {
+        dat_frame_rx_init(&rx);
+        const uint8_t header[4] = {DAT_FRAME_SYNC0, DAT_FRAME_SYNC1, (uint8_t)(bad_len[b] & 0xFFu),
+                                   (uint8_t)(bad_len[b] >> 8)};
+        assert_int_equal(frames_fed(&rx, header, sizeof header, &last), 0);
+        assert_int_equal(rx.errors, 1);
+        const size_t good = frame_of(frame_buf, 10);
+        last = 0;
+        assert_int_equal(frames_fed(&rx, frame_buf, good, &last), 1);
+        assert_int_equal(last, 10);
+        assert_int_equal(rx.errors, 1);
+    }
+}
+
+/* The parser finds a frame after stray bytes, also after a lone D4 (D4 D4 7A:
+ * the second D4 starts the frame). */
+static void test_cm_frame_resync(void **state)
+{
+    (void)state;
+    static dat_frame_rx_t rx;
+    const uint8_t stray[3][3] = {
+        {0x00u, 0x7Au, 0x11u}, {0x55u, 0x00u, DAT_FRAME_SYNC0}, {DAT_FRAME_SYNC0, 0x12u, DAT_FRAME_SYNC0}};
+    for (int s = 0; s < 3; ++s) {
+        // Fixture: the stray bytes, then a frame of 20 bytes
+        dat_frame_rx_init(&rx);
+        memcpy(frame_buf, stray[s], 3);
+        const size_t n = 3u + frame_of(frame_buf + 3, 20);
+        uint16_t last = 0;
+
+        // Test + Assert
+        assert_int_equal(frames_fed(&rx, frame_buf, n, &last), 1);
+        assert_int_equal(last, 20);
+        assert_memory_equal(rx.payload, frame_buf + 3 + DAT_FRAME_HEADER, 20);
+    }
+}
+
+/* A frame whose first or second check byte is wrong, or whose two check
+ * bytes are swapped, is dropped (counted in errors); the next good frame is
+ * received. */
+static void test_cm_frame_check_bytes(void **state)
+{
+    (void)state;
+    static dat_frame_rx_t rx;
+    for (int c = 0; c < 3; ++c) {
+        // Fixture: a frame with its check bytes spoilt
+        dat_frame_rx_init(&rx);
+        const size_t n = frame_of(frame_buf, 20);
+        uint8_t *ck = frame_buf + DAT_FRAME_HEADER + 20;
+        assert_true(ck[0] != ck[1]);
+        if (c == 0) {
+            ck[0] ^= 0x01u;
+        } else if (c == 1) {
+            ck[1] ^= 0x01u;
+        } else {
+            const uint8_t t = ck[0];
+            ck[0] = ck[1];
+            ck[1] = t;
+        }
+        uint16_t last = 0;
+
+        // Test + Assert: dropped
+        assert_int_equal(frames_fed(&rx, frame_buf, n, &last), 0);
+        assert_int_equal(rx.errors, 1);
+
+        // Test + Assert: a good frame after it
+        const size_t good = frame_of(frame_buf, 20);
+        assert_int_equal(frames_fed(&rx, frame_buf, good, &last), 1);
+        assert_int_equal(last, 20);
+        assert_int_equal(rx.errors, 1);
+    }
+}
+
+/* Messages of other types on the link (another agent's COMMAND, a HELLO) are
+ * not for the agent: neither answered nor counted rejected, also in the
+ * middle of a step. */
+static void test_cm_other_types_ignored(void **state)
+{
+    (void)state;
+    // Fixture: another agent's COMMAND(0) and HELLO
+    task_start(DAT_ALG1_VEL_FREE);
+    static uint8_t other[2][128];
+    int len[2];
+    dat_command_t c;
+    memset(&c, 0, sizeof c);
+    c.run = RUN;
+    c.agent = 1;
+    c.dim = 2;
+    len[0] = dat_command_t_encode(other[0], 0, (int)sizeof other[0], &c);
+    int32_t nb[2] = {0, 2};
+    dat_hello_t h;
+    memset(&h, 0, sizeof h);
+    h.run = RUN;
+    h.agent = 1;
+    h.dim = 2;
+    h.num_neighbors = 2;
+    h.neighbor = nb;
+    h.arith = (char *)"double";
+    len[1] = dat_hello_t_encode(other[1], 0, (int)sizeof other[1], &h);
+    assert_true(len[0] > 0 && len[1] > 0);
+
+    // Test + Assert: before SENSOR(0) and while step 0 waits for its filters
+    for (int t = 0; t < 2; ++t) {
+        dat_cm_task_on_payload(&task, other[t], (uint16_t)len[t]);
+    }
+    assert_int_equal(task.rejected, 0);
+    assert_int_equal(nf + nc + n_other, 0);
+    send_sensor(0, 1.5, 0.5, 0);
+    sent_reset();
+    for (int t = 0; t < 2; ++t) {
+        dat_cm_task_on_payload(&task, other[t], (uint16_t)len[t]);
+    }
+    assert_int_equal(task.rejected, 0);
+    assert_int_equal(nf + nc + n_other, 0);
+    assert_int_equal(task.have_sensor, 1);
 }
 
 /* ======================================== conversions: counted saturation */
@@ -1155,6 +1467,7 @@ int main(void)
         cmocka_unit_test(test_cm_init_refuses_bad_neighbor_list),
         cmocka_unit_test(test_cm_event_before_run_latched_is_rejected),
         cmocka_unit_test(test_cm_nonfinite_sensor_rejected),
+        cmocka_unit_test(test_cm_nonfinite_repeat_rejected),
         cmocka_unit_test(test_cm_nonfinite_first_sensor_rejected),
         cmocka_unit_test(test_cm_nonfinite_unread_field_rejected),
         cmocka_unit_test(test_cm_nonfinite_filter_rejected),
@@ -1167,6 +1480,13 @@ int main(void)
         cmocka_unit_test(test_cm_trailing_bytes_rejected),
         cmocka_unit_test(test_cm_rejected_count_sticks_at_its_maximum),
         cmocka_unit_test(test_cm_frame_sizes_are_lcm_gens),
+        cmocka_unit_test(test_cm_sensor_not_ours_rejected),
+        cmocka_unit_test(test_cm_hello_until_step_0),
+        cmocka_unit_test(test_cm_end_and_abort_stop_the_task),
+        cmocka_unit_test(test_cm_frame_lengths),
+        cmocka_unit_test(test_cm_frame_resync),
+        cmocka_unit_test(test_cm_frame_check_bytes),
+        cmocka_unit_test(test_cm_other_types_ignored),
         cmocka_unit_test(test_cm_relpos_beyond_format_counted),
         cmocka_unit_test(test_cm_overflowing_step_reports_the_core_error),
         cmocka_unit_test(test_cm_converts_what_the_algorithm_reads),
