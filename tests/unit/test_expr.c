@@ -100,6 +100,34 @@ static void test_constant_expression(void **state)
     }
 }
 
+/* src compiled into *e, or the test fails naming src and the compiler's message */
+static void compile_or_fail(const char *src, expr_t *e)
+{
+    char err[200];
+    if (expr_compile(src, strlen(src), e, err, sizeof err) != 0) {
+        fail_msg("%s: %s", src, err);
+    }
+}
+
+typedef struct {
+    const char *src;
+    double want;
+} value_case_t;
+
+/* each case's value at t = 0.5, i = 3, n = 10, within 1e-15 relative (absolute
+ * below 1) */
+static void assert_values(const value_case_t *cases, size_t count)
+{
+    for (size_t k = 0; k < count; ++k) {
+        expr_t e;
+        compile_or_fail(cases[k].src, &e);
+        const double got = expr_eval(&e, 0.5, 3.0, 10.0);
+        if (fabs(got - cases[k].want) > 1e-15 * fmax(1.0, fabs(cases[k].want))) {
+            fail_msg("%s = %.17g, want %.17g", cases[k].src, got, cases[k].want);
+        }
+    }
+}
+
 /* The documented semantics (README, Expressions), against values worked out by
  * hand rather than by another path of the same evaluator: mod(a,b) = a - b
  * floor(a/b) (the sign of b, unlike C's fmod), ^ right-associative and binding
@@ -107,10 +135,7 @@ static void test_constant_expression(void **state)
 static void test_documented_values(void **state)
 {
     (void)state;
-    static const struct {
-        const char *src;
-        double want;
-    } cases[] = {
+    static const value_case_t cases[] = {
         {"mod(7, 3)", 1.0},        {"mod(-1, 2)", 1.0},     {"mod(5, -3)", -1.0},   {"mod(-5, -3)", -2.0},
         {"mod(2.5, 2)", 0.5},      {"mod(t, 2)", 0.5},      {"mod(4, 2)", 0.0},     {"-2^2", -4.0},
         {"2^3^2", 512.0},          {"(2^3)^2", 64.0},       {"-i^2", -9.0},         {"2*-3", -6.0},
@@ -129,17 +154,7 @@ static void test_documented_values(void **state)
         /* a unary minus in an exponent (right operand of ^) */
         {"2^-1", 0.5},                     {"(t+1)^-1", 0.66666666666666667}, {"2^-t*4", 2.8284271247461901},
     };
-    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
-        expr_t e;
-        char err[200];
-        if (expr_compile(cases[k].src, strlen(cases[k].src), &e, err, sizeof err) != 0) {
-            fail_msg("%s: %s", cases[k].src, err);
-        }
-        const double got = expr_eval(&e, 0.5, 3.0, 10.0);
-        if (fabs(got - cases[k].want) > 1e-15 * fmax(1.0, fabs(cases[k].want))) {
-            fail_msg("%s = %.17g, want %.17g", cases[k].src, got, cases[k].want);
-        }
-    }
+    assert_values(cases, sizeof cases / sizeof cases[0]);
 }
 
 /* The documented limit (README, Scenario files): EXPR_MAX_OPS = 256 operations per expression.
@@ -296,26 +311,10 @@ static void test_pi_exact(void **state)
 static void test_unary_plus(void **state)
 {
     (void)state;
-    static const struct {
-        const char *src;
-        double want;
-    } cases[] = {{"+2", 2.0}, {"-+2", -2.0}, {"2*+3", 6.0}, {"+-+i", -3.0}, {"2^+t", 1.4142135623730951}};
-    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
-        // Fixture
-        expr_t e;
-        char err[200];
-        if (expr_compile(cases[k].src, strlen(cases[k].src), &e, err, sizeof err) != 0) {
-            fail_msg("%s: %s", cases[k].src, err);
-        }
-
-        // Test
-        const double got = expr_eval(&e, 0.5, 3.0, 10.0);
-
-        // Assert
-        if (fabs(got - cases[k].want) > 1e-15 * fmax(1.0, fabs(cases[k].want))) {
-            fail_msg("%s = %.17g, want %.17g", cases[k].src, got, cases[k].want);
-        }
-    }
+    static const value_case_t cases[] = {
+        {"+2", 2.0}, {"-+2", -2.0}, {"2*+3", 6.0}, {"+-+i", -3.0}, {"2^+t", 1.4142135623730951},
+    };
+    assert_values(cases, sizeof cases / sizeof cases[0]);
 }
 
 /* min and max of a NaN operand are NaN, in either place, so that the check of the
@@ -328,10 +327,7 @@ static void test_min_max_keep_nan(void **state)
     for (size_t k = 0; k < sizeof srcs / sizeof srcs[0]; ++k) {
         // Fixture
         expr_t e;
-        char err[200];
-        if (expr_compile(srcs[k], strlen(srcs[k]), &e, err, sizeof err) != 0) {
-            fail_msg("%s: %s", srcs[k], err);
-        }
+        compile_or_fail(srcs[k], &e);
 
         // Test
         const double got = expr_eval(&e, 0.5, 3.0, 10.0);
