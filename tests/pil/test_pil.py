@@ -437,10 +437,17 @@ def sensor_like(step: int) -> bytes:
 
 
 @pytest.mark.parametrize("mode,sensors,named", [
-    ("hello-only", 1, "has not answered the SENSOR given to it"),
-    ("no-read", 3000, "takes no UART0 input"),
+    ("hello-only", 1, ("has not answered the SENSOR given to it",)),
+    ("no-read", 3000, ("takes no UART0 input",)),
+    # QEMU gone just as the bridge writes to UART0 (the write fails with EPIPE before a read
+    # sees the end; the stand-in shuts UART0's reading side and exits 6 a second later): the
+    # bridge names QEMU's end as when a read sees it, not only "writing to QEMU's UART0: Broken
+    # pipe"; its end is named when it comes within the bridge's second of grace (it does, unless
+    # the machine holds the stand-in up), else that QEMU closed UART0
+    ("shut-die", 1, ("exited with code 6", "closed UART0 (Broken pipe); stopping it")),
 ])
 def test_an_image_that_does_not_answer_or_read_is_named_and_stopped(tmp_path, mode, sensors, named):
+    """named: what stderr says, one of them"""
     fake, env, pidfile = stand_in(tmp_path, mode)
     base = free_port_base()
     err = tmp_path / "stderr"
@@ -463,40 +470,8 @@ def test_an_image_that_does_not_answer_or_read_is_named_and_stopped(tmp_path, mo
             rc = proc.wait(timeout=20)
         text = err.read_text()
         assert rc == 1, text
-        assert named in text, text
-        assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
-    finally:
-        tx.close()
-        kill_stand_in(pidfile)
-
-
-def test_a_qemu_that_closed_uart0_when_a_message_is_written_is_named(tmp_path):
-    """QEMU gone just as the bridge writes to UART0 (the write fails with EPIPE before a read sees
-    the end): the bridge names QEMU's end as when a read sees it, not only "writing to QEMU's
-    UART0: Broken pipe". The stand-in shuts UART0's reading side and exits 6 a second later."""
-    fake, env, pidfile = stand_in(tmp_path, "shut-die")
-    base = free_port_base()
-    err = tmp_path / "stderr"
-    with open(err, "w") as f:
-        proc = subprocess.Popen([str(bridge(ARITH[ONE])), "--target", ONE, "--image", str(image(ONE)),
-                                 "--qemu", str(fake), "--silence-timeout", "60", *agent_args(base)],
-                                stderr=f, env=env)
-    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
-    try:
-        with reaped(proc):
-            t0 = time.monotonic()
-            while not pidfile.exists() and time.monotonic() - t0 < 10:
-                time.sleep(0.05)
-            time.sleep(0.3)  # connected, its reading side shut
-            tx.sendto(lc02("DAT_7_SENSOR_0", sensor_like(0), 0), ("239.255.76.67", base + 2))
-            rc = proc.wait(timeout=20)
-        text = err.read_text()
-        assert rc == 1, text
         assert "writing to QEMU's UART0" not in text, text
-        # QEMU's end is named when it comes within the bridge's second of grace (it does, unless
-        # the machine holds the stand-in up), else that QEMU closed UART0
-        assert "exited with code 6" in text or "closed UART0 (Broken pipe); stopping it" in text, text
+        assert any(s in text for s in named), text
         assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
     finally:
         tx.close()
