@@ -638,11 +638,16 @@ static int agent_error_stop(plant_ctx_t *c, const char **status)
                       dat_strerror((dat_err_t)c->agent_status));
 }
 
-/* After the sensors of a step went out: if some agent's data were not finite
- * (not sent, publish_sensor), the run stops naming it, with dat-batch's words
- * for the same case.  Returns 0, or the exit code. */
-static int sensor_data_bad(plant_ctx_t *c, const char **status)
+/* Step k's sensor samples to every agent, sent at once.  If some agent's
+ * data were not finite (not sent, publish_sensor), the run stops naming it,
+ * with dat-batch's words for the same case.  Returns 0, or the exit code. */
+static int publish_sensors(plant_ctx_t *c, const char **status)
 {
+    dtp_set_step(&c->tp, c->pl.step);
+    for (int i = 0; i < g_scn.n; ++i) {
+        publish_sensor(c, i);
+    }
+    dtp_flush(&c->tp);
     if (c->sensor_bad < 0) {
         return 0;
     }
@@ -658,12 +663,7 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
     memset(c->waiting, 0, sizeof(int) * (size_t)g_scn.n);
     memset(c->sensor_attempt, 0, sizeof(int) * (size_t)g_scn.n);
     c->num_cmd = 0;
-    dtp_set_step(&c->tp, c->pl.step);
-    for (int i = 0; i < g_scn.n; ++i) {
-        publish_sensor(c, i);
-    }
-    dtp_flush(&c->tp);
-    if (sensor_data_bad(c, status)) {
+    if (publish_sensors(c, status)) {
         return 3;
     }
     double ts = sil_now(), last_tx = ts;
@@ -778,12 +778,7 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
         c->cmd_tick[i] = 0; /* the agents have joined: each has agent_timeout for its first command */
     }
     plant_measure(&c->pl);
-    dtp_set_step(&c->tp, c->pl.step);
-    for (int i = 0; i < g_scn.n; ++i) {
-        publish_sensor(c, i);
-    }
-    dtp_flush(&c->tp);
-    if (sensor_data_bad(c, status)) {
+    if (publish_sensors(c, status)) {
         return 3;
     }
     for (;;) {
@@ -864,12 +859,7 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
                 return 0;
             }
         }
-        dtp_set_step(&c->tp, c->pl.step);
-        for (int i = 0; i < g_scn.n; ++i) {
-            publish_sensor(c, i);
-        }
-        dtp_flush(&c->tp);
-        if (sensor_data_bad(c, status)) {
+        if (publish_sensors(c, status)) {
             return 3;
         }
         if (progress_period > 0) {
