@@ -52,6 +52,7 @@
 #include "agent_config.h"
 #include "plant.h"
 #include "scenario.h"
+#include "numtext.h"
 #include "sil_util.h"
 #include "transport.h"
 
@@ -1216,12 +1217,12 @@ static int parse_at(const char *s, int *agent, long *step)
 {
     char *end;
     errno = 0;
-    long a = strtol(s, &end, 10);
+    long a = sil_strtol_digits(s, &end);
     if (end == s || *end != '@' || errno || a < 0 || a > INT_MAX) {
         return -1; /* (int)4294967296 would be agent 0; a number below n is checked where n is known */
     }
     const char *k = end + 1;
-    long st = strtol(k, &end, 10);
+    long st = sil_strtol_digits(k, &end);
     if (end == k || *end || errno || st < 0) {
         return -1;
     }
@@ -1236,7 +1237,7 @@ static int parse_at(const char *s, int *agent, long *step)
 static int valid_prio(const char *s)
 {
     char *end;
-    long p = strtol(s, &end, 10);
+    long p = sil_strtol_digits(s, &end);
     return end != s && !*end && p >= 0 && p <= 99;
 }
 

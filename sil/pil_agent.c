@@ -855,7 +855,7 @@ int main(int argc, char **argv)
         case 'a': bad = sil_opt_int(P, "--algorithm", optarg, 1, 2, &alg); break;
         case 'p': bad = sil_opt_int(P, "--p", optarg, 1, DAT_MAX_DIM, &p); break;
         case 'N':
-            nnb = sil_parse_list(optarg, nb, 64);
+            nnb = sil_parse_ids(optarg, nb, 64);
             if (nnb < 1) {
                 fprintf(stderr, "%s: --neighbors '%s': expected agent ids separated by commas\n", P, optarg);
                 bad = 1;

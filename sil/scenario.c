@@ -1,5 +1,6 @@
 /* scenario.c - see scenario.h; the format is documented in README.md. */
 #include "scenario.h"
+#include "numtext.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -90,44 +91,12 @@ static int errf(ctx_t *c, int line, const char *fmt, ...)
     return -1;
 }
 
-/* 1 if v is a decimal number as the expressions write one, with an optional
- * sign: [+-] digits [. digits] or [+-] . digits, then [eE [+-] digits] (no
- * hexadecimal, inf or nan, which strtod also reads). */
-static int is_decimal(const char *v)
-{
-    const char *s = v + (*v == '+' || *v == '-');
-    int digits = 0;
-    while (isdigit((unsigned char)*s)) {
-        s++, digits++;
-    }
-    if (*s == '.') {
-        s++;
-        while (isdigit((unsigned char)*s)) {
-            s++, digits++;
-        }
-    }
-    if (!digits) {
-        return 0;
-    }
-    if (*s == 'e' || *s == 'E') {
-        s++;
-        s += *s == '+' || *s == '-';
-        if (!isdigit((unsigned char)*s)) {
-            return 0;
-        }
-        while (isdigit((unsigned char)*s)) {
-            s++;
-        }
-    }
-    return *s == '\0';
-}
-
 static int parse_double(ctx_t *c, int line, const char *key, const char *v, double *out)
 {
     char *end = NULL;
     errno = 0;
     double d = strtod(v, &end);
-    if (end != v && *end == '\0' && !is_decimal(v)) { /* 0x10, 0x1p-10, inf, nan: strtod's, not ours */
+    if (end != v && *end == '\0' && !sil_is_decimal(v)) { /* 0x10, 0x1p-10, inf, nan: strtod's, not ours */
         return errf(c, line, "%s: '%s' is not a decimal number", key, v);
     }
     if (end != v && *end == '\0' && errno == ERANGE) { /* a number, but not one a double holds */
@@ -142,23 +111,11 @@ static int parse_double(ctx_t *c, int line, const char *key, const char *v, doub
     return 0;
 }
 
-/* strtol for the integers of a scenario: an optional '-' and decimal digits,
- * nothing before them (strtol alone also reads a '+' and leading blanks: "+3",
- * " 3", and the "0-+1" of an edge). Not a number: *end = s, 0. */
-static long read_integer(const char *s, char **end)
-{
-    if (!isdigit((unsigned char)s[*s == '-'])) {
-        *end = (char *)s;
-        return 0;
-    }
-    return strtol(s, end, 10);
-}
-
 static int parse_int(ctx_t *c, int line, const char *key, const char *v, long lo, long hi, int *out)
 {
     char *end = NULL;
     errno = 0;
-    long x = read_integer(v, &end);
+    long x = sil_strtol_digits(v, &end);
     if (end == v || *end != '\0' || errno == ERANGE) {
         return errf(c, line, "%s: bad integer '%s'", key, v);
     }
@@ -262,7 +219,7 @@ static int parse_edges(ctx_t *c, scenario_t *scn, int line, const char *v)
         }
         char *end;
         errno = 0;
-        long a = read_integer(s, &end);
+        long a = sil_strtol_digits(s, &end);
         const int a_range = errno;
         const char *dash = skip_blanks(end); /* "0 - 1" as "0-1" */
         if (end == s || *dash != '-') {
@@ -283,7 +240,7 @@ static int parse_edges(ctx_t *c, scenario_t *scn, int line, const char *v)
         const char *b_start = skip_blanks(dash + 1);
         const char *tok_end = word_end(b_start);
         errno = 0;
-        long b = read_integer(b_start, &end);
+        long b = sil_strtol_digits(b_start, &end);
         if (a_range || end == b_start || errno || (*end && *end != ' ' && *end != '\t' && *end != ',')) {
             return bad_entry(c, line, what, s, tok_end);
         }
@@ -308,7 +265,7 @@ static int parse_neighbor_list(ctx_t *c, int line, const char *key, const char *
     const char *dot = key + strlen("neighbors");
     char *end;
     errno = 0;
-    long i = *dot == '.' ? read_integer(dot + 1, &end) : 0;
+    long i = *dot == '.' ? sil_strtol_digits(dot + 1, &end) : 0;
     if (*dot != '.' || end == dot + 1 || *end || errno || i < 0 || i >= SCN_MAX_AGENTS) {
         return errf(c, line, "%s: expected neighbors.<agent id> = <ids>", key);
     }
@@ -326,7 +283,7 @@ static int parse_neighbor_list(ctx_t *c, int line, const char *key, const char *
         if (!*s) {
             break;
         }
-        long j = read_integer(s, &end);
+        long j = sil_strtol_digits(s, &end);
         if (end == s || (*end && *end != ' ' && *end != '\t' && *end != ',')) {
             char what[SCN_ERR_LEN];
             snprintf(what, sizeof what, "%s: bad agent id ", key);

@@ -1,7 +1,7 @@
 /* sil_util.c - see sil_util.h */
 #include "sil_util.h"
+#include "numtext.h"
 
-#include <ctype.h>
 #include <errno.h>
 #include <getopt.h>
 #include <fcntl.h>
@@ -132,9 +132,7 @@ void sil_json_double(FILE *f, double v)
 /* the whole of text is one number (no overflow): 0, else -1 */
 static int whole_double(const char *text, double *v)
 {
-    /* decimal only, as the scenario files: strtod also reads 0x10 (16), inf, nan
-     * and leading blanks */
-    if (text[strspn(text, "0123456789+-.eE")] != '\0') {
+    if (!sil_is_decimal(text)) { /* as the scenario files (numtext.h) */
         return -1;
     }
     char *end;
@@ -158,10 +156,8 @@ int sil_opt_long(const char *prog, const char *opt, const char *text, long lo, l
 {
     char *end;
     errno = 0;
-    /* digits, with a '-' only: strtol also takes leading blanks and a '+' */
-    const int shape = isdigit((unsigned char)text[text[0] == '-']);
-    const long v = strtol(text, &end, 10);
-    if (!shape || end == text || *end != '\0' || errno != 0 || v < lo || v > hi) {
+    const long v = sil_strtol_digits(text, &end);
+    if (end == text || *end != '\0' || errno != 0 || v < lo || v > hi) {
         fprintf(stderr, "%s: %s '%s': expected an integer in %ld..%ld\n", prog, opt, text, lo, hi);
         return -1;
     }
@@ -374,8 +370,9 @@ int sil_parse_list(const char *s, double *out, int max)
     while (*s) {
         char *end;
         errno = 0;
+        const size_t span = sil_decimal_span(s); /* decimal only, as the options' numbers */
         double v = strtod(s, &end);
-        if (end == s || errno || n >= max) {
+        if (span == 0 || end != s + span || errno || n >= max) {
             return -1;
         }
         out[n++] = v;
@@ -383,6 +380,20 @@ int sil_parse_list(const char *s, double *out, int max)
         if (*s == ',') {
             s++;
         } else if (*s) {
+            return -1;
+        }
+    }
+    return n;
+}
+
+int sil_parse_ids(const char *s, double *out, int max)
+{
+    if (s[strspn(s, "0123456789,")] != '\0') { /* an id as --id takes it: digits */
+        return -1;
+    }
+    const int n = sil_parse_list(s, out, max);
+    for (int j = 0; j < n; ++j) {
+        if (out[j] > 65535.0) { /* 1e10 or 4294967297 would not fit an int32_t */
             return -1;
         }
     }

@@ -38,10 +38,14 @@ void sil_json_double(FILE *f, double v);
  * goes to stderr and the result is -1 (*out untouched); 0 on success. */
 int sil_opt_double(const char *prog, const char *opt, const char *text, double lo, double hi, double *out);
 
-/* A comma-separated list of numbers ("1,9", "0,0,0"; no spaces) into out[0..max-1]:
+/* A comma-separated list of decimal numbers ("1,9", "0,0,0"; no spaces, no 0x, inf or nan) into out[0..max-1]:
  * their count, or -1 for an empty entry, a non-number, an out-of-range value or
  * more than max of them. */
 int sil_parse_list(const char *s, double *out, int max);
+
+/* A comma-separated list of agent ids ("0,2"): digits only, each in 0..65535, as
+ * --id takes one; their count, or -1 as sil_parse_list. */
+int sil_parse_ids(const char *s, double *out, int max);
 
 /* The state letter of process pid from /proc/pid/stat ('R', 'S', 'D', 'T',
  * 'Z', ...), or '?' if it cannot be read. */

@@ -1,5 +1,6 @@
 /* transport.c - see transport.h and docs/transport.md */
 #include "transport.h"
+#include "numtext.h"
 
 #include <arpa/inet.h>
 #include <ctype.h>
@@ -440,7 +441,7 @@ int dtp_url_port(const char *url, char *err, size_t errlen)
         return -1;
     }
     char *end;
-    long p = strtol(url + pl, &end, 10);
+    long p = sil_strtol_digits(url + pl, &end);
     if (end == url + pl || (*end && *end != '?') || p < 1 || p > 65535) {
         snprintf(err, errlen, "'%s': bad port", url);
         return -1;
@@ -562,7 +563,7 @@ int dtp_url_ttl(const char *url)
         q++;
         if (strncmp(q, "ttl=", 4) == 0) {
             char *end;
-            long v = strtol(q + 4, &end, 10);
+            long v = sil_strtol_digits(q + 4, &end);
             if (seen++ || end == q + 4 || (*end && *end != '&') || v < 0 || v > 255) {
                 return -1;
             }
@@ -737,14 +738,12 @@ int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
             snprintf(err, errlen, "fault '%s=%s': unknown (drop=P, dup=P, reorder=P, delay=P:STEPS, seed=N)", key, val);
             return -1;
         }
-        /* a decimal number, as in the scenario files (1e-3 too): strtod also takes
-         * 0x0.1, inf, nan, a sign and leading blanks */
-        const size_t shape = strspn(val, "0123456789.eE+-");
+        /* a decimal number without a sign, as in the scenario files (1e-3 too,
+         * numtext.h): strtod also takes 0x0.1, inf, nan and leading blanks */
+        const size_t shape = val[0] == '+' || val[0] == '-' ? 0 : sil_decimal_span(val);
         double v = strtod(val, &end);
-        if (!isdigit((unsigned char)val[0]) && val[0] != '.') {
-            end = (char *)val; /* not a probability: refused below */
-        } else if (end > val + shape) {
-            end = (char *)val + shape; /* stop where the decimal digits stop: refused below */
+        if (end > val + shape) {
+            end = (char *)val + shape; /* stop where the decimal number stops: refused below */
         }
         /* drop and delay with P = 1 hit every message: no step could ever complete */
         const int every_ok = prob == &f->dup || prob == &f->reorder;
@@ -762,7 +761,7 @@ int dtp_parse_faults(const char *spec, dtp_fault_t *f, char *err, size_t errlen)
         char *e2 = end;
         if (p_ok && *end == ':') {
             errno = 0;
-            d = strtol(end + 1, &e2, 10);
+            d = sil_strtol_digits(end + 1, &e2);
         }
         if (!p_ok || *end != ':' || e2 == end + 1 || *e2 || errno || d < 1 || d > 1000) {
             snprintf(err, errlen, "fault delay '%s': expected P:STEPS with P in [0, 1) and STEPS in 1..1000 (at P = 1 "

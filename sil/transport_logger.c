@@ -63,6 +63,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "numtext.h"
 #include "sil_util.h"
 
 static volatile sig_atomic_t g_stop;
@@ -218,7 +219,7 @@ static int udpm_parse(const char *url, struct in_addr *group, int *port, int *rc
     if (colon) {
         *colon = 0;
         char *e;
-        long p = strtol(colon + 1, &e, 10);
+        long p = sil_strtol_digits(colon + 1, &e);
         if (e == colon + 1 || *e || p <= 0 || p > 65535) {
             return -2;
         }

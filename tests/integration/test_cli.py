@@ -133,10 +133,22 @@ def test_agent_id_beyond_n_is_named():
     assert res.returncode == 2 and res.stderr.startswith("dat-agent: --id I in 0..3 (n = 4) is required\n"), res.stderr
 
 
-def test_agent_neighbors_must_be_ids():
-    res = run(agent_argv(neighbors="0.5,2"))
+# ids are digits, as --id takes one, and upsilon0 decimal numbers, as in the other options
+# and the scenario files: strtod read a '+', leading blanks, 0x0, inf and 1e0 in these lists
+@pytest.mark.parametrize("value", ["0.5,2", "+0,2", "0, 2", "0x0,2", "0,2e", "1e0,2", "0,99999"])
+def test_agent_neighbors_must_be_ids(value):
+    res = run(agent_argv(neighbors=value))
     assert res.returncode == 2
-    assert res.stderr == "dat-agent: --neighbors '0.5,2': expected agent ids separated by commas\n"
+    assert res.stderr == f"dat-agent: --neighbors '{value}': expected agent ids separated by commas\n"
+
+
+@pytest.mark.parametrize("value", ["0,x", "0x1,0", "inf,0", "0, 1", "1,,0"])
+def test_agent_upsilon0_must_be_decimal_numbers(value):
+    res = run(agent_argv(upsilon0=value))
+    assert res.returncode == 2
+    assert res.stderr == f"dat-agent: bad --upsilon0 '{value}'\n"
+    res = run(agent_argv(upsilon0="-0.5,1e-3,.25") + ["--check-only"])  # the shapes it takes
+    assert res.returncode == 0, res.stderr
 
 
 def test_agent_ttl_above_zero_needs_multi_host():

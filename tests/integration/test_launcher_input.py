@@ -117,6 +117,20 @@ def test_a_refused_out_leaves_no_directory_it_made(tmp_path):
     ("dat-sil", ["--out", "{o}", "--faults", "drop=0x0.1"], "dat-sil: --faults: fault drop='0x0.1': expected a "
                                                             "probability in [0, 1)"),
     ("dat-sil", ["--out", "{o}", "--faults", "delay=inf:5"], "dat-sil: --faults: fault delay 'inf:5': expected P:STEPS"),
+    # the same rule for the rest of dat-sil's numbers (strtol took a '+' and leading blanks)
+    ("dat-sil", ["--out", "{o}", "--faults", "delay=0.1:+3"], "dat-sil: --faults: fault delay '0.1:+3': expected "
+                                                              "P:STEPS"),
+    ("dat-sil", ["--out", "{o}", "--faults", "delay=0.1: 3"], "dat-sil: --faults: fault delay '0.1: 3': expected "
+                                                              "P:STEPS"),
+    ("dat-sil", ["--out", "{o}", "--faults", "drop=+0.1"], "dat-sil: --faults: fault drop='+0.1': expected a "
+                                                           "probability in [0, 1)"),
+    ("dat-sil", ["--out", "{o}", "--kill-agent", "+1@5"], "dat-sil: --kill-agent '+1@5': expected AGENT@STEP"),
+    ("dat-sil", ["--out", "{o}", "--restart-agent", "1@ 5"], "dat-sil: --restart-agent '1@ 5': expected AGENT@STEP"),
+    ("dat-sil", ["--out", "{o}", "--realtime", "--rt-priority", "+5"], "dat-sil: --rt-priority needs --realtime and "
+                                                                       "a priority in 0..99"),
+    ("dat-sil", ["--out", "{o}", "--url", "udpm://239.255.76.67:+7667"], "dat-sil: --url "
+                                                                         "'udpm://239.255.76.67:+7667': bad port"),
+    ("dat-sil", ["--out", "{o}", "--url", "udpm://239.255.76.67:7667?ttl=+0"], "dat-sil: --url bad ttl"),
 ])
 def test_options_given_twice_empty_or_unusable_are_refused(tmp_path, prog, args, message):
     """The later of two --kill-agent (--restart-agent, --faults) silently won, an empty --faults entry

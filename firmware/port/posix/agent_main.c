@@ -730,14 +730,7 @@ int main(int argc, char **argv)
         case 'a': bad = sil_opt_int("dat-agent", "--algorithm", optarg, 1, 2, &alg); break;
         case 'p': bad = sil_opt_int("dat-agent", "--p", optarg, 1, DAT_MAX_DIM, &p); break;
         case 'N':
-            nnb = sil_parse_list(optarg, nb, 64);
-            for (int j = 0; j < nnb; ++j) {
-                /* an id as --id takes it, 0..65535, before the conversion
-                 * (NaN, 1e10 or 4294967297 would not fit an int32_t) */
-                if (!(nb[j] >= 0.0 && nb[j] <= 65535.0) || nb[j] != (double)(int32_t)nb[j]) {
-                    nnb = -1;
-                }
-            }
+            nnb = sil_parse_ids(optarg, nb, 64);
             if (nnb < 1) {
                 fprintf(stderr, "dat-agent: --neighbors '%s': expected agent ids separated by commas\n", optarg);
                 bad = 1;
