@@ -103,6 +103,22 @@ static void step_ok(dat_agent_t *a, const dat_sensors_t *s, const dat_neighbor_w
 
 static double ups(const dat_agent_t *a, unsigned k) { return D(a->upsilon[k]); }
 
+/* The fixture of the tests of one agent: agent a of the test's config c
+ * (default_cfg and what the test changes in it), sensors s all 0, the
+ * neighbours' w nw all 0; the test then sets the inputs it is about. */
+typedef struct {
+    dat_agent_t a;
+    dat_sensors_t s;
+    dat_neighbor_w_t nw;
+} one_agent_t;
+
+static void one_agent(one_agent_t *f, const dat_config_t *c)
+{
+    init_agent(&f->a, c);
+    sensors_zero(&f->s);
+    nw_fill(&f->nw, 0.0);
+}
+
 /* ======================================================= Algorithm 1 terms */
 
 /* (vel-free-fil) and the -alpha y term of (vel-free-control), the +y term of
@@ -113,24 +129,21 @@ static void test_alg1_term_relpos(void **state)
     (void)state;
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.rel_pos[0][0] = RP(0.5);
-    s.rel_pos[1][0] = RP(0.25); /* y = 0.75 */
-    dat_neighbor_w_t nw;
-    nw_fill(&nw, -1.5); /* = w_i = 0 - 2*0.75 */
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.rel_pos[0][0] = RP(0.5);
+    f.s.rel_pos[1][0] = RP(0.25); /* y = 0.75 */
+    nw_fill(&f.nw, -1.5); /* = w_i = 0 - 2*0.75 */
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, &nw, u, w);
+    step_ok(&f.a, &f.s, &f.nw, u, w);
 
     // Assert
     assert_near(w[0], -1.5, TOL_ABS);           /* w = ups - alpha y = 0 - 2*0.75 */
     assert_near(u[0], -1.5, TOL_ABS);           /* u = -alpha y = -1.5 */
-    assert_near(ups(&a, 0), 0.09375, TOL_ABS);  /* ups = 0 + 0.125 * y(0.75) */
-    assert_int_equal(a.step, 1);
+    assert_near(ups(&f.a, 0), 0.09375, TOL_ABS); /* ups = 0 + 0.125 * y(0.75) */
+    assert_int_equal(f.a.step, 1);
 }
 
 /* beta sum(w_i - w_j), alone: differences +0.5 and -1.5, so the sgn sum is
@@ -141,23 +154,19 @@ static void test_alg1_term_beta(void **state)
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
     c.upsilon0[0] = R(1.0); /* w_i = 1 (no rel_pos) */
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    dat_neighbor_w_t nw;
-    nw_fill(&nw, 0.0);
-    nw[0][0] = R(0.5); /* w_i - w_0 = +0.5 */
-    nw[1][0] = R(2.5); /* w_i - w_1 = -1.5 */
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.nw[0][0] = R(0.5); /* w_i - w_0 = +0.5 */
+    f.nw[1][0] = R(2.5); /* w_i - w_1 = -1.5 */
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, &nw, u, w);
+    step_ok(&f.a, &f.s, &f.nw, u, w);
 
     // Assert
     assert_near(w[0], 1.0, TOL_ABS);
     assert_near(u[0], -3.0, TOL_ABS);          /* beta * (-1.0) */
-    assert_near(ups(&a, 0), 1.375, TOL_ABS);   /* 1 + 0.125 * (+3.0) */
+    assert_near(ups(&f.a, 0), 1.375, TOL_ABS); /* 1 + 0.125 * (+3.0) */
 }
 
 /* gamma sum sgn(w_i - w_j), alone: differences +0.5, +0.25, -0.75 sum to 0
@@ -168,23 +177,19 @@ static void test_alg1_term_gamma(void **state)
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 3);
     c.upsilon0[0] = R(1.0);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    dat_neighbor_w_t nw;
-    nw_fill(&nw, 0.0);
-    nw[0][0] = R(0.5);
-    nw[1][0] = R(0.75);
-    nw[2][0] = R(1.75);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.nw[0][0] = R(0.5);
+    f.nw[1][0] = R(0.75);
+    f.nw[2][0] = R(1.75);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, &nw, u, w);
+    step_ok(&f.a, &f.s, &f.nw, u, w);
 
     // Assert
     assert_near(u[0], 0.5, TOL_ABS);            /* gamma * (+1 +1 -1) */
-    assert_near(ups(&a, 0), 0.9375, TOL_ABS);   /* 1 + 0.125 * (-0.5) */
+    assert_near(ups(&f.a, 0), 0.9375, TOL_ABS); /* 1 + 0.125 * (-0.5) */
 }
 
 /* +a^r in (vel-free-control), -a^r in (vel-free-fil-in), alone. */
@@ -193,21 +198,18 @@ static void test_alg1_term_ar(void **state)
     (void)state;
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.ar[0] = R(0.75);
-    dat_neighbor_w_t nw;
-    nw_fill(&nw, 0.0); /* = w_i */
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.ar[0] = R(0.75);
+    /* f.nw: 0 (one_agent) = w_i */
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, &nw, u, w);
+    step_ok(&f.a, &f.s, &f.nw, u, w);
 
     // Assert
     assert_near(u[0], 0.75, TOL_ABS);
-    assert_near(ups(&a, 0), -0.09375, TOL_ABS); /* 0 + 0.125 * (-0.75) */
+    assert_near(ups(&f.a, 0), -0.09375, TOL_ABS); /* 0 + 0.125 * (-0.75) */
 }
 
 /* All terms at once, p = 2, two neighbours.
@@ -229,38 +231,34 @@ static void test_alg1_combined(void **state)
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
     c.upsilon0[0] = R(1.0);
     c.upsilon0[1] = R(-0.5);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.rel_pos[0][0] = RP(0.5);
-    s.rel_pos[1][0] = RP(-0.25);
-    s.rel_pos[0][1] = RP(-1.0);
-    s.rel_pos[1][1] = RP(0.5);
-    s.ar[0] = R(0.5);
-    s.ar[1] = R(-0.25);
-    dat_neighbor_w_t nw;
-    nw_fill(&nw, 0.0);
-    nw[0][0] = R(0.25);
-    nw[1][0] = R(-0.5);
-    nw[0][1] = R(0.5);
-    nw[1][1] = R(1.5);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.rel_pos[0][0] = RP(0.5);
+    f.s.rel_pos[1][0] = RP(-0.25);
+    f.s.rel_pos[0][1] = RP(-1.0);
+    f.s.rel_pos[1][1] = RP(0.5);
+    f.s.ar[0] = R(0.5);
+    f.s.ar[1] = R(-0.25);
+    f.nw[0][0] = R(0.25);
+    f.nw[1][0] = R(-0.5);
+    f.nw[0][1] = R(0.5);
+    f.nw[1][1] = R(1.5);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, &nw, u, w);
+    step_ok(&f.a, &f.s, &f.nw, u, w);
 
     // Assert
     assert_near(w[0], 0.5, TOL_ABS);
     assert_near(w[1], 0.5, TOL_ABS);
     assert_near(u[0], 4.75, TOL_ABS);
     assert_near(u[1], -2.75, TOL_ABS);
-    assert_near(ups(&a, 0), 0.375, TOL_ABS);
-    assert_near(ups(&a, 1), -0.09375, TOL_ABS);
+    assert_near(ups(&f.a, 0), 0.375, TOL_ABS);
+    assert_near(ups(&f.a, 1), -0.09375, TOL_ABS);
     assert_exact(u[2], 0.0);
     assert_exact(w[2], 0.0);
-    assert_exact(ups(&a, 2), 0.0);
-    assert_int_equal(a.step, 1);
+    assert_exact(ups(&f.a, 2), 0.0);
+    assert_int_equal(f.a.step, 1);
 }
 
 /* alpha y from relative positions finer than dat_real_t's LSB: the fixed
@@ -276,19 +274,18 @@ static void test_alg1_fine_relative_positions(void **state)
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
     c.alpha = R(20.0);
     c.upsilon0[0] = R(1.0);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.rel_pos[0][0] = RP(1.1e-5);
-    s.rel_pos[1][0] = RP(1.1e-5);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.rel_pos[0][0] = RP(1.1e-5);
+    f.s.rel_pos[1][0] = RP(1.1e-5);
     dat_real_t w[DAT_MAX_DIM];
 
     // Test
-    assert_int_equal(dat_filter_output(&a, &s, w), DAT_OK);
+    assert_int_equal(dat_filter_output(&f.a, &f.s, w), DAT_OK);
 
     // Assert
-    const double exact = 1.0 - 20.0 * (dat_relpos_to_double(s.rel_pos[0][0]) + dat_relpos_to_double(s.rel_pos[1][0]));
+    const double exact =
+        1.0 - 20.0 * (dat_relpos_to_double(f.s.rel_pos[0][0]) + dat_relpos_to_double(f.s.rel_pos[1][0]));
 #if defined(DAT_ARITH_FIXED)
     assert_near(dat_to_double(w[0]), exact, 2 * 0.5 * UNIT_LSB); /* one rounding per edge */
 #else
@@ -308,24 +305,21 @@ static void test_alg1_relative_position_sum_saturates(void **state)
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
     c.alpha = R(20.0);
     c.dt = R(0.125);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.rel_pos[0][0] = RP(1500.0);
-    s.rel_pos[1][0] = RP(1500.0);
-    dat_neighbor_w_t nw;
-    nw_fill(&nw, -60000.0); /* = w: no dw, no sgn */
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.rel_pos[0][0] = RP(1500.0);
+    f.s.rel_pos[1][0] = RP(1500.0);
+    nw_fill(&f.nw, -60000.0); /* = w: no dw, no sgn */
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, &nw, u, w);
+    step_ok(&f.a, &f.s, &f.nw, u, w);
 
     // Assert
     assert_exact(w[0], -60000.0);
     assert_exact(u[0], -60000.0);
-    assert_int_equal(a.saturations, 1);
-    assert_near(ups(&a, 0), 0.125 * ((double)DAT_FIXED_MAX * DAT_FIXED_RELPOS_LSB), TOL_ABS);
+    assert_int_equal(f.a.saturations, 1);
+    assert_near(ups(&f.a, 0), 0.125 * ((double)DAT_FIXED_MAX * DAT_FIXED_RELPOS_LSB), TOL_ABS);
 }
 #endif
 
@@ -338,20 +332,18 @@ static void test_alg2_term_kappa_pos_error(void **state)
     (void)state;
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 2);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.pos[0] = R(0.5);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.pos[0] = R(0.5);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, NULL, u, w);
+    step_ok(&f.a, &f.s, NULL, u, w);
 
     // Assert
     assert_near(w[0], 0.0, TOL_ABS);
     assert_near(u[0], -0.75, TOL_ABS);       /* -1.5 * 0.5 */
-    assert_near(ups(&a, 0), 0.0, TOL_ABS);   /* the position error does not enter the filter */
+    assert_near(ups(&f.a, 0), 0.0, TOL_ABS); /* the position error does not enter the filter */
 }
 
 /* -kappa r of (ini-free-fil-in), alone: x = r = 0.5, so x - r = 0. */
@@ -360,20 +352,18 @@ static void test_alg2_term_kappa_r_filter(void **state)
     (void)state;
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 2);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.pos[0] = R(0.5);
-    s.r[0] = R(0.5);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.pos[0] = R(0.5);
+    f.s.r[0] = R(0.5);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, NULL, u, w);
+    step_ok(&f.a, &f.s, NULL, u, w);
 
     // Assert
     assert_near(u[0], 0.0, TOL_ABS);
-    assert_near(ups(&a, 0), -0.09375, TOL_ABS); /* 0.125 * (-1.5 * 0.5) */
+    assert_near(ups(&f.a, 0), -0.09375, TOL_ABS); /* 0.125 * (-1.5 * 0.5) */
 }
 
 /* -kappa (v - v^r) of (ini-free-control), alone: v = 0.5, v^r = 0. */
@@ -382,19 +372,17 @@ static void test_alg2_term_kappa_vel_error(void **state)
     (void)state;
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 2);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.vel[0] = R(0.5);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.vel[0] = R(0.5);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, NULL, u, w);
+    step_ok(&f.a, &f.s, NULL, u, w);
 
     // Assert
     assert_near(u[0], -0.75, TOL_ABS);
-    assert_near(ups(&a, 0), 0.0, TOL_ABS);
+    assert_near(ups(&f.a, 0), 0.0, TOL_ABS);
 }
 
 /* -kappa v^r of (ini-free-fil-in), alone: v = v^r = 0.25. */
@@ -403,20 +391,18 @@ static void test_alg2_term_kappa_vr_filter(void **state)
     (void)state;
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 2);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.vel[0] = R(0.25);
-    s.vr[0] = R(0.25);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.vel[0] = R(0.25);
+    f.s.vr[0] = R(0.25);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, NULL, u, w);
+    step_ok(&f.a, &f.s, NULL, u, w);
 
     // Assert
     assert_near(u[0], 0.0, TOL_ABS);
-    assert_near(ups(&a, 0), -0.046875, TOL_ABS); /* 0.125 * (-1.5 * 0.25) */
+    assert_near(ups(&f.a, 0), -0.046875, TOL_ABS); /* 0.125 * (-1.5 * 0.25) */
 }
 
 /* -alpha y of (ini-free-control) and +y of (ini-free-fil-in): rel_pos with
@@ -427,21 +413,19 @@ static void test_alg2_term_relpos(void **state)
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 2);
     c.upsilon0[0] = R(1.5); /* = alpha * 0.75 */
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.rel_pos[0][0] = RP(0.5);
-    s.rel_pos[1][0] = RP(0.25);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.rel_pos[0][0] = RP(0.5);
+    f.s.rel_pos[1][0] = RP(0.25);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, NULL, u, w);
+    step_ok(&f.a, &f.s, NULL, u, w);
 
     // Assert
     assert_near(w[0], 0.0, TOL_ABS);            /* (ini-free-fil): 1.5 - 2*0.75 */
     assert_near(u[0], -1.5, TOL_ABS);           /* -alpha y */
-    assert_near(ups(&a, 0), 1.59375, TOL_ABS);  /* 1.5 + 0.125 * 0.75 */
+    assert_near(ups(&f.a, 0), 1.59375, TOL_ABS); /* 1.5 + 0.125 * 0.75 */
 }
 
 /* +beta w (control) and -beta w (filter): two agents that differ only in beta
@@ -510,19 +494,17 @@ static void test_alg2_term_ar(void **state)
     (void)state;
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 2);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.ar[0] = R(0.75);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.ar[0] = R(0.75);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, NULL, u, w);
+    step_ok(&f.a, &f.s, NULL, u, w);
 
     // Assert
     assert_near(u[0], 0.75, TOL_ABS);
-    assert_near(ups(&a, 0), -0.09375, TOL_ABS);
+    assert_near(ups(&f.a, 0), -0.09375, TOL_ABS);
 }
 
 /* All terms at once, p = 1, three neighbours.
@@ -539,30 +521,28 @@ static void test_alg2_combined(void **state)
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 3);
     c.upsilon0[0] = R(1.0);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.rel_pos[0][0] = RP(0.25);
-    s.rel_pos[1][0] = RP(-0.5);
-    s.rel_pos[2][0] = RP(0.5);
-    s.pos[0] = R(2.0);
-    s.r[0] = R(1.5);
-    s.vel[0] = R(-0.5);
-    s.vr[0] = R(0.5);
-    s.ar[0] = R(0.25);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.rel_pos[0][0] = RP(0.25);
+    f.s.rel_pos[1][0] = RP(-0.5);
+    f.s.rel_pos[2][0] = RP(0.5);
+    f.s.pos[0] = R(2.0);
+    f.s.r[0] = R(1.5);
+    f.s.vel[0] = R(-0.5);
+    f.s.vr[0] = R(0.5);
+    f.s.ar[0] = R(0.25);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, NULL, u, w);
+    step_ok(&f.a, &f.s, NULL, u, w);
 
     // Assert
     assert_near(w[0], 0.5, TOL_ABS);
     assert_near(u[0], 2.5, TOL_ABS);
-    assert_near(ups(&a, 0), 0.375, TOL_ABS);
+    assert_near(ups(&f.a, 0), 0.375, TOL_ABS);
     assert_exact(u[1], 0.0);
     assert_exact(u[2], 0.0);
-    assert_int_equal(a.step, 1);
+    assert_int_equal(f.a.step, 1);
 }
 
 /* Algorithm 2 ignores neighbor_w entirely (it may be NULL, and garbage in it
@@ -637,20 +617,18 @@ static void test_sgn_zero_w_alg2(void **state)
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 1);
     c.upsilon0[0] = R(1.0);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.rel_pos[0][0] = RP(0.5);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.rel_pos[0][0] = RP(0.5);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, NULL, u, w);
+    step_ok(&f.a, &f.s, NULL, u, w);
 
     // Assert
     assert_exact(w[0], 0.0);
     assert_exact(u[0], -1.0);
-    assert_exact(ups(&a, 0), 1.0625);
+    assert_exact(ups(&f.a, 0), 1.0625);
 }
 
 /* dat_sgn itself: 0 at 0, exactly +-1 at the smallest magnitudes the
@@ -740,19 +718,17 @@ static void test_boundary_layer_alg2(void **state)
         dat_config_t c = default_cfg(DAT_ALG2_INI_FREE, 1, 1);
         c.boundary_eps = R(0.5);
         c.upsilon0[0] = R(wv[i]);
-        dat_agent_t a;
-        init_agent(&a, &c);
-        dat_sensors_t s;
-        sensors_zero(&s);
+        one_agent_t f;
+        one_agent(&f, &c);
         double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
         // Test
-        step_ok(&a, &s, NULL, u, w);
+        step_ok(&f.a, &f.s, NULL, u, w);
 
         // Assert
         assert_near(w[0], wv[i], TOL_ABS);
         assert_near(u[0], uexp[i], TOL_ABS);
-        assert_near(ups(&a, 0), wv[i] - DT * uexp[i], TOL_ABS); /* ups_dot = -u here */
+        assert_near(ups(&f.a, 0), wv[i] - DT * uexp[i], TOL_ABS); /* ups_dot = -u here */
     }
 }
 
@@ -801,22 +777,18 @@ static void test_boundary_layer_alg1_per_edge(void **state)
     // Fixture: beta 3, gamma 0.5, dt 0.125 (default_cfg), eps 0.5
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 2);
     c.boundary_eps = R(0.5);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    dat_neighbor_w_t nw;
-    nw_fill(&nw, 0.0);
-    nw[0][0] = R(0.125);
-    nw[1][0] = R(0.125);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.nw[0][0] = R(0.125);
+    f.nw[1][0] = R(0.125);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, &nw, u, w);
+    step_ok(&f.a, &f.s, &f.nw, u, w);
 
     // Assert: u = beta (-0.25) + gamma (-0.25 - 0.25) = -1; ups = dt (0.75 + 0.25) = 0.125
     assert_near(u[0], -1.0, TOL_ABS);
-    assert_near(ups(&a, 0), 0.125, TOL_ABS);
+    assert_near(ups(&f.a, 0), 0.125, TOL_ABS);
 }
 
 /* The boundary-layer path of Algorithm 1 reads w_j(k) of its own component k
@@ -840,30 +812,26 @@ static void test_boundary_layer_alg1_components(void **state)
     c.upsilon0[0] = R(0.0);
     c.upsilon0[1] = R(0.5);
     c.upsilon0[2] = R(-0.25);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    dat_neighbor_w_t nw;
-    nw_fill(&nw, 0.0);
-    nw[0][0] = R(0.125);
-    nw[1][0] = R(-1.0);
-    nw[0][1] = R(0.5);
-    nw[1][1] = R(0.25);
-    nw[0][2] = R(1.75);
-    nw[1][2] = R(-0.5);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.nw[0][0] = R(0.125);
+    f.nw[1][0] = R(-1.0);
+    f.nw[0][1] = R(0.5);
+    f.nw[1][1] = R(0.25);
+    f.nw[0][2] = R(1.75);
+    f.nw[1][2] = R(-0.5);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
 
     // Test
-    step_ok(&a, &s, &nw, u, w);
+    step_ok(&f.a, &f.s, &f.nw, u, w);
 
     // Assert: dyadic values, TOL_ABS (unit_arith.h)
     assert_near(u[0], 3.0, TOL_ABS);
     assert_near(u[1], 1.0, TOL_ABS);
     assert_near(u[2], -5.5, TOL_ABS);
-    assert_near(ups(&a, 0), -0.375, TOL_ABS);
-    assert_near(ups(&a, 1), 0.375, TOL_ABS);
-    assert_near(ups(&a, 2), 0.4375, TOL_ABS);
+    assert_near(ups(&f.a, 0), -0.375, TOL_ABS);
+    assert_near(ups(&f.a, 1), 0.375, TOL_ABS);
+    assert_near(ups(&f.a, 2), 0.4375, TOL_ABS);
 }
 
 /* A positive but subnormal boundary_eps has no finite 1/eps in float/double:
@@ -1505,22 +1473,19 @@ static void nonfinite_case(dat_algorithm_t alg, unsigned field, unsigned j, unsi
     dat_config_t c = default_cfg(alg, 2, 2);
     c.upsilon0[0] = R(0.5);
     c.upsilon0[1] = R(-0.25);
-    dat_agent_t a, fresh;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    s.rel_pos[0][0] = RP(0.25);
-    s.rel_pos[1][1] = RP(-0.5);
-    s.ar[0] = R(0.125);
-    s.pos[1] = R(1.0);
-    dat_neighbor_w_t nw;
-    nw_fill(&nw, 0.25);
+    one_agent_t f;
+    one_agent(&f, &c);
+    f.s.rel_pos[0][0] = RP(0.25);
+    f.s.rel_pos[1][1] = RP(-0.5);
+    f.s.ar[0] = R(0.125);
+    f.s.pos[1] = R(1.0);
+    nw_fill(&f.nw, 0.25);
     double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
-    step_ok(&a, &s, &nw, u, w);
-    fresh = a;
-    dat_sensors_t bad = s;
+    step_ok(&f.a, &f.s, &f.nw, u, w);
+    dat_agent_t fresh = f.a;
+    dat_sensors_t bad = f.s;
     dat_neighbor_w_t badnw;
-    memcpy(badnw, nw, sizeof nw);
+    memcpy(badnw, f.nw, sizeof f.nw);
     poison(&bad, &badnw, field, j, k, v);
     dat_real_t ur[DAT_MAX_DIM], wr[DAT_MAX_DIM];
     for (unsigned m = 0; m < DAT_MAX_DIM; ++m) {
@@ -1528,8 +1493,8 @@ static void nonfinite_case(dat_algorithm_t alg, unsigned field, unsigned j, unsi
     }
 
     // Test
-    dat_err_t e = dat_step(&a, &bad, &badnw, ur, wr);
-    dat_err_t ef = dat_filter_output(&a, &bad, wr);
+    dat_err_t e = dat_step(&f.a, &bad, &badnw, ur, wr);
+    dat_err_t ef = dat_filter_output(&f.a, &bad, wr);
 
     // Assert
     assert_int_equal(e, DAT_ERR_NONFINITE);
@@ -1538,16 +1503,16 @@ static void nonfinite_case(dat_algorithm_t alg, unsigned field, unsigned j, unsi
     }
     for (unsigned m = 0; m < DAT_MAX_DIM; ++m) {
         assert_exact(D(ur[m]), 0.0); /* u_out zeroed on error */
-        assert_exact(ups(&a, m), ups(&fresh, m));
+        assert_exact(ups(&f.a, m), ups(&fresh, m));
     }
-    assert_int_equal(a.step, fresh.step);
+    assert_int_equal(f.a.step, fresh.step);
     /* The next good step gives exactly what the untouched agent gives. */
     double u1[DAT_MAX_DIM], w1[DAT_MAX_DIM], u2[DAT_MAX_DIM], w2[DAT_MAX_DIM];
-    step_ok(&a, &s, &nw, u1, w1);
-    step_ok(&fresh, &s, &nw, u2, w2);
+    step_ok(&f.a, &f.s, &f.nw, u1, w1);
+    step_ok(&fresh, &f.s, &f.nw, u2, w2);
     for (unsigned m = 0; m < DAT_MAX_DIM; ++m) {
         assert_exact(u1[m], u2[m]);
-        assert_exact(ups(&a, m), ups(&fresh, m));
+        assert_exact(ups(&f.a, m), ups(&fresh, m));
     }
 }
 #endif
@@ -1592,21 +1557,17 @@ static void test_step_null_args(void **state)
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 1, 1);
     c.upsilon0[0] = R(0.5);
-    dat_agent_t a;
-    init_agent(&a, &c);
-    dat_sensors_t s;
-    sensors_zero(&s);
-    dat_neighbor_w_t nw;
-    nw_fill(&nw, 0.0);
+    one_agent_t f;
+    one_agent(&f, &c);
     dat_real_t u[DAT_MAX_DIM], w[DAT_MAX_DIM];
     u[0] = R(7.0);
 
     // Test
-    dat_err_t e_nw = dat_step(&a, &s, NULL, u, w); /* Algorithm 1 needs neighbor_w */
-    dat_err_t e_ag = dat_step(NULL, &s, &nw, u, w);
-    dat_err_t e_se = dat_step(&a, NULL, &nw, u, w);
-    dat_err_t e_u = dat_step(&a, &s, &nw, NULL, w);
-    dat_err_t e_f = dat_filter_output(&a, &s, NULL);
+    dat_err_t e_nw = dat_step(&f.a, &f.s, NULL, u, w); /* Algorithm 1 needs neighbor_w */
+    dat_err_t e_ag = dat_step(NULL, &f.s, &f.nw, u, w);
+    dat_err_t e_se = dat_step(&f.a, NULL, &f.nw, u, w);
+    dat_err_t e_u = dat_step(&f.a, &f.s, &f.nw, NULL, w);
+    dat_err_t e_f = dat_filter_output(&f.a, &f.s, NULL);
 
     // Assert
     assert_int_equal(e_nw, DAT_ERR_NULL);
@@ -1615,8 +1576,8 @@ static void test_step_null_args(void **state)
     assert_int_equal(e_se, DAT_ERR_NULL);
     assert_int_equal(e_u, DAT_ERR_NULL);
     assert_int_equal(e_f, DAT_ERR_NULL);
-    assert_int_equal(a.step, 0);
-    assert_exact(ups(&a, 0), 0.5);
+    assert_int_equal(f.a.step, 0);
+    assert_exact(ups(&f.a, 0), 0.5);
 }
 
 /* dat_reset: ups <- upsilon0, step <- 0; the next step equals a fresh agent's. */
@@ -1709,6 +1670,22 @@ static void keep_random_inputs(dat_sensors_t *s, dat_neighbor_w_t *nw, unsigned 
         s->vr[k] = R(keep_rand());
         s->ar[k] = R(keep_rand());
     }
+}
+
+/* The fixture of the tests of a kept phase 1: agent a and its twin fresh of
+ * the test's config c (both just initialised; fresh is what a must match),
+ * and keep_random_inputs s, nw for c's p and number of neighbours. */
+typedef struct {
+    dat_agent_t a, fresh;
+    dat_sensors_t s;
+    dat_neighbor_w_t nw;
+} keep_fixture_t;
+
+static void keep_fixture(keep_fixture_t *f, const dat_config_t *c)
+{
+    init_agent(&f->a, c);
+    init_agent(&f->fresh, c);
+    keep_random_inputs(&f->s, &f->nw, c->dim, c->num_neighbors);
 }
 
 /* dat_filter_output_keep + dat_step gives bit for bit what dat_filter_output
@@ -1879,20 +1856,17 @@ static void test_keep_cleared_by_failed_step(void **state)
     (void)state;
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
-    dat_agent_t a, fresh;
-    init_agent(&a, &c);
-    init_agent(&fresh, &c);
-    dat_sensors_t s;
-    dat_neighbor_w_t nw, bad_nw;
-    keep_random_inputs(&s, &nw, 2, 2);
-    memcpy(bad_nw, nw, sizeof bad_nw);
+    keep_fixture_t f;
+    keep_fixture(&f, &c);
+    dat_neighbor_w_t bad_nw;
+    memcpy(bad_nw, f.nw, sizeof bad_nw);
     bad_nw[0][1] = R(UNIT_NAN);
     dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
-    assert_int_equal(dat_filter_output_keep(&a, &s, w), DAT_OK);
-    assert_int_equal(dat_step(&a, &s, &bad_nw, u, NULL), DAT_ERR_NONFINITE);
+    assert_int_equal(dat_filter_output_keep(&f.a, &f.s, w), DAT_OK);
+    assert_int_equal(dat_step(&f.a, &f.s, &bad_nw, u, NULL), DAT_ERR_NONFINITE);
 
     // Test and assert: new data in the same buffer, good neighbours' w
-    assert_new_data_seen(&a, &fresh, &s, &nw);
+    assert_new_data_seen(&f.a, &f.fresh, &f.s, &f.nw);
 }
 
 /* The same for a dat_step that ran phase 1 itself (no dat_filter_output_keep
@@ -1904,19 +1878,16 @@ static void test_own_phase1_cleared_by_failed_step(void **state)
     (void)state;
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
-    dat_agent_t a, fresh;
-    init_agent(&a, &c);
-    init_agent(&fresh, &c);
-    dat_sensors_t s;
-    dat_neighbor_w_t nw, bad_nw;
-    keep_random_inputs(&s, &nw, 2, 2);
-    memcpy(bad_nw, nw, sizeof bad_nw);
+    keep_fixture_t f;
+    keep_fixture(&f, &c);
+    dat_neighbor_w_t bad_nw;
+    memcpy(bad_nw, f.nw, sizeof bad_nw);
     bad_nw[1][0] = R(UNIT_NAN);
     dat_real_t u[DAT_MAX_DIM];
-    assert_int_equal(dat_step(&a, &s, &bad_nw, u, NULL), DAT_ERR_NONFINITE);
+    assert_int_equal(dat_step(&f.a, &f.s, &bad_nw, u, NULL), DAT_ERR_NONFINITE);
 
     // Test and assert: new data in the same buffer, good neighbours' w
-    assert_new_data_seen(&a, &fresh, &s, &nw);
+    assert_new_data_seen(&f.a, &f.fresh, &f.s, &f.nw);
 }
 
 /* A dat_filter_output_keep that refuses its input drops what an earlier one
@@ -1971,19 +1942,16 @@ static void test_keep_cleared_by_null_argument_step(void **state)
     for (int which = 0; which < 2; ++which) { /* 0: neighbor_w NULL, 1: u_out NULL */
         // Fixture
         dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
-        dat_agent_t a, fresh;
-        init_agent(&a, &c);
-        init_agent(&fresh, &c);
-        dat_sensors_t s;
-        dat_neighbor_w_t nw;
-        keep_random_inputs(&s, &nw, 2, 2);
+        keep_fixture_t f;
+        keep_fixture(&f, &c);
         dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
-        assert_int_equal(dat_filter_output_keep(&a, &s, w), DAT_OK);
-        assert_int_equal(which == 0 ? dat_step(&a, &s, NULL, u, NULL) : dat_step(&a, &s, &nw, NULL, NULL),
+        assert_int_equal(dat_filter_output_keep(&f.a, &f.s, w), DAT_OK);
+        assert_int_equal(which == 0 ? dat_step(&f.a, &f.s, NULL, u, NULL)
+                                    : dat_step(&f.a, &f.s, &f.nw, NULL, NULL),
                          DAT_ERR_NULL);
 
         // Test and assert: new data in the same buffer
-        assert_new_data_seen(&a, &fresh, &s, &nw);
+        assert_new_data_seen(&f.a, &f.fresh, &f.s, &f.nw);
     }
 }
 
@@ -1996,20 +1964,16 @@ static void test_keep_cleared_by_reset_at_step0(void **state)
     (void)state;
     // Fixture: kept at step 0
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
-    dat_agent_t a, fresh;
-    init_agent(&a, &c);
-    init_agent(&fresh, &c);
-    dat_sensors_t s;
-    dat_neighbor_w_t nw;
-    keep_random_inputs(&s, &nw, 2, 2);
+    keep_fixture_t f;
+    keep_fixture(&f, &c);
     dat_real_t w[DAT_MAX_DIM];
-    assert_int_equal(dat_filter_output_keep(&a, &s, w), DAT_OK);
+    assert_int_equal(dat_filter_output_keep(&f.a, &f.s, w), DAT_OK);
 
     // Test
-    dat_reset(&a);
+    dat_reset(&f.a);
 
     // Assert: new data in the same buffer
-    assert_new_data_seen(&a, &fresh, &s, &nw);
+    assert_new_data_seen(&f.a, &f.fresh, &f.s, &f.nw);
 }
 
 /* dat_filter_output and dat_filter_output_keep refuse each NULL argument
@@ -2023,20 +1987,16 @@ static void test_filter_output_null_args(void **state)
     // Fixture
     dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
     c.upsilon0[0] = R(0.5);
-    dat_agent_t a, fresh;
-    init_agent(&a, &c);
-    init_agent(&fresh, &c);
-    dat_sensors_t s;
-    dat_neighbor_w_t nw;
-    keep_random_inputs(&s, &nw, 2, 2);
+    keep_fixture_t f;
+    keep_fixture(&f, &c);
     dat_real_t w[DAT_MAX_DIM];
 
     // Test
-    const dat_err_t e_fa = dat_filter_output(NULL, &s, w);
-    const dat_err_t e_fs = dat_filter_output(&a, NULL, w);
-    const dat_err_t e_ka = dat_filter_output_keep(NULL, &s, w);
-    const dat_err_t e_ks = dat_filter_output_keep(&a, NULL, w);
-    const dat_err_t e_kw = dat_filter_output_keep(&a, &s, NULL);
+    const dat_err_t e_fa = dat_filter_output(NULL, &f.s, w);
+    const dat_err_t e_fs = dat_filter_output(&f.a, NULL, w);
+    const dat_err_t e_ka = dat_filter_output_keep(NULL, &f.s, w);
+    const dat_err_t e_ks = dat_filter_output_keep(&f.a, NULL, w);
+    const dat_err_t e_kw = dat_filter_output_keep(&f.a, &f.s, NULL);
 
     // Assert
     assert_int_equal(e_fa, DAT_ERR_NULL);
@@ -2044,9 +2004,9 @@ static void test_filter_output_null_args(void **state)
     assert_int_equal(e_ka, DAT_ERR_NULL);
     assert_int_equal(e_ks, DAT_ERR_NULL);
     assert_int_equal(e_kw, DAT_ERR_NULL);
-    assert_int_equal(a.step, 0);
-    assert_exact(ups(&a, 0), 0.5);
-    assert_new_data_seen(&a, &fresh, &s, &nw);
+    assert_int_equal(f.a.step, 0);
+    assert_exact(ups(&f.a, 0), 0.5);
+    assert_new_data_seen(&f.a, &f.fresh, &f.s, &f.nw);
 }
 
 #if !defined(DAT_ARITH_FIXED)
@@ -2116,20 +2076,16 @@ static void test_phase2_overflow_is_refused(void **state)
         // Fixture
         dat_config_t c = default_cfg(alg == 1 ? DAT_ALG1_VEL_FREE : DAT_ALG2_INI_FREE, 1, 2);
         c.upsilon0[0] = R(big);
-        dat_agent_t a;
-        init_agent(&a, &c);
-        dat_sensors_t s;
-        sensors_zero(&s);
-        dat_neighbor_w_t nw;
-        nw_fill(&nw, 0.0);
+        one_agent_t f;
+        one_agent(&f, &c);
         dat_real_t w[DAT_MAX_DIM], u[DAT_MAX_DIM];
         for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
             u[k] = R(3.0);
         }
 
         // Test
-        const dat_err_t e1 = dat_filter_output_keep(&a, &s, w);
-        const dat_err_t e2 = dat_step(&a, &s, &nw, u, NULL);
+        const dat_err_t e1 = dat_filter_output_keep(&f.a, &f.s, w);
+        const dat_err_t e2 = dat_step(&f.a, &f.s, &f.nw, u, NULL);
 
         // Assert
         assert_int_equal(e1, DAT_OK);
@@ -2138,8 +2094,8 @@ static void test_phase2_overflow_is_refused(void **state)
         for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
             assert_exact(D(u[k]), 0.0);
         }
-        assert_exact(ups(&a, 0), D(R(big)));
-        assert_int_equal(a.step, 0);
+        assert_exact(ups(&f.a, 0), D(R(big)));
+        assert_int_equal(f.a.step, 0);
     }
 }
 #endif
