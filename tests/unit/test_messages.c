@@ -119,6 +119,23 @@ static uint8_t *copy_block(const uint8_t *src, int len)
                 fail();                                                                 \
             }                                                                           \
         }                                                                               \
+    }                                                                                   \
+    /* A round trip's fixture: *m encoded by T##_encode_exact (its size in              \
+     * *size_out) and *out filled with the byte `fill` for the decoder. */              \
+    static uint8_t *T##_encode_for_decode(const T *m, int *size_out, T *out, int fill)  \
+    {                                                                                   \
+        uint8_t *buf = T##_encode_exact(m, size_out);                                   \
+        memset(out, fill, sizeof *out);                                                 \
+        return buf;                                                                     \
+    }                                                                                   \
+    /* The checks every round trip ends with (every prefix of the encoding              \
+     * and every flipped fingerprint refused), then *out and buf freed. */              \
+    static void T##_check_rejections_and_free(uint8_t *buf, int size, T *out)           \
+    {                                                                                   \
+        T##_check_truncated(buf, size);                                                 \
+        T##_check_fingerprint(buf, size);                                               \
+        T##_decode_cleanup(out);                                                        \
+        free(buf);                                                                      \
     }
 
 DEFINE_CODEC_CHECKS(dat_sensor_t)
@@ -165,9 +182,8 @@ static void sensor_roundtrip(int nn)
     fill3(m.ar, -9.81);
     m.pos[0] = -0.0; /* sign of zero must survive */
     int size;
-    uint8_t *buf = dat_sensor_t_encode_exact(&m, &size);
     dat_sensor_t out;
-    memset(&out, 0, sizeof out);
+    uint8_t *buf = dat_sensor_t_encode_for_decode(&m, &size, &out, 0);
 
     // Test
     const int rc = dat_sensor_t_decode(buf, 0, size, &out);
@@ -190,10 +206,7 @@ static void sensor_roundtrip(int nn)
     assert_vec3_bits(out.r, m.r);
     assert_vec3_bits(out.vr, m.vr);
     assert_vec3_bits(out.ar, m.ar);
-    dat_sensor_t_check_truncated(buf, size);
-    dat_sensor_t_check_fingerprint(buf, size);
-    dat_sensor_t_decode_cleanup(&out);
-    free(buf);
+    dat_sensor_t_check_rejections_and_free(buf, size, &out);
 }
 
 static void test_sensor_roundtrip(void **state)
@@ -224,9 +237,8 @@ static void test_filter_roundtrip(void **state)
     m.w[1] = -7.75e-9;
     m.w[2] = 0.0;
     int size;
-    uint8_t *buf = dat_filter_t_encode_exact(&m, &size);
     dat_filter_t out;
-    memset(&out, 0xff, sizeof out);
+    uint8_t *buf = dat_filter_t_encode_for_decode(&m, &size, &out, 0xff);
 
     // Test
     const int rc = dat_filter_t_decode(buf, 0, size, &out);
@@ -239,10 +251,7 @@ static void test_filter_roundtrip(void **state)
     assert_int_equal(out.agent, 3);
     assert_int_equal(out.dim, 2);
     assert_vec3_bits(out.w, m.w);
-    dat_filter_t_check_truncated(buf, size);
-    dat_filter_t_check_fingerprint(buf, size);
-    dat_filter_t_decode_cleanup(&out);
-    free(buf);
+    dat_filter_t_check_rejections_and_free(buf, size, &out);
 }
 
 /* ----------------------------------------------------------- dat_command_t */
@@ -263,9 +272,8 @@ static void test_command_roundtrip(void **state)
     m.saturations = 65535;
     m.rejected = INT32_MIN;
     int size;
-    uint8_t *buf = dat_command_t_encode_exact(&m, &size);
     dat_command_t out;
-    memset(&out, 0, sizeof out);
+    uint8_t *buf = dat_command_t_encode_for_decode(&m, &size, &out, 0);
 
     // Test
     const int rc = dat_command_t_decode(buf, 0, size, &out);
@@ -281,10 +289,7 @@ static void test_command_roundtrip(void **state)
     assert_int_equal(out.status, -9);
     assert_int_equal(out.saturations, 65535);
     assert_int_equal(out.rejected, INT32_MIN);
-    dat_command_t_check_truncated(buf, size);
-    dat_command_t_check_fingerprint(buf, size);
-    dat_command_t_decode_cleanup(&out);
-    free(buf);
+    dat_command_t_check_rejections_and_free(buf, size, &out);
 }
 
 /* ------------------------------------------------------------- dat_hello_t */
@@ -307,9 +312,8 @@ static void hello_roundtrip(int nn, const char *arith)
     m.neighbor = nn > 0 ? nbr : NULL;
     m.arith = (char *)arith;
     int size;
-    uint8_t *buf = dat_hello_t_encode_exact(&m, &size);
     dat_hello_t out;
-    memset(&out, 0, sizeof out);
+    uint8_t *buf = dat_hello_t_encode_for_decode(&m, &size, &out, 0);
 
     // Test
     const int rc = dat_hello_t_decode(buf, 0, size, &out);
@@ -328,10 +332,7 @@ static void hello_roundtrip(int nn, const char *arith)
     }
     assert_non_null(out.arith);
     assert_string_equal(out.arith, arith);
-    dat_hello_t_check_truncated(buf, size);
-    dat_hello_t_check_fingerprint(buf, size);
-    dat_hello_t_decode_cleanup(&out);
-    free(buf);
+    dat_hello_t_check_rejections_and_free(buf, size, &out);
 }
 
 static void test_hello_roundtrip(void **state)
@@ -375,9 +376,8 @@ static void test_truth_roundtrip(void **state)
     m.u = rows[4];
     m.w = rows[5];
     int size;
-    uint8_t *buf = dat_truth_t_encode_exact(&m, &size);
     dat_truth_t out;
-    memset(&out, 0, sizeof out);
+    uint8_t *buf = dat_truth_t_encode_for_decode(&m, &size, &out, 0);
 
     // Test
     const int rc = dat_truth_t_decode(buf, 0, size, &out);
@@ -397,10 +397,7 @@ static void test_truth_roundtrip(void **state)
             assert_vec3_bits(got[a][i], store[a][i]);
         }
     }
-    dat_truth_t_check_truncated(buf, size);
-    dat_truth_t_check_fingerprint(buf, size);
-    dat_truth_t_decode_cleanup(&out);
-    free(buf);
+    dat_truth_t_check_rejections_and_free(buf, size, &out);
 }
 
 /* ------------------------------------------------------------- dat_event_t */
@@ -416,9 +413,8 @@ static void test_event_roundtrip(void **state)
     m.kind = (char *)"abort";
     m.reason = (char *)"agent 3: no COMMAND for step 41 within 500 ms";
     int size;
-    uint8_t *buf = dat_event_t_encode_exact(&m, &size);
     dat_event_t out;
-    memset(&out, 0, sizeof out);
+    uint8_t *buf = dat_event_t_encode_for_decode(&m, &size, &out, 0);
 
     // Test
     const int rc = dat_event_t_decode(buf, 0, size, &out);
@@ -430,10 +426,7 @@ static void test_event_roundtrip(void **state)
     assert_true(out.step == -1);
     assert_string_equal(out.kind, "abort");
     assert_string_equal(out.reason, m.reason);
-    dat_event_t_check_truncated(buf, size);
-    dat_event_t_check_fingerprint(buf, size);
-    dat_event_t_decode_cleanup(&out);
-    free(buf);
+    dat_event_t_check_rejections_and_free(buf, size, &out);
 }
 
 /* ------------------------------------------------------ cross-type checks */
