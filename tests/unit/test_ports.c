@@ -206,13 +206,19 @@ static void send_sensor_msg(const dat_sensor_t *m)
     dat_cm_task_on_payload(&task, payload, (uint16_t)n);
 }
 
+/* FILTER(k) of both neighbours, 1 then 3: w_1 = (0.125, -0.25), w_3 = (-0.375, -0.25). */
+static void send_neighbor_filters(int64_t k)
+{
+    send_filter(k, 1, 0.125, 0);
+    send_filter(k, 3, -0.375, 0);
+}
+
 /* Step k of Algorithm 1 done: the sensor, both neighbours' filters. */
 static void step_done(int64_t k)
 {
     sent_reset();
     send_sensor(k, 1.5, 0.5, 0);
-    send_filter(k, 1, 0.125, 0);
-    send_filter(k, 3, -0.375, 0);
+    send_neighbor_filters(k);
     assert_int_equal(nf, 1);
     assert_int_equal(nc, 1);
     assert_int_equal(sent_c[0].step, k);
@@ -231,6 +237,30 @@ static dat_port_ident_t posix_ident(void)
     id.neighbor[1] = 3;
     id.dim = 2;
     return id;
+}
+
+/* The POSIX port's conversion of SENSOR m for posix_ident() with Algorithm
+ * alg, into scratch sensors with a saturation count from 0, for the tests
+ * that look only at its result (0 accepted, -1 refused) and at the reason
+ * *why (DAT_REJ_COUNT unless the port sets it). */
+static int posix_sensor_result(dat_algorithm_t alg, const dat_sensor_t *m, dat_reject_t *why)
+{
+    dat_port_ident_t id = posix_ident();
+    id.algorithm = alg;
+    dat_sensors_t s;
+    dat_satcount_t sat = 0;
+    *why = DAT_REJ_COUNT;
+    return dat_port_sensors_from_msg_sat(&id, m, &s, &sat, why);
+}
+
+/* The same for FILTER m (posix_ident(); the result is the neighbour's slot or -1). */
+static int posix_filter_result(const dat_filter_t *m, dat_reject_t *why)
+{
+    const dat_port_ident_t id = posix_ident();
+    dat_real_t w[DAT_MAX_DIM];
+    dat_satcount_t sat = 0;
+    *why = DAT_REJ_COUNT;
+    return dat_port_w_from_msg_sat(&id, m, w, &sat, why);
 }
 
 /* A rejected message: counted (rejected went up by one), nothing sent, step
@@ -329,12 +359,8 @@ static void test_cm_nonfinite_sensor_rejected(void **state)
     // Fixture
     task_start(DAT_ALG1_VEL_FREE);
     step_done(0);
-    dat_port_ident_t id = posix_ident();
-    id.algorithm = DAT_ALG1_VEL_FREE;
-    dat_sensors_t s;
     dat_reject_t why;
-    dat_satcount_t sat = 0;
-    assert_int_equal(dat_port_sensors_from_msg_sat(&id, sensor_message(1, 1.5, (double)NAN), &s, &sat, &why), -1);
+    assert_int_equal(posix_sensor_result(DAT_ALG1_VEL_FREE, sensor_message(1, 1.5, (double)NAN), &why), -1);
     assert_int_equal(why, DAT_REJ_NONFINITE);
 
     // Test + Assert: rejected, and its repeat, twice
@@ -406,8 +432,6 @@ static void test_cm_nonfinite_first_sensor_rejected(void **state)
 static void test_cm_nonfinite_unread_field_rejected(void **state)
 {
     (void)state;
-    dat_port_ident_t id = posix_ident();
-    id.algorithm = DAT_ALG1_VEL_FREE;
     for (int field = 0; field < 10; ++field) {
         for (int inf = 0; inf < 2; ++inf) {
             // Fixture
@@ -426,10 +450,8 @@ static void test_cm_nonfinite_unread_field_rejected(void **state)
             case 8: sensor_rel[0][0] = bad; break; /* the first double after t */
             default: sensor_rel[1][1] = bad; break;
             }
-            dat_sensors_t s;
             dat_reject_t why;
-            dat_satcount_t sat = 0;
-            assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), -1);
+            assert_int_equal(posix_sensor_result(DAT_ALG1_VEL_FREE, m, &why), -1);
             assert_int_equal(why, DAT_REJ_NONFINITE);
 
             // Test
@@ -451,15 +473,12 @@ static void test_cm_nonfinite_filter_rejected(void **state)
     (void)state;
     double u_ref[2];
     reference_u0(u_ref);
-    const dat_port_ident_t id = posix_ident();
     const double bad[3][2] = {{(double)NAN, 0.0}, {(double)INFINITY, 0.0}, {0.125, (double)NAN}};
     for (int b = 0; b < 3; ++b) {
         // Fixture
         const dat_filter_t m = filter_message(RUN, 0, 1, bad[b][0], bad[b][1]);
-        dat_real_t w[DAT_MAX_DIM];
         dat_reject_t why;
-        dat_satcount_t sat = 0;
-        assert_int_equal(dat_port_w_from_msg_sat(&id, &m, w, &sat, &why), -1);
+        assert_int_equal(posix_filter_result(&m, &why), -1);
         assert_int_equal(why, DAT_REJ_NONFINITE);
         task_start(DAT_ALG1_VEL_FREE);
         send_sensor(0, 1.5, 0.5, 0);
@@ -510,11 +529,8 @@ static void test_cm_filter_first_copy_kept(void **state)
  * at step 0 for the caller. */
 static void assert_filter_refused_by_both(const dat_filter_t *m, dat_reject_t want)
 {
-    const dat_port_ident_t id = posix_ident();
-    dat_real_t w[DAT_MAX_DIM];
-    dat_reject_t why = DAT_REJ_COUNT;
-    dat_satcount_t sat = 0;
-    assert_int_equal(dat_port_w_from_msg_sat(&id, m, w, &sat, &why), -1);
+    dat_reject_t why;
+    assert_int_equal(posix_filter_result(m, &why), -1);
     assert_int_equal(why, want);
     task_start(DAT_ALG1_VEL_FREE);
     send_sensor(0, 1.5, 0.5, 0);
@@ -532,8 +548,7 @@ static void test_cm_filter_non_neighbor_rejected(void **state)
     reference_u0(u_ref);
     const dat_filter_t m = filter_message(RUN, 0, 2, 9.0, 0.0);
     assert_filter_refused_by_both(&m, DAT_REJ_NEIGHBOR);
-    send_filter(0, 1, 0.125, 0);
-    send_filter(0, 3, -0.375, 0);
+    send_neighbor_filters(0);
     assert_command_u(u_ref);
     assert_int_equal(sent_c[0].rejected, 1);
 }
@@ -651,8 +666,7 @@ static void test_cm_trailing_bytes_rejected(void **state)
     send_filter(0, 1, 0.125, 3);
     assert_int_equal(task.rejected, 2);
     assert_int_equal(task.w_mask, 0u);
-    send_filter(0, 1, 0.125, 0);
-    send_filter(0, 3, -0.375, 0);
+    send_neighbor_filters(0);
     assert_int_equal(nc, 1);
     assert_int_equal(sent_c[0].status, 0);
     assert_int_equal(sent_c[0].rejected, 2);
@@ -716,8 +730,6 @@ static void test_cm_frame_sizes_are_lcm_gens(void **state)
 static void test_cm_sensor_not_ours_rejected(void **state)
 {
     (void)state;
-    dat_port_ident_t id = posix_ident();
-    id.algorithm = DAT_ALG1_VEL_FREE;
     task_start(DAT_ALG1_VEL_FREE);
     for (int c = 0; c < 5; ++c) {
         // Fixture: step 0's message with one field not ours
@@ -729,10 +741,8 @@ static void test_cm_sensor_not_ours_rejected(void **state)
         case 3: m->num_neighbors = 1; break; /* N_i = {1} */
         default: sensor_nb[1] = 2; break;    /* N_i = {1, 2} */
         }
-        dat_sensors_t s;
         dat_reject_t why;
-        dat_satcount_t sat = 0;
-        assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), -1);
+        assert_int_equal(posix_sensor_result(DAT_ALG1_VEL_FREE, m, &why), -1);
         sent_reset();
 
         // Test
@@ -777,8 +787,7 @@ static void test_cm_hello_until_step_0(void **state)
     assert_int_equal(n_other, 0);
 
     // Test + Assert: step 0 done: silent
-    send_filter(0, 1, 0.125, 0);
-    send_filter(0, 3, -0.375, 0);
+    send_neighbor_filters(0);
     assert_int_equal(nc, 1);
     sent_reset();
     run_ticks(2u * DAT_CM_HELLO_TICKS);
@@ -1013,8 +1022,7 @@ static void test_cm_relpos_beyond_format_counted(void **state)
     assert_int_equal(task.agent.saturations, 0);
     assert_true(dat_relpos_to_double(task.sensors.rel_pos[0][0]) == FAR);
 #endif
-    send_filter(0, 1, 0.125, 0);
-    send_filter(0, 3, -0.375, 0);
+    send_neighbor_filters(0);
     assert_int_equal(nc, 1);
 #if defined(DAT_ARITH_FIXED)
     assert_true(sent_c[0].saturations >= 1);
@@ -1045,8 +1053,7 @@ static void test_cm_overflowing_step_reports_the_core_error(void **state)
     // Test
     sent_reset();
     send_sensor(0, big, 0.5, 0);
-    send_filter(0, 1, 0.125, 0);
-    send_filter(0, 3, -0.375, 0);
+    send_neighbor_filters(0);
 
     // Assert
     assert_int_equal(nf, 1);
@@ -1090,8 +1097,7 @@ static void test_cm_converts_what_the_algorithm_reads(void **state)
     send_far_state_sensor(0);
     assert_int_equal(task.agent.saturations, 0);
     assert_true(dat_to_double(task.sensors.pos[0]) == 0.0 && dat_to_double(task.sensors.r[0]) == 0.0);
-    send_filter(0, 1, 0.125, 0);
-    send_filter(0, 3, -0.375, 0);
+    send_neighbor_filters(0);
     assert_int_equal(nc, 1);
     assert_int_equal(sent_c[0].status, 0);
     assert_int_equal(sent_c[0].saturations, 0);
@@ -1248,18 +1254,14 @@ static void test_posix_sensor_other_neighbor_ids_rejected(void **state)
     const int32_t other[3][2] = {{1, 2}, {0, 3}, {3, 1}};
     for (int c = 0; c < 3; ++c) {
         // Fixture
-        dat_port_ident_t id = posix_ident();
-        id.algorithm = DAT_ALG1_VEL_FREE;
         dat_sensor_t *m = sensor_message(0, 1.5, 0.5);
-        dat_sensors_t s;
-        dat_reject_t why = DAT_REJ_COUNT;
-        dat_satcount_t sat = 0;
-        assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), 0);
+        dat_reject_t why;
+        assert_int_equal(posix_sensor_result(DAT_ALG1_VEL_FREE, m, &why), 0);
         sensor_nb[0] = other[c][0];
         sensor_nb[1] = other[c][1];
 
         // Test + Assert
-        assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), -1);
+        assert_int_equal(posix_sensor_result(DAT_ALG1_VEL_FREE, m, &why), -1);
         assert_int_equal(why, DAT_REJ_NEIGHBOR);
         task_start(DAT_ALG1_VEL_FREE);
         send_sensor_msg(m);
@@ -1276,12 +1278,9 @@ static void test_posix_filter_wrong_dim_rejected(void **state)
     const int8_t dims[3] = {1, 3, 0};
     for (int c = 0; c < 3; ++c) {
         // Fixture
-        const dat_port_ident_t id = posix_ident();
         dat_filter_t m = filter_message(RUN, 0, 1, 0.125, 0.0);
-        dat_real_t w[DAT_MAX_DIM];
-        dat_reject_t why = DAT_REJ_COUNT;
-        dat_satcount_t sat = 0;
-        assert_int_equal(dat_port_w_from_msg_sat(&id, &m, w, &sat, &why), 0); /* slot 0 */
+        dat_reject_t why;
+        assert_int_equal(posix_filter_result(&m, &why), 0); /* slot 0 */
         m.dim = dims[c];
 
         // Test + Assert
@@ -1302,13 +1301,9 @@ static void test_posix_sensor_of_another_run_agent_dim_or_count_rejected(void **
     double *rows3[3] = {rel3[0], rel3[1], rel3[2]};
     for (int c = 0; c < 6; ++c) {
         // Fixture
-        dat_port_ident_t id = posix_ident();
-        id.algorithm = DAT_ALG1_VEL_FREE;
         dat_sensor_t *m = sensor_message(0, 1.5, 0.5);
-        dat_sensors_t s;
-        dat_reject_t why = DAT_REJ_COUNT;
-        dat_satcount_t sat = 0;
-        assert_int_equal(dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why), 0);
+        dat_reject_t why;
+        assert_int_equal(posix_sensor_result(DAT_ALG1_VEL_FREE, m, &why), 0);
         dat_reject_t want = DAT_REJ_NEIGHBOR;
         switch (c) {
         case 0: m->run = RUN + 1; want = DAT_REJ_RUN; break;
@@ -1320,7 +1315,7 @@ static void test_posix_sensor_of_another_run_agent_dim_or_count_rejected(void **
         }
 
         // Test
-        const int r = dat_port_sensors_from_msg_sat(&id, m, &s, &sat, &why);
+        const int r = posix_sensor_result(DAT_ALG1_VEL_FREE, m, &why);
 
         // Assert
         assert_int_equal(r, -1);
