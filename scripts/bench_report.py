@@ -135,7 +135,22 @@ def rows_cpus(c):
     return rows
 
 
-def main():
+USAGE = "usage: bench_report.py   (no arguments; make bench runs it last)"
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    # an argument is a question (--help) or a mistake: answer it without writing
+    # build/bench/bench.json, which `--help` used to replace from whatever inputs were there
+    if argv:
+        if argv[0] in ("-h", "--help"):
+            try:
+                print(USAGE + "\n\n" + __doc__.strip(), flush=True)
+            except BrokenPipeError:  # (| head)
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 0
+        print(f"{USAGE}\nbench_report.py: unexpected argument {argv[0]!r}; nothing written", file=sys.stderr)
+        return 2
     t, s, b = load("target.json"), load("sil.json"), load("batch.json")
     c = load("cpus.json")
     size_p = ROOT / "build" / "target" / "size.txt"

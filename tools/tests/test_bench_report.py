@@ -75,3 +75,17 @@ def test_cpu_probe_rows_without_the_file_or_with_one_label():
     rows = bench_report.rows_cpus({"after-bench-sil": probe((20, 20), (20, 20))})
     assert [what for _, what, *_ in rows] == ["machine (after-bench-sil): core step alone per CPU (ns)",
                                               "machine (after-bench-sil): every CPU busy at once (ns)"]
+
+
+def test_help_and_stray_arguments_write_nothing(tmp_path, monkeypatch, capsys):
+    # `scripts/bench_report.py --help` printed the report and replaced build/bench/bench.json
+    monkeypatch.setattr(bench_report, "BENCH", tmp_path / "bench")
+    assert bench_report.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: bench_report.py") and "bench.json" in out
+    assert bench_report.main(["-h"]) == 0
+    assert bench_report.main(["--bogus"]) == 2
+    assert "unexpected argument '--bogus'" in capsys.readouterr().err
+    assert not (tmp_path / "bench").exists()
+    assert bench_report.main([]) == 0
+    assert (tmp_path / "bench" / "bench.json").is_file()
