@@ -17,7 +17,13 @@ L=np.diag(A.sum(1))-A
 b=np.arange(-4,6,dtype=float)
 x=np.stack([0.1*b,-0.2*b],1); v=np.stack([0.2*b,0.1*b],1)
 idx=np.arange(1,n+1)[:,None]
-alg=int(sys.argv[1]); delay=int(sys.argv[2]) if len(sys.argv)>2 else 0
+_args=sys.argv[1:]
+if _args[:1] in (["-h"],["--help"]):
+    print(__doc__.strip()); sys.exit(0)
+if not 1<=len(_args)<=2 or _args[0] not in ("1","2") or (len(_args)>1 and _args[1] not in ("0","1")):
+    # (a bad ALG or DELAY was a ValueError traceback, and --help one too)
+    sys.exit("usage: discrete_loop.py ALG [DELAY]   (ALG 1 or 2, DELAY 0 or 1; --help for more)")
+alg=int(_args[0]); delay=int(_args[1]) if len(_args)>1 else 0
 if alg==1:
     al,ga,be=20.,5.,400.; r=x.copy(); vr=v.copy()
     def ar(t): return 0.1*np.stack([np.sin(5*t)+np.mod(t,2), np.cos(5*t)+np.mod(t,2)],0)[None,:]*idx
