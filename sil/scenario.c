@@ -266,8 +266,16 @@ static int parse_neighbor_list(ctx_t *c, int line, const char *key, const char *
     char *end;
     errno = 0;
     long i = *dot == '.' ? sil_strtol_digits(dot + 1, &end) : 0;
-    if (*dot != '.' || end == dot + 1 || *end || errno || i < 0 || i >= SCN_MAX_AGENTS) {
+    if (*dot != '.' || end == dot + 1 || *end) {
         return errf(c, line, "%s: expected neighbors.<agent id> = <ids>", key);
+    }
+    /* an id that is an integer but not an agent's is out of range, as in the lists and edges
+     * (neighbors.-1 was "expected neighbors.<agent id>", neighbors.1000 too) */
+    if (errno || i < 0) {
+        return errf(c, line, "%s: agent id %s out of range", key, dot + 1);
+    }
+    if (i >= SCN_MAX_AGENTS) {
+        return errf(c, line, "%s: there is no agent %s (at most %d agents)", key, dot + 1, SCN_MAX_AGENTS);
     }
     if (c->list_line[i]) {
         return errf(c, line, "%s: set twice (first at line %d)", key, c->list_line[i]);

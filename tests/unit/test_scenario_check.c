@@ -294,6 +294,33 @@ static void test_list_errors_quote_the_entry(void **state)
     assert_string_equal(err, "s.scn:9: neighbors.0: bad agent id '2x'");
 }
 
+/* The agent id in a neighbors.<i> key: an integer that is no agent's is out of range, as in the
+ * lists (neighbors.-1 and neighbors.1000 were "expected neighbors.<agent id> = <ids>"); what is
+ * not an integer is still that. */
+static void test_neighbor_key_ids(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *key, *want;
+    } cases[] = {
+        {"neighbors.-1", "s.scn:8: neighbors.-1: agent id -1 out of range"},
+        {"neighbors.99999999999999999999", "s.scn:8: neighbors.99999999999999999999: agent id 99999999999999999999 out of range"},
+        {"neighbors.1000", "s.scn:8: neighbors.1000: there is no agent 1000 (at most 1000 agents)"},
+        {"neighbors.+1", "s.scn:8: neighbors.+1: expected neighbors.<agent id> = <ids>"},
+        {"neighbors.1x", "s.scn:8: neighbors.1x: expected neighbors.<agent id> = <ids>"},
+        {"neighbors.", "s.scn:8: neighbors.: expected neighbors.<agent id> = <ids>"},
+    };
+    for (size_t q = 0; q < sizeof cases / sizeof cases[0]; ++q) {
+        char text[512];
+        snprintf(text, sizeof text, HEAD "ar = 0, 0\n%s = 1\n", cases[q].key);
+        assert_int_equal(parse(text), -1);
+        assert_string_equal(err, cases[q].want);
+    }
+    /* an id below 1000 but not below n is named once n is known */
+    assert_int_equal(parse(HEAD "ar = 0, 0\nneighbors.5 = 1\n"), -1);
+    assert_string_equal(err, "s.scn:8: neighbors.5: there is no agent 5 (n = 3)");
+}
+
 /* Numeric keys take decimal numbers as the expressions write them (with a
  * sign): strtod's hexadecimal (alpha = 0x10 was 16, dt = 0x1p-10 was taken),
  * inf and nan are refused naming the key and the value. */
@@ -671,6 +698,7 @@ int main(void)
         cmocka_unit_test(test_line_endings),
         cmocka_unit_test(test_edge_list_blanks),
         cmocka_unit_test(test_list_errors_quote_the_entry),
+        cmocka_unit_test(test_neighbor_key_ids),
         cmocka_unit_test(test_numbers_are_decimal),
         cmocka_unit_test(test_upsilon0_w0),
         cmocka_unit_test(test_defaults),
