@@ -188,6 +188,8 @@ typedef struct {
     uint32_t kernel_drops; /* SO_RXQ_OVFL: datagrams the socket dropped (buffer full) */
     long bad;              /* not LCM, truncated, malformed */
     uint64_t frag_age;
+    int64_t stop_utime;    /* > 0 while draining: the stop's time (us, CLOCK_REALTIME as the stamps) */
+    int past_stop;         /* a datagram received after stop_utime was read: the queue at the stop is drained */
     frag_t frag[NFRAG];
     unsigned char (*buf)[RX_PKT];
 } udpm_rx_t;
@@ -358,6 +360,13 @@ static void udpm_fragment(udpm_rx_t *u, const struct sockaddr_in *from, int64_t 
     }
 }
 
+static int64_t realtime_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
 /* Receives what is queued (waiting up to timeout_ms for the first datagram)
  * and logs it; the number of datagrams read, or -1 on a socket error. */
 static int udpm_handle(udpm_rx_t *u, int timeout_ms)
@@ -401,9 +410,10 @@ static int udpm_handle(udpm_rx_t *u, int timeout_ms)
             }
         }
         if (utime < 0) { /* (no timestamp: cannot happen with SO_TIMESTAMPNS set) */
-            struct timespec ts;
-            clock_gettime(CLOCK_REALTIME, &ts);
-            utime = (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+            utime = realtime_us();
+        }
+        if (u->stop_utime > 0 && utime > u->stop_utime) {
+            u->past_stop = 1;
         }
         const unsigned char *p = u->buf[k];
         size_t len = mm[k].msg_len;
@@ -562,9 +572,15 @@ int main(int argc, char **argv)
             last_flush = sil_now();
         }
     }
-    /* drain what liblcm already holds, then close the log cleanly */
+    /* drain what was received before the stop, then close the log cleanly.
+     * Own receiver: the queue is in receipt order, so the first datagram the
+     * kernel stamped after the stop ends it (other programs' traffic on the
+     * same group and port, which --channel filters out, kept it going for the
+     * whole 2 s: every run's end took 2 s more while another run was on the
+     * default URL).  liblcm: until nothing comes for 20 ms.  At most 2 s. */
     double t0 = sil_now();
-    while (!g_write_errno && receive(lcm, &u, 20) > 0 && sil_now() - t0 < 2.0) {
+    u.stop_utime = realtime_us();
+    while (!g_write_errno && !u.past_stop && receive(lcm, &u, 20) > 0 && sil_now() - t0 < 2.0) {
     }
     if (!lcm) {
         /* the socket's own count: drops after the last datagram read are in

@@ -270,12 +270,13 @@ LOGGER_URL = "--lcm-url=udpm://239.255.76.67:7667?ttl=0"
     (["--lcm-url=memq://", "--channel=("], 2, "dat-logger: cannot subscribe to '(' (not a regular expression: "),
     # a malformed udpm URL was exit 2, but after FILE was created
     (["--lcm-url=udpm://239.255.76.67:99999?ttl=0"], 2, "dat-logger: bad URL udpm://239.255.76.67:99999?ttl=0\n"),
+    (["--lcm-url=udpm://239.255.76.67:+7667?ttl=0"], 2, "dat-logger: bad URL udpm://239.255.76.67:+7667?ttl=0\n"),
     # a bus liblcm cannot create is not a usage error (exit 1), but it left FILE too
     (["--lcm-url=bogus://x"], 1, "dat-logger: cannot create LCM on bogus://x?recv_buf_size=4194304\n"),
     (["--bogus", LOGGER_URL], 2, "dat-logger: unknown argument '--bogus'\n"),
     (["--flush-interval=-1", LOGGER_URL], 2, "dat-logger: --flush-interval '-1': expected a number in 0..1e+06\n"),
     (["--quiet"], 2, "usage: dat-logger "),
-], ids=["regex", "regex-memq", "udpm-port", "no-provider", "unknown", "flush-interval", "no-url"])
+], ids=["regex", "regex-memq", "udpm-port", "udpm-port-plus", "no-provider", "unknown", "flush-interval", "no-url"])
 def test_logger_argument_errors_create_no_file(tmp_path, args, rc, message):
     """dat-logger refuses a bad argument before FILE is created (and opens no socket for it);
     a bus that cannot be opened is exit 1, also with no FILE."""

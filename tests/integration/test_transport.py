@@ -145,13 +145,13 @@ def _lc02(channel: str, payload: bytes, seq: int) -> bytes:
     return struct.pack(">II", 0x4C433032, seq) + channel.encode() + b"\0" + payload
 
 
-def _start_logger(tmp_path: Path, port: int):
+def _start_logger(tmp_path: Path, port: int, *opts: str):
     """dat-logger alone on udpm://239.255.76.67:port?ttl=0, proven to record
     (a first message is in its log); returns (proc, log path, sender socket)."""
     import socket
     import lcm
     log = tmp_path / "alone.lcm"
-    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", "--flush-interval=10",
+    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", "--flush-interval=10", *opts,
                              f"--lcm-url=udpm://239.255.76.67:{port}?ttl=0", str(log)],
                             stderr=subprocess.PIPE, text=True, env=ENV)
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -217,6 +217,49 @@ def test_logger_stamps_events_at_receipt_even_when_it_is_behind(tmp_path):
     assert lag < 0.05, f"stamped up to {lag:.3f} s after it was sent"
     stamps = [ev.timestamp for ev in lcm.EventLog(str(log), "r")]
     assert len(stamps) >= 3200
+
+
+def test_logger_stops_soon_while_other_traffic_goes_on(tmp_path):
+    """At SIGINT dat-logger drains what it received before, then closes its log. It drained
+    while anything came in 20 ms, up to 2 s: another program's messages on the same group and
+    port, which its --channel leaves out (another run on the run bus, the default URL), kept
+    it for the full 2 s, and every run's end took 2 s more (a killed agent was named, but
+    dat-sil exited 2.5 s after the kill). Now it stops at the first datagram received after
+    the stop, and what came before is in the log."""
+    import threading
+    import lcm
+    port = free_port_base(1)
+    proc, log, tx = _start_logger(tmp_path, port, "--channel=(?:T_START|T_MINE)")
+    stop = threading.Event()
+
+    def other_program():
+        k = 0
+        while not stop.is_set():
+            tx.sendto(_lc02("T_OTHER", b"o" * 200, k), ("239.255.76.67", port))
+            k += 1
+            time.sleep(0.001)
+
+    noise = threading.Thread(target=other_program)
+    noise.start()
+    try:
+        time.sleep(0.2)
+        for k in range(500):
+            tx.sendto(_lc02("T_MINE", k.to_bytes(4, "big"), 10_000 + k), ("239.255.76.67", port))
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+        took = time.monotonic() - t0
+    finally:
+        stop.set()
+        noise.join()
+        tx.close()
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert took < 1.0, f"dat-logger took {took:.2f} s to stop while other traffic went on"
+    mine = [int.from_bytes(ev.data, "big") for ev in lcm.EventLog(str(log), "r") if ev.channel == "T_MINE"]
+    assert mine == list(range(500))
+    assert not [ev for ev in lcm.EventLog(str(log), "r") if ev.channel == "T_OTHER"]
 
 
 def test_logger_reports_datagrams_the_kernel_dropped(tmp_path):
