@@ -487,6 +487,40 @@ static void test_sensors_relative_positions(void **state)
     assert_true(pos[0] == 4.0 && pos[1] == -2.0);
 }
 
+/* plant_sensors(): each of pos, vel, r, vr and ar is agent i's own field of
+ * the current step, component by component (and 0 beyond p).  Only pos and
+ * rel_pos were checked: vr filled from r, r from x, or ar from vr passed
+ * every test (Algorithm 2 reads r and v^r, kappa (x - r) and kappa (v - v^r);
+ * paper case 2 still "reaches consensus but not the average" with r = x). */
+static void test_sensors_every_field(void **state)
+{
+    (void)state;
+    static plant_agent_t ag[SCN_MAX_AGENTS];
+    // Fixture: every field and component of agent 1 (i = 2) a different value
+    assert_int_equal(parse(HEAD "x0 = i*i, -i\nv0 = 10+i, 20+i\nr0 = 30+i, 40+i\nvr0 = 50+i, 60+i\n"
+                                "ar = 70+i, 80+i\n"),
+                     0);
+    plant_t pl;
+    plant_init(&pl, &scn, ag);
+    double rel[SCN_MAX_DEGREE][SCN_MAX_DIM], pos[SCN_MAX_DIM], vel[SCN_MAX_DIM], r[SCN_MAX_DIM],
+        vr[SCN_MAX_DIM], ar[SCN_MAX_DIM];
+
+    // Test
+    plant_sensors(&pl, 1, rel, pos, vel, r, vr, ar);
+
+    // Assert
+    const double want[5][SCN_MAX_DIM] = {{4, -2, 0}, {12, 22, 0}, {32, 42, 0}, {52, 62, 0}, {72, 82, 0}};
+    const double *got[5] = {pos, vel, r, vr, ar};
+    static const char *const names[5] = {"pos", "vel", "r", "vr", "ar"};
+    for (int f = 0; f < 5; ++f) {
+        for (int d = 0; d < SCN_MAX_DIM; ++d) {
+            if (got[f][d] != want[f][d]) {
+                fail_msg("%s[%d] = %g, expected %g", names[f], d, got[f][d], want[f][d]);
+            }
+        }
+    }
+}
+
 /* The defaults of the keys a scenario may leave out (README, Scenario files, the table):
  * dt 0.001 s, duration 20 s (so 20000 steps), truth_every 10, error_window 5 s,
  * pos_tol 0.01, vel_tol 0.1, boundary_eps 0, graph ring, inputs held, and every initial
@@ -694,6 +728,7 @@ int main(void)
         cmocka_unit_test(test_plant_against_closed_forms),
         cmocka_unit_test(test_measure_figures_by_hand),
         cmocka_unit_test(test_sensors_relative_positions),
+        cmocka_unit_test(test_sensors_every_field),
         cmocka_unit_test(test_bytes_shown_as_hex),
         cmocka_unit_test(test_line_endings),
         cmocka_unit_test(test_edge_list_blanks),
