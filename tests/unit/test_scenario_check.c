@@ -521,6 +521,48 @@ static void test_sensors_every_field(void **state)
     }
 }
 
+/* max_abs_u is reached first at step 1, by agents 1 and 2 alike (|u| = 2):
+ * max_abs_u_step is the first step that reaches it and max_abs_u_agent the
+ * lowest-numbered agent (docs/summary.md), so a tie at step 3 (agent 0) moves
+ * neither; max_abs_u_window is over the window's steps 5..9 only (1.75 at its
+ * first step, 5).  Every value is exact.  ">=" for ">" in either comparison of
+ * keep_max_abs_u() passed test_batch.py, whose runs have no ties. */
+static void test_max_abs_u_first_step_and_agent(void **state)
+{
+    (void)state;
+    static plant_agent_t ag[SCN_MAX_AGENTS];
+    // Fixture: 10 steps, window_first 5
+    assert_int_equal(parse(HEAD "ar = 0, 0\nduration = 0.01\nerror_window = 0.005\n"), 0);
+    plant_t pl;
+    plant_init(&pl, &scn, ag);
+    assert_int_equal(pl.window_first, 5);
+    assert_int_equal(pl.max_abs_u_step, -1);
+
+    // Test
+    for (long k = 0; k < 10; ++k) {
+        for (int i = 0; i < 3; ++i) {
+            ag[i].u[0] = ag[i].u[1] = 0.0;
+        }
+        switch (k) {
+        case 1: ag[1].u[1] = -2.0; ag[2].u[0] = 2.0; ag[0].u[0] = 0.5; break;
+        case 3: ag[0].u[1] = 2.0; break;
+        case 4: ag[2].u[1] = 1.875; break; /* before the window */
+        case 5: ag[0].u[1] = -1.75; break;
+        case 6: ag[2].u[0] = 1.5; break;
+        case 9: ag[1].u[0] = ag[1].u[1] = 1.0; break;
+        default: break;
+        }
+        plant_advance(&pl);
+        plant_measure(&pl);
+    }
+
+    // Assert
+    assert_true(pl.max_abs_u == 2.0);
+    assert_int_equal(pl.max_abs_u_step, 1);
+    assert_int_equal(pl.max_abs_u_agent, 1);
+    assert_true(pl.max_abs_u_window == 1.75);
+}
+
 /* The defaults of the keys a scenario may leave out (README, Scenario files, the table):
  * dt 0.001 s, duration 20 s (so 20000 steps), truth_every 10, error_window 5 s,
  * pos_tol 0.01, vel_tol 0.1, boundary_eps 0, graph ring, inputs held, and every initial
@@ -729,6 +771,7 @@ int main(void)
         cmocka_unit_test(test_measure_figures_by_hand),
         cmocka_unit_test(test_sensors_relative_positions),
         cmocka_unit_test(test_sensors_every_field),
+        cmocka_unit_test(test_max_abs_u_first_step_and_agent),
         cmocka_unit_test(test_bytes_shown_as_hex),
         cmocka_unit_test(test_line_endings),
         cmocka_unit_test(test_edge_list_blanks),
