@@ -563,6 +563,31 @@ static void test_max_abs_u_first_step_and_agent(void **state)
     assert_true(pl.max_abs_u_window == 1.75);
 }
 
+/* plant_final_errors() of a state measured before the final window (a run
+ * that stopped there: summary.json's final_pos_err, final_vel_err) are that
+ * state's errors, computed then: x = (i, 0), v = (0, i/2), r = v^r = 0, so
+ * 3 and 1.5; not the 0 that final_pos_err starts from, which a cache taken
+ * whenever errs_step <= step returned (read as perfect tracking). */
+static void test_final_errors_before_the_window(void **state)
+{
+    (void)state;
+    static plant_agent_t ag[SCN_MAX_AGENTS];
+    // Fixture: window_first 8
+    assert_int_equal(parse(HEAD "ar = 0, 0\nduration = 0.01\nerror_window = 0.002\nx0 = i, 0\nv0 = 0, 0.5*i\n"), 0);
+    plant_t pl;
+    plant_init(&pl, &scn, ag);
+    assert_int_equal(pl.window_first, 8);
+
+    // Test
+    plant_measure(&pl);
+    double pe = -1, ve = -1;
+    plant_final_errors(&pl, &pe, &ve);
+
+    // Assert
+    assert_int_equal(pl.errs_step, -1); /* not measured then: computed by plant_final_errors */
+    assert_true(pe == 3.0 && ve == 1.5);
+}
+
 /* The defaults of the keys a scenario may leave out (README, Scenario files, the table):
  * dt 0.001 s, duration 20 s (so 20000 steps), truth_every 10, error_window 5 s,
  * pos_tol 0.01, vel_tol 0.1, boundary_eps 0, graph ring, inputs held, and every initial
@@ -772,6 +797,7 @@ int main(void)
         cmocka_unit_test(test_sensors_relative_positions),
         cmocka_unit_test(test_sensors_every_field),
         cmocka_unit_test(test_max_abs_u_first_step_and_agent),
+        cmocka_unit_test(test_final_errors_before_the_window),
         cmocka_unit_test(test_bytes_shown_as_hex),
         cmocka_unit_test(test_line_endings),
         cmocka_unit_test(test_edge_list_blanks),
