@@ -648,6 +648,23 @@ def test_a_run_stopped_before_its_window_has_no_errors(tmp_path):
     assert (s["max_pos_err"], s["max_vel_err"], s["error_window_done_s"]) == (None, None, None), s
 
 
+def test_a_run_stopped_at_step_0_has_the_figures_of_its_one_state(tmp_path):
+    """An agent error at step 0 (beta = 1e307: the first step's result overflows): the
+    plant measured step 0 (docs/summary.md: final_*_err and max_sum_drift are null only
+    if it measured no step), so final_pos_err, final_vel_err are step 0's errors, 0.2
+    and 0.2 from x0, v0 against the average of r0, vr0 (small-alg1), and
+    max_sum_drift is 0 (x0 = r0); no command was applied and the window was not
+    reached.  'measured_step > 0' for '>= 0' in sil/summary.c made all three null, and
+    a plant_final_errors() that returned its cache for errs_step <= step gave 0 errors."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "b.scn", beta="1e307")
+    run_batch(BIN, scn, tmp_path / "run", "--no-log", expect_rc=1)
+    s = summary(tmp_path / "run")
+    assert (s["status"], s["steps_done"]) == ("agent error", 0), s
+    assert (s["final_pos_err"], s["final_vel_err"]) == (pytest.approx(0.2, rel=1e-15), pytest.approx(0.2, rel=1e-15)), s
+    assert s["max_sum_drift"] == 0, s
+    assert (s["max_abs_u"], s["max_abs_u_step"], s["max_pos_err"], s["max_vel_err"]) == (None, None, None, None), s
+
+
 def test_unstable_run_fails_naming_agent_and_step(tmp_path):
     scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "unstable.scn", beta="100000",
                            duration="5", name="unstable")
