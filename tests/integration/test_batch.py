@@ -665,6 +665,19 @@ def test_a_run_stopped_at_step_0_has_the_figures_of_its_one_state(tmp_path):
     assert (s["max_abs_u"], s["max_abs_u_step"], s["max_pos_err"], s["max_vel_err"]) == (None, None, None, None), s
 
 
+def test_a_stopped_runs_rtf_and_us_per_step_are_of_the_steps_it_did(tmp_path):
+    """rtf is steps_done * dt / wall_s and us_per_step wall_s / steps_done (docs/summary.md),
+    also for a run that stopped early (here an unstable one, an agent error after some
+    steps); with steps (asked for) for steps_done both passed, every other run completing."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "unstable.scn", beta="100000",
+                           duration="5")
+    run_batch(BIN, scn, tmp_path / "run", "--no-log", expect_rc=1)
+    s = summary(tmp_path / "run")
+    assert s["status"] == "agent error" and 0 < s["steps_done"] < s["steps"] and s["wall_s"] > 0, s
+    assert s["rtf"] == pytest.approx(s["steps_done"] * s["dt"] / s["wall_s"], rel=1e-12), s
+    assert s["us_per_step"] == pytest.approx(1e6 * s["wall_s"] / s["steps_done"], rel=1e-12), s
+
+
 def test_unstable_run_fails_naming_agent_and_step(tmp_path):
     scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "unstable.scn", beta="100000",
                            duration="5", name="unstable")
