@@ -678,6 +678,20 @@ def test_a_stopped_runs_rtf_and_us_per_step_are_of_the_steps_it_did(tmp_path):
     assert s["us_per_step"] == pytest.approx(1e6 * s["wall_s"] / s["steps_done"], rel=1e-12), s
 
 
+def test_a_run_at_rest_commands_0_in_its_window_not_null(tmp_path):
+    """Agents and inputs at rest (every initial value and a^r 0): every command applied is 0,
+    so max_abs_u and max_abs_u_window are 0, not null (null: none of the window's steps
+    applied, docs/summary.md).  'max_abs_u_window > 0' for '>= 0' in sil/summary.c made it
+    null."""
+    scn = tmp_path / "rest.scn"
+    scn.write_text("algorithm = 1\nn = 3\np = 2\nalpha = 20\ngamma = 5\nbeta = 400\nduration = 0.2\n"
+                   "error_window = 0.1\nar = 0, 0\n")
+    run_batch(BIN, scn, tmp_path / "run", "--no-log")
+    s = summary(tmp_path / "run")
+    assert s["status"] == "ok" and s["dat_achieved"] is True, s
+    assert (s["max_abs_u"], s["max_abs_u_step"], s["max_abs_u_agent"], s["max_abs_u_window"]) == (0, 0, 0, 0), s
+
+
 def test_unstable_run_fails_naming_agent_and_step(tmp_path):
     scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "unstable.scn", beta="100000",
                            duration="5", name="unstable")
