@@ -394,6 +394,36 @@ def test_batch_log_has_the_run_bus_messages_and_tools_read_it(small_scenarios, t
     assert len(list(out.glob("*.png"))) >= 4
 
 
+def test_batch_hello_is_each_agents_configuration(small_scenarios, tmp_path):
+    """The batch log's HELLO of every agent is what its firmware would announce (and
+    what the lockstep plant checks a HELLO against): the scenario's algorithm and p,
+    and the agent's own neighbours in the scenario's order (ascending; here the
+    star's: agent 0 has 1..4, the others 0); every event is stamped with the time it
+    was logged, as lcm-logger stamps it.  On batch-alg2 (algorithm 2, p = 3, degrees 4
+    and 1): num_neighbors = degree[0], every neighbour = neighbors[i][0], algorithm 1
+    and timestamps of 0 all passed test_batch_log_has_the_run_bus_messages_and_tools_read_it
+    (algorithm 1 on a ring, where every degree is 2)."""
+    import time
+    scn = small_scenarios["batch-alg2"]
+    edges = json.loads(subprocess.run([str(BIN / "dat-scenario"), "--json", str(scn)], capture_output=True,
+                                      text=True, check=True, env=ENV).stdout)["edges"]
+    n = 5
+    nbrs = {i: sorted([b for a, b in edges if a == i] + [a for a, b in edges if b == i]) for i in range(n)}
+    assert nbrs[0] == [1, 2, 3, 4] and all(nbrs[i] == [0] for i in range(1, n))
+    out = tmp_path / "run"
+    t0 = time.time()
+    run_batch(BIN, scn, out)
+    t1 = time.time()
+    hellos = sorted((m for name, m in log_messages(out / "log.lcm") if name == "HELLO"), key=lambda h: h.agent)
+    assert [h.agent for h in hellos] == list(range(n))
+    for h in hellos:
+        assert (h.algorithm, h.dim, h.arith) == (2, 3, "double"), h.agent
+        assert (h.num_neighbors, list(h.neighbor)) == (len(nbrs[h.agent]), nbrs[h.agent]), h.agent
+    import lcm
+    stamps = [ev.timestamp for ev in lcm.EventLog(str(out / "log.lcm"), "r")]
+    assert stamps and all((t0 - 1) * 1e6 <= s <= (t1 + 1) * 1e6 for s in stamps), (t0, t1, stamps[:3])
+
+
 def control_records(log: Path):
     """{(NAME_i, step): payload} of the control bus's SENSOR/FILTER/COMMAND in
     a log, deduplicated (retransmissions are identical), without fingerprint
