@@ -892,6 +892,39 @@ def test_full_disk_keeps_the_log_and_the_summary(tmp_path):
     assert_readable_log(out / "log.lcm")
 
 
+def test_a_failure_to_write_the_end_event_is_a_log_error(tmp_path):
+    """The "end" EVENT is written when the log is closed, after the run's last flush: a
+    file size limit one byte below the whole log (its size from the same run, --run 7, before)
+    lets every TRUTH through and fails that last write.  The run is a "log error" (exit 1,
+    summary.json says why) and log.lcm ends on its last whole event, without the end.  With
+    batch_log_close()'s failure ignored in sil/batch_main.c ('rc == 1' for 'rc == 0') it
+    was exit 0, "ok", and a log without its end; the other log tests' failures all come
+    before the close.  (batch_log_close() sees this failure twice, in its flush and in
+    evlog_close(): ignoring either one alone changes nothing.)"""
+    import resource
+    scn = TEST_SCN / "good" / "small-alg1.scn"
+    run_batch(BIN, scn, tmp_path / "full", "--run", "7")
+    size = (tmp_path / "full" / "log.lcm").stat().st_size
+    assert [m.kind for name, m in log_messages(tmp_path / "full" / "log.lcm") if name == "EVENT"] == ["start", "end"]
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (size - 1, size - 1))
+
+    out = tmp_path / "run"
+    res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(out), "--run", "7"],
+                         capture_output=True, text=True, timeout=60, env=ENV, preexec_fn=limit)
+    assert res.returncode == 1, (res.returncode, res.stderr)
+    assert "dat-batch: cannot write the log: File too large" in res.stderr, res.stderr
+    s = summary(out)
+    assert (s["status"], s["error"], s["steps_done"]) == ("log error", "cannot write log.lcm: File too large", 1000), s
+    assert s["dat_achieved"] is False
+    data = (out / "log.lcm").read_bytes()
+    walk_events(data)
+    assert len(data) < size
+    assert [m.kind for name, m in log_messages(out / "log.lcm") if name == "EVENT"] == ["start"]
+    assert sorted(truth_records(out / "log.lcm")) == list(range(0, 1001, 10))
+
+
 BAD = sorted((TEST_SCN / "bad").glob("*.scn"))
 
 
