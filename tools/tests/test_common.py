@@ -280,3 +280,41 @@ def test_an_input_that_is_not_a_regular_file_is_named_as_such(tmp_path, dat, cap
         assert gains.main(args) == 2, args
         assert capsys.readouterr().err == \
             f"dat-gains: error: /dev/null: not a regular file (a character device), {what}\n", args
+
+
+# ---------------------------------------------------------------- from a hand mutation audit (read_log)
+def test_event_header_lengths_are_checked_as_liblcm_checks_them(tmp_path, dat, capsys):
+    """liblcm's reader (lcm/eventlog.c) takes a channel length of 1..999 and a data length >= 0;
+    anything else in a header with whole events after it is damage at that header's byte, named
+    by what is wrong (not an event with an empty channel, nor a negative data length that moves
+    the read backwards, nor a length read unsigned and so 'an event of 4294967322 bytes')."""
+    import struct
+    import pytest
+    path = write_truth_log(tmp_path / "whole.lcm", dat, synthetic_records(range(0, 30, 10)))
+    data = path.read_bytes()
+    offs = _event_offsets(data)
+    whole = _common.read_log(path)
+    # (the data length that points back at the header itself comes last: read as an event, it
+    # would leave the reader on the same byte for ever)
+    for field, value, why in ((20, 0, "channel length 0"), (20, -1, "channel length -1"),
+                              (20, 1000, "channel length 1000"), (24, -1, "data length -1"),
+                              (24, -(28 + len(whole[1].channel)), f"data length -{28 + len(whole[1].channel)}")):
+        bad = bytearray(data)
+        struct.pack_into(">i", bad, offs[1] + field, value)
+        p = tmp_path / "bad.lcm"
+        p.write_bytes(bad)
+        with pytest.raises(_common.ToolError) as e:
+            _common.read_log(p)
+        assert str(e.value).startswith(f"{p}: corrupt log at byte {offs[1]}, after 1 whole events ({why}); "
+                                       f"{len(data) - offs[1]} bytes follow, with the next event header at "
+                                       f"byte {offs[2]} "), (why, str(e.value))
+        events = _common.read_log(p, salvage=True, warn=False)
+        assert events == [whole[0], whole[2]] and events.skipped == ((offs[1], offs[2] - offs[1]),), why
+    # the limits themselves are whole events: channel names of 1 and of 999 bytes
+    from conftest import write_log
+    payload = dat.hello_t().encode()
+    edge = write_log(tmp_path / "edge.lcm", [(1, "A", payload), (2, "B" * 999, payload), (3, "C", payload)])
+    events = _common.read_log(edge)
+    assert [ev.channel for ev in events] == ["A", "B" * 999, "C"] and events.torn_tail_bytes == 0
+    assert capsys.readouterr().err == ""
+
