@@ -318,3 +318,18 @@ def test_event_header_lengths_are_checked_as_liblcm_checks_them(tmp_path, dat, c
     assert [ev.channel for ev in events] == ["A", "B" * 999, "C"] and events.torn_tail_bytes == 0
     assert capsys.readouterr().err == ""
 
+
+
+def test_a_log_of_fewer_bytes_than_the_sync_word_is_a_cut_first_event(tmp_path):
+    """1 to 3 bytes that begin the sync word are a log cut off in its first event (a logger killed
+    at once), as 30 bytes are; 3 bytes that do not are not an LCM log."""
+    import pytest
+    for k in (1, 2, 3):
+        p = tmp_path / f"cut{k}.lcm"
+        p.write_bytes(b"\xed\xa1\xda\x01"[:k])
+        with pytest.raises(_common.ToolError, match=rf"cut{k}\.lcm: no whole event: {k} bytes of a first event "
+                                                    "that was cut off"):
+            _common.read_log(p)
+    (tmp_path / "abc.lcm").write_bytes(b"abc")
+    with pytest.raises(_common.ToolError, match=r"abc\.lcm: not an LCM log"):
+        _common.read_log(tmp_path / "abc.lcm")
