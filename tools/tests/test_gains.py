@@ -980,3 +980,18 @@ def test_initial_sums_tolerance(tmp_path, capsys):
                           (dict(SUMS_MET, r=[0.5, -1.0 + 1e-8]), "NOT met")):  # 1e-8 > 2e-9
         rc, out, err = run([write(tmp_path, scenario(CASE1, initial_sums=sums))], capsys)
         assert rc == 0 and line + verdict + " (" in out, (sums, out)
+
+
+def test_alg2_gamma_undefined_when_alpha_is_exactly_sqrt_n(tmp_path, capsys):
+    """alpha = sqrt(n) exactly (n = 4, alpha = 2; n = 9, alpha = 3): alpha - sqrt(n) = 0 in the gamma
+    bound's denominator: undefined, NOT met, not a ZeroDivisionError ('cannot analyse', exit 2)."""
+    for n, alpha in ((4, 2.0), (9, 3.0)):
+        edges = [[i, i + 1] for i in range(n - 1)]
+        d = scenario(CASE2, n=n, edges=edges, graph="path", alpha=alpha)
+        rc, out, err = run(["--json", write(tmp_path, d)], capsys)
+        assert rc in (0, 1) and "cannot analyse" not in err, (n, err)
+        gamma_line = [ln for ln in out.splitlines() if ln.lstrip().startswith("gamma")][0]
+        assert "required > undefined" in gamma_line and "NOT met" in gamma_line, gamma_line
+        assert "undefined: needs alpha > sqrt(n)" in gamma_line
+        alpha_line = [ln for ln in out.splitlines() if ln.lstrip().startswith("alpha")][0]
+        assert f"required > {math.sqrt(n):.4g}, given {alpha:.4g}: NOT met" in alpha_line, alpha_line
