@@ -414,3 +414,31 @@ def test_an_option_of_the_other_mode_is_a_usage_error(tmp_path, dat, capsys):
         assert f"dat-inspect: error: {why}" in err and "listening" not in err, (args, err)
     assert di.main([str(log), "--decode", PREFIX + "TRUTH", "--salvage"]) == 0  # still fine together
     capsys.readouterr()
+
+
+# ---------------------------------------------------------------- from a hand mutation audit
+def test_repeated_steps_time_span_and_header_line(tmp_path, dat, capsys):
+    """A channel whose steps repeat (a resend: steps 0, 10, 10, 20) has 3 distinct steps (what a
+    lossless channel must match), not its 4 messages; --json's first_s and last_s are the first
+    and last message's time, and the header line gives the log's span from its first event."""
+    import datetime
+    t0 = 1_700_000_000_250_000
+    items = [(t0 + 1_000_000 * j, PREFIX + "TRUTH", truth_msg(dat, rec))
+             for j, rec in enumerate(synthetic_records([0, 10, 10, 20], n=2, p=2))]
+    h = dat.hello_t()
+    h.run, h.agent, h.algorithm, h.dim, h.num_neighbors, h.neighbor, h.arith = RUN, 0, 1, 2, 1, [1], "double"
+    items.append((t0 + 500_000, PREFIX + "HELLO", h))
+    items.sort(key=lambda it: it[0])
+    log = write_log(tmp_path / "log.lcm", items)
+    assert di.main([str(log), "--json"]) == 0
+    ch = json.loads(capsys.readouterr().out)["channels"]
+    t, hl = ch[PREFIX + "TRUTH"], ch[PREFIX + "HELLO"]
+    assert (t["count"], t["steps"], t["dup"], t["stride"], t["gaps"]) == (4, 3, 1, 10, 0)
+    assert t["first_s"] == 0.0 and t["last_s"] == pytest.approx(3.0, abs=1e-9)
+    assert hl["first_s"] == pytest.approx(0.5, abs=1e-9) and hl["last_s"] == pytest.approx(0.5, abs=1e-9)
+    assert di.main([str(log)]) == 0
+    out = capsys.readouterr().out
+    start = datetime.datetime.fromtimestamp(t0 * 1e-6, datetime.timezone.utc).isoformat(timespec="microseconds")
+    assert out.splitlines()[0] == f"5 messages on 2 channels, 3.000 s, starting {start}", out
+    assert start.endswith(":20.250000+00:00")
+    assert table_rows(out)[PREFIX + "TRUTH"]["steps"] == "3"
