@@ -442,3 +442,29 @@ def test_repeated_steps_time_span_and_header_line(tmp_path, dat, capsys):
     assert out.splitlines()[0] == f"5 messages on 2 channels, 3.000 s, starting {start}", out
     assert start.endswith(":20.250000+00:00")
     assert table_rows(out)[PREFIX + "TRUTH"]["steps"] == "3"
+
+
+def test_salvage_keeps_the_one_decodable_message_and_decode_writes_signed_infinities(tmp_path, dat, capsys):
+    """--salvage on a channel whose messages are all undecodable but one prints that one (the
+    error 'no decodable messages' is for none left); a -inf field is written "-inf", not "inf"."""
+    from conftest import flip_fingerprint, patch_message
+
+    items = []
+    for k in range(3):
+        c = dat.command_t()
+        c.run, c.step, c.agent, c.dim = RUN, k, 0, 2
+        c.u, c.w = [float("inf"), float("-inf"), float("nan")], [-0.5, 0.0, 0.0]
+        items.append((1_700_000_000_000_000 + 1000 * k, PREFIX + "COMMAND_0", c))
+    log = write_log(tmp_path / "log.lcm", items)
+    patch_message(log, PREFIX + "COMMAND_0", 0, flip_fingerprint)
+    patch_message(log, PREFIX + "COMMAND_0", 2, flip_fingerprint)
+    assert di.main([str(log), "--decode", PREFIX + "COMMAND_0", "--salvage"]) == 0
+    cap = capsys.readouterr()
+    lines = cap.out.splitlines()
+    assert len(lines) == 1, cap
+    d = json.loads(lines[0])
+    assert d["step"] == 1 and d["u"] == ["inf", "-inf", "nan"] and d["w"] == [-0.5, 0.0, 0.0]
+    assert "skipped 2 undecodable message(s) of 3: message 0 " in cap.err and "no decodable" not in cap.err
+    patch_message(log, PREFIX + "COMMAND_0", 1, flip_fingerprint)
+    assert di.main([str(log), "--decode", PREFIX + "COMMAND_0", "--salvage"]) == 1
+    assert "no decodable messages on channel DAT_4242_COMMAND_0 (all 3 undecodable)" in capsys.readouterr().err
