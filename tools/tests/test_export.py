@@ -586,3 +586,19 @@ def test_an_undecodable_truth_is_named_and_skipped_only_with_salvage_and_allow_g
         assert "missing TRUTH steps: 1 gap(s)" in err[1] and "10->30" in err[1], err
         assert [r[0] for r in read_csv(out)[1:]] == ["0.0", "0.01", "0.03", "0.04", "0.05"]
         out.unlink()
+
+# ---------------------------------------------------------------- from a hand mutation audit
+def test_a_truth_dim_outside_1_to_3_is_refused(tmp_path, dat, capsys):
+    """dat.truth_t's arrays have 3 components: a (corrupt) dim of 4 would give a header with x0_3
+    and rows one cell short per field; dim 0 no columns. Both are an error naming the step."""
+    from conftest import truth_msg
+    for dim in (4, 0, -1):
+        items = []
+        for j, rec in enumerate(synthetic_records([0, 10, 20], n=3, p=2)):
+            m = truth_msg(dat, rec)
+            m.dim = dim
+            items.append((1000 + j, PREFIX + "TRUTH", m))
+        log = write_log(tmp_path / f"dim{dim}.lcm", items)
+        assert export.main([str(log), "-o", str(tmp_path / "x.csv")]) == 1, dim
+        assert f"dat-export: error: {log}: TRUTH step 0: bad n=3 or dim={dim}" in capsys.readouterr().err
+        assert not (tmp_path / "x.csv").exists()
