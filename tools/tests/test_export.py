@@ -602,3 +602,10 @@ def test_a_truth_dim_outside_1_to_3_is_refused(tmp_path, dat, capsys):
         assert export.main([str(log), "-o", str(tmp_path / "x.csv")]) == 1, dim
         assert f"dat-export: error: {log}: TRUTH step 0: bad n=3 or dim={dim}" in capsys.readouterr().err
         assert not (tmp_path / "x.csv").exists()
+
+
+def test_a_lost_start_off_the_stride_counts_every_lost_truth(tmp_path, dat, capsys):
+    """First TRUTH at 15 with stride 10: TRUTH 0 and 10 are lost (2, rounded up), not 1."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([15, 25, 35, 45]))
+    assert export.main([str(log), "--truth-every", "10"]) == 1
+    assert "about 2 message(s) lost: start->15" in capsys.readouterr().err
