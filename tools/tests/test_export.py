@@ -609,3 +609,9 @@ def test_a_lost_start_off_the_stride_counts_every_lost_truth(tmp_path, dat, caps
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([15, 25, 35, 45]))
     assert export.main([str(log), "--truth-every", "10"]) == 1
     assert "about 2 message(s) lost: start->15" in capsys.readouterr().err
+
+
+def test_duplicate_step_0_fails(tmp_path, dat, capsys):
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 0, 10, 20]))
+    assert export.main([str(log), "-o", str(tmp_path / "x.csv")]) == 1
+    assert "duplicate TRUTH steps: [0]" in capsys.readouterr().err
