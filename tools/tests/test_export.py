@@ -615,3 +615,17 @@ def test_duplicate_step_0_fails(tmp_path, dat, capsys):
     log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 0, 10, 20]))
     assert export.main([str(log), "-o", str(tmp_path / "x.csv")]) == 1
     assert "duplicate TRUTH steps: [0]" in capsys.readouterr().err
+
+
+def test_summary_with_truth_every_1_and_run_0_is_used(tmp_path, dat, capsys):
+    """summary.json's truth_every 1 (a TRUTH every step) is a stride, and run 0 (dat-batch --run 0)
+    a run: every other TRUTH lost is caught, and a cut-off log of run 0 is held to steps_done."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 2, 4, 6]), run=0)
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0  # no summary: inferred 2
+    (tmp_path / "summary.json").write_text(summary_of(run=0, steps_done=6, truth_every=1))
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 1
+    assert "larger than the stride 1 (truth_every from summary.json), about 3 message(s) lost" \
+        in capsys.readouterr().err
+    (tmp_path / "summary.json").write_text(summary_of(run=0, steps_done=8, truth_every=2))
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 1
+    assert "last TRUTH step 6, run ended at step 8 (steps_done of summary.json" in capsys.readouterr().err
