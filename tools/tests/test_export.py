@@ -629,3 +629,15 @@ def test_summary_with_truth_every_1_and_run_0_is_used(tmp_path, dat, capsys):
     (tmp_path / "summary.json").write_text(summary_of(run=0, steps_done=8, truth_every=2))
     assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 1
     assert "last TRUTH step 6, run ended at step 8 (steps_done of summary.json" in capsys.readouterr().err
+
+
+def test_an_abort_event_is_not_the_end_of_the_run(tmp_path, dat, capsys):
+    """Only EVENT "end" says where the final TRUTH is: the launcher's "abort" (step -1) or the
+    plant's (at the step it stopped) and "start" (step 0) do not."""
+    for kind, step in (("abort", -1), ("abort", 25), ("start", 0)):
+        ev = end_event(dat, step, "join timeout")
+        ev.kind = kind
+        log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 30]),
+                              extra=[(1_800_000_000_000_000, PREFIX + "EVENT", ev)])
+        assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0, (kind, step, capsys.readouterr().err)
+        assert len(read_csv(tmp_path / "a.csv")) == 5
