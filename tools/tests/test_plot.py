@@ -383,3 +383,39 @@ def test_an_undecodable_truth_is_named_and_salvage_plots_the_rest(run_dir, capsy
     err = capsys.readouterr().err
     assert f"dat-plot: warning: {log}: {pos.replace('TRUTH message 7', 'skipped 1 undecodable TRUTH message(s) of 151: TRUTH message 7')}" in err, err
     assert all((run_dir / f"{name}.png").read_bytes()[:8] == PNG for name in plot.FIGURES)
+
+
+# ---------------------------------------------------------------- from a hand mutation audit
+def test_axis_scale_thresholds():
+    """The documented thresholds of the symlog axes (plot._scale, linthresh or None for linear):
+    growth by over 1e4x past the early range (the first tenth of the rows), or values past 1e100,
+    linear up to the initial range;
+    with transient (u, w), an initial transient over 50x the late-time range (the second half)."""
+    K = 100
+    k = np.arange(K)
+
+    def rows(v):  # [K] -> [K, 2 agents, 2 components], the row maxima v (signs mixed)
+        a = np.zeros((K, 2, 2))
+        a[:, 0, 0], a[:, 1, 1] = v, -0.5 * v
+        return a
+
+    # 1 over the first tenth, then exponential growth to 2e4 (1e4 x the early range is exceeded;
+    # the first half's maximum, 2e4 ** (39/89) = 77, is not the early range)
+    grow = np.where(k < 10, 1.0, 2e4 ** ((k - 10) / 89.0))
+    assert plot._scale(rows(grow)) == pytest.approx(1.0)
+    assert plot._scale(rows(grow / 4.0 * np.where(k < 10, 4.0, 1.0))) is None  # to 5e3: linear
+    # the linthresh is the initial range: max |data[0]|, or of the first row not all 0 (here 0.5,
+    # while the early range that the growth is measured against is 1)
+    late_start = np.where(k < 10, 1.0, 1e5)
+    late_start[:3] = 0.0, 0.0, 0.5
+    assert plot._scale(rows(late_start)) == pytest.approx(0.5)
+    # past LINEAR_MAX without 1e4x growth: 1e98 -> 1e101 (1000x)
+    big = np.where(k < 10, 1e98, 1e101)
+    assert plot._scale(rows(big)) == pytest.approx(1e98)
+    assert plot._scale(rows(big / 10.0)) is None  # 1e97 -> 1e100: not past it
+    # an initial transient: 1000 over 5 rows, then 1 (the last row 0.5): linthresh = the late range, 1
+    tr = np.where(k < 5, 1000.0, 1.0)
+    tr[-1] = 0.5
+    assert plot._scale(rows(tr), transient=True) == pytest.approx(1.0)
+    assert plot._scale(rows(tr)) is None  # not transient: the early range is the transient's
+    assert plot._scale(rows(np.where(k < 5, 40.0, 1.0)), transient=True) is None  # 40x: linear
