@@ -995,3 +995,14 @@ def test_alg2_gamma_undefined_when_alpha_is_exactly_sqrt_n(tmp_path, capsys):
         assert "undefined: needs alpha > sqrt(n)" in gamma_line
         alpha_line = [ln for ln in out.splitlines() if ln.lstrip().startswith("alpha")][0]
         assert f"required > {math.sqrt(n):.4g}, given {alpha:.4g}: NOT met" in alpha_line, alpha_line
+
+
+def test_a_fixed_build_gain_that_rounds_to_0_is_refused(tmp_path, capsys):
+    """beta = 1e-5 is 0 in the fixed build's Q16.15 (1/32768 = 3.05e-5 is its step): the loop the
+    firmware runs has no beta, outside the paper's R+ gains, and is refused naming it (exit 2), not
+    analysed as beta = 0; Algorithm 1's kappa, unused, may be 0."""
+    core = {"arith": "fixed", "alpha": 20.0, "beta": 0.0, "gamma": 5.0, "kappa": 0.0, "dt": 0.001, "inv_eps": 0.0}
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, beta=1e-5, core=core))], capsys)
+    assert rc == 2 and out == "" and "core.beta must be > 0, got 0.0" in err, err
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, beta=400.0, core=dict(core, beta=400.0)))], capsys)
+    assert rc == 0 and "core.kappa" not in err, err
