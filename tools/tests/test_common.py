@@ -333,3 +333,21 @@ def test_a_log_of_fewer_bytes_than_the_sync_word_is_a_cut_first_event(tmp_path):
     (tmp_path / "abc.lcm").write_bytes(b"abc")
     with pytest.raises(_common.ToolError, match=r"abc\.lcm: not an LCM log"):
         _common.read_log(tmp_path / "abc.lcm")
+
+
+def test_salvage_finds_a_header_that_starts_within_a_header_length_of_the_damage(tmp_path, dat):
+    """10 bytes of garbage before event 2 (a write cut short, then the logger went on): the next
+    header is 10 bytes on, inside what a header's 28 bytes would span; --salvage skips just the
+    10 bytes and loses no event."""
+    import pytest
+    path = write_truth_log(tmp_path / "whole.lcm", dat, synthetic_records(range(0, 50, 10)))
+    data = path.read_bytes()
+    offs = _event_offsets(data)
+    whole = _common.read_log(path)
+    bad = tmp_path / "bad.lcm"
+    bad.write_bytes(data[:offs[2]] + b"GARBAGE..." + data[offs[2]:])
+    with pytest.raises(_common.ToolError, match=rf"corrupt log at byte {offs[2]}, after 2 whole events \(no event "
+                                                rf"sync word\); .* next event header at byte {offs[2] + 10} "):
+        _common.read_log(bad)
+    events = _common.read_log(bad, salvage=True, warn=False)
+    assert [ev.data for ev in events] == [ev.data for ev in whole] and events.skipped == ((offs[2], 10),)
