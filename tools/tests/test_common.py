@@ -351,3 +351,20 @@ def test_salvage_finds_a_header_that_starts_within_a_header_length_of_the_damage
         _common.read_log(bad)
     events = _common.read_log(bad, salvage=True, warn=False)
     assert [ev.data for ev in events] == [ev.data for ev in whole] and events.skipped == ((offs[2], 10),)
+
+
+
+def test_a_channel_name_that_is_not_utf8_is_read_with_a_replacement_character(tmp_path, dat, capsys):
+    """A damaged byte in a channel name (0xff) is not a UnicodeDecodeError traceback: the channel is
+    read with U+FFFD in its place, and dat-inspect lists it."""
+    from conftest import write_log
+    from dat_tools import inspect as di
+    path = write_log(tmp_path / "log.lcm", [(1, "JUNKX", b"\x01" * 16), (2, "JUNKY", b"\x02" * 16)])
+    data = bytearray(path.read_bytes())
+    k = data.index(b"JUNKX")
+    data[k + 4] = 0xFF
+    path.write_bytes(bytes(data))
+    assert [ev.channel for ev in _common.read_log(path)] == ["JUNK\ufffd", "JUNKY"]
+    assert di.main([str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "JUNK\ufffd" in out and "JUNKY" in out
