@@ -641,3 +641,18 @@ def test_an_abort_event_is_not_the_end_of_the_run(tmp_path, dat, capsys):
                               extra=[(1_800_000_000_000_000, PREFIX + "EVENT", ev)])
         assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 0, (kind, step, capsys.readouterr().err)
         assert len(read_csv(tmp_path / "a.csv")) == 5
+
+
+def test_channel_export_of_a_shorter_array_leaves_its_cells_empty(tmp_path, dat):
+    """--channel's columns are the union over the messages: a HELLO with 1 neighbour after one with
+    3 has empty neighbor_1, neighbor_2 cells (not 0, which is agent 0)."""
+    items = []
+    for k, nb in enumerate(([1, 2, 3], [0])):
+        h = dat.hello_t()
+        h.run, h.agent, h.algorithm, h.dim, h.num_neighbors, h.neighbor, h.arith = RUN, k, 1, 2, len(nb), nb, "double"
+        items.append((100 + k, PREFIX + "HELLO", h))
+    log = write_log(tmp_path / "log.lcm", items)
+    assert export.main([str(log), "--channel", PREFIX + "HELLO", "-o", str(tmp_path / "h.csv")]) == 0
+    rows = [dict(zip(read_csv(tmp_path / "h.csv")[0], r)) for r in read_csv(tmp_path / "h.csv")[1:]]
+    assert [r["neighbor_0"] for r in rows] == ["1", "0"]
+    assert [(r["neighbor_1"], r["neighbor_2"]) for r in rows] == [("2", "3"), ("", "")]
