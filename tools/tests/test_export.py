@@ -656,3 +656,15 @@ def test_channel_export_of_a_shorter_array_leaves_its_cells_empty(tmp_path, dat)
     rows = [dict(zip(read_csv(tmp_path / "h.csv")[0], r)) for r in read_csv(tmp_path / "h.csv")[1:]]
     assert [r["neighbor_0"] for r in rows] == ["1", "0"]
     assert [(r["neighbor_1"], r["neighbor_2"]) for r in rows] == [("2", "3"), ("", "")]
+
+
+def test_channel_export_of_mixed_types_fails(tmp_path, dat, capsys):
+    """A channel with two types (a HELLO among SENSORs) would mix their columns in one CSV: an error
+    naming both and where."""
+    s = dat.sensor_t()
+    s.run, s.agent, s.dim = RUN, 1, 2
+    log = write_log(tmp_path / "log.lcm", [(1, "MIX", s), (2, "MIX", s), (3, "MIX", dat.hello_t())])
+    assert export.main([str(log), "--channel", "MIX", "-o", str(tmp_path / "m.csv")]) == 1
+    assert (f"dat-export: error: {log}: channel MIX: mixed types dat.sensor_t and dat.hello_t (log event 2 at byte "
+            in capsys.readouterr().err)
+    assert not (tmp_path / "m.csv").exists()
