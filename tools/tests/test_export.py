@@ -668,3 +668,18 @@ def test_channel_export_of_mixed_types_fails(tmp_path, dat, capsys):
     assert (f"dat-export: error: {log}: channel MIX: mixed types dat.sensor_t and dat.hello_t (log event 2 at byte "
             in capsys.readouterr().err)
     assert not (tmp_path / "m.csv").exists()
+
+
+def test_truth_of_two_prefixes_or_with_a_dim_that_changes_fails(tmp_path, dat, capsys):
+    """TRUTH on two channels (two prefixes, one run id: steps that do not even repeat) is two runs;
+    a TRUTH whose dim differs from the first's would not fit the header. Both are errors."""
+    from conftest import truth_msg
+    recs = synthetic_records([0, 10, 20, 30], n=2, p=2)
+    items = [(k, ("A_" if k < 2 else "B_") + "TRUTH", truth_msg(dat, r)) for k, r in enumerate(recs)]
+    log = write_log(tmp_path / "two.lcm", items)
+    assert export.main([str(log)]) == 1
+    assert "the log holds TRUTH on several channels (A_TRUTH, B_TRUTH)" in capsys.readouterr().err
+    items = [(k, PREFIX + "TRUTH", truth_msg(dat, r, dim=3 if k == 2 else None)) for k, r in enumerate(recs)]
+    log = write_log(tmp_path / "dim.lcm", items)
+    assert export.main([str(log), "-o", str(tmp_path / "d.csv")]) == 1
+    assert "TRUTH step 20: n=2 dim=3 differ from n=2 dim=2 before" in capsys.readouterr().err
