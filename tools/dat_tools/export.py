@@ -225,6 +225,10 @@ def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_
         if steps[0] > 0:  # TRUTH(0), the initial state, and any after it before the first one here
             gaps.insert(0, ("start", steps[0]))
             lost += -(-steps[0] // stride)
+    elif steps[0] > 0:  # one TRUTH (no stride inferred, none given), not TRUTH(0): that one at least is lost
+        problems.append(f"{where}missing TRUTH steps: the only TRUTH is at step {steps[0]}, not 0 (the plant "
+                        "publishes the initial state at step 0; no stride to count the lost ones by): "
+                        f"start->{steps[0]}")
     if gaps:
         desc = ", ".join(f"{a}->{b}" for a, b in gaps[:10])
         problems.append(f"{where}missing TRUTH steps: {len(gaps)} gap(s) larger than the stride {stride} "

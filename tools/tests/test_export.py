@@ -683,3 +683,21 @@ def test_truth_of_two_prefixes_or_with_a_dim_that_changes_fails(tmp_path, dat, c
     log = write_log(tmp_path / "dim.lcm", items)
     assert export.main([str(log), "-o", str(tmp_path / "d.csv")]) == 1
     assert "TRUTH step 20: n=2 dim=3 differ from n=2 dim=2 before" in capsys.readouterr().err
+
+
+def test_a_single_truth_not_at_step_0_is_a_missing_start(tmp_path, dat, capsys):
+    """The first TRUTH must be at step 0 also when the log has just one (no stride to infer, none
+    given): a lone TRUTH at step 30 is TRUTH(0) lost (it exported as the run, exit 0); at step 0
+    it is the run's one TRUTH. With the stride known the count is given as for more TRUTH."""
+    log = write_truth_log(tmp_path / "one.lcm", dat, synthetic_records([30]))
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 1
+    err = capsys.readouterr().err
+    assert (f"dat-export: error: {log}: missing TRUTH steps: the only TRUTH is at step 30, not 0 (the plant "
+            "publishes the initial state at step 0; no stride to count the lost ones by): start->30") in err, err
+    assert not (tmp_path / "a.csv").exists()
+    assert export.main([str(log), "--allow-gaps", "-o", str(tmp_path / "a.csv")]) == 0
+    assert "warning:" in capsys.readouterr().err and len(read_csv(tmp_path / "a.csv")) == 2
+    assert export.main([str(log), "--truth-every", "10"]) == 1
+    assert "larger than the stride 10 (truth_every), about 3 message(s) lost: start->30" in capsys.readouterr().err
+    log = write_truth_log(tmp_path / "zero.lcm", dat, synthetic_records([0]))
+    assert export.main([str(log), "-o", str(tmp_path / "z.csv")]) == 0
