@@ -468,3 +468,14 @@ def test_salvage_keeps_the_one_decodable_message_and_decode_writes_signed_infini
     patch_message(log, PREFIX + "COMMAND_0", 1, flip_fingerprint)
     assert di.main([str(log), "--decode", PREFIX + "COMMAND_0", "--salvage"]) == 1
     assert "no decodable messages on channel DAT_4242_COMMAND_0 (all 3 undecodable)" in capsys.readouterr().err
+
+
+def test_two_messages_at_the_same_time_have_no_rate(tmp_path, dat, capsys):
+    """Two messages logged in the same microsecond (a burst): no rate (null, "-"), not a
+    ZeroDivisionError."""
+    log = write_log(tmp_path / "log.lcm", [(5, PREFIX + "HELLO", dat.hello_t()), (5, PREFIX + "HELLO", dat.hello_t())])
+    assert di.main([str(log), "--json"]) == 0
+    h = json.loads(capsys.readouterr().out)["channels"][PREFIX + "HELLO"]
+    assert h["count"] == 2 and h["rate_hz"] is None
+    assert di.main([str(log)]) == 0
+    assert table_rows(capsys.readouterr().out)[PREFIX + "HELLO"]["rate_hz"] == "-"
