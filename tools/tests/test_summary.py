@@ -242,3 +242,15 @@ def test_stdout_that_cannot_be_written(tmp_path):
     assert r.returncode == 1 and r.stderr == "dat-summary: error: cannot write stdout: [Errno 27] File too large\n", \
         r.stderr
     assert p.exists()
+
+
+def test_a_null_steps_or_steps_done_with_a_window_is_no_window_not_a_traceback(tmp_path, capsys):
+    """steps and steps_done may be null (what a run did not reach) while the window's numbers are
+    there: the line then has no window= (nothing to compare), not a TypeError of None < int."""
+    for nulls in ({"steps_done": None}, {"steps": None}, {"steps": None, "steps_done": None}):
+        d = dict(GOOD, status="agent died", error_window_s=5.0, error_window_done_s=3.0, steps_done=18000)
+        p = write(tmp_path, dict(d, **nulls))
+        assert summary.main([str(p)]) == 0, nulls
+        out = capsys.readouterr().out
+        assert out.startswith('result: scenario=paper-case1 status="agent died" max_pos_err=4.82e-04 ') and \
+            "window=" not in out, (nulls, out)
