@@ -1006,3 +1006,11 @@ def test_a_fixed_build_gain_that_rounds_to_0_is_refused(tmp_path, capsys):
     assert rc == 2 and out == "" and "core.beta must be > 0, got 0.0" in err, err
     rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, beta=400.0, core=dict(core, beta=400.0)))], capsys)
     assert rc == 0 and "core.kappa" not in err, err
+
+
+def test_the_agent_limit_is_dat_scenario_s_1000(tmp_path, capsys):
+    """n = 1000 (SCN_MAX_AGENTS) is a scenario; 1001 is refused, exit 2."""
+    ring = lambda n: [[i, (i + 1) % n] for i in range(n)]
+    assert gains.validate(scenario(CASE1, n=1000, edges=ring(1000)))["n"] == 1000
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, n=1001, edges=ring(1001)))], capsys)
+    assert rc == 2 and "n = 1001 agents: more than 1000, the most a scenario has" in err, err
