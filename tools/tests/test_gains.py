@@ -1014,3 +1014,11 @@ def test_the_agent_limit_is_dat_scenario_s_1000(tmp_path, capsys):
     assert gains.validate(scenario(CASE1, n=1000, edges=ring(1000)))["n"] == 1000
     rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, n=1001, edges=ring(1001)))], capsys)
     assert rc == 2 and "n = 1001 agents: more than 1000, the most a scenario has" in err, err
+
+
+def test_initial_sums_with_no_components_are_refused(tmp_path, capsys):
+    """initial_sums of empty lists has nothing to check: refused (exit 2), not Assumption 3.2 'met'
+    over no component."""
+    empty = {"x": [], "v": [], "r": [], "vr": []}
+    rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, initial_sums=empty))], capsys)
+    assert rc == 2 and "initial_sums must be an object of lists x, v, r, vr" in err and "met" not in out, err
