@@ -1022,3 +1022,11 @@ def test_initial_sums_with_no_components_are_refused(tmp_path, capsys):
     empty = {"x": [], "v": [], "r": [], "vr": []}
     rc, out, err = run(["--json", write(tmp_path, scenario(CASE1, initial_sums=empty))], capsys)
     assert rc == 2 and "initial_sums must be an object of lists x, v, r, vr" in err and "met" not in out, err
+
+
+def test_distinct_eigenvalues_are_kept_apart_to_1e_9(capsys):
+    """Eigenvalues 1e-4 apart are two modes (the path P200's two largest are 7.4e-4 apart), equal
+    ones within rounding (1e-9 relative) one; each is listed with its own multiplicity."""
+    assert gains.distinct([0.0, 1.0, 1.0 + 1e-4, 1.0 + 1e-4 + 1e-13, 2.0]) == [0.0, 1.0, 1.0 + 1e-4, 2.0]
+    L = gains.laplacian(200, [[i, i + 1] for i in range(199)])
+    assert len(gains.distinct(gains.laplacian_eigs(L))) == 200
