@@ -368,3 +368,13 @@ def test_a_channel_name_that_is_not_utf8_is_read_with_a_replacement_character(tm
     assert di.main([str(path)]) == 0
     out = capsys.readouterr().out
     assert "JUNK\ufffd" in out and "JUNKY" in out
+
+
+def test_the_stride_of_two_steps_is_their_difference(tmp_path, dat):
+    """With two steps the one difference is the stride (the final one is left out only when there
+    are at least two): TRUTH 10, 20 is stride 10 with TRUTH(0) lost, not 'no stride'."""
+    assert _common.infer_stride([0, 10]) == 10
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([10, 20]))
+    r = subprocess.run([entry_point("dat-export"), str(log)], capture_output=True, text=True)
+    assert r.returncode == 1 and "larger than the stride 10 (truth_every), about 1 message(s) lost: start->10" \
+        in r.stderr, r.stderr
