@@ -238,9 +238,12 @@ def collect_truth(events, truth_every=None, allow_gaps=False, warn=None, stride_
     if end is None and end_step is not None and end_run == runs[0]:
         # the log was cut off after the run completed: its EVENT end is lost, the summary has the end
         end, end_from = end_step, "steps_done of summary.json, status ok; "
-    if end is not None and steps[-1] != end:
+    if end is not None and steps[-1] < end:
         problems.append(f"{where}missing TRUTH steps at the end: last TRUTH step {steps[-1]}, run ended at step "
                         f"{end} ({end_from}the plant publishes the final state at that step)")
+    elif end is not None and steps[-1] > end:  # not lost: TRUTH the run's end does not account for
+        problems.append(f"{where}TRUTH steps after the end: last TRUTH step {steps[-1]}, run ended at step "
+                        f"{end} ({end_from}the plant publishes nothing after its final state)")
     for p in problems:
         if not allow_gaps:
             raise ToolError(p)

@@ -417,6 +417,20 @@ def test_a_cut_off_log_of_a_completed_run_misses_its_end(tmp_path, dat, capsys):
     assert (tmp_path / "c.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
 
 
+def test_truth_after_the_runs_end_is_not_called_missing(tmp_path, dat, capsys):
+    """A last TRUTH past the step the run ended at (summary steps_done 20, TRUTH to 30) is an
+    error too (the log and the summary disagree), but nothing is missing: it was reported as
+    'missing TRUTH steps at the end'."""
+    log = write_truth_log(tmp_path / "log.lcm", dat, synthetic_records([0, 10, 20, 30]))
+    (tmp_path / "summary.json").write_text(summary_of(steps_done=20))
+    assert export.main([str(log), "-o", str(tmp_path / "a.csv")]) == 1
+    err = capsys.readouterr().err
+    assert (f"dat-export: error: {log}: TRUTH steps after the end: last TRUTH step 30, run ended at step 20 "
+            "(steps_done of summary.json, status ok; the plant publishes nothing after its final state)") in err, err
+    assert "missing" not in err, err
+    assert not (tmp_path / "a.csv").exists()
+
+
 def test_errors_name_the_log(tmp_path, dat, capsys):
     """Every error about the log's content names the file."""
     c = dat.command_t()
