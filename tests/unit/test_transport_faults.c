@@ -602,6 +602,22 @@ static void test_url_port_refuses_trailing_garbage(void **state)
     assert_int_equal(dtp_url_port("udpm://239.255.76.68:7667", err, sizeof err), -1);
 }
 
+/* dtp_url_port's and dtp_url_ttl's upper limits, exactly: port 65535 and ttl
+ * 255 are taken, 65536 (htons: port 0) and 256 (unsigned char: ttl 0)
+ * refused.  Kills: 'p > 65535' -> 'p > 65536'; 'v > 255' -> 'v > 256'. */
+static void test_url_port_and_ttl_limits_are_exact(void **state)
+{
+    (void)state;
+    /* Fixture */
+    char err[160];
+    /* Test, Assert */
+    assert_int_equal(dtp_url_port("udpm://239.255.76.67:65535", err, sizeof err), 65535);
+    assert_int_equal(dtp_url_port("udpm://239.255.76.67:65536", err, sizeof err), -1);
+    assert_int_equal(dtp_url_ttl("udpm://239.255.76.67:7667?ttl=255"), 255);
+    assert_int_equal(dtp_url_ttl("udpm://239.255.76.67:7667?ttl=256"), -1);
+    assert_int_equal(dtp_url_ttl("udpm://239.255.76.67:7667?ttl=0&ttl=1"), -1); /* repeated */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -619,6 +635,7 @@ int main(void)
         cmocka_unit_test(test_tap_copies_once_per_message),
         cmocka_unit_test(test_bad_packets_are_counted_and_waits_end),
         cmocka_unit_test(test_url_port_refuses_trailing_garbage),
+        cmocka_unit_test(test_url_port_and_ttl_limits_are_exact),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
