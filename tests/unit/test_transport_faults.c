@@ -618,6 +618,24 @@ static void test_url_port_and_ttl_limits_are_exact(void **state)
     assert_int_equal(dtp_url_ttl("udpm://239.255.76.67:7667?ttl=0&ttl=1"), -1); /* repeated */
 }
 
+/* dtp_parse_faults: delay=P:STEPS with STEPS in 1..1000 (the message says so).
+ * Kills: 'd > 1000' -> 'd > 1001'. */
+static void test_fault_delay_steps_limits_are_exact(void **state)
+{
+    (void)state;
+    /* Fixture */
+    dtp_fault_t f;
+    char err[256];
+    /* Test, Assert */
+    assert_int_equal(dtp_parse_faults("delay=0.1:1000", &f, err, sizeof err), 0);
+    assert_int_equal(f.delay_steps, 1000);
+    assert_int_equal(dtp_parse_faults("delay=0.1:1", &f, err, sizeof err), 0);
+    assert_int_equal(f.delay_steps, 1);
+    assert_int_equal(dtp_parse_faults("delay=0.1:1001", &f, err, sizeof err), -1);
+    assert_non_null(strstr(err, "STEPS in 1..1000"));
+    assert_int_equal(dtp_parse_faults("delay=0.1:0", &f, err, sizeof err), -1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -636,6 +654,7 @@ int main(void)
         cmocka_unit_test(test_bad_packets_are_counted_and_waits_end),
         cmocka_unit_test(test_url_port_refuses_trailing_garbage),
         cmocka_unit_test(test_url_port_and_ttl_limits_are_exact),
+        cmocka_unit_test(test_fault_delay_steps_limits_are_exact),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
