@@ -636,6 +636,45 @@ static void test_fault_delay_steps_limits_are_exact(void **state)
     assert_int_equal(dtp_parse_faults("delay=0.1:0", &f, err, sizeof err), -1);
 }
 
+/* tap_sent counts the copies sent to the tap port, not the other datagrams,
+ * and dtp_close reports it on DTP_TAP_REPORT_ENV's descriptor ("dtp-tap PORT
+ * SENT"), from which the launcher says how many the control log should hold.
+ * One FILTER to two neighbours: one tap copy, three datagrams.  Sent for
+ * real (send-only endpoint, to two ports dtp_pick_base reserves; DTP_GROUP,
+ * ttl 0).  Kills: tap_sent counting the datagrams to other ports ('==' ->
+ * '!='). */
+static void test_tap_sent_counts_the_tap_copies_and_is_reported(void **state)
+{
+    (void)state;
+    /* Fixture */
+    static dtp_t t;
+    char err[160];
+    const int base = dtp_pick_base((int)getpid() + 13, 2);
+    assert_true(base > 0);
+    assert_int_equal(dtp_open(&t, -1, err, sizeof err), 0);
+    t.tap_port = base + 1;
+    int pfd[2];
+    assert_int_equal(pipe(pfd), 0);
+    char fdtext[16];
+    snprintf(fdtext, sizeof fdtext, "%d", pfd[1]);
+    assert_int_equal(setenv(DTP_TAP_REPORT_ENV, fdtext, 1), 0);
+    const dtp_tag_t f2 = {2, 4, 2, 0}, f3 = {2, 4, 3, 0};
+    /* Test */
+    assert_int_equal(dtp_queue(&t, base, "DAT_1_FILTER_0", "f", 1, &f2), 0);
+    assert_int_equal(dtp_queue(&t, base, "DAT_1_FILTER_0", "f", 1, &f3), 0);
+    assert_int_equal(dtp_flush(&t), 0);
+    /* Assert */
+    assert_int_equal(t.sent, 3);
+    assert_int_equal(t.tap_sent, 1);
+    dtp_close(&t);
+    unsetenv(DTP_TAP_REPORT_ENV);
+    close(pfd[1]);
+    char line[64] = {0};
+    assert_true(read(pfd[0], line, sizeof line - 1) > 0);
+    close(pfd[0]);
+    assert_string_equal(line, "dtp-tap -1 1\n");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -655,6 +694,7 @@ int main(void)
         cmocka_unit_test(test_url_port_refuses_trailing_garbage),
         cmocka_unit_test(test_url_port_and_ttl_limits_are_exact),
         cmocka_unit_test(test_fault_delay_steps_limits_are_exact),
+        cmocka_unit_test(test_tap_sent_counts_the_tap_copies_and_is_reported),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
