@@ -508,6 +508,9 @@ static void test_bad_packets_are_counted_and_waits_end(void **state)
         assert_int_equal(dtp_recv(&t, waits[k], &ch, &data, &len), 0);
         const double dt = now_s() - t0;
         assert_true(dt < 2.0); /* generous: a loaded host; the mutants wait 30 s or forever */
+        /* and not shorter than asked (poll and SO_RCVTIMEO round up); the
+         * 1 % is the clocks' slack, a mutant waits a tenth */
+        assert_true(dt >= 0.99e-3 * waits[k]);
     }
 
     /* Fixture: four bad packets, then a good one */
