@@ -314,6 +314,11 @@ static void test_reordered_message_goes_before_the_sender_blocks(void **state)
     const char *ch;
     const void *data;
     size_t len;
+    /* a look without waiting (timeout 0: the plant's and the real-time
+     * agent's drain) is no wait: the message stays held */
+    assert_int_equal(dtp_recv(&t, 0, &ch, &data, &len), 0);
+    assert_int_equal(t.held_n, 1);
+    assert_int_equal(t.sent, 0);
     int r = 0;
     /* 1 ms, the short (poll) path, then 50 ms, the SO_RCVTIMEO path: a
      * loopback datagram takes microseconds */
