@@ -152,6 +152,25 @@ static void test_jitter_percentiles_of_few_samples(void **state)
     assert_true(dtp_jitter_pct(&g_j, 0.99) == 0.0); /* no sample */
 }
 
+/* The largest rank is the maximum itself, also where the maximum is not its
+ * bin's lower edge (40.0 above is: its bin's middle, capped at the maximum,
+ * is 40.0 too): one sample of 40.09 us is p50 = p99 = 40.09, not its bin's
+ * middle 40.05.  Kills: dtp_jitter_rank's 'r == j->n - 1' -> 'r == j->n'. */
+static void test_the_largest_rank_is_the_exact_maximum(void **state)
+{
+    (void)state;
+    /* Fixture */
+    memset(&g_j, 0, sizeof g_j);
+    dtp_jitter_add(&g_j, 40.09);
+    /* Test, Assert */
+    assert_true(dtp_jitter_pct(&g_j, 0.50) == 40.09);
+    assert_true(dtp_jitter_pct(&g_j, 0.99) == 40.09);
+    dtp_jitter_add(&g_j, 2.0);
+    dtp_jitter_add(&g_j, 7.0);
+    assert_true(dtp_jitter_rank(&g_j, 2) == 40.09);
+    assert_true(dtp_jitter_rank(&g_j, 1) == 7.05); /* below the top: the bin's middle */
+}
+
 static void test_missed_periods_by_stretch(void **state)
 {
     (void)state;
@@ -175,6 +194,7 @@ int main(void)
         cmocka_unit_test(test_jitter_counts_the_whole_run),
         cmocka_unit_test(test_jitter_edges),
         cmocka_unit_test(test_jitter_percentiles_of_few_samples),
+        cmocka_unit_test(test_the_largest_rank_is_the_exact_maximum),
         cmocka_unit_test(test_missed_periods_by_stretch),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
