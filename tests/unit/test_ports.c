@@ -1456,6 +1456,38 @@ static void test_posix_filter_and_command_to_msg(void **state)
     }
 }
 
+/* p = 2: the outgoing FILTER's and COMMAND's third components are 0 on the
+ * wire whatever the array holds beyond dim (a dat-export or a neighbour
+ * reading w[2] sees no stray value).  Kills: dat_port_filter_to_msg's and
+ * dat_port_command_to_msg's 'k < id->dim && k < 3' -> 'k < 3'. */
+static void test_posix_filter_and_command_to_msg_beyond_dim_are_zero(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_port_ident_t id = posix_ident();
+    id.dim = 2;
+    const dat_real_t u[DAT_MAX_DIM] = {dat_from_double(1.5), dat_from_double(-2.0), dat_from_double(0.25)};
+    const dat_real_t w[DAT_MAX_DIM] = {dat_from_double(-0.5), dat_from_double(3.0), dat_from_double(-4.0)};
+    dat_filter_t f;
+    dat_command_t c;
+
+    // Test
+    dat_port_filter_to_msg(&id, 7, w, &f);
+    dat_port_command_to_msg(&id, 7, u, w, &c);
+
+    // Assert
+    assert_int_equal(f.dim, 2);
+    assert_int_equal(c.dim, 2);
+    for (int k = 0; k < 2; ++k) {
+        assert_true(f.w[k] == dat_to_double(w[k]));
+        assert_true(c.w[k] == dat_to_double(w[k]));
+        assert_true(c.u[k] == dat_to_double(u[k]));
+    }
+    assert_true(f.w[2] == 0.0);
+    assert_true(c.w[2] == 0.0);
+    assert_true(c.u[2] == 0.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1496,6 +1528,7 @@ int main(void)
         cmocka_unit_test(test_posix_filter_of_another_run_or_no_agent_rejected),
         cmocka_unit_test(test_posix_filter_component_beyond_dim_ignored),
         cmocka_unit_test(test_posix_filter_and_command_to_msg),
+        cmocka_unit_test(test_posix_filter_and_command_to_msg_beyond_dim_are_zero),
     };
     return cmocka_run_group_tests_name("ports (" DAT_ARITH_NAME ")", tests, NULL, NULL);
 }
