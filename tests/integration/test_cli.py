@@ -151,6 +151,18 @@ def test_agent_upsilon0_must_be_decimal_numbers(value):
     assert res.returncode == 0, res.stderr
 
 
+# agent 1 of n = 4: its neighbours are distinct ascending ids in 0..3 other than 1; a repeated
+# id would leave one of the core's neighbour slots that no FILTER ever fills (the agent waits
+# for it forever)
+@pytest.mark.parametrize("value", ["0,0", "0,2,2", "2,0", "0,1", "0,4"])
+def test_agent_neighbors_must_be_distinct_ascending_other_ids(value):
+    """Kills the mutant 'neighbor[j] <= neighbor[j - 1]' -> '<' (a repeated neighbour id
+    taken), which survived the suite before."""
+    res = run(agent_argv(neighbors=value) + ["--check-only"])
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == "agent 1: --neighbors must be ascending ids in 0..3 other than 1\n"
+
+
 def test_agent_ttl_above_zero_needs_multi_host():
     res = run(agent_argv(url="udpm://239.255.76.67:7667?ttl=1"))
     assert res.returncode == 2
