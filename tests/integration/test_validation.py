@@ -298,3 +298,89 @@ def test_filter_step_window_edges():
     assert proc.returncode == 0, err
     # exactly the four beyond the window, with reason step
     assert agent_reject_counts(err, VICTIM) == {"step": 4}, err
+
+
+# ---------------------------------------------------------------- one dat-agent alone, this test its plant and neighbours
+
+class LoneAgent:
+    """dat-agent VICTIM (neighbours 0 and 2, p = 2, Algorithm 1) run alone: this test
+    sends its SENSOR, its neighbours' FILTER and the EVENT end into its inbox and
+    reads what it sends to the plant's inbox (LC02, ttl=0), as in
+    test_filter_step_window_edges."""
+
+    def __init__(self, *extra: str):
+        self.base = free_port_base(N + 2)
+        self.run = 4343 + self.base % 1000
+        self.prefix = f"DAT_{self.run}_"
+        self.plant = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+        self.plant.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.plant.bind((GROUP, self.base))
+        self.plant.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
+                              struct.pack("4s4s", socket.inet_aton(GROUP), socket.inet_aton("0.0.0.0")))
+        self.inbox = self.base + 2 + VICTIM
+        self.inj = Injector()
+        argv = [str(BIN / "dat-agent"), "--id", str(VICTIM), "--n", str(N), "--algorithm", "1", "--p", "2",
+                "--neighbors", "0,2", "--alpha", "20", "--beta", "400", "--gamma", "5", "--dt", "0.01",
+                "--run", str(self.run), "--prefix", self.prefix, "--url", f"udpm://{GROUP}:{self.base + 1}?ttl=0",
+                "--port-base", str(self.base), "--plant-timeout", "30", "--join-timeout", "30", *extra]
+        self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
+                                     stdin=subprocess.DEVNULL)
+
+    def sensor(self, step):
+        from dat import sensor_t
+        m = sensor_t()
+        m.run, m.step, m.t, m.agent, m.dim = self.run, step, step * 1e-2, VICTIM, 2
+        m.num_neighbors, m.neighbor = 2, [0, 2]
+        m.rel_pos = [[0.5, 0.0, 0.0], [-0.25, 0.0, 0.0]]
+        m.pos = m.vel = m.r = m.vr = [0.0, 0.0, 0.0]
+        m.ar = [0.125, 0.0, 0.0]
+        self.inj.send(self.inbox, f"{self.prefix}SENSOR_{VICTIM}", m.encode())
+
+    def filt(self, step, agent):
+        from dat import filter_t
+        m = filter_t()
+        m.run, m.step, m.agent, m.dim, m.w = self.run, step, agent, 2, [0.0625 * agent, 0.0, 0.0]
+        self.inj.send(self.inbox, f"{self.prefix}FILTER_{agent}", m.encode())
+
+    def recv(self, channel, timeout=10):
+        return _recv_lc02(self.plant, f"{self.prefix}{channel}", timeout)
+
+    def command(self, step):
+        from dat import command_t
+        while True:
+            c = command_t.decode(self.recv(f"COMMAND_{VICTIM}"))
+            if c.step == step and c.status == 0:
+                return c
+
+    def end(self):
+        from dat import event_t
+        e = event_t()
+        e.run, e.step, e.kind, e.reason = self.run, 0, "end", ""
+        self.inj.send(self.inbox, f"{self.prefix}EVENT", e.encode())
+
+
+def test_a_sensor_that_skips_a_step_is_rejected():
+    """The plant starts step k + 1 only after step k: at step 0, a SENSOR(2) is refused
+    with reason step (agent_main.c on_sensor: k must be cur_step + 1), and step 1 then
+    goes as usual.  Kills the mutant that also takes cur_step + 2 ('k != expect' ->
+    'k != expect && k != expect + 1': the agent jumped to step 2 and refused step 1),
+    which survived the suite before."""
+    a = LoneAgent()
+    with reaped(a.proc):
+        a.recv("HELLO")  # its inbox is open
+        a.sensor(0)
+        a.filt(0, 0)
+        a.filt(0, 2)
+        a.command(0)
+        a.sensor(2)
+        time.sleep(0.1)
+        a.sensor(1)
+        a.filt(1, 0)
+        a.filt(1, 2)
+        a.command(1)
+        a.end()
+        _, err = a.proc.communicate(timeout=10)
+    a.plant.close()
+    assert a.proc.returncode == 0, err
+    assert agent_reject_counts(err, VICTIM) == {"step": 1}, err
+
