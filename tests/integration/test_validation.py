@@ -384,3 +384,33 @@ def test_a_sensor_that_skips_a_step_is_rejected():
     assert a.proc.returncode == 0, err
     assert agent_reject_counts(err, VICTIM) == {"step": 1}, err
 
+
+def test_realtime_counts_a_repeated_sensor_or_filter_as_no_new_data():
+    """--realtime (dt = 10 ms): one SENSOR(0) and one FILTER(1) from each neighbour, each
+    used fresh by exactly one execution, then every one of them sent again (a repeat is
+    not newer: rt_on_sensor / rt_on_filter keep only a larger step).  So the RTSTATS
+    figures are no_sensor = periods - 1 and stale_filter = 2 (periods - 1), whenever the
+    first ones arrive.  Kills the mutants 'k <= rt_sensor_step' -> '<' (no_sensor =
+    periods - 2), 'msg.step <= s->rt_step' -> '<' (stale_filter one less) and
+    'rt_stale_filter += !s->rt_fresh' -> '+= s->rt_fresh' (stale_filter 2), which
+    survived the suite before."""
+    from dat import rtstats_t
+    a = LoneAgent("--realtime")
+    with reaped(a.proc):
+        a.recv("HELLO")
+        a.sensor(0)
+        a.filt(1, 0)
+        a.filt(1, 2)
+        time.sleep(0.3)
+        a.sensor(0)
+        a.filt(1, 0)
+        a.filt(1, 2)
+        time.sleep(0.3)
+        a.end()
+        st = rtstats_t.decode(a.recv(f"RTSTATS_{VICTIM}"))
+        _, err = a.proc.communicate(timeout=10)
+    a.plant.close()
+    assert a.proc.returncode == 0, err
+    assert st.periods >= 10, (st.periods, err)  # 0.6 s at 10 ms, a loaded host takes fewer
+    assert st.no_sensor == st.periods - 1, (st.periods, st.no_sensor)
+    assert st.stale_filter == 2 * (st.periods - 1), (st.periods, st.stale_filter)
