@@ -414,3 +414,31 @@ def test_realtime_counts_a_repeated_sensor_or_filter_as_no_new_data():
     assert st.periods >= 10, (st.periods, err)  # 0.6 s at 10 ms, a loaded host takes fewer
     assert st.no_sensor == st.periods - 1, (st.periods, st.no_sensor)
     assert st.stale_filter == 2 * (st.periods - 1), (st.periods, st.stale_filter)
+
+
+def test_a_sensor_for_the_next_step_while_waiting_for_neighbours_is_rejected():
+    """Waiting for its neighbours' FILTER(0), the agent refuses a SENSOR(1) with reason
+    step (the plant starts step 1 only after every COMMAND(0)): step 0 then completes
+    with the FILTERs, and step 1 as usual.  Kills the mutant that drops on_sensor's
+    '!first && state != ST_DONE' (step 0 abandoned for step 1, its COMMAND never sent),
+    which survived the suite before."""
+    a = LoneAgent()
+    with reaped(a.proc):
+        a.recv("HELLO")
+        a.sensor(0)
+        time.sleep(0.1)
+        a.sensor(1)
+        time.sleep(0.1)
+        a.filt(0, 0)
+        a.filt(0, 2)
+        a.command(0)
+        a.sensor(1)
+        a.filt(1, 0)
+        a.filt(1, 2)
+        a.command(1)
+        a.end()
+        _, err = a.proc.communicate(timeout=10)
+    a.plant.close()
+    assert a.proc.returncode == 0, err
+    assert agent_reject_counts(err, VICTIM) == {"step": 1}, err
+
