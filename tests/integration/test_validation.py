@@ -442,3 +442,29 @@ def test_a_sensor_for_the_next_step_while_waiting_for_neighbours_is_rejected():
     assert a.proc.returncode == 0, err
     assert agent_reject_counts(err, VICTIM) == {"step": 1}, err
 
+
+def test_realtime_filter_steps_count_the_periods_also_on_one_sensor_sample():
+    """In real time a FILTER's step is the sender's task count (agent_main.c rt_task), so
+    that a neighbour takes each period's w_j as new also while the sensor sample stays
+    the same: after one SENSOR(0), the FILTER_1 that neighbour 0's inbox receives have
+    the steps 1, 2, 3, ... .  Kills the mutant that numbers them with the sensor step
+    (all 0: every one after the first dropped by the neighbour as not newer), which
+    survived the suite before."""
+    from dat import filter_t
+    a = LoneAgent("--realtime")
+    nbr = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+    nbr.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    nbr.bind((GROUP, a.base + 2 + 0))  # neighbour 0's inbox
+    nbr.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
+                   struct.pack("4s4s", socket.inet_aton(GROUP), socket.inet_aton("0.0.0.0")))
+    with reaped(a.proc):
+        a.recv("HELLO")
+        a.sensor(0)
+        steps = [filter_t.decode(_recv_lc02(nbr, f"{a.prefix}FILTER_{VICTIM}", 10)).step for _ in range(5)]
+        a.end()
+        _, err = a.proc.communicate(timeout=10)
+    a.plant.close()
+    nbr.close()
+    assert a.proc.returncode == 0, err
+    assert steps == [1, 2, 3, 4, 5], steps
+
