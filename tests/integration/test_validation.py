@@ -468,3 +468,29 @@ def test_realtime_filter_steps_count_the_periods_also_on_one_sensor_sample():
     assert a.proc.returncode == 0, err
     assert steps == [1, 2, 3, 4, 5], steps
 
+
+def test_realtime_jitter_is_reported_in_microseconds():
+    """A real-time agent stopped (SIGSTOP) for 0.3 s after its first period: the period
+    that spans the stop is late by about 0.3 s = 3e5 us, which RTSTATS' jitter_max_us
+    reports (and the stop's timer periods as missed).  Kills the mutant that scales the
+    jitter by 1e3 instead of 1e6 (milliseconds reported as microseconds), which
+    survived the suite before."""
+    import os
+    import signal
+    from dat import rtstats_t
+    a = LoneAgent("--realtime")
+    with reaped(a.proc):
+        a.recv("HELLO")
+        a.sensor(0)
+        time.sleep(0.1)
+        os.kill(a.proc.pid, signal.SIGSTOP)
+        time.sleep(0.3)
+        os.kill(a.proc.pid, signal.SIGCONT)
+        time.sleep(0.1)
+        a.end()
+        st = rtstats_t.decode(a.recv(f"RTSTATS_{VICTIM}"))
+        _, err = a.proc.communicate(timeout=10)
+    a.plant.close()
+    assert a.proc.returncode == 0, err
+    assert 2.5e5 <= st.jitter_max_us < 1e7, st.jitter_max_us  # 0.25 s .. 10 s, in us
+    assert st.missed >= 20, st.missed  # 0.3 s at 10 ms
