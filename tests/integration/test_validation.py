@@ -494,3 +494,65 @@ def test_realtime_jitter_is_reported_in_microseconds():
     assert a.proc.returncode == 0, err
     assert 2.5e5 <= st.jitter_max_us < 1e7, st.jitter_max_us  # 0.25 s .. 10 s, in us
     assert st.missed >= 20, st.missed  # 0.3 s at 10 ms
+
+
+def _inbox_of(a: LoneAgent, agent: int) -> socket.socket:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    s.bind((GROUP, a.base + 2 + agent))
+    s.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
+                 struct.pack("4s4s", socket.inet_aton(GROUP), socket.inet_aton("0.0.0.0")))
+    return s
+
+
+def _count_filters(sock: socket.socket, channel: str, step: int) -> int:
+    """How many FILTER(step) on channel the socket holds (read without waiting)."""
+    from dat import filter_t
+    sock.setblocking(False)
+    n = 0
+    while True:
+        try:
+            pkt = sock.recv(65536)
+        except BlockingIOError:
+            return n
+        nul = pkt.index(b"\0", 8)
+        n += pkt[8:nul].decode() == channel and filter_t.decode(pkt[nul + 1:]).step == step
+
+
+def test_a_waiting_agent_resends_its_filter_every_period_to_the_missing_neighbour_only():
+    """--retransmit-ms 20: at step 2 (steps 0 and 1 done normally, so both slots hold a
+    FILTER of an earlier step) with neighbour 0's FILTER(2) in and neighbour 2's missing
+    for 0.5 s, the agent re-sends its FILTER(2) to neighbour 2 every 20 ms (at least 10
+    times, at most once per period) and to neighbour 0 never (it got the first one).
+    Kills the mutants 'last_progress >= retransmit' -> '>= 10 * retransmit' (every
+    200 ms), missing_neighbors looking at the other step's slot ('step & 1' ->
+    '(step + 1) & 1': neighbour 0 called missing too) and missing_neighbors without its
+    'step[p] != step' (neighbour 2's FILTER(0) taken for FILTER(2): no re-send), which
+    survived the suite before (the faulty runs only got slower)."""
+    a = LoneAgent("--retransmit-ms", "20")
+    n0, n2 = _inbox_of(a, 0), _inbox_of(a, 2)
+    with reaped(a.proc):
+        a.recv("HELLO")
+        for k in (0, 1):
+            a.sensor(k)
+            a.filt(k, 0)
+            a.filt(k, 2)
+            a.command(k)
+        t0 = time.monotonic()
+        a.sensor(2)
+        a.filt(2, 0)
+        time.sleep(0.5)
+        a.filt(2, 2)
+        a.command(2)
+        span = time.monotonic() - t0
+        time.sleep(0.05)
+        ch = f"{a.prefix}FILTER_{VICTIM}"
+        to0, to2 = _count_filters(n0, ch, 2), _count_filters(n2, ch, 2)
+        a.end()
+        _, err = a.proc.communicate(timeout=10)
+    a.plant.close()
+    n0.close()
+    n2.close()
+    assert a.proc.returncode == 0, err
+    assert to0 == 1, (to0, to2)
+    assert 10 <= to2 <= span / 0.020 + 2, (to2, span)
