@@ -341,6 +341,26 @@ def test_agent_checks_only_the_values_its_configuration_uses():
     assert "invalid configuration: kappa = 100000 is beyond the fixed build's range (|value| must" in res.stderr, res.stderr
 
 
+def test_upsilon0_of_a_one_dimensional_agent_is_checked():
+    """dat-agent (fixed), p = 1: upsilon0[0] is used, so a value the fixed build would
+    clamp is refused (its second component, beyond p, is not checked).  Kills the
+    mutant dat_port_config 'upsilon0[0] ... used: in->dim > 0' -> 'in->dim > 1' (a p = 1
+    agent started from 65535.99997 instead of 70000 without a word), which survived
+    the suite before."""
+    if not (BIN_FIXED / "dat-agent").exists():
+        pytest.skip(f"no fixed build in {BIN_FIXED}")
+    argv = [str(BIN_FIXED / "dat-agent"), "--id", "1", "--n", "4", "--p", "1", "--neighbors", "0,2",
+            "--algorithm", "1", "--alpha", "2", "--beta", "1", "--gamma", "1", "--dt", "0.001", "--run", "7",
+            "--port-base", "40000", "--check-only"]
+    res = subprocess.run(argv + ["--upsilon0", "70000"], capture_output=True, text=True, timeout=10, env=ENV,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode == 2, res.stderr
+    assert "invalid configuration: upsilon0[0] = 70000 is beyond the fixed build's range" in res.stderr, res.stderr
+    res = subprocess.run(argv + ["--upsilon0", "0,70000"], capture_output=True, text=True, timeout=10, env=ENV,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode == 0, res.stderr
+
+
 def test_paper_case1_fixed_batch_equals_lockstep(tmp_path):
     """ARITH=fixed on case 1, shortened to 2 s (a lockstep run is real time)."""
     if not (BIN_FIXED / "dat-batch").exists():
