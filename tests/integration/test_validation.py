@@ -556,3 +556,31 @@ def test_a_waiting_agent_resends_its_filter_every_period_to_the_missing_neighbou
     assert a.proc.returncode == 0, err
     assert to0 == 1, (to0, to2)
     assert 10 <= to2 <= span / 0.020 + 2, (to2, span)
+
+
+def test_a_rejoined_agent_keeps_the_step_rules_after_its_first_sensor():
+    """--rejoin (a restarted agent) takes its first SENSOR at whatever step the run is
+    at (here 5), and from then on the usual rules: a SENSOR(7) after step 5 and a
+    FILTER(8) at step 5 are refused with reason step, step 6 goes as usual.  Kills the
+    mutants that keep the rejoin exception after the first SENSOR (on_sensor's
+    'first && rejoin' -> 'rejoin': any step taken; on_filter's 'rejoin && state ==
+    ST_JOINING' -> 'rejoin': any FILTER step kept), which survived the suite before."""
+    a = LoneAgent("--rejoin")
+    with reaped(a.proc):
+        a.recv("HELLO")
+        a.sensor(5)
+        a.filt(5, 0)
+        a.filt(5, 2)
+        a.command(5)
+        a.sensor(7)
+        a.filt(8, 0)
+        time.sleep(0.1)
+        a.sensor(6)
+        a.filt(6, 0)
+        a.filt(6, 2)
+        a.command(6)
+        a.end()
+        _, err = a.proc.communicate(timeout=10)
+    a.plant.close()
+    assert a.proc.returncode == 0, err
+    assert agent_reject_counts(err, VICTIM) == {"step": 2}, err
