@@ -507,8 +507,10 @@ static void test_bad_packets_are_counted_and_waits_end(void **state)
     size_t len;
 
     /* Test, Assert: an empty inbox, each wait returns 0 after its timeout */
-    const int waits[2] = {5, DTP_RCVTIMEO_MIN_MS + 10};
-    for (int k = 0; k < 2; ++k) {
+    /* 250 ms: SO_RCVTIMEO's whole seconds matter from 100 ms (a mutant that
+     * takes tv_sec as timeout_ms / 100 waits 2.25 s) */
+    const int waits[3] = {5, DTP_RCVTIMEO_MIN_MS + 10, 250};
+    for (int k = 0; k < 3; ++k) {
         const double t0 = now_s();
         assert_int_equal(dtp_recv(&t, waits[k], &ch, &data, &len), 0);
         const double dt = now_s() - t0;
