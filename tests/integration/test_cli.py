@@ -163,6 +163,18 @@ def test_agent_neighbors_must_be_distinct_ascending_other_ids(value):
     assert res.stderr == "agent 1: --neighbors must be ascending ids in 0..3 other than 1\n"
 
 
+def test_agent_port_block_must_end_at_65535():
+    """n = 4: the block is base .. base + 5 (plant, tap, agents 0..3), so --port-base 65530
+    is the highest that fits and 65531 is refused (agent 3's inbox would be port 65536,
+    htons: port 0).  Kills the mutant 'port_base + DTP_PORTS(n) > 65536' -> '> 65537',
+    which survived the suite before."""
+    res = run(agent_argv(port_base="65530") + ["--check-only"])
+    assert res.returncode == 0, res.stderr
+    res = run(agent_argv(port_base="65531") + ["--check-only"])
+    assert res.returncode == 2
+    assert res.stderr == "agent 1: --port-base must leave room for 6 ports in 1024..65535\n"
+
+
 def test_agent_ttl_above_zero_needs_multi_host():
     res = run(agent_argv(url="udpm://239.255.76.67:7667?ttl=1"))
     assert res.returncode == 2
