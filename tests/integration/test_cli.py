@@ -195,6 +195,17 @@ def test_agent_check_only_checks_everything_and_starts_nothing():
     assert res.returncode == 2 and "would send multicast off this host" in res.stderr, res.stderr
 
 
+@pytest.mark.parametrize("dt", ["0", "-0.001"])
+def test_agent_dt_not_above_0_gets_the_core_s_reason(dt):
+    """dt <= 0 is the core's to refuse ('dt must be finite and > 0'), not a period that
+    'rounds to 0' in the build's format (dat_port_config checks the format only for
+    dt > 0).  Kills the mutant that drops config_dt's 'dt > 0.0 &&', which survived the
+    suite before."""
+    res = run(agent_argv(dt=dt) + ["--check-only"])
+    assert res.returncode == 2
+    assert res.stderr == "agent 1: invalid configuration: dt must be finite and > 0\n"
+
+
 def test_agent_gain_checked_by_the_core():
     """A number that parses but breaks the core's rules gets the core's reason;
     a large one the scenario allows is not refused by the option parser."""
