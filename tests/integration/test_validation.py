@@ -17,6 +17,10 @@ without the attack.
 
 test_filter_step_window_edges runs one dat-agent alone, as its plant and
 neighbours, and sends FILTERs at the edges of the step window (k - 2 .. k + 2).
+The LoneAgent tests after it do the same for the other step rules (a skipped
+SENSOR step, a SENSOR while waiting for neighbours, --rejoin), the FILTER
+retransmission period and target, and the real-time figures (repeats are no new
+data, FILTER steps count periods, jitter in microseconds).
 """
 
 from __future__ import annotations
