@@ -542,7 +542,8 @@ double dtp_jitter_rank(const dtp_jitter_t *j, int64_t r)
 
 int64_t dtp_nearest_rank(int64_t n, double q)
 {
-    /* ceil(q n) - 1; the 1e-9 keeps q n = 99 (0.99 * 100 in binary) from rounding up to 100 */
+    /* ceil(q n) - 1; the 1e-9 keeps a q n that is whole in decimal but a little above it in
+     * binary from going one rank up (0.07 * 100 is 7.000000000000001: ceil 8) */
     int64_t r = (int64_t)ceil(q * (double)n - 1e-9) - 1;
     return r < 0 ? 0 : r > n - 1 ? n - 1 : r;
 }

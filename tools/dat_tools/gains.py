@@ -82,7 +82,7 @@ error is printed as a warning, exit 0).  Bad input (missing file, invalid JSON,
 a gain <= 0, disconnected graph, more than 1000 agents, ...), input it cannot
 analyse (gains so large that the one-step map or the conditions overflow the
 double range) or a stdout that cannot be written -> a message, exit 2.
-Numbers past 1e6 in magnitude are printed in %g style.
+Numbers of magnitude 1e6 or more are printed in %g style.
 """
 
 from __future__ import annotations

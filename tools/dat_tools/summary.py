@@ -27,7 +27,7 @@ max_vel_err, dat_achieved, rtf, or has an ill-typed arith, status or inputs
 steps_done or saturations (integers; these five may be null); NaN and Infinity, which are not JSON, are refused,
 and so is a number past the double range (1e999), naming its key.
 A scenario or arith with control characters (a newline) is shown quoted with
-them escaped; numbers past 1e6 are shown in %g style.
+them escaped; numbers of magnitude 1e6 or more are shown in %g style.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ def _e(x):
 
 
 def _f(x, digits):
-    """x with `digits` decimals, or in %g style (not 309 digits) past 1e6 in magnitude."""
+    """x with `digits` decimals, or in %g style (not 309 digits) from 1e6 in magnitude on."""
     return f"{x:.{digits}f}" if abs(x) < 1e6 else f"{x:.{digits + 2}g}"
 
 

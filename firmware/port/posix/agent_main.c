@@ -25,8 +25,8 @@
  * Exit codes: 0 the plant ended the run (EVENT end/abort); 1 a transport or
  * system error; 2 usage; 3 no message from the plant for --plant-timeout
  * (--join-timeout, default 120 s, before the first SENSOR; dat-sil passes
- * twice the plant's join timeout + 5 s): the launcher names the plant as silent; 4 a fatal
- * protocol error (named on stderr); 75 --exit-at-step (fault injection);
+ * twice the plant's join timeout + 5 s): the launcher names the plant as silent;
+ * 75 --exit-at-step (fault injection);
  * 128 + N stopped by signal N (SIGINT, SIGTERM, SIGHUP) with no other error.
  */
 #include <errno.h>
@@ -1028,7 +1028,7 @@ int main(int argc, char **argv)
         rt_send_stats(&a);
     }
     if (a.fatal) {
-        rc = a.fatal == 75 ? 75 : 4;
+        rc = a.fatal; /* 75, --exit-at-step: the only fatal end (a bad message is rejected and counted) */
     }
     if (a.rejected_total) {
         fprintf(stderr, "agent %d: rejected %u messages:", id, a.rejected_total);
