@@ -346,6 +346,16 @@ class LoneAgent:
         m.run, m.step, m.agent, m.dim, m.w = self.run, step, agent, 2, [0.0625 * agent, 0.0, 0.0]
         self.inj.send(self.inbox, f"{self.prefix}FILTER_{agent}", m.encode())
 
+    def neighbours(self, step):
+        """FILTER(step) of both neighbours, 0 then 2."""
+        self.filt(step, 0)
+        self.filt(step, 2)
+
+    def complete(self, step):
+        """Both neighbours' FILTER(step), then the agent's COMMAND(step) (returned)."""
+        self.neighbours(step)
+        return self.command(step)
+
     def recv(self, channel, timeout=10):
         return _recv_lc02(self.plant, f"{self.prefix}{channel}", timeout)
 
@@ -373,15 +383,11 @@ def test_a_sensor_that_skips_a_step_is_rejected():
     with reaped(a.proc):
         a.recv("HELLO")  # its inbox is open
         a.sensor(0)
-        a.filt(0, 0)
-        a.filt(0, 2)
-        a.command(0)
+        a.complete(0)
         a.sensor(2)
         time.sleep(0.1)
         a.sensor(1)
-        a.filt(1, 0)
-        a.filt(1, 2)
-        a.command(1)
+        a.complete(1)
         a.end()
         _, err = a.proc.communicate(timeout=10)
     a.plant.close()
@@ -403,12 +409,10 @@ def test_realtime_counts_a_repeated_sensor_or_filter_as_no_new_data():
     with reaped(a.proc):
         a.recv("HELLO")
         a.sensor(0)
-        a.filt(1, 0)
-        a.filt(1, 2)
+        a.neighbours(1)
         time.sleep(0.3)
         a.sensor(0)
-        a.filt(1, 0)
-        a.filt(1, 2)
+        a.neighbours(1)
         time.sleep(0.3)
         a.end()
         st = rtstats_t.decode(a.recv(f"RTSTATS_{VICTIM}"))
@@ -433,13 +437,9 @@ def test_a_sensor_for_the_next_step_while_waiting_for_neighbours_is_rejected():
         time.sleep(0.1)
         a.sensor(1)
         time.sleep(0.1)
-        a.filt(0, 0)
-        a.filt(0, 2)
-        a.command(0)
+        a.complete(0)
         a.sensor(1)
-        a.filt(1, 0)
-        a.filt(1, 2)
-        a.command(1)
+        a.complete(1)
         a.end()
         _, err = a.proc.communicate(timeout=10)
     a.plant.close()
@@ -539,9 +539,7 @@ def test_a_waiting_agent_resends_its_filter_every_period_to_the_missing_neighbou
         a.recv("HELLO")
         for k in (0, 1):
             a.sensor(k)
-            a.filt(k, 0)
-            a.filt(k, 2)
-            a.command(k)
+            a.complete(k)
         t0 = time.monotonic()
         a.sensor(2)
         a.filt(2, 0)
@@ -573,16 +571,12 @@ def test_a_rejoined_agent_keeps_the_step_rules_after_its_first_sensor():
     with reaped(a.proc):
         a.recv("HELLO")
         a.sensor(5)
-        a.filt(5, 0)
-        a.filt(5, 2)
-        a.command(5)
+        a.complete(5)
         a.sensor(7)
         a.filt(8, 0)
         time.sleep(0.1)
         a.sensor(6)
-        a.filt(6, 0)
-        a.filt(6, 2)
-        a.command(6)
+        a.complete(6)
         a.end()
         _, err = a.proc.communicate(timeout=10)
     a.plant.close()
