@@ -453,6 +453,27 @@ def test_bad_transport_options_are_rejected_before_anything_starts(tmp_path, opt
     assert not out.exists()
 
 
+
+@pytest.mark.parametrize("opts, msg", [
+    (["--kill-agent", "3@10"], "agent must be < 3 and step < 1000"),
+    (["--restart-agent", "3@10"], "agent must be < 3 and step < 1000"),
+    (["--kill-agent", "0@1000"], "agent must be < 3 and step < 1000"),
+    (["--restart-agent", "2@1000"], "agent must be < 3 and step < 1000"),
+    (["--kill-agent", "1@100", "--restart-agent", "1@200"], "--kill-agent and --restart-agent name the same agent"),
+])
+def test_kill_and_restart_agent_just_out_of_range_are_refused(tmp_path, opts, msg):
+    """SMALL has n = 3 and 1000 steps (0..999): agent 3 and step 1000 are the first
+    values out of range, and one agent cannot be both killed and restarted. Each is
+    refused (exit 2, no --out made), not run as a fault-free run that exits 0.
+    Kills the mutants 'kill_agent >= g_scn.n' -> '>', 'kill_step >= g_scn.steps'
+    -> '>' (and the same for restart), and a dropped same-agent check."""
+    out = tmp_path / "bad"
+    res = run_sil(SMALL, out, *opts, timeout=10)
+    assert res.returncode == 2, res.stderr
+    assert msg in res.stderr
+    assert not out.exists()
+
+
 # ---------------------------------------------------------------- real-time mode
 
 def fifo_permitted():
