@@ -1350,6 +1350,26 @@ def test_plant_that_exits_0_without_a_summary_fails_the_run_with_one(tmp_path):
     assert log_channels and all(c.startswith(f"DAT_{s['run']}_") for c in log_channels), (s, log_channels)
 
 
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_the_summary_dat_sil_writes_for_a_plant_says_the_run_s_mode_and_scenario(tmp_path, mode):
+    """The summary.json dat-sil writes when the plant wrote none says the run's mode
+    (--realtime: "realtime") and the scenario's n, p, algorithm, graph, dt, duration
+    and steps, with no results (null). Kills the mutant that wrote "mode": "lockstep"
+    for a real-time run (summary_write_launcher's 'realtime ? ...' -> '0 ? ...'),
+    which survived the suite before (no real-time run had a summary by dat-sil)."""
+    bindir = bin_dir_with(tmp_path, "dat-plant", "#!/bin/sh\nexit 0\n")
+    out = tmp_path / "o"
+    extra = ("--realtime", "--rt-priority", "0") if mode == "realtime" else ()
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), *extra, timeout=60)
+    assert res.returncode == 1, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["written_by"].startswith("dat-sil") and s["status"] == "plant failed", s
+    assert (s["mode"], s["scenario"], s["algorithm"], s["n"], s["p"], s["graph"]) == \
+        (mode, "small-alg1", 1, 3, 2, "ring"), s
+    assert (s["dt"], s["duration"], s["steps"], s["steps_done"], s["rtf"]) == (0.001, 1, 1000, None, None), s
+    assert s["scenario_file"] == str(SCN / "good" / "small-alg1.scn"), s
+
+
 def test_previous_output_that_cannot_be_removed_stops_before_start(tmp_path):
     """A directory named log.lcm in --out cannot be replaced: said at once, exit 2,
     nothing started (it used to run the whole scenario and then fail at the log)."""
