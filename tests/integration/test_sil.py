@@ -398,6 +398,26 @@ def test_an_agent_that_exits_3_at_once_is_named_not_the_plant(tmp_path):
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
 
+def test_with_another_logger_an_agent_that_dies_at_once_is_not_said_to_die_during_the_run(tmp_path):
+    """With --logger /usr/bin/lcm-logger dat-sil cannot tell from the log whether the
+    plant's start was logged (lcm-logger does not flush every 10 ms): an agent (a
+    wrapper) that exits 1 at once, before any start, is named with its exit and no
+    phase, not "during the run". Kills the mutant 'started > 0 ? " during the run"'
+    -> 'started != 0 ? ...' (the unknown -1 read as started), which survived the
+    suite before."""
+    if not Path("/usr/bin/lcm-logger").exists():
+        pytest.skip("lcm-logger not installed")
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --id 1 '*) exit 1;; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), "--logger", "/usr/bin/lcm-logger",
+                  timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert re.search(r"^dat-sil: FAILED: agent 1 \(pid \d+\) exited with code 1$", res.stderr, re.M), res.stderr
+    assert json.loads((out / "summary.json").read_text())["status"] == "agent died"
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
 def log_events(log: Path) -> list[tuple[str, int, str]]:
     """(kind, step, reason) of every EVENT in a run's log."""
     import dat
