@@ -1106,6 +1106,41 @@ def assert_agent_named_silent(err: str, out: Path, victim: int, victim_pid: int,
     assert launcher_aborts(out / "log.lcm") == ["dat-sil: agent silent: " + line.split("FAILED: ")[1]]
 
 
+def test_two_stopped_agents_are_both_named(tmp_path):
+    """Agents 0 and 2 stopped at the same step (the plant is stopped meanwhile, so
+    neither has sent that step's command): the run fails as "agent silent" naming
+    both, with their pids and states, not the first one "and 1 more". Kills the
+    mutant plant_stopped_run 'named >= 8' -> 'named >= 1', which survived the suite
+    before (every test stopped one agent)."""
+    proc, out = start_long_run(tmp_path, n=5)
+    pids = {a: p for p, a in agent_pids(proc.pid).items()}
+    plant = child_pids(proc.pid, "dat-plant")
+    assert len(plant) == 1, plant
+    os.kill(plant[0], signal.SIGSTOP)
+    try:
+        time.sleep(0.2)  # the agents answer the last step the plant sent, then wait
+        os.kill(pids[0], signal.SIGSTOP)
+        os.kill(pids[2], signal.SIGSTOP)
+    finally:
+        os.kill(plant[0], signal.SIGCONT)
+    with reaped(proc):
+        try:
+            _, err = proc.communicate(timeout=15)
+        finally:
+            for a in (0, 2):
+                try:
+                    os.kill(pids[a], signal.SIGCONT)
+                except ProcessLookupError:
+                    pass
+    assert proc.returncode == 1, err
+    stopped = "it is stopped (SIGSTOP or a debugger)"
+    assert (f"dat-sil: FAILED: agent 0 (pid {pids[0]}) went silent (no command for 1.0 s); {stopped}; "
+            f"and agent 2 (pid {pids[2]}) went silent (no command for 1.0 s); {stopped}\n") in err, err
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["silent"]["agents"]) == ("agent silent", [0, 2]), s
+    assert processes_of_run(out) == []
+
+
 def test_stopped_agent_is_named_with_an_agent_timeout_longer_than_5s(tmp_path):
     """With --agent-timeout 6 (the default for n >= 198) the agents that have
     answered hear nothing from the plant while it waits for the stopped one; they
