@@ -153,3 +153,20 @@ def test_a_logger_that_fails_at_once_leaves_no_directory_made_for_the_run(tmp_pa
     assert res.returncode == 1, res.stderr
     assert "the logger (/bin/false) exited with code 1 before it logged anything" in res.stderr, res.stderr
     assert not top.exists(), list(top.rglob("*"))
+
+
+def test_a_logger_that_fails_after_creating_its_empty_log_leaves_no_directory(tmp_path):
+    """A logger that creates its (empty) log file and then exits 1, before it logged
+    anything: dat-sil removes that empty part log, and so the directories it made
+    for --out. Kills the mutant discard_unstarted that kept the empty part log
+    ('st.st_size == 0' -> 'st.st_size == 0 && 0': the new --out was left holding
+    an empty .log-bus.lcm), which survived the suite before (/bin/false creates no
+    file)."""
+    logger = tmp_path / "logger"
+    logger.write_text('#!/bin/sh\nfor a; do last=$a; done\n: > "$last"\nexit 1\n')
+    logger.chmod(0o755)
+    top = tmp_path / "new"
+    res = run([BIN / "dat-sil", SMALL, "--out", top / "a", "--logger", logger])
+    assert res.returncode == 1, res.stderr
+    assert f"the logger ({logger}) exited with code 1 before it logged anything" in res.stderr, res.stderr
+    assert not top.exists(), list(top.rglob("*"))
