@@ -387,12 +387,16 @@ def test_fault_injection_is_seeded(tmp_path):
     assert da > 0 and db > 0 and abs(da - db) <= max(da, db) // 2
 
 
-def test_kill_agent_at_step_fails_the_run_naming_it(tmp_path):
+@pytest.mark.parametrize("step", [0, 300])
+def test_kill_agent_at_step_fails_the_run_naming_it(tmp_path, step):
+    """Also at step 0, the first step (the mutant agent_argv 'kill_at >= 0' -> 'kill_at > 0'
+    passed no --kill-at-step for 1@0: a fault-free run exiting 0, which survived the suite)."""
     out = tmp_path / "killed"
     t0 = time.monotonic()
-    res = run_sil(SMALL, out, "--kill-agent", "1@300")
-    assert res.returncode == 1
+    res = run_sil(SMALL, out, "--kill-agent", f"1@{step}")
+    assert res.returncode == 1, res.stderr
     assert time.monotonic() - t0 < 10
+    assert f"agent 1: fault injection: killing myself at step {step}\n" in res.stderr, res.stderr
     assert re.search(r"agent 1 \(pid \d+\) was killed by signal 9", res.stderr), res.stderr
     s = json.loads((out / "summary.json").read_text())  # a failed run leaves one, with why (README)
     assert s["status"] == "agent died" and s["dat_achieved"] is False, s
