@@ -170,3 +170,22 @@ def test_a_logger_that_fails_after_creating_its_empty_log_leaves_no_directory(tm
     assert res.returncode == 1, res.stderr
     assert f"the logger ({logger}) exited with code 1 before it logged anything" in res.stderr, res.stderr
     assert not top.exists(), list(top.rglob("*"))
+
+
+def test_log_control_s_extra_descriptors_are_counted_before_anything_starts(tmp_path):
+    """--log-control needs a second bus, a second log and the report pipe: n = 10
+    needs about 32 descriptors with it (27 without). Under `ulimit -n 27` such a run
+    is refused before anything starts, naming that need; under 32 it runs. Kills the
+    mutant 'log_control ? 17 : 12' -> 'log_control ? 12 : 12' (the run started under
+    27), which survived the suite before (no descriptor test used --log-control)."""
+    out = tmp_path / "o"
+    scn = scenario_with(tmp_path, "n10", n="10")
+    res = run(["bash", "-c", 'ulimit -n 27 && exec "$0" "$1" --out "$2" --log-control', BIN / "dat-sil", scn, out])
+    assert res.returncode == 2, res.stderr
+    assert ("dat-sil: ulimit -n is 27, and a run of n = 10 with --log-control needs about 32 file descriptors in "
+            "dat-sil (the 12 inbox sockets, the run bus, the logs); raise it (ulimit -n 32 or more); nothing started"
+            in res.stderr), res.stderr
+    assert not out.exists()
+    res = run(["bash", "-c", 'ulimit -n 32 && exec "$0" "$1" --out "$2" --log-control --progress 0', BIN / "dat-sil",
+               scn, out])
+    assert res.returncode == 0, res.stderr
