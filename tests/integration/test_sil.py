@@ -999,6 +999,19 @@ def test_logger_watch_probes_once_a_second_and_not_at_all_when_off(tmp_path):
     assert probes["0"] == 0, probes
 
 
+def test_agent_timeout_of_exactly_0_001_is_taken(tmp_path):
+    """--agent-timeout 0.001, the lower end of the range dat-sil names (what dat-plant
+    takes), starts the run (the plant may well find an agent silent within 1 ms: exit
+    0 or 1, never the usage error 2). Kills the mutant 'agent_timeout < 1e-3' ->
+    '<= 1e-3' (0.001 refused with a message saying 0.001..1e+06), which survived the
+    suite before (only 0.0005 was tried)."""
+    res = run_sil(SCN / "good" / "small-alg1.scn", tmp_path / "o", "--agent-timeout", "0.001", "--progress", "0",
+                  timeout=60)
+    assert res.returncode in (0, 1), res.stderr
+    assert "expected 0 (the default)" not in res.stderr and "dat-sil: small-alg1: algorithm 1" in res.stderr, res.stderr
+    assert processes_of_run(tmp_path / "o") == []
+
+
 @pytest.mark.parametrize("opt,value,message", [
     ("--logger-timeout", "soon", "expected a number in 0..1e+06"),
     ("--logger-timeout", "-1", "expected a number in 0..1e+06"),
