@@ -439,6 +439,9 @@ def test_restart_agent_with_fresh_state_completes(tmp_path, logger, step):
     (["--faults", "seed=-1"], "fault seed '-1': expected an unsigned integer"),  # strtoull took it as 2^64 - 1
     (["--faults", "seed=+1"], "fault seed '+1': expected an unsigned integer"),
     (["--realtime", "--faults", "drop=0.1"], "fault injection is for lockstep mode"),
+    # (these two kill the mutants that dropped 'kill_agent >= 0' or 'restart_agent >= 0' from that check)
+    (["--realtime", "--kill-agent", "1@5"], "fault injection is for lockstep mode (not with --realtime)"),
+    (["--realtime", "--restart-agent", "1@5"], "fault injection is for lockstep mode (not with --realtime)"),
     (["--kill-agent", "7@10"], "agent must be <"),
     (["--kill-agent", "x"], "expected AGENT@STEP"),
     (["--restart-agent", "1@99999"], "step <"),
