@@ -1123,3 +1123,16 @@ def test_a_log_lcm_that_cannot_be_replaced_starts_nothing(tmp_path):
     res = run_batch(BIN, TEST_SCN / "good" / "small-alg1.scn", out, expect_rc=2)
     assert f"dat-batch: cannot remove the previous {out / 'log.lcm'}: Is a directory; nothing started" in res.stderr
     assert "algorithm 1" not in res.stderr and (out / "summary.json").read_text() == "{}\n"
+
+
+def test_summary_truth_every_is_the_stride_the_run_used(tmp_path):
+    """summary.json's truth_every is the TRUTH stride of the run, --truth-every's
+    when given (not the scenario's 10); kills the mutant that writes
+    g_scn.truth_every there (with --truth-every 100 the summary said 10)."""
+    scn = TEST_SCN / "good" / "small-alg1.scn"
+    run_batch(BIN, scn, tmp_path / "d")
+    run_batch(BIN, scn, tmp_path / "t", "--truth-every", "100")
+    run_batch(BIN, scn, tmp_path / "n", "--truth-every", "7", "--no-log")
+    assert summary(tmp_path / "d")["truth_every"] == 10
+    assert summary(tmp_path / "t")["truth_every"] == 100
+    assert summary(tmp_path / "n")["truth_every"] == 7
