@@ -1136,3 +1136,16 @@ def test_summary_truth_every_is_the_stride_the_run_used(tmp_path):
     assert summary(tmp_path / "d")["truth_every"] == 10
     assert summary(tmp_path / "t")["truth_every"] == 100
     assert summary(tmp_path / "n")["truth_every"] == 7
+
+
+def test_run_0_is_run_0_not_the_process_id(tmp_path):
+    """--run takes 0..2147483647, and --run 0 is run 0 in the summary (and the
+    log's channels): kills the mutant 'run_id >= 0' -> 'run_id > 0', which
+    silently used the process id for --run 0."""
+    scn = TEST_SCN / "good" / "small-alg1.scn"
+    res = run_batch(BIN, scn, tmp_path / "z", "--run", "0")
+    assert summary(tmp_path / "z")["run"] == 0
+    assert "; run 0\n" in res.stderr
+    assert b"DAT_0_TRUTH" in (tmp_path / "z" / "log.lcm").read_bytes()
+    run_batch(BIN, scn, tmp_path / "s", "--run", "2147483647", "--no-log")
+    assert summary(tmp_path / "s")["run"] == 2147483647
