@@ -1149,3 +1149,20 @@ def test_run_0_is_run_0_not_the_process_id(tmp_path):
     assert b"DAT_0_TRUTH" in (tmp_path / "z" / "log.lcm").read_bytes()
     run_batch(BIN, scn, tmp_path / "s", "--run", "2147483647", "--no-log")
     assert summary(tmp_path / "s")["run"] == 2147483647
+
+
+def test_core_bench_records_at_most_the_scenario_s_steps_and_its_keep_figures(tmp_path):
+    """--bench-steps beyond the scenario's steps records the whole run (1000
+    steps), and says so in steps_recorded; kills the mutant that drops the
+    clamp (steps_recorded 5000: a replay of 4000 steps never recorded).  With
+    --repeat 1 each median is its only sample, so ns_min_keep equals
+    ns_per_agent_step_keep and ns_min equals ns_per_agent_step: kills the
+    mutant that prints the plain replay's minimum as ns_min_keep."""
+    res = subprocess.run([str(BIN / "dat-batch"), str(TEST_SCN / "good" / "small-alg1.scn"), "--core-bench",
+                          "--bench-steps", "5000", "--repeat", "1"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert d["steps_recorded"] == 1000 and d["samples"] == 1
+    assert d["ns_min"] == d["ns_per_agent_step"] == d["ns_max"]
+    assert d["ns_min_keep"] == d["ns_per_agent_step_keep"]
+    assert d["agent_steps_per_sample"] % (1000 * 3) == 0
