@@ -1166,3 +1166,21 @@ def test_core_bench_records_at_most_the_scenario_s_steps_and_its_keep_figures(tm
     assert d["ns_min"] == d["ns_per_agent_step"] == d["ns_max"]
     assert d["ns_min_keep"] == d["ns_per_agent_step_keep"]
     assert d["agent_steps_per_sample"] % (1000 * 3) == 0
+
+
+def test_progress_rtf_is_over_the_whole_run_so_far(tmp_path):
+    """--progress S (stderr not a terminal): 'progress: t = T / D s, rtf R', R the
+    real-time factor since the start, so T / R is the wall time since the start: at
+    least k * S at the k-th line (each line comes >= S after the one before), and
+    at most the run's wall time.  Kills the mutant that divides by the time since
+    the last line (T / R was about S on every line)."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "s.scn", duration="1000")
+    res = run_batch(BIN, scn, tmp_path / "o", "--progress", "0.01", "--no-log")
+    lines = [l for l in res.stderr.splitlines() if l.startswith("progress: ")]
+    assert len(lines) >= 3, res.stderr
+    wall = float(re.search(r"ok: 1000000 steps in ([0-9.]+) s", res.stderr).group(1))
+    for k, line in enumerate(lines, 1):
+        m = re.fullmatch(r"progress: t = ([0-9.]+) / 1000\.00 s, rtf ([0-9.]+)", line)
+        assert m, line
+        elapsed = float(m.group(1)) / float(m.group(2))
+        assert 0.99 * k * 0.01 <= elapsed <= 1.01 * wall + 0.001, (k, line, wall)
