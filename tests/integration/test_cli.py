@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from sil_helpers import BIN, ENV, SCN, SMALL
+from sil_helpers import BIN, ENV, SCN, SMALL, scenario_with
 
 # a complete, valid agent command line; each case below replaces one value
 AGENT = {"--id": "1", "--n": "4", "--algorithm": "1", "--p": "2", "--neighbors": "0,2",
@@ -561,3 +561,21 @@ def test_an_empty_out_is_named(prog, tmp_path):
     assert res.returncode == 2
     assert f"{prog}: --out is empty: give the run's directory; nothing started" in res.stderr, res.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_scenario_bounds_t_is_the_first_time_a_maximum_is_reached(tmp_path):
+    """dat-scenario --json --bounds: bounds_t is the first time (s) each maximum
+    is reached.  With constant a_i^r = (i, 0) (agents 1..3), ||a^r|| = 3 and
+    max ||a_i^r - a_j^r|| = 2 hold from t = 0 to the end: bounds_t says 0 for
+    both, not the last step (1 s).  Kills the mutant keep_max 'v > *bar' ->
+    'v >= *bar' (every tie moved the time to the last one)."""
+    import json
+    scn = scenario_with(tmp_path, "const-ar", ar="i, 0", r0="0, 0", vr0="0, 0")
+    res = run([str(BIN / "dat-scenario"), "--json", "--bounds", str(scn)])
+    assert res.returncode == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert d["bounds"]["ar_bar"] == 3 and d["bounds"]["ard_bar"] == 2
+    assert d["bounds_t"]["ar_bar"] == 0 and d["bounds_t"]["ard_bar"] == 0
+    # r and v^r grow (v^r = a^r t): reached at the end
+    assert d["bounds_t"]["vr_bar"] == 1 and d["bounds_t"]["r_bar"] == 1
+    assert d["bounds_half"]["ar_bar"] == 3
