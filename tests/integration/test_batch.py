@@ -1184,3 +1184,23 @@ def test_progress_rtf_is_over_the_whole_run_so_far(tmp_path):
         assert m, line
         elapsed = float(m.group(1)) / float(m.group(2))
         assert 0.99 * k * 0.01 <= elapsed <= 1.01 * wall + 0.001, (k, line, wall)
+
+
+def test_a_summary_that_cannot_be_written_fails_the_run(tmp_path):
+    """--no-log under a file size limit of 0: the run itself is fine, but
+    summary.json cannot be written (EFBIG): exit 1, named, no summary and no
+    summary.json.tmp left.  Kills the mutant that ignores write_summary()'s
+    failure (exit 0 and 'ok' with no summary at all), which survived the suite
+    before."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0))
+
+    out = tmp_path / "run"
+    res = subprocess.run([str(BIN / "dat-batch"), str(TEST_SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                          "--no-log"], capture_output=True, text=True, timeout=60, env=ENV, preexec_fn=limit)
+    assert res.returncode == 1, (res.returncode, res.stderr)
+    assert f"dat-batch: cannot write {out}/summary.json: File too large\n" in res.stderr, res.stderr
+    assert f"; outputs so far in {out}\n" in res.stderr, res.stderr
+    assert sorted(p.name for p in out.iterdir()) == []
