@@ -579,3 +579,16 @@ def test_scenario_bounds_t_is_the_first_time_a_maximum_is_reached(tmp_path):
     # r and v^r grow (v^r = a^r t): reached at the end
     assert d["bounds_t"]["vr_bar"] == 1 and d["bounds_t"]["r_bar"] == 1
     assert d["bounds_half"]["ar_bar"] == 3
+
+
+@pytest.mark.parametrize("extra", [["--truth-every", "5"], ["--no-log"], ["--log-control"]])
+def test_batch_core_bench_refuses_each_run_option(extra):
+    """dat-batch --core-bench writes no run: --truth-every, --no-log and
+    --log-control are refused each alone (exit 2, nothing printed on stdout),
+    not silently ignored.  Kills the mutant that drops 'truth_every > 0' from
+    that check (--core-bench --truth-every 5 ran the bench, exit 0), which
+    survived the suite before."""
+    res = run([str(BIN / "dat-batch"), str(SMALL), "--core-bench", "--bench-steps", "5", "--repeat", "1", *extra])
+    assert res.returncode == 2 and res.stdout == "", (res.returncode, res.stdout)
+    assert res.stderr == ("dat-batch: --core-bench writes no run: --out, --no-log, --log-control and --truth-every "
+                          "are not for it\n"), res.stderr
