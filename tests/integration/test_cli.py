@@ -592,3 +592,14 @@ def test_batch_core_bench_refuses_each_run_option(extra):
     assert res.returncode == 2 and res.stdout == "", (res.returncode, res.stdout)
     assert res.stderr == ("dat-batch: --core-bench writes no run: --out, --no-log, --log-control and --truth-every "
                           "are not for it\n"), res.stderr
+
+
+@pytest.mark.parametrize("opt, top", [("--bench-steps", "100000"), ("--repeat", "10000")])
+def test_batch_core_bench_sizes_are_bounded(opt, top):
+    """--bench-steps 1..100000 and --repeat 1..10000 (the recording and the
+    samples are allocated up front): one past the top is exit 2 with the range.
+    Kills the mutant that raises --bench-steps' top to 1000000, which survived
+    the suite before."""
+    res = run([str(BIN / "dat-batch"), str(SMALL), "--core-bench", opt, str(int(top) + 1)])
+    assert res.returncode == 2 and res.stdout == "", (res.returncode, res.stdout)
+    assert res.stderr == f"dat-batch: {opt} '{int(top) + 1}': expected an integer in 1..{top}\n", res.stderr
