@@ -603,3 +603,17 @@ def test_batch_core_bench_sizes_are_bounded(opt, top):
     res = run([str(BIN / "dat-batch"), str(SMALL), "--core-bench", opt, str(int(top) + 1)])
     assert res.returncode == 2 and res.stdout == "", (res.returncode, res.stdout)
     assert res.stderr == f"dat-batch: {opt} '{int(top) + 1}': expected an integer in 1..{top}\n", res.stderr
+
+
+def test_scenario_takes_one_file(tmp_path):
+    """dat-scenario --check A B checked only B (the later path replaced the
+    earlier one): a bad A passed.  Two files are a usage error, exit 2, nothing
+    on stdout, either order.  Kills the mutant that drops '|| path' from the
+    argument loop, which survived the suite before."""
+    bad = tmp_path / "bad.scn"
+    bad.write_text("name = bad\nn = 0\n")
+    for mode in ("--check", "--json"):
+        for files in ((bad, SMALL), (SMALL, bad), (SMALL, SMALL)):
+            res = run([str(BIN / "dat-scenario"), mode, *map(str, files)])
+            assert (res.returncode, res.stdout) == (2, ""), (mode, files, res.returncode, res.stdout)
+            assert res.stderr == "usage: dat-scenario --check|--json [--bounds] FILE\n", res.stderr
