@@ -617,3 +617,25 @@ def test_scenario_takes_one_file(tmp_path):
             res = run([str(BIN / "dat-scenario"), mode, *map(str, files)])
             assert (res.returncode, res.stdout) == (2, ""), (mode, files, res.returncode, res.stdout)
             assert res.stderr == "usage: dat-scenario --check|--json [--bounds] FILE\n", res.stderr
+
+
+def test_scenario_json_core_is_the_core_s_values_in_the_float_build():
+    """--json's "core" holds what agent 0's core stores in this build's
+    arithmetic: in the float build dt = 0.001 is 0.001f = 0.0010000000474974513,
+    not the scenario's 0.001 (which "dt" at the top level keeps).  Kills the
+    mutant that prints scn.dt as core.dt (equivalent in the double build),
+    which survived the suite before."""
+    import json
+    import os
+    from pathlib import Path
+    from sil_helpers import REPO
+    float_bin = Path(os.environ.get("DAT_BIN_FLOAT", REPO / "build" / "host-float"))
+    if not (float_bin / "dat-scenario").exists():
+        pytest.skip("no float build (make ARITH=float build)")
+    res = run([str(float_bin / "dat-scenario"), "--json", str(SMALL)])
+    assert res.returncode == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert d["dt"] == 0.001
+    assert d["core"]["arith"] == "float"
+    assert d["core"]["dt"] == 0.0010000000474974513  # float(0.001)
+    assert (d["core"]["alpha"], d["core"]["beta"], d["core"]["gamma"]) == (20, 400, 5)
