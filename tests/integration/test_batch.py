@@ -1204,3 +1204,17 @@ def test_a_summary_that_cannot_be_written_fails_the_run(tmp_path):
     assert f"dat-batch: cannot write {out}/summary.json: File too large\n" in res.stderr, res.stderr
     assert f"; outputs so far in {out}\n" in res.stderr, res.stderr
     assert sorted(p.name for p in out.iterdir()) == []
+
+
+def test_core_bench_median_of_an_even_number_of_samples_is_the_mean_of_the_middle_two(tmp_path):
+    """--repeat 2: the median of two samples is their mean, (ns_min + ns_max) / 2
+    (to the printed 0.01 ns).  Kills the mutant that takes the upper middle
+    sample for an even count (the median was ns_max), which survived the suite
+    before (every test used an odd --repeat)."""
+    res = subprocess.run([str(BIN / "dat-batch"), str(TEST_SCN / "good" / "small-alg1.scn"), "--core-bench",
+                          "--bench-steps", "50", "--repeat", "2"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert d["samples"] == 2 and d["ns_min"] <= d["ns_max"]
+    assert abs(d["ns_per_agent_step"] - (d["ns_min"] + d["ns_max"]) / 2) <= 0.011, d
+    assert d["ns_min_keep"] <= d["ns_per_agent_step_keep"]
