@@ -606,10 +606,10 @@ def test_batch_core_bench_sizes_are_bounded(opt, top):
 
 
 def test_scenario_takes_one_file(tmp_path):
-    """dat-scenario --check A B checked only B (the later path replaced the
-    earlier one): a bad A passed.  Two files are a usage error, exit 2, nothing
-    on stdout, either order.  Kills the mutant that drops '|| path' from the
-    argument loop, which survived the suite before."""
+    """Two files are a usage error, exit 2, nothing on stdout, either order.
+    Kills the mutant that drops '|| path' from the argument loop (--check A B
+    checked only B, the later path replacing the earlier: a bad A passed),
+    which survived the suite before."""
     bad = tmp_path / "bad.scn"
     bad.write_text("name = bad\nn = 0\n")
     for mode in ("--check", "--json"):
@@ -639,3 +639,13 @@ def test_scenario_json_core_is_the_core_s_values_in_the_float_build():
     assert d["core"]["arith"] == "float"
     assert d["core"]["dt"] == 0.0010000000474974513  # float(0.001)
     assert (d["core"]["alpha"], d["core"]["beta"], d["core"]["gamma"]) == (20, 400, 5)
+
+
+def test_scenario_check_and_json_together_are_a_usage_error():
+    """dat-scenario takes one of --check and --json: both together are exit 2
+    (usage), nothing on stdout.  Kills the mutant 'check == json' ->
+    '(!check && !json)' (both accepted, the JSON printed), which survived the
+    suite before."""
+    res = run([str(BIN / "dat-scenario"), "--check", "--json", str(SMALL)])
+    assert (res.returncode, res.stdout) == (2, ""), (res.returncode, res.stdout)
+    assert res.stderr == "usage: dat-scenario --check|--json [--bounds] FILE\n", res.stderr
