@@ -649,3 +649,15 @@ def test_scenario_check_and_json_together_are_a_usage_error():
     res = run([str(BIN / "dat-scenario"), "--check", "--json", str(SMALL)])
     assert (res.returncode, res.stdout) == (2, ""), (res.returncode, res.stdout)
     assert res.stderr == "usage: dat-scenario --check|--json [--bounds] FILE\n", res.stderr
+
+
+def test_batch_takes_one_scenario(tmp_path):
+    """Two scenarios are a usage error: exit 2, nothing started (no DIR).  Kills
+    the mutant 'optind + 1 != argc' -> 'optind + 1 > argc' (dat-batch A B --out
+    DIR ran A and ignored B), which survived the suite before."""
+    for argv in ([str(SMALL), str(SMALL), "--out", str(tmp_path / "o")],
+                 [str(SMALL), "--core-bench", str(SMALL)]):
+        res = run([str(BIN / "dat-batch"), *argv])
+        assert (res.returncode, res.stdout) == (2, ""), (argv, res.returncode, res.stdout)
+        assert res.stderr.startswith("usage: dat-batch SCENARIO --out DIR"), res.stderr
+    assert not (tmp_path / "o").exists()
