@@ -393,7 +393,7 @@ int sil_parse_ids(const char *s, double *out, int max)
     }
     const int n = sil_parse_list(s, out, max);
     for (int j = 0; j < n; ++j) {
-        if (out[j] > 65535.0) { /* 1e10 or 4294967297 would not fit an int32_t */
+        if (out[j] > 65535.0) { /* as --id; 4294967297 would not fit an int32_t */
             return -1;
         }
     }
