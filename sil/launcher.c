@@ -475,7 +475,7 @@ static int plant_stopped_run(const char *summary_path, pid_t plant_pid)
         timeout = to ? strtod(to + 13, NULL) : 0;
         sl += sizeof key - 1;
     }
-    /* "agent 3 (pid N) went silent (no command for 1.0 s); it is stopped (SIGSTOP
+    /* "agent 3 (pid N) went silent (no command for 1 s); it is stopped (SIGSTOP
      * or a debugger); and agent ..." */
     char msg[sizeof g_fail_msg];
     size_t k = 0;
@@ -499,9 +499,9 @@ static int plant_stopped_run(const char *summary_path, pid_t plant_pid)
         agent_state_words(a, words, sizeof words);
         char what[64];
         if (at_join) {
-            snprintf(what, sizeof what, "did not join within %.1f s", timeout);
+            snprintf(what, sizeof what, "did not join within %g s", timeout);
         } else {
-            snprintf(what, sizeof what, "went silent (no command for %.1f s)", timeout);
+            snprintf(what, sizeof what, "went silent (no command for %g s)", timeout);
         }
         k += (size_t)snprintf(msg + k, sizeof msg - k, "%sagent %ld (pid %d) %s; it %s", named ? "; and " : "", i,
                               (int)a->pid, what, words);
@@ -527,7 +527,7 @@ static void fail_silent_logger(const child_t *lg, const char *what, const char *
 {
     char lname[64];
     const char st = lg ? proc_state(lg->pid) : '?';
-    run_failed("log incomplete", "%s has not written %s to %s within %.1f s%s; it is %s; %s",
+    run_failed("log incomplete", "%s has not written %s to %s within %g s%s; it is %s; %s",
                lg ? child_name(lg, lname, sizeof lname) : "the logger", what, path, within, how,
                silent_state(st, "blocked in the kernel (state D: its disk?)", "running but not writing"), then);
     if (lg && state_stopped(st)) {
@@ -679,7 +679,7 @@ static void stop_workers(double grace)
             /* a child that ignores or swallows SIGTERM (or hangs in its exit) is named: that is a defect
              * of the child, not the run's result */
             char name[96];
-            fprintf(stderr, "dat-sil: %s did not stop within %.1f s of SIGTERM: sent SIGKILL\n",
+            fprintf(stderr, "dat-sil: %s did not stop within %g s of SIGTERM: sent SIGKILL\n",
                     child_name(&g_child[k], name, sizeof name), grace);
             signal_child(&g_child[k], SIGKILL);
         }
@@ -2115,7 +2115,7 @@ int main(int argc, char **argv)
                 const child_t *pl = child_of(KIND_PLANT, -1);
                 if (pl && pl->alive && sil_now() - agents_done_at > bound) {
                     char st = proc_state(pl->pid);
-                    run_failed("plant failed", "the plant (pid %d) has not exited %.1f s after every agent exited with "
+                    run_failed("plant failed", "the plant (pid %d) has not exited %g s after every agent exited with "
                                "code 0; it is %s", (int)pl->pid, bound,
                                silent_state(st, "blocked in the kernel (state D)", st == 'S' ? "sleeping" : "running"));
                     rc = 1;

@@ -330,7 +330,7 @@ static int start_qemu(const char *qemu_bin, double timeout_s)
             return -1;
         }
         if (sil_now() - t0 > timeout_s) {
-            fprintf(stderr, "agent %d: QEMU (pid %d) did not connect UART0 to @%s within %.1f s; stopping it\n", g.id,
+            fprintf(stderr, "agent %d: QEMU (pid %d) did not connect UART0 to @%s within %g s; stopping it\n", g.id,
                     (int)g.qemu, g.sock_path, timeout_s);
             close(ls);
             return -1;
@@ -1190,7 +1190,7 @@ int main(int argc, char **argv)
         }
         const double limit = g.joined ? plant_timeout : join_timeout;
         if (t - g.last_plant_msg > limit) {
-            fprintf(stderr, "agent %d: no message from the plant for %.1f s%s; exiting\n", g.id, limit,
+            fprintf(stderr, "agent %d: no message from the plant for %g s%s; exiting\n", g.id, limit,
                     g.joined ? "" : ", before its first SENSOR (--join-timeout)");
             rc = 3;
             break;

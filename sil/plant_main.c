@@ -737,12 +737,12 @@ static int lockstep_step(plant_ctx_t *c, double agent_timeout, double retransmit
             sil_name_missing(wait, sizeof wait, heard, g_scn.n);
             if (miss[0]) {
                 return plant_stop(c, status, "agent silent",
-                                  "step %ld (t = %.3f s): no command from agent(s) %s within %.1f s%s%s%s", c->pl.step,
+                                  "step %ld (t = %.3f s): no command from agent(s) %s within %g s%s%s%s", c->pl.step,
                                   c->pl.t, miss, agent_timeout, wait[0] ? " (agent(s) " : "", wait,
                                   wait[0] ? " are alive, waiting for neighbours)" : "");
             }
             return plant_stop(c, status, "agent silent",
-                              "step %ld (t = %.3f s): agent(s) %s still wait for neighbours after %.1f s", c->pl.step,
+                              "step %ld (t = %.3f s): agent(s) %s still wait for neighbours after %g s", c->pl.step,
                               c->pl.t, wait, agent_timeout);
         }
     }
@@ -825,7 +825,7 @@ static int realtime_run(plant_ctx_t *c, int tfd, double t0, double agent_timeout
             char miss[256];
             sil_name_missing(miss, sizeof miss, heard, g_scn.n);
             note_silent(c, heard, 0, agent_timeout);
-            return plant_stop(c, status, "agent silent", "step %ld (t = %.3f s): no command from agent(s) %s for %.1f s",
+            return plant_stop(c, status, "agent silent", "step %ld (t = %.3f s): no command from agent(s) %s for %g s",
                               c->pl.step, c->pl.t, miss, agent_timeout);
         }
         /* counted once it is integrated (a tick that stops the run is not: plant_periods +
@@ -1022,7 +1022,7 @@ int main(int argc, char **argv)
             sil_name_missing(miss, sizeof miss, c.joined, g_scn.n);
             note_silent(&c, c.joined, 1, join_timeout);
             const char *status = "ok";
-            plant_stop(&c, &status, "agent silent", "agent(s) %s did not join within %.1f s", miss, join_timeout);
+            plant_stop(&c, &status, "agent silent", "agent(s) %s did not join within %g s", miss, join_timeout);
             publish_event(&c, "abort", "join timeout");
             write_summary(&c, out_dir, sil_now() - tj, status); /* no step done: no errors (null) */
             dtp_close(&c.tp);

@@ -317,16 +317,16 @@ def test_agent_that_never_joins_is_named_after_the_join_timeout(tmp_path):
     res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
     elapsed = time.monotonic() - t0
     assert res.returncode == 1, res.stderr
-    assert "plant: agent(s) 2 did not join within 10.2 s" in res.stderr, res.stderr
+    assert "plant: agent(s) 2 did not join within 10.15 s" in res.stderr, res.stderr
     assert 10 < elapsed < 30, f"took {elapsed:.1f} s"
     # the launcher names the agent, its pid and its state, not the plant's exit code
-    m = re.search(r"dat-sil: FAILED: agent 2 \(pid (\d+)\) did not join within 10\.2 s; it is sleeping", res.stderr)
+    m = re.search(r"dat-sil: FAILED: agent 2 \(pid (\d+)\) did not join within 10\.15 s; it is sleeping", res.stderr)
     assert m, res.stderr
     assert "the plant (pid" not in res.stderr, res.stderr
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
     s = json.loads((out / "summary.json").read_text())  # the plant's, with its reason
     assert (s["status"], s["error"], s["dat_achieved"]) == \
-        ("agent silent", "agent(s) 2 did not join within 10.2 s", False), s
+        ("agent silent", "agent(s) 2 did not join within 10.15 s", False), s
     assert s["steps_done"] == 0 and s["max_pos_err"] is None
     assert s["silent"] == {"agents": [2], "at_join": True, "timeout_s": 10.15}, s
     # the log's abort EVENT of the launcher agrees with the summary's status
@@ -475,7 +475,7 @@ def test_a_plant_that_does_not_exit_after_the_end_is_named(tmp_path):
     elapsed = time.monotonic() - t0
     assert res.returncode == 1, res.stderr
     assert 5 < elapsed < 20, f"took {elapsed:.1f} s"
-    assert re.search(r"dat-sil: FAILED: the plant \(pid \d+\) has not exited 5\.0 s after every agent exited with code 0; "
+    assert re.search(r"dat-sil: FAILED: the plant \(pid \d+\) has not exited 5 s after every agent exited with code 0; "
                      r"it is sleeping", res.stderr), res.stderr
     assert json.loads((out / "summary.json").read_text())["status"] == "plant failed"
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
@@ -659,7 +659,7 @@ def test_agents_leave_a_silent_plant_after_the_plant_timeout(tmp_path):
     err, elapsed = stop_and_wait(proc, plants[0], 20)
     assert proc.returncode not in (0, None)
     assert 4.9 < elapsed < 8, f"took {elapsed:.2f} s"
-    assert re.search(r"agent \d+: no message from the plant for 5\.0 s \(at step \d+\); exiting", err), err
+    assert re.search(r"agent \d+: no message from the plant for 5 s \(at step \d+\); exiting", err), err
     # the launcher names the plant as the cause, and its state
     assert re.search(rf"dat-sil: FAILED: the plant \(pid {plants[0]}\) went silent: agent \d+ \(pid \d+\) "
                      r"exited with code 3 during the run \(no message from the plant for its --plant-timeout\); the plant is stopped",
@@ -794,7 +794,7 @@ def test_stopped_logger_is_named_within_the_logger_timeout(tmp_path, log_control
     assert 2.9 < elapsed < 5.5, f"took {elapsed:.2f} s"
     which = "control tap" if log_control else "run bus"
     assert re.search(rf"dat-sil: FAILED: logger \({which}\) \(pid {victim}\) has not written the launcher's "
-                     r"probe to .* within 3\.0 s \(--logger-timeout\); it is stopped", err), err
+                     r"probe to .* within 3 s \(--logger-timeout\); it is stopped", err), err
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
 
@@ -926,7 +926,7 @@ def test_logger_stopped_near_the_end(tmp_path, logger):
     else:
         assert proc.returncode == 1, err
         assert re.search(rf"dat-sil: FAILED: logger \(run bus\) \(pid {loggers[0]}\) has not written the "
-                         r"end-of-run probe to .* within 2\.0 s; it is stopped \(SIGSTOP or a debugger\)", err), err
+                         r"end-of-run probe to .* within 2 s; it is stopped \(SIGSTOP or a debugger\)", err), err
         assert s["status"] == "log incomplete" and "end-of-run probe" in s["error"], s
 
 
@@ -1096,7 +1096,7 @@ def test_stopped_agent_is_named_by_the_plant(tmp_path):
     assert proc.returncode == 1, err
     # the default agent timeout: 1 s for n <= 33 (README); the lower bound cannot flake
     assert 0.9 < elapsed < 5, f"took {elapsed:.2f} s"
-    assert re.search(rf"no command from agent\(s\) {victim} within 1\.0 s", err), err
+    assert re.search(rf"no command from agent\(s\) {victim} within 1 s", err), err
     assert_agent_named_silent(err, out, victim, victim_pid)
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
@@ -1106,7 +1106,7 @@ def test_stopped_agent_is_named_by_the_plant(tmp_path):
     assert slow["step"] == s["steps_done"] and slow["wall_s"] > slow["agent_timeout_s"] == 1, (slow, s["steps_done"])
 
 
-def assert_agent_named_silent(err: str, out: Path, victim: int, victim_pid: int, timeout: str = "1.0"):
+def assert_agent_named_silent(err: str, out: Path, victim: int, victim_pid: int, timeout: str = "1"):
     """The launcher names a stopped agent (not the plant's exit code), and the
     log's abort EVENT of the launcher agrees with the summary's status."""
     line = (f"dat-sil: FAILED: agent {victim} (pid {victim_pid}) went silent (no command for {timeout} s); "
@@ -1147,8 +1147,8 @@ def test_two_stopped_agents_are_both_named(tmp_path):
                     pass
     assert proc.returncode == 1, err
     stopped = "it is stopped (SIGSTOP or a debugger)"
-    assert (f"dat-sil: FAILED: agent 0 (pid {pids[0]}) went silent (no command for 1.0 s); {stopped}; "
-            f"and agent 2 (pid {pids[2]}) went silent (no command for 1.0 s); {stopped}\n") in err, err
+    assert (f"dat-sil: FAILED: agent 0 (pid {pids[0]}) went silent (no command for 1 s); {stopped}; "
+            f"and agent 2 (pid {pids[2]}) went silent (no command for 1 s); {stopped}\n") in err, err
     s = json.loads((out / "summary.json").read_text())
     assert (s["status"], s["silent"]["agents"]) == ("agent silent", [0, 2]), s
     assert processes_of_run(out) == []
@@ -1166,10 +1166,10 @@ def test_stopped_agent_is_named_with_an_agent_timeout_longer_than_5s(tmp_path):
     err, elapsed = stop_and_wait(proc, victim_pid, 30)
     assert proc.returncode not in (0, None)
     assert 5.9 < elapsed < 12, f"took {elapsed:.2f} s"
-    assert re.search(rf"no command from agent\(s\) {victim} within 6\.0 s", err), err
+    assert re.search(rf"no command from agent\(s\) {victim} within 6 s", err), err
     assert "the plant (pid" not in err and "no message from the plant" not in err, err
     assert json.loads((out / "summary.json").read_text())["status"] != "plant silent"
-    assert_agent_named_silent(err, out, victim, victim_pid, "6.0")
+    assert_agent_named_silent(err, out, victim, victim_pid, "6")
     assert processes_of_run(out) == []
 
 
@@ -1183,7 +1183,7 @@ def test_stopped_agent_is_named_in_realtime_mode(tmp_path):
     err, elapsed = stop_and_wait(proc, victim_pid, 20)
     assert proc.returncode not in (0, None), err
     assert 0.9 < elapsed < 5, f"took {elapsed:.2f} s"
-    assert re.search(rf"plant: step \d+ \(t = [\d.]+ s\): no command from agent\(s\) {victim} for 1\.0 s", err), err
+    assert re.search(rf"plant: step \d+ \(t = [\d.]+ s\): no command from agent\(s\) {victim} for 1 s", err), err
     assert_agent_named_silent(err, out, victim, victim_pid)
     assert processes_of_run(out) == []
     # the tick that found the silence integrated nothing and is not counted (it was: the sum was steps_done + 1)
@@ -1780,7 +1780,7 @@ def test_agents_name_the_step_of_a_silent_realtime_plant(tmp_path):
     proc, out = start_long_run(tmp_path, extra=("--realtime", "--rt-priority", "0"))
     plant = child_pids(proc.pid, "dat-plant")[0]
     err, _ = stop_and_wait(proc, plant, 20)
-    steps = [int(k) for k in re.findall(r"no message from the plant for 5\.0 s \(at step (-?\d+)\)", err)]
+    steps = [int(k) for k in re.findall(r"no message from the plant for 5 s \(at step (-?\d+)\)", err)]
     assert steps and min(steps) > 0, err
 
 

@@ -157,7 +157,7 @@ def test_closed_loop_is_bit_identical_to_the_host_run(target):
 def test_closed_loop_with_lost_duplicated_and_reordered_messages_is_bit_identical():
     """Lockstep with fault injection (every process's sends): the run stays
     bit-identical to the loss-free all-host run. A lost FILTER of the image's
-    stalled the run ("agent(s) 1 still wait for neighbours after 1.0 s"): the
+    stalled the run ("agent(s) 1 still wait for neighbours after 1 s"): the
     image does not answer a neighbour's repeated FILTER(k), dat-agent does, and
     the plant re-sends SENSOR(k) only to agents without a COMMAND(k); the bridge
     answers it now. Repeats and older steps of a neighbour's FILTER no longer
@@ -529,7 +529,7 @@ def test_the_image_s_hello_reaches_the_plant_with_the_run_and_no_plant_ends_it(t
     finally:
         if alive(q):
             os.kill(q, signal.SIGKILL)
-    assert "no message from the plant for 2.0 s, before its first SENSOR (--join-timeout)" in err, err
+    assert "no message from the plant for 2 s, before its first SENSOR (--join-timeout)" in err, err
     assert len(got) >= 10, f"{len(got)} hellos in 2 s (the image sends one every 20 ms)"
     h = got[0]
     assert (h.run, h.agent, h.pid, h.algorithm, h.dim, list(h.neighbor), h.arith) == \

@@ -1011,10 +1011,10 @@ int main(int argc, char **argv)
          * past its timeout and continued with SIGTERM said the plant was silent, and exited 3) */
         if (!g_signal && t - a.last_plant_msg > limit) {
             if (a.state == ST_JOINING) {
-                fprintf(stderr, "agent %d: no message from the plant for %.1f s, before its first SENSOR (--join-timeout); "
+                fprintf(stderr, "agent %d: no message from the plant for %g s, before its first SENSOR (--join-timeout); "
                         "exiting\n", id, limit);
             } else {
-                fprintf(stderr, "agent %d: no message from the plant for %.1f s (at step %lld); exiting\n",
+                fprintf(stderr, "agent %d: no message from the plant for %g s (at step %lld); exiting\n",
                         id, limit, (long long)a.cur_step);
             }
             rc = 3;
