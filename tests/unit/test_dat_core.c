@@ -1624,6 +1624,43 @@ static void test_reset(void **state)
     }
 }
 
+/* ups_i beyond p is 0 after dat_init and after dat_reset, whatever
+ * cfg.upsilon0 holds there (dat_config_validate does not look beyond p), and
+ * stays 0 through the steps. */
+static void test_reset_state_beyond_dim_is_zero(void **state)
+{
+    (void)state;
+    // Fixture: p = 2, a nonzero upsilon0[2] the agent must not take
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 1);
+    c.upsilon0[0] = R(0.5);
+    c.upsilon0[1] = R(-0.25);
+    c.upsilon0[2] = R(7.5);
+    dat_agent_t a;
+
+    // Test 1: dat_init
+    init_agent(&a, &c);
+    // Assert 1
+    assert_exact(ups(&a, 0), 0.5);
+    assert_exact(ups(&a, 1), -0.25);
+    assert_exact(ups(&a, 2), 0.0);
+
+    // Test 2: two steps, then dat_reset
+    dat_sensors_t s;
+    dat_neighbor_w_t nw;
+    sensors_zero(&s);
+    nw_fill(&nw, 0.25);
+    s.rel_pos[0][0] = RP(0.25);
+    double u[DAT_MAX_DIM], w[DAT_MAX_DIM];
+    step_ok(&a, &s, &nw, u, w);
+    step_ok(&a, &s, &nw, u, w);
+    assert_exact(ups(&a, 2), 0.0);
+    dat_reset(&a);
+    // Assert 2
+    assert_exact(ups(&a, 0), 0.5);
+    assert_exact(ups(&a, 1), -0.25);
+    assert_exact(ups(&a, 2), 0.0);
+}
+
 static void test_strerror(void **state)
 {
     (void)state;
@@ -2307,6 +2344,7 @@ int main(void)
         cmocka_unit_test(test_step_nonfinite_alg2),
         cmocka_unit_test(test_step_null_args),
         cmocka_unit_test(test_reset),
+        cmocka_unit_test(test_reset_state_beyond_dim_is_zero),
         cmocka_unit_test(test_strerror),
         cmocka_unit_test(test_keep_matches_plain),
         cmocka_unit_test(test_keep_not_reused),
