@@ -1770,6 +1770,43 @@ static void test_keep_matches_plain(void **state)
     }
 }
 
+/* A kept phase 1 is used by the dat_step of the same step at every step k,
+ * not only at step 0: after three steps, keep, then change *s (which the
+ * caller must not do; here only to see which values dat_step takes):
+ * dat_step gives the kept w_i(k) and the u_i(k) and ups_i(k+1) of the
+ * unchanged sensors, exactly what a twin stepped with those gives. */
+static void test_keep_used_after_step0(void **state)
+{
+    (void)state;
+    // Fixture: a and its twin three steps in, with the same inputs
+    dat_config_t c = default_cfg(DAT_ALG1_VEL_FREE, 2, 2);
+    keep_fixture_t f;
+    keep_fixture(&f, &c);
+    dat_real_t u[DAT_MAX_DIM], uf[DAT_MAX_DIM], wk[DAT_MAX_DIM], wa[DAT_MAX_DIM], wf[DAT_MAX_DIM];
+    for (int i = 0; i < 3; ++i) {
+        assert_int_equal(dat_step(&f.a, &f.s, &f.nw, u, NULL), DAT_OK);
+        assert_int_equal(dat_step(&f.fresh, &f.s, &f.nw, uf, NULL), DAT_OK);
+    }
+    assert_int_equal(f.a.step, 3);
+    const dat_sensors_t orig = f.s;
+
+    // Test: kept at step 3, then *s changed before the dat_step
+    assert_int_equal(dat_filter_output_keep(&f.a, &f.s, wk), DAT_OK);
+    f.s.rel_pos[0][0] = RP(1.5);
+    f.s.rel_pos[1][1] = RP(-0.75);
+    assert_int_equal(dat_step(&f.a, &f.s, &f.nw, u, wa), DAT_OK);
+    assert_int_equal(dat_step(&f.fresh, &orig, &f.nw, uf, wf), DAT_OK);
+
+    // Assert: the kept values were used
+    for (unsigned k = 0; k < DAT_MAX_DIM; ++k) {
+        assert_exact(D(wa[k]), D(wk[k]));
+        assert_exact(D(wa[k]), D(wf[k]));
+        assert_exact(D(u[k]), D(uf[k]));
+        assert_exact(ups(&f.a, k), ups(&f.fresh, k));
+    }
+    assert_int_equal(f.a.step, 4);
+}
+
 /* The kept phase 1 is used only by the dat_step of the same step with the
  * same sensors pointer: another pointer, a reset, or a second dat_step
  * recompute phase 1 from the sensors they are given. */
@@ -2347,6 +2384,7 @@ int main(void)
         cmocka_unit_test(test_reset_state_beyond_dim_is_zero),
         cmocka_unit_test(test_strerror),
         cmocka_unit_test(test_keep_matches_plain),
+        cmocka_unit_test(test_keep_used_after_step0),
         cmocka_unit_test(test_keep_not_reused),
         cmocka_unit_test(test_keep_cleared_by_null_argument_step),
         cmocka_unit_test(test_keep_cleared_by_reset_at_step0),
