@@ -1467,10 +1467,13 @@ static void poison(dat_sensors_t *s, dat_neighbor_w_t *nw, unsigned field, unsig
     }
 }
 
-static void nonfinite_case(dat_algorithm_t alg, unsigned field, unsigned j, unsigned k, double v)
+/* eps: the config's boundary_eps (0: exact sgn) */
+static void nonfinite_case_eps(dat_algorithm_t alg, unsigned field, unsigned j, unsigned k, double v,
+                               double eps)
 {
     // Fixture: an agent one step in, with nonzero state
     dat_config_t c = default_cfg(alg, 2, 2);
+    c.boundary_eps = R(eps);
     c.upsilon0[0] = R(0.5);
     c.upsilon0[1] = R(-0.25);
     one_agent_t f;
@@ -1515,6 +1518,11 @@ static void nonfinite_case(dat_algorithm_t alg, unsigned field, unsigned j, unsi
         assert_exact(ups(&f.a, m), ups(&fresh, m));
     }
 }
+
+static void nonfinite_case(dat_algorithm_t alg, unsigned field, unsigned j, unsigned k, double v)
+{
+    nonfinite_case_eps(alg, field, j, k, v, 0.0);
+}
 #endif
 
 static void test_step_nonfinite_alg1(void **state)
@@ -1527,6 +1535,29 @@ static void test_step_nonfinite_alg1(void **state)
             for (unsigned k = 0; k < 2; ++k) {
                 nonfinite_case(DAT_ALG1_VEL_FREE, fields[f], j, k, UNIT_NAN);
                 nonfinite_case(DAT_ALG1_VEL_FREE, fields[f], j, k, -UNIT_INF);
+            }
+        }
+    }
+#else
+    skip();
+#endif
+}
+
+/* The same under the boundary layer (Algorithm 1's other phase-2 loop, which
+ * checks the neighbours' w_j on its own): a non-finite w_j is refused with
+ * DAT_ERR_NONFINITE, the state untouched.  In fixed point only this check
+ * catches it (no result is checked there: the marker would enter the
+ * saturating sums and give a finite u_i). */
+static void test_step_nonfinite_alg1_boundary_layer(void **state)
+{
+    (void)state;
+#if UNIT_HAVE_NONFINITE
+    static const unsigned fields[] = {F_RELPOS, F_AR, F_NW};
+    for (unsigned f = 0; f < 3; ++f) {
+        for (unsigned j = 0; j < 2; ++j) {
+            for (unsigned k = 0; k < 2; ++k) {
+                nonfinite_case_eps(DAT_ALG1_VEL_FREE, fields[f], j, k, UNIT_NAN, 0.25);
+                nonfinite_case_eps(DAT_ALG1_VEL_FREE, fields[f], j, k, -UNIT_INF, 0.25);
             }
         }
     }
@@ -2378,6 +2409,7 @@ int main(void)
         cmocka_unit_test(test_config_upsilon0),
         cmocka_unit_test(test_config_first_violation),
         cmocka_unit_test(test_step_nonfinite_alg1),
+        cmocka_unit_test(test_step_nonfinite_alg1_boundary_layer),
         cmocka_unit_test(test_step_nonfinite_alg2),
         cmocka_unit_test(test_step_null_args),
         cmocka_unit_test(test_reset),
