@@ -868,6 +868,10 @@ static void test_dt_from_double(void **state)
     /* beyond the format, NaN, Inf: the marker, which the core refuses */
     assert_int_equal(dat_dt_from_double(1.0), DAT_FIXED_NAN);
     assert_int_equal(dat_dt_from_double(1.0 - 0.4 * DAT_FIXED_DT_LSB), DAT_FIXED_NAN);
+    /* the edge itself, 1 - 2^-32 s (2^31 - 0.5 LSB: rounds to 2^31), either sign */
+    assert_int_equal(dat_dt_from_double(1.0 - 0.5 * DAT_FIXED_DT_LSB), DAT_FIXED_NAN);
+    assert_int_equal(dat_dt_from_double(-(1.0 - 0.5 * DAT_FIXED_DT_LSB)), DAT_FIXED_NAN);
+    assert_int_equal(dat_dt_from_double(-(1.0 - DAT_FIXED_DT_LSB)), -INT32_MAX);
     assert_int_equal(dat_dt_from_double(-2.0), DAT_FIXED_NAN);
     assert_int_equal(dat_dt_from_double((double)NAN), DAT_FIXED_NAN);
     assert_int_equal(dat_dt_from_double((double)INFINITY), DAT_FIXED_NAN);
