@@ -207,6 +207,13 @@ static void test_from_double_range(void **state)
     assert_true(dat_from_double(1e39) == FLT_MAX); /* NULL counter */
     assert_true(dat_relpos_from_double_sat(-1e39, &sat) == -FLT_MAX);
     assert_int_equal(sat, 3);
+    /* the count sticks at its maximum instead of wrapping to 0 */
+    sat = UINT32_MAX - 1u;
+    assert_true(dat_from_double_sat(1e39, &sat) == FLT_MAX);
+    assert_true(sat == UINT32_MAX);
+    assert_true(dat_from_double_sat(-1e39, &sat) == -FLT_MAX);
+    assert_true(sat == UINT32_MAX);
+    sat = 3;
 #else
     assert_true(dat_from_double_sat(1e39, &sat) == 1e39);
     assert_true(dat_from_double_sat(-1e300, &sat) == -1e300);
