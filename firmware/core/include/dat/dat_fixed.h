@@ -77,6 +77,12 @@ typedef uint32_t dat_satcount_t;
 #endif
 
 /* Internal helpers (trailing underscore: not part of the seam). */
+/* It does not stick at UINT32_MAX (the float build's dat_from_double_sat
+ * does): every caller counts one step's or one conversion's events, at most
+ * a few hundred, into a counter zeroed just before (a local, or dat_init's
+ * agent->saturations for 1/eps) and adds a local with the sticking
+ * dat_add_saturations. The extra compare does not fit the Cortex-M3
+ * image's 16 KiB flash budget (make size: "image exceeds the flash budget"). */
 static inline void dat_fixed_count_(dat_satcount_t *sat)
 {
     if (sat != NULL) {
