@@ -311,7 +311,13 @@ LOGGER_URL = "--lcm-url=udpm://239.255.76.67:7667?ttl=0"
     (["--bogus", LOGGER_URL], 2, "dat-logger: unknown argument '--bogus'\n"),
     (["--flush-interval=-1", LOGGER_URL], 2, "dat-logger: --flush-interval '-1': expected a number in 0..1e+06\n"),
     (["--quiet"], 2, "usage: dat-logger "),
-], ids=["regex", "regex-memq", "udpm-port", "udpm-port-plus", "no-provider", "unknown", "flush-interval", "no-url"])
+    # port 0 (a port the kernel picks, no sender's), 65536 (htons makes it 0) and
+    # trailing junk after the port were not refused
+    (["--lcm-url=udpm://239.255.76.67:0?ttl=0"], 2, "dat-logger: bad URL udpm://239.255.76.67:0?ttl=0\n"),
+    (["--lcm-url=udpm://239.255.76.67:65536?ttl=0"], 2, "dat-logger: bad URL udpm://239.255.76.67:65536?ttl=0\n"),
+    (["--lcm-url=udpm://239.255.76.67:7667x?ttl=0"], 2, "dat-logger: bad URL udpm://239.255.76.67:7667x?ttl=0\n"),
+], ids=["regex", "regex-memq", "udpm-port", "udpm-port-plus", "no-provider", "unknown", "flush-interval", "no-url",
+        "udpm-port-0", "udpm-port-65536", "udpm-port-junk"])
 def test_logger_argument_errors_create_no_file(tmp_path, args, rc, message):
     """dat-logger refuses a bad argument before FILE is created (and opens no socket for it);
     a bus that cannot be opened is exit 1, also with no FILE."""
