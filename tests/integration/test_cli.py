@@ -316,8 +316,10 @@ LOGGER_URL = "--lcm-url=udpm://239.255.76.67:7667?ttl=0"
     (["--lcm-url=udpm://239.255.76.67:0?ttl=0"], 2, "dat-logger: bad URL udpm://239.255.76.67:0?ttl=0\n"),
     (["--lcm-url=udpm://239.255.76.67:65536?ttl=0"], 2, "dat-logger: bad URL udpm://239.255.76.67:65536?ttl=0\n"),
     (["--lcm-url=udpm://239.255.76.67:7667x?ttl=0"], 2, "dat-logger: bad URL udpm://239.255.76.67:7667x?ttl=0\n"),
+    # a second FILE: an unknown argument, not the FILE instead of the first
+    ([LOGGER_URL, "first.lcm"], 2, "dat-logger: unknown argument '"),
 ], ids=["regex", "regex-memq", "udpm-port", "udpm-port-plus", "no-provider", "unknown", "flush-interval", "no-url",
-        "udpm-port-0", "udpm-port-65536", "udpm-port-junk"])
+        "udpm-port-0", "udpm-port-65536", "udpm-port-junk", "two-files"])
 def test_logger_argument_errors_create_no_file(tmp_path, args, rc, message):
     """dat-logger refuses a bad argument before FILE is created (and opens no socket for it);
     a bus that cannot be opened is exit 1, also with no FILE."""
