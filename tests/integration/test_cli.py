@@ -331,6 +331,12 @@ def test_logger_argument_errors_create_no_file(tmp_path, args, rc, message):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_logger_without_file_is_the_usage(tmp_path):
+    """dat-logger without FILE is the usage (exit 2), before any bus is opened."""
+    res = run([str(BIN / "dat-logger"), "--quiet", LOGGER_URL])
+    assert res.returncode == 2 and res.stderr.startswith("usage: dat-logger "), res.stderr
+
+
 def test_logger_existing_file_is_kept_and_a_long_channel_regex_is_not_cut(tmp_path):
     """An existing FILE without --force is exit 2 and left as it was. A --channel of
     over 597 characters was cut in a 600-byte buffer before '$' (another regex: here
