@@ -7,12 +7,13 @@ socket is opened; nothing here sends anything."""
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import time
 
 import pytest
 
-from sil_helpers import BIN, ENV, SCN, SMALL, scenario_with
+from sil_helpers import BIN, ENV, SCN, SMALL, free_port_base, scenario_with
 
 # a complete, valid agent command line; each case below replaces one value
 AGENT = {"--id": "1", "--n": "4", "--algorithm": "1", "--p": "2", "--neighbors": "0,2",
@@ -336,6 +337,23 @@ def test_logger_without_file_is_the_usage(tmp_path):
     res = run([str(BIN / "dat-logger"), "--quiet", LOGGER_URL])
     assert res.returncode == 2 and res.stderr.startswith("usage: dat-logger "), res.stderr
 
+
+def test_logger_short_options_are_lcm_loggers(tmp_path):
+    """-q and -f are lcm-logger's short --quiet and --force: an existing FILE is
+    overwritten, and the end says nothing on stderr."""
+    log = tmp_path / "lg.lcm"
+    log.write_bytes(b"old")
+    url = f"--lcm-url=udpm://239.255.76.67:{free_port_base(1)}?ttl=0"
+    p = subprocess.Popen([str(BIN / "dat-logger"), "-q", "-f", url, str(log)],
+                         stderr=subprocess.PIPE, text=True, env=ENV, stdin=subprocess.DEVNULL)
+    for _ in range(200):  # FILE is truncated once the bus is open
+        if log.stat().st_size == 0 or p.poll() is not None:
+            break
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    err = p.communicate(timeout=10)[1]
+    assert p.returncode == 0 and err == "", err
+    assert log.read_bytes() == b""
 
 def test_logger_existing_file_is_kept_and_a_long_channel_regex_is_not_cut(tmp_path):
     """An existing FILE without --force is exit 2 and left as it was. A --channel of
