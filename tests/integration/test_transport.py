@@ -817,3 +817,50 @@ def test_agent_stops_on_its_runs_abort_and_ignores_another_runs_end(tmp_path):
         _, err = proc.communicate(timeout=10)
     assert rc == 0, err
     assert "run=" in err, err
+
+
+def _udp_sockets_of(pid: int) -> list[tuple[str, int]]:
+    """The (address, port) each UDP socket of process pid is bound to (/proc/net/udp)."""
+    import socket
+    import struct
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            m = re.fullmatch(r"socket:\[(\d+)\]", os.readlink(f"/proc/{pid}/fd/{fd}"))
+        except OSError:
+            continue
+        if m:
+            inodes.add(m.group(1))
+    bound = []
+    for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
+        f = line.split()
+        if f[9] in inodes:
+            addr, port = f[1].split(":")
+            bound.append((socket.inet_ntoa(struct.pack("=I", int(addr, 16))), int(port, 16)))
+    return bound
+
+
+@pytest.mark.parametrize("url, bound", [
+    ("udpm://:{port}?ttl=0", ("239.255.76.67", "{port}")),
+    ("udpm://239.255.76.67?ttl=0", ("239.255.76.67", 7667)),
+], ids=["default-group", "default-port"])
+def test_logger_udpm_url_defaults_are_liblcms(tmp_path, url, bound):
+    """dat-logger's own udpm receiver takes liblcm's defaults for what a udpm://
+    URL leaves out: the group 239.255.76.67 and the port 7667. Its socket is bound
+    to them (/proc/net/udp; nothing is sent)."""
+    port = free_port_base(1)
+    url = url.format(port=port)
+    want = (bound[0], int(str(bound[1]).format(port=port)))
+    log = tmp_path / "d.lcm"
+    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", f"--lcm-url={url}", str(log)],
+                            stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        t0 = time.monotonic()
+        while not log.exists() and proc.poll() is None and time.monotonic() - t0 < 10:
+            time.sleep(0.05)  # the file is created once the socket is bound
+        assert proc.poll() is None, proc.communicate()[1]
+        got = _udp_sockets_of(proc.pid)
+    finally:
+        err = _stop_logger(proc)
+    assert proc.returncode == 0, err
+    assert got == [want], got
