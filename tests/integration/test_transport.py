@@ -864,3 +864,17 @@ def test_logger_udpm_url_defaults_are_liblcms(tmp_path, url, bound):
         err = _stop_logger(proc)
     assert proc.returncode == 0, err
     assert got == [want], got
+
+
+def test_logger_stops_at_once_on_an_idle_bus(tmp_path):
+    """At SIGINT dat-logger drains what it received before the stop, for at most 2 s; on
+    a bus where nothing comes (the first 20 ms receive gets nothing) it stops at once, not
+    after those 2 s (the bound here is generous: the drain ends after one empty 20 ms wait)."""
+    port = free_port_base(1)
+    proc, log, tx = _start_logger(tmp_path, port)
+    time.sleep(0.5)  # (the last T_START long received)
+    t0 = time.monotonic()
+    err = _stop_logger(proc, tx)
+    took = time.monotonic() - t0
+    assert proc.returncode == 0, err
+    assert took < 1.5, f"dat-logger took {took:.2f} s to stop on an idle bus"
