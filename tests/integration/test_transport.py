@@ -878,3 +878,31 @@ def test_logger_stops_at_once_on_an_idle_bus(tmp_path):
     took = time.monotonic() - t0
     assert proc.returncode == 0, err
     assert took < 1.5, f"dat-logger took {took:.2f} s to stop on an idle bus"
+
+
+def test_logger_counts_datagrams_that_are_not_lcm_messages(tmp_path):
+    """dat-logger's own udpm receiver counts (and says at the end, --quiet or not) the
+    datagrams that are not LCM messages or are malformed, and logs none of them: one too
+    short for an LC02 header (with LC02's magic), one of another magic, an LC02 whose channel
+    has no NUL, an LC03 fragment numbered count of count; the good message after them is logged."""
+    import struct
+    import lcm
+    port = free_port_base(1)
+    proc, log, tx = _start_logger(tmp_path, port)
+    dest = ("239.255.76.67", port)
+    try:
+        tx.sendto(struct.pack(">I", 0x4C433032) + b"ab", dest)          # 6 bytes, LC02's magic
+        tx.sendto(b"NOT AN LCM MESSAGE", dest)                          # another magic
+        tx.sendto(struct.pack(">II", 0x4C433032, 1) + b"T_NONUL", dest)  # no NUL after the channel
+        payload = bytes(100)
+        tx.sendto(_lc03("T_FRAG", payload, 9, 0, 2, 60), dest)
+        tx.sendto(struct.pack(">IIIIHH", 0x4C433033, 9, len(payload), 60, 2, 2) + payload[60:], dest)  # no 2 of 2
+        tx.sendto(_lc02("T_AFTER", b"ok", 2), dest)
+        time.sleep(0.5)
+    finally:
+        err = _stop_logger(proc, tx)
+    assert proc.returncode == 0, err
+    assert ("dat-logger: udpm://239.255.76.67:%d?ttl=0: 0 datagram(s) dropped by the kernel (socket receive "
+            "buffer full), 4 not LCM or malformed; the log misses them\n" % port) in err, err
+    chans = {ev.channel for ev in lcm.EventLog(str(log), "r")}
+    assert chans == {"T_START", "T_AFTER"}, chans
