@@ -906,3 +906,44 @@ def test_logger_counts_datagrams_that_are_not_lcm_messages(tmp_path):
             "buffer full), 4 not LCM or malformed; the log misses them\n" % port) in err, err
     chans = {ev.channel for ev in lcm.EventLog(str(log), "r")}
     assert chans == {"T_START", "T_AFTER"}, chans
+
+
+def test_logger_write_error_at_the_last_flush_keeps_the_whole_events(tmp_path):
+    """A write error at the logger's last flush (here a file size limit of exactly
+    3 events, and 5 events still in stdio's buffer when it is stopped: --flush-interval
+    of 1000 s) is exit 1 naming FILE and the reason, as one during the run; the log is
+    cut back to the whole events that reached it (all 3: the limit is an event's end)
+    and the message counts them."""
+    import resource
+    import socket
+    import lcm
+    port = free_port_base(1)
+    ev_size = 28 + len("T_EVT") + 3  # an event: magic, number, time, 2 lengths, channel, data
+    lim = 3 * ev_size
+    log = tmp_path / "lim.lcm"
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (lim, lim))
+
+    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", "--flush-interval=1000000",
+                             f"--lcm-url=udpm://239.255.76.67:{port}?ttl=0", str(log)],
+                            stderr=subprocess.PIPE, text=True, env=ENV, preexec_fn=limit)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+    tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+    try:
+        t0 = time.monotonic()
+        while not log.exists() and proc.poll() is None and time.monotonic() - t0 < 10:
+            time.sleep(0.05)  # FILE is created once the socket has joined the group
+        assert log.exists(), proc.communicate()[1]
+        time.sleep(0.2)
+        for k in range(5):
+            tx.sendto(_lc02("T_EVT", b"%03d" % k, k), ("239.255.76.67", port))
+        time.sleep(0.5)
+    finally:
+        err = _stop_logger(proc, tx)
+    assert proc.returncode == 1, err
+    assert f"dat-logger: cannot write {log}: File too large\n" in err, err
+    assert f"dat-logger: stopped; {log} keeps the 3 whole events written\n" in err, err
+    assert log.stat().st_size == lim
+    assert [ev.data for ev in lcm.EventLog(str(log), "r")] == [b"000", b"001", b"002"]
