@@ -947,3 +947,28 @@ def test_logger_write_error_at_the_last_flush_keeps_the_whole_events(tmp_path):
     assert f"dat-logger: stopped; {log} keeps the 3 whole events written\n" in err, err
     assert log.stat().st_size == lim
     assert [ev.data for ev in lcm.EventLog(str(log), "r")] == [b"000", b"001", b"002"]
+
+
+def test_logger_stamps_are_the_receipt_time_to_the_microsecond(tmp_path):
+    """Each event's stamp is its receipt time: between the time just before it was sent
+    and a little after (50 ms: a generous bound), neither earlier nor later; 20 messages
+    sent over 0.5 s, so that a stamp wrong below the second shows."""
+    import lcm
+    port = free_port_base(1)
+    proc, log, tx = _start_logger(tmp_path, port)
+    sent = {}
+    try:
+        for k in range(20):
+            t0 = time.time()
+            tx.sendto(_lc02("T_WHEN", k.to_bytes(4, "big"), 100 + k), ("239.255.76.67", port))
+            sent[k] = (t0, time.time())
+            time.sleep(0.025)
+        time.sleep(0.3)
+    finally:
+        err = _stop_logger(proc, tx)
+    assert proc.returncode == 0, err
+    got = {int.from_bytes(ev.data, "big"): ev.timestamp / 1e6 for ev in lcm.EventLog(str(log), "r")
+           if ev.channel == "T_WHEN"}
+    assert sorted(got) == list(range(20)), sorted(got)
+    off = [(got[k] - sent[k][0], sent[k][1] + 0.05 - got[k]) for k in got]
+    assert all(a >= -0.001 and b >= 0 for a, b in off), off
