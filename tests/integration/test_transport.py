@@ -972,3 +972,40 @@ def test_logger_stamps_are_the_receipt_time_to_the_microsecond(tmp_path):
     assert sorted(got) == list(range(20)), sorted(got)
     off = [(got[k] - sent[k][0], sent[k][1] + 0.05 - got[k]) for k in got]
     assert all(a >= -0.001 and b >= 0 for a, b in off), off
+
+
+def test_logger_drain_through_liblcm_ends_within_its_2_s(tmp_path):
+    """Through liblcm (a URL that is not udpm://), dat-logger drains after SIGINT while
+    messages keep coming, for at most 2 s: here a file:// bus replaying, in real time, a
+    log of 30 s with an event every 5 ms is still going when the logger is stopped; it
+    stops within those 2 s (the bound here is generous), not at the replay's end."""
+    import lcm
+    src = tmp_path / "src.lcm"
+    w = lcm.EventLog(str(src), "w", overwrite=True)
+    for k in range(6000):
+        w.write_event(1_000_000_000_000 + k * 5000, "T_REPLAY", k.to_bytes(4, "big"))
+    w.close()
+    log = tmp_path / "out.lcm"
+    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", "--flush-interval=10",
+                             f"--lcm-url=file://{src}?speed=1", str(log)],
+                            stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 10:
+            time.sleep(0.1)
+            if log.exists() and any(True for _ in lcm.EventLog(str(log), "r")):
+                break
+        else:
+            pytest.fail("dat-logger did not log the replay within 10 s")
+        time.sleep(0.5)
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert took < 8, f"dat-logger took {took:.2f} s to stop while the replay went on"
+    got = [int.from_bytes(ev.data, "big") for ev in lcm.EventLog(str(log), "r")]
+    assert got == list(range(len(got))) and len(got) < 6000, len(got)
