@@ -297,6 +297,48 @@ static void test_partial_write(void **state)
     unlink(path);
 }
 
+/* A flush under a file size limit of limit bytes, after 5 events of 139 bytes
+ * already in the file and 5 more buffered: the file's length after it */
+static size_t flush_under_limit(evlog_t *l, const char *path, rlim_t limit)
+{
+    add_events(l, 0, 5, 100);
+    assert_int_equal(evlog_flush(l), 0);
+    add_events(l, 5, 5, 100);
+    struct rlimit old, lim;
+    assert_int_equal(getrlimit(RLIMIT_FSIZE, &old), 0);
+    lim = old;
+    lim.rlim_cur = limit;
+    void (*old_handler)(int) = signal(SIGXFSZ, SIG_IGN);
+    assert_int_equal(setrlimit(RLIMIT_FSIZE, &lim), 0);
+    errno = 0;
+    int rc = evlog_flush(l);
+    int err = errno;
+    assert_int_equal(setrlimit(RLIMIT_FSIZE, &old), 0);
+    signal(SIGXFSZ, old_handler);
+    assert_int_equal(rc, -1);
+    assert_int_equal(err, EFBIG);
+    size_t flen;
+    free(read_file(path, &flen));
+    return flen;
+}
+
+/* A limit exactly at an event's end: the file keeps that event too (the 7th,
+ * at 973 bytes), not only the one before. */
+static void test_partial_write_at_an_event_end(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path(path, sizeof path, "at-end");
+    const size_t ev = EVLOG_HEADER + 11 + 100;
+    evlog_t l;
+    assert_int_equal(evlog_open(&l, path, 4096), 0);
+    assert_int_equal(flush_under_limit(&l, path, 7 * ev), 7 * ev);
+    assert_int_equal(count_events(path, 100), 7);
+    assert_int_equal(evlog_close(&l), 0);
+    assert_int_equal(count_events(path, 100), 10);
+    unlink(path);
+}
+
 static void test_open_error(void **state)
 {
     (void)state;
@@ -315,6 +357,7 @@ int main(void)
         cmocka_unit_test(test_tiny_buffer),   cmocka_unit_test(test_begin_without_end),
         cmocka_unit_test(test_too_large),     cmocka_unit_test(test_write_error),
         cmocka_unit_test(test_partial_write), cmocka_unit_test(test_open_error),
+        cmocka_unit_test(test_partial_write_at_an_event_end),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
