@@ -339,6 +339,26 @@ static void test_partial_write_at_an_event_end(void **state)
     unlink(path);
 }
 
+/* A write that gets only one byte of the next event into the file: that byte
+ * is cut off again (the file ends with the 5th event) and written once, with
+ * its event, when writing works again. */
+static void test_partial_write_of_one_byte(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path(path, sizeof path, "one-byte");
+    const size_t ev = EVLOG_HEADER + 11 + 100;
+    evlog_t l;
+    assert_int_equal(evlog_open(&l, path, 4096), 0);
+    assert_int_equal(flush_under_limit(&l, path, 5 * ev + 1), 5 * ev);
+    assert_int_equal(evlog_close(&l), 0);
+    size_t flen;
+    free(read_file(path, &flen));
+    assert_int_equal(flen, 10 * ev);
+    assert_int_equal(count_events(path, 100), 10);
+    unlink(path);
+}
+
 static void test_open_error(void **state)
 {
     (void)state;
@@ -357,7 +377,7 @@ int main(void)
         cmocka_unit_test(test_tiny_buffer),   cmocka_unit_test(test_begin_without_end),
         cmocka_unit_test(test_too_large),     cmocka_unit_test(test_write_error),
         cmocka_unit_test(test_partial_write), cmocka_unit_test(test_open_error),
-        cmocka_unit_test(test_partial_write_at_an_event_end),
+        cmocka_unit_test(test_partial_write_at_an_event_end), cmocka_unit_test(test_partial_write_of_one_byte),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
