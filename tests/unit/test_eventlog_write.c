@@ -20,7 +20,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <signal.h>
+#include <fcntl.h>
 #include <sys/resource.h>
+#include <sys/time.h>
 #include <unistd.h>
 
 #include <cmocka.h>
@@ -359,6 +361,73 @@ static void test_partial_write_of_one_byte(void **state)
     unlink(path);
 }
 
+/* The read end of the pipe test_interrupted_write writes to, drained by its
+ * SIGALRM handler into drained[] */
+static int drain_fd = -1;
+static uint8_t drained[1 << 20];
+static volatile size_t ndrained;
+
+static void drain_pipe(int sig)
+{
+    (void)sig;
+    int e = errno;
+    ssize_t r;
+    while (ndrained < sizeof drained && (r = read(drain_fd, drained + ndrained, sizeof drained - ndrained)) > 0) {
+        ndrained += (size_t)r;
+    }
+    errno = e;
+}
+
+/* A write(2) interrupted by a signal before it wrote anything (EINTR: here a
+ * full pipe, and a SIGALRM every 20 ms, without SA_RESTART, whose handler
+ * empties it) is retried: the flush succeeds and every byte arrives once. */
+static void test_interrupted_write(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path(path, sizeof path, "eintr");
+    evlog_t l;
+    assert_int_equal(evlog_open(&l, path, 1 << 18), 0);
+    unlink(path);
+    int pfd[2];
+    assert_int_equal(pipe(pfd), 0);
+    assert_int_equal(fcntl(pfd[0], F_SETFL, O_NONBLOCK), 0);
+    assert_int_equal(dup2(pfd[1], l.fd), l.fd); /* evlog writes to the pipe */
+    close(pfd[1]);
+    drain_fd = pfd[0];
+    ndrained = 0;
+    /* the pipe full before the flush: its first write(2) blocks at once */
+    size_t prefill = 0;
+    assert_int_equal(fcntl(l.fd, F_SETFL, O_NONBLOCK), 0);
+    for (ssize_t w; (w = write(l.fd, "p", 1)) == 1;) {
+        prefill++;
+    }
+    assert_int_equal(errno, EAGAIN);
+    assert_int_equal(fcntl(l.fd, F_SETFL, 0), 0);
+    add_events(&l, 0, 1000, 100); /* 139000 bytes, over twice a pipe's 64 KiB */
+    const size_t want = l.len;
+    struct sigaction sa, old_sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = drain_pipe; /* (no SA_RESTART: the blocked write fails with EINTR) */
+    assert_int_equal(sigaction(SIGALRM, &sa, &old_sa), 0);
+    struct itimerval it = {{0, 20000}, {0, 20000}}, off = {{0, 0}, {0, 0}};
+    assert_int_equal(setitimer(ITIMER_REAL, &it, NULL), 0);
+    int rc = evlog_flush(&l);
+    assert_int_equal(setitimer(ITIMER_REAL, &off, NULL), 0);
+    assert_int_equal(sigaction(SIGALRM, &old_sa, NULL), 0);
+    assert_int_equal(rc, 0);
+    drain_pipe(0);
+    assert_int_equal(ndrained, prefill + want);
+    for (size_t k = 0; k < prefill; ++k) {
+        assert_int_equal(drained[k], 'p');
+    }
+    const uint8_t magic[4] = {0xed, 0xa1, 0xda, 0x01};
+    assert_memory_equal(drained + prefill, magic, 4);
+    assert_int_equal(drained[prefill + want - 1], (uint8_t)(999 & 0xff));
+    assert_int_equal(evlog_close(&l), 0);
+    close(pfd[0]);
+}
+
 static void test_open_error(void **state)
 {
     (void)state;
@@ -378,6 +447,7 @@ int main(void)
         cmocka_unit_test(test_too_large),     cmocka_unit_test(test_write_error),
         cmocka_unit_test(test_partial_write), cmocka_unit_test(test_open_error),
         cmocka_unit_test(test_partial_write_at_an_event_end), cmocka_unit_test(test_partial_write_of_one_byte),
+        cmocka_unit_test(test_interrupted_write),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
