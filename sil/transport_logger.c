@@ -46,6 +46,7 @@
  */
 #include <arpa/inet.h>
 #include <errno.h>
+#include <limits.h>
 #include <linux/sock_diag.h> /* SK_MEMINFO_DROPS */
 #include <netinet/in.h>
 #include <poll.h>
@@ -202,7 +203,8 @@ static uint32_t rd32(const unsigned char *p)
 }
 
 /* udpm://ADDR:PORT?opt=v&...: the group, the port, recv_buf_size; -1 if the
- * URL is not udpm (liblcm then does the work) */
+ * URL is not udpm (liblcm then does the work), -2 a bad address or port, -3 a
+ * bad recv_buf_size */
 static int udpm_parse(const char *url, struct in_addr *group, int *port, int *rcvbuf)
 {
     if (strncmp(url, "udpm://", 7) != 0) {
@@ -236,7 +238,15 @@ static int udpm_parse(const char *url, struct in_addr *group, int *port, int *rc
     *rcvbuf = 0;
     for (const char *o = q; o; o = strchr(o + 1, '&')) {
         if (strncmp(o + 1, "recv_buf_size=", 14) == 0) {
-            *rcvbuf = atoi(o + 15);
+            /* decimal digits, 1 .. INT_MAX bytes (atoi took "abc" for 0, the
+             * kernel's default buffer, without a word) */
+            char *e;
+            errno = 0;
+            const long b = sil_strtol_digits(o + 15, &e);
+            if (e == o + 15 || (*e && *e != '&') || errno == ERANGE || b <= 0 || b > INT_MAX) {
+                return -3;
+            }
+            *rcvbuf = (int)b;
         }
     }
     return 0;
@@ -507,6 +517,11 @@ int main(int argc, char **argv)
     const int own = udpm_parse(full_url, &group, &port, &rcvbuf);
     if (own == -2) {
         fprintf(stderr, "dat-logger: bad URL %s\n", url);
+        return 2;
+    }
+    if (own == -3) {
+        fprintf(stderr, "dat-logger: bad URL %s: recv_buf_size must be a whole number of bytes, 1 to %d\n", url,
+                INT_MAX);
         return 2;
     }
     {

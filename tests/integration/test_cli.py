@@ -319,8 +319,17 @@ LOGGER_URL = "--lcm-url=udpm://239.255.76.67:7667?ttl=0"
     (["--lcm-url=udpm://239.255.76.67:7667x?ttl=0"], 2, "dat-logger: bad URL udpm://239.255.76.67:7667x?ttl=0\n"),
     # a second FILE: an unknown argument, not the FILE instead of the first
     ([LOGGER_URL, "first.lcm"], 2, "dat-logger: unknown argument '"),
+    # recv_buf_size was atoi's: "abc" or "4M" ran with the kernel's default buffer, without a word
+    (["--lcm-url=udpm://239.255.76.67:7667?ttl=0&recv_buf_size=abc"], 2,
+     "dat-logger: bad URL udpm://239.255.76.67:7667?ttl=0&recv_buf_size=abc: recv_buf_size must be a whole number "
+     "of bytes, 1 to 2147483647\n"),
+    (["--lcm-url=udpm://239.255.76.67:7667?recv_buf_size=4M&ttl=0"], 2,
+     "dat-logger: bad URL udpm://239.255.76.67:7667?recv_buf_size=4M&ttl=0: recv_buf_size must be"),
+    (["--lcm-url=udpm://239.255.76.67:7667?ttl=0&recv_buf_size=0"], 2, "recv_buf_size must be a whole number"),
+    (["--lcm-url=udpm://239.255.76.67:7667?ttl=0&recv_buf_size=2147483648"], 2, "recv_buf_size must be a whole"),
 ], ids=["regex", "regex-memq", "udpm-port", "udpm-port-plus", "no-provider", "unknown", "flush-interval", "no-url",
-        "udpm-port-0", "udpm-port-65536", "udpm-port-junk", "two-files"])
+        "udpm-port-0", "udpm-port-65536", "udpm-port-junk", "two-files", "rcvbuf-text", "rcvbuf-suffix", "rcvbuf-0",
+        "rcvbuf-2g"])
 def test_logger_argument_errors_create_no_file(tmp_path, args, rc, message):
     """dat-logger refuses a bad argument before FILE is created (and opens no socket for it);
     a bus that cannot be opened is exit 1, also with no FILE."""

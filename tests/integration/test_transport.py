@@ -866,6 +866,32 @@ def test_logger_udpm_url_defaults_are_liblcms(tmp_path, url, bound):
     assert got == [want], got
 
 
+@pytest.mark.parametrize("query, want", [("?ttl=0", 4194304), ("?ttl=0&recv_buf_size=1048576", 1048576),
+                                         ("?recv_buf_size=262144&ttl=0", 262144)],
+                         ids=["default", "given-last", "given-first"])
+def test_logger_socket_buffer_is_recv_buf_size(tmp_path, query, want):
+    """dat-logger's own udpm socket asks SO_RCVBUF for the URL's recv_buf_size (4 MiB
+    when the URL has none): the kernel grants min(asked, rmem_max), doubled (ss -m's rb).
+    Before, recv_buf_size went through atoi, whose 0 for a bad value left the default."""
+    port = free_port_base(1)
+    log = tmp_path / "b.lcm"
+    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", f"--lcm-url=udpm://239.255.76.67:{port}{query}",
+                             str(log)], stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        t0 = time.monotonic()
+        while not log.exists() and proc.poll() is None and time.monotonic() - t0 < 10:
+            time.sleep(0.05)  # the file is created once the socket is bound
+        assert proc.poll() is None, proc.communicate()[1]
+        ss = subprocess.run(["ss", "-u", "-a", "-n", "-m", "-p"], capture_output=True, text=True, timeout=10).stdout
+    finally:
+        err = _stop_logger(proc)
+    assert proc.returncode == 0, err
+    m = re.search(rf"239\.255\.76\.67:{port}\b[^\n]*pid={proc.pid}\b[^\n]*\n\s*skmem:\(r\d+,rb(\d+),", ss)
+    assert m, ss
+    rmem_max = int(Path("/proc/sys/net/core/rmem_max").read_text())
+    assert int(m.group(1)) == 2 * min(want, rmem_max), (m.group(0), rmem_max)
+
+
 def test_logger_stops_at_once_on_an_idle_bus(tmp_path):
     """At SIGINT dat-logger drains what it received before the stop, for at most 2 s; on
     a bus where nothing comes (the first 20 ms receive gets nothing) it stops at once, not
