@@ -784,6 +784,14 @@ static void test_i_and_n_in_every_expression(void **state)
     }
 }
 
+/* DEL (0x7f) is no printable character either: shown as \x7f, like the control characters. */
+static void test_del_shown_as_hex(void **state)
+{
+    (void)state;
+    assert_int_equal(parse("algorithm = 1\nn = 3\x7f\n"), -1);
+    assert_string_equal(err, "s.scn:2: n: bad integer '3\\x7f'");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -811,6 +819,7 @@ int main(void)
         cmocka_unit_test(test_whole_number_of_periods),
         cmocka_unit_test(test_every_key_set_twice),
         cmocka_unit_test(test_i_and_n_in_every_expression),
+        cmocka_unit_test(test_del_shown_as_hex),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
