@@ -792,6 +792,19 @@ static void test_del_shown_as_hex(void **state)
     assert_string_equal(err, "s.scn:2: n: bad integer '3\\x7f'");
 }
 
+/* A text longer than the file limit (1 MiB) has no line to name: "s.scn: ", not "s.scn:0: ";
+ * one of 1 MiB (1048576 empty lines) is read. */
+static void test_too_large_text_has_no_line(void **state)
+{
+    (void)state;
+    static char big[(1 << 20) + 1];
+    memset(big, '\n', sizeof big);
+    assert_int_equal(scenario_parse("s.scn", big, sizeof big, &scn, err, sizeof err), -1);
+    assert_string_equal(err, "s.scn: file larger than 1048576 bytes");
+    assert_int_equal(scenario_parse("s.scn", big, sizeof big - 1, &scn, err, sizeof err), -1);
+    assert_string_equal(err, "s.scn:1048576: missing required key 'algorithm'");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -820,6 +833,7 @@ int main(void)
         cmocka_unit_test(test_every_key_set_twice),
         cmocka_unit_test(test_i_and_n_in_every_expression),
         cmocka_unit_test(test_del_shown_as_hex),
+        cmocka_unit_test(test_too_large_text_has_no_line),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
