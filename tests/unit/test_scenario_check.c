@@ -805,6 +805,20 @@ static void test_too_large_text_has_no_line(void **state)
     assert_string_equal(err, "s.scn:1048576: missing required key 'algorithm'");
 }
 
+/* truth_every takes 1..1000000, both ends included. */
+static void test_truth_every_range_is_exact(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\ntruth_every = 1000000\n"), 0);
+    assert_int_equal(scn.truth_every, 1000000);
+    assert_int_equal(parse(HEAD "ar = 0, 0\ntruth_every = 1\n"), 0);
+    assert_int_equal(scn.truth_every, 1);
+    assert_int_equal(parse(HEAD "ar = 0, 0\ntruth_every = 1000001\n"), -1);
+    assert_string_equal(err, "s.scn:8: truth_every: 1000001 is out of range 1..1000000");
+    assert_int_equal(parse(HEAD "ar = 0, 0\ntruth_every = 0\n"), -1);
+    assert_string_equal(err, "s.scn:8: truth_every: 0 is out of range 1..1000000");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -834,6 +848,7 @@ int main(void)
         cmocka_unit_test(test_i_and_n_in_every_expression),
         cmocka_unit_test(test_del_shown_as_hex),
         cmocka_unit_test(test_too_large_text_has_no_line),
+        cmocka_unit_test(test_truth_every_range_is_exact),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
