@@ -819,6 +819,18 @@ static void test_truth_every_range_is_exact(void **state)
     assert_string_equal(err, "s.scn:8: truth_every: 0 is out of range 1..1000000");
 }
 
+/* An expression list of more than SCN_MAX_DIM = 3 components is refused as such at the 4th
+ * (not stored past the array and then counted against p); a ')' without its '(' does not
+ * split the list: the component quoted is the text up to the next top-level comma. */
+static void test_vector_split(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "x0 = 1, 2, 3, 4\n"), -1);
+    assert_string_equal(err, "s.scn:7: x0: more than 3 components");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nx0 = 1), 2\n"), -1);
+    assert_string_equal(err, "s.scn:8: x0: component 0: unexpected text after expression at column 2 of expression '1), 2'");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -849,6 +861,7 @@ int main(void)
         cmocka_unit_test(test_del_shown_as_hex),
         cmocka_unit_test(test_too_large_text_has_no_line),
         cmocka_unit_test(test_truth_every_range_is_exact),
+        cmocka_unit_test(test_vector_split),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
