@@ -831,6 +831,25 @@ static void test_vector_split(void **state)
     assert_string_equal(err, "s.scn:8: x0: component 0: unexpected text after expression at column 2 of expression '1), 2'");
 }
 
+/* At most SCN_MAX_EDGES = 8000 edges, counted as they are read (duplicates too): the
+ * 8001st, on line 16, is refused there. */
+static void test_edge_count_limit(void **state)
+{
+    (void)state;
+    static char text[40000];
+    int o = snprintf(text, sizeof text, "%s", HEAD "ar = 0, 0\n");
+    for (int line = 0; line < 8; ++line) {
+        o += snprintf(text + o, sizeof text - (size_t)o, "edges =");
+        for (int k = 0; k < 1000; ++k) {
+            o += snprintf(text + o, sizeof text - (size_t)o, " 0-1");
+        }
+        o += snprintf(text + o, sizeof text - (size_t)o, "\n");
+    }
+    snprintf(text + o, sizeof text - (size_t)o, "edges = 0-1\n");
+    assert_int_equal(parse(text), -1);
+    assert_string_equal(err, "s.scn:16: edges: more than 8000 edges");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -862,6 +881,7 @@ int main(void)
         cmocka_unit_test(test_too_large_text_has_no_line),
         cmocka_unit_test(test_truth_every_range_is_exact),
         cmocka_unit_test(test_vector_split),
+        cmocka_unit_test(test_edge_count_limit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
