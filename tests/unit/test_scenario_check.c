@@ -850,6 +850,23 @@ static void test_edge_count_limit(void **state)
     assert_string_equal(err, "s.scn:16: edges: more than 8000 edges");
 }
 
+/* An id of an edge that no agent can have (< 0 or >= 1000) is out of range as it is read,
+ * either end; 'edges = ,' holds no edge. */
+static void test_edge_ids_in_range(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\nedges = 0-1000\n"), -1);
+    assert_string_equal(err, "s.scn:8: edges: agent id out of range in 0-1000");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nedges = 1000-0\n"), -1);
+    assert_string_equal(err, "s.scn:8: edges: agent id out of range in 1000-0");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nedges = -1-2\n"), -1);
+    assert_string_equal(err, "s.scn:8: edges: agent id out of range in -1-2");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nedges = 0--1\n"), -1);
+    assert_string_equal(err, "s.scn:8: edges: agent id out of range in 0--1");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nedges = ,\n"), -1);
+    assert_string_equal(err, "s.scn:8: edges: empty edge list");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -882,6 +899,7 @@ int main(void)
         cmocka_unit_test(test_truth_every_range_is_exact),
         cmocka_unit_test(test_vector_split),
         cmocka_unit_test(test_edge_count_limit),
+        cmocka_unit_test(test_edge_ids_in_range),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
