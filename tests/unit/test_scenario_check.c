@@ -867,6 +867,16 @@ static void test_edge_ids_in_range(void **state)
     assert_string_equal(err, "s.scn:8: edges: empty edge list");
 }
 
+/* The ids in a neighbour list: 1000 (no agent's) is out of range as it is read. */
+static void test_neighbor_list_ids_in_range(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\nneighbors.0 = 1 1000\n"), -1);
+    assert_string_equal(err, "s.scn:8: neighbors.0: agent id 1000 out of range");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nneighbors.0 = -1\n"), -1);
+    assert_string_equal(err, "s.scn:8: neighbors.0: agent id -1 out of range");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -900,6 +910,7 @@ int main(void)
         cmocka_unit_test(test_vector_split),
         cmocka_unit_test(test_edge_count_limit),
         cmocka_unit_test(test_edge_ids_in_range),
+        cmocka_unit_test(test_neighbor_list_ids_in_range),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
