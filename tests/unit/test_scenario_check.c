@@ -877,6 +877,26 @@ static void test_neighbor_list_ids_in_range(void **state)
     assert_string_equal(err, "s.scn:8: neighbors.0: agent id -1 out of range");
 }
 
+/* How the graph is given, and the lines named: edges and lists together (the line of the
+ * first list), a named graph with explicit edges (the line of graph), a list for agent n
+ * (its line, before any list is missing), a missing list (the last line, not graph's). */
+static void test_graph_forms_conflict(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\nedges = 0-1 1-2\nneighbors.0 = 1\n"), -1);
+    assert_string_equal(err, "s.scn:9: give the graph either as edges or as neighbors.<i> lists, not both");
+    assert_int_equal(parse(HEAD "ar = 0, 0\ngraph = ring\nedges = 0-1 1-2\n"), -1);
+    assert_string_equal(err, "s.scn:8: graph = ring conflicts with the explicit edges/neighbors given");
+    assert_int_equal(parse(HEAD "ar = 0, 0\ngraph = star\nneighbors.0 = 1\nneighbors.1 = 0\n"), -1);
+    assert_string_equal(err, "s.scn:8: graph = star conflicts with the explicit edges/neighbors given");
+    assert_int_equal(parse(HEAD "ar = 0, 0\ngraph = edges\nedges = 0-1 1-2\n"), 0);
+    assert_string_equal(scn.graph, "edges");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nneighbors.0 = 1\nneighbors.1 = 0 2\nneighbors.3 = 1\n"), -1);
+    assert_string_equal(err, "s.scn:10: neighbors.3: there is no agent 3 (n = 3)");
+    assert_int_equal(parse(HEAD "ar = 0, 0\ngraph = edges\nneighbors.0 = 1\nneighbors.1 = 0\n# end\n"), -1);
+    assert_string_equal(err, "s.scn:11: neighbors.2 is missing (every agent 0..2 needs a neighbour list)");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -911,6 +931,7 @@ int main(void)
         cmocka_unit_test(test_edge_count_limit),
         cmocka_unit_test(test_edge_ids_in_range),
         cmocka_unit_test(test_neighbor_list_ids_in_range),
+        cmocka_unit_test(test_graph_forms_conflict),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
