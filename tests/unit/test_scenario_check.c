@@ -897,6 +897,14 @@ static void test_graph_forms_conflict(void **state)
     assert_string_equal(err, "s.scn:11: neighbors.2 is missing (every agent 0..2 needs a neighbour list)");
 }
 
+/* An id twice in one neighbour list is an edge given twice, at that list's line. */
+static void test_neighbor_list_repeats_an_id(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\nneighbors.0 = 1 1 2\nneighbors.1 = 0\nneighbors.2 = 0\n"), -1);
+    assert_string_equal(err, "s.scn:8: edge 0-1 is given twice");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -932,6 +940,7 @@ int main(void)
         cmocka_unit_test(test_edge_ids_in_range),
         cmocka_unit_test(test_neighbor_list_ids_in_range),
         cmocka_unit_test(test_graph_forms_conflict),
+        cmocka_unit_test(test_neighbor_list_repeats_an_id),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
