@@ -905,6 +905,20 @@ static void test_neighbor_list_repeats_an_id(void **state)
     assert_string_equal(err, "s.scn:8: edge 0-1 is given twice");
 }
 
+/* An edge between two agents that both have 8 neighbours names its first agent. */
+static void test_degree_limit_names_the_first_full_agent(void **state)
+{
+    (void)state;
+    assert_int_equal(parse("algorithm = 1\nn = 18\np = 1\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0\n"
+                           "edges = 0-2 0-3 0-4 0-5 0-6 0-7 0-8 0-9 1-10 1-11 1-12 1-13 1-14 1-15 1-16 1-17\n"
+                           "edges = 1-0\n"), -1);
+    assert_string_equal(err, "s.scn:9: edge 1-0: agent 1 would have more than 8 neighbours (the firmware's DAT_MAX_NEIGHBORS)");
+    assert_int_equal(parse("algorithm = 1\nn = 18\np = 1\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0\n"
+                           "edges = 0-2 0-3 0-4 0-5 0-6 0-7 0-8 0-9 1-10 1-11 1-12 1-13 1-14 1-15 1-16 1-17\n"
+                           "edges = 0-1\n"), -1);
+    assert_string_equal(err, "s.scn:9: edge 0-1: agent 0 would have more than 8 neighbours (the firmware's DAT_MAX_NEIGHBORS)");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -941,6 +955,7 @@ int main(void)
         cmocka_unit_test(test_neighbor_list_ids_in_range),
         cmocka_unit_test(test_graph_forms_conflict),
         cmocka_unit_test(test_neighbor_list_repeats_an_id),
+        cmocka_unit_test(test_degree_limit_names_the_first_full_agent),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
