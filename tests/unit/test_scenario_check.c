@@ -919,6 +919,16 @@ static void test_degree_limit_names_the_first_full_agent(void **state)
     assert_string_equal(err, "s.scn:9: edge 0-1: agent 0 would have more than 8 neighbours (the firmware's DAT_MAX_NEIGHBORS)");
 }
 
+/* A disconnected graph given as lists is named at the first list's line. */
+static void test_disconnected_lists_line(void **state)
+{
+    (void)state;
+    assert_int_equal(parse("algorithm = 1\nn = 4\np = 2\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0, 0\n"
+                           "neighbors.0 = 1\nneighbors.1 = 0\nneighbors.2 = 3\nneighbors.3 = 2\n# end\n"), -1);
+    assert_string_equal(err, "s.scn:8: graph is not connected (Assumption 2.1): agent 2 cannot be reached from agent 0 "
+                             "(2 of 4 agents reachable)");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -956,6 +966,7 @@ int main(void)
         cmocka_unit_test(test_graph_forms_conflict),
         cmocka_unit_test(test_neighbor_list_repeats_an_id),
         cmocka_unit_test(test_degree_limit_names_the_first_full_agent),
+        cmocka_unit_test(test_disconnected_lists_line),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
