@@ -929,6 +929,19 @@ static void test_disconnected_lists_line(void **state)
                              "(2 of 4 agents reachable)");
 }
 
+/* The text ends at len, whatever follows it in memory: a CR as its last byte is a bare CR
+ * (CR-only endings) even if the byte after the text is an LF; a NUL inside a line is refused. */
+static void test_text_bounds_and_nul(void **state)
+{
+    (void)state;
+    const char *t = "algorithm = 1\r\n";
+    assert_int_equal(scenario_parse("s.scn", t, strlen(t) - 1, &scn, err, sizeof err), -1);
+    assert_string_equal(err, "s.scn:1: line endings are CR only; use LF or CRLF");
+    const char nul[] = "algorithm = 1\nn = 3\0x\n";
+    assert_int_equal(scenario_parse("s.scn", nul, sizeof nul - 1, &scn, err, sizeof err), -1);
+    assert_string_equal(err, "s.scn:2: NUL byte in line");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -967,6 +980,7 @@ int main(void)
         cmocka_unit_test(test_neighbor_list_repeats_an_id),
         cmocka_unit_test(test_degree_limit_names_the_first_full_agent),
         cmocka_unit_test(test_disconnected_lists_line),
+        cmocka_unit_test(test_text_bounds_and_nul),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
