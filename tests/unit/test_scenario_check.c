@@ -942,6 +942,17 @@ static void test_text_bounds_and_nul(void **state)
     assert_string_equal(err, "s.scn:2: NUL byte in line");
 }
 
+/* A comment runs from the first '#' to the end of the line, '#'s in it included. */
+static void test_comment_from_first_hash(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0 # a comment # with two hashes\n"), 0);
+    assert_int_equal(parse(HEAD "ar = 0, 0\nx0 = 1, 2 #x0 = 3, 4 # 5\n"), 0);
+    double x0[SCN_MAX_DIM], v0[SCN_MAX_DIM], r0[SCN_MAX_DIM], vr0[SCN_MAX_DIM], ups0[SCN_MAX_DIM];
+    scenario_initial(&scn, 0, x0, v0, r0, vr0, ups0);
+    assert_true(x0[0] == 1.0 && x0[1] == 2.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -981,6 +992,7 @@ int main(void)
         cmocka_unit_test(test_degree_limit_names_the_first_full_agent),
         cmocka_unit_test(test_disconnected_lists_line),
         cmocka_unit_test(test_text_bounds_and_nul),
+        cmocka_unit_test(test_comment_from_first_hash),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
