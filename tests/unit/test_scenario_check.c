@@ -953,6 +953,17 @@ static void test_comment_from_first_hash(void **state)
     assert_true(x0[0] == 1.0 && x0[1] == 2.0);
 }
 
+/* Only "neighbors." starts a list key: neighborsX is an unknown key (neighbors alone is the
+ * list key without its id). */
+static void test_neighbors_key_prefix(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\nneighborsX = 1\n"), -1);
+    assert_string_equal(err, "s.scn:8: unknown key 'neighborsX'");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nneighbors = 1\n"), -1);
+    assert_string_equal(err, "s.scn:8: neighbors: expected neighbors.<agent id> = <ids>");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -993,6 +1004,7 @@ int main(void)
         cmocka_unit_test(test_disconnected_lists_line),
         cmocka_unit_test(test_text_bounds_and_nul),
         cmocka_unit_test(test_comment_from_first_hash),
+        cmocka_unit_test(test_neighbors_key_prefix),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
