@@ -964,6 +964,23 @@ static void test_neighbors_key_prefix(void **state)
     assert_string_equal(err, "s.scn:8: neighbors: expected neighbors.<agent id> = <ids>");
 }
 
+/* edges may be given over several lines (all of them count); a disconnected graph is named at
+ * the first edges line. */
+static void test_edges_over_several_lines(void **state)
+{
+    (void)state;
+    const char *head4 = "algorithm = 1\nn = 4\np = 2\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0, 0\n";
+    char text[512];
+    snprintf(text, sizeof text, "%sedges = 0-1\nedges = 1-2\nedges = 2-3 3-0\n", head4);
+    assert_int_equal(parse(text), 0);
+    assert_int_equal(scn.num_edges, 4);
+    assert_int_equal(scn.degree[0], 2);
+    snprintf(text, sizeof text, "%sedges = 0-1\nedges = 2-3\n", head4);
+    assert_int_equal(parse(text), -1);
+    assert_string_equal(err, "s.scn:8: graph is not connected (Assumption 2.1): agent 2 cannot be reached from agent 0 "
+                             "(2 of 4 agents reachable)");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1005,6 +1022,7 @@ int main(void)
         cmocka_unit_test(test_text_bounds_and_nul),
         cmocka_unit_test(test_comment_from_first_hash),
         cmocka_unit_test(test_neighbors_key_prefix),
+        cmocka_unit_test(test_edges_over_several_lines),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
