@@ -981,6 +981,16 @@ static void test_edges_over_several_lines(void **state)
                              "(2 of 4 agents reachable)");
 }
 
+/* The name key takes letters, digits, '-', '_' and '.' (the default name's rule). */
+static void test_name_key_characters(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\nname = my.case-2_b\n"), 0);
+    assert_string_equal(scn.name, "my.case-2_b");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nname = my/case\n"), -1);
+    assert_string_equal(err, "s.scn:8: name: only letters, digits, '-', '_' and '.' are allowed");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1023,6 +1033,7 @@ int main(void)
         cmocka_unit_test(test_comment_from_first_hash),
         cmocka_unit_test(test_neighbors_key_prefix),
         cmocka_unit_test(test_edges_over_several_lines),
+        cmocka_unit_test(test_name_key_characters),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
