@@ -991,6 +991,21 @@ static void test_name_key_characters(void **state)
     assert_string_equal(err, "s.scn:8: name: only letters, digits, '-', '_' and '.' are allowed");
 }
 
+/* Every gain and time that must be > 0 refuses 0 at its line, naming itself. */
+static void test_every_positive_key_refuses_zero(void **state)
+{
+    (void)state;
+    static const char *const keys[] = {"alpha", "beta", "gamma", "kappa", "dt", "duration",
+                                       "error_window", "pos_tol", "vel_tol"};
+    for (size_t q = 0; q < sizeof keys / sizeof keys[0]; ++q) {
+        char text[256], want[128];
+        snprintf(text, sizeof text, "algorithm = 2\nn = 3\np = 2\nar = 0, 0\n%s = 0\n", keys[q]);
+        snprintf(want, sizeof want, "s.scn:5: %s must be > 0 (got 0)", keys[q]);
+        assert_int_equal(parse(text), -1);
+        assert_string_equal(err, want);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1034,6 +1049,7 @@ int main(void)
         cmocka_unit_test(test_neighbors_key_prefix),
         cmocka_unit_test(test_edges_over_several_lines),
         cmocka_unit_test(test_name_key_characters),
+        cmocka_unit_test(test_every_positive_key_refuses_zero),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
