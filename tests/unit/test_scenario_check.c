@@ -1006,6 +1006,29 @@ static void test_every_positive_key_refuses_zero(void **state)
     }
 }
 
+/* Each required key, left out, is named at the last line. */
+static void test_every_required_key(void **state)
+{
+    (void)state;
+    static const char *const lines[] = {"algorithm = 1", "n = 3", "p = 2", "alpha = 20", "beta = 400",
+                                        "gamma = 5", "ar = 0, 0"};
+    for (size_t drop = 0; drop < sizeof lines / sizeof lines[0]; ++drop) {
+        char text[256] = "", want[128], key[16];
+        for (size_t q = 0; q < sizeof lines / sizeof lines[0]; ++q) {
+            if (q != drop) {
+                strcat(text, lines[q]);
+                strcat(text, "\n");
+            }
+        }
+        snprintf(key, sizeof key, "%.*s", (int)strcspn(lines[drop], " "), lines[drop]);
+        snprintf(want, sizeof want, "s.scn:6: missing required key '%s'", key);
+        assert_int_equal(parse(text), -1);
+        assert_string_equal(err, want);
+    }
+    assert_int_equal(parse(""), -1);
+    assert_string_equal(err, "s.scn:1: missing required key 'algorithm'");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1050,6 +1073,7 @@ int main(void)
         cmocka_unit_test(test_edges_over_several_lines),
         cmocka_unit_test(test_name_key_characters),
         cmocka_unit_test(test_every_positive_key_refuses_zero),
+        cmocka_unit_test(test_every_required_key),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
