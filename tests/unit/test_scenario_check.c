@@ -1029,6 +1029,14 @@ static void test_every_required_key(void **state)
     assert_string_equal(err, "s.scn:1: missing required key 'algorithm'");
 }
 
+/* The initial values are checked for every agent, the last one (i = n) too. */
+static void test_initial_values_checked_for_the_last_agent(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\nx0 = 0, 1/(i-3)\n"), -1);
+    assert_string_equal(err, "s.scn:8: x0: component 1 is not finite for agent 2 (i = 3)");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1074,6 +1082,7 @@ int main(void)
         cmocka_unit_test(test_name_key_characters),
         cmocka_unit_test(test_every_positive_key_refuses_zero),
         cmocka_unit_test(test_every_required_key),
+        cmocka_unit_test(test_initial_values_checked_for_the_last_agent),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
