@@ -1037,6 +1037,14 @@ static void test_initial_values_checked_for_the_last_agent(void **state)
     assert_string_equal(err, "s.scn:8: x0: component 1 is not finite for agent 2 (i = 3)");
 }
 
+/* A blank CRLF line ("\r\n" alone) is blank, not a stray CR. */
+static void test_blank_crlf_line(void **state)
+{
+    (void)state;
+    assert_int_equal(parse("algorithm = 1\r\n\r\nn = 3\r\np = 2\r\nalpha = 20\r\ngamma = 5\r\nbeta = 400\r\nar = 0, 0\r\n"), 0);
+    assert_int_equal(scenario_key_line(&scn, "n"), 3); /* the blank line counts */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1083,6 +1091,7 @@ int main(void)
         cmocka_unit_test(test_every_positive_key_refuses_zero),
         cmocka_unit_test(test_every_required_key),
         cmocka_unit_test(test_initial_values_checked_for_the_last_agent),
+        cmocka_unit_test(test_blank_crlf_line),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
