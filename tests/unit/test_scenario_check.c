@@ -1045,6 +1045,17 @@ static void test_blank_crlf_line(void **state)
     assert_int_equal(scenario_key_line(&scn, "n"), 3); /* the blank line counts */
 }
 
+/* The default name is the file's name without a final ".scn" only: a.b.txt stays a.b.txt. */
+static void test_default_name_strips_only_scn(void **state)
+{
+    (void)state;
+    const char *text = HEAD "ar = 0, 0\n";
+    assert_int_equal(scenario_parse("dir/a.b.txt", text, strlen(text), &scn, err, sizeof err), 0);
+    assert_string_equal(scn.name, "a.b.txt");
+    assert_int_equal(scenario_parse("dir/a.b.scn", text, strlen(text), &scn, err, sizeof err), 0);
+    assert_string_equal(scn.name, "a.b");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1092,6 +1103,7 @@ int main(void)
         cmocka_unit_test(test_every_required_key),
         cmocka_unit_test(test_initial_values_checked_for_the_last_agent),
         cmocka_unit_test(test_blank_crlf_line),
+        cmocka_unit_test(test_default_name_strips_only_scn),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
