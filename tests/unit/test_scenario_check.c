@@ -1056,6 +1056,16 @@ static void test_default_name_strips_only_scn(void **state)
     assert_string_equal(scn.name, "a.b");
 }
 
+/* Numbers in expressions take a signed exponent: 2.5e-3 and 4E+2. */
+static void test_expression_number_exponents(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 2.5e-3, 4E+2 - 1e2\n"), 0);
+    double ar[SCN_MAX_DIM];
+    scenario_ar(&scn, 0, 0.0, ar);
+    assert_true(ar[0] == 2.5e-3 && ar[1] == 300.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1104,6 +1114,7 @@ int main(void)
         cmocka_unit_test(test_initial_values_checked_for_the_last_agent),
         cmocka_unit_test(test_blank_crlf_line),
         cmocka_unit_test(test_default_name_strips_only_scn),
+        cmocka_unit_test(test_expression_number_exponents),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
