@@ -1066,6 +1066,18 @@ static void test_expression_number_exponents(void **state)
     assert_true(ar[0] == 2.5e-3 && ar[1] == 300.0);
 }
 
+/* More than 1e8 steps is named with the number of steps, whole or not: 100000000.7 periods
+ * (dt = 1 s) are "100000001 steps" (not "not a whole number"), 2e9 periods are written out
+ * (%.0f below 1e15, not 2e+09). */
+static void test_too_many_steps_message(void **state)
+{
+    (void)state;
+    assert_int_equal(parse(HEAD "ar = 0, 0\ndt = 1\nduration = 100000000.7\n"), -1);
+    assert_string_equal(err, "s.scn:9: duration / dt = 100000001 steps is more than 1e8");
+    assert_int_equal(parse(HEAD "ar = 0, 0\ndt = 1e-9\nduration = 2\n"), -1);
+    assert_string_equal(err, "s.scn:9: duration / dt = 2000000000 steps is more than 1e8");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1115,6 +1127,7 @@ int main(void)
         cmocka_unit_test(test_blank_crlf_line),
         cmocka_unit_test(test_default_name_strips_only_scn),
         cmocka_unit_test(test_expression_number_exponents),
+        cmocka_unit_test(test_too_many_steps_message),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
