@@ -1078,6 +1078,19 @@ static void test_too_many_steps_message(void **state)
     assert_string_equal(err, "s.scn:9: duration / dt = 2000000000 steps is more than 1e8");
 }
 
+/* An integer beyond long's range is a bad integer, not a (clamped) value out of range;
+ * n takes 2..1000, both ends included. */
+static void test_integer_keys_limits(void **state)
+{
+    (void)state;
+    assert_int_equal(parse("algorithm = 1\nn = 99999999999999999999\n"), -1);
+    assert_string_equal(err, "s.scn:2: n: bad integer '99999999999999999999'");
+    assert_int_equal(parse("algorithm = 1\nn = 1000\np = 2\nalpha = 20\ngamma = 5\nbeta = 400\nar = 0, 0\n"), 0);
+    assert_int_equal(scn.n, 1000);
+    assert_int_equal(parse("algorithm = 1\nn = 1001\n"), -1);
+    assert_string_equal(err, "s.scn:2: n: 1001 is out of range 2..1000");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1128,6 +1141,7 @@ int main(void)
         cmocka_unit_test(test_default_name_strips_only_scn),
         cmocka_unit_test(test_expression_number_exponents),
         cmocka_unit_test(test_too_many_steps_message),
+        cmocka_unit_test(test_integer_keys_limits),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
