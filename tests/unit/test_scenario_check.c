@@ -1091,6 +1091,25 @@ static void test_integer_keys_limits(void **state)
     assert_string_equal(err, "s.scn:2: n: 1001 is out of range 2..1000");
 }
 
+/* A malformed entry of exactly 60 characters is quoted whole; one of 61 is cut at 60 with "...";
+ * commas separate the ids of a neighbour list as blanks do. */
+static void test_entry_quote_limit_and_list_commas(void **state)
+{
+    (void)state;
+    char e60[61], text[512], want[512];
+    snprintf(e60, sizeof e60, "0-1-%s", "22222222222222222222222222222222222222222222222222222222");
+    snprintf(text, sizeof text, HEAD "ar = 0, 0\nedges = 0-1 %s\n", e60);
+    snprintf(want, sizeof want, "s.scn:8: edges: expected 'a-b' (0-based agent ids), got '%s'", e60);
+    assert_int_equal(parse(text), -1);
+    assert_string_equal(err, want);
+    snprintf(text, sizeof text, HEAD "ar = 0, 0\nedges = 0-1 %s2\n", e60);
+    snprintf(want, sizeof want, "s.scn:8: edges: expected 'a-b' (0-based agent ids), got '%s...'", e60);
+    assert_int_equal(parse(text), -1);
+    assert_string_equal(err, want);
+    assert_int_equal(parse(HEAD "ar = 0, 0\nneighbors.0 = 1,2\nneighbors.1 = 0,\nneighbors.2 = 0\n"), 0);
+    assert_int_equal(scn.degree[0], 2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1142,6 +1161,7 @@ int main(void)
         cmocka_unit_test(test_expression_number_exponents),
         cmocka_unit_test(test_too_many_steps_message),
         cmocka_unit_test(test_integer_keys_limits),
+        cmocka_unit_test(test_entry_quote_limit_and_list_commas),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
