@@ -1110,6 +1110,21 @@ static void test_entry_quote_limit_and_list_commas(void **state)
     assert_int_equal(scn.degree[0], 2);
 }
 
+/* The name key takes up to 127 characters. */
+static void test_name_length_limit(void **state)
+{
+    (void)state;
+    char name[130], text[512];
+    memset(name, 'a', 127);
+    name[127] = '\0';
+    snprintf(text, sizeof text, HEAD "ar = 0, 0\nname = %s\n", name);
+    assert_int_equal(parse(text), 0);
+    assert_string_equal(scn.name, name);
+    snprintf(text, sizeof text, HEAD "ar = 0, 0\nname = %sa\n", name);
+    assert_int_equal(parse(text), -1);
+    assert_string_equal(err, "s.scn:8: name: longer than 127 characters");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1162,6 +1177,7 @@ int main(void)
         cmocka_unit_test(test_too_many_steps_message),
         cmocka_unit_test(test_integer_keys_limits),
         cmocka_unit_test(test_entry_quote_limit_and_list_commas),
+        cmocka_unit_test(test_name_length_limit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
