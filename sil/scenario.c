@@ -360,6 +360,13 @@ static int build_graph(ctx_t *c, scenario_t *scn)
                 if (j == i) {
                     return errf(c, c->list_line[i], "neighbors.%d: self edge %d-%d", i, i, i);
                 }
+                /* in either agent's list (only i < j's become edges, so a
+                 * repeat in the higher agent's list was not seen) */
+                for (int m = 0; m < k; ++m) {
+                    if (c->list[i][m] == j) {
+                        return errf(c, c->list_line[i], "neighbors.%d lists %d twice", i, j);
+                    }
+                }
                 int back = 0;
                 for (int m = 0; m < c->list_len[j]; ++m) {
                     back |= c->list[j][m] == i;

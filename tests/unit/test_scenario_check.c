@@ -897,12 +897,18 @@ static void test_graph_forms_conflict(void **state)
     assert_string_equal(err, "s.scn:11: neighbors.2 is missing (every agent 0..2 needs a neighbour list)");
 }
 
-/* An id twice in one neighbour list is an edge given twice, at that list's line. */
+/* An id twice in one neighbour list is refused at that list's line, in the
+ * lower agent's list and in the higher one's (accepted before: only i < j
+ * became edges, where a repeat was 'edge 0-1 is given twice'). */
 static void test_neighbor_list_repeats_an_id(void **state)
 {
     (void)state;
     assert_int_equal(parse(HEAD "ar = 0, 0\nneighbors.0 = 1 1 2\nneighbors.1 = 0\nneighbors.2 = 0\n"), -1);
-    assert_string_equal(err, "s.scn:8: edge 0-1 is given twice");
+    assert_string_equal(err, "s.scn:8: neighbors.0 lists 1 twice");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nneighbors.0 = 1 2\nneighbors.1 = 0 0\nneighbors.2 = 0\n"), -1);
+    assert_string_equal(err, "s.scn:9: neighbors.1 lists 0 twice");
+    assert_int_equal(parse(HEAD "ar = 0, 0\nneighbors.0 = 1 2\nneighbors.1 = 0 2\nneighbors.2 = 0 1 0\n"), -1);
+    assert_string_equal(err, "s.scn:10: neighbors.2 lists 0 twice");
 }
 
 /* An edge between two agents that both have 8 neighbours names its first agent. */
