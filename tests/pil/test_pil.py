@@ -277,6 +277,7 @@ def test_the_configuration_accepted_is_main_c_s():
     ("--algorithm", "2", "--algorithm 2, but the image"),
     ("--p", "3", "--p 3, but the image"),
     ("--neighbors", "1,2", "--neighbors 1,2, but the image"),
+    ("--neighbors", "1,9,5", "--neighbors 1,9,5, but the image"),
     ("--neighbors", "2,9", "--neighbors 2,9, but the image"),
     ("--alpha", "21", "--alpha 21, but the image"),
     ("--beta", "300", "--beta 300, but the image"),
