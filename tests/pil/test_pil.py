@@ -285,6 +285,7 @@ def test_the_configuration_accepted_is_main_c_s():
     ("--dt", "0.002", "--dt 0.002, but the image"),
     ("--eps", "0.01", "--eps 0.01, but the image"),
     ("--upsilon0", "0,0.5", "--upsilon0 (each component) 0.5, but the image"),
+    ("--upsilon0", "0,0,0.5", "--upsilon0 (each component) 0.5, but the image"),
 ])
 def test_a_configuration_the_image_was_not_built_for_is_refused(opt, value, named):
     base = free_port_base()
