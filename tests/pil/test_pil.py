@@ -787,3 +787,12 @@ def test_real_time_mode_with_the_image_is_refused_before_anything_starts(tmp_pat
     assert re.search(r"dat-sil: agent 0: agent 0's program .*bin-cortex-m0/dat-agent refuses its command line \(it "
                      r"exited with code 2, above\); nothing started", res.stderr), res.stderr
     assert "under QEMU" not in res.stderr and "real-time mode:" not in res.stderr and not out.exists(), res.stderr
+
+
+def test_a_url_with_a_ttl_is_refused_without_multi_host():
+    """--url with ttl=1 would send the run's multicast off this host: refused (exit 2) unless
+    --multi-host (--check-only: were it accepted, nothing would be sent either)."""
+    base = free_port_base()
+    res = run_bridge(ARITH[ONE], ONE, image(ONE), base, "--check-only", **{"--url": f"udpm://239.255.76.67:{base + 15}?ttl=1"})
+    assert res.returncode == 2, res.stderr
+    assert "ttl=1 would send multicast off this host" in res.stderr, res.stderr
