@@ -796,3 +796,12 @@ def test_a_url_with_a_ttl_is_refused_without_multi_host():
     res = run_bridge(ARITH[ONE], ONE, image(ONE), base, "--check-only", **{"--url": f"udpm://239.255.76.67:{base + 15}?ttl=1"})
     assert res.returncode == 2, res.stderr
     assert "ttl=1 would send multicast off this host" in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("base,rc", [(65524, 0), (65525, 2)])
+def test_the_port_base_must_leave_room_for_the_run_s_ports(base, rc):
+    """--port-base B takes ports B .. B + n + 1 (n + 2 of them): 65524 is the highest for n = 10
+    (--check-only: nothing started)."""
+    res = run_bridge(ARITH[ONE], ONE, image(ONE), base, "--check-only", **{"--url": "udpm://239.255.76.67:7667?ttl=0"})
+    assert res.returncode == rc, res.stderr
+    assert ("--port-base must leave room for 12 ports" in res.stderr) == (rc == 2), res.stderr
