@@ -805,3 +805,16 @@ def test_the_port_base_must_leave_room_for_the_run_s_ports(base, rc):
     res = run_bridge(ARITH[ONE], ONE, image(ONE), base, "--check-only", **{"--url": "udpm://239.255.76.67:7667?ttl=0"})
     assert res.returncode == rc, res.stderr
     assert ("--port-base must leave room for 12 ports" in res.stderr) == (rc == 2), res.stderr
+
+
+def test_check_scenario_refuses_an_upsilon0_other_than_the_image_s(tmp_path):
+    """--check-scenario takes upsilon0 from the file as dat-sil gives it to agent 0: the image's is
+    zero (its static cfg), so upsilon0 = 0, 0.5 is refused, naming the line."""
+    scn = tmp_path / "ups.scn"
+    text = re.sub(r"^upsilon0\s*=.*$", "upsilon0  = 0, 0.5", CASE1.read_text(), flags=re.M)
+    scn.write_text(text)
+    line = next(i for i, l in enumerate(text.splitlines(), 1) if l.startswith("upsilon0"))
+    res = subprocess.run([str(bridge("fixed")), "--target", "cortex-m0", "--image", str(image("cortex-m0")),
+                          "--check-scenario", str(scn)], capture_output=True, text=True, timeout=20, env=ENV)
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert f"{scn}:{line}: agent 0: --upsilon0 (each component) 0.5, but the image" in res.stderr, res.stderr
