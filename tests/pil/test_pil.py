@@ -347,6 +347,8 @@ def kill_stand_in(pidfile: Path) -> None:
     ("no-connect", 1, "did not connect UART0"),
     ("silent", 1, "sent nothing on UART0 for"),
     ("die", 1, "exited with code 5 before the run started (before SENSOR(0))"),
+    # closed UART0 and ended 0.3 s later: named by its end (the bridge gives QEMU a second), not "closed UART0"
+    ("close-die", 1, "exited with code 7 before the run started (before SENSOR(0))"),
     ("wrong-hello", 2, "is not the agent asked for: its HELLO says agent 3"),
 ])
 def test_a_dead_silent_or_wrong_qemu_is_named_and_stopped(tmp_path, mode, rc, named):
