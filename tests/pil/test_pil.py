@@ -450,6 +450,8 @@ def sensor_like(step: int) -> bytes:
     # pipe"; its end is named when it comes within the bridge's second of grace (it does, unless
     # the machine holds the stand-in up), else that QEMU closed UART0
     ("shut-die", 1, ("exited with code 6", "closed UART0 (Broken pipe); stopping it")),
+    # QEMU gone at the first bytes of SENSOR(0): the run had started
+    ("die-on-input", 1, ("exited with code 5 during the run",)),
 ])
 def test_an_image_that_does_not_answer_or_read_is_named_and_stopped(tmp_path, mode, sensors, named):
     """named: what stderr says, one of them"""
