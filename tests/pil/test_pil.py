@@ -822,3 +822,50 @@ def test_check_scenario_refuses_an_upsilon0_other_than_the_image_s(tmp_path):
                           "--check-scenario", str(scn)], capture_output=True, text=True, timeout=20, env=ENV)
     assert res.returncode == 2, res.stdout + res.stderr
     assert f"{scn}:{line}: agent 0: --upsilon0 (each component) 0.5, but the image" in res.stderr, res.stderr
+
+
+# ---------------------------------------------------------------- the bridge's own checks (stand-in)
+
+def bridge_with(tmp_path: Path, mode: str, base: int, *extra, env_extra=None, **repl) -> tuple[subprocess.Popen, Path, Path]:
+    """dat-pil-agent with the stand-in in MODE (stderr into tmp_path/stderr); the process, the
+    stderr file and the stand-in's pid file. Run it under reaped()."""
+    fake, env, pidfile = stand_in(tmp_path, mode)
+    env.update(env_extra or {})
+    err = tmp_path / "stderr"
+    with open(err, "w") as f:
+        proc = subprocess.Popen([str(bridge(ARITH[ONE])), "--target", ONE, "--image", str(image(ONE)),
+                                 "--qemu", str(fake), *extra, *agent_args(base, **repl)], stderr=f, env=env)
+    return proc, err, pidfile
+
+
+def wait_started(pidfile: Path, proc: subprocess.Popen, err: Path) -> None:
+    t0 = time.monotonic()
+    while not pidfile.exists() and time.monotonic() - t0 < 10:
+        assert proc.poll() is None, err.read_text()
+        time.sleep(0.05)
+    assert pidfile.exists(), f"the stand-in was not started: {err.read_text()}"
+    time.sleep(0.5)  # connected, saying hello
+
+
+def multicast_tx() -> socket.socket:
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+    return tx
+
+
+def test_uart0_framing_errors_are_counted_and_the_frames_after_them_kept(tmp_path):
+    """dat_frame.c's receiver, as the bridge reads UART0 with it: a frame of length 0, one longer
+    than any payload and one with a bad second checksum byte are counted (bad 3) and dropped; a
+    stray sync byte before a frame's D4 7A loses nothing (the next four HELLOs and that one: 5)."""
+    proc, err, pidfile = bridge_with(tmp_path, "noisy", free_port_base(), "--silence-timeout", "30",
+                                     **{"--join-timeout": "2"})
+    try:
+        with reaped(proc):
+            rc = proc.wait(timeout=30)
+        text = err.read_text()
+        assert rc == 3, text
+        m = re.search(r"image frames in (\d+), out \d+ \(\d+ repeats held back\), bad (\d+), unknown (\d+)", text)
+        assert m, text
+        assert (int(m.group(1)), int(m.group(2)), int(m.group(3))) == (5, 3, 0), m.group(0)
+    finally:
+        kill_stand_in(pidfile)
