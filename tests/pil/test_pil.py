@@ -869,3 +869,53 @@ def test_uart0_framing_errors_are_counted_and_the_frames_after_them_kept(tmp_pat
         assert (int(m.group(1)), int(m.group(2)), int(m.group(3))) == (5, 3, 0), m.group(0)
     finally:
         kill_stand_in(pidfile)
+
+
+def test_the_image_s_frames_are_relayed_and_an_event_before_sensor_0_is_not_given_to_it(tmp_path):
+    """The stand-in answers a SENSOR(k) with a FILTER(k) and a COMMAND(k) (rejected 3), and records
+    what UART0 gave it. The neighbours' FILTERs and the SENSOR reach it byte for byte, the EVENT
+    before SENSOR(0) does not (the image would count it as a rejection); its FILTER goes to both
+    neighbours at once (neither has asked for it: the bridge's FILTER(k) replies and re-sends are
+    not what delivers it), its COMMAND to the plant; its count of rejections is reported."""
+    sys.path.insert(0, str(GEN_PY))
+    from dat import event_t
+    base = free_port_base()
+    rxfile = tmp_path / "rx"
+    wire = Wire(base)
+    proc, err, pidfile = bridge_with(tmp_path, "answer", base, "--silence-timeout", "30",
+                                     env_extra={"FAKE_QEMU_RXFILE": str(rxfile)})
+
+    def event(kind):
+        e = event_t()
+        e.run, e.step, e.kind, e.reason = 7, -1, kind, ""
+        return e
+
+    try:
+        with reaped(proc):
+            wait_started(pidfile, proc, err)
+            assert wire.wait_for(lambda who, m: who == "plant" and hasattr(m, "arith"), 10), "no HELLO"
+            wire.send("DAT_7_EVENT", event("start"))
+            wire.send("DAT_7_FILTER_9", filter_of(9, 0))
+            wire.send("DAT_7_FILTER_1", filter_of(1, 0))
+            wire.pump(0.3)
+            t_sensor = time.monotonic()
+            wire.send("DAT_7_SENSOR_0", sensor_0(0))
+            cmd = wire.wait_for(lambda who, m: who == "plant" and hasattr(m, "status"), 10, t_sensor)
+            assert cmd, f"no COMMAND_0(0) at the plant: {err.read_text()}"
+            for who in (1, 9):
+                f = wire.wait_for(lambda w, m: w == who and hasattr(m, "w") and not hasattr(m, "u"), 5, t_sensor)
+                assert f and (f[1].step, f[1].agent, list(f[1].w)) == (0, 0, [0.5, -0.75, 0.0]), \
+                    f"the image's FILTER_0(0) did not reach neighbour {who}"
+            wire.send("DAT_7_EVENT", event("end"))
+            rc = proc.wait(timeout=10)
+        text = err.read_text()
+        assert rc == 0, text
+        assert (cmd[1].step, cmd[1].status, cmd[1].rejected) == (0, 0, 3), cmd[1]
+        assert "the image rejected 3 messages" in text, text
+        got = rxfile.read_text().split()
+        assert sorted(got[:2]) == sorted([filter_of(9, 0).encode().hex(), filter_of(1, 0).encode().hex()]) \
+            and got[2] == sensor_0(0).encode().hex(), got
+        assert event("start").encode().hex() not in got, "the EVENT before SENSOR(0) was given to the image"
+    finally:
+        wire.close()
+        kill_stand_in(pidfile)
