@@ -919,3 +919,49 @@ def test_the_image_s_frames_are_relayed_and_an_event_before_sensor_0_is_not_give
     finally:
         wire.close()
         kill_stand_in(pidfile)
+
+
+def test_messages_of_another_run_are_counted_and_an_abort_ends_it_with_rtstats(tmp_path):
+    """An EVENT abort of another run (run 8) and a message on another run's prefix (DAT_8_) do not
+    stop the bridge of run 7: both are its rejections (run=2), which the end-of-run RTSTATS to
+    the plant carries when run 7's abort ends it (exit 0). With no SENSOR pending, the abort
+    does not say that the image had not answered one."""
+    import lcm
+    sys.path.insert(0, str(GEN_PY))
+    from dat import event_t, rtstats_t
+    base = free_port_base()
+    got = []
+    lc = lcm.LCM(f"udpm://239.255.76.67:{base}?ttl=0")  # the plant's inbox
+    lc.subscribe("DAT_7_RTSTATS_0", lambda ch, data: got.append(rtstats_t.decode(data)))
+    tx = multicast_tx()
+    proc, err, pidfile = bridge_with(tmp_path, "hello-only", base, "--silence-timeout", "30")
+
+    def abort(run):
+        e = event_t()
+        e.run, e.step, e.kind, e.reason = run, 3, "abort", "a test"
+        return e.encode()
+
+    try:
+        with reaped(proc):
+            wait_started(pidfile, proc, err)
+            tx.sendto(lc02("DAT_7_EVENT", abort(8), 0), ("239.255.76.67", base + 2))
+            tx.sendto(lc02("DAT_8_SENSOR_0", sensor_like(0), 1), ("239.255.76.67", base + 2))
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 1:
+                lc.handle_timeout(50)
+            assert proc.poll() is None, f"run 8's abort stopped run 7's bridge: {err.read_text()}"
+            tx.sendto(lc02("DAT_7_EVENT", abort(7), 2), ("239.255.76.67", base + 2))
+            while proc.poll() is None and time.monotonic() - t0 < 15:
+                lc.handle_timeout(50)
+            rc = proc.wait(timeout=10)
+            for _ in range(10):
+                lc.handle_timeout(20)
+        text = err.read_text()
+        assert rc == 0, text
+        assert "the bridge rejected 2 messages: run=2" in text, text
+        assert "had not answered the SENSOR" not in text, text
+        assert got, "no RTSTATS_0 at the plant at the end of the run"
+        assert (got[0].run, got[0].agent, list(got[0].rejected)) == (7, 0, [0, 2, 0, 0, 0, 0, 0]), got[0]
+    finally:
+        tx.close()
+        kill_stand_in(pidfile)
