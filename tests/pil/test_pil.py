@@ -965,3 +965,28 @@ def test_messages_of_another_run_are_counted_and_an_abort_ends_it_with_rtstats(t
     finally:
         tx.close()
         kill_stand_in(pidfile)
+
+
+def test_repeats_of_an_unanswered_sensor_do_not_put_off_the_silence_timeout(tmp_path):
+    """--silence-timeout runs from the first SENSOR given to the image that it has not answered:
+    the plant's repeats of it (every 10 ms in a run, here every 0.2 s) do not restart it, or a
+    stuck image would never be named while the plant keeps asking."""
+    base = free_port_base()
+    tx = multicast_tx()
+    proc, err, pidfile = bridge_with(tmp_path, "hello-only", base, "--silence-timeout", "1")
+    try:
+        with reaped(proc):
+            wait_started(pidfile, proc, err)
+            t0, k = time.monotonic(), 0
+            while proc.poll() is None and time.monotonic() - t0 < 15:
+                tx.sendto(lc02("DAT_7_SENSOR_0", sensor_like(0), k), ("239.255.76.67", base + 2))
+                k += 1
+                time.sleep(0.2)
+            assert proc.poll() is not None, "the bridge still waits after 15 s of repeated SENSOR(0)s (--silence-timeout 1)"
+            rc = proc.wait(timeout=10)
+        text = err.read_text()
+        assert rc == 1, text
+        assert "has not answered the SENSOR given to it" in text, text
+    finally:
+        tx.close()
+        kill_stand_in(pidfile)
