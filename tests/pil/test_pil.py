@@ -990,3 +990,23 @@ def test_repeats_of_an_unanswered_sensor_do_not_put_off_the_silence_timeout(tmp_
     finally:
         tx.close()
         kill_stand_in(pidfile)
+
+
+def test_after_sensor_0_the_plant_timeout_ends_it_not_the_join_timeout(tmp_path):
+    """SENSOR(0) joins the run: from then --plant-timeout (1 s here) is the plant's silence
+    allowed (exit 3), not --join-timeout (30 s)."""
+    base = free_port_base()
+    tx = multicast_tx()
+    proc, err, pidfile = bridge_with(tmp_path, "hello-only", base, "--silence-timeout", "60",
+                                     **{"--plant-timeout": "1", "--join-timeout": "30"})
+    try:
+        with reaped(proc):
+            wait_started(pidfile, proc, err)
+            tx.sendto(lc02("DAT_7_SENSOR_0", sensor_like(0), 0), ("239.255.76.67", base + 2))
+            rc = proc.wait(timeout=20)
+        text = err.read_text()
+        assert rc == 3, text
+        assert "no message from the plant for 1 s; exiting" in text, text
+    finally:
+        tx.close()
+        kill_stand_in(pidfile)
