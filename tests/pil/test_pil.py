@@ -1010,3 +1010,25 @@ def test_after_sensor_0_the_plant_timeout_ends_it_not_the_join_timeout(tmp_path)
     finally:
         tx.close()
         kill_stand_in(pidfile)
+
+
+def test_exit_at_step_exits_75_at_that_sensor(tmp_path):
+    """--exit-at-step K (dat-sil --exit-agent): the bridge exits 75 at SENSOR(K), as dat-agent does."""
+    base = free_port_base()
+    tx = multicast_tx()
+    proc, err, pidfile = bridge_with(tmp_path, "hello-only", base, "--silence-timeout", "60",
+                                     "--exit-at-step", "2")
+    try:
+        with reaped(proc):
+            wait_started(pidfile, proc, err)
+            for k in range(3):
+                tx.sendto(lc02("DAT_7_SENSOR_0", sensor_like(k), k), ("239.255.76.67", base + 2))
+                time.sleep(0.05)
+            rc = proc.wait(timeout=20)
+        text = err.read_text()
+        assert rc == 75, text
+        assert "fault injection: exiting at step 2" in text, text
+        assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
+    finally:
+        tx.close()
+        kill_stand_in(pidfile)
