@@ -1032,3 +1032,21 @@ def test_exit_at_step_exits_75_at_that_sensor(tmp_path):
     finally:
         tx.close()
         kill_stand_in(pidfile)
+
+
+def test_an_image_whose_hello_has_another_arithmetic_is_refused(tmp_path):
+    """The image's HELLO names its arithmetic: one other than --target's (an image of another
+    build) is not the agent asked for (exit 2), though its agent and neighbours are right."""
+    other = "fixed" if ARITH[ONE] != "fixed" else "float"
+    proc, err, pidfile = bridge_with(tmp_path, "hello-only", free_port_base(), "--silence-timeout", "8",
+                                     env_extra={"FAKE_QEMU_ARITH": other})
+    try:
+        with reaped(proc):
+            rc = proc.wait(timeout=20)
+        text = err.read_text()
+        assert rc == 2, text
+        assert f"is not the agent asked for: its HELLO says agent 0, algorithm 1, p 2, 2 neighbours (1, 9), " \
+               f"arithmetic {other}" in text, text
+        assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
+    finally:
+        kill_stand_in(pidfile)
