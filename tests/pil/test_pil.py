@@ -1050,3 +1050,24 @@ def test_an_image_whose_hello_has_another_arithmetic_is_refused(tmp_path):
         assert gone_within(int(pidfile.read_text()), 2), "the stand-in QEMU outlived dat-pil-agent"
     finally:
         kill_stand_in(pidfile)
+
+
+def test_a_sigterm_while_qemu_has_not_connected_exits_for_the_signal(tmp_path):
+    """A SIGTERM while the bridge waits for QEMU to connect UART0 (dat-sil stopping the run) ends it
+    with 128 + 15, as at any other time, and stops QEMU."""
+    proc, err, pidfile = bridge_with(tmp_path, "no-connect", free_port_base(), "--connect-timeout", "30")
+    try:
+        with reaped(proc):
+            t0 = time.monotonic()
+            while not pidfile.exists() and time.monotonic() - t0 < 10:
+                time.sleep(0.05)
+            assert pidfile.exists(), err.read_text()
+            time.sleep(0.3)
+            proc.send_signal(signal.SIGTERM)
+            rc = proc.wait(timeout=10)
+        text = err.read_text()
+        assert rc == 128 + signal.SIGTERM, (rc, text)
+        assert "did not connect UART0" not in text, text
+        assert gone_within(int(pidfile.read_text()), 5), "the stand-in QEMU outlived dat-pil-agent"
+    finally:
+        kill_stand_in(pidfile)
