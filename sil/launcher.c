@@ -277,6 +277,7 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
     sigaddset(&stop_sigs, SIGTERM);
     sigaddset(&stop_sigs, SIGHUP);
     sigprocmask(SIG_BLOCK, &stop_sigs, &old_mask);
+    const pid_t self = getpid();
     pid_t pid = fork();
     if (pid < 0) {
         const int e = errno;
@@ -288,7 +289,7 @@ static pid_t spawn(char *const argv[], child_kind_t kind, int agent, const char 
         sil_on_stop_signals(SIG_DFL);
         sigprocmask(SIG_SETMASK, &old_mask, NULL); /* a pending stop signal acts here */
         prctl(PR_SET_PDEATHSIG, SIGKILL);
-        if (getppid() == 1) {
+        if (getppid() != self) { /* dat-sil died before the prctl (its new parent may be a subreaper, not 1) */
             _exit(127);
         }
         /* own process group: Ctrl-C reaches the launcher only, which stops the

@@ -206,7 +206,7 @@ static void stop_qemu(void)
 {
     if (g.qemu > 0 && !qemu_ended()) {
         kill(g.qemu, SIGKILL);
-        int st;
+        int st = SIGKILL; /* as a wait status: killed by SIGKILL, if waitpid cannot say */
         while (waitpid(g.qemu, &st, 0) < 0 && errno == EINTR) {
         }
         g.qemu_status = st;
@@ -272,6 +272,7 @@ static int start_qemu(const char *qemu_bin, double timeout_s)
         argv[k++] = g.qemu_args[i];
     }
     argv[k] = NULL;
+    const pid_t self = getpid();
     g.qemu = fork();
     if (g.qemu < 0) {
         fprintf(stderr, "agent %d: cannot start QEMU: fork: %s\n", g.id, strerror(errno));
@@ -280,7 +281,7 @@ static int start_qemu(const char *qemu_bin, double timeout_s)
     }
     if (g.qemu == 0) {
         prctl(PR_SET_PDEATHSIG, SIGKILL); /* never outlive the bridge */
-        if (getppid() == 1) {
+        if (getppid() != self) { /* the bridge died before the prctl (the new parent may be a subreaper, not 1) */
             _exit(127);
         }
         sil_on_stop_signals(SIG_DFL);
