@@ -252,6 +252,23 @@ def test_plant_bad_number_is_a_usage_error(tmp_path, opt, value, message):
     assert res.stderr == f"dat-plant: {opt} '{value}': {message}\n"
 
 
+@pytest.mark.parametrize("drop", ["--out", "--run", "SCENARIO"])
+def test_plant_missing_out_run_or_scenario_is_the_usage(tmp_path, drop):
+    """dat-plant by hand without --out, --run or its scenario: the usage line, exit 2,
+    before anything is opened (--join-timeout 0.2: a plant that starts anyway ends
+    soon). Kills the mutant 'run < 0 || !out_dir' -> 'run < 0' in main (without --out
+    it said "plant: --out (null): Bad address"), which survived test_cli and
+    test_sil before."""
+    argv = plant_argv(tmp_path, "--join-timeout", "0.2")
+    if drop == "SCENARIO":
+        argv.remove(str(SMALL))
+    else:
+        del argv[argv.index(drop):argv.index(drop) + 2]
+    res = run(argv)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == "usage: dat-plant SCENARIO --run RUN --out DIR --port-base PORT [options]\n"
+
+
 def test_plant_ttl_above_zero_needs_multi_host(tmp_path):
     res = run(plant_argv(tmp_path, "--url", "udpm://239.255.76.67:7667?ttl=1"))
     assert res.returncode == 2
