@@ -269,6 +269,19 @@ def test_plant_missing_out_run_or_scenario_is_the_usage(tmp_path, drop):
     assert res.stderr == "usage: dat-plant SCENARIO --run RUN --out DIR --port-base PORT [options]\n"
 
 
+def test_plant_port_block_must_end_at_65535(tmp_path):
+    """n = 3: the block is base .. base + 4 (plant, tap, agents 0..2), so --port-base
+    65532 is refused (agent 2's inbox would be port 65536), before any socket is opened
+    (--join-timeout 0.2: a plant that starts anyway ends soon). Kills the mutant
+    'port_base + DTP_PORTS(g_scn.n) > 65536' -> '> 65537' in main, which survived
+    test_cli, test_sil and test_transport before."""
+    argv = plant_argv(tmp_path, "--join-timeout", "0.2")
+    argv[argv.index("--port-base") + 1] = "65532"
+    res = run(argv)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == "plant: --port-base must leave room for 5 ports in 1024..65535\n"
+
+
 def test_plant_ttl_above_zero_needs_multi_host(tmp_path):
     res = run(plant_argv(tmp_path, "--url", "udpm://239.255.76.67:7667?ttl=1"))
     assert res.returncode == 2
