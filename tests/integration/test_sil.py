@@ -333,6 +333,44 @@ def test_agent_that_never_joins_is_named_after_the_join_timeout(tmp_path):
     assert [r.split(": ")[1] for r in launcher_aborts(out / "log.lcm")] == ["agent silent"]
 
 
+def test_a_plant_whose_agents_never_join_publishes_its_abort(tmp_path):
+    """dat-plant by hand, no agent at all, --join-timeout 0.3: it names every agent as
+    not joined (exit 3, summary "agent silent", at_join) and publishes EVENT abort
+    "join timeout" on the run bus (what tells agents that did join to stop at once).
+    Kills the mutant that drops publish_event(&c, "abort", "join timeout") from main's
+    join loop, which survived test_sil -k never_joins and test_transport before."""
+    import lcm
+    from dat import event_t
+
+    from sil_helpers import free_port_base
+    prefix = f"DAT_T{os.getpid()}_"
+    events = []
+    lc = lcm.LCM()  # the plant's default run bus (ttl=0)
+    sub = lc.subscribe(f"{prefix}EVENT", lambda ch, data: events.append(event_t.decode(data)))
+    out = tmp_path / "o"
+    out.mkdir()
+    proc = subprocess.Popen([str(BIN / "dat-plant"), str(SCN / "good" / "small-alg1.scn"), "--run", "7",
+                             "--prefix", prefix, "--out", str(out), "--port-base", str(free_port_base(5)),
+                             "--join-timeout", "0.3"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    with reaped(proc):
+        t0 = time.monotonic()
+        while not events and time.monotonic() - t0 < 20:
+            lc.handle_timeout(50)
+            if proc.poll() is not None:
+                lc.handle_timeout(500)  # what is still on its way
+                break
+        _, err = proc.communicate(timeout=20)
+    lc.unsubscribe(sub)
+    assert proc.returncode == 3, err
+    assert err == "plant: agent(s) 0, 1, 2 did not join within 0.3 s\n", err
+    assert events, "no EVENT from the plant"
+    assert (events[0].run, events[0].step, events[0].kind, events[0].reason) == (7, 0, "abort", "join timeout")
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["steps_done"]) == ("agent silent", 0), s
+    assert s["silent"] == {"agents": [0, 1, 2], "at_join": True, "timeout_s": 0.3}, s
+
+
 def test_an_agent_that_exits_0_before_joining_fails_the_run_at_once(tmp_path):
     """An agent (here a wrapper) that exits 0 at once never joins. dat-agent exits 0
     only for the plant's end or abort, so dat-sil fails the run at once, naming it
