@@ -1144,6 +1144,24 @@ def test_stopped_agent_is_named_by_the_plant(tmp_path):
     assert slow["step"] == s["steps_done"] and slow["wall_s"] > slow["agent_timeout_s"] == 1, (slow, s["steps_done"])
 
 
+def test_a_run_the_plant_stops_ends_with_its_abort_not_end(tmp_path):
+    """Agent 2 stopped in a lockstep run: the plant stops the run ("agent silent") and
+    its EVENT on the run bus is "abort" at the step it stopped in, with that status as
+    its reason, never "end" (the word for a complete run). Kills the mutant
+    'publish_event(&c, rc ? "abort" : "end", status)' -> 'publish_event(&c, "end", status)'
+    in main, which survived test_sil (-k 'exits_1_after_the_end or killed_agent_fails or
+    stopped_agent_is_named_by') and test_transport -k kill_agent_at_step before."""
+    proc, out = start_long_run(tmp_path)
+    victim_pid = next(p for p, a in agent_pids(proc.pid).items() if a == 2)
+    err, _ = stop_and_wait(proc, victim_pid, 15)
+    assert proc.returncode == 1, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "agent silent", s
+    plant_events = [e for e in log_events(out / "log.lcm") if e[1] >= 0]  # the launcher's have step -1
+    assert ("abort", s["steps_done"], "agent silent") in plant_events, plant_events
+    assert "end" not in [k for k, _, _ in plant_events], plant_events
+
+
 def assert_agent_named_silent(err: str, out: Path, victim: int, victim_pid: int, timeout: str = "1"):
     """The launcher names a stopped agent (not the plant's exit code), and the
     log's abort EVENT of the launcher agrees with the summary's status."""
