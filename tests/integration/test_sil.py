@@ -1162,6 +1162,25 @@ def test_a_run_the_plant_stops_ends_with_its_abort_not_end(tmp_path):
     assert "end" not in [k for k, _, _ in plant_events], plant_events
 
 
+def test_slowest_step_of_a_complete_run_is_the_one_an_agent_was_stopped_in(tmp_path):
+    """Agent 1 stopped (SIGSTOP) for 1 s in a lockstep run with --agent-timeout 5: the
+    run completes, and summary.json's slowest_step is that step, at least the 1 s the
+    plant waited for it (and under the timeout). Kills the mutant
+    'took > c->slowest_s' -> 'took < c->slowest_s' in lockstep_step (it named the
+    fastest step), which survived test_sil -k small_run and test_summary_doc before."""
+    from sil_helpers import pause
+    proc, out = start_long_run(tmp_path, duration="20", extra=("--agent-timeout", "5"))
+    victim_pid = next(p for p, a in agent_pids(proc.pid).items() if a == 1)
+    with reaped(proc):
+        pause(victim_pid, 1.0)
+        _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
+    slow = s["slowest_step"]
+    assert 0 <= slow["step"] < s["steps"] and 0.9 < slow["wall_s"] < slow["agent_timeout_s"] == 5, slow
+
+
 def assert_agent_named_silent(err: str, out: Path, victim: int, victim_pid: int, timeout: str = "1"):
     """The launcher names a stopped agent (not the plant's exit code), and the
     log's abort EVENT of the launcher agrees with the summary's status."""
