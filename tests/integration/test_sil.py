@@ -1181,6 +1181,22 @@ def test_slowest_step_of_a_complete_run_is_the_one_an_agent_was_stopped_in(tmp_p
     assert 0 <= slow["step"] < s["steps"] and 0.9 < slow["wall_s"] < slow["agent_timeout_s"] == 5, slow
 
 
+def test_the_step_that_times_out_took_about_the_agent_timeout(tmp_path):
+    """Agent 2 stopped in a lockstep run with --agent-timeout 2: the plant stops the
+    step once it has waited 2 s, not much later (slowest_step, the step that timed
+    out, took 2 s and well under twice that: the bound leaves 1.5 s for a loaded
+    machine). Kills the mutant 't - ts > agent_timeout' -> 't - ts > 2 * agent_timeout'
+    in lockstep_step, which survived test_sil -k 'stopped_agent_is_named_by or
+    agent_timeout_of_exactly' before."""
+    proc, out = start_long_run(tmp_path, extra=("--agent-timeout", "2"))
+    victim_pid = next(p for p, a in agent_pids(proc.pid).items() if a == 2)
+    err, _ = stop_and_wait(proc, victim_pid, 30)
+    assert proc.returncode == 1, err
+    assert re.search(r"no command from agent\(s\) 2 within 2 s", err), err
+    slow = json.loads((out / "summary.json").read_text())["slowest_step"]
+    assert slow["agent_timeout_s"] == 2 and 2 < slow["wall_s"] < 3.5, slow
+
+
 def assert_agent_named_silent(err: str, out: Path, victim: int, victim_pid: int, timeout: str = "1"):
     """The launcher names a stopped agent (not the plant's exit code), and the
     log's abort EVENT of the launcher agrees with the summary's status."""
