@@ -535,6 +535,38 @@ def test_realtime_plant_stalled_past_the_end_counts_only_the_runs_periods(tmp_pa
     assert s["wall_s"] >= 1.4
 
 
+def test_realtime_plant_stalled_at_its_start_warns_that_it_did_not_keep_real_time(tmp_path):
+    """The plant alone stopped (SIGSTOP) for 1.5 s as soon as its period timer exists,
+    in a 1 s run: it missed most of its periods while the agents kept their own clocks,
+    so the plant's share alone (over 5 %) makes the real-time warning, on stderr and in
+    summary.json. Kills the mutant 'plant_rate > RT_MISSED_WARN || agent_rate >
+    RT_MISSED_WARN' -> 'agent_rate > RT_MISSED_WARN' in realtime_check, which survived
+    test_transport -k cannot_keep_up (there the agents miss too) and test_sil -k
+    stall_of_plant_and_agents before."""
+    out = tmp_path / "rt"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(SMALL), "--out", str(out), "--progress", "0",
+                             "--realtime", "--rt-priority", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    with reaped(proc):
+        plant, t0 = None, time.monotonic()
+        while plant is None and time.monotonic() - t0 < 30 and proc.poll() is None:
+            pids = child_pids(proc.pid, "dat-plant")
+            if pids and has_timerfd(pids[0]):
+                plant = pids[0]
+            else:
+                time.sleep(0.002)
+        assert plant is not None, "no dat-plant with a period timer"
+        pause(plant, 1.5)
+        _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    rt = s["realtime"]
+    assert s["status"] == "ok" and rt["plant_missed"] > 0.05 * s["steps"], rt
+    assert rt["warning"] and rt["warning"].startswith("the run did not keep real time at dt = 0.001 s: the plant "
+                                                      "missed "), rt
+    assert f"plant: warning: {rt['warning']}\n" in err, err
+
+
 @pytest.mark.parametrize("prio", [[], ["--rt-priority", "0"], ["--rt-priority", "5"]], ids=["default", "normal", "fifo"])
 def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
     out = tmp_path / "rt"
