@@ -567,6 +567,21 @@ def test_realtime_plant_stalled_at_its_start_warns_that_it_did_not_keep_real_tim
     assert f"plant: warning: {rt['warning']}\n" in err, err
 
 
+def test_realtime_late_commands_are_not_every_agent_period(tmp_path):
+    """late_commands counts the agent-periods integrated with a command older than the
+    last sensor step: in a real-time run that completes, the commands answering the
+    latest sensor sample are not late, so the count stays under steps x n (the
+    mutant counts every agent-period). Kills the mutant 'cmd_step[i] < c->pl.step' ->
+    'cmd_step[i] <= c->pl.step' in realtime_run, which survived test_transport -k
+    realtime and test_sil -k realtime before."""
+    out = tmp_path / "rt"
+    res = run_sil(SMALL, out, "--realtime", "--rt-priority", "0")
+    assert res.returncode == 0, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
+    assert 0 <= s["realtime"]["late_commands"] < s["steps_done"] * s["n"], s["realtime"]
+
+
 @pytest.mark.parametrize("prio", [[], ["--rt-priority", "0"], ["--rt-priority", "5"]], ids=["default", "normal", "fifo"])
 def test_realtime_mode_reports_periods_and_jitter_per_agent(tmp_path, prio):
     out = tmp_path / "rt"
