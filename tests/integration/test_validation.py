@@ -211,6 +211,61 @@ def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
     assert s["status"] == "ok" and s["steps_done"] == s["steps"]
 
 
+def test_the_plant_counts_a_wrong_dim_command_and_another_scenarios_hello_by_their_reasons(tmp_path):
+    """Into the plant's inbox during a run: a COMMAND of agent 0 with dim 3 (the run's
+    p is 2), and HELLOs of agent 0 that are not this scenario's agent 0 (algorithm 2;
+    one neighbour instead of its two): rejected_by_plant_reason counts them as "dim"
+    and "hello", none as "agent" or "decode", and the run goes on. Kills the mutants
+    '? PR_DIM : PR_AGENT' -> '? PR_AGENT : PR_AGENT' in on_command and
+    'h.run != c->run ? PR_RUN : PR_HELLO' -> '... : PR_DECODE' in on_hello (and the one
+    that drops 'h.num_neighbors == g_scn.degree[h.agent]'), which survived
+    test_bad_messages_are_rejected_counted_and_never_used before."""
+    from dat import command_t, hello_t
+
+    scn = scenario_with(tmp_path, "plant-reasons", duration=20)
+    base = free_port_base(5)
+    out = tmp_path / "run"
+    proc = run_sil(scn, out, base)
+    inj = Injector()
+    rounds = 5
+    with reaped(proc):
+        first = proc.stderr.readline()
+        m = re.search(r"run (\d+), ports (\d+)\.\.", first)
+        assert m and int(m.group(2)) == base, first
+        run = int(m.group(1))
+        prefix = f"DAT_{run}_"
+        t0 = time.monotonic()
+        bus_log = out / ".log-bus.lcm"
+        while not (bus_log.exists() and bus_log.stat().st_size > 20_000):
+            assert proc.poll() is None and time.monotonic() - t0 < 30, "run did not start stepping"
+            time.sleep(0.02)
+        cmd = command_t()
+        cmd.run, cmd.step, cmd.agent, cmd.dim, cmd.status = run, 10**6, 0, 3, 0
+        cmd.u, cmd.w = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        cmd.saturations, cmd.rejected = 0, 0
+
+        def hello(algorithm, neighbors):
+            h = hello_t()
+            h.run, h.agent, h.pid, h.algorithm, h.dim = run, 0, 0, algorithm, 2
+            h.num_neighbors, h.neighbor, h.arith = len(neighbors), neighbors, "double"
+            return h.encode()
+
+        msgs = [(f"{prefix}COMMAND_0", cmd.encode()), (f"{prefix}HELLO", hello(2, [1, 2])),
+                (f"{prefix}HELLO", hello(1, [1]))]
+        for _ in range(rounds):
+            for ch, payload in msgs:
+                inj.send(base, ch, payload)
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before the messages were sent: make it longer"
+        _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    why = s["rejected_by_plant_reason"]
+    assert why["dim"] >= rounds and why["hello"] >= 2 * rounds, why
+    assert why["agent"] == 0 and why["decode"] == 0, why
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
+
+
 # ---------------------------------------------------------------- the FILTER step window, at its edges
 
 def _recv_lc02(sock: socket.socket, channel: str, timeout: float) -> bytes:
