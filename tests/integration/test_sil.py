@@ -794,6 +794,25 @@ def test_a_sighup_to_the_plant_or_an_agent_stops_it_as_sigterm_does(tmp_path):
     assert re.search(rf"agent {who} \(pid {victim}\) exited with code 129", err), err
 
 
+def test_a_sigterm_to_a_realtime_plant_is_its_exit_130(tmp_path):
+    """SIGTERM to the plant of a real-time run: it stops as interrupted, writes its
+    summary (the steps it integrated) and exits 130, which dat-sil names as its code for
+    a signal from outside. Kills the mutant 'return 130' -> 'return 3' for g_signal in
+    realtime_run, which survived test_sil -k interrupted_realtime before (there dat-sil
+    gets the signal and says 130 itself)."""
+    proc, out = start_long_run(tmp_path, extra=("--realtime", "--rt-priority", "0"))
+    plant = child_pids(proc.pid, "dat-plant")[0]
+    with reaped(proc):
+        os.kill(plant, signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode not in (0, None), err
+    assert re.search(rf"the plant \(pid {plant}\) exited with code 130 \(its code for SIGINT, SIGTERM or SIGHUP",
+                     err), err
+    s = json.loads((out / "summary.json").read_text())
+    assert "written_by" not in s and s["steps_done"] > 0 and s["mode"] == "realtime", s
+    assert processes_of_run(out) == []
+
+
 def test_killed_plant_fails_the_run_naming_it(tmp_path):
     proc, out = start_long_run(tmp_path)
     plants = child_pids(proc.pid, "dat-plant")
