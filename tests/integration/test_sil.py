@@ -1510,6 +1510,23 @@ def test_real_time_agent_names_its_own_overflowing_w_as_a_core_result_not_as_sen
         assert s["status"] == "agent error" and s["error"].startswith("agent 2: step ") and s["error"].endswith(why), s
 
 
+def test_a_plant_that_cannot_write_its_summary_exits_1(tmp_path):
+    """summary.json made a (non-empty) directory while a lockstep run steps: the plant,
+    at the end of a complete run, cannot rename its summary into place, says so and
+    exits 1 (not 0, the code for a complete run with a summary), and dat-sil names that
+    exit. Kills the mutant 'rc = 1' -> 'rc = 0' after write_summary in main, which
+    survived test_sil -k full_disk and test_cli -k plant before."""
+    proc, out = start_long_run(tmp_path, duration="30")
+    (out / "summary.json" / "x").mkdir(parents=True)
+    plant = child_pids(proc.pid, "dat-plant")
+    assert len(plant) == 1, plant
+    with reaped(proc):
+        _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    assert f"plant: cannot write {out}/summary.json: Is a directory\n" in err, err
+    assert re.search(rf"dat-sil: FAILED: the plant \(pid {plant[0]}\) exited with code 1\n", err), err
+
+
 def test_plant_that_exits_0_without_a_summary_fails_the_run_with_one(tmp_path):
     """A plant that exits 0 but writes no summary.json (here a stand-in that exits at
     once): the run fails naming that, and dat-sil writes the summary.json itself."""
