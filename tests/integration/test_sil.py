@@ -1422,6 +1422,56 @@ def test_a_signal_during_the_plants_wait_for_the_statistics_is_named(tmp_path):
     assert processes_of_run(out) == []
 
 
+def test_a_signal_cuts_the_plants_wait_for_the_statistics_short(tmp_path):
+    """As above (a stopped agent's statistics never come): SIGTERM as soon as the plant
+    waits for them ends that wait within its 0.3 s for a signal, not after the 2 s of an
+    undisturbed end (the bound, 1.3 s from the signal to the plant's exit, leaves a
+    second for a loaded machine). Kills the mutant '(g_signal ? STATS_ON_SIGNAL_S : 2.0)'
+    -> '2.0' in main, which survived test_sil -k 'signal_during_the_plants_wait or
+    interrupted_realtime' before."""
+    import lcm
+    from dat import event_t
+
+    proc, out = start_long_run(tmp_path, duration="3", extra=("--realtime", "--rt-priority", "0",
+                                                               "--agent-timeout", "10"))
+    victim_pid = next(p for p, a in agent_pids(proc.pid).items() if a == 1)
+    plant = child_pids(proc.pid, "dat-plant")[0]
+    argv = Path(f"/proc/{plant}/cmdline").read_bytes().split(b"\0")
+    prefix = argv[argv.index(b"--prefix") + 1].decode()
+    ends = []
+    lc = lcm.LCM()  # the run's bus, LCM's default URL (ttl=0)
+    sub = lc.subscribe(f"{prefix}EVENT", lambda ch, data: ends.append(event_t.decode(data).kind == "end"))
+    os.kill(victim_pid, signal.SIGSTOP)
+
+    def plant_gone() -> bool:
+        try:
+            return Path(f"/proc/{plant}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+        except OSError:
+            return True
+
+    with reaped(proc):
+        try:
+            t0 = time.monotonic()
+            while not any(ends) and time.monotonic() - t0 < 30:
+                lc.handle_timeout(50)
+            lc.unsubscribe(sub)
+            assert any(ends), "the plant sent no end event"
+            os.kill(plant, signal.SIGTERM)
+            t_sig = time.monotonic()
+            while not plant_gone() and time.monotonic() - t_sig < 10:
+                time.sleep(0.01)
+            took = time.monotonic() - t_sig
+            _, err = proc.communicate(timeout=40)
+        finally:
+            try:
+                os.kill(victim_pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+    assert "before signal 15 (Terminated) ended the wait" in err, err
+    assert took < 1.3, f"the plant took {took:.2f} s after the signal"
+    assert json.loads((out / "summary.json").read_text())["status"] == "ok"
+
+
 def test_realtime_stall_of_plant_and_agents_blames_nobody(tmp_path):
     """Everything stopped for 1.5 s (longer than the agent timeout), the plant
     continued 50 ms before the agents: the plant's own stall is not the agents'
