@@ -1536,6 +1536,28 @@ def test_a_diverging_loop_is_named_for_its_core_error(tmp_path):
     assert b.returncode == 1 and msg in b.stderr
 
 
+def test_a_core_error_ends_the_step_once_the_others_wait_not_after_the_agent_timeout(tmp_path):
+    """Lockstep, --agent-timeout 10: agent 2's own w_2(0) overflows (the scenario of the
+    real-time test below), so it sends no FILTER and its neighbours 0 and 1 answer that
+    they wait for it. The step ends as soon as every agent has answered or waits, and the
+    run fails naming agent 2's core error in well under a second here (the bound is 6 s),
+    not after the plant waited the 10 s agent timeout. Kills the mutant
+    'all = c->have_cmd[i] || c->waiting[i]' -> 'all = c->have_cmd[i]' in lockstep_step
+    (the same error, named 10 s later), which survived test_sil -k 'diverging_loop or
+    core_error' before."""
+    scn = scenario_with(tmp_path, "wover", x0="-1e300*max(0,i-2), 0", r0="-1e300*max(0,i-2), 0",
+                        upsilon0="1.7976931e308*max(0,i-2), 0")
+    t0 = time.monotonic()
+    res = run_sil(scn, tmp_path / "o", "--agent-timeout", "10", timeout=120)
+    took = time.monotonic() - t0
+    assert res.returncode == 1, res.stderr
+    why = "core error: a result of the step is not finite (the state outgrew the arithmetic: an unstable loop?)"
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert (s["status"], s["error"]) == ("agent error", f"agent 2: step 0 (t = 0.000 s): {why}"), s
+    assert "silent" not in s, s
+    assert took < 6, f"took {took:.1f} s"
+
+
 def test_real_time_agent_names_its_own_overflowing_w_as_a_core_result_not_as_sensor_data(tmp_path):
     """Real-time mode: agent 2 starts with x0 = r0 = -1e300 and upsilon0 = DBL_MAX,
     so its own w_2(k) overflows while its sensor data are finite. Until a
