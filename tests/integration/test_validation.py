@@ -266,6 +266,39 @@ def test_the_plant_counts_a_wrong_dim_command_and_another_scenarios_hello_by_the
     assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
 
 
+def test_summary_rejected_is_the_plants_and_the_agents_together(tmp_path):
+    """Undecodable messages into agent 1's inbox and into the plant's during a run:
+    summary.json's rejected is rejected_by_plant plus every agent's count
+    (docs/summary.md: "by the plant and by the agents"). Kills the mutant that drops
+    'total_rej += c->agent_rejected[i]' from write_summary (rejected was the plant's
+    alone), which survived test_validation -k bad_messages before."""
+    scn = scenario_with(tmp_path, "rejected-total", duration=20)
+    base = free_port_base(5)
+    out = tmp_path / "run"
+    proc = run_sil(scn, out, base)
+    inj = Injector()
+    with reaped(proc):
+        first = proc.stderr.readline()
+        m = re.search(r"run (\d+), ports (\d+)\.\.", first)
+        assert m and int(m.group(2)) == base, first
+        prefix = f"DAT_{int(m.group(1))}_"
+        t0 = time.monotonic()
+        bus_log = out / ".log-bus.lcm"
+        while not (bus_log.exists() and bus_log.stat().st_size > 20_000):
+            assert proc.poll() is None and time.monotonic() - t0 < 30, "run did not start stepping"
+            time.sleep(0.02)
+        for _ in range(5):
+            inj.send(base + 2 + 1, f"{prefix}SENSOR_1", b"not a sensor message")
+            inj.send(base, f"{prefix}COMMAND_0", b"not a command")
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before the messages were sent: make it longer"
+        _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["rejected_per_agent"][1] > 0 and s["rejected_by_plant"] > 0, s
+    assert s["rejected"] == s["rejected_by_plant"] + sum(s["rejected_per_agent"]), s
+
+
 # ---------------------------------------------------------------- the FILTER step window, at its edges
 
 def _recv_lc02(sock: socket.socket, channel: str, timeout: float) -> bytes:
