@@ -371,6 +371,57 @@ def test_a_plant_whose_agents_never_join_publishes_its_abort(tmp_path):
     assert s["silent"] == {"agents": [0, 1, 2], "at_join": True, "timeout_s": 0.3}, s
 
 
+def test_a_plant_starts_no_run_before_the_last_agent_joined(tmp_path):
+    """dat-plant by hand (n = 3), HELLOs of agents 0 and 1 sent into its inbox every
+    20 ms, none of agent 2: the plant never starts the run (no EVENT start) and, after
+    its --join-timeout 0.5, names agent 2 alone as not joined (summary "silent" at_join).
+    Kills the mutant 'c.num_joined < g_scn.n' -> 'c.num_joined < g_scn.n - 1' in main's
+    join loop (it started with agent 2 missing), which survived test_sil -k small_run
+    and test_transport -k hundred_agents before."""
+    import socket
+    import struct
+
+    import lcm
+    from dat import event_t, hello_t
+
+    from sil_helpers import free_port_base
+    prefix = f"DAT_T{os.getpid()}_"
+    base = free_port_base(5)
+    events = []
+    lc = lcm.LCM()  # the plant's default run bus (ttl=0)
+    sub = lc.subscribe(f"{prefix}EVENT", lambda ch, data: events.append(event_t.decode(data).kind))
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+    hellos = []
+    for agent, nb in ((0, [1, 2]), (1, [0, 2])):
+        h = hello_t()
+        h.run, h.agent, h.pid, h.algorithm, h.dim = 7, agent, 0, 1, 2
+        h.num_neighbors, h.neighbor, h.arith = 2, nb, "double"
+        hellos.append(struct.pack(">II", 0x4C433032, agent) + f"{prefix}HELLO".encode() + b"\0" + h.encode())
+    out = tmp_path / "o"
+    out.mkdir()
+    proc = subprocess.Popen([str(BIN / "dat-plant"), str(SCN / "good" / "small-alg1.scn"), "--run", "7",
+                             "--prefix", prefix, "--out", str(out), "--port-base", str(base),
+                             "--join-timeout", "0.5", "--agent-timeout", "0.5"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    with reaped(proc):
+        t0 = time.monotonic()
+        while proc.poll() is None and time.monotonic() - t0 < 20:
+            for pkt in hellos:
+                sock.sendto(pkt, ("239.255.76.67", base))
+            lc.handle_timeout(20)
+        lc.handle_timeout(300)  # what is still on its way
+        _, err = proc.communicate(timeout=20)
+    lc.unsubscribe(sub)
+    sock.close()
+    assert proc.returncode == 3, err
+    assert err == "plant: agent(s) 2 did not join within 0.5 s\n", err
+    assert "start" not in events and "abort" in events, events
+    s = json.loads((out / "summary.json").read_text())
+    assert s["silent"] == {"agents": [2], "at_join": True, "timeout_s": 0.5}, s
+
+
 def test_an_agent_that_exits_0_before_joining_fails_the_run_at_once(tmp_path):
     """An agent (here a wrapper) that exits 0 at once never joins. dat-agent exits 0
     only for the plant's end or abort, so dat-sil fails the run at once, naming it
