@@ -35,7 +35,7 @@ from pathlib import Path
 
 import pytest
 
-from sil_helpers import BIN, ENV, export as export_run, free_port_base, reaped, scenario_with
+from sil_helpers import BIN, ENV, SMALL as SCN_SMALL, export as export_run, free_port_base, reaped, scenario_with
 
 GROUP = "239.255.76.67"
 N = 6
@@ -297,6 +297,67 @@ def test_summary_rejected_is_the_plants_and_the_agents_together(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["rejected_per_agent"][1] > 0 and s["rejected_by_plant"] > 0, s
     assert s["rejected"] == s["rejected_by_plant"] + sum(s["rejected_per_agent"]), s
+
+
+def plant_with_fake_agents(tmp_path: Path, commands) -> tuple[subprocess.CompletedProcess, dict]:
+    """dat-plant by hand (small-alg1: n = 3, ring), this test its three agents: every
+    20 ms each agent's HELLO and then commands(run) (a list of encoded COMMAND_<i>
+    payloads by agent) go into the plant's inbox, until the plant exits (--join-timeout
+    and --agent-timeout 0.5). Returns its result and its summary.json."""
+    from dat import hello_t
+
+    base = free_port_base(5)
+    run = 4343 + base % 1000
+    prefix = f"DAT_{run}_"
+    hellos = []
+    for i in range(3):
+        h = hello_t()
+        h.run, h.agent, h.pid, h.algorithm, h.dim = run, i, 0, 1, 2
+        h.neighbor = sorted({(i + 1) % 3, (i + 2) % 3})
+        h.num_neighbors, h.arith = 2, "double"
+        hellos.append(h.encode())
+    cmds = commands(run)
+    out = tmp_path / "plant"
+    out.mkdir()
+    proc = subprocess.Popen([str(BIN / "dat-plant"), str(SCN_SMALL), "--run", str(run), "--prefix", prefix,
+                             "--out", str(out), "--port-base", str(base), "--join-timeout", "0.5",
+                             "--agent-timeout", "0.5"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    inj = Injector()
+    with reaped(proc):
+        t0 = time.monotonic()
+        while proc.poll() is None and time.monotonic() - t0 < 20:
+            for i in range(3):
+                inj.send(base, f"{prefix}HELLO", hellos[i])
+            for i in range(3):
+                if cmds[i] is not None:
+                    inj.send(base, f"{prefix}COMMAND_{i}", cmds[i])
+            time.sleep(0.02)
+        _, err = proc.communicate(timeout=20)
+    res = subprocess.CompletedProcess(proc.args, proc.returncode, "", err)
+    return res, json.loads((out / "summary.json").read_text())
+
+
+def fake_command(run: int, agent: int, step: int, u0: float = 0.0) -> bytes:
+    from dat import command_t
+    m = command_t()
+    m.run, m.step, m.agent, m.dim, m.status = run, step, agent, 2, 0
+    m.u, m.w = [u0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    m.saturations, m.rejected = 0, 0
+    return m.encode()
+
+
+def test_lockstep_plant_rejects_a_command_one_step_ahead(tmp_path):
+    """Lockstep: the three agents answer the plant's step 0 only with COMMANDs of step
+    1: each is from the future (reason "step"), never taken for step 0, so the run stops
+    at step 0 naming all three as silent. Kills the mutant 'm.step > c->pl.step' ->
+    'm.step > c->pl.step + 1' in on_command (step 0 was done with step 1's commands),
+    which survived test_validation -k bad_messages (its future is step 10^12) before."""
+    res, s = plant_with_fake_agents(tmp_path, lambda run: [fake_command(run, i, 1) for i in range(3)])
+    assert res.returncode == 3, res.stderr
+    assert res.stderr == "plant: step 0 (t = 0.000 s): no command from agent(s) 0, 1, 2 within 0.5 s\n", res.stderr
+    assert (s["status"], s["steps_done"]) == ("agent silent", 0), s
+    assert s["rejected_by_plant_reason"]["step"] >= 3, s["rejected_by_plant_reason"]
 
 
 # ---------------------------------------------------------------- the FILTER step window, at its edges
