@@ -360,6 +360,24 @@ def test_lockstep_plant_rejects_a_command_one_step_ahead(tmp_path):
     assert s["rejected_by_plant_reason"]["step"] >= 3, s["rejected_by_plant_reason"]
 
 
+def test_lockstep_agent_whose_only_command_is_non_finite_is_named_for_it(tmp_path):
+    """Lockstep: agents 0 and 1 answer step 0, agent 2 only with a COMMAND whose u is
+    NaN: the plant rejects it ("nonfinite") and, at the agent timeout, names agent 2 for
+    its non-finite command (as dat-batch does), not as silent. Kills the mutants that
+    disable that naming in lockstep_step ('!c->have_cmd[i] && c->nonfinite_cmd_step[i]
+    == c->pl.step' -> '!c->have_cmd[i] && 0 && ...') or drop 'c->nonfinite_cmd_step[i] =
+    m.step' in on_command, which survived test_sil -k 'diverging_loop or overflowing_w
+    or stopped_agent_is_named_by' and test_validation -k bad_messages before (no test
+    sent a non-finite command of the current step)."""
+    res, s = plant_with_fake_agents(tmp_path, lambda run: [fake_command(run, 0, 0), fake_command(run, 1, 0),
+                                                           fake_command(run, 2, 0, float("nan"))])
+    assert res.returncode == 3, res.stderr
+    msg = "agent 2: step 0 (t = 0.000 s): non-finite command (the plant rejects it)"
+    assert res.stderr == f"plant: {msg}\n", res.stderr
+    assert (s["status"], s["error"], s["steps_done"]) == ("agent error", msg, 0), s
+    assert "silent" not in s and s["rejected_by_plant_reason"]["nonfinite"] >= 1, s
+
+
 # ---------------------------------------------------------------- the FILTER step window, at its edges
 
 def _recv_lc02(sock: socket.socket, channel: str, timeout: float) -> bytes:
