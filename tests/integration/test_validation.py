@@ -299,7 +299,7 @@ def test_summary_rejected_is_the_plants_and_the_agents_together(tmp_path):
     assert s["rejected"] == s["rejected_by_plant"] + sum(s["rejected_per_agent"]), s
 
 
-def plant_with_fake_agents(tmp_path: Path, commands) -> tuple[subprocess.CompletedProcess, dict]:
+def plant_with_fake_agents(tmp_path: Path, commands, *extra: str) -> tuple[subprocess.CompletedProcess, dict]:
     """dat-plant by hand (small-alg1: n = 3, ring), this test its three agents: every
     20 ms each agent's HELLO and then commands(run) (a list of encoded COMMAND_<i>
     payloads by agent) go into the plant's inbox, until the plant exits (--join-timeout
@@ -321,7 +321,7 @@ def plant_with_fake_agents(tmp_path: Path, commands) -> tuple[subprocess.Complet
     out.mkdir()
     proc = subprocess.Popen([str(BIN / "dat-plant"), str(SCN_SMALL), "--run", str(run), "--prefix", prefix,
                              "--out", str(out), "--port-base", str(base), "--join-timeout", "0.5",
-                             "--agent-timeout", "0.5"],
+                             "--agent-timeout", "0.5", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
     inj = Injector()
     with reaped(proc):
@@ -376,6 +376,18 @@ def test_lockstep_agent_whose_only_command_is_non_finite_is_named_for_it(tmp_pat
     assert res.stderr == f"plant: {msg}\n", res.stderr
     assert (s["status"], s["error"], s["steps_done"]) == ("agent error", msg, 0), s
     assert "silent" not in s and s["rejected_by_plant_reason"]["nonfinite"] >= 1, s
+
+
+def test_lockstep_plant_resends_sensors_every_retransmit_ms(tmp_path):
+    """--retransmit-ms 50 and three agents that join but never answer step 0: over the
+    0.5 s agent timeout the plant re-sends each one's SENSOR(0) every 50 ms (up to 27
+    in all; over 6, more than two rounds, is the bound: a loaded machine), not every
+    0.5 s. Kills the mutant 'retransmit /= 1000.0' -> 'retransmit /= 100.0' in main's
+    option parsing, which survived test_transport -k fault and test_cli -k plant before."""
+    res, s = plant_with_fake_agents(tmp_path, lambda run: [None, None, None], "--retransmit-ms", "50")
+    assert res.returncode == 3, res.stderr
+    assert (s["status"], s["steps_done"]) == ("agent silent", 0), s
+    assert 6 < s["retransmits"] <= 33, s["retransmits"]
 
 
 # ---------------------------------------------------------------- the FILTER step window, at its edges
