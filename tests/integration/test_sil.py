@@ -169,6 +169,27 @@ def test_small_run_log_reads_to_end_and_matches_summary(small_run, tmp_path):
     assert all(c.startswith(f"DAT_{summary['run']}_") for c in channels), channels
 
 
+def test_summary_truth_every_is_the_scenarios_and_the_log_has_that_stride(tmp_path):
+    """A lockstep run of a scenario with truth_every = 7 (1000 steps): summary.json's
+    truth_every is 7, and the log has TRUTH at steps 0, 7, .., 994 and the final step
+    1000. Kills the mutant that writes a constant 10 for g_scn.truth_every in
+    write_summary, which survived test_summary_doc, test_sil -k small_run and
+    test_batch -k 'truth_every or batch_equals_lockstep' before (every scenario there has
+    truth_every 10)."""
+    import dat
+    import lcm
+
+    scn = scenario_with(tmp_path, "te7", truth_every="7")
+    out = tmp_path / "o"
+    res = run_sil(scn, out)
+    assert res.returncode == 0, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["truth_every"]) == ("ok", 7), s
+    steps = [dat.truth_t.decode(e.data).step for e in lcm.EventLog(str(out / "log.lcm"), "r")
+             if e.channel.endswith("_TRUTH")]
+    assert sorted(steps) == list(range(0, 1000, 7)) + [1000], steps
+
+
 def test_same_scenario_twice_is_byte_identical(small_run, tmp_path):
     out, _ = small_run
     res = run_sil(SCN / "good" / "small-alg1.scn", tmp_path / "again")
