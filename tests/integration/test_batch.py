@@ -322,6 +322,27 @@ def test_a_clamped_command_is_warned_of_in_both_modes(tmp_path):
     assert "warning" not in res.stderr and summary(tmp_path / "double")["saturations"] == 0
 
 
+def test_a_clamped_command_is_counted_in_a_realtime_run_too(tmp_path):
+    """The scenario above with a 6x wider formation (1.5x saturates only at step 0, and in
+    real time an agent's first periods may lack its neighbours' FILTER, so there it does not
+    always saturate), in real-time mode on the fixed build: the plant's summary.json counts the agents' saturations from their COMMANDs and the
+    plant warns of them, as in lockstep. Kills the mutant that drops
+    'c->saturations[i] = m.saturations' from on_command's real-time branch (saturations 0,
+    no warning), which survived test_batch -k 'far_from_origin or clamped_command' (lockstep
+    only) before."""
+    if not (BIN_FIXED / "dat-sil").exists():
+        pytest.skip(f"no fixed build in {BIN_FIXED}")
+    scn = scenario_variant(SCN_DIR / "paper-case1.scn", tmp_path / "wide.scn", x0="0.6*(i-5), -1.2*(i-5)",
+                           r0="0.6*(i-5), -1.2*(i-5)", duration="1")
+    res = subprocess.run([str(BIN_FIXED / "dat-sil"), str(scn), "--out", str(tmp_path / "rt"), "--bin-dir",
+                          str(BIN_FIXED), "--progress", "0", "--realtime", "--rt-priority", "0"],
+                         capture_output=True, text=True, timeout=120, env=ENV)
+    assert res.returncode == 0, res.stderr
+    s = summary(tmp_path / "rt")
+    assert s["status"] == "ok" and s["mode"] == "realtime" and s["saturations"] > 0, s
+    assert f"plant: warning: {s['saturations']} fixed-point saturations" in res.stderr, res.stderr
+
+
 def test_agent_checks_only_the_values_its_configuration_uses():
     """dat-agent (fixed): kappa is Algorithm 2's gain and upsilon0's third
     component is beyond p = 2, so neither is checked for an Algorithm 1 agent
