@@ -299,12 +299,15 @@ def test_summary_rejected_is_the_plants_and_the_agents_together(tmp_path):
     assert s["rejected"] == s["rejected_by_plant"] + sum(s["rejected_per_agent"]), s
 
 
-def plant_with_fake_agents(tmp_path: Path, commands, *extra: str) -> tuple[subprocess.CompletedProcess, dict]:
-    """dat-plant by hand (small-alg1: n = 3, ring), this test its three agents: every
-    20 ms each agent's HELLO and then commands(run) (a list of encoded COMMAND_<i>
-    payloads by agent) go into the plant's inbox, until the plant exits (--join-timeout
-    and --agent-timeout 0.5). Returns its result and its summary.json."""
-    from dat import hello_t
+def plant_with_fake_agents(tmp_path: Path, commands, *extra: str, scn: Path = SCN_SMALL,
+                           track: bool = False) -> tuple[subprocess.CompletedProcess, dict]:
+    """dat-plant by hand (n = 3, ring; small-alg1 unless scn), this test its three agents:
+    every 20 ms each agent's HELLO and then commands(run) (a list of encoded COMMAND_<i>
+    payloads by agent, None: none) go into the plant's inbox, until the plant exits
+    (--join-timeout and --agent-timeout 0.5 unless extra says otherwise). With track,
+    commands(run, k) instead, k the step of the latest SENSOR_0 in agent 0's inbox (-1
+    before the first). Returns its result and its summary.json."""
+    from dat import hello_t, sensor_t
 
     base = free_port_base(5)
     run = 4343 + base % 1000
@@ -316,17 +319,34 @@ def plant_with_fake_agents(tmp_path: Path, commands, *extra: str) -> tuple[subpr
         h.neighbor = sorted({(i + 1) % 3, (i + 2) % 3})
         h.num_neighbors, h.arith = 2, "double"
         hellos.append(h.encode())
-    cmds = commands(run)
+    inbox = None
+    if track:
+        inbox = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+        inbox.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        inbox.bind((GROUP, base + 2))
+        inbox.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
+                         struct.pack("4s4s", socket.inet_aton(GROUP), socket.inet_aton("0.0.0.0")))
+        inbox.setblocking(False)
     out = tmp_path / "plant"
     out.mkdir()
-    proc = subprocess.Popen([str(BIN / "dat-plant"), str(SCN_SMALL), "--run", str(run), "--prefix", prefix,
+    proc = subprocess.Popen([str(BIN / "dat-plant"), str(scn), "--run", str(run), "--prefix", prefix,
                              "--out", str(out), "--port-base", str(base), "--join-timeout", "0.5",
                              "--agent-timeout", "0.5", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
     inj = Injector()
+    k = -1
     with reaped(proc):
         t0 = time.monotonic()
         while proc.poll() is None and time.monotonic() - t0 < 20:
+            while inbox is not None:
+                try:
+                    pkt = inbox.recv(65536)
+                except BlockingIOError:
+                    break
+                nul = pkt.index(b"\0", 8)
+                if pkt[8:nul].decode() == f"{prefix}SENSOR_0":
+                    k = max(k, sensor_t.decode(pkt[nul + 1:]).step)
+            cmds = commands(run, k) if track else commands(run)
             for i in range(3):
                 inj.send(base, f"{prefix}HELLO", hellos[i])
             for i in range(3):
@@ -334,6 +354,8 @@ def plant_with_fake_agents(tmp_path: Path, commands, *extra: str) -> tuple[subpr
                     inj.send(base, f"{prefix}COMMAND_{i}", cmds[i])
             time.sleep(0.02)
         _, err = proc.communicate(timeout=20)
+    if inbox is not None:
+        inbox.close()
     res = subprocess.CompletedProcess(proc.args, proc.returncode, "", err)
     return res, json.loads((out / "summary.json").read_text())
 
@@ -388,6 +410,25 @@ def test_lockstep_plant_resends_sensors_every_retransmit_ms(tmp_path):
     assert res.returncode == 3, res.stderr
     assert (s["status"], s["steps_done"]) == ("agent silent", 0), s
     assert 6 < s["retransmits"] <= 33, s["retransmits"]
+
+
+def test_realtime_plant_takes_no_command_of_a_step_it_has_not_sent(tmp_path):
+    """Real time at dt = 0.5 s: three agents that join and answer each SENSOR(k) only
+    with COMMANDs of step k + 1, a step the plant has not sent yet. Each is rejected
+    ("step"), so no agent counts as alive and the run stops naming all three as silent
+    after --agent-timeout 1 (with them taken, the run completed). Kills the mutant
+    'm.step > c->pl.step' -> 'm.step > c->pl.step + 1' in on_command's real-time branch,
+    which survived test_validation -k bad_messages and test_transport -k
+    realtime_mode_reports before."""
+    scn = scenario_with(tmp_path, "slow-rt", dt="0.5", duration="3", error_window="1")
+    res, s = plant_with_fake_agents(tmp_path, lambda run, k: [fake_command(run, i, k + 1) if k >= 0 else None
+                                                              for i in range(3)],
+                                    "--realtime", "--agent-timeout", "1", scn=scn, track=True)
+    assert res.returncode == 3, res.stderr
+    assert re.search(r"^plant: step \d+ \(t = [\d.]+ s\): no command from agent\(s\) 0, 1, 2 for 1 s$",
+                     res.stderr, flags=re.M), res.stderr
+    assert s["status"] == "agent silent" and s["silent"]["agents"] == [0, 1, 2], s
+    assert s["rejected_by_plant_reason"]["step"] >= 3, s["rejected_by_plant_reason"]
 
 
 # ---------------------------------------------------------------- the FILTER step window, at its edges
