@@ -755,6 +755,47 @@ static void test_cm_sensor_not_ours_rejected(void **state)
     assert_int_equal(sent_c[0].rejected, 5);
 }
 
+/* ======================================== Cortex-M task: messages of other steps */
+
+/* Only the step in progress (k) is served: a SENSOR of a later step, or of a
+ * step before the one just done (k - 2), is rejected (counted, not answered,
+ * not used), and so is a FILTER of a later step (the slot stays empty); the
+ * step then runs as usual. */
+static void test_cm_sensor_and_filter_of_other_steps_rejected(void **state)
+{
+    (void)state;
+    // Fixture: steps 0 and 1 done, step 2 to do
+    task_start(DAT_ALG1_VEL_FREE);
+    step_done(0);
+    step_done(1);
+
+    // Test + Assert: SENSOR(3) and SENSOR(4) (later), SENSOR(0) (before the step just done)
+    const int64_t other[3] = {3, 4, 0};
+    for (int c = 0; c < 3; ++c) {
+        sent_reset();
+        send_sensor(other[c], 1.5, 0.5, 0);
+        assert_rejected(2, c);
+    }
+
+    // Test + Assert: FILTER(3) of both neighbours, before and after SENSOR(2)
+    send_filter(3, 1, 0.125, 0);
+    assert_int_equal(task.rejected, 4);
+    assert_int_equal(task.w_mask, 0u);
+    send_sensor(2, 1.5, 0.5, 0);
+    assert_int_equal(nf, 1);
+    send_filter(3, 3, -0.375, 0);
+    assert_int_equal(task.rejected, 5);
+    assert_int_equal(task.w_mask, 0u);
+    assert_int_equal(nc, 0);
+
+    // Test + Assert: step 2's own filters complete it
+    send_neighbor_filters(2);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].step, 2);
+    assert_int_equal(sent_c[0].status, 0);
+    assert_int_equal(sent_c[0].rejected, 5);
+}
+
 /* ======================================== Cortex-M task: hello and the end of the run */
 
 /* `ticks` ticks of the task (the link has nothing to read). */
@@ -1508,6 +1549,7 @@ int main(void)
         cmocka_unit_test(test_cm_rejected_count_sticks_at_its_maximum),
         cmocka_unit_test(test_cm_frame_sizes_are_lcm_gens),
         cmocka_unit_test(test_cm_sensor_not_ours_rejected),
+        cmocka_unit_test(test_cm_sensor_and_filter_of_other_steps_rejected),
         cmocka_unit_test(test_cm_hello_until_step_0),
         cmocka_unit_test(test_cm_end_and_abort_stop_the_task),
         cmocka_unit_test(test_cm_frame_lengths),
