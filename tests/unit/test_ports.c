@@ -796,6 +796,47 @@ static void test_cm_sensor_and_filter_of_other_steps_rejected(void **state)
     assert_int_equal(sent_c[0].rejected, 5);
 }
 
+/* A repeat of SENSOR(k) while step k waits for its filters is answered, as
+ * by the POSIX port, with FILTER(k) again (the same w_i(k)) and COMMAND(k)
+ * with status DAT_CM_STATUS_WAITING, u = 0 and w = w_i(k); the COMMAND(k) of
+ * the step, once done, carries that w_i(k) too. */
+static void test_cm_repeat_while_waiting(void **state)
+{
+    (void)state;
+    // Fixture: step 0 done, SENSOR(1) in, its filters not yet
+    task_start(DAT_ALG1_VEL_FREE);
+    step_done(0);
+    sent_reset();
+    send_sensor(1, 1.5, 0.5, 0);
+    assert_int_equal(nf, 1);
+    assert_int_equal(nc, 0);
+    const dat_filter_t f1 = sent_f[0];
+    assert_true(f1.w[0] != 0.0 || f1.w[1] != 0.0);
+
+    // Test
+    sent_reset();
+    send_sensor(1, 1.5, 0.5, 0);
+
+    // Assert
+    assert_int_equal(nf, 1);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_f[0].step, 1);
+    assert_memory_equal(sent_f[0].w, f1.w, sizeof f1.w);
+    assert_int_equal(sent_c[0].step, 1);
+    assert_int_equal(sent_c[0].status, DAT_CM_STATUS_WAITING);
+    assert_true(sent_c[0].u[0] == 0.0 && sent_c[0].u[1] == 0.0 && sent_c[0].u[2] == 0.0);
+    assert_memory_equal(sent_c[0].w, f1.w, sizeof f1.w);
+    assert_int_equal(task.rejected, 0);
+    assert_int_equal(task.have_sensor, 1);
+
+    // Test + Assert: the filters complete step 1; its COMMAND carries w_i(1)
+    sent_reset();
+    send_neighbor_filters(1);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].status, 0);
+    assert_memory_equal(sent_c[0].w, f1.w, sizeof f1.w);
+}
+
 /* ======================================== Cortex-M task: hello and the end of the run */
 
 /* `ticks` ticks of the task (the link has nothing to read). */
@@ -1550,6 +1591,7 @@ int main(void)
         cmocka_unit_test(test_cm_frame_sizes_are_lcm_gens),
         cmocka_unit_test(test_cm_sensor_not_ours_rejected),
         cmocka_unit_test(test_cm_sensor_and_filter_of_other_steps_rejected),
+        cmocka_unit_test(test_cm_repeat_while_waiting),
         cmocka_unit_test(test_cm_hello_until_step_0),
         cmocka_unit_test(test_cm_end_and_abort_stop_the_task),
         cmocka_unit_test(test_cm_frame_lengths),
