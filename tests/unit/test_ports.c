@@ -1194,6 +1194,54 @@ static void test_cm_converts_what_the_algorithm_reads(void **state)
 #endif
 }
 
+/* SENSOR(0) is converted row by row for every neighbour (x_0 - x_1 and
+ * x_0 - x_3, the last row too) and component by component up to p = 2; a
+ * component beyond p (here non-zero on the wire, also beyond the fixed
+ * format) is not taken in: 0 in the task's sensors, nothing counted. */
+static void test_cm_sensor_rows_and_components_converted(void **state)
+{
+    (void)state;
+    const dat_algorithm_t algs[2] = {DAT_ALG1_VEL_FREE, DAT_ALG2_INI_FREE};
+    for (int a = 0; a < 2; ++a) {
+        // Fixture: components 2 (beyond p) non-zero
+        task_start(algs[a]);
+        dat_sensor_t *m = sensor_message(0, 1.5, 0.5);
+        sensor_rel[0][2] = 0.75;
+        sensor_rel[1][2] = FAR;
+        m->pos[2] = 70000.0;
+        m->vel[2] = 0.75;
+        m->r[2] = 0.75;
+        m->vr[2] = 0.75;
+        m->ar[2] = 70000.0;
+        m->pos[1] = 0.375;
+        m->vr[0] = -0.125;
+
+        // Test
+        send_sensor_msg(m);
+
+        // Assert (Algorithm 2 has run step 0 at once: its sensors are still there)
+        const int alg2 = algs[a] == DAT_ALG2_INI_FREE;
+        assert_int_equal(task.rejected, 0);
+        assert_int_equal(nc, alg2 ? 1 : 0);
+        assert_true(dat_relpos_to_double(task.sensors.rel_pos[0][0]) == 1.5);
+        assert_true(dat_relpos_to_double(task.sensors.rel_pos[0][1]) == 0.25);
+        assert_true(dat_relpos_to_double(task.sensors.rel_pos[1][0]) == -0.5);
+        assert_true(dat_relpos_to_double(task.sensors.rel_pos[1][1]) == 0.125);
+        assert_true(dat_to_double(task.sensors.ar[0]) == 0.5);
+        assert_true(dat_to_double(task.sensors.ar[1]) == 0.0625);
+        assert_true(dat_relpos_to_double(task.sensors.rel_pos[0][2]) == 0.0);
+        assert_true(dat_relpos_to_double(task.sensors.rel_pos[1][2]) == 0.0);
+        assert_true(dat_to_double(task.sensors.ar[2]) == 0.0);
+        assert_true(dat_to_double(task.sensors.pos[2]) == 0.0 && dat_to_double(task.sensors.vel[2]) == 0.0);
+        assert_true(dat_to_double(task.sensors.r[2]) == 0.0 && dat_to_double(task.sensors.vr[2]) == 0.0);
+        assert_true(dat_to_double(task.sensors.pos[1]) == (alg2 ? 0.375 : 0.0));
+        assert_true(dat_to_double(task.sensors.vr[0]) == (alg2 ? -0.125 : 0.0));
+        if (!alg2) {
+            assert_int_equal(task.agent.saturations, 0); /* step 0 still waits: nothing of the core's yet */
+        }
+    }
+}
+
 /* A neighbour's w_j beyond Q16.15 (|w| >= 65536) is counted too. */
 static void test_cm_filter_beyond_format_counted(void **state)
 {
@@ -1601,6 +1649,7 @@ int main(void)
         cmocka_unit_test(test_cm_relpos_beyond_format_counted),
         cmocka_unit_test(test_cm_overflowing_step_reports_the_core_error),
         cmocka_unit_test(test_cm_converts_what_the_algorithm_reads),
+        cmocka_unit_test(test_cm_sensor_rows_and_components_converted),
         cmocka_unit_test(test_cm_filter_beyond_format_counted),
         cmocka_unit_test(test_posix_sensor_beyond_format_counted),
         cmocka_unit_test(test_posix_sensor_alg1_converts_what_it_reads),
