@@ -910,6 +910,50 @@ static void test_cm_end_and_abort_stop_the_task(void **state)
     assert_int_equal(task.rejected, 1);
 }
 
+/* v big-endian into p[0..n) (n <= 8): the wire's byte order. */
+static void put_be(uint8_t *p, uint64_t v, unsigned n)
+{
+    for (unsigned i = 0; i < n; ++i) {
+        p[i] = (uint8_t)(v >> (8u * (n - 1u - i)));
+    }
+}
+
+/* EVENTs of the task's run cut short or with a bad kind string are rejected
+ * (counted) and stop nothing, whatever the bytes after the payload hold
+ * (here what a good "end" would have there): a payload too short for the
+ * kind's length (22 bytes), a kind "end" whose NUL lies beyond the payload,
+ * a kind "end" without its NUL.  A good "end" then stops the task. */
+static void test_cm_malformed_event_rejected(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+    struct {
+        uint16_t len;     /* payload length given to the task */
+        uint32_t klen;    /* the kind's length field (with the NUL) */
+        const char *kind; /* the bytes at 24.. in the buffer (with their NUL) */
+    } const cases[3] = {{22u, 1u, ""}, {27u, 4u, "end"}, {27u, 3u, "end"}};
+    for (int c = 0; c < 3; ++c) {
+        memset(payload, 0, sizeof payload);
+        put_be(payload, (uint64_t)DAT_CM_EVENT_HASH, 8);
+        put_be(payload + 8, (uint64_t)(uint32_t)RUN, 4);
+        put_be(payload + 20, cases[c].klen, 4);
+        memcpy(payload + 24, cases[c].kind, strlen(cases[c].kind) + 1u);
+
+        // Test
+        dat_cm_task_on_payload(&task, payload, cases[c].len);
+
+        // Assert
+        assert_int_equal(task.rejected, c + 1);
+        assert_int_equal(task.stopped, 0);
+    }
+
+    // Test + Assert: the good one
+    send_event(RUN, "end");
+    assert_int_equal(task.stopped, 1);
+    assert_int_equal(task.rejected, 3);
+}
+
 /* ======================================== Cortex-M framing (dat_frame.c) */
 
 static uint8_t frame_buf[2u * (DAT_FRAME_MAX_PAYLOAD + DAT_FRAME_OVERHEAD) + 8u];
@@ -1642,6 +1686,7 @@ int main(void)
         cmocka_unit_test(test_cm_repeat_while_waiting),
         cmocka_unit_test(test_cm_hello_until_step_0),
         cmocka_unit_test(test_cm_end_and_abort_stop_the_task),
+        cmocka_unit_test(test_cm_malformed_event_rejected),
         cmocka_unit_test(test_cm_frame_lengths),
         cmocka_unit_test(test_cm_frame_resync),
         cmocka_unit_test(test_cm_frame_check_bytes),
