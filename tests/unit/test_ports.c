@@ -50,6 +50,8 @@ static dat_frame_rx_t tx_rx;
 static dat_filter_t sent_f[4];
 static dat_command_t sent_c[4];
 static unsigned nf, nc, n_other;
+static uint8_t sent_other[256]; /* the last other payload (a hello) */
+static uint16_t sent_other_len;
 
 void dat_link_init(void) {}
 
@@ -77,6 +79,9 @@ void dat_link_write(const uint8_t *buf, size_t n)
             sent_c[nc++] = c;
         } else {
             n_other++; /* hello */
+            assert_true(len <= sizeof sent_other);
+            memcpy(sent_other, tx_rx.payload, len);
+            sent_other_len = len;
         }
     }
 }
@@ -874,6 +879,63 @@ static void test_cm_hello_until_step_0(void **state)
     sent_reset();
     run_ticks(2u * DAT_CM_HELLO_TICKS);
     assert_int_equal(n_other, 0);
+}
+
+/* The last HELLO the task sent, decoded into *h (its arrays in the port's
+ * arena, valid until the next decode). */
+static void sent_hello(dat_hello_t *h)
+{
+    assert_true(n_other > 0);
+    dat_lcm_arena_reset();
+    assert_int_equal(dat_hello_t_decode(sent_other, 0, sent_other_len, h), (int)sent_other_len);
+}
+
+/* HELLO carries the task's configuration: run (-1 before the latch), agent,
+ * pid 0, algorithm, p, N_i, the arithmetic of the build; once SENSOR(0) has
+ * latched the run, FILTER(0) and COMMAND(0) carry that run (not cfg.run = -1). */
+static void test_cm_hello_and_latched_run_on_the_wire(void **state)
+{
+    (void)state;
+    // Fixture: an Algorithm 2 agent with p = 3 (neither N_i's size nor algorithm 1)
+    dat_cm_config_t cfg;
+    task_config(DAT_ALG2_INI_FREE, &cfg);
+    cfg.core.dim = 3;
+    cfg.run = -1;
+    cfg.agent_id = 5;
+    cfg.neighbor_id[0] = 2;
+    cfg.neighbor_id[1] = 9;
+    assert_int_equal(dat_cm_task_init(&task, &cfg), DAT_OK);
+    dat_frame_rx_init(&tx_rx);
+    sent_reset();
+
+    // Test
+    run_ticks(1);
+
+    // Assert
+    assert_int_equal(n_other, 1);
+    dat_hello_t h;
+    sent_hello(&h);
+    assert_int_equal(h.run, -1);
+    assert_int_equal(h.agent, 5);
+    assert_int_equal(h.pid, 0);
+    assert_int_equal(h.algorithm, DAT_ALG2_INI_FREE);
+    assert_int_equal(h.dim, 3);
+    assert_int_equal(h.num_neighbors, 2);
+    assert_int_equal(h.neighbor[0], 2);
+    assert_int_equal(h.neighbor[1], 9);
+    assert_string_equal(h.arith, DAT_ARITH_NAME);
+
+    // Test + Assert: Algorithm 1, run -1: its hello, then FILTER(0) and COMMAND(0) of run RUN
+    task_start_run(DAT_ALG1_VEL_FREE, -1);
+    run_ticks(1);
+    sent_hello(&h);
+    assert_int_equal(h.algorithm, DAT_ALG1_VEL_FREE);
+    assert_int_equal(h.dim, 2);
+    step_done(0);
+    assert_int_equal(sent_f[0].run, RUN);
+    assert_int_equal(sent_f[0].agent, 0);
+    assert_int_equal(sent_c[0].run, RUN);
+    assert_int_equal(sent_c[0].agent, 0);
 }
 
 /* EVENT end or abort of the task's run stops it (stopped = 1 / 2): no more
@@ -1685,6 +1747,7 @@ int main(void)
         cmocka_unit_test(test_cm_sensor_and_filter_of_other_steps_rejected),
         cmocka_unit_test(test_cm_repeat_while_waiting),
         cmocka_unit_test(test_cm_hello_until_step_0),
+        cmocka_unit_test(test_cm_hello_and_latched_run_on_the_wire),
         cmocka_unit_test(test_cm_end_and_abort_stop_the_task),
         cmocka_unit_test(test_cm_malformed_event_rejected),
         cmocka_unit_test(test_cm_frame_lengths),
