@@ -55,11 +55,20 @@ static uint16_t sent_other_len;
 
 void dat_link_init(void) {}
 
+/* What the link has received for the task (empty unless a test queues
+ * frames with link_queue_*): dat_link_read hands it out, up to max a call. */
+static uint8_t link_in[1024];
+static size_t link_in_len, link_in_pos;
+
 size_t dat_link_read(uint8_t *buf, size_t max)
 {
-    (void)buf;
-    (void)max;
-    return 0;
+    size_t n = link_in_len - link_in_pos;
+    if (n > max) {
+        n = max;
+    }
+    memcpy(buf, link_in + link_in_pos, n);
+    link_in_pos += n;
+    return n;
 }
 
 void dat_link_write(const uint8_t *buf, size_t n)
@@ -938,6 +947,63 @@ static void test_cm_hello_and_latched_run_on_the_wire(void **state)
     assert_int_equal(sent_c[0].agent, 0);
 }
 
+/* The frame of the n-byte payload p appended to what the link holds for the task. */
+static void link_queue_frame(const uint8_t *p, size_t n)
+{
+    assert_true(link_in_len + n + DAT_FRAME_OVERHEAD <= sizeof link_in);
+    memcpy(link_in + link_in_len + DAT_FRAME_HEADER, p, n);
+    link_in_len += dat_frame_seal(link_in + link_in_len, n);
+}
+
+/* One tick takes in everything the link holds, not one read's worth (32
+ * bytes): SENSOR(0) (more than 200 bytes) and both neighbours' FILTER(0),
+ * framed, give FILTER(0) and COMMAND(0) in that tick, and no hello; a frame
+ * split across two ticks is received on the second. */
+static void test_cm_tick_reads_all_the_link_holds(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+    link_in_len = link_in_pos = 0;
+    int n = dat_sensor_t_encode(payload, 0, (int)sizeof(payload), sensor_message(0, 1.5, 0.5));
+    assert_true(n > 200);
+    link_queue_frame(payload, (size_t)n);
+    const int32_t from[2] = {1, 3};
+    for (int j = 0; j < 2; ++j) {
+        const dat_filter_t f = filter_message(RUN, 0, from[j], 0.125, 0.0);
+        n = dat_filter_t_encode(payload, 0, (int)sizeof(payload), &f);
+        assert_true(n > 0);
+        link_queue_frame(payload, (size_t)n);
+    }
+
+    // Test
+    run_ticks(1);
+
+    // Assert
+    assert_int_equal(link_in_pos, link_in_len);
+    assert_int_equal(nf, 1);
+    assert_int_equal(nc, 1);
+    assert_int_equal(n_other, 0);
+    assert_int_equal(sent_c[0].step, 0);
+    assert_int_equal(sent_c[0].status, 0);
+    assert_int_equal(task.rx.errors, 0);
+
+    // Test + Assert: SENSOR(1) in two parts, one a tick
+    link_in_len = link_in_pos = 0;
+    n = dat_sensor_t_encode(payload, 0, (int)sizeof(payload), sensor_message(1, 1.5, 0.5));
+    link_queue_frame(payload, (size_t)n);
+    const size_t all = link_in_len;
+    link_in_len = 100;
+    sent_reset();
+    run_ticks(1);
+    assert_int_equal(nf + nc, 0);
+    link_in_len = all;
+    run_ticks(1);
+    assert_int_equal(nf, 1);
+    assert_int_equal(sent_f[0].step, 1);
+    link_in_len = link_in_pos = 0;
+}
+
 /* EVENT end or abort of the task's run stops it (stopped = 1 / 2): no more
  * hellos (also at step 0), SENSOR and FILTER ignored (not answered, not
  * counted); an event of another kind does not stop it. */
@@ -1748,6 +1814,7 @@ int main(void)
         cmocka_unit_test(test_cm_repeat_while_waiting),
         cmocka_unit_test(test_cm_hello_until_step_0),
         cmocka_unit_test(test_cm_hello_and_latched_run_on_the_wire),
+        cmocka_unit_test(test_cm_tick_reads_all_the_link_holds),
         cmocka_unit_test(test_cm_end_and_abort_stop_the_task),
         cmocka_unit_test(test_cm_malformed_event_rejected),
         cmocka_unit_test(test_cm_frame_lengths),
