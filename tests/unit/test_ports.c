@@ -1209,6 +1209,31 @@ static void test_cm_frame_check_bytes(void **state)
     }
 }
 
+/* A frame needs both sync bytes also right after another frame: a frame
+ * whose D4 is lost (7A len ... ck straight after a good frame) is not taken;
+ * the frame after it is. */
+static void test_cm_frame_after_frame_needs_both_sync_bytes(void **state)
+{
+    (void)state;
+    static dat_frame_rx_t rx;
+    dat_frame_rx_init(&rx);
+    uint16_t last = 0;
+    // Fixture: a good frame of 20 bytes, then one of 10 bytes without its D4
+    const size_t a = frame_of(frame_buf, 20);
+    const size_t b = frame_of(frame_buf + a, 10);
+    assert_int_equal(frame_buf[a], DAT_FRAME_SYNC0);
+    memmove(frame_buf + a, frame_buf + a + 1, b - 1u);
+
+    // Test + Assert: the first one only
+    assert_int_equal(frames_fed(&rx, frame_buf, a + b - 1u, &last), 1);
+    assert_int_equal(last, 20);
+
+    // Test + Assert: a good frame after it
+    const size_t c = frame_of(frame_buf, 12);
+    assert_int_equal(frames_fed(&rx, frame_buf, c, &last), 1);
+    assert_int_equal(last, 12);
+}
+
 /* Messages of other types on the link (another agent's COMMAND, a HELLO) are
  * not for the agent: neither answered nor counted rejected, also in the
  * middle of a step. */
@@ -1820,6 +1845,7 @@ int main(void)
         cmocka_unit_test(test_cm_frame_lengths),
         cmocka_unit_test(test_cm_frame_resync),
         cmocka_unit_test(test_cm_frame_check_bytes),
+        cmocka_unit_test(test_cm_frame_after_frame_needs_both_sync_bytes),
         cmocka_unit_test(test_cm_other_types_ignored),
         cmocka_unit_test(test_cm_relpos_beyond_format_counted),
         cmocka_unit_test(test_cm_overflowing_step_reports_the_core_error),
