@@ -21,6 +21,7 @@
  * clamped and counted in the agent's saturations, the floating-point builds
  * never count.
  */
+#include <float.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -437,6 +438,30 @@ static void test_cm_nonfinite_first_sensor_rejected(void **state)
         assert_int_equal(nf, algs[a] == DAT_ALG1_VEL_FREE ? 1 : 0);
         assert_int_equal(nc, algs[a] == DAT_ALG2_INI_FREE ? 1 : 0);
     }
+}
+
+/* The largest finite doubles (exponent 0x7FE, the one below NaN's and Inf's)
+ * are finite: a SENSOR with t, x_i, v_i = +-DBL_MAX (fields Algorithm 1 does
+ * not read) is accepted by the POSIX port and by the task (FILTER(0) out). */
+static void test_cm_largest_finite_double_accepted(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+    dat_sensor_t *m = sensor_message(0, 1.5, 0.5);
+    m->t = DBL_MAX;
+    m->pos[0] = -DBL_MAX;
+    m->vel[1] = DBL_MAX;
+    dat_reject_t why;
+    assert_int_equal(posix_sensor_result(DAT_ALG1_VEL_FREE, m, &why), 0);
+
+    // Test
+    send_sensor_msg(m);
+
+    // Assert
+    assert_int_equal(task.rejected, 0);
+    assert_int_equal(task.have_sensor, 1);
+    assert_int_equal(nf, 1);
 }
 
 /* A NaN or Inf in a field Algorithm 1 does not read (t, x_i, v_i, r_i, v_i^r,
@@ -1823,6 +1848,7 @@ int main(void)
         cmocka_unit_test(test_cm_nonfinite_sensor_rejected),
         cmocka_unit_test(test_cm_nonfinite_repeat_rejected),
         cmocka_unit_test(test_cm_nonfinite_first_sensor_rejected),
+        cmocka_unit_test(test_cm_largest_finite_double_accepted),
         cmocka_unit_test(test_cm_nonfinite_unread_field_rejected),
         cmocka_unit_test(test_cm_nonfinite_filter_rejected),
         cmocka_unit_test(test_cm_filter_first_copy_kept),
