@@ -876,6 +876,54 @@ static void test_cm_repeat_while_waiting(void **state)
     assert_memory_equal(sent_c[0].w, f1.w, sizeof f1.w);
 }
 
+/* An agent with DAT_MAX_NEIGHBORS neighbours (the largest N_i the task and
+ * its arena take): its SENSOR(0) (the largest payload) is accepted,
+ * FILTER(0) goes out, and the last neighbour's FILTER(0) completes the step. */
+static void test_cm_max_neighbors_step(void **state)
+{
+    (void)state;
+    // Fixture: agent 0, N_i = {1, ..., DAT_MAX_NEIGHBORS}
+    dat_cm_config_t cfg;
+    task_config(DAT_ALG1_VEL_FREE, &cfg);
+    cfg.core.num_neighbors = DAT_MAX_NEIGHBORS;
+    static int32_t nb[DAT_MAX_NEIGHBORS];
+    static double rel[DAT_MAX_NEIGHBORS][3];
+    static double *rows[DAT_MAX_NEIGHBORS];
+    for (int j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
+        cfg.neighbor_id[j] = j + 1;
+        nb[j] = j + 1;
+        rel[j][0] = 0.25 * (double)(j + 1);
+        rel[j][1] = -0.125;
+        rows[j] = rel[j];
+    }
+    assert_int_equal(dat_cm_task_init(&task, &cfg), DAT_OK);
+    dat_frame_rx_init(&tx_rx);
+    sent_reset();
+    dat_sensor_t m = *sensor_message(0, 0.0, 0.5);
+    m.num_neighbors = DAT_MAX_NEIGHBORS;
+    m.neighbor = nb;
+    m.rel_pos = rows;
+
+    // Test
+    send_sensor_msg(&m);
+
+    // Assert
+    assert_int_equal(task.rejected, 0);
+    assert_int_equal(nf, 1);
+    assert_true(dat_relpos_to_double(task.sensors.rel_pos[DAT_MAX_NEIGHBORS - 1][0]) ==
+                0.25 * (double)DAT_MAX_NEIGHBORS);
+
+    // Test + Assert: the neighbours' filters, the last one completes the step
+    for (int j = 0; j < DAT_MAX_NEIGHBORS; ++j) {
+        assert_int_equal(nc, 0);
+        send_filter(0, j + 1, 0.125, 0);
+    }
+    assert_int_equal(task.rejected, 0);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].step, 0);
+    assert_int_equal(sent_c[0].status, 0);
+}
+
 /* ======================================== Cortex-M task: hello and the end of the run */
 
 /* `ticks` ticks of the task (the link has nothing to read). */
@@ -1863,6 +1911,7 @@ int main(void)
         cmocka_unit_test(test_cm_sensor_not_ours_rejected),
         cmocka_unit_test(test_cm_sensor_and_filter_of_other_steps_rejected),
         cmocka_unit_test(test_cm_repeat_while_waiting),
+        cmocka_unit_test(test_cm_max_neighbors_step),
         cmocka_unit_test(test_cm_hello_until_step_0),
         cmocka_unit_test(test_cm_hello_and_latched_run_on_the_wire),
         cmocka_unit_test(test_cm_tick_reads_all_the_link_holds),
