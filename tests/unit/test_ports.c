@@ -1155,6 +1155,38 @@ static void test_cm_malformed_event_rejected(void **state)
     assert_int_equal(task.rejected, 3);
 }
 
+/* The kind of an EVENT is compared whole, with its length: a kind of length
+ * 0 (no room even for the NUL) is rejected (counted); "end\0x" (6 bytes with
+ * the NUL: a NUL inside) is no "end" and stops nothing (a kind the task does
+ * not know: not counted either); "end" then stops the task. */
+static void test_cm_event_kind_compared_whole(void **state)
+{
+    (void)state;
+    // Fixture
+    task_start(DAT_ALG1_VEL_FREE);
+    static const uint8_t end_x[6] = {'e', 'n', 'd', 0, 'x', 0};
+
+    // Test + Assert: kind length 0 (the byte before the kind, the length's last, is 0)
+    memset(payload, 0, sizeof payload);
+    put_be(payload, (uint64_t)DAT_CM_EVENT_HASH, 8);
+    put_be(payload + 8, (uint64_t)(uint32_t)RUN, 4);
+    put_be(payload + 20, 0u, 4);
+    dat_cm_task_on_payload(&task, payload, 28u);
+    assert_int_equal(task.rejected, 1);
+    assert_int_equal(task.stopped, 0);
+
+    // Test + Assert: "end\0x"
+    put_be(payload + 20, sizeof end_x, 4);
+    memcpy(payload + 24, end_x, sizeof end_x);
+    dat_cm_task_on_payload(&task, payload, (uint16_t)(24u + sizeof end_x + 4u));
+    assert_int_equal(task.rejected, 1);
+    assert_int_equal(task.stopped, 0);
+
+    // Test + Assert: the good one
+    send_event(RUN, "end");
+    assert_int_equal(task.stopped, 1);
+}
+
 /* ======================================== Cortex-M framing (dat_frame.c) */
 
 static uint8_t frame_buf[2u * (DAT_FRAME_MAX_PAYLOAD + DAT_FRAME_OVERHEAD) + 8u];
@@ -1917,6 +1949,7 @@ int main(void)
         cmocka_unit_test(test_cm_tick_reads_all_the_link_holds),
         cmocka_unit_test(test_cm_end_and_abort_stop_the_task),
         cmocka_unit_test(test_cm_malformed_event_rejected),
+        cmocka_unit_test(test_cm_event_kind_compared_whole),
         cmocka_unit_test(test_cm_frame_lengths),
         cmocka_unit_test(test_cm_frame_resync),
         cmocka_unit_test(test_cm_frame_check_bytes),
