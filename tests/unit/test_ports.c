@@ -733,6 +733,20 @@ static void test_cm_rejected_count_sticks_at_its_maximum(void **state)
     assert_int_equal(sent_c[0].rejected, INT32_MAX);
 }
 
+/* A payload of 1 to 7 bytes cannot hold a type hash: rejected (counted),
+ * also at 7 bytes, whatever byte follows it in the buffer. */
+static void test_cm_payload_shorter_than_a_hash_rejected(void **state)
+{
+    (void)state;
+    task_start(DAT_ALG1_VEL_FREE);
+    memset(payload, 0, sizeof payload);
+    for (uint16_t len = 1; len < 8; ++len) {
+        dat_cm_task_on_payload(&task, payload, len);
+        assert_int_equal(task.rejected, len);
+    }
+    assert_int_equal(nf + nc + n_other, 0);
+}
+
 /* dat_frame.h's payload sizes, which size the frame buffer and the UART ring, are
  * lcm-gen's: a sensor message with DAT_MAX_NEIGHBORS neighbours and a filter message. */
 static void test_cm_frame_sizes_are_lcm_gens(void **state)
@@ -1939,6 +1953,7 @@ int main(void)
         cmocka_unit_test(test_cm_alg2_repeat_no_filter),
         cmocka_unit_test(test_cm_trailing_bytes_rejected),
         cmocka_unit_test(test_cm_rejected_count_sticks_at_its_maximum),
+        cmocka_unit_test(test_cm_payload_shorter_than_a_hash_rejected),
         cmocka_unit_test(test_cm_frame_sizes_are_lcm_gens),
         cmocka_unit_test(test_cm_sensor_not_ours_rejected),
         cmocka_unit_test(test_cm_sensor_and_filter_of_other_steps_rejected),
