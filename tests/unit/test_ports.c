@@ -849,6 +849,33 @@ static void test_cm_sensor_and_filter_of_other_steps_rejected(void **state)
     assert_int_equal(sent_c[0].rejected, 5);
 }
 
+/* A SENSOR of the step before the one in progress is answered as a repeat
+ * only once that step is done and the next not begun (as by the POSIX
+ * agent, which rejects the others as DAT_REJ_STEP): SENSOR(-1) before any
+ * step and SENSOR(0) while step 1 waits for its filters are rejected
+ * (counted, not answered, step 1's sensor kept). */
+static void test_cm_sensor_of_the_step_before_rejected_unless_just_done(void **state)
+{
+    (void)state;
+    // Test + Assert: SENSOR(-1) on a fresh task
+    task_start(DAT_ALG1_VEL_FREE);
+    send_sensor(-1, 1.5, 0.5, 0);
+    assert_rejected(0, 0);
+
+    // Test + Assert: SENSOR(0) while step 1 waits
+    step_done(0);
+    send_sensor(1, 1.5, 0.5, 0);
+    sent_reset();
+    send_sensor(0, 1.5, 0.5, 0);
+    assert_int_equal(task.rejected, 2);
+    assert_int_equal(nf + nc + n_other, 0);
+    assert_int_equal(task.step, 1);
+    assert_int_equal(task.have_sensor, 1);
+    send_neighbor_filters(1);
+    assert_int_equal(nc, 1);
+    assert_int_equal(sent_c[0].step, 1);
+}
+
 /* A repeat of SENSOR(k) while step k waits for its filters is answered, as
  * by the POSIX port, with FILTER(k) again (the same w_i(k)) and COMMAND(k)
  * with status DAT_CM_STATUS_WAITING, u = 0 and w = w_i(k); the COMMAND(k) of
@@ -1957,6 +1984,7 @@ int main(void)
         cmocka_unit_test(test_cm_frame_sizes_are_lcm_gens),
         cmocka_unit_test(test_cm_sensor_not_ours_rejected),
         cmocka_unit_test(test_cm_sensor_and_filter_of_other_steps_rejected),
+        cmocka_unit_test(test_cm_sensor_of_the_step_before_rejected_unless_just_done),
         cmocka_unit_test(test_cm_repeat_while_waiting),
         cmocka_unit_test(test_cm_max_neighbors_step),
         cmocka_unit_test(test_cm_hello_until_step_0),
