@@ -506,11 +506,9 @@ def has_timerfd(pid: int) -> bool:
         return False
 
 
-def test_realtime_plant_stalled_past_the_end_counts_only_the_runs_periods(tmp_path):
-    """The plant stopped (SIGSTOP) for 1.5 s once its period timer exists, in a 1 s
-    run, so the stall covers the end of the run: when it resumes, it integrates what
-    is left of the run and ends; the timer's expirations beyond the last period are
-    neither integrated nor counted as missed (periods + missed = steps)."""
+def run_with_the_plant_stopped_at_its_timer(tmp_path: Path, seconds: float):
+    """A 1 s real-time run of SMALL whose plant alone is stopped (SIGSTOP) for
+    `seconds` as soon as its period timer exists; asserts exit 0; (stderr, summary)."""
     out = tmp_path / "rt"
     proc = subprocess.Popen([str(BIN / "dat-sil"), str(SMALL), "--out", str(out), "--progress", "0",
                              "--realtime", "--rt-priority", "0"],
@@ -524,10 +522,18 @@ def test_realtime_plant_stalled_past_the_end_counts_only_the_runs_periods(tmp_pa
             else:
                 time.sleep(0.002)
         assert plant is not None, "no dat-plant with a period timer"
-        pause(plant, 1.5)
+        pause(plant, seconds)
         _, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
-    s = json.loads((out / "summary.json").read_text())
+    return err, json.loads((out / "summary.json").read_text())
+
+
+def test_realtime_plant_stalled_past_the_end_counts_only_the_runs_periods(tmp_path):
+    """The plant stopped (SIGSTOP) for 1.5 s once its period timer exists, in a 1 s
+    run, so the stall covers the end of the run: when it resumes, it integrates what
+    is left of the run and ends; the timer's expirations beyond the last period are
+    neither integrated nor counted as missed (periods + missed = steps)."""
+    _, s = run_with_the_plant_stopped_at_its_timer(tmp_path, 1.5)
     assert s["status"] == "ok" and s["steps_done"] == s["steps"] == 1000, s["status"]
     rt = s["realtime"]
     assert rt["plant_periods"] + rt["plant_missed"] == s["steps"], rt
@@ -543,23 +549,7 @@ def test_realtime_plant_stalled_at_its_start_warns_that_it_did_not_keep_real_tim
     RT_MISSED_WARN' -> 'agent_rate > RT_MISSED_WARN' in realtime_check, which survived
     test_transport -k cannot_keep_up (there the agents miss too) and test_sil -k
     stall_of_plant_and_agents before."""
-    out = tmp_path / "rt"
-    proc = subprocess.Popen([str(BIN / "dat-sil"), str(SMALL), "--out", str(out), "--progress", "0",
-                             "--realtime", "--rt-priority", "0"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
-    with reaped(proc):
-        plant, t0 = None, time.monotonic()
-        while plant is None and time.monotonic() - t0 < 30 and proc.poll() is None:
-            pids = child_pids(proc.pid, "dat-plant")
-            if pids and has_timerfd(pids[0]):
-                plant = pids[0]
-            else:
-                time.sleep(0.002)
-        assert plant is not None, "no dat-plant with a period timer"
-        pause(plant, 1.5)
-        _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 0, err
-    s = json.loads((out / "summary.json").read_text())
+    err, s = run_with_the_plant_stopped_at_its_timer(tmp_path, 1.5)
     rt = s["realtime"]
     assert s["status"] == "ok" and rt["plant_missed"] > 0.05 * s["steps"], rt
     assert rt["warning"] and rt["warning"].startswith("the run did not keep real time at dt = 0.001 s: the plant "
