@@ -1469,54 +1469,16 @@ def test_agent_stopped_at_the_end_of_a_realtime_run_is_named(tmp_path):
     assert processes_of_run(out) == []
 
 
-def test_a_signal_during_the_plants_wait_for_the_statistics_is_named(tmp_path):
+def test_a_signal_during_the_plants_wait_for_the_statistics_is_named_and_cuts_it_short(tmp_path):
     """A complete real-time run whose plant waits for a stopped agent's end-of-run
-    statistics, and gets SIGTERM in that 2 s wait: the plant says that the signal
-    ended the wait (it said only "only 2 of 3 agents reported", as if they had been
-    waited for), and the run stays ok: every step was integrated."""
-    import lcm
-    from dat import event_t
-
-    proc, out = start_long_run(tmp_path, duration="3", extra=("--realtime", "--rt-priority", "0",
-                                                               "--agent-timeout", "10"))
-    victim_pid = next(p for p, a in agent_pids(proc.pid).items() if a == 1)
-    plant = child_pids(proc.pid, "dat-plant")[0]
-    argv = Path(f"/proc/{plant}/cmdline").read_bytes().split(b"\0")
-    prefix = argv[argv.index(b"--prefix") + 1].decode()
-    ends = []
-    lc = lcm.LCM()  # the run's bus, LCM's default URL (ttl=0)
-    sub = lc.subscribe(f"{prefix}EVENT", lambda ch, data: ends.append(event_t.decode(data).kind == "end"))
-    os.kill(victim_pid, signal.SIGSTOP)
-    with reaped(proc):
-        try:
-            # the plant publishes "end" again every 0.1 s while it waits (2 s) for the statistics
-            t0 = time.monotonic()
-            while not any(ends) and time.monotonic() - t0 < 30:
-                lc.handle_timeout(50)
-            lc.unsubscribe(sub)
-            assert any(ends), "the plant sent no end event"
-            time.sleep(0.3)
-            os.kill(plant, signal.SIGTERM)
-            _, err = proc.communicate(timeout=40)
-        finally:
-            try:
-                os.kill(victim_pid, signal.SIGCONT)
-            except ProcessLookupError:
-                pass
-    assert ("plant: only 2 of 3 agents reported their end-of-run statistics before signal 15 (Terminated) "
-            "ended the wait") in err, err
-    assert proc.returncode == 0, err
-    assert json.loads((out / "summary.json").read_text())["status"] == "ok"
-    assert processes_of_run(out) == []
-
-
-def test_a_signal_cuts_the_plants_wait_for_the_statistics_short(tmp_path):
-    """As above (a stopped agent's statistics never come): SIGTERM as soon as the plant
-    waits for them ends that wait within its 0.3 s for a signal, not after the 2 s of an
-    undisturbed end (the bound, 1.3 s from the signal to the plant's exit, leaves a
-    second for a loaded machine). Kills the mutant '(g_signal ? STATS_ON_SIGNAL_S : 2.0)'
-    -> '2.0' in main, which survived test_sil -k 'signal_during_the_plants_wait or
-    interrupted_realtime' before."""
+    statistics (they never come), and gets SIGTERM 0.3 s into that 2 s wait: the plant
+    says that the signal ended the wait (it said only "only 2 of 3 agents reported", as
+    if they had been waited for), ends within its 0.3 s for a signal, not after the
+    rest of the 2 s (the bound, 1.3 s from the signal to the plant's exit, leaves a
+    second for a loaded machine), and the run stays ok: every step was integrated.
+    The bound kills the mutant '(g_signal ? STATS_ON_SIGNAL_S : 2.0)' -> '2.0' in
+    main, which survived test_sil -k 'signal_during_the_plants_wait or
+    interrupted_realtime' before (two tests until 2026-12-25, merged)."""
     import lcm
     from dat import event_t
 
@@ -1539,11 +1501,13 @@ def test_a_signal_cuts_the_plants_wait_for_the_statistics_short(tmp_path):
 
     with reaped(proc):
         try:
+            # the plant publishes "end" again every 0.1 s while it waits (2 s) for the statistics
             t0 = time.monotonic()
             while not any(ends) and time.monotonic() - t0 < 30:
                 lc.handle_timeout(50)
             lc.unsubscribe(sub)
             assert any(ends), "the plant sent no end event"
+            time.sleep(0.3)
             os.kill(plant, signal.SIGTERM)
             t_sig = time.monotonic()
             while not plant_gone() and time.monotonic() - t_sig < 10:
@@ -1555,9 +1519,12 @@ def test_a_signal_cuts_the_plants_wait_for_the_statistics_short(tmp_path):
                 os.kill(victim_pid, signal.SIGCONT)
             except ProcessLookupError:
                 pass
-    assert "before signal 15 (Terminated) ended the wait" in err, err
+    assert ("plant: only 2 of 3 agents reported their end-of-run statistics before signal 15 (Terminated) "
+            "ended the wait") in err, err
     assert took < 1.3, f"the plant took {took:.2f} s after the signal"
+    assert proc.returncode == 0, err
     assert json.loads((out / "summary.json").read_text())["status"] == "ok"
+    assert processes_of_run(out) == []
 
 
 def test_realtime_stall_of_plant_and_agents_blames_nobody(tmp_path):
