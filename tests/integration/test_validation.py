@@ -68,6 +68,20 @@ def run_sil(scn: Path, out: Path, port_base: int, timeout=120):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
 
 
+def run_once_stepping(proc, out: Path, port_base: int) -> int:
+    """The run id of a run_sil() run (its first stderr line, which must name
+    port_base), once it steps: TRUTH reaches its run-bus log."""
+    first = proc.stderr.readline()
+    m = re.search(r"run (\d+), ports (\d+)\.\.", first)
+    assert m and int(m.group(2)) == port_base, first
+    t0 = time.monotonic()
+    bus_log = out / ".log-bus.lcm"
+    while not (bus_log.exists() and bus_log.stat().st_size > 20_000):
+        assert proc.poll() is None and time.monotonic() - t0 < 30, "run did not start stepping"
+        time.sleep(0.02)
+    return int(m.group(1))
+
+
 def bad_messages(run: int, prefix: str):
     """(target, channel, payload, reason) of every hostile message; target is
     'agent' (agent VICTIM's inbox) or 'plant'."""
@@ -163,18 +177,8 @@ def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
     proc = run_sil(scn, out, base)
     inj = Injector()
     with reaped(proc):
-        first = proc.stderr.readline()
-        m = re.search(r"run (\d+), ports (\d+)\.\.", first)
-        assert m, first
-        run, ports = int(m.group(1)), int(m.group(2))
-        assert ports == base
+        run = run_once_stepping(proc, out, base)
         prefix = f"DAT_{run}_"
-        # wait until it steps: TRUTH reaches the run-bus log
-        t0 = time.monotonic()
-        bus_log = out / ".log-bus.lcm"
-        while not (bus_log.exists() and bus_log.stat().st_size > 20_000):
-            assert proc.poll() is None and time.monotonic() - t0 < 30, "run did not start stepping"
-            time.sleep(0.02)
         msgs = bad_messages(run, prefix)
         rounds = 5
         for _ in range(rounds):
@@ -229,16 +233,8 @@ def test_the_plant_counts_a_wrong_dim_command_and_another_scenarios_hello_by_the
     inj = Injector()
     rounds = 5
     with reaped(proc):
-        first = proc.stderr.readline()
-        m = re.search(r"run (\d+), ports (\d+)\.\.", first)
-        assert m and int(m.group(2)) == base, first
-        run = int(m.group(1))
+        run = run_once_stepping(proc, out, base)
         prefix = f"DAT_{run}_"
-        t0 = time.monotonic()
-        bus_log = out / ".log-bus.lcm"
-        while not (bus_log.exists() and bus_log.stat().st_size > 20_000):
-            assert proc.poll() is None and time.monotonic() - t0 < 30, "run did not start stepping"
-            time.sleep(0.02)
         cmd = command_t()
         cmd.run, cmd.step, cmd.agent, cmd.dim, cmd.status = run, 10**6, 0, 3, 0
         cmd.u, cmd.w = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
@@ -278,15 +274,7 @@ def test_summary_rejected_is_the_plants_and_the_agents_together(tmp_path):
     proc = run_sil(scn, out, base)
     inj = Injector()
     with reaped(proc):
-        first = proc.stderr.readline()
-        m = re.search(r"run (\d+), ports (\d+)\.\.", first)
-        assert m and int(m.group(2)) == base, first
-        prefix = f"DAT_{int(m.group(1))}_"
-        t0 = time.monotonic()
-        bus_log = out / ".log-bus.lcm"
-        while not (bus_log.exists() and bus_log.stat().st_size > 20_000):
-            assert proc.poll() is None and time.monotonic() - t0 < 30, "run did not start stepping"
-            time.sleep(0.02)
+        prefix = f"DAT_{run_once_stepping(proc, out, base)}_"
         for _ in range(5):
             inj.send(base + 2 + 1, f"{prefix}SENSOR_1", b"not a sensor message")
             inj.send(base, f"{prefix}COMMAND_0", b"not a command")
