@@ -1523,21 +1523,28 @@ static void nonfinite_case(dat_algorithm_t alg, unsigned field, unsigned j, unsi
 {
     nonfinite_case_eps(alg, field, j, k, v, 0.0);
 }
+
+/* Algorithm 1: NaN and -Inf in each neighbour's relative position, a^r and w_j,
+ * each component, with boundary_eps = eps (0: sgn). */
+static void alg1_nonfinite_cases(double eps)
+{
+    static const unsigned fields[] = {F_RELPOS, F_AR, F_NW};
+    for (unsigned f = 0; f < 3; ++f) {
+        for (unsigned j = 0; j < 2; ++j) {
+            for (unsigned k = 0; k < 2; ++k) {
+                nonfinite_case_eps(DAT_ALG1_VEL_FREE, fields[f], j, k, UNIT_NAN, eps);
+                nonfinite_case_eps(DAT_ALG1_VEL_FREE, fields[f], j, k, -UNIT_INF, eps);
+            }
+        }
+    }
+}
 #endif
 
 static void test_step_nonfinite_alg1(void **state)
 {
     (void)state;
 #if UNIT_HAVE_NONFINITE
-    static const unsigned fields[] = {F_RELPOS, F_AR, F_NW};
-    for (unsigned f = 0; f < 3; ++f) {
-        for (unsigned j = 0; j < 2; ++j) {
-            for (unsigned k = 0; k < 2; ++k) {
-                nonfinite_case(DAT_ALG1_VEL_FREE, fields[f], j, k, UNIT_NAN);
-                nonfinite_case(DAT_ALG1_VEL_FREE, fields[f], j, k, -UNIT_INF);
-            }
-        }
-    }
+    alg1_nonfinite_cases(0.0);
 #else
     skip();
 #endif
@@ -1552,15 +1559,7 @@ static void test_step_nonfinite_alg1_boundary_layer(void **state)
 {
     (void)state;
 #if UNIT_HAVE_NONFINITE
-    static const unsigned fields[] = {F_RELPOS, F_AR, F_NW};
-    for (unsigned f = 0; f < 3; ++f) {
-        for (unsigned j = 0; j < 2; ++j) {
-            for (unsigned k = 0; k < 2; ++k) {
-                nonfinite_case_eps(DAT_ALG1_VEL_FREE, fields[f], j, k, UNIT_NAN, 0.25);
-                nonfinite_case_eps(DAT_ALG1_VEL_FREE, fields[f], j, k, -UNIT_INF, 0.25);
-            }
-        }
-    }
+    alg1_nonfinite_cases(0.25);
 #else
     skip();
 #endif
