@@ -877,6 +877,18 @@ def _udp_sockets_of(pid: int) -> list[tuple[str, int]]:
     return bound
 
 
+def _bound_logger(url: str, log: Path):
+    """dat-logger --quiet on url into log, once its socket is bound (it creates
+    the file after that; nothing is sent); stop it with _stop_logger."""
+    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", f"--lcm-url={url}", str(log)],
+                            stderr=subprocess.PIPE, text=True, env=ENV)
+    t0 = time.monotonic()
+    while not log.exists() and proc.poll() is None and time.monotonic() - t0 < 10:
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.communicate()[1]
+    return proc
+
+
 @pytest.mark.parametrize("url, bound", [
     ("udpm://:{port}?ttl=0", ("239.255.76.67", "{port}")),
     ("udpm://239.255.76.67?ttl=0", ("239.255.76.67", 7667)),
@@ -888,14 +900,8 @@ def test_logger_udpm_url_defaults_are_liblcms(tmp_path, url, bound):
     port = free_port_base(1)
     url = url.format(port=port)
     want = (bound[0], int(str(bound[1]).format(port=port)))
-    log = tmp_path / "d.lcm"
-    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", f"--lcm-url={url}", str(log)],
-                            stderr=subprocess.PIPE, text=True, env=ENV)
+    proc = _bound_logger(url, tmp_path / "d.lcm")
     try:
-        t0 = time.monotonic()
-        while not log.exists() and proc.poll() is None and time.monotonic() - t0 < 10:
-            time.sleep(0.05)  # the file is created once the socket is bound
-        assert proc.poll() is None, proc.communicate()[1]
         got = _udp_sockets_of(proc.pid)
     finally:
         err = _stop_logger(proc)
@@ -911,14 +917,8 @@ def test_logger_socket_buffer_is_recv_buf_size(tmp_path, query, want):
     when the URL has none): the kernel grants min(asked, rmem_max), doubled (ss -m's rb).
     Before, recv_buf_size went through atoi, whose 0 for a bad value left the default."""
     port = free_port_base(1)
-    log = tmp_path / "b.lcm"
-    proc = subprocess.Popen([str(BIN / "dat-logger"), "--quiet", f"--lcm-url=udpm://239.255.76.67:{port}{query}",
-                             str(log)], stderr=subprocess.PIPE, text=True, env=ENV)
+    proc = _bound_logger(f"udpm://239.255.76.67:{port}{query}", tmp_path / "b.lcm")
     try:
-        t0 = time.monotonic()
-        while not log.exists() and proc.poll() is None and time.monotonic() - t0 < 10:
-            time.sleep(0.05)  # the file is created once the socket is bound
-        assert proc.poll() is None, proc.communicate()[1]
         ss = subprocess.run(["ss", "-u", "-a", "-n", "-m", "-p"], capture_output=True, text=True, timeout=10).stdout
     finally:
         err = _stop_logger(proc)
