@@ -493,10 +493,18 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
         long periods = 0, missed = 0;
         int64_t by_stretch[DTP_STRETCH_BINS] = {0};
         double worst_p99 = 0, worst_max = 0;
-        fprintf(f, ",\n  \"realtime\": {\n    \"policy\": \"%s\",\n    \"memory_locked\": %s,\n"
+        /* policy: null for a run that never started (a join timeout, a signal
+         * during the join), whose plant applied no policy */
+        fputs(",\n  \"realtime\": {\n    \"policy\": ", f);
+        if (c->policy[0]) {
+            fprintf(f, "\"%s\"", c->policy);
+        } else {
+            fputs("null", f);
+        }
+        fprintf(f, ",\n    \"memory_locked\": %s,\n"
                    "    \"plant_periods\": %ld,\n    \"plant_missed\": %ld,\n"
                    "    \"late_commands\": %ld,\n    \"sum_u_minus_sum_ar\": ",
-                c->policy, c->memory_locked ? "true" : "false", c->plant_periods, c->plant_missed, c->late_commands);
+                c->memory_locked ? "true" : "false", c->plant_periods, c->plant_missed, c->late_commands);
         if (g_scn.algorithm == 1 && c->sum_resid_n > 0) {
             /* Algorithm 1's sum property (Theorem 3.3): Algorithm 2's control law has none, null */
             fputs("{\"max\": ", f);
@@ -1042,10 +1050,12 @@ int main(int argc, char **argv)
     const char *status = "ok";
     int rc = 0;
     int tfd = -1;
-    if (c.realtime && rt_prio > 0 && dtp_rt_priority(rt_prio, err, sizeof err) != 0) {
+    /* a run stopped at the join does not start: no policy, no locked memory, no timer */
+    const int rt_start = c.realtime && !stopped_at_join;
+    if (rt_start && rt_prio > 0 && dtp_rt_priority(rt_prio, err, sizeof err) != 0) {
         fprintf(stderr, "plant: --rt-priority: %s; running without\n", err);
     }
-    if (c.realtime) {
+    if (rt_start) {
         if (dtp_rt_prepare(err, sizeof err) != 0) {
             fprintf(stderr, "plant: real-time mode: %s; memory not locked\n", err);
         } else {
@@ -1053,7 +1063,7 @@ int main(int argc, char **argv)
         }
         dtp_sched_name(c.policy, sizeof c.policy);
     }
-    if (c.realtime) {
+    if (rt_start) {
         tfd = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC);
         struct itimerspec its;
         long ns = (long)(g_scn.dt * 1e9 + 0.5);

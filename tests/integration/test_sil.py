@@ -392,6 +392,31 @@ def test_a_plant_whose_agents_never_join_publishes_its_abort(tmp_path):
     assert s["silent"] == {"agents": [0, 1, 2], "at_join": True, "timeout_s": 0.3}, s
 
 
+@pytest.mark.parametrize("how", ["join timeout", "SIGTERM"])
+def test_a_realtime_run_that_never_started_records_no_policy(tmp_path, how):
+    """dat-plant --realtime by hand, no agent: stopped by its --join-timeout 0.3 (exit
+    3, "agent silent") or by SIGTERM 0.3 s into the join (exit 130, "interrupted").
+    It applied no scheduling policy and locked no memory, so summary.json's
+    realtime.policy is null and memory_locked false (it wrote "policy": "" before)."""
+    from sil_helpers import free_port_base
+    out = tmp_path / "o"
+    out.mkdir()
+    args = [str(BIN / "dat-plant"), str(SCN / "good" / "small-alg1.scn"), "--run", "7",
+            "--prefix", f"DAT_T{os.getpid()}_", "--out", str(out), "--port-base", str(free_port_base(5)),
+            "--realtime", "--join-timeout", "0.3" if how == "join timeout" else "30"]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    with reaped(proc):
+        if how == "SIGTERM":
+            time.sleep(0.3)
+            proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=20)
+    assert proc.returncode == (3 if how == "join timeout" else 130), err
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["steps_done"]) == ("agent silent" if how == "join timeout" else "interrupted", 0), s
+    rt = s["realtime"]
+    assert (rt["policy"], rt["memory_locked"], rt["plant_periods"], rt["plant_missed"]) == (None, False, 0, 0), rt
+
+
 def test_a_plant_starts_no_run_before_the_last_agent_joined(tmp_path):
     """dat-plant by hand (n = 3), HELLOs of agents 0 and 1 sent into its inbox every
     20 ms, none of agent 2: the plant never starts the run (no EVENT start) and, after
