@@ -637,6 +637,19 @@ static void note_silent(plant_ctx_t *c, const int *heard, int at_join, double ti
     }
 }
 
+/* Whether an agent that may still send its end-of-run statistics has not: one
+ * named silent (stopped, hung: it sent nothing for the agent timeout) is not
+ * waited for, so a run failed for it ends without the 2 s wait. */
+static int stats_outstanding(const plant_ctx_t *c)
+{
+    for (int i = 0; i < g_scn.n; ++i) {
+        if (!c->have_stats[i] && !(c->silent_known && c->silent[i])) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
 /* An agent reported a core error in its COMMAND (c->agent_error). */
 static int agent_error_stop(plant_ctx_t *c, const char **status)
 {
@@ -1131,9 +1144,9 @@ int main(int argc, char **argv)
         double te = sil_now(), last_ev = te;
         /* interrupted (or a signal while waiting): 0.3 s at most, for what the agents stopped
          * by the same signal send (a real-time agent sends its statistics then too) */
-        while (c.num_stats < g_scn.n && sil_now() - te < (g_signal ? STATS_ON_SIGNAL_S : 2.0)) {
+        while (stats_outstanding(&c) && sil_now() - te < (g_signal ? STATS_ON_SIGNAL_S : 2.0)) {
             pump(&c, 20);
-            if (c.num_stats < g_scn.n && sil_now() - last_ev > 0.1) {
+            if (stats_outstanding(&c) && sil_now() - last_ev > 0.1) {
                 publish_event(&c, rc ? "abort" : "end", status);
                 last_ev = sil_now();
             }

@@ -1401,9 +1401,9 @@ def test_stopped_agent_is_named_in_realtime_mode(tmp_path):
 def test_stopped_agent_is_named_in_realtime_mode_after_about_the_agent_timeout(tmp_path):
     """Real-time mode, --agent-timeout 3: an agent stopped (SIGSTOP) is named once it has
     sent no command for 3 s of the plant's periods, not much later: the run fails within
-    6.8 s of the stop (3 s, then the plant's 2 s wait for the agents' statistics, which
-    the stopped one never sends, and 1.8 s for a loaded machine; twice the timeout would
-    be over 8 s). Kills the mutant
+    4.8 s of the stop (3 s and 1.8 s for a loaded machine; twice the timeout would be over
+    6 s). The plant does not wait for the statistics of the agent it named silent: it
+    did, 2 s, and the run failed about 5.1 s after the stop. Kills the mutant
     'c->silence_clock - c->cmd_tick[i] <= silent_ticks' -> '<= 2 * silent_ticks' in
     realtime_run, which survived test_sil -k realtime before (its 1 s timeout within 5 s)."""
     proc, out = start_long_run(tmp_path, extra=("--realtime", "--rt-priority", "0", "--agent-timeout", "3"))
@@ -1411,7 +1411,7 @@ def test_stopped_agent_is_named_in_realtime_mode_after_about_the_agent_timeout(t
     err, elapsed = stop_and_wait(proc, victim_pid, 30)
     assert proc.returncode == 1, err
     assert re.search(r"plant: step \d+ \(t = [\d.]+ s\): no command from agent\(s\) 1 for 3 s", err), err
-    assert 2.9 < elapsed < 6.8, f"took {elapsed:.2f} s"
+    assert 2.9 < elapsed < 4.8, f"took {elapsed:.2f} s"
 
 
 def test_interrupted_realtime_run_keeps_the_agents_statistics(tmp_path):
