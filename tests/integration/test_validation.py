@@ -262,6 +262,47 @@ def test_the_plant_counts_a_wrong_dim_command_and_another_scenarios_hello_by_the
     assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
 
 
+def test_the_plant_counts_bad_rtstats_by_their_reasons(tmp_path):
+    """Into the plant's inbox during a lockstep run, RTSTATS_0 messages (an agent's
+    end-of-run statistics) that are bad: truncated, with agent id n (the first beyond
+    n - 1) and -1, and with another run's id on this run's channel. rejected_by_plant_reason
+    counts them as "decode", "agent" (both ids) and "run", and the run goes on. No test
+    sent a bad RTSTATS before: the reasons in on_rtstats (and 'm.agent >= g_scn.n')
+    were unchecked."""
+    from dat import rtstats_t
+
+    scn = scenario_with(tmp_path, "plant-rtstats", duration=20, n=N)
+    base = free_port_base(5)
+    out = tmp_path / "run"
+    proc = run_sil(scn, out, base)
+    inj = Injector()
+    rounds = 5
+    with reaped(proc):
+        run = run_once_stepping(proc, out, base)
+        prefix = f"DAT_{run}_"
+
+        def stats(run_id, agent):
+            m = rtstats_t()
+            m.run, m.agent = run_id, agent
+            m.periods = m.missed = m.no_sensor = m.stale_filter = 0
+            m.jitter_p50_us = m.jitter_p99_us = m.jitter_max_us = 0.0
+            m.rejected, m.missed_by_stretch = [0] * 7, [0] * 5
+            return m.encode()
+
+        msgs = [stats(run, 0)[:20], stats(run, N), stats(run, -1), stats(run + 1, 0)]
+        for _ in range(rounds):
+            for payload in msgs:
+                inj.send(base, f"{prefix}RTSTATS_0", payload)
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before the messages were sent: make it longer"
+        _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    why = s["rejected_by_plant_reason"]
+    assert why["decode"] >= rounds and why["agent"] >= 2 * rounds and why["run"] >= rounds, why
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
+
+
 def test_summary_rejected_is_the_plants_and_the_agents_together(tmp_path):
     """Undecodable messages into agent 1's inbox and into the plant's during a run:
     summary.json's rejected is rejected_by_plant plus every agent's count
