@@ -11,6 +11,7 @@
  */
 #include <string.h>
 
+#include "cm_regs.h"
 #include "dat_cm.h"
 #include "dat_command_t.h"
 #include "dat_filter_t.h"
@@ -213,20 +214,121 @@ static void protocol_phase(uint32_t k)
                  "after end: ignored");
 }
 
+/* what, then got: a register's value, or (error) a dat_err_t */
+static void tick_fail(const char *what, uint32_t period, uint32_t got, int error)
+{
+    sh_puts("replay: dat_cm_start(period ");
+    sh_put_u32(period);
+    sh_puts(" cycles): ");
+    sh_puts(what);
+    sh_puts(" ");
+    if (error) {
+        sh_put_i32((int32_t)got);
+    } else {
+        sh_put_u32(got);
+    }
+    sh_puts("\n");
+    sh_exit(2);
+}
+
+#if !defined(DAT_CM_BOARD_NRF51)
+/* SysTick: period_cycles -> RVR = period - 1, counting on the processor clock,
+ * interrupt on, at the lowest priority; periods it cannot make refused. All
+ * with interrupts masked, the timer stopped after each start and its
+ * exception unpended at the end (a failure is printed, not an interrupt storm). */
+__attribute__((noinline)) static void tick_config_checks(const dat_cm_config_t *cfg)
+{
+    /* the implemented priority bits: PendSV's byte (31:24 is SysTick's) written all ones */
+    const uint32_t shpr3 = SCB_SHPR3;
+    SCB_SHPR3 = shpr3 | 0x00FF0000u;
+    const uint32_t prio_mask = (SCB_SHPR3 >> 16) & 0xFFu;
+    SCB_SHPR3 = shpr3 & 0x00FFFFFFu; /* SysTick at the highest: dat_cm_start must lower it */
+    __asm volatile("cpsid i" ::: "memory");
+    /* 1 cycle: RVR 0 never fires; 2^24 + 1: RVR beyond 24 bits */
+    static const uint32_t refused[] = {1u, (1u << 24) + 1u, 0x80000000u, 0xFFFFFFFFu};
+    for (unsigned k = 0; k < sizeof refused / sizeof refused[0]; ++k) {
+        const dat_err_t e = dat_cm_start(cfg, refused[k]);
+        SYST_CSR = 0u;
+        if (e != DAT_ERR_DT) {
+            tick_fail("a period SysTick cannot make, not refused: error", refused[k], (uint32_t)e, 1);
+        }
+    }
+    static const uint32_t made[] = {2u, CM_SYSCLK_HZ / 1000u, 1u << 24};
+    for (unsigned k = 0; k < sizeof made / sizeof made[0]; ++k) {
+        const dat_err_t e = dat_cm_start(cfg, made[k]);
+        const uint32_t rvr = SYST_RVR, csr = SYST_CSR;
+        SYST_CSR = 0u;
+        if (e != DAT_OK) {
+            tick_fail("refused: error", made[k], (uint32_t)e, 1);
+        }
+        if (rvr != made[k] - 1u) {
+            tick_fail("SYST_RVR is", made[k], rvr, 0);
+        }
+        const uint32_t want = SYST_CSR_CLKSOURCE | SYST_CSR_TICKINT | SYST_CSR_ENABLE;
+        if ((csr & 7u) != want) {
+            tick_fail("SYST_CSR (bits 2:0) is", made[k], csr & 7u, 0);
+        }
+        if (((SCB_SHPR3 >> 24) & 0xFFu) != prio_mask) {
+            tick_fail("SysTick's priority is not the lowest: SHPR3[31:24] is", made[k], SCB_SHPR3 >> 24, 0);
+        }
+        SCB_SHPR3 &= 0x00FFFFFFu;
+    }
+    SCB_ICSR = 1u << 25; /* PENDSTCLR */
+    __asm volatile("cpsie i" ::: "memory");
+    SCB_SHPR3 = shpr3;
+}
+#else
+/* TIMER1: period_cycles of the 16 MHz clock -> the smallest prescaler that makes
+ * it an exact 16-bit compare value (1 cycle is CC0 = 1: a period TIMER1 makes,
+ * unlike SysTick); periods it cannot make refused. All with interrupts masked,
+ * the timer stopped after each start and its interrupt unpended at the end. */
+__attribute__((noinline)) static void tick_config_checks(const dat_cm_config_t *cfg)
+{
+    __asm volatile("cpsid i" ::: "memory");
+    static const uint32_t refused[] = {0xFFFFu + 2u, 0x10000u << 9, (0xFFFFu << 9) + 256u, 0xFFFFFFFFu};
+    for (unsigned k = 0; k < sizeof refused / sizeof refused[0]; ++k) {
+        const dat_err_t e = dat_cm_start(cfg, refused[k]);
+        NRF_TIMER_TASKS_STOP(NRF_TIMER1_BASE) = 1u;
+        if (e != DAT_ERR_DT) {
+            tick_fail("a period TIMER1 cannot make, not refused: error", refused[k], (uint32_t)e, 1);
+        }
+    }
+    /* period, prescaler, compare */
+    static const uint32_t made[][3] = {
+        {1u, 0u, 1u},          {CM_SYSCLK_HZ / 1000u, 0u, 16000u}, {0xFFFFu, 0u, 0xFFFFu},
+        {0x10000u, 1u, 0x8000u}, {0x1FFFEu, 1u, 0xFFFFu},          {0xFFFFu << 9, 9u, 0xFFFFu},
+    };
+    for (unsigned k = 0; k < sizeof made / sizeof made[0]; ++k) {
+        const dat_err_t e = dat_cm_start(cfg, made[k][0]);
+        const uint32_t pre = NRF_TIMER_PRESCALER(NRF_TIMER1_BASE), cc = NRF_TIMER_CC0(NRF_TIMER1_BASE);
+        const uint32_t shorts = NRF_TIMER_SHORTS(NRF_TIMER1_BASE);
+        NRF_TIMER_TASKS_STOP(NRF_TIMER1_BASE) = 1u;
+        NRF_TIMER_EVENTS_COMPARE0(NRF_TIMER1_BASE) = 0u;
+        if (e != DAT_OK) {
+            tick_fail("refused: error", made[k][0], (uint32_t)e, 1);
+        }
+        if (pre != made[k][1]) {
+            tick_fail("PRESCALER is", made[k][0], pre, 0);
+        }
+        if (cc != made[k][2]) {
+            tick_fail("CC0 is", made[k][0], cc, 0);
+        }
+        if ((shorts & 1u) != 1u) {
+            tick_fail("SHORTS (COMPARE0 -> CLEAR) is", made[k][0], shorts, 0);
+        }
+    }
+    CM_REG32(0xE000E280u) = 1u << CM_TICK_IRQ; /* NVIC_ICPR0: unpend */
+    __asm volatile("cpsie i" ::: "memory");
+}
+#endif
+
 int main(void)
 {
     dat_cm_config_t cfg;
     replay_case1_config(&cfg);
     dat_link_init();
     dat_frame_rx_init(&out_rx);
-#if !defined(DAT_CM_BOARD_NRF51)
-    /* periods SysTick cannot make are refused before it is touched: 1 cycle (RVR 0 never
-     * fires) and 2^24 + 1 (RVR beyond 24 bits) */
-    if (dat_cm_start(&cfg, 1u) != DAT_ERR_DT || dat_cm_start(&cfg, (1u << 24) + 1u) != DAT_ERR_DT) {
-        sh_puts("replay: dat_cm_start took a period SysTick cannot make\n");
-        sh_exit(2);
-    }
-#endif
+    tick_config_checks(&cfg);
     if (dat_cm_start(&cfg, 0) != DAT_OK) {
         sh_puts("replay: dat_cm_start failed\n");
         sh_exit(2);
