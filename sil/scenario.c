@@ -734,10 +734,8 @@ int scenario_parse(const char *path, const char *text, size_t len, scenario_t *s
         return errf(&c, line ? line : c.last_line, "duration %g s is not a whole number (>= 1) of periods dt = %g s",
                     scn->duration, scn->dt);
     }
-    if (scn->steps > 100000000L) {
-        return errf(&c, scn->line_of_key[K_DURATION] ? scn->line_of_key[K_DURATION] : c.last_line,
-                    "duration / dt = %ld steps is more than 1e8", scn->steps);
-    }
+    /* (no second 1e8 check: steps <= 1e8 + 0.5 rounds to at most 1e8 + 1, and that one
+     * is 0.5 from steps, refused just above as not a whole number of periods) */
     if (build_graph(&c, scn) != 0) {
         return -1;
     }
