@@ -215,6 +215,31 @@ def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
     assert s["status"] == "ok" and s["steps_done"] == s["steps"]
 
 
+def run_injecting(tmp_path: Path, name: str, messages, rounds: int = 5, **keys) -> dict:
+    """A 20 s lockstep run of small-alg1 (keys replaced) named name; once it steps,
+    messages(run, prefix, base) (a list of (port, channel, payload)) are sent
+    `rounds` times, 50 ms apart. The run must still go on after them and complete
+    (exit 0, status ok, every step). Returns its summary.json."""
+    scn = scenario_with(tmp_path, name, duration=20, **keys)
+    base = free_port_base(5)
+    out = tmp_path / "run"
+    proc = run_sil(scn, out, base)
+    inj = Injector()
+    with reaped(proc):
+        run = run_once_stepping(proc, out, base)
+        msgs = messages(run, f"DAT_{run}_", base)
+        for _ in range(rounds):
+            for port, ch, payload in msgs:
+                inj.send(port, ch, payload)
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before the messages were sent: make it longer"
+        _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
+    return s
+
+
 def test_the_plant_counts_a_wrong_dim_command_and_another_scenarios_hello_by_their_reasons(tmp_path):
     """Into the plant's inbox during a run: a COMMAND of agent 0 with dim 3 (the run's
     p is 2), and HELLOs of agent 0 that are not this scenario's agent 0 (algorithm 2;
@@ -226,15 +251,7 @@ def test_the_plant_counts_a_wrong_dim_command_and_another_scenarios_hello_by_the
     test_bad_messages_are_rejected_counted_and_never_used before."""
     from dat import command_t, hello_t
 
-    scn = scenario_with(tmp_path, "plant-reasons", duration=20)
-    base = free_port_base(5)
-    out = tmp_path / "run"
-    proc = run_sil(scn, out, base)
-    inj = Injector()
-    rounds = 5
-    with reaped(proc):
-        run = run_once_stepping(proc, out, base)
-        prefix = f"DAT_{run}_"
+    def messages(run, prefix, base):
         cmd = command_t()
         cmd.run, cmd.step, cmd.agent, cmd.dim, cmd.status = run, 10**6, 0, 3, 0
         cmd.u, cmd.w = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
@@ -246,20 +263,13 @@ def test_the_plant_counts_a_wrong_dim_command_and_another_scenarios_hello_by_the
             h.num_neighbors, h.neighbor, h.arith = len(neighbors), neighbors, "double"
             return h.encode()
 
-        msgs = [(f"{prefix}COMMAND_0", cmd.encode()), (f"{prefix}HELLO", hello(2, [1, 2])),
-                (f"{prefix}HELLO", hello(1, [1]))]
-        for _ in range(rounds):
-            for ch, payload in msgs:
-                inj.send(base, ch, payload)
-            time.sleep(0.05)
-        assert proc.poll() is None, "the run ended before the messages were sent: make it longer"
-        _, err = proc.communicate(timeout=300)
-    assert proc.returncode == 0, err
-    s = json.loads((out / "summary.json").read_text())
-    why = s["rejected_by_plant_reason"]
+        return [(base, f"{prefix}COMMAND_0", cmd.encode()), (base, f"{prefix}HELLO", hello(2, [1, 2])),
+                (base, f"{prefix}HELLO", hello(1, [1]))]
+
+    rounds = 5
+    why = run_injecting(tmp_path, "plant-reasons", messages, rounds)["rejected_by_plant_reason"]
     assert why["dim"] >= rounds and why["hello"] >= 2 * rounds, why
     assert why["agent"] == 0 and why["decode"] == 0, why
-    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
 
 
 def test_the_plant_counts_bad_rtstats_by_their_reasons(tmp_path):
@@ -271,36 +281,21 @@ def test_the_plant_counts_bad_rtstats_by_their_reasons(tmp_path):
     were unchecked."""
     from dat import rtstats_t
 
-    scn = scenario_with(tmp_path, "plant-rtstats", duration=20, n=N)
-    base = free_port_base(5)
-    out = tmp_path / "run"
-    proc = run_sil(scn, out, base)
-    inj = Injector()
+    def stats(run_id, agent):
+        m = rtstats_t()
+        m.run, m.agent = run_id, agent
+        m.periods = m.missed = m.no_sensor = m.stale_filter = 0
+        m.jitter_p50_us = m.jitter_p99_us = m.jitter_max_us = 0.0
+        m.rejected, m.missed_by_stretch = [0] * 7, [0] * 5
+        return m.encode()
+
+    def messages(run, prefix, base):
+        return [(base, f"{prefix}RTSTATS_0", payload)
+                for payload in (stats(run, 0)[:20], stats(run, N), stats(run, -1), stats(run + 1, 0))]
+
     rounds = 5
-    with reaped(proc):
-        run = run_once_stepping(proc, out, base)
-        prefix = f"DAT_{run}_"
-
-        def stats(run_id, agent):
-            m = rtstats_t()
-            m.run, m.agent = run_id, agent
-            m.periods = m.missed = m.no_sensor = m.stale_filter = 0
-            m.jitter_p50_us = m.jitter_p99_us = m.jitter_max_us = 0.0
-            m.rejected, m.missed_by_stretch = [0] * 7, [0] * 5
-            return m.encode()
-
-        msgs = [stats(run, 0)[:20], stats(run, N), stats(run, -1), stats(run + 1, 0)]
-        for _ in range(rounds):
-            for payload in msgs:
-                inj.send(base, f"{prefix}RTSTATS_0", payload)
-            time.sleep(0.05)
-        assert proc.poll() is None, "the run ended before the messages were sent: make it longer"
-        _, err = proc.communicate(timeout=300)
-    assert proc.returncode == 0, err
-    s = json.loads((out / "summary.json").read_text())
-    why = s["rejected_by_plant_reason"]
+    why = run_injecting(tmp_path, "plant-rtstats", messages, rounds, n=N)["rejected_by_plant_reason"]
     assert why["decode"] >= rounds and why["agent"] >= 2 * rounds and why["run"] >= rounds, why
-    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
 
 
 def test_summary_rejected_is_the_plants_and_the_agents_together(tmp_path):
@@ -309,21 +304,9 @@ def test_summary_rejected_is_the_plants_and_the_agents_together(tmp_path):
     (docs/summary.md: "by the plant and by the agents"). Kills the mutant that drops
     'total_rej += c->agent_rejected[i]' from write_summary (rejected was the plant's
     alone), which survived test_validation -k bad_messages before."""
-    scn = scenario_with(tmp_path, "rejected-total", duration=20)
-    base = free_port_base(5)
-    out = tmp_path / "run"
-    proc = run_sil(scn, out, base)
-    inj = Injector()
-    with reaped(proc):
-        prefix = f"DAT_{run_once_stepping(proc, out, base)}_"
-        for _ in range(5):
-            inj.send(base + 2 + 1, f"{prefix}SENSOR_1", b"not a sensor message")
-            inj.send(base, f"{prefix}COMMAND_0", b"not a command")
-            time.sleep(0.05)
-        assert proc.poll() is None, "the run ended before the messages were sent: make it longer"
-        _, err = proc.communicate(timeout=300)
-    assert proc.returncode == 0, err
-    s = json.loads((out / "summary.json").read_text())
+    s = run_injecting(tmp_path, "rejected-total",
+                      lambda run, prefix, base: [(base + 2 + 1, f"{prefix}SENSOR_1", b"not a sensor message"),
+                                                 (base, f"{prefix}COMMAND_0", b"not a command")])
     assert s["rejected_per_agent"][1] > 0 and s["rejected_by_plant"] > 0, s
     assert s["rejected"] == s["rejected_by_plant"] + sum(s["rejected_per_agent"]), s
 
