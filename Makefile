@@ -74,7 +74,23 @@ BINS := $(B)/dat-agent $(B)/dat-plant $(B)/dat-sil $(B)/dat-scenario
 all: build
 
 help:
-	@sed -n '1,6p' Makefile
+	@sed -n '1,3p' Makefile
+	@echo "#"
+	@echo "# Other targets (README.md, \"Make targets\", says more):"
+	@printf '#   %-18s %s\n' \
+	    'build' 'the host programs (ARITH=double|float|fixed, SAN=1)' \
+	    'test-san' 'the unit, integration and paper tests under ASan+UBSan' \
+	    'bench' 'the benchmarks, recorded in build/bench/bench.json (BENCHMARKS.md)' \
+	    'batch' 'the single-process batch mode (SCENARIO=, BATCH_ARGS=)' \
+	    'firmware' 'the Cortex-M images (TARGET=cortex-m4f|cortex-m3|cortex-m0)' \
+	    'qemu-test' 'the Cortex-M replay images under QEMU' \
+	    'size' 'the Cortex-M images'"'"' flash and RAM, and the link time per step' \
+	    'pil' 'the production image under QEMU as agent 0 of a SIL run (TARGET=)' \
+	    'pil-test' 'processor-in-the-loop runs bit-identical to the all-host run' \
+	    'fuzz' 'every libFuzzer harness (FUZZ_SECONDS=)' \
+	    'spy' 'lcm-spy with the project types (needs a display)' \
+	    'test-<group>' 'one test group: unit, sil-unit, integration, paper, tools, ...' \
+	    'clean' 'remove build/'
 
 # ---------------------------------------------------------------- dependencies
 DEPS_STAMP := $(BUILD)/.deps-sil
