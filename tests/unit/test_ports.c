@@ -646,6 +646,50 @@ static void test_cm_early_filter_replaced_by_other_run(void **state)
     assert_int_equal(task.rejected, 1);
 }
 
+/* Before the run is latched, a FILTER's conversion saturations wait with its
+ * slot: a neighbour's early FILTER(0) of another run with w beyond the format
+ * (1e39: beyond float's and Q16.15's range; exact in double) is dropped at the
+ * latch with its saturation (it was counted on arrival, and stayed counted
+ * after the rejection); one of this run is kept at the latch and counted then. */
+static void test_cm_early_filter_saturations_count_only_if_kept(void **state)
+{
+    (void)state;
+#if defined(DAT_ARITH_DOUBLE)
+    const dat_satcount_t want = 0;
+#else
+    const dat_satcount_t want = 1;
+#endif
+    double u_ref[2];
+    reference_u0(u_ref);
+
+    // Test + Assert: another run's copy, dropped at the latch, counts nothing
+    task_start_run(DAT_ALG1_VEL_FREE, -1);
+    const dat_filter_t other = filter_message(RUN - 1, 0, 1, 1e39, 0.0);
+    send_filter_msg(&other, 0);
+    assert_int_equal(task.agent.saturations, 0);
+    send_sensor(0, 1.5, 0.5, 0);
+    assert_int_equal(task.rejected, 1);
+    assert_int_equal(task.agent.saturations, 0);
+    send_neighbor_filters(0);
+    assert_command_u(u_ref);
+    assert_int_equal(sent_c[0].saturations, 0);
+
+    // Test + Assert: this run's copy, kept at the latch, is counted there
+    task_start_run(DAT_ALG1_VEL_FREE, -1);
+    const dat_filter_t ours = filter_message(RUN, 0, 1, 1e39, 0.0);
+    send_filter_msg(&ours, 0);
+    assert_int_equal(task.agent.saturations, 0);
+    send_sensor(0, 1.5, 0.5, 0);
+    assert_int_equal(task.rejected, 0);
+    assert_int_equal(task.agent.saturations, want);
+
+    // Test + Assert: after the latch, a FILTER's saturation counts on arrival
+    task_start(DAT_ALG1_VEL_FREE);
+    send_sensor(0, 1.5, 0.5, 0);
+    send_filter_msg(&ours, 0);
+    assert_int_equal(task.agent.saturations, want);
+}
+
 /* The task compares with a constant fingerprint of dat_event_t instead of
  * linking lcm-gen's hash code for it: lcm-gen's value. */
 static void test_cm_event_hash_is_lcm_gens(void **state)
@@ -1976,6 +2020,7 @@ int main(void)
         cmocka_unit_test(test_cm_filter_non_neighbor_rejected),
         cmocka_unit_test(test_cm_early_filter_of_other_run_dropped),
         cmocka_unit_test(test_cm_early_filter_replaced_by_other_run),
+        cmocka_unit_test(test_cm_early_filter_saturations_count_only_if_kept),
         cmocka_unit_test(test_cm_event_hash_is_lcm_gens),
         cmocka_unit_test(test_cm_alg2_repeat_no_filter),
         cmocka_unit_test(test_cm_trailing_bytes_rejected),

@@ -60,6 +60,7 @@ typedef struct {
     int32_t run;                    /* accepted run id (-1 until known) */
     uint32_t w_mask;                /* bit j: w_j(k) of neighbour slot j is in */
     int32_t w_run[DAT_MAX_NEIGHBORS]; /* the run of slot j's FILTER (any before the run is latched) */
+    uint8_t w_sat[DAT_MAX_NEIGHBORS]; /* saturations of slot j's conversion while the run is not latched */
     uint8_t have_sensor;            /* phase 1 of step k done */
     int32_t status;                 /* dat_step of the last step done (dat_init before), for its repeats */
     int32_t rejected;               /* messages rejected (README.md, "Messages the task rejects"); sticks at INT32_MAX */

@@ -264,11 +264,17 @@ static void on_sensor(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
      * have rejected it on arrival (once latched, every slot has our run).
      * The core reads rows j < |N_i| and components k < p of x_i - x_j
      * alone (dat.c's phase 1), so only those are converted. */
+    const int latching = task->run < 0;
     task->run = m->run;
     for (unsigned j = 0; j < (unsigned)n; ++j) {
-        if (((task->w_mask >> j) & 1u) && task->w_run[j] != m->run) {
-            task->w_mask &= ~(1u << j);
-            count_rejected(task);
+        if ((task->w_mask >> j) & 1u) {
+            if (task->w_run[j] != m->run) {
+                task->w_mask &= ~(1u << j);
+                count_rejected(task);
+            } else if (latching) {
+                /* an early FILTER of this run: its saturations count now that it is used */
+                dat_add_saturations(&task->agent, task->w_sat[j]);
+            }
         }
         copy_vec_(task, task->sensors.rel_pos[j], m->rel_pos[j], dim, 1);
     }
@@ -329,7 +335,14 @@ static void on_filter(dat_cm_task_t *task, const uint8_t *payload, uint16_t len)
                 }
                 count_rejected(task);
             }
+            /* Before the latch the copy may be of another run, dropped at the latch: its
+             * saturations (at most p) wait in w_sat[j], counted only if it is kept (on_sensor) */
+            const dat_satcount_t before = task->agent.saturations;
             copy_vec_(task, task->neighbor_w[j], m.w, task->cfg.core.dim, 0);
+            if (task->run < 0) {
+                task->w_sat[j] = (uint8_t)(task->agent.saturations - before);
+                task->agent.saturations = before;
+            }
             task->w_run[j] = m.run;
             task->w_mask |= 1u << j;
             try_step(task);
