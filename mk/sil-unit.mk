@@ -10,7 +10,10 @@
 #                          (real-time jitter and missed periods) and
 #                          tests/unit/test_scenario_check.c with sil/scenario.c and
 #                          sil/plant.c (the input check over the run, the parser's
-#                          \xNN and CR line-ending messages), plain and ASan+UBSan
+#                          \xNN and CR line-ending messages) and
+#                          tests/unit/test_sil_util.c with sil/sil_util.c (the
+#                          options' numbers and lists, summary.json's strings and
+#                          numbers, the missing-agent lists), plain and ASan+UBSan
 .PHONY: test-sil-unit
 TEST_TARGETS += test-sil-unit
 
@@ -60,6 +63,17 @@ $(SIL_UNIT_DIR)/test_scenario_check-san: $(SCN_CHECK_DEPS) | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
 	$(CC) $(SIL_UNIT_CFLAGS) $(SIL_UNIT_SAN) $(SCN_CHECK_SRC) $(SIL_UNIT_LIBS) -o $@
 
+SIL_UTIL_SRC := tests/unit/test_sil_util.c sil/sil_util.c
+SIL_UTIL_DEPS := $(SIL_UTIL_SRC) sil/sil_util.h sil/numtext.h
+
+$(SIL_UNIT_DIR)/test_sil_util: $(SIL_UTIL_DEPS) | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UTIL_SRC) $(SIL_UNIT_LIBS) -o $@
+
+$(SIL_UNIT_DIR)/test_sil_util-san: $(SIL_UTIL_DEPS) | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(SIL_UTIL_SRC) $(SIL_UNIT_LIBS) -o $@
+
 # tests/unit/test_transport_<x>.c with sil/transport.c (faults, stats), plain and -san
 $(SIL_UNIT_DIR)/test_transport_%: tests/unit/test_transport_%.c sil/transport.c sil/transport.h | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
@@ -74,5 +88,6 @@ test-sil-unit: $(SIL_UNIT_DIR)/test_transport_faults $(SIL_UNIT_DIR)/test_transp
                $(SIL_UNIT_DIR)/test_expr $(SIL_UNIT_DIR)/test_expr-san \
                $(SIL_UNIT_DIR)/test_scenario_check $(SIL_UNIT_DIR)/test_scenario_check-san \
                $(SIL_UNIT_DIR)/test_truth_encode $(SIL_UNIT_DIR)/test_truth_encode-san \
-               $(SIL_UNIT_DIR)/test_eventlog_write $(SIL_UNIT_DIR)/test_eventlog_write-san
+               $(SIL_UNIT_DIR)/test_eventlog_write $(SIL_UNIT_DIR)/test_eventlog_write-san \
+               $(SIL_UNIT_DIR)/test_sil_util $(SIL_UNIT_DIR)/test_sil_util-san
 	@for b in $^; do echo "--- $$b"; $$b || exit 1; done
