@@ -377,7 +377,7 @@ int sil_parse_list(const char *s, double *out, int max)
         }
         out[n++] = v;
         s = end;
-        if (*s == ',') {
+        if (*s == ',' && s[1]) { /* "1,": an empty last entry, as "1,,2" */
             s++;
         } else if (*s) {
             return -1;

@@ -198,9 +198,11 @@ static void test_parse_list_refuses_what_is_not_decimal(void **state)
 {
     (void)state;
     double out[8];
-    /* strtod would read these (hexadecimal, inf, blanks, a number that goes on) */
+    /* strtod would read these (hexadecimal, inf, blanks, a number that goes on); an empty
+     * entry, also the last one ("1,", which was taken for the end of the list) */
     static const char *const bad[] = {"0x10", "1,0x1", "inf", "nan,1", " 1", "1, 2", "1,,2", ",1",
-                                      "1 2", "1-2", "1+2", "1.5.5", "1e", "1,2e", "1x", "."};
+                                      "1 2", "1-2", "1+2", "1.5.5", "1e", "1,2e", "1x", ".", "1,", "1,2,",
+                                      ","};
     for (size_t k = 0; k < sizeof bad / sizeof bad[0]; ++k) {
         if (sil_parse_list(bad[k], out, 8) != -1) {
             fail_msg("sil_parse_list(\"%s\") was not refused", bad[k]);
@@ -222,6 +224,7 @@ static void test_parse_ids(void **state)
     assert_int_equal(sil_parse_ids("-1", out, 4), -1);
     assert_int_equal(sil_parse_ids("1e1", out, 4), -1);
     assert_int_equal(sil_parse_ids("1,2,3,4,5", out, 4), -1);
+    assert_int_equal(sil_parse_ids("0,2,", out, 4), -1); /* an empty last id */
 }
 
 /* ------------------------------------------------ JSON */
