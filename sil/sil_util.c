@@ -193,11 +193,12 @@ void sil_name_missing(char *buf, size_t len, const int *have, int n)
     buf[0] = '\0';
     for (int i = 0; i < n && k + 16 < len; ++i) {
         if (!have[i]) {
-            k += (size_t)snprintf(buf + k, len - k, "%s%d", shown ? ", " : "", i);
-            if (++shown >= 20) {
+            if (shown == 20) { /* a 21st: ", ..." (after exactly 20 there is none to hint at) */
                 snprintf(buf + k, len - k, ", ...");
                 break;
             }
+            k += (size_t)snprintf(buf + k, len - k, "%s%d", shown ? ", " : "", i);
+            shown++;
         }
     }
 }

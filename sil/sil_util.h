@@ -58,7 +58,7 @@ int sil_opt_int(const char *prog, const char *opt, const char *text, long lo, lo
 int sil_opt_finite(const char *prog, const char *opt, const char *text, double *out);
 
 /* "0, 3, 7": the agents i < n with !have[i], comma-separated, at most 20 of
- * them (then ", ..."), into buf ("" if none). */
+ * them (then ", ..." if there are more), into buf ("" if none). */
 void sil_name_missing(char *buf, size_t len, const int *have, int n);
 
 /* Takes DIR (--out) for this run: creates it (mkdir -p), takes an exclusive

@@ -294,6 +294,17 @@ static void test_name_missing_lists_the_absent(void **state)
     memset(have, 0, sizeof have);
     sil_name_missing(buf, sizeof buf, have, 40);
     assert_string_equal(buf, "0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, ...");
+    /* exactly 20: all of them, no ", ..." for more that are not there */
+    sil_name_missing(buf, sizeof buf, have, 20);
+    assert_string_equal(buf, "0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19");
+    have[39] = 1;
+    sil_name_missing(buf, sizeof buf, have, 40); /* 21 and more */
+    assert_string_equal(buf, "0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, ...");
+    memset(have, 1, sizeof have);
+    have[3] = have[25] = 0;
+    sil_name_missing(buf, sizeof buf, have, 40);
+    assert_string_equal(buf, "3, 25");
+    memset(have, 0, sizeof have);
     sil_name_missing(buf, sizeof buf, have, 19);
     assert_string_equal(buf, "0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18");
 }
