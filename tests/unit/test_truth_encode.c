@@ -151,12 +151,35 @@ static void test_refuses_what_does_not_fit(void **state)
     assert_int_equal(truth_encode(got, need, 0, 0, 0, 0.0, -1, 2, 0, agents), -1);
 }
 
+/* The smallest buffer that holds the message is enough, for n = 0 too (the
+ * header alone, 33 bytes) and n = 1; one byte less is not.  Kills
+ * truth_encode's 'maxlen < HEADER' -> 'maxlen <= HEADER', which survived
+ * make test-sil-unit before. */
+static void test_exact_buffer_is_enough(void **state)
+{
+    (void)state;
+    fill_agents(1);
+    for (int n = 0; n <= 1; ++n) {
+        const int need = truth_encoded_size(n);
+        memset(got, 0xa5, sizeof got);
+        assert_int_equal(truth_encode(got, need, __dat_truth_t_get_hash(), 2, 3, 0.5, n, 3, 0, agents), need);
+        assert_int_equal(got[need], 0xa5);
+        dat_truth_t m;
+        assert_int_equal(dat_truth_t_decode(got, 0, need, &m), need);
+        assert_int_equal(m.n, n);
+        dat_truth_t_decode_cleanup(&m);
+        assert_int_equal(truth_encode(got, need - 1, __dat_truth_t_get_hash(), 2, 3, 0.5, n, 3, 0, agents), -1);
+    }
+    assert_int_equal(truth_encoded_size(0), 33);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_same_bytes_as_lcm_gen),
         cmocka_unit_test(test_decodes_with_lcm_gen),
         cmocka_unit_test(test_refuses_what_does_not_fit),
+        cmocka_unit_test(test_exact_buffer_is_enough),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
