@@ -13,7 +13,10 @@
 #                          \xNN and CR line-ending messages) and
 #                          tests/unit/test_sil_util.c with sil/sil_util.c (the
 #                          options' numbers and lists, summary.json's strings and
-#                          numbers, the missing-agent lists), plain and ASan+UBSan
+#                          numbers, the missing-agent lists) and
+#                          tests/unit/test_summary.c with sil/summary.c (summary.json's
+#                          common fields at their edge cases, the saturation
+#                          warning), plain and ASan+UBSan
 .PHONY: test-sil-unit
 TEST_TARGETS += test-sil-unit
 
@@ -74,6 +77,17 @@ $(SIL_UNIT_DIR)/test_sil_util-san: $(SIL_UTIL_DEPS) | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
 	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(SIL_UTIL_SRC) $(SIL_UNIT_LIBS) -o $@
 
+SUMMARY_SRC := tests/unit/test_summary.c sil/summary.c sil/sil_util.c sil/scenario.c sil/plant.c sil/expr.c
+SUMMARY_DEPS := $(SUMMARY_SRC) sil/summary.h sil/sil_util.h sil/numtext.h sil/scenario.h sil/plant.h sil/expr.h
+
+$(SIL_UNIT_DIR)/test_summary: $(SUMMARY_DEPS) | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SUMMARY_SRC) $(SIL_UNIT_LIBS) -o $@
+
+$(SIL_UNIT_DIR)/test_summary-san: $(SUMMARY_DEPS) | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(SUMMARY_SRC) $(SIL_UNIT_LIBS) -o $@
+
 # tests/unit/test_transport_<x>.c with sil/transport.c (faults, stats), plain and -san
 $(SIL_UNIT_DIR)/test_transport_%: tests/unit/test_transport_%.c sil/transport.c sil/transport.h | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
@@ -89,5 +103,6 @@ test-sil-unit: $(SIL_UNIT_DIR)/test_transport_faults $(SIL_UNIT_DIR)/test_transp
                $(SIL_UNIT_DIR)/test_scenario_check $(SIL_UNIT_DIR)/test_scenario_check-san \
                $(SIL_UNIT_DIR)/test_truth_encode $(SIL_UNIT_DIR)/test_truth_encode-san \
                $(SIL_UNIT_DIR)/test_eventlog_write $(SIL_UNIT_DIR)/test_eventlog_write-san \
-               $(SIL_UNIT_DIR)/test_sil_util $(SIL_UNIT_DIR)/test_sil_util-san
+               $(SIL_UNIT_DIR)/test_sil_util $(SIL_UNIT_DIR)/test_sil_util-san \
+               $(SIL_UNIT_DIR)/test_summary $(SIL_UNIT_DIR)/test_summary-san
 	@for b in $^; do echo "--- $$b"; $$b || exit 1; done
