@@ -14,6 +14,9 @@
 #                          tests/unit/test_sil_util.c with sil/sil_util.c (the
 #                          options' numbers and lists, summary.json's strings and
 #                          numbers, the missing-agent lists) and
+#                          tests/unit/test_agent_config.c with sil/agent_config.c,
+#                          the POSIX port's dat_port_posix.c and the core in float
+#                          (the refusals' messages and lines) and
 #                          tests/unit/test_summary.c with sil/summary.c (summary.json's
 #                          common fields at their edge cases, the saturation
 #                          warning), plain and ASan+UBSan
@@ -77,6 +80,20 @@ $(SIL_UNIT_DIR)/test_sil_util-san: $(SIL_UTIL_DEPS) | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
 	$(CC) $(SIL_UNIT_CFLAGS) -D_GNU_SOURCE $(SIL_UNIT_SAN) $(SIL_UTIL_SRC) $(SIL_UNIT_LIBS) -o $@
 
+AGENT_CFG_SRC := tests/unit/test_agent_config.c sil/agent_config.c sil/scenario.c sil/expr.c \
+    firmware/port/posix/dat_port_posix.c $(CORE_SRC)
+AGENT_CFG_DEPS := $(AGENT_CFG_SRC) sil/agent_config.h sil/scenario.h sil/expr.h firmware/port/posix/dat_port_posix.h \
+    $(wildcard firmware/core/include/dat/*.h) $(LCM_STAMP_C)
+AGENT_CFG_CFLAGS := $(SIL_UNIT_CFLAGS) -DDAT_ARITH_FLOAT -Ifirmware/core/include -Ifirmware/port/posix -I$(GEN_C) $(LCM_CFLAGS)
+
+$(SIL_UNIT_DIR)/test_agent_config: $(AGENT_CFG_DEPS) | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(AGENT_CFG_CFLAGS) $(AGENT_CFG_SRC) $(SIL_UNIT_LIBS) -o $@
+
+$(SIL_UNIT_DIR)/test_agent_config-san: $(AGENT_CFG_DEPS) | $(DEPS_TEST_STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(AGENT_CFG_CFLAGS) $(SIL_UNIT_SAN) $(AGENT_CFG_SRC) $(SIL_UNIT_LIBS) -o $@
+
 SUMMARY_SRC := tests/unit/test_summary.c sil/summary.c sil/sil_util.c sil/scenario.c sil/plant.c sil/expr.c
 SUMMARY_DEPS := $(SUMMARY_SRC) sil/summary.h sil/sil_util.h sil/numtext.h sil/scenario.h sil/plant.h sil/expr.h
 
@@ -104,5 +121,6 @@ test-sil-unit: $(SIL_UNIT_DIR)/test_transport_faults $(SIL_UNIT_DIR)/test_transp
                $(SIL_UNIT_DIR)/test_truth_encode $(SIL_UNIT_DIR)/test_truth_encode-san \
                $(SIL_UNIT_DIR)/test_eventlog_write $(SIL_UNIT_DIR)/test_eventlog_write-san \
                $(SIL_UNIT_DIR)/test_sil_util $(SIL_UNIT_DIR)/test_sil_util-san \
+               $(SIL_UNIT_DIR)/test_agent_config $(SIL_UNIT_DIR)/test_agent_config-san \
                $(SIL_UNIT_DIR)/test_summary $(SIL_UNIT_DIR)/test_summary-san
 	@for b in $^; do echo "--- $$b"; $$b || exit 1; done
