@@ -2005,6 +2005,209 @@ static void test_posix_filter_and_command_to_msg_beyond_dim_are_zero(void **stat
     assert_true(c.u[2] == 0.0);
 }
 
+/* ------------------------------------------------ dat_port_config */
+
+#if !defined(DAT_ARITH_DOUBLE)
+static int has_prefix(const char *s, const char *prefix) { return strncmp(s, prefix, strlen(prefix)) == 0; }
+#endif
+
+/* A configuration every build holds: Algorithm 2, p = 2, eps 0. */
+static dat_port_config_t port_config(void)
+{
+    const dat_port_config_t in = {.algorithm = DAT_ALG2_INI_FREE, .dim = 2, .num_neighbors = 2, .alpha = 2.0,
+                                  .beta = 1.0, .gamma = 1.0, .kappa = 1.0, .dt = 1e-3, .boundary_eps = 0.0,
+                                  .upsilon0 = {0.5, -0.25, 0.0}};
+    return in;
+}
+
+/* dat_port_config's verdict: 0, or -1 with its field and message */
+static int port_config_check(const dat_port_config_t *in, const char **field, char *err, size_t errlen)
+{
+    dat_config_t cfg;
+    *field = "(unset)";
+    err[0] = '\0';
+    return dat_port_config(in, &cfg, field, err, errlen);
+}
+
+/* A value beyond the format (float: |v| > FLT_MAX, fixed: > 65535.99997) that the
+ * configuration does not read is not refused: kappa for Algorithm 1, upsilon0[k]
+ * for k >= p.  What it reads is (double holds them all).  Kills, in the float
+ * and fixed builds, config_value's 'if (!used) return 0' deleted and the
+ * upsilon0 rows' 'in->dim > 2' -> 'in->dim > 1' and 'in->dim > 1' -> 'in->dim > 0'. */
+static void test_posix_config_checks_only_what_the_core_reads(void **state)
+{
+    (void)state;
+    // Fixture
+    const char *field;
+    char err[256];
+    dat_port_config_t in = port_config();
+    in.algorithm = DAT_ALG1_VEL_FREE;
+    in.kappa = 1e300;
+    in.upsilon0[2] = -1e300;
+
+    // Test, Assert
+    assert_int_equal(port_config_check(&in, &field, err, sizeof err), 0);
+    in.dim = 1;
+    in.upsilon0[1] = 1e300;
+    assert_int_equal(port_config_check(&in, &field, err, sizeof err), 0);
+    in.dim = 3;
+    in.upsilon0[1] = 0.0;
+    in.algorithm = DAT_ALG2_INI_FREE;
+    in.kappa = 1.0;
+#if defined(DAT_ARITH_DOUBLE)
+    assert_int_equal(port_config_check(&in, &field, err, sizeof err), 0);
+#else
+    assert_int_equal(port_config_check(&in, &field, err, sizeof err), -1);
+    assert_string_equal(field, "upsilon0");
+    assert_true(has_prefix(err, "upsilon0[2] = -1e+300 is beyond the " DAT_ARITH_NAME " build's range ("));
+    in.upsilon0[2] = 0.0;
+    in.kappa = 1e300;
+    assert_int_equal(port_config_check(&in, &field, err, sizeof err), -1);
+    assert_string_equal(field, "kappa");
+#endif
+}
+
+/* The largest value of the build in its message, with the digits that read back
+ * as it (fixed: 65535.99996948242, 16 digits; float: FLT_MAX, 17), the value
+ * with the fewest (100000, not 1e+05).  Kills shortest()'s 'digits = 6' ->
+ * 'digits = 1' (fixed) and 'digits <= 17' -> 'digits <= 15' (fixed, float). */
+static void test_posix_config_beyond_range_message(void **state)
+{
+    (void)state;
+    // Fixture
+    const char *field;
+    char err[256];
+    dat_port_config_t in = port_config();
+#if defined(DAT_ARITH_FIXED)
+    in.alpha = 100000.0;
+    const char *want = "alpha = 100000 is beyond the fixed build's range (|value| must round to at most "
+                       "65535.99996948242)";
+#elif defined(DAT_ARITH_FLOAT)
+    in.alpha = 1e39;
+    const char *want = "alpha = 1e+39 is beyond the float build's range (|value| must be at most "
+                       "3.4028234663852886e+38)";
+#else
+    in.alpha = 1e300;
+    const char *want = NULL;
+#endif
+
+    // Test
+    const int rc = port_config_check(&in, &field, err, sizeof err);
+
+    // Assert
+    if (want == NULL) {
+        assert_int_equal(rc, 0);
+    } else {
+        assert_int_equal(rc, -1);
+        assert_string_equal(field, "alpha");
+        assert_string_equal(err, want);
+    }
+}
+
+/* A gain or boundary_eps > 0 that rounds to 0 is refused (float: 1e-60, fixed:
+ * below 2^-16), named by its scenario key; 0 itself is not (eps 0: the exact sgn),
+ * nor a gain of 0 (dat_init refuses that with its own reason).  Kills the kappa
+ * row's nonzero 1 -> 0 (float, fixed). */
+static void test_posix_config_gain_that_rounds_to_0(void **state)
+{
+    (void)state;
+    // Fixture
+    const char *field;
+    char err[256];
+    dat_port_config_t in = port_config();
+    in.kappa = 1e-60;
+
+    // Test
+    const int rc = port_config_check(&in, &field, err, sizeof err);
+
+    // Assert
+#if defined(DAT_ARITH_DOUBLE)
+    assert_int_equal(rc, 0);
+#else
+    assert_int_equal(rc, -1);
+    assert_string_equal(field, "kappa");
+    assert_string_equal(err, "kappa = 1e-60 rounds to 0 in the " DAT_ARITH_NAME " build");
+    in.kappa = 1.0;
+    in.boundary_eps = 1e-60;
+    assert_int_equal(port_config_check(&in, &field, err, sizeof err), -1);
+    assert_string_equal(field, "boundary_eps");
+    assert_string_equal(err, "boundary_eps = 1e-60 rounds to 0 in the " DAT_ARITH_NAME " build");
+#endif
+    in.kappa = 0.0;
+    in.boundary_eps = 0.0;
+    assert_int_equal(port_config_check(&in, &field, err, sizeof err), 0);
+}
+
+/* A dt > 0 the period's format cannot hold is refused first, as "dt"
+ * (float: 1e-50 rounds to 0; fixed: below half of Q0.31's LSB); double
+ * holds it.  Without a field pointer (dat-agent's call) only the message.
+ * Kills config_dt's '*field = "dt"' -> '*field = ""' (float, fixed). */
+static void test_posix_config_dt_the_format_cannot_hold(void **state)
+{
+    (void)state;
+    // Fixture
+    const char *field;
+    char err[256];
+    dat_port_config_t in = port_config();
+    in.dt = 1e-50;
+    in.alpha = 1e300; /* beyond float and fixed: dt is checked before it */
+
+    // Test
+    const int rc = port_config_check(&in, &field, err, sizeof err);
+
+    // Assert
+#if defined(DAT_ARITH_DOUBLE)
+    assert_int_equal(rc, 0);
+#else
+    assert_int_equal(rc, -1);
+    assert_string_equal(field, "dt");
+#if defined(DAT_ARITH_FIXED)
+    assert_true(has_prefix(err, "dt = 1e-50 s cannot be held by the fixed build's period format (Q"));
+#else
+    assert_string_equal(err, "dt = 1e-50 s rounds to 0 in the float build");
+#endif
+    dat_config_t cfg;
+    err[0] = '\0';
+    assert_int_equal(dat_port_config(&in, &cfg, NULL, err, sizeof err), -1);
+    assert_true(has_prefix(err, "dt = 1e-50 s "));
+#endif
+}
+
+/* p and the neighbour count beyond a uint8_t become 0 (which dat_init
+ * refuses), not their low byte (257 -> 1, a configuration that would pass).
+ * Kills dat_port_config's 'in->dim > 0 && in->dim <= 255 ? in->dim : 0' ->
+ * '(uint8_t)in->dim'. */
+static void test_posix_config_counts_beyond_a_byte_are_0(void **state)
+{
+    (void)state;
+    // Fixture
+    dat_port_config_t in = port_config();
+    in.dim = 257;
+    in.num_neighbors = 258;
+    dat_config_t cfg;
+    char err[256];
+    dat_agent_t core;
+
+    // Test
+    const int rc = dat_port_config(&in, &cfg, NULL, err, sizeof err);
+
+    // Assert
+    assert_int_equal(rc, 0);
+    assert_int_equal(cfg.dim, 0);
+    assert_int_equal(cfg.num_neighbors, 0);
+    assert_int_equal(dat_init(&core, &cfg), DAT_ERR_DIM);
+    in.dim = 2;
+    assert_int_equal(dat_port_config(&in, &cfg, NULL, err, sizeof err), 0);
+    assert_int_equal(cfg.dim, 2);
+    assert_int_equal(cfg.num_neighbors, 0);
+    assert_int_equal(dat_init(&core, &cfg), DAT_ERR_NEIGHBORS);
+    in.num_neighbors = -1;
+    in.dim = -1;
+    assert_int_equal(dat_port_config(&in, &cfg, NULL, err, sizeof err), 0);
+    assert_int_equal(cfg.dim, 0);
+    assert_int_equal(cfg.num_neighbors, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -2059,6 +2262,11 @@ int main(void)
         cmocka_unit_test(test_posix_filter_component_beyond_dim_ignored),
         cmocka_unit_test(test_posix_filter_and_command_to_msg),
         cmocka_unit_test(test_posix_filter_and_command_to_msg_beyond_dim_are_zero),
+        cmocka_unit_test(test_posix_config_checks_only_what_the_core_reads),
+        cmocka_unit_test(test_posix_config_beyond_range_message),
+        cmocka_unit_test(test_posix_config_gain_that_rounds_to_0),
+        cmocka_unit_test(test_posix_config_dt_the_format_cannot_hold),
+        cmocka_unit_test(test_posix_config_counts_beyond_a_byte_are_0),
     };
     return cmocka_run_group_tests_name("ports (" DAT_ARITH_NAME ")", tests, NULL, NULL);
 }
