@@ -67,6 +67,7 @@ def test_agent_bad_number_is_a_usage_error(opt, value, message):
     ("--algorithm", "dat-agent: --algorithm 1|2 is required"),
     ("--p", "dat-agent: --p P is required"),
     ("--alpha", "dat-agent: --alpha A is required"),
+    ("--beta", "dat-agent: --beta B is required"),
     ("--gamma", "dat-agent: --gamma G is required"),
     ("--dt", "dat-agent: --dt DT is required"),
 ])
@@ -137,7 +138,7 @@ def test_agent_id_beyond_n_is_named():
 # ids are digits, as --id takes one, and upsilon0 decimal numbers, as in the other options
 # and the scenario files: strtod read a '+', leading blanks, 0x0, inf and 1e0 in these lists; and a
 # trailing comma (an empty last entry, as "1,,0") was taken for the end of the list
-@pytest.mark.parametrize("value", ["0.5,2", "+0,2", "0, 2", "0x0,2", "0,2e", "1e0,2", "0,99999", "0,2,"])
+@pytest.mark.parametrize("value", ["0.5,2", "+0,2", "0, 2", "0x0,2", "0,2e", "1e0,2", "0,99999", "0,2,", ""])
 def test_agent_neighbors_must_be_ids(value):
     res = run(agent_argv(neighbors=value))
     assert res.returncode == 2
@@ -175,6 +176,26 @@ def test_agent_port_block_must_end_at_65535():
     res = run(agent_argv(port_base="65531") + ["--check-only"])
     assert res.returncode == 2
     assert res.stderr == "agent 1: --port-base must leave room for 6 ports in 1024..65535\n"
+
+
+def test_agent_takes_up_to_the_firmwares_neighbour_count():
+    """DAT_MAX_NEIGHBORS (8) neighbours are a configuration the firmware holds (exit 0 with
+    --check-only), 9 are refused naming the limit.  Kills the mutant 'nnb > DAT_MAX_NEIGHBORS'
+    -> 'nnb >= DAT_MAX_NEIGHBORS' in agent_main.c, which survived test_cli before."""
+    res = run(agent_argv(id="0", n="10", neighbors="1,2,3,4,5,6,7,8") + ["--check-only"])
+    assert res.returncode == 0, res.stderr
+    res = run(agent_argv(id="0", n="10", neighbors="1,2,3,4,5,6,7,8,9") + ["--check-only"])
+    assert res.returncode == 2
+    assert res.stderr == "agent 0: 9 neighbours, the firmware supports at most 8\n"
+
+
+def test_agent_unexpected_argument_is_named():
+    """An operand after the options (a value whose option was left out) is exit 2 naming it
+    before the usage, not ignored.  Kills the mutant that drops 'optind != argc' from
+    agent_main.c's check, which survived test_cli before."""
+    res = run(agent_argv() + ["--check-only", "0.5"])
+    assert res.returncode == 2
+    assert res.stderr.startswith("dat-agent: unexpected argument '0.5'\nusage: dat-agent "), res.stderr
 
 
 def test_agent_ttl_above_zero_needs_multi_host():
