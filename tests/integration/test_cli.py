@@ -198,6 +198,42 @@ def test_agent_unexpected_argument_is_named():
     assert res.stderr.startswith("dat-agent: unexpected argument '0.5'\nusage: dat-agent "), res.stderr
 
 
+def _udp_port_bound(port: int) -> bool:
+    """Whether some socket of this host is bound to UDP port (read from /proc, binding nothing)."""
+    for table in ("/proc/net/udp", "/proc/net/udp6"):
+        try:
+            lines = open(table).read().splitlines()[1:]
+        except OSError:
+            continue
+        if any(line.split()[1].endswith(f":{port:04X}") for line in lines):
+            return True
+    return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_agent_stopped_by_a_signal_exits_128_plus_it(sig):
+    """dat-agent's exit code 128 + N when stopped by signal N with no other error (its head
+    comment; dat-sil tells a stopped agent from a failed one by it): a SIGTERM or SIGHUP
+    while it waits for the plant is exit 143 or 129.  Kills the mutant 'rc = 128 +
+    (int)g_signal' -> 'rc = 128' in agent_main.c, which survived test_cli before."""
+    base = free_port_base(6)
+    p = subprocess.Popen(agent_argv(port_base=str(base)), stderr=subprocess.PIPE, text=True, env=ENV,
+                         stdin=subprocess.DEVNULL)
+    try:
+        for _ in range(400):  # its inbox (agent 1: base + 3) is bound after its signal handlers are set
+            if _udp_port_bound(base + 3) or p.poll() is not None:
+                break
+            time.sleep(0.025)
+        assert p.poll() is None, p.communicate()[1]
+        p.send_signal(sig)
+        err = p.communicate(timeout=10)[1]
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert p.returncode == 128 + sig, err
+
+
 def test_agent_ttl_above_zero_needs_multi_host():
     res = run(agent_argv(url="udpm://239.255.76.67:7667?ttl=1"))
     assert res.returncode == 2
