@@ -16,6 +16,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <errno.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmocka.h>
@@ -351,6 +353,80 @@ static void test_opt_once(void **state)
     assert_string_equal(capture_end(), "dat-sil: --kill-agent given twice; give it once\n");
 }
 
+/* ------------------------------------------------ sil_mkdirs, sil_proc_state */
+
+static char tmpdir[256];
+
+static void make_tmpdir(void)
+{
+    snprintf(tmpdir, sizeof tmpdir, "%s/sil-util-XXXXXX", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp");
+    assert_non_null(mkdtemp(tmpdir));
+}
+
+static void test_mkdirs_makes_the_path_and_refuses_a_file(void **state)
+{
+    (void)state;
+    make_tmpdir();
+    char path[512], file[512];
+    snprintf(path, sizeof path, "%s/a/b/c", tmpdir);
+    assert_int_equal(sil_mkdirs(path), 0);
+    struct stat st;
+    assert_int_equal(stat(path, &st), 0);
+    assert_true(S_ISDIR(st.st_mode));
+    assert_int_equal(sil_mkdirs(path), 0); /* there already: fine */
+    /* an existing file is no directory: ENOTDIR, also as a parent */
+    snprintf(file, sizeof file, "%s/f", tmpdir);
+    FILE *f = fopen(file, "w");
+    assert_non_null(f);
+    fclose(f);
+    errno = 0;
+    assert_int_equal(sil_mkdirs(file), -1);
+    assert_int_equal(errno, ENOTDIR);
+    snprintf(path, sizeof path, "%s/f/sub", tmpdir);
+    assert_int_equal(sil_mkdirs(path), -1);
+    assert_int_equal(errno, ENOTDIR);
+    /* a refused run's directories go again (deepest first), the existing ones stay */
+    snprintf(path, sizeof path, "%s/x/y", tmpdir);
+    assert_int_equal(sil_mkdirs(path), 0);
+    sil_undo_mkdirs();
+    assert_int_equal(stat(path, &st), -1);
+    snprintf(path, sizeof path, "%s/x", tmpdir);
+    assert_int_equal(stat(path, &st), -1);
+    assert_int_equal(stat(tmpdir, &st), 0);
+    unlink(file);
+    snprintf(path, sizeof path, "rm -rf '%s'", tmpdir);
+    assert_int_equal(system(path), 0);
+}
+
+/* a path of 1024 characters or more does not fit sil_mkdirs' 1024-byte buffer:
+ * ENAMETOOLONG before anything is made (the -san build sees a copy past it) */
+static void test_mkdirs_path_too_long(void **state)
+{
+    (void)state;
+    make_tmpdir();
+    static char path[1100];
+    for (size_t n = 1024; n <= 1025; ++n) {
+        const int k = snprintf(path, sizeof path, "%s/", tmpdir);
+        memset(path + k, 'a', n - (size_t)k);
+        path[n] = '\0';
+        errno = 0;
+        assert_int_equal(sil_mkdirs(path), -1);
+        assert_int_equal(errno, ENAMETOOLONG);
+    }
+    errno = 0;
+    assert_int_equal(sil_mkdirs(""), -1);
+    assert_int_equal(errno, ENAMETOOLONG);
+    assert_int_equal(rmdir(tmpdir), 0); /* nothing was made in it */
+}
+
+static void test_proc_state(void **state)
+{
+    (void)state;
+    assert_int_equal(sil_proc_state(getpid()), 'R'); /* this process, reading its own stat */
+    assert_int_equal(sil_proc_state(-5), '?');
+    assert_int_equal(sil_proc_state(0x3fffffff), '?'); /* beyond pid_max */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -368,6 +444,9 @@ int main(void)
         cmocka_unit_test(test_name_missing_lists_the_absent),
         cmocka_unit_test(test_name_missing_stays_in_its_buffer),
         cmocka_unit_test(test_opt_once),
+        cmocka_unit_test(test_mkdirs_makes_the_path_and_refuses_a_file),
+        cmocka_unit_test(test_mkdirs_path_too_long),
+        cmocka_unit_test(test_proc_state),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
