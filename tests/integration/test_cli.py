@@ -234,6 +234,50 @@ def test_agent_stopped_by_a_signal_exits_128_plus_it(sig):
     assert p.returncode == 128 + sig, err
 
 
+def test_agent_takes_no_end_event_with_trailing_bytes():
+    """An EVENT whose decode leaves bytes over (a message of another type or a corrupted one
+    that happens to start like an event) is a decode rejection, not an end of the run: the
+    agent stops only at the well-formed "end" after it, and says it rejected the first.
+    Kills the mutant that deletes the reject(a, DAT_REJ_DECODE) of agent_main.c's on_event
+    for what dat_lcm_event_ok refuses (the refusal went uncounted), which survived
+    test_cli, test_transport and test_validation -k reject before."""
+    import socket
+    from dat import event_t
+    ev = event_t()
+    ev.run, ev.step, ev.kind, ev.reason = 7, -1, "end", ""
+    data = ev.encode()
+    base = free_port_base(6)
+    p = subprocess.Popen(agent_argv(port_base=str(base)), stderr=subprocess.PIPE, text=True, env=ENV,
+                         stdin=subprocess.DEVNULL)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # as the plant sends: the run's group, ttl 0
+    tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+    tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+    try:
+        for _ in range(400):  # agent 1's inbox: base + 3
+            if _udp_port_bound(base + 3) or p.poll() is not None:
+                break
+            time.sleep(0.025)
+        assert p.poll() is None, p.communicate()[1]
+        tx.sendto(_lc02("DAT_EVENT", data + b"\0", 1), ("239.255.76.67", base + 3))
+        time.sleep(0.3)
+        assert p.poll() is None, p.communicate()[1]  # still waiting for its plant
+        tx.sendto(_lc02("DAT_EVENT", data, 2), ("239.255.76.67", base + 3))
+        err = p.communicate(timeout=10)[1]
+    finally:
+        tx.close()
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert p.returncode == 0, err
+    assert "agent 1: rejected 1 messages: decode=1\n" in err, err
+
+
+def _lc02(channel: str, payload: bytes, seq: int) -> bytes:
+    """One LCM datagram (LC02: magic, sequence number, channel, payload), as the agents' inboxes take them."""
+    import struct
+    return struct.pack(">II", 0x4C433032, seq) + channel.encode() + b"\0" + payload
+
+
 def test_agent_ttl_above_zero_needs_multi_host():
     res = run(agent_argv(url="udpm://239.255.76.67:7667?ttl=1"))
     assert res.returncode == 2
