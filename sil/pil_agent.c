@@ -869,7 +869,7 @@ int main(int argc, char **argv)
         case 'd': bad = sil_opt_finite(P, "--dt", optarg, &dt); break;
         case 'e': bad = sil_opt_finite(P, "--eps", optarg, &eps); break;
         case 'U':
-            if (sil_parse_list(optarg, ups0, DAT_MAX_DIM) < 0) {
+            if (sil_parse_list(optarg, ups0, DAT_MAX_DIM) < 1) { /* '' too: 1 to 3 numbers */
                 fprintf(stderr, "%s: bad --upsilon0 '%s'\n", P, optarg);
                 return 2;
             }

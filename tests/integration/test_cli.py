@@ -137,7 +137,8 @@ def test_agent_id_beyond_n_is_named():
 
 # ids are digits, as --id takes one, and upsilon0 decimal numbers, as in the other options
 # and the scenario files: strtod read a '+', leading blanks, 0x0, inf and 1e0 in these lists; and a
-# trailing comma (an empty last entry, as "1,,0") was taken for the end of the list
+# trailing comma (an empty last entry, as "1,,0") was taken for the end of the list, and an empty
+# --upsilon0 '' for none given (upsilon0 stayed 0)
 @pytest.mark.parametrize("value", ["0.5,2", "+0,2", "0, 2", "0x0,2", "0,2e", "1e0,2", "0,99999", "0,2,", ""])
 def test_agent_neighbors_must_be_ids(value):
     res = run(agent_argv(neighbors=value))
@@ -145,7 +146,7 @@ def test_agent_neighbors_must_be_ids(value):
     assert res.stderr == f"dat-agent: --neighbors '{value}': expected agent ids separated by commas\n"
 
 
-@pytest.mark.parametrize("value", ["0,x", "0x1,0", "inf,0", "0, 1", "1,,0", "1,0,", "1,"])
+@pytest.mark.parametrize("value", ["0,x", "0x1,0", "inf,0", "0, 1", "1,,0", "1,0,", "1,", "", "0,0,0,0"])
 def test_agent_upsilon0_must_be_decimal_numbers(value):
     res = run(agent_argv(upsilon0=value))
     assert res.returncode == 2

@@ -315,6 +315,15 @@ def test_what_the_image_cannot_do_is_refused(extra, named):
     assert named in res.stderr, res.stderr
 
 
+@pytest.mark.parametrize("value", ["", "0,0,0,0", "0,,0", "0,0,"])
+def test_a_malformed_upsilon0_is_refused(value):
+    """--upsilon0 is 1 to 3 decimal numbers, as dat-agent takes it: '' was taken for
+    none given (the image's zeros), as an empty last entry was for the end of the list."""
+    res = run_bridge(ARITH[ONE], ONE, image(ONE), free_port_base(), **{"--upsilon0": value})
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == f"dat-pil-agent: bad --upsilon0 '{value}'\n", res.stderr
+
+
 def test_a_missing_image_is_named():
     res = run_bridge(ARITH[ONE], ONE, "/nonexistent/dat-firmware.elf", free_port_base())
     assert res.returncode == 2, res.stderr

@@ -744,7 +744,7 @@ int main(int argc, char **argv)
         case 'd': bad = sil_opt_finite("dat-agent", "--dt", optarg, &dt); break;
         case 'e': bad = sil_opt_finite("dat-agent", "--eps", optarg, &eps); break;
         case 'U':
-            if (sil_parse_list(optarg, ups0, DAT_MAX_DIM) < 0) {
+            if (sil_parse_list(optarg, ups0, DAT_MAX_DIM) < 1) { /* '' too: 1 to 3 numbers */
                 fprintf(stderr, "dat-agent: bad --upsilon0 '%s'\n", optarg);
                 return 2;
             }
