@@ -479,3 +479,25 @@ def test_two_messages_at_the_same_time_have_no_rate(tmp_path, dat, capsys):
     assert h["count"] == 2 and h["rate_hz"] is None
     assert di.main([str(log)]) == 0
     assert table_rows(capsys.readouterr().out)[PREFIX + "HELLO"]["rate_hz"] == "-"
+
+
+def test_two_messages_have_a_rate_and_reordered_steps_no_stride(tmp_path, dat, capsys):
+    """Two HELLOs 0.5 s apart: 2.0 Hz (a rate needs 2 messages, not 3); COMMAND steps 5, 3, 4
+    (reordered): no stride can be inferred (the one difference before the last is -2), so the
+    last difference, +1, is neither a gap nor a dup: stride null, gaps 0, dup 1 (it was a
+    TypeError comparing with the missing stride)."""
+    items = [(1_000_000, PREFIX + "HELLO", dat.hello_t()), (1_500_000, PREFIX + "HELLO", dat.hello_t())]
+    for j, k in enumerate((5, 3, 4)):
+        c = dat.command_t()
+        c.run, c.step = RUN, k
+        items.append((1_000_000 + 100 * j, PREFIX + "COMMAND_0", c))
+    log = write_log(tmp_path / "log.lcm", sorted(items, key=lambda it: it[0]))
+    assert di.main([str(log), "--json"]) == 0
+    ch = json.loads(capsys.readouterr().out)["channels"]
+    assert ch[PREFIX + "HELLO"]["rate_hz"] == pytest.approx(2.0)
+    c = ch[PREFIX + "COMMAND_0"]
+    assert (c["stride"], c["gaps"], c["missing"], c["dup"], c["steps"]) == (None, 0, 0, 1, 3), c
+    assert di.main([str(log)]) == 0
+    rows = table_rows(capsys.readouterr().out)
+    assert rows[PREFIX + "HELLO"]["rate_hz"] == "2.0"
+    assert (rows[PREFIX + "COMMAND_0"]["stride"], rows[PREFIX + "COMMAND_0"]["dup"]) == ("-", "1")
