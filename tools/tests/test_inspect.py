@@ -501,3 +501,27 @@ def test_two_messages_have_a_rate_and_reordered_steps_no_stride(tmp_path, dat, c
     rows = table_rows(capsys.readouterr().out)
     assert rows[PREFIX + "HELLO"]["rate_hz"] == "2.0"
     assert (rows[PREFIX + "COMMAND_0"]["stride"], rows[PREFIX + "COMMAND_0"]["dup"]) == ("-", "1")
+
+
+def test_table_columns_are_aligned_under_their_headers(tmp_path, dat, capsys):
+    """channel and type are left-aligned, the numbers right-aligned, each column as wide as its
+    widest cell, the header's included (table_rows splits on blanks and so misses this)."""
+    import re
+
+    log = make_log(tmp_path, dat)
+    assert di.main([str(log)]) == 0
+    lines = capsys.readouterr().out.splitlines()[1:]
+    assert lines[0].split() == ["channel", "type", "count", "rate_hz", "stride", "gaps", "missing", "dup", "steps",
+                                "first_s", "last_s"]
+
+    def cells(line):
+        return [(m.start(), m.end()) for m in re.finditer(r"\S+", line)]
+
+    head = cells(lines[0])
+    for line in lines[1:]:
+        c = cells(line)
+        assert len(c) == len(head), line
+        assert [s for s, _ in c[:2]] == [s for s, _ in head[:2]], (line, lines[0])
+        assert [e for _, e in c[2:]] == [e for _, e in head[2:]], (line, lines[0])
+    # the header's rate_hz is wider than any rate ("89.5"): its column is 7 wide
+    assert head[3][1] - head[2][1] == 2 + len("rate_hz")
