@@ -525,3 +525,15 @@ def test_table_columns_are_aligned_under_their_headers(tmp_path, dat, capsys):
         assert [e for _, e in c[2:]] == [e for _, e in head[2:]], (line, lines[0])
     # the header's rate_hz is wider than any rate ("89.5"): its column is 7 wide
     assert head[3][1] - head[2][1] == 2 + len("rate_hz")
+
+
+def test_decode_of_a_channel_not_in_the_log_lists_the_channels_in_natural_order(tmp_path, dat, capsys):
+    items = []
+    for agent in (10, 2):
+        c = dat.command_t()
+        c.run, c.agent = RUN, agent
+        items.append((agent, f"{PREFIX}COMMAND_{agent}", c))
+    log = write_log(tmp_path / "log.lcm", sorted(items, key=lambda it: it[0]))
+    assert di.main([str(log), "--decode", PREFIX + "COMMAND_1"]) == 1
+    assert capsys.readouterr().err == (f"dat-inspect: error: no messages on channel {PREFIX}COMMAND_1 "
+                                       f"(channels: {PREFIX}COMMAND_2, {PREFIX}COMMAND_10)\n")
