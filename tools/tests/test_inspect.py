@@ -537,3 +537,48 @@ def test_decode_of_a_channel_not_in_the_log_lists_the_channels_in_natural_order(
     assert di.main([str(log), "--decode", PREFIX + "COMMAND_1"]) == 1
     assert capsys.readouterr().err == (f"dat-inspect: error: no messages on channel {PREFIX}COMMAND_1 "
                                        f"(channels: {PREFIX}COMMAND_2, {PREFIX}COMMAND_10)\n")
+
+
+def test_listen_puts_back_the_sigint_handler_and_unsubscribes(dat):
+    """After listening, Ctrl-C is the caller's again (not the flag of a loop that has ended),
+    and what is published afterwards is not added to what was heard."""
+    import signal
+
+    import lcm
+
+    lc = lcm.LCM("memq://")
+
+    def mine(_sig, _frame):
+        pass
+
+    before = signal.signal(signal.SIGINT, mine)
+    try:
+        ev = di.listen(lc, 0.05)
+        assert signal.getsignal(signal.SIGINT) is mine
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert list(ev) == [] and not ev.interrupted
+    lc.publish(PREFIX + "COMMAND_1", dat.command_t().encode())
+    lc.handle_timeout(50)
+    assert list(ev) == []
+
+
+def test_listen_passes_on_a_bus_error_that_is_not_ctrl_c():
+    """handle_timeout failing without a Ctrl-C (a socket error) is not silence: the OSError goes on."""
+    class FailingLC:
+        calls = 0
+
+        def subscribe(self, pattern, handler):
+            return "sub"
+
+        def unsubscribe(self, sub):
+            pass
+
+        def handle_timeout(self, ms):
+            self.calls += 1
+            raise OSError(5, "Input/output error")
+
+    lc = FailingLC()
+    with pytest.raises(OSError, match="Input/output error"):
+        di.listen(lc, 0.5)
+    assert lc.calls == 1
