@@ -582,3 +582,35 @@ def test_listen_passes_on_a_bus_error_that_is_not_ctrl_c():
     with pytest.raises(OSError, match="Input/output error"):
         di.listen(lc, 0.5)
     assert lc.calls == 1
+
+
+def test_log_and_live_together_is_a_usage_error(tmp_path, dat, capsys):
+    log = make_log(tmp_path, dat)
+    with pytest.raises(SystemExit) as e:
+        di.main([str(log), "--live", "--url", "memq://", "--seconds", "0.05"])
+    out, err = capsys.readouterr()
+    assert e.value.code == 2 and out == "" and "dat-inspect: error: give either LOG or --live" in err, err
+    assert "listening" not in err
+
+
+def test_live_decode_takes_salvage_and_seconds_up_to_the_limit(monkeypatch, capsys):
+    """--live --decode CH --salvage is no usage error (the undecodable ones heard are skipped);
+    --seconds 1e6, the limit itself, is taken (1e6 + 0.5 is not)."""
+    assert di.main(["--live", "--url", "memq://", "--seconds", "0.05", "--decode", PREFIX + "TRUTH",
+                    "--salvage"]) == 1
+    err = capsys.readouterr().err
+    assert err.endswith(f"dat-inspect: error: no messages on channel {PREFIX}TRUTH (channels: none)\n"), err
+    heard = []
+    monkeypatch.setattr(di, "listen", lambda _lc, s, on_ready=None: heard.append(s) or di.Heard())
+    assert di.main(["--live", "--url", "memq://", "--seconds", "1e6", "--json"]) == 0
+    assert heard == [1e6] and json.loads(capsys.readouterr().out) == {"messages": 0, "channels": {}}
+    with pytest.raises(SystemExit) as e:
+        di.main(["--live", "--url", "memq://", "--seconds", "1000000.5"])
+    assert e.value.code == 2 and heard == [1e6]
+    capsys.readouterr()
+
+
+def test_an_empty_log_is_no_messages(tmp_path, capsys):
+    (tmp_path / "empty.lcm").write_bytes(b"")
+    assert di.main([str(tmp_path / "empty.lcm")]) == 0
+    assert capsys.readouterr() == ("no messages\n", "")
