@@ -378,3 +378,34 @@ def test_the_stride_of_two_steps_is_their_difference(tmp_path, dat):
     r = subprocess.run([entry_point("dat-export"), str(log)], capture_output=True, text=True)
     assert r.returncode == 1 and "larger than the stride 10 (truth_every), about 1 message(s) lost: start->10" \
         in r.stderr, r.stderr
+
+
+def test_the_undecodable_warning_names_the_first_three_and_marks_more(tmp_path, dat, capsys):
+    """--salvage's one warning line names the first 3 undecodable messages; " ..." follows only
+    when there are more (3 of 6 bad: all named, no " ..."; 4: the first 3 and " ...")."""
+    from conftest import PREFIX, RUN, flip_fingerprint, patch_message, write_log
+    from dat_tools import inspect
+
+    items = []
+    for k in range(6):
+        c = dat.command_t()
+        c.run, c.step = RUN, k
+        items.append((1000 + k, PREFIX + "COMMAND_0", c))
+    log = write_log(tmp_path / "log.lcm", items)
+    for k in (0, 2, 4):
+        patch_message(log, PREFIX + "COMMAND_0", k, flip_fingerprint)
+
+    def warning():
+        assert inspect.main([str(log), "--decode", PREFIX + "COMMAND_0", "--salvage"]) == 0
+        lines = capsys.readouterr().err.splitlines()
+        assert len(lines) == 1, lines
+        return lines[0]
+
+    w = warning()
+    named = [int(m) for m in re.findall(r"message (\d+) \(log event", w)]
+    assert w.count("undecodable message(s) of 6") == 1 and "skipped 3 " in w and named == [0, 2, 4], w
+    assert not w.endswith(" ..."), w
+    patch_message(log, PREFIX + "COMMAND_0", 1, flip_fingerprint)
+    w = warning()
+    named = [int(m) for m in re.findall(r"message (\d+) \(log event", w)]
+    assert "skipped 4 undecodable message(s) of 6: " in w and named == [0, 1, 2] and w.endswith(" ..."), w
