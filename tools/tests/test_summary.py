@@ -254,3 +254,20 @@ def test_a_null_steps_or_steps_done_with_a_window_is_no_window_not_a_traceback(t
         out = capsys.readouterr().out
         assert out.startswith('result: scenario=paper-case1 status="agent died" max_pos_err=4.82e-04 ') and \
             "window=" not in out, (nulls, out)
+
+
+# ---------------------------------------------------------------- from a hand mutation audit
+def test_the_largest_double_is_in_range_and_a_24_character_number_is_shown_whole(tmp_path, capsys):
+    """1.7976931348623157e+308 (the largest double) is a number, not 'beyond the double range';
+    a number past the range is named as written up to 24 characters, shortened from 25 on."""
+    import sys
+
+    p = write(tmp_path, dict(GOOD, max_pos_err=sys.float_info.max))
+    assert "1.7976931348623157e+308" in p.read_text()
+    assert summary.main([str(p)]) == 0
+    assert "max_pos_err=1.80e+308 " in capsys.readouterr().out
+    for lit, shown in (("1.00000000000000000e+999", "1.00000000000000000e+999"),
+                       ("1.000000000000000000e+999", "1.0000000000... (25 characters)")):
+        p = write(tmp_path, json.dumps(GOOD).replace('"rtf": 5.123', f'"rtf": {lit}'))
+        assert summary.main([str(p)]) == 1, lit
+        assert f"invalid JSON: 'rtf': {shown} is beyond the double range" in capsys.readouterr().err, lit
