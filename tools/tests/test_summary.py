@@ -271,3 +271,14 @@ def test_the_largest_double_is_in_range_and_a_24_character_number_is_shown_whole
         p = write(tmp_path, json.dumps(GOOD).replace('"rtf": 5.123', f'"rtf": {lit}'))
         assert summary.main([str(p)]) == 1, lit
         assert f"invalid JSON: 'rtf': {shown} is beyond the double range" in capsys.readouterr().err, lit
+
+
+def test_numbers_from_1e6_on_are_in_g_style_with_two_more_digits(tmp_path, capsys):
+    """The module doc: magnitudes of 1e6 or more in %g style: rtf 1e6 is 1e+06 (not 1000000.0),
+    with the decimals' number of significant digits plus 2 (rtf 1.23e+06, window 2.346e+06)."""
+    for rtf, shown in ((1e6, "1e+06"), (999999.9, "999999.9"), (1234567.0, "1.23e+06"), (-1234567.0, "-1.23e+06")):
+        assert summary.main([str(write(tmp_path, dict(GOOD, rtf=rtf)))]) == 0
+        assert capsys.readouterr().out.endswith(f" rtf={shown}\n"), rtf
+    p = write(tmp_path, dict(GOOD, error_window_s=2345678.0, error_window_done_s=1e6, steps_done=1, steps=2))
+    assert summary.main([str(p)]) == 0
+    assert " window=1e+06/2.346e+06s " in capsys.readouterr().out
