@@ -282,3 +282,27 @@ def test_numbers_from_1e6_on_are_in_g_style_with_two_more_digits(tmp_path, capsy
     p = write(tmp_path, dict(GOOD, error_window_s=2345678.0, error_window_done_s=1e6, steps_done=1, steps=2))
     assert summary.main([str(p)]) == 0
     assert " window=1e+06/2.346e+06s " in capsys.readouterr().out
+
+
+def test_a_summary_from_a_named_pipe_is_read(tmp_path, capsys):
+    """The module doc: a named pipe is read (a shell's <(...)), unlike a device."""
+    import os
+    import threading
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+
+    def feed():
+        with open(fifo, "w") as f:
+            f.write(json.dumps(GOOD))
+
+    t = threading.Thread(target=feed, daemon=True)
+    t.start()
+    try:
+        assert summary.main([str(fifo)]) == 0
+    finally:
+        if t.is_alive():  # the reader never opened it: unblock the writer
+            os.close(os.open(fifo, os.O_RDONLY | os.O_NONBLOCK))
+        t.join(5)
+    assert capsys.readouterr().out == ("result: scenario=paper-case1 max_pos_err=4.82e-04 max_vel_err=2.99e-02 "
+                                       "dat_achieved=true rtf=5.1\n")
