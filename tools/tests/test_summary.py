@@ -306,3 +306,28 @@ def test_a_summary_from_a_named_pipe_is_read(tmp_path, capsys):
         t.join(5)
     assert capsys.readouterr().out == ("result: scenario=paper-case1 max_pos_err=4.82e-04 max_vel_err=2.99e-02 "
                                        "dat_achieved=true rtf=5.1\n")
+
+
+def test_escapes_of_quotes_backslashes_and_characters_past_the_bmp(tmp_path, capsys):
+    """A scenario shown quoted (it has a control character) has its quotes and backslashes
+    escaped too (the quoted value ends at its closing quote), and a character that is not
+    printable is \\xHH below 0x100, \\uHHHH below 0x10000, \\UHHHHHHHH from there."""
+    p = write(tmp_path, dict(GOOD, scenario='say "hi"\\now\n\x07\u2028\U000e0001'))
+    assert summary.main([str(p)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith('result: scenario="say \\"hi\\"\\\\now\\n\\x07\\u2028\\U000e0001" max_pos_err='), out
+
+
+def test_ill_typed_documents_and_fields_are_named_by_their_json_kind(tmp_path, capsys):
+    """A file holding true is 'a boolean' (not 'a number', bool being an int in Python), 3.5 and
+    7 'a number'; whitespace only is an empty file; a boolean steps_done is not an integer."""
+    for text, what in (("true", "not a JSON object (the file holds a boolean)"),
+                       ("3.5", "not a JSON object (the file holds a number)"),
+                       ("7", "not a JSON object (the file holds a number)"),
+                       (" \n\t\n", "empty file"),
+                       (json.dumps(dict(GOOD, steps_done=True)), "'steps_done' must be an integer or null, got true"),
+                       (json.dumps(dict(GOOD, saturations=False)), "'saturations' must be an integer or null, got false")):
+        p = write(tmp_path, text)
+        assert summary.main([str(p)]) == 1, text
+        out, err = capsys.readouterr()
+        assert out == "" and err.startswith(f"dat-summary: error: {p}: {what}"), (text, err)
