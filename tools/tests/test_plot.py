@@ -419,3 +419,31 @@ def test_axis_scale_thresholds():
     assert plot._scale(rows(tr), transient=True) == pytest.approx(1.0)
     assert plot._scale(rows(tr)) is None  # not transient: the early range is the transient's
     assert plot._scale(rows(np.where(k < 5, 40.0, 1.0)), transient=True) is None  # 40x: linear
+
+
+def _synthetic_run(dat, steps, n, p):
+    from conftest import truth_msg
+
+    return plot.Run([truth_msg(dat, r) for r in synthetic_records(steps, n=n, p=p)])
+
+
+def test_agent_colours_and_legend_up_to_their_limits(dat):
+    """Up to 10 agents are drawn in tab10's colours (agent i in colour i), more along viridis
+    (first to last); up to 12 agents have a legend, more none (it would cover the plot)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import to_rgba
+
+    for n in (10, 11, 12, 13):
+        figs = plot.make_figures(_synthetic_run(dat, [0, 10, 20], n, 2), "colours")
+        ax = figs["positions"].axes[0]
+        agents = [l for l in ax.get_lines() if str(l.get_label()).startswith("agent ")]
+        assert [l.get_label() for l in agents] == [f"agent {i}" for i in range(n)]
+        cols = [to_rgba(l.get_color()) for l in agents]
+        if n <= 10:
+            assert cols == [plt.get_cmap("tab10")(i) for i in range(n)], n
+        else:
+            assert cols == [plt.get_cmap("viridis")(i / (n - 1)) for i in range(n)], n
+        assert (ax.get_legend() is not None) == (n <= 12), n
+        assert (figs["control"].axes[0].get_legend() is not None) == (n <= 12), n
+        for f in figs.values():
+            plt.close(f)
