@@ -447,3 +447,20 @@ def test_agent_colours_and_legend_up_to_their_limits(dat):
         assert (figs["control"].axes[0].get_legend() is not None) == (n <= 12), n
         for f in figs.values():
             plt.close(f)
+
+
+def test_one_nan_is_one_value_and_an_ok_status_is_not_in_the_title(tmp_path, dat):
+    """The panel's note counts NaN values: '1 NaN value not drawn', '2 NaN values ...'; a summary
+    whose status is "ok" gives the title scenario and algorithm only (a failed run's status is added)."""
+    import matplotlib.pyplot as plt
+
+    run = _synthetic_run(dat, [0, 10, 20, 30], 2, 2)
+    run.x[1, 0, 0] = np.nan
+    run.v[1, 0, 0] = run.v[2, 1, 1] = np.nan
+    figs = plot.make_figures(run, "nan")
+    assert [t.get_text() for t in figs["positions"].axes[0].texts] == ["1 NaN value not drawn"]
+    assert [t.get_text() for t in figs["velocities"].axes[0].texts] == ["2 NaN values not drawn"]
+    for f in figs.values():
+        plt.close(f)
+    (tmp_path / "summary.json").write_text(json.dumps({"scenario": "case", "algorithm": 1, "status": "ok", "run": 7}))
+    assert plot._title(tmp_path, [SimpleNamespace(run=7)]) == "case, Algorithm 1"
