@@ -464,3 +464,34 @@ def test_one_nan_is_one_value_and_an_ok_status_is_not_in_the_title(tmp_path, dat
         plt.close(f)
     (tmp_path / "summary.json").write_text(json.dumps({"scenario": "case", "algorithm": 1, "status": "ok", "run": 7}))
     assert plot._title(tmp_path, [SimpleNamespace(run=7)]) == "case, Algorithm 1"
+
+
+def test_p1_initial_values_are_squares_and_the_initial_average_a_dot_at_t_0(dat):
+    """For p = 1 (components over time) the squares are each agent's value at t = 0 and the dot
+    the input average at t = 0 (r = 2x: 2 * mean x(0)), not the values at the end."""
+    import matplotlib.pyplot as plt
+
+    run = _synthetic_run(dat, [0, 10, 20, 30], 3, 1)  # x_i(t) = step + 10 i
+    for name, x0, avg0 in (("positions", [0.0, 10.0, 20.0], 20.0), ("velocities", [0.0, -10.0, -20.0], 10.0 / 3)):
+        fig = plot.make_figures(run, "p1")[name]
+        lines = fig.axes[0].get_lines()
+        squares = [l for l in lines if l.get_marker() == "s"]
+        assert np.allclose([(l.get_xdata()[0], l.get_ydata()[0]) for l in squares], [(0.0, v) for v in x0]), name
+        dots = [l for l in lines if l.get_marker() == "o"]
+        assert len(dots) == 1 and np.allclose((dots[0].get_xdata()[0], dots[0].get_ydata()[0]), (0.0, avg0)), name
+        plt.close("all")
+
+
+def test_tracking_error_limits_pad_the_data_by_5_percent_in_log_space(dat):
+    """The tracking error's y axis (log) spans its positive values with 5% of their decades
+    added on each side (set by _set_limits, not the autoscaler)."""
+    import matplotlib.pyplot as plt
+
+    run = _synthetic_run(dat, [0, 10, 20, 30], 2, 2)
+    run.x[:, :, :] = run.ravg[:, None, :] + np.array([1e-3, 1e-2, 1e-1, 1.0])[:, None, None]
+    run.v[:, :, :] = run.vravg[:, None, :] + 0.5
+    fig = plot.make_figures(run, "te")["tracking_error"]
+    lo, hi = fig.axes[0].get_ylim()
+    span = 3.0  # decades, 1e-3 to 1
+    assert (np.log10(lo), np.log10(hi)) == pytest.approx((-3 - 0.05 * span, 0.05 * span))
+    plt.close("all")
