@@ -37,7 +37,8 @@ messages are skipped, one warning line counting them, and the rest printed.
 with ttl=0, udpm://239.255.76.67:7667?ttl=0; only ttl=0 is accepted, so
 nothing leaves the host; a udpm URL without ttl is opened with ttl=0, as
 dat-sil takes it).  --seconds S: a finite number, 0 < S <= 1e6 (Ctrl-C stops
-earlier and keeps what was heard).  --url and --seconds without --live, --salvage
+earlier and keeps what was heard; a failure to receive, a socket error, is an
+error, exit 1).  --url and --seconds without --live, --salvage
 with --live but without --decode, and --json with --decode are usage errors
 (exit 2): they would do nothing.
 """
@@ -310,8 +311,11 @@ def _main(argv):
             lc = lcm.LCM(a.url)
         except Exception as e:
             raise ToolError(f"cannot open LCM {a.url}: {e}") from e
-        events = listen(lc, a.seconds, on_ready=lambda: print(f"listening on {a.url} for {a.seconds:g} s ...",
-                                                              file=sys.stderr, flush=True))
+        try:
+            events = listen(lc, a.seconds, on_ready=lambda: print(f"listening on {a.url} for {a.seconds:g} s ...",
+                                                                  file=sys.stderr, flush=True))
+        except OSError as e:  # liblcm's handle_timeout on a socket error (a Ctrl-C is not one: listen keeps that)
+            raise ToolError(f"cannot receive from LCM {a.url}: {e.strerror or e}") from e
         if events.interrupted:
             print(f"dat-inspect: interrupted: what was heard until then ({len(events)} messages)", file=sys.stderr)
     else:

@@ -563,21 +563,23 @@ def test_listen_puts_back_the_sigint_handler_and_unsubscribes(dat):
     assert list(ev) == []
 
 
+class FailingLC:
+    """An lcm.LCM whose handle_timeout fails as liblcm's does on a socket error (an OSError)."""
+    calls = 0
+
+    def subscribe(self, pattern, handler):
+        return "sub"
+
+    def unsubscribe(self, sub):
+        pass
+
+    def handle_timeout(self, ms):
+        self.calls += 1
+        raise OSError(5, "Input/output error")
+
+
 def test_listen_passes_on_a_bus_error_that_is_not_ctrl_c():
     """handle_timeout failing without a Ctrl-C (a socket error) is not silence: the OSError goes on."""
-    class FailingLC:
-        calls = 0
-
-        def subscribe(self, pattern, handler):
-            return "sub"
-
-        def unsubscribe(self, sub):
-            pass
-
-        def handle_timeout(self, ms):
-            self.calls += 1
-            raise OSError(5, "Input/output error")
-
     lc = FailingLC()
     with pytest.raises(OSError, match="Input/output error"):
         di.listen(lc, 0.5)
@@ -614,3 +616,16 @@ def test_an_empty_log_is_no_messages(tmp_path, capsys):
     (tmp_path / "empty.lcm").write_bytes(b"")
     assert di.main([str(tmp_path / "empty.lcm")]) == 0
     assert capsys.readouterr() == ("no messages\n", "")
+
+
+def test_a_bus_error_while_listening_is_one_line_not_a_traceback(monkeypatch, capsys):
+    """liblcm's handle_timeout failing while dat-inspect --live listens (an OSError: a socket
+    error) was a traceback: one line naming the URL and why, exit 1, no table."""
+    import lcm
+
+    monkeypatch.setattr(lcm, "LCM", lambda url: FailingLC())
+    assert di.main(["--live", "--url", "memq://", "--seconds", "5"]) == 1
+    out, err = capsys.readouterr()
+    assert out == "" and "Traceback" not in err, (out, err)
+    assert err.splitlines() == ["listening on memq:// for 5 s ...",
+                                "dat-inspect: error: cannot receive from LCM memq://: Input/output error"], err
