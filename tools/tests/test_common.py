@@ -90,6 +90,7 @@ def test_read_log_names_a_torn_last_event(tmp_path, dat, capsys):
     err = capsys.readouterr().err
     m = re.search(r"warning: .*torn\.lcm: (\d+) bytes after the last whole event \(byte (\d+)\)", err)
     assert m, err
+    assert err.endswith(" are not a whole event (the log was cut off while being written); read 4 events\n"), err
     tail, end = int(m.group(1)), int(m.group(2))
     # the fifth event starts at `end`: an event is a 28-byte header (sync word, event
     # number, timestamp, channel and data lengths), then its channel and data
