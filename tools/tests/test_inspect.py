@@ -629,3 +629,17 @@ def test_a_bus_error_while_listening_is_one_line_not_a_traceback(monkeypatch, ca
     assert out == "" and "Traceback" not in err, (out, err)
     assert err.splitlines() == ["listening on memq:// for 5 s ...",
                                 "dat-inspect: error: cannot receive from LCM memq://: Input/output error"], err
+
+
+def test_json_names_each_skipped_stretch_by_its_byte_and_length(tmp_path, capsys):
+    """--json --salvage: 'skipped' is [{byte: where the damage starts, bytes: how long it is}];
+    here event 1 (49 bytes, at byte 39) has a broken sync word and is skipped whole."""
+    log = write_log(tmp_path / "log.lcm", [(1, "A", b"x" * 10), (2, "A", b"y" * 20), (3, "A", b"z" * 5)])
+    data = bytearray(log.read_bytes())
+    assert len(data) == 39 + 49 + 34 and data[39:43] == b"\xed\xa1\xda\x01"
+    data[39] ^= 0xFF
+    log.write_bytes(bytes(data))
+    assert di.main([str(log), "--json", "--salvage"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["skipped"] == [{"byte": 39, "bytes": 49}] and doc["messages"] == 2, doc
+    assert doc["channels"]["A"]["count"] == 2
