@@ -495,3 +495,35 @@ def test_tracking_error_limits_pad_the_data_by_5_percent_in_log_space(dat):
     span = 3.0  # decades, 1e-3 to 1
     assert (np.log10(lo), np.log10(hi)) == pytest.approx((-3 - 0.05 * span, 0.05 * span))
     plt.close("all")
+
+
+
+def test_one_truth_with_u_and_w_0_is_its_own_command_row(dat):
+    """A run of a single TRUTH (u = w = 0) keeps it in filter and control (the final row is left
+    out only when there is another): one point, not an empty plot that cannot be drawn."""
+    import matplotlib.pyplot as plt
+
+    run = _synthetic_run(dat, [0], 2, 2)
+    run.u[:] = 0.0
+    run.w[:] = 0.0
+    assert run.command_slice() == slice(0, 1)
+    figs = plot.make_figures(run, "one")
+    assert [len(l.get_xdata()) for l in figs["control"].axes[0].get_lines()] == [1, 1]
+    plt.close("all")
+
+
+def test_short_transients_and_the_decade_tick_count(tmp_path):
+    """A transient needs 4 rows (1000 then 1, 1, 1: linthresh 1; 3 rows: linear); _decade_ticks
+    keeps every decade up to 9 of them (1 to 1e8) and every 2nd from 10 on (1 to 1e9); a summary
+    that is not an object (a JSON array) gives the title from the directory, not a traceback."""
+    def rows(v):
+        a = np.zeros((len(v), 1, 1))
+        a[:, 0, 0] = v
+        return a
+
+    assert plot._scale(rows([1000.0, 1.0, 1.0, 1.0]), transient=True) == pytest.approx(1.0)
+    assert plot._scale(rows([1000.0, 1.0, 1.0]), transient=True) is None
+    assert plot._decade_ticks(1.0, 1e8) == [10.0 ** e for e in range(9)]
+    assert plot._decade_ticks(1.0, 1e9) == [1.0, 1e2, 1e4, 1e6, 1e8]
+    (tmp_path / "summary.json").write_text("[1, 2]")
+    assert plot._title(tmp_path, [SimpleNamespace(run=7)]) == f"{tmp_path.name} (run 7)"
