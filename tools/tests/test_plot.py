@@ -33,7 +33,8 @@ def test_pngs_in_run_dir(run_dir, capsys):
         f = run_dir / f"{name}.png"
         assert f.read_bytes()[:8] == PNG
         assert f.stat().st_size > 10_000
-    assert "wrote" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err == "dat-plot: wrote " + ", ".join(str(run_dir / f"{name}.png") for name in plot.FIGURES) + "\n", err
 
 
 def test_pdf_and_out_dir(run_dir, tmp_path):
@@ -298,6 +299,8 @@ def test_a_figure_that_cannot_be_written_leaves_no_stale_figure(run_dir, capsys)
     err = capsys.readouterr().err
     assert f"dat-plot: error: cannot write {run_dir / 'tracking_error.png'}: Is a directory" in err, err
     assert "removed filter.png, control.png (not written by this dat-plot, so possibly of an older run)" in err, err
+    assert ("; could not remove tracking_error.png (Is a directory): not written by this dat-plot, possibly of an "
+            "older run") in err, err
     assert f"wrote {run_dir / 'positions.png'}, {run_dir / 'velocities.png'}" in err
     for name in ("positions", "velocities"):
         data = (run_dir / f"{name}.png").read_bytes()
@@ -495,7 +498,6 @@ def test_tracking_error_limits_pad_the_data_by_5_percent_in_log_space(dat):
     span = 3.0  # decades, 1e-3 to 1
     assert (np.log10(lo), np.log10(hi)) == pytest.approx((-3 - 0.05 * span, 0.05 * span))
     plt.close("all")
-
 
 
 def test_one_truth_with_u_and_w_0_is_its_own_command_row(dat):
