@@ -529,3 +529,26 @@ def test_short_transients_and_the_decade_tick_count(tmp_path):
     assert plot._decade_ticks(1.0, 1e9) == [1.0, 1e2, 1e4, 1e6, 1e8]
     (tmp_path / "summary.json").write_text("[1, 2]")
     assert plot._title(tmp_path, [SimpleNamespace(run=7)]) == f"{tmp_path.name} (run 7)"
+
+
+def test_a_diverged_run_s_axis_labels_crosses_of_both_signs_and_its_peak(dat):
+    """A symlog axis says so in its label; values past -1e300 (and -inf) are drawn at -1e300,
+    those past +1e300 at +1e300 (crosses of both signs); the control title gives the peak finite
+    |u| and when: agent 2's u = 100 * 3 * 1e4**k is 3e306 at row 76 (t = 0.76 s), inf after."""
+    import matplotlib.pyplot as plt
+    from conftest import truth_msg
+
+    assert [list(x) for x in plot._clip([np.inf, -np.inf, -2e300, 5.0])] == \
+        [[1e300, -1e300, -1e300, 5.0], [True, True, True, False]]
+    run = plot.Run([truth_msg(dat, r) for r in diverging_records()])
+    figs = plot.make_figures(run, "unstable")
+    pos = figs["positions"].axes[0]
+    assert (pos.get_xlabel(), pos.get_ylabel()) == ("$x_{i1}$ (symlog)", "$x_{i2}$ (symlog)")
+    for ax in figs["control"].axes:
+        assert ax.get_ylabel().endswith(" (symlog)"), ax.get_ylabel()
+        ys = np.concatenate([l.get_ydata() for l in ax.get_lines() if l.get_marker() == "x" and len(l.get_xdata())])
+        assert set(ys) == {-plot.PLOT_LIMIT, plot.PLOT_LIMIT}
+    assert "diverges: max $|u_i|$ reaches 3.0e+306 at t = 0.76 s" in figs["control"]._suptitle.get_text(), \
+        figs["control"]._suptitle.get_text()
+    for f in figs.values():
+        plt.close(f)
