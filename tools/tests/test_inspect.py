@@ -643,3 +643,14 @@ def test_json_names_each_skipped_stretch_by_its_byte_and_length(tmp_path, capsys
     doc = json.loads(capsys.readouterr().out)
     assert doc["skipped"] == [{"byte": 39, "bytes": 49}] and doc["messages"] == 2, doc
     assert doc["channels"]["A"]["count"] == 2
+
+
+def test_an_undecodable_message_after_step_0_says_after_step_0(tmp_path, dat, capsys):
+    """The step before a bad message is named when it is 0 too (step 0 is a step, not none)."""
+    from conftest import flip_fingerprint, patch_message
+
+    log = _command_log(tmp_path, dat, steps=3)
+    ev = patch_message(log, PREFIX + "COMMAND_0", 1, flip_fingerprint)
+    assert di.main([str(log), "--decode", PREFIX + "COMMAND_0"]) == 1
+    assert (f"channel {PREFIX}COMMAND_0: message 1 (log event {ev.num} at byte {ev.byte}, after step 0) has unknown "
+            "fingerprint ") in capsys.readouterr().err
