@@ -310,12 +310,13 @@ def test_a_summary_from_a_named_pipe_is_read(tmp_path, capsys):
 
 def test_escapes_of_quotes_backslashes_and_characters_past_the_bmp(tmp_path, capsys):
     """A scenario shown quoted (it has a control character) has its quotes and backslashes
-    escaped too (the quoted value ends at its closing quote), and a character that is not
-    printable is \\xHH below 0x100, \\uHHHH below 0x10000, \\UHHHHHHHH from there."""
-    p = write(tmp_path, dict(GOOD, scenario='say "hi"\\now\n\x07\u2028\U000e0001'))
+    escaped too (the quoted value ends at its closing quote), a carriage return is \\r, and a
+    character that is not printable is \\xHH below 0x100, \\uHHHH below 0x10000, \\UHHHHHHHH
+    from there."""
+    p = write(tmp_path, dict(GOOD, scenario='say "hi"\\now\n\r\x07\u2028\U000e0001'))
     assert summary.main([str(p)]) == 0
     out = capsys.readouterr().out
-    assert out.startswith('result: scenario="say \\"hi\\"\\\\now\\n\\x07\\u2028\\U000e0001" max_pos_err='), out
+    assert out.startswith('result: scenario="say \\"hi\\"\\\\now\\n\\r\\x07\\u2028\\U000e0001" max_pos_err='), out
 
 
 def test_ill_typed_documents_and_fields_are_named_by_their_json_kind(tmp_path, capsys):
