@@ -654,3 +654,14 @@ def test_an_undecodable_message_after_step_0_says_after_step_0(tmp_path, dat, ca
     assert di.main([str(log), "--decode", PREFIX + "COMMAND_0"]) == 1
     assert (f"channel {PREFIX}COMMAND_0: message 1 (log event {ev.num} at byte {ev.byte}, after step 0) has unknown "
             "fingerprint ") in capsys.readouterr().err
+
+
+def test_a_mixed_channel_lists_its_most_common_type_first(tmp_path, dat):
+    """The type column of a channel with several types lists them by count, the most common
+    first: 3 HELLO and 1 COMMAND is dat.hello_t+dat.command_t (the other way round for 1 and 3)."""
+    for hellos, commands, want in ((3, 1, "dat.hello_t+dat.command_t"), (1, 3, "dat.command_t+dat.hello_t")):
+        items = [(k, "MIX", dat.hello_t()) for k in range(hellos)]
+        items += [(10 + k, "MIX", dat.command_t()) for k in range(commands)]
+        log = write_log(tmp_path / "log.lcm", items)
+        stats = di.gather(di.read_log(log))
+        assert stats["MIX"].type_str() == want and stats["MIX"].count == 4
