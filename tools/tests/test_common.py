@@ -134,7 +134,8 @@ def test_damage_in_the_middle_is_an_error_naming_the_byte(tmp_path, dat, capsys)
                             "(--salvage skips the damage and reads on)")
     events = _common.read_log(bad, salvage=True)
     assert events == whole[:4] + whole[5:] and events.skipped == ((offs[4], offs[5] - offs[4]),)
-    assert f"corrupt at byte {offs[4]} after 4 whole events (no event sync word); skipped " in capsys.readouterr().err
+    assert f"corrupt at byte {offs[4]} after 4 whole events (no event sync word); skipped {offs[5] - offs[4]} bytes " \
+        "to the next event header\n" in capsys.readouterr().err
     r = subprocess.run([entry_point("dat-export"), str(bad)], capture_output=True, text=True)
     assert r.returncode == 1 and "corrupt log at byte" in r.stderr, r.stderr
 
