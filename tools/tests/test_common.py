@@ -411,3 +411,25 @@ def test_the_undecodable_warning_names_the_first_three_and_marks_more(tmp_path, 
     w = warning()
     named = [int(m) for m in re.findall(r"message (\d+) \(log event", w)]
     assert "skipped 4 undecodable message(s) of 6: " in w and named == [0, 1, 2] and w.endswith(" ..."), w
+
+
+def test_a_buffered_stdout_that_cannot_be_written_is_one_line(tmp_path):
+    """With stdout block-buffered (a user's shell: no PYTHONUNBUFFERED, which the test
+    environment may set, making every write fail at once), a short output only fails when
+    run_main flushes it: still 'cannot write stdout', exit 1, not the interpreter's
+    'Exception ignored ... OSError' at exit with status 120."""
+    import json
+    import resource
+
+    (tmp_path / "summary.json").write_text(json.dumps({"scenario": "x", "max_pos_err": 1, "max_vel_err": 1,
+                                                       "dat_achieved": True, "rtf": 1}))
+    (tmp_path / "empty.lcm").write_bytes(b"")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    for mod, prog, arg in (("dat_tools.summary", "dat-summary", tmp_path), ("dat_tools.inspect", "dat-inspect",
+                                                                             tmp_path / "empty.lcm")):
+        with open(tmp_path / "out.txt", "wb") as out:
+            r = subprocess.run([sys.executable, "-B", "-m", mod, str(arg)], stdout=out, stderr=subprocess.PIPE,
+                               text=True, env=env,
+                               preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0)))
+        assert (r.returncode, r.stderr) == (1, f"{prog}: error: cannot write stdout: [Errno 27] File too large\n"), \
+            (mod, r.returncode, r.stderr)
