@@ -552,3 +552,11 @@ def test_a_diverged_run_s_axis_labels_crosses_of_both_signs_and_its_peak(dat):
         figs["control"]._suptitle.get_text()
     for f in figs.values():
         plt.close(f)
+
+
+def test_decade_ticks_at_the_ends_of_a_symlog_range():
+    """On a symlog axis, 0 is a tick when the range starts at 0, and -linthresh when the range
+    reaches down to it exactly (both ends are inside [lo, hi])."""
+    assert plot._decade_ticks(0.0, 1e5, linthresh=1.0) == [0.0, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5]
+    assert plot._decade_ticks(-1.0, 1e5, linthresh=1.0) == [-1.0, 0.0, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5]
+    assert plot._decade_ticks(-1e5, 0.0, linthresh=1.0) == [-1e5, -1e4, -1e3, -100.0, -10.0, -1.0, 0.0]
