@@ -665,3 +665,31 @@ def test_a_mixed_channel_lists_its_most_common_type_first(tmp_path, dat):
         log = write_log(tmp_path / "log.lcm", items)
         stats = di.gather(di.read_log(log))
         assert stats["MIX"].type_str() == want and stats["MIX"].count == 4
+
+
+def test_listen_from_a_thread_other_than_the_main_one(dat):
+    """listen in another thread (signal handlers can be set from the main thread only) hears
+    what is published and leaves the SIGINT handler alone."""
+    import signal
+    import threading
+
+    import lcm
+
+    lc = lcm.LCM("memq://")
+    c = dat.command_t()
+    c.run, c.step = RUN, 3
+    before = signal.getsignal(signal.SIGINT)
+    got = []
+
+    def run():
+        try:
+            got.append(di.listen(lc, 0.1, on_ready=lambda: lc.publish(PREFIX + "COMMAND_1", c.encode())))
+        except Exception as e:  # reported below
+            got.append(e)
+
+    t = threading.Thread(target=run)
+    t.start()
+    t.join(10)
+    assert len(got) == 1 and not isinstance(got[0], Exception), got
+    assert [e.channel for e in got[0]] == [PREFIX + "COMMAND_1"] and not got[0].interrupted
+    assert signal.getsignal(signal.SIGINT) is before
