@@ -560,3 +560,17 @@ def test_decade_ticks_at_the_ends_of_a_symlog_range():
     assert plot._decade_ticks(0.0, 1e5, linthresh=1.0) == [0.0, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5]
     assert plot._decade_ticks(-1.0, 1e5, linthresh=1.0) == [-1.0, 0.0, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5]
     assert plot._decade_ticks(-1e5, 0.0, linthresh=1.0) == [-1e5, -1e4, -1e3, -100.0, -10.0, -1.0, 0.0]
+
+
+def test_a_figure_not_drawn_with_no_older_file_names_nothing_to_remove(run_dir, monkeypatch, capsys):
+    """A figure that cannot be drawn and has no file of an older run: the message names it and
+    the figures written, and no file it 'could not remove' (there was none: not an error)."""
+    def broken(run, title, name):
+        raise ValueError("no")
+
+    monkeypatch.setitem(plot.BUILDERS, "control", broken)
+    assert plot.main([str(run_dir)]) == 1
+    err = capsys.readouterr().err
+    written = ", ".join(str(run_dir / f"{name}.png") for name in plot.FIGURES[:4])
+    assert err.endswith(f"dat-plot: error: 1 of 5 figures not drawn (control.png); wrote {written}\n"), err
+    assert "remove" not in err
