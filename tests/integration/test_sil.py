@@ -533,6 +533,26 @@ def test_an_agent_that_exits_3_at_once_is_named_not_the_plant(tmp_path):
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
 
+@pytest.mark.parametrize("code", [128, 160])
+def test_an_exit_code_just_outside_128_plus_a_signal_is_named_as_a_plain_exit(tmp_path, code):
+    """The project's programs exit 128 + N (N = 1..31) when stopped by signal N, and
+    dat-sil names the signal; 128 and 160 (128 + 32) are no such code. An agent (a
+    wrapper) that exits with one at once is named with its plain exit code. Kills the
+    mutants 'code > 128' -> 'code >= 128' and 'code < 128 + 32' -> 'code <= 128 + 32'
+    in describe_status ("128 + 0: stopped by SIG?"), which survived test_sil before."""
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --id 1 '*) exit {code};; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert re.search(rf"^dat-sil: FAILED: agent 1 \(pid \d+\) exited with code {code} before the run started, "
+                     r"while the plant waited for every agent to join$", res.stderr, re.M), res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "agent died" and s["error"].endswith(f"exited with code {code} before the run started, "
+                                                               "while the plant waited for every agent to join"), s
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
 def test_with_another_logger_an_agent_that_dies_at_once_is_not_said_to_die_during_the_run(tmp_path):
     """With --logger /usr/bin/lcm-logger dat-sil cannot tell from the log whether the
     plant's start was logged (lcm-logger does not flush every 10 ms): an agent (a
