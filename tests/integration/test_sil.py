@@ -1381,6 +1381,43 @@ def test_two_stopped_agents_are_both_named(tmp_path):
     assert processes_of_run(out) == []
 
 
+def test_nine_stopped_agents_are_named_eight_and_one_more(tmp_path):
+    """Agents 0..8 of n = 10 stopped at the same step (the plant stopped meanwhile, as
+    above): dat-sil names the first 8 with their pids and states and says "and 1 more
+    (summary.json: silent)", where all 9 are. Kills the mutant plant_stopped_run
+    '} else if (more) {' -> '} else if (0) {' (the ninth silently dropped), which
+    survived test_sil -k 'stopped_agent or two_stopped or never_joins' before."""
+    proc, out = start_long_run(tmp_path, n=10)
+    pids = {a: p for p, a in agent_pids(proc.pid).items()}
+    assert sorted(pids) == list(range(10)), pids
+    plant = child_pids(proc.pid, "dat-plant")
+    assert len(plant) == 1, plant
+    victims = range(9)
+    os.kill(plant[0], signal.SIGSTOP)
+    try:
+        time.sleep(0.2)  # the agents answer the last step the plant sent, then wait
+        for a in victims:
+            os.kill(pids[a], signal.SIGSTOP)
+    finally:
+        os.kill(plant[0], signal.SIGCONT)
+    with reaped(proc):
+        try:
+            _, err = proc.communicate(timeout=20)
+        finally:
+            for a in victims:
+                try:
+                    os.kill(pids[a], signal.SIGCONT)
+                except ProcessLookupError:
+                    pass
+    assert proc.returncode == 1, err
+    stopped = "it is stopped (SIGSTOP or a debugger)"
+    named = "; and ".join(f"agent {a} (pid {pids[a]}) went silent (no command for 1 s); {stopped}" for a in range(8))
+    assert f"dat-sil: FAILED: {named}; and 1 more (summary.json: silent)\n" in err, err
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["silent"]["agents"]) == ("agent silent", list(victims)), s
+    assert processes_of_run(out) == []
+
+
 def test_stopped_agent_is_named_with_an_agent_timeout_longer_than_5s(tmp_path):
     """With --agent-timeout 6 (the default for n >= 198) the agents that have
     answered hear nothing from the plant while it waits for the stopped one; they
