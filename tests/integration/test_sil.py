@@ -2108,6 +2108,31 @@ def test_a_port_base_in_use_by_another_run_is_refused(tmp_path):
     assert s["status"] == "interrupted" and s["steps_done"] > 0 and s["rejected"] == 0, s
 
 
+def test_a_port_block_that_ends_at_65535_is_taken(tmp_path):
+    """n = 3 needs 5 ports: --port-base 65531 gives the block 65531..65535, the last
+    one there is, and the run completes on it (dat-agent and dat-plant take the same
+    block: test_cli). Kills the mutant 'port_base + DTP_PORTS(g_scn.n) > 65536' ->
+    '>= 65536' in main (refused as "must leave room"), which survived test_cli,
+    test_launcher_input and test_transport -k port before."""
+    import socket
+    socks = []
+    try:
+        for p in range(65531, 65536):
+            socks.append(socket.socket(socket.AF_INET, socket.SOCK_DGRAM))
+            socks[-1].bind(("0.0.0.0", p))
+    except OSError as e:
+        pytest.skip(f"a port of 65531..65535 is in use here: {e}")
+    finally:
+        for s in socks:
+            s.close()
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--port-base", "65531", timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert re.search(r"^dat-sil: small-alg1: .*; run \d+, ports 65531\.\.65535$", res.stderr, re.M), res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
+
+
 # ---------------------------------------------------------------- real-time: a silent plant's step
 
 def test_agents_name_the_step_of_a_silent_realtime_plant(tmp_path):
