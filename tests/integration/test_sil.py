@@ -1272,6 +1272,10 @@ def test_stopped_agent_is_named_by_the_plant(tmp_path):
     assert 0.9 < elapsed < 5, f"took {elapsed:.2f} s"
     assert re.search(rf"no command from agent\(s\) {victim} within 1 s", err), err
     assert_agent_named_silent(err, out, victim, victim_pid)
+    # agents 0 and 1 exit 0 together on the plant's abort: neither is noted as an early exit (kills
+    # the mutant 'next - early_exit.at > 0.5' -> '> 0.0', which survived test_sil -k 'exits_0 or
+    # stopped_agent or killed or silent' before)
+    assert "dat-sil: note:" not in err, err
     assert processes_of_run(out) == []
     assert read_log_fully(out / "log.lcm") > 0
     # the step that timed out is the slowest (it said the slowest completed one, well under 1 s)
