@@ -930,6 +930,29 @@ def test_a_sigterm_to_a_realtime_plant_is_its_exit_130(tmp_path):
     assert processes_of_run(out) == []
 
 
+def test_a_plant_killed_just_after_an_agent_is_also_named(tmp_path):
+    """Agent 1 killed (SIGKILL), the plant 0.2 s later, within the 0.5 s dat-sil waits
+    after an agent's death for what follows: the run fails naming the agent, and the
+    plant's death, which that wait reaped, is named after it ("also:"), not lost. Kills
+    the mutant that drops settle's 'fprintf(stderr, "dat-sil: also: the plant (pid %d)
+    %s\n", ...)', which survived test_sil -k killed before."""
+    proc, out = start_long_run(tmp_path)
+    victim = next(p for p, a in agent_pids(proc.pid).items() if a == 1)
+    plant = child_pids(proc.pid, "dat-plant")
+    assert len(plant) == 1, plant
+    with reaped(proc):
+        os.kill(victim, signal.SIGKILL)
+        time.sleep(0.2)
+        os.kill(plant[0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 1, err
+    assert f"dat-sil: FAILED: agent 1 (pid {victim}) was killed by signal 9 (Killed) during the run\n" in err, err
+    assert f"dat-sil: also: the plant (pid {plant[0]}) was killed by signal 9 (Killed)\n" in err, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "agent died", s
+    assert processes_of_run(out) == []
+
+
 def test_killed_plant_fails_the_run_naming_it(tmp_path):
     proc, out = start_long_run(tmp_path)
     plants = child_pids(proc.pid, "dat-plant")
