@@ -1989,6 +1989,47 @@ def test_logger_that_fails_when_stopped_fails_the_run(tmp_path):
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
 
+def test_a_logger_that_takes_2_s_to_stop_is_waited_for(tmp_path):
+    """dat-sil gives each logger 3 s from its SIGINT to exit (it drains its queue and
+    closes the log) before SIGKILL: a logger (a wrapper) that exits 0 two seconds
+    after its SIGINT is waited for, and the run is ok. Kills the mutant stop_logger
+    'sil_now() - t0 < 3.0' -> '< 1.0' (killed, the run "log incomplete"), which
+    survived test_sil -k logger before."""
+    bindir = bin_dir_with(tmp_path, "dat-logger",
+                          f"#!/bin/sh\n{BIN / 'dat-logger'} \"$@\" & p=$!\n"
+                          "trap 'kill -TERM $p; wait $p; sleep 2; exit 0' INT\nwait $p\n")
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert "log incomplete" not in res.stderr and "killed by signal" not in res.stderr, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["steps_done"]) == ("ok", s["steps"]), s
+    assert read_log_fully(out / "log.lcm") > 0
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
+def test_a_logger_that_fails_when_stopped_after_a_failed_run_is_also_named(tmp_path):
+    """The logger of the test above (exits 1 when stopped) in a run that has already
+    failed (agent 0 kills itself at step 100): the run's failure stays the agent's
+    (status "agent died"), and the logger's exit is named after it with "also:". Kills
+    the mutant that drops main's 'fprintf(stderr, "dat-sil: also: %s %s when
+    stopped\\n", ...)' (the logger's exit went unsaid), which survived test_sil -k
+    logger before."""
+    bindir = bin_dir_with(tmp_path, "dat-logger",
+                          f"#!/bin/sh\n{BIN / 'dat-logger'} \"$@\" & p=$!\n"
+                          "trap 'kill -TERM $p; wait $p; exit 1' INT\nwait $p\n")
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), "--kill-agent", "0@100", timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert re.search(r"^dat-sil: FAILED: agent 0 \(pid \d+\) was killed by signal 9 \(Killed\) during the run$",
+                     res.stderr, re.M), res.stderr
+    assert re.search(r"^dat-sil: also: logger \(run bus\) \(pid \d+\) exited with code 1 when stopped$", res.stderr,
+                     re.M), res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["dat_achieved"]) == ("agent died", False), s
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
 @pytest.mark.parametrize("ignores_term", [False, True], ids=["stops-on-sigterm", "ignores-sigterm"])
 def test_agent_that_does_not_stop_after_the_end_is_named_and_killed(tmp_path, ignores_term):
     """An agent process still alive 2 s after the plant's end (here a wrapper that
