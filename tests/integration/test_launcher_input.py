@@ -189,3 +189,18 @@ def test_log_control_s_extra_descriptors_are_counted_before_anything_starts(tmp_
     res = run(["bash", "-c", 'ulimit -n 32 && exec "$0" "$1" --out "$2" --log-control --progress 0', BIN / "dat-sil",
                scn, out])
     assert res.returncode == 0, res.stderr
+
+
+def test_rt_priority_99_is_within_its_range(tmp_path):
+    """--rt-priority takes 0..99, as its message says: 99 passes that check, and the
+    command line is refused by the next one (--retransmit-ms 0.5), or, where this
+    process may not use SCHED_FIFO, because priority 99 is not permitted, never as
+    outside 0..99. Kills the mutant valid_prio 'p <= 99' -> 'p < 99', which survived
+    test_launcher_input, test_cli and test_transport -k 'option or priority or refused
+    or bad' before."""
+    out = tmp_path / "o"
+    res = run([BIN / "dat-sil", SMALL, "--out", out, "--realtime", "--rt-priority", "99", "--retransmit-ms", "0.5"])
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == "dat-sil: --retransmit-ms '0.5': expected a number in 1..1e+06 (ms)\n" or \
+        res.stderr.startswith("dat-sil: --rt-priority 99: SCHED_FIFO is not permitted here; nothing started"), res.stderr
+    assert not out.exists()
