@@ -300,6 +300,43 @@ def test_children_inherit_none_of_the_launcher_s_descriptors(tmp_path, extra):
         proc.communicate(timeout=20)
 
 
+def test_children_start_with_default_signal_dispositions(tmp_path):
+    """dat-sil ignores SIGPIPE and SIGXFSZ and catches SIGINT, SIGTERM and SIGHUP, which
+    it blocks across fork(). What each child execs with (seen by --bin-dir wrappers
+    that record their SigIgn and SigBlk, then exec the real programs): the agents and
+    the plant have none of those ignored or blocked; the logger has SIGPIPE ignored (a
+    Debian lcm-logger dies of a closed stderr otherwise) and nothing else. Kills the
+    mutants that drop spawn's 'signal(SIGPIPE, SIG_DFL)' or 'signal(SIGXFSZ, SIG_DFL)'
+    (a wrapper or another program inherited them ignored), which survived test_sil -k
+    'closed_stderr or file_size_limit' before."""
+    rec = tmp_path / "sigs"
+
+    def wrapper(prog, check_only=""):
+        return (f"#!/bin/sh\n{check_only}echo \"{prog} $(grep -E '^Sig(Ign|Blk):' /proc/self/status | tr '\\n' ' ')\""
+                f" >> {rec}\nexec {BIN / prog} \"$@\"\n")
+    bindir = bin_dir_with(tmp_path, "dat-agent", wrapper("dat-agent", CHECK_ONLY_TO_THE_REAL_AGENT),
+                          also={"dat-plant": wrapper("dat-plant"), "dat-logger": wrapper("dat-logger")})
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 0, res.stderr
+    seen = {}
+    for line in rec.read_text().splitlines():
+        m = re.fullmatch(r"(\S+) SigBlk:\s*([0-9a-f]+) SigIgn:\s*([0-9a-f]+) ", line)
+        assert m, line
+        seen.setdefault(m.group(1), []).append((int(m.group(2), 16), int(m.group(3), 16)))
+    assert sorted((p, len(v)) for p, v in seen.items()) == [("dat-agent", 3), ("dat-logger", 1), ("dat-plant", 1)], seen
+
+    def bits(*sigs):
+        return sum(1 << (s - 1) for s in sigs)
+    stop = bits(signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    watched = stop | bits(signal.SIGPIPE, signal.SIGXFSZ)
+    for prog, masks in seen.items():
+        for blk, ign in masks:
+            assert blk & stop == 0, (prog, hex(blk))
+            want = bits(signal.SIGPIPE) if prog == "dat-logger" else 0
+            assert ign & watched == want, (prog, hex(ign))
+
+
 def test_every_child_dies_with_a_killed_launcher(tmp_path):
     """SIGKILL of dat-sil itself (nothing of it runs to clean up): every child (agents,
     plant, logger) has PR_SET_PDEATHSIG and dies with it (README)."""
