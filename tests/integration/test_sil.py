@@ -2089,6 +2089,46 @@ def test_agent_that_does_not_stop_after_the_end_is_named_and_killed(tmp_path, ig
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
 
+def test_an_agent_that_exits_0_a_second_after_the_end_is_in_time(tmp_path):
+    """The agents have 2 s from the plant's exit to stop: agent 2 (a wrapper that
+    exits 0 one second after its dat-agent did) is neither named nor killed, and the
+    run is ok. Kills the mutants that drop 'plant_end = sil_now();' (the 2 s counted
+    from 0) or make the bound 'sil_now() - plant_end > 2.0' -> '> 0.5', which
+    survived test_sil -k 'small_run or does_not_stop or after_the_end' before."""
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\n{CHECK_ONLY_TO_THE_REAL_AGENT}case \" $* \" in *' --id 2 '*) "
+                          f"{BIN / 'dat-agent'} \"$@\" || exit; sleep 1; exit 0;; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert "did not stop" not in res.stderr and "SIGKILL" not in res.stderr, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
+def test_a_failed_run_gives_its_processes_1_s_after_sigterm(tmp_path):
+    """A run that fails (agent 0 kills itself at step 100, --kill-agent) stops the others
+    with SIGTERM and a grace of 1 s (0.5 s for a run that completed, above): agent 2 (a
+    wrapper whose dat-agent exits for the SIGTERM, then ignores it in a sleep) is named
+    with that grace and killed. Kills the mutant 'stop_workers(rc == 0 ? 0.5 : 1.0)' ->
+    'stop_workers(0.5)', which survived test_sil -k 'does_not_stop or ignores or
+    silent_plant' before."""
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\n{CHECK_ONLY_TO_THE_REAL_AGENT}case \" $* \" in *' --id 2 '*) trap '' TERM; "
+                          f"{BIN / 'dat-agent'} \"$@\"; exec sleep 120;; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), "--kill-agent", "0@100", timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert re.search(r"^dat-sil: FAILED: agent 0 \(pid \d+\) was killed by signal 9 \(Killed\) during the run$",
+                     res.stderr, re.M), res.stderr
+    killed = re.findall(r"^dat-sil: agent (\d) \(pid \d+\) did not stop within ([\d.]+) s of SIGTERM: sent SIGKILL$",
+                        res.stderr, re.M)
+    assert killed == [("2", "1")], res.stderr
+    assert json.loads((out / "summary.json").read_text())["status"] == "agent died"
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
 # ---------------------------------------------------------------- signals during start-up
 
 def test_sigint_while_the_logger_starts_stops_at_once_and_starts_nothing_more(tmp_path):
