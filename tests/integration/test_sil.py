@@ -696,6 +696,30 @@ def test_a_plant_that_exits_0_without_an_ok_summary_fails_with_the_abort_in_the_
     assert [r.split(": ")[1] for r in launcher_aborts(out / "log.lcm")] == ["plant failed"]
 
 
+def test_a_failed_run_keeps_the_error_the_plant_wrote_and_adds_none(tmp_path):
+    """A plant (a wrapper) that completes the run, adds an "error" of its own to its
+    "ok" summary and exits 1: the run fails ("plant failed", dat_achieved false), and
+    summary.json keeps the plant's error as its only "error" key (the launcher's is
+    added only when the plant wrote none). Kills the mutant summary_mark_failed
+    'if (!strstr(text, "\\n  \\"error\\": ")) {' -> 'if (1) {' (a second "error" key,
+    whose value a JSON reader takes), which survived test_sil -k 'killed or
+    every_child or stopped_agent or never_joins or silent_plant' before."""
+    script = (f"#!/bin/sh\n{BIN / 'dat-plant'} \"$@\"\n"
+              "while [ $# -gt 0 ]; do [ \"$1\" = --out ] && d=$2; shift; done\n"
+              "sed -i 's/^  \"status\": \"ok\",$/&\\n  \"error\": \"the wrapper says so\",/' \"$d/summary.json\"\n"
+              "exit 1\n")
+    bindir = bin_dir_with(tmp_path, "dat-plant", script)
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert re.search(r"^dat-sil: FAILED: the plant \(pid \d+\) exited with code 1$", res.stderr, re.M), res.stderr
+    text = (out / "summary.json").read_text()
+    assert text.count('\n  "error": ') == 1, text
+    s = json.loads(text)
+    assert (s["status"], s["error"], s["dat_achieved"]) == ("plant failed", "the wrapper says so", False), s
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
 def test_a_run_stopped_before_every_agent_joined_logs_no_start(tmp_path):
     """An agent (a wrapper) that exits 1 after a second without joining: the
     launcher stops the plant in its join. The plant published EVENT start (and
