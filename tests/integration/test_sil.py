@@ -2400,6 +2400,26 @@ def test_a_lossy_control_log_is_said_and_counted(tmp_path):
     assert all(a <= b for a, b in zip(stamps, stamps[1:])), "log.lcm is not in timestamp order"
 
 
+def test_a_log_control_run_with_a_killed_agent_does_not_count_what_was_sent(tmp_path):
+    """--log-control and agent 1 killed at step 100 (--kill-agent): the killed agent
+    never reports how many tap copies it sent, so how many were sent (and lost) is
+    not known: control_log's sent and lost are null, processes 4 (3 agents and the
+    plant) and processes_reported fewer, and stderr says so. Kills the mutant
+    ctl_json_and_warn 'reports == procs && merged' -> 'merged' (a sum of the reports
+    there were, as if complete), which survived test_sil and test_transport -k
+    'control or lossy or tap' before."""
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--log-control", "--kill-agent", "1@100", timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert re.search(r"^dat-sil: FAILED: agent 1 \(pid \d+\) was killed by signal 9", res.stderr, re.M), res.stderr
+    c = json.loads((out / "summary.json").read_text())["control_log"]
+    assert (c["sent"], c["lost"], c["processes"]) == (None, None, 4) and c["processes_reported"] < 4, c
+    assert c["logged"] == sum(c["logged_by_kind"].values()) > 0, c
+    assert (f"dat-sil: --log-control: the log holds {c['logged']} control messages; how many were sent is unknown "
+            f"({c['processes_reported']} of 4 processes reported their count)\n") in res.stderr, res.stderr
+    assert processes_of_run(out) == []
+
+
 def test_a_log_control_run_is_in_time_order_and_complete(tmp_path):
     """--log-control on a small run: log.lcm's timestamps never go back (the
     logger stamps at receipt, the merge sorts), every SENSOR(k) is stamped
