@@ -344,6 +344,10 @@ def test_hundred_agents_join_and_lose_no_first_step(tmp_path):
     assert res.returncode == 0, res.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["n"] == 100 and s["steps_done"] == s["steps"] == 50
+    # the plant's default agent timeout is n/33 s above n = 33 (dat-sil --help): 3.0303 s here (kills
+    # the mutant 'agent_timeout = g_scn.n / 33.0 > 1.0 ? g_scn.n / 33.0 : 1.0' -> '1.0' in dat-sil's
+    # main, which survived test_transport -k hundred before)
+    assert s["slowest_step"]["agent_timeout_s"] == 3.0303, s["slowest_step"]
     rows = list(csv.reader(export(out).decode().splitlines()))
     assert float(rows[1][0]) == 0.0 and len(rows) == 1 + 51  # TRUTH of every step from step 0
 
