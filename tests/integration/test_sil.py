@@ -1320,6 +1320,24 @@ def test_logger_that_exits_at_once_is_named_with_its_exit(tmp_path):
     assert res.returncode == 1 and list((tmp_path / "e").iterdir()) == []
 
 
+def test_a_logger_that_takes_3_s_to_start_logging_is_waited_for(tmp_path):
+    """dat-sil waits 5 s for the logger to log its probe before it starts anything: a
+    logger (a wrapper) that starts dat-logger 3 s late is waited for, and the run
+    completes. Kills the mutant 'logger_sync(..., part_path[b], 5.0, &probe, 1, 1)' ->
+    2.0 in main (the run refused as "did not start logging within 5 s"), which
+    survived test_sil -k 'never_logs or logger_starts' before."""
+    bindir = bin_dir_with(tmp_path, "dat-logger", f"#!/bin/sh\nsleep 3\nexec {BIN / 'dat-logger'} \"$@\"\n")
+    out = tmp_path / "o"
+    t0 = time.monotonic()
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert time.monotonic() - t0 > 3
+    assert "did not start logging" not in res.stderr, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
 def test_logger_that_never_logs_is_named_with_its_state(tmp_path):
     """A logger that runs but never logs (here it sleeps) is named after 5 s
     with its state, as a silent logger is during the run."""
