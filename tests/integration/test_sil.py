@@ -656,6 +656,29 @@ def test_an_agent_that_exits_1_after_the_end_is_named_after_the_end(tmp_path):
     assert ("end", 1000, "ok") in events and [e[0] for e in events if e[1] == -1 and e[0] != "probe"] == ["abort"], events
 
 
+def test_an_agent_that_exits_1_after_the_end_is_named_so_while_the_plant_takes_1_5_s_to_exit(tmp_path):
+    """As above, with a plant (a wrapper) that exits 1.5 s after the real plant's end
+    with its code (a real-time plant waits up to 2 s for the agents' statistics):
+    once the other agents have exited 0 (the plant's EVENT end), dat-sil waits up to
+    2.5 s for the plant's exit, so agent 0's exit 1 is still named as after the end,
+    not "during the run". Kills the mutant '#define SETTLE_END_S 2.5' -> 0.5, which
+    survived test_sil -k 'after_the_end or realtime or statistics' before."""
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\n{CHECK_ONLY_TO_THE_REAL_AGENT}"
+                          f"case \" $* \" in *' --id 0 '*) {BIN / 'dat-agent'} \"$@\"; exit 1;; esac\n"
+                          f"exec {BIN / 'dat-agent'} \"$@\"\n",
+                          also={"dat-plant": f"#!/bin/sh\n{BIN / 'dat-plant'} \"$@\"\nrc=$?\nsleep 1.5\nexit $rc\n"})
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    assert res.returncode == 1, res.stderr
+    assert re.search(r"^dat-sil: FAILED: agent 0 \(pid \d+\) exited with code 1 after the end of the run "
+                     r"\(\d+\.\d\d s after its start\)$", res.stderr, re.M), res.stderr
+    assert "during the run" not in res.stderr, res.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["steps_done"], s["dat_achieved"]) == ("agent died", s["steps"], False), s
+    assert processes_of_run(out) == [] and processes_of_run(bindir) == []
+
+
 def test_a_plant_that_does_not_exit_after_the_end_is_named(tmp_path):
     """A plant (a wrapper) that writes its summary and then hangs: every agent
     has exited 0 at the end. dat-sil waited for ever; it names the plant 5 s
