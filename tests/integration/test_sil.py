@@ -1822,6 +1822,13 @@ def test_a_core_error_ends_the_step_once_the_others_wait_not_after_the_agent_tim
     assert (s["status"], s["error"]) == ("agent error", f"agent 2: step 0 (t = 0.000 s): {why}"), s
     assert "silent" not in s, s
     assert took < 6, f"took {took:.1f} s"
+    # no agent silent: dat-sil fails the run in the plant's words and with its status, in the log's
+    # abort EVENT too (kills the mutant plant_stopped_run 'run_failed(status, "%s (found by the plant'
+    # -> 'run_failed("plant failed", ...', which survived test_sil -k 'core_error or diverging' before)
+    found = rf"agent 2: step 0 \(t = 0\.000 s\): {re.escape(why)} \(found by the plant, pid \d+, which stopped the run\)"
+    assert re.search(rf"^dat-sil: FAILED: {found}$", res.stderr, re.M), res.stderr
+    aborts = launcher_aborts(tmp_path / "o" / "log.lcm")
+    assert len(aborts) == 1 and re.fullmatch(rf"dat-sil: agent error: {found}", aborts[0]), aborts
 
 
 def test_real_time_agent_names_its_own_overflowing_w_as_a_core_result_not_as_sensor_data(tmp_path):
