@@ -204,3 +204,60 @@ def test_rt_priority_99_is_within_its_range(tmp_path):
     assert res.stderr == "dat-sil: --retransmit-ms '0.5': expected a number in 1..1e+06 (ms)\n" or \
         res.stderr.startswith("dat-sil: --rt-priority 99: SCHED_FIFO is not permitted here; nothing started"), res.stderr
     assert not out.exists()
+
+
+def test_a_signal_during_the_agent_s_check_is_named_and_leaves_no_directory(tmp_path):
+    """SIGTERM while dat-sil waits for agent 0's --check-only (a --bin-dir wrapper whose
+    check takes 3 s): the check is cut short, dat-sil says it stopped before the run
+    started, exits 130 and has made no output directory. Kills the mutants
+    check_agent_argv 'if (waited == 2) { return 0;' -> 'return 2;' (exit 2 without a
+    word) and the one that drops main's 'if (stopped_before_start()) { /* during those
+    checks */ return 130; }' (the directory claimed, then left), which survived
+    test_cli and test_sil -k 'signal_during_the_checks or sigterm_at_any_moment' before."""
+    from sil_helpers import bin_dir_with
+
+    real = BIN / "dat-agent"
+    bindir = bin_dir_with(tmp_path, "dat-agent", f'#!/bin/sh\ncase "$*" in *--check-only*) sleep 3;; esac\n'
+                                                 f'exec {real} "$@"\n')
+    out = tmp_path / "o"
+    proc = subprocess.Popen([str(BIN / "dat-sil"), str(SMALL), "--out", str(out), "--bin-dir", str(bindir)], env=ENV,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+    try:
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGTERM)
+        t0 = time.monotonic()
+        err = proc.communicate(timeout=30)[1]
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert err.endswith("dat-sil: Terminated before the run started: nothing started\n"), err
+    assert time.monotonic() - t0 < 1.5, "waited for the check's end"
+    assert not out.exists()
+
+
+def test_what_a_bin_dir_check_leaves_behind_is_killed(tmp_path):
+    """A --bin-dir (another build's directory) whose dat-scenario is a wrapper that
+    starts a program in the background, then execs the real check, which passes: what
+    it left in the check's process group is killed once the check is done, so nothing
+    holds dat-sil's stderr open and the run completes at once (a caller reading
+    stderr, like this test, waited for the leftover's end). Kills the mutant that
+    drops run_check's 'kill(-pid, SIGKILL); /* what the check left behind ... */',
+    which survived test_cli and test_launcher_input -k 'bin_dir or check' before."""
+    from sil_helpers import bin_dir_with
+
+    marker = f"{time.time() % 1000:.6f}"
+    script = f'#!/bin/sh\nsleep 2{marker} &\nexec {BIN / "dat-scenario"} "$@"\n'
+    bindir = bin_dir_with(tmp_path, "dat-scenario", script)
+    out = tmp_path / "o"
+    t0 = time.monotonic()
+    try:
+        res = subprocess.run([str(BIN / "dat-sil"), str(SMALL), "--out", str(out), "--bin-dir", str(bindir),
+                              "--progress", "0"], capture_output=True, text=True, timeout=30, env=ENV)
+        took = time.monotonic() - t0
+    finally:
+        left = subprocess.run(["pgrep", "-f", f"sleep 2{marker}"], capture_output=True, text=True).stdout.split()
+        for pid in left:
+            os.kill(int(pid), signal.SIGKILL)
+    assert res.returncode == 0, res.stderr
+    assert left == [], "the check's child was left running"
+    assert took < 20, f"took {took:.1f} s"
