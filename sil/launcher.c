@@ -1516,13 +1516,17 @@ static int check_agent_argv(argv_t *av, const char *agent_bin, int i, const char
 }
 
 /* The logger did not start (a wrong --logger, Ctrl-C while it started): nothing
- * else was, and nothing of the run is to be left: its empty partial logs go, and
- * the output directory too when this run made it (and it is empty). */
+ * else was, and nothing of the run is to be left: its partial logs go, and the
+ * output directory too when this run made it (and it is empty).  The partial
+ * logs are this run's (sil_claim_out_dir removed a previous run's) and hold at
+ * most dat-sil's probes: with --log-control, the run bus's logger has logged
+ * its probe when the control tap's fails (only empty ones went, so that one
+ * was left, and with it the output directory). */
 static void discard_unstarted(char part_path[][1100], int nbus)
 {
     for (int b = 0; b < nbus; ++b) {
         struct stat st;
-        if (stat(part_path[b], &st) == 0 && S_ISREG(st.st_mode) && st.st_size == 0) {
+        if (stat(part_path[b], &st) == 0 && S_ISREG(st.st_mode)) {
             unlink(part_path[b]);
         }
     }

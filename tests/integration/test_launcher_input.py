@@ -4,6 +4,7 @@ starts (exit 2, a message naming what), no output directory, no process left."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import time
@@ -169,6 +170,26 @@ def test_a_logger_that_fails_after_creating_its_empty_log_leaves_no_directory(tm
     res = run([BIN / "dat-sil", SMALL, "--out", top / "a", "--logger", logger])
     assert res.returncode == 1, res.stderr
     assert f"the logger ({logger}) exited with code 1 before it logged anything" in res.stderr, res.stderr
+    assert not top.exists(), list(top.rglob("*"))
+
+
+def test_a_control_logger_that_fails_at_once_leaves_no_directory(tmp_path):
+    """--log-control with a logger (a --bin-dir wrapper) that runs for the run bus and
+    exits 1 at once for the control tap: nothing but the loggers was started, and the
+    run is discarded whole, the run bus's partial log (which holds dat-sil's probes)
+    and the directories dat-sil made for --out too, as when the first logger fails
+    (above). discard_unstarted removed only empty partial logs, so the run bus's was
+    left, and with it the new --out."""
+    from sil_helpers import bin_dir_with
+
+    bindir = bin_dir_with(tmp_path, "dat-logger", f'#!/bin/sh\ncase "$*" in *:7667\\?*) exec {BIN / "dat-logger"} "$@";; '
+                                                  'esac\nexit 1\n')
+    top = tmp_path / "new"
+    res = run([BIN / "dat-sil", SMALL, "--out", top / "a", "--bin-dir", bindir, "--log-control"])
+    assert res.returncode == 1, res.stderr
+    m = re.search(r"^dat-sil: the logger \(\S+/dat-logger\) exited with code 1 before it logged anything on "
+                  r"udpm://239\.255\.76\.67:(\d+)\?ttl=0$", res.stderr, re.M)
+    assert m and m.group(1) != "7667", res.stderr  # the control tap's logger, the run bus's ran
     assert not top.exists(), list(top.rglob("*"))
 
 
