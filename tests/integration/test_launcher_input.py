@@ -282,3 +282,33 @@ def test_what_a_bin_dir_check_leaves_behind_is_killed(tmp_path):
     assert res.returncode == 0, res.stderr
     assert left == [], "the check's child was left running"
     assert took < 20, f"took {took:.1f} s"
+
+
+@pytest.mark.parametrize("what", ["dat-scenario exits 1", "dat-logger a directory"])
+def test_a_bin_dir_that_cannot_check_or_log_is_named_for_what_it_is(tmp_path, what):
+    """A --bin-dir (another build's directory) whose dat-scenario --check exits 1 (not its
+    code 2 for a refused scenario) is named with that exit, not as refusing the scenario;
+    one whose dat-logger is a directory is named as such, without '--logger' (no
+    --logger was given). Both are refused before anything starts. Kill the mutants
+    check_with_bin_dir 'WIFEXITED(st) && WEXITSTATUS(st) == 2' -> 'WIFEXITED(st)' and
+    main's 'k == 2 && !own_logger' -> 'k == 2', which survived test_cli and
+    test_launcher_input -k 'bin_dir or check' / -k 'not_a_program or refused or
+    unusable or missing' before."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    for prog in ("dat-agent", "dat-plant", "dat-logger", "dat-scenario"):
+        (bindir / prog).symlink_to(BIN / prog)
+    if what == "dat-scenario exits 1":
+        (bindir / "dat-scenario").unlink()
+        (bindir / "dat-scenario").write_text("#!/bin/sh\nexit 1\n")
+        (bindir / "dat-scenario").chmod(0o755)
+        want = f"dat-sil: {bindir}/dat-scenario --check exited with code 1; nothing started\n"
+    else:
+        (bindir / "dat-logger").unlink()
+        (bindir / "dat-logger").mkdir()
+        want = f"dat-sil: {bindir}/dat-logger is not a program (a directory); nothing started\n"
+    out = tmp_path / "o"
+    res = run([BIN / "dat-sil", SMALL, "--out", out, "--bin-dir", bindir])
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == want, res.stderr
+    assert not out.exists()
