@@ -2064,6 +2064,42 @@ def test_a_merged_log_beyond_the_file_size_limit_is_log_incomplete(tmp_path):
     assert read_log_fully(out / ".log-bus.lcm") > 0 and read_log_fully(out / ".log-control.lcm") > 0
 
 
+def test_a_failure_message_cut_to_its_buffer_ends_on_a_whole_character(tmp_path):
+    """The same failure (the merged log beyond the file size limit) with an --out of
+    about 1000 bytes, most of them in euro signs (3 bytes each in UTF-8): the message
+    names three paths, is longer than dat-sil's 2400-byte buffer and is cut, here so
+    that the cut falls inside a euro sign (after 2 of its 3 bytes). The cut drops that
+    character whole, so stderr and summary.json stay UTF-8 and the error is the
+    message's first 2397 bytes. Kills the mutants that drop run_failed's loop over
+    continuation bytes or its step back over the lead byte (a torn character: neither
+    stderr nor summary.json decoded), which survived test_sil -k file_size_limit before."""
+    import resource
+    ref = tmp_path / "ref"
+    res = run_sil(SCN / "good" / "small-alg1.scn", ref, "--log-control", timeout=60)
+    assert res.returncode == 0, res.stderr
+    limit = (ref / "log.lcm").stat().st_size - 20_000
+    # the cut is at byte 2399: the padding chosen so that a euro sign starts at byte 2397
+    for tail, pad in ((t, p) for t in range(3) for p in range(12)):
+        out = tmp_path / ("x" * (pad + 1)) / ("\u20ac" * 80) / ("\u20ac" * 80) / ("\u20ac" * 80) / \
+            ("\u20ac" * 40 + "y" * (tail + 1))
+        msg = (f"cannot write {out / 'log.lcm'} (File too large); the run's log is left in "
+               f"{out / '.log-bus.lcm'} and {out / '.log-control.lcm'}").encode()
+        if msg[2397:2400] == "\u20ac".encode():
+            break
+    else:
+        pytest.fail("no padding puts a euro sign at the cut")
+    assert len(str(out).encode()) < 1024 and len(msg) > 2400
+    res = subprocess.run([str(BIN / "dat-sil"), str(SCN / "good" / "small-alg1.scn"), "--out", str(out),
+                          "--progress", "0", "--log-control"], capture_output=True, timeout=60, env=ENV,
+                         preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)))
+    err = res.stderr.decode()  # (a torn character: UnicodeDecodeError)
+    assert res.returncode == 1, err
+    want = msg[:2397].decode()
+    assert f"dat-sil: FAILED: {want}\n" in err, err
+    s = json.loads((out / "summary.json").read_bytes().decode())
+    assert (s["status"], s["error"]) == ("log incomplete", want), s
+
+
 @pytest.mark.parametrize("logger", [[], ["--logger", "/usr/bin/lcm-logger"]], ids=["dat-logger", "lcm-logger"])
 def test_a_closed_stderr_does_not_kill_the_run(tmp_path, logger):
     """dat-sil ... 2>&1 | head: the reader goes away; the launcher and the plant
