@@ -1900,7 +1900,9 @@ def test_the_summary_dat_sil_writes_for_a_plant_says_the_run_s_mode_and_scenario
     bindir = bin_dir_with(tmp_path, "dat-plant", "#!/bin/sh\nexit 0\n")
     out = tmp_path / "o"
     extra = ("--realtime", "--rt-priority", "0") if mode == "realtime" else ()
+    t0 = time.monotonic()
     res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), *extra, timeout=60)
+    took = time.monotonic() - t0
     assert res.returncode == 1, res.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["written_by"].startswith("dat-sil") and s["status"] == "plant failed", s
@@ -1908,6 +1910,15 @@ def test_the_summary_dat_sil_writes_for_a_plant_says_the_run_s_mode_and_scenario
         (mode, "small-alg1", 1, 3, 2, "ring"), s
     assert (s["dt"], s["duration"], s["steps"], s["steps_done"], s["rtf"]) == (0.001, 1, 1000, None, None), s
     assert s["scenario_file"] == str(SCN / "good" / "small-alg1.scn"), s
+    # the run's id (dat-sil's first line), its wall time so far, the scenario's inputs as dat-scenario says
+    # them (kills the mutants summary_write_launcher's wall_s 'sil_now() - run_t0' -> '0.0' and
+    # '"inputs": "%s", scenario_inputs_name(&g_scn)' -> '""', which survived test_sil -k
+    # 'summary_dat_sil_writes or without_a_summary or killed_plant or every_child' before)
+    assert s["run"] == int(re.search(r"; run (\d+), ports ", res.stderr).group(1)), s
+    assert 0 < s["wall_s"] < took, (s["wall_s"], took)
+    scn = subprocess.run([str(BIN / "dat-scenario"), "--json", str(SCN / "good" / "small-alg1.scn")],
+                         capture_output=True, text=True, timeout=30)
+    assert s["inputs"] == json.loads(scn.stdout)["inputs"] == "held", s
 
 
 def test_previous_output_that_cannot_be_removed_stops_before_start(tmp_path):
