@@ -743,6 +743,28 @@ def test_a_failed_run_keeps_the_error_the_plant_wrote_and_adds_none(tmp_path):
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
 
+def test_the_plant_s_error_is_read_back_unescaped(tmp_path):
+    """A plant (a wrapper) that stops the run with exit 3 and a summary whose status is
+    not "agent silent" and whose error has JSON escapes (a quote, a backslash, a tab as
+    \\u0009): dat-sil fails the run in the plant's words, unescaped, with its status.
+    Kills the mutants json_string_of 'buf[k++] = v[1]; v += 2;' -> 'buf[k++] = v[0];
+    v += 1;' and the one that drops its \\u branch ('u0009'), which survived test_sil
+    -k 'core_error or diverging or stopped_agent or never_joins' before."""
+    script = ("#!/bin/sh\nwhile [ $# -gt 0 ]; do [ \"$1\" = --out ] && d=$2; shift; done\n"
+              "printf '{\\n  \"status\": \"agent error\",\\n  \"error\": \"a \\\\\"b\\\\\" \\\\\\\\ c\\\\u0009d\"\\n}\\n' "
+              "> \"$d/summary.json\"\nexit 3\n")
+    bindir = bin_dir_with(tmp_path, "dat-plant", script)
+    out = tmp_path / "o"
+    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    text = (out / "summary.json").read_text()
+    assert json.loads(text)["error"] == 'a "b" \\ c\td', text
+    assert res.returncode == 1, res.stderr
+    assert re.search(r'^dat-sil: FAILED: a "b" \\ c\td \(found by the plant, pid \d+, which stopped the run\)$',
+                     res.stderr, re.M), res.stderr
+    aborts = launcher_aborts(out / "log.lcm")
+    assert len(aborts) == 1 and aborts[0].startswith('dat-sil: agent error: a "b" \\ c\td (found by'), aborts
+
+
 def test_a_run_stopped_before_every_agent_joined_logs_no_start(tmp_path):
     """An agent (a wrapper) that exits 1 after a second without joining: the
     launcher stops the plant in its join. The plant published EVENT start (and
