@@ -1532,6 +1532,34 @@ def test_two_stopped_agents_are_both_named(tmp_path):
     assert processes_of_run(out) == []
 
 
+def test_a_restarted_agent_that_goes_silent_is_named_with_its_own_pid(tmp_path):
+    """--restart-agent 1@100, then the fresh agent 1 (the one started with --rejoin)
+    stopped: the plant names agent 1 as silent, and dat-sil names the process that is
+    agent 1 now, with its pid and state, not the first agent 1 (which exited 75 at
+    its restart). Kills the mutant plant_stopped_run 'agent_child((int)i)' ->
+    'child_of(KIND_AGENT, (int)i)', which survived test_sil and test_transport -k
+    'restart or stopped_agent or two_stopped' before."""
+    proc, out = start_long_run(tmp_path, extra=("--restart-agent", "1@100"))
+    fresh = None
+    t0 = time.monotonic()
+    while fresh is None and time.monotonic() - t0 < 20:
+        for p, a in agent_pids(proc.pid).items():
+            try:
+                args = Path(f"/proc/{p}/cmdline").read_bytes().decode(errors="replace").split("\0")
+            except OSError:
+                continue  # (the first agent 1, gone at its restart)
+            if a == 1 and "--rejoin" in args:
+                fresh = p
+        time.sleep(0.05)
+    assert fresh is not None, "agent 1 was not restarted"
+    time.sleep(0.3)  # it has rejoined and steps
+    err, _ = stop_and_wait(proc, fresh, 20)
+    assert proc.returncode == 1, err
+    assert "restarting agent 1 with fresh state at step 100" in err, err
+    assert_agent_named_silent(err, out, 1, fresh)
+    assert processes_of_run(out) == []
+
+
 def test_nine_stopped_agents_are_named_eight_and_one_more(tmp_path):
     """Agents 0..8 of n = 10 stopped at the same step (the plant stopped meanwhile, as
     above): dat-sil names the first 8 with their pids and states and says "and 1 more
