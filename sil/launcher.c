@@ -1934,7 +1934,8 @@ int main(int argc, char **argv)
     }
     const double run_t0 = sil_now();
 
-    if (stopped_before_start()) { /* while the directory was taken */
+    if (stopped_before_start()) { /* while the directory was taken: the one made for it goes */
+        sil_undo_mkdirs();
         return 130;
     }
 
@@ -1946,7 +1947,11 @@ int main(int argc, char **argv)
     for (int b = 0; b < nbus; ++b) {
         lcm_part[b] = lcm_create(bus_url[b]);
         if (!lcm_part[b]) {
-            fprintf(stderr, "dat-sil: cannot create LCM on %s\n", bus_url[b]);
+            fprintf(stderr, "dat-sil: cannot create LCM on %s; nothing started\n", bus_url[b]);
+            for (int k = 0; k < b; ++k) {
+                lcm_destroy(lcm_part[k]);
+            }
+            sil_undo_mkdirs(); /* nothing of the run was written: the directory made for it goes */
             return 1;
         }
     }
@@ -1967,7 +1972,11 @@ int main(int argc, char **argv)
         char *largv[] = {(char *)logger, (char *)"--quiet", (char *)"--force", (char *)"--flush-interval=10",
                          lchan, lurl[b], part_path[b], NULL};
         probe_t probe;
-        if (g_signal || spawn(largv, KIND_LOGGER, b, NULL) < 0 ||
+        int spawn_errno = 0;
+        if (!g_signal && spawn(largv, KIND_LOGGER, b, NULL) < 0) {
+            spawn_errno = errno ? errno : EAGAIN;
+        }
+        if (g_signal || spawn_errno ||
             logger_sync(lcm_part[b], prefix, run, part_path[b], 5.0, &probe, 1, 1) != 0) {
             const child_t *lg = child_of(KIND_LOGGER, b);
             if (g_signal) {
@@ -1984,7 +1993,10 @@ int main(int argc, char **argv)
                 discard_unstarted(part_path, nbus);
                 return 130;
             }
-            if (lg && !lg->alive) { /* it exited (a wrong --logger, a log it cannot write) */
+            if (spawn_errno) { /* fork failed: no logger to wait for */
+                fprintf(stderr, "dat-sil: cannot start the logger (%s) for %s: %s\n", logger, lurl[b] + 10,
+                        strerror(spawn_errno));
+            } else if (lg && !lg->alive) { /* it exited (a wrong --logger, a log it cannot write) */
                 char how[96];
                 describe_status(lg->status, how, sizeof how);
                 fprintf(stderr, "dat-sil: the logger (%s) %s before it logged anything on %s\n", logger, how,

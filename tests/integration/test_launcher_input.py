@@ -158,11 +158,10 @@ def test_a_logger_that_fails_at_once_leaves_no_directory_made_for_the_run(tmp_pa
 
 def test_a_logger_that_fails_after_creating_its_empty_log_leaves_no_directory(tmp_path):
     """A logger that creates its (empty) log file and then exits 1, before it logged
-    anything: dat-sil removes that empty part log, and so the directories it made
-    for --out. Kills the mutant discard_unstarted that kept the empty part log
-    ('st.st_size == 0' -> 'st.st_size == 0 && 0': the new --out was left holding
-    an empty .log-bus.lcm), which survived the suite before (/bin/false creates no
-    file)."""
+    anything: dat-sil removes that part log, and so the directories it made for
+    --out. Kills the mutant of discard_unstarted that keeps the part log (its
+    unlink dropped: the new --out was left holding an empty .log-bus.lcm), which
+    survived the suite before (/bin/false creates no file)."""
     logger = tmp_path / "logger"
     logger.write_text('#!/bin/sh\nfor a; do last=$a; done\n: > "$last"\nexit 1\n')
     logger.chmod(0o755)
@@ -190,6 +189,23 @@ def test_a_control_logger_that_fails_at_once_leaves_no_directory(tmp_path):
     m = re.search(r"^dat-sil: the logger \(\S+/dat-logger\) exited with code 1 before it logged anything on "
                   r"udpm://239\.255\.76\.67:(\d+)\?ttl=0$", res.stderr, re.M)
     assert m and m.group(1) != "7667", res.stderr  # the control tap's logger, the run bus's ran
+    assert not top.exists(), list(top.rglob("*"))
+
+
+def test_a_bus_that_cannot_be_created_leaves_no_directory(tmp_path):
+    """dat-sil in a network namespace of its own with no interface up (unshare -n):
+    liblcm cannot create the run bus (no multicast route; its connect() sends
+    nothing). The run fails before anything starts (exit 1, 'cannot create LCM on
+    URL; nothing started') and the directories it made for --out are removed (they
+    were left, empty)."""
+    probe = run(["unshare", "-n", "true"])
+    if probe.returncode != 0:
+        pytest.skip(f"unshare -n is not permitted here: {probe.stderr.strip()}")
+    top = tmp_path / "new"
+    res = run(["unshare", "-n", BIN / "dat-sil", SMALL, "--out", top / "a"])
+    assert res.returncode == 1, res.stderr
+    assert res.stderr.endswith("dat-sil: cannot create LCM on udpm://239.255.76.67:7667?ttl=0; nothing started\n"), \
+        res.stderr
     assert not top.exists(), list(top.rglob("*"))
 
 
