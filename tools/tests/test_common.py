@@ -215,15 +215,18 @@ def test_ctrl_c_while_a_tool_is_still_importing(tmp_path):
     """The console scripts import numpy and matplotlib (up to ~0.6 s) before run_main: a Ctrl-C
     then was a 30-line traceback of the import. _cli sets its handler before the import. Here a
     module that sends itself SIGINT while it is imported stands in for the slow import."""
+    import signal
     (tmp_path / "slow_tool.py").write_text(
         "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(0.5)\n"
         "def main():\n    return 0\n")
+    # started with SIGINT at its default action (set here: the tests themselves may run with it
+    # ignored, `make test &` in a script, and a child inherits that)
     res = subprocess.run([sys.executable, "-c", "from dat_tools import _cli; _cli._run('dat-x', 'slow_tool')"],
                          capture_output=True, text=True, timeout=60,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
                          env=dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"))
     assert res.returncode == 130 and res.stderr == "\ndat-x: interrupted\n", res.stderr
     # started with SIGINT ignored (`tool &` in a script): it stays ignored, the tool runs to its end
-    import signal
     res = subprocess.run([sys.executable, "-c", "from dat_tools import _cli; import sys; "
                           "sys.exit(_cli._run('dat-x', 'slow_tool'))"],
                          capture_output=True, text=True, timeout=60,
