@@ -295,6 +295,38 @@ def test_saturations_total_is_the_sum_over_agents(small_scenarios, tmp_path):
     assert f" saturations={s['saturations']} dat_achieved=" in line.stdout, line.stdout
 
 
+def test_the_checked_path_counts_saturations_as_the_fast_path(small_scenarios, tmp_path):
+    """The far-from-origin Algorithm 2 run above (fixed build: every agent's x_i, r_i
+    conversions clamp) on the checked message path, forced (DAT_BATCH_SLOW=1) and
+    with --log-control, reports the fast path's saturations_per_agent, and every
+    agent's last COMMAND carries its count.  Every other saturation test runs the
+    fast path only: deleting phase1()'s dat_add_saturations() or phase2()'s
+    'a->saturations = cmd.saturations' in sil/batch_main.c (the checked path then
+    reported fewer, or 0) survived test_batch before."""
+    if not (BIN_FIXED / "dat-batch").exists():
+        pytest.skip(f"no fixed build in {BIN_FIXED}")
+    scn = scenario_variant(small_scenarios["batch-alg2"], tmp_path / "far2.scn", x0="70000 + 0.3*i, -0.1*i, 0",
+                           r0="70000 + 0.1*i, 0.2, 0", duration="0.1")
+    per = {}
+    for label, extra, extra_env in (("fast", ["--no-log"], {}), ("checked", ["--no-log"], {"DAT_BATCH_SLOW": "1"}),
+                                    ("control", ["--log-control"], {})):
+        out = tmp_path / label
+        res = subprocess.run([str(BIN_FIXED / "dat-batch"), str(scn), "--out", str(out), *extra],
+                             capture_output=True, text=True, timeout=120, env={**ENV, **extra_env})
+        assert res.returncode == 0, (label, res.stderr)
+        s = summary(out)
+        assert s["status"] == "ok" and s["saturations"] == sum(s["saturations_per_agent"]), (label, s)
+        per[label] = s["saturations_per_agent"]
+    assert sum(1 for v in per["fast"] if v > 0) >= 2, per["fast"]
+    assert per["checked"] == per["fast"] and per["control"] == per["fast"], per
+    last = {}
+    for name, m in log_messages(tmp_path / "control" / "log.lcm"):
+        if name.startswith("COMMAND_"):
+            last[m.agent] = m
+    assert sorted(last) == list(range(5)) and all(m.step == 49 for m in last.values()), sorted(last)
+    assert [last[i].saturations for i in range(5)] == per["fast"]
+
+
 def test_a_clamped_command_is_warned_of_in_both_modes(tmp_path):
     """Paper case 1 with a 1.5x wider formation (x0 = r0): the fixed build's u
     saturates at step 0 (docs/fixed-point.md: 1.36x is the edge), which moves
