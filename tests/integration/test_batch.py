@@ -497,6 +497,26 @@ def test_batch_hello_is_each_agents_configuration(small_scenarios, tmp_path):
     assert stamps and all((t0 - 1) * 1e6 <= s <= (t1 + 1) * 1e6 for s in stamps), (t0, t1, stamps[:3])
 
 
+def test_an_agent_with_the_firmware_s_most_neighbours_runs(tmp_path):
+    """A star of 9 agents: agent 0 has 8 neighbours, DAT_MAX_NEIGHBORS (and the
+    scenario's SCN_MAX_DEGREE), which the firmware supports: the run completes and
+    agent 0's HELLO lists 1..8.  Kills the mutant 'degree[i] > DAT_MAX_NEIGHBORS' ->
+    '>=' in sil/batch_main.c's agents_init (exit 2, 'agent 0: 8 neighbours, the
+    firmware supports at most 8'), which survived test_batch before (no scenario
+    there had a degree above 4)."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "star9.scn", n="9", graph="star",
+                           duration="0.2", error_window="0.1")
+    out = tmp_path / "run"
+    res = run_batch(BIN, scn, out)
+    assert "n = 9" in res.stderr and "star graph" in res.stderr, res.stderr
+    s = summary(out)
+    assert (s["status"], s["n"], s["steps_done"]) == ("ok", 9, 200), s
+    hellos = {m.agent: m for name, m in log_messages(out / "log.lcm") if name == "HELLO"}
+    assert sorted(hellos) == list(range(9))
+    assert (hellos[0].num_neighbors, list(hellos[0].neighbor)) == (8, list(range(1, 9)))
+    assert all((hellos[i].num_neighbors, list(hellos[i].neighbor)) == (1, [0]) for i in range(1, 9))
+
+
 def control_records(log: Path):
     """{(NAME_i, step): payload} of the control bus's SENSOR/FILTER/COMMAND in
     a log, deduplicated (retransmissions are identical), without fingerprint
