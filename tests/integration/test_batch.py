@@ -517,6 +517,24 @@ def test_an_agent_with_the_firmware_s_most_neighbours_runs(tmp_path):
     assert all((hellos[i].num_neighbors, list(hellos[i].neighbor)) == (1, [0]) for i in range(1, 9))
 
 
+def test_hello_carries_the_batch_s_process_id(small_scenarios, tmp_path):
+    """Every HELLO's pid is that of the process running the agent's firmware, here
+    dat-batch's own (as dat-agent sends its pid); without --run the run number is
+    that pid too (docs/batch.md), so summary.json's run ties them.  Kills the mutant
+    'h.pid = (int32_t)getpid()' -> 'h.pid = 0' in sil/batch_log.c's
+    batch_log_hello, which survived test_batch before."""
+    out = tmp_path / "run"
+    p = subprocess.Popen([str(BIN / "dat-batch"), str(small_scenarios["small-alg1"]), "--out", str(out)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=ENV)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 0, err
+    hellos = [m for name, m in log_messages(out / "log.lcm") if name == "HELLO"]
+    assert sorted(h.agent for h in hellos) == [0, 1, 2]
+    assert all(h.pid == p.pid for h in hellos), ([h.pid for h in hellos], p.pid)
+    assert summary(out)["run"] == p.pid and all(h.run == p.pid for h in hellos)
+    assert err.splitlines()[0].endswith(f"; run {p.pid}"), err
+
+
 def control_records(log: Path):
     """{(NAME_i, step): payload} of the control bus's SENSOR/FILTER/COMMAND in
     a log, deduplicated (retransmissions are identical), without fingerprint
