@@ -585,6 +585,30 @@ def test_log_control_messages_equal_the_lockstep_control_bus(small_scenarios, na
     assert len(cl) >= 0.1 * len(cb), f"the lockstep log has only {len(cl)} of {len(cb)} control messages"
 
 
+def test_summary_rejection_counts_have_one_entry_per_agent_as_the_lockstep_s(tmp_path):
+    """Nothing is rejected in one process, but summary.json keeps the lockstep
+    summary's shape: rejected_per_agent one 0 per agent, rejected_by_reason_per_agent
+    one object per agent with every reason the lockstep's has (each 0), and
+    rejected_by_plant_reason the lockstep's reasons.  Kills the mutants 'i < g_scn.n'
+    -> 'i < g_scn.n - 1' in write_summary's rejected_per_agent loop and 'k <
+    DAT_REJ_COUNT' -> 'k < DAT_REJ_COUNT - 1' in its per-reason loop (sil/batch_main.c),
+    which survived test_batch and test_summary_doc before (assert_same_run compares
+    the field names, not these values)."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "s.scn", duration="0.1",
+                           error_window="0.05")
+    lock = run_sil(BIN, scn, tmp_path / "lock")
+    run_batch(BIN, scn, tmp_path / "batch", "--no-log")
+    sl, sb = summary(lock), summary(tmp_path / "batch")
+    n = sb["n"]
+    assert n == 3 and len(sl["rejected_per_agent"]) == n and len(sl["rejected_by_reason_per_agent"]) == n, sl
+    reasons = sorted(sl["rejected_by_reason_per_agent"][0])
+    assert "nonfinite" in reasons and "run" in reasons, reasons
+    assert sb["rejected_per_agent"] == [0] * n, sb["rejected_per_agent"]
+    assert sb["rejected_by_reason_per_agent"] == [dict.fromkeys(reasons, 0)] * n, sb["rejected_by_reason_per_agent"]
+    assert sb["rejected_by_plant_reason"] == dict.fromkeys(sl["rejected_by_plant_reason"], 0)
+    assert (sb["rejected"], sb["rejected_by_plant"]) == (0, 0)
+
+
 def test_truth_every_and_no_log_change_only_the_log(small_scenarios, tmp_path):
     scn = small_scenarios["small-alg1"]
     full, sparse, none = tmp_path / "full", tmp_path / "sparse", tmp_path / "none"
