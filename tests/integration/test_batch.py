@@ -1077,6 +1077,10 @@ def test_bad_scenario_exits_2_with_file_line_message(path, tmp_path):
     (["--truth-every", "x"], "dat-batch: --truth-every 'x': expected an integer in 1..1000000000"),
     (["--progress", "-1"], "dat-batch: --progress '-1': expected a number in 0..1e+06"),
     (["--progress", "1s"], "dat-batch: --progress '1s': expected a number in 0..1e+06"),
+    # the run number's range (its lower end 0 -> -1 ran --run -1 with the process id
+    # as the run number, and survived test_batch and test_cli before)
+    (["--run", "-1"], "dat-batch: --run '-1': expected an integer in 0..2147483647"),
+    (["--run", "2147483648"], "dat-batch: --run '2147483648': expected an integer in 0..2147483647"),
     (["--bogus"], "usage: dat-batch"),
 ])
 def test_bad_options_exit_2(args, message, tmp_path):
