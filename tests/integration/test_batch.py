@@ -1337,3 +1337,34 @@ def test_core_bench_median_of_an_even_number_of_samples_is_the_mean_of_the_middl
     assert d["samples"] == 2 and d["ns_min"] <= d["ns_max"]
     assert abs(d["ns_per_agent_step"] - (d["ns_min"] + d["ns_max"]) / 2) <= 0.011, d
     assert d["ns_min_keep"] <= d["ns_per_agent_step_keep"]
+
+
+def test_core_bench_samples_have_at_least_2e5_agent_steps(tmp_path):
+    """docs/batch.md: each sample is of 2e5 agent-steps; a sample is whole replays,
+    so it has the fewest replays that reach 2e5: 50 steps of 3 agents (150 a
+    replay) take 1334 replays, 200100 agent-steps.  Kills the mutant that rounds the
+    number of replays down ('(200000 + per_replay - 1) / per_replay' -> '200000 /
+    per_replay' in sil/batch_main.c's core_bench: 199950), which survived the suite
+    before (steps_recorded 1000 gives 3000 agent-steps a replay, whose multiple the
+    other test checks, either way)."""
+    res = subprocess.run([str(BIN / "dat-batch"), str(TEST_SCN / "good" / "small-alg1.scn"), "--core-bench",
+                          "--bench-steps", "50", "--repeat", "1"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert (d["steps_recorded"], d["n"]) == (50, 3), d
+    assert d["agent_steps_per_sample"] == 1334 * 150, d
+
+
+def test_core_bench_of_a_failing_run_names_its_error(tmp_path):
+    """--core-bench records the run's first steps; a run that fails in them (beta =
+    1e307: the core refuses step 0) has no recording to replay: exit 1, the run's
+    error named on stderr as a run names it, nothing on stdout.  Kills the mutant
+    that ignores the recording run's failure in sil/batch_main.c's core_bench ('if
+    (res.rc != 0)' -> 'if (0)': it replayed the incomplete recording), which survived
+    the suite before."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "b.scn", beta="1e307")
+    res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--core-bench", "--bench-steps", "50", "--repeat", "1"],
+                         capture_output=True, text=True, timeout=60, env=ENV)
+    assert (res.returncode, res.stdout) == (1, ""), (res.returncode, res.stdout, res.stderr)
+    assert res.stderr == ("dat-batch: agent 0: step 0 (t = 0.000 s): core error: a result of the step is not finite "
+                          "(the state outgrew the arithmetic: an unstable loop?)\n"), res.stderr
