@@ -1368,3 +1368,29 @@ def test_core_bench_of_a_failing_run_names_its_error(tmp_path):
     assert (res.returncode, res.stdout) == (1, ""), (res.returncode, res.stdout, res.stderr)
     assert res.stderr == ("dat-batch: agent 0: step 0 (t = 0.000 s): core error: a result of the step is not finite "
                           "(the state outgrew the arithmetic: an unstable loop?)\n"), res.stderr
+
+
+def test_sigterm_ends_a_core_bench_at_once(tmp_path):
+    """--core-bench writes nothing but its result, so a signal ends it at once
+    (SIGTERM's default action), unlike a run, which stops at the next step and
+    writes its summary.  A bench of 10000 samples (tens of seconds) gets SIGTERM
+    0.5 s in: it is killed by the signal within a few seconds.  Kills the mutant
+    that deletes core_bench's 'sil_on_stop_signals(SIG_DFL)' in sil/batch_main.c
+    (the signal was only noted, never acted on: the bench ran to its end), which
+    survived the suite before."""
+    import signal
+    import time
+    p = subprocess.Popen([str(BIN / "dat-batch"), str(TEST_SCN / "good" / "small-alg1.scn"), "--core-bench",
+                          "--repeat", "10000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    time.sleep(0.5)
+    assert p.poll() is None, "the bench ended before the signal"
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGTERM)
+    try:
+        out, _ = p.communicate(timeout=5)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.communicate()
+        pytest.fail("--core-bench went on after SIGTERM")
+    assert p.returncode == -signal.SIGTERM and out == "", (p.returncode, out)
+    assert time.monotonic() - t0 < 5
