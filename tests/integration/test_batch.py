@@ -1394,3 +1394,34 @@ def test_sigterm_ends_a_core_bench_at_once(tmp_path):
         pytest.fail("--core-bench went on after SIGTERM")
     assert p.returncode == -signal.SIGTERM and out == "", (p.returncode, out)
     assert time.monotonic() - t0 < 5
+
+
+def test_a_closed_pipe_on_stderr_or_stdout_does_not_kill_the_run(tmp_path):
+    """A closed stderr pipe (dat-batch ... 2>&1 | head, the reader gone) must not
+    kill the run: dat-batch ignores SIGPIPE, the writes fail with EPIPE, and the run
+    completes with its summary (exit 0); a --core-bench whose stdout is such a pipe
+    fails with the reason (exit 1), not killed by the signal.  The pipes' read ends
+    are closed before dat-batch starts.  Kills the mutant that deletes main()'s
+    'signal(SIGPIPE, SIG_IGN)' in sil/batch_main.c (SIGPIPE killed both: exit -13, no
+    summary), which survived the suite before."""
+    scn = TEST_SCN / "good" / "small-alg1.scn"
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(tmp_path / "run")], stdout=subprocess.DEVNULL,
+                             stderr=w, timeout=60, env=ENV)
+    finally:
+        os.close(w)
+    assert res.returncode == 0, res.returncode
+    s = summary(tmp_path / "run")
+    assert (s["status"], s["steps_done"]) == ("ok", 1000), s
+    assert walk_events((tmp_path / "run" / "log.lcm").read_bytes()) == 3 + 1 + 101 + 1  # HELLO x3, start, TRUTH, end
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--core-bench", "--bench-steps", "20", "--repeat", "1"],
+                             stdout=w, stderr=subprocess.PIPE, text=True, timeout=60, env=ENV)
+    finally:
+        os.close(w)
+    assert res.returncode == 1, (res.returncode, res.stderr)
+    assert "dat-batch: --core-bench: cannot write the result to stdout: Broken pipe\n" in res.stderr, res.stderr
