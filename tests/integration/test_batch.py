@@ -919,6 +919,31 @@ def test_an_overflowing_filter_output_is_named_alike_in_every_path(tmp_path):
     assert (s["status"], s["error"]) == ("agent error", want), s
 
 
+def test_a_step_where_every_agent_waits_is_named_for_the_first_one(tmp_path):
+    """Agents 0 and 2's w(0) overflow, to +Inf and -Inf (x0 = 1e300 (i-2), upsilon0 =
+    -1.7976931e308 (i-2): w = ups - alpha y), agent 1's is 0: every agent has a
+    neighbour whose FILTER is not finite, and none has a core error of its own.  The
+    SIL's agents all wait (its plant ends the run after the agent timeout, 'agent
+    silent'); dat-batch, which cannot wait, stops at step 0 naming the first agent
+    left waiting, on the fast and the checked path alike: exit 1, 'agent error'.
+    Kills the mutants '!waiting[0]' -> 'waiting[0]' and 'return -1' -> 'return 0'
+    after the waiting copy in sil/batch_main.c's phase2_all (the step went on with
+    no agent stepped, and the run completed 'ok'), which survived test_batch before
+    (in its other non-finite FILTER case the owner's core error is named)."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "allwait.scn", x0="1e300*(i-2), 0",
+                           upsilon0="-1.7976931e308*(i-2), 0")
+    want = "agent 0: step 0 (t = 0.000 s): FILTER of agent 2 rejected (nonfinite)"
+    for label, extra_env in (("fast", {}), ("checked", {"DAT_BATCH_SLOW": "1"})):
+        out = tmp_path / label
+        res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(out)], capture_output=True, text=True,
+                             timeout=60, env={**ENV, **extra_env})
+        assert res.returncode == 1 and f"FAILED: {want}\n" in res.stderr, (label, res.stderr)
+        s = summary(out)
+        assert (s["status"], s["error"], s["steps_done"]) == ("agent error", want, 0), (label, s)
+        events = [(m.kind, m.reason) for name, m in log_messages(out / "log.lcm") if name == "EVENT"]
+        assert events == [("start", ""), ("abort", "agent error")], (label, events)
+
+
 def walk_events(data: bytes) -> int:
     """The number of events in a log's bytes, asserting that they are whole
     events numbered 0, 1, 2, ... up to the last byte."""
