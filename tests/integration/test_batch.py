@@ -944,6 +944,19 @@ def test_a_step_where_every_agent_waits_is_named_for_the_first_one(tmp_path):
         assert events == [("start", ""), ("abort", "agent error")], (label, events)
 
 
+def test_no_progress_lines_without_progress(tmp_path):
+    """--progress S defaults to 0, no progress line (docs/batch.md); a run long enough
+    for many of them (1e5 steps) prints on stderr only its start and end lines.  Kills
+    the mutant 'progress_period > 0' -> 'progress_period >= 0' in sil/batch_main.c's
+    run() (a line every 1024 steps: 97 here), which survived the suite before."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "s.scn", duration="100")
+    res = run_batch(BIN, scn, tmp_path / "o", "--no-log")
+    lines = res.stderr.splitlines()
+    assert len(lines) == 2 and lines[0].startswith("dat-batch: small-alg1: algorithm 1") and \
+        lines[1].startswith("dat-batch: ok: 100000 steps in "), res.stderr
+    assert "progress" not in res.stderr
+
+
 def walk_events(data: bytes) -> int:
     """The number of events in a log's bytes, asserting that they are whole
     events numbered 0, 1, 2, ... up to the last byte."""
