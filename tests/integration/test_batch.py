@@ -1373,6 +1373,23 @@ def test_progress_rtf_is_over_the_whole_run_so_far(tmp_path):
         assert 0.99 * k * 0.01 <= elapsed <= 1.01 * wall + 0.001, (k, line, wall)
 
 
+def test_the_last_stderr_line_has_the_summary_s_wall_time_and_rtf(tmp_path):
+    """dat-batch's last line on stderr, 'dat-batch: ok: N steps in W s, rtf R', gives
+    the summary's steps_done, wall_s (to 1 ms) and rtf (to 0.1), rtf being simulated
+    time over wall time.  Kills the mutant that prints steps / wall as the rtf
+    ('(double)pl.step * g_scn.dt / res.wall' -> '(double)pl.step / res.wall' in
+    sil/batch_main.c's main: 1000x at dt = 1 ms) and the one that drops its
+    ' (no log)' ('no_log ? " (no log)" : ""' -> '""'), which survived the suite before."""
+    res = run_batch(BIN, TEST_SCN / "good" / "small-alg1.scn", tmp_path / "o", "--no-log")
+    s = summary(tmp_path / "o")
+    m = re.fullmatch(r"dat-batch: ok: (\d+) steps in ([0-9.]+) s, rtf ([0-9.]+) \(no log\)", res.stderr.splitlines()[-1])
+    assert m, res.stderr
+    assert int(m.group(1)) == s["steps_done"] == 1000, s
+    assert abs(float(m.group(2)) - s["wall_s"]) <= 0.0005 + 1e-12, (m.group(2), s["wall_s"])
+    assert s["rtf"] == pytest.approx(s["steps_done"] * s["dt"] / s["wall_s"], rel=1e-9), s
+    assert abs(float(m.group(3)) - s["rtf"]) <= 0.05 + 1e-9 * s["rtf"], (m.group(3), s["rtf"])
+
+
 def test_a_summary_that_cannot_be_written_fails_the_run(tmp_path):
     """--no-log under a file size limit of 0: the run itself is fine, but
     summary.json cannot be written (EFBIG): exit 1, named, no summary and no
