@@ -1390,6 +1390,20 @@ def test_the_last_stderr_line_has_the_summary_s_wall_time_and_rtf(tmp_path):
     assert abs(float(m.group(3)) - s["rtf"]) <= 0.05 + 1e-9 * s["rtf"], (m.group(3), s["rtf"])
 
 
+def test_cpu_s_is_the_cpu_time_of_the_run_s_span(tmp_path):
+    """cpu_s is the process's CPU time over the span wall_s covers (docs/batch.md), so
+    with --no-log (one thread) it is at most wall_s (measured: 1-2 us more, the clock
+    calls around the span), and rtf_cpu is steps_done * dt / cpu_s.  Kills the mutant
+    that reports the process's CPU time since its start ('cpu_now() - c0' ->
+    'cpu_now()' in sil/batch_main.c's run(): 1.7-2.8 ms against a 0.17 ms run here,
+    the start-up's loading and checks included), which survived the suite before."""
+    run_batch(BIN, TEST_SCN / "good" / "small-alg1.scn", tmp_path / "o", "--no-log")
+    s = summary(tmp_path / "o")
+    assert s["status"] == "ok" and s["wall_s"] > 0 and s["cpu_s"] > 0, s
+    assert s["cpu_s"] <= s["wall_s"] + 1e-4, (s["cpu_s"], s["wall_s"])
+    assert s["rtf_cpu"] == pytest.approx(s["steps_done"] * s["dt"] / s["cpu_s"], rel=1e-9), s
+
+
 def test_a_summary_that_cannot_be_written_fails_the_run(tmp_path):
     """--no-log under a file size limit of 0: the run itself is fine, but
     summary.json cannot be written (EFBIG): exit 1, named, no summary and no
