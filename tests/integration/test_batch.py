@@ -609,6 +609,26 @@ def test_summary_rejection_counts_have_one_entry_per_agent_as_the_lockstep_s(tmp
     assert (sb["rejected"], sb["rejected_by_plant"]) == (0, 0)
 
 
+def test_summary_has_the_batch_s_fixed_fields_the_doc_lists(tmp_path):
+    """docs/batch.md, Outputs: in the batch's summary.json rejected and retransmits are
+    always 0, slowest_step is null (no step waits on a network or an agent timeout),
+    transport is {"kind": "none (in-process batch)"}, mode is "batch" and log "full" (or
+    "none" with --no-log).  Kills the mutants '"slowest_step": null' -> '0' and the
+    transport kind 'none (in-process batch)' -> 'none' in sil/batch_main.c's
+    write_summary, which survived the suite before (test_summary_doc checks the keys
+    only)."""
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "s.scn", duration="0.1",
+                           error_window="0.05")
+    for label, extra, log in (("log", [], "full"), ("nolog", ["--no-log"], "none")):
+        run_batch(BIN, scn, tmp_path / label, *extra)
+        s = summary(tmp_path / label)
+        assert s["status"] == "ok", s
+        assert (s["mode"], s["log"], s["rejected"], s["rejected_by_plant"], s["retransmits"]) == \
+            ("batch", log, 0, 0, 0), s
+        assert s["slowest_step"] is None, s["slowest_step"]
+        assert s["transport"] == {"kind": "none (in-process batch)"}, s["transport"]
+
+
 def test_truth_every_and_no_log_change_only_the_log(small_scenarios, tmp_path):
     scn = small_scenarios["small-alg1"]
     full, sparse, none = tmp_path / "full", tmp_path / "sparse", tmp_path / "none"
