@@ -1544,3 +1544,19 @@ def test_a_closed_pipe_on_stderr_or_stdout_does_not_kill_the_run(tmp_path):
         os.close(w)
     assert res.returncode == 1, (res.returncode, res.stderr)
     assert "dat-batch: --core-bench: cannot write the result to stdout: Broken pipe\n" in res.stderr, res.stderr
+
+
+def test_core_bench_keep_figures_are_measured(tmp_path):
+    """--core-bench's _keep figures (dat_filter_output_keep + dat_step) are measured
+    like the plain ones: every sample takes time, so ns_min_keep > 0 and the median
+    is at least the minimum.  Kills the mutant that stores both variants' samples in
+    the plain half ('samples[keep * repeat + s]' -> 'samples[s]' in
+    sil/batch_main.c's core_bench: ns_per_agent_step_keep and ns_min_keep 0.00, the
+    unwritten half), which survived test_batch and test_cli before."""
+    res = subprocess.run([str(BIN / "dat-batch"), str(TEST_SCN / "good" / "small-alg1.scn"), "--core-bench",
+                          "--bench-steps", "50", "--repeat", "3"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert d["samples"] == 3, d
+    assert 0 < d["ns_min"] <= d["ns_per_agent_step"] <= d["ns_max"], d
+    assert 0 < d["ns_min_keep"] <= d["ns_per_agent_step_keep"], d
