@@ -1030,6 +1030,28 @@ def test_log_write_failure_stops_the_run_as_log_error(inline, tmp_path):
 
 
 @pytest.mark.parametrize("inline", [False, True], ids=["writer-thread", "inline"])
+def test_a_log_write_failure_is_reported_once(inline, tmp_path):
+    """The failed write of the test above (case 1 under a 1 MiB file size limit) is
+    reported once on stderr, 'dat-batch: cannot write the log: File too large', though
+    every write after it fails too (the writer's for each queued event, the flush's
+    and the close's).  Kills the mutant that reports every failure in
+    sil/batch_log.c's note_failure ('if (atomic_compare_exchange_strong(...))' ->
+    '... || 1'), which survived test_batch and test_cli before."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, 1 << 20))
+
+    env = {**ENV, **({"DAT_BATCH_LOG_INLINE": "1"} if inline else {})}
+    res = subprocess.run([str(BIN / "dat-batch"), str(SCN_DIR / "paper-case1.scn"), "--out", str(tmp_path / "run")],
+                         capture_output=True, text=True, timeout=120, env=env, preexec_fn=limit)
+    assert res.returncode == 1, res.stderr
+    assert res.stderr.count("cannot write the log") == 1, res.stderr
+    assert "dat-batch: cannot write the log: File too large\n" in res.stderr, res.stderr
+    assert summary(tmp_path / "run")["status"] == "log error"
+
+
+@pytest.mark.parametrize("inline", [False, True], ids=["writer-thread", "inline"])
 def test_file_size_limit_keeps_every_whole_event_written(inline, tmp_path):
     """A file size limit that is not a multiple of the 1 MiB buffer (200 KiB +
     123 bytes; the small scenario's log with every TRUTH is 500 KB, so the one
