@@ -1051,6 +1051,49 @@ def test_a_log_write_failure_is_reported_once(inline, tmp_path):
     assert summary(tmp_path / "run")["status"] == "log error"
 
 
+def test_an_inline_log_stops_the_run_at_the_truth_whose_write_fails(tmp_path):
+    """Without the writer thread (DAT_BATCH_LOG_INLINE=1) a write fails in the call
+    that queues the message, so the run stops at that message's step.  small-alg1
+    over 3 s with every TRUTH is 1.5 MB of events; they are built in a 1 MiB buffer
+    (docs/batch.md) that goes to the file when the next event does not fit.  Under a
+    file size limit of 16 KiB (room for summary.json) that first write fails part-way:
+    the run stops with "log error" at the step of the TRUTH that did not fit, found
+    here from the same run (--run 7) without a limit (each event takes 28 bytes +
+    channel + data), and log.lcm keeps the whole events within the 16 KiB.  Kills the mutant that lets the failing inline commit return 0
+    (sil/batch_log.c's commit, 'return -1' -> 'return 0' after note_failure: the run
+    stopped one TRUTH later, at the next acquire), which survived test_batch before."""
+    import lcm
+    import resource
+    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "s.scn", duration="3")
+    env = {**ENV, "DAT_BATCH_LOG_INLINE": "1"}
+    ref = tmp_path / "ref"
+    res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(ref), "--run", "7", "--truth-every", "1"],
+                         capture_output=True, text=True, timeout=60, env=env)
+    assert res.returncode == 0, res.stderr
+    used, first = 0, None
+    for ev in lcm.EventLog(str(ref / "log.lcm"), "r"):
+        size = 28 + len(ev.channel) + len(ev.data)
+        if (1 << 20) - used < size:
+            first = ev
+            break
+        used += size
+    assert first is not None and first.channel == "DAT_7_TRUTH", first
+    step = int.from_bytes(first.data[12:20], "big", signed=True)
+    assert 1000 < step < 3000, step
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (16384, 16384))
+
+    out = tmp_path / "run"
+    res = subprocess.run([str(BIN / "dat-batch"), str(scn), "--out", str(out), "--run", "7", "--truth-every", "1"],
+                         capture_output=True, text=True, timeout=60, env=env, preexec_fn=limit)
+    assert res.returncode == 1, res.stderr
+    s = summary(out)
+    assert (s["status"], s["error"], s["steps_done"]) == ("log error", "cannot write log.lcm: File too large", step), s
+    data = (out / "log.lcm").read_bytes()
+    assert 16384 - 1000 < len(data) <= 16384 and walk_events(data) > 10, len(data)
+
+
 @pytest.mark.parametrize("inline", [False, True], ids=["writer-thread", "inline"])
 def test_file_size_limit_keeps_every_whole_event_written(inline, tmp_path):
     """A file size limit that is not a multiple of the 1 MiB buffer (200 KiB +
