@@ -553,15 +553,21 @@ def test_an_agent_that_exits_0_mid_run_is_noted(tmp_path):
     assert processes_of_run(out) == [] and processes_of_run(bindir) == []
 
 
+def run_with_agent_1_exiting_at_once(tmp_path, code: int):
+    """small-alg1 with agent 1 a wrapper that exits `code` at once (the others the real
+    dat-agent). Returns the dat-sil result, the output directory and the wrapper's."""
+    bindir = bin_dir_with(tmp_path, "dat-agent",
+                          f"#!/bin/sh\ncase \" $* \" in *' --id 1 '*) exit {code};; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
+    out = tmp_path / "o"
+    return run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60), out, bindir
+
+
 def test_an_agent_that_exits_3_at_once_is_named_not_the_plant(tmp_path):
     """dat-agent's exit code 3 means "no message from the plant for my timeout",
     which cannot happen before the shortest of its timeouts (5 s here). An agent
     (a wrapper) that exits 3 at once died: it is named, the plant is not blamed
     (the launcher said "the plant went silent" 0.1 s into the run)."""
-    bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --id 1 '*) exit 3;; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
-    out = tmp_path / "o"
-    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    res, out, bindir = run_with_agent_1_exiting_at_once(tmp_path, 3)
     assert res.returncode == 1, res.stderr
     assert re.search(r"dat-sil: FAILED: agent 1 \(pid \d+\) exited with code 3 before the run started, while the plant "
                      r"waited for every agent to join \(\d+\.\d\d s after its start: too soon for dat-agent's plant timeout of 5 s, so not its code 3\)", res.stderr), res.stderr
@@ -577,10 +583,7 @@ def test_an_exit_code_just_outside_128_plus_a_signal_is_named_as_a_plain_exit(tm
     wrapper) that exits with one at once is named with its plain exit code. Kills the
     mutants 'code > 128' -> 'code >= 128' and 'code < 128 + 32' -> 'code <= 128 + 32'
     in describe_status ("128 + 0: stopped by SIG?"), which survived test_sil before."""
-    bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --id 1 '*) exit {code};; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
-    out = tmp_path / "o"
-    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    res, out, bindir = run_with_agent_1_exiting_at_once(tmp_path, code)
     assert res.returncode == 1, res.stderr
     assert re.search(rf"^dat-sil: FAILED: agent 1 \(pid \d+\) exited with code {code} before the run started, "
                      r"while the plant waited for every agent to join$", res.stderr, re.M), res.stderr
