@@ -1299,11 +1299,16 @@ def test_sighup_is_an_interruption_with_a_summary_that_names_it(tmp_path):
     """SIGHUP (a closed terminal) killed dat-batch (exit 129, no summary.json,
     a 264 KB summary.json.tmp left); SIGINT and SIGTERM left a summary without
     `error`. Now all three: exit 130, status interrupted, the signal in `error`;
-    during the scenario's checks: named, nothing started."""
+    during the scenario's checks: named, nothing started. stderr says 'interrupted',
+    not 'FAILED', with the signal and the step, which is the summary's steps_done, and
+    the last line names the status. Kills the mutant that prints 'FAILED' for rc 130
+    too ('rc == 130 ? "interrupted" : "FAILED"' -> '"FAILED" : "FAILED"' in
+    sil/batch_main.c's main), which survived the suite before (the signal tests
+    checked the exit code and the summary only)."""
     import signal
     import time
     scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "long.scn", duration="3000")
-    for sig, name in ((signal.SIGHUP, "Hangup"), (signal.SIGTERM, "Terminated")):
+    for sig, name in ((signal.SIGHUP, "Hangup"), (signal.SIGTERM, "Terminated"), (signal.SIGINT, "Interrupt")):
         out = tmp_path / name
         p = subprocess.Popen([str(BIN / "dat-batch"), str(scn), "--out", str(out), "--no-log"],
                              stderr=subprocess.PIPE, text=True, env=ENV)
@@ -1318,6 +1323,12 @@ def test_sighup_is_an_interruption_with_a_summary_that_names_it(tmp_path):
         assert s["status"] == "interrupted" and re.fullmatch(rf"dat-batch got signal {int(sig)} \({name}\) at step \d+",
                                                              s["error"]), s
         assert not (out / "summary.json.tmp").exists()
+        k = s["steps_done"]
+        assert 0 < k < s["steps"], s
+        lines = err.splitlines()
+        assert lines[-2] == f"dat-batch: interrupted: dat-batch got signal {int(sig)} ({name}) at step {k}", err
+        assert lines[-1].startswith(f"dat-batch: interrupted: {k} steps in "), err
+        assert "FAILED" not in err
     big = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "big.scn", n="300", duration="2000")
     p = subprocess.Popen([str(BIN / "dat-batch"), str(big), "--out", str(tmp_path / "never")],
                          stderr=subprocess.PIPE, text=True, env=ENV)
@@ -1326,36 +1337,6 @@ def test_sighup_is_an_interruption_with_a_summary_that_names_it(tmp_path):
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130 and err.endswith("dat-batch: Hangup before the run started: nothing started\n"), err
     assert not (tmp_path / "never").exists()
-
-
-def test_an_interrupted_run_says_interrupted_on_stderr(tmp_path):
-    """Ctrl-C (SIGINT) during a run: exit 130, and stderr says 'interrupted', not
-    'FAILED', with the signal and the step, which is the summary's steps_done; the
-    last line names the status.  Kills the mutant that prints 'FAILED' for rc 130 too
-    ('rc == 130 ? "interrupted" : "FAILED"' -> '"FAILED" : "FAILED"' in
-    sil/batch_main.c's main), which survived the suite before (the signal tests check
-    the exit code and the summary only)."""
-    import signal
-    import time
-    scn = scenario_variant(TEST_SCN / "good" / "small-alg1.scn", tmp_path / "long.scn", duration="3000")
-    out = tmp_path / "run"
-    p = subprocess.Popen([str(BIN / "dat-batch"), str(scn), "--out", str(out), "--no-log"],
-                         stderr=subprocess.PIPE, text=True, env=ENV)
-    t0 = time.monotonic()
-    while not (out / "summary.json.tmp").exists() and time.monotonic() - t0 < 30:
-        time.sleep(0.02)
-    time.sleep(0.2)
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
-    assert p.returncode == 130, err
-    s = summary(out)
-    assert s["status"] == "interrupted", s
-    k = s["steps_done"]
-    assert 0 < k < s["steps"], s
-    lines = err.splitlines()
-    assert lines[-2] == f"dat-batch: interrupted: dat-batch got signal 2 (Interrupt) at step {k}", err
-    assert lines[-1].startswith(f"dat-batch: interrupted: {k} steps in "), err
-    assert "FAILED" not in err
 
 
 def test_core_bench_that_cannot_write_its_result_fails(tmp_path):
