@@ -70,7 +70,7 @@ $(SIL_UNIT_DIR)/test_scenario_check-san: $(SCN_CHECK_DEPS) | $(DEPS_TEST_STAMP)
 	$(CC) $(SIL_UNIT_CFLAGS) $(SIL_UNIT_SAN) $(SCN_CHECK_SRC) $(SIL_UNIT_LIBS) -o $@
 
 SIL_UTIL_SRC := tests/unit/test_sil_util.c sil/sil_util.c
-SIL_UTIL_DEPS := $(SIL_UTIL_SRC) sil/sil_util.h sil/numtext.h
+SIL_UTIL_DEPS := $(SIL_UTIL_SRC) sil/sil_util.h sil/numtext.h tests/unit/unit_stderr.h
 
 $(SIL_UNIT_DIR)/test_sil_util: $(SIL_UTIL_DEPS) | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)
@@ -95,7 +95,7 @@ $(SIL_UNIT_DIR)/test_agent_config-san: $(AGENT_CFG_DEPS) | $(DEPS_TEST_STAMP)
 	$(CC) $(AGENT_CFG_CFLAGS) $(SIL_UNIT_SAN) $(AGENT_CFG_SRC) $(SIL_UNIT_LIBS) -o $@
 
 SUMMARY_SRC := tests/unit/test_summary.c sil/summary.c sil/sil_util.c sil/scenario.c sil/plant.c sil/expr.c
-SUMMARY_DEPS := $(SUMMARY_SRC) sil/summary.h sil/sil_util.h sil/numtext.h sil/scenario.h sil/plant.h sil/expr.h
+SUMMARY_DEPS := $(SUMMARY_SRC) tests/unit/unit_stderr.h sil/summary.h sil/sil_util.h sil/numtext.h sil/scenario.h sil/plant.h sil/expr.h
 
 $(SIL_UNIT_DIR)/test_summary: $(SUMMARY_DEPS) | $(DEPS_TEST_STAMP)
 	@mkdir -p $(@D)

@@ -23,44 +23,16 @@
 #include <cmocka.h>
 
 #include "sil_util.h"
-
-/* ------------------------------------------------ stderr, captured */
-
-static char captured[1024];
-static int saved_fd = -1;
-static FILE *cap;
-
-static void capture_start(void)
-{
-    fflush(stderr);
-    cap = tmpfile();
-    assert_non_null(cap);
-    saved_fd = dup(2);
-    assert_true(saved_fd >= 0);
-    assert_true(dup2(fileno(cap), 2) >= 0);
-}
-
-/* what went to stderr since capture_start */
-static const char *capture_end(void)
-{
-    fflush(stderr);
-    assert_true(dup2(saved_fd, 2) >= 0);
-    close(saved_fd);
-    rewind(cap);
-    const size_t n = fread(captured, 1, sizeof captured - 1, cap);
-    captured[n] = '\0';
-    fclose(cap);
-    return captured;
-}
+#include "unit_stderr.h"
 
 /* ------------------------------------------------ numbers */
 
 /* sil_opt_double: 0 and the value, or -1, *out untouched, and its message */
 static int opt_double(const char *text, double lo, double hi, double *out, const char **msg)
 {
-    capture_start();
+    unit_capture_start();
     const int r = sil_opt_double("prog", "--x", text, lo, hi, out);
-    *msg = capture_end();
+    *msg = unit_capture_end();
     return r;
 }
 
@@ -97,9 +69,9 @@ static void test_opt_double_refusals_say_the_range(void **state)
 
 static int opt_long(const char *text, long lo, long hi, long *out, const char **msg)
 {
-    capture_start();
+    unit_capture_start();
     const int r = sil_opt_long("prog", "--k", text, lo, hi, out);
-    *msg = capture_end();
+    *msg = unit_capture_end();
     return r;
 }
 
@@ -150,9 +122,9 @@ static void test_opt_int_stores_the_value(void **state)
     assert_int_equal(v, 65535);
     assert_int_equal(sil_opt_int("prog", "--run", "2147483647", 0, INT_MAX, &v), 0);
     assert_int_equal(v, INT_MAX);
-    capture_start();
+    unit_capture_start();
     const int r = sil_opt_int("prog", "--id", "65536", 0, 65535, &v);
-    assert_string_equal(capture_end(), "prog: --id '65536': expected an integer in 0..65535\n");
+    assert_string_equal(unit_capture_end(), "prog: --id '65536': expected an integer in 0..65535\n");
     assert_int_equal(r, -1);
     assert_int_equal(v, INT_MAX);
 }
@@ -167,11 +139,11 @@ static void test_opt_finite(void **state)
     assert_true(v == 1.7976931348623157e308);
     static const char *const bad[] = {"inf", "-inf", "nan", "1e309", "-1e309", "0x1p3", "1ms", ""};
     for (size_t k = 0; k < sizeof bad / sizeof bad[0]; ++k) {
-        capture_start();
+        unit_capture_start();
         const int r = sil_opt_finite("prog", "--dt", bad[k], &v);
         char want[128];
         snprintf(want, sizeof want, "prog: --dt '%s': expected a finite number\n", bad[k]);
-        assert_string_equal(capture_end(), want);
+        assert_string_equal(unit_capture_end(), want);
         assert_int_equal(r, -1);
     }
     assert_true(v == 1.7976931348623157e308);
@@ -336,7 +308,7 @@ static void test_opt_once(void **state)
     };
     unsigned char seen[256];
     memset(seen, 0, sizeof seen);
-    capture_start();
+    unit_capture_start();
     assert_int_equal(sil_opt_once("dat-sil", opts, "kfv", 'k', seen), 0);
     assert_int_equal(sil_opt_once("dat-sil", opts, "kfv", 'f', seen), 0);
     assert_int_equal(sil_opt_once("dat-sil", opts, "kfv", 'b', seen), 0); /* not in once: the last counts */
@@ -344,13 +316,13 @@ static void test_opt_once(void **state)
     assert_int_equal(sil_opt_once("dat-sil", opts, "kfv", 'v', seen), 0); /* a flag: twice is once */
     assert_int_equal(sil_opt_once("dat-sil", opts, "kfv", 'v', seen), 0);
     assert_int_equal(sil_opt_once("dat-sil", opts, "kfv", '?', seen), 0);
-    assert_string_equal(capture_end(), "");
-    capture_start();
+    assert_string_equal(unit_capture_end(), "");
+    unit_capture_start();
     assert_int_equal(sil_opt_once("dat-sil", opts, "kfv", 'f', seen), -1);
-    assert_string_equal(capture_end(), "dat-sil: --faults given twice; give it once\n");
-    capture_start();
+    assert_string_equal(unit_capture_end(), "dat-sil: --faults given twice; give it once\n");
+    unit_capture_start();
     assert_int_equal(sil_opt_once("dat-sil", opts, "kfv", 'k', seen), -1);
-    assert_string_equal(capture_end(), "dat-sil: --kill-agent given twice; give it once\n");
+    assert_string_equal(unit_capture_end(), "dat-sil: --kill-agent given twice; give it once\n");
 }
 
 /* ------------------------------------------------ sil_mkdirs, sil_proc_state */

@@ -19,6 +19,7 @@
 #include "plant.h"
 #include "scenario.h"
 #include "summary.h"
+#include "unit_stderr.h"
 
 static scenario_t scn;
 static plant_t pl;
@@ -242,24 +243,11 @@ static void test_window_commands_of_0(void **state)
 
 /* ------------------------------------------------ sil_warn_saturations */
 
-static char captured[2048];
-
 static const char *warn(const char *who)
 {
-    fflush(stderr);
-    FILE *cap = tmpfile();
-    assert_non_null(cap);
-    const int saved = dup(2);
-    assert_true(saved >= 0 && dup2(fileno(cap), 2) >= 0);
+    unit_capture_start();
     sil_warn_saturations(who, &scn, sat);
-    fflush(stderr);
-    assert_true(dup2(saved, 2) >= 0);
-    close(saved);
-    rewind(cap);
-    const size_t n = fread(captured, 1, sizeof captured - 1, cap);
-    captured[n] = '\0';
-    fclose(cap);
-    return captured;
+    return unit_capture_end();
 }
 
 #define WARN_TAIL "): values were clamped, so these figures are not the unclamped algorithm's ("
