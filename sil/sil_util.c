@@ -129,8 +129,10 @@ void sil_json_double(FILE *f, double v)
     }
 }
 
-/* the whole of text is one number (no overflow): 0, else -1 */
-static int whole_double(const char *text, double *v)
+/* the whole of text is one number a double holds: 0; -1 if not a number or beyond the
+ * double range; -2 if below the smallest normal double (refused, as the scenario
+ * files refuse it, scenario.c parse_double), with the message said here */
+static int whole_double(const char *prog, const char *opt, const char *text, double *v)
 {
     if (!sil_is_decimal(text)) { /* as the scenario files (numtext.h) */
         return -1;
@@ -138,13 +140,24 @@ static int whole_double(const char *text, double *v)
     char *end;
     errno = 0;
     *v = strtod(text, &end);
-    return end == text || *end != '\0' || errno != 0 ? -1 : 0;
+    if (end == text || *end != '\0') {
+        return -1;
+    }
+    if (errno == ERANGE && fabs(*v) < 1.0) {
+        fprintf(stderr, "%s: %s '%s': below the smallest normal double, 2.2250738585072014e-308\n", prog, opt, text);
+        return -2;
+    }
+    return errno != 0 ? -1 : 0;
 }
 
 int sil_opt_double(const char *prog, const char *opt, const char *text, double lo, double hi, double *out)
 {
     double v;
-    if (whole_double(text, &v) != 0 || !(v >= lo && v <= hi)) {
+    const int r = whole_double(prog, opt, text, &v);
+    if (r == -2) {
+        return -1;
+    }
+    if (r != 0 || !(v >= lo && v <= hi)) {
         fprintf(stderr, "%s: %s '%s': expected a number in %g..%g\n", prog, opt, text, lo, hi);
         return -1;
     }
@@ -178,7 +191,11 @@ int sil_opt_int(const char *prog, const char *opt, const char *text, long lo, lo
 int sil_opt_finite(const char *prog, const char *opt, const char *text, double *out)
 {
     double v;
-    if (whole_double(text, &v) != 0 || !isfinite(v)) {
+    const int r = whole_double(prog, opt, text, &v);
+    if (r == -2) {
+        return -1;
+    }
+    if (r != 0 || !isfinite(v)) {
         fprintf(stderr, "%s: %s '%s': expected a finite number\n", prog, opt, text);
         return -1;
     }

@@ -67,6 +67,33 @@ static void test_opt_double_refusals_say_the_range(void **state)
     }
 }
 
+/* A number below the smallest normal double (strtod's ERANGE underflow) is refused
+ * as the scenario files refuse it, with their words; it was "expected a number in
+ * 0..1e+06" for a value within the range, "expected a finite number" for a finite
+ * one. The smallest normal double itself is taken. */
+static void test_options_refuse_underflow_in_the_scenario_files_words(void **state)
+{
+    (void)state;
+    const char *msg;
+    double v = -7.0;
+    assert_int_equal(opt_double("1e-310", 0.0, 1e6, &v, &msg), -1);
+    assert_string_equal(msg, "prog: --x '1e-310': below the smallest normal double, 2.2250738585072014e-308\n");
+    assert_true(v == -7.0);
+    assert_int_equal(opt_double("2.2250738585072014e-308", 0.0, 1e6, &v, &msg), 0);
+    assert_true(v == 2.2250738585072014e-308);
+    static const char *const tiny[] = {"1e-400", "-1e-310"};
+    for (size_t k = 0; k < sizeof tiny / sizeof tiny[0]; ++k) {
+        unit_capture_start();
+        const int r = sil_opt_finite("prog", "--eps", tiny[k], &v);
+        char want[128];
+        snprintf(want, sizeof want, "prog: --eps '%s': below the smallest normal double, 2.2250738585072014e-308\n",
+                 tiny[k]);
+        assert_string_equal(unit_capture_end(), want);
+        assert_int_equal(r, -1);
+    }
+    assert_true(v == 2.2250738585072014e-308);
+}
+
 static int opt_long(const char *text, long lo, long hi, long *out, const char **msg)
 {
     unit_capture_start();
@@ -404,6 +431,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_opt_double_range_is_inclusive),
         cmocka_unit_test(test_opt_double_refusals_say_the_range),
+        cmocka_unit_test(test_options_refuse_underflow_in_the_scenario_files_words),
         cmocka_unit_test(test_opt_long_range_is_inclusive),
         cmocka_unit_test(test_opt_long_refusals_say_the_range),
         cmocka_unit_test(test_opt_int_stores_the_value),
