@@ -419,8 +419,8 @@ def _remove_stale(out, ext, written):
     gone, kept = [], []
     for name in FIGURES:
         f = out / f"{name}.{ext}"
-        if f in written:
-            continue
+        if f in written or (f.is_dir() and not f.is_symlink()):
+            continue  # (a directory is no figure of an older run: one that blocked a write is named for that)
         try:
             f.unlink()
             gone.append(f.name)

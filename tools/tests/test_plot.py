@@ -291,7 +291,10 @@ def test_a_file_size_limit_leaves_no_truncated_or_stale_figure(run_dir):
 def test_a_figure_that_cannot_be_written_leaves_no_stale_figure(run_dir, capsys):
     """tracking_error.png cannot be replaced (a directory of that name): the
     two figures before it are this run's, and filter.png and control.png of
-    the previous run are removed (they were kept, looking current)."""
+    the previous run are removed (they were kept, looking current). The
+    directory is named for blocking the write only: it is no older figure
+    ('could not remove tracking_error.png (Is a directory): ... possibly of an
+    older run' was said too)."""
     _old_figures(run_dir)
     (run_dir / "tracking_error.png").unlink()
     (run_dir / "tracking_error.png").mkdir()
@@ -299,14 +302,38 @@ def test_a_figure_that_cannot_be_written_leaves_no_stale_figure(run_dir, capsys)
     err = capsys.readouterr().err
     assert f"dat-plot: error: cannot write {run_dir / 'tracking_error.png'}: Is a directory" in err, err
     assert "removed filter.png, control.png (not written by this dat-plot, so possibly of an older run)" in err, err
-    assert ("; could not remove tracking_error.png (Is a directory): not written by this dat-plot, possibly of an "
-            "older run") in err, err
+    assert "could not remove" not in err, err
     assert f"wrote {run_dir / 'positions.png'}, {run_dir / 'velocities.png'}" in err
     for name in ("positions", "velocities"):
         data = (run_dir / f"{name}.png").read_bytes()
         assert data[:8] == PNG and b"older run" not in data
     assert not (run_dir / "filter.png").exists() and not (run_dir / "control.png").exists()
     assert not list(run_dir.glob(".*.tmp"))
+
+
+def test_an_older_figure_that_cannot_be_removed_is_named(run_dir, monkeypatch, capsys):
+    """An older run's filter.png that cannot be removed (here unlink raises EACCES: as
+    root no permission stops it) is named with the reason, after the write failure,
+    so that it is not taken for this run's figure."""
+    import errno
+    import pathlib
+
+    _old_figures(run_dir)
+    (run_dir / "tracking_error.png").unlink()
+    (run_dir / "tracking_error.png").mkdir()
+    real_unlink = pathlib.Path.unlink
+
+    def unlink(self, *a, **kw):
+        if self.name == "filter.png":
+            raise PermissionError(errno.EACCES, "Permission denied", str(self))
+        return real_unlink(self, *a, **kw)
+
+    monkeypatch.setattr(pathlib.Path, "unlink", unlink)
+    assert plot.main([str(run_dir)]) == 1
+    err = capsys.readouterr().err
+    assert "; removed control.png (not written by this dat-plot, so possibly of an older run)" in err, err
+    assert ("; could not remove filter.png (Permission denied): not written by this dat-plot, possibly of an "
+            "older run") in err, err
 
 
 def test_figures_are_the_same_bytes_as_before(run_dir, tmp_path):
