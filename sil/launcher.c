@@ -1515,16 +1515,22 @@ static int check_agent_argv(argv_t *av, const char *agent_bin, int i, const char
     return 0;
 }
 
-/* The logger did not start (a wrong --logger, Ctrl-C while it started): nothing
- * else was, and nothing of the run is to be left: its partial logs go, and the
- * output directory too when this run made it (and it is empty).  The partial
- * logs are this run's (sil_claim_out_dir removed a previous run's) and hold at
- * most dat-sil's probes: with --log-control, the run bus's logger has logged
- * its probe when the control tap's fails (only empty ones went, so that one
- * was left, and with it the output directory). */
-static void discard_unstarted(char part_path[][1100], int nbus)
+/* The run did not start (a wrong --logger, Ctrl-C while it started, a bus that
+ * cannot be created): nothing but the loggers was, and nothing of the run is to
+ * be left. The loggers are stopped, the buses closed (lcm_part[b] NULL: not
+ * created), the partial logs go, and the output directory too when this run
+ * made it (and it is empty).  The partial logs are this run's
+ * (sil_claim_out_dir removed a previous run's) and hold at most dat-sil's
+ * probes: with --log-control, the run bus's logger has logged its probe when
+ * the control tap's fails (only empty ones went, so that one was left, and
+ * with it the output directory). */
+static void discard_unstarted(lcm_t *lcm_part[], char part_path[][1100], int nbus)
 {
+    stop_logger();
     for (int b = 0; b < nbus; ++b) {
+        if (lcm_part[b]) {
+            lcm_destroy(lcm_part[b]);
+        }
         struct stat st;
         if (stat(part_path[b], &st) == 0 && S_ISREG(st.st_mode)) {
             unlink(part_path[b]);
@@ -1948,10 +1954,7 @@ int main(int argc, char **argv)
         lcm_part[b] = lcm_create(bus_url[b]);
         if (!lcm_part[b]) {
             fprintf(stderr, "dat-sil: cannot create LCM on %s; nothing started\n", bus_url[b]);
-            for (int k = 0; k < b; ++k) {
-                lcm_destroy(lcm_part[k]);
-            }
-            sil_undo_mkdirs(); /* nothing of the run was written: the directory made for it goes */
+            discard_unstarted(lcm_part, part_path, nbus); /* nothing of the run was written */
             return 1;
         }
     }
@@ -1984,13 +1987,7 @@ int main(int argc, char **argv)
                  * (no summary.json: as when the logger does not start) */
                 fprintf(stderr, "\ndat-sil: %s while starting the logger: stopping it; nothing else was started\n",
                         strsignal(g_signal));
-                stop_logger();
-                for (int k = 0; k < nbus; ++k) {
-                    if (lcm_part[k]) {
-                        lcm_destroy(lcm_part[k]);
-                    }
-                }
-                discard_unstarted(part_path, nbus);
+                discard_unstarted(lcm_part, part_path, nbus);
                 return 130;
             }
             if (spawn_errno) { /* fork failed: no logger to wait for */
@@ -2007,13 +2004,7 @@ int main(int argc, char **argv)
                         lurl[b] + 10, silent_state(st, "blocked in the kernel (state D: its disk?)",
                                                    st == 'S' ? "sleeping" : "running"));
             }
-            stop_logger();
-            for (int k = 0; k < nbus; ++k) {
-                if (lcm_part[k]) {
-                    lcm_destroy(lcm_part[k]);
-                }
-            }
-            discard_unstarted(part_path, nbus);
+            discard_unstarted(lcm_part, part_path, nbus);
             return 1;
         }
     }
