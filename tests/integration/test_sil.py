@@ -36,6 +36,19 @@ def run_sil(scenario: Path, out: Path, *extra, timeout=120):
     )
 
 
+def run_small_with_wrapper(tmp_path, prog: str, script: str, also: dict[str, str] | None = None):
+    """small-alg1 through dat-sil with a --bin-dir in which `prog` is the shell script
+    `script` (the others the real programs; also: more wrappers, as bin_dir_with takes
+    them). Returns the result, the output directory and the bin directory."""
+    bindir = bin_dir_with(tmp_path, prog, script, also)
+    out = tmp_path / "o"
+    return run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60), out, bindir
+
+
+# a wrapper's shell lines that set d to its --out argument (the plant's output directory)
+SH_OUT_DIR = "while [ $# -gt 0 ]; do [ \"$1\" = --out ] && d=$2; shift; done\n"
+
+
 def processes_of_run(out: Path) -> list[str]:
     """Any process still running whose command line mentions this run's output
     directory or binaries started for it."""
@@ -314,10 +327,8 @@ def test_children_start_with_default_signal_dispositions(tmp_path):
     def wrapper(prog, check_only=""):
         return (f"#!/bin/sh\n{check_only}echo \"{prog} $(grep -E '^Sig(Ign|Blk):' /proc/self/status | tr '\\n' ' ')\""
                 f" >> {rec}\nexec {BIN / prog} \"$@\"\n")
-    bindir = bin_dir_with(tmp_path, "dat-agent", wrapper("dat-agent", CHECK_ONLY_TO_THE_REAL_AGENT),
-                          also={"dat-plant": wrapper("dat-plant"), "dat-logger": wrapper("dat-logger")})
-    out = tmp_path / "o"
-    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    res, out, bindir = run_small_with_wrapper(tmp_path, "dat-agent", wrapper("dat-agent", CHECK_ONLY_TO_THE_REAL_AGENT),
+                                              also={"dat-plant": wrapper("dat-plant"), "dat-logger": wrapper("dat-logger")})
     assert res.returncode == 0, res.stderr
     seen = {}
     for line in rec.read_text().splitlines():
@@ -556,10 +567,8 @@ def test_an_agent_that_exits_0_mid_run_is_noted(tmp_path):
 def run_with_agent_1_exiting_at_once(tmp_path, code: int):
     """small-alg1 with agent 1 a wrapper that exits `code` at once (the others the real
     dat-agent). Returns the dat-sil result, the output directory and the wrapper's."""
-    bindir = bin_dir_with(tmp_path, "dat-agent",
-                          f"#!/bin/sh\ncase \" $* \" in *' --id 1 '*) exit {code};; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
-    out = tmp_path / "o"
-    return run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60), out, bindir
+    return run_small_with_wrapper(
+        tmp_path, "dat-agent", f"#!/bin/sh\ncase \" $* \" in *' --id 1 '*) exit {code};; esac\nexec {BIN / 'dat-agent'} \"$@\"\n")
 
 
 def test_an_agent_that_exits_3_at_once_is_named_not_the_plant(tmp_path):
@@ -710,11 +719,9 @@ def test_a_plant_that_exits_0_without_an_ok_summary_fails_with_the_abort_in_the_
         script = "#!/bin/sh\nexit 0\n"
     else:  # the real plant's run, its summary then made to say otherwise
         script = (f"#!/bin/sh\n{BIN / 'dat-plant'} \"$@\"\n"
-                  "while [ $# -gt 0 ]; do [ \"$1\" = --out ] && d=$2; shift; done\n"
+                  f"{SH_OUT_DIR}"
                   "sed -i 's/\"status\": \"ok\"/\"status\": \"agent silent\"/' \"$d/summary.json\"\nexit 0\n")
-    bindir = bin_dir_with(tmp_path, "dat-plant", script)
-    out = tmp_path / "o"
-    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    res, out, bindir = run_small_with_wrapper(tmp_path, "dat-plant", script)
     assert res.returncode == 1, res.stderr
     want = ("but wrote no" if what == "no summary" else 'but its summary.json says status "agent silent"')
     assert re.search(rf"dat-sil: FAILED: the plant \(pid \d+\) exited with code 0,? {want}", res.stderr), res.stderr
@@ -731,12 +738,10 @@ def test_a_failed_run_keeps_the_error_the_plant_wrote_and_adds_none(tmp_path):
     whose value a JSON reader takes), which survived test_sil -k 'killed or
     every_child or stopped_agent or never_joins or silent_plant' before."""
     script = (f"#!/bin/sh\n{BIN / 'dat-plant'} \"$@\"\n"
-              "while [ $# -gt 0 ]; do [ \"$1\" = --out ] && d=$2; shift; done\n"
+              f"{SH_OUT_DIR}"
               "sed -i 's/^  \"status\": \"ok\",$/&\\n  \"error\": \"the wrapper says so\",/' \"$d/summary.json\"\n"
               "exit 1\n")
-    bindir = bin_dir_with(tmp_path, "dat-plant", script)
-    out = tmp_path / "o"
-    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    res, out, bindir = run_small_with_wrapper(tmp_path, "dat-plant", script)
     assert res.returncode == 1, res.stderr
     assert re.search(r"^dat-sil: FAILED: the plant \(pid \d+\) exited with code 1$", res.stderr, re.M), res.stderr
     text = (out / "summary.json").read_text()
@@ -753,12 +758,10 @@ def test_the_plant_s_error_is_read_back_unescaped(tmp_path):
     Kills the mutants json_string_of 'buf[k++] = v[1]; v += 2;' -> 'buf[k++] = v[0];
     v += 1;' and the one that drops its \\u branch ('u0009'), which survived test_sil
     -k 'core_error or diverging or stopped_agent or never_joins' before."""
-    script = ("#!/bin/sh\nwhile [ $# -gt 0 ]; do [ \"$1\" = --out ] && d=$2; shift; done\n"
+    script = (f"#!/bin/sh\n{SH_OUT_DIR}"
               "printf '{\\n  \"status\": \"agent error\",\\n  \"error\": \"a \\\\\"b\\\\\" \\\\\\\\ c\\\\u0009d\"\\n}\\n' "
               "> \"$d/summary.json\"\nexit 3\n")
-    bindir = bin_dir_with(tmp_path, "dat-plant", script)
-    out = tmp_path / "o"
-    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    res, out, bindir = run_small_with_wrapper(tmp_path, "dat-plant", script)
     text = (out / "summary.json").read_text()
     assert json.loads(text)["error"] == 'a "b" \\ c\td', text
     assert res.returncode == 1, res.stderr
@@ -1928,9 +1931,7 @@ def test_a_plant_that_cannot_write_its_summary_exits_1(tmp_path):
 def test_plant_that_exits_0_without_a_summary_fails_the_run_with_one(tmp_path):
     """A plant that exits 0 but writes no summary.json (here a stand-in that exits at
     once): the run fails naming that, and dat-sil writes the summary.json itself."""
-    bindir = bin_dir_with(tmp_path, "dat-plant", "#!/bin/sh\nexit 0\n")
-    out = tmp_path / "o"
-    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    res, out, bindir = run_small_with_wrapper(tmp_path, "dat-plant", "#!/bin/sh\nexit 0\n")
     assert res.returncode == 1, res.stderr
     m = re.search(rf"dat-sil: FAILED: (the plant \(pid \d+\) exited with code 0 but wrote no "
                   rf"{re.escape(str(out / 'summary.json'))})\n", res.stderr)
@@ -2185,11 +2186,8 @@ def test_logger_that_fails_when_stopped_fails_the_run(tmp_path):
     """A logger that exits non-zero when stopped at the end (dat-logger exits 1
     when it could not write every event; here a wrapper around the real one that
     says 1) fails a run that was otherwise ok: the log may miss messages."""
-    bindir = bin_dir_with(tmp_path, "dat-logger",
-                          f"#!/bin/sh\n{BIN / 'dat-logger'} \"$@\" & p=$!\n"
-                          "trap 'kill -TERM $p; wait $p; exit 1' INT\nwait $p\n")
-    out = tmp_path / "o"
-    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    res, out, bindir = run_small_with_wrapper(tmp_path, "dat-logger", f"#!/bin/sh\n{BIN / 'dat-logger'} \"$@\" & p=$!\n"
+                                              "trap 'kill -TERM $p; wait $p; exit 1' INT\nwait $p\n")
     assert res.returncode == 1, res.stderr
     assert re.search(r"dat-sil: FAILED: logger \(run bus\) \(pid \d+\) exited with code 1 when stopped at the end "
                      r"of the run", res.stderr), res.stderr
@@ -2204,11 +2202,8 @@ def test_a_logger_that_takes_2_s_to_stop_is_waited_for(tmp_path):
     after its SIGINT is waited for, and the run is ok. Kills the mutant stop_logger
     'sil_now() - t0 < 3.0' -> '< 1.0' (killed, the run "log incomplete"), which
     survived test_sil -k logger before."""
-    bindir = bin_dir_with(tmp_path, "dat-logger",
-                          f"#!/bin/sh\n{BIN / 'dat-logger'} \"$@\" & p=$!\n"
-                          "trap 'kill -TERM $p; wait $p; sleep 2; exit 0' INT\nwait $p\n")
-    out = tmp_path / "o"
-    res = run_sil(SCN / "good" / "small-alg1.scn", out, "--bin-dir", str(bindir), timeout=60)
+    res, out, bindir = run_small_with_wrapper(tmp_path, "dat-logger", f"#!/bin/sh\n{BIN / 'dat-logger'} \"$@\" & p=$!\n"
+                                              "trap 'kill -TERM $p; wait $p; sleep 2; exit 0' INT\nwait $p\n")
     assert res.returncode == 0, res.stderr
     assert "log incomplete" not in res.stderr and "killed by signal" not in res.stderr, res.stderr
     s = json.loads((out / "summary.json").read_text())
