@@ -169,27 +169,41 @@ def clean(tmp_path_factory):
     return scn, export_run(out), json.loads((out / "summary.json").read_text())
 
 
-def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
-    scn, clean_csv, clean_summary = clean
-    assert clean_summary["rejected"] == 0
-    base = free_port_base(N + 2)
-    out = tmp_path / "attacked"
+def run_attacked(scn: Path, out: Path, ports: int, messages, rounds: int = 5) -> tuple[dict, str]:
+    """A lockstep run of scn into out on a free block of `ports` ports; once it steps,
+    messages(run, prefix, base) (a list of (port, channel, payload)) are sent `rounds`
+    times, 50 ms apart. The run must still go on after them and complete (exit 0,
+    status ok, every step). Returns its summary.json and its stderr."""
+    base = free_port_base(ports)
     proc = run_sil(scn, out, base)
     inj = Injector()
     with reaped(proc):
         run = run_once_stepping(proc, out, base)
-        prefix = f"DAT_{run}_"
-        msgs = bad_messages(run, prefix)
-        rounds = 5
+        msgs = messages(run, f"DAT_{run}_", base)
         for _ in range(rounds):
-            for target, ch, payload, _why in msgs:
-                port = base + 2 + VICTIM if target == "agent" else base
+            for port, ch, payload in msgs:
                 inj.send(port, ch, payload)
             time.sleep(0.05)
-        assert proc.poll() is None, "the run ended before the attack was over: make it longer"
+        assert proc.poll() is None, "the run ended before the messages were sent: make it longer"
         _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
+    return s, err
+
+
+def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
+    scn, clean_csv, clean_summary = clean
+    assert clean_summary["rejected"] == 0
+    out = tmp_path / "attacked"
+    msgs = []  # bad_messages(run, prefix), as sent
+
+    def messages(run, prefix, base):
+        msgs.extend(bad_messages(run, prefix))
+        return [(base + 2 + VICTIM if target == "agent" else base, ch, payload) for target, ch, payload, _ in msgs]
+
+    rounds = 5
+    s, err = run_attacked(scn, out, N + 2, messages, rounds)
     # never used: the trajectory is exactly the clean run's
     assert export_run(out) == clean_csv
     # counted, by reason, by the attacked agent: in summary.json and in what it prints at exit
@@ -212,32 +226,12 @@ def test_bad_messages_are_rejected_counted_and_never_used(clean, tmp_path):
     assert all(sum(r.values()) == 0 for i, r in enumerate(s["rejected_by_reason_per_agent"]) if i != VICTIM)
     n_plant = sum(1 for t, *_ in msgs if t == "plant") * rounds
     assert s["rejected_by_plant"] >= n_plant, (s["rejected_by_plant"], n_plant)
-    assert s["status"] == "ok" and s["steps_done"] == s["steps"]
 
 
 def run_injecting(tmp_path: Path, name: str, messages, rounds: int = 5, **keys) -> dict:
-    """A 20 s lockstep run of small-alg1 (keys replaced) named name; once it steps,
-    messages(run, prefix, base) (a list of (port, channel, payload)) are sent
-    `rounds` times, 50 ms apart. The run must still go on after them and complete
-    (exit 0, status ok, every step). Returns its summary.json."""
-    scn = scenario_with(tmp_path, name, duration=20, **keys)
-    base = free_port_base(5)
-    out = tmp_path / "run"
-    proc = run_sil(scn, out, base)
-    inj = Injector()
-    with reaped(proc):
-        run = run_once_stepping(proc, out, base)
-        msgs = messages(run, f"DAT_{run}_", base)
-        for _ in range(rounds):
-            for port, ch, payload in msgs:
-                inj.send(port, ch, payload)
-            time.sleep(0.05)
-        assert proc.poll() is None, "the run ended before the messages were sent: make it longer"
-        _, err = proc.communicate(timeout=300)
-    assert proc.returncode == 0, err
-    s = json.loads((out / "summary.json").read_text())
-    assert s["status"] == "ok" and s["steps_done"] == s["steps"], s
-    return s
+    """run_attacked() on a 20 s lockstep run of small-alg1 (keys replaced) named name.
+    Returns its summary.json."""
+    return run_attacked(scenario_with(tmp_path, name, duration=20, **keys), tmp_path / "run", 5, messages, rounds)[0]
 
 
 def test_the_plant_counts_a_wrong_dim_command_and_another_scenarios_hello_by_their_reasons(tmp_path):
