@@ -497,7 +497,7 @@ static int write_summary(plant_ctx_t *c, const char *out_dir, double wall, const
          * during the join), whose plant applied no policy */
         fputs(",\n  \"realtime\": {\n    \"policy\": ", f);
         if (c->policy[0]) {
-            fprintf(f, "\"%s\"", c->policy);
+            sil_json_string(f, c->policy);
         } else {
             fputs("null", f);
         }
