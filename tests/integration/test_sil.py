@@ -1503,32 +1503,41 @@ def assert_agent_named_silent(err: str, out: Path, victim: int, victim_pid: int,
     assert launcher_aborts(out / "log.lcm") == ["dat-sil: agent silent: " + line.split("FAILED: ")[1]]
 
 
-def test_two_stopped_agents_are_both_named(tmp_path):
-    """Agents 0 and 2 stopped at the same step (the plant is stopped meanwhile, so
-    neither has sent that step's command): the run fails as "agent silent" naming
-    both, with their pids and states, not the first one "and 1 more". Kills the
-    mutant plant_stopped_run 'named >= 8' -> 'named >= 1', which survived the suite
-    before (every test stopped one agent)."""
-    proc, out = start_long_run(tmp_path, n=5)
+def run_with_agents_stopped_at_one_step(tmp_path, n: int, victims, timeout: float):
+    """A long run of n agents in which the agents `victims` are stopped (SIGSTOP) at
+    the same step: the plant is stopped meanwhile, so none of them has sent that
+    step's command. Waits up to `timeout` s for dat-sil, then continues the victims.
+    Returns the process, its output directory, the agents' pids by id and stderr."""
+    proc, out = start_long_run(tmp_path, n=n)
     pids = {a: p for p, a in agent_pids(proc.pid).items()}
     plant = child_pids(proc.pid, "dat-plant")
     assert len(plant) == 1, plant
     os.kill(plant[0], signal.SIGSTOP)
     try:
         time.sleep(0.2)  # the agents answer the last step the plant sent, then wait
-        os.kill(pids[0], signal.SIGSTOP)
-        os.kill(pids[2], signal.SIGSTOP)
+        for a in victims:
+            os.kill(pids[a], signal.SIGSTOP)
     finally:
         os.kill(plant[0], signal.SIGCONT)
     with reaped(proc):
         try:
-            _, err = proc.communicate(timeout=15)
+            _, err = proc.communicate(timeout=timeout)
         finally:
-            for a in (0, 2):
+            for a in victims:
                 try:
                     os.kill(pids[a], signal.SIGCONT)
                 except ProcessLookupError:
                     pass
+    return proc, out, pids, err
+
+
+def test_two_stopped_agents_are_both_named(tmp_path):
+    """Agents 0 and 2 stopped at the same step (the plant is stopped meanwhile, so
+    neither has sent that step's command): the run fails as "agent silent" naming
+    both, with their pids and states, not the first one "and 1 more". Kills the
+    mutant plant_stopped_run 'named >= 8' -> 'named >= 1', which survived the suite
+    before (every test stopped one agent)."""
+    proc, out, pids, err = run_with_agents_stopped_at_one_step(tmp_path, 5, (0, 2), 15)
     assert proc.returncode == 1, err
     stopped = "it is stopped (SIGSTOP or a debugger)"
     assert (f"dat-sil: FAILED: agent 0 (pid {pids[0]}) went silent (no command for 1 s); {stopped}; "
@@ -1572,28 +1581,9 @@ def test_nine_stopped_agents_are_named_eight_and_one_more(tmp_path):
     (summary.json: silent)", where all 9 are. Kills the mutant plant_stopped_run
     '} else if (more) {' -> '} else if (0) {' (the ninth silently dropped), which
     survived test_sil -k 'stopped_agent or two_stopped or never_joins' before."""
-    proc, out = start_long_run(tmp_path, n=10)
-    pids = {a: p for p, a in agent_pids(proc.pid).items()}
-    assert sorted(pids) == list(range(10)), pids
-    plant = child_pids(proc.pid, "dat-plant")
-    assert len(plant) == 1, plant
     victims = range(9)
-    os.kill(plant[0], signal.SIGSTOP)
-    try:
-        time.sleep(0.2)  # the agents answer the last step the plant sent, then wait
-        for a in victims:
-            os.kill(pids[a], signal.SIGSTOP)
-    finally:
-        os.kill(plant[0], signal.SIGCONT)
-    with reaped(proc):
-        try:
-            _, err = proc.communicate(timeout=20)
-        finally:
-            for a in victims:
-                try:
-                    os.kill(pids[a], signal.SIGCONT)
-                except ProcessLookupError:
-                    pass
+    proc, out, pids, err = run_with_agents_stopped_at_one_step(tmp_path, 10, victims, 20)
+    assert sorted(pids) == list(range(10)), pids
     assert proc.returncode == 1, err
     stopped = "it is stopped (SIGSTOP or a debugger)"
     named = "; and ".join(f"agent {a} (pid {pids[a]}) went silent (no command for 1 s); {stopped}" for a in range(8))
